@@ -1,0 +1,2 @@
+//! The `duckiebot` command (work in progress).
+fn main() {}

@@ -1,0 +1,1 @@
+//! File formats (work in progress).

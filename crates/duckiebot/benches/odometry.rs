@@ -1,0 +1,62 @@
+//! Criterion benchmarks of the odometry hot paths (issue 2): 10⁶ samples in
+//! memory per method.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use duckiebot::workload::{event_samples, paired_samples, run_events, run_paired};
+use duckiebot::{POSE_STEPS, Pairing, RobotParams};
+use std::hint::black_box;
+use std::time::Duration;
+
+const N: usize = 1_000_000;
+
+fn odometry(c: &mut Criterion) {
+    let params = RobotParams::db21m();
+    let paired = paired_samples(N);
+    let events = event_samples(N);
+    let mut g = c.benchmark_group("odometry");
+    g.throughput(Throughput::Elements(N as u64));
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(2));
+    for method in POSE_STEPS {
+        g.bench_function(format!("paired/{method}"), |b| {
+            b.iter(|| run_paired(&params, method, black_box(&paired)))
+        });
+    }
+    for pairing in [Pairing::Interpolate, Pairing::Hold] {
+        g.bench_function(format!("events/exact/{}", pairing.name()), |b| {
+            b.iter(|| {
+                run_events(
+                    &params,
+                    duckiebot::PoseStep::Exact,
+                    pairing,
+                    black_box(&events),
+                )
+            })
+        });
+    }
+    // The pose step alone, on precomputed (d_A, Δθ).
+    let (ml, mr) = params.metres_per_tick();
+    let steps: Vec<(f64, f64)> = paired
+        .windows(2)
+        .map(|w| {
+            let (dl, dr) = ((w[1].1 - w[0].1) as f64 * ml, (w[1].2 - w[0].2) as f64 * mr);
+            (0.5 * (dl + dr), (dr - dl) / params.baseline())
+        })
+        .collect();
+    for method in POSE_STEPS {
+        g.bench_function(format!("step/{method}"), |b| {
+            b.iter(|| {
+                let mut h = duckiebot::HeadingIntegrator::new(method, Default::default());
+                for &(d, dth) in black_box(&steps) {
+                    h.step(d, dth);
+                }
+                h.pose()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, odometry);
+criterion_main!(benches);

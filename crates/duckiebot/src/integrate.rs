@@ -1,0 +1,243 @@
+//! Pose steps over one interval (SPEC §3).
+//!
+//! Each step takes the travel of A, d_A = (d_r + d_l)/2 (m), and the heading
+//! change Δθ = (d_r − d_l)/(2L) (rad) over the interval.
+
+use crate::pose::{Pose2, sinc};
+use std::fmt;
+use std::str::FromStr;
+
+/// How a pose is advanced over one interval (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum PoseStep {
+    /// The lecture's and the course exercise's update, heading at the start:
+    /// x += d_A cos θ, y += d_A sin θ, θ += Δθ.
+    Euler,
+    /// Duckietown's dead-reckoning node: θ += Δθ first, then
+    /// x += d_A cos θ', y += d_A sin θ' with the new heading.
+    EulerNewHeading,
+    /// Second order: x += d_A cos(θ + Δθ/2), y += d_A sin(θ + Δθ/2).
+    Midpoint,
+    /// The SE(2) exponential, exact for constant wheel speeds over the interval:
+    /// x += d_A (sin(θ+Δθ) − sin θ)/Δθ, y −= d_A (cos(θ+Δθ) − cos θ)/Δθ,
+    /// computed as a chord d_A·sinc(Δθ/2) along θ + Δθ/2, with a series for
+    /// sinc so that it is smooth through Δθ = 0.
+    #[default]
+    Exact,
+}
+
+/// Every [`PoseStep`], in the order reports list them.
+pub const POSE_STEPS: [PoseStep; 4] = [
+    PoseStep::Euler,
+    PoseStep::EulerNewHeading,
+    PoseStep::Midpoint,
+    PoseStep::Exact,
+];
+
+impl PoseStep {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PoseStep::Euler => "euler",
+            PoseStep::EulerNewHeading => "euler-new-heading",
+            PoseStep::Midpoint => "midpoint",
+            PoseStep::Exact => "exact",
+        }
+    }
+
+    /// Advances `pose` by d_A (m) and Δθ (rad). Reference implementation with
+    /// one `sin_cos` per step; [`HeadingIntegrator`] is the fast equivalent.
+    ///
+    /// ```
+    /// use duckiebot::{Pose2, PoseStep};
+    /// // A quarter circle of radius 1: d_A = π/2, Δθ = π/2 → (1, 1, π/2).
+    /// let q = PoseStep::Exact.apply(Pose2::default(), std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
+    /// assert!((q.x - 1.0).abs() < 1e-12 && (q.y - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn apply(self, pose: Pose2, d_center: f64, d_theta: f64) -> Pose2 {
+        let (chord, dir) = match self {
+            PoseStep::Euler => (d_center, pose.theta),
+            PoseStep::EulerNewHeading => (d_center, pose.theta + d_theta),
+            PoseStep::Midpoint => (d_center, pose.theta + 0.5 * d_theta),
+            PoseStep::Exact => (d_center * sinc(0.5 * d_theta), pose.theta + 0.5 * d_theta),
+        };
+        let (s, c) = dir.sin_cos();
+        Pose2::new(pose.x + chord * c, pose.y + chord * s, pose.theta + d_theta)
+    }
+}
+
+impl fmt::Display for PoseStep {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown pose-step name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown method '{0}': expected one of euler, euler-new-heading, midpoint, exact")]
+pub struct UnknownPoseStep(pub String);
+
+impl FromStr for PoseStep {
+    type Err = UnknownPoseStep;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        POSE_STEPS
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownPoseStep(s.to_owned()))
+    }
+}
+
+/// Steps between exact re-synchronisations of the heading's (cos, sin) with θ.
+const RESYNC_EVERY: u32 = 1024;
+
+pub(crate) const EULER: u8 = 0;
+pub(crate) const EULER_NEW_HEADING: u8 = 1;
+pub(crate) const MIDPOINT: u8 = 2;
+pub(crate) const EXACT: u8 = 3;
+
+/// A loop body generic over the step method, for
+/// [`HeadingIntegrator::with_method`].
+pub(crate) trait MethodLoop<R> {
+    /// Runs with method `M`.
+    fn run<const M: u8>(self) -> R;
+}
+
+/// Below this |Δθ| (rad) [`arc_coefficients`] uses its series.
+const SERIES_LIMIT: f64 = 0.3;
+
+/// The arc's coefficients (A, B) = (sin Δθ / Δθ, (1 − cos Δθ)/Δθ), so that
+/// the exact step is x + i·y += d_A (A + iB) e^{iθ} and the heading turns by
+/// cos Δθ = 1 − Δθ B, sin Δθ = Δθ A. For |Δθ| < 0.3 both come from their
+/// Taylor series in u = Δθ² (six terms each, truncation below 1e-16,
+/// evaluated by Estrin's scheme for a short dependency chain), so they are
+/// smooth through Δθ = 0; beyond, from `sin_cos`.
+#[inline(always)]
+pub(crate) fn arc_coefficients(d_theta: f64) -> (f64, f64) {
+    if d_theta.abs() < SERIES_LIMIT {
+        // Σ (−u)ᵏ/(2k+1)! and Σ (−u)ᵏ/(2k+2)!, k = 0…5.
+        const A: [f64; 6] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+        ];
+        const B: [f64; 6] = [
+            1.0 / 2.0,
+            -1.0 / 24.0,
+            1.0 / 720.0,
+            -1.0 / 40_320.0,
+            1.0 / 3_628_800.0,
+            -1.0 / 479_001_600.0,
+        ];
+        let u = d_theta * d_theta;
+        let u2 = u * u;
+        let estrin =
+            |c: &[f64; 6]| (c[0] + c[1] * u) + u2 * ((c[2] + c[3] * u) + u2 * (c[4] + c[5] * u));
+        (estrin(&A), estrin(&B) * d_theta)
+    } else {
+        let (s, c) = d_theta.sin_cos();
+        (s / d_theta, (1.0 - c) / d_theta)
+    }
+}
+
+/// The fast pose integrator: keeps (cos θ, sin θ) and turns it by each step's
+/// rotation, from [`arc_coefficients`], so a step costs a few multiplications
+/// instead of a `sin_cos`. Every 1024 steps the pair is recomputed from θ, so
+/// rounding cannot accumulate. Agrees with [`PoseStep::apply`] to about
+/// 1e-15 per step.
+#[derive(Debug, Clone, Copy)]
+pub struct HeadingIntegrator {
+    method: PoseStep,
+    pose: Pose2,
+    cos: f64,
+    sin: f64,
+    since_resync: u32,
+}
+
+impl HeadingIntegrator {
+    /// Starts at `pose`.
+    pub fn new(method: PoseStep, pose: Pose2) -> Self {
+        let (sin, cos) = pose.theta.sin_cos();
+        Self {
+            method,
+            pose,
+            cos,
+            sin,
+            since_resync: 0,
+        }
+    }
+
+    /// The current pose.
+    #[inline]
+    pub fn pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    /// The method in use.
+    pub fn method(&self) -> PoseStep {
+        self.method
+    }
+
+    /// Advances by d_A (m) and Δθ (rad).
+    #[inline]
+    pub fn step(&mut self, d_center: f64, d_theta: f64) {
+        match self.method {
+            PoseStep::Euler => self.step_as::<EULER>(d_center, d_theta),
+            PoseStep::EulerNewHeading => self.step_as::<EULER_NEW_HEADING>(d_center, d_theta),
+            PoseStep::Midpoint => self.step_as::<MIDPOINT>(d_center, d_theta),
+            PoseStep::Exact => self.step_as::<EXACT>(d_center, d_theta),
+        }
+    }
+
+    /// Runs `body` with the step method fixed at compile time, so that a
+    /// loop inside it does not dispatch on the method at every step.
+    #[inline(always)]
+    pub(crate) fn with_method<R>(method: PoseStep, body: impl MethodLoop<R>) -> R {
+        match method {
+            PoseStep::Euler => body.run::<EULER>(),
+            PoseStep::EulerNewHeading => body.run::<EULER_NEW_HEADING>(),
+            PoseStep::Midpoint => body.run::<MIDPOINT>(),
+            PoseStep::Exact => body.run::<EXACT>(),
+        }
+    }
+
+    /// [`HeadingIntegrator::step`] with the method `M` (one of the consts
+    /// below) fixed at compile time; `M` must match `self.method`.
+    #[inline(always)]
+    pub(crate) fn step_as<const M: u8>(&mut self, d_center: f64, d_theta: f64) {
+        let (a, b) = arc_coefficients(d_theta);
+        self.step_with::<M>(d_center, d_theta, a, b);
+    }
+
+    /// [`HeadingIntegrator::step_as`] with the [`arc_coefficients`] of
+    /// `d_theta` already computed.
+    #[inline(always)]
+    pub(crate) fn step_with<const M: u8>(&mut self, d_center: f64, d_theta: f64, a: f64, b: f64) {
+        let (cos_d, sin_d) = (1.0 - d_theta * b, d_theta * a);
+        let (c, s) = (self.cos, self.sin);
+        let (c_new, s_new) = (c * cos_d - s * sin_d, s * cos_d + c * sin_d);
+        // The step in the frame of the heading at the start: (forward, left).
+        let (f, l) = match M {
+            EULER => (d_center, 0.0),
+            EULER_NEW_HEADING => (d_center * cos_d, d_center * sin_d),
+            MIDPOINT => {
+                // A + iB = sinc(Δθ/2) e^{iΔθ/2}: its direction is the mid-heading.
+                let k = d_center / a.hypot(b);
+                (k * a, k * b)
+            }
+            _ => (d_center * a, d_center * b),
+        };
+        self.pose.x += c * f - s * l;
+        self.pose.y += s * f + c * l;
+        self.pose.theta += d_theta;
+        self.since_resync += 1;
+        if self.since_resync >= RESYNC_EVERY {
+            self.since_resync = 0;
+            (self.sin, self.cos) = self.pose.theta.sin_cos();
+        } else {
+            (self.cos, self.sin) = (c_new, s_new);
+        }
+    }
+}

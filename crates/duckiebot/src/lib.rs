@@ -1,0 +1,48 @@
+//! # duckiebot — the Duckiebot model
+//!
+//! Pure computation, no files and no printing (SPEC.md is the reference for
+//! every equation; each item cites its section).
+//!
+//! | module | what | SPEC |
+//! |---|---|---|
+//! | [`params`] | robot parameters, presets DB18…DB21J, validation | §8, §10 |
+//! | [`pose`] | [`Pose2`], [`Twist2`], [`WheelSpeeds`], angle helpers | §1 |
+//! | [`kinematics`] | wheel speeds ↔ twist, ICC, duty-cycle mapping | §2, §8 |
+//! | [`integrate`] | pose steps: euler, euler-new-heading, midpoint, exact | §3 |
+//! | [`encoder`] | the wheel-encoder sensor model, counter unwrapping | §4 |
+//! | [`odometry`] | dead reckoning from ticks, covariance | §3–5 |
+//! | [`sim`] | driving a path: the truth and the encoder events | §2–4 |
+//! | [`workload`] | the hot paths the benchmarks time | — |
+//!
+//! ```
+//! use duckiebot::*;
+//! let p = RobotParams::db21m();
+//! // The kinematics node's reference: v = 0.41 m/s → duty 0.47752 on both wheels.
+//! let u = p.kinematics.duty_from_twist(Twist2::new(0.41, 0.0)).duty;
+//! assert!((u.right - 0.47752).abs() < 5e-6);
+//! // One revolution of both wheels, counted by the encoders, is 2πR straight ahead.
+//! let mut odo = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), p.counter_bits);
+//! odo.push(0.0, 0, 0).unwrap();
+//! let s = odo.push(1.0, 135, 135).unwrap();
+//! assert!((s.pose.x - 0.199805).abs() < 1e-6);
+//! ```
+
+pub mod encoder;
+pub mod integrate;
+pub mod kinematics;
+pub mod odometry;
+pub mod params;
+pub mod pose;
+pub mod sim;
+pub mod workload;
+
+pub use encoder::{CountOutOfRange, CounterUnwrapper, Direction, Encoder, Wheel, wrap_count};
+pub use integrate::{HeadingIntegrator, POSE_STEPS, PoseStep, UnknownPoseStep};
+pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
+pub use odometry::{
+    Covariance3, EventOdometry, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
+    WheelNoise,
+};
+pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
+pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle};
+pub use sim::{EncoderEvent, EncoderLog, PATH_NAMES, Path, Segment, encoder_events};

@@ -1,0 +1,582 @@
+//! Dead reckoning from wheel-encoder ticks, with its error covariance
+//! (SPEC §3, §4, §5).
+//!
+//! Three layers: [`Odometry`] integrates wheel travel; [`PairedOdometry`]
+//! reads cumulative counts of both wheels sampled together; [`EventOdometry`]
+//! reads the two wheels' separate event streams, which never share a
+//! timestamp on a Duckiebot, and pairs them by interpolation.
+
+use crate::encoder::{CountOutOfRange, CounterUnwrapper, Wheel};
+use crate::integrate::{HeadingIntegrator, MethodLoop, PoseStep, arc_coefficients};
+use crate::params::RobotParams;
+use crate::pose::Pose2;
+use std::collections::VecDeque;
+
+/// Why a sample was refused. Indices count from 0 in the order pushed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OdometryError {
+    /// A timestamp that is NaN or infinite.
+    #[error("timestamp {t} is not a finite number")]
+    NonFiniteTime {
+        /// The value read.
+        t: f64,
+    },
+    /// A timestamp earlier than the one before it.
+    #[error("timestamp {t} is earlier than the previous one, {previous}")]
+    TimeWentBackwards {
+        /// The value read.
+        t: f64,
+        /// The previous timestamp.
+        previous: f64,
+    },
+    /// A count outside the counter's width.
+    #[error("{wheel} wheel: {source}")]
+    Count {
+        /// Which wheel.
+        wheel: &'static str,
+        /// What was wrong.
+        source: CountOutOfRange,
+    },
+}
+
+/// 3×3 pose covariance over (x, y, θ): m², m², rad² on the diagonal.
+pub type Covariance3 = [[f64; 3]; 3];
+
+/// Siegwart & Nourbakhsh's error model (SPEC §5): each interval's wheel
+/// travel has variance Σ_Δ = diag(k_r |d_r|, k_l |d_l|), with k_r, k_l in m²
+/// per metre travelled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelNoise {
+    /// k_r, m (variance per metre of right-wheel travel).
+    pub k_right: f64,
+    /// k_l, m.
+    pub k_left: f64,
+}
+
+/// One pose estimate. Its covariance, where propagated, is
+/// [`Odometry::covariance`] right after the estimate is returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometrySample {
+    /// Time, s.
+    pub t: f64,
+    /// The estimated pose (θ unwrapped).
+    pub pose: Pose2,
+}
+
+/// Integrates wheel travel into a pose (SPEC §3) and, optionally, propagates
+/// its covariance (SPEC §5).
+#[derive(Debug, Clone)]
+pub struct Odometry {
+    integrator: HeadingIntegrator,
+    metres_per_tick: (f64, f64),
+    inv_baseline: f64,
+    /// Boxed so that the pose state stays in registers in the common case
+    /// without covariance.
+    noise: Option<Box<(WheelNoise, Covariance3)>>,
+}
+
+impl Odometry {
+    /// Starts at (0, 0, 0) with the robot's wheel radii, half axle and
+    /// encoder resolution.
+    pub fn new(params: &RobotParams, method: PoseStep) -> Self {
+        Self::starting_at(params, method, Pose2::default())
+    }
+
+    /// Starts at `pose`.
+    pub fn starting_at(params: &RobotParams, method: PoseStep, pose: Pose2) -> Self {
+        Self {
+            integrator: HeadingIntegrator::new(method, pose),
+            metres_per_tick: params.metres_per_tick(),
+            inv_baseline: 1.0 / params.baseline(),
+            noise: None,
+        }
+    }
+
+    /// Also propagates the pose covariance, from zero.
+    pub fn with_noise(mut self, noise: WheelNoise) -> Self {
+        self.noise = Some(Box::new((noise, [[0.0; 3]; 3])));
+        self
+    }
+
+    /// The current pose.
+    #[inline]
+    pub fn pose(&self) -> Pose2 {
+        self.integrator.pose()
+    }
+
+    /// The current covariance, if propagated.
+    pub fn covariance(&self) -> Option<Covariance3> {
+        self.noise.as_ref().map(|n| n.1)
+    }
+
+    /// Advances by wheel travel d_l, d_r (m): d_A = (d_r + d_l)/2,
+    /// Δθ = (d_r − d_l)/(2L).
+    #[inline]
+    pub fn step_travel(&mut self, d_left: f64, d_right: f64) {
+        match self.integrator.method() {
+            PoseStep::Euler => self.step_travel_as::<{ crate::integrate::EULER }>(d_left, d_right),
+            PoseStep::EulerNewHeading => {
+                self.step_travel_as::<{ crate::integrate::EULER_NEW_HEADING }>(d_left, d_right)
+            }
+            PoseStep::Midpoint => {
+                self.step_travel_as::<{ crate::integrate::MIDPOINT }>(d_left, d_right)
+            }
+            PoseStep::Exact => self.step_travel_as::<{ crate::integrate::EXACT }>(d_left, d_right),
+        }
+    }
+
+    #[inline(always)]
+    fn step_travel_as<const M: u8>(&mut self, d_left: f64, d_right: f64) {
+        self.apply_as::<M>(&self.prepare(d_left, d_right));
+    }
+
+    /// The part of a step that does not depend on the pose.
+    #[inline(always)]
+    fn prepare(&self, d_left: f64, d_right: f64) -> Travel {
+        let d_center = 0.5 * (d_right + d_left);
+        let d_theta = (d_right - d_left) * self.inv_baseline;
+        let (a, b) = arc_coefficients(d_theta);
+        Travel {
+            d_left,
+            d_right,
+            d_center,
+            d_theta,
+            a,
+            b,
+        }
+    }
+
+    #[inline(always)]
+    fn apply_as<const M: u8>(&mut self, travel: &Travel) {
+        let &Travel {
+            d_left,
+            d_right,
+            d_center,
+            d_theta,
+            a,
+            b,
+        } = travel;
+        if let Some(n) = &mut self.noise {
+            let theta = self.integrator.pose().theta;
+            let (noise, p) = &mut **n;
+            *p = propagate(
+                p,
+                noise,
+                theta,
+                d_left,
+                d_right,
+                d_center,
+                d_theta,
+                self.inv_baseline,
+            );
+        }
+        self.integrator.step_with::<M>(d_center, d_theta, a, b);
+    }
+
+    /// Advances by tick increments (may be fractional after interpolation):
+    /// d = 2πR N/N_tot per wheel (SPEC §4).
+    #[inline]
+    pub fn step_ticks(&mut self, left: f64, right: f64) {
+        self.step_travel(
+            left * self.metres_per_tick.0,
+            right * self.metres_per_tick.1,
+        );
+    }
+
+    fn sample(&self, t: f64) -> OdometrySample {
+        OdometrySample {
+            t,
+            pose: self.pose(),
+        }
+    }
+}
+
+/// One interval's wheel travel (m), d_A (m), Δθ (rad) and arc coefficients.
+#[derive(Debug, Clone, Copy, Default)]
+struct Travel {
+    d_left: f64,
+    d_right: f64,
+    d_center: f64,
+    d_theta: f64,
+    a: f64,
+    b: f64,
+}
+
+/// P' = F_q P F_qᵀ + F_d Σ_Δ F_dᵀ with Siegwart's Jacobians, taken at the
+/// mid-interval heading a = θ + Δθ/2 (SPEC §5).
+#[allow(clippy::too_many_arguments)]
+fn propagate(
+    p: &Covariance3,
+    noise: &WheelNoise,
+    theta: f64,
+    d_left: f64,
+    d_right: f64,
+    d_center: f64,
+    d_theta: f64,
+    inv_b: f64,
+) -> Covariance3 {
+    let (s, c) = (theta + 0.5 * d_theta).sin_cos();
+    let fq = [
+        [1.0, 0.0, -d_center * s],
+        [0.0, 1.0, d_center * c],
+        [0.0, 0.0, 1.0],
+    ];
+    let h = 0.5 * d_center * inv_b;
+    // Columns: (d_r, d_l).
+    let fd = [
+        [0.5 * c - h * s, 0.5 * c + h * s],
+        [0.5 * s + h * c, 0.5 * s - h * c],
+        [inv_b, -inv_b],
+    ];
+    let sr = noise.k_right * d_right.abs();
+    let sl = noise.k_left * d_left.abs();
+    let mut out = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            let mut acc = fd[i][0] * sr * fd[j][0] + fd[i][1] * sl * fd[j][1];
+            for k in 0..3 {
+                for l in 0..3 {
+                    acc += fq[i][k] * p[k][l] * fq[j][l];
+                }
+            }
+            out[i][j] = acc;
+        }
+    }
+    out
+}
+
+/// Refuses a non-finite `t` or one earlier than `previous` (−∞ for none).
+#[inline(always)]
+fn check_time(t: f64, previous: f64) -> Result<(), OdometryError> {
+    if t.is_finite() && t >= previous {
+        Ok(())
+    } else {
+        Err(time_error(t, previous))
+    }
+}
+
+#[cold]
+fn time_error(t: f64, previous: f64) -> OdometryError {
+    if t.is_finite() {
+        OdometryError::TimeWentBackwards { t, previous }
+    } else {
+        OdometryError::NonFiniteTime { t }
+    }
+}
+
+#[cold]
+fn count_error(wheel: Wheel, source: CountOutOfRange) -> OdometryError {
+    OdometryError::Count {
+        wheel: wheel.name(),
+        source,
+    }
+}
+
+/// Odometry from cumulative counts of both wheels sampled at the same
+/// instants (`t,left,right`). The first sample is the zero of both counters
+/// and gives the initial pose; counters are unwrapped at the robot's
+/// `counter_bits`.
+#[derive(Debug, Clone)]
+pub struct PairedOdometry {
+    odometry: Odometry,
+    unwrap: [CounterUnwrapper; 2],
+    /// Time and unwrapped counts of the last sample; t = −∞ before the first.
+    last: (f64, i64, i64),
+}
+
+impl PairedOdometry {
+    /// Over `odometry`, for counters `counter_bits` wide.
+    pub fn new(odometry: Odometry, counter_bits: u32) -> Self {
+        Self {
+            odometry,
+            unwrap: [
+                CounterUnwrapper::new(counter_bits),
+                CounterUnwrapper::new(counter_bits),
+            ],
+            last: (f64::NEG_INFINITY, 0, 0),
+        }
+    }
+
+    /// Reads one sample (t in s, raw cumulative counts) and returns the pose
+    /// at `t`. A refused sample changes nothing.
+    ///
+    /// ```
+    /// use duckiebot::{Odometry, PairedOdometry, PoseStep, RobotParams};
+    /// let p = RobotParams::db21m();
+    /// let mut odo = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
+    /// odo.push(0.0, 100, 100).unwrap();
+    /// let s = odo.push(1.0, 235, 235).unwrap(); // one revolution of each wheel
+    /// assert!((s.pose.x - 2.0 * std::f64::consts::PI * 0.0318).abs() < 1e-12);
+    /// assert!(odo.push(0.5, 240, 240).is_err()); // time went backwards
+    /// ```
+    #[inline]
+    pub fn push(&mut self, t: f64, left: i64, right: i64) -> Result<OdometrySample, OdometryError> {
+        match self.odometry.integrator.method() {
+            PoseStep::Euler => self.push_as::<{ crate::integrate::EULER }>(t, left, right),
+            PoseStep::EulerNewHeading => {
+                self.push_as::<{ crate::integrate::EULER_NEW_HEADING }>(t, left, right)
+            }
+            PoseStep::Midpoint => self.push_as::<{ crate::integrate::MIDPOINT }>(t, left, right),
+            PoseStep::Exact => self.push_as::<{ crate::integrate::EXACT }>(t, left, right),
+        }
+    }
+
+    #[inline(always)]
+    fn push_as<const M: u8>(
+        &mut self,
+        t: f64,
+        left: i64,
+        right: i64,
+    ) -> Result<OdometrySample, OdometryError> {
+        let (d_left, d_right) = self.accept(t, left, right)?;
+        self.odometry.step_travel_as::<M>(d_left, d_right);
+        Ok(self.odometry.sample(t))
+    }
+
+    /// Checks and unwraps one sample; returns the wheel travel (m) since the
+    /// last one. The first sample's counts are the zero, so it travels 0.
+    #[inline(always)]
+    fn accept(&mut self, t: f64, left: i64, right: i64) -> Result<(f64, f64), OdometryError> {
+        check_time(t, self.last.0)?;
+        let [ul, ur] = &mut self.unwrap;
+        ul.check(left)
+            .map_err(|source| count_error(Wheel::Left, source))?;
+        ur.check(right)
+            .map_err(|source| count_error(Wheel::Right, source))?;
+        let (l, r) = (ul.push_checked(left), ur.push_checked(right));
+        let (ml, mr) = self.odometry.metres_per_tick;
+        let travel = ((l - self.last.1) as f64 * ml, (r - self.last.2) as f64 * mr);
+        self.last = (t, l, r);
+        Ok(travel)
+    }
+
+    /// Reads many samples, calling `each` with every estimate in order: the
+    /// same results as [`PairedOdometry::push`] one by one, faster, since
+    /// the step method is fixed for the whole loop. Stops at the first
+    /// refused sample and returns its index (counted in `samples`) with
+    /// the reason; the samples before it have been used.
+    pub fn push_all<I, F>(&mut self, samples: I, each: F) -> Result<(), (usize, OdometryError)>
+    where
+        I: IntoIterator<Item = (f64, i64, i64)>,
+        F: FnMut(OdometrySample),
+    {
+        struct Body<'a, I, F> {
+            odo: &'a mut PairedOdometry,
+            samples: I,
+            each: F,
+        }
+        impl<I: IntoIterator<Item = (f64, i64, i64)>, F: FnMut(OdometrySample)>
+            MethodLoop<Result<(), (usize, OdometryError)>> for Body<'_, I, F>
+        {
+            #[inline(always)]
+            fn run<const M: u8>(mut self) -> Result<(), (usize, OdometryError)> {
+                // Blocks: first the integer work (checks, unwrapping) of up
+                // to BLOCK samples, then their pose steps, so that the
+                // processor overlaps the two instead of waiting on each.
+                const BLOCK: usize = 128;
+                let mut travel = [(0.0f64, Travel::default()); BLOCK];
+                let mut samples = self.samples.into_iter().enumerate();
+                loop {
+                    let (mut n, mut refused) = (0, None);
+                    while n < BLOCK {
+                        let Some((i, (t, l, r))) = samples.next() else {
+                            break;
+                        };
+                        match self.odo.accept(t, l, r) {
+                            Ok((dl, dr)) => {
+                                travel[n] = (t, self.odo.odometry.prepare(dl, dr));
+                                n += 1;
+                            }
+                            Err(e) => {
+                                refused = Some((i, e));
+                                break;
+                            }
+                        }
+                    }
+                    for (t, step) in &travel[..n] {
+                        self.odo.odometry.apply_as::<M>(step);
+                        (self.each)(self.odo.odometry.sample(*t));
+                    }
+                    if let Some(refused) = refused {
+                        return Err(refused);
+                    }
+                    if n < BLOCK {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        let method = self.odometry.integrator.method();
+        HeadingIntegrator::with_method(
+            method,
+            Body {
+                odo: self,
+                samples,
+                each,
+            },
+        )
+    }
+
+    /// The integrator underneath.
+    pub fn odometry(&self) -> &Odometry {
+        &self.odometry
+    }
+}
+
+/// How [`EventOdometry`] finds the other wheel's count at an event's time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pairing {
+    /// Linear interpolation between the other wheel's events before and
+    /// after (waits for the next one, at most `max_gap`).
+    #[default]
+    Interpolate,
+    /// The plain method: the other wheel's last count, held.
+    Hold,
+}
+
+impl Pairing {
+    /// `interpolate` or `hold`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pairing::Interpolate => "interpolate",
+            Pairing::Hold => "hold",
+        }
+    }
+}
+
+/// Odometry from the two wheels' separate event streams (`t,wheel,ticks`),
+/// the Duckiebot's case (SPEC §4): one pose per event, in input order.
+///
+/// At each event the other wheel's count is interpolated linearly between
+/// its events before and after, so both wheels are read at the same instant
+/// and the heading does not jitter by a tick period's worth of turning. This
+/// needs the other wheel's *next* event, so an estimate is released once that
+/// event has arrived; a wheel silent for longer than `max_gap` seconds is
+/// taken to hold its count, so the estimate never freezes and memory stays
+/// bounded. Counts are cumulative, so whatever the pairing no tick is lost or
+/// counted twice: a wheel that resumes after a long gap has its ticks applied
+/// from then on. Before a wheel's first event its travel is zero; the first
+/// event of each wheel is that counter's zero.
+///
+/// Use: [`EventOdometry::push`] each event, then drain
+/// [`EventOdometry::pop_ready`]; at the end call [`EventOdometry::finish`]
+/// and drain again.
+#[derive(Debug, Clone)]
+pub struct EventOdometry {
+    odometry: Odometry,
+    pairing: Pairing,
+    max_gap: f64,
+    unwrap: [CounterUnwrapper; 2],
+    /// Per wheel: its events (t, count) from the last one at or before the
+    /// last released time onwards.
+    events: [VecDeque<(f64, i64)>; 2],
+    /// Times of events not yet released, in input order.
+    pending: VecDeque<f64>,
+    /// Counts (ticks, fractional) used at the last released estimate.
+    used: [f64; 2],
+    latest: Option<f64>,
+    finished: bool,
+}
+
+impl EventOdometry {
+    /// Over `odometry`; `max_gap` in seconds (0.5 s bridges the 0.3 s gaps
+    /// seen in real Duckiebot logs).
+    pub fn new(odometry: Odometry, pairing: Pairing, counter_bits: u32, max_gap: f64) -> Self {
+        Self {
+            odometry,
+            pairing,
+            max_gap,
+            unwrap: [
+                CounterUnwrapper::new(counter_bits),
+                CounterUnwrapper::new(counter_bits),
+            ],
+            events: [VecDeque::new(), VecDeque::new()],
+            pending: VecDeque::new(),
+            used: [0.0; 2],
+            latest: None,
+            finished: false,
+        }
+    }
+
+    /// Reads one event: time `t` (s, never earlier than the previous event of
+    /// either wheel) and `wheel`'s raw cumulative count. A refused event
+    /// changes nothing.
+    pub fn push(&mut self, t: f64, wheel: Wheel, raw: i64) -> Result<(), OdometryError> {
+        check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
+        let count = self.unwrap[wheel.index()]
+            .push(raw)
+            .map_err(|source| count_error(wheel, source))?;
+        self.events[wheel.index()].push_back((t, count));
+        self.pending.push_back(t);
+        self.latest = Some(t);
+        Ok(())
+    }
+
+    /// Declares the end of the input: every pending event can be released.
+    pub fn finish(&mut self) {
+        self.finished = true;
+    }
+
+    /// Events read but not yet released.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// The next estimate, in input order, once it can be computed.
+    pub fn pop_ready(&mut self) -> Option<OdometrySample> {
+        let &t = self.pending.front()?;
+        let left = self.count_at(Wheel::Left, t)?;
+        let right = self.count_at(Wheel::Right, t)?;
+        self.pending.pop_front();
+        self.odometry
+            .step_ticks(left - self.used[0], right - self.used[1]);
+        self.used = [left, right];
+        for events in &mut self.events {
+            while events.len() >= 2 && events[1].0 <= t {
+                events.pop_front();
+            }
+        }
+        Some(self.odometry.sample(t))
+    }
+
+    /// `wheel`'s count at time `t`, or `None` while it cannot be known yet.
+    fn count_at(&self, wheel: Wheel, t: f64) -> Option<f64> {
+        let events = &self.events[wheel.index()];
+        // `events[0]` is at or before the last released time ≤ t, or is the
+        // wheel's first event (possibly after t).
+        let after = events.iter().position(|e| e.0 > t);
+        let before = match after {
+            Some(0) => return Some(0.0), // before this wheel's first event
+            Some(i) => events[i - 1],
+            None => match events.back() {
+                Some(&e) => e,
+                None if self.can_hold(t) => return Some(0.0),
+                None => return None,
+            },
+        };
+        if before.0 == t || self.pairing == Pairing::Hold {
+            return Some(before.1 as f64);
+        }
+        match after {
+            Some(i) => {
+                let (t1, c1) = events[i];
+                let (t0, c0) = before;
+                let w = (t - t0) / (t1 - t0);
+                Some(c0 as f64 + w * (c1 - c0) as f64)
+            }
+            None if self.can_hold(t) => Some(before.1 as f64),
+            None => None,
+        }
+    }
+
+    fn can_hold(&self, t: f64) -> bool {
+        self.finished
+            || self.pairing == Pairing::Hold
+            || self.latest.is_some_and(|l| l - t > self.max_gap)
+    }
+
+    /// The integrator underneath.
+    pub fn odometry(&self) -> &Odometry {
+        &self.odometry
+    }
+}

@@ -1,0 +1,305 @@
+//! Robot parameters, the Duckiebot presets and their validation (SPEC §8, §10).
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// Why a set of parameters was refused. Each variant names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// A number that must be finite is NaN or infinite.
+    #[error("{field} must be a finite number, got {value}")]
+    NonFinite {
+        /// The field's name as in the TOML file.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A length, gain or limit that must be strictly positive.
+    #[error("{field} must be greater than zero, got {value}")]
+    NonPositive {
+        /// The field's name as in the TOML file.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The encoder must give at least one tick per revolution.
+    #[error("ticks_per_revolution must be at least 1, got {0}")]
+    NoTicks(u32),
+    /// |trim| ≥ gain makes one wheel's effective gain (gain ± trim) zero or
+    /// negative, so that wheel would stop or run backwards.
+    #[error("trim {trim} makes the {wheel} wheel's gain (gain {gain} {sign} trim) zero or negative", sign = if *wheel == "right" { "+" } else { "-" })]
+    TrimTooLarge {
+        /// "left" or "right".
+        wheel: &'static str,
+        /// The gain given.
+        gain: f64,
+        /// The trim given.
+        trim: f64,
+    },
+    /// The duty-cycle limit must lie in (0, 1].
+    #[error("limit must lie in (0, 1], got {0}")]
+    LimitOutOfRange(f64),
+    /// A counter narrower than 2 bits or wider than 64 cannot be unwrapped.
+    #[error("counter_bits must lie in 2..=64, got {0}")]
+    CounterBits(u32),
+}
+
+/// Duckietown's kinematics calibration: the file
+/// `/data/config/calibrations/kinematics/<robot>.yaml` read by the kinematics
+/// node (SPEC §8). `radius` and `baseline` here are what the node *believes*;
+/// the physical wheels are in [`RobotParams`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DutyCycleMap {
+    /// Overall gain, dimensionless (default 1.0).
+    pub gain: f64,
+    /// Trim, dimensionless; positive makes the robot curve left (default 0.0).
+    pub trim: f64,
+    /// Motor constant k, rad/s per unit duty (default 27.0).
+    pub k: f64,
+    /// Duty-cycle limit, in (0, 1] (default 1.0).
+    pub limit: f64,
+    /// Wheel radius the node assumes, m (default 0.0318).
+    pub radius: f64,
+    /// Distance between the wheels the node assumes, m (default 0.1).
+    pub baseline: f64,
+    /// Forward speed clamp, m/s (default 1.0).
+    pub v_max: f64,
+    /// Yaw-rate clamp, rad/s (default 8.0).
+    pub omega_max: f64,
+}
+
+impl Default for DutyCycleMap {
+    /// The kinematics node's defaults (SPEC §8).
+    fn default() -> Self {
+        Self {
+            gain: 1.0,
+            trim: 0.0,
+            k: 27.0,
+            limit: 1.0,
+            radius: 0.0318,
+            baseline: 0.1,
+            v_max: 1.0,
+            omega_max: 8.0,
+        }
+    }
+}
+
+impl DutyCycleMap {
+    /// Checks every field; see [`ParamError`].
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (field, value) in [
+            ("gain", self.gain),
+            ("trim", self.trim),
+            ("k", self.k),
+            ("limit", self.limit),
+            ("radius", self.radius),
+            ("baseline", self.baseline),
+            ("v_max", self.v_max),
+            ("omega_max", self.omega_max),
+        ] {
+            finite(field, value)?;
+        }
+        for (field, value) in [
+            ("gain", self.gain),
+            ("k", self.k),
+            ("radius", self.radius),
+            ("baseline", self.baseline),
+            ("v_max", self.v_max),
+            ("omega_max", self.omega_max),
+        ] {
+            positive(field, value)?;
+        }
+        if !(self.limit > 0.0 && self.limit <= 1.0) {
+            return Err(ParamError::LimitOutOfRange(self.limit));
+        }
+        if self.gain + self.trim <= 0.0 {
+            return Err(ParamError::TrimTooLarge {
+                wheel: "right",
+                gain: self.gain,
+                trim: self.trim,
+            });
+        }
+        if self.gain - self.trim <= 0.0 {
+            return Err(ParamError::TrimTooLarge {
+                wheel: "left",
+                gain: self.gain,
+                trim: self.trim,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The physical robot as the model sees it: wheel radii, half axle length,
+/// encoder resolution, and the kinematics calibration loaded on it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotParams {
+    /// Preset or file name, for reports.
+    pub name: String,
+    /// R_l, m.
+    pub wheel_radius_left: f64,
+    /// R_r, m.
+    pub wheel_radius_right: f64,
+    /// L, half the distance between the wheels' contact points, m (baseline 2L).
+    pub half_axle: f64,
+    /// N_tot, encoder pulses per wheel revolution (SPEC §4).
+    pub ticks_per_revolution: u32,
+    /// Width of the encoder counter in bits, for unwrapping (the Duckiebot
+    /// message carries an `int32`, so 32).
+    #[serde(default = "default_counter_bits")]
+    pub counter_bits: u32,
+    /// Duckietown's kinematics calibration (SPEC §8).
+    pub kinematics: DutyCycleMap,
+}
+
+fn default_counter_bits() -> u32 {
+    32
+}
+
+/// The names [`RobotParams::preset`] accepts.
+pub const PRESET_NAMES: [&str; 4] = ["DB21M", "DB21J", "DB19", "DB18"];
+
+impl RobotParams {
+    /// DB21M, the default robot. Wheel radius 0.0318 m, baseline 0.100 m and
+    /// gain 1, trim 0, k 27, limit 1, v_max 1 m/s, omega_max 8 rad/s are the
+    /// Duckietown kinematics node's defaults; 135 ticks per revolution is the
+    /// wheel-encoder driver's resolution (SPEC §4, §8, §10).
+    pub fn db21m() -> Self {
+        Self {
+            name: "DB21M".into(),
+            wheel_radius_left: 0.0318,
+            wheel_radius_right: 0.0318,
+            half_axle: 0.05,
+            ticks_per_revolution: 135,
+            counter_bits: 32,
+            kinematics: DutyCycleMap::default(),
+        }
+    }
+
+    /// DB21J: the DB21 chassis, wheels, motors and encoders with a Jetson Nano
+    /// computer; the same kinematics defaults as [`RobotParams::db21m`]
+    /// (SPEC §10).
+    pub fn db21j() -> Self {
+        Self {
+            name: "DB21J".into(),
+            ..Self::db21m()
+        }
+    }
+
+    /// DB19: the same wheels (R = 0.0318 m), baseline 0.100 m and kinematics
+    /// defaults; 135-tick encoders as on the DB21 (SPEC §4, §10).
+    pub fn db19() -> Self {
+        Self {
+            name: "DB19".into(),
+            ..Self::db21m()
+        }
+    }
+
+    /// DB18, the robot Duckietown's gym simulator models: R = 0.0318 m and a
+    /// 0.102 m baseline (the simulator's wheel distance, SPEC §10). The DB18
+    /// had no wheel encoders; the 135-tick resolution of later models is kept
+    /// so that the sensor model can still be run on it.
+    pub fn db18() -> Self {
+        Self {
+            name: "DB18".into(),
+            half_axle: 0.051,
+            kinematics: DutyCycleMap {
+                baseline: 0.102,
+                ..DutyCycleMap::default()
+            },
+            ..Self::db21m()
+        }
+    }
+
+    /// A preset by name (case-insensitive), or `None`; see [`PRESET_NAMES`].
+    ///
+    /// ```
+    /// let p = duckiebot::RobotParams::preset("db21m").unwrap();
+    /// assert_eq!(p.ticks_per_revolution, 135);
+    /// assert!((p.baseline() - 0.1).abs() < 1e-15);
+    /// ```
+    pub fn preset(name: &str) -> Option<Self> {
+        match name.to_ascii_uppercase().as_str() {
+            "DB21M" => Some(Self::db21m()),
+            "DB21J" => Some(Self::db21j()),
+            "DB19" => Some(Self::db19()),
+            "DB18" => Some(Self::db18()),
+            _ => None,
+        }
+    }
+
+    /// Baseline 2L, m.
+    pub fn baseline(&self) -> f64 {
+        2.0 * self.half_axle
+    }
+
+    /// Sets both wheel radii and the half axle from the kinematics
+    /// calibration's `radius` and `baseline`, which is what a Duckietown
+    /// calibration file says about the robot's geometry.
+    pub fn with_geometry_from_calibration(mut self) -> Self {
+        self.wheel_radius_left = self.kinematics.radius;
+        self.wheel_radius_right = self.kinematics.radius;
+        self.half_axle = self.kinematics.baseline / 2.0;
+        self
+    }
+
+    /// Rim travel of one tick of each wheel, (left, right), m:
+    /// d = 2πR/N_tot (SPEC §4).
+    pub fn metres_per_tick(&self) -> (f64, f64) {
+        let n = f64::from(self.ticks_per_revolution);
+        (
+            TAU * self.wheel_radius_left / n,
+            TAU * self.wheel_radius_right / n,
+        )
+    }
+
+    /// Checks every field; see [`ParamError`].
+    ///
+    /// ```
+    /// let mut p = duckiebot::RobotParams::db21m();
+    /// p.wheel_radius_left = -0.03;
+    /// assert!(p.validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (field, value) in [
+            ("wheel_radius_left", self.wheel_radius_left),
+            ("wheel_radius_right", self.wheel_radius_right),
+            ("half_axle", self.half_axle),
+        ] {
+            finite(field, value)?;
+            positive(field, value)?;
+        }
+        if self.ticks_per_revolution == 0 {
+            return Err(ParamError::NoTicks(0));
+        }
+        if !(2..=64).contains(&self.counter_bits) {
+            return Err(ParamError::CounterBits(self.counter_bits));
+        }
+        self.kinematics.validate()
+    }
+}
+
+impl Default for RobotParams {
+    /// [`RobotParams::db21m`].
+    fn default() -> Self {
+        Self::db21m()
+    }
+}
+
+fn finite(field: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError::NonFinite { field, value })
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), ParamError> {
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::NonPositive { field, value })
+    }
+}

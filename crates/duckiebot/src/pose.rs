@@ -1,0 +1,133 @@
+//! Planar poses, twists, wheel speeds and the SE(2) helpers (SPEC §1, §3).
+
+use serde::{Deserialize, Serialize};
+
+/// Pose of A, the midpoint of the wheel axle, in the world frame (SPEC §1).
+///
+/// `x`, `y` in metres; `theta` in radians, counter-clockwise from x^w to x^r,
+/// kept **unwrapped** (continuous).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// World x of A, m.
+    pub x: f64,
+    /// World y of A, m.
+    pub y: f64,
+    /// Heading, rad, unwrapped.
+    pub theta: f64,
+}
+
+impl Pose2 {
+    /// A pose from its three coordinates (m, m, rad).
+    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
+        Self { x, y, theta }
+    }
+
+    /// The composition `self ⊕ local`: `local` is expressed in the frame of
+    /// `self`.
+    ///
+    /// ```
+    /// use duckiebot::Pose2;
+    /// let a = Pose2::new(1.0, 0.0, std::f64::consts::FRAC_PI_2);
+    /// let b = a.compose(&Pose2::new(1.0, 0.0, 0.0));
+    /// assert!((b.x - 1.0).abs() < 1e-12 && (b.y - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn compose(&self, local: &Pose2) -> Pose2 {
+        let (s, c) = self.theta.sin_cos();
+        Pose2 {
+            x: self.x + c * local.x - s * local.y,
+            y: self.y + s * local.x + c * local.y,
+            theta: self.theta + local.theta,
+        }
+    }
+
+    /// Euclidean distance between the positions of two poses, m.
+    pub fn distance(&self, other: &Pose2) -> f64 {
+        (self.x - other.x).hypot(self.y - other.y)
+    }
+
+    /// True when all three coordinates are finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
+    }
+}
+
+/// Body twist: forward speed of A and yaw rate (SPEC §2).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Twist2 {
+    /// Forward speed of A along x^r, m/s.
+    pub v: f64,
+    /// Yaw rate θ̇, rad/s (counter-clockwise positive).
+    pub omega: f64,
+}
+
+impl Twist2 {
+    /// A twist from v (m/s) and ω (rad/s).
+    pub const fn new(v: f64, omega: f64) -> Self {
+        Self { v, omega }
+    }
+}
+
+/// Angular speeds of the two wheels, rad/s; positive drives the robot forward
+/// (SPEC §1).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct WheelSpeeds {
+    /// φ̇_l, rad/s.
+    pub left: f64,
+    /// φ̇_r, rad/s.
+    pub right: f64,
+}
+
+impl WheelSpeeds {
+    /// Wheel speeds from φ̇_l and φ̇_r (rad/s).
+    pub const fn new(left: f64, right: f64) -> Self {
+        Self { left, right }
+    }
+}
+
+/// Wraps an angle to (−π, π] (SPEC §1: only for user-facing output).
+///
+/// ```
+/// use duckiebot::wrap_angle;
+/// assert!((wrap_angle(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+/// assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-15);
+/// ```
+pub fn wrap_angle(theta: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut a = theta.rem_euclid(TAU);
+    if a > PI {
+        a -= TAU;
+    }
+    a
+}
+
+/// sin(h)/h, smooth through h = 0: a Taylor series for |h| < 0.5 (error below
+/// 3e-17), `sin(h)/h` beyond.
+#[inline]
+pub fn sinc(h: f64) -> f64 {
+    if h.abs() < 0.5 {
+        sinc_series(h * h)
+    } else {
+        h.sin() / h
+    }
+}
+
+/// Series of sin(h)/h in u = h², exact to rounding for |h| < 0.5:
+/// Σ (−u)ᵏ/(2k+1)!, k = 0…6, by Horner with constant coefficients.
+#[inline(always)]
+pub(crate) fn sinc_series(u: f64) -> f64 {
+    const C: [f64; 7] = [
+        1.0,
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362_880.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    horner(u, &C)
+}
+
+#[inline(always)]
+fn horner(u: f64, c: &[f64]) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &k| acc * u + k)
+}

@@ -1,0 +1,79 @@
+//! The hot paths that `benches/` and `duckiebot bench` both time, so that the
+//! two measure the same functions on the same data.
+
+use crate::encoder::Wheel;
+use crate::integrate::PoseStep;
+use crate::odometry::{EventOdometry, Odometry, PairedOdometry, Pairing};
+use crate::params::RobotParams;
+use crate::pose::Pose2;
+
+/// `n` paired samples `(t, left, right)` at 30 Hz of a robot weaving at
+/// about 0.3 m/s: tick increments vary from sample to sample so that no
+/// branch or series term is constant. Counts are `i32`, as the Duckiebot's
+/// encoder message carries them.
+pub fn paired_samples(n: usize) -> Vec<(f64, i32, i32)> {
+    let (mut l, mut r) = (0i32, 0i32);
+    (0..n)
+        .map(|k| {
+            let phase = (k / 90) % 4;
+            l += 5 + (k % 3) as i32 + if phase == 1 { 3 } else { 0 };
+            r += 5 + (k % 5) as i32 + if phase == 3 { 3 } else { 0 };
+            (k as f64 / 30.0, l, r)
+        })
+        .collect()
+}
+
+/// The same motion as separate left/right events, the right wheel 3 ms
+/// behind the left.
+pub fn event_samples(n: usize) -> Vec<(f64, Wheel, i64)> {
+    paired_samples(n.div_ceil(2))
+        .into_iter()
+        .flat_map(|(t, l, r)| {
+            [
+                (t, Wheel::Left, l.into()),
+                (t + 0.003, Wheel::Right, r.into()),
+            ]
+        })
+        .take(n)
+        .collect()
+}
+
+/// Paired odometry over `samples`; returns the last pose.
+pub fn run_paired(params: &RobotParams, method: PoseStep, samples: &[(f64, i32, i32)]) -> Pose2 {
+    let mut odo = PairedOdometry::new(Odometry::new(params, method), params.counter_bits);
+    let mut last = Pose2::default();
+    let all = samples
+        .iter()
+        .map(|&(t, l, r)| (t, i64::from(l), i64::from(r)));
+    // The workload is valid: no sample is refused.
+    let _ = odo.push_all(all, |s| last = s.pose);
+    last
+}
+
+/// Event odometry over `events`, paired by `pairing`; returns the last pose.
+pub fn run_events(
+    params: &RobotParams,
+    method: PoseStep,
+    pairing: Pairing,
+    events: &[(f64, Wheel, i64)],
+) -> Pose2 {
+    let mut odo = EventOdometry::new(
+        Odometry::new(params, method),
+        pairing,
+        params.counter_bits,
+        0.5,
+    );
+    let mut last = Pose2::default();
+    for &(t, w, c) in events {
+        if odo.push(t, w, c).is_ok() {
+            while let Some(s) = odo.pop_ready() {
+                last = s.pose;
+            }
+        }
+    }
+    odo.finish();
+    while let Some(s) = odo.pop_ready() {
+        last = s.pose;
+    }
+    last
+}

@@ -1,0 +1,258 @@
+use crate::{errors, run_events};
+use duckiebot::*;
+
+#[test]
+fn covariance_matches_the_straight_line_closed_form() {
+    // SPEC §5: σ_x² = (k_r+k_l)D/4, σ_θ² = (k_r+k_l)D/b², σ_y² = (k_r+k_l)D³/(3b²).
+    let p = RobotParams::db21m();
+    let (kr, kl) = (1e-4, 3e-4);
+    let mut o = Odometry::new(&p, PoseStep::Exact).with_noise(WheelNoise {
+        k_right: kr,
+        k_left: kl,
+    });
+    let (n, d) = (20_000, 2.0);
+    for _ in 0..n {
+        o.step_travel(d / n as f64, d / n as f64);
+    }
+    let c = o.covariance().unwrap();
+    let b = p.baseline();
+    assert!((c[0][0] - (kr + kl) * d / 4.0).abs() < 1e-9);
+    assert!((c[2][2] - (kr + kl) * d / (b * b)).abs() < 1e-9);
+    assert!(
+        (c[1][1] - (kr + kl) * d.powi(3) / (3.0 * b * b)).abs() < 1e-9,
+        "{}",
+        c[1][1]
+    );
+    // The cross terms of the same sums: x correlates with θ and y only
+    // through k_r ≠ k_l.
+    assert!((c[0][2] - (kr - kl) * d / (2.0 * b)).abs() < 1e-9);
+    assert!((c[0][1] - (kr - kl) * d * d / (4.0 * b)).abs() < 1e-9);
+    assert!((c[1][2] - (kr + kl) * d * d / (2.0 * b * b)).abs() < 1e-9);
+}
+
+#[test]
+fn paired_odometry_refuses_bad_time_and_changes_nothing() {
+    let p = RobotParams::db21m();
+    let mut o = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
+    o.push(1.0, 0, 0).unwrap();
+    o.push(2.0, 10, 10).unwrap();
+    let before = o.odometry().pose();
+    assert_eq!(
+        o.push(1.5, 20, 20),
+        Err(OdometryError::TimeWentBackwards {
+            t: 1.5,
+            previous: 2.0
+        })
+    );
+    assert!(matches!(
+        o.push(f64::NAN, 20, 20),
+        Err(OdometryError::NonFiniteTime { .. })
+    ));
+    assert_eq!(o.odometry().pose(), before);
+    // Equal timestamps are fine.
+    let s = o.push(2.0, 20, 20).unwrap();
+    assert!((s.pose.x - 20.0 * p.metres_per_tick().0).abs() < 1e-12);
+}
+
+#[test]
+fn paired_odometry_unwraps_counters() {
+    let p = RobotParams::db21m();
+    let mut wrapped = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 16);
+    let mut plain = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 64);
+    for k in 0..2000i64 {
+        let (l, r) = (32000 + 3 * k, 32000 + 4 * k);
+        let a = wrapped
+            .push(k as f64, wrap_count(l, 16), wrap_count(r, 16))
+            .unwrap();
+        let b = plain.push(k as f64, l, r).unwrap();
+        assert_eq!(a.pose, b.pose);
+    }
+}
+
+/// Issue 2: on the Duckiebot's separate encoder streams, pairing by
+/// interpolation is far closer to the truth than holding the other wheel's
+/// last count, which is off by centimetres.
+#[test]
+fn issue_2_interpolation_beats_holding_the_other_wheel() {
+    let p = RobotParams::db21m();
+    for name in PATH_NAMES {
+        let path = Path::builtin(&p, name).unwrap();
+        let events = encoder_events(&p, &path, &EncoderLog::default());
+        let interp = run_events(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+        let hold = run_events(&p, PoseStep::Exact, Pairing::Hold, &events);
+        assert_eq!(interp.len(), events.len());
+        assert_eq!(hold.len(), events.len());
+        let (rms_i, max_i) = errors(&path, &interp);
+        let (rms_h, max_h) = errors(&path, &hold);
+        // Tick quantisation alone: 1.48 mm per tick.
+        assert!(max_i < 3e-3, "{name}: interpolation max error {max_i}");
+        assert!(max_h > 2e-2, "{name}: hold max error {max_h}");
+        assert!(rms_h > 10.0 * rms_i, "{name}: {rms_h} vs {rms_i}");
+    }
+}
+
+#[test]
+fn issue_2_wrapped_event_counters_give_the_same_poses() {
+    let p = RobotParams::db21m();
+    let path = Path::builtin(&p, "figure-eight").unwrap();
+    let plain = encoder_events(&p, &path, &EncoderLog::default());
+    let wrapping = EncoderLog {
+        counter_bits: 16,
+        initial_count: [32_000, -32_700],
+        ..EncoderLog::default()
+    };
+    let wrapped = encoder_events(&p, &path, &wrapping);
+    assert!(wrapped.iter().any(|e| e.count < -30_000) && wrapped.iter().any(|e| e.count > 30_000));
+    let p16 = RobotParams {
+        counter_bits: 16,
+        ..p.clone()
+    };
+    let a = run_events(&p, PoseStep::Exact, Pairing::Interpolate, &plain);
+    let b = run_events(&p16, PoseStep::Exact, Pairing::Interpolate, &wrapped);
+    for (a, b) in a.iter().zip(&b) {
+        assert!(a.pose.distance(&b.pose) < 1e-12);
+    }
+}
+
+#[test]
+fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
+    let p = RobotParams::db21m();
+    let path = Path::builtin(&p, "circle").unwrap();
+    let all = encoder_events(&p, &path, &EncoderLog::default());
+    // The right encoder stops publishing from 3 s to 5 s.
+    let gap = |e: &EncoderEvent| e.wheel == Wheel::Right && (3.0..5.0).contains(&e.t());
+    let events: Vec<_> = all.iter().copied().filter(|e| !gap(e)).collect();
+    let mut odo = EventOdometry::new(
+        Odometry::new(&p, PoseStep::Exact),
+        Pairing::Interpolate,
+        32,
+        0.5,
+    );
+    let mut out = Vec::new();
+    let mut most_pending = 0;
+    for e in &events {
+        odo.push(e.t(), e.wheel, e.count).unwrap();
+        most_pending = most_pending.max(odo.pending());
+        while let Some(s) = odo.pop_ready() {
+            out.push(s);
+        }
+    }
+    // Never more than max_gap (0.5 s) of left events waits: no freeze.
+    assert!(most_pending <= 17, "{most_pending} events pending");
+    odo.finish();
+    while let Some(s) = odo.pop_ready() {
+        out.push(s);
+    }
+    assert_eq!(out.len(), events.len());
+    // Every tick is counted once: the last pose's heading is exactly what
+    // the final counts give.
+    let (ml, mr) = p.metres_per_tick();
+    let last = |w: Wheel| events.iter().rev().find(|e| e.wheel == w).unwrap().count as f64;
+    let expected_theta = (last(Wheel::Right) * mr - last(Wheel::Left) * ml) / p.baseline();
+    assert!((out.last().unwrap().pose.theta - expected_theta).abs() < 1e-12);
+    // A short gap (0.3 s) is bridged by interpolation: the error stays at
+    // the quantisation level.
+    let events: Vec<_> = all
+        .iter()
+        .copied()
+        .filter(|e| !(e.wheel == Wheel::Right && (3.0..3.3).contains(&e.t())))
+        .collect();
+    let (_, max) = errors(
+        &path,
+        &run_events(&p, PoseStep::Exact, Pairing::Interpolate, &events),
+    );
+    assert!(max < 3e-3, "{max}");
+}
+
+#[test]
+fn event_odometry_refuses_time_going_backwards() {
+    let p = RobotParams::db21m();
+    let mut odo = EventOdometry::new(
+        Odometry::new(&p, PoseStep::Exact),
+        Pairing::Interpolate,
+        32,
+        0.5,
+    );
+    odo.push(1.0, Wheel::Left, 0).unwrap();
+    assert_eq!(
+        odo.push(0.9, Wheel::Right, 0),
+        Err(OdometryError::TimeWentBackwards {
+            t: 0.9,
+            previous: 1.0
+        })
+    );
+    assert!(matches!(
+        odo.push(1.1, Wheel::Right, 1 << 40),
+        Err(OdometryError::Count { wheel: "right", .. })
+    ));
+    assert_eq!(odo.pending(), 1);
+}
+
+#[test]
+fn event_odometry_interpolates_the_other_wheel() {
+    // Left at t = 0, 1, 2 with counts 0, 10, 20; right at 0.5, 1.5 with 0, 20.
+    let p = RobotParams::db21m();
+    let mut odo = EventOdometry::new(
+        Odometry::new(&p, PoseStep::Exact),
+        Pairing::Interpolate,
+        32,
+        5.0,
+    );
+    let rows = [
+        (0.0, Wheel::Left, 0),
+        (0.5, Wheel::Right, 0),
+        (1.0, Wheel::Left, 10),
+        (1.5, Wheel::Right, 20),
+        (2.0, Wheel::Left, 20),
+    ];
+    let mut out = Vec::new();
+    let mut released = Vec::new();
+    for (t, w, c) in rows {
+        odo.push(t, w, c).unwrap();
+        while let Some(s) = odo.pop_ready() {
+            out.push(s);
+        }
+        released.push(out.len());
+    }
+    // Each estimate waits for the other wheel's next event.
+    assert_eq!(released, [0, 1, 2, 3, 4]);
+    odo.finish();
+    while let Some(s) = odo.pop_ready() {
+        out.push(s);
+    }
+    let (ml, mr) = p.metres_per_tick();
+    let theta = |l: f64, r: f64| (r * mr - l * ml) / p.baseline();
+    // t = 0.5: left interpolated 5, right 0.
+    assert!((out[1].pose.theta - theta(5.0, 0.0)).abs() < 1e-12);
+    // t = 1: left 10, right interpolated 10 → straight so far.
+    assert!(out[2].pose.theta.abs() < 1e-15);
+    // t = 1.5: left interpolated 15, right 20.
+    assert!((out[3].pose.theta - theta(15.0, 20.0)).abs() < 1e-12);
+    // t = 2: right held at 20 after the end of the input.
+    assert!((out[4].pose.theta - theta(20.0, 20.0)).abs() < 1e-12);
+}
+
+#[test]
+fn push_all_matches_push_and_stops_at_the_refused_sample() {
+    let p = RobotParams::db21m();
+    let mut samples: Vec<(f64, i64, i64)> = duckiebot::workload::paired_samples(1000)
+        .into_iter()
+        .map(|(t, l, r)| (t, l.into(), r.into()))
+        .collect();
+    samples[700].0 = samples[699].0 - 1.0; // time goes backwards at index 700
+    for method in POSE_STEPS {
+        let mut one = PairedOdometry::new(Odometry::new(&p, method), 32);
+        let expected: Vec<_> = samples[..700]
+            .iter()
+            .map(|&(t, l, r)| one.push(t, l, r).unwrap())
+            .collect();
+        let mut all = PairedOdometry::new(Odometry::new(&p, method), 32);
+        let mut got = Vec::new();
+        let err = all
+            .push_all(samples.iter().copied(), |s| got.push(s))
+            .unwrap_err();
+        assert_eq!(err.0, 700);
+        assert!(matches!(err.1, OdometryError::TimeWentBackwards { .. }));
+        assert_eq!(got, expected, "{method}");
+    }
+}
