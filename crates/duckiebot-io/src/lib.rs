@@ -1,1 +1,31 @@
-//! File formats (work in progress).
+//! # duckiebot-io — the files Duckietown users have
+//!
+//! | module | what |
+//! |---|---|
+//! | [`csvlog`] | encoder logs (`t,left,right`, `t,wheel,ticks`) and ground truth (`t,x,y[,theta]`) |
+//! | [`csvout`] | a fast CSV row writer |
+//! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
+//! | [`yaml`] | Duckietown's kinematics calibration YAML |
+//! | [`robot`] | robot parameters as TOML, presets by name |
+//! | [`atomic`] | output files that appear whole or not at all |
+//!
+//! Every input error names the file, the line and the field
+//! ([`InputError`]).
+
+pub mod atomic;
+pub mod csvlog;
+pub mod csvout;
+pub mod error;
+pub mod pipeline;
+pub mod robot;
+pub mod yaml;
+
+pub use atomic::{AtomicFile, write_atomic};
+pub use csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
+pub use csvout::CsvOut;
+pub use error::{InputError, Location};
+pub use pipeline::{
+    ErrorSummary, OdometryConfig, OdometrySummary, PipelineError, pose_header, run_odometry,
+};
+pub use robot::{load_robot, parse_robot, robot_toml};
+pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

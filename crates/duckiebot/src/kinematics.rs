@@ -144,6 +144,16 @@ pub struct DutyCycles {
     pub right: f64,
 }
 
+impl DutyCycles {
+    /// Each duty cycle clamped to [−limit, limit].
+    pub fn clamped(self, limit: f64) -> Self {
+        Self {
+            left: clamp_sym(self.left, limit),
+            right: clamp_sym(self.right, limit),
+        }
+    }
+}
+
 /// What Duckietown's kinematics node makes of a twist command (SPEC §8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DutyCommand {
@@ -175,14 +185,8 @@ impl DutyCycleMap {
         let half = 0.5 * omega * self.baseline;
         let phi_r = (v + half) / self.radius;
         let phi_l = (v - half) / self.radius;
-        let raw = DutyCycles {
-            left: (self.gain - self.trim) / self.k * phi_l,
-            right: (self.gain + self.trim) / self.k * phi_r,
-        };
-        let duty = DutyCycles {
-            left: clamp_sym(raw.left, self.limit),
-            right: clamp_sym(raw.right, self.limit),
-        };
+        let raw = self.duty_from_wheel_speeds(WheelSpeeds::new(phi_l, phi_r));
+        let duty = raw.clamped(self.limit);
         DutyCommand {
             twist_clamped: Twist2::new(v, omega),
             duty_unclamped: raw,
@@ -207,12 +211,12 @@ impl DutyCycleMap {
         }
     }
 
-    /// Wheel speeds (rad/s) → the duty cycles that give them, clamped to
-    /// ±limit: u = (gain ± trim)/k · φ̇.
+    /// Wheel speeds (rad/s) → the duty cycles that give them, *before* the
+    /// ±limit clamp: u = (gain ± trim)/k · φ̇ (see [`DutyCycles::clamped`]).
     pub fn duty_from_wheel_speeds(&self, wheels: WheelSpeeds) -> DutyCycles {
         DutyCycles {
-            left: clamp_sym((self.gain - self.trim) / self.k * wheels.left, self.limit),
-            right: clamp_sym((self.gain + self.trim) / self.k * wheels.right, self.limit),
+            left: (self.gain - self.trim) / self.k * wheels.left,
+            right: (self.gain + self.trim) / self.k * wheels.right,
         }
     }
 }

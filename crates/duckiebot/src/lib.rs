@@ -45,4 +45,7 @@ pub use odometry::{
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle};
-pub use sim::{EncoderEvent, EncoderLog, PATH_NAMES, Path, Segment, encoder_events};
+pub use sim::{
+    EncoderEvent, EncoderLog, PATH_NAMES, Path, Segment, TrackError, dead_reckon, encoder_events,
+    track_error,
+};

@@ -276,3 +276,56 @@ pub fn encoder_events(params: &RobotParams, path: &Path, log: &EncoderLog) -> Ve
 fn to_ns(t: f64) -> i64 {
     (t * 1e9).round() as i64
 }
+
+/// Event odometry over a whole simulated log (max gap 0.5 s): one estimate
+/// per event, in order.
+pub fn dead_reckon(
+    params: &RobotParams,
+    method: PoseStep,
+    pairing: crate::Pairing,
+    events: &[EncoderEvent],
+) -> Vec<crate::OdometrySample> {
+    let mut odo = crate::EventOdometry::new(
+        crate::Odometry::new(params, method),
+        pairing,
+        params.counter_bits,
+        0.5,
+    );
+    let mut out = Vec::with_capacity(events.len());
+    for e in events {
+        // Simulated events are in time order and fit the counter.
+        if odo.push(e.t(), e.wheel, e.count).is_ok() {
+            out.extend(std::iter::from_fn(|| odo.pop_ready()));
+        }
+    }
+    odo.finish();
+    out.extend(std::iter::from_fn(|| odo.pop_ready()));
+    out
+}
+
+/// Position error of estimates against the truth, m.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackError {
+    /// At the last estimate.
+    pub final_error: f64,
+    /// Root mean square over all estimates.
+    pub rms: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+/// Compares estimates with `path`'s truth at their timestamps.
+pub fn track_error(path: &Path, samples: &[crate::OdometrySample]) -> TrackError {
+    let mut e = TrackError::default();
+    let mut sum = 0.0;
+    for s in samples {
+        let d = s.pose.distance(&path.pose_at(s.t));
+        sum += d * d;
+        e.max = e.max.max(d);
+        e.final_error = d;
+    }
+    if !samples.is_empty() {
+        e.rms = (sum / samples.len() as f64).sqrt();
+    }
+    e
+}

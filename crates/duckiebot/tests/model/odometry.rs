@@ -1,4 +1,3 @@
-use crate::{errors, run_events};
 use duckiebot::*;
 
 #[test]
@@ -78,12 +77,20 @@ fn issue_2_interpolation_beats_holding_the_other_wheel() {
     for name in PATH_NAMES {
         let path = Path::builtin(&p, name).unwrap();
         let events = encoder_events(&p, &path, &EncoderLog::default());
-        let interp = run_events(&p, PoseStep::Exact, Pairing::Interpolate, &events);
-        let hold = run_events(&p, PoseStep::Exact, Pairing::Hold, &events);
+        let interp = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+        let hold = dead_reckon(&p, PoseStep::Exact, Pairing::Hold, &events);
         assert_eq!(interp.len(), events.len());
         assert_eq!(hold.len(), events.len());
-        let (rms_i, max_i) = errors(&path, &interp);
-        let (rms_h, max_h) = errors(&path, &hold);
+        let TrackError {
+            rms: rms_i,
+            max: max_i,
+            ..
+        } = track_error(&path, &interp);
+        let TrackError {
+            rms: rms_h,
+            max: max_h,
+            ..
+        } = track_error(&path, &hold);
         // Tick quantisation alone: 1.48 mm per tick.
         assert!(max_i < 3e-3, "{name}: interpolation max error {max_i}");
         assert!(max_h > 2e-2, "{name}: hold max error {max_h}");
@@ -107,8 +114,8 @@ fn issue_2_wrapped_event_counters_give_the_same_poses() {
         counter_bits: 16,
         ..p.clone()
     };
-    let a = run_events(&p, PoseStep::Exact, Pairing::Interpolate, &plain);
-    let b = run_events(&p16, PoseStep::Exact, Pairing::Interpolate, &wrapped);
+    let a = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &plain);
+    let b = dead_reckon(&p16, PoseStep::Exact, Pairing::Interpolate, &wrapped);
     for (a, b) in a.iter().zip(&b) {
         assert!(a.pose.distance(&b.pose) < 1e-12);
     }
@@ -157,10 +164,11 @@ fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
         .copied()
         .filter(|e| !(e.wheel == Wheel::Right && (3.0..3.3).contains(&e.t())))
         .collect();
-    let (_, max) = errors(
+    let max = track_error(
         &path,
-        &run_events(&p, PoseStep::Exact, Pairing::Interpolate, &events),
-    );
+        &dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events),
+    )
+    .max;
     assert!(max < 3e-3, "{max}");
 }
 

@@ -1,0 +1,80 @@
+//! `duckiebot bench`: the criterion benchmarks' hot paths, timed here.
+
+use crate::CliError;
+use clap::Args;
+use duckiebot::workload::{event_samples, paired_samples, run_events, run_paired};
+use duckiebot::{POSE_STEPS, Pairing, PoseStep, RobotParams};
+use std::hint::black_box;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Samples per run.
+    #[arg(long, default_value_t = 1_000_000)]
+    samples: usize,
+    /// Runs per hot path; the fastest counts.
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+}
+
+/// Fastest of `runs` runs of `f`, in ns per sample.
+fn time(runs: usize, n: usize, mut f: impl FnMut()) -> f64 {
+    (0..runs.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+        * 1e9
+        / n as f64
+}
+
+pub fn run(args: &BenchArgs) -> Result<(), CliError> {
+    if args.samples == 0 {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--samples must be at least 1"
+        )));
+    }
+    let params = RobotParams::db21m();
+    let n = args.samples;
+    let paired = paired_samples(n);
+    let events = event_samples(n);
+    let mut results: Vec<(String, f64)> = Vec::new();
+    for method in POSE_STEPS {
+        let ns = time(args.runs, n, || {
+            black_box(run_paired(&params, method, black_box(&paired)));
+        });
+        results.push((format!("odometry/paired/{method}"), ns));
+    }
+    for pairing in [Pairing::Interpolate, Pairing::Hold] {
+        let ns = time(args.runs, n, || {
+            black_box(run_events(
+                &params,
+                PoseStep::Exact,
+                pairing,
+                black_box(&events),
+            ));
+        });
+        results.push((format!("odometry/events/exact/{}", pairing.name()), ns));
+    }
+    if args.json {
+        let obj: serde_json::Map<String, serde_json::Value> = results
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({ "samples": n, "ns_per_sample": obj })
+        );
+    } else {
+        println!("{n} samples, fastest of {} runs:", args.runs);
+        for (name, ns) in &results {
+            println!("  {name:<34} {ns:>8.2} ns/sample");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,135 @@
+//! `duckiebot odometry LOG.csv`.
+
+use crate::{CliError, RobotArgs};
+use clap::Args;
+use duckiebot::{Pairing, PoseStep, WheelNoise};
+use duckiebot_io::{
+    AtomicFile, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Truth, pose_header,
+    run_odometry,
+};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct OdometryArgs {
+    /// Encoder log: `t,left,right` (paired cumulative ticks) or
+    /// `t,wheel,ticks` (one row per encoder message).
+    log: PathBuf,
+    /// Pose step: euler, euler-new-heading, midpoint or exact.
+    #[arg(long, default_value = "exact")]
+    method: PoseStep,
+    /// Output CSV `t,x,y,theta` (standard output when absent).
+    #[arg(long, value_name = "OUT.csv")]
+    out: Option<PathBuf>,
+    /// Ground truth `t,x,y[,theta]`, for the final and RMS position error.
+    #[arg(long, value_name = "TRUTH.csv")]
+    truth: Option<PathBuf>,
+    /// Wheel noise k_r,k_l (m): adds var_x,var_y,var_theta (SPEC §5).
+    #[arg(long, value_name = "KR,KL")]
+    covariance: Option<String>,
+    /// For `t,wheel,ticks` logs: pair the wheels by interpolation (default)
+    /// or by holding the other wheel's last count.
+    #[arg(long, default_value = "interpolate", value_parser = ["interpolate", "hold"])]
+    pairing: String,
+    /// Longest silence of one wheel bridged by interpolation, s.
+    #[arg(long, default_value_t = 0.5)]
+    max_gap: f64,
+    #[command(flatten)]
+    robot: RobotArgs,
+}
+
+fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
+    let bad = || {
+        CliError::input(anyhow::anyhow!(
+            "--covariance takes KR,KL: two numbers ≥ 0, got '{text}'"
+        ))
+    };
+    let (kr, kl) = text.split_once(',').ok_or_else(bad)?;
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v >= 0.0)
+    };
+    Ok(WheelNoise {
+        k_right: parse(kr).ok_or_else(bad)?,
+        k_left: parse(kl).ok_or_else(bad)?,
+    })
+}
+
+pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
+    let params = args.robot.load()?;
+    let noise = args.covariance.as_deref().map(parse_noise).transpose()?;
+    if !(args.max_gap.is_finite() && args.max_gap >= 0.0) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--max-gap must be a number of seconds ≥ 0"
+        )));
+    }
+    let config = OdometryConfig {
+        params,
+        method: args.method,
+        pairing: if args.pairing == "hold" {
+            Pairing::Hold
+        } else {
+            Pairing::Interpolate
+        },
+        max_gap: args.max_gap,
+        noise,
+    };
+    let truth = args.truth.as_deref().map(Truth::read).transpose()?;
+    let mut log = EncoderCsv::open(&args.log)?;
+    let header = pose_header(noise.is_some());
+    let summary = match &args.out {
+        Some(path) => {
+            let file = AtomicFile::create(path)
+                .map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))?;
+            let mut out = CsvOut::new(file, header).map_err(CliError::output)?;
+            let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
+            let file = out.finish().map_err(CliError::output)?;
+            file.commit()
+                .map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))?;
+            summary
+        }
+        None => {
+            let stdout = std::io::stdout().lock();
+            let mut out = CsvOut::new(BufWriter::with_capacity(1 << 16, stdout), header)
+                .map_err(CliError::output)?;
+            let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
+            out.finish()
+                .map_err(CliError::output)?
+                .flush()
+                .map_err(CliError::output)?;
+            summary
+        }
+    };
+    report(&args.log, &summary);
+    Ok(())
+}
+
+fn report(log: &Path, s: &OdometrySummary) {
+    let p = s.final_pose;
+    eprintln!(
+        "{}: {} rows, {:.3} s to {:.3} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
+        log.display(),
+        s.rows,
+        s.t_first,
+        s.t_last,
+        p.x,
+        p.y,
+        p.theta,
+        s.distance
+    );
+    if let Some(e) = &s.error {
+        if e.compared == 0 {
+            eprintln!("truth: no estimate falls inside the truth's time span");
+        } else {
+            eprintln!(
+                "truth: {} rows compared; final position error {:.2} mm, RMS {:.2} mm, max {:.2} mm",
+                e.compared,
+                e.final_error * 1e3,
+                e.rms_error * 1e3,
+                e.max_error * 1e3
+            );
+        }
+    }
+}

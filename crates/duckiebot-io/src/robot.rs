@@ -1,0 +1,44 @@
+//! Robot parameters as TOML, and the `--robot NAME|FILE` lookup.
+
+use crate::error::InputError;
+use duckiebot::{PRESET_NAMES, RobotParams};
+use std::path::Path;
+
+/// A preset by name, or a TOML file (as `duckiebot params` prints it).
+pub fn load_robot(spec: &str) -> Result<RobotParams, InputError> {
+    if let Some(p) = RobotParams::preset(spec) {
+        return Ok(p);
+    }
+    let path = Path::new(spec);
+    if !path.exists() && !spec.ends_with(".toml") {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "no such robot: expected a preset ({}) or a TOML file",
+                PRESET_NAMES.join(", ")
+            ),
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+    parse_robot(&text, path)
+}
+
+/// Parses and validates robot TOML; `file` names it in errors.
+pub fn parse_robot(text: &str, file: &Path) -> Result<RobotParams, InputError> {
+    let p: RobotParams = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u64);
+        InputError::at(file, line, None, e.message().to_owned())
+    })?;
+    p.validate()
+        .map_err(|e| InputError::at(file, None, None, e.to_string()))?;
+    Ok(p)
+}
+
+/// The TOML text for `params`, loadable by [`load_robot`].
+pub fn robot_toml(params: &RobotParams) -> String {
+    toml::to_string(params).expect("robot parameters serialise")
+}

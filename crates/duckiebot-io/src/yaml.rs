@@ -1,0 +1,101 @@
+//! Duckietown's kinematics calibration file
+//! (`/data/config/calibrations/kinematics/<robot>.yaml`, SPEC §8).
+
+use crate::error::InputError;
+use duckiebot::{DutyCycleMap, RobotParams};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The file's keys. Absent keys keep the value they had (as the kinematics
+/// node starts from its defaults); other keys (`calibration_time`, …) are
+/// ignored.
+#[derive(Debug, Default, Deserialize)]
+struct CalibrationFile {
+    baseline: Option<f64>,
+    gain: Option<f64>,
+    k: Option<f64>,
+    limit: Option<f64>,
+    radius: Option<f64>,
+    trim: Option<f64>,
+    v_max: Option<f64>,
+    omega_max: Option<f64>,
+}
+
+/// Applies a calibration file's text onto `base`; `file` names it in errors.
+/// The robot's wheel radii and half axle follow the file's `radius` and
+/// `baseline`. The result is validated.
+pub fn apply_calibration(
+    base: &RobotParams,
+    text: &str,
+    file: &Path,
+) -> Result<RobotParams, InputError> {
+    let c: CalibrationFile = if text.trim().is_empty() {
+        return Err(InputError::at(
+            file,
+            None,
+            None,
+            "empty file: expected Duckietown kinematics keys (baseline, gain, k, limit, radius, trim, v_max, omega_max)",
+        ));
+    } else {
+        serde_yaml_ng::from_str(text).map_err(|e| {
+            let line = e.location().map(|l| l.line() as u64);
+            InputError::at(file, line, None, e.to_string())
+        })?
+    };
+    let mut p = base.clone();
+    let m = &mut p.kinematics;
+    for (slot, value) in [
+        (&mut m.baseline, c.baseline),
+        (&mut m.gain, c.gain),
+        (&mut m.k, c.k),
+        (&mut m.limit, c.limit),
+        (&mut m.radius, c.radius),
+        (&mut m.trim, c.trim),
+        (&mut m.v_max, c.v_max),
+        (&mut m.omega_max, c.omega_max),
+    ] {
+        if let Some(v) = value {
+            *slot = v;
+        }
+    }
+    let p = p.with_geometry_from_calibration();
+    p.validate()
+        .map_err(|e| InputError::at(file, None, None, e.to_string()))?;
+    Ok(p)
+}
+
+/// Reads a calibration file and applies it onto `base`.
+pub fn read_calibration(base: &RobotParams, path: &Path) -> Result<RobotParams, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+    apply_calibration(base, &text, path)
+}
+
+#[derive(Serialize)]
+struct Out<'a> {
+    baseline: f64,
+    gain: f64,
+    k: f64,
+    limit: f64,
+    radius: f64,
+    trim: f64,
+    v_max: f64,
+    omega_max: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    calibration_time: Option<&'a str>,
+}
+
+/// The calibration file's text for `map`.
+pub fn calibration_yaml(map: &DutyCycleMap) -> String {
+    let out = Out {
+        baseline: map.baseline,
+        gain: map.gain,
+        k: map.k,
+        limit: map.limit,
+        radius: map.radius,
+        trim: map.trim,
+        v_max: map.v_max,
+        omega_max: map.omega_max,
+        calibration_time: None,
+    };
+    serde_yaml_ng::to_string(&out).expect("plain numbers serialise")
+}
