@@ -4,10 +4,9 @@ use crate::{CliError, RobotArgs};
 use clap::Args;
 use duckiebot::{Pairing, PoseStep, WheelNoise};
 use duckiebot_io::{
-    AtomicFile, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Truth, pose_header,
-    run_odometry,
+    AtomicFile, BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Truth,
+    pose_header, run_odometry,
 };
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
@@ -79,25 +78,27 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
     let mut log = EncoderCsv::open(&args.log)?;
     let header = pose_header(noise.is_some());
+    // Output goes through a writer thread, so that writing overlaps the work.
     let summary = match &args.out {
         Some(path) => {
-            let file = AtomicFile::create(path)
-                .map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))?;
-            let mut out = CsvOut::new(file, header).map_err(CliError::output)?;
+            let failed =
+                |e: std::io::Error| CliError::failure(anyhow::anyhow!("{}: {e}", path.display()));
+            let file = AtomicFile::create(path).map_err(failed)?;
+            let mut out = CsvOut::new(BackgroundWriter::new(file), header).map_err(failed)?;
             let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
-            let file = out.finish().map_err(CliError::output)?;
-            file.commit()
-                .map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))?;
+            let file = out
+                .finish()
+                .and_then(BackgroundWriter::finish)
+                .map_err(failed)?;
+            file.commit().map_err(failed)?;
             summary
         }
         None => {
-            let stdout = std::io::stdout().lock();
-            let mut out = CsvOut::new(BufWriter::with_capacity(1 << 16, stdout), header)
+            let mut out = CsvOut::new(BackgroundWriter::new(std::io::stdout()), header)
                 .map_err(CliError::output)?;
             let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
             out.finish()
-                .map_err(CliError::output)?
-                .flush()
+                .and_then(BackgroundWriter::finish)
                 .map_err(CliError::output)?;
             summary
         }

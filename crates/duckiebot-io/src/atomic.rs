@@ -38,10 +38,11 @@ impl AtomicFile {
         })
     }
 
-    /// Flushes, syncs and renames the file over the target.
+    /// Flushes and renames the file over the target. (No fsync: the rename
+    /// protects against a failed or killed run, which is the promise here;
+    /// syncing would double the time of a large output.)
     pub fn commit(self) -> io::Result<()> {
         let tmp = self.writer.into_inner().map_err(|e| e.into_error())?;
-        tmp.as_file().sync_all()?;
         tmp.persist(&self.target).map_err(|e| e.error)?;
         Ok(())
     }
@@ -69,4 +70,74 @@ pub fn write_atomic(target: &Path, contents: &[u8]) -> io::Result<()> {
 /// Opens a file for reading, naming it in the error.
 pub fn open(path: &Path) -> Result<File, crate::InputError> {
     File::open(path).map_err(|e| crate::InputError::io(path, e))
+}
+
+/// A writer that hands its bytes to a thread of its own, so that the
+/// system's write calls overlap the work that produces the bytes (the
+/// machine has two cores; the odometry job uses one). Each `write` is one
+/// message: give it large blocks ([`crate::CsvOut`] writes 64 KiB at a time).
+/// At most eight blocks wait, so memory stays bounded.
+pub struct BackgroundWriter<W: Write + Send + 'static> {
+    tx: Option<std::sync::mpsc::SyncSender<Vec<u8>>>,
+    worker: Option<std::thread::JoinHandle<io::Result<W>>>,
+}
+
+impl<W: Write + Send + 'static> BackgroundWriter<W> {
+    /// Starts the thread that writes into `inner`.
+    pub fn new(mut inner: W) -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(8);
+        let worker = std::thread::spawn(move || {
+            for block in rx {
+                inner.write_all(&block)?;
+            }
+            inner.flush()?;
+            Ok(inner)
+        });
+        Self {
+            tx: Some(tx),
+            worker: Some(worker),
+        }
+    }
+
+    /// Waits for every byte to be written; returns the inner writer or the
+    /// first write error.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.stop()
+    }
+
+    fn stop(&mut self) -> io::Result<W> {
+        drop(self.tx.take());
+        match self.worker.take().map(|w| w.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(io::Error::other("the writer thread panicked")),
+            None => Err(io::Error::other("the writer was already finished")),
+        }
+    }
+}
+
+impl<W: Write + Send + 'static> Write for BackgroundWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let sent = self.tx.as_ref().map(|tx| tx.send(buf.to_vec()));
+        match sent {
+            Some(Ok(())) => Ok(buf.len()),
+            // The thread stopped: it failed; report its error.
+            _ => Err(self
+                .stop()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
+        }
+    }
+
+    /// Does not wait for the thread (see [`BackgroundWriter::finish`]).
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for BackgroundWriter<W> {
+    fn drop(&mut self) {
+        if self.worker.is_some() {
+            let _ = self.stop();
+        }
+    }
 }

@@ -70,15 +70,17 @@ impl EncoderCsv<std::fs::File> {
 impl<R: Read> EncoderCsv<R> {
     /// Reads the header from `input`; `file` names it in errors.
     pub fn from_reader(input: R, file: &Path) -> Result<Self, InputError> {
+        // Fields are trimmed as they are read (csv's own trimming copies
+        // every record).
         let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
             .flexible(true)
             .buffer_capacity(1 << 16)
             .from_reader(input);
-        let header = reader
+        let mut header = reader
             .byte_headers()
             .map_err(|e| csv_error(file, e))?
             .clone();
+        header.trim();
         if header.is_empty() || header.iter().all(|h| h.is_empty()) {
             return Err(InputError::at(
                 file,
@@ -173,9 +175,11 @@ impl<R: Read> EncoderCsv<R> {
         }))
     }
 
+    #[inline]
     fn field(&self, k: usize) -> Result<&[u8], InputError> {
         self.record
             .get(self.columns[k])
+            .map(<[u8]>::trim_ascii)
             .filter(|f| !f.is_empty())
             .ok_or_else(|| self.error(k, "missing value"))
     }
@@ -186,17 +190,15 @@ impl<R: Read> EncoderCsv<R> {
             .ok_or_else(|| self.error(k, format!("'{}' is not a finite number", lossy(field))))
     }
 
+    #[inline]
     fn int(&self, k: usize) -> Result<i64, InputError> {
         let field = self.field(k)?;
-        std::str::from_utf8(field)
-            .ok()
-            .and_then(|s| s.parse::<i64>().ok())
-            .ok_or_else(|| {
-                self.error(
-                    k,
-                    format!("'{}' is not a whole number of ticks", lossy(field)),
-                )
-            })
+        parse_i64(field).ok_or_else(|| {
+            self.error(
+                k,
+                format!("'{}' is not a whole number of ticks", lossy(field)),
+            )
+        })
     }
 
     fn error(&self, k: usize, message: impl Into<String>) -> InputError {
@@ -206,6 +208,31 @@ impl<R: Read> EncoderCsv<R> {
 
 fn lossy(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
+}
+
+/// An `i64` from ASCII decimal digits with an optional sign, or `None`
+/// (empty, another character, or overflow). Written out because it is the
+/// hot path of every log and std's `str::parse` needs a UTF-8 check first.
+#[inline]
+pub fn parse_i64(field: &[u8]) -> Option<i64> {
+    let (negative, digits) = match field.split_first()? {
+        (b'-', rest) => (true, rest),
+        (b'+', rest) => (false, rest),
+        _ => (false, field),
+    };
+    if digits.is_empty() {
+        return None;
+    }
+    // Accumulate negatively so that i64::MIN fits.
+    let mut v: i64 = 0;
+    for &c in digits {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_sub(i64::from(d))?;
+    }
+    if negative { Some(v) } else { v.checked_neg() }
 }
 
 /// A finite f64 from ASCII, or `None` (NaN and infinities are refused).

@@ -20,7 +20,7 @@ pub mod pipeline;
 pub mod robot;
 pub mod yaml;
 
-pub use atomic::{AtomicFile, write_atomic};
+pub use atomic::{AtomicFile, BackgroundWriter, write_atomic};
 pub use csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};

@@ -41,8 +41,10 @@ impl Pose2 {
     }
 
     /// Euclidean distance between the positions of two poses, m.
+    #[inline]
     pub fn distance(&self, other: &Pose2) -> f64 {
-        (self.x - other.x).hypot(self.y - other.y)
+        let (dx, dy) = (self.x - other.x, self.y - other.y);
+        (dx * dx + dy * dy).sqrt()
     }
 
     /// True when all three coordinates are finite.
