@@ -1,0 +1,319 @@
+//! The CLI's one integration-test binary: runs the built `duckiebot`.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn duckiebot(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_duckiebot"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .output()
+        .expect("runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// The demo output, made once per test that needs it.
+fn demo(dir: &Path) -> Output {
+    let out = duckiebot(&["demo", "--out", "demo"], dir);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    out
+}
+
+#[test]
+fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = demo(dir.path());
+    let table = text(&out.stdout);
+    for word in [
+        "circle",
+        "square",
+        "figure-eight",
+        "euler-new-heading",
+        "midpoint",
+        "exact",
+        "interpolate",
+        "hold",
+    ] {
+        assert!(table.contains(word), "{word} missing from\n{table}");
+    }
+    // Every path, every method and both pairings: 3 × 4 × 2 rows.
+    let rows = table
+        .lines()
+        .filter(|l| {
+            ["circle ", "square ", "figure-eight "]
+                .iter()
+                .any(|p| l.starts_with(p))
+        })
+        .count();
+    assert_eq!(rows, 24, "{table}");
+    for path in ["circle", "square", "figure-eight"] {
+        for f in [
+            "encoders.csv",
+            "truth.csv",
+            "odometry-interpolate.csv",
+            "odometry-hold.csv",
+            "trajectory.svg",
+        ] {
+            let p = dir.path().join("demo").join(path).join(f);
+            assert!(
+                p.metadata().map(|m| m.len() > 100).unwrap_or(false),
+                "{}",
+                p.display()
+            );
+        }
+        let svg =
+            std::fs::read_to_string(dir.path().join("demo").join(path).join("trajectory.svg"))
+                .unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("x (m)") && svg.contains("truth"));
+    }
+}
+
+#[test]
+fn issue_2_odometry_on_the_demo_log_reports_the_error_against_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    demo(dir.path());
+    let args = [
+        "odometry",
+        "demo/circle/encoders.csv",
+        "--truth",
+        "demo/circle/truth.csv",
+        "--out",
+        "poses.csv",
+    ];
+    let out = duckiebot(&args, dir.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let report = text(&out.stderr);
+    // "truth: 690 rows compared; final position error 1.68 mm, RMS 0.96 mm, max 2.02 mm"
+    let rms: f64 = report
+        .split("RMS ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(rms > 0.1 && rms < 1.5, "{report}");
+    let poses = std::fs::read_to_string(dir.path().join("poses.csv")).unwrap();
+    let events = std::fs::read_to_string(dir.path().join("demo/circle/encoders.csv")).unwrap();
+    assert_eq!(poses.lines().next(), Some("t,x,y,theta"));
+    assert_eq!(
+        poses.lines().count(),
+        events.lines().count(),
+        "one row per input row"
+    );
+    assert!(
+        poses.lines().nth(1).unwrap().ends_with(",0.0,0.0,0.0"),
+        "starts at the origin"
+    );
+    // The plain pairing is centimetres off on the same log.
+    let out = duckiebot(
+        &[
+            "odometry",
+            "demo/circle/encoders.csv",
+            "--truth",
+            "demo/circle/truth.csv",
+            "--pairing",
+            "hold",
+        ],
+        dir.path(),
+    );
+    let report = text(&out.stderr);
+    let max: f64 = report
+        .split("max ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(max > 20.0, "{report}");
+    // Without --out the poses go to standard output.
+    assert_eq!(text(&out.stdout).lines().count(), events.lines().count());
+}
+
+#[test]
+fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("poses.csv"), "precious\n").unwrap();
+    std::fs::write(
+        d.join("bad.csv"),
+        "t,left,right\n0,0,0\n0.1,3,3\n0.05,4,4\n",
+    )
+    .unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["odometry", "bad.csv", "--out", "poses.csv"],
+            "bad.csv:4: field 't': timestamp 0.05 is earlier",
+        ),
+        (&["odometry", "missing.csv"], "missing.csv: No such file"),
+        (
+            &["odometry", "bad.csv", "--method", "rk4"],
+            "unknown method 'rk4'",
+        ),
+        (
+            &["odometry", "bad.csv", "--covariance", "1e-4"],
+            "--covariance takes KR,KL",
+        ),
+        (
+            &["odometry", "bad.csv", "--robot", "DB99"],
+            "DB99: no such robot",
+        ),
+        (
+            &["kinematics", "inverse", "--v", "nan", "--omega", "0"],
+            "--v must be a finite number",
+        ),
+        (&["kinematics", "inverse", "--v", "0.1"], "--omega"),
+        (&["frobnicate"], "unrecognized subcommand"),
+    ];
+    for (args, expected) in cases {
+        let out = duckiebot(args, d);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        assert!(
+            text(&out.stderr).contains(expected),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(d.join("poses.csv")).unwrap(),
+        "precious\n"
+    );
+    assert_eq!(
+        std::fs::read_dir(d).unwrap().count(),
+        2,
+        "no temporary file left behind"
+    );
+    std::fs::write(d.join("empty.csv"), "").unwrap();
+    let out = duckiebot(&["odometry", "empty.csv"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("empty.csv:1: empty file"));
+}
+
+#[test]
+fn kinematics_json_matches_spec_8() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = duckiebot(
+        &[
+            "kinematics",
+            "inverse",
+            "--v",
+            "0",
+            "--omega",
+            "8",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["duty_right"].as_f64().unwrap() - 0.46587).abs() < 5e-6);
+    assert!((v["duty_left"].as_f64().unwrap() + 0.46587).abs() < 5e-6);
+    assert!((v["omega"].as_f64().unwrap() - 8.0).abs() < 1e-12);
+    assert_eq!(v["icc"]["kind"], "spin");
+    // Full duty on the left only: the right wheel stands, the robot pivots
+    // on it, d = −L.
+    let out = duckiebot(
+        &[
+            "kinematics",
+            "forward",
+            "--left",
+            "1",
+            "--right",
+            "0",
+            "--json",
+        ],
+        dir.path(),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["icc"]["kind"], "pivot-right");
+    assert!((v["icc"]["d"].as_f64().unwrap() + 0.05).abs() < 1e-15);
+    // u = 1 → φ̇ = k = 27 rad/s → v = 27·0.0318/2.
+    assert!((v["v"].as_f64().unwrap() - 27.0 * 0.0318 / 2.0).abs() < 1e-12);
+    // Wheel speeds beyond the limit are clamped and say so.
+    let out = duckiebot(
+        &[
+            "kinematics",
+            "forward",
+            "--left",
+            "40",
+            "--right",
+            "40",
+            "--wheel-speed",
+            "--json",
+        ],
+        dir.path(),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["duty_left"], 1.0);
+    assert_eq!(v["saturated"], true);
+}
+
+#[test]
+fn params_print_toml_that_loads_back_with_a_calibration_on_top() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = duckiebot(&["params", "--robot", "DB18"], d);
+    assert!(out.status.success());
+    std::fs::write(d.join("db18.toml"), &out.stdout).unwrap();
+    let again = duckiebot(&["params", "--robot", "db18.toml"], d);
+    assert_eq!(again.stdout, out.stdout);
+    std::fs::write(
+        d.join("bot.yaml"),
+        "baseline: 0.11\nradius: 0.033\ntrim: 0.04\ncalibration_time: x\n",
+    )
+    .unwrap();
+    let cal = text(&duckiebot(&["params", "--calibration", "bot.yaml"], d).stdout);
+    assert!(
+        cal.contains("half_axle = 0.055")
+            && cal.contains("wheel_radius_left = 0.033")
+            && cal.contains("trim = 0.04"),
+        "{cal}"
+    );
+}
+
+#[test]
+fn bench_prints_every_method() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = duckiebot(
+        &["bench", "--samples", "2000", "--runs", "1", "--json"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "odometry/paired/euler",
+        "odometry/paired/exact",
+        "odometry/events/exact/interpolate",
+        "odometry/events/exact/hold",
+    ] {
+        assert!(v["ns_per_sample"][key].as_f64().unwrap() > 0.0, "{key}");
+    }
+}
+
+#[test]
+fn a_closed_pipe_is_not_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    demo(dir.path());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_duckiebot"))
+        .args(["odometry", "demo/figure-eight/encoders.csv"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away at once
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}

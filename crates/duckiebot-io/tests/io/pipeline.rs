@@ -1,0 +1,154 @@
+use duckiebot::{
+    EncoderLog, Odometry, PairedOdometry, Pairing, Path, PoseStep, RobotParams, dead_reckon,
+    encoder_events,
+};
+use duckiebot_io::{
+    CsvOut, EncoderCsv, OdometryConfig, PipelineError, Truth, pose_header, run_odometry,
+};
+use std::path::Path as FsPath;
+
+fn config(noise: Option<duckiebot::WheelNoise>) -> OdometryConfig {
+    OdometryConfig {
+        params: RobotParams::db21m(),
+        method: PoseStep::Exact,
+        pairing: Pairing::Interpolate,
+        max_gap: 0.5,
+        noise,
+    }
+}
+
+/// Runs the job on CSV text; returns the output rows parsed.
+fn run(
+    text: &str,
+    cfg: &OdometryConfig,
+    truth: Option<&Truth>,
+) -> Result<(Vec<Vec<f64>>, duckiebot_io::OdometrySummary), PipelineError> {
+    let mut log = EncoderCsv::from_reader(text.as_bytes(), FsPath::new("log.csv"))?;
+    let mut out = CsvOut::new(Vec::new(), pose_header(cfg.noise.is_some()))?;
+    let summary = run_odometry(&mut log, &mut out, cfg, truth)?;
+    let text = String::from_utf8(out.finish()?).unwrap();
+    let rows = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect();
+    Ok((rows, summary))
+}
+
+#[test]
+fn paired_log_gives_the_library_s_poses_row_for_row() {
+    let samples = duckiebot::workload::paired_samples(10_000); // more than one block
+    let mut text = String::from("t,left,right\n");
+    for (t, l, r) in &samples {
+        text += &format!("{t},{l},{r}\n");
+    }
+    let (rows, summary) = run(&text, &config(None), None).unwrap();
+    assert_eq!(rows.len(), samples.len());
+    assert_eq!(summary.rows, samples.len() as u64);
+    let p = RobotParams::db21m();
+    let mut odo = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
+    for (row, &(t, l, r)) in rows.iter().zip(&samples) {
+        let s = odo.push(t, l.into(), r.into()).unwrap();
+        assert_eq!(row, &vec![s.t, s.pose.x, s.pose.y, s.pose.theta]);
+    }
+    assert_eq!(summary.final_pose, odo.odometry().pose());
+}
+
+#[test]
+fn event_log_matches_dead_reckoning_and_the_truth() {
+    let p = RobotParams::db21m();
+    let path = Path::builtin(&p, "figure-eight").unwrap();
+    let events = encoder_events(&p, &path, &EncoderLog::default());
+    let mut text = String::from("t,wheel,ticks\n");
+    let mut truth = String::from("t,x,y,theta\n");
+    for e in &events {
+        text += &format!("{},{},{}\n", e.t(), e.wheel.name(), e.count);
+        let q = path.pose_at(e.t());
+        truth += &format!("{},{},{},{}\n", e.t(), q.x, q.y, q.theta);
+    }
+    let truth = Truth::from_reader(truth.as_bytes(), FsPath::new("truth.csv")).unwrap();
+    let (rows, summary) = run(&text, &config(None), Some(&truth)).unwrap();
+    let expected = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+    assert_eq!(rows.len(), expected.len());
+    for (row, s) in rows.iter().zip(&expected) {
+        assert_eq!(row, &vec![s.t, s.pose.x, s.pose.y, s.pose.theta]);
+    }
+    let e = summary.error.unwrap();
+    assert_eq!(e.compared, events.len() as u64);
+    // Quantisation level (1.48 mm per tick), as in the model's own test.
+    assert!(e.max_error < 3e-3 && e.rms_error < 1.5e-3, "{e:?}");
+    // The path is 6.28 m long.
+    assert!(
+        (summary.distance - path.distance()).abs() < 0.02,
+        "{}",
+        summary.distance
+    );
+}
+
+#[test]
+fn covariance_columns_grow_along_the_log() {
+    let text = "t,left,right\n0,0,0\n1,100,100\n2,200,200\n";
+    let noise = duckiebot::WheelNoise {
+        k_right: 1e-4,
+        k_left: 1e-4,
+    };
+    let (rows, _) = run(text, &config(Some(noise)), None).unwrap();
+    assert_eq!(rows[0][4..], [0.0, 0.0, 0.0]);
+    // var_x = (k_r + k_l) D / 4 on a straight line.
+    let d = 200.0 * RobotParams::db21m().metres_per_tick().0;
+    assert!((rows[2][4] - 2e-4 * d / 4.0).abs() < 1e-15);
+    assert!(rows[2][5] > rows[1][5] && rows[2][6] > rows[1][6]);
+}
+
+#[test]
+fn refused_samples_name_the_line() {
+    // Backwards time inside the second block of paired rows.
+    let mut text = String::from("t,left,right\n");
+    for k in 0..5000 {
+        let t = if k == 4500 { 1.0 } else { k as f64 };
+        text += &format!("{t},{k},{k}\n");
+    }
+    let e = run(&text, &config(None), None).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "log.csv:4502: field 't': timestamp 1 is earlier than the previous one, 4499"
+    );
+    let e = run("t,left,right\n0,0,0\n1,5000000000,0\n", &config(None), None)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "log.csv:3: field 'left': left wheel: count 5000000000 does not fit a 32-bit counter"
+    );
+    let e = run(
+        "t,wheel,ticks\n1,left,0\n0.5,right,0\n",
+        &config(None),
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        e,
+        "log.csv:3: field 't': timestamp 0.5 is earlier than the previous one, 1"
+    );
+    let e = run("t,wheel,ticks\n", &config(None), None)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "log.csv: no rows: the log has a header only");
+}
+
+#[test]
+fn wrapped_32_bit_counters_are_unwrapped() {
+    let max = i32::MAX as i64;
+    let text = format!(
+        "t,left,right\n0,{},{}\n1,{},{}\n",
+        max - 1,
+        max - 1,
+        i32::MIN as i64 + 8,
+        i32::MIN as i64 + 8
+    );
+    let (rows, _) = run(&text, &config(None), None).unwrap();
+    // 10 ticks forward on both wheels.
+    let d = 10.0 * RobotParams::db21m().metres_per_tick().0;
+    assert!((rows[1][1] - d).abs() < 1e-15 && rows[1][3] == 0.0);
+}
