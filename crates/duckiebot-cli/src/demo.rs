@@ -1,6 +1,6 @@
 //! `duckiebot demo`: the main job on built-in defaults.
 
-use crate::plot::{Series, trajectories};
+use crate::plot::{Series, against_time, trajectories};
 use crate::{CliError, RobotArgs};
 use clap::Args;
 use duckiebot::{
@@ -114,35 +114,50 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             .map(|e| path.pose_at(e.t()))
             .map(|q| (q.x, q.y))
             .collect();
-        let mut series = vec![Series {
+        let mut paths = vec![Series {
             label: "truth",
             points: truth,
-            color: RGBColor(0, 0, 0),
+            color: RGBColor(170, 170, 170),
+            width: 6,
         }];
+        let mut errors = Vec::new();
         for (pairing, est) in &plotted {
-            series.push(Series {
-                label: match pairing {
-                    Pairing::Interpolate => "odometry, interpolated pairing",
-                    Pairing::Hold => "odometry, held pairing",
-                },
+            let (label, color) = match pairing {
+                Pairing::Interpolate => ("odometry, interpolated pairing", RGBColor(0, 114, 178)),
+                Pairing::Hold => ("odometry, held pairing", RGBColor(213, 94, 0)),
+            };
+            paths.push(Series {
+                label,
                 points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
-                color: match pairing {
-                    Pairing::Interpolate => RGBColor(0, 114, 178),
-                    Pairing::Hold => RGBColor(213, 94, 0),
-                },
+                color,
+                width: 2,
+            });
+            errors.push(Series {
+                label,
+                points: est
+                    .iter()
+                    .map(|s| (s.t, 1e3 * s.pose.distance(&path.pose_at(s.t))))
+                    .collect(),
+                color,
+                width: 2,
             });
         }
-        let svg = trajectories(
-            &format!("{name}: truth and encoder odometry ({})", params.name),
-            &series,
-        )
-        .map_err(|e| CliError::failure(anyhow::anyhow!("plotting {name}: {e}")))?;
+        let plot_failed = |e: String| CliError::failure(anyhow::anyhow!("plotting {name}: {e}"));
+        let title = format!(
+            "{name}: truth and encoder odometry ({}, exact steps)",
+            params.name
+        );
+        let svg = trajectories(&title, &paths).map_err(plot_failed)?;
         let file = dir.join("trajectory.svg");
+        write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+        let title = format!("{name}: position error of encoder odometry");
+        let svg = against_time(&title, "position error (mm)", &errors).map_err(plot_failed)?;
+        let file = dir.join("error.svg");
         write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
     }
     println!();
     println!(
-        "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv and trajectory.svg",
+        "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg",
         args.out.display()
     );
     println!(

@@ -49,3 +49,8 @@ pub use sim::{
     EncoderEvent, EncoderLog, PATH_NAMES, Path, Segment, TrackError, dead_reckon, encoder_events,
     track_error,
 };
+
+/// The README's Rust examples, run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;

@@ -57,6 +57,7 @@ fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
             "odometry-interpolate.csv",
             "odometry-hold.csv",
             "trajectory.svg",
+            "error.svg",
         ] {
             let p = dir.path().join("demo").join(path).join(f);
             assert!(
