@@ -10,6 +10,7 @@ mod demo;
 mod kinematics;
 mod odometry;
 mod plot;
+mod progress;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;

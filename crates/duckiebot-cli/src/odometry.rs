@@ -76,7 +76,12 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         noise,
     };
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
-    let mut log = EncoderCsv::open(&args.log)?;
+    let file = duckiebot_io::atomic::open(&args.log)?;
+    let bar = crate::progress::bytes(
+        file.metadata().map_or(0, |m| m.len()),
+        args.log.display().to_string(),
+    );
+    let mut log = EncoderCsv::from_reader(bar.wrap_read(file), &args.log)?;
     let header = pose_header(noise.is_some());
     // Output goes through a writer thread, so that writing overlaps the work.
     let summary = match &args.out {
@@ -103,6 +108,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             summary
         }
     };
+    bar.finish_and_clear();
     report(&args.log, &summary);
     Ok(())
 }

@@ -1,0 +1,23 @@
+//! Progress bars for long work: on a terminal only, never in a pipe or a log.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+
+/// Inputs smaller than this finish too fast for a bar to help.
+const WORTH_A_BAR: u64 = 16 << 20;
+
+/// A bar over `len` bytes of input, drawn on standard error when it is a
+/// terminal and the input is large; otherwise hidden (and free).
+pub fn bytes(len: u64, message: String) -> ProgressBar {
+    if len < WORTH_A_BAR || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(
+        "{msg} [{bar:40}] {bytes}/{total_bytes} {bytes_per_sec}, {eta} left",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(message);
+    bar
+}
