@@ -75,6 +75,15 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         max_gap: args.max_gap,
         noise,
     };
+    if let Some(out) = &args.out {
+        let same = |a: &Path, b: &Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
+        if same(out, &args.log) || args.truth.as_deref().is_some_and(|t| same(out, t)) {
+            return Err(CliError::input(anyhow::anyhow!(
+                "--out {} would overwrite an input file",
+                out.display()
+            )));
+        }
+    }
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
     let file = duckiebot_io::atomic::open(&args.log)?;
     let bar = crate::progress::bytes(

@@ -16,6 +16,15 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
+/// The number printed right after `label` in `report`.
+fn number_after(report: &str, label: &str) -> f64 {
+    let rest = report
+        .split(label)
+        .nth(1)
+        .unwrap_or_else(|| panic!("no '{label}' in {report}"));
+    rest.split(' ').next().unwrap().parse().unwrap()
+}
+
 /// The demo output, made once per test that needs it.
 fn demo(dir: &Path) -> Output {
     let out = duckiebot(&["demo", "--out", "demo"], dir);
@@ -89,15 +98,7 @@ fn issue_2_odometry_on_the_demo_log_reports_the_error_against_truth() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let report = text(&out.stderr);
     // "truth: 690 rows compared; final position error 1.68 mm, RMS 0.96 mm, max 2.02 mm"
-    let rms: f64 = report
-        .split("RMS ")
-        .nth(1)
-        .unwrap()
-        .split(' ')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let rms = number_after(&report, "RMS ");
     assert!(rms > 0.1 && rms < 1.5, "{report}");
     let poses = std::fs::read_to_string(dir.path().join("poses.csv")).unwrap();
     let events = std::fs::read_to_string(dir.path().join("demo/circle/encoders.csv")).unwrap();
@@ -124,15 +125,7 @@ fn issue_2_odometry_on_the_demo_log_reports_the_error_against_truth() {
         dir.path(),
     );
     let report = text(&out.stderr);
-    let max: f64 = report
-        .split("max ")
-        .nth(1)
-        .unwrap()
-        .split(' ')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let max = number_after(&report, "max ");
     assert!(max > 20.0, "{report}");
     // Without --out the poses go to standard output.
     assert_eq!(text(&out.stdout).lines().count(), events.lines().count());
@@ -172,6 +165,10 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
         ),
         (&["kinematics", "inverse", "--v", "0.1"], "--omega"),
         (&["frobnicate"], "unrecognized subcommand"),
+        (
+            &["odometry", "bad.csv", "--out", "./bad.csv"],
+            "would overwrite an input file",
+        ),
     ];
     for (args, expected) in cases {
         let out = duckiebot(args, d);
