@@ -95,12 +95,33 @@ pub(crate) const EULER_NEW_HEADING: u8 = 1;
 pub(crate) const MIDPOINT: u8 = 2;
 pub(crate) const EXACT: u8 = 3;
 
-/// A loop body generic over the step method, for
-/// [`HeadingIntegrator::with_method`].
-pub(crate) trait MethodLoop<R> {
-    /// Runs with method `M`.
-    fn run<const M: u8>(self) -> R;
+/// Evaluates `$body` with the const `$m` set to the number of the step
+/// method `$method` (one of [`EULER`] … [`EXACT`]), so that code generic over
+/// `const M: u8` is compiled once per method and a loop inside it does not
+/// dispatch on the method at every step.
+macro_rules! with_method {
+    ($method:expr, $m:ident => $body:expr) => {
+        match $method {
+            $crate::integrate::PoseStep::Euler => {
+                const $m: u8 = $crate::integrate::EULER;
+                $body
+            }
+            $crate::integrate::PoseStep::EulerNewHeading => {
+                const $m: u8 = $crate::integrate::EULER_NEW_HEADING;
+                $body
+            }
+            $crate::integrate::PoseStep::Midpoint => {
+                const $m: u8 = $crate::integrate::MIDPOINT;
+                $body
+            }
+            $crate::integrate::PoseStep::Exact => {
+                const $m: u8 = $crate::integrate::EXACT;
+                $body
+            }
+        }
+    };
 }
+pub(crate) use with_method;
 
 /// Below this |Δθ| (rad) [`arc_coefficients`] uses its series.
 const SERIES_LIMIT: f64 = 0.3;
@@ -113,7 +134,31 @@ const SERIES_LIMIT: f64 = 0.3;
 /// smooth through Δθ = 0; beyond, from `sin_cos`.
 #[inline(always)]
 pub(crate) fn arc_coefficients(d_theta: f64) -> (f64, f64) {
-    if d_theta.abs() < SERIES_LIMIT {
+    if series_holds(d_theta) {
+        arc_series(d_theta)
+    } else {
+        arc_trig(d_theta)
+    }
+}
+
+/// Whether [`arc_series`] is exact to rounding at this Δθ.
+#[inline(always)]
+pub(crate) fn series_holds(d_theta: f64) -> bool {
+    d_theta.abs() < SERIES_LIMIT
+}
+
+/// [`arc_coefficients`] by `sin_cos`, for |Δθ| ≥ 0.3 rad.
+#[inline(never)]
+pub(crate) fn arc_trig(d_theta: f64) -> (f64, f64) {
+    let (s, c) = d_theta.sin_cos();
+    (s / d_theta, (1.0 - c) / d_theta)
+}
+
+/// [`arc_coefficients`] by the series: branch-free, so that a loop of them
+/// vectorises; exact to rounding where [`series_holds`].
+#[inline(always)]
+pub(crate) fn arc_series(d_theta: f64) -> (f64, f64) {
+    {
         // Σ (−u)ᵏ/(2k+1)! and Σ (−u)ᵏ/(2k+2)!, k = 0…5.
         const A: [f64; 6] = [
             1.0,
@@ -136,9 +181,6 @@ pub(crate) fn arc_coefficients(d_theta: f64) -> (f64, f64) {
         let estrin =
             |c: &[f64; 6]| (c[0] + c[1] * u) + u2 * ((c[2] + c[3] * u) + u2 * (c[4] + c[5] * u));
         (estrin(&A), estrin(&B) * d_theta)
-    } else {
-        let (s, c) = d_theta.sin_cos();
-        (s / d_theta, (1.0 - c) / d_theta)
     }
 }
 
@@ -183,24 +225,7 @@ impl HeadingIntegrator {
     /// Advances by d_A (m) and Δθ (rad).
     #[inline]
     pub fn step(&mut self, d_center: f64, d_theta: f64) {
-        match self.method {
-            PoseStep::Euler => self.step_as::<EULER>(d_center, d_theta),
-            PoseStep::EulerNewHeading => self.step_as::<EULER_NEW_HEADING>(d_center, d_theta),
-            PoseStep::Midpoint => self.step_as::<MIDPOINT>(d_center, d_theta),
-            PoseStep::Exact => self.step_as::<EXACT>(d_center, d_theta),
-        }
-    }
-
-    /// Runs `body` with the step method fixed at compile time, so that a
-    /// loop inside it does not dispatch on the method at every step.
-    #[inline(always)]
-    pub(crate) fn with_method<R>(method: PoseStep, body: impl MethodLoop<R>) -> R {
-        match method {
-            PoseStep::Euler => body.run::<EULER>(),
-            PoseStep::EulerNewHeading => body.run::<EULER_NEW_HEADING>(),
-            PoseStep::Midpoint => body.run::<MIDPOINT>(),
-            PoseStep::Exact => body.run::<EXACT>(),
-        }
+        with_method!(self.method, M => self.step_as::<M>(d_center, d_theta))
     }
 
     /// [`HeadingIntegrator::step`] with the method `M` (one of the consts

@@ -7,7 +7,9 @@
 //! timestamp on a Duckiebot, and pairs them by interpolation.
 
 use crate::encoder::{CountOutOfRange, CounterUnwrapper, Wheel};
-use crate::integrate::{HeadingIntegrator, MethodLoop, PoseStep, arc_coefficients};
+use crate::integrate::{
+    HeadingIntegrator, PoseStep, arc_coefficients, arc_series, arc_trig, series_holds, with_method,
+};
 use crate::params::RobotParams;
 use crate::pose::Pose2;
 use std::collections::VecDeque;
@@ -113,16 +115,7 @@ impl Odometry {
     /// Δθ = (d_r − d_l)/(2L).
     #[inline]
     pub fn step_travel(&mut self, d_left: f64, d_right: f64) {
-        match self.integrator.method() {
-            PoseStep::Euler => self.step_travel_as::<{ crate::integrate::EULER }>(d_left, d_right),
-            PoseStep::EulerNewHeading => {
-                self.step_travel_as::<{ crate::integrate::EULER_NEW_HEADING }>(d_left, d_right)
-            }
-            PoseStep::Midpoint => {
-                self.step_travel_as::<{ crate::integrate::MIDPOINT }>(d_left, d_right)
-            }
-            PoseStep::Exact => self.step_travel_as::<{ crate::integrate::EXACT }>(d_left, d_right),
-        }
+        with_method!(self.integrator.method(), M => self.step_travel_as::<M>(d_left, d_right))
     }
 
     #[inline(always)]
@@ -311,14 +304,7 @@ impl PairedOdometry {
     /// ```
     #[inline]
     pub fn push(&mut self, t: f64, left: i64, right: i64) -> Result<OdometrySample, OdometryError> {
-        match self.odometry.integrator.method() {
-            PoseStep::Euler => self.push_as::<{ crate::integrate::EULER }>(t, left, right),
-            PoseStep::EulerNewHeading => {
-                self.push_as::<{ crate::integrate::EULER_NEW_HEADING }>(t, left, right)
-            }
-            PoseStep::Midpoint => self.push_as::<{ crate::integrate::MIDPOINT }>(t, left, right),
-            PoseStep::Exact => self.push_as::<{ crate::integrate::EXACT }>(t, left, right),
-        }
+        with_method!(self.odometry.integrator.method(), M => self.push_as::<M>(t, left, right))
     }
 
     #[inline(always)]
@@ -360,61 +346,75 @@ impl PairedOdometry {
         I: IntoIterator<Item = (f64, i64, i64)>,
         F: FnMut(OdometrySample),
     {
-        struct Body<'a, I, F> {
-            odo: &'a mut PairedOdometry,
-            samples: I,
-            each: F,
-        }
-        impl<I: IntoIterator<Item = (f64, i64, i64)>, F: FnMut(OdometrySample)>
-            MethodLoop<Result<(), (usize, OdometryError)>> for Body<'_, I, F>
-        {
-            #[inline(always)]
-            fn run<const M: u8>(mut self) -> Result<(), (usize, OdometryError)> {
-                // Blocks: first the integer work (checks, unwrapping) of up
-                // to BLOCK samples, then their pose steps, so that the
-                // processor overlaps the two instead of waiting on each.
-                const BLOCK: usize = 128;
-                let mut travel = [(0.0f64, Travel::default()); BLOCK];
-                let mut samples = self.samples.into_iter().enumerate();
-                loop {
-                    let (mut n, mut refused) = (0, None);
-                    while n < BLOCK {
-                        let Some((i, (t, l, r))) = samples.next() else {
-                            break;
-                        };
-                        match self.odo.accept(t, l, r) {
-                            Ok((dl, dr)) => {
-                                travel[n] = (t, self.odo.odometry.prepare(dl, dr));
-                                n += 1;
-                            }
-                            Err(e) => {
-                                refused = Some((i, e));
-                                break;
-                            }
-                        }
+        with_method!(self.odometry.integrator.method(), M => self.push_all_as::<M, I, F>(samples, each))
+    }
+
+    fn push_all_as<const M: u8, I, F>(
+        &mut self,
+        samples: I,
+        mut each: F,
+    ) -> Result<(), (usize, OdometryError)>
+    where
+        I: IntoIterator<Item = (f64, i64, i64)>,
+        F: FnMut(OdometrySample),
+    {
+        // Blocks of up to BLOCK samples in four passes: the integer
+        // work (checks, unwrapping); the step coefficients, a
+        // branch-free loop that vectorises; sin_cos for the rare
+        // large turns; then the pose steps, the only serial part.
+        const BLOCK: usize = 128;
+        let mut t = [0.0f64; BLOCK];
+        let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let (mut dc, mut dth) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let (mut a, mut b) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let inv_b = self.odometry.inv_baseline;
+        let mut samples = samples.into_iter().enumerate();
+        loop {
+            let (mut n, mut refused) = (0, None);
+            while n < BLOCK {
+                let Some((i, (ti, l, r))) = samples.next() else {
+                    break;
+                };
+                match self.accept(ti, l, r) {
+                    Ok((left, right)) => {
+                        (t[n], dl[n], dr[n]) = (ti, left, right);
+                        n += 1;
                     }
-                    for (t, step) in &travel[..n] {
-                        self.odo.odometry.apply_as::<M>(step);
-                        (self.each)(self.odo.odometry.sample(*t));
-                    }
-                    if let Some(refused) = refused {
-                        return Err(refused);
-                    }
-                    if n < BLOCK {
-                        return Ok(());
+                    Err(e) => {
+                        refused = Some((i, e));
+                        break;
                     }
                 }
             }
+            for i in 0..n {
+                dc[i] = 0.5 * (dr[i] + dl[i]);
+                dth[i] = (dr[i] - dl[i]) * inv_b;
+                (a[i], b[i]) = arc_series(dth[i]);
+            }
+            for i in 0..n {
+                if !series_holds(dth[i]) {
+                    (a[i], b[i]) = arc_trig(dth[i]);
+                }
+            }
+            for i in 0..n {
+                let step = Travel {
+                    d_left: dl[i],
+                    d_right: dr[i],
+                    d_center: dc[i],
+                    d_theta: dth[i],
+                    a: a[i],
+                    b: b[i],
+                };
+                self.odometry.apply_as::<M>(&step);
+                each(self.odometry.sample(t[i]));
+            }
+            if let Some(refused) = refused {
+                return Err(refused);
+            }
+            if n < BLOCK {
+                return Ok(());
+            }
         }
-        let method = self.odometry.integrator.method();
-        HeadingIntegrator::with_method(
-            method,
-            Body {
-                odo: self,
-                samples,
-                each,
-            },
-        )
     }
 
     /// The integrator underneath.
