@@ -247,6 +247,13 @@ fn push_all_matches_push_and_stops_at_the_refused_sample() {
         .into_iter()
         .map(|(t, l, r)| (t, l.into(), r.into()))
         .collect();
+    // Large turns (Δθ ≈ 0.6 rad, past the series) at 300 and 301.
+    for s in &mut samples[300..] {
+        s.2 += 40;
+    }
+    for s in &mut samples[301..] {
+        s.1 += 40;
+    }
     samples[700].0 = samples[699].0 - 1.0; // time goes backwards at index 700
     for method in POSE_STEPS {
         let mut one = PairedOdometry::new(Odometry::new(&p, method), 32);
