@@ -218,7 +218,8 @@ pub fn run_odometry<R: Read, W: Write>(
                     odo.push_all(block.iter().copied(), |s| sink.take(s, None))
                         .map_err(|(i, e)| refused(lines[i], e))?;
                 }
-                if block.len() < BLOCK {
+                // A failed write ends the job at once.
+                if block.len() < BLOCK || sink.failed.is_some() {
                     break;
                 }
             }
@@ -234,6 +235,9 @@ pub fn run_odometry<R: Read, W: Write>(
                     .map_err(|e| refused(log.line(), e))?;
                 while let Some(s) = odo.pop_ready() {
                     sink.take(s, odo.odometry().covariance());
+                }
+                if sink.failed.is_some() {
+                    break;
                 }
             }
             odo.finish();
