@@ -117,6 +117,25 @@ impl Encoder {
         };
     }
 
+    /// [`Encoder::update`], losing each pulse with probability `miss`
+    /// (dirt on the disc, a slow interrupt), drawn from `rng`.
+    pub fn update_lossy(&mut self, phi: f64, miss: f64, rng: &mut impl rand::Rng) {
+        if miss <= 0.0 {
+            return self.update(phi);
+        }
+        let index = (phi / self.alpha).floor() as i64;
+        let moved = index - self.index;
+        self.index = index;
+        let kept = (0..moved.unsigned_abs())
+            .filter(|_| rand::RngExt::random::<f64>(rng) >= miss)
+            .count() as i64;
+        let sign = match self.direction {
+            Direction::Quadrature => moved.signum(),
+            Direction::LastCommand => self.command_sign,
+        };
+        self.count += kept * sign;
+    }
+
     /// The unwrapped count, ticks.
     pub fn count(&self) -> i64 {
         self.count

@@ -266,3 +266,266 @@ impl HeadingIntegrator {
         }
     }
 }
+
+/// How the simulator integrates a model over one time step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integrator {
+    /// Forward Euler on the model's velocity states from the previous
+    /// velocities, then the exact SE(2) pose step with the updated velocities
+    /// held over the step (duckietown-world's scheme; first order).
+    Euler,
+    /// Classical fourth-order Runge–Kutta on the whole state.
+    Rk4,
+    /// Adaptive Dormand–Prince 5(4) with these tolerances, as many internal
+    /// steps as the tolerance needs within each time step.
+    Dopri5 {
+        /// Absolute tolerance per state component (SI units).
+        atol: f64,
+        /// Relative tolerance.
+        rtol: f64,
+    },
+}
+
+impl Integrator {
+    /// `euler`, `rk4` or `dopri5`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::Rk4 => "rk4",
+            Integrator::Dopri5 { .. } => "dopri5",
+        }
+    }
+}
+
+/// An unknown integrator name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown integrator '{0}': expected one of euler, rk4, dopri5")]
+pub struct UnknownIntegrator(pub String);
+
+impl FromStr for Integrator {
+    type Err = UnknownIntegrator;
+    /// `dopri5` gets atol = 1e-9, rtol = 1e-7.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "euler" => Ok(Integrator::Euler),
+            "rk4" => Ok(Integrator::Rk4),
+            "dopri5" => Ok(Integrator::Dopri5 {
+                atol: 1e-9,
+                rtol: 1e-7,
+            }),
+            _ => Err(UnknownIntegrator(s.to_owned())),
+        }
+    }
+}
+
+#[inline(always)]
+fn axpy<const N: usize>(y: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
+    let mut out = *y;
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for (c, k) in terms {
+            acc += c * k[i];
+        }
+        *o += h * acc;
+    }
+    out
+}
+
+/// One explicit Euler step of ẏ = f(y): y + h f(y).
+pub fn euler_step<const N: usize>(
+    f: impl Fn(&[f64; N]) -> [f64; N],
+    y: &[f64; N],
+    h: f64,
+) -> [f64; N] {
+    let k = f(y);
+    axpy(y, h, &[(1.0, &k)])
+}
+
+/// One classical Runge–Kutta step of ẏ = f(y).
+#[inline]
+pub fn rk4_step<const N: usize>(
+    f: impl Fn(&[f64; N]) -> [f64; N],
+    y: &[f64; N],
+    h: f64,
+) -> [f64; N] {
+    let k1 = f(y);
+    let k2 = f(&axpy(y, 0.5 * h, &[(1.0, &k1)]));
+    let k3 = f(&axpy(y, 0.5 * h, &[(1.0, &k2)]));
+    let k4 = f(&axpy(y, h, &[(1.0, &k3)]));
+    axpy(
+        y,
+        h / 6.0,
+        &[(1.0, &k1), (2.0, &k2), (2.0, &k3), (1.0, &k4)],
+    )
+}
+
+/// Why an adaptive step gave up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OdeError {
+    /// The step size fell below 1e-12 of the interval (a singularity, or a
+    /// tolerance the problem cannot meet).
+    #[error("the adaptive step size fell to {h:e} s: the tolerance cannot be met")]
+    StepTooSmall {
+        /// The last step size tried, s.
+        h: f64,
+    },
+    /// The state became NaN or infinite.
+    #[error("the state became non-finite")]
+    NonFinite,
+}
+
+/// Dormand–Prince 5(4) with step-size control (Hairer, Nørsett & Wanner,
+/// "Solving ODEs I", II.5): the fifth-order solution is kept, the embedded
+/// fourth-order one gives the error estimate, measured as the RMS over the
+/// components of eᵢ/(atol + rtol·max(|yᵢ|, |y'ᵢ|)) and kept ≤ 1.
+#[derive(Debug, Clone, Copy)]
+pub struct Dopri5 {
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// The step size to try next, s (0: choose from the first interval).
+    pub h: f64,
+    /// Steps taken so far, accepted and rejected.
+    pub steps: (u64, u64),
+}
+
+impl Dopri5 {
+    /// A stepper with these tolerances.
+    pub fn new(atol: f64, rtol: f64) -> Self {
+        Self {
+            atol,
+            rtol,
+            h: 0.0,
+            steps: (0, 0),
+        }
+    }
+
+    /// Integrates ẏ = f(y) from `y` over an interval of length `span` (s),
+    /// landing exactly on its end.
+    pub fn advance<const N: usize>(
+        &mut self,
+        f: impl Fn(&[f64; N]) -> [f64; N],
+        y: &[f64; N],
+        span: f64,
+    ) -> Result<[f64; N], OdeError> {
+        const C2: f64 = 1.0 / 5.0;
+        const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+        const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+        const A5: [f64; 4] = [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+        ];
+        const A6: [f64; 5] = [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+        ];
+        const B: [f64; 6] = [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ];
+        // b − b* (fifth minus fourth order), for the error estimate.
+        const E: [f64; 7] = [
+            71.0 / 57600.0,
+            0.0,
+            -71.0 / 16695.0,
+            71.0 / 1920.0,
+            -17253.0 / 339200.0,
+            22.0 / 525.0,
+            -1.0 / 40.0,
+        ];
+        let mut y = *y;
+        let mut done = 0.0;
+        let mut h = if self.h > 0.0 { self.h.min(span) } else { span };
+        let mut k1 = f(&y);
+        while done < span {
+            let last = h >= span - done;
+            if last {
+                h = span - done;
+            }
+            let k2 = f(&axpy(&y, h, &[(C2, &k1)]));
+            let k3 = f(&axpy(&y, h, &[(A3[0], &k1), (A3[1], &k2)]));
+            let k4 = f(&axpy(&y, h, &[(A4[0], &k1), (A4[1], &k2), (A4[2], &k3)]));
+            let k5 = f(&axpy(
+                &y,
+                h,
+                &[(A5[0], &k1), (A5[1], &k2), (A5[2], &k3), (A5[3], &k4)],
+            ));
+            let k6 = f(&axpy(
+                &y,
+                h,
+                &[
+                    (A6[0], &k1),
+                    (A6[1], &k2),
+                    (A6[2], &k3),
+                    (A6[3], &k4),
+                    (A6[4], &k5),
+                ],
+            ));
+            let y5 = axpy(
+                &y,
+                h,
+                &[
+                    (B[0], &k1),
+                    (B[2], &k3),
+                    (B[3], &k4),
+                    (B[4], &k5),
+                    (B[5], &k6),
+                ],
+            );
+            let k7 = f(&y5);
+            let mut sum = 0.0;
+            for i in 0..N {
+                let e = h
+                    * (E[0] * k1[i]
+                        + E[2] * k3[i]
+                        + E[3] * k4[i]
+                        + E[4] * k5[i]
+                        + E[5] * k6[i]
+                        + E[6] * k7[i]);
+                let scale = self.atol + self.rtol * y[i].abs().max(y5[i].abs());
+                sum += (e / scale) * (e / scale);
+            }
+            let err = (sum / N as f64).sqrt();
+            if !err.is_finite() || y5.iter().any(|v| !v.is_finite()) {
+                if h < 1e-12 * span {
+                    return Err(OdeError::NonFinite);
+                }
+                self.steps.1 += 1;
+                h *= 0.2;
+                continue;
+            }
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
+            if err <= 1.0 {
+                self.steps.0 += 1;
+                done = if last { span } else { done + h };
+                y = y5;
+                k1 = k7; // first same as last
+                if !last {
+                    self.h = h * factor;
+                }
+                h *= factor;
+            } else {
+                self.steps.1 += 1;
+                h *= factor.min(1.0);
+                if h < 1e-12 * span {
+                    return Err(OdeError::StepTooSmall { h });
+                }
+            }
+        }
+        Ok(y)
+    }
+}

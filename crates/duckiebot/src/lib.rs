@@ -11,6 +11,8 @@
 //! | [`integrate`] | pose steps: euler, euler-new-heading, midpoint, exact | §3 |
 //! | [`encoder`] | the wheel-encoder sensor model, counter unwrapping | §4 |
 //! | [`odometry`] | dead reckoning from ticks, covariance | §3–5 |
+//! | [`motor`] | the DC motor and the motor driver | §7, §8 |
+//! | [`dynamics`] | chassis dynamics, physical parameters, identified model | §6, §8 |
 //! | [`sim`] | driving a path: the truth and the encoder events | §2–4 |
 //! | [`workload`] | the hot paths the benchmarks time | — |
 //!
@@ -27,18 +29,25 @@
 //! assert!((s.pose.x - 0.199805).abs() < 1e-6);
 //! ```
 
+pub mod dynamics;
 pub mod encoder;
 pub mod integrate;
 pub mod kinematics;
+pub mod motor;
 pub mod odometry;
 pub mod params;
 pub mod pose;
 pub mod sim;
 pub mod workload;
 
+pub use dynamics::{Chassis, IdentifiedModel, Physics, chassis_acceleration};
 pub use encoder::{CountOutOfRange, CounterUnwrapper, Direction, Encoder, Wheel, wrap_count};
-pub use integrate::{HeadingIntegrator, POSE_STEPS, PoseStep, UnknownPoseStep};
+pub use integrate::{
+    Dopri5, HeadingIntegrator, Integrator, OdeError, POSE_STEPS, PoseStep, UnknownIntegrator,
+    UnknownPoseStep, euler_step, rk4_step,
+};
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
+pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
     Covariance3, EventOdometry, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
     WheelNoise,
@@ -46,8 +55,9 @@ pub use odometry::{
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle};
 pub use sim::{
-    EncoderEvent, EncoderLog, PATH_NAMES, Path, Segment, TrackError, dead_reckon, encoder_events,
-    track_error,
+    Command, EncoderBank, EncoderEvent, EncoderLog, Imperfections, MODELS, ModelKind, Output,
+    PATH_NAMES, Path, SCENARIOS, Scenario, ScenarioDriver, Segment, SimError, Simulator,
+    TrackError, TruthSample, dead_reckon, encoder_events, run, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

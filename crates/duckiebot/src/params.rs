@@ -1,5 +1,6 @@
 //! Robot parameters, the Duckiebot presets and their validation (SPEC §8, §10).
 
+use crate::dynamics::Physics;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -35,6 +36,14 @@ pub enum ParamError {
         gain: f64,
         /// The trim given.
         trim: f64,
+    },
+    /// A quantity that must not be negative.
+    #[error("{field} must not be negative, got {value}")]
+    Negative {
+        /// The field's name as in the TOML file.
+        field: &'static str,
+        /// The value given.
+        value: f64,
     },
     /// The duty-cycle limit must lie in (0, 1].
     #[error("limit must lie in (0, 1], got {0}")]
@@ -152,10 +161,19 @@ pub struct RobotParams {
     pub counter_bits: u32,
     /// Duckietown's kinematics calibration (SPEC §8).
     pub kinematics: DutyCycleMap,
+    /// Chassis, motors, driver, identified model (SPEC §6–8). Estimates:
+    /// see [`Physics::db21m_estimate`]. Absent from a TOML file: the DB21M
+    /// estimate.
+    #[serde(default = "default_physics")]
+    pub physics: Physics,
 }
 
 fn default_counter_bits() -> u32 {
     32
+}
+
+fn default_physics() -> Physics {
+    Physics::db21m_estimate(0.0318)
 }
 
 /// The names [`RobotParams::preset`] accepts.
@@ -175,6 +193,7 @@ impl RobotParams {
             ticks_per_revolution: 135,
             counter_bits: 32,
             kinematics: DutyCycleMap::default(),
+            physics: default_physics(),
         }
     }
 
@@ -198,10 +217,14 @@ impl RobotParams {
     }
 
     /// DB18, the robot Duckietown's gym simulator models: R = 0.0318 m and a
-    /// 0.102 m baseline (the simulator's wheel distance, SPEC §10). The DB18
-    /// had no wheel encoders; the 135-tick resolution of later models is kept
-    /// so that the sensor model can still be run on it.
+    /// 0.102 m baseline (the simulator's wheel distance, SPEC §10), and the
+    /// identified velocity model with the simulator's 0.15 s actuation
+    /// delay (SPEC §8). The DB18 had no wheel encoders; the 135-tick
+    /// resolution of later models is kept so that the sensor model can still
+    /// be run on it.
     pub fn db18() -> Self {
+        let mut physics = default_physics();
+        physics.identified.delay = 0.15;
         Self {
             name: "DB18".into(),
             half_axle: 0.051,
@@ -209,6 +232,7 @@ impl RobotParams {
                 baseline: 0.102,
                 ..DutyCycleMap::default()
             },
+            physics,
             ..Self::db21m()
         }
     }
@@ -277,7 +301,58 @@ impl RobotParams {
         if !(2..=64).contains(&self.counter_bits) {
             return Err(ParamError::CounterBits(self.counter_bits));
         }
-        self.kinematics.validate()
+        self.kinematics.validate()?;
+        self.validate_physics()
+    }
+
+    fn validate_physics(&self) -> Result<(), ParamError> {
+        let ph = &self.physics;
+        let (c, m, d, id) = (&ph.chassis, &ph.motor, &ph.driver, &ph.identified);
+        for (field, value) in [
+            ("physics.chassis.com_offset", c.com_offset),
+            ("physics.identified.u2", id.u2),
+            ("physics.identified.u3", id.u3),
+            ("physics.identified.w2", id.w2),
+            ("physics.identified.w3", id.w3),
+            ("physics.identified.alpha_u", id.alpha_u),
+            ("physics.identified.alpha_w", id.alpha_w),
+        ] {
+            finite(field, value)?;
+        }
+        for (field, value) in [
+            ("physics.chassis.mass", c.mass),
+            ("physics.chassis.yaw_inertia", c.yaw_inertia),
+            ("physics.motor.resistance", m.resistance),
+            ("physics.motor.back_emf", m.back_emf),
+            ("physics.motor.torque_constant", m.torque_constant),
+            ("physics.motor.gear_ratio", m.gear_ratio),
+            ("physics.driver.supply_voltage", d.supply_voltage),
+        ] {
+            finite(field, value)?;
+            positive(field, value)?;
+        }
+        for (field, value) in [
+            ("physics.chassis.wheel_inertia", c.wheel_inertia),
+            ("physics.motor.inductance", m.inductance),
+            ("physics.motor.friction", m.friction),
+            ("physics.motor.rotor_inertia", m.rotor_inertia),
+            ("physics.driver.dead_band", d.dead_band),
+            ("physics.identified.u1", id.u1),
+            ("physics.identified.w1", id.w1),
+            ("physics.identified.delay", id.delay),
+        ] {
+            finite(field, value)?;
+            if value < 0.0 {
+                return Err(ParamError::Negative { field, value });
+            }
+        }
+        if m.inductance > 0.0 && m.rotor_inertia <= 0.0 {
+            return Err(ParamError::NonPositive {
+                field: "physics.motor.rotor_inertia",
+                value: m.rotor_inertia,
+            });
+        }
+        Ok(())
     }
 }
 

@@ -5,3 +5,4 @@ mod integrate;
 mod kinematics;
 mod odometry;
 mod params;
+mod sim;

@@ -1,4 +1,4 @@
-//! Kinematic driving along a path and the encoder events it produces
+//! Kinematic driving along a fixed path and the encoder events it produces
 //! (SPEC §2, §3, §4): the truth and what the robot's encoders would report.
 //!
 //! A [`Path`] is a list of [`Segment`]s, each holding constant wheel speeds

@@ -1,0 +1,390 @@
+//! The simulator (SPEC §2–8): a model of the robot driven by commands, the
+//! truth it produces, and what the robot's own encoders report.
+//!
+//! - [`path`]: fixed paths of piecewise-constant wheel speeds with an exact
+//!   truth (the kinematic reference);
+//! - [`model`]: the `kinematic`, `pwm`, `dc-motor` and `dynamic` models;
+//! - [`scenario`]: built-in manoeuvres, the UMBmark square among them;
+//! - [`Simulator`]: integrates a model step by step; [`run`] drives it with
+//!   a command source and streams truth samples and encoder events.
+
+pub mod model;
+pub mod path;
+pub mod scenario;
+
+pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, UnknownModel};
+pub use path::*;
+pub use scenario::{SCENARIOS, Scenario, ScenarioDriver, UnknownScenario};
+
+use crate::encoder::{Encoder, Wheel, wrap_count};
+use crate::integrate::{Dopri5, HeadingIntegrator, Integrator, OdeError, PoseStep, rk4_step};
+use crate::params::{ParamError, RobotParams};
+use crate::pose::{Pose2, Twist2, WheelSpeeds};
+use model::{Actuation, Model, S0};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use std::collections::VecDeque;
+
+/// Why a simulation could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The robot's parameters are invalid.
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    /// A time step that is not a positive finite number.
+    #[error("the time step must be a positive number of seconds, got {0}")]
+    BadStep(f64),
+    /// A command with a NaN or infinite value.
+    #[error("a command value is not a finite number")]
+    NonFiniteCommand,
+    /// The adaptive integrator gave up.
+    #[error(transparent)]
+    Ode(#[from] OdeError),
+    /// A probability or fraction outside [0, 1).
+    #[error("{0} must lie in [0, 1)")]
+    Fraction(&'static str),
+}
+
+/// The truth at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruthSample {
+    /// s.
+    pub t: f64,
+    /// Pose of A (θ unwrapped).
+    pub pose: Pose2,
+    /// Ground twist.
+    pub twist: Twist2,
+    /// Wheel speeds the encoders see, rad/s.
+    pub wheel_speeds: WheelSpeeds,
+}
+
+/// A model of a robot, integrated step by step.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    model: Model,
+    integrator: Integrator,
+    dopri: Dopri5,
+    t: f64,
+    state: State,
+    /// The pose for the Euler scheme (cached heading rotation).
+    heading: HeadingIntegrator,
+    actuation: Actuation,
+    /// Commands waiting out the actuation delay: (time due, actuation).
+    pending: VecDeque<(f64, Actuation)>,
+    delay: f64,
+    rng: Xoshiro256PlusPlus,
+    slip_noise: Option<Normal<f64>>,
+}
+
+impl Simulator {
+    /// A robot at rest at the origin. `seed` drives every random part.
+    pub fn new(
+        params: &RobotParams,
+        kind: ModelKind,
+        integrator: Integrator,
+        flaws: Imperfections,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        params.validate()?;
+        for (name, v) in [
+            ("slip (left)", flaws.slip[0]),
+            ("slip (right)", flaws.slip[1]),
+            ("missed-pulse probability", flaws.missed_pulse),
+        ] {
+            if !(0.0..1.0).contains(&v) {
+                return Err(SimError::Fraction(name));
+            }
+        }
+        if !(flaws.slip_noise >= 0.0 && flaws.slip_noise < 1.0) {
+            return Err(SimError::Fraction("slip noise"));
+        }
+        if !flaws.torque_disturbance.is_finite() {
+            return Err(SimError::NonFiniteCommand);
+        }
+        let model = Model::new(kind, params, flaws);
+        let actuation = model.actuation(Command::STOP);
+        let (atol, rtol) = match integrator {
+            Integrator::Dopri5 { atol, rtol } => (atol, rtol),
+            _ => (1e-9, 1e-7),
+        };
+        Ok(Self {
+            delay: if kind == ModelKind::Pwm {
+                params.physics.identified.delay
+            } else {
+                0.0
+            },
+            model,
+            integrator,
+            dopri: Dopri5::new(atol, rtol),
+            t: 0.0,
+            state: [0.0; STATE_LEN],
+            heading: HeadingIntegrator::new(PoseStep::Exact, Pose2::default()),
+            actuation,
+            pending: VecDeque::new(),
+            rng: Xoshiro256PlusPlus::seed_from_u64(seed),
+            slip_noise: (flaws.slip_noise > 0.0)
+                .then(|| Normal::new(0.0, flaws.slip_noise).expect("checked")),
+        })
+    }
+
+    /// The model in use.
+    pub fn kind(&self) -> ModelKind {
+        self.model.kind
+    }
+
+    /// Time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The full state (see [`model`]).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Wheel angles (left, right) the encoders see, rad.
+    pub fn wheel_angles(&self) -> [f64; 2] {
+        [self.state[3], self.state[4]]
+    }
+
+    /// The sign (±1, 0) of each wheel's command in force.
+    pub fn command_signs(&self) -> [f64; 2] {
+        let sign = |u: f64| {
+            if u > 0.0 {
+                1.0
+            } else if u < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        [sign(self.actuation.duty[0]), sign(self.actuation.duty[1])]
+    }
+
+    /// Gives a new command; it takes effect after the model's actuation
+    /// delay (`pwm` only), at a step boundary.
+    pub fn command(&mut self, command: Command) -> Result<(), SimError> {
+        if !command.is_finite() {
+            return Err(SimError::NonFiniteCommand);
+        }
+        let a = self.model.actuation(command);
+        if self.delay > 0.0 {
+            self.pending.push_back((self.t + self.delay, a));
+        } else {
+            self.actuation = a;
+        }
+        Ok(())
+    }
+
+    /// Advances by `dt` seconds.
+    pub fn step(&mut self, dt: f64) -> Result<(), SimError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(SimError::BadStep(dt));
+        }
+        while let Some(&(due, a)) = self.pending.front() {
+            if due > self.t + 1e-12 {
+                break;
+            }
+            self.actuation = a;
+            self.pending.pop_front();
+        }
+        let slip = match &self.slip_noise {
+            Some(n) => [n.sample(&mut self.rng), n.sample(&mut self.rng)],
+            None => [0.0; 2],
+        };
+        let (model, a) = (&self.model, &self.actuation);
+        match self.integrator {
+            Integrator::Euler => {
+                // Velocities first, from the previous velocities; then the
+                // exact pose step with the new ones held over dt.
+                let s = &mut self.state;
+                let mut rates = [0.0; STATE_LEN];
+                let before = model.motion(s, a, slip);
+                model.model_rates(s, a, &before, &mut rates);
+                for i in S0..STATE_LEN {
+                    s[i] += dt * rates[i];
+                }
+                let m = model.motion(s, a, slip);
+                self.heading.step(m.v * dt, m.omega * dt);
+                let p = self.heading.pose();
+                (s[0], s[1], s[2]) = (p.x, p.y, p.theta);
+                s[3] += m.wheel_rate[0] * dt;
+                s[4] += m.wheel_rate[1] * dt;
+            }
+            Integrator::Rk4 => {
+                self.state = rk4_step(|y| model.derivative(y, a, slip), &self.state, dt);
+            }
+            Integrator::Dopri5 { .. } => {
+                self.state =
+                    self.dopri
+                        .advance(|y| model.derivative(y, a, slip), &self.state, dt)?;
+            }
+        }
+        if !self.state.iter().all(|v| v.is_finite()) {
+            return Err(SimError::Ode(OdeError::NonFinite));
+        }
+        self.model
+            .settle_currents(&mut self.state, &self.actuation, slip);
+        self.t += dt;
+        Ok(())
+    }
+
+    /// The truth now.
+    pub fn sample(&self) -> TruthSample {
+        let m = self.model.motion(&self.state, &self.actuation, [0.0; 2]);
+        TruthSample {
+            t: self.t,
+            pose: Pose2::new(self.state[0], self.state[1], self.state[2]),
+            twist: Twist2::new(m.v, m.omega),
+            wheel_speeds: WheelSpeeds::new(m.wheel_rate[0], m.wheel_rate[1]),
+        }
+    }
+}
+
+/// The two encoders of a simulated robot, publishing as [`EncoderLog`]
+/// says, with pulses lost at the model's missed-pulse probability.
+#[derive(Debug, Clone)]
+pub struct EncoderBank {
+    encoders: [Encoder; 2],
+    log: EncoderLog,
+    /// Index of each wheel's next message and its time.
+    next: [(u64, f64); 2],
+    miss: f64,
+    rng: Xoshiro256PlusPlus,
+}
+
+impl EncoderBank {
+    /// Encoders for `params`' resolution, at wheel angles 0.
+    pub fn new(params: &RobotParams, log: &EncoderLog, missed_pulse: f64) -> Self {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(log.seed);
+        let enc = || {
+            Encoder::new(
+                params.ticks_per_revolution,
+                log.direction,
+                log.counter_bits,
+                0.0,
+            )
+        };
+        let mut bank = Self {
+            encoders: [enc(), enc()],
+            log: log.clone(),
+            next: [(0, 0.0); 2],
+            miss: missed_pulse,
+            rng: Xoshiro256PlusPlus::seed_from_u64(rng.random()),
+        };
+        for w in 0..2 {
+            bank.next[w] = (0, bank.publish_time(w, 0, &mut rng));
+        }
+        bank.rng = rng;
+        bank
+    }
+
+    fn publish_time(&self, w: usize, k: u64, rng: &mut Xoshiro256PlusPlus) -> f64 {
+        let period = 1.0 / self.log.rate_hz[w];
+        let jitter = self.log.jitter.min(0.49 * period);
+        let nominal = self.log.phase[w] + k as f64 * period;
+        let j = if jitter > 0.0 {
+            rng.random_range(-jitter..=jitter)
+        } else {
+            0.0
+        };
+        (nominal + j).max(0.0)
+    }
+
+    /// Sets the direction each encoder counts in (the driver's last command).
+    pub fn command(&mut self, signs: [f64; 2]) {
+        self.encoders[0].command(signs[0]);
+        self.encoders[1].command(signs[1]);
+    }
+
+    /// The wheels turned linearly from `phi0` at `t0` to `phi1` at `t1`:
+    /// emits the messages published in (t0, t1], in time order.
+    pub fn advance(
+        &mut self,
+        t0: f64,
+        phi0: [f64; 2],
+        t1: f64,
+        phi1: [f64; 2],
+        mut emit: impl FnMut(EncoderEvent),
+    ) {
+        loop {
+            let w = if self.next[0].1 <= self.next[1].1 {
+                0
+            } else {
+                1
+            };
+            let (k, tp) = self.next[w];
+            if tp > t1 {
+                break;
+            }
+            let f = if t1 > t0 {
+                ((tp - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            for (i, e) in self.encoders.iter_mut().enumerate() {
+                e.update_lossy(phi0[i] + f * (phi1[i] - phi0[i]), self.miss, &mut self.rng);
+            }
+            let count = wrap_count(
+                self.encoders[w].count() + self.log.initial_count[w],
+                self.log.counter_bits,
+            );
+            emit(EncoderEvent {
+                t_ns: (tp * 1e9).round() as i64,
+                wheel: if w == 0 { Wheel::Left } else { Wheel::Right },
+                count,
+            });
+            let mut rng = self.rng.clone();
+            let next = self.publish_time(w, k + 1, &mut rng);
+            self.rng = rng;
+            self.next[w] = (k + 1, next.max(tp));
+        }
+        for (i, e) in self.encoders.iter_mut().enumerate() {
+            e.update_lossy(phi1[i], self.miss, &mut self.rng);
+        }
+    }
+}
+
+/// What [`run`] streams out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Output {
+    /// The truth after each step (and at t = 0).
+    Truth(TruthSample),
+    /// An encoder message.
+    Encoder(EncoderEvent),
+}
+
+/// Runs `sim` for `duration` seconds in steps of `dt`, asking `commands`
+/// for the command before each step (`None` keeps the last one), and
+/// streams the truth and the encoders' messages to `out`.
+pub fn run(
+    sim: &mut Simulator,
+    encoders: &mut EncoderBank,
+    duration: f64,
+    dt: f64,
+    mut commands: impl FnMut(f64, &TruthSample) -> Option<Command>,
+    mut out: impl FnMut(Output),
+) -> Result<(), SimError> {
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(SimError::BadStep(dt));
+    }
+    let steps = (duration / dt).round().max(0.0) as u64;
+    let mut truth = sim.sample();
+    out(Output::Truth(truth));
+    for _ in 0..steps {
+        if let Some(c) = commands(truth.t, &truth) {
+            sim.command(c)?;
+        }
+        let (t0, phi0) = (sim.time(), sim.wheel_angles());
+        // The direction in force over this step (after any delayed command).
+        sim.step(dt)?;
+        encoders.command(sim.command_signs());
+        encoders.advance(t0, phi0, sim.time(), sim.wheel_angles(), |e| {
+            out(Output::Encoder(e))
+        });
+        truth = sim.sample();
+        out(Output::Truth(truth));
+    }
+    Ok(())
+}

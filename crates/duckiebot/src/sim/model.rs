@@ -1,0 +1,336 @@
+//! The four models of the robot, from what the driver is given to how the
+//! robot moves (SPEC §2, §6–8), on one state layout.
+//!
+//! State (SI units): `[x, y, θ, φ_l, φ_r, s0, s1, s2, s3]` — the pose of A,
+//! the wheel angles the encoders see, and up to four model states:
+//!
+//! | model | s0 | s1 | s2 | s3 |
+//! |---|---|---|---|---|
+//! | `kinematic` | – | – | – | – |
+//! | `pwm` | v (m/s) | ω (rad/s) | – | – |
+//! | `dc-motor` | i_l (A) | i_r (A) | φ̇_l (rad/s) | φ̇_r (rad/s) |
+//! | `dynamic` | i_l (A) | i_r (A) | v (m/s) | ω (rad/s) |
+
+use crate::kinematics::inverse;
+use crate::params::RobotParams;
+use crate::pose::Twist2;
+use std::fmt;
+use std::str::FromStr;
+
+/// Length of the state vector.
+pub const STATE_LEN: usize = 9;
+/// The state vector; see the module documentation.
+pub type State = [f64; STATE_LEN];
+/// Index of the first model state (s0).
+pub const S0: usize = 5;
+
+/// Which model of the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ModelKind {
+    /// Duty cycles (or wheel speeds) take effect at once ("In practice",
+    /// SPEC §8): φ̇ = k·u per wheel, with the driver's dead band and |u| ≤ 1.
+    Kinematic,
+    /// Duckietown's identified velocity model (SPEC §8), with its actuation
+    /// delay.
+    Pwm,
+    /// Each wheel driven by its DC motor from voltage (SPEC §7); the robot's
+    /// speeds follow the wheels (no chassis inertia).
+    DcMotor,
+    /// Voltage → current → wheel torque → chassis dynamics with mass, yaw
+    /// inertia, centre-of-mass offset and wheel inertia (SPEC §6, §7).
+    Dynamic,
+}
+
+/// Every [`ModelKind`].
+pub const MODELS: [ModelKind; 4] = [
+    ModelKind::Kinematic,
+    ModelKind::Pwm,
+    ModelKind::DcMotor,
+    ModelKind::Dynamic,
+];
+
+impl ModelKind {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Kinematic => "kinematic",
+            ModelKind::Pwm => "pwm",
+            ModelKind::DcMotor => "dc-motor",
+            ModelKind::Dynamic => "dynamic",
+        }
+    }
+}
+
+impl fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown model name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown model '{0}': expected one of kinematic, pwm, dc-motor, dynamic")]
+pub struct UnknownModel(pub String);
+
+impl FromStr for ModelKind {
+    type Err = UnknownModel;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        MODELS
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownModel(s.to_owned()))
+    }
+}
+
+/// A command to the robot, held until the next one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Duty cycles (left, right) in [−1, 1], as the wheels driver takes them.
+    Duty(f64, f64),
+    /// Motor voltages (left, right), V.
+    Voltage(f64, f64),
+    /// Wheel speeds (left, right), rad/s.
+    WheelSpeed(f64, f64),
+    /// A body twist, passed through Duckietown's kinematics node first.
+    Twist(Twist2),
+}
+
+impl Command {
+    /// At rest.
+    pub const STOP: Command = Command::Duty(0.0, 0.0);
+
+    /// Whether every number is finite.
+    pub fn is_finite(&self) -> bool {
+        match *self {
+            Command::Duty(a, b) | Command::Voltage(a, b) | Command::WheelSpeed(a, b) => {
+                a.is_finite() && b.is_finite()
+            }
+            Command::Twist(t) => t.v.is_finite() && t.omega.is_finite(),
+        }
+    }
+}
+
+/// The flaws of a real robot that calibration and error models exist for;
+/// all random parts are seeded.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Imperfections {
+    /// Fraction of each wheel's rim speed (left, right) lost to slip: the
+    /// ground moves (1 − s)·R φ̇ while the encoder sees φ̇.
+    pub slip: [f64; 2],
+    /// Standard deviation of a random extra slip fraction drawn each step.
+    pub slip_noise: f64,
+    /// Probability that the encoder misses a pulse.
+    pub missed_pulse: f64,
+    /// A constant yaw disturbance torque τ_d on the chassis (`dynamic`), N·m.
+    pub torque_disturbance: f64,
+}
+
+/// What the model is driven by, resolved once per command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Actuation {
+    /// Duty cycles after the driver's clamp and dead band.
+    pub duty: [f64; 2],
+    /// Motor voltages, V.
+    pub voltage: [f64; 2],
+    /// Wheel speeds of the kinematic model, rad/s.
+    pub wheel_speed: [f64; 2],
+}
+
+/// Ground twist and the wheel-angle rates the encoders see.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Motion {
+    pub v: f64,
+    pub omega: f64,
+    pub wheel_rate: [f64; 2],
+}
+
+/// A model bound to a robot's parameters.
+#[derive(Debug, Clone)]
+pub(crate) struct Model {
+    pub kind: ModelKind,
+    pub params: RobotParams,
+    /// Effective mass and yaw inertia (SPEC §6).
+    inertia: (f64, f64),
+    /// Inertia at each wheel axle for `dc-motor`: I_w + n² J_m.
+    wheel_inertia: f64,
+    pub flaws: Imperfections,
+}
+
+impl Model {
+    pub fn new(kind: ModelKind, params: &RobotParams, flaws: Imperfections) -> Self {
+        let ph = &params.physics;
+        let r = 0.5 * (params.wheel_radius_left + params.wheel_radius_right);
+        let n = ph.motor.gear_ratio;
+        Self {
+            kind,
+            params: params.clone(),
+            inertia: ph.effective_inertia(r, params.half_axle),
+            wheel_inertia: ph.chassis.wheel_inertia + n * n * ph.motor.rotor_inertia,
+            flaws,
+        }
+    }
+
+    /// Resolves a command: twist through the kinematics node's map to duty
+    /// cycles; duty ↔ voltage through the driver; wheel speeds ↔ duty
+    /// through φ̇ = k·u.
+    pub fn actuation(&self, command: Command) -> Actuation {
+        let map = &self.params.kinematics;
+        let driver = &self.params.physics.driver;
+        let k = map.k;
+        let limit = |u: f64| {
+            let u = u.clamp(-1.0, 1.0);
+            if u.abs() <= driver.dead_band { 0.0 } else { u }
+        };
+        let from_duty = |l: f64, r: f64| {
+            let duty = [limit(l), limit(r)];
+            Actuation {
+                duty,
+                voltage: [driver.voltage(duty[0]), driver.voltage(duty[1])],
+                wheel_speed: [k * duty[0], k * duty[1]],
+            }
+        };
+        match command {
+            Command::Duty(l, r) => from_duty(l, r),
+            Command::Twist(t) => {
+                let d = map.duty_from_twist(t).duty;
+                from_duty(d.left, d.right)
+            }
+            Command::WheelSpeed(l, r) => from_duty(l / k, r / k),
+            Command::Voltage(l, r) => {
+                let s = driver.supply_voltage;
+                let v = [l.clamp(-s, s), r.clamp(-s, s)];
+                Actuation {
+                    duty: [driver.duty_for_voltage(v[0]), driver.duty_for_voltage(v[1])],
+                    voltage: v,
+                    wheel_speed: [
+                        k * driver.duty_for_voltage(v[0]),
+                        k * driver.duty_for_voltage(v[1]),
+                    ],
+                }
+            }
+        }
+    }
+
+    /// Ground twist and encoder wheel rates in state `s`.
+    #[inline]
+    pub fn motion(&self, s: &State, a: &Actuation, extra_slip: [f64; 2]) -> Motion {
+        let p = &self.params;
+        let (rl, rr, l) = (p.wheel_radius_left, p.wheel_radius_right, p.half_axle);
+        let keep = [
+            1.0 - self.flaws.slip[0] - extra_slip[0],
+            1.0 - self.flaws.slip[1] - extra_slip[1],
+        ];
+        let from_wheels = |w: [f64; 2]| {
+            let (gl, gr) = (rl * w[0] * keep[0], rr * w[1] * keep[1]);
+            Motion {
+                v: 0.5 * (gl + gr),
+                omega: (gr - gl) / (2.0 * l),
+                wheel_rate: w,
+            }
+        };
+        let from_twist = |v: f64, omega: f64| {
+            let w = inverse(p, Twist2::new(v, omega));
+            Motion {
+                v,
+                omega,
+                wheel_rate: [w.left / keep[0], w.right / keep[1]],
+            }
+        };
+        match self.kind {
+            ModelKind::Kinematic => from_wheels(a.wheel_speed),
+            ModelKind::DcMotor => from_wheels([s[S0 + 2], s[S0 + 3]]),
+            ModelKind::Pwm => from_twist(s[S0], s[S0 + 1]),
+            ModelKind::Dynamic => from_twist(s[S0 + 2], s[S0 + 3]),
+        }
+    }
+
+    /// Armature currents: the state when L_a > 0, else quasi-static.
+    #[inline]
+    fn currents(&self, s: &State, a: &Actuation, wheel_rate: [f64; 2]) -> [f64; 2] {
+        let m = &self.params.physics.motor;
+        if m.inductance > 0.0 {
+            [s[S0], s[S0 + 1]]
+        } else {
+            let n = m.gear_ratio;
+            [
+                m.quasi_static_current(a.voltage[0], n * wheel_rate[0]),
+                m.quasi_static_current(a.voltage[1], n * wheel_rate[1]),
+            ]
+        }
+    }
+
+    /// Time derivatives of the model states s0…s3 (the rest left 0).
+    #[inline]
+    pub fn model_rates(&self, s: &State, a: &Actuation, motion: &Motion, out: &mut State) {
+        let ph = &self.params.physics;
+        let m = &ph.motor;
+        let n = m.gear_ratio;
+        match self.kind {
+            ModelKind::Kinematic => {}
+            ModelKind::Pwm => {
+                let (dv, dw) = ph
+                    .identified
+                    .acceleration(s[S0], s[S0 + 1], a.duty[0], a.duty[1]);
+                out[S0] = dv;
+                out[S0 + 1] = dw;
+            }
+            ModelKind::DcMotor | ModelKind::Dynamic => {
+                let w = motion.wheel_rate;
+                let i = self.currents(s, a, w);
+                out[S0] = m.current_rate(a.voltage[0], i[0], n * w[0]);
+                out[S0 + 1] = m.current_rate(a.voltage[1], i[1], n * w[1]);
+                // Wheel torques through the gearbox, N·m.
+                let tau = [
+                    n * m.shaft_torque(i[0], n * w[0]),
+                    n * m.shaft_torque(i[1], n * w[1]),
+                ];
+                if self.kind == ModelKind::DcMotor {
+                    out[S0 + 2] = tau[0] / self.wheel_inertia;
+                    out[S0 + 3] = tau[1] / self.wheel_inertia;
+                } else {
+                    let p = &self.params;
+                    let (dv, dw) = crate::dynamics::chassis_acceleration(
+                        &ph.chassis,
+                        self.inertia,
+                        p.half_axle,
+                        s[S0 + 2],
+                        s[S0 + 3],
+                        tau[0] / p.wheel_radius_left,
+                        tau[1] / p.wheel_radius_right,
+                        self.flaws.torque_disturbance,
+                    );
+                    out[S0 + 2] = dv;
+                    out[S0 + 3] = dw;
+                }
+            }
+        }
+    }
+
+    /// The full derivative: pose and wheel angles from the motion, then the
+    /// model states.
+    #[inline]
+    pub fn derivative(&self, s: &State, a: &Actuation, extra_slip: [f64; 2]) -> State {
+        let motion = self.motion(s, a, extra_slip);
+        let (sin, cos) = s[2].sin_cos();
+        let mut d = [0.0; STATE_LEN];
+        d[0] = motion.v * cos;
+        d[1] = motion.v * sin;
+        d[2] = motion.omega;
+        d[3] = motion.wheel_rate[0];
+        d[4] = motion.wheel_rate[1];
+        self.model_rates(s, a, &motion, &mut d);
+        d
+    }
+
+    /// Sets quasi-static currents in the state (for output when L_a = 0).
+    pub fn settle_currents(&self, s: &mut State, a: &Actuation, extra_slip: [f64; 2]) {
+        if matches!(self.kind, ModelKind::DcMotor | ModelKind::Dynamic)
+            && self.params.physics.motor.inductance <= 0.0
+        {
+            let w = self.motion(s, a, extra_slip).wheel_rate;
+            let i = self.currents(s, a, w);
+            s[S0] = i[0];
+            s[S0 + 1] = i[1];
+        }
+    }
+}

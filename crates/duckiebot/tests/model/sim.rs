@@ -1,0 +1,489 @@
+use duckiebot::*;
+use std::f64::consts::PI;
+
+fn sim(kind: ModelKind, integrator: Integrator) -> Simulator {
+    Simulator::new(
+        &RobotParams::db21m(),
+        kind,
+        integrator,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap()
+}
+
+#[test]
+fn textbook_motor_poles_gain_and_steady_state() {
+    // SPEC §7: poles −2.0025 and −9.9975, DC gain 0.0999 rad/s per V.
+    let m = DcMotor::textbook();
+    let [(p1, i1), (p2, i2)] = m.poles().unwrap();
+    assert!(
+        (p1 + 2.0025).abs() < 5e-5 && (p2 + 9.9975).abs() < 5e-5,
+        "{p1} {p2}"
+    );
+    assert_eq!((i1, i2), (0.0, 0.0));
+    assert!((m.dc_gain() - 0.0999).abs() < 5e-5);
+    // Integrating the two equations gives the same steady state:
+    // φ̇ = V/(R_a b/K_i + K_b).
+    let f = |y: &[f64; 2]| {
+        let (i, w) = (y[0], y[1]);
+        [
+            m.current_rate(2.0, i, w),
+            m.shaft_torque(i, w) / m.rotor_inertia,
+        ]
+    };
+    let mut y = [0.0, 0.0];
+    for _ in 0..10_000 {
+        y = rk4_step(f, &y, 1e-3);
+    }
+    assert!((y[1] - m.steady_speed(2.0)).abs() < 1e-9);
+    assert!((m.steady_speed(2.0) - 2.0 * m.dc_gain()).abs() < 1e-12);
+    // The slower pole sets the response: at t = 1/2.0025 s the speed has
+    // covered about 1 − 1/e of the way, less the fast pole's lag.
+    assert!(
+        DcMotor {
+            inductance: 0.0,
+            ..m
+        }
+        .poles()
+        .is_none()
+    );
+}
+
+#[test]
+fn driver_maps_duty_to_pwm_with_its_dead_band() {
+    let d = MotorDriver::default();
+    assert_eq!(d.pwm(0.005), 0.0);
+    assert_eq!(d.pwm(1.0), 255.0);
+    assert_eq!(d.pwm(-0.5), (0.5f64 * 195.0 + 60.0).floor());
+    assert_eq!(d.voltage(1.5), 5.0);
+    assert!((d.voltage(-0.5) + 5.0 * 157.0 / 255.0).abs() < 1e-12);
+    assert!((d.duty_for_voltage(d.voltage(0.6)) - 0.6).abs() < 1.0 / 195.0);
+}
+
+#[test]
+fn chassis_without_forces_conserves_energy_and_decouples_at_c_zero() {
+    let ph = RobotParams::db21m().physics;
+    let inertia = ph.effective_inertia(0.0318, 0.05);
+    fn f(c: Chassis, inertia: (f64, f64)) -> impl Fn(&[f64; 2]) -> [f64; 2] {
+        move |y: &[f64; 2]| {
+            let (dv, dw) = chassis_acceleration(&c, inertia, 0.05, y[0], y[1], 0.0, 0.0, 0.0);
+            [dv, dw]
+        }
+    }
+    let energy = |y: &[f64; 2]| 0.5 * inertia.0 * y[0] * y[0] + 0.5 * inertia.1 * y[1] * y[1];
+    let c = Chassis {
+        com_offset: 0.05,
+        ..ph.chassis
+    };
+    let mut ode = Dopri5::new(1e-12, 1e-12);
+    let y0 = [0.3, 2.0];
+    let y = ode.advance(f(c, inertia), &y0, 5.0).unwrap();
+    assert!(y[0] != y0[0], "with c ≠ 0 the velocities exchange energy");
+    assert!((energy(&y) - energy(&y0)).abs() < 1e-9 * energy(&y0));
+    let c0 = Chassis {
+        com_offset: 0.0,
+        ..ph.chassis
+    };
+    let y = ode.advance(f(c0, inertia), &y0, 5.0).unwrap();
+    assert_eq!(y, y0, "c = 0: v and θ̇ decouple and stay");
+}
+
+#[test]
+fn pwm_step_responses_match_spec_8() {
+    // From rest with u = (1, 1): v(t) = 0.6 (1 − e^(−5t)).
+    let mut s = sim(ModelKind::Pwm, Integrator::Rk4);
+    s.command(Command::Duty(1.0, 1.0)).unwrap();
+    for k in 1..=100 {
+        s.step(0.01).unwrap();
+        let t = 0.01 * k as f64;
+        assert!(
+            (s.sample().twist.v - 0.6 * (1.0 - (-5.0 * t).exp())).abs() < 1e-7,
+            "t = {t}"
+        );
+    }
+    // With (−0.5, +0.5): ω(t) = 3.75 (1 − e^(−4t)), v = 0.
+    let mut s = sim(ModelKind::Pwm, Integrator::Rk4);
+    s.command(Command::Duty(-0.5, 0.5)).unwrap();
+    for k in 1..=100 {
+        s.step(0.01).unwrap();
+        let t = 0.01 * k as f64;
+        let w = s.sample().twist;
+        assert!((w.omega - 3.75 * (1.0 - (-4.0 * t).exp())).abs() < 1e-7 && w.v.abs() < 1e-15);
+    }
+}
+
+/// duckietown-world's DynamicModel, written out independently: forward
+/// Euler on (v, ω) from the previous velocities, then the SE(2) exponential
+/// with the new velocities over the step.
+fn duckietown_world_step(q: Pose2, v: f64, w: f64, ul: f64, ur: f64, dt: f64) -> (Pose2, f64, f64) {
+    let (ul, ur) = (ul.clamp(-1.0, 1.0), ur.clamp(-1.0, 1.0));
+    let v1 = v + dt * (-5.0 * v + 1.5 * (ur + ul));
+    let w1 = w + dt * (-4.0 * w + 15.0 * (ur - ul));
+    let (d, th) = (v1 * dt, w1 * dt);
+    let (fx, fy) = if th.abs() < 1e-12 {
+        (d, 0.0)
+    } else {
+        (d * th.sin() / th, d * (1.0 - th.cos()) / th)
+    };
+    let (s, c) = q.theta.sin_cos();
+    (
+        Pose2::new(q.x + c * fx - s * fy, q.y + s * fx + c * fy, q.theta + th),
+        v1,
+        w1,
+    )
+}
+
+#[test]
+fn pwm_with_euler_reproduces_duckietown_world_step_for_step() {
+    let mut s = sim(ModelKind::Pwm, Integrator::Euler);
+    let (mut q, mut v, mut w) = (Pose2::default(), 0.0, 0.0);
+    let dt = 1.0 / 30.0;
+    for k in 0..300 {
+        // Commands beyond ±1 are clipped.
+        let (ul, ur) = if k < 100 {
+            (0.8, 1.4)
+        } else if k < 200 {
+            (-0.3, 0.6)
+        } else {
+            (0.2, 0.2)
+        };
+        s.command(Command::Duty(ul, ur)).unwrap();
+        s.step(dt).unwrap();
+        (q, v, w) = duckietown_world_step(q, v, w, ul, ur, dt);
+        let t = s.sample();
+        // Equal but for rounding (the two evaluate the arc differently).
+        assert!(
+            t.pose.distance(&q) < 1e-11 && (t.pose.theta - q.theta).abs() < 1e-11,
+            "step {k}"
+        );
+        assert!((t.twist.v - v).abs() < 1e-13 && (t.twist.omega - w).abs() < 1e-13);
+    }
+}
+
+#[test]
+fn pwm_actuation_delay_holds_the_command_back() {
+    let mut s = Simulator::new(
+        &RobotParams::db18(),
+        ModelKind::Pwm,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    s.command(Command::Duty(1.0, 1.0)).unwrap();
+    for _ in 0..14 {
+        s.step(0.01).unwrap();
+    }
+    assert_eq!(s.sample().twist.v, 0.0, "nothing before 0.15 s");
+    for _ in 0..16 {
+        s.step(0.01).unwrap();
+    }
+    let v = s.sample().twist.v;
+    let expected = 0.6 * (1.0 - (-5.0f64 * 0.15).exp());
+    assert!((v - expected).abs() < 1e-7, "{v} vs {expected}");
+}
+
+#[test]
+fn db21m_dynamic_estimate_reproduces_the_identified_behaviour() {
+    // 0.6 m/s at full duty within 5 %, a 0.2 s time constant within 10 %.
+    let mut s = sim(ModelKind::Dynamic, Integrator::Rk4);
+    s.command(Command::Duty(1.0, 1.0)).unwrap();
+    let mut t63 = None;
+    for _ in 0..400 {
+        s.step(0.005).unwrap();
+        if t63.is_none() && s.sample().twist.v >= (1.0 - (-1.0f64).exp()) * 0.6 {
+            t63 = Some(s.time());
+        }
+    }
+    let v = s.sample().twist.v;
+    assert!((v - 0.6).abs() < 0.05 * 0.6, "{v}");
+    let t63 = t63.unwrap();
+    assert!((t63 - 0.2).abs() < 0.1 * 0.2, "{t63}");
+    // The kinematic model at full duty runs at k·R = 0.86 m/s, faster than
+    // real robots (SPEC §8).
+    let mut k = sim(ModelKind::Kinematic, Integrator::Euler);
+    k.command(Command::Duty(1.0, 1.0)).unwrap();
+    k.step(0.01).unwrap();
+    assert!((k.sample().twist.v - 27.0 * 0.0318).abs() < 1e-12);
+}
+
+/// Error at t = 2 s of the dynamic model turning under full and 60 % duty,
+/// against a tight Dormand–Prince reference.
+fn dynamic_error(integrator: Integrator, dt: f64) -> f64 {
+    let run = |integrator: Integrator, dt: f64| {
+        let mut s = sim(ModelKind::Dynamic, integrator);
+        s.command(Command::Duty(1.0, 0.6)).unwrap();
+        for _ in 0..(2.0 / dt).round() as usize {
+            s.step(dt).unwrap();
+        }
+        *s.state()
+    };
+    let reference = run(
+        Integrator::Dopri5 {
+            atol: 1e-13,
+            rtol: 1e-13,
+        },
+        0.01,
+    );
+    let y = run(integrator, dt);
+    (y[0] - reference[0]).hypot(y[1] - reference[1])
+}
+
+#[test]
+fn integrators_converge_at_their_order() {
+    let order = |i: Integrator, dt: f64| (dynamic_error(i, dt) / dynamic_error(i, dt / 2.0)).log2();
+    let p_euler = order(Integrator::Euler, 0.01);
+    eprintln!(
+        "measured orders: euler {p_euler:.3}, rk4 {:.3}",
+        order(Integrator::Rk4, 0.04)
+    );
+    assert!((p_euler - 1.0).abs() < 0.15, "euler order {p_euler}");
+    let p_rk4 = order(Integrator::Rk4, 0.04);
+    assert!((p_rk4 - 4.0).abs() < 0.4, "rk4 order {p_rk4}");
+}
+
+#[test]
+fn dopri5_meets_its_tolerance() {
+    // pwm straight from rest: x(t) = 0.6 (t − (1 − e^(−5t))/5).
+    let x = |t: f64| 0.6 * (t - (1.0 - (-5.0 * t).exp()) / 5.0);
+    let mut last = f64::MAX;
+    for tol in [1e-5, 1e-7, 1e-9] {
+        let mut s = sim(
+            ModelKind::Pwm,
+            Integrator::Dopri5 {
+                atol: tol,
+                rtol: tol,
+            },
+        );
+        s.command(Command::Duty(1.0, 1.0)).unwrap();
+        for _ in 0..20 {
+            s.step(0.1).unwrap();
+        }
+        let e = (s.sample().pose.x - x(2.0)).abs();
+        assert!(e < 10.0 * tol, "tol {tol}: error {e}");
+        assert!(e < last);
+        last = e;
+    }
+}
+
+/// Issue 3: encoders from the simulator, read back by odometry with the
+/// true parameters, are off by tick quantisation only: the error shrinks
+/// when the encoder's resolution grows tenfold.
+#[test]
+fn issue_3_simulated_encoders_give_odometry_at_quantisation_level() {
+    let odometry_error = |kind: ModelKind, scenario: Scenario, ticks: u32, direction: Direction| {
+        let p = RobotParams {
+            ticks_per_revolution: ticks,
+            ..RobotParams::db21m()
+        };
+        let mut s = Simulator::new(&p, kind, Integrator::Rk4, Imperfections::default(), 7).unwrap();
+        let mut bank = EncoderBank::new(
+            &p,
+            &EncoderLog {
+                direction,
+                ..EncoderLog::default()
+            },
+            0.0,
+        );
+        let mut driver = scenario.driver();
+        let (mut truth, mut events) = (Vec::new(), Vec::new());
+        run(
+            &mut s,
+            &mut bank,
+            scenario.duration(),
+            0.005,
+            |t, x| Some(driver.command(t, &x.pose)),
+            |o| match o {
+                Output::Truth(x) => truth.push(x),
+                Output::Encoder(e) => events.push(e),
+            },
+        )
+        .unwrap();
+        let est = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+        est.last()
+            .unwrap()
+            .pose
+            .distance(&truth.last().unwrap().pose)
+    };
+    for (kind, scenario, direction) in [
+        (
+            ModelKind::Kinematic,
+            Scenario::SquareCcw,
+            Direction::LastCommand,
+        ),
+        (ModelKind::Dynamic, Scenario::Circle, Direction::LastCommand),
+        (
+            ModelKind::Dynamic,
+            Scenario::SquareCw,
+            Direction::Quadrature,
+        ),
+        (
+            ModelKind::DcMotor,
+            Scenario::FigureEight,
+            Direction::LastCommand,
+        ),
+    ] {
+        let coarse = odometry_error(kind, scenario, 135, direction);
+        let fine = odometry_error(kind, scenario, 1350, direction);
+        assert!(coarse < 6e-3, "{kind} {scenario}: {coarse}");
+        assert!(fine < coarse / 3.0, "{kind} {scenario}: {fine} vs {coarse}");
+    }
+}
+
+#[test]
+fn a_single_channel_encoder_miscounts_a_coasting_wheel() {
+    // Full speed ahead, then full reverse: the wheels keep turning forward
+    // for a while and the driver counts those pulses backwards (SPEC §4).
+    let p = RobotParams::db21m();
+    let mut s = Simulator::new(
+        &p,
+        ModelKind::Dynamic,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let mut bank = EncoderBank::new(&p, &EncoderLog::default(), 0.0);
+    let mut events = Vec::new();
+    run(
+        &mut s,
+        &mut bank,
+        1.5,
+        0.005,
+        |t, _| {
+            Some(if t < 1.0 {
+                Command::Duty(1.0, 1.0)
+            } else {
+                Command::Duty(-1.0, -1.0)
+            })
+        },
+        |o| {
+            if let Output::Encoder(e) = o {
+                events.push(e)
+            }
+        },
+    )
+    .unwrap();
+    let ticks = events
+        .iter()
+        .rev()
+        .find(|e| e.wheel == Wheel::Left)
+        .unwrap()
+        .count as f64;
+    let counted = ticks * p.metres_per_tick().0;
+    let travelled = s.state()[3] * p.wheel_radius_left;
+    assert!(
+        counted < travelled - 0.05,
+        "counted {counted} m, travelled {travelled} m"
+    );
+}
+
+#[test]
+fn flaws_are_seeded_and_reproducible() {
+    let flaws = Imperfections {
+        slip: [0.02, 0.0],
+        slip_noise: 0.01,
+        missed_pulse: 0.01,
+        torque_disturbance: 0.0,
+    };
+    let go = |seed: u64| {
+        let p = RobotParams::db21m();
+        let mut s =
+            Simulator::new(&p, ModelKind::Kinematic, Integrator::Euler, flaws, seed).unwrap();
+        let mut bank = EncoderBank::new(
+            &p,
+            &EncoderLog {
+                seed,
+                ..EncoderLog::default()
+            },
+            flaws.missed_pulse,
+        );
+        let mut events = Vec::new();
+        run(
+            &mut s,
+            &mut bank,
+            3.0,
+            0.01,
+            |_, _| Some(Command::Duty(0.5, 0.5)),
+            |o| {
+                if let Output::Encoder(e) = o {
+                    events.push(e)
+                }
+            },
+        )
+        .unwrap();
+        (s.sample(), events)
+    };
+    assert_eq!(go(3), go(3));
+    assert_ne!(go(3).1, go(4).1);
+    // 2 % slip on the left wheel: its ground speed is lower, so the robot
+    // turns left (counter-clockwise).
+    assert!(go(3).0.pose.theta > 0.0);
+}
+
+#[test]
+fn bad_steps_and_commands_are_refused() {
+    let mut s = sim(ModelKind::Kinematic, Integrator::Euler);
+    assert_eq!(s.step(0.0), Err(SimError::BadStep(0.0)));
+    assert!(matches!(s.step(f64::NAN), Err(SimError::BadStep(_))));
+    assert_eq!(
+        s.command(Command::Duty(f64::NAN, 0.0)),
+        Err(SimError::NonFiniteCommand)
+    );
+    assert!("warp".parse::<ModelKind>().is_err() && "loop".parse::<Scenario>().is_err());
+    assert!("rk45".parse::<Integrator>().is_err());
+    let flaws = Imperfections {
+        slip: [1.0, 0.0],
+        ..Imperfections::default()
+    };
+    assert!(
+        Simulator::new(
+            &RobotParams::db21m(),
+            ModelKind::Kinematic,
+            Integrator::Euler,
+            flaws,
+            1
+        )
+        .is_err()
+    );
+    let mut p = RobotParams::db21m();
+    p.physics.chassis.mass = -1.0;
+    assert!(matches!(
+        Simulator::new(
+            &p,
+            ModelKind::Dynamic,
+            Integrator::Euler,
+            Imperfections::default(),
+            1
+        ),
+        Err(SimError::Params(ParamError::NonPositive {
+            field: "physics.chassis.mass",
+            ..
+        }))
+    ));
+}
+
+#[test]
+fn squares_close_and_spin_turns_once() {
+    for (scenario, turn) in [(Scenario::SquareCcw, 1.0), (Scenario::SquareCw, -1.0)] {
+        let mut s = sim(ModelKind::Kinematic, Integrator::Euler);
+        let mut driver = scenario.driver();
+        let mut bank = EncoderBank::new(&RobotParams::db21m(), &EncoderLog::default(), 0.0);
+        run(
+            &mut s,
+            &mut bank,
+            scenario.duration(),
+            0.01,
+            |t, x| Some(driver.command(t, &x.pose)),
+            |_| {},
+        )
+        .unwrap();
+        assert!(driver.done(), "{scenario}");
+        let q = s.sample().pose;
+        assert!(
+            q.x.hypot(q.y) < 0.01 && (q.theta - turn * 1.5 * PI).abs() < 0.01,
+            "{scenario}: {q:?}"
+        );
+    }
+}
