@@ -2,8 +2,12 @@
 
 use crate::CliError;
 use clap::Args;
-use duckiebot::workload::{event_samples, paired_samples, run_events, run_paired};
-use duckiebot::{POSE_STEPS, Pairing, PoseStep, RobotParams};
+use duckiebot::workload::{
+    batch_robots, batch_spec, event_samples, paired_samples, run_events, run_paired, step_simulator,
+};
+use duckiebot::{
+    Integrator, ModelKind, POSE_STEPS, Pairing, PoseStep, RobotParams, simulate_batch,
+};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -12,7 +16,7 @@ pub struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Samples per run.
+    /// Samples per odometry run (simulator runs take a tenth as many steps).
     #[arg(long, default_value_t = 1_000_000)]
     samples: usize,
     /// Runs per hot path; the fastest counts.
@@ -61,6 +65,24 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         });
         results.push((format!("odometry/events/exact/{}", pairing.name()), ns));
     }
+    let sim_steps = (n as u64 / 10).max(1000);
+    for (model, integrator) in [
+        (ModelKind::Kinematic, Integrator::Euler),
+        (ModelKind::Pwm, Integrator::Euler),
+        (ModelKind::Dynamic, Integrator::Rk4),
+    ] {
+        let ns = time(args.runs, sim_steps as usize, || {
+            black_box(step_simulator(model, integrator, black_box(sim_steps)));
+        });
+        results.push((format!("sim/step/{model}/{}", integrator.name()), ns));
+    }
+    let (robots, steps) = (10_000usize, (n / 1000).clamp(10, 1000) as u64);
+    let fleet = batch_robots(robots);
+    let spec = batch_spec(steps);
+    let ns = time(args.runs, robots * steps as usize, || {
+        black_box(simulate_batch(black_box(&fleet), &spec).ok());
+    });
+    results.push((format!("sim/batch/kinematic/{robots}x{steps}"), ns));
     if args.json {
         let obj: serde_json::Map<String, serde_json::Value> = results
             .iter()
@@ -71,9 +93,12 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             serde_json::json!({ "samples": n, "ns_per_sample": obj })
         );
     } else {
-        println!("{n} samples, fastest of {} runs:", args.runs);
+        println!(
+            "{n} samples, fastest of {} runs (ns per sample, step or robot-step):",
+            args.runs
+        );
         for (name, ns) in &results {
-            println!("  {name:<34} {ns:>8.2} ns/sample");
+            println!("  {name:<36} {ns:>8.2} ns");
         }
     }
     Ok(())

@@ -4,7 +4,8 @@ use crate::plot::{Series, against_time, trajectories};
 use crate::{CliError, RobotArgs};
 use clap::Args;
 use duckiebot::{
-    EncoderLog, PATH_NAMES, POSE_STEPS, Pairing, Path, PoseStep, dead_reckon, encoder_events,
+    Direction, EncoderLog, Imperfections, Integrator, ModelKind, PATH_NAMES, POSE_STEPS, Pairing,
+    Path, PoseStep, RobotParams, Scenario, dead_reckon, encoder_events, simulate_scenario,
     track_error,
 };
 use duckiebot_io::{AtomicFile, CsvOut, write_atomic};
@@ -155,15 +156,139 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         let file = dir.join("error.svg");
         write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
     }
+    dynamic_chain(&params, &args.out)?;
     println!();
     println!(
-        "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg",
+        "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",
+        args.out.display()
+    );
+    println!(
+        "and {}/dynamic/<scenario>/{{encoders,truth}}.csv and trajectory.svg",
         args.out.display()
     );
     println!(
         "Try: duckiebot odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
         args.out.display(),
         args.out.display()
+    );
+    Ok(())
+}
+
+/// The whole chain on the dynamic model: duty cycles → motor voltage →
+/// current → wheel torque → chassis → pose, the encoders it drives, and
+/// their odometry against the truth.
+fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<(), CliError> {
+    println!();
+    println!(
+        "{} on the dynamic model (voltage -> current -> torque -> chassis; RK4, 5 ms steps), odometry with exact steps:",
+        params.name
+    );
+    println!(
+        "{:<13} {:<13} {:>7} {:>10} {:>9} {:>9}",
+        "scenario", "encoders", "dist m", "final mm", "RMS mm", "max mm"
+    );
+    let cases = [
+        (Scenario::Circle, Direction::LastCommand),
+        (Scenario::FigureEight, Direction::LastCommand),
+        (Scenario::SquareCcw, Direction::LastCommand),
+        (Scenario::SquareCcw, Direction::Quadrature),
+    ];
+    for (scenario, direction) in cases {
+        let log = EncoderLog {
+            direction,
+            ..EncoderLog::default()
+        };
+        let rec = simulate_scenario(
+            params,
+            ModelKind::Dynamic,
+            Integrator::Rk4,
+            scenario,
+            0.005,
+            &log,
+            Imperfections::default(),
+            1,
+        )
+        .map_err(|e| CliError::failure(anyhow::anyhow!("simulating {scenario}: {e}")))?;
+        let est = dead_reckon(params, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        // The truth at each estimate's time (steps of 5 ms: the nearest step).
+        let dt = 0.005;
+        let truth_at =
+            |t: f64| rec.truth[((t / dt).round() as usize).min(rec.truth.len() - 1)].pose;
+        let errors: Vec<f64> = est
+            .iter()
+            .map(|s| s.pose.distance(&truth_at(s.t)))
+            .collect();
+        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
+        let max = errors.iter().copied().fold(0.0, f64::max);
+        let distance: f64 = rec
+            .truth
+            .windows(2)
+            .map(|w| w[1].pose.distance(&w[0].pose))
+            .sum();
+        let encoders = match direction {
+            Direction::LastCommand => "single-channel",
+            Direction::Quadrature => "quadrature",
+        };
+        println!(
+            "{:<13} {:<13} {:>7.2} {:>10.2} {:>9.2} {:>9.2}",
+            scenario.name(),
+            encoders,
+            distance,
+            errors.last().copied().unwrap_or_default() * 1e3,
+            rms * 1e3,
+            max * 1e3
+        );
+        let dir = out.join("dynamic").join(match direction {
+            Direction::LastCommand => scenario.name().to_string(),
+            Direction::Quadrature => format!("{}-quadrature", scenario.name()),
+        });
+        std::fs::create_dir_all(&dir).map_err(|e| io_failure(&dir, e))?;
+        write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |w| {
+            for e in &rec.events {
+                w.float(e.t()).text(e.wheel.name()).int(e.count).end()?;
+            }
+            Ok(())
+        })?;
+        write_csv(
+            &dir.join("truth.csv"),
+            "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
+            |w| {
+                for x in &rec.truth {
+                    w.float(x.t)
+                        .float(x.pose.x)
+                        .float(x.pose.y)
+                        .float(x.pose.theta);
+                    w.float(x.twist.v)
+                        .float(x.twist.omega)
+                        .float(x.wheel_speeds.left)
+                        .float(x.wheel_speeds.right);
+                    w.end()?;
+                }
+                Ok(())
+            },
+        )?;
+        let paths = [
+            Series {
+                label: "truth (dynamic model)",
+                points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+                color: RGBColor(170, 170, 170),
+                width: 6,
+            },
+            Series {
+                label: "encoder odometry",
+                points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+                color: RGBColor(0, 114, 178),
+                width: 2,
+            },
+        ];
+        let title = format!("{scenario} on the dynamic model, {encoders} encoders");
+        let svg = trajectories(&title, &paths)
+            .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
+        let file = dir.join("trajectory.svg");
+        write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+    }
+    println!(
+        "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
     );
     Ok(())
 }

@@ -11,6 +11,7 @@ mod kinematics;
 mod odometry;
 mod plot;
 mod progress;
+mod simulate;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;
@@ -44,6 +45,8 @@ enum Command {
     },
     /// Dead reckoning from a wheel-encoder log (CSV).
     Odometry(odometry::OdometryArgs),
+    /// Simulate a model of the robot driven by a scenario or a commands file.
+    Simulate(Box<simulate::SimulateArgs>),
     /// Drive built-in paths, generate encoder events, compare every odometry
     /// method with the truth, and write CSVs and pictures.
     Demo(demo::DemoArgs),
@@ -161,6 +164,7 @@ fn main() -> ExitCode {
             .load()
             .and_then(|p| kinematics::run(&p, &direction, json)),
         Command::Odometry(args) => odometry::run(&args),
+        Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Bench(args) => bench::run(&args),
     };

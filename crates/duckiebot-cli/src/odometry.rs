@@ -31,7 +31,7 @@ pub struct OdometryArgs {
     #[arg(long, default_value = "interpolate", value_parser = ["interpolate", "hold"])]
     pairing: String,
     /// Longest silence of one wheel bridged by interpolation, s.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     max_gap: f64,
     #[command(flatten)]
     robot: RobotArgs,

@@ -21,3 +21,21 @@ pub fn bytes(len: u64, message: String) -> ProgressBar {
     bar.set_message(message);
     bar
 }
+
+/// Steps worth a bar: below this a run is over in a blink.
+const WORTH_A_BAR_STEPS: u64 = 200_000;
+
+/// A bar over `total` steps, on a terminal only.
+pub fn steps(total: u64, message: String) -> ProgressBar {
+    if total < WORTH_A_BAR_STEPS || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps, {eta} left")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(message);
+    bar
+}

@@ -392,3 +392,117 @@ impl Truth {
         Some(Pose2::new(lerp(&self.x), lerp(&self.y), theta))
     }
 }
+
+/// How the columns of a `t,left,right` commands file are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandInput {
+    /// Duty cycles in [−1, 1].
+    Duty,
+    /// Motor voltages, V.
+    Voltage,
+    /// Wheel speeds, rad/s.
+    WheelSpeed,
+    /// `t,v,omega`: a twist for Duckietown's kinematics node.
+    Twist,
+}
+
+/// Reads a commands file: `t,left,right` (read as `input` says) or
+/// `t,v,omega` (a twist), each row held until the next (zero-order hold).
+/// Times must increase strictly; every value must be there and finite.
+pub fn read_commands(
+    input: impl Read,
+    file: &Path,
+    kind: CommandInput,
+) -> Result<Vec<(f64, duckiebot::Command)>, InputError> {
+    use duckiebot::{Command, Twist2};
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(input);
+    let mut header = reader
+        .byte_headers()
+        .map_err(|e| csv_error(file, e))?
+        .clone();
+    header.trim();
+    let find = |name: &str| header.iter().position(|h| h == name.as_bytes());
+    let (names, kind) = match (find("left"), find("right"), find("v"), find("omega")) {
+        (Some(_), Some(_), _, _) if kind != CommandInput::Twist => (["t", "left", "right"], kind),
+        (_, _, Some(_), Some(_)) => (["t", "v", "omega"], CommandInput::Twist),
+        _ => {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                format!(
+                    "unknown header '{}': expected 't,left,right' (with --input duty, voltage or wheel-speed) or 't,v,omega' (a twist)",
+                    header.iter().map(lossy).collect::<Vec<_>>().join(",")
+                ),
+            ));
+        }
+    };
+    let columns: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            find(n).ok_or_else(|| {
+                InputError::at(
+                    file,
+                    Some(1),
+                    None,
+                    format!("the header has no column '{n}'"),
+                )
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out: Vec<(f64, Command)> = Vec::new();
+    let mut record = csv::ByteRecord::new();
+    while reader
+        .read_byte_record(&mut record)
+        .map_err(|e| csv_error(file, e))?
+    {
+        let line = record.position().map(|p| p.line());
+        let mut v = [0.0; 3];
+        for (k, (&c, name)) in columns.iter().zip(names).enumerate() {
+            let field = record.get(c).map(<[u8]>::trim_ascii).unwrap_or_default();
+            if field.is_empty() {
+                return Err(InputError::at(
+                    file,
+                    line,
+                    Some(name),
+                    "missing value (a gap in the commands)",
+                ));
+            }
+            v[k] = parse_f64(field).ok_or_else(|| {
+                InputError::at(
+                    file,
+                    line,
+                    Some(name),
+                    format!("'{}' is not a finite number", lossy(field)),
+                )
+            })?;
+        }
+        if let Some(&(last, _)) = out.last().filter(|(last, _)| v[0] <= *last) {
+            return Err(InputError::at(
+                file,
+                line,
+                Some("t"),
+                format!(
+                    "time {} does not come after the previous row's {last}",
+                    v[0]
+                ),
+            ));
+        }
+        let command = match kind {
+            CommandInput::Duty => Command::Duty(v[1], v[2]),
+            CommandInput::Voltage => Command::Voltage(v[1], v[2]),
+            CommandInput::WheelSpeed => Command::WheelSpeed(v[1], v[2]),
+            CommandInput::Twist => Command::Twist(Twist2::new(v[1], v[2])),
+        };
+        out.push((v[0], command));
+    }
+    if out.is_empty() {
+        return Err(InputError::at(
+            file,
+            None,
+            None,
+            "no rows: the commands file has a header only",
+        ));
+    }
+    Ok(out)
+}

@@ -21,7 +21,7 @@ pub mod robot;
 pub mod yaml;
 
 pub use atomic::{AtomicFile, BackgroundWriter, write_atomic};
-pub use csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
+pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};
 pub use pipeline::{

@@ -55,9 +55,10 @@ pub use odometry::{
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle};
 pub use sim::{
-    Command, EncoderBank, EncoderEvent, EncoderLog, Imperfections, MODELS, ModelKind, Output,
-    PATH_NAMES, Path, SCENARIOS, Scenario, ScenarioDriver, Segment, SimError, Simulator,
-    TrackError, TruthSample, dead_reckon, encoder_events, run, track_error,
+    BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,
+    Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, SCENARIOS, Scenario,
+    ScenarioDriver, Segment, SimError, Simulator, TrackError, TruthSample, dead_reckon,
+    encoder_events, run, simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

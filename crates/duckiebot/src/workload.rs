@@ -77,3 +77,53 @@ pub fn run_events(
     }
     last
 }
+
+/// Steps a simulator of the default robot `steps` times under a command
+/// that changes every 100 steps; returns the final pose.
+pub fn step_simulator(model: crate::ModelKind, integrator: crate::Integrator, steps: u64) -> Pose2 {
+    let p = RobotParams::db21m();
+    let mut sim = crate::Simulator::new(&p, model, integrator, crate::Imperfections::default(), 1)
+        .expect("the default robot is valid");
+    for k in 0..steps {
+        if k % 100 == 0 {
+            let u = 0.3 + 0.05 * ((k / 100) % 7) as f64;
+            let _ = sim.command(crate::Command::Duty(u, 0.6 - 0.5 * u));
+        }
+        let _ = sim.step(0.01);
+    }
+    sim.sample().pose
+}
+
+/// `n` default robots with wheel radii spread by ±1 % (a parameter sweep).
+pub fn batch_robots(n: usize) -> Vec<crate::BatchRobot> {
+    (0..n)
+        .map(|i| {
+            let f = 1.0 + 0.02 * (i as f64 / n.max(1) as f64 - 0.5);
+            let mut params = RobotParams::db21m();
+            params.wheel_radius_left *= f;
+            crate::BatchRobot {
+                params,
+                flaws: crate::Imperfections::default(),
+            }
+        })
+        .collect()
+}
+
+/// `steps` kinematic Euler steps of 10 ms under a command that changes
+/// every second.
+pub fn batch_spec(steps: u64) -> crate::BatchSpec {
+    let commands = (0..(steps / 100 + 1))
+        .map(|k| {
+            let u = 0.3 + 0.1 * (k % 5) as f64;
+            (k as f64, crate::Command::Duty(u, 0.8 - u))
+        })
+        .collect();
+    crate::BatchSpec {
+        model: crate::ModelKind::Kinematic,
+        integrator: crate::Integrator::Euler,
+        dt: 0.01,
+        steps,
+        commands,
+        seed: 1,
+    }
+}

@@ -49,8 +49,10 @@ fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
     ] {
         assert!(table.contains(word), "{word} missing from\n{table}");
     }
-    // Every path, every method and both pairings: 3 × 4 × 2 rows.
-    let rows = table
+    // Every path, every method and both pairings: 3 × 4 × 2 rows; then
+    // the dynamic model's section.
+    let (kinematic, dynamic) = table.split_once("on the dynamic model").unwrap();
+    let rows = kinematic
         .lines()
         .filter(|l| {
             ["circle ", "square ", "figure-eight "]
@@ -59,6 +61,10 @@ fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
         })
         .count();
     assert_eq!(rows, 24, "{table}");
+    let quadrature = dynamic.lines().find(|l| l.contains("quadrature")).unwrap();
+    let max_mm: f64 = quadrature.split_whitespace().last().unwrap().parse().unwrap();
+    assert!(max_mm < 6.0, "{quadrature}");
+    assert!(dir.path().join("demo/dynamic/square-ccw/trajectory.svg").exists());
     for path in ["circle", "square", "figure-eight"] {
         for f in [
             "encoders.csv",
@@ -314,4 +320,192 @@ fn a_closed_pipe_is_not_an_error() {
     drop(child.stdout.take()); // the reader goes away at once
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+#[test]
+fn issue_3_simulate_writes_truth_encoders_and_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "step",
+            "--model",
+            "pwm",
+            "--out",
+            "step",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let truth = std::fs::read_to_string(d.join("step/truth.csv")).unwrap();
+    assert_eq!(
+        truth.lines().next(),
+        Some("t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right")
+    );
+    // Full duty from 0.5 s to 2.5 s: v = 0.6 (1 − e^(−5 (t − 0.5))) on the pwm model.
+    let row = truth.lines().find(|l| l.starts_with("1.5,")).unwrap();
+    let v: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+    assert!((v - 0.6 * (1.0 - (-5.0f64).exp())).abs() < 1e-4, "{row}");
+    let events = std::fs::read_to_string(d.join("step/encoders.csv")).unwrap();
+    assert_eq!(events.lines().next(), Some("t,wheel,ticks"));
+    // 3 s at 30 Hz per wheel, and the header.
+    assert!(
+        (events.lines().count() as i64 - 181).abs() <= 2,
+        "{}",
+        events.lines().count()
+    );
+    let svg = std::fs::read_to_string(d.join("step/trajectory.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("x (m)"));
+}
+
+#[test]
+fn issue_3_simulated_encoders_read_back_by_odometry() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "figure-eight",
+            "--model",
+            "dynamic",
+            "--out",
+            "f8",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = duckiebot(
+        &["odometry", "f8/encoders.csv", "--truth", "f8/truth.csv"],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let report = text(&out.stderr);
+    assert!(number_after(&report, "max ") < 4.0, "{report}");
+    // A commands file of twists, zero-order hold.
+    std::fs::write(d.join("tw.csv"), "t,v,omega\n0,0.3,0\n2,0.3,1.5\n3,0,0\n").unwrap();
+    let out = duckiebot(
+        &[
+            "simulate",
+            "--commands",
+            "tw.csv",
+            "--model",
+            "kinematic",
+            "--integrator",
+            "euler",
+            "--out",
+            "tw",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let report = text(&out.stderr);
+    assert!(
+        report.contains("theta = 1.5000 rad") && report.contains("distance 0.900 m"),
+        "{report}"
+    );
+}
+
+#[test]
+fn issue_3_bad_simulation_input_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("gap.csv"), "t,left,right\n0,0.5,0.5\n1,,0.2\n").unwrap();
+    std::fs::write(d.join("nan.csv"), "t,left,right\n0,0.5,NaN\n").unwrap();
+    std::fs::write(
+        d.join("back.csv"),
+        "t,left,right\n0,0.5,0.5\n1,0.2,0.2\n0.5,0,0\n",
+    )
+    .unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["simulate", "--scenario", "loop", "--out", "x"],
+            "unknown scenario 'loop'",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "step",
+                "--model",
+                "warp",
+                "--out",
+                "x",
+            ],
+            "unknown model 'warp'",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "step",
+                "--integrator",
+                "rk45",
+                "--out",
+                "x",
+            ],
+            "unknown integrator 'rk45'",
+        ),
+        (
+            &["simulate", "--scenario", "step", "--dt", "0", "--out", "x"],
+            "--dt must be greater than zero",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "step",
+                "--dt",
+                "-0.1",
+                "--out",
+                "x",
+            ],
+            "--dt must be greater than zero",
+        ),
+        (
+            &["simulate", "--commands", "gap.csv", "--out", "x"],
+            "gap.csv:3: field 'left': missing value",
+        ),
+        (
+            &["simulate", "--commands", "nan.csv", "--out", "x"],
+            "nan.csv:2: field 'right': 'NaN' is not a finite number",
+        ),
+        (
+            &["simulate", "--commands", "back.csv", "--out", "x"],
+            "back.csv:4: field 't': time 0.5 does not come after",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "step",
+                "--slip",
+                "1.5,0",
+                "--out",
+                "x",
+            ],
+            "slip (left) must lie in [0, 1)",
+        ),
+        (&["simulate", "--out", "x"], "--scenario"),
+    ];
+    for (args, expected) in cases {
+        let out = duckiebot(args, d);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        assert!(
+            text(&out.stderr).contains(expected),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    assert!(
+        !d.join("x").join("truth.csv").exists(),
+        "no output from a refused run"
+    );
 }

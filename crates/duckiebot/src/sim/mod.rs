@@ -8,10 +8,12 @@
 //! - [`Simulator`]: integrates a model step by step; [`run`] drives it with
 //!   a command source and streams truth samples and encoder events.
 
+pub mod batch;
 pub mod model;
 pub mod path;
 pub mod scenario;
 
+pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, UnknownModel};
 pub use path::*;
 pub use scenario::{SCENARIOS, Scenario, ScenarioDriver, UnknownScenario};
@@ -66,6 +68,9 @@ pub struct Simulator {
     integrator: Integrator,
     dopri: Dopri5,
     t: f64,
+    /// Time is kept as t0 + n·dt while dt stays the same, so that it reads
+    /// 1.5 after 300 steps of 5 ms rather than 1.5000000000000002.
+    clock: (f64, u64, f64),
     state: State,
     /// The pose for the Euler scheme (cached heading rotation).
     heading: HeadingIntegrator,
@@ -75,6 +80,9 @@ pub struct Simulator {
     delay: f64,
     rng: Xoshiro256PlusPlus,
     slip_noise: Option<Normal<f64>>,
+    /// The kinematic model's motion under the actuation in force (it depends
+    /// on nothing else without slip noise); cleared when the command changes.
+    kinematic_motion: Option<model::Motion>,
 }
 
 impl Simulator {
@@ -118,6 +126,7 @@ impl Simulator {
             integrator,
             dopri: Dopri5::new(atol, rtol),
             t: 0.0,
+            clock: (0.0, 0, 0.0),
             state: [0.0; STATE_LEN],
             heading: HeadingIntegrator::new(PoseStep::Exact, Pose2::default()),
             actuation,
@@ -125,6 +134,7 @@ impl Simulator {
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
             slip_noise: (flaws.slip_noise > 0.0)
                 .then(|| Normal::new(0.0, flaws.slip_noise).expect("checked")),
+            kinematic_motion: None,
         })
     }
 
@@ -173,6 +183,7 @@ impl Simulator {
             self.pending.push_back((self.t + self.delay, a));
         } else {
             self.actuation = a;
+            self.kinematic_motion = None;
         }
         Ok(())
     }
@@ -187,6 +198,7 @@ impl Simulator {
                 break;
             }
             self.actuation = a;
+            self.kinematic_motion = None;
             self.pending.pop_front();
         }
         let slip = match &self.slip_noise {
@@ -199,13 +211,21 @@ impl Simulator {
                 // Velocities first, from the previous velocities; then the
                 // exact pose step with the new ones held over dt.
                 let s = &mut self.state;
-                let mut rates = [0.0; STATE_LEN];
-                let before = model.motion(s, a, slip);
-                model.model_rates(s, a, &before, &mut rates);
-                for i in S0..STATE_LEN {
-                    s[i] += dt * rates[i];
+                if model.kind != ModelKind::Kinematic {
+                    let mut rates = [0.0; STATE_LEN];
+                    let before = model.motion(s, a, slip);
+                    model.model_rates(s, a, &before, &mut rates);
+                    for i in S0..STATE_LEN {
+                        s[i] += dt * rates[i];
+                    }
                 }
-                let m = model.motion(s, a, slip);
+                let m = if model.kind == ModelKind::Kinematic && self.slip_noise.is_none() {
+                    *self
+                        .kinematic_motion
+                        .get_or_insert_with(|| model.motion(s, a, slip))
+                } else {
+                    model.motion(s, a, slip)
+                };
                 self.heading.step(m.v * dt, m.omega * dt);
                 let p = self.heading.pose();
                 (s[0], s[1], s[2]) = (p.x, p.y, p.theta);
@@ -224,9 +244,17 @@ impl Simulator {
         if !self.state.iter().all(|v| v.is_finite()) {
             return Err(SimError::Ode(OdeError::NonFinite));
         }
+        // (All inputs are checked finite, so only an unstable integration
+        // gets here.)
         self.model
             .settle_currents(&mut self.state, &self.actuation, slip);
-        self.t += dt;
+        let (t0, n, step) = self.clock;
+        self.clock = if step == dt {
+            (t0, n + 1, dt)
+        } else {
+            (self.t, 1, dt)
+        };
+        self.t = self.clock.0 + self.clock.1 as f64 * dt;
         Ok(())
     }
 
@@ -387,4 +415,44 @@ pub fn run(
         out(Output::Truth(truth));
     }
     Ok(())
+}
+
+/// What [`simulate_scenario`] returns: the truth after every step and the
+/// encoders' messages.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Recording {
+    /// From t = 0, one per step.
+    pub truth: Vec<TruthSample>,
+    /// In time order.
+    pub events: Vec<EncoderEvent>,
+}
+
+/// Runs a built-in scenario in memory (for long runs, stream with [`run`]).
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_scenario(
+    params: &RobotParams,
+    kind: ModelKind,
+    integrator: Integrator,
+    scenario: Scenario,
+    dt: f64,
+    log: &EncoderLog,
+    flaws: Imperfections,
+    seed: u64,
+) -> Result<Recording, SimError> {
+    let mut sim = Simulator::new(params, kind, integrator, flaws, seed)?;
+    let mut bank = EncoderBank::new(params, log, flaws.missed_pulse);
+    let mut driver = scenario.driver();
+    let mut rec = Recording::default();
+    run(
+        &mut sim,
+        &mut bank,
+        scenario.duration(),
+        dt,
+        |t, x| Some(driver.command(t, &x.pose)),
+        |o| match o {
+            Output::Truth(x) => rec.truth.push(x),
+            Output::Encoder(e) => rec.events.push(e),
+        },
+    )?;
+    Ok(rec)
 }

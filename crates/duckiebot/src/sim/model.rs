@@ -11,7 +11,6 @@
 //! | `dc-motor` | i_l (A) | i_r (A) | φ̇_l (rad/s) | φ̇_r (rad/s) |
 //! | `dynamic` | i_l (A) | i_r (A) | v (m/s) | ω (rad/s) |
 
-use crate::kinematics::inverse;
 use crate::params::RobotParams;
 use crate::pose::Twist2;
 use std::fmt;
@@ -154,6 +153,9 @@ pub(crate) struct Model {
     /// Inertia at each wheel axle for `dc-motor`: I_w + n² J_m.
     wheel_inertia: f64,
     pub flaws: Imperfections,
+    /// Reciprocals used at every evaluation: 1/R_l, 1/R_r, 1/(2L).
+    inv_radius: [f64; 2],
+    inv_axle: f64,
 }
 
 impl Model {
@@ -167,6 +169,11 @@ impl Model {
             inertia: ph.effective_inertia(r, params.half_axle),
             wheel_inertia: ph.chassis.wheel_inertia + n * n * ph.motor.rotor_inertia,
             flaws,
+            inv_radius: [
+                1.0 / params.wheel_radius_left,
+                1.0 / params.wheel_radius_right,
+            ],
+            inv_axle: 1.0 / (2.0 * params.half_axle),
         }
     }
 
@@ -224,16 +231,21 @@ impl Model {
             let (gl, gr) = (rl * w[0] * keep[0], rr * w[1] * keep[1]);
             Motion {
                 v: 0.5 * (gl + gr),
-                omega: (gr - gl) / (2.0 * l),
+                omega: (gr - gl) * self.inv_axle,
                 wheel_rate: w,
             }
         };
         let from_twist = |v: f64, omega: f64| {
-            let w = inverse(p, Twist2::new(v, omega));
+            // Inverse kinematics (SPEC §2), then the slip.
+            let (vl, vr) = (v - omega * l, v + omega * l);
+            let mut wheel_rate = [vl * self.inv_radius[0], vr * self.inv_radius[1]];
+            if keep != [1.0; 2] {
+                wheel_rate = [wheel_rate[0] / keep[0], wheel_rate[1] / keep[1]];
+            }
             Motion {
                 v,
                 omega,
-                wheel_rate: [w.left / keep[0], w.right / keep[1]],
+                wheel_rate,
             }
         };
         match self.kind {
@@ -295,8 +307,8 @@ impl Model {
                         p.half_axle,
                         s[S0 + 2],
                         s[S0 + 3],
-                        tau[0] / p.wheel_radius_left,
-                        tau[1] / p.wheel_radius_right,
+                        tau[0] * self.inv_radius[0],
+                        tau[1] * self.inv_radius[1],
                         self.flaws.torque_disturbance,
                     );
                     out[S0 + 2] = dv;

@@ -208,7 +208,8 @@ pub struct EncoderEvent {
 impl EncoderEvent {
     /// Time in seconds.
     pub fn t(&self) -> f64 {
-        self.t_ns as f64 * 1e-9
+        // A division rounds once, so 2200302 ns prints as 0.002200302.
+        self.t_ns as f64 / 1e9
     }
 }
 
@@ -255,7 +256,7 @@ pub fn encoder_events(params: &RobotParams, path: &Path, log: &EncoderLog) -> Ve
         .collect();
     let mut events = Vec::with_capacity(times.len());
     for (t_ns, w, segment) in times {
-        let t = t_ns as f64 * 1e-9;
+        let t = t_ns as f64 / 1e9;
         let (_, phi) = path.state_at(t);
         enc[0].update(phi[0]);
         enc[1].update(phi[1]);

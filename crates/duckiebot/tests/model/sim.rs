@@ -487,3 +487,106 @@ fn squares_close_and_spin_turns_once() {
         );
     }
 }
+
+fn one_by_one(robots: &[BatchRobot], spec: &BatchSpec) -> Vec<BatchResult> {
+    robots
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let seed = duckiebot::sim::batch::robot_seed(spec.seed, i);
+            let mut s =
+                Simulator::new(&r.params, spec.model, spec.integrator, r.flaws, seed).unwrap();
+            let mut next = 0;
+            for _ in 0..spec.steps {
+                while next < spec.commands.len() && spec.commands[next].0 <= s.time() + 1e-12 {
+                    s.command(spec.commands[next].1).unwrap();
+                    next += 1;
+                }
+                s.step(spec.dt).unwrap();
+            }
+            let x = s.sample();
+            BatchResult {
+                pose: x.pose,
+                twist: x.twist,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn issue_3_batch_equals_robots_run_one_by_one() {
+    let robots = duckiebot::workload::batch_robots(600); // three chunks
+    // The vectorised kinematic path.
+    let spec = duckiebot::workload::batch_spec(500);
+    let batch = simulate_batch(&robots, &spec).unwrap();
+    for (a, b) in batch.iter().zip(one_by_one(&robots, &spec)) {
+        assert!(a.pose.distance(&b.pose) < 1e-12 && (a.pose.theta - b.pose.theta).abs() < 1e-12);
+        assert_eq!(a.twist, b.twist);
+    }
+    // The general path, with seeded slip noise.
+    let noisy: Vec<_> = robots[..40]
+        .iter()
+        .map(|r| BatchRobot {
+            flaws: Imperfections {
+                slip_noise: 0.01,
+                ..r.flaws
+            },
+            ..r.clone()
+        })
+        .collect();
+    let spec = BatchSpec {
+        model: ModelKind::Dynamic,
+        integrator: Integrator::Rk4,
+        ..duckiebot::workload::batch_spec(200)
+    };
+    assert_eq!(
+        simulate_batch(&noisy, &spec).unwrap(),
+        one_by_one(&noisy, &spec)
+    );
+    // Robots differ: a larger left wheel turns the robot right.
+    assert!(batch[599].pose.theta < batch[0].pose.theta);
+}
+
+#[cfg(feature = "parallel")]
+#[test]
+fn issue_3_batch_results_do_not_depend_on_the_thread_count() {
+    let robots: Vec<_> = duckiebot::workload::batch_robots(1000)
+        .into_iter()
+        .map(|r| BatchRobot {
+            flaws: Imperfections {
+                slip_noise: 0.005,
+                ..r.flaws
+            },
+            ..r
+        })
+        .collect();
+    let spec = duckiebot::workload::batch_spec(100);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| simulate_batch(&robots, &spec).unwrap())
+    };
+    assert_eq!(on(1), on(2));
+    assert_eq!(on(1), on(3));
+}
+
+#[test]
+fn batch_refuses_bad_robots_by_index() {
+    let mut robots = duckiebot::workload::batch_robots(300);
+    robots[270].params.half_axle = 0.0;
+    let e = simulate_batch(&robots, &duckiebot::workload::batch_spec(10)).unwrap_err();
+    assert_eq!(e.index, 270);
+    let spec = BatchSpec {
+        dt: -1.0,
+        ..duckiebot::workload::batch_spec(10)
+    };
+    assert!(matches!(
+        simulate_batch(&robots[..1], &spec),
+        Err(BatchError {
+            error: SimError::BadStep(_),
+            ..
+        })
+    ));
+}
