@@ -62,9 +62,18 @@ fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
         .count();
     assert_eq!(rows, 24, "{table}");
     let quadrature = dynamic.lines().find(|l| l.contains("quadrature")).unwrap();
-    let max_mm: f64 = quadrature.split_whitespace().last().unwrap().parse().unwrap();
+    let max_mm: f64 = quadrature
+        .split_whitespace()
+        .last()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(max_mm < 6.0, "{quadrature}");
-    assert!(dir.path().join("demo/dynamic/square-ccw/trajectory.svg").exists());
+    assert!(
+        dir.path()
+            .join("demo/dynamic/square-ccw/trajectory.svg")
+            .exists()
+    );
     for path in ["circle", "square", "figure-eight"] {
         for f in [
             "encoders.csv",
