@@ -29,6 +29,7 @@
 //! assert!((s.pose.x - 0.199805).abs() < 1e-6);
 //! ```
 
+pub mod calibration;
 pub mod dynamics;
 pub mod encoder;
 pub mod integrate;

@@ -524,19 +524,28 @@ impl EventOdometry {
 
     /// The next estimate, in input order, once it can be computed.
     pub fn pop_ready(&mut self) -> Option<OdometrySample> {
+        let (t, left, right) = self.pop_paired()?;
+        self.odometry
+            .step_ticks(left - self.used[0], right - self.used[1]);
+        self.used = [left, right];
+        Some(self.odometry.sample(t))
+    }
+
+    /// The next event's time with both wheels' cumulative counts at that
+    /// instant (ticks since each wheel's first event; the other wheel's
+    /// interpolated), without stepping the pose: the pairing alone, for
+    /// calibration. Use either this or [`EventOdometry::pop_ready`].
+    pub fn pop_paired(&mut self) -> Option<(f64, f64, f64)> {
         let &t = self.pending.front()?;
         let left = self.count_at(Wheel::Left, t)?;
         let right = self.count_at(Wheel::Right, t)?;
         self.pending.pop_front();
-        self.odometry
-            .step_ticks(left - self.used[0], right - self.used[1]);
-        self.used = [left, right];
         for events in &mut self.events {
             while events.len() >= 2 && events[1].0 <= t {
                 events.pop_front();
             }
         }
-        Some(self.odometry.sample(t))
+        Some((t, left, right))
     }
 
     /// `wheel`'s count at time `t`, or `None` while it cannot be known yet.

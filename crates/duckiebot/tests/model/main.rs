@@ -1,5 +1,6 @@
 //! The model crate's one integration-test binary.
 
+mod calibration;
 mod encoder;
 mod integrate;
 mod kinematics;

@@ -1,0 +1,90 @@
+//! Duckietown's gain/trim procedure (SPEC §8, §9): drive "straight" at a
+//! commanded speed for a known time, measure where the robot ended.
+//!
+//! The node sends u_r = (g + t)/k·v/R and u_l = (g − t)/k·v/R for a twist
+//! (v, 0). Each wheel's real rim speed is then v_r = v·w_r(g + t),
+//! v_l = v·w_l(g − t) with unknown factors w (motor and wheel). From the end
+//! point the run is an arc of length s and end heading θ (as in
+//! [`super::two_step`]): v_r = (s + Lθ)/T, v_l = (s − Lθ)/T. The gain and
+//! trim that make both wheels run at v are g' = (1/w_r + 1/w_l)/2 and
+//! t' = (1/w_r − 1/w_l)/2.
+
+use super::{Calibration, CalibrationError, Estimate};
+use crate::params::RobotParams;
+
+/// A straight run's command and measured outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Run {
+    /// Commanded forward speed, m/s.
+    pub speed: f64,
+    /// How long it was commanded, s.
+    pub duration: f64,
+    /// Measured end point along the start heading, m.
+    pub x: f64,
+    /// Measured lateral end point (left positive), m.
+    pub y: f64,
+}
+
+/// New gain and trim for the robot that ran `run` with `current`'s.
+pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, CalibrationError> {
+    let (v, t) = (run.speed, run.duration);
+    if !(v > 0.0 && t > 0.0 && v.is_finite() && t.is_finite() && run.x > 0.0 && run.y.is_finite()) {
+        return Err(CalibrationError::BadInput(
+            "the run needs a positive speed, duration and forward distance".into(),
+        ));
+    }
+    let m = &current.kinematics;
+    let theta = 2.0 * run.y.atan2(run.x);
+    let chord = run.x.hypot(run.y);
+    let h = 0.5 * theta;
+    let s = if h.abs() < 1e-9 {
+        chord
+    } else {
+        chord * h / h.sin()
+    };
+    let l = 0.5 * m.baseline;
+    let (vr, vl) = ((s + l * theta) / t, (s - l * theta) / t);
+    if vr <= 0.0 || vl <= 0.0 {
+        return Err(CalibrationError::BadInput(
+            "the end point implies a wheel turning backwards: not a straight run".into(),
+        ));
+    }
+    let w_r = vr / (v * (m.gain + m.trim));
+    let w_l = vl / (v * (m.gain - m.trim));
+    let gain = 0.5 * (1.0 / w_r + 1.0 / w_l);
+    let trim = 0.5 * (1.0 / w_r - 1.0 / w_l);
+    let mut params = current.clone();
+    params.kinematics.gain = gain;
+    params.kinematics.trim = trim;
+    params.validate().map_err(|e| {
+        CalibrationError::BadInput(format!("the new gain and trim are invalid: {e}"))
+    })?;
+    Ok(Calibration {
+        method: "gain-trim",
+        estimates: vec![
+            Estimate {
+                key: "gain",
+                value: gain,
+                stderr: None,
+                unit: "",
+            },
+            Estimate {
+                key: "trim",
+                value: trim,
+                stderr: None,
+                unit: "",
+            },
+        ],
+        residual: Some((run.y.abs(), 0.0)),
+        residual_unit: "predicted lateral drift of the same run, m",
+        params,
+        notes: if run.y.abs() > 0.10 {
+            vec![format!(
+                "lateral drift {:.3} m is above Duckietown's 0.10 m: the trim needed adjusting",
+                run.y
+            )]
+        } else {
+            Vec::new()
+        },
+    })
+}

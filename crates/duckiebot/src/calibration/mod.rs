@@ -1,0 +1,323 @@
+//! Calibration: the robot's real wheel radii, baseline, gain and trim from
+//! experiments and logs (SPEC §9), each with an honest uncertainty.
+//!
+//! One module per method, one result type ([`Calibration`]):
+//! - [`two_step`]: a straight run of measured length and a spin of measured
+//!   angle → R (or R_l, R_r) and L;
+//! - [`least_squares`]: encoder log + ground truth → R_l, R_r, L (and the
+//!   clock offset between the logs), window by window (Antonelli et al.);
+//! - [`umbmark`]: UMBmark return errors → E_d, E_b and corrected R_l, R_r, L;
+//! - [`gain_trim`]: Duckietown's straight-run procedure → gain and trim.
+
+pub mod gain_trim;
+pub mod least_squares;
+pub mod two_step;
+pub mod umbmark;
+
+use crate::encoder::Wheel;
+use crate::integrate::PoseStep;
+use crate::odometry::{EventOdometry, Odometry, OdometryError, Pairing};
+use crate::params::RobotParams;
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::TAU;
+
+/// One estimated quantity, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// snake_case key: `wheel_radius_left`, `baseline`, `time_offset`, …
+    pub key: &'static str,
+    /// The value.
+    pub value: f64,
+    /// Its standard error, where the method gives one.
+    pub stderr: Option<f64>,
+    /// Unit, for reports.
+    pub unit: &'static str,
+}
+
+/// What a calibration found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// The method's name.
+    pub method: &'static str,
+    /// The estimates, in the order reports list them.
+    pub estimates: Vec<Estimate>,
+    /// The robot with the estimates applied (loadable as `--robot`).
+    pub params: RobotParams,
+    /// The method's residual error with the parameters before and after
+    /// (`residual_unit` says what it measures).
+    pub residual: Option<(f64, f64)>,
+    /// What the residual is.
+    pub residual_unit: &'static str,
+    /// Remarks: data set aside and why, weak observability.
+    pub notes: Vec<String>,
+}
+
+impl Calibration {
+    /// The estimate under `key`.
+    pub fn get(&self, key: &str) -> Option<&Estimate> {
+        self.estimates.iter().find(|e| e.key == key)
+    }
+}
+
+/// Why a calibration could not give an answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// The data cannot pin this parameter down.
+    #[error("{what} cannot be estimated from this data: {why}")]
+    Unobservable {
+        /// The parameter.
+        what: &'static str,
+        /// What is missing.
+        why: String,
+    },
+    /// Not enough data.
+    #[error("too few {what}: {got}, need at least {needed}")]
+    TooFew {
+        /// What was counted.
+        what: &'static str,
+        /// How many there were.
+        got: usize,
+        /// How many are needed.
+        needed: usize,
+    },
+    /// The two logs do not overlap in time.
+    #[error(
+        "the ground truth ({truth_start:.3}–{truth_end:.3} s) does not overlap the encoder log ({log_start:.3}–{log_end:.3} s){hint}"
+    )]
+    NoOverlap {
+        /// Truth span, s.
+        truth_start: f64,
+        /// s.
+        truth_end: f64,
+        /// Encoder span, s.
+        log_start: f64,
+        /// s.
+        log_end: f64,
+        /// A suggestion.
+        hint: &'static str,
+    },
+    /// An estimate outside what a Duckiebot can be.
+    #[error(
+        "the estimate of {what} ({value:.5}) is not plausible (expected {low:.4}–{high:.4}): {why}"
+    )]
+    Implausible {
+        /// The parameter.
+        what: &'static str,
+        /// The estimate.
+        value: f64,
+        /// Plausible range.
+        low: f64,
+        /// Plausible range.
+        high: f64,
+        /// Likely cause.
+        why: &'static str,
+    },
+    /// A measured input that makes no sense.
+    #[error("{0}")]
+    BadInput(String),
+    /// The encoder log itself was refused.
+    #[error(transparent)]
+    Log(#[from] OdometryError),
+}
+
+/// Both wheels' cumulative angles at common instants, rad, from an encoder
+/// log (events paired by interpolation as odometry does).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WheelAngles {
+    /// s, non-decreasing.
+    pub t: Vec<f64>,
+    /// φ_l, rad, from 0.
+    pub left: Vec<f64>,
+    /// φ_r, rad, from 0.
+    pub right: Vec<f64>,
+}
+
+impl WheelAngles {
+    /// From separate wheel events `(t, wheel, raw count)`.
+    pub fn from_events(
+        params: &RobotParams,
+        events: impl IntoIterator<Item = (f64, Wheel, i64)>,
+    ) -> Result<Self, OdometryError> {
+        let mut odo = EventOdometry::new(
+            Odometry::new(params, PoseStep::Exact),
+            Pairing::Interpolate,
+            params.counter_bits,
+            0.5,
+        );
+        let alpha = TAU / f64::from(params.ticks_per_revolution);
+        let mut out = Self::default();
+        let take = |odo: &mut EventOdometry, out: &mut Self| {
+            while let Some((t, l, r)) = odo.pop_paired() {
+                out.t.push(t);
+                out.left.push(l * alpha);
+                out.right.push(r * alpha);
+            }
+        };
+        for (t, w, c) in events {
+            odo.push(t, w, c)?;
+            take(&mut odo, &mut out);
+        }
+        odo.finish();
+        take(&mut odo, &mut out);
+        Ok(out)
+    }
+
+    /// From paired cumulative counts `(t, left, right)`.
+    pub fn from_paired(
+        params: &RobotParams,
+        samples: impl IntoIterator<Item = (f64, i64, i64)>,
+    ) -> Result<Self, OdometryError> {
+        let alpha = TAU / f64::from(params.ticks_per_revolution);
+        let mut u = [crate::encoder::CounterUnwrapper::new(params.counter_bits); 2];
+        let mut out = Self::default();
+        for (t, l, r) in samples {
+            if !t.is_finite() || out.t.last().is_some_and(|&p| t < p) {
+                return Err(OdometryError::TimeWentBackwards {
+                    t,
+                    previous: out.t.last().copied().unwrap_or(t),
+                });
+            }
+            let l = u[0].push(l).map_err(|source| OdometryError::Count {
+                wheel: "left",
+                source,
+            })?;
+            let r = u[1].push(r).map_err(|source| OdometryError::Count {
+                wheel: "right",
+                source,
+            })?;
+            out.t.push(t);
+            out.left.push(l as f64 * alpha);
+            out.right.push(r as f64 * alpha);
+        }
+        Ok(out)
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Angles (left, right) at time `t`, interpolated, clamped to the ends.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let n = self.t.len();
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let i = self.t.partition_point(|&x| x <= t);
+        if i == 0 {
+            return (self.left[0], self.right[0]);
+        }
+        if i >= n {
+            return (self.left[n - 1], self.right[n - 1]);
+        }
+        let (t0, t1) = (self.t[i - 1], self.t[i]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+        (
+            self.left[i - 1] + w * (self.left[i] - self.left[i - 1]),
+            self.right[i - 1] + w * (self.right[i] - self.right[i - 1]),
+        )
+    }
+
+    /// Total change of each wheel's angle, rad.
+    pub fn span(&self) -> (f64, f64) {
+        match (
+            self.left.first(),
+            self.left.last(),
+            self.right.first(),
+            self.right.last(),
+        ) {
+            (Some(l0), Some(l1), Some(r0), Some(r1)) => (l1 - l0, r1 - r0),
+            _ => (0.0, 0.0),
+        }
+    }
+}
+
+/// Ground truth in the model crate's terms: positions, heading optional.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TruthTrack {
+    /// s, increasing.
+    pub t: Vec<f64>,
+    /// m.
+    pub x: Vec<f64>,
+    /// m.
+    pub y: Vec<f64>,
+    /// rad (any wrapping), when the source gives it.
+    pub theta: Option<Vec<f64>>,
+}
+
+impl TruthTrack {
+    fn interp(&self, v: &[f64], t: f64) -> Option<f64> {
+        let n = self.t.len();
+        if n == 0 || t < self.t[0] || t > self.t[n - 1] {
+            return None;
+        }
+        let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let (t0, t1) = (self.t[i - 1], self.t[i]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        Some(v[i - 1] + w * (v[i] - v[i - 1]))
+    }
+
+    /// Position at `t`, interpolated, or `None` outside the track.
+    pub fn position(&self, t: f64) -> Option<(f64, f64)> {
+        Some((self.interp(&self.x, t)?, self.interp(&self.y, t)?))
+    }
+
+    /// Heading at `t`: interpolated the short way round when given.
+    pub fn heading(&self, t: f64) -> Option<f64> {
+        let th = self.theta.as_ref()?;
+        let n = self.t.len();
+        if n == 0 || t < self.t[0] || t > self.t[n - 1] {
+            return None;
+        }
+        let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let (t0, t1) = (self.t[i - 1], self.t[i]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        Some(th[i - 1] + w * crate::wrap_angle(th[i] - th[i - 1]))
+    }
+
+    /// Time span, s.
+    pub fn span(&self) -> Option<(f64, f64)> {
+        Some((*self.t.first()?, *self.t.last()?))
+    }
+}
+
+/// Ordinary least squares A x ≈ b: the solution, its covariance
+/// σ²(AᵀA)⁻¹ with σ² = RSS/(n − p), and the residuals. `None` when A is
+/// rank-deficient (condition number above 1e10).
+pub(crate) fn least_squares(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+) -> Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)> {
+    let (n, p) = a.shape();
+    if n < p {
+        return None;
+    }
+    let svd = a.clone().svd(true, true);
+    let s = &svd.singular_values;
+    let (smax, smin) = (s.max(), s.min());
+    if smin.is_nan() || smin <= 0.0 || smax / smin > 1e10 {
+        return None;
+    }
+    let x = svd.solve(b, 0.0).ok()?;
+    let r = b - a * &x;
+    let dof = (n - p).max(1) as f64;
+    let sigma2 = r.norm_squared() / dof;
+    let ata = a.transpose() * a;
+    let cov = ata.try_inverse()? * sigma2;
+    Some((x, cov, r))
+}
+
+/// Median absolute deviation scaled to a normal σ (×1.4826).
+pub(crate) fn robust_sigma(r: &[f64]) -> f64 {
+    let mut abs: Vec<f64> = r.iter().map(|v| v.abs()).collect();
+    abs.sort_by(f64::total_cmp);
+    if abs.is_empty() {
+        return 0.0;
+    }
+    1.4826 * abs[abs.len() / 2]
+}

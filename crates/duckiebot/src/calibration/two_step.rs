@@ -1,0 +1,131 @@
+//! The two-experiment method (SPEC §9): a straight run of measured length
+//! gives the wheel radius, a spin in place of measured angle the baseline.
+//!
+//! Straight: the wheels turn Φ_l, Φ_r (rad) while A travels s, so
+//! R_r Φ_r + R_l Φ_l = 2s. With a measured lateral drift y at the end of a
+//! run of length D along its start heading, the path is taken as an arc:
+//! its end heading is θ = 2·atan2(y, D), its length s = c·(θ/2)/sin(θ/2)
+//! with chord c = √(D² + y²), and R_r Φ_r − R_l Φ_l = 2Lθ. Spin: the wheels
+//! turn Φ'_l, Φ'_r while the robot turns A: R_r Φ'_r − R_l Φ'_l = 2LA.
+//! Without drift R_l = R_r = R = 2s/(Φ_l + Φ_r) and L = R(Φ'_r − Φ'_l)/(2A);
+//! with drift the three equations give R_l, R_r and L.
+
+use super::{Calibration, CalibrationError, Estimate, WheelAngles};
+use crate::params::RobotParams;
+
+/// The measurements of the two experiments.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured {
+    /// Distance driven along the start heading, m.
+    pub distance: f64,
+    /// Lateral drift at the end of the straight run, m (left positive), if measured.
+    pub drift: Option<f64>,
+    /// Angle turned in the spin, rad (counter-clockwise positive).
+    pub angle: f64,
+}
+
+/// Calibrates from the two logs and the measurements.
+pub fn calibrate(
+    nominal: &RobotParams,
+    straight: &WheelAngles,
+    spin: &WheelAngles,
+    m: &Measured,
+) -> Result<Calibration, CalibrationError> {
+    if !(m.distance.is_finite() && m.distance > 0.0) {
+        return Err(CalibrationError::BadInput(format!(
+            "the measured distance must be positive, got {}",
+            m.distance
+        )));
+    }
+    if !(m.angle.is_finite() && m.angle != 0.0) {
+        return Err(CalibrationError::BadInput(format!(
+            "the measured spin angle must be non-zero, got {}",
+            m.angle
+        )));
+    }
+    let (pl, pr) = straight.span();
+    let (ql, qr) = spin.span();
+    if pl + pr <= 0.0 {
+        return Err(CalibrationError::Unobservable {
+            what: "the wheel radius",
+            why: "the wheels did not turn forward in the straight log".into(),
+        });
+    }
+    if (qr - ql).abs() < 1e-6 {
+        return Err(CalibrationError::Unobservable {
+            what: "the baseline",
+            why: "the wheels did not turn against each other in the spin log".into(),
+        });
+    }
+    let (r_l, r_r, l) = match m.drift {
+        None => {
+            let r = 2.0 * m.distance / (pl + pr);
+            (r, r, r * (qr - ql) / (2.0 * m.angle))
+        }
+        Some(y) => {
+            let theta = 2.0 * y.atan2(m.distance);
+            let chord = m.distance.hypot(y);
+            let h = 0.5 * theta;
+            let s = if h.abs() < 1e-9 {
+                chord
+            } else {
+                chord * h / h.sin()
+            };
+            // Unknowns (R_r, R_l, L):
+            //   Φ_r R_r + Φ_l R_l          = 2s
+            //   Φ_r R_r − Φ_l R_l − 2θ L   = 0
+            //   Φ'_r R_r − Φ'_l R_l − 2A L = 0
+            let a =
+                nalgebra::Matrix3::new(pr, pl, 0.0, pr, -pl, -2.0 * theta, qr, -ql, -2.0 * m.angle);
+            let b = nalgebra::Vector3::new(2.0 * s, 0.0, 0.0);
+            let x = a
+                .lu()
+                .solve(&b)
+                .ok_or_else(|| CalibrationError::Unobservable {
+                    what: "the wheel radii",
+                    why: "the straight and spin runs do not separate the two wheels".into(),
+                })?;
+            (x[1], x[0], x[2])
+        }
+    };
+    let mut params = nominal.clone();
+    params.wheel_radius_left = r_l;
+    params.wheel_radius_right = r_r;
+    params.half_axle = l;
+    params
+        .validate()
+        .map_err(|e| CalibrationError::BadInput(format!("the result is not a robot: {e}")))?;
+    // Residual: distance and angle errors of dead reckoning before and after.
+    let predicted = |p: &RobotParams| {
+        let s = 0.5 * (p.wheel_radius_right * pr + p.wheel_radius_left * pl);
+        let a = (p.wheel_radius_right * qr - p.wheel_radius_left * ql) / p.baseline();
+        ((s - m.distance).powi(2) + (p.half_axle * (a - m.angle)).powi(2)).sqrt()
+    };
+    Ok(Calibration {
+        method: "two-step",
+        estimates: vec![
+            Estimate {
+                key: "wheel_radius_left",
+                value: r_l,
+                stderr: None,
+                unit: "m",
+            },
+            Estimate {
+                key: "wheel_radius_right",
+                value: r_r,
+                stderr: None,
+                unit: "m",
+            },
+            Estimate {
+                key: "baseline",
+                value: 2.0 * l,
+                stderr: None,
+                unit: "m",
+            },
+        ],
+        residual: Some((predicted(nominal), predicted(&params))),
+        residual_unit: "error of the two measurements as a distance, m",
+        params,
+        notes: Vec::new(),
+    })
+}

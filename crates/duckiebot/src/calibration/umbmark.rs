@@ -1,0 +1,282 @@
+//! UMBmark (Borenstein & Feng 1996; SPEC §9): the return errors of five
+//! clockwise and five counter-clockwise runs of an L_s square give the
+//! wheel-diameter ratio E_d and the wheelbase scale E_b.
+//!
+//! Convention (SPEC §9): each run starts at the origin heading along +x,
+//! "cw" turns right at every corner, a return error is the true end
+//! position (x, y) in that frame, m. With x_cw, x_ccw the centres of gravity
+//! of the x errors: α = (x_cw + x_ccw)/(−4L_s), β = (x_cw − x_ccw)/(−4L_s)
+//! (rad), R_c = (L_s/2)/sin(β/2), E_d = (R_c + b/2)/(R_c − b/2),
+//! E_b = (π/2)/(π/2 − α); corrections c_l = 2/(E_d + 1), c_r = 2/(1/E_d + 1)
+//! on the wheel radii, E_b on the baseline. The measure of systematic error
+//! is E_max,syst = max(r_cw, r_ccw), r = √(x_cg² + y_cg²).
+//!
+//! Those closed forms are first order, and a Duckiebot's 0.1 m baseline
+//! makes its errors large: 0.5 % between the wheels bends each 4 m leg by
+//! 0.2 rad. So the estimate solves the square's geometry exactly: each leg
+//! an arc of length L_s turning by β (the curvature of E_d), each corner a
+//! turn of ±(π/2)(1 + ε) (ε from E_b), the four centre-of-gravity
+//! coordinates matched by Gauss–Newton from the first-order values. Then
+//! E_d = (1 + βb/(2L_s))/(1 − βb/(2L_s)) (the same relation as above, with
+//! R_c = L_s/β) and E_b = 1/(1 + ε). The first-order values are reported
+//! in the notes. UMBmark sees the wheel ratio and the baseline relative to
+//! the mean wheel radius; the mean radius itself is kept.
+
+use super::{Calibration, CalibrationError, Estimate};
+use crate::params::RobotParams;
+use std::f64::consts::FRAC_PI_2;
+
+/// One run's return error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReturnError {
+    /// Clockwise (true) or counter-clockwise.
+    pub clockwise: bool,
+    /// m.
+    pub x: f64,
+    /// m.
+    pub y: f64,
+}
+
+/// A point (x, y), m.
+pub type Point = (f64, f64);
+
+/// Centres of gravity of the cw and ccw runs.
+pub fn centres(errors: &[ReturnError]) -> Result<(Point, Point), CalibrationError> {
+    let cg = |cw: bool| {
+        let runs: Vec<&ReturnError> = errors.iter().filter(|e| e.clockwise == cw).collect();
+        let n = runs.len() as f64;
+        (
+            runs.len(),
+            (
+                runs.iter().map(|e| e.x).sum::<f64>() / n,
+                runs.iter().map(|e| e.y).sum::<f64>() / n,
+            ),
+        )
+    };
+    let ((n_cw, cw), (n_ccw, ccw)) = (cg(true), cg(false));
+    if n_cw == 0 || n_ccw == 0 {
+        return Err(CalibrationError::TooFew {
+            what: if n_cw == 0 {
+                "clockwise runs"
+            } else {
+                "counter-clockwise runs"
+            },
+            got: 0,
+            needed: 1,
+        });
+    }
+    Ok((cw, ccw))
+}
+
+/// E_max,syst of a set of runs, m.
+pub fn e_max(errors: &[ReturnError]) -> Result<f64, CalibrationError> {
+    let (cw, ccw) = centres(errors)?;
+    Ok(cw.0.hypot(cw.1).max(ccw.0.hypot(ccw.1)))
+}
+
+/// End position of an ideal UMBmark run: four legs, each an arc of length
+/// `side` turning by `leg_turn`, with turns of `sign`·(π/2)(1 + `excess`)
+/// between them (none after the last).
+pub fn square_end(side: f64, leg_turn: f64, excess: f64, sign: f64) -> (f64, f64) {
+    let mut q = crate::Pose2::default();
+    for k in 0..4 {
+        q = crate::PoseStep::Exact.apply(q, side, leg_turn);
+        if k < 3 {
+            q.theta += sign * FRAC_PI_2 * (1.0 + excess);
+        }
+    }
+    (q.x, q.y)
+}
+
+/// (β, ε) whose ideal squares end at the measured centres of gravity:
+/// Gauss–Newton on the four coordinates, starting from the first-order
+/// E_d, E_b.
+fn solve_square(
+    side: f64,
+    cw: (f64, f64),
+    ccw: (f64, f64),
+    e_d: f64,
+    e_b: f64,
+    b: f64,
+) -> Result<(f64, f64), CalibrationError> {
+    let residual = |p: [f64; 2]| {
+        let a = square_end(side, p[0], p[1], -1.0);
+        let c = square_end(side, p[0], p[1], 1.0);
+        [a.0 - cw.0, a.1 - cw.1, c.0 - ccw.0, c.1 - ccw.1]
+    };
+    // First-order start: β from E_d, ε from E_b.
+    let mut p = [2.0 * side / b * (e_d - 1.0) / (e_d + 1.0), 1.0 / e_b - 1.0];
+    for _ in 0..50 {
+        let r = residual(p);
+        let h = 1e-7;
+        let mut jac = nalgebra::Matrix4x2::zeros();
+        for j in 0..2 {
+            let mut q = p;
+            q[j] += h;
+            let rq = residual(q);
+            for i in 0..4 {
+                jac[(i, j)] = (rq[i] - r[i]) / h;
+            }
+        }
+        let rv = nalgebra::Vector4::from(r);
+        let Some(step) = (jac.transpose() * jac)
+            .try_inverse()
+            .map(|m| m * jac.transpose() * rv)
+        else {
+            return Err(CalibrationError::Unobservable {
+                what: "E_d and E_b",
+                why: "the clockwise and counter-clockwise errors do not separate them".into(),
+            });
+        };
+        p = [p[0] - step[0], p[1] - step[1]];
+        if step.norm() < 1e-13 {
+            break;
+        }
+    }
+    Ok((p[0], p[1]))
+}
+
+/// Calibrates `nominal` from the return errors of squares of side `side` (m).
+pub fn calibrate(
+    nominal: &RobotParams,
+    errors: &[ReturnError],
+    side: f64,
+) -> Result<Calibration, CalibrationError> {
+    if !(side.is_finite() && side > 0.0) {
+        return Err(CalibrationError::BadInput(format!(
+            "the side must be a positive length, got {side}"
+        )));
+    }
+    let (cw, ccw) = centres(errors)?;
+    let alpha = (cw.0 + ccw.0) / (-4.0 * side);
+    let beta = (cw.0 - ccw.0) / (-4.0 * side);
+    let b = nominal.baseline();
+    let first_e_d = if beta.abs() < 1e-12 {
+        1.0
+    } else {
+        let r_c = (side / 2.0) / (beta / 2.0).sin();
+        (r_c + b / 2.0) / (r_c - b / 2.0)
+    };
+    let first_e_b = FRAC_PI_2 / (FRAC_PI_2 - alpha);
+    let (leg_turn, turn_excess) = solve_square(side, cw, ccw, first_e_d, first_e_b, b)?;
+    let k = leg_turn * b / (2.0 * side);
+    let e_d = (1.0 + k) / (1.0 - k);
+    let e_b = 1.0 / (1.0 + turn_excess);
+    if !(e_d > 0.0 && e_b > 0.0 && e_d.is_finite() && e_b.is_finite()) {
+        return Err(CalibrationError::BadInput(
+            "the return errors are too large for a UMBmark correction".into(),
+        ));
+    }
+    let (c_l, c_r) = (2.0 / (e_d + 1.0), 2.0 / (1.0 / e_d + 1.0));
+    let mut params = nominal.clone();
+    params.wheel_radius_left *= c_l;
+    params.wheel_radius_right *= c_r;
+    params.half_axle *= e_b;
+    params
+        .validate()
+        .map_err(|e| CalibrationError::BadInput(format!("the corrected robot is invalid: {e}")))?;
+    Ok(Calibration {
+        method: "umbmark",
+        estimates: vec![
+            Estimate {
+                key: "e_d",
+                value: e_d,
+                stderr: None,
+                unit: "",
+            },
+            Estimate {
+                key: "e_b",
+                value: e_b,
+                stderr: None,
+                unit: "",
+            },
+            Estimate {
+                key: "wheel_radius_left",
+                value: params.wheel_radius_left,
+                stderr: None,
+                unit: "m",
+            },
+            Estimate {
+                key: "wheel_radius_right",
+                value: params.wheel_radius_right,
+                stderr: None,
+                unit: "m",
+            },
+            Estimate {
+                key: "baseline",
+                value: params.baseline(),
+                stderr: None,
+                unit: "m",
+            },
+        ],
+        residual: None,
+        residual_unit: "E_max,syst, m",
+        params,
+        notes: vec![format!(
+            "centres of gravity: cw ({:+.4}, {:+.4}) m, ccw ({:+.4}, {:+.4}) m; first-order α = {:+.5} rad, β = {:+.5} rad, E_d = {:.5}, E_b = {:.5}",
+            cw.0, cw.1, ccw.0, ccw.1, alpha, beta, first_e_d, first_e_b
+        )],
+    })
+}
+
+/// Drives UMBmark squares ([`crate::sim::scenario::SQUARE_SIDE`] = 4 m) in simulation, as the procedure is done on a real
+/// robot: the kinematic model with the `truth` robot, steered by a
+/// controller that sees only its dead reckoning with the `believed`
+/// parameters (from the true wheel angles, so the errors are the systematic
+/// ones UMBmark measures). Returns `runs` clockwise and `runs`
+/// counter-clockwise return errors.
+pub fn simulate_runs(
+    truth: &RobotParams,
+    believed: &RobotParams,
+    runs: usize,
+) -> Result<Vec<ReturnError>, crate::SimError> {
+    use crate::integrate::{Integrator, PoseStep};
+    use crate::sim::{Imperfections, ModelKind, Scenario, Simulator};
+    let mut out = Vec::new();
+    for clockwise in [true, false] {
+        for _ in 0..runs {
+            let scenario = if clockwise {
+                Scenario::SquareCw
+            } else {
+                Scenario::SquareCcw
+            };
+            let mut sim = Simulator::new(
+                truth,
+                ModelKind::Kinematic,
+                Integrator::Euler,
+                Imperfections::default(),
+                1,
+            )?;
+            let mut driver = scenario.driver();
+            let mut estimate = crate::Pose2::default();
+            let dt = 0.01;
+            let steps = (scenario.duration() / dt).round() as usize;
+            for _ in 0..steps {
+                let c = driver.command(sim.time(), &estimate);
+                sim.command(c)?;
+                let before = sim.wheel_angles();
+                sim.step(dt)?;
+                let after = sim.wheel_angles();
+                let (dl, dr) = (
+                    believed.wheel_radius_left * (after[0] - before[0]),
+                    believed.wheel_radius_right * (after[1] - before[1]),
+                );
+                estimate = PoseStep::Exact.apply(
+                    estimate,
+                    0.5 * (dl + dr),
+                    (dr - dl) / believed.baseline(),
+                );
+                if driver.done() {
+                    break;
+                }
+            }
+            let p = sim.sample().pose;
+            out.push(ReturnError {
+                clockwise,
+                x: p.x,
+                y: p.y,
+            });
+        }
+    }
+    Ok(out)
+}

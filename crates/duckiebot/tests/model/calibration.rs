@@ -1,0 +1,351 @@
+use duckiebot::calibration::{
+    self, CalibrationError, TruthTrack, WheelAngles, gain_trim, least_squares, two_step, umbmark,
+};
+use duckiebot::*;
+
+/// A robot with known errors: R_l/R_r = 1.005, baseline 2 % wide.
+fn flawed(ticks: u32) -> RobotParams {
+    let mut p = RobotParams::db21m();
+    p.wheel_radius_left = 0.0318 * 1.005;
+    p.half_axle = 0.051;
+    p.ticks_per_revolution = ticks;
+    p
+}
+
+fn nominal(ticks: u32) -> RobotParams {
+    RobotParams {
+        ticks_per_revolution: ticks,
+        ..RobotParams::db21m()
+    }
+}
+
+fn record(truth: &RobotParams, scenario: Scenario, seed: u64) -> Recording {
+    let log = EncoderLog {
+        seed,
+        direction: Direction::Quadrature,
+        ..EncoderLog::default()
+    };
+    simulate_scenario(
+        truth,
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        scenario,
+        0.005,
+        &log,
+        Imperfections::default(),
+        seed,
+    )
+    .unwrap()
+}
+
+fn angles(p: &RobotParams, rec: &Recording) -> WheelAngles {
+    WheelAngles::from_events(p, rec.events.iter().map(|e| (e.t(), e.wheel, e.count))).unwrap()
+}
+
+fn track(rec: &Recording, with_heading: bool, offset: f64) -> TruthTrack {
+    TruthTrack {
+        t: rec.truth.iter().map(|x| x.t + offset).collect(),
+        x: rec.truth.iter().map(|x| x.pose.x).collect(),
+        y: rec.truth.iter().map(|x| x.pose.y).collect(),
+        theta: with_heading.then(|| rec.truth.iter().map(|x| wrap_angle(x.pose.theta)).collect()),
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
+
+fn assert_recovers(c: &calibration::Calibration, truth: &RobotParams, tol: f64) {
+    let p = &c.params;
+    assert!(
+        rel(p.wheel_radius_left, truth.wheel_radius_left) < tol,
+        "R_l {} vs {}",
+        p.wheel_radius_left,
+        truth.wheel_radius_left
+    );
+    assert!(
+        rel(p.wheel_radius_right, truth.wheel_radius_right) < tol,
+        "R_r {} vs {}",
+        p.wheel_radius_right,
+        truth.wheel_radius_right
+    );
+    assert!(
+        rel(p.half_axle, truth.half_axle) < tol,
+        "L {} vs {}",
+        p.half_axle,
+        truth.half_axle
+    );
+}
+
+#[test]
+fn issue_4_least_squares_recovers_a_noise_free_robot() {
+    // Effectively noise-free encoders (10⁶ ticks per revolution).
+    let truth = flawed(1_000_000);
+    let rec = record(&truth, Scenario::FigureEight, 1);
+    for with_heading in [true, false] {
+        let c = least_squares::calibrate(
+            &nominal(1_000_000),
+            &angles(&truth, &rec),
+            &track(&rec, with_heading, 0.0),
+            &least_squares::Options::default(),
+        )
+        .unwrap();
+        assert_recovers(&c, &truth, 1e-3);
+        let (before, after) = c.residual.unwrap();
+        assert!(after < before / 10.0, "{before} -> {after}");
+    }
+}
+
+#[test]
+fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
+    // The UMBmark square with 135-tick encoders; at three corners the truth
+    // turns a third of a radian in one second that the wheels do not show;
+    // the motion capture's clock runs 0.9 s behind.
+    let truth = flawed(135);
+    let mut rec = record(&truth, Scenario::SquareCcw, 2);
+    let slips = [(15.3, 0.33), (33.0, -0.33), (50.5, 0.33)];
+    let extra = |t: f64| {
+        slips
+            .iter()
+            .filter(|(s, _)| (*s..*s + 1.0).contains(&t))
+            .map(|(_, w)| *w)
+            .sum::<f64>()
+    };
+    // Re-integrate the truth with the extra yaw (slip: no wheel sees it).
+    let mut q = Pose2::default();
+    for k in 1..rec.truth.len() {
+        let dt = rec.truth[k].t - rec.truth[k - 1].t;
+        let tw = rec.truth[k].twist;
+        q = PoseStep::Exact.apply(q, tw.v * dt, (tw.omega + extra(rec.truth[k].t)) * dt);
+        rec.truth[k].pose = q;
+    }
+    let opt = least_squares::Options {
+        estimate_offset: true,
+        ..least_squares::Options::default()
+    };
+    let c = least_squares::calibrate(
+        &nominal(135),
+        &angles(&truth, &rec),
+        &track(&rec, true, 0.9),
+        &opt,
+    )
+    .unwrap();
+    assert_recovers(&c, &truth, 5e-3);
+    let offset = c.get("time_offset").unwrap().value;
+    assert!((offset - 0.9).abs() < 0.02, "offset {offset}");
+    // The windows set aside are the slips.
+    let set_aside: Vec<&String> = c.notes.iter().filter(|n| n.contains("set aside")).collect();
+    assert!(!set_aside.is_empty());
+    for note in &set_aside {
+        let start: f64 = note
+            .split(' ')
+            .nth(1)
+            .unwrap()
+            .split('–')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(
+            slips.iter().any(|(s, _)| (start - s).abs() < 1.01),
+            "{note}"
+        );
+    }
+    for (s, _) in slips {
+        assert!(
+            set_aside.iter().any(|n| {
+                let start: f64 = n
+                    .split(' ')
+                    .nth(1)
+                    .unwrap()
+                    .split('–')
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap();
+                (start - s).abs() < 1.01
+            }),
+            "slip at {s} s not reported"
+        );
+    }
+}
+
+#[test]
+fn issue_4_least_squares_says_what_is_missing() {
+    let truth = flawed(1_000_000);
+    // A straight run only: the baseline is not observable.
+    let rec = record(&truth, Scenario::Straight, 1);
+    let e = least_squares::calibrate(
+        &nominal(1_000_000),
+        &angles(&truth, &rec),
+        &track(&rec, true, 0.0),
+        &least_squares::Options::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CalibrationError::Unobservable {
+                what: "the baseline",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // Truth from another time.
+    let rec = record(&truth, Scenario::FigureEight, 1);
+    let e = least_squares::calibrate(
+        &nominal(1_000_000),
+        &angles(&truth, &rec),
+        &track(&rec, true, 1000.0),
+        &least_squares::Options::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, CalibrationError::NoOverlap { .. }), "{e}");
+    // Too few samples.
+    let short = WheelAngles {
+        t: vec![0.0, 1.0],
+        left: vec![0.0, 1.0],
+        right: vec![0.0, 1.0],
+    };
+    let e = least_squares::calibrate(
+        &nominal(135),
+        &short,
+        &track(&rec, true, 0.0),
+        &least_squares::Options::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, CalibrationError::TooFew { .. }), "{e}");
+}
+
+#[test]
+fn issue_4_two_step_recovers_radii_and_baseline() {
+    let truth = flawed(1_000_000);
+    let straight = record(&truth, Scenario::Straight, 1);
+    let spin = record(&truth, Scenario::Spin, 1);
+    let end = straight.truth.last().unwrap().pose;
+    let turned = spin.truth.last().unwrap().pose.theta;
+    let m = two_step::Measured {
+        distance: end.x,
+        drift: Some(end.y),
+        angle: turned,
+    };
+    let c = two_step::calibrate(
+        &nominal(1_000_000),
+        &angles(&truth, &straight),
+        &angles(&truth, &spin),
+        &m,
+    )
+    .unwrap();
+    assert_recovers(&c, &truth, 1e-3);
+    // Without the drift: one radius, the mean.
+    let m = two_step::Measured { drift: None, ..m };
+    let c = two_step::calibrate(
+        &nominal(1_000_000),
+        &angles(&truth, &straight),
+        &angles(&truth, &spin),
+        &m,
+    )
+    .unwrap();
+    let mean = 0.5 * (truth.wheel_radius_left + truth.wheel_radius_right);
+    assert!(
+        rel(c.params.wheel_radius_left, mean) < 1e-3
+            && c.params.wheel_radius_left == c.params.wheel_radius_right
+    );
+    let e = two_step::calibrate(
+        &nominal(135),
+        &angles(&truth, &straight),
+        &angles(&truth, &straight),
+        &m,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CalibrationError::Unobservable {
+                what: "the baseline",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn issue_4_umbmark_reduces_the_systematic_error_tenfold() {
+    for truth in [
+        flawed(135),
+        RobotParams {
+            wheel_radius_right: 0.0318 * 0.996,
+            half_axle: 0.0495,
+            ..RobotParams::db21m()
+        },
+    ] {
+        let believed = RobotParams::db21m();
+        let before = umbmark::simulate_runs(&truth, &believed, 5).unwrap();
+        let c = umbmark::calibrate(&believed, &before, 4.0).unwrap();
+        let after = umbmark::simulate_runs(&truth, &c.params, 5).unwrap();
+        let (e0, e1) = (
+            umbmark::e_max(&before).unwrap(),
+            umbmark::e_max(&after).unwrap(),
+        );
+        assert!(e1 < e0 / 10.0, "E_max,syst {e0} -> {e1}");
+        // UMBmark sees the wheel ratio and the baseline relative to the mean
+        // radius (a uniform scale of all three returns the same squares).
+        let ratio = |p: &RobotParams| p.wheel_radius_left / p.wheel_radius_right;
+        let shape = |p: &RobotParams| p.baseline() / (p.wheel_radius_left + p.wheel_radius_right);
+        assert!(
+            rel(ratio(&c.params), ratio(&truth)) < 1e-3,
+            "{} vs {}",
+            ratio(&c.params),
+            ratio(&truth)
+        );
+        assert!(
+            rel(shape(&c.params), shape(&truth)) < 1e-3,
+            "{} vs {}",
+            shape(&c.params),
+            shape(&truth)
+        );
+    }
+}
+
+#[test]
+fn issue_4_gain_trim_straightens_the_robot() {
+    // A robot whose left wheel is 2 % larger curves right with trim 0; a
+    // positive trim makes it curve left (SPEC §8).
+    let mut truth = RobotParams::db21m();
+    truth.wheel_radius_left *= 1.02;
+    let drive = |p: &RobotParams| {
+        let mut s = Simulator::new(
+            p,
+            ModelKind::Kinematic,
+            Integrator::Euler,
+            Imperfections::default(),
+            1,
+        )
+        .unwrap();
+        s.command(Command::Twist(Twist2::new(0.3, 0.0))).unwrap();
+        for _ in 0..500 {
+            s.step(0.01).unwrap();
+        }
+        s.sample().pose
+    };
+    let end = drive(&truth);
+    assert!(end.y < -0.1, "{end:?}");
+    let run = gain_trim::Run {
+        speed: 0.3,
+        duration: 5.0,
+        x: end.x,
+        y: end.y,
+    };
+    let c = gain_trim::calibrate(&truth, &run).unwrap();
+    assert!(c.get("trim").unwrap().value > 0.0);
+    assert!(c.notes.iter().any(|n| n.contains("0.10 m")));
+    let mut fixed = truth.clone();
+    fixed.kinematics = c.params.kinematics;
+    let end = drive(&fixed);
+    assert!(
+        end.y.abs() < 1e-3 && (end.x - 1.5).abs() < 1.5e-3,
+        "{end:?}"
+    );
+}
