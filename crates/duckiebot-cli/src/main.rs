@@ -6,6 +6,7 @@
 //! bad input. A closed pipe on standard output is not an error.
 
 mod bench;
+mod calibrate;
 mod demo;
 mod kinematics;
 mod odometry;
@@ -50,6 +51,8 @@ enum Command {
     /// Drive built-in paths, generate encoder events, compare every odometry
     /// method with the truth, and write CSVs and pictures.
     Demo(demo::DemoArgs),
+    /// Calibrate the robot: least-squares, umbmark, two-step or gain-trim.
+    Calibrate(Box<calibrate::CalibrateArgs>),
     /// Time the hot paths on this machine (ns per sample).
     Bench(bench::BenchArgs),
 }
@@ -166,6 +169,7 @@ fn main() -> ExitCode {
         Command::Odometry(args) => odometry::run(&args),
         Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

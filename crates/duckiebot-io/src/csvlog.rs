@@ -259,10 +259,10 @@ fn csv_error(file: &Path, e: csv::Error) -> InputError {
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
-    t: Vec<f64>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    theta: Option<Vec<f64>>,
+    pub(crate) t: Vec<f64>,
+    pub(crate) x: Vec<f64>,
+    pub(crate) y: Vec<f64>,
+    pub(crate) theta: Option<Vec<f64>>,
 }
 
 impl Truth {
@@ -290,12 +290,18 @@ impl Truth {
                 ),
             ));
         };
+        // Heading as `theta` (any wrapping), or as a unit quaternion
+        // (qx, qy, qz, qw; qx, qy may be absent for a planar one).
         let ctheta = find("theta");
+        let quaternion = match (find("qz"), find("qw")) {
+            (Some(z), Some(w)) if ctheta.is_none() => Some((find("qx"), find("qy"), z, w)),
+            _ => None,
+        };
         let mut truth = Truth {
             t: Vec::new(),
             x: Vec::new(),
             y: Vec::new(),
-            theta: ctheta.map(|_| Vec::new()),
+            theta: (ctheta.is_some() || quaternion.is_some()).then(Vec::new),
         };
         let mut record = csv::ByteRecord::new();
         while reader
@@ -328,6 +334,15 @@ impl Truth {
             truth.y.push(get(cy, "y")?);
             if let (Some(c), Some(th)) = (ctheta, truth.theta.as_mut()) {
                 th.push(get(c, "theta")?);
+            }
+            if let (Some((qx, qy, qz, qw)), Some(th)) = (quaternion, truth.theta.as_mut()) {
+                let (x, y) = (
+                    qx.map_or(Ok(0.0), |c| get(c, "qx"))?,
+                    qy.map_or(Ok(0.0), |c| get(c, "qy"))?,
+                );
+                let (z, w) = (get(qz, "qz")?, get(qw, "qw")?);
+                // Yaw of the rotation (z up).
+                th.push((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)));
             }
         }
         if truth.t.is_empty() {

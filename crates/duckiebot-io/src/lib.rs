@@ -7,12 +7,14 @@
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
+//! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`atomic`] | output files that appear whole or not at all |
 //!
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
 
 pub mod atomic;
+pub mod calib;
 pub mod csvlog;
 pub mod csvout;
 pub mod error;
@@ -21,6 +23,7 @@ pub mod robot;
 pub mod yaml;
 
 pub use atomic::{AtomicFile, BackgroundWriter, write_atomic};
+pub use calib::{read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};

@@ -518,3 +518,150 @@ fn issue_3_bad_simulation_input_exits_2() {
         "no output from a refused run"
     );
 }
+
+#[test]
+fn issue_4_calibrate_least_squares_writes_loadable_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A robot whose left wheel is 0.5 % larger and baseline 2 % wider.
+    let sim = [
+        "simulate",
+        "--scenario",
+        "figure-eight",
+        "--model",
+        "kinematic",
+        "--wheel-radius-left",
+        "0.031959",
+        "--baseline",
+        "0.102",
+        "--out",
+        "f8",
+    ];
+    assert!(duckiebot(&sim, d).status.success());
+    let args = [
+        "calibrate",
+        "least-squares",
+        "--encoders",
+        "f8/encoders.csv",
+        "--truth",
+        "f8/truth.csv",
+        "--json",
+        "--out",
+        "cal.toml",
+        "--duckietown",
+        "cal.yaml",
+    ];
+    let out = duckiebot(&args, d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let near = |key: &str, truth: f64| {
+        let (x, s) = (
+            v[key].as_f64().unwrap(),
+            v[format!("{key}_stderr")].as_f64().unwrap(),
+        );
+        assert!(
+            (x / truth - 1.0).abs() < 3e-3 && s > 0.0 && s < 0.01 * truth,
+            "{key}: {x} ± {s} vs {truth}"
+        );
+    };
+    near("wheel_radius_left", 0.031959);
+    near("wheel_radius_right", 0.0318);
+    near("baseline", 0.102);
+    assert!(v["residual_after"].as_f64().unwrap() < v["residual_before"].as_f64().unwrap());
+    // The TOML loads as a robot; the YAML as a Duckietown calibration.
+    let p = text(&duckiebot(&["params", "--robot", "cal.toml"], d).stdout);
+    assert!(p.contains("wheel_radius_left = 0.0319"), "{p}");
+    let y = std::fs::read_to_string(d.join("cal.yaml")).unwrap();
+    assert!(
+        y.contains("baseline: 0.102") && y.contains("trim: 0.002"),
+        "{y}"
+    );
+    assert!(
+        duckiebot(&["params", "--calibration", "cal.yaml"], d)
+            .status
+            .success()
+    );
+}
+
+#[test]
+fn issue_4_calibrate_refuses_what_it_cannot_see() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(
+        duckiebot(
+            &[
+                "simulate",
+                "--scenario",
+                "straight",
+                "--model",
+                "kinematic",
+                "--out",
+                "st"
+            ],
+            d
+        )
+        .status
+        .success()
+    );
+    let out = duckiebot(
+        &[
+            "calibrate",
+            "least-squares",
+            "--encoders",
+            "st/encoders.csv",
+            "--truth",
+            "st/truth.csv",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr)
+            .contains("the baseline cannot be estimated from this data: the run never turns"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::write(d.join("e.csv"), "direction,x,y\ncw,0.1,0.2\nsideways,0,0\n").unwrap();
+    let out = duckiebot(
+        &["calibrate", "umbmark", "--errors", "e.csv", "--side", "4"],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("e.csv:3: field 'direction': expected 'cw' or 'ccw'"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::write(d.join("e.csv"), "direction,x,y\ncw,0.1,0.2\ncw,0.1,0.1\n").unwrap();
+    let out = duckiebot(
+        &["calibrate", "umbmark", "--errors", "e.csv", "--side", "4"],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("too few counter-clockwise runs"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = duckiebot(
+        &[
+            "calibrate",
+            "gain-trim",
+            "--speed",
+            "0.3",
+            "--duration",
+            "5",
+            "--x",
+            "1.45",
+            "--y",
+            "-0.2",
+            "--json",
+        ],
+        d,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        v["trim"].as_f64().unwrap() > 0.0,
+        "curving right needs a positive trim"
+    );
+}

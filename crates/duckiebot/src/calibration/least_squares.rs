@@ -352,6 +352,20 @@ pub fn calibrate(
             needed: 4,
         });
     }
+    // Turning is what separates the baseline from the radii.
+    let turning = ws
+        .iter()
+        .map(|w| (w.phi_r - w.phi_l).abs() / (w.phi_r.abs() + w.phi_l.abs()).max(1e-12))
+        .fold(0.0, f64::max);
+    if turning < 0.02 {
+        return Err(CalibrationError::Unobservable {
+            what: "the baseline",
+            why: format!(
+                "the run never turns (the wheels' travel differs by at most {:.1} % in any window): add a spin or curves",
+                100.0 * turning
+            ),
+        });
+    }
     // Stage 1 with rejection of outlying windows, re-decided from all
     // windows after every fit so that a window condemned by a fit that the
     // outliers still skewed can come back.

@@ -118,6 +118,9 @@ pub enum CalibrationError {
     /// The encoder log itself was refused.
     #[error(transparent)]
     Log(#[from] OdometryError),
+    /// Calibration input that is valid but not for this method.
+    #[error("{0}")]
+    Other(String),
 }
 
 /// Both wheels' cumulative angles at common instants, rad, from an encoder
@@ -133,11 +136,12 @@ pub struct WheelAngles {
 }
 
 impl WheelAngles {
-    /// From separate wheel events `(t, wheel, raw count)`.
+    /// From separate wheel events `(t, wheel, raw count)`; a refused event
+    /// comes back with its index.
     pub fn from_events(
         params: &RobotParams,
         events: impl IntoIterator<Item = (f64, Wheel, i64)>,
-    ) -> Result<Self, OdometryError> {
+    ) -> Result<Self, (usize, OdometryError)> {
         let mut odo = EventOdometry::new(
             Odometry::new(params, PoseStep::Exact),
             Pairing::Interpolate,
@@ -153,8 +157,8 @@ impl WheelAngles {
                 out.right.push(r * alpha);
             }
         };
-        for (t, w, c) in events {
-            odo.push(t, w, c)?;
+        for (i, (t, w, c)) in events.into_iter().enumerate() {
+            odo.push(t, w, c).map_err(|e| (i, e))?;
             take(&mut odo, &mut out);
         }
         odo.finish();
@@ -162,29 +166,31 @@ impl WheelAngles {
         Ok(out)
     }
 
-    /// From paired cumulative counts `(t, left, right)`.
+    /// From paired cumulative counts `(t, left, right)`; a refused sample
+    /// comes back with its index.
     pub fn from_paired(
         params: &RobotParams,
         samples: impl IntoIterator<Item = (f64, i64, i64)>,
-    ) -> Result<Self, OdometryError> {
+    ) -> Result<Self, (usize, OdometryError)> {
         let alpha = TAU / f64::from(params.ticks_per_revolution);
         let mut u = [crate::encoder::CounterUnwrapper::new(params.counter_bits); 2];
         let mut out = Self::default();
-        for (t, l, r) in samples {
-            if !t.is_finite() || out.t.last().is_some_and(|&p| t < p) {
-                return Err(OdometryError::TimeWentBackwards {
-                    t,
-                    previous: out.t.last().copied().unwrap_or(t),
-                });
+        for (i, (t, l, r)) in samples.into_iter().enumerate() {
+            if !t.is_finite() {
+                return Err((i, OdometryError::NonFiniteTime { t }));
             }
-            let l = u[0].push(l).map_err(|source| OdometryError::Count {
-                wheel: "left",
-                source,
-            })?;
-            let r = u[1].push(r).map_err(|source| OdometryError::Count {
-                wheel: "right",
-                source,
-            })?;
+            if let Some(&previous) = out.t.last().filter(|&&p| t < p) {
+                return Err((i, OdometryError::TimeWentBackwards { t, previous }));
+            }
+            let count = |k: usize,
+                         wheel: &'static str,
+                         raw: i64,
+                         u: &mut [crate::encoder::CounterUnwrapper; 2]| {
+                u[k].push(raw)
+                    .map_err(|source| (i, OdometryError::Count { wheel, source }))
+            };
+            let l = count(0, "left", l, &mut u)?;
+            let r = count(1, "right", r, &mut u)?;
             out.t.push(t);
             out.left.push(l as f64 * alpha);
             out.right.push(r as f64 * alpha);

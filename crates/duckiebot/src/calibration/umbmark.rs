@@ -93,12 +93,12 @@ pub fn square_end(side: f64, leg_turn: f64, excess: f64, sign: f64) -> (f64, f64
 /// E_d, E_b.
 fn solve_square(
     side: f64,
-    cw: (f64, f64),
-    ccw: (f64, f64),
+    cw: Point,
+    ccw: Point,
     e_d: f64,
     e_b: f64,
     b: f64,
-) -> Result<(f64, f64), CalibrationError> {
+) -> Result<(f64, f64, f64), CalibrationError> {
     let residual = |p: [f64; 2]| {
         let a = square_end(side, p[0], p[1], -1.0);
         let c = square_end(side, p[0], p[1], 1.0);
@@ -133,7 +133,9 @@ fn solve_square(
             break;
         }
     }
-    Ok((p[0], p[1]))
+    // What the square model cannot explain: the E_max,syst it predicts after.
+    let r = residual(p);
+    Ok((p[0], p[1], r[0].hypot(r[1]).max(r[2].hypot(r[3]))))
 }
 
 /// Calibrates `nominal` from the return errors of squares of side `side` (m).
@@ -158,7 +160,7 @@ pub fn calibrate(
         (r_c + b / 2.0) / (r_c - b / 2.0)
     };
     let first_e_b = FRAC_PI_2 / (FRAC_PI_2 - alpha);
-    let (leg_turn, turn_excess) = solve_square(side, cw, ccw, first_e_d, first_e_b, b)?;
+    let (leg_turn, turn_excess, misfit) = solve_square(side, cw, ccw, first_e_d, first_e_b, b)?;
     let k = leg_turn * b / (2.0 * side);
     let e_d = (1.0 + k) / (1.0 - k);
     let e_b = 1.0 / (1.0 + turn_excess);
@@ -209,8 +211,8 @@ pub fn calibrate(
                 unit: "m",
             },
         ],
-        residual: None,
-        residual_unit: "E_max,syst, m",
+        residual: Some((cw.0.hypot(cw.1).max(ccw.0.hypot(ccw.1)), misfit)),
+        residual_unit: "E_max,syst, m (after: what the square model leaves unexplained)",
         params,
         notes: vec![format!(
             "centres of gravity: cw ({:+.4}, {:+.4}) m, ccw ({:+.4}, {:+.4}) m; first-order α = {:+.5} rad, β = {:+.5} rad, E_d = {:.5}, E_b = {:.5}",

@@ -1,0 +1,245 @@
+//! `duckiebot calibrate METHOD …`: estimates, standard errors, residuals,
+//! and files the robot can load.
+
+use crate::{CliError, RobotArgs, finite};
+use anyhow::anyhow;
+use clap::{Args, Subcommand};
+use duckiebot::RobotParams;
+use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
+use duckiebot_io::{
+    EncoderCsv, Truth, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml,
+    write_atomic,
+};
+use serde_json::{Map, Value, json};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    #[command(subcommand)]
+    method: Method,
+    /// Write the calibrated robot as TOML (loadable by --robot).
+    #[arg(long, global = true, value_name = "FILE.toml")]
+    out: Option<PathBuf>,
+    /// Write Duckietown's kinematics calibration YAML.
+    #[arg(long, global = true, value_name = "FILE.yaml")]
+    duckietown: Option<PathBuf>,
+    /// Print one JSON object instead of a report.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(flatten)]
+    robot: RobotArgs,
+}
+
+#[derive(Subcommand)]
+enum Method {
+    /// Encoder log + ground truth → R_l, R_r, baseline (and clock offset).
+    LeastSquares {
+        /// Encoder log (t,left,right or t,wheel,ticks).
+        #[arg(long)]
+        encoders: PathBuf,
+        /// Ground truth t,x,y[,theta] (or qz,qw).
+        #[arg(long)]
+        truth: PathBuf,
+        /// Estimate the clock offset between the logs (truth − encoders).
+        #[arg(long)]
+        estimate_offset: bool,
+        /// A known clock offset, s (truth time − encoder time).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        offset: f64,
+        /// Window length, s.
+        #[arg(long, default_value_t = 1.0)]
+        window: f64,
+    },
+    /// UMBmark return errors (direction,x,y) → E_d, E_b, corrected radii and baseline.
+    Umbmark {
+        /// CSV with header direction,x,y (cw/ccw, metres).
+        #[arg(long)]
+        errors: PathBuf,
+        /// Side of the square, m.
+        #[arg(long)]
+        side: f64,
+    },
+    /// A straight run and a spin in place → radius (radii) and baseline.
+    TwoStep {
+        /// Encoder log of the straight run.
+        #[arg(long)]
+        straight: PathBuf,
+        /// Measured distance along the start heading, m.
+        #[arg(long)]
+        distance: f64,
+        /// Measured lateral drift at the end, m (left positive): gives R_l and R_r.
+        #[arg(long, allow_negative_numbers = true)]
+        drift: Option<f64>,
+        /// Encoder log of the spin.
+        #[arg(long)]
+        spin: PathBuf,
+        /// Measured spin angle, rad (counter-clockwise positive).
+        #[arg(long, allow_negative_numbers = true)]
+        angle: f64,
+    },
+    /// Duckietown's procedure: a straight run's command and end point → gain and trim.
+    GainTrim {
+        /// Commanded speed, m/s.
+        #[arg(long)]
+        speed: f64,
+        /// Commanded for this long, s.
+        #[arg(long)]
+        duration: f64,
+        /// Measured end point along the start heading, m.
+        #[arg(long)]
+        x: f64,
+        /// Measured lateral end point, m (left positive).
+        #[arg(long, allow_negative_numbers = true)]
+        y: f64,
+    },
+}
+
+fn angles(
+    path: &PathBuf,
+    p: &RobotParams,
+) -> Result<duckiebot::calibration::WheelAngles, CliError> {
+    let mut log = EncoderCsv::open(path)?;
+    Ok(read_wheel_angles(&mut log, p)?)
+}
+
+pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
+    let robot = args.robot.load()?;
+    let failed = |e: duckiebot::calibration::CalibrationError| CliError::input(e);
+    let c = match &args.method {
+        Method::LeastSquares {
+            encoders,
+            truth,
+            estimate_offset,
+            offset,
+            window,
+        } => {
+            let opt = least_squares::Options {
+                window: finite("window", *window)?,
+                estimate_offset: *estimate_offset,
+                offset: finite("offset", *offset)?,
+                ..least_squares::Options::default()
+            };
+            let track = Truth::read(truth)?.track();
+            least_squares::calibrate(&robot, &angles(encoders, &robot)?, &track, &opt)
+                .map_err(failed)?
+        }
+        Method::Umbmark { errors, side } => {
+            let runs = read_return_errors(duckiebot_io::atomic::open(errors)?, errors)?;
+            umbmark::calibrate(&robot, &runs, finite("side", *side)?).map_err(failed)?
+        }
+        Method::TwoStep {
+            straight,
+            distance,
+            drift,
+            spin,
+            angle,
+        } => {
+            let m = two_step::Measured {
+                distance: finite("distance", *distance)?,
+                drift: drift.map(|d| finite("drift", d)).transpose()?,
+                angle: finite("angle", *angle)?,
+            };
+            two_step::calibrate(
+                &robot,
+                &angles(straight, &robot)?,
+                &angles(spin, &robot)?,
+                &m,
+            )
+            .map_err(failed)?
+        }
+        Method::GainTrim {
+            speed,
+            duration,
+            x,
+            y,
+        } => {
+            let run = gain_trim::Run {
+                speed: finite("speed", *speed)?,
+                duration: finite("duration", *duration)?,
+                x: finite("x", *x)?,
+                y: finite("y", *y)?,
+            };
+            gain_trim::calibrate(&robot, &run).map_err(failed)?
+        }
+    };
+    if let Some(path) = &args.out {
+        write_atomic(path, robot_toml(&c.params).as_bytes())
+            .map_err(|e| CliError::failure(anyhow!("{}: {e}", path.display())))?;
+    }
+    if let Some(path) = &args.duckietown {
+        write_atomic(path, calibration_yaml(&duckietown_map(&c)).as_bytes())
+            .map_err(|e| CliError::failure(anyhow!("{}: {e}", path.display())))?;
+    }
+    if args.json {
+        println!("{}", to_json(&c));
+    } else {
+        report(&c, args);
+    }
+    Ok(())
+}
+
+/// The kinematics calibration for the result: radius the mean wheel radius,
+/// baseline 2L, and for unequal wheels the trim that drives straight
+/// (u_r/u_l = R_l/R_r: trim = gain·(R_l − R_r)/(R_l + R_r)).
+fn duckietown_map(c: &Calibration) -> duckiebot::DutyCycleMap {
+    let p = &c.params;
+    let mut m = p.kinematics;
+    if c.get("wheel_radius_left").is_some() {
+        let (l, r) = (p.wheel_radius_left, p.wheel_radius_right);
+        m.radius = 0.5 * (l + r);
+        m.baseline = p.baseline();
+        m.trim = m.gain * (l - r) / (l + r);
+    }
+    m
+}
+
+fn to_json(c: &Calibration) -> Value {
+    let mut obj = Map::new();
+    obj.insert("method".into(), json!(c.method));
+    for e in &c.estimates {
+        obj.insert(e.key.into(), json!(e.value));
+        if let Some(s) = e.stderr {
+            obj.insert(format!("{}_stderr", e.key), json!(s));
+        }
+    }
+    if let Some((before, after)) = c.residual {
+        obj.insert("residual_before".into(), json!(before));
+        obj.insert("residual_after".into(), json!(after));
+        obj.insert("residual_unit".into(), json!(c.residual_unit));
+    }
+    obj.insert("notes".into(), json!(c.notes));
+    Value::Object(obj)
+}
+
+fn report(c: &Calibration, args: &CalibrateArgs) {
+    println!("{} calibration of {}:", c.method, c.params.name);
+    for e in &c.estimates {
+        match e.stderr {
+            Some(s) => println!(
+                "  {:<20} {:>12.6} ± {:.6} {}  (3σ: {:.6} – {:.6})",
+                e.key,
+                e.value,
+                s,
+                e.unit,
+                e.value - 3.0 * s,
+                e.value + 3.0 * s
+            ),
+            None => println!("  {:<20} {:>12.6} {}", e.key, e.value, e.unit),
+        }
+    }
+    if let Some((before, after)) = c.residual {
+        println!(
+            "  residual ({}): {before:.6} before, {after:.6} after",
+            c.residual_unit
+        );
+    }
+    for n in &c.notes {
+        println!("  note: {n}");
+    }
+    if let Some(p) = &args.out {
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = &args.duckietown {
+        println!("wrote {}", p.display());
+    }
+}
