@@ -95,7 +95,7 @@ enum Method {
 }
 
 fn angles(
-    path: &PathBuf,
+    path: &std::path::Path,
     p: &RobotParams,
 ) -> Result<duckiebot::calibration::WheelAngles, CliError> {
     let mut log = EncoderCsv::open(path)?;
