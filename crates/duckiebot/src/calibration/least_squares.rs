@@ -448,11 +448,38 @@ pub fn calibrate(
         });
     };
     let baseline = bx[0];
-    let var_b = b_cov[(0, 0)];
+    // The baseline depends on stage 1's c too: b(c) re-solved at c ± h gives
+    // its gradient g, and var(b) = var₂(b) + gᵀ C g with C stage 1's
+    // covariance. R = c·b then has gradient (b + c_r g_r, c_r g_l) for R_r
+    // and (c_l g_r, b + c_l g_l) for R_l (the delta method).
+    let solve_b = |cr: f64, cl: f64| {
+        let rows: Vec<[f64; 3]> = kept
+            .iter()
+            .flat_map(|w| displacement_rows(angles, w, cr, cl))
+            .collect();
+        let (mut num, mut den) = (0.0, 0.0);
+        for r in &rows {
+            let a = cr * r[0] + cl * r[1];
+            num += a * r[2];
+            den += a * a;
+        }
+        num / den
+    };
+    let h = 1e-6 * c_r.abs().max(c_l.abs());
+    let g = [
+        (solve_b(c_r + h, c_l) - solve_b(c_r - h, c_l)) / (2.0 * h),
+        (solve_b(c_r, c_l + h) - solve_b(c_r, c_l - h)) / (2.0 * h),
+    ];
+    let quad = |v: [f64; 2]| {
+        v[0] * v[0] * c_cov[(0, 0)]
+            + 2.0 * v[0] * v[1] * c_cov[(0, 1)]
+            + v[1] * v[1] * c_cov[(1, 1)]
+    };
+    let var_b2 = b_cov[(0, 0)];
+    let var_b = var_b2 + quad(g);
     let (r_r, r_l) = (c_r * baseline, c_l * baseline);
-    // R = c·b by the delta method.
-    let var_rr = baseline * baseline * c_cov[(0, 0)] + c_r * c_r * var_b;
-    let var_rl = baseline * baseline * c_cov[(1, 1)] + c_l * c_l * var_b;
+    let var_rr = c_r * c_r * var_b2 + quad([baseline + c_r * g[0], c_r * g[1]]);
+    let var_rl = c_l * c_l * var_b2 + quad([c_l * g[0], baseline + c_l * g[1]]);
     let half_axle = 0.5 * baseline;
     let plausible = |what: &'static str, value: f64, nominal: f64| {
         let (low, high) = (0.7 * nominal, 1.3 * nominal);

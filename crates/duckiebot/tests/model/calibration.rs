@@ -349,3 +349,62 @@ fn issue_4_gain_trim_straightens_the_robot() {
         "{end:?}"
     );
 }
+
+/// Issue 4: the reported uncertainty is honest. With 135-tick encoders,
+/// timing jitter and random slip, the truth lies inside the reported 3σ
+/// interval in at least 95 % of 200 seeded trials, for every parameter.
+#[test]
+fn issue_4_least_squares_standard_errors_cover_the_truth() {
+    let truth = flawed(135);
+    let flaws = Imperfections {
+        slip_noise: 0.01,
+        ..Imperfections::default()
+    };
+    let mut inside = [0usize; 3];
+    let trials = 200;
+    for seed in 0..trials as u64 {
+        let log = EncoderLog {
+            seed,
+            phase: [0.0, 0.001 * (seed % 30) as f64],
+            direction: Direction::Quadrature,
+            ..EncoderLog::default()
+        };
+        let rec = simulate_scenario(
+            &truth,
+            ModelKind::Kinematic,
+            Integrator::Euler,
+            Scenario::FigureEight,
+            0.01,
+            &log,
+            flaws,
+            seed,
+        )
+        .unwrap();
+        let c = least_squares::calibrate(
+            &nominal(135),
+            &angles(&truth, &rec),
+            &track(&rec, true, 0.0),
+            &least_squares::Options::default(),
+        )
+        .unwrap();
+        for (k, (key, value)) in [
+            ("wheel_radius_left", truth.wheel_radius_left),
+            ("wheel_radius_right", truth.wheel_radius_right),
+            ("baseline", truth.baseline()),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let e = c.get(key).unwrap();
+            if (e.value - value).abs() <= 3.0 * e.stderr.unwrap() {
+                inside[k] += 1;
+            }
+        }
+    }
+    for (k, n) in inside.iter().enumerate() {
+        assert!(
+            *n >= trials * 95 / 100,
+            "parameter {k}: {n} of {trials} inside 3σ"
+        );
+    }
+}
