@@ -127,3 +127,61 @@ pub fn batch_spec(steps: u64) -> crate::BatchSpec {
         seed: 1,
     }
 }
+
+/// A 10-minute run for the calibration benchmark: the robot of
+/// [`crate::calibration`]'s tests (left wheel 0.5 % large, baseline 2 %
+/// wide) weaving under twists that change every 2 s, encoders at 30 Hz per
+/// wheel, truth at 100 Hz stamped 0.9 s late. Returns (nominal robot, wheel
+/// angles, truth).
+pub fn calibration_log() -> (
+    RobotParams,
+    crate::calibration::WheelAngles,
+    crate::calibration::TruthTrack,
+) {
+    let mut truth = RobotParams::db21m();
+    truth.wheel_radius_left *= 1.005;
+    truth.half_axle = 0.051;
+    let mut sim = crate::Simulator::new(
+        &truth,
+        crate::ModelKind::Kinematic,
+        crate::Integrator::Euler,
+        crate::Imperfections::default(),
+        1,
+    )
+    .expect("valid robot");
+    let mut bank = crate::EncoderBank::new(&truth, &crate::EncoderLog::default(), 0.0);
+    let mut track = crate::calibration::TruthTrack {
+        theta: Some(Vec::new()),
+        ..Default::default()
+    };
+    let mut events = Vec::new();
+    let _ = crate::run(
+        &mut sim,
+        &mut bank,
+        600.0,
+        0.01,
+        |t, _| {
+            let k = (t / 2.0) as u64;
+            let w = [0.0, 1.2, -0.8, 2.5, 0.4, -2.0, 0.0][(k % 7) as usize];
+            Some(crate::Command::Twist(crate::Twist2::new(
+                if k % 7 == 3 { 0.05 } else { 0.3 },
+                w,
+            )))
+        },
+        |o| match o {
+            crate::Output::Truth(x) => {
+                track.t.push(x.t + 0.9);
+                track.x.push(x.pose.x);
+                track.y.push(x.pose.y);
+                if let Some(th) = track.theta.as_mut() {
+                    th.push(crate::wrap_angle(x.pose.theta));
+                }
+            }
+            crate::Output::Encoder(e) => events.push((e.t(), e.wheel, e.count)),
+        },
+    );
+    let nominal = RobotParams::db21m();
+    let angles = crate::calibration::WheelAngles::from_events(&nominal, events)
+        .expect("simulated events are valid");
+    (nominal, angles, track)
+}

@@ -231,39 +231,36 @@ fn estimate_offset(
         let (x1, y1) = truth.position(t + g / 2.0)?;
         Some((x1 - x0).hypot(y1 - y0) / g)
     };
-    let grid: Vec<f64> = (0..((a1 - a0) / g) as usize)
-        .map(|k| a0 + g * k as f64)
-        .collect();
-    let enc: Vec<f64> = grid.iter().map(|&t| speed_enc(t)).collect();
+    // Both speeds on one lattice a0 + k·g, so a lag of k steps is an index
+    // shift: the truth's speed is sampled once, over the lags' reach too.
     let steps = (opt.max_offset / g).round() as i64;
+    let n_enc = ((a1 - a0) / g) as i64;
+    let enc: Vec<f64> = (0..n_enc).map(|k| speed_enc(a0 + g * k as f64)).collect();
+    let truth_grid: Vec<Option<f64>> = (-steps..n_enc + steps)
+        .map(|k| speed_truth(a0 + g * k as f64))
+        .collect();
     let mut best = (f64::NEG_INFINITY, 0.0);
-    let mut scores = Vec::new();
-    for k in -steps..=steps {
-        let lag = k as f64 * g;
-        let pairs: Vec<(f64, f64)> = grid
-            .iter()
-            .zip(&enc)
-            .filter_map(|(&t, &e)| speed_truth(t + lag).map(|v| (e, v)))
-            .collect();
-        if pairs.len() < 50 {
-            scores.push(f64::NEG_INFINITY);
+    for lag in -steps..=steps {
+        let (mut n, mut se, mut sv, mut sev, mut see, mut svv) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, &e) in enc.iter().enumerate() {
+            if let Some(v) = truth_grid[(k as i64 + lag + steps) as usize] {
+                n += 1;
+                se += e;
+                sv += v;
+                sev += e * v;
+                see += e * e;
+                svv += v * v;
+            }
+        }
+        if n < 50 {
             continue;
         }
-        let n = pairs.len() as f64;
-        let (me, mv) = (
-            pairs.iter().map(|p| p.0).sum::<f64>() / n,
-            pairs.iter().map(|p| p.1).sum::<f64>() / n,
-        );
-        let (mut sev, mut see, mut svv) = (0.0, 0.0, 0.0);
-        for (e, v) in &pairs {
-            sev += (e - me) * (v - mv);
-            see += (e - me) * (e - me);
-            svv += (v - mv) * (v - mv);
-        }
-        let score = sev / (see * svv).sqrt().max(1e-300);
-        scores.push(score);
+        let nf = n as f64;
+        let cov = sev - se * sv / nf;
+        let (ve, vv) = (see - se * se / nf, svv - sv * sv / nf);
+        let score = cov / (ve * vv).sqrt().max(1e-300);
         if score > best.0 {
-            best = (score, lag);
+            best = (score, lag as f64 * g);
         }
     }
     if !best.0.is_finite() || best.0 < 0.5 {
