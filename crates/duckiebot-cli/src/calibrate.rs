@@ -77,6 +77,15 @@ enum Method {
         #[arg(long, allow_negative_numbers = true)]
         angle: f64,
     },
+    /// A step-response log → gain, time constant, dead band; with --voltage and currents, the DC motor's constants.
+    Motor {
+        /// CSV t,command,speed (rad/s) or t,command,ticks, optionally current (A).
+        #[arg(long)]
+        log: PathBuf,
+        /// The commands are volts (default: duty cycles).
+        #[arg(long)]
+        voltage: bool,
+    },
     /// Duckietown's procedure: a straight run's command and end point → gain and trim.
     GainTrim {
         /// Commanded speed, m/s.
@@ -146,6 +155,14 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 &m,
             )
             .map_err(failed)?
+        }
+        Method::Motor { log, voltage } => {
+            let samples = duckiebot_io::read_motor_log(
+                duckiebot_io::atomic::open(log)?,
+                log,
+                robot.ticks_per_revolution,
+            )?;
+            duckiebot::calibration::motor::calibrate(&robot, &samples, *voltage).map_err(failed)?
         }
         Method::GainTrim {
             speed,

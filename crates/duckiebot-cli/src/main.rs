@@ -51,7 +51,7 @@ enum Command {
     /// Drive built-in paths, generate encoder events, compare every odometry
     /// method with the truth, and write CSVs and pictures.
     Demo(demo::DemoArgs),
-    /// Calibrate the robot: least-squares, umbmark, two-step or gain-trim.
+    /// Calibrate the robot: least-squares, umbmark, two-step, gain-trim or motor.
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// Time the hot paths on this machine (ns per sample).
     Bench(bench::BenchArgs),

@@ -138,3 +138,93 @@ pub fn read_return_errors(input: impl Read, file: &Path) -> Result<Vec<ReturnErr
     }
     Ok(out)
 }
+
+/// A motor step-response log: header `t,command,speed` (wheel speed,
+/// rad/s) or `t,command,ticks` (cumulative, differentiated over the
+/// neighbouring rows), optionally with `current` (A).
+pub fn read_motor_log(
+    input: impl Read,
+    file: &Path,
+    ticks_per_revolution: u32,
+) -> Result<Vec<duckiebot::calibration::motor::MotorSample>, InputError> {
+    use duckiebot::calibration::motor::MotorSample;
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(input);
+    let mut header = reader
+        .byte_headers()
+        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
+        .clone();
+    header.trim();
+    let find = |n: &str| header.iter().position(|h| h == n.as_bytes());
+    let (Some(ct), Some(cc)) = (find("t"), find("command")) else {
+        return Err(InputError::at(
+            file,
+            Some(1),
+            None,
+            "unknown header: expected 't,command,speed' or 't,command,ticks' (and optionally 'current')",
+        ));
+    };
+    let (speed_col, ticks) = match (find("speed"), find("ticks")) {
+        (Some(c), _) => (c, false),
+        (None, Some(c)) => (c, true),
+        _ => {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                "the header has neither 'speed' nor 'ticks'",
+            ));
+        }
+    };
+    let cur = find("current");
+    let mut rows: Vec<MotorSample> = Vec::new();
+    let mut record = csv::ByteRecord::new();
+    while reader
+        .read_byte_record(&mut record)
+        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
+    {
+        let line = record.position().map(|p| p.line());
+        let num = |c: usize, name: &str| {
+            let f = record.get(c).map(<[u8]>::trim_ascii).unwrap_or_default();
+            parse_f64(f).ok_or_else(|| {
+                InputError::at(
+                    file,
+                    line,
+                    Some(name),
+                    format!("'{}' is not a finite number", String::from_utf8_lossy(f)),
+                )
+            })
+        };
+        let t = num(ct, "t")?;
+        if let Some(prev) = rows.last().filter(|p| t <= p.t) {
+            return Err(InputError::at(
+                file,
+                line,
+                Some("t"),
+                format!("time {t} does not come after the previous row's {}", prev.t),
+            ));
+        }
+        rows.push(MotorSample {
+            t,
+            command: num(cc, "command")?,
+            speed: num(speed_col, if ticks { "ticks" } else { "speed" })?,
+            current: cur.map(|c| num(c, "current")).transpose()?,
+        });
+    }
+    if rows.len() < 3 {
+        return Err(InputError::at(
+            file,
+            None,
+            None,
+            "too few rows for a step response",
+        ));
+    }
+    if ticks {
+        let alpha = std::f64::consts::TAU / f64::from(ticks_per_revolution);
+        let counts: Vec<f64> = rows.iter().map(|r| r.speed).collect();
+        for k in 0..rows.len() {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(rows.len() - 1));
+            rows[k].speed = alpha * (counts[b] - counts[a]) / (rows[b].t - rows[a].t);
+        }
+    }
+    Ok(rows)
+}

@@ -665,3 +665,38 @@ fn issue_4_calibrate_refuses_what_it_cannot_see() {
         "curving right needs a positive trim"
     );
 }
+
+#[test]
+fn issue_4_calibrate_motor_from_a_step_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A first-order motor written out by hand: τ = 0.06 s, 27 rad/s per unit duty.
+    let mut csv = String::from("t,command,speed\n");
+    let (mut t, mut y) = (0.0f64, 0.0f64);
+    for u in [0.3, 0.6, 1.0, 0.0] {
+        for _ in 0..200 {
+            t += 0.005;
+            let s = 27.0 * u;
+            y = s + (y - s) * (-0.005f64 / 0.06).exp();
+            csv += &format!("{t:.3},{u},{y}\n");
+        }
+    }
+    std::fs::write(d.join("motor.csv"), csv).unwrap();
+    let out = duckiebot(&["calibrate", "motor", "--log", "motor.csv", "--json"], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["slope"].as_f64().unwrap() - 27.0).abs() < 1e-6);
+    assert!((v["time_constant"].as_f64().unwrap() - 0.06).abs() < 1e-6);
+    std::fs::write(
+        d.join("bad.csv"),
+        "t,command,speed\n0,0.5,1\n0,0.5,2\n0.1,0.5,3\n",
+    )
+    .unwrap();
+    let out = duckiebot(&["calibrate", "motor", "--log", "bad.csv"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("bad.csv:3: field 't'"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -11,6 +11,7 @@
 
 pub mod gain_trim;
 pub mod least_squares;
+pub mod motor;
 pub mod two_step;
 pub mod umbmark;
 

@@ -408,3 +408,106 @@ fn issue_4_least_squares_standard_errors_cover_the_truth() {
         );
     }
 }
+
+fn motor_log(commands: &[(f64, Command)], voltage: bool) -> Vec<calibration::motor::MotorSample> {
+    let p = RobotParams::db21m();
+    let mut s = Simulator::new(
+        &p,
+        ModelKind::DcMotor,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    for &(duration, c) in commands {
+        s.command(c).unwrap();
+        let u = match c {
+            Command::Duty(l, _) | Command::Voltage(l, _) => l,
+            _ => unreachable!(),
+        };
+        for _ in 0..(duration / 0.005) as usize {
+            s.step(0.005).unwrap();
+            let x = s.sample();
+            out.push(calibration::motor::MotorSample {
+                t: x.t,
+                command: u,
+                speed: x.wheel_speeds.left,
+                current: voltage.then(|| s.state()[5]),
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
+    let p = RobotParams::db21m();
+    let m = p.physics.motor;
+    let n = m.gear_ratio;
+    let tau = (n * n * m.rotor_inertia + p.physics.chassis.wheel_inertia)
+        / (n * n * (m.friction + m.back_emf * m.torque_constant / m.resistance));
+    // Duty steps through the driver (PWM offset 60/255, dead band 0.01).
+    let steps = [
+        (1.0, Command::Duty(0.3, 0.3)),
+        (1.0, Command::Duty(0.6, 0.6)),
+        (1.0, Command::Duty(1.0, 1.0)),
+        (1.0, Command::Duty(0.005, 0.005)),
+        (1.0, Command::Duty(0.45, 0.45)),
+    ];
+    let c = calibration::motor::calibrate(&p, &motor_log(&steps, false), false).unwrap();
+    let got = |k: &str| c.get(k).unwrap().value;
+    assert!(
+        rel(got("time_constant"), tau) < 0.01,
+        "{} vs {tau}",
+        got("time_constant")
+    );
+    // The driver's line: V = 5 (195u + 60)/255, φ̇ = V/(n (R_a b/K + K)).
+    let per_volt = m.steady_speed(1.0) / n;
+    assert!(
+        rel(got("slope"), per_volt * 5.0 * 195.0 / 255.0) < 0.02,
+        "slope {}",
+        got("slope")
+    );
+    assert!(
+        rel(got("intercept"), per_volt * 5.0 * 60.0 / 255.0) < 0.05,
+        "intercept {}",
+        got("intercept")
+    );
+    assert!((got("dead_band") - 0.005).abs() < 1e-12);
+    assert_eq!(c.params.kinematics.k, got("slope"));
+    // Voltage steps with the current logged: the DC motor's constants.
+    let steps = [
+        (1.0, Command::Voltage(1.5, 1.5)),
+        (1.0, Command::Voltage(3.0, 3.0)),
+        (1.0, Command::Voltage(4.5, 4.5)),
+    ];
+    let c = calibration::motor::calibrate(&p, &motor_log(&steps, true), true).unwrap();
+    let got = |k: &str| c.get(k).unwrap().value;
+    assert!(
+        rel(got("armature_resistance"), m.resistance) < 0.01,
+        "{}",
+        got("armature_resistance")
+    );
+    assert!(
+        rel(got("back_emf"), m.back_emf) < 0.01,
+        "{}",
+        got("back_emf")
+    );
+    assert!(
+        rel(got("friction"), m.friction) < 0.02,
+        "{}",
+        got("friction")
+    );
+    assert!(
+        rel(
+            got("shaft_inertia"),
+            m.rotor_inertia + p.physics.chassis.wheel_inertia / (n * n)
+        ) < 0.02,
+        "{}",
+        got("shaft_inertia")
+    );
+    // One step is not a line.
+    let e = calibration::motor::calibrate(&p, &motor_log(&steps[..1], true), true).unwrap_err();
+    assert!(matches!(e, CalibrationError::Unobservable { .. }), "{e}");
+}
