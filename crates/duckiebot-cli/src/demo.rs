@@ -156,7 +156,8 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         let file = dir.join("error.svg");
         write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
     }
-    dynamic_chain(&params, &args.out)?;
+    let chain_svg = dynamic_chain(&params, &args.out)?;
+    let report = calibration_loop(&params, &args.out, &chain_svg)?;
     println!();
     println!(
         "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",
@@ -165,6 +166,10 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     println!(
         "and {}/dynamic/<scenario>/{{encoders,truth}}.csv and trajectory.svg",
         args.out.display()
+    );
+    println!(
+        "Report (parameters before and after, errors, pictures): {}",
+        report.display()
     );
     println!(
         "Try: duckiebot odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
@@ -177,7 +182,8 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
 /// The whole chain on the dynamic model: duty cycles → motor voltage →
 /// current → wheel torque → chassis → pose, the encoders it drives, and
 /// their odometry against the truth.
-fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<(), CliError> {
+fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError> {
+    let mut first_svg = String::new();
     println!();
     println!(
         "{} on the dynamic model (voltage -> current -> torque -> chassis; RK4, 5 ms steps), odometry with exact steps:",
@@ -286,9 +292,182 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<(), CliError> {
             .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
         let file = dir.join("trajectory.svg");
         write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+        if first_svg.is_empty() {
+            first_svg = svg;
+        }
     }
     println!(
         "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
     );
-    Ok(())
+    Ok(first_svg)
+}
+
+/// Closes the loop: an imperfect robot drives UMBmark squares, its
+/// odometry drifts, it is calibrated (UMBmark, and least squares on a
+/// figure-eight with ground truth), and the corrected odometry is shown
+/// against the truth. Writes `report.html`; returns its path.
+fn calibration_loop(
+    believed: &RobotParams,
+    out: &FsPath,
+    chain_svg: &str,
+) -> Result<std::path::PathBuf, CliError> {
+    use duckiebot::calibration::{TruthTrack, WheelAngles, least_squares, umbmark};
+    let fail = |what: &str, e: String| CliError::failure(anyhow::anyhow!("{what}: {e}"));
+    let mut truth = believed.clone();
+    truth.name = format!(
+        "{} with a 0.5 % larger left wheel and a 2 % wider baseline",
+        believed.name
+    );
+    truth.wheel_radius_left *= 1.005;
+    truth.half_axle *= 1.02;
+    println!();
+    println!("Calibration: {}.", truth.name);
+    // UMBmark: the squares driven by the robot's own odometry.
+    let before = umbmark::simulate_runs(&truth, believed, 5)
+        .map_err(|e| fail("UMBmark runs", e.to_string()))?;
+    let umb =
+        umbmark::calibrate(believed, &before, 4.0).map_err(|e| fail("UMBmark", e.to_string()))?;
+    let after = umbmark::simulate_runs(&truth, &umb.params, 5)
+        .map_err(|e| fail("UMBmark runs", e.to_string()))?;
+    let (e0, e1) = (
+        umbmark::e_max(&before).map_err(|e| fail("UMBmark", e.to_string()))?,
+        umbmark::e_max(&after).map_err(|e| fail("UMBmark", e.to_string()))?,
+    );
+    println!(
+        "  UMBmark (4 m squares, 5 each way): E_max,syst {:.1} mm before, {:.1} mm after ({:.0}x smaller)",
+        e0 * 1e3,
+        e1 * 1e3,
+        e0 / e1
+    );
+    // Least squares: a figure-eight logged with ground truth.
+    let log = EncoderLog::default();
+    let rec = simulate_scenario(
+        &truth,
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        Scenario::FigureEight,
+        0.01,
+        &log,
+        Imperfections::default(),
+        3,
+    )
+    .map_err(|e| fail("simulating", e.to_string()))?;
+    let angles = WheelAngles::from_events(
+        believed,
+        rec.events.iter().map(|e| (e.t(), e.wheel, e.count)),
+    )
+    .map_err(|(_, e)| fail("encoder log", e.to_string()))?;
+    let track = TruthTrack {
+        t: rec.truth.iter().map(|x| x.t).collect(),
+        x: rec.truth.iter().map(|x| x.pose.x).collect(),
+        y: rec.truth.iter().map(|x| x.pose.y).collect(),
+        theta: None,
+    };
+    let ls = least_squares::calibrate(
+        believed,
+        &angles,
+        &track,
+        &least_squares::Options::default(),
+    )
+    .map_err(|e| fail("least squares", e.to_string()))?;
+    // Odometry on a fresh run of the square, before and after.
+    let rec = simulate_scenario(
+        &truth,
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        Scenario::SquareCcw,
+        0.01,
+        &log,
+        Imperfections::default(),
+        4,
+    )
+    .map_err(|e| fail("simulating", e.to_string()))?;
+    let truth_at = |t: f64| rec.truth[((t / 0.01).round() as usize).min(rec.truth.len() - 1)].pose;
+    let mut rows = Vec::new();
+    let mut paths = vec![Series {
+        label: "truth",
+        points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+        color: RGBColor(170, 170, 170),
+        width: 6,
+    }];
+    for (label, p, color) in [
+        ("nominal parameters", believed, RGBColor(213, 94, 0)),
+        ("after UMBmark", &umb.params, RGBColor(0, 158, 115)),
+        ("after least squares", &ls.params, RGBColor(0, 114, 178)),
+    ] {
+        let est = dead_reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        let errs: Vec<f64> = est
+            .iter()
+            .map(|s| s.pose.distance(&truth_at(s.t)))
+            .collect();
+        let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+        let last = errs.last().copied().unwrap_or_default();
+        println!(
+            "  odometry on the square with {label:<20} final {:>7.1} mm, RMS {:>7.1} mm",
+            last * 1e3,
+            rms * 1e3
+        );
+        rows.push((label, p.clone(), last, rms));
+        paths.push(Series {
+            label,
+            points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+            color,
+            width: 2,
+        });
+    }
+    let svg = trajectories(
+        "UMBmark square (ccw): truth and odometry before and after calibration",
+        &paths,
+    )
+    .map_err(|e| fail("plotting", e))?;
+    // One self-contained page.
+    let param_row = |name: &str, p: &RobotParams| {
+        format!(
+            "<tr><td>{name}</td><td>{:.6}</td><td>{:.6}</td><td>{:.5}</td></tr>",
+            p.wheel_radius_left,
+            p.wheel_radius_right,
+            p.baseline()
+        )
+    };
+    let mut html = String::from(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>duckiebot demo: calibration</title><style>body{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}td:first-child,th:first-child{text-align:left}svg{max-width:100%;height:auto}</style></head><body>",
+    );
+    html += &format!(
+        "<h1>duckiebot demo: calibration</h1><p>The simulated robot: {}. Its odometry believes the nominal {}.</p>",
+        truth.name, believed.name
+    );
+    html += "<h2>Parameters</h2><table><tr><th></th><th>R<sub>l</sub> (m)</th><th>R<sub>r</sub> (m)</th><th>baseline (m)</th></tr>";
+    html += &param_row("true", &truth);
+    html += &param_row("nominal (before)", believed);
+    html += &param_row("after UMBmark", &umb.params);
+    html += &param_row("after least squares", &ls.params);
+    html += "</table><p>Least-squares standard errors: ";
+    for e in &ls.estimates {
+        if let Some(s) = e.stderr {
+            html += &format!("{} ± {:.2e} m; ", e.key, s);
+        }
+    }
+    html += &format!(
+        "</p><h2>UMBmark</h2><p>E<sub>max,syst</sub> {:.1} mm before, {:.1} mm after (5 clockwise and 5 counter-clockwise 4 m squares, driven by the robot's own odometry). E<sub>d</sub> = {:.5}, E<sub>b</sub> = {:.5}.</p>",
+        e0 * 1e3,
+        e1 * 1e3,
+        umb.get("e_d").map_or(f64::NAN, |e| e.value),
+        umb.get("e_b").map_or(f64::NAN, |e| e.value)
+    );
+    html += "<h2>Odometry on the square</h2><table><tr><th>parameters</th><th>final error (mm)</th><th>RMS error (mm)</th></tr>";
+    for (label, _, last, rms) in &rows {
+        html += &format!(
+            "<tr><td>{label}</td><td>{:.1}</td><td>{:.1}</td></tr>",
+            last * 1e3,
+            rms * 1e3
+        );
+    }
+    html += "</table>";
+    html += &svg;
+    html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth:</p>";
+    html += chain_svg;
+    html += "</body></html>\n";
+    let file = out.join("report.html");
+    write_atomic(&file, html.as_bytes()).map_err(|e| io_failure(&file, e))?;
+    Ok(file)
 }
