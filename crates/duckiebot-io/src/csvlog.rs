@@ -256,6 +256,11 @@ fn csv_error(file: &Path, e: csv::Error) -> InputError {
     }
 }
 
+/// Yaw (rotation about z) of the unit quaternion (x, y, z, w), rad.
+fn yaw_of_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
@@ -297,11 +302,19 @@ impl Truth {
             (Some(z), Some(w)) if ctheta.is_none() => Some((find("qx"), find("qy"), z, w)),
             _ => None,
         };
+        // Or as a rotation vector (rx, ry, rz: axis times angle, rad).
+        let rotation_vector = match find("rz") {
+            Some(z) if ctheta.is_none() && quaternion.is_none() => {
+                Some((find("rx"), find("ry"), z))
+            }
+            _ => None,
+        };
         let mut truth = Truth {
             t: Vec::new(),
             x: Vec::new(),
             y: Vec::new(),
-            theta: (ctheta.is_some() || quaternion.is_some()).then(Vec::new),
+            theta: (ctheta.is_some() || quaternion.is_some() || rotation_vector.is_some())
+                .then(Vec::new),
         };
         let mut record = csv::ByteRecord::new();
         while reader
@@ -342,7 +355,18 @@ impl Truth {
                 );
                 let (z, w) = (get(qz, "qz")?, get(qw, "qw")?);
                 // Yaw of the rotation (z up).
-                th.push((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)));
+                th.push(yaw_of_quaternion(x, y, z, w));
+            }
+            if let (Some((rx, ry, rz)), Some(th)) = (rotation_vector, truth.theta.as_mut()) {
+                let v = [
+                    rx.map_or(Ok(0.0), |c| get(c, "rx"))?,
+                    ry.map_or(Ok(0.0), |c| get(c, "ry"))?,
+                    get(rz, "rz")?,
+                ];
+                let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let (s, c) = (0.5 * angle).sin_cos();
+                let k = if angle > 0.0 { s / angle } else { 0.5 };
+                th.push(yaw_of_quaternion(k * v[0], k * v[1], k * v[2], c));
             }
         }
         if truth.t.is_empty() {

@@ -148,3 +148,19 @@ fn truth_reads_interpolates_and_refuses_bad_time() {
     let e = Truth::from_reader("t,x\n0,0\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
     assert!(e.to_string().contains("unknown header 't,x'"));
 }
+
+#[test]
+fn truth_heading_from_quaternions_and_rotation_vectors() {
+    let yaw = 2.5f64;
+    let text = format!(
+        "t,x,y,qx,qy,qz,qw\n0,0,0,0,0,{},{}\n1,1,0,0,0,0,1\n",
+        (yaw / 2.0).sin(),
+        (yaw / 2.0).cos()
+    );
+    let t = Truth::from_reader(text.as_bytes(), Path::new("q.csv")).unwrap();
+    assert!((t.pose_at(0.0).unwrap().theta - yaw).abs() < 1e-12);
+    let text = format!("t,x,y,rx,ry,rz\n0,0,0,0,0,{yaw}\n1,1,0,0,0,-1\n");
+    let t = Truth::from_reader(text.as_bytes(), Path::new("r.csv")).unwrap();
+    assert!((t.pose_at(0.0).unwrap().theta - yaw).abs() < 1e-12);
+    assert!((t.pose_at(1.0).unwrap().theta + 1.0).abs() < 1e-12);
+}

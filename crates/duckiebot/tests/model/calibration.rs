@@ -79,10 +79,23 @@ fn assert_recovers(c: &calibration::Calibration, truth: &RobotParams, tol: f64) 
 
 #[test]
 fn issue_4_least_squares_recovers_a_noise_free_robot() {
-    // Effectively noise-free encoders (10⁶ ticks per revolution).
-    let truth = flawed(1_000_000);
-    let rec = record(&truth, Scenario::FigureEight, 1);
-    for with_heading in [true, false] {
+    // Effectively noise-free encoders (10⁶ ticks per revolution), several
+    // flawed robots, with and without heading in the truth.
+    let cases = [
+        flawed(1_000_000),
+        RobotParams {
+            wheel_radius_right: 0.0318 * 1.005,
+            half_axle: 0.049,
+            ..nominal(1_000_000)
+        },
+        RobotParams {
+            wheel_radius_left: 0.0318 * 0.99,
+            wheel_radius_right: 0.0318 * 1.01,
+            ..nominal(1_000_000)
+        },
+    ];
+    for (truth, with_heading) in cases.iter().flat_map(|t| [(t, true), (t, false)]) {
+        let rec = record(truth, Scenario::FigureEight, 1);
         let c = least_squares::calibrate(
             &nominal(1_000_000),
             &angles(&truth, &rec),
