@@ -98,12 +98,12 @@ fn issue_4_least_squares_recovers_a_noise_free_robot() {
         let rec = record(truth, Scenario::FigureEight, 1);
         let c = least_squares::calibrate(
             &nominal(1_000_000),
-            &angles(&truth, &rec),
+            &angles(truth, &rec),
             &track(&rec, with_heading, 0.0),
             &least_squares::Options::default(),
         )
         .unwrap();
-        assert_recovers(&c, &truth, 1e-3);
+        assert_recovers(&c, truth, 1e-3);
         let (before, after) = c.residual.unwrap();
         assert!(after < before / 10.0, "{before} -> {after}");
     }
