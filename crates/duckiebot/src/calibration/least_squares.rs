@@ -13,8 +13,13 @@
 //! slip from biasing everything after it; windows whose heading residual is
 //! far beyond the others (4 robust σ) are set aside and named. The clock
 //! offset between the logs is found by cross-correlating the speeds, then
-//! refined on the fit itself. Standard errors come from the residuals:
-//! σ²(AᵀA)⁻¹, propagated to R by the delta method.
+//! refined on the fit itself.
+//!
+//! 3. The two linear stages start a joint nonlinear fit of (R_l, R_r, 2L)
+//!    to every kept window's heading change and displacement together
+//!    (Levenberg–Marquardt); the standard errors come from its residuals
+//!    and Jacobian, σ²(JᵀJ)⁻¹. (If it fails to converge, the linear stages'
+//!    answer is reported with their propagated errors.)
 
 use super::{
     Calibration, CalibrationError, Estimate, TruthTrack, WheelAngles, least_squares, robust_sigma,
@@ -495,6 +500,22 @@ pub fn calibrate(
     plausible("wheel_radius_left", r_l, nominal.wheel_radius_left)?;
     plausible("wheel_radius_right", r_r, nominal.wheel_radius_right)?;
     plausible("baseline", 2.0 * half_axle, nominal.baseline())?;
+    // Stage 3: the two linear stages' answer refined jointly — every kept
+    // window's heading change and displacement against (R_l, R_r, b), each
+    // group weighted by its residual spread — by Levenberg–Marquardt; its
+    // Jacobian gives the standard errors, σ²(JᵀJ)⁻¹.
+    let joint = refine(angles, &kept, [r_l, r_r, baseline]);
+    let (r_l, r_r, baseline, var_rl, var_rr, var_b) = match joint {
+        Some((x, cov)) => (x[0], x[1], x[2], cov[(0, 0)], cov[(1, 1)], cov[(2, 2)]),
+        None => {
+            notes.push(
+                "the joint refinement did not converge: the two-stage estimate is reported".into(),
+            );
+            (r_l, r_r, baseline, var_rl, var_rr, var_b)
+        }
+    };
+    let half_axle = 0.5 * baseline;
+    plausible("baseline", baseline, nominal.baseline())?;
     let mut params = nominal.clone();
     params.wheel_radius_left = r_l;
     params.wheel_radius_right = r_r;
@@ -556,4 +577,100 @@ pub fn calibrate(
         params,
         notes,
     })
+}
+
+/// The joint problem of stage 3: parameters (R_l, R_r, b).
+struct Joint<'a> {
+    angles: &'a WheelAngles,
+    windows: &'a [&'a Window],
+    weights: (f64, f64),
+    x: nalgebra::Vector3<f64>,
+}
+
+impl Joint<'_> {
+    fn residuals_at(&self, x: &nalgebra::Vector3<f64>) -> DVector<f64> {
+        let (r_l, r_r, b) = (x[0], x[1], x[2]);
+        let (c_r, c_l) = (r_r / b, r_l / b);
+        let mut out = Vec::with_capacity(3 * self.windows.len());
+        for w in self.windows {
+            out.push((w.d_theta - (c_r * w.phi_r - c_l * w.phi_l)) / self.weights.0);
+            for row in displacement_rows(self.angles, w, c_r, c_l) {
+                out.push((row[2] - (row[0] * r_r + row[1] * r_l)) / self.weights.1);
+            }
+        }
+        DVector::from_vec(out)
+    }
+}
+
+impl levenberg_marquardt::LeastSquaresProblem<f64, nalgebra::Dyn, nalgebra::U3> for Joint<'_> {
+    type ResidualStorage = nalgebra::storage::Owned<f64, nalgebra::Dyn>;
+    type JacobianStorage = nalgebra::storage::Owned<f64, nalgebra::Dyn, nalgebra::U3>;
+    type ParameterStorage = nalgebra::storage::Owned<f64, nalgebra::U3>;
+
+    fn set_params(&mut self, x: &nalgebra::Vector3<f64>) {
+        self.x = *x;
+    }
+
+    fn params(&self) -> nalgebra::Vector3<f64> {
+        self.x
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        (self.x.iter().all(|v| *v > 0.0)).then(|| self.residuals_at(&self.x))
+    }
+
+    fn jacobian(&self) -> Option<nalgebra::OMatrix<f64, nalgebra::Dyn, nalgebra::U3>> {
+        let r0 = self.residuals_at(&self.x);
+        let mut j = nalgebra::OMatrix::<f64, nalgebra::Dyn, nalgebra::U3>::zeros(r0.len());
+        for k in 0..3 {
+            let h = 1e-7 * self.x[k];
+            let mut x = self.x;
+            x[k] += h;
+            let r = self.residuals_at(&x);
+            for i in 0..r0.len() {
+                j[(i, k)] = (r[i] - r0[i]) / h;
+            }
+        }
+        Some(j)
+    }
+}
+
+/// Stage 3: the joint fit from `start` = (R_l, R_r, b); the estimate and its
+/// covariance, or `None` if it does not converge.
+fn refine(
+    angles: &WheelAngles,
+    windows: &[&Window],
+    start: [f64; 3],
+) -> Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)> {
+    use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+    let x0 = nalgebra::Vector3::from(start);
+    // Weights: each group's RMS residual at the start, so both count alike.
+    let probe = Joint {
+        angles,
+        windows,
+        weights: (1.0, 1.0),
+        x: x0,
+    };
+    let r = probe.residuals_at(&x0);
+    let (mut sh, mut sd) = (0.0, 0.0);
+    for (i, v) in r.iter().enumerate() {
+        if i % 3 == 0 { sh += v * v } else { sd += v * v }
+    }
+    let n = windows.len() as f64;
+    let weights = ((sh / n).sqrt().max(1e-9), (sd / (2.0 * n)).sqrt().max(1e-9));
+    let (fit, report) = LevenbergMarquardt::new().minimize(Joint {
+        angles,
+        windows,
+        weights,
+        x: x0,
+    });
+    if !report.termination.was_successful() {
+        return None;
+    }
+    let j = fit.jacobian()?;
+    let res = fit.residuals()?;
+    let dof = (res.len() as f64 - 3.0).max(1.0);
+    let sigma2 = res.norm_squared() / dof;
+    let cov = (j.transpose() * &j).try_inverse()? * sigma2;
+    Some((fit.x, cov))
 }
