@@ -572,8 +572,17 @@ fn issue_4_calibrate_least_squares_writes_loadable_files() {
     let p = text(&duckiebot(&["params", "--robot", "cal.toml"], d).stdout);
     assert!(p.contains("wheel_radius_left = 0.0319"), "{p}");
     let y = std::fs::read_to_string(d.join("cal.yaml")).unwrap();
+    let key = |k: &str| -> f64 {
+        let line = y
+            .lines()
+            .find(|l| l.starts_with(&format!("{k}: ")))
+            .unwrap();
+        line.split(": ").nth(1).unwrap().parse().unwrap()
+    };
+    // The trim that makes the 0.5 % larger left wheel drive straight:
+    // (R_l − R_r)/(R_l + R_r) ≈ 0.0025.
     assert!(
-        y.contains("baseline: 0.102") && y.contains("trim: 0.002"),
+        (key("baseline") / 0.102 - 1.0).abs() < 3e-3 && (key("trim") - 0.0025).abs() < 5e-4,
         "{y}"
     );
     assert!(
