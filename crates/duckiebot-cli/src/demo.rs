@@ -357,12 +357,7 @@ fn calibration_loop(
         rec.events.iter().map(|e| (e.t(), e.wheel, e.count)),
     )
     .map_err(|(_, e)| fail("encoder log", e.to_string()))?;
-    let track = TruthTrack {
-        t: rec.truth.iter().map(|x| x.t).collect(),
-        x: rec.truth.iter().map(|x| x.pose.x).collect(),
-        y: rec.truth.iter().map(|x| x.pose.y).collect(),
-        theta: None,
-    };
+    let track = TruthTrack::from_samples(&rec.truth, false);
     let ls = least_squares::calibrate(
         believed,
         &angles,

@@ -258,32 +258,44 @@ pub struct TruthTrack {
 }
 
 impl TruthTrack {
-    fn interp(&self, v: &[f64], t: f64) -> Option<f64> {
+    /// The simulator's truth as a track (heading included if `heading`).
+    pub fn from_samples(samples: &[crate::TruthSample], heading: bool) -> Self {
+        Self {
+            t: samples.iter().map(|x| x.t).collect(),
+            x: samples.iter().map(|x| x.pose.x).collect(),
+            y: samples.iter().map(|x| x.pose.y).collect(),
+            theta: heading.then(|| {
+                samples
+                    .iter()
+                    .map(|x| crate::wrap_angle(x.pose.theta))
+                    .collect()
+            }),
+        }
+    }
+
+    /// The rows around `t` and the weight of the later one, or `None`
+    /// outside the track.
+    fn bracket(&self, t: f64) -> Option<(usize, f64)> {
         let n = self.t.len();
-        if n == 0 || t < self.t[0] || t > self.t[n - 1] {
+        if n < 2 || t < self.t[0] || t > self.t[n - 1] {
             return None;
         }
         let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
         let (t0, t1) = (self.t[i - 1], self.t[i]);
-        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-        Some(v[i - 1] + w * (v[i] - v[i - 1]))
+        Some((i, if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 }))
     }
 
     /// Position at `t`, interpolated, or `None` outside the track.
     pub fn position(&self, t: f64) -> Option<(f64, f64)> {
-        Some((self.interp(&self.x, t)?, self.interp(&self.y, t)?))
+        let (i, w) = self.bracket(t)?;
+        let lerp = |v: &[f64]| v[i - 1] + w * (v[i] - v[i - 1]);
+        Some((lerp(&self.x), lerp(&self.y)))
     }
 
     /// Heading at `t`: interpolated the short way round when given.
     pub fn heading(&self, t: f64) -> Option<f64> {
         let th = self.theta.as_ref()?;
-        let n = self.t.len();
-        if n == 0 || t < self.t[0] || t > self.t[n - 1] {
-            return None;
-        }
-        let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
-        let (t0, t1) = (self.t[i - 1], self.t[i]);
-        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        let (i, w) = self.bracket(t)?;
         Some(th[i - 1] + w * crate::wrap_angle(th[i] - th[i - 1]))
     }
 

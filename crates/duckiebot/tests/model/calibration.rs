@@ -43,12 +43,9 @@ fn angles(p: &RobotParams, rec: &Recording) -> WheelAngles {
 }
 
 fn track(rec: &Recording, with_heading: bool, offset: f64) -> TruthTrack {
-    TruthTrack {
-        t: rec.truth.iter().map(|x| x.t + offset).collect(),
-        x: rec.truth.iter().map(|x| x.pose.x).collect(),
-        y: rec.truth.iter().map(|x| x.pose.y).collect(),
-        theta: with_heading.then(|| rec.truth.iter().map(|x| wrap_angle(x.pose.theta)).collect()),
-    }
+    let mut t = TruthTrack::from_samples(&rec.truth, with_heading);
+    t.t.iter_mut().for_each(|x| *x += offset);
+    t
 }
 
 fn rel(a: f64, b: f64) -> f64 {
