@@ -9,6 +9,7 @@ mod bench;
 mod calibrate;
 mod demo;
 mod kinematics;
+mod logs;
 mod odometry;
 mod plot;
 mod progress;
@@ -46,6 +47,11 @@ enum Command {
     },
     /// Dead reckoning from a wheel-encoder log (CSV).
     Odometry(odometry::OdometryArgs),
+    /// Read ROS 1 bags: list their topics, export the CSV files.
+    Logs {
+        #[command(subcommand)]
+        command: logs::LogsCommand,
+    },
     /// Simulate a model of the robot driven by a scenario or a commands file.
     Simulate(Box<simulate::SimulateArgs>),
     /// Drive built-in paths, generate encoder events, compare every odometry
@@ -167,6 +173,7 @@ fn main() -> ExitCode {
             .load()
             .and_then(|p| kinematics::run(&p, &direction, json)),
         Command::Odometry(args) => odometry::run(&args),
+        Command::Logs { command } => logs::run(&command),
         Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),

@@ -12,8 +12,10 @@ use std::path::{Path, PathBuf};
 #[derive(Args)]
 pub struct OdometryArgs {
     /// Encoder log: `t,left,right` (paired cumulative ticks) or
-    /// `t,wheel,ticks` (one row per encoder message).
+    /// `t,wheel,ticks` (one row per encoder message), or a ROS 1 bag (.bag).
     log: PathBuf,
+    #[command(flatten)]
+    topics: crate::logs::TopicArgs,
     /// Pose step: euler, euler-new-heading, midpoint or exact.
     #[arg(long, default_value = "exact")]
     method: PoseStep,
@@ -85,6 +87,19 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         }
     }
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
+    if args.log.extension().is_some_and(|e| e == "bag") {
+        let x = duckiebot_io::bag::extract(&args.log, &args.topics.selection())?;
+        let mut log = duckiebot_io::EventList::new(x.events, &args.log);
+        let summary = write_poses(
+            args,
+            &mut log,
+            &config,
+            truth.as_ref(),
+            pose_header(noise.is_some()),
+        )?;
+        report(&args.log, &summary);
+        return Ok(());
+    }
     let file = duckiebot_io::atomic::open(&args.log)?;
     let bar = crate::progress::bytes(
         file.metadata().map_or(0, |m| m.len()),
@@ -92,14 +107,28 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     );
     let mut log = EncoderCsv::from_reader(bar.wrap_read(file), &args.log)?;
     let header = pose_header(noise.is_some());
-    // Output goes through a writer thread, so that writing overlaps the work.
-    let summary = match &args.out {
+    let summary = write_poses(args, &mut log, &config, truth.as_ref(), header)?;
+    bar.finish_and_clear();
+    report(&args.log, &summary);
+    Ok(())
+}
+
+/// Runs the job from `log` into --out or standard output. Output goes
+/// through a writer thread, so that writing overlaps the work.
+fn write_poses(
+    args: &OdometryArgs,
+    log: &mut impl duckiebot_io::EncoderSource,
+    config: &OdometryConfig,
+    truth: Option<&Truth>,
+    header: &str,
+) -> Result<OdometrySummary, CliError> {
+    Ok(match &args.out {
         Some(path) => {
             let failed =
                 |e: std::io::Error| CliError::failure(anyhow::anyhow!("{}: {e}", path.display()));
             let file = AtomicFile::create(path).map_err(failed)?;
             let mut out = CsvOut::new(BackgroundWriter::new(file), header).map_err(failed)?;
-            let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
+            let summary = run_odometry(log, &mut out, config, truth)?;
             let file = out
                 .finish()
                 .and_then(BackgroundWriter::finish)
@@ -110,16 +139,13 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         None => {
             let mut out = CsvOut::new(BackgroundWriter::new(std::io::stdout()), header)
                 .map_err(CliError::output)?;
-            let summary = run_odometry(&mut log, &mut out, &config, truth.as_ref())?;
+            let summary = run_odometry(log, &mut out, config, truth)?;
             out.finish()
                 .and_then(BackgroundWriter::finish)
                 .map_err(CliError::output)?;
             summary
         }
-    };
-    bar.finish_and_clear();
-    report(&args.log, &summary);
-    Ok(())
+    })
 }
 
 fn report(log: &Path, s: &OdometrySummary) {

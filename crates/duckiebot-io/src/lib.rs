@@ -7,6 +7,7 @@
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
+//! | `bag` | ROS 1 bags: topics, Duckietown messages (feature `rosbag`) |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`atomic`] | output files that appear whole or not at all |
 //!
@@ -14,6 +15,8 @@
 //! ([`InputError`]).
 
 pub mod atomic;
+#[cfg(feature = "rosbag")]
+pub mod bag;
 pub mod calib;
 pub mod csvlog;
 pub mod csvout;
@@ -28,7 +31,8 @@ pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_co
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};
 pub use pipeline::{
-    ErrorSummary, OdometryConfig, OdometrySummary, PipelineError, pose_header, run_odometry,
+    EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,
+    pose_header, run_odometry,
 };
 pub use robot::{load_robot, parse_robot, robot_toml};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

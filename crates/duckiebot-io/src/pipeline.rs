@@ -148,13 +148,80 @@ impl<W: Write> Sink<'_, W> {
     }
 }
 
+/// Where encoder rows come from: a CSV file, or messages already decoded.
+pub trait EncoderSource {
+    /// The next row, `None` at the end.
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError>;
+    /// Position of the last row (CSV line, or message number), for errors.
+    fn line(&self) -> u64;
+    /// The input's name.
+    fn file(&self) -> &std::path::Path;
+    /// Which format the rows have.
+    fn format(&self) -> LogFormat;
+}
+
+impl<R: Read> EncoderSource for EncoderCsv<R> {
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
+        EncoderCsv::next_row(self)
+    }
+    fn line(&self) -> u64 {
+        EncoderCsv::line(self)
+    }
+    fn file(&self) -> &std::path::Path {
+        EncoderCsv::file(self)
+    }
+    fn format(&self) -> LogFormat {
+        EncoderCsv::format(self)
+    }
+}
+
+/// Encoder events already in memory (from a bag), in time order.
+pub struct EventList {
+    /// (t, wheel, raw count).
+    pub events: Vec<(f64, duckiebot::Wheel, i64)>,
+    /// The file they came from.
+    pub file: std::path::PathBuf,
+    next: usize,
+}
+
+impl EventList {
+    /// Over `events` from `file`.
+    pub fn new(events: Vec<(f64, duckiebot::Wheel, i64)>, file: &std::path::Path) -> Self {
+        Self {
+            events,
+            file: file.to_owned(),
+            next: 0,
+        }
+    }
+}
+
+impl EncoderSource for EventList {
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
+        let row = self
+            .events
+            .get(self.next)
+            .map(|&(t, wheel, ticks)| EncoderRow::Event { t, wheel, ticks });
+        self.next += 1;
+        Ok(row)
+    }
+    fn line(&self) -> u64 {
+        self.next as u64
+    }
+    fn file(&self) -> &std::path::Path {
+        &self.file
+    }
+    fn format(&self) -> LogFormat {
+        LogFormat::Events
+    }
+}
+
 /// Rows per block handed to [`PairedOdometry::push_all`].
 const BLOCK: usize = 4096;
 
 /// Reads `log` to the end, writing one pose row per input row to `out`
 /// (streaming: memory does not grow with the file).
-pub fn run_odometry<R: Read, W: Write>(
-    log: &mut EncoderCsv<R>,
+pub fn run_odometry<S: EncoderSource, W: Write>(
+    log: &mut S,
     out: &mut CsvOut<W>,
     config: &OdometryConfig,
     truth: Option<&Truth>,

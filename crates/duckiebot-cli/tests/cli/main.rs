@@ -709,3 +709,57 @@ fn issue_4_calibrate_motor_from_a_step_log() {
         text(&out.stderr)
     );
 }
+
+#[test]
+fn issue_5_bags_read_like_their_exported_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let bag = bag.to_str().unwrap();
+    let out = duckiebot(&["logs", "info", bag], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let info = text(&out.stdout);
+    assert!(
+        info.contains("/duckie/left_wheel_encoder_node/tick")
+            && info.contains("duckietown_msgs/WheelEncoderStamped"),
+        "{info}"
+    );
+    assert!(
+        duckiebot(&["logs", "export", bag, "--out", "x"], d)
+            .status
+            .success()
+    );
+    // The same poses, row for row, from the bag and from its export.
+    assert!(
+        duckiebot(&["odometry", bag, "--out", "from-bag.csv"], d)
+            .status
+            .success()
+    );
+    assert!(
+        duckiebot(&["odometry", "x/encoders.csv", "--out", "from-csv.csv"], d)
+            .status
+            .success()
+    );
+    let (a, b) = (
+        std::fs::read(d.join("from-bag.csv")).unwrap(),
+        std::fs::read(d.join("from-csv.csv")).unwrap(),
+    );
+    assert!(a.len() > 1000 && a == b);
+    // A truncated bag: exit 2 and the file named.
+    let bytes = std::fs::read(bag).unwrap();
+    std::fs::write(d.join("cut.bag"), &bytes[..bytes.len() / 3]).unwrap();
+    let out = duckiebot(&["odometry", "cut.bag"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("cut.bag: truncated"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = duckiebot(&["odometry", bag, "--left-topic", "/mocap/duckie/pose"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("has type geometry_msgs/PoseStamped"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -1,5 +1,6 @@
 //! The I/O crate's one integration-test binary.
 
+mod bag;
 mod calibration;
 mod csv;
 mod files;

@@ -1,0 +1,139 @@
+//! `duckiebot logs info|export`: what a ROS bag holds, and the CSV files the
+//! other commands read.
+
+use crate::CliError;
+use anyhow::anyhow;
+use clap::{Args, Subcommand};
+use duckiebot_io::bag::{Selection, extract, info};
+use duckiebot_io::{AtomicFile, CsvOut};
+use std::path::{Path, PathBuf};
+
+/// Topic choices shared by every command that reads a bag.
+#[derive(Args, Clone, Default)]
+pub struct TopicArgs {
+    /// Left encoder topic (default: found by type and name).
+    #[arg(long)]
+    pub left_topic: Option<String>,
+    /// Right encoder topic.
+    #[arg(long)]
+    pub right_topic: Option<String>,
+    /// Wheel command topic.
+    #[arg(long)]
+    pub cmd_topic: Option<String>,
+    /// Ground-truth topic (geometry_msgs/PoseStamped, nav_msgs/Odometry, duckietown_msgs/Pose2DStamped).
+    #[arg(long)]
+    pub truth_topic: Option<String>,
+    /// Use the recorder's receive times instead of the header stamps.
+    #[arg(long)]
+    pub use_receive_time: bool,
+}
+
+impl TopicArgs {
+    pub fn selection(&self) -> Selection {
+        Selection {
+            left: self.left_topic.clone(),
+            right: self.right_topic.clone(),
+            cmd: self.cmd_topic.clone(),
+            truth: self.truth_topic.clone(),
+            use_receive_time: self.use_receive_time,
+        }
+    }
+}
+
+#[derive(Subcommand)]
+pub enum LogsCommand {
+    /// Topics, types, counts, time span, rates and gaps of a bag.
+    Info {
+        /// A ROS 1 bag.
+        file: PathBuf,
+    },
+    /// Write encoders.csv, commands.csv and truth.csv from a bag.
+    Export {
+        /// A ROS 1 bag.
+        file: PathBuf,
+        /// Folder for the CSV files.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        topics: TopicArgs,
+    },
+}
+
+fn failed(path: &Path, e: std::io::Error) -> CliError {
+    CliError::failure(anyhow!("{}: {e}", path.display()))
+}
+
+fn write_csv(
+    path: &Path,
+    header: &str,
+    rows: impl FnOnce(&mut CsvOut<AtomicFile>) -> std::io::Result<()>,
+) -> Result<(), CliError> {
+    let run = || -> std::io::Result<()> {
+        let mut out = CsvOut::new(AtomicFile::create(path)?, header)?;
+        rows(&mut out)?;
+        out.finish()?.commit()
+    };
+    run().map_err(|e| failed(path, e))
+}
+
+pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
+    match cmd {
+        LogsCommand::Info { file } => {
+            let topics = info(file)?;
+            println!("{}: {} topics", file.display(), topics.len());
+            println!(
+                "{:<48} {:<38} {:>7} {:>9} {:>8} {:>9}",
+                "topic", "type", "count", "span s", "rate Hz", "max gap s"
+            );
+            for t in &topics {
+                let (span, rate) = match t.span {
+                    Some((a, b)) if b > a => (b - a, (t.count as f64 - 1.0) / (b - a)),
+                    _ => (0.0, 0.0),
+                };
+                println!(
+                    "{:<48} {:<38} {:>7} {:>9.3} {:>8.2} {:>9.3}",
+                    t.name, t.msg_type, t.count, span, rate, t.max_gap
+                );
+            }
+            Ok(())
+        }
+        LogsCommand::Export { file, out, topics } => {
+            let x = extract(file, &topics.selection())?;
+            std::fs::create_dir_all(out).map_err(|e| failed(out, e))?;
+            write_csv(&out.join("encoders.csv"), "t,wheel,ticks", |w| {
+                for &(t, wheel, ticks) in &x.events {
+                    w.float(t).text(wheel.name()).int(ticks).end()?;
+                }
+                Ok(())
+            })?;
+            if !x.commands.is_empty() {
+                write_csv(&out.join("commands.csv"), "t,left,right", |w| {
+                    for &(t, l, r) in &x.commands {
+                        w.float(t).float(l).float(r).end()?;
+                    }
+                    Ok(())
+                })?;
+            }
+            if !x.truth.is_empty() {
+                write_csv(&out.join("truth.csv"), "t,x,y,theta", |w| {
+                    for &(t, px, py, th) in &x.truth {
+                        w.float(t).float(px).float(py).float(th).end()?;
+                    }
+                    Ok(())
+                })?;
+            }
+            let names = ["left encoder", "right encoder", "commands", "truth"];
+            for (name, topic) in names.iter().zip(&x.topics) {
+                eprintln!("{name:<14} {}", topic.as_deref().unwrap_or("(none)"));
+            }
+            eprintln!(
+                "wrote {} encoder events, {} commands, {} truth poses to {}",
+                x.events.len(),
+                x.commands.len(),
+                x.truth.len(),
+                out.display()
+            );
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,435 @@
+//! ROS 1 bags (v2.0): the `rosbag` crate reads the records and chunks
+//! (uncompressed, bz2, lz4); the Duckietown messages are decoded here, since
+//! they are few and simple (ROS 1 serialisation: little-endian, strings as a
+//! u32 length and bytes).
+//!
+//! Topics are found by message type and name: `…/left_wheel_encoder_node/tick`
+//! and `…/right_wheel_encoder_node/tick` (`duckietown_msgs/WheelEncoderStamped`),
+//! `…/wheels_driver_node/wheels_cmd` (`duckietown_msgs/WheelsCmdStamped`),
+//! and ground truth (`geometry_msgs/PoseStamped`, `nav_msgs/Odometry`,
+//! `duckietown_msgs/Pose2DStamped`); each can be named instead. Times are
+//! the header stamps, or the recorder's receive times when asked.
+
+use crate::error::InputError;
+use duckiebot::Wheel;
+use rosbag::{ChunkRecord, IndexRecord, MessageRecord, RosBag};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Message types the tool reads.
+pub const ENCODER: &str = "duckietown_msgs/WheelEncoderStamped";
+/// Wheel commands (duty cycles).
+pub const WHEELS_CMD: &str = "duckietown_msgs/WheelsCmdStamped";
+/// A twist command.
+pub const TWIST: &str = "duckietown_msgs/Twist2DStamped";
+/// A planar pose.
+pub const POSE2D: &str = "duckietown_msgs/Pose2DStamped";
+/// Ground truth.
+pub const POSE_STAMPED: &str = "geometry_msgs/PoseStamped";
+/// Ground truth or odometry.
+pub const ODOMETRY: &str = "nav_msgs/Odometry";
+
+/// One topic of a bag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Topic {
+    /// Its name.
+    pub name: String,
+    /// Its message type.
+    pub msg_type: String,
+    /// Messages.
+    pub count: u64,
+    /// Receive time of the first and last message, s.
+    pub span: Option<(f64, f64)>,
+    /// Longest time between two messages, s.
+    pub max_gap: f64,
+}
+
+fn bag_error(path: &Path, what: &str, e: rosbag::Error) -> InputError {
+    let hint = match e {
+        rosbag::Error::OutOfBounds => " (the file is truncated)",
+        rosbag::Error::InvalidHeader | rosbag::Error::InvalidRecord => " (a corrupt record)",
+        rosbag::Error::UnsupportedVersion => " (only ROS bag v2.0 is read)",
+        _ => "",
+    };
+    InputError::at(path, None, None, format!("{what}: {e:?}{hint}"))
+}
+
+/// Opens a bag, checking its version line and that the index its header
+/// points to lies inside the file (the `rosbag` crate slices the file by it
+/// unchecked: a truncated bag would make it panic).
+pub fn open(path: &Path) -> Result<RosBag, InputError> {
+    use std::io::Read;
+    let mut file = crate::atomic::open(path)?;
+    let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
+    // Version line, then the bag header record's header (its fields).
+    let mut head = vec![0u8; 4096.min(len as usize)];
+    file.read_exact(&mut head)
+        .map_err(|e| InputError::io(path, e))?;
+    if !head.starts_with(b"#ROSBAG V2.0\n") {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
+        ));
+    }
+    let truncated = || InputError::at(path, None, None, "truncated: the bag header is incomplete");
+    let u32_at = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(head.get(at..at + 4)?.try_into().ok()?))
+    };
+    let header_len = u32_at(13).ok_or_else(truncated)? as usize;
+    let fields = head.get(17..17 + header_len).ok_or_else(truncated)?;
+    let mut index_pos = None;
+    let mut at = 0;
+    while at + 4 <= fields.len() {
+        let n = u32::from_le_bytes(fields[at..at + 4].try_into().expect("4 bytes")) as usize;
+        let field = fields.get(at + 4..at + 4 + n).ok_or_else(truncated)?;
+        if let Some(v) = field.strip_prefix(b"index_pos=") {
+            index_pos = v.try_into().ok().map(u64::from_le_bytes);
+        }
+        at += 4 + n;
+    }
+    match index_pos {
+        Some(p) if p > 13 && p <= len => {}
+        Some(0) => {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                "the bag was not closed (no index): reindex it with 'rosbag reindex'",
+            ));
+        }
+        Some(p) => {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                format!(
+                    "truncated: the index should start at byte {p} but the file has {len} bytes"
+                ),
+            ));
+        }
+        None => {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                "corrupt: the bag header has no index_pos",
+            ));
+        }
+    }
+    RosBag::new(path).map_err(|e| InputError::at(path, None, None, format!("cannot open: {e}")))
+}
+
+/// Connection id → (topic, type), from the chunks (so that a bag without its
+/// index still reads).
+fn connections(bag: &RosBag, path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
+    let mut conns = HashMap::new();
+    for record in bag.index_records() {
+        if let IndexRecord::Connection(c) =
+            record.map_err(|e| bag_error(path, "reading the index at the end of the file", e))?
+        {
+            conns.insert(c.id, (c.topic.to_owned(), c.tp.to_owned()));
+        }
+    }
+    if conns.is_empty() {
+        for record in bag.chunk_records() {
+            if let ChunkRecord::Chunk(chunk) =
+                record.map_err(|e| bag_error(path, "reading a chunk", e))?
+            {
+                for m in chunk.messages() {
+                    if let MessageRecord::Connection(c) =
+                        m.map_err(|e| bag_error(path, "reading a chunk", e))?
+                    {
+                        conns.insert(c.id, (c.topic.to_owned(), c.tp.to_owned()));
+                    }
+                }
+            }
+        }
+    }
+    Ok(conns)
+}
+
+/// Calls `f(topic, type, receive time ns, data)` for every message, chunk by
+/// chunk (one decompressed chunk in memory at a time).
+fn for_each_message(
+    path: &Path,
+    mut f: impl FnMut(&str, &str, u64, &[u8]) -> Result<(), InputError>,
+) -> Result<(), InputError> {
+    let bag = open(path)?;
+    let conns = connections(&bag, path)?;
+    for record in bag.chunk_records() {
+        if let ChunkRecord::Chunk(chunk) =
+            record.map_err(|e| bag_error(path, "reading a chunk", e))?
+        {
+            for m in chunk.messages() {
+                if let MessageRecord::MessageData(d) =
+                    m.map_err(|e| bag_error(path, "reading a chunk", e))?
+                {
+                    let (topic, tp) = conns.get(&d.conn_id).ok_or_else(|| {
+                        InputError::at(
+                            path,
+                            None,
+                            None,
+                            format!("a message of unknown connection {}", d.conn_id),
+                        )
+                    })?;
+                    f(topic, tp, d.time, d.data)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The topics of a bag with their counts, time spans and longest gaps.
+pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
+    let mut topics: Vec<Topic> = Vec::new();
+    let mut last: HashMap<String, u64> = HashMap::new();
+    for_each_message(path, |topic, tp, t, _| {
+        let i = match topics.iter().position(|x| x.name == topic) {
+            Some(i) => i,
+            None => {
+                topics.push(Topic {
+                    name: topic.to_owned(),
+                    msg_type: tp.to_owned(),
+                    count: 0,
+                    span: None,
+                    max_gap: 0.0,
+                });
+                topics.len() - 1
+            }
+        };
+        let x = &mut topics[i];
+        let ts = t as f64 / 1e9;
+        x.count += 1;
+        x.span = Some(x.span.map_or((ts, ts), |(a, b)| (a.min(ts), b.max(ts))));
+        if let Some(prev) = last.insert(topic.to_owned(), t) {
+            x.max_gap = x.max_gap.max(t.saturating_sub(prev) as f64 / 1e9);
+        }
+        Ok(())
+    })?;
+    topics.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(topics)
+}
+
+/// Which topics to read; `None` finds them by type and name.
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    /// Left encoder topic.
+    pub left: Option<String>,
+    /// Right encoder topic.
+    pub right: Option<String>,
+    /// Wheel command topic.
+    pub cmd: Option<String>,
+    /// Ground-truth topic.
+    pub truth: Option<String>,
+    /// Use the recorder's receive times instead of the header stamps.
+    pub use_receive_time: bool,
+}
+
+/// What a bag holds for this tool, in time order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Extract {
+    /// Encoder messages (t, wheel, cumulative count).
+    pub events: Vec<(f64, Wheel, i64)>,
+    /// Wheel commands (t, left, right) duty cycles.
+    pub commands: Vec<(f64, f64, f64)>,
+    /// Ground truth (t, x, y, θ).
+    pub truth: Vec<(f64, f64, f64, f64)>,
+    /// The topics used: left, right, commands, truth.
+    pub topics: [Option<String>; 4],
+}
+
+/// Little-endian ROS 1 deserialisation with bounds checks.
+struct Reader<'a> {
+    data: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.data.get(self.at..self.at.checked_add(n)?)?;
+        self.at += n;
+        Some(s)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn i32(&mut self) -> Option<i32> {
+        Some(i32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn f32(&mut self) -> Option<f64> {
+        Some(f64::from(f32::from_le_bytes(
+            self.take(4)?.try_into().ok()?,
+        )))
+    }
+    fn f64(&mut self) -> Option<f64> {
+        Some(f64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn string(&mut self) -> Option<&'a [u8]> {
+        let n = self.u32()? as usize;
+        self.take(n)
+    }
+    /// std_msgs/Header: seq, stamp (sec, nsec), frame_id → stamp in ns.
+    fn header(&mut self) -> Option<u64> {
+        self.u32()?;
+        let (sec, nsec) = (self.u32()?, self.u32()?);
+        self.string()?;
+        Some(u64::from(sec) * 1_000_000_000 + u64::from(nsec))
+    }
+    /// geometry_msgs/Pose → (x, y, yaw).
+    fn pose(&mut self) -> Option<(f64, f64, f64)> {
+        let (x, y, _z) = (self.f64()?, self.f64()?, self.f64()?);
+        let (qx, qy, qz, qw) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
+        Some((
+            x,
+            y,
+            (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz)),
+        ))
+    }
+}
+
+/// Chooses a topic of `types`: the named one (checked), or the one whose
+/// name contains `hint`, or the only one of those types.
+fn choose(
+    path: &Path,
+    topics: &[Topic],
+    named: &Option<String>,
+    types: &[&str],
+    hint: &str,
+    what: &str,
+) -> Result<Option<String>, InputError> {
+    if let Some(name) = named {
+        let t = topics.iter().find(|t| &t.name == name).ok_or_else(|| {
+            InputError::at(path, None, None, format!("no topic '{name}' in the bag"))
+        })?;
+        if !types.contains(&t.msg_type.as_str()) {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                format!(
+                    "topic '{name}' has type {}, expected {} for {what}",
+                    t.msg_type,
+                    types.join(" or ")
+                ),
+            ));
+        }
+        return Ok(Some(name.clone()));
+    }
+    let of_type: Vec<&Topic> = topics
+        .iter()
+        .filter(|t| types.contains(&t.msg_type.as_str()))
+        .collect();
+    Ok(of_type
+        .iter()
+        .find(|t| t.name.contains(hint))
+        .or(if of_type.len() == 1 {
+            of_type.first()
+        } else {
+            None
+        })
+        .map(|t| t.name.clone()))
+}
+
+/// Reads the encoder, command and ground-truth topics of a bag.
+pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
+    let topics = info(path)?;
+    let left = choose(
+        path,
+        &topics,
+        &sel.left,
+        &[ENCODER],
+        "left_wheel_encoder",
+        "the left encoder",
+    )?;
+    let right = choose(
+        path,
+        &topics,
+        &sel.right,
+        &[ENCODER],
+        "right_wheel_encoder",
+        "the right encoder",
+    )?;
+    let cmd = choose(
+        path,
+        &topics,
+        &sel.cmd,
+        &[WHEELS_CMD],
+        "wheels_cmd",
+        "the wheel commands",
+    )?;
+    let truth = choose(
+        path,
+        &topics,
+        &sel.truth,
+        &[POSE_STAMPED, ODOMETRY, POSE2D],
+        "",
+        "the ground truth",
+    )?;
+    let mut out = Extract {
+        topics: [left.clone(), right.clone(), cmd.clone(), truth.clone()],
+        ..Extract::default()
+    };
+    let mut counts: HashMap<String, u64> = HashMap::new();
+    for_each_message(path, |topic, tp, t_recv, data| {
+        let n = counts.entry(topic.to_owned()).or_default();
+        *n += 1;
+        let bad = || {
+            InputError::at(
+                path,
+                None,
+                None,
+                format!("topic '{topic}': message {n} is truncated or not a {tp}"),
+            )
+        };
+        let mut r = Reader { data, at: 0 };
+        let is = |x: &Option<String>| x.as_deref() == Some(topic);
+        if is(&left) || is(&right) {
+            let stamp = r.header().ok_or_else(bad)?;
+            let count = r.i32().ok_or_else(bad)?;
+            let t = if sel.use_receive_time { t_recv } else { stamp };
+            out.events.push((
+                t as f64 / 1e9,
+                if is(&left) { Wheel::Left } else { Wheel::Right },
+                i64::from(count),
+            ));
+        } else if is(&cmd) {
+            let stamp = r.header().ok_or_else(bad)?;
+            let (l, rr) = (r.f32().ok_or_else(bad)?, r.f32().ok_or_else(bad)?);
+            let t = if sel.use_receive_time { t_recv } else { stamp };
+            out.commands.push((t as f64 / 1e9, l, rr));
+        } else if is(&truth) {
+            let stamp = r.header().ok_or_else(bad)?;
+            let (x, y, th) = match tp {
+                POSE2D => (
+                    r.f64().ok_or_else(bad)?,
+                    r.f64().ok_or_else(bad)?,
+                    r.f64().ok_or_else(bad)?,
+                ),
+                ODOMETRY => {
+                    r.string().ok_or_else(bad)?;
+                    r.pose().ok_or_else(bad)?
+                }
+                _ => r.pose().ok_or_else(bad)?,
+            };
+            let t = if sel.use_receive_time { t_recv } else { stamp };
+            out.truth.push((t as f64 / 1e9, x, y, th));
+        }
+        Ok(())
+    })?;
+    if left.is_none() || right.is_none() || out.events.is_empty() {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "no wheel-encoder messages: expected duckietown_msgs/WheelEncoderStamped on …/left_wheel_encoder_node/tick and …/right_wheel_encoder_node/tick (or name them with --left-topic/--right-topic)",
+        ));
+    }
+    // Messages are recorded as received; order them by the times used.
+    out.events.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.commands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.truth.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(out)
+}

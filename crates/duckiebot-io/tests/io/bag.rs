@@ -1,0 +1,155 @@
+//! Issue 5: ROS 1 bags written by an independent writer (the Python
+//! `rosbags` package, scripts/make_fixtures.py) read back against the values
+//! that script computed.
+#![cfg(feature = "rosbag")]
+
+use duckiebot::Wheel;
+use duckiebot_io::bag::{Selection, extract, info};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(name)
+}
+
+fn csv_rows(name: &str) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(fixture(name)).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect()
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().unwrap()
+}
+
+#[test]
+fn issue_5_bag_topics_and_rates() {
+    let topics = info(&fixture("duckie.bag")).unwrap();
+    let find = |n: &str| topics.iter().find(|t| t.name == n).unwrap();
+    let left = find("/duckie/left_wheel_encoder_node/tick");
+    assert_eq!(
+        (left.msg_type.as_str(), left.count),
+        ("duckietown_msgs/WheelEncoderStamped", 150)
+    );
+    let (a, b) = left.span.unwrap();
+    assert!(((left.count as f64 - 1.0) / (b - a) - 30.0).abs() < 0.01);
+    assert_eq!(find("/mocap/duckie/pose").count, 500);
+    assert_eq!(
+        find("/duckie/wheels_driver_node/wheels_cmd").msg_type,
+        "duckietown_msgs/WheelsCmdStamped"
+    );
+}
+
+#[test]
+fn issue_5_bag_messages_equal_the_writer_s_values() {
+    let expected_events = csv_rows("duckie-encoders.csv");
+    let expected_cmds = csv_rows("duckie-commands.csv");
+    let expected_truth = csv_rows("duckie-truth.csv");
+    // Uncompressed, bz2 and lz4 chunks give the same messages.
+    for name in ["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"] {
+        let x = extract(&fixture(name), &Selection::default()).unwrap();
+        assert_eq!(x.events.len(), expected_events.len(), "{name}");
+        for (&(t, w, c), e) in x.events.iter().zip(&expected_events) {
+            assert_eq!(t, num(&e[0]));
+            assert_eq!(
+                w,
+                if e[1] == "left" {
+                    Wheel::Left
+                } else {
+                    Wheel::Right
+                }
+            );
+            assert_eq!(c, e[2].parse::<i64>().unwrap());
+        }
+        for (&(t, l, r), e) in x.commands.iter().zip(&expected_cmds) {
+            assert_eq!((t, l, r), (num(&e[0]), num(&e[1]), num(&e[2])));
+        }
+        assert_eq!(x.truth.len(), expected_truth.len());
+        for (&(t, px, py, th), e) in x.truth.iter().zip(&expected_truth) {
+            assert_eq!((t, px, py), (num(&e[0]), num(&e[1]), num(&e[2])));
+            assert!((th - num(&e[3])).abs() < 1e-15);
+        }
+    }
+    // Receive times: the recorder stamped every message 1.5 ms late.
+    let x = extract(
+        &fixture("duckie.bag"),
+        &Selection {
+            use_receive_time: true,
+            ..Selection::default()
+        },
+    )
+    .unwrap();
+    assert!((x.events[0].0 - num(&expected_events[0][0]) - 0.0015).abs() < 1e-6);
+}
+
+fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("broken.bag");
+    std::fs::write(&path, bytes).unwrap();
+    (dir, path)
+}
+
+#[test]
+fn issue_5_broken_bags_are_errors_not_panics() {
+    let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
+    // Truncated anywhere: an error naming the file.
+    for cut in [5, 13, 100, 4000, bytes.len() / 2, bytes.len() - 10] {
+        let (_d, path) = temp_copy(&bytes[..cut]);
+        let e = extract(&path, &Selection::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("broken.bag"), "cut {cut}: {e}");
+    }
+    // A corrupt chunk record: its header length points past the end.
+    let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    let header_len = u32_at(13);
+    let chunk = 17 + header_len + 4 + u32_at(17 + header_len);
+    let mut corrupt = bytes.clone();
+    corrupt[chunk..chunk + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    let (_d, path) = temp_copy(&corrupt);
+    let e = extract(&path, &Selection::default())
+        .map(|_| ())
+        .expect_err("a corrupt chunk is an error")
+        .to_string();
+    assert!(e.contains("broken.bag"), "{e}");
+    // Corrupt compressed data.
+    let bz = std::fs::read(fixture("duckie-bz2.bag")).unwrap();
+    let mut corrupt = bz.clone();
+    for b in &mut corrupt[chunk + 200..chunk + 260] {
+        *b ^= 0x5a;
+    }
+    let (_d, path) = temp_copy(&corrupt);
+    assert!(
+        extract(&path, &Selection::default()).is_err(),
+        "corrupt bz2 data"
+    );
+    // Not a bag at all.
+    let (_d, path) = temp_copy(b"t,left,right\n0,0,0\n");
+    let e = extract(&path, &Selection::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a ROS bag v2.0"), "{e}");
+    // A topic of the wrong type.
+    let sel = Selection {
+        left: Some("/mocap/duckie/pose".into()),
+        ..Selection::default()
+    };
+    let e = extract(&fixture("duckie.bag"), &sel)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("topic '/mocap/duckie/pose' has type geometry_msgs/PoseStamped"),
+        "{e}"
+    );
+    let sel = Selection {
+        right: Some("/nope".into()),
+        ..Selection::default()
+    };
+    let e = extract(&fixture("duckie.bag"), &sel)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no topic '/nope'"), "{e}");
+}

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Writes the ROS 1 bag fixtures of crates/duckiebot-io/tests with an
+independent writer (the pure-Python `rosbags` package), and next to each the
+CSV files that `duckiebot logs export` must produce from it, computed here.
+
+    pip install rosbags==0.11.9
+    python3 scripts/make_fixtures.py fixtures/
+
+The test suite reads the committed outputs; it does not need Python.
+"""
+import math
+import sys
+from pathlib import Path
+
+from rosbags.rosbag1 import Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+DUCKIETOWN = {
+    "duckietown_msgs/msg/WheelEncoderStamped": "std_msgs/Header header\nint32 data\nuint16 resolution\nuint8 type\n",
+    "duckietown_msgs/msg/WheelsCmdStamped": "std_msgs/Header header\nfloat32 vel_left\nfloat32 vel_right\n",
+    "duckietown_msgs/msg/Twist2DStamped": "std_msgs/Header header\nfloat32 v\nfloat32 omega\n",
+}
+
+ROBOT = "duckie"
+LEFT = f"/{ROBOT}/left_wheel_encoder_node/tick"
+RIGHT = f"/{ROBOT}/right_wheel_encoder_node/tick"
+CMD = f"/{ROBOT}/wheels_driver_node/wheels_cmd"
+TRUTH = "/mocap/duckie/pose"
+START = 1_700_000_000  # s, header stamps start here
+
+
+def store():
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    types = {}
+    for name, text in DUCKIETOWN.items():
+        types.update(get_types_from_msg(text, name))
+    ts.register(types)
+    return ts
+
+
+def header(ts, seq, t_ns, frame=""):
+    Header = ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    return Header(seq=seq, stamp=Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000), frame_id=frame)
+
+
+def write(path: Path, compression=None):
+    ts = store()
+    Enc = ts.types["duckietown_msgs/msg/WheelEncoderStamped"]
+    Cmd = ts.types["duckietown_msgs/msg/WheelsCmdStamped"]
+    PoseStamped = ts.types["geometry_msgs/msg/PoseStamped"]
+    Pose = ts.types["geometry_msgs/msg/Pose"]
+    Point = ts.types["geometry_msgs/msg/Point"]
+    Quaternion = ts.types["geometry_msgs/msg/Quaternion"]
+    events, cmds, truth = [], [], []
+    # Encoders: 30 Hz each, the right 3 ms after the left; the counts of a
+    # robot driving a gentle left curve (left 12, right 14 ticks per
+    # message), with the recorder stamping 1.5 ms after the header.
+    for k in range(150):
+        for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
+            t = START * 1_000_000_000 + k * 33_333_333 + offset_ns
+            events.append((t, wheel, per * k + (k * k) // 50))
+    for k in range(50):
+        t = START * 1_000_000_000 + k * 100_000_000
+        cmds.append((t, 0.40 + 0.001 * k, 0.45))
+    for k in range(500):
+        t = START * 1_000_000_000 + k * 10_000_000 + 900_000_000  # motion capture 0.9 s late
+        s = 0.003 * k
+        yaw = 0.4 * s
+        truth.append((t, math.sin(yaw) / 0.4, (1 - math.cos(yaw)) / 0.4, yaw))
+    w = Writer(path)
+    if compression:
+        w.set_compression(compression)
+    with w:
+        c_left = w.add_connection(LEFT, Enc.__msgtype__, typestore=ts)
+        c_right = w.add_connection(RIGHT, Enc.__msgtype__, typestore=ts)
+        c_cmd = w.add_connection(CMD, Cmd.__msgtype__, typestore=ts)
+        c_truth = w.add_connection(TRUTH, PoseStamped.__msgtype__, typestore=ts)
+        rows = []
+        for i, (t, wheel, count) in enumerate(events):
+            msg = Enc(header=header(ts, i, t), data=count, resolution=135, type=1)
+            rows.append((t + 1_500_000, c_left if wheel == "left" else c_right, ts.serialize_ros1(msg, Enc.__msgtype__)))
+        for i, (t, l, r) in enumerate(cmds):
+            msg = Cmd(header=header(ts, i, t), vel_left=l, vel_right=r)
+            rows.append((t + 1_500_000, c_cmd, ts.serialize_ros1(msg, Cmd.__msgtype__)))
+        for i, (t, x, y, yaw) in enumerate(truth):
+            pose = Pose(position=Point(x=x, y=y, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)))
+            msg = PoseStamped(header=header(ts, i, t, "world"), pose=pose)
+            rows.append((t + 1_500_000, c_truth, ts.serialize_ros1(msg, PoseStamped.__msgtype__)))
+        for t, c, data in sorted(rows, key=lambda r: r[0]):
+            w.write(c, t, data)
+    return events, cmds, truth
+
+
+def seconds(t_ns):
+    # The same text the exporter writes: shortest decimal of t_ns / 1e9.
+    return repr(t_ns / 1e9)
+
+
+def main(out: Path):
+    out.mkdir(parents=True, exist_ok=True)
+    events, cmds, truth = write(out / "duckie.bag")
+    write(out / "duckie-bz2.bag", Writer.CompressionFormat.BZ2)
+    write(out / "duckie-lz4.bag", Writer.CompressionFormat.LZ4)
+    with open(out / "duckie-encoders.csv", "w") as f:
+        f.write("t,wheel,ticks\n")
+        for t, wheel, count in sorted(events):
+            f.write(f"{seconds(t)},{wheel},{count}\n")
+    with open(out / "duckie-commands.csv", "w") as f:
+        f.write("t,left,right\n")
+        for t, l, r in cmds:
+            # float32 on the wire
+            import struct
+            l32, r32 = (struct.unpack("<f", struct.pack("<f", v))[0] for v in (l, r))
+            f.write(f"{seconds(t)},{l32!r},{r32!r}\n")
+    with open(out / "duckie-truth.csv", "w") as f:
+        f.write("t,x,y,theta\n")
+        for t, x, y, yaw in truth:
+            q_z, q_w = math.sin(yaw / 2), math.cos(yaw / 2)
+            f.write(f"{seconds(t)},{x!r},{y!r},{math.atan2(2 * q_w * q_z, 1 - 2 * q_z * q_z)!r}\n")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1] if len(sys.argv) > 1 else "fixtures"))
