@@ -34,10 +34,10 @@ pub struct CalibrateArgs {
 enum Method {
     /// Encoder log + ground truth → R_l, R_r, baseline (and clock offset).
     LeastSquares {
-        /// Encoder log (t,left,right or t,wheel,ticks).
+        /// Encoder log (t,left,right or t,wheel,ticks, or a ROS 1 bag).
         #[arg(long)]
         encoders: PathBuf,
-        /// Ground truth t,x,y[,theta] (or qz,qw).
+        /// Ground truth t,x,y[,theta] (or qz,qw; or a ROS 1 bag with a pose topic).
         #[arg(long)]
         truth: PathBuf,
         /// Estimate the clock offset between the logs (truth − encoders).
@@ -107,8 +107,42 @@ fn angles(
     path: &std::path::Path,
     p: &RobotParams,
 ) -> Result<duckiebot::calibration::WheelAngles, CliError> {
+    if is_bag(path) {
+        let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+        return duckiebot::calibration::WheelAngles::from_events(p, x.events).map_err(|(i, e)| {
+            CliError::input(anyhow!(
+                "{}: encoder message {}: {e}",
+                path.display(),
+                i + 1
+            ))
+        });
+    }
     let mut log = EncoderCsv::open(path)?;
     Ok(read_wheel_angles(&mut log, p)?)
+}
+
+fn is_bag(path: &std::path::Path) -> bool {
+    path.extension().is_some_and(|e| e == "bag")
+}
+
+/// Ground truth from a CSV file or a bag's pose topic.
+fn truth_track(path: &std::path::Path) -> Result<duckiebot::calibration::TruthTrack, CliError> {
+    if !is_bag(path) {
+        return Ok(Truth::read(path)?.track());
+    }
+    let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+    if x.truth.is_empty() {
+        return Err(CliError::input(anyhow!(
+            "{}: no ground-truth topic (geometry_msgs/PoseStamped, nav_msgs/Odometry or duckietown_msgs/Pose2DStamped)",
+            path.display()
+        )));
+    }
+    Ok(duckiebot::calibration::TruthTrack {
+        t: x.truth.iter().map(|r| r.0).collect(),
+        x: x.truth.iter().map(|r| r.1).collect(),
+        y: x.truth.iter().map(|r| r.2).collect(),
+        theta: Some(x.truth.iter().map(|r| r.3).collect()),
+    })
 }
 
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
@@ -128,7 +162,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 offset: finite("offset", *offset)?,
                 ..least_squares::Options::default()
             };
-            let track = Truth::read(truth)?.track();
+            let track = truth_track(truth)?;
             least_squares::calibrate(&robot, &angles(encoders, &robot)?, &track, &opt)
                 .map_err(failed)?
         }

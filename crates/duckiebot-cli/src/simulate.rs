@@ -35,7 +35,7 @@ pub struct SimulateArgs {
     )]
     scenario: Option<Scenario>,
     /// Commands CSV `t,left,right` (see --input) or `t,v,omega`, each row
-    /// held until the next.
+    /// held until the next; or a ROS 1 bag's wheel commands.
     #[arg(long, value_name = "FILE.csv")]
     commands: Option<PathBuf>,
     /// How the left/right columns of --commands are read.
@@ -183,6 +183,24 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     };
     // The command source.
     let schedule = match &args.commands {
+        // A bag: its wheel commands (duty cycles).
+        Some(path) if path.extension().is_some_and(|e| e == "bag") => {
+            let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+            if x.commands.is_empty() {
+                return Err(bad(format!(
+                    "{}: no duckietown_msgs/WheelsCmdStamped topic",
+                    path.display()
+                )));
+            }
+            let t0 = x.commands[0].0;
+            // Times from the first command, as a commands file would have them.
+            Some(
+                x.commands
+                    .iter()
+                    .map(|&(t, l, r)| (t - t0, Command::Duty(l, r)))
+                    .collect(),
+            )
+        }
         Some(path) => {
             let input = match args.input.as_str() {
                 "voltage" => CommandInput::Voltage,

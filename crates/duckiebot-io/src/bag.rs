@@ -335,7 +335,20 @@ fn choose(
 
 /// Reads the encoder, command and ground-truth topics of a bag.
 pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
-    let topics = info(path)?;
+    // Topic choice needs names and types only: the connections, not a pass
+    // over every message.
+    let mut topics: Vec<Topic> = connections(&open(path)?, path)?
+        .into_values()
+        .map(|(name, msg_type)| Topic {
+            name,
+            msg_type,
+            count: 0,
+            span: None,
+            max_gap: 0.0,
+        })
+        .collect();
+    topics.sort_by(|a, b| a.name.cmp(&b.name));
+    topics.dedup_by(|a, b| a.name == b.name);
     let left = choose(
         path,
         &topics,
