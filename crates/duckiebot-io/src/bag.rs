@@ -290,6 +290,43 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// A decoded message of the types this tool reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Message {
+    /// WheelEncoderStamped: the cumulative count.
+    Encoder(i32),
+    /// WheelsCmdStamped: duty cycles (left, right).
+    WheelsCmd(f64, f64),
+    /// Twist2DStamped: (v, ω).
+    Twist(f64, f64),
+    /// A pose (x, y, yaw) from Pose2DStamped, PoseStamped or Odometry.
+    Pose(f64, f64, f64),
+}
+
+/// Decodes one ROS 1 message of type `tp`: its header stamp (ns) and
+/// content, or `None` if it is truncated or of another type.
+pub fn decode(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
+    let mut r = Reader { data, at: 0 };
+    let stamp = r.header()?;
+    let m = match tp {
+        ENCODER => Message::Encoder(r.i32()?),
+        WHEELS_CMD => Message::WheelsCmd(r.f32()?, r.f32()?),
+        TWIST => Message::Twist(r.f32()?, r.f32()?),
+        POSE2D => Message::Pose(r.f64()?, r.f64()?, r.f64()?),
+        POSE_STAMPED => {
+            let (x, y, th) = r.pose()?;
+            Message::Pose(x, y, th)
+        }
+        ODOMETRY => {
+            r.string()?;
+            let (x, y, th) = r.pose()?;
+            Message::Pose(x, y, th)
+        }
+        _ => return None,
+    };
+    Some((stamp, m))
+}
+
 /// Chooses a topic of `types`: the named one (checked), or the one whose
 /// name contains `hint`, or the only one of those types.
 fn choose(
@@ -397,38 +434,19 @@ pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
                 format!("topic '{topic}': message {n} is truncated or not a {tp}"),
             )
         };
-        let mut r = Reader { data, at: 0 };
         let is = |x: &Option<String>| x.as_deref() == Some(topic);
-        if is(&left) || is(&right) {
-            let stamp = r.header().ok_or_else(bad)?;
-            let count = r.i32().ok_or_else(bad)?;
-            let t = if sel.use_receive_time { t_recv } else { stamp };
-            out.events.push((
-                t as f64 / 1e9,
-                if is(&left) { Wheel::Left } else { Wheel::Right },
-                i64::from(count),
-            ));
-        } else if is(&cmd) {
-            let stamp = r.header().ok_or_else(bad)?;
-            let (l, rr) = (r.f32().ok_or_else(bad)?, r.f32().ok_or_else(bad)?);
-            let t = if sel.use_receive_time { t_recv } else { stamp };
-            out.commands.push((t as f64 / 1e9, l, rr));
-        } else if is(&truth) {
-            let stamp = r.header().ok_or_else(bad)?;
-            let (x, y, th) = match tp {
-                POSE2D => (
-                    r.f64().ok_or_else(bad)?,
-                    r.f64().ok_or_else(bad)?,
-                    r.f64().ok_or_else(bad)?,
-                ),
-                ODOMETRY => {
-                    r.string().ok_or_else(bad)?;
-                    r.pose().ok_or_else(bad)?
-                }
-                _ => r.pose().ok_or_else(bad)?,
-            };
-            let t = if sel.use_receive_time { t_recv } else { stamp };
-            out.truth.push((t as f64 / 1e9, x, y, th));
+        if !(is(&left) || is(&right) || is(&cmd) || is(&truth)) {
+            return Ok(());
+        }
+        let (stamp, message) = decode(tp, data).ok_or_else(bad)?;
+        let t = if sel.use_receive_time { t_recv } else { stamp } as f64 / 1e9;
+        match message {
+            Message::Encoder(count) => {
+                out.events.push((t, if is(&left) { Wheel::Left } else { Wheel::Right }, i64::from(count)))
+            }
+            Message::WheelsCmd(l, r) => out.commands.push((t, l, r)),
+            Message::Pose(x, y, th) => out.truth.push((t, x, y, th)),
+            Message::Twist(..) => {}
         }
         Ok(())
     })?;
