@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
-"""Writes the ROS 1 bag fixtures of crates/duckiebot-io/tests with an
-independent writer (the pure-Python `rosbags` package), and next to each the
-CSV files that `duckiebot logs export` must produce from it, computed here.
+"""Writes the ROS 1 bag and MCAP fixtures of crates/duckiebot-io/tests with
+independent writers (the pure-Python `rosbags` and `mcap` packages), and the
+CSV files that `duckiebot logs export` must produce from them, computed here.
+Every file holds the same messages: the bags as ROS 1, the MCAP files once
+each as ROS 1, ROS 2 (CDR) and JSON encodings.
 
-    pip install rosbags==0.11.9
+    pip install rosbags==0.11.9 mcap==1.6.0
     python3 scripts/make_fixtures.py fixtures/
 
 The test suite reads the committed outputs; it does not need Python.
@@ -92,6 +94,91 @@ def write(path: Path, compression=None):
     return events, cmds, truth
 
 
+def data():
+    """The messages, as plain numbers (the same as write() puts in bags)."""
+    events, cmds, truth = [], [], []
+    for k in range(150):
+        for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
+            t = START * 1_000_000_000 + k * 33_333_333 + offset_ns
+            events.append((t, wheel, per * k + (k * k) // 50))
+    for k in range(50):
+        cmds.append((START * 1_000_000_000 + k * 100_000_000, 0.40 + 0.001 * k, 0.45))
+    for k in range(500):
+        t = START * 1_000_000_000 + k * 10_000_000 + 900_000_000
+        s = 0.003 * k
+        yaw = 0.4 * s
+        truth.append((t, math.sin(yaw) / 0.4, (1 - math.cos(yaw)) / 0.4, yaw))
+    return events, cmds, truth
+
+
+def write_mcap(path: Path, encoding: str):
+    """One MCAP file with the messages in `encoding`: ros1, cdr or json."""
+    import json
+    from mcap.writer import CompressionType, Writer as McapWriter
+
+    events, cmds, truth = data()
+    ros2 = encoding == "cdr"
+    ts = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
+    types = {}
+    for name, text in DUCKIETOWN.items():
+        types.update(get_types_from_msg(text, name))
+    ts.register(types)
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    Header = ts.types["std_msgs/msg/Header"]
+
+    def hdr(seq, t, frame=""):
+        stamp = Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+        return Header(stamp=stamp, frame_id=frame) if ros2 else Header(seq=seq, stamp=stamp, frame_id=frame)
+
+    def name(full):  # ROS 1 names have no /msg/
+        return full if ros2 else full.replace("/msg/", "/")
+
+    with open(path, "wb") as f:
+        w = McapWriter(f, compression=CompressionType.ZSTD)
+        w.start(profile="ros2" if ros2 else ("ros1" if encoding == "ros1" else ""), library="make_fixtures.py")
+        channels = {}
+        for topic, msgtype in ((LEFT, "duckietown_msgs/msg/WheelEncoderStamped"), (RIGHT, "duckietown_msgs/msg/WheelEncoderStamped"),
+                               (CMD, "duckietown_msgs/msg/WheelsCmdStamped"), (TRUTH, "geometry_msgs/msg/PoseStamped")):
+            if encoding == "json":
+                schema = w.register_schema(name=name(msgtype), encoding="jsonschema", data=b"{}")
+            else:
+                schema = w.register_schema(name=name(msgtype), encoding="ros2msg" if ros2 else "ros1msg", data=b"")
+            channels[topic] = w.register_channel(topic=topic, message_encoding=encoding, schema_id=schema)
+        rows = []
+
+        def ser(msg, msgtype, as_json):
+            if encoding == "json":
+                return json.dumps(as_json).encode()
+            return bytes(ts.serialize_cdr(msg, msgtype) if ros2 else ts.serialize_ros1(msg, msgtype))
+
+        Enc = ts.types["duckietown_msgs/msg/WheelEncoderStamped"]
+        Cmd = ts.types["duckietown_msgs/msg/WheelsCmdStamped"]
+        P = ts.types
+        for i, (t, wheel, count) in enumerate(events):
+            stamp = {"sec": t // 1_000_000_000, "nanosec": t % 1_000_000_000}
+            msg = Enc(header=hdr(i, t), data=count, resolution=135, type=1)
+            rows.append((t + 1_500_000, channels[LEFT if wheel == "left" else RIGHT],
+                         ser(msg, Enc.__msgtype__, {"header": {"stamp": stamp, "frame_id": ""}, "data": count, "resolution": 135, "type": 1})))
+        for i, (t, l, r) in enumerate(cmds):
+            import struct
+            l32, r32 = (struct.unpack("<f", struct.pack("<f", v))[0] for v in (l, r))
+            stamp = {"sec": t // 1_000_000_000, "nanosec": t % 1_000_000_000}
+            msg = Cmd(header=hdr(i, t), vel_left=l, vel_right=r)
+            rows.append((t + 1_500_000, channels[CMD], ser(msg, Cmd.__msgtype__, {"header": {"stamp": stamp, "frame_id": ""}, "vel_left": l32, "vel_right": r32})))
+        for i, (t, x, y, yaw) in enumerate(truth):
+            stamp = {"sec": t // 1_000_000_000, "nanosec": t % 1_000_000_000}
+            qz, qw = math.sin(yaw / 2), math.cos(yaw / 2)
+            pose = P["geometry_msgs/msg/Pose"](position=P["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                                              orientation=P["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=qz, w=qw))
+            msg = P["geometry_msgs/msg/PoseStamped"](header=hdr(i, t, "world"), pose=pose)
+            as_json = {"header": {"stamp": stamp, "frame_id": "world"},
+                       "pose": {"position": {"x": x, "y": y, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": qz, "w": qw}}}
+            rows.append((t + 1_500_000, channels[TRUTH], ser(msg, "geometry_msgs/msg/PoseStamped", as_json)))
+        for t, c, payload in sorted(rows, key=lambda r: r[0]):
+            w.add_message(channel_id=c, log_time=t, data=payload, publish_time=t)
+        w.finish()
+
+
 def seconds(t_ns):
     # The same text the exporter writes: shortest decimal of t_ns / 1e9.
     return repr(t_ns / 1e9)
@@ -102,6 +189,9 @@ def main(out: Path):
     events, cmds, truth = write(out / "duckie.bag")
     write(out / "duckie-bz2.bag", Writer.CompressionFormat.BZ2)
     write(out / "duckie-lz4.bag", Writer.CompressionFormat.LZ4)
+    assert data() == (events, cmds, truth)
+    for encoding in ("ros1", "cdr", "json"):
+        write_mcap(out / f"duckie-{encoding}.mcap", encoding)
     with open(out / "duckie-encoders.csv", "w") as f:
         f.write("t,wheel,ticks\n")
         for t, wheel, count in sorted(events):
