@@ -108,7 +108,7 @@ fn angles(
     p: &RobotParams,
 ) -> Result<duckiebot::calibration::WheelAngles, CliError> {
     if is_bag(path) {
-        let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+        let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
         return duckiebot::calibration::WheelAngles::from_events(p, x.events).map_err(|(i, e)| {
             CliError::input(anyhow!(
                 "{}: encoder message {}: {e}",
@@ -122,7 +122,7 @@ fn angles(
 }
 
 fn is_bag(path: &std::path::Path) -> bool {
-    path.extension().is_some_and(|e| e == "bag")
+    duckiebot_io::logfile::is_log(path)
 }
 
 /// Ground truth from a CSV file or a bag's pose topic.
@@ -130,7 +130,7 @@ fn truth_track(path: &std::path::Path) -> Result<duckiebot::calibration::TruthTr
     if !is_bag(path) {
         return Ok(Truth::read(path)?.track());
     }
-    let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+    let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
     if x.truth.is_empty() {
         return Err(CliError::input(anyhow!(
             "{}: no ground-truth topic (geometry_msgs/PoseStamped, nav_msgs/Odometry or duckietown_msgs/Pose2DStamped)",

@@ -4,7 +4,8 @@
 use crate::CliError;
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
-use duckiebot_io::bag::{Selection, extract, info};
+use duckiebot_io::bag::Selection;
+use duckiebot_io::logfile::{extract, info};
 use duckiebot_io::{AtomicFile, CsvOut};
 use std::path::{Path, PathBuf};
 
@@ -44,12 +45,12 @@ impl TopicArgs {
 pub enum LogsCommand {
     /// Topics, types, counts, time span, rates and gaps of a bag.
     Info {
-        /// A ROS 1 bag.
+        /// A ROS 1 bag or an MCAP file.
         file: PathBuf,
     },
     /// Write encoders.csv, commands.csv and truth.csv from a bag.
     Export {
-        /// A ROS 1 bag.
+        /// A ROS 1 bag or an MCAP file.
         file: PathBuf,
         /// Folder for the CSV files.
         #[arg(long)]

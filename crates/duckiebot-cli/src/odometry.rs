@@ -87,8 +87,8 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         }
     }
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
-    if args.log.extension().is_some_and(|e| e == "bag") {
-        let x = duckiebot_io::bag::extract(&args.log, &args.topics.selection())?;
+    if duckiebot_io::logfile::is_log(&args.log) {
+        let x = duckiebot_io::logfile::extract(&args.log, &args.topics.selection())?;
         let mut log = duckiebot_io::EventList::new(x.events, &args.log);
         let summary = write_poses(
             args,

@@ -184,8 +184,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     // The command source.
     let schedule = match &args.commands {
         // A bag: its wheel commands (duty cycles).
-        Some(path) if path.extension().is_some_and(|e| e == "bag") => {
-            let x = duckiebot_io::bag::extract(path, &duckiebot_io::bag::Selection::default())?;
+        Some(path) if duckiebot_io::logfile::is_log(path) => {
+            let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
             if x.commands.is_empty() {
                 return Err(bad(format!(
                     "{}: no duckietown_msgs/WheelsCmdStamped topic",

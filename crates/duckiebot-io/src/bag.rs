@@ -150,43 +150,77 @@ fn connections(bag: &RosBag, path: &Path) -> Result<HashMap<u32, (String, String
     Ok(conns)
 }
 
-/// Calls `f(topic, type, receive time ns, data)` for every message, chunk by
-/// chunk (one decompressed chunk in memory at a time).
-fn for_each_message(
-    path: &Path,
-    mut f: impl FnMut(&str, &str, u64, &[u8]) -> Result<(), InputError>,
-) -> Result<(), InputError> {
-    let bag = open(path)?;
-    let conns = connections(&bag, path)?;
-    for record in bag.chunk_records() {
-        if let ChunkRecord::Chunk(chunk) =
-            record.map_err(|e| bag_error(path, "reading a chunk", e))?
-        {
-            for m in chunk.messages() {
-                if let MessageRecord::MessageData(d) =
-                    m.map_err(|e| bag_error(path, "reading a chunk", e))?
-                {
-                    let (topic, tp) = conns.get(&d.conn_id).ok_or_else(|| {
-                        InputError::at(
-                            path,
-                            None,
-                            None,
-                            format!("a message of unknown connection {}", d.conn_id),
-                        )
-                    })?;
-                    f(topic, tp, d.time, d.data)?;
+/// How a message's bytes are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Encoding {
+    /// ROS 1 serialisation.
+    Ros1,
+    /// ROS 2 CDR (little-endian).
+    Cdr,
+    /// JSON.
+    Json,
+}
+
+/// `f(topic, type, receive time ns, encoding, data)` for one message.
+pub(crate) type Visit<'a> =
+    dyn FnMut(&str, &str, u64, Encoding, &[u8]) -> Result<(), InputError> + 'a;
+
+/// A recorded log: its topics (name, type) and its messages in file order.
+pub(crate) trait LogMessages {
+    /// Topic names and types, without a pass over the messages.
+    fn topics(&self) -> Result<Vec<(String, String)>, InputError>;
+    /// Visits every message; types are written `package/Type`.
+    fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError>;
+}
+
+/// A ROS 1 bag's messages, chunk by chunk (one decompressed chunk in
+/// memory at a time).
+pub(crate) struct BagMessages<'a>(pub &'a Path);
+
+impl LogMessages for BagMessages<'_> {
+    fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
+        Ok(connections(&open(self.0)?, self.0)?.into_values().collect())
+    }
+
+    fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
+        let path = self.0;
+        let bag = open(path)?;
+        let conns = connections(&bag, path)?;
+        for record in bag.chunk_records() {
+            if let ChunkRecord::Chunk(chunk) =
+                record.map_err(|e| bag_error(path, "reading a chunk", e))?
+            {
+                for m in chunk.messages() {
+                    if let MessageRecord::MessageData(d) =
+                        m.map_err(|e| bag_error(path, "reading a chunk", e))?
+                    {
+                        let (topic, tp) = conns.get(&d.conn_id).ok_or_else(|| {
+                            InputError::at(
+                                path,
+                                None,
+                                None,
+                                format!("a message of unknown connection {}", d.conn_id),
+                            )
+                        })?;
+                        f(topic, tp, d.time, Encoding::Ros1, d.data)?;
+                    }
                 }
             }
         }
+        Ok(())
     }
-    Ok(())
 }
 
 /// The topics of a bag with their counts, time spans and longest gaps.
 pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
+    info_of(&BagMessages(path))
+}
+
+/// The topics of a log with their counts, time spans and longest gaps.
+pub(crate) fn info_of(log: &impl LogMessages) -> Result<Vec<Topic>, InputError> {
     let mut topics: Vec<Topic> = Vec::new();
     let mut last: HashMap<String, u64> = HashMap::new();
-    for_each_message(path, |topic, tp, t, _| {
+    log.for_each(&mut |topic, tp, t, _, _| {
         let i = match topics.iter().position(|x| x.name == topic) {
             Some(i) => i,
             None => {
@@ -372,10 +406,19 @@ fn choose(
 
 /// Reads the encoder, command and ground-truth topics of a bag.
 pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
-    // Topic choice needs names and types only: the connections, not a pass
-    // over every message.
-    let mut topics: Vec<Topic> = connections(&open(path)?, path)?
-        .into_values()
+    extract_of(path, &BagMessages(path), sel)
+}
+
+/// Reads the encoder, command and ground-truth topics of a log.
+pub(crate) fn extract_of(
+    path: &Path,
+    log: &impl LogMessages,
+    sel: &Selection,
+) -> Result<Extract, InputError> {
+    // Topic choice needs names and types only, not a pass over every message.
+    let mut topics: Vec<Topic> = log
+        .topics()?
+        .into_iter()
         .map(|(name, msg_type)| Topic {
             name,
             msg_type,
@@ -423,7 +466,7 @@ pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
         ..Extract::default()
     };
     let mut counts: HashMap<String, u64> = HashMap::new();
-    for_each_message(path, |topic, tp, t_recv, data| {
+    log.for_each(&mut |topic, tp, t_recv, encoding, data| {
         let n = counts.entry(topic.to_owned()).or_default();
         *n += 1;
         let bad = || {
@@ -438,12 +481,23 @@ pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
         if !(is(&left) || is(&right) || is(&cmd) || is(&truth)) {
             return Ok(());
         }
-        let (stamp, message) = decode(tp, data).ok_or_else(bad)?;
+        let decoded = match encoding {
+            Encoding::Ros1 => decode(tp, data),
+            #[cfg(feature = "mcap")]
+            Encoding::Cdr => crate::mcapfile::decode_cdr(tp, data),
+            #[cfg(feature = "mcap")]
+            Encoding::Json => crate::mcapfile::decode_json(tp, data),
+            #[cfg(not(feature = "mcap"))]
+            Encoding::Cdr | Encoding::Json => None,
+        };
+        let (stamp, message) = decoded.ok_or_else(bad)?;
         let t = if sel.use_receive_time { t_recv } else { stamp } as f64 / 1e9;
         match message {
-            Message::Encoder(count) => {
-                out.events.push((t, if is(&left) { Wheel::Left } else { Wheel::Right }, i64::from(count)))
-            }
+            Message::Encoder(count) => out.events.push((
+                t,
+                if is(&left) { Wheel::Left } else { Wheel::Right },
+                i64::from(count),
+            )),
             Message::WheelsCmd(l, r) => out.commands.push((t, l, r)),
             Message::Pose(x, y, th) => out.truth.push((t, x, y, th)),
             Message::Twist(..) => {}

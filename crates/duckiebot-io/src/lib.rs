@@ -8,6 +8,8 @@
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
 //! | `bag` | ROS 1 bags: topics, Duckietown messages (feature `rosbag`) |
+//! | `mcapfile` | MCAP files, ROS 1 / CDR / JSON messages (feature `mcap`) |
+//! | `logfile` | a bag or an MCAP file, by extension |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`atomic`] | output files that appear whole or not at all |
 //!
@@ -21,6 +23,10 @@ pub mod calib;
 pub mod csvlog;
 pub mod csvout;
 pub mod error;
+#[cfg(feature = "rosbag")]
+pub mod logfile;
+#[cfg(feature = "mcap")]
+pub mod mcapfile;
 pub mod pipeline;
 pub mod robot;
 pub mod yaml;

@@ -763,3 +763,24 @@ fn issue_5_bags_read_like_their_exported_csv() {
         text(&out.stderr)
     );
 }
+
+#[test]
+fn issue_5_mcap_reads_like_the_bag() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let run = |name: &str, out: &str| {
+        let f = fixtures.join(name);
+        let o = duckiebot(&["odometry", f.to_str().unwrap(), "--out", out], d);
+        assert!(o.status.success(), "{name}: {}", text(&o.stderr));
+        std::fs::read(d.join(out)).unwrap()
+    };
+    let bag = run("duckie.bag", "bag.csv");
+    for e in ["ros1", "cdr", "json"] {
+        assert_eq!(
+            run(&format!("duckie-{e}.mcap"), &format!("{e}.csv")),
+            bag,
+            "{e}"
+        );
+    }
+}

@@ -4,7 +4,8 @@
 #![cfg(feature = "rosbag")]
 
 use duckiebot::Wheel;
-use duckiebot_io::bag::{Selection, extract, info};
+use duckiebot_io::bag::Selection;
+use duckiebot_io::logfile::{extract, info};
 use std::path::{Path, PathBuf};
 
 fn fixture(name: &str) -> PathBuf {
@@ -48,8 +49,13 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
     let expected_events = csv_rows("duckie-encoders.csv");
     let expected_cmds = csv_rows("duckie-commands.csv");
     let expected_truth = csv_rows("duckie-truth.csv");
-    // Uncompressed, bz2 and lz4 chunks give the same messages.
-    for name in ["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"] {
+    // Uncompressed, bz2 and lz4 chunks, and MCAP in the ROS 1, ROS 2 (CDR)
+    // and JSON encodings, give the same messages.
+    let mut names = vec!["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"];
+    if cfg!(feature = "mcap") {
+        names.extend(["duckie-ros1.mcap", "duckie-cdr.mcap", "duckie-json.mcap"]);
+    }
+    for name in names {
         let x = extract(&fixture(name), &Selection::default()).unwrap();
         assert_eq!(x.events.len(), expected_events.len(), "{name}");
         for (&(t, w, c), e) in x.events.iter().zip(&expected_events) {
@@ -70,7 +76,7 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
         assert_eq!(x.truth.len(), expected_truth.len());
         for (&(t, px, py, th), e) in x.truth.iter().zip(&expected_truth) {
             assert_eq!((t, px, py), (num(&e[0]), num(&e[1]), num(&e[2])));
-            assert!((th - num(&e[3])).abs() < 1e-15);
+            assert_eq!(th, num(&e[3]), "{name}");
         }
     }
     // Receive times: the recorder stamped every message 1.5 ms late.
@@ -152,4 +158,45 @@ fn issue_5_broken_bags_are_errors_not_panics() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("no topic '/nope'"), "{e}");
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn issue_5_broken_mcap_files_are_errors_not_panics() {
+    let bytes = std::fs::read(fixture("duckie-cdr.mcap")).unwrap();
+    for cut in [0, 8, 100, bytes.len() / 2, bytes.len() - 8] {
+        let (_d, path) = temp_copy(&bytes[..cut]);
+        let path = path.with_extension("mcap");
+        std::fs::write(&path, &bytes[..cut]).unwrap();
+        let e = extract(&path, &Selection::default())
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("broken.mcap"), "cut {cut}: {e}");
+    }
+    let mut corrupt = bytes.clone();
+    for b in &mut corrupt[300..400] {
+        *b ^= 0xa5;
+    }
+    let (_d, path) = temp_copy(&corrupt);
+    let path = path.with_extension("mcap");
+    std::fs::write(&path, &corrupt).unwrap();
+    assert!(extract(&path, &Selection::default()).is_err());
+    // The message decoders on arbitrary bytes: None, never a panic.
+    for tp in [
+        duckiebot_io::bag::ENCODER,
+        duckiebot_io::bag::POSE_STAMPED,
+        duckiebot_io::bag::ODOMETRY,
+    ] {
+        for data in [
+            &b""[..],
+            b"\x00\x01\x00\x00",
+            b"\x00\x01\x00\x00\xff\xff\xff\xff",
+            b"{\"header\":1}",
+        ] {
+            assert!(duckiebot_io::mcapfile::decode_cdr(tp, data).is_none());
+            assert!(duckiebot_io::mcapfile::decode_json(tp, data).is_none());
+            assert!(duckiebot_io::bag::decode(tp, data).is_none());
+        }
+    }
 }
