@@ -19,7 +19,8 @@ pub struct OdometryArgs {
     /// Pose step: euler, euler-new-heading, midpoint or exact.
     #[arg(long, default_value = "exact")]
     method: PoseStep,
-    /// Output CSV `t,x,y,theta` (standard output when absent).
+    /// Output CSV `t,x,y,theta` (standard output when absent); with a
+    /// bag or MCAP input, `.mcap` writes poses and ticks for Foxglove.
     #[arg(long, value_name = "OUT.csv")]
     out: Option<PathBuf>,
     /// Ground truth `t,x,y[,theta]`, for the final and RMS position error.
@@ -89,6 +90,15 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
     if duckiebot_io::logfile::is_log(&args.log) {
         let x = duckiebot_io::logfile::extract(&args.log, &args.topics.selection())?;
+        if let Some(path) = args
+            .out
+            .as_ref()
+            .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        {
+            let summary = write_mcap(path, &args.log, x.events, &config, truth.as_ref())?;
+            report(&args.log, &summary);
+            return Ok(());
+        }
         let mut log = duckiebot_io::EventList::new(x.events, &args.log);
         let summary = write_poses(
             args,
@@ -111,6 +121,27 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     bar.finish_and_clear();
     report(&args.log, &summary);
     Ok(())
+}
+
+/// Runs the job into an MCAP file: poses as foxglove.PoseInFrame on
+/// /duckiebot/odometry and the encoder ticks beside them.
+fn write_mcap(
+    path: &Path,
+    log: &Path,
+    events: Vec<(f64, duckiebot::Wheel, i64)>,
+    config: &OdometryConfig,
+    truth: Option<&Truth>,
+) -> Result<OdometrySummary, CliError> {
+    let failed = |e: std::io::Error| CliError::failure(anyhow::anyhow!("{}: {e}", path.display()));
+    let mut out =
+        duckiebot_io::mcapfile::McapPoses::create(path, "/duckiebot/odometry").map_err(failed)?;
+    for &(t, w, c) in &events {
+        out.tick(t, w, c).map_err(failed)?;
+    }
+    let mut source = duckiebot_io::EventList::new(events, log);
+    let summary = run_odometry(&mut source, &mut out, config, truth)?;
+    out.commit().map_err(failed)?;
+    Ok(summary)
 }
 
 /// Runs the job from `log` into --out or standard output. Output goes

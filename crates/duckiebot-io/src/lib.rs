@@ -38,7 +38,7 @@ pub use csvout::CsvOut;
 pub use error::{InputError, Location};
 pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,
-    pose_header, run_odometry,
+    PoseSink, pose_header, run_odometry,
 };
 pub use robot::{load_robot, parse_robot, robot_toml};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

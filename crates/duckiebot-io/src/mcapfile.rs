@@ -214,3 +214,145 @@ pub fn decode_json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
     };
     Some((t, m))
 }
+
+/// JSON Schema of Foxglove's `foxglove.PoseInFrame`, which Foxglove draws
+/// in its 3D panel (and, as a series, as a path).
+const POSE_IN_FRAME_SCHEMA: &str = r#"{"title":"foxglove.PoseInFrame","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"pose":{"type":"object","properties":{"position":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"orientation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}"#;
+
+/// JSON Schema of the encoder messages written beside the poses.
+const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","type":"object","properties":{"header":{"type":"object"},"data":{"type":"integer"},"resolution":{"type":"integer"},"type":{"type":"integer"}}}"#;
+
+/// Writes estimates (and, optionally, the encoder ticks they came from) to
+/// an MCAP file that Foxglove opens beside a camera log: poses as
+/// `foxglove.PoseInFrame` (JSON) on the topic given, in frame `odom`,
+/// ticks on the Duckiebot's encoder topics. The file appears at
+/// [`McapPoses::commit`], whole, or not at all.
+pub struct McapPoses {
+    target: std::path::PathBuf,
+    tmp: Option<tempfile::NamedTempFile>,
+    writer: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+    pose_channel: u16,
+    tick_channels: [u16; 2],
+    seq: u32,
+    /// Added to each estimate's time (s) for the log time: logs with no
+    /// absolute clock start at 0.
+    pub epoch: f64,
+}
+
+fn io_err(e: mcap::McapError) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+impl McapPoses {
+    /// Starts writing what will become `target`, poses on `pose_topic`.
+    pub fn create(target: &Path, pose_topic: &str) -> std::io::Result<Self> {
+        let dir = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let tmp = tempfile::Builder::new()
+            .prefix(".duckiebot-")
+            .suffix(".part")
+            .tempfile_in(dir)?;
+        let file = tmp.reopen()?;
+        let mut writer = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(io_err)?;
+        let no_meta = std::collections::BTreeMap::new();
+        let pose_schema = writer
+            .add_schema(
+                "foxglove.PoseInFrame",
+                "jsonschema",
+                POSE_IN_FRAME_SCHEMA.as_bytes(),
+            )
+            .map_err(io_err)?;
+        let pose_channel = writer
+            .add_channel(pose_schema, pose_topic, "json", &no_meta)
+            .map_err(io_err)?;
+        let tick_schema = writer
+            .add_schema(
+                "duckietown_msgs/WheelEncoderStamped",
+                "jsonschema",
+                TICKS_SCHEMA.as_bytes(),
+            )
+            .map_err(io_err)?;
+        let tick_channels = [
+            writer
+                .add_channel(
+                    tick_schema,
+                    "/duckiebot/left_wheel_encoder_node/tick",
+                    "json",
+                    &no_meta,
+                )
+                .map_err(io_err)?,
+            writer
+                .add_channel(
+                    tick_schema,
+                    "/duckiebot/right_wheel_encoder_node/tick",
+                    "json",
+                    &no_meta,
+                )
+                .map_err(io_err)?,
+        ];
+        Ok(Self {
+            target: target.to_owned(),
+            tmp: Some(tmp),
+            writer,
+            pose_channel,
+            tick_channels,
+            seq: 0,
+            epoch: 0.0,
+        })
+    }
+
+    fn write(&mut self, channel: u16, t: f64, json: &str) -> std::io::Result<()> {
+        let ns = ((t + self.epoch).max(0.0) * 1e9).round() as u64;
+        self.seq += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, json.as_bytes())
+            .map_err(io_err)
+    }
+
+    /// Writes one encoder message beside the poses.
+    pub fn tick(&mut self, t: f64, wheel: duckiebot::Wheel, count: i64) -> std::io::Result<()> {
+        let (sec, nsec) = split(t + self.epoch);
+        let json = format!(
+            r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":135,"type":1}}"#
+        );
+        self.write(self.tick_channels[wheel.index()], t, &json)
+    }
+
+    /// Finishes the file and renames it over the target.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        self.writer.finish().map_err(io_err)?;
+        drop(self.writer);
+        let tmp = self.tmp.take().expect("set at creation");
+        tmp.persist(&self.target).map_err(|e| e.error)?;
+        Ok(())
+    }
+}
+
+fn split(t: f64) -> (u64, u64) {
+    let ns = (t.max(0.0) * 1e9).round() as u64;
+    (ns / 1_000_000_000, ns % 1_000_000_000)
+}
+
+impl crate::pipeline::PoseSink for McapPoses {
+    fn pose(
+        &mut self,
+        s: &duckiebot::OdometrySample,
+        _covariance: Option<duckiebot::Covariance3>,
+    ) -> std::io::Result<()> {
+        let (sec, nsec) = split(s.t + self.epoch);
+        let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
+        let json = format!(
+            r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"odom","pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,
+            s.pose.x, s.pose.y, qz, qw
+        );
+        self.write(self.pose_channel, s.t, &json)
+    }
+}

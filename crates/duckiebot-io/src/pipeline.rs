@@ -75,8 +75,38 @@ pub struct OdometrySummary {
 }
 
 /// Accumulates the summary and writes each estimate.
-struct Sink<'a, W: Write> {
-    out: &'a mut CsvOut<W>,
+/// Where the estimates go: a CSV file, or another format (MCAP).
+pub trait PoseSink {
+    /// Writes one estimate (and its covariance, when propagated).
+    fn pose(
+        &mut self,
+        s: &OdometrySample,
+        covariance: Option<duckiebot::Covariance3>,
+    ) -> io::Result<()>;
+}
+
+impl<W: Write> PoseSink for CsvOut<W> {
+    /// One row `t,x,y,theta[,var_x,var_y,var_theta]`.
+    #[inline]
+    fn pose(
+        &mut self,
+        s: &OdometrySample,
+        covariance: Option<duckiebot::Covariance3>,
+    ) -> io::Result<()> {
+        let r = self
+            .float(s.t)
+            .float(s.pose.x)
+            .float(s.pose.y)
+            .float(s.pose.theta);
+        if let Some(c) = covariance {
+            r.float(c[0][0]).float(c[1][1]).float(c[2][2]);
+        }
+        self.end()
+    }
+}
+
+struct Sink<'a, O: PoseSink> {
+    out: &'a mut O,
     truth: Option<(&'a Truth, Option<Pose2>)>,
     rows: u64,
     t_first: f64,
@@ -86,7 +116,7 @@ struct Sink<'a, W: Write> {
     failed: Option<io::Error>,
 }
 
-impl<W: Write> Sink<'_, W> {
+impl<O: PoseSink> Sink<'_, O> {
     #[inline]
     fn take(&mut self, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
         if let Some(prev) = self.last {
@@ -108,16 +138,7 @@ impl<W: Write> Sink<'_, W> {
                 self.errors = (n + 1, sum + e * e, max.max(e), e);
             }
         }
-        let r = self
-            .out
-            .float(s.t)
-            .float(s.pose.x)
-            .float(s.pose.y)
-            .float(s.pose.theta);
-        if let Some(c) = covariance {
-            r.float(c[0][0]).float(c[1][1]).float(c[2][2]);
-        }
-        if let Err(e) = self.out.end() {
+        if let Err(e) = self.out.pose(&s, covariance) {
             self.failed.get_or_insert(e);
         }
     }
@@ -220,9 +241,9 @@ const BLOCK: usize = 4096;
 
 /// Reads `log` to the end, writing one pose row per input row to `out`
 /// (streaming: memory does not grow with the file).
-pub fn run_odometry<S: EncoderSource, W: Write>(
+pub fn run_odometry<S: EncoderSource, O: PoseSink>(
     log: &mut S,
-    out: &mut CsvOut<W>,
+    out: &mut O,
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, PipelineError> {

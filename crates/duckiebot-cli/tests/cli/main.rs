@@ -784,3 +784,27 @@ fn issue_5_mcap_reads_like_the_bag() {
         );
     }
 }
+
+#[test]
+fn issue_5_odometry_writes_mcap_for_foxglove() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let out = duckiebot(&["odometry", bag.to_str().unwrap(), "--out", "run.mcap"], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
+    let line = info
+        .lines()
+        .find(|l| l.starts_with("/duckiebot/odometry"))
+        .unwrap();
+    assert!(
+        line.contains("foxglove.PoseInFrame") && line.split_whitespace().nth(2) == Some("300"),
+        "{info}"
+    );
+    assert!(info.contains("/duckiebot/left_wheel_encoder_node/tick"));
+    assert_eq!(
+        std::fs::read_dir(d).unwrap().count(),
+        1,
+        "no temporary file left"
+    );
+}
