@@ -1,0 +1,11 @@
+//! Whole MCAP files, read as `logs info` and `odometry` do.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let path = dir.path().join("fuzz.mcap");
+    std::fs::write(&path, data).expect("write");
+    let _ = duckiebot_io::logfile::info(&path);
+    let _ = duckiebot_io::logfile::extract(&path, &duckiebot_io::bag::Selection::default());
+});
