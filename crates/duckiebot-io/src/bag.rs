@@ -316,11 +316,7 @@ impl<'a> Reader<'a> {
     fn pose(&mut self) -> Option<(f64, f64, f64)> {
         let (x, y, _z) = (self.f64()?, self.f64()?, self.f64()?);
         let (qx, qy, qz, qw) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
-        Some((
-            x,
-            y,
-            (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz)),
-        ))
+        Some((x, y, duckiebot::yaw_from_quaternion(qx, qy, qz, qw)))
     }
 }
 

@@ -256,11 +256,6 @@ fn csv_error(file: &Path, e: csv::Error) -> InputError {
     }
 }
 
-/// Yaw (rotation about z) of the unit quaternion (x, y, z, w), rad.
-fn yaw_of_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
-    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
-}
-
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
@@ -355,7 +350,7 @@ impl Truth {
                 );
                 let (z, w) = (get(qz, "qz")?, get(qw, "qw")?);
                 // Yaw of the rotation (z up).
-                th.push(yaw_of_quaternion(x, y, z, w));
+                th.push(duckiebot::yaw_from_quaternion(x, y, z, w));
             }
             if let (Some((rx, ry, rz)), Some(th)) = (rotation_vector, truth.theta.as_mut()) {
                 let v = [
@@ -366,7 +361,12 @@ impl Truth {
                 let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
                 let (s, c) = (0.5 * angle).sin_cos();
                 let k = if angle > 0.0 { s / angle } else { 0.5 };
-                th.push(yaw_of_quaternion(k * v[0], k * v[1], k * v[2], c));
+                th.push(duckiebot::yaw_from_quaternion(
+                    k * v[0],
+                    k * v[1],
+                    k * v[2],
+                    c,
+                ));
             }
         }
         if truth.t.is_empty() {

@@ -54,7 +54,7 @@ pub use odometry::{
     WheelNoise,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
-pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle};
+pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion};
 pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,
     Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, SCENARIOS, Scenario,

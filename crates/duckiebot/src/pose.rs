@@ -102,6 +102,18 @@ pub fn wrap_angle(theta: f64) -> f64 {
     a
 }
 
+/// Yaw (rotation about z, rad) of the unit quaternion (x, y, z, w), as
+/// motion capture and ROS poses give orientation:
+/// atan2(2(wz + xy), 1 − 2(y² + z²)).
+///
+/// ```
+/// let (s, c) = (0.6f64).sin_cos(); // a 1.2 rad turn about z
+/// assert!((duckiebot::yaw_from_quaternion(0.0, 0.0, s, c) - 1.2).abs() < 1e-15);
+/// ```
+pub fn yaw_from_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
 /// sin(h)/h, smooth through h = 0: a Taylor series for |h| < 0.5 (error below
 /// 3e-17), `sin(h)/h` beyond.
 #[inline]
