@@ -50,7 +50,8 @@ pub struct SimulateArgs {
     /// Seed of every random part (jitter, slip noise, missed pulses).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Folder for truth.csv, encoders.csv and trajectory.svg.
+    /// Folder for truth.csv, encoders.csv and trajectory.svg; or a `.mcap`
+    /// file (truth as foxglove.PoseInFrame, encoder ticks) with a `.svg` beside it.
     #[arg(long)]
     out: PathBuf,
     /// The true left wheel radius, m (an imperfect robot).
@@ -138,6 +139,65 @@ impl OutFile {
             .and_then(BackgroundWriter::finish)
             .and_then(AtomicFile::commit)
             .map_err(|e| io_failure(&path, e))
+    }
+}
+
+/// Where a run's truth and encoder messages go: two CSV files in a folder,
+/// or one MCAP file for Foxglove. (One per run: the variants' sizes do
+/// not matter.)
+#[allow(clippy::large_enum_variant)]
+enum Outputs {
+    Csv { truth: OutFile, events: OutFile },
+    Mcap(duckiebot_io::mcapfile::McapPoses),
+}
+
+impl Outputs {
+    fn truth(&mut self, s: &TruthSample) -> std::io::Result<()> {
+        match self {
+            Outputs::Csv { truth, .. } => {
+                let w = truth
+                    .csv
+                    .float(s.t)
+                    .float(s.pose.x)
+                    .float(s.pose.y)
+                    .float(s.pose.theta);
+                w.float(s.twist.v).float(s.twist.omega);
+                w.float(s.wheel_speeds.left).float(s.wheel_speeds.right);
+                truth.csv.end()
+            }
+            Outputs::Mcap(m) => {
+                use duckiebot_io::PoseSink;
+                m.pose(
+                    &duckiebot::OdometrySample {
+                        t: s.t,
+                        pose: s.pose,
+                    },
+                    None,
+                )
+            }
+        }
+    }
+
+    fn event(&mut self, e: &duckiebot::EncoderEvent) -> std::io::Result<()> {
+        match self {
+            Outputs::Csv { events, .. } => events
+                .csv
+                .float(e.t())
+                .text(e.wheel.name())
+                .int(e.count)
+                .end(),
+            Outputs::Mcap(m) => m.tick(e.t(), e.wheel, e.count),
+        }
+    }
+
+    fn commit(self, out: &Path) -> Result<(), CliError> {
+        match self {
+            Outputs::Csv { truth, events } => {
+                truth.commit()?;
+                events.commit()
+            }
+            Outputs::Mcap(m) => m.commit().map_err(|e| io_failure(out, e)),
+        }
     }
 }
 
@@ -233,12 +293,21 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
         .map_err(CliError::input)?;
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
-    std::fs::create_dir_all(&args.out).map_err(|e| io_failure(&args.out, e))?;
-    let mut truth_out = OutFile::create(
-        args.out.join("truth.csv"),
-        "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
-    )?;
-    let mut events_out = OutFile::create(args.out.join("encoders.csv"), "t,wheel,ticks")?;
+    let mcap = args.out.extension().is_some_and(|e| e == "mcap");
+    let mut outputs = if mcap {
+        let m = duckiebot_io::mcapfile::McapPoses::create(&args.out, "/duckiebot/truth")
+            .map_err(|e| io_failure(&args.out, e))?;
+        Outputs::Mcap(m)
+    } else {
+        std::fs::create_dir_all(&args.out).map_err(|e| io_failure(&args.out, e))?;
+        Outputs::Csv {
+            truth: OutFile::create(
+                args.out.join("truth.csv"),
+                "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
+            )?,
+            events: OutFile::create(args.out.join("encoders.csv"), "t,wheel,ticks")?,
+        }
+    };
     let steps = (duration / dt).round() as u64;
     let what = args.scenario.map_or_else(
         || {
@@ -280,25 +349,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             }
             n += 1;
             last = Some(s);
-            let w = truth_out
-                .csv
-                .float(s.t)
-                .float(s.pose.x)
-                .float(s.pose.y)
-                .float(s.pose.theta);
-            w.float(s.twist.v).float(s.twist.omega);
-            w.float(s.wheel_speeds.left).float(s.wheel_speeds.right);
-            if let Err(e) = truth_out.csv.end() {
+            if let Err(e) = outputs.truth(&s) {
                 failed.get_or_insert(e);
             }
         }
         Output::Encoder(e) => {
-            events_out
-                .csv
-                .float(e.t())
-                .text(e.wheel.name())
-                .int(e.count);
-            if let Err(e) = events_out.csv.end() {
+            if let Err(e) = outputs.event(&e) {
                 failed.get_or_insert(e);
             }
         }
@@ -313,8 +369,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if let Some(e) = failed {
         return Err(io_failure(&args.out, e));
     }
-    truth_out.commit()?;
-    events_out.commit()?;
+    outputs.commit(&args.out)?;
     let end = last.expect("the first sample is always written");
     plotted.push((end.pose.x, end.pose.y));
     let svg = trajectories(
@@ -327,7 +382,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         }],
     )
     .map_err(|e| CliError::failure(anyhow!("plotting: {e}")))?;
-    let svg_path = args.out.join("trajectory.svg");
+    let svg_path = if mcap {
+        args.out.with_extension("svg")
+    } else {
+        args.out.join("trajectory.svg")
+    };
     write_atomic(&svg_path, svg.as_bytes()).map_err(|e| io_failure(&svg_path, e))?;
     let q = end.pose;
     eprintln!(
@@ -341,9 +400,17 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         q.theta,
         distance
     );
-    eprintln!(
-        "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
-        args.out.display()
-    );
+    if mcap {
+        eprintln!(
+            "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, and the encoder ticks) and {}",
+            args.out.display(),
+            svg_path.display()
+        );
+    } else {
+        eprintln!(
+            "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
+            args.out.display()
+        );
+    }
     Ok(())
 }

@@ -808,3 +808,46 @@ fn issue_5_odometry_writes_mcap_for_foxglove() {
         "no temporary file left"
     );
 }
+
+#[test]
+fn issue_5_simulate_writes_mcap() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--model",
+            "kinematic",
+            "--out",
+            "run.mcap",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(d.join("run.svg").exists());
+    let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
+    assert!(
+        info.contains("/duckiebot/truth") && info.contains("foxglove.PoseInFrame"),
+        "{info}"
+    );
+    // Its ticks read back as an encoder log: odometry from the MCAP file.
+    let out = duckiebot(
+        &[
+            "odometry",
+            "run.mcap",
+            "--left-topic",
+            "/duckiebot/left_wheel_encoder_node/tick",
+            "--right-topic",
+            "/duckiebot/right_wheel_encoder_node/tick",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("distance 3.1"),
+        "{}",
+        text(&out.stderr)
+    );
+}
