@@ -54,22 +54,7 @@ def write(path: Path, compression=None):
     Pose = ts.types["geometry_msgs/msg/Pose"]
     Point = ts.types["geometry_msgs/msg/Point"]
     Quaternion = ts.types["geometry_msgs/msg/Quaternion"]
-    events, cmds, truth = [], [], []
-    # Encoders: 30 Hz each, the right 3 ms after the left; the counts of a
-    # robot driving a gentle left curve (left 12, right 14 ticks per
-    # message), with the recorder stamping 1.5 ms after the header.
-    for k in range(150):
-        for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
-            t = START * 1_000_000_000 + k * 33_333_333 + offset_ns
-            events.append((t, wheel, per * k + (k * k) // 50))
-    for k in range(50):
-        t = START * 1_000_000_000 + k * 100_000_000
-        cmds.append((t, 0.40 + 0.001 * k, 0.45))
-    for k in range(500):
-        t = START * 1_000_000_000 + k * 10_000_000 + 900_000_000  # motion capture 0.9 s late
-        s = 0.003 * k
-        yaw = 0.4 * s
-        truth.append((t, math.sin(yaw) / 0.4, (1 - math.cos(yaw)) / 0.4, yaw))
+    events, cmds, truth = data()
     w = Writer(path)
     if compression:
         w.set_compression(compression)
@@ -89,13 +74,17 @@ def write(path: Path, compression=None):
             pose = Pose(position=Point(x=x, y=y, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)))
             msg = PoseStamped(header=header(ts, i, t, "world"), pose=pose)
             rows.append((t + 1_500_000, c_truth, ts.serialize_ros1(msg, PoseStamped.__msgtype__)))
-        for t, c, data in sorted(rows, key=lambda r: r[0]):
-            w.write(c, t, data)
+        for t, c, payload in sorted(rows, key=lambda r: r[0]):
+            w.write(c, t, payload)
     return events, cmds, truth
 
 
 def data():
-    """The messages, as plain numbers (the same as write() puts in bags)."""
+    """The messages, as plain numbers. Encoders: 30 Hz each, the right 3 ms
+    after the left; the counts of a robot driving a gentle left curve (left
+    12, right 14 ticks per message, accelerating), the recorder stamping
+    1.5 ms after the header. Commands at 10 Hz. Motion capture at 100 Hz,
+    0.9 s late."""
     events, cmds, truth = [], [], []
     for k in range(150):
         for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
@@ -186,10 +175,9 @@ def seconds(t_ns):
 
 def main(out: Path):
     out.mkdir(parents=True, exist_ok=True)
-    events, cmds, truth = write(out / "duckie.bag")
+    events, cmds, truth = write(out / "duckie.bag")  # the messages of data()
     write(out / "duckie-bz2.bag", Writer.CompressionFormat.BZ2)
     write(out / "duckie-lz4.bag", Writer.CompressionFormat.LZ4)
-    assert data() == (events, cmds, truth)
     for encoding in ("ros1", "cdr", "json"):
         write_mcap(out / f"duckie-{encoding}.mcap", encoding)
     with open(out / "duckie-encoders.csv", "w") as f:

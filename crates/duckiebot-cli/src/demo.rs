@@ -1,14 +1,14 @@
 //! `duckiebot demo`: the main job on built-in defaults.
 
 use crate::plot::{Series, against_time, trajectories};
-use crate::{CliError, RobotArgs};
+use crate::{CliError, RobotArgs, write_csv};
 use clap::Args;
 use duckiebot::{
     Direction, EncoderLog, Imperfections, Integrator, ModelKind, PATH_NAMES, POSE_STEPS, Pairing,
     Path, PoseStep, RobotParams, Scenario, dead_reckon, encoder_events, simulate_scenario,
     track_error,
 };
-use duckiebot_io::{AtomicFile, CsvOut, write_atomic};
+use duckiebot_io::write_atomic;
 use plotters::style::RGBColor;
 use std::path::{Path as FsPath, PathBuf};
 
@@ -23,19 +23,6 @@ pub struct DemoArgs {
 
 fn io_failure(path: &FsPath, e: std::io::Error) -> CliError {
     CliError::failure(anyhow::anyhow!("{}: {e}", path.display()))
-}
-
-fn write_csv(
-    path: &FsPath,
-    header: &str,
-    rows: impl FnOnce(&mut CsvOut<AtomicFile>) -> std::io::Result<()>,
-) -> Result<(), CliError> {
-    let run = || -> std::io::Result<()> {
-        let mut out = CsvOut::new(AtomicFile::create(path)?, header)?;
-        rows(&mut out)?;
-        out.finish()?.commit()
-    };
-    run().map_err(|e| io_failure(path, e))
 }
 
 pub fn run(args: &DemoArgs) -> Result<(), CliError> {

@@ -1,12 +1,11 @@
 //! `duckiebot logs info|export`: what a ROS bag holds, and the CSV files the
 //! other commands read.
 
-use crate::CliError;
+use crate::{CliError, write_csv};
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use duckiebot_io::bag::Selection;
 use duckiebot_io::logfile::{extract, info};
-use duckiebot_io::{AtomicFile, CsvOut};
 use std::path::{Path, PathBuf};
 
 /// Topic choices shared by every command that reads a bag.
@@ -62,19 +61,6 @@ pub enum LogsCommand {
 
 fn failed(path: &Path, e: std::io::Error) -> CliError {
     CliError::failure(anyhow!("{}: {e}", path.display()))
-}
-
-fn write_csv(
-    path: &Path,
-    header: &str,
-    rows: impl FnOnce(&mut CsvOut<AtomicFile>) -> std::io::Result<()>,
-) -> Result<(), CliError> {
-    let run = || -> std::io::Result<()> {
-        let mut out = CsvOut::new(AtomicFile::create(path)?, header)?;
-        rows(&mut out)?;
-        out.finish()?.commit()
-    };
-    run().map_err(|e| failed(path, e))
 }
 
 pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {

@@ -139,6 +139,21 @@ impl From<PipelineError> for CliError {
     }
 }
 
+/// Writes a whole CSV file atomically: `rows` fills it after `header`; a
+/// failure names the file (exit 1).
+pub fn write_csv(
+    path: &std::path::Path,
+    header: &str,
+    rows: impl FnOnce(&mut duckiebot_io::CsvOut<duckiebot_io::AtomicFile>) -> std::io::Result<()>,
+) -> Result<(), CliError> {
+    let run = || -> std::io::Result<()> {
+        let mut out = duckiebot_io::CsvOut::new(duckiebot_io::AtomicFile::create(path)?, header)?;
+        rows(&mut out)?;
+        out.finish()?.commit()
+    };
+    run().map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))
+}
+
 /// Refuses a non-finite number given on the command line.
 pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
     if v.is_finite() {
