@@ -1,7 +1,7 @@
-//! ROS 1 bags (v2.0): the `rosbag` crate reads the records and chunks
-//! (uncompressed, bz2, lz4); the Duckietown messages are decoded here, since
-//! they are few and simple (ROS 1 serialisation: little-endian, strings as a
-//! u32 length and bytes).
+//! ROS 1 bags (v2.0): [`crate::bagread`] streams the records and chunks
+//! (uncompressed, bz2, lz4) one at a time; the Duckietown messages are
+//! decoded here, since they are few and simple (ROS 1 serialisation:
+//! little-endian, strings as a u32 length and bytes).
 //!
 //! Topics are found by message type and name: `…/left_wheel_encoder_node/tick`
 //! and `…/right_wheel_encoder_node/tick` (`duckietown_msgs/WheelEncoderStamped`),
@@ -12,7 +12,6 @@
 
 use crate::error::InputError;
 use duckiebot::Wheel;
-use rosbag::{ChunkRecord, IndexRecord, MessageRecord, RosBag};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -44,112 +43,6 @@ pub struct Topic {
     pub max_gap: f64,
 }
 
-fn bag_error(path: &Path, what: &str, e: rosbag::Error) -> InputError {
-    let hint = match e {
-        rosbag::Error::OutOfBounds => " (the file is truncated)",
-        rosbag::Error::InvalidHeader | rosbag::Error::InvalidRecord => " (a corrupt record)",
-        rosbag::Error::UnsupportedVersion => " (only ROS bag v2.0 is read)",
-        _ => "",
-    };
-    InputError::at(path, None, None, format!("{what}: {e:?}{hint}"))
-}
-
-/// Opens a bag, checking its version line and that the index its header
-/// points to lies inside the file (the `rosbag` crate slices the file by it
-/// unchecked: a truncated bag would make it panic).
-pub fn open(path: &Path) -> Result<RosBag, InputError> {
-    use std::io::Read;
-    let mut file = crate::atomic::open(path)?;
-    let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
-    // Version line, then the bag header record's header (its fields).
-    let mut head = vec![0u8; 4096.min(len as usize)];
-    file.read_exact(&mut head)
-        .map_err(|e| InputError::io(path, e))?;
-    if !head.starts_with(b"#ROSBAG V2.0\n") {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
-        ));
-    }
-    let truncated = || InputError::at(path, None, None, "truncated: the bag header is incomplete");
-    let u32_at = |at: usize| -> Option<u32> {
-        Some(u32::from_le_bytes(head.get(at..at + 4)?.try_into().ok()?))
-    };
-    let header_len = u32_at(13).ok_or_else(truncated)? as usize;
-    let fields = head.get(17..17 + header_len).ok_or_else(truncated)?;
-    let mut index_pos = None;
-    let mut at = 0;
-    while at + 4 <= fields.len() {
-        let n = u32::from_le_bytes(fields[at..at + 4].try_into().expect("4 bytes")) as usize;
-        let field = fields.get(at + 4..at + 4 + n).ok_or_else(truncated)?;
-        if let Some(v) = field.strip_prefix(b"index_pos=") {
-            index_pos = v.try_into().ok().map(u64::from_le_bytes);
-        }
-        at += 4 + n;
-    }
-    match index_pos {
-        Some(p) if p > 13 && p <= len => {}
-        Some(0) => {
-            return Err(InputError::at(
-                path,
-                None,
-                None,
-                "the bag was not closed (no index): reindex it with 'rosbag reindex'",
-            ));
-        }
-        Some(p) => {
-            return Err(InputError::at(
-                path,
-                None,
-                None,
-                format!(
-                    "truncated: the index should start at byte {p} but the file has {len} bytes"
-                ),
-            ));
-        }
-        None => {
-            return Err(InputError::at(
-                path,
-                None,
-                None,
-                "corrupt: the bag header has no index_pos",
-            ));
-        }
-    }
-    RosBag::new(path).map_err(|e| InputError::at(path, None, None, format!("cannot open: {e}")))
-}
-
-/// Connection id → (topic, type), from the chunks (so that a bag without its
-/// index still reads).
-fn connections(bag: &RosBag, path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
-    let mut conns = HashMap::new();
-    for record in bag.index_records() {
-        if let IndexRecord::Connection(c) =
-            record.map_err(|e| bag_error(path, "reading the index at the end of the file", e))?
-        {
-            conns.insert(c.id, (c.topic.to_owned(), c.tp.to_owned()));
-        }
-    }
-    if conns.is_empty() {
-        for record in bag.chunk_records() {
-            if let ChunkRecord::Chunk(chunk) =
-                record.map_err(|e| bag_error(path, "reading a chunk", e))?
-            {
-                for m in chunk.messages() {
-                    if let MessageRecord::Connection(c) =
-                        m.map_err(|e| bag_error(path, "reading a chunk", e))?
-                    {
-                        conns.insert(c.id, (c.topic.to_owned(), c.tp.to_owned()));
-                    }
-                }
-            }
-        }
-    }
-    Ok(conns)
-}
-
 /// How a message's bytes are encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Encoding {
@@ -179,35 +72,36 @@ pub(crate) struct BagMessages<'a>(pub &'a Path);
 
 impl LogMessages for BagMessages<'_> {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
-        Ok(connections(&open(self.0)?, self.0)?.into_values().collect())
+        Ok(crate::bagread::connections(self.0)?.into_values().collect())
     }
 
     fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
         let path = self.0;
-        let bag = open(path)?;
-        let conns = connections(&bag, path)?;
-        for record in bag.chunk_records() {
-            if let ChunkRecord::Chunk(chunk) =
-                record.map_err(|e| bag_error(path, "reading a chunk", e))?
-            {
-                for m in chunk.messages() {
-                    if let MessageRecord::MessageData(d) =
-                        m.map_err(|e| bag_error(path, "reading a chunk", e))?
-                    {
-                        let (topic, tp) = conns.get(&d.conn_id).ok_or_else(|| {
-                            InputError::at(
-                                path,
-                                None,
-                                None,
-                                format!("a message of unknown connection {}", d.conn_id),
-                            )
-                        })?;
-                        f(topic, tp, d.time, Encoding::Ros1, d.data)?;
-                    }
-                }
-            }
-        }
-        Ok(())
+        // The index must be intact too: a bag cut short is refused even if
+        // its chunks happen to end on a record boundary.
+        crate::bagread::connections(path)?;
+        let mut conns: HashMap<u32, (String, String)> = HashMap::new();
+        let conns = std::cell::RefCell::new(&mut conns);
+        crate::bagread::stream(
+            path,
+            |id, topic, tp| {
+                conns
+                    .borrow_mut()
+                    .insert(id, (topic.to_owned(), tp.to_owned()));
+            },
+            |id, time, data| {
+                let c = conns.borrow();
+                let (topic, tp) = c.get(&id).ok_or_else(|| {
+                    InputError::at(
+                        path,
+                        None,
+                        None,
+                        format!("a message of unknown connection {id}"),
+                    )
+                })?;
+                f(topic, tp, time, Encoding::Ros1, data)
+            },
+        )
     }
 }
 

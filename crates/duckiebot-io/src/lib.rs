@@ -19,6 +19,8 @@
 pub mod atomic;
 #[cfg(feature = "rosbag")]
 pub mod bag;
+#[cfg(feature = "rosbag")]
+mod bagread;
 pub mod calib;
 pub mod csvlog;
 pub mod csvout;

@@ -1,0 +1,302 @@
+//! A streaming ROS 1 bag (v2.0) reader: records are read one at a time with
+//! plain file I/O and each chunk is decompressed on its own, so memory stays
+//! at one chunk whatever the size of the bag (the `rosbag` crate maps the
+//! whole file into memory instead).
+//!
+//! Format (ROS wiki, "Bags/Format/2.0"): after the line `#ROSBAG V2.0\n`,
+//! records of `header_len: u32, header, data_len: u32, data`; a header is a
+//! run of `field_len: u32, name=value`. Ops: 0x03 bag header, 0x05 chunk
+//! (`compression` none/bz2/lz4, `size`), 0x07 connection (`conn`, `topic`;
+//! its data is the connection header with `type`), 0x02 message data
+//! (`conn`, `time` = sec u32 + nsec u32), 0x04 index data, 0x06 chunk info.
+
+use crate::error::InputError;
+use std::collections::HashMap;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+
+/// A record's header fields.
+struct Fields<'a>(Vec<(&'a [u8], &'a [u8])>);
+
+impl<'a> Fields<'a> {
+    fn parse(mut h: &'a [u8]) -> Option<Self> {
+        let mut out = Vec::new();
+        while !h.is_empty() {
+            let n = u32::from_le_bytes(h.get(..4)?.try_into().ok()?) as usize;
+            let field = h.get(4..4 + n)?;
+            let eq = field.iter().position(|&b| b == b'=')?;
+            out.push((&field[..eq], &field[eq + 1..]));
+            h = &h[4 + n..];
+        }
+        Some(Self(out))
+    }
+    fn get(&self, name: &str) -> Option<&'a [u8]> {
+        self.0
+            .iter()
+            .find(|(k, _)| *k == name.as_bytes())
+            .map(|(_, v)| *v)
+    }
+    fn u32(&self, name: &str) -> Option<u32> {
+        Some(u32::from_le_bytes(self.get(name)?.try_into().ok()?))
+    }
+    fn op(&self) -> Option<u8> {
+        self.get("op")?.first().copied()
+    }
+}
+
+/// Splits `buf` into records (header, data).
+fn records(mut buf: &[u8]) -> impl Iterator<Item = Option<(&[u8], &[u8])>> {
+    std::iter::from_fn(move || {
+        if buf.is_empty() {
+            return None;
+        }
+        let rec = (|| {
+            let hl = u32::from_le_bytes(buf.get(..4)?.try_into().ok()?) as usize;
+            let header = buf.get(4..4 + hl)?;
+            let dl = u32::from_le_bytes(buf.get(4 + hl..8 + hl)?.try_into().ok()?) as usize;
+            let data = buf.get(8 + hl..8 + hl + dl)?;
+            Some((header, data, 8 + hl + dl))
+        })();
+        match rec {
+            Some((h, d, n)) => {
+                buf = &buf[n..];
+                Some(Some((h, d)))
+            }
+            None => {
+                buf = &[];
+                Some(None)
+            }
+        }
+    })
+}
+
+fn corrupt(path: &Path, what: &str) -> InputError {
+    InputError::at(path, None, None, format!("corrupt: {what}"))
+}
+
+/// A record's header and data bytes.
+type Record = (Vec<u8>, Vec<u8>);
+
+/// What receives each message: connection id, receive time (ns), data.
+type OnMessage<'a> = dyn FnMut(u32, u64, &[u8]) -> Result<(), InputError> + 'a;
+
+/// Reads the next top-level record: (header bytes, data bytes), `None` at
+/// the end. A record that runs past the end is "truncated".
+fn next_record(
+    r: &mut BufReader<std::fs::File>,
+    path: &Path,
+) -> Result<Option<Record>, InputError> {
+    let mut len = [0u8; 4];
+    match r.read(&mut len[..1]) {
+        Ok(0) => return Ok(None),
+        Ok(_) => {}
+        Err(e) => return Err(InputError::io(path, e)),
+    }
+    let truncated = |_| {
+        InputError::at(
+            path,
+            None,
+            None,
+            "truncated: a record runs past the end of the file",
+        )
+    };
+    r.read_exact(&mut len[1..]).map_err(truncated)?;
+    let mut header = vec![0u8; u32::from_le_bytes(len) as usize];
+    r.read_exact(&mut header).map_err(truncated)?;
+    r.read_exact(&mut len).map_err(truncated)?;
+    let n = u32::from_le_bytes(len) as usize;
+    // Sizes come from the file: cap what one record may ask for.
+    if n > 1 << 31 {
+        return Err(corrupt(path, "a record longer than 2 GiB"));
+    }
+    let mut data = Vec::new();
+    r.by_ref()
+        .take(n as u64)
+        .read_to_end(&mut data)
+        .map_err(|e| InputError::io(path, e))?;
+    if data.len() != n {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "truncated: a record runs past the end of the file",
+        ));
+    }
+    Ok(Some((header, data)))
+}
+
+/// `f(connection id, receive time ns, data)` for every message, and
+/// `conn(id, topic, type)` for every connection record, in file order.
+pub(crate) fn stream(
+    path: &Path,
+    mut conn: impl FnMut(u32, &str, &str),
+    mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
+) -> Result<(), InputError> {
+    let file = crate::atomic::open(path)?;
+    let mut r = BufReader::with_capacity(1 << 16, file);
+    let mut magic = [0u8; 13];
+    if r.read_exact(&mut magic).is_err() || &magic != b"#ROSBAG V2.0\n" {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
+        ));
+    }
+    let on_connection = |fields: &Fields,
+                         data: &[u8],
+                         conn: &mut dyn FnMut(u32, &str, &str)|
+     -> Result<(), InputError> {
+        let id = fields
+            .u32("conn")
+            .ok_or_else(|| corrupt(path, "a connection without an id"))?;
+        let topic = String::from_utf8_lossy(fields.get("topic").unwrap_or_default()).into_owned();
+        let inner = Fields::parse(data).ok_or_else(|| corrupt(path, "a connection header"))?;
+        let tp = String::from_utf8_lossy(inner.get("type").unwrap_or_default()).into_owned();
+        conn(id, &topic, &tp);
+        Ok(())
+    };
+    let message = |fields: &Fields, data: &[u8], f: &mut OnMessage<'_>| {
+        let id = fields
+            .u32("conn")
+            .ok_or_else(|| corrupt(path, "a message without a connection"))?;
+        let time = fields
+            .get("time")
+            .filter(|t| t.len() == 8)
+            .ok_or_else(|| corrupt(path, "a message without a time"))?;
+        let (sec, nsec) = (
+            u32::from_le_bytes(time[..4].try_into().expect("4")),
+            u32::from_le_bytes(time[4..].try_into().expect("4")),
+        );
+        f(id, u64::from(sec) * 1_000_000_000 + u64::from(nsec), data)
+    };
+    while let Some((header, data)) = next_record(&mut r, path)? {
+        let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "a record header"))?;
+        match fields.op() {
+            Some(0x05) => {
+                let size = fields
+                    .u32("size")
+                    .ok_or_else(|| corrupt(path, "a chunk without a size"))?
+                    as usize;
+                let raw = match fields.get("compression") {
+                    Some(b"none") => data,
+                    Some(b"bz2") => {
+                        decompress(bzip2::read::BzDecoder::new(&data[..]), size, path, "bz2")?
+                    }
+                    Some(b"lz4") => {
+                        let d = lz4::Decoder::new(&data[..])
+                            .map_err(|e| corrupt(path, &format!("lz4 chunk: {e}")))?;
+                        decompress(d, size, path, "lz4")?
+                    }
+                    Some(other) => {
+                        return Err(InputError::at(
+                            path,
+                            None,
+                            None,
+                            format!(
+                                "unknown chunk compression '{}'",
+                                String::from_utf8_lossy(other)
+                            ),
+                        ));
+                    }
+                    None => return Err(corrupt(path, "a chunk without a compression field")),
+                };
+                if raw.len() != size {
+                    return Err(corrupt(
+                        path,
+                        "a chunk whose size does not match its header",
+                    ));
+                }
+                for rec in records(&raw) {
+                    let (h, d) = rec.ok_or_else(|| corrupt(path, "a record inside a chunk"))?;
+                    let inner = Fields::parse(h)
+                        .ok_or_else(|| corrupt(path, "a record header inside a chunk"))?;
+                    match inner.op() {
+                        Some(0x07) => on_connection(&inner, d, &mut conn)?,
+                        Some(0x02) => message(&inner, d, &mut f)?,
+                        _ => {}
+                    }
+                }
+            }
+            Some(0x07) => on_connection(&fields, &data, &mut conn)?,
+            Some(0x02) => message(&fields, &data, &mut f)?,
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn decompress(
+    mut d: impl Read,
+    size: usize,
+    path: &Path,
+    what: &str,
+) -> Result<Vec<u8>, InputError> {
+    let mut out = Vec::with_capacity(size.min(1 << 28));
+    d.by_ref()
+        .take(size as u64 + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| corrupt(path, &format!("{what} chunk: {e}")))?;
+    Ok(out)
+}
+
+/// Connection id → (topic, type), from the index section at the end (its
+/// position is in the bag header), without reading the chunks.
+pub(crate) fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
+    let file = crate::atomic::open(path)?;
+    let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
+    let mut r = BufReader::new(file);
+    let mut magic = [0u8; 13];
+    if r.read_exact(&mut magic).is_err() || &magic != b"#ROSBAG V2.0\n" {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
+        ));
+    }
+    let (header, _) = next_record(&mut r, path)?
+        .ok_or_else(|| InputError::at(path, None, None, "truncated: no bag header"))?;
+    let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "the bag header"))?;
+    let index_pos = fields
+        .get("index_pos")
+        .and_then(|v| v.try_into().ok())
+        .map(u64::from_le_bytes)
+        .ok_or_else(|| corrupt(path, "the bag header has no index_pos"))?;
+    if index_pos == 0 {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "the bag was not closed (no index): reindex it with 'rosbag reindex'",
+        ));
+    }
+    if index_pos > len {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "truncated: the index should start at byte {index_pos} but the file has {len} bytes"
+            ),
+        ));
+    }
+    r.seek(SeekFrom::Start(index_pos))
+        .map_err(|e| InputError::io(path, e))?;
+    let mut out = HashMap::new();
+    while let Some((header, data)) = next_record(&mut r, path)? {
+        let fields =
+            Fields::parse(&header).ok_or_else(|| corrupt(path, "an index record header"))?;
+        if fields.op() == Some(0x07) {
+            let id = fields
+                .u32("conn")
+                .ok_or_else(|| corrupt(path, "a connection without an id"))?;
+            let topic =
+                String::from_utf8_lossy(fields.get("topic").unwrap_or_default()).into_owned();
+            let inner = Fields::parse(&data).ok_or_else(|| corrupt(path, "a connection header"))?;
+            let tp = String::from_utf8_lossy(inner.get("type").unwrap_or_default()).into_owned();
+            out.insert(id, (topic, tp));
+        }
+    }
+    Ok(out)
+}
