@@ -17,24 +17,9 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Starts writing what will become `target`.
     pub fn create(target: &Path) -> io::Result<Self> {
-        let dir = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".duckiebot-").suffix(".part");
-        // A result file is an ordinary file (rw-r--r--), not a private
-        // temporary one; an existing target keeps its permissions.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = std::fs::metadata(target).map_or(0o644, |m| m.permissions().mode() & 0o7777);
-            builder.permissions(std::fs::Permissions::from_mode(mode));
-        }
-        let tmp = builder.tempfile_in(dir)?;
         Ok(Self {
             target: target.to_owned(),
-            writer: BufWriter::with_capacity(1 << 16, tmp),
+            writer: BufWriter::with_capacity(1 << 16, temp_beside(target)?),
         })
     }
 
@@ -58,6 +43,25 @@ impl Write for AtomicFile {
     fn flush(&mut self) -> io::Result<()> {
         self.writer.flush()
     }
+}
+
+/// A temporary file in `target`'s folder, to be renamed over it: an
+/// ordinary file (rw-r--r--), or with the permissions of the file it will
+/// replace.
+pub fn temp_beside(target: &Path) -> io::Result<NamedTempFile> {
+    let dir = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".duckiebot-").suffix(".part");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(target).map_or(0o644, |m| m.permissions().mode() & 0o7777);
+        builder.permissions(std::fs::Permissions::from_mode(mode));
+    }
+    builder.tempfile_in(dir)
 }
 
 /// Writes `contents` to `target` atomically.

@@ -22,16 +22,64 @@ fn encoding(name: &str) -> Option<Encoding> {
     }
 }
 
-/// The file's bytes: the `mcap` crate's readers take the whole file as one
-/// slice, and a memory map needs `unsafe`, which this crate forbids. (So an
-/// MCAP file is held in memory while it is read, unlike a bag; streaming
-/// through the crate's sans-io reader is the way to lift that.)
-fn map(path: &Path) -> Result<Vec<u8>, InputError> {
-    std::fs::read(path).map_err(|e| InputError::io(path, e))
-}
-
 fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
     InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
+}
+
+/// Streams an MCAP file through the `mcap` crate's sans-io reader (64 KiB
+/// reads, one chunk decompressed at a time: memory does not grow with the
+/// file), calling `f(topic, schema name, message encoding, log time, data)`
+/// for every message.
+fn stream(
+    path: &Path,
+    mut f: impl FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
+) -> Result<(), InputError> {
+    use mcap::records::Record;
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
+    use std::collections::HashMap;
+    use std::io::Read;
+    let mut file = crate::atomic::open(path)?;
+    let mut reader = LinearReader::new();
+    let mut schemas: HashMap<u16, String> = HashMap::new();
+    let mut channels: HashMap<u16, (String, u16, String)> = HashMap::new();
+    loop {
+        let want = match reader.next_event() {
+            None => break,
+            Some(Err(e)) => return Err(mcap_error(path, e)),
+            Some(Ok(LinearReadEvent::ReadRequest(n))) => Some(n),
+            Some(Ok(LinearReadEvent::Record { data, opcode })) => {
+                match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
+                    Record::Schema { header, .. } => {
+                        schemas.insert(header.id, normalise(&header.name));
+                    }
+                    Record::Channel(c) => {
+                        channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+                    }
+                    Record::Message { header, data } => {
+                        let (topic, schema, enc) =
+                            channels.get(&header.channel_id).ok_or_else(|| {
+                                InputError::at(
+                                    path,
+                                    None,
+                                    None,
+                                    format!("a message on unknown channel {}", header.channel_id),
+                                )
+                            })?;
+                        let tp = schemas.get(schema).map_or("", String::as_str);
+                        f(topic, tp, enc, header.log_time, &data)?;
+                    }
+                    _ => {}
+                }
+                None
+            }
+        };
+        if let Some(n) = want {
+            let buf = reader.insert(n.clamp(1, 1 << 16));
+            let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
+            reader.notify_read(read);
+        }
+    }
+    Ok(())
 }
 
 /// An MCAP file's messages, in file order.
@@ -39,53 +87,22 @@ pub(crate) struct McapMessages<'a>(pub &'a Path);
 
 impl LogMessages for McapMessages<'_> {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
-        let buf = map(self.0)?;
-        if let Ok(Some(summary)) = mcap::Summary::read(&buf) {
-            return Ok(summary
-                .channels
-                .values()
-                .map(|c| {
-                    (
-                        c.topic.clone(),
-                        c.schema
-                            .as_ref()
-                            .map_or(String::new(), |s| normalise(&s.name)),
-                    )
-                })
-                .collect());
-        }
         let mut out: Vec<(String, String)> = Vec::new();
-        for m in mcap::MessageStream::new(&buf).map_err(|e| mcap_error(self.0, e))? {
-            let m = m.map_err(|e| mcap_error(self.0, e))?;
-            if !out.iter().any(|(t, _)| *t == m.channel.topic) {
-                out.push((
-                    m.channel.topic.clone(),
-                    m.channel
-                        .schema
-                        .as_ref()
-                        .map_or(String::new(), |s| normalise(&s.name)),
-                ));
+        stream(self.0, |topic, tp, _, _, _| {
+            if !out.iter().any(|(t, _)| t == topic) {
+                out.push((topic.to_owned(), tp.to_owned()));
             }
-        }
+            Ok(())
+        })?;
         Ok(out)
     }
 
     fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
-        let path = self.0;
-        let buf = map(path)?;
-        for m in mcap::MessageStream::new(&buf).map_err(|e| mcap_error(path, e))? {
-            let m = m.map_err(|e| mcap_error(path, e))?;
-            let tp = m
-                .channel
-                .schema
-                .as_ref()
-                .map_or(String::new(), |s| normalise(&s.name));
-            let Some(enc) = encoding(&m.channel.message_encoding) else {
-                continue; // other encodings (protobuf, …) carry nothing this tool reads
-            };
-            f(&m.channel.topic, &tp, m.log_time, enc, &m.data)?;
-        }
-        Ok(())
+        stream(self.0, |topic, tp, enc, t, data| match encoding(enc) {
+            Some(e) => f(topic, tp, t, e, data),
+            // Other encodings (protobuf, …) carry nothing this tool reads.
+            None => Ok(()),
+        })
     }
 }
 
