@@ -259,14 +259,7 @@ fn io_err(e: mcap::McapError) -> std::io::Error {
 impl McapPoses {
     /// Starts writing what will become `target`, poses on `pose_topic`.
     pub fn create(target: &Path, pose_topic: &str) -> std::io::Result<Self> {
-        let dir = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".duckiebot-")
-            .suffix(".part")
-            .tempfile_in(dir)?;
+        let tmp = crate::atomic::temp_beside(target)?;
         let file = tmp.reopen()?;
         let mut writer = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(io_err)?;
         let no_meta = std::collections::BTreeMap::new();
