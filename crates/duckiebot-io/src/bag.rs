@@ -17,6 +17,9 @@ use std::path::Path;
 
 /// Message types the tool reads.
 pub const ENCODER: &str = "duckietown_msgs/WheelEncoderStamped";
+/// The older encoder message: `Header header, float32 vel_encoder, int64
+/// count` (`count` the cumulative ticks of the wheel its topic names).
+pub const ENCODER_OLD: &str = "duckietown_msgs/EncoderStamped";
 /// Wheel commands (duty cycles).
 pub const WHEELS_CMD: &str = "duckietown_msgs/WheelsCmdStamped";
 /// A twist command.
@@ -217,8 +220,8 @@ impl<'a> Reader<'a> {
 /// A decoded message of the types this tool reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Message {
-    /// WheelEncoderStamped: the cumulative count.
-    Encoder(i32),
+    /// WheelEncoderStamped or EncoderStamped: the cumulative count.
+    Encoder(i64),
     /// WheelsCmdStamped: duty cycles (left, right).
     WheelsCmd(f64, f64),
     /// Twist2DStamped: (v, ω).
@@ -233,7 +236,11 @@ pub fn decode(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
     let mut r = Reader { data, at: 0 };
     let stamp = r.header()?;
     let m = match tp {
-        ENCODER => Message::Encoder(r.i32()?),
+        ENCODER => Message::Encoder(i64::from(r.i32()?)),
+        ENCODER_OLD => {
+            r.f32()?;
+            Message::Encoder(i64::from_le_bytes(r.take(8)?.try_into().ok()?))
+        }
         WHEELS_CMD => Message::WheelsCmd(r.f32()?, r.f32()?),
         TWIST => Message::Twist(r.f32()?, r.f32()?),
         POSE2D => Message::Pose(r.f64()?, r.f64()?, r.f64()?),
@@ -323,7 +330,7 @@ pub(crate) fn extract_of(
         path,
         &topics,
         &sel.left,
-        &[ENCODER],
+        &[ENCODER, ENCODER_OLD],
         "left_wheel_encoder",
         "the left encoder",
     )?;
@@ -331,7 +338,7 @@ pub(crate) fn extract_of(
         path,
         &topics,
         &sel.right,
-        &[ENCODER],
+        &[ENCODER, ENCODER_OLD],
         "right_wheel_encoder",
         "the right encoder",
     )?;

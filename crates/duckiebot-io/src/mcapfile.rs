@@ -177,7 +177,11 @@ pub fn decode_cdr(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
     let mut r = Cdr { data, at: 4 };
     let stamp = r.header()?;
     let m = match tp {
-        crate::bag::ENCODER => Message::Encoder(r.i32()?),
+        crate::bag::ENCODER => Message::Encoder(i64::from(r.i32()?)),
+        crate::bag::ENCODER_OLD => {
+            r.f32()?;
+            Message::Encoder(i64::from_le_bytes(r.take(8)?.try_into().ok()?))
+        }
         crate::bag::WHEELS_CMD => Message::WheelsCmd(r.f32()?, r.f32()?),
         crate::bag::TWIST => Message::Twist(r.f32()?, r.f32()?),
         crate::bag::POSE2D => Message::Pose(r.f64()?, r.f64()?, r.f64()?),
@@ -217,7 +221,10 @@ pub fn decode_json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
         ))
     };
     let m = match tp {
-        crate::bag::ENCODER => Message::Encoder(i32::try_from(v["data"].as_i64()?).ok()?),
+        crate::bag::ENCODER => {
+            Message::Encoder(i64::from(i32::try_from(v["data"].as_i64()?).ok()?))
+        }
+        crate::bag::ENCODER_OLD => Message::Encoder(v["count"].as_i64()?),
         crate::bag::WHEELS_CMD => Message::WheelsCmd(num(&v["vel_left"])?, num(&v["vel_right"])?),
         crate::bag::TWIST => Message::Twist(num(&v["v"])?, num(&v["omega"])?),
         crate::bag::POSE2D => Message::Pose(num(&v["x"])?, num(&v["y"])?, num(&v["theta"])?),

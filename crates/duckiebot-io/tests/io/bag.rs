@@ -200,3 +200,20 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
         }
     }
 }
+
+#[test]
+fn the_older_encoder_message_decodes() {
+    // duckietown_msgs/EncoderStamped: Header (seq, stamp, frame_id ""),
+    // float32 vel_encoder, int64 count — assembled by hand.
+    let mut m = Vec::new();
+    m.extend_from_slice(&7u32.to_le_bytes());
+    m.extend_from_slice(&1_700_000_000u32.to_le_bytes());
+    m.extend_from_slice(&250_000_000u32.to_le_bytes());
+    m.extend_from_slice(&0u32.to_le_bytes());
+    m.extend_from_slice(&1.5f32.to_le_bytes());
+    m.extend_from_slice(&(-40_000_000_000i64).to_le_bytes());
+    let (stamp, msg) = duckiebot_io::bag::decode(duckiebot_io::bag::ENCODER_OLD, &m).unwrap();
+    assert_eq!(stamp, 1_700_000_000_250_000_000);
+    assert_eq!(msg, duckiebot_io::bag::Message::Encoder(-40_000_000_000));
+    assert!(duckiebot_io::bag::decode(duckiebot_io::bag::ENCODER_OLD, &m[..m.len() - 1]).is_none());
+}
