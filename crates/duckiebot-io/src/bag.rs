@@ -390,11 +390,10 @@ pub(crate) fn extract_of(
         let (stamp, message) = decoded.ok_or_else(bad)?;
         let t = if sel.use_receive_time { t_recv } else { stamp } as f64 / 1e9;
         match message {
-            Message::Encoder(count) => out.events.push((
-                t,
-                if is(&left) { Wheel::Left } else { Wheel::Right },
-                i64::from(count),
-            )),
+            Message::Encoder(count) => {
+                out.events
+                    .push((t, if is(&left) { Wheel::Left } else { Wheel::Right }, count))
+            }
             Message::WheelsCmd(l, r) => out.commands.push((t, l, r)),
             Message::Pose(x, y, th) => out.truth.push((t, x, y, th)),
             Message::Twist(..) => {}
