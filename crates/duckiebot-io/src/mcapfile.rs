@@ -26,6 +26,12 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
     InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
 }
 
+/// The largest record read (256 MiB, the bound the bag reader puts on a
+/// chunk): a corrupt length beyond it, e.g. inside a compressed chunk, is an
+/// error naming the length rather than an allocation that aborts the
+/// process (found by the `mcap_file` fuzz target, issue 5).
+const MAX_RECORD_BYTES: usize = 1 << 28;
+
 /// Streams an MCAP file through the `mcap` crate's sans-io reader (64 KiB
 /// reads, one chunk decompressed at a time: memory does not grow with the
 /// file), calling `f(topic, schema name, message encoding, log time, data)`
@@ -35,11 +41,13 @@ fn stream(
     mut f: impl FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
 ) -> Result<(), InputError> {
     use mcap::records::Record;
-    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     use std::collections::HashMap;
     use std::io::Read;
     let mut file = crate::atomic::open(path)?;
-    let mut reader = LinearReader::new();
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES),
+    );
     let mut schemas: HashMap<u16, String> = HashMap::new();
     let mut channels: HashMap<u16, (String, u16, String)> = HashMap::new();
     loop {

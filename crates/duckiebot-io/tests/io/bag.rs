@@ -160,6 +160,52 @@ fn issue_5_broken_bags_are_errors_not_panics() {
     assert!(e.contains("no topic '/nope'"), "{e}");
 }
 
+/// Regression (fuzz target `mcap_file`): a record inside a compressed chunk
+/// claiming 2^61 bytes made the reader allocate that much and abort.
+#[cfg(feature = "mcap")]
+#[test]
+fn issue_5_mcap_record_with_a_huge_length_is_an_error() {
+    fn record(opcode: u8, content: &[u8]) -> Vec<u8> {
+        let mut r = vec![opcode];
+        r.extend((content.len() as u64).to_le_bytes());
+        r.extend(content);
+        r
+    }
+    fn string(s: &str) -> Vec<u8> {
+        let mut r = (s.len() as u32).to_le_bytes().to_vec();
+        r.extend(s.as_bytes());
+        r
+    }
+    let huge = 1u64 << 61;
+    // A message record header claiming `huge` bytes, then a few bytes.
+    let mut inner = vec![0x05];
+    inner.extend(huge.to_le_bytes());
+    inner.extend([0u8; 32]);
+    let compressed = zstd::encode_all(&inner[..], 3).unwrap();
+    let mut chunk = Vec::new();
+    chunk.extend(0u64.to_le_bytes()); // message start time
+    chunk.extend(0u64.to_le_bytes()); // message end time
+    chunk.extend((inner.len() as u64).to_le_bytes());
+    chunk.extend(0u32.to_le_bytes()); // no CRC
+    chunk.extend(string("zstd"));
+    chunk.extend((compressed.len() as u64).to_le_bytes());
+    chunk.extend(&compressed);
+    let mut header = string("ros1");
+    header.extend(string("test"));
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    bytes.extend(record(0x01, &header));
+    bytes.extend(record(0x06, &chunk));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = extract(&path, &Selection::default())
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("huge.mcap"), "{e}");
+    assert!(e.contains(&huge.to_string()), "{e}");
+}
+
 #[cfg(feature = "mcap")]
 #[test]
 fn issue_5_broken_mcap_files_are_errors_not_panics() {
