@@ -132,6 +132,19 @@ fn issue_5_broken_bags_are_errors_not_panics() {
         extract(&path, &Selection::default()).is_err(),
         "corrupt bz2 data"
     );
+    // An unknown chunk compression.
+    let at = bytes
+        .windows(16)
+        .position(|w| w == b"compression=none")
+        .unwrap();
+    let mut unknown = bytes.clone();
+    unknown[at + 12..at + 16].copy_from_slice(b"zzzz");
+    let (_d, path) = temp_copy(&unknown);
+    let e = extract(&path, &Selection::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("broken.bag"), "{e}");
+    assert!(e.contains("unknown chunk compression 'zzzz'"), "{e}");
     // Not a bag at all.
     let (_d, path) = temp_copy(b"t,left,right\n0,0,0\n");
     let e = extract(&path, &Selection::default())
@@ -160,22 +173,56 @@ fn issue_5_broken_bags_are_errors_not_panics() {
     assert!(e.contains("no topic '/nope'"), "{e}");
 }
 
+/// An MCAP record: opcode, u64 LE length, content.
+#[cfg(feature = "mcap")]
+fn mcap_record(opcode: u8, content: &[u8]) -> Vec<u8> {
+    let mut r = vec![opcode];
+    r.extend((content.len() as u64).to_le_bytes());
+    r.extend(content);
+    r
+}
+
+/// An MCAP string: u32 LE length, UTF-8 bytes.
+#[cfg(feature = "mcap")]
+fn mcap_string(s: &str) -> Vec<u8> {
+    let mut r = (s.len() as u32).to_le_bytes().to_vec();
+    r.extend(s.as_bytes());
+    r
+}
+
+/// The magic and a header record (profile "ros1").
+#[cfg(feature = "mcap")]
+fn mcap_start() -> Vec<u8> {
+    let mut header = mcap_string("ros1");
+    header.extend(mcap_string("test"));
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    bytes.extend(mcap_record(0x01, &header));
+    bytes
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn issue_5_mcap_without_encoder_messages_is_an_error() {
+    let mut bytes = mcap_start();
+    bytes.extend(mcap_record(0x0f, &0u32.to_le_bytes())); // data end
+    bytes.extend(mcap_record(0x02, &[0u8; 20])); // footer, no summary
+    bytes.extend(b"\x89MCAP0\r\n");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("empty.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = extract(&path, &Selection::default())
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("empty.mcap"), "{e}");
+    assert!(e.contains("no wheel-encoder messages"), "{e}");
+}
+
 /// Regression (fuzz target `mcap_file`): a record inside a compressed chunk
 /// claiming 2^61 bytes made the reader allocate that much and abort.
 #[cfg(feature = "mcap")]
 #[test]
 fn issue_5_mcap_record_with_a_huge_length_is_an_error() {
-    fn record(opcode: u8, content: &[u8]) -> Vec<u8> {
-        let mut r = vec![opcode];
-        r.extend((content.len() as u64).to_le_bytes());
-        r.extend(content);
-        r
-    }
-    fn string(s: &str) -> Vec<u8> {
-        let mut r = (s.len() as u32).to_le_bytes().to_vec();
-        r.extend(s.as_bytes());
-        r
-    }
     let huge = 1u64 << 61;
     // A message record header claiming `huge` bytes, then a few bytes.
     let mut inner = vec![0x05];
@@ -187,14 +234,11 @@ fn issue_5_mcap_record_with_a_huge_length_is_an_error() {
     chunk.extend(0u64.to_le_bytes()); // message end time
     chunk.extend((inner.len() as u64).to_le_bytes());
     chunk.extend(0u32.to_le_bytes()); // no CRC
-    chunk.extend(string("zstd"));
+    chunk.extend(mcap_string("zstd"));
     chunk.extend((compressed.len() as u64).to_le_bytes());
     chunk.extend(&compressed);
-    let mut header = string("ros1");
-    header.extend(string("test"));
-    let mut bytes = b"\x89MCAP0\r\n".to_vec();
-    bytes.extend(record(0x01, &header));
-    bytes.extend(record(0x06, &chunk));
+    let mut bytes = mcap_start();
+    bytes.extend(mcap_record(0x06, &chunk));
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("huge.mcap");
     std::fs::write(&path, &bytes).unwrap();
@@ -220,6 +264,19 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
             .to_string();
         assert!(e.contains("broken.mcap"), "cut {cut}: {e}");
     }
+    let mut unknown = bytes.clone();
+    while let Some(at) = unknown.windows(4).position(|w| w == b"zstd") {
+        unknown[at..at + 4].copy_from_slice(b"lzma");
+    }
+    let (_d, path) = temp_copy(&unknown);
+    let path = path.with_extension("mcap");
+    std::fs::write(&path, &unknown).unwrap();
+    let e = extract(&path, &Selection::default())
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("broken.mcap"), "{e}");
+    assert!(e.contains("Unsupported compression format `lzma`"), "{e}");
     let mut corrupt = bytes.clone();
     for b in &mut corrupt[300..400] {
         *b ^= 0xa5;
