@@ -26,10 +26,11 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
     InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
 }
 
-/// The largest record read (256 MiB, the bound the bag reader puts on a
-/// chunk): a corrupt length beyond it, e.g. inside a compressed chunk, is an
-/// error naming the length rather than an allocation that aborts the
-/// process (found by the `mcap_file` fuzz target, issue 5).
+/// The largest record read, 256 MiB: far above any real one (a camera frame
+/// is tens of KB, writers' chunks about 1 MB), so a corrupt length beyond it,
+/// e.g. inside a compressed chunk, is an error naming the length rather than
+/// an allocation that aborts the process (found by the `mcap_file` fuzz
+/// target, issue 5).
 const MAX_RECORD_BYTES: usize = 1 << 28;
 
 /// Streams an MCAP file through the `mcap` crate's sans-io reader (64 KiB
