@@ -26,67 +26,173 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
     InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
 }
 
-/// The largest record read, 256 MiB: far above any real one (a camera frame
-/// is tens of KB, writers' chunks about 1 MB), so a corrupt length beyond it,
-/// e.g. inside a compressed chunk, is an error naming the length rather than
-/// an allocation that aborts the process (found by the `mcap_file` fuzz
+/// The largest record or decompressed chunk read, 256 MiB: far above any
+/// real one (a camera frame is tens of KB, writers' chunks about 1 MB), so a
+/// corrupt length beyond it is an error naming the length rather than an
+/// allocation that aborts the process (found by the `mcap_file` fuzz
 /// target, issue 5).
 const MAX_RECORD_BYTES: usize = 1 << 28;
 
+/// Channels and schemas seen so far, and the caller's message visitor.
+struct Records<F> {
+    schemas: std::collections::HashMap<u16, String>,
+    channels: std::collections::HashMap<u16, (String, u16, String)>,
+    f: F,
+}
+
+impl<F> Records<F>
+where
+    F: FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
+{
+    /// One record; a chunk's records one by one, after [`unpack`].
+    fn visit(&mut self, path: &Path, opcode: u8, data: &[u8]) -> Result<(), InputError> {
+        use mcap::records::Record;
+        match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, normalise(&header.name));
+            }
+            Record::Channel(c) => {
+                self.channels
+                    .insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+            }
+            Record::Message { header, data } => {
+                let (topic, schema, enc) =
+                    self.channels.get(&header.channel_id).ok_or_else(|| {
+                        InputError::at(
+                            path,
+                            None,
+                            None,
+                            format!("a message on unknown channel {}", header.channel_id),
+                        )
+                    })?;
+                let tp = self.schemas.get(schema).map_or("", String::as_str);
+                (self.f)(topic, tp, enc, header.log_time, &data)?;
+            }
+            Record::Chunk { header, data } => {
+                let records = unpack(path, &header, &data)?;
+                let mut rest = &records[..];
+                while !rest.is_empty() {
+                    let (opcode, body, next) = split_record(rest)
+                        .ok_or_else(|| corrupt_chunk(path, "a record runs past its end"))?;
+                    if opcode == mcap::records::op::CHUNK {
+                        return Err(corrupt_chunk(path, "a chunk inside a chunk"));
+                    }
+                    self.visit(path, opcode, body)?;
+                    rest = next;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+fn corrupt_chunk(path: &Path, what: &str) -> InputError {
+    InputError::at(
+        path,
+        None,
+        None,
+        format!("not a readable MCAP file: {what}"),
+    )
+}
+
+/// Opcode, body and the rest, of the record at the start of `bytes`
+/// (opcode u8, length u64 LE, body); `None` if it runs past the end.
+fn split_record(bytes: &[u8]) -> Option<(u8, &[u8], &[u8])> {
+    let (&opcode, rest) = bytes.split_first()?;
+    let (len, rest) = rest.split_first_chunk::<8>()?;
+    let len = usize::try_from(u64::from_le_bytes(*len)).ok()?;
+    (len <= rest.len()).then(|| (opcode, &rest[..len], &rest[len..]))
+}
+
+/// A chunk's records, decompressed and checked against its size and CRC.
+/// Done here, not by the `mcap` crate's reader: in 0.26 an uncompressed
+/// chunk whose record overruns it underflows a counter there (found by
+/// fuzzing), and its decompression buffer follows the claimed sizes.
+fn unpack<'a>(
+    path: &Path,
+    header: &mcap::records::ChunkHeader,
+    data: &'a [u8],
+) -> Result<std::borrow::Cow<'a, [u8]>, InputError> {
+    use std::borrow::Cow;
+    use std::io::Read;
+    let size = usize::try_from(header.uncompressed_size)
+        .ok()
+        .filter(|&n| n <= MAX_RECORD_BYTES)
+        .ok_or_else(|| {
+            corrupt_chunk(
+                path,
+                &format!(
+                    "a chunk of {} bytes uncompressed, over the {MAX_RECORD_BYTES}-byte limit",
+                    header.uncompressed_size
+                ),
+            )
+        })?;
+    let records: Cow<'a, [u8]> = match header.compression.as_str() {
+        "" => Cow::Borrowed(data),
+        "zstd" => {
+            let mut out = Vec::with_capacity(size);
+            zstd::stream::read::Decoder::new(data)
+                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+                .map_err(|e| corrupt_chunk(path, &format!("zstd chunk: {e}")))?;
+            Cow::Owned(out)
+        }
+        other => {
+            return Err(corrupt_chunk(
+                path,
+                &format!("unsupported chunk compression '{other}' (zstd or none)"),
+            ));
+        }
+    };
+    if records.len() != size {
+        return Err(corrupt_chunk(
+            path,
+            &format!(
+                "a chunk of {} bytes where its header says {size}",
+                records.len()
+            ),
+        ));
+    }
+    if header.uncompressed_crc != 0 && crc32fast::hash(&records) != header.uncompressed_crc {
+        return Err(corrupt_chunk(path, "a chunk whose CRC does not match"));
+    }
+    Ok(records)
+}
+
 /// Streams an MCAP file through the `mcap` crate's sans-io reader (64 KiB
-/// reads, one chunk decompressed at a time: memory does not grow with the
+/// reads, one chunk in memory at a time: memory does not grow with the
 /// file), calling `f(topic, schema name, message encoding, log time, data)`
 /// for every message.
 fn stream(
     path: &Path,
-    mut f: impl FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
+    f: impl FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
 ) -> Result<(), InputError> {
-    use mcap::records::Record;
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    use std::collections::HashMap;
     use std::io::Read;
     let mut file = crate::atomic::open(path)?;
     let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default().with_record_length_limit(MAX_RECORD_BYTES),
+        LinearReaderOptions::default()
+            .with_record_length_limit(MAX_RECORD_BYTES)
+            .with_emit_chunks(true),
     );
-    let mut schemas: HashMap<u16, String> = HashMap::new();
-    let mut channels: HashMap<u16, (String, u16, String)> = HashMap::new();
+    let mut records = Records {
+        schemas: Default::default(),
+        channels: Default::default(),
+        f,
+    };
     loop {
         let want = match reader.next_event() {
             None => break,
             Some(Err(e)) => return Err(mcap_error(path, e)),
-            Some(Ok(LinearReadEvent::ReadRequest(n))) => Some(n),
+            Some(Ok(LinearReadEvent::ReadRequest(n))) => n,
             Some(Ok(LinearReadEvent::Record { data, opcode })) => {
-                match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
-                    Record::Schema { header, .. } => {
-                        schemas.insert(header.id, normalise(&header.name));
-                    }
-                    Record::Channel(c) => {
-                        channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
-                    }
-                    Record::Message { header, data } => {
-                        let (topic, schema, enc) =
-                            channels.get(&header.channel_id).ok_or_else(|| {
-                                InputError::at(
-                                    path,
-                                    None,
-                                    None,
-                                    format!("a message on unknown channel {}", header.channel_id),
-                                )
-                            })?;
-                        let tp = schemas.get(schema).map_or("", String::as_str);
-                        f(topic, tp, enc, header.log_time, &data)?;
-                    }
-                    _ => {}
-                }
-                None
+                records.visit(path, opcode, data)?;
+                continue;
             }
         };
-        if let Some(n) = want {
-            let buf = reader.insert(n.clamp(1, 1 << 16));
-            let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
-            reader.notify_read(read);
-        }
+        let buf = reader.insert(want.clamp(1, 1 << 16));
+        let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
+        reader.notify_read(read);
     }
     Ok(())
 }

@@ -218,36 +218,77 @@ fn issue_5_mcap_without_encoder_messages_is_an_error() {
     assert!(e.contains("no wheel-encoder messages"), "{e}");
 }
 
-/// Regression (fuzz target `mcap_file`): a record inside a compressed chunk
-/// claiming 2^61 bytes made the reader allocate that much and abort.
+/// An MCAP file holding one chunk of `records`, compressed as named, its
+/// header claiming `size` bytes uncompressed and CRC `crc`, then `tail`.
 #[cfg(feature = "mcap")]
-#[test]
-fn issue_5_mcap_record_with_a_huge_length_is_an_error() {
-    let huge = 1u64 << 61;
-    // A message record header claiming `huge` bytes, then a few bytes.
-    let mut inner = vec![0x05];
-    inner.extend(huge.to_le_bytes());
-    inner.extend([0u8; 32]);
-    let compressed = zstd::encode_all(&inner[..], 3).unwrap();
+fn mcap_with_chunk(compression: &str, records: &[u8], size: u64, crc: u32, tail: &[u8]) -> Vec<u8> {
+    let data = match compression {
+        "zstd" => zstd::encode_all(records, 3).unwrap(),
+        _ => records.to_vec(),
+    };
     let mut chunk = Vec::new();
     chunk.extend(0u64.to_le_bytes()); // message start time
     chunk.extend(0u64.to_le_bytes()); // message end time
-    chunk.extend((inner.len() as u64).to_le_bytes());
-    chunk.extend(0u32.to_le_bytes()); // no CRC
-    chunk.extend(mcap_string("zstd"));
-    chunk.extend((compressed.len() as u64).to_le_bytes());
-    chunk.extend(&compressed);
+    chunk.extend(size.to_le_bytes());
+    chunk.extend(crc.to_le_bytes());
+    chunk.extend(mcap_string(compression));
+    chunk.extend((data.len() as u64).to_le_bytes());
+    chunk.extend(&data);
     let mut bytes = mcap_start();
     bytes.extend(mcap_record(0x06, &chunk));
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("huge.mcap");
-    std::fs::write(&path, &bytes).unwrap();
-    let e = extract(&path, &Selection::default())
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("huge.mcap"), "{e}");
-    assert!(e.contains(&huge.to_string()), "{e}");
+    bytes.extend(tail);
+    bytes
+}
+
+/// Regressions (fuzz target `mcap_file`): a record inside a zstd chunk
+/// claiming 2^61 bytes made the `mcap` crate's reader allocate that much and
+/// abort; a record overrunning an uncompressed chunk underflowed a counter
+/// in it (a panic in debug builds). Both are now errors naming the file, as
+/// are a chunk claiming 2^61 bytes uncompressed and one with a wrong CRC.
+#[cfg(feature = "mcap")]
+#[test]
+fn issue_5_mcap_chunk_lengths_that_lie_are_errors() {
+    let huge = 1u64 << 61;
+    let mut claims_huge = vec![0x05];
+    claims_huge.extend(huge.to_le_bytes());
+    claims_huge.extend([0u8; 32]);
+    let mut overruns = vec![0x05];
+    overruns.extend(1000u64.to_le_bytes());
+    overruns.extend([0u8; 10]);
+    let n = |r: &[u8]| r.len() as u64;
+    let crc = crc32fast::hash(&overruns);
+    for (bytes, expected) in [
+        (
+            mcap_with_chunk("zstd", &claims_huge, n(&claims_huge), 0, &[]),
+            "a record runs past its end",
+        ),
+        (
+            mcap_with_chunk("", &overruns, n(&overruns), 0, &[0u8; 2000]),
+            "a record runs past its end",
+        ),
+        (
+            mcap_with_chunk("zstd", &overruns, huge, 0, &[]),
+            "a chunk of 2305843009213693952 bytes uncompressed, over the 268435456-byte limit",
+        ),
+        (
+            mcap_with_chunk("zstd", &overruns, n(&overruns) + 1, 0, &[]),
+            "a chunk of 19 bytes where its header says 20",
+        ),
+        (
+            mcap_with_chunk("zstd", &overruns, n(&overruns), crc ^ 1, &[]),
+            "a chunk whose CRC does not match",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lies.mcap");
+        std::fs::write(&path, &bytes).unwrap();
+        let e = extract(&path, &Selection::default())
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lies.mcap"), "{e}");
+        assert!(e.contains(expected), "{expected}: {e}");
+    }
 }
 
 #[cfg(feature = "mcap")]
@@ -276,7 +317,7 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("broken.mcap"), "{e}");
-    assert!(e.contains("Unsupported compression format `lzma`"), "{e}");
+    assert!(e.contains("unsupported chunk compression 'lzma'"), "{e}");
     let mut corrupt = bytes.clone();
     for b in &mut corrupt[300..400] {
         *b ^= 0xa5;
