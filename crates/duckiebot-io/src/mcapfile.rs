@@ -44,9 +44,15 @@ impl<F> Records<F>
 where
     F: FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
 {
-    /// One record; a chunk's records one by one, after [`unpack`].
+    /// One record; a chunk's records one by one, after [`unpack`]. Only
+    /// the four kinds read here are parsed: in mcap 0.26 `parse_record`
+    /// panics on a short attachment (found by fuzzing), and the others are
+    /// not needed.
     fn visit(&mut self, path: &Path, opcode: u8, data: &[u8]) -> Result<(), InputError> {
-        use mcap::records::Record;
+        use mcap::records::{Record, op};
+        if ![op::SCHEMA, op::CHANNEL, op::MESSAGE, op::CHUNK].contains(&opcode) {
+            return Ok(());
+        }
         match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
             Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, normalise(&header.name));

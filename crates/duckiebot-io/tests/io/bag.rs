@@ -204,6 +204,13 @@ fn mcap_start() -> Vec<u8> {
 #[test]
 fn issue_5_mcap_without_encoder_messages_is_an_error() {
     let mut bytes = mcap_start();
+    // An attachment without its CRC: mcap 0.26's parse_record panicked on
+    // it (fuzz target `mcap_file`); it is skipped, not needed here.
+    let mut attachment = vec![0u8; 16]; // log and create times
+    attachment.extend(mcap_string("a"));
+    attachment.extend(mcap_string("b"));
+    attachment.extend(0u64.to_le_bytes()); // data length
+    bytes.extend(mcap_record(0x09, &attachment));
     bytes.extend(mcap_record(0x0f, &0u32.to_le_bytes())); // data end
     bytes.extend(mcap_record(0x02, &[0u8; 20])); // footer, no summary
     bytes.extend(b"\x89MCAP0\r\n");
