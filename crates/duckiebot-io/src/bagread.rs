@@ -125,15 +125,8 @@ fn next_record(
     Ok(Some((header, data)))
 }
 
-/// `f(connection id, receive time ns, data)` for every message, and
-/// `conn(id, topic, type)` for every connection record, in file order.
-pub(crate) fn stream(
-    path: &Path,
-    mut conn: impl FnMut(u32, &str, &str),
-    mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
-) -> Result<(), InputError> {
-    let file = crate::atomic::open(path)?;
-    let mut r = BufReader::with_capacity(1 << 16, file);
+/// The bag's first 13 bytes must be the v2.0 magic.
+fn check_magic(path: &Path, r: &mut impl Read) -> Result<(), InputError> {
     let mut magic = [0u8; 13];
     if r.read_exact(&mut magic).is_err() || &magic != b"#ROSBAG V2.0\n" {
         return Err(InputError::at(
@@ -143,6 +136,19 @@ pub(crate) fn stream(
             "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
         ));
     }
+    Ok(())
+}
+
+/// `f(connection id, receive time ns, data)` for every message, and
+/// `conn(id, topic, type)` for every connection record, in file order.
+pub(crate) fn stream(
+    path: &Path,
+    mut conn: impl FnMut(u32, &str, &str),
+    mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
+) -> Result<(), InputError> {
+    let file = crate::atomic::open(path)?;
+    let mut r = BufReader::with_capacity(1 << 16, file);
+    check_magic(path, &mut r)?;
     let on_connection = |fields: &Fields,
                          data: &[u8],
                          conn: &mut dyn FnMut(u32, &str, &str)|
@@ -246,15 +252,7 @@ pub(crate) fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>,
     let file = crate::atomic::open(path)?;
     let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
     let mut r = BufReader::new(file);
-    let mut magic = [0u8; 13];
-    if r.read_exact(&mut magic).is_err() || &magic != b"#ROSBAG V2.0\n" {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
-        ));
-    }
+    check_magic(path, &mut r)?;
     let (header, _) = next_record(&mut r, path)?
         .ok_or_else(|| InputError::at(path, None, None, "truncated: no bag header"))?;
     let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "the bag header"))?;
