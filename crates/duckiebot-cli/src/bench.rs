@@ -1,6 +1,6 @@
 //! `duckiebot bench`: the criterion benchmarks' hot paths, timed here.
 
-use crate::CliError;
+use crate::{CliError, outln};
 use clap::Args;
 use duckiebot::workload::{
     batch_robots, batch_spec, event_samples, paired_samples, run_events, run_paired, step_simulator,
@@ -88,17 +88,17 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             .iter()
             .map(|(k, v)| (k.clone(), serde_json::json!(v)))
             .collect();
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "samples": n, "ns_per_sample": obj })
-        );
+        )?;
     } else {
-        println!(
+        outln!(
             "{n} samples, fastest of {} runs (ns per sample, step or robot-step):",
             args.runs
-        );
+        )?;
         for (name, ns) in &results {
-            println!("  {name:<36} {ns:>8.2} ns");
+            outln!("  {name:<36} {ns:>8.2} ns")?;
         }
     }
     Ok(())

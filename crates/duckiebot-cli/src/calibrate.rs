@@ -1,26 +1,28 @@
 //! `duckiebot calibrate METHOD …`: estimates, standard errors, residuals,
 //! and files the robot can load.
 
-use crate::{CliError, RobotArgs, finite};
+use crate::{CliError, RobotArgs, finite, outln};
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
 use duckiebot_io::{
     EncoderCsv, Truth, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml,
-    write_atomic,
+    write_file,
 };
 use serde_json::{Map, Value, json};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
     #[command(subcommand)]
     method: Method,
-    /// Write the calibrated robot as TOML (loadable by --robot).
+    /// Write the calibrated robot as TOML (loadable by --robot); `-` for
+    /// standard output.
     #[arg(long, global = true, value_name = "FILE.toml")]
     out: Option<PathBuf>,
-    /// Write Duckietown's kinematics calibration YAML.
+    /// Write Duckietown's kinematics calibration YAML; `-` for standard
+    /// output.
     #[arg(long, global = true, value_name = "FILE.yaml")]
     duckietown: Option<PathBuf>,
     /// Print one JSON object instead of a report.
@@ -145,6 +147,41 @@ fn truth_track(path: &std::path::Path) -> Result<duckiebot::calibration::TruthTr
     })
 }
 
+impl CalibrateArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v: Vec<&Path> = match &self.method {
+            Method::LeastSquares {
+                encoders, truth, ..
+            } => vec![encoders, truth],
+            Method::Umbmark { errors, .. } => vec![errors],
+            Method::TwoStep { straight, spin, .. } => vec![straight, spin],
+            Method::Motor { log, .. } => vec![log],
+            Method::GainTrim { .. } => vec![],
+        };
+        v.extend(self.robot.inputs());
+        v
+    }
+
+    /// The files this writes; with --json standard output is taken.
+    pub fn outputs(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = self.out.iter().chain(&self.duckietown).cloned().collect();
+        if self.json {
+            v.push(PathBuf::from("-"));
+        }
+        v
+    }
+
+    /// Whether a file goes to standard output (then the report goes to
+    /// standard error).
+    fn file_on_stdout(&self) -> bool {
+        self.out
+            .iter()
+            .chain(&self.duckietown)
+            .any(|p| duckiebot_io::output::is_stdout(p))
+    }
+}
+
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let robot = args.robot.load()?;
     let failed = |e: duckiebot::calibration::CalibrationError| CliError::input(e);
@@ -167,7 +204,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 .map_err(failed)?
         }
         Method::Umbmark { errors, side } => {
-            let runs = read_return_errors(duckiebot_io::atomic::open(errors)?, errors)?;
+            let runs = read_return_errors(duckiebot_io::input::open(errors)?, errors)?;
             umbmark::calibrate(&robot, &runs, finite("side", *side)?).map_err(failed)?
         }
         Method::TwoStep {
@@ -192,7 +229,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
         }
         Method::Motor { log, voltage } => {
             let samples = duckiebot_io::read_motor_log(
-                duckiebot_io::atomic::open(log)?,
+                duckiebot_io::input::open(log)?,
                 log,
                 robot.ticks_per_revolution,
             )?;
@@ -214,19 +251,16 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
         }
     };
     if let Some(path) = &args.out {
-        write_atomic(path, robot_toml(&c.params).as_bytes())
-            .map_err(|e| CliError::failure(anyhow!("{}: {e}", path.display())))?;
+        write_file(path, robot_toml(&c.params).as_bytes())?;
     }
     if let Some(path) = &args.duckietown {
-        write_atomic(path, calibration_yaml(&duckietown_map(&c)).as_bytes())
-            .map_err(|e| CliError::failure(anyhow!("{}: {e}", path.display())))?;
+        write_file(path, calibration_yaml(&duckietown_map(&c)).as_bytes())?;
     }
     if args.json {
-        println!("{}", to_json(&c));
+        outln!("{}", to_json(&c))
     } else {
-        report(&c, args);
+        report(&c, args)
     }
-    Ok(())
 }
 
 /// The kinematics calibration for the result: radius the mean wheel radius,
@@ -262,11 +296,23 @@ fn to_json(c: &Calibration) -> Value {
     Value::Object(obj)
 }
 
-fn report(c: &Calibration, args: &CalibrateArgs) {
-    println!("{} calibration of {}:", c.method, c.params.name);
+fn report(c: &Calibration, args: &CalibrateArgs) -> Result<(), CliError> {
+    // Standard output may hold the TOML or YAML: the report goes beside it.
+    let to_stderr = args.file_on_stdout();
+    let line = |text: std::fmt::Arguments<'_>| {
+        if to_stderr {
+            crate::console::err(format_args!("{text}\n"))
+        } else {
+            crate::console::out(format_args!("{text}\n"))
+        }
+    };
+    line(format_args!(
+        "{} calibration of {}:",
+        c.method, c.params.name
+    ))?;
     for e in &c.estimates {
         match e.stderr {
-            Some(s) => println!(
+            Some(s) => line(format_args!(
                 "  {:<20} {:>12.6} ± {:.6} {}  (3σ: {:.6} – {:.6})",
                 e.key,
                 e.value,
@@ -274,23 +320,23 @@ fn report(c: &Calibration, args: &CalibrateArgs) {
                 e.unit,
                 e.value - 3.0 * s,
                 e.value + 3.0 * s
-            ),
-            None => println!("  {:<20} {:>12.6} {}", e.key, e.value, e.unit),
-        }
+            )),
+            None => line(format_args!("  {:<20} {:>12.6} {}", e.key, e.value, e.unit)),
+        }?;
     }
     if let Some((before, after)) = c.residual {
-        println!(
+        line(format_args!(
             "  residual ({}): {before:.6} before, {after:.6} after",
             c.residual_unit
-        );
+        ))?;
     }
     for n in &c.notes {
-        println!("  note: {n}");
+        line(format_args!("  note: {n}"))?;
     }
-    if let Some(p) = &args.out {
-        println!("wrote {}", p.display());
+    for p in args.out.iter().chain(&args.duckietown) {
+        if !duckiebot_io::output::is_stdout(p) {
+            line(format_args!("wrote {}", p.display()))?;
+        }
     }
-    if let Some(p) = &args.duckietown {
-        println!("wrote {}", p.display());
-    }
+    Ok(())
 }

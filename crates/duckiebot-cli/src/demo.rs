@@ -1,14 +1,15 @@
 //! `duckiebot demo`: the main job on built-in defaults.
 
 use crate::plot::{Series, against_time, trajectories};
-use crate::{CliError, RobotArgs, write_csv};
+use crate::{CliError, RobotArgs, outln, write_csv};
 use clap::Args;
 use duckiebot::{
     Direction, EncoderLog, Imperfections, Integrator, ModelKind, PATH_NAMES, POSE_STEPS, Pairing,
     Path, PoseStep, RobotParams, Scenario, dead_reckon, encoder_events, simulate_scenario,
     track_error,
 };
-use duckiebot_io::write_atomic;
+use duckiebot_io::output::prepare_dir;
+use duckiebot_io::write_file;
 use plotters::style::RGBColor;
 use std::path::{Path as FsPath, PathBuf};
 
@@ -21,15 +22,25 @@ pub struct DemoArgs {
     robot: RobotArgs,
 }
 
-fn io_failure(path: &FsPath, e: std::io::Error) -> CliError {
-    CliError::failure(anyhow::anyhow!("{}: {e}", path.display()))
+impl DemoArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&FsPath> {
+        self.robot.inputs()
+    }
+
+    /// The files this writes (checked as they are written: there are many;
+    /// the folder itself now).
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        crate::check_folder(&self.out)?;
+        Ok(vec![self.out.join("report.html")])
+    }
 }
 
 pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
-    std::fs::create_dir_all(&args.out).map_err(|e| io_failure(&args.out, e))?;
+    prepare_dir(&args.out)?;
     let log = EncoderLog::default();
-    println!(
+    outln!(
         "duckiebot demo: {} (R = {} m, baseline = {} m, {} ticks/rev), encoders at {} Hz per wheel, right {} ms after left, ±{} ms jitter",
         params.name,
         params.wheel_radius_left,
@@ -38,17 +49,23 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         log.rate_hz[0],
         log.phase[1] * 1e3,
         log.jitter * 1e3
-    );
-    println!();
-    println!(
+    )?;
+    outln!()?;
+    outln!(
         "{:<13} {:>7} {:<18} {:<12} {:>10} {:>9} {:>9}",
-        "path", "dist m", "method", "pairing", "final mm", "RMS mm", "max mm"
-    );
+        "path",
+        "dist m",
+        "method",
+        "pairing",
+        "final mm",
+        "RMS mm",
+        "max mm"
+    )?;
     for name in PATH_NAMES {
         let path = Path::builtin(&params, name).expect("built-in path");
         let events = encoder_events(&params, &path, &log);
         let dir = args.out.join(name);
-        std::fs::create_dir_all(&dir).map_err(|e| io_failure(&dir, e))?;
+        prepare_dir(&dir)?;
         write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |out| {
             for e in &events {
                 out.float(e.t()).text(e.wheel.name()).int(e.count).end()?;
@@ -71,7 +88,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
             for method in POSE_STEPS {
                 let est = dead_reckon(&params, method, pairing, &events);
                 let e = track_error(&path, &est);
-                println!(
+                outln!(
                     "{:<13} {:>7.2} {:<18} {:<12} {:>10.2} {:>9.2} {:>9.2}",
                     name,
                     path.distance(),
@@ -80,7 +97,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
                     e.final_error * 1e3,
                     e.rms * 1e3,
                     e.max * 1e3
-                );
+                )?;
                 if method == PoseStep::Exact {
                     let file = dir.join(format!("odometry-{}.csv", pairing.name()));
                     write_csv(&file, "t,x,y,theta", |out| {
@@ -137,32 +154,32 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         );
         let svg = trajectories(&title, &paths).map_err(plot_failed)?;
         let file = dir.join("trajectory.svg");
-        write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+        write_file(&file, svg.as_bytes())?;
         let title = format!("{name}: position error of encoder odometry");
         let svg = against_time(&title, "position error (mm)", &errors).map_err(plot_failed)?;
         let file = dir.join("error.svg");
-        write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+        write_file(&file, svg.as_bytes())?;
     }
     let chain_svg = dynamic_chain(&params, &args.out)?;
     let report = calibration_loop(&params, &args.out, &chain_svg)?;
-    println!();
-    println!(
+    outln!()?;
+    outln!(
         "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",
         args.out.display()
-    );
-    println!(
+    )?;
+    outln!(
         "and {}/dynamic/<scenario>/{{encoders,truth}}.csv and trajectory.svg",
         args.out.display()
-    );
-    println!(
+    )?;
+    outln!(
         "Report (parameters before and after, errors, pictures): {}",
         report.display()
-    );
-    println!(
+    )?;
+    outln!(
         "Try: duckiebot odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
         args.out.display(),
         args.out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -171,15 +188,20 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
 /// their odometry against the truth.
 fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError> {
     let mut first_svg = String::new();
-    println!();
-    println!(
+    outln!()?;
+    outln!(
         "{} on the dynamic model (voltage -> current -> torque -> chassis; RK4, 5 ms steps), odometry with exact steps:",
         params.name
-    );
-    println!(
+    )?;
+    outln!(
         "{:<13} {:<13} {:>7} {:>10} {:>9} {:>9}",
-        "scenario", "encoders", "dist m", "final mm", "RMS mm", "max mm"
-    );
+        "scenario",
+        "encoders",
+        "dist m",
+        "final mm",
+        "RMS mm",
+        "max mm"
+    )?;
     let cases = [
         (Scenario::Circle, Direction::LastCommand),
         (Scenario::FigureEight, Direction::LastCommand),
@@ -222,7 +244,7 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
             Direction::LastCommand => "single-channel",
             Direction::Quadrature => "quadrature",
         };
-        println!(
+        outln!(
             "{:<13} {:<13} {:>7.2} {:>10.2} {:>9.2} {:>9.2}",
             scenario.name(),
             encoders,
@@ -230,12 +252,12 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
             errors.last().copied().unwrap_or_default() * 1e3,
             rms * 1e3,
             max * 1e3
-        );
+        )?;
         let dir = out.join("dynamic").join(match direction {
             Direction::LastCommand => scenario.name().to_string(),
             Direction::Quadrature => format!("{}-quadrature", scenario.name()),
         });
-        std::fs::create_dir_all(&dir).map_err(|e| io_failure(&dir, e))?;
+        prepare_dir(&dir)?;
         write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |w| {
             for e in &rec.events {
                 w.float(e.t()).text(e.wheel.name()).int(e.count).end()?;
@@ -278,14 +300,14 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
         let svg = trajectories(&title, &paths)
             .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
         let file = dir.join("trajectory.svg");
-        write_atomic(&file, svg.as_bytes()).map_err(|e| io_failure(&file, e))?;
+        write_file(&file, svg.as_bytes())?;
         if first_svg.is_empty() {
             first_svg = svg;
         }
     }
-    println!(
+    outln!(
         "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
-    );
+    )?;
     Ok(first_svg)
 }
 
@@ -307,8 +329,8 @@ fn calibration_loop(
     );
     truth.wheel_radius_left *= 1.005;
     truth.half_axle *= 1.02;
-    println!();
-    println!("Calibration: {}.", truth.name);
+    outln!()?;
+    outln!("Calibration: {}.", truth.name)?;
     // UMBmark: the squares driven by the robot's own odometry.
     let before = umbmark::simulate_runs(&truth, believed, 5)
         .map_err(|e| fail("UMBmark runs", e.to_string()))?;
@@ -320,12 +342,12 @@ fn calibration_loop(
         umbmark::e_max(&before).map_err(|e| fail("UMBmark", e.to_string()))?,
         umbmark::e_max(&after).map_err(|e| fail("UMBmark", e.to_string()))?,
     );
-    println!(
+    outln!(
         "  UMBmark (4 m squares, 5 each way): E_max,syst {:.1} mm before, {:.1} mm after ({:.0}x smaller)",
         e0 * 1e3,
         e1 * 1e3,
         e0 / e1
-    );
+    )?;
     // Least squares: a figure-eight logged with ground truth.
     let log = EncoderLog::default();
     let rec = simulate_scenario(
@@ -384,11 +406,11 @@ fn calibration_loop(
             .collect();
         let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
         let last = errs.last().copied().unwrap_or_default();
-        println!(
+        outln!(
             "  odometry on the square with {label:<20} final {:>7.1} mm, RMS {:>7.1} mm",
             last * 1e3,
             rms * 1e3
-        );
+        )?;
         rows.push((label, p.clone(), last, rms));
         paths.push(Series {
             label,
@@ -450,6 +472,6 @@ fn calibration_loop(
     html += chain_svg;
     html += "</body></html>\n";
     let file = out.join("report.html");
-    write_atomic(&file, html.as_bytes()).map_err(|e| io_failure(&file, e))?;
+    write_file(&file, html.as_bytes())?;
     Ok(file)
 }

@@ -1,6 +1,6 @@
 //! `duckiebot kinematics forward|inverse`.
 
-use crate::{CliError, finite};
+use crate::{CliError, finite, outln};
 use clap::Subcommand;
 use duckiebot::{DutyCycles, Icc, RobotParams, Twist2, WheelSpeeds, forward, icc};
 use serde_json::json;
@@ -71,29 +71,32 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
             obj["v_requested"] = json!(r.v);
             obj["omega_requested"] = json!(r.omega);
         }
-        println!("{obj}");
+        outln!("{obj}")?;
     } else {
         if let Some(r) = requested {
-            println!(
+            outln!(
                 "requested     v = {:.6} m/s, omega = {:.6} rad/s",
-                r.v, r.omega
-            );
+                r.v,
+                r.omega
+            )?;
         }
-        println!(
+        outln!(
             "duty cycles   left = {:.5}, right = {:.5}{}",
             duty.left,
             duty.right,
             if saturated { "  (clamped)" } else { "" }
-        );
-        println!(
+        )?;
+        outln!(
             "wheel speeds  left = {:.4} rad/s, right = {:.4} rad/s",
-            wheels.left, wheels.right
-        );
-        println!(
+            wheels.left,
+            wheels.right
+        )?;
+        outln!(
             "twist         v = {:.6} m/s, omega = {:.6} rad/s",
-            twist.v, twist.omega
-        );
-        println!("ICC           {}", describe(&centre, d));
+            twist.v,
+            twist.omega
+        )?;
+        outln!("ICC           {}", describe(&centre, d))?;
     }
     Ok(())
 }

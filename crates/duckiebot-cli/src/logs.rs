@@ -1,8 +1,7 @@
 //! `duckiebot logs info|export`: what a ROS bag holds, and the CSV files the
 //! other commands read.
 
-use crate::{CliError, write_csv};
-use anyhow::anyhow;
+use crate::{CliError, errln, outln, write_csv};
 use clap::{Args, Subcommand};
 use duckiebot_io::bag::Selection;
 use duckiebot_io::logfile::{extract, info};
@@ -59,50 +58,86 @@ pub enum LogsCommand {
     },
 }
 
-fn failed(path: &Path, e: std::io::Error) -> CliError {
-    CliError::failure(anyhow!("{}: {e}", path.display()))
+/// The files `logs export` owns in its folder: each is written, or removed
+/// when this log has nothing for it, so that no stale file survives.
+const EXPORTED: [&str; 3] = ["encoders.csv", "commands.csv", "truth.csv"];
+
+impl LogsCommand {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        match self {
+            LogsCommand::Info { file } | LogsCommand::Export { file, .. } => vec![file.as_path()],
+        }
+    }
+
+    /// The files this writes (the folder must be one, or be creatable).
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        Ok(match self {
+            LogsCommand::Info { .. } => vec![],
+            LogsCommand::Export { out, .. } => {
+                crate::check_folder(out)?;
+                EXPORTED.iter().map(|f| out.join(f)).collect()
+            }
+        })
+    }
 }
 
 pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
     match cmd {
         LogsCommand::Info { file } => {
             let topics = info(file)?;
-            println!("{}: {} topics", file.display(), topics.len());
-            println!(
+            outln!("{}: {} topics", file.display(), topics.len())?;
+            outln!(
                 "{:<48} {:<38} {:>7} {:>9} {:>8} {:>9}",
-                "topic", "type", "count", "span s", "rate Hz", "max gap s"
-            );
+                "topic",
+                "type",
+                "count",
+                "span s",
+                "rate Hz",
+                "max gap s"
+            )?;
             for t in &topics {
                 let (span, rate) = match t.span {
                     Some((a, b)) if b > a => (b - a, (t.count as f64 - 1.0) / (b - a)),
                     _ => (0.0, 0.0),
                 };
-                println!(
+                outln!(
                     "{:<48} {:<38} {:>7} {:>9.3} {:>8.2} {:>9.3}",
-                    t.name, t.msg_type, t.count, span, rate, t.max_gap
-                );
+                    t.name,
+                    t.msg_type,
+                    t.count,
+                    span,
+                    rate,
+                    t.max_gap
+                )?;
             }
             Ok(())
         }
         LogsCommand::Export { file, out, topics } => {
             let x = extract(file, &topics.selection())?;
-            std::fs::create_dir_all(out).map_err(|e| failed(out, e))?;
+            duckiebot_io::output::prepare_dir(out)?;
             write_csv(&out.join("encoders.csv"), "t,wheel,ticks", |w| {
                 for &(t, wheel, ticks) in &x.events {
                     w.float(t).text(wheel.name()).int(ticks).end()?;
                 }
                 Ok(())
             })?;
-            if !x.commands.is_empty() {
-                write_csv(&out.join("commands.csv"), "t,left,right", |w| {
+            let commands = out.join("commands.csv");
+            if x.commands.is_empty() {
+                duckiebot_io::output::remove_stale(&commands)?;
+            } else {
+                write_csv(&commands, "t,left,right", |w| {
                     for &(t, l, r) in &x.commands {
                         w.float(t).float(l).float(r).end()?;
                     }
                     Ok(())
                 })?;
             }
-            if !x.truth.is_empty() {
-                write_csv(&out.join("truth.csv"), "t,x,y,theta", |w| {
+            let truth = out.join("truth.csv");
+            if x.truth.is_empty() {
+                duckiebot_io::output::remove_stale(&truth)?;
+            } else {
+                write_csv(&truth, "t,x,y,theta", |w| {
                     for &(t, px, py, th) in &x.truth {
                         w.float(t).float(px).float(py).float(th).end()?;
                     }
@@ -111,16 +146,15 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             }
             let names = ["left encoder", "right encoder", "commands", "truth"];
             for (name, topic) in names.iter().zip(&x.topics) {
-                eprintln!("{name:<14} {}", topic.as_deref().unwrap_or("(none)"));
+                errln!("{name:<14} {}", topic.as_deref().unwrap_or("(none)"))?;
             }
-            eprintln!(
+            errln!(
                 "wrote {} encoder events, {} commands, {} truth poses to {}",
                 x.events.len(),
                 x.commands.len(),
                 x.truth.len(),
                 out.display()
-            );
-            Ok(())
+            )
         }
     }
 }

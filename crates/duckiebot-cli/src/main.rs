@@ -3,10 +3,16 @@
 //! `duckiebot-io` (the files): parse, validate, call, report.
 //!
 //! Exit codes: 0 success, 1 failure (e.g. a write failed), 2 bad usage or
-//! bad input. A closed pipe on standard output is not an error.
+//! bad input, 128 + the signal's number when interrupted (130 for Ctrl-C,
+//! 143 for SIGTERM, 129 for SIGHUP). A closed pipe is not an error. Nothing
+//! here prints with `println!` (it panics when the write fails): see
+//! [`console`].
+
+#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
 mod calibrate;
+mod console;
 mod demo;
 mod kinematics;
 mod logs;
@@ -17,8 +23,8 @@ mod simulate;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;
-use duckiebot_io::{InputError, PipelineError};
-use std::path::PathBuf;
+use duckiebot_io::{InputError, OutputError, PipelineError};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -77,6 +83,16 @@ pub struct RobotArgs {
 }
 
 impl RobotArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v = Vec::new();
+        if duckiebot::RobotParams::preset(&self.robot).is_none() {
+            v.push(Path::new(&self.robot));
+        }
+        v.extend(self.calibration.as_deref());
+        v
+    }
+
     /// The validated robot.
     pub fn load(&self) -> Result<RobotParams, CliError> {
         let mut p = duckiebot_io::load_robot(&self.robot)?;
@@ -111,6 +127,16 @@ impl CliError {
         }
     }
 
+    /// A failed write of `what` (exit 1), or a closed pipe (exit 0,
+    /// quietly).
+    pub fn output_of(what: &str, error: std::io::Error) -> Self {
+        let broken = error.kind() == std::io::ErrorKind::BrokenPipe;
+        Self {
+            code: if broken { 0 } else { 1 },
+            error: anyhow::anyhow!("{what}: {error}"),
+        }
+    }
+
     /// A write failure (exit 1), or a closed pipe (exit 0, quietly).
     pub fn output(error: std::io::Error) -> Self {
         if error.kind() == std::io::ErrorKind::BrokenPipe {
@@ -139,19 +165,33 @@ impl From<PipelineError> for CliError {
     }
 }
 
-/// Writes a whole CSV file atomically: `rows` fills it after `header`; a
-/// failure names the file (exit 1).
+impl From<OutputError> for CliError {
+    fn from(e: OutputError) -> Self {
+        match e {
+            OutputError::Refused { .. } => Self::input(e),
+            _ if e.is_broken_pipe() => Self {
+                code: 0,
+                error: e.into(),
+            },
+            OutputError::Io { .. } => Self::failure(e),
+        }
+    }
+}
+
+/// Writes a whole CSV file by the output rule (`duckiebot_io::output`):
+/// `rows` fills it after `header`.
 pub fn write_csv(
-    path: &std::path::Path,
+    path: &Path,
     header: &str,
-    rows: impl FnOnce(&mut duckiebot_io::CsvOut<duckiebot_io::AtomicFile>) -> std::io::Result<()>,
+    rows: impl FnOnce(&mut duckiebot_io::CsvOut<duckiebot_io::Output>) -> std::io::Result<()>,
 ) -> Result<(), CliError> {
-    let run = || -> std::io::Result<()> {
-        let mut out = duckiebot_io::CsvOut::new(duckiebot_io::AtomicFile::create(path)?, header)?;
-        rows(&mut out)?;
-        out.finish()?.commit()
-    };
-    run().map_err(|e| CliError::failure(anyhow::anyhow!("{}: {e}", path.display())))
+    let mut out = duckiebot_io::CsvOut::new(duckiebot_io::Output::create(path)?, header)
+        .map_err(|e| OutputError::io(path, e))?;
+    rows(&mut out).map_err(|e| OutputError::io(path, e))?;
+    out.finish()
+        .map_err(|e| OutputError::io(path, e))?
+        .commit()?;
+    Ok(())
 }
 
 /// Refuses a non-finite number given on the command line.
@@ -165,41 +205,102 @@ pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
     }
 }
 
-fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) => {
-            let _ = e.print();
-            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
-        }
+/// The files a command reads and the files it writes, declared before it
+/// runs: no output may be an input or a folder, no two outputs the same.
+fn plan(command: &Command) -> Result<(), CliError> {
+    let (inputs, outputs): (Vec<&Path>, Vec<PathBuf>) = match command {
+        Command::Params { robot } => (robot.inputs(), vec![]),
+        Command::Kinematics { robot, .. } => (robot.inputs(), vec![]),
+        Command::Odometry(a) => (a.inputs(), a.outputs()),
+        Command::Logs { command } => (command.inputs(), command.outputs()?),
+        Command::Simulate(a) => (a.inputs(), a.outputs()?),
+        Command::Demo(a) => (a.inputs(), a.outputs()?),
+        Command::Calibrate(a) => (a.inputs(), a.outputs()),
+        Command::Bench(_) => (vec![], vec![]),
     };
-    let result = match cli.command {
-        Command::Params { robot } => robot.load().and_then(|p| {
-            use std::io::Write;
-            std::io::stdout()
-                .write_all(duckiebot_io::robot_toml(&p).as_bytes())
-                .map_err(CliError::output)
-        }),
+    duckiebot_io::output::declare_inputs(inputs);
+    duckiebot_io::output::check_planned(outputs.iter().map(PathBuf::as_path))?;
+    Ok(())
+}
+
+fn run(command: Command) -> Result<(), CliError> {
+    plan(&command)?;
+    match command {
+        Command::Params { robot } => {
+            let p = robot.load()?;
+            console::out(format_args!("{}", duckiebot_io::robot_toml(&p)))
+        }
         Command::Kinematics {
             direction,
             robot,
             json,
-        } => robot
-            .load()
-            .and_then(|p| kinematics::run(&p, &direction, json)),
+        } => kinematics::run(&robot.load()?, &direction, json),
         Command::Odometry(args) => odometry::run(&args),
         Command::Logs { command } => logs::run(&command),
         Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Bench(args) => bench::run(&args),
+    }
+}
+
+/// Ctrl-C, SIGTERM and SIGHUP remove the run's temporary files (and the
+/// folders it created, while empty) and exit with 128 + the signal.
+fn clean_up_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    if let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
+        std::thread::spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                duckiebot_io::output::clean_up();
+                std::process::exit(128 + signal);
+            }
+        });
+    }
+}
+
+fn main() -> ExitCode {
+    use std::io::Write;
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            return match e.print() {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => ExitCode::from(1),
+                _ => ExitCode::from(code),
+            };
+        }
     };
+    clean_up_on_signals();
+    let result = run(cli.command).and_then(|()| {
+        std::io::stdout()
+            .flush()
+            .map_err(|e| CliError::output_of("standard output", e))
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.code == 0 => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("duckiebot: {:#}", e.error);
+            duckiebot_io::output::clean_up();
+            // Where standard error itself fails there is no one to tell.
+            let _ = writeln!(std::io::stderr(), "duckiebot: {:#}", e.error);
             ExitCode::from(e.code)
         }
     }
+}
+
+/// Refuses, before any work, an output folder that is a file.
+pub fn check_folder(dir: &Path) -> Result<(), CliError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::Refused {
+            path: dir.to_owned(),
+            why: "is a file, expected a folder (or a name for a new one)".into(),
+        }
+        .into());
+    }
+    if duckiebot_io::output::is_stdout(dir) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--out names a folder here; standard output ('-') cannot hold several files"
+        )));
+    }
+    Ok(())
 }

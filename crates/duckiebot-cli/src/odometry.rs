@@ -4,8 +4,8 @@ use crate::{CliError, RobotArgs};
 use clap::Args;
 use duckiebot::{Pairing, PoseStep, WheelNoise};
 use duckiebot_io::{
-    AtomicFile, BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Truth,
-    pose_header, run_odometry,
+    BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Output, OutputError,
+    Truth, pose_header, run_odometry,
 };
 use std::path::{Path, PathBuf};
 
@@ -19,8 +19,8 @@ pub struct OdometryArgs {
     /// Pose step: euler, euler-new-heading, midpoint or exact.
     #[arg(long, default_value = "exact")]
     method: PoseStep,
-    /// Output CSV `t,x,y,theta` (standard output when absent); with a
-    /// bag or MCAP input, `.mcap` writes poses and ticks for Foxglove.
+    /// Output CSV `t,x,y,theta` (standard output when absent or `-`); with
+    /// a bag or MCAP input, `.mcap` writes poses and ticks for Foxglove.
     #[arg(long, value_name = "OUT.csv")]
     out: Option<PathBuf>,
     /// Ground truth `t,x,y[,theta]`, for the final and RMS position error.
@@ -59,6 +59,21 @@ fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
     })
 }
 
+impl OdometryArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v = vec![self.log.as_path()];
+        v.extend(self.truth.as_deref());
+        v.extend(self.robot.inputs());
+        v
+    }
+
+    /// The files this writes.
+    pub fn outputs(&self) -> Vec<PathBuf> {
+        self.out.iter().cloned().collect()
+    }
+}
+
 pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     let noise = args.covariance.as_deref().map(parse_noise).transpose()?;
@@ -78,15 +93,6 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         max_gap: args.max_gap,
         noise,
     };
-    if let Some(out) = &args.out {
-        let same = |a: &Path, b: &Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
-        if same(out, &args.log) || args.truth.as_deref().is_some_and(|t| same(out, t)) {
-            return Err(CliError::input(anyhow::anyhow!(
-                "--out {} would overwrite an input file",
-                out.display()
-            )));
-        }
-    }
     let truth = args.truth.as_deref().map(Truth::read).transpose()?;
     if duckiebot_io::logfile::is_log(&args.log) {
         let x = duckiebot_io::logfile::extract(&args.log, &args.topics.selection())?;
@@ -96,8 +102,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
         {
             let summary = write_mcap(path, &args.log, x.events, &config, truth.as_ref())?;
-            report(&args.log, &summary);
-            return Ok(());
+            return report(&args.log, &summary);
         }
         let mut log = duckiebot_io::EventList::new(x.events, &args.log);
         let summary = write_poses(
@@ -107,10 +112,9 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             truth.as_ref(),
             pose_header(noise.is_some()),
         )?;
-        report(&args.log, &summary);
-        return Ok(());
+        return report(&args.log, &summary);
     }
-    let file = duckiebot_io::atomic::open(&args.log)?;
+    let file = duckiebot_io::input::open(&args.log)?;
     let bar = crate::progress::bytes(
         file.metadata().map_or(0, |m| m.len()),
         args.log.display().to_string(),
@@ -119,8 +123,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let header = pose_header(noise.is_some());
     let summary = write_poses(args, &mut log, &config, truth.as_ref(), header)?;
     bar.finish_and_clear();
-    report(&args.log, &summary);
-    Ok(())
+    report(&args.log, &summary)
 }
 
 /// Runs the job into an MCAP file: poses as foxglove.PoseInFrame on
@@ -132,15 +135,14 @@ fn write_mcap(
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, CliError> {
-    let failed = |e: std::io::Error| CliError::failure(anyhow::anyhow!("{}: {e}", path.display()));
-    let mut out =
-        duckiebot_io::mcapfile::McapPoses::create(path, "/duckiebot/odometry").map_err(failed)?;
+    let failed = |e: std::io::Error| OutputError::io(path, e);
+    let mut out = duckiebot_io::mcapfile::McapPoses::create(path, "/duckiebot/odometry")?;
     for &(t, w, c) in &events {
         out.tick(t, w, c).map_err(failed)?;
     }
     let mut source = duckiebot_io::EventList::new(events, log);
     let summary = run_odometry(&mut source, &mut out, config, truth)?;
-    out.commit().map_err(failed)?;
+    out.commit()?;
     Ok(summary)
 }
 
@@ -153,35 +155,24 @@ fn write_poses(
     truth: Option<&Truth>,
     header: &str,
 ) -> Result<OdometrySummary, CliError> {
-    Ok(match &args.out {
-        Some(path) => {
-            let failed =
-                |e: std::io::Error| CliError::failure(anyhow::anyhow!("{}: {e}", path.display()));
-            let file = AtomicFile::create(path).map_err(failed)?;
-            let mut out = CsvOut::new(BackgroundWriter::new(file), header).map_err(failed)?;
-            let summary = run_odometry(log, &mut out, config, truth)?;
-            let file = out
-                .finish()
-                .and_then(BackgroundWriter::finish)
-                .map_err(failed)?;
-            file.commit().map_err(failed)?;
-            summary
-        }
-        None => {
-            let mut out = CsvOut::new(BackgroundWriter::new(std::io::stdout()), header)
-                .map_err(CliError::output)?;
-            let summary = run_odometry(log, &mut out, config, truth)?;
-            out.finish()
-                .and_then(BackgroundWriter::finish)
-                .map_err(CliError::output)?;
-            summary
-        }
-    })
+    let path = args.out.as_deref().unwrap_or(Path::new("-"));
+    let failed = |e: std::io::Error| CliError::from(OutputError::io(path, e));
+    let out = Output::create(path)?;
+    let mut out = CsvOut::new(BackgroundWriter::new(out), header).map_err(failed)?;
+    let summary = run_odometry(log, &mut out, config, truth).map_err(|e| match e {
+        duckiebot_io::PipelineError::Output(e) => failed(e),
+        e => e.into(),
+    })?;
+    out.finish()
+        .and_then(BackgroundWriter::finish)
+        .map_err(failed)?
+        .commit()?;
+    Ok(summary)
 }
 
-fn report(log: &Path, s: &OdometrySummary) {
+fn report(log: &Path, s: &OdometrySummary) -> Result<(), CliError> {
     let p = s.final_pose;
-    eprintln!(
+    crate::errln!(
         "{}: {} rows, {:.3} s to {:.3} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
         log.display(),
         s.rows,
@@ -191,18 +182,19 @@ fn report(log: &Path, s: &OdometrySummary) {
         p.y,
         p.theta,
         s.distance
-    );
+    )?;
     if let Some(e) = &s.error {
         if e.compared == 0 {
-            eprintln!("truth: no estimate falls inside the truth's time span");
+            crate::errln!("truth: no estimate falls inside the truth's time span")?;
         } else {
-            eprintln!(
+            crate::errln!(
                 "truth: {} rows compared; final position error {:.2} mm, RMS {:.2} mm, max {:.2} mm",
                 e.compared,
                 e.final_error * 1e3,
                 e.rms_error * 1e3,
                 e.max_error * 1e3
-            );
+            )?;
         }
     }
+    Ok(())
 }

@@ -2,7 +2,7 @@
 //! writes the truth, the encoder events and a picture.
 
 use crate::plot::{Series, trajectories};
-use crate::{CliError, RobotArgs, finite};
+use crate::{CliError, RobotArgs, errln, finite};
 use anyhow::anyhow;
 use clap::Args;
 use duckiebot::{
@@ -10,7 +10,7 @@ use duckiebot::{
     RobotParams, Scenario, Simulator, TruthSample, run,
 };
 use duckiebot_io::{
-    AtomicFile, BackgroundWriter, CommandInput, CsvOut, read_commands, write_atomic,
+    BackgroundWriter, CommandInput, CsvOut, OutputError, read_commands, write_file,
 };
 use plotters::style::RGBColor;
 use std::path::{Path, PathBuf};
@@ -115,18 +115,18 @@ fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {
 }
 
 fn io_failure(path: &Path, e: std::io::Error) -> CliError {
-    CliError::failure(anyhow!("{}: {e}", path.display()))
+    OutputError::io(path, e).into()
 }
 
 /// A streaming CSV output that appears only when committed.
 struct OutFile {
     path: PathBuf,
-    csv: CsvOut<BackgroundWriter<AtomicFile>>,
+    csv: CsvOut<BackgroundWriter<duckiebot_io::Output>>,
 }
 
 impl OutFile {
     fn create(path: PathBuf, header: &str) -> Result<Self, CliError> {
-        let file = AtomicFile::create(&path).map_err(|e| io_failure(&path, e))?;
+        let file = duckiebot_io::Output::create(&path)?;
         let csv =
             CsvOut::new(BackgroundWriter::new(file), header).map_err(|e| io_failure(&path, e))?;
         Ok(Self { path, csv })
@@ -137,8 +137,9 @@ impl OutFile {
         self.csv
             .finish()
             .and_then(BackgroundWriter::finish)
-            .and_then(AtomicFile::commit)
-            .map_err(|e| io_failure(&path, e))
+            .map_err(|e| io_failure(&path, e))?
+            .commit()?;
+        Ok(())
     }
 }
 
@@ -190,14 +191,40 @@ impl Outputs {
         }
     }
 
-    fn commit(self, out: &Path) -> Result<(), CliError> {
+    fn commit(self) -> Result<(), CliError> {
         match self {
             Outputs::Csv { truth, events } => {
                 truth.commit()?;
                 events.commit()
             }
-            Outputs::Mcap(m) => m.commit().map_err(|e| io_failure(out, e)),
+            Outputs::Mcap(m) => Ok(m.commit()?),
         }
+    }
+}
+
+impl SimulateArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v: Vec<&Path> = self.commands.iter().map(PathBuf::as_path).collect();
+        v.extend(self.robot.inputs());
+        v
+    }
+
+    fn is_mcap(&self) -> bool {
+        self.out.extension().is_some_and(|e| e == "mcap")
+    }
+
+    /// The files this writes.
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        Ok(if self.is_mcap() {
+            vec![self.out.clone(), self.out.with_extension("svg")]
+        } else {
+            crate::check_folder(&self.out)?;
+            ["truth.csv", "encoders.csv", "trajectory.svg"]
+                .iter()
+                .map(|f| self.out.join(f))
+                .collect()
+        })
     }
 }
 
@@ -269,7 +296,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
                 _ => CommandInput::Duty,
             };
             Some(read_commands(
-                duckiebot_io::atomic::open(path)?,
+                duckiebot_io::input::open(path)?,
                 path,
                 input,
             )?)
@@ -293,13 +320,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
         .map_err(CliError::input)?;
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
-    let mcap = args.out.extension().is_some_and(|e| e == "mcap");
+    let mcap = args.is_mcap();
     let mut outputs = if mcap {
-        let m = duckiebot_io::mcapfile::McapPoses::create(&args.out, "/duckiebot/truth")
-            .map_err(|e| io_failure(&args.out, e))?;
+        let m = duckiebot_io::mcapfile::McapPoses::create(&args.out, "/duckiebot/truth")?;
         Outputs::Mcap(m)
     } else {
-        std::fs::create_dir_all(&args.out).map_err(|e| io_failure(&args.out, e))?;
+        duckiebot_io::output::prepare_dir(&args.out)?;
         Outputs::Csv {
             truth: OutFile::create(
                 args.out.join("truth.csv"),
@@ -369,7 +395,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if let Some(e) = failed {
         return Err(io_failure(&args.out, e));
     }
-    outputs.commit(&args.out)?;
+    outputs.commit()?;
     let end = last.expect("the first sample is always written");
     plotted.push((end.pose.x, end.pose.y));
     let svg = trajectories(
@@ -387,9 +413,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     } else {
         args.out.join("trajectory.svg")
     };
-    write_atomic(&svg_path, svg.as_bytes()).map_err(|e| io_failure(&svg_path, e))?;
+    write_file(&svg_path, svg.as_bytes())?;
     let q = end.pose;
-    eprintln!(
+    errln!(
         "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
         args.model,
         integrator.name(),
@@ -399,18 +425,18 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         q.y,
         q.theta,
         distance
-    );
+    )?;
     if mcap {
-        eprintln!(
+        errln!(
             "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, and the encoder ticks) and {}",
             args.out.display(),
             svg_path.display()
-        );
+        )?;
     } else {
-        eprintln!(
+        errln!(
             "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
             args.out.display()
-        );
+        )?;
     }
     Ok(())
 }

@@ -5,7 +5,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use duckiebot::workload::paired_samples;
 use duckiebot::{Pairing, PoseStep, RobotParams};
 use duckiebot_io::{
-    AtomicFile, BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, pose_header, run_odometry,
+    BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, Output, pose_header, run_odometry,
 };
 use std::time::Duration;
 
@@ -14,7 +14,7 @@ const N: usize = 1_000_000;
 fn pipeline(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temporary folder");
     let log = dir.path().join("log.csv");
-    let mut out = CsvOut::new(AtomicFile::create(&log).unwrap(), "t,left,right").unwrap();
+    let mut out = CsvOut::new(Output::create(&log).unwrap(), "t,left,right").unwrap();
     for (t, l, r) in paired_samples(N) {
         out.float(t).int(l.into()).int(r.into()).end().unwrap();
     }
@@ -40,7 +40,7 @@ fn pipeline(c: &mut Criterion) {
             },
             |()| {
                 let mut input = EncoderCsv::open(&log).unwrap();
-                let file = BackgroundWriter::new(AtomicFile::create(&target).unwrap());
+                let file = BackgroundWriter::new(Output::create(&target).unwrap());
                 let mut out = CsvOut::new(file, pose_header(false)).unwrap();
                 let summary = run_odometry(&mut input, &mut out, &config, None).unwrap();
                 out.finish().unwrap().finish().unwrap().commit().unwrap();

@@ -146,7 +146,7 @@ pub(crate) fn stream(
     mut conn: impl FnMut(u32, &str, &str),
     mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
 ) -> Result<(), InputError> {
-    let file = crate::atomic::open(path)?;
+    let file = crate::input::open(path)?;
     let mut r = BufReader::with_capacity(1 << 16, file);
     check_magic(path, &mut r)?;
     let on_connection = |fields: &Fields,
@@ -249,7 +249,7 @@ fn decompress(
 /// Connection id → (topic, type), from the index section at the end (its
 /// position is in the bag header), without reading the chunks.
 pub(crate) fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
-    let file = crate::atomic::open(path)?;
+    let file = crate::input::open(path)?;
     let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
     let mut r = BufReader::new(file);
     check_magic(path, &mut r)?;

@@ -63,7 +63,7 @@ pub struct EncoderCsv<R: Read> {
 impl EncoderCsv<std::fs::File> {
     /// Opens `path` and reads its header.
     pub fn open(path: &Path) -> Result<Self, InputError> {
-        Self::from_reader(crate::atomic::open(path)?, path)
+        Self::from_reader(crate::input::open(path)?, path)
     }
 }
 
@@ -268,7 +268,7 @@ pub struct Truth {
 impl Truth {
     /// Reads `t,x,y[,theta]` from `path`.
     pub fn read(path: &Path) -> Result<Self, InputError> {
-        Self::from_reader(crate::atomic::open(path)?, path)
+        Self::from_reader(crate::input::open(path)?, path)
     }
 
     /// Reads `t,x,y[,theta]` from `input`; `file` names it in errors.

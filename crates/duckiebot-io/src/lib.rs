@@ -11,12 +11,12 @@
 //! | `mcapfile` | MCAP files, ROS 1 / CDR / JSON messages (feature `mcap`) |
 //! | `logfile` | a bag or an MCAP file, by extension |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
-//! | [`atomic`] | output files that appear whole or not at all |
+//! | [`output`] | every path the tool writes: files that appear whole or not at all, devices, standard output, never an input |
+//! | [`input`] | opening inputs: format by content, bounded lines, short quotes |
 //!
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
 
-pub mod atomic;
 #[cfg(feature = "rosbag")]
 pub mod bag;
 #[cfg(feature = "rosbag")]
@@ -25,19 +25,21 @@ pub mod calib;
 pub mod csvlog;
 pub mod csvout;
 pub mod error;
+pub mod input;
 #[cfg(feature = "rosbag")]
 pub mod logfile;
 #[cfg(feature = "mcap")]
 pub mod mcapfile;
+pub mod output;
 pub mod pipeline;
 pub mod robot;
 pub mod yaml;
 
-pub use atomic::{AtomicFile, BackgroundWriter, write_atomic};
 pub use calib::{read_motor_log, read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};
+pub use output::{BackgroundWriter, Output, OutputError, write_file};
 pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,
     PoseSink, pose_header, run_odometry,

@@ -175,7 +175,7 @@ fn stream(
 ) -> Result<(), InputError> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     use std::io::Read;
-    let mut file = crate::atomic::open(path)?;
+    let mut file = crate::input::open(path)?;
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_record_length_limit(MAX_RECORD_BYTES)
@@ -369,9 +369,7 @@ const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","ty
 /// ticks on the Duckiebot's encoder topics. The file appears at
 /// [`McapPoses::commit`], whole, or not at all.
 pub struct McapPoses {
-    target: std::path::PathBuf,
-    tmp: Option<tempfile::NamedTempFile>,
-    writer: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+    writer: mcap::Writer<mcap::write::NoSeek<crate::Output>>,
     pose_channel: u16,
     tick_channels: [u16; 2],
     seq: u32,
@@ -385,11 +383,17 @@ fn io_err(e: mcap::McapError) -> std::io::Error {
 }
 
 impl McapPoses {
-    /// Starts writing what will become `target`, poses on `pose_topic`.
-    pub fn create(target: &Path, pose_topic: &str) -> std::io::Result<Self> {
-        let tmp = crate::atomic::temp_beside(target)?;
-        let file = tmp.reopen()?;
-        let mut writer = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(io_err)?;
+    /// Starts writing what will become `target` (by the rule of
+    /// [`crate::output`]: a regular file appears whole at the commit; a
+    /// FIFO or device is written into, so the writer never seeks), poses
+    /// on `pose_topic`.
+    pub fn create(target: &Path, pose_topic: &str) -> Result<Self, crate::OutputError> {
+        let out = crate::Output::create(target)?;
+        let failed = |e: mcap::McapError| crate::OutputError::io(target, io_err(e));
+        let mut writer = mcap::WriteOptions::new()
+            .disable_seeking(true)
+            .create(mcap::write::NoSeek::new(out))
+            .map_err(failed)?;
         let no_meta = std::collections::BTreeMap::new();
         let pose_schema = writer
             .add_schema(
@@ -397,38 +401,29 @@ impl McapPoses {
                 "jsonschema",
                 POSE_IN_FRAME_SCHEMA.as_bytes(),
             )
-            .map_err(io_err)?;
+            .map_err(failed)?;
         let pose_channel = writer
             .add_channel(pose_schema, pose_topic, "json", &no_meta)
-            .map_err(io_err)?;
+            .map_err(failed)?;
         let tick_schema = writer
             .add_schema(
                 "duckietown_msgs/WheelEncoderStamped",
                 "jsonschema",
                 TICKS_SCHEMA.as_bytes(),
             )
-            .map_err(io_err)?;
-        let tick_channels = [
-            writer
+            .map_err(failed)?;
+        let mut tick_channels = [0; 2];
+        for (slot, wheel) in tick_channels.iter_mut().zip(["left", "right"]) {
+            *slot = writer
                 .add_channel(
                     tick_schema,
-                    "/duckiebot/left_wheel_encoder_node/tick",
+                    &format!("/duckiebot/{wheel}_wheel_encoder_node/tick"),
                     "json",
                     &no_meta,
                 )
-                .map_err(io_err)?,
-            writer
-                .add_channel(
-                    tick_schema,
-                    "/duckiebot/right_wheel_encoder_node/tick",
-                    "json",
-                    &no_meta,
-                )
-                .map_err(io_err)?,
-        ];
+                .map_err(failed)?;
+        }
         Ok(Self {
-            target: target.to_owned(),
-            tmp: Some(tmp),
             writer,
             pose_channel,
             tick_channels,
@@ -461,12 +456,11 @@ impl McapPoses {
     }
 
     /// Finishes the file and renames it over the target.
-    pub fn commit(mut self) -> std::io::Result<()> {
-        self.writer.finish().map_err(io_err)?;
-        drop(self.writer);
-        let tmp = self.tmp.take().expect("set at creation");
-        tmp.persist(&self.target).map_err(|e| e.error)?;
-        Ok(())
+    pub fn commit(mut self) -> Result<(), crate::OutputError> {
+        let finished = self.writer.finish();
+        let out = self.writer.into_inner().into_inner();
+        finished.map_err(|e| crate::OutputError::io(out.path(), io_err(e)))?;
+        out.commit()
     }
 }
 

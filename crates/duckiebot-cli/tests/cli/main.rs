@@ -182,7 +182,7 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
         (&["frobnicate"], "unrecognized subcommand"),
         (
             &["odometry", "bad.csv", "--out", "./bad.csv"],
-            "would overwrite an input file",
+            "is one of this run's inputs",
         ),
     ];
     for (args, expected) in cases {

@@ -1,5 +1,7 @@
-use duckiebot_io::{AtomicFile, BackgroundWriter, CsvOut, write_atomic};
+use duckiebot_io::output::{Kind, check_planned, classify, declare_inputs, prepare_dir};
+use duckiebot_io::{BackgroundWriter, CsvOut, Output, OutputError, write_file};
 use std::io::{self, Write};
+use std::path::Path;
 
 #[test]
 fn an_uncommitted_file_leaves_the_target_untouched() {
@@ -7,7 +9,7 @@ fn an_uncommitted_file_leaves_the_target_untouched() {
     let target = dir.path().join("out.csv");
     std::fs::write(&target, "precious\n").unwrap();
     {
-        let mut f = AtomicFile::create(&target).unwrap();
+        let mut f = Output::create(&target).unwrap();
         f.write_all(b"half a resu").unwrap();
         // Dropped: a failed run.
     }
@@ -17,7 +19,7 @@ fn an_uncommitted_file_leaves_the_target_untouched() {
         1,
         "no temporary file left behind"
     );
-    write_atomic(&target, b"whole\n").unwrap();
+    write_file(&target, b"whole\n").unwrap();
     assert_eq!(std::fs::read_to_string(&target).unwrap(), "whole\n");
 }
 
@@ -65,4 +67,196 @@ fn background_writer_reports_the_inner_error() {
     ok.write_all(b"abc").unwrap();
     ok.write_all(b"def").unwrap();
     assert_eq!(ok.finish().unwrap(), b"abcdef");
+}
+
+/// The names in `dir`, sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn issue_8_a_temporary_file_is_named_after_its_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("truth.csv");
+    let mut f = Output::create(&target).unwrap();
+    f.write_all(b"t,x,y\n").unwrap();
+    let names = listing(dir.path());
+    assert_eq!(names.len(), 1, "{names:?}");
+    assert!(
+        names[0].starts_with(".truth.csv.duckiebot-") && names[0].ends_with(".part"),
+        "{names:?}"
+    );
+    f.commit().unwrap();
+    assert_eq!(listing(dir.path()), ["truth.csv"]);
+}
+
+#[cfg(unix)]
+#[test]
+fn issue_8_devices_and_fifos_are_written_into_never_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A character device like /dev/null (major 1, minor 3), made here: never the real /dev.
+    let null = d.join("null");
+    let made = std::process::Command::new("mknod")
+        .arg(&null)
+        .args(["c", "1", "3"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if made {
+        assert_eq!(classify(&null).unwrap(), Kind::Into);
+        write_file(&null, b"poses\n").unwrap();
+        assert!(
+            std::fs::metadata(&null)
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+        // Through a symbolic link too.
+        let link = d.join("null-link");
+        std::os::unix::fs::symlink(&null, &link).unwrap();
+        write_file(&link, b"poses\n").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert!(
+            std::fs::metadata(&null)
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+        // A block device is refused.
+        let disk = d.join("disk");
+        assert!(
+            std::process::Command::new("mknod")
+                .arg(&disk)
+                .args(["b", "7", "200"])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let e = write_file(&disk, b"x").unwrap_err();
+        assert!(
+            matches!(e, OutputError::Refused { .. }) && e.to_string().contains("block device"),
+            "{e}"
+        );
+    } else {
+        eprintln!("mknod not permitted here: device case skipped");
+    }
+    // A FIFO with a reader: written into, still a FIFO afterwards.
+    let fifo = d.join("fifo");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read(&fifo).unwrap())
+    };
+    write_file(&fifo, b"through the pipe\n").unwrap();
+    assert_eq!(reader.join().unwrap(), b"through the pipe\n");
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    assert_eq!(
+        listing(d).iter().filter(|n| n.ends_with(".part")).count(),
+        0
+    );
+}
+
+#[test]
+fn issue_8_a_link_to_a_file_keeps_the_link_and_replaces_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("real.csv"), "old\n").unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(d.join("real.csv"), d.join("link.csv")).unwrap();
+        write_file(&d.join("link.csv"), b"new\n").unwrap();
+        assert!(
+            std::fs::symlink_metadata(d.join("link.csv"))
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(
+            std::fs::read_to_string(d.join("real.csv")).unwrap(),
+            "new\n"
+        );
+        // A link to nothing is refused.
+        std::os::unix::fs::symlink(d.join("gone"), d.join("dangling")).unwrap();
+        assert!(matches!(
+            classify(&d.join("dangling")),
+            Err(OutputError::Refused { .. })
+        ));
+    }
+}
+
+#[test]
+fn issue_8_folders_and_files_where_the_other_is_expected_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let e = write_file(d, b"x").unwrap_err();
+    assert!(
+        matches!(e, OutputError::Refused { .. }) && e.to_string().contains("is a folder"),
+        "{e}"
+    );
+    std::fs::write(d.join("plain"), "x").unwrap();
+    let e = prepare_dir(&d.join("plain")).unwrap_err();
+    assert!(
+        e.to_string().contains("is a file, expected a folder"),
+        "{e}"
+    );
+    let e = write_file(&d.join("plain/inside.csv"), b"x").unwrap_err();
+    assert!(e.to_string().contains("is a file, not a folder"), "{e}");
+    // Missing parents are created.
+    write_file(&d.join("a/b/c.csv"), b"x\n").unwrap();
+    assert_eq!(std::fs::read_to_string(d.join("a/b/c.csv")).unwrap(), "x\n");
+}
+
+#[test]
+fn issue_8_no_output_is_an_input_by_any_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("x")).unwrap();
+    std::fs::write(d.join("in.csv"), "t,left,right\n").unwrap();
+    std::fs::hard_link(d.join("in.csv"), d.join("hard.csv")).unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(d.join("in.csv"), d.join("soft.csv")).unwrap();
+    declare_inputs([d.join("in.csv").as_path()]);
+    let mut names = vec![d.join("in.csv"), d.join("x/../in.csv"), d.join("hard.csv")];
+    if cfg!(unix) {
+        names.push(d.join("soft.csv"));
+    }
+    for name in &names {
+        let e = Output::create(name)
+            .err()
+            .unwrap_or_else(|| panic!("{}", name.display()));
+        assert!(e.to_string().contains("is one of this run's inputs"), "{e}");
+        let e = check_planned([name.as_path()]).unwrap_err();
+        assert!(matches!(e, OutputError::Refused { .. }), "{e}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(d.join("in.csv")).unwrap(),
+        "t,left,right\n"
+    );
+    // Two outputs naming one file, or two on standard output.
+    let e =
+        check_planned([d.join("o.toml").as_path(), d.join("x/../o.toml").as_path()]).unwrap_err();
+    assert!(e.to_string().contains("is also the output"), "{e}");
+    let e = check_planned([Path::new("-"), Path::new("-")]).unwrap_err();
+    assert!(
+        e.to_string().contains("standard output is already taken"),
+        "{e}"
+    );
 }

@@ -1,0 +1,154 @@
+//! Opening inputs: what a file is (by its first bytes), bounded lines, and
+//! quotes of its content that stay short in a message.
+
+use crate::error::InputError;
+use std::fs::File;
+use std::io::{self, Read};
+use std::path::Path;
+
+/// Opens a file for reading, naming it in the error; a folder is refused
+/// with a plain message.
+pub fn open(path: &Path) -> Result<File, InputError> {
+    if path.is_dir() {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            "is a folder, expected a file",
+        ));
+    }
+    File::open(path).map_err(|e| InputError::io(path, e))
+}
+
+/// Reads a small text file whole (a robot TOML, a calibration YAML),
+/// refusing one over `limit` bytes before reading it: real ones are a few
+/// hundred bytes, and parsers can take time quadratic in what they are
+/// given.
+pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, InputError> {
+    let file = open(path)?;
+    let mut text = String::new();
+    let read = file
+        .take(limit + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| match e.kind() {
+            io::ErrorKind::InvalidData => InputError::at(path, None, None, "not UTF-8 text"),
+            _ => InputError::io(path, e),
+        })?;
+    if read as u64 > limit {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!("larger than {limit} bytes: not a {what} (real ones are a few hundred bytes)"),
+        ));
+    }
+    Ok(text)
+}
+
+/// What a file holds, told by its first bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// A ROS 1 bag (`#ROSBAG V2.0`).
+    Bag,
+    /// An MCAP file (`\x89MCAP0\r\n`).
+    Mcap,
+    /// Anything else: read as CSV text.
+    Text,
+}
+
+/// The format of `path` by its magic bytes (whatever its name says).
+pub fn sniff(path: &Path) -> Result<Format, InputError> {
+    let mut head = [0u8; 13];
+    let mut file = open(path)?;
+    let mut n = 0;
+    while n < head.len() {
+        match file.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(InputError::io(path, e)),
+        }
+    }
+    let head = &head[..n];
+    Ok(if head.starts_with(b"#ROSBAG V2.0") {
+        Format::Bag
+    } else if head.starts_with(b"\x89MCAP") {
+        Format::Mcap
+    } else {
+        Format::Text
+    })
+}
+
+/// The longest line a text input may have: 1 MiB. A real header or row is
+/// under 200 bytes; without a bound, one 100 MB line of 50 M empty fields
+/// made the CSV reader allocate 2.2 GB.
+pub const MAX_LINE: usize = 1 << 20;
+
+/// A reader that fails on a line longer than [`MAX_LINE`] bytes, before
+/// the CSV parser buffers it.
+pub struct LineLimit<R> {
+    inner: R,
+    /// Bytes since the last newline.
+    run: usize,
+    /// Newlines seen (for the message).
+    lines: u64,
+}
+
+impl<R: Read> LineLimit<R> {
+    /// Over `inner`.
+    pub fn new(inner: R) -> Self {
+        Self {
+            inner,
+            run: 0,
+            lines: 0,
+        }
+    }
+}
+
+impl<R: Read> Read for LineLimit<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let mut start = 0;
+        for nl in memchr::memchr_iter(b'\n', &buf[..n]) {
+            if self.run + (nl - start) > MAX_LINE {
+                return Err(self.too_long());
+            }
+            self.run = 0;
+            self.lines += 1;
+            start = nl + 1;
+        }
+        self.run += n - start;
+        if self.run > MAX_LINE {
+            return Err(self.too_long());
+        }
+        Ok(n)
+    }
+}
+
+impl<R> LineLimit<R> {
+    fn too_long(&self) -> io::Error {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!(
+                "a line near line {} is longer than {} MiB: not a CSV log",
+                self.lines + 1,
+                MAX_LINE >> 20
+            ),
+        )
+    }
+}
+
+/// At most this many characters of a file's content are quoted in a
+/// message.
+pub const QUOTE_CHARS: usize = 80;
+
+/// Up to [`QUOTE_CHARS`] characters of `bytes` (lossy UTF-8), with `…`
+/// and the full length when cut.
+pub fn quote(bytes: &[u8]) -> String {
+    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(4 * QUOTE_CHARS)]);
+    if text.chars().count() <= QUOTE_CHARS && bytes.len() <= 4 * QUOTE_CHARS {
+        return text.into_owned();
+    }
+    let cut: String = text.chars().take(QUOTE_CHARS).collect();
+    format!("{cut}… ({} bytes)", bytes.len())
+}

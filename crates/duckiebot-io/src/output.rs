@@ -1,0 +1,604 @@
+//! Every path the tool writes, by one rule.
+//!
+//! | what `--out` names | what happens |
+//! |---|---|
+//! | `-` | standard output |
+//! | a regular file, or nothing yet | written under a temporary name beside it, `.NAME.duckiebot-XXXXXX.part`, and renamed over it when complete: a failed or interrupted run leaves the old file as it was |
+//! | a symbolic link to a regular file | the same for the file it points to; the link stays |
+//! | a character device or a FIFO (`/dev/null`, `>(gzip > o.gz)`), or a link to one | written into, never replaced |
+//! | a directory, a block device, a socket | refused |
+//! | one of the run's inputs (same device and inode: links, hard links and `x/../in.csv` included) | refused |
+//!
+//! Missing parent folders are created (as `mkdir -p` does) and removed
+//! again if the run fails or is interrupted while they are still empty.
+//!
+//! The temporary files and created folders of a run are registered here,
+//! so that a signal handler can remove them ([`clean_up`]) before the
+//! process exits: an interrupted run leaves nothing behind.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+use tempfile::TempPath;
+
+/// Why an output could not be written: refused before anything was
+/// written (bad usage, exit code 2), or a failed write (exit code 1).
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The path cannot be an output (a directory, an input, …).
+    #[error("{}: {why}", path.display())]
+    Refused {
+        /// The path as given.
+        path: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// Creating, writing or renaming failed.
+    #[error("{}: {error}", path.display())]
+    Io {
+        /// The path as given.
+        path: PathBuf,
+        /// The system's error.
+        error: io::Error,
+    },
+}
+
+impl OutputError {
+    fn refused(path: &Path, why: impl Into<String>) -> Self {
+        OutputError::Refused {
+            path: path.to_owned(),
+            why: why.into(),
+        }
+    }
+
+    /// A failed write of `path`.
+    pub fn io(path: &Path, error: io::Error) -> Self {
+        OutputError::Io {
+            path: path.to_owned(),
+            error,
+        }
+    }
+
+    /// Whether this is a closed pipe (the reader went away): not an error.
+    pub fn is_broken_pipe(&self) -> bool {
+        matches!(self, OutputError::Io { error, .. } if error.kind() == io::ErrorKind::BrokenPipe)
+    }
+}
+
+/// What a file's identity is: device and inode (Unix), or the canonical
+/// path elsewhere.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Identity {
+    #[cfg(unix)]
+    dev_ino: (u64, u64),
+    #[cfg(not(unix))]
+    path: PathBuf,
+}
+
+/// The identity of the file `path` names, following links; `None` if it
+/// does not exist or is not a regular file (devices and FIFOs are written
+/// into, never overwritten, so they cannot be destroyed).
+fn regular_identity(path: &Path) -> Option<Identity> {
+    let meta = std::fs::metadata(path).ok()?;
+    if !meta.is_file() {
+        return None;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some(Identity {
+            dev_ino: (meta.dev(), meta.ino()),
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        Some(Identity {
+            path: path.canonicalize().ok()?,
+        })
+    }
+}
+
+/// What the process has made and not yet committed, and what it reads.
+#[derive(Default)]
+struct Registry {
+    /// Temporary files not yet renamed.
+    temps: Vec<PathBuf>,
+    /// Folders created for outputs, outermost first.
+    dirs: Vec<PathBuf>,
+    /// The inputs of the run.
+    inputs: Vec<(Identity, PathBuf)>,
+}
+
+static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
+    temps: Vec::new(),
+    dirs: Vec::new(),
+    inputs: Vec::new(),
+});
+
+fn registry() -> MutexGuard<'static, Registry> {
+    // A panic elsewhere must not stop the clean-up.
+    REGISTRY.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Declares the run's input files: no output may be one of them. Paths
+/// that do not exist (yet) are skipped; reading them will fail on its own.
+pub fn declare_inputs<'a>(paths: impl IntoIterator<Item = &'a Path>) {
+    let mut r = registry();
+    for p in paths {
+        if let Some(id) = regular_identity(p) {
+            r.inputs.push((id, p.to_owned()));
+        }
+    }
+}
+
+/// Removes every temporary file not yet committed and every created folder
+/// left empty. For a signal handler, or after a failed run.
+pub fn clean_up() {
+    let mut r = registry();
+    for t in r.temps.drain(..) {
+        let _ = std::fs::remove_file(t);
+    }
+    // Innermost first; a folder that now holds something stays.
+    for d in r.dirs.drain(..).rev() {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+/// How an output path will be written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Kind {
+    /// `-`: standard output.
+    Stdout,
+    /// A regular file or nothing yet: temporary file beside `target` (links
+    /// resolved), renamed over it.
+    Replace {
+        /// The file that will be replaced or created.
+        target: PathBuf,
+    },
+    /// A character device or FIFO: opened and written into.
+    Into,
+}
+
+/// Whether `path` means standard output.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// How `path` would be written, or why it cannot be an output file.
+/// Checks it against the declared inputs.
+pub fn classify(path: &Path) -> Result<Kind, OutputError> {
+    if is_stdout(path) {
+        return Ok(Kind::Stdout);
+    }
+    if path.as_os_str().is_empty() {
+        return Err(OutputError::refused(
+            path,
+            "an empty path is not a file name",
+        ));
+    }
+    if let Some((_, input)) = {
+        let id = regular_identity(path);
+        let r = registry();
+        id.and_then(|id| r.inputs.iter().find(|(i, _)| *i == id).cloned())
+    } {
+        let same = if input == path {
+            String::new()
+        } else {
+            format!(" ({})", input.display())
+        };
+        return Err(OutputError::refused(
+            path,
+            format!(
+                "is one of this run's inputs{same}: it would be overwritten; choose another output"
+            ),
+        ));
+    }
+    let link = std::fs::symlink_metadata(path);
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            if link.is_ok() {
+                return Err(OutputError::refused(
+                    path,
+                    "is a symbolic link to nothing: remove it or name another output",
+                ));
+            }
+            return Ok(Kind::Replace {
+                target: path.to_owned(),
+            });
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotADirectory => {
+            let file = path
+                .ancestors()
+                .skip(1)
+                .find(|a| a.is_file())
+                .unwrap_or(path);
+            return Err(OutputError::refused(
+                path,
+                format!("{} is a file, not a folder", file.display()),
+            ));
+        }
+        Err(e) => return Err(OutputError::io(path, e)),
+    };
+    let ft = meta.file_type();
+    if ft.is_file() {
+        let target = if link.is_ok_and(|l| l.file_type().is_symlink()) {
+            path.canonicalize().map_err(|e| OutputError::io(path, e))?
+        } else {
+            path.to_owned()
+        };
+        return Ok(Kind::Replace { target });
+    }
+    if ft.is_dir() {
+        return Err(OutputError::refused(
+            path,
+            "is a folder, expected a file name",
+        ));
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_char_device() || ft.is_fifo() {
+            return Ok(Kind::Into);
+        }
+        if ft.is_block_device() {
+            return Err(OutputError::refused(
+                path,
+                "is a block device (a disk): the tool writes files, not disks",
+            ));
+        }
+    }
+    Err(OutputError::refused(
+        path,
+        "is neither a file, a character device nor a FIFO",
+    ))
+}
+
+/// Checks a run's planned output files before any work starts: each can be
+/// written (see [`classify`]), none is an input, no two are the same file,
+/// and at most one is standard output.
+pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<(), OutputError> {
+    let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
+    for path in outputs {
+        let kind = classify(path)?;
+        let key = match kind {
+            Kind::Stdout => PathBuf::from("-"),
+            Kind::Replace { target } => lexical_key(&target),
+            // Two outputs into /dev/null are fine.
+            Kind::Into => continue,
+        };
+        if let Some((_, first)) = seen.iter().find(|(k, _)| *k == key) {
+            let why = if key.as_os_str() == "-" {
+                format!(
+                    "standard output is already taken by another output ({}); name a file for one of them",
+                    first.display()
+                )
+            } else {
+                format!(
+                    "is also the output {}: name two different files",
+                    first.display()
+                )
+            };
+            return Err(OutputError::refused(path, why));
+        }
+        seen.push((key, path));
+    }
+    Ok(())
+}
+
+/// A path's comparable form when it may not exist yet: the canonical
+/// folder that exists, with the rest appended.
+fn lexical_key(path: &Path) -> PathBuf {
+    let mut rest = Vec::new();
+    let mut p = path;
+    loop {
+        if let Ok(c) = p.canonicalize() {
+            let mut out = c;
+            for part in rest.iter().rev() {
+                out.push(part);
+            }
+            return out;
+        }
+        match (p.parent(), p.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_owned());
+                p = if parent.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    parent
+                };
+            }
+            _ => return path.to_owned(),
+        }
+    }
+}
+
+/// Makes sure `dir` is a folder, creating it and any missing parent
+/// (registered, so that a failed run removes them while empty). A file
+/// where a folder is expected is refused.
+pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => return Ok(()),
+        Ok(_) => {
+            return Err(OutputError::refused(
+                dir,
+                "is a file, expected a folder (or a name for a new one)",
+            ));
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+        Err(e) => return Err(OutputError::io(dir, e)),
+    }
+    if std::fs::symlink_metadata(dir).is_ok() {
+        return Err(OutputError::refused(
+            dir,
+            "is a symbolic link to nothing, expected a folder",
+        ));
+    }
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        prepare_dir(parent)?;
+    }
+    let mut r = registry();
+    match std::fs::create_dir(dir) {
+        Ok(()) => {
+            r.dirs.push(dir.to_owned());
+            Ok(())
+        }
+        Err(e) if e.kind() == io::ErrorKind::AlreadyExists && dir.is_dir() => Ok(()),
+        Err(e) => Err(OutputError::io(dir, e)),
+    }
+}
+
+/// The folder a file will be written in ("." for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// An output being written: standard output, a temporary file to be
+/// renamed, or a device or FIFO written into. Dropped without
+/// [`Output::commit`], a temporary file is removed and the target is
+/// untouched.
+pub struct Output {
+    /// The path as the user gave it, for messages.
+    path: PathBuf,
+    inner: Inner,
+}
+
+enum Inner {
+    Stdout(BufWriter<io::Stdout>),
+    Temp {
+        writer: BufWriter<File>,
+        tmp: Option<TempPath>,
+        target: PathBuf,
+    },
+    Into(BufWriter<File>),
+}
+
+impl Output {
+    /// Starts writing `path` (`-` for standard output) by the module's rule.
+    pub fn create(path: &Path) -> Result<Self, OutputError> {
+        let inner = match classify(path)? {
+            Kind::Stdout => Inner::Stdout(BufWriter::with_capacity(1 << 16, io::stdout())),
+            Kind::Into => {
+                let file = OpenOptions::new()
+                    .write(true)
+                    .open(path)
+                    .map_err(|e| OutputError::io(path, e))?;
+                Inner::Into(BufWriter::with_capacity(1 << 16, file))
+            }
+            Kind::Replace { target } => {
+                let dir = folder_of(&target);
+                match std::fs::metadata(dir) {
+                    Ok(m) if !m.is_dir() => {
+                        return Err(OutputError::refused(
+                            path,
+                            format!("{} is a file, not a folder", dir.display()),
+                        ));
+                    }
+                    Ok(_) => {}
+                    Err(_) => prepare_dir(dir)?,
+                }
+                let (file, tmp) = temp_beside(&target).map_err(|e| OutputError::io(path, e))?;
+                Inner::Temp {
+                    writer: BufWriter::with_capacity(1 << 16, file),
+                    tmp: Some(tmp),
+                    target,
+                }
+            }
+        };
+        Ok(Self {
+            path: path.to_owned(),
+            inner,
+        })
+    }
+
+    /// The path as given.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Whether this is standard output.
+    pub fn is_stdout(&self) -> bool {
+        matches!(self.inner, Inner::Stdout(_))
+    }
+
+    /// Flushes, and renames a temporary file over its target. (No fsync:
+    /// the promise is that a failed or killed run leaves no half file, not
+    /// durability across a power cut; syncing doubled the time of a large
+    /// output.)
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let path = self.path.clone();
+        let failed = |e| OutputError::io(&path, e);
+        match &mut self.inner {
+            Inner::Stdout(w) => w.flush().map_err(failed),
+            Inner::Into(w) => w.flush().map_err(failed),
+            Inner::Temp {
+                writer,
+                tmp,
+                target,
+            } => {
+                writer.flush().map_err(failed)?;
+                let tmp = tmp.take().expect("committed once");
+                let mut r = registry();
+                let name = tmp.to_path_buf();
+                tmp.persist(&*target).map_err(|e| failed(e.error))?;
+                r.temps.retain(|t| *t != name);
+                Ok(())
+            }
+        }
+    }
+}
+
+impl Drop for Output {
+    fn drop(&mut self) {
+        if let Inner::Temp { tmp: Some(tmp), .. } = &self.inner {
+            let name = tmp.to_path_buf();
+            registry().temps.retain(|t| *t != name);
+        }
+        // The TempPath removes the file itself.
+    }
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        match &mut self.inner {
+            Inner::Stdout(w) => w.write(buf),
+            Inner::Temp { writer, .. } => writer.write(buf),
+            Inner::Into(w) => w.write(buf),
+        }
+    }
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        match &mut self.inner {
+            Inner::Stdout(w) => w.write_all(buf),
+            Inner::Temp { writer, .. } => writer.write_all(buf),
+            Inner::Into(w) => w.write_all(buf),
+        }
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        match &mut self.inner {
+            Inner::Stdout(w) => w.flush(),
+            Inner::Temp { writer, .. } => writer.flush(),
+            Inner::Into(w) => w.flush(),
+        }
+    }
+}
+
+/// A temporary file in `target`'s folder, named after it
+/// (`.NAME.duckiebot-XXXXXX.part`, so that one found after a power cut says
+/// what it was), registered for [`clean_up`]: an ordinary file
+/// (rw-r--r--), or with the permissions of the file it will replace.
+fn temp_beside(target: &Path) -> io::Result<(File, TempPath)> {
+    let name = target
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    let prefix = format!(".{name}.duckiebot-");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".part").rand_bytes(6);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(target).map_or(0o644, |m| m.permissions().mode() & 0o7777);
+        builder.permissions(std::fs::Permissions::from_mode(mode));
+    }
+    // Created and registered under the lock, so that a signal handler
+    // running clean_up never misses one.
+    let mut r = registry();
+    let (file, tmp) = builder.tempfile_in(folder_of(target))?.into_parts();
+    r.temps.push(tmp.to_path_buf());
+    Ok((file, tmp))
+}
+
+/// Writes `contents` to `path` by the module's rule.
+pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
+    let mut out = Output::create(path)?;
+    out.write_all(contents)
+        .map_err(|e| OutputError::io(path, e))?;
+    out.commit()
+}
+
+/// Removes `path` if it is a regular file and not an input: a file an
+/// earlier run wrote into an output folder that this run does not write
+/// (so that no stale file survives beside fresh ones).
+pub fn remove_stale(path: &Path) -> Result<bool, OutputError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_file() => {
+            classify(path)?;
+            std::fs::remove_file(path).map_err(|e| OutputError::io(path, e))?;
+            Ok(true)
+        }
+        _ => Ok(false),
+    }
+}
+
+/// A writer that hands its bytes to a thread of its own, so that the
+/// system's write calls overlap the work that produces the bytes (the
+/// machine has two cores; the odometry job uses one). Each `write` is one
+/// message: give it large blocks ([`crate::CsvOut`] writes 64 KiB at a time).
+/// At most eight blocks wait, so memory stays bounded.
+pub struct BackgroundWriter<W: Write + Send + 'static> {
+    tx: Option<std::sync::mpsc::SyncSender<Vec<u8>>>,
+    worker: Option<std::thread::JoinHandle<io::Result<W>>>,
+}
+
+impl<W: Write + Send + 'static> BackgroundWriter<W> {
+    /// Starts the thread that writes into `inner`.
+    pub fn new(mut inner: W) -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(8);
+        let worker = std::thread::spawn(move || {
+            for block in rx {
+                inner.write_all(&block)?;
+            }
+            inner.flush()?;
+            Ok(inner)
+        });
+        Self {
+            tx: Some(tx),
+            worker: Some(worker),
+        }
+    }
+
+    /// Waits for every byte to be written; returns the inner writer or the
+    /// first write error.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.stop()
+    }
+
+    fn stop(&mut self) -> io::Result<W> {
+        drop(self.tx.take());
+        match self.worker.take().map(|w| w.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(io::Error::other("the writer thread panicked")),
+            None => Err(io::Error::other("the writer was already finished")),
+        }
+    }
+}
+
+impl<W: Write + Send + 'static> Write for BackgroundWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let sent = self.tx.as_ref().map(|tx| tx.send(buf.to_vec()));
+        match sent {
+            Some(Ok(())) => Ok(buf.len()),
+            // The thread stopped: it failed; report its error.
+            _ => Err(self
+                .stop()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
+        }
+    }
+
+    /// Does not wait for the thread (see [`BackgroundWriter::finish`]).
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for BackgroundWriter<W> {
+    fn drop(&mut self) {
+        if self.worker.is_some() {
+            let _ = self.stop();
+        }
+    }
+}
