@@ -169,8 +169,12 @@ def write_mcap(path: Path, encoding: str):
 
 
 def seconds(t_ns):
-    # The same text the exporter writes: shortest decimal of t_ns / 1e9.
-    return repr(t_ns / 1e9)
+    # The same text the exporter writes: the stamp's exact decimal seconds,
+    # trailing zeros dropped (at least one fraction digit).
+    sign = "-" if t_ns < 0 else ""
+    sec, frac = divmod(abs(t_ns), 1_000_000_000)
+    digits = f"{frac:09d}".rstrip("0") or "0"
+    return f"{sign}{sec}.{digits}"
 
 
 def main(out: Path):

@@ -2,13 +2,12 @@
 //! and files the robot can load.
 
 use crate::{CliError, RobotArgs, finite, outln};
-use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
+use duckiebot_io::logfile::{open_encoders, read_truth};
 use duckiebot_io::{
-    EncoderCsv, Truth, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml,
-    write_file,
+    Stamp, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml, write_file,
 };
 use serde_json::{Map, Value, json};
 use std::path::{Path, PathBuf};
@@ -29,6 +28,8 @@ pub struct CalibrateArgs {
     #[arg(long, global = true)]
     json: bool,
     #[command(flatten)]
+    topics: crate::logs::TopicArgs,
+    #[command(flatten)]
     robot: RobotArgs,
 }
 
@@ -36,10 +37,11 @@ pub struct CalibrateArgs {
 enum Method {
     /// Encoder log + ground truth → R_l, R_r, baseline (and clock offset).
     LeastSquares {
-        /// Encoder log (t,left,right or t,wheel,ticks, or a ROS 1 bag).
-        #[arg(long)]
-        encoders: PathBuf,
-        /// Ground truth t,x,y[,theta] (or qz,qw; or a ROS 1 bag with a pose topic).
+        /// Encoder log (t,left,right or t,wheel,ticks, a bag or an MCAP
+        /// file; or two one-wheel files, left then right).
+        #[arg(long, required = true, num_args = 1..=2)]
+        encoders: Vec<PathBuf>,
+        /// Ground truth t,x,y[,theta] (or qz,qw; or a bag or MCAP file with a pose topic).
         #[arg(long)]
         truth: PathBuf,
         /// Estimate the clock offset between the logs (truth − encoders).
@@ -57,8 +59,8 @@ enum Method {
         /// CSV with header direction,x,y (cw/ccw, metres).
         #[arg(long)]
         errors: PathBuf,
-        /// Side of the square, m.
-        #[arg(long)]
+        /// Side of the square, m (or with a unit: 400cm).
+        #[arg(long, value_parser = crate::units::parse_length)]
         side: f64,
     },
     /// A straight run and a spin in place → radius (radii) and baseline.
@@ -66,17 +68,20 @@ enum Method {
         /// Encoder log of the straight run.
         #[arg(long)]
         straight: PathBuf,
-        /// Measured distance along the start heading, m.
-        #[arg(long)]
+        /// Measured distance along the start heading, m (or with a unit:
+        /// 150cm, 1500mm).
+        #[arg(long, value_parser = crate::units::parse_length)]
         distance: f64,
-        /// Measured lateral drift at the end, m (left positive): gives R_l and R_r.
-        #[arg(long, allow_negative_numbers = true)]
+        /// Measured lateral drift at the end, m (left positive; units as
+        /// --distance): gives R_l and R_r.
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_length)]
         drift: Option<f64>,
         /// Encoder log of the spin.
         #[arg(long)]
         spin: PathBuf,
-        /// Measured spin angle, rad (counter-clockwise positive).
-        #[arg(long, allow_negative_numbers = true)]
+        /// Measured spin angle, rad (counter-clockwise positive; or with a
+        /// unit: 360deg, 1turn).
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_angle)]
         angle: f64,
     },
     /// A step-response log → gain, time constant, dead band; with --voltage and currents, the DC motor's constants.
@@ -96,55 +101,26 @@ enum Method {
         /// Commanded for this long, s.
         #[arg(long)]
         duration: f64,
-        /// Measured end point along the start heading, m.
-        #[arg(long)]
+        /// Measured end point along the start heading, m (or 150cm).
+        #[arg(long, value_parser = crate::units::parse_length)]
         x: f64,
-        /// Measured lateral end point, m (left positive).
-        #[arg(long, allow_negative_numbers = true)]
+        /// Measured lateral end point, m (left positive; or -3cm).
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_length)]
         y: f64,
     },
 }
 
+/// An encoder log (CSV, bag, MCAP, or two one-wheel files) as wheel
+/// angles, in seconds from its first stamp (returned too).
 fn angles(
-    path: &std::path::Path,
+    paths: &[PathBuf],
+    args: &CalibrateArgs,
     p: &RobotParams,
-) -> Result<duckiebot::calibration::WheelAngles, CliError> {
-    if is_bag(path) {
-        let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
-        return duckiebot::calibration::WheelAngles::from_events(p, x.events).map_err(|(i, e)| {
-            CliError::input(anyhow!(
-                "{}: encoder message {}: {e}",
-                path.display(),
-                i + 1
-            ))
-        });
-    }
-    let mut log = EncoderCsv::open(path)?;
+) -> Result<(duckiebot::calibration::WheelAngles, Stamp), CliError> {
+    let (mut log, warnings) =
+        open_encoders(paths, &args.topics.selection(), args.topics.time_unit)?;
+    crate::odometry::warn(warnings)?;
     Ok(read_wheel_angles(&mut log, p)?)
-}
-
-fn is_bag(path: &std::path::Path) -> bool {
-    duckiebot_io::logfile::is_log(path)
-}
-
-/// Ground truth from a CSV file or a bag's pose topic.
-fn truth_track(path: &std::path::Path) -> Result<duckiebot::calibration::TruthTrack, CliError> {
-    if !is_bag(path) {
-        return Ok(Truth::read(path)?.track());
-    }
-    let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
-    if x.truth.is_empty() {
-        return Err(CliError::input(anyhow!(
-            "{}: no ground-truth topic (geometry_msgs/PoseStamped, nav_msgs/Odometry or duckietown_msgs/Pose2DStamped)",
-            path.display()
-        )));
-    }
-    Ok(duckiebot::calibration::TruthTrack {
-        t: x.truth.iter().map(|r| r.0).collect(),
-        x: x.truth.iter().map(|r| r.1).collect(),
-        y: x.truth.iter().map(|r| r.2).collect(),
-        theta: Some(x.truth.iter().map(|r| r.3).collect()),
-    })
 }
 
 impl CalibrateArgs {
@@ -153,7 +129,11 @@ impl CalibrateArgs {
         let mut v: Vec<&Path> = match &self.method {
             Method::LeastSquares {
                 encoders, truth, ..
-            } => vec![encoders, truth],
+            } => encoders
+                .iter()
+                .map(PathBuf::as_path)
+                .chain([truth.as_path()])
+                .collect(),
             Method::Umbmark { errors, .. } => vec![errors],
             Method::TwoStep { straight, spin, .. } => vec![straight, spin],
             Method::Motor { log, .. } => vec![log],
@@ -199,9 +179,11 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 offset: finite("offset", *offset)?,
                 ..least_squares::Options::default()
             };
-            let track = truth_track(truth)?;
-            least_squares::calibrate(&robot, &angles(encoders, &robot)?, &track, &opt)
-                .map_err(failed)?
+            let (angles, origin) = angles(encoders, args, &robot)?;
+            let (truth, warnings) =
+                read_truth(truth, &args.topics.selection(), args.topics.time_unit)?;
+            crate::odometry::warn(warnings)?;
+            least_squares::calibrate(&robot, &angles, &truth.track(origin), &opt).map_err(failed)?
         }
         Method::Umbmark { errors, side } => {
             let runs = read_return_errors(duckiebot_io::input::open(errors)?, errors)?;
@@ -221,8 +203,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             };
             two_step::calibrate(
                 &robot,
-                &angles(straight, &robot)?,
-                &angles(spin, &robot)?,
+                &angles(std::slice::from_ref(straight), args, &robot)?.0,
+                &angles(std::slice::from_ref(spin), args, &robot)?.0,
                 &m,
             )
             .map_err(failed)?
@@ -232,6 +214,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 duckiebot_io::input::open(log)?,
                 log,
                 robot.ticks_per_revolution,
+                args.topics.time_unit,
             )?;
             duckiebot::calibration::motor::calibrate(&robot, &samples, *voltage).map_err(failed)?
         }

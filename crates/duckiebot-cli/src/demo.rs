@@ -9,7 +9,7 @@ use duckiebot::{
     track_error,
 };
 use duckiebot_io::output::prepare_dir;
-use duckiebot_io::write_file;
+use duckiebot_io::{Stamp, write_file};
 use plotters::style::RGBColor;
 use std::path::{Path as FsPath, PathBuf};
 
@@ -68,14 +68,17 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
         prepare_dir(&dir)?;
         write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |out| {
             for e in &events {
-                out.float(e.t()).text(e.wheel.name()).int(e.count).end()?;
+                out.stamp(Stamp(e.t_ns))
+                    .text(e.wheel.name())
+                    .int(e.count)
+                    .end()?;
             }
             Ok(())
         })?;
         write_csv(&dir.join("truth.csv"), "t,x,y,theta", |out| {
             for e in &events {
                 let q = path.pose_at(e.t());
-                out.float(e.t())
+                out.stamp(Stamp(e.t_ns))
                     .float(q.x)
                     .float(q.y)
                     .float(q.theta)
@@ -102,7 +105,7 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
                     let file = dir.join(format!("odometry-{}.csv", pairing.name()));
                     write_csv(&file, "t,x,y,theta", |out| {
                         for s in &est {
-                            out.float(s.t)
+                            out.stamp(Stamp::from_secs_f64(s.t).unwrap_or_default())
                                 .float(s.pose.x)
                                 .float(s.pose.y)
                                 .float(s.pose.theta)
@@ -260,7 +263,10 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
         prepare_dir(&dir)?;
         write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |w| {
             for e in &rec.events {
-                w.float(e.t()).text(e.wheel.name()).int(e.count).end()?;
+                w.stamp(Stamp(e.t_ns))
+                    .text(e.wheel.name())
+                    .int(e.count)
+                    .end()?;
             }
             Ok(())
         })?;
@@ -269,7 +275,7 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
             "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
             |w| {
                 for x in &rec.truth {
-                    w.float(x.t)
+                    w.stamp(Stamp::from_secs_f64(x.t).unwrap_or_default())
                         .float(x.pose.x)
                         .float(x.pose.y)
                         .float(x.pose.theta);

@@ -25,6 +25,11 @@ pub struct TopicArgs {
     /// Use the recorder's receive times instead of the header stamps.
     #[arg(long)]
     pub use_receive_time: bool,
+    /// Unit of a CSV file's `t` column: s, ms, us, ns (default: seconds,
+    /// and times that plainly are not are refused with the unit they look
+    /// like).
+    #[arg(long, default_value = "auto", value_name = "UNIT")]
+    pub time_unit: duckiebot_io::TimeUnit,
 }
 
 impl TopicArgs {
@@ -98,7 +103,10 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             )?;
             for t in &topics {
                 let (span, rate) = match t.span {
-                    Some((a, b)) if b > a => (b - a, (t.count as f64 - 1.0) / (b - a)),
+                    Some((a, b)) if b > a => {
+                        let span = b.seconds_since(a);
+                        (span, (t.count as f64 - 1.0) / span)
+                    }
                     _ => (0.0, 0.0),
                 };
                 outln!(
@@ -115,20 +123,26 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
         }
         LogsCommand::Export { file, out, topics } => {
             let x = extract(file, &topics.selection())?;
+            crate::odometry::warn(x.warnings.clone())?;
             duckiebot_io::output::prepare_dir(out)?;
-            write_csv(&out.join("encoders.csv"), "t,wheel,ticks", |w| {
-                for &(t, wheel, ticks) in &x.events {
-                    w.float(t).text(wheel.name()).int(ticks).end()?;
-                }
-                Ok(())
-            })?;
+            let encoders = out.join("encoders.csv");
+            if x.events.is_empty() {
+                duckiebot_io::output::remove_stale(&encoders)?;
+            } else {
+                write_csv(&encoders, "t,wheel,ticks", |w| {
+                    for &(t, wheel, ticks) in &x.events {
+                        w.stamp(t).text(wheel.name()).int(ticks).end()?;
+                    }
+                    Ok(())
+                })?;
+            }
             let commands = out.join("commands.csv");
             if x.commands.is_empty() {
                 duckiebot_io::output::remove_stale(&commands)?;
             } else {
                 write_csv(&commands, "t,left,right", |w| {
                     for &(t, l, r) in &x.commands {
-                        w.float(t).float(l).float(r).end()?;
+                        w.stamp(t).float(l).float(r).end()?;
                     }
                     Ok(())
                 })?;
@@ -139,7 +153,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             } else {
                 write_csv(&truth, "t,x,y,theta", |w| {
                     for &(t, px, py, th) in &x.truth {
-                        w.float(t).float(px).float(py).float(th).end()?;
+                        w.stamp(t).float(px).float(py).float(th).end()?;
                     }
                     Ok(())
                 })?;
@@ -147,6 +161,9 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             let names = ["left encoder", "right encoder", "commands", "truth"];
             for (name, topic) in names.iter().zip(&x.topics) {
                 errln!("{name:<14} {}", topic.as_deref().unwrap_or("(none)"))?;
+            }
+            for note in x.encoder_note.iter().chain(&x.truth_note) {
+                errln!("note: {note}")?;
             }
             errln!(
                 "wrote {} encoder events, {} commands, {} truth poses to {}",

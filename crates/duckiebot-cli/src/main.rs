@@ -20,6 +20,7 @@ mod odometry;
 mod plot;
 mod progress;
 mod simulate;
+mod units;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;

@@ -1,30 +1,35 @@
-//! `duckiebot odometry LOG.csv`.
+//! `duckiebot odometry LOG`.
 
-use crate::{CliError, RobotArgs};
+use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{Pairing, PoseStep, WheelNoise};
+use duckiebot_io::logfile::{Encoders, is_log, open_encoders, read_truth};
 use duckiebot_io::{
-    BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, OdometrySummary, Output, OutputError,
-    Truth, pose_header, run_odometry,
+    BackgroundWriter, CsvOut, EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output,
+    OutputError, Truth, pose_header, run_odometry,
 };
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct OdometryArgs {
-    /// Encoder log: `t,left,right` (paired cumulative ticks) or
-    /// `t,wheel,ticks` (one row per encoder message), or a ROS 1 bag (.bag).
-    log: PathBuf,
+    /// Encoder log: a CSV file (`t,left,right` paired cumulative ticks, or
+    /// `t,wheel,ticks` one row per encoder message), a ROS 1 bag or an MCAP
+    /// file; or two one-wheel CSV files, left then right (`t,ticks`, or
+    /// `rostopic echo -p` of each tick topic).
+    #[arg(required = true, num_args = 1..=2, value_name = "LOG")]
+    log: Vec<PathBuf>,
     #[command(flatten)]
     topics: crate::logs::TopicArgs,
     /// Pose step: euler, euler-new-heading, midpoint or exact.
     #[arg(long, default_value = "exact")]
     method: PoseStep,
-    /// Output CSV `t,x,y,theta` (standard output when absent or `-`); with
-    /// a bag or MCAP input, `.mcap` writes poses and ticks for Foxglove.
+    /// Output CSV `t,x,y,theta` (standard output when absent or `-`);
+    /// `.mcap` writes poses (and a log's ticks) for Foxglove.
     #[arg(long, value_name = "OUT.csv")]
     out: Option<PathBuf>,
-    /// Ground truth `t,x,y[,theta]`, for the final and RMS position error.
-    #[arg(long, value_name = "TRUTH.csv")]
+    /// Ground truth (CSV `t,x,y[,theta]`, or a bag or MCAP file with a
+    /// pose topic), for the final and RMS position error.
+    #[arg(long, value_name = "TRUTH")]
     truth: Option<PathBuf>,
     /// Wheel noise k_r,k_l (m): adds var_x,var_y,var_theta (SPEC §5).
     #[arg(long, value_name = "KR,KL")]
@@ -62,7 +67,7 @@ fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
 impl OdometryArgs {
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
-        let mut v = vec![self.log.as_path()];
+        let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();
         v.extend(self.truth.as_deref());
         v.extend(self.robot.inputs());
         v
@@ -72,14 +77,34 @@ impl OdometryArgs {
     pub fn outputs(&self) -> Vec<PathBuf> {
         self.out.iter().cloned().collect()
     }
+
+    fn mcap_out(&self) -> Option<&Path> {
+        self.out
+            .as_deref()
+            .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+    }
 }
+
+/// Prints what reading the logs found worth saying.
+pub fn warn(warnings: Vec<String>) -> Result<(), CliError> {
+    for w in warnings {
+        errln!("warning: {w}")?;
+    }
+    Ok(())
+}
+
+/// The longest silence `--max-gap` may bridge: beyond a minute a wheel is
+/// not silent, it is stopped (and the queue of events waiting for it grows
+/// with the log).
+const MAX_GAP_LIMIT: f64 = 60.0;
 
 pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     let noise = args.covariance.as_deref().map(parse_noise).transpose()?;
-    if !(args.max_gap.is_finite() && args.max_gap >= 0.0) {
+    if !(args.max_gap.is_finite() && (0.0..=MAX_GAP_LIMIT).contains(&args.max_gap)) {
         return Err(CliError::input(anyhow::anyhow!(
-            "--max-gap must be a number of seconds ≥ 0"
+            "--max-gap must be a number of seconds from 0 to {MAX_GAP_LIMIT}, got {}",
+            args.max_gap
         )));
     }
     let config = OdometryConfig {
@@ -93,71 +118,93 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         max_gap: args.max_gap,
         noise,
     };
-    let truth = args.truth.as_deref().map(Truth::read).transpose()?;
-    if duckiebot_io::logfile::is_log(&args.log) {
-        let x = duckiebot_io::logfile::extract(&args.log, &args.topics.selection())?;
-        if let Some(path) = args
-            .out
-            .as_ref()
-            .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
-        {
-            let summary = write_mcap(path, &args.log, x.events, &config, truth.as_ref())?;
-            return report(&args.log, &summary);
+    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
+    let truth = match &args.truth {
+        Some(p) => {
+            let (t, warnings) = read_truth(p, &sel, unit)?;
+            warn(warnings)?;
+            Some(t)
         }
-        let mut log = duckiebot_io::EventList::new(x.events, &args.log);
-        let summary = write_poses(
-            args,
-            &mut log,
-            &config,
-            truth.as_ref(),
-            pose_header(noise.is_some()),
-        )?;
-        return report(&args.log, &summary);
-    }
-    let file = duckiebot_io::input::open(&args.log)?;
-    let bar = crate::progress::bytes(
-        file.metadata().map_or(0, |m| m.len()),
-        args.log.display().to_string(),
-    );
-    let mut log = EncoderCsv::from_reader(bar.wrap_read(file), &args.log)?;
-    let header = pose_header(noise.is_some());
-    let summary = write_poses(args, &mut log, &config, truth.as_ref(), header)?;
-    bar.finish_and_clear();
-    report(&args.log, &summary)
+        None => None,
+    };
+    let name = &args.log[0];
+    let summary = match args.log.as_slice() {
+        // One CSV file: streamed, with a progress bar on a terminal.
+        [one] if !is_log(one) => {
+            let file = duckiebot_io::input::open(one)?;
+            let bar = crate::progress::bytes(
+                file.metadata().map_or(0, |m| m.len()),
+                one.display().to_string(),
+            );
+            let mut log = EncoderCsv::with_unit(bar.wrap_read(file), one, unit)?.whole_log()?;
+            let summary = match args.mcap_out() {
+                Some(path) => write_mcap(path, &mut log, &config, truth.as_ref())?,
+                None => write_poses(args, &mut log, &config, truth.as_ref())?,
+            };
+            bar.finish_and_clear();
+            summary
+        }
+        _ => {
+            let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
+            warn(warnings)?;
+            match args.mcap_out() {
+                Some(path) => write_mcap(path, &mut log, &config, truth.as_ref())?,
+                None => write_poses(args, &mut log, &config, truth.as_ref())?,
+            }
+        }
+    };
+    report(name, &summary, truth.as_ref())
 }
 
 /// Runs the job into an MCAP file: poses as foxglove.PoseInFrame on
-/// /duckiebot/odometry and the encoder ticks beside them.
+/// /duckiebot/odometry, with a log's encoder ticks beside them.
 fn write_mcap(
     path: &Path,
-    log: &Path,
-    events: Vec<(f64, duckiebot::Wheel, i64)>,
+    log: &mut impl AsTicks,
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, CliError> {
     let failed = |e: std::io::Error| OutputError::io(path, e);
     let mut out = duckiebot_io::mcapfile::McapPoses::create(path, "/duckiebot/odometry")?;
-    for &(t, w, c) in &events {
+    for &(t, w, c) in log.ticks() {
         out.tick(t, w, c).map_err(failed)?;
     }
-    let mut source = duckiebot_io::EventList::new(events, log);
-    let summary = run_odometry(&mut source, &mut out, config, truth)?;
+    let summary = run_odometry(log, &mut out, config, truth)?;
     out.commit()?;
     Ok(summary)
+}
+
+/// An encoder source whose ticks can be copied into an MCAP output.
+trait AsTicks: EncoderSource {
+    /// The events held in memory (none for a streamed CSV).
+    fn ticks(&self) -> &[(duckiebot_io::Stamp, duckiebot::Wheel, i64)] {
+        &[]
+    }
+}
+
+impl<R: std::io::Read> AsTicks for EncoderCsv<R> {}
+
+impl AsTicks for Encoders {
+    fn ticks(&self) -> &[(duckiebot_io::Stamp, duckiebot::Wheel, i64)] {
+        match self {
+            Encoders::Messages(m) => &m.events,
+            _ => &[],
+        }
+    }
 }
 
 /// Runs the job from `log` into --out or standard output. Output goes
 /// through a writer thread, so that writing overlaps the work.
 fn write_poses(
     args: &OdometryArgs,
-    log: &mut impl duckiebot_io::EncoderSource,
+    log: &mut impl EncoderSource,
     config: &OdometryConfig,
     truth: Option<&Truth>,
-    header: &str,
 ) -> Result<OdometrySummary, CliError> {
     let path = args.out.as_deref().unwrap_or(Path::new("-"));
     let failed = |e: std::io::Error| CliError::from(OutputError::io(path, e));
     let out = Output::create(path)?;
+    let header = pose_header(config.noise.is_some());
     let mut out = CsvOut::new(BackgroundWriter::new(out), header).map_err(failed)?;
     let summary = run_odometry(log, &mut out, config, truth).map_err(|e| match e {
         duckiebot_io::PipelineError::Output(e) => failed(e),
@@ -170,10 +217,10 @@ fn write_poses(
     Ok(summary)
 }
 
-fn report(log: &Path, s: &OdometrySummary) -> Result<(), CliError> {
+fn report(log: &Path, s: &OdometrySummary, truth: Option<&Truth>) -> Result<(), CliError> {
     let p = s.final_pose;
-    crate::errln!(
-        "{}: {} rows, {:.3} s to {:.3} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
+    errln!(
+        "{}: {} rows, {} s to {} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
         log.display(),
         s.rows,
         s.t_first,
@@ -183,18 +230,27 @@ fn report(log: &Path, s: &OdometrySummary) -> Result<(), CliError> {
         p.theta,
         s.distance
     )?;
-    if let Some(e) = &s.error {
-        if e.compared == 0 {
-            crate::errln!("truth: no estimate falls inside the truth's time span")?;
-        } else {
-            crate::errln!(
-                "truth: {} rows compared; final position error {:.2} mm, RMS {:.2} mm, max {:.2} mm",
-                e.compared,
-                e.final_error * 1e3,
-                e.rms_error * 1e3,
-                e.max_error * 1e3
-            )?;
+    match (&s.error, truth) {
+        (Some(e), Some(truth)) if e.compared == 0 => {
+            let (a, b) = truth.span();
+            let miss = if a > s.t_last {
+                a.seconds_since(s.t_last)
+            } else {
+                s.t_first.seconds_since(b)
+            };
+            errln!(
+                "truth: no estimate falls inside the truth's time span: the truth runs {a} s to {b} s, the log {} s to {} s, {miss:.3} s apart (different clocks? a CSV in other units?)",
+                s.t_first,
+                s.t_last
+            )
         }
+        (Some(e), _) => errln!(
+            "truth: {} rows compared; final position error {:.2} mm, RMS {:.2} mm, max {:.2} mm",
+            e.compared,
+            e.final_error * 1e3,
+            e.rms_error * 1e3,
+            e.max_error * 1e3
+        ),
+        _ => Ok(()),
     }
-    Ok(())
 }

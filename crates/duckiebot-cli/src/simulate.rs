@@ -1,5 +1,10 @@
 //! `duckiebot simulate`: a model driven by a scenario or a commands file;
 //! writes the truth, the encoder events and a picture.
+//!
+//! Before anything runs, the run is sized: steps, encoder messages, truth
+//! rows and bytes of output, each against a limit the user can lift
+//! (`--max-steps`, `--max-output`), and the step against the model's
+//! shortest time constant.
 
 use crate::plot::{Series, trajectories};
 use crate::{CliError, RobotArgs, errln, finite};
@@ -7,10 +12,10 @@ use anyhow::anyhow;
 use clap::Args;
 use duckiebot::{
     Command, Direction, EncoderBank, EncoderLog, Imperfections, Integrator, ModelKind, Output,
-    RobotParams, Scenario, Simulator, TruthSample, run,
+    RobotParams, Scenario, Schedule, Simulator, TruthSample, run,
 };
 use duckiebot_io::{
-    BackgroundWriter, CommandInput, CsvOut, OutputError, read_commands, write_file,
+    BackgroundWriter, CommandInput, CsvOut, OutputError, Stamp, read_commands, write_file,
 };
 use plotters::style::RGBColor;
 use std::path::{Path, PathBuf};
@@ -23,7 +28,7 @@ pub struct SimulateArgs {
     /// euler, rk4 or dopri5 (adaptive).
     #[arg(long, default_value = "rk4")]
     integrator: String,
-    /// dopri5's absolute and relative tolerance.
+    /// dopri5's absolute and relative tolerance (1e-14 to 0.1).
     #[arg(long, default_value_t = 1e-9, allow_negative_numbers = true)]
     tolerance: f64,
     /// A built-in manoeuvre: straight, spin, circle, square-cw, square-ccw,
@@ -35,7 +40,8 @@ pub struct SimulateArgs {
     )]
     scenario: Option<Scenario>,
     /// Commands CSV `t,left,right` (see --input) or `t,v,omega`, each row
-    /// held until the next; or a ROS 1 bag's wheel commands.
+    /// held until the next, over their own time span (epoch stamps
+    /// included); or a bag's or MCAP file's wheel commands.
     #[arg(long, value_name = "FILE.csv")]
     commands: Option<PathBuf>,
     /// How the left/right columns of --commands are read.
@@ -44,9 +50,12 @@ pub struct SimulateArgs {
     /// Time step, s.
     #[arg(long, default_value_t = 0.005, allow_negative_numbers = true)]
     dt: f64,
-    /// Length of the run, s (default: the scenario's, or the last command's time).
+    /// Length of the run, s (default: the scenario's, or the commands' span).
     #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
+    /// Rows of truth.csv per second (at most one per step).
+    #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
+    truth_rate: f64,
     /// Seed of every random part (jitter, slip noise, missed pulses).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -54,6 +63,12 @@ pub struct SimulateArgs {
     /// file (truth as foxglove.PoseInFrame, encoder ticks) with a `.svg` beside it.
     #[arg(long)]
     out: PathBuf,
+    /// The most steps a run may take.
+    #[arg(long, default_value_t = MAX_STEPS)]
+    max_steps: u64,
+    /// The most output a run may write: bytes, or with a unit (500MB, 2GB, 1GiB).
+    #[arg(long, default_value = "2GB", value_parser = crate::units::parse_size)]
+    max_output: u64,
     /// The true left wheel radius, m (an imperfect robot).
     #[arg(long, allow_negative_numbers = true)]
     wheel_radius_left: Option<f64>,
@@ -75,7 +90,7 @@ pub struct SimulateArgs {
     /// Yaw disturbance torque on the chassis (dynamic model), N·m.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     torque_disturbance: f64,
-    /// Encoder publish rate per wheel, Hz.
+    /// Encoder publish rate per wheel, Hz (at most 10 kHz).
     #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     encoder_rate: f64,
     /// Encoders with a direction channel (the Duckiebot's take the sign of
@@ -83,8 +98,20 @@ pub struct SimulateArgs {
     #[arg(long)]
     quadrature: bool,
     #[command(flatten)]
+    topics: crate::logs::TopicArgs,
+    #[command(flatten)]
     robot: RobotArgs,
 }
+
+/// The default limit on steps: 10⁸ (about 15 s of the dynamic model on
+/// RK4 here, 10 GB of truth at one row per step).
+const MAX_STEPS: u64 = 100_000_000;
+
+/// Bytes per row, roughly, of each output (for the size estimate).
+const TRUTH_ROW_BYTES: u64 = 160;
+const EVENT_ROW_BYTES: u64 = 32;
+const MCAP_POSE_BYTES: u64 = 260;
+const MCAP_TICK_BYTES: u64 = 160;
 
 fn bad(message: String) -> CliError {
     CliError::input(anyhow!(message))
@@ -110,7 +137,8 @@ fn true_robot(args: &SimulateArgs) -> Result<RobotParams, CliError> {
 fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {
     let parsed = text
         .split_once(',')
-        .and_then(|(a, b)| Some([a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?]));
+        .and_then(|(a, b)| Some([a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?]))
+        .filter(|v| v.iter().all(|x| x.is_finite()));
     parsed.ok_or_else(|| bad(format!("--{name} takes two numbers L,R, got '{text}'")))
 }
 
@@ -153,12 +181,12 @@ enum Outputs {
 }
 
 impl Outputs {
-    fn truth(&mut self, s: &TruthSample) -> std::io::Result<()> {
+    fn truth(&mut self, t: Stamp, s: &TruthSample) -> std::io::Result<()> {
         match self {
             Outputs::Csv { truth, .. } => {
                 let w = truth
                     .csv
-                    .float(s.t)
+                    .stamp(t)
                     .float(s.pose.x)
                     .float(s.pose.y)
                     .float(s.pose.theta);
@@ -169,6 +197,7 @@ impl Outputs {
             Outputs::Mcap(m) => {
                 use duckiebot_io::PoseSink;
                 m.pose(
+                    t,
                     &duckiebot::OdometrySample {
                         t: s.t,
                         pose: s.pose,
@@ -179,15 +208,12 @@ impl Outputs {
         }
     }
 
-    fn event(&mut self, e: &duckiebot::EncoderEvent) -> std::io::Result<()> {
+    fn event(&mut self, t: Stamp, e: &duckiebot::EncoderEvent) -> std::io::Result<()> {
         match self {
-            Outputs::Csv { events, .. } => events
-                .csv
-                .float(e.t())
-                .text(e.wheel.name())
-                .int(e.count)
-                .end(),
-            Outputs::Mcap(m) => m.tick(e.t(), e.wheel, e.count),
+            Outputs::Csv { events, .. } => {
+                events.csv.stamp(t).text(e.wheel.name()).int(e.count).end()
+            }
+            Outputs::Mcap(m) => m.tick(t, e.wheel, e.count),
         }
     }
 
@@ -228,11 +254,147 @@ impl SimulateArgs {
     }
 }
 
+/// The commands of --commands: times in seconds from the first command,
+/// and that first command's stamp (the run's clock starts there).
+fn read_schedule(
+    args: &SimulateArgs,
+    path: &Path,
+) -> Result<(Vec<(f64, Command)>, Stamp), CliError> {
+    let rows: Vec<(Stamp, Command)> = if duckiebot_io::logfile::is_log(path) {
+        // A log: its wheel commands (duty cycles).
+        let x = duckiebot_io::logfile::extract(path, &args.topics.selection())?;
+        crate::odometry::warn(x.warnings)?;
+        if x.commands.is_empty() {
+            return Err(bad(format!(
+                "{}: no duckietown_msgs/WheelsCmdStamped messages (name the topic with --cmd-topic)",
+                path.display()
+            )));
+        }
+        x.commands
+            .iter()
+            .map(|&(t, l, r)| (t, Command::Duty(l, r)))
+            .collect()
+    } else {
+        let input = match args.input.as_str() {
+            "voltage" => CommandInput::Voltage,
+            "wheel-speed" => CommandInput::WheelSpeed,
+            "twist" => CommandInput::Twist,
+            _ => CommandInput::Duty,
+        };
+        read_commands(
+            duckiebot_io::input::open(path)?,
+            path,
+            input,
+            args.topics.time_unit,
+        )?
+    };
+    let origin = rows[0].0;
+    Ok((
+        rows.into_iter()
+            .map(|(t, c)| (t.seconds_since(origin), c))
+            .collect(),
+        origin,
+    ))
+}
+
+/// How big a run is, computed before it starts.
+struct Size {
+    steps: u64,
+    truth_rows: u64,
+    events: u64,
+    bytes: u64,
+}
+
+impl Size {
+    fn of(args: &SimulateArgs, duration: f64, dt: f64) -> Self {
+        let steps_f = (duration / dt).round();
+        let steps = if steps_f >= u64::MAX as f64 {
+            u64::MAX
+        } else {
+            steps_f as u64
+        };
+        let truth_f = (duration * args.truth_rate).min(steps_f) + 2.0;
+        let events_f = 2.0 * (duration * args.encoder_rate + 1.0);
+        let (tb, eb) = if args.is_mcap() {
+            (MCAP_POSE_BYTES, MCAP_TICK_BYTES)
+        } else {
+            (TRUTH_ROW_BYTES, EVENT_ROW_BYTES)
+        };
+        let bytes_f = truth_f * tb as f64 + events_f * eb as f64;
+        let whole = |x: f64| if x >= 1.8e19 { u64::MAX } else { x as u64 };
+        Self {
+            steps,
+            truth_rows: whole(truth_f),
+            events: whole(events_f),
+            bytes: whole(bytes_f),
+        }
+    }
+
+    /// Refuses a run beyond the limits, saying what it would be.
+    fn check(&self, args: &SimulateArgs) -> Result<(), CliError> {
+        if self.steps > args.max_steps {
+            return Err(bad(format!(
+                "this run would take {} steps (--duration / --dt), more than the limit of {}: give a larger --dt, a shorter --duration, or --max-steps {} to run it anyway",
+                self.steps, args.max_steps, self.steps
+            )));
+        }
+        if self.bytes > args.max_output {
+            return Err(bad(format!(
+                "this run would write about {} ({} truth rows, {} encoder messages), more than the limit of {}: lower --truth-rate or --encoder-rate, shorten --duration, or give --max-output {} to write it anyway",
+                crate::units::show_size(self.bytes),
+                self.truth_rows,
+                self.events,
+                crate::units::show_size(args.max_output),
+                crate::units::show_size(self.bytes.saturating_mul(11) / 10)
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Refuses a step the integrator cannot take stably on this model: above
+/// its stability limit times the model's shortest time constant.
+fn check_step(
+    model: ModelKind,
+    integrator: &Integrator,
+    params: &RobotParams,
+    dt: f64,
+) -> Result<(), CliError> {
+    let (Some(limit), Some(fastest)) = (
+        integrator.stability_limit(),
+        model
+            .time_constants(params)
+            .into_iter()
+            .min_by(|a, b| a.seconds.total_cmp(&b.seconds)),
+    ) else {
+        return Ok(());
+    };
+    if dt > limit * fastest.seconds {
+        return Err(bad(format!(
+            "--dt {dt} s is too long for {} on the {} model: its shortest time constant is {} ({:.4} s), and {} is stable only for steps up to {limit} times that ({:.4} s); use --dt {:.2e} or less (a tenth of the time constant, for accuracy), or --integrator dopri5",
+            integrator.name(),
+            model,
+            fastest.what,
+            fastest.seconds,
+            integrator.name(),
+            limit * fastest.seconds,
+            fastest.seconds / 10.0
+        )));
+    }
+    Ok(())
+}
+
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let params = true_robot(args)?;
     let dt = finite("dt", args.dt)?;
     if dt <= 0.0 {
         return Err(bad(format!("--dt must be greater than zero, got {dt}")));
+    }
+    if !(args.tolerance.is_finite() && (1e-14..=0.1).contains(&args.tolerance)) {
+        return Err(bad(format!(
+            "--tolerance must lie in 1e-14..0.1, got {}",
+            args.tolerance
+        )));
     }
     let integrator = match args.integrator.as_str() {
         "dopri5" => Integrator::Dopri5 {
@@ -241,8 +403,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         },
         other => other.parse::<Integrator>().map_err(CliError::input)?,
     };
-    if !(args.tolerance > 0.0 && args.tolerance.is_finite()) {
-        return Err(bad("--tolerance must be a positive number".into()));
+    for (name, v) in [
+        ("slip-noise", args.slip_noise),
+        ("missed-pulse", args.missed_pulse),
+        ("torque-disturbance", args.torque_disturbance),
+    ] {
+        finite(name, v)?;
     }
     let flaws = Imperfections {
         slip: args
@@ -255,8 +421,17 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         missed_pulse: args.missed_pulse,
         torque_disturbance: args.torque_disturbance,
     };
-    if !(args.encoder_rate > 0.0 && args.encoder_rate.is_finite()) {
-        return Err(bad("--encoder-rate must be a positive number of Hz".into()));
+    if !(args.encoder_rate > 0.0 && args.encoder_rate <= 1e4) {
+        return Err(bad(format!(
+            "--encoder-rate must be a number of Hz in (0, 10000], got {}",
+            args.encoder_rate
+        )));
+    }
+    if !(args.truth_rate > 0.0 && args.truth_rate.is_finite()) {
+        return Err(bad(format!(
+            "--truth-rate must be a positive number of Hz, got {}",
+            args.truth_rate
+        )));
     }
     let log = EncoderLog {
         rate_hz: [args.encoder_rate; 2],
@@ -268,40 +443,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         seed: args.seed,
         ..EncoderLog::default()
     };
-    // The command source.
-    let schedule = match &args.commands {
-        // A bag: its wheel commands (duty cycles).
-        Some(path) if duckiebot_io::logfile::is_log(path) => {
-            let x = duckiebot_io::logfile::extract(path, &duckiebot_io::bag::Selection::default())?;
-            if x.commands.is_empty() {
-                return Err(bad(format!(
-                    "{}: no duckietown_msgs/WheelsCmdStamped topic",
-                    path.display()
-                )));
-            }
-            let t0 = x.commands[0].0;
-            // Times from the first command, as a commands file would have them.
-            Some(
-                x.commands
-                    .iter()
-                    .map(|&(t, l, r)| (t - t0, Command::Duty(l, r)))
-                    .collect(),
-            )
-        }
+    let (schedule, origin) = match &args.commands {
         Some(path) => {
-            let input = match args.input.as_str() {
-                "voltage" => CommandInput::Voltage,
-                "wheel-speed" => CommandInput::WheelSpeed,
-                "twist" => CommandInput::Twist,
-                _ => CommandInput::Duty,
-            };
-            Some(read_commands(
-                duckiebot_io::input::open(path)?,
-                path,
-                input,
-            )?)
+            let (rows, origin) = read_schedule(args, path)?;
+            (Some(Schedule::new(rows)), origin)
         }
-        None => None,
+        None => (None, Stamp::default()),
     };
     let duration = match (args.duration, &schedule, args.scenario) {
         (Some(d), _, _) => {
@@ -313,10 +460,26 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             }
             d
         }
-        (None, Some(rows), _) => rows.last().map_or(0.0, |r| r.0).max(dt),
+        (None, Some(s), _) if s.last_time() > 0.0 => s.last_time(),
+        (None, Some(_), _) => {
+            return Err(bad(
+                "the commands span no time (one row, or all at one instant): give --duration"
+                    .into(),
+            ));
+        }
         (None, None, Some(s)) => s.duration(),
-        (None, None, None) => unreachable!("clap requires --scenario or --commands"),
+        (None, None, None) => {
+            return Err(bad("give --scenario NAME or --commands FILE".into()));
+        }
     };
+    if dt > duration {
+        return Err(bad(format!(
+            "--dt {dt} s is longer than the run ({duration} s): nothing would be simulated"
+        )));
+    }
+    let size = Size::of(args, duration, dt);
+    size.check(args)?;
+    check_step(args.model, &integrator, &params, dt)?;
     let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
         .map_err(CliError::input)?;
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
@@ -334,7 +497,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             events: OutFile::create(args.out.join("encoders.csv"), "t,wheel,ticks")?,
         }
     };
-    let steps = (duration / dt).round() as u64;
+    let steps = size.steps;
     let what = args.scenario.map_or_else(
         || {
             args.commands
@@ -348,21 +511,17 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut plotted: Vec<(f64, f64)> = Vec::new();
     let (mut n, mut distance, mut last): (u64, f64, Option<TruthSample>) = (0, 0.0, None);
     let mut failed: Option<std::io::Error> = None;
+    // Truth rows at the steps that reach each 1/truth-rate mark.
+    let period = 1.0 / args.truth_rate;
+    let mut next_row = 0.0;
     let mut driver = args.scenario.map(Scenario::driver);
-    let mut next_row = 0usize;
+    let mut schedule = schedule;
     let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
-        if let Some(d) = driver.as_mut() {
-            return Some(d.command(t, &truth.pose));
+        match (driver.as_mut(), schedule.as_mut()) {
+            (Some(d), _) => Some(d.command(t, &truth.pose)),
+            (None, Some(s)) => s.at(t),
+            (None, None) => None,
         }
-        let rows = schedule.as_ref()?;
-        let mut c = None;
-        // Zero-order hold: the last row at or before t (before the first
-        // row, at rest).
-        while next_row < rows.len() && rows[next_row].0 <= t + 1e-12 {
-            c = Some(rows[next_row].1);
-            next_row += 1;
-        }
-        c
     };
     let result = run(&mut sim, &mut bank, duration, dt, commands, |o| match o {
         Output::Truth(s) => {
@@ -374,21 +533,38 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
                 bar.set_position(n);
             }
             n += 1;
-            last = Some(s);
-            if let Err(e) = outputs.truth(&s) {
-                failed.get_or_insert(e);
+            let final_step = n > steps;
+            if s.t >= next_row - 1e-9 * period || final_step {
+                next_row = ((s.t / period + 1e-6).floor() + 1.0) * period;
+                if let Err(e) = outputs.truth(origin.plus_seconds(s.t), &s) {
+                    failed.get_or_insert(e);
+                }
             }
+            last = Some(s);
         }
         Output::Encoder(e) => {
-            if let Err(e) = outputs.event(&e) {
+            if let Err(e) = outputs.event(Stamp(origin.0.saturating_add(e.t_ns)), &e) {
                 failed.get_or_insert(e);
             }
         }
     });
     bar.finish_and_clear();
     result.map_err(|e| {
+        let fastest = args
+            .model
+            .time_constants(&params)
+            .into_iter()
+            .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+            .map_or(String::new(), |c| {
+                format!(
+                    "; the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",
+                    c.what,
+                    c.seconds,
+                    c.seconds / 10.0
+                )
+            });
         CliError::failure(anyhow!(
-            "simulation stopped at t = {:.3} s: {e}",
+            "the simulation stopped at t = {:.3} s: {e}{fastest}",
             sim.time()
         ))
     })?;
@@ -396,7 +572,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         return Err(io_failure(&args.out, e));
     }
     outputs.commit()?;
-    let end = last.expect("the first sample is always written");
+    let end = last.ok_or_else(|| CliError::failure(anyhow!("the simulation produced nothing")))?;
     plotted.push((end.pose.x, end.pose.y));
     let svg = trajectories(
         &format!("{what}: {} model, {} (truth)", args.model, params.name),
@@ -431,12 +607,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, and the encoder ticks) and {}",
             args.out.display(),
             svg_path.display()
-        )?;
+        )
     } else {
         errln!(
             "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
             args.out.display()
-        )?;
+        )
     }
-    Ok(())
 }

@@ -11,6 +11,7 @@
 //! the header stamps, or the recorder's receive times when asked.
 
 use crate::error::InputError;
+use crate::time::Stamp;
 use duckiebot::Wheel;
 use std::collections::HashMap;
 use std::path::Path;
@@ -40,8 +41,8 @@ pub struct Topic {
     pub msg_type: String,
     /// Messages.
     pub count: u64,
-    /// Receive time of the first and last message, s.
-    pub span: Option<(f64, f64)>,
+    /// Receive time of the first and last message.
+    pub span: Option<(Stamp, Stamp)>,
     /// Longest time between two messages, s.
     pub max_gap: f64,
 }
@@ -113,13 +114,15 @@ pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
     info_of(&BagMessages(path))
 }
 
-/// The topics of a log with their counts, time spans and longest gaps.
+/// The topics of a log with their counts, time spans and longest gaps
+/// (one pass; a topic is found by hash, so a log of many topics takes
+/// linear time).
 pub(crate) fn info_of(log: &impl LogMessages) -> Result<Vec<Topic>, InputError> {
     let mut topics: Vec<Topic> = Vec::new();
-    let mut last: HashMap<String, u64> = HashMap::new();
+    let mut index: HashMap<String, (usize, u64)> = HashMap::new();
     log.for_each(&mut |topic, tp, t, _, _| {
-        let i = match topics.iter().position(|x| x.name == topic) {
-            Some(i) => i,
+        let (i, last) = match index.get_mut(topic) {
+            Some((i, last)) => (*i, Some(std::mem::replace(last, t))),
             None => {
                 topics.push(Topic {
                     name: topic.to_owned(),
@@ -128,14 +131,15 @@ pub(crate) fn info_of(log: &impl LogMessages) -> Result<Vec<Topic>, InputError> 
                     span: None,
                     max_gap: 0.0,
                 });
-                topics.len() - 1
+                index.insert(topic.to_owned(), (topics.len() - 1, t));
+                (topics.len() - 1, None)
             }
         };
         let x = &mut topics[i];
-        let ts = t as f64 / 1e9;
+        let ts = Stamp(i64::try_from(t).unwrap_or(i64::MAX));
         x.count += 1;
         x.span = Some(x.span.map_or((ts, ts), |(a, b)| (a.min(ts), b.max(ts))));
-        if let Some(prev) = last.insert(topic.to_owned(), t) {
+        if let Some(prev) = last {
             x.max_gap = x.max_gap.max(t.saturating_sub(prev) as f64 / 1e9);
         }
         Ok(())
@@ -163,13 +167,29 @@ pub struct Selection {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Extract {
     /// Encoder messages (t, wheel, cumulative count).
-    pub events: Vec<(f64, Wheel, i64)>,
+    pub events: Vec<(Stamp, Wheel, i64)>,
     /// Wheel commands (t, left, right) duty cycles.
-    pub commands: Vec<(f64, f64, f64)>,
+    pub commands: Vec<(Stamp, f64, f64)>,
     /// Ground truth (t, x, y, θ).
-    pub truth: Vec<(f64, f64, f64, f64)>,
+    pub truth: Vec<(Stamp, f64, f64, f64)>,
     /// The topics used: left, right, commands, truth.
     pub topics: [Option<String>; 4],
+    /// Why no ground-truth topic was taken, when none was.
+    pub truth_note: Option<String>,
+    /// Why there are no encoder events for both wheels, when there are not.
+    pub encoder_note: Option<String>,
+    /// What the user should know (times taken from the recorder, …).
+    pub warnings: Vec<String>,
+}
+
+impl Extract {
+    /// Refuses a log without both wheels' encoder messages.
+    pub fn require_encoders(&self, path: &Path) -> Result<(), InputError> {
+        match &self.encoder_note {
+            Some(note) => Err(InputError::at(path, None, None, note.clone())),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Little-endian ROS 1 deserialisation with bounds checks.
@@ -209,12 +229,18 @@ impl<'a> Reader<'a> {
         self.string()?;
         Some(u64::from(sec) * 1_000_000_000 + u64::from(nsec))
     }
-    /// geometry_msgs/Pose → (x, y, yaw).
+    /// geometry_msgs/Pose → (x, y, yaw); the yaw is NaN for a zero
+    /// quaternion (refused by the extraction, naming the message).
     fn pose(&mut self) -> Option<(f64, f64, f64)> {
         let (x, y, _z) = (self.f64()?, self.f64()?, self.f64()?);
         let (qx, qy, qz, qw) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
-        Some((x, y, duckiebot::yaw_from_quaternion(qx, qy, qz, qw)))
+        Some((x, y, yaw_or_nan(qx, qy, qz, qw)))
     }
+}
+
+/// The yaw of a quaternion (normalised), NaN for a zero one.
+pub(crate) fn yaw_or_nan(x: f64, y: f64, z: f64, w: f64) -> f64 {
+    duckiebot::yaw_of_quaternion(x, y, z, w).unwrap_or(f64::NAN)
 }
 
 /// A decoded message of the types this tool reads.
@@ -258,47 +284,143 @@ pub fn decode(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
     Some((stamp, m))
 }
 
-/// Chooses a topic of `types`: the named one (checked), or the one whose
-/// name contains `hint`, or the only one of those types.
-fn choose(
+/// The named topic, checked against `types`.
+fn named(
     path: &Path,
     topics: &[Topic],
-    named: &Option<String>,
+    name: &str,
     types: &[&str],
-    hint: &str,
     what: &str,
-) -> Result<Option<String>, InputError> {
-    if let Some(name) = named {
-        let t = topics.iter().find(|t| &t.name == name).ok_or_else(|| {
-            InputError::at(path, None, None, format!("no topic '{name}' in the bag"))
-        })?;
-        if !types.contains(&t.msg_type.as_str()) {
-            return Err(InputError::at(
-                path,
-                None,
-                None,
-                format!(
-                    "topic '{name}' has type {}, expected {} for {what}",
-                    t.msg_type,
-                    types.join(" or ")
-                ),
-            ));
-        }
-        return Ok(Some(name.clone()));
+) -> Result<String, InputError> {
+    let t = topics
+        .iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| InputError::at(path, None, None, format!("no topic '{name}' in the log")))?;
+    if !types.contains(&t.msg_type.as_str()) {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "topic '{name}' has type {}, expected {} for {what}",
+                t.msg_type,
+                types.join(" or ")
+            ),
+        ));
     }
-    let of_type: Vec<&Topic> = topics
+    Ok(name.to_owned())
+}
+
+/// Topics of one of `types`.
+fn of_type<'a>(topics: &'a [Topic], types: &[&str]) -> Vec<&'a Topic> {
+    topics
         .iter()
         .filter(|t| types.contains(&t.msg_type.as_str()))
-        .collect();
-    Ok(of_type
+        .collect()
+}
+
+/// One wheel's encoder topic: named, or the one of an encoder type whose
+/// name says the wheel (`left_wheel_encoder`, or failing that the word
+/// `left`). Never the only encoder topic taken for both wheels.
+fn encoder_topic(
+    path: &Path,
+    topics: &[Topic],
+    named_topic: &Option<String>,
+    wheel: &str,
+) -> Result<Option<String>, InputError> {
+    let types = [ENCODER, ENCODER_OLD];
+    if let Some(name) = named_topic {
+        return named(path, topics, name, &types, &format!("the {wheel} encoder")).map(Some);
+    }
+    let candidates = of_type(topics, &types);
+    let by = |hint: &str| -> Vec<&Topic> {
+        candidates
+            .iter()
+            .copied()
+            .filter(|t| t.name.contains(hint))
+            .collect()
+    };
+    let exact = by(&format!("{wheel}_wheel_encoder"));
+    let picked = if exact.is_empty() { by(wheel) } else { exact };
+    Ok(match picked.as_slice() {
+        [one] => Some(one.name.clone()),
+        _ => None,
+    })
+}
+
+/// Topic names a Duckiebot publishes about itself (dead reckoning,
+/// velocity integration, odometry estimates, this tool's own output):
+/// never ground truth unless named.
+const SELF_ESTIMATES: [&str; 5] = [
+    "velocity_to_pose",
+    "deadreckoning",
+    "dead_reckoning",
+    "odom",
+    "encoder_localization",
+];
+
+/// Names that say motion capture.
+const TRUTH_HINTS: [&str; 7] = [
+    "truth",
+    "mocap",
+    "vrpn",
+    "optitrack",
+    "vicon",
+    "qualisys",
+    "motion_capture",
+];
+
+/// The ground-truth topic: named, or the one pose topic that is not the
+/// robot's own estimate (preferring names that say motion capture);
+/// otherwise none, with the reason.
+fn truth_topic(
+    path: &Path,
+    topics: &[Topic],
+    named_topic: &Option<String>,
+) -> Result<(Option<String>, Option<String>), InputError> {
+    let types = [POSE_STAMPED, ODOMETRY, POSE2D];
+    if let Some(name) = named_topic {
+        return Ok((
+            Some(named(path, topics, name, &types, "the ground truth")?),
+            None,
+        ));
+    }
+    let all = of_type(topics, &types);
+    let (own, others): (Vec<&Topic>, Vec<&Topic>) = all
         .iter()
-        .find(|t| t.name.contains(hint))
-        .or(if of_type.len() == 1 {
-            of_type.first()
-        } else {
-            None
-        })
-        .map(|t| t.name.clone()))
+        .partition(|t| SELF_ESTIMATES.iter().any(|s| t.name.contains(s)));
+    let hinted: Vec<&Topic> = others
+        .iter()
+        .copied()
+        .filter(|t| TRUTH_HINTS.iter().any(|h| t.name.contains(h)))
+        .collect();
+    let names = |v: &[&Topic]| {
+        v.iter()
+            .map(|t| t.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    Ok(match (others.as_slice(), hinted.as_slice()) {
+        ([one], _) | (_, [one]) => (Some(one.name.clone()), None),
+        ([], _) if own.is_empty() => (
+            None,
+            Some("no pose topic (geometry_msgs/PoseStamped, nav_msgs/Odometry or duckietown_msgs/Pose2DStamped)".into()),
+        ),
+        ([], _) => (
+            None,
+            Some(format!(
+                "the only pose topics are the robot's own estimates ({}), not ground truth: name one with --truth-topic to use it anyway",
+                names(&own)
+            )),
+        ),
+        _ => (
+            None,
+            Some(format!(
+                "several pose topics could be the ground truth ({}): name one with --truth-topic",
+                names(&others)
+            )),
+        ),
+    })
 }
 
 /// Reads the encoder, command and ground-truth topics of a bag.
@@ -306,12 +428,27 @@ pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
     extract_of(path, &BagMessages(path), sel)
 }
 
+/// One selected topic's messages as read: header stamp, receive time,
+/// content.
+type Rows<T> = Vec<(u64, u64, T)>;
+
 /// Reads the encoder, command and ground-truth topics of a log.
 pub(crate) fn extract_of(
     path: &Path,
     log: &impl LogMessages,
     sel: &Selection,
 ) -> Result<Extract, InputError> {
+    if sel.left.is_some() && sel.left == sel.right {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "--left-topic and --right-topic both name '{}': each wheel has its own encoder topic",
+                sel.left.as_deref().unwrap_or_default()
+            ),
+        ));
+    }
     // Topic choice needs names and types only, not a pass over every message.
     let mut topics: Vec<Topic> = log
         .topics()?
@@ -326,58 +463,57 @@ pub(crate) fn extract_of(
         .collect();
     topics.sort_by(|a, b| a.name.cmp(&b.name));
     topics.dedup_by(|a, b| a.name == b.name);
-    let left = choose(
-        path,
-        &topics,
-        &sel.left,
-        &[ENCODER, ENCODER_OLD],
-        "left_wheel_encoder",
-        "the left encoder",
-    )?;
-    let right = choose(
-        path,
-        &topics,
-        &sel.right,
-        &[ENCODER, ENCODER_OLD],
-        "right_wheel_encoder",
-        "the right encoder",
-    )?;
-    let cmd = choose(
-        path,
-        &topics,
-        &sel.cmd,
-        &[WHEELS_CMD],
-        "wheels_cmd",
-        "the wheel commands",
-    )?;
-    let truth = choose(
-        path,
-        &topics,
-        &sel.truth,
-        &[POSE_STAMPED, ODOMETRY, POSE2D],
-        "",
-        "the ground truth",
-    )?;
+    let left = encoder_topic(path, &topics, &sel.left, "left")?;
+    let right = encoder_topic(path, &topics, &sel.right, "right")?;
+    let cmd = match &sel.cmd {
+        Some(name) => Some(named(
+            path,
+            &topics,
+            name,
+            &[WHEELS_CMD],
+            "the wheel commands",
+        )?),
+        None => match of_type(&topics, &[WHEELS_CMD]).as_slice() {
+            [one] => Some(one.name.clone()),
+            many => many
+                .iter()
+                .find(|t| t.name.contains("wheels_cmd"))
+                .map(|t| t.name.clone()),
+        },
+    };
+    let (truth, truth_note) = truth_topic(path, &topics, &sel.truth)?;
     let mut out = Extract {
         topics: [left.clone(), right.clone(), cmd.clone(), truth.clone()],
+        truth_note,
         ..Extract::default()
     };
+    let mut wheels: [Rows<i64>; 2] = [Vec::new(), Vec::new()];
+    let mut commands: Rows<(f64, f64)> = Vec::new();
+    let mut poses: Rows<(f64, f64, f64)> = Vec::new();
     let mut counts: HashMap<String, u64> = HashMap::new();
+    let is = |x: &Option<String>, topic: &str| x.as_deref() == Some(topic);
     log.for_each(&mut |topic, tp, t_recv, encoding, data| {
-        let n = counts.entry(topic.to_owned()).or_default();
-        *n += 1;
-        let bad = || {
+        if !(is(&left, topic) || is(&right, topic) || is(&cmd, topic) || is(&truth, topic)) {
+            return Ok(());
+        }
+        let n = match counts.get_mut(topic) {
+            Some(n) => {
+                *n += 1;
+                *n
+            }
+            None => {
+                counts.insert(topic.to_owned(), 1);
+                1
+            }
+        };
+        let bad = |what: &str| {
             InputError::at(
                 path,
                 None,
                 None,
-                format!("topic '{topic}': message {n} is truncated or not a {tp}"),
+                format!("topic '{topic}': message {n} {what}"),
             )
         };
-        let is = |x: &Option<String>| x.as_deref() == Some(topic);
-        if !(is(&left) || is(&right) || is(&cmd) || is(&truth)) {
-            return Ok(());
-        }
         let decoded = match encoding {
             Encoding::Ros1 => decode(tp, data),
             #[cfg(feature = "mcap")]
@@ -387,30 +523,106 @@ pub(crate) fn extract_of(
             #[cfg(not(feature = "mcap"))]
             Encoding::Cdr | Encoding::Json => None,
         };
-        let (stamp, message) = decoded.ok_or_else(bad)?;
-        let t = if sel.use_receive_time { t_recv } else { stamp } as f64 / 1e9;
+        let (stamp, message) =
+            decoded.ok_or_else(|| bad(&format!("is truncated or not a {tp}")))?;
         match message {
             Message::Encoder(count) => {
-                out.events
-                    .push((t, if is(&left) { Wheel::Left } else { Wheel::Right }, count))
+                let w = if is(&left, topic) { 0 } else { 1 };
+                wheels[w].push((stamp, t_recv, count));
             }
-            Message::WheelsCmd(l, r) => out.commands.push((t, l, r)),
-            Message::Pose(x, y, th) => out.truth.push((t, x, y, th)),
+            Message::WheelsCmd(l, r) => {
+                if !(l.is_finite() && r.is_finite()) {
+                    return Err(bad(&format!(
+                        "has a duty cycle that is not a finite number ({l}, {r})"
+                    )));
+                }
+                commands.push((stamp, t_recv, (l, r)));
+            }
+            Message::Pose(x, y, th) => {
+                if !(x.is_finite() && y.is_finite()) {
+                    return Err(bad(&format!(
+                        "has a position that is not a finite number ({x}, {y})"
+                    )));
+                }
+                if !th.is_finite() {
+                    return Err(bad("has a zero or non-finite orientation quaternion"));
+                }
+                poses.push((stamp, t_recv, (x, y, th)));
+            }
             Message::Twist(..) => {}
         }
         Ok(())
     })?;
-    if left.is_none() || right.is_none() || out.events.is_empty() {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            "no wheel-encoder messages: expected duckietown_msgs/WheelEncoderStamped on …/left_wheel_encoder_node/tick and …/right_wheel_encoder_node/tick (or name them with --left-topic/--right-topic)",
+    if left.is_none() || right.is_none() || wheels.iter().any(Vec::is_empty) {
+        let found: Vec<String> = of_type(&topics, &[ENCODER, ENCODER_OLD])
+            .iter()
+            .map(|t| t.name.clone())
+            .collect();
+        let which = match (
+            left.is_some() && !wheels[0].is_empty(),
+            right.is_some() && !wheels[1].is_empty(),
+        ) {
+            (false, false) => "no wheel-encoder messages".to_string(),
+            (true, false) => "no right-wheel encoder messages".to_string(),
+            _ => "no left-wheel encoder messages".to_string(),
+        };
+        out.encoder_note = Some(format!(
+            "{which}: expected duckietown_msgs/WheelEncoderStamped on …/left_wheel_encoder_node/tick and …/right_wheel_encoder_node/tick, or name them with --left-topic/--right-topic (encoder topics here: {})",
+            if found.is_empty() {
+                "none".into()
+            } else {
+                found.join(", ")
+            }
         ));
     }
-    // Messages are recorded as received; order them by the times used.
-    out.events.sort_by(|a, b| a.0.total_cmp(&b.0));
-    out.commands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    out.truth.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Header stamps, or receive times when asked or when a topic never
+    // set its header stamps.
+    let names = [&left, &right, &cmd, &truth].map(|t| t.clone().unwrap_or_default());
+    let mut warnings = Vec::new();
+    let mut receive = |k: usize, header: &mut dyn Iterator<Item = u64>| -> bool {
+        if sel.use_receive_time {
+            return true;
+        }
+        let (mut any, mut all_zero) = (false, true);
+        for h in header {
+            any = true;
+            if h != 0 {
+                all_zero = false;
+                break;
+            }
+        }
+        let zero = any && all_zero;
+        if zero {
+            warnings.push(format!(
+                "topic '{}': every header stamp is zero; using the recorder's receive times",
+                names[k]
+            ));
+        }
+        zero
+    };
+    let time = |receive: bool, h: u64, r: u64| {
+        Stamp(i64::try_from(if receive { r } else { h }).unwrap_or(i64::MAX))
+    };
+    for (k, (rows, wheel)) in wheels.iter().zip([Wheel::Left, Wheel::Right]).enumerate() {
+        let rx = receive(k, &mut rows.iter().map(|r| r.0));
+        out.events
+            .extend(rows.iter().map(|&(h, r, c)| (time(rx, h, r), wheel, c)));
+    }
+    let rx = receive(2, &mut commands.iter().map(|r| r.0));
+    out.commands = commands
+        .iter()
+        .map(|&(h, r, (a, b))| (time(rx, h, r), a, b))
+        .collect();
+    let rx = receive(3, &mut poses.iter().map(|r| r.0));
+    out.truth = poses
+        .iter()
+        .map(|&(h, r, (x, y, th))| (time(rx, h, r), x, y, th))
+        .collect();
+    out.warnings = warnings;
+    // Messages are recorded as received; order them by the times used
+    // (stable: messages of one stamp keep their order).
+    out.events.sort_by_key(|e| e.0);
+    out.commands.sort_by_key(|e| e.0);
+    out.truth.sort_by_key(|e| e.0);
     Ok(out)
 }

@@ -11,9 +11,14 @@
 //! (`conn`, `time` = sec u32 + nsec u32), 0x04 index data, 0x06 chunk info.
 
 use crate::error::InputError;
+use crate::input::MAX_RECORD_BYTES;
 use std::collections::HashMap;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
+
+/// The longest record header read: 1 MiB (real ones are under 200 bytes;
+/// a connection's header is in its data).
+const MAX_HEADER_BYTES: usize = 1 << 20;
 
 /// A record's header fields.
 struct Fields<'a>(Vec<(&'a [u8], &'a [u8])>);
@@ -101,13 +106,23 @@ fn next_record(
         )
     };
     r.read_exact(&mut len[1..]).map_err(truncated)?;
-    let mut header = vec![0u8; u32::from_le_bytes(len) as usize];
+    // Sizes come from the file: cap what one record may ask for.
+    let header_len = u32::from_le_bytes(len) as usize;
+    if header_len > MAX_HEADER_BYTES {
+        return Err(corrupt(
+            path,
+            &format!("a record header of {header_len} bytes (at most {MAX_HEADER_BYTES})"),
+        ));
+    }
+    let mut header = vec![0u8; header_len];
     r.read_exact(&mut header).map_err(truncated)?;
     r.read_exact(&mut len).map_err(truncated)?;
     let n = u32::from_le_bytes(len) as usize;
-    // Sizes come from the file: cap what one record may ask for.
-    if n > 1 << 31 {
-        return Err(corrupt(path, "a record longer than 2 GiB"));
+    if n > MAX_RECORD_BYTES {
+        return Err(corrupt(
+            path,
+            &format!("a record of {n} bytes, over the {MAX_RECORD_BYTES}-byte limit"),
+        ));
     }
     let mut data = Vec::new();
     r.by_ref()
@@ -184,6 +199,16 @@ pub(crate) fn stream(
                     .u32("size")
                     .ok_or_else(|| corrupt(path, "a chunk without a size"))?
                     as usize;
+                // One limit for bags and MCAP: a chunk claiming more is
+                // corrupt, and decompressing it would allocate that much.
+                if size > MAX_RECORD_BYTES {
+                    return Err(corrupt(
+                        path,
+                        &format!(
+                            "a chunk of {size} bytes uncompressed, over the {MAX_RECORD_BYTES}-byte limit"
+                        ),
+                    ));
+                }
                 let raw = match fields.get("compression") {
                     Some(b"none") => data,
                     Some(b"bz2") => {
@@ -238,7 +263,7 @@ fn decompress(
     path: &Path,
     what: &str,
 ) -> Result<Vec<u8>, InputError> {
-    let mut out = Vec::with_capacity(size.min(1 << 28));
+    let mut out = Vec::with_capacity(size);
     d.by_ref()
         .take(size as u64 + 1)
         .read_to_end(&mut out)

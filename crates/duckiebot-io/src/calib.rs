@@ -1,66 +1,74 @@
 //! The inputs of `duckiebot calibrate`: encoder logs as wheel angles, ground
-//! truth as a track, UMBmark return errors.
+//! truth as a track, UMBmark return errors, motor step logs.
 
-use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth, parse_f64};
+use crate::csvlog::{CsvTable, EncoderRow, LogFormat, Truth};
 use crate::error::InputError;
+use crate::input::quote;
+use crate::pipeline::EncoderSource;
+use crate::time::{Stamp, TimeUnit};
 use duckiebot::calibration::{TruthTrack, WheelAngles, umbmark::ReturnError};
 use duckiebot::{OdometryError, RobotParams};
 use std::io::Read;
 use std::path::Path;
 
-/// An encoder log (either format) as both wheels' angles at common
-/// instants; errors name the file, line and field.
-pub fn read_wheel_angles<R: Read>(
-    log: &mut EncoderCsv<R>,
+/// An encoder log (any format: CSV, a bag's or MCAP file's messages, two
+/// one-wheel files) as both wheels' angles at common instants, in seconds
+/// from the log's first stamp, which is returned with them. Errors name
+/// the file, line and field.
+pub fn read_wheel_angles(
+    log: &mut impl EncoderSource,
     params: &RobotParams,
-) -> Result<WheelAngles, InputError> {
-    let file = log.file().to_owned();
+) -> Result<(WheelAngles, Stamp), InputError> {
     let (mut rows, mut lines) = (Vec::new(), Vec::new());
     while let Some(row) = log.next_row()? {
         rows.push(row);
-        lines.push(log.line());
+        lines.push((log.file().to_owned(), log.line()));
     }
-    if rows.is_empty() {
+    let Some(origin) = rows.first().map(EncoderRow::t) else {
         return Err(InputError::at(
-            &file,
+            log.file(),
             None,
             None,
             "no rows: the log has a header only",
         ));
-    }
+    };
+    let format = log.format();
     let refused = |(i, e): (usize, OdometryError)| {
         let field = match e {
-            OdometryError::Count { wheel, .. } if log.format() == LogFormat::Paired => wheel,
+            OdometryError::Count { wheel, .. } if format == LogFormat::Paired => wheel,
             OdometryError::Count { .. } => "ticks",
             _ => "t",
         };
-        InputError::at(&file, Some(lines[i]), Some(field), e.to_string())
+        let (file, line) = &lines[i];
+        InputError::at(file, Some(*line), Some(field), e.to_string())
     };
-    match log.format() {
+    let secs = |t: Stamp| t.seconds_since(origin);
+    let angles = match format {
         LogFormat::Paired => WheelAngles::from_paired(
             params,
             rows.iter().map(|r| match *r {
-                EncoderRow::Paired { t, left, right } => (t, left, right),
+                EncoderRow::Paired { t, left, right } => (secs(t), left, right),
                 EncoderRow::Event { .. } => unreachable!("a paired log yields paired rows"),
             }),
-        )
-        .map_err(refused),
-        LogFormat::Events => WheelAngles::from_events(
+        ),
+        LogFormat::Events | LogFormat::OneWheel => WheelAngles::from_events(
             params,
             rows.iter().map(|r| match *r {
-                EncoderRow::Event { t, wheel, ticks } => (t, wheel, ticks),
+                EncoderRow::Event { t, wheel, ticks } => (secs(t), wheel, ticks),
                 EncoderRow::Paired { .. } => unreachable!("an event log yields events"),
             }),
-        )
-        .map_err(refused),
+        ),
     }
+    .map_err(refused)?;
+    Ok((angles, origin))
 }
 
 impl Truth {
-    /// The model crate's view of this truth.
-    pub fn track(&self) -> TruthTrack {
+    /// The model crate's view of this truth, times in seconds from
+    /// `origin` (the encoder log's first stamp: one time base for both).
+    pub fn track(&self, origin: Stamp) -> TruthTrack {
         TruthTrack {
-            t: self.t.clone(),
+            t: self.t.iter().map(|t| t.seconds_since(origin)).collect(),
             x: self.x.clone(),
             y: self.y.clone(),
             theta: self.theta.clone(),
@@ -71,61 +79,36 @@ impl Truth {
 /// UMBmark return errors: header `direction,x,y`, `direction` `cw` or
 /// `ccw`, x and y in metres (SPEC §9's convention).
 pub fn read_return_errors(input: impl Read, file: &Path) -> Result<Vec<ReturnError>, InputError> {
-    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(input);
-    let mut header = reader
-        .byte_headers()
-        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
-        .clone();
-    header.trim();
-    let find = |n: &str| header.iter().position(|h| h == n.as_bytes());
-    let (Some(cd), Some(cx), Some(cy)) = (find("direction"), find("x"), find("y")) else {
+    let mut table = CsvTable::new(input, file, "'direction,x,y'")?;
+    let (Some(cd), Some(cx), Some(cy)) =
+        (table.find("direction"), table.find("x"), table.find("y"))
+    else {
         return Err(InputError::at(
             file,
             Some(1),
             None,
-            "unknown header: expected 'direction,x,y'",
+            format!(
+                "unknown header '{}': expected 'direction,x,y'",
+                table.header_text()
+            ),
         ));
     };
     let mut out = Vec::new();
-    let mut record = csv::ByteRecord::new();
-    while reader
-        .read_byte_record(&mut record)
-        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
-    {
-        let line = record.position().map(|p| p.line());
-        let get = |c: usize| record.get(c).map(<[u8]>::trim_ascii).unwrap_or_default();
-        let clockwise = match get(cd) {
+    while table.next()? {
+        let clockwise = match table.get(cd) {
             b"cw" => true,
             b"ccw" => false,
             other => {
-                return Err(InputError::at(
-                    file,
-                    line,
-                    Some("direction"),
-                    format!(
-                        "expected 'cw' or 'ccw', got '{}'",
-                        String::from_utf8_lossy(other)
-                    ),
+                return Err(table.error(
+                    "direction",
+                    format!("expected 'cw' or 'ccw', got '{}'", quote(other)),
                 ));
             }
         };
-        let num = |c: usize, name: &str| {
-            parse_f64(get(c)).ok_or_else(|| {
-                InputError::at(
-                    file,
-                    line,
-                    Some(name),
-                    format!(
-                        "'{}' is not a finite number",
-                        String::from_utf8_lossy(get(c))
-                    ),
-                )
-            })
-        };
         out.push(ReturnError {
             clockwise,
-            x: num(cx, "x")?,
-            y: num(cy, "y")?,
+            x: table.number(cx, "x")?,
+            y: table.number(cy, "y")?,
         });
     }
     if out.is_empty() {
@@ -146,68 +129,49 @@ pub fn read_motor_log(
     input: impl Read,
     file: &Path,
     ticks_per_revolution: u32,
+    unit: TimeUnit,
 ) -> Result<Vec<duckiebot::calibration::motor::MotorSample>, InputError> {
     use duckiebot::calibration::motor::MotorSample;
-    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(input);
-    let mut header = reader
-        .byte_headers()
-        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
-        .clone();
-    header.trim();
-    let find = |n: &str| header.iter().position(|h| h == n.as_bytes());
-    let (Some(ct), Some(cc)) = (find("t"), find("command")) else {
-        return Err(InputError::at(
+    let mut table = CsvTable::new(input, file, "'t,command,speed' or 't,command,ticks'")?;
+    let unknown = |table: &CsvTable<_>| {
+        InputError::at(
             file,
             Some(1),
             None,
-            "unknown header: expected 't,command,speed' or 't,command,ticks' (and optionally 'current')",
-        ));
+            format!(
+                "unknown header '{}': expected 't,command,speed' or 't,command,ticks' (and optionally 'current')",
+                table.header_text()
+            ),
+        )
     };
-    let (speed_col, ticks) = match (find("speed"), find("ticks")) {
+    let Some(cc) = table.find("command") else {
+        return Err(unknown(&table));
+    };
+    let Some(time) = table.time_column(unit, true)? else {
+        return Err(unknown(&table));
+    };
+    let (speed_col, ticks) = match (table.find("speed"), table.find("ticks")) {
         (Some(c), _) => (c, false),
         (None, Some(c)) => (c, true),
-        _ => {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
-                "the header has neither 'speed' nor 'ticks'",
-            ));
-        }
+        _ => return Err(unknown(&table)),
     };
-    let cur = find("current");
+    let cur = table.find("current");
+    let mut stamps: Vec<Stamp> = Vec::new();
     let mut rows: Vec<MotorSample> = Vec::new();
-    let mut record = csv::ByteRecord::new();
-    while reader
-        .read_byte_record(&mut record)
-        .map_err(|e| InputError::at(file, None, None, e.to_string()))?
-    {
-        let line = record.position().map(|p| p.line());
-        let num = |c: usize, name: &str| {
-            let f = record.get(c).map(<[u8]>::trim_ascii).unwrap_or_default();
-            parse_f64(f).ok_or_else(|| {
-                InputError::at(
-                    file,
-                    line,
-                    Some(name),
-                    format!("'{}' is not a finite number", String::from_utf8_lossy(f)),
-                )
-            })
-        };
-        let t = num(ct, "t")?;
-        if let Some(prev) = rows.last().filter(|p| t <= p.t) {
-            return Err(InputError::at(
-                file,
-                line,
-                Some("t"),
-                format!("time {t} does not come after the previous row's {}", prev.t),
+    while table.next()? {
+        let t = time.read(&table)?;
+        if let Some(&prev) = stamps.last().filter(|&&p| t <= p) {
+            return Err(table.error(
+                "t",
+                format!("time {t} does not come after the previous row's {prev}"),
             ));
         }
+        stamps.push(t);
         rows.push(MotorSample {
-            t,
-            command: num(cc, "command")?,
-            speed: num(speed_col, if ticks { "ticks" } else { "speed" })?,
-            current: cur.map(|c| num(c, "current")).transpose()?,
+            t: t.seconds_since(stamps[0]),
+            command: table.number(cc, "command")?,
+            speed: table.number(speed_col, if ticks { "ticks" } else { "speed" })?,
+            current: cur.map(|c| table.number(c, "current")).transpose()?,
         });
     }
     if rows.len() < 3 {
@@ -215,7 +179,10 @@ pub fn read_motor_log(
             file,
             None,
             None,
-            "too few rows for a step response",
+            format!(
+                "{} rows: too few for a step response (at least 3)",
+                rows.len()
+            ),
         ));
     }
     if ticks {

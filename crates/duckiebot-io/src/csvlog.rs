@@ -1,81 +1,59 @@
-//! The CSV formats the `duckiebot` command reads and writes.
+//! The CSV formats the `duckiebot` command reads.
 //!
 //! Encoder logs, told apart by their header (columns in any order; other
 //! columns are ignored):
 //! - `t,left,right`: cumulative tick counts of both wheels, one row per
 //!   paired sample;
 //! - `t,wheel,ticks`: one row per encoder message, `wheel` being `left` or
-//!   `right`, `ticks` that wheel's cumulative count.
+//!   `right`, `ticks` that wheel's cumulative count;
+//! - one wheel's messages, `t,ticks` or what `rostopic echo -p` writes
+//!   (`%time,field.header.seq,field.header.stamp,…,field.data`): two such
+//!   files, one per wheel, make a log.
 //!
-//! Ground truth: `t,x,y[,theta]` (s, m, m, rad).
+//! Ground truth: `t,x,y[,theta]` (s, m, m, rad), the heading also as a
+//! quaternion (`qx,qy,qz,qw`) or a rotation vector (`rx,ry,rz`); or a
+//! `rostopic echo -p` of a `geometry_msgs/PoseStamped`, `nav_msgs/Odometry`
+//! or `duckietown_msgs/Pose2DStamped`. Commands: `t,left,right`, `t,v,omega`
+//! or a `rostopic echo -p` of `WheelsCmdStamped`.
 //!
-//! Times are seconds; counts are integers. Every error names the file, the
-//! line and the column.
+//! Times are kept exact ([`crate::time`]): `t` in seconds (or another unit
+//! by [`TimeUnit`]; values that plainly are not seconds are refused with
+//! the unit they look like), rostopic's `field.header.stamp` and `%time`
+//! in nanoseconds. Counts are integers. Every error names the file, the
+//! line and the column, and quotes at most 80 characters of it.
 
 use crate::error::InputError;
+use crate::input::{LineLimit, quote};
+use crate::time::{Stamp, TimeUnit, looks_like, median_step, parse_stamp};
 use duckiebot::{Pose2, Wheel};
+use std::collections::VecDeque;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// Which encoder-log format a header announced.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LogFormat {
-    /// `t,left,right`.
-    Paired,
-    /// `t,wheel,ticks`.
-    Events,
-}
+/// Rows read ahead to judge the unit of the time column.
+const LOOKAHEAD: usize = 64;
 
-/// One row of an encoder log.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum EncoderRow {
-    /// Both wheels' cumulative counts at time `t` (s).
-    Paired {
-        /// s.
-        t: f64,
-        /// Left count, ticks.
-        left: i64,
-        /// Right count, ticks.
-        right: i64,
-    },
-    /// One wheel's cumulative count at time `t` (s).
-    Event {
-        /// s.
-        t: f64,
-        /// Which wheel.
-        wheel: Wheel,
-        /// Count, ticks.
-        ticks: i64,
-    },
-}
-
-/// A streaming reader of an encoder log: one row in memory at a time.
-pub struct EncoderCsv<R: Read> {
-    reader: csv::Reader<R>,
+/// A CSV file with a trimmed header and a few rows read ahead: what every
+/// reader here shares.
+pub(crate) struct CsvTable<R: Read> {
+    reader: csv::Reader<LineLimit<R>>,
+    header: csv::ByteRecord,
+    ahead: VecDeque<csv::ByteRecord>,
+    /// The current row.
     record: csv::ByteRecord,
     file: PathBuf,
-    format: LogFormat,
-    /// Column indices: t, then left/right or wheel/ticks.
-    columns: [usize; 3],
-    names: [&'static str; 3],
 }
 
-impl EncoderCsv<std::fs::File> {
-    /// Opens `path` and reads its header.
-    pub fn open(path: &Path) -> Result<Self, InputError> {
-        Self::from_reader(crate::input::open(path)?, path)
-    }
-}
-
-impl<R: Read> EncoderCsv<R> {
-    /// Reads the header from `input`; `file` names it in errors.
-    pub fn from_reader(input: R, file: &Path) -> Result<Self, InputError> {
+impl<R: Read> CsvTable<R> {
+    /// Reads the header of `input`; `file` names it in errors. `expected`
+    /// says what an empty file should have held.
+    pub(crate) fn new(input: R, file: &Path, expected: &str) -> Result<Self, InputError> {
         // Fields are trimmed as they are read (csv's own trimming copies
         // every record).
         let mut reader = csv::ReaderBuilder::new()
             .flexible(true)
             .buffer_capacity(1 << 16)
-            .from_reader(input);
+            .from_reader(LineLimit::new(input));
         let mut header = reader
             .byte_headers()
             .map_err(|e| csv_error(file, e))?
@@ -86,44 +64,339 @@ impl<R: Read> EncoderCsv<R> {
                 file,
                 Some(1),
                 None,
-                "empty file: expected a header 't,left,right' or 't,wheel,ticks'",
+                format!("empty file: expected a header {expected}"),
             ));
         }
-        let find = |name: &str| header.iter().position(|h| h == name.as_bytes());
-        let (format, names) = if find("left").is_some() && find("right").is_some() {
-            (LogFormat::Paired, ["t", "left", "right"])
-        } else if find("wheel").is_some() && find("ticks").is_some() {
-            (LogFormat::Events, ["t", "wheel", "ticks"])
+        Ok(Self {
+            reader,
+            header,
+            ahead: VecDeque::new(),
+            record: csv::ByteRecord::new(),
+            file: file.to_owned(),
+        })
+    }
+
+    pub(crate) fn find(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name.as_bytes())
+    }
+
+    /// The first of `names` in the header.
+    pub(crate) fn find_any(&self, names: &[&'static str]) -> Option<(usize, &'static str)> {
+        names.iter().find_map(|n| self.find(n).map(|c| (c, *n)))
+    }
+
+    /// The header, quoted for a message.
+    pub(crate) fn header_text(&self) -> String {
+        let joined: Vec<&[u8]> = self.header.iter().collect();
+        quote(&joined.join(&b","[..]))
+    }
+
+    pub(crate) fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// Reads up to `n` rows ahead (without consuming them).
+    fn fill(&mut self, n: usize) -> Result<(), InputError> {
+        while self.ahead.len() < n {
+            let mut r = csv::ByteRecord::new();
+            if !self
+                .reader
+                .read_byte_record(&mut r)
+                .map_err(|e| csv_error(&self.file, e))?
+            {
+                break;
+            }
+            self.ahead.push_back(r);
+        }
+        Ok(())
+    }
+
+    /// The next row into [`CsvTable::get`]; `false` at the end.
+    #[inline]
+    pub(crate) fn next(&mut self) -> Result<bool, InputError> {
+        if let Some(r) = self.ahead.pop_front() {
+            self.record = r;
+            return Ok(true);
+        }
+        self.reader
+            .read_byte_record(&mut self.record)
+            .map_err(|e| csv_error(&self.file, e))
+    }
+
+    /// The line of the current row (1-based; the header is line 1).
+    pub(crate) fn line(&self) -> u64 {
+        self.record.position().map_or(0, |p| p.line())
+    }
+
+    /// Field `col` of the current row, trimmed (empty when absent).
+    #[inline]
+    pub(crate) fn get(&self, col: usize) -> &[u8] {
+        self.record
+            .get(col)
+            .map(<[u8]>::trim_ascii)
+            .unwrap_or_default()
+    }
+
+    /// An error at the current row, in column `field`.
+    pub(crate) fn error(&self, field: &str, message: impl Into<String>) -> InputError {
+        InputError::at(&self.file, Some(self.line()), Some(field), message)
+    }
+
+    /// Field `col` as a finite number.
+    pub(crate) fn number(&self, col: usize, name: &str) -> Result<f64, InputError> {
+        let f = self.get(col);
+        if f.is_empty() {
+            return Err(self.error(name, "missing value"));
+        }
+        parse_f64(f)
+            .ok_or_else(|| self.error(name, format!("'{}' is not a finite number", quote(f))))
+    }
+
+    /// Resolves how the time column reads: `t` in `unit` (judged from
+    /// the first rows when [`TimeUnit::Auto`]; `steady` as in
+    /// [`looks_like`]), or rostopic's nanosecond stamps.
+    pub(crate) fn time_column(
+        &mut self,
+        unit: TimeUnit,
+        steady: bool,
+    ) -> Result<Option<TimeColumn>, InputError> {
+        if let Some(col) = self.find("t") {
+            let unit = match unit {
+                TimeUnit::Auto => self.judge_unit(col, steady)?,
+                u => u,
+            };
+            return Ok(Some(TimeColumn {
+                col,
+                unit,
+                name: "t",
+                fallback: None,
+            }));
+        }
+        let stamp = self.find("field.header.stamp");
+        let receive = self.find("%time");
+        Ok(match (stamp, receive) {
+            (Some(col), fallback) => Some(TimeColumn {
+                col,
+                unit: TimeUnit::Ns,
+                name: "field.header.stamp",
+                fallback,
+            }),
+            (None, Some(col)) => Some(TimeColumn {
+                col,
+                unit: TimeUnit::Ns,
+                name: "%time",
+                fallback: None,
+            }),
+            (None, None) => None,
+        })
+    }
+
+    /// Seconds, or the refusal naming the unit the first rows look like.
+    fn judge_unit(&mut self, col: usize, steady: bool) -> Result<TimeUnit, InputError> {
+        self.fill(LOOKAHEAD)?;
+        let times: Vec<f64> = self
+            .ahead
+            .iter()
+            .filter_map(|r| r.get(col).and_then(|f| parse_f64(f.trim_ascii())))
+            .collect();
+        let Some(&first) = times.first() else {
+            return Ok(TimeUnit::S);
+        };
+        let step = median_step(&times);
+        match looks_like(first, step, steady) {
+            TimeUnit::S | TimeUnit::Auto => Ok(TimeUnit::S),
+            u => Err(InputError::at(
+                &self.file,
+                None,
+                Some("t"),
+                format!(
+                    "these times look like {} rather than seconds (the first is {first:e}{}): give --time-unit {} to read them so, or --time-unit s to read them as seconds anyway",
+                    u.words(),
+                    step.map_or(String::new(), |m| format!(
+                        ", the median step between rows {m:e}"
+                    )),
+                    u.name()
+                ),
+            )),
+        }
+    }
+}
+
+/// Where a file's times are and how they read.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TimeColumn {
+    col: usize,
+    unit: TimeUnit,
+    name: &'static str,
+    /// rostopic's receive time, for header stamps left at zero.
+    fallback: Option<usize>,
+}
+
+impl TimeColumn {
+    /// The current row's stamp.
+    #[inline]
+    pub(crate) fn read<R: Read>(&self, table: &CsvTable<R>) -> Result<Stamp, InputError> {
+        let f = table.get(self.col);
+        if f.is_empty() {
+            return Err(table.error(self.name, "missing value"));
+        }
+        let stamp = parse_stamp(f, self.unit).ok_or_else(|| {
+            table.error(
+                self.name,
+                format!(
+                    "'{}' is not a time in {} (a finite number within ±292 years)",
+                    quote(f),
+                    self.unit.words()
+                ),
+            )
+        })?;
+        if stamp.0 == 0
+            && let Some(c) = self.fallback
+        {
+            // A header stamp never set: the recorder's receive time.
+            return parse_stamp(table.get(c), TimeUnit::Ns)
+                .ok_or_else(|| table.error("%time", "not a time in nanoseconds"));
+        }
+        Ok(stamp)
+    }
+}
+
+/// Which encoder-log format a header announced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    /// `t,left,right`.
+    Paired,
+    /// `t,wheel,ticks`.
+    Events,
+    /// One wheel's messages (`t,ticks`, or rostopic's `field.data`): half
+    /// a log, read with the other wheel's file.
+    OneWheel,
+}
+
+/// One row of an encoder log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EncoderRow {
+    /// Both wheels' cumulative counts at time `t`.
+    Paired {
+        /// Exact time.
+        t: Stamp,
+        /// Left count, ticks.
+        left: i64,
+        /// Right count, ticks.
+        right: i64,
+    },
+    /// One wheel's cumulative count at time `t`.
+    Event {
+        /// Exact time.
+        t: Stamp,
+        /// Which wheel.
+        wheel: Wheel,
+        /// Count, ticks.
+        ticks: i64,
+    },
+}
+
+impl EncoderRow {
+    /// The row's time.
+    pub fn t(&self) -> Stamp {
+        match *self {
+            EncoderRow::Paired { t, .. } | EncoderRow::Event { t, .. } => t,
+        }
+    }
+}
+
+/// A streaming reader of an encoder log: a few rows in memory at a time.
+pub struct EncoderCsv<R: Read> {
+    table: CsvTable<R>,
+    time: TimeColumn,
+    format: LogFormat,
+    /// Column indices after the time: left/right, wheel/ticks, or ticks.
+    columns: [usize; 2],
+    names: [&'static str; 2],
+    /// The wheel of a one-wheel file.
+    wheel: Wheel,
+}
+
+impl EncoderCsv<std::fs::File> {
+    /// Opens `path` and reads its header; times in seconds unless they
+    /// plainly are not.
+    pub fn open(path: &Path) -> Result<Self, InputError> {
+        Self::open_with(path, TimeUnit::Auto)
+    }
+
+    /// Opens `path` with times in `unit`.
+    pub fn open_with(path: &Path, unit: TimeUnit) -> Result<Self, InputError> {
+        Self::with_unit(crate::input::open(path)?, path, unit)
+    }
+}
+
+const ENCODER_HEADERS: &str = "'t,left,right' (paired counts), 't,wheel,ticks' (encoder events) or one wheel's 't,ticks' / rostopic echo -p";
+
+impl<R: Read> EncoderCsv<R> {
+    /// Reads the header from `input`; `file` names it in errors.
+    pub fn from_reader(input: R, file: &Path) -> Result<Self, InputError> {
+        Self::with_unit(input, file, TimeUnit::Auto)
+    }
+
+    /// Reads the header from `input`, with times in `unit`.
+    pub fn with_unit(input: R, file: &Path, unit: TimeUnit) -> Result<Self, InputError> {
+        let mut table = CsvTable::new(input, file, ENCODER_HEADERS)?;
+        let (format, names) = if table.find("left").is_some() && table.find("right").is_some() {
+            (LogFormat::Paired, ["left", "right"])
+        } else if table.find("wheel").is_some() && table.find("ticks").is_some() {
+            (LogFormat::Events, ["wheel", "ticks"])
+        } else if let Some((_, name)) = table.find_any(&["ticks", "field.data", "field.count"]) {
+            (LogFormat::OneWheel, [name, name])
         } else {
             return Err(InputError::at(
                 file,
                 Some(1),
                 None,
                 format!(
-                    "unknown header '{}': expected 't,left,right' (paired counts) or 't,wheel,ticks' (encoder events)",
-                    header.iter().map(lossy).collect::<Vec<_>>().join(",")
+                    "unknown header '{}': expected {ENCODER_HEADERS}",
+                    table.header_text()
                 ),
             ));
         };
-        let mut columns = [0; 3];
+        let Some(time) = table.time_column(unit, true)? else {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                "the header has no column 't' (or rostopic's 'field.header.stamp' or '%time')",
+            ));
+        };
+        let mut columns = [0; 2];
         for (c, name) in columns.iter_mut().zip(names) {
-            *c = find(name).ok_or_else(|| {
-                InputError::at(
-                    file,
-                    Some(1),
-                    None,
-                    format!("the header has no column '{name}'"),
-                )
-            })?;
+            *c = table.find(name).expect("found above");
         }
         Ok(Self {
-            reader,
-            record: csv::ByteRecord::new(),
-            file: file.to_owned(),
+            table,
+            time,
             format,
             columns,
             names,
+            wheel: Wheel::Left,
         })
+    }
+
+    /// Refuses one wheel's file read alone.
+    pub fn whole_log(self) -> Result<Self, InputError> {
+        if self.format == LogFormat::OneWheel {
+            return Err(InputError::at(
+                self.file(),
+                Some(1),
+                None,
+                "one wheel's messages only: give the left wheel's file and then the right wheel's",
+            ));
+        }
+        Ok(self)
+    }
+
+    /// Reads a one-wheel file as `wheel`'s messages.
+    pub fn for_wheel(mut self, wheel: Wheel) -> Self {
+        self.wheel = wheel;
+        self
     }
 
     /// The format the header announced.
@@ -133,81 +406,64 @@ impl<R: Read> EncoderCsv<R> {
 
     /// The file's name, for messages.
     pub fn file(&self) -> &Path {
-        &self.file
+        self.table.file()
     }
 
     /// The line of the row last read (1-based; the header is line 1).
     pub fn line(&self) -> u64 {
-        self.record.position().map_or(0, |p| p.line())
+        self.table.line()
     }
 
-    /// The next row, `None` at the end of the file.
+    /// The next row, `None` at the end of the file. Rows of a one-wheel
+    /// file are events of the wheel given by [`EncoderCsv::for_wheel`].
     #[inline]
     pub fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
-        if !self
-            .reader
-            .read_byte_record(&mut self.record)
-            .map_err(|e| csv_error(&self.file, e))?
-        {
+        if !self.table.next()? {
             return Ok(None);
         }
-        let t = self.float(0)?;
+        let t = self.time.read(&self.table)?;
         Ok(Some(match self.format {
             LogFormat::Paired => EncoderRow::Paired {
                 t,
-                left: self.int(1)?,
-                right: self.int(2)?,
+                left: self.int(0)?,
+                right: self.int(1)?,
             },
             LogFormat::Events => EncoderRow::Event {
                 t,
-                wheel: match self.field(1)? {
+                wheel: match self.table.get(self.columns[0]) {
                     b"left" => Wheel::Left,
                     b"right" => Wheel::Right,
+                    b"" => return Err(self.table.error("wheel", "missing value")),
                     other => {
-                        let other = String::from_utf8_lossy(other).into_owned();
-                        return Err(
-                            self.error(1, format!("expected 'left' or 'right', got '{other}'"))
-                        );
+                        return Err(self.table.error(
+                            "wheel",
+                            format!("expected 'left' or 'right', got '{}'", quote(other)),
+                        ));
                     }
                 },
-                ticks: self.int(2)?,
+                ticks: self.int(1)?,
+            },
+            LogFormat::OneWheel => EncoderRow::Event {
+                t,
+                wheel: self.wheel,
+                ticks: self.int(1)?,
             },
         }))
     }
 
     #[inline]
-    fn field(&self, k: usize) -> Result<&[u8], InputError> {
-        self.record
-            .get(self.columns[k])
-            .map(<[u8]>::trim_ascii)
-            .filter(|f| !f.is_empty())
-            .ok_or_else(|| self.error(k, "missing value"))
-    }
-
-    fn float(&self, k: usize) -> Result<f64, InputError> {
-        let field = self.field(k)?;
-        parse_f64(field)
-            .ok_or_else(|| self.error(k, format!("'{}' is not a finite number", lossy(field))))
-    }
-
-    #[inline]
     fn int(&self, k: usize) -> Result<i64, InputError> {
-        let field = self.field(k)?;
+        let field = self.table.get(self.columns[k]);
+        if field.is_empty() {
+            return Err(self.table.error(self.names[k], "missing value"));
+        }
         parse_i64(field).ok_or_else(|| {
-            self.error(
-                k,
-                format!("'{}' is not a whole number of ticks", lossy(field)),
+            self.table.error(
+                self.names[k],
+                format!("'{}' is not a whole number of ticks", quote(field)),
             )
         })
     }
-
-    fn error(&self, k: usize, message: impl Into<String>) -> InputError {
-        InputError::at(&self.file, Some(self.line()), Some(self.names[k]), message)
-    }
-}
-
-fn lossy(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 /// An `i64` from ASCII decimal digits with an optional sign, or `None`
@@ -245,128 +501,175 @@ pub fn parse_f64(field: &[u8]) -> Option<f64> {
         .filter(|v| v.is_finite())
 }
 
-fn csv_error(file: &Path, e: csv::Error) -> InputError {
+pub(crate) fn csv_error(file: &Path, e: csv::Error) -> InputError {
     let line = e.position().map(|p| p.line());
     match e.into_kind() {
+        csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::InvalidData => {
+            InputError::at(file, line, None, io.to_string())
+        }
         csv::ErrorKind::Io(io) => InputError::io(file, io),
         csv::ErrorKind::Utf8 { err, .. } => {
             InputError::at(file, line, None, format!("not UTF-8: {err}"))
         }
-        other => InputError::at(file, line, None, format!("{other:?}")),
+        other => InputError::at(file, line, None, quote(format!("{other:?}").as_bytes())),
     }
 }
 
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
-    pub(crate) t: Vec<f64>,
+    pub(crate) t: Vec<Stamp>,
     pub(crate) x: Vec<f64>,
     pub(crate) y: Vec<f64>,
     pub(crate) theta: Option<Vec<f64>>,
 }
 
+/// Column names of the truth, plain and as `rostopic echo -p` writes them
+/// for PoseStamped, Odometry and Pose2DStamped.
+const X: [&str; 4] = [
+    "x",
+    "field.pose.position.x",
+    "field.pose.pose.position.x",
+    "field.x",
+];
+const Y: [&str; 4] = [
+    "y",
+    "field.pose.position.y",
+    "field.pose.pose.position.y",
+    "field.y",
+];
+const THETA: [&str; 2] = ["theta", "field.theta"];
+const QUATERNION: [[&str; 4]; 3] = [
+    ["qx", "qy", "qz", "qw"],
+    [
+        "field.pose.orientation.x",
+        "field.pose.orientation.y",
+        "field.pose.orientation.z",
+        "field.pose.orientation.w",
+    ],
+    [
+        "field.pose.pose.orientation.x",
+        "field.pose.pose.orientation.y",
+        "field.pose.pose.orientation.z",
+        "field.pose.pose.orientation.w",
+    ],
+];
+
+/// How a truth file gives the heading.
+#[derive(Debug, Clone, Copy)]
+enum Heading {
+    None,
+    Theta(usize),
+    /// Columns x, y (absent for a planar quaternion), z, w.
+    Quaternion([Option<usize>; 4], [&'static str; 4]),
+    /// A rotation vector rx, ry, rz (axis times angle, rad).
+    RotationVector([Option<usize>; 3]),
+}
+
 impl Truth {
-    /// Reads `t,x,y[,theta]` from `path`.
+    /// Reads `path` (times in seconds unless they plainly are not).
     pub fn read(path: &Path) -> Result<Self, InputError> {
-        Self::from_reader(crate::input::open(path)?, path)
+        Self::read_with(path, TimeUnit::Auto)
     }
 
-    /// Reads `t,x,y[,theta]` from `input`; `file` names it in errors.
+    /// Reads `path` with times in `unit`.
+    pub fn read_with(path: &Path, unit: TimeUnit) -> Result<Self, InputError> {
+        Self::with_unit(crate::input::open(path)?, path, unit)
+    }
+
+    /// Reads `input`; `file` names it in errors.
     pub fn from_reader(input: impl Read, file: &Path) -> Result<Self, InputError> {
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .flexible(true)
-            .from_reader(input);
-        let header = reader.headers().map_err(|e| csv_error(file, e))?.clone();
-        let find = |name: &str| header.iter().position(|h| h == name);
-        let (Some(ct), Some(cx), Some(cy)) = (find("t"), find("x"), find("y")) else {
+        Self::with_unit(input, file, TimeUnit::Auto)
+    }
+
+    /// Reads `input` with times in `unit`.
+    pub fn with_unit(input: impl Read, file: &Path, unit: TimeUnit) -> Result<Self, InputError> {
+        let mut table = CsvTable::new(input, file, "'t,x,y' or 't,x,y,theta'")?;
+        let (time, Some((cx, _)), Some((cy, _))) = (
+            table.time_column(unit, true)?,
+            table.find_any(&X),
+            table.find_any(&Y),
+        ) else {
             return Err(InputError::at(
                 file,
                 Some(1),
                 None,
                 format!(
-                    "unknown header '{}': expected 't,x,y' or 't,x,y,theta'",
-                    header.iter().collect::<Vec<_>>().join(",")
+                    "unknown header '{}': expected 't,x,y' or 't,x,y,theta' (or qx,qy,qz,qw; or a rostopic echo -p of a pose)",
+                    table.header_text()
                 ),
             ));
         };
-        // Heading as `theta` (any wrapping), or as a unit quaternion
-        // (qx, qy, qz, qw; qx, qy may be absent for a planar one).
-        let ctheta = find("theta");
-        let quaternion = match (find("qz"), find("qw")) {
-            (Some(z), Some(w)) if ctheta.is_none() => Some((find("qx"), find("qy"), z, w)),
-            _ => None,
+        let Some(time) = time else {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                "the header has no column 't'",
+            ));
         };
-        // Or as a rotation vector (rx, ry, rz: axis times angle, rad).
-        let rotation_vector = match find("rz") {
-            Some(z) if ctheta.is_none() && quaternion.is_none() => {
-                Some((find("rx"), find("ry"), z))
-            }
-            _ => None,
+        let heading = if let Some((c, _)) = table.find_any(&THETA) {
+            Heading::Theta(c)
+        } else if let Some(names) = QUATERNION
+            .iter()
+            .find(|n| table.find(n[2]).is_some() && table.find(n[3]).is_some())
+        {
+            Heading::Quaternion(names.map(|n| table.find(n)), *names)
+        } else if table.find("rz").is_some() {
+            Heading::RotationVector(["rx", "ry", "rz"].map(|n| table.find(n)))
+        } else {
+            Heading::None
         };
         let mut truth = Truth {
             t: Vec::new(),
             x: Vec::new(),
             y: Vec::new(),
-            theta: (ctheta.is_some() || quaternion.is_some() || rotation_vector.is_some())
-                .then(Vec::new),
+            theta: (!matches!(heading, Heading::None)).then(Vec::new),
         };
-        let mut record = csv::ByteRecord::new();
-        while reader
-            .read_byte_record(&mut record)
-            .map_err(|e| csv_error(file, e))?
-        {
-            let line = record.position().map(|p| p.line());
-            let get = |c: usize, name: &str| -> Result<f64, InputError> {
-                let f = record.get(c).unwrap_or_default();
-                parse_f64(f).ok_or_else(|| {
-                    InputError::at(
-                        file,
-                        line,
-                        Some(name),
-                        format!("'{}' is not a finite number", lossy(f)),
-                    )
-                })
-            };
-            let t = get(ct, "t")?;
+        while table.next()? {
+            let t = time.read(&table)?;
             if let Some(&last) = truth.t.last().filter(|&&last| t <= last) {
-                return Err(InputError::at(
-                    file,
-                    line,
-                    Some("t"),
+                return Err(table.error(
+                    time.name,
                     format!("time {t} does not come after the previous row's {last}"),
                 ));
             }
             truth.t.push(t);
-            truth.x.push(get(cx, "x")?);
-            truth.y.push(get(cy, "y")?);
-            if let (Some(c), Some(th)) = (ctheta, truth.theta.as_mut()) {
-                th.push(get(c, "theta")?);
-            }
-            if let (Some((qx, qy, qz, qw)), Some(th)) = (quaternion, truth.theta.as_mut()) {
-                let (x, y) = (
-                    qx.map_or(Ok(0.0), |c| get(c, "qx"))?,
-                    qy.map_or(Ok(0.0), |c| get(c, "qy"))?,
-                );
-                let (z, w) = (get(qz, "qz")?, get(qw, "qw")?);
-                // Yaw of the rotation (z up).
-                th.push(duckiebot::yaw_from_quaternion(x, y, z, w));
-            }
-            if let (Some((rx, ry, rz)), Some(th)) = (rotation_vector, truth.theta.as_mut()) {
-                let v = [
-                    rx.map_or(Ok(0.0), |c| get(c, "rx"))?,
-                    ry.map_or(Ok(0.0), |c| get(c, "ry"))?,
-                    get(rz, "rz")?,
-                ];
-                let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                let (s, c) = (0.5 * angle).sin_cos();
-                let k = if angle > 0.0 { s / angle } else { 0.5 };
-                th.push(duckiebot::yaw_from_quaternion(
-                    k * v[0],
-                    k * v[1],
-                    k * v[2],
-                    c,
-                ));
+            truth.x.push(table.number(cx, "x")?);
+            truth.y.push(table.number(cy, "y")?);
+            let optional =
+                |c: Option<usize>, name: &str| c.map_or(Ok(0.0), |c| table.number(c, name));
+            let theta = match heading {
+                Heading::None => continue,
+                Heading::Theta(c) => table.number(c, "theta")?,
+                Heading::Quaternion(cols, names) => {
+                    let q = [
+                        optional(cols[0], names[0])?,
+                        optional(cols[1], names[1])?,
+                        optional(cols[2], names[2])?,
+                        optional(cols[3], names[3])?,
+                    ];
+                    duckiebot::yaw_of_quaternion(q[0], q[1], q[2], q[3]).ok_or_else(|| {
+                        table.error(
+                            names[3],
+                            "a zero quaternion is no rotation: the orientation is missing",
+                        )
+                    })?
+                }
+                Heading::RotationVector(cols) => {
+                    let v = [
+                        optional(cols[0], "rx")?,
+                        optional(cols[1], "ry")?,
+                        optional(cols[2], "rz")?,
+                    ];
+                    let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    let (s, c) = (0.5 * angle).sin_cos();
+                    let k = if angle > 0.0 { s / angle } else { 0.5 };
+                    duckiebot::yaw_from_quaternion(k * v[0], k * v[1], k * v[2], c)
+                }
+            };
+            if let Some(th) = truth.theta.as_mut() {
+                th.push(theta);
             }
         }
         if truth.t.is_empty() {
@@ -380,6 +683,20 @@ impl Truth {
         Ok(truth)
     }
 
+    /// From poses already decoded (a bag's or an MCAP file's pose topic),
+    /// in time order; `None` if there are none.
+    pub fn from_poses(poses: &[(Stamp, f64, f64, f64)]) -> Option<Self> {
+        if poses.is_empty() {
+            return None;
+        }
+        Some(Truth {
+            t: poses.iter().map(|p| p.0).collect(),
+            x: poses.iter().map(|p| p.1).collect(),
+            y: poses.iter().map(|p| p.2).collect(),
+            theta: Some(poses.iter().map(|p| p.3).collect()),
+        })
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -388,6 +705,11 @@ impl Truth {
     /// Never true: a [`Truth`] has at least one row.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
+    }
+
+    /// The first and last time.
+    pub fn span(&self) -> (Stamp, Stamp) {
+        (self.t[0], self.t[self.t.len() - 1])
     }
 
     /// The first row's pose (heading 0 when the file gives none).
@@ -407,8 +729,8 @@ impl Truth {
     /// The pose at time `t`, linearly interpolated between rows (heading
     /// along the shorter way round; 0 when the file gives none), or `None`
     /// outside the file's time span.
-    pub fn pose_at(&self, t: f64) -> Option<Pose2> {
-        let (first, last) = (*self.t.first()?, *self.t.last()?);
+    pub fn pose_at(&self, t: Stamp) -> Option<Pose2> {
+        let (first, last) = self.span();
         if !(first..=last).contains(&t) {
             return None;
         }
@@ -421,7 +743,7 @@ impl Truth {
         let w = if j == i {
             0.0
         } else {
-            (t - self.t[i]) / (self.t[j] - self.t[i])
+            t.seconds_since(self.t[i]) / self.t[j].seconds_since(self.t[i])
         };
         let lerp = |v: &[f64]| v[i] + w * (v[j] - v[i]);
         let theta = self
@@ -445,25 +767,27 @@ pub enum CommandInput {
     Twist,
 }
 
-/// Reads a commands file: `t,left,right` (read as `input` says) or
-/// `t,v,omega` (a twist), each row held until the next (zero-order hold).
-/// Times must increase strictly; every value must be there and finite.
+/// Reads a commands file: `t,left,right` (read as `input` says),
+/// `t,v,omega` (a twist), or rostopic's `field.vel_left,field.vel_right`
+/// (duty cycles), each row held until the next (zero-order hold). Times
+/// must increase strictly; every value must be there and finite.
 pub fn read_commands(
     input: impl Read,
     file: &Path,
     kind: CommandInput,
-) -> Result<Vec<(f64, duckiebot::Command)>, InputError> {
+    unit: TimeUnit,
+) -> Result<Vec<(Stamp, duckiebot::Command)>, InputError> {
     use duckiebot::{Command, Twist2};
-    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(input);
-    let mut header = reader
-        .byte_headers()
-        .map_err(|e| csv_error(file, e))?
-        .clone();
-    header.trim();
-    let find = |name: &str| header.iter().position(|h| h == name.as_bytes());
-    let (names, kind) = match (find("left"), find("right"), find("v"), find("omega")) {
-        (Some(_), Some(_), _, _) if kind != CommandInput::Twist => (["t", "left", "right"], kind),
-        (_, _, Some(_), Some(_)) => (["t", "v", "omega"], CommandInput::Twist),
+    let mut table = CsvTable::new(input, file, "'t,left,right' or 't,v,omega'")?;
+    let pair = |a: &str, b: &str| table.find(a).zip(table.find(b));
+    let (columns, names, kind) = match (
+        pair("left", "right"),
+        pair("v", "omega"),
+        pair("field.vel_left", "field.vel_right"),
+    ) {
+        (Some(c), _, _) if kind != CommandInput::Twist => (c, ["left", "right"], kind),
+        (_, Some(c), _) => (c, ["v", "omega"], CommandInput::Twist),
+        (_, _, Some(c)) => (c, ["field.vel_left", "field.vel_right"], CommandInput::Duty),
         _ => {
             return Err(InputError::at(
                 file,
@@ -471,69 +795,39 @@ pub fn read_commands(
                 None,
                 format!(
                     "unknown header '{}': expected 't,left,right' (with --input duty, voltage or wheel-speed) or 't,v,omega' (a twist)",
-                    header.iter().map(lossy).collect::<Vec<_>>().join(",")
+                    table.header_text()
                 ),
             ));
         }
     };
-    let columns: Vec<usize> = names
-        .iter()
-        .map(|n| {
-            find(n).ok_or_else(|| {
-                InputError::at(
-                    file,
-                    Some(1),
-                    None,
-                    format!("the header has no column '{n}'"),
-                )
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    let mut out: Vec<(f64, Command)> = Vec::new();
-    let mut record = csv::ByteRecord::new();
-    while reader
-        .read_byte_record(&mut record)
-        .map_err(|e| csv_error(file, e))?
-    {
-        let line = record.position().map(|p| p.line());
-        let mut v = [0.0; 3];
-        for (k, (&c, name)) in columns.iter().zip(names).enumerate() {
-            let field = record.get(c).map(<[u8]>::trim_ascii).unwrap_or_default();
-            if field.is_empty() {
-                return Err(InputError::at(
-                    file,
-                    line,
-                    Some(name),
-                    "missing value (a gap in the commands)",
-                ));
-            }
-            v[k] = parse_f64(field).ok_or_else(|| {
-                InputError::at(
-                    file,
-                    line,
-                    Some(name),
-                    format!("'{}' is not a finite number", lossy(field)),
-                )
-            })?;
-        }
-        if let Some(&(last, _)) = out.last().filter(|(last, _)| v[0] <= *last) {
-            return Err(InputError::at(
-                file,
-                line,
-                Some("t"),
-                format!(
-                    "time {} does not come after the previous row's {last}",
-                    v[0]
-                ),
+    let Some(time) = table.time_column(unit, false)? else {
+        return Err(InputError::at(
+            file,
+            Some(1),
+            None,
+            "the header has no column 't'",
+        ));
+    };
+    let mut out: Vec<(Stamp, Command)> = Vec::new();
+    while table.next()? {
+        let t = time.read(&table)?;
+        if let Some(&(last, _)) = out.last().filter(|(last, _)| t <= *last) {
+            return Err(table.error(
+                time.name,
+                format!("time {t} does not come after the previous row's {last}"),
             ));
         }
+        let (a, b) = (
+            table.number(columns.0, names[0])?,
+            table.number(columns.1, names[1])?,
+        );
         let command = match kind {
-            CommandInput::Duty => Command::Duty(v[1], v[2]),
-            CommandInput::Voltage => Command::Voltage(v[1], v[2]),
-            CommandInput::WheelSpeed => Command::WheelSpeed(v[1], v[2]),
-            CommandInput::Twist => Command::Twist(Twist2::new(v[1], v[2])),
+            CommandInput::Duty => Command::Duty(a, b),
+            CommandInput::Voltage => Command::Voltage(a, b),
+            CommandInput::WheelSpeed => Command::WheelSpeed(a, b),
+            CommandInput::Twist => Command::Twist(Twist2::new(a, b)),
         };
-        out.push((v[0], command));
+        out.push((t, command));
     }
     if out.is_empty() {
         return Err(InputError::at(

@@ -48,6 +48,16 @@ impl<W: Write> CsvOut<W> {
         self
     }
 
+    /// Appends a time stamp field: exact decimal seconds
+    /// ([`crate::time::Stamp`]).
+    #[inline]
+    pub fn stamp(&mut self, t: crate::time::Stamp) -> &mut Self {
+        self.sep();
+        let mut b = [0u8; 32];
+        self.buf.extend_from_slice(t.format(&mut b).as_bytes());
+        self
+    }
+
     /// Appends an integer field.
     #[inline]
     pub fn int(&mut self, v: i64) -> &mut Self {

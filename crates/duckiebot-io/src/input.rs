@@ -45,6 +45,14 @@ pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, In
     Ok(text)
 }
 
+/// The largest record or decompressed chunk read from a bag or an MCAP
+/// file, 256 MiB: far above any real one (a camera frame is tens of KB,
+/// writers' chunks about 1 MB), so a corrupt length beyond it is an error
+/// naming the length rather than an allocation that aborts the process
+/// (found by the `mcap_file` fuzz target, issue 5; the same for bz2 and
+/// lz4 bag chunks, issue 8).
+pub const MAX_RECORD_BYTES: usize = 1 << 28;
+
 /// What a file holds, told by its first bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {

@@ -4,6 +4,7 @@
 //! |---|---|
 //! | [`csvlog`] | encoder logs (`t,left,right`, `t,wheel,ticks`) and ground truth (`t,x,y[,theta]`) |
 //! | [`csvout`] | a fast CSV row writer |
+//! | [`time`] | exact time stamps (integer nanoseconds), units |
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
@@ -33,6 +34,7 @@ pub mod mcapfile;
 pub mod output;
 pub mod pipeline;
 pub mod robot;
+pub mod time;
 pub mod yaml;
 
 pub use calib::{read_motor_log, read_return_errors, read_wheel_angles};
@@ -42,7 +44,8 @@ pub use error::{InputError, Location};
 pub use output::{BackgroundWriter, Output, OutputError, write_file};
 pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,
-    PoseSink, pose_header, run_odometry,
+    PoseSink, WheelPair, pose_header, run_odometry,
 };
 pub use robot::{load_robot, parse_robot, robot_toml};
+pub use time::{Stamp, TimeUnit};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

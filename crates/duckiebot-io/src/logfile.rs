@@ -1,30 +1,169 @@
-//! A recorded log, ROS 1 bag or MCAP, chosen by the file's extension.
+//! Any input log, by its content (not its name): a ROS 1 bag, an MCAP file
+//! or CSV text. The entry points the commands use.
 
 use crate::bag::{Extract, Selection, Topic};
+use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::error::InputError;
-use std::path::Path;
+use crate::input::{Format, sniff};
+use crate::pipeline::{EncoderSource, EventList, WheelPair};
+use crate::time::TimeUnit;
+use std::fs::File;
+use std::path::{Path, PathBuf};
 
-/// Whether `path` names a recorded log this crate reads (`.bag`, and
-/// `.mcap` with the `mcap` feature).
+/// Whether `path` holds a recorded log this crate reads (a bag, and an
+/// MCAP file with the `mcap` feature), by its first bytes. A file that
+/// cannot be opened is not one (reading it as CSV then says why).
 pub fn is_log(path: &Path) -> bool {
-    let ext = path.extension().and_then(|e| e.to_str());
-    ext == Some("bag") || (cfg!(feature = "mcap") && ext == Some("mcap"))
+    matches!(sniff(path), Ok(Format::Bag))
+        || (cfg!(feature = "mcap") && matches!(sniff(path), Ok(Format::Mcap)))
 }
 
 /// The topics of a log.
 pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
-    #[cfg(feature = "mcap")]
-    if path.extension().is_some_and(|e| e == "mcap") {
-        return crate::mcapfile::info(path);
+    match sniff(path)? {
+        #[cfg(feature = "mcap")]
+        Format::Mcap => crate::mcapfile::info(path),
+        Format::Bag => crate::bag::info(path),
+        _ => Err(not_a_log(path)),
     }
-    crate::bag::info(path)
+}
+
+fn not_a_log(path: &Path) -> InputError {
+    InputError::at(
+        path,
+        None,
+        None,
+        format!(
+            "not a ROS 1 bag{} (by its first bytes)",
+            if cfg!(feature = "mcap") {
+                " or an MCAP file"
+            } else {
+                ""
+            }
+        ),
+    )
 }
 
 /// The encoder, command and ground-truth topics of a log.
 pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
-    #[cfg(feature = "mcap")]
-    if path.extension().is_some_and(|e| e == "mcap") {
-        return crate::mcapfile::extract(path, sel);
+    match sniff(path)? {
+        #[cfg(feature = "mcap")]
+        Format::Mcap => crate::mcapfile::extract(path, sel),
+        Format::Bag => crate::bag::extract(path, sel),
+        _ => Err(not_a_log(path)),
     }
-    crate::bag::extract(path, sel)
+}
+
+/// An encoder log of any kind, streamed.
+pub enum Encoders {
+    /// A CSV file (`t,left,right` or `t,wheel,ticks`).
+    Csv(Box<EncoderCsv<File>>),
+    /// Two one-wheel CSV files (left, right), merged by time.
+    Wheels(Box<WheelPair<File>>),
+    /// A bag's or MCAP file's encoder messages.
+    Messages(EventList),
+}
+
+/// Opens the encoder log in `paths`: one CSV, bag or MCAP file, or two
+/// one-wheel CSV files (left, then right). Returns it with the warnings
+/// the reading gave (header stamps replaced by receive times, …).
+pub fn open_encoders(
+    paths: &[PathBuf],
+    sel: &Selection,
+    unit: TimeUnit,
+) -> Result<(Encoders, Vec<String>), InputError> {
+    match paths {
+        [one] if is_log(one) => {
+            let x = extract(one, sel)?;
+            x.require_encoders(one)?;
+            Ok((
+                Encoders::Messages(EventList::new(x.events, one)),
+                x.warnings,
+            ))
+        }
+        [one] => Ok((
+            Encoders::Csv(Box::new(EncoderCsv::open_with(one, unit)?.whole_log()?)),
+            Vec::new(),
+        )),
+        [left, right] => {
+            for p in [left, right] {
+                if is_log(p) {
+                    return Err(InputError::at(
+                        p,
+                        None,
+                        None,
+                        "a bag or MCAP file holds both wheels: give it alone",
+                    ));
+                }
+            }
+            let pair = WheelPair::new(
+                EncoderCsv::open_with(left, unit)?,
+                EncoderCsv::open_with(right, unit)?,
+            )?;
+            Ok((Encoders::Wheels(Box::new(pair)), Vec::new()))
+        }
+        _ => Err(InputError::at(
+            Path::new("-"),
+            None,
+            None,
+            "an encoder log is one file, or two one-wheel files (left, right)",
+        )),
+    }
+}
+
+impl EncoderSource for Encoders {
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
+        match self {
+            Encoders::Csv(c) => c.next_row(),
+            Encoders::Wheels(w) => w.next_row(),
+            Encoders::Messages(m) => m.next_row(),
+        }
+    }
+    fn line(&self) -> u64 {
+        match self {
+            Encoders::Csv(c) => c.line(),
+            Encoders::Wheels(w) => w.line(),
+            Encoders::Messages(m) => m.line(),
+        }
+    }
+    fn file(&self) -> &Path {
+        match self {
+            Encoders::Csv(c) => c.file(),
+            Encoders::Wheels(w) => w.file(),
+            Encoders::Messages(m) => m.file(),
+        }
+    }
+    fn format(&self) -> LogFormat {
+        match self {
+            Encoders::Csv(c) => c.format(),
+            Encoders::Wheels(w) => w.format(),
+            Encoders::Messages(m) => m.format(),
+        }
+    }
+}
+
+/// Ground truth from a CSV file, or from a bag's or MCAP file's pose topic.
+pub fn read_truth(
+    path: &Path,
+    sel: &Selection,
+    unit: TimeUnit,
+) -> Result<(Truth, Vec<String>), InputError> {
+    if !is_log(path) {
+        return Ok((Truth::read_with(path, unit)?, Vec::new()));
+    }
+    let x = extract(path, sel)?;
+    match Truth::from_poses(&x.truth) {
+        Some(t) => Ok((t, x.warnings)),
+        None => Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "no ground truth: {}",
+                x.truth_note
+                    .as_deref()
+                    .unwrap_or("the pose topic has no messages")
+            ),
+        )),
+    }
 }

@@ -6,6 +6,7 @@ use crate::bag::{
     Encoding, Extract, LogMessages, Message, Selection, Topic, Visit, extract_of, info_of,
 };
 use crate::error::InputError;
+use crate::time::Stamp;
 use std::path::Path;
 
 /// `pkg/msg/Type` (ROS 2) → `pkg/Type` (ROS 1), the names `bag` matches.
@@ -26,12 +27,7 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
     InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
 }
 
-/// The largest record or decompressed chunk read, 256 MiB: far above any
-/// real one (a camera frame is tens of KB, writers' chunks about 1 MB), so a
-/// corrupt length beyond it is an error naming the length rather than an
-/// allocation that aborts the process (found by the `mcap_file` fuzz
-/// target, issue 5).
-const MAX_RECORD_BYTES: usize = 1 << 28;
+use crate::input::MAX_RECORD_BYTES;
 
 /// Channels and schemas seen so far, and the caller's message visitor.
 struct Records<F> {
@@ -208,14 +204,15 @@ pub(crate) struct McapMessages<'a>(pub &'a Path);
 
 impl LogMessages for McapMessages<'_> {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
-        let mut out: Vec<(String, String)> = Vec::new();
+        // A set, not a search of the list: files with many topics stay linear.
+        let mut out: std::collections::HashMap<String, String> = Default::default();
         stream(self.0, |topic, tp, _, _, _| {
-            if !out.iter().any(|(t, _)| t == topic) {
-                out.push((topic.to_owned(), tp.to_owned()));
+            if !out.contains_key(topic) {
+                out.insert(topic.to_owned(), tp.to_owned());
             }
             Ok(())
         })?;
-        Ok(out)
+        Ok(out.into_iter().collect())
     }
 
     fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
@@ -285,7 +282,7 @@ impl<'a> Cdr<'a> {
     fn pose(&mut self) -> Option<(f64, f64, f64)> {
         let (x, y, _z) = (self.f64()?, self.f64()?, self.f64()?);
         let (qx, qy, qz, qw) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
-        Some((x, y, duckiebot::yaw_from_quaternion(qx, qy, qz, qw)))
+        Some((x, y, crate::bag::yaw_or_nan(qx, qy, qz, qw)))
     }
 }
 
@@ -335,11 +332,7 @@ pub fn decode_json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
         let (x, y) = (num(&p["position"]["x"])?, num(&p["position"]["y"])?);
         let q = &p["orientation"];
         let (qx, qy, qz, qw) = (num(&q["x"])?, num(&q["y"])?, num(&q["z"])?, num(&q["w"])?);
-        Some(Message::Pose(
-            x,
-            y,
-            duckiebot::yaw_from_quaternion(qx, qy, qz, qw),
-        ))
+        Some(Message::Pose(x, y, crate::bag::yaw_or_nan(qx, qy, qz, qw)))
     };
     let m = match tp {
         crate::bag::ENCODER => {
@@ -373,9 +366,6 @@ pub struct McapPoses {
     pose_channel: u16,
     tick_channels: [u16; 2],
     seq: u32,
-    /// Added to each estimate's time (s) for the log time: logs with no
-    /// absolute clock start at 0.
-    pub epoch: f64,
 }
 
 fn io_err(e: mcap::McapError) -> std::io::Error {
@@ -428,12 +418,12 @@ impl McapPoses {
             pose_channel,
             tick_channels,
             seq: 0,
-            epoch: 0.0,
         })
     }
 
-    fn write(&mut self, channel: u16, t: f64, json: &str) -> std::io::Result<()> {
-        let ns = ((t + self.epoch).max(0.0) * 1e9).round() as u64;
+    fn write(&mut self, channel: u16, t: Stamp, json: &str) -> std::io::Result<()> {
+        // MCAP's log times are unsigned: a clock before 1970 starts at 0.
+        let ns = t.0.max(0) as u64;
         self.seq += 1;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -447,8 +437,8 @@ impl McapPoses {
     }
 
     /// Writes one encoder message beside the poses.
-    pub fn tick(&mut self, t: f64, wheel: duckiebot::Wheel, count: i64) -> std::io::Result<()> {
-        let (sec, nsec) = split(t + self.epoch);
+    pub fn tick(&mut self, t: Stamp, wheel: duckiebot::Wheel, count: i64) -> std::io::Result<()> {
+        let (sec, nsec) = split(t);
         let json = format!(
             r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":135,"type":1}}"#
         );
@@ -464,23 +454,25 @@ impl McapPoses {
     }
 }
 
-fn split(t: f64) -> (u64, u64) {
-    let ns = (t.max(0.0) * 1e9).round() as u64;
+/// (sec, nsec) of a stamp, from 0.
+fn split(t: Stamp) -> (u64, u64) {
+    let ns = t.0.max(0) as u64;
     (ns / 1_000_000_000, ns % 1_000_000_000)
 }
 
 impl crate::pipeline::PoseSink for McapPoses {
     fn pose(
         &mut self,
+        t: Stamp,
         s: &duckiebot::OdometrySample,
         _covariance: Option<duckiebot::Covariance3>,
     ) -> std::io::Result<()> {
-        let (sec, nsec) = split(s.t + self.epoch);
+        let (sec, nsec) = split(t);
         let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
         let json = format!(
             r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"odom","pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,
             s.pose.x, s.pose.y, qz, qw
         );
-        self.write(self.pose_channel, s.t, &json)
+        self.write(self.pose_channel, t, &json)
     }
 }

@@ -3,10 +3,12 @@
 use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::csvout::CsvOut;
 use crate::error::InputError;
+use crate::time::Stamp;
 use duckiebot::{
     EventOdometry, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing, Pose2,
     PoseStep, RobotParams, WheelNoise,
 };
+use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 
 /// How to run the odometry.
@@ -62,10 +64,10 @@ pub struct ErrorSummary {
 pub struct OdometrySummary {
     /// Rows read (= rows written).
     pub rows: u64,
-    /// Time span of the log, s.
-    pub t_first: f64,
-    /// s.
-    pub t_last: f64,
+    /// Time span of the log.
+    pub t_first: Stamp,
+    /// The last row's time.
+    pub t_last: Stamp,
     /// The last pose.
     pub final_pose: Pose2,
     /// Path length of the estimate, m.
@@ -74,12 +76,13 @@ pub struct OdometrySummary {
     pub error: Option<ErrorSummary>,
 }
 
-/// Accumulates the summary and writes each estimate.
 /// Where the estimates go: a CSV file, or another format (MCAP).
 pub trait PoseSink {
-    /// Writes one estimate (and its covariance, when propagated).
+    /// Writes one estimate at the exact time `t` of its input row (and its
+    /// covariance, when propagated).
     fn pose(
         &mut self,
+        t: Stamp,
         s: &OdometrySample,
         covariance: Option<duckiebot::Covariance3>,
     ) -> io::Result<()>;
@@ -90,11 +93,12 @@ impl<W: Write> PoseSink for CsvOut<W> {
     #[inline]
     fn pose(
         &mut self,
+        t: Stamp,
         s: &OdometrySample,
         covariance: Option<duckiebot::Covariance3>,
     ) -> io::Result<()> {
         let r = self
-            .float(s.t)
+            .stamp(t)
             .float(s.pose.x)
             .float(s.pose.y)
             .float(s.pose.theta);
@@ -105,11 +109,13 @@ impl<W: Write> PoseSink for CsvOut<W> {
     }
 }
 
+/// Accumulates the summary and writes each estimate.
 struct Sink<'a, O: PoseSink> {
     out: &'a mut O,
     truth: Option<(&'a Truth, Option<Pose2>)>,
     rows: u64,
-    t_first: f64,
+    t_first: Stamp,
+    t_last: Stamp,
     last: Option<OdometrySample>,
     distance: f64,
     errors: (u64, f64, f64, f64),
@@ -117,13 +123,15 @@ struct Sink<'a, O: PoseSink> {
 }
 
 impl<O: PoseSink> Sink<'_, O> {
+    /// Takes the estimate for the input row stamped `t`.
     #[inline]
-    fn take(&mut self, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
+    fn take(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
         if let Some(prev) = self.last {
             self.distance += s.pose.distance(&prev.pose);
         } else {
-            self.t_first = s.t;
+            self.t_first = t;
         }
+        self.t_last = t;
         self.last = Some(s);
         self.rows += 1;
         if let Some((truth, frame)) = &mut self.truth {
@@ -131,14 +139,14 @@ impl<O: PoseSink> Sink<'_, O> {
             // truth is at the log's first timestamp.
             // (Or where it starts, if the log starts first.)
             let origin = *frame
-                .get_or_insert_with(|| truth.pose_at(s.t).unwrap_or_else(|| truth.first_pose()));
-            if let Some(real) = truth.pose_at(s.t) {
+                .get_or_insert_with(|| truth.pose_at(t).unwrap_or_else(|| truth.first_pose()));
+            if let Some(real) = truth.pose_at(t) {
                 let e = origin.compose(&s.pose).distance(&real);
                 let (n, sum, max, _) = self.errors;
                 self.errors = (n + 1, sum + e * e, max.max(e), e);
             }
         }
-        if let Err(e) = self.out.pose(&s, covariance) {
+        if let Err(e) = self.out.pose(t, &s, covariance) {
             self.failed.get_or_insert(e);
         }
     }
@@ -152,7 +160,7 @@ impl<O: PoseSink> Sink<'_, O> {
         Ok(OdometrySummary {
             rows: self.rows,
             t_first: self.t_first,
-            t_last: last.t,
+            t_last: self.t_last,
             final_pose: last.pose,
             distance: self.distance,
             error: self.truth.map(|_| ErrorSummary {
@@ -169,13 +177,14 @@ impl<O: PoseSink> Sink<'_, O> {
     }
 }
 
-/// Where encoder rows come from: a CSV file, or messages already decoded.
+/// Where encoder rows come from: a CSV file, two one-wheel files, or
+/// messages already decoded.
 pub trait EncoderSource {
     /// The next row, `None` at the end.
     fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError>;
     /// Position of the last row (CSV line, or message number), for errors.
     fn line(&self) -> u64;
-    /// The input's name.
+    /// The file of the last row.
     fn file(&self) -> &std::path::Path;
     /// Which format the rows have.
     fn format(&self) -> LogFormat;
@@ -199,7 +208,7 @@ impl<R: Read> EncoderSource for EncoderCsv<R> {
 /// Encoder events already in memory (from a bag), in time order.
 pub struct EventList {
     /// (t, wheel, raw count).
-    pub events: Vec<(f64, duckiebot::Wheel, i64)>,
+    pub events: Vec<(Stamp, duckiebot::Wheel, i64)>,
     /// The file they came from.
     pub file: std::path::PathBuf,
     next: usize,
@@ -207,7 +216,7 @@ pub struct EventList {
 
 impl EventList {
     /// Over `events` from `file`.
-    pub fn new(events: Vec<(f64, duckiebot::Wheel, i64)>, file: &std::path::Path) -> Self {
+    pub fn new(events: Vec<(Stamp, duckiebot::Wheel, i64)>, file: &std::path::Path) -> Self {
         Self {
             events,
             file: file.to_owned(),
@@ -236,11 +245,78 @@ impl EncoderSource for EventList {
     }
 }
 
+/// Two one-wheel files (`rostopic echo -p` of each encoder topic) read as
+/// one event log: merged by time as they stream (ties: left first).
+pub struct WheelPair<R: Read> {
+    sides: [EncoderCsv<R>; 2],
+    /// Each side's next row and its line.
+    heads: [Option<(EncoderRow, u64)>; 2],
+    /// The side and line of the row last returned.
+    last: (usize, u64),
+}
+
+impl<R: Read> WheelPair<R> {
+    /// Over the left and the right wheel's files (each of format
+    /// [`LogFormat::OneWheel`]).
+    pub fn new(left: EncoderCsv<R>, right: EncoderCsv<R>) -> Result<Self, InputError> {
+        let mut sides = [
+            left.for_wheel(duckiebot::Wheel::Left),
+            right.for_wheel(duckiebot::Wheel::Right),
+        ];
+        for s in &sides {
+            if s.format() != LogFormat::OneWheel {
+                return Err(InputError::at(
+                    s.file(),
+                    Some(1),
+                    None,
+                    "two encoder files are one wheel each: this one's header is a whole log (give it alone)",
+                ));
+            }
+        }
+        let mut heads = [None, None];
+        for (h, side) in heads.iter_mut().zip(&mut sides) {
+            *h = side.next_row()?.map(|r| (r, side.line()));
+        }
+        Ok(Self {
+            sides,
+            heads,
+            last: (0, 0),
+        })
+    }
+}
+
+impl<R: Read> EncoderSource for WheelPair<R> {
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
+        let k = match (&self.heads[0], &self.heads[1]) {
+            (None, None) => return Ok(None),
+            (Some(_), None) => 0,
+            (None, Some(_)) => 1,
+            (Some(a), Some(b)) => usize::from(b.0.t() < a.0.t()),
+        };
+        let (row, line) = self.heads[k].take().expect("chosen above");
+        self.last = (k, line);
+        let side = &mut self.sides[k];
+        self.heads[k] = side.next_row()?.map(|r| (r, side.line()));
+        Ok(Some(row))
+    }
+    fn line(&self) -> u64 {
+        self.last.1
+    }
+    fn file(&self) -> &std::path::Path {
+        self.sides[self.last.0].file()
+    }
+    fn format(&self) -> LogFormat {
+        LogFormat::Events
+    }
+}
+
 /// Rows per block handed to [`PairedOdometry::push_all`].
 const BLOCK: usize = 4096;
 
 /// Reads `log` to the end, writing one pose row per input row to `out`
-/// (streaming: memory does not grow with the file).
+/// (streaming: memory does not grow with the file). Times are taken from
+/// the first row's stamp, exactly ([`Stamp::seconds_since`]); each output
+/// row carries its input row's stamp.
 pub fn run_odometry<S: EncoderSource, O: PoseSink>(
     log: &mut S,
     out: &mut O,
@@ -256,39 +332,62 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
         out,
         truth: truth.map(|t| (t, None)),
         rows: 0,
-        t_first: 0.0,
+        t_first: Stamp::default(),
+        t_last: Stamp::default(),
         last: None,
         distance: 0.0,
         errors: (0, 0.0, 0.0, f64::NAN),
         failed: None,
     };
-    let file = log.file().to_owned();
     let format = log.format();
-    let refused = |line: u64, e: OdometryError| {
+    let refused = |log: &S, e: OdometryError| {
         let field = match (&e, format) {
             (OdometryError::Count { wheel, .. }, LogFormat::Paired) => wheel,
-            (OdometryError::Count { .. }, LogFormat::Events) => "ticks",
+            (OdometryError::Count { .. }, _) => "ticks",
             _ => "t",
         };
         PipelineError::Input(InputError::at(
-            &file,
-            Some(line),
+            log.file(),
+            Some(log.line()),
             Some(field),
             e.to_string(),
         ))
+    };
+    // Times in the file's own terms: a row earlier than the one before is
+    // refused here, exactly, before the model sees seconds.
+    let mut previous: Option<Stamp> = None;
+    let mut origin = Stamp::default();
+    let mut in_order = |log: &S, t: Stamp| -> Result<f64, PipelineError> {
+        match previous {
+            Some(prev) if t < prev => {
+                return Err(PipelineError::Input(InputError::at(
+                    log.file(),
+                    Some(log.line()),
+                    Some("t"),
+                    format!("time {t} is earlier than the previous row's {prev}"),
+                )));
+            }
+            None => origin = t,
+            _ => {}
+        }
+        previous = Some(t);
+        Ok(t.seconds_since(origin))
     };
     match format {
         LogFormat::Paired => {
             let mut odo = PairedOdometry::new(odometry, p.counter_bits);
             let mut block = Vec::with_capacity(BLOCK);
+            let mut stamps = Vec::with_capacity(BLOCK);
             let mut lines = Vec::with_capacity(BLOCK);
             loop {
                 block.clear();
+                stamps.clear();
                 lines.clear();
                 while block.len() < BLOCK {
                     match log.next_row()? {
                         Some(EncoderRow::Paired { t, left, right }) => {
-                            block.push((t, left, right));
+                            block.push((in_order(log, t)?, left, right));
+                            stamps.push(t);
                             lines.push(log.line());
                         }
                         Some(EncoderRow::Event { .. }) => {
@@ -297,14 +396,30 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                         None => break,
                     }
                 }
+                let at_line = |i: usize, e: OdometryError| {
+                    let field = match &e {
+                        OdometryError::Count { wheel, .. } => wheel,
+                        _ => "t",
+                    };
+                    PipelineError::Input(InputError::at(
+                        log.file(),
+                        Some(lines[i]),
+                        Some(field),
+                        e.to_string(),
+                    ))
+                };
                 if config.noise.is_some() {
-                    for (&(t, l, r), &line) in block.iter().zip(&lines) {
-                        let s = odo.push(t, l, r).map_err(|e| refused(line, e))?;
-                        sink.take(s, odo.odometry().covariance());
+                    for (i, &(t, l, r)) in block.iter().enumerate() {
+                        let s = odo.push(t, l, r).map_err(|e| at_line(i, e))?;
+                        sink.take(stamps[i], s, odo.odometry().covariance());
                     }
                 } else {
-                    odo.push_all(block.iter().copied(), |s| sink.take(s, None))
-                        .map_err(|(i, e)| refused(lines[i], e))?;
+                    let mut k = 0;
+                    odo.push_all(block.iter().copied(), |s| {
+                        sink.take(stamps[k], s, None);
+                        k += 1;
+                    })
+                    .map_err(|(i, e)| at_line(i, e))?;
                 }
                 // A failed write ends the job at once.
                 if block.len() < BLOCK || sink.failed.is_some() {
@@ -312,30 +427,59 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                 }
             }
         }
-        LogFormat::Events => {
+        LogFormat::Events | LogFormat::OneWheel => {
             let mut odo =
                 EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);
+            // The stamps of the events not yet released, in order: one
+            // estimate comes out per event, in input order.
+            let mut pending: VecDeque<Stamp> = VecDeque::new();
+            let mut seen = [false; 2];
             while let Some(row) = log.next_row()? {
                 let EncoderRow::Event { t, wheel, ticks } = row else {
                     unreachable!("an event log yields events")
                 };
-                odo.push(t, wheel, ticks)
-                    .map_err(|e| refused(log.line(), e))?;
+                let secs = in_order(log, t)?;
+                odo.push(secs, wheel, ticks).map_err(|e| refused(log, e))?;
+                seen[wheel.index()] = true;
+                pending.push_back(t);
                 while let Some(s) = odo.pop_ready() {
-                    sink.take(s, odo.odometry().covariance());
+                    let t = pending.pop_front().expect("one stamp per event");
+                    sink.take(t, s, odo.odometry().covariance());
                 }
                 if sink.failed.is_some() {
                     break;
                 }
             }
+            if sink.failed.is_none()
+                && sink.rows + pending.len() as u64 > 0
+                && let Some(k) = seen.iter().position(|s| !s)
+            {
+                let (this, other) = if k == 0 {
+                    ("left", "right")
+                } else {
+                    ("right", "left")
+                };
+                return Err(InputError::at(
+                    log.file(),
+                    None,
+                    None,
+                    format!(
+                        "the {this} wheel never reports (only {other} events): odometry needs both wheels' encoders"
+                    ),
+                )
+                .into());
+            }
             odo.finish();
             while let Some(s) = odo.pop_ready() {
-                sink.take(s, odo.odometry().covariance());
+                let t = pending.pop_front().expect("one stamp per event");
+                sink.take(t, s, odo.odometry().covariance());
             }
         }
     }
     if sink.rows == 0 {
-        return Err(InputError::at(&file, None, None, "no rows: the log has a header only").into());
+        return Err(
+            InputError::at(log.file(), None, None, "no rows: the log has a header only").into(),
+        );
     }
     sink.summary()
 }

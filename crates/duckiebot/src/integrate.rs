@@ -287,6 +287,18 @@ pub enum Integrator {
 }
 
 impl Integrator {
+    /// The largest h/τ for which the method is stable on ẏ = −y/τ: 2 for
+    /// forward Euler (|1 − h/τ| ≤ 1), 2.785 for RK4 (the real end of its
+    /// stability region, |1 + z + z²/2 + z³/6 + z⁴/24| ≤ 1 at z = −2.785);
+    /// `None` for the adaptive method, which chooses its own steps.
+    pub fn stability_limit(&self) -> Option<f64> {
+        match self {
+            Integrator::Euler => Some(2.0),
+            Integrator::Rk4 => Some(2.785),
+            Integrator::Dopri5 { .. } => None,
+        }
+    }
+
     /// `euler`, `rk4` or `dopri5`.
     pub fn name(&self) -> &'static str {
         match self {

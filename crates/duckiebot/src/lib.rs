@@ -54,12 +54,14 @@ pub use odometry::{
     WheelNoise,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
-pub use pose::{Pose2, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion};
+pub use pose::{
+    Pose2, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion, yaw_of_quaternion,
+};
 pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,
     Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, SCENARIOS, Scenario,
-    ScenarioDriver, Segment, SimError, Simulator, TrackError, TruthSample, dead_reckon,
-    encoder_events, run, simulate_batch, simulate_scenario, track_error,
+    ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant, TrackError, TruthSample,
+    dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -114,6 +114,21 @@ pub fn yaw_from_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
+/// The yaw of a quaternion of any length, normalised first (files round
+/// their quaternions); `None` for a zero or non-finite one, which is no
+/// rotation at all.
+///
+/// ```
+/// let (s, c) = (0.6f64).sin_cos();
+/// let yaw = duckiebot::yaw_of_quaternion(0.0, 0.0, 3.0 * s, 3.0 * c).unwrap();
+/// assert!((yaw - 1.2).abs() < 1e-15);
+/// assert_eq!(duckiebot::yaw_of_quaternion(0.0, 0.0, 0.0, 0.0), None);
+/// ```
+pub fn yaw_of_quaternion(x: f64, y: f64, z: f64, w: f64) -> Option<f64> {
+    let n = (x * x + y * y + z * z + w * w).sqrt();
+    (n.is_finite() && n > 1e-9).then(|| yaw_from_quaternion(x / n, y / n, z / n, w / n))
+}
+
 /// sin(h)/h, smooth through h = 0: a Taylor series for |h| < 0.5 (error below
 /// 3e-17), `sin(h)/h` beyond.
 #[inline]

@@ -159,7 +159,7 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
     let cases: &[(&[&str], &str)] = &[
         (
             &["odometry", "bad.csv", "--out", "poses.csv"],
-            "bad.csv:4: field 't': timestamp 0.05 is earlier",
+            "bad.csv:4: field 't': time 0.05 is earlier",
         ),
         (&["odometry", "missing.csv"], "missing.csv: No such file"),
         (
@@ -850,4 +850,67 @@ fn issue_5_simulate_writes_mcap() {
         "{}",
         text(&out.stderr)
     );
+}
+
+/// The poses of a pose CSV, as numbers per row.
+fn pose_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn issue_8_stamps_lose_nothing_in_any_time_base() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    // The same events: a bag (ROS stamps), its CSV in epoch seconds, and
+    // the CSV in seconds from zero (1700000000 s taken off the whole
+    // seconds, the fraction's digits kept as they are).
+    let epoch = std::fs::read_to_string(fixtures.join("duckie-encoders.csv")).unwrap();
+    let zero: String = epoch
+        .lines()
+        .map(|l| match l.split_once('.') {
+            Some((whole, rest)) if whole.parse::<i64>().is_ok() => {
+                format!("{}.{rest}\n", whole.parse::<i64>().unwrap() - 1_700_000_000)
+            }
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    assert!(
+        zero.lines().nth(1).unwrap().starts_with("0.0,left"),
+        "{zero}"
+    );
+    std::fs::write(d.join("zero.csv"), zero).unwrap();
+    let bag = fixtures.join("duckie.bag");
+    let csv = fixtures.join("duckie-encoders.csv");
+    for (input, out) in [
+        (bag.to_str().unwrap(), "bag.csv"),
+        (csv.to_str().unwrap(), "epoch.csv"),
+        ("zero.csv", "zero-poses.csv"),
+    ] {
+        let o = duckiebot(&["odometry", input, "--out", out], d);
+        assert!(o.status.success(), "{input}: {}", text(&o.stderr));
+    }
+    let (bag, epoch, zero) = (
+        pose_rows(&d.join("bag.csv")),
+        pose_rows(&d.join("epoch.csv")),
+        pose_rows(&d.join("zero-poses.csv")),
+    );
+    assert_eq!(bag.len(), 300);
+    let mut worst: f64 = 0.0;
+    for ((a, b), c) in bag.iter().zip(&epoch).zip(&zero) {
+        assert_eq!(a[0], b[0], "epoch stamps written back exactly");
+        for k in 1..4 {
+            worst = worst.max((a[k] - b[k]).abs()).max((a[k] - c[k]).abs());
+        }
+    }
+    assert!(worst <= 1e-12, "largest difference {worst:e}");
+    // The exact stamps are what a file shows: the bag's first right-wheel
+    // message at 1700000000.003 s, then 30 Hz.
+    let text = std::fs::read_to_string(d.join("bag.csv")).unwrap();
+    assert!(text.contains("\n1700000000.033333333,"), "{}", &text[..200]);
 }

@@ -6,6 +6,7 @@
 use duckiebot::Wheel;
 use duckiebot_io::bag::Selection;
 use duckiebot_io::logfile::{extract, info};
+use duckiebot_io::time::{Stamp, TimeUnit, parse_stamp};
 use std::path::{Path, PathBuf};
 
 fn fixture(name: &str) -> PathBuf {
@@ -26,6 +27,11 @@ fn num(s: &str) -> f64 {
     s.parse().unwrap()
 }
 
+/// A CSV time, exactly.
+fn stamp(s: &str) -> Stamp {
+    parse_stamp(s.as_bytes(), TimeUnit::S).unwrap()
+}
+
 #[test]
 fn issue_5_bag_topics_and_rates() {
     let topics = info(&fixture("duckie.bag")).unwrap();
@@ -36,7 +42,7 @@ fn issue_5_bag_topics_and_rates() {
         ("duckietown_msgs/WheelEncoderStamped", 150)
     );
     let (a, b) = left.span.unwrap();
-    assert!(((left.count as f64 - 1.0) / (b - a) - 30.0).abs() < 0.01);
+    assert!(((left.count as f64 - 1.0) / b.seconds_since(a) - 30.0).abs() < 0.01);
     assert_eq!(find("/mocap/duckie/pose").count, 500);
     assert_eq!(
         find("/duckie/wheels_driver_node/wheels_cmd").msg_type,
@@ -59,7 +65,7 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
         let x = extract(&fixture(name), &Selection::default()).unwrap();
         assert_eq!(x.events.len(), expected_events.len(), "{name}");
         for (&(t, w, c), e) in x.events.iter().zip(&expected_events) {
-            assert_eq!(t, num(&e[0]));
+            assert_eq!(t, stamp(&e[0]));
             assert_eq!(
                 w,
                 if e[1] == "left" {
@@ -71,12 +77,13 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
             assert_eq!(c, e[2].parse::<i64>().unwrap());
         }
         for (&(t, l, r), e) in x.commands.iter().zip(&expected_cmds) {
-            assert_eq!((t, l, r), (num(&e[0]), num(&e[1]), num(&e[2])));
+            assert_eq!((t, l, r), (stamp(&e[0]), num(&e[1]), num(&e[2])));
         }
         assert_eq!(x.truth.len(), expected_truth.len());
         for (&(t, px, py, th), e) in x.truth.iter().zip(&expected_truth) {
-            assert_eq!((t, px, py), (num(&e[0]), num(&e[1]), num(&e[2])));
-            assert_eq!(th, num(&e[3]), "{name}");
+            assert_eq!((t, px, py), (stamp(&e[0]), num(&e[1]), num(&e[2])));
+            // Quaternions are normalised first: equal to the last bit or two.
+            assert!((th - num(&e[3])).abs() < 1e-15, "{name}: {th}");
         }
     }
     // Receive times: the recorder stamped every message 1.5 ms late.
@@ -88,7 +95,7 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
         },
     )
     .unwrap();
-    assert!((x.events[0].0 - num(&expected_events[0][0]) - 0.0015).abs() < 1e-6);
+    assert_eq!(x.events[0].0.0 - stamp(&expected_events[0][0]).0, 1_500_000);
 }
 
 fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
@@ -150,7 +157,7 @@ fn issue_5_broken_bags_are_errors_not_panics() {
     let e = extract(&path, &Selection::default())
         .unwrap_err()
         .to_string();
-    assert!(e.contains("not a ROS bag v2.0"), "{e}");
+    assert!(e.contains("not a ROS 1 bag"), "{e}");
     // A topic of the wrong type.
     let sel = Selection {
         left: Some("/mocap/duckie/pose".into()),
@@ -217,10 +224,8 @@ fn issue_5_mcap_without_encoder_messages_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("empty.mcap");
     std::fs::write(&path, &bytes).unwrap();
-    let e = extract(&path, &Selection::default())
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let x = extract(&path, &Selection::default()).unwrap();
+    let e = x.require_encoders(&path).unwrap_err().to_string();
     assert!(e.contains("empty.mcap"), "{e}");
     assert!(e.contains("no wheel-encoder messages"), "{e}");
 }

@@ -1,6 +1,6 @@
 use duckiebot::Wheel;
 use duckiebot_io::csvlog::{parse_f64, parse_i64};
-use duckiebot_io::{EncoderCsv, EncoderRow, InputError, LogFormat, Truth};
+use duckiebot_io::{EncoderCsv, EncoderRow, InputError, LogFormat, Stamp, Truth};
 use std::path::Path;
 
 fn reader(text: &str) -> Result<EncoderCsv<&[u8]>, InputError> {
@@ -14,6 +14,10 @@ fn rows(text: &str) -> Result<Vec<EncoderRow>, InputError> {
         out.push(row);
     }
     Ok(out)
+}
+
+fn secs(t: f64) -> Stamp {
+    Stamp::from_secs_f64(t).unwrap()
 }
 
 fn message(e: InputError) -> String {
@@ -52,7 +56,7 @@ fn the_header_tells_the_format() {
     assert_eq!(
         got,
         [EncoderRow::Paired {
-            t: 0.5,
+            t: Stamp(500_000_000),
             left: 7,
             right: 5
         }]
@@ -62,12 +66,12 @@ fn the_header_tells_the_format() {
         got,
         [
             EncoderRow::Event {
-                t: 0.1,
+                t: Stamp(100_000_000),
                 wheel: Wheel::Left,
                 ticks: 3
             },
             EncoderRow::Event {
-                t: 0.2,
+                t: Stamp(200_000_000),
                 wheel: Wheel::Right,
                 ticks: -4
             },
@@ -84,11 +88,11 @@ fn bad_rows_name_file_line_and_field() {
         ),
         (
             "t,left,right\n0,0,0\nNaN,2,2\n",
-            "log.csv:3: field 't': 'NaN' is not a finite number",
+            "log.csv:3: field 't': 'NaN' is not a time in seconds (a finite number within ±292 years)",
         ),
         (
             "t,left,right\n0,0,0\ninf,2,2\n",
-            "log.csv:3: field 't': 'inf' is not a finite number",
+            "log.csv:3: field 't': 'inf' is not a time in seconds (a finite number within ±292 years)",
         ),
         (
             "t,left,right\n0,0\n",
@@ -128,20 +132,20 @@ fn truth_reads_interpolates_and_refuses_bad_time() {
     )
     .unwrap();
     assert!(t.has_heading());
-    let q = t.pose_at(0.5).unwrap();
+    let q = t.pose_at(secs(0.5)).unwrap();
     assert!((q.x - 0.5).abs() < 1e-15 && (q.y - 1.0).abs() < 1e-15);
     // From 3.0 to −3.0 the short way is through π: +0.283 rad.
     let half = 0.5 * (2.0 * std::f64::consts::PI - 6.0);
     assert!((q.theta - (3.0 + half)).abs() < 1e-12, "{}", q.theta);
-    assert!(t.pose_at(1.5).is_none() && t.pose_at(-0.1).is_none());
+    assert!(t.pose_at(secs(1.5)).is_none() && t.pose_at(secs(-0.1)).is_none());
     let t = Truth::from_reader("t,x,y\n0,1,1\n".as_bytes(), Path::new("truth.csv")).unwrap();
     assert!(!t.has_heading());
-    assert_eq!(t.pose_at(0.0).unwrap().theta, 0.0);
+    assert_eq!(t.pose_at(secs(0.0)).unwrap().theta, 0.0);
     let e =
         Truth::from_reader("t,x,y\n0,0,0\n0,1,1\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "truth.csv:3: field 't': time 0 does not come after the previous row's 0"
+        "truth.csv:3: field 't': time 0.0 does not come after the previous row's 0.0"
     );
     let e = Truth::from_reader("t,x,y\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
     assert!(e.to_string().contains("no rows"));
@@ -158,9 +162,9 @@ fn truth_heading_from_quaternions_and_rotation_vectors() {
         (yaw / 2.0).cos()
     );
     let t = Truth::from_reader(text.as_bytes(), Path::new("q.csv")).unwrap();
-    assert!((t.pose_at(0.0).unwrap().theta - yaw).abs() < 1e-12);
+    assert!((t.pose_at(secs(0.0)).unwrap().theta - yaw).abs() < 1e-12);
     let text = format!("t,x,y,rx,ry,rz\n0,0,0,0,0,{yaw}\n1,1,0,0,0,-1\n");
     let t = Truth::from_reader(text.as_bytes(), Path::new("r.csv")).unwrap();
-    assert!((t.pose_at(0.0).unwrap().theta - yaw).abs() < 1e-12);
-    assert!((t.pose_at(1.0).unwrap().theta + 1.0).abs() < 1e-12);
+    assert!((t.pose_at(secs(0.0)).unwrap().theta - yaw).abs() < 1e-12);
+    assert!((t.pose_at(secs(1.0)).unwrap().theta + 1.0).abs() < 1e-12);
 }

@@ -3,7 +3,7 @@ use duckiebot::{
     encoder_events,
 };
 use duckiebot_io::{
-    CsvOut, EncoderCsv, OdometryConfig, PipelineError, Truth, pose_header, run_odometry,
+    CsvOut, EncoderCsv, OdometryConfig, PipelineError, Stamp, Truth, pose_header, run_odometry,
 };
 use std::path::Path as FsPath;
 
@@ -49,7 +49,13 @@ fn paired_log_gives_the_library_s_poses_row_for_row() {
     let mut odo = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
     for (row, &(t, l, r)) in rows.iter().zip(&samples) {
         let s = odo.push(t, l.into(), r.into()).unwrap();
-        assert_eq!(row, &vec![s.t, s.pose.x, s.pose.y, s.pose.theta]);
+        // Times are kept to the nanosecond, written exactly.
+        let ns: f64 = Stamp::from_secs_f64(t)
+            .unwrap()
+            .to_string()
+            .parse()
+            .unwrap();
+        assert_eq!(row, &vec![ns, s.pose.x, s.pose.y, s.pose.theta]);
     }
     assert_eq!(summary.final_pose, odo.odometry().pose());
 }
@@ -68,10 +74,20 @@ fn event_log_matches_dead_reckoning_and_the_truth() {
     }
     let truth = Truth::from_reader(truth.as_bytes(), FsPath::new("truth.csv")).unwrap();
     let (rows, summary) = run(&text, &config(None), Some(&truth)).unwrap();
-    let expected = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+    // The job measures time from the first event, exactly: the library on
+    // the same events so shifted gives the same poses, bit for bit.
+    let t0 = events[0].t_ns;
+    let shifted: Vec<_> = events
+        .iter()
+        .map(|e| duckiebot::EncoderEvent {
+            t_ns: e.t_ns - t0,
+            ..*e
+        })
+        .collect();
+    let expected = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &shifted);
     assert_eq!(rows.len(), expected.len());
-    for (row, s) in rows.iter().zip(&expected) {
-        assert_eq!(row, &vec![s.t, s.pose.x, s.pose.y, s.pose.theta]);
+    for ((row, s), e) in rows.iter().zip(&expected).zip(&events) {
+        assert_eq!(row, &vec![e.t(), s.pose.x, s.pose.y, s.pose.theta]);
     }
     let e = summary.error.unwrap();
     assert_eq!(e.compared, events.len() as u64);
@@ -111,7 +127,7 @@ fn refused_samples_name_the_line() {
     let e = run(&text, &config(None), None).unwrap_err().to_string();
     assert_eq!(
         e,
-        "log.csv:4502: field 't': timestamp 1 is earlier than the previous one, 4499"
+        "log.csv:4502: field 't': time 1.0 is earlier than the previous row's 4499.0"
     );
     let e = run("t,left,right\n0,0,0\n1,5000000000,0\n", &config(None), None)
         .unwrap_err()
@@ -129,7 +145,7 @@ fn refused_samples_name_the_line() {
     .to_string();
     assert_eq!(
         e,
-        "log.csv:3: field 't': timestamp 0.5 is earlier than the previous one, 1"
+        "log.csv:3: field 't': time 0.5 is earlier than the previous row's 1.0"
     );
     let e = run("t,wheel,ticks\n", &config(None), None)
         .unwrap_err()

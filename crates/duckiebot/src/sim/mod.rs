@@ -14,7 +14,9 @@ pub mod path;
 pub mod scenario;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
-pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, UnknownModel};
+pub use model::{
+    Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant, UnknownModel,
+};
 pub use path::*;
 pub use scenario::{SCENARIOS, Scenario, ScenarioDriver, UnknownScenario};
 
@@ -371,6 +373,46 @@ impl EncoderBank {
         for (i, e) in self.encoders.iter_mut().enumerate() {
             e.update_lossy(phi1[i], self.miss, &mut self.rng);
         }
+    }
+}
+
+/// Commands held each until the next (zero-order hold), as a commands
+/// file gives them: times in seconds from the run's start, increasing.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Schedule {
+    rows: Vec<(f64, Command)>,
+    next: usize,
+}
+
+impl Schedule {
+    /// Over `rows` (time, command), in time order.
+    pub fn new(rows: Vec<(f64, Command)>) -> Self {
+        Self { rows, next: 0 }
+    }
+
+    /// The time of the last command, s (0 for none).
+    pub fn last_time(&self) -> f64 {
+        self.rows.last().map_or(0.0, |r| r.0)
+    }
+
+    /// The command that takes over at or before `t` since the last call
+    /// (`None`: keep the one in force; before the first row the robot is at
+    /// rest). Calls must come in time order.
+    ///
+    /// ```
+    /// use duckiebot::{Command, Schedule};
+    /// let mut s = Schedule::new(vec![(0.0, Command::Duty(0.5, 0.5)), (1.0, Command::STOP)]);
+    /// assert_eq!(s.at(0.0), Some(Command::Duty(0.5, 0.5)));
+    /// assert_eq!(s.at(0.5), None); // held
+    /// assert_eq!(s.at(1.0), Some(Command::STOP));
+    /// ```
+    pub fn at(&mut self, t: f64) -> Option<Command> {
+        let mut c = None;
+        while self.next < self.rows.len() && self.rows[self.next].0 <= t + 1e-12 {
+            c = Some(self.rows[self.next].1);
+            self.next += 1;
+        }
+        c
     }
 }
 

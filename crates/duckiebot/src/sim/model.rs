@@ -143,6 +143,77 @@ pub(crate) struct Motion {
     pub wheel_rate: [f64; 2],
 }
 
+/// One time constant of a model: what it is and how long, s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeConstant {
+    /// What relaxes at this rate, in words.
+    pub what: &'static str,
+    /// τ, s.
+    pub seconds: f64,
+}
+
+impl ModelKind {
+    /// The model's time constants near rest (SPEC §6–8): an explicit
+    /// integrator is stable only with steps below a few of the shortest
+    /// (see [`crate::Integrator::stability_limit`]). With the quasi-static
+    /// current (L_a = 0), each wheel's torque is n K_i V/R_a − D φ̇ with the
+    /// damping D = n² (K_i K_b/R_a + b), so:
+    /// - `dc-motor`: τ = (I_w + n² J_m)/D per wheel;
+    /// - `dynamic`: τ_v = M' R²/(2D) for the speed and
+    ///   τ_ω = J' R²/(2 D L²) for the yaw rate (M', J' the effective mass and
+    ///   yaw inertia);
+    /// - both, with an inductance: τ_e = L_a/R_a;
+    /// - `pwm`: 1/u1 and 1/w1;
+    /// - `kinematic`: none.
+    pub fn time_constants(self, params: &RobotParams) -> Vec<TimeConstant> {
+        let ph = &params.physics;
+        let m = &ph.motor;
+        let n = m.gear_ratio;
+        let damping = n * n * (m.torque_constant * m.back_emf / m.resistance + m.friction);
+        let r = 0.5 * (params.wheel_radius_left + params.wheel_radius_right);
+        let mut out = Vec::new();
+        let mut push = |what, seconds: f64| {
+            if seconds.is_finite() && seconds > 0.0 {
+                out.push(TimeConstant { what, seconds });
+            }
+        };
+        match self {
+            ModelKind::Kinematic => {}
+            ModelKind::Pwm => {
+                push(
+                    "the identified speed response (1/u1)",
+                    1.0 / ph.identified.u1,
+                );
+                push(
+                    "the identified yaw-rate response (1/w1)",
+                    1.0 / ph.identified.w1,
+                );
+            }
+            ModelKind::DcMotor | ModelKind::Dynamic => {
+                if m.inductance > 0.0 {
+                    push(
+                        "the motor's electrical time constant (L_a/R_a)",
+                        m.inductance / m.resistance,
+                    );
+                }
+                if self == ModelKind::DcMotor {
+                    let j = ph.chassis.wheel_inertia + n * n * m.rotor_inertia;
+                    push("the wheel's mechanical time constant", j / damping);
+                } else {
+                    let (mass, yaw) = ph.effective_inertia(r, params.half_axle);
+                    push("the chassis speed response", mass * r * r / (2.0 * damping));
+                    let l = params.half_axle;
+                    push(
+                        "the chassis yaw-rate response",
+                        yaw * r * r / (2.0 * damping * l * l),
+                    );
+                }
+            }
+        }
+        out
+    }
+}
+
 /// A model bound to a robot's parameters.
 #[derive(Debug, Clone)]
 pub(crate) struct Model {

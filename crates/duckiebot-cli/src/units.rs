@@ -1,0 +1,98 @@
+//! Numbers with units on the command line: sizes (`2GB`), lengths
+//! (`150cm`), angles (`360deg`). A number alone is in the base unit
+//! (bytes, metres, radians).
+
+/// Splits `text` into a finite number and the unit after it.
+fn split(text: &str) -> Result<(f64, &str), String> {
+    let t = text.trim();
+    let end = t
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+        .unwrap_or(t.len());
+    // "1e3m": 'e' inside the number; "2em"? not a unit we know, refused below.
+    let (num, unit) = t.split_at(end);
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number (with an optional unit)"))?;
+    if !v.is_finite() {
+        return Err(format!("'{text}' is not a finite number"));
+    }
+    Ok((v, unit.trim()))
+}
+
+fn with_units(text: &str, units: &[(&str, f64)], what: &str) -> Result<f64, String> {
+    let (v, unit) = split(text)?;
+    let factor = units
+        .iter()
+        .find(|(u, _)| u.eq_ignore_ascii_case(unit))
+        .map(|(_, f)| *f)
+        .ok_or_else(|| {
+            format!(
+                "unknown unit '{unit}' in '{text}': {what} takes {}",
+                units
+                    .iter()
+                    .map(|(u, _)| if u.is_empty() { "no unit" } else { u })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })?;
+    Ok(v * factor)
+}
+
+/// A size in bytes: `2000000`, `500MB`, `2GB`, `1GiB`.
+pub fn parse_size(text: &str) -> Result<u64, String> {
+    const UNITS: [(&str, f64); 9] = [
+        ("", 1.0),
+        ("B", 1.0),
+        ("kB", 1e3),
+        ("MB", 1e6),
+        ("GB", 1e9),
+        ("TB", 1e12),
+        ("KiB", 1024.0),
+        ("MiB", 1048576.0),
+        ("GiB", 1073741824.0),
+    ];
+    let v = with_units(text, &UNITS, "a size")?;
+    if !(0.0..=1.8e19).contains(&v) {
+        return Err(format!("'{text}' is not a size in bytes"));
+    }
+    Ok(v as u64)
+}
+
+/// A size for messages: `2.0 GB`, `512 MB`, `800 B`.
+pub fn show_size(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= 1e12 {
+        format!("{:.1} TB", b / 1e12)
+    } else if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.0} MB", b / 1e6)
+    } else {
+        format!("{bytes} B")
+    }
+}
+
+/// A length in metres: `1.5`, `150cm`, `1500mm`, `1.5m`.
+pub fn parse_length(text: &str) -> Result<f64, String> {
+    with_units(
+        text,
+        &[("", 1.0), ("m", 1.0), ("cm", 0.01), ("mm", 0.001)],
+        "a length",
+    )
+}
+
+/// An angle in radians: `6.2832`, `6.2832rad`, `360deg`, `1turn`.
+pub fn parse_angle(text: &str) -> Result<f64, String> {
+    with_units(
+        text,
+        &[
+            ("", 1.0),
+            ("rad", 1.0),
+            ("deg", std::f64::consts::PI / 180.0),
+            ("°", std::f64::consts::PI / 180.0),
+            ("turn", std::f64::consts::TAU),
+            ("turns", std::f64::consts::TAU),
+        ],
+        "an angle",
+    )
+}
