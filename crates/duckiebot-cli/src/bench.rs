@@ -24,6 +24,10 @@ pub struct BenchArgs {
     runs: usize,
 }
 
+/// The most samples `--samples` takes (paired and event samples: 40 bytes
+/// each).
+const MAX_SAMPLES: usize = 10_000_000;
+
 /// Fastest of `runs` runs of `f`, in ns per sample.
 fn time(runs: usize, n: usize, mut f: impl FnMut()) -> f64 {
     (0..runs.max(1))
@@ -38,9 +42,17 @@ fn time(runs: usize, n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
-    if args.samples == 0 {
+    // Bounded before any allocation: 10⁷ samples hold about 400 MB.
+    if !(1000..=MAX_SAMPLES).contains(&args.samples) {
         return Err(CliError::input(anyhow::anyhow!(
-            "--samples must be at least 1"
+            "--samples must lie in 1000..={MAX_SAMPLES}, got {}",
+            args.samples
+        )));
+    }
+    if !(1..=100).contains(&args.runs) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--runs must lie in 1..=100, got {}",
+            args.runs
         )));
     }
     let params = RobotParams::db21m();

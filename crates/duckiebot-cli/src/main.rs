@@ -195,6 +195,18 @@ pub fn write_csv(
     Ok(())
 }
 
+/// Refuses a number given on the command line that is not finite and
+/// greater than zero.
+pub fn positive(name: &str, v: f64) -> Result<f64, CliError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(CliError::input(anyhow::anyhow!(
+            "--{name} must be a number greater than zero, got {v}"
+        )))
+    }
+}
+
 /// Refuses a non-finite number given on the command line.
 pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
     if v.is_finite() {

@@ -38,9 +38,13 @@ pub struct OdometryArgs {
     /// or by holding the other wheel's last count.
     #[arg(long, default_value = "interpolate", value_parser = ["interpolate", "hold"])]
     pairing: String,
-    /// Longest silence of one wheel bridged by interpolation, s.
+    /// Longest silence of one wheel bridged by interpolation, s (at most 60).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     max_gap: f64,
+    /// Refuse a change of count that needs a faster wheel than this, rad/s
+    /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
+    #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
+    max_wheel_speed: f64,
     #[command(flatten)]
     robot: RobotArgs,
 }
@@ -117,6 +121,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         },
         max_gap: args.max_gap,
         noise,
+        max_wheel_speed: crate::positive("max-wheel-speed", args.max_wheel_speed)?,
     };
     let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
     let truth = match &args.truth {

@@ -24,6 +24,7 @@ fn pipeline(c: &mut Criterion) {
         method: PoseStep::Exact,
         pairing: Pairing::Interpolate,
         max_gap: 0.5,
+        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
         noise: None,
     };
     let target = dir.path().join("poses.csv");

@@ -53,6 +53,66 @@ pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, In
 /// lz4 bag chunks, issue 8).
 pub const MAX_RECORD_BYTES: usize = 1 << 28;
 
+/// The deepest nesting of brackets (`[`, `{`) in `text` outside quotes
+/// and comments, and the deepest indentation of a line (in columns): what
+/// makes YAML and TOML parsers slow. A flat settings file has 1 and a few.
+pub fn nesting(text: &str) -> (usize, usize) {
+    let (mut depth, mut deepest, mut indent) = (0usize, 0usize, 0usize);
+    for line in text.lines() {
+        let lead = line.len() - line.trim_start().len();
+        indent = indent.max(lead);
+        let mut quote: Option<char> = None;
+        let mut escaped = false;
+        for c in line.chars() {
+            match quote {
+                Some(q) => {
+                    if escaped {
+                        escaped = false;
+                    } else if c == '\\' && q == '"' {
+                        escaped = true;
+                    } else if c == q {
+                        quote = None;
+                    }
+                }
+                None => match c {
+                    '"' | '\'' => quote = Some(c),
+                    '#' => break,
+                    '[' | '{' => {
+                        depth += 1;
+                        deepest = deepest.max(depth);
+                    }
+                    ']' | '}' => depth = depth.saturating_sub(1),
+                    _ => {}
+                },
+            }
+        }
+    }
+    (deepest, indent)
+}
+
+/// Refuses a settings file nested deeper than `max_depth` brackets or
+/// indented deeper than `max_indent` columns.
+pub fn check_nesting(
+    path: &Path,
+    text: &str,
+    max_depth: usize,
+    max_indent: usize,
+    what: &str,
+) -> Result<(), InputError> {
+    let (depth, indent) = nesting(text);
+    if depth > max_depth || indent > max_indent {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "nested {depth} deep and indented {indent} columns: not a {what} (at most {max_depth} and {max_indent})"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// What a file holds, told by its first bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {

@@ -24,6 +24,9 @@ pub struct OdometryConfig {
     pub max_gap: f64,
     /// Propagate the covariance with this noise model.
     pub noise: Option<WheelNoise>,
+    /// Refuse count changes faster than this wheel speed, rad/s
+    /// ([`duckiebot::MAX_WHEEL_SPEED`] for a Duckiebot; ∞ for none).
+    pub max_wheel_speed: f64,
 }
 
 /// The header of the pose CSV, with or without covariance columns.
@@ -324,7 +327,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, PipelineError> {
     let p = &config.params;
-    let mut odometry = Odometry::new(p, config.method);
+    let mut odometry = Odometry::new(p, config.method).with_max_wheel_speed(config.max_wheel_speed);
     if let Some(noise) = config.noise {
         odometry = odometry.with_noise(noise);
     }

@@ -21,12 +21,16 @@ pub fn load_robot(spec: &str) -> Result<RobotParams, InputError> {
             ),
         ));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+    let text = crate::input::read_small_text(path, MAX_ROBOT_BYTES, "robot file")?;
     parse_robot(&text, path)
 }
 
+/// The largest robot file read: 256 KiB (real ones are about 1.5 KB).
+pub const MAX_ROBOT_BYTES: u64 = 256 << 10;
+
 /// Parses and validates robot TOML; `file` names it in errors.
 pub fn parse_robot(text: &str, file: &Path) -> Result<RobotParams, InputError> {
+    crate::input::check_nesting(file, text, 8, 64, "robot file")?;
     let p: RobotParams = toml::from_str(text).map_err(|e| {
         let line = e
             .span()

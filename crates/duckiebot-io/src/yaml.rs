@@ -37,6 +37,7 @@ pub fn apply_calibration(
             "empty file: expected Duckietown kinematics keys (baseline, gain, k, limit, radius, trim, v_max, omega_max)",
         ));
     } else {
+        crate::input::check_nesting(file, text, 8, 16, "Duckietown calibration file")?;
         serde_yaml_ng::from_str(text).map_err(|e| {
             let line = e.location().map(|l| l.line() as u64);
             InputError::at(file, line, None, e.to_string())
@@ -64,9 +65,13 @@ pub fn apply_calibration(
     Ok(p)
 }
 
+/// The largest calibration file read: 64 KiB (real ones are about 200
+/// bytes; the YAML parser takes seconds on a large deeply nested text).
+pub const MAX_CALIBRATION_BYTES: u64 = 64 << 10;
+
 /// Reads a calibration file and applies it onto `base`.
 pub fn read_calibration(base: &RobotParams, path: &Path) -> Result<RobotParams, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+    let text = crate::input::read_small_text(path, MAX_CALIBRATION_BYTES, "calibration file")?;
     apply_calibration(base, &text, path)
 }
 

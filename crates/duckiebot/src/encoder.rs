@@ -176,7 +176,8 @@ pub struct CounterUnwrapper {
 }
 
 impl CounterUnwrapper {
-    /// An unwrapper for a `bits`-bit counter (clamped to 2..=64).
+    /// An unwrapper for a `bits`-bit counter (clamped to 2..=64; robot
+    /// files allow 2..=63).
     pub fn new(bits: u32) -> Self {
         let bits = bits.clamp(2, 64);
         let range = if bits == 64 {
@@ -224,11 +225,21 @@ impl CounterUnwrapper {
     /// [`CounterUnwrapper::push`] for a value already [`check`](Self::check)ed.
     #[inline]
     pub fn push_checked(&mut self, raw: i64) -> i64 {
-        if let Some(last) = self.last {
-            let delta = (raw.wrapping_sub(last) << self.shift) >> self.shift;
-            self.total = self.total.wrapping_add(delta);
-        }
+        self.total = self.peek(raw);
         self.last = Some(raw);
         self.total
+    }
+
+    /// What [`CounterUnwrapper::push_checked`] would return for `raw`,
+    /// without reading it.
+    #[inline]
+    pub fn peek(&self, raw: i64) -> i64 {
+        match self.last {
+            Some(last) => {
+                let delta = (raw.wrapping_sub(last) << self.shift) >> self.shift;
+                self.total.wrapping_add(delta)
+            }
+            None => self.total,
+        }
     }
 }

@@ -50,8 +50,8 @@ pub use integrate::{
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
 pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
-    Covariance3, EventOdometry, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
-    WheelNoise,
+    Covariance3, EventOdometry, MAX_PENDING, MAX_WHEEL_SPEED, Odometry, OdometryError,
+    OdometrySample, PairedOdometry, Pairing, WheelNoise,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{

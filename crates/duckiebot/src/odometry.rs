@@ -39,6 +39,66 @@ pub enum OdometryError {
         /// What was wrong.
         source: CountOutOfRange,
     },
+    /// A change of count that would need a wheel speed beyond the limit
+    /// (a counter reset, a corrupt message, another robot's log).
+    #[error(
+        "{wheel} wheel: the count changes by {ticks} ticks in {seconds} s, a wheel speed of {speed:.0} rad/s, beyond the {limit} rad/s no Duckiebot wheel reaches (a counter reset or a corrupt message?)"
+    )]
+    ImplausibleSpeed {
+        /// Which wheel.
+        wheel: &'static str,
+        /// The change of count.
+        ticks: i64,
+        /// Over this time, s.
+        seconds: f64,
+        /// |ticks|·2π/N_tot / seconds, rad/s.
+        speed: f64,
+        /// The limit, rad/s.
+        limit: f64,
+    },
+}
+
+/// The fastest a wheel may turn, by default, before a change of count is
+/// refused: 100 rad/s, five times a Duckiebot's top speed (about 19 rad/s:
+/// 0.6 m/s on 0.0318 m wheels, SPEC §8, §10).
+pub const MAX_WHEEL_SPEED: f64 = 100.0;
+
+/// Refuses count changes faster than a wheel turns: |Δn|·α ≤ limit·Δt plus
+/// two ticks (a tick can land just either side of a short interval).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SpeedCheck {
+    /// rad per tick.
+    pub(crate) alpha: f64,
+    /// rad/s; ∞ when off.
+    pub(crate) limit: f64,
+}
+
+impl SpeedCheck {
+    #[inline(always)]
+    pub(crate) fn check(
+        &self,
+        wheel: Wheel,
+        ticks: i64,
+        seconds: f64,
+    ) -> Result<(), OdometryError> {
+        let turned = ticks.unsigned_abs() as f64 * self.alpha;
+        // (An infinite limit is off, even over no time at all.)
+        if self.limit == f64::INFINITY || turned <= self.limit * seconds + 2.0 * self.alpha {
+            return Ok(());
+        }
+        Err(self.error(wheel, ticks, seconds))
+    }
+
+    #[cold]
+    fn error(&self, wheel: Wheel, ticks: i64, seconds: f64) -> OdometryError {
+        OdometryError::ImplausibleSpeed {
+            wheel: wheel.name(),
+            ticks,
+            seconds,
+            speed: ticks.unsigned_abs() as f64 * self.alpha / seconds.max(1e-9),
+            limit: self.limit,
+        }
+    }
 }
 
 /// 3×3 pose covariance over (x, y, θ): m², m², rad² on the diagonal.
@@ -72,6 +132,7 @@ pub struct Odometry {
     integrator: HeadingIntegrator,
     metres_per_tick: (f64, f64),
     inv_baseline: f64,
+    speed: SpeedCheck,
     /// Boxed so that the pose state stays in registers in the common case
     /// without covariance.
     noise: Option<Box<(WheelNoise, Covariance3)>>,
@@ -90,8 +151,19 @@ impl Odometry {
             integrator: HeadingIntegrator::new(method, pose),
             metres_per_tick: params.metres_per_tick(),
             inv_baseline: 1.0 / params.baseline(),
+            speed: SpeedCheck {
+                alpha: std::f64::consts::TAU / f64::from(params.ticks_per_revolution),
+                limit: f64::INFINITY,
+            },
             noise: None,
         }
+    }
+
+    /// Refuses a change of count that needs a wheel speed above `limit`
+    /// rad/s ([`MAX_WHEEL_SPEED`] is a Duckiebot's): off by default.
+    pub fn with_max_wheel_speed(mut self, limit: f64) -> Self {
+        self.speed.limit = limit;
+        self
     }
 
     /// Also propagates the pose covariance, from zero.
@@ -329,6 +401,12 @@ impl PairedOdometry {
             .map_err(|source| count_error(Wheel::Left, source))?;
         ur.check(right)
             .map_err(|source| count_error(Wheel::Right, source))?;
+        if self.odometry.speed.limit.is_finite() && self.last.0.is_finite() {
+            let dt = t - self.last.0;
+            let speed = self.odometry.speed;
+            speed.check(Wheel::Left, ul.peek(left) - self.last.1, dt)?;
+            speed.check(Wheel::Right, ur.peek(right) - self.last.2, dt)?;
+        }
         let (l, r) = (ul.push_checked(left), ur.push_checked(right));
         let (ml, mr) = self.odometry.metres_per_tick;
         let travel = ((l - self.last.1) as f64 * ml, (r - self.last.2) as f64 * mr);
@@ -444,6 +522,13 @@ impl Pairing {
     }
 }
 
+/// The most events [`EventOdometry`] holds back waiting for the other
+/// wheel: 65 536, half an hour of one wheel at 30 Hz. Beyond it the oldest
+/// is released with the other wheel held, as after `max_gap`, so memory is
+/// bounded whatever `max_gap` says (a wheel silent that long is stopped or
+/// absent).
+pub const MAX_PENDING: usize = 1 << 16;
+
 /// Odometry from the two wheels' separate event streams (`t,wheel,ticks`),
 /// the Duckiebot's case (SPEC §4): one pose per event, in input order.
 ///
@@ -453,7 +538,7 @@ impl Pairing {
 /// needs the other wheel's *next* event, so an estimate is released once that
 /// event has arrived; a wheel silent for longer than `max_gap` seconds is
 /// taken to hold its count, so the estimate never freezes and memory stays
-/// bounded. Counts are cumulative, so whatever the pairing no tick is lost or
+/// bounded ([`MAX_PENDING`] events at most). Counts are cumulative, so whatever the pairing no tick is lost or
 /// counted twice: a wheel that resumes after a long gap has its ticks applied
 /// from then on. Before a wheel's first event its travel is zero; the first
 /// event of each wheel is that counter's zero.
@@ -503,9 +588,12 @@ impl EventOdometry {
     /// changes nothing.
     pub fn push(&mut self, t: f64, wheel: Wheel, raw: i64) -> Result<(), OdometryError> {
         check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
-        let count = self.unwrap[wheel.index()]
-            .push(raw)
-            .map_err(|source| count_error(wheel, source))?;
+        let u = &mut self.unwrap[wheel.index()];
+        u.check(raw).map_err(|source| count_error(wheel, source))?;
+        if let Some(&(t0, c0)) = self.events[wheel.index()].back() {
+            self.odometry.speed.check(wheel, u.peek(raw) - c0, t - t0)?;
+        }
+        let count = u.push_checked(raw);
         self.events[wheel.index()].push_back((t, count));
         self.pending.push_back(t);
         self.latest = Some(t);
@@ -552,8 +640,10 @@ impl EventOdometry {
     fn count_at(&self, wheel: Wheel, t: f64) -> Option<f64> {
         let events = &self.events[wheel.index()];
         // `events[0]` is at or before the last released time ≤ t, or is the
-        // wheel's first event (possibly after t).
-        let after = events.iter().position(|e| e.0 > t);
+        // wheel's first event (possibly after t). Events are in time order:
+        // a binary search, so that many events at one instant stay cheap.
+        let first_after = events.partition_point(|e| e.0 <= t);
+        let after = (first_after < events.len()).then_some(first_after);
         let before = match after {
             Some(0) => return Some(0.0), // before this wheel's first event
             Some(i) => events[i - 1],
@@ -582,6 +672,7 @@ impl EventOdometry {
         self.finished
             || self.pairing == Pairing::Hold
             || self.latest.is_some_and(|l| l - t > self.max_gap)
+            || self.pending.len() > MAX_PENDING
     }
 
     /// The integrator underneath.

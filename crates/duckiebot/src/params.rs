@@ -48,9 +48,45 @@ pub enum ParamError {
     /// The duty-cycle limit must lie in (0, 1].
     #[error("limit must lie in (0, 1], got {0}")]
     LimitOutOfRange(f64),
-    /// A counter narrower than 2 bits or wider than 64 cannot be unwrapped.
-    #[error("counter_bits must lie in 2..=64, got {0}")]
+    /// A counter narrower than 2 bits cannot tell +1 from −1, and one of
+    /// 64 bits leaves no room to unwrap in an i64.
+    #[error("counter_bits must lie in 2..=63, got {0}")]
     CounterBits(u32),
+    /// A number far outside anything physical: it would overflow or
+    /// underflow the model's arithmetic (a radius of 1e308, a half axle of
+    /// 1e-320).
+    #[error("{field} must lie in {low:e}..={high:e}, got {value:e}")]
+    OutOfRange {
+        /// The field's name as in the TOML file.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// Smallest accepted.
+        low: f64,
+        /// Largest accepted.
+        high: f64,
+    },
+}
+
+/// Lengths (wheel radii, half axle, the calibration's radius and
+/// baseline): 1 mm to 10 m, any wheeled robot.
+const LENGTH: (f64, f64) = (1e-3, 10.0);
+/// Other positive quantities (gains, masses, motor constants): within
+/// twelve orders of magnitude of 1, so that products and quotients stay
+/// finite and normal.
+const MAGNITUDE: (f64, f64) = (1e-12, 1e12);
+
+fn in_range(field: &'static str, value: f64, (low, high): (f64, f64)) -> Result<(), ParamError> {
+    if (low..=high).contains(&value) {
+        Ok(())
+    } else {
+        Err(ParamError::OutOfRange {
+            field,
+            value,
+            low,
+            high,
+        })
+    }
 }
 
 /// Duckietown's kinematics calibration: the file
@@ -118,6 +154,24 @@ impl DutyCycleMap {
             ("omega_max", self.omega_max),
         ] {
             positive(field, value)?;
+        }
+        in_range("radius", self.radius, LENGTH)?;
+        in_range("baseline", self.baseline, LENGTH)?;
+        for (field, value) in [
+            ("gain", self.gain),
+            ("k", self.k),
+            ("v_max", self.v_max),
+            ("omega_max", self.omega_max),
+        ] {
+            in_range(field, value, MAGNITUDE)?;
+        }
+        if self.trim.abs() > MAGNITUDE.1 {
+            return Err(ParamError::OutOfRange {
+                field: "trim",
+                value: self.trim,
+                low: -MAGNITUDE.1,
+                high: MAGNITUDE.1,
+            });
         }
         if !(self.limit > 0.0 && self.limit <= 1.0) {
             return Err(ParamError::LimitOutOfRange(self.limit));
@@ -294,11 +348,12 @@ impl RobotParams {
         ] {
             finite(field, value)?;
             positive(field, value)?;
+            in_range(field, value, LENGTH)?;
         }
         if self.ticks_per_revolution == 0 {
             return Err(ParamError::NoTicks(0));
         }
-        if !(2..=64).contains(&self.counter_bits) {
+        if !(2..=63).contains(&self.counter_bits) {
             return Err(ParamError::CounterBits(self.counter_bits));
         }
         self.kinematics.validate()?;
@@ -318,6 +373,14 @@ impl RobotParams {
             ("physics.identified.alpha_w", id.alpha_w),
         ] {
             finite(field, value)?;
+            if value.abs() > MAGNITUDE.1 {
+                return Err(ParamError::OutOfRange {
+                    field,
+                    value,
+                    low: -MAGNITUDE.1,
+                    high: MAGNITUDE.1,
+                });
+            }
         }
         for (field, value) in [
             ("physics.chassis.mass", c.mass),
@@ -330,6 +393,7 @@ impl RobotParams {
         ] {
             finite(field, value)?;
             positive(field, value)?;
+            in_range(field, value, MAGNITUDE)?;
         }
         for (field, value) in [
             ("physics.chassis.wheel_inertia", c.wheel_inertia),
@@ -344,6 +408,14 @@ impl RobotParams {
             finite(field, value)?;
             if value < 0.0 {
                 return Err(ParamError::Negative { field, value });
+            }
+            if value > MAGNITUDE.1 || (value > 0.0 && value < MAGNITUDE.0) {
+                return Err(ParamError::OutOfRange {
+                    field,
+                    value,
+                    low: MAGNITUDE.0,
+                    high: MAGNITUDE.1,
+                });
             }
         }
         if m.inductance > 0.0 && m.rotor_inertia <= 0.0 {

@@ -13,6 +13,7 @@ fn config(noise: Option<duckiebot::WheelNoise>) -> OdometryConfig {
         method: PoseStep::Exact,
         pairing: Pairing::Interpolate,
         max_gap: 0.5,
+        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
         noise,
     }
 }

@@ -53,12 +53,41 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
     let w_l = vl / (v * (m.gain - m.trim));
     let gain = 0.5 * (1.0 / w_r + 1.0 / w_l);
     let trim = 0.5 * (1.0 / w_r - 1.0 / w_l);
+    // The gain scales with speed·duration over the distance: a distance in
+    // centimetres makes it a hundred times too small.
+    super::plausible(
+        "gain",
+        gain,
+        m.gain,
+        3.0,
+        &[
+            (
+                0.01,
+                "the end point looks like centimetres: give it in metres, or as --x 150cm",
+            ),
+            (
+                0.001,
+                "the end point looks like millimetres: give it in metres, or as --x 1500mm",
+            ),
+            (
+                100.0,
+                "the speed or duration looks too large a hundredfold (m/s and s expected)",
+            ),
+        ],
+    )?;
+    if trim.abs() > 0.5 * gain {
+        return Err(CalibrationError::Implausible {
+            what: "trim",
+            value: trim,
+            low: -0.5 * gain,
+            high: 0.5 * gain,
+            why: "one wheel would need three times the other's drive: check --y (left positive, metres) and that the run was meant straight",
+        });
+    }
     let mut params = current.clone();
     params.kinematics.gain = gain;
     params.kinematics.trim = trim;
-    params.validate().map_err(|e| {
-        CalibrationError::BadInput(format!("the new gain and trim are invalid: {e}"))
-    })?;
+    super::loadable(&params)?;
     Ok(Calibration {
         method: "gain-trim",
         estimates: vec![

@@ -87,6 +87,11 @@ fn path_heading(truth: &TruthTrack, t: f64, backwards: bool) -> Option<f64> {
     })
 }
 
+/// The shortest window: 10 ms, a third of an encoder period at 30 Hz.
+pub const MIN_WINDOW: f64 = 0.01;
+/// The most windows one fit takes.
+pub const MAX_WINDOWS: usize = 1_000_000;
+
 fn windows(
     angles: &WheelAngles,
     truth: &TruthTrack,
@@ -327,6 +332,16 @@ pub fn calibrate(
         )));
     }
     let (a0, a1) = (angles.t[0], angles.t[angles.len() - 1]);
+    // Bounded before the work: a window shorter than the encoders' own
+    // period holds no tick, and a count of windows beyond this is no fit.
+    let count = (a1 - a0) / opt.window;
+    if opt.window < MIN_WINDOW || count > MAX_WINDOWS as f64 {
+        return Err(CalibrationError::BadInput(format!(
+            "a window of {} s is too short: at least {MIN_WINDOW} s, and at most {MAX_WINDOWS} windows over the log's {:.1} s (here {count:.0})",
+            opt.window,
+            a1 - a0
+        )));
+    }
     let (t0, t1) = truth.span().expect("checked non-empty");
     let offset = if opt.estimate_offset {
         estimate_offset(angles, truth, nominal, opt)?

@@ -60,6 +60,47 @@ impl Calibration {
     }
 }
 
+/// Refuses an estimate outside `nominal`·[1/`factor`, `factor`] (or
+/// with the wrong sign), naming the likely cause: when the ratio to the
+/// nominal value is one of `causes`' ratios (within 15 %), that cause
+/// (a distance given in centimetres, an angle in degrees, …).
+pub(crate) fn plausible(
+    what: &'static str,
+    value: f64,
+    nominal: f64,
+    factor: f64,
+    causes: &[(f64, &'static str)],
+) -> Result<(), CalibrationError> {
+    let (low, high) = (nominal.min(nominal / factor), nominal.max(nominal * factor));
+    if value.is_finite() && (low..=high).contains(&value) {
+        return Ok(());
+    }
+    let ratio = value / nominal;
+    let why = causes
+        .iter()
+        .find(|(r, _)| (ratio / r - 1.0).abs() < 0.15)
+        .map(|(_, why)| *why)
+        .unwrap_or(if ratio < 0.0 {
+            "it has the wrong sign: check the signs of the measurements and of the log's columns"
+        } else {
+            "far from the nominal robot: check the measurements, their units, and that the logs are of this run"
+        });
+    Err(CalibrationError::Implausible {
+        what,
+        value,
+        low,
+        high,
+        why,
+    })
+}
+
+/// The result must be a robot `--robot` accepts.
+pub(crate) fn loadable(params: &RobotParams) -> Result<(), CalibrationError> {
+    params
+        .validate()
+        .map_err(|e| CalibrationError::BadInput(format!("the result is not a valid robot: {e}")))
+}
+
 /// Why a calibration could not give an answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
@@ -144,7 +185,8 @@ impl WheelAngles {
         events: impl IntoIterator<Item = (f64, Wheel, i64)>,
     ) -> Result<Self, (usize, OdometryError)> {
         let mut odo = EventOdometry::new(
-            Odometry::new(params, PoseStep::Exact),
+            Odometry::new(params, PoseStep::Exact)
+                .with_max_wheel_speed(crate::odometry::MAX_WHEEL_SPEED),
             Pairing::Interpolate,
             params.counter_bits,
             0.5,
@@ -174,27 +216,48 @@ impl WheelAngles {
         samples: impl IntoIterator<Item = (f64, i64, i64)>,
     ) -> Result<Self, (usize, OdometryError)> {
         let alpha = TAU / f64::from(params.ticks_per_revolution);
+        let speed = crate::odometry::SpeedCheck {
+            alpha,
+            limit: crate::odometry::MAX_WHEEL_SPEED,
+        };
         let mut u = [crate::encoder::CounterUnwrapper::new(params.counter_bits); 2];
         let mut out = Self::default();
+        // The previous sample: time and unwrapped counts.
+        let mut previous: Option<(f64, [i64; 2])> = None;
         for (i, (t, l, r)) in samples.into_iter().enumerate() {
             if !t.is_finite() {
                 return Err((i, OdometryError::NonFiniteTime { t }));
             }
-            if let Some(&previous) = out.t.last().filter(|&&p| t < p) {
-                return Err((i, OdometryError::TimeWentBackwards { t, previous }));
+            if let Some((p, _)) = previous.filter(|&(p, _)| t < p) {
+                return Err((i, OdometryError::TimeWentBackwards { t, previous: p }));
             }
-            let count = |k: usize,
-                         wheel: &'static str,
-                         raw: i64,
-                         u: &mut [crate::encoder::CounterUnwrapper; 2]| {
-                u[k].push(raw)
-                    .map_err(|source| (i, OdometryError::Count { wheel, source }))
-            };
-            let l = count(0, "left", l, &mut u)?;
-            let r = count(1, "right", r, &mut u)?;
+            let mut counts = [0i64; 2];
+            for (k, (wheel, raw)) in [(Wheel::Left, l), (Wheel::Right, r)]
+                .into_iter()
+                .enumerate()
+            {
+                u[k].check(raw).map_err(|source| {
+                    (
+                        i,
+                        OdometryError::Count {
+                            wheel: wheel.name(),
+                            source,
+                        },
+                    )
+                })?;
+                counts[k] = u[k].peek(raw);
+                if let Some((t0, before)) = previous {
+                    speed
+                        .check(wheel, counts[k] - before[k], t - t0)
+                        .map_err(|e| (i, e))?;
+                }
+            }
+            u[0].push_checked(l);
+            u[1].push_checked(r);
+            previous = Some((t, counts));
             out.t.push(t);
-            out.left.push(l as f64 * alpha);
-            out.right.push(r as f64 * alpha);
+            out.left.push(counts[0] as f64 * alpha);
+            out.right.push(counts[1] as f64 * alpha);
         }
         Ok(out)
     }

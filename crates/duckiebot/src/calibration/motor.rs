@@ -250,6 +250,45 @@ pub fn calibrate(
         fits.len(),
         moving.len()
     )];
+    // The slope is k (rad/s per unit duty) or its analogue per volt.
+    let nominal_slope = if voltage {
+        nominal.kinematics.k / nominal.physics.driver.supply_voltage
+    } else {
+        nominal.kinematics.k
+    };
+    super::plausible(
+        "slope",
+        line[0],
+        nominal_slope,
+        5.0,
+        &[
+            (
+                -1.0,
+                "the speed falls as the command rises: the command's or the speed's sign is reversed (a left wheel logged mirrored?)",
+            ),
+            (
+                180.0 / std::f64::consts::PI,
+                "the speed looks like degrees per second: rad/s expected",
+            ),
+            (
+                60.0 / std::f64::consts::TAU,
+                "the speed looks like revolutions per minute: rad/s expected",
+            ),
+            (
+                1.0 / std::f64::consts::TAU,
+                "the speed looks like revolutions per second: rad/s expected",
+            ),
+        ],
+    )?;
+    if !(tau > 0.0 && tau < 10.0) {
+        return Err(CalibrationError::Implausible {
+            what: "time_constant",
+            value: tau,
+            low: 0.0,
+            high: 10.0,
+            why: "a motor settles in well under a second: check the time column's units",
+        });
+    }
     if !voltage {
         params.kinematics.k = line[0];
         notes.push("the slope is the kinematics node's k (rad/s per unit duty)".into());
@@ -277,6 +316,19 @@ pub fn calibrate(
             });
         };
         let (r_a, k_b) = (k[0], k[1]);
+        if !(r_a > 0.0 && k_b > 0.0) {
+            return Err(CalibrationError::Implausible {
+                what: if r_a > 0.0 {
+                    "back_emf"
+                } else {
+                    "armature_resistance"
+                },
+                value: if r_a > 0.0 { k_b } else { r_a },
+                low: 0.0,
+                high: f64::INFINITY,
+                why: "a motor's resistance and back-EMF constant are positive: the current's sign or units (A), or the voltages, are off",
+            });
+        }
         // At no-load steady state K_i i = b ω_m.
         let b_visc = with_current
             .iter()
@@ -315,6 +367,7 @@ pub fn calibrate(
         m.friction = b_visc;
         notes.push("shaft_inertia is everything the motor accelerates, seen at its shaft".into());
     }
+    super::loadable(&params)?;
     Ok(Calibration {
         method: "motor",
         estimates,

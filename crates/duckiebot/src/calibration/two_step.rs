@@ -88,13 +88,58 @@ pub fn calibrate(
             (x[1], x[0], x[2])
         }
     };
+    // A radius scales with the distance given, the baseline with the
+    // radius over the angle: unit mix-ups show as these ratios.
+    const RADIUS_CAUSES: [(f64, &str); 3] = [
+        (
+            100.0,
+            "the distance looks like centimetres: give it in metres, or as --distance 150cm",
+        ),
+        (
+            1000.0,
+            "the distance looks like millimetres: give it in metres, or as --distance 1500mm",
+        ),
+        (
+            0.01,
+            "the distance looks too short a hundredfold: metres are expected",
+        ),
+    ];
+    const BASELINE_CAUSES: [(f64, &str); 4] = [
+        (
+            180.0 / std::f64::consts::PI,
+            "the angle looks like radians given where degrees were read, or the spin log is not of this spin",
+        ),
+        (
+            std::f64::consts::PI / 180.0,
+            "the angle looks like degrees: give it in radians, or as --angle 360deg",
+        ),
+        (
+            -1.0,
+            "the angle has the wrong sign: counter-clockwise is positive",
+        ),
+        (
+            -std::f64::consts::PI / 180.0,
+            "the angle looks like degrees, and has the wrong sign (counter-clockwise is positive)",
+        ),
+    ];
+    for (what, v, n) in [
+        ("wheel_radius_left", r_l, nominal.wheel_radius_left),
+        ("wheel_radius_right", r_r, nominal.wheel_radius_right),
+    ] {
+        super::plausible(what, v, n, 1.5, &RADIUS_CAUSES)?;
+    }
+    super::plausible(
+        "baseline",
+        2.0 * l,
+        nominal.baseline(),
+        1.5,
+        &BASELINE_CAUSES,
+    )?;
     let mut params = nominal.clone();
     params.wheel_radius_left = r_l;
     params.wheel_radius_right = r_r;
     params.half_axle = l;
-    params
-        .validate()
-        .map_err(|e| CalibrationError::BadInput(format!("the result is not a robot: {e}")))?;
+    super::loadable(&params)?;
     // Residual: distance and angle errors of dead reckoning before and after.
     let predicted = |p: &RobotParams| {
         let s = 0.5 * (p.wheel_radius_right * pr + p.wheel_radius_left * pl);

@@ -174,9 +174,38 @@ pub fn calibrate(
     params.wheel_radius_left *= c_l;
     params.wheel_radius_right *= c_r;
     params.half_axle *= e_b;
-    params
-        .validate()
-        .map_err(|e| CalibrationError::BadInput(format!("the corrected robot is invalid: {e}")))?;
+    for (what, v, n) in [
+        (
+            "wheel_radius_left",
+            params.wheel_radius_left,
+            nominal.wheel_radius_left,
+        ),
+        (
+            "wheel_radius_right",
+            params.wheel_radius_right,
+            nominal.wheel_radius_right,
+        ),
+        ("baseline", params.baseline(), nominal.baseline()),
+    ] {
+        super::plausible(
+            what,
+            v,
+            n,
+            1.3,
+            &[],
+        )
+        .map_err(|e| match e {
+            CalibrationError::Implausible { what, value, low, high, .. } => CalibrationError::Implausible {
+                what,
+                value,
+                low,
+                high,
+                why: "the return errors are too large for this square: check they are in metres (cw/ccw, the true end point) and that --side is the square's side in metres",
+            },
+            e => e,
+        })?;
+    }
+    super::loadable(&params)?;
     Ok(Calibration {
         method: "umbmark",
         estimates: vec![

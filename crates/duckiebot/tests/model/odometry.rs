@@ -271,3 +271,70 @@ fn push_all_matches_push_and_stops_at_the_refused_sample() {
         assert_eq!(got, expected, "{method}");
     }
 }
+
+#[test]
+fn issue_8_many_events_at_one_instant_with_one_wheel_unseen_stay_linear_and_bounded() {
+    // 10⁶ left events at one instant and no right event yet: each event
+    // waits for the right wheel. A linear search per event made this
+    // quadratic (2·10⁵ events took 10 s); the queue is bounded too.
+    let p = RobotParams::db21m();
+    let mut odo = EventOdometry::new(
+        Odometry::new(&p, PoseStep::Exact),
+        Pairing::Interpolate,
+        32,
+        1e9,
+    );
+    let mut released = 0usize;
+    let mut most = 0usize;
+    for k in 0..1_000_000i64 {
+        odo.push(0.0, Wheel::Left, k / 1000).unwrap();
+        while odo.pop_ready().is_some() {
+            released += 1;
+        }
+        most = most.max(odo.pending());
+    }
+    assert!(most <= duckiebot::MAX_PENDING + 1, "{most}");
+    odo.finish();
+    while odo.pop_ready().is_some() {
+        released += 1;
+    }
+    assert_eq!(released, 1_000_000, "one estimate per event, none lost");
+}
+
+#[test]
+fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
+    let p = RobotParams::db21m();
+    let odometry =
+        || Odometry::new(&p, PoseStep::Exact).with_max_wheel_speed(duckiebot::MAX_WHEEL_SPEED);
+    // 30 Hz: 100 rad/s is 71.6 ticks per message; 2 ticks of slack.
+    let mut odo = EventOdometry::new(odometry(), Pairing::Interpolate, 32, 0.5);
+    odo.push(0.0, Wheel::Left, 1000).unwrap();
+    odo.push(1.0 / 30.0, Wheel::Left, 1073).unwrap();
+    let e = odo.push(2.0 / 30.0, Wheel::Left, 1073 + 75).unwrap_err();
+    match e {
+        duckiebot::OdometryError::ImplausibleSpeed { ticks, speed, .. } => {
+            assert_eq!(ticks, 75);
+            // 75 ticks · 2π/135 in 1/30 s.
+            assert!(
+                (speed - 75.0 * std::f64::consts::TAU / 135.0 * 30.0).abs() < 1e-6,
+                "{speed}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // Refused: nothing changed; the next plausible count is accepted.
+    odo.push(2.0 / 30.0, Wheel::Left, 1073 + 70).unwrap();
+    // A counter reset in a paired log.
+    let mut paired = PairedOdometry::new(odometry(), 32);
+    paired.push(0.0, 50_000, 50_000).unwrap();
+    paired.push(0.1, 50_010, 50_010).unwrap();
+    assert!(matches!(
+        paired.push(0.2, 0, 50_020),
+        Err(duckiebot::OdometryError::ImplausibleSpeed { wheel: "left", .. })
+    ));
+    assert_eq!(paired.push(0.2, 50_020, 50_020).unwrap().pose.theta, 0.0);
+    // Off by default: the library does what it is told.
+    let mut free = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
+    free.push(0.0, 0, 0).unwrap();
+    free.push(0.001, 1_000_000, 1_000_000).unwrap();
+}
