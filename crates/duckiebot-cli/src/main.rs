@@ -202,7 +202,8 @@ pub fn positive(name: &str, v: f64) -> Result<f64, CliError> {
         Ok(v)
     } else {
         Err(CliError::input(anyhow::anyhow!(
-            "--{name} must be a number greater than zero, got {v}"
+            "--{name} must be a number greater than zero, got {}",
+            units::show(v)
         )))
     }
 }
@@ -213,7 +214,8 @@ pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
         Ok(v)
     } else {
         Err(CliError::input(anyhow::anyhow!(
-            "--{name} must be a finite number, got {v}"
+            "--{name} must be a finite number, got {}",
+            units::show(v)
         )))
     }
 }

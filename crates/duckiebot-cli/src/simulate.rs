@@ -297,58 +297,53 @@ fn read_schedule(
     ))
 }
 
-/// How big a run is, computed before it starts.
+/// How big a run is, computed before it starts (as reals: a run of 10³⁰⁰
+/// steps is refused, not wrapped).
 struct Size {
-    steps: u64,
-    truth_rows: u64,
-    events: u64,
-    bytes: u64,
+    steps: f64,
+    truth_rows: f64,
+    events: f64,
+    bytes: f64,
 }
 
 impl Size {
     fn of(args: &SimulateArgs, duration: f64, dt: f64) -> Self {
-        let steps_f = (duration / dt).round();
-        let steps = if steps_f >= u64::MAX as f64 {
-            u64::MAX
-        } else {
-            steps_f as u64
-        };
-        let truth_f = (duration * args.truth_rate).min(steps_f) + 2.0;
-        let events_f = 2.0 * (duration * args.encoder_rate + 1.0);
+        let steps = (duration / dt).round();
+        let truth_rows = (duration * args.truth_rate).min(steps) + 2.0;
+        let events = 2.0 * (duration * args.encoder_rate + 1.0);
         let (tb, eb) = if args.is_mcap() {
             (MCAP_POSE_BYTES, MCAP_TICK_BYTES)
         } else {
             (TRUTH_ROW_BYTES, EVENT_ROW_BYTES)
         };
-        let bytes_f = truth_f * tb as f64 + events_f * eb as f64;
-        let whole = |x: f64| if x >= 1.8e19 { u64::MAX } else { x as u64 };
         Self {
             steps,
-            truth_rows: whole(truth_f),
-            events: whole(events_f),
-            bytes: whole(bytes_f),
+            truth_rows,
+            events,
+            bytes: truth_rows * tb as f64 + events * eb as f64,
         }
     }
 
     /// Refuses a run beyond the limits, saying what it would be.
-    fn check(&self, args: &SimulateArgs) -> Result<(), CliError> {
-        if self.steps > args.max_steps {
+    fn check(&self, args: &SimulateArgs) -> Result<u64, CliError> {
+        use crate::units::{show, show_size};
+        if self.steps > args.max_steps as f64 {
             return Err(bad(format!(
-                "this run would take {} steps (--duration / --dt), more than the limit of {}: give a larger --dt, a shorter --duration, or --max-steps {} to run it anyway",
-                self.steps, args.max_steps, self.steps
+                "this run would take {} steps (--duration / --dt), more than the limit of {}: give a larger --dt or a shorter --duration, or raise --max-steps",
+                show(self.steps),
+                args.max_steps
             )));
         }
-        if self.bytes > args.max_output {
+        if self.bytes > args.max_output as f64 {
             return Err(bad(format!(
-                "this run would write about {} ({} truth rows, {} encoder messages), more than the limit of {}: lower --truth-rate or --encoder-rate, shorten --duration, or give --max-output {} to write it anyway",
-                crate::units::show_size(self.bytes),
-                self.truth_rows,
-                self.events,
-                crate::units::show_size(args.max_output),
-                crate::units::show_size(self.bytes.saturating_mul(11) / 10)
+                "this run would write about {} ({} truth rows, {} encoder messages), more than the limit of {}: lower --truth-rate or --encoder-rate, shorten --duration, or raise --max-output",
+                show_size(self.bytes),
+                show(self.truth_rows),
+                show(self.events),
+                show_size(args.max_output as f64)
             )));
         }
-        Ok(())
+        Ok(self.steps as u64)
     }
 }
 
@@ -424,13 +419,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if !(args.encoder_rate > 0.0 && args.encoder_rate <= 1e4) {
         return Err(bad(format!(
             "--encoder-rate must be a number of Hz in (0, 10000], got {}",
-            args.encoder_rate
+            crate::units::show(args.encoder_rate)
         )));
     }
     if !(args.truth_rate > 0.0 && args.truth_rate.is_finite()) {
         return Err(bad(format!(
             "--truth-rate must be a positive number of Hz, got {}",
-            args.truth_rate
+            crate::units::show(args.truth_rate)
         )));
     }
     let log = EncoderLog {
@@ -474,11 +469,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     };
     if dt > duration {
         return Err(bad(format!(
-            "--dt {dt} s is longer than the run ({duration} s): nothing would be simulated"
+            "--dt {} s is longer than the run ({} s): nothing would be simulated",
+            crate::units::show(dt),
+            crate::units::show(duration)
         )));
     }
-    let size = Size::of(args, duration, dt);
-    size.check(args)?;
+    let steps = Size::of(args, duration, dt).check(args)?;
     check_step(args.model, &integrator, &params, dt)?;
     let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
         .map_err(CliError::input)?;
@@ -497,7 +493,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             events: OutFile::create(args.out.join("encoders.csv"), "t,wheel,ticks")?,
         }
     };
-    let steps = size.steps;
     let what = args.scenario.map_or_else(
         || {
             args.commands

@@ -58,17 +58,18 @@ pub fn parse_size(text: &str) -> Result<u64, String> {
     Ok(v as u64)
 }
 
-/// A size for messages: `2.0 GB`, `512 MB`, `800 B`.
-pub fn show_size(bytes: u64) -> String {
-    let b = bytes as f64;
-    if b >= 1e12 {
+/// A size for messages: `2.0 GB`, `512 MB`, `800 B`, `8e301 B`.
+pub fn show_size(b: f64) -> String {
+    if b >= 1e15 {
+        format!("{b:.1e} B")
+    } else if b >= 1e12 {
         format!("{:.1} TB", b / 1e12)
     } else if b >= 1e9 {
         format!("{:.1} GB", b / 1e9)
     } else if b >= 1e6 {
         format!("{:.0} MB", b / 1e6)
     } else {
-        format!("{bytes} B")
+        format!("{b:.0} B")
     }
 }
 
@@ -95,4 +96,15 @@ pub fn parse_angle(text: &str) -> Result<f64, String> {
         ],
         "an angle",
     )
+}
+
+/// A number for a message: plain when it reads well, else in e-notation
+/// (`1e300`, not three hundred digits).
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e7).contains(&a) || !v.is_finite() {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }

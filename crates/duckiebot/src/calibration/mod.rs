@@ -61,9 +61,10 @@ impl Calibration {
 }
 
 /// Refuses an estimate outside `nominal`·[1/`factor`, `factor`] (or
-/// with the wrong sign), naming the likely cause: when the ratio to the
-/// nominal value is one of `causes`' ratios (within 15 %), that cause
-/// (a distance given in centimetres, an angle in degrees, …).
+/// with the wrong sign), naming the likely cause: the first of `causes`
+/// whose ratio brings the estimate back into that range (a distance given
+/// in centimetres makes a radius 100 times too large, an angle in degrees
+/// a baseline 57 times too small, …).
 pub(crate) fn plausible(
     what: &'static str,
     value: f64,
@@ -75,12 +76,11 @@ pub(crate) fn plausible(
     if value.is_finite() && (low..=high).contains(&value) {
         return Ok(());
     }
-    let ratio = value / nominal;
     let why = causes
         .iter()
-        .find(|(r, _)| (ratio / r - 1.0).abs() < 0.15)
+        .find(|(r, _)| (low..=high).contains(&(value / r)))
         .map(|(_, why)| *why)
-        .unwrap_or(if ratio < 0.0 {
+        .unwrap_or(if value / nominal < 0.0 {
             "it has the wrong sign: check the signs of the measurements and of the log's columns"
         } else {
             "far from the nominal robot: check the measurements, their units, and that the logs are of this run"

@@ -590,3 +590,47 @@ fn batch_refuses_bad_robots_by_index() {
         })
     ));
 }
+
+#[test]
+fn issue_8_time_constants_bound_the_explicit_step() {
+    // The stability bound the CLI enforces, checked against the model
+    // itself: a step 10 % below the limit settles, 10 % above it diverges.
+    let p = RobotParams::db21m();
+    for kind in [ModelKind::Pwm, ModelKind::DcMotor, ModelKind::Dynamic] {
+        let fastest = kind
+            .time_constants(&p)
+            .into_iter()
+            .map(|c| c.seconds)
+            .fold(f64::INFINITY, f64::min);
+        for integrator in [Integrator::Euler, Integrator::Rk4] {
+            let limit = integrator.stability_limit().unwrap() * fastest;
+            let run = |dt: f64| {
+                let mut s = sim(kind, integrator);
+                s.command(Command::Duty(0.8, 0.8)).unwrap();
+                let mut peak: f64 = 0.0;
+                for _ in 0..400 {
+                    if s.step(dt).is_err() {
+                        return f64::INFINITY;
+                    }
+                    peak = peak.max(s.sample().twist.v.abs());
+                }
+                peak
+            };
+            let (stable, unstable) = (run(0.9 * limit), run(1.1 * limit));
+            // About 0.48 m/s at 80 % duty; a diverging run grows without bound.
+            assert!(
+                stable < 1.0,
+                "{kind} {}: {stable} at 0.9×",
+                integrator.name()
+            );
+            assert!(
+                unstable > 10.0,
+                "{kind} {}: {unstable} at 1.1×",
+                integrator.name()
+            );
+        }
+    }
+    // The DB21M estimate's speed response is the identified 0.2 s (SPEC §8).
+    let tau_v = ModelKind::Dynamic.time_constants(&p)[0];
+    assert!((tau_v.seconds - 0.2).abs() < 0.01, "{tau_v:?}");
+}
