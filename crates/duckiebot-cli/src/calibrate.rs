@@ -74,14 +74,14 @@ enum Method {
         distance: f64,
         /// Measured lateral drift at the end, m (left positive; units as
         /// --distance): gives R_l and R_r.
-        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_length)]
+        #[arg(long, allow_hyphen_values = true, value_parser = crate::units::parse_length)]
         drift: Option<f64>,
         /// Encoder log of the spin.
         #[arg(long)]
         spin: PathBuf,
         /// Measured spin angle, rad (counter-clockwise positive; or with a
         /// unit: 360deg, 1turn).
-        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_angle)]
+        #[arg(long, allow_hyphen_values = true, value_parser = crate::units::parse_angle)]
         angle: f64,
     },
     /// A step-response log → gain, time constant, dead band; with --voltage and currents, the DC motor's constants.
@@ -105,7 +105,7 @@ enum Method {
         #[arg(long, value_parser = crate::units::parse_length)]
         x: f64,
         /// Measured lateral end point, m (left positive; or -3cm).
-        #[arg(long, allow_negative_numbers = true, value_parser = crate::units::parse_length)]
+        #[arg(long, allow_hyphen_values = true, value_parser = crate::units::parse_length)]
         y: f64,
     },
 }

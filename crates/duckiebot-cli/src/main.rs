@@ -291,11 +291,15 @@ fn main() -> ExitCode {
             .flush()
             .map_err(|e| CliError::output_of("standard output", e))
     });
+    if result.is_err() {
+        // Cut short (even by a closed pipe): no temporary file or empty
+        // folder of ours stays.
+        duckiebot_io::output::clean_up();
+    }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.code == 0 => ExitCode::SUCCESS,
         Err(e) => {
-            duckiebot_io::output::clean_up();
             // Where standard error itself fails there is no one to tell.
             let _ = writeln!(std::io::stderr(), "duckiebot: {:#}", e.error);
             ExitCode::from(e.code)

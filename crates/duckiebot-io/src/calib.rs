@@ -35,8 +35,12 @@ pub fn read_wheel_angles(
     let format = log.format();
     let refused = |(i, e): (usize, OdometryError)| {
         let field = match e {
-            OdometryError::Count { wheel, .. } if format == LogFormat::Paired => wheel,
-            OdometryError::Count { .. } => "ticks",
+            OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. }
+                if format == LogFormat::Paired =>
+            {
+                wheel
+            }
+            OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. } => "ticks",
             _ => "t",
         };
         let (file, line) = &lines[i];

@@ -52,10 +52,14 @@ impl OutputError {
         }
     }
 
-    /// A failed write of `path`.
+    /// A failed write of `path` (`-`: named "standard output").
     pub fn io(path: &Path, error: io::Error) -> Self {
         OutputError::Io {
-            path: path.to_owned(),
+            path: if is_stdout(path) {
+                PathBuf::from("standard output")
+            } else {
+                path.to_owned()
+            },
             error,
         }
     }
@@ -165,6 +169,44 @@ pub fn is_stdout(path: &Path) -> bool {
     path.as_os_str() == "-"
 }
 
+/// Where `path` will lead once its missing folders exist: its deepest
+/// existing ancestor resolved (links followed), the rest normalised by
+/// name (`new/../in.csv` is `in.csv` once `new` is made: no link can hide
+/// in a folder that does not exist yet).
+fn resolve(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let absolute = if path.is_absolute() {
+        path.to_owned()
+    } else {
+        Path::new(".").join(path)
+    };
+    let mut rest: Vec<Component<'_>> = Vec::new();
+    let mut base = absolute.as_path();
+    let mut prefix = loop {
+        if let Ok(c) = base.canonicalize() {
+            break c;
+        }
+        let mut comps = base.components();
+        match comps.next_back() {
+            Some(last) => {
+                rest.push(last);
+                base = comps.as_path();
+            }
+            None => break PathBuf::from("/"),
+        }
+    };
+    for c in rest.into_iter().rev() {
+        match c {
+            Component::ParentDir => {
+                prefix.pop();
+            }
+            Component::CurDir => {}
+            other => prefix.push(other.as_os_str()),
+        }
+    }
+    prefix
+}
+
 /// How `path` would be written, or why it cannot be an output file.
 /// Checks it against the declared inputs.
 pub fn classify(path: &Path) -> Result<Kind, OutputError> {
@@ -177,8 +219,17 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
             "an empty path is not a file name",
         ));
     }
+    let link = std::fs::symlink_metadata(path);
+    if link.is_ok() && std::fs::metadata(path).is_err() {
+        return Err(OutputError::refused(
+            path,
+            "is a symbolic link to nothing: remove it or name another output",
+        ));
+    }
+    // Everything below is about where the path leads.
+    let target = resolve(path);
     if let Some((_, input)) = {
-        let id = regular_identity(path);
+        let id = regular_identity(&target);
         let r = registry();
         id.and_then(|id| r.inputs.iter().find(|(i, _)| *i == id).cloned())
     } {
@@ -194,20 +245,9 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
             ),
         ));
     }
-    let link = std::fs::symlink_metadata(path);
-    let meta = match std::fs::metadata(path) {
+    let meta = match std::fs::metadata(&target) {
         Ok(m) => m,
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            if link.is_ok() {
-                return Err(OutputError::refused(
-                    path,
-                    "is a symbolic link to nothing: remove it or name another output",
-                ));
-            }
-            return Ok(Kind::Replace {
-                target: path.to_owned(),
-            });
-        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Kind::Replace { target }),
         Err(e) if e.kind() == io::ErrorKind::NotADirectory => {
             let file = path
                 .ancestors()
@@ -223,11 +263,6 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
     };
     let ft = meta.file_type();
     if ft.is_file() {
-        let target = if link.is_ok_and(|l| l.file_type().is_symlink()) {
-            path.canonicalize().map_err(|e| OutputError::io(path, e))?
-        } else {
-            path.to_owned()
-        };
         return Ok(Kind::Replace { target });
     }
     if ft.is_dir() {
@@ -264,7 +299,7 @@ pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<
         let kind = classify(path)?;
         let key = match kind {
             Kind::Stdout => PathBuf::from("-"),
-            Kind::Replace { target } => lexical_key(&target),
+            Kind::Replace { target } => target,
             // Two outputs into /dev/null are fine.
             Kind::Into => continue,
         };
@@ -285,33 +320,6 @@ pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<
         seen.push((key, path));
     }
     Ok(())
-}
-
-/// A path's comparable form when it may not exist yet: the canonical
-/// folder that exists, with the rest appended.
-fn lexical_key(path: &Path) -> PathBuf {
-    let mut rest = Vec::new();
-    let mut p = path;
-    loop {
-        if let Ok(c) = p.canonicalize() {
-            let mut out = c;
-            for part in rest.iter().rev() {
-                out.push(part);
-            }
-            return out;
-        }
-        match (p.parent(), p.file_name()) {
-            (Some(parent), Some(name)) => {
-                rest.push(name.to_owned());
-                p = if parent.as_os_str().is_empty() {
-                    Path::new(".")
-                } else {
-                    parent
-                };
-            }
-            _ => return path.to_owned(),
-        }
-    }
 }
 
 /// Makes sure `dir` is a folder, creating it and any missing parent

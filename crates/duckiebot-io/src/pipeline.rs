@@ -345,8 +345,11 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
     let format = log.format();
     let refused = |log: &S, e: OdometryError| {
         let field = match (&e, format) {
-            (OdometryError::Count { wheel, .. }, LogFormat::Paired) => wheel,
-            (OdometryError::Count { .. }, _) => "ticks",
+            (
+                OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
+                LogFormat::Paired,
+            ) => wheel,
+            (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
             _ => "t",
         };
         PipelineError::Input(InputError::at(
@@ -401,7 +404,8 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                 }
                 let at_line = |i: usize, e: OdometryError| {
                     let field = match &e {
-                        OdometryError::Count { wheel, .. } => wheel,
+                        OdometryError::Count { wheel, .. }
+                        | OdometryError::ImplausibleSpeed { wheel, .. } => wheel,
                         _ => "t",
                     };
                     PipelineError::Input(InputError::at(

@@ -1,5 +1,8 @@
 //! The CLI's one integration-test binary: runs the built `duckiebot`.
 
+mod matrix;
+mod outputs;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 

@@ -1,0 +1,868 @@
+//! Issue 8's matrix: one row per case and per command. Each row runs in a
+//! fresh folder holding the same small inputs, and checks the exit code, a
+//! fragment of the message, that nothing panicked, that every input is
+//! byte-identical afterwards and that no file appeared but the row's
+//! outputs (no temporary file, no half result).
+
+use super::{duckiebot, text};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// An encoder event log: both wheels at 30 Hz for 2 s, 3 ms apart, the
+/// right wheel a little faster (a gentle left curve).
+fn events() -> String {
+    let mut s = String::from("t,wheel,ticks\n");
+    for k in 0..60 {
+        let t = k as f64 / 30.0;
+        s += &format!("{t:.6},left,{}\n", 4 * k);
+        s += &format!("{:.6},right,{}\n", t + 0.003, 5 * k);
+    }
+    s
+}
+
+/// Motion-capture truth along the log's first metre.
+fn truth() -> String {
+    let mut s = String::from("t,x,y,theta\n");
+    for k in 0..=200 {
+        let t = k as f64 / 100.0;
+        s += &format!("{t},{},{},{}\n", 0.2 * t, 0.01 * t * t, 0.02 * t);
+    }
+    s
+}
+
+/// The folder every row starts from: name → content.
+fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let mut ns = String::from("t,wheel,ticks\n");
+    for line in events().lines().skip(1) {
+        let (t, rest) = line.split_once(',').unwrap();
+        let ns_t = (t.parse::<f64>().unwrap() * 1e9).round() as i64;
+        ns += &format!("{ns_t},{rest}\n");
+    }
+    let mut left_only = String::from("t,wheel,ticks\n");
+    for k in 0..40 {
+        left_only += &format!("{},left,{}\n", k as f64 / 30.0, 3 * k);
+    }
+    let mut rostopic = [String::new(), String::new()];
+    for (w, (file, per)) in rostopic.iter_mut().zip([4, 5]).enumerate() {
+        *file = "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.data,field.resolution,field.type\n".into();
+        for k in 0..60i64 {
+            let stamp = 1_700_000_000_000_000_000 + k * 33_333_333 + 3_000_000 * w as i64;
+            *file += &format!("{},{k},{stamp},,{},135,1\n", stamp + 1_000_000, per * k);
+        }
+    }
+    let robot = duckiebot(&["params"], Path::new(".")).stdout;
+    let robot_text = String::from_utf8(robot.clone()).unwrap();
+    let with = |key: &str, value: &str| {
+        robot_text
+            .lines()
+            .map(|l| {
+                if l.starts_with(&format!("{key} =")) {
+                    format!("{key} = {value}\n")
+                } else {
+                    format!("{l}\n")
+                }
+            })
+            .collect::<String>()
+            .into_bytes()
+    };
+    let mut m: BTreeMap<&'static str, Vec<u8>> = BTreeMap::new();
+    m.insert("enc.csv", events().into_bytes());
+    m.insert("truth.csv", truth().into_bytes());
+    m.insert("ns.csv", ns.into_bytes());
+    m.insert("left-only.csv", left_only.into_bytes());
+    m.insert("left.csv", rostopic[0].clone().into_bytes());
+    m.insert("right.csv", rostopic[1].clone().into_bytes());
+    m.insert(
+        "jump.csv",
+        b"t,left,right\n0,0,0\n0.033,3,3\n0.066,50000,6\n".to_vec(),
+    );
+    m.insert(
+        "back.csv",
+        b"t,left,right\n0,0,0\n0.1,3,3\n0.05,4,4\n".to_vec(),
+    );
+    m.insert("nan.csv", b"t,left,right\n0,0,0\nNaN,3,3\n".to_vec());
+    m.insert("empty.csv", Vec::new());
+    m.insert("header-only.csv", b"t,left,right\n".to_vec());
+    let mut wide = b"t,left,right,".to_vec();
+    wide.extend(std::iter::repeat_n(b',', 2 << 20));
+    wide.extend(b"\n0,0,0\n");
+    m.insert("wide.csv", wide);
+    let mut long_field = b"t,left,right\n0,0,0\n0.1,".to_vec();
+    long_field.extend(std::iter::repeat_n(b'7', 100_000));
+    long_field.extend(b"x,1\n");
+    m.insert("long-field.csv", long_field);
+    m.insert(
+        "zero-q.csv",
+        b"t,x,y,qx,qy,qz,qw\n0,0,0,0,0,0,1\n1,1,0,0,0,0,0\n".to_vec(),
+    );
+    m.insert("late-truth.csv", b"t,x,y\n1000,0,0\n1001,1,0\n".to_vec());
+    m.insert(
+        "cmds.csv",
+        b"t,left,right\n1700000000.0,0.5,0.5\n1700000002.0,0.3,0.6\n1700000003.5,0,0\n".to_vec(),
+    );
+    m.insert(
+        "errors.csv",
+        b"direction,x,y\ncw,0.12,0.05\ncw,0.11,0.06\nccw,-0.1,0.02\nccw,-0.09,0.03\n".to_vec(),
+    );
+    // A first-order wheel (k 27, τ 0.06 s) logged with its sign reversed.
+    let mut motor = String::from("t,command,speed\n");
+    for k in 0..300 {
+        let t = k as f64 * 0.01;
+        let (u, t0) = if t < 1.0 {
+            (0.0, 0.0)
+        } else if t < 2.0 {
+            (0.5, 1.0)
+        } else {
+            (1.0, 2.0)
+        };
+        let before = if t < 2.0 { 0.0 } else { 13.5 };
+        let speed = before + (27.0 * u - before) * (1.0 - (-(t - t0) / 0.06f64).exp());
+        motor += &format!("{t},{u},{}\n", -speed);
+    }
+    m.insert("motor-rev.csv", motor.into_bytes());
+    m.insert("r.toml", robot.clone());
+    m.insert("huge-radius.toml", with("wheel_radius_left", "1e308"));
+    m.insert("tiny-axle.toml", with("half_axle", "1e-320"));
+    m.insert("bits64.toml", with("counter_bits", "64"));
+    m.insert(
+        "cal.yaml",
+        b"baseline: 0.1\ngain: 1.0\nk: 27.0\nlimit: 1.0\nradius: 0.0318\ntrim: 0.0\n".to_vec(),
+    );
+    let mut deep = b"baseline: ".to_vec();
+    deep.extend(std::iter::repeat_n(b'[', 20_000));
+    deep.extend(std::iter::repeat_n(b']', 20_000));
+    m.insert("deep.yaml", deep);
+    for f in ["duckie.bag", "duckie-json.mcap"] {
+        m.insert(
+            if f.ends_with("bag") {
+                "run.bag"
+            } else {
+                "run.mcap"
+            },
+            std::fs::read(fixtures.join(f)).unwrap(),
+        );
+    }
+    m.insert(
+        "RUN-NO-EXT",
+        std::fs::read(fixtures.join("duckie.bag")).unwrap(),
+    );
+    m.insert("plain", b"a file\n".to_vec());
+    m
+}
+
+/// One row: arguments, the exit code, a fragment of standard error (or of
+/// standard output for successes that print), and the files the run may
+/// leave (paths relative to the folder; a folder counts by its files).
+struct Row {
+    args: &'static [&'static str],
+    code: i32,
+    fragment: &'static str,
+    outputs: &'static [&'static str],
+}
+
+const fn row(
+    args: &'static [&'static str],
+    code: i32,
+    fragment: &'static str,
+    outputs: &'static [&'static str],
+) -> Row {
+    Row {
+        args,
+        code,
+        fragment,
+        outputs,
+    }
+}
+
+const ROWS: &[Row] = &[
+    // odometry: outputs
+    row(
+        &["odometry", "enc.csv", "--out", "o.csv"],
+        0,
+        "120 rows",
+        &["o.csv"],
+    ),
+    row(
+        &["odometry", "enc.csv", "--out", "new/sub/o.csv"],
+        0,
+        "120 rows",
+        &["new/sub/o.csv"],
+    ),
+    row(
+        &["odometry", "enc.csv", "--out", "enc.csv"],
+        2,
+        "is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--out", "./new/../enc.csv"],
+        2,
+        "is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "odometry", "enc.csv", "--robot", "r.toml", "--out", "r.toml",
+        ],
+        2,
+        "r.toml: is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "odometry",
+            "enc.csv",
+            "--truth",
+            "truth.csv",
+            "--out",
+            "truth.csv",
+        ],
+        2,
+        "is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--out", "."],
+        2,
+        "is a folder, expected a file name",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--out", "plain/o.csv"],
+        2,
+        "plain is a file, not a folder",
+        &[],
+    ),
+    row(&["odometry", "enc.csv", "--out", "-"], 0, "120 rows", &[]),
+    // odometry: inputs
+    row(
+        &["odometry", "left-only.csv"],
+        2,
+        "the right wheel never reports",
+        &[],
+    ),
+    row(
+        &["odometry", "ns.csv"],
+        2,
+        "look like nanoseconds rather than seconds",
+        &[],
+    ),
+    row(
+        &["odometry", "ns.csv", "--time-unit", "ns", "--out", "o.csv"],
+        0,
+        "120 rows",
+        &["o.csv"],
+    ),
+    row(
+        &["odometry", "left.csv", "right.csv", "--out", "o.csv"],
+        0,
+        "120 rows, 1700000000.0 s",
+        &["o.csv"],
+    ),
+    row(
+        &["odometry", "left.csv"],
+        2,
+        "one wheel's messages only",
+        &[],
+    ),
+    row(
+        &["odometry", "jump.csv"],
+        2,
+        "jump.csv:4: field 'left': left wheel: the count changes by 49997 ticks",
+        &[],
+    ),
+    row(
+        &["odometry", "back.csv"],
+        2,
+        "back.csv:4: field 't': time 0.05 is earlier than the previous row's 0.1",
+        &[],
+    ),
+    row(
+        &["odometry", "nan.csv"],
+        2,
+        "nan.csv:3: field 't': 'NaN' is not a time",
+        &[],
+    ),
+    row(
+        &["odometry", "empty.csv"],
+        2,
+        "empty.csv:1: empty file",
+        &[],
+    ),
+    row(&["odometry", "header-only.csv"], 2, "no rows", &[]),
+    row(&["odometry", "wide.csv"], 2, "longer than 1 MiB", &[]),
+    row(&["odometry", "long-field.csv"], 2, "… (100001 bytes)", &[]),
+    row(
+        &["odometry", "missing.csv"],
+        2,
+        "missing.csv: No such file",
+        &[],
+    ),
+    row(&["odometry", "."], 2, "is a folder, expected a file", &[]),
+    row(
+        &["odometry", "enc.csv", "--max-gap", "1e9"],
+        2,
+        "--max-gap must be a number of seconds from 0 to 60",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--robot", "huge-radius.toml"],
+        2,
+        "wheel_radius_left must lie in",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--robot", "tiny-axle.toml"],
+        2,
+        "half_axle must",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--robot", "bits64.toml"],
+        2,
+        "counter_bits must lie in 2..=63",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--calibration", "deep.yaml"],
+        2,
+        "nested 20000 deep",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--truth", "zero-q.csv"],
+        2,
+        "zero-q.csv:3: field 'qw': a zero quaternion",
+        &[],
+    ),
+    row(
+        &["odometry", "enc.csv", "--truth", "late-truth.csv"],
+        0,
+        "998.030 s apart",
+        &[],
+    ),
+    row(
+        &[
+            "odometry", "run.bag", "--truth", "run.bag", "--out", "o.csv",
+        ],
+        0,
+        "truth: 245 rows compared",
+        &["o.csv"],
+    ),
+    row(
+        &["odometry", "RUN-NO-EXT", "--out", "o.csv"],
+        0,
+        "300 rows",
+        &["o.csv"],
+    ),
+    row(
+        &[
+            "odometry", "run.mcap", "--truth", "run.mcap", "--out", "o.csv",
+        ],
+        0,
+        "truth: 245 rows compared",
+        &["o.csv"],
+    ),
+    row(
+        &[
+            "odometry",
+            "run.bag",
+            "--left-topic",
+            "/duckie/left_wheel_encoder_node/tick",
+            "--right-topic",
+            "/duckie/left_wheel_encoder_node/tick",
+        ],
+        2,
+        "both name",
+        &[],
+    ),
+    row(
+        &[
+            "odometry",
+            "run.bag",
+            "--right-topic",
+            "/duckie/wheels_driver_node/wheels_cmd",
+        ],
+        2,
+        "has type duckietown_msgs/WheelsCmdStamped",
+        &[],
+    ),
+    row(
+        &["odometry", "run.bag", "--out", "o.mcap"],
+        0,
+        "300 rows",
+        &["o.mcap"],
+    ),
+    // logs
+    row(&["logs", "info", "run.bag"], 0, "4 topics", &[]),
+    row(
+        &["logs", "info", "enc.csv"],
+        2,
+        "not a ROS 1 bag or an MCAP file",
+        &[],
+    ),
+    row(
+        &["logs", "export", "run.bag", "--out", "x"],
+        0,
+        "wrote 300 encoder events",
+        &["x/encoders.csv", "x/commands.csv", "x/truth.csv"],
+    ),
+    row(
+        &["logs", "export", "run.bag", "--out", "plain"],
+        2,
+        "is a file, expected a folder",
+        &[],
+    ),
+    row(
+        &["logs", "export", "run.bag", "--out", "-"],
+        2,
+        "cannot hold several files",
+        &[],
+    ),
+    // simulate
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "spin",
+            "--model",
+            "kinematic",
+            "--out",
+            "s",
+        ],
+        0,
+        "wrote s/",
+        &["s/truth.csv", "s/encoders.csv", "s/trajectory.svg"],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--dt",
+            "100",
+            "--out",
+            "s",
+        ],
+        2,
+        "is longer than the run",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--dt",
+            "1e-9",
+            "--duration",
+            "1e6",
+            "--out",
+            "s",
+        ],
+        2,
+        "would take 1e15 steps",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--dt",
+            "1e-300",
+            "--out",
+            "s",
+        ],
+        2,
+        "steps (--duration / --dt)",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--dt",
+            "1e300",
+            "--duration",
+            "1e300",
+            "--out",
+            "s",
+        ],
+        2,
+        "would write about",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--encoder-rate",
+            "1e300",
+            "--out",
+            "s",
+        ],
+        2,
+        "--encoder-rate must be a number of Hz in (0, 10000], got 1e300",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--model",
+            "dc-motor",
+            "--dt",
+            "0.2",
+            "--out",
+            "s",
+        ],
+        2,
+        "shortest time constant is the wheel's mechanical time constant",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--integrator",
+            "dopri5",
+            "--tolerance",
+            "1e-300",
+            "--out",
+            "s",
+        ],
+        2,
+        "--tolerance must lie in",
+        &[],
+    ),
+    row(
+        &["simulate", "--scenario", "circle", "--out", "plain"],
+        2,
+        "is a file, expected a folder",
+        &[],
+    ),
+    row(
+        &["simulate", "--commands", "truth.csv", "--out", "."],
+        2,
+        "truth.csv: is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "simulate",
+            "--commands",
+            "cmds.csv",
+            "--model",
+            "kinematic",
+            "--out",
+            "c",
+        ],
+        0,
+        "wrote c/",
+        &["c/truth.csv", "c/encoders.csv", "c/trajectory.svg"],
+    ),
+    row(
+        &["simulate", "--commands", "ns.csv", "--out", "c"],
+        2,
+        "unknown header",
+        &[],
+    ),
+    // calibrate
+    row(
+        &[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+            "--out",
+            "errors.csv",
+        ],
+        2,
+        "errors.csv: is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "400cm",
+            "--out",
+            "u.toml",
+        ],
+        0,
+        "umbmark calibration",
+        &["u.toml"],
+    ),
+    row(
+        &[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+            "--out",
+            "-",
+            "--json",
+        ],
+        2,
+        "standard output is already taken",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+            "--out",
+            "u.toml",
+            "--duckietown",
+            "./u.toml",
+        ],
+        2,
+        "is also the output",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "least-squares",
+            "--encoders",
+            "enc.csv",
+            "--truth",
+            "truth.csv",
+            "--duckietown",
+            "truth.csv",
+        ],
+        2,
+        "truth.csv: is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "least-squares",
+            "--encoders",
+            "enc.csv",
+            "--truth",
+            "truth.csv",
+            "--window",
+            "1e-7",
+        ],
+        2,
+        "is too short",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "two-step",
+            "--straight",
+            "enc.csv",
+            "--distance",
+            "1",
+            "--spin",
+            "enc.csv",
+            "--angle",
+            "1",
+            "--out",
+            "enc.csv",
+        ],
+        2,
+        "is one of this run's inputs",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "gain-trim",
+            "--speed",
+            "0.3",
+            "--duration",
+            "5",
+            "--x",
+            "150",
+            "--y",
+            "0",
+        ],
+        2,
+        "looks like centimetres",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "gain-trim",
+            "--speed",
+            "0.3",
+            "--duration",
+            "5",
+            "--x",
+            "150cm",
+            "--y",
+            "-2cm",
+            "--duckietown",
+            "-",
+        ],
+        0,
+        "trim",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "gain-trim",
+            "--speed",
+            "0.3",
+            "--duration",
+            "5",
+            "--x",
+            "150furlong",
+            "--y",
+            "0",
+        ],
+        2,
+        "unknown unit 'furlong'",
+        &[],
+    ),
+    row(
+        &[
+            "calibrate",
+            "motor",
+            "--log",
+            "motor-rev.csv",
+            "--out",
+            "m.toml",
+        ],
+        2,
+        "sign is reversed",
+        &[],
+    ),
+    // the rest
+    row(
+        &["params", "--robot", "huge-radius.toml"],
+        2,
+        "wheel_radius_left must lie in",
+        &[],
+    ),
+    row(
+        &["params", "--calibration", "cal.yaml"],
+        0,
+        "name = \"DB21M\"",
+        &[],
+    ),
+    row(
+        &["kinematics", "inverse", "--v", "nan", "--omega", "0"],
+        2,
+        "--v must be a finite number",
+        &[],
+    ),
+    row(
+        &["bench", "--samples", "18446744073709551615"],
+        2,
+        "--samples must lie in",
+        &[],
+    ),
+    row(
+        &["demo", "--out", "plain"],
+        2,
+        "is a file, expected a folder",
+        &[],
+    ),
+];
+
+/// Every file under `dir`, relative, with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap_or_default());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn issue_8_matrix_every_command_every_case() {
+    let inputs = inputs();
+    let mut failures = Vec::new();
+    for r in ROWS {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for (name, bytes) in &inputs {
+            std::fs::write(d.join(name), bytes).unwrap();
+        }
+        let before = snapshot(d);
+        let out = duckiebot(r.args, d);
+        let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+        let code = out.status.code();
+        let after = snapshot(d);
+        let mut problems = Vec::new();
+        if code != Some(r.code) {
+            problems.push(format!("exit {code:?}, expected {}", r.code));
+        }
+        if !(stderr.contains(r.fragment) || stdout.contains(r.fragment)) {
+            problems.push(format!("no '{}' in the output", r.fragment));
+        }
+        if stderr.contains("panicked") || code == Some(101) {
+            problems.push("panicked".into());
+        }
+        for (name, bytes) in &before {
+            if after.get(name) != Some(bytes) {
+                problems.push(format!("input {name} changed"));
+            }
+        }
+        for name in after.keys().filter(|n| !before.contains_key(*n)) {
+            if !r.outputs.contains(&name.as_str()) {
+                problems.push(format!("stray file {name}"));
+            }
+        }
+        if r.code == 0 {
+            for o in r.outputs {
+                if !after.contains_key(*o) {
+                    problems.push(format!("no output {o}"));
+                }
+            }
+        }
+        // Messages stay short: no field is echoed whole.
+        if stderr.len() > 2000 {
+            problems.push(format!("{} bytes on standard error", stderr.len()));
+        }
+        if !problems.is_empty() {
+            failures.push(format!(
+                "{:?}: {}\n    stderr: {}",
+                r.args,
+                problems.join("; "),
+                stderr.lines().take(3).collect::<Vec<_>>().join(" | ")
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} rows failed:\n{}",
+        failures.len(),
+        ROWS.len(),
+        failures.join("\n")
+    );
+}

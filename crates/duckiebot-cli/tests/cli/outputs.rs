@@ -1,0 +1,320 @@
+//! Issue 8's output rule, end to end: standard output and error that fail,
+//! devices and FIFOs, interrupted runs, stale files.
+
+use super::{duckiebot, text};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_duckiebot"))
+}
+
+/// Every command that prints on standard output, with inputs made in `d`.
+fn printing_commands(d: &Path) -> Vec<Vec<String>> {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let bag = fixtures.join("duckie.bag").display().to_string();
+    let enc = fixtures.join("duckie-encoders.csv").display().to_string();
+    std::fs::write(
+        d.join("errors.csv"),
+        "direction,x,y\ncw,0.12,0.05\ncw,0.11,0.06\nccw,-0.1,0.02\nccw,-0.09,0.03\n",
+    )
+    .unwrap();
+    let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    vec![
+        v(&["params"]),
+        v(&["kinematics", "inverse", "--v", "0.3", "--omega", "1"]),
+        v(&[
+            "kinematics",
+            "forward",
+            "--left",
+            "0.3",
+            "--right",
+            "0.4",
+            "--json",
+        ]),
+        v(&["logs", "info", &bag]),
+        v(&[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+        ]),
+        v(&[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+            "--json",
+        ]),
+        v(&[
+            "calibrate",
+            "umbmark",
+            "--errors",
+            "errors.csv",
+            "--side",
+            "4",
+            "--out",
+            "-",
+        ]),
+        v(&["bench", "--samples", "1000", "--runs", "1"]),
+        v(&["odometry", &enc]),
+        v(&["demo", "--out", "demo"]),
+    ]
+}
+
+#[test]
+fn issue_8_a_closed_pipe_ends_every_command_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for args in printing_commands(d) {
+        // The reading end is closed before the command starts: its first
+        // write fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = bin()
+            .args(&args)
+            .current_dir(d)
+            .stdin(Stdio::null())
+            .stdout(writer)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        let err = text(&out.stderr);
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn issue_8_a_full_disk_is_exit_1_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    for args in printing_commands(d) {
+        let out = bin()
+            .args(&args)
+            .current_dir(d)
+            .stdin(Stdio::null())
+            .stdout(full())
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(1),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        assert!(
+            text(&out.stderr).contains("standard output: No space left on device"),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+    }
+    // Standard error full: the summary cannot be written; exit 1, no panic.
+    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let out = bin()
+        .arg("odometry")
+        .arg(&enc)
+        .args(["--out", "o.csv"])
+        .current_dir(d)
+        .stderr(full())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[cfg(unix)]
+#[test]
+fn issue_8_devices_fifos_and_links_are_written_into() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let enc = enc.to_str().unwrap();
+    // A character device like /dev/null, made here (never the real /dev).
+    let made = Command::new("mknod")
+        .arg(d.join("null"))
+        .args(["c", "1", "3"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if made {
+        std::os::unix::fs::symlink(d.join("null"), d.join("null-link")).unwrap();
+        for out in ["null", "null-link"] {
+            let o = duckiebot(&["odometry", enc, "--out", out], d);
+            assert!(o.status.success(), "{out}: {}", text(&o.stderr));
+        }
+        let o = duckiebot(
+            &[
+                "calibrate",
+                "gain-trim",
+                "--speed",
+                "0.3",
+                "--duration",
+                "5",
+                "--x",
+                "1.5",
+                "--y",
+                "0",
+                "--out",
+                "null",
+                "--duckietown",
+                "null-link",
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        assert!(
+            std::fs::metadata(d.join("null"))
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+        assert!(
+            std::fs::symlink_metadata(d.join("null-link"))
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+    } else {
+        eprintln!("mknod not permitted: the device case is skipped");
+    }
+    // A FIFO with a reader, as `--out >(gzip > o.gz)` gives.
+    let fifo = d.join("pipe");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = std::thread::spawn(move || std::fs::read_to_string(&fifo).unwrap());
+    let o = duckiebot(&["odometry", enc, "--out", "pipe"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let got = reader.join().unwrap();
+    assert!(
+        got.starts_with("t,x,y,theta\n1700000000.0,0.0,0.0,0.0\n") && got.lines().count() == 301
+    );
+    assert!(
+        std::fs::metadata(d.join("pipe"))
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    let names: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| !n.to_string_lossy().ends_with(".part")),
+        "{names:?}"
+    );
+}
+
+/// Waits until `dir` holds a temporary file; false after 20 s.
+fn wait_for_part(dir: &Path) -> bool {
+    for _ in 0..400 {
+        if let Ok(rd) = std::fs::read_dir(dir)
+            && rd
+                .filter_map(Result::ok)
+                .any(|e| e.file_name().to_string_lossy().ends_with(".part"))
+        {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    false
+}
+
+#[cfg(unix)]
+#[test]
+fn issue_8_an_interrupted_run_leaves_nothing_behind() {
+    for (signal, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let mut child = bin()
+            .args([
+                "simulate",
+                "--scenario",
+                "circle",
+                "--duration",
+                "100000",
+                "--out",
+                "runs/deep",
+            ])
+            .current_dir(d)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        assert!(
+            wait_for_part(&d.join("runs/deep")),
+            "{signal}: no temporary file appeared"
+        );
+        let killed = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "{signal}");
+        // The temporary files and the folders the run made are gone.
+        let left: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert!(left.is_empty(), "{signal}: {left:?}");
+    }
+}
+
+#[test]
+fn issue_8_an_export_leaves_no_stale_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let bag = bag.to_str().unwrap();
+    assert!(
+        duckiebot(&["logs", "export", bag, "--out", "x"], d)
+            .status
+            .success()
+    );
+    for f in ["encoders.csv", "commands.csv", "truth.csv"] {
+        assert!(d.join("x").join(f).exists(), "{f}");
+    }
+    // A log with ticks only (odometry's MCAP output: poses are not truth).
+    assert!(
+        duckiebot(&["odometry", bag, "--out", "o.mcap"], d)
+            .status
+            .success()
+    );
+    let out = duckiebot(&["logs", "export", "o.mcap", "--out", "x"], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(d.join("x/encoders.csv").exists());
+    assert!(
+        !d.join("x/truth.csv").exists(),
+        "the old truth.csv was left"
+    );
+    assert!(
+        !d.join("x/commands.csv").exists(),
+        "the old commands.csv was left"
+    );
+}
