@@ -10,7 +10,7 @@
 //! | [`robot`] | robot parameters as TOML, presets by name |
 //! | `bag` | ROS 1 bags: topics, Duckietown messages (feature `rosbag`) |
 //! | `mcapfile` | MCAP files, ROS 1 / CDR / JSON messages (feature `mcap`) |
-//! | `logfile` | a bag or an MCAP file, by extension |
+//! | `logfile` | any input log by its content: CSV, bag, MCAP; encoders and truth |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`output`] | every path the tool writes: files that appear whole or not at all, devices, standard output, never an input |
 //! | [`input`] | opening inputs: format by content, bounded lines, short quotes |

@@ -122,9 +122,11 @@ pub enum CalibrationError {
         /// How many are needed.
         needed: usize,
     },
-    /// The two logs do not overlap in time.
+    /// The two logs do not overlap in time. Times are seconds from the
+    /// encoder log's first stamp: one time base for both.
     #[error(
-        "the ground truth ({truth_start:.3}–{truth_end:.3} s) does not overlap the encoder log ({log_start:.3}–{log_end:.3} s){hint}"
+        "the ground truth ({truth_start:.3} s to {truth_end:.3} s) does not overlap the encoder log ({log_start:.3} s to {log_end:.3} s), both counted from the log's first stamp: they miss by {miss:.3} s{hint}",
+        miss = if truth_start > log_end { truth_start - log_end } else { log_start - truth_end }
     )]
     NoOverlap {
         /// Truth span, s.
