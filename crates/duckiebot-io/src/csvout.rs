@@ -54,7 +54,8 @@ impl<W: Write> CsvOut<W> {
     pub fn stamp(&mut self, t: crate::time::Stamp) -> &mut Self {
         self.sep();
         let mut b = [0u8; 32];
-        self.buf.extend_from_slice(t.format(&mut b).as_bytes());
+        let n = t.write_decimal(&mut b);
+        self.buf.extend_from_slice(&b[..n]);
         self
     }
 

@@ -60,41 +60,53 @@ impl fmt::Display for Stamp {
 }
 
 impl Stamp {
-    /// Writes decimal seconds into `buf` (no allocation; the CSV writers'
-    /// hot path) and returns them.
+    /// Writes decimal seconds into `buf` (no allocation) and returns them.
     pub fn format<'a>(&self, buf: &'a mut [u8; 32]) -> &'a str {
-        let mut n = self.0.unsigned_abs();
-        let mut frac = (n % 1_000_000_000) as u32;
-        n /= 1_000_000_000;
-        // Fraction digits, trailing zeros dropped (at least one digit).
-        let mut digits = 9;
-        while digits > 1 && frac.is_multiple_of(10) {
-            frac /= 10;
-            digits -= 1;
-        }
-        let mut end = buf.len();
-        for _ in 0..digits {
-            end -= 1;
-            buf[end] = b'0' + (frac % 10) as u8;
-            frac /= 10;
-        }
-        end -= 1;
-        buf[end] = b'.';
-        loop {
-            end -= 1;
-            buf[end] = b'0' + (n % 10) as u8;
-            n /= 10;
-            if n == 0 {
-                break;
-            }
-        }
+        let n = self.write_decimal(buf);
+        std::str::from_utf8(&buf[..n]).expect("ASCII digits")
+    }
+
+    /// Writes decimal seconds into `buf` and returns their length: the CSV
+    /// writers' hot path.
+    #[inline]
+    pub fn write_decimal(&self, buf: &mut [u8; 32]) -> usize {
+        let n = self.0.unsigned_abs();
+        let (whole, frac) = (n / 1_000_000_000, (n % 1_000_000_000) as u32);
+        let mut len = 0;
         if self.0 < 0 {
-            end -= 1;
-            buf[end] = b'-';
+            buf[0] = b'-';
+            len = 1;
         }
-        std::str::from_utf8(&buf[end..]).expect("ASCII digits")
+        let mut ints = itoa::Buffer::new();
+        let w = ints.format(whole).as_bytes();
+        buf[len..len + w.len()].copy_from_slice(w);
+        len += w.len();
+        buf[len] = b'.';
+        len += 1;
+        // Nine fraction digits, two at a time, then trailing zeros dropped
+        // (at least one digit stays).
+        let mut f = frac;
+        for k in (0..4).rev() {
+            let pair = (f % 100) as usize;
+            f /= 100;
+            buf[len + 1 + 2 * k..len + 3 + 2 * k]
+                .copy_from_slice(&DIGIT_PAIRS[2 * pair..2 * pair + 2]);
+        }
+        buf[len] = b'0' + f as u8;
+        let mut end = len + 9;
+        while end > len + 1 && buf[end - 1] == b'0' {
+            end -= 1;
+        }
+        end
     }
 }
+
+/// "00", "01", …, "99".
+const DIGIT_PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+2021222324252627282930313233343536373839\
+4041424344454647484950515253545556575859\
+6061626364656667686970717273747576777879\
+8081828384858687888990919293949596979899";
 
 /// The unit of a file's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -178,7 +190,102 @@ impl fmt::Display for TimeUnit {
 /// `1.5e-3`) exactly into nanoseconds, rounding digits below a nanosecond to
 /// the nearest (ties to even). `None` if it is not a number or does not fit
 /// ±292 years.
+#[inline]
 pub fn parse_stamp(field: &[u8], unit: TimeUnit) -> Option<Stamp> {
+    match parse_plain(field, unit) {
+        Plain::Done(s) => s,
+        Plain::NotPlain => parse_general(field, unit),
+    }
+}
+
+/// What the fast path made of a field.
+enum Plain {
+    /// Its answer (`None`: not a number).
+    Done(Option<Stamp>),
+    /// An exponent or too many digits: the general path decides.
+    NotPlain,
+}
+
+/// The common case in 64-bit integers: `[sign]digits[.digits]` with at most
+/// 18 whole digits (every log's times), about 4 instructions a digit.
+#[inline]
+fn parse_plain(field: &[u8], unit: TimeUnit) -> Plain {
+    let (negative, rest) = match field.split_first() {
+        Some((b'-', r)) => (true, r),
+        Some((b'+', r)) => (false, r),
+        Some(_) => (false, field),
+        None => return Plain::Done(None),
+    };
+    let scale = unit.exponent() as usize;
+    let mut i = 0;
+    let mut whole: u64 = 0;
+    while i < rest.len() && rest[i].is_ascii_digit() {
+        if i == 18 {
+            return Plain::NotPlain;
+        }
+        whole = whole * 10 + u64::from(rest[i] - b'0');
+        i += 1;
+    }
+    let whole_digits = i;
+    let (mut frac, mut kept) = (0u64, 0usize);
+    let (mut first_dropped, mut sticky) = (0u8, false);
+    let mut frac_digits = 0;
+    if i < rest.len() && rest[i] == b'.' {
+        i += 1;
+        while i < rest.len() && rest[i].is_ascii_digit() {
+            let d = rest[i] - b'0';
+            if kept < scale {
+                frac = frac * 10 + u64::from(d);
+                kept += 1;
+            } else if frac_digits == scale {
+                first_dropped = d;
+            } else {
+                sticky |= d != 0;
+            }
+            frac_digits += 1;
+            i += 1;
+        }
+    }
+    if i != rest.len() {
+        // An exponent (or junk: the general path refuses it).
+        return Plain::NotPlain;
+    }
+    if whole_digits + frac_digits == 0 {
+        return Plain::Done(None);
+    }
+    frac *= POW10[scale - kept];
+    let Some(mut ns) = whole
+        .checked_mul(POW10[scale])
+        .and_then(|w| w.checked_add(frac))
+    else {
+        return Plain::NotPlain;
+    };
+    // Round half to even on the digits below a nanosecond.
+    if first_dropped > 5 || (first_dropped == 5 && (sticky || ns % 2 == 1)) {
+        ns += 1;
+    }
+    Plain::Done(
+        i64::try_from(ns)
+            .ok()
+            .map(|v| Stamp(if negative { -v } else { v })),
+    )
+}
+
+const POW10: [u64; 10] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+    1_000_000_000,
+];
+
+/// Any decimal, exponents and long digit strings included (u128).
+fn parse_general(field: &[u8], unit: TimeUnit) -> Option<Stamp> {
     let (negative, rest) = match field.split_first()? {
         (b'-', r) => (true, r),
         (b'+', r) => (false, r),
@@ -297,4 +404,71 @@ pub fn median_step(times: &[f64]) -> Option<f64> {
     let mid = steps.len() / 2;
     let (_, m, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast path agrees with the general one wherever it answers.
+    #[test]
+    fn plain_and_general_parsing_agree() {
+        let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let units = [TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns];
+        for _ in 0..200_000 {
+            let r = next();
+            let whole = (r >> 8) % [1, 10, 1_000_000, 10_000_000_000][(r % 4) as usize];
+            let digits = (next() % 22) as usize;
+            let mut text = String::new();
+            if r & 16 != 0 {
+                text.push('-');
+            }
+            text += &whole.to_string();
+            if digits > 0 {
+                text.push('.');
+                let mut d = next();
+                for _ in 0..digits {
+                    text.push((b'0' + (d % 10) as u8) as char);
+                    d = (d / 10) ^ (next() % 7);
+                }
+            }
+            for unit in units {
+                let plain = match parse_plain(text.as_bytes(), unit) {
+                    Plain::Done(s) => s,
+                    Plain::NotPlain => continue,
+                };
+                assert_eq!(plain, parse_general(text.as_bytes(), unit), "{text} {unit}");
+            }
+        }
+        // Ties round to even, digits below them break ties upwards.
+        for (text, ns) in [
+            ("0.0000000005", 0),
+            ("0.0000000015", 2),
+            ("0.00000000050001", 1),
+            ("1.9999999995", 2_000_000_000),
+            ("-0.0000000025", -2),
+        ] {
+            assert_eq!(
+                parse_stamp(text.as_bytes(), TimeUnit::S),
+                Some(Stamp(ns)),
+                "{text}"
+            );
+        }
+        let mut b = [0u8; 32];
+        for (ns, text) in [
+            (0, "0.0"),
+            (-500_000_000, "-0.5"),
+            (1_700_000_000_123_456_789, "1700000000.123456789"),
+            (10_000_000, "0.01"),
+            (i64::MIN + 1, "-9223372036.854775807"),
+        ] {
+            assert_eq!(Stamp(ns).format(&mut b), text);
+        }
+    }
 }
