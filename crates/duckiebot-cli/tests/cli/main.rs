@@ -917,3 +917,58 @@ fn issue_8_stamps_lose_nothing_in_any_time_base() {
     let text = std::fs::read_to_string(d.join("bag.csv")).unwrap();
     assert!(text.contains("\n1700000000.033333333,"), "{}", &text[..200]);
 }
+
+#[test]
+fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // What `logs export` writes: epoch stamps.
+    std::fs::write(
+        d.join("commands.csv"),
+        "t,left,right\n1700000000.25,0.5,0.5\n1700000002.0,0.3,0.6\n1700000003.75,0,0\n",
+    )
+    .unwrap();
+    let out = duckiebot(
+        &[
+            "simulate",
+            "--commands",
+            "commands.csv",
+            "--model",
+            "kinematic",
+            "--out",
+            "s",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // 3.5 s at 100 truth rows per second, in the commands' own clock.
+    let truth = std::fs::read_to_string(d.join("s/truth.csv")).unwrap();
+    let times: Vec<&str> = truth
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times.len(), 351, "{}", times.len());
+    assert_eq!(
+        (times[0], times[1], times[350]),
+        ("1700000000.25", "1700000000.26", "1700000003.75")
+    );
+    let events = std::fs::read_to_string(d.join("s/encoders.csv")).unwrap();
+    let last: f64 = events
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (1_700_000_003.6..=1_700_000_003.75).contains(&last),
+        "{last}"
+    );
+    // Half duty for 1.75 s on the kinematic model: k·u·R = 27·0.5·0.0318 m/s.
+    let row = truth.lines().nth(176).unwrap();
+    let x: f64 = row.split(',').nth(1).unwrap().parse().unwrap();
+    assert!((x - 27.0 * 0.5 * 0.0318 * 1.75).abs() < 1e-9, "{row}");
+}

@@ -373,3 +373,102 @@ fn the_older_encoder_message_decodes() {
     assert_eq!(msg, duckiebot_io::bag::Message::Encoder(-40_000_000_000));
     assert!(duckiebot_io::bag::decode(duckiebot_io::bag::ENCODER_OLD, &m[..m.len() - 1]).is_none());
 }
+
+/// A JSON-encoded MCAP file: `channels` (topic, schema name) and messages
+/// (channel index, log time ns, JSON text), without chunks.
+#[cfg(feature = "mcap")]
+fn mcap_json(channels: &[(&str, &str)], messages: &[(u16, u64, String)]) -> Vec<u8> {
+    let mut bytes = mcap_start();
+    for (i, (topic, schema)) in channels.iter().enumerate() {
+        let id = (i + 1) as u16;
+        let mut s = id.to_le_bytes().to_vec();
+        s.extend(mcap_string(schema));
+        s.extend(mcap_string("jsonschema"));
+        s.extend(0u32.to_le_bytes()); // empty schema data
+        bytes.extend(mcap_record(0x03, &s));
+        let mut c = id.to_le_bytes().to_vec();
+        c.extend(id.to_le_bytes()); // schema id
+        c.extend(mcap_string(topic));
+        c.extend(mcap_string("json"));
+        c.extend(0u32.to_le_bytes()); // no metadata
+        bytes.extend(mcap_record(0x04, &c));
+    }
+    for (seq, (channel, t, json)) in messages.iter().enumerate() {
+        let mut m = (channel + 1).to_le_bytes().to_vec();
+        m.extend((seq as u32).to_le_bytes());
+        m.extend(t.to_le_bytes());
+        m.extend(t.to_le_bytes());
+        m.extend(json.as_bytes());
+        bytes.extend(mcap_record(0x05, &m));
+    }
+    bytes.extend(mcap_record(0x0f, &0u32.to_le_bytes())); // data end
+    bytes.extend(mcap_record(0x02, &[0u8; 20])); // footer, no summary
+    bytes.extend(b"\x89MCAP0\r\n");
+    bytes
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_truth() {
+    let right = "/bot/right_wheel_encoder_node/tick";
+    let pose = "/bot/velocity_to_pose_node/pose";
+    let mut messages = Vec::new();
+    for k in 0..30u64 {
+        let t = 1_700_000_000_000_000_000 + k * 33_333_333;
+        // Header stamps never set: zero.
+        messages.push((
+            0,
+            t,
+            format!(r#"{{"header":{{"stamp":{{"sec":0,"nanosec":0}}}},"data":{},"resolution":135,"type":1}}"#, 5 * k),
+        ));
+        messages.push((
+            1,
+            t,
+            format!(r#"{{"header":{{"stamp":{{"sec":1700000000,"nanosec":{}}}}},"x":{},"y":0.0,"theta":0.0}}"#, k * 33_333_333, 0.01 * k as f64),
+        ));
+    }
+    let bytes = mcap_json(
+        &[
+            (right, "duckietown_msgs/WheelEncoderStamped"),
+            (pose, "duckietown_msgs/Pose2DStamped"),
+        ],
+        &messages,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("right-only.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let x = extract(&path, &Selection::default()).unwrap();
+    // The right wheel's ticks are the right wheel's: the left has none.
+    assert_eq!(x.topics[0], None);
+    assert_eq!(x.topics[1].as_deref(), Some(right));
+    assert!(x.events.iter().all(|e| e.1 == Wheel::Right));
+    let e = x.require_encoders(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("no left-wheel encoder messages") && e.contains(right),
+        "{e}"
+    );
+    // Zero header stamps: the recorder's times, with a warning.
+    assert_eq!(x.events[1].0, Stamp(1_700_000_000_033_333_333));
+    assert!(
+        x.warnings
+            .iter()
+            .any(|w| w.contains("every header stamp is zero")),
+        "{:?}",
+        x.warnings
+    );
+    // The robot's own velocity integration is not ground truth…
+    assert!(x.truth.is_empty());
+    let note = x.truth_note.unwrap();
+    assert!(
+        note.contains("the robot's own estimates") && note.contains(pose),
+        "{note}"
+    );
+    // …unless named.
+    let named = Selection {
+        truth: Some(pose.into()),
+        ..Selection::default()
+    };
+    let x = extract(&path, &named).unwrap();
+    assert_eq!(x.truth.len(), 30);
+    assert_eq!(x.truth[3].0, Stamp(1_700_000_000_099_999_999));
+}

@@ -168,3 +168,105 @@ fn truth_heading_from_quaternions_and_rotation_vectors() {
     assert!((t.pose_at(secs(0.0)).unwrap().theta - yaw).abs() < 1e-12);
     assert!((t.pose_at(secs(1.0)).unwrap().theta + 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn issue_8_times_in_other_units_are_refused_with_the_unit_they_look_like() {
+    use duckiebot_io::TimeUnit;
+    let log = |t: &dyn Fn(u32) -> String| {
+        let mut s = String::from("t,left,right\n");
+        for k in 0..40 {
+            s += &format!("{},{k},{k}\n", t(k));
+        }
+        s
+    };
+    for (text, unit) in [
+        (log(&|k| format!("{}", 33 * k)), "milliseconds"),
+        (log(&|k| format!("{}", 33_333 * k)), "microseconds"),
+        (log(&|k| format!("{}", 33_333_333 * k)), "nanoseconds"),
+        (
+            log(&|k| format!("{}", 1_700_000_000_000u64 + 33 * k as u64)),
+            "milliseconds",
+        ),
+        (
+            log(&|k| format!("{}", 1_700_000_000_000_000_000u64 + 33_333_333 * k as u64)),
+            "nanoseconds",
+        ),
+    ] {
+        let e = message(reader(&text).err().unwrap());
+        assert!(
+            e.contains(&format!("look like {unit} rather than seconds")),
+            "{e}"
+        );
+        assert!(e.starts_with("log.csv: field 't'"), "{e}");
+    }
+    // Told the unit, read exactly.
+    let text = log(&|k| format!("{}", 33_333_333 * k));
+    let mut r = EncoderCsv::with_unit(text.as_bytes(), Path::new("log.csv"), TimeUnit::Ns).unwrap();
+    r.next_row().unwrap();
+    assert_eq!(r.next_row().unwrap().unwrap().t(), Stamp(33_333_333));
+    let ms = log(&|k| format!("{}.5", 33 * k));
+    let mut r = EncoderCsv::with_unit(ms.as_bytes(), Path::new("log.csv"), TimeUnit::Ms).unwrap();
+    assert_eq!(r.next_row().unwrap().unwrap().t(), Stamp(500_000));
+    // Seconds at 30 Hz and epoch seconds are seconds.
+    assert!(reader(&log(&|k| format!("{}", k as f64 / 30.0))).is_ok());
+    assert!(reader(&log(&|k| format!("{}", 1.7e9 + k as f64 / 30.0))).is_ok());
+    // A commands file may step by seconds: only its magnitude counts.
+    let cmds = "t,left,right\n0,0.5,0.5\n5,0.2,0.4\n10,0,0\n";
+    assert!(
+        duckiebot_io::read_commands(
+            cmds.as_bytes(),
+            Path::new("c.csv"),
+            duckiebot_io::CommandInput::Duty,
+            TimeUnit::Auto
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn issue_8_rostopic_echo_files_read_as_they_are() {
+    use duckiebot_io::TimeUnit;
+    let (s, c) = (0.3f64.sin(), 0.3f64.cos());
+    let pose = format!(
+        "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.pose.position.x,field.pose.position.y,field.pose.position.z,field.pose.orientation.x,field.pose.orientation.y,field.pose.orientation.z,field.pose.orientation.w\n\
+         1700000000101000000,0,1700000000100000000,world,1.5,-2.0,0.0,0.0,0.0,{s},{c}\n\
+         1700000000111000000,1,1700000000110000000,world,1.6,-2.0,0.0,0.0,0.0,{s},{c}\n"
+    );
+    let t = Truth::from_reader(pose.as_bytes(), Path::new("pose.csv")).unwrap();
+    assert_eq!(
+        t.span(),
+        (
+            Stamp(1_700_000_000_100_000_000),
+            Stamp(1_700_000_000_110_000_000)
+        )
+    );
+    let q = t.pose_at(Stamp(1_700_000_000_105_000_000)).unwrap();
+    assert!(
+        (q.x - 1.55).abs() < 1e-12 && (q.y + 2.0).abs() < 1e-12 && (q.theta - 0.6).abs() < 1e-12
+    );
+    let cmds = "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.vel_left,field.vel_right\n\
+                1700000000001000000,0,1700000000000000000,,0.25,0.5\n";
+    let rows = duckiebot_io::read_commands(
+        cmds.as_bytes(),
+        Path::new("cmd.csv"),
+        duckiebot_io::CommandInput::Duty,
+        TimeUnit::Auto,
+    )
+    .unwrap();
+    assert_eq!(
+        rows,
+        [(
+            Stamp(1_700_000_000_000_000_000),
+            duckiebot::Command::Duty(0.25, 0.5)
+        )]
+    );
+    // Header stamps never set: the receive times.
+    let ticks = "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.data,field.resolution,field.type\n\
+                 1700000000001000000,0,0,,12,135,1\n";
+    let mut r = EncoderCsv::from_reader(ticks.as_bytes(), Path::new("left.csv")).unwrap();
+    assert_eq!(r.format(), LogFormat::OneWheel);
+    assert_eq!(
+        r.next_row().unwrap().unwrap().t(),
+        Stamp(1_700_000_000_001_000_000)
+    );
+}
