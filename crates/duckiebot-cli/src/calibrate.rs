@@ -119,7 +119,7 @@ fn angles(
 ) -> Result<(duckiebot::calibration::WheelAngles, Stamp), CliError> {
     let (mut log, warnings) =
         open_encoders(paths, &args.topics.selection(), args.topics.time_unit)?;
-    crate::odometry::warn(warnings)?;
+    crate::console::warnings(warnings)?;
     Ok(read_wheel_angles(&mut log, p)?)
 }
 
@@ -182,7 +182,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             let (angles, origin) = angles(encoders, args, &robot)?;
             let (truth, warnings) =
                 read_truth(truth, &args.topics.selection(), args.topics.time_unit)?;
-            crate::odometry::warn(warnings)?;
+            crate::console::warnings(warnings)?;
             least_squares::calibrate(&robot, &angles, &truth.track(origin), &opt).map_err(failed)?
         }
         Method::Umbmark { errors, side } => {

@@ -35,3 +35,11 @@ macro_rules! outln {
 macro_rules! errln {
     ($($arg:tt)*) => { $crate::console::err(format_args!("{}\n", format_args!($($arg)*))) };
 }
+
+/// Prints what reading the logs found worth saying, one warning a line.
+pub fn warnings(warnings: Vec<String>) -> Result<(), CliError> {
+    for w in warnings {
+        err(format_args!("warning: {w}\n"))?;
+    }
+    Ok(())
+}

@@ -7,7 +7,8 @@ use duckiebot_io::bag::Selection;
 use duckiebot_io::logfile::{extract, info};
 use std::path::{Path, PathBuf};
 
-/// Topic choices shared by every command that reads a bag.
+/// How logs are read, shared by every command that reads one: topic
+/// choices for bags and MCAP files, and the unit of a CSV file's times.
 #[derive(Args, Clone, Default)]
 pub struct TopicArgs {
     /// Left encoder topic (default: found by type and name).
@@ -123,7 +124,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
         }
         LogsCommand::Export { file, out, topics } => {
             let x = extract(file, &topics.selection())?;
-            crate::odometry::warn(x.warnings.clone())?;
+            crate::console::warnings(x.warnings.clone())?;
             duckiebot_io::output::prepare_dir(out)?;
             let encoders = out.join("encoders.csv");
             if x.events.is_empty() {

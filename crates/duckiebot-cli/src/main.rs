@@ -137,18 +137,6 @@ impl CliError {
             error: anyhow::anyhow!("{what}: {error}"),
         }
     }
-
-    /// A write failure (exit 1), or a closed pipe (exit 0, quietly).
-    pub fn output(error: std::io::Error) -> Self {
-        if error.kind() == std::io::ErrorKind::BrokenPipe {
-            Self {
-                code: 0,
-                error: error.into(),
-            }
-        } else {
-            Self::failure(error)
-        }
-    }
 }
 
 impl From<InputError> for CliError {
@@ -161,7 +149,7 @@ impl From<PipelineError> for CliError {
     fn from(e: PipelineError) -> Self {
         match e {
             PipelineError::Input(e) => Self::input(e),
-            PipelineError::Output(e) => Self::output(e),
+            PipelineError::Output(e) => Self::output_of("writing the output", e),
         }
     }
 }
@@ -307,19 +295,7 @@ fn main() -> ExitCode {
     }
 }
 
-/// Refuses, before any work, an output folder that is a file.
+/// Refuses, before any work, an output folder that cannot be one.
 pub fn check_folder(dir: &Path) -> Result<(), CliError> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(OutputError::Refused {
-            path: dir.to_owned(),
-            why: "is a file, expected a folder (or a name for a new one)".into(),
-        }
-        .into());
-    }
-    if duckiebot_io::output::is_stdout(dir) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--out names a folder here; standard output ('-') cannot hold several files"
-        )));
-    }
-    Ok(())
+    Ok(duckiebot_io::output::check_dir(dir)?)
 }

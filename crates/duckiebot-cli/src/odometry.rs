@@ -89,14 +89,6 @@ impl OdometryArgs {
     }
 }
 
-/// Prints what reading the logs found worth saying.
-pub fn warn(warnings: Vec<String>) -> Result<(), CliError> {
-    for w in warnings {
-        errln!("warning: {w}")?;
-    }
-    Ok(())
-}
-
 /// The longest silence `--max-gap` may bridge: beyond a minute a wheel is
 /// not silent, it is stopped (and the queue of events waiting for it grows
 /// with the log).
@@ -127,7 +119,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let truth = match &args.truth {
         Some(p) => {
             let (t, warnings) = read_truth(p, &sel, unit)?;
-            warn(warnings)?;
+            crate::console::warnings(warnings)?;
             Some(t)
         }
         None => None,
@@ -151,7 +143,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         }
         _ => {
             let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
-            warn(warnings)?;
+            crate::console::warnings(warnings)?;
             match args.mcap_out() {
                 Some(path) => write_mcap(path, &mut log, &config, truth.as_ref())?,
                 None => write_poses(args, &mut log, &config, truth.as_ref())?,

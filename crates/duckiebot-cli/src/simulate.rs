@@ -263,7 +263,7 @@ fn read_schedule(
     let rows: Vec<(Stamp, Command)> = if duckiebot_io::logfile::is_log(path) {
         // A log: its wheel commands (duty cycles).
         let x = duckiebot_io::logfile::extract(path, &args.topics.selection())?;
-        crate::odometry::warn(x.warnings)?;
+        crate::console::warnings(x.warnings)?;
         if x.commands.is_empty() {
             return Err(bad(format!(
                 "{}: no duckietown_msgs/WheelsCmdStamped messages (name the topic with --cmd-topic)",

@@ -322,26 +322,42 @@ pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<
     Ok(())
 }
 
-/// Makes sure `dir` is a folder, creating it and any missing parent
-/// (registered, so that a failed run removes them while empty). A file
-/// where a folder is expected is refused.
-pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
-    match std::fs::metadata(dir) {
-        Ok(m) if m.is_dir() => return Ok(()),
-        Ok(_) => {
-            return Err(OutputError::refused(
-                dir,
-                "is a file, expected a folder (or a name for a new one)",
-            ));
-        }
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-        Err(e) => return Err(OutputError::io(dir, e)),
-    }
-    if std::fs::symlink_metadata(dir).is_ok() {
+/// Whether `dir` can be an output folder: one already, or a name for a new
+/// one. A file, a link to nothing or `-` (standard output cannot hold
+/// several files) is refused.
+pub fn check_dir(dir: &Path) -> Result<(), OutputError> {
+    if is_stdout(dir) {
         return Err(OutputError::refused(
             dir,
-            "is a symbolic link to nothing, expected a folder",
+            "names a folder here: standard output cannot hold several files",
         ));
+    }
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(OutputError::refused(
+            dir,
+            "is a file, expected a folder (or a name for a new one)",
+        )),
+        Err(_) if std::fs::symlink_metadata(dir).is_ok() => Err(OutputError::refused(
+            dir,
+            "is a symbolic link to nothing, expected a folder",
+        )),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::NotADirectory => Err(OutputError::refused(
+            dir,
+            "lies inside a file, not a folder",
+        )),
+        Err(e) => Err(OutputError::io(dir, e)),
+    }
+}
+
+/// Makes sure `dir` is a folder, creating it and any missing parent
+/// (registered, so that a failed run removes them while empty); refuses
+/// what [`check_dir`] refuses.
+pub fn prepare_dir(dir: &Path) -> Result<(), OutputError> {
+    check_dir(dir)?;
+    if dir.is_dir() {
+        return Ok(());
     }
     if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
         prepare_dir(parent)?;
