@@ -472,3 +472,69 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
     assert_eq!(x.truth.len(), 30);
     assert_eq!(x.truth[3].0, Stamp(1_700_000_000_099_999_999));
 }
+
+/// A bag record: header fields and data.
+fn bag_record(fields: &[(&[u8], &[u8])], data: &[u8]) -> Vec<u8> {
+    let mut h = Vec::new();
+    for (k, v) in fields {
+        h.extend(((k.len() + 1 + v.len()) as u32).to_le_bytes());
+        h.extend(*k);
+        h.push(b'=');
+        h.extend(*v);
+    }
+    let mut r = (h.len() as u32).to_le_bytes().to_vec();
+    r.extend(h);
+    r.extend((data.len() as u32).to_le_bytes());
+    r.extend(data);
+    r
+}
+
+#[test]
+fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
+    // 100 000 topics of one message each: a linear search per message made
+    // `logs info` quadratic (160 000 topics took 64 s; this would take
+    // minutes in a debug build).
+    let n = 100_000u32;
+    let (mut conns, mut msgs) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let topic = format!("/t{i}");
+        let mut inner = Vec::new();
+        for (k, v) in [("topic", topic.as_str()), ("type", "std_msgs/String")] {
+            inner.extend(((k.len() + 1 + v.len()) as u32).to_le_bytes());
+            inner.extend(format!("{k}={v}").as_bytes());
+        }
+        conns.extend(bag_record(
+            &[(b"op", b"\x07"), (b"conn", &i.to_le_bytes()), (b"topic", topic.as_bytes())],
+            &inner,
+        ));
+        let mut time = 1_700_000_000u32.to_le_bytes().to_vec();
+        time.extend((i * 1000).to_le_bytes());
+        msgs.extend(bag_record(
+            &[(b"op", b"\x02"), (b"conn", &i.to_le_bytes()), (b"time", &time)],
+            b"\x01\0\0\0x",
+        ));
+    }
+    let chunk = [conns.clone(), msgs].concat();
+    let chunk = bag_record(
+        &[(b"op", b"\x05"), (b"compression", b"none"), (b"size", &(chunk.len() as u32).to_le_bytes())],
+        &chunk,
+    );
+    let header = |index_pos: u64| {
+        let mut r = bag_record(&[(b"op", b"\x03"), (b"index_pos", &index_pos.to_le_bytes())], &[]);
+        let pad = 4096 - r.len();
+        r.truncate(r.len() - 4);
+        r.extend((pad as u32).to_le_bytes());
+        r.extend(vec![b' '; pad]);
+        r
+    };
+    let index_pos = (13 + 4096 + chunk.len()) as u64;
+    let bytes = [b"#ROSBAG V2.0\n".to_vec(), header(index_pos), chunk, conns].concat();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("topics.bag");
+    std::fs::write(&path, bytes).unwrap();
+    let topics = info(&path).unwrap();
+    assert_eq!(topics.len(), n as usize);
+    assert!(topics.iter().all(|t| t.count == 1 && t.msg_type == "std_msgs/String"));
+    let x = extract(&path, &Selection::default()).unwrap();
+    assert!(x.encoder_note.is_some() && x.truth_note.is_some());
+}
