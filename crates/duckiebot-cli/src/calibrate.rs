@@ -233,11 +233,16 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             gain_trim::calibrate(&robot, &run).map_err(failed)?
         }
     };
+    // Only what `--robot` and `--calibration` will load back is written.
+    let toml = robot_toml(&c.params);
+    let yaml = calibration_yaml(&duckietown_map(&c));
+    duckiebot_io::parse_robot(&toml, Path::new("the calibrated robot"))?;
+    duckiebot_io::apply_calibration(&robot, &yaml, Path::new("the calibration YAML"))?;
     if let Some(path) = &args.out {
-        write_file(path, robot_toml(&c.params).as_bytes())?;
+        write_file(path, toml.as_bytes())?;
     }
     if let Some(path) = &args.duckietown {
-        write_file(path, calibration_yaml(&duckietown_map(&c)).as_bytes())?;
+        write_file(path, yaml.as_bytes())?;
     }
     if args.json {
         outln!("{}", to_json(&c))

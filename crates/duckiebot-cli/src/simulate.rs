@@ -107,6 +107,9 @@ pub struct SimulateArgs {
 /// RK4 here, 10 GB of truth at one row per step).
 const MAX_STEPS: u64 = 100_000_000;
 
+/// The largest yaw disturbance torque, N·m.
+const MAX_TORQUE_DISTURBANCE: f64 = 10.0;
+
 /// Bytes per row, roughly, of each output (for the size estimate).
 const TRUTH_ROW_BYTES: u64 = 160;
 const EVENT_ROW_BYTES: u64 = 32;
@@ -404,6 +407,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         ("torque-disturbance", args.torque_disturbance),
     ] {
         finite(name, v)?;
+    }
+    // A Duckiebot's motors give about 0.1 N·m at the wheel: a hundred
+    // times beyond that is a typo (and overflows the state).
+    if args.torque_disturbance.abs() > MAX_TORQUE_DISTURBANCE {
+        return Err(bad(format!(
+            "--torque-disturbance must lie within ±{MAX_TORQUE_DISTURBANCE} N·m, got {}",
+            crate::units::show(args.torque_disturbance)
+        )));
     }
     let flaws = Imperfections {
         slip: args

@@ -55,7 +55,7 @@ pub enum ParamError {
     /// A number far outside anything physical: it would overflow or
     /// underflow the model's arithmetic (a radius of 1e308, a half axle of
     /// 1e-320).
-    #[error("{field} must lie in {low:e}..={high:e}, got {value:e}")]
+    #[error("{field} must lie in {low:e} to {high:e}, got {value:e}")]
     OutOfRange {
         /// The field's name as in the TOML file.
         field: &'static str,

@@ -504,23 +504,38 @@ fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
             inner.extend(format!("{k}={v}").as_bytes());
         }
         conns.extend(bag_record(
-            &[(b"op", b"\x07"), (b"conn", &i.to_le_bytes()), (b"topic", topic.as_bytes())],
+            &[
+                (b"op", b"\x07"),
+                (b"conn", &i.to_le_bytes()),
+                (b"topic", topic.as_bytes()),
+            ],
             &inner,
         ));
         let mut time = 1_700_000_000u32.to_le_bytes().to_vec();
         time.extend((i * 1000).to_le_bytes());
         msgs.extend(bag_record(
-            &[(b"op", b"\x02"), (b"conn", &i.to_le_bytes()), (b"time", &time)],
+            &[
+                (b"op", b"\x02"),
+                (b"conn", &i.to_le_bytes()),
+                (b"time", &time),
+            ],
             b"\x01\0\0\0x",
         ));
     }
     let chunk = [conns.clone(), msgs].concat();
     let chunk = bag_record(
-        &[(b"op", b"\x05"), (b"compression", b"none"), (b"size", &(chunk.len() as u32).to_le_bytes())],
+        &[
+            (b"op", b"\x05"),
+            (b"compression", b"none"),
+            (b"size", &(chunk.len() as u32).to_le_bytes()),
+        ],
         &chunk,
     );
     let header = |index_pos: u64| {
-        let mut r = bag_record(&[(b"op", b"\x03"), (b"index_pos", &index_pos.to_le_bytes())], &[]);
+        let mut r = bag_record(
+            &[(b"op", b"\x03"), (b"index_pos", &index_pos.to_le_bytes())],
+            &[],
+        );
         let pad = 4096 - r.len();
         r.truncate(r.len() - 4);
         r.extend((pad as u32).to_le_bytes());
@@ -534,7 +549,11 @@ fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
     std::fs::write(&path, bytes).unwrap();
     let topics = info(&path).unwrap();
     assert_eq!(topics.len(), n as usize);
-    assert!(topics.iter().all(|t| t.count == 1 && t.msg_type == "std_msgs/String"));
+    assert!(
+        topics
+            .iter()
+            .all(|t| t.count == 1 && t.msg_type == "std_msgs/String")
+    );
     let x = extract(&path, &Selection::default()).unwrap();
     assert!(x.encoder_note.is_some() && x.truth_note.is_some());
 }
