@@ -124,10 +124,16 @@ pub enum Format {
     Text,
 }
 
-/// The format of `path` by its magic bytes (whatever its name says).
+/// The format of `path` by its magic bytes (whatever its name says). A
+/// pipe (`/dev/stdin`, `<(…)`) is not read ahead, which would consume what
+/// the reader needs: it is CSV text (a bag or an MCAP file must be a file,
+/// its reader seeks).
 pub fn sniff(path: &Path) -> Result<Format, InputError> {
     let mut head = [0u8; 13];
     let mut file = open(path)?;
+    if !file.metadata().is_ok_and(|m| m.is_file()) {
+        return Ok(Format::Text);
+    }
     let mut n = 0;
     while n < head.len() {
         match file.read(&mut head[n..]) {

@@ -318,3 +318,37 @@ fn issue_8_an_export_leaves_no_stale_file() {
         "the old commands.csv was left"
     );
 }
+
+#[test]
+fn issue_8_a_log_on_standard_input_is_read_whole() {
+    // The format is told by content, but a pipe is not read ahead: its
+    // first bytes would be lost to the CSV reader.
+    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args(["odometry", "/dev/stdin"])
+        .current_dir(dir.path())
+        .stdin(std::fs::File::open(&enc).unwrap())
+        .output()
+        .unwrap();
+    // (A file on standard input is a file; a pipe is the case that matters.)
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let mut child = bin()
+        .args(["odometry", "/dev/stdin"])
+        .current_dir(dir.path())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bytes = std::fs::read(&enc).unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || {
+        use std::io::Write;
+        stdin.write_all(&bytes).unwrap();
+    });
+    let out = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout).lines().count(), 301);
+}
