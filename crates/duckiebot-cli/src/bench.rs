@@ -55,6 +55,14 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             args.runs
         )));
     }
+    // About 0.4 µs per sample over every path: at most a minute or so.
+    if args.samples.saturating_mul(args.runs) > MAX_SAMPLES * 10 {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--samples × --runs must be at most {}, got {}: fewer runs or samples",
+            MAX_SAMPLES * 10,
+            args.samples.saturating_mul(args.runs)
+        )));
+    }
     let params = RobotParams::db21m();
     let n = args.samples;
     let paired = paired_samples(n);

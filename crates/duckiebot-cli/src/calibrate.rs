@@ -213,7 +213,12 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             let samples = duckiebot_io::read_motor_log(
                 duckiebot_io::input::open(log)?,
                 log,
-                robot.ticks_per_revolution,
+                &robot,
+                if *voltage {
+                    duckiebot_io::MotorCommand::Voltage
+                } else {
+                    duckiebot_io::MotorCommand::Duty
+                },
                 args.topics.time_unit,
             )?;
             duckiebot::calibration::motor::calibrate(&robot, &samples, *voltage).map_err(failed)?

@@ -37,6 +37,32 @@ impl DemoArgs {
 }
 
 pub fn run(args: &DemoArgs) -> Result<(), CliError> {
+    // The demo's own data are sound for the presets; with a robot of the
+    // user's, a step that cannot run is that robot's doing: exit 2,
+    // named.
+    run_with(args).map_err(|e| {
+        if e.code == 1 && duckiebot::RobotParams::preset(&args.robot.robot).is_none() {
+            CliError::input(anyhow::anyhow!(
+                "the demo cannot run with the robot {}: {:#}",
+                args.robot.robot,
+                e.error
+            ))
+        } else {
+            e
+        }
+    })
+}
+
+/// `&`, `<`, `>` and `"` as HTML entities: a robot's name goes into the
+/// report as text.
+fn html_text(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     prepare_dir(&args.out)?;
     let log = EncoderLog::default();
@@ -444,7 +470,8 @@ fn calibration_loop(
     );
     html += &format!(
         "<h1>duckiebot demo: calibration</h1><p>The simulated robot: {}. Its odometry believes the nominal {}.</p>",
-        truth.name, believed.name
+        html_text(&truth.name),
+        html_text(&believed.name)
     );
     html += "<h2>Parameters</h2><table><tr><th></th><th>R<sub>l</sub> (m)</th><th>R<sub>r</sub> (m)</th><th>baseline (m)</th></tr>";
     html += &param_row("true", &truth);

@@ -75,9 +75,9 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
     } else {
         if let Some(r) = requested {
             outln!(
-                "requested     v = {:.6} m/s, omega = {:.6} rad/s",
-                r.v,
-                r.omega
+                "requested     v = {} m/s, omega = {} rad/s",
+                crate::units::show(r.v),
+                crate::units::show(r.omega)
             )?;
         }
         outln!(

@@ -126,38 +126,52 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             let x = extract(file, &topics.selection())?;
             crate::console::warnings(x.warnings.clone())?;
             duckiebot_io::output::prepare_dir(out)?;
-            let encoders = out.join("encoders.csv");
-            if x.events.is_empty() {
-                duckiebot_io::output::remove_stale(&encoders)?;
-            } else {
-                write_csv(&encoders, "t,wheel,ticks", |w| {
-                    for &(t, wheel, ticks) in &x.events {
-                        w.stamp(t).text(wheel.name()).int(ticks).end()?;
-                    }
-                    Ok(())
-                })?;
-            }
-            let commands = out.join("commands.csv");
-            if x.commands.is_empty() {
-                duckiebot_io::output::remove_stale(&commands)?;
-            } else {
-                write_csv(&commands, "t,left,right", |w| {
-                    for &(t, l, r) in &x.commands {
-                        w.stamp(t).float(l).float(r).end()?;
-                    }
-                    Ok(())
-                })?;
-            }
-            let truth = out.join("truth.csv");
-            if x.truth.is_empty() {
-                duckiebot_io::output::remove_stale(&truth)?;
-            } else {
-                write_csv(&truth, "t,x,y,theta", |w| {
-                    for &(t, px, py, th) in &x.truth {
-                        w.stamp(t).float(px).float(py).float(th).end()?;
-                    }
-                    Ok(())
-                })?;
+            let mut notes = Vec::new();
+            let mut export = |name: &str,
+                              header: &str,
+                              rows: usize,
+                              fill: &dyn Fn(
+                &mut duckiebot_io::CsvOut<duckiebot_io::Output>,
+            ) -> std::io::Result<()>|
+             -> Result<(), CliError> {
+                let path = out.join(name);
+                if rows > 0 {
+                    return write_csv(&path, header, fill);
+                }
+                use duckiebot_io::output::{Stale, remove_stale};
+                match remove_stale(&path, header)? {
+                    Stale::Removed => notes.push(format!(
+                        "removed {} (an earlier export's; this log has none)",
+                        path.display()
+                    )),
+                    Stale::Kept => notes.push(format!(
+                        "left {} as it is: this log has none, and the file is not an export's",
+                        path.display()
+                    )),
+                    Stale::Absent => {}
+                }
+                Ok(())
+            };
+            export("encoders.csv", "t,wheel,ticks", x.events.len(), &|w| {
+                for &(t, wheel, ticks) in &x.events {
+                    w.stamp(t).text(wheel.name()).int(ticks).end()?;
+                }
+                Ok(())
+            })?;
+            export("commands.csv", "t,left,right", x.commands.len(), &|w| {
+                for &(t, l, r) in &x.commands {
+                    w.stamp(t).float(l).float(r).end()?;
+                }
+                Ok(())
+            })?;
+            export("truth.csv", "t,x,y,theta", x.truth.len(), &|w| {
+                for &(t, px, py, th) in &x.truth {
+                    w.stamp(t).float(px).float(py).float(th).end()?;
+                }
+                Ok(())
+            })?;
+            for note in &notes {
+                errln!("{note}")?;
             }
             let names = ["left encoder", "right encoder", "commands", "truth"];
             for (name, topic) in names.iter().zip(&x.topics) {

@@ -222,6 +222,7 @@ fn plan(command: &Command) -> Result<(), CliError> {
         Command::Bench(_) => (vec![], vec![]),
     };
     duckiebot_io::output::declare_inputs(inputs);
+    duckiebot_io::output::check_stdout()?;
     duckiebot_io::output::check_planned(outputs.iter().map(PathBuf::as_path))?;
     Ok(())
 }

@@ -52,7 +52,8 @@ pub struct OdometryArgs {
 fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
     let bad = || {
         CliError::input(anyhow::anyhow!(
-            "--covariance takes KR,KL: two numbers ≥ 0, got '{text}'"
+            "--covariance takes KR,KL: two numbers from 0 to 1 (m² of variance per metre travelled; 1e-4 is typical), got '{}'",
+            duckiebot_io::input::quote(text.as_bytes())
         ))
     };
     let (kr, kl) = text.split_once(',').ok_or_else(bad)?;
@@ -60,7 +61,7 @@ fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
         s.trim()
             .parse::<f64>()
             .ok()
-            .filter(|v| v.is_finite() && *v >= 0.0)
+            .filter(|v| (0.0..=1.0).contains(v))
     };
     Ok(WheelNoise {
         k_right: parse(kr).ok_or_else(bad)?,
@@ -83,9 +84,10 @@ impl OdometryArgs {
     }
 
     fn mcap_out(&self) -> Option<&Path> {
-        self.out
-            .as_deref()
-            .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        self.out.as_deref().filter(|p| {
+            p.extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+        })
     }
 }
 
@@ -100,7 +102,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     if !(args.max_gap.is_finite() && (0.0..=MAX_GAP_LIMIT).contains(&args.max_gap)) {
         return Err(CliError::input(anyhow::anyhow!(
             "--max-gap must be a number of seconds from 0 to {MAX_GAP_LIMIT}, got {}",
-            args.max_gap
+            crate::units::show(args.max_gap)
         )));
     }
     let config = OdometryConfig {

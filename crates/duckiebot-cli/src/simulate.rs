@@ -130,6 +130,13 @@ fn true_robot(args: &SimulateArgs) -> Result<RobotParams, CliError> {
         p.wheel_radius_right = r;
     }
     if let Some(b) = args.baseline {
+        // Named as given: 2 mm to 20 m (the robot's half axle, 1 mm to 10 m).
+        if !(2e-3..=20.0).contains(&b) {
+            return Err(bad(format!(
+                "--baseline must lie in 0.002 to 20 m, got {}",
+                crate::units::show(b)
+            )));
+        }
         p.half_axle = b / 2.0;
     }
     p.validate()
@@ -240,7 +247,9 @@ impl SimulateArgs {
     }
 
     fn is_mcap(&self) -> bool {
-        self.out.extension().is_some_and(|e| e == "mcap")
+        self.out
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
     }
 
     /// The files this writes.
@@ -555,22 +564,28 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         }
     });
     bar.finish_and_clear();
+    // A run that diverges does so because of what it was given: a step
+    // too long for the model's time constants, or the robot's physics.
     result.map_err(|e| {
         let fastest = args
             .model
             .time_constants(&params)
             .into_iter()
-            .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
-            .map_or(String::new(), |c| {
-                format!(
-                    "; the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",
-                    c.what,
-                    c.seconds,
-                    c.seconds / 10.0
-                )
-            });
-        CliError::failure(anyhow!(
-            "the simulation stopped at t = {:.3} s: {e}{fastest}",
+            .min_by(|a, b| a.seconds.total_cmp(&b.seconds));
+        let why = match fastest {
+            Some(c) if dt > c.seconds / 10.0 => format!(
+                "the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",
+                c.what,
+                c.seconds,
+                c.seconds / 10.0
+            ),
+            _ => format!(
+                "the step is well inside the model's time constants: the robot's physics ({}) make this model blow up; check its [physics] values",
+                params.name
+            ),
+        };
+        bad(format!(
+            "the simulation diverged at t = {:.3} s ({e}): {why}",
             sim.time()
         ))
     })?;

@@ -5,10 +5,28 @@
 /// Splits `text` into a finite number and the unit after it.
 fn split(text: &str) -> Result<(f64, &str), String> {
     let t = text.trim();
-    let end = t
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-        .unwrap_or(t.len());
-    // "1e3m": 'e' inside the number; "2em"? not a unit we know, refused below.
+    // The number: digits, a point, a sign, and an exponent only where a
+    // digit follows it ("1e3m" is 1000 m; "1EB" is one exabyte).
+    let b = t.as_bytes();
+    let mut end = 0;
+    while end < b.len() {
+        let c = b[end];
+        let exponent = matches!(c, b'e' | b'E')
+            && end > 0
+            && match b.get(end + 1) {
+                Some(b'+' | b'-') => b.get(end + 2).is_some_and(u8::is_ascii_digit),
+                Some(d) => d.is_ascii_digit(),
+                None => false,
+            };
+        if !(c.is_ascii_digit() || matches!(c, b'.' | b'-' | b'+') || exponent) {
+            break;
+        }
+        end += if exponent && matches!(b.get(end + 1), Some(b'+' | b'-')) {
+            2
+        } else {
+            1
+        };
+    }
     let (num, unit) = t.split_at(end);
     let v: f64 = num
         .parse()
@@ -40,13 +58,15 @@ fn with_units(text: &str, units: &[(&str, f64)], what: &str) -> Result<f64, Stri
 
 /// A size in bytes: `2000000`, `500MB`, `2GB`, `1GiB`.
 pub fn parse_size(text: &str) -> Result<u64, String> {
-    const UNITS: [(&str, f64); 9] = [
+    const UNITS: [(&str, f64); 11] = [
         ("", 1.0),
         ("B", 1.0),
         ("kB", 1e3),
         ("MB", 1e6),
         ("GB", 1e9),
         ("TB", 1e12),
+        ("PB", 1e15),
+        ("EB", 1e18),
         ("KiB", 1024.0),
         ("MiB", 1048576.0),
         ("GiB", 1073741824.0),

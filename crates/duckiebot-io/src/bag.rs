@@ -539,9 +539,11 @@ pub(crate) fn extract_of(
                 commands.push((stamp, t_recv, (l, r)));
             }
             Message::Pose(x, y, th) => {
-                if !(x.is_finite() && y.is_finite()) {
+                if !(x.abs() <= crate::csvlog::MAX_POSITION
+                    && y.abs() <= crate::csvlog::MAX_POSITION)
+                {
                     return Err(bad(&format!(
-                        "has a position that is not a finite number ({x}, {y})"
+                        "has a position that is not finite or beyond 1e9 m ({x:e}, {y:e})"
                     )));
                 }
                 if !th.is_finite() {

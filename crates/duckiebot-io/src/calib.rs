@@ -126,15 +126,27 @@ pub fn read_return_errors(input: impl Read, file: &Path) -> Result<Vec<ReturnErr
     Ok(out)
 }
 
+/// What a motor log's commands are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotorCommand {
+    /// Duty cycles, |u| ≤ 1.
+    Duty,
+    /// Volts.
+    Voltage,
+}
+
 /// A motor step-response log: header `t,command,speed` (wheel speed,
-/// rad/s) or `t,command,ticks` (cumulative, differentiated over the
-/// neighbouring rows), optionally with `current` (A).
+/// rad/s) or `t,command,ticks` (cumulative, unwrapped at the robot's
+/// counter width and differentiated over the neighbouring rows),
+/// optionally with `current` (A). Duty-cycle commands must lie in [−1, 1].
 pub fn read_motor_log(
     input: impl Read,
     file: &Path,
-    ticks_per_revolution: u32,
+    params: &duckiebot::RobotParams,
+    command: MotorCommand,
     unit: TimeUnit,
 ) -> Result<Vec<duckiebot::calibration::motor::MotorSample>, InputError> {
+    let ticks_per_revolution = params.ticks_per_revolution;
     use duckiebot::calibration::motor::MotorSample;
     let mut table = CsvTable::new(input, file, "'t,command,speed' or 't,command,ticks'")?;
     let unknown = |table: &CsvTable<_>| {
@@ -162,6 +174,7 @@ pub fn read_motor_log(
     let cur = table.find("current");
     let mut stamps: Vec<Stamp> = Vec::new();
     let mut rows: Vec<MotorSample> = Vec::new();
+    let mut counter = duckiebot::CounterUnwrapper::new(params.counter_bits);
     while table.next()? {
         let t = time.read(&table)?;
         if let Some(&prev) = stamps.last().filter(|&&p| t <= p) {
@@ -171,10 +184,33 @@ pub fn read_motor_log(
             ));
         }
         stamps.push(t);
+        let u = table.number(cc, "command")?;
+        if command == MotorCommand::Duty && u.abs() > 1.0 {
+            return Err(table.error(
+                "command",
+                format!(
+                    "{u} is not a duty cycle (|u| ≤ 1): give --voltage if the commands are volts"
+                ),
+            ));
+        }
+        let speed = if ticks {
+            let f = table.get(speed_col);
+            let raw = crate::csvlog::parse_i64(f).ok_or_else(|| {
+                table.error(
+                    "ticks",
+                    format!("'{}' is not a whole number of ticks", quote(f)),
+                )
+            })?;
+            counter
+                .push(raw)
+                .map_err(|e| table.error("ticks", e.to_string()))? as f64
+        } else {
+            table.number(speed_col, "speed")?
+        };
         rows.push(MotorSample {
             t: t.seconds_since(stamps[0]),
-            command: table.number(cc, "command")?,
-            speed: table.number(speed_col, if ticks { "ticks" } else { "speed" })?,
+            command: u,
+            speed,
             current: cur.map(|c| table.number(c, "current")).transpose()?,
         });
     }

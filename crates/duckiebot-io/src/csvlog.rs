@@ -30,6 +30,9 @@ use std::collections::VecDeque;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+/// The farthest a ground-truth position may lie from the origin, m.
+pub const MAX_POSITION: f64 = 1e9;
+
 /// Rows read ahead to judge the unit of the time column.
 const LOOKAHEAD: usize = 64;
 
@@ -65,6 +68,29 @@ impl<R: Read> CsvTable<R> {
                 Some(1),
                 None,
                 format!("empty file: expected a header {expected}"),
+            ));
+        }
+        let first = header.get(0).unwrap_or_default();
+        if first.starts_with(b"#ROSBAG") || first.starts_with(b"\x89MCAP") {
+            return Err(InputError::at(
+                file,
+                None,
+                None,
+                "a bag or an MCAP file must be read from a file, not a pipe (its reader seeks)",
+            ));
+        }
+        // A column named twice: which one is meant cannot be told.
+        let names: Vec<&[u8]> = header.iter().filter(|h| !h.is_empty()).collect();
+        if let Some(dup) = names
+            .iter()
+            .enumerate()
+            .find_map(|(i, a)| names[i + 1..].contains(a).then_some(a))
+        {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                format!("the column '{}' appears twice in the header", quote(dup)),
             ));
         }
         Ok(Self {
@@ -152,6 +178,19 @@ impl<R: Read> CsvTable<R> {
             .ok_or_else(|| self.error(name, format!("'{}' is not a finite number", quote(f))))
     }
 
+    /// Field `col` as a position, m: finite and within 10⁹ m (beyond, not
+    /// a place on Earth: the differences the errors need would round away).
+    pub(crate) fn position(&self, col: usize, name: &str) -> Result<f64, InputError> {
+        let v = self.number(col, name)?;
+        if v.abs() > MAX_POSITION {
+            return Err(self.error(
+                name,
+                format!("{v:e} m is not a position (at most {MAX_POSITION:e} m from the origin)"),
+            ));
+        }
+        Ok(v)
+    }
+
     /// Resolves how the time column reads: `t` in `unit` (judged from
     /// the first rows when [`TimeUnit::Auto`]; `steady` as in
     /// [`looks_like`]), or rostopic's nanosecond stamps.
@@ -163,7 +202,12 @@ impl<R: Read> CsvTable<R> {
         if let Some(col) = self.find("t") {
             let unit = match unit {
                 TimeUnit::Auto => self.judge_unit(col, steady)?,
-                u => u,
+                u => {
+                    if steady {
+                        self.check_given_unit(col, u)?;
+                    }
+                    u
+                }
             };
             return Ok(Some(TimeColumn {
                 col,
@@ -191,33 +235,71 @@ impl<R: Read> CsvTable<R> {
         })
     }
 
-    /// Seconds, or the refusal naming the unit the first rows look like.
-    fn judge_unit(&mut self, col: usize, steady: bool) -> Result<TimeUnit, InputError> {
+    /// The first rows' times as numbers (in the file's own unit).
+    fn first_times(&mut self, col: usize) -> Result<Vec<f64>, InputError> {
         self.fill(LOOKAHEAD)?;
-        let times: Vec<f64> = self
+        Ok(self
             .ahead
             .iter()
             .filter_map(|r| r.get(col).and_then(|f| parse_f64(f.trim_ascii())))
-            .collect();
+            .collect())
+    }
+
+    /// Seconds, or the refusal naming the unit the first rows look like.
+    fn judge_unit(&mut self, col: usize, steady: bool) -> Result<TimeUnit, InputError> {
+        let times = self.first_times(col)?;
         let Some(&first) = times.first() else {
             return Ok(TimeUnit::S);
         };
         let step = median_step(&times);
-        match looks_like(first, step, steady) {
-            TimeUnit::S | TimeUnit::Auto => Ok(TimeUnit::S),
-            u => Err(InputError::at(
+        let u = match looks_like(first, step, steady) {
+            TimeUnit::S | TimeUnit::Auto => return Ok(TimeUnit::S),
+            u => u,
+        };
+        let seen = format!(
+            "the first is {first:e}{}",
+            step.map_or(String::new(), |m| format!(
+                ", the median step between rows {m:e}"
+            ))
+        );
+        let why = if parse_stamp(format!("{first}").as_bytes(), u).is_none() {
+            format!(
+                "these times are beyond any clock ({seen}; ±292 years in {} at most)",
+                u.words()
+            )
+        } else {
+            format!(
+                "these times look like {} rather than seconds ({seen}): give --time-unit {} to read them so, or --time-unit s to read them as seconds anyway",
+                u.words(),
+                u.name()
+            )
+        };
+        Err(InputError::at(&self.file, None, Some("t"), why))
+    }
+
+    /// Refuses a unit given by the user that makes a sensor log's steps
+    /// shorter than a microsecond: those times are in a larger unit.
+    fn check_given_unit(&mut self, col: usize, unit: TimeUnit) -> Result<(), InputError> {
+        if matches!(unit, TimeUnit::S | TimeUnit::Auto) {
+            return Ok(());
+        }
+        let times = self.first_times(col)?;
+        let scale = match unit {
+            TimeUnit::Ms => 1e-3,
+            TimeUnit::Us => 1e-6,
+            _ => 1e-9,
+        };
+        match median_step(&times).map(|m| m * scale) {
+            Some(step) if step < 1e-6 => Err(InputError::at(
                 &self.file,
                 None,
                 Some("t"),
                 format!(
-                    "these times look like {} rather than seconds (the first is {first:e}{}): give --time-unit {} to read them so, or --time-unit s to read them as seconds anyway",
-                    u.words(),
-                    step.map_or(String::new(), |m| format!(
-                        ", the median step between rows {m:e}"
-                    )),
-                    u.name()
+                    "read as {} the median step between rows is {step:e} s: these times look like seconds (drop --time-unit)",
+                    unit.words()
                 ),
             )),
+            _ => Ok(()),
         }
     }
 }
@@ -635,8 +717,8 @@ impl Truth {
                 ));
             }
             truth.t.push(t);
-            truth.x.push(table.number(cx, "x")?);
-            truth.y.push(table.number(cy, "y")?);
+            truth.x.push(table.position(cx, "x")?);
+            truth.y.push(table.position(cy, "y")?);
             let optional =
                 |c: Option<usize>, name: &str| c.map_or(Ok(0.0), |c| table.number(c, name));
             let theta = match heading {
@@ -652,7 +734,7 @@ impl Truth {
                     duckiebot::yaw_of_quaternion(q[0], q[1], q[2], q[3]).ok_or_else(|| {
                         table.error(
                             names[3],
-                            "a zero quaternion is no rotation: the orientation is missing",
+                            "a zero or non-finite quaternion is no rotation: the orientation is missing",
                         )
                     })?
                 }
@@ -780,6 +862,17 @@ pub fn read_commands(
     use duckiebot::{Command, Twist2};
     let mut table = CsvTable::new(input, file, "'t,left,right' or 't,v,omega'")?;
     let pair = |a: &str, b: &str| table.find(a).zip(table.find(b));
+    if kind == CommandInput::Twist
+        && pair("v", "omega").is_none()
+        && pair("left", "right").is_some()
+    {
+        return Err(InputError::at(
+            file,
+            Some(1),
+            None,
+            "--input twist reads 't,v,omega', and this file has 't,left,right' (duty cycles, voltages or wheel speeds: give --input for those)",
+        ));
+    }
     let (columns, names, kind) = match (
         pair("left", "right"),
         pair("v", "omega"),

@@ -42,7 +42,11 @@ pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, In
             format!("larger than {limit} bytes: not a {what} (real ones are a few hundred bytes)"),
         ));
     }
-    Ok(text)
+    // Some editors start UTF-8 files with a byte-order mark.
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_owned(),
+        None => text,
+    })
 }
 
 /// The largest record or decompressed chunk read from a bag or an MCAP
@@ -216,13 +220,32 @@ impl<R> LineLimit<R> {
 /// message.
 pub const QUOTE_CHARS: usize = 80;
 
-/// Up to [`QUOTE_CHARS`] characters of `bytes` (lossy UTF-8), with `…`
-/// and the full length when cut.
+/// Up to [`QUOTE_CHARS`] characters of `bytes` (lossy UTF-8, cut at a
+/// character, control characters escaped so that a terminal does not obey
+/// them), with `…` and the full length when cut.
 pub fn quote(bytes: &[u8]) -> String {
-    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(4 * QUOTE_CHARS)]);
-    if text.chars().count() <= QUOTE_CHARS && bytes.len() <= 4 * QUOTE_CHARS {
-        return text.into_owned();
+    let head = &bytes[..bytes.len().min(4 * QUOTE_CHARS)];
+    // A character cut by the byte limit is dropped, not shown as U+FFFD.
+    let head = match std::str::from_utf8(head) {
+        Err(e) if e.error_len().is_none() => &head[..e.valid_up_to()],
+        _ => head,
+    };
+    let text = String::from_utf8_lossy(head);
+    let mut out = String::new();
+    let mut shown = 0;
+    for c in text.chars() {
+        if shown == QUOTE_CHARS {
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+        shown += 1;
     }
-    let cut: String = text.chars().take(QUOTE_CHARS).collect();
-    format!("{cut}… ({} bytes)", bytes.len())
+    if shown < text.chars().count() || head.len() < bytes.len() {
+        out += &format!("… ({} bytes)", bytes.len());
+    }
+    out
 }

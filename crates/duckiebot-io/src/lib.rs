@@ -37,7 +37,7 @@ pub mod robot;
 pub mod time;
 pub mod yaml;
 
-pub use calib::{read_motor_log, read_return_errors, read_wheel_angles};
+pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location};

@@ -86,6 +86,17 @@ pub fn open_encoders(
             Vec::new(),
         )),
         [left, right] => {
+            if same_file(left, right) {
+                return Err(InputError::at(
+                    right,
+                    None,
+                    None,
+                    format!(
+                        "is the same file as {}: give the left wheel's file and then the right wheel's",
+                        left.display()
+                    ),
+                ));
+            }
             for p in [left, right] {
                 if is_log(p) {
                     return Err(InputError::at(
@@ -165,5 +176,21 @@ pub fn read_truth(
                     .unwrap_or("the pose topic has no messages")
             ),
         )),
+    }
+}
+
+/// Whether two paths name one file (device and inode on Unix).
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
     }
 }

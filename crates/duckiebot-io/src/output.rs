@@ -103,6 +103,41 @@ fn regular_identity(path: &Path) -> Option<Identity> {
     }
 }
 
+/// The identity of the regular file standard output is, if it is one
+/// (`> file`, `1<> file`, `>> file`).
+fn stdout_identity() -> Option<Identity> {
+    #[cfg(unix)]
+    {
+        use std::os::fd::AsFd;
+        use std::os::unix::fs::MetadataExt;
+        let fd = io::stdout().as_fd().try_clone_to_owned().ok()?;
+        let meta = File::from(fd).metadata().ok()?;
+        meta.is_file().then(|| Identity {
+            dev_ino: (meta.dev(), meta.ino()),
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+/// Refuses a run whose standard output is one of its inputs (`>> in.csv`,
+/// `1<> in.csv`): what it prints would overwrite what it reads.
+pub fn check_stdout() -> Result<(), OutputError> {
+    let Some(id) = stdout_identity() else {
+        return Ok(());
+    };
+    let r = registry();
+    match r.inputs.iter().find(|(i, _)| *i == id) {
+        Some((_, input)) => Err(OutputError::refused(
+            input,
+            "is this run's standard output too: what it prints would overwrite what it reads",
+        )),
+        None => Ok(()),
+    }
+}
+
 /// What the process has made and not yet committed, and what it reads.
 #[derive(Default)]
 struct Registry {
@@ -219,6 +254,12 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
             "an empty path is not a file name",
         ));
     }
+    if path.as_os_str().as_encoded_bytes().ends_with(b"/") {
+        return Err(OutputError::refused(
+            path,
+            "ends with '/', which names a folder: expected a file name",
+        ));
+    }
     let link = std::fs::symlink_metadata(path);
     if link.is_ok() && std::fs::metadata(path).is_err() {
         return Err(OutputError::refused(
@@ -299,7 +340,13 @@ pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<
         let kind = classify(path)?;
         let key = match kind {
             Kind::Stdout => PathBuf::from("-"),
-            Kind::Replace { target } => target,
+            // An existing file by its identity (hard links meet), a new
+            // one by where it will be.
+            Kind::Replace { target } => match regular_identity(&target) {
+                #[cfg(unix)]
+                Some(id) => PathBuf::from(format!("\0{}:{}", id.dev_ino.0, id.dev_ino.1)),
+                _ => target,
+            },
             // Two outputs into /dev/null are fine.
             Kind::Into => continue,
         };
@@ -334,9 +381,13 @@ pub fn check_dir(dir: &Path) -> Result<(), OutputError> {
     }
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => Ok(()),
-        Ok(_) => Err(OutputError::refused(
+        Ok(m) if m.is_file() => Err(OutputError::refused(
             dir,
             "is a file, expected a folder (or a name for a new one)",
+        )),
+        Ok(_) => Err(OutputError::refused(
+            dir,
+            "is a device or a FIFO, expected a folder (or a name for a new one)",
         )),
         Err(_) if std::fs::symlink_metadata(dir).is_ok() => Err(OutputError::refused(
             dir,
@@ -518,7 +569,13 @@ fn temp_beside(target: &Path) -> io::Result<(File, TempPath)> {
     let name = target
         .file_name()
         .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
-    let prefix = format!(".{name}.duckiebot-");
+    // A file name may have 255 bytes: the temporary one adds 25, so a long
+    // name is cut (at a character) to leave room.
+    let mut cut = name.len().min(200);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    let prefix = format!(".{}.duckiebot-", &name[..cut]);
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".part").rand_bytes(6);
     #[cfg(unix)]
@@ -543,17 +600,39 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     out.commit()
 }
 
-/// Removes `path` if it is a regular file and not an input: a file an
-/// earlier run wrote into an output folder that this run does not write
-/// (so that no stale file survives beside fresh ones).
-pub fn remove_stale(path: &Path) -> Result<bool, OutputError> {
+/// What [`remove_stale`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Stale {
+    /// Nothing there.
+    Absent,
+    /// A file an earlier run wrote (its first line is `header`): removed.
+    Removed,
+    /// A file this tool did not write (another first line): left alone.
+    Kept,
+}
+
+/// Removes `path` if it is a file an earlier run of this tool wrote into
+/// an output folder — a regular file, not an input, whose first line is
+/// `header` — that this run has nothing for, so that no stale file
+/// survives beside fresh ones. A file of other content is the user's:
+/// kept.
+pub fn remove_stale(path: &Path, header: &str) -> Result<Stale, OutputError> {
+    use std::io::{BufRead, BufReader, Read};
     match std::fs::symlink_metadata(path) {
         Ok(m) if m.is_file() => {
             classify(path)?;
+            let mut first = String::new();
+            let ours = File::open(path)
+                .map(|f| BufReader::new(f.take(4096)).read_line(&mut first))
+                .is_ok()
+                && first.trim_end() == header;
+            if !ours {
+                return Ok(Stale::Kept);
+            }
             std::fs::remove_file(path).map_err(|e| OutputError::io(path, e))?;
-            Ok(true)
+            Ok(Stale::Removed)
         }
-        _ => Ok(false),
+        _ => Ok(Stale::Absent),
     }
 }
 

@@ -248,6 +248,9 @@ impl EncoderSource for EventList {
     }
 }
 
+/// The most two one-wheel files' first stamps may differ, s.
+const MAX_START_APART: f64 = 60.0;
+
 /// Two one-wheel files (`rostopic echo -p` of each encoder topic) read as
 /// one event log: merged by time as they stream (ties: left first).
 pub struct WheelPair<R: Read> {
@@ -279,6 +282,24 @@ impl<R: Read> WheelPair<R> {
         let mut heads = [None, None];
         for (h, side) in heads.iter_mut().zip(&mut sides) {
             *h = side.next_row()?.map(|r| (r, side.line()));
+        }
+        // Two files of one robot's run start within a minute of each other;
+        // otherwise they are on different clocks, or of different runs.
+        if let (Some((l, _)), Some((r, _))) = (&heads[0], &heads[1]) {
+            let apart = r.t().seconds_since(l.t()).abs();
+            if apart > MAX_START_APART {
+                return Err(InputError::at(
+                    sides[1].file(),
+                    None,
+                    Some("t"),
+                    format!(
+                        "starts at {} s, {apart:.3} s from the left wheel's file ({} s at {}): the two files are on different clocks or of different runs",
+                        r.t(),
+                        l.t(),
+                        sides[0].file().display()
+                    ),
+                ));
+            }
         }
         Ok(Self {
             sides,

@@ -391,7 +391,9 @@ pub fn looks_like(first: f64, median_step: Option<f64>, steady: bool) -> TimeUni
     }
 }
 
-/// The median of the positive steps between consecutive `times`.
+/// The median of the positive steps between consecutive `times` (the
+/// lower one of an even count: one long jump among few rows is not the
+/// typical step).
 pub fn median_step(times: &[f64]) -> Option<f64> {
     let mut steps: Vec<f64> = times
         .windows(2)
@@ -401,7 +403,7 @@ pub fn median_step(times: &[f64]) -> Option<f64> {
     if steps.is_empty() {
         return None;
     }
-    let mid = steps.len() / 2;
+    let mid = (steps.len() - 1) / 2;
     let (_, m, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*m)
 }

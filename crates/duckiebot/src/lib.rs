@@ -55,7 +55,7 @@ pub use odometry::{
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{
-    Pose2, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion, yaw_of_quaternion,
+    Pose2, Shown, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion, yaw_of_quaternion,
 };
 pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,

@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     /// A number that must be finite is NaN or infinite.
-    #[error("{field} must be a finite number, got {value}")]
+    #[error("{field} must be a finite number, got {}", crate::Shown(*.value))]
     NonFinite {
         /// The field's name as in the TOML file.
         field: &'static str,
@@ -16,7 +16,7 @@ pub enum ParamError {
         value: f64,
     },
     /// A length, gain or limit that must be strictly positive.
-    #[error("{field} must be greater than zero, got {value}")]
+    #[error("{field} must be greater than zero, got {}", crate::Shown(*.value))]
     NonPositive {
         /// The field's name as in the TOML file.
         field: &'static str,
@@ -38,7 +38,7 @@ pub enum ParamError {
         trim: f64,
     },
     /// A quantity that must not be negative.
-    #[error("{field} must not be negative, got {value}")]
+    #[error("{field} must not be negative, got {}", crate::Shown(*.value))]
     Negative {
         /// The field's name as in the TOML file.
         field: &'static str,
@@ -52,6 +52,10 @@ pub enum ParamError {
     /// 64 bits leaves no room to unwrap in an i64.
     #[error("counter_bits must lie in 2..=63, got {0}")]
     CounterBits(u32),
+    /// A name too long to print, or with control characters (which a
+    /// terminal would obey).
+    #[error("name must have at most 200 characters and no control characters")]
+    BadName,
     /// A number far outside anything physical: it would overflow or
     /// underflow the model's arithmetic (a radius of 1e308, a half axle of
     /// 1e-320).
@@ -199,7 +203,8 @@ impl DutyCycleMap {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotParams {
-    /// Preset or file name, for reports.
+    /// Preset or file name, for reports (at most 200 characters, no
+    /// control characters).
     pub name: String,
     /// R_l, m.
     pub wheel_radius_left: f64,
@@ -341,6 +346,9 @@ impl RobotParams {
     /// assert!(p.validate().is_err());
     /// ```
     pub fn validate(&self) -> Result<(), ParamError> {
+        if self.name.chars().count() > 200 || self.name.chars().any(char::is_control) {
+            return Err(ParamError::BadName);
+        }
         for (field, value) in [
             ("wheel_radius_left", self.wheel_radius_left),
             ("wheel_radius_right", self.wheel_radius_right),

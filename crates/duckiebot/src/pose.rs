@@ -125,8 +125,15 @@ pub fn yaw_from_quaternion(x: f64, y: f64, z: f64, w: f64) -> f64 {
 /// assert_eq!(duckiebot::yaw_of_quaternion(0.0, 0.0, 0.0, 0.0), None);
 /// ```
 pub fn yaw_of_quaternion(x: f64, y: f64, z: f64, w: f64) -> Option<f64> {
+    // Scaled by the largest component first, so that neither 1e300 nor
+    // 1e-170 over- or underflows the norm.
+    let m = x.abs().max(y.abs()).max(z.abs()).max(w.abs());
+    if !(m.is_finite() && m > 0.0) {
+        return None;
+    }
+    let (x, y, z, w) = (x / m, y / m, z / m, w / m);
     let n = (x * x + y * y + z * z + w * w).sqrt();
-    (n.is_finite() && n > 1e-9).then(|| yaw_from_quaternion(x / n, y / n, z / n, w / n))
+    Some(yaw_from_quaternion(x / n, y / n, z / n, w / n))
 }
 
 /// sin(h)/h, smooth through h = 0: a Taylor series for |h| < 0.5 (error below
@@ -159,4 +166,28 @@ pub(crate) fn sinc_series(u: f64) -> f64 {
 #[inline(always)]
 fn horner(u: f64, c: &[f64]) -> f64 {
     c.iter().rev().fold(0.0, |acc, &k| acc * u + k)
+}
+
+/// A number for a message: as written when it reads well, in e-notation
+/// when it would take dozens of digits (`1e300`, `1e-320`; Rust's `{}`
+/// writes every digit of those).
+///
+/// ```
+/// use duckiebot::Shown;
+/// assert_eq!(Shown(0.005).to_string(), "0.005");
+/// assert_eq!(Shown(1e300).to_string(), "1e300");
+/// assert_eq!(Shown(-1e-320).to_string(), "-1e-320");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || (1e-4..1e7).contains(&a) || !a.is_finite() {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
 }

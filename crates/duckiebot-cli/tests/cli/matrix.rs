@@ -148,12 +148,56 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
         std::fs::read(fixtures.join("duckie.bag")).unwrap(),
     );
     m.insert("plain", b"a file\n".to_vec());
+    // Found by an adversarial run (issue 8).
+    m.insert("L.csv", b"t,ticks\n0,0\n0.1,5\n0.2,10\n".to_vec());
+    m.insert(
+        "R.csv",
+        b"t,ticks\n1700000000.01,0\n1700000000.11,5\n".to_vec(),
+    );
+    let mut wrap = String::from("t,command,ticks\n");
+    let (mut w, mut angle) = (0.0f64, 0.0f64);
+    for i in 0..650 {
+        let t = i as f64 * 0.01;
+        let u = match t {
+            t if t < 0.5 => 0.0,
+            t if t < 2.0 => 0.3,
+            t if t < 3.5 => 0.6,
+            t if t < 5.0 => 0.0,
+            _ => -0.4,
+        };
+        let count = (angle * 135.0 / std::f64::consts::TAU) as i64 + 2_147_483_600;
+        let wrapped = (count + (1 << 31)).rem_euclid(1 << 32) - (1 << 31);
+        wrap += &format!("{t:.2},{u},{wrapped}\n");
+        angle += w * 0.01;
+        w += (27.0 * u - w) * 0.01 / 0.2;
+    }
+    m.insert("motor-wrap.csv", wrap.into_bytes());
+    m.insert(
+        "volts.csv",
+        b"t,command,speed\n0,0,0\n0.1,4.5,3\n0.2,4.5,6\n".to_vec(),
+    );
+    m.insert(
+        "far-truth.csv",
+        b"t,x,y,theta\n0,1e308,1e308,0\n1,-1e308,-1e308,0\n".to_vec(),
+    );
+    m.insert("volt-robot.toml", with("supply_voltage", "1e4"));
+    m.insert("odd-robot.toml", with("counter_bits", "2"));
+    let mut bom = b"\xef\xbb\xbf".to_vec();
+    bom.extend(b"baseline: 0.1\ngain: 1.2\n");
+    m.insert("bom.yaml", bom);
+    m.insert(
+        "dup-t.csv",
+        b"t,t,left,right\n0,5,0,0\n0.1,3,1,1\n".to_vec(),
+    );
+    m.insert("beyond.csv", b"t,left,right\n1e20,0,0\n1e20,1,1\n".to_vec());
+    m.insert("esc.csv", b"t,left,\x1b]0;pwned\x07right\n0,0,0\n".to_vec());
     m
 }
 
 /// One row: arguments, the exit code, a fragment of standard error (or of
 /// standard output for successes that print), and the files the run may
-/// leave (paths relative to the folder; a folder counts by its files).
+/// leave (paths relative to the folder; a folder counts by its files;
+/// `*`: any, for a demo cut short).
 struct Row {
     args: &'static [&'static str],
     code: i32,
@@ -175,614 +219,102 @@ const fn row(
     }
 }
 
+#[rustfmt::skip]
 const ROWS: &[Row] = &[
     // odometry: outputs
-    row(
-        &["odometry", "enc.csv", "--out", "o.csv"],
-        0,
-        "120 rows",
-        &["o.csv"],
-    ),
-    row(
-        &["odometry", "enc.csv", "--out", "new/sub/o.csv"],
-        0,
-        "120 rows",
-        &["new/sub/o.csv"],
-    ),
-    row(
-        &["odometry", "enc.csv", "--out", "enc.csv"],
-        2,
-        "is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--out", "./new/../enc.csv"],
-        2,
-        "is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "odometry", "enc.csv", "--robot", "r.toml", "--out", "r.toml",
-        ],
-        2,
-        "r.toml: is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "odometry",
-            "enc.csv",
-            "--truth",
-            "truth.csv",
-            "--out",
-            "truth.csv",
-        ],
-        2,
-        "is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--out", "."],
-        2,
-        "is a folder, expected a file name",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--out", "plain/o.csv"],
-        2,
-        "plain is a file, not a folder",
-        &[],
-    ),
+    row(&["odometry", "enc.csv", "--out", "o.csv"], 0, "120 rows", &["o.csv"]),
+    row(&["odometry", "enc.csv", "--out", "new/sub/o.csv"], 0, "120 rows", &["new/sub/o.csv"]),
+    row(&["odometry", "enc.csv", "--out", "enc.csv"], 2, "is one of this run's inputs", &[]),
+    row(&["odometry", "enc.csv", "--out", "./new/../enc.csv"], 2, "is one of this run's inputs", &[]),
+    row(&["odometry", "enc.csv", "--robot", "r.toml", "--out", "r.toml"], 2, "r.toml: is one of this run's inputs", &[]),
+    row(&["odometry", "enc.csv", "--truth", "truth.csv", "--out", "truth.csv"], 2, "is one of this run's inputs", &[]),
+    row(&["odometry", "enc.csv", "--out", "."], 2, "is a folder, expected a file name", &[]),
+    row(&["odometry", "enc.csv", "--out", "plain/o.csv"], 2, "plain is a file, not a folder", &[]),
     row(&["odometry", "enc.csv", "--out", "-"], 0, "120 rows", &[]),
     // odometry: inputs
-    row(
-        &["odometry", "left-only.csv"],
-        2,
-        "the right wheel never reports",
-        &[],
-    ),
-    row(
-        &["odometry", "ns.csv"],
-        2,
-        "look like nanoseconds rather than seconds",
-        &[],
-    ),
-    row(
-        &["odometry", "ns.csv", "--time-unit", "ns", "--out", "o.csv"],
-        0,
-        "120 rows",
-        &["o.csv"],
-    ),
-    row(
-        &["odometry", "left.csv", "right.csv", "--out", "o.csv"],
-        0,
-        "120 rows, 1700000000.0 s",
-        &["o.csv"],
-    ),
-    row(
-        &["odometry", "left.csv"],
-        2,
-        "one wheel's messages only",
-        &[],
-    ),
-    row(
-        &["odometry", "jump.csv"],
-        2,
-        "jump.csv:4: field 'left': left wheel: the count changes by 49997 ticks",
-        &[],
-    ),
-    row(
-        &["odometry", "back.csv"],
-        2,
-        "back.csv:4: field 't': time 0.05 is earlier than the previous row's 0.1",
-        &[],
-    ),
-    row(
-        &["odometry", "nan.csv"],
-        2,
-        "nan.csv:3: field 't': 'NaN' is not a time",
-        &[],
-    ),
-    row(
-        &["odometry", "empty.csv"],
-        2,
-        "empty.csv:1: empty file",
-        &[],
-    ),
+    row(&["odometry", "left-only.csv"], 2, "the right wheel never reports", &[]),
+    row(&["odometry", "ns.csv"], 2, "look like nanoseconds rather than seconds", &[]),
+    row(&["odometry", "ns.csv", "--time-unit", "ns", "--out", "o.csv"], 0, "120 rows", &["o.csv"]),
+    row(&["odometry", "left.csv", "right.csv", "--out", "o.csv"], 0, "120 rows, 1700000000.0 s", &["o.csv"]),
+    row(&["odometry", "left.csv"], 2, "one wheel's messages only", &[]),
+    row(&["odometry", "jump.csv"], 2, "jump.csv:4: field 'left': left wheel: the count changes by 49997 ticks", &[]),
+    row(&["odometry", "back.csv"], 2, "back.csv:4: field 't': time 0.05 is earlier than the previous row's 0.1", &[]),
+    row(&["odometry", "nan.csv"], 2, "nan.csv:3: field 't': 'NaN' is not a time", &[]),
+    row(&["odometry", "empty.csv"], 2, "empty.csv:1: empty file", &[]),
     row(&["odometry", "header-only.csv"], 2, "no rows", &[]),
     row(&["odometry", "wide.csv"], 2, "longer than 1 MiB", &[]),
     row(&["odometry", "long-field.csv"], 2, "… (100001 bytes)", &[]),
-    row(
-        &["odometry", "missing.csv"],
-        2,
-        "missing.csv: No such file",
-        &[],
-    ),
+    row(&["odometry", "missing.csv"], 2, "missing.csv: No such file", &[]),
     row(&["odometry", "."], 2, "is a folder, expected a file", &[]),
-    row(
-        &["odometry", "enc.csv", "--max-gap", "1e9"],
-        2,
-        "--max-gap must be a number of seconds from 0 to 60",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--robot", "huge-radius.toml"],
-        2,
-        "wheel_radius_left must lie in",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--robot", "tiny-axle.toml"],
-        2,
-        "half_axle must",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--robot", "bits64.toml"],
-        2,
-        "counter_bits must lie in 2..=63",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--calibration", "deep.yaml"],
-        2,
-        "nested 20000 deep",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--truth", "zero-q.csv"],
-        2,
-        "zero-q.csv:3: field 'qw': a zero quaternion",
-        &[],
-    ),
-    row(
-        &["odometry", "enc.csv", "--truth", "late-truth.csv"],
-        0,
-        "998.030 s apart",
-        &[],
-    ),
-    row(
-        &[
-            "odometry", "run.bag", "--truth", "run.bag", "--out", "o.csv",
-        ],
-        0,
-        "truth: 245 rows compared",
-        &["o.csv"],
-    ),
-    row(
-        &["odometry", "RUN-NO-EXT", "--out", "o.csv"],
-        0,
-        "300 rows",
-        &["o.csv"],
-    ),
-    row(
-        &[
-            "odometry", "run.mcap", "--truth", "run.mcap", "--out", "o.csv",
-        ],
-        0,
-        "truth: 245 rows compared",
-        &["o.csv"],
-    ),
-    row(
-        &[
-            "odometry",
-            "run.bag",
-            "--left-topic",
-            "/duckie/left_wheel_encoder_node/tick",
-            "--right-topic",
-            "/duckie/left_wheel_encoder_node/tick",
-        ],
-        2,
-        "both name",
-        &[],
-    ),
-    row(
-        &[
-            "odometry",
-            "run.bag",
-            "--right-topic",
-            "/duckie/wheels_driver_node/wheels_cmd",
-        ],
-        2,
-        "has type duckietown_msgs/WheelsCmdStamped",
-        &[],
-    ),
-    row(
-        &["odometry", "run.bag", "--out", "o.mcap"],
-        0,
-        "300 rows",
-        &["o.mcap"],
-    ),
+    row(&["odometry", "enc.csv", "--max-gap", "1e9"], 2, "--max-gap must be a number of seconds from 0 to 60", &[]),
+    row(&["odometry", "enc.csv", "--robot", "huge-radius.toml"], 2, "wheel_radius_left must lie in", &[]),
+    row(&["odometry", "enc.csv", "--robot", "tiny-axle.toml"], 2, "half_axle must", &[]),
+    row(&["odometry", "enc.csv", "--robot", "bits64.toml"], 2, "counter_bits must lie in 2..=63", &[]),
+    row(&["odometry", "enc.csv", "--calibration", "deep.yaml"], 2, "nested 20000 deep", &[]),
+    row(&["odometry", "enc.csv", "--truth", "zero-q.csv"], 2, "zero-q.csv:3: field 'qw': a zero or non-finite quaternion", &[]),
+    row(&["odometry", "enc.csv", "--truth", "late-truth.csv"], 0, "998.030 s apart", &[]),
+    row(&["odometry", "run.bag", "--truth", "run.bag", "--out", "o.csv"], 0, "truth: 245 rows compared", &["o.csv"]),
+    row(&["odometry", "RUN-NO-EXT", "--out", "o.csv"], 0, "300 rows", &["o.csv"]),
+    row(&["odometry", "run.mcap", "--truth", "run.mcap", "--out", "o.csv"], 0, "truth: 245 rows compared", &["o.csv"]),
+    row(&["odometry", "run.bag", "--left-topic", "/duckie/left_wheel_encoder_node/tick", "--right-topic", "/duckie/left_wheel_encoder_node/tick"], 2, "both name", &[]),
+    row(&["odometry", "run.bag", "--right-topic", "/duckie/wheels_driver_node/wheels_cmd"], 2, "has type duckietown_msgs/WheelsCmdStamped", &[]),
+    row(&["odometry", "run.bag", "--out", "o.mcap"], 0, "300 rows", &["o.mcap"]),
     // logs
     row(&["logs", "info", "run.bag"], 0, "4 topics", &[]),
-    row(
-        &["logs", "info", "enc.csv"],
-        2,
-        "not a ROS 1 bag or an MCAP file",
-        &[],
-    ),
-    row(
-        &["logs", "export", "run.bag", "--out", "x"],
-        0,
-        "wrote 300 encoder events",
-        &["x/encoders.csv", "x/commands.csv", "x/truth.csv"],
-    ),
-    row(
-        &["logs", "export", "run.bag", "--out", "plain"],
-        2,
-        "is a file, expected a folder",
-        &[],
-    ),
-    row(
-        &["logs", "export", "run.bag", "--out", "-"],
-        2,
-        "cannot hold several files",
-        &[],
-    ),
+    row(&["logs", "info", "enc.csv"], 2, "not a ROS 1 bag or an MCAP file", &[]),
+    row(&["logs", "export", "run.bag", "--out", "x"], 0, "wrote 300 encoder events", &["x/encoders.csv", "x/commands.csv", "x/truth.csv"]),
+    row(&["logs", "export", "run.bag", "--out", "plain"], 2, "is a file, expected a folder", &[]),
+    row(&["logs", "export", "run.bag", "--out", "-"], 2, "cannot hold several files", &[]),
     // simulate
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "spin",
-            "--model",
-            "kinematic",
-            "--out",
-            "s",
-        ],
-        0,
-        "wrote s/",
-        &["s/truth.csv", "s/encoders.csv", "s/trajectory.svg"],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--dt",
-            "100",
-            "--out",
-            "s",
-        ],
-        2,
-        "is longer than the run",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--dt",
-            "1e-9",
-            "--duration",
-            "1e6",
-            "--out",
-            "s",
-        ],
-        2,
-        "would take 1e15 steps",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--dt",
-            "1e-300",
-            "--out",
-            "s",
-        ],
-        2,
-        "steps (--duration / --dt)",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--dt",
-            "1e300",
-            "--duration",
-            "1e300",
-            "--out",
-            "s",
-        ],
-        2,
-        "would write about",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--encoder-rate",
-            "1e300",
-            "--out",
-            "s",
-        ],
-        2,
-        "--encoder-rate must be a number of Hz in (0, 10000], got 1e300",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--model",
-            "dc-motor",
-            "--dt",
-            "0.2",
-            "--out",
-            "s",
-        ],
-        2,
-        "shortest time constant is the wheel's mechanical time constant",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--scenario",
-            "circle",
-            "--integrator",
-            "dopri5",
-            "--tolerance",
-            "1e-300",
-            "--out",
-            "s",
-        ],
-        2,
-        "--tolerance must lie in",
-        &[],
-    ),
-    row(
-        &["simulate", "--scenario", "circle", "--out", "plain"],
-        2,
-        "is a file, expected a folder",
-        &[],
-    ),
-    row(
-        &["simulate", "--commands", "truth.csv", "--out", "."],
-        2,
-        "truth.csv: is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "simulate",
-            "--commands",
-            "cmds.csv",
-            "--model",
-            "kinematic",
-            "--out",
-            "c",
-        ],
-        0,
-        "wrote c/",
-        &["c/truth.csv", "c/encoders.csv", "c/trajectory.svg"],
-    ),
-    row(
-        &["simulate", "--commands", "ns.csv", "--out", "c"],
-        2,
-        "unknown header",
-        &[],
-    ),
+    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/trajectory.svg"]),
+    row(&["simulate", "--scenario", "circle", "--dt", "100", "--out", "s"], 2, "is longer than the run", &[]),
+    row(&["simulate", "--scenario", "circle", "--dt", "1e-9", "--duration", "1e6", "--out", "s"], 2, "would take 1e15 steps", &[]),
+    row(&["simulate", "--scenario", "circle", "--dt", "1e-300", "--out", "s"], 2, "steps (--duration / --dt)", &[]),
+    row(&["simulate", "--scenario", "circle", "--dt", "1e300", "--duration", "1e300", "--out", "s"], 2, "would write about", &[]),
+    row(&["simulate", "--scenario", "circle", "--encoder-rate", "1e300", "--out", "s"], 2, "--encoder-rate must be a number of Hz in (0, 10000], got 1e300", &[]),
+    row(&["simulate", "--scenario", "circle", "--model", "dc-motor", "--dt", "0.2", "--out", "s"], 2, "shortest time constant is the wheel's mechanical time constant", &[]),
+    row(&["simulate", "--scenario", "circle", "--integrator", "dopri5", "--tolerance", "1e-300", "--out", "s"], 2, "--tolerance must lie in", &[]),
+    row(&["simulate", "--scenario", "circle", "--out", "plain"], 2, "is a file, expected a folder", &[]),
+    row(&["simulate", "--commands", "truth.csv", "--out", "."], 2, "truth.csv: is one of this run's inputs", &[]),
+    row(&["simulate", "--commands", "cmds.csv", "--model", "kinematic", "--out", "c"], 0, "wrote c/", &["c/truth.csv", "c/encoders.csv", "c/trajectory.svg"]),
+    row(&["simulate", "--commands", "ns.csv", "--out", "c"], 2, "unknown header", &[]),
     // calibrate
-    row(
-        &[
-            "calibrate",
-            "umbmark",
-            "--errors",
-            "errors.csv",
-            "--side",
-            "4",
-            "--out",
-            "errors.csv",
-        ],
-        2,
-        "errors.csv: is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "umbmark",
-            "--errors",
-            "errors.csv",
-            "--side",
-            "400cm",
-            "--out",
-            "u.toml",
-        ],
-        0,
-        "umbmark calibration",
-        &["u.toml"],
-    ),
-    row(
-        &[
-            "calibrate",
-            "umbmark",
-            "--errors",
-            "errors.csv",
-            "--side",
-            "4",
-            "--out",
-            "-",
-            "--json",
-        ],
-        2,
-        "standard output is already taken",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "umbmark",
-            "--errors",
-            "errors.csv",
-            "--side",
-            "4",
-            "--out",
-            "u.toml",
-            "--duckietown",
-            "./u.toml",
-        ],
-        2,
-        "is also the output",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "least-squares",
-            "--encoders",
-            "enc.csv",
-            "--truth",
-            "truth.csv",
-            "--duckietown",
-            "truth.csv",
-        ],
-        2,
-        "truth.csv: is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "least-squares",
-            "--encoders",
-            "enc.csv",
-            "--truth",
-            "truth.csv",
-            "--window",
-            "1e-7",
-        ],
-        2,
-        "is too short",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "two-step",
-            "--straight",
-            "enc.csv",
-            "--distance",
-            "1",
-            "--spin",
-            "enc.csv",
-            "--angle",
-            "1",
-            "--out",
-            "enc.csv",
-        ],
-        2,
-        "is one of this run's inputs",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "gain-trim",
-            "--speed",
-            "0.3",
-            "--duration",
-            "5",
-            "--x",
-            "150",
-            "--y",
-            "0",
-        ],
-        2,
-        "looks like centimetres",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "gain-trim",
-            "--speed",
-            "0.3",
-            "--duration",
-            "5",
-            "--x",
-            "150cm",
-            "--y",
-            "-2cm",
-            "--duckietown",
-            "-",
-        ],
-        0,
-        "trim",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "gain-trim",
-            "--speed",
-            "0.3",
-            "--duration",
-            "5",
-            "--x",
-            "150furlong",
-            "--y",
-            "0",
-        ],
-        2,
-        "unknown unit 'furlong'",
-        &[],
-    ),
-    row(
-        &[
-            "calibrate",
-            "motor",
-            "--log",
-            "motor-rev.csv",
-            "--out",
-            "m.toml",
-        ],
-        2,
-        "sign is reversed",
-        &[],
-    ),
+    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "errors.csv"], 2, "errors.csv: is one of this run's inputs", &[]),
+    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "400cm", "--out", "u.toml"], 0, "umbmark calibration", &["u.toml"]),
+    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "-", "--json"], 2, "standard output is already taken", &[]),
+    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "u.toml", "--duckietown", "./u.toml"], 2, "is also the output", &[]),
+    row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--duckietown", "truth.csv"], 2, "truth.csv: is one of this run's inputs", &[]),
+    row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--window", "1e-7"], 2, "is too short", &[]),
+    row(&["calibrate", "two-step", "--straight", "enc.csv", "--distance", "1", "--spin", "enc.csv", "--angle", "1", "--out", "enc.csv"], 2, "is one of this run's inputs", &[]),
+    row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150", "--y", "0"], 2, "looks like centimetres", &[]),
+    row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150cm", "--y", "-2cm", "--duckietown", "-"], 0, "trim", &[]),
+    row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150furlong", "--y", "0"], 2, "unknown unit 'furlong'", &[]),
+    row(&["calibrate", "motor", "--log", "motor-rev.csv", "--out", "m.toml"], 2, "sign is reversed", &[]),
+    // found by an adversarial run
+    row(&["odometry", "L.csv", "R.csv"], 2, "different clocks", &[]),
+    row(&["odometry", "L.csv", "./L.csv"], 2, "is the same file as", &[]),
+    row(&["calibrate", "motor", "--log", "motor-wrap.csv"], 0, "slope", &[]),
+    row(&["calibrate", "motor", "--log", "volts.csv"], 2, "is not a duty cycle", &[]),
+    row(&["odometry", "enc.csv", "--covariance", "1e308,1e308"], 2, "two numbers from 0 to 1", &[]),
+    row(&["odometry", "enc.csv", "--truth", "far-truth.csv"], 2, "is not a position", &[]),
+    row(&["simulate", "--scenario", "circle", "--robot", "volt-robot.toml", "--out", "s"], 2, "the robot's physics", &[]),
+    row(&["demo", "--out", "d", "--robot", "odd-robot.toml"], 2, "the demo cannot run with the robot odd-robot.toml", &["*"]),
+    row(&["params", "--calibration", "bom.yaml"], 0, "gain = 1.2", &[]),
+    row(&["odometry", "enc.csv", "--out", "newd/"], 2, "ends with '/'", &[]),
+    row(&["odometry", "dup-t.csv"], 2, "the column 't' appears twice", &[]),
+    row(&["odometry", "beyond.csv"], 2, "beyond any clock", &[]),
+    row(&["odometry", "enc.csv", "--time-unit", "ns"], 2, "look like seconds", &[]),
+    row(&["odometry", "esc.csv"], 2, "\\u{1b}]0;pwned\\u{7}", &[]),
+    row(&["odometry", "run.bag", "--out", "o.MCAP"], 0, "300 rows", &["o.MCAP"]),
+    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "400"], 2, "looks like centimetres", &[]),
+    row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.5", "--y", "3"], 2, "not a straight run", &[]),
+    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--max-output", "1EB", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/trajectory.svg"]),
     // the rest
-    row(
-        &["params", "--robot", "huge-radius.toml"],
-        2,
-        "wheel_radius_left must lie in",
-        &[],
-    ),
-    row(
-        &["params", "--calibration", "cal.yaml"],
-        0,
-        "name = \"DB21M\"",
-        &[],
-    ),
-    row(
-        &["kinematics", "inverse", "--v", "nan", "--omega", "0"],
-        2,
-        "--v must be a finite number",
-        &[],
-    ),
-    row(
-        &["bench", "--samples", "18446744073709551615"],
-        2,
-        "--samples must lie in",
-        &[],
-    ),
-    row(
-        &["demo", "--out", "plain"],
-        2,
-        "is a file, expected a folder",
-        &[],
-    ),
+    row(&["params", "--robot", "huge-radius.toml"], 2, "wheel_radius_left must lie in", &[]),
+    row(&["params", "--calibration", "cal.yaml"], 0, "name = \"DB21M\"", &[]),
+    row(&["kinematics", "inverse", "--v", "nan", "--omega", "0"], 2, "--v must be a finite number", &[]),
+    row(&["bench", "--samples", "18446744073709551615"], 2, "--samples must lie in", &[]),
+    row(&["demo", "--out", "plain"], 2, "is a file, expected a folder", &[]),
 ];
 
 /// Every file under `dir`, relative, with its bytes.
@@ -833,12 +365,15 @@ fn issue_8_matrix_every_command_every_case() {
                 problems.push(format!("input {name} changed"));
             }
         }
+        if stderr.chars().any(|c| c.is_control() && c != '\n') {
+            problems.push("a control character on standard error".into());
+        }
         for name in after.keys().filter(|n| !before.contains_key(*n)) {
-            if !r.outputs.contains(&name.as_str()) {
+            if !r.outputs.contains(&name.as_str()) && r.outputs != ["*"] {
                 problems.push(format!("stray file {name}"));
             }
         }
-        if r.code == 0 {
+        if r.code == 0 && r.outputs != ["*"] {
             for o in r.outputs {
                 if !after.contains_key(*o) {
                     problems.push(format!("no output {o}"));

@@ -301,22 +301,75 @@ fn issue_8_an_export_leaves_no_stale_file() {
         assert!(d.join("x").join(f).exists(), "{f}");
     }
     // A log with ticks only (odometry's MCAP output: poses are not truth).
-    assert!(
-        duckiebot(&["odometry", bag, "--out", "o.mcap"], d)
-            .status
-            .success()
-    );
+    let made = duckiebot(&["odometry", bag, "--out", "o.mcap"], d);
+    assert!(made.status.success());
+    // The user's own file of that name, not an export's, is kept.
+    std::fs::write(d.join("x/commands.csv"), "my notes\n").unwrap();
     let out = duckiebot(&["logs", "export", "o.mcap", "--out", "x"], d);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(out.status.success(), "{err}");
     assert!(d.join("x/encoders.csv").exists());
     assert!(
         !d.join("x/truth.csv").exists(),
         "the old truth.csv was left"
     );
-    assert!(
-        !d.join("x/commands.csv").exists(),
-        "the old commands.csv was left"
-    );
+    assert!(err.contains("removed x/truth.csv"), "{err}");
+    let notes = std::fs::read_to_string(d.join("x/commands.csv")).unwrap();
+    assert_eq!(notes, "my notes\n");
+    assert!(err.contains("left x/commands.csv as it is"), "{err}");
+}
+
+#[test]
+fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    std::fs::copy(&enc, d.join("in.csv")).unwrap();
+    let before = std::fs::read(d.join("in.csv")).unwrap();
+    // `duckiebot odometry in.csv >> in.csv`
+    let appending = std::fs::OpenOptions::new()
+        .append(true)
+        .open(d.join("in.csv"))
+        .unwrap();
+    let out = bin()
+        .args(["odometry", "in.csv"])
+        .current_dir(d)
+        .stdout(appending)
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is this run's standard output too"), "{err}");
+    assert_eq!(std::fs::read(d.join("in.csv")).unwrap(), before);
+    // Two outputs that are one file by a hard link.
+    std::fs::write(d.join("h1.toml"), "old\n").unwrap();
+    std::fs::hard_link(d.join("h1.toml"), d.join("h2.yaml")).unwrap();
+    let args = [
+        "calibrate",
+        "gain-trim",
+        "--speed",
+        "0.3",
+        "--duration",
+        "5",
+        "--x",
+        "1.5",
+        "--y",
+        "0",
+        "--out",
+        "h1.toml",
+        "--duckietown",
+        "h2.yaml",
+    ];
+    let out = duckiebot(&args, d);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is also the output"), "{err}");
+    // A long but legal name: the temporary name is cut to fit.
+    let long = format!("{}.csv", "a".repeat(240));
+    let out = duckiebot(&["odometry", "in.csv", "--out", &long], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(d.join(&long).exists());
 }
 
 #[test]

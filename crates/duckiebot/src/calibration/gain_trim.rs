@@ -33,6 +33,20 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
             "the run needs a positive speed, duration and forward distance".into(),
         ));
     }
+    if run.y.abs() > run.x {
+        return Err(CalibrationError::BadInput(format!(
+            "a lateral drift of {} m over {} m forward is not a straight run: check --x (along the start heading) and --y (left positive), in metres",
+            crate::Shown(run.y),
+            crate::Shown(run.x)
+        )));
+    }
+    if !(v <= 10.0 && t <= 3600.0) {
+        return Err(CalibrationError::BadInput(format!(
+            "a run at {} m/s for {} s is not a Duckiebot's: the speed is in m/s (about 0.2–0.5), the duration in s",
+            crate::Shown(v),
+            crate::Shown(t)
+        )));
+    }
     let m = &current.kinematics;
     let theta = 2.0 * run.y.atan2(run.x);
     let chord = run.x.hypot(run.y);

@@ -275,6 +275,7 @@ fn estimate_offset(
     }
     if !best.0.is_finite() || best.0 < 0.5 {
         return Err(CalibrationError::NoOverlap {
+            offset: 0.0,
             truth_start: t0,
             truth_end: t1,
             log_start: a0,
@@ -328,7 +329,7 @@ pub fn calibrate(
     if !(opt.window > 0.0 && opt.window.is_finite()) {
         return Err(CalibrationError::BadInput(format!(
             "the window must be a positive number of seconds, got {}",
-            opt.window
+            crate::Shown(opt.window)
         )));
     }
     let (a0, a1) = (angles.t[0], angles.t[angles.len() - 1]);
@@ -337,9 +338,10 @@ pub fn calibrate(
     let count = (a1 - a0) / opt.window;
     if opt.window < MIN_WINDOW || count > MAX_WINDOWS as f64 {
         return Err(CalibrationError::BadInput(format!(
-            "a window of {} s is too short: at least {MIN_WINDOW} s, and at most {MAX_WINDOWS} windows over the log's {:.1} s (here {count:.0})",
-            opt.window,
-            a1 - a0
+            "a window of {} s is too short: at least {MIN_WINDOW} s, and at most {MAX_WINDOWS} windows over the log's {:.1} s (here {})",
+            crate::Shown(opt.window),
+            a1 - a0,
+            crate::Shown(count)
         )));
     }
     let (t0, t1) = truth.span().expect("checked non-empty");
@@ -350,8 +352,9 @@ pub fn calibrate(
     };
     if t1 - offset <= a0 || t0 - offset >= a1 {
         return Err(CalibrationError::NoOverlap {
-            truth_start: t0,
-            truth_end: t1,
+            offset,
+            truth_start: t0 - offset,
+            truth_end: t1 - offset,
             log_start: a0,
             log_end: a1,
             hint: if opt.estimate_offset {

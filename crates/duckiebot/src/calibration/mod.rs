@@ -125,10 +125,13 @@ pub enum CalibrationError {
     /// The two logs do not overlap in time. Times are seconds from the
     /// encoder log's first stamp: one time base for both.
     #[error(
-        "the ground truth ({truth_start:.3} s to {truth_end:.3} s) does not overlap the encoder log ({log_start:.3} s to {log_end:.3} s), both counted from the log's first stamp: they miss by {miss:.3} s{hint}",
-        miss = if truth_start > log_end { truth_start - log_end } else { log_start - truth_end }
+        "the ground truth ({truth_start:.3} s to {truth_end:.3} s{shift}) does not overlap the encoder log ({log_start:.3} s to {log_end:.3} s), both counted from the log's first stamp: they miss by {miss:.3} s{hint}",
+        miss = if truth_start > log_end { truth_start - log_end } else { log_start - truth_end },
+        shift = if *offset == 0.0 { String::new() } else { format!(", after the clock offset of {} s", crate::Shown(*offset)) }
     )]
     NoOverlap {
+        /// The clock offset applied (truth − encoders), s.
+        offset: f64,
         /// Truth span, s.
         truth_start: f64,
         /// s.

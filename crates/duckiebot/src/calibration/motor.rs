@@ -256,12 +256,18 @@ pub fn calibrate(
     } else {
         nominal.kinematics.k
     };
-    super::plausible(
-        "slope",
-        line[0],
-        nominal_slope,
-        5.0,
-        &[
+    let as_duty: &[(f64, &str)] = if voltage {
+        &[(
+            nominal.physics.driver.supply_voltage,
+            "the commands look like duty cycles, not volts: drop --voltage",
+        )]
+    } else {
+        &[]
+    };
+    let causes: Vec<(f64, &str)> = as_duty
+        .iter()
+        .copied()
+        .chain([
             (
                 -1.0,
                 "the speed falls as the command rises: the command's or the speed's sign is reversed (a left wheel logged mirrored?)",
@@ -278,8 +284,15 @@ pub fn calibrate(
                 1.0 / std::f64::consts::TAU,
                 "the speed looks like revolutions per second: rad/s expected",
             ),
-        ],
-    )?;
+        ])
+        .collect();
+    super::plausible("slope", line[0], nominal_slope, 3.0, &causes)?;
+    if !tau.is_finite() {
+        return Err(CalibrationError::Unobservable {
+            what: "the time constant",
+            why: "the speed follows each step within one sample: log faster than the motor responds (every 10 ms or quicker)".into(),
+        });
+    }
     if !(tau > 0.0 && tau < 10.0) {
         return Err(CalibrationError::Implausible {
             what: "time_constant",

@@ -34,13 +34,13 @@ pub fn calibrate(
     if !(m.distance.is_finite() && m.distance > 0.0) {
         return Err(CalibrationError::BadInput(format!(
             "the measured distance must be positive, got {}",
-            m.distance
+            crate::Shown(m.distance)
         )));
     }
     if !(m.angle.is_finite() && m.angle != 0.0) {
         return Err(CalibrationError::BadInput(format!(
             "the measured spin angle must be non-zero, got {}",
-            m.angle
+            crate::Shown(m.angle)
         )));
     }
     let (pl, pr) = straight.span();

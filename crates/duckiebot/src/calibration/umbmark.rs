@@ -146,7 +146,20 @@ pub fn calibrate(
 ) -> Result<Calibration, CalibrationError> {
     if !(side.is_finite() && side > 0.0) {
         return Err(CalibrationError::BadInput(format!(
-            "the side must be a positive length, got {side}"
+            "the side must be a positive length, got {}",
+            crate::Shown(side)
+        )));
+    }
+    // Borenstein's square is 4 m; a Duckietown floor holds 0.5 m to a few.
+    if !(0.3..=20.0).contains(&side) {
+        return Err(CalibrationError::BadInput(format!(
+            "a square of side {} m is not a UMBmark square (0.3 to 20 m; Borenstein's is 4 m){}",
+            crate::Shown(side),
+            if side > 20.0 && (0.3..=20.0).contains(&(side / 100.0)) {
+                ": the side looks like centimetres (give 4, or 400cm)"
+            } else {
+                ""
+            }
         )));
     }
     let (cw, ccw) = centres(errors)?;
@@ -206,6 +219,16 @@ pub fn calibrate(
         })?;
     }
     super::loadable(&params)?;
+    let before = cw.0.hypot(cw.1).max(ccw.0.hypot(ccw.1));
+    let mut notes = vec![format!(
+        "centres of gravity: cw ({:+.4}, {:+.4}) m, ccw ({:+.4}, {:+.4}) m; first-order α = {:+.5} rad, β = {:+.5} rad, E_d = {:.5}, E_b = {:.5}",
+        cw.0, cw.1, ccw.0, ccw.1, alpha, beta, first_e_d, first_e_b
+    )];
+    if misfit > 0.5 * before {
+        notes.push(format!(
+            "the corrected robot explains little of the return errors ({misfit:.3} m of {before:.3} m are left): they are not mostly the systematic errors UMBmark corrects; check cw/ccw and that (x, y) is each run's true end point"
+        ));
+    }
     Ok(Calibration {
         method: "umbmark",
         estimates: vec![
@@ -240,13 +263,10 @@ pub fn calibrate(
                 unit: "m",
             },
         ],
-        residual: Some((cw.0.hypot(cw.1).max(ccw.0.hypot(ccw.1)), misfit)),
+        residual: Some((before, misfit)),
         residual_unit: "E_max,syst, m (after: what the square model leaves unexplained)",
         params,
-        notes: vec![format!(
-            "centres of gravity: cw ({:+.4}, {:+.4}) m, ccw ({:+.4}, {:+.4}) m; first-order α = {:+.5} rad, β = {:+.5} rad, E_d = {:.5}, E_b = {:.5}",
-            cw.0, cw.1, ccw.0, ccw.1, alpha, beta, first_e_d, first_e_b
-        )],
+        notes,
     })
 }
 
