@@ -331,14 +331,28 @@ fn parse_general(field: &[u8], unit: TimeUnit) -> Option<Stamp> {
     }
     if i < rest.len() {
         // The exponent.
-        let exp = std::str::from_utf8(&rest[i + 1..])
-            .ok()?
-            .parse::<i32>()
-            .ok()?;
-        if exp.abs() > 400 {
-            return (mantissa == 0).then_some(Stamp(0));
+        // The exponent, saturated: beyond ±400 the value is 0 or too large
+        // whatever the digits (found by fuzzing: `1e-2147483648` overflowed).
+        let digits = &rest[i + 1..];
+        let (negative_exp, digits) = match digits.split_first() {
+            Some((b'-', d)) => (true, d),
+            Some((b'+', d)) => (false, d),
+            _ => (false, digits),
+        };
+        if digits.is_empty() || !digits.iter().all(u8::is_ascii_digit) {
+            return None;
         }
-        scale += exp;
+        let magnitude = digits
+            .iter()
+            .fold(0i32, |e, &d| (e * 10 + i32::from(d - b'0')).min(10_000));
+        if magnitude > 400 {
+            return if negative_exp || mantissa == 0 {
+                Some(Stamp(0))
+            } else {
+                None
+            };
+        }
+        scale += if negative_exp { -magnitude } else { magnitude };
     }
     let scale = scale + unit.exponent();
     let magnitude: u128 = if scale >= 0 {
@@ -450,6 +464,9 @@ mod tests {
         }
         // Ties round to even, digits below them break ties upwards.
         for (text, ns) in [
+            ("1e-2147483648", 0),
+            ("1e-401", 0),
+            ("0e999999999999", 0),
             ("0.0000000005", 0),
             ("0.0000000015", 2),
             ("0.00000000050001", 1),
