@@ -76,8 +76,8 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
         if let Some(r) = requested {
             outln!(
                 "requested     v = {} m/s, omega = {} rad/s",
-                crate::units::show(r.v),
-                crate::units::show(r.omega)
+                duckiebot::Shown(r.v),
+                duckiebot::Shown(r.omega)
             )?;
         }
         outln!(

@@ -191,7 +191,7 @@ pub fn positive(name: &str, v: f64) -> Result<f64, CliError> {
     } else {
         Err(CliError::input(anyhow::anyhow!(
             "--{name} must be a number greater than zero, got {}",
-            units::show(v)
+            duckiebot::Shown(v)
         )))
     }
 }
@@ -203,7 +203,7 @@ pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
     } else {
         Err(CliError::input(anyhow::anyhow!(
             "--{name} must be a finite number, got {}",
-            units::show(v)
+            duckiebot::Shown(v)
         )))
     }
 }

@@ -102,7 +102,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     if !(args.max_gap.is_finite() && (0.0..=MAX_GAP_LIMIT).contains(&args.max_gap)) {
         return Err(CliError::input(anyhow::anyhow!(
             "--max-gap must be a number of seconds from 0 to {MAX_GAP_LIMIT}, got {}",
-            crate::units::show(args.max_gap)
+            duckiebot::Shown(args.max_gap)
         )));
     }
     let config = OdometryConfig {

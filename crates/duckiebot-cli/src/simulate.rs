@@ -134,7 +134,7 @@ fn true_robot(args: &SimulateArgs) -> Result<RobotParams, CliError> {
         if !(2e-3..=20.0).contains(&b) {
             return Err(bad(format!(
                 "--baseline must lie in 0.002 to 20 m, got {}",
-                crate::units::show(b)
+                duckiebot::Shown(b)
             )));
         }
         p.half_axle = b / 2.0;
@@ -338,11 +338,12 @@ impl Size {
 
     /// Refuses a run beyond the limits, saying what it would be.
     fn check(&self, args: &SimulateArgs) -> Result<u64, CliError> {
-        use crate::units::{show, show_size};
+        use crate::units::show_size;
+        use duckiebot::Shown;
         if self.steps > args.max_steps as f64 {
             return Err(bad(format!(
                 "this run would take {} steps (--duration / --dt), more than the limit of {}: give a larger --dt or a shorter --duration, or raise --max-steps",
-                show(self.steps),
+                Shown(self.steps),
                 args.max_steps
             )));
         }
@@ -350,8 +351,8 @@ impl Size {
             return Err(bad(format!(
                 "this run would write about {} ({} truth rows, {} encoder messages), more than the limit of {}: lower --truth-rate or --encoder-rate, shorten --duration, or raise --max-output",
                 show_size(self.bytes),
-                show(self.truth_rows),
-                show(self.events),
+                Shown(self.truth_rows),
+                Shown(self.events),
                 show_size(args.max_output as f64)
             )));
         }
@@ -422,7 +423,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if args.torque_disturbance.abs() > MAX_TORQUE_DISTURBANCE {
         return Err(bad(format!(
             "--torque-disturbance must lie within ±{MAX_TORQUE_DISTURBANCE} N·m, got {}",
-            crate::units::show(args.torque_disturbance)
+            duckiebot::Shown(args.torque_disturbance)
         )));
     }
     let flaws = Imperfections {
@@ -439,13 +440,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if !(args.encoder_rate > 0.0 && args.encoder_rate <= 1e4) {
         return Err(bad(format!(
             "--encoder-rate must be a number of Hz in (0, 10000], got {}",
-            crate::units::show(args.encoder_rate)
+            duckiebot::Shown(args.encoder_rate)
         )));
     }
     if !(args.truth_rate > 0.0 && args.truth_rate.is_finite()) {
         return Err(bad(format!(
             "--truth-rate must be a positive number of Hz, got {}",
-            crate::units::show(args.truth_rate)
+            duckiebot::Shown(args.truth_rate)
         )));
     }
     let log = EncoderLog {
@@ -490,8 +491,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     if dt > duration {
         return Err(bad(format!(
             "--dt {} s is longer than the run ({} s): nothing would be simulated",
-            crate::units::show(dt),
-            crate::units::show(duration)
+            duckiebot::Shown(dt),
+            duckiebot::Shown(duration)
         )));
     }
     let steps = Size::of(args, duration, dt).check(args)?;

@@ -117,14 +117,3 @@ pub fn parse_angle(text: &str) -> Result<f64, String> {
         "an angle",
     )
 }
-
-/// A number for a message: plain when it reads well, else in e-notation
-/// (`1e300`, not three hundred digits).
-pub fn show(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e7).contains(&a) || !v.is_finite() {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}

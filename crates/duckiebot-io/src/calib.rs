@@ -34,17 +34,8 @@ pub fn read_wheel_angles(
     };
     let format = log.format();
     let refused = |(i, e): (usize, OdometryError)| {
-        let field = match e {
-            OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. }
-                if format == LogFormat::Paired =>
-            {
-                wheel
-            }
-            OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. } => "ticks",
-            _ => "t",
-        };
         let (file, line) = &lines[i];
-        InputError::at(file, Some(*line), Some(field), e.to_string())
+        crate::pipeline::refused(file, *line, format, e)
     };
     let secs = |t: Stamp| t.seconds_since(origin);
     let angles = match format {

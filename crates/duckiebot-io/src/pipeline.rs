@@ -334,6 +334,26 @@ impl<R: Read> EncoderSource for WheelPair<R> {
     }
 }
 
+/// A sample the model refused, as an error at `line` of `file` naming
+/// the column: the wheel's count (`left`/`right` in a paired log, `ticks`
+/// in an event log) or the time.
+pub(crate) fn refused(
+    file: &std::path::Path,
+    line: u64,
+    format: LogFormat,
+    e: OdometryError,
+) -> InputError {
+    let field = match (&e, format) {
+        (
+            OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
+            LogFormat::Paired,
+        ) => wheel,
+        (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
+        _ => "t",
+    };
+    InputError::at(file, Some(line), Some(field), e.to_string())
+}
+
 /// Rows per block handed to [`PairedOdometry::push_all`].
 const BLOCK: usize = 4096;
 
@@ -364,22 +384,6 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
         failed: None,
     };
     let format = log.format();
-    let refused = |log: &S, e: OdometryError| {
-        let field = match (&e, format) {
-            (
-                OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
-                LogFormat::Paired,
-            ) => wheel,
-            (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
-            _ => "t",
-        };
-        PipelineError::Input(InputError::at(
-            log.file(),
-            Some(log.line()),
-            Some(field),
-            e.to_string(),
-        ))
-    };
     // Times in the file's own terms: a row earlier than the one before is
     // refused here, exactly, before the model sees seconds.
     let mut previous: Option<Stamp> = None;
@@ -423,19 +427,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                         None => break,
                     }
                 }
-                let at_line = |i: usize, e: OdometryError| {
-                    let field = match &e {
-                        OdometryError::Count { wheel, .. }
-                        | OdometryError::ImplausibleSpeed { wheel, .. } => wheel,
-                        _ => "t",
-                    };
-                    PipelineError::Input(InputError::at(
-                        log.file(),
-                        Some(lines[i]),
-                        Some(field),
-                        e.to_string(),
-                    ))
-                };
+                let at_line = |i: usize, e| refused(log.file(), lines[i], format, e);
                 if config.noise.is_some() {
                     for (i, &(t, l, r)) in block.iter().enumerate() {
                         let s = odo.push(t, l, r).map_err(|e| at_line(i, e))?;
@@ -467,7 +459,8 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                     unreachable!("an event log yields events")
                 };
                 let secs = in_order(log, t)?;
-                odo.push(secs, wheel, ticks).map_err(|e| refused(log, e))?;
+                odo.push(secs, wheel, ticks)
+                    .map_err(|e| refused(log.file(), log.line(), format, e))?;
                 seen[wheel.index()] = true;
                 pending.push_back(t);
                 while let Some(s) = odo.pop_ready() {

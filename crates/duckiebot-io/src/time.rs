@@ -17,13 +17,6 @@ use std::fmt;
 pub struct Stamp(pub i64);
 
 impl Stamp {
-    /// From a ROS stamp (sec, nsec).
-    pub fn from_sec_nsec(sec: i64, nsec: u32) -> Option<Self> {
-        sec.checked_mul(1_000_000_000)?
-            .checked_add(i64::from(nsec))
-            .map(Stamp)
-    }
-
     /// From seconds (a simulator's clock), rounded to the nanosecond;
     /// `None` if not finite or beyond ±292 years.
     pub fn from_secs_f64(t: f64) -> Option<Self> {
@@ -44,22 +37,6 @@ impl Stamp {
         Stamp(self.0.saturating_add(ns.clamp(-9.2e18, 9.2e18) as i64))
     }
 
-    /// Seconds since the clock's zero, for messages only (lossy).
-    pub fn as_secs_f64(self) -> f64 {
-        self.0 as f64 / 1e9
-    }
-}
-
-impl fmt::Display for Stamp {
-    /// Decimal seconds, exact: `12.0`, `0.033333333`, `-0.5`,
-    /// `1700000000.123456789`.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let mut buf = [0u8; 32];
-        f.write_str(self.format(&mut buf))
-    }
-}
-
-impl Stamp {
     /// Writes decimal seconds into `buf` (no allocation) and returns them.
     pub fn format<'a>(&self, buf: &'a mut [u8; 32]) -> &'a str {
         let n = self.write_decimal(buf);
@@ -98,6 +75,15 @@ impl Stamp {
             end -= 1;
         }
         end
+    }
+}
+
+impl fmt::Display for Stamp {
+    /// Decimal seconds, exact: `12.0`, `0.033333333`, `-0.5`,
+    /// `1700000000.123456789`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut buf = [0u8; 32];
+        f.write_str(self.format(&mut buf))
     }
 }
 
