@@ -432,6 +432,29 @@ pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
 /// content.
 type Rows<T> = Vec<(u64, u64, T)>;
 
+/// A topic's messages with the times used: the header stamps, or the
+/// recorder's receive times when asked (`receive`) or when every header
+/// stamp is zero (then with a warning).
+fn stamped<'a, T: Copy>(
+    rows: &'a [(u64, u64, T)],
+    receive: bool,
+    topic: &Option<String>,
+    warnings: &mut Vec<String>,
+) -> impl Iterator<Item = (Stamp, T)> + 'a {
+    let unset = !receive && !rows.is_empty() && rows.iter().all(|r| r.0 == 0);
+    if unset {
+        warnings.push(format!(
+            "topic '{}': every header stamp is zero; using the recorder's receive times",
+            topic.as_deref().unwrap_or_default()
+        ));
+    }
+    let receive = receive || unset;
+    rows.iter().map(move |&(h, r, c)| {
+        let ns = if receive { r } else { h };
+        (Stamp(i64::try_from(ns).unwrap_or(i64::MAX)), c)
+    })
+}
+
 /// Reads the encoder, command and ground-truth topics of a log.
 pub(crate) fn extract_of(
     path: &Path,
@@ -579,48 +602,22 @@ pub(crate) fn extract_of(
     }
     // Header stamps, or receive times when asked or when a topic never
     // set its header stamps.
-    let names = [&left, &right, &cmd, &truth].map(|t| t.clone().unwrap_or_default());
-    let mut warnings = Vec::new();
-    let mut receive = |k: usize, header: &mut dyn Iterator<Item = u64>| -> bool {
-        if sel.use_receive_time {
-            return true;
-        }
-        let (mut any, mut all_zero) = (false, true);
-        for h in header {
-            any = true;
-            if h != 0 {
-                all_zero = false;
-                break;
-            }
-        }
-        let zero = any && all_zero;
-        if zero {
-            warnings.push(format!(
-                "topic '{}': every header stamp is zero; using the recorder's receive times",
-                names[k]
-            ));
-        }
-        zero
-    };
-    let time = |receive: bool, h: u64, r: u64| {
-        Stamp(i64::try_from(if receive { r } else { h }).unwrap_or(i64::MAX))
-    };
-    for (k, (rows, wheel)) in wheels.iter().zip([Wheel::Left, Wheel::Right]).enumerate() {
-        let rx = receive(k, &mut rows.iter().map(|r| r.0));
+    let mut w = Vec::new();
+    let rx = sel.use_receive_time;
+    for (rows, (wheel, topic)) in wheels
+        .iter()
+        .zip([(Wheel::Left, &left), (Wheel::Right, &right)])
+    {
         out.events
-            .extend(rows.iter().map(|&(h, r, c)| (time(rx, h, r), wheel, c)));
+            .extend(stamped(rows, rx, topic, &mut w).map(|(t, c)| (t, wheel, c)));
     }
-    let rx = receive(2, &mut commands.iter().map(|r| r.0));
-    out.commands = commands
-        .iter()
-        .map(|&(h, r, (a, b))| (time(rx, h, r), a, b))
+    out.commands = stamped(&commands, rx, &cmd, &mut w)
+        .map(|(t, (a, b))| (t, a, b))
         .collect();
-    let rx = receive(3, &mut poses.iter().map(|r| r.0));
-    out.truth = poses
-        .iter()
-        .map(|&(h, r, (x, y, th))| (time(rx, h, r), x, y, th))
+    out.truth = stamped(&poses, rx, &truth, &mut w)
+        .map(|(t, (x, y, th))| (t, x, y, th))
         .collect();
-    out.warnings = warnings;
+    out.warnings = w;
     // Messages are recorded as received; order them by the times used
     // (stable: messages of one stamp keep their order).
     out.events.sort_by_key(|e| e.0);

@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 /// MCAP file with the `mcap` feature), by its first bytes. A file that
 /// cannot be opened is not one (reading it as CSV then says why).
 pub fn is_log(path: &Path) -> bool {
-    matches!(sniff(path), Ok(Format::Bag))
-        || (cfg!(feature = "mcap") && matches!(sniff(path), Ok(Format::Mcap)))
+    // One look at the file (an MCAP file counts only with the feature).
+    matches!(sniff(path), Ok(f) if f == Format::Bag || (f == Format::Mcap && cfg!(feature = "mcap")))
 }
 
 /// The topics of a log.

@@ -331,27 +331,34 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
     ))
 }
 
+/// What makes two planned outputs the same.
+#[derive(PartialEq)]
+enum Key {
+    Stdout,
+    File(Identity),
+    New(PathBuf),
+}
+
 /// Checks a run's planned output files before any work starts: each can be
 /// written (see [`classify`]), none is an input, no two are the same file,
 /// and at most one is standard output.
 pub fn check_planned<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<(), OutputError> {
-    let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
+    let mut seen: Vec<(Key, &Path)> = Vec::new();
     for path in outputs {
         let kind = classify(path)?;
         let key = match kind {
-            Kind::Stdout => PathBuf::from("-"),
+            Kind::Stdout => Key::Stdout,
             // An existing file by its identity (hard links meet), a new
             // one by where it will be.
             Kind::Replace { target } => match regular_identity(&target) {
-                #[cfg(unix)]
-                Some(id) => PathBuf::from(format!("\0{}:{}", id.dev_ino.0, id.dev_ino.1)),
-                _ => target,
+                Some(id) => Key::File(id),
+                None => Key::New(target),
             },
             // Two outputs into /dev/null are fine.
             Kind::Into => continue,
         };
         if let Some((_, first)) = seen.iter().find(|(k, _)| *k == key) {
-            let why = if key.as_os_str() == "-" {
+            let why = if key == Key::Stdout {
                 format!(
                     "standard output is already taken by another output ({}); name a file for one of them",
                     first.display()
@@ -507,22 +514,23 @@ impl Output {
     pub fn commit(mut self) -> Result<(), OutputError> {
         let path = self.path.clone();
         let failed = |e| OutputError::io(&path, e);
+        self.writer().flush().map_err(failed)?;
+        if let Inner::Temp { tmp, target, .. } = &mut self.inner {
+            let tmp = tmp.take().expect("committed once");
+            let mut r = registry();
+            let name = tmp.to_path_buf();
+            tmp.persist(&*target).map_err(|e| failed(e.error))?;
+            r.temps.retain(|t| *t != name);
+        }
+        Ok(())
+    }
+
+    /// Where the bytes go.
+    fn writer(&mut self) -> &mut dyn Write {
         match &mut self.inner {
-            Inner::Stdout(w) => w.flush().map_err(failed),
-            Inner::Into(w) => w.flush().map_err(failed),
-            Inner::Temp {
-                writer,
-                tmp,
-                target,
-            } => {
-                writer.flush().map_err(failed)?;
-                let tmp = tmp.take().expect("committed once");
-                let mut r = registry();
-                let name = tmp.to_path_buf();
-                tmp.persist(&*target).map_err(|e| failed(e.error))?;
-                r.temps.retain(|t| *t != name);
-                Ok(())
-            }
+            Inner::Stdout(w) => w,
+            Inner::Temp { writer, .. } => writer,
+            Inner::Into(w) => w,
         }
     }
 }
@@ -539,25 +547,13 @@ impl Drop for Output {
 
 impl Write for Output {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        match &mut self.inner {
-            Inner::Stdout(w) => w.write(buf),
-            Inner::Temp { writer, .. } => writer.write(buf),
-            Inner::Into(w) => w.write(buf),
-        }
+        self.writer().write(buf)
     }
     fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
-        match &mut self.inner {
-            Inner::Stdout(w) => w.write_all(buf),
-            Inner::Temp { writer, .. } => writer.write_all(buf),
-            Inner::Into(w) => w.write_all(buf),
-        }
+        self.writer().write_all(buf)
     }
     fn flush(&mut self) -> io::Result<()> {
-        match &mut self.inner {
-            Inner::Stdout(w) => w.flush(),
-            Inner::Temp { writer, .. } => writer.flush(),
-            Inner::Into(w) => w.flush(),
-        }
+        self.writer().flush()
     }
 }
 
