@@ -31,7 +31,7 @@ impl DemoArgs {
     /// The files this writes (checked as they are written: there are many;
     /// the folder itself now).
     pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
-        crate::check_folder(&self.out)?;
+        duckiebot_io::output::check_dir(&self.out)?;
         Ok(vec![self.out.join("report.html")])
     }
 }

@@ -81,7 +81,7 @@ impl LogsCommand {
         Ok(match self {
             LogsCommand::Info { .. } => vec![],
             LogsCommand::Export { out, .. } => {
-                crate::check_folder(out)?;
+                duckiebot_io::output::check_dir(out)?;
                 EXPORTED.iter().map(|f| out.join(f)).collect()
             }
         })

@@ -295,8 +295,3 @@ fn main() -> ExitCode {
         }
     }
 }
-
-/// Refuses, before any work, an output folder that cannot be one.
-pub fn check_folder(dir: &Path) -> Result<(), CliError> {
-    Ok(duckiebot_io::output::check_dir(dir)?)
-}

@@ -12,7 +12,7 @@ use anyhow::anyhow;
 use clap::Args;
 use duckiebot::{
     Command, Direction, EncoderBank, EncoderLog, Imperfections, Integrator, ModelKind, Output,
-    RobotParams, Scenario, Schedule, Simulator, TruthSample, run,
+    RobotParams, Scenario, Schedule, Simulator, TimeConstant, TruthSample, run,
 };
 use duckiebot_io::{
     BackgroundWriter, CommandInput, CsvOut, OutputError, Stamp, read_commands, write_file,
@@ -257,7 +257,7 @@ impl SimulateArgs {
         Ok(if self.is_mcap() {
             vec![self.out.clone(), self.out.with_extension("svg")]
         } else {
-            crate::check_folder(&self.out)?;
+            duckiebot_io::output::check_dir(&self.out)?;
             ["truth.csv", "encoders.csv", "trajectory.svg"]
                 .iter()
                 .map(|f| self.out.join(f))
@@ -365,16 +365,10 @@ impl Size {
 fn check_step(
     model: ModelKind,
     integrator: &Integrator,
-    params: &RobotParams,
+    fastest: Option<TimeConstant>,
     dt: f64,
 ) -> Result<(), CliError> {
-    let (Some(limit), Some(fastest)) = (
-        integrator.stability_limit(),
-        model
-            .time_constants(params)
-            .into_iter()
-            .min_by(|a, b| a.seconds.total_cmp(&b.seconds)),
-    ) else {
+    let (Some(limit), Some(fastest)) = (integrator.stability_limit(), fastest) else {
         return Ok(());
     };
     if dt > limit * fastest.seconds {
@@ -496,7 +490,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         )));
     }
     let steps = Size::of(args, duration, dt).check(args)?;
-    check_step(args.model, &integrator, &params, dt)?;
+    let fastest = args.model.shortest_time_constant(&params);
+    check_step(args.model, &integrator, fastest, dt)?;
     let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
         .map_err(CliError::input)?;
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
@@ -568,11 +563,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     // A run that diverges does so because of what it was given: a step
     // too long for the model's time constants, or the robot's physics.
     result.map_err(|e| {
-        let fastest = args
-            .model
-            .time_constants(&params)
-            .into_iter()
-            .min_by(|a, b| a.seconds.total_cmp(&b.seconds));
         let why = match fastest {
             Some(c) if dt > c.seconds / 10.0 => format!(
                 "the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",

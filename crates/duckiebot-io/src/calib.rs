@@ -78,15 +78,10 @@ pub fn read_return_errors(input: impl Read, file: &Path) -> Result<Vec<ReturnErr
     let (Some(cd), Some(cx), Some(cy)) =
         (table.find("direction"), table.find("x"), table.find("y"))
     else {
-        return Err(InputError::at(
-            file,
-            Some(1),
-            None,
-            format!(
-                "unknown header '{}': expected 'direction,x,y'",
-                table.header_text()
-            ),
-        ));
+        return Err(table.header_error(format!(
+            "unknown header '{}': expected 'direction,x,y'",
+            table.header_text()
+        )));
     };
     let mut out = Vec::new();
     while table.next()? {
@@ -141,10 +136,7 @@ pub fn read_motor_log(
     use duckiebot::calibration::motor::MotorSample;
     let mut table = CsvTable::new(input, file, "'t,command,speed' or 't,command,ticks'")?;
     let unknown = |table: &CsvTable<_>| {
-        InputError::at(
-            file,
-            Some(1),
-            None,
+        table.header_error(
             format!(
                 "unknown header '{}': expected 't,command,speed' or 't,command,ticks' (and optionally 'current')",
                 table.header_text()

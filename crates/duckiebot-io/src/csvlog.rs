@@ -102,6 +102,11 @@ impl<R: Read> CsvTable<R> {
         })
     }
 
+    /// An error about the header (line 1).
+    pub(crate) fn header_error(&self, message: impl Into<String>) -> InputError {
+        InputError::at(&self.file, Some(1), None, message)
+    }
+
     pub(crate) fn find(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name.as_bytes())
     }
@@ -430,21 +435,13 @@ impl<R: Read> EncoderCsv<R> {
         } else if let Some((_, name)) = table.find_any(&["ticks", "field.data", "field.count"]) {
             (LogFormat::OneWheel, [name, name])
         } else {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
-                format!(
-                    "unknown header '{}': expected {ENCODER_HEADERS}",
-                    table.header_text()
-                ),
-            ));
+            return Err(table.header_error(format!(
+                "unknown header '{}': expected {ENCODER_HEADERS}",
+                table.header_text()
+            )));
         };
         let Some(time) = table.time_column(unit, true)? else {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
+            return Err(table.header_error(
                 "the header has no column 't' (or rostopic's 'field.header.stamp' or '%time')",
             ));
         };
@@ -672,10 +669,7 @@ impl Truth {
             table.find_any(&X),
             table.find_any(&Y),
         ) else {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
+            return Err(table.header_error(
                 format!(
                     "unknown header '{}': expected 't,x,y' or 't,x,y,theta' (or qx,qy,qz,qw; or a rostopic echo -p of a pose)",
                     table.header_text()
@@ -683,12 +677,7 @@ impl Truth {
             ));
         };
         let Some(time) = time else {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
-                "the header has no column 't'",
-            ));
+            return Err(table.header_error("the header has no column 't'"));
         };
         let heading = if let Some((c, _)) = table.find_any(&THETA) {
             Heading::Theta(c)
@@ -866,10 +855,7 @@ pub fn read_commands(
         && pair("v", "omega").is_none()
         && pair("left", "right").is_some()
     {
-        return Err(InputError::at(
-            file,
-            Some(1),
-            None,
+        return Err(table.header_error(
             "--input twist reads 't,v,omega', and this file has 't,left,right' (duty cycles, voltages or wheel speeds: give --input for those)",
         ));
     }
@@ -882,10 +868,7 @@ pub fn read_commands(
         (_, Some(c), _) => (c, ["v", "omega"], CommandInput::Twist),
         (_, _, Some(c)) => (c, ["field.vel_left", "field.vel_right"], CommandInput::Duty),
         _ => {
-            return Err(InputError::at(
-                file,
-                Some(1),
-                None,
+            return Err(table.header_error(
                 format!(
                     "unknown header '{}': expected 't,left,right' (with --input duty, voltage or wheel-speed) or 't,v,omega' (a twist)",
                     table.header_text()
@@ -894,12 +877,7 @@ pub fn read_commands(
         }
     };
     let Some(time) = table.time_column(unit, false)? else {
-        return Err(InputError::at(
-            file,
-            Some(1),
-            None,
-            "the header has no column 't'",
-        ));
+        return Err(table.header_error("the header has no column 't'"));
     };
     let mut out: Vec<(Stamp, Command)> = Vec::new();
     while table.next()? {

@@ -15,6 +15,13 @@ fn duckiebot(args: &[&str], dir: &Path) -> Output {
         .expect("runs")
 }
 
+/// A file of the repository's `fixtures/`.
+fn fixture(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(name)
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -717,7 +724,7 @@ fn issue_4_calibrate_motor_from_a_step_log() {
 fn issue_5_bags_read_like_their_exported_csv() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
     let out = duckiebot(&["logs", "info", bag], d);
     assert!(out.status.success(), "{}", text(&out.stderr));
@@ -771,9 +778,8 @@ fn issue_5_bags_read_like_their_exported_csv() {
 fn issue_5_mcap_reads_like_the_bag() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
     let run = |name: &str, out: &str| {
-        let f = fixtures.join(name);
+        let f = fixture(name);
         let o = duckiebot(&["odometry", f.to_str().unwrap(), "--out", out], d);
         assert!(o.status.success(), "{name}: {}", text(&o.stderr));
         std::fs::read(d.join(out)).unwrap()
@@ -792,7 +798,7 @@ fn issue_5_mcap_reads_like_the_bag() {
 fn issue_5_odometry_writes_mcap_for_foxglove() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let bag = fixture("duckie.bag");
     let out = duckiebot(&["odometry", bag.to_str().unwrap(), "--out", "run.mcap"], d);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
@@ -869,11 +875,10 @@ fn pose_rows(path: &Path) -> Vec<Vec<f64>> {
 fn issue_8_stamps_lose_nothing_in_any_time_base() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
     // The same events: a bag (ROS stamps), its CSV in epoch seconds, and
     // the CSV in seconds from zero (1700000000 s taken off the whole
     // seconds, the fraction's digits kept as they are).
-    let epoch = std::fs::read_to_string(fixtures.join("duckie-encoders.csv")).unwrap();
+    let epoch = std::fs::read_to_string(fixture("duckie-encoders.csv")).unwrap();
     let zero: String = epoch
         .lines()
         .map(|l| match l.split_once('.') {
@@ -888,8 +893,8 @@ fn issue_8_stamps_lose_nothing_in_any_time_base() {
         "{zero}"
     );
     std::fs::write(d.join("zero.csv"), zero).unwrap();
-    let bag = fixtures.join("duckie.bag");
-    let csv = fixtures.join("duckie-encoders.csv");
+    let bag = fixture("duckie.bag");
+    let csv = fixture("duckie-encoders.csv");
     for (input, out) in [
         (bag.to_str().unwrap(), "bag.csv"),
         (csv.to_str().unwrap(), "epoch.csv"),

@@ -4,7 +4,7 @@
 //! byte-identical afterwards and that no file appeared but the row's
 //! outputs (no temporary file, no half result).
 
-use super::{duckiebot, text};
+use super::{duckiebot, fixture, text};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -32,7 +32,6 @@ fn truth() -> String {
 
 /// The folder every row starts from: name → content.
 fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
     let mut ns = String::from("t,wheel,ticks\n");
     for line in events().lines().skip(1) {
         let (t, rest) = line.split_once(',').unwrap();
@@ -140,13 +139,10 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
             } else {
                 "run.mcap"
             },
-            std::fs::read(fixtures.join(f)).unwrap(),
+            std::fs::read(fixture(f)).unwrap(),
         );
     }
-    m.insert(
-        "RUN-NO-EXT",
-        std::fs::read(fixtures.join("duckie.bag")).unwrap(),
-    );
+    m.insert("RUN-NO-EXT", std::fs::read(fixture("duckie.bag")).unwrap());
     m.insert("plain", b"a file\n".to_vec());
     // Found by an adversarial run (issue 8).
     m.insert("L.csv", b"t,ticks\n0,0\n0.1,5\n0.2,10\n".to_vec());

@@ -1,7 +1,7 @@
 //! Issue 8's output rule, end to end: standard output and error that fail,
 //! devices and FIFOs, interrupted runs, stale files.
 
-use super::{duckiebot, text};
+use super::{duckiebot, fixture, text};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -11,9 +11,8 @@ fn bin() -> Command {
 
 /// Every command that prints on standard output, with inputs made in `d`.
 fn printing_commands(d: &Path) -> Vec<Vec<String>> {
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
-    let bag = fixtures.join("duckie.bag").display().to_string();
-    let enc = fixtures.join("duckie-encoders.csv").display().to_string();
+    let bag = fixture("duckie.bag").display().to_string();
+    let enc = fixture("duckie-encoders.csv").display().to_string();
     std::fs::write(
         d.join("errors.csv"),
         "direction,x,y\ncw,0.12,0.05\ncw,0.11,0.06\nccw,-0.1,0.02\nccw,-0.09,0.03\n",
@@ -129,7 +128,7 @@ fn issue_8_a_full_disk_is_exit_1_with_a_message() {
         );
     }
     // Standard error full: the summary cannot be written; exit 1, no panic.
-    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let enc = fixture("duckie-encoders.csv");
     let out = bin()
         .arg("odometry")
         .arg(&enc)
@@ -147,7 +146,7 @@ fn issue_8_devices_fifos_and_links_are_written_into() {
     use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let enc = fixture("duckie-encoders.csv");
     let enc = enc.to_str().unwrap();
     // A character device like /dev/null, made here (never the real /dev).
     let made = Command::new("mknod")
@@ -290,7 +289,7 @@ fn issue_8_an_interrupted_run_leaves_nothing_behind() {
 fn issue_8_an_export_leaves_no_stale_file() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie.bag");
+    let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
     assert!(
         duckiebot(&["logs", "export", bag, "--out", "x"], d)
@@ -323,7 +322,7 @@ fn issue_8_an_export_leaves_no_stale_file() {
 fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let enc = fixture("duckie-encoders.csv");
     std::fs::copy(&enc, d.join("in.csv")).unwrap();
     let before = std::fs::read(d.join("in.csv")).unwrap();
     // `duckiebot odometry in.csv >> in.csv`
@@ -376,7 +375,7 @@ fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
 fn issue_8_a_log_on_standard_input_is_read_whole() {
     // The format is told by content, but a pipe is not read ahead: its
     // first bytes would be lost to the CSV reader.
-    let enc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-encoders.csv");
+    let enc = fixture("duckie-encoders.csv");
     let dir = tempfile::tempdir().unwrap();
     let out = bin()
         .args(["odometry", "/dev/stdin"])

@@ -153,6 +153,14 @@ pub struct TimeConstant {
 }
 
 impl ModelKind {
+    /// The shortest of [`ModelKind::time_constants`]: what bounds an
+    /// explicit integrator's step (`None` for the kinematic model).
+    pub fn shortest_time_constant(self, params: &RobotParams) -> Option<TimeConstant> {
+        self.time_constants(params)
+            .into_iter()
+            .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
+    }
+
     /// The model's time constants near rest (SPEC §6–8): an explicit
     /// integrator is stable only with steps below a few of the shortest
     /// (see [`crate::Integrator::stability_limit`]). With the quasi-static

@@ -597,11 +597,7 @@ fn issue_8_time_constants_bound_the_explicit_step() {
     // itself: a step 10 % below the limit settles, 10 % above it diverges.
     let p = RobotParams::db21m();
     for kind in [ModelKind::Pwm, ModelKind::DcMotor, ModelKind::Dynamic] {
-        let fastest = kind
-            .time_constants(&p)
-            .into_iter()
-            .map(|c| c.seconds)
-            .fold(f64::INFINITY, f64::min);
+        let fastest = kind.shortest_time_constant(&p).unwrap().seconds;
         for integrator in [Integrator::Euler, Integrator::Rk4] {
             let limit = integrator.stability_limit().unwrap() * fastest;
             let run = |dt: f64| {
