@@ -19,10 +19,19 @@ pub fn read_wheel_angles(
     log: &mut impl EncoderSource,
     params: &RobotParams,
 ) -> Result<(WheelAngles, Stamp), InputError> {
-    let (mut rows, mut lines) = (Vec::new(), Vec::new());
+    // Each row's file (by index: one or two files) and line, for errors.
+    let (mut rows, mut lines, mut files) =
+        (Vec::new(), Vec::new(), Vec::<std::path::PathBuf>::new());
     while let Some(row) = log.next_row()? {
         rows.push(row);
-        lines.push((log.file().to_owned(), log.line()));
+        let k = match files.iter().position(|f| f == log.file()) {
+            Some(k) => k,
+            None => {
+                files.push(log.file().to_owned());
+                files.len() - 1
+            }
+        };
+        lines.push((k, log.line()));
     }
     let Some(origin) = rows.first().map(EncoderRow::t) else {
         return Err(InputError::at(
@@ -34,8 +43,8 @@ pub fn read_wheel_angles(
     };
     let format = log.format();
     let refused = |(i, e): (usize, OdometryError)| {
-        let (file, line) = &lines[i];
-        crate::pipeline::refused(file, *line, format, e)
+        let (k, line) = lines[i];
+        crate::pipeline::refused(&files[k], line, format, e)
     };
     let secs = |t: Stamp| t.seconds_since(origin);
     let angles = match format {
