@@ -9,6 +9,6 @@ fuzz_target!(|data: &[u8]| {
     let mut bytes = b"#ROSBAG V2.0\n".to_vec();
     bytes.extend_from_slice(data);
     std::fs::write(&path, &bytes).expect("write");
-    let _ = duckiebot_io::bag::info(&path);
-    let _ = duckiebot_io::bag::extract(&path, &duckiebot_io::bag::Selection::default());
+    let _ = duckiebot_io::log::info(&path);
+    let _ = duckiebot_io::log::extract(&path, &duckiebot_io::log::Selection::default());
 });

@@ -3,10 +3,10 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    use duckiebot_io::bag::*;
-    for tp in [ENCODER, WHEELS_CMD, TWIST, POSE2D, POSE_STAMPED, ODOMETRY] {
-        let _ = decode(tp, data);
-        let _ = duckiebot_io::mcapfile::decode_cdr(tp, data);
-        let _ = duckiebot_io::mcapfile::decode_json(tp, data);
+    use duckiebot_io::log::*;
+    for tp in [ENCODER, ENCODER_OLD, WHEELS_CMD, TWIST, POSE2D, POSE_STAMPED, ODOMETRY] {
+        for encoding in [Encoding::Ros1, Encoding::Cdr, Encoding::Json] {
+            let _ = decode(encoding, tp, data);
+        }
     }
 });

@@ -6,6 +6,6 @@ fuzz_target!(|data: &[u8]| {
     let dir = tempfile::tempdir().expect("temporary folder");
     let path = dir.path().join("fuzz.mcap");
     std::fs::write(&path, data).expect("write");
-    let _ = duckiebot_io::logfile::info(&path);
-    let _ = duckiebot_io::logfile::extract(&path, &duckiebot_io::bag::Selection::default());
+    let _ = duckiebot_io::log::info(&path);
+    let _ = duckiebot_io::log::extract(&path, &duckiebot_io::log::Selection::default());
 });

@@ -3,8 +3,7 @@
 
 use crate::{CliError, errln, outln, write_csv};
 use clap::{Args, Subcommand};
-use duckiebot_io::bag::Selection;
-use duckiebot_io::logfile::{extract, info};
+use duckiebot_io::log::{Selection, extract, info};
 use std::path::{Path, PathBuf};
 
 /// How logs are read, shared by every command that reads one: topic
@@ -153,29 +152,29 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 Ok(())
             };
             export("encoders.csv", "t,wheel,ticks", x.events.len(), &|w| {
-                for &(t, wheel, ticks) in &x.events {
-                    w.stamp(t).text(wheel.name()).int(ticks).end()?;
+                for e in &x.events {
+                    w.stamp(e.t).text(e.wheel.name()).int(e.count).end()?;
                 }
                 Ok(())
             })?;
             export("commands.csv", "t,left,right", x.commands.len(), &|w| {
-                for &(t, l, r) in &x.commands {
-                    w.stamp(t).float(l).float(r).end()?;
+                for c in &x.commands {
+                    w.stamp(c.t).float(c.duty.left).float(c.duty.right).end()?;
                 }
                 Ok(())
             })?;
             export("truth.csv", "t,x,y,theta", x.truth.len(), &|w| {
-                for &(t, px, py, th) in &x.truth {
-                    w.stamp(t).float(px).float(py).float(th).end()?;
+                for p in &x.truth {
+                    let (t, q) = (p.t, p.pose);
+                    w.stamp(t).float(q.x).float(q.y).float(q.theta).end()?;
                 }
                 Ok(())
             })?;
             for note in &notes {
                 errln!("{note}")?;
             }
-            let names = ["left encoder", "right encoder", "commands", "truth"];
-            for (name, topic) in names.iter().zip(&x.topics) {
-                errln!("{name:<14} {}", topic.as_deref().unwrap_or("(none)"))?;
+            for (name, topic) in x.topics.roles() {
+                errln!("{name:<14} {}", topic.unwrap_or("(none)"))?;
             }
             for note in x.encoder_note.iter().chain(&x.truth_note) {
                 errln!("note: {note}")?;

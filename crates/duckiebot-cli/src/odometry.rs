@@ -3,7 +3,9 @@
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{Pairing, PoseStep, WheelNoise};
-use duckiebot_io::logfile::{Encoders, is_log, open_encoders, read_truth};
+use duckiebot_io::log::{Tick, is_log};
+use duckiebot_io::logfile::{Encoders, open_encoders, read_truth};
+use duckiebot_io::mcapout::McapPoses;
 use duckiebot_io::{
     BackgroundWriter, CsvOut, EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output,
     OutputError, Truth, pose_header, run_odometry,
@@ -164,9 +166,13 @@ fn write_mcap(
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, CliError> {
     let failed = |e: std::io::Error| OutputError::io(path, e);
-    let mut out = duckiebot_io::mcapfile::McapPoses::create(path, "/duckiebot/odometry")?;
-    for &(t, w, c) in log.ticks() {
-        out.tick(t, w, c).map_err(failed)?;
+    let mut out = McapPoses::create(
+        path,
+        "/duckiebot/odometry",
+        config.params.ticks_per_revolution,
+    )?;
+    for &tick in log.ticks() {
+        out.tick(tick).map_err(failed)?;
     }
     let summary = run_odometry(log, &mut out, config, truth)?;
     out.commit()?;
@@ -176,7 +182,7 @@ fn write_mcap(
 /// An encoder source whose ticks can be copied into an MCAP output.
 trait AsTicks: EncoderSource {
     /// The events held in memory (none for a streamed CSV).
-    fn ticks(&self) -> &[(duckiebot_io::Stamp, duckiebot::Wheel, i64)] {
+    fn ticks(&self) -> &[Tick] {
         &[]
     }
 }
@@ -184,7 +190,7 @@ trait AsTicks: EncoderSource {
 impl<R: std::io::Read> AsTicks for EncoderCsv<R> {}
 
 impl AsTicks for Encoders {
-    fn ticks(&self) -> &[(duckiebot_io::Stamp, duckiebot::Wheel, i64)] {
+    fn ticks(&self) -> &[Tick] {
         match self {
             Encoders::Messages(m) => &m.events,
             _ => &[],

@@ -187,7 +187,7 @@ impl OutFile {
 #[allow(clippy::large_enum_variant)]
 enum Outputs {
     Csv { truth: OutFile, events: OutFile },
-    Mcap(duckiebot_io::mcapfile::McapPoses),
+    Mcap(duckiebot_io::mcapout::McapPoses),
 }
 
 impl Outputs {
@@ -223,7 +223,11 @@ impl Outputs {
             Outputs::Csv { events, .. } => {
                 events.csv.stamp(t).text(e.wheel.name()).int(e.count).end()
             }
-            Outputs::Mcap(m) => m.tick(t, e.wheel, e.count),
+            Outputs::Mcap(m) => m.tick(duckiebot_io::log::Tick {
+                t,
+                wheel: e.wheel,
+                count: e.count,
+            }),
         }
     }
 
@@ -272,9 +276,9 @@ fn read_schedule(
     args: &SimulateArgs,
     path: &Path,
 ) -> Result<(Vec<(f64, Command)>, Stamp), CliError> {
-    let rows: Vec<(Stamp, Command)> = if duckiebot_io::logfile::is_log(path) {
+    let rows: Vec<(Stamp, Command)> = if duckiebot_io::log::is_log(path) {
         // A log: its wheel commands (duty cycles).
-        let x = duckiebot_io::logfile::extract(path, &args.topics.selection())?;
+        let x = duckiebot_io::log::extract(path, &args.topics.selection())?;
         crate::console::warnings(x.warnings)?;
         if x.commands.is_empty() {
             return Err(bad(format!(
@@ -284,7 +288,7 @@ fn read_schedule(
         }
         x.commands
             .iter()
-            .map(|&(t, l, r)| (t, Command::Duty(l, r)))
+            .map(|c| (c.t, Command::Duty(c.duty.left, c.duty.right)))
             .collect()
     } else {
         let input = match args.input.as_str() {
@@ -497,7 +501,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
     let mcap = args.is_mcap();
     let mut outputs = if mcap {
-        let m = duckiebot_io::mcapfile::McapPoses::create(&args.out, "/duckiebot/truth")?;
+        let m = duckiebot_io::mcapout::McapPoses::create(
+            &args.out,
+            "/duckiebot/truth",
+            params.ticks_per_revolution,
+        )?;
         Outputs::Mcap(m)
     } else {
         duckiebot_io::output::prepare_dir(&args.out)?;

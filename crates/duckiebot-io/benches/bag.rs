@@ -2,7 +2,7 @@
 //! fixture bags (encoders, commands, poses), per chunk compression.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use duckiebot_io::bag::{Selection, extract, info};
+use duckiebot_io::log::{Selection, extract, info};
 use std::path::Path;
 use std::time::Duration;
 

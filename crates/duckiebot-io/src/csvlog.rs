@@ -30,8 +30,7 @@ use std::collections::VecDeque;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// The farthest a ground-truth position may lie from the origin, m.
-pub const MAX_POSITION: f64 = 1e9;
+pub use crate::input::MAX_POSITION;
 
 /// Rows read ahead to judge the unit of the time column.
 const LOOKAHEAD: usize = 64;
@@ -756,15 +755,19 @@ impl Truth {
 
     /// From poses already decoded (a bag's or an MCAP file's pose topic),
     /// in time order; `None` if there are none.
-    pub fn from_poses(poses: &[(Stamp, f64, f64, f64)]) -> Option<Self> {
-        if poses.is_empty() {
-            return None;
+    pub fn from_poses(poses: impl IntoIterator<Item = (Stamp, Pose2)>) -> Option<Self> {
+        let (mut t, mut x, mut y, mut theta) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (s, p) in poses {
+            t.push(s);
+            x.push(p.x);
+            y.push(p.y);
+            theta.push(p.theta);
         }
-        Some(Truth {
-            t: poses.iter().map(|p| p.0).collect(),
-            x: poses.iter().map(|p| p.1).collect(),
-            y: poses.iter().map(|p| p.2).collect(),
-            theta: Some(poses.iter().map(|p| p.3).collect()),
+        (!t.is_empty()).then_some(Truth {
+            t,
+            x,
+            y,
+            theta: Some(theta),
         })
     }
 

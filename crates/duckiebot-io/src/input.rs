@@ -57,6 +57,10 @@ pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, In
 /// lz4 bag chunks, issue 8).
 pub const MAX_RECORD_BYTES: usize = 1 << 28;
 
+/// The farthest a ground-truth position may lie from the origin, m (in
+/// CSV files and in log messages alike).
+pub const MAX_POSITION: f64 = 1e9;
+
 /// The deepest nesting of brackets (`[`, `{`) in `text` outside quotes
 /// and comments, and the deepest indentation of a line (in columns): what
 /// makes YAML and TOML parsers slow. A flat settings file has 1 and a few.

@@ -8,9 +8,9 @@
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
-//! | `bag` | ROS 1 bags: topics, Duckietown messages (feature `rosbag`) |
-//! | `mcapfile` | MCAP files, ROS 1 / CDR / JSON messages (feature `mcap`) |
-//! | `logfile` | any input log by its content: CSV, bag, MCAP; encoders and truth |
+//! | [`log`] | recorded logs: messages, topics, selection, extraction; ROS 1 bags (feature `rosbag`) and MCAP files (feature `mcap`) beside it |
+//! | `mcapout` | estimates written as MCAP for Foxglove (feature `mcap`) |
+//! | [`logfile`] | any input by its content (CSV, bag, MCAP): encoders and truth |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`output`] | every path the tool writes: files that appear whole or not at all, devices, standard output, never an input |
 //! | [`input`] | opening inputs: format by content, bounded lines, short quotes |
@@ -18,19 +18,15 @@
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
 
-#[cfg(feature = "rosbag")]
-pub mod bag;
-#[cfg(feature = "rosbag")]
-mod bagread;
 pub mod calib;
 pub mod csvlog;
 pub mod csvout;
 pub mod error;
 pub mod input;
-#[cfg(feature = "rosbag")]
+pub mod log;
 pub mod logfile;
 #[cfg(feature = "mcap")]
-pub mod mcapfile;
+pub mod mcapout;
 pub mod output;
 pub mod pipeline;
 pub mod robot;

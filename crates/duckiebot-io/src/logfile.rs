@@ -1,58 +1,13 @@
 //! Any input log, by its content (not its name): a ROS 1 bag, an MCAP file
 //! or CSV text. The entry points the commands use.
 
-use crate::bag::{Extract, Selection, Topic};
 use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::error::InputError;
-use crate::input::{Format, sniff};
+use crate::log::{Selection, extract, is_log};
 use crate::pipeline::{EncoderSource, EventList, WheelPair};
 use crate::time::TimeUnit;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-
-/// Whether `path` holds a recorded log this crate reads (a bag, and an
-/// MCAP file with the `mcap` feature), by its first bytes. A file that
-/// cannot be opened is not one (reading it as CSV then says why).
-pub fn is_log(path: &Path) -> bool {
-    // One look at the file (an MCAP file counts only with the feature).
-    matches!(sniff(path), Ok(f) if f == Format::Bag || (f == Format::Mcap && cfg!(feature = "mcap")))
-}
-
-/// The topics of a log.
-pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
-    match sniff(path)? {
-        #[cfg(feature = "mcap")]
-        Format::Mcap => crate::mcapfile::info(path),
-        Format::Bag => crate::bag::info(path),
-        _ => Err(not_a_log(path)),
-    }
-}
-
-fn not_a_log(path: &Path) -> InputError {
-    InputError::at(
-        path,
-        None,
-        None,
-        format!(
-            "not a ROS 1 bag{} (by its first bytes)",
-            if cfg!(feature = "mcap") {
-                " or an MCAP file"
-            } else {
-                ""
-            }
-        ),
-    )
-}
-
-/// The encoder, command and ground-truth topics of a log.
-pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
-    match sniff(path)? {
-        #[cfg(feature = "mcap")]
-        Format::Mcap => crate::mcapfile::extract(path, sel),
-        Format::Bag => crate::bag::extract(path, sel),
-        _ => Err(not_a_log(path)),
-    }
-}
 
 /// An encoder log of any kind, streamed.
 pub enum Encoders {
@@ -163,7 +118,7 @@ pub fn read_truth(
         return Ok((Truth::read_with(path, unit)?, Vec::new()));
     }
     let x = extract(path, sel)?;
-    match Truth::from_poses(&x.truth) {
+    match Truth::from_poses(x.truth.iter().map(|p| (p.t, p.pose))) {
         Some(t) => Ok((t, x.warnings)),
         None => Err(InputError::at(
             path,

@@ -211,7 +211,7 @@ impl<R: Read> EncoderSource for EncoderCsv<R> {
 /// Encoder events already in memory (from a bag), in time order.
 pub struct EventList {
     /// (t, wheel, raw count).
-    pub events: Vec<(Stamp, duckiebot::Wheel, i64)>,
+    pub events: Vec<crate::log::Tick>,
     /// The file they came from.
     pub file: std::path::PathBuf,
     next: usize,
@@ -219,7 +219,7 @@ pub struct EventList {
 
 impl EventList {
     /// Over `events` from `file`.
-    pub fn new(events: Vec<(Stamp, duckiebot::Wheel, i64)>, file: &std::path::Path) -> Self {
+    pub fn new(events: Vec<crate::log::Tick>, file: &std::path::Path) -> Self {
         Self {
             events,
             file: file.to_owned(),
@@ -230,10 +230,11 @@ impl EventList {
 
 impl EncoderSource for EventList {
     fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
-        let row = self
-            .events
-            .get(self.next)
-            .map(|&(t, wheel, ticks)| EncoderRow::Event { t, wheel, ticks });
+        let row = self.events.get(self.next).map(|e| EncoderRow::Event {
+            t: e.t,
+            wheel: e.wheel,
+            ticks: e.count,
+        });
         self.next += 1;
         Ok(row)
     }

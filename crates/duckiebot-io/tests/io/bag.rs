@@ -4,8 +4,7 @@
 #![cfg(feature = "rosbag")]
 
 use duckiebot::Wheel;
-use duckiebot_io::bag::Selection;
-use duckiebot_io::logfile::{extract, info};
+use duckiebot_io::log::{Encoding, Selection, decode, extract, info};
 use duckiebot_io::time::{Stamp, TimeUnit, parse_stamp};
 use std::path::{Path, PathBuf};
 
@@ -64,7 +63,8 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
     for name in names {
         let x = extract(&fixture(name), &Selection::default()).unwrap();
         assert_eq!(x.events.len(), expected_events.len(), "{name}");
-        for (&(t, w, c), e) in x.events.iter().zip(&expected_events) {
+        for (x, e) in x.events.iter().zip(&expected_events) {
+            let (t, w, c) = (x.t, x.wheel, x.count);
             assert_eq!(t, stamp(&e[0]));
             assert_eq!(
                 w,
@@ -76,11 +76,14 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
             );
             assert_eq!(c, e[2].parse::<i64>().unwrap());
         }
-        for (&(t, l, r), e) in x.commands.iter().zip(&expected_cmds) {
+        assert_eq!(x.commands.len(), expected_cmds.len(), "{name}");
+        for (c, e) in x.commands.iter().zip(&expected_cmds) {
+            let (t, l, r) = (c.t, c.duty.left, c.duty.right);
             assert_eq!((t, l, r), (stamp(&e[0]), num(&e[1]), num(&e[2])));
         }
         assert_eq!(x.truth.len(), expected_truth.len());
-        for (&(t, px, py, th), e) in x.truth.iter().zip(&expected_truth) {
+        for (p, e) in x.truth.iter().zip(&expected_truth) {
+            let (t, px, py, th) = (p.t, p.pose.x, p.pose.y, p.pose.theta);
             assert_eq!((t, px, py), (stamp(&e[0]), num(&e[1]), num(&e[2])));
             // Quaternions are normalised first: equal to the last bit or two.
             assert!((th - num(&e[3])).abs() < 1e-15, "{name}: {th}");
@@ -95,7 +98,7 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
         },
     )
     .unwrap();
-    assert_eq!(x.events[0].0.0 - stamp(&expected_events[0][0]).0, 1_500_000);
+    assert_eq!(x.events[0].t.0 - stamp(&expected_events[0][0]).0, 1_500_000);
 }
 
 fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
@@ -340,9 +343,9 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
     assert!(extract(&path, &Selection::default()).is_err());
     // The message decoders on arbitrary bytes: None, never a panic.
     for tp in [
-        duckiebot_io::bag::ENCODER,
-        duckiebot_io::bag::POSE_STAMPED,
-        duckiebot_io::bag::ODOMETRY,
+        duckiebot_io::log::ENCODER,
+        duckiebot_io::log::POSE_STAMPED,
+        duckiebot_io::log::ODOMETRY,
     ] {
         for data in [
             &b""[..],
@@ -350,9 +353,9 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
             b"\x00\x01\x00\x00\xff\xff\xff\xff",
             b"{\"header\":1}",
         ] {
-            assert!(duckiebot_io::mcapfile::decode_cdr(tp, data).is_none());
-            assert!(duckiebot_io::mcapfile::decode_json(tp, data).is_none());
-            assert!(duckiebot_io::bag::decode(tp, data).is_none());
+            for encoding in [Encoding::Cdr, Encoding::Json, Encoding::Ros1] {
+                assert!(decode(encoding, tp, data).is_none());
+            }
         }
     }
 }
@@ -368,10 +371,11 @@ fn the_older_encoder_message_decodes() {
     m.extend_from_slice(&0u32.to_le_bytes());
     m.extend_from_slice(&1.5f32.to_le_bytes());
     m.extend_from_slice(&(-40_000_000_000i64).to_le_bytes());
-    let (stamp, msg) = duckiebot_io::bag::decode(duckiebot_io::bag::ENCODER_OLD, &m).unwrap();
+    use duckiebot_io::log::{ENCODER_OLD, Message};
+    let (stamp, msg) = decode(Encoding::Ros1, ENCODER_OLD, &m).unwrap();
     assert_eq!(stamp, 1_700_000_000_250_000_000);
-    assert_eq!(msg, duckiebot_io::bag::Message::Encoder(-40_000_000_000));
-    assert!(duckiebot_io::bag::decode(duckiebot_io::bag::ENCODER_OLD, &m[..m.len() - 1]).is_none());
+    assert_eq!(msg, Message::Encoder(-40_000_000_000));
+    assert!(decode(Encoding::Ros1, ENCODER_OLD, &m[..m.len() - 1]).is_none());
 }
 
 /// A JSON-encoded MCAP file: `channels` (topic, schema name) and messages
@@ -439,16 +443,16 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
     std::fs::write(&path, &bytes).unwrap();
     let x = extract(&path, &Selection::default()).unwrap();
     // The right wheel's ticks are the right wheel's: the left has none.
-    assert_eq!(x.topics[0], None);
-    assert_eq!(x.topics[1].as_deref(), Some(right));
-    assert!(x.events.iter().all(|e| e.1 == Wheel::Right));
+    assert_eq!(x.topics.left, None);
+    assert_eq!(x.topics.right.as_deref(), Some(right));
+    assert!(x.events.iter().all(|e| e.wheel == Wheel::Right));
     let e = x.require_encoders(&path).unwrap_err().to_string();
     assert!(
         e.contains("no left-wheel encoder messages") && e.contains(right),
         "{e}"
     );
     // Zero header stamps: the recorder's times, with a warning.
-    assert_eq!(x.events[1].0, Stamp(1_700_000_000_033_333_333));
+    assert_eq!(x.events[1].t, Stamp(1_700_000_000_033_333_333));
     assert!(
         x.warnings
             .iter()
@@ -470,7 +474,7 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
     };
     let x = extract(&path, &named).unwrap();
     assert_eq!(x.truth.len(), 30);
-    assert_eq!(x.truth[3].0, Stamp(1_700_000_000_099_999_999));
+    assert_eq!(x.truth[3].t, Stamp(1_700_000_000_099_999_999));
 }
 
 /// A bag record: header fields and data.

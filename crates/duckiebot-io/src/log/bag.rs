@@ -1,20 +1,77 @@
-//! A streaming ROS 1 bag (v2.0) reader: records are read one at a time with
-//! plain file I/O and each chunk is decompressed on its own, so memory stays
-//! at one chunk whatever the size of the bag (the `rosbag` crate maps the
-//! whole file into memory instead).
+//! ROS 1 bags (v2.0), streamed (feature `rosbag`): records are read one at
+//! a time with plain file I/O and each chunk is decompressed on its own, so
+//! memory stays at one chunk whatever the size of the bag (the `rosbag`
+//! crate maps the whole file into memory instead). Messages are ROS 1
+//! encoded; [`super::extract`] decodes them.
 //!
 //! Format (ROS wiki, "Bags/Format/2.0"): after the line `#ROSBAG V2.0\n`,
 //! records of `header_len: u32, header, data_len: u32, data`; a header is a
-//! run of `field_len: u32, name=value`. Ops: 0x03 bag header, 0x05 chunk
-//! (`compression` none/bz2/lz4, `size`), 0x07 connection (`conn`, `topic`;
-//! its data is the connection header with `type`), 0x02 message data
-//! (`conn`, `time` = sec u32 + nsec u32), 0x04 index data, 0x06 chunk info.
+//! run of `field_len: u32, name=value`, its `op` field one of [`op`].
 
+use super::{Encoding, LogMessages, Visit};
 use crate::error::InputError;
 use crate::input::MAX_RECORD_BYTES;
 use std::collections::HashMap;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
+
+/// Record opcodes (the header's `op` field).
+pub mod op {
+    /// Message data: `conn`, `time` (sec u32, nsec u32); the data is the
+    /// serialised message.
+    pub const MESSAGE_DATA: u8 = 0x02;
+    /// Bag header: `index_pos`, `conn_count`, `chunk_count`.
+    pub const BAG_HEADER: u8 = 0x03;
+    /// Index data of one connection in one chunk.
+    pub const INDEX_DATA: u8 = 0x04;
+    /// Chunk: `compression` (none, bz2, lz4), `size` uncompressed; the
+    /// data holds connection and message-data records.
+    pub const CHUNK: u8 = 0x05;
+    /// Chunk info, in the index section.
+    pub const CHUNK_INFO: u8 = 0x06;
+    /// Connection: `conn`, `topic`; its data is the connection header
+    /// (`type`, `md5sum`, `message_definition`).
+    pub const CONNECTION: u8 = 0x07;
+}
+
+/// A ROS 1 bag's messages, chunk by chunk (one decompressed chunk in
+/// memory at a time).
+pub struct BagMessages<'a>(pub &'a Path);
+
+impl LogMessages for BagMessages<'_> {
+    fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
+        Ok(connections(self.0)?.into_values().collect())
+    }
+
+    fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
+        let path = self.0;
+        // The index must be intact too: a bag cut short is refused even if
+        // its chunks happen to end on a record boundary.
+        connections(path)?;
+        let mut conns: HashMap<u32, (String, String)> = HashMap::new();
+        let conns = std::cell::RefCell::new(&mut conns);
+        stream(
+            path,
+            |id, topic, tp| {
+                conns
+                    .borrow_mut()
+                    .insert(id, (topic.to_owned(), tp.to_owned()));
+            },
+            |id, time, data| {
+                let c = conns.borrow();
+                let (topic, tp) = c.get(&id).ok_or_else(|| {
+                    InputError::at(
+                        path,
+                        None,
+                        None,
+                        format!("a message of unknown connection {id}"),
+                    )
+                })?;
+                f(topic, tp, time, Encoding::Ros1, data)
+            },
+        )
+    }
+}
 
 /// The longest record header read: 1 MiB (real ones are under 200 bytes;
 /// a connection's header is in its data).
@@ -156,7 +213,7 @@ fn check_magic(path: &Path, r: &mut impl Read) -> Result<(), InputError> {
 
 /// `f(connection id, receive time ns, data)` for every message, and
 /// `conn(id, topic, type)` for every connection record, in file order.
-pub(crate) fn stream(
+fn stream(
     path: &Path,
     mut conn: impl FnMut(u32, &str, &str),
     mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
@@ -164,19 +221,6 @@ pub(crate) fn stream(
     let file = crate::input::open(path)?;
     let mut r = BufReader::with_capacity(1 << 16, file);
     check_magic(path, &mut r)?;
-    let on_connection = |fields: &Fields,
-                         data: &[u8],
-                         conn: &mut dyn FnMut(u32, &str, &str)|
-     -> Result<(), InputError> {
-        let id = fields
-            .u32("conn")
-            .ok_or_else(|| corrupt(path, "a connection without an id"))?;
-        let topic = String::from_utf8_lossy(fields.get("topic").unwrap_or_default()).into_owned();
-        let inner = Fields::parse(data).ok_or_else(|| corrupt(path, "a connection header"))?;
-        let tp = String::from_utf8_lossy(inner.get("type").unwrap_or_default()).into_owned();
-        conn(id, &topic, &tp);
-        Ok(())
-    };
     let message = |fields: &Fields, data: &[u8], f: &mut OnMessage<'_>| {
         let id = fields
             .u32("conn")
@@ -194,7 +238,7 @@ pub(crate) fn stream(
     while let Some((header, data)) = next_record(&mut r, path)? {
         let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "a record header"))?;
         match fields.op() {
-            Some(0x05) => {
+            Some(op::CHUNK) => {
                 let size = fields
                     .u32("size")
                     .ok_or_else(|| corrupt(path, "a chunk without a size"))?
@@ -243,18 +287,39 @@ pub(crate) fn stream(
                     let inner = Fields::parse(h)
                         .ok_or_else(|| corrupt(path, "a record header inside a chunk"))?;
                     match inner.op() {
-                        Some(0x07) => on_connection(&inner, d, &mut conn)?,
-                        Some(0x02) => message(&inner, d, &mut f)?,
+                        Some(op::CONNECTION) => {
+                            let (id, topic, tp) = connection(path, &inner, d)?;
+                            conn(id, &topic, &tp);
+                        }
+                        Some(op::MESSAGE_DATA) => message(&inner, d, &mut f)?,
                         _ => {}
                     }
                 }
             }
-            Some(0x07) => on_connection(&fields, &data, &mut conn)?,
-            Some(0x02) => message(&fields, &data, &mut f)?,
+            Some(op::CONNECTION) => {
+                let (id, topic, tp) = connection(path, &fields, &data)?;
+                conn(id, &topic, &tp);
+            }
+            Some(op::MESSAGE_DATA) => message(&fields, &data, &mut f)?,
             _ => {}
         }
     }
     Ok(())
+}
+
+/// A connection record's id, topic and type.
+fn connection(
+    path: &Path,
+    fields: &Fields,
+    data: &[u8],
+) -> Result<(u32, String, String), InputError> {
+    let id = fields
+        .u32("conn")
+        .ok_or_else(|| corrupt(path, "a connection without an id"))?;
+    let topic = String::from_utf8_lossy(fields.get("topic").unwrap_or_default()).into_owned();
+    let inner = Fields::parse(data).ok_or_else(|| corrupt(path, "a connection header"))?;
+    let tp = String::from_utf8_lossy(inner.get("type").unwrap_or_default()).into_owned();
+    Ok((id, topic, tp))
 }
 
 fn decompress(
@@ -273,7 +338,7 @@ fn decompress(
 
 /// Connection id → (topic, type), from the index section at the end (its
 /// position is in the bag header), without reading the chunks.
-pub(crate) fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
+fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
     let file = crate::input::open(path)?;
     let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
     let mut r = BufReader::new(file);
@@ -310,14 +375,8 @@ pub(crate) fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>,
     while let Some((header, data)) = next_record(&mut r, path)? {
         let fields =
             Fields::parse(&header).ok_or_else(|| corrupt(path, "an index record header"))?;
-        if fields.op() == Some(0x07) {
-            let id = fields
-                .u32("conn")
-                .ok_or_else(|| corrupt(path, "a connection without an id"))?;
-            let topic =
-                String::from_utf8_lossy(fields.get("topic").unwrap_or_default()).into_owned();
-            let inner = Fields::parse(&data).ok_or_else(|| corrupt(path, "a connection header"))?;
-            let tp = String::from_utf8_lossy(inner.get("type").unwrap_or_default()).into_owned();
+        if fields.op() == Some(op::CONNECTION) {
+            let (id, topic, tp) = connection(path, &fields, &data)?;
             out.insert(id, (topic, tp));
         }
     }

@@ -1,0 +1,221 @@
+//! MCAP files (feature `mcap`): the `mcap` crate's sans-io reader splits
+//! the records; chunks are unpacked and bounds-checked here. Messages may
+//! be ROS 1, CDR or JSON encoded; [`super::extract`] decodes them.
+
+use super::{Encoding, LogMessages, Visit};
+use crate::error::InputError;
+use crate::input::MAX_RECORD_BYTES;
+use std::path::Path;
+
+/// `pkg/msg/Type` (ROS 2) → `pkg/Type` (ROS 1), the names decoding matches.
+fn normalise(name: &str) -> String {
+    name.replacen("/msg/", "/", 1)
+}
+
+fn encoding(name: &str) -> Option<Encoding> {
+    match name {
+        "ros1" => Some(Encoding::Ros1),
+        "cdr" => Some(Encoding::Cdr),
+        "json" => Some(Encoding::Json),
+        _ => None,
+    }
+}
+
+fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
+    InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
+}
+
+/// Channels and schemas seen so far, and the caller's message visitor.
+struct Records<F> {
+    schemas: std::collections::HashMap<u16, String>,
+    channels: std::collections::HashMap<u16, (String, u16, String)>,
+    f: F,
+}
+
+impl<F> Records<F>
+where
+    F: FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
+{
+    /// One record; a chunk's records one by one, after [`unpack`]. Only
+    /// the four kinds read here are parsed: in mcap 0.26 `parse_record`
+    /// panics on a short attachment (found by fuzzing), and the others are
+    /// not needed.
+    fn visit(&mut self, path: &Path, opcode: u8, data: &[u8]) -> Result<(), InputError> {
+        use mcap::records::{Record, op};
+        if ![op::SCHEMA, op::CHANNEL, op::MESSAGE, op::CHUNK].contains(&opcode) {
+            return Ok(());
+        }
+        match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, normalise(&header.name));
+            }
+            Record::Channel(c) => {
+                self.channels
+                    .insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+            }
+            Record::Message { header, data } => {
+                let (topic, schema, enc) =
+                    self.channels.get(&header.channel_id).ok_or_else(|| {
+                        InputError::at(
+                            path,
+                            None,
+                            None,
+                            format!("a message on unknown channel {}", header.channel_id),
+                        )
+                    })?;
+                let tp = self.schemas.get(schema).map_or("", String::as_str);
+                (self.f)(topic, tp, enc, header.log_time, &data)?;
+            }
+            Record::Chunk { header, data } => {
+                let records = unpack(path, &header, &data)?;
+                let mut rest = &records[..];
+                while !rest.is_empty() {
+                    let (opcode, body, next) = split_record(rest)
+                        .ok_or_else(|| corrupt_chunk(path, "a record runs past its end"))?;
+                    if opcode == mcap::records::op::CHUNK {
+                        return Err(corrupt_chunk(path, "a chunk inside a chunk"));
+                    }
+                    self.visit(path, opcode, body)?;
+                    rest = next;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+fn corrupt_chunk(path: &Path, what: &str) -> InputError {
+    InputError::at(
+        path,
+        None,
+        None,
+        format!("not a readable MCAP file: {what}"),
+    )
+}
+
+/// Opcode, body and the rest, of the record at the start of `bytes`
+/// (opcode u8, length u64 LE, body); `None` if it runs past the end.
+fn split_record(bytes: &[u8]) -> Option<(u8, &[u8], &[u8])> {
+    let (&opcode, rest) = bytes.split_first()?;
+    let (len, rest) = rest.split_first_chunk::<8>()?;
+    let len = usize::try_from(u64::from_le_bytes(*len)).ok()?;
+    (len <= rest.len()).then(|| (opcode, &rest[..len], &rest[len..]))
+}
+
+/// A chunk's records, decompressed and checked against its size and CRC.
+/// Done here, not by the `mcap` crate's reader: in 0.26 an uncompressed
+/// chunk whose record overruns it underflows a counter there (found by
+/// fuzzing), and its decompression buffer follows the claimed sizes.
+fn unpack<'a>(
+    path: &Path,
+    header: &mcap::records::ChunkHeader,
+    data: &'a [u8],
+) -> Result<std::borrow::Cow<'a, [u8]>, InputError> {
+    use std::borrow::Cow;
+    use std::io::Read;
+    let size = usize::try_from(header.uncompressed_size)
+        .ok()
+        .filter(|&n| n <= MAX_RECORD_BYTES)
+        .ok_or_else(|| {
+            corrupt_chunk(
+                path,
+                &format!(
+                    "a chunk of {} bytes uncompressed, over the {MAX_RECORD_BYTES}-byte limit",
+                    header.uncompressed_size
+                ),
+            )
+        })?;
+    let records: Cow<'a, [u8]> = match header.compression.as_str() {
+        "" => Cow::Borrowed(data),
+        "zstd" => {
+            let mut out = Vec::with_capacity(size);
+            zstd::stream::read::Decoder::new(data)
+                .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+                .map_err(|e| corrupt_chunk(path, &format!("zstd chunk: {e}")))?;
+            Cow::Owned(out)
+        }
+        other => {
+            return Err(corrupt_chunk(
+                path,
+                &format!("unsupported chunk compression '{other}' (zstd or none)"),
+            ));
+        }
+    };
+    if records.len() != size {
+        return Err(corrupt_chunk(
+            path,
+            &format!(
+                "a chunk of {} bytes where its header says {size}",
+                records.len()
+            ),
+        ));
+    }
+    if header.uncompressed_crc != 0 && crc32fast::hash(&records) != header.uncompressed_crc {
+        return Err(corrupt_chunk(path, "a chunk whose CRC does not match"));
+    }
+    Ok(records)
+}
+
+/// Streams an MCAP file through the `mcap` crate's sans-io reader (64 KiB
+/// reads, one chunk in memory at a time: memory does not grow with the
+/// file), calling `f(topic, schema name, message encoding, log time, data)`
+/// for every message.
+fn stream(
+    path: &Path,
+    f: impl FnMut(&str, &str, &str, u64, &[u8]) -> Result<(), InputError>,
+) -> Result<(), InputError> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    use std::io::Read;
+    let mut file = crate::input::open(path)?;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_record_length_limit(MAX_RECORD_BYTES)
+            .with_emit_chunks(true),
+    );
+    let mut records = Records {
+        schemas: Default::default(),
+        channels: Default::default(),
+        f,
+    };
+    loop {
+        let want = match reader.next_event() {
+            None => break,
+            Some(Err(e)) => return Err(mcap_error(path, e)),
+            Some(Ok(LinearReadEvent::ReadRequest(n))) => n,
+            Some(Ok(LinearReadEvent::Record { data, opcode })) => {
+                records.visit(path, opcode, data)?;
+                continue;
+            }
+        };
+        let buf = reader.insert(want.clamp(1, 1 << 16));
+        let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
+        reader.notify_read(read);
+    }
+    Ok(())
+}
+
+/// An MCAP file's messages, in file order.
+pub struct McapMessages<'a>(pub &'a Path);
+
+impl LogMessages for McapMessages<'_> {
+    fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
+        // A set, not a search of the list: files with many topics stay linear.
+        let mut out: std::collections::HashMap<String, String> = Default::default();
+        stream(self.0, |topic, tp, _, _, _| {
+            if !out.contains_key(topic) {
+                out.insert(topic.to_owned(), tp.to_owned());
+            }
+            Ok(())
+        })?;
+        Ok(out.into_iter().collect())
+    }
+
+    fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
+        stream(self.0, |topic, tp, enc, t, data| match encoding(enc) {
+            Some(e) => f(topic, tp, t, e, data),
+            // Other encodings (protobuf, …) carry nothing this tool reads.
+            None => Ok(()),
+        })
+    }
+}

@@ -1,0 +1,228 @@
+//! Recorded logs (ROS 1 bags, MCAP files): the format-neutral part —
+//! messages, topics, topic selection, extraction — that the container
+//! readers feed.
+//!
+//! ```text
+//! bag::BagMessages ─┐                      ┌─ info    (logs info)
+//!                   ├─ LogMessages ─ decode ┤
+//! mcap::McapMessages┘   (topic, type,      └─ extract (encoders, commands,
+//!                        time, bytes)                  truth, by Selection)
+//! ```
+//!
+//! [`open`] picks the container by content; [`decode`] reads the
+//! Duckietown messages in the ROS 1, CDR and JSON encodings. Topics are
+//! found by message type and name: `…/left_wheel_encoder_node/tick` and
+//! `…/right_wheel_encoder_node/tick` (`duckietown_msgs/WheelEncoderStamped`),
+//! `…/wheels_driver_node/wheels_cmd` (`duckietown_msgs/WheelsCmdStamped`),
+//! and ground truth (`geometry_msgs/PoseStamped`, `nav_msgs/Odometry`,
+//! `duckietown_msgs/Pose2DStamped`); each can be named instead. Times are
+//! the header stamps, or the recorder's receive times when asked.
+
+#[cfg(feature = "rosbag")]
+pub mod bag;
+mod decode;
+mod extract;
+#[cfg(feature = "mcap")]
+pub mod mcap;
+
+pub use decode::{ENCODER, ENCODER_OLD, ODOMETRY, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD, decode};
+pub use extract::{extract_from, info_of};
+
+use crate::error::InputError;
+use crate::input::{Format, sniff};
+use crate::time::Stamp;
+use duckiebot::{DutyCycles, Pose2, Twist2, Wheel};
+use std::path::Path;
+
+/// How a message's bytes are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Encoding {
+    /// ROS 1 serialisation.
+    Ros1,
+    /// ROS 2 CDR (little-endian).
+    Cdr,
+    /// JSON.
+    Json,
+}
+
+/// A decoded message of the types this tool reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Message {
+    /// WheelEncoderStamped or EncoderStamped: the cumulative count.
+    Encoder(i64),
+    /// WheelsCmdStamped: duty cycles.
+    WheelsCmd(DutyCycles),
+    /// Twist2DStamped.
+    Twist(Twist2),
+    /// A pose from Pose2DStamped, PoseStamped or Odometry.
+    Pose(Pose2),
+}
+
+/// `f(topic, type, receive time ns, encoding, data)` for one message.
+pub type Visit<'a> = dyn FnMut(&str, &str, u64, Encoding, &[u8]) -> Result<(), InputError> + 'a;
+
+/// A recorded log: its topics (name, type) and its messages in file order.
+/// Types are written `package/Type` (ROS 2's `package/msg/Type` too).
+pub trait LogMessages {
+    /// Topic names and types, without a pass over the messages where the
+    /// format allows.
+    fn topics(&self) -> Result<Vec<(String, String)>, InputError>;
+    /// Visits every message.
+    fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError>;
+}
+
+/// One topic of a log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Topic {
+    /// Its name.
+    pub name: String,
+    /// Its message type.
+    pub msg_type: String,
+    /// Messages.
+    pub count: u64,
+    /// Receive time of the first and last message.
+    pub span: Option<(Stamp, Stamp)>,
+    /// Longest time between two messages, s.
+    pub max_gap: f64,
+}
+
+/// Which topics to read; `None` finds them by type and name.
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    /// Left encoder topic.
+    pub left: Option<String>,
+    /// Right encoder topic.
+    pub right: Option<String>,
+    /// Wheel command topic.
+    pub cmd: Option<String>,
+    /// Ground-truth topic.
+    pub truth: Option<String>,
+    /// Use the recorder's receive times instead of the header stamps.
+    pub use_receive_time: bool,
+}
+
+/// One encoder message: a wheel's cumulative count at a time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tick {
+    /// When.
+    pub t: Stamp,
+    /// Which wheel.
+    pub wheel: Wheel,
+    /// Cumulative count, ticks.
+    pub count: i64,
+}
+
+/// A wheel command at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedDuty {
+    /// When.
+    pub t: Stamp,
+    /// The duty cycles.
+    pub duty: DutyCycles,
+}
+
+/// A pose at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedPose {
+    /// When.
+    pub t: Stamp,
+    /// The pose.
+    pub pose: Pose2,
+}
+
+/// The topics an extraction used.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Topics {
+    /// Left encoder.
+    pub left: Option<String>,
+    /// Right encoder.
+    pub right: Option<String>,
+    /// Wheel commands.
+    pub commands: Option<String>,
+    /// Ground truth.
+    pub truth: Option<String>,
+}
+
+impl Topics {
+    /// Each role with its topic: left encoder, right encoder, commands,
+    /// truth.
+    pub fn roles(&self) -> [(&'static str, Option<&str>); 4] {
+        [
+            ("left encoder", self.left.as_deref()),
+            ("right encoder", self.right.as_deref()),
+            ("commands", self.commands.as_deref()),
+            ("truth", self.truth.as_deref()),
+        ]
+    }
+}
+
+/// What a log holds for this tool, each in time order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Extract {
+    /// Encoder messages of both wheels.
+    pub events: Vec<Tick>,
+    /// Wheel commands.
+    pub commands: Vec<StampedDuty>,
+    /// Ground truth.
+    pub truth: Vec<StampedPose>,
+    /// The topics used.
+    pub topics: Topics,
+    /// Why no ground-truth topic was taken, when none was.
+    pub truth_note: Option<String>,
+    /// Why there are no encoder events for both wheels, when there are not.
+    pub encoder_note: Option<String>,
+    /// What the user should know (times taken from the recorder, …).
+    pub warnings: Vec<String>,
+}
+
+impl Extract {
+    /// Refuses a log without both wheels' encoder messages.
+    pub fn require_encoders(&self, path: &Path) -> Result<(), InputError> {
+        match &self.encoder_note {
+            Some(note) => Err(InputError::at(path, None, None, note.clone())),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Whether `path` holds a recorded log this build reads (a bag with the
+/// `rosbag` feature, an MCAP file with `mcap`), by its first bytes. A file
+/// that cannot be opened is not one (reading it as CSV then says why).
+pub fn is_log(path: &Path) -> bool {
+    let format = sniff(path);
+    (matches!(format, Ok(Format::Bag)) && cfg!(feature = "rosbag"))
+        || (matches!(format, Ok(Format::Mcap)) && cfg!(feature = "mcap"))
+}
+
+/// The log at `path`, its container picked by content.
+pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
+    match sniff(path)? {
+        #[cfg(feature = "mcap")]
+        Format::Mcap => Ok(Box::new(mcap::McapMessages(path))),
+        #[cfg(feature = "rosbag")]
+        Format::Bag => Ok(Box::new(bag::BagMessages(path))),
+        _ => Err(InputError::at(
+            path,
+            None,
+            None,
+            format!(
+                "not a ROS 1 bag{} (by its first bytes)",
+                if cfg!(feature = "mcap") {
+                    " or an MCAP file"
+                } else {
+                    ""
+                }
+            ),
+        )),
+    }
+}
+
+/// The topics of a log with their counts, time spans and longest gaps.
+pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
+    info_of(&*open(path)?)
+}
+
+/// The encoder, command and ground-truth topics of a log.
+pub fn extract(path: &Path, sel: &Selection) -> Result<Extract, InputError> {
+    extract_from(path, &*open(path)?, sel)
+}

@@ -1,0 +1,142 @@
+//! Writing estimates as MCAP (feature `mcap`) for Foxglove: poses as
+//! `foxglove.PoseInFrame`, encoder ticks as `WheelEncoderStamped`, JSON.
+
+use crate::time::Stamp;
+use std::path::Path;
+
+/// JSON Schema of Foxglove's `foxglove.PoseInFrame`, which Foxglove draws
+/// in its 3D panel (and, as a series, as a path).
+const POSE_IN_FRAME_SCHEMA: &str = r#"{"title":"foxglove.PoseInFrame","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"frame_id":{"type":"string"},"pose":{"type":"object","properties":{"position":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"orientation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}"#;
+
+/// JSON Schema of the encoder messages written beside the poses.
+const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","type":"object","properties":{"header":{"type":"object"},"data":{"type":"integer"},"resolution":{"type":"integer"},"type":{"type":"integer"}}}"#;
+
+/// Writes estimates (and, optionally, the encoder ticks they came from) to
+/// an MCAP file that Foxglove opens beside a camera log: poses as
+/// `foxglove.PoseInFrame` (JSON) on the topic given, in frame `odom`,
+/// ticks on the Duckiebot's encoder topics. The file appears at
+/// [`McapPoses::commit`], whole, or not at all.
+pub struct McapPoses {
+    writer: mcap::Writer<mcap::write::NoSeek<crate::Output>>,
+    pose_channel: u16,
+    tick_channels: [u16; 2],
+    /// The encoders' ticks per revolution, written in each tick message.
+    resolution: u32,
+    seq: u32,
+}
+
+fn io_err(e: mcap::McapError) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+impl McapPoses {
+    /// Starts writing what will become `target` (by the rule of
+    /// [`crate::output`]: a regular file appears whole at the commit; a
+    /// FIFO or device is written into, so the writer never seeks), poses
+    /// on `pose_topic`, ticks of encoders of `resolution` ticks per
+    /// revolution.
+    pub fn create(
+        target: &Path,
+        pose_topic: &str,
+        resolution: u32,
+    ) -> Result<Self, crate::OutputError> {
+        let out = crate::Output::create(target)?;
+        let failed = |e: mcap::McapError| crate::OutputError::io(target, io_err(e));
+        let mut writer = mcap::WriteOptions::new()
+            .disable_seeking(true)
+            .create(mcap::write::NoSeek::new(out))
+            .map_err(failed)?;
+        let no_meta = std::collections::BTreeMap::new();
+        let pose_schema = writer
+            .add_schema(
+                "foxglove.PoseInFrame",
+                "jsonschema",
+                POSE_IN_FRAME_SCHEMA.as_bytes(),
+            )
+            .map_err(failed)?;
+        let pose_channel = writer
+            .add_channel(pose_schema, pose_topic, "json", &no_meta)
+            .map_err(failed)?;
+        let tick_schema = writer
+            .add_schema(
+                "duckietown_msgs/WheelEncoderStamped",
+                "jsonschema",
+                TICKS_SCHEMA.as_bytes(),
+            )
+            .map_err(failed)?;
+        let mut tick_channels = [0; 2];
+        for (slot, wheel) in tick_channels.iter_mut().zip(["left", "right"]) {
+            *slot = writer
+                .add_channel(
+                    tick_schema,
+                    &format!("/duckiebot/{wheel}_wheel_encoder_node/tick"),
+                    "json",
+                    &no_meta,
+                )
+                .map_err(failed)?;
+        }
+        Ok(Self {
+            writer,
+            pose_channel,
+            tick_channels,
+            resolution,
+            seq: 0,
+        })
+    }
+
+    fn write(&mut self, channel: u16, t: Stamp, json: &str) -> std::io::Result<()> {
+        // MCAP's log times are unsigned: a clock before 1970 starts at 0.
+        let ns = t.0.max(0) as u64;
+        self.seq += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, json.as_bytes())
+            .map_err(io_err)
+    }
+
+    /// Writes one encoder message beside the poses.
+    pub fn tick(&mut self, tick: crate::log::Tick) -> std::io::Result<()> {
+        let (t, count, resolution) = (tick.t, tick.count, self.resolution);
+        let (sec, nsec) = split(t);
+        let json = format!(
+            r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":{resolution},"type":1}}"#
+        );
+        self.write(self.tick_channels[tick.wheel.index()], t, &json)
+    }
+
+    /// Finishes the file and renames it over the target.
+    pub fn commit(mut self) -> Result<(), crate::OutputError> {
+        let finished = self.writer.finish();
+        let out = self.writer.into_inner().into_inner();
+        finished.map_err(|e| crate::OutputError::io(out.path(), io_err(e)))?;
+        out.commit()
+    }
+}
+
+/// (sec, nsec) of a stamp, from 0.
+fn split(t: Stamp) -> (u64, u64) {
+    let ns = t.0.max(0) as u64;
+    (ns / 1_000_000_000, ns % 1_000_000_000)
+}
+
+impl crate::pipeline::PoseSink for McapPoses {
+    fn pose(
+        &mut self,
+        t: Stamp,
+        s: &duckiebot::OdometrySample,
+        _covariance: Option<duckiebot::Covariance3>,
+    ) -> std::io::Result<()> {
+        let (sec, nsec) = split(t);
+        let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
+        let json = format!(
+            r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"odom","pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,
+            s.pose.x, s.pose.y, qz, qw
+        );
+        self.write(self.pose_channel, t, &json)
+    }
+}
