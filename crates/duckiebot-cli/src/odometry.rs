@@ -33,7 +33,7 @@ pub struct OdometryArgs {
     /// pose topic), for the final and RMS position error.
     #[arg(long, value_name = "TRUTH")]
     truth: Option<PathBuf>,
-    /// Wheel noise k_r,k_l (m): adds var_x,var_y,var_theta (SPEC §5).
+    /// Wheel noise k_r,k_l (m): adds var_x,var_y,var_theta (MODEL.md §5).
     #[arg(long, value_name = "KR,KL")]
     covariance: Option<String>,
     /// For `t,wheel,ticks` logs: pair the wheels by interpolation (default)

@@ -81,7 +81,7 @@ impl Truth {
 }
 
 /// UMBmark return errors: header `direction,x,y`, `direction` `cw` or
-/// `ccw`, x and y in metres (SPEC §9's convention).
+/// `ccw`, x and y in metres (MODEL.md §9's convention).
 pub fn read_return_errors(input: impl Read, file: &Path) -> Result<Vec<ReturnError>, InputError> {
     let mut table = CsvTable::new(input, file, "'direction,x,y'")?;
     let (Some(cd), Some(cx), Some(cy)) =

@@ -1,4 +1,4 @@
-//! Time stamps that lose nothing (SPEC §11).
+//! Time stamps that lose nothing (MODEL.md §11).
 //!
 //! A [`Stamp`] is a whole number of nanoseconds, ROS's resolution: a ROS
 //! header's (sec, nsec) fits exactly, and so does a CSV's decimal seconds
@@ -369,7 +369,7 @@ fn parse_general(field: &[u8], unit: TimeUnit) -> Option<Stamp> {
 /// a commands file may have steps of any length, so only the magnitude
 /// counts there.
 ///
-/// Magnitudes (SPEC §11): epoch seconds ~1.7·10⁹, ms ~1.7·10¹², µs
+/// Magnitudes (MODEL.md §11): epoch seconds ~1.7·10⁹, ms ~1.7·10¹², µs
 /// ~1.7·10¹⁵, ns ~1.7·10¹⁸. Steps: 30 Hz encoders 0.033 s = 33 ms =
 /// 3.3·10⁴ µs = 3.3·10⁷ ns.
 pub fn looks_like(first: f64, median_step: Option<f64>, steady: bool) -> TimeUnit {

@@ -1,5 +1,5 @@
 //! Duckietown's kinematics calibration file
-//! (`/data/config/calibrations/kinematics/<robot>.yaml`, SPEC §8).
+//! (`/data/config/calibrations/kinematics/<robot>.yaml`, MODEL.md §8).
 
 use crate::error::InputError;
 use duckiebot::{DutyCycleMap, RobotParams};

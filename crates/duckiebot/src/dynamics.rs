@@ -1,10 +1,10 @@
 //! Chassis dynamics, the full electromechanical chain and Duckietown's
-//! identified velocity model (SPEC §6, §7, §8).
+//! identified velocity model (MODEL.md §6, §7, §8).
 
 use crate::motor::{DcMotor, MotorDriver};
 use serde::{Deserialize, Serialize};
 
-/// Rigid-body parameters of the chassis (SPEC §6).
+/// Rigid-body parameters of the chassis (MODEL.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Chassis {
@@ -18,7 +18,7 @@ pub struct Chassis {
     pub wheel_inertia: f64,
 }
 
-/// Duckietown's identified velocity model (SPEC §8, duckietown-world):
+/// Duckietown's identified velocity model (MODEL.md §8, duckietown-world):
 /// v̇ = −u1 v − u2 ω + u3 ω² + α_u (u_r + u_l),
 /// ω̇ = −w1 ω − w2 v − w3 v ω + α_w (u_r − u_l), with duty cycles u.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -46,7 +46,7 @@ pub struct IdentifiedModel {
 
 impl Default for IdentifiedModel {
     /// The nominal DB18 values: u1 = 5, w1 = 4, α_u = 1.5, α_w = 15, the
-    /// couplings zero, no delay (SPEC §8).
+    /// couplings zero, no delay (MODEL.md §8).
     fn default() -> Self {
         Self {
             u1: 5.0,
@@ -90,14 +90,14 @@ pub struct Physics {
 }
 
 /// Targets of the DB21M estimate: 0.6 m/s at full duty, a 0.2 s velocity
-/// time constant (SPEC §8's identified behaviour).
+/// time constant (MODEL.md §8's identified behaviour).
 pub const DB21M_FULL_DUTY_SPEED: f64 = 0.6;
 /// See [`DB21M_FULL_DUTY_SPEED`].
 pub const DB21M_TIME_CONSTANT: f64 = 0.2;
 
 impl Physics {
     /// **Estimates** for the DB21M: none of these numbers is published
-    /// (SPEC §10). Chosen as follows.
+    /// (MODEL.md §10). Chosen as follows.
     ///
     /// Set by hand, as plausible for the robot: M = 1.2 kg; J = 4.9e-3 kg·m²
     /// (a uniform 0.18 m × 0.13 m slab of that mass); c = 0.02 m; a 1:48
@@ -146,7 +146,7 @@ impl Physics {
     }
 
     /// Effective mass and yaw inertia with the wheels' and rotors' inertia
-    /// (SPEC §6): M + 2I/R², M c² + J + 2L²I/R², with I = I_w + n² J_m and
+    /// (MODEL.md §6): M + 2I/R², M c² + J + 2L²I/R², with I = I_w + n² J_m and
     /// R the mean wheel radius.
     pub fn effective_inertia(&self, wheel_radius: f64, half_axle: f64) -> (f64, f64) {
         let n = self.motor.gear_ratio;
@@ -162,7 +162,7 @@ impl Physics {
     }
 }
 
-/// The chassis accelerations (SPEC §6) from the wheel forces F = τ/R:
+/// The chassis accelerations (MODEL.md §6) from the wheel forces F = τ/R:
 ///
 /// M' v̇_u = M c θ̇² + F_r + F_l,
 /// J' θ̈ = −M c θ̇ v_u + L (F_r − F_l) + τ_d,

@@ -1,4 +1,4 @@
-//! The wheel-encoder sensor model and counter unwrapping (SPEC §4).
+//! The wheel-encoder sensor model and counter unwrapping (MODEL.md §4).
 //!
 //! An incremental encoder gives one pulse every α = 2π/N_tot rad of wheel
 //! rotation. The Duckiebot's has a single channel, so it cannot tell the
@@ -39,7 +39,7 @@ impl Wheel {
 pub enum Direction {
     /// A second (quadrature) channel: the true direction of rotation.
     Quadrature,
-    /// The sign of the last non-zero wheel command (the Duckiebot, SPEC §4).
+    /// The sign of the last non-zero wheel command (the Duckiebot, MODEL.md §4).
     /// A wheel that turns against its command (coasting, pushed) is counted
     /// the wrong way.
     #[default]
@@ -57,7 +57,7 @@ pub fn wrap_count(count: i64, bits: u32) -> i64 {
 }
 
 /// One wheel's encoder: quantises the wheel angle to whole pulses and counts
-/// them with a sign (SPEC §4).
+/// them with a sign (MODEL.md §4).
 #[derive(Debug, Clone)]
 pub struct Encoder {
     alpha: f64,

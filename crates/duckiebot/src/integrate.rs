@@ -1,4 +1,4 @@
-//! Pose steps over one interval (SPEC §3).
+//! Pose steps over one interval (MODEL.md §3).
 //!
 //! Each step takes the travel of A, d_A = (d_r + d_l)/2 (m), and the heading
 //! change Δθ = (d_r − d_l)/(2L) (rad) over the interval.
@@ -7,7 +7,7 @@ use crate::pose::{Pose2, sinc};
 use std::fmt;
 use std::str::FromStr;
 
-/// How a pose is advanced over one interval (SPEC §3).
+/// How a pose is advanced over one interval (MODEL.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum PoseStep {
     /// The lecture's and the course exercise's update, heading at the start:

@@ -1,10 +1,10 @@
 //! Forward and inverse kinematics, the instantaneous centre of curvature and
-//! Duckietown's duty-cycle mapping (SPEC §2, §8).
+//! Duckietown's duty-cycle mapping (MODEL.md §2, §8).
 
 use crate::params::{DutyCycleMap, RobotParams};
 use crate::pose::{Pose2, Twist2, WheelSpeeds};
 
-/// Forward kinematics (SPEC §2): wheel speeds (rad/s) → body twist.
+/// Forward kinematics (MODEL.md §2): wheel speeds (rad/s) → body twist.
 ///
 /// v = (R_r φ̇_r + R_l φ̇_l)/2 (m/s), ω = (R_r φ̇_r − R_l φ̇_l)/(2L) (rad/s).
 ///
@@ -22,7 +22,7 @@ pub fn forward(params: &RobotParams, wheels: WheelSpeeds) -> Twist2 {
     }
 }
 
-/// Inverse kinematics (SPEC §2): body twist → wheel speeds (rad/s).
+/// Inverse kinematics (MODEL.md §2): body twist → wheel speeds (rad/s).
 ///
 /// v_r = v + ωL, v_l = v − ωL, φ̇ = v_wheel / R_wheel.
 pub fn inverse(params: &RobotParams, twist: Twist2) -> WheelSpeeds {
@@ -41,13 +41,13 @@ pub fn rim_speeds(params: &RobotParams, wheels: WheelSpeeds) -> (f64, f64) {
     )
 }
 
-/// Pose rate (ẋ, ẏ, θ̇) = (v cos θ, v sin θ, ω) (SPEC §2), in m/s, m/s, rad/s.
+/// Pose rate (ẋ, ẏ, θ̇) = (v cos θ, v sin θ, ω) (MODEL.md §2), in m/s, m/s, rad/s.
 pub fn pose_rate(pose: &Pose2, twist: Twist2) -> Pose2 {
     let (s, c) = pose.theta.sin_cos();
     Pose2::new(twist.v * c, twist.v * s, twist.omega)
 }
 
-/// Where the robot turns about (SPEC §2).
+/// Where the robot turns about (MODEL.md §2).
 ///
 /// `d` is the signed distance from A along y^r (left positive), m.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,7 +103,7 @@ impl Icc {
     }
 }
 
-/// The instantaneous centre of curvature for wheel speeds `wheels` (SPEC §2).
+/// The instantaneous centre of curvature for wheel speeds `wheels` (MODEL.md §2).
 ///
 /// Rim speeds that agree to 1e-12 of the larger are taken as equal, so that a
 /// rounding error does not turn a straight line into a 10¹³ m circle.
@@ -154,7 +154,7 @@ impl DutyCycles {
     }
 }
 
-/// What Duckietown's kinematics node makes of a twist command (SPEC §8).
+/// What Duckietown's kinematics node makes of a twist command (MODEL.md §8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DutyCommand {
     /// The twist after clamping to ±v_max, ±omega_max.
@@ -168,7 +168,7 @@ pub struct DutyCommand {
 }
 
 impl DutyCycleMap {
-    /// Twist → duty cycles, as the kinematics node does (SPEC §8):
+    /// Twist → duty cycles, as the kinematics node does (MODEL.md §8):
     ///
     /// clamp v to ±v_max and ω to ±omega_max; φ̇_r = (v + ½ω·baseline)/radius,
     /// φ̇_l = (v − ½ω·baseline)/radius (rad/s); u_r = (gain + trim)/k · φ̇_r,
@@ -195,7 +195,7 @@ impl DutyCycleMap {
         }
     }
 
-    /// Duty cycles → the wheel speeds the node assumes they give (SPEC §8
+    /// Duty cycles → the wheel speeds the node assumes they give (MODEL.md §8
     /// inverted): each u clamped to ±limit, then φ̇_r = u_r k/(gain + trim),
     /// φ̇_l = u_l k/(gain − trim), rad/s.
     ///

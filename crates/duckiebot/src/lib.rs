@@ -1,9 +1,9 @@
 //! # duckiebot — the Duckiebot model
 //!
-//! Pure computation, no files and no printing (SPEC.md is the reference for
+//! Pure computation, no files and no printing (docs/MODEL.md in the repository is the reference for
 //! every equation; each item cites its section).
 //!
-//! | module | what | SPEC |
+//! | module | what | MODEL.md |
 //! |---|---|---|
 //! | [`params`] | robot parameters, presets DB18…DB21J, validation | §8, §10 |
 //! | [`pose`] | [`Pose2`], [`Twist2`], [`WheelSpeeds`], angle helpers | §1 |

@@ -1,8 +1,8 @@
-//! The DC motor and the motor driver (SPEC §7, §8).
+//! The DC motor and the motor driver (MODEL.md §7, §8).
 
 use serde::{Deserialize, Serialize};
 
-/// A permanent-magnet DC motor with a gearbox (SPEC §7).
+/// A permanent-magnet DC motor with a gearbox (MODEL.md §7).
 ///
 /// Electrical: L_a di/dt = V − R_a i − K_b ω_m; mechanical:
 /// J_m ω̇_m = K_i i − b ω_m − τ_load, with ω_m the motor shaft speed (rad/s).
@@ -29,7 +29,7 @@ pub struct DcMotor {
 }
 
 impl DcMotor {
-    /// The textbook motor of SPEC §7: J = 0.01, b = 0.1, K = 0.01, R = 1,
+    /// The textbook motor of MODEL.md §7: J = 0.01, b = 0.1, K = 0.01, R = 1,
     /// L = 0.5, no gearbox. Poles −2.0025 and −9.9975, DC gain 0.0999.
     pub fn textbook() -> Self {
         Self {
@@ -110,7 +110,7 @@ impl DcMotor {
     }
 }
 
-/// The motor driver between a duty cycle and the motor's voltage (SPEC §8):
+/// The motor driver between a duty cycle and the motor's voltage (MODEL.md §8):
 /// |u| ≤ `dead_band` is off, otherwise PWM = floor(|u|·195 + 60) of 255, so
 /// V = sign(u)·V_supply·PWM/255, with u clamped to [−1, 1].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

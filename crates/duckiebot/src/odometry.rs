@@ -1,5 +1,5 @@
 //! Dead reckoning from wheel-encoder ticks, with its error covariance
-//! (SPEC §3, §4, §5).
+//! (MODEL.md §3, §4, §5).
 //!
 //! Three layers: [`Odometry`] integrates wheel travel; [`PairedOdometry`]
 //! reads cumulative counts of both wheels sampled together; [`EventOdometry`]
@@ -60,7 +60,7 @@ pub enum OdometryError {
 
 /// The fastest a wheel may turn, by default, before a change of count is
 /// refused: 100 rad/s, five times a Duckiebot's top speed (about 19 rad/s:
-/// 0.6 m/s on 0.0318 m wheels, SPEC §8, §10).
+/// 0.6 m/s on 0.0318 m wheels, MODEL.md §8, §10).
 pub const MAX_WHEEL_SPEED: f64 = 100.0;
 
 /// Refuses count changes faster than a wheel turns: |Δn|·α ≤ limit·Δt plus
@@ -104,7 +104,7 @@ impl SpeedCheck {
 /// 3×3 pose covariance over (x, y, θ): m², m², rad² on the diagonal.
 pub type Covariance3 = [[f64; 3]; 3];
 
-/// Siegwart & Nourbakhsh's error model (SPEC §5): each interval's wheel
+/// Siegwart & Nourbakhsh's error model (MODEL.md §5): each interval's wheel
 /// travel has variance Σ_Δ = diag(k_r |d_r|, k_l |d_l|), with k_r, k_l in m²
 /// per metre travelled.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,8 +125,8 @@ pub struct OdometrySample {
     pub pose: Pose2,
 }
 
-/// Integrates wheel travel into a pose (SPEC §3) and, optionally, propagates
-/// its covariance (SPEC §5).
+/// Integrates wheel travel into a pose (MODEL.md §3) and, optionally, propagates
+/// its covariance (MODEL.md §5).
 #[derive(Debug, Clone)]
 pub struct Odometry {
     integrator: HeadingIntegrator,
@@ -239,7 +239,7 @@ impl Odometry {
     }
 
     /// Advances by tick increments (may be fractional after interpolation):
-    /// d = 2πR N/N_tot per wheel (SPEC §4).
+    /// d = 2πR N/N_tot per wheel (MODEL.md §4).
     #[inline]
     pub fn step_ticks(&mut self, left: f64, right: f64) {
         self.step_travel(
@@ -268,7 +268,7 @@ struct Travel {
 }
 
 /// P' = F_q P F_qᵀ + F_d Σ_Δ F_dᵀ with Siegwart's Jacobians, taken at the
-/// mid-interval heading a = θ + Δθ/2 (SPEC §5).
+/// mid-interval heading a = θ + Δθ/2 (MODEL.md §5).
 #[allow(clippy::too_many_arguments)]
 fn propagate(
     p: &Covariance3,
@@ -530,7 +530,7 @@ impl Pairing {
 pub const MAX_PENDING: usize = 1 << 16;
 
 /// Odometry from the two wheels' separate event streams (`t,wheel,ticks`),
-/// the Duckiebot's case (SPEC §4): one pose per event, in input order.
+/// the Duckiebot's case (MODEL.md §4): one pose per event, in input order.
 ///
 /// At each event the other wheel's count is interpolated linearly between
 /// its events before and after, so both wheels are read at the same instant

@@ -1,4 +1,4 @@
-//! Robot parameters, the Duckiebot presets and their validation (SPEC §8, §10).
+//! Robot parameters, the Duckiebot presets and their validation (MODEL.md §8, §10).
 
 use crate::dynamics::Physics;
 use serde::{Deserialize, Serialize};
@@ -95,7 +95,7 @@ fn in_range(field: &'static str, value: f64, (low, high): (f64, f64)) -> Result<
 
 /// Duckietown's kinematics calibration: the file
 /// `/data/config/calibrations/kinematics/<robot>.yaml` read by the kinematics
-/// node (SPEC §8). `radius` and `baseline` here are what the node *believes*;
+/// node (MODEL.md §8). `radius` and `baseline` here are what the node *believes*;
 /// the physical wheels are in [`RobotParams`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -119,7 +119,7 @@ pub struct DutyCycleMap {
 }
 
 impl Default for DutyCycleMap {
-    /// The kinematics node's defaults (SPEC §8).
+    /// The kinematics node's defaults (MODEL.md §8).
     fn default() -> Self {
         Self {
             gain: 1.0,
@@ -212,15 +212,15 @@ pub struct RobotParams {
     pub wheel_radius_right: f64,
     /// L, half the distance between the wheels' contact points, m (baseline 2L).
     pub half_axle: f64,
-    /// N_tot, encoder pulses per wheel revolution (SPEC §4).
+    /// N_tot, encoder pulses per wheel revolution (MODEL.md §4).
     pub ticks_per_revolution: u32,
     /// Width of the encoder counter in bits, for unwrapping (the Duckiebot
     /// message carries an `int32`, so 32).
     #[serde(default = "default_counter_bits")]
     pub counter_bits: u32,
-    /// Duckietown's kinematics calibration (SPEC §8).
+    /// Duckietown's kinematics calibration (MODEL.md §8).
     pub kinematics: DutyCycleMap,
-    /// Chassis, motors, driver, identified model (SPEC §6–8). Estimates:
+    /// Chassis, motors, driver, identified model (MODEL.md §6–8). Estimates:
     /// see [`Physics::db21m_estimate`]. Absent from a TOML file: the DB21M
     /// estimate.
     #[serde(default = "default_physics")]
@@ -242,7 +242,7 @@ impl RobotParams {
     /// DB21M, the default robot. Wheel radius 0.0318 m, baseline 0.100 m and
     /// gain 1, trim 0, k 27, limit 1, v_max 1 m/s, omega_max 8 rad/s are the
     /// Duckietown kinematics node's defaults; 135 ticks per revolution is the
-    /// wheel-encoder driver's resolution (SPEC §4, §8, §10).
+    /// wheel-encoder driver's resolution (MODEL.md §4, §8, §10).
     pub fn db21m() -> Self {
         Self {
             name: "DB21M".into(),
@@ -258,7 +258,7 @@ impl RobotParams {
 
     /// DB21J: the DB21 chassis, wheels, motors and encoders with a Jetson Nano
     /// computer; the same kinematics defaults as [`RobotParams::db21m`]
-    /// (SPEC §10).
+    /// (MODEL.md §10).
     pub fn db21j() -> Self {
         Self {
             name: "DB21J".into(),
@@ -267,7 +267,7 @@ impl RobotParams {
     }
 
     /// DB19: the same wheels (R = 0.0318 m), baseline 0.100 m and kinematics
-    /// defaults; 135-tick encoders as on the DB21 (SPEC §4, §10).
+    /// defaults; 135-tick encoders as on the DB21 (MODEL.md §4, §10).
     pub fn db19() -> Self {
         Self {
             name: "DB19".into(),
@@ -276,9 +276,9 @@ impl RobotParams {
     }
 
     /// DB18, the robot Duckietown's gym simulator models: R = 0.0318 m and a
-    /// 0.102 m baseline (the simulator's wheel distance, SPEC §10), and the
+    /// 0.102 m baseline (the simulator's wheel distance, MODEL.md §10), and the
     /// identified velocity model with the simulator's 0.15 s actuation
-    /// delay (SPEC §8). The DB18 had no wheel encoders; the 135-tick
+    /// delay (MODEL.md §8). The DB18 had no wheel encoders; the 135-tick
     /// resolution of later models is kept so that the sensor model can still
     /// be run on it.
     pub fn db18() -> Self {
@@ -329,7 +329,7 @@ impl RobotParams {
     }
 
     /// Rim travel of one tick of each wheel, (left, right), m:
-    /// d = 2πR/N_tot (SPEC §4).
+    /// d = 2πR/N_tot (MODEL.md §4).
     pub fn metres_per_tick(&self) -> (f64, f64) {
         let n = f64::from(self.ticks_per_revolution);
         (

@@ -1,8 +1,8 @@
-//! Planar poses, twists, wheel speeds and the SE(2) helpers (SPEC §1, §3).
+//! Planar poses, twists, wheel speeds and the SE(2) helpers (MODEL.md §1, §3).
 
 use serde::{Deserialize, Serialize};
 
-/// Pose of A, the midpoint of the wheel axle, in the world frame (SPEC §1).
+/// Pose of A, the midpoint of the wheel axle, in the world frame (MODEL.md §1).
 ///
 /// `x`, `y` in metres; `theta` in radians, counter-clockwise from x^w to x^r,
 /// kept **unwrapped** (continuous).
@@ -53,7 +53,7 @@ impl Pose2 {
     }
 }
 
-/// Body twist: forward speed of A and yaw rate (SPEC §2).
+/// Body twist: forward speed of A and yaw rate (MODEL.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Twist2 {
     /// Forward speed of A along x^r, m/s.
@@ -70,7 +70,7 @@ impl Twist2 {
 }
 
 /// Angular speeds of the two wheels, rad/s; positive drives the robot forward
-/// (SPEC §1).
+/// (MODEL.md §1).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct WheelSpeeds {
     /// φ̇_l, rad/s.
@@ -86,7 +86,7 @@ impl WheelSpeeds {
     }
 }
 
-/// Wraps an angle to (−π, π] (SPEC §1: only for user-facing output).
+/// Wraps an angle to (−π, π] (MODEL.md §1: only for user-facing output).
 ///
 /// ```
 /// use duckiebot::wrap_angle;

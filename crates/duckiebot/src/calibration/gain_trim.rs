@@ -1,4 +1,4 @@
-//! Duckietown's gain/trim procedure (SPEC §8, §9): drive "straight" at a
+//! Duckietown's gain/trim procedure (MODEL.md §8, §9): drive "straight" at a
 //! commanded speed for a known time, measure where the robot ended.
 //!
 //! The node sends u_r = (g + t)/k·v/R and u_l = (g − t)/k·v/R for a twist

@@ -1,4 +1,4 @@
-//! Least squares from an encoder log and ground truth (SPEC §9; Antonelli,
+//! Least squares from an encoder log and ground truth (MODEL.md §9; Antonelli,
 //! Chiaverini & Fusco 2005), window by window.
 //!
 //! The log is cut into windows (1 s by default). In window j the wheels turn

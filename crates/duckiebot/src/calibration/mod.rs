@@ -1,5 +1,5 @@
 //! Calibration: the robot's real wheel radii, baseline, gain and trim from
-//! experiments and logs (SPEC §9), each with an honest uncertainty.
+//! experiments and logs (MODEL.md §9), each with an honest uncertainty.
 //!
 //! One module per method, one result type ([`Calibration`]):
 //! - [`two_step`]: a straight run of measured length and a spin of measured

@@ -1,4 +1,4 @@
-//! Motor identification (SPEC §7, §9): a step-response log → first-order
+//! Motor identification (MODEL.md §7, §9): a step-response log → first-order
 //! gain and time constant, the dead band, and the steady-state line
 //! command → φ̇; with voltages and currents, the DC motor's constants.
 //!

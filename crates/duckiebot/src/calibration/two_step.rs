@@ -1,4 +1,4 @@
-//! The two-experiment method (SPEC §9): a straight run of measured length
+//! The two-experiment method (MODEL.md §9): a straight run of measured length
 //! gives the wheel radius, a spin in place of measured angle the baseline.
 //!
 //! Straight: the wheels turn Φ_l, Φ_r (rad) while A travels s, so

@@ -1,8 +1,8 @@
-//! UMBmark (Borenstein & Feng 1996; SPEC §9): the return errors of five
+//! UMBmark (Borenstein & Feng 1996; MODEL.md §9): the return errors of five
 //! clockwise and five counter-clockwise runs of an L_s square give the
 //! wheel-diameter ratio E_d and the wheelbase scale E_b.
 //!
-//! Convention (SPEC §9): each run starts at the origin heading along +x,
+//! Convention (MODEL.md §9): each run starts at the origin heading along +x,
 //! "cw" turns right at every corner, a return error is the true end
 //! position (x, y) in that frame, m. With x_cw, x_ccw the centres of gravity
 //! of the x errors: α = (x_cw + x_ccw)/(−4L_s), β = (x_cw − x_ccw)/(−4L_s)

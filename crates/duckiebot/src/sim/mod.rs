@@ -1,4 +1,4 @@
-//! The simulator (SPEC §2–8): a model of the robot driven by commands, the
+//! The simulator (MODEL.md §2–8): a model of the robot driven by commands, the
 //! truth it produces, and what the robot's own encoders report.
 //!
 //! - [`path`]: fixed paths of piecewise-constant wheel speeds with an exact

@@ -1,5 +1,5 @@
 //! The four models of the robot, from what the driver is given to how the
-//! robot moves (SPEC §2, §6–8), on one state layout.
+//! robot moves (MODEL.md §2, §6–8), on one state layout.
 //!
 //! State (SI units): `[x, y, θ, φ_l, φ_r, s0, s1, s2, s3]` — the pose of A,
 //! the wheel angles the encoders see, and up to four model states:
@@ -27,16 +27,16 @@ pub const S0: usize = 5;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelKind {
     /// Duty cycles (or wheel speeds) take effect at once ("In practice",
-    /// SPEC §8): φ̇ = k·u per wheel, with the driver's dead band and |u| ≤ 1.
+    /// MODEL.md §8): φ̇ = k·u per wheel, with the driver's dead band and |u| ≤ 1.
     Kinematic,
-    /// Duckietown's identified velocity model (SPEC §8), with its actuation
+    /// Duckietown's identified velocity model (MODEL.md §8), with its actuation
     /// delay.
     Pwm,
-    /// Each wheel driven by its DC motor from voltage (SPEC §7); the robot's
+    /// Each wheel driven by its DC motor from voltage (MODEL.md §7); the robot's
     /// speeds follow the wheels (no chassis inertia).
     DcMotor,
     /// Voltage → current → wheel torque → chassis dynamics with mass, yaw
-    /// inertia, centre-of-mass offset and wheel inertia (SPEC §6, §7).
+    /// inertia, centre-of-mass offset and wheel inertia (MODEL.md §6, §7).
     Dynamic,
 }
 
@@ -161,7 +161,7 @@ impl ModelKind {
             .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
     }
 
-    /// The model's time constants near rest (SPEC §6–8): an explicit
+    /// The model's time constants near rest (MODEL.md §6–8): an explicit
     /// integrator is stable only with steps below a few of the shortest
     /// (see [`crate::Integrator::stability_limit`]). With the quasi-static
     /// current (L_a = 0), each wheel's torque is n K_i V/R_a − D φ̇ with the
@@ -227,7 +227,7 @@ impl ModelKind {
 pub(crate) struct Model {
     pub kind: ModelKind,
     pub params: RobotParams,
-    /// Effective mass and yaw inertia (SPEC §6).
+    /// Effective mass and yaw inertia (MODEL.md §6).
     inertia: (f64, f64),
     /// Inertia at each wheel axle for `dc-motor`: I_w + n² J_m.
     wheel_inertia: f64,
@@ -315,7 +315,7 @@ impl Model {
             }
         };
         let from_twist = |v: f64, omega: f64| {
-            // Inverse kinematics (SPEC §2), then the slip.
+            // Inverse kinematics (MODEL.md §2), then the slip.
             let (vl, vr) = (v - omega * l, v + omega * l);
             let mut wheel_rate = [vl * self.inv_radius[0], vr * self.inv_radius[1]];
             if keep != [1.0; 2] {

@@ -1,9 +1,9 @@
 //! Kinematic driving along a fixed path and the encoder events it produces
-//! (SPEC §2, §3, §4): the truth and what the robot's encoders would report.
+//! (MODEL.md §2, §3, §4): the truth and what the robot's encoders would report.
 //!
 //! A [`Path`] is a list of [`Segment`]s, each holding constant wheel speeds
 //! for a duration, so the truth at any instant is exact (the SE(2) arc of
-//! SPEC §3), and so are the wheel angles the encoders quantise.
+//! MODEL.md §3), and so are the wheel angles the encoders quantise.
 
 use crate::encoder::{Direction, Encoder, Wheel};
 use crate::integrate::PoseStep;
@@ -157,7 +157,7 @@ impl Path {
     }
 }
 
-/// How the encoders publish (SPEC §4). Defaults: the Duckiebot's two
+/// How the encoders publish (MODEL.md §4). Defaults: the Duckiebot's two
 /// encoder nodes started together: 30 Hz per wheel, the right wheel's
 /// messages 3 ms after the left's, ±1 ms of uniform jitter, direction from
 /// the last command, a 32-bit counter.

@@ -322,7 +322,7 @@ fn issue_4_umbmark_reduces_the_systematic_error_tenfold() {
 #[test]
 fn issue_4_gain_trim_straightens_the_robot() {
     // A robot whose left wheel is 2 % larger curves right with trim 0; a
-    // positive trim makes it curve left (SPEC §8).
+    // positive trim makes it curve left (MODEL.md §8).
     let mut truth = RobotParams::db21m();
     truth.wheel_radius_left *= 1.02;
     let drive = |p: &RobotParams| {

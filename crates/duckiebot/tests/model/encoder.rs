@@ -23,7 +23,7 @@ fn single_channel_takes_the_sign_of_the_last_command() {
     e.update(10.5 * alpha);
     assert_eq!(e.count(), 10);
     // The command reverses while the wheel still coasts forward 3 pulses:
-    // the driver counts them backwards (SPEC §4).
+    // the driver counts them backwards (MODEL.md §4).
     e.command(-0.5);
     e.update(13.5 * alpha);
     assert_eq!(e.count(), 7);

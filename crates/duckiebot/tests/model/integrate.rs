@@ -13,7 +13,7 @@ fn integrate(method: PoseStep, start: Pose2, n: usize, d: f64, dth: f64) -> Pose
 
 #[test]
 fn quarter_periods_of_a_constant_twist() {
-    // SPEC §3: v = 3.1 m/s, curvature 0.4 1/m → radius 2.5 m about (0, 2.5).
+    // MODEL.md §3: v = 3.1 m/s, curvature 0.4 1/m → radius 2.5 m about (0, 2.5).
     let (v, kappa) = (3.1, 0.4);
     let omega = v * kappa;
     let quarter = (TAU / omega) / 4.0;
@@ -38,7 +38,7 @@ fn quarter_periods_of_a_constant_twist() {
 
 #[test]
 fn course_exercise_circle() {
-    // SPEC §3: Δφ_l = 5°, Δφ_r = 10°, R = 0.0318 m, baseline 0.1 m.
+    // MODEL.md §3: Δφ_l = 5°, Δφ_r = 10°, R = 0.0318 m, baseline 0.1 m.
     let r = 0.0318;
     let (dl, dr) = (r * 5f64.to_radians(), r * 10f64.to_radians());
     let d = 0.5 * (dl + dr);

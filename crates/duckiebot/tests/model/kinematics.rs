@@ -1,7 +1,7 @@
 use duckiebot::*;
 use proptest::prelude::*;
 
-const TOL: f64 = 5e-6; // the SPEC quotes five decimals
+const TOL: f64 = 5e-6; // MODEL.md quotes five decimals
 
 #[test]
 fn duty_cycles_match_spec_8() {

@@ -2,7 +2,7 @@ use duckiebot::*;
 
 #[test]
 fn covariance_matches_the_straight_line_closed_form() {
-    // SPEC §5: σ_x² = (k_r+k_l)D/4, σ_θ² = (k_r+k_l)D/b², σ_y² = (k_r+k_l)D³/(3b²).
+    // MODEL.md §5: σ_x² = (k_r+k_l)D/4, σ_θ² = (k_r+k_l)D/b², σ_y² = (k_r+k_l)D³/(3b²).
     let p = RobotParams::db21m();
     let (kr, kl) = (1e-4, 3e-4);
     let mut o = Odometry::new(&p, PoseStep::Exact).with_noise(WheelNoise {

@@ -14,7 +14,7 @@ fn sim(kind: ModelKind, integrator: Integrator) -> Simulator {
 
 #[test]
 fn textbook_motor_poles_gain_and_steady_state() {
-    // SPEC §7: poles −2.0025 and −9.9975, DC gain 0.0999 rad/s per V.
+    // MODEL.md §7: poles −2.0025 and −9.9975, DC gain 0.0999 rad/s per V.
     let m = DcMotor::textbook();
     let [(p1, i1), (p2, i2)] = m.poles().unwrap();
     assert!(
@@ -201,7 +201,7 @@ fn db21m_dynamic_estimate_reproduces_the_identified_behaviour() {
     let t63 = t63.unwrap();
     assert!((t63 - 0.2).abs() < 0.1 * 0.2, "{t63}");
     // The kinematic model at full duty runs at k·R = 0.86 m/s, faster than
-    // real robots (SPEC §8).
+    // real robots (MODEL.md §8).
     let mut k = sim(ModelKind::Kinematic, Integrator::Euler);
     k.command(Command::Duty(1.0, 1.0)).unwrap();
     k.step(0.01).unwrap();
@@ -334,7 +334,7 @@ fn issue_3_simulated_encoders_give_odometry_at_quantisation_level() {
 #[test]
 fn a_single_channel_encoder_miscounts_a_coasting_wheel() {
     // Full speed ahead, then full reverse: the wheels keep turning forward
-    // for a while and the driver counts those pulses backwards (SPEC §4).
+    // for a while and the driver counts those pulses backwards (MODEL.md §4).
     let p = RobotParams::db21m();
     let mut s = Simulator::new(
         &p,
@@ -626,7 +626,7 @@ fn issue_8_time_constants_bound_the_explicit_step() {
             );
         }
     }
-    // The DB21M estimate's speed response is the identified 0.2 s (SPEC §8).
+    // The DB21M estimate's speed response is the identified 0.2 s (MODEL.md §8).
     let tau_v = ModelKind::Dynamic.time_constants(&p)[0];
     assert!((tau_v.seconds - 0.2).abs() < 0.01, "{tau_v:?}");
 }
