@@ -25,10 +25,9 @@ pub struct TopicArgs {
     /// Use the recorder's receive times instead of the header stamps.
     #[arg(long)]
     pub use_receive_time: bool,
-    /// Unit of a CSV file's `t` column: s, ms, us, ns (default: seconds,
-    /// and times that plainly are not are refused with the unit they look
-    /// like).
-    #[arg(long, default_value = "auto", value_name = "UNIT")]
+    /// Unit of a CSV file's `t` column (auto: seconds, and times that
+    /// plainly are not are refused with the unit they look like).
+    #[arg(long, default_value = "auto", value_name = "UNIT", value_parser = crate::units::choice::<duckiebot_io::TimeUnit>())]
     pub time_unit: duckiebot_io::TimeUnit,
 }
 

@@ -22,8 +22,8 @@ pub struct OdometryArgs {
     log: Vec<PathBuf>,
     #[command(flatten)]
     topics: crate::logs::TopicArgs,
-    /// Pose step: euler, euler-new-heading, midpoint or exact.
-    #[arg(long, default_value = "exact")]
+    /// The pose step over each interval (MODEL.md §3).
+    #[arg(long, default_value = "exact", value_parser = crate::units::choice::<PoseStep>())]
     method: PoseStep,
     /// Output CSV `t,x,y,theta` (standard output when absent or `-`);
     /// `.mcap` writes poses (and a log's ticks) for Foxglove.
@@ -38,8 +38,8 @@ pub struct OdometryArgs {
     covariance: Option<String>,
     /// For `t,wheel,ticks` logs: pair the wheels by interpolation (default)
     /// or by holding the other wheel's last count.
-    #[arg(long, default_value = "interpolate", value_parser = ["interpolate", "hold"])]
-    pairing: String,
+    #[arg(long, default_value = "interpolate", value_parser = crate::units::choice::<Pairing>())]
+    pairing: Pairing,
     /// Longest silence of one wheel bridged by interpolation, s (at most 60).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     max_gap: f64,
@@ -110,11 +110,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let config = OdometryConfig {
         params,
         method: args.method,
-        pairing: if args.pairing == "hold" {
-            Pairing::Hold
-        } else {
-            Pairing::Interpolate
-        },
+        pairing: args.pairing,
         max_gap: args.max_gap,
         noise,
         max_wheel_speed: crate::positive("max-wheel-speed", args.max_wheel_speed)?,

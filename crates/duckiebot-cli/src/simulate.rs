@@ -7,12 +7,13 @@
 //! shortest time constant.
 
 use crate::plot::{Series, trajectories};
+use crate::units::choice;
 use crate::{CliError, RobotArgs, errln, finite};
 use anyhow::anyhow;
 use clap::Args;
 use duckiebot::{
-    Command, Direction, EncoderBank, EncoderLog, Imperfections, Integrator, ModelKind, Output,
-    RobotParams, Scenario, Schedule, Simulator, TimeConstant, TruthSample, run,
+    Command, Direction, EncoderBank, EncoderLog, Imperfections, Integrator, IntegratorKind,
+    ModelKind, Output, RobotParams, Scenario, Schedule, Simulator, TimeConstant, TruthSample, run,
 };
 use duckiebot_io::{
     BackgroundWriter, CommandInput, CsvOut, OutputError, Stamp, read_commands, write_file,
@@ -21,32 +22,28 @@ use plotters::style::RGBColor;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
+#[command(group = clap::ArgGroup::new("drive").required(true))]
 pub struct SimulateArgs {
-    /// kinematic, pwm, dc-motor or dynamic.
-    #[arg(long, default_value = "dynamic")]
+    /// The model simulated (MODEL.md §8.5).
+    #[arg(long, default_value = "dynamic", value_parser = choice::<ModelKind>())]
     model: ModelKind,
-    /// euler, rk4 or dopri5 (adaptive).
-    #[arg(long, default_value = "rk4")]
-    integrator: String,
+    /// How the model is integrated over each step (dopri5 is adaptive).
+    #[arg(long, default_value = "rk4", value_parser = choice::<IntegratorKind>())]
+    integrator: IntegratorKind,
     /// dopri5's absolute and relative tolerance (1e-14 to 0.1).
     #[arg(long, default_value_t = 1e-9, allow_negative_numbers = true)]
     tolerance: f64,
-    /// A built-in manoeuvre: straight, spin, circle, square-cw, square-ccw,
-    /// figure-eight, step.
-    #[arg(
-        long,
-        conflicts_with = "commands",
-        required_unless_present = "commands"
-    )]
+    /// A built-in manoeuvre.
+    #[arg(long, group = "drive", value_parser = choice::<Scenario>())]
     scenario: Option<Scenario>,
     /// Commands CSV `t,left,right` (see --input) or `t,v,omega`, each row
     /// held until the next, over their own time span (epoch stamps
     /// included); or a bag's or MCAP file's wheel commands.
-    #[arg(long, value_name = "FILE.csv")]
+    #[arg(long, group = "drive", value_name = "FILE.csv")]
     commands: Option<PathBuf>,
     /// How the left/right columns of --commands are read.
-    #[arg(long, default_value = "duty", value_parser = ["duty", "voltage", "wheel-speed", "twist"])]
-    input: String,
+    #[arg(long, default_value = "duty", value_parser = choice::<CommandInput>())]
+    input: CommandInput,
     /// Time step, s.
     #[arg(long, default_value_t = 0.005, allow_negative_numbers = true)]
     dt: f64,
@@ -291,16 +288,10 @@ fn read_schedule(
             .map(|c| (c.t, Command::Duty(c.duty.left, c.duty.right)))
             .collect()
     } else {
-        let input = match args.input.as_str() {
-            "voltage" => CommandInput::Voltage,
-            "wheel-speed" => CommandInput::WheelSpeed,
-            "twist" => CommandInput::Twist,
-            _ => CommandInput::Duty,
-        };
         read_commands(
             duckiebot_io::input::open(path)?,
             path,
-            input,
+            args.input,
             args.topics.time_unit,
         )?
     };
@@ -402,13 +393,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             args.tolerance
         )));
     }
-    let integrator = match args.integrator.as_str() {
-        "dopri5" => Integrator::Dopri5 {
-            atol: args.tolerance,
-            rtol: args.tolerance,
-        },
-        other => other.parse::<Integrator>().map_err(CliError::input)?,
-    };
+    let integrator = Integrator::of(args.integrator, args.tolerance);
     for (name, v) in [
         ("slip-noise", args.slip_noise),
         ("missed-pulse", args.missed_pulse),
@@ -482,9 +467,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             ));
         }
         (None, None, Some(s)) => s.duration(),
-        (None, None, None) => {
-            return Err(bad("give --scenario NAME or --commands FILE".into()));
-        }
+        // clap's "drive" group requires one of the two.
+        (None, None, None) => return Err(bad("give --scenario NAME or --commands FILE".into())),
     };
     if dt > duration {
         return Err(bad(format!(

@@ -1,6 +1,8 @@
 //! Numbers with units on the command line: sizes (`2GB`), lengths
 //! (`150cm`), angles (`360deg`). A number alone is in the base unit
-//! (bytes, metres, radians).
+//! (bytes, metres, radians). And the names of a [`Choice`].
+
+use duckiebot::Choice;
 
 /// Splits `text` into a finite number and the unit after it.
 fn split(text: &str) -> Result<(f64, &str), String> {
@@ -116,4 +118,39 @@ pub fn parse_angle(text: &str) -> Result<f64, String> {
         ],
         "an angle",
     )
+}
+
+/// The value parser of a flag that takes one of a [`Choice`]'s names:
+/// `--help` lists them and a wrong one is refused with the list.
+pub fn choice<T: Choice>() -> ChoiceParser<T> {
+    ChoiceParser(std::marker::PhantomData)
+}
+
+/// See [`choice`].
+#[derive(Clone)]
+pub struct ChoiceParser<T>(std::marker::PhantomData<fn() -> T>);
+
+impl<T: Choice> clap::builder::TypedValueParser for ChoiceParser<T> {
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<T, clap::Error> {
+        // clap's own parser of a `FromStr` type: its message names the flag.
+        let parse = |s: &str| duckiebot::parse_choice::<T>(s);
+        parse.parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(
+            T::ALL
+                .iter()
+                .map(|c| clap::builder::PossibleValue::new(c.name())),
+        ))
+    }
 }

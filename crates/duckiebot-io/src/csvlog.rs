@@ -841,6 +841,21 @@ pub enum CommandInput {
     Twist,
 }
 
+/// Every [`CommandInput`].
+pub const COMMAND_INPUTS: [CommandInput; 4] = [
+    CommandInput::Duty,
+    CommandInput::Voltage,
+    CommandInput::WheelSpeed,
+    CommandInput::Twist,
+];
+
+duckiebot::choice!(CommandInput, "command input", COMMAND_INPUTS, [
+    Duty => "duty",
+    Voltage => "voltage",
+    WheelSpeed => "wheel-speed",
+    Twist => "twist",
+]);
+
 /// Reads a commands file: `t,left,right` (read as `input` says),
 /// `t,v,omega` (a twist), or rostopic's `field.vel_left,field.vel_right`
 /// (duty cycles), each row held until the next (zero-order hold). Times

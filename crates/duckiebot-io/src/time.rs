@@ -111,21 +111,24 @@ pub enum TimeUnit {
     Ns,
 }
 
+/// Every [`TimeUnit`], `auto` first.
+pub const TIME_UNITS: [TimeUnit; 5] = [
+    TimeUnit::Auto,
+    TimeUnit::S,
+    TimeUnit::Ms,
+    TimeUnit::Us,
+    TimeUnit::Ns,
+];
+
+duckiebot::choice!(TimeUnit, "time unit", TIME_UNITS, [
+    Auto => "auto",
+    S => "s",
+    Ms => "ms",
+    Us => "us" | "µs",
+    Ns => "ns",
+]);
+
 impl TimeUnit {
-    /// The names `--time-unit` takes.
-    pub const NAMES: [&'static str; 5] = ["auto", "s", "ms", "us", "ns"];
-
-    /// The unit's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            TimeUnit::Auto => "auto",
-            TimeUnit::S => "s",
-            TimeUnit::Ms => "ms",
-            TimeUnit::Us => "us",
-            TimeUnit::Ns => "ns",
-        }
-    }
-
     /// The unit in words.
     pub fn words(self) -> &'static str {
         match self {
@@ -144,31 +147,6 @@ impl TimeUnit {
             TimeUnit::Us => 3,
             TimeUnit::Ns => 0,
         }
-    }
-}
-
-impl std::str::FromStr for TimeUnit {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Ok(match s {
-            "auto" => TimeUnit::Auto,
-            "s" => TimeUnit::S,
-            "ms" => TimeUnit::Ms,
-            "us" | "µs" => TimeUnit::Us,
-            "ns" => TimeUnit::Ns,
-            _ => {
-                return Err(format!(
-                    "unknown time unit '{s}': expected {}",
-                    TimeUnit::NAMES.join(", ")
-                ));
-            }
-        })
-    }
-}
-
-impl fmt::Display for TimeUnit {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 

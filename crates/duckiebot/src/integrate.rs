@@ -4,7 +4,6 @@
 //! change Δθ = (d_r − d_l)/(2L) (rad) over the interval.
 
 use crate::pose::{Pose2, sinc};
-use std::fmt;
 use std::str::FromStr;
 
 /// How a pose is advanced over one interval (MODEL.md §3).
@@ -34,17 +33,14 @@ pub const POSE_STEPS: [PoseStep; 4] = [
     PoseStep::Exact,
 ];
 
-impl PoseStep {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            PoseStep::Euler => "euler",
-            PoseStep::EulerNewHeading => "euler-new-heading",
-            PoseStep::Midpoint => "midpoint",
-            PoseStep::Exact => "exact",
-        }
-    }
+crate::choice!(PoseStep, "method", POSE_STEPS, [
+    Euler => "euler",
+    EulerNewHeading => "euler-new-heading",
+    Midpoint => "midpoint",
+    Exact => "exact",
+]);
 
+impl PoseStep {
     /// Advances `pose` by d_A (m) and Δθ (rad). Reference implementation with
     /// one `sin_cos` per step; [`HeadingIntegrator`] is the fast equivalent.
     ///
@@ -63,27 +59,6 @@ impl PoseStep {
         };
         let (s, c) = dir.sin_cos();
         Pose2::new(pose.x + chord * c, pose.y + chord * s, pose.theta + d_theta)
-    }
-}
-
-impl fmt::Display for PoseStep {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// An unknown pose-step name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown method '{0}': expected one of euler, euler-new-heading, midpoint, exact")]
-pub struct UnknownPoseStep(pub String);
-
-impl FromStr for PoseStep {
-    type Err = UnknownPoseStep;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        POSE_STEPS
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| UnknownPoseStep(s.to_owned()))
     }
 }
 
@@ -299,34 +274,69 @@ impl Integrator {
         }
     }
 
+    /// Which method this is.
+    pub fn kind(&self) -> IntegratorKind {
+        match self {
+            Integrator::Euler => IntegratorKind::Euler,
+            Integrator::Rk4 => IntegratorKind::Rk4,
+            Integrator::Dopri5 { .. } => IntegratorKind::Dopri5,
+        }
+    }
+
     /// `euler`, `rk4` or `dopri5`.
     pub fn name(&self) -> &'static str {
-        match self {
-            Integrator::Euler => "euler",
-            Integrator::Rk4 => "rk4",
-            Integrator::Dopri5 { .. } => "dopri5",
+        self.kind().name()
+    }
+
+    /// The method `kind`; `dopri5` with `tolerance` as its absolute and
+    /// relative tolerance.
+    pub fn of(kind: IntegratorKind, tolerance: f64) -> Self {
+        match kind {
+            IntegratorKind::Euler => Integrator::Euler,
+            IntegratorKind::Rk4 => Integrator::Rk4,
+            IntegratorKind::Dopri5 => Integrator::Dopri5 {
+                atol: tolerance,
+                rtol: tolerance,
+            },
         }
     }
 }
 
-/// An unknown integrator name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown integrator '{0}': expected one of euler, rk4, dopri5")]
-pub struct UnknownIntegrator(pub String);
+/// The [`Integrator`] methods by name, without their tolerances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// [`Integrator::Euler`].
+    Euler,
+    /// [`Integrator::Rk4`].
+    Rk4,
+    /// [`Integrator::Dopri5`].
+    Dopri5,
+}
+
+/// Every [`IntegratorKind`].
+pub const INTEGRATORS: [IntegratorKind; 3] = [
+    IntegratorKind::Euler,
+    IntegratorKind::Rk4,
+    IntegratorKind::Dopri5,
+];
+
+crate::choice!(IntegratorKind, "integrator", INTEGRATORS, [
+    Euler => "euler",
+    Rk4 => "rk4",
+    Dopri5 => "dopri5",
+]);
 
 impl FromStr for Integrator {
-    type Err = UnknownIntegrator;
+    type Err = crate::UnknownChoice;
     /// `dopri5` gets atol = 1e-9, rtol = 1e-7.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "euler" => Ok(Integrator::Euler),
-            "rk4" => Ok(Integrator::Rk4),
-            "dopri5" => Ok(Integrator::Dopri5 {
+        Ok(match s.parse::<IntegratorKind>()? {
+            IntegratorKind::Dopri5 => Integrator::Dopri5 {
                 atol: 1e-9,
                 rtol: 1e-7,
-            }),
-            _ => Err(UnknownIntegrator(s.to_owned())),
-        }
+            },
+            kind => Integrator::of(kind, 0.0),
+        })
     }
 }
 

@@ -30,6 +30,7 @@
 //! ```
 
 pub mod calibration;
+pub mod choice;
 pub mod dynamics;
 pub mod encoder;
 pub mod integrate;
@@ -41,17 +42,18 @@ pub mod pose;
 pub mod sim;
 pub mod workload;
 
+pub use choice::{Choice, UnknownChoice, parse_choice};
 pub use dynamics::{Chassis, IdentifiedModel, Physics, chassis_acceleration};
 pub use encoder::{CountOutOfRange, CounterUnwrapper, Direction, Encoder, Wheel, wrap_count};
 pub use integrate::{
-    Dopri5, HeadingIntegrator, Integrator, OdeError, POSE_STEPS, PoseStep, UnknownIntegrator,
-    UnknownPoseStep, euler_step, rk4_step,
+    Dopri5, HeadingIntegrator, INTEGRATORS, Integrator, IntegratorKind, OdeError, POSE_STEPS,
+    PoseStep, euler_step, rk4_step,
 };
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
 pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
     Covariance3, EventOdometry, MAX_PENDING, MAX_WHEEL_SPEED, Odometry, OdometryError,
-    OdometrySample, PairedOdometry, Pairing, WheelNoise,
+    OdometrySample, PAIRINGS, PairedOdometry, Pairing, WheelNoise,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{

@@ -512,15 +512,13 @@ pub enum Pairing {
     Hold,
 }
 
-impl Pairing {
-    /// `interpolate` or `hold`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Pairing::Interpolate => "interpolate",
-            Pairing::Hold => "hold",
-        }
-    }
-}
+/// Both [`Pairing`]s.
+pub const PAIRINGS: [Pairing; 2] = [Pairing::Interpolate, Pairing::Hold];
+
+crate::choice!(Pairing, "pairing", PAIRINGS, [
+    Interpolate => "interpolate",
+    Hold => "hold",
+]);
 
 /// The most events [`EventOdometry`] holds back waiting for the other
 /// wheel: 65 536, half an hour of one wheel at 30 Hz. Beyond it the oldest

@@ -14,11 +14,9 @@ pub mod path;
 pub mod scenario;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
-pub use model::{
-    Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant, UnknownModel,
-};
+pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use path::*;
-pub use scenario::{SCENARIOS, Scenario, ScenarioDriver, UnknownScenario};
+pub use scenario::{SCENARIOS, Scenario, ScenarioDriver};
 
 use crate::encoder::{Encoder, Wheel, wrap_count};
 use crate::integrate::{Dopri5, HeadingIntegrator, Integrator, OdeError, PoseStep, rk4_step};

@@ -13,8 +13,6 @@
 
 use crate::params::RobotParams;
 use crate::pose::Twist2;
-use std::fmt;
-use std::str::FromStr;
 
 /// Length of the state vector.
 pub const STATE_LEN: usize = 9;
@@ -48,38 +46,12 @@ pub const MODELS: [ModelKind; 4] = [
     ModelKind::Dynamic,
 ];
 
-impl ModelKind {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::Kinematic => "kinematic",
-            ModelKind::Pwm => "pwm",
-            ModelKind::DcMotor => "dc-motor",
-            ModelKind::Dynamic => "dynamic",
-        }
-    }
-}
-
-impl fmt::Display for ModelKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// An unknown model name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown model '{0}': expected one of kinematic, pwm, dc-motor, dynamic")]
-pub struct UnknownModel(pub String);
-
-impl FromStr for ModelKind {
-    type Err = UnknownModel;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        MODELS
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| UnknownModel(s.to_owned()))
-    }
-}
+crate::choice!(ModelKind, "model", MODELS, [
+    Kinematic => "kinematic",
+    Pwm => "pwm",
+    DcMotor => "dc-motor",
+    Dynamic => "dynamic",
+]);
 
 /// A command to the robot, held until the next one.
 #[derive(Debug, Clone, Copy, PartialEq)]

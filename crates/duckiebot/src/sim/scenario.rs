@@ -3,8 +3,6 @@
 use super::model::Command;
 use crate::pose::{Pose2, Twist2, wrap_angle};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
-use std::fmt;
-use std::str::FromStr;
 
 /// A built-in manoeuvre. Each starts and ends with half a second at rest.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -43,20 +41,17 @@ const SPEED: f64 = 0.3;
 pub const SQUARE_SIDE: f64 = 4.0;
 const REST: f64 = 0.5;
 
-impl Scenario {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Scenario::Straight => "straight",
-            Scenario::Spin => "spin",
-            Scenario::Circle => "circle",
-            Scenario::SquareCw => "square-cw",
-            Scenario::SquareCcw => "square-ccw",
-            Scenario::FigureEight => "figure-eight",
-            Scenario::Step => "step",
-        }
-    }
+crate::choice!(Scenario, "scenario", SCENARIOS, [
+    Straight => "straight",
+    Spin => "spin",
+    Circle => "circle",
+    SquareCw => "square-cw",
+    SquareCcw => "square-ccw",
+    FigureEight => "figure-eight",
+    Step => "step",
+]);
 
+impl Scenario {
     /// How long the manoeuvre takes, rest included, s.
     pub fn duration(self) -> f64 {
         let lap = TAU * 0.5 / SPEED;
@@ -79,29 +74,6 @@ impl Scenario {
             scenario: self,
             leg: Leg::Drive(0),
         }
-    }
-}
-
-impl fmt::Display for Scenario {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// An unknown scenario name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown scenario '{0}': expected one of straight, spin, circle, square-cw, square-ccw, figure-eight, step"
-)]
-pub struct UnknownScenario(pub String);
-
-impl FromStr for Scenario {
-    type Err = UnknownScenario;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        SCENARIOS
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| UnknownScenario(s.to_owned()))
     }
 }
 
