@@ -240,7 +240,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     };
     // Only what `--robot` and `--calibration` will load back is written.
     let toml = robot_toml(&c.params);
-    let yaml = calibration_yaml(&duckietown_map(&c));
+    let yaml = calibration_yaml(&c.duckietown_map());
     duckiebot_io::parse_robot(&toml, Path::new("the calibrated robot"))?;
     duckiebot_io::apply_calibration(&robot, &yaml, Path::new("the calibration YAML"))?;
     if let Some(path) = &args.out {
@@ -256,28 +256,13 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     }
 }
 
-/// The kinematics calibration for the result: radius the mean wheel radius,
-/// baseline 2L, and for unequal wheels the trim that drives straight
-/// (u_r/u_l = R_l/R_r: trim = gain·(R_l − R_r)/(R_l + R_r)).
-fn duckietown_map(c: &Calibration) -> duckiebot::DutyCycleMap {
-    let p = &c.params;
-    let mut m = p.kinematics;
-    if c.get("wheel_radius_left").is_some() {
-        let (l, r) = (p.wheel_radius_left, p.wheel_radius_right);
-        m.radius = 0.5 * (l + r);
-        m.baseline = p.baseline();
-        m.trim = m.gain * (l - r) / (l + r);
-    }
-    m
-}
-
 fn to_json(c: &Calibration) -> Value {
     let mut obj = Map::new();
     obj.insert("method".into(), json!(c.method));
     for e in &c.estimates {
-        obj.insert(e.key.into(), json!(e.value));
+        obj.insert(e.key().into(), json!(e.value));
         if let Some(s) = e.stderr {
-            obj.insert(format!("{}_stderr", e.key), json!(s));
+            obj.insert(format!("{}_stderr", e.key()), json!(s));
         }
     }
     if let Some((before, after)) = c.residual {
@@ -307,14 +292,19 @@ fn report(c: &Calibration, args: &CalibrateArgs) -> Result<(), CliError> {
         match e.stderr {
             Some(s) => line(format_args!(
                 "  {:<20} {:>12.6} ± {:.6} {}  (3σ: {:.6} – {:.6})",
-                e.key,
+                e.key(),
                 e.value,
                 s,
                 e.unit,
                 e.value - 3.0 * s,
                 e.value + 3.0 * s
             )),
-            None => line(format_args!("  {:<20} {:>12.6} {}", e.key, e.value, e.unit)),
+            None => line(format_args!(
+                "  {:<20} {:>12.6} {}",
+                e.key(),
+                e.value,
+                e.unit
+            )),
         }?;
     }
     if let Some((before, after)) = c.residual {

@@ -1,7 +1,7 @@
 //! `duckiebot demo`: the main job on built-in defaults.
 
 use crate::plot::{Series, against_time, trajectories};
-use crate::{CliError, RobotArgs, outln, write_csv};
+use crate::{CliError, RobotArgs, outln};
 use clap::Args;
 use duckiebot::{
     Direction, EncoderLog, Imperfections, Integrator, ModelKind, PATH_NAMES, POSE_STEPS, Pairing,
@@ -9,6 +9,9 @@ use duckiebot::{
     track_error,
 };
 use duckiebot_io::output::prepare_dir;
+use duckiebot_io::simout::{
+    EVENTS_HEADER, POSE_HEADER, TRUTH_HEADER, event_row, pose_row, truth_row, write_csv,
+};
 use duckiebot_io::{Stamp, write_file};
 use plotters::style::RGBColor;
 use std::path::{Path as FsPath, PathBuf};
@@ -53,13 +56,20 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     })
 }
 
-/// `&`, `<`, `>` and `"` as HTML entities: a robot's name goes into the
-/// report as text.
-fn html_text(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+/// A time in seconds from the run's start as a stamp.
+fn seconds(t: f64) -> Stamp {
+    Stamp::from_secs_f64(t).unwrap_or_default()
+}
+
+/// `encoders.csv` of a run's encoder messages in `dir`.
+fn write_events(dir: &FsPath, events: &[duckiebot::EncoderEvent]) -> Result<(), CliError> {
+    write_csv(&dir.join("encoders.csv"), EVENTS_HEADER, |out| {
+        for e in events {
+            event_row(out, Stamp(e.t_ns), e)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
 }
 
 fn run_with(args: &DemoArgs) -> Result<(), CliError> {
@@ -92,23 +102,10 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         let events = encoder_events(&params, &path, &log);
         let dir = args.out.join(name);
         prepare_dir(&dir)?;
-        write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |out| {
+        write_events(&dir, &events)?;
+        write_csv(&dir.join("truth.csv"), POSE_HEADER, |out| {
             for e in &events {
-                out.stamp(Stamp(e.t_ns))
-                    .text(e.wheel.name())
-                    .int(e.count)
-                    .end()?;
-            }
-            Ok(())
-        })?;
-        write_csv(&dir.join("truth.csv"), "t,x,y,theta", |out| {
-            for e in &events {
-                let q = path.pose_at(e.t());
-                out.stamp(Stamp(e.t_ns))
-                    .float(q.x)
-                    .float(q.y)
-                    .float(q.theta)
-                    .end()?;
+                pose_row(out, Stamp(e.t_ns), &path.pose_at(e.t()))?;
             }
             Ok(())
         })?;
@@ -129,13 +126,9 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
                 )?;
                 if method == PoseStep::Exact {
                     let file = dir.join(format!("odometry-{}.csv", pairing.name()));
-                    write_csv(&file, "t,x,y,theta", |out| {
+                    write_csv(&file, POSE_HEADER, |out| {
                         for s in &est {
-                            out.stamp(Stamp::from_secs_f64(s.t).unwrap_or_default())
-                                .float(s.pose.x)
-                                .float(s.pose.y)
-                                .float(s.pose.theta)
-                                .end()?;
+                            pose_row(out, seconds(s.t), &s.pose)?;
                         }
                         Ok(())
                     })?;
@@ -254,21 +247,7 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
         )
         .map_err(|e| CliError::failure(anyhow::anyhow!("simulating {scenario}: {e}")))?;
         let est = dead_reckon(params, PoseStep::Exact, Pairing::Interpolate, &rec.events);
-        // The truth at each estimate's time (steps of 5 ms: the nearest step).
-        let dt = 0.005;
-        let truth_at =
-            |t: f64| rec.truth[((t / dt).round() as usize).min(rec.truth.len() - 1)].pose;
-        let errors: Vec<f64> = est
-            .iter()
-            .map(|s| s.pose.distance(&truth_at(s.t)))
-            .collect();
-        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
-        let max = errors.iter().copied().fold(0.0, f64::max);
-        let distance: f64 = rec
-            .truth
-            .windows(2)
-            .map(|w| w[1].pose.distance(&w[0].pose))
-            .sum();
+        let e = track_error(&rec, &est);
         let encoders = match direction {
             Direction::LastCommand => "single-channel",
             Direction::Quadrature => "quadrature",
@@ -277,43 +256,23 @@ fn dynamic_chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError>
             "{:<13} {:<13} {:>7.2} {:>10.2} {:>9.2} {:>9.2}",
             scenario.name(),
             encoders,
-            distance,
-            errors.last().copied().unwrap_or_default() * 1e3,
-            rms * 1e3,
-            max * 1e3
+            rec.distance(),
+            e.final_error * 1e3,
+            e.rms * 1e3,
+            e.max * 1e3
         )?;
         let dir = out.join("dynamic").join(match direction {
             Direction::LastCommand => scenario.name().to_string(),
             Direction::Quadrature => format!("{}-quadrature", scenario.name()),
         });
         prepare_dir(&dir)?;
-        write_csv(&dir.join("encoders.csv"), "t,wheel,ticks", |w| {
-            for e in &rec.events {
-                w.stamp(Stamp(e.t_ns))
-                    .text(e.wheel.name())
-                    .int(e.count)
-                    .end()?;
+        write_events(&dir, &rec.events)?;
+        write_csv(&dir.join("truth.csv"), TRUTH_HEADER, |w| {
+            for x in &rec.truth {
+                truth_row(w, seconds(x.t), x)?;
             }
             Ok(())
         })?;
-        write_csv(
-            &dir.join("truth.csv"),
-            "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
-            |w| {
-                for x in &rec.truth {
-                    w.stamp(Stamp::from_secs_f64(x.t).unwrap_or_default())
-                        .float(x.pose.x)
-                        .float(x.pose.y)
-                        .float(x.pose.theta);
-                    w.float(x.twist.v)
-                        .float(x.twist.omega)
-                        .float(x.wheel_speeds.left)
-                        .float(x.wheel_speeds.right);
-                    w.end()?;
-                }
-                Ok(())
-            },
-        )?;
         let paths = [
             Series {
                 label: "truth (dynamic model)",
@@ -418,7 +377,6 @@ fn calibration_loop(
         4,
     )
     .map_err(|e| fail("simulating", e.to_string()))?;
-    let truth_at = |t: f64| rec.truth[((t / 0.01).round() as usize).min(rec.truth.len() - 1)].pose;
     let mut rows = Vec::new();
     let mut paths = vec![Series {
         label: "truth",
@@ -432,18 +390,14 @@ fn calibration_loop(
         ("after least squares", &ls.params, RGBColor(0, 114, 178)),
     ] {
         let est = dead_reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events);
-        let errs: Vec<f64> = est
-            .iter()
-            .map(|s| s.pose.distance(&truth_at(s.t)))
-            .collect();
-        let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
-        let last = errs.last().copied().unwrap_or_default();
+        let e = track_error(&rec, &est);
+        let (last, rms) = (e.final_error, e.rms);
         outln!(
             "  odometry on the square with {label:<20} final {:>7.1} mm, RMS {:>7.1} mm",
             last * 1e3,
             rms * 1e3
         )?;
-        rows.push((label, p.clone(), last, rms));
+        rows.push((label, last, rms));
         paths.push(Series {
             label,
             points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
@@ -456,54 +410,17 @@ fn calibration_loop(
         &paths,
     )
     .map_err(|e| fail("plotting", e))?;
-    // One self-contained page.
-    let param_row = |name: &str, p: &RobotParams| {
-        format!(
-            "<tr><td>{name}</td><td>{:.6}</td><td>{:.6}</td><td>{:.5}</td></tr>",
-            p.wheel_radius_left,
-            p.wheel_radius_right,
-            p.baseline()
-        )
-    };
-    let mut html = String::from(
-        "<!doctype html><html><head><meta charset=\"utf-8\"><title>duckiebot demo: calibration</title><style>body{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}td:first-child,th:first-child{text-align:left}svg{max-width:100%;height:auto}</style></head><body>",
-    );
-    html += &format!(
-        "<h1>duckiebot demo: calibration</h1><p>The simulated robot: {}. Its odometry believes the nominal {}.</p>",
-        html_text(&truth.name),
-        html_text(&believed.name)
-    );
-    html += "<h2>Parameters</h2><table><tr><th></th><th>R<sub>l</sub> (m)</th><th>R<sub>r</sub> (m)</th><th>baseline (m)</th></tr>";
-    html += &param_row("true", &truth);
-    html += &param_row("nominal (before)", believed);
-    html += &param_row("after UMBmark", &umb.params);
-    html += &param_row("after least squares", &ls.params);
-    html += "</table><p>Least-squares standard errors: ";
-    for e in &ls.estimates {
-        if let Some(s) = e.stderr {
-            html += &format!("{} ± {:.2e} m; ", e.key, s);
-        }
+    let html = crate::report::CalibrationPage {
+        truth: &truth,
+        believed,
+        umbmark: &umb,
+        least_squares: &ls,
+        umbmark_error: (e0, e1),
+        odometry: &rows,
+        square_svg: &svg,
+        chain_svg,
     }
-    html += &format!(
-        "</p><h2>UMBmark</h2><p>E<sub>max,syst</sub> {:.1} mm before, {:.1} mm after (5 clockwise and 5 counter-clockwise 4 m squares, driven by the robot's own odometry). E<sub>d</sub> = {:.5}, E<sub>b</sub> = {:.5}.</p>",
-        e0 * 1e3,
-        e1 * 1e3,
-        umb.get("e_d").map_or(f64::NAN, |e| e.value),
-        umb.get("e_b").map_or(f64::NAN, |e| e.value)
-    );
-    html += "<h2>Odometry on the square</h2><table><tr><th>parameters</th><th>final error (mm)</th><th>RMS error (mm)</th></tr>";
-    for (label, _, last, rms) in &rows {
-        html += &format!(
-            "<tr><td>{label}</td><td>{:.1}</td><td>{:.1}</td></tr>",
-            last * 1e3,
-            rms * 1e3
-        );
-    }
-    html += "</table>";
-    html += &svg;
-    html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth:</p>";
-    html += chain_svg;
-    html += "</body></html>\n";
+    .html();
     let file = out.join("report.html");
     write_file(&file, html.as_bytes())?;
     Ok(file)

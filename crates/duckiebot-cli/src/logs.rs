@@ -1,9 +1,10 @@
 //! `duckiebot logs info|export`: what a ROS bag holds, and the CSV files the
 //! other commands read.
 
-use crate::{CliError, errln, outln, write_csv};
+use crate::{CliError, errln, outln};
 use clap::{Args, Subcommand};
 use duckiebot_io::log::{Selection, extract, info};
+use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, pose_row, write_csv};
 use std::path::{Path, PathBuf};
 
 /// How logs are read, shared by every command that reads one: topic
@@ -134,7 +135,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
              -> Result<(), CliError> {
                 let path = out.join(name);
                 if rows > 0 {
-                    return write_csv(&path, header, fill);
+                    return Ok(write_csv(&path, header, fill)?);
                 }
                 use duckiebot_io::output::{Stale, remove_stale};
                 match remove_stale(&path, header)? {
@@ -150,7 +151,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 }
                 Ok(())
             };
-            export("encoders.csv", "t,wheel,ticks", x.events.len(), &|w| {
+            export("encoders.csv", EVENTS_HEADER, x.events.len(), &|w| {
                 for e in &x.events {
                     w.stamp(e.t).text(e.wheel.name()).int(e.count).end()?;
                 }
@@ -162,10 +163,9 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 }
                 Ok(())
             })?;
-            export("truth.csv", "t,x,y,theta", x.truth.len(), &|w| {
+            export("truth.csv", POSE_HEADER, x.truth.len(), &|w| {
                 for p in &x.truth {
-                    let (t, q) = (p.t, p.pose);
-                    w.stamp(t).float(q.x).float(q.y).float(q.theta).end()?;
+                    pose_row(w, p.t, &p.pose)?;
                 }
                 Ok(())
             })?;

@@ -19,6 +19,7 @@ mod logs;
 mod odometry;
 mod plot;
 mod progress;
+mod report;
 mod simulate;
 mod units;
 
@@ -165,22 +166,6 @@ impl From<OutputError> for CliError {
             OutputError::Io { .. } => Self::failure(e),
         }
     }
-}
-
-/// Writes a whole CSV file by the output rule (`duckiebot_io::output`):
-/// `rows` fills it after `header`.
-pub fn write_csv(
-    path: &Path,
-    header: &str,
-    rows: impl FnOnce(&mut duckiebot_io::CsvOut<duckiebot_io::Output>) -> std::io::Result<()>,
-) -> Result<(), CliError> {
-    let mut out = duckiebot_io::CsvOut::new(duckiebot_io::Output::create(path)?, header)
-        .map_err(|e| OutputError::io(path, e))?;
-    rows(&mut out).map_err(|e| OutputError::io(path, e))?;
-    out.finish()
-        .map_err(|e| OutputError::io(path, e))?
-        .commit()?;
-    Ok(())
 }
 
 /// Refuses a number given on the command line that is not finite and

@@ -15,9 +15,9 @@ use duckiebot::{
     Command, Direction, EncoderBank, EncoderLog, Imperfections, Integrator, IntegratorKind,
     ModelKind, Output, RobotParams, Scenario, Schedule, Simulator, TimeConstant, TruthSample, run,
 };
-use duckiebot_io::{
-    BackgroundWriter, CommandInput, CsvOut, OutputError, Stamp, read_commands, write_file,
-};
+use duckiebot_io::logfile::read_schedule;
+use duckiebot_io::simout::SimOutputs;
+use duckiebot_io::{CommandInput, OutputError, Stamp, write_file};
 use plotters::style::RGBColor;
 use std::path::{Path, PathBuf};
 
@@ -153,92 +153,6 @@ fn io_failure(path: &Path, e: std::io::Error) -> CliError {
     OutputError::io(path, e).into()
 }
 
-/// A streaming CSV output that appears only when committed.
-struct OutFile {
-    path: PathBuf,
-    csv: CsvOut<BackgroundWriter<duckiebot_io::Output>>,
-}
-
-impl OutFile {
-    fn create(path: PathBuf, header: &str) -> Result<Self, CliError> {
-        let file = duckiebot_io::Output::create(&path)?;
-        let csv =
-            CsvOut::new(BackgroundWriter::new(file), header).map_err(|e| io_failure(&path, e))?;
-        Ok(Self { path, csv })
-    }
-
-    fn commit(self) -> Result<(), CliError> {
-        let path = self.path;
-        self.csv
-            .finish()
-            .and_then(BackgroundWriter::finish)
-            .map_err(|e| io_failure(&path, e))?
-            .commit()?;
-        Ok(())
-    }
-}
-
-/// Where a run's truth and encoder messages go: two CSV files in a folder,
-/// or one MCAP file for Foxglove. (One per run: the variants' sizes do
-/// not matter.)
-#[allow(clippy::large_enum_variant)]
-enum Outputs {
-    Csv { truth: OutFile, events: OutFile },
-    Mcap(duckiebot_io::mcapout::McapPoses),
-}
-
-impl Outputs {
-    fn truth(&mut self, t: Stamp, s: &TruthSample) -> std::io::Result<()> {
-        match self {
-            Outputs::Csv { truth, .. } => {
-                let w = truth
-                    .csv
-                    .stamp(t)
-                    .float(s.pose.x)
-                    .float(s.pose.y)
-                    .float(s.pose.theta);
-                w.float(s.twist.v).float(s.twist.omega);
-                w.float(s.wheel_speeds.left).float(s.wheel_speeds.right);
-                truth.csv.end()
-            }
-            Outputs::Mcap(m) => {
-                use duckiebot_io::PoseSink;
-                m.pose(
-                    t,
-                    &duckiebot::OdometrySample {
-                        t: s.t,
-                        pose: s.pose,
-                    },
-                    None,
-                )
-            }
-        }
-    }
-
-    fn event(&mut self, t: Stamp, e: &duckiebot::EncoderEvent) -> std::io::Result<()> {
-        match self {
-            Outputs::Csv { events, .. } => {
-                events.csv.stamp(t).text(e.wheel.name()).int(e.count).end()
-            }
-            Outputs::Mcap(m) => m.tick(duckiebot_io::log::Tick {
-                t,
-                wheel: e.wheel,
-                count: e.count,
-            }),
-        }
-    }
-
-    fn commit(self) -> Result<(), CliError> {
-        match self {
-            Outputs::Csv { truth, events } => {
-                truth.commit()?;
-                events.commit()
-            }
-            Outputs::Mcap(m) => Ok(m.commit()?),
-        }
-    }
-}
-
 impl SimulateArgs {
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
@@ -265,43 +179,6 @@ impl SimulateArgs {
                 .collect()
         })
     }
-}
-
-/// The commands of --commands: times in seconds from the first command,
-/// and that first command's stamp (the run's clock starts there).
-fn read_schedule(
-    args: &SimulateArgs,
-    path: &Path,
-) -> Result<(Vec<(f64, Command)>, Stamp), CliError> {
-    let rows: Vec<(Stamp, Command)> = if duckiebot_io::log::is_log(path) {
-        // A log: its wheel commands (duty cycles).
-        let x = duckiebot_io::log::extract(path, &args.topics.selection())?;
-        crate::console::warnings(x.warnings)?;
-        if x.commands.is_empty() {
-            return Err(bad(format!(
-                "{}: no duckietown_msgs/WheelsCmdStamped messages (name the topic with --cmd-topic)",
-                path.display()
-            )));
-        }
-        x.commands
-            .iter()
-            .map(|c| (c.t, Command::Duty(c.duty.left, c.duty.right)))
-            .collect()
-    } else {
-        read_commands(
-            duckiebot_io::input::open(path)?,
-            path,
-            args.input,
-            args.topics.time_unit,
-        )?
-    };
-    let origin = rows[0].0;
-    Ok((
-        rows.into_iter()
-            .map(|(t, c)| (t.seconds_since(origin), c))
-            .collect(),
-        origin,
-    ))
 }
 
 /// How big a run is, computed before it starts (as reals: a run of 10³⁰⁰
@@ -444,8 +321,14 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     };
     let (schedule, origin) = match &args.commands {
         Some(path) => {
-            let (rows, origin) = read_schedule(args, path)?;
-            (Some(Schedule::new(rows)), origin)
+            let s = read_schedule(
+                path,
+                &args.topics.selection(),
+                args.input,
+                args.topics.time_unit,
+            )?;
+            crate::console::warnings(s.warnings)?;
+            (Some(Schedule::new(s.rows)), s.origin)
         }
         None => (None, Stamp::default()),
     };
@@ -485,21 +368,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
     let mcap = args.is_mcap();
     let mut outputs = if mcap {
-        let m = duckiebot_io::mcapout::McapPoses::create(
-            &args.out,
-            "/duckiebot/truth",
-            params.ticks_per_revolution,
-        )?;
-        Outputs::Mcap(m)
+        SimOutputs::mcap(&args.out, params.ticks_per_revolution)?
     } else {
-        duckiebot_io::output::prepare_dir(&args.out)?;
-        Outputs::Csv {
-            truth: OutFile::create(
-                args.out.join("truth.csv"),
-                "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right",
-            )?,
-            events: OutFile::create(args.out.join("encoders.csv"), "t,wheel,ticks")?,
-        }
+        SimOutputs::csv(&args.out)?
     };
     let what = args.scenario.map_or_else(
         || {

@@ -11,6 +11,7 @@
 //! | [`log`] | recorded logs: messages, topics, selection, extraction; ROS 1 bags (feature `rosbag`) and MCAP files (feature `mcap`) beside it |
 //! | `mcapout` | estimates written as MCAP for Foxglove (feature `mcap`) |
 //! | [`logfile`] | any input by its content (CSV, bag, MCAP): encoders and truth |
+//! | [`simout`] | what a simulation writes: truth and encoder rows, CSV or MCAP |
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`output`] | every path the tool writes: files that appear whole or not at all, devices, standard output, never an input |
 //! | [`input`] | opening inputs: format by content, bounded lines, short quotes |
@@ -30,6 +31,7 @@ pub mod mcapout;
 pub mod output;
 pub mod pipeline;
 pub mod robot;
+pub mod simout;
 pub mod time;
 pub mod yaml;
 

@@ -1,11 +1,12 @@
 //! Any input log, by its content (not its name): a ROS 1 bag, an MCAP file
 //! or CSV text. The entry points the commands use.
 
-use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
+use crate::csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 use crate::error::InputError;
 use crate::log::{Selection, extract, is_log};
 use crate::pipeline::{EncoderSource, EventList, WheelPair};
-use crate::time::TimeUnit;
+use crate::time::{Stamp, TimeUnit};
+use duckiebot::Command;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
@@ -132,6 +133,56 @@ pub fn read_truth(
             ),
         )),
     }
+}
+
+/// Commands to drive a simulation with, held each until the next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    /// Seconds from the first command, and the command.
+    pub rows: Vec<(f64, Command)>,
+    /// The first command's stamp (the run's clock starts there).
+    pub origin: Stamp,
+    /// What the reading found that the user should know.
+    pub warnings: Vec<String>,
+}
+
+/// The commands of a commands CSV (its columns read as `input` says) or
+/// of a bag's or MCAP file's wheel-command topic (duty cycles).
+pub fn read_schedule(
+    path: &Path,
+    sel: &Selection,
+    input: CommandInput,
+    unit: TimeUnit,
+) -> Result<Schedule, InputError> {
+    let (rows, warnings) = if is_log(path) {
+        let x = extract(path, sel)?;
+        if x.commands.is_empty() {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                "no duckietown_msgs/WheelsCmdStamped messages (name the topic with --cmd-topic)",
+            ));
+        }
+        let rows: Vec<(Stamp, Command)> = x
+            .commands
+            .iter()
+            .map(|c| (c.t, Command::Duty(c.duty.left, c.duty.right)))
+            .collect();
+        (rows, x.warnings)
+    } else {
+        let rows = read_commands(crate::input::open(path)?, path, input, unit)?;
+        (rows, Vec::new())
+    };
+    let origin = rows.first().map_or_else(Stamp::default, |r| r.0);
+    Ok(Schedule {
+        rows: rows
+            .into_iter()
+            .map(|(t, c)| (t.seconds_since(origin), c))
+            .collect(),
+        origin,
+        warnings,
+    })
 }
 
 /// Whether two paths name one file (device and inode on Unix).

@@ -63,7 +63,7 @@ pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,
     Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, SCENARIOS, Scenario,
     ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant, TrackError, TruthSample,
-    dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
+    TruthSource, dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -9,7 +9,7 @@
 //! trim that make both wheels run at v are g' = (1/w_r + 1/w_l)/2 and
 //! t' = (1/w_r − 1/w_l)/2.
 
-use super::{Calibration, CalibrationError, Estimate};
+use super::{Calibration, CalibrationError, Estimate, Param};
 use crate::params::RobotParams;
 
 /// A straight run's command and measured outcome.
@@ -106,13 +106,13 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
         method: "gain-trim",
         estimates: vec![
             Estimate {
-                key: "gain",
+                param: Param::Gain,
                 value: gain,
                 stderr: None,
                 unit: "",
             },
             Estimate {
-                key: "trim",
+                param: Param::Trim,
                 value: trim,
                 stderr: None,
                 unit: "",

@@ -22,7 +22,8 @@
 //!    answer is reported with their propagated errors.)
 
 use super::{
-    Calibration, CalibrationError, Estimate, TruthTrack, WheelAngles, least_squares, robust_sigma,
+    Calibration, CalibrationError, Estimate, Param, TruthTrack, WheelAngles, least_squares,
+    robust_sigma,
 };
 use crate::params::RobotParams;
 use crate::wrap_angle;
@@ -555,19 +556,19 @@ pub fn calibrate(
     };
     let mut estimates = vec![
         Estimate {
-            key: "wheel_radius_left",
+            param: Param::WheelRadiusLeft,
             value: r_l,
             stderr: Some(var_rl.sqrt()),
             unit: "m",
         },
         Estimate {
-            key: "wheel_radius_right",
+            param: Param::WheelRadiusRight,
             value: r_r,
             stderr: Some(var_rr.sqrt()),
             unit: "m",
         },
         Estimate {
-            key: "baseline",
+            param: Param::Baseline,
             value: baseline,
             stderr: Some(var_b.sqrt()),
             unit: "m",
@@ -575,7 +576,7 @@ pub fn calibrate(
     ];
     if opt.estimate_offset {
         estimates.push(Estimate {
-            key: "time_offset",
+            param: Param::TimeOffset,
             value: offset,
             stderr: None,
             unit: "s",

@@ -22,11 +22,88 @@ use crate::params::RobotParams;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::TAU;
 
+/// A quantity a calibration estimates; its name (`wheel_radius_left`,
+/// `baseline`, `time_offset`, …) is its key in reports and JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Param {
+    /// R_l, m.
+    WheelRadiusLeft,
+    /// R_r, m.
+    WheelRadiusRight,
+    /// 2L, m.
+    Baseline,
+    /// Truth clock − encoder clock, s.
+    TimeOffset,
+    /// UMBmark's wheel-diameter ratio error E_d.
+    Ed,
+    /// UMBmark's baseline error E_b.
+    Eb,
+    /// Duckietown's gain.
+    Gain,
+    /// Duckietown's trim.
+    Trim,
+    /// Steady wheel speed per unit of command (rad/s per duty or per V).
+    Slope,
+    /// Steady wheel speed at zero command, rad/s.
+    Intercept,
+    /// The motor's time constant, s.
+    TimeConstant,
+    /// The smallest command that turns the wheel.
+    DeadBand,
+    /// R_a, Ω.
+    ArmatureResistance,
+    /// K_b, V·s/rad.
+    BackEmf,
+    /// b, N·m·s/rad.
+    Friction,
+    /// J, kg·m².
+    ShaftInertia,
+}
+
+/// Every [`Param`].
+pub const PARAMS: [Param; 16] = [
+    Param::WheelRadiusLeft,
+    Param::WheelRadiusRight,
+    Param::Baseline,
+    Param::TimeOffset,
+    Param::Ed,
+    Param::Eb,
+    Param::Gain,
+    Param::Trim,
+    Param::Slope,
+    Param::Intercept,
+    Param::TimeConstant,
+    Param::DeadBand,
+    Param::ArmatureResistance,
+    Param::BackEmf,
+    Param::Friction,
+    Param::ShaftInertia,
+];
+
+crate::choice!(Param, "parameter", PARAMS, [
+    WheelRadiusLeft => "wheel_radius_left",
+    WheelRadiusRight => "wheel_radius_right",
+    Baseline => "baseline",
+    TimeOffset => "time_offset",
+    Ed => "e_d",
+    Eb => "e_b",
+    Gain => "gain",
+    Trim => "trim",
+    Slope => "slope",
+    Intercept => "intercept",
+    TimeConstant => "time_constant",
+    DeadBand => "dead_band",
+    ArmatureResistance => "armature_resistance",
+    BackEmf => "back_emf",
+    Friction => "friction",
+    ShaftInertia => "shaft_inertia",
+]);
+
 /// One estimated quantity, SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
-    /// snake_case key: `wheel_radius_left`, `baseline`, `time_offset`, …
-    pub key: &'static str,
+    /// What is estimated.
+    pub param: Param,
     /// The value.
     pub value: f64,
     /// Its standard error, where the method gives one.
@@ -53,10 +130,33 @@ pub struct Calibration {
     pub notes: Vec<String>,
 }
 
+impl Estimate {
+    /// The estimate's key in reports and JSON (`wheel_radius_left`, …).
+    pub fn key(&self) -> &'static str {
+        self.param.name()
+    }
+}
+
 impl Calibration {
-    /// The estimate under `key`.
-    pub fn get(&self, key: &str) -> Option<&Estimate> {
-        self.estimates.iter().find(|e| e.key == key)
+    /// The estimate of `param`, if the method gives one.
+    pub fn get(&self, param: Param) -> Option<&Estimate> {
+        self.estimates.iter().find(|e| e.param == param)
+    }
+
+    /// Duckietown's kinematics calibration for the result (MODEL.md §8):
+    /// the robot's, and where the wheel radii were estimated, radius their
+    /// mean, baseline 2L and the trim that drives straight with unequal
+    /// wheels (u_r/u_l = R_l/R_r: trim = gain·(R_l − R_r)/(R_l + R_r)).
+    pub fn duckietown_map(&self) -> crate::DutyCycleMap {
+        let p = &self.params;
+        let mut m = p.kinematics;
+        if self.get(Param::WheelRadiusLeft).is_some() {
+            let (l, r) = (p.wheel_radius_left, p.wheel_radius_right);
+            m.radius = 0.5 * (l + r);
+            m.baseline = p.baseline();
+            m.trim = m.gain * (l - r) / (l + r);
+        }
+        m
     }
 }
 

@@ -13,7 +13,7 @@
 //! units), b = K_i i/ω_m at no-load steady state, and the inertia at the
 //! motor shaft J = τ (R_a b + K_i K_b)/R_a.
 
-use super::{Calibration, CalibrationError, Estimate, least_squares};
+use super::{Calibration, CalibrationError, Estimate, Param, least_squares};
 use crate::params::RobotParams;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
@@ -217,7 +217,7 @@ pub fn calibrate(
     let mut params = nominal.clone();
     let mut estimates = vec![
         Estimate {
-            key: "slope",
+            param: Param::Slope,
             value: line[0],
             stderr: Some(cov[(0, 0)].sqrt()),
             unit: if voltage {
@@ -227,19 +227,19 @@ pub fn calibrate(
             },
         },
         Estimate {
-            key: "intercept",
+            param: Param::Intercept,
             value: line[1],
             stderr: Some(cov[(1, 1)].sqrt()),
             unit: "rad/s",
         },
         Estimate {
-            key: "time_constant",
+            param: Param::TimeConstant,
             value: tau,
             stderr: tau_se.is_finite().then_some(tau_se),
             unit: "s",
         },
         Estimate {
-            key: "dead_band",
+            param: Param::DeadBand,
             value: dead_band,
             stderr: None,
             unit: if voltage { "V" } else { "" },
@@ -350,25 +350,25 @@ pub fn calibrate(
             / with_current.len() as f64;
         let inertia = tau * (r_a * b_visc + k_b * k_b) / r_a;
         estimates.push(Estimate {
-            key: "armature_resistance",
+            param: Param::ArmatureResistance,
             value: r_a,
             stderr: Some(kcov[(0, 0)].sqrt()),
             unit: "ohm",
         });
         estimates.push(Estimate {
-            key: "back_emf",
+            param: Param::BackEmf,
             value: k_b,
             stderr: Some(kcov[(1, 1)].sqrt()),
             unit: "V s/rad",
         });
         estimates.push(Estimate {
-            key: "friction",
+            param: Param::Friction,
             value: b_visc,
             stderr: None,
             unit: "N m s/rad",
         });
         estimates.push(Estimate {
-            key: "shaft_inertia",
+            param: Param::ShaftInertia,
             value: inertia,
             stderr: None,
             unit: "kg m^2",

@@ -10,7 +10,7 @@
 //! Without drift R_l = R_r = R = 2s/(Φ_l + Φ_r) and L = R(Φ'_r − Φ'_l)/(2A);
 //! with drift the three equations give R_l, R_r and L.
 
-use super::{Calibration, CalibrationError, Estimate, WheelAngles};
+use super::{Calibration, CalibrationError, Estimate, Param, WheelAngles};
 use crate::params::RobotParams;
 
 /// The measurements of the two experiments.
@@ -150,19 +150,19 @@ pub fn calibrate(
         method: "two-step",
         estimates: vec![
             Estimate {
-                key: "wheel_radius_left",
+                param: Param::WheelRadiusLeft,
                 value: r_l,
                 stderr: None,
                 unit: "m",
             },
             Estimate {
-                key: "wheel_radius_right",
+                param: Param::WheelRadiusRight,
                 value: r_r,
                 stderr: None,
                 unit: "m",
             },
             Estimate {
-                key: "baseline",
+                param: Param::Baseline,
                 value: 2.0 * l,
                 stderr: None,
                 unit: "m",

@@ -22,7 +22,7 @@
 //! in the notes. UMBmark sees the wheel ratio and the baseline relative to
 //! the mean wheel radius; the mean radius itself is kept.
 
-use super::{Calibration, CalibrationError, Estimate};
+use super::{Calibration, CalibrationError, Estimate, Param};
 use crate::params::RobotParams;
 use std::f64::consts::FRAC_PI_2;
 
@@ -233,31 +233,31 @@ pub fn calibrate(
         method: "umbmark",
         estimates: vec![
             Estimate {
-                key: "e_d",
+                param: Param::Ed,
                 value: e_d,
                 stderr: None,
                 unit: "",
             },
             Estimate {
-                key: "e_b",
+                param: Param::Eb,
                 value: e_b,
                 stderr: None,
                 unit: "",
             },
             Estimate {
-                key: "wheel_radius_left",
+                param: Param::WheelRadiusLeft,
                 value: params.wheel_radius_left,
                 stderr: None,
                 unit: "m",
             },
             Estimate {
-                key: "wheel_radius_right",
+                param: Param::WheelRadiusRight,
                 value: params.wheel_radius_right,
                 stderr: None,
                 unit: "m",
             },
             Estimate {
-                key: "baseline",
+                param: Param::Baseline,
                 value: params.baseline(),
                 stderr: None,
                 unit: "m",

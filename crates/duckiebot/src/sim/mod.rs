@@ -465,6 +465,26 @@ pub struct Recording {
     pub truth: Vec<TruthSample>,
     /// In time order.
     pub events: Vec<EncoderEvent>,
+    /// The step, s.
+    pub dt: f64,
+}
+
+impl Recording {
+    /// Length of the true path, m.
+    pub fn distance(&self) -> f64 {
+        self.truth
+            .windows(2)
+            .map(|w| w[1].pose.distance(&w[0].pose))
+            .sum()
+    }
+}
+
+impl TruthSource for Recording {
+    /// The truth at the step nearest `t` (the last one after the run).
+    fn pose_at(&self, t: f64) -> Pose2 {
+        let i = ((t / self.dt).round() as usize).min(self.truth.len().saturating_sub(1));
+        self.truth.get(i).map_or_else(Pose2::default, |x| x.pose)
+    }
 }
 
 /// Runs a built-in scenario in memory (for long runs, stream with [`run`]).
@@ -482,7 +502,10 @@ pub fn simulate_scenario(
     let mut sim = Simulator::new(params, kind, integrator, flaws, seed)?;
     let mut bank = EncoderBank::new(params, log, flaws.missed_pulse);
     let mut driver = scenario.driver();
-    let mut rec = Recording::default();
+    let mut rec = Recording {
+        dt,
+        ..Recording::default()
+    };
     run(
         &mut sim,
         &mut bank,

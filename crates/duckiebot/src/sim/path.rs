@@ -315,12 +315,29 @@ pub struct TrackError {
     pub max: f64,
 }
 
-/// Compares estimates with `path`'s truth at their timestamps.
-pub fn track_error(path: &Path, samples: &[crate::OdometrySample]) -> TrackError {
+/// Where the robot truly was at a time: a [`Path`]'s exact poses, or a
+/// simulation's [`Recording`](crate::Recording).
+pub trait TruthSource {
+    /// The true pose at `t`, s.
+    fn pose_at(&self, t: f64) -> Pose2;
+}
+
+impl TruthSource for Path {
+    fn pose_at(&self, t: f64) -> Pose2 {
+        Path::pose_at(self, t)
+    }
+}
+
+/// Compares estimates with the truth at their timestamps (all zero for no
+/// estimates).
+pub fn track_error(
+    truth: &(impl TruthSource + ?Sized),
+    samples: &[crate::OdometrySample],
+) -> TrackError {
     let mut e = TrackError::default();
     let mut sum = 0.0;
     for s in samples {
-        let d = s.pose.distance(&path.pose_at(s.t));
+        let d = s.pose.distance(&truth.pose_at(s.t));
         sum += d * d;
         e.max = e.max.max(d);
         e.final_error = d;

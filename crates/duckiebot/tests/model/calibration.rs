@@ -1,5 +1,6 @@
 use duckiebot::calibration::{
-    self, CalibrationError, TruthTrack, WheelAngles, gain_trim, least_squares, two_step, umbmark,
+    self, CalibrationError, Param, TruthTrack, WheelAngles, gain_trim, least_squares, two_step,
+    umbmark,
 };
 use duckiebot::*;
 
@@ -141,7 +142,7 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
     )
     .unwrap();
     assert_recovers(&c, &truth, 5e-3);
-    let offset = c.get("time_offset").unwrap().value;
+    let offset = c.get(Param::TimeOffset).unwrap().value;
     assert!((offset - 0.9).abs() < 0.02, "offset {offset}");
     // The windows set aside are the slips.
     let set_aside: Vec<&String> = c.notes.iter().filter(|n| n.contains("set aside")).collect();
@@ -349,7 +350,7 @@ fn issue_4_gain_trim_straightens_the_robot() {
         y: end.y,
     };
     let c = gain_trim::calibrate(&truth, &run).unwrap();
-    assert!(c.get("trim").unwrap().value > 0.0);
+    assert!(c.get(Param::Trim).unwrap().value > 0.0);
     assert!(c.notes.iter().any(|n| n.contains("0.10 m")));
     let mut fixed = truth.clone();
     fixed.kinematics = c.params.kinematics;
@@ -405,7 +406,7 @@ fn issue_4_least_squares_standard_errors_cover_the_truth() {
         .into_iter()
         .enumerate()
         {
-            let e = c.get(key).unwrap();
+            let e = c.get(key.parse().unwrap()).unwrap();
             if (e.value - value).abs() <= 3.0 * e.stderr.unwrap() {
                 inside[k] += 1;
             }
@@ -466,7 +467,7 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
         (1.0, Command::Duty(0.45, 0.45)),
     ];
     let c = calibration::motor::calibrate(&p, &motor_log(&steps, false), false).unwrap();
-    let got = |k: &str| c.get(k).unwrap().value;
+    let got = |k: &str| c.get(k.parse().unwrap()).unwrap().value;
     assert!(
         rel(got("time_constant"), tau) < 0.01,
         "{} vs {tau}",
@@ -493,7 +494,7 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
         (1.0, Command::Voltage(4.5, 4.5)),
     ];
     let c = calibration::motor::calibrate(&p, &motor_log(&steps, true), true).unwrap();
-    let got = |k: &str| c.get(k).unwrap().value;
+    let got = |k: &str| c.get(k.parse().unwrap()).unwrap().value;
     assert!(
         rel(got("armature_resistance"), m.resistance) < 0.01,
         "{}",
@@ -520,4 +521,33 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
     // One step is not a line.
     let e = calibration::motor::calibrate(&p, &motor_log(&steps[..1], true), true).unwrap_err();
     assert!(matches!(e, CalibrationError::Unobservable { .. }), "{e}");
+}
+
+#[test]
+fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
+    // R_l = 32.0 mm, R_r = 31.8 mm, gain 1: trim = (R_l − R_r)/(R_l + R_r)
+    // = 0.2/63.8, radius their mean, baseline 2L.
+    let mut params = RobotParams::db21m();
+    params.wheel_radius_left = 0.032;
+    params.half_axle = 0.051;
+    let estimate = |param, value| calibration::Estimate {
+        param,
+        value,
+        stderr: None,
+        unit: "m",
+    };
+    let mut c = calibration::Calibration {
+        method: "test",
+        estimates: vec![estimate(Param::WheelRadiusLeft, 0.032)],
+        params: params.clone(),
+        residual: None,
+        residual_unit: "",
+        notes: Vec::new(),
+    };
+    let m = c.duckietown_map();
+    assert!((m.trim - 0.2 / 63.8).abs() < 1e-12, "{}", m.trim);
+    assert!((m.radius - 0.0319).abs() < 1e-12 && (m.baseline - 0.102).abs() < 1e-12);
+    // Without radii estimated (gain and trim alone), the map is the robot's.
+    c.estimates = vec![estimate(Param::Gain, 1.0)];
+    assert_eq!(c.duckietown_map(), params.kinematics);
 }
