@@ -17,6 +17,16 @@ pub const EVENTS_HEADER: &str = "t,wheel,ticks";
 /// Columns of a pose CSV.
 pub const POSE_HEADER: &str = "t,x,y,theta";
 
+/// Bytes per truth row and per encoder message, roughly (for sizing a run
+/// before it starts): CSV, then MCAP.
+const ROW_BYTES: [(f64, f64); 2] = [(160.0, 32.0), (260.0, 160.0)];
+
+/// About how many bytes a run of `plan` writes, as CSV or as MCAP.
+pub fn estimated_bytes(plan: &duckiebot::RunPlan, mcap: bool) -> f64 {
+    let (truth, event) = ROW_BYTES[usize::from(mcap)];
+    plan.truth_rows * truth + plan.events * event
+}
+
 /// One row of [`TRUTH_HEADER`].
 pub fn truth_row<W: Write>(csv: &mut CsvOut<W>, t: Stamp, s: &TruthSample) -> io::Result<()> {
     csv.stamp(t)
@@ -157,4 +167,87 @@ impl SimOutputs {
             SimOutputs::Mcap(m) => m.commit(),
         }
     }
+}
+
+/// What [`record`] kept of a run besides its files.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRecord {
+    /// The last truth sample.
+    pub end: TruthSample,
+    /// Length of the true path, m.
+    pub distance: f64,
+    /// The true path thinned to about 4000 points and its end, for a
+    /// picture.
+    pub path: Vec<(f64, f64)>,
+}
+
+/// Why [`record`] stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The simulation failed (diverged, a bad command).
+    #[error(transparent)]
+    Sim(#[from] duckiebot::SimError),
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] io::Error),
+}
+
+/// Runs `sim` ([`duckiebot::run`]) for `duration` s in steps of `dt`,
+/// writing into `outputs` the truth `truth_rate` times a second
+/// ([`duckiebot::TruthRate`]) and every encoder message, stamped from
+/// `origin`; `progress(step)` now and then. The outputs are not
+/// committed: that is the caller's, once the run is known good.
+#[allow(clippy::too_many_arguments)]
+pub fn record(
+    sim: &mut duckiebot::Simulator,
+    bank: &mut duckiebot::EncoderBank,
+    duration: f64,
+    dt: f64,
+    commands: impl FnMut(f64, &TruthSample) -> Option<duckiebot::Command>,
+    outputs: &mut SimOutputs,
+    origin: Stamp,
+    truth_rate: f64,
+    mut progress: impl FnMut(u64),
+) -> Result<RunRecord, RecordError> {
+    use duckiebot::Output as Out;
+    let steps = (duration / dt).round().max(0.0) as u64;
+    let every = (steps / 4000).max(1);
+    let mut rows = duckiebot::TruthRate::new(truth_rate);
+    let (mut n, mut distance, mut last) = (0u64, 0.0, None::<TruthSample>);
+    let mut path = Vec::new();
+    let mut failed: Option<io::Error> = None;
+    duckiebot::run(sim, bank, duration, dt, commands, |o| match o {
+        Out::Truth(s) => {
+            if let Some(prev) = last {
+                distance += s.pose.distance(&prev.pose);
+            }
+            if n % every == 0 {
+                path.push((s.pose.x, s.pose.y));
+                progress(n);
+            }
+            n += 1;
+            if rows.keep(s.t, n > steps)
+                && let Err(e) = outputs.truth(origin.plus_seconds(s.t), &s)
+            {
+                failed.get_or_insert(e);
+            }
+            last = Some(s);
+        }
+        Out::Encoder(e) => {
+            if let Err(e) = outputs.event(Stamp(origin.0.saturating_add(e.t_ns)), &e) {
+                failed.get_or_insert(e);
+            }
+        }
+    })?;
+    if let Some(e) = failed {
+        return Err(e.into());
+    }
+    // `run` always gives the first sample.
+    let end = last.unwrap_or_else(|| sim.sample());
+    path.push((end.pose.x, end.pose.y));
+    Ok(RunRecord {
+        end,
+        distance,
+        path,
+    })
 }

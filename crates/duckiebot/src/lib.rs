@@ -61,9 +61,10 @@ pub use pose::{
 };
 pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, EncoderBank, EncoderEvent, EncoderLog,
-    Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, SCENARIOS, Scenario,
-    ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant, TrackError, TruthSample,
-    TruthSource, dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
+    Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, RunPlan, SCENARIOS,
+    Scenario, ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant, TrackError,
+    TruthRate, TruthSample, TruthSource, dead_reckon, encoder_events, run, simulate_batch,
+    simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -11,11 +11,13 @@
 pub mod batch;
 pub mod model;
 pub mod path;
+mod plan;
 pub mod scenario;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use path::*;
+pub use plan::{RunPlan, TruthRate};
 pub use scenario::{SCENARIOS, Scenario, ScenarioDriver};
 
 use crate::encoder::{Encoder, Wheel, wrap_count};

@@ -1,0 +1,179 @@
+//! `duckiebot simulate`: a model driven by a scenario or a commands file;
+//! writes the truth, the encoder events and a picture.
+//!
+//! Before anything runs, the run is sized: steps, encoder messages, truth
+//! rows and bytes of output, each against a limit the user can lift
+//! (`--max-steps`, `--max-output`), and the step against the model's
+//! shortest time constant.
+
+mod args;
+
+use crate::plot::{Series, trajectories};
+use crate::{CliError, errln, finite};
+use anyhow::anyhow;
+pub use args::SimulateArgs;
+use args::{Setup, bad, check_size, check_step, io_failure};
+use duckiebot::{Command, EncoderBank, RunPlan, Scenario, Schedule, Simulator, TruthSample};
+use duckiebot_io::logfile::read_schedule;
+use duckiebot_io::simout::{RecordError, SimOutputs, record};
+use duckiebot_io::{Stamp, write_file};
+use plotters::style::RGBColor;
+
+pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
+    let Setup {
+        params,
+        dt,
+        integrator,
+        flaws,
+        log,
+    } = args.setup()?;
+    let (schedule, origin) = match &args.commands {
+        Some(path) => {
+            let s = read_schedule(
+                path,
+                &args.topics.selection(),
+                args.input,
+                args.topics.time_unit,
+            )?;
+            crate::console::warnings(s.warnings)?;
+            (Some(Schedule::new(s.rows)), s.origin)
+        }
+        None => (None, Stamp::default()),
+    };
+    let duration = match (args.duration, &schedule, args.scenario) {
+        (Some(d), _, _) => {
+            let d = finite("duration", d)?;
+            if d <= 0.0 {
+                return Err(bad(format!(
+                    "--duration must be greater than zero, got {d}"
+                )));
+            }
+            d
+        }
+        (None, Some(s), _) if s.last_time() > 0.0 => s.last_time(),
+        (None, Some(_), _) => {
+            return Err(bad(
+                "the commands span no time (one row, or all at one instant): give --duration"
+                    .into(),
+            ));
+        }
+        (None, None, Some(s)) => s.duration(),
+        // clap's "drive" group requires one of the two.
+        (None, None, None) => return Err(bad("give --scenario NAME or --commands FILE".into())),
+    };
+    if dt > duration {
+        return Err(bad(format!(
+            "--dt {} s is longer than the run ({} s): nothing would be simulated",
+            duckiebot::Shown(dt),
+            duckiebot::Shown(duration)
+        )));
+    }
+    let plan = RunPlan::new(duration, dt, args.truth_rate, args.encoder_rate);
+    let steps = check_size(args, &plan)?;
+    let fastest = args.model.shortest_time_constant(&params);
+    check_step(args.model, &integrator, fastest, dt)?;
+    let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
+        .map_err(CliError::input)?;
+    let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
+    let mcap = args.is_mcap();
+    let mut outputs = if mcap {
+        SimOutputs::mcap(&args.out, params.ticks_per_revolution)?
+    } else {
+        SimOutputs::csv(&args.out)?
+    };
+    let what = args.scenario.map_or_else(
+        || {
+            args.commands
+                .as_ref()
+                .map_or(String::new(), |p| p.display().to_string())
+        },
+        |s| s.to_string(),
+    );
+    let bar = crate::progress::steps(steps, format!("{} {}", args.model, what));
+    let mut driver = args.scenario.map(Scenario::driver);
+    let mut schedule = schedule;
+    let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
+        match (driver.as_mut(), schedule.as_mut()) {
+            (Some(d), _) => Some(d.command(t, &truth.pose)),
+            (None, Some(s)) => s.at(t),
+            (None, None) => None,
+        }
+    };
+    let result = record(
+        &mut sim,
+        &mut bank,
+        duration,
+        dt,
+        commands,
+        &mut outputs,
+        origin,
+        args.truth_rate,
+        |n| bar.set_position(n),
+    );
+    bar.finish_and_clear();
+    let rec = match result {
+        Ok(rec) => rec,
+        Err(RecordError::Write(e)) => return Err(io_failure(&args.out, e)),
+        // A run that diverges does so because of what it was given: a
+        // step too long for the model's time constants, or its physics.
+        Err(RecordError::Sim(e)) => {
+            let why = match fastest {
+                Some(c) if dt > c.seconds / 10.0 => format!(
+                    "the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",
+                    c.what,
+                    c.seconds,
+                    c.seconds / 10.0
+                ),
+                _ => format!(
+                    "the step is well inside the model's time constants: the robot's physics ({}) make this model blow up; check its [physics] values",
+                    params.name
+                ),
+            };
+            return Err(bad(format!(
+                "the simulation diverged at t = {:.3} s ({e}): {why}",
+                sim.time()
+            )));
+        }
+    };
+    outputs.commit()?;
+    let svg = trajectories(
+        &format!("{what}: {} model, {} (truth)", args.model, params.name),
+        &[Series {
+            label: "truth",
+            points: rec.path,
+            color: RGBColor(0, 114, 178),
+            width: 2,
+        }],
+    )
+    .map_err(|e| CliError::failure(anyhow!("plotting: {e}")))?;
+    let svg_path = if mcap {
+        args.out.with_extension("svg")
+    } else {
+        args.out.join("trajectory.svg")
+    };
+    write_file(&svg_path, svg.as_bytes())?;
+    let q = rec.end.pose;
+    errln!(
+        "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
+        args.model,
+        integrator.name(),
+        steps,
+        dt,
+        q.x,
+        q.y,
+        q.theta,
+        rec.distance
+    )?;
+    if mcap {
+        errln!(
+            "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, and the encoder ticks) and {}",
+            args.out.display(),
+            svg_path.display()
+        )
+    } else {
+        errln!(
+            "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
+            args.out.display()
+        )
+    }
+}
