@@ -1,0 +1,136 @@
+//! The demo's calibration loop: an imperfect robot, its odometry before
+//! and after UMBmark and least squares, and the report.
+
+use crate::plot::{Series, trajectories};
+use crate::{CliError, outln};
+use duckiebot::{
+    EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams, Scenario,
+    dead_reckon, simulate_scenario, track_error,
+};
+use duckiebot_io::write_file;
+use plotters::style::RGBColor;
+use std::path::Path as FsPath;
+
+/// Closes the loop: an imperfect robot drives UMBmark squares, its
+/// odometry drifts, it is calibrated (UMBmark, and least squares on a
+/// figure-eight with ground truth), and the corrected odometry is shown
+/// against the truth. Writes `report.html`; returns its path.
+pub(super) fn run(
+    believed: &RobotParams,
+    out: &FsPath,
+    chain_svg: &str,
+) -> Result<std::path::PathBuf, CliError> {
+    use duckiebot::calibration::{TruthTrack, WheelAngles, least_squares, umbmark};
+    let fail = |what: &str, e: String| CliError::failure(anyhow::anyhow!("{what}: {e}"));
+    let mut truth = believed.clone();
+    truth.name = format!(
+        "{} with a 0.5 % larger left wheel and a 2 % wider baseline",
+        believed.name
+    );
+    truth.wheel_radius_left *= 1.005;
+    truth.half_axle *= 1.02;
+    outln!()?;
+    outln!("Calibration: {}.", truth.name)?;
+    // UMBmark: the squares driven by the robot's own odometry.
+    let before = umbmark::simulate_runs(&truth, believed, 5)
+        .map_err(|e| fail("UMBmark runs", e.to_string()))?;
+    let umb =
+        umbmark::calibrate(believed, &before, 4.0).map_err(|e| fail("UMBmark", e.to_string()))?;
+    let after = umbmark::simulate_runs(&truth, &umb.params, 5)
+        .map_err(|e| fail("UMBmark runs", e.to_string()))?;
+    let (e0, e1) = (
+        umbmark::e_max(&before).map_err(|e| fail("UMBmark", e.to_string()))?,
+        umbmark::e_max(&after).map_err(|e| fail("UMBmark", e.to_string()))?,
+    );
+    outln!(
+        "  UMBmark (4 m squares, 5 each way): E_max,syst {:.1} mm before, {:.1} mm after ({:.0}x smaller)",
+        e0 * 1e3,
+        e1 * 1e3,
+        e0 / e1
+    )?;
+    // Least squares: a figure-eight logged with ground truth.
+    let log = EncoderLog::default();
+    let rec = simulate_scenario(
+        &truth,
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        Scenario::FigureEight,
+        0.01,
+        &log,
+        Imperfections::default(),
+        3,
+    )
+    .map_err(|e| fail("simulating", e.to_string()))?;
+    let angles = WheelAngles::from_events(
+        believed,
+        rec.events.iter().map(|e| (e.t(), e.wheel, e.count)),
+    )
+    .map_err(|(_, e)| fail("encoder log", e.to_string()))?;
+    let track = TruthTrack::from_samples(&rec.truth, false);
+    let ls = least_squares::calibrate(
+        believed,
+        &angles,
+        &track,
+        &least_squares::Options::default(),
+    )
+    .map_err(|e| fail("least squares", e.to_string()))?;
+    // Odometry on a fresh run of the square, before and after.
+    let rec = simulate_scenario(
+        &truth,
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        Scenario::SquareCcw,
+        0.01,
+        &log,
+        Imperfections::default(),
+        4,
+    )
+    .map_err(|e| fail("simulating", e.to_string()))?;
+    let mut rows = Vec::new();
+    let mut paths = vec![Series {
+        label: "truth",
+        points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+        color: RGBColor(170, 170, 170),
+        width: 6,
+    }];
+    for (label, p, color) in [
+        ("nominal parameters", believed, RGBColor(213, 94, 0)),
+        ("after UMBmark", &umb.params, RGBColor(0, 158, 115)),
+        ("after least squares", &ls.params, RGBColor(0, 114, 178)),
+    ] {
+        let est = dead_reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        let e = track_error(&rec, &est);
+        let (last, rms) = (e.final_error, e.rms);
+        outln!(
+            "  odometry on the square with {label:<20} final {:>7.1} mm, RMS {:>7.1} mm",
+            last * 1e3,
+            rms * 1e3
+        )?;
+        rows.push((label, last, rms));
+        paths.push(Series {
+            label,
+            points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+            color,
+            width: 2,
+        });
+    }
+    let svg = trajectories(
+        "UMBmark square (ccw): truth and odometry before and after calibration",
+        &paths,
+    )
+    .map_err(|e| fail("plotting", e))?;
+    let html = crate::report::CalibrationPage {
+        truth: &truth,
+        believed,
+        umbmark: &umb,
+        least_squares: &ls,
+        umbmark_error: (e0, e1),
+        odometry: &rows,
+        square_svg: &svg,
+        chain_svg,
+    }
+    .html();
+    let file = out.join("report.html");
+    write_file(&file, html.as_bytes())?;
+    Ok(file)
+}

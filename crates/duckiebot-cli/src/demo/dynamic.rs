@@ -1,0 +1,112 @@
+//! The demo's dynamic model: the whole chain from duty cycles to pose, and
+//! encoder odometry against its truth.
+
+use super::{seconds, write_events};
+use crate::plot::{Series, trajectories};
+use crate::{CliError, outln};
+use duckiebot::{
+    Direction, EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams,
+    Scenario, dead_reckon, simulate_scenario, track_error,
+};
+use duckiebot_io::output::prepare_dir;
+use duckiebot_io::simout::{TRUTH_HEADER, truth_row, write_csv};
+use duckiebot_io::write_file;
+use plotters::style::RGBColor;
+use std::path::Path as FsPath;
+
+/// The whole chain on the dynamic model: duty cycles → motor voltage →
+/// current → wheel torque → chassis → pose, the encoders it drives, and
+/// their odometry against the truth.
+pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError> {
+    let mut first_svg = String::new();
+    outln!()?;
+    outln!(
+        "{} on the dynamic model (voltage -> current -> torque -> chassis; RK4, 5 ms steps), odometry with exact steps:",
+        params.name
+    )?;
+    outln!(
+        "{:<13} {:<13} {:>7} {:>10} {:>9} {:>9}",
+        "scenario",
+        "encoders",
+        "dist m",
+        "final mm",
+        "RMS mm",
+        "max mm"
+    )?;
+    let cases = [
+        (Scenario::Circle, Direction::LastCommand),
+        (Scenario::FigureEight, Direction::LastCommand),
+        (Scenario::SquareCcw, Direction::LastCommand),
+        (Scenario::SquareCcw, Direction::Quadrature),
+    ];
+    for (scenario, direction) in cases {
+        let log = EncoderLog {
+            direction,
+            ..EncoderLog::default()
+        };
+        let rec = simulate_scenario(
+            params,
+            ModelKind::Dynamic,
+            Integrator::Rk4,
+            scenario,
+            0.005,
+            &log,
+            Imperfections::default(),
+            1,
+        )
+        .map_err(|e| CliError::failure(anyhow::anyhow!("simulating {scenario}: {e}")))?;
+        let est = dead_reckon(params, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        let e = track_error(&rec, &est);
+        let encoders = match direction {
+            Direction::LastCommand => "single-channel",
+            Direction::Quadrature => "quadrature",
+        };
+        outln!(
+            "{:<13} {:<13} {:>7.2} {:>10.2} {:>9.2} {:>9.2}",
+            scenario.name(),
+            encoders,
+            rec.distance(),
+            e.final_error * 1e3,
+            e.rms * 1e3,
+            e.max * 1e3
+        )?;
+        let dir = out.join("dynamic").join(match direction {
+            Direction::LastCommand => scenario.name().to_string(),
+            Direction::Quadrature => format!("{}-quadrature", scenario.name()),
+        });
+        prepare_dir(&dir)?;
+        write_events(&dir, &rec.events)?;
+        write_csv(&dir.join("truth.csv"), TRUTH_HEADER, |w| {
+            for x in &rec.truth {
+                truth_row(w, seconds(x.t), x)?;
+            }
+            Ok(())
+        })?;
+        let paths = [
+            Series {
+                label: "truth (dynamic model)",
+                points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+                color: RGBColor(170, 170, 170),
+                width: 6,
+            },
+            Series {
+                label: "encoder odometry",
+                points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+                color: RGBColor(0, 114, 178),
+                width: 2,
+            },
+        ];
+        let title = format!("{scenario} on the dynamic model, {encoders} encoders");
+        let svg = trajectories(&title, &paths)
+            .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
+        let file = dir.join("trajectory.svg");
+        write_file(&file, svg.as_bytes())?;
+        if first_svg.is_empty() {
+            first_svg = svg;
+        }
+    }
+    outln!(
+        "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
+    )?;
+    Ok(first_svg)
+}

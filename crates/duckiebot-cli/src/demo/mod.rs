@@ -1,0 +1,209 @@
+//! `duckiebot demo`: the main job on built-in defaults.
+
+mod calibration;
+mod dynamic;
+
+use crate::plot::{Series, against_time, trajectories};
+use crate::{CliError, RobotArgs, outln};
+use clap::Args;
+use duckiebot::{
+    EncoderLog, PATH_NAMES, POSE_STEPS, Pairing, Path, PoseStep, dead_reckon, encoder_events,
+    track_error,
+};
+use duckiebot_io::output::prepare_dir;
+use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, event_row, pose_row, write_csv};
+use duckiebot_io::{Stamp, write_file};
+use plotters::style::RGBColor;
+use std::path::{Path as FsPath, PathBuf};
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Folder for the CSVs and pictures (created if missing).
+    #[arg(long, default_value = "duckiebot-demo")]
+    out: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
+}
+
+impl DemoArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&FsPath> {
+        self.robot.inputs()
+    }
+
+    /// The files this writes (checked as they are written: there are many;
+    /// the folder itself now).
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        duckiebot_io::output::check_dir(&self.out)?;
+        Ok(vec![self.out.join("report.html")])
+    }
+}
+
+pub fn run(args: &DemoArgs) -> Result<(), CliError> {
+    // The demo's own data are sound for the presets; with a robot of the
+    // user's, a step that cannot run is that robot's doing: exit 2,
+    // named.
+    run_with(args).map_err(|e| {
+        if e.code == 1 && duckiebot::RobotParams::preset(&args.robot.robot).is_none() {
+            CliError::input(anyhow::anyhow!(
+                "the demo cannot run with the robot {}: {:#}",
+                args.robot.robot,
+                e.error
+            ))
+        } else {
+            e
+        }
+    })
+}
+
+/// A time in seconds from the run's start as a stamp.
+pub(super) fn seconds(t: f64) -> Stamp {
+    Stamp::from_secs_f64(t).unwrap_or_default()
+}
+
+/// `encoders.csv` of a run's encoder messages in `dir`.
+pub(super) fn write_events(
+    dir: &FsPath,
+    events: &[duckiebot::EncoderEvent],
+) -> Result<(), CliError> {
+    write_csv(&dir.join("encoders.csv"), EVENTS_HEADER, |out| {
+        for e in events {
+            event_row(out, Stamp(e.t_ns), e)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+fn run_with(args: &DemoArgs) -> Result<(), CliError> {
+    let params = args.robot.load()?;
+    prepare_dir(&args.out)?;
+    let log = EncoderLog::default();
+    outln!(
+        "duckiebot demo: {} (R = {} m, baseline = {} m, {} ticks/rev), encoders at {} Hz per wheel, right {} ms after left, ±{} ms jitter",
+        params.name,
+        params.wheel_radius_left,
+        params.baseline(),
+        params.ticks_per_revolution,
+        log.rate_hz[0],
+        log.phase[1] * 1e3,
+        log.jitter * 1e3
+    )?;
+    outln!()?;
+    outln!(
+        "{:<13} {:>7} {:<18} {:<12} {:>10} {:>9} {:>9}",
+        "path",
+        "dist m",
+        "method",
+        "pairing",
+        "final mm",
+        "RMS mm",
+        "max mm"
+    )?;
+    for name in PATH_NAMES {
+        let path = Path::builtin(&params, name).expect("built-in path");
+        let events = encoder_events(&params, &path, &log);
+        let dir = args.out.join(name);
+        prepare_dir(&dir)?;
+        write_events(&dir, &events)?;
+        write_csv(&dir.join("truth.csv"), POSE_HEADER, |out| {
+            for e in &events {
+                pose_row(out, Stamp(e.t_ns), &path.pose_at(e.t()))?;
+            }
+            Ok(())
+        })?;
+        let mut plotted = Vec::new();
+        for pairing in [Pairing::Interpolate, Pairing::Hold] {
+            for method in POSE_STEPS {
+                let est = dead_reckon(&params, method, pairing, &events);
+                let e = track_error(&path, &est);
+                outln!(
+                    "{:<13} {:>7.2} {:<18} {:<12} {:>10.2} {:>9.2} {:>9.2}",
+                    name,
+                    path.distance(),
+                    method.name(),
+                    pairing.name(),
+                    e.final_error * 1e3,
+                    e.rms * 1e3,
+                    e.max * 1e3
+                )?;
+                if method == PoseStep::Exact {
+                    let file = dir.join(format!("odometry-{}.csv", pairing.name()));
+                    write_csv(&file, POSE_HEADER, |out| {
+                        for s in &est {
+                            pose_row(out, seconds(s.t), &s.pose)?;
+                        }
+                        Ok(())
+                    })?;
+                    plotted.push((pairing, est));
+                }
+            }
+        }
+        let truth: Vec<(f64, f64)> = events
+            .iter()
+            .map(|e| path.pose_at(e.t()))
+            .map(|q| (q.x, q.y))
+            .collect();
+        let mut paths = vec![Series {
+            label: "truth",
+            points: truth,
+            color: RGBColor(170, 170, 170),
+            width: 6,
+        }];
+        let mut errors = Vec::new();
+        for (pairing, est) in &plotted {
+            let (label, color) = match pairing {
+                Pairing::Interpolate => ("odometry, interpolated pairing", RGBColor(0, 114, 178)),
+                Pairing::Hold => ("odometry, held pairing", RGBColor(213, 94, 0)),
+            };
+            paths.push(Series {
+                label,
+                points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+                color,
+                width: 2,
+            });
+            errors.push(Series {
+                label,
+                points: est
+                    .iter()
+                    .map(|s| (s.t, 1e3 * s.pose.distance(&path.pose_at(s.t))))
+                    .collect(),
+                color,
+                width: 2,
+            });
+        }
+        let plot_failed = |e: String| CliError::failure(anyhow::anyhow!("plotting {name}: {e}"));
+        let title = format!(
+            "{name}: truth and encoder odometry ({}, exact steps)",
+            params.name
+        );
+        let svg = trajectories(&title, &paths).map_err(plot_failed)?;
+        let file = dir.join("trajectory.svg");
+        write_file(&file, svg.as_bytes())?;
+        let title = format!("{name}: position error of encoder odometry");
+        let svg = against_time(&title, "position error (mm)", &errors).map_err(plot_failed)?;
+        let file = dir.join("error.svg");
+        write_file(&file, svg.as_bytes())?;
+    }
+    let chain_svg = dynamic::chain(&params, &args.out)?;
+    let report = calibration::run(&params, &args.out, &chain_svg)?;
+    outln!()?;
+    outln!(
+        "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",
+        args.out.display()
+    )?;
+    outln!(
+        "and {}/dynamic/<scenario>/{{encoders,truth}}.csv and trajectory.svg",
+        args.out.display()
+    )?;
+    outln!(
+        "Report (parameters before and after, errors, pictures): {}",
+        report.display()
+    )?;
+    outln!(
+        "Try: duckiebot odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
+        args.out.display(),
+        args.out.display()
+    )?;
+    Ok(())
+}
