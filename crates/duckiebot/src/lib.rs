@@ -52,8 +52,8 @@ pub use integrate::{
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
 pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
-    Covariance3, EventOdometry, MAX_PENDING, MAX_WHEEL_SPEED, Odometry, OdometryError,
-    OdometrySample, PAIRINGS, PairedOdometry, Pairing, WheelNoise,
+    Covariance3, Drain, EventOdometry, MAX_PENDING, MAX_WHEEL_SPEED, Odometry, OdometryError,
+    OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, WheelNoise,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{

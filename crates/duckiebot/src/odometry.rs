@@ -350,6 +350,11 @@ pub struct PairedOdometry {
 }
 
 impl PairedOdometry {
+    /// Exact steps for `params`, its counter width.
+    pub fn for_robot(params: &RobotParams) -> Self {
+        Self::new(Odometry::new(params, PoseStep::Exact), params.counter_bits)
+    }
+
     /// Over `odometry`, for counters `counter_bits` wide.
     pub fn new(odometry: Odometry, counter_bits: u32) -> Self {
         Self {
@@ -541,9 +546,21 @@ pub const MAX_PENDING: usize = 1 << 16;
 /// from then on. Before a wheel's first event its travel is zero; the first
 /// event of each wheel is that counter's zero.
 ///
-/// Use: [`EventOdometry::push`] each event, then drain
-/// [`EventOdometry::pop_ready`]; at the end call [`EventOdometry::finish`]
-/// and drain again.
+/// Use: over a whole stream, [`EventOdometry::estimates`]:
+///
+/// ```
+/// use duckiebot::{EventOdometry, RobotParams, Wheel};
+/// let robot = RobotParams::db21m();
+/// // One revolution of each wheel (135 ticks) in a second.
+/// let ticks = [(0.0, Wheel::Left, 0), (0.0, Wheel::Right, 0), (1.0, Wheel::Left, 135), (1.0, Wheel::Right, 135)];
+/// let poses: Vec<_> = EventOdometry::for_robot(&robot).estimates(ticks).collect::<Result<_, _>>().unwrap();
+/// assert_eq!(poses.len(), 4);
+/// assert!((poses[3].pose.x - 2.0 * std::f64::consts::PI * 0.0318).abs() < 1e-12);
+/// ```
+///
+/// Event by event (a stream read as it comes): [`EventOdometry::push`]
+/// each event, then drain [`EventOdometry::pop_ready`]; at the end call
+/// [`EventOdometry::finish`] and drain again.
 #[derive(Debug, Clone)]
 pub struct EventOdometry {
     odometry: Odometry,
@@ -581,6 +598,38 @@ impl EventOdometry {
         }
     }
 
+    /// The Duckiebot's defaults for `params`: exact steps, interpolated
+    /// pairing, silences up to 0.5 s bridged, the robot's counter width.
+    pub fn for_robot(params: &RobotParams) -> Self {
+        Self::new(
+            Odometry::new(params, PoseStep::Exact),
+            Pairing::Interpolate,
+            params.counter_bits,
+            0.5,
+        )
+    }
+
+    /// Odometry over a whole stream of events `(t, wheel, raw count)`: one
+    /// estimate per accepted event, in input order (the last ones once the
+    /// stream ends). A refused event comes out as [`Refused`], in its place,
+    /// and changes nothing; the stream goes on after it.
+    pub fn estimates<I>(self, events: I) -> Drain<I::IntoIter, OdometrySample>
+    where
+        I: IntoIterator<Item = (f64, Wheel, i64)>,
+    {
+        Drain::new(self, events.into_iter(), EventOdometry::pop_ready)
+    }
+
+    /// Both wheels' counts at each accepted event's instant (see
+    /// [`EventOdometry::pop_paired`]), over a whole stream, refused events
+    /// in their place.
+    pub fn paired_counts<I>(self, events: I) -> Drain<I::IntoIter, PairedCounts>
+    where
+        I: IntoIterator<Item = (f64, Wheel, i64)>,
+    {
+        Drain::new(self, events.into_iter(), EventOdometry::pop_paired)
+    }
+
     /// Reads one event: time `t` (s, never earlier than the previous event of
     /// either wheel) and `wheel`'s raw cumulative count. A refused event
     /// changes nothing.
@@ -610,7 +659,7 @@ impl EventOdometry {
 
     /// The next estimate, in input order, once it can be computed.
     pub fn pop_ready(&mut self) -> Option<OdometrySample> {
-        let (t, left, right) = self.pop_paired()?;
+        let PairedCounts { t, left, right } = self.pop_paired()?;
         self.odometry
             .step_ticks(left - self.used[0], right - self.used[1]);
         self.used = [left, right];
@@ -621,7 +670,7 @@ impl EventOdometry {
     /// instant (ticks since each wheel's first event; the other wheel's
     /// interpolated), without stepping the pose: the pairing alone, for
     /// calibration. Use either this or [`EventOdometry::pop_ready`].
-    pub fn pop_paired(&mut self) -> Option<(f64, f64, f64)> {
+    pub fn pop_paired(&mut self) -> Option<PairedCounts> {
         let &t = self.pending.front()?;
         let left = self.count_at(Wheel::Left, t)?;
         let right = self.count_at(Wheel::Right, t)?;
@@ -631,7 +680,7 @@ impl EventOdometry {
                 events.pop_front();
             }
         }
-        Some((t, left, right))
+        Some(PairedCounts { t, left, right })
     }
 
     /// `wheel`'s count at time `t`, or `None` while it cannot be known yet.
@@ -676,5 +725,92 @@ impl EventOdometry {
     /// The integrator underneath.
     pub fn odometry(&self) -> &Odometry {
         &self.odometry
+    }
+}
+
+/// Both wheels' cumulative counts at one instant (ticks since each wheel's
+/// first event; the one that did not report then interpolated or held).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairedCounts {
+    /// s.
+    pub t: f64,
+    /// Left count, ticks (fractional when interpolated).
+    pub left: f64,
+    /// Right count, ticks.
+    pub right: f64,
+}
+
+/// An event [`EventOdometry`] refused, and why: nothing of it was used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("event {index} ({wheel} wheel, t = {t} s): {reason}", wheel = wheel.name())]
+pub struct Refused {
+    /// Its place in the stream, from 0.
+    pub index: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// Its wheel.
+    pub wheel: Wheel,
+    /// Why.
+    #[source]
+    pub reason: OdometryError,
+}
+
+/// [`EventOdometry`] over a stream of events: see
+/// [`EventOdometry::estimates`] and [`EventOdometry::paired_counts`].
+pub struct Drain<I, T> {
+    odometry: EventOdometry,
+    events: I,
+    take: fn(&mut EventOdometry) -> Option<T>,
+    index: usize,
+    ended: bool,
+}
+
+impl<I, T> Drain<I, T> {
+    fn new(odometry: EventOdometry, events: I, take: fn(&mut EventOdometry) -> Option<T>) -> Self {
+        Self {
+            odometry,
+            events,
+            take,
+            index: 0,
+            ended: false,
+        }
+    }
+
+    /// The odometry underneath (its pose and covariance so far).
+    pub fn odometry(&self) -> &EventOdometry {
+        &self.odometry
+    }
+}
+
+impl<I: Iterator<Item = (f64, Wheel, i64)>, T> Iterator for Drain<I, T> {
+    type Item = Result<T, Refused>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(x) = (self.take)(&mut self.odometry) {
+                return Some(Ok(x));
+            }
+            if self.ended {
+                return None;
+            }
+            match self.events.next() {
+                Some((t, wheel, raw)) => {
+                    let index = self.index;
+                    self.index += 1;
+                    if let Err(reason) = self.odometry.push(t, wheel, raw) {
+                        return Some(Err(Refused {
+                            index,
+                            t,
+                            wheel,
+                            reason,
+                        }));
+                    }
+                }
+                None => {
+                    self.odometry.finish();
+                    self.ended = true;
+                }
+            }
+        }
     }
 }

@@ -57,25 +57,17 @@ pub fn run_events(
     pairing: Pairing,
     events: &[(f64, Wheel, i64)],
 ) -> Pose2 {
-    let mut odo = EventOdometry::new(
+    let odo = EventOdometry::new(
         Odometry::new(params, method),
         pairing,
         params.counter_bits,
         0.5,
     );
-    let mut last = Pose2::default();
-    for &(t, w, c) in events {
-        if odo.push(t, w, c).is_ok() {
-            while let Some(s) = odo.pop_ready() {
-                last = s.pose;
-            }
-        }
-    }
-    odo.finish();
-    while let Some(s) = odo.pop_ready() {
-        last = s.pose;
-    }
-    last
+    // The workload is valid: no event is refused.
+    odo.estimates(events.iter().copied())
+        .filter_map(Result::ok)
+        .last()
+        .map_or_else(Pose2::default, |s| s.pose)
 }
 
 /// Steps a simulator of the default robot `steps` times under a command

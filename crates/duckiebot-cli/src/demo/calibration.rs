@@ -5,7 +5,7 @@ use crate::plot::{Series, trajectories};
 use crate::{CliError, outln};
 use duckiebot::{
     EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams, Scenario,
-    dead_reckon, simulate_scenario, track_error,
+    simulate_scenario, track_error,
 };
 use duckiebot_io::write_file;
 use plotters::style::RGBColor;
@@ -98,7 +98,7 @@ pub(super) fn run(
         ("after UMBmark", &umb.params, RGBColor(0, 158, 115)),
         ("after least squares", &ls.params, RGBColor(0, 114, 178)),
     ] {
-        let est = dead_reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        let est = super::reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events)?;
         let e = track_error(&rec, &est);
         let (last, rms) = (e.final_error, e.rms);
         outln!(

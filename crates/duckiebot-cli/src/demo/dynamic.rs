@@ -6,7 +6,7 @@ use crate::plot::{Series, trajectories};
 use crate::{CliError, outln};
 use duckiebot::{
     Direction, EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams,
-    Scenario, dead_reckon, simulate_scenario, track_error,
+    Scenario, simulate_scenario, track_error,
 };
 use duckiebot_io::output::prepare_dir;
 use duckiebot_io::simout::{TRUTH_HEADER, truth_row, write_csv};
@@ -55,7 +55,7 @@ pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliErr
             1,
         )
         .map_err(|e| CliError::failure(anyhow::anyhow!("simulating {scenario}: {e}")))?;
-        let est = dead_reckon(params, PoseStep::Exact, Pairing::Interpolate, &rec.events);
+        let est = super::reckon(params, PoseStep::Exact, Pairing::Interpolate, &rec.events)?;
         let e = track_error(&rec, &est);
         let encoders = match direction {
             Direction::LastCommand => "single-channel",

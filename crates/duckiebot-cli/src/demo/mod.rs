@@ -56,6 +56,18 @@ pub fn run(args: &DemoArgs) -> Result<(), CliError> {
     })
 }
 
+/// Event odometry over a simulated log (whose events are never refused:
+/// if one were, the demo has a bug, exit 1).
+pub(super) fn reckon(
+    params: &duckiebot::RobotParams,
+    method: PoseStep,
+    pairing: Pairing,
+    events: &[duckiebot::EncoderEvent],
+) -> Result<Vec<duckiebot::OdometrySample>, CliError> {
+    dead_reckon(params, method, pairing, events)
+        .map_err(|e| CliError::failure(anyhow::anyhow!("odometry of a simulated log: {e}")))
+}
+
 /// A time in seconds from the run's start as a stamp.
 pub(super) fn seconds(t: f64) -> Stamp {
     Stamp::from_secs_f64(t).unwrap_or_default()
@@ -115,7 +127,7 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         let mut plotted = Vec::new();
         for pairing in [Pairing::Interpolate, Pairing::Hold] {
             for method in POSE_STEPS {
-                let est = dead_reckon(&params, method, pairing, &events);
+                let est = reckon(&params, method, pairing, &events)?;
                 let e = track_error(&path, &est);
                 outln!(
                     "{:<13} {:>7.2} {:<18} {:<12} {:>10.2} {:>9.2} {:>9.2}",

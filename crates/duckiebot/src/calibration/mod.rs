@@ -289,7 +289,7 @@ impl WheelAngles {
         params: &RobotParams,
         events: impl IntoIterator<Item = (f64, Wheel, i64)>,
     ) -> Result<Self, (usize, OdometryError)> {
-        let mut odo = EventOdometry::new(
+        let odo = EventOdometry::new(
             Odometry::new(params, PoseStep::Exact)
                 .with_max_wheel_speed(crate::odometry::MAX_WHEEL_SPEED),
             Pairing::Interpolate,
@@ -298,19 +298,12 @@ impl WheelAngles {
         );
         let alpha = TAU / f64::from(params.ticks_per_revolution);
         let mut out = Self::default();
-        let take = |odo: &mut EventOdometry, out: &mut Self| {
-            while let Some((t, l, r)) = odo.pop_paired() {
-                out.t.push(t);
-                out.left.push(l * alpha);
-                out.right.push(r * alpha);
-            }
-        };
-        for (i, (t, w, c)) in events.into_iter().enumerate() {
-            odo.push(t, w, c).map_err(|e| (i, e))?;
-            take(&mut odo, &mut out);
+        for c in odo.paired_counts(events) {
+            let c = c.map_err(|r| (r.index, r.reason))?;
+            out.t.push(c.t);
+            out.left.push(c.left * alpha);
+            out.right.push(c.right * alpha);
         }
-        odo.finish();
-        take(&mut odo, &mut out);
         Ok(out)
     }
 

@@ -279,29 +279,21 @@ fn to_ns(t: f64) -> i64 {
 }
 
 /// Event odometry over a whole simulated log (max gap 0.5 s): one estimate
-/// per event, in order.
+/// per event, in order, or the first event refused.
 pub fn dead_reckon(
     params: &RobotParams,
     method: PoseStep,
     pairing: crate::Pairing,
     events: &[EncoderEvent],
-) -> Vec<crate::OdometrySample> {
-    let mut odo = crate::EventOdometry::new(
+) -> Result<Vec<crate::OdometrySample>, crate::Refused> {
+    crate::EventOdometry::new(
         crate::Odometry::new(params, method),
         pairing,
         params.counter_bits,
         0.5,
-    );
-    let mut out = Vec::with_capacity(events.len());
-    for e in events {
-        // Simulated events are in time order and fit the counter.
-        if odo.push(e.t(), e.wheel, e.count).is_ok() {
-            out.extend(std::iter::from_fn(|| odo.pop_ready()));
-        }
-    }
-    odo.finish();
-    out.extend(std::iter::from_fn(|| odo.pop_ready()));
-    out
+    )
+    .estimates(events.iter().map(|e| (e.t(), e.wheel, e.count)))
+    .collect()
 }
 
 /// Position error of estimates against the truth, m.

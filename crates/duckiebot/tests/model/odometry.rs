@@ -77,8 +77,8 @@ fn issue_2_interpolation_beats_holding_the_other_wheel() {
     for name in PATH_NAMES {
         let path = Path::builtin(&p, name).unwrap();
         let events = encoder_events(&p, &path, &EncoderLog::default());
-        let interp = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
-        let hold = dead_reckon(&p, PoseStep::Exact, Pairing::Hold, &events);
+        let interp = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events).unwrap();
+        let hold = dead_reckon(&p, PoseStep::Exact, Pairing::Hold, &events).unwrap();
         assert_eq!(interp.len(), events.len());
         assert_eq!(hold.len(), events.len());
         let TrackError {
@@ -114,8 +114,9 @@ fn issue_2_wrapped_event_counters_give_the_same_poses() {
         counter_bits: 16,
         ..p.clone()
     };
-    let a = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &plain);
-    let b = dead_reckon(&p16, PoseStep::Exact, Pairing::Interpolate, &wrapped);
+    let a = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &plain).unwrap();
+    let b = dead_reckon(&p16, PoseStep::Exact, Pairing::Interpolate, &wrapped).unwrap();
+    assert_eq!(a.len(), b.len());
     for (a, b) in a.iter().zip(&b) {
         assert!(a.pose.distance(&b.pose) < 1e-12);
     }
@@ -166,7 +167,7 @@ fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
         .collect();
     let max = track_error(
         &path,
-        &dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events),
+        &dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events).unwrap(),
     )
     .max;
     assert!(max < 3e-3, "{max}");
@@ -337,4 +338,45 @@ fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
     let mut free = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
     free.push(0.0, 0, 0).unwrap();
     free.push(0.001, 1_000_000, 1_000_000).unwrap();
+}
+
+#[test]
+fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
+    let p = RobotParams::db21m();
+    let events = [
+        (0.0, Wheel::Left, 0),
+        (0.01, Wheel::Right, 0),
+        (1.0, Wheel::Left, 135),
+        (0.5, Wheel::Right, 10), // earlier than the event before: refused
+        (1.01, Wheel::Right, 135),
+    ];
+    let out: Vec<_> = EventOdometry::for_robot(&p).estimates(events).collect();
+    assert_eq!(out.len(), 5);
+    let refused: Vec<_> = out.iter().filter_map(|r| r.as_ref().err()).collect();
+    assert_eq!(refused.len(), 1);
+    assert_eq!((refused[0].index, refused[0].wheel), (3, Wheel::Right));
+    assert!(
+        refused[0]
+            .to_string()
+            .contains("event 3 (right wheel, t = 0.5 s)")
+    );
+    // The refused event changed nothing: one revolution of each wheel, so
+    // the heading is back to zero and the robot about 2πR = 0.1998 m on
+    // (the left wheel's 10 ms lead turns it a little on the way).
+    let last = out.last().unwrap().as_ref().unwrap();
+    assert!(last.pose.theta.abs() < 1e-12);
+    assert!((last.pose.x - std::f64::consts::TAU * 0.0318).abs() < 1e-4);
+    assert!(last.pose.y.abs() < 5e-3);
+    // Paired counts: the same pairing, counts in ticks.
+    let counts: Vec<_> = EventOdometry::for_robot(&p)
+        .paired_counts(events)
+        .filter_map(Result::ok)
+        .collect();
+    assert_eq!(counts.len(), 4);
+    assert_eq!((counts[3].left, counts[3].right), (135.0, 135.0));
+    // PairedOdometry::for_robot is the exact step at the robot's counter.
+    let mut paired = PairedOdometry::for_robot(&p);
+    paired.push(0.0, 0, 0).unwrap();
+    let s = paired.push(1.0, 135, 135).unwrap();
+    assert!((s.pose.x - std::f64::consts::TAU * 0.0318).abs() < 1e-12);
 }

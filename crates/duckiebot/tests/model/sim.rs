@@ -300,7 +300,7 @@ fn issue_3_simulated_encoders_give_odometry_at_quantisation_level() {
             },
         )
         .unwrap();
-        let est = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events);
+        let est = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events).unwrap();
         est.last()
             .unwrap()
             .pose
