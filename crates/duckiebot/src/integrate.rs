@@ -65,32 +65,75 @@ impl PoseStep {
 /// Steps between exact re-synchronisations of the heading's (cos, sin) with θ.
 const RESYNC_EVERY: u32 = 1024;
 
-pub(crate) const EULER: u8 = 0;
-pub(crate) const EULER_NEW_HEADING: u8 = 1;
-pub(crate) const MIDPOINT: u8 = 2;
-pub(crate) const EXACT: u8 = 3;
+/// One pose step method as a zero-sized type, so that code generic over it
+/// is compiled once per method and a loop inside it does not branch on the
+/// method; [`with_method!`] picks the type from a [`PoseStep`] by an
+/// exhaustive match, so a new method cannot be forgotten.
+pub(crate) trait StepMethod {
+    /// The step in the frame of the heading at the start (forward, left),
+    /// from d_A, the rotation (cos Δθ, sin Δθ) and the
+    /// [`arc_coefficients`] (A, B) of Δθ.
+    fn frame(d_center: f64, cos_d: f64, sin_d: f64, a: f64, b: f64) -> (f64, f64);
+}
 
-/// Evaluates `$body` with the const `$m` set to the number of the step
-/// method `$method` (one of [`EULER`] … [`EXACT`]), so that code generic over
-/// `const M: u8` is compiled once per method and a loop inside it does not
-/// dispatch on the method at every step.
+/// [`PoseStep::Euler`].
+pub(crate) struct EulerStep;
+/// [`PoseStep::EulerNewHeading`].
+pub(crate) struct EulerNewHeadingStep;
+/// [`PoseStep::Midpoint`].
+pub(crate) struct MidpointStep;
+/// [`PoseStep::Exact`].
+pub(crate) struct ExactStep;
+
+impl StepMethod for EulerStep {
+    #[inline(always)]
+    fn frame(d_center: f64, _: f64, _: f64, _: f64, _: f64) -> (f64, f64) {
+        (d_center, 0.0)
+    }
+}
+
+impl StepMethod for EulerNewHeadingStep {
+    #[inline(always)]
+    fn frame(d_center: f64, cos_d: f64, sin_d: f64, _: f64, _: f64) -> (f64, f64) {
+        (d_center * cos_d, d_center * sin_d)
+    }
+}
+
+impl StepMethod for MidpointStep {
+    #[inline(always)]
+    fn frame(d_center: f64, _: f64, _: f64, a: f64, b: f64) -> (f64, f64) {
+        // A + iB = sinc(Δθ/2) e^{iΔθ/2}: its direction is the mid-heading.
+        let k = d_center / a.hypot(b);
+        (k * a, k * b)
+    }
+}
+
+impl StepMethod for ExactStep {
+    #[inline(always)]
+    fn frame(d_center: f64, _: f64, _: f64, a: f64, b: f64) -> (f64, f64) {
+        (d_center * a, d_center * b)
+    }
+}
+
+/// Evaluates `$body` with the type `$m` set to the [`StepMethod`] of
+/// `$method`, a [`PoseStep`].
 macro_rules! with_method {
     ($method:expr, $m:ident => $body:expr) => {
         match $method {
             $crate::integrate::PoseStep::Euler => {
-                const $m: u8 = $crate::integrate::EULER;
+                type $m = $crate::integrate::EulerStep;
                 $body
             }
             $crate::integrate::PoseStep::EulerNewHeading => {
-                const $m: u8 = $crate::integrate::EULER_NEW_HEADING;
+                type $m = $crate::integrate::EulerNewHeadingStep;
                 $body
             }
             $crate::integrate::PoseStep::Midpoint => {
-                const $m: u8 = $crate::integrate::MIDPOINT;
+                type $m = $crate::integrate::MidpointStep;
                 $body
             }
             $crate::integrate::PoseStep::Exact => {
-                const $m: u8 = $crate::integrate::EXACT;
+                type $m = $crate::integrate::ExactStep;
                 $body
             }
         }
@@ -203,10 +246,10 @@ impl HeadingIntegrator {
         with_method!(self.method, M => self.step_as::<M>(d_center, d_theta))
     }
 
-    /// [`HeadingIntegrator::step`] with the method `M` (one of the consts
-    /// below) fixed at compile time; `M` must match `self.method`.
+    /// [`HeadingIntegrator::step`] with the method `M` fixed at compile
+    /// time; `M` must match `self.method`.
     #[inline(always)]
-    pub(crate) fn step_as<const M: u8>(&mut self, d_center: f64, d_theta: f64) {
+    pub(crate) fn step_as<M: StepMethod>(&mut self, d_center: f64, d_theta: f64) {
         let (a, b) = arc_coefficients(d_theta);
         self.step_with::<M>(d_center, d_theta, a, b);
     }
@@ -214,21 +257,12 @@ impl HeadingIntegrator {
     /// [`HeadingIntegrator::step_as`] with the [`arc_coefficients`] of
     /// `d_theta` already computed.
     #[inline(always)]
-    pub(crate) fn step_with<const M: u8>(&mut self, d_center: f64, d_theta: f64, a: f64, b: f64) {
+    pub(crate) fn step_with<M: StepMethod>(&mut self, d_center: f64, d_theta: f64, a: f64, b: f64) {
         let (cos_d, sin_d) = (1.0 - d_theta * b, d_theta * a);
         let (c, s) = (self.cos, self.sin);
         let (c_new, s_new) = (c * cos_d - s * sin_d, s * cos_d + c * sin_d);
         // The step in the frame of the heading at the start: (forward, left).
-        let (f, l) = match M {
-            EULER => (d_center, 0.0),
-            EULER_NEW_HEADING => (d_center * cos_d, d_center * sin_d),
-            MIDPOINT => {
-                // A + iB = sinc(Δθ/2) e^{iΔθ/2}: its direction is the mid-heading.
-                let k = d_center / a.hypot(b);
-                (k * a, k * b)
-            }
-            _ => (d_center * a, d_center * b),
-        };
+        let (f, l) = M::frame(d_center, cos_d, sin_d, a, b);
         self.pose.x += c * f - s * l;
         self.pose.y += s * f + c * l;
         self.pose.theta += d_theta;

@@ -8,7 +8,8 @@
 
 use crate::encoder::{CountOutOfRange, CounterUnwrapper, Wheel};
 use crate::integrate::{
-    HeadingIntegrator, PoseStep, arc_coefficients, arc_series, arc_trig, series_holds, with_method,
+    HeadingIntegrator, PoseStep, StepMethod, arc_coefficients, arc_series, arc_trig, series_holds,
+    with_method,
 };
 use crate::params::RobotParams;
 use crate::pose::Pose2;
@@ -191,7 +192,7 @@ impl Odometry {
     }
 
     #[inline(always)]
-    fn step_travel_as<const M: u8>(&mut self, d_left: f64, d_right: f64) {
+    fn step_travel_as<M: StepMethod>(&mut self, d_left: f64, d_right: f64) {
         self.apply_as::<M>(&self.prepare(d_left, d_right));
     }
 
@@ -212,7 +213,7 @@ impl Odometry {
     }
 
     #[inline(always)]
-    fn apply_as<const M: u8>(&mut self, travel: &Travel) {
+    fn apply_as<M: StepMethod>(&mut self, travel: &Travel) {
         let &Travel {
             d_left,
             d_right,
@@ -385,7 +386,7 @@ impl PairedOdometry {
     }
 
     #[inline(always)]
-    fn push_as<const M: u8>(
+    fn push_as<M: StepMethod>(
         &mut self,
         t: f64,
         left: i64,
@@ -432,7 +433,7 @@ impl PairedOdometry {
         with_method!(self.odometry.integrator.method(), M => self.push_all_as::<M, I, F>(samples, each))
     }
 
-    fn push_all_as<const M: u8, I, F>(
+    fn push_all_as<M: StepMethod, I, F>(
         &mut self,
         samples: I,
         mut each: F,
