@@ -22,7 +22,9 @@ pub fn read_wheel_angles(
     // Each row's file (by index: one or two files) and line, for errors.
     let (mut rows, mut lines, mut files) =
         (Vec::new(), Vec::new(), Vec::<std::path::PathBuf>::new());
+    let format = log.format();
     while let Some(row) = log.next_row()? {
+        crate::pipeline::check_row(log, &row)?;
         rows.push(row);
         let k = match files.iter().position(|f| f == log.file()) {
             Some(k) => k,
@@ -41,7 +43,6 @@ pub fn read_wheel_angles(
             "no rows: the log has a header only",
         ));
     };
-    let format = log.format();
     let refused = |(i, e): (usize, OdometryError)| {
         let (k, line) = lines[i];
         crate::pipeline::refused(&files[k], line, format, e)
@@ -50,16 +51,16 @@ pub fn read_wheel_angles(
     let angles = match format {
         LogFormat::Paired => WheelAngles::from_paired(
             params,
-            rows.iter().map(|r| match *r {
-                EncoderRow::Paired { t, left, right } => (secs(t), left, right),
-                EncoderRow::Event { .. } => unreachable!("a paired log yields paired rows"),
+            rows.iter().filter_map(|r| match *r {
+                EncoderRow::Paired { t, left, right } => Some((secs(t), left, right)),
+                EncoderRow::Event { .. } => None, // not in a paired log: check_row
             }),
         ),
         LogFormat::Events | LogFormat::OneWheel => WheelAngles::from_events(
             params,
-            rows.iter().map(|r| match *r {
-                EncoderRow::Event { t, wheel, ticks } => (secs(t), wheel, ticks),
-                EncoderRow::Paired { .. } => unreachable!("an event log yields events"),
+            rows.iter().filter_map(|r| match *r {
+                EncoderRow::Event { t, wheel, ticks } => Some((secs(t), wheel, ticks)),
+                EncoderRow::Paired { .. } => None, // not in an event log: check_row
             }),
         ),
     }

@@ -27,6 +27,37 @@ impl fmt::Display for Location {
     }
 }
 
+/// What kind of problem an input has, for code that acts on it (the message
+/// says it for people).
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// A value or a structure that is wrong (the default).
+    Invalid,
+    /// The file ends inside a record or message.
+    Truncated,
+    /// Bytes that do not follow the format: a bad record, chunk or checksum.
+    Corrupt,
+    /// A topic of another type than the one needed.
+    WrongType {
+        /// The type or types needed.
+        expected: String,
+        /// The topic's type.
+        found: String,
+    },
+    /// A size beyond what the tool reads.
+    TooLarge {
+        /// The size, bytes (at least: a file is not read past its limit).
+        len: u64,
+        /// The limit, bytes.
+        limit: u64,
+    },
+    /// Not a format the tool reads.
+    UnknownFormat,
+    /// Something needed is not there: a topic, a column, rows.
+    Missing,
+}
+
 /// A problem with what a user gave: the file, where in it, and what is wrong.
 /// The CLI exits with code 2 on these.
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +75,9 @@ pub enum InputError {
     Content {
         /// Where.
         at: Location,
+        /// What kind of problem (boxed: errors stay small on the success
+        /// path's stack).
+        kind: Box<ErrorKind>,
         /// What is wrong.
         message: String,
     },
@@ -63,7 +97,30 @@ impl InputError {
                 line,
                 field: field.map(str::to_owned),
             },
+            kind: Box::new(ErrorKind::Invalid),
             message: message.into(),
+        }
+    }
+
+    /// An error of `kind` at `file` (no line: a binary file's).
+    pub fn of(kind: ErrorKind, file: &Path, message: impl Into<String>) -> Self {
+        Self::at(file, None, None, message).with_kind(kind)
+    }
+
+    /// The same error, of `kind`.
+    pub fn with_kind(mut self, kind: ErrorKind) -> Self {
+        if let InputError::Content { kind: k, .. } = &mut self {
+            **k = kind;
+        }
+        self
+    }
+
+    /// The kind of a content error; `None` for a file that could not be
+    /// read (see the system's error).
+    pub fn kind(&self) -> Option<&ErrorKind> {
+        match self {
+            InputError::Content { kind, .. } => Some(kind),
+            InputError::Io { .. } => None,
         }
     }
 

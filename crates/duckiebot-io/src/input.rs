@@ -35,10 +35,12 @@ pub fn read_small_text(path: &Path, limit: u64, what: &str) -> Result<String, In
             _ => InputError::io(path, e),
         })?;
     if read as u64 > limit {
-        return Err(InputError::at(
+        return Err(InputError::of(
+            crate::error::ErrorKind::TooLarge {
+                len: read as u64,
+                limit,
+            },
             path,
-            None,
-            None,
             format!("larger than {limit} bytes: not a {what} (real ones are a few hundred bytes)"),
         ));
     }

@@ -208,6 +208,32 @@ impl<R: Read> EncoderSource for EncoderCsv<R> {
     }
 }
 
+/// Refuses a row of another kind than its source's format says (a paired
+/// row from an event log, or the reverse): an [`EncoderSource`] written
+/// outside this crate can yield one.
+pub(crate) fn check_row(log: &impl EncoderSource, row: &EncoderRow) -> Result<(), InputError> {
+    let paired = matches!(row, EncoderRow::Paired { .. });
+    if paired == (log.format() == LogFormat::Paired) {
+        Ok(())
+    } else {
+        Err(mixed_row(log, paired))
+    }
+}
+
+/// The error of [`check_row`].
+fn mixed_row(log: &impl EncoderSource, paired: bool) -> InputError {
+    InputError::at(
+        log.file(),
+        Some(log.line()),
+        None,
+        format!(
+            "a {} row in a log read as {:?}",
+            if paired { "paired" } else { "one-wheel" },
+            log.format()
+        ),
+    )
+}
+
 /// Encoder events already in memory (from a bag), in time order.
 pub struct EventList {
     /// (t, wheel, raw count).
@@ -422,9 +448,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                             stamps.push(t);
                             lines.push(log.line());
                         }
-                        Some(EncoderRow::Event { .. }) => {
-                            unreachable!("a paired log yields paired rows")
-                        }
+                        Some(EncoderRow::Event { .. }) => return Err(mixed_row(log, false).into()),
                         None => break,
                     }
                 }
@@ -457,7 +481,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
             let mut seen = [false; 2];
             while let Some(row) = log.next_row()? {
                 let EncoderRow::Event { t, wheel, ticks } = row else {
-                    unreachable!("an event log yields events")
+                    return Err(mixed_row(log, true).into());
                 };
                 let secs = in_order(log, t)?;
                 odo.push(secs, wheel, ticks)

@@ -9,7 +9,7 @@
 //! run of `field_len: u32, name=value`, its `op` field one of [`op`].
 
 use super::{Encoding, LogMessages, Visit};
-use crate::error::InputError;
+use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_RECORD_BYTES;
 use std::collections::HashMap;
 use std::io::{BufReader, Read, Seek, SeekFrom};
@@ -133,7 +133,24 @@ fn records(mut buf: &[u8]) -> impl Iterator<Item = Option<(&[u8], &[u8])>> {
 }
 
 fn corrupt(path: &Path, what: &str) -> InputError {
-    InputError::at(path, None, None, format!("corrupt: {what}"))
+    InputError::of(ErrorKind::Corrupt, path, format!("corrupt: {what}"))
+}
+
+/// A record that runs past the end of the file.
+fn truncated(path: &Path) -> InputError {
+    InputError::of(
+        ErrorKind::Truncated,
+        path,
+        "truncated: a record runs past the end of the file",
+    )
+}
+
+/// A size from the file over `limit`.
+fn too_large(path: &Path, len: usize, limit: usize, what: String) -> InputError {
+    corrupt(path, &what).with_kind(ErrorKind::TooLarge {
+        len: len as u64,
+        limit: limit as u64,
+    })
 }
 
 /// A record's header and data bytes.
@@ -154,31 +171,28 @@ fn next_record(
         Ok(_) => {}
         Err(e) => return Err(InputError::io(path, e)),
     }
-    let truncated = |_| {
-        InputError::at(
-            path,
-            None,
-            None,
-            "truncated: a record runs past the end of the file",
-        )
-    };
-    r.read_exact(&mut len[1..]).map_err(truncated)?;
+    let past_end = |_| truncated(path);
+    r.read_exact(&mut len[1..]).map_err(past_end)?;
     // Sizes come from the file: cap what one record may ask for.
     let header_len = u32::from_le_bytes(len) as usize;
     if header_len > MAX_HEADER_BYTES {
-        return Err(corrupt(
+        return Err(too_large(
             path,
-            &format!("a record header of {header_len} bytes (at most {MAX_HEADER_BYTES})"),
+            header_len,
+            MAX_HEADER_BYTES,
+            format!("a record header of {header_len} bytes (at most {MAX_HEADER_BYTES})"),
         ));
     }
     let mut header = vec![0u8; header_len];
-    r.read_exact(&mut header).map_err(truncated)?;
-    r.read_exact(&mut len).map_err(truncated)?;
+    r.read_exact(&mut header).map_err(past_end)?;
+    r.read_exact(&mut len).map_err(past_end)?;
     let n = u32::from_le_bytes(len) as usize;
     if n > MAX_RECORD_BYTES {
-        return Err(corrupt(
+        return Err(too_large(
             path,
-            &format!("a record of {n} bytes, over the {MAX_RECORD_BYTES}-byte limit"),
+            n,
+            MAX_RECORD_BYTES,
+            format!("a record of {n} bytes, over the {MAX_RECORD_BYTES}-byte limit"),
         ));
     }
     let mut data = Vec::new();
@@ -187,12 +201,7 @@ fn next_record(
         .read_to_end(&mut data)
         .map_err(|e| InputError::io(path, e))?;
     if data.len() != n {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            "truncated: a record runs past the end of the file",
-        ));
+        return Err(truncated(path));
     }
     Ok(Some((header, data)))
 }
@@ -201,10 +210,9 @@ fn next_record(
 fn check_magic(path: &Path, r: &mut impl Read) -> Result<(), InputError> {
     let mut magic = [0u8; 13];
     if r.read_exact(&mut magic).is_err() || &magic != b"#ROSBAG V2.0\n" {
-        return Err(InputError::at(
+        return Err(InputError::of(
+            ErrorKind::UnknownFormat,
             path,
-            None,
-            None,
             "not a ROS bag v2.0 (the file does not start with '#ROSBAG V2.0')",
         ));
     }
@@ -246,9 +254,11 @@ fn stream(
                 // One limit for bags and MCAP: a chunk claiming more is
                 // corrupt, and decompressing it would allocate that much.
                 if size > MAX_RECORD_BYTES {
-                    return Err(corrupt(
+                    return Err(too_large(
                         path,
-                        &format!(
+                        size,
+                        MAX_RECORD_BYTES,
+                        format!(
                             "a chunk of {size} bytes uncompressed, over the {MAX_RECORD_BYTES}-byte limit"
                         ),
                     ));
@@ -344,7 +354,7 @@ fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError
     let mut r = BufReader::new(file);
     check_magic(path, &mut r)?;
     let (header, _) = next_record(&mut r, path)?
-        .ok_or_else(|| InputError::at(path, None, None, "truncated: no bag header"))?;
+        .ok_or_else(|| InputError::of(ErrorKind::Truncated, path, "truncated: no bag header"))?;
     let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "the bag header"))?;
     let index_pos = fields
         .get("index_pos")
@@ -360,10 +370,9 @@ fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError
         ));
     }
     if index_pos > len {
-        return Err(InputError::at(
+        return Err(InputError::of(
+            ErrorKind::Truncated,
             path,
-            None,
-            None,
             format!(
                 "truncated: the index should start at byte {index_pos} but the file has {len} bytes"
             ),

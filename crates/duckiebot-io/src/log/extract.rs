@@ -6,7 +6,7 @@ use super::{
     ENCODER, ENCODER_OLD, Extract, LogMessages, Message, ODOMETRY, POSE_STAMPED, POSE2D, Selection,
     StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD, decode,
 };
-use crate::error::InputError;
+use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_POSITION;
 use crate::time::Stamp;
 use duckiebot::{DutyCycles, Pose2, Wheel};
@@ -55,15 +55,20 @@ fn named(
     types: &[&str],
     what: &str,
 ) -> Result<String, InputError> {
-    let t = topics
-        .iter()
-        .find(|t| t.name == name)
-        .ok_or_else(|| InputError::at(path, None, None, format!("no topic '{name}' in the log")))?;
-    if !types.contains(&t.msg_type.as_str()) {
-        return Err(InputError::at(
+    let t = topics.iter().find(|t| t.name == name).ok_or_else(|| {
+        InputError::of(
+            ErrorKind::Missing,
             path,
-            None,
-            None,
+            format!("no topic '{name}' in the log"),
+        )
+    })?;
+    if !types.contains(&t.msg_type.as_str()) {
+        return Err(InputError::of(
+            ErrorKind::WrongType {
+                expected: types.join(" or "),
+                found: t.msg_type.clone(),
+            },
+            path,
             format!(
                 "topic '{name}' has type {}, expected {} for {what}",
                 t.msg_type,
@@ -303,8 +308,9 @@ pub fn extract_from(
             )
         };
         let decoded = decode(encoding, tp, data);
-        let (stamp, message) =
-            decoded.ok_or_else(|| bad(&format!("is truncated or not a {tp}")))?;
+        let (stamp, message) = decoded.ok_or_else(|| {
+            bad(&format!("is truncated or not a {tp}")).with_kind(ErrorKind::Corrupt)
+        })?;
         match message {
             Message::Encoder(count) => {
                 let w = if is(&left, topic) { 0 } else { 1 };

@@ -3,7 +3,7 @@
 //! be ROS 1, CDR or JSON encoded; [`super::extract`] decodes them.
 
 use super::{Encoding, LogMessages, Visit};
-use crate::error::InputError;
+use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_RECORD_BYTES;
 use std::path::Path;
 
@@ -22,7 +22,11 @@ fn encoding(name: &str) -> Option<Encoding> {
 }
 
 fn mcap_error(path: &Path, e: mcap::McapError) -> InputError {
-    InputError::at(path, None, None, format!("not a readable MCAP file: {e}"))
+    let kind = match e {
+        mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => ErrorKind::Truncated,
+        _ => ErrorKind::Corrupt,
+    };
+    InputError::of(kind, path, format!("not a readable MCAP file: {e}"))
 }
 
 /// Channels and schemas seen so far, and the caller's message visitor.
@@ -86,10 +90,9 @@ where
 }
 
 fn corrupt_chunk(path: &Path, what: &str) -> InputError {
-    InputError::at(
+    InputError::of(
+        ErrorKind::Corrupt,
         path,
-        None,
-        None,
         format!("not a readable MCAP file: {what}"),
     )
 }
@@ -125,6 +128,10 @@ fn unpack<'a>(
                     header.uncompressed_size
                 ),
             )
+            .with_kind(ErrorKind::TooLarge {
+                len: header.uncompressed_size,
+                limit: MAX_RECORD_BYTES as u64,
+            })
         })?;
     let records: Cow<'a, [u8]> = match header.compression.as_str() {
         "" => Cow::Borrowed(data),

@@ -28,7 +28,7 @@ pub mod mcap;
 pub use decode::{ENCODER, ENCODER_OLD, ODOMETRY, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD, decode};
 pub use extract::{extract_from, info_of};
 
-use crate::error::InputError;
+use crate::error::{ErrorKind, InputError};
 use crate::input::{Format, sniff};
 use crate::time::Stamp;
 use duckiebot::{DutyCycles, Pose2, Twist2, Wheel};
@@ -201,10 +201,9 @@ pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
         Format::Mcap => Ok(Box::new(mcap::McapMessages(path))),
         #[cfg(feature = "rosbag")]
         Format::Bag => Ok(Box::new(bag::BagMessages(path))),
-        _ => Err(InputError::at(
+        _ => Err(InputError::of(
+            ErrorKind::UnknownFormat,
             path,
-            None,
-            None,
             format!(
                 "not a ROS 1 bag{} (by its first bytes)",
                 if cfg!(feature = "mcap") {

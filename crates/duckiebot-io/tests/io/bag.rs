@@ -561,3 +561,53 @@ fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
     let x = extract(&path, &Selection::default()).unwrap();
     assert!(x.encoder_note.is_some() && x.truth_note.is_some());
 }
+
+#[test]
+fn issue_9_errors_have_kinds_not_only_messages() {
+    use duckiebot_io::error::ErrorKind;
+    let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
+    // Cut inside a record: truncated.
+    let (_d, path) = temp_copy(&bytes[..bytes.len() / 2]);
+    let e = extract(&path, &Selection::default()).unwrap_err();
+    assert_eq!(e.kind(), Some(&ErrorKind::Truncated), "{e}");
+    // A chunk record whose data length is over the limit: too large,
+    // with the length and the limit.
+    let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    let header_len = u32_at(13);
+    let chunk = 17 + header_len + 4 + u32_at(17 + header_len);
+    let chunk_data = chunk + 4 + u32_at(chunk);
+    let mut big = bytes.clone();
+    big[chunk_data..chunk_data + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    let (_d, path) = temp_copy(&big);
+    let e = extract(&path, &Selection::default()).unwrap_err();
+    assert_eq!(
+        e.kind(),
+        Some(&ErrorKind::TooLarge {
+            len: u64::from(u32::MAX),
+            limit: 1 << 28
+        }),
+        "{e}"
+    );
+    // A named topic of the wrong type.
+    let sel = Selection {
+        truth: Some("/duckie/left_wheel_encoder_node/tick".into()),
+        ..Selection::default()
+    };
+    let e = extract(&fixture("duckie.bag"), &sel).unwrap_err();
+    match e.kind() {
+        Some(ErrorKind::WrongType { expected, found }) => {
+            assert_eq!(found, "duckietown_msgs/WheelEncoderStamped");
+            assert!(expected.contains("geometry_msgs/PoseStamped"), "{expected}");
+        }
+        other => panic!("{other:?}: {e}"),
+    }
+    // A topic that is not there; a file that is no log.
+    let sel = Selection {
+        cmd: Some("/nowhere".into()),
+        ..Selection::default()
+    };
+    let e = extract(&fixture("duckie.bag"), &sel).unwrap_err();
+    assert_eq!(e.kind(), Some(&ErrorKind::Missing), "{e}");
+    let e = extract(&fixture("duckie-truth.csv"), &Selection::default()).unwrap_err();
+    assert_eq!(e.kind(), Some(&ErrorKind::UnknownFormat), "{e}");
+}
