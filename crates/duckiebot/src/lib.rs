@@ -14,7 +14,6 @@
 //! | [`motor`] | the DC motor and the motor driver | §7, §8 |
 //! | [`dynamics`] | chassis dynamics, physical parameters, identified model | §6, §8 |
 //! | [`sim`] | driving a path: the truth and the encoder events | §2–4 |
-//! | [`workload`] | the hot paths the benchmarks time | — |
 //!
 //! ```
 //! use duckiebot::*;
@@ -40,6 +39,10 @@ pub mod odometry;
 pub mod params;
 pub mod pose;
 pub mod sim;
+/// The hot paths `benches/` and `duckiebot bench` time (feature
+/// `workload`): not part of the API.
+#[cfg(feature = "workload")]
+#[doc(hidden)]
 pub mod workload;
 
 pub use choice::{Choice, UnknownChoice, parse_choice};
