@@ -268,11 +268,12 @@ fn stream(
                     Some(b"bz2") => {
                         decompress(bzip2::read::BzDecoder::new(&data[..]), size, path, "bz2")?
                     }
-                    Some(b"lz4") => {
-                        let d = lz4::Decoder::new(&data[..])
-                            .map_err(|e| corrupt(path, &format!("lz4 chunk: {e}")))?;
-                        decompress(d, size, path, "lz4")?
-                    }
+                    Some(b"lz4") => decompress(
+                        lz4_flex::frame::FrameDecoder::new(&data[..]),
+                        size,
+                        path,
+                        "lz4",
+                    )?,
                     Some(other) => {
                         return Err(InputError::at(
                             path,
