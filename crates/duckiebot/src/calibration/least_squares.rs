@@ -313,6 +313,84 @@ pub fn calibrate(
     truth: &TruthTrack,
     opt: &Options,
 ) -> Result<Calibration, CalibrationError> {
+    check_sizes(angles, truth, opt)?;
+    let (offset, ws) = aligned_windows(nominal, angles, truth, opt)?;
+    let stage1 = heading_stage(&ws, opt)?;
+    let mut notes = stage1.notes;
+    let kept: Vec<&Window> = ws
+        .iter()
+        .zip(&stage1.keep)
+        .filter(|(_, k)| **k)
+        .map(|(w, _)| w)
+        .collect();
+    let two = baseline_stage(angles, &kept, stage1.c, &stage1.cov)?;
+    plausible_ls("wheel_radius_left", two.x[0], nominal.wheel_radius_left)?;
+    plausible_ls("wheel_radius_right", two.x[1], nominal.wheel_radius_right)?;
+    plausible_ls("baseline", two.x[2], nominal.baseline())?;
+    // Stage 3: the two linear stages' answer refined jointly — every kept
+    // window's heading change and displacement against (R_l, R_r, b), each
+    // group weighted by its residual spread — by Levenberg–Marquardt; its
+    // Jacobian gives the standard errors, σ²(JᵀJ)⁻¹.
+    let (x, var) = match refine(angles, &kept, two.x) {
+        Some((x, cov)) => ([x[0], x[1], x[2]], [cov[(0, 0)], cov[(1, 1)], cov[(2, 2)]]),
+        None => {
+            notes.push(
+                "the joint refinement did not converge: the two-stage estimate is reported".into(),
+            );
+            (two.x, two.var)
+        }
+    };
+    let [r_l, r_r, baseline] = x;
+    plausible_ls("baseline", baseline, nominal.baseline())?;
+    let mut params = nominal.clone();
+    params.wheel_radius_left = r_l;
+    params.wheel_radius_right = r_r;
+    params.half_axle = 0.5 * baseline;
+    let estimate = |param, value, var: f64| Estimate {
+        param,
+        value,
+        stderr: Some(var.sqrt()),
+        unit: "m",
+    };
+    let mut estimates = vec![
+        estimate(Param::WheelRadiusLeft, r_l, var[0]),
+        estimate(Param::WheelRadiusRight, r_r, var[1]),
+        estimate(Param::Baseline, baseline, var[2]),
+    ];
+    if opt.estimate_offset {
+        estimates.push(Estimate {
+            param: Param::TimeOffset,
+            value: offset,
+            stderr: None,
+            unit: "s",
+        });
+    }
+    notes.push(format!(
+        "{} of {} windows of {} s used",
+        kept.len(),
+        ws.len(),
+        opt.window
+    ));
+    Ok(Calibration {
+        method: "least-squares",
+        estimates,
+        residual: Some((
+            residual_rms(angles, &kept, nominal),
+            residual_rms(angles, &kept, &params),
+        )),
+        residual_unit: "RMS displacement error per window, m",
+        params,
+        notes,
+    })
+}
+
+/// Refuses logs too short for a fit and windows out of bounds, before the
+/// work.
+fn check_sizes(
+    angles: &WheelAngles,
+    truth: &TruthTrack,
+    opt: &Options,
+) -> Result<(), CalibrationError> {
     if angles.len() < 10 {
         return Err(CalibrationError::TooFew {
             what: "encoder samples",
@@ -345,6 +423,18 @@ pub fn calibrate(
             crate::Shown(count)
         )));
     }
+    Ok(())
+}
+
+/// The clock offset (estimated or given) and the windows with motion and
+/// truth under it; refuses logs that do not overlap or never turn.
+fn aligned_windows(
+    nominal: &RobotParams,
+    angles: &WheelAngles,
+    truth: &TruthTrack,
+    opt: &Options,
+) -> Result<(f64, Vec<Window>), CalibrationError> {
+    let (a0, a1) = (angles.t[0], angles.t[angles.len() - 1]);
     let (t0, t1) = truth.span().expect("checked non-empty");
     let offset = if opt.estimate_offset {
         estimate_offset(angles, truth, nominal, opt)?
@@ -387,75 +477,109 @@ pub fn calibrate(
             ),
         });
     }
-    // Stage 1 with rejection of outlying windows, re-decided from all
-    // windows after every fit so that a window condemned by a fit that the
-    // outliers still skewed can come back.
+    Ok((offset, ws))
+}
+
+/// Stage 1's answer: c = (R_r, R_l)/(2L) with its covariance, the windows
+/// kept, and a note for each set aside.
+struct HeadingStage {
+    c: [f64; 2],
+    cov: DMatrix<f64>,
+    keep: Vec<bool>,
+    notes: Vec<String>,
+}
+
+/// Stage 1, the heading changes, with rejection of outlying windows,
+/// re-decided from all windows after every fit so that a window condemned
+/// by a fit that the outliers still skewed can come back.
+fn heading_stage(ws: &[Window], opt: &Options) -> Result<HeadingStage, CalibrationError> {
     let mut keep: Vec<bool> = vec![true; ws.len()];
     let mut sigma = 0.0;
     let mut res: Vec<f64> = Vec::new();
-    let (c, c_cov) = {
-        let mut last = None;
-        for _ in 0..20 {
-            let used: Vec<&Window> = ws
-                .iter()
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|(w, _)| w)
-                .collect();
-            if used.len() < 4 {
-                return Err(CalibrationError::TooFew {
-                    what: "consistent windows",
-                    got: used.len(),
-                    needed: 4,
-                });
-            }
-            let Some((c, cov, _)) = heading_fit(&used) else {
-                return Err(CalibrationError::Unobservable {
-                    what: "the baseline",
-                    why: "the wheels turned in the same proportion in every window: the run needs turns (a spin or curves), not only straight driving".into(),
-                });
-            };
-            res = ws
-                .iter()
-                .map(|w| w.d_theta - (c[0] * w.phi_r - c[1] * w.phi_l))
-                .collect();
-            let kept: Vec<f64> = res
-                .iter()
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|(r, _)| *r)
-                .collect();
-            sigma = robust_sigma(&kept).max(1e-6);
-            let next: Vec<bool> = res
-                .iter()
-                .map(|r| r.abs() <= opt.reject_sigma * sigma)
-                .collect();
-            last = Some((c, cov));
-            if next == keep {
-                break;
-            }
-            keep = next;
+    let mut last = None;
+    for _ in 0..20 {
+        let used: Vec<&Window> = ws
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(w, _)| w)
+            .collect();
+        if used.len() < 4 {
+            return Err(CalibrationError::TooFew {
+                what: "consistent windows",
+                got: used.len(),
+                needed: 4,
+            });
         }
-        last.expect("at least one fit")
-    };
-    let mut notes = Vec::new();
-    for (i, w) in ws.iter().enumerate() {
-        if !keep[i] {
-            notes.push(format!(
-                "window {:.2}–{:.2} s set aside: the truth turned {:+.3} rad more than the wheels say ({:.1} robust σ; slip?)",
-                w.t0, w.t1, res[i], res[i].abs() / sigma
-            ));
+        let Some((c, cov, _)) = heading_fit(&used) else {
+            return Err(CalibrationError::Unobservable {
+                what: "the baseline",
+                why: "the wheels turned in the same proportion in every window: the run needs turns (a spin or curves), not only straight driving".into(),
+            });
+        };
+        res = ws
+            .iter()
+            .map(|w| w.d_theta - (c[0] * w.phi_r - c[1] * w.phi_l))
+            .collect();
+        let kept: Vec<f64> = res
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(r, _)| *r)
+            .collect();
+        sigma = robust_sigma(&kept).max(1e-6);
+        let next: Vec<bool> = res
+            .iter()
+            .map(|r| r.abs() <= opt.reject_sigma * sigma)
+            .collect();
+        last = Some((c, cov));
+        if next == keep {
+            break;
         }
+        keep = next;
     }
-    let (c_r, c_l) = (c[0], c[1]);
-    // Stage 2 on the kept windows: with R = 2L·c, every displacement is
-    // linear in the baseline b = 2L alone.
-    let kept: Vec<&Window> = ws
+    let (c, cov) = last.expect("at least one fit");
+    let notes = ws
         .iter()
         .zip(&keep)
-        .filter(|(_, k)| **k)
-        .map(|(w, _)| w)
+        .zip(&res)
+        .filter(|((_, k), _)| !**k)
+        .map(|((w, _), r)| {
+            format!(
+                "window {:.2}–{:.2} s set aside: the truth turned {:+.3} rad more than the wheels say ({:.1} robust σ; slip?)",
+                w.t0,
+                w.t1,
+                r,
+                r.abs() / sigma
+            )
+        })
         .collect();
+    Ok(HeadingStage {
+        c: [c[0], c[1]],
+        cov,
+        keep,
+        notes,
+    })
+}
+
+/// The two linear stages' answer: (R_l, R_r, b) and their variances.
+struct TwoStage {
+    x: [f64; 3],
+    var: [f64; 3],
+}
+
+/// Stage 2 on the kept windows: with R = 2L·c, every displacement is linear
+/// in the baseline b = 2L alone. The baseline depends on stage 1's c too:
+/// b(c) re-solved at c ± h gives its gradient g, and var(b) = var₂(b) +
+/// gᵀ C g with C stage 1's covariance. R = c·b then has gradient (b + c_r
+/// g_r, c_r g_l) for R_r and (c_l g_r, b + c_l g_l) for R_l (the delta
+/// method).
+fn baseline_stage(
+    angles: &WheelAngles,
+    kept: &[&Window],
+    [c_r, c_l]: [f64; 2],
+    c_cov: &DMatrix<f64>,
+) -> Result<TwoStage, CalibrationError> {
     let rows: Vec<[f64; 3]> = kept
         .iter()
         .flat_map(|w| displacement_rows(angles, w, c_r, c_l))
@@ -469,10 +593,6 @@ pub fn calibrate(
         });
     };
     let baseline = bx[0];
-    // The baseline depends on stage 1's c too: b(c) re-solved at c ± h gives
-    // its gradient g, and var(b) = var₂(b) + gᵀ C g with C stage 1's
-    // covariance. R = c·b then has gradient (b + c_r g_r, c_r g_l) for R_r
-    // and (c_l g_r, b + c_l g_l) for R_l (the delta method).
     let solve_b = |cr: f64, cl: f64| {
         let rows: Vec<[f64; 3]> = kept
             .iter()
@@ -498,107 +618,46 @@ pub fn calibrate(
     };
     let var_b2 = b_cov[(0, 0)];
     let var_b = var_b2 + quad(g);
-    let (r_r, r_l) = (c_r * baseline, c_l * baseline);
     let var_rr = c_r * c_r * var_b2 + quad([baseline + c_r * g[0], c_r * g[1]]);
     let var_rl = c_l * c_l * var_b2 + quad([c_l * g[0], baseline + c_l * g[1]]);
-    let half_axle = 0.5 * baseline;
-    let plausible = |what: &'static str, value: f64, nominal: f64| {
-        let (low, high) = (0.7 * nominal, 1.3 * nominal);
-        if (low..=high).contains(&value) {
-            Ok(())
-        } else {
-            Err(CalibrationError::Implausible {
-                what,
-                value,
-                low,
-                high,
-                why: "more than 30 % from the nominal robot: check the clock offset, units, or slip",
-            })
-        }
-    };
-    plausible("wheel_radius_left", r_l, nominal.wheel_radius_left)?;
-    plausible("wheel_radius_right", r_r, nominal.wheel_radius_right)?;
-    plausible("baseline", 2.0 * half_axle, nominal.baseline())?;
-    // Stage 3: the two linear stages' answer refined jointly — every kept
-    // window's heading change and displacement against (R_l, R_r, b), each
-    // group weighted by its residual spread — by Levenberg–Marquardt; its
-    // Jacobian gives the standard errors, σ²(JᵀJ)⁻¹.
-    let joint = refine(angles, &kept, [r_l, r_r, baseline]);
-    let (r_l, r_r, baseline, var_rl, var_rr, var_b) = match joint {
-        Some((x, cov)) => (x[0], x[1], x[2], cov[(0, 0)], cov[(1, 1)], cov[(2, 2)]),
-        None => {
-            notes.push(
-                "the joint refinement did not converge: the two-stage estimate is reported".into(),
-            );
-            (r_l, r_r, baseline, var_rl, var_rr, var_b)
-        }
-    };
-    let half_axle = 0.5 * baseline;
-    plausible("baseline", baseline, nominal.baseline())?;
-    let mut params = nominal.clone();
-    params.wheel_radius_left = r_l;
-    params.wheel_radius_right = r_r;
-    params.half_axle = half_axle;
-    // Residual: RMS displacement error per window, before and after.
-    let rms = |p: &RobotParams| {
-        let (cr, cl) = (
-            p.wheel_radius_right / p.baseline(),
-            p.wheel_radius_left / p.baseline(),
-        );
-        let mut sum = 0.0;
-        for w in &kept {
-            let [rx, ry] = displacement_rows(angles, w, cr, cl);
-            let ex = rx[0] * p.wheel_radius_right + rx[1] * p.wheel_radius_left - rx[2];
-            let ey = ry[0] * p.wheel_radius_right + ry[1] * p.wheel_radius_left - ry[2];
-            sum += ex * ex + ey * ey;
-        }
-        (sum / kept.len() as f64).sqrt()
-    };
-    let mut estimates = vec![
-        Estimate {
-            param: Param::WheelRadiusLeft,
-            value: r_l,
-            stderr: Some(var_rl.sqrt()),
-            unit: "m",
-        },
-        Estimate {
-            param: Param::WheelRadiusRight,
-            value: r_r,
-            stderr: Some(var_rr.sqrt()),
-            unit: "m",
-        },
-        Estimate {
-            param: Param::Baseline,
-            value: baseline,
-            stderr: Some(var_b.sqrt()),
-            unit: "m",
-        },
-    ];
-    if opt.estimate_offset {
-        estimates.push(Estimate {
-            param: Param::TimeOffset,
-            value: offset,
-            stderr: None,
-            unit: "s",
-        });
-    }
-    notes.push(format!(
-        "{} of {} windows of {} s used",
-        kept.len(),
-        ws.len(),
-        opt.window
-    ));
-    Ok(Calibration {
-        method: "least-squares",
-        estimates,
-        residual: Some((rms(nominal), rms(&params))),
-        residual_unit: "RMS displacement error per window, m",
-        params,
-        notes,
+    Ok(TwoStage {
+        x: [c_l * baseline, c_r * baseline, baseline],
+        var: [var_rl, var_rr, var_b],
     })
 }
 
-/// The joint problem of stage 3: parameters (R_l, R_r, b).
+/// Refuses an estimate more than 30 % from the nominal robot's.
+fn plausible_ls(what: &'static str, value: f64, nominal: f64) -> Result<(), CalibrationError> {
+    let (low, high) = (0.7 * nominal, 1.3 * nominal);
+    if (low..=high).contains(&value) {
+        Ok(())
+    } else {
+        Err(CalibrationError::Implausible {
+            what,
+            value,
+            low,
+            high,
+            why: "more than 30 % from the nominal robot: check the clock offset, units, or slip",
+        })
+    }
+}
+
+/// RMS displacement error per kept window with the robot `p`, m.
+fn residual_rms(angles: &WheelAngles, kept: &[&Window], p: &RobotParams) -> f64 {
+    let (cr, cl) = (
+        p.wheel_radius_right / p.baseline(),
+        p.wheel_radius_left / p.baseline(),
+    );
+    let mut sum = 0.0;
+    for w in kept {
+        let [rx, ry] = displacement_rows(angles, w, cr, cl);
+        let ex = rx[0] * p.wheel_radius_right + rx[1] * p.wheel_radius_left - rx[2];
+        let ey = ry[0] * p.wheel_radius_right + ry[1] * p.wheel_radius_left - ry[2];
+        sum += ex * ex + ey * ey;
+    }
+    (sum / kept.len() as f64).sqrt()
+}
+
 struct Joint<'a> {
     angles: &'a WheelAngles,
     windows: &'a [&'a Window],
