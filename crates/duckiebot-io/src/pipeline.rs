@@ -106,7 +106,7 @@ impl<W: Write> PoseSink for CsvOut<W> {
             .float(s.pose.y)
             .float(s.pose.theta);
         if let Some(c) = covariance {
-            r.float(c[0][0]).float(c[1][1]).float(c[2][2]);
+            r.float(c[(0, 0)]).float(c[(1, 1)]).float(c[(2, 2)]);
         }
         self.end()
     }

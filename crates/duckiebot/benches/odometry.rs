@@ -44,6 +44,25 @@ fn odometry(c: &mut Criterion) {
             (0.5 * (dl + dr), (dr - dl) / params.baseline())
         })
         .collect();
+    // The covariance propagation (MODEL.md §5) on top of the exact step.
+    let travel: Vec<(f64, f64)> = paired
+        .windows(2)
+        .map(|w| ((w[1].1 - w[0].1) as f64 * ml, (w[1].2 - w[0].2) as f64 * mr))
+        .collect();
+    g.bench_function("covariance/exact", |b| {
+        b.iter(|| {
+            let noise = duckiebot::WheelNoise {
+                k_right: 1e-3,
+                k_left: 1e-3,
+            };
+            let mut o =
+                duckiebot::Odometry::new(&params, duckiebot::PoseStep::Exact).with_noise(noise);
+            for &(dl, dr) in black_box(&travel) {
+                o.step_travel(dl, dr);
+            }
+            o.covariance()
+        })
+    });
     for method in POSE_STEPS {
         g.bench_function(format!("step/{method}"), |b| {
             b.iter(|| {

@@ -103,7 +103,7 @@ impl SpeedCheck {
 }
 
 /// 3×3 pose covariance over (x, y, θ): m², m², rad² on the diagonal.
-pub type Covariance3 = [[f64; 3]; 3];
+pub type Covariance3 = nalgebra::Matrix3<f64>;
 
 /// Siegwart & Nourbakhsh's error model (MODEL.md §5): each interval's wheel
 /// travel has variance Σ_Δ = diag(k_r |d_r|, k_l |d_l|), with k_r, k_l in m²
@@ -169,7 +169,7 @@ impl Odometry {
 
     /// Also propagates the pose covariance, from zero.
     pub fn with_noise(mut self, noise: WheelNoise) -> Self {
-        self.noise = Some(Box::new((noise, [[0.0; 3]; 3])));
+        self.noise = Some(Box::new((noise, Covariance3::zeros())));
         self
     }
 
@@ -281,34 +281,30 @@ fn propagate(
     d_theta: f64,
     inv_b: f64,
 ) -> Covariance3 {
+    use nalgebra::{Matrix2, Matrix3x2};
     let (s, c) = (theta + 0.5 * d_theta).sin_cos();
-    let fq = [
-        [1.0, 0.0, -d_center * s],
-        [0.0, 1.0, d_center * c],
-        [0.0, 0.0, 1.0],
-    ];
+    // ∂q'/∂q and ∂q'/∂(d_r, d_l) at the mid-interval heading (MODEL.md §5).
+    #[rustfmt::skip]
+    let f_q = Covariance3::new(
+        1.0, 0.0, -d_center * s,
+        0.0, 1.0, d_center * c,
+        0.0, 0.0, 1.0,
+    );
     let h = 0.5 * d_center * inv_b;
-    // Columns: (d_r, d_l).
-    let fd = [
-        [0.5 * c - h * s, 0.5 * c + h * s],
-        [0.5 * s + h * c, 0.5 * s - h * c],
-        [inv_b, -inv_b],
-    ];
-    let sr = noise.k_right * d_right.abs();
-    let sl = noise.k_left * d_left.abs();
-    let mut out = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            let mut acc = fd[i][0] * sr * fd[j][0] + fd[i][1] * sl * fd[j][1];
-            for k in 0..3 {
-                for l in 0..3 {
-                    acc += fq[i][k] * p[k][l] * fq[j][l];
-                }
-            }
-            out[i][j] = acc;
-        }
-    }
-    out
+    #[rustfmt::skip]
+    let f_d = Matrix3x2::new(
+        0.5 * c - h * s, 0.5 * c + h * s,
+        0.5 * s + h * c, 0.5 * s - h * c,
+        inv_b, -inv_b,
+    );
+    let sigma_d = Matrix2::new(
+        noise.k_right * d_right.abs(),
+        0.0,
+        0.0,
+        noise.k_left * d_left.abs(),
+    );
+    // P' = F_q P F_qᵀ + F_d Σ_Δ F_dᵀ
+    f_q * p * f_q.transpose() + f_d * sigma_d * f_d.transpose()
 }
 
 /// Refuses a non-finite `t` or one earlier than `previous` (−∞ for none).

@@ -168,6 +168,35 @@ fn horner(u: f64, c: &[f64]) -> f64 {
     c.iter().rev().fold(0.0, |acc, &k| acc * u + k)
 }
 
+/// Implements `approx`'s comparisons field by field (the largest of the
+/// fields' differences decides), so tests can write
+/// `assert_abs_diff_eq!(pose, expected, epsilon = 1e-12)`.
+macro_rules! approx_fields {
+    ($t:ty, $($f:ident),+) => {
+        impl approx::AbsDiffEq for $t {
+            type Epsilon = f64;
+            fn default_epsilon() -> f64 {
+                f64::EPSILON
+            }
+            fn abs_diff_eq(&self, other: &Self, epsilon: f64) -> bool {
+                $(self.$f.abs_diff_eq(&other.$f, epsilon))&&+
+            }
+        }
+        impl approx::RelativeEq for $t {
+            fn default_max_relative() -> f64 {
+                f64::EPSILON
+            }
+            fn relative_eq(&self, other: &Self, epsilon: f64, max_relative: f64) -> bool {
+                $(self.$f.relative_eq(&other.$f, epsilon, max_relative))&&+
+            }
+        }
+    };
+}
+
+approx_fields!(Pose2, x, y, theta);
+approx_fields!(Twist2, v, omega);
+approx_fields!(WheelSpeeds, left, right);
+
 /// A number for a message: as written when it reads well, in e-notation
 /// when it would take dozens of digits (`1e300`, `1e-320`; Rust's `{}`
 /// writes every digit of those).

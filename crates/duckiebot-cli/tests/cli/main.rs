@@ -3,6 +3,7 @@
 mod matrix;
 mod outputs;
 
+use approx::assert_abs_diff_eq;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
@@ -241,9 +242,9 @@ fn kinematics_json_matches_spec_8() {
     );
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!((v["duty_right"].as_f64().unwrap() - 0.46587).abs() < 5e-6);
+    assert_abs_diff_eq!(v["duty_right"].as_f64().unwrap(), 0.46587, epsilon = 5e-6);
     assert!((v["duty_left"].as_f64().unwrap() + 0.46587).abs() < 5e-6);
-    assert!((v["omega"].as_f64().unwrap() - 8.0).abs() < 1e-12);
+    assert_abs_diff_eq!(v["omega"].as_f64().unwrap(), 8.0, epsilon = 1e-12);
     assert_eq!(v["icc"]["kind"], "spin");
     // Full duty on the left only: the right wheel stands, the robot pivots
     // on it, d = −L.
@@ -263,7 +264,11 @@ fn kinematics_json_matches_spec_8() {
     assert_eq!(v["icc"]["kind"], "pivot-right");
     assert!((v["icc"]["d"].as_f64().unwrap() + 0.05).abs() < 1e-15);
     // u = 1 → φ̇ = k = 27 rad/s → v = 27·0.0318/2.
-    assert!((v["v"].as_f64().unwrap() - 27.0 * 0.0318 / 2.0).abs() < 1e-12);
+    assert_abs_diff_eq!(
+        v["v"].as_f64().unwrap(),
+        27.0 * 0.0318 / 2.0,
+        epsilon = 1e-12
+    );
     // Wheel speeds beyond the limit are clamped and say so.
     let out = duckiebot(
         &[
@@ -704,8 +709,8 @@ fn issue_4_calibrate_motor_from_a_step_log() {
     let out = duckiebot(&["calibrate", "motor", "--log", "motor.csv", "--json"], d);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!((v["slope"].as_f64().unwrap() - 27.0).abs() < 1e-6);
-    assert!((v["time_constant"].as_f64().unwrap() - 0.06).abs() < 1e-6);
+    assert_abs_diff_eq!(v["slope"].as_f64().unwrap(), 27.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(v["time_constant"].as_f64().unwrap(), 0.06, epsilon = 1e-6);
     std::fs::write(
         d.join("bad.csv"),
         "t,command,speed\n0,0.5,1\n0,0.5,2\n0.1,0.5,3\n",

@@ -3,6 +3,7 @@
 //! that script computed.
 #![cfg(feature = "rosbag")]
 
+use approx::assert_abs_diff_eq;
 use duckiebot::Wheel;
 use duckiebot_io::log::{Encoding, Selection, decode, extract, info};
 use duckiebot_io::time::{Stamp, TimeUnit, parse_stamp};
@@ -41,7 +42,11 @@ fn issue_5_bag_topics_and_rates() {
         ("duckietown_msgs/WheelEncoderStamped", 150)
     );
     let (a, b) = left.span.unwrap();
-    assert!(((left.count as f64 - 1.0) / b.seconds_since(a) - 30.0).abs() < 0.01);
+    assert_abs_diff_eq!(
+        (left.count as f64 - 1.0) / b.seconds_since(a),
+        30.0,
+        epsilon = 0.01
+    );
     assert_eq!(find("/mocap/duckie/pose").count, 500);
     assert_eq!(
         find("/duckie/wheels_driver_node/wheels_cmd").msg_type,

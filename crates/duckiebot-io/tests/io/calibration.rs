@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::RobotParams;
 use duckiebot_io::{apply_calibration, calibration_yaml, parse_robot, robot_toml};
 use std::path::Path;
@@ -14,7 +15,7 @@ fn a_duckietown_calibration_file_sets_map_and_geometry() {
         (p.wheel_radius_left, p.wheel_radius_right),
         (0.0335, 0.0335)
     );
-    assert!((p.half_axle - 0.0525).abs() < 1e-15);
+    assert_abs_diff_eq!(p.half_axle, 0.0525, epsilon = 1e-15);
     // Absent keys keep their values.
     let p =
         apply_calibration(&RobotParams::db21m(), "trim: 0.02\n", Path::new("bot.yaml")).unwrap();

@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::Wheel;
 use duckiebot_io::csvlog::{parse_f64, parse_i64};
 use duckiebot_io::{EncoderCsv, EncoderRow, InputError, LogFormat, Stamp, Truth};
@@ -162,10 +163,10 @@ fn truth_heading_from_quaternions_and_rotation_vectors() {
         (yaw / 2.0).cos()
     );
     let t = Truth::from_reader(text.as_bytes(), Path::new("q.csv")).unwrap();
-    assert!((t.pose_at(secs(0.0)).unwrap().theta - yaw).abs() < 1e-12);
+    assert_abs_diff_eq!(t.pose_at(secs(0.0)).unwrap().theta, yaw, epsilon = 1e-12);
     let text = format!("t,x,y,rx,ry,rz\n0,0,0,0,0,{yaw}\n1,1,0,0,0,-1\n");
     let t = Truth::from_reader(text.as_bytes(), Path::new("r.csv")).unwrap();
-    assert!((t.pose_at(secs(0.0)).unwrap().theta - yaw).abs() < 1e-12);
+    assert_abs_diff_eq!(t.pose_at(secs(0.0)).unwrap().theta, yaw, epsilon = 1e-12);
     assert!((t.pose_at(secs(1.0)).unwrap().theta + 1.0).abs() < 1e-12);
 }
 

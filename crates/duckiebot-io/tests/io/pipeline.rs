@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::{
     EncoderLog, Odometry, PairedOdometry, Pairing, Path, PoseStep, RobotParams, dead_reckon,
     encoder_events,
@@ -113,7 +114,7 @@ fn covariance_columns_grow_along_the_log() {
     assert_eq!(rows[0][4..], [0.0, 0.0, 0.0]);
     // var_x = (k_r + k_l) D / 4 on a straight line.
     let d = 200.0 * RobotParams::db21m().metres_per_tick().0;
-    assert!((rows[2][4] - 2e-4 * d / 4.0).abs() < 1e-15);
+    assert_abs_diff_eq!(rows[2][4], 2e-4 * d / 4.0, epsilon = 1e-15);
     assert!(rows[2][5] > rows[1][5] && rows[2][6] > rows[1][6]);
 }
 

@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::calibration::{
     self, CalibrationError, Param, TruthTrack, WheelAngles, gain_trim, least_squares, two_step,
     umbmark,
@@ -485,7 +486,7 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
         "intercept {}",
         got("intercept")
     );
-    assert!((got("dead_band") - 0.005).abs() < 1e-12);
+    assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
     assert_eq!(c.params.kinematics.k, got("slope"));
     // Voltage steps with the current logged: the DC motor's constants.
     let steps = [

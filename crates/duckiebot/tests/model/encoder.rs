@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::*;
 use std::f64::consts::TAU;
 
@@ -82,6 +83,6 @@ fn simulated_events_count_every_pulse() {
     assert_eq!(last(Wheel::Right), (phi[1] / alpha).floor() as i64);
     // About 30 Hz per wheel, never both at once, in time order.
     let n_left = events.iter().filter(|e| e.wheel == Wheel::Left).count() as f64;
-    assert!((n_left / path.duration() - 30.0).abs() < 0.5);
+    assert_abs_diff_eq!(n_left / path.duration(), 30.0, epsilon = 0.5);
     assert!(events.windows(2).all(|w| w[0].t_ns < w[1].t_ns));
 }

@@ -1,3 +1,4 @@
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::*;
 use proptest::prelude::*;
 use std::f64::consts::{PI, TAU};
@@ -31,7 +32,7 @@ fn quarter_periods_of_a_constant_twist() {
                 "{steps_per_quarter} steps, quarter {}: {p:?}",
                 k + 1
             );
-            assert!((p.theta - (k + 1) as f64 * PI / 2.0).abs() < 1e-9);
+            assert_abs_diff_eq!(p.theta, (k + 1) as f64 * PI / 2.0, epsilon = 1e-9);
         }
     }
 }
@@ -43,8 +44,8 @@ fn course_exercise_circle() {
     let (dl, dr) = (r * 5f64.to_radians(), r * 10f64.to_radians());
     let d = 0.5 * (dl + dr);
     let dth = (dr - dl) / 0.1;
-    assert!((d - 4.16261e-3).abs() < 5e-9);
-    assert!((dth - 0.0277507).abs() < 5e-8);
+    assert_abs_diff_eq!(d, 4.16261e-3, epsilon = 5e-9);
+    assert_abs_diff_eq!(dth, 0.0277507, epsilon = 5e-8);
     let dist = |p: Pose2| p.x.hypot(p.y - 0.15);
     for method in [PoseStep::Exact, PoseStep::Euler] {
         let mut h = HeadingIntegrator::new(method, Pose2::default());
@@ -67,7 +68,7 @@ fn course_exercise_circle() {
             );
         }
         assert!((p.x + 1.73e-3).abs() < 0.05e-3, "{method}: x = {}", p.x);
-        assert!((p.theta - 6.271666).abs() < 5e-7);
+        assert_abs_diff_eq!(p.theta, 6.271666, epsilon = 5e-7);
     }
 }
 
@@ -87,13 +88,14 @@ fn ros2_diff_drive_cases() {
         o.pose()
     };
     let q = run(1.0, 1.0);
-    assert!((q.x - 1.0).abs() < 1e-12 && q.y.abs() < 1e-12 && q.theta == 0.0);
+    assert_abs_diff_eq!(q, Pose2::new(1.0, 0.0, 0.0), epsilon = 1e-12);
+    assert_eq!(q.theta, 0.0);
     let q = run(-1.0, 1.0);
-    assert!(q.x.abs() < 1e-12 && q.y.abs() < 1e-12 && (q.theta - 2.0).abs() < 1e-12);
+    assert_abs_diff_eq!(q, Pose2::new(0.0, 0.0, 2.0), epsilon = 1e-12);
     let q = run(1.0, 2.0);
-    assert!((q.x - 1.5 * 1f64.sin()).abs() < 1e-12);
-    assert!((q.y - 1.5 * (1.0 - 1f64.cos())).abs() < 1e-12);
-    assert!((q.theta - 1.0).abs() < 1e-12);
+    assert_abs_diff_eq!(q.x, 1.5 * 1f64.sin(), epsilon = 1e-12);
+    assert_abs_diff_eq!(q.y, 1.5 * (1.0 - 1f64.cos()), epsilon = 1e-12);
+    assert_abs_diff_eq!(q.theta, 1.0, epsilon = 1e-12);
 }
 
 #[test]
@@ -125,8 +127,9 @@ fn exact_is_smooth_through_zero_turn() {
         assert!((p.y - dth / 2.0).abs() <= dth * dth * dth + 1e-300);
     }
     let (below, above) = (at(1.0 - 1e-12), at(1.0 + 1e-12));
-    assert!((below.x - above.x).abs() < 1e-11 && (below.y - above.y).abs() < 1e-11);
-    assert!((sinc(0.5 - 1e-15) - 0.5f64.sin() / 0.5).abs() < 1e-15);
+    assert_abs_diff_eq!(below.x, above.x, epsilon = 1e-11);
+    assert_abs_diff_eq!(below.y, above.y, epsilon = 1e-11);
+    assert_abs_diff_eq!(sinc(0.5 - 1e-15), 0.5f64.sin() / 0.5, epsilon = 1e-15);
 }
 
 proptest! {
@@ -140,7 +143,7 @@ proptest! {
                 slow = m.apply(slow, d, dth);
             }
             let f = fast.pose();
-            prop_assert!((f.x - slow.x).abs() < 1e-11 && (f.y - slow.y).abs() < 1e-11 && (f.theta - slow.theta).abs() < 1e-11, "{m}: {f:?} vs {slow:?}");
+            prop_assert!(abs_diff_eq!(f, slow, epsilon = 1e-11), "{m}: {f:?} vs {slow:?}");
         }
     }
 
@@ -149,7 +152,7 @@ proptest! {
         let t = 3.0;
         let one = integrate(PoseStep::Exact, Pose2::default(), 1, v * t, omega * t);
         let many = integrate(PoseStep::Exact, Pose2::default(), n, v * t / n as f64, omega * t / n as f64);
-        prop_assert!((one.x - many.x).abs() < 1e-9 && (one.y - many.y).abs() < 1e-9 && (one.theta - many.theta).abs() < 1e-9);
+        prop_assert!(abs_diff_eq!(one, many, epsilon = 1e-9));
     }
 
     #[test]
@@ -166,7 +169,7 @@ proptest! {
             }
             let a = start.compose(&from_origin.pose());
             let b = from_start.pose();
-            prop_assert!((a.x - b.x).abs() < 1e-10 && (a.y - b.y).abs() < 1e-10 && (a.theta - b.theta).abs() < 1e-10);
+            prop_assert!(abs_diff_eq!(a, b, epsilon = 1e-10));
         }
     }
 }

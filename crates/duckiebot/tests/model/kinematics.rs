@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::*;
 use proptest::prelude::*;
 
@@ -7,11 +8,14 @@ const TOL: f64 = 5e-6; // MODEL.md quotes five decimals
 fn duty_cycles_match_spec_8() {
     let map = DutyCycleMap::default();
     let u = map.duty_from_twist(Twist2::new(0.41, 0.0));
-    assert!((u.duty.left - 0.47752).abs() < TOL && (u.duty.right - 0.47752).abs() < TOL);
+    assert_abs_diff_eq!(u.duty.left, 0.47752, epsilon = TOL);
+    assert_abs_diff_eq!(u.duty.right, 0.47752, epsilon = TOL);
     let u = map.duty_from_twist(Twist2::new(0.0, 8.0));
-    assert!((u.duty.right - 0.46587).abs() < TOL && (u.duty.left + 0.46587).abs() < TOL);
+    assert_abs_diff_eq!(u.duty.right, 0.46587, epsilon = TOL);
+    assert_abs_diff_eq!(u.duty.left, -0.46587, epsilon = TOL);
     let u = map.duty_from_twist(Twist2::new(0.5, 0.0));
-    assert!((u.duty.left - 0.58234).abs() < TOL && (u.duty.right - 0.58234).abs() < TOL);
+    assert_abs_diff_eq!(u.duty.left, 0.58234, epsilon = TOL);
+    assert_abs_diff_eq!(u.duty.right, 0.58234, epsilon = TOL);
     assert!(!u.saturated);
 }
 
@@ -24,8 +28,8 @@ fn clamps_change_the_command() {
     // φ̇_l = (1 + 0.4)/0.0318 = 44.03 rad/s → u_l = 1.63 → clamped to 1.
     assert!(u.saturated);
     assert_eq!(u.duty.left, 1.0);
-    assert!((u.duty.right - 0.6 / 0.0318 / 27.0).abs() < 1e-12);
-    assert!((u.duty_unclamped.left - 1.4 / 0.0318 / 27.0).abs() < 1e-12);
+    assert_abs_diff_eq!(u.duty.right, 0.6 / 0.0318 / 27.0, epsilon = 1e-12);
+    assert_abs_diff_eq!(u.duty_unclamped.left, 1.4 / 0.0318 / 27.0, epsilon = 1e-12);
 }
 
 #[test]
@@ -52,7 +56,7 @@ fn icc_special_cases() {
     // v_l = 1, v_r = 2 (rim speeds): d = L·3/1 = 0.15 m to the left.
     let r = p.wheel_radius_left;
     let c = icc(&p, WheelSpeeds::new(1.0 / r, 2.0 / r));
-    assert!((c.distance(l).unwrap() - 0.15).abs() < 1e-12);
+    assert_abs_diff_eq!(c.distance(l).unwrap(), 0.15, epsilon = 1e-12);
     // Heading +y: the centre to the left is at −x.
     let (x, y) = c
         .world_position(&Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2), l)
@@ -60,7 +64,7 @@ fn icc_special_cases() {
     assert!((x - 0.85).abs() < 1e-12 && (y - 1.0).abs() < 1e-12);
     // Radius = v/ω for a twist.
     let w = inverse(&p, Twist2::new(0.3, 0.6));
-    assert!((icc(&p, w).distance(l).unwrap() - 0.5).abs() < 1e-12);
+    assert_abs_diff_eq!(icc(&p, w).distance(l).unwrap(), 0.5, epsilon = 1e-12);
 }
 
 #[test]
@@ -68,9 +72,9 @@ fn forward_kinematics_by_hand() {
     let p = RobotParams::db21m();
     // φ̇_l = 0, φ̇_r = 10 rad/s: v = 0.159 m/s, ω = 0.318/0.1 = 3.18 rad/s.
     let t = forward(&p, WheelSpeeds::new(0.0, 10.0));
-    assert!((t.v - 0.159).abs() < 1e-12 && (t.omega - 3.18).abs() < 1e-12);
+    assert_abs_diff_eq!(t, Twist2::new(0.159, 3.18), epsilon = 1e-12);
     let q = pose_rate(&Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), t);
-    assert!(q.x.abs() < 1e-12 && (q.y - 0.159).abs() < 1e-12 && (q.theta - 3.18).abs() < 1e-12);
+    assert_abs_diff_eq!(q, Pose2::new(0.0, 0.159, 3.18), epsilon = 1e-12);
 }
 
 proptest! {

@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::*;
 
 #[test]
@@ -15,18 +16,18 @@ fn covariance_matches_the_straight_line_closed_form() {
     }
     let c = o.covariance().unwrap();
     let b = p.baseline();
-    assert!((c[0][0] - (kr + kl) * d / 4.0).abs() < 1e-9);
-    assert!((c[2][2] - (kr + kl) * d / (b * b)).abs() < 1e-9);
+    assert_abs_diff_eq!(c[(0, 0)], (kr + kl) * d / 4.0, epsilon = 1e-9);
+    assert_abs_diff_eq!(c[(2, 2)], (kr + kl) * d / (b * b), epsilon = 1e-9);
     assert!(
-        (c[1][1] - (kr + kl) * d.powi(3) / (3.0 * b * b)).abs() < 1e-9,
+        (c[(1, 1)] - (kr + kl) * d.powi(3) / (3.0 * b * b)).abs() < 1e-9,
         "{}",
-        c[1][1]
+        c[(1, 1)]
     );
     // The cross terms of the same sums: x correlates with θ and y only
     // through k_r ≠ k_l.
-    assert!((c[0][2] - (kr - kl) * d / (2.0 * b)).abs() < 1e-9);
-    assert!((c[0][1] - (kr - kl) * d * d / (4.0 * b)).abs() < 1e-9);
-    assert!((c[1][2] - (kr + kl) * d * d / (2.0 * b * b)).abs() < 1e-9);
+    assert_abs_diff_eq!(c[(0, 2)], (kr - kl) * d / (2.0 * b), epsilon = 1e-9);
+    assert_abs_diff_eq!(c[(0, 1)], (kr - kl) * d * d / (4.0 * b), epsilon = 1e-9);
+    assert_abs_diff_eq!(c[(1, 2)], (kr + kl) * d * d / (2.0 * b * b), epsilon = 1e-9);
 }
 
 #[test]
@@ -50,7 +51,7 @@ fn paired_odometry_refuses_bad_time_and_changes_nothing() {
     assert_eq!(o.odometry().pose(), before);
     // Equal timestamps are fine.
     let s = o.push(2.0, 20, 20).unwrap();
-    assert!((s.pose.x - 20.0 * p.metres_per_tick().0).abs() < 1e-12);
+    assert_abs_diff_eq!(s.pose.x, 20.0 * p.metres_per_tick().0, epsilon = 1e-12);
 }
 
 #[test]
@@ -157,7 +158,11 @@ fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
     let (ml, mr) = p.metres_per_tick();
     let last = |w: Wheel| events.iter().rev().find(|e| e.wheel == w).unwrap().count as f64;
     let expected_theta = (last(Wheel::Right) * mr - last(Wheel::Left) * ml) / p.baseline();
-    assert!((out.last().unwrap().pose.theta - expected_theta).abs() < 1e-12);
+    assert_abs_diff_eq!(
+        out.last().unwrap().pose.theta,
+        expected_theta,
+        epsilon = 1e-12
+    );
     // A short gap (0.3 s) is bridged by interpolation: the error stays at
     // the quantisation level.
     let events: Vec<_> = all
@@ -232,13 +237,13 @@ fn event_odometry_interpolates_the_other_wheel() {
     let (ml, mr) = p.metres_per_tick();
     let theta = |l: f64, r: f64| (r * mr - l * ml) / p.baseline();
     // t = 0.5: left interpolated 5, right 0.
-    assert!((out[1].pose.theta - theta(5.0, 0.0)).abs() < 1e-12);
+    assert_abs_diff_eq!(out[1].pose.theta, theta(5.0, 0.0), epsilon = 1e-12);
     // t = 1: left 10, right interpolated 10 → straight so far.
     assert!(out[2].pose.theta.abs() < 1e-15);
     // t = 1.5: left interpolated 15, right 20.
-    assert!((out[3].pose.theta - theta(15.0, 20.0)).abs() < 1e-12);
+    assert_abs_diff_eq!(out[3].pose.theta, theta(15.0, 20.0), epsilon = 1e-12);
     // t = 2: right held at 20 after the end of the input.
-    assert!((out[4].pose.theta - theta(20.0, 20.0)).abs() < 1e-12);
+    assert_abs_diff_eq!(out[4].pose.theta, theta(20.0, 20.0), epsilon = 1e-12);
 }
 
 #[test]
@@ -365,7 +370,7 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
     // (the left wheel's 10 ms lead turns it a little on the way).
     let last = out.last().unwrap().as_ref().unwrap();
     assert!(last.pose.theta.abs() < 1e-12);
-    assert!((last.pose.x - std::f64::consts::TAU * 0.0318).abs() < 1e-4);
+    assert_abs_diff_eq!(last.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 1e-4);
     assert!(last.pose.y.abs() < 5e-3);
     // Paired counts: the same pairing, counts in ticks.
     let counts: Vec<_> = EventOdometry::for_robot(&p)
@@ -378,5 +383,5 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
     let mut paired = PairedOdometry::for_robot(&p);
     paired.push(0.0, 0, 0).unwrap();
     let s = paired.push(1.0, 135, 135).unwrap();
-    assert!((s.pose.x - std::f64::consts::TAU * 0.0318).abs() < 1e-12);
+    assert_abs_diff_eq!(s.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 1e-12);
 }

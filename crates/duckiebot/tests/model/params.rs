@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::*;
 
 #[test]
@@ -11,7 +12,7 @@ fn presets_carry_the_spec_numbers() {
     assert_eq!(p.baseline(), 0.1);
     assert_eq!(p.ticks_per_revolution, 135);
     // 1 tick = 1.480 mm at R = 0.0318 m (MODEL.md §4).
-    assert!((p.metres_per_tick().0 - 1.480e-3).abs() < 5e-7);
+    assert_abs_diff_eq!(p.metres_per_tick().0, 1.480e-3, epsilon = 5e-7);
     assert_eq!(
         RobotParams::preset("db18").unwrap().kinematics.baseline,
         0.102

@@ -1,3 +1,4 @@
+use approx::assert_abs_diff_eq;
 use duckiebot::*;
 use std::f64::consts::PI;
 
@@ -22,7 +23,7 @@ fn textbook_motor_poles_gain_and_steady_state() {
         "{p1} {p2}"
     );
     assert_eq!((i1, i2), (0.0, 0.0));
-    assert!((m.dc_gain() - 0.0999).abs() < 5e-5);
+    assert_abs_diff_eq!(m.dc_gain(), 0.0999, epsilon = 5e-5);
     // Integrating the two equations gives the same steady state:
     // φ̇ = V/(R_a b/K_i + K_b).
     let f = |y: &[f64; 2]| {
@@ -36,8 +37,8 @@ fn textbook_motor_poles_gain_and_steady_state() {
     for _ in 0..10_000 {
         y = rk4_step(f, &y, 1e-3);
     }
-    assert!((y[1] - m.steady_speed(2.0)).abs() < 1e-9);
-    assert!((m.steady_speed(2.0) - 2.0 * m.dc_gain()).abs() < 1e-12);
+    assert_abs_diff_eq!(y[1], m.steady_speed(2.0), epsilon = 1e-9);
+    assert_abs_diff_eq!(m.steady_speed(2.0), 2.0 * m.dc_gain(), epsilon = 1e-12);
     // The slower pole sets the response: at t = 1/2.0025 s the speed has
     // covered about 1 − 1/e of the way, less the fast pole's lag.
     assert!(
@@ -205,7 +206,7 @@ fn db21m_dynamic_estimate_reproduces_the_identified_behaviour() {
     let mut k = sim(ModelKind::Kinematic, Integrator::Euler);
     k.command(Command::Duty(1.0, 1.0)).unwrap();
     k.step(0.01).unwrap();
-    assert!((k.sample().twist.v - 27.0 * 0.0318).abs() < 1e-12);
+    assert_abs_diff_eq!(k.sample().twist.v, 27.0 * 0.0318, epsilon = 1e-12);
 }
 
 /// Error at t = 2 s of the dynamic model turning under full and 60 % duty,
