@@ -19,7 +19,7 @@ const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","ty
 pub struct McapPoses {
     writer: mcap::Writer<mcap::write::NoSeek<crate::Output>>,
     pose_channel: u16,
-    tick_channels: [u16; 2],
+    tick_channels: duckiebot::PerWheel<u16>,
     /// The encoders' ticks per revolution, written in each tick message.
     resolution: u32,
     seq: u32,
@@ -64,9 +64,9 @@ impl McapPoses {
                 TICKS_SCHEMA.as_bytes(),
             )
             .map_err(failed)?;
-        let mut tick_channels = [0; 2];
-        for (slot, wheel) in tick_channels.iter_mut().zip(["left", "right"]) {
-            *slot = writer
+        let mut tick_channels = duckiebot::PerWheel::both(0);
+        for wheel in duckiebot::Wheel::BOTH {
+            tick_channels[wheel] = writer
                 .add_channel(
                     tick_schema,
                     &format!("/duckiebot/{wheel}_wheel_encoder_node/tick"),
@@ -106,7 +106,7 @@ impl McapPoses {
         let json = format!(
             r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":{resolution},"type":1}}"#
         );
-        self.write(self.tick_channels[tick.wheel.index()], t, &json)
+        self.write(self.tick_channels[tick.wheel], t, &json)
     }
 
     /// Finishes the file and renames it over the target.

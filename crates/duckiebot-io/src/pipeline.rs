@@ -478,7 +478,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
             // The stamps of the events not yet released, in order: one
             // estimate comes out per event, in input order.
             let mut pending: VecDeque<Stamp> = VecDeque::new();
-            let mut seen = [false; 2];
+            let mut seen = duckiebot::PerWheel::both(false);
             while let Some(row) = log.next_row()? {
                 let EncoderRow::Event { t, wheel, ticks } = row else {
                     return Err(mixed_row(log, true).into());
@@ -486,7 +486,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                 let secs = in_order(log, t)?;
                 odo.push(secs, wheel, ticks)
                     .map_err(|e| refused(log.file(), log.line(), format, e))?;
-                seen[wheel.index()] = true;
+                seen[wheel] = true;
                 pending.push_back(t);
                 while let Some(s) = odo.pop_ready() {
                     let t = pending.pop_front().expect("one stamp per event");
@@ -498,13 +498,9 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
             }
             if sink.failed.is_none()
                 && sink.rows + pending.len() as u64 > 0
-                && let Some(k) = seen.iter().position(|s| !s)
+                && let Some(this) = duckiebot::Wheel::BOTH.into_iter().find(|&w| !seen[w])
             {
-                let (this, other) = if k == 0 {
-                    ("left", "right")
-                } else {
-                    ("right", "left")
-                };
+                let other = this.other();
                 return Err(InputError::at(
                     log.file(),
                     None,

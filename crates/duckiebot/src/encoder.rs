@@ -6,6 +6,7 @@
 //! wheel command.
 
 use std::f64::consts::TAU;
+use std::ops::{Index, IndexMut};
 
 /// One of the two wheels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -30,6 +31,73 @@ impl Wheel {
         match self {
             Wheel::Left => "left",
             Wheel::Right => "right",
+        }
+    }
+
+    /// Both wheels, left first.
+    pub const BOTH: [Wheel; 2] = [Wheel::Left, Wheel::Right];
+
+    /// The other wheel.
+    pub fn other(self) -> Wheel {
+        match self {
+            Wheel::Left => Wheel::Right,
+            Wheel::Right => Wheel::Left,
+        }
+    }
+}
+
+impl std::fmt::Display for Wheel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One value per wheel, indexed by [`Wheel`]: `counts[wheel]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct PerWheel<T> {
+    /// The left wheel's.
+    pub left: T,
+    /// The right wheel's.
+    pub right: T,
+}
+
+impl<T> PerWheel<T> {
+    /// From the left and the right value.
+    pub const fn new(left: T, right: T) -> Self {
+        Self { left, right }
+    }
+
+    /// The same value for both wheels.
+    pub fn both(value: T) -> Self
+    where
+        T: Clone,
+    {
+        Self::new(value.clone(), value)
+    }
+
+    /// Each value through `f`.
+    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> PerWheel<U> {
+        PerWheel::new(f(self.left), f(self.right))
+    }
+}
+
+impl<T> Index<Wheel> for PerWheel<T> {
+    type Output = T;
+    #[inline]
+    fn index(&self, wheel: Wheel) -> &T {
+        match wheel {
+            Wheel::Left => &self.left,
+            Wheel::Right => &self.right,
+        }
+    }
+}
+
+impl<T> IndexMut<Wheel> for PerWheel<T> {
+    #[inline]
+    fn index_mut(&mut self, wheel: Wheel) -> &mut T {
+        match wheel {
+            Wheel::Left => &mut self.left,
+            Wheel::Right => &mut self.right,
         }
     }
 }

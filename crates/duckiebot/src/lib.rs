@@ -47,7 +47,9 @@ pub mod workload;
 
 pub use choice::{Choice, UnknownChoice, parse_choice};
 pub use dynamics::{Chassis, IdentifiedModel, Physics, chassis_acceleration};
-pub use encoder::{CountOutOfRange, CounterUnwrapper, Direction, Encoder, Wheel, wrap_count};
+pub use encoder::{
+    CountOutOfRange, CounterUnwrapper, Direction, Encoder, PerWheel, Wheel, wrap_count,
+};
 pub use integrate::{
     Dopri5, HeadingIntegrator, INTEGRATORS, Integrator, IntegratorKind, OdeError, POSE_STEPS,
     PoseStep, euler_step, rk4_step,

@@ -6,14 +6,13 @@
 //! reads the two wheels' separate event streams, which never share a
 //! timestamp on a Duckiebot, and pairs them by interpolation.
 
-use crate::encoder::{CountOutOfRange, CounterUnwrapper, Wheel};
+use crate::encoder::{CountOutOfRange, CounterUnwrapper, PerWheel, Wheel};
 use crate::integrate::{
     HeadingIntegrator, PoseStep, StepMethod, arc_coefficients, arc_series, arc_trig, series_holds,
     with_method,
 };
 use crate::params::RobotParams;
 use crate::pose::Pose2;
-use std::collections::VecDeque;
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -563,14 +562,14 @@ pub struct EventOdometry {
     odometry: Odometry,
     pairing: Pairing,
     max_gap: f64,
-    unwrap: [CounterUnwrapper; 2],
+    unwrap: PerWheel<CounterUnwrapper>,
     /// Per wheel: its events (t, count) from the last one at or before the
     /// last released time onwards.
-    events: [VecDeque<(f64, i64)>; 2],
+    events: PerWheel<Queue<(f64, i64)>>,
     /// Times of events not yet released, in input order.
-    pending: VecDeque<f64>,
+    pending: Queue<f64>,
     /// Counts (ticks, fractional) used at the last released estimate.
-    used: [f64; 2],
+    used: PerWheel<f64>,
     latest: Option<f64>,
     finished: bool,
 }
@@ -583,13 +582,10 @@ impl EventOdometry {
             odometry,
             pairing,
             max_gap,
-            unwrap: [
-                CounterUnwrapper::new(counter_bits),
-                CounterUnwrapper::new(counter_bits),
-            ],
-            events: [VecDeque::new(), VecDeque::new()],
-            pending: VecDeque::new(),
-            used: [0.0; 2],
+            unwrap: PerWheel::both(CounterUnwrapper::new(counter_bits)),
+            events: PerWheel::default(),
+            pending: Queue::default(),
+            used: PerWheel::default(),
             latest: None,
             finished: false,
         }
@@ -632,13 +628,13 @@ impl EventOdometry {
     /// changes nothing.
     pub fn push(&mut self, t: f64, wheel: Wheel, raw: i64) -> Result<(), OdometryError> {
         check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
-        let u = &mut self.unwrap[wheel.index()];
+        let u = &mut self.unwrap[wheel];
         u.check(raw).map_err(|source| count_error(wheel, source))?;
-        if let Some(&(t0, c0)) = self.events[wheel.index()].back() {
+        if let Some(&(t0, c0)) = self.events[wheel].as_slice().last() {
             self.odometry.speed.check(wheel, u.peek(raw) - c0, t - t0)?;
         }
         let count = u.push_checked(raw);
-        self.events[wheel.index()].push_back((t, count));
+        self.events[wheel].push_back((t, count));
         self.pending.push_back(t);
         self.latest = Some(t);
         Ok(())
@@ -658,8 +654,8 @@ impl EventOdometry {
     pub fn pop_ready(&mut self) -> Option<OdometrySample> {
         let PairedCounts { t, left, right } = self.pop_paired()?;
         self.odometry
-            .step_ticks(left - self.used[0], right - self.used[1]);
-        self.used = [left, right];
+            .step_ticks(left - self.used.left, right - self.used.right);
+        self.used = PerWheel::new(left, right);
         Some(self.odometry.sample(t))
     }
 
@@ -668,12 +664,13 @@ impl EventOdometry {
     /// interpolated), without stepping the pose: the pairing alone, for
     /// calibration. Use either this or [`EventOdometry::pop_ready`].
     pub fn pop_paired(&mut self) -> Option<PairedCounts> {
-        let &t = self.pending.front()?;
+        let &t = self.pending.as_slice().first()?;
         let left = self.count_at(Wheel::Left, t)?;
         let right = self.count_at(Wheel::Right, t)?;
         self.pending.pop_front();
-        for events in &mut self.events {
-            while events.len() >= 2 && events[1].0 <= t {
+        for w in Wheel::BOTH {
+            let events = &mut self.events[w];
+            while events.as_slice().get(1).is_some_and(|e| e.0 <= t) {
                 events.pop_front();
             }
         }
@@ -682,7 +679,7 @@ impl EventOdometry {
 
     /// `wheel`'s count at time `t`, or `None` while it cannot be known yet.
     fn count_at(&self, wheel: Wheel, t: f64) -> Option<f64> {
-        let events = &self.events[wheel.index()];
+        let events = self.events[wheel].as_slice();
         // `events[0]` is at or before the last released time ≤ t, or is the
         // wheel's first event (possibly after t). Events are in time order:
         // a binary search, so that many events at one instant stay cheap.
@@ -691,7 +688,7 @@ impl EventOdometry {
         let before = match after {
             Some(0) => return Some(0.0), // before this wheel's first event
             Some(i) => events[i - 1],
-            None => match events.back() {
+            None => match events.last() {
                 Some(&e) => e,
                 None if self.can_hold(t) => return Some(0.0),
                 None => return None,
@@ -807,6 +804,53 @@ impl<I: Iterator<Item = (f64, Wheel, i64)>, T> Iterator for Drain<I, T> {
                     self.odometry.finish();
                     self.ended = true;
                 }
+            }
+        }
+    }
+}
+
+/// A first-in first-out queue over one `Vec` and the index of its front:
+/// its items are one slice (cheap to search and index, unlike a ring
+/// buffer's two), and the consumed front is dropped once it is at least
+/// half of the vector, so memory stays within twice the items held.
+#[derive(Debug, Clone)]
+struct Queue<T> {
+    items: Vec<T>,
+    head: usize,
+}
+
+impl<T> Default for Queue<T> {
+    fn default() -> Self {
+        Self {
+            items: Vec::new(),
+            head: 0,
+        }
+    }
+}
+
+impl<T> Queue<T> {
+    #[inline]
+    fn as_slice(&self) -> &[T] {
+        &self.items[self.head..]
+    }
+
+    #[inline]
+    fn len(&self) -> usize {
+        self.items.len() - self.head
+    }
+
+    #[inline]
+    fn push_back(&mut self, item: T) {
+        self.items.push(item);
+    }
+
+    #[inline]
+    fn pop_front(&mut self) {
+        if self.head < self.items.len() {
+            self.head += 1;
+            if self.head >= 64 && 2 * self.head >= self.items.len() {
+                self.items.drain(..self.head);
+                self.head = 0;
             }
         }
     }

@@ -1,6 +1,7 @@
 //! Robot parameters, the Duckiebot presets and their validation (MODEL.md §8, §10).
 
 use crate::dynamics::Physics;
+use crate::encoder::Wheel;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -28,10 +29,10 @@ pub enum ParamError {
     NoTicks(u32),
     /// |trim| ≥ gain makes one wheel's effective gain (gain ± trim) zero or
     /// negative, so that wheel would stop or run backwards.
-    #[error("trim {trim} makes the {wheel} wheel's gain (gain {gain} {sign} trim) zero or negative", sign = if *wheel == "right" { "+" } else { "-" })]
+    #[error("trim {trim} makes the {wheel} wheel's gain (gain {gain} {sign} trim) zero or negative", sign = if *wheel == Wheel::Right { "+" } else { "-" })]
     TrimTooLarge {
-        /// "left" or "right".
-        wheel: &'static str,
+        /// The wheel.
+        wheel: Wheel,
         /// The gain given.
         gain: f64,
         /// The trim given.
@@ -182,14 +183,14 @@ impl DutyCycleMap {
         }
         if self.gain + self.trim <= 0.0 {
             return Err(ParamError::TrimTooLarge {
-                wheel: "right",
+                wheel: Wheel::Right,
                 gain: self.gain,
                 trim: self.trim,
             });
         }
         if self.gain - self.trim <= 0.0 {
             return Err(ParamError::TrimTooLarge {
-                wheel: "left",
+                wheel: Wheel::Left,
                 gain: self.gain,
                 trim: self.trim,
             });

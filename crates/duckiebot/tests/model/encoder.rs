@@ -86,3 +86,13 @@ fn simulated_events_count_every_pulse() {
     assert_abs_diff_eq!(n_left / path.duration(), 30.0, epsilon = 0.5);
     assert!(events.windows(2).all(|w| w[0].t_ns < w[1].t_ns));
 }
+
+#[test]
+fn issue_9_per_wheel_is_indexed_by_wheel() {
+    let mut counts = PerWheel::new(3, 5);
+    counts[Wheel::Right] += 1;
+    assert_eq!((counts[Wheel::Left], counts[Wheel::Right]), (3, 6));
+    assert_eq!(counts.map(|c| c * 2), PerWheel::new(6, 12));
+    assert_eq!(Wheel::BOTH.map(Wheel::other), [Wheel::Right, Wheel::Left]);
+    assert_eq!(format!("{} {}", Wheel::Left, Wheel::Right), "left right");
+}

@@ -47,12 +47,18 @@ fn validation_names_the_field() {
     p.kinematics.trim = 1.0;
     assert!(matches!(
         p.validate(),
-        Err(ParamError::TrimTooLarge { wheel: "left", .. })
+        Err(ParamError::TrimTooLarge {
+            wheel: Wheel::Left,
+            ..
+        })
     ));
     p.kinematics.trim = -1.2;
     assert!(matches!(
         p.validate(),
-        Err(ParamError::TrimTooLarge { wheel: "right", .. })
+        Err(ParamError::TrimTooLarge {
+            wheel: Wheel::Right,
+            ..
+        })
     ));
     let mut p = RobotParams::db21m();
     p.kinematics.limit = 1.5;
