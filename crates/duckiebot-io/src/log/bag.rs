@@ -392,3 +392,53 @@ fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A header field `name=value` with its u32 length.
+    fn field(name: &str, value: &[u8]) -> Vec<u8> {
+        let mut f = ((name.len() + 1 + value.len()) as u32)
+            .to_le_bytes()
+            .to_vec();
+        f.extend(name.as_bytes());
+        f.push(b'=');
+        f.extend(value);
+        f
+    }
+
+    #[test]
+    fn fields_parse_names_values_and_refuse_a_length_past_the_end() {
+        let mut h = field("op", &[op::CONNECTION]);
+        h.extend(field("conn", &7u32.to_le_bytes()));
+        h.extend(field("topic", b"/a=b")); // a value may hold '='
+        let f = Fields::parse(&h).unwrap();
+        assert_eq!(f.op(), Some(op::CONNECTION));
+        assert_eq!(f.u32("conn"), Some(7));
+        assert_eq!(f.get("topic"), Some(&b"/a=b"[..]));
+        assert_eq!(f.get("type"), None);
+        // A field without '=', or one whose length runs past the header.
+        assert!(Fields::parse(&[3, 0, 0, 0, b'a', b'b', b'c']).is_none());
+        assert!(Fields::parse(&h[..h.len() - 1]).is_none());
+    }
+
+    #[test]
+    fn records_split_a_chunk_and_flag_one_cut_short() {
+        let mut buf = Vec::new();
+        for (header, data) in [(&b"hh"[..], &b"ddd"[..]), (b"h", b"")] {
+            buf.extend((header.len() as u32).to_le_bytes());
+            buf.extend(header);
+            buf.extend((data.len() as u32).to_le_bytes());
+            buf.extend(data);
+        }
+        let all: Vec<_> = records(&buf).collect();
+        assert_eq!(
+            all,
+            [Some((&b"hh"[..], &b"ddd"[..])), Some((&b"h"[..], &b""[..]))]
+        );
+        // Cut inside the second record: the first, then one None, then the end.
+        let cut: Vec<_> = records(&buf[..buf.len() - 2]).collect();
+        assert_eq!(cut, [Some((&b"hh"[..], &b"ddd"[..])), None]);
+    }
+}

@@ -226,3 +226,33 @@ impl LogMessages for McapMessages<'_> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_record_reads_opcode_length_body_and_refuses_an_overrun() {
+        let mut b = vec![0x05];
+        b.extend(3u64.to_le_bytes());
+        b.extend(b"abcXY");
+        assert_eq!(split_record(&b), Some((0x05, &b"abc"[..], &b"XY"[..])));
+        // A length beyond the bytes there, or one that does not fit usize.
+        assert_eq!(split_record(&b[..10]), None);
+        let mut huge = vec![0x05];
+        huge.extend(u64::MAX.to_le_bytes());
+        assert_eq!(split_record(&huge), None);
+        assert_eq!(split_record(&[0x05, 1, 0]), None);
+    }
+
+    #[test]
+    fn ros2_type_names_become_ros1_names() {
+        assert_eq!(
+            normalise("duckietown_msgs/msg/WheelEncoderStamped"),
+            "duckietown_msgs/WheelEncoderStamped"
+        );
+        assert_eq!(normalise("nav_msgs/Odometry"), "nav_msgs/Odometry");
+        assert_eq!(encoding("cdr"), Some(Encoding::Cdr));
+        assert_eq!(encoding("protobuf"), None);
+    }
+}
