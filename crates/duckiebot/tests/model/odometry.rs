@@ -1,5 +1,6 @@
 use approx::assert_abs_diff_eq;
 use duckiebot::*;
+use proptest::prelude::*;
 
 #[test]
 fn covariance_matches_the_straight_line_closed_form() {
@@ -384,4 +385,90 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
     paired.push(0.0, 0, 0).unwrap();
     let s = paired.push(1.0, 135, 135).unwrap();
     assert_abs_diff_eq!(s.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 1e-12);
+}
+
+/// The pairing rule of [`EventOdometry`] written plainly (MODEL.md §4), as
+/// the oracle of issue 9's faster implementation: each event's other wheel
+/// read at its instant from that wheel's events before and after (held at
+/// the end, after `max_gap`, or with `Hold`), its own wheel's count the
+/// last one at or before it; the counter's first event is its zero.
+fn reference_pairing(
+    events: &[(f64, Wheel, i64)],
+    pairing: Pairing,
+    max_gap: f64,
+) -> Vec<(f64, f64, f64)> {
+    let zero = |w: Wheel| events.iter().find(|e| e.1 == w).map_or(0, |e| e.2);
+    let count_at = |w: Wheel, k: usize, t: f64, seen: usize| -> Option<f64> {
+        // Events of `w` among the first `seen` of the stream.
+        let mine: Vec<(f64, i64)> = events[..seen]
+            .iter()
+            .filter(|e| e.1 == w)
+            .map(|e| (e.0, e.2 - zero(w)))
+            .collect();
+        let latest = events[seen - 1].0;
+        let hold =
+            pairing == Pairing::Hold || seen == events.len() && k < seen || latest - t > max_gap;
+        let after = mine.iter().position(|e| e.0 > t);
+        let before = mine.iter().rev().find(|e| e.0 <= t);
+        match (before, after) {
+            (None, Some(_)) => Some(0.0),
+            (None, None) => hold.then_some(0.0),
+            (Some(b), _) if b.0 == t || pairing == Pairing::Hold => Some(b.1 as f64),
+            (Some(b), Some(i)) => {
+                let (t1, c1) = mine[i];
+                Some(b.1 as f64 + (t - b.0) / (t1 - b.0) * (c1 - b.1) as f64)
+            }
+            (Some(b), None) => hold.then_some(b.1 as f64),
+        }
+    };
+    // Release in order, after each event is read, as far as possible; at
+    // the end, everything.
+    let mut out = Vec::new();
+    for seen in 1..=events.len() {
+        while out.len() < seen {
+            let k = out.len();
+            let t = events[k].0;
+            let (Some(l), Some(r)) = (
+                count_at(Wheel::Left, k, t, seen),
+                count_at(Wheel::Right, k, t, seen),
+            ) else {
+                break;
+            };
+            out.push((t, l, r));
+        }
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    #[test]
+    fn issue_9_event_pairing_matches_its_plain_statement(
+        steps in proptest::collection::vec((0u8..6, any::<bool>(), -3i64..6), 1..60),
+        hold in any::<bool>(),
+    ) {
+        // Time steps of 0 (ties), 10 ms, 33 ms and 0.8 s (beyond max_gap).
+        let (mut t, mut counts) = (0.0, [0i64; 2]);
+        let mut events = Vec::new();
+        for (dt, right, dc) in steps {
+            t += [0.0, 0.0, 0.01, 0.033, 0.033, 0.8][dt as usize];
+            let w = if right { Wheel::Right } else { Wheel::Left };
+            counts[w.index()] += dc;
+            events.push((t, w, counts[w.index()]));
+        }
+        let pairing = if hold { Pairing::Hold } else { Pairing::Interpolate };
+        let p = RobotParams::db21m();
+        let odo = EventOdometry::new(
+            Odometry::new(&p, PoseStep::Exact).with_max_wheel_speed(f64::INFINITY),
+            pairing,
+            32,
+            0.5,
+        );
+        let got: Vec<(f64, f64, f64)> = odo
+            .paired_counts(events.iter().copied())
+            .map(|c| c.map(|c| (c.t, c.left, c.right)).unwrap())
+            .collect();
+        let want = reference_pairing(&events, pairing, 0.5);
+        prop_assert_eq!(got, want, "{:?}", events);
+    }
 }
