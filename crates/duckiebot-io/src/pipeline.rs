@@ -479,23 +479,45 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
             // estimate comes out per event, in input order.
             let mut pending: VecDeque<Stamp> = VecDeque::new();
             let mut seen = duckiebot::PerWheel::both(false);
-            while let Some(row) = log.next_row()? {
-                let EncoderRow::Event { t, wheel, ticks } = row else {
-                    return Err(mixed_row(log, true).into());
+            // Estimates in blocks (pose steps taken together), or one by
+            // one with their covariance.
+            let covariance = config.noise.is_some();
+            let drain =
+                |odo: &mut EventOdometry, pending: &mut VecDeque<Stamp>, sink: &mut Sink<'_, O>| {
+                    if covariance {
+                        while let Some(s) = odo.pop_ready() {
+                            let t = pending.pop_front().unwrap_or_default();
+                            sink.take(t, s, odo.odometry().covariance());
+                        }
+                    } else {
+                        odo.drain_ready(|s| {
+                            sink.take(pending.pop_front().unwrap_or_default(), s, None)
+                        });
+                    }
                 };
-                let secs = in_order(log, t)?;
-                odo.push(secs, wheel, ticks)
-                    .map_err(|e| refused(log.file(), log.line(), format, e))?;
-                seen[wheel] = true;
-                pending.push_back(t);
-                while let Some(s) = odo.pop_ready() {
-                    let t = pending.pop_front().expect("one stamp per event");
-                    sink.take(t, s, odo.odometry().covariance());
+            let mut read = || -> Result<(), PipelineError> {
+                while let Some(row) = log.next_row()? {
+                    let EncoderRow::Event { t, wheel, ticks } = row else {
+                        return Err(mixed_row(log, true).into());
+                    };
+                    let secs = in_order(log, t)?;
+                    odo.push(secs, wheel, ticks)
+                        .map_err(|e| refused(log.file(), log.line(), format, e))?;
+                    seen[wheel] = true;
+                    pending.push_back(t);
+                    if covariance || odo.ready() >= BLOCK {
+                        drain(&mut odo, &mut pending, &mut sink);
+                        if sink.failed.is_some() {
+                            break;
+                        }
+                    }
                 }
-                if sink.failed.is_some() {
-                    break;
-                }
-            }
+                Ok(())
+            };
+            let result = read();
+            // What was read before an error is written, as it always was.
+            drain(&mut odo, &mut pending, &mut sink);
+            result?;
             if sink.failed.is_none()
                 && sink.rows + pending.len() as u64 > 0
                 && let Some(this) = duckiebot::Wheel::BOTH.into_iter().find(|&w| !seen[w])
@@ -512,10 +534,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
                 .into());
             }
             odo.finish();
-            while let Some(s) = odo.pop_ready() {
-                let t = pending.pop_front().expect("one stamp per event");
-                sink.take(t, s, odo.odometry().covariance());
-            }
+            drain(&mut odo, &mut pending, &mut sink);
         }
     }
     if sink.rows == 0 {

@@ -195,6 +195,49 @@ impl Odometry {
         self.apply_as::<M>(&self.prepare(d_left, d_right));
     }
 
+    /// Steps by the wheel travels `d_left[i]`, `d_right[i]` (m, at most
+    /// [`BLOCK`] of them), calling `each` with the estimate at `t[i]`: the
+    /// same results as [`Odometry::step_travel`] one by one, in three
+    /// passes — the step coefficients, a branch-free loop that vectorises;
+    /// `sin_cos` for the rare large turns; then the pose steps, the only
+    /// serial part.
+    #[inline(always)]
+    fn step_block_as<M: StepMethod>(
+        &mut self,
+        t: &[f64],
+        d_left: &[f64],
+        d_right: &[f64],
+        each: &mut impl FnMut(OdometrySample),
+    ) {
+        let n = t.len().min(BLOCK);
+        let (dl, dr) = (&d_left[..n], &d_right[..n]);
+        let (mut dc, mut dth) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let (mut a, mut b) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let inv_b = self.inv_baseline;
+        for i in 0..n {
+            dc[i] = 0.5 * (dr[i] + dl[i]);
+            dth[i] = (dr[i] - dl[i]) * inv_b;
+            (a[i], b[i]) = arc_series(dth[i]);
+        }
+        for i in 0..n {
+            if !series_holds(dth[i]) {
+                (a[i], b[i]) = arc_trig(dth[i]);
+            }
+        }
+        for i in 0..n {
+            let step = Travel {
+                d_left: dl[i],
+                d_right: dr[i],
+                d_center: dc[i],
+                d_theta: dth[i],
+                a: a[i],
+                b: b[i],
+            };
+            self.apply_as::<M>(&step);
+            each(self.sample(t[i]));
+        }
+    }
+
     /// The part of a step that does not depend on the pose.
     #[inline(always)]
     fn prepare(&self, d_left: f64, d_right: f64) -> Travel {
@@ -437,16 +480,10 @@ impl PairedOdometry {
         I: IntoIterator<Item = (f64, i64, i64)>,
         F: FnMut(OdometrySample),
     {
-        // Blocks of up to BLOCK samples in four passes: the integer
-        // work (checks, unwrapping); the step coefficients, a
-        // branch-free loop that vectorises; sin_cos for the rare
-        // large turns; then the pose steps, the only serial part.
-        const BLOCK: usize = 128;
+        // Blocks of up to BLOCK samples: the integer work (checks,
+        // unwrapping), then the steps (Odometry::step_block_as).
         let mut t = [0.0f64; BLOCK];
         let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
-        let (mut dc, mut dth) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
-        let (mut a, mut b) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
-        let inv_b = self.odometry.inv_baseline;
         let mut samples = samples.into_iter().enumerate();
         loop {
             let (mut n, mut refused) = (0, None);
@@ -465,28 +502,8 @@ impl PairedOdometry {
                     }
                 }
             }
-            for i in 0..n {
-                dc[i] = 0.5 * (dr[i] + dl[i]);
-                dth[i] = (dr[i] - dl[i]) * inv_b;
-                (a[i], b[i]) = arc_series(dth[i]);
-            }
-            for i in 0..n {
-                if !series_holds(dth[i]) {
-                    (a[i], b[i]) = arc_trig(dth[i]);
-                }
-            }
-            for i in 0..n {
-                let step = Travel {
-                    d_left: dl[i],
-                    d_right: dr[i],
-                    d_center: dc[i],
-                    d_theta: dth[i],
-                    a: a[i],
-                    b: b[i],
-                };
-                self.odometry.apply_as::<M>(&step);
-                each(self.odometry.sample(t[i]));
-            }
+            self.odometry
+                .step_block_as::<M>(&t[..n], &dl[..n], &dr[..n], &mut each);
             if let Some(refused) = refused {
                 return Err(refused);
             }
@@ -501,6 +518,9 @@ impl PairedOdometry {
         &self.odometry
     }
 }
+
+/// Steps taken together by the block loops.
+const BLOCK: usize = 128;
 
 /// How [`EventOdometry`] finds the other wheel's count at an event's time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -563,15 +583,18 @@ pub struct EventOdometry {
     pairing: Pairing,
     max_gap: f64,
     unwrap: PerWheel<CounterUnwrapper>,
-    /// Per wheel: its events (t, count) from the last one at or before the
-    /// last released time onwards.
-    events: PerWheel<Queue<(f64, i64)>>,
-    /// Times of events not yet released, in input order.
-    pending: Queue<f64>,
+    /// Each wheel's last event: time and unwrapped count.
+    last: PerWheel<Option<(f64, i64)>>,
+    /// Events waiting for the other wheel's next one, in input order: all
+    /// of one wheel (`waiting_wheel`), since an event of the other releases
+    /// them; time and own count.
+    waiting: Queue<(f64, i64)>,
+    waiting_wheel: Wheel,
+    /// Pairs found, not yet taken.
+    ready: Queue<PairedCounts>,
     /// Counts (ticks, fractional) used at the last released estimate.
     used: PerWheel<f64>,
     latest: Option<f64>,
-    finished: bool,
 }
 
 impl EventOdometry {
@@ -583,11 +606,12 @@ impl EventOdometry {
             pairing,
             max_gap,
             unwrap: PerWheel::both(CounterUnwrapper::new(counter_bits)),
-            events: PerWheel::default(),
-            pending: Queue::default(),
+            last: PerWheel::default(),
+            waiting: Queue::default(),
+            waiting_wheel: Wheel::Left,
+            ready: Queue::default(),
             used: PerWheel::default(),
             latest: None,
-            finished: false,
         }
     }
 
@@ -610,7 +634,9 @@ impl EventOdometry {
     where
         I: IntoIterator<Item = (f64, Wheel, i64)>,
     {
-        Drain::new(self, events.into_iter(), EventOdometry::pop_ready)
+        Drain::new(self, events.into_iter(), |odo, out| {
+            odo.drain_ready(|s| out.push(s))
+        })
     }
 
     /// Both wheels' counts at each accepted event's instant (see
@@ -620,34 +646,129 @@ impl EventOdometry {
     where
         I: IntoIterator<Item = (f64, Wheel, i64)>,
     {
-        Drain::new(self, events.into_iter(), EventOdometry::pop_paired)
+        Drain::new(self, events.into_iter(), |odo, out| {
+            out.extend(std::iter::from_fn(|| odo.pop_paired()))
+        })
     }
 
     /// Reads one event: time `t` (s, never earlier than the previous event of
     /// either wheel) and `wheel`'s raw cumulative count. A refused event
-    /// changes nothing.
+    /// changes nothing. The pairs it completes are found now, as if
+    /// [`EventOdometry::pop_ready`] were drained after every push (as it
+    /// should be).
     pub fn push(&mut self, t: f64, wheel: Wheel, raw: i64) -> Result<(), OdometryError> {
         check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
         let u = &mut self.unwrap[wheel];
         u.check(raw).map_err(|source| count_error(wheel, source))?;
-        if let Some(&(t0, c0)) = self.events[wheel].as_slice().last() {
+        if let Some((t0, c0)) = self.last[wheel] {
             self.odometry.speed.check(wheel, u.peek(raw) - c0, t - t0)?;
         }
         let count = u.push_checked(raw);
-        self.events[wheel].push_back((t, count));
-        self.pending.push_back(t);
+        let before = self.last[wheel].replace((t, count));
         self.latest = Some(t);
+        if self.waiting.len() > 0 && wheel == self.waiting_wheel {
+            // Events of one instant all take its last count (the wheel's
+            // count at that instant): set once the instant is over, and
+            // read from the newest while it lasts (see `own_count`).
+            if let Some(&(tb, cb)) = self.waiting.back()
+                && tb < t
+            {
+                for e in self.waiting.as_mut_slice().iter_mut().rev() {
+                    if e.0 != tb {
+                        break;
+                    }
+                    e.1 = cb;
+                }
+            }
+        } else {
+            // The other wheel's next event: every waiting event is read at
+            // its instant between that wheel's last event and this one.
+            while let Some(tp) = self.waiting.front().map(|e| e.0) {
+                let own = self.pop_waiting();
+                let other = if t == tp {
+                    count as f64
+                } else {
+                    match before {
+                        None => 0.0, // before this wheel's first event
+                        Some((t0, c0)) if t0 == tp => c0 as f64,
+                        Some((t0, c0)) => {
+                            let w = (tp - t0) / (t - t0);
+                            c0 as f64 + w * (count - c0) as f64
+                        }
+                    }
+                };
+                self.release(tp, self.waiting_wheel, own as f64, other);
+            }
+        }
+        // This event: its other wheel's count now if known (reported at
+        // this instant, or held), else it waits for that wheel's next.
+        let other = self.last[wheel.other()];
+        match other {
+            Some((t0, c0)) if t0 == t || self.pairing == Pairing::Hold => {
+                self.release(t, wheel, count as f64, c0 as f64);
+            }
+            None if self.pairing == Pairing::Hold => self.release(t, wheel, count as f64, 0.0),
+            _ => {
+                self.waiting.push_back((t, count));
+                self.waiting_wheel = wheel;
+            }
+        }
+        // A wheel silent for longer than max_gap, or too many waiting: the
+        // oldest are taken with the other wheel's count held.
+        while let Some(&(tp, _)) = self.waiting.front() {
+            if t - tp > self.max_gap || self.waiting.len() > MAX_PENDING {
+                self.release_held();
+            } else {
+                break;
+            }
+        }
         Ok(())
     }
 
-    /// Declares the end of the input: every pending event can be released.
-    pub fn finish(&mut self) {
-        self.finished = true;
+    /// Queues the pair of an event of `wheel` at `t`: its own count and the
+    /// other wheel's.
+    #[inline]
+    fn release(&mut self, t: f64, wheel: Wheel, own: f64, other: f64) {
+        let (left, right) = match wheel {
+            Wheel::Left => (own, other),
+            Wheel::Right => (other, own),
+        };
+        self.ready.push_back(PairedCounts { t, left, right });
     }
 
-    /// Events read but not yet released.
+    /// Takes the first waiting event's own count: the newest waiting
+    /// event's if it is of the same instant (still going on), else its own.
+    fn pop_waiting(&mut self) -> i64 {
+        let newest = self.waiting.back().copied();
+        match (self.waiting.pop_front(), newest) {
+            (Some((tp, _)), Some((tb, cb))) if tp == tb => cb,
+            (Some((_, own)), _) => own,
+            (None, _) => 0,
+        }
+    }
+
+    /// Releases the first waiting event with the other wheel's last count
+    /// held (0 before that wheel's first event).
+    fn release_held(&mut self) {
+        if let Some(&(tp, _)) = self.waiting.front() {
+            let own = self.pop_waiting();
+            let w = self.waiting_wheel;
+            let held = self.last[w.other()].map_or(0.0, |e| e.1 as f64);
+            self.release(tp, w, own as f64, held);
+        }
+    }
+
+    /// Declares the end of the input: every waiting event is released,
+    /// the other wheel held.
+    pub fn finish(&mut self) {
+        while self.waiting.len() > 0 {
+            self.release_held();
+        }
+    }
+
+    /// Events read but not yet taken.
     pub fn pending(&self) -> usize {
-        self.pending.len()
+        self.waiting.len() + self.ready.len()
     }
 
     /// The next estimate, in input order, once it can be computed.
@@ -659,61 +780,48 @@ impl EventOdometry {
         Some(self.odometry.sample(t))
     }
 
+    /// Every estimate that can be computed now, in input order, to `each`:
+    /// the same as draining [`EventOdometry::pop_ready`], faster (the pose
+    /// steps taken in blocks).
+    pub fn drain_ready(&mut self, mut each: impl FnMut(OdometrySample)) {
+        with_method!(self.odometry.integrator.method(), M => self.drain_ready_as::<M>(&mut each))
+    }
+
+    fn drain_ready_as<M: StepMethod>(&mut self, each: &mut impl FnMut(OdometrySample)) {
+        let (ml, mr) = self.odometry.metres_per_tick;
+        let mut t = [0.0f64; BLOCK];
+        let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        loop {
+            let mut n = 0;
+            while n < BLOCK {
+                let Some(c) = self.ready.pop_front() else {
+                    break;
+                };
+                t[n] = c.t;
+                dl[n] = (c.left - self.used.left) * ml;
+                dr[n] = (c.right - self.used.right) * mr;
+                self.used = PerWheel::new(c.left, c.right);
+                n += 1;
+            }
+            if n == 0 {
+                return;
+            }
+            self.odometry
+                .step_block_as::<M>(&t[..n], &dl[..n], &dr[..n], each);
+        }
+    }
+
+    /// Pairs found and not yet taken.
+    pub fn ready(&self) -> usize {
+        self.ready.len()
+    }
+
     /// The next event's time with both wheels' cumulative counts at that
     /// instant (ticks since each wheel's first event; the other wheel's
     /// interpolated), without stepping the pose: the pairing alone, for
     /// calibration. Use either this or [`EventOdometry::pop_ready`].
     pub fn pop_paired(&mut self) -> Option<PairedCounts> {
-        let &t = self.pending.as_slice().first()?;
-        let left = self.count_at(Wheel::Left, t)?;
-        let right = self.count_at(Wheel::Right, t)?;
-        self.pending.pop_front();
-        for w in Wheel::BOTH {
-            let events = &mut self.events[w];
-            while events.as_slice().get(1).is_some_and(|e| e.0 <= t) {
-                events.pop_front();
-            }
-        }
-        Some(PairedCounts { t, left, right })
-    }
-
-    /// `wheel`'s count at time `t`, or `None` while it cannot be known yet.
-    fn count_at(&self, wheel: Wheel, t: f64) -> Option<f64> {
-        let events = self.events[wheel].as_slice();
-        // `events[0]` is at or before the last released time ≤ t, or is the
-        // wheel's first event (possibly after t). Events are in time order:
-        // a binary search, so that many events at one instant stay cheap.
-        let first_after = events.partition_point(|e| e.0 <= t);
-        let after = (first_after < events.len()).then_some(first_after);
-        let before = match after {
-            Some(0) => return Some(0.0), // before this wheel's first event
-            Some(i) => events[i - 1],
-            None => match events.last() {
-                Some(&e) => e,
-                None if self.can_hold(t) => return Some(0.0),
-                None => return None,
-            },
-        };
-        if before.0 == t || self.pairing == Pairing::Hold {
-            return Some(before.1 as f64);
-        }
-        match after {
-            Some(i) => {
-                let (t1, c1) = events[i];
-                let (t0, c0) = before;
-                let w = (t - t0) / (t1 - t0);
-                Some(c0 as f64 + w * (c1 - c0) as f64)
-            }
-            None if self.can_hold(t) => Some(before.1 as f64),
-            None => None,
-        }
-    }
-
-    fn can_hold(&self, t: f64) -> bool {
-        self.finished
-            || self.pairing == Pairing::Hold
-            || self.latest.is_some_and(|l| l - t > self.max_gap)
-            || self.pending.len() > MAX_PENDING
+        self.ready.pop_front()
     }
 
     /// The integrator underneath.
@@ -751,60 +859,75 @@ pub struct Refused {
 
 /// [`EventOdometry`] over a stream of events: see
 /// [`EventOdometry::estimates`] and [`EventOdometry::paired_counts`].
+/// Events are read ahead until a block of estimates is ready (the pose
+/// steps are taken in blocks); what comes out is in input order, a refused
+/// event in its place.
 pub struct Drain<I, T> {
     odometry: EventOdometry,
     events: I,
-    take: fn(&mut EventOdometry) -> Option<T>,
+    /// Moves every ready estimate into the buffer.
+    fill: fn(&mut EventOdometry, &mut Vec<T>),
+    out: Vec<T>,
+    next_out: usize,
+    /// An event refused after those in `out`.
+    refused: Option<Refused>,
     index: usize,
     ended: bool,
 }
 
 impl<I, T> Drain<I, T> {
-    fn new(odometry: EventOdometry, events: I, take: fn(&mut EventOdometry) -> Option<T>) -> Self {
+    fn new(odometry: EventOdometry, events: I, fill: fn(&mut EventOdometry, &mut Vec<T>)) -> Self {
         Self {
             odometry,
             events,
-            take,
+            fill,
+            out: Vec::new(),
+            next_out: 0,
+            refused: None,
             index: 0,
             ended: false,
         }
     }
-
-    /// The odometry underneath (its pose and covariance so far).
-    pub fn odometry(&self) -> &EventOdometry {
-        &self.odometry
-    }
 }
 
-impl<I: Iterator<Item = (f64, Wheel, i64)>, T> Iterator for Drain<I, T> {
+impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Copy> Iterator for Drain<I, T> {
     type Item = Result<T, Refused>;
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(x) = (self.take)(&mut self.odometry) {
+            if let Some(&x) = self.out.get(self.next_out) {
+                self.next_out += 1;
                 return Some(Ok(x));
+            }
+            self.out.clear();
+            self.next_out = 0;
+            if let Some(r) = self.refused.take() {
+                return Some(Err(r));
             }
             if self.ended {
                 return None;
             }
-            match self.events.next() {
-                Some((t, wheel, raw)) => {
-                    let index = self.index;
-                    self.index += 1;
-                    if let Err(reason) = self.odometry.push(t, wheel, raw) {
-                        return Some(Err(Refused {
-                            index,
-                            t,
-                            wheel,
-                            reason,
-                        }));
-                    }
-                }
-                None => {
+            // Read until a block is ready, an event is refused or the
+            // stream ends.
+            while self.odometry.ready() < BLOCK {
+                let Some((t, wheel, raw)) = self.events.next() else {
                     self.odometry.finish();
                     self.ended = true;
+                    break;
+                };
+                let index = self.index;
+                self.index += 1;
+                if let Err(reason) = self.odometry.push(t, wheel, raw) {
+                    self.refused = Some(Refused {
+                        index,
+                        t,
+                        wheel,
+                        reason,
+                    });
+                    break;
                 }
             }
+            (self.fill)(&mut self.odometry, &mut self.out);
         }
     }
 }
@@ -830,13 +953,22 @@ impl<T> Default for Queue<T> {
 
 impl<T> Queue<T> {
     #[inline]
-    fn as_slice(&self) -> &[T] {
-        &self.items[self.head..]
+    fn len(&self) -> usize {
+        self.items.len() - self.head
     }
 
     #[inline]
-    fn len(&self) -> usize {
-        self.items.len() - self.head
+    fn front(&self) -> Option<&T> {
+        self.items.get(self.head)
+    }
+
+    #[inline]
+    fn back(&self) -> Option<&T> {
+        if self.head < self.items.len() {
+            self.items.last()
+        } else {
+            None
+        }
     }
 
     #[inline]
@@ -845,13 +977,25 @@ impl<T> Queue<T> {
     }
 
     #[inline]
-    fn pop_front(&mut self) {
-        if self.head < self.items.len() {
-            self.head += 1;
-            if self.head >= 64 && 2 * self.head >= self.items.len() {
-                self.items.drain(..self.head);
-                self.head = 0;
-            }
+    fn as_mut_slice(&mut self) -> &mut [T] {
+        &mut self.items[self.head..]
+    }
+
+    #[inline]
+    fn pop_front(&mut self) -> Option<T>
+    where
+        T: Copy,
+    {
+        let item = *self.items.get(self.head)?;
+        self.head += 1;
+        if self.head == self.items.len() {
+            // Empty: start over at the front of the same allocation.
+            self.items.clear();
+            self.head = 0;
+        } else if self.head >= 64 && 2 * self.head >= self.items.len() {
+            self.items.drain(..self.head);
+            self.head = 0;
         }
+        Some(item)
     }
 }
