@@ -7,8 +7,8 @@ use duckiebot_io::log::{Tick, is_log};
 use duckiebot_io::logfile::{Encoders, open_encoders, read_truth};
 use duckiebot_io::mcapout::McapPoses;
 use duckiebot_io::{
-    BackgroundWriter, CsvOut, EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output,
-    OutputError, Truth, pose_header, run_odometry,
+    EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output, OutputError, Truth,
+    pose_header, run_odometry,
 };
 use std::path::{Path, PathBuf};
 
@@ -206,15 +206,12 @@ fn write_poses(
     let failed = |e: std::io::Error| CliError::from(OutputError::io(path, e));
     let out = Output::create(path)?;
     let header = pose_header(config.noise.is_some());
-    let mut out = CsvOut::new(BackgroundWriter::new(out), header).map_err(failed)?;
+    let mut out = duckiebot_io::poseout::PoseWriter::new(out, header);
     let summary = run_odometry(log, &mut out, config, truth).map_err(|e| match e {
         duckiebot_io::PipelineError::Output(e) => failed(e),
         e => e.into(),
     })?;
-    out.finish()
-        .and_then(BackgroundWriter::finish)
-        .map_err(failed)?
-        .commit()?;
+    out.finish().map_err(failed)?.commit()?;
     Ok(summary)
 }
 

@@ -4,9 +4,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use duckiebot::workload::paired_samples;
 use duckiebot::{Pairing, PoseStep, RobotParams};
-use duckiebot_io::{
-    BackgroundWriter, CsvOut, EncoderCsv, OdometryConfig, Output, pose_header, run_odometry,
-};
+use duckiebot_io::poseout::PoseWriter;
+use duckiebot_io::{CsvOut, EncoderCsv, OdometryConfig, Output, pose_header, run_odometry};
 use std::time::Duration;
 
 const N: usize = 1_000_000;
@@ -41,10 +40,11 @@ fn pipeline(c: &mut Criterion) {
             },
             |()| {
                 let mut input = EncoderCsv::open(&log).unwrap();
-                let file = BackgroundWriter::new(Output::create(&target).unwrap());
-                let mut out = CsvOut::new(file, pose_header(false)).unwrap();
+                // As `duckiebot odometry` does: formatting on a thread.
+                let file = Output::create(&target).unwrap();
+                let mut out = PoseWriter::new(file, pose_header(false));
                 let summary = run_odometry(&mut input, &mut out, &config, None).unwrap();
-                out.finish().unwrap().finish().unwrap().commit().unwrap();
+                out.finish().unwrap().commit().unwrap();
                 summary.rows
             },
             criterion::BatchSize::PerIteration,

@@ -5,6 +5,7 @@
 //! | [`csvlog`] | encoder logs (`t,left,right`, `t,wheel,ticks`) and ground truth (`t,x,y[,theta]`) |
 //! | [`csvout`] | a fast CSV row writer |
 //! | [`time`] | exact time stamps (integer nanoseconds), units |
+//! | [`poseout`] | estimates formatted and written on a thread of their own |
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
 //! | [`yaml`] | Duckietown's kinematics calibration YAML |
 //! | [`robot`] | robot parameters as TOML, presets by name |
@@ -30,6 +31,7 @@ pub mod logfile;
 pub mod mcapout;
 pub mod output;
 pub mod pipeline;
+pub mod poseout;
 pub mod robot;
 pub mod simout;
 pub mod time;

@@ -1,0 +1,114 @@
+//! Estimates written as CSV on a thread of their own: the job's thread
+//! reads, parses and integrates; this one formats the numbers and writes,
+//! so the two halves of `duckiebot odometry` run on two cores. The bytes
+//! are those of [`CsvOut`]'s [`PoseSink`] rows.
+
+use crate::csvout::CsvOut;
+use crate::pipeline::PoseSink;
+use crate::time::Stamp;
+use duckiebot::{Covariance3, OdometrySample};
+use std::io::{self, Write};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+/// Rows handed over at a time.
+const BLOCK: usize = 4096;
+
+/// One estimate, as it will be written.
+#[derive(Clone, Copy)]
+struct Row {
+    t: Stamp,
+    sample: OdometrySample,
+    covariance: Option<Covariance3>,
+}
+
+/// A [`PoseSink`] that formats and writes on its own thread; see the
+/// module. [`PoseWriter::finish`] waits for every row.
+pub struct PoseWriter<W: Write + Send + 'static> {
+    block: Vec<Row>,
+    tx: Option<SyncSender<Vec<Row>>>,
+    worker: Option<JoinHandle<io::Result<W>>>,
+}
+
+impl<W: Write + Send + 'static> PoseWriter<W> {
+    /// Starts writing `header` and then the rows into `inner`.
+    pub fn new(inner: W, header: &str) -> Self {
+        let (tx, rx) = sync_channel::<Vec<Row>>(4);
+        let header = header.to_owned();
+        let worker = std::thread::spawn(move || write_rows(inner, &header, rx));
+        Self {
+            block: Vec::with_capacity(BLOCK),
+            tx: Some(tx),
+            worker: Some(worker),
+        }
+    }
+
+    /// Hands the rows gathered so far to the thread; an error is the
+    /// thread's (it stopped at a write that failed).
+    fn send(&mut self) -> io::Result<()> {
+        let block = std::mem::replace(&mut self.block, Vec::with_capacity(BLOCK));
+        match self.tx.as_ref().map(|tx| tx.send(block)) {
+            Some(Ok(())) => Ok(()),
+            _ => Err(self
+                .stop()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
+        }
+    }
+
+    fn stop(&mut self) -> io::Result<W> {
+        drop(self.tx.take());
+        match self.worker.take().map(JoinHandle::join) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(io::Error::other("the writer thread panicked")),
+            None => Err(io::Error::other("the writer was already finished")),
+        }
+    }
+
+    /// Writes the rest, waits for the thread and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        if !self.block.is_empty() {
+            self.send()?;
+        }
+        self.stop()
+    }
+}
+
+/// The thread: every block's rows through [`CsvOut`], then a flush.
+fn write_rows<W: Write>(inner: W, header: &str, rx: Receiver<Vec<Row>>) -> io::Result<W> {
+    let mut csv = CsvOut::new(inner, header)?;
+    for block in rx {
+        for r in &block {
+            csv.pose(r.t, &r.sample, r.covariance)?;
+        }
+    }
+    csv.finish()
+}
+
+impl<W: Write + Send + 'static> PoseSink for PoseWriter<W> {
+    #[inline]
+    fn pose(
+        &mut self,
+        t: Stamp,
+        sample: &OdometrySample,
+        covariance: Option<Covariance3>,
+    ) -> io::Result<()> {
+        self.block.push(Row {
+            t,
+            sample: *sample,
+            covariance,
+        });
+        if self.block.len() >= BLOCK {
+            self.send()?;
+        }
+        Ok(())
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for PoseWriter<W> {
+    fn drop(&mut self) {
+        if self.worker.is_some() {
+            let _ = self.stop();
+        }
+    }
+}
