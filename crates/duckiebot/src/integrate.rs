@@ -203,7 +203,7 @@ pub(crate) fn arc_series(d_theta: f64) -> (f64, f64) {
 }
 
 /// The fast pose integrator: keeps (cos θ, sin θ) and turns it by each step's
-/// rotation, from [`arc_coefficients`], so a step costs a few multiplications
+/// rotation, from `arc_coefficients`, so a step costs a few multiplications
 /// instead of a `sin_cos`. Every 1024 steps the pair is recomputed from θ, so
 /// rounding cannot accumulate. Agrees with [`PoseStep::apply`] to about
 /// 1e-15 per step.

@@ -1,0 +1,485 @@
+//! Event odometry: the two wheels' separate encoder streams paired at
+//! each event's instant (MODEL.md §4), the Duckiebot's case.
+
+use super::{BLOCK, Odometry, OdometryError, OdometrySample, check_time, count_error};
+use crate::encoder::{CounterUnwrapper, PerWheel, Wheel};
+use crate::integrate::{PoseStep, StepMethod, with_method};
+use crate::params::RobotParams;
+
+/// How [`EventOdometry`] finds the other wheel's count at an event's time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pairing {
+    /// Linear interpolation between the other wheel's events before and
+    /// after (waits for the next one, at most `max_gap`).
+    #[default]
+    Interpolate,
+    /// The plain method: the other wheel's last count, held.
+    Hold,
+}
+
+/// Both [`Pairing`]s.
+pub const PAIRINGS: [Pairing; 2] = [Pairing::Interpolate, Pairing::Hold];
+
+crate::choice!(Pairing, "pairing", PAIRINGS, [
+    Interpolate => "interpolate",
+    Hold => "hold",
+]);
+
+/// The most events [`EventOdometry`] holds back waiting for the other
+/// wheel: 65 536, half an hour of one wheel at 30 Hz. Beyond it the oldest
+/// is released with the other wheel held, as after `max_gap`, so memory is
+/// bounded whatever `max_gap` says (a wheel silent that long is stopped or
+/// absent).
+pub const MAX_PENDING: usize = 1 << 16;
+
+/// Odometry from the two wheels' separate event streams (`t,wheel,ticks`),
+/// the Duckiebot's case (MODEL.md §4): one pose per event, in input order.
+///
+/// At each event the other wheel's count is interpolated linearly between
+/// its events before and after, so both wheels are read at the same instant
+/// and the heading does not jitter by a tick period's worth of turning. This
+/// needs the other wheel's *next* event, so an estimate is released once that
+/// event has arrived; a wheel silent for longer than `max_gap` seconds is
+/// taken to hold its count, so the estimate never freezes and memory stays
+/// bounded ([`MAX_PENDING`] events at most). Counts are cumulative, so whatever the pairing no tick is lost or
+/// counted twice: a wheel that resumes after a long gap has its ticks applied
+/// from then on. Before a wheel's first event its travel is zero; the first
+/// event of each wheel is that counter's zero.
+///
+/// Use: over a whole stream, [`EventOdometry::estimates`]:
+///
+/// ```
+/// use duckiebot::{EventOdometry, RobotParams, Wheel};
+/// let robot = RobotParams::db21m();
+/// // One revolution of each wheel (135 ticks) in a second.
+/// let ticks = [(0.0, Wheel::Left, 0), (0.0, Wheel::Right, 0), (1.0, Wheel::Left, 135), (1.0, Wheel::Right, 135)];
+/// let poses: Vec<_> = EventOdometry::for_robot(&robot).estimates(ticks).collect::<Result<_, _>>().unwrap();
+/// assert_eq!(poses.len(), 4);
+/// assert!((poses[3].pose.x - 2.0 * std::f64::consts::PI * 0.0318).abs() < 1e-12);
+/// ```
+///
+/// Event by event (a stream read as it comes): [`EventOdometry::push`]
+/// each event, then drain [`EventOdometry::pop_ready`]; at the end call
+/// [`EventOdometry::finish`] and drain again.
+#[derive(Debug, Clone)]
+pub struct EventOdometry {
+    odometry: Odometry,
+    pairing: Pairing,
+    max_gap: f64,
+    unwrap: PerWheel<CounterUnwrapper>,
+    /// Each wheel's last event: time and unwrapped count.
+    last: PerWheel<Option<(f64, i64)>>,
+    /// Events waiting for the other wheel's next one, in input order: all
+    /// of one wheel (`waiting_wheel`), since an event of the other releases
+    /// them; time and own count.
+    waiting: Queue<(f64, i64)>,
+    waiting_wheel: Wheel,
+    /// Pairs found, not yet taken.
+    ready: Queue<PairedCounts>,
+    /// Counts (ticks, fractional) used at the last released estimate.
+    used: PerWheel<f64>,
+    latest: Option<f64>,
+}
+
+impl EventOdometry {
+    /// Over `odometry`; `max_gap` in seconds (0.5 s bridges the 0.3 s gaps
+    /// seen in real Duckiebot logs).
+    pub fn new(odometry: Odometry, pairing: Pairing, counter_bits: u32, max_gap: f64) -> Self {
+        Self {
+            odometry,
+            pairing,
+            max_gap,
+            unwrap: PerWheel::both(CounterUnwrapper::new(counter_bits)),
+            last: PerWheel::default(),
+            waiting: Queue::default(),
+            waiting_wheel: Wheel::Left,
+            ready: Queue::default(),
+            used: PerWheel::default(),
+            latest: None,
+        }
+    }
+
+    /// The Duckiebot's defaults for `params`: exact steps, interpolated
+    /// pairing, silences up to 0.5 s bridged, the robot's counter width.
+    pub fn for_robot(params: &RobotParams) -> Self {
+        Self::new(
+            Odometry::new(params, PoseStep::Exact),
+            Pairing::Interpolate,
+            params.counter_bits,
+            0.5,
+        )
+    }
+
+    /// Odometry over a whole stream of events `(t, wheel, raw count)`: one
+    /// estimate per accepted event, in input order (the last ones once the
+    /// stream ends). A refused event comes out as [`Refused`], in its place,
+    /// and changes nothing; the stream goes on after it.
+    pub fn estimates<I>(self, events: I) -> Drain<I::IntoIter, OdometrySample>
+    where
+        I: IntoIterator<Item = (f64, Wheel, i64)>,
+    {
+        Drain::new(self, events.into_iter(), |odo, out| {
+            odo.drain_ready(|s| out.push(s))
+        })
+    }
+
+    /// Both wheels' counts at each accepted event's instant (see
+    /// [`EventOdometry::pop_paired`]), over a whole stream, refused events
+    /// in their place.
+    pub fn paired_counts<I>(self, events: I) -> Drain<I::IntoIter, PairedCounts>
+    where
+        I: IntoIterator<Item = (f64, Wheel, i64)>,
+    {
+        Drain::new(self, events.into_iter(), |odo, out| {
+            out.extend(std::iter::from_fn(|| odo.pop_paired()))
+        })
+    }
+
+    /// Reads one event: time `t` (s, never earlier than the previous event of
+    /// either wheel) and `wheel`'s raw cumulative count. A refused event
+    /// changes nothing. The pairs it completes are found now, as if
+    /// [`EventOdometry::pop_ready`] were drained after every push (as it
+    /// should be).
+    pub fn push(&mut self, t: f64, wheel: Wheel, raw: i64) -> Result<(), OdometryError> {
+        check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
+        let u = &mut self.unwrap[wheel];
+        u.check(raw).map_err(|source| count_error(wheel, source))?;
+        if let Some((t0, c0)) = self.last[wheel] {
+            self.odometry.speed.check(wheel, u.peek(raw) - c0, t - t0)?;
+        }
+        let count = u.push_checked(raw);
+        let before = self.last[wheel].replace((t, count));
+        self.latest = Some(t);
+        if self.waiting.len() > 0 && wheel == self.waiting_wheel {
+            // Events of one instant all take its last count (the wheel's
+            // count at that instant): set once the instant is over, and
+            // read from the newest while it lasts (see `own_count`).
+            if let Some(&(tb, cb)) = self.waiting.back()
+                && tb < t
+            {
+                for e in self.waiting.as_mut_slice().iter_mut().rev() {
+                    if e.0 != tb {
+                        break;
+                    }
+                    e.1 = cb;
+                }
+            }
+        } else {
+            // The other wheel's next event: every waiting event is read at
+            // its instant between that wheel's last event and this one.
+            while let Some(tp) = self.waiting.front().map(|e| e.0) {
+                let own = self.pop_waiting();
+                let other = if t == tp {
+                    count as f64
+                } else {
+                    match before {
+                        None => 0.0, // before this wheel's first event
+                        Some((t0, c0)) if t0 == tp => c0 as f64,
+                        Some((t0, c0)) => {
+                            let w = (tp - t0) / (t - t0);
+                            c0 as f64 + w * (count - c0) as f64
+                        }
+                    }
+                };
+                self.release(tp, self.waiting_wheel, own as f64, other);
+            }
+        }
+        // This event: its other wheel's count now if known (reported at
+        // this instant, or held), else it waits for that wheel's next.
+        let other = self.last[wheel.other()];
+        match other {
+            Some((t0, c0)) if t0 == t || self.pairing == Pairing::Hold => {
+                self.release(t, wheel, count as f64, c0 as f64);
+            }
+            None if self.pairing == Pairing::Hold => self.release(t, wheel, count as f64, 0.0),
+            _ => {
+                self.waiting.push_back((t, count));
+                self.waiting_wheel = wheel;
+            }
+        }
+        // A wheel silent for longer than max_gap, or too many waiting: the
+        // oldest are taken with the other wheel's count held.
+        while let Some(&(tp, _)) = self.waiting.front() {
+            if t - tp > self.max_gap || self.waiting.len() > MAX_PENDING {
+                self.release_held();
+            } else {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Queues the pair of an event of `wheel` at `t`: its own count and the
+    /// other wheel's.
+    #[inline]
+    fn release(&mut self, t: f64, wheel: Wheel, own: f64, other: f64) {
+        let (left, right) = match wheel {
+            Wheel::Left => (own, other),
+            Wheel::Right => (other, own),
+        };
+        self.ready.push_back(PairedCounts { t, left, right });
+    }
+
+    /// Takes the first waiting event's own count: the newest waiting
+    /// event's if it is of the same instant (still going on), else its own.
+    fn pop_waiting(&mut self) -> i64 {
+        let newest = self.waiting.back().copied();
+        match (self.waiting.pop_front(), newest) {
+            (Some((tp, _)), Some((tb, cb))) if tp == tb => cb,
+            (Some((_, own)), _) => own,
+            (None, _) => 0,
+        }
+    }
+
+    /// Releases the first waiting event with the other wheel's last count
+    /// held (0 before that wheel's first event).
+    fn release_held(&mut self) {
+        if let Some(&(tp, _)) = self.waiting.front() {
+            let own = self.pop_waiting();
+            let w = self.waiting_wheel;
+            let held = self.last[w.other()].map_or(0.0, |e| e.1 as f64);
+            self.release(tp, w, own as f64, held);
+        }
+    }
+
+    /// Declares the end of the input: every waiting event is released,
+    /// the other wheel held.
+    pub fn finish(&mut self) {
+        while self.waiting.len() > 0 {
+            self.release_held();
+        }
+    }
+
+    /// Events read but not yet taken.
+    pub fn pending(&self) -> usize {
+        self.waiting.len() + self.ready.len()
+    }
+
+    /// The next estimate, in input order, once it can be computed.
+    pub fn pop_ready(&mut self) -> Option<OdometrySample> {
+        let PairedCounts { t, left, right } = self.pop_paired()?;
+        self.odometry
+            .step_ticks(left - self.used.left, right - self.used.right);
+        self.used = PerWheel::new(left, right);
+        Some(self.odometry.sample(t))
+    }
+
+    /// Every estimate that can be computed now, in input order, to `each`:
+    /// the same as draining [`EventOdometry::pop_ready`], faster (the pose
+    /// steps taken in blocks).
+    pub fn drain_ready(&mut self, mut each: impl FnMut(OdometrySample)) {
+        with_method!(self.odometry.integrator.method(), M => self.drain_ready_as::<M>(&mut each))
+    }
+
+    fn drain_ready_as<M: StepMethod>(&mut self, each: &mut impl FnMut(OdometrySample)) {
+        let (ml, mr) = self.odometry.metres_per_tick;
+        let mut t = [0.0f64; BLOCK];
+        let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        loop {
+            let mut n = 0;
+            while n < BLOCK {
+                let Some(c) = self.ready.pop_front() else {
+                    break;
+                };
+                t[n] = c.t;
+                dl[n] = (c.left - self.used.left) * ml;
+                dr[n] = (c.right - self.used.right) * mr;
+                self.used = PerWheel::new(c.left, c.right);
+                n += 1;
+            }
+            if n == 0 {
+                return;
+            }
+            self.odometry
+                .step_block_as::<M>(&t[..n], &dl[..n], &dr[..n], each);
+        }
+    }
+
+    /// Pairs found and not yet taken.
+    pub fn ready(&self) -> usize {
+        self.ready.len()
+    }
+
+    /// The next event's time with both wheels' cumulative counts at that
+    /// instant (ticks since each wheel's first event; the other wheel's
+    /// interpolated), without stepping the pose: the pairing alone, for
+    /// calibration. Use either this or [`EventOdometry::pop_ready`].
+    pub fn pop_paired(&mut self) -> Option<PairedCounts> {
+        self.ready.pop_front()
+    }
+
+    /// The integrator underneath.
+    pub fn odometry(&self) -> &Odometry {
+        &self.odometry
+    }
+}
+
+/// Both wheels' cumulative counts at one instant (ticks since each wheel's
+/// first event; the one that did not report then interpolated or held).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairedCounts {
+    /// s.
+    pub t: f64,
+    /// Left count, ticks (fractional when interpolated).
+    pub left: f64,
+    /// Right count, ticks.
+    pub right: f64,
+}
+
+/// An event [`EventOdometry`] refused, and why: nothing of it was used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("event {index} ({wheel} wheel, t = {t} s): {reason}", wheel = wheel.name())]
+pub struct Refused {
+    /// Its place in the stream, from 0.
+    pub index: usize,
+    /// Its time, s.
+    pub t: f64,
+    /// Its wheel.
+    pub wheel: Wheel,
+    /// Why.
+    #[source]
+    pub reason: OdometryError,
+}
+
+/// [`EventOdometry`] over a stream of events: see
+/// [`EventOdometry::estimates`] and [`EventOdometry::paired_counts`].
+/// Events are read ahead until a block of estimates is ready (the pose
+/// steps are taken in blocks); what comes out is in input order, a refused
+/// event in its place.
+pub struct Drain<I, T> {
+    odometry: EventOdometry,
+    events: I,
+    /// Moves every ready estimate into the buffer.
+    fill: fn(&mut EventOdometry, &mut Vec<T>),
+    out: Vec<T>,
+    next_out: usize,
+    /// An event refused after those in `out`.
+    refused: Option<Refused>,
+    index: usize,
+    ended: bool,
+}
+
+impl<I, T> Drain<I, T> {
+    fn new(odometry: EventOdometry, events: I, fill: fn(&mut EventOdometry, &mut Vec<T>)) -> Self {
+        Self {
+            odometry,
+            events,
+            fill,
+            out: Vec::new(),
+            next_out: 0,
+            refused: None,
+            index: 0,
+            ended: false,
+        }
+    }
+}
+
+impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Copy> Iterator for Drain<I, T> {
+    type Item = Result<T, Refused>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(&x) = self.out.get(self.next_out) {
+                self.next_out += 1;
+                return Some(Ok(x));
+            }
+            self.out.clear();
+            self.next_out = 0;
+            if let Some(r) = self.refused.take() {
+                return Some(Err(r));
+            }
+            if self.ended {
+                return None;
+            }
+            // Read until a block is ready, an event is refused or the
+            // stream ends.
+            while self.odometry.ready() < BLOCK {
+                let Some((t, wheel, raw)) = self.events.next() else {
+                    self.odometry.finish();
+                    self.ended = true;
+                    break;
+                };
+                let index = self.index;
+                self.index += 1;
+                if let Err(reason) = self.odometry.push(t, wheel, raw) {
+                    self.refused = Some(Refused {
+                        index,
+                        t,
+                        wheel,
+                        reason,
+                    });
+                    break;
+                }
+            }
+            (self.fill)(&mut self.odometry, &mut self.out);
+        }
+    }
+}
+
+/// A first-in first-out queue over one `Vec` and the index of its front:
+/// its items are one slice (cheap to search and index, unlike a ring
+/// buffer's two), and the consumed front is dropped once it is at least
+/// half of the vector, so memory stays within twice the items held.
+#[derive(Debug, Clone)]
+struct Queue<T> {
+    items: Vec<T>,
+    head: usize,
+}
+
+impl<T> Default for Queue<T> {
+    fn default() -> Self {
+        Self {
+            items: Vec::new(),
+            head: 0,
+        }
+    }
+}
+
+impl<T> Queue<T> {
+    #[inline]
+    fn len(&self) -> usize {
+        self.items.len() - self.head
+    }
+
+    #[inline]
+    fn front(&self) -> Option<&T> {
+        self.items.get(self.head)
+    }
+
+    #[inline]
+    fn back(&self) -> Option<&T> {
+        if self.head < self.items.len() {
+            self.items.last()
+        } else {
+            None
+        }
+    }
+
+    #[inline]
+    fn push_back(&mut self, item: T) {
+        self.items.push(item);
+    }
+
+    #[inline]
+    fn as_mut_slice(&mut self) -> &mut [T] {
+        &mut self.items[self.head..]
+    }
+
+    #[inline]
+    fn pop_front(&mut self) -> Option<T>
+    where
+        T: Copy,
+    {
+        let item = *self.items.get(self.head)?;
+        self.head += 1;
+        if self.head == self.items.len() {
+            // Empty: start over at the front of the same allocation.
+            self.items.clear();
+            self.head = 0;
+        } else if self.head >= 64 && 2 * self.head >= self.items.len() {
+            self.items.drain(..self.head);
+            self.head = 0;
+        }
+        Some(item)
+    }
+}
