@@ -914,6 +914,7 @@ fn issue_8_stamps_lose_nothing_in_any_time_base() {
         pose_rows(&d.join("zero-poses.csv")),
     );
     assert_eq!(bag.len(), 300);
+    assert_eq!((epoch.len(), zero.len()), (300, 300));
     let mut worst: f64 = 0.0;
     for ((a, b), c) in bag.iter().zip(&epoch).zip(&zero) {
         assert_eq!(a[0], b[0], "epoch stamps written back exactly");

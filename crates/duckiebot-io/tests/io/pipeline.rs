@@ -88,6 +88,7 @@ fn event_log_matches_dead_reckoning_and_the_truth() {
         .collect();
     let expected = dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &shifted).unwrap();
     assert_eq!(rows.len(), expected.len());
+    assert_eq!(rows.len(), events.len());
     for ((row, s), e) in rows.iter().zip(&expected).zip(&events) {
         assert_eq!(row, &vec![e.t(), s.pose.x, s.pose.y, s.pose.theta]);
     }

@@ -520,7 +520,10 @@ fn issue_3_batch_equals_robots_run_one_by_one() {
     // The vectorised kinematic path.
     let spec = duckiebot::workload::batch_spec(500);
     let batch = simulate_batch(&robots, &spec).unwrap();
-    for (a, b) in batch.iter().zip(one_by_one(&robots, &spec)) {
+    let single = one_by_one(&robots, &spec);
+    assert_eq!(batch.len(), robots.len());
+    assert_eq!(single.len(), robots.len());
+    for (a, b) in batch.iter().zip(single) {
         assert!(a.pose.distance(&b.pose) < 1e-12 && (a.pose.theta - b.pose.theta).abs() < 1e-12);
         assert_eq!(a.twist, b.twist);
     }
