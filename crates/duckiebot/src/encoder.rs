@@ -298,6 +298,13 @@ impl CounterUnwrapper {
         self.total
     }
 
+    /// Reads `raw` whose count [`CounterUnwrapper::peek`] gave as `total`.
+    #[inline]
+    pub(crate) fn commit(&mut self, raw: i64, total: i64) {
+        self.total = total;
+        self.last = Some(raw);
+    }
+
     /// What [`CounterUnwrapper::push_checked`] would return for `raw`,
     /// without reading it.
     #[inline]

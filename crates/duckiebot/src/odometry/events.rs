@@ -144,10 +144,11 @@ impl EventOdometry {
         check_time(t, self.latest.unwrap_or(f64::NEG_INFINITY))?;
         let u = &mut self.unwrap[wheel];
         u.check(raw).map_err(|source| count_error(wheel, source))?;
+        let count = u.peek(raw);
         if let Some((t0, c0)) = self.last[wheel] {
-            self.odometry.speed.check(wheel, u.peek(raw) - c0, t - t0)?;
+            self.odometry.speed.check(wheel, count - c0, t - t0)?;
         }
-        let count = u.push_checked(raw);
+        u.commit(raw, count);
         let before = self.last[wheel].replace((t, count));
         self.latest = Some(t);
         if self.waiting.len() > 0 && wheel == self.waiting_wheel {

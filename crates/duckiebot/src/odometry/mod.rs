@@ -448,13 +448,15 @@ impl PairedOdometry {
             .map_err(|source| count_error(Wheel::Left, source))?;
         ur.check(right)
             .map_err(|source| count_error(Wheel::Right, source))?;
+        let (l, r) = (ul.peek(left), ur.peek(right));
         if self.odometry.speed.limit.is_finite() && self.last.0.is_finite() {
             let dt = t - self.last.0;
             let speed = self.odometry.speed;
-            speed.check(Wheel::Left, ul.peek(left) - self.last.1, dt)?;
-            speed.check(Wheel::Right, ur.peek(right) - self.last.2, dt)?;
+            speed.check(Wheel::Left, l - self.last.1, dt)?;
+            speed.check(Wheel::Right, r - self.last.2, dt)?;
         }
-        let (l, r) = (ul.push_checked(left), ur.push_checked(right));
+        ul.commit(left, l);
+        ur.commit(right, r);
         let (ml, mr) = self.odometry.metres_per_tick;
         let travel = ((l - self.last.1) as f64 * ml, (r - self.last.2) as f64 * mr);
         self.last = (t, l, r);
