@@ -154,7 +154,7 @@ impl EventOdometry {
         if self.waiting.len() > 0 && wheel == self.waiting_wheel {
             // Events of one instant all take its last count (the wheel's
             // count at that instant): set once the instant is over, and
-            // read from the newest while it lasts (see `own_count`).
+            // read from the newest while it lasts (see `pop_waiting`).
             if let Some(&(tb, cb)) = self.waiting.back()
                 && tb < t
             {
