@@ -3,7 +3,7 @@
 mod matrix;
 mod outputs;
 
-use approx::assert_abs_diff_eq;
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
@@ -371,7 +371,10 @@ fn issue_3_simulate_writes_truth_encoders_and_picture() {
     // Full duty from 0.5 s to 2.5 s: v = 0.6 (1 − e^(−5 (t − 0.5))) on the pwm model.
     let row = truth.lines().find(|l| l.starts_with("1.5,")).unwrap();
     let v: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
-    assert!((v - 0.6 * (1.0 - (-5.0f64).exp())).abs() < 1e-4, "{row}");
+    assert!(
+        abs_diff_eq!(v, 0.6 * (1.0 - (-5.0f64).exp()), epsilon = 1e-4),
+        "{row}"
+    );
     let events = std::fs::read_to_string(d.join("step/encoders.csv")).unwrap();
     assert_eq!(events.lines().next(), Some("t,wheel,ticks"));
     // 3 s at 30 Hz per wheel, and the header.
@@ -981,5 +984,8 @@ fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
     // Half duty for 1.75 s on the kinematic model: k·u·R = 27·0.5·0.0318 m/s.
     let row = truth.lines().nth(176).unwrap();
     let x: f64 = row.split(',').nth(1).unwrap().parse().unwrap();
-    assert!((x - 27.0 * 0.5 * 0.0318 * 1.75).abs() < 1e-9, "{row}");
+    assert!(
+        abs_diff_eq!(x, 27.0 * 0.5 * 0.0318 * 1.75, epsilon = 1e-9),
+        "{row}"
+    );
 }

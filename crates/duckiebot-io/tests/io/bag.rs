@@ -3,7 +3,7 @@
 //! that script computed.
 #![cfg(feature = "rosbag")]
 
-use approx::assert_abs_diff_eq;
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::Wheel;
 use duckiebot_io::log::{Encoding, Selection, decode, extract, info};
 use duckiebot_io::time::{Stamp, TimeUnit, parse_stamp};
@@ -91,7 +91,10 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
             let (t, px, py, th) = (p.t, p.pose.x, p.pose.y, p.pose.theta);
             assert_eq!((t, px, py), (stamp(&e[0]), num(&e[1]), num(&e[2])));
             // Quaternions are normalised first: equal to the last bit or two.
-            assert!((th - num(&e[3])).abs() < 1e-15, "{name}: {th}");
+            assert!(
+                abs_diff_eq!(th, num(&e[3]), epsilon = 1e-15),
+                "{name}: {th}"
+            );
         }
     }
     // Receive times: the recorder stamped every message 1.5 ms late.

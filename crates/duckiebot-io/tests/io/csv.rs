@@ -1,4 +1,4 @@
-use approx::assert_abs_diff_eq;
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::Wheel;
 use duckiebot_io::csvlog::{parse_f64, parse_i64};
 use duckiebot_io::{EncoderCsv, EncoderRow, InputError, LogFormat, Stamp, Truth};
@@ -137,7 +137,11 @@ fn truth_reads_interpolates_and_refuses_bad_time() {
     assert!((q.x - 0.5).abs() < 1e-15 && (q.y - 1.0).abs() < 1e-15);
     // From 3.0 to −3.0 the short way is through π: +0.283 rad.
     let half = 0.5 * (2.0 * std::f64::consts::PI - 6.0);
-    assert!((q.theta - (3.0 + half)).abs() < 1e-12, "{}", q.theta);
+    assert!(
+        abs_diff_eq!(q.theta, (3.0 + half), epsilon = 1e-12),
+        "{}",
+        q.theta
+    );
     assert!(t.pose_at(secs(1.5)).is_none() && t.pose_at(secs(-0.1)).is_none());
     let t = Truth::from_reader("t,x,y\n0,1,1\n".as_bytes(), Path::new("truth.csv")).unwrap();
     assert!(!t.has_heading());

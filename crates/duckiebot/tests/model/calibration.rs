@@ -1,4 +1,4 @@
-use approx::assert_abs_diff_eq;
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::calibration::{
     self, CalibrationError, Param, TruthTrack, WheelAngles, gain_trim, least_squares, two_step,
     umbmark,
@@ -144,7 +144,7 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
     .unwrap();
     assert_recovers(&c, &truth, 5e-3);
     let offset = c.get(Param::TimeOffset).unwrap().value;
-    assert!((offset - 0.9).abs() < 0.02, "offset {offset}");
+    assert!(abs_diff_eq!(offset, 0.9, epsilon = 0.02), "offset {offset}");
     // The windows set aside are the slips.
     let set_aside: Vec<&String> = c.notes.iter().filter(|n| n.contains("set aside")).collect();
     assert!(!set_aside.is_empty());
@@ -546,7 +546,11 @@ fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
         notes: Vec::new(),
     };
     let m = c.duckietown_map();
-    assert!((m.trim - 0.2 / 63.8).abs() < 1e-12, "{}", m.trim);
+    assert!(
+        abs_diff_eq!(m.trim, 0.2 / 63.8, epsilon = 1e-12),
+        "{}",
+        m.trim
+    );
     assert!((m.radius - 0.0319).abs() < 1e-12 && (m.baseline - 0.102).abs() < 1e-12);
     // Without radii estimated (gain and trim alone), the map is the robot's.
     c.estimates = vec![estimate(Param::Gain, 1.0)];

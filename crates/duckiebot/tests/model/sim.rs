@@ -1,4 +1,4 @@
-use approx::assert_abs_diff_eq;
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::*;
 use std::f64::consts::PI;
 
@@ -182,7 +182,10 @@ fn pwm_actuation_delay_holds_the_command_back() {
     }
     let v = s.sample().twist.v;
     let expected = 0.6 * (1.0 - (-5.0f64 * 0.15).exp());
-    assert!((v - expected).abs() < 1e-7, "{v} vs {expected}");
+    assert!(
+        abs_diff_eq!(v, expected, epsilon = 1e-7),
+        "{v} vs {expected}"
+    );
 }
 
 #[test]
@@ -239,9 +242,12 @@ fn integrators_converge_at_their_order() {
         "measured orders: euler {p_euler:.3}, rk4 {:.3}",
         order(Integrator::Rk4, 0.04)
     );
-    assert!((p_euler - 1.0).abs() < 0.15, "euler order {p_euler}");
+    assert!(
+        abs_diff_eq!(p_euler, 1.0, epsilon = 0.15),
+        "euler order {p_euler}"
+    );
     let p_rk4 = order(Integrator::Rk4, 0.04);
-    assert!((p_rk4 - 4.0).abs() < 0.4, "rk4 order {p_rk4}");
+    assert!(abs_diff_eq!(p_rk4, 4.0, epsilon = 0.4), "rk4 order {p_rk4}");
 }
 
 #[test]
@@ -632,5 +638,8 @@ fn issue_8_time_constants_bound_the_explicit_step() {
     }
     // The DB21M estimate's speed response is the identified 0.2 s (MODEL.md §8).
     let tau_v = ModelKind::Dynamic.time_constants(&p)[0];
-    assert!((tau_v.seconds - 0.2).abs() < 0.01, "{tau_v:?}");
+    assert!(
+        abs_diff_eq!(tau_v.seconds, 0.2, epsilon = 0.01),
+        "{tau_v:?}"
+    );
 }
