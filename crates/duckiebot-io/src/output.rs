@@ -632,42 +632,44 @@ pub fn remove_stale(path: &Path, header: &str) -> Result<Stale, OutputError> {
     }
 }
 
-/// A writer that hands its bytes to a thread of its own, so that the
-/// system's write calls overlap the work that produces the bytes (the
-/// machine has two cores; the odometry job uses one). Each `write` is one
-/// message: give it large blocks ([`crate::CsvOut`] writes 64 KiB at a time).
-/// At most eight blocks wait, so memory stays bounded.
-pub struct BackgroundWriter<W: Write + Send + 'static> {
-    tx: Option<std::sync::mpsc::SyncSender<Vec<u8>>>,
-    worker: Option<std::thread::JoinHandle<io::Result<W>>>,
+/// A thread that takes blocks of `T` from a bounded channel and ends with
+/// an `R` or the first error: what [`BackgroundWriter`] and
+/// [`crate::poseout::PoseWriter`] hand their work to. Dropped unfinished,
+/// it waits for the thread.
+pub(crate) struct Worker<T: Send + 'static, R: Send + 'static> {
+    tx: Option<std::sync::mpsc::SyncSender<T>>,
+    handle: Option<std::thread::JoinHandle<io::Result<R>>>,
 }
 
-impl<W: Write + Send + 'static> BackgroundWriter<W> {
-    /// Starts the thread that writes into `inner`.
-    pub fn new(mut inner: W) -> Self {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(8);
-        let worker = std::thread::spawn(move || {
-            for block in rx {
-                inner.write_all(&block)?;
-            }
-            inner.flush()?;
-            Ok(inner)
-        });
+impl<T: Send + 'static, R: Send + 'static> Worker<T, R> {
+    /// Starts `work` on the blocks sent, at most `depth` of them waiting.
+    pub(crate) fn spawn(
+        depth: usize,
+        work: impl FnOnce(std::sync::mpsc::Receiver<T>) -> io::Result<R> + Send + 'static,
+    ) -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<T>(depth);
         Self {
             tx: Some(tx),
-            worker: Some(worker),
+            handle: Some(std::thread::spawn(move || work(rx))),
         }
     }
 
-    /// Waits for every byte to be written; returns the inner writer or the
-    /// first write error.
-    pub fn finish(mut self) -> io::Result<W> {
-        self.stop()
+    /// Hands `block` over; if the thread has stopped, its error.
+    pub(crate) fn send(&mut self, block: T) -> io::Result<()> {
+        match self.tx.as_ref().map(|tx| tx.send(block)) {
+            Some(Ok(())) => Ok(()),
+            // The thread stopped: it failed; report its error.
+            _ => Err(self
+                .finish()
+                .err()
+                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
+        }
     }
 
-    fn stop(&mut self) -> io::Result<W> {
+    /// Ends the channel and waits for the thread's result.
+    pub(crate) fn finish(&mut self) -> io::Result<R> {
         drop(self.tx.take());
-        match self.worker.take().map(|w| w.join()) {
+        match self.handle.take().map(|h| h.join()) {
             Some(Ok(result)) => result,
             Some(Err(_)) => Err(io::Error::other("the writer thread panicked")),
             None => Err(io::Error::other("the writer was already finished")),
@@ -675,29 +677,51 @@ impl<W: Write + Send + 'static> BackgroundWriter<W> {
     }
 }
 
+impl<T: Send + 'static, R: Send + 'static> Drop for Worker<T, R> {
+    fn drop(&mut self) {
+        if self.handle.is_some() {
+            let _ = self.finish();
+        }
+    }
+}
+
+/// A writer that hands its bytes to a thread of its own, so that the
+/// system's write calls overlap the work that produces the bytes (the
+/// machine has two cores; the odometry job uses one). Each `write` is one
+/// message: give it large blocks ([`crate::CsvOut`] writes 64 KiB at a time).
+/// At most eight blocks wait, so memory stays bounded.
+pub struct BackgroundWriter<W: Write + Send + 'static>(Worker<Vec<u8>, W>);
+
+impl<W: Write + Send + 'static> BackgroundWriter<W> {
+    /// Starts the thread that writes into `inner`.
+    pub fn new(mut inner: W) -> Self {
+        Self(Worker::spawn(
+            8,
+            move |rx: std::sync::mpsc::Receiver<Vec<u8>>| {
+                for block in rx {
+                    inner.write_all(&block)?;
+                }
+                inner.flush()?;
+                Ok(inner)
+            },
+        ))
+    }
+
+    /// Waits for every byte to be written; returns the inner writer or the
+    /// first write error.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.0.finish()
+    }
+}
+
 impl<W: Write + Send + 'static> Write for BackgroundWriter<W> {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let sent = self.tx.as_ref().map(|tx| tx.send(buf.to_vec()));
-        match sent {
-            Some(Ok(())) => Ok(buf.len()),
-            // The thread stopped: it failed; report its error.
-            _ => Err(self
-                .stop()
-                .err()
-                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
-        }
+        self.0.send(buf.to_vec())?;
+        Ok(buf.len())
     }
 
     /// Does not wait for the thread (see [`BackgroundWriter::finish`]).
     fn flush(&mut self) -> io::Result<()> {
         Ok(())
-    }
-}
-
-impl<W: Write + Send + 'static> Drop for BackgroundWriter<W> {
-    fn drop(&mut self) {
-        if self.worker.is_some() {
-            let _ = self.stop();
-        }
     }
 }

@@ -4,12 +4,12 @@
 //! are those of [`CsvOut`]'s [`PoseSink`] rows.
 
 use crate::csvout::CsvOut;
+use crate::output::Worker;
 use crate::pipeline::PoseSink;
 use crate::time::Stamp;
 use duckiebot::{Covariance3, OdometrySample};
 use std::io::{self, Write};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::thread::JoinHandle;
+use std::sync::mpsc::Receiver;
 
 /// Rows handed over at a time.
 const BLOCK: usize = 4096;
@@ -26,43 +26,23 @@ struct Row {
 /// module. [`PoseWriter::finish`] waits for every row.
 pub struct PoseWriter<W: Write + Send + 'static> {
     block: Vec<Row>,
-    tx: Option<SyncSender<Vec<Row>>>,
-    worker: Option<JoinHandle<io::Result<W>>>,
+    worker: Worker<Vec<Row>, W>,
 }
 
 impl<W: Write + Send + 'static> PoseWriter<W> {
     /// Starts writing `header` and then the rows into `inner`.
     pub fn new(inner: W, header: &str) -> Self {
-        let (tx, rx) = sync_channel::<Vec<Row>>(4);
         let header = header.to_owned();
-        let worker = std::thread::spawn(move || write_rows(inner, &header, rx));
         Self {
             block: Vec::with_capacity(BLOCK),
-            tx: Some(tx),
-            worker: Some(worker),
+            worker: Worker::spawn(4, move |rx| write_rows(inner, &header, rx)),
         }
     }
 
-    /// Hands the rows gathered so far to the thread; an error is the
-    /// thread's (it stopped at a write that failed).
+    /// Hands the rows gathered so far to the thread.
     fn send(&mut self) -> io::Result<()> {
         let block = std::mem::replace(&mut self.block, Vec::with_capacity(BLOCK));
-        match self.tx.as_ref().map(|tx| tx.send(block)) {
-            Some(Ok(())) => Ok(()),
-            _ => Err(self
-                .stop()
-                .err()
-                .unwrap_or_else(|| io::Error::other("the writer thread stopped"))),
-        }
-    }
-
-    fn stop(&mut self) -> io::Result<W> {
-        drop(self.tx.take());
-        match self.worker.take().map(JoinHandle::join) {
-            Some(Ok(result)) => result,
-            Some(Err(_)) => Err(io::Error::other("the writer thread panicked")),
-            None => Err(io::Error::other("the writer was already finished")),
-        }
+        self.worker.send(block)
     }
 
     /// Writes the rest, waits for the thread and returns the writer.
@@ -70,7 +50,7 @@ impl<W: Write + Send + 'static> PoseWriter<W> {
         if !self.block.is_empty() {
             self.send()?;
         }
-        self.stop()
+        self.worker.finish()
     }
 }
 
@@ -102,13 +82,5 @@ impl<W: Write + Send + 'static> PoseSink for PoseWriter<W> {
             self.send()?;
         }
         Ok(())
-    }
-}
-
-impl<W: Write + Send + 'static> Drop for PoseWriter<W> {
-    fn drop(&mut self) {
-        if self.worker.is_some() {
-            let _ = self.stop();
-        }
     }
 }
