@@ -374,7 +374,7 @@ pub(crate) fn refused(
         (
             OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
             LogFormat::Paired,
-        ) => wheel,
+        ) => wheel.name(),
         (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
         _ => "t",
     };

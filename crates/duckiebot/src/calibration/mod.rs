@@ -334,15 +334,8 @@ impl WheelAngles {
                 .into_iter()
                 .enumerate()
             {
-                u[k].check(raw).map_err(|source| {
-                    (
-                        i,
-                        OdometryError::Count {
-                            wheel: wheel.name(),
-                            source,
-                        },
-                    )
-                })?;
+                u[k].check(raw)
+                    .map_err(|source| (i, OdometryError::Count { wheel, source }))?;
                 counts[k] = u[k].peek(raw);
                 if let Some((t0, before)) = previous {
                     speed

@@ -12,9 +12,9 @@ use crate::integrate::{
     with_method,
 };
 use crate::params::RobotParams;
+use crate::pose::Pose2;
 
 mod events;
-use crate::pose::Pose2;
 pub use events::{Drain, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused};
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
@@ -38,7 +38,7 @@ pub enum OdometryError {
     #[error("{wheel} wheel: {source}")]
     Count {
         /// Which wheel.
-        wheel: &'static str,
+        wheel: Wheel,
         /// What was wrong.
         source: CountOutOfRange,
     },
@@ -49,7 +49,7 @@ pub enum OdometryError {
     )]
     ImplausibleSpeed {
         /// Which wheel.
-        wheel: &'static str,
+        wheel: Wheel,
         /// The change of count.
         ticks: i64,
         /// Over this time, s.
@@ -95,7 +95,7 @@ impl SpeedCheck {
     #[cold]
     fn error(&self, wheel: Wheel, ticks: i64, seconds: f64) -> OdometryError {
         OdometryError::ImplausibleSpeed {
-            wheel: wheel.name(),
+            wheel,
             ticks,
             seconds,
             speed: ticks.unsigned_abs() as f64 * self.alpha / seconds.max(1e-9),
@@ -373,10 +373,7 @@ fn time_error(t: f64, previous: f64) -> OdometryError {
 
 #[cold]
 fn count_error(wheel: Wheel, source: CountOutOfRange) -> OdometryError {
-    OdometryError::Count {
-        wheel: wheel.name(),
-        source,
-    }
+    OdometryError::Count { wheel, source }
 }
 
 /// Odometry from cumulative counts of both wheels sampled at the same

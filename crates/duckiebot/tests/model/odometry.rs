@@ -198,7 +198,10 @@ fn event_odometry_refuses_time_going_backwards() {
     );
     assert!(matches!(
         odo.push(1.1, Wheel::Right, 1 << 40),
-        Err(OdometryError::Count { wheel: "right", .. })
+        Err(OdometryError::Count {
+            wheel: Wheel::Right,
+            ..
+        })
     ));
     assert_eq!(odo.pending(), 1);
 }
@@ -337,7 +340,10 @@ fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
     paired.push(0.1, 50_010, 50_010).unwrap();
     assert!(matches!(
         paired.push(0.2, 0, 50_020),
-        Err(duckiebot::OdometryError::ImplausibleSpeed { wheel: "left", .. })
+        Err(duckiebot::OdometryError::ImplausibleSpeed {
+            wheel: Wheel::Left,
+            ..
+        })
     ));
     assert_eq!(paired.push(0.2, 50_020, 50_020).unwrap().pose.theta, 0.0);
     // Off by default: the library does what it is told.
