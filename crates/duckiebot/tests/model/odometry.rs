@@ -386,6 +386,29 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
         .collect();
     assert_eq!(counts.len(), 4);
     assert_eq!((counts[3].left, counts[3].right), (135.0, 135.0));
+    // By hand: the first left event precedes the right counter's zero; the
+    // right at 0.01 s reads the left at 1 % of its 135 ticks; the left at
+    // 1 s reads the right at (1 − 0.01)/(1.01 − 0.01) of its; the last
+    // right event holds the left at 135.
+    let by_hand = [
+        (0.0, 0.0, 0.0),
+        (0.01, 1.35, 0.0),
+        (1.0, 135.0, 133.65),
+        (1.01, 135.0, 135.0),
+    ];
+    for (c, (t, l, r)) in counts.iter().zip(by_hand) {
+        assert_eq!(c.t, t);
+        assert_abs_diff_eq!(c.left, l, epsilon = 1e-12);
+        assert_abs_diff_eq!(c.right, r, epsilon = 1e-12);
+    }
+    // The estimates are those counts stepped by the reference pose step.
+    let (ml, mr) = p.metres_per_tick();
+    let mut q = Pose2::default();
+    for w in counts.windows(2) {
+        let (dl, dr) = ((w[1].left - w[0].left) * ml, (w[1].right - w[0].right) * mr);
+        q = PoseStep::Exact.apply(q, 0.5 * (dl + dr), (dr - dl) / p.baseline());
+    }
+    assert_abs_diff_eq!(last.pose, q, epsilon = 1e-12);
     // PairedOdometry::for_robot is the exact step at the robot's counter.
     let mut paired = PairedOdometry::for_robot(&p);
     paired.push(0.0, 0, 0).unwrap();
