@@ -69,13 +69,14 @@ pub struct EventOdometry {
     unwrap: PerWheel<CounterUnwrapper>,
     /// Each wheel's last event: time and unwrapped count.
     last: PerWheel<Option<(f64, i64)>>,
-    /// Events waiting for the other wheel's next one, in input order: all
+    /// Events read and not yet taken, in input order: the pairs found,
+    /// then the last `waiting` events, which wait for the other wheel's next
+    /// one (their own count set, the other's not yet known). Those are all
     /// of one wheel (`waiting_wheel`), since an event of the other releases
-    /// them; time and own count.
-    waiting: Queue<(f64, i64)>,
+    /// them, and nothing after them is found before they are.
+    pending: Queue<PairedCounts>,
+    waiting: usize,
     waiting_wheel: Wheel,
-    /// Pairs found, not yet taken.
-    ready: Queue<PairedCounts>,
     /// Counts (ticks, fractional) used at the last released estimate.
     used: PerWheel<f64>,
     latest: Option<f64>,
@@ -91,9 +92,9 @@ impl EventOdometry {
             max_gap,
             unwrap: PerWheel::both(CounterUnwrapper::new(counter_bits)),
             last: PerWheel::default(),
-            waiting: Queue::default(),
+            pending: Queue::default(),
+            waiting: 0,
             waiting_wheel: Wheel::Left,
-            ready: Queue::default(),
             used: PerWheel::default(),
             latest: None,
         }
@@ -118,9 +119,7 @@ impl EventOdometry {
     where
         I: IntoIterator<Item = (f64, Wheel, i64)>,
     {
-        Drain::new(self, events.into_iter(), |odo, out| {
-            odo.drain_ready(|s| out.push(s))
-        })
+        Drain::new(self, events.into_iter())
     }
 
     /// Both wheels' counts at each accepted event's instant (see
@@ -130,9 +129,7 @@ impl EventOdometry {
     where
         I: IntoIterator<Item = (f64, Wheel, i64)>,
     {
-        Drain::new(self, events.into_iter(), |odo, out| {
-            out.extend(std::iter::from_fn(|| odo.pop_paired()))
-        })
+        Drain::new(self, events.into_iter())
     }
 
     /// Reads one event: time `t` (s, never earlier than the previous event of
@@ -151,56 +148,74 @@ impl EventOdometry {
         u.commit(raw, count);
         let before = self.last[wheel].replace((t, count));
         self.latest = Some(t);
-        if self.waiting.len() > 0 && wheel == self.waiting_wheel {
-            // Events of one instant all take its last count (the wheel's
-            // count at that instant): set once the instant is over, and
-            // read from the newest while it lasts (see `pop_waiting`).
-            if let Some(&(tb, cb)) = self.waiting.back()
-                && tb < t
-            {
-                for e in self.waiting.as_mut_slice().iter_mut().rev() {
-                    if e.0 != tb {
-                        break;
-                    }
-                    e.1 = cb;
-                }
-            }
-        } else {
-            // The other wheel's next event: every waiting event is read at
-            // its instant between that wheel's last event and this one.
-            while let Some((tp, own)) = self.pop_waiting() {
-                let other = if t == tp {
-                    count as f64
-                } else {
-                    match before {
-                        None => 0.0, // before this wheel's first event
-                        Some((t0, c0)) if t0 == tp => c0 as f64,
-                        Some((t0, c0)) => {
-                            let w = (tp - t0) / (t - t0);
-                            c0 as f64 + w * (count - c0) as f64
+        if self.waiting > 0 {
+            let w = self.waiting_wheel;
+            let run = self.pending.last_mut(self.waiting);
+            let newest = run[run.len() - 1];
+            let (tb, cb) = (newest.t, newest[w]);
+            if wheel == w {
+                // Events of one instant all take its last count (the wheel's
+                // count at that instant): set once the instant is over, and
+                // read from the newest while it lasts (see `own_count`).
+                if tb < t {
+                    for e in run.iter_mut().rev() {
+                        if e.t != tb {
+                            break;
                         }
+                        e[w] = cb;
                     }
-                };
-                self.release(tp, self.waiting_wheel, own as f64, other);
+                }
+            } else {
+                // The other wheel's next event: every waiting event is read
+                // at its instant between that wheel's last event and this.
+                for e in run {
+                    let tp = e.t;
+                    if tp == tb {
+                        e[w] = cb;
+                    }
+                    e[wheel] = if t == tp {
+                        count as f64
+                    } else {
+                        match before {
+                            None => 0.0, // before this wheel's first event
+                            Some((t0, c0)) if t0 == tp => c0 as f64,
+                            Some((t0, c0)) => {
+                                let f = (tp - t0) / (t - t0);
+                                c0 as f64 + f * (count - c0) as f64
+                            }
+                        }
+                    };
+                }
+                self.waiting = 0;
             }
         }
         // This event: its other wheel's count now if known (reported at
         // this instant, or held), else it waits for that wheel's next.
+        let mut pair = PairedCounts {
+            t,
+            left: 0.0,
+            right: 0.0,
+        };
+        pair[wheel] = count as f64;
         let other = self.last[wheel.other()];
         match other {
             Some((t0, c0)) if t0 == t || self.pairing == Pairing::Hold => {
-                self.release(t, wheel, count as f64, c0 as f64);
+                // (Nothing waits then: an event of the other wheel at `t`
+                // released the waiting ones, and Hold waits for nothing.)
+                pair[wheel.other()] = c0 as f64;
             }
-            None if self.pairing == Pairing::Hold => self.release(t, wheel, count as f64, 0.0),
+            None if self.pairing == Pairing::Hold => {}
             _ => {
-                self.waiting.push_back((t, count));
+                self.waiting += 1;
                 self.waiting_wheel = wheel;
             }
         }
+        self.pending.push_back(pair);
         // A wheel silent for longer than max_gap, or too many waiting: the
         // oldest are taken with the other wheel's count held.
-        while let Some(&(tp, _)) = self.waiting.front() {
-            if t - tp > self.max_gap || self.waiting.len() > MAX_PENDING {
+        while self.waiting > 0 {
+            let tp = self.pending.last_mut(self.waiting)[0].t;
+            if t - tp > self.max_gap || self.waiting > MAX_PENDING {
                 self.release_held();
             } else {
                 break;
@@ -209,46 +224,33 @@ impl EventOdometry {
         Ok(())
     }
 
-    /// Queues the pair of an event of `wheel` at `t`: its own count and the
-    /// other wheel's.
-    #[inline]
-    fn release(&mut self, t: f64, wheel: Wheel, own: f64, other: f64) {
-        let (left, right) = match wheel {
-            Wheel::Left => (own, other),
-            Wheel::Right => (other, own),
-        };
-        self.ready.push_back(PairedCounts { t, left, right });
-    }
-
-    /// Takes the first waiting event: its time and own count, the newest
-    /// waiting event's if it is of the same instant (still going on).
-    fn pop_waiting(&mut self) -> Option<(f64, i64)> {
-        let (tb, cb) = *self.waiting.back()?;
-        let (tp, own) = self.waiting.pop_front()?;
-        Some((tp, if tp == tb { cb } else { own }))
-    }
-
     /// Releases the first waiting event with the other wheel's last count
-    /// held (0 before that wheel's first event).
+    /// held (0 before that wheel's first event); its own count is the
+    /// newest waiting event's if it is of the same instant (still going on).
     fn release_held(&mut self) {
-        if let Some((tp, own)) = self.pop_waiting() {
-            let w = self.waiting_wheel;
-            let held = self.last[w.other()].map_or(0.0, |e| e.1 as f64);
-            self.release(tp, w, own as f64, held);
+        let w = self.waiting_wheel;
+        let held = self.last[w.other()].map_or(0.0, |e| e.1 as f64);
+        let run = self.pending.last_mut(self.waiting);
+        let newest = run[run.len() - 1];
+        let e = &mut run[0];
+        if e.t == newest.t {
+            e[w] = newest[w];
         }
+        e[w.other()] = held;
+        self.waiting -= 1;
     }
 
     /// Declares the end of the input: every waiting event is released,
     /// the other wheel held.
     pub fn finish(&mut self) {
-        while self.waiting.len() > 0 {
+        while self.waiting > 0 {
             self.release_held();
         }
     }
 
     /// Events read but not yet taken.
     pub fn pending(&self) -> usize {
-        self.waiting.len() + self.ready.len()
+        self.pending.len()
     }
 
     /// The next estimate, in input order, once it can be computed.
@@ -274,7 +276,7 @@ impl EventOdometry {
         loop {
             let mut n = 0;
             while n < BLOCK {
-                let Some(c) = self.ready.pop_front() else {
+                let Some(c) = self.pop_paired() else {
                     break;
                 };
                 t[n] = c.t;
@@ -293,7 +295,7 @@ impl EventOdometry {
 
     /// Pairs found and not yet taken.
     pub fn ready(&self) -> usize {
-        self.ready.len()
+        self.pending.len() - self.waiting
     }
 
     /// The next event's time with both wheels' cumulative counts at that
@@ -301,7 +303,10 @@ impl EventOdometry {
     /// interpolated), without stepping the pose: the pairing alone, for
     /// calibration. Use either this or [`EventOdometry::pop_ready`].
     pub fn pop_paired(&mut self) -> Option<PairedCounts> {
-        self.ready.pop_front()
+        if self.ready() == 0 {
+            return None;
+        }
+        self.pending.pop_front()
     }
 
     /// The integrator underneath.
@@ -322,6 +327,28 @@ pub struct PairedCounts {
     pub right: f64,
 }
 
+impl std::ops::Index<Wheel> for PairedCounts {
+    type Output = f64;
+
+    #[inline]
+    fn index(&self, wheel: Wheel) -> &f64 {
+        match wheel {
+            Wheel::Left => &self.left,
+            Wheel::Right => &self.right,
+        }
+    }
+}
+
+impl std::ops::IndexMut<Wheel> for PairedCounts {
+    #[inline]
+    fn index_mut(&mut self, wheel: Wheel) -> &mut f64 {
+        match wheel {
+            Wheel::Left => &mut self.left,
+            Wheel::Right => &mut self.right,
+        }
+    }
+}
+
 /// An event [`EventOdometry`] refused, and why: nothing of it was used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("event {index} ({wheel} wheel, t = {t} s): {reason}", wheel = wheel.name())]
@@ -337,16 +364,45 @@ pub struct Refused {
     pub reason: OdometryError,
 }
 
+/// What a [`Drain`] yields: an estimate ([`OdometrySample`]) or the
+/// pairing alone ([`PairedCounts`]).
+pub trait Drained: Copy + sealed::Sealed {
+    /// Takes every item ready now, in input order, to `each`.
+    #[doc(hidden)]
+    fn take_ready(odometry: &mut EventOdometry, each: &mut impl FnMut(Self));
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for super::OdometrySample {}
+    impl Sealed for super::PairedCounts {}
+}
+
+impl Drained for OdometrySample {
+    #[inline]
+    fn take_ready(odometry: &mut EventOdometry, each: &mut impl FnMut(Self)) {
+        odometry.drain_ready(each)
+    }
+}
+
+impl Drained for PairedCounts {
+    #[inline]
+    fn take_ready(odometry: &mut EventOdometry, each: &mut impl FnMut(Self)) {
+        while let Some(c) = odometry.pop_paired() {
+            each(c)
+        }
+    }
+}
+
 /// [`EventOdometry`] over a stream of events: see
 /// [`EventOdometry::estimates`] and [`EventOdometry::paired_counts`].
 /// Events are read ahead until a block of estimates is ready (the pose
 /// steps are taken in blocks); what comes out is in input order, a refused
-/// event in its place.
+/// event in its place. Consumed whole (`for_each`, `fold`, `collect`,
+/// `last`, ...) it hands each item straight on, without a buffer.
 pub struct Drain<I, T> {
     odometry: EventOdometry,
     events: I,
-    /// Moves every ready estimate into the buffer.
-    fill: fn(&mut EventOdometry, &mut Vec<T>),
     out: Vec<T>,
     next_out: usize,
     /// An event refused after those in `out`.
@@ -355,12 +411,11 @@ pub struct Drain<I, T> {
     ended: bool,
 }
 
-impl<I, T> Drain<I, T> {
-    fn new(odometry: EventOdometry, events: I, fill: fn(&mut EventOdometry, &mut Vec<T>)) -> Self {
+impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Drained> Drain<I, T> {
+    fn new(odometry: EventOdometry, events: I) -> Self {
         Self {
             odometry,
             events,
-            fill,
             out: Vec::new(),
             next_out: 0,
             refused: None,
@@ -368,9 +423,33 @@ impl<I, T> Drain<I, T> {
             ended: false,
         }
     }
+
+    /// Reads events until a block is ready, an event is refused (kept in
+    /// `refused`) or the stream ends.
+    #[inline]
+    fn read_ahead(&mut self) {
+        while self.odometry.ready() < BLOCK {
+            let Some((t, wheel, raw)) = self.events.next() else {
+                self.odometry.finish();
+                self.ended = true;
+                return;
+            };
+            let index = self.index;
+            self.index += 1;
+            if let Err(reason) = self.odometry.push(t, wheel, raw) {
+                self.refused = Some(Refused {
+                    index,
+                    t,
+                    wheel,
+                    reason,
+                });
+                return;
+            }
+        }
+    }
 }
 
-impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Copy> Iterator for Drain<I, T> {
+impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Drained> Iterator for Drain<I, T> {
     type Item = Result<T, Refused>;
 
     fn next(&mut self) -> Option<Self::Item> {
@@ -387,28 +466,33 @@ impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Copy> Iterator for Drain<I, T> {
             if self.ended {
                 return None;
             }
-            // Read until a block is ready, an event is refused or the
-            // stream ends.
-            while self.odometry.ready() < BLOCK {
-                let Some((t, wheel, raw)) = self.events.next() else {
-                    self.odometry.finish();
-                    self.ended = true;
-                    break;
-                };
-                let index = self.index;
-                self.index += 1;
-                if let Err(reason) = self.odometry.push(t, wheel, raw) {
-                    self.refused = Some(Refused {
-                        index,
-                        t,
-                        wheel,
-                        reason,
-                    });
-                    break;
-                }
-            }
-            (self.fill)(&mut self.odometry, &mut self.out);
+            self.read_ahead();
+            let out = &mut self.out;
+            T::take_ready(&mut self.odometry, &mut |x| out.push(x));
         }
+    }
+
+    fn fold<B, F>(mut self, init: B, mut f: F) -> B
+    where
+        F: FnMut(B, Self::Item) -> B,
+    {
+        // What `next` has buffered first, then block by block.
+        let mut acc = Some(init);
+        let mut give = |x: Self::Item| acc = acc.take().map(|a| f(a, x));
+        for &x in &self.out[self.next_out..] {
+            give(Ok(x));
+        }
+        loop {
+            if let Some(r) = self.refused.take() {
+                give(Err(r));
+            }
+            if self.ended {
+                break;
+            }
+            self.read_ahead();
+            T::take_ready(&mut self.odometry, &mut |x| give(Ok(x)));
+        }
+        acc.expect("set after every call")
     }
 }
 
@@ -439,27 +523,15 @@ impl<T> Queue<T> {
     }
 
     #[inline]
-    fn front(&self) -> Option<&T> {
-        self.items.get(self.head)
-    }
-
-    #[inline]
-    fn back(&self) -> Option<&T> {
-        if self.head < self.items.len() {
-            self.items.last()
-        } else {
-            None
-        }
-    }
-
-    #[inline]
     fn push_back(&mut self, item: T) {
         self.items.push(item);
     }
 
+    /// The last `n` items (`n` at most `len`).
     #[inline]
-    fn as_mut_slice(&mut self) -> &mut [T] {
-        &mut self.items[self.head..]
+    fn last_mut(&mut self, n: usize) -> &mut [T] {
+        let from = self.items.len() - n;
+        &mut self.items[from..]
     }
 
     #[inline]

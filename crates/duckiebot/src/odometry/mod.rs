@@ -15,7 +15,9 @@ use crate::params::RobotParams;
 use crate::pose::Pose2;
 
 mod events;
-pub use events::{Drain, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused};
+pub use events::{
+    Drain, Drained, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused,
+};
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -353,6 +353,43 @@ fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
 }
 
 #[test]
+fn issue_9_estimates_consumed_whole_match_those_taken_one_by_one() {
+    // `for_each`/`fold`/`last` hand estimates on without a buffer; `next`
+    // takes them from one. Both must give the same items in the same
+    // places, refused events included, whatever was taken before.
+    let p = RobotParams::db21m();
+    let mut events: Vec<(f64, Wheel, i64)> = (0..600)
+        .map(|k| {
+            let w = if k % 2 == 0 {
+                Wheel::Left
+            } else {
+                Wheel::Right
+            };
+            (k as f64 * 0.02, w, (k / 2) as i64 * (3 + k % 3) as i64)
+        })
+        .collect();
+    events[5].0 = -1.0; // backwards: refused
+    events[300].2 = 1 << 40; // beyond a 32-bit counter: refused
+    events.push((f64::INFINITY, Wheel::Left, 0)); // not finite: refused, last
+    let one_by_one: Vec<_> = EventOdometry::for_robot(&p)
+        .estimates(events.iter().copied())
+        .collect();
+    assert_eq!(one_by_one.len(), events.len());
+    assert_eq!(one_by_one.iter().filter(|r| r.is_err()).count(), 3);
+    for taken in [0, 1, 4, 5, 6, 255, 256, 257, 599, 601] {
+        let mut drain = EventOdometry::for_robot(&p).estimates(events.iter().copied());
+        let mut got: Vec<_> = drain.by_ref().take(taken).collect();
+        drain.for_each(|r| got.push(r));
+        assert_eq!(got, one_by_one, "after {taken} taken one by one");
+    }
+    let last = EventOdometry::for_robot(&p)
+        .estimates(events.iter().copied())
+        .filter_map(Result::ok)
+        .last();
+    assert_eq!(last, one_by_one.iter().rev().find_map(|r| r.clone().ok()));
+}
+
+#[test]
 fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
     let p = RobotParams::db21m();
     let events = [
@@ -494,10 +531,20 @@ proptest! {
             0.5,
         );
         let got: Vec<(f64, f64, f64)> = odo
+            .clone()
             .paired_counts(events.iter().copied())
             .map(|c| c.map(|c| (c.t, c.left, c.right)).unwrap())
             .collect();
         let want = reference_pairing(&events, pairing, 0.5);
-        prop_assert_eq!(got, want, "{:?}", events);
+        prop_assert_eq!(&got, &want, "{:?}", events);
+        // Consumed whole (`fold`), after a few taken one by one: the same.
+        let mut drain = odo.paired_counts(events.iter().copied());
+        let mut folded: Vec<(f64, f64, f64)> = drain
+            .by_ref()
+            .take(3)
+            .map(|c| c.map(|c| (c.t, c.left, c.right)).unwrap())
+            .collect();
+        drain.for_each(|c| folded.push(c.map(|c| (c.t, c.left, c.right)).unwrap()));
+        prop_assert_eq!(folded, want, "{:?}", events);
     }
 }
