@@ -497,10 +497,11 @@ impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Drained> Iterator for Drain<I, T>
 }
 
 /// A first-in first-out queue over one `Vec` and the index of its front
-/// (no ring-buffer wrap on every access: 3.6 % fewer instructions for the
-/// whole of event odometry than `VecDeque`, by callgrind); the consumed
-/// front is dropped once it is at least half of the vector, so memory stays
-/// within twice the items held.
+/// (no ring-buffer wrap on every access: fewer instructions for the whole
+/// of event odometry than `VecDeque`, by callgrind). The consumed front is
+/// dropped when the vector is full and it is at least half of it (instead
+/// of growing), so memory stays within twice the most items held, and
+/// taking a block off the front moves nothing.
 #[derive(Debug, Clone)]
 struct Queue<T> {
     items: Vec<T>,
@@ -524,6 +525,10 @@ impl<T> Queue<T> {
 
     #[inline]
     fn push_back(&mut self, item: T) {
+        if self.items.len() == self.items.capacity() && 2 * self.head >= self.items.len() {
+            self.items.drain(..self.head);
+            self.head = 0;
+        }
         self.items.push(item);
     }
 
@@ -544,9 +549,6 @@ impl<T> Queue<T> {
         if self.head == self.items.len() {
             // Empty: start over at the front of the same allocation.
             self.items.clear();
-            self.head = 0;
-        } else if self.head >= 64 && 2 * self.head >= self.items.len() {
-            self.items.drain(..self.head);
             self.head = 0;
         }
         Some(item)
