@@ -500,8 +500,9 @@ impl<I: Iterator<Item = (f64, Wheel, i64)>, T: Drained> Iterator for Drain<I, T>
 /// (no ring-buffer wrap on every access: fewer instructions for the whole
 /// of event odometry than `VecDeque`, by callgrind). The consumed front is
 /// dropped when the vector is full and it is at least half of it (instead
-/// of growing), so memory stays within twice the most items held, and
-/// taking a block off the front moves nothing.
+/// of growing): the vector grows only when more than half of it is held,
+/// so it stays within four times the most items held at once, and taking a
+/// block off the front moves nothing.
 #[derive(Debug, Clone)]
 struct Queue<T> {
     items: Vec<T>,
