@@ -44,15 +44,42 @@ enum Method {
         /// Ground truth t,x,y[,theta] (or qz,qw; or a bag or MCAP file with a pose topic).
         #[arg(long)]
         truth: PathBuf,
-        /// Estimate the clock offset between the logs (truth − encoders).
-        #[arg(long)]
+        /// The clock offset, s (truth time − encoder time), when known
+        /// (0 for simulated logs); by default it is estimated, within
+        /// ±--max-offset.
+        #[arg(
+            long,
+            alias = "offset",
+            allow_negative_numbers = true,
+            value_name = "S"
+        )]
+        time_offset: Option<f64>,
+        /// (The default; kept for old scripts.)
+        #[arg(long, hide = true, conflicts_with = "time_offset")]
         estimate_offset: bool,
-        /// A known clock offset, s (truth time − encoder time).
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        offset: f64,
-        /// Window length, s.
-        #[arg(long, default_value_t = 1.0)]
-        window: f64,
+        /// How far to search for the clock offset, s.
+        #[arg(long, default_value_t = 2.0, value_name = "S")]
+        max_offset: f64,
+        /// The tracked point in the robot's frame, m forward and left of
+        /// the axle midpoint (e.g. 0.03,-0.01), when known; by default it is
+        /// estimated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 2,
+            allow_negative_numbers = true,
+            value_name = "X,Y"
+        )]
+        marker: Option<Vec<f64>>,
+        /// A window closes after this much travel, m…
+        #[arg(long, default_value_t = 0.15, value_name = "M")]
+        travel: f64,
+        /// … or this much turn, rad …
+        #[arg(long, default_value_t = 0.5, value_name = "RAD")]
+        turn: f64,
+        /// … or this long, s.
+        #[arg(long, alias = "window", default_value_t = 3.0, value_name = "S")]
+        max_window: f64,
     },
     /// UMBmark return errors (direction,x,y) → E_d, E_b, corrected radii and baseline.
     Umbmark {
@@ -169,14 +196,24 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
         Method::LeastSquares {
             encoders,
             truth,
-            estimate_offset,
-            offset,
-            window,
+            time_offset,
+            estimate_offset: _,
+            max_offset,
+            marker,
+            travel,
+            turn,
+            max_window,
         } => {
             let opt = least_squares::Options {
-                window: finite("window", *window)?,
-                estimate_offset: *estimate_offset,
-                offset: finite("offset", *offset)?,
+                offset: time_offset.map(|o| finite("time-offset", o)).transpose()?,
+                max_offset: finite("max-offset", *max_offset)?,
+                marker: match marker.as_deref() {
+                    Some([x, y]) => Some((finite("marker", *x)?, finite("marker", *y)?)),
+                    _ => None,
+                },
+                travel: finite("travel", *travel)?,
+                turn: finite("turn", *turn)?,
+                max_window: finite("max-window", *max_window)?,
                 ..least_squares::Options::default()
             };
             let (angles, origin) = angles(encoders, args, &robot)?;
@@ -271,6 +308,20 @@ fn to_json(c: &Calibration) -> Value {
         obj.insert("residual_unit".into(), json!(c.residual_unit));
     }
     obj.insert("notes".into(), json!(c.notes));
+    let set_aside: Vec<Value> = c
+        .set_aside
+        .iter()
+        .map(|a| {
+            json!({
+                "start": a.t0,
+                "end": a.t1,
+                "windows": a.windows,
+                "extra_turn": a.turn,
+                "slip": a.is_slip(),
+            })
+        })
+        .collect();
+    obj.insert("set_aside".into(), json!(set_aside));
     Value::Object(obj)
 }
 

@@ -61,7 +61,8 @@ impl CalibrationPage<'_> {
         html += "</table><p>Least-squares standard errors: ";
         for e in &self.least_squares.estimates {
             if let Some(s) = e.stderr {
-                html += &format!("{} ± {:.2e} m; ", e.key(), s);
+                let unit = if e.unit == "1" { "" } else { e.unit };
+                html += &format!("{} ± {:.2e} {unit}; ", e.key(), s);
             }
         }
         html += &format!(

@@ -13,16 +13,13 @@ fn least_squares(c: &mut Criterion) {
     g.sample_size(10);
     g.warm_up_time(Duration::from_millis(500));
     g.measurement_time(Duration::from_secs(5));
-    let opt = Options {
-        estimate_offset: true,
-        ..Options::default()
-    };
+    let opt = Options::default();
     g.bench_function("least_squares/10min_with_offset", |b| {
         b.iter(|| calibrate(&nominal, black_box(&angles), &truth, &opt).unwrap())
     });
     g.bench_function("least_squares/10min_known_offset", |b| {
         let opt = Options {
-            offset: 0.9,
+            offset: Some(0.9),
             ..Options::default()
         };
         b.iter(|| calibrate(&nominal, black_box(&angles), &truth, &opt).unwrap())

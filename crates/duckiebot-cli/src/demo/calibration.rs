@@ -67,13 +67,14 @@ pub(super) fn run(
     )
     .map_err(|(_, e)| fail("encoder log", e.to_string()))?;
     let track = TruthTrack::from_samples(&rec.truth, false);
-    let ls = least_squares::calibrate(
-        believed,
-        &angles,
-        &track,
-        &least_squares::Options::default(),
-    )
-    .map_err(|e| fail("least squares", e.to_string()))?;
+    // The simulator's truth: the axle midpoint, on the encoders' clock.
+    let known = least_squares::Options {
+        offset: Some(0.0),
+        marker: Some((0.0, 0.0)),
+        ..least_squares::Options::default()
+    };
+    let ls = least_squares::calibrate(believed, &angles, &track, &known)
+        .map_err(|e| fail("least squares", e.to_string()))?;
     // Odometry on a fresh run of the square, before and after.
     let rec = simulate_scenario(
         &truth,

@@ -129,5 +129,6 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
         } else {
             Vec::new()
         },
+        set_aside: Vec::new(),
     })
 }

@@ -32,6 +32,12 @@ pub enum Param {
     WheelRadiusRight,
     /// 2L, m.
     Baseline,
+    /// R_r/R_l.
+    WheelRatio,
+    /// The tracked point's offset from the axle midpoint, forward, m.
+    MarkerX,
+    /// The tracked point's offset from the axle midpoint, left, m.
+    MarkerY,
     /// Truth clock − encoder clock, s.
     TimeOffset,
     /// UMBmark's wheel-diameter ratio error E_d.
@@ -61,10 +67,13 @@ pub enum Param {
 }
 
 /// Every [`Param`].
-pub const PARAMS: [Param; 16] = [
+pub const PARAMS: [Param; 19] = [
     Param::WheelRadiusLeft,
     Param::WheelRadiusRight,
     Param::Baseline,
+    Param::WheelRatio,
+    Param::MarkerX,
+    Param::MarkerY,
     Param::TimeOffset,
     Param::Ed,
     Param::Eb,
@@ -84,6 +93,9 @@ crate::choice!(Param, "parameter", PARAMS, [
     WheelRadiusLeft => "wheel_radius_left",
     WheelRadiusRight => "wheel_radius_right",
     Baseline => "baseline",
+    WheelRatio => "wheel_ratio",
+    MarkerX => "marker_x",
+    MarkerY => "marker_y",
     TimeOffset => "time_offset",
     Ed => "e_d",
     Eb => "e_b",
@@ -128,6 +140,9 @@ pub struct Calibration {
     pub residual_unit: &'static str,
     /// Remarks: data set aside and why, weak observability.
     pub notes: Vec<String>,
+    /// The stretches of the log the fit set aside (slip), where the method
+    /// sets any aside.
+    pub set_aside: Vec<least_squares::SetAside>,
 }
 
 impl Estimate {

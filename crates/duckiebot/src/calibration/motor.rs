@@ -388,6 +388,7 @@ pub fn calibrate(
         residual_unit: "",
         params,
         notes,
+        set_aside: Vec::new(),
     })
 }
 

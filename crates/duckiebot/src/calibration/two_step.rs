@@ -172,5 +172,6 @@ pub fn calibrate(
         residual_unit: "error of the two measurements as a distance, m",
         params,
         notes: Vec::new(),
+        set_aside: Vec::new(),
     })
 }

@@ -267,6 +267,7 @@ pub fn calibrate(
         residual_unit: "E_max,syst, m (after: what the square model leaves unexplained)",
         params,
         notes,
+        set_aside: Vec::new(),
     })
 }
 

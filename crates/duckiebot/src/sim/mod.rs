@@ -13,12 +13,14 @@ pub mod model;
 pub mod path;
 mod plan;
 pub mod scenario;
+pub mod twin;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use path::*;
 pub use plan::{RunPlan, TruthRate};
 pub use scenario::{SCENARIOS, Scenario, ScenarioDriver};
+pub use twin::{MocapTwin, TwinRun};
 
 use crate::encoder::{Encoder, Wheel, wrap_count};
 use crate::integrate::{Dopri5, HeadingIntegrator, Integrator, OdeError, PoseStep, rk4_step};

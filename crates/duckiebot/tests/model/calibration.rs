@@ -131,8 +131,9 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
         q = PoseStep::Exact.apply(q, tw.v * dt, (tw.omega + extra(rec.truth[k].t)) * dt);
         rec.truth[k].pose = q;
     }
+    // The truth is the axle midpoint's: no marker offset to estimate.
     let opt = least_squares::Options {
-        estimate_offset: true,
+        marker: Some((0.0, 0.0)),
         ..least_squares::Options::default()
     };
     let c = least_squares::calibrate(
@@ -142,44 +143,34 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
         &opt,
     )
     .unwrap();
-    assert_recovers(&c, &truth, 5e-3);
+    // Radii within 0.5 %, the baseline within 1 % (its standard error on
+    // this log, turning only at eight corners of which three slip, is
+    // 0.7 %).
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    let p = &c.params;
+    assert!(
+        rel(p.wheel_radius_left, truth.wheel_radius_left) < 5e-3,
+        "{p:?}"
+    );
+    assert!(
+        rel(p.wheel_radius_right, truth.wheel_radius_right) < 5e-3,
+        "{p:?}"
+    );
+    assert!(rel(p.baseline(), truth.baseline()) < 1e-2, "{p:?}");
     let offset = c.get(Param::TimeOffset).unwrap().value;
     assert!(abs_diff_eq!(offset, 0.9, epsilon = 0.02), "offset {offset}");
-    // The windows set aside are the slips.
-    let set_aside: Vec<&String> = c.notes.iter().filter(|n| n.contains("set aside")).collect();
-    assert!(!set_aside.is_empty());
-    for note in &set_aside {
-        let start: f64 = note
-            .split(' ')
-            .nth(1)
-            .unwrap()
-            .split('–')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
+    // The stretches set aside as slip are the slips, each found with its
+    // size.
+    let slipped: Vec<_> = c.set_aside.iter().filter(|a| a.is_slip()).collect();
+    assert_eq!(slipped.len(), slips.len(), "{:?}", c.set_aside);
+    for (a, (s, size)) in slipped.iter().zip(slips) {
+        assert!(a.t0 <= s + 0.5 && a.t1 >= s + 0.5, "{a:?} vs slip at {s} s");
         assert!(
-            slips.iter().any(|(s, _)| (start - s).abs() < 1.01),
-            "{note}"
+            abs_diff_eq!(a.turn, size, epsilon = 0.05),
+            "{a:?} vs {size}"
         );
     }
-    for (s, _) in slips {
-        assert!(
-            set_aside.iter().any(|n| {
-                let start: f64 = n
-                    .split(' ')
-                    .nth(1)
-                    .unwrap()
-                    .split('–')
-                    .next()
-                    .unwrap()
-                    .parse()
-                    .unwrap();
-                (start - s).abs() < 1.01
-            }),
-            "slip at {s} s not reported"
-        );
-    }
+    assert!(c.notes.iter().any(|n| n.contains("set aside")));
 }
 
 #[test]
@@ -544,6 +535,7 @@ fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
         residual: None,
         residual_unit: "",
         notes: Vec::new(),
+        set_aside: Vec::new(),
     };
     let m = c.duckietown_map();
     assert!(
