@@ -3,6 +3,7 @@ use duckiebot::calibration::{
     self, CalibrationError, Param, TruthTrack, WheelAngles, gain_trim, least_squares, two_step,
     umbmark,
 };
+use duckiebot::sim::{MocapTwin, TwinRun};
 use duckiebot::*;
 
 /// A robot with known errors: R_l/R_r = 1.005, baseline 2 % wide.
@@ -547,4 +548,211 @@ fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
     // Without radii estimated (gain and trim alone), the map is the robot's.
     c.estimates = vec![estimate(Param::Gain, 1.0)];
     assert_eq!(c.duckietown_map(), params.kinematics);
+}
+
+/// Calibrates the twin run `run` with the defaults (offset and marker
+/// estimated).
+fn calibrate_twin(tw: &MocapTwin, run: &TwinRun) -> calibration::Calibration {
+    let angles = WheelAngles::from_events(&tw.nominal, run.events.iter().copied()).unwrap();
+    least_squares::calibrate(
+        &tw.nominal,
+        &angles,
+        &run.truth,
+        &least_squares::Options::default(),
+    )
+    .unwrap()
+}
+
+/// Event odometry of the twin's log with `p`: its total turn less the
+/// truth's without the slip (rad), and its position RMS against the path
+/// the robot would have driven without the slip (m).
+fn twin_odometry(p: &RobotParams, run: &TwinRun) -> (f64, f64) {
+    let est: Vec<OdometrySample> = EventOdometry::for_robot(p)
+        .estimates(run.events.iter().copied())
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let want = run.pose_at(run.duration()).theta - run.slip.2;
+    let turn = est.last().unwrap().pose.theta - want;
+    let sq: f64 = est
+        .iter()
+        .map(|s| s.pose.distance(&run.unslipped_pose_at(s.t)).powi(2))
+        .sum();
+    (turn, (sq / est.len() as f64).sqrt())
+}
+
+/// Issue 10: the synthetic twin of the real run (MODEL.md §4: 25 Hz
+/// recorder-stamped events with duplicates, back-ups and a 0.3 s gap;
+/// x, y only of a marker off the axle, 0.9 s late, 0.1 mm noise; a third of
+/// a radian of slip). The radii come back within 0.5 %, the baseline within
+/// 1 %, the offset within 20 ms, the marker within 5 mm; the slip is found
+/// with its size; calibrated odometry turns within 0.02 rad of the truth
+/// less the slip and drives the unslipped path at least five times closer
+/// than the nominal robot.
+#[test]
+fn issue_10_least_squares_recovers_the_mocap_twin() {
+    let tw = MocapTwin::default();
+    for seed in 1..=5 {
+        let run = tw.run(seed);
+        let c = calibrate_twin(&tw, &run);
+        let (p, t) = (&c.params, &run.robot);
+        let what = format!("seed {seed}: {p:?} vs {t:?}");
+        assert!(
+            rel(p.wheel_radius_left, t.wheel_radius_left) < 5e-3,
+            "{what}"
+        );
+        assert!(
+            rel(p.wheel_radius_right, t.wheel_radius_right) < 5e-3,
+            "{what}"
+        );
+        assert!(rel(p.baseline(), t.baseline()) < 1e-2, "{what}");
+        let offset = c.get(Param::TimeOffset).unwrap().value;
+        assert!(
+            (offset - run.clock_offset).abs() < 0.02,
+            "seed {seed}: offset {offset}"
+        );
+        let marker = (
+            c.get(Param::MarkerX).unwrap().value,
+            c.get(Param::MarkerY).unwrap().value,
+        );
+        assert!(
+            (marker.0 - run.marker.0).abs() < 5e-3 && (marker.1 - run.marker.1).abs() < 5e-3,
+            "seed {seed}: marker {marker:?} vs {:?}",
+            run.marker
+        );
+        let slips: Vec<_> = c.set_aside.iter().filter(|a| a.is_slip()).collect();
+        let (t_slip, length, size) = run.slip;
+        assert!(
+            slips
+                .iter()
+                .any(|a| a.t0 <= t_slip + length && a.t1 >= t_slip && (a.turn - size).abs() < 0.08),
+            "seed {seed}: slip at {t_slip} s not found: {:?}",
+            c.set_aside
+        );
+        let (turn, rms) = twin_odometry(p, &run);
+        let (_, rms_nominal) = twin_odometry(&tw.nominal, &run);
+        assert!(turn.abs() < 0.02, "seed {seed}: total turn off by {turn}");
+        assert!(
+            rms < rms_nominal / 5.0,
+            "seed {seed}: RMS {rms} vs nominal {rms_nominal}"
+        );
+    }
+}
+
+/// Issue 10: honest uncertainty. In 200 seeded twins, each radius, the
+/// baseline and the wheel ratio lie within the reported 3σ in at least
+/// 97 %; and in every one the estimates are within the recovery bounds.
+#[test]
+fn issue_10_least_squares_uncertainty_covers_the_twin() {
+    let tw = MocapTwin::default();
+    let trials = 200;
+    let mut inside = [0usize; 4];
+    let mut turns = Vec::new();
+    for seed in 0..trials as u64 {
+        let run = tw.run(seed);
+        let c = calibrate_twin(&tw, &run);
+        let t = &run.robot;
+        for (k, (param, value)) in [
+            (Param::WheelRadiusLeft, t.wheel_radius_left),
+            (Param::WheelRadiusRight, t.wheel_radius_right),
+            (Param::Baseline, t.baseline()),
+            (
+                Param::WheelRatio,
+                t.wheel_radius_right / t.wheel_radius_left,
+            ),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let e = c.get(param).unwrap();
+            if (e.value - value).abs() <= 3.0 * e.stderr.unwrap() {
+                inside[k] += 1;
+            }
+        }
+        let p = &c.params;
+        let what = format!("seed {seed}: {p:?} vs {t:?}");
+        assert!(
+            rel(p.wheel_radius_left, t.wheel_radius_left) < 5e-3,
+            "{what}"
+        );
+        assert!(
+            rel(p.wheel_radius_right, t.wheel_radius_right) < 5e-3,
+            "{what}"
+        );
+        assert!(rel(p.baseline(), t.baseline()) < 1e-2, "{what}");
+        let offset = c.get(Param::TimeOffset).unwrap().value;
+        assert!(
+            (offset - run.clock_offset).abs() < 0.02,
+            "seed {seed}: offset {offset}"
+        );
+        turns.push(twin_odometry(p, &run).0.abs());
+    }
+    for (k, n) in inside.iter().enumerate() {
+        assert!(
+            *n >= trials * 97 / 100,
+            "parameter {k}: {n} of {trials} inside 3σ"
+        );
+    }
+    turns.sort_by(f64::total_cmp);
+    let (p90, max) = (turns[trials * 9 / 10], turns[trials - 1]);
+    assert!(
+        p90 < 0.02 && max < 0.05,
+        "total turn error: 90th percentile {p90}, max {max}"
+    );
+}
+
+/// Issue 10: a window that turns more than π is measured right. Spins at
+/// 8 rad/s between straights, windows of up to 1 s that close on nothing
+/// else: every spinning window turns about 8 rad (the old wrap of each
+/// window's heading change aliased them).
+#[test]
+fn issue_10_headings_never_alias() {
+    let truth = flawed(135);
+    let mut twists = vec![(0.5, Twist2::new(0.0, 0.0))];
+    for k in 0..6 {
+        let w = if k % 2 == 0 { 8.0 } else { -8.0 };
+        twists.push((1.5, Twist2::new(0.2, 0.0)));
+        twists.push((2.0, Twist2::new(0.0, w)));
+        twists.push((1.0, Twist2::new(0.15, 0.5 * w.signum())));
+    }
+    twists.push((0.5, Twist2::new(0.0, 0.0)));
+    let path = Path::from_twists(&truth, &twists);
+    let log = EncoderLog {
+        direction: Direction::Quadrature,
+        ..EncoderLog::default()
+    };
+    let events = encoder_events(&truth, &path, &log);
+    let angles =
+        WheelAngles::from_events(&truth, events.iter().map(|e| (e.t(), e.wheel, e.count))).unwrap();
+    // The truth at 100 Hz with its heading wrapped, as an export has it.
+    let mut track = TruthTrack::default();
+    let mut th = Vec::new();
+    for k in 0..=(path.duration() * 100.0) as usize {
+        let t = k as f64 * 0.01;
+        let q = path.pose_at(t);
+        track.t.push(t);
+        track.x.push(q.x);
+        track.y.push(q.y);
+        th.push(duckiebot::wrap_angle(q.theta));
+    }
+    track.theta = Some(th);
+    let opt = least_squares::Options {
+        offset: Some(0.0),
+        marker: Some((0.0, 0.0)),
+        travel: 100.0,
+        turn: 100.0,
+        max_window: 1.0,
+        ..least_squares::Options::default()
+    };
+    let c = least_squares::calibrate(&nominal(135), &angles, &track, &opt).unwrap();
+    assert!(c.set_aside.is_empty(), "{:?}", c.notes);
+    let p = &c.params;
+    assert!(
+        rel(p.wheel_radius_left, truth.wheel_radius_left) < 5e-3,
+        "{p:?}"
+    );
+    assert!(
+        rel(p.wheel_radius_right, truth.wheel_radius_right) < 5e-3,
+        "{p:?}"
+    );
+    assert!(rel(p.baseline(), truth.baseline()) < 1e-2, "{p:?}");
 }
