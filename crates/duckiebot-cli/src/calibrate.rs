@@ -66,8 +66,7 @@ enum Method {
         #[arg(
             long,
             value_delimiter = ',',
-            num_args = 2,
-            allow_negative_numbers = true,
+            allow_hyphen_values = true,
             value_name = "X,Y"
         )]
         marker: Option<Vec<f64>>,
@@ -208,8 +207,14 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 offset: time_offset.map(|o| finite("time-offset", o)).transpose()?,
                 max_offset: finite("max-offset", *max_offset)?,
                 marker: match marker.as_deref() {
+                    None => None,
                     Some([x, y]) => Some((finite("marker", *x)?, finite("marker", *y)?)),
-                    _ => None,
+                    Some(other) => {
+                        return Err(CliError::input(anyhow::anyhow!(
+                            "--marker takes two numbers, forward and left of the axle midpoint in metres (e.g. 0.03,-0.01), got {}",
+                            other.len()
+                        )));
+                    }
                 },
                 travel: finite("travel", *travel)?,
                 turn: finite("turn", *turn)?,
@@ -285,6 +290,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     }
     if let Some(path) = &args.duckietown {
         write_file(path, yaml.as_bytes())?;
+        crate::console::warnings(duckiebot_io::yaml::yaml_losses(&c.params))?;
     }
     if args.json {
         outln!("{}", to_json(&c))

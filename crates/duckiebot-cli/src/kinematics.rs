@@ -52,10 +52,18 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
             (None, duty, duty != unclamped)
         }
     };
+    // The twist the node means by these duty cycles: its own wheels and
+    // baseline (the robot's own, once calibrated: MODEL.md §8).
+    let node = RobotParams {
+        wheel_radius_left: map.radius,
+        wheel_radius_right: map.radius,
+        half_axle: 0.5 * map.baseline,
+        ..p.clone()
+    };
     let wheels = map.wheel_speeds_from_duty(duty);
-    let twist = forward(p, wheels);
-    let centre = icc(p, wheels);
-    let d = centre.distance(p.half_axle);
+    let twist = forward(&node, wheels);
+    let centre = icc(&node, wheels);
+    let d = centre.distance(node.half_axle);
     if json {
         let mut obj = json!({
             "v": twist.v,

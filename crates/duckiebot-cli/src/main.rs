@@ -101,6 +101,7 @@ impl RobotArgs {
         if let Some(c) = &self.calibration {
             p = duckiebot_io::read_calibration(&p, c)?;
         }
+        crate::console::warnings(p.inconsistencies())?;
         Ok(p)
     }
 }

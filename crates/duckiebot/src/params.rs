@@ -319,6 +319,49 @@ impl RobotParams {
         2.0 * self.half_axle
     }
 
+    /// The duty mapping of this robot's geometry (MODEL.md §8), after a
+    /// calibration that moved it away from `before`: the radius the wheels'
+    /// mean, the baseline 2L, and the trim that drives the unequal wheels
+    /// straight while keeping the motors' share of `before`'s trim —
+    /// (g + t)/(g − t) = m·R_l/R_r with m = [(g + t₀)/(g − t₀)]/(R_l₀/R_r₀)
+    /// (so t = g(R_l − R_r)/(R_l + R_r) from a robot with equal wheels and
+    /// no trim, and a map made whole once stays as it is).
+    pub fn whole_kinematics(&self, before: &RobotParams) -> DutyCycleMap {
+        let mut m = self.kinematics;
+        let b = &before.kinematics;
+        let motors = (b.gain + b.trim)
+            / (b.gain - b.trim)
+            / (before.wheel_radius_left / before.wheel_radius_right);
+        let ratio = motors * self.wheel_radius_left / self.wheel_radius_right;
+        m.radius = 0.5 * (self.wheel_radius_left + self.wheel_radius_right);
+        m.baseline = self.baseline();
+        m.trim = m.gain * (ratio - 1.0) / (ratio + 1.0);
+        m
+    }
+
+    /// Where the duty mapping assumes another robot than odometry does (its
+    /// radius not the wheels' mean, its baseline not 2L, by more than
+    /// 0.1 %), in words: a robot file's geometry should be one.
+    pub fn inconsistencies(&self) -> Vec<String> {
+        let mean = 0.5 * (self.wheel_radius_left + self.wheel_radius_right);
+        let mut out = Vec::new();
+        let k = &self.kinematics;
+        if (k.radius / mean - 1.0).abs() > 1e-3 {
+            out.push(format!(
+                "kinematics.radius {} m is not the wheels' mean radius {mean} m: the duty mapping assumes other wheels than odometry",
+                k.radius
+            ));
+        }
+        if (k.baseline / self.baseline() - 1.0).abs() > 1e-3 {
+            out.push(format!(
+                "kinematics.baseline {} m is not 2·half_axle = {} m: the duty mapping assumes another baseline than odometry",
+                k.baseline,
+                self.baseline()
+            ));
+        }
+        out
+    }
+
     /// Sets both wheel radii and the half axle from the kinematics
     /// calibration's `radius` and `baseline`, which is what a Duckietown
     /// calibration file says about the robot's geometry.

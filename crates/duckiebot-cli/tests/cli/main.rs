@@ -989,3 +989,129 @@ fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
         "{row}"
     );
 }
+
+/// The last row of a truth CSV as (x, y).
+fn last_position(csv: &Path) -> (f64, f64) {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let row: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    (row[1], row[2])
+}
+
+/// Issue 10: the calibrated robot is the whole robot. A robot with a
+/// larger left wheel (32.0 mm) and a 103 mm baseline drives a figure
+/// eight; calibrated from it, `cal.toml`'s duty mapping gives the duty
+/// cycles that drive that robot straight: 1.5 m with under 1 cm of drift
+/// (the nominal DB21M's drift 6.9 cm).
+#[test]
+fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let flaws = ["--wheel-radius-left", "0.032", "--baseline", "0.103"];
+    let run = |args: &[&str]| {
+        let out = duckiebot(args, d);
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        out
+    };
+    run(&[
+        &["simulate", "--scenario", "figure-eight", "--out", "sim"][..],
+        &flaws,
+    ]
+    .concat());
+    let out = run(&[
+        "calibrate",
+        "--out",
+        "cal.toml",
+        "--duckietown",
+        "cal.yaml",
+        "least-squares",
+        "--encoders",
+        "sim/encoders.csv",
+        "--truth",
+        "sim/truth.csv",
+        "--time-offset",
+        "0",
+        "--marker",
+        "0,0",
+    ]);
+    // What Duckietown's format cannot hold is said, and measured: odometry
+    // from the YAML (one radius) against the TOML (both).
+    assert!(
+        text(&out.stderr).contains("holds one wheel radius"),
+        "{}",
+        text(&out.stderr)
+    );
+    let rms = |robot: &[&str]| {
+        let args = [
+            &[
+                "odometry",
+                "sim/encoders.csv",
+                "--truth",
+                "sim/truth.csv",
+                "--out",
+                "o.csv",
+            ][..],
+            robot,
+        ]
+        .concat();
+        number_after(&text(&run(&args).stderr), "RMS ")
+    };
+    let (toml, yaml) = (
+        rms(&["--robot", "cal.toml"]),
+        rms(&["--calibration", "cal.yaml"]),
+    );
+    assert!(
+        toml < 10.0 && yaml > 100.0,
+        "RMS {toml} mm with the TOML, {yaml} mm with the YAML"
+    );
+    let drift = |robot: &str| {
+        let out = run(&[
+            "kinematics",
+            "inverse",
+            "--robot",
+            robot,
+            "--v",
+            "0.3",
+            "--omega",
+            "0",
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (l, r) = (
+            v["duty_left"].as_f64().unwrap(),
+            v["duty_right"].as_f64().unwrap(),
+        );
+        std::fs::write(
+            d.join("cmd.csv"),
+            format!("t,left,right\n0,{l},{r}\n5,{l},{r}\n"),
+        )
+        .unwrap();
+        let out = format!("straight-{robot}");
+        run(&[
+            &[
+                "simulate",
+                "--model",
+                "kinematic",
+                "--commands",
+                "cmd.csv",
+                "--out",
+                &out,
+            ][..],
+            &flaws,
+        ]
+        .concat());
+        last_position(&d.join(out).join("truth.csv"))
+    };
+    let (x, y) = drift("cal.toml");
+    assert!(
+        (x - 1.5).abs() < 0.01 && y.abs() < 0.01,
+        "calibrated: ({x}, {y})"
+    );
+    let (_, y0) = drift("DB21M");
+    assert!(y0.abs() > 0.05, "nominal: {y0}");
+}

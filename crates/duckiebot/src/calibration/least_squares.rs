@@ -1038,6 +1038,7 @@ fn report(
     params.wheel_radius_left = u.r_l;
     params.wheel_radius_right = u.r_r;
     params.half_axle = 0.5 * u.b;
+    params.kinematics = params.whole_kinematics(nominal);
     super::loadable(&params)?;
     let est = |param, value, stderr: f64, unit| Estimate {
         param,

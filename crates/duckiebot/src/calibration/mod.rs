@@ -159,19 +159,10 @@ impl Calibration {
     }
 
     /// Duckietown's kinematics calibration for the result (MODEL.md §8):
-    /// the robot's, and where the wheel radii were estimated, radius their
-    /// mean, baseline 2L and the trim that drives straight with unequal
-    /// wheels (u_r/u_l = R_l/R_r: trim = gain·(R_l − R_r)/(R_l + R_r)).
+    /// the calibrated robot's duty mapping, which every method that
+    /// estimates the geometry makes whole ([`RobotParams::whole_kinematics`]).
     pub fn duckietown_map(&self) -> crate::DutyCycleMap {
-        let p = &self.params;
-        let mut m = p.kinematics;
-        if self.get(Param::WheelRadiusLeft).is_some() {
-            let (l, r) = (p.wheel_radius_left, p.wheel_radius_right);
-            m.radius = 0.5 * (l + r);
-            m.baseline = p.baseline();
-            m.trim = m.gain * (l - r) / (l + r);
-        }
-        m
+        self.params.kinematics
     }
 }
 

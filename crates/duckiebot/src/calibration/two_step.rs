@@ -139,6 +139,7 @@ pub fn calibrate(
     params.wheel_radius_left = r_l;
     params.wheel_radius_right = r_r;
     params.half_axle = l;
+    params.kinematics = params.whole_kinematics(nominal);
     super::loadable(&params)?;
     // Residual: distance and angle errors of dead reckoning before and after.
     let predicted = |p: &RobotParams| {

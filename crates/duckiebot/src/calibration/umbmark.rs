@@ -187,6 +187,7 @@ pub fn calibrate(
     params.wheel_radius_left *= c_l;
     params.wheel_radius_right *= c_r;
     params.half_axle *= e_b;
+    params.kinematics = params.whole_kinematics(nominal);
     for (what, v, n) in [
         (
             "wheel_radius_left",

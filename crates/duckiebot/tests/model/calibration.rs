@@ -518,36 +518,43 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
 
 #[test]
 fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
-    // R_l = 32.0 mm, R_r = 31.8 mm, gain 1: trim = (R_l − R_r)/(R_l + R_r)
-    // = 0.2/63.8, radius their mean, baseline 2L.
-    let mut params = RobotParams::db21m();
+    // R_l = 32.0 mm, R_r = 31.8 mm, gain 1, from the DB21M (equal wheels,
+    // no trim): trim = (R_l − R_r)/(R_l + R_r) = 0.2/63.8, radius their
+    // mean, baseline 2L.
+    let nominal = RobotParams::db21m();
+    let mut params = nominal.clone();
     params.wheel_radius_left = 0.032;
     params.half_axle = 0.051;
-    let estimate = |param, value| calibration::Estimate {
-        param,
-        value,
-        stderr: None,
-        unit: "m",
-    };
-    let mut c = calibration::Calibration {
-        method: "test",
-        estimates: vec![estimate(Param::WheelRadiusLeft, 0.032)],
-        params: params.clone(),
-        residual: None,
-        residual_unit: "",
-        notes: Vec::new(),
-        set_aside: Vec::new(),
-    };
-    let m = c.duckietown_map();
+    let m = params.whole_kinematics(&nominal);
     assert!(
         abs_diff_eq!(m.trim, 0.2 / 63.8, epsilon = 1e-12),
         "{}",
         m.trim
     );
     assert!((m.radius - 0.0319).abs() < 1e-12 && (m.baseline - 0.102).abs() < 1e-12);
-    // Without radii estimated (gain and trim alone), the map is the robot's.
-    c.estimates = vec![estimate(Param::Gain, 1.0)];
-    assert_eq!(c.duckietown_map(), params.kinematics);
+    // Issue 10: the motors' share of a trim before is kept, (g + t)/(g − t)
+    // = (1.01/0.99)·(32.0/31.8); and a map made whole stays as it is.
+    let mut before = nominal.clone();
+    before.kinematics.trim = 0.01;
+    let r = (1.01 / 0.99) * (0.032 / 0.0318);
+    let m = params.whole_kinematics(&before);
+    assert!(
+        abs_diff_eq!(m.trim, (r - 1.0) / (r + 1.0), epsilon = 1e-12),
+        "{}",
+        m.trim
+    );
+    params.kinematics = m;
+    assert_eq!(params.whole_kinematics(&params), m);
+    assert!(params.inconsistencies().is_empty());
+    // The old calibrated robot files: geometry moved, the map not.
+    let mut old = nominal.clone();
+    old.half_axle = 0.0513;
+    assert_eq!(
+        old.inconsistencies().len(),
+        1,
+        "{:?}",
+        old.inconsistencies()
+    );
 }
 
 /// Calibrates the twin run `run` with the defaults (offset and marker
