@@ -79,8 +79,10 @@ pub struct Simulator {
     /// The pose for the Euler scheme (cached heading rotation).
     heading: HeadingIntegrator,
     actuation: Actuation,
-    /// Commands waiting out the actuation delay: (time due, actuation).
-    pending: VecDeque<(f64, Actuation)>,
+    /// With an actuation delay: the command last given, and each step's
+    /// command stamped with the step's start (MODEL.md §8.4).
+    given: Actuation,
+    history: VecDeque<(f64, Actuation)>,
     delay: f64,
     rng: Xoshiro256PlusPlus,
     slip_noise: Option<Normal<f64>>,
@@ -134,7 +136,8 @@ impl Simulator {
             state: [0.0; STATE_LEN],
             heading: HeadingIntegrator::new(PoseStep::Exact, Pose2::default()),
             actuation,
-            pending: VecDeque::new(),
+            given: actuation,
+            history: VecDeque::new(),
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
             slip_noise: (flaws.slip_noise > 0.0)
                 .then(|| Normal::new(0.0, flaws.slip_noise).expect("checked")),
@@ -184,7 +187,7 @@ impl Simulator {
         }
         let a = self.model.actuation(command);
         if self.delay > 0.0 {
-            self.pending.push_back((self.t + self.delay, a));
+            self.given = a;
         } else {
             self.actuation = a;
             self.kinematic_motion = None;
@@ -197,13 +200,8 @@ impl Simulator {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(SimError::BadStep(dt));
         }
-        while let Some(&(due, a)) = self.pending.front() {
-            if due > self.t + 1e-12 {
-                break;
-            }
-            self.actuation = a;
-            self.kinematic_motion = None;
-            self.pending.pop_front();
+        if self.delay > 0.0 {
+            self.delayed(dt);
         }
         let slip = match &self.slip_noise {
             Some(n) => [n.sample(&mut self.rng), n.sample(&mut self.rng)],
@@ -260,6 +258,37 @@ impl Simulator {
         };
         self.t = self.clock.0 + self.clock.1 as f64 * dt;
         Ok(())
+    }
+
+    /// duckietown-world's `ApplyDelay` (MODEL.md §8.4): the step from t to
+    /// t + dt records the command given, stamped t, and integrates with the
+    /// recorded command whose stamp is nearest to t + dt − delay (the later
+    /// on a tie); before the first stamp, none (stopped). Stamps older than
+    /// the one before the nearest are dropped: the times only grow.
+    fn delayed(&mut self, dt: f64) {
+        self.history.push_back((self.t, self.given));
+        let due = self.t + dt - self.delay;
+        let h = &self.history;
+        let next = h.partition_point(|e| e.0 < due);
+        let chosen = match next {
+            0 if due < h[0].0 => None,
+            0 => Some(0),
+            // (A tie to within a billionth of a step is a tie: stamps a
+            // half-step from `due` are the rule's point, not rounding's.)
+            i if i == h.len() || due - h[i - 1].0 < h[i].0 - due - 1e-9 * dt => Some(i - 1),
+            i => Some(i),
+        };
+        let a = match chosen {
+            Some(i) => {
+                self.history.drain(..i.saturating_sub(1));
+                self.history[i.min(1)].1
+            }
+            None => self.model.actuation(Command::STOP),
+        };
+        if a != self.actuation {
+            self.actuation = a;
+            self.kinematic_motion = None;
+        }
     }
 
     /// The truth now.

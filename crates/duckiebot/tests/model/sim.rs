@@ -162,6 +162,80 @@ fn pwm_with_euler_reproduces_duckietown_world_step_for_step() {
     }
 }
 
+/// Issue 10: `pwm` with the DB18's 0.15 s delay is duckietown-world's
+/// `ApplyDelay` over its DynamicModel, step for step: each step from t
+/// records the command given, stamped t, and integrates with the recorded
+/// command whose stamp is nearest to t + dt − delay (the later on a tie),
+/// none before the first. Written here on step indices: at 30 Hz the delay
+/// is 4.5 steps, so step k ≥ 4 uses step k − 3's command (a tie, the
+/// later), and the steps before it none; at 100 Hz, step k ≥ 14 uses step
+/// k − 14's.
+#[test]
+fn issue_10_pwm_delay_is_duckietown_worlds_apply_delay() {
+    for (dt, lag, first) in [(1.0 / 30.0, 3usize, 4usize), (0.01, 14, 14)] {
+        let mut s = Simulator::new(
+            &RobotParams::db18(),
+            ModelKind::Pwm,
+            Integrator::Euler,
+            Imperfections::default(),
+            1,
+        )
+        .unwrap();
+        let command = |k: usize| match (k as f64 * dt) as u32 {
+            0..3 => (0.8, 1.0),
+            3..6 => (-0.4, 0.7),
+            _ => (0.3 + 0.05 * (k % 7) as f64, 0.35),
+        };
+        let (mut q, mut v, mut w) = (Pose2::default(), 0.0, 0.0);
+        let steps = (10.0 / dt).round() as usize;
+        for k in 0..steps {
+            let (ul, ur) = command(k);
+            s.command(Command::Duty(ul, ur)).unwrap();
+            s.step(dt).unwrap();
+            let (ul, ur) = if k >= first {
+                command(k - lag)
+            } else {
+                (0.0, 0.0)
+            };
+            (q, v, w) = duckietown_world_step(q, v, w, ul, ur, dt);
+            let t = s.sample();
+            assert!(
+                t.pose.distance(&q) < 1e-9 && (t.pose.theta - q.theta).abs() < 1e-9,
+                "dt {dt}, step {k}: {:?} vs {q:?}",
+                t.pose
+            );
+        }
+        // The delay mattered: the same commands undelayed end elsewhere.
+        let mut u = Simulator::new(
+            &RobotParams {
+                physics: Physics {
+                    identified: IdentifiedModel {
+                        delay: 0.0,
+                        ..RobotParams::db18().physics.identified
+                    },
+                    ..RobotParams::db18().physics
+                },
+                ..RobotParams::db18()
+            },
+            ModelKind::Pwm,
+            Integrator::Euler,
+            Imperfections::default(),
+            1,
+        )
+        .unwrap();
+        for k in 0..steps {
+            let (ul, ur) = command(k);
+            u.command(Command::Duty(ul, ur)).unwrap();
+            u.step(dt).unwrap();
+        }
+        assert!(
+            u.sample().pose.distance(&q) > 0.02,
+            "{:?} vs {q:?}",
+            u.sample().pose
+        );
+    }
+}
+
 #[test]
 fn pwm_actuation_delay_holds_the_command_back() {
     let mut s = Simulator::new(
@@ -176,12 +250,15 @@ fn pwm_actuation_delay_holds_the_command_back() {
     for _ in 0..14 {
         s.step(0.01).unwrap();
     }
-    assert_eq!(s.sample().twist.v, 0.0, "nothing before 0.15 s");
+    assert_eq!(s.sample().twist.v, 0.0, "nothing before 0.14 s");
     for _ in 0..16 {
         s.step(0.01).unwrap();
     }
+    // duckietown-world's rule (issue 10): the step from 0.14 s to 0.15 s
+    // ends 0.15 s after the command's stamp and uses it; so by 0.30 s the
+    // command has acted for 0.16 s.
     let v = s.sample().twist.v;
-    let expected = 0.6 * (1.0 - (-5.0f64 * 0.15).exp());
+    let expected = 0.6 * (1.0 - (-5.0f64 * 0.16).exp());
     assert!(
         abs_diff_eq!(v, expected, epsilon = 1e-7),
         "{v} vs {expected}"
