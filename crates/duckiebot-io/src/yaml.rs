@@ -92,19 +92,28 @@ struct Out<'a> {
 /// What Duckietown's calibration YAML cannot hold of `params` (MODEL.md
 /// §8), in words: it has one wheel radius, so unequal wheels become their
 /// mean and their difference lives only in the trim, which odometry read
-/// back from the file (`--calibration`) does not use.
+/// back from the file (`--calibration`) does not use; and it has no motor
+/// offset.
 pub fn yaml_losses(params: &duckiebot::RobotParams) -> Vec<String> {
+    let mut out = Vec::new();
+    if params.kinematics.offset != 0.0 {
+        out.push(format!(
+            "Duckietown's calibration has no motor offset: the {:.3} rad/s above the dead band (the PWM floor) is dropped, so the node's proportional k over-drives slow wheels; the TOML keeps it",
+            params.kinematics.offset
+        ));
+    }
     let (l, r) = (params.wheel_radius_left, params.wheel_radius_right);
     if (l / r - 1.0).abs() <= 1e-6 {
-        return Vec::new();
+        return out;
     }
-    vec![format!(
+    out.push(format!(
         "Duckietown's calibration holds one wheel radius: the wheels' {:.5} m and {:.5} m become their mean {:.5} m, and their difference (R_r/R_l = {:.5}) lives only in the trim, which drives straight but which odometry read back from the YAML does not use: for odometry, load the TOML",
         l,
         r,
         0.5 * (l + r),
         r / l
-    )]
+    ));
+    out
 }
 
 /// The calibration file's text for `map`.

@@ -197,7 +197,8 @@ impl DutyCycleMap {
 
     /// Duty cycles → the wheel speeds the node assumes they give (MODEL.md §8
     /// inverted): each u clamped to ±limit, then φ̇_r = u_r k/(gain + trim),
-    /// φ̇_l = u_l k/(gain − trim), rad/s.
+    /// φ̇_l = u_l k/(gain − trim), rad/s, and a moving wheel `offset` faster
+    /// (§8.3).
     ///
     /// ```
     /// use duckiebot::{DutyCycleMap, DutyCycles};
@@ -205,18 +206,36 @@ impl DutyCycleMap {
     /// assert_eq!((w.left, w.right), (13.5, 27.0));
     /// ```
     pub fn wheel_speeds_from_duty(&self, duty: DutyCycles) -> WheelSpeeds {
+        let speed = |u: f64, g: f64| {
+            let u = clamp_sym(u, self.limit);
+            if u == 0.0 {
+                0.0
+            } else {
+                u * self.k / g + u.signum() * self.offset
+            }
+        };
         WheelSpeeds {
-            left: clamp_sym(duty.left, self.limit) * self.k / (self.gain - self.trim),
-            right: clamp_sym(duty.right, self.limit) * self.k / (self.gain + self.trim),
+            left: speed(duty.left, self.gain - self.trim),
+            right: speed(duty.right, self.gain + self.trim),
         }
     }
 
     /// Wheel speeds (rad/s) → the duty cycles that give them, *before* the
-    /// ±limit clamp: u = (gain ± trim)/k · φ̇ (see [`DutyCycles::clamped`]).
+    /// ±limit clamp: u = (gain ± trim)/k · sign(φ̇)·(|φ̇| − offset), none
+    /// for a speed the motor cannot hold steadily below its offset (see
+    /// [`DutyCycles::clamped`]).
+    ///
+    /// ```
+    /// use duckiebot::{DutyCycleMap, WheelSpeeds};
+    /// let map = DutyCycleMap { k: 14.5, offset: 4.4, ..DutyCycleMap::default() };
+    /// let u = map.duty_from_wheel_speeds(WheelSpeeds::new(-8.75, 2.0));
+    /// assert!((u.left + 0.3).abs() < 1e-12 && u.right == 0.0);
+    /// ```
     pub fn duty_from_wheel_speeds(&self, wheels: WheelSpeeds) -> DutyCycles {
+        let duty = |w: f64, g: f64| g / self.k * w.signum() * (w.abs() - self.offset).max(0.0);
         DutyCycles {
-            left: (self.gain - self.trim) / self.k * wheels.left,
-            right: (self.gain + self.trim) / self.k * wheels.right,
+            left: duty(wheels.left, self.gain - self.trim),
+            right: duty(wheels.right, self.gain + self.trim),
         }
     }
 }

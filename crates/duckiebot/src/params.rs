@@ -117,6 +117,13 @@ pub struct DutyCycleMap {
     pub v_max: f64,
     /// Yaw-rate clamp, rad/s (default 8.0).
     pub omega_max: f64,
+    /// The wheels' steady speed just above the motor driver's dead band,
+    /// rad/s: the PWM floor makes the speed affine in |u|, about
+    /// 14.5·|u| + 4.4 for the DB21M motor (MODEL.md §8.3). 0 (the default,
+    /// Duckietown's node) is the proportional law; `calibrate motor` fills
+    /// it in. Duckietown's YAML cannot hold it.
+    #[serde(default)]
+    pub offset: f64,
 }
 
 impl Default for DutyCycleMap {
@@ -131,6 +138,7 @@ impl Default for DutyCycleMap {
             baseline: 0.1,
             v_max: 1.0,
             omega_max: 8.0,
+            offset: 0.0,
         }
     }
 }
@@ -147,8 +155,17 @@ impl DutyCycleMap {
             ("baseline", self.baseline),
             ("v_max", self.v_max),
             ("omega_max", self.omega_max),
+            ("offset", self.offset),
         ] {
             finite(field, value)?;
+        }
+        if !(0.0..=MAGNITUDE.1).contains(&self.offset) {
+            return Err(ParamError::OutOfRange {
+                field: "offset",
+                value: self.offset,
+                low: 0.0,
+                high: MAGNITUDE.1,
+            });
         }
         for (field, value) in [
             ("gain", self.gain),

@@ -304,7 +304,11 @@ pub fn calibrate(
     }
     if !voltage {
         params.kinematics.k = line[0];
-        notes.push("the slope is the kinematics node's k (rad/s per unit duty)".into());
+        params.kinematics.offset = line[1].max(0.0);
+        notes.push(
+            "the slope is the kinematics node's k (rad/s per unit duty), the intercept the mapping's offset (which Duckietown's YAML cannot hold)"
+                .into(),
+        );
     }
     let with_current: Vec<&&StepFit> = moving.iter().filter(|f| f.current.is_some()).collect();
     if voltage && with_current.len() >= 2 {

@@ -763,3 +763,52 @@ fn issue_10_headings_never_alias() {
     );
     assert!(rel(p.baseline(), truth.baseline()) < 1e-2, "{p:?}");
 }
+
+/// Issue 10: the duty mapping holds the driver's offset. Identified from a
+/// step test of the DB21M motor (φ̇ ≈ 14.5·u + 4.4 rad/s above the dead
+/// band, MODEL.md §8.3), the mapping's inverse gives duty cycles that hold
+/// 6, 10 and 15 rad/s within 2 %; the node's proportional k = 27 misses by
+/// up to 27 %.
+#[test]
+fn issue_10_the_mapping_holds_the_motor_offset() {
+    let steps = [
+        (1.0, Command::Duty(0.3, 0.3)),
+        (1.0, Command::Duty(0.6, 0.6)),
+        (1.0, Command::Duty(1.0, 1.0)),
+        (1.0, Command::Duty(0.005, 0.005)),
+        (1.0, Command::Duty(0.45, 0.45)),
+    ];
+    let p = RobotParams::db21m();
+    let c = calibration::motor::calibrate(&p, &motor_log(&steps, false), false).unwrap();
+    let map = c.params.kinematics;
+    assert_eq!(map.offset, c.get(Param::Intercept).unwrap().value);
+    assert!(map.offset > 4.0 && map.offset < 5.0, "{}", map.offset);
+    let steady = |map: &DutyCycleMap, target: f64| {
+        let u = map.duty_from_wheel_speeds(WheelSpeeds::new(target, target));
+        let mut s = Simulator::new(
+            &p,
+            ModelKind::DcMotor,
+            Integrator::Rk4,
+            Imperfections::default(),
+            1,
+        )
+        .unwrap();
+        s.command(Command::Duty(u.left, u.right)).unwrap();
+        for _ in 0..400 {
+            s.step(0.005).unwrap();
+        }
+        s.sample().wheel_speeds.left
+    };
+    let mut worst_nominal: f64 = 0.0;
+    for target in [6.0, 10.0, 15.0] {
+        let got = steady(&map, target);
+        assert!(rel(got, target) < 0.02, "{target} rad/s: {got}");
+        worst_nominal = worst_nominal.max(rel(steady(&p.kinematics, target), target));
+    }
+    assert!(worst_nominal > 0.15, "{worst_nominal}");
+    // Its own inverse: the speeds the node assumes the duty cycles give.
+    let u = map.duty_from_wheel_speeds(WheelSpeeds::new(-9.0, 12.0));
+    let w = map.wheel_speeds_from_duty(u);
+    assert_abs_diff_eq!(w.left, -9.0, epsilon = 1e-12);
+    assert_abs_diff_eq!(w.right, 12.0, epsilon = 1e-12);
+}
