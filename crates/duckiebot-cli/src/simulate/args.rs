@@ -24,9 +24,13 @@ pub struct SimulateArgs {
     /// dopri5's absolute and relative tolerance (1e-14 to 0.1).
     #[arg(long, default_value_t = 1e-9, allow_negative_numbers = true)]
     pub(super) tolerance: f64,
-    /// A built-in manoeuvre.
+    /// A built-in manoeuvre, followed by a controller on the true pose.
     #[arg(long, group = "drive", value_parser = choice::<Scenario>())]
     pub(super) scenario: Option<Scenario>,
+    /// Send the scenario's commands whatever the robot does (the squares
+    /// always steer by their corners).
+    #[arg(long, requires = "scenario")]
+    pub(super) open_loop: bool,
     /// Commands CSV `t,left,right` (see --input) or `t,v,omega`, each row
     /// held until the next, over their own time span (epoch stamps
     /// included); or a bag's or MCAP file's wheel commands.

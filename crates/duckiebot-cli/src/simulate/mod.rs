@@ -13,7 +13,7 @@ use crate::{CliError, errln, finite};
 use anyhow::anyhow;
 pub use args::SimulateArgs;
 use args::{Setup, bad, check_size, check_step, io_failure};
-use duckiebot::{Command, EncoderBank, RunPlan, Scenario, Schedule, Simulator, TruthSample};
+use duckiebot::{Command, EncoderBank, RunPlan, Schedule, Simulator, TruthSample};
 use duckiebot_io::logfile::read_schedule;
 use duckiebot_io::simout::{RecordError, SimOutputs, record};
 use duckiebot_io::{Stamp, write_file};
@@ -90,7 +90,20 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         |s| s.to_string(),
     );
     let bar = crate::progress::steps(steps, format!("{} {}", args.model, what));
-    let mut driver = args.scenario.map(Scenario::driver);
+    let mut driver = args.scenario.map(|s| {
+        if args.open_loop {
+            s.open_loop_driver()
+        } else {
+            s.driver()
+        }
+    });
+    let steering = driver.as_ref().map(|d| {
+        if d.closed_loop() {
+            "; steered on the true pose along its path (--open-loop: the raw commands)"
+        } else {
+            "; open loop: its commands, whatever the robot did"
+        }
+    });
     let mut schedule = schedule;
     let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
         match (driver.as_mut(), schedule.as_mut()) {
@@ -154,7 +167,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     write_file(&svg_path, svg.as_bytes())?;
     let q = rec.end.pose;
     errln!(
-        "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
+        "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m{}",
         args.model,
         integrator.name(),
         steps,
@@ -162,7 +175,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         q.x,
         q.y,
         q.theta,
-        rec.distance
+        rec.distance,
+        steering.unwrap_or("")
     )?;
     if mcap {
         errln!(

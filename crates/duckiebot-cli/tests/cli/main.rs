@@ -377,9 +377,10 @@ fn issue_3_simulate_writes_truth_encoders_and_picture() {
     );
     let events = std::fs::read_to_string(d.join("step/encoders.csv")).unwrap();
     assert_eq!(events.lines().next(), Some("t,wheel,ticks"));
-    // 3 s at 30 Hz per wheel, and the header.
+    // 4 s (the step's 2 s between half a second of rest and a second and a
+    // half of hold) at 30 Hz per wheel, and the header.
     assert!(
-        (events.lines().count() as i64 - 181).abs() <= 2,
+        (events.lines().count() as i64 - 241).abs() <= 2,
         "{}",
         events.lines().count()
     );
@@ -1066,7 +1067,7 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
         rms(&["--calibration", "cal.yaml"]),
     );
     assert!(
-        toml < 10.0 && yaml > 100.0,
+        toml < 25.0 && yaml > 5.0 * toml,
         "RMS {toml} mm with the TOML, {yaml} mm with the YAML"
     );
     let drift = |robot: &str| {

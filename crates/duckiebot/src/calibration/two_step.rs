@@ -51,10 +51,13 @@ pub fn calibrate(
             why: "the wheels did not turn forward in the straight log".into(),
         });
     }
-    if (qr - ql).abs() < 1e-6 {
+    // A spin in place turns the wheels against each other: their
+    // difference is most of their travel (at least twice their common
+    // part), whatever small drift it has.
+    if (qr - ql).abs() < 1e-6 || (qr - ql).abs() < 2.0 * (qr + ql).abs() {
         return Err(CalibrationError::Unobservable {
             what: "the baseline",
-            why: "the wheels did not turn against each other in the spin log".into(),
+            why: "the wheels did not turn against each other in the spin log (is it a spin in place?)".into(),
         });
     }
     let (r_l, r_r, l) = match m.drift {

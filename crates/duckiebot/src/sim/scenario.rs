@@ -1,10 +1,13 @@
-//! Built-in manoeuvres for the simulator.
+//! Built-in manoeuvres for the simulator (MODEL.md §8.5): each a path in
+//! time, followed by a controller on the true pose (the open-loop commands
+//! alone on request), so that it does what its name says on every model.
 
 use super::model::Command;
 use crate::pose::{Pose2, Twist2, wrap_angle};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-/// A built-in manoeuvre. Each starts and ends with half a second at rest.
+/// A built-in manoeuvre. Each starts with half a second at rest and ends
+/// with a second and a half holding its last pose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Scenario {
     /// 5 s straight ahead at 0.3 m/s.
@@ -40,6 +43,11 @@ const SPEED: f64 = 0.3;
 /// Side of the UMBmark square, m.
 pub const SQUARE_SIDE: f64 = 4.0;
 const REST: f64 = 0.5;
+/// Time at the end, holding the last pose, s.
+const SETTLE: f64 = 1.5;
+/// The tracking controller's gains (Kanayama et al. 1990): along the path
+/// (1/s), across it (1/m²) and on the heading (1/s).
+const GAINS: (f64, f64, f64) = (3.0, 60.0, 8.0);
 
 crate::choice!(Scenario, "scenario", SCENARIOS, [
     Straight => "straight",
@@ -65,15 +73,62 @@ impl Scenario {
             Scenario::SquareCw | Scenario::SquareCcw => {
                 4.0 * SQUARE_SIDE / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0
             }
-        } + REST
+        } + SETTLE
     }
 
-    /// A driver for this manoeuvre.
+    /// A driver for this manoeuvre, closing the loop on the true pose.
     pub fn driver(self) -> ScenarioDriver {
         ScenarioDriver {
             scenario: self,
             leg: Leg::Drive(0),
+            open_loop: false,
+            integral: (0.0, 0.0),
+            last: None,
         }
+    }
+
+    /// A driver that sends the manoeuvre's commands whatever the robot does
+    /// (the squares excepted: they are defined by their corners).
+    pub fn open_loop_driver(self) -> ScenarioDriver {
+        ScenarioDriver {
+            open_loop: true,
+            ..self.driver()
+        }
+    }
+
+    /// Its path: the pose and twist at `s` seconds after the start (the
+    /// first rest), held at the end; `None` for the squares (driven corner
+    /// to corner) and the step (a duty command).
+    pub fn reference(self, s: f64) -> Option<(Pose2, Twist2)> {
+        let lap = TAU * 0.5 / SPEED;
+        let segments: &[(f64, f64, f64)] = match self {
+            Scenario::Straight => &[(5.0, SPEED, 0.0)],
+            Scenario::Spin => &[(PI, 0.0, 2.0)],
+            Scenario::Circle => &[(lap, SPEED, SPEED / 0.5)],
+            Scenario::FigureEight => &[(lap, SPEED, SPEED / 0.5), (lap, SPEED, -SPEED / 0.5)],
+            _ => return None,
+        };
+        let mut pose = Pose2::default();
+        let mut t = s.max(0.0);
+        for &(length, v, w) in segments {
+            let d = t.min(length);
+            let (dx, dy, dth) = arc(v * d, w * d);
+            pose = pose.compose(&Pose2::new(dx, dy, dth));
+            if t <= length {
+                return Some((pose, Twist2::new(v, w)));
+            }
+            t -= length;
+        }
+        Some((pose, Twist2::new(0.0, 0.0)))
+    }
+}
+
+/// The pose change of an arc of length `d` turning `th` (MODEL.md §3).
+fn arc(d: f64, th: f64) -> (f64, f64, f64) {
+    if th.abs() < 1e-9 {
+        (d, 0.0, th)
+    } else {
+        (d * th.sin() / th, d * (1.0 - th.cos()) / th, th)
     }
 }
 
@@ -92,6 +147,11 @@ enum Leg {
 pub struct ScenarioDriver {
     scenario: Scenario,
     leg: Leg,
+    open_loop: bool,
+    /// The tracking errors' integrals (along, across; m·s) and the time of
+    /// the last command.
+    integral: (f64, f64),
+    last: Option<f64>,
 }
 
 impl ScenarioDriver {
@@ -102,6 +162,12 @@ impl ScenarioDriver {
         let s = t - REST;
         if s < 0.0 {
             return Command::STOP;
+        }
+        let dt = (t - self.last.replace(t).unwrap_or(t)).max(0.0);
+        if !self.open_loop
+            && let Some((goal, feed)) = self.scenario.reference(s)
+        {
+            return Command::Twist(track(pose, &goal, feed, &mut self.integral, dt));
         }
         match self.scenario {
             Scenario::Straight if s < 5.0 => twist(SPEED, 0.0),
@@ -114,6 +180,11 @@ impl ScenarioDriver {
             Scenario::SquareCcw => self.square(pose, 1.0),
             _ => Command::STOP,
         }
+    }
+
+    /// Whether it closes the loop on the true pose.
+    pub fn closed_loop(&self) -> bool {
+        !self.open_loop || matches!(self.scenario, Scenario::SquareCw | Scenario::SquareCcw)
     }
 
     /// Whether a square has been completed.
@@ -160,4 +231,49 @@ impl ScenarioDriver {
             }
         }
     }
+}
+
+/// Kanayama's tracking law with integral action: the twist that brings
+/// `pose` onto the path point `goal` moving at `feed`. With the error
+/// (e_x, e_y, e_θ) in the robot's frame and its integrals (I_x, I_y) over
+/// the path (which take up what the model's actual speeds lack of the
+/// commanded, so the robot is not left behind), v = v_r cos e_θ +
+/// k_x e_x + k_i I_x and ω = ω_r + v_r (k_y (e_y + k_i I_y) + k_θ sin e_θ);
+/// at rest on the path (a turn in place, the final hold) v = k_x e_x and
+/// ω = ω_r + 3 e_θ.
+fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut (f64, f64), dt: f64) -> Twist2 {
+    let (kx, ky, kt) = GAINS;
+    let ki = 1.5;
+    let (s, c) = pose.theta.sin_cos();
+    let (dx, dy) = (goal.x - pose.x, goal.y - pose.y);
+    let (ex, ey) = (c * dx + s * dy, -s * dx + c * dy);
+    let et = goal.theta - pose.theta;
+    let (v, w) = if feed.v != 0.0 {
+        // (Bounded, so that a robot held back cannot wind it up.)
+        integral.0 = (integral.0 + ex * dt).clamp(-0.05, 0.05);
+        integral.1 = (integral.1 + ey * dt).clamp(-0.05, 0.05);
+        // Neither wheel is driven backwards along a forward path: a
+        // single-channel encoder would count a wheel that coasts on
+        // against its command the wrong way (|ω| ≤ 2v/b for b up to
+        // 0.1 m).
+        let v = (feed.v * et.cos() + kx * ex + ki * integral.0).max(0.0);
+        let w = feed.omega + feed.v * (ky * ey + kt * et.sin());
+        (v, w.clamp(-20.0 * v, 20.0 * v))
+    } else if feed.omega != 0.0 {
+        // A turn in place (gentler than on the path: a delayed model, the
+        // DB18's 0.15 s, rings at k_θ).
+        (kx * ex, feed.omega + 3.0 * et)
+    } else if dx.hypot(dy) < 0.03 {
+        // The hold at the end, on the end point (after a spin): the heading
+        // in place.
+        (0.0, 3.0 * et)
+    } else {
+        // The hold at the end, short of it: onto the last pose without
+        // reversing a wheel that may still coast on (a single-channel
+        // encoder would count it the wrong way): forwards only, turning as
+        // the wheels allow. A robot that overshot stays where it stopped.
+        let v = (kx * ex).max(0.0);
+        (v, (3.0 * et).clamp(-20.0 * v, 20.0 * v))
+    };
+    Twist2::new(v.clamp(-0.5, 0.5), w.clamp(-6.0, 6.0))
 }

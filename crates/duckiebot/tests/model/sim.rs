@@ -720,3 +720,65 @@ fn issue_8_time_constants_bound_the_explicit_step() {
         "{tau_v:?}"
     );
 }
+
+/// Issue 10: scenarios do what their names say on every model: driven by a
+/// controller on the true pose along their path, the straight ends 1.5 m
+/// ahead, the spin turns once, the circle and the figure eight close, on
+/// the DB21M and the DB18 (0.15 s delay), within 10 cm and 0.2 rad of their
+/// path's end (measured: at most 8.8 cm and 0.17 rad; the hold at the end
+/// never reverses a wheel, so a robot that overshoots the end stays there).
+/// Open loop, the dynamic model's circle does not close.
+#[test]
+fn issue_10_scenarios_do_what_their_names_say_on_every_model() {
+    for kind in MODELS {
+        for scenario in [
+            Scenario::Straight,
+            Scenario::Spin,
+            Scenario::Circle,
+            Scenario::FigureEight,
+        ] {
+            for p in [RobotParams::db21m(), RobotParams::db18()] {
+                let rec = simulate_scenario(
+                    &p,
+                    kind,
+                    Integrator::Rk4,
+                    scenario,
+                    0.005,
+                    &EncoderLog::default(),
+                    Imperfections::default(),
+                    1,
+                )
+                .unwrap();
+                let end = rec.truth.last().unwrap().pose;
+                let (goal, _) = scenario.reference(f64::INFINITY).unwrap();
+                assert!(
+                    end.distance(&goal) < 0.1 && (end.theta - goal.theta).abs() < 0.2,
+                    "{} {kind} {scenario}: ended at {end:?}, path ends at {goal:?}",
+                    p.name
+                );
+            }
+        }
+    }
+    let p = RobotParams::db21m();
+    let mut sim = Simulator::new(
+        &p,
+        ModelKind::Dynamic,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let mut driver = Scenario::Circle.open_loop_driver();
+    assert!(!driver.closed_loop());
+    let dt = 0.005;
+    for k in 0..(Scenario::Circle.duration() / dt) as usize {
+        let c = driver.command(k as f64 * dt, &sim.sample().pose);
+        sim.command(c).unwrap();
+        sim.step(dt).unwrap();
+    }
+    let end = sim.sample().pose;
+    assert!(
+        end.theta < 0.5 * std::f64::consts::TAU,
+        "open loop: {end:?}"
+    );
+}
