@@ -24,13 +24,18 @@
 //! with v, ω from the wheels: only where P moves fast enough for the
 //! direction to be meaningful.
 //!
-//! (x, p, τ) are fitted together by Levenberg–Marquardt from the nominal
-//! robot, no offset, and τ from cross-correlating the speeds. σ_h and σ_d
-//! are each group's robust spread of residuals, re-estimated after every
-//! fit, so that neither can be bought with a wrong asymmetry; windows whose
-//! heading residual exceeds `reject_sigma` robust σ are set aside and named
-//! (slip), re-decided after every fit. The covariance is s²(JᵀJ)⁻¹ at the
-//! solution, s² the weighted residuals' variance.
+//! Phase A fits (x, p, τ) together by Levenberg–Marquardt from the nominal
+//! robot, no offset, and τ from cross-correlating the speeds: first with
+//! τ held and Huber's weights on each window, so that no slip skews it,
+//! then plainly. σ_h and σ_d are each group's robust spread of residuals,
+//! re-estimated after every fit, so that neither can be bought with a wrong
+//! asymmetry; windows whose heading residual exceeds `reject_sigma` robust
+//! σ are set aside with their same-signed neighbours and named (slip),
+//! re-decided after every fit. Phase B, for a truth without headings,
+//! fits the kept windows' displacements chained along the odometry's own
+//! headings (MODEL.md §9.2), so the noisy tangent no longer enters. The
+//! covariance is s²(JᵀJ)⁻¹ at the solution, s² the weighted residuals'
+//! variance.
 
 use super::{
     Calibration, CalibrationError, Estimate, Param, TruthTrack, WheelAngles, robust_sigma,
