@@ -29,7 +29,7 @@ pub struct SimulateArgs {
     pub(super) scenario: Option<Scenario>,
     /// Send the scenario's commands whatever the robot does (the squares
     /// always steer by their corners).
-    #[arg(long, requires = "scenario")]
+    #[arg(long)]
     pub(super) open_loop: bool,
     /// Commands CSV `t,left,right` (see --input) or `t,v,omega`, each row
     /// held until the next, over their own time span (epoch stamps

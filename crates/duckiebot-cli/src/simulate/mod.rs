@@ -40,6 +40,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         }
         None => (None, Stamp::default()),
     };
+    if args.open_loop && args.scenario.is_none() {
+        return Err(bad(
+            "--open-loop is for --scenario: commands from a file are sent as they are".into(),
+        ));
+    }
     let duration = match (args.duration, &schedule, args.scenario) {
         (Some(d), _, _) => {
             let d = finite("duration", d)?;

@@ -294,6 +294,7 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--covariance", "1e308,1e308"], 2, "two numbers from 0 to 1", &[]),
     row(&["odometry", "enc.csv", "--truth", "far-truth.csv"], 2, "is not a position", &[]),
     row(&["simulate", "--scenario", "circle", "--open-loop", "--robot", "volt-robot.toml", "--out", "s"], 2, "the robot's physics", &[]),
+    row(&["simulate", "--commands", "cmds.csv", "--open-loop", "--out", "s"], 2, "--open-loop is for --scenario", &[]),
     row(&["demo", "--out", "d", "--robot", "odd-robot.toml"], 2, "the demo cannot run with the robot odd-robot.toml", &["*"]),
     row(&["params", "--calibration", "bom.yaml"], 0, "gain = 1.2", &[]),
     row(&["odometry", "enc.csv", "--out", "newd/"], 2, "ends with '/'", &[]),
