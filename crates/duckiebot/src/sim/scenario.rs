@@ -3,6 +3,7 @@
 //! alone on request), so that it does what its name says on every model.
 
 use super::model::Command;
+use crate::integrate::PoseStep;
 use crate::pose::{Pose2, Twist2, wrap_angle};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -82,7 +83,7 @@ impl Scenario {
             scenario: self,
             leg: Leg::Drive(0),
             open_loop: false,
-            integral: (0.0, 0.0),
+            integral: 0.0,
             last: None,
         }
     }
@@ -112,23 +113,13 @@ impl Scenario {
         let mut t = s.max(0.0);
         for &(length, v, w) in segments {
             let d = t.min(length);
-            let (dx, dy, dth) = arc(v * d, w * d);
-            pose = pose.compose(&Pose2::new(dx, dy, dth));
+            pose = PoseStep::Exact.apply(pose, v * d, w * d);
             if t <= length {
                 return Some((pose, Twist2::new(v, w)));
             }
             t -= length;
         }
         Some((pose, Twist2::new(0.0, 0.0)))
-    }
-}
-
-/// The pose change of an arc of length `d` turning `th` (MODEL.md §3).
-fn arc(d: f64, th: f64) -> (f64, f64, f64) {
-    if th.abs() < 1e-9 {
-        (d, 0.0, th)
-    } else {
-        (d * th.sin() / th, d * (1.0 - th.cos()) / th, th)
     }
 }
 
@@ -148,9 +139,9 @@ pub struct ScenarioDriver {
     scenario: Scenario,
     leg: Leg,
     open_loop: bool,
-    /// The tracking errors' integrals (along, across; m·s) and the time of
-    /// the last command.
-    integral: (f64, f64),
+    /// The along-path error's integral (m·s) and the time of the last
+    /// command.
+    integral: f64,
     last: Option<f64>,
 }
 
@@ -233,15 +224,14 @@ impl ScenarioDriver {
     }
 }
 
-/// Kanayama's tracking law with integral action: the twist that brings
-/// `pose` onto the path point `goal` moving at `feed`. With the error
-/// (e_x, e_y, e_θ) in the robot's frame and its integrals (I_x, I_y) over
-/// the path (which take up what the model's actual speeds lack of the
-/// commanded, so the robot is not left behind), v = v_r cos e_θ +
-/// k_x e_x + k_i I_x and ω = ω_r + v_r (k_y (e_y + k_i I_y) + k_θ sin e_θ);
-/// at rest on the path (a turn in place, the final hold) v = k_x e_x and
-/// ω = ω_r + 3 e_θ.
-fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut (f64, f64), dt: f64) -> Twist2 {
+/// Kanayama's tracking law with integral action along the path: the twist
+/// that brings `pose` onto the path point `goal` moving at `feed`. With the
+/// error (e_x, e_y, e_θ) in the robot's frame and the along-path error's
+/// integral I_x (which takes up what the model's actual speed lacks of the
+/// commanded, so the robot is not left behind), v = v_r cos e_θ + k_x e_x +
+/// k_i I_x and ω = ω_r + v_r (k_y e_y + k_θ sin e_θ); at rest on the path
+/// (a turn in place, the final hold) v = k_x e_x and ω = ω_r + 3 e_θ.
+fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut f64, dt: f64) -> Twist2 {
     let (kx, ky, kt) = GAINS;
     let ki = 1.5;
     let (s, c) = pose.theta.sin_cos();
@@ -250,13 +240,12 @@ fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut (f64, f64), dt
     let et = goal.theta - pose.theta;
     let (v, w) = if feed.v != 0.0 {
         // (Bounded, so that a robot held back cannot wind it up.)
-        integral.0 = (integral.0 + ex * dt).clamp(-0.05, 0.05);
-        integral.1 = (integral.1 + ey * dt).clamp(-0.05, 0.05);
+        *integral = (*integral + ex * dt).clamp(-0.05, 0.05);
         // Neither wheel is driven backwards along a forward path: a
         // single-channel encoder would count a wheel that coasts on
         // against its command the wrong way (|ω| ≤ 2v/b for b up to
         // 0.1 m).
-        let v = (feed.v * et.cos() + kx * ex + ki * integral.0).max(0.0);
+        let v = (feed.v * et.cos() + kx * ex + ki * *integral).max(0.0);
         let w = feed.omega + feed.v * (ky * ey + kt * et.sin());
         (v, w.clamp(-20.0 * v, 20.0 * v))
     } else if feed.omega != 0.0 {
