@@ -14,6 +14,10 @@ use std::path::{Path, PathBuf};
 pub const TRUTH_HEADER: &str = "t,x,y,theta,v,omega,wheel_speed_left,wheel_speed_right";
 /// Columns of an `encoders.csv` of encoder messages.
 pub const EVENTS_HEADER: &str = "t,wheel,ticks";
+/// A motor step test's log, as `calibrate motor` reads it: the left
+/// wheel's command and speed (rad/s), and its current (A) in the models
+/// that have one (the longer header).
+pub const MOTOR_HEADER: [&str; 2] = ["t,command,speed", "t,command,speed,current"];
 /// Columns of a pose CSV.
 pub const POSE_HEADER: &str = "t,x,y,theta";
 
@@ -35,6 +39,15 @@ pub fn truth_row<W: Write>(csv: &mut CsvOut<W>, t: Stamp, s: &TruthSample) -> io
         .float(s.pose.theta);
     csv.float(s.twist.v).float(s.twist.omega);
     csv.float(s.wheel_speeds.left).float(s.wheel_speeds.right);
+    csv.end()
+}
+
+/// One row of [`MOTOR_HEADER`] (the current where the model has one).
+pub fn motor_row<W: Write>(csv: &mut CsvOut<W>, t: Stamp, s: &TruthSample) -> io::Result<()> {
+    csv.stamp(t).float(s.command[0]).float(s.wheel_speeds.left);
+    if let Some(i) = s.current {
+        csv.float(i[0]);
+    }
     csv.end()
 }
 
@@ -100,6 +113,8 @@ pub enum SimOutputs {
         truth: StreamedCsv,
         /// `encoders.csv`.
         events: StreamedCsv,
+        /// `motor.csv`, for a motor step test.
+        motor: Option<StreamedCsv>,
     },
     /// One MCAP file.
     #[cfg(feature = "mcap")]
@@ -108,12 +123,18 @@ pub enum SimOutputs {
 
 impl SimOutputs {
     /// `truth.csv` and `encoders.csv` in the folder `dir` (created if
-    /// missing).
-    pub fn csv(dir: &Path) -> Result<Self, OutputError> {
+    /// missing), and `motor.csv` at the truth's rows if `motor` says so
+    /// (`Some(true)`: with the current column).
+    pub fn csv(dir: &Path, motor: Option<bool>) -> Result<Self, OutputError> {
         crate::output::prepare_dir(dir)?;
         Ok(SimOutputs::Csv {
             truth: StreamedCsv::create(dir.join("truth.csv"), TRUTH_HEADER)?,
             events: StreamedCsv::create(dir.join("encoders.csv"), EVENTS_HEADER)?,
+            motor: motor
+                .map(|current| {
+                    StreamedCsv::create(dir.join("motor.csv"), MOTOR_HEADER[usize::from(current)])
+                })
+                .transpose()?,
         })
     }
 
@@ -130,7 +151,13 @@ impl SimOutputs {
     /// One truth sample, at `t`.
     pub fn truth(&mut self, t: Stamp, s: &TruthSample) -> io::Result<()> {
         match self {
-            SimOutputs::Csv { truth, .. } => truth_row(&mut truth.csv, t, s),
+            SimOutputs::Csv { truth, motor, .. } => {
+                truth_row(&mut truth.csv, t, s)?;
+                match motor {
+                    Some(m) => motor_row(&mut m.csv, t, s),
+                    None => Ok(()),
+                }
+            }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => {
                 use crate::pipeline::PoseSink;
@@ -159,9 +186,14 @@ impl SimOutputs {
     /// Finishes every file: each appears whole.
     pub fn commit(self) -> Result<(), OutputError> {
         match self {
-            SimOutputs::Csv { truth, events } => {
+            SimOutputs::Csv {
+                truth,
+                events,
+                motor,
+            } => {
                 truth.commit()?;
-                events.commit()
+                events.commit()?;
+                motor.map_or(Ok(()), StreamedCsv::commit)
             }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => m.commit(),

@@ -104,7 +104,7 @@ mod tests {
     fn every_choice_round_trips() {
         round_trip::<PoseStep>(4);
         round_trip::<ModelKind>(4);
-        round_trip::<Scenario>(7);
+        round_trip::<Scenario>(8);
         round_trip::<Pairing>(2);
         assert_eq!(
             "rk4".parse::<PoseStep>().unwrap_err().to_string(),

@@ -84,7 +84,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let mut outputs = if mcap {
         SimOutputs::mcap(&args.out, params.ticks_per_revolution)?
     } else {
-        SimOutputs::csv(&args.out)?
+        // A motor step test also writes what `calibrate motor` reads.
+        let motor = (args.scenario == Some(duckiebot::Scenario::MotorStep)).then_some(matches!(
+            args.model,
+            duckiebot::ModelKind::DcMotor | duckiebot::ModelKind::Dynamic
+        ));
+        SimOutputs::csv(&args.out, motor)?
     };
     let what = args.scenario.map_or_else(
         || {
@@ -190,8 +195,16 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             svg_path.display()
         )
     } else {
+        let motor = if args.scenario == Some(duckiebot::Scenario::MotorStep) {
+            format!(
+                ",motor.csv}}; try: duckiebot calibrate motor --log {}/motor.csv",
+                args.out.display()
+            )
+        } else {
+            "}".into()
+        };
         errln!(
-            "wrote {}/{{truth.csv,encoders.csv,trajectory.svg}}",
+            "wrote {}/{{truth.csv,encoders.csv,trajectory.svg{motor}",
             args.out.display()
         )
     }

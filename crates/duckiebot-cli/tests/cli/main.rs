@@ -1116,3 +1116,38 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
     let (_, y0) = drift("DB21M");
     assert!(y0.abs() > 0.05, "nominal: {y0}");
 }
+
+/// Issue 10: the motor step test is a scenario whose output `calibrate
+/// motor` reads as it is: on the default dynamic DB21M the steady speed is
+/// 14.5·u + 4.4 rad/s (MODEL.md §8.3) with a 0.2 s time constant, and the
+/// calibrated robot keeps the offset.
+#[test]
+fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = duckiebot(&["simulate", "--scenario", "motor-step", "--out", "ms"], d);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("calibrate motor --log ms/motor.csv"));
+    let out = duckiebot(
+        &[
+            "calibrate",
+            "--out",
+            "cal.toml",
+            "--json",
+            "motor",
+            "--log",
+            "ms/motor.csv",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
+    assert!((got("slope") / 14.5 - 1.0).abs() < 0.02, "{v}");
+    assert!((got("intercept") / 4.4 - 1.0).abs() < 0.05, "{v}");
+    assert!((got("time_constant") / 0.2 - 1.0).abs() < 0.02, "{v}");
+    assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
+    let toml = std::fs::read_to_string(d.join("cal.toml")).unwrap();
+    let offset = number_after(&toml.replace('\n', " "), "offset = ");
+    assert_abs_diff_eq!(offset, got("intercept"), epsilon = 1e-12);
+}

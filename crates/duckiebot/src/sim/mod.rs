@@ -63,6 +63,13 @@ pub struct TruthSample {
     pub twist: Twist2,
     /// Wheel speeds the encoders see, rad/s.
     pub wheel_speeds: WheelSpeeds,
+    /// The last command given (left, right): duty cycles as given (volts
+    /// for a voltage command), or the duty cycles a twist or wheel speeds
+    /// became.
+    pub command: [f64; 2],
+    /// The motor currents (left, right), A, in the models that have them
+    /// (`dc-motor`, `dynamic`).
+    pub current: Option<[f64; 2]>,
 }
 
 /// A model of a robot, integrated step by step.
@@ -83,6 +90,8 @@ pub struct Simulator {
     /// command stamped with the step's start (MODEL.md §8.4).
     given: Actuation,
     history: VecDeque<(f64, Actuation)>,
+    /// The last command as given, for the truth (see [`TruthSample::command`]).
+    commanded: [f64; 2],
     delay: f64,
     rng: Xoshiro256PlusPlus,
     slip_noise: Option<Normal<f64>>,
@@ -138,6 +147,7 @@ impl Simulator {
             actuation,
             given: actuation,
             history: VecDeque::new(),
+            commanded: [0.0; 2],
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
             slip_noise: (flaws.slip_noise > 0.0)
                 .then(|| Normal::new(0.0, flaws.slip_noise).expect("checked")),
@@ -186,6 +196,10 @@ impl Simulator {
             return Err(SimError::NonFiniteCommand);
         }
         let a = self.model.actuation(command);
+        self.commanded = match command {
+            Command::Duty(l, r) | Command::Voltage(l, r) => [l, r],
+            _ => a.duty,
+        };
         if self.delay > 0.0 {
             self.given = a;
         } else {
@@ -299,6 +313,9 @@ impl Simulator {
             pose: Pose2::new(self.state[0], self.state[1], self.state[2]),
             twist: Twist2::new(m.v, m.omega),
             wheel_speeds: WheelSpeeds::new(m.wheel_rate[0], m.wheel_rate[1]),
+            command: self.commanded,
+            current: matches!(self.model.kind, ModelKind::DcMotor | ModelKind::Dynamic)
+                .then(|| [self.state[model::S0], self.state[model::S0 + 1]]),
         }
     }
 }

@@ -26,10 +26,14 @@ pub enum Scenario {
     FigureEight,
     /// Full duty on both wheels for 2 s: a step response.
     Step,
+    /// A motor step test: both wheels at duty 0.3, 0.6, 1.0, 0.005 (inside
+    /// the dead band) and 0.45, a second each; `simulate` writes its
+    /// `motor.csv` for `calibrate motor`.
+    MotorStep,
 }
 
 /// Every [`Scenario`].
-pub const SCENARIOS: [Scenario; 7] = [
+pub const SCENARIOS: [Scenario; 8] = [
     Scenario::Straight,
     Scenario::Spin,
     Scenario::Circle,
@@ -37,7 +41,11 @@ pub const SCENARIOS: [Scenario; 7] = [
     Scenario::SquareCcw,
     Scenario::FigureEight,
     Scenario::Step,
+    Scenario::MotorStep,
 ];
+
+/// The motor step test's duty cycles, a second each.
+pub const MOTOR_STEPS: [f64; 5] = [0.3, 0.6, 1.0, 0.005, 0.45];
 
 /// Forward speed of the scenarios, m/s.
 const SPEED: f64 = 0.3;
@@ -58,6 +66,7 @@ crate::choice!(Scenario, "scenario", SCENARIOS, [
     SquareCcw => "square-ccw",
     FigureEight => "figure-eight",
     Step => "step",
+    MotorStep => "motor-step",
 ]);
 
 impl Scenario {
@@ -70,6 +79,7 @@ impl Scenario {
             Scenario::Circle => lap,
             Scenario::FigureEight => 2.0 * lap,
             Scenario::Step => 2.0,
+            Scenario::MotorStep => MOTOR_STEPS.len() as f64,
             // Four sides, four turns, and time for the controller to settle.
             Scenario::SquareCw | Scenario::SquareCcw => {
                 4.0 * SQUARE_SIDE / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0
@@ -167,6 +177,10 @@ impl ScenarioDriver {
             Scenario::FigureEight if s < lap => twist(SPEED, SPEED / 0.5),
             Scenario::FigureEight if s < 2.0 * lap => twist(SPEED, -SPEED / 0.5),
             Scenario::Step if s < 2.0 => Command::Duty(1.0, 1.0),
+            Scenario::MotorStep if s < MOTOR_STEPS.len() as f64 => {
+                let u = MOTOR_STEPS[s as usize];
+                Command::Duty(u, u)
+            }
             Scenario::SquareCw => self.square(pose, -1.0),
             Scenario::SquareCcw => self.square(pose, 1.0),
             _ => Command::STOP,
@@ -175,7 +189,8 @@ impl ScenarioDriver {
 
     /// Whether it closes the loop on the true pose.
     pub fn closed_loop(&self) -> bool {
-        !self.open_loop || matches!(self.scenario, Scenario::SquareCw | Scenario::SquareCcw)
+        (!self.open_loop && self.scenario.reference(0.0).is_some())
+            || matches!(self.scenario, Scenario::SquareCw | Scenario::SquareCcw)
     }
 
     /// Whether a square has been completed.
