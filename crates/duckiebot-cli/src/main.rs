@@ -21,6 +21,7 @@ mod plot;
 mod progress;
 mod report;
 mod simulate;
+mod umbmark;
 mod units;
 
 use clap::{Args, Parser, Subcommand};
@@ -67,6 +68,9 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Calibrate the robot: least-squares, umbmark, two-step, gain-trim or motor.
     Calibrate(Box<calibrate::CalibrateArgs>),
+    /// The UMBmark squares in simulation, steered by the robot's own
+    /// odometry: return errors for `calibrate umbmark`.
+    Umbmark(umbmark::UmbmarkArgs),
     /// Time the hot paths on this machine (ns per sample).
     Bench(bench::BenchArgs),
 }
@@ -205,6 +209,7 @@ fn plan(command: &Command) -> Result<(), CliError> {
         Command::Simulate(a) => (a.inputs(), a.outputs()?),
         Command::Demo(a) => (a.inputs(), a.outputs()?),
         Command::Calibrate(a) => (a.inputs(), a.outputs()),
+        Command::Umbmark(a) => (a.inputs(), a.outputs()),
         Command::Bench(_) => (vec![], vec![]),
     };
     duckiebot_io::output::declare_inputs(inputs);
@@ -230,6 +235,7 @@ fn run(command: Command) -> Result<(), CliError> {
         Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::Umbmark(args) => umbmark::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

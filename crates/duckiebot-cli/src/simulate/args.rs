@@ -61,15 +61,8 @@ pub struct SimulateArgs {
     /// The most output a run may write: bytes, or with a unit (500MB, 2GB, 1GiB).
     #[arg(long, default_value = "2GB", value_parser = crate::units::parse_size)]
     pub(super) max_output: u64,
-    /// The true left wheel radius, m (an imperfect robot).
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) wheel_radius_left: Option<f64>,
-    /// The true right wheel radius, m.
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) wheel_radius_right: Option<f64>,
-    /// The true baseline, m.
-    #[arg(long, allow_negative_numbers = true)]
-    pub(super) baseline: Option<f64>,
+    #[command(flatten)]
+    pub(super) geometry: TrueGeometry,
     /// Slip fractions of the left and right wheel, e.g. 0.02,0.
     #[arg(long, value_name = "L,R", allow_hyphen_values = true)]
     pub(super) slip: Option<String>,
@@ -108,26 +101,46 @@ pub(super) fn bad(message: String) -> CliError {
 
 /// The true robot: the chosen one with the flaws the flags give.
 fn true_robot(args: &SimulateArgs) -> Result<RobotParams, CliError> {
-    let mut p = args.robot.load()?;
-    if let Some(r) = args.wheel_radius_left {
-        p.wheel_radius_left = r;
-    }
-    if let Some(r) = args.wheel_radius_right {
-        p.wheel_radius_right = r;
-    }
-    if let Some(b) = args.baseline {
-        // Named as given: 2 mm to 20 m (the robot's half axle, 1 mm to 10 m).
-        if !(2e-3..=20.0).contains(&b) {
-            return Err(bad(format!(
-                "--baseline must lie in 0.002 to 20 m, got {}",
-                duckiebot::Shown(b)
-            )));
+    args.geometry.apply(args.robot.load()?)
+}
+
+/// An imperfect robot's true geometry, where it is not the robot file's.
+#[derive(clap::Args, Clone, Default)]
+pub struct TrueGeometry {
+    /// The true left wheel radius, m (an imperfect robot).
+    #[arg(long, allow_negative_numbers = true)]
+    wheel_radius_left: Option<f64>,
+    /// The true right wheel radius, m.
+    #[arg(long, allow_negative_numbers = true)]
+    wheel_radius_right: Option<f64>,
+    /// The true baseline, m.
+    #[arg(long, allow_negative_numbers = true)]
+    baseline: Option<f64>,
+}
+
+impl TrueGeometry {
+    /// `p` with this geometry, validated.
+    pub fn apply(&self, mut p: RobotParams) -> Result<RobotParams, CliError> {
+        if let Some(r) = self.wheel_radius_left {
+            p.wheel_radius_left = r;
         }
-        p.half_axle = b / 2.0;
+        if let Some(r) = self.wheel_radius_right {
+            p.wheel_radius_right = r;
+        }
+        if let Some(b) = self.baseline {
+            // Named as given: 2 mm to 20 m (the robot's half axle, 1 mm to 10 m).
+            if !(2e-3..=20.0).contains(&b) {
+                return Err(bad(format!(
+                    "--baseline must lie in 0.002 to 20 m, got {}",
+                    duckiebot::Shown(b)
+                )));
+            }
+            p.half_axle = b / 2.0;
+        }
+        p.validate()
+            .map_err(|e| bad(format!("the simulated robot: {e}")))?;
+        Ok(p)
     }
-    p.validate()
-        .map_err(|e| bad(format!("the simulated robot: {e}")))?;
-    Ok(p)
 }
 
 fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {

@@ -1151,3 +1151,53 @@ fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
     let offset = number_after(&toml.replace('\n', " "), "offset = ");
     assert_abs_diff_eq!(offset, got("intercept"), epsilon = 1e-12);
 }
+
+/// Issue 10: the UMBmark procedure with the CLI alone. Squares steered by
+/// the robot's own odometry (a DB21M that believes itself nominal, with a
+/// 32.0 mm left wheel and a 103 mm baseline), their return errors into
+/// `calibrate umbmark`, and the squares again with the calibrated robot:
+/// E_max,syst at least 20 times smaller.
+#[test]
+fn issue_10_the_umbmark_procedure_from_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let geometry = [
+        "--wheel-radius-left",
+        "0.032",
+        "--wheel-radius-right",
+        "0.0318",
+        "--baseline",
+        "0.103",
+    ];
+    let e_max = |robot: &str, out: &str| {
+        let args = [&["umbmark", "--robot", robot, "--out", out][..], &geometry].concat();
+        let o = duckiebot(&args, d);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        number_after(&text(&o.stderr), "E_max,syst ")
+    };
+    let before = e_max("DB21M", "before.csv");
+    let o = duckiebot(
+        &[
+            "calibrate",
+            "--out",
+            "cal.toml",
+            "umbmark",
+            "--errors",
+            "before.csv",
+            "--side",
+            "4",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let after = e_max("cal.toml", "after.csv");
+    assert!(
+        before > 1000.0 && after < before / 20.0,
+        "E_max,syst {before} mm -> {after} mm"
+    );
+    // The errors file is what `calibrate umbmark` reads: 5 runs each way.
+    let rows = std::fs::read_to_string(d.join("after.csv")).unwrap();
+    assert_eq!(rows.lines().next(), Some("direction,x,y"));
+    assert_eq!(rows.lines().filter(|l| l.starts_with("cw,")).count(), 5);
+    assert_eq!(rows.lines().filter(|l| l.starts_with("ccw,")).count(), 5);
+}

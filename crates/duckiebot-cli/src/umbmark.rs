@@ -1,0 +1,87 @@
+//! `duckiebot umbmark`: the UMBmark procedure (MODEL.md §9.3) in
+//! simulation, as it is done on a real robot: squares steered by the
+//! robot's own dead reckoning, their return errors from the truth.
+
+use crate::simulate::TrueGeometry;
+use crate::{CliError, RobotArgs, errln};
+use clap::Args;
+use duckiebot::calibration::umbmark::{self, ReturnError};
+use duckiebot_io::write_file;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct UmbmarkArgs {
+    /// Runs each way (clockwise and counter-clockwise), 1 to 100.
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Where to write the return errors (CSV `direction,x,y`, as
+    /// `calibrate umbmark --errors` reads them).
+    #[arg(long, value_name = "FILE.csv")]
+    out: PathBuf,
+    /// The robot's true geometry: `--robot` is what its odometry believes.
+    #[command(flatten)]
+    geometry: TrueGeometry,
+    #[command(flatten)]
+    robot: RobotArgs,
+}
+
+impl UmbmarkArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        self.robot.inputs()
+    }
+
+    /// The file this writes.
+    pub fn outputs(&self) -> Vec<PathBuf> {
+        vec![self.out.clone()]
+    }
+}
+
+pub fn run(args: &UmbmarkArgs) -> Result<(), CliError> {
+    if !(1..=100).contains(&args.runs) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--runs must be 1 to 100, got {}",
+            args.runs
+        )));
+    }
+    let believed = args.robot.load()?;
+    let truth = args.geometry.apply(believed.clone())?;
+    let errors = umbmark::simulate_runs(&truth, &believed, args.runs)
+        .map_err(|e| CliError::failure(anyhow::anyhow!("simulating the squares: {e}")))?;
+    write_file(&args.out, errors_csv(&errors).as_bytes())?;
+    let e_max = umbmark::e_max(&errors).map_err(CliError::input)?;
+    let (cw, ccw) = umbmark::centres(&errors).map_err(CliError::input)?;
+    errln!(
+        "UMBmark, {} {} m squares each way steered by {}'s odometry: return errors' centres cw ({:.1}, {:.1}) mm, ccw ({:.1}, {:.1}) mm; E_max,syst {:.1} mm",
+        args.runs,
+        duckiebot::sim::scenario::SQUARE_SIDE,
+        believed.name,
+        1e3 * cw.0,
+        1e3 * cw.1,
+        1e3 * ccw.0,
+        1e3 * ccw.1,
+        1e3 * e_max
+    )?;
+    errln!(
+        "wrote {}; try: duckiebot calibrate --out cal.toml umbmark --errors {} --side {}, then this again with --robot cal.toml",
+        args.out.display(),
+        args.out.display(),
+        duckiebot::sim::scenario::SQUARE_SIDE
+    )
+}
+
+/// The return errors as `calibrate umbmark` reads them.
+fn errors_csv(errors: &[ReturnError]) -> String {
+    let mut s = String::from("direction,x,y\n");
+    for e in errors {
+        let _ = writeln!(
+            s,
+            "{},{},{}",
+            if e.clockwise { "cw" } else { "ccw" },
+            e.x,
+            e.y
+        );
+    }
+    s
+}
