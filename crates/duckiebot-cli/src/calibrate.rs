@@ -58,7 +58,12 @@ enum Method {
         #[arg(long, hide = true, conflicts_with = "time_offset")]
         estimate_offset: bool,
         /// How far to search for the clock offset, s.
-        #[arg(long, default_value_t = 2.0, value_name = "S")]
+        #[arg(
+            long,
+            default_value_t = 2.0,
+            allow_negative_numbers = true,
+            value_name = "S"
+        )]
         max_offset: f64,
         /// The tracked point in the robot's frame, m forward and left of
         /// the axle midpoint (e.g. 0.03,-0.01), when known; by default it is
@@ -71,13 +76,29 @@ enum Method {
         )]
         marker: Option<Vec<f64>>,
         /// A window closes after this much travel, m…
-        #[arg(long, default_value_t = 0.15, value_name = "M")]
+        #[arg(
+            long,
+            default_value_t = 0.15,
+            allow_negative_numbers = true,
+            value_name = "M"
+        )]
         travel: f64,
         /// … or this much turn, rad …
-        #[arg(long, default_value_t = 0.5, value_name = "RAD")]
+        #[arg(
+            long,
+            default_value_t = 0.5,
+            allow_negative_numbers = true,
+            value_name = "RAD"
+        )]
         turn: f64,
         /// … or this long, s.
-        #[arg(long, alias = "window", default_value_t = 3.0, value_name = "S")]
+        #[arg(
+            long,
+            alias = "window",
+            default_value_t = 3.0,
+            allow_negative_numbers = true,
+            value_name = "S"
+        )]
         max_window: f64,
     },
     /// UMBmark return errors (direction,x,y) → E_d, E_b, corrected radii and baseline.

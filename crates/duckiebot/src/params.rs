@@ -159,14 +159,6 @@ impl DutyCycleMap {
         ] {
             finite(field, value)?;
         }
-        if !(0.0..=MAGNITUDE.1).contains(&self.offset) {
-            return Err(ParamError::OutOfRange {
-                field: "offset",
-                value: self.offset,
-                low: 0.0,
-                high: MAGNITUDE.1,
-            });
-        }
         for (field, value) in [
             ("gain", self.gain),
             ("k", self.k),
@@ -210,6 +202,16 @@ impl DutyCycleMap {
                 wheel: Wheel::Left,
                 gain: self.gain,
                 trim: self.trim,
+            });
+        }
+        // At most the full-duty speed: an offset beyond it leaves no command
+        // that gives a speed below it.
+        if !(0.0..=self.k * self.limit).contains(&self.offset) {
+            return Err(ParamError::OutOfRange {
+                field: "offset",
+                value: self.offset,
+                low: 0.0,
+                high: self.k * self.limit,
             });
         }
         Ok(())

@@ -40,6 +40,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         }
         None => (None, Stamp::default()),
     };
+    if args.scenario == Some(duckiebot::Scenario::MotorStep)
+        && args.model == duckiebot::ModelKind::Kinematic
+    {
+        return Err(bad(
+            "the kinematic model has no motor dynamics to identify (its wheels take each speed at once): use --model dc-motor or dynamic for a motor step test".into(),
+        ));
+    }
     if args.open_loop && args.scenario.is_none() {
         return Err(bad(
             "--open-loop is for --scenario: commands from a file are sent as they are".into(),
@@ -107,13 +114,17 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             s.driver()
         }
     });
-    let steering = driver.as_ref().map(|d| {
-        if d.closed_loop() {
-            "; steered on the true pose along its path (--open-loop: the raw commands)"
-        } else {
-            "; open loop: its commands, whatever the robot did"
-        }
-    });
+    let steering = driver
+        .as_ref()
+        .map(|d| match (d.closed_loop(), args.open_loop) {
+            (true, false) => {
+                "; steered on the true pose along its path (--open-loop: the raw commands)"
+            }
+            (true, true) => {
+                "; the squares steer by their corners on the true pose, --open-loop or not"
+            }
+            (false, _) => "; open loop: its commands, whatever the robot did",
+        });
     let mut schedule = schedule;
     let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
         match (driver.as_mut(), schedule.as_mut()) {
@@ -134,6 +145,16 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         |n| bar.set_position(n),
     );
     bar.finish_and_clear();
+    if driver.as_ref().is_some_and(|d| {
+        matches!(
+            args.scenario,
+            Some(duckiebot::Scenario::SquareCw | duckiebot::Scenario::SquareCcw)
+        ) && !d.done()
+    }) {
+        crate::console::warnings(vec![format!(
+            "the square was not finished in {duration} s: give a longer --duration"
+        )])?;
+    }
     let rec = match result {
         Ok(rec) => rec,
         Err(RecordError::Write(e)) => return Err(io_failure(&args.out, e)),

@@ -80,9 +80,11 @@ impl Scenario {
             Scenario::FigureEight => 2.0 * lap,
             Scenario::Step => 2.0,
             Scenario::MotorStep => MOTOR_STEPS.len() as f64,
-            // Four sides, four turns, and time for the controller to settle.
+            // Four sides, four turns and time for the controller to settle,
+            // half as long again for the models that drive slower than
+            // commanded (the identified model reaches 70 % of it).
             Scenario::SquareCw | Scenario::SquareCcw => {
-                4.0 * SQUARE_SIDE / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0
+                1.5 * (4.0 * SQUARE_SIDE / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0)
             }
         } + SETTLE
     }

@@ -812,3 +812,60 @@ fn issue_10_the_mapping_holds_the_motor_offset() {
     assert_abs_diff_eq!(w.left, -9.0, epsilon = 1e-12);
     assert_abs_diff_eq!(w.right, 12.0, epsilon = 1e-12);
 }
+
+/// Issue 10 (found by an adversarial tester): least squares refuses what it
+/// cannot know, with the reason, instead of a confident wrong robot or a
+/// crash: a truth that does not move; a clock offset beyond the search (and
+/// finds it when searched for); a search too wide to do; a marker metres
+/// off.
+#[test]
+fn issue_10_least_squares_refuses_what_it_cannot_know() {
+    let truth = flawed(135);
+    let rec = record(&truth, Scenario::FigureEight, 1);
+    let a = angles(&truth, &rec);
+    let known = least_squares::Options {
+        offset: Some(0.0),
+        ..least_squares::Options::default()
+    };
+    let mut still = track(&rec, true, 0.0);
+    still.x.iter_mut().for_each(|x| *x = 1.0);
+    still.y.iter_mut().for_each(|y| *y = 1.0);
+    let e = least_squares::calibrate(&nominal(135), &a, &still, &known).unwrap_err();
+    assert!(e.to_string().contains("the truth moves 0.000 m"), "{e}");
+    let late = track(&rec, false, 3.0);
+    let e = least_squares::calibrate(&nominal(135), &a, &late, &Default::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CalibrationError::Unobservable {
+                what: "the clock offset",
+                ..
+            }
+        ) && e.to_string().contains("--max-offset"),
+        "{e}"
+    );
+    let wide = least_squares::Options {
+        max_offset: 4.0,
+        ..least_squares::Options::default()
+    };
+    let c = least_squares::calibrate(&nominal(135), &a, &late, &wide).unwrap();
+    let offset = c.get(Param::TimeOffset).unwrap().value;
+    assert!((offset - 3.0).abs() < 0.05, "{offset}");
+    for bad in [
+        least_squares::Options {
+            max_offset: 1e9,
+            ..least_squares::Options::default()
+        },
+        least_squares::Options {
+            marker: Some((5.0, 5.0)),
+            ..least_squares::Options::default()
+        },
+        least_squares::Options {
+            travel: 1e308,
+            ..least_squares::Options::default()
+        },
+    ] {
+        let e = least_squares::calibrate(&nominal(135), &a, &late, &bad).unwrap_err();
+        assert!(matches!(e, CalibrationError::BadInput(_)), "{bad:?}: {e}");
+    }
+}

@@ -88,6 +88,8 @@ impl Default for Options {
     }
 }
 
+/// The widest search for the clock offset, s.
+pub const MAX_OFFSET: f64 = 60.0;
 /// The shortest window: 10 ms, a third of an encoder period at 30 Hz.
 pub const MIN_WINDOW: f64 = 0.01;
 /// The most windows one fit takes.
@@ -171,14 +173,25 @@ fn correlate_offset(
             best = (score, lag as f64 * g);
         }
     }
-    if !best.0.is_finite() || best.0 < 0.5 {
+    if !best.0.is_finite() {
         return Err(CalibrationError::NoOverlap {
             offset: 0.0,
             truth_start: t0,
             truth_end: t1,
             log_start: a0,
             log_end: a1,
-            hint: ": no clock offset within the search range makes the speeds agree",
+            hint: ", with any clock offset within the search range (--max-offset)",
+        });
+    }
+    if best.0 < 0.5 {
+        return Err(CalibrationError::Unobservable {
+            what: "the clock offset",
+            why: format!(
+                "no offset within ±{} s makes the wheels' and the truth's speeds agree (the best, {:+.2} s, correlates {:.2}; a run at nearly constant speed, or a truth that does not move, shows none): give it with --time-offset, or search wider with --max-offset",
+                crate::Shown(max),
+                best.1,
+                best.0
+            ),
         });
     }
     Ok(best.1)
@@ -217,6 +230,7 @@ pub fn calibrate(
     let offset = start_offset;
     let ws = windows(angles, &view, nominal, offset, opt);
     check_windows(&ws, angles, nominal)?;
+    check_truth_moves(&view, &ws, nominal, offset)?;
     let fit = Fit {
         truth: &view,
         windows: &ws,
@@ -284,6 +298,28 @@ fn check_sizes(
     positive("the window's turn (rad)", opt.turn)?;
     positive("the longest window (s)", opt.max_window)?;
     positive("the offset's search range (s)", opt.max_offset)?;
+    for (what, v, most) in [
+        ("the window's travel (m)", opt.travel, 1e3),
+        ("the window's turn (rad)", opt.turn, 1e3),
+        ("the longest window (s)", opt.max_window, 3600.0),
+        ("the offset's search range (s)", opt.max_offset, MAX_OFFSET),
+    ] {
+        if v > most {
+            return Err(CalibrationError::BadInput(format!(
+                "{what} must be at most {most}, got {}",
+                crate::Shown(v)
+            )));
+        }
+    }
+    if let Some((x, y)) = opt.marker
+        && !(x.is_finite() && y.is_finite() && x.hypot(y) <= 1.0)
+    {
+        return Err(CalibrationError::BadInput(format!(
+            "the tracked point must be within 1 m of the axle midpoint, got ({}, {}) m",
+            crate::Shown(x),
+            crate::Shown(y)
+        )));
+    }
     if let Some(o) = opt.offset.filter(|o| !o.is_finite()) {
         return Err(CalibrationError::BadInput(format!(
             "the clock offset must be a number of seconds, got {}",
@@ -298,6 +334,15 @@ fn check_sizes(
         return Err(CalibrationError::BadInput(format!(
             "a window of at most {} s is too short: at least {MIN_WINDOW} s (an encoder period)",
             crate::Shown(opt.max_window)
+        )));
+    }
+    // The offset's search: lags × 20 ms samples of the log.
+    let work = (2.0 * opt.max_offset / GRID) * count;
+    if opt.offset.is_none() && work > 4e8 {
+        return Err(CalibrationError::BadInput(format!(
+            "searching ±{} s for the clock offset over a log of {:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
+            crate::Shown(opt.max_offset),
+            a1 - a0
         )));
     }
     if count > MAX_WINDOWS as f64 {
@@ -331,6 +376,42 @@ fn check_overlap(
             } else {
                 "; if the clocks differ, let the offset be estimated"
             },
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a truth that does not move with the wheels: over the windows it
+/// must travel at least a tenth of what the nominal odometry says (a truth
+/// of another run, or in other units, would otherwise give a confident
+/// wrong robot).
+fn check_truth_moves(
+    truth: &Truth,
+    ws: &[Window],
+    nominal: &RobotParams,
+    offset: f64,
+) -> Result<(), CalibrationError> {
+    let u = Unknowns {
+        r_l: nominal.wheel_radius_left,
+        r_r: nominal.wheel_radius_right,
+        b: nominal.baseline(),
+        marker: (0.0, 0.0),
+        offset,
+    };
+    let (mut wheels, mut moved) = (0.0, 0.0);
+    for w in ws {
+        let (dx, dy, _) = window_odometry(w, &u);
+        wheels += dx.hypot(dy);
+        if let (Some(a), Some(b)) = (truth.position(w.t0 + offset), truth.position(w.t1 + offset)) {
+            moved += (b.0 - a.0).hypot(b.1 - a.1);
+        }
+    }
+    if wheels > 0.1 && moved < 0.1 * wheels {
+        return Err(CalibrationError::Unobservable {
+            what: "the wheel radii and baseline",
+            why: format!(
+                "the truth moves {moved:.3} m where the wheels travel {wheels:.3} m: is it the same run, in metres, on this clock?"
+            ),
         });
     }
     Ok(())
