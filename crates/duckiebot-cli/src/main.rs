@@ -69,7 +69,10 @@ enum Command {
     /// Calibrate the robot: least-squares, umbmark, two-step, gain-trim or motor.
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// The UMBmark squares in simulation, steered by the robot's own
-    /// odometry: return errors for `calibrate umbmark`.
+    /// odometry: return errors for `calibrate umbmark`. `--robot` is what
+    /// the odometry believes, the geometry flags the true robot; each left
+    /// out takes `--robot`'s value, so with a calibrated `--robot` give all
+    /// three again to drive the same true robot.
     Umbmark(umbmark::UmbmarkArgs),
     /// Time the hot paths on this machine (ns per sample).
     Bench(bench::BenchArgs),

@@ -19,7 +19,7 @@ pub struct UmbmarkArgs {
     /// `calibrate umbmark --errors` reads them).
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
-    /// The robot's true geometry: `--robot` is what its odometry believes.
+    // The robot's true geometry; `--robot` is what its odometry believes.
     #[command(flatten)]
     geometry: TrueGeometry,
     #[command(flatten)]
