@@ -711,7 +711,18 @@ impl Truth {
                 |c: Option<usize>, name: &str| c.map_or(Ok(0.0), |c| table.number(c, name));
             let theta = match heading {
                 Heading::None => continue,
-                Heading::Theta(c) => table.number(c, "theta")?,
+                Heading::Theta(c) => {
+                    // An unwrapped heading turns at most a few thousand
+                    // times in a log; beyond 10⁶ rad its sine is rounding.
+                    let th = table.number(c, "theta")?;
+                    if th.abs() > 1e6 {
+                        return Err(table.error(
+                            "theta",
+                            format!("{th:e} rad is not a heading (at most 1e6 rad, unwrapped)"),
+                        ));
+                    }
+                    th
+                }
                 Heading::Quaternion(cols, names) => {
                     let q = [
                         optional(cols[0], names[0])?,

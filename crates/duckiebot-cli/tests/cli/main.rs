@@ -1190,6 +1190,12 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
         d,
     );
     assert!(o.status.success(), "{}", text(&o.stderr));
+    // 3.6 m on a 4 m side: the report says one round cannot be enough.
+    assert!(
+        text(&o.stdout).contains("far beyond the small errors"),
+        "{}",
+        text(&o.stdout)
+    );
     let after = e_max("cal.toml", "after.csv");
     assert!(
         before > 1000.0 && after < before / 20.0,

@@ -225,6 +225,12 @@ pub fn calibrate(
         "centres of gravity: cw ({:+.4}, {:+.4}) m, ccw ({:+.4}, {:+.4}) m; first-order α = {:+.5} rad, β = {:+.5} rad, E_d = {:.5}, E_b = {:.5}",
         cw.0, cw.1, ccw.0, ccw.1, alpha, beta, first_e_d, first_e_b
     )];
+    if before > 0.25 * side {
+        notes.push(format!(
+            "the return errors are {:.0} % of the side: far beyond the small errors UMBmark assumes, so one round corrects only part of them; run the squares again with the corrected robot and calibrate once more (or start from two-step or least squares)",
+            100.0 * before / side
+        ));
+    }
     if misfit > 0.5 * before {
         notes.push(format!(
             "the corrected robot explains little of the return errors ({misfit:.3} m of {before:.3} m are left): they are not mostly the systematic errors UMBmark corrects; check cw/ccw and that (x, y) is each run's true end point"
