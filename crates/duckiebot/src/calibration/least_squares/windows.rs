@@ -218,7 +218,7 @@ pub(super) fn windows(
     };
     let n = ((end - start) / GRID) as usize;
     let mut out = Vec::new();
-    let mut open: Option<(f64, (f64, f64))> = None; // start time, angles there
+    let mut open: Option<f64> = None; // the open window's start
     let (mut travel, mut turn) = (0.0, 0.0);
     let mut prev = angles.at(start);
     for k in 0..=n {
@@ -230,23 +230,23 @@ pub(super) fn windows(
         prev = now;
         let ok = trusted(t);
         match open {
-            Some((s, _)) if ok && (travel >= opt.travel || turn >= opt.turn) => {
+            Some(s) if ok && (travel >= opt.travel || turn >= opt.turn) => {
                 out.push(make_window(angles, truth, offset, s, t));
-                open = Some((t, now));
+                open = Some(t);
                 (travel, turn) = (0.0, 0.0);
             }
-            Some((s, _)) if t - s >= opt.max_window - 1e-9 => {
+            Some(s) if t - s >= opt.max_window - 1e-9 => {
                 // As long as a window may be: kept if it moved (a
                 // centimetre or a degree) and ends trusted, else dropped;
                 // the next starts at the next trusted instant.
                 if ok && (travel >= 0.01 || turn >= 0.02) {
                     out.push(make_window(angles, truth, offset, s, t));
                 }
-                open = ok.then_some((t, now));
+                open = ok.then_some(t);
                 (travel, turn) = (0.0, 0.0);
             }
             None if ok => {
-                open = Some((t, now));
+                open = Some(t);
                 (travel, turn) = (0.0, 0.0);
             }
             _ => {}
