@@ -35,6 +35,21 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
     let (requested, duty, saturated) = match *direction {
         Direction::Inverse { v, omega } => {
             let cmd = map.duty_from_twist(Twist2::new(finite("v", v)?, finite("omega", omega)?));
+            // A wheel asked to turn slower than the motors' offset cannot:
+            // its duty is 0 and it stops (MODEL.md §8.3).
+            let t = cmd.twist_clamped;
+            let half = 0.5 * t.omega * map.baseline;
+            for (wheel, speed, u) in [
+                ("left", (t.v - half) / map.radius, cmd.duty.left),
+                ("right", (t.v + half) / map.radius, cmd.duty.right),
+            ] {
+                if speed != 0.0 && u == 0.0 {
+                    crate::console::warnings(vec![format!(
+                        "the {wheel} wheel cannot turn as slowly as {speed:.3} rad/s (the motors' offset is {} rad/s): its duty is 0 and it stops",
+                        map.offset
+                    )])?;
+                }
+            }
             (Some(Twist2::new(v, omega)), cmd.duty, cmd.saturated)
         }
         Direction::Forward {

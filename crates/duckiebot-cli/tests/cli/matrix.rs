@@ -177,6 +177,7 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
         b"t,x,y,theta\n0,1e308,1e308,0\n1,-1e308,-1e308,0\n".to_vec(),
     );
     m.insert("volt-robot.toml", with("supply_voltage", "1e4"));
+    m.insert("offset-robot.toml", with("offset", "4.4"));
     m.insert(
         "huge-theta.csv",
         b"t,x,y,theta\n0,0,0,0\n1,0,0,1e300\n".to_vec(),
@@ -301,6 +302,7 @@ const ROWS: &[Row] = &[
     row(&["simulate", "--commands", "cmds.csv", "--open-loop", "--out", "s"], 2, "--open-loop is for --scenario", &[]),
     row(&["umbmark", "--runs", "0", "--out", "e.csv"], 2, "--runs must be 1 to 100", &[]),
     row(&["odometry", "enc.csv", "--truth", "huge-theta.csv"], 2, "is not a heading", &[]),
+    row(&["kinematics", "inverse", "--robot", "offset-robot.toml", "--v", "0.05", "--omega", "0"], 0, "cannot turn as slowly as 1.572 rad/s", &[]),
     row(&["simulate", "--scenario", "motor-step", "--model", "kinematic", "--out", "s"], 2, "no motor dynamics", &[]),
     row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--travel", "-1"], 2, "must be a positive number", &[]),
     row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--max-offset", "1e9"], 2, "must be at most 60", &[]),
