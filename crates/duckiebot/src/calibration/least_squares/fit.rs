@@ -92,17 +92,21 @@ impl Fit<'_> {
     pub(super) fn solve(&self, opt: &Options) -> Result<Solved, CalibrationError> {
         let n = self.windows.len();
         let mut u = self.nominal;
-        let mut keep: Vec<bool> = self.headings(&u).iter().map(Option::is_some).collect();
-        let mut sigma = self.spread(&u, &keep, false);
+        // Each window's residuals at `u`, computed once per fit (the
+        // spread and the heading residuals both read them).
+        let mut raw = self.raw(&u);
+        let mut keep: Vec<bool> = raw.iter().map(Option::is_some).collect();
+        let mut sigma = self.spread(&raw, &u, &keep, false);
         let mut converged = false;
-        let mut heading;
+        // The heading residuals the windows set aside are judged by: at
+        // phase A's solution.
+        let mut judged = None;
         // (Phase B only where the truth has no heading of its own.)
         let phases: &[bool] = if self.truth.track.theta.is_some() {
             &[false]
         } else {
             &[false, true]
         };
-        heading = Vec::new();
         // Phase A starts robust: Huber's weights on each window (slips
         // weigh less and less), so that no slip skews the fit that decides
         // which windows to set aside.
@@ -134,11 +138,11 @@ impl Fit<'_> {
             };
             let (done, _) = levenberg_marquardt::LevenbergMarquardt::new().minimize(problem);
             u = fit.unpack(&done.x);
-            sigma = self.spread(&u, &keep, false);
-            let heading = self.headings(&u);
+            raw = self.raw(&u);
+            sigma = self.spread(&raw, &u, &keep, false);
             let next: Vec<f64> = (0..n)
-                .map(|j| match heading[j] {
-                    Some(h) => {
+                .map(|j| match raw[j] {
+                    Some((h, _)) => {
                         let z = h.abs() / sigma.heading_var(&self.windows[j]).sqrt();
                         (HUBER / z).min(1.0)
                     }
@@ -155,11 +159,10 @@ impl Fit<'_> {
                 break;
             }
         }
-        keep = self.consistent(&self.headings(&u), &sigma, opt.reject_sigma);
+        keep = self.consistent(&headings(&raw), &sigma, opt.reject_sigma);
         for &chained in phases {
             if chained {
-                // The windows set aside are judged at phase A's solution.
-                heading = self.headings(&u);
+                judged = Some(headings(&raw));
             }
             for _ in 0..8 {
                 let problem = Problem {
@@ -173,11 +176,12 @@ impl Fit<'_> {
                     levenberg_marquardt::LevenbergMarquardt::new().minimize(problem);
                 converged = report.termination.was_successful();
                 u = self.unpack(&done.x);
-                let next_sigma = self.spread(&u, &keep, chained);
+                raw = self.raw(&u);
+                let next_sigma = self.spread(&raw, &u, &keep, chained);
                 let next_keep = if chained {
                     keep.clone()
                 } else {
-                    self.consistent(&self.headings(&u), &next_sigma, opt.reject_sigma)
+                    self.consistent(&headings(&raw), &next_sigma, opt.reject_sigma)
                 };
                 let settled = next_keep == keep && next_sigma.close_to(&sigma);
                 sigma = next_sigma;
@@ -227,11 +231,7 @@ impl Fit<'_> {
             u,
             cov,
             sigma,
-            heading: if heading.is_empty() {
-                self.headings(&u)
-            } else {
-                heading
-            },
+            heading: judged.unwrap_or_else(|| headings(&raw)),
             keep,
             converged,
         })
@@ -261,12 +261,6 @@ impl Fit<'_> {
         }
         let rho = (lag / all.max(1e-300)).clamp(0.0, 0.9);
         (1.0 + rho) / (1.0 - rho)
-    }
-
-    /// Each window's heading residual at `u` (None where the truth gives
-    /// none).
-    pub(super) fn headings(&self, u: &Unknowns) -> Vec<Option<f64>> {
-        self.raw(u).iter().map(|r| r.map(|r| r.0)).collect()
     }
 
     /// The kept windows in chains: runs of contiguous windows (each starts
@@ -362,13 +356,19 @@ impl Fit<'_> {
         keep
     }
 
-    /// The noise of the kept windows' residuals at `u` (see [`Weights`]):
+    /// The noise of the kept windows' residuals `raw` at `u` (see [`Weights`]):
     /// each group's robust spread; of a window's heading residual, what the
     /// ends' noise (from the track's jitter) does not explain is the
     /// window's own. The displacement residuals are the windows' own in
     /// phase A, the chains' in phase B (`chained`). Floors (0.1 mrad,
     /// 10 µm) keep noise-free logs finite.
-    pub(super) fn spread(&self, u: &Unknowns, keep: &[bool], chained: bool) -> Weights {
+    pub(super) fn spread(
+        &self,
+        raw: &[Option<(f64, [f64; 2])>],
+        u: &Unknowns,
+        keep: &[bool],
+        chained: bool,
+    ) -> Weights {
         let (mut h, mut d, mut ends) = (Vec::new(), Vec::new(), Vec::new());
         // Without the truth's headings, an end heading is the tangent less
         // the marker's angle, which the wheel rates' noise moves too: by
@@ -387,7 +387,7 @@ impl Fit<'_> {
             displacement: 0.0,
             chained,
         };
-        for ((r, k), w) in self.raw(u).iter().zip(keep).zip(self.windows) {
+        for ((r, k), w) in raw.iter().zip(keep).zip(self.windows) {
             if let (Some((rh, rd)), true) = (r, k) {
                 h.push(*rh);
                 if !chained {
@@ -506,4 +506,10 @@ impl levenberg_marquardt::LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         }
         Some(DMatrix::from_columns(&columns))
     }
+}
+
+/// Each window's heading residual of `raw` (None where the truth gives
+/// none).
+fn headings(raw: &[Option<(f64, [f64; 2])>]) -> Vec<Option<f64>> {
+    raw.iter().map(|r| r.map(|r| r.0)).collect()
 }
