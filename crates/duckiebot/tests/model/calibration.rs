@@ -56,25 +56,26 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 fn assert_recovers(c: &calibration::Calibration, truth: &RobotParams, tol: f64) {
+    assert_recovers_within(c, truth, tol, tol, "");
+}
+
+/// The radii within `radii` and the baseline within `baseline`, relative;
+/// `context` heads the message.
+fn assert_recovers_within(
+    c: &calibration::Calibration,
+    truth: &RobotParams,
+    radii: f64,
+    baseline: f64,
+    context: &str,
+) {
     let p = &c.params;
-    assert!(
-        rel(p.wheel_radius_left, truth.wheel_radius_left) < tol,
-        "R_l {} vs {}",
-        p.wheel_radius_left,
-        truth.wheel_radius_left
-    );
-    assert!(
-        rel(p.wheel_radius_right, truth.wheel_radius_right) < tol,
-        "R_r {} vs {}",
-        p.wheel_radius_right,
-        truth.wheel_radius_right
-    );
-    assert!(
-        rel(p.half_axle, truth.half_axle) < tol,
-        "L {} vs {}",
-        p.half_axle,
-        truth.half_axle
-    );
+    for (what, got, want, tol) in [
+        ("R_l", p.wheel_radius_left, truth.wheel_radius_left, radii),
+        ("R_r", p.wheel_radius_right, truth.wheel_radius_right, radii),
+        ("2L", p.baseline(), truth.baseline(), baseline),
+    ] {
+        assert!(rel(got, want) < tol, "{context}{what} {got} vs {want}");
+    }
 }
 
 #[test]
@@ -147,17 +148,7 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
     // Radii within 0.5 %, the baseline within 1 % (its standard error on
     // this log, turning only at eight corners of which three slip, is
     // 0.7 %).
-    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-    let p = &c.params;
-    assert!(
-        rel(p.wheel_radius_left, truth.wheel_radius_left) < 5e-3,
-        "{p:?}"
-    );
-    assert!(
-        rel(p.wheel_radius_right, truth.wheel_radius_right) < 5e-3,
-        "{p:?}"
-    );
-    assert!(rel(p.baseline(), truth.baseline()) < 1e-2, "{p:?}");
+    assert_recovers_within(&c, &truth, 5e-3, 1e-2, "");
     let offset = c.get(Param::TimeOffset).unwrap().value;
     assert!(abs_diff_eq!(offset, 0.9, epsilon = 0.02), "offset {offset}");
     // The stretches set aside as slip are the slips, each found with its
@@ -602,16 +593,7 @@ fn issue_10_least_squares_recovers_the_mocap_twin() {
         let run = tw.run(seed);
         let c = calibrate_twin(&tw, &run);
         let (p, t) = (&c.params, &run.robot);
-        let what = format!("seed {seed}: {p:?} vs {t:?}");
-        assert!(
-            rel(p.wheel_radius_left, t.wheel_radius_left) < 5e-3,
-            "{what}"
-        );
-        assert!(
-            rel(p.wheel_radius_right, t.wheel_radius_right) < 5e-3,
-            "{what}"
-        );
-        assert!(rel(p.baseline(), t.baseline()) < 1e-2, "{what}");
+        assert_recovers_within(&c, t, 5e-3, 1e-2, &format!("seed {seed}: "));
         let offset = c.get(Param::TimeOffset).unwrap().value;
         assert!(
             (offset - run.clock_offset).abs() < 0.02,
@@ -676,16 +658,7 @@ fn issue_10_least_squares_uncertainty_covers_the_twin() {
             }
         }
         let p = &c.params;
-        let what = format!("seed {seed}: {p:?} vs {t:?}");
-        assert!(
-            rel(p.wheel_radius_left, t.wheel_radius_left) < 5e-3,
-            "{what}"
-        );
-        assert!(
-            rel(p.wheel_radius_right, t.wheel_radius_right) < 5e-3,
-            "{what}"
-        );
-        assert!(rel(p.baseline(), t.baseline()) < 1e-2, "{what}");
+        assert_recovers_within(&c, t, 5e-3, 1e-2, &format!("seed {seed}: "));
         let offset = c.get(Param::TimeOffset).unwrap().value;
         assert!(
             (offset - run.clock_offset).abs() < 0.02,
@@ -752,16 +725,7 @@ fn issue_10_headings_never_alias() {
     };
     let c = least_squares::calibrate(&nominal(135), &angles, &track, &opt).unwrap();
     assert!(c.set_aside.is_empty(), "{:?}", c.notes);
-    let p = &c.params;
-    assert!(
-        rel(p.wheel_radius_left, truth.wheel_radius_left) < 5e-3,
-        "{p:?}"
-    );
-    assert!(
-        rel(p.wheel_radius_right, truth.wheel_radius_right) < 5e-3,
-        "{p:?}"
-    );
-    assert!(rel(p.baseline(), truth.baseline()) < 1e-2, "{p:?}");
+    assert_recovers_within(&c, &truth, 5e-3, 1e-2, "");
 }
 
 /// Issue 10: the duty mapping holds the driver's offset. Identified from a
