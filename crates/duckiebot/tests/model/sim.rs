@@ -206,17 +206,10 @@ fn issue_10_pwm_delay_is_duckietown_worlds_apply_delay() {
             );
         }
         // The delay mattered: the same commands undelayed end elsewhere.
+        let mut undelayed = RobotParams::db18();
+        undelayed.physics.identified.delay = 0.0;
         let mut u = Simulator::new(
-            &RobotParams {
-                physics: Physics {
-                    identified: IdentifiedModel {
-                        delay: 0.0,
-                        ..RobotParams::db18().physics.identified
-                    },
-                    ..RobotParams::db18().physics
-                },
-                ..RobotParams::db18()
-            },
+            &undelayed,
             ModelKind::Pwm,
             Integrator::Euler,
             Imperfections::default(),
