@@ -37,11 +37,9 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
             let cmd = map.duty_from_twist(Twist2::new(finite("v", v)?, finite("omega", omega)?));
             // A wheel asked to turn slower than the motors' offset cannot:
             // its duty is 0 and it stops (MODEL.md §8.3).
-            let t = cmd.twist_clamped;
-            let half = 0.5 * t.omega * map.baseline;
             for (wheel, speed, u) in [
-                ("left", (t.v - half) / map.radius, cmd.duty.left),
-                ("right", (t.v + half) / map.radius, cmd.duty.right),
+                ("left", cmd.wheel_speeds.left, cmd.duty.left),
+                ("right", cmd.wheel_speeds.right, cmd.duty.right),
             ] {
                 if speed != 0.0 && u == 0.0 {
                     crate::console::warnings(vec![format!(

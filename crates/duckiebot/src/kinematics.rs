@@ -159,6 +159,9 @@ impl DutyCycles {
 pub struct DutyCommand {
     /// The twist after clamping to ±v_max, ±omega_max.
     pub twist_clamped: Twist2,
+    /// The wheel speeds the node asks for (rad/s), before the duty mapping
+    /// (a speed below the mapping's offset gets no duty: MODEL.md §8.3).
+    pub wheel_speeds: WheelSpeeds,
     /// Duty cycles before the ±limit clamp.
     pub duty_unclamped: DutyCycles,
     /// Duty cycles sent to the driver.
@@ -183,11 +186,11 @@ impl DutyCycleMap {
         let v = clamp_sym(twist.v, self.v_max);
         let omega = clamp_sym(twist.omega, self.omega_max);
         let half = 0.5 * omega * self.baseline;
-        let phi_r = (v + half) / self.radius;
-        let phi_l = (v - half) / self.radius;
-        let raw = self.duty_from_wheel_speeds(WheelSpeeds::new(phi_l, phi_r));
+        let wheel_speeds = WheelSpeeds::new((v - half) / self.radius, (v + half) / self.radius);
+        let raw = self.duty_from_wheel_speeds(wheel_speeds);
         let duty = raw.clamped(self.limit);
         DutyCommand {
+            wheel_speeds,
             twist_clamped: Twist2::new(v, omega),
             duty_unclamped: raw,
             saturated: duty != raw,
