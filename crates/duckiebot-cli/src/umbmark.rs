@@ -5,9 +5,8 @@
 use crate::simulate::TrueGeometry;
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
-use duckiebot::calibration::umbmark::{self, ReturnError};
-use duckiebot_io::write_file;
-use std::fmt::Write as _;
+use duckiebot::calibration::umbmark;
+use duckiebot_io::simout::write_csv;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
@@ -49,7 +48,16 @@ pub fn run(args: &UmbmarkArgs) -> Result<(), CliError> {
     let truth = args.geometry.apply(believed.clone())?;
     let errors = umbmark::simulate_runs(&truth, &believed, args.runs)
         .map_err(|e| CliError::failure(anyhow::anyhow!("simulating the squares: {e}")))?;
-    write_file(&args.out, errors_csv(&errors).as_bytes())?;
+    // As `calibrate umbmark --errors` reads them.
+    write_csv(&args.out, "direction,x,y", |csv| {
+        for e in &errors {
+            csv.text(if e.clockwise { "cw" } else { "ccw" })
+                .float(e.x)
+                .float(e.y)
+                .end()?;
+        }
+        Ok(())
+    })?;
     let e_max = umbmark::e_max(&errors).map_err(CliError::input)?;
     let (cw, ccw) = umbmark::centres(&errors).map_err(CliError::input)?;
     errln!(
@@ -69,19 +77,4 @@ pub fn run(args: &UmbmarkArgs) -> Result<(), CliError> {
         args.out.display(),
         duckiebot::sim::scenario::SQUARE_SIDE
     )
-}
-
-/// The return errors as `calibrate umbmark` reads them.
-fn errors_csv(errors: &[ReturnError]) -> String {
-    let mut s = String::from("direction,x,y\n");
-    for e in errors {
-        let _ = writeln!(
-            s,
-            "{},{},{}",
-            if e.clockwise { "cw" } else { "ccw" },
-            e.x,
-            e.y
-        );
-    }
-    s
 }
