@@ -40,6 +40,21 @@ impl Pose2 {
         }
     }
 
+    /// `other` in the frame of `self`: the inverse of [`Pose2::compose`],
+    /// `self.compose(&self.relative(other)) == other`.
+    ///
+    /// ```
+    /// use duckiebot::Pose2;
+    /// let a = Pose2::new(1.0, 0.0, std::f64::consts::FRAC_PI_2);
+    /// let b = a.relative(&Pose2::new(1.0, 1.0, 0.0));
+    /// assert!((b.x - 1.0).abs() < 1e-12 && b.y.abs() < 1e-12);
+    /// ```
+    pub fn relative(&self, other: &Pose2) -> Pose2 {
+        let (s, c) = self.theta.sin_cos();
+        let (dx, dy) = (other.x - self.x, other.y - self.y);
+        Pose2::new(c * dx + s * dy, -s * dx + c * dy, other.theta - self.theta)
+    }
+
     /// Euclidean distance between the positions of two poses, m.
     #[inline]
     pub fn distance(&self, other: &Pose2) -> f64 {

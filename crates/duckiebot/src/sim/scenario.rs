@@ -251,10 +251,11 @@ impl ScenarioDriver {
 fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut f64, dt: f64) -> Twist2 {
     let (kx, ky, kt) = GAINS;
     let ki = 1.5;
-    let (s, c) = pose.theta.sin_cos();
-    let (dx, dy) = (goal.x - pose.x, goal.y - pose.y);
-    let (ex, ey) = (c * dx + s * dy, -s * dx + c * dy);
-    let et = goal.theta - pose.theta;
+    let Pose2 {
+        x: ex,
+        y: ey,
+        theta: et,
+    } = pose.relative(goal);
     let (v, w) = if feed.v != 0.0 {
         // (Bounded, so that a robot held back cannot wind it up.)
         *integral = (*integral + ex * dt).clamp(-0.05, 0.05);
@@ -269,7 +270,7 @@ fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut f64, dt: f64) 
         // A turn in place (gentler than on the path: a delayed model, the
         // DB18's 0.15 s, rings at k_θ).
         (kx * ex, feed.omega + 3.0 * et)
-    } else if dx.hypot(dy) < 0.03 {
+    } else if ex.hypot(ey) < 0.03 {
         // The hold at the end, on the end point (after a spin): the heading
         // in place.
         (0.0, 3.0 * et)

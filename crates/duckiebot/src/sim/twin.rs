@@ -106,7 +106,7 @@ impl TwinRun {
         // motion after it.
         let extra = size * ((t - t_s) / length).min(1.0);
         let a = self.path.pose_at(t_s);
-        let rel = relative(&a, &p);
+        let rel = a.relative(&p);
         Pose2::new(a.x, a.y, a.theta + extra).compose(&rel)
     }
 
@@ -120,13 +120,6 @@ impl TwinRun {
     pub fn duration(&self) -> f64 {
         self.path.duration()
     }
-}
-
-/// `b` in the frame of `a` (so that `a ⊕ relative(a, b) = b`).
-fn relative(a: &Pose2, b: &Pose2) -> Pose2 {
-    let (s, c) = a.theta.sin_cos();
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    Pose2::new(c * dx + s * dy, -s * dx + c * dy, b.theta - a.theta)
 }
 
 impl MocapTwin {
