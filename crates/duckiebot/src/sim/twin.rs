@@ -56,6 +56,9 @@ pub struct MocapTwin {
     pub gap: f64,
     /// Fraction of encoder messages recorded twice (0.03).
     pub duplicates: f64,
+    /// The recorder's latency, s: each message is stamped this much after
+    /// it was published, drawn uniformly within (0.001, 0.006).
+    pub recorder_latency: (f64, f64),
 }
 
 impl Default for MocapTwin {
@@ -72,6 +75,7 @@ impl Default for MocapTwin {
             truth_noise: 1e-4,
             gap: 0.3,
             duplicates: 0.03,
+            recorder_latency: (0.001, 0.006),
         }
     }
 }
@@ -85,6 +89,9 @@ pub struct TwinRun {
     pub marker: (f64, f64),
     /// Truth clock − encoder clock, s.
     pub clock_offset: f64,
+    /// The recorder's mean latency, s: the offset that aligns the recorded
+    /// events with the truth is `clock_offset − latency`.
+    pub latency: f64,
     /// The slip: start (encoder clock, s), duration (s) and size (rad).
     pub slip: (f64, f64, f64),
     /// Encoder events `(t, wheel, count)` as recorded, in time order.
@@ -143,6 +150,7 @@ impl MocapTwin {
             robot,
             marker,
             clock_offset: self.clock_offset,
+            latency: 0.5 * (self.recorder_latency.0 + self.recorder_latency.1),
             slip,
             events,
             truth: TruthTrack::default(),
@@ -176,7 +184,8 @@ impl MocapTwin {
             if e.wheel == Wheel::Right && (gap_start..gap_start + self.gap).contains(&t) {
                 continue;
             }
-            let stamp = t + rng.random_range(0.001..0.006);
+            let (lo, hi) = self.recorder_latency;
+            let stamp = t + if hi > lo { rng.random_range(lo..hi) } else { lo };
             out.push((stamp, e.wheel, e.count));
             if rng.random_range(0.0..1.0) < self.duplicates {
                 out.push((stamp + rng.random_range(0.0002..0.0008), e.wheel, e.count));

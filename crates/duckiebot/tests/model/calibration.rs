@@ -628,13 +628,15 @@ fn issue_10_least_squares_recovers_the_mocap_twin() {
 }
 
 /// Issue 10: honest uncertainty. In 200 seeded twins, each radius, the
-/// baseline and the wheel ratio lie within the reported 3σ in at least
-/// 97 %; and in every one the estimates are within the recovery bounds.
+/// baseline, the wheel ratio, the marker's two coordinates and the clock
+/// offset (the one that aligns the recorded stamps: less the recorder's
+/// mean latency) lie within the reported 3σ in at least 97 %; and in every
+/// one the estimates are within the recovery bounds.
 #[test]
 fn issue_10_least_squares_uncertainty_covers_the_twin() {
     let tw = MocapTwin::default();
     let trials = 200;
-    let mut inside = [0usize; 4];
+    let mut inside = [0usize; 7];
     let mut turns = Vec::new();
     for seed in 0..trials as u64 {
         let run = tw.run(seed);
@@ -648,6 +650,9 @@ fn issue_10_least_squares_uncertainty_covers_the_twin() {
                 Param::WheelRatio,
                 t.wheel_radius_right / t.wheel_radius_left,
             ),
+            (Param::MarkerX, run.marker.0),
+            (Param::MarkerY, run.marker.1),
+            (Param::TimeOffset, run.clock_offset - run.latency),
         ]
         .into_iter()
         .enumerate()

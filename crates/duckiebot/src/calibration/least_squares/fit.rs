@@ -209,19 +209,12 @@ impl Fit<'_> {
             x: self.pack(&u),
         };
         let chains = if sigma.chained {
-            self.chains(&keep).len() as f64
+            self.chains(&keep).len()
         } else {
-            0.0
+            0
         };
-        use levenberg_marquardt::LeastSquaresProblem;
         let cov = problem
-            .jacobian()
-            .zip(problem.residuals())
-            .and_then(|(j, r)| {
-                let dof = (r.len() as f64 - j.ncols() as f64 - chains).max(1.0);
-                let s2 = r.norm_squared() / dof * self.inflation(&u, &keep, sigma.chained);
-                (j.transpose() * &j).try_inverse().map(|m| m * s2)
-            })
+            .covariance(chains)
             .ok_or_else(|| CalibrationError::Unobservable {
                 what: "the wheel radii and baseline",
                 why: "the fit's information matrix is singular: the log does not excite them"
@@ -235,32 +228,6 @@ impl Fit<'_> {
             keep,
             converged,
         })
-    }
-
-    /// How much more the estimates vary than independent residuals would
-    /// say: along a chain, neighbouring windows' displacement residuals
-    /// share errors (an end's timing, the odometry's heading), so with
-    /// their lag-one correlation ρ the variance grows by (1 + ρ)/(1 − ρ),
-    /// as for an AR(1) series (ρ within [0, 0.9]; 1 outside phase B).
-    pub(super) fn inflation(&self, u: &Unknowns, keep: &[bool], chained: bool) -> f64 {
-        if !chained {
-            return 1.0;
-        }
-        let Some(r) = self.chained(u, keep) else {
-            return 1.0;
-        };
-        let (mut lag, mut all) = (0.0, 0.0);
-        for pair in r.windows(2) {
-            let ((a, ra), (b, rb)) = (pair[0], pair[1]);
-            if self.windows[a].t1 == self.windows[b].t0 {
-                lag += ra[0] * rb[0] + ra[1] * rb[1];
-            }
-        }
-        for (_, v) in &r {
-            all += v[0] * v[0] + v[1] * v[1];
-        }
-        let rho = (lag / all.max(1e-300)).clamp(0.0, 0.9);
-        (1.0 + rho) / (1.0 - rho)
     }
 
     /// The kept windows in chains: runs of contiguous windows (each starts
@@ -427,35 +394,102 @@ pub(super) struct Problem<'a> {
     pub(super) x: DVector<f64>,
 }
 
+/// The group of the prior's rows: each is a residual of its own.
+const NO_WINDOW: usize = usize::MAX;
+
 impl Problem<'_> {
+    /// The estimates' covariance at the solution (MODEL.md §9.2 item 7):
+    /// the model's, s²(JᵀJ)⁻¹ with one degree of freedom taken off per
+    /// chain, each parameter's variance raised to what the residuals
+    /// themselves show where that is larger. That is a sandwich
+    /// (JᵀJ)⁻¹ M (JᵀJ)⁻¹ whose M sums each window's score J_wᵀ r_w squared
+    /// and the products of touching windows' scores: an end shared by two
+    /// windows moves both of their residuals (a timing error there, in
+    /// opposite directions), which independent residuals would not show.
+    /// The model's correlations are kept. `None` where JᵀJ is singular.
+    pub(super) fn covariance(&self, chains: usize) -> Option<DMatrix<f64>> {
+        use levenberg_marquardt::LeastSquaresProblem;
+        let mut groups = Vec::new();
+        let r = self.rows(&self.x, Some(&mut groups))?;
+        let j = self.jacobian()?;
+        let (n, p) = j.shape();
+        let dof = (n as f64 - p as f64 - chains as f64).max(1.0);
+        let bread = (j.transpose() * &j).try_inverse()?;
+        let model = &bread * (r.norm_squared() / dof);
+        let windows = self.fit.windows;
+        let mut meat = DMatrix::<f64>::zeros(p, p);
+        let mut scores = DMatrix::<f64>::zeros(windows.len(), p);
+        for (row, &g) in groups.iter().enumerate() {
+            let s = j.row(row) * r[row];
+            if g == NO_WINDOW {
+                meat += s.transpose() * &s;
+            } else {
+                let mut score = scores.row_mut(g);
+                score += s;
+            }
+        }
+        for a in 0..windows.len() {
+            let sa = scores.row(a);
+            meat += sa.transpose() * sa;
+            if a + 1 < windows.len() && windows[a].t1 == windows[a + 1].t0 {
+                let cross = sa.transpose() * scores.row(a + 1);
+                meat += &cross + cross.transpose();
+            }
+        }
+        let robust = &bread * meat * &bread * (n as f64 / dof);
+        let scale: Vec<f64> = (0..p)
+            .map(|k| (robust[(k, k)].max(0.0) / model[(k, k)]).sqrt().max(1.0))
+            .collect();
+        Some(DMatrix::from_fn(p, p, |a, b| {
+            model[(a, b)] * scale[a] * scale[b]
+        }))
+    }
+
     pub(super) fn residuals_at(&self, x: &DVector<f64>) -> Option<DVector<f64>> {
+        self.rows(x, None)
+    }
+
+    /// The residuals at `x`; with `groups`, each row's window beside it
+    /// (`NO_WINDOW` for the prior's rows).
+    fn rows(&self, x: &DVector<f64>, mut groups: Option<&mut Vec<usize>>) -> Option<DVector<f64>> {
+        let mut group = |j: usize, rows: usize| {
+            if let Some(g) = groups.as_deref_mut() {
+                g.extend(std::iter::repeat_n(j, rows));
+            }
+        };
         let u = self.fit.unpack(x);
         if !(u.r_l > 0.0 && u.r_r > 0.0 && u.b > 0.0) {
             return None;
         }
         let mut out = Vec::with_capacity(3 * self.fit.windows.len() + 5);
         let sigma = &self.sigma;
-        let kept = self.fit.windows.iter().zip(self.keep).filter(|(_, k)| **k);
+        let kept = (self.fit.windows.iter().enumerate())
+            .zip(self.keep)
+            .filter(|(_, k)| **k);
         if sigma.chained {
-            for (_, d) in self.fit.chained(&u, self.keep)? {
+            for (j, d) in self.fit.chained(&u, self.keep)? {
                 out.extend(d.map(|d| d / sigma.displacement));
+                group(j, 2);
             }
             // With the truth's own headings, their changes too.
             if self.fit.truth.track.theta.is_some() {
-                for (w, _) in kept {
+                for ((j, w), _) in kept {
                     let (h, _) = window_residual(self.fit.truth, w, &u)?;
                     out.push(h / sigma.heading_var(w).sqrt());
+                    group(j, 1);
                 }
             }
         } else {
-            for (j, (w, _)) in kept.enumerate() {
+            for (i, ((j, w), _)) in kept.enumerate() {
                 let (h, d) = window_residual(self.fit.truth, w, &u)?;
-                let r = self.robust.map_or(1.0, |r| r[j].sqrt());
+                let r = self.robust.map_or(1.0, |r| r[i].sqrt());
                 out.push(r * h / sigma.heading_var(w).sqrt());
                 out.extend(d.map(|d| r * d / sigma.displacement));
+                group(j, 3);
             }
         }
         // The prior from the nominal robot.
+        let data = out.len();
         let n = &self.fit.nominal;
         out.push((u.r_l - n.r_l) / (PRIOR.0 * n.r_l));
         out.push((u.r_r - n.r_r) / (PRIOR.0 * n.r_r));
@@ -464,6 +498,7 @@ impl Problem<'_> {
             out.push(u.marker.0 / PRIOR.2);
             out.push(u.marker.1 / PRIOR.2);
         }
+        group(NO_WINDOW, out.len() - data);
         Some(DVector::from_vec(out))
     }
 }

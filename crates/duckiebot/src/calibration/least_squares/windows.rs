@@ -1,6 +1,7 @@
 //! The windows of a log and what the fit compares in each (MODEL.md §9.2).
 
 use super::*;
+use nalgebra::{Matrix3, Vector3};
 
 /// One window: its ends (encoder clock), the encoder samples inside, and
 /// the wheel rates at its ends (rad/s, left and right).
@@ -66,8 +67,32 @@ impl<'a> Truth<'a> {
         }
     }
 
+    /// P's position at `t` (m). Without the truth's headings, a parabola
+    /// fitted to the positions within ±[`KERNEL`] by the same triangle as
+    /// [`Truth::velocity`]: the windows end only where the motion is steady
+    /// over the kernel, and there it averages the capture's noise without
+    /// bending the path (its error is of fourth order). Elsewhere, and
+    /// where fewer than five samples fall within, the samples
+    /// interpolated.
     pub(super) fn position(&self, t: f64) -> Option<(f64, f64)> {
-        self.track.position(t)
+        let tr = &self.track;
+        let i0 = tr.t.partition_point(|&s| s <= t - KERNEL);
+        let i1 = tr.t.partition_point(|&s| s < t + KERNEL);
+        if tr.theta.is_some() || i1 < i0 + 5 || i0 == 0 || i1 >= tr.t.len() {
+            return tr.position(t);
+        }
+        let mut a = Matrix3::<f64>::zeros();
+        let (mut bx, mut by) = (Vector3::<f64>::zeros(), Vector3::<f64>::zeros());
+        for i in i0..i1 {
+            let d = (tr.t[i] - t) / KERNEL;
+            let f = Vector3::new(1.0, d, d * d);
+            let w = 1.0 - d.abs();
+            a += w * f * f.transpose();
+            bx += w * tr.x[i] * f;
+            by += w * tr.y[i] * f;
+        }
+        let inv = a.try_inverse()?;
+        Some(((inv * bx)[0], (inv * by)[0]))
     }
 
     /// P's velocity at `t` (m/s): a line fitted to the positions within
