@@ -32,6 +32,7 @@ pub mod calibration;
 pub mod choice;
 pub mod dynamics;
 pub mod encoder;
+pub mod imu;
 pub mod integrate;
 pub mod kinematics;
 pub mod motor;
@@ -50,6 +51,7 @@ pub use dynamics::{Chassis, IdentifiedModel, Physics, chassis_acceleration};
 pub use encoder::{
     CountOutOfRange, CounterUnwrapper, Direction, Encoder, PerWheel, Wheel, wrap_count,
 };
+pub use imu::{GyroSim, ImuParams, ImuSample};
 pub use integrate::{
     Dopri5, HeadingIntegrator, INTEGRATORS, Integrator, IntegratorKind, OdeError, POSE_STEPS,
     PoseStep, euler_step, rk4_step,
@@ -57,8 +59,10 @@ pub use integrate::{
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
 pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
-    Covariance3, Drain, EventOdometry, MAX_PENDING, MAX_WHEEL_SPEED, Odometry, OdometryError,
-    OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, WheelNoise,
+    Covariance3, Drain, EventOdometry, FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig,
+    GyroOdometry, MAX_PENDING, MAX_WHEEL_SPEED, MergeInputs, Odometry, OdometryError,
+    OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, SlipInterval,
+    SlipIntervals, WheelNoise, merge_inputs, wheel_inputs,
 };
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{

@@ -2,6 +2,7 @@
 
 use crate::dynamics::Physics;
 use crate::encoder::Wheel;
+use crate::imu::ImuParams;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
@@ -245,6 +246,10 @@ pub struct RobotParams {
     /// estimate.
     #[serde(default = "default_physics")]
     pub physics: Physics,
+    /// The IMU's gyro (MODEL.md §12). Absent from a TOML file: an
+    /// uncalibrated MEMS part.
+    #[serde(default)]
+    pub imu: ImuParams,
 }
 
 fn default_counter_bits() -> u32 {
@@ -273,6 +278,7 @@ impl RobotParams {
             counter_bits: 32,
             kinematics: DutyCycleMap::default(),
             physics: default_physics(),
+            imu: ImuParams::default(),
         }
     }
 
@@ -428,6 +434,7 @@ impl RobotParams {
             return Err(ParamError::CounterBits(self.counter_bits));
         }
         self.kinematics.validate()?;
+        self.imu.validate()?;
         self.validate_physics()
     }
 

@@ -15,8 +15,13 @@ use crate::params::RobotParams;
 use crate::pose::Pose2;
 
 mod events;
+mod gyro;
 pub use events::{
     Drain, Drained, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused,
+};
+pub use gyro::{
+    FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig, GyroOdometry, MergeInputs, SlipInterval,
+    SlipIntervals, merge_inputs, wheel_inputs,
 };
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
@@ -27,6 +32,14 @@ pub enum OdometryError {
     NonFiniteTime {
         /// The value read.
         t: f64,
+    },
+    /// A measured value that is NaN or infinite.
+    #[error("{what} {value} is not a finite number")]
+    NonFiniteValue {
+        /// What was read.
+        what: &'static str,
+        /// The value read.
+        value: f64,
     },
     /// A timestamp earlier than the one before it.
     #[error("timestamp {t} is earlier than the previous one, {previous}")]

@@ -157,6 +157,71 @@ impl Path {
     }
 }
 
+/// A turn of the chassis about A that no wheel sees (MODEL.md §12): `turn`
+/// rad, growing evenly from `t` over `duration` s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slip {
+    /// Start, s.
+    pub t: f64,
+    /// s, > 0.
+    pub duration: f64,
+    /// rad.
+    pub turn: f64,
+}
+
+/// A [`Path`] on which the robot slips: every slip rotates all the motion
+/// after it about A. The encoders still see the path's wheel angles.
+#[derive(Debug, Clone)]
+pub struct SlippedPath {
+    /// The path as the wheels drive it.
+    pub path: Path,
+    /// The slips, in time order.
+    pub slips: Vec<Slip>,
+}
+
+impl SlippedPath {
+    /// The slips' extra turn by `t`, rad.
+    pub fn extra_turn(&self, t: f64) -> f64 {
+        self.slips
+            .iter()
+            .map(|s| s.turn * ((t - s.t) / s.duration).clamp(0.0, 1.0))
+            .sum()
+    }
+
+    /// The true pose of A at `t`, slips included.
+    pub fn pose_at(&self, t: f64) -> Pose2 {
+        // Walk the slips: before each, the motion is the path's, rotated by
+        // the turns so far about where the slip started.
+        let mut base = Pose2::default(); // where the path's frame sits
+        for s in self.slips.iter().take_while(|s| s.t < t) {
+            let a = self.path.pose_at(s.t);
+            let extra = s.turn * ((t - s.t) / s.duration).min(1.0);
+            let at = base.compose(&a);
+            let pivot = Pose2::new(at.x, at.y, at.theta + extra);
+            base = pivot.compose(&a.relative(&Pose2::default()));
+        }
+        base.compose(&self.path.pose_at(t))
+    }
+
+    /// The true yaw rate at `t`, rad/s: the path's and the slips' in force.
+    pub fn yaw_rate(&self, t: f64) -> f64 {
+        let omega = forward(&self.path.params, self.path.wheels_at(t)).omega;
+        let t_end = self.path.duration();
+        let driving = if (0.0..t_end).contains(&t) {
+            omega
+        } else {
+            0.0
+        };
+        driving
+            + self
+                .slips
+                .iter()
+                .filter(|s| (s.t..s.t + s.duration).contains(&t))
+                .map(|s| s.turn / s.duration)
+                .sum::<f64>()
+    }
+}
+
 /// How the encoders publish (MODEL.md §4). Defaults: the Duckiebot's two
 /// encoder nodes started together: 30 Hz per wheel, the right wheel's
 /// messages 3 ms after the left's, ±1 ms of uniform jitter, direction from

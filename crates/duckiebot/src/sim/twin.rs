@@ -19,7 +19,7 @@
 //! around the nominal robot, so trials can check that an estimator
 //! recovers them.
 
-use super::path::{EncoderLog, Path, encoder_events};
+use super::path::{EncoderLog, Path, Slip, SlippedPath, encoder_events};
 use crate::calibration::TruthTrack;
 use crate::encoder::{Direction, Wheel};
 use crate::params::RobotParams;
@@ -98,34 +98,24 @@ pub struct TwinRun {
     pub events: Vec<(f64, Wheel, i64)>,
     /// The marker's captured positions on the truth clock (no heading).
     pub truth: TruthTrack,
-    path: Path,
+    path: SlippedPath,
 }
 
 impl TwinRun {
     /// The true pose of A at `t` on the encoder clock, slip included.
     pub fn pose_at(&self, t: f64) -> Pose2 {
-        let (t_s, length, size) = self.slip;
-        let p = self.path.pose_at(t);
-        if t <= t_s {
-            return p;
-        }
-        // Extra yaw about A, growing evenly over the slip, rotating all the
-        // motion after it.
-        let extra = size * ((t - t_s) / length).min(1.0);
-        let a = self.path.pose_at(t_s);
-        let rel = a.relative(&p);
-        Pose2::new(a.x, a.y, a.theta + extra).compose(&rel)
+        self.path.pose_at(t)
     }
 
     /// The pose of A at `t` had the robot not slipped: what odometry with
     /// the true robot gives.
     pub fn unslipped_pose_at(&self, t: f64) -> Pose2 {
-        self.path.pose_at(t)
+        self.path.path.pose_at(t)
     }
 
     /// The encoder log's span, s.
     pub fn duration(&self) -> f64 {
-        self.path.duration()
+        self.path.path.duration()
     }
 }
 
@@ -154,7 +144,14 @@ impl MocapTwin {
             slip,
             events,
             truth: TruthTrack::default(),
-            path,
+            path: SlippedPath {
+                path,
+                slips: vec![Slip {
+                    t: slip.0,
+                    duration: slip.1,
+                    turn: slip.2,
+                }],
+            },
         };
         run.truth = self.capture(&run, &mut rng);
         run
@@ -185,7 +182,11 @@ impl MocapTwin {
                 continue;
             }
             let (lo, hi) = self.recorder_latency;
-            let stamp = t + if hi > lo { rng.random_range(lo..hi) } else { lo };
+            let stamp = t + if hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                lo
+            };
             out.push((stamp, e.wheel, e.count));
             if rng.random_range(0.0..1.0) < self.duplicates {
                 out.push((stamp + rng.random_range(0.0002..0.0008), e.wheel, e.count));

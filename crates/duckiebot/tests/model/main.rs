@@ -2,6 +2,7 @@
 
 mod calibration;
 mod encoder;
+mod gyro;
 mod integrate;
 mod kinematics;
 mod odometry;
