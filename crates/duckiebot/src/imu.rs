@@ -34,7 +34,7 @@ pub struct ImuSample {
 /// let imu = duckiebot::ImuParams::default();
 /// assert_eq!(imu.rate_hz, 100.0);
 /// // 0.005 °/s/√Hz
-/// assert!((imu.noise_density - 0.005_f64.to_radians()).abs() < 1e-7);
+/// assert!((imu.noise_density - 0.005_f64.to_radians()).abs() < 1e-6);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -111,7 +111,10 @@ fn issue_11_gyro_odometry_survives_slip_on_the_umbmark_square() {
         let run = square(0.3, seed);
         let end = run.end();
         let ticks = run.ticks();
-        assert!((ticks.theta - end.theta + 0.9).abs() < 0.05, "ticks {ticks:?}");
+        assert!(
+            (ticks.theta - end.theta + 0.9).abs() < 0.05,
+            "ticks {ticks:?}"
+        );
         let fused = run.fused(Fusion::Ekf);
         let last = fused.last().unwrap().pose;
         assert!(
@@ -128,7 +131,10 @@ fn issue_11_gyro_odometry_survives_slip_on_the_umbmark_square() {
         let found = slips(&fused);
         assert_eq!(found.len(), 3, "seed {seed}: {found:?}");
         for (f, s) in found.iter().zip(&run.truth.slips) {
-            assert!(f.t0 <= s.t + s.duration + 0.25 && f.t1 >= s.t, "{f:?} vs {s:?}");
+            assert!(
+                f.t0 <= s.t + s.duration + 0.25 && f.t1 >= s.t,
+                "{f:?} vs {s:?}"
+            );
             assert!((f.turn - s.turn).abs() < 0.06, "{f:?} vs {s:?}");
         }
         let gyrodometry = run.fused(Fusion::Gyrodometry).last().unwrap().pose;
@@ -197,9 +203,15 @@ fn issue_11_constant_slip_of_one_wheel_on_a_figure_eight() {
     let end = run.end();
     let ticks = run.ticks();
     let last = run.fused(Fusion::Ekf).last().unwrap().pose;
-    let (e_ticks, e_fused) = ((ticks.theta - end.theta).abs(), (last.theta - end.theta).abs());
+    let (e_ticks, e_fused) = (
+        (ticks.theta - end.theta).abs(),
+        (last.theta - end.theta).abs(),
+    );
     assert!(e_ticks > 5.0, "ticks drift {e_ticks}");
-    assert!(e_fused <= e_ticks / 10.0, "fused {e_fused} vs ticks {e_ticks}");
+    assert!(
+        e_fused <= e_ticks / 10.0,
+        "fused {e_fused} vs ticks {e_ticks}"
+    );
 }
 
 /// `seconds` at rest: wheel samples every 1/30 s with no travel, and the
@@ -228,10 +240,22 @@ fn issue_11_standstill_gives_the_bias() {
             odo.push(i, &mut |_| {}).unwrap();
         }
         let (b, sd) = odo.bias();
-        assert!((b - gyro.bias()).abs() < 1e-3, "seed {seed}: {b} vs {}", gyro.bias());
-        assert!((b - gyro.bias()).abs() < 4.0 * sd, "seed {seed}: {b}±{sd} vs {}", gyro.bias());
+        assert!(
+            (b - gyro.bias()).abs() < 1e-3,
+            "seed {seed}: {b} vs {}",
+            gyro.bias()
+        );
+        assert!(
+            (b - gyro.bias()).abs() < 4.0 * sd,
+            "seed {seed}: {b}±{sd} vs {}",
+            gyro.bias()
+        );
         assert!(sd > 4e-5 && sd < 1.2e-4, "seed {seed}: σ {sd}");
-        assert!(odo.pose().theta.abs() < 1e-4, "rest turns {}", odo.pose().theta);
+        assert!(
+            odo.pose().theta.abs() < 1e-4,
+            "rest turns {}",
+            odo.pose().theta
+        );
     }
 }
 
