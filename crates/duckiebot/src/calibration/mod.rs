@@ -7,9 +7,12 @@
 //! - [`least_squares`]: encoder log + ground truth → R_l, R_r, L (and the
 //!   clock offset between the logs), window by window (Antonelli et al.);
 //! - [`umbmark`]: UMBmark return errors → E_d, E_b and corrected R_l, R_r, L;
-//! - [`gain_trim`]: Duckietown's straight-run procedure → gain and trim.
+//! - [`gain_trim`]: Duckietown's straight-run procedure → gain and trim;
+//! - [`gyro`]: wheels + gyro → the gyro's bias, scale and sign, or the
+//!   baseline from the gyro's turn.
 
 pub mod gain_trim;
+pub mod gyro;
 pub mod least_squares;
 pub mod motor;
 pub mod two_step;
@@ -64,10 +67,14 @@ pub enum Param {
     Friction,
     /// J, kg·m².
     ShaftInertia,
+    /// The gyro's bias b, rad/s.
+    GyroBias,
+    /// The gyro's scale error s.
+    GyroScaleError,
 }
 
 /// Every [`Param`].
-pub const PARAMS: [Param; 19] = [
+pub const PARAMS: [Param; 21] = [
     Param::WheelRadiusLeft,
     Param::WheelRadiusRight,
     Param::Baseline,
@@ -87,6 +94,8 @@ pub const PARAMS: [Param; 19] = [
     Param::BackEmf,
     Param::Friction,
     Param::ShaftInertia,
+    Param::GyroBias,
+    Param::GyroScaleError,
 ];
 
 crate::choice!(Param, "parameter", PARAMS, [
@@ -109,6 +118,8 @@ crate::choice!(Param, "parameter", PARAMS, [
     BackEmf => "back_emf",
     Friction => "friction",
     ShaftInertia => "shaft_inertia",
+    GyroBias => "gyro_bias",
+    GyroScaleError => "gyro_scale_error",
 ]);
 
 /// One estimated quantity, SI units.

@@ -32,6 +32,16 @@ impl GyroRun {
         }
     }
 
+    /// The same logs read with another robot.
+    fn clone_with(&self, robot: &RobotParams) -> Self {
+        Self {
+            robot: robot.clone(),
+            truth: self.truth.clone(),
+            events: self.events.clone(),
+            imu: self.imu.clone(),
+        }
+    }
+
     fn end(&self) -> Pose2 {
         self.truth.pose_at(self.truth.path.duration())
     }
@@ -302,4 +312,105 @@ fn issue_11_heading_error_grows_as_the_bias_walk_allows() {
         }
     }
     assert!(inside >= 194, "{inside} of 200 inside 3σ");
+}
+
+/// A desk calibration run: 3 s at rest, four turns left in place at
+/// 2 rad/s, 2 s at rest, four turns right, a metre straight, 2 s at rest.
+fn spins(robot: &RobotParams, seed: u64) -> GyroRun {
+    let turns = 4.0 * std::f64::consts::TAU / 2.0;
+    let twists = [
+        (3.0, Twist2::new(0.0, 0.0)),
+        (turns, Twist2::new(0.0, 2.0)),
+        (2.0, Twist2::new(0.0, 0.0)),
+        (turns, Twist2::new(0.0, -2.0)),
+        (5.0, Twist2::new(0.2, 0.0)),
+        (2.0, Twist2::new(0.0, 0.0)),
+    ];
+    GyroRun::new(robot, &twists, Vec::new(), seed)
+}
+
+fn calibrate_gyro(
+    run: &GyroRun,
+    nominal: &RobotParams,
+    solve: calibration::gyro::Solve,
+) -> calibration::Calibration {
+    let angles =
+        calibration::WheelAngles::from_events(nominal, run.events.iter().copied()).unwrap();
+    let opt = calibration::gyro::Options {
+        solve,
+        ..Default::default()
+    };
+    calibration::gyro::calibrate(nominal, &angles, &run.imu, &opt).unwrap()
+}
+
+/// Issue 11: the gyro's bias within 0.0005 rad/s and its scale error within
+/// 0.5 % from a desk run, for parts reading 2 % high and 1.5 % low, mounted
+/// either way up; each within its reported 3σ; and the mounting sign found.
+#[test]
+fn issue_11_gyro_calibration_recovers_bias_scale_and_sign() {
+    for (seed, scale, sign) in [
+        (1, 0.02, 1.0),
+        (2, -0.015, 1.0),
+        (3, 0.01, -1.0),
+        (4, 0.0, -1.0),
+    ] {
+        let mut robot = RobotParams::db21m();
+        robot.imu.scale_error = scale;
+        robot.imu.mounting_sign = sign;
+        let run = spins(&robot, seed);
+        let bias = GyroSim::new(&robot.imu, 0.0, seed).bias();
+        let c = calibrate_gyro(&run, &RobotParams::db21m(), calibration::gyro::Solve::Scale);
+        let b = c.get(calibration::Param::GyroBias).unwrap();
+        let s = c.get(calibration::Param::GyroScaleError).unwrap();
+        assert!(
+            (b.value - bias).abs() < 5e-4,
+            "seed {seed}: bias {} vs {bias}",
+            b.value
+        );
+        assert!(
+            (b.value - bias).abs() < 3.0 * b.stderr.unwrap() + 1e-4,
+            "{b:?} vs {bias}"
+        );
+        assert!(
+            (s.value - scale).abs() < 5e-3,
+            "seed {seed}: scale {} vs {scale}",
+            s.value
+        );
+        assert!(
+            (s.value - scale).abs() < 3.0 * s.stderr.unwrap(),
+            "{s:?} vs {scale}"
+        );
+        assert_eq!(c.params.imu.mounting_sign, sign);
+        // The calibrated robot's filter then turns with the truth.
+        let mut calibrated = run.clone_with(&c.params);
+        calibrated.robot.imu.bias_sigma = 1e-3;
+        let last = calibrated.fused(Fusion::Ekf).last().unwrap().pose;
+        assert!(
+            (last.theta - run.end().theta).abs() < 0.02,
+            "seed {seed}: {last:?}"
+        );
+    }
+}
+
+/// Issue 11: the baseline from the gyro's turn, with the wheels' radii
+/// known: a robot whose contact points are 103 mm apart, calibrated from
+/// the nominal 100 mm, comes out within 0.5 %.
+#[test]
+fn issue_11_baseline_from_the_gyro() {
+    let mut truth = RobotParams::db21m();
+    truth.half_axle = 0.0515;
+    let run = spins(&truth, 5);
+    let c = calibrate_gyro(
+        &run,
+        &RobotParams::db21m(),
+        calibration::gyro::Solve::Baseline,
+    );
+    let b = c.get(calibration::Param::Baseline).unwrap();
+    assert!((b.value / 0.103 - 1.0).abs() < 5e-3, "baseline {b:?}");
+    assert!(
+        (b.value - 0.103).abs() < 3.0 * b.stderr.unwrap(),
+        "baseline {b:?}"
+    );
+    assert!((c.params.baseline() - b.value).abs() < 1e-12);
+    assert!((c.params.kinematics.baseline - b.value).abs() < 1e-12);
 }
