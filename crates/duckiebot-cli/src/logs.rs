@@ -23,6 +23,9 @@ pub struct TopicArgs {
     /// Ground-truth topic (geometry_msgs/PoseStamped, nav_msgs/Odometry, duckietown_msgs/Pose2DStamped).
     #[arg(long)]
     pub truth_topic: Option<String>,
+    /// IMU topic (sensor_msgs/Imu; default: found by type).
+    #[arg(long)]
+    pub imu_topic: Option<String>,
     /// Use the recorder's receive times instead of the header stamps.
     #[arg(long)]
     pub use_receive_time: bool,
@@ -39,6 +42,7 @@ impl TopicArgs {
             right: self.right_topic.clone(),
             cmd: self.cmd_topic.clone(),
             truth: self.truth_topic.clone(),
+            imu: self.imu_topic.clone(),
             use_receive_time: self.use_receive_time,
         }
     }
@@ -51,7 +55,7 @@ pub enum LogsCommand {
         /// A ROS 1 bag or an MCAP file.
         file: PathBuf,
     },
-    /// Write encoders.csv, commands.csv and truth.csv from a bag.
+    /// Write encoders.csv, commands.csv, truth.csv and imu.csv from a bag.
     Export {
         /// A ROS 1 bag or an MCAP file.
         file: PathBuf,
@@ -65,7 +69,7 @@ pub enum LogsCommand {
 
 /// The files `logs export` owns in its folder: each is written, or removed
 /// when this log has nothing for it, so that no stale file survives.
-const EXPORTED: [&str; 3] = ["encoders.csv", "commands.csv", "truth.csv"];
+const EXPORTED: [&str; 4] = ["encoders.csv", "commands.csv", "truth.csv", "imu.csv"];
 
 impl LogsCommand {
     /// The files this reads.
@@ -169,6 +173,10 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 }
                 Ok(())
             })?;
+            use duckiebot_io::imulog::{imu_header, imu_rows};
+            export("imu.csv", imu_header(&x.imu), x.imu.len(), &|w| {
+                imu_rows(w, &x.imu)
+            })?;
             for note in &notes {
                 errln!("{note}")?;
             }
@@ -179,10 +187,11 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 errln!("note: {note}")?;
             }
             errln!(
-                "wrote {} encoder events, {} commands, {} truth poses to {}",
+                "wrote {} encoder events, {} commands, {} truth poses, {} IMU samples to {}",
                 x.events.len(),
                 x.commands.len(),
                 x.truth.len(),
+                x.imu.len(),
                 out.display()
             )
         }

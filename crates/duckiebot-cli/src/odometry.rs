@@ -1,8 +1,10 @@
 //! `duckiebot odometry LOG`.
 
+mod gyro;
+
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
-use duckiebot::{Pairing, PoseStep, WheelNoise};
+use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
 use duckiebot_io::log::{Tick, is_log};
 use duckiebot_io::logfile::{Encoders, open_encoders, read_truth};
 use duckiebot_io::mcapout::McapPoses;
@@ -43,6 +45,22 @@ pub struct OdometryArgs {
     /// Longest silence of one wheel bridged by interpolation, s (at most 60).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     max_gap: f64,
+    /// Gyro-aided odometry with this IMU log (MODEL.md §12): CSV
+    /// `t,gyro_z` (rad/s, on the encoders' clock), or a bag or MCAP file
+    /// with a sensor_msgs/Imu topic. Writes the gyro's bias and a `slip`
+    /// column beside the covariance, and reports the slip.
+    #[arg(long, value_name = "IMU")]
+    imu: Option<PathBuf>,
+    /// Gyro-aided odometry with the IMU topic of LOG itself (a bag or MCAP
+    /// file).
+    #[arg(long, conflicts_with = "imu")]
+    gyro: bool,
+    /// How gyro-aided odometry combines the gyro and the wheels: `ekf`, a
+    /// Kalman filter with the gyro's bias in its state; or `gyrodometry`
+    /// (Borenstein & Feng: the wheels' turn wherever it agrees with the
+    /// gyro's). ekf is the better on the tests of MODEL.md §12.
+    #[arg(long, default_value = "ekf", value_parser = crate::units::choice::<Fusion>())]
+    fusion: Fusion,
     /// Refuse a change of count that needs a faster wheel than this, rad/s
     /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
     #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
@@ -76,6 +94,7 @@ impl OdometryArgs {
     pub fn inputs(&self) -> Vec<&Path> {
         let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();
         v.extend(self.truth.as_deref());
+        v.extend(self.imu.as_deref());
         v.extend(self.robot.inputs());
         v
     }
@@ -125,6 +144,15 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         None => None,
     };
     let name = &args.log[0];
+    if let Some(imu) = args.imu.as_deref().or(args.gyro.then_some(name.as_path())) {
+        if args.gyro && !is_log(name) {
+            return Err(CliError::input(anyhow::anyhow!(
+                "--gyro reads the IMU topic of a bag or MCAP file, and {} is neither: give the IMU log with --imu",
+                name.display()
+            )));
+        }
+        return gyro::run(args, imu, &config, truth.as_ref());
+    }
     let summary = match args.log.as_slice() {
         // One CSV file: streamed, with a progress bar on a terminal.
         [one] if !is_log(one) => {
@@ -215,7 +243,11 @@ fn write_poses(
     Ok(summary)
 }
 
-fn report(log: &Path, s: &OdometrySummary, truth: Option<&Truth>) -> Result<(), CliError> {
+pub(crate) fn report(
+    log: &Path,
+    s: &OdometrySummary,
+    truth: Option<&Truth>,
+) -> Result<(), CliError> {
     let p = s.final_pose;
     errln!(
         "{}: {} rows, {} s to {} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",

@@ -313,7 +313,7 @@ impl<R: Read> CsvTable<R> {
 pub(crate) struct TimeColumn {
     col: usize,
     unit: TimeUnit,
-    name: &'static str,
+    pub(crate) name: &'static str,
     /// rostopic's receive time, for header stamps left at zero.
     fallback: Option<usize>,
 }

@@ -4,6 +4,7 @@
 //! |---|---|
 //! | [`csvlog`] | encoder logs (`t,left,right`, `t,wheel,ticks`) and ground truth (`t,x,y[,theta]`) |
 //! | [`csvout`] | a fast CSV row writer |
+//! | [`imulog`] | IMU logs (`t,gyro_z[,accel_x,accel_y,accel_z]`), streamed, and `imu.csv` written |
 //! | [`time`] | exact time stamps (integer nanoseconds), units |
 //! | [`poseout`] | estimates formatted and written on a thread of their own |
 //! | [`pipeline`] | the streaming odometry job: log in, poses out, summary |
@@ -24,6 +25,7 @@ pub mod calib;
 pub mod csvlog;
 pub mod csvout;
 pub mod error;
+pub mod imulog;
 pub mod input;
 pub mod log;
 pub mod logfile;

@@ -109,6 +109,67 @@ impl EncoderSource for Encoders {
     }
 }
 
+/// An IMU log: a CSV file streamed, or a bag's or MCAP file's IMU topic.
+pub enum Imu {
+    /// `t,gyro_z[,…]`.
+    Csv(Box<crate::imulog::ImuCsv<File>>),
+    /// Decoded messages.
+    Messages(crate::imulog::ImuList),
+}
+
+/// Opens the IMU log at `path` (a bag or MCAP file's `sensor_msgs/Imu`
+/// topic, found by type or named in `sel`; or a CSV file), with the
+/// warnings of its extraction.
+pub fn open_imu(
+    path: &Path,
+    sel: &Selection,
+    unit: TimeUnit,
+) -> Result<(Imu, Vec<String>), InputError> {
+    if !is_log(path) {
+        return Ok((
+            Imu::Csv(Box::new(crate::imulog::ImuCsv::open(path, unit)?)),
+            Vec::new(),
+        ));
+    }
+    let x = extract(path, sel)?;
+    if x.imu.is_empty() {
+        return Err(InputError::at(
+            path,
+            None,
+            None,
+            match &x.topics.imu {
+                Some(t) => format!("the IMU topic '{t}' has no messages"),
+                None => "no sensor_msgs/Imu topic (name one with --imu-topic)".into(),
+            },
+        ));
+    }
+    Ok((
+        Imu::Messages(crate::imulog::ImuList::new(x.imu, path)),
+        x.warnings,
+    ))
+}
+
+impl crate::imulog::ImuSource for Imu {
+    fn next_sample(&mut self) -> Result<Option<crate::imulog::ImuRow>, InputError> {
+        match self {
+            Imu::Csv(c) => c.next_sample(),
+            Imu::Messages(m) => m.next_sample(),
+        }
+    }
+    fn line(&self) -> u64 {
+        match self {
+            Imu::Csv(c) => c.line(),
+            Imu::Messages(m) => m.line(),
+        }
+    }
+    fn file(&self) -> &Path {
+        match self {
+            Imu::Csv(c) => c.file(),
+            Imu::Messages(m) => m.file(),
+        }
+    }
+}
+
 /// Ground truth from a CSV file, or from a bag's or MCAP file's pose topic.
 pub fn read_truth(
     path: &Path,

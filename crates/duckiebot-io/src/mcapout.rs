@@ -11,6 +11,14 @@ const POSE_IN_FRAME_SCHEMA: &str = r#"{"title":"foxglove.PoseInFrame","type":"ob
 /// JSON Schema of the encoder messages written beside the poses.
 const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","type":"object","properties":{"header":{"type":"object"},"data":{"type":"integer"},"resolution":{"type":"integer"},"type":{"type":"integer"}}}"#;
 
+/// JSON Schema of the IMU messages (sensor_msgs/Imu's fields that matter
+/// here; no orientation: its covariance says so).
+const IMU_SCHEMA: &str = r#"{"title":"sensor_msgs/Imu","type":"object","properties":{"header":{"type":"object"},"orientation":{"type":"object"},"orientation_covariance":{"type":"array"},"angular_velocity":{"type":"object"},"linear_acceleration":{"type":"object"}}}"#;
+
+/// The IMU topic a simulation writes (Duckietown's, for a robot named
+/// `duckiebot`).
+pub const IMU_TOPIC: &str = "/duckiebot/imu_node/imu_data";
+
 /// Writes estimates (and, optionally, the encoder ticks they came from) to
 /// an MCAP file that Foxglove opens beside a camera log: poses as
 /// `foxglove.PoseInFrame` (JSON) on the topic given, in frame `odom`,
@@ -20,6 +28,7 @@ pub struct McapPoses {
     writer: mcap::Writer<mcap::write::NoSeek<crate::Output>>,
     pose_channel: u16,
     tick_channels: duckiebot::PerWheel<u16>,
+    imu_channel: u16,
     /// The encoders' ticks per revolution, written in each tick message.
     resolution: u32,
     seq: u32,
@@ -75,10 +84,17 @@ impl McapPoses {
                 )
                 .map_err(failed)?;
         }
+        let imu_schema = writer
+            .add_schema("sensor_msgs/Imu", "jsonschema", IMU_SCHEMA.as_bytes())
+            .map_err(failed)?;
+        let imu_channel = writer
+            .add_channel(imu_schema, IMU_TOPIC, "json", &no_meta)
+            .map_err(failed)?;
         Ok(Self {
             writer,
             pose_channel,
             tick_channels,
+            imu_channel,
             resolution,
             seq: 0,
         })
@@ -107,6 +123,15 @@ impl McapPoses {
             r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":{resolution},"type":1}}"#
         );
         self.write(self.tick_channels[tick.wheel], t, &json)
+    }
+
+    /// Writes one IMU message (on [`IMU_TOPIC`]) beside the poses.
+    pub fn imu(&mut self, t: Stamp, gyro_z: f64) -> std::io::Result<()> {
+        let (sec, nsec) = split(t);
+        let json = format!(
+            r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":"imu"}},"orientation":{{"x":0,"y":0,"z":0,"w":1}},"orientation_covariance":[-1,0,0,0,0,0,0,0,0],"angular_velocity":{{"x":0,"y":0,"z":{gyro_z}}},"linear_acceleration":{{"x":0,"y":0,"z":9.81}}}}"#
+        );
+        self.write(self.imu_channel, t, &json)
     }
 
     /// Finishes the file and renames it over the target.

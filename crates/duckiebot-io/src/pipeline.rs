@@ -5,8 +5,8 @@ use crate::csvout::CsvOut;
 use crate::error::InputError;
 use crate::time::Stamp;
 use duckiebot::{
-    EventOdometry, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing, Pose2,
-    PoseStep, RobotParams, WheelNoise,
+    EventOdometry, FusedSample, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
+    Pose2, PoseStep, RobotParams, WheelNoise,
 };
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
@@ -89,9 +89,43 @@ pub trait PoseSink {
         s: &OdometrySample,
         covariance: Option<duckiebot::Covariance3>,
     ) -> io::Result<()>;
+
+    /// Writes one gyro-aided estimate; by default as a pose with its
+    /// covariance.
+    fn fused(&mut self, t: Stamp, s: &FusedSample) -> io::Result<()> {
+        let sample = OdometrySample {
+            t: s.t,
+            pose: s.pose,
+        };
+        self.pose(t, &sample, Some(s.covariance))
+    }
+}
+
+/// The header of gyro-aided odometry's CSV.
+pub const FUSED_HEADER: &str = "t,x,y,theta,var_x,var_y,var_theta,gyro_bias,slip";
+
+impl<W: Write> CsvOut<W> {
+    /// One row of [`FUSED_HEADER`].
+    pub fn fused_row(&mut self, t: Stamp, s: &FusedSample) -> io::Result<()> {
+        let c = &s.covariance;
+        self.stamp(t)
+            .float(s.pose.x)
+            .float(s.pose.y)
+            .float(s.pose.theta)
+            .float(c[(0, 0)])
+            .float(c[(1, 1)])
+            .float(c[(2, 2)])
+            .float(s.bias.0)
+            .int(i64::from(s.slip));
+        self.end()
+    }
 }
 
 impl<W: Write> PoseSink for CsvOut<W> {
+    fn fused(&mut self, t: Stamp, s: &FusedSample) -> io::Result<()> {
+        self.fused_row(t, s)
+    }
+
     /// One row `t,x,y,theta[,var_x,var_y,var_theta]`.
     #[inline]
     fn pose(
@@ -129,6 +163,15 @@ impl<O: PoseSink> Sink<'_, O> {
     /// Takes the estimate for the input row stamped `t`.
     #[inline]
     fn take(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
+        self.account(t, s);
+        if let Err(e) = self.out.pose(t, &s, covariance) {
+            self.failed.get_or_insert(e);
+        }
+    }
+
+    /// The summary's share of the estimate for the row stamped `t`.
+    #[inline]
+    fn account(&mut self, t: Stamp, s: OdometrySample) {
         if let Some(prev) = self.last {
             self.distance += s.pose.distance(&prev.pose);
         } else {
@@ -149,7 +192,18 @@ impl<O: PoseSink> Sink<'_, O> {
                 self.errors = (n + 1, sum + e * e, max.max(e), e);
             }
         }
-        if let Err(e) = self.out.pose(t, &s, covariance) {
+    }
+
+    /// Takes a gyro-aided estimate for the input row stamped `t`.
+    fn take_fused(&mut self, t: Stamp, s: &FusedSample) {
+        self.account(
+            t,
+            OdometrySample {
+                t: s.t,
+                pose: s.pose,
+            },
+        );
+        if let Err(e) = self.out.fused(t, s) {
             self.failed.get_or_insert(e);
         }
     }
@@ -543,4 +597,254 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
         );
     }
     sink.summary()
+}
+
+/// The most slip stretches a run keeps to report (the rest are counted).
+pub const MAX_SLIPS: usize = 10_000;
+
+/// What gyro-aided odometry found beside the poses.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GyroSummary {
+    /// The stretches set aside as slip (the first [`MAX_SLIPS`]), on the
+    /// log's clock.
+    pub slips: Vec<(Stamp, Stamp, f64)>,
+    /// Stretches beyond those kept.
+    pub more_slips: u64,
+    /// IMU samples read.
+    pub imu_samples: u64,
+    /// The bias at the end and its standard deviation, rad/s.
+    pub bias: (f64, f64),
+}
+
+/// Gyro-aided odometry (MODEL.md §12): `log`'s wheels and `imu`'s yaw
+/// rates, merged by time (both on the robot's clock), through
+/// [`duckiebot::GyroOdometry`]; one estimate per encoder row, as
+/// [`run_odometry`] writes, each with the gyro's bias and whether it lies
+/// in slip. Streaming: memory stays flat however long the logs.
+pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseSink>(
+    log: &mut S,
+    imu: &mut I,
+    out: &mut O,
+    config: &OdometryConfig,
+    fusion: duckiebot::Fusion,
+    truth: Option<&Truth>,
+) -> Result<(OdometrySummary, GyroSummary), PipelineError> {
+    use duckiebot::{FusionInput, GyroConfig, GyroOdometry, ImuSample, SlipIntervals};
+    let p = &config.params;
+    let mut gyro_cfg = GyroConfig::default();
+    if let Some(noise) = config.noise {
+        gyro_cfg.wheel_noise = noise;
+    }
+    let mut filter = GyroOdometry::new(p, fusion, gyro_cfg);
+    let odometry = Odometry::new(p, config.method).with_max_wheel_speed(config.max_wheel_speed);
+    let format = log.format();
+    let mut paired = PairedOdometry::new(odometry.clone(), p.counter_bits);
+    let mut events = EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);
+    let mut sink = Sink {
+        out,
+        truth: truth.map(|t| (t, None)),
+        rows: 0,
+        t_first: Stamp::default(),
+        t_last: Stamp::default(),
+        last: None,
+        distance: 0.0,
+        errors: (0, 0.0, 0.0, f64::NAN),
+        failed: None,
+    };
+    let mut gyro = GyroSummary::default();
+    let mut slips = SlipIntervals::default();
+    let mut enc = log.next_row()?;
+    let mut sample = imu.next_sample()?;
+    let origin = match (&enc, &sample) {
+        (Some(e), Some(s)) => e.t().min(s.t),
+        (Some(e), None) => e.t(),
+        _ => {
+            return Err(InputError::at(
+                log.file(),
+                None,
+                None,
+                "no rows: the log has a header only",
+            )
+            .into());
+        }
+    };
+    // The stamps of the wheel inputs not yet released: one estimate comes
+    // out per input, in order.
+    let mut pending: VecDeque<Stamp> = VecDeque::new();
+    let mut last_counts: Option<(f64, f64)> = None;
+    let (ml, mr) = p.metres_per_tick();
+    let mut last_stamp = [None::<Stamp>; 2];
+    let mut emit = |f: duckiebot::FusedSample,
+                    sink: &mut Sink<'_, O>,
+                    pending: &mut VecDeque<Stamp>,
+                    gyro: &mut GyroSummary| {
+        let t = pending.pop_front().unwrap_or_default();
+        if let Some(s) = slips.push(&f) {
+            keep_slip(gyro, origin, s);
+        }
+        sink.take_fused(t, &f);
+    };
+    // Gyro samples wait here until the wheels' inputs before them are
+    // out: an event is released only once the other wheel has reported
+    // after it (MODEL.md §4), and the filter reads in time order.
+    let mut gyro_queue: VecDeque<FusionInput> = VecDeque::new();
+    // The latest time the wheels have been released up to, s.
+    let mut released = f64::NEG_INFINITY;
+    loop {
+        let gyro_first = match (&enc, &sample) {
+            (None, None) => break,
+            (Some(e), Some(s)) => s.t <= e.t(),
+            (None, Some(_)) => true,
+            (Some(_), None) => false,
+        };
+        let mut wheels: Vec<(FusionInput, Option<Stamp>)> = Vec::new();
+        let now;
+        if gyro_first {
+            let s = sample.take().expect("chosen above");
+            in_stream_order(&mut last_stamp[1], s.t, imu.file(), imu.line())?;
+            gyro.imu_samples += 1;
+            now = s.t.seconds_since(origin);
+            gyro_queue.push_back(FusionInput::Gyro(ImuSample {
+                t: now,
+                gyro_z: s.gyro_z,
+                accel: s.accel,
+            }));
+            sample = imu.next_sample()?;
+        } else {
+            let row = enc.take().expect("chosen above");
+            check_row(log, &row)?;
+            in_stream_order(&mut last_stamp[0], row.t(), log.file(), log.line())?;
+            now = row.t().seconds_since(origin);
+            let at = |e| refused(log.file(), log.line(), format, e);
+            match row {
+                EncoderRow::Paired { t, left, right } => {
+                    let (dl, dr) = paired.travel(now, left, right).map_err(at)?;
+                    wheels.push((
+                        FusionInput::Wheels {
+                            t: now,
+                            d_left: dl,
+                            d_right: dr,
+                        },
+                        Some(t),
+                    ));
+                }
+                EncoderRow::Event { t, wheel, ticks } => {
+                    events.push(now, wheel, ticks).map_err(at)?;
+                    pending.push_back(t);
+                    while let Some(c) = events.pop_paired() {
+                        wheels.push((travel_of(&mut last_counts, c, (ml, mr)), None));
+                    }
+                }
+            }
+            enc = log.next_row()?;
+        }
+        let horizon = if events.pending() == 0 {
+            now
+        } else {
+            wheels.last().map_or(released, |w| w.0.t())
+        };
+        let mut feed = |input: FusionInput,
+                        filter: &mut GyroOdometry,
+                        sink: &mut Sink<'_, O>,
+                        pending: &mut VecDeque<Stamp>,
+                        gyro: &mut GyroSummary|
+         -> Result<(), PipelineError> {
+            filter
+                .push(input, &mut |f| emit(f, sink, pending, gyro))
+                .map_err(|e| refused(log.file(), log.line(), format, e).into())
+        };
+        for (input, stamp) in wheels {
+            while gyro_queue.front().is_some_and(|g| g.t() <= input.t()) {
+                let g = gyro_queue.pop_front().expect("checked");
+                feed(g, &mut filter, &mut sink, &mut pending, &mut gyro)?;
+            }
+            pending.extend(stamp);
+            released = input.t();
+            feed(input, &mut filter, &mut sink, &mut pending, &mut gyro)?;
+        }
+        while gyro_queue.front().is_some_and(|g| g.t() <= horizon) {
+            let g = gyro_queue.pop_front().expect("checked");
+            feed(g, &mut filter, &mut sink, &mut pending, &mut gyro)?;
+        }
+        if sink.failed.is_some() {
+            break;
+        }
+    }
+    events.finish();
+    let mut rest: Vec<FusionInput> = Vec::new();
+    while let Some(c) = events.pop_paired() {
+        rest.push(travel_of(&mut last_counts, c, (ml, mr)));
+    }
+    // The rest in time order, the gyro's last samples among them.
+    let mut rest: Vec<FusionInput> = duckiebot::merge_inputs(
+        rest,
+        gyro_queue.drain(..).filter_map(|g| match g {
+            FusionInput::Gyro(s) => Some(s),
+            FusionInput::Wheels { .. } => None,
+        }),
+    )
+    .collect();
+    for input in rest.drain(..) {
+        filter
+            .push(input, &mut |f| emit(f, &mut sink, &mut pending, &mut gyro))
+            .map_err(|e| refused(log.file(), log.line(), format, e))?;
+    }
+    filter.finish(&mut |f| emit(f, &mut sink, &mut pending, &mut gyro));
+    if let Some(s) = slips.finish() {
+        keep_slip(&mut gyro, origin, s);
+    }
+    gyro.bias = filter.bias();
+    if sink.rows == 0 {
+        return Err(InputError::at(
+            log.file(),
+            None,
+            None,
+            "no encoder rows: the log has a header only",
+        )
+        .into());
+    }
+    Ok((sink.summary()?, gyro))
+}
+
+/// The wheel input of paired counts `c`: the travel since `last` (m).
+fn travel_of(
+    last: &mut Option<(f64, f64)>,
+    c: duckiebot::PairedCounts,
+    (ml, mr): (f64, f64),
+) -> duckiebot::FusionInput {
+    let (l0, r0) = last.unwrap_or((c.left, c.right));
+    *last = Some((c.left, c.right));
+    duckiebot::FusionInput::Wheels {
+        t: c.t,
+        d_left: (c.left - l0) * ml,
+        d_right: (c.right - r0) * mr,
+    }
+}
+
+fn keep_slip(gyro: &mut GyroSummary, origin: Stamp, s: duckiebot::SlipInterval) {
+    if gyro.slips.len() < MAX_SLIPS {
+        gyro.slips
+            .push((origin.plus_seconds(s.t0), origin.plus_seconds(s.t1), s.turn));
+    } else {
+        gyro.more_slips += 1;
+    }
+}
+
+/// Refuses a row of one stream earlier than that stream's row before.
+fn in_stream_order(
+    last: &mut Option<Stamp>,
+    t: Stamp,
+    file: &std::path::Path,
+    line: u64,
+) -> Result<(), InputError> {
+    if let Some(prev) = last.filter(|&prev| t < prev) {
+        return Err(InputError::at(
+            file,
+            Some(line),
+            Some("t"),
+            format!("time {t} is earlier than the previous row's {prev}"),
+        ));
+    }
+    *last = Some(t);
+    Ok(())
 }

@@ -20,6 +20,8 @@ struct Row {
     t: Stamp,
     sample: OdometrySample,
     covariance: Option<Covariance3>,
+    /// A gyro-aided estimate's bias (rad/s) and slip flag.
+    gyro: Option<(f64, bool)>,
 }
 
 /// A [`PoseSink`] that formats and writes on its own thread; see the
@@ -59,7 +61,20 @@ fn write_rows<W: Write>(inner: W, header: &str, rx: Receiver<Vec<Row>>) -> io::R
     let mut csv = CsvOut::new(inner, header)?;
     for block in rx {
         for r in &block {
-            csv.pose(r.t, &r.sample, r.covariance)?;
+            match (r.gyro, r.covariance) {
+                (Some((bias, slip)), Some(covariance)) => {
+                    let f = duckiebot::FusedSample {
+                        t: r.sample.t,
+                        pose: r.sample.pose,
+                        covariance,
+                        bias: (bias, 0.0),
+                        slip,
+                        slip_turn: 0.0,
+                    };
+                    csv.fused_row(r.t, &f)?
+                }
+                _ => csv.pose(r.t, &r.sample, r.covariance)?,
+            }
         }
     }
     csv.finish()
@@ -73,11 +88,30 @@ impl<W: Write + Send + 'static> PoseSink for PoseWriter<W> {
         sample: &OdometrySample,
         covariance: Option<Covariance3>,
     ) -> io::Result<()> {
-        self.block.push(Row {
+        self.push(Row {
             t,
             sample: *sample,
             covariance,
-        });
+            gyro: None,
+        })
+    }
+
+    fn fused(&mut self, t: Stamp, s: &duckiebot::FusedSample) -> io::Result<()> {
+        self.push(Row {
+            t,
+            sample: OdometrySample {
+                t: s.t,
+                pose: s.pose,
+            },
+            covariance: Some(s.covariance),
+            gyro: Some((s.bias.0, s.slip)),
+        })
+    }
+}
+
+impl<W: Write + Send + 'static> PoseWriter<W> {
+    fn push(&mut self, row: Row) -> io::Result<()> {
+        self.block.push(row);
         if self.block.len() >= BLOCK {
             self.send()?;
         }

@@ -1,6 +1,6 @@
-//! What a simulation writes: the truth (pose, twist and wheel speeds) and
-//! the encoders' messages, as two CSV files in a folder or as one MCAP file
-//! (feature `mcap`). The rows are written here only, for `simulate` and the
+//! What a simulation writes: the truth (pose, twist and wheel speeds), the
+//! encoders' messages and the IMU's, as CSV files in a folder or as one MCAP
+//! file (feature `mcap`). The rows are written here only, for `simulate` and the
 //! demo alike.
 
 use crate::csvout::CsvOut;
@@ -21,14 +21,14 @@ pub const MOTOR_HEADER: [&str; 2] = ["t,command,speed", "t,command,speed,current
 /// Columns of a pose CSV.
 pub const POSE_HEADER: &str = "t,x,y,theta";
 
-/// Bytes per truth row and per encoder message, roughly (for sizing a run
-/// before it starts): CSV, then MCAP.
-const ROW_BYTES: [(f64, f64); 2] = [(160.0, 32.0), (260.0, 160.0)];
+/// Bytes per truth row, per encoder message and per IMU sample, roughly
+/// (for sizing a run before it starts): CSV, then MCAP.
+const ROW_BYTES: [(f64, f64, f64); 2] = [(160.0, 32.0, 40.0), (260.0, 160.0, 330.0)];
 
 /// About how many bytes a run of `plan` writes, as CSV or as MCAP.
 pub fn estimated_bytes(plan: &duckiebot::RunPlan, mcap: bool) -> f64 {
-    let (truth, event) = ROW_BYTES[usize::from(mcap)];
-    plan.truth_rows * truth + plan.events * event
+    let (truth, event, imu) = ROW_BYTES[usize::from(mcap)];
+    plan.truth_rows * truth + plan.events * event + plan.imu_rows * imu
 }
 
 /// One row of [`TRUTH_HEADER`].
@@ -115,6 +115,8 @@ pub enum SimOutputs {
         events: StreamedCsv,
         /// `motor.csv`, for a motor step test.
         motor: Option<StreamedCsv>,
+        /// `imu.csv`.
+        imu: StreamedCsv,
     },
     /// One MCAP file.
     #[cfg(feature = "mcap")]
@@ -130,6 +132,7 @@ impl SimOutputs {
         Ok(SimOutputs::Csv {
             truth: StreamedCsv::create(dir.join("truth.csv"), TRUTH_HEADER)?,
             events: StreamedCsv::create(dir.join("encoders.csv"), EVENTS_HEADER)?,
+            imu: StreamedCsv::create(dir.join("imu.csv"), crate::imulog::IMU_HEADER)?,
             motor: motor
                 .map(|current| {
                     StreamedCsv::create(dir.join("motor.csv"), MOTOR_HEADER[usize::from(current)])
@@ -183,6 +186,18 @@ impl SimOutputs {
         }
     }
 
+    /// One IMU sample, at `t`.
+    pub fn imu(&mut self, t: Stamp, s: &duckiebot::ImuSample) -> io::Result<()> {
+        match self {
+            SimOutputs::Csv { imu, .. } => {
+                imu.csv.stamp(t).float(s.gyro_z);
+                imu.csv.end()
+            }
+            #[cfg(feature = "mcap")]
+            SimOutputs::Mcap(m) => m.imu(t, s.gyro_z),
+        }
+    }
+
     /// Finishes every file: each appears whole.
     pub fn commit(self) -> Result<(), OutputError> {
         match self {
@@ -190,9 +205,11 @@ impl SimOutputs {
                 truth,
                 events,
                 motor,
+                imu,
             } => {
                 truth.commit()?;
                 events.commit()?;
+                imu.commit()?;
                 motor.map_or(Ok(()), StreamedCsv::commit)
             }
             #[cfg(feature = "mcap")]
@@ -226,8 +243,8 @@ pub enum RecordError {
 
 /// Runs `sim` ([`duckiebot::run`]) for `duration` s in steps of `dt`,
 /// writing into `outputs` the truth `truth_rate` times a second
-/// ([`duckiebot::TruthRate`]) and every encoder message, stamped from
-/// `origin`; `progress(step)` now and then. The outputs are not
+/// ([`duckiebot::TruthRate`]), every encoder message and every sample of
+/// `gyro` (fed the true heading at each step), stamped from `origin`; `progress(step)` now and then. The outputs are not
 /// committed: that is the caller's, once the run is known good.
 #[allow(clippy::too_many_arguments)]
 pub fn record(
@@ -237,6 +254,7 @@ pub fn record(
     dt: f64,
     commands: impl FnMut(f64, &TruthSample) -> Option<duckiebot::Command>,
     outputs: &mut SimOutputs,
+    gyro: &mut duckiebot::GyroSim,
     origin: Stamp,
     truth_rate: f64,
     mut progress: impl FnMut(u64),
@@ -250,6 +268,11 @@ pub fn record(
     let mut failed: Option<io::Error> = None;
     duckiebot::run(sim, bank, duration, dt, commands, |o| match o {
         Out::Truth(s) => {
+            gyro.feed(s.t, s.pose.theta, |g| {
+                if let Err(e) = outputs.imu(origin.plus_seconds(g.t), &g) {
+                    failed.get_or_insert(e);
+                }
+            });
             if let Some(prev) = last {
                 distance += s.pose.distance(&prev.pose);
             }

@@ -161,6 +161,10 @@ pub struct GyroSim {
     /// How many samples so far (times are t0 + k/rate, no drift).
     k: u64,
     t0: f64,
+    /// The last instant and heading [`GyroSim::feed`] was given.
+    fed: Option<(f64, f64)>,
+    /// The heading at the last sample fed.
+    at_last: f64,
 }
 
 impl GyroSim {
@@ -175,12 +179,46 @@ impl GyroSim {
             next: t0,
             k: 0,
             t0,
+            fed: None,
+            at_last: 0.0,
         }
     }
 
     /// The true bias now, rad/s.
     pub fn bias(&self) -> f64 {
         self.bias
+    }
+
+    /// Feeds the true heading `heading` (rad, unwrapped) at `t` (s, after
+    /// the last fed), handing `out` every sample due by then: the heading
+    /// is taken as linear between the instants fed, as a simulator's steps
+    /// give it. The first call only sets where the heading starts.
+    pub fn feed(&mut self, t: f64, heading: f64, mut out: impl FnMut(ImuSample)) {
+        let dt = 1.0 / self.params.rate_hz;
+        match self.fed {
+            None => {
+                self.fed = Some((t, heading));
+                self.at_last = heading;
+                // Samples due before the first instant see no motion.
+                while self.next <= t {
+                    out(self.sample(0.0));
+                }
+            }
+            Some((t0, h0)) => {
+                while self.next <= t {
+                    let w = if t > t0 {
+                        (self.next - t0) / (t - t0)
+                    } else {
+                        1.0
+                    };
+                    let h = h0 + w.clamp(0.0, 1.0) * (heading - h0);
+                    let rate = (h - self.at_last) / dt;
+                    self.at_last = h;
+                    out(self.sample(rate));
+                }
+                self.fed = Some((t, heading));
+            }
+        }
     }
 
     /// When the next sample is due, s.

@@ -51,7 +51,7 @@ pub struct SimulateArgs {
     /// Seed of every random part (jitter, slip noise, missed pulses).
     #[arg(long, default_value_t = 1)]
     pub(super) seed: u64,
-    /// Folder for truth.csv, encoders.csv and trajectory.svg; or a `.mcap`
+    /// Folder for truth.csv, encoders.csv, imu.csv and trajectory.svg; or a `.mcap`
     /// file (truth as foxglove.PoseInFrame, encoder ticks) with a `.svg` beside it.
     #[arg(long)]
     pub(super) out: PathBuf,
@@ -175,7 +175,7 @@ impl SimulateArgs {
             vec![self.out.clone(), self.out.with_extension("svg")]
         } else {
             duckiebot_io::output::check_dir(&self.out)?;
-            ["truth.csv", "encoders.csv", "trajectory.svg"]
+            ["truth.csv", "encoders.csv", "imu.csv", "trajectory.svg"]
                 .iter()
                 .map(|f| self.out.join(f))
                 .collect()
@@ -197,10 +197,11 @@ pub(super) fn check_size(args: &SimulateArgs, plan: &RunPlan) -> Result<u64, Cli
     let bytes = estimated_bytes(plan, args.is_mcap());
     if bytes > args.max_output as f64 {
         return Err(bad(format!(
-            "this run would write about {} ({} truth rows, {} encoder messages), more than the limit of {}: lower --truth-rate or --encoder-rate, shorten --duration, or raise --max-output",
+            "this run would write about {} ({} truth rows, {} encoder messages, {} IMU samples), more than the limit of {}: lower --truth-rate or --encoder-rate (or the robot's [imu] rate_hz), shorten --duration, or raise --max-output",
             show_size(bytes),
             Shown(plan.truth_rows),
             Shown(plan.events),
+            Shown(plan.imu_rows),
             show_size(args.max_output as f64)
         )));
     }

@@ -80,7 +80,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             duckiebot::Shown(duration)
         )));
     }
-    let plan = RunPlan::new(duration, dt, args.truth_rate, args.encoder_rate);
+    let plan =
+        RunPlan::new(duration, dt, args.truth_rate, args.encoder_rate).with_imu(params.imu.rate_hz);
     let steps = check_size(args, &plan)?;
     let fastest = args.model.shortest_time_constant(&params);
     check_step(args.model, &integrator, fastest, dt)?;
@@ -140,6 +141,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         dt,
         commands,
         &mut outputs,
+        &mut duckiebot::GyroSim::new(&params.imu, 0.0, args.seed),
         origin,
         args.truth_rate,
         |n| bar.set_position(n),
@@ -211,8 +213,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     )?;
     if mcap {
         errln!(
-            "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, and the encoder ticks) and {}",
+            "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, the encoder ticks and the IMU on {}) and {}",
             args.out.display(),
+            duckiebot_io::mcapout::IMU_TOPIC,
             svg_path.display()
         )
     } else {
@@ -225,7 +228,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             "}".into()
         };
         errln!(
-            "wrote {}/{{truth.csv,encoders.csv,trajectory.svg{motor}",
+            "wrote {}/{{truth.csv,encoders.csv,imu.csv,trajectory.svg{motor}",
             args.out.display()
         )
     }

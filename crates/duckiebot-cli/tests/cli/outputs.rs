@@ -256,7 +256,7 @@ fn issue_8_an_interrupted_run_leaves_nothing_behind() {
                 "--scenario",
                 "circle",
                 "--duration",
-                "100000",
+                "80000",
                 "--out",
                 "runs/deep",
             ])

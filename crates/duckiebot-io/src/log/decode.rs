@@ -2,7 +2,7 @@
 //! encodings (ROS 1 and ROS 2's CDR differ only in alignment and in the
 //! header's layout), and JSON by field name.
 
-use super::{Encoding, Message};
+use super::{Encoding, ImuReading, Message};
 use duckiebot::{DutyCycles, Pose2, Twist2};
 
 /// Message types the tool reads.
@@ -20,6 +20,9 @@ pub const POSE2D: &str = "duckietown_msgs/Pose2DStamped";
 pub const POSE_STAMPED: &str = "geometry_msgs/PoseStamped";
 /// Ground truth or odometry.
 pub const ODOMETRY: &str = "nav_msgs/Odometry";
+/// An IMU's rates and accelerations (and, when its covariance says so, an
+/// orientation).
+pub const IMU: &str = "sensor_msgs/Imu";
 
 /// Decodes one message of type `tp` (written `package/Type`): its header
 /// stamp (ns) and content, or `None` if it is truncated, malformed or of a
@@ -92,6 +95,17 @@ impl<'a> Reader<'a> {
     fn f64(&mut self) -> Option<f64> {
         self.prim().map(f64::from_le_bytes)
     }
+    fn vec3(&mut self) -> Option<[f64; 3]> {
+        Some([self.f64()?, self.f64()?, self.f64()?])
+    }
+    /// A `float64[9]` covariance's first element (the rest skipped).
+    fn covariance(&mut self) -> Option<f64> {
+        let first = self.f64()?;
+        for _ in 1..9 {
+            self.f64()?;
+        }
+        Some(first)
+    }
     /// A string: u32 length, then its bytes (no terminator counted here).
     fn string(&mut self) -> Option<&'a [u8]> {
         let n = self.u32()? as usize;
@@ -146,9 +160,27 @@ fn binary(mut r: Reader<'_>, tp: &str) -> Option<(u64, Message)> {
             r.string()?; // child_frame_id
             Message::Pose(r.pose()?)
         }
+        IMU => {
+            let q = [r.f64()?, r.f64()?, r.f64()?, r.f64()?];
+            let orientation = r.covariance()?;
+            let gyro = r.vec3()?;
+            r.covariance()?;
+            let accel = r.vec3()?;
+            r.covariance()?;
+            imu(q, orientation, gyro, accel)
+        }
         _ => return None,
     };
     Some((stamp, m))
+}
+
+/// An IMU message: the yaw only where the orientation's covariance does not
+/// say "absent" (−1 in its first element, MODEL.md §12).
+fn imu(q: [f64; 4], orientation_covariance: f64, gyro: [f64; 3], accel: [f64; 3]) -> Message {
+    let yaw = (orientation_covariance != -1.0)
+        .then(|| duckiebot::yaw_of_quaternion(q[0], q[1], q[2], q[3]))
+        .flatten();
+    Message::Imu(ImuReading { gyro, accel, yaw })
 }
 
 /// One JSON message (the field names of the message definitions; stamps
@@ -180,6 +212,18 @@ fn json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
         POSE2D => Message::Pose(Pose2::new(num(&v["x"])?, num(&v["y"])?, num(&v["theta"])?)),
         POSE_STAMPED => pose(&v["pose"])?,
         ODOMETRY => pose(&v["pose"]["pose"])?,
+        IMU => {
+            let v3 = |x: &serde_json::Value| Some([num(&x["x"])?, num(&x["y"])?, num(&x["z"])?]);
+            let o = &v["orientation"];
+            let q = [num(&o["x"])?, num(&o["y"])?, num(&o["z"])?, num(&o["w"])?];
+            let cov = v["orientation_covariance"][0].as_f64().unwrap_or(0.0);
+            imu(
+                q,
+                cov,
+                v3(&v["angular_velocity"])?,
+                v3(&v["linear_acceleration"])?,
+            )
+        }
         _ => return None,
     };
     Some((t, m))

@@ -3,8 +3,8 @@
 //! time order with the times asked for.
 
 use super::{
-    ENCODER, ENCODER_OLD, Extract, LogMessages, Message, ODOMETRY, POSE_STAMPED, POSE2D, Selection,
-    StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD, decode,
+    ENCODER, ENCODER_OLD, Extract, IMU, LogMessages, Message, ODOMETRY, POSE_STAMPED, POSE2D,
+    Selection, StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD, decode,
 };
 use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_POSITION;
@@ -270,12 +270,23 @@ pub fn extract_from(
         },
     };
     let (truth, truth_note) = truth_topic(path, &topics, &sel.truth)?;
+    let imu = match &sel.imu {
+        Some(name) => Some(named(path, &topics, name, &[IMU], "the IMU")?),
+        None => match of_type(&topics, &[IMU]).as_slice() {
+            [one] => Some(one.name.clone()),
+            many => many
+                .iter()
+                .find(|t| t.name.contains("imu_node"))
+                .map(|t| t.name.clone()),
+        },
+    };
     let mut out = Extract {
         topics: Topics {
             left: left.clone(),
             right: right.clone(),
             commands: cmd.clone(),
             truth: truth.clone(),
+            imu: imu.clone(),
         },
         truth_note,
         ..Extract::default()
@@ -283,10 +294,14 @@ pub fn extract_from(
     let mut wheels: [Rows<i64>; 2] = [Vec::new(), Vec::new()];
     let mut commands: Rows<DutyCycles> = Vec::new();
     let mut poses: Rows<Pose2> = Vec::new();
+    let mut imus: Rows<super::ImuReading> = Vec::new();
     let mut counts: HashMap<String, u64> = HashMap::new();
     let is = |x: &Option<String>, topic: &str| x.as_deref() == Some(topic);
     log.for_each(&mut |topic, tp, t_recv, encoding, data| {
-        if !(is(&left, topic) || is(&right, topic) || is(&cmd, topic) || is(&truth, topic)) {
+        if ![&left, &right, &cmd, &truth, &imu]
+            .iter()
+            .any(|x| is(x, topic))
+        {
             return Ok(());
         }
         let n = match counts.get_mut(topic) {
@@ -337,6 +352,19 @@ pub fn extract_from(
                 }
                 poses.push((stamp, t_recv, p));
             }
+            Message::Imu(m) => {
+                if !is(&imu, topic) {
+                    return Ok(());
+                }
+                let z = m.gyro[2];
+                if z.is_nan() || z.abs() > crate::imulog::MAX_GYRO || m.accel.iter().any(|a| !a.is_finite()) {
+                    return Err(bad(&format!(
+                        "has a yaw rate ({z}) that is not finite or beyond {} rad/s, or an acceleration that is not finite",
+                        crate::imulog::MAX_GYRO
+                    )));
+                }
+                imus.push((stamp, t_recv, m));
+            }
             Message::Twist(..) => {}
         }
         Ok(())
@@ -380,11 +408,20 @@ pub fn extract_from(
     out.truth = stamped(&poses, rx, &truth, &mut w)
         .map(|(t, pose)| StampedPose { t, pose })
         .collect();
+    out.imu = stamped(&imus, rx, &imu, &mut w)
+        .map(|(t, m)| crate::imulog::ImuRow {
+            t,
+            gyro_z: m.gyro[2],
+            accel: Some(m.accel),
+            yaw: m.yaw,
+        })
+        .collect();
     out.warnings = w;
     // Messages are recorded as received; order them by the times used
     // (stable: messages of one stamp keep their order).
     out.events.sort_by_key(|e| e.t);
     out.commands.sort_by_key(|e| e.t);
     out.truth.sort_by_key(|e| e.t);
+    out.imu.sort_by_key(|e| e.t);
     Ok(out)
 }

@@ -15,7 +15,8 @@
 //! `…/right_wheel_encoder_node/tick` (`duckietown_msgs/WheelEncoderStamped`),
 //! `…/wheels_driver_node/wheels_cmd` (`duckietown_msgs/WheelsCmdStamped`),
 //! and ground truth (`geometry_msgs/PoseStamped`, `nav_msgs/Odometry`,
-//! `duckietown_msgs/Pose2DStamped`); each can be named instead. Times are
+//! `duckietown_msgs/Pose2DStamped`), and the IMU (`sensor_msgs/Imu`, e.g.
+//! `…/imu_node/imu_data`); each can be named instead. Times are
 //! the header stamps, or the recorder's receive times when asked.
 
 #[cfg(feature = "rosbag")]
@@ -25,7 +26,9 @@ mod extract;
 #[cfg(feature = "mcap")]
 pub mod mcap;
 
-pub use decode::{ENCODER, ENCODER_OLD, ODOMETRY, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD, decode};
+pub use decode::{
+    ENCODER, ENCODER_OLD, IMU, ODOMETRY, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD, decode,
+};
 pub use extract::{extract_from, info_of};
 
 use crate::error::{ErrorKind, InputError};
@@ -56,6 +59,19 @@ pub enum Message {
     Twist(Twist2),
     /// A pose from Pose2DStamped, PoseStamped or Odometry.
     Pose(Pose2),
+    /// sensor_msgs/Imu.
+    Imu(ImuReading),
+}
+
+/// What an IMU message says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuReading {
+    /// Angular velocity (x, y, z), rad/s.
+    pub gyro: [f64; 3],
+    /// Linear acceleration (x, y, z), m/s².
+    pub accel: [f64; 3],
+    /// The orientation's yaw, where the message has one.
+    pub yaw: Option<f64>,
 }
 
 /// `f(topic, type, receive time ns, encoding, data)` for one message.
@@ -97,6 +113,8 @@ pub struct Selection {
     pub cmd: Option<String>,
     /// Ground-truth topic.
     pub truth: Option<String>,
+    /// IMU topic.
+    pub imu: Option<String>,
     /// Use the recorder's receive times instead of the header stamps.
     pub use_receive_time: bool,
 }
@@ -141,17 +159,20 @@ pub struct Topics {
     pub commands: Option<String>,
     /// Ground truth.
     pub truth: Option<String>,
+    /// IMU.
+    pub imu: Option<String>,
 }
 
 impl Topics {
     /// Each role with its topic: left encoder, right encoder, commands,
-    /// truth.
-    pub fn roles(&self) -> [(&'static str, Option<&str>); 4] {
+    /// truth, IMU.
+    pub fn roles(&self) -> [(&'static str, Option<&str>); 5] {
         [
             ("left encoder", self.left.as_deref()),
             ("right encoder", self.right.as_deref()),
             ("commands", self.commands.as_deref()),
             ("truth", self.truth.as_deref()),
+            ("IMU", self.imu.as_deref()),
         ]
     }
 }
@@ -165,6 +186,8 @@ pub struct Extract {
     pub commands: Vec<StampedDuty>,
     /// Ground truth.
     pub truth: Vec<StampedPose>,
+    /// IMU samples.
+    pub imu: Vec<crate::imulog::ImuRow>,
     /// The topics used.
     pub topics: Topics,
     /// Why no ground-truth topic was taken, when none was.

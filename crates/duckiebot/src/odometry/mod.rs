@@ -450,8 +450,15 @@ impl PairedOdometry {
         Ok(self.odometry.sample(t))
     }
 
-    /// Checks and unwraps one sample; returns the wheel travel (m) since the
-    /// last one. The first sample's counts are the zero, so it travels 0.
+    /// Checks and unwraps one sample and returns the wheel travel (m, left
+    /// and right) since the last one, without a pose step (for a filter of
+    /// its own, such as [`GyroOdometry`]). The first sample's counts are
+    /// the zero, so it travels 0. A refused sample changes nothing.
+    pub fn travel(&mut self, t: f64, left: i64, right: i64) -> Result<(f64, f64), OdometryError> {
+        self.accept(t, left, right)
+    }
+
+    /// See [`PairedOdometry::travel`].
     #[inline(always)]
     fn accept(&mut self, t: f64, left: i64, right: i64) -> Result<(f64, f64), OdometryError> {
         check_time(t, self.last.0)?;

@@ -11,6 +11,9 @@ pub struct RunPlan {
     pub truth_rows: f64,
     /// Encoder messages of both wheels, one more per wheel for the start.
     pub events: f64,
+    /// IMU samples (see [`RunPlan::with_imu`]).
+    pub imu_rows: f64,
+    duration: f64,
 }
 
 impl RunPlan {
@@ -23,7 +26,15 @@ impl RunPlan {
             steps,
             truth_rows: (duration * truth_rate).min(steps) + 2.0,
             events: 2.0 * (duration * encoder_rate + 1.0),
+            imu_rows: 0.0,
+            duration,
         }
+    }
+
+    /// With an IMU sampling `rate` times a second.
+    pub fn with_imu(mut self, rate: f64) -> Self {
+        self.imu_rows = (self.duration * rate).floor() + 1.0;
+        self
     }
 }
 

@@ -1,0 +1,81 @@
+//! `duckiebot odometry LOG --imu IMU` (or `--gyro`): gyro-aided odometry.
+
+use super::OdometryArgs;
+use crate::{CliError, errln};
+use duckiebot_io::logfile::{open_encoders, open_imu};
+use duckiebot_io::pipeline::{FUSED_HEADER, GyroSummary, run_gyro_odometry};
+use duckiebot_io::{OdometryConfig, Output, OutputError, Truth};
+use std::path::Path;
+
+/// Slip stretches listed one by one; the rest are counted.
+const LISTED: usize = 20;
+
+pub fn run(
+    args: &OdometryArgs,
+    imu_path: &Path,
+    config: &OdometryConfig,
+    truth: Option<&Truth>,
+) -> Result<(), CliError> {
+    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
+    let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
+    crate::console::warnings(warnings)?;
+    let (mut imu, warnings) = open_imu(imu_path, &sel, unit)?;
+    crate::console::warnings(warnings)?;
+    let (summary, gyro) = match args.mcap_out() {
+        Some(path) => {
+            let mut out = duckiebot_io::mcapout::McapPoses::create(
+                path,
+                "/duckiebot/odometry",
+                config.params.ticks_per_revolution,
+            )?;
+            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, args.fusion, truth)
+                .map_err(|e| output_error(path, e))?;
+            out.commit()?;
+            r
+        }
+        None => {
+            let path = args.out.as_deref().unwrap_or(Path::new("-"));
+            let out = Output::create(path)?;
+            let mut out = duckiebot_io::poseout::PoseWriter::new(out, FUSED_HEADER);
+            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, args.fusion, truth)
+                .map_err(|e| output_error(path, e))?;
+            out.finish()
+                .map_err(|e| CliError::from(OutputError::io(path, e)))?
+                .commit()?;
+            r
+        }
+    };
+    super::report(&args.log[0], &summary, truth)?;
+    report(&gyro, args)
+}
+
+fn output_error(path: &Path, e: duckiebot_io::PipelineError) -> CliError {
+    match e {
+        duckiebot_io::PipelineError::Output(e) => OutputError::io(path, e).into(),
+        e => e.into(),
+    }
+}
+
+fn report(g: &GyroSummary, args: &OdometryArgs) -> Result<(), CliError> {
+    errln!(
+        "gyro ({}): {} IMU samples; bias at the end {:.5} ± {:.5} rad/s; {} slip stretch{} set aside",
+        args.fusion,
+        g.imu_samples,
+        g.bias.0,
+        g.bias.1,
+        g.slips.len() as u64 + g.more_slips,
+        if g.slips.len() as u64 + g.more_slips == 1 {
+            ""
+        } else {
+            "es"
+        }
+    )?;
+    for (a, b, turn) in g.slips.iter().take(LISTED) {
+        errln!("  slip {a} s to {b} s: the wheels missed {turn:+.3} rad")?;
+    }
+    let rest = (g.slips.len() as u64 + g.more_slips).saturating_sub(LISTED as u64);
+    if rest > 0 {
+        errln!("  … and {rest} more (the `slip` column marks them all)")?;
+    }
+    Ok(())
+}
