@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Writes the ROS 1 bag and MCAP fixtures of crates/duckiebot-io/tests with
+"""Writes the ROS 1 bag and MCAP fixtures (encoders, commands, truth, IMU) of
+crates/duckiebot-io/tests with
 independent writers (the pure-Python `rosbags` and `mcap` packages), and the
 CSV files that `duckiebot logs export` must produce from them, computed here.
 Every file holds the same messages: the bags as ROS 1, the MCAP files once
@@ -28,6 +29,7 @@ LEFT = f"/{ROBOT}/left_wheel_encoder_node/tick"
 RIGHT = f"/{ROBOT}/right_wheel_encoder_node/tick"
 CMD = f"/{ROBOT}/wheels_driver_node/wheels_cmd"
 TRUTH = "/mocap/duckie/pose"
+IMU = f"/{ROBOT}/imu_node/imu_data"
 START = 1_700_000_000  # s, header stamps start here
 
 
@@ -54,7 +56,7 @@ def write(path: Path, compression=None):
     Pose = ts.types["geometry_msgs/msg/Pose"]
     Point = ts.types["geometry_msgs/msg/Point"]
     Quaternion = ts.types["geometry_msgs/msg/Quaternion"]
-    events, cmds, truth = data()
+    events, cmds, truth, imu = data()
     w = Writer(path)
     if compression:
         w.set_compression(compression)
@@ -63,7 +65,12 @@ def write(path: Path, compression=None):
         c_right = w.add_connection(RIGHT, Enc.__msgtype__, typestore=ts)
         c_cmd = w.add_connection(CMD, Cmd.__msgtype__, typestore=ts)
         c_truth = w.add_connection(TRUTH, PoseStamped.__msgtype__, typestore=ts)
+        Imu = ts.types["sensor_msgs/msg/Imu"]
+        c_imu = w.add_connection(IMU, Imu.__msgtype__, typestore=ts)
         rows = []
+        for i, (t, gz, accel) in enumerate(imu):
+            msg = imu_msg(ts, header(ts, i, t, "imu"), gz, accel)
+            rows.append((t + 1_500_000, c_imu, ts.serialize_ros1(msg, Imu.__msgtype__)))
         for i, (t, wheel, count) in enumerate(events):
             msg = Enc(header=header(ts, i, t), data=count, resolution=135, type=1)
             rows.append((t + 1_500_000, c_left if wheel == "left" else c_right, ts.serialize_ros1(msg, Enc.__msgtype__)))
@@ -76,7 +83,34 @@ def write(path: Path, compression=None):
             rows.append((t + 1_500_000, c_truth, ts.serialize_ros1(msg, PoseStamped.__msgtype__)))
         for t, c, payload in sorted(rows, key=lambda r: r[0]):
             w.write(c, t, payload)
-    return events, cmds, truth
+    return events, cmds, truth, imu
+
+
+def imu_msg(ts, hdr, gz, accel):
+    """A sensor_msgs/Imu without orientation (its covariance says so)."""
+    import numpy as np
+    P = ts.types
+    V = P["geometry_msgs/msg/Vector3"]
+    absent = np.array([-1.0] + [0.0] * 8, dtype=np.float64)
+    zero = np.zeros(9, dtype=np.float64)
+    return P["sensor_msgs/msg/Imu"](
+        header=hdr,
+        orientation=P["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        orientation_covariance=absent,
+        angular_velocity=V(x=0.0, y=0.0, z=gz),
+        angular_velocity_covariance=zero,
+        linear_acceleration=V(x=accel[0], y=accel[1], z=accel[2]),
+        linear_acceleration_covariance=zero,
+    )
+
+
+def imu_json(t, gz, accel):
+    stamp = {"sec": t // 1_000_000_000, "nanosec": t % 1_000_000_000}
+    return {"header": {"stamp": stamp, "frame_id": "imu"},
+            "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+            "orientation_covariance": [-1.0] + [0.0] * 8,
+            "angular_velocity": {"x": 0.0, "y": 0.0, "z": gz},
+            "linear_acceleration": {"x": accel[0], "y": accel[1], "z": accel[2]}}
 
 
 def data():
@@ -84,8 +118,14 @@ def data():
     after the left; the counts of a robot driving a gentle left curve (left
     12, right 14 ticks per message, accelerating), the recorder stamping
     1.5 ms after the header. Commands at 10 Hz. Motion capture at 100 Hz,
-    0.9 s late."""
-    events, cmds, truth = [], [], []
+    0.9 s late. The IMU at 100 Hz on the robot's clock: the wheels' yaw rate
+    (two ticks per message between the wheels) plus a bias of 0.01 rad/s
+    and a little deterministic wobble."""
+    events, cmds, truth, imu = [], [], [], []
+    wheel_rate = 2 * (2 * math.pi / 135) * 0.0318 / 0.1 * 30
+    for k in range(500):
+        t = START * 1_000_000_000 + k * 10_000_000
+        imu.append((t, wheel_rate + 0.01 + 0.002 * math.sin(0.7 * k), (0.05, 0.02 + 0.01 * math.cos(k), 9.81)))
     for k in range(150):
         for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
             t = START * 1_000_000_000 + k * 33_333_333 + offset_ns
@@ -97,7 +137,7 @@ def data():
         s = 0.003 * k
         yaw = 0.4 * s
         truth.append((t, math.sin(yaw) / 0.4, (1 - math.cos(yaw)) / 0.4, yaw))
-    return events, cmds, truth
+    return events, cmds, truth, imu
 
 
 def write_mcap(path: Path, encoding: str):
@@ -105,7 +145,7 @@ def write_mcap(path: Path, encoding: str):
     import json
     from mcap.writer import CompressionType, Writer as McapWriter
 
-    events, cmds, truth = data()
+    events, cmds, truth, imu = data()
     ros2 = encoding == "cdr"
     ts = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
     types = {}
@@ -127,7 +167,8 @@ def write_mcap(path: Path, encoding: str):
         w.start(profile="ros2" if ros2 else ("ros1" if encoding == "ros1" else ""), library="make_fixtures.py")
         channels = {}
         for topic, msgtype in ((LEFT, "duckietown_msgs/msg/WheelEncoderStamped"), (RIGHT, "duckietown_msgs/msg/WheelEncoderStamped"),
-                               (CMD, "duckietown_msgs/msg/WheelsCmdStamped"), (TRUTH, "geometry_msgs/msg/PoseStamped")):
+                               (CMD, "duckietown_msgs/msg/WheelsCmdStamped"), (TRUTH, "geometry_msgs/msg/PoseStamped"),
+                               (IMU, "sensor_msgs/msg/Imu")):
             if encoding == "json":
                 schema = w.register_schema(name=name(msgtype), encoding="jsonschema", data=b"{}")
             else:
@@ -163,6 +204,9 @@ def write_mcap(path: Path, encoding: str):
             as_json = {"header": {"stamp": stamp, "frame_id": "world"},
                        "pose": {"position": {"x": x, "y": y, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": qz, "w": qw}}}
             rows.append((t + 1_500_000, channels[TRUTH], ser(msg, "geometry_msgs/msg/PoseStamped", as_json)))
+        for i, (t, gz, accel) in enumerate(imu):
+            msg = imu_msg(ts, hdr(i, t, "imu"), gz, accel)
+            rows.append((t + 1_500_000, channels[IMU], ser(msg, "sensor_msgs/msg/Imu", imu_json(t, gz, accel))))
         for t, c, payload in sorted(rows, key=lambda r: r[0]):
             w.add_message(channel_id=c, log_time=t, data=payload, publish_time=t)
         w.finish()
@@ -179,7 +223,7 @@ def seconds(t_ns):
 
 def main(out: Path):
     out.mkdir(parents=True, exist_ok=True)
-    events, cmds, truth = write(out / "duckie.bag")  # the messages of data()
+    events, cmds, truth, imu = write(out / "duckie.bag")  # the messages of data()
     write(out / "duckie-bz2.bag", Writer.CompressionFormat.BZ2)
     write(out / "duckie-lz4.bag", Writer.CompressionFormat.LZ4)
     for encoding in ("ros1", "cdr", "json"):
@@ -200,6 +244,10 @@ def main(out: Path):
         for t, x, y, yaw in truth:
             q_z, q_w = math.sin(yaw / 2), math.cos(yaw / 2)
             f.write(f"{seconds(t)},{x!r},{y!r},{math.atan2(2 * q_w * q_z, 1 - 2 * q_z * q_z)!r}\n")
+    with open(out / "duckie-imu.csv", "w") as f:
+        f.write("t,gyro_z,accel_x,accel_y,accel_z\n")
+        for t, gz, (ax, ay, az) in imu:
+            f.write(f"{seconds(t)},{gz!r},{ax!r},{ay!r},{az!r}\n")
 
 
 if __name__ == "__main__":

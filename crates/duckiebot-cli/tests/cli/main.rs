@@ -1207,3 +1207,132 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
     assert_eq!(rows.lines().filter(|l| l.starts_with("cw,")).count(), 5);
     assert_eq!(rows.lines().filter(|l| l.starts_with("ccw,")).count(), 5);
 }
+
+/// Issue 11: gyro-aided odometry from the CLI. The default simulation (the
+/// dynamic DB21M, single-channel encoders that take their sign from the
+/// last command) drives a square; at each corner the wheels still roll
+/// the old way while the command has reversed, so ticks alone end most of
+/// a metre off. With the simulated IMU the error is at least five times
+/// smaller, the corners are reported and marked as slip, and the same run
+/// written as MCAP gives the same poses from its IMU topic.
+#[test]
+fn issue_11_gyro_aided_odometry_from_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for out in ["s", "s.mcap"] {
+        let o = duckiebot(&["simulate", "--scenario", "square-ccw", "--out", out], d);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+    }
+    let plain = duckiebot(
+        &[
+            "odometry",
+            "s/encoders.csv",
+            "--truth",
+            "s/truth.csv",
+            "--out",
+            "plain.csv",
+        ],
+        d,
+    );
+    assert!(plain.status.success(), "{}", text(&plain.stderr));
+    let fused = duckiebot(
+        &[
+            "odometry",
+            "s/encoders.csv",
+            "--imu",
+            "s/imu.csv",
+            "--truth",
+            "s/truth.csv",
+            "--out",
+            "fused.csv",
+        ],
+        d,
+    );
+    let report = text(&fused.stderr);
+    assert!(fused.status.success(), "{report}");
+    let rms = |r: &str| number_after(r, "RMS ");
+    let (e_plain, e_fused) = (rms(&text(&plain.stderr)), rms(&report));
+    assert!(e_plain > 300.0, "ticks alone: RMS {e_plain} mm");
+    assert!(
+        e_fused < e_plain / 5.0,
+        "fused RMS {e_fused} mm vs {e_plain} mm"
+    );
+    assert!(report.contains("slip stretches set aside"), "{report}");
+    assert!(report.contains("  slip "), "{report}");
+    let csv = std::fs::read_to_string(d.join("fused.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,x,y,theta,var_x,var_y,var_theta,gyro_bias,slip")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect();
+    let flagged = rows.iter().filter(|r| r[8] == 1.0).count();
+    assert!(
+        flagged > 0 && flagged < rows.len() / 10,
+        "{flagged} of {} rows in slip",
+        rows.len()
+    );
+    // The bias settles near the simulated part's (seed 0's turn-on bias).
+    let bias = rows.last().unwrap()[7];
+    assert!(bias.abs() < 0.1 && bias != 0.0, "bias {bias}");
+    let mcap = duckiebot(
+        &["odometry", "s.mcap", "--gyro", "--out", "fused-mcap.csv"],
+        d,
+    );
+    assert!(mcap.status.success(), "{}", text(&mcap.stderr));
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(d.join("fused-mcap.csv")).unwrap()
+    );
+}
+
+/// Issue 11: the fixtures written by an independent library (encoders,
+/// commands, truth and IMU in one bag, and as MCAP in three encodings)
+/// give the same gyro-aided poses as their CSV files, byte for byte.
+#[test]
+fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (enc, imu) = (fixture("duckie-encoders.csv"), fixture("duckie-imu.csv"));
+    let o = duckiebot(
+        &[
+            "odometry",
+            enc.to_str().unwrap(),
+            "--imu",
+            imu.to_str().unwrap(),
+            "--out",
+            "csv.csv",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let want = std::fs::read_to_string(d.join("csv.csv")).unwrap();
+    assert_eq!(want.lines().count(), 301);
+    for f in [
+        "duckie.bag",
+        "duckie-lz4.bag",
+        "duckie-ros1.mcap",
+        "duckie-cdr.mcap",
+        "duckie-json.mcap",
+    ] {
+        let log = fixture(f);
+        let o = duckiebot(
+            &[
+                "odometry",
+                log.to_str().unwrap(),
+                "--gyro",
+                "--out",
+                "log.csv",
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{f}: {}", text(&o.stderr));
+        assert_eq!(
+            std::fs::read_to_string(d.join("log.csv")).unwrap(),
+            want,
+            "{f}"
+        );
+    }
+}

@@ -96,6 +96,13 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
         b"t,x,y,qx,qy,qz,qw\n0,0,0,0,0,0,1\n1,1,0,0,0,0,0\n".to_vec(),
     );
     m.insert("late-truth.csv", b"t,x,y\n1000,0,0\n1001,1,0\n".to_vec());
+    // IMU logs: the enc.csv run's clock, one in °/s, one going backwards.
+    let imu: String = (0..400)
+        .map(|k| format!("{},0.01\n", k as f64 * 0.01))
+        .collect();
+    m.insert("imu.csv", format!("t,gyro_z\n{imu}").into_bytes());
+    m.insert("imu-deg.csv", b"t,gyro_z\n0,0\n0.01,450\n".to_vec());
+    m.insert("imu-back.csv", b"t,gyro_z\n0,0\n0.02,0\n0.01,0\n".to_vec());
     m.insert(
         "cmds.csv",
         b"t,left,right\n1700000000.0,0.5,0.5\n1700000002.0,0.3,0.6\n1700000003.5,0,0\n".to_vec(),
@@ -232,6 +239,21 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--out", "."], 2, "is a folder, expected a file name", &[]),
     row(&["odometry", "enc.csv", "--out", "plain/o.csv"], 2, "plain is a file, not a folder", &[]),
     row(&["odometry", "enc.csv", "--out", "-"], 0, "120 rows", &[]),
+    // odometry with a gyro (issue 11)
+    row(&["odometry", "run.bag", "--gyro", "--out", "g.csv"], 0, "gyro (ekf): 500 IMU samples", &["g.csv"]),
+    row(&["odometry", "run.mcap", "--gyro", "--fusion", "gyrodometry", "--out", "g.csv"], 0, "gyro (gyrodometry): 500 IMU samples", &["g.csv"]),
+    row(&["odometry", "enc.csv", "--imu", "imu.csv", "--out", "g.csv"], 0, "400 IMU samples", &["g.csv"]),
+    row(&["odometry", "enc.csv", "--imu", "imu.csv", "--out", "imu.csv"], 2, "is one of this run's inputs", &[]),
+    row(&["odometry", "enc.csv", "--gyro"], 2, "--gyro reads the IMU topic of a bag", &[]),
+    row(&["odometry", "enc.csv", "--imu", "missing.csv"], 2, "missing.csv", &[]),
+    row(&["odometry", "enc.csv", "--imu", "truth.csv"], 2, "expected 't,gyro_z'", &[]),
+    row(&["odometry", "enc.csv", "--imu", "imu-deg.csv"], 2, "are the rates in °/s?", &[]),
+    row(&["odometry", "enc.csv", "--imu", "imu-back.csv"], 2, "imu-back.csv:4", &[]),
+    row(&["odometry", "enc.csv", "--imu", "header-only.csv"], 2, "expected 't,gyro_z'", &[]),
+    row(&["odometry", "run.bag", "--gyro", "--imu-topic", "/nope"], 2, "no topic '/nope'", &[]),
+    row(&["odometry", "run.bag", "--gyro", "--imu-topic", "/duckie/wheels_driver_node/wheels_cmd"], 2, "expected sensor_msgs/Imu", &[]),
+    row(&["odometry", "run.bag", "--gyro", "--fusion", "magic"], 2, "unknown fusion 'magic'", &[]),
+    row(&["odometry", "run.bag", "--gyro", "--imu", "imu.csv"], 2, "cannot be used with", &[]),
     // odometry: inputs
     row(&["odometry", "left-only.csv"], 2, "the right wheel never reports", &[]),
     row(&["odometry", "ns.csv"], 2, "look like nanoseconds rather than seconds", &[]),
@@ -261,9 +283,9 @@ const ROWS: &[Row] = &[
     row(&["odometry", "run.bag", "--right-topic", "/duckie/wheels_driver_node/wheels_cmd"], 2, "has type duckietown_msgs/WheelsCmdStamped", &[]),
     row(&["odometry", "run.bag", "--out", "o.mcap"], 0, "300 rows", &["o.mcap"]),
     // logs
-    row(&["logs", "info", "run.bag"], 0, "4 topics", &[]),
+    row(&["logs", "info", "run.bag"], 0, "5 topics", &[]),
     row(&["logs", "info", "enc.csv"], 2, "not a ROS 1 bag or an MCAP file", &[]),
-    row(&["logs", "export", "run.bag", "--out", "x"], 0, "wrote 300 encoder events", &["x/encoders.csv", "x/commands.csv", "x/truth.csv"]),
+    row(&["logs", "export", "run.bag", "--out", "x"], 0, "wrote 300 encoder events", &["x/encoders.csv", "x/commands.csv", "x/truth.csv", "x/imu.csv"]),
     row(&["logs", "export", "run.bag", "--out", "plain"], 2, "is a file, expected a folder", &[]),
     row(&["logs", "export", "run.bag", "--out", "-"], 2, "cannot hold several files", &[]),
     // simulate

@@ -619,3 +619,43 @@ fn issue_9_errors_have_kinds_not_only_messages() {
     let e = extract(&fixture("duckie-truth.csv"), &Selection::default()).unwrap_err();
     assert_eq!(e.kind(), Some(&ErrorKind::UnknownFormat), "{e}");
 }
+
+/// Issue 11: the IMU topic of every fixture (bags plain and compressed;
+/// MCAP in ROS 1, CDR and JSON) reads as the writer's values: yaw rate,
+/// accelerations, no orientation (its covariance says absent); and read as
+/// a CSV, the exported `imu.csv` gives the same samples.
+#[test]
+fn issue_11_imu_messages_equal_the_writer_s_values() {
+    let want = csv_rows("duckie-imu.csv");
+    assert_eq!(want.len(), 500);
+    let files = ["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"];
+    #[cfg(feature = "mcap")]
+    let files = [
+        &files[..],
+        &["duckie-ros1.mcap", "duckie-cdr.mcap", "duckie-json.mcap"],
+    ]
+    .concat();
+    for f in files {
+        let x = extract(&fixture(f), &Selection::default()).unwrap();
+        assert_eq!(
+            x.topics.imu.as_deref(),
+            Some("/duckie/imu_node/imu_data"),
+            "{f}"
+        );
+        assert_eq!(x.imu.len(), want.len(), "{f}");
+        for (got, row) in x.imu.iter().zip(&want) {
+            assert_eq!(got.t, stamp(&row[0]), "{f}");
+            assert_eq!(got.gyro_z, num(&row[1]), "{f}");
+            let a = got.accel.unwrap();
+            assert_eq!(a, [num(&row[2]), num(&row[3]), num(&row[4])], "{f}");
+            assert_eq!(got.yaw, None, "{f}: orientation covariance −1 means none");
+        }
+    }
+    use duckiebot_io::imulog::{ImuCsv, ImuSource};
+    let mut csv = ImuCsv::open(&fixture("duckie-imu.csv"), TimeUnit::Auto).unwrap();
+    let x = extract(&fixture("duckie.bag"), &Selection::default()).unwrap();
+    for bag in &x.imu {
+        assert_eq!(csv.next_sample().unwrap().as_ref(), Some(bag));
+    }
+    assert_eq!(csv.next_sample().unwrap(), None);
+}
