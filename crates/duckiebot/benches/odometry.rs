@@ -77,5 +77,47 @@ fn odometry(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, odometry);
+/// Gyro-aided odometry (issue 11): 10⁶ gyro samples at 100 Hz with the
+/// wheels' samples at 30 Hz between them, per gyro sample.
+fn gyro(c: &mut Criterion) {
+    use duckiebot::{FusionInput, GyroConfig, GyroOdometry, ImuSample};
+    let params = RobotParams::db21m();
+    let (ml, mr) = params.metres_per_tick();
+    let mut inputs = Vec::with_capacity(N + N / 3 + 1);
+    for k in 0..N {
+        let t = k as f64 * 0.01;
+        inputs.push(FusionInput::Gyro(ImuSample {
+            t,
+            gyro_z: 0.3 * (0.05 * t).sin(),
+            accel: None,
+        }));
+        if k % 10 == 0 || k % 10 == 3 || k % 10 == 7 {
+            inputs.push(FusionInput::Wheels {
+                t: t + 0.001,
+                d_left: 3.0 * ml,
+                d_right: 4.0 * mr,
+            });
+        }
+    }
+    let mut g = c.benchmark_group("gyro");
+    g.throughput(Throughput::Elements(N as u64));
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(2));
+    for fusion in duckiebot::FUSIONS {
+        g.bench_function(format!("fused/{fusion}"), |b| {
+            b.iter(|| {
+                let mut o = GyroOdometry::new(&params, fusion, GyroConfig::default());
+                let mut last = None;
+                for &i in black_box(&inputs) {
+                    o.push(i, &mut |s| last = Some(s)).unwrap();
+                }
+                last
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, odometry, gyro);
 criterion_main!(benches);

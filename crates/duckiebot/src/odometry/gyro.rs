@@ -29,7 +29,7 @@
 //! only).
 
 use super::{Covariance3, OdometryError, WheelNoise, check_time};
-use crate::imu::{ImuParams, ImuSample};
+use crate::imu::ImuSample;
 use crate::params::RobotParams;
 use crate::pose::{Pose2, sinc};
 
@@ -201,9 +201,13 @@ type Cov = [[f64; N]; N];
 /// The filter (see the module's documentation).
 #[derive(Debug, Clone)]
 pub struct GyroOdometry {
-    imu: ImuParams,
     fusion: Fusion,
     cfg: GyroConfig,
+    /// 1/g, and the rate noise's and the bias walk's variances per second
+    /// ((N/g)², K²): the gyro's constants as the hot path uses them.
+    inv_gain: f64,
+    rate_var: f64,
+    walk_var: f64,
     inv_baseline: f64,
     /// The ticks' quantisation in the wheels' heading, rad².
     quantisation: f64,
@@ -248,10 +252,13 @@ impl GyroOdometry {
         p[B][B] = imu.bias_sigma * imu.bias_sigma;
         let mut s = [0.0; N];
         s[B] = imu.bias;
+        let inv_gain = 1.0 / imu.gain();
         Self {
-            imu,
             fusion,
             cfg,
+            inv_gain,
+            rate_var: (imu.noise_density * inv_gain).powi(2),
+            walk_var: imu.bias_walk * imu.bias_walk,
             inv_baseline,
             // Each wheel's count is off by up to half a tick, uniformly:
             // (m/tick)²/12 each.
@@ -314,7 +321,7 @@ impl GyroOdometry {
                 // The sample is the mean rate since the one before: the
                 // time already run on the held rate is run again on it.
                 if let Some((_, held)) = self.rate {
-                    self.s[TH] += (g.gyro_z - held) / self.imu.gain() * self.held_for;
+                    self.s[TH] += (g.gyro_z - held) * self.inv_gain * self.held_for;
                 }
                 self.rate = Some((t, g.gyro_z));
                 self.held_for = 0.0;
@@ -345,7 +352,7 @@ impl GyroOdometry {
     fn gyro_rate(&self, t: f64) -> Option<f64> {
         self.rate
             .filter(|(tg, _)| t - tg <= self.cfg.gyro_timeout)
-            .map(|(_, m)| self.imu.rate(m, self.s[B]))
+            .map(|(_, m)| (m - self.s[B]) * self.inv_gain)
     }
 
     /// Advances the heading to `t` with the gyro's rate (held), the
@@ -357,17 +364,14 @@ impl GyroOdometry {
         }
         match self.gyro_rate(t) {
             Some(omega) => {
-                let g = self.imu.gain();
                 self.s[TH] += omega * dt;
                 self.held_for += dt;
-                shear(&mut self.p, &[(TH, -dt / g)], B);
-                let n = self.imu.noise_density / g;
-                self.p[TH][TH] += n * n * dt;
+                shear(&mut self.p, [(TH, -dt * self.inv_gain)], B);
+                self.p[TH][TH] += self.rate_var * dt;
             }
             None => self.window.gyro = false,
         }
-        let k = self.imu.bias_walk;
-        self.p[B][B] += k * k * dt;
+        self.p[B][B] += self.walk_var * dt;
         self.t = t;
     }
 
@@ -393,7 +397,7 @@ impl GyroOdometry {
         let (sn, cs) = (self.s[TH] - h).sin_cos();
         self.s[X] += chord * cs;
         self.s[Y] += chord * sn;
-        shear(&mut self.p, &[(X, -chord * sn), (Y, chord * cs)], TH);
+        shear(&mut self.p, [(X, -chord * sn), (Y, chord * cs)], TH);
         let mut var = 0.25 * (wn.k_right * d_right.abs() + wn.k_left * d_left.abs());
         if self.slipping {
             var += (SLIP_TRAVEL * d).powi(2);
@@ -529,15 +533,16 @@ fn sample_of(s: &State, p: &Cov, t: f64) -> FusedSample {
 
 /// P ← F P Fᵀ for F = I + a·e_srcᵀ (state `src` moves the states in `a`
 /// by their coefficients): P + a·cᵀ + c·aᵀ + P_ss·a·aᵀ, c = P e_src.
-fn shear(p: &mut Cov, a: &[(usize, f64)], src: usize) {
+#[inline(always)]
+fn shear<const K: usize>(p: &mut Cov, a: [(usize, f64); K], src: usize) {
     let c: [f64; N] = std::array::from_fn(|i| p[i][src]);
     let pss = p[src][src];
-    for &(i, ai) in a {
+    for (i, ai) in a {
         for j in 0..N {
             p[i][j] += ai * c[j];
             p[j][i] += c[j] * ai;
         }
-        for &(k, ak) in a {
+        for (k, ak) in a {
             p[i][k] += pss * ai * ak;
         }
     }
