@@ -140,6 +140,24 @@ enum Method {
         #[arg(long)]
         voltage: bool,
     },
+    /// Encoder log + IMU → the gyro's bias, scale error and mounting sign;
+    /// with --baseline, the baseline from the gyro's turn (MODEL.md §9.7).
+    /// Leave the robot still for a few seconds, then turn in place both
+    /// ways.
+    Gyro {
+        /// Encoder log (t,left,right or t,wheel,ticks, a bag or an MCAP
+        /// file; or two one-wheel files, left then right).
+        #[arg(long, required = true, num_args = 1..=2)]
+        encoders: Vec<PathBuf>,
+        /// IMU log (CSV t,gyro_z, or a bag or MCAP file with a
+        /// sensor_msgs/Imu topic); by default the encoder log itself.
+        #[arg(long)]
+        imu: Option<PathBuf>,
+        /// Estimate the baseline, taking the gyro's scale from --robot's
+        /// [imu] (instead of the gyro's scale, taking the baseline).
+        #[arg(long)]
+        baseline: bool,
+    },
     /// Duckietown's procedure: a straight run's command and end point → gain and trim.
     GainTrim {
         /// Commanded speed, m/s.
@@ -170,6 +188,28 @@ fn angles(
     Ok(read_wheel_angles(&mut log, p)?)
 }
 
+/// An IMU log's samples, in seconds from `origin` (the encoder log's
+/// first stamp).
+fn imu_samples(
+    path: &Path,
+    args: &CalibrateArgs,
+    origin: Stamp,
+) -> Result<Vec<duckiebot::ImuSample>, CliError> {
+    use duckiebot_io::imulog::ImuSource;
+    let (mut imu, warnings) =
+        duckiebot_io::logfile::open_imu(path, &args.topics.selection(), args.topics.time_unit)?;
+    crate::console::warnings(warnings)?;
+    let mut out = Vec::new();
+    while let Some(r) = imu.next_sample()? {
+        out.push(duckiebot::ImuSample {
+            t: r.t.seconds_since(origin),
+            gyro_z: r.gyro_z,
+            accel: r.accel,
+        });
+    }
+    Ok(out)
+}
+
 impl CalibrateArgs {
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
@@ -184,6 +224,11 @@ impl CalibrateArgs {
             Method::Umbmark { errors, .. } => vec![errors],
             Method::TwoStep { straight, spin, .. } => vec![straight, spin],
             Method::Motor { log, .. } => vec![log],
+            Method::Gyro { encoders, imu, .. } => encoders
+                .iter()
+                .map(PathBuf::as_path)
+                .chain(imu.as_deref())
+                .collect(),
             Method::GainTrim { .. } => vec![],
         };
         v.extend(self.robot.inputs());
@@ -285,6 +330,25 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
                 args.topics.time_unit,
             )?;
             duckiebot::calibration::motor::calibrate(&robot, &samples, *voltage).map_err(failed)?
+        }
+        Method::Gyro {
+            encoders,
+            imu,
+            baseline,
+        } => {
+            use duckiebot::calibration::gyro;
+            let (angles, origin) = angles(encoders, args, &robot)?;
+            let path = imu.as_deref().unwrap_or(encoders[0].as_path());
+            let samples = imu_samples(path, args, origin)?;
+            let opt = gyro::Options {
+                solve: if *baseline {
+                    gyro::Solve::Baseline
+                } else {
+                    gyro::Solve::Scale
+                },
+                ..gyro::Options::default()
+            };
+            gyro::calibrate(&robot, &angles, &samples, &opt).map_err(failed)?
         }
         Method::GainTrim {
             speed,

@@ -48,7 +48,7 @@ pub struct SimulateArgs {
     /// Rows of truth.csv per second (at most one per step).
     #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
     pub(super) truth_rate: f64,
-    /// Seed of every random part (jitter, slip noise, missed pulses).
+    /// Seed of every random part (jitter, slip noise, missed pulses, the IMU's turn-on bias and noise).
     #[arg(long, default_value_t = 1)]
     pub(super) seed: u64,
     /// Folder for truth.csv, encoders.csv, imu.csv and trajectory.svg; or a `.mcap`

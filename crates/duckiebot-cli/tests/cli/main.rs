@@ -1336,3 +1336,65 @@ fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
         );
     }
 }
+
+/// Issue 11: `calibrate gyro` on a simulated desk run. The simulated IMU
+/// reads 3 % high and is mounted upside down; from the spin scenario's
+/// encoders and IMU the calibration finds the sign, the scale error within
+/// its 3σ (and 1 %), the bias within 0.0005 rad/s of the simulated part's,
+/// and writes them into the robot file, which then loads.
+#[test]
+fn issue_11_calibrate_gyro_from_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let params = duckiebot(&["params"], d);
+    let toml = text(&params.stdout)
+        .replace("scale_error = 0.0", "scale_error = 0.03")
+        .replace("mounting_sign = 1.0", "mounting_sign = -1.0");
+    std::fs::write(d.join("part.toml"), toml).unwrap();
+    let o = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "spin",
+            "--model",
+            "kinematic",
+            "--robot",
+            "part.toml",
+            "--duration",
+            "12",
+            "--out",
+            "s",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = duckiebot(
+        &[
+            "calibrate",
+            "--json",
+            "--out",
+            "cal.toml",
+            "gyro",
+            "--encoders",
+            "s/encoders.csv",
+            "--imu",
+            "s/imu.csv",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
+    let sd = |k: &str| got(&format!("{k}_stderr"));
+    let scale = got("gyro_scale_error");
+    assert!(
+        (scale - 0.03).abs() < 0.01 && (scale - 0.03).abs() < 3.0 * sd("gyro_scale_error"),
+        "{v}"
+    );
+    let bias = duckiebot::GyroSim::new(&duckiebot::ImuParams::default(), 0.0, 1).bias();
+    assert!((got("gyro_bias") - bias).abs() < 5e-4, "{v} vs {bias}");
+    let cal = std::fs::read_to_string(d.join("cal.toml")).unwrap();
+    assert!(cal.contains("mounting_sign = -1.0"), "{cal}");
+    let o = duckiebot(&["params", "--robot", "cal.toml"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
