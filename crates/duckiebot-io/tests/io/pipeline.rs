@@ -171,3 +171,76 @@ fn wrapped_32_bit_counters_are_unwrapped() {
     let d = 10.0 * RobotParams::db21m().metres_per_tick().0;
     assert!((rows[1][1] - d).abs() < 1e-15 && rows[1][3] == 0.0);
 }
+
+/// Runs gyro-aided odometry on an encoder CSV and an IMU CSV; the rows.
+fn run_gyro(
+    enc: &str,
+    imu: &str,
+) -> Result<(Vec<Vec<f64>>, duckiebot_io::pipeline::GyroSummary), PipelineError> {
+    use duckiebot_io::imulog::ImuCsv;
+    use duckiebot_io::pipeline::{FUSED_HEADER, run_gyro_odometry};
+    let mut log = EncoderCsv::from_reader(enc.as_bytes(), FsPath::new("log.csv"))?;
+    let mut gyro = ImuCsv::new(
+        imu.as_bytes(),
+        FsPath::new("imu.csv"),
+        duckiebot_io::TimeUnit::Auto,
+    )?;
+    let mut out = CsvOut::new(Vec::new(), FUSED_HEADER)?;
+    let (_, g) = run_gyro_odometry(
+        &mut log,
+        &mut gyro,
+        &mut out,
+        &config(None),
+        duckiebot::Fusion::Ekf,
+        None,
+    )?;
+    let text = String::from_utf8(out.finish()?).unwrap();
+    let rows = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect();
+    Ok((rows, g))
+}
+
+/// Issue 11: both encoder paths feed the filter. A robot turning in place
+/// at 1 rad/s for 3 s, after 1 s at rest: as paired counts and as the same
+/// counts in separate wheel events, with a gyro that reads the turn plus a
+/// bias of 0.02 rad/s, both end at 3 rad and at the origin, one row per
+/// input row; the IMU's rows that go backwards are refused naming the line.
+#[test]
+fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
+    let p = RobotParams::db21m();
+    // Ticks per second of each wheel for ω = 1 rad/s in place: Lω/R per
+    // radian of wheel.
+    let per_s = p.half_axle / p.wheel_radius_left * 135.0 / std::f64::consts::TAU;
+    let (mut paired, mut events) = (
+        String::from("t,left,right\n"),
+        String::from("t,wheel,ticks\n"),
+    );
+    for k in 0..=120 {
+        let t = k as f64 / 30.0;
+        let turned = (t - 1.0).max(0.0).min(3.0);
+        let n = (per_s * turned).floor() as i64;
+        paired += &format!("{t},{},{n}\n", -n);
+        events += &format!("{t},left,{}\n{},right,{n}\n", -n, t + 0.002);
+    }
+    let mut imu = String::from("t,gyro_z\n");
+    for k in 0..=400 {
+        let t = k as f64 / 100.0;
+        let rate = if t > 1.0 && t <= 4.0 { 1.0 } else { 0.0 };
+        imu += &format!("{t},{}\n", rate + 0.02);
+    }
+    for (log, rows) in [(&paired, 121), (&events, 242)] {
+        let (out, g) = run_gyro(log, &imu).unwrap();
+        assert_eq!(out.len(), rows);
+        let last = out.last().unwrap();
+        assert!((last[3] - 3.0).abs() < 0.01, "theta {}", last[3]);
+        assert!(last[1].abs() < 1e-3 && last[2].abs() < 1e-3, "{last:?}");
+        assert!((g.bias.0 - 0.02).abs() < 1e-3, "bias {:?}", g.bias);
+        assert_eq!(g.imu_samples, 401);
+    }
+    let back = "t,gyro_z\n0,0\n0.02,0\n0.01,0\n";
+    let e = run_gyro(&paired, back).unwrap_err().to_string();
+    assert!(e.contains("imu.csv:4") && e.contains("earlier"), "{e}");
+}

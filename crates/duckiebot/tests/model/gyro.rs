@@ -414,3 +414,47 @@ fn issue_11_baseline_from_the_gyro() {
     assert!((c.params.baseline() - b.value).abs() < 1e-12);
     assert!((c.params.kinematics.baseline - b.value).abs() < 1e-12);
 }
+
+/// Issue 11: while the wheels are not trusted the heading's variance grows
+/// with the gyro's noise and bias alone. After the rest, the gyro turns at
+/// 1 rad/s while the wheels say the robot spins the other way: every window
+/// is slip, the heading follows the gyro, and its variance is the same as
+/// with no wheels at all (within 1 %); the slip is one stretch of about
+/// 2 rad per second.
+#[test]
+fn issue_11_untrusted_wheels_leave_the_heading_to_the_gyro() {
+    let robot = RobotParams::db21m();
+    let (rest, mut gyro) = at_rest(&robot.imu, 2.0, 3);
+    let start = gyro.next_time();
+    let samples = gyro.record(12.0, |u| u - start);
+    // The wheels spin at −1 rad/s: L·ω of travel per second each.
+    let per_step = robot.half_axle / 30.0;
+    let wheels = (1..=300).map(|k| FusionInput::Wheels {
+        t: 2.0 + k as f64 / 30.0,
+        d_left: per_step,
+        d_right: -per_step,
+    });
+    let mut both = GyroOdometry::new(&robot, Fusion::Ekf, GyroConfig::default());
+    let mut alone = GyroOdometry::new(&robot, Fusion::Ekf, GyroConfig::default());
+    let mut fused = Vec::new();
+    for i in rest.iter() {
+        both.push(*i, &mut |s| fused.push(s)).unwrap();
+        alone.push(*i, &mut |_| {}).unwrap();
+    }
+    for i in merge_inputs(wheels, samples.iter().copied()) {
+        both.push(i, &mut |s| fused.push(s)).unwrap();
+        if let FusionInput::Gyro(_) = i {
+            alone.push(i, &mut |_| {}).unwrap();
+        }
+    }
+    let (vb, va) = (both.heading_variance(), alone.heading_variance());
+    assert!(
+        (vb / va - 1.0).abs() < 0.01,
+        "with untrusted wheels {vb}, gyro alone {va}"
+    );
+    assert!((both.pose().theta - alone.pose().theta).abs() < 1e-6);
+    let found = slips(&fused);
+    assert_eq!(found.len(), 1, "{found:?}");
+    let s = found[0];
+    assert!((s.turn / (s.t1 - s.t0 + 0.1) - 2.0).abs() < 0.1, "{s:?}");
+}
