@@ -220,7 +220,7 @@ fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
     );
     for k in 0..=120 {
         let t = k as f64 / 30.0;
-        let turned = (t - 1.0).max(0.0).min(3.0);
+        let turned = (t - 1.0).clamp(0.0, 3.0);
         let n = (per_s * turned).floor() as i64;
         paired += &format!("{t},{},{n}\n", -n);
         events += &format!("{t},left,{}\n{},right,{n}\n", -n, t + 0.002);
