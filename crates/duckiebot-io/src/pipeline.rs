@@ -614,7 +614,18 @@ pub struct GyroSummary {
     pub imu_samples: u64,
     /// The bias at the end and its standard deviation, rad/s.
     pub bias: (f64, f64),
+    /// What the user should know (IMU samples before the encoders, a
+    /// silent IMU, …).
+    pub warnings: Vec<String>,
 }
+
+/// The most two logs of one run may start apart, s (as [`WheelPair`]'s
+/// two files).
+const MAX_IMU_APART: f64 = 60.0;
+
+/// The most IMU samples that may wait for the encoders (one wheel silent
+/// for as long as `--max-gap` allows, at the IMU's rate).
+pub const MAX_GYRO_WAITING: usize = 1_000_000;
 
 /// Gyro-aided odometry (MODEL.md §12): `log`'s wheels and `imu`'s yaw
 /// rates, merged by time (both on the robot's clock), through
@@ -656,7 +667,23 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     let mut enc = log.next_row()?;
     let mut sample = imu.next_sample()?;
     let origin = match (&enc, &sample) {
-        (Some(e), Some(s)) => e.t().min(s.t),
+        (Some(e), Some(s)) => {
+            let apart = s.t.seconds_since(e.t());
+            if apart.abs() > MAX_IMU_APART {
+                return Err(InputError::at(
+                    imu.file(),
+                    Some(imu.line()),
+                    Some("t"),
+                    format!(
+                        "starts at {} s, {apart:.3} s from the encoder log's first row ({} s): the two logs are on different clocks or of different runs",
+                        s.t,
+                        e.t()
+                    ),
+                )
+                .into());
+            }
+            e.t()
+        }
         (Some(e), None) => e.t(),
         _ => {
             return Err(InputError::at(
@@ -690,6 +717,10 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     let mut gyro_queue: VecDeque<FusionInput> = VecDeque::new();
     // The latest time the wheels have been released up to, s.
     let mut released = f64::NEG_INFINITY;
+    // IMU samples before the encoders' first row; the IMU's silences
+    // longer than the filter's timeout (count, longest with its start).
+    let (mut before, mut silences, mut longest_silence) = (0u64, 0u64, (0.0f64, 0.0f64));
+    let mut last_gyro = f64::NEG_INFINITY;
     loop {
         let gyro_first = match (&enc, &sample) {
             (None, None) => break,
@@ -704,6 +735,31 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
             in_stream_order(&mut last_stamp[1], s.t, imu.file(), imu.line())?;
             gyro.imu_samples += 1;
             now = s.t.seconds_since(origin);
+            let gap = now - last_gyro;
+            if gap > GyroConfig::default().gyro_timeout && last_gyro.is_finite() {
+                silences += 1;
+                if gap > longest_silence.0 {
+                    longest_silence = (gap, last_gyro);
+                }
+            }
+            last_gyro = now;
+            if now < 0.0 {
+                // Before the encoders' first row: nothing to aid yet.
+                before += 1;
+                sample = imu.next_sample()?;
+                continue;
+            }
+            if gyro_queue.len() >= MAX_GYRO_WAITING {
+                return Err(InputError::at(
+                    imu.file(),
+                    Some(imu.line()),
+                    None,
+                    format!(
+                        "more than {MAX_GYRO_WAITING} IMU samples wait for an encoder event: one wheel's encoder is silent (for less than --max-gap) while the IMU goes on"
+                    ),
+                )
+                .into());
+            }
             gyro_queue.push_back(FusionInput::Gyro(ImuSample {
                 t: now,
                 gyro_z: s.gyro_z,
@@ -794,6 +850,31 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
         keep_slip(&mut gyro, origin, s);
     }
     gyro.bias = filter.bias();
+    if before > 0 {
+        gyro.warnings.push(format!(
+            "{before} IMU samples come before the encoder log's first row ({origin} s) and are not used"
+        ));
+    }
+    let end = last_stamp[0].map_or(0.0, |t| t.seconds_since(origin));
+    if last_gyro.is_finite() && end - last_gyro > GyroConfig::default().gyro_timeout {
+        silences += 1;
+        if end - last_gyro > longest_silence.0 {
+            longest_silence = (end - last_gyro, last_gyro);
+        }
+    }
+    if !last_gyro.is_finite() {
+        gyro.warnings.push(
+            "the IMU log has no sample within the encoder log: the wheels carried the heading throughout".into(),
+        );
+    } else if silences > 0 {
+        let (gap, at) = longest_silence;
+        gyro.warnings.push(format!(
+            "the IMU is silent {silences} time{} for longer than {} s (the longest {gap:.3} s from {} s): the wheels carried the heading there",
+            if silences == 1 { "" } else { "s" },
+            GyroConfig::default().gyro_timeout,
+            origin.plus_seconds(at)
+        ));
+    }
     if sink.rows == 0 {
         return Err(InputError::at(
             log.file(),

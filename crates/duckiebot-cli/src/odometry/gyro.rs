@@ -45,6 +45,7 @@ pub fn run(
             r
         }
     };
+    crate::console::warnings(gyro.warnings.clone())?;
     super::report(&args.log[0], &summary, truth)?;
     report(&gyro, args)
 }

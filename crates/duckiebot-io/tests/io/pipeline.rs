@@ -244,3 +244,34 @@ fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
     let e = run_gyro(&paired, back).unwrap_err().to_string();
     assert!(e.contains("imu.csv:4") && e.contains("earlier"), "{e}");
 }
+
+/// Issue 11: an IMU log on another clock is refused; samples before the
+/// encoders' first row are not used, and a silent IMU is said, each with a
+/// warning; the poses still start at the origin.
+#[test]
+fn issue_11_imu_logs_that_do_not_fit_the_encoders() {
+    let enc = "t,left,right\n100,0,0\n100.5,10,10\n101,20,20\n103,40,40\n";
+    let far = "t,gyro_z\n5000,0\n5000.01,0\n";
+    let e = run_gyro(enc, far).unwrap_err().to_string();
+    assert!(
+        e.contains("imu.csv:2") && e.contains("different clocks"),
+        "{e}"
+    );
+    let mut imu = String::from("t,gyro_z\n");
+    for k in 0..150 {
+        imu += &format!("{},0.5\n", 99.0 + k as f64 * 0.01);
+    }
+    let (rows, g) = run_gyro(enc, &imu).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(&rows[0][1..4], &[0.0, 0.0, 0.0]);
+    assert!(
+        g.warnings[0].starts_with("100 IMU samples come before"),
+        "{:?}",
+        g.warnings
+    );
+    assert!(
+        g.warnings[1].contains("silent 1 time") && g.warnings[1].contains("2.510 s"),
+        "{:?}",
+        g.warnings
+    );
+}
