@@ -188,6 +188,10 @@ fn angles(
     Ok(read_wheel_angles(&mut log, p)?)
 }
 
+/// The most IMU samples `calibrate gyro` reads (about 1 GB in memory at
+/// most with the encoder log's angles).
+const MAX_IMU_SAMPLES: usize = 10_000_000;
+
 /// An IMU log's samples, in seconds from `origin` (the encoder log's
 /// first stamp).
 fn imu_samples(
@@ -201,6 +205,12 @@ fn imu_samples(
     crate::console::warnings(warnings)?;
     let mut out = Vec::new();
     while let Some(r) = imu.next_sample()? {
+        if out.len() >= MAX_IMU_SAMPLES {
+            return Err(CliError::input(anyhow::anyhow!(
+                "{}: more than {MAX_IMU_SAMPLES} IMU samples (a day at 100 Hz): calibrate on a shorter stretch of the log",
+                path.display()
+            )));
+        }
         out.push(duckiebot::ImuSample {
             t: r.t.seconds_since(origin),
             gyro_z: r.gyro_z,
@@ -337,6 +347,12 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             baseline,
         } => {
             use duckiebot::calibration::gyro;
+            if imu.is_none() && !duckiebot_io::log::is_log(&encoders[0]) {
+                return Err(CliError::input(anyhow::anyhow!(
+                    "{} is a CSV file, which holds no IMU: give the IMU log with --imu (or a bag or MCAP file with a sensor_msgs/Imu topic as --encoders)",
+                    encoders[0].display()
+                )));
+            }
             let (angles, origin) = angles(encoders, args, &robot)?;
             let path = imu.as_deref().unwrap_or(encoders[0].as_path());
             let samples = imu_samples(path, args, origin)?;

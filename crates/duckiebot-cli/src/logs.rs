@@ -173,10 +173,15 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 }
                 Ok(())
             })?;
-            use duckiebot_io::imulog::{imu_header, imu_rows};
-            export("imu.csv", imu_header(&x.imu), x.imu.len(), &|w| {
-                imu_rows(w, &x.imu)
-            })?;
+            use duckiebot_io::imulog::{IMU_HEADER_ACCEL, imu_header, imu_rows};
+            // (A log's IMU messages always carry accelerations: an earlier
+            // export's imu.csv has them, a user's `t,gyro_z` file is kept.)
+            let header = if x.imu.is_empty() {
+                IMU_HEADER_ACCEL
+            } else {
+                imu_header(&x.imu)
+            };
+            export("imu.csv", header, x.imu.len(), &|w| imu_rows(w, &x.imu))?;
             for note in &notes {
                 errln!("{note}")?;
             }

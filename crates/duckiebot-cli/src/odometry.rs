@@ -58,9 +58,10 @@ pub struct OdometryArgs {
     /// How gyro-aided odometry combines the gyro and the wheels: `ekf`, a
     /// Kalman filter with the gyro's bias in its state; or `gyrodometry`
     /// (Borenstein & Feng: the wheels' turn wherever it agrees with the
-    /// gyro's). ekf is the better on the tests of MODEL.md §12.
-    #[arg(long, default_value = "ekf", value_parser = crate::units::choice::<Fusion>())]
-    fusion: Fusion,
+    /// gyro's). ekf (the default) is the better on the tests of MODEL.md
+    /// §12.
+    #[arg(long, value_name = "FUSION", value_parser = crate::units::choice::<Fusion>())]
+    fusion: Option<Fusion>,
     /// Refuse a change of count that needs a faster wheel than this, rad/s
     /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
     #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
@@ -153,6 +154,17 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         }
         return gyro::run(args, imu, &config, truth.as_ref());
     }
+    let unused: Vec<String> = [
+        args.fusion.map(|_| "--fusion"),
+        args.topics.imu_topic.as_ref().map(|_| "--imu-topic"),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|flag| {
+        format!("{flag} is for gyro-aided odometry: without --imu or --gyro it is not used")
+    })
+    .collect();
+    crate::console::warnings(unused)?;
     let summary = match args.log.as_slice() {
         // One CSV file: streamed, with a progress bar on a terminal.
         [one] if !is_log(one) => {

@@ -74,7 +74,8 @@ impl<R: Read> ImuCsv<R> {
                 table.header_text()
             )));
         };
-        let Some(time) = table.time_column(unit, false)? else {
+        // A sensor log: its step (1/rate) betrays a unit other than s.
+        let Some(time) = table.time_column(unit, true)? else {
             return Err(table.header_error("the header has no column 't'"));
         };
         let accel = ACCEL

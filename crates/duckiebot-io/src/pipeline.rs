@@ -719,7 +719,8 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     let mut released = f64::NEG_INFINITY;
     // IMU samples before the encoders' first row; the IMU's silences
     // longer than the filter's timeout (count, longest with its start).
-    let (mut before, mut silences, mut longest_silence) = (0u64, 0u64, (0.0f64, 0.0f64));
+    let (mut before, mut after) = (0u64, 0u64);
+    let (mut silences, mut longest_silence) = (0u64, (0.0f64, 0.0f64));
     let mut last_gyro = f64::NEG_INFINITY;
     loop {
         let gyro_first = match (&enc, &sample) {
@@ -736,16 +737,21 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
             gyro.imu_samples += 1;
             now = s.t.seconds_since(origin);
             let gap = now - last_gyro;
-            if gap > GyroConfig::default().gyro_timeout && last_gyro.is_finite() {
+            if gap > filter.gyro_timeout() && last_gyro.is_finite() {
                 silences += 1;
                 if gap > longest_silence.0 {
                     longest_silence = (gap, last_gyro);
                 }
             }
             last_gyro = now;
-            if now < 0.0 {
-                // Before the encoders' first row: nothing to aid yet.
-                before += 1;
+            if now < 0.0 || enc.is_none() {
+                // Before the encoders' first row, or after their last:
+                // nothing to aid.
+                if now < 0.0 {
+                    before += 1;
+                } else {
+                    after += 1;
+                }
                 sample = imu.next_sample()?;
                 continue;
             }
@@ -850,28 +856,49 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
         keep_slip(&mut gyro, origin, s);
     }
     gyro.bias = filter.bias();
-    if before > 0 {
+    match filter.agreement() {
+        Some(r) if r < 0.0 => gyro.warnings.push(format!(
+            "the gyro turns the other way from the wheels (its turn is {r:.2} times theirs): the IMU is mounted the other way up from what [imu] mounting_sign says, or the log's gyro axis is flipped (`calibrate gyro` finds the sign)"
+        )),
+        Some(r) if !(0.5..=2.0).contains(&r) => gyro.warnings.push(format!(
+            "the gyro's turn is {r:.2} times the wheels': rates in °/s rather than rad/s (57.3 times), the wrong IMU topic, or the wrong robot? (`calibrate gyro` finds the scale)"
+        )),
+        _ => {}
+    }
+    let end = last_stamp[0].map_or(0.0, |t| t.seconds_since(origin));
+    let within = gyro.imu_samples - before - after;
+    // A sample or two of the IMU's before the encoders' first row is how
+    // two nodes started together look: not worth a word.
+    if before > 2 {
         gyro.warnings.push(format!(
             "{before} IMU samples come before the encoder log's first row ({origin} s) and are not used"
         ));
     }
-    let end = last_stamp[0].map_or(0.0, |t| t.seconds_since(origin));
-    if last_gyro.is_finite() && end - last_gyro > GyroConfig::default().gyro_timeout {
+    if after > 2 && within > 0 {
+        gyro.warnings.push(format!(
+            "{after} IMU samples come after the encoder log's last row ({} s) and are not used",
+            origin.plus_seconds(end)
+        ));
+    }
+    if last_gyro.is_finite() && end - last_gyro > filter.gyro_timeout() {
         silences += 1;
         if end - last_gyro > longest_silence.0 {
             longest_silence = (end - last_gyro, last_gyro);
         }
     }
-    if !last_gyro.is_finite() {
+    if within == 0 {
         gyro.warnings.push(
-            "the IMU log has no sample within the encoder log: the wheels carried the heading throughout".into(),
+            format!(
+                "the IMU log has no sample within the encoder log ({origin} s to {} s): the wheels carried the heading throughout (different clocks?)",
+                origin.plus_seconds(end)
+            ),
         );
     } else if silences > 0 {
         let (gap, at) = longest_silence;
         gyro.warnings.push(format!(
             "the IMU is silent {silences} time{} for longer than {} s (the longest {gap:.3} s from {} s): the wheels carried the heading there",
             if silences == 1 { "" } else { "s" },
-            GyroConfig::default().gyro_timeout,
+            filter.gyro_timeout(),
             origin.plus_seconds(at)
         ));
     }

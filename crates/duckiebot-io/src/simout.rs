@@ -92,12 +92,17 @@ impl StreamedCsv {
 
     /// Writes the rest and renames the file over its target.
     pub fn commit(self) -> Result<(), OutputError> {
+        self.finish()?.commit()
+    }
+
+    /// Writes the rest and flushes; the file is not yet in its place (see
+    /// [`Output::commit`]).
+    pub fn finish(self) -> Result<Output, OutputError> {
         let path = self.path;
         self.csv
             .finish()
             .and_then(BackgroundWriter::finish)
-            .map_err(|e| OutputError::io(&path, e))?
-            .commit()
+            .map_err(|e| OutputError::io(&path, e))
     }
 }
 
@@ -198,7 +203,9 @@ impl SimOutputs {
         }
     }
 
-    /// Finishes every file: each appears whole.
+    /// Finishes every file: each appears whole, and only once every one has
+    /// been written out (a write that fails at the end, a full device
+    /// among them, replaces none).
     pub fn commit(self) -> Result<(), OutputError> {
         match self {
             SimOutputs::Csv {
@@ -207,10 +214,9 @@ impl SimOutputs {
                 motor,
                 imu,
             } => {
-                truth.commit()?;
-                events.commit()?;
-                imu.commit()?;
-                motor.map_or(Ok(()), StreamedCsv::commit)
+                let mut done = vec![truth.finish()?, events.finish()?, imu.finish()?];
+                done.extend(motor.map(StreamedCsv::finish).transpose()?);
+                done.into_iter().try_for_each(Output::commit)
             }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => m.commit(),

@@ -81,7 +81,7 @@ impl ImuParams {
         (measured - bias) / self.gain()
     }
 
-    /// Refuses non-finite or negative noise, a rate outside (0, 10 kHz], a
+    /// Refuses non-finite or negative noise, a rate outside [1 Hz, 10 kHz], a
     /// scale error beyond ±50 % and a sign other than ±1.
     pub fn validate(&self) -> Result<(), ParamError> {
         for (field, value) in [
@@ -97,11 +97,12 @@ impl ImuParams {
                 return Err(ParamError::NonFinite { field, value });
             }
         }
-        if !(self.rate_hz > 0.0 && self.rate_hz <= 10_000.0) {
+        // Slower than 1 Hz a gyro cannot follow a turn.
+        if !(1.0..=10_000.0).contains(&self.rate_hz) {
             return Err(ParamError::OutOfRange {
                 field: "imu.rate_hz",
                 value: self.rate_hz,
-                low: 0.0,
+                low: 1.0,
                 high: 10_000.0,
             });
         }
@@ -136,12 +137,7 @@ impl ImuParams {
             }
         }
         if self.mounting_sign != 1.0 && self.mounting_sign != -1.0 {
-            return Err(ParamError::OutOfRange {
-                field: "imu.mounting_sign",
-                value: self.mounting_sign,
-                low: -1.0,
-                high: 1.0,
-            });
+            return Err(ParamError::MountingSign(self.mounting_sign));
         }
         Ok(())
     }

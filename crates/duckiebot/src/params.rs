@@ -54,6 +54,9 @@ pub enum ParamError {
     /// 64 bits leaves no room to unwrap in an i64.
     #[error("counter_bits must lie in 2..=63, got {0}")]
     CounterBits(u32),
+    /// The IMU's mounting sign is +1 (z up) or −1 (z down).
+    #[error("imu.mounting_sign must be 1 (z up) or -1 (mounted upside down), got {}", crate::Shown(*.0))]
+    MountingSign(f64),
     /// A name too long to print, or with control characters (which a
     /// terminal would obey).
     #[error("name must have at most 200 characters and no control characters")]
@@ -61,7 +64,7 @@ pub enum ParamError {
     /// A number far outside anything physical: it would overflow or
     /// underflow the model's arithmetic (a radius of 1e308, a half axle of
     /// 1e-320).
-    #[error("{field} must lie in {low:e} to {high:e}, got {value:e}")]
+    #[error("{field} must lie in {} to {}, got {}", crate::Shown(*.low), crate::Shown(*.high), crate::Shown(*.value))]
     OutOfRange {
         /// The field's name as in the TOML file.
         field: &'static str,

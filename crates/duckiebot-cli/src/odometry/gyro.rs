@@ -17,9 +17,26 @@ pub fn run(
     truth: Option<&Truth>,
 ) -> Result<(), CliError> {
     let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
-    let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
-    crate::console::warnings(warnings)?;
-    let (mut imu, warnings) = open_imu(imu_path, &sel, unit)?;
+    let fusion = args.fusion.unwrap_or_default();
+    let (mut log, mut warnings) = open_encoders(&args.log, &sel, unit)?;
+    let (mut imu, more) = open_imu(imu_path, &sel, unit)?;
+    // (The same bag read twice says the same things twice.)
+    warnings.extend(
+        more.into_iter()
+            .filter(|w| !warnings.contains(w))
+            .collect::<Vec<_>>(),
+    );
+    if args.method != duckiebot::PoseStep::Exact {
+        warnings.push(format!(
+            "--method {} is for wheel-only odometry: gyro-aided odometry steps along the fused heading by the exact chord",
+            args.method
+        ));
+    }
+    if args.mcap_out().is_some() {
+        warnings.push(
+            "an MCAP output holds the poses only: the variances, the gyro's bias and the slip column are in the CSV output".into(),
+        );
+    }
     crate::console::warnings(warnings)?;
     let (summary, gyro) = match args.mcap_out() {
         Some(path) => {
@@ -28,7 +45,7 @@ pub fn run(
                 "/duckiebot/odometry",
                 config.params.ticks_per_revolution,
             )?;
-            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, args.fusion, truth)
+            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, fusion, truth)
                 .map_err(|e| output_error(path, e))?;
             out.commit()?;
             r
@@ -37,7 +54,7 @@ pub fn run(
             let path = args.out.as_deref().unwrap_or(Path::new("-"));
             let out = Output::create(path)?;
             let mut out = duckiebot_io::poseout::PoseWriter::new(out, FUSED_HEADER);
-            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, args.fusion, truth)
+            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, fusion, truth)
                 .map_err(|e| output_error(path, e))?;
             out.finish()
                 .map_err(|e| CliError::from(OutputError::io(path, e)))?
@@ -47,7 +64,7 @@ pub fn run(
     };
     crate::console::warnings(gyro.warnings.clone())?;
     super::report(&args.log[0], &summary, truth)?;
-    report(&gyro, args)
+    report(&gyro, fusion)
 }
 
 fn output_error(path: &Path, e: duckiebot_io::PipelineError) -> CliError {
@@ -57,10 +74,10 @@ fn output_error(path: &Path, e: duckiebot_io::PipelineError) -> CliError {
     }
 }
 
-fn report(g: &GyroSummary, args: &OdometryArgs) -> Result<(), CliError> {
+fn report(g: &GyroSummary, fusion: duckiebot::Fusion) -> Result<(), CliError> {
     errln!(
         "gyro ({}): {} IMU samples; bias at the end {:.5} ± {:.5} rad/s; {} slip stretch{} set aside",
-        args.fusion,
+        fusion,
         g.imu_samples,
         g.bias.0,
         g.bias.1,

@@ -1398,3 +1398,76 @@ fn issue_11_calibrate_gyro_from_the_cli() {
     let o = duckiebot(&["params", "--robot", "cal.toml"], d);
     assert!(o.status.success(), "{}", text(&o.stderr));
 }
+
+/// Issue 11 (found by an adversarial tester): on clean simulated runs the
+/// gyro makes odometry no worse (the zero-velocity update no longer takes a
+/// slow turn between ticks for rest); and `logs export` of a log without an
+/// IMU keeps a user's `imu.csv` (`t,gyro_z`), removing only an earlier
+/// export's (which has the accelerations a bag's IMU always carries).
+#[test]
+fn issue_11_clean_runs_and_exports_keep_what_they_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for scenario in ["circle", "figure-eight", "straight"] {
+        let o = duckiebot(&["simulate", "--scenario", scenario, "--out", scenario], d);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let (enc, imu, truth) = (
+            format!("{scenario}/encoders.csv"),
+            format!("{scenario}/imu.csv"),
+            format!("{scenario}/truth.csv"),
+        );
+        let plain = duckiebot(&["odometry", &enc, "--truth", &truth, "--out", "p.csv"], d);
+        let fused = duckiebot(
+            &[
+                "odometry", &enc, "--imu", &imu, "--truth", &truth, "--out", "f.csv",
+            ],
+            d,
+        );
+        let rms = |o: &Output| number_after(&text(&o.stderr), "RMS ");
+        let (p, f) = (rms(&plain), rms(&fused));
+        assert!(
+            f <= 1.2 * p + 0.2,
+            "{scenario}: fused RMS {f} mm, ticks alone {p} mm"
+        );
+    }
+    // The fixture bag with its IMU topic's type made unknown.
+    let bag = std::fs::read(fixture("duckie.bag")).unwrap();
+    let (from, to) = (b"sensor_msgs/Imu".as_slice(), b"sensor_msgs/Imx".as_slice());
+    let mut renamed = Vec::with_capacity(bag.len());
+    let mut i = 0;
+    while i < bag.len() {
+        if bag[i..].starts_with(from) {
+            renamed.extend_from_slice(to);
+            i += from.len();
+        } else {
+            renamed.push(bag[i]);
+            i += 1;
+        }
+    }
+    std::fs::write(d.join("no-imu.bag"), renamed).unwrap();
+    std::fs::create_dir(d.join("x")).unwrap();
+    std::fs::write(d.join("x/imu.csv"), "t,gyro_z\n999,0.5\n").unwrap();
+    let o = duckiebot(&["logs", "export", "no-imu.bag", "--out", "x"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(d.join("x/imu.csv")).unwrap(),
+        "t,gyro_z\n999,0.5\n"
+    );
+    let o = duckiebot(
+        &[
+            "logs",
+            "export",
+            fixture("duckie.bag").to_str().unwrap(),
+            "--out",
+            "y",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = duckiebot(&["logs", "export", "no-imu.bag", "--out", "y"], d);
+    assert!(
+        text(&o.stderr).contains("removed y/imu.csv"),
+        "{}",
+        text(&o.stderr)
+    );
+}

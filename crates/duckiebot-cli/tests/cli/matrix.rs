@@ -103,6 +103,10 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
     m.insert("imu.csv", format!("t,gyro_z\n{imu}").into_bytes());
     m.insert("imu-deg.csv", b"t,gyro_z\n0,0\n0.01,450\n".to_vec());
     m.insert("imu-back.csv", b"t,gyro_z\n0,0\n0.02,0\n0.01,0\n".to_vec());
+    let imu_ms: String = (0..400).map(|k| format!("{},0.01\n", k * 10)).collect();
+    m.insert("imu-ms.csv", format!("t,gyro_z\n{imu_ms}").into_bytes());
+    m.insert("rate0.toml", with("rate_hz", "0.0"));
+    m.insert("sign-half.toml", with("mounting_sign", "0.5"));
     m.insert(
         "cmds.csv",
         b"t,left,right\n1700000000.0,0.5,0.5\n1700000002.0,0.3,0.6\n1700000003.5,0,0\n".to_vec(),
@@ -254,6 +258,14 @@ const ROWS: &[Row] = &[
     row(&["odometry", "run.bag", "--gyro", "--imu-topic", "/duckie/wheels_driver_node/wheels_cmd"], 2, "expected sensor_msgs/Imu", &[]),
     row(&["odometry", "run.bag", "--gyro", "--fusion", "magic"], 2, "unknown fusion 'magic'", &[]),
     row(&["odometry", "run.bag", "--gyro", "--imu", "imu.csv"], 2, "cannot be used with", &[]),
+    row(&["odometry", "enc.csv", "--imu", "imu-ms.csv"], 2, "look like milliseconds", &[]),
+    row(&["odometry", "enc.csv", "--fusion", "gyrodometry"], 0, "--fusion is for gyro-aided odometry", &[]),
+    row(&["odometry", "enc.csv", "--imu", "imu.csv", "--method", "euler"], 0, "--method euler is for wheel-only odometry", &[]),
+    row(&["odometry", "run.bag", "--gyro", "--out", "g.mcap"], 0, "an MCAP output holds the poses only", &["g.mcap"]),
+    row(&["odometry", "enc.csv", "--robot", "rate0.toml"], 2, "imu.rate_hz must lie in 1 to 10000, got 0", &[]),
+    row(&["odometry", "enc.csv", "--robot", "sign-half.toml"], 2, "imu.mounting_sign must be 1 (z up) or -1", &[]),
+    row(&["calibrate", "gyro", "--encoders", "enc.csv"], 2, "holds no IMU: give the IMU log with --imu", &[]),
+    row(&["calibrate", "gyro", "--encoders", "run.bag"], 2, "the gyro's scale cannot be estimated from this data", &[]),
     // odometry: inputs
     row(&["odometry", "left-only.csv"], 2, "the right wheel never reports", &[]),
     row(&["odometry", "ns.csv"], 2, "look like nanoseconds rather than seconds", &[]),

@@ -359,7 +359,8 @@ pub fn extract_from(
                 let z = m.gyro[2];
                 if z.is_nan() || z.abs() > crate::imulog::MAX_GYRO || m.accel.iter().any(|a| !a.is_finite()) {
                     return Err(bad(&format!(
-                        "has a yaw rate ({z}) that is not finite or beyond {} rad/s, or an acceleration that is not finite",
+                        "has a yaw rate ({}) that is not finite or beyond {} rad/s, or an acceleration that is not finite",
+                        duckiebot::Shown(z),
                         crate::imulog::MAX_GYRO
                     )));
                 }

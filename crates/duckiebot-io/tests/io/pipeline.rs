@@ -275,3 +275,76 @@ fn issue_11_imu_logs_that_do_not_fit_the_encoders() {
         g.warnings
     );
 }
+
+/// A spin at 1 rad/s for `turning` s as separate wheel events at 30 Hz,
+/// then rest until `until` s.
+fn spin_events(turning: f64, until: f64) -> String {
+    let p = RobotParams::db21m();
+    let per_s = p.half_axle / p.wheel_radius_left * 135.0 / std::f64::consts::TAU;
+    let mut out = String::from("t,wheel,ticks\n");
+    for k in 0..=(until * 30.0) as usize {
+        let t = k as f64 / 30.0;
+        let n = (per_s * t.min(turning)).floor() as i64;
+        out += &format!("{t:.6},left,{}\n{:.6},right,{n}\n", -n, t + 0.002);
+    }
+    out
+}
+
+/// A perfect IMU at 100 Hz for that spin, without the samples in `silent`.
+fn spin_imu(turning: f64, until: f64, silent: (f64, f64), gain: f64) -> String {
+    let mut out = String::from("t,gyro_z\n");
+    for k in 0..=(until * 100.0) as usize {
+        let t = k as f64 / 100.0;
+        if t > silent.0 && t < silent.1 {
+            continue;
+        }
+        let rate = if t > 0.0 && t <= turning { gain } else { 0.0 };
+        out += &format!("{t:.2},{rate}\n");
+    }
+    out
+}
+
+/// Issue 11 (found by an adversarial tester): IMU samples after the
+/// encoder log's last row change no pose (they were added to the last one),
+/// and are said; a silence of the IMU makes no jump of the heading when it
+/// comes back (its first sample was taken as the mean over the silence);
+/// a gyro mounted the other way, or logging in °/s, is said.
+#[test]
+fn issue_11_imu_beyond_the_encoders_silent_or_flipped() {
+    let enc = spin_events(20.0, 50.0);
+    let (rows, g) = run_gyro(&enc, &spin_imu(20.0, 60.0, (0.0, 0.0), 1.0)).unwrap();
+    let last = rows.last().unwrap()[3];
+    assert!((last - 20.0).abs() < 0.01, "final heading {last}");
+    assert!(
+        g.warnings
+            .iter()
+            .any(|w| w.contains("come after the encoder log's last row")),
+        "{:?}",
+        g.warnings
+    );
+    assert!(g.slips.is_empty(), "{:?}", g.slips);
+    let (rows, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (5.0, 30.0), 1.0)).unwrap();
+    let jump = rows
+        .windows(2)
+        .map(|w| (w[1][3] - w[0][3]).abs())
+        .fold(0.0, f64::max);
+    // (The wheels' own steps are up to two ticks of both wheels: 0.06 rad.)
+    assert!(jump < 0.07, "largest heading step {jump} rad");
+    let last = rows.last().unwrap()[3];
+    assert!((last - 20.0).abs() < 0.02, "final heading {last}");
+    assert!(
+        g.warnings.iter().any(|w| w.contains("silent")),
+        "{:?}",
+        g.warnings
+    );
+    for (gain, says) in [(-1.0, "the other way"), (57.3 / 20.0, "times the wheels'")] {
+        let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), gain)).unwrap();
+        assert!(
+            g.warnings.iter().any(|w| w.contains(says)),
+            "gain {gain}: {:?}",
+            g.warnings
+        );
+    }
+    let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), 1.0)).unwrap();
+    assert!(g.warnings.is_empty(), "{:?}", g.warnings);
+}

@@ -146,6 +146,17 @@ pub fn calibrate(
         )));
     }
     let gyro = GyroTurn::new(imu)?;
+    if let (Some(&a0), Some(&a1), Some(&g0), Some(&g1)) = (
+        angles.t.first(),
+        angles.t.last(),
+        gyro.t.first(),
+        gyro.t.last(),
+    ) && (g1 < a0 || g0 > a1)
+    {
+        return Err(CalibrationError::BadInput(format!(
+            "the IMU log ({g0:.3} s to {g1:.3} s) does not overlap the encoder log ({a0:.3} s to {a1:.3} s), both counted from the encoder log's first stamp: different clocks, or of different runs?"
+        )));
+    }
     let windows = windows(params, angles, &gyro, opt);
     let rest = windows.iter().filter(|w| w.rest).count();
     let moving = windows.len() - rest;
@@ -154,6 +165,21 @@ pub fn calibrate(
             what: "windows in which the robot turns",
             got: moving,
             needed: 3,
+        });
+    }
+    // The bias and the scale trade against each other when every window
+    // turns at one rate (the columns Θ and T nearly parallel).
+    let (tt, zz, zt) = windows.iter().fold((0.0, 0.0, 0.0), |(a, b, c), w| {
+        (
+            a + w.duration * w.duration,
+            b + w.wheels * w.wheels,
+            c + w.wheels * w.duration,
+        )
+    });
+    if zt.abs() > 0.995 * (tt * zz).sqrt() {
+        return Err(CalibrationError::Unobservable {
+            what: "the gyro's scale",
+            why: "every window turns at about the same rate, so a bias explains the gyro as well as a scale: leave the robot still for a few seconds, and turn both ways".into(),
         });
     }
     let imu_p = params.imu;
@@ -253,7 +279,16 @@ pub fn calibrate(
         Solve::Baseline => {
             let known = imu_p.gain();
             let baseline = known * params.baseline() / g;
-            super::plausible("baseline", baseline, params.baseline(), 1.5, &[])?;
+            super::plausible(
+                "baseline",
+                baseline,
+                params.baseline(),
+                1.5,
+                &[(
+                    -1.0,
+                    "the gyro turns the other way from the wheels: its mounting sign is not the robot file's [imu] mounting_sign (calibrate gyro without --baseline finds it)",
+                )],
+            )?;
             out.half_axle = 0.5 * baseline;
             out.kinematics = out.whole_kinematics(params);
             estimates.push(Estimate {

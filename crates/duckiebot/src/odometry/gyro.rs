@@ -63,9 +63,11 @@ pub struct GyroConfig {
     /// zero-velocity update, s (0.3: a slowly turning wheel ticks less
     /// often than a window).
     pub standstill: f64,
-    /// A gyro sample older than this no longer gives the rate, s (0.25):
-    /// the wheels carry the heading until the next.
-    pub gyro_timeout: f64,
+    /// A gyro sample older than this no longer gives the rate, s (`None`:
+    /// 2.5 of the IMU's sample periods, 25 ms at 100 Hz): the wheels carry
+    /// the heading until the next, and a sample after such a silence is
+    /// the rate of its own period only.
+    pub gyro_timeout: Option<f64>,
     /// The wheels' travel noise (MODEL.md §5).
     pub wheel_noise: WheelNoise,
     /// The wheels' heading's drift beyond the travel noise, rad² per metre
@@ -79,7 +81,7 @@ impl Default for GyroConfig {
             window: 0.1,
             gate: 4.0,
             standstill: 0.3,
-            gyro_timeout: 0.25,
+            gyro_timeout: None,
             wheel_noise: WheelNoise {
                 k_right: 1e-5,
                 k_left: 1e-5,
@@ -208,6 +210,13 @@ pub struct GyroOdometry {
     inv_gain: f64,
     rate_var: f64,
     walk_var: f64,
+    /// The gyro's timeout, s (see [`GyroConfig::gyro_timeout`]).
+    timeout: f64,
+    /// The last wheel sample's time, s.
+    last_wheel: f64,
+    /// Over the moving windows: Σ z·Δθ_g, Σ z², Σ |z| (z the wheels' turn,
+    /// Δθ_g the gyro's), for [`GyroOdometry::agreement`].
+    agree: (f64, f64, f64),
     inv_baseline: f64,
     /// The ticks' quantisation in the wheels' heading, rad².
     quantisation: f64,
@@ -220,6 +229,9 @@ pub struct GyroOdometry {
     rate: Option<(f64, f64)>,
     /// How long the heading has run on that rate since it came, s.
     held_for: f64,
+    /// How long the gyro has carried the heading since the last wheel
+    /// sample, s.
+    covered: f64,
     /// Heading at the previous wheel sample.
     theta_wheels: f64,
     window: Window,
@@ -259,6 +271,9 @@ impl GyroOdometry {
             inv_gain,
             rate_var: (imu.noise_density * inv_gain).powi(2),
             walk_var: imu.bias_walk * imu.bias_walk,
+            timeout: cfg.gyro_timeout.unwrap_or(2.5 / imu.rate_hz),
+            last_wheel: f64::NEG_INFINITY,
+            agree: (0.0, 0.0, 0.0),
             inv_baseline,
             // Each wheel's count is off by up to half a tick, uniformly:
             // (m/tick)²/12 each.
@@ -269,6 +284,7 @@ impl GyroOdometry {
             p,
             rate: None,
             held_for: 0.0,
+            covered: 0.0,
             theta_wheels: 0.0,
             window: Window {
                 start: t0,
@@ -319,8 +335,11 @@ impl GyroOdometry {
                 }
                 self.propagate(t);
                 // The sample is the mean rate since the one before: the
-                // time already run on the held rate is run again on it.
-                if let Some((_, held)) = self.rate {
+                // time already run on the held rate is run again on it
+                // (unless the gyro was silent: then it is its own period's).
+                if let Some((tg, held)) = self.rate
+                    && t - tg <= self.timeout
+                {
                     self.s[TH] += (g.gyro_z - held) * self.inv_gain * self.held_for;
                 }
                 self.rate = Some((t, g.gyro_z));
@@ -342,16 +361,38 @@ impl GyroOdometry {
         Ok(())
     }
 
-    /// Closes the open window and releases what it holds.
+    /// Closes the open window and releases what it holds. Gyro samples read
+    /// after the last wheel sample change nothing released: the window is
+    /// then released as its samples were, without its measurement.
     pub fn finish(&mut self, out: &mut impl FnMut(FusedSample)) {
-        if !self.held.is_empty() {
-            self.close(self.t, out);
+        if self.held.is_empty() {
+            return;
         }
+        if self.t == self.last_wheel {
+            self.close(self.t, out);
+        } else {
+            self.held.drain(..).for_each(&mut *out);
+        }
+    }
+
+    /// How the gyro's turn compares with the wheels' over the windows where
+    /// both were read: the slope of the gyro's turn on the wheels' (1 for a
+    /// gyro that agrees; −1 mounted the other way up than `[imu]` says; 57
+    /// with rates in °/s), once the wheels have turned at least 1 rad in
+    /// all; `None` before.
+    pub fn agreement(&self) -> Option<f64> {
+        let (zg, zz, turned) = self.agree;
+        (turned >= 1.0 && zz > 0.0).then(|| zg / zz)
+    }
+
+    /// The gyro's timeout in force, s (see [`GyroConfig::gyro_timeout`]).
+    pub fn gyro_timeout(&self) -> f64 {
+        self.timeout
     }
 
     fn gyro_rate(&self, t: f64) -> Option<f64> {
         self.rate
-            .filter(|(tg, _)| t - tg <= self.cfg.gyro_timeout)
+            .filter(|(tg, _)| t - tg <= self.timeout)
             .map(|(_, m)| (m - self.s[B]) * self.inv_gain)
     }
 
@@ -366,6 +407,7 @@ impl GyroOdometry {
             Some(omega) => {
                 self.s[TH] += omega * dt;
                 self.held_for += dt;
+                self.covered += dt;
                 shear(&mut self.p, [(TH, -dt * self.inv_gain)], B);
                 self.p[TH][TH] += self.rate_var * dt;
             }
@@ -383,13 +425,18 @@ impl GyroOdometry {
             * self.inv_baseline
             + self.cfg.skid * 0.5 * (d_left.abs() + d_right.abs());
         self.wheel_heading += turn;
-        if self.gyro_rate(t).is_none() {
-            // No gyro: the wheels carry the heading (δ moves with it).
-            self.s[TH] += turn;
-            self.p[TH][TH] += turn_var;
+        // The wheels carry the heading over the part of their interval the
+        // gyro did not cover (all of it without a gyro; δ moves with it).
+        let span = t - self.last_wheel;
+        let uncovered = if span > 0.0 && span.is_finite() {
+            (1.0 - self.covered / span).clamp(0.0, 1.0)
         } else {
-            self.p[D][D] += turn_var;
-        }
+            f64::from(u8::from(self.gyro_rate(t).is_none()))
+        };
+        self.covered = 0.0;
+        self.s[TH] += uncovered * turn;
+        self.p[TH][TH] += uncovered * turn_var;
+        self.p[D][D] += (1.0 - uncovered) * turn_var;
         // The chord of the travel along the mean heading.
         let d = 0.5 * (d_left + d_right);
         let h = 0.5 * (self.s[TH] - self.theta_wheels);
@@ -416,6 +463,7 @@ impl GyroOdometry {
         }
         let sample = sample_of(&self.s, &self.p, t);
         self.held.push(sample);
+        self.last_wheel = t;
         if t - self.window.start >= self.cfg.window || self.held.len() >= MAX_HELD {
             self.close(t, out);
         }
@@ -433,10 +481,18 @@ impl GyroOdometry {
         if !w.gyro {
             self.anchor_wheels();
         } else if still {
+            // Unless the gyro says the robot turns (slowly, between ticks).
             let innovation = -(self.s[TH] - self.s[C]);
             let s = p[TH][TH] + p[C][C] - 2.0 * p[TH][C] + STANDSTILL_VAR;
-            self.update(&[(TH, 1.0), (C, -1.0)], innovation, s);
+            if innovation * innovation <= self.cfg.gate.powi(2) * s {
+                self.update(&[(TH, 1.0), (C, -1.0)], innovation, s);
+            }
         } else {
+            let z = (w.d_right - w.d_left) * self.inv_baseline;
+            let g = self.s[TH] - self.s[C];
+            self.agree.0 += z * g;
+            self.agree.1 += z * z;
+            self.agree.2 += z.abs();
             let (innovation, s, h): (f64, f64, &[(usize, f64)]) = match self.fusion {
                 Fusion::Ekf => (
                     self.wheel_heading - (self.s[TH] + self.s[D]),
