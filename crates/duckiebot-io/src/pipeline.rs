@@ -159,7 +159,21 @@ struct Sink<'a, O: PoseSink> {
     failed: Option<io::Error>,
 }
 
-impl<O: PoseSink> Sink<'_, O> {
+impl<'a, O: PoseSink> Sink<'a, O> {
+    fn new(out: &'a mut O, truth: Option<&'a Truth>) -> Self {
+        Sink {
+            out,
+            truth: truth.map(|t| (t, None)),
+            rows: 0,
+            t_first: Stamp::default(),
+            t_last: Stamp::default(),
+            last: None,
+            distance: 0.0,
+            errors: (0, 0.0, 0.0, f64::NAN),
+            failed: None,
+        }
+    }
+
     /// Takes the estimate for the input row stamped `t`.
     #[inline]
     fn take(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
@@ -453,17 +467,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink>(
     if let Some(noise) = config.noise {
         odometry = odometry.with_noise(noise);
     }
-    let mut sink = Sink {
-        out,
-        truth: truth.map(|t| (t, None)),
-        rows: 0,
-        t_first: Stamp::default(),
-        t_last: Stamp::default(),
-        last: None,
-        distance: 0.0,
-        errors: (0, 0.0, 0.0, f64::NAN),
-        failed: None,
-    };
+    let mut sink = Sink::new(out, truth);
     let format = log.format();
     // Times in the file's own terms: a row earlier than the one before is
     // refused here, exactly, before the model sees seconds.
@@ -651,17 +655,7 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     let format = log.format();
     let mut paired = PairedOdometry::new(odometry.clone(), p.counter_bits);
     let mut events = EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);
-    let mut sink = Sink {
-        out,
-        truth: truth.map(|t| (t, None)),
-        rows: 0,
-        t_first: Stamp::default(),
-        t_last: Stamp::default(),
-        last: None,
-        distance: 0.0,
-        errors: (0, 0.0, 0.0, f64::NAN),
-        failed: None,
-    };
+    let mut sink = Sink::new(out, truth);
     let mut gyro = GyroSummary::default();
     let mut slips = SlipIntervals::default();
     let mut enc = log.next_row()?;

@@ -28,13 +28,18 @@ fn run(
     let mut log = EncoderCsv::from_reader(text.as_bytes(), FsPath::new("log.csv"))?;
     let mut out = CsvOut::new(Vec::new(), pose_header(cfg.noise.is_some()))?;
     let summary = run_odometry(&mut log, &mut out, cfg, truth)?;
-    let text = String::from_utf8(out.finish()?).unwrap();
-    let rows = text
+    let rows = parse_rows(out.finish()?);
+    Ok((rows, summary))
+}
+
+/// The numbers of a CSV output's rows (header skipped).
+fn parse_rows(csv: Vec<u8>) -> Vec<Vec<f64>> {
+    String::from_utf8(csv)
+        .unwrap()
         .lines()
         .skip(1)
         .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
-        .collect();
-    Ok((rows, summary))
+        .collect()
 }
 
 #[test]
@@ -194,12 +199,7 @@ fn run_gyro(
         duckiebot::Fusion::Ekf,
         None,
     )?;
-    let text = String::from_utf8(out.finish()?).unwrap();
-    let rows = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
-        .collect();
+    let rows = parse_rows(out.finish()?);
     Ok((rows, g))
 }
 
