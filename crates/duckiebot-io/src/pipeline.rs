@@ -692,8 +692,7 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     // The stamps of the wheel inputs not yet released: one estimate comes
     // out per input, in order.
     let mut pending: VecDeque<Stamp> = VecDeque::new();
-    let mut last_counts: Option<(f64, f64)> = None;
-    let (ml, mr) = p.metres_per_tick();
+    let mut travel = duckiebot::CountsToTravel::new(p);
     let mut last_stamp = [None::<Stamp>; 2];
     let mut emit = |f: duckiebot::FusedSample,
                     sink: &mut Sink<'_, O>,
@@ -788,7 +787,7 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
                     events.push(now, wheel, ticks).map_err(at)?;
                     pending.push_back(t);
                     while let Some(c) = events.pop_paired() {
-                        wheels.push((travel_of(&mut last_counts, c, (ml, mr)), None));
+                        wheels.push((travel.input(c), None));
                     }
                 }
             }
@@ -829,7 +828,7 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     events.finish();
     let mut rest: Vec<FusionInput> = Vec::new();
     while let Some(c) = events.pop_paired() {
-        rest.push(travel_of(&mut last_counts, c, (ml, mr)));
+        rest.push(travel.input(c));
     }
     // The rest in time order, the gyro's last samples among them.
     let mut rest: Vec<FusionInput> = duckiebot::merge_inputs(
@@ -906,21 +905,6 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
         .into());
     }
     Ok((sink.summary()?, gyro))
-}
-
-/// The wheel input of paired counts `c`: the travel since `last` (m).
-fn travel_of(
-    last: &mut Option<(f64, f64)>,
-    c: duckiebot::PairedCounts,
-    (ml, mr): (f64, f64),
-) -> duckiebot::FusionInput {
-    let (l0, r0) = last.unwrap_or((c.left, c.right));
-    *last = Some((c.left, c.right));
-    duckiebot::FusionInput::Wheels {
-        t: c.t,
-        d_left: (c.left - l0) * ml,
-        d_right: (c.right - r0) * mr,
-    }
 }
 
 fn keep_slip(gyro: &mut GyroSummary, origin: Stamp, s: duckiebot::SlipInterval) {

@@ -59,8 +59,8 @@ pub use integrate::{
 pub use kinematics::{DutyCommand, DutyCycles, Icc, forward, icc, inverse, pose_rate, rim_speeds};
 pub use motor::{DcMotor, MotorDriver};
 pub use odometry::{
-    Covariance3, Drain, EventOdometry, FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig,
-    GyroOdometry, MAX_PENDING, MAX_WHEEL_SPEED, MergeInputs, Odometry, OdometryError,
+    CountsToTravel, Covariance3, Drain, EventOdometry, FUSIONS, FusedSample, Fusion, FusionInput,
+    GyroConfig, GyroOdometry, MAX_PENDING, MAX_WHEEL_SPEED, MergeInputs, Odometry, OdometryError,
     OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, SlipInterval,
     SlipIntervals, WheelNoise, merge_inputs, wheel_inputs,
 };

@@ -604,24 +604,44 @@ fn shear<const K: usize>(p: &mut Cov, a: [(usize, f64); K], src: usize) {
     }
 }
 
-/// The wheel inputs of paired counts (ticks since each wheel's first
-/// event, as [`EventOdometry::paired_counts`](super::EventOdometry::paired_counts)
-/// gives them): each one's travel since the one before, m.
-pub fn wheel_inputs<I>(params: &RobotParams, counts: I) -> impl Iterator<Item = FusionInput>
-where
-    I: IntoIterator<Item = super::PairedCounts>,
-{
-    let (ml, mr) = params.metres_per_tick();
-    let mut last: Option<(f64, f64)> = None;
-    counts.into_iter().map(move |c| {
-        let (l0, r0) = last.unwrap_or((c.left, c.right));
-        last = Some((c.left, c.right));
+/// Paired counts (ticks since each wheel's first event, as
+/// [`EventOdometry::paired_counts`](super::EventOdometry::paired_counts)
+/// gives them) as wheel inputs: each one's travel since the one before, m.
+#[derive(Debug, Clone, Copy)]
+pub struct CountsToTravel {
+    metres_per_tick: (f64, f64),
+    last: Option<(f64, f64)>,
+}
+
+impl CountsToTravel {
+    /// For `params`' wheels and encoders.
+    pub fn new(params: &RobotParams) -> Self {
+        Self {
+            metres_per_tick: params.metres_per_tick(),
+            last: None,
+        }
+    }
+
+    /// The input of `c` (the first travels 0).
+    pub fn input(&mut self, c: super::PairedCounts) -> FusionInput {
+        let (ml, mr) = self.metres_per_tick;
+        let (l0, r0) = self.last.unwrap_or((c.left, c.right));
+        self.last = Some((c.left, c.right));
         FusionInput::Wheels {
             t: c.t,
             d_left: (c.left - l0) * ml,
             d_right: (c.right - r0) * mr,
         }
-    })
+    }
+}
+
+/// The wheel inputs of paired counts (see [`CountsToTravel`]).
+pub fn wheel_inputs<I>(params: &RobotParams, counts: I) -> impl Iterator<Item = FusionInput>
+where
+    I: IntoIterator<Item = super::PairedCounts>,
+{
+    let mut travel = CountsToTravel::new(params);
+    counts.into_iter().map(move |c| travel.input(c))
 }
 
 /// Two time-ordered streams as one, in time order (a gyro sample first at

@@ -20,8 +20,8 @@ pub use events::{
     Drain, Drained, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused,
 };
 pub use gyro::{
-    FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig, GyroOdometry, MergeInputs, SlipInterval,
-    SlipIntervals, merge_inputs, wheel_inputs,
+    CountsToTravel, FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig, GyroOdometry,
+    MergeInputs, SlipInterval, SlipIntervals, merge_inputs, wheel_inputs,
 };
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
