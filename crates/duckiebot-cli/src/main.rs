@@ -15,6 +15,7 @@ mod calibrate;
 mod console;
 mod demo;
 mod kinematics;
+mod logreport;
 mod logs;
 mod odometry;
 mod plot;
@@ -54,8 +55,13 @@ enum Command {
         #[arg(long, global = true)]
         json: bool,
     },
-    /// Dead reckoning from a wheel-encoder log (CSV).
+    /// Dead reckoning from a wheel-encoder log (CSV, ROS 1 bag or MCAP;
+    /// gyro-aided with an IMU).
     Odometry(odometry::OdometryArgs),
+    /// One self-contained HTML page (and SVG pictures) for any log: the
+    /// trajectory over the truth, errors, heading, wheel speeds, message
+    /// timing, slip.
+    Report(Box<logreport::ReportArgs>),
     /// Read ROS 1 bags: list their topics, export the CSV files.
     Logs {
         #[command(subcommand)]
@@ -208,6 +214,7 @@ fn plan(command: &Command) -> Result<(), CliError> {
         Command::Params { robot } => (robot.inputs(), vec![]),
         Command::Kinematics { robot, .. } => (robot.inputs(), vec![]),
         Command::Odometry(a) => (a.inputs(), a.outputs()),
+        Command::Report(a) => (a.inputs(), a.outputs()?),
         Command::Logs { command } => (command.inputs(), command.outputs()?),
         Command::Simulate(a) => (a.inputs(), a.outputs()?),
         Command::Demo(a) => (a.inputs(), a.outputs()?),
@@ -234,6 +241,7 @@ fn run(command: Command) -> Result<(), CliError> {
             json,
         } => kinematics::run(&robot.load()?, &direction, json),
         Command::Odometry(args) => odometry::run(&args),
+        Command::Report(args) => logreport::run(&args),
         Command::Logs { command } => logs::run(&command),
         Command::Simulate(args) => simulate::run_simulate(&args),
         Command::Demo(args) => demo::run(&args),

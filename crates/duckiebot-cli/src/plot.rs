@@ -1,9 +1,34 @@
-//! SVG pictures (plotters): trajectories with equal aspect, errors against
-//! time.
+//! SVG pictures (plotters): trajectories with equal aspect, quantities
+//! against time. Readable by rule: a fixed colour-blind-safe palette
+//! (Okabe & Ito) with line styles that differ too, tick labels with as many
+//! decimals as the axis's range needs (never "−0.0"), fonts of 12.9 px and
+//! more on a 720 px picture, the legend in a strip of its own below the
+//! data, units on every axis.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::ops::Range;
+
+/// Okabe & Ito's qualitative palette, distinct for colour-blind readers:
+/// blue, vermillion, bluish green, orange, reddish purple, sky blue, black.
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+];
+
+/// How a line is drawn.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Default)]
+pub enum Dash {
+    #[default]
+    Solid,
+    Dashed,
+    Dotted,
+}
 
 /// One line of a plot.
 pub struct Series<'a> {
@@ -12,11 +37,60 @@ pub struct Series<'a> {
     pub color: RGBColor,
     /// Stroke width, px.
     pub width: u32,
+    pub dash: Dash,
 }
 
-/// Axis labels without "-0.0".
-fn tick(v: &f64) -> String {
-    format!("{:.1}", v + 0.0)
+impl<'a> Series<'a> {
+    /// The `k`-th series of a picture: the palette's `k`-th colour, and
+    /// solid, dashed and dotted lines in turn.
+    pub fn nth(k: usize, label: &'a str, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label,
+            points,
+            color: PALETTE[k % PALETTE.len()],
+            width: 2,
+            dash: [Dash::Solid, Dash::Dashed, Dash::Dotted][k % 3],
+        }
+    }
+}
+
+impl<'a> Series<'a> {
+    /// The truth: wide and light grey, under the lines drawn over it.
+    pub fn truth(label: &'a str, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label,
+            points,
+            color: RGBColor(170, 170, 170),
+            width: 6,
+            dash: Dash::Solid,
+        }
+    }
+}
+
+/// Stretches of time shaded on a time plot, with their legend label.
+pub struct Shade<'a> {
+    pub label: &'a str,
+    pub spans: &'a [(f64, f64)],
+}
+
+/// Labels for ticks over `range`: the decimals its size needs (a range of
+/// 0.1 gets two, of 100 none), and no "−0".
+pub fn tick_formatter(range: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
+    let span = (range.end - range.start).abs().max(1e-12);
+    // plotters puts about ten ticks on an axis.
+    let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 9.0) as usize;
+    move |v: &f64| {
+        let s = format!("{:.*}", decimals, v);
+        // "-0.00" and its kin are zero.
+        if s.trim_start_matches('-')
+            .bytes()
+            .all(|b| b == b'0' || b == b'.')
+        {
+            s.trim_start_matches('-').to_owned()
+        } else {
+            s
+        }
+    }
 }
 
 /// What frames the lines of a chart.
@@ -27,9 +101,14 @@ struct Frame<'a> {
     y: Range<f64>,
     x_desc: &'a str,
     y_desc: &'a str,
-    legend: SeriesLabelPosition,
-    /// Mark the start (circle) and end (cross) of the first series.
+    /// Mark the start (circle) and end (cross) of every series.
     mark_ends: bool,
+    shade: Option<Shade<'a>>,
+}
+
+/// Height of the legend strip for `n` entries, px (three to a row).
+fn legend_height(n: usize) -> u32 {
+    (n.div_ceil(3) as u32) * 24 + 12
 }
 
 fn line_chart(frame: Frame<'_>, series: &[Series<'_>]) -> Result<String, String> {
@@ -41,56 +120,130 @@ fn line_chart(frame: Frame<'_>, series: &[Series<'_>]) -> Result<String, String>
     Ok(svg)
 }
 
+fn style(s: &Series<'_>) -> ShapeStyle {
+    s.color.stroke_width(s.width)
+}
+
 fn draw(
     root: &DrawingArea<SVGBackend<'_>, Shift>,
     frame: Frame<'_>,
     series: &[Series<'_>],
 ) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(frame.title, ("sans-serif", 20))
+    let entries = series.len()
+        + usize::from(frame.shade.as_ref().is_some_and(|s| !s.spans.is_empty()))
+        + if frame.mark_ends { 2 } else { 0 };
+    let (plot, legend) = root.split_vertically(frame.size.1 - legend_height(entries));
+    let (x_fmt, y_fmt) = (tick_formatter(&frame.x), tick_formatter(&frame.y));
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(frame.title, ("sans-serif", 22))
         .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(56)
-        .build_cartesian_2d(frame.x, frame.y)?;
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(frame.x.clone(), frame.y.clone())?;
     chart
         .configure_mesh()
         .x_desc(frame.x_desc)
         .y_desc(frame.y_desc)
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 17))
         .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.08))
         .draw()?;
+    let shade_color = RGBColor(240, 228, 66).mix(0.35);
+    if let Some(shade) = &frame.shade {
+        let (y0, y1) = (frame.y.start, frame.y.end);
+        chart.draw_series(
+            shade
+                .spans
+                .iter()
+                .map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], shade_color.filled())),
+        )?;
+    }
     for s in series {
-        let style = s.color.stroke_width(s.width);
-        chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), style))?
-            .label(s.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        let st = style(s);
+        let points = s.points.iter().copied();
+        match s.dash {
+            Dash::Solid => {
+                chart.draw_series(LineSeries::new(points, st))?;
+            }
+            Dash::Dashed => {
+                chart.draw_series(DashedLineSeries::new(points, 10, 6, st))?;
+            }
+            Dash::Dotted => {
+                chart.draw_series(DashedLineSeries::new(points, 2, 5, st))?;
+            }
+        }
+        if frame.mark_ends
+            && let (Some(&start), Some(&end)) = (s.points.first(), s.points.last())
+        {
+            let mark = s.color.stroke_width(2);
+            chart.draw_series([Circle::new(start, 6, mark)])?;
+            chart.draw_series([Cross::new(end, 7, mark)])?;
+        }
     }
-    let ends = series.first().map(|s| (s.points.first(), s.points.last()));
-    if let (true, Some((Some(&start), Some(&end)))) = (frame.mark_ends, ends) {
-        let mark = BLACK.stroke_width(2);
-        chart
-            .draw_series([Circle::new(start, 6, mark)])?
-            .label("start")
-            .legend(move |(x, y)| Circle::new((x + 10, y), 5, mark));
-        chart
-            .draw_series([Cross::new(end, 6, mark)])?
-            .label("end")
-            .legend(move |(x, y)| Cross::new((x + 10, y), 5, mark));
+    // The legend, below the data: three entries to a row.
+    let mut entries: Vec<(&str, Mark)> = series
+        .iter()
+        .map(|s| (s.label, Mark::Line(style(s), s.dash)))
+        .collect();
+    if let Some(shade) = frame.shade.as_ref().filter(|s| !s.spans.is_empty()) {
+        entries.push((shade.label, Mark::Shade(shade_color)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(frame.legend)
-        .draw()?;
+    if frame.mark_ends {
+        entries.extend([("start", Mark::Start), ("end", Mark::End)]);
+    }
+    let column = (frame.size.0 as i32 - 32) / 3;
+    for (k, (label, mark)) in entries.into_iter().enumerate() {
+        let (x, y) = (16 + (k as i32 % 3) * column, 16 + (k as i32 / 3) * 24);
+        draw_mark(&legend, mark, (x, y))?;
+        legend.draw(&Text::new(
+            label.to_owned(),
+            (x + 36, y - 8),
+            ("sans-serif", 16).into_font().color(&BLACK),
+        ))?;
+    }
     root.present()
 }
 
+/// What a legend entry shows.
+#[derive(Clone, Copy)]
+enum Mark {
+    Line(ShapeStyle, Dash),
+    Shade(RGBAColor),
+    Start,
+    End,
+}
+
+/// A legend entry's sample, 28 px wide from (x, y).
+fn draw_mark(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    mark: Mark,
+    (x, y): (i32, i32),
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    let black = BLACK.stroke_width(2);
+    match mark {
+        Mark::Line(st, dash) => {
+            let pieces: Vec<(i32, i32)> = match dash {
+                Dash::Solid => vec![(0, 28)],
+                Dash::Dashed => vec![(0, 10), (16, 26)],
+                Dash::Dotted => (0..28).step_by(7).map(|a| (a, a + 2)).collect(),
+            };
+            for (a, b) in pieces {
+                area.draw(&PathElement::new(vec![(x + a, y), (x + b, y)], st))?;
+            }
+            Ok(())
+        }
+        Mark::Shade(c) => area.draw(&Rectangle::new([(x, y - 7), (x + 28, y + 7)], c.filled())),
+        Mark::Start => area.draw(&Circle::new((x + 14, y), 6, black)),
+        Mark::End => area.draw(&Cross::new((x + 14, y), 7, black)),
+    }
+}
+
 /// The paths of `series` (x, y in metres) on one chart, x and y on the
-/// same scale, start and end of the first marked. Returns the SVG text.
+/// same scale, start and end of each marked. Returns the SVG text.
 pub fn trajectories(title: &str, series: &[Series<'_>]) -> Result<String, String> {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in series.iter().flat_map(|s| s.points.iter()) {
@@ -100,35 +253,117 @@ pub fn trajectories(title: &str, series: &[Series<'_>]) -> Result<String, String
         (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
     }
     // Equal aspect: a square data window on a square plotting area.
-    let half = 0.62 * (x1 - x0).max(y1 - y0).max(0.1);
+    let half = 0.55 * (x1 - x0).max(y1 - y0).max(0.1);
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let frame = Frame {
         title,
-        size: (720, 760),
+        size: (720, 740 + legend_height(series.len() + 2)),
         x: (cx - half)..(cx + half),
         y: (cy - half)..(cy + half),
         x_desc: "x (m)",
         y_desc: "y (m)",
-        legend: SeriesLabelPosition::UpperRight,
         mark_ends: true,
+        shade: None,
     };
     line_chart(frame, series)
 }
 
-/// Lines of `series` against time: x in seconds, y ≥ 0 in `y_desc` units.
+/// Lines of `series` against time (s), y in `y_desc` (with its unit), the
+/// spans of `shade` shaded. The y range covers the data (and 0 when
+/// `from_zero`).
 pub fn against_time(title: &str, y_desc: &str, series: &[Series<'_>]) -> Result<String, String> {
+    time_plot(title, y_desc, series, None, true)
+}
+
+/// See [`against_time`].
+pub fn time_plot(
+    title: &str,
+    y_desc: &str,
+    series: &[Series<'_>],
+    shade: Option<Shade<'_>>,
+    from_zero: bool,
+) -> Result<String, String> {
     let points = || series.iter().flat_map(|s| s.points.iter());
-    let t1 = points().map(|p| p.0).fold(0.0f64, f64::max).max(1e-3);
-    let y1 = points().map(|p| p.1).fold(0.0f64, f64::max).max(1e-3) * 1.1;
+    let (mut t0, mut t1) = (f64::MAX, f64::MIN);
+    let (mut y0, mut y1) = if from_zero {
+        (0.0, 0.0)
+    } else {
+        (f64::MAX, f64::MIN)
+    };
+    for &(t, y) in points() {
+        (t0, t1, y0, y1) = (t0.min(t), t1.max(t), y0.min(y), y1.max(y));
+    }
+    if t0 > t1 {
+        (t0, t1) = (0.0, 1.0);
+    }
+    if y0 > y1 {
+        (y0, y1) = (0.0, 1.0);
+    }
+    let pad = 0.08 * (y1 - y0).max(1e-3);
     let frame = Frame {
         title,
-        size: (800, 420),
-        x: 0.0..t1,
-        y: 0.0..y1,
+        size: (800, 420 + legend_height(series.len() + 1)),
+        x: t0..(t1.max(t0 + 1e-3)),
+        y: (if from_zero && y0 >= 0.0 {
+            0.0
+        } else {
+            y0 - pad
+        })..(y1 + pad),
         x_desc: "t (s)",
         y_desc,
-        legend: SeriesLabelPosition::UpperLeft,
         mark_ends: false,
+        shade,
     };
     line_chart(frame, series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 12: tick labels with the decimals the axis needs, never "-0".
+    #[test]
+    fn issue_12_tick_labels_adapt_to_the_range() {
+        let f = tick_formatter(&(-0.05..0.1));
+        assert_eq!(
+            (f(&-0.0), f(&-0.001), f(&0.05)),
+            ("0.00".into(), "0.00".into(), "0.05".into())
+        );
+        let f = tick_formatter(&(0.0..1.1));
+        assert_eq!((f(&0.5), f(&-0.04)), ("0.5".into(), "0.0".into()));
+        let f = tick_formatter(&(0.0..103.0));
+        assert_eq!((f(&50.0), f(&-0.2)), ("50".into(), "0".into()));
+    }
+
+    /// Issue 12: a picture has its title, both axes' labels with units and
+    /// every series' legend entry, in fonts of 12 px or more (plotters
+    /// writes 0.806 of the size asked).
+    #[test]
+    fn issue_12_pictures_label_axes_and_series() {
+        let series = [
+            Series::nth(0, "left wheel", vec![(0.0, 1.0), (1.0, 2.0)]),
+            Series::nth(1, "right wheel", vec![(0.0, -1.0), (1.0, 0.5)]),
+        ];
+        let spans = [(0.2, 0.4)];
+        let shade = Shade {
+            label: "slip",
+            spans: &spans,
+        };
+        let svg = time_plot("speeds", "φ̇ (rad/s)", &series, Some(shade), false).unwrap();
+        for text in [
+            "speeds",
+            "t (s)",
+            "φ̇ (rad/s)",
+            "left wheel",
+            "right wheel",
+            "slip",
+        ] {
+            assert!(svg.contains(text), "no {text}");
+        }
+        assert!(svg.contains("stroke-dasharray") || svg.matches("<polyline").count() > 2);
+        for size in svg.split("font-size=\"").skip(1) {
+            let px: f64 = size.split('"').next().unwrap().parse().unwrap();
+            assert!(px >= 12.0, "font of {px} px");
+        }
+    }
 }

@@ -806,6 +806,11 @@ impl Truth {
         )
     }
 
+    /// The stamps of its samples, in order.
+    pub fn stamps(&self) -> &[Stamp] {
+        &self.t
+    }
+
     /// Whether the file gave a heading.
     pub fn has_heading(&self) -> bool {
         self.theta.is_some()

@@ -8,7 +8,6 @@ use duckiebot::{
     simulate_scenario, track_error,
 };
 use duckiebot_io::write_file;
-use plotters::style::RGBColor;
 use std::path::Path as FsPath;
 
 /// Closes the loop: an imperfect robot drives UMBmark squares, its
@@ -88,17 +87,18 @@ pub(super) fn run(
     )
     .map_err(|e| fail("simulating", e.to_string()))?;
     let mut rows = Vec::new();
-    let mut paths = vec![Series {
-        label: "truth",
-        points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
-        color: RGBColor(170, 170, 170),
-        width: 6,
-    }];
-    for (label, p, color) in [
-        ("nominal parameters", believed, RGBColor(213, 94, 0)),
-        ("after UMBmark", &umb.params, RGBColor(0, 158, 115)),
-        ("after least squares", &ls.params, RGBColor(0, 114, 178)),
-    ] {
+    let mut paths = vec![Series::truth(
+        "truth",
+        rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+    )];
+    for (k, (label, p)) in [
+        ("nominal parameters", believed),
+        ("after UMBmark", &umb.params),
+        ("after least squares", &ls.params),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let est = super::reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events)?;
         let e = track_error(&rec, &est);
         let (last, rms) = (e.final_error, e.rms);
@@ -108,12 +108,11 @@ pub(super) fn run(
             rms * 1e3
         )?;
         rows.push((label, last, rms));
-        paths.push(Series {
+        paths.push(Series::nth(
+            k,
             label,
-            points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
-            color,
-            width: 2,
-        });
+            est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+        ));
     }
     let svg = trajectories(
         "UMBmark square (ccw): truth and odometry before and after calibration",

@@ -11,7 +11,6 @@ use duckiebot::{
 use duckiebot_io::output::prepare_dir;
 use duckiebot_io::simout::{TRUTH_HEADER, truth_row, write_csv};
 use duckiebot_io::write_file;
-use plotters::style::RGBColor;
 use std::path::Path as FsPath;
 
 /// The whole chain on the dynamic model: duty cycles → motor voltage →
@@ -83,18 +82,15 @@ pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliErr
             Ok(())
         })?;
         let paths = [
-            Series {
-                label: "truth (dynamic model)",
-                points: rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
-                color: RGBColor(170, 170, 170),
-                width: 6,
-            },
-            Series {
-                label: "encoder odometry",
-                points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
-                color: RGBColor(0, 114, 178),
-                width: 2,
-            },
+            Series::truth(
+                "truth (dynamic model)",
+                rec.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect(),
+            ),
+            Series::nth(
+                0,
+                "encoder odometry",
+                est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+            ),
         ];
         let title = format!("{scenario} on the dynamic model, {encoders} encoders");
         let svg = trajectories(&title, &paths)

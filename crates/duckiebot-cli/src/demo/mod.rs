@@ -13,7 +13,6 @@ use duckiebot::{
 use duckiebot_io::output::prepare_dir;
 use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, event_row, pose_row, write_csv};
 use duckiebot_io::{Stamp, write_file};
-use plotters::style::RGBColor;
 use std::path::{Path as FsPath, PathBuf};
 
 #[derive(Args)]
@@ -156,33 +155,25 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
             .map(|e| path.pose_at(e.t()))
             .map(|q| (q.x, q.y))
             .collect();
-        let mut paths = vec![Series {
-            label: "truth",
-            points: truth,
-            color: RGBColor(170, 170, 170),
-            width: 6,
-        }];
+        let mut paths = vec![Series::truth("truth", truth)];
         let mut errors = Vec::new();
-        for (pairing, est) in &plotted {
-            let (label, color) = match pairing {
-                Pairing::Interpolate => ("odometry, interpolated pairing", RGBColor(0, 114, 178)),
-                Pairing::Hold => ("odometry, held pairing", RGBColor(213, 94, 0)),
+        for (k, (pairing, est)) in plotted.iter().enumerate() {
+            let label = match pairing {
+                Pairing::Interpolate => "odometry, interpolated pairing",
+                Pairing::Hold => "odometry, held pairing",
             };
-            paths.push(Series {
+            paths.push(Series::nth(
+                k,
                 label,
-                points: est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
-                color,
-                width: 2,
-            });
-            errors.push(Series {
+                est.iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+            ));
+            errors.push(Series::nth(
+                k,
                 label,
-                points: est
-                    .iter()
+                est.iter()
                     .map(|s| (s.t, 1e3 * s.pose.distance(&path.pose_at(s.t))))
                     .collect(),
-                color,
-                width: 2,
-            });
+            ));
         }
         let plot_failed = |e: String| CliError::failure(anyhow::anyhow!("plotting {name}: {e}"));
         let title = format!(

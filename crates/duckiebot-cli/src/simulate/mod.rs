@@ -17,7 +17,6 @@ use duckiebot::{Command, EncoderBank, RunPlan, Schedule, Simulator, TruthSample}
 use duckiebot_io::logfile::read_schedule;
 use duckiebot_io::simout::{RecordError, SimOutputs, record};
 use duckiebot_io::{Stamp, write_file};
-use plotters::style::RGBColor;
 
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let Setup {
@@ -184,12 +183,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     outputs.commit()?;
     let svg = trajectories(
         &format!("{what}: {} model, {} (truth)", args.model, params.name),
-        &[Series {
-            label: "truth",
-            points: rec.path,
-            color: RGBColor(0, 114, 178),
-            width: 2,
-        }],
+        &[Series::truth("truth", rec.path)],
     )
     .map_err(|e| CliError::failure(anyhow!("plotting: {e}")))?;
     let svg_path = if mcap {

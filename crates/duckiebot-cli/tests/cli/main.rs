@@ -1471,3 +1471,110 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
         text(&o.stderr)
     );
 }
+
+/// Issue 12: `duckiebot report` on any log. A simulated square (dynamic
+/// DB21M, single-channel encoders that miscount at the corners) with its
+/// truth and IMU, and the fixture bag with its own IMU: one self-contained
+/// page with every section, its pictures inline and beside it, every
+/// picture with labelled axes; the summary's numbers are the odometry
+/// command's; nothing fetched from the network.
+#[test]
+fn issue_12_report_for_any_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(&["simulate", "--scenario", "square-ccw", "--out", "s"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = duckiebot(
+        &[
+            "report",
+            "s/encoders.csv",
+            "--truth",
+            "s/truth.csv",
+            "--imu",
+            "s/imu.csv",
+            "--out",
+            "r",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    for id in [
+        "summary",
+        "trajectory",
+        "errors",
+        "heading",
+        "wheels",
+        "timing",
+        "slip",
+    ] {
+        assert!(
+            html.contains(&format!("<h2 id=\"{id}\">")),
+            "no section {id}"
+        );
+    }
+    // Self-contained: no script, no link, no source fetched; the only
+    // addresses are the SVG namespace's.
+    assert!(!html.contains("<script") && !html.contains("<link") && !html.contains("src=\""));
+    assert_eq!(
+        html.matches("http").count(),
+        html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count()
+    );
+    for svg in [
+        "trajectory",
+        "error",
+        "heading_error",
+        "heading",
+        "wheels",
+        "timing",
+    ] {
+        let pic = std::fs::read_to_string(d.join(format!("r/{svg}.svg"))).unwrap();
+        assert!(html.contains(&pic[..200]), "{svg} not inline");
+        let axes = if svg == "trajectory" {
+            ["x (m)", "y (m)"]
+        } else {
+            ["t (s)", "("]
+        };
+        for a in axes {
+            assert!(pic.contains(a), "{svg}: no axis label {a}");
+        }
+    }
+    // The summary's RMS errors are the odometry command's.
+    let plain = duckiebot(
+        &[
+            "odometry",
+            "s/encoders.csv",
+            "--truth",
+            "s/truth.csv",
+            "--out",
+            "p.csv",
+        ],
+        d,
+    );
+    let rms = number_after(&text(&plain.stderr), "RMS ");
+    assert!(
+        html.contains(&format!("<td>{rms:.1}</td>")),
+        "RMS {rms} not in the summary"
+    );
+    assert!(html.contains("slip (gyro ≠ wheels)"));
+    let bag = fixture("duckie.bag");
+    let o = duckiebot(
+        &[
+            "report",
+            bag.to_str().unwrap(),
+            "--gyro",
+            "--truth",
+            bag.to_str().unwrap(),
+            "--out",
+            "b",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("b/report.html")).unwrap();
+    assert!(
+        html.contains("<td>IMU</td><td>500</td>"),
+        "IMU stream row missing"
+    );
+    assert!(html.contains("<td>left encoder</td><td>150</td><td>30.00</td>"));
+}

@@ -1,0 +1,623 @@
+//! `duckiebot report LOG --out DIR`: one self-contained `report.html` (inline
+//! SVG, no network) for any log the tool reads, with the pictures beside it.
+//!
+//! Three passes over the log, each streamed: the streams' timing (rates,
+//! gaps, duplicates, back-steps) and the wheel speeds from the ticks; wheel
+//! odometry; gyro-aided odometry when an IMU is given. What is drawn is
+//! thinned to a few thousand points per line.
+
+use crate::plot::{Series, Shade, time_plot, trajectories};
+use crate::{CliError, RobotArgs, errln};
+use clap::Args;
+use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
+use duckiebot_io::imulog::ImuSource;
+use duckiebot_io::logfile::{open_encoders, open_imu, read_truth};
+use duckiebot_io::pipeline::{GyroSummary, PoseSink, run_gyro_odometry};
+use duckiebot_io::{
+    EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
+    write_file,
+};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Encoder log: CSV (`t,left,right` or `t,wheel,ticks`), a ROS 1 bag or
+    /// an MCAP file; or two one-wheel CSV files, left then right.
+    #[arg(required = true, num_args = 1..=2, value_name = "LOG")]
+    log: Vec<PathBuf>,
+    /// Ground truth (CSV `t,x,y[,theta]`, or a bag or MCAP file's pose
+    /// topic): errors over time.
+    #[arg(long, value_name = "TRUTH")]
+    truth: Option<PathBuf>,
+    /// An IMU log (CSV `t,gyro_z`, or a bag or MCAP file): gyro-aided
+    /// odometry beside the wheels', slip shaded.
+    #[arg(long, value_name = "IMU")]
+    imu: Option<PathBuf>,
+    /// The IMU topic of LOG itself (a bag or MCAP file).
+    #[arg(long, conflicts_with = "imu")]
+    gyro: bool,
+    /// Folder for report.html and its pictures.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    #[command(flatten)]
+    topics: crate::logs::TopicArgs,
+    #[command(flatten)]
+    robot: RobotArgs,
+}
+
+/// The files `report` writes in its folder.
+const PICTURES: [&str; 6] = [
+    "trajectory.svg",
+    "error.svg",
+    "heading.svg",
+    "wheels.svg",
+    "timing.svg",
+    "heading_error.svg",
+];
+
+impl ReportArgs {
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();
+        v.extend(self.truth.as_deref());
+        v.extend(self.imu.as_deref());
+        v.extend(self.robot.inputs());
+        v
+    }
+
+    /// The files this writes.
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        duckiebot_io::output::check_dir(&self.out)?;
+        Ok(std::iter::once("report.html")
+            .chain(PICTURES)
+            .map(|f| self.out.join(f))
+            .collect())
+    }
+}
+
+/// The most points a line keeps; beyond, every other is dropped (and the
+/// stride doubled) as more come.
+const MAX_POINTS: usize = 4000;
+
+/// A line thinned as it streams (see [`MAX_POINTS`]).
+#[derive(Default)]
+struct Thin<T> {
+    points: Vec<T>,
+    stride: usize,
+    seen: usize,
+}
+
+impl<T> Thin<T> {
+    fn push(&mut self, p: T) {
+        let stride = self.stride.max(1);
+        if self.seen.is_multiple_of(stride) {
+            self.points.push(p);
+            if self.points.len() >= 2 * MAX_POINTS {
+                let mut k = 0;
+                self.points.retain(|_| {
+                    k += 1;
+                    k % 2 == 1
+                });
+                self.stride = stride * 2;
+            }
+        }
+        self.seen += 1;
+    }
+}
+
+/// The estimates of one method, thinned: (stamp, pose, covariance, slip).
+#[derive(Default)]
+struct Poses {
+    rows: Thin<(Stamp, Pose2, Option<duckiebot::Covariance3>, bool)>,
+}
+
+impl PoseSink for Poses {
+    fn pose(
+        &mut self,
+        t: Stamp,
+        s: &OdometrySample,
+        covariance: Option<duckiebot::Covariance3>,
+    ) -> std::io::Result<()> {
+        self.rows.push((t, s.pose, covariance, false));
+        Ok(())
+    }
+
+    fn fused(&mut self, t: Stamp, s: &FusedSample) -> std::io::Result<()> {
+        self.rows.push((t, s.pose, Some(s.covariance), s.slip));
+        Ok(())
+    }
+}
+
+/// One stream's timing (MODEL.md §4, §11).
+struct Stream {
+    name: String,
+    count: u64,
+    first: Option<Stamp>,
+    last: Option<Stamp>,
+    /// Messages per one-second bin, from the first.
+    bins: std::collections::BTreeMap<i64, u64>,
+    gaps: u64,
+    longest_gap: f64,
+    duplicates: u64,
+    back_steps: u64,
+    previous: Option<(Stamp, i64)>,
+}
+
+/// A gap: longer than this between two messages of one stream, s.
+const GAP: f64 = 0.25;
+
+impl Stream {
+    fn new(name: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            count: 0,
+            first: None,
+            last: None,
+            bins: Default::default(),
+            gaps: 0,
+            longest_gap: 0.0,
+            duplicates: 0,
+            back_steps: 0,
+            previous: None,
+        }
+    }
+
+    /// One message at `t` carrying `value` (a count; 0 where none).
+    fn push(&mut self, t: Stamp, value: i64, origin: Stamp) {
+        self.count += 1;
+        self.first.get_or_insert(t);
+        self.last = Some(self.last.map_or(t, |l| l.max(t)));
+        *self
+            .bins
+            .entry(t.seconds_since(origin).floor() as i64)
+            .or_default() += 1;
+        if let Some((pt, pv)) = self.previous {
+            let dt = t.seconds_since(pt);
+            if dt < 0.0 {
+                self.back_steps += 1;
+            } else if dt == 0.0 && value == pv {
+                self.duplicates += 1;
+            } else if dt > GAP {
+                self.gaps += 1;
+                self.longest_gap = self.longest_gap.max(dt);
+            }
+        }
+        self.previous = Some((t, value));
+    }
+
+    fn rate(&self) -> f64 {
+        match (self.first, self.last) {
+            (Some(a), Some(b)) if b > a => (self.count - 1) as f64 / b.seconds_since(a),
+            _ => 0.0,
+        }
+    }
+
+    fn series(&self, k: usize) -> Series<'_> {
+        Series::nth(
+            k,
+            &self.name,
+            self.bins
+                .iter()
+                .map(|(&s, &n)| (s as f64 + 0.5, n as f64))
+                .collect(),
+        )
+    }
+}
+
+pub fn run(args: &ReportArgs) -> Result<(), CliError> {
+    let params = args.robot.load()?;
+    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
+    let truth = match &args.truth {
+        Some(p) => {
+            let (t, warnings) = read_truth(p, &sel, unit)?;
+            crate::console::warnings(warnings)?;
+            Some(t)
+        }
+        None => None,
+    };
+    let imu_path = args
+        .imu
+        .as_deref()
+        .or(args.gyro.then_some(args.log[0].as_path()));
+    // Pass 1: timing and wheel speeds.
+    let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
+    crate::console::warnings(warnings)?;
+    let (origin, streams, speeds) = timing(&mut log, &params)?;
+    let mut streams = streams;
+    if let Some(path) = imu_path {
+        let (mut imu, _) = open_imu(path, &sel, unit)?;
+        let mut s = Stream::new("IMU");
+        while let Some(r) = imu.next_sample()? {
+            s.push(r.t, 0, origin);
+        }
+        streams.push(s);
+    }
+    // Pass 2: wheel odometry.
+    let config = OdometryConfig {
+        params: params.clone(),
+        method: duckiebot::PoseStep::Exact,
+        pairing: duckiebot::Pairing::Interpolate,
+        max_gap: 0.5,
+        noise: None,
+        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
+    };
+    let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
+    let mut wheels = Poses::default();
+    let summary = run_odometry(&mut log, &mut wheels, &config, truth.as_ref())?;
+    // Pass 3: gyro-aided.
+    let gyro = match imu_path {
+        Some(path) => {
+            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
+            let (mut imu, _) = open_imu(path, &sel, unit)?;
+            let mut poses = Poses::default();
+            let (s, g) = run_gyro_odometry(
+                &mut log,
+                &mut imu,
+                &mut poses,
+                &config,
+                duckiebot::Fusion::Ekf,
+                truth.as_ref(),
+            )?;
+            crate::console::warnings(g.warnings.clone())?;
+            Some((poses, s, g))
+        }
+        None => None,
+    };
+    let page = Page {
+        log: &args.log[0],
+        params: &params,
+        origin,
+        truth: truth.as_ref(),
+        wheels: (&wheels, &summary),
+        gyro: gyro.as_ref().map(|(p, s, g)| (p, s, g)),
+        streams: &streams,
+        speeds: &speeds,
+    };
+    let (html, pictures) = page
+        .render()
+        .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
+    duckiebot_io::output::prepare_dir(&args.out)?;
+    for (name, svg) in &pictures {
+        write_file(&args.out.join(name), svg.as_bytes())?;
+    }
+    let index = args.out.join("report.html");
+    write_file(&index, html.as_bytes())?;
+    errln!(
+        "wrote {} ({} kB) and {} pictures beside it",
+        index.display(),
+        html.len() / 1000,
+        pictures.len()
+    )
+}
+
+/// Wheel speeds (rad/s) over time, per wheel, thinned.
+type Speeds = [Thin<(f64, f64)>; 2];
+
+/// Pass 1: the streams' timing and each wheel's speed from its ticks.
+fn timing(
+    log: &mut impl EncoderSource,
+    params: &duckiebot::RobotParams,
+) -> Result<(Stamp, Vec<Stream>, Speeds), CliError> {
+    let alpha = std::f64::consts::TAU / f64::from(params.ticks_per_revolution);
+    let mut streams = vec![Stream::new("left encoder"), Stream::new("right encoder")];
+    let mut speeds: Speeds = Default::default();
+    let mut last: [Option<(Stamp, i64)>; 2] = [None, None];
+    let mut origin = None;
+    let paired = log.format() == duckiebot_io::LogFormat::Paired;
+    if paired {
+        streams = vec![Stream::new("encoders (paired)")];
+    }
+    let mut speed = |w: usize, t: Stamp, n: i64, origin: Stamp| {
+        if let Some((pt, pn)) = last[w] {
+            let dt = t.seconds_since(pt);
+            if dt > 0.0 {
+                speeds[w].push((t.seconds_since(origin), (n - pn) as f64 * alpha / dt));
+            }
+        }
+        last[w] = Some((t, n));
+    };
+    while let Some(row) = log.next_row()? {
+        let t = row.t();
+        let o = *origin.get_or_insert(t);
+        match row {
+            EncoderRow::Paired { left, right, .. } => {
+                streams[0].push(t, left.wrapping_add(right), o);
+                speed(0, t, left, o);
+                speed(1, t, right, o);
+            }
+            EncoderRow::Event { wheel, ticks, .. } => {
+                let w = usize::from(wheel == Wheel::Right);
+                streams[w].push(t, ticks, o);
+                speed(w, t, ticks, o);
+            }
+        }
+    }
+    let origin = origin.ok_or_else(|| {
+        CliError::input(anyhow::anyhow!(
+            "{}: no rows: the log has a header only",
+            log.file().display()
+        ))
+    })?;
+    Ok((origin, streams, speeds))
+}
+
+/// The pictures by file name, SVG text.
+type Pictures = Vec<(&'static str, String)>;
+
+/// What the page shows.
+struct Page<'a> {
+    log: &'a Path,
+    params: &'a duckiebot::RobotParams,
+    origin: Stamp,
+    truth: Option<&'a Truth>,
+    wheels: (&'a Poses, &'a OdometrySummary),
+    gyro: Option<(&'a Poses, &'a OdometrySummary, &'a GyroSummary)>,
+    streams: &'a [Stream],
+    speeds: &'a Speeds,
+}
+
+fn html_text(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+impl Page<'_> {
+    /// The methods drawn: label and poses.
+    fn methods(&self) -> Vec<(&'static str, &Poses)> {
+        let mut v = vec![("wheel odometry (exact)", self.wheels.0)];
+        if let Some((p, _, _)) = self.gyro {
+            v.push(("gyro-aided (ekf)", p));
+        }
+        v
+    }
+
+    /// The truth's pose at `t` in the frame the estimates start in (the
+    /// truth's pose at the log's first row), as the summary compares.
+    fn truth_at(&self, t: Stamp) -> Option<Pose2> {
+        let truth = self.truth?;
+        let origin = truth
+            .pose_at(self.origin)
+            .unwrap_or_else(|| truth.first_pose());
+        truth.pose_at(t).map(|p| origin.relative(&p))
+    }
+
+    fn secs(&self, t: Stamp) -> f64 {
+        t.seconds_since(self.origin)
+    }
+
+    /// The slip stretches, s from the log's start.
+    fn slips(&self) -> Vec<(f64, f64)> {
+        self.gyro.map_or(Vec::new(), |(_, _, g)| {
+            g.slips
+                .iter()
+                .map(|&(a, b, _)| (self.secs(a), self.secs(b).max(self.secs(a) + 0.05)))
+                .collect()
+        })
+    }
+
+    fn render(&self) -> Result<(String, Pictures), String> {
+        let mut pictures = Vec::new();
+        let methods = self.methods();
+        let slips = self.slips();
+        let shade = || {
+            Some(Shade {
+                label: "slip (gyro ≠ wheels)",
+                spans: &slips,
+            })
+        };
+        // Trajectory.
+        let mut paths = Vec::new();
+        if let Some(truth) = self.truth {
+            let mut thin = Thin::default();
+            for (k, t) in truth.stamps().iter().enumerate() {
+                if k % (truth.len() / MAX_POINTS).max(1) == 0
+                    && let Some(p) = self.truth_at(*t)
+                {
+                    thin.push((p.x, p.y));
+                }
+            }
+            paths.push(Series::truth("truth", thin.points));
+        }
+        for (k, (label, poses)) in methods.iter().enumerate() {
+            paths.push(Series::nth(
+                k,
+                label,
+                poses.rows.points.iter().map(|r| (r.1.x, r.1.y)).collect(),
+            ));
+        }
+        pictures.push((
+            "trajectory.svg",
+            trajectories(&format!("{}: trajectory", self.log.display()), &paths)?,
+        ));
+        // Heading over time.
+        let mut heading = Vec::new();
+        for (k, (label, poses)) in methods.iter().enumerate() {
+            heading.push(Series::nth(
+                k,
+                label,
+                poses
+                    .rows
+                    .points
+                    .iter()
+                    .map(|r| (self.secs(r.0), r.1.theta))
+                    .collect(),
+            ));
+        }
+        pictures.push((
+            "heading.svg",
+            time_plot("heading", "θ (rad)", &heading, shade(), false)?,
+        ));
+        // Errors against the truth.
+        if self.truth.is_some() {
+            let mut position = Vec::new();
+            let mut theta = Vec::new();
+            let has_heading = self.truth.is_some_and(Truth::has_heading);
+            for (k, (label, poses)) in methods.iter().enumerate() {
+                let mut p = Vec::new();
+                let mut h = Vec::new();
+                for r in &poses.rows.points {
+                    if let Some(q) = self.truth_at(r.0) {
+                        p.push((self.secs(r.0), 1e3 * r.1.distance(&q)));
+                        h.push((self.secs(r.0), duckiebot::wrap_angle(r.1.theta - q.theta)));
+                    }
+                }
+                position.push(Series::nth(k, label, p));
+                theta.push(Series::nth(k, label, h));
+            }
+            pictures.push((
+                "error.svg",
+                time_plot(
+                    "position error against the truth",
+                    "error (mm)",
+                    &position,
+                    shade(),
+                    true,
+                )?,
+            ));
+            if has_heading {
+                pictures.push((
+                    "heading_error.svg",
+                    time_plot(
+                        "heading error against the truth",
+                        "error (rad)",
+                        &theta,
+                        shade(),
+                        false,
+                    )?,
+                ));
+            }
+        }
+        // Wheel speeds.
+        let wheels = [
+            Series::nth(0, "left wheel", self.speeds[0].points.clone()),
+            Series::nth(1, "right wheel", self.speeds[1].points.clone()),
+        ];
+        pictures.push((
+            "wheels.svg",
+            time_plot(
+                "wheel speeds from the ticks",
+                "φ̇ (rad/s)",
+                &wheels,
+                shade(),
+                false,
+            )?,
+        ));
+        // Timing.
+        let rates: Vec<Series<'_>> = self
+            .streams
+            .iter()
+            .enumerate()
+            .map(|(k, s)| s.series(k))
+            .collect();
+        pictures.push((
+            "timing.svg",
+            time_plot(
+                "messages per second, each stream",
+                "rate (1/s)",
+                &rates,
+                shade(),
+                true,
+            )?,
+        ));
+        Ok((self.html(&pictures), pictures))
+    }
+
+    fn html(&self, pictures: &Pictures) -> String {
+        let svg = |name: &str| {
+            pictures
+                .iter()
+                .find(|p| p.0 == name)
+                .map_or(String::new(), |p| p.1.clone())
+        };
+        let mut h = String::from(
+            "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>duckiebot report</title><style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}td:first-child,th:first-child{text-align:left}svg{max-width:100%;height:auto}</style></head><body>",
+        );
+        h += &format!(
+            "<h1>duckiebot report: {}</h1>",
+            html_text(&self.log.display().to_string())
+        );
+        // Summary.
+        let (_, ws) = self.wheels;
+        h += "<h2 id=\"summary\">Summary</h2><table><tr><th>method</th><th>rows</th><th>duration (s)</th><th>distance (m)</th><th>final x (m)</th><th>final y (m)</th><th>final θ (rad)</th><th>final error (mm)</th><th>RMS error (mm)</th><th>max error (mm)</th></tr>";
+        let mut row = |label: &str, s: &OdometrySummary| {
+            let p = s.final_pose;
+            let e = s.error.map_or(
+                ["–".to_owned(), "–".to_owned(), "–".to_owned()],
+                |e| [e.final_error, e.rms_error, e.max_error].map(|v| format!("{:.1}", v * 1e3)),
+            );
+            h += &format!(
+                "<tr><td>{label}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                s.rows,
+                s.t_last.seconds_since(s.t_first),
+                s.distance,
+                p.x + 0.0,
+                p.y + 0.0,
+                p.theta + 0.0,
+                e[0],
+                e[1],
+                e[2]
+            );
+        };
+        row("wheel odometry (exact)", ws);
+        if let Some((_, gs, _)) = self.gyro {
+            row("gyro-aided (ekf)", gs);
+        }
+        h += "</table>";
+        let p = self.params;
+        h += &format!(
+            "<p>Robot: {} — R<sub>l</sub> {} m, R<sub>r</sub> {} m, baseline {} m, {} ticks per revolution.</p>",
+            html_text(&p.name),
+            p.wheel_radius_left,
+            p.wheel_radius_right,
+            p.baseline(),
+            p.ticks_per_revolution
+        );
+        h += "<h2 id=\"trajectory\">Trajectory</h2>";
+        h += &svg("trajectory.svg");
+        if self.truth.is_some() {
+            h += "<h2 id=\"errors\">Errors against the truth</h2>";
+            h += &svg("error.svg");
+            h += &svg("heading_error.svg");
+        }
+        h += "<h2 id=\"heading\">Heading</h2>";
+        h += &svg("heading.svg");
+        h += "<h2 id=\"wheels\">Wheel speeds</h2>";
+        h += &svg("wheels.svg");
+        h += "<h2 id=\"timing\">Message timing</h2><table><tr><th>stream</th><th>messages</th><th>rate (1/s)</th><th>gaps &gt; 0.25 s</th><th>longest gap (s)</th><th>duplicates</th><th>back-steps</th></tr>";
+        for s in self.streams {
+            h += &format!(
+                "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{:.3}</td><td>{}</td><td>{}</td></tr>",
+                html_text(&s.name),
+                s.count,
+                s.rate(),
+                s.gaps,
+                s.longest_gap,
+                s.duplicates,
+                s.back_steps
+            );
+        }
+        h += "</table>";
+        h += &svg("timing.svg");
+        if let Some((_, _, g)) = self.gyro {
+            h += &format!(
+                "<h2 id=\"slip\">Slip</h2><p>{} stretches where the gyro and the wheels disagree beyond their noise (shaded on every time plot); the gyro's bias at the end {:.5} ± {:.5} rad/s.</p><table><tr><th>from (s)</th><th>to (s)</th><th>turn the wheels missed (rad)</th></tr>",
+                g.slips.len() as u64 + g.more_slips,
+                g.bias.0,
+                g.bias.1
+            );
+            for &(a, b, turn) in g.slips.iter().take(200) {
+                h += &format!(
+                    "<tr><td>{:.3}</td><td>{:.3}</td><td>{:+.3}</td></tr>",
+                    self.secs(a),
+                    self.secs(b),
+                    turn
+                );
+            }
+            h += "</table>";
+        }
+        h += "</body></html>\n";
+        h
+    }
+}
