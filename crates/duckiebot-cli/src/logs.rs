@@ -54,6 +54,10 @@ pub enum LogsCommand {
     Info {
         /// A ROS 1 bag or an MCAP file.
         file: PathBuf,
+        /// Print one JSON object: `file`, `topics` [{name, type, count,
+        /// span (s), rate (1/s), max_gap (s)}].
+        #[arg(long)]
+        json: bool,
     },
     /// Write encoders.csv, commands.csv, truth.csv and imu.csv from a bag.
     Export {
@@ -75,7 +79,9 @@ impl LogsCommand {
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
         match self {
-            LogsCommand::Info { file } | LogsCommand::Export { file, .. } => vec![file.as_path()],
+            LogsCommand::Info { file, .. } | LogsCommand::Export { file, .. } => {
+                vec![file.as_path()]
+            }
         }
     }
 
@@ -93,8 +99,29 @@ impl LogsCommand {
 
 pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
     match cmd {
-        LogsCommand::Info { file } => {
+        LogsCommand::Info { file, json } => {
             let topics = info(file)?;
+            let span_rate = |t: &duckiebot_io::log::Topic| match t.span {
+                Some((a, b)) if b > a => {
+                    let span = b.seconds_since(a);
+                    (span, (t.count as f64 - 1.0) / span)
+                }
+                _ => (0.0, 0.0),
+            };
+            if *json {
+                let topics: Vec<serde_json::Value> = topics
+                    .iter()
+                    .map(|t| {
+                        let (span, rate) = span_rate(t);
+                        serde_json::json!({
+                            "name": t.name, "type": t.msg_type, "count": t.count,
+                            "span": span, "rate": rate, "max_gap": t.max_gap,
+                        })
+                    })
+                    .collect();
+                let v = serde_json::json!({ "file": file.display().to_string(), "topics": topics });
+                return outln!("{v}");
+            }
             outln!("{}: {} topics", file.display(), topics.len())?;
             outln!(
                 "{:<48} {:<38} {:>7} {:>9} {:>8} {:>9}",
@@ -106,13 +133,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 "max gap s"
             )?;
             for t in &topics {
-                let (span, rate) = match t.span {
-                    Some((a, b)) if b > a => {
-                        let span = b.seconds_since(a);
-                        (span, (t.count as f64 - 1.0) / span)
-                    }
-                    _ => (0.0, 0.0),
-                };
+                let (span, rate) = span_rate(t);
                 outln!(
                     "{:<48} {:<38} {:>7} {:>9.3} {:>8.2} {:>9.3}",
                     t.name,

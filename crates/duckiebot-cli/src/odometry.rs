@@ -2,7 +2,7 @@
 
 mod gyro;
 
-use crate::{CliError, RobotArgs, errln};
+use crate::{CliError, RobotArgs, errln, outln};
 use clap::Args;
 use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
 use duckiebot_io::log::{Tick, is_log};
@@ -66,8 +66,39 @@ pub struct OdometryArgs {
     /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
     #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
     max_wheel_speed: f64,
+    /// Also print the summary as one JSON object on standard output (the
+    /// poses then need --out): keys `log`, `rows`, `t_first`, `t_last`
+    /// (exact decimal seconds, as text), `duration` (s), `distance` (m),
+    /// `final_pose` {x, y, theta}, `error` {compared, final, rms, max} (m)
+    /// with --truth, `gyro` {fusion, imu_samples, bias, bias_stderr,
+    /// slips [{t0, t1, turn}], more_slips} with an IMU.
+    #[arg(long)]
+    json: bool,
     #[command(flatten)]
     robot: RobotArgs,
+}
+
+/// The summary of a run as `--json` prints it (see the flag).
+pub(crate) fn summary_json(log: &Path, s: &OdometrySummary) -> serde_json::Value {
+    let p = s.final_pose;
+    let mut v = serde_json::json!({
+        "log": log.display().to_string(),
+        "rows": s.rows,
+        "t_first": s.t_first.to_string(),
+        "t_last": s.t_last.to_string(),
+        "duration": s.t_last.seconds_since(s.t_first),
+        "distance": s.distance,
+        "final_pose": { "x": p.x + 0.0, "y": p.y + 0.0, "theta": p.theta + 0.0 },
+    });
+    if let Some(e) = s.error {
+        v["error"] = serde_json::json!({
+            "compared": e.compared,
+            "final": e.final_error,
+            "rms": e.rms_error,
+            "max": e.max_error,
+        });
+    }
+    v
 }
 
 fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
@@ -120,6 +151,16 @@ const MAX_GAP_LIMIT: f64 = 60.0;
 
 pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
+    if args.json
+        && args
+            .out
+            .as_deref()
+            .is_none_or(duckiebot_io::output::is_stdout)
+    {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--json prints the summary on standard output: give --out for the poses"
+        )));
+    }
     let noise = args.covariance.as_deref().map(parse_noise).transpose()?;
     if !(args.max_gap.is_finite() && (0.0..=MAX_GAP_LIMIT).contains(&args.max_gap)) {
         return Err(CliError::input(anyhow::anyhow!(
@@ -190,7 +231,11 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             }
         }
     };
-    report(name, &summary, truth.as_ref())
+    report(name, &summary, truth.as_ref())?;
+    if args.json {
+        outln!("{}", summary_json(name, &summary))?;
+    }
+    Ok(())
 }
 
 /// Runs the job into an MCAP file: poses as foxglove.PoseInFrame on

@@ -64,7 +64,22 @@ pub fn run(
     };
     crate::console::warnings(gyro.warnings.clone())?;
     super::report(&args.log[0], &summary, truth)?;
-    report(&gyro, fusion)
+    report(&gyro, fusion)?;
+    if args.json {
+        let mut v = super::summary_json(&args.log[0], &summary);
+        v["gyro"] = serde_json::json!({
+            "fusion": fusion.name(),
+            "imu_samples": gyro.imu_samples,
+            "bias": gyro.bias.0,
+            "bias_stderr": gyro.bias.1,
+            "slips": gyro.slips.iter().map(|(a, b, turn)| serde_json::json!({
+                "t0": a.to_string(), "t1": b.to_string(), "turn": turn
+            })).collect::<Vec<_>>(),
+            "more_slips": gyro.more_slips,
+        });
+        crate::outln!("{v}")?;
+    }
+    Ok(())
 }
 
 fn output_error(path: &Path, e: duckiebot_io::PipelineError) -> CliError {

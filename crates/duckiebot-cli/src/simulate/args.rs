@@ -15,6 +15,11 @@ use std::path::{Path, PathBuf};
 #[derive(Args)]
 #[command(group = clap::ArgGroup::new("drive").required(true))]
 pub struct SimulateArgs {
+    /// Also print the summary as one JSON object on standard output: keys
+    /// `model`, `integrator`, `steps`, `dt`, `duration` (s), `final_pose`
+    /// {x, y, theta}, `distance` (m), `files` (those written).
+    #[arg(long)]
+    pub(super) json: bool,
     /// The model simulated (MODEL.md §8.5).
     #[arg(long, default_value = "dynamic", value_parser = choice::<ModelKind>())]
     pub(super) model: ModelKind,

@@ -193,6 +193,26 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     };
     write_file(&svg_path, svg.as_bytes())?;
     let q = rec.end.pose;
+    if args.json {
+        let mut files: Vec<String> = args
+            .outputs()?
+            .iter()
+            .filter(|p| p.exists())
+            .map(|p| p.display().to_string())
+            .collect();
+        files.sort();
+        let v = serde_json::json!({
+            "model": args.model.name(),
+            "integrator": integrator.name(),
+            "steps": steps,
+            "dt": dt,
+            "duration": duration,
+            "final_pose": { "x": q.x + 0.0, "y": q.y + 0.0, "theta": q.theta + 0.0 },
+            "distance": rec.distance,
+            "files": files,
+        });
+        crate::outln!("{v}")?;
+    }
     errln!(
         "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m{}",
         args.model,

@@ -1578,3 +1578,96 @@ fn issue_12_report_for_any_log() {
     );
     assert!(html.contains("<td>left encoder</td><td>150</td><td>30.00</td>"));
 }
+
+/// Issue 12: `--json` summaries for odometry (with and without a gyro),
+/// `logs info` and `simulate`: one object each, parsed, with their keys;
+/// the numbers are the report's.
+#[test]
+fn issue_12_json_summaries() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "spin",
+            "--model",
+            "kinematic",
+            "--out",
+            "s",
+            "--json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "model",
+        "integrator",
+        "steps",
+        "dt",
+        "duration",
+        "final_pose",
+        "distance",
+        "files",
+    ] {
+        assert!(!v[k].is_null(), "simulate: no {k} in {v}");
+    }
+    assert_eq!(v["model"], "kinematic");
+    assert!(
+        (v["final_pose"]["theta"].as_f64().unwrap() - std::f64::consts::TAU).abs() < 0.02,
+        "{v}"
+    );
+    assert_eq!(v["files"].as_array().unwrap().len(), 4);
+    let o = duckiebot(
+        &[
+            "odometry",
+            "s/encoders.csv",
+            "--imu",
+            "s/imu.csv",
+            "--truth",
+            "s/truth.csv",
+            "--out",
+            "o.csv",
+            "--json",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "log",
+        "rows",
+        "t_first",
+        "t_last",
+        "duration",
+        "distance",
+        "final_pose",
+        "error",
+        "gyro",
+    ] {
+        assert!(!v[k].is_null(), "odometry: no {k} in {v}");
+    }
+    let rms = number_after(&text(&o.stderr), "RMS ");
+    assert!(
+        (v["error"]["rms"].as_f64().unwrap() * 1e3 - rms).abs() < 0.01,
+        "{v} vs {rms}"
+    );
+    assert_eq!(v["gyro"]["fusion"], "ekf");
+    let o = duckiebot(&["odometry", "s/encoders.csv", "--json"], d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("give --out for the poses"));
+    let bag = fixture("duckie.bag");
+    let o = duckiebot(&["logs", "info", bag.to_str().unwrap(), "--json"], d);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let topics = v["topics"].as_array().unwrap();
+    assert_eq!(topics.len(), 5);
+    let imu = topics
+        .iter()
+        .find(|t| t["type"] == "sensor_msgs/Imu")
+        .unwrap();
+    assert_eq!(
+        (imu["count"].as_u64(), imu["rate"].as_f64()),
+        (Some(500), Some(100.0))
+    );
+}
