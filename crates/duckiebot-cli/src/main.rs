@@ -38,14 +38,30 @@ struct Cli {
     command: Command,
 }
 
+/// Each subcommand's examples: they run as written after `duckiebot demo`
+/// (a test runs every one).
+const EXAMPLES_PARAMS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot params --robot DB18\n  $ duckiebot params > my-robot.toml && duckiebot params --robot my-robot.toml";
+const EXAMPLES_KINEMATICS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot kinematics inverse --v 0.3 --omega 1\n  $ duckiebot kinematics forward --left 0.5 --right 0.6 --json";
+const EXAMPLES_ODOMETRY: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot odometry duckiebot-demo/circle/encoders.csv --truth duckiebot-demo/circle/truth.csv --out poses.csv\n  $ duckiebot odometry duckiebot-demo/square/encoders.csv --imu duckiebot-demo/square/imu.csv --out fused.csv --json\n  $ duckiebot odometry duckiebot-demo/square/encoders.csv --method euler --covariance 1e-4,1e-4 --out euler.csv";
+const EXAMPLES_REPORT: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot report duckiebot-demo/square/encoders.csv --truth duckiebot-demo/square/truth.csv --imu duckiebot-demo/square/imu.csv --out square-report\n  $ duckiebot simulate --scenario figure-eight --out fig8.mcap && duckiebot report fig8.mcap --gyro --out fig8-report";
+const EXAMPLES_LOGS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs info circle.mcap\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs export circle.mcap --out circle-csv";
+const EXAMPLES_SIMULATE: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot simulate --scenario square-ccw --out sim\n  $ duckiebot simulate --scenario figure-eight --model kinematic --slip 0,0.05 --out slipping --json\n  $ duckiebot simulate --scenario circle --wheel-radius-left 0.0315 --out flawed.mcap";
+const EXAMPLES_DEMO: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot demo\n  $ duckiebot demo --out my-demo --robot DB18";
+const EXAMPLES_CALIBRATE: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot calibrate --out cal.toml least-squares --encoders duckiebot-demo/square/encoders.csv --truth duckiebot-demo/square/truth.csv --time-offset 0\n  $ duckiebot simulate --scenario spin --model kinematic --duration 12 --out spin && duckiebot calibrate gyro --encoders spin/encoders.csv --imu spin/imu.csv\n  $ duckiebot calibrate gain-trim --speed 0.3 --duration 5 --x 150cm --y -2cm --duckietown cal.yaml";
+const EXAMPLES_UMBMARK: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot umbmark --runs 1 --wheel-radius-left 0.0316 --out errors.csv && duckiebot calibrate umbmark --errors errors.csv --side 4";
+const EXAMPLES_BENCH: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot bench --samples 10000 --runs 1\n  $ duckiebot bench --samples 10000 --runs 1 --json";
+
 #[derive(Subcommand)]
 enum Command {
-    /// Print a robot's parameters as TOML (loadable by --robot).
+    /// Print a robot's parameters as TOML (loadable by --robot; reads a
+    /// preset, a TOML file or Duckietown's calibration YAML).
+    #[command(after_help = EXAMPLES_PARAMS)]
     Params {
         #[command(flatten)]
         robot: RobotArgs,
     },
     /// Wheel speeds and duty cycles <-> body twist, with the ICC.
+    #[command(after_help = EXAMPLES_KINEMATICS)]
     Kinematics {
         #[command(subcommand)]
         direction: kinematics::Direction,
@@ -57,30 +73,43 @@ enum Command {
     },
     /// Dead reckoning from a wheel-encoder log (CSV, ROS 1 bag or MCAP;
     /// gyro-aided with an IMU).
+    #[command(after_help = EXAMPLES_ODOMETRY)]
     Odometry(odometry::OdometryArgs),
-    /// One self-contained HTML page (and SVG pictures) for any log: the
-    /// trajectory over the truth, errors, heading, wheel speeds, message
-    /// timing, slip.
+    /// One self-contained HTML page (and SVG pictures) for any log (CSV,
+    /// bag or MCAP): the trajectory over the truth, errors, heading, wheel
+    /// speeds, message timing, slip.
+    #[command(after_help = EXAMPLES_REPORT)]
     Report(Box<logreport::ReportArgs>),
-    /// Read ROS 1 bags: list their topics, export the CSV files.
+    /// Read ROS 1 bags and MCAP files: list their topics, export the CSV
+    /// files (encoders, commands, truth, IMU).
+    #[command(after_help = EXAMPLES_LOGS)]
     Logs {
         #[command(subcommand)]
         command: logs::LogsCommand,
     },
-    /// Simulate a model of the robot driven by a scenario or a commands file.
+    /// Simulate a model of the robot driven by a scenario or a commands file
+    /// (CSV, bag or MCAP); writes truth, encoder and IMU logs (CSV or MCAP).
+    #[command(after_help = EXAMPLES_SIMULATE)]
     Simulate(Box<simulate::SimulateArgs>),
     /// Drive built-in paths, generate encoder events, compare every odometry
-    /// method with the truth, and write CSVs and pictures.
+    /// method with the truth, and write CSVs, pictures and a report (no
+    /// input).
+    #[command(after_help = EXAMPLES_DEMO)]
     Demo(demo::DemoArgs),
-    /// Calibrate the robot: least-squares, umbmark, two-step, gain-trim or motor.
+    /// Calibrate the robot: least-squares (encoders + truth), umbmark (return
+    /// errors), two-step, gain-trim, motor (a step log) or gyro (encoders +
+    /// IMU); logs as CSV, bag or MCAP.
+    #[command(after_help = EXAMPLES_CALIBRATE)]
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// The UMBmark squares in simulation, steered by the robot's own
     /// odometry: return errors for `calibrate umbmark`. `--robot` is what
     /// the odometry believes, the geometry flags the true robot; each left
     /// out takes `--robot`'s value, so with a calibrated `--robot` give all
     /// three again to drive the same true robot.
+    #[command(after_help = EXAMPLES_UMBMARK)]
     Umbmark(umbmark::UmbmarkArgs),
     /// Time the hot paths on this machine (ns per sample).
+    #[command(after_help = EXAMPLES_BENCH)]
     Bench(bench::BenchArgs),
 }
 

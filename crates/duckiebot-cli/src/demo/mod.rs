@@ -123,6 +123,21 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
             }
             Ok(())
         })?;
+        // The robot's IMU on the same run, for gyro-aided odometry.
+        let imu = duckiebot::GyroSim::new(&params.imu, 0.0, 1)
+            .record(path.duration(), |t| path.pose_at(t).theta);
+        write_csv(
+            &dir.join("imu.csv"),
+            duckiebot_io::imulog::IMU_HEADER,
+            |out| {
+                for s in &imu {
+                    out.stamp(Stamp::from_secs_f64(s.t).unwrap_or_default())
+                        .float(s.gyro_z);
+                    out.end()?;
+                }
+                Ok(())
+            },
+        )?;
         let mut plotted = Vec::new();
         for pairing in [Pairing::Interpolate, Pairing::Hold] {
             for method in POSE_STEPS {

@@ -1671,3 +1671,53 @@ fn issue_12_json_summaries() {
         (Some(500), Some(100.0))
     );
 }
+
+/// Issue 12: every subcommand's `--help` ends with examples, and every
+/// example runs as written on `duckiebot demo`'s outputs.
+#[test]
+fn issue_12_every_help_example_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(&["demo"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_duckiebot"));
+    let path = format!(
+        "{}:{}",
+        exe.parent().unwrap().display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let mut ran = 0;
+    for sub in [
+        "params",
+        "kinematics",
+        "odometry",
+        "report",
+        "logs",
+        "simulate",
+        "demo",
+        "calibrate",
+        "umbmark",
+        "bench",
+    ] {
+        let help = text(&duckiebot(&[sub, "--help"], d).stdout);
+        let examples: Vec<&str> = help
+            .lines()
+            .filter_map(|l| l.strip_prefix("  $ "))
+            .collect();
+        assert!(
+            !examples.is_empty(),
+            "{sub} --help has no examples:\n{help}"
+        );
+        for e in examples {
+            let o = std::process::Command::new("sh")
+                .args(["-c", e])
+                .current_dir(d)
+                .env("PATH", &path)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "`{e}` failed: {}", text(&o.stderr));
+            ran += 1;
+        }
+    }
+    assert!(ran >= 20, "{ran} examples");
+}
