@@ -51,6 +51,10 @@ const EXAMPLES_CALIBRATE: &str = "Examples (on `duckiebot demo`'s outputs):\n  $
 const EXAMPLES_UMBMARK: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot umbmark --runs 1 --wheel-radius-left 0.0316 --out errors.csv && duckiebot calibrate umbmark --errors errors.csv --side 4";
 const EXAMPLES_BENCH: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot bench --samples 10000 --runs 1\n  $ duckiebot bench --samples 10000 --runs 1 --json";
 
+const EXAMPLES_COMPLETIONS: &str = "Examples:\n  $ duckiebot completions bash > duckiebot.bash && . ./duckiebot.bash\n  $ duckiebot completions zsh > _duckiebot";
+const EXAMPLES_MAN: &str =
+    "Examples:\n  $ duckiebot man > duckiebot.1\n  $ duckiebot man | grep -c SUBCOMMAND";
+
 #[derive(Subcommand)]
 enum Command {
     /// Print a robot's parameters as TOML (loadable by --robot; reads a
@@ -108,6 +112,16 @@ enum Command {
     /// three again to drive the same true robot.
     #[command(after_help = EXAMPLES_UMBMARK)]
     Umbmark(umbmark::UmbmarkArgs),
+    /// Print a shell's completions for duckiebot (bash, zsh, fish, elvish,
+    /// powershell) on standard output.
+    #[command(after_help = EXAMPLES_COMPLETIONS)]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print duckiebot's man page (roff) on standard output.
+    #[command(after_help = EXAMPLES_MAN)]
+    Man,
     /// Time the hot paths on this machine (ns per sample).
     #[command(after_help = EXAMPLES_BENCH)]
     Bench(bench::BenchArgs),
@@ -249,7 +263,7 @@ fn plan(command: &Command) -> Result<(), CliError> {
         Command::Demo(a) => (a.inputs(), a.outputs()?),
         Command::Calibrate(a) => (a.inputs(), a.outputs()),
         Command::Umbmark(a) => (a.inputs(), a.outputs()),
-        Command::Bench(_) => (vec![], vec![]),
+        Command::Bench(_) | Command::Completions { .. } | Command::Man => (vec![], vec![]),
     };
     duckiebot_io::output::declare_inputs(inputs);
     duckiebot_io::output::check_stdout()?;
@@ -277,6 +291,20 @@ fn run(command: Command) -> Result<(), CliError> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Umbmark(args) => umbmark::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            let mut out = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "duckiebot", &mut out);
+            console::out(format_args!("{}", String::from_utf8_lossy(&out)))
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            let mut out = Vec::new();
+            clap_mangen::Man::new(Cli::command())
+                .render(&mut out)
+                .map_err(|e| CliError::failure(anyhow::anyhow!("the man page: {e}")))?;
+            console::out(format_args!("{}", String::from_utf8_lossy(&out)))
+        }
     }
 }
 
