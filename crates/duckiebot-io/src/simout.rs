@@ -234,6 +234,12 @@ pub struct RunRecord {
     /// The true path thinned to about 4000 points and its end, for a
     /// picture.
     pub path: Vec<(f64, f64)>,
+    /// At the same instants: time (s), forward speed (m/s), yaw rate
+    /// (rad/s) and heading (rad) of the truth.
+    pub motion: Vec<(f64, f64, f64, f64)>,
+    /// The odometry of the encoders' messages (for the robot `record` was
+    /// given), thinned alike: time, x, y.
+    pub odometry: Vec<(f64, f64, f64)>,
 }
 
 /// Why [`record`] stopped.
@@ -261,6 +267,7 @@ pub fn record(
     commands: impl FnMut(f64, &TruthSample) -> Option<duckiebot::Command>,
     outputs: &mut SimOutputs,
     gyro: &mut duckiebot::GyroSim,
+    believed: &duckiebot::RobotParams,
     origin: Stamp,
     truth_rate: f64,
     mut progress: impl FnMut(u64),
@@ -271,6 +278,11 @@ pub fn record(
     let mut rows = duckiebot::TruthRate::new(truth_rate);
     let (mut n, mut distance, mut last) = (0u64, 0.0, None::<TruthSample>);
     let mut path = Vec::new();
+    let mut motion = Vec::new();
+    let mut odometry = Vec::new();
+    let mut reckon = duckiebot::EventOdometry::for_robot(believed);
+    let (mut estimates, mut odometry_refused) = (0u64, false);
+    let every_event = (steps / 4000).max(1);
     let mut failed: Option<io::Error> = None;
     duckiebot::run(sim, bank, duration, dt, commands, |o| match o {
         Out::Truth(s) => {
@@ -284,6 +296,7 @@ pub fn record(
             }
             if n % every == 0 {
                 path.push((s.pose.x, s.pose.y));
+                motion.push((s.t, s.twist.v, s.twist.omega, s.pose.theta));
                 progress(n);
             }
             n += 1;
@@ -298,6 +311,17 @@ pub fn record(
             if let Err(e) = outputs.event(Stamp(origin.0.saturating_add(e.t_ns)), &e) {
                 failed.get_or_insert(e);
             }
+            // (A refused message — a counter the robot file cannot hold —
+            // ends the picture's odometry, not the run.)
+            if !odometry_refused {
+                odometry_refused = reckon.push(e.t(), e.wheel, e.count).is_err();
+                while let Some(est) = reckon.pop_ready() {
+                    if estimates % every_event == 0 {
+                        odometry.push((est.t, est.pose.x, est.pose.y));
+                    }
+                    estimates += 1;
+                }
+            }
         }
     })?;
     if let Some(e) = failed {
@@ -306,9 +330,15 @@ pub fn record(
     // `run` always gives the first sample.
     let end = last.unwrap_or_else(|| sim.sample());
     path.push((end.pose.x, end.pose.y));
+    reckon.finish();
+    while let Some(est) = reckon.pop_ready() {
+        odometry.push((est.t, est.pose.x, est.pose.y));
+    }
     Ok(RunRecord {
         end,
         distance,
         path,
+        motion,
+        odometry,
     })
 }

@@ -105,6 +105,14 @@ pub(super) fn bad(message: String) -> CliError {
 }
 
 /// The true robot: the chosen one with the flaws the flags give.
+impl SimulateArgs {
+    /// The robot the encoders' odometry is drawn for: the robot file's,
+    /// without the true geometry the flags give.
+    pub(super) fn believed(&self) -> Result<RobotParams, CliError> {
+        self.robot.load()
+    }
+}
+
 fn true_robot(args: &SimulateArgs) -> Result<RobotParams, CliError> {
     args.geometry.apply(args.robot.load()?)
 }
@@ -177,13 +185,25 @@ impl SimulateArgs {
     /// The files this writes.
     pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
         Ok(if self.is_mcap() {
-            vec![self.out.clone(), self.out.with_extension("svg")]
+            vec![
+                self.out.clone(),
+                self.out.with_extension("svg"),
+                self.out.with_extension("speed.svg"),
+                self.out.with_extension("heading.svg"),
+            ]
         } else {
             duckiebot_io::output::check_dir(&self.out)?;
-            ["truth.csv", "encoders.csv", "imu.csv", "trajectory.svg"]
-                .iter()
-                .map(|f| self.out.join(f))
-                .collect()
+            [
+                "truth.csv",
+                "encoders.csv",
+                "imu.csv",
+                "trajectory.svg",
+                "speed.svg",
+                "heading.svg",
+            ]
+            .iter()
+            .map(|f| self.out.join(f))
+            .collect()
         })
     }
 }

@@ -8,7 +8,7 @@
 
 mod args;
 
-use crate::plot::{Series, trajectories};
+use crate::plot::{Series, time_plot, trajectories};
 use crate::{CliError, errln, finite};
 use anyhow::anyhow;
 use args::{Setup, bad, check_size, check_step, io_failure};
@@ -141,6 +141,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         commands,
         &mut outputs,
         &mut duckiebot::GyroSim::new(&params.imu, 0.0, args.seed),
+        &args.believed()?,
         origin,
         args.truth_rate,
         |n| bar.set_position(n),
@@ -181,17 +182,62 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         }
     };
     outputs.commit()?;
+    let plotting = |e: String| CliError::failure(anyhow!("plotting: {e}"));
+    let odometry: Vec<(f64, f64)> = rec.odometry.iter().map(|p| (p.1, p.2)).collect();
     let svg = trajectories(
-        &format!("{what}: {} model, {} (truth)", args.model, params.name),
-        &[Series::truth("truth", rec.path)],
+        &format!("{what}: {} model, {}", args.model, params.name),
+        &[
+            Series::truth("truth", rec.path),
+            Series::nth(0, "odometry of its encoders", odometry),
+        ],
     )
-    .map_err(|e| CliError::failure(anyhow!("plotting: {e}")))?;
+    .map_err(plotting)?;
+    let pictures = |name: &str| {
+        if mcap {
+            args.out.with_extension(format!("{name}.svg"))
+        } else {
+            args.out.join(format!("{name}.svg"))
+        }
+    };
     let svg_path = if mcap {
         args.out.with_extension("svg")
     } else {
         args.out.join("trajectory.svg")
     };
     write_file(&svg_path, svg.as_bytes())?;
+    let speeds = time_plot(
+        "the truth's speed and yaw rate",
+        "v (m/s), ω (rad/s)",
+        &[
+            Series::nth(
+                0,
+                "v (m/s)",
+                rec.motion.iter().map(|m| (m.0, m.1)).collect(),
+            ),
+            Series::nth(
+                1,
+                "ω (rad/s)",
+                rec.motion.iter().map(|m| (m.0, m.2)).collect(),
+            ),
+        ],
+        None,
+        false,
+    )
+    .map_err(plotting)?;
+    write_file(&pictures("speed"), speeds.as_bytes())?;
+    let heading = time_plot(
+        "the truth's heading",
+        "θ (rad)",
+        &[Series::nth(
+            0,
+            "θ",
+            rec.motion.iter().map(|m| (m.0, m.3)).collect(),
+        )],
+        None,
+        false,
+    )
+    .map_err(plotting)?;
+    write_file(&pictures("heading"), heading.as_bytes())?;
     let q = rec.end.pose;
     if args.json {
         let mut files: Vec<String> = args
@@ -242,7 +288,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             "}".into()
         };
         errln!(
-            "wrote {}/{{truth.csv,encoders.csv,imu.csv,trajectory.svg{motor}",
+            "wrote {}/{{truth.csv,encoders.csv,imu.csv,trajectory.svg,speed.svg,heading.svg{motor}",
             args.out.display()
         )
     }

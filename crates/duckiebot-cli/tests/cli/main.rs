@@ -1618,7 +1618,7 @@ fn issue_12_json_summaries() {
         (v["final_pose"]["theta"].as_f64().unwrap() - std::f64::consts::TAU).abs() < 0.02,
         "{v}"
     );
-    assert_eq!(v["files"].as_array().unwrap().len(), 4);
+    assert_eq!(v["files"].as_array().unwrap().len(), 6);
     let o = duckiebot(
         &[
             "odometry",
@@ -1720,4 +1720,40 @@ fn issue_12_every_help_example_runs() {
         }
     }
     assert!(ran >= 20, "{ran} examples");
+}
+
+/// Issue 12: `simulate` draws the truth with the odometry of its own
+/// encoders over it (on a robot 1 % off in its left wheel, the odometry of
+/// the robot file drifts from the truth: both lines are there), and writes
+/// the speed and heading over time, each with labelled axes.
+#[test]
+fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "circle",
+            "--model",
+            "kinematic",
+            "--wheel-radius-left",
+            "0.0315",
+            "--out",
+            "s",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let traj = std::fs::read_to_string(d.join("s/trajectory.svg")).unwrap();
+    assert!(traj.contains("truth") && traj.contains("odometry of its encoders"));
+    for (name, labels) in [
+        ("speed", ["t (s)", "v (m/s), ω (rad/s)"]),
+        ("heading", ["t (s)", "θ (rad)"]),
+    ] {
+        let svg = std::fs::read_to_string(d.join(format!("s/{name}.svg"))).unwrap();
+        for l in labels {
+            assert!(svg.contains(l), "{name}: no {l}");
+        }
+    }
 }

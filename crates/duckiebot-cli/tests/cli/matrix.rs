@@ -301,7 +301,7 @@ const ROWS: &[Row] = &[
     row(&["logs", "export", "run.bag", "--out", "plain"], 2, "is a file, expected a folder", &[]),
     row(&["logs", "export", "run.bag", "--out", "-"], 2, "cannot hold several files", &[]),
     // simulate
-    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/imu.csv", "s/trajectory.svg"]),
+    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/imu.csv", "s/trajectory.svg", "s/speed.svg", "s/heading.svg"]),
     row(&["simulate", "--scenario", "circle", "--dt", "100", "--out", "s"], 2, "is longer than the run", &[]),
     row(&["simulate", "--scenario", "circle", "--dt", "1e-9", "--duration", "1e6", "--out", "s"], 2, "would take 1e15 steps", &[]),
     row(&["simulate", "--scenario", "circle", "--dt", "1e-300", "--out", "s"], 2, "steps (--duration / --dt)", &[]),
@@ -311,7 +311,7 @@ const ROWS: &[Row] = &[
     row(&["simulate", "--scenario", "circle", "--integrator", "dopri5", "--tolerance", "1e-300", "--out", "s"], 2, "--tolerance must lie in", &[]),
     row(&["simulate", "--scenario", "circle", "--out", "plain"], 2, "is a file, expected a folder", &[]),
     row(&["simulate", "--commands", "truth.csv", "--out", "."], 2, "truth.csv: is one of this run's inputs", &[]),
-    row(&["simulate", "--commands", "cmds.csv", "--model", "kinematic", "--out", "c"], 0, "wrote c/", &["c/truth.csv", "c/encoders.csv", "c/imu.csv", "c/trajectory.svg"]),
+    row(&["simulate", "--commands", "cmds.csv", "--model", "kinematic", "--out", "c"], 0, "wrote c/", &["c/truth.csv", "c/encoders.csv", "c/imu.csv", "c/trajectory.svg", "c/speed.svg", "c/heading.svg"]),
     row(&["simulate", "--commands", "ns.csv", "--out", "c"], 2, "unknown header", &[]),
     // calibrate
     row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "errors.csv"], 2, "errors.csv: is one of this run's inputs", &[]),
@@ -353,7 +353,7 @@ const ROWS: &[Row] = &[
     row(&["odometry", "run.bag", "--out", "o.MCAP"], 0, "300 rows", &["o.MCAP"]),
     row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "400"], 2, "looks like centimetres", &[]),
     row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.5", "--y", "3"], 2, "not a straight run", &[]),
-    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--max-output", "1EB", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/imu.csv", "s/trajectory.svg"]),
+    row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--max-output", "1EB", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/imu.csv", "s/trajectory.svg", "s/speed.svg", "s/heading.svg"]),
     // the rest
     row(&["params", "--robot", "huge-radius.toml"], 2, "wheel_radius_left must lie in", &[]),
     row(&["params", "--calibration", "cal.yaml"], 0, "name = \"DB21M\"", &[]),
