@@ -1,7 +1,7 @@
 //! `duckiebot calibrate METHOD …`: estimates, standard errors, residuals,
 //! and files the robot can load.
 
-use crate::{CliError, RobotArgs, finite, outln};
+use crate::{CliError, RobotArgs, finite};
 use clap::{Args, Subcommand};
 use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
@@ -394,7 +394,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
         crate::console::warnings(duckiebot_io::yaml::yaml_losses(&c.params))?;
     }
     if args.json {
-        outln!("{}", to_json(&c))
+        crate::console::json_out(to_json(&c))
     } else {
         report(&c, args)
     }

@@ -43,3 +43,30 @@ pub fn warnings(warnings: Vec<String>) -> Result<(), CliError> {
     }
     Ok(())
 }
+
+/// `v` with each float rounded to 12 significant digits: arithmetic's last
+/// bits (0.4099999999999999 for 0.41 through a product and a quotient) are
+/// not part of any quantity the tool reports; integers stay as they are.
+pub fn tidy_json(v: &mut serde_json::Value) {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(x) = n.as_f64()
+                && let Ok(r) = format!("{x:.11e}").parse::<f64>()
+                && let Some(m) = serde_json::Number::from_f64(r + 0.0)
+            {
+                *n = m;
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(tidy_json),
+        Value::Object(o) => o.values_mut().for_each(tidy_json),
+        _ => {}
+    }
+}
+
+/// Prints `v` as one line of JSON on standard output, tidied
+/// ([`tidy_json`]).
+pub fn json_out(mut v: serde_json::Value) -> Result<(), CliError> {
+    tidy_json(&mut v);
+    out(format_args!("{v}\n"))
+}

@@ -92,7 +92,7 @@ pub fn run(p: &RobotParams, direction: &Direction, json: bool) -> Result<(), Cli
             obj["v_requested"] = json!(r.v);
             obj["omega_requested"] = json!(r.omega);
         }
-        outln!("{obj}")?;
+        crate::console::json_out(obj)?;
     } else {
         if let Some(r) = requested {
             outln!(

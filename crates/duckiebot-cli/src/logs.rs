@@ -120,7 +120,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                     })
                     .collect();
                 let v = serde_json::json!({ "file": file.display().to_string(), "topics": topics });
-                return outln!("{v}");
+                return crate::console::json_out(v);
             }
             outln!("{}: {} topics", file.display(), topics.len())?;
             outln!(

@@ -2,7 +2,8 @@
 
 mod gyro;
 
-use crate::{CliError, RobotArgs, errln, outln};
+use crate::units::Fixed;
+use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
 use duckiebot_io::log::{Tick, is_log};
@@ -233,7 +234,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     };
     report(name, &summary, truth.as_ref())?;
     if args.json {
-        outln!("{}", summary_json(name, &summary))?;
+        crate::console::json_out(summary_json(name, &summary))?;
     }
     Ok(())
 }
@@ -307,14 +308,14 @@ pub(crate) fn report(
 ) -> Result<(), CliError> {
     let p = s.final_pose;
     errln!(
-        "{}: {} rows, {} s to {} s; final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m",
+        "{}: {} rows, {} s to {} s; final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m",
         log.display(),
         s.rows,
         s.t_first,
         s.t_last,
-        p.x,
-        p.y,
-        p.theta,
+        Fixed(p.x, 4),
+        Fixed(p.y, 4),
+        Fixed(p.theta, 4),
         s.distance
     )?;
     match (&s.error, truth) {

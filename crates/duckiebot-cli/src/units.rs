@@ -154,3 +154,34 @@ impl<T: Choice> clap::builder::TypedValueParser for ChoiceParser<T> {
         ))
     }
 }
+
+/// `v` with `decimals` decimals for people: a value that rounds to zero
+/// reads "0.0000", never "-0.0000".
+pub struct Fixed(pub f64, pub usize);
+
+impl std::fmt::Display for Fixed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = format!("{:.*}", self.1, self.0);
+        match s.strip_prefix('-') {
+            Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => f.write_str(rest),
+            _ => f.write_str(&s),
+        }
+    }
+}
+
+#[cfg(test)]
+mod issue_12_tests {
+    use super::Fixed;
+
+    /// Issue 12: numbers for people: no "-0.0000", and no arithmetic noise
+    /// in JSON (0.41 stays 0.41), integers untouched.
+    #[test]
+    fn issue_12_numbers_for_people() {
+        assert_eq!(Fixed(-0.00001, 4).to_string(), "0.0000");
+        assert_eq!(Fixed(-0.0001, 4).to_string(), "-0.0001");
+        assert_eq!(Fixed(-0.0, 2).to_string(), "0.00");
+        let mut v = serde_json::json!({"v": 0.4099999999999999, "n": 9007199254740993u64, "a": [0.8586000000000005, -1e-300]});
+        crate::console::tidy_json(&mut v);
+        assert_eq!(v.to_string(), r#"{"a":[0.8586,-1e-300],"n":9007199254740993,"v":0.41}"#);
+    }
+}

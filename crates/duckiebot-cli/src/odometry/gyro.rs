@@ -77,7 +77,7 @@ pub fn run(
             })).collect::<Vec<_>>(),
             "more_slips": gyro.more_slips,
         });
-        crate::outln!("{v}")?;
+        crate::console::json_out(v)?;
     }
     Ok(())
 }

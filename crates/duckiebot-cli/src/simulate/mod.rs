@@ -9,6 +9,7 @@
 mod args;
 
 use crate::plot::{Series, time_plot, trajectories};
+use crate::units::Fixed;
 use crate::{CliError, errln, finite};
 use anyhow::anyhow;
 use args::{Setup, bad, check_size, check_step, io_failure};
@@ -257,17 +258,17 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             "distance": rec.distance,
             "files": files,
         });
-        crate::outln!("{v}")?;
+        crate::console::json_out(v)?;
     }
     errln!(
-        "{} model, {}, {} steps of {} s: final pose x = {:.4} m, y = {:.4} m, theta = {:.4} rad; distance {:.3} m{}",
+        "{} model, {}, {} steps of {} s: final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m{}",
         args.model,
         integrator.name(),
         steps,
         dt,
-        q.x,
-        q.y,
-        q.theta,
+        Fixed(q.x, 4),
+        Fixed(q.y, 4),
+        Fixed(q.theta, 4),
         rec.distance,
         steering.unwrap_or("")
     )?;

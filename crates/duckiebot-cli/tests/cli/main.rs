@@ -1149,7 +1149,8 @@ fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
     assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
     let toml = std::fs::read_to_string(d.join("cal.toml")).unwrap();
     let offset = number_after(&toml.replace('\n', " "), "offset = ");
-    assert_abs_diff_eq!(offset, got("intercept"), epsilon = 1e-12);
+    // (JSON carries 12 significant digits.)
+    assert_abs_diff_eq!(offset, got("intercept"), epsilon = 1e-10);
 }
 
 /// Issue 10: the UMBmark procedure with the CLI alone. Squares steered by
