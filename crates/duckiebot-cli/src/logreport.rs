@@ -6,7 +6,7 @@
 //! odometry; gyro-aided odometry when an IMU is given. What is drawn is
 //! thinned to a few thousand points per line.
 
-use crate::plot::{Series, Shade, time_plot, trajectories};
+use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
@@ -427,9 +427,31 @@ impl Page<'_> {
                 poses.rows.points.iter().map(|r| (r.1.x, r.1.y)).collect(),
             ));
         }
+        // 2σ ellipses of the gyro-aided estimate's position, a dozen along it.
+        let rings = self.gyro.map(|(poses, _, _)| {
+            let rows = &poses.rows.points;
+            let step = (rows.len() / 12).max(1);
+            Rings {
+                label: "2σ ellipses (gyro-aided)",
+                color: crate::plot::PALETTE[1],
+                rings: rows
+                    .iter()
+                    .step_by(step)
+                    .filter_map(|r| r.2.map(|c| (r.1, c)))
+                    .map(|(p, c)| {
+                        let xy = [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]];
+                        ellipse(p.x, p.y, xy, 2.0)
+                    })
+                    .collect(),
+            }
+        });
         pictures.push((
             "trajectory.svg",
-            trajectories(&format!("{}: trajectory", self.log.display()), &paths)?,
+            trajectories_with(
+                &format!("{}: trajectory", self.log.display()),
+                &paths,
+                rings,
+            )?,
         ));
         // Heading over time.
         let mut heading = Vec::new();

@@ -93,6 +93,30 @@ pub fn tick_formatter(range: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
     }
 }
 
+/// Closed curves drawn thin (covariance ellipses), with one legend entry.
+pub struct Rings<'a> {
+    pub label: &'a str,
+    pub color: RGBColor,
+    pub rings: Vec<Vec<(f64, f64)>>,
+}
+
+/// The ellipse of `k`σ of a 2×2 covariance (m²) about (x, y): 48 points.
+pub fn ellipse(x: f64, y: f64, cov: [[f64; 2]; 2], k: f64) -> Vec<(f64, f64)> {
+    let (a, b, c) = (cov[0][0], cov[0][1], cov[1][1]);
+    let mean = 0.5 * (a + c);
+    let half = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = ((mean + half).max(0.0), (mean - half).max(0.0));
+    let angle = 0.5 * (2.0 * b).atan2(a - c);
+    let (s, co) = angle.sin_cos();
+    (0..=48)
+        .map(|i| {
+            let t = i as f64 / 48.0 * std::f64::consts::TAU;
+            let (u, v) = (k * l1.sqrt() * t.cos(), k * l2.sqrt() * t.sin());
+            (x + co * u - s * v, y + s * u + co * v)
+        })
+        .collect()
+}
+
 /// What frames the lines of a chart.
 struct Frame<'a> {
     title: &'a str,
@@ -104,6 +128,7 @@ struct Frame<'a> {
     /// Mark the start (circle) and end (cross) of every series.
     mark_ends: bool,
     shade: Option<Shade<'a>>,
+    rings: Option<Rings<'a>>,
 }
 
 /// Height of the legend strip for `n` entries, px (three to a row).
@@ -132,6 +157,7 @@ fn draw(
     root.fill(&WHITE)?;
     let entries = series.len()
         + usize::from(frame.shade.as_ref().is_some_and(|s| !s.spans.is_empty()))
+        + usize::from(frame.rings.as_ref().is_some_and(|r| !r.rings.is_empty()))
         + if frame.mark_ends { 2 } else { 0 };
     let (plot, legend) = root.split_vertically(frame.size.1 - legend_height(entries));
     let (x_fmt, y_fmt) = (tick_formatter(&frame.x), tick_formatter(&frame.y));
@@ -184,6 +210,14 @@ fn draw(
             chart.draw_series([Cross::new(end, 7, mark)])?;
         }
     }
+    if let Some(r) = &frame.rings {
+        for ring in &r.rings {
+            chart.draw_series(LineSeries::new(
+                ring.iter().copied(),
+                r.color.stroke_width(1),
+            ))?;
+        }
+    }
     // The legend, below the data: three entries to a row.
     let mut entries: Vec<(&str, Mark)> = series
         .iter()
@@ -191,6 +225,9 @@ fn draw(
         .collect();
     if let Some(shade) = frame.shade.as_ref().filter(|s| !s.spans.is_empty()) {
         entries.push((shade.label, Mark::Shade(shade_color)));
+    }
+    if let Some(r) = frame.rings.as_ref().filter(|r| !r.rings.is_empty()) {
+        entries.push((r.label, Mark::Line(r.color.stroke_width(1), Dash::Solid)));
     }
     if frame.mark_ends {
         entries.extend([("start", Mark::Start), ("end", Mark::End)]);
@@ -245,6 +282,15 @@ fn draw_mark(
 /// The paths of `series` (x, y in metres) on one chart, x and y on the
 /// same scale, start and end of each marked. Returns the SVG text.
 pub fn trajectories(title: &str, series: &[Series<'_>]) -> Result<String, String> {
+    trajectories_with(title, series, None)
+}
+
+/// [`trajectories`] with `rings` (covariance ellipses) drawn over them.
+pub fn trajectories_with(
+    title: &str,
+    series: &[Series<'_>],
+    rings: Option<Rings<'_>>,
+) -> Result<String, String> {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in series.iter().flat_map(|s| s.points.iter()) {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
@@ -257,13 +303,14 @@ pub fn trajectories(title: &str, series: &[Series<'_>]) -> Result<String, String
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let frame = Frame {
         title,
-        size: (720, 740 + legend_height(series.len() + 2)),
+        size: (720, 740 + legend_height(series.len() + 3)),
         x: (cx - half)..(cx + half),
         y: (cy - half)..(cy + half),
         x_desc: "x (m)",
         y_desc: "y (m)",
         mark_ends: true,
         shade: None,
+        rings,
     };
     line_chart(frame, series)
 }
@@ -313,6 +360,7 @@ pub fn time_plot(
         y_desc,
         mark_ends: false,
         shade,
+        rings: None,
     };
     line_chart(frame, series)
 }

@@ -182,6 +182,9 @@ mod issue_12_tests {
         assert_eq!(Fixed(-0.0, 2).to_string(), "0.00");
         let mut v = serde_json::json!({"v": 0.4099999999999999, "n": 9007199254740993u64, "a": [0.8586000000000005, -1e-300]});
         crate::console::tidy_json(&mut v);
-        assert_eq!(v.to_string(), r#"{"a":[0.8586,-1e-300],"n":9007199254740993,"v":0.41}"#);
+        assert_eq!(
+            v.to_string(),
+            r#"{"a":[0.8586,-1e-300],"n":9007199254740993,"v":0.41}"#
+        );
     }
 }
