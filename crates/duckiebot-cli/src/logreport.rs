@@ -7,6 +7,7 @@
 //! thinned to a few thousand points per line.
 
 use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
+use crate::report::{html_text, page_head};
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
@@ -356,13 +357,6 @@ struct Page<'a> {
     speeds: &'a Speeds,
 }
 
-fn html_text(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 impl Page<'_> {
     /// The methods drawn: label and poses.
     fn methods(&self) -> Vec<(&'static str, &Poses)> {
@@ -553,9 +547,7 @@ impl Page<'_> {
                 .find(|p| p.0 == name)
                 .map_or(String::new(), |p| p.1.clone())
         };
-        let mut h = String::from(
-            "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>duckiebot report</title><style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}td:first-child,th:first-child{text-align:left}svg{max-width:100%;height:auto}</style></head><body>",
-        );
+        let mut h = page_head("duckiebot report");
         h += &format!(
             "<h1>duckiebot report: {}</h1>",
             html_text(&self.log.display().to_string())

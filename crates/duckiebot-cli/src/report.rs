@@ -1,16 +1,41 @@
-//! The demo's HTML report: one self-contained page (inline SVG, no
-//! network).
+//! HTML pages: one self-contained page each (inline SVG, no network), the
+//! demo's and `report`'s, from the same pieces.
 
 use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, Param};
 
 /// `&`, `<`, `>` and `"` as HTML entities: a robot's name goes into the
 /// report as text.
-fn html_text(s: &str) -> String {
+pub(crate) fn html_text(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+/// A page's head and the opening of its body, titled `title`.
+pub(crate) fn page_head(title: &str) -> String {
+    format!(
+        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:4px 10px;text-align:right}}td:first-child,th:first-child{{text-align:left}}svg{{max-width:100%;height:auto}}</style></head><body>",
+        html_text(title)
+    )
+}
+
+/// A table: its header cells (HTML) and rows of cells (text, escaped).
+pub(crate) fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut h = String::from("<table><tr>");
+    for c in header {
+        h += &format!("<th>{c}</th>");
+    }
+    h += "</tr>";
+    for r in rows {
+        h += "<tr>";
+        for c in r {
+            h += &format!("<td>{}</td>", html_text(c));
+        }
+        h += "</tr>";
+    }
+    h + "</table>"
 }
 
 /// What the demo's calibration loop found, to show.
@@ -32,6 +57,11 @@ pub struct CalibrationPage<'a> {
     pub square_svg: &'a str,
     /// The dynamic model's first trajectory.
     pub chain_svg: &'a str,
+    /// The demo's table of every path, method and pairing: path, distance,
+    /// method, pairing, final, RMS and largest error.
+    pub methods: &'a [Vec<String>],
+    /// The dynamic model's runs: scenario, encoders, distance, errors.
+    pub dynamic: &'a [Vec<String>],
 }
 
 impl CalibrationPage<'_> {
@@ -45,9 +75,7 @@ impl CalibrationPage<'_> {
                 p.baseline()
             )
         };
-        let mut html = String::from(
-            "<!doctype html><html><head><meta charset=\"utf-8\"><title>duckiebot demo: calibration</title><style>body{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:right}td:first-child,th:first-child{text-align:left}svg{max-width:100%;height:auto}</style></head><body>",
-        );
+        let mut html = page_head("duckiebot demo");
         html += &format!(
             "<h1>duckiebot demo: calibration</h1><p>The simulated robot: {}. Its odometry believes the nominal {}.</p>",
             html_text(&self.truth.name),
@@ -82,7 +110,31 @@ impl CalibrationPage<'_> {
         }
         html += "</table>";
         html += self.square_svg;
-        html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth:</p>";
+        html += "<h2>Every odometry method on the built-in paths</h2><p>Encoders at 30 Hz per wheel, never together; each method with both pairings of the two wheels' events (MODEL.md §3, §4).</p>";
+        html += &table(
+            &[
+                "path",
+                "distance (m)",
+                "method",
+                "pairing",
+                "final (mm)",
+                "RMS (mm)",
+                "max (mm)",
+            ],
+            self.methods,
+        );
+        html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth. Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards; quadrature encoders see its direction.</p>";
+        html += &table(
+            &[
+                "scenario",
+                "encoders",
+                "distance (m)",
+                "final (mm)",
+                "RMS (mm)",
+                "max (mm)",
+            ],
+            self.dynamic,
+        );
         html += self.chain_svg;
         html += "</body></html>\n";
         html

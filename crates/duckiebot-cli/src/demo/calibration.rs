@@ -18,6 +18,8 @@ pub(super) fn run(
     believed: &RobotParams,
     out: &FsPath,
     chain_svg: &str,
+    methods: &[Vec<String>],
+    dynamic: &[Vec<String>],
 ) -> Result<std::path::PathBuf, CliError> {
     use duckiebot::calibration::{TruthTrack, WheelAngles, least_squares, umbmark};
     let fail = |what: &str, e: String| CliError::failure(anyhow::anyhow!("{what}: {e}"));
@@ -128,6 +130,8 @@ pub(super) fn run(
         odometry: &rows,
         square_svg: &svg,
         chain_svg,
+        methods,
+        dynamic,
     }
     .html();
     let file = out.join("report.html");

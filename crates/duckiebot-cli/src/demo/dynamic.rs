@@ -16,7 +16,12 @@ use std::path::Path as FsPath;
 /// The whole chain on the dynamic model: duty cycles → motor voltage →
 /// current → wheel torque → chassis → pose, the encoders it drives, and
 /// their odometry against the truth.
-pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliError> {
+/// The dynamic model's runs; their first picture and the table's rows.
+pub(super) fn chain(
+    params: &RobotParams,
+    out: &FsPath,
+) -> Result<(String, Vec<Vec<String>>), CliError> {
+    let mut rows = Vec::new();
     let mut first_svg = String::new();
     outln!()?;
     outln!(
@@ -69,6 +74,14 @@ pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliErr
             e.rms * 1e3,
             e.max * 1e3
         )?;
+        rows.push(vec![
+            scenario.name().to_string(),
+            encoders.to_string(),
+            format!("{:.2}", rec.distance()),
+            format!("{:.2}", e.final_error * 1e3),
+            format!("{:.2}", e.rms * 1e3),
+            format!("{:.2}", e.max * 1e3),
+        ]);
         let dir = out.join("dynamic").join(match direction {
             Direction::LastCommand => scenario.name().to_string(),
             Direction::Quadrature => format!("{}-quadrature", scenario.name()),
@@ -104,5 +117,5 @@ pub(super) fn chain(params: &RobotParams, out: &FsPath) -> Result<String, CliErr
     outln!(
         "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
     )?;
-    Ok(first_svg)
+    Ok((first_svg, rows))
 }

@@ -111,6 +111,7 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         "RMS mm",
         "max mm"
     )?;
+    let mut methods = Vec::new();
     for name in PATH_NAMES {
         let path = Path::builtin(&params, name).expect("built-in path");
         let events = encoder_events(&params, &path, &log);
@@ -143,16 +144,26 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
             for method in POSE_STEPS {
                 let est = reckon(&params, method, pairing, &events)?;
                 let e = track_error(&path, &est);
+                let row = vec![
+                    name.to_string(),
+                    format!("{:.2}", path.distance()),
+                    method.name().to_string(),
+                    pairing.name().to_string(),
+                    format!("{:.2}", e.final_error * 1e3),
+                    format!("{:.2}", e.rms * 1e3),
+                    format!("{:.2}", e.max * 1e3),
+                ];
                 outln!(
-                    "{:<13} {:>7.2} {:<18} {:<12} {:>10.2} {:>9.2} {:>9.2}",
-                    name,
-                    path.distance(),
-                    method.name(),
-                    pairing.name(),
-                    e.final_error * 1e3,
-                    e.rms * 1e3,
-                    e.max * 1e3
+                    "{:<13} {:>7} {:<18} {:<12} {:>10} {:>9} {:>9}",
+                    row[0],
+                    row[1],
+                    row[2],
+                    row[3],
+                    row[4],
+                    row[5],
+                    row[6]
                 )?;
+                methods.push(row);
                 if method == PoseStep::Exact {
                     let file = dir.join(format!("odometry-{}.csv", pairing.name()));
                     write_csv(&file, POSE_HEADER, |out| {
@@ -203,8 +214,8 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         let file = dir.join("error.svg");
         write_file(&file, svg.as_bytes())?;
     }
-    let chain_svg = dynamic::chain(&params, &args.out)?;
-    let report = calibration::run(&params, &args.out, &chain_svg)?;
+    let (chain_svg, dynamic) = dynamic::chain(&params, &args.out)?;
+    let report = calibration::run(&params, &args.out, &chain_svg, &methods, &dynamic)?;
     outln!()?;
     outln!(
         "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",

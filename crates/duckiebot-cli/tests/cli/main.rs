@@ -1758,3 +1758,29 @@ fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
         }
     }
 }
+
+/// Issue 12: the demo's report holds what the demo prints: the 24 rows of
+/// every path, method and pairing, and the dynamic model's runs with
+/// single-channel and quadrature encoders (the same page pieces as
+/// `report`).
+#[test]
+fn issue_12_the_demo_report_holds_what_the_demo_prints() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = demo(d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("demo/report.html")).unwrap();
+    let printed = text(&o.stdout);
+    let mut rows = 0;
+    for line in printed.lines() {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        if cells.len() == 7 && ["circle", "square", "figure-eight"].contains(&cells[0]) {
+            let row: String = cells.iter().map(|c| format!("<td>{c}</td>")).collect();
+            assert!(html.contains(&row), "the report lacks the row {line}");
+            rows += 1;
+        }
+    }
+    assert_eq!(rows, 24);
+    assert!(html.contains("<td>square-ccw</td><td>quadrature</td>"));
+    assert!(html.contains("<td>square-ccw</td><td>single-channel</td>"));
+}
