@@ -266,6 +266,21 @@ impl CalibrateArgs {
 
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let robot = args.robot.load()?;
+    // Long logs take a while to read and fit: a bar on a terminal.
+    let bar = crate::progress::stages(
+        crate::progress::total_size(&args.inputs()),
+        1,
+        "calibrating".into(),
+    );
+    bar.set_message("reading the logs and fitting");
+    let result = run_method(args, &robot);
+    bar.finish_and_clear();
+    let c = result?;
+    report_calibration(args, &robot, c)
+}
+
+fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, CliError> {
+    let robot = robot.clone();
     let failed = |e: duckiebot::calibration::CalibrationError| CliError::input(e);
     let c = match &args.method {
         Method::LeastSquares {
@@ -381,6 +396,16 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             gain_trim::calibrate(&robot, &run).map_err(failed)?
         }
     };
+    Ok(c)
+}
+
+/// Writes the files and the report of `c`.
+fn report_calibration(
+    args: &CalibrateArgs,
+    robot: &RobotParams,
+    c: Calibration,
+) -> Result<(), CliError> {
+    let robot = robot.clone();
     // Only what `--robot` and `--calibration` will load back is written.
     let toml = robot_toml(&c.params);
     let yaml = calibration_yaml(&c.duckietown_map());

@@ -220,6 +220,12 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         .imu
         .as_deref()
         .or(args.gyro.then_some(args.log[0].as_path()));
+    let bar = crate::progress::stages(
+        crate::progress::total_size(&args.inputs()),
+        if imu_path.is_some() { 4 } else { 3 },
+        format!("report on {}", args.log[0].display()),
+    );
+    bar.set_message("timing and wheel speeds");
     // Pass 1: timing and wheel speeds.
     let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
     crate::console::warnings(warnings)?;
@@ -233,6 +239,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         }
         streams.push(s);
     }
+    bar.inc(1);
+    bar.set_message("wheel odometry");
     // Pass 2: wheel odometry.
     let config = OdometryConfig {
         params: params.clone(),
@@ -245,6 +253,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
     let mut wheels = Poses::default();
     let summary = run_odometry(&mut log, &mut wheels, &config, truth.as_ref())?;
+    bar.inc(1);
+    bar.set_message("gyro-aided odometry");
     // Pass 3: gyro-aided.
     let gyro = match imu_path {
         Some(path) => {
@@ -264,6 +274,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         }
         None => None,
     };
+    bar.inc(1);
+    bar.set_message("pictures");
     let page = Page {
         log: &args.log[0],
         params: &params,
@@ -277,6 +289,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let (html, pictures) = page
         .render()
         .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
+    bar.finish_and_clear();
     duckiebot_io::output::prepare_dir(&args.out)?;
     for (name, svg) in &pictures {
         write_file(&args.out.join(name), svg.as_bytes())?;

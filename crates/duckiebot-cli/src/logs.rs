@@ -147,7 +147,16 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             Ok(())
         }
         LogsCommand::Export { file, out, topics } => {
-            let x = extract(file, &topics.selection())?;
+            let bar = crate::progress::stages(
+                crate::progress::total_size(&[file.as_path()]),
+                2,
+                format!("export of {}", file.display()),
+            );
+            bar.set_message("reading the log");
+            let x = extract(file, &topics.selection());
+            bar.inc(1);
+            bar.set_message("writing the CSV files");
+            let x = x?;
             crate::console::warnings(x.warnings.clone())?;
             duckiebot_io::output::prepare_dir(out)?;
             let mut notes = Vec::new();
@@ -203,6 +212,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 imu_header(&x.imu)
             };
             export("imu.csv", header, x.imu.len(), &|w| imu_rows(w, &x.imu))?;
+            bar.finish_and_clear();
             for note in &notes {
                 errln!("{note}")?;
             }

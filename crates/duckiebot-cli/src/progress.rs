@@ -39,3 +39,29 @@ pub fn steps(total: u64, message: String) -> ProgressBar {
     bar.set_message(message);
     bar
 }
+
+/// A bar over the `stages` of a job on inputs of `len` bytes in all (a
+/// report's passes, a calibration's reading and fitting): on a terminal,
+/// for large inputs only. Each stage sets its message and moves it on.
+pub fn stages(len: u64, stages: u64, message: String) -> ProgressBar {
+    if len < WORTH_A_BAR || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(stages), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("{prefix} [{bar:20}] {pos}/{len}: {msg} ({elapsed})")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(message);
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// The size of the files `paths` in all, bytes (0 for what cannot be read).
+pub fn total_size(paths: &[&std::path::Path]) -> u64 {
+    paths
+        .iter()
+        .map(|p| std::fs::metadata(p).map_or(0, |m| m.len()))
+        .sum()
+}
