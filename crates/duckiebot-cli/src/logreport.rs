@@ -12,7 +12,7 @@ use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
 use duckiebot_io::imulog::ImuSource;
-use duckiebot_io::logfile::{open_encoders, open_imu, read_truth};
+use duckiebot_io::logfile::{open_encoders, open_imu};
 use duckiebot_io::pipeline::{GyroSummary, PoseSink, run_gyro_odometry};
 use duckiebot_io::{
     EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
@@ -208,14 +208,7 @@ impl Stream {
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
-    let truth = match &args.truth {
-        Some(p) => {
-            let (t, warnings) = read_truth(p, &sel, unit)?;
-            crate::console::warnings(warnings)?;
-            Some(t)
-        }
-        None => None,
-    };
+    let truth = args.topics.truth(args.truth.as_deref())?;
     let imu_path = args
         .imu
         .as_deref()

@@ -36,6 +36,18 @@ pub struct TopicArgs {
 }
 
 impl TopicArgs {
+    /// The ground truth at `path`, if given (a CSV file, or a bag's or
+    /// MCAP file's pose topic), its warnings said.
+    pub fn truth(&self, path: Option<&Path>) -> Result<Option<duckiebot_io::Truth>, CliError> {
+        let Some(path) = path else {
+            return Ok(None);
+        };
+        let (t, warnings) =
+            duckiebot_io::logfile::read_truth(path, &self.selection(), self.time_unit)?;
+        crate::console::warnings(warnings)?;
+        Ok(Some(t))
+    }
+
     pub fn selection(&self) -> Selection {
         Selection {
             left: self.left_topic.clone(),

@@ -7,7 +7,7 @@ use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
 use duckiebot_io::log::{Tick, is_log};
-use duckiebot_io::logfile::{Encoders, open_encoders, read_truth};
+use duckiebot_io::logfile::{Encoders, open_encoders};
 use duckiebot_io::mcapout::McapPoses;
 use duckiebot_io::{
     EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output, OutputError, Truth,
@@ -178,14 +178,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         max_wheel_speed: crate::positive("max-wheel-speed", args.max_wheel_speed)?,
     };
     let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
-    let truth = match &args.truth {
-        Some(p) => {
-            let (t, warnings) = read_truth(p, &sel, unit)?;
-            crate::console::warnings(warnings)?;
-            Some(t)
-        }
-        None => None,
-    };
+    let truth = args.topics.truth(args.truth.as_deref())?;
     let name = &args.log[0];
     if let Some(imu) = args.imu.as_deref().or(args.gyro.then_some(name.as_path())) {
         if args.gyro && !is_log(name) {
