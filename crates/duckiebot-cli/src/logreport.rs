@@ -224,6 +224,21 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     crate::console::warnings(warnings)?;
     let (origin, streams, speeds) = timing(&mut log, &params)?;
     let mut streams = streams;
+    // A log's wheel commands, as the wheel speeds the duty mapping asks for.
+    let commands: Vec<(f64, duckiebot::WheelSpeeds)> = if duckiebot_io::log::is_log(&args.log[0]) {
+        duckiebot_io::log::extract(&args.log[0], &sel)?
+            .commands
+            .iter()
+            .map(|c| {
+                (
+                    c.t.seconds_since(origin),
+                    params.kinematics.wheel_speeds_from_duty(c.duty),
+                )
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     if let Some(path) = imu_path {
         let (mut imu, _) = open_imu(path, &sel, unit)?;
         let mut s = Stream::new("IMU");
@@ -278,6 +293,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         gyro: gyro.as_ref().map(|(p, s, g)| (p, s, g)),
         streams: &streams,
         speeds: &speeds,
+        commands: &commands,
     };
     let (html, pictures) = page
         .render()
@@ -361,6 +377,8 @@ struct Page<'a> {
     gyro: Option<(&'a Poses, &'a OdometrySummary, &'a GyroSummary)>,
     streams: &'a [Stream],
     speeds: &'a Speeds,
+    /// The log's commands as wheel speeds (rad/s), held until the next.
+    commands: &'a [(f64, duckiebot::WheelSpeeds)],
 }
 
 impl Page<'_> {
@@ -512,10 +530,26 @@ impl Page<'_> {
             }
         }
         // Wheel speeds.
-        let wheels = [
+        let mut wheels = vec![
             Series::nth(0, "left wheel", self.speeds[0].points.clone()),
             Series::nth(1, "right wheel", self.speeds[1].points.clone()),
         ];
+        if !self.commands.is_empty() {
+            // Held until the next: a step line.
+            let steps = |f: fn(&duckiebot::WheelSpeeds) -> f64| {
+                let mut v = Vec::with_capacity(2 * self.commands.len());
+                for pair in self.commands.windows(2) {
+                    let ((t0, w0), (t1, _)) = (pair[0], pair[1]);
+                    v.extend([(t0, f(&w0)), (t1, f(&w0))]);
+                }
+                if let Some(&(t, w)) = self.commands.last() {
+                    v.push((t, f(&w)));
+                }
+                v
+            };
+            wheels.push(Series::nth(2, "left command", steps(|w| w.left)));
+            wheels.push(Series::nth(3, "right command", steps(|w| w.right)));
+        }
         pictures.push((
             "wheels.svg",
             time_plot(

@@ -1578,6 +1578,9 @@ fn issue_12_report_for_any_log() {
         "IMU stream row missing"
     );
     assert!(html.contains("<td>left encoder</td><td>150</td><td>30.00</td>"));
+    // The bag's wheel commands beside the wheel speeds.
+    let wheels = std::fs::read_to_string(d.join("b/wheels.svg")).unwrap();
+    assert!(wheels.contains("left command") && wheels.contains("right command"));
 }
 
 /// Issue 12: `--json` summaries for odometry (with and without a gyro),
