@@ -249,6 +249,20 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     }
     bar.inc(1);
     bar.set_message("wheel odometry");
+    // The truth's clock against the encoders', as calibration finds it.
+    let offset = match &truth {
+        Some(t) => {
+            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
+            let (angles, first) = duckiebot_io::read_wheel_angles(&mut log, &params)?;
+            Some(duckiebot::calibration::least_squares::correlate_offset(
+                &angles,
+                &t.track(first),
+                &params,
+                duckiebot::calibration::least_squares::Options::default().max_offset,
+            ))
+        }
+        None => None,
+    };
     // Pass 2: wheel odometry.
     let config = OdometryConfig {
         params: params.clone(),
@@ -294,6 +308,9 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         streams: &streams,
         speeds: &speeds,
         commands: &commands,
+        offset: offset
+            .as_ref()
+            .map(|r| r.as_ref().map_err(|e| e.to_string()).copied()),
     };
     let (html, pictures) = page
         .render()
@@ -379,6 +396,8 @@ struct Page<'a> {
     speeds: &'a Speeds,
     /// The log's commands as wheel speeds (rad/s), held until the next.
     commands: &'a [(f64, duckiebot::WheelSpeeds)],
+    /// The truth's clock less the encoders', s, or why it was not found.
+    offset: Option<Result<f64, String>>,
 }
 
 impl Page<'_> {
@@ -653,6 +672,21 @@ impl Page<'_> {
             );
         }
         h += "</table>";
+        match &self.offset {
+            Some(Ok(o)) => {
+                h += &format!(
+                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; <code>calibrate least-squares</code> refines it). The errors above compare at equal stamps: give the truth on the encoders' clock to compare the motion itself.</p>",
+                    o + 0.0
+                )
+            }
+            Some(Err(e)) => {
+                h += &format!(
+                    "<p>The clock offset to the truth was not found: {}.</p>",
+                    html_text(e)
+                )
+            }
+            None => {}
+        }
         h += &svg("timing.svg");
         if let Some((_, _, g)) = self.gyro {
             h += &format!(

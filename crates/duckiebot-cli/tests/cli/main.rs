@@ -1558,6 +1558,20 @@ fn issue_12_report_for_any_log() {
         "RMS {rms} not in the summary"
     );
     assert!(html.contains("slip (gyro ≠ wheels)"));
+    assert!(html.contains("The truth's clock is 0.00 s ahead"));
+    // The same truth on a clock 0.9 s late: the report finds the offset.
+    let truth = std::fs::read_to_string(d.join("s/truth.csv")).unwrap();
+    let mut lines = truth.lines();
+    let mut late = format!("{}\n", lines.next().unwrap());
+    for l in lines {
+        let (t, rest) = l.split_once(',').unwrap();
+        late += &format!("{},{rest}\n", t.parse::<f64>().unwrap() + 0.9);
+    }
+    std::fs::write(d.join("late.csv"), late).unwrap();
+    let o = duckiebot(&["report", "s/encoders.csv", "--truth", "late.csv", "--out", "r2"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("r2/report.html")).unwrap();
+    assert!(html.contains("The truth's clock is 0.90 s ahead"), "offset not found");
     let bag = fixture("duckie.bag");
     let o = duckiebot(
         &[

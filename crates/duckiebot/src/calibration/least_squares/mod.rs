@@ -109,9 +109,11 @@ const CHAIN: f64 = 10.0;
 /// the marker offset (m).
 const PRIOR: (f64, f64, f64) = (0.05, 0.03, 0.1);
 
-/// Clock offset by cross-correlation of the speeds (20 ms grid over
-/// ±`max`): the start of the fit, which refines it.
-fn correlate_offset(
+/// The truth's clock less the encoders' (s), by cross-correlation of the
+/// wheels' rim speed with the tracked point's speed on a 20 ms grid over
+/// ±`max` s: the start of the fit, which refines it; alone, what a report
+/// says of two logs' clocks (to the grid's 20 ms).
+pub fn correlate_offset(
     angles: &WheelAngles,
     truth: &TruthTrack,
     params: &RobotParams,
