@@ -7,7 +7,7 @@
 //! thinned to a few thousand points per line.
 
 use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
-use crate::report::{html_text, page_head};
+use crate::report::{html_text, page_head, table};
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
@@ -37,6 +37,11 @@ pub struct ReportArgs {
     /// The IMU topic of LOG itself (a bag or MCAP file).
     #[arg(long, conflicts_with = "imu")]
     gyro: bool,
+    /// Calibrate the wheels against the truth (least squares, MODEL.md
+    /// §9.2) and show the estimates with their uncertainty, and the
+    /// odometry before and after.
+    #[arg(long, requires = "truth")]
+    calibrate: bool,
     /// Folder for report.html and its pictures.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -250,18 +255,24 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     bar.inc(1);
     bar.set_message("wheel odometry");
     // The truth's clock against the encoders', as calibration finds it.
-    let offset = match &truth {
+    use duckiebot::calibration::least_squares;
+    let (offset, calibration) = match &truth {
         Some(t) => {
             let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
             let (angles, first) = duckiebot_io::read_wheel_angles(&mut log, &params)?;
-            Some(duckiebot::calibration::least_squares::correlate_offset(
-                &angles,
-                &t.track(first),
-                &params,
-                duckiebot::calibration::least_squares::Options::default().max_offset,
-            ))
+            let track = t.track(first);
+            let opt = least_squares::Options::default();
+            let offset = least_squares::correlate_offset(&angles, &track, &params, opt.max_offset);
+            let calibration = args
+                .calibrate
+                .then(|| {
+                    least_squares::calibrate(&params, &angles, &track, &opt)
+                        .map_err(CliError::input)
+                })
+                .transpose()?;
+            (Some(offset), calibration)
         }
-        None => None,
+        None => (None, None),
     };
     // Pass 2: wheel odometry.
     let config = OdometryConfig {
@@ -277,6 +288,20 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let summary = run_odometry(&mut log, &mut wheels, &config, truth.as_ref())?;
     bar.inc(1);
     bar.set_message("gyro-aided odometry");
+    // With the calibrated robot.
+    let calibrated = match &calibration {
+        Some(c) => {
+            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
+            let mut poses = Poses::default();
+            let config = OdometryConfig {
+                params: c.params.clone(),
+                ..config.clone()
+            };
+            let s = run_odometry(&mut log, &mut poses, &config, truth.as_ref())?;
+            Some((poses, s))
+        }
+        None => None,
+    };
     // Pass 3: gyro-aided.
     let gyro = match imu_path {
         Some(path) => {
@@ -311,6 +336,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         offset: offset
             .as_ref()
             .map(|r| r.as_ref().map_err(|e| e.to_string()).copied()),
+        calibration: calibration.as_ref().zip(calibrated.as_ref()),
     };
     let (html, pictures) = page
         .render()
@@ -398,12 +424,20 @@ struct Page<'a> {
     commands: &'a [(f64, duckiebot::WheelSpeeds)],
     /// The truth's clock less the encoders', s, or why it was not found.
     offset: Option<Result<f64, String>>,
+    /// With --calibrate: the calibration and the odometry of its robot.
+    calibration: Option<(
+        &'a duckiebot::calibration::Calibration,
+        &'a (Poses, OdometrySummary),
+    )>,
 }
 
 impl Page<'_> {
     /// The methods drawn: label and poses.
     fn methods(&self) -> Vec<(&'static str, &Poses)> {
         let mut v = vec![("wheel odometry (exact)", self.wheels.0)];
+        if let Some((_, (p, _))) = self.calibration {
+            v.push(("wheel odometry, calibrated", p));
+        }
         if let Some((p, _, _)) = self.gyro {
             v.push(("gyro-aided (ekf)", p));
         }
@@ -634,6 +668,9 @@ impl Page<'_> {
             );
         };
         row("wheel odometry (exact)", ws);
+        if let Some((_, (_, cs))) = self.calibration {
+            row("wheel odometry, calibrated", cs);
+        }
         if let Some((_, gs, _)) = self.gyro {
             row("gyro-aided (ekf)", gs);
         }
@@ -647,6 +684,35 @@ impl Page<'_> {
             p.baseline(),
             p.ticks_per_revolution
         );
+        if let Some((c, _)) = self.calibration {
+            h += "<h2 id=\"calibration\">Calibration</h2><p>Least squares against the truth (MODEL.md §9.2); the robot before is the one given, after is the calibrated one (its odometry is in the summary and the pictures).</p>";
+            let before = |k: duckiebot::calibration::Param| match k {
+                duckiebot::calibration::Param::WheelRadiusLeft => Some(p.wheel_radius_left),
+                duckiebot::calibration::Param::WheelRadiusRight => Some(p.wheel_radius_right),
+                duckiebot::calibration::Param::Baseline => Some(p.baseline()),
+                duckiebot::calibration::Param::WheelRatio => {
+                    Some(p.wheel_radius_right / p.wheel_radius_left)
+                }
+                _ => None,
+            };
+            let rows: Vec<Vec<String>> = c
+                .estimates
+                .iter()
+                .map(|e| {
+                    vec![
+                        e.key().to_string(),
+                        before(e.param).map_or("–".into(), |b| format!("{b:.6}")),
+                        format!("{:.6}", e.value),
+                        e.stderr.map_or("–".into(), |s| format!("{s:.2e}")),
+                        e.unit.to_string(),
+                    ]
+                })
+                .collect();
+            h += &table(&["parameter", "before", "after", "± (1σ)", "unit"], &rows);
+            for n in &c.notes {
+                h += &format!("<p>{}</p>", html_text(n));
+            }
+        }
         h += "<h2 id=\"trajectory\">Trajectory</h2>";
         h += &svg("trajectory.svg");
         if self.truth.is_some() {

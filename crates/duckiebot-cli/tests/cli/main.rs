@@ -1568,10 +1568,23 @@ fn issue_12_report_for_any_log() {
         late += &format!("{},{rest}\n", t.parse::<f64>().unwrap() + 0.9);
     }
     std::fs::write(d.join("late.csv"), late).unwrap();
-    let o = duckiebot(&["report", "s/encoders.csv", "--truth", "late.csv", "--out", "r2"], d);
+    let o = duckiebot(
+        &[
+            "report",
+            "s/encoders.csv",
+            "--truth",
+            "late.csv",
+            "--out",
+            "r2",
+        ],
+        d,
+    );
     assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("r2/report.html")).unwrap();
-    assert!(html.contains("The truth's clock is 0.90 s ahead"), "offset not found");
+    assert!(
+        html.contains("The truth's clock is 0.90 s ahead"),
+        "offset not found"
+    );
     let bag = fixture("duckie.bag");
     let o = duckiebot(
         &[
@@ -1800,4 +1813,68 @@ fn issue_12_the_demo_report_holds_what_the_demo_prints() {
     assert_eq!(rows, 24);
     assert!(html.contains("<td>square-ccw</td><td>quadrature</td>"));
     assert!(html.contains("<td>square-ccw</td><td>single-channel</td>"));
+}
+
+/// Issue 12: `report --calibrate` on a robot whose left wheel is 0.0315 m
+/// and baseline 0.103 m (quadrature encoders): the calibration section
+/// gives the left radius within 0.5 % and the baseline within 1 %, and the
+/// calibrated odometry's RMS error in the summary is a fifth of the
+/// nominal robot's or less.
+#[test]
+fn issue_12_report_calibrates_and_compares() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "square-ccw",
+            "--quadrature",
+            "--wheel-radius-left",
+            "0.0315",
+            "--baseline",
+            "0.103",
+            "--out",
+            "s",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = duckiebot(
+        &[
+            "report",
+            "s/encoders.csv",
+            "--truth",
+            "s/truth.csv",
+            "--calibrate",
+            "--out",
+            "r",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    assert!(html.contains("<h2 id=\"calibration\">"));
+    let cell_after = |key: &str, nth: usize| -> f64 {
+        let row = html.split(&format!("<td>{key}</td>")).nth(1).unwrap();
+        row.split("<td>")
+            .nth(nth)
+            .unwrap()
+            .split("</td>")
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!((cell_after("wheel_radius_left", 2) / 0.0315 - 1.0).abs() < 5e-3);
+    assert!((cell_after("baseline", 2) / 0.103 - 1.0).abs() < 1e-2);
+    let rms = |label: &str| cell_after(label, 9);
+    let (before, after) = (
+        rms("wheel odometry (exact)"),
+        rms("wheel odometry, calibrated"),
+    );
+    assert!(
+        after < before / 5.0,
+        "RMS {after} mm calibrated vs {before} mm"
+    );
 }
