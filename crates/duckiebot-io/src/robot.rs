@@ -42,7 +42,26 @@ pub fn parse_robot(text: &str, file: &Path) -> Result<RobotParams, InputError> {
     Ok(p)
 }
 
-/// The TOML text for `params`, loadable by [`load_robot`].
+/// The TOML text for `params`, loadable by [`load_robot`]. Numbers carry 12
+/// significant digits: a value from a closed form or a fit is known far less
+/// well, and its last bits (0.0000011789999869566077 for 1.179·10⁻⁶) are
+/// arithmetic, not the robot.
 pub fn robot_toml(params: &RobotParams) -> String {
-    toml::to_string(params).expect("robot parameters serialise")
+    let mut v = toml::Value::try_from(params).expect("robot parameters serialise");
+    tidy(&mut v);
+    toml::to_string(&v).expect("robot parameters serialise")
+}
+
+/// Every float of `v` to 12 significant digits.
+fn tidy(v: &mut toml::Value) {
+    match v {
+        toml::Value::Float(x) => {
+            if let Ok(r) = format!("{:.11e}", *x).parse::<f64>() {
+                *x = r + 0.0;
+            }
+        }
+        toml::Value::Table(t) => t.iter_mut().for_each(|(_, v)| tidy(v)),
+        toml::Value::Array(a) => a.iter_mut().for_each(tidy),
+        _ => {}
+    }
 }

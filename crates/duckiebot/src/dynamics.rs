@@ -127,8 +127,11 @@ impl Physics {
             n * n * j_m + chassis.wheel_inertia + chassis.mass * wheel_radius * wheel_radius / 2.0;
         let d = j_w / (n * n * DB21M_TIME_CONSTANT);
         let phi_dot = DB21M_FULL_DUTY_SPEED / wheel_radius;
-        let k = phi_dot * n * r_a * d / driver.supply_voltage;
-        let b = d - k * k / r_a;
+        // Estimates from targets known to two or three digits: kept to six,
+        // so that a robot file does not carry arithmetic's last bits.
+        let six = |x: f64| format!("{x:.5e}").parse::<f64>().unwrap_or(x);
+        let k = six(phi_dot * n * r_a * d / driver.supply_voltage);
+        let b = six(d - k * k / r_a);
         Self {
             chassis,
             motor: DcMotor {

@@ -1552,9 +1552,12 @@ fn issue_12_report_for_any_log() {
         ],
         d,
     );
+    // (The report says it to 0.1 mm, the command to 0.01 mm.)
     let rms = number_after(&text(&plain.stderr), "RMS ");
     assert!(
-        html.contains(&format!("<td>{rms:.1}</td>")),
+        [rms - 0.05, rms, rms + 0.05]
+            .iter()
+            .any(|v| html.contains(&format!("<td>{v:.1}</td>"))),
         "RMS {rms} not in the summary"
     );
     assert!(html.contains("slip (gyro ≠ wheels)"));
@@ -1877,4 +1880,63 @@ fn issue_12_report_calibrates_and_compares() {
         after < before / 5.0,
         "RMS {after} mm calibrated vs {before} mm"
     );
+}
+
+/// Issue 12: a TOML the tool writes carries no arithmetic noise: every
+/// number has at most 12 significant digits (the DB21M's estimated motor
+/// constants 6), in the preset and in a calibration's output.
+#[test]
+fn issue_12_toml_numbers_for_people() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = duckiebot(
+        &[
+            "simulate",
+            "--scenario",
+            "square-ccw",
+            "--quadrature",
+            "--wheel-radius-left",
+            "0.0315",
+            "--out",
+            "s",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = duckiebot(
+        &[
+            "calibrate",
+            "--out",
+            "cal.toml",
+            "least-squares",
+            "--encoders",
+            "s/encoders.csv",
+            "--truth",
+            "s/truth.csv",
+            "--time-offset",
+            "0",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let preset = text(&duckiebot(&["params"], d).stdout);
+    assert!(preset.contains("friction = 0.000001179\n"), "{preset}");
+    for toml in [preset, std::fs::read_to_string(d.join("cal.toml")).unwrap()] {
+        for line in toml.lines() {
+            let Some((_, v)) = line.split_once(" = ") else {
+                continue;
+            };
+            if v.parse::<f64>().is_err() {
+                continue;
+            }
+            let digits = v
+                .trim_start_matches('-')
+                .split('e')
+                .next()
+                .unwrap()
+                .replace('.', "");
+            let significant = digits.trim_start_matches('0').trim_end_matches('0').len();
+            assert!(significant <= 12, "{line}");
+        }
+    }
 }
