@@ -211,6 +211,20 @@ impl Stream {
 }
 
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
+    // The log (and the IMU) are read in several passes: a pipe gives one.
+    for path in args
+        .log
+        .iter()
+        .map(PathBuf::as_path)
+        .chain(args.imu.as_deref())
+    {
+        if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) && path.exists() {
+            return Err(CliError::input(anyhow::anyhow!(
+                "{}: report reads its logs several times, and this is not a regular file (a pipe or a device): save it to a file first",
+                path.display()
+            )));
+        }
+    }
     let params = args.robot.load()?;
     let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
     let truth = args.topics.truth(args.truth.as_deref())?;

@@ -119,9 +119,14 @@ enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
-    /// Print duckiebot's man page (roff) on standard output.
+    /// Print duckiebot's man page (roff) on standard output, or a
+    /// subcommand's.
     #[command(after_help = EXAMPLES_MAN)]
-    Man,
+    Man {
+        /// The subcommand (`report`, `calibrate`, …); none for the whole
+        /// tool.
+        subcommand: Option<String>,
+    },
     /// Time the hot paths on this machine (ns per sample).
     #[command(after_help = EXAMPLES_BENCH)]
     Bench(bench::BenchArgs),
@@ -263,7 +268,7 @@ fn plan(command: &Command) -> Result<(), CliError> {
         Command::Demo(a) => (a.inputs(), a.outputs()?),
         Command::Calibrate(a) => (a.inputs(), a.outputs()),
         Command::Umbmark(a) => (a.inputs(), a.outputs()),
-        Command::Bench(_) | Command::Completions { .. } | Command::Man => (vec![], vec![]),
+        Command::Bench(_) | Command::Completions { .. } | Command::Man { .. } => (vec![], vec![]),
     };
     duckiebot_io::output::declare_inputs(inputs);
     duckiebot_io::output::check_stdout()?;
@@ -297,10 +302,29 @@ fn run(command: Command) -> Result<(), CliError> {
             clap_complete::generate(shell, &mut Cli::command(), "duckiebot", &mut out);
             console::out(format_args!("{}", String::from_utf8_lossy(&out)))
         }
-        Command::Man => {
+        Command::Man { subcommand } => {
             use clap::CommandFactory;
+            let top = Cli::command();
+            let page = match &subcommand {
+                None => top,
+                Some(name) => {
+                    let Some(sub) = top.find_subcommand(name).cloned() else {
+                        let names: Vec<String> = top
+                            .get_subcommands()
+                            .map(|c| c.get_name().to_owned())
+                            .collect();
+                        return Err(CliError::input(anyhow::anyhow!(
+                            "no subcommand '{name}': one of {}",
+                            names.join(", ")
+                        )));
+                    };
+                    // (A name for the page's title, once per run.)
+                    let title: &'static str = format!("duckiebot-{name}").leak();
+                    sub.name(title)
+                }
+            };
             let mut out = Vec::new();
-            clap_mangen::Man::new(Cli::command())
+            clap_mangen::Man::new(page)
                 .render(&mut out)
                 .map_err(|e| CliError::failure(anyhow::anyhow!("the man page: {e}")))?;
             console::out(format_args!("{}", String::from_utf8_lossy(&out)))

@@ -136,7 +136,19 @@ fn legend_height(n: usize) -> u32 {
     (n.div_ceil(3) as u32) * 24 + 12
 }
 
+/// Text for an SVG: XML forbids control characters, so each becomes U+FFFD.
+fn svg_text(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() { '\u{fffd}' } else { c })
+        .collect()
+}
+
 fn line_chart(frame: Frame<'_>, series: &[Series<'_>]) -> Result<String, String> {
+    let title = svg_text(frame.title);
+    let frame = Frame {
+        title: &title,
+        ..frame
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, frame.size).into_drawing_area();

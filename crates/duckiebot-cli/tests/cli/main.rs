@@ -1940,3 +1940,80 @@ fn issue_12_toml_numbers_for_people() {
         }
     }
 }
+
+/// Issue 12 (found by an adversarial tester): a log of a huge time span
+/// with a truth gives a report at once (the clock offset's search refused
+/// by its size, not an allocation of 400 GB); a log through a pipe is
+/// refused (the report reads it several times); a file name with a control
+/// character leaves the pictures valid XML; each subcommand has its man
+/// page.
+#[test]
+fn issue_12_report_on_what_users_bring() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("huge.csv"),
+        "t,left,right\n0,0,0\n0.01,1,1\n0.02,2,2\n1000000000,10,10\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("truth.csv"),
+        "t,x,y\n0,0,0\n0.01,0.001,0\n0.02,0.002,0\n",
+    )
+    .unwrap();
+    let o = duckiebot(
+        &["report", "huge.csv", "--truth", "truth.csv", "--out", "r"],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    assert!(
+        html.contains("is too much work"),
+        "the offset's search was not bounded"
+    );
+    let named = "bad\u{1}.csv";
+    std::fs::copy(d.join("huge.csv"), d.join(named)).unwrap();
+    let o = duckiebot(&["report", named, "--out", "b"], d);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let svg = std::fs::read_to_string(d.join("b/trajectory.svg")).unwrap();
+    assert!(
+        !svg.chars()
+            .any(|c| c.is_control() && c != '\n' && c != '\t' && c != '\r')
+    );
+    #[cfg(unix)]
+    {
+        let o = std::process::Command::new("sh")
+            .args([
+                "-c",
+                &format!(
+                    "{} report /dev/stdin --out p < huge.csv",
+                    env!("CARGO_BIN_EXE_duckiebot")
+                ),
+            ])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        // A redirected file is a file; a pipe is not.
+        assert!(o.status.success() || text(&o.stderr).contains("not a regular file"));
+        let o = std::process::Command::new("sh")
+            .args([
+                "-c",
+                &format!(
+                    "cat huge.csv | {} report /dev/stdin --out q",
+                    env!("CARGO_BIN_EXE_duckiebot")
+                ),
+            ])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains("not a regular file"),
+            "{}",
+            text(&o.stderr)
+        );
+    }
+    let man = duckiebot(&["man", "report"], d);
+    assert!(man.status.success() && text(&man.stdout).contains("duckiebot\\-report"));
+    assert_eq!(duckiebot(&["man", "nope"], d).status.code(), Some(2));
+}

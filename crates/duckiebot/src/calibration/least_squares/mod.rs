@@ -128,6 +128,16 @@ pub fn correlate_offset(
         });
     };
     let g = 0.02;
+    // Bounded before the work: lags × samples of the log on the grid (the
+    // speeds are held on it).
+    let samples = (a1 - a0).max(t1 - t0) / g;
+    if !(samples * (2.0 * max / g) <= 4e8 && samples <= 1e8) {
+        return Err(CalibrationError::BadInput(format!(
+            "searching ±{} s for the clock offset over a log of {:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
+            crate::Shown(max),
+            (a1 - a0).max(t1 - t0)
+        )));
+    }
     let r = 0.5 * (params.wheel_radius_left + params.wheel_radius_right);
     // The wheels' rim speeds, both counted whichever way they turn: the
     // speed of a point about as far from the axle midpoint as a wheel, so
