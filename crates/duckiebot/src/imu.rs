@@ -5,7 +5,7 @@
 //! n white noise of density N (rad/s/√Hz), b a bias that walks, ḃ = w with
 //! w of density K (rad/s²/√Hz).
 
-use crate::params::ParamError;
+use crate::params::{ParamError, finite, in_range};
 use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand_distr::{Distribution, StandardNormal};
@@ -93,19 +93,10 @@ impl ImuParams {
             ("imu.scale_error", self.scale_error),
             ("imu.mounting_sign", self.mounting_sign),
         ] {
-            if !value.is_finite() {
-                return Err(ParamError::NonFinite { field, value });
-            }
+            finite(field, value)?;
         }
         // Slower than 1 Hz a gyro cannot follow a turn.
-        if !(1.0..=10_000.0).contains(&self.rate_hz) {
-            return Err(ParamError::OutOfRange {
-                field: "imu.rate_hz",
-                value: self.rate_hz,
-                low: 1.0,
-                high: 10_000.0,
-            });
-        }
+        in_range("imu.rate_hz", self.rate_hz, (1.0, 10_000.0))?;
         for (field, value, high) in [
             ("imu.noise_density", self.noise_density, 1.0),
             ("imu.bias_sigma", self.bias_sigma, 10.0),
@@ -114,27 +105,13 @@ impl ImuParams {
             if value < 0.0 {
                 return Err(ParamError::Negative { field, value });
             }
-            if value > high {
-                return Err(ParamError::OutOfRange {
-                    field,
-                    value,
-                    low: 0.0,
-                    high,
-                });
-            }
+            in_range(field, value, (0.0, high))?;
         }
         for (field, value, high) in [
             ("imu.bias", self.bias, 10.0),
             ("imu.scale_error", self.scale_error, 0.5),
         ] {
-            if value.abs() > high {
-                return Err(ParamError::OutOfRange {
-                    field,
-                    value,
-                    low: -high,
-                    high,
-                });
-            }
+            in_range(field, value, (-high, high))?;
         }
         if self.mounting_sign != 1.0 && self.mounting_sign != -1.0 {
             return Err(ParamError::MountingSign(self.mounting_sign));

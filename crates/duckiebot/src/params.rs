@@ -85,7 +85,11 @@ const LENGTH: (f64, f64) = (1e-3, 10.0);
 /// finite and normal.
 const MAGNITUDE: (f64, f64) = (1e-12, 1e12);
 
-fn in_range(field: &'static str, value: f64, (low, high): (f64, f64)) -> Result<(), ParamError> {
+pub(crate) fn in_range(
+    field: &'static str,
+    value: f64,
+    (low, high): (f64, f64),
+) -> Result<(), ParamError> {
     if (low..=high).contains(&value) {
         Ok(())
     } else {
@@ -516,7 +520,7 @@ impl Default for RobotParams {
     }
 }
 
-fn finite(field: &'static str, value: f64) -> Result<(), ParamError> {
+pub(crate) fn finite(field: &'static str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() {
         Ok(())
     } else {

@@ -127,16 +127,12 @@ pub fn correlate_offset(
             needed: 2,
         });
     };
-    let g = 0.02;
-    // Bounded before the work: lags × samples of the log on the grid (the
-    // speeds are held on it).
-    let samples = (a1 - a0).max(t1 - t0) / g;
-    if !(samples * (2.0 * max / g) <= 4e8 && samples <= 1e8) {
-        return Err(CalibrationError::BadInput(format!(
-            "searching ±{} s for the clock offset over a log of {:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
-            crate::Shown(max),
-            (a1 - a0).max(t1 - t0)
-        )));
+    let g = GRID;
+    // Bounded before the work (the speeds are held on the grid).
+    let span = (a1 - a0).max(t1 - t0);
+    check_offset_search(span, max)?;
+    if span / g > 1e8 {
+        return Err(too_much_search(span, max));
     }
     let r = 0.5 * (params.wheel_radius_left + params.wheel_radius_right);
     // The wheels' rim speeds, both counted whichever way they turn: the
@@ -207,6 +203,22 @@ pub fn correlate_offset(
         });
     }
     Ok(best.1)
+}
+
+/// Refuses an offset search over `span` s within ±`max` s beyond 4·10⁸
+/// steps (lags × 20 ms samples of the log).
+fn check_offset_search(span: f64, max: f64) -> Result<(), CalibrationError> {
+    if (2.0 * max / GRID) * (span / GRID) > 4e8 {
+        return Err(too_much_search(span, max));
+    }
+    Ok(())
+}
+
+fn too_much_search(span: f64, max: f64) -> CalibrationError {
+    CalibrationError::BadInput(format!(
+        "searching ±{} s for the clock offset over a log of {span:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
+        crate::Shown(max)
+    ))
 }
 
 /// Calibrates R_l, R_r and 2L of `nominal` (and the marker offset and the
@@ -348,14 +360,8 @@ fn check_sizes(
             crate::Shown(opt.max_window)
         )));
     }
-    // The offset's search: lags × 20 ms samples of the log.
-    let work = (2.0 * opt.max_offset / GRID) * count;
-    if opt.offset.is_none() && work > 4e8 {
-        return Err(CalibrationError::BadInput(format!(
-            "searching ±{} s for the clock offset over a log of {:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
-            crate::Shown(opt.max_offset),
-            a1 - a0
-        )));
+    if opt.offset.is_none() {
+        check_offset_search(a1 - a0, opt.max_offset)?;
     }
     if count > MAX_WINDOWS as f64 {
         return Err(CalibrationError::BadInput(format!(
