@@ -12,7 +12,7 @@ use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
 use duckiebot_io::imulog::ImuSource;
-use duckiebot_io::logfile::{open_encoders, open_imu};
+use duckiebot_io::logfile::{Encoders, Imu, encoders_of, imu_of, open_encoders, open_imu};
 use duckiebot_io::pipeline::{GyroSummary, PoseSink, run_gyro_odometry};
 use duckiebot_io::{
     EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
@@ -226,7 +226,6 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         }
     }
     let params = args.robot.load()?;
-    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
     let truth = args.topics.truth(args.truth.as_deref())?;
     let imu_path = args
         .imu
@@ -238,14 +237,13 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         format!("report on {}", args.log[0].display()),
     );
     bar.set_message("timing and wheel speeds");
+    let sources = Sources::new(args)?;
     // Pass 1: timing and wheel speeds.
-    let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
-    crate::console::warnings(warnings)?;
-    let (origin, streams, speeds) = timing(&mut log, &params)?;
+    let (origin, streams, speeds) = timing(&mut sources.encoders()?, &params)?;
     let mut streams = streams;
     // A log's wheel commands, as the wheel speeds the duty mapping asks for.
-    let commands: Vec<(f64, duckiebot::WheelSpeeds)> = if duckiebot_io::log::is_log(&args.log[0]) {
-        duckiebot_io::log::extract(&args.log[0], &sel)?
+    let commands: Vec<(f64, duckiebot::WheelSpeeds)> = match &sources.log {
+        Some(x) => x
             .commands
             .iter()
             .map(|c| {
@@ -254,12 +252,11 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
                     params.kinematics.wheel_speeds_from_duty(c.duty),
                 )
             })
-            .collect()
-    } else {
-        Vec::new()
+            .collect(),
+        None => Vec::new(),
     };
     if let Some(path) = imu_path {
-        let (mut imu, _) = open_imu(path, &sel, unit)?;
+        let mut imu = sources.imu(path)?;
         let mut s = Stream::new("IMU");
         while let Some(r) = imu.next_sample()? {
             s.push(r.t, 0, origin);
@@ -272,8 +269,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     use duckiebot::calibration::least_squares;
     let (offset, calibration) = match &truth {
         Some(t) => {
-            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
-            let (angles, first) = duckiebot_io::read_wheel_angles(&mut log, &params)?;
+            let (angles, first) =
+                duckiebot_io::read_wheel_angles(&mut sources.encoders()?, &params)?;
             let track = t.track(first);
             let opt = least_squares::Options::default();
             let offset = least_squares::correlate_offset(&angles, &track, &params, opt.max_offset);
@@ -297,15 +294,19 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         noise: None,
         max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
     };
-    let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
     let mut wheels = Poses::default();
-    let summary = run_odometry(&mut log, &mut wheels, &config, truth.as_ref())?;
+    let summary = run_odometry(
+        &mut sources.encoders()?,
+        &mut wheels,
+        &config,
+        truth.as_ref(),
+    )?;
     bar.inc(1);
     bar.set_message("gyro-aided odometry");
     // With the calibrated robot.
     let calibrated = match &calibration {
         Some(c) => {
-            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
+            let mut log = sources.encoders()?;
             let mut poses = Poses::default();
             let config = OdometryConfig {
                 params: c.params.clone(),
@@ -319,8 +320,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     // Pass 3: gyro-aided.
     let gyro = match imu_path {
         Some(path) => {
-            let (mut log, _) = open_encoders(&args.log, &sel, unit)?;
-            let (mut imu, _) = open_imu(path, &sel, unit)?;
+            let (mut log, mut imu) = (sources.encoders()?, sources.imu(path)?);
             let mut poses = Poses::default();
             let (s, g) = run_gyro_odometry(
                 &mut log,
@@ -368,6 +368,46 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         html.len() / 1000,
         pictures.len()
     )
+}
+
+/// The report's inputs for each pass: a CSV file read again (streamed); a
+/// bag or MCAP file decoded once, its messages handed to every pass.
+struct Sources<'a> {
+    args: &'a ReportArgs,
+    /// The encoder log's extraction, when it is a bag or MCAP file.
+    log: Option<duckiebot_io::log::Extract>,
+}
+
+impl<'a> Sources<'a> {
+    fn new(args: &'a ReportArgs) -> Result<Self, CliError> {
+        let log = match args.log.as_slice() {
+            [one] if duckiebot_io::log::is_log(one) => {
+                let x = duckiebot_io::log::extract(one, &args.topics.selection())?;
+                crate::console::warnings(x.warnings.clone())?;
+                Some(x)
+            }
+            _ => None,
+        };
+        Ok(Self { args, log })
+    }
+
+    /// (A CSV file's opening says nothing: its warnings are a log's.)
+    fn encoders(&self) -> Result<Encoders, CliError> {
+        let a = self.args;
+        Ok(match &self.log {
+            Some(x) => encoders_of(x, &a.log[0])?,
+            None => open_encoders(&a.log, &a.topics.selection(), a.topics.time_unit)?.0,
+        })
+    }
+
+    /// The IMU log at `path`: the encoder log's own topic, or a file.
+    fn imu(&self, path: &Path) -> Result<Imu, CliError> {
+        let a = self.args;
+        Ok(match &self.log {
+            Some(x) if path == a.log[0] => imu_of(x, path)?,
+            _ => open_imu(path, &a.topics.selection(), a.topics.time_unit)?.0,
+        })
+    }
 }
 
 /// Wheel speeds (rad/s) over time, per wheel, thinned.

@@ -31,11 +31,7 @@ pub fn open_encoders(
     match paths {
         [one] if is_log(one) => {
             let x = extract(one, sel)?;
-            x.require_encoders(one)?;
-            Ok((
-                Encoders::Messages(EventList::new(x.events, one)),
-                x.warnings,
-            ))
+            Ok((encoders_of(&x, one)?, x.warnings))
         }
         [one] => Ok((
             Encoders::Csv(Box::new(EncoderCsv::open_with(one, unit)?.whole_log()?)),
@@ -132,6 +128,19 @@ pub fn open_imu(
         ));
     }
     let x = extract(path, sel)?;
+    Ok((imu_of(&x, path)?, x.warnings))
+}
+
+/// The encoder messages of a log already extracted from `path` (copied:
+/// the extraction serves again).
+pub fn encoders_of(x: &crate::log::Extract, path: &Path) -> Result<Encoders, InputError> {
+    x.require_encoders(path)?;
+    Ok(Encoders::Messages(EventList::new(x.events.clone(), path)))
+}
+
+/// The IMU messages of a log already extracted from `path` (copied), or why
+/// there are none.
+pub fn imu_of(x: &crate::log::Extract, path: &Path) -> Result<Imu, InputError> {
     if x.imu.is_empty() {
         return Err(InputError::at(
             path,
@@ -143,10 +152,10 @@ pub fn open_imu(
             },
         ));
     }
-    Ok((
-        Imu::Messages(crate::imulog::ImuList::new(x.imu, path)),
-        x.warnings,
-    ))
+    Ok(Imu::Messages(crate::imulog::ImuList::new(
+        x.imu.clone(),
+        path,
+    )))
 }
 
 impl crate::imulog::ImuSource for Imu {
