@@ -420,7 +420,23 @@ mod tests {
         ] {
             assert!(svg.contains(text), "no {text}");
         }
-        assert!(svg.contains("stroke-dasharray") || svg.matches("<polyline").count() > 2);
+        // The dashed line is dozens of dashes where a solid one is one line.
+        let solid = [
+            Series::nth(0, "left wheel", vec![(0.0, 1.0), (1.0, 2.0)]),
+            Series {
+                dash: Dash::Solid,
+                ..Series::nth(1, "right wheel", vec![(0.0, -1.0), (1.0, 0.5)])
+            },
+        ];
+        let plain = time_plot("speeds", "φ̇ (rad/s)", &solid, None, false).unwrap();
+        let (dashed, lines) = (
+            svg.matches("<polyline").count(),
+            plain.matches("<polyline").count(),
+        );
+        assert!(
+            dashed >= lines + 20,
+            "{dashed} polylines against {lines}: not dashed"
+        );
         for size in svg.split("font-size=\"").skip(1) {
             let px: f64 = size.split('"').next().unwrap().parse().unwrap();
             assert!(px >= 12.0, "font of {px} px");

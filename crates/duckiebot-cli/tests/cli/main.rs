@@ -23,6 +23,13 @@ fn fixture(name: &str) -> std::path::PathBuf {
         .join(name)
 }
 
+/// Runs the tool and asserts it succeeded (its standard error shown if not).
+fn ok(args: &[&str], dir: &Path) -> Output {
+    let out = duckiebot(args, dir);
+    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+    out
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -38,9 +45,7 @@ fn number_after(report: &str, label: &str) -> f64 {
 
 /// The demo output, made once per test that needs it.
 fn demo(dir: &Path) -> Output {
-    let out = duckiebot(&["demo", "--out", "demo"], dir);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    out
+    ok(&["demo", "--out", "demo"], dir)
 }
 
 #[test]
@@ -350,7 +355,7 @@ fn a_closed_pipe_is_not_an_error() {
 fn issue_3_simulate_writes_truth_encoders_and_picture() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let out = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -362,7 +367,6 @@ fn issue_3_simulate_writes_truth_encoders_and_picture() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     let truth = std::fs::read_to_string(d.join("step/truth.csv")).unwrap();
     assert_eq!(
         truth.lines().next(),
@@ -392,7 +396,7 @@ fn issue_3_simulate_writes_truth_encoders_and_picture() {
 fn issue_3_simulated_encoders_read_back_by_odometry() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let out = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -404,17 +408,15 @@ fn issue_3_simulated_encoders_read_back_by_odometry() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let out = duckiebot(
+    let out = ok(
         &["odometry", "f8/encoders.csv", "--truth", "f8/truth.csv"],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     let report = text(&out.stderr);
     assert!(number_after(&report, "max ") < 4.0, "{report}");
     // A commands file of twists, zero-order hold.
     std::fs::write(d.join("tw.csv"), "t,v,omega\n0,0.3,0\n2,0.3,1.5\n3,0,0\n").unwrap();
-    let out = duckiebot(
+    let out = ok(
         &[
             "simulate",
             "--commands",
@@ -428,7 +430,6 @@ fn issue_3_simulated_encoders_read_back_by_odometry() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     let report = text(&out.stderr);
     assert!(
         report.contains("theta = 1.5000 rad") && report.contains("distance 0.900 m"),
@@ -710,8 +711,7 @@ fn issue_4_calibrate_motor_from_a_step_log() {
         }
     }
     std::fs::write(d.join("motor.csv"), csv).unwrap();
-    let out = duckiebot(&["calibrate", "motor", "--log", "motor.csv", "--json"], d);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = ok(&["calibrate", "motor", "--log", "motor.csv", "--json"], d);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_abs_diff_eq!(v["slope"].as_f64().unwrap(), 27.0, epsilon = 1e-6);
     assert_abs_diff_eq!(v["time_constant"].as_f64().unwrap(), 0.06, epsilon = 1e-6);
@@ -735,8 +735,7 @@ fn issue_5_bags_read_like_their_exported_csv() {
     let d = dir.path();
     let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
-    let out = duckiebot(&["logs", "info", bag], d);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = ok(&["logs", "info", bag], d);
     let info = text(&out.stdout);
     assert!(
         info.contains("/duckie/left_wheel_encoder_node/tick")
@@ -808,8 +807,7 @@ fn issue_5_odometry_writes_mcap_for_foxglove() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let bag = fixture("duckie.bag");
-    let out = duckiebot(&["odometry", bag.to_str().unwrap(), "--out", "run.mcap"], d);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    ok(&["odometry", bag.to_str().unwrap(), "--out", "run.mcap"], d);
     let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
     let line = info
         .lines()
@@ -831,7 +829,7 @@ fn issue_5_odometry_writes_mcap_for_foxglove() {
 fn issue_5_simulate_writes_mcap() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let out = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -843,7 +841,6 @@ fn issue_5_simulate_writes_mcap() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(d.join("run.svg").exists());
     let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
     assert!(
@@ -851,7 +848,7 @@ fn issue_5_simulate_writes_mcap() {
         "{info}"
     );
     // Its ticks read back as an encoder log: odometry from the MCAP file.
-    let out = duckiebot(
+    let out = ok(
         &[
             "odometry",
             "run.mcap",
@@ -862,7 +859,6 @@ fn issue_5_simulate_writes_mcap() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(
         text(&out.stderr).contains("distance 3.1"),
         "{}",
@@ -943,7 +939,7 @@ fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
         "t,left,right\n1700000000.25,0.5,0.5\n1700000002.0,0.3,0.6\n1700000003.75,0,0\n",
     )
     .unwrap();
-    let out = duckiebot(
+    ok(
         &[
             "simulate",
             "--commands",
@@ -955,7 +951,6 @@ fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     // 3.5 s at 100 truth rows per second, in the commands' own clock.
     let truth = std::fs::read_to_string(d.join("s/truth.csv")).unwrap();
     let times: Vec<&str> = truth
@@ -1125,10 +1120,9 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
 fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let out = duckiebot(&["simulate", "--scenario", "motor-step", "--out", "ms"], d);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = ok(&["simulate", "--scenario", "motor-step", "--out", "ms"], d);
     assert!(text(&out.stderr).contains("calibrate motor --log ms/motor.csv"));
-    let out = duckiebot(
+    let out = ok(
         &[
             "calibrate",
             "--out",
@@ -1140,7 +1134,6 @@ fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
         ],
         d,
     );
-    assert!(out.status.success(), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
     assert!((got("slope") / 14.5 - 1.0).abs() < 0.02, "{v}");
@@ -1177,7 +1170,7 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
         number_after(&text(&o.stderr), "E_max,syst ")
     };
     let before = e_max("DB21M", "before.csv");
-    let o = duckiebot(
+    let o = ok(
         &[
             "calibrate",
             "--out",
@@ -1190,7 +1183,6 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     // 3.6 m on a 4 m side: the report says one round cannot be enough.
     assert!(
         text(&o.stdout).contains("far beyond the small errors"),
@@ -1221,10 +1213,9 @@ fn issue_11_gyro_aided_odometry_from_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for out in ["s", "s.mcap"] {
-        let o = duckiebot(&["simulate", "--scenario", "square-ccw", "--out", out], d);
-        assert!(o.status.success(), "{}", text(&o.stderr));
+        ok(&["simulate", "--scenario", "square-ccw", "--out", out], d);
     }
-    let plain = duckiebot(
+    let plain = ok(
         &[
             "odometry",
             "s/encoders.csv",
@@ -1235,7 +1226,6 @@ fn issue_11_gyro_aided_odometry_from_the_cli() {
         ],
         d,
     );
-    assert!(plain.status.success(), "{}", text(&plain.stderr));
     let fused = duckiebot(
         &[
             "odometry",
@@ -1277,12 +1267,12 @@ fn issue_11_gyro_aided_odometry_from_the_cli() {
     );
     // The bias settles near the simulated part's (seed 0's turn-on bias).
     let bias = rows.last().unwrap()[7];
-    assert!(bias.abs() < 0.1 && bias != 0.0, "bias {bias}");
-    let mcap = duckiebot(
+    let part = duckiebot::GyroSim::new(&duckiebot::ImuParams::default(), 0.0, 1).bias();
+    assert!((bias - part).abs() < 1e-3, "bias {bias}, the part's {part}");
+    ok(
         &["odometry", "s.mcap", "--gyro", "--out", "fused-mcap.csv"],
         d,
     );
-    assert!(mcap.status.success(), "{}", text(&mcap.stderr));
     assert_eq!(
         csv,
         std::fs::read_to_string(d.join("fused-mcap.csv")).unwrap()
@@ -1297,7 +1287,7 @@ fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (enc, imu) = (fixture("duckie-encoders.csv"), fixture("duckie-imu.csv"));
-    let o = duckiebot(
+    ok(
         &[
             "odometry",
             enc.to_str().unwrap(),
@@ -1308,7 +1298,6 @@ fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let want = std::fs::read_to_string(d.join("csv.csv")).unwrap();
     assert_eq!(want.lines().count(), 301);
     for f in [
@@ -1352,7 +1341,7 @@ fn issue_11_calibrate_gyro_from_the_cli() {
         .replace("scale_error = 0.0", "scale_error = 0.03")
         .replace("mounting_sign = 1.0", "mounting_sign = -1.0");
     std::fs::write(d.join("part.toml"), toml).unwrap();
-    let o = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -1368,8 +1357,7 @@ fn issue_11_calibrate_gyro_from_the_cli() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let o = duckiebot(
+    let o = ok(
         &[
             "calibrate",
             "--json",
@@ -1383,7 +1371,6 @@ fn issue_11_calibrate_gyro_from_the_cli() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
     let sd = |k: &str| got(&format!("{k}_stderr"));
@@ -1396,8 +1383,7 @@ fn issue_11_calibrate_gyro_from_the_cli() {
     assert!((got("gyro_bias") - bias).abs() < 5e-4, "{v} vs {bias}");
     let cal = std::fs::read_to_string(d.join("cal.toml")).unwrap();
     assert!(cal.contains("mounting_sign = -1.0"), "{cal}");
-    let o = duckiebot(&["params", "--robot", "cal.toml"], d);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    ok(&["params", "--robot", "cal.toml"], d);
 }
 
 /// Issue 11 (found by an adversarial tester): on clean simulated runs the
@@ -1410,8 +1396,7 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for scenario in ["circle", "figure-eight", "straight"] {
-        let o = duckiebot(&["simulate", "--scenario", scenario, "--out", scenario], d);
-        assert!(o.status.success(), "{}", text(&o.stderr));
+        ok(&["simulate", "--scenario", scenario, "--out", scenario], d);
         let (enc, imu, truth) = (
             format!("{scenario}/encoders.csv"),
             format!("{scenario}/imu.csv"),
@@ -1448,13 +1433,12 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
     std::fs::write(d.join("no-imu.bag"), renamed).unwrap();
     std::fs::create_dir(d.join("x")).unwrap();
     std::fs::write(d.join("x/imu.csv"), "t,gyro_z\n999,0.5\n").unwrap();
-    let o = duckiebot(&["logs", "export", "no-imu.bag", "--out", "x"], d);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    ok(&["logs", "export", "no-imu.bag", "--out", "x"], d);
     assert_eq!(
         std::fs::read_to_string(d.join("x/imu.csv")).unwrap(),
         "t,gyro_z\n999,0.5\n"
     );
-    let o = duckiebot(
+    ok(
         &[
             "logs",
             "export",
@@ -1464,7 +1448,6 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let o = duckiebot(&["logs", "export", "no-imu.bag", "--out", "y"], d);
     assert!(
         text(&o.stderr).contains("removed y/imu.csv"),
@@ -1483,9 +1466,8 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
 fn issue_12_report_for_any_log() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(&["simulate", "--scenario", "square-ccw", "--out", "s"], d);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let o = duckiebot(
+    ok(&["simulate", "--scenario", "square-ccw", "--out", "s"], d);
+    ok(
         &[
             "report",
             "s/encoders.csv",
@@ -1498,7 +1480,6 @@ fn issue_12_report_for_any_log() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
     for id in [
         "summary",
@@ -1571,7 +1552,7 @@ fn issue_12_report_for_any_log() {
         late += &format!("{},{rest}\n", t.parse::<f64>().unwrap() + 0.9);
     }
     std::fs::write(d.join("late.csv"), late).unwrap();
-    let o = duckiebot(
+    ok(
         &[
             "report",
             "s/encoders.csv",
@@ -1582,14 +1563,13 @@ fn issue_12_report_for_any_log() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("r2/report.html")).unwrap();
     assert!(
         html.contains("The truth's clock is 0.90 s ahead"),
         "offset not found"
     );
     let bag = fixture("duckie.bag");
-    let o = duckiebot(
+    ok(
         &[
             "report",
             bag.to_str().unwrap(),
@@ -1601,7 +1581,6 @@ fn issue_12_report_for_any_log() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("b/report.html")).unwrap();
     assert!(
         html.contains("<td>IMU</td><td>500</td>"),
@@ -1620,7 +1599,7 @@ fn issue_12_report_for_any_log() {
 fn issue_12_json_summaries() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(
+    let o = ok(
         &[
             "simulate",
             "--scenario",
@@ -1633,7 +1612,6 @@ fn issue_12_json_summaries() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for k in [
         "model",
@@ -1653,7 +1631,7 @@ fn issue_12_json_summaries() {
         "{v}"
     );
     assert_eq!(v["files"].as_array().unwrap().len(), 6);
-    let o = duckiebot(
+    let o = ok(
         &[
             "odometry",
             "s/encoders.csv",
@@ -1667,7 +1645,6 @@ fn issue_12_json_summaries() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for k in [
         "log",
@@ -1712,8 +1689,7 @@ fn issue_12_json_summaries() {
 fn issue_12_every_help_example_runs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(&["demo"], d);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    ok(&["demo"], d);
     let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_duckiebot"));
     let path = format!(
         "{}:{}",
@@ -1764,7 +1740,7 @@ fn issue_12_every_help_example_runs() {
 fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -1778,7 +1754,6 @@ fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let traj = std::fs::read_to_string(d.join("s/trajectory.svg")).unwrap();
     assert!(traj.contains("truth") && traj.contains("odometry of its encoders"));
     for (name, labels) in [
@@ -1827,7 +1802,7 @@ fn issue_12_the_demo_report_holds_what_the_demo_prints() {
 fn issue_12_report_calibrates_and_compares() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -1842,8 +1817,7 @@ fn issue_12_report_calibrates_and_compares() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let o = duckiebot(
+    ok(
         &[
             "report",
             "s/encoders.csv",
@@ -1855,7 +1829,6 @@ fn issue_12_report_calibrates_and_compares() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
     assert!(html.contains("<h2 id=\"calibration\">"));
     let cell_after = |key: &str, nth: usize| -> f64 {
@@ -1889,7 +1862,7 @@ fn issue_12_report_calibrates_and_compares() {
 fn issue_12_toml_numbers_for_people() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let o = duckiebot(
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -1902,8 +1875,7 @@ fn issue_12_toml_numbers_for_people() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let o = duckiebot(
+    ok(
         &[
             "calibrate",
             "--out",
@@ -1918,7 +1890,6 @@ fn issue_12_toml_numbers_for_people() {
         ],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let preset = text(&duckiebot(&["params"], d).stdout);
     assert!(preset.contains("friction = 0.000001179\n"), "{preset}");
     for toml in [preset, std::fs::read_to_string(d.join("cal.toml")).unwrap()] {
@@ -1961,11 +1932,10 @@ fn issue_12_report_on_what_users_bring() {
         "t,x,y\n0,0,0\n0.01,0.001,0\n0.02,0.002,0\n",
     )
     .unwrap();
-    let o = duckiebot(
+    ok(
         &["report", "huge.csv", "--truth", "truth.csv", "--out", "r"],
         d,
     );
-    assert!(o.status.success(), "{}", text(&o.stderr));
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
     assert!(
         html.contains("is too much work"),
@@ -1973,8 +1943,7 @@ fn issue_12_report_on_what_users_bring() {
     );
     let named = "bad\u{1}.csv";
     std::fs::copy(d.join("huge.csv"), d.join(named)).unwrap();
-    let o = duckiebot(&["report", named, "--out", "b"], d);
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    ok(&["report", named, "--out", "b"], d);
     let svg = std::fs::read_to_string(d.join("b/trajectory.svg")).unwrap();
     assert!(
         !svg.chars()

@@ -404,16 +404,21 @@ fn issue_4_least_squares_standard_errors_cover_the_truth() {
     }
 }
 
-fn motor_log(commands: &[(f64, Command)], voltage: bool) -> Vec<calibration::motor::MotorSample> {
-    let p = RobotParams::db21m();
-    let mut s = Simulator::new(
-        &p,
+/// `p` on the DC-motor model, RK4, seed 1.
+fn dc_motor(p: &RobotParams) -> Simulator {
+    Simulator::new(
+        p,
         ModelKind::DcMotor,
         Integrator::Rk4,
         Imperfections::default(),
         1,
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn motor_log(commands: &[(f64, Command)], voltage: bool) -> Vec<calibration::motor::MotorSample> {
+    let p = RobotParams::db21m();
+    let mut s = dc_motor(&p);
     let mut out = Vec::new();
     for &(duration, c) in commands {
         s.command(c).unwrap();
@@ -754,14 +759,7 @@ fn issue_10_the_mapping_holds_the_motor_offset() {
     assert!(map.offset > 4.0 && map.offset < 5.0, "{}", map.offset);
     let steady = |map: &DutyCycleMap, target: f64| {
         let u = map.duty_from_wheel_speeds(WheelSpeeds::new(target, target));
-        let mut s = Simulator::new(
-            &p,
-            ModelKind::DcMotor,
-            Integrator::Rk4,
-            Imperfections::default(),
-            1,
-        )
-        .unwrap();
+        let mut s = dc_motor(&p);
         s.command(Command::Duty(u.left, u.right)).unwrap();
         for _ in 0..400 {
             s.step(0.005).unwrap();
