@@ -7,7 +7,7 @@ use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
 use duckiebot_io::logfile::{open_encoders, read_truth};
 use duckiebot_io::{
-    Stamp, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml, write_file,
+    Stamp, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml_known, write_file,
 };
 use serde_json::{Map, Value, json};
 use std::path::{Path, PathBuf};
@@ -407,7 +407,17 @@ fn report_calibration(
 ) -> Result<(), CliError> {
     let robot = robot.clone();
     // Only what `--robot` and `--calibration` will load back is written.
-    let toml = robot_toml(&c.params);
+    // Estimates to their precision (the half axle is half the baseline).
+    let mut known: Vec<(f64, f64)> = Vec::new();
+    for e in &c.estimates {
+        if let Some(s) = e.stderr {
+            known.push((e.value, s));
+            if e.param == duckiebot::calibration::Param::Baseline {
+                known.push((0.5 * e.value, 0.5 * s));
+            }
+        }
+    }
+    let toml = robot_toml_known(&c.params, &known);
     let yaml = calibration_yaml(&c.duckietown_map());
     duckiebot_io::parse_robot(&toml, Path::new("the calibrated robot"))?;
     duckiebot_io::apply_calibration(&robot, &yaml, Path::new("the calibration YAML"))?;

@@ -6,12 +6,15 @@ use crate::units::Fixed;
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
 use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
+use duckiebot_io::bagout::BagPoses;
 use duckiebot_io::log::{Tick, is_log};
 use duckiebot_io::logfile::{Encoders, open_encoders};
 use duckiebot_io::mcapout::McapPoses;
+use duckiebot_io::pipeline::PoseSink;
+use duckiebot_io::poseout::PoseWriter;
 use duckiebot_io::{
-    EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output, OutputError, Truth,
-    pose_header, run_odometry,
+    EncoderCsv, EncoderSource, OdometryConfig, OdometrySummary, Output, OutputError, PipelineError,
+    Truth, pose_header, run_odometry,
 };
 use std::path::{Path, PathBuf};
 
@@ -29,7 +32,9 @@ pub struct OdometryArgs {
     #[arg(long, default_value = "exact", value_parser = crate::units::choice::<PoseStep>())]
     method: PoseStep,
     /// Output CSV `t,x,y,theta` (standard output when absent or `-`);
-    /// `.mcap` writes poses (and a log's ticks) for Foxglove.
+    /// `.mcap` writes poses (and a log's ticks) for Foxglove; `.bag` a ROS 1
+    /// bag of nav_msgs/Odometry (pose, twist, covariance) on
+    /// /duckiebot/odometry and the odom → base_link transform on /tf.
     #[arg(long, value_name = "OUT.csv")]
     out: Option<PathBuf>,
     /// Ground truth (CSV `t,x,y[,theta]`, or a bag or MCAP file with a
@@ -137,12 +142,25 @@ impl OdometryArgs {
         self.out.iter().cloned().collect()
     }
 
-    fn mcap_out(&self) -> Option<&Path> {
-        self.out.as_deref().filter(|p| {
-            p.extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
-        })
+    /// The container `--out` names by its extension, if any.
+    fn container(&self) -> Option<Container<'_>> {
+        let path = self.out.as_deref()?;
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "mcap" => Some(Container::Mcap(path)),
+            "bag" => Some(Container::Bag(path)),
+            _ => None,
+        }
     }
+}
+
+/// An output other than CSV.
+#[derive(Clone, Copy)]
+enum Container<'a> {
+    /// Poses for Foxglove, with the log's ticks.
+    Mcap(&'a Path),
+    /// A ROS 1 bag: nav_msgs/Odometry and /tf.
+    Bag(&'a Path),
 }
 
 /// The longest silence `--max-gap` may bridge: beyond a minute a wheel is
@@ -209,20 +227,14 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
                 one.display().to_string(),
             );
             let mut log = EncoderCsv::with_unit(bar.wrap_read(file), one, unit)?.whole_log()?;
-            let summary = match args.mcap_out() {
-                Some(path) => write_mcap(path, &mut log, &config, truth.as_ref())?,
-                None => write_poses(args, &mut log, &config, truth.as_ref())?,
-            };
+            let summary = write_out(args, &mut log, &config, truth.as_ref())?;
             bar.finish_and_clear();
             summary
         }
         _ => {
             let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
             crate::console::warnings(warnings)?;
-            match args.mcap_out() {
-                Some(path) => write_mcap(path, &mut log, &config, truth.as_ref())?,
-                None => write_poses(args, &mut log, &config, truth.as_ref())?,
-            }
+            write_out(args, &mut log, &config, truth.as_ref())?
         }
     };
     report(name, &summary, truth.as_ref())?;
@@ -232,26 +244,72 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Runs the job into an MCAP file: poses as foxglove.PoseInFrame on
-/// /duckiebot/odometry, with a log's encoder ticks beside them.
-fn write_mcap(
-    path: &Path,
-    log: &mut impl AsTicks,
+/// Runs the wheel-only job from `log` into the output `--out` names.
+fn write_out<L: AsTicks>(
+    args: &OdometryArgs,
+    log: &mut L,
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, CliError> {
-    let failed = |e: std::io::Error| OutputError::io(path, e);
-    let mut out = McapPoses::create(
-        path,
-        "/duckiebot/odometry",
-        config.params.ticks_per_revolution,
-    )?;
-    for &tick in log.ticks() {
-        out.tick(tick).map_err(failed)?;
+    let header = pose_header(config.noise.is_some());
+    into_out(args, log, config, header, |log, out| {
+        run_odometry(log, out, config, truth)
+    })
+}
+
+/// Runs `job` on `log` into the output `--out` names: CSV (`header`, then
+/// the rows, formatted on a thread of their own, so that writing overlaps
+/// the work; standard output when there is no --out), MCAP (with the log's
+/// ticks copied in) or a ROS 1 bag. A file appears whole, or not at all.
+fn into_out<L: AsTicks, T>(
+    args: &OdometryArgs,
+    log: &mut L,
+    config: &OdometryConfig,
+    header: &str,
+    job: impl FnOnce(&mut L, &mut dyn PoseSink) -> Result<T, PipelineError>,
+) -> Result<T, CliError> {
+    match args.container() {
+        Some(Container::Mcap(path)) => {
+            let mut out = McapPoses::create(
+                path,
+                "/duckiebot/odometry",
+                config.params.ticks_per_revolution,
+            )?;
+            for &tick in log.ticks() {
+                out.tick(tick).map_err(|e| OutputError::io(path, e))?;
+            }
+            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            out.commit()?;
+            Ok(r)
+        }
+        Some(Container::Bag(path)) => {
+            let mut out = BagPoses::create(path)?;
+            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            out.commit()?;
+            Ok(r)
+        }
+        None => {
+            let path = args.out.as_deref().unwrap_or(Path::new("-"));
+            let mut out = PoseWriter::new(Output::create(path)?, header);
+            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            out.finish()
+                .map_err(|e| CliError::from(OutputError::io(path, e)))?
+                .commit()?;
+            Ok(r)
+        }
     }
-    let summary = run_odometry(log, &mut out, config, truth)?;
-    out.commit()?;
-    Ok(summary)
+}
+
+/// A failed run into `path`: a value the output cannot hold is the input's
+/// fault (exit code 2), a failed write is not.
+fn output_error(path: &Path, e: PipelineError) -> CliError {
+    match e {
+        PipelineError::Output(e) if e.kind() == std::io::ErrorKind::InvalidInput => {
+            CliError::input(anyhow::anyhow!("writing {}: {e}", path.display()))
+        }
+        PipelineError::Output(e) => OutputError::io(path, e).into(),
+        e => e.into(),
+    }
 }
 
 /// An encoder source whose ticks can be copied into an MCAP output.
@@ -271,27 +329,6 @@ impl AsTicks for Encoders {
             _ => &[],
         }
     }
-}
-
-/// Runs the job from `log` into --out or standard output. Output goes
-/// through a writer thread, so that writing overlaps the work.
-fn write_poses(
-    args: &OdometryArgs,
-    log: &mut impl EncoderSource,
-    config: &OdometryConfig,
-    truth: Option<&Truth>,
-) -> Result<OdometrySummary, CliError> {
-    let path = args.out.as_deref().unwrap_or(Path::new("-"));
-    let failed = |e: std::io::Error| CliError::from(OutputError::io(path, e));
-    let out = Output::create(path)?;
-    let header = pose_header(config.noise.is_some());
-    let mut out = duckiebot_io::poseout::PoseWriter::new(out, header);
-    let summary = run_odometry(log, &mut out, config, truth).map_err(|e| match e {
-        duckiebot_io::PipelineError::Output(e) => failed(e),
-        e => e.into(),
-    })?;
-    out.finish().map_err(failed)?.commit()?;
-    Ok(summary)
 }
 
 pub(crate) fn report(

@@ -21,6 +21,8 @@
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
 
+#[cfg(feature = "rosbag")]
+pub mod bagout;
 pub mod calib;
 pub mod csvlog;
 pub mod csvout;
@@ -48,6 +50,6 @@ pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,
     PoseSink, WheelPair, pose_header, run_odometry,
 };
-pub use robot::{load_robot, parse_robot, robot_toml};
+pub use robot::{load_robot, parse_robot, robot_toml, robot_toml_known, round_to_precision};
 pub use time::{Stamp, TimeUnit};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

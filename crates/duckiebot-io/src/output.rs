@@ -17,7 +17,7 @@
 //! process exits: an interrupted run leaves nothing behind.
 
 use std::fs::{File, OpenOptions};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 use tempfile::TempPath;
@@ -497,6 +497,39 @@ impl Output {
         })
     }
 
+    /// Starts writing `path` as [`Output::create`] does, for a format that
+    /// goes back to patch its start (a ROS 1 bag's header): standard
+    /// output, a FIFO and a device that cannot seek are refused before
+    /// anything is written (`what` names the format in the message).
+    pub fn create_seekable(path: &Path, what: &str) -> Result<Self, OutputError> {
+        let refuse = |why: &str| {
+            OutputError::refused(
+                path,
+                format!(
+                    "{why}: {what} is finished by going back to its start, so it needs a regular file"
+                ),
+            )
+        };
+        match classify(path)? {
+            Kind::Stdout => return Err(refuse("is standard output")),
+            Kind::Into => {
+                #[cfg(unix)]
+                {
+                    use std::os::unix::fs::FileTypeExt;
+                    if std::fs::metadata(path).is_ok_and(|m| m.file_type().is_fifo()) {
+                        return Err(refuse("is a FIFO"));
+                    }
+                }
+            }
+            Kind::Replace { .. } => {}
+        }
+        let mut out = Self::create(path)?;
+        if out.stream_position().is_err() {
+            return Err(refuse("cannot seek"));
+        }
+        Ok(out)
+    }
+
     /// The path as given.
     pub fn path(&self) -> &Path {
         &self.path
@@ -554,6 +587,19 @@ impl Write for Output {
     }
     fn flush(&mut self) -> io::Result<()> {
         self.writer().flush()
+    }
+}
+
+impl Seek for Output {
+    /// Flushes and moves in a file or device; standard output cannot.
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        match &mut self.inner {
+            Inner::Temp { writer, .. } | Inner::Into(writer) => writer.seek(pos),
+            Inner::Stdout(_) => Err(io::Error::new(
+                io::ErrorKind::Unsupported,
+                "standard output cannot seek",
+            )),
+        }
     }
 }
 

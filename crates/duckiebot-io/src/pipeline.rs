@@ -147,7 +147,7 @@ impl<W: Write> PoseSink for CsvOut<W> {
 }
 
 /// Accumulates the summary and writes each estimate.
-struct Sink<'a, O: PoseSink> {
+struct Sink<'a, O: PoseSink + ?Sized> {
     out: &'a mut O,
     truth: Option<(&'a Truth, Option<Pose2>)>,
     rows: u64,
@@ -159,7 +159,7 @@ struct Sink<'a, O: PoseSink> {
     failed: Option<io::Error>,
 }
 
-impl<'a, O: PoseSink> Sink<'a, O> {
+impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
     fn new(out: &'a mut O, truth: Option<&'a Truth>) -> Self {
         Sink {
             out,
@@ -456,7 +456,7 @@ const BLOCK: usize = 4096;
 /// (streaming: memory does not grow with the file). Times are taken from
 /// the first row's stamp, exactly ([`Stamp::seconds_since`]); each output
 /// row carries its input row's stamp.
-pub fn run_odometry<S: EncoderSource, O: PoseSink>(
+pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
     log: &mut S,
     out: &mut O,
     config: &OdometryConfig,
@@ -636,7 +636,7 @@ pub const MAX_GYRO_WAITING: usize = 1_000_000;
 /// [`duckiebot::GyroOdometry`]; one estimate per encoder row, as
 /// [`run_odometry`] writes, each with the gyro's bias and whether it lies
 /// in slip. Streaming: memory stays flat however long the logs.
-pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseSink>(
+pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseSink + ?Sized>(
     log: &mut S,
     imu: &mut I,
     out: &mut O,

@@ -1,10 +1,10 @@
 //! `duckiebot odometry LOG --imu IMU` (or `--gyro`): gyro-aided odometry.
 
-use super::OdometryArgs;
+use super::{Container, OdometryArgs};
 use crate::{CliError, errln};
 use duckiebot_io::logfile::{open_encoders, open_imu};
 use duckiebot_io::pipeline::{FUSED_HEADER, GyroSummary, run_gyro_odometry};
-use duckiebot_io::{OdometryConfig, Output, OutputError, Truth};
+use duckiebot_io::{OdometryConfig, Truth};
 use std::path::Path;
 
 /// Slip stretches listed one by one; the rest are counted.
@@ -32,36 +32,19 @@ pub fn run(
             args.method
         ));
     }
-    if args.mcap_out().is_some() {
-        warnings.push(
-            "an MCAP output holds the poses only: the variances, the gyro's bias and the slip column are in the CSV output".into(),
-        );
+    match args.container() {
+        Some(Container::Mcap(_)) => warnings.push(
+            "an MCAP output holds the poses and the ticks: the variances, the gyro's bias and the slip column are in the CSV output".into(),
+        ),
+        Some(Container::Bag(_)) => warnings.push(
+            "a bag holds the poses, twists and covariances: the gyro's bias and the slip column are in the CSV output".into(),
+        ),
+        None => {}
     }
     crate::console::warnings(warnings)?;
-    let (summary, gyro) = match args.mcap_out() {
-        Some(path) => {
-            let mut out = duckiebot_io::mcapout::McapPoses::create(
-                path,
-                "/duckiebot/odometry",
-                config.params.ticks_per_revolution,
-            )?;
-            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, fusion, truth)
-                .map_err(|e| output_error(path, e))?;
-            out.commit()?;
-            r
-        }
-        None => {
-            let path = args.out.as_deref().unwrap_or(Path::new("-"));
-            let out = Output::create(path)?;
-            let mut out = duckiebot_io::poseout::PoseWriter::new(out, FUSED_HEADER);
-            let r = run_gyro_odometry(&mut log, &mut imu, &mut out, config, fusion, truth)
-                .map_err(|e| output_error(path, e))?;
-            out.finish()
-                .map_err(|e| CliError::from(OutputError::io(path, e)))?
-                .commit()?;
-            r
-        }
-    };
+    let (summary, gyro) = super::into_out(args, &mut log, config, FUSED_HEADER, |log, out| {
+        run_gyro_odometry(log, &mut imu, out, config, fusion, truth)
+    })?;
     crate::console::warnings(gyro.warnings.clone())?;
     super::report(&args.log[0], &summary, truth)?;
     report(&gyro, fusion)?;
@@ -80,13 +63,6 @@ pub fn run(
         crate::console::json_out(v)?;
     }
     Ok(())
-}
-
-fn output_error(path: &Path, e: duckiebot_io::PipelineError) -> CliError {
-    match e {
-        duckiebot_io::PipelineError::Output(e) => OutputError::io(path, e).into(),
-        e => e.into(),
-    }
 }
 
 fn report(g: &GyroSummary, fusion: duckiebot::Fusion) -> Result<(), CliError> {

@@ -1890,6 +1890,53 @@ fn issue_12_toml_numbers_for_people() {
         ],
         d,
     );
+    // The fitted values are written to their precision: rounded at the
+    // hundredth of their standard error (here 1.1e-5 m: 7 decimals).
+    let fit: serde_json::Value = serde_json::from_slice(
+        &ok(
+            &[
+                "calibrate",
+                "--json",
+                "least-squares",
+                "--encoders",
+                "s/encoders.csv",
+                "--truth",
+                "s/truth.csv",
+                "--time-offset",
+                "0",
+            ],
+            d,
+        )
+        .stdout,
+    )
+    .unwrap();
+    let cal = std::fs::read_to_string(d.join("cal.toml")).unwrap();
+    for (key, field, half) in [
+        ("wheel_radius_left", "wheel_radius_left", 1.0),
+        ("wheel_radius_right", "wheel_radius_right", 1.0),
+        ("baseline", "half_axle", 0.5),
+    ] {
+        let (value, stderr) = (
+            fit[key].as_f64().unwrap() * half,
+            fit[format!("{key}_stderr")].as_f64().unwrap() * half,
+        );
+        let written = cal
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{field} = ")))
+            .unwrap();
+        let decimals = written.split('.').nth(1).unwrap().len() as i32;
+        assert_eq!(
+            decimals,
+            2 - stderr.log10().floor() as i32,
+            "{field} = {written} ± {stderr}"
+        );
+        let w: f64 = written.parse().unwrap();
+        assert!(
+            (w - value).abs() <= 0.5 * 10f64.powi(-decimals) + 1e-15,
+            "{w} {value}"
+        );
+        assert!((w - value).abs() <= stderr / 20.0, "{w} {value} {stderr}");
+    }
     let preset = text(&duckiebot(&["params"], d).stdout);
     assert!(preset.contains("friction = 0.000001179\n"), "{preset}");
     for toml in [preset, std::fs::read_to_string(d.join("cal.toml")).unwrap()] {
@@ -1985,4 +2032,120 @@ fn issue_12_report_on_what_users_bring() {
     let man = duckiebot(&["man", "report"], d);
     assert!(man.status.success() && text(&man.stdout).contains("duckiebot\\-report"));
     assert_eq!(duckiebot(&["man", "nope"], d).status.code(), Some(2));
+}
+
+#[test]
+fn issue_12_odometry_writes_a_ros1_bag() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let log = fixture("duckie-encoders.csv");
+    let log = log.to_str().unwrap();
+    ok(
+        &[
+            "odometry",
+            log,
+            "--covariance",
+            "0.01,0.01",
+            "--out",
+            "run.bag",
+        ],
+        d,
+    );
+    let info = text(&duckiebot(&["logs", "info", "run.bag"], d).stdout);
+    for (topic, tp) in [
+        ("/duckiebot/odometry", "nav_msgs/Odometry"),
+        ("/tf", "tf2_msgs/TFMessage"),
+    ] {
+        let line = info.lines().find(|l| l.starts_with(topic)).unwrap();
+        assert_eq!(
+            line.split_whitespace().take(3).collect::<Vec<_>>(),
+            [topic, tp, "300"],
+            "{info}"
+        );
+    }
+    // The bag's odometry read back as a pose topic is the CSV run's own
+    // estimate: no error at all.
+    let out = ok(
+        &[
+            "odometry",
+            log,
+            "--truth",
+            "run.bag",
+            "--truth-topic",
+            "/duckiebot/odometry",
+            "--out",
+            "run.csv",
+            "--json",
+        ],
+        d,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["error"]["compared"], 300, "{v}");
+    assert!(v["error"]["max"].as_f64().unwrap() < 1e-12, "{v}");
+    // Nothing left beside it but the two outputs.
+    let mut names: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["run.bag", "run.csv"]);
+}
+
+#[test]
+fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let log = fixture("duckie-encoders.csv");
+    let log = log.to_str().unwrap();
+    // A FIFO (as a process substitution would be) is refused before any
+    // work, and is still a FIFO.
+    let fifo = d.join("out.bag");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = duckiebot(&["odometry", log, "--out", "out.bag"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("out.bag: is a FIFO: a ROS 1 bag is finished by going back"),
+        "{}",
+        text(&out.stderr)
+    );
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    // A null device (made here, as root: 1,3 is /dev/null's) can seek:
+    // written into, and still a device.
+    let null = d.join("null.bag");
+    if std::process::Command::new("mknod")
+        .args([null.to_str().unwrap(), "c", "1", "3"])
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        ok(&["odometry", log, "--out", "null.bag"], d);
+        assert!(
+            std::fs::metadata(&null)
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+    }
+    // Times before 1970 cannot be ROS times: refused as bad input, and
+    // the old file stays.
+    std::fs::write(
+        d.join("neg.csv"),
+        "t,left,right\n-2.0,0,0\n-1.0,10,12\n0.5,20,24\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("old.bag"), "old").unwrap();
+    let out = duckiebot(&["odometry", "neg.csv", "--out", "old.bag"], d);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("time -2.0 s cannot be a ROS 1 time"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(std::fs::read(d.join("old.bag")).unwrap(), b"old");
 }

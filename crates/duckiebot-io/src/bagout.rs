@@ -1,0 +1,527 @@
+//! Writing estimates as a ROS 1 bag (feature `rosbag`), for ROS users'
+//! own tools (`rosbag play`, rviz, rqt, rosbags): each estimate as a
+//! `nav_msgs/Odometry` (pose with orientation, twist, covariance) on
+//! [`ODOMETRY_TOPIC`] and as the `odom → base_link` transform on `/tf`.
+//!
+//! The bag is v2.0 (ROS wiki, "Bags/Format/2.0"), uncompressed, in chunks
+//! of about [`CHUNK_BYTES`], each followed by its index; the connections
+//! and chunk infos close the file, and the header at its start is then
+//! rewritten to point at them. That is why the output must be a file that
+//! can seek ([`crate::Output::create_seekable`]).
+//!
+//! What each message holds:
+//! - the pose of the axle centre in `odom`, heading as a quaternion about z;
+//! - the pose covariance (row-major 6×6 over x, y, z, roll, pitch, yaw)
+//!   from the 3×3 one over (x, y, θ) when it was propagated (made exactly
+//!   symmetric); z, roll and
+//!   pitch are held at zero by the planar model, and without propagation
+//!   the whole matrix is zero;
+//! - the twist in `base_link`, from the step that led to the pose: the arc
+//!   length over the time step (forward speed) and the heading change over
+//!   it (yaw rate); zero at the first pose. Its covariance is zero: not
+//!   estimated.
+
+use crate::pipeline::PoseSink;
+use crate::time::Stamp;
+use crate::{Output, OutputError};
+use duckiebot::{Covariance3, FusedSample, OdometrySample, Pose2};
+use std::io::{self, Seek, SeekFrom, Write};
+use std::path::Path;
+
+/// The topic of the odometry messages.
+pub const ODOMETRY_TOPIC: &str = "/duckiebot/odometry";
+/// The frame the poses are in.
+pub const ODOM_FRAME: &str = "odom";
+/// The robot's frame.
+pub const BASE_FRAME: &str = "base_link";
+/// A chunk is written once it holds this much (ROS's own default).
+pub const CHUNK_BYTES: usize = 768 * 1024;
+
+/// The bag's magic line.
+const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+/// The header record takes this many bytes, padding included (as ROS
+/// writes it), so that it can be rewritten in place.
+const HEADER_RECORD: usize = 4096;
+
+/// Opcodes, as the reader names them.
+use crate::log::bag::op;
+
+/// One connection: topic, type, MD5 and full definition (as `gendeps`
+/// writes it; the MD5s are ROS's, checked against an independent library
+/// in the tests).
+struct Connection {
+    topic: &'static str,
+    tp: &'static str,
+    md5: &'static str,
+    definition: &'static str,
+}
+
+const SEPARATOR: &str =
+    "================================================================================\n";
+
+const HEADER_DEF: &str = "MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n";
+const VECTOR3_DEF: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const QUATERNION_DEF: &str =
+    "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
+
+/// The two connections, by index (the bag's connection ids).
+fn connections() -> [Connection; 2] {
+    static ODOMETRY: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    static TF: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let odometry = ODOMETRY.get_or_init(|| {
+        [
+            "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
+            HEADER_DEF,
+            "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n",
+            "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+            "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n",
+            QUATERNION_DEF,
+            "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n",
+            "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+            VECTOR3_DEF,
+        ]
+        .join(SEPARATOR)
+    });
+    let tf = TF.get_or_init(|| {
+        [
+            "geometry_msgs/TransformStamped[] transforms\n",
+            "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+            HEADER_DEF,
+            "MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+            VECTOR3_DEF,
+            QUATERNION_DEF,
+        ]
+        .join(SEPARATOR)
+    });
+    [
+        Connection {
+            topic: ODOMETRY_TOPIC,
+            tp: "nav_msgs/Odometry",
+            md5: "cd5e73d190d741a2f92e81eda573aca7",
+            definition: odometry,
+        },
+        Connection {
+            topic: "/tf",
+            tp: "tf2_msgs/TFMessage",
+            md5: "94810edda583a504dfda3829e70d7eec",
+            definition: tf,
+        },
+    ]
+}
+
+/// A ROS time: seconds and nanoseconds since 1970, both u32.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct RosTime {
+    sec: u32,
+    nsec: u32,
+}
+
+impl RosTime {
+    /// `t`, or an error saying that ROS 1 cannot hold it.
+    fn of(t: Stamp) -> io::Result<Self> {
+        let (sec, nsec) = (t.0.div_euclid(1_000_000_000), t.0.rem_euclid(1_000_000_000));
+        match u32::try_from(sec) {
+            Ok(sec) => Ok(Self {
+                sec,
+                nsec: nsec as u32,
+            }),
+            Err(_) => Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "time {t} s cannot be a ROS 1 time (whole seconds from 0 to {})",
+                    u32::MAX
+                ),
+            )),
+        }
+    }
+
+    fn bytes(self) -> [u8; 8] {
+        let mut b = [0; 8];
+        b[..4].copy_from_slice(&self.sec.to_le_bytes());
+        b[4..].copy_from_slice(&self.nsec.to_le_bytes());
+        b
+    }
+}
+
+/// Appends a record: its header fields `name=value`, then its data.
+fn record(buf: &mut Vec<u8>, fields: &[(&str, &[u8])], data: &[u8]) {
+    let header_len: usize = fields.iter().map(|(n, v)| 4 + n.len() + 1 + v.len()).sum();
+    buf.extend_from_slice(&(header_len as u32).to_le_bytes());
+    for (name, value) in fields {
+        buf.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+        buf.extend_from_slice(name.as_bytes());
+        buf.push(b'=');
+        buf.extend_from_slice(value);
+    }
+    buf.extend_from_slice(&(data.len() as u32).to_le_bytes());
+    buf.extend_from_slice(data);
+}
+
+/// The bag header record, padded to [`HEADER_RECORD`] bytes.
+fn header_record(index_pos: u64, conn_count: u32, chunk_count: u32) -> Vec<u8> {
+    let fields: [(&str, &[u8]); 4] = [
+        ("op", &[op::BAG_HEADER]),
+        ("index_pos", &index_pos.to_le_bytes()),
+        ("conn_count", &conn_count.to_le_bytes()),
+        ("chunk_count", &chunk_count.to_le_bytes()),
+    ];
+    let header_len: usize = fields.iter().map(|(n, v)| 4 + n.len() + 1 + v.len()).sum();
+    let padding = vec![b' '; HEADER_RECORD - header_len - 8];
+    let mut buf = Vec::with_capacity(HEADER_RECORD);
+    record(&mut buf, &fields, &padding);
+    buf
+}
+
+/// The connection record (the same inside a chunk and in the index).
+fn connection_record(buf: &mut Vec<u8>, id: u32, c: &Connection) {
+    let mut data = Vec::new();
+    for (name, value) in [
+        ("topic", c.topic),
+        ("type", c.tp),
+        ("md5sum", c.md5),
+        ("message_definition", c.definition),
+    ] {
+        data.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+        data.extend_from_slice(name.as_bytes());
+        data.push(b'=');
+        data.extend_from_slice(value.as_bytes());
+    }
+    record(
+        buf,
+        &[
+            ("op", &[op::CONNECTION]),
+            ("conn", &id.to_le_bytes()),
+            ("topic", c.topic.as_bytes()),
+        ],
+        &data,
+    );
+}
+
+/// One chunk's place and contents, for the index at the end.
+struct ChunkInfo {
+    pos: u64,
+    start: RosTime,
+    end: RosTime,
+    counts: [u32; 2],
+}
+
+/// ROS 1 serialisation of the few types written here.
+struct Message(Vec<u8>);
+
+impl Message {
+    fn u32(&mut self, v: u32) -> &mut Self {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn f64s(&mut self, v: &[f64]) -> &mut Self {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+        self
+    }
+    fn string(&mut self, s: &str) -> &mut Self {
+        self.u32(s.len() as u32);
+        self.0.extend_from_slice(s.as_bytes());
+        self
+    }
+    fn header(&mut self, seq: u32, t: RosTime, frame: &str) -> &mut Self {
+        self.u32(seq).u32(t.sec).u32(t.nsec).string(frame)
+    }
+}
+
+/// Writes estimates into what becomes a ROS 1 bag at
+/// [`BagPoses::commit`]; see the module. A regular file appears whole, or
+/// not at all.
+pub struct BagPoses {
+    out: Output,
+    /// Bytes written to `out` so far.
+    written: u64,
+    /// The chunk being gathered: its records, uncompressed.
+    chunk: Vec<u8>,
+    /// Per connection: the chunk's index entries (time, offset).
+    index: [Vec<u8>; 2],
+    counts: [u32; 2],
+    span: Option<(RosTime, RosTime)>,
+    chunks: Vec<ChunkInfo>,
+    /// Whether a connection's record has been written into a chunk yet.
+    announced: [bool; 2],
+    seq: u32,
+    /// The previous estimate, for the twist.
+    last: Option<(Stamp, Pose2)>,
+    twist: (f64, f64),
+    scratch: Message,
+}
+
+impl BagPoses {
+    /// Starts writing `target` (a regular file or a device that can seek;
+    /// refused otherwise, before anything is written).
+    pub fn create(target: &Path) -> Result<Self, OutputError> {
+        let mut out = Output::create_seekable(target, "a ROS 1 bag")?;
+        let mut start = MAGIC.to_vec();
+        start.extend(header_record(0, 0, 0));
+        out.write_all(&start)
+            .map_err(|e| OutputError::io(target, e))?;
+        Ok(Self {
+            out,
+            written: start.len() as u64,
+            chunk: Vec::with_capacity(CHUNK_BYTES + 4096),
+            index: [Vec::new(), Vec::new()],
+            counts: [0; 2],
+            span: None,
+            chunks: Vec::new(),
+            announced: [false; 2],
+            seq: 0,
+            last: None,
+            twist: (0.0, 0.0),
+            scratch: Message(Vec::with_capacity(1024)),
+        })
+    }
+
+    /// Adds one message of connection `conn` to the chunk.
+    fn message(&mut self, conn: usize, t: RosTime) -> io::Result<()> {
+        if !self.announced[conn] {
+            connection_record(&mut self.chunk, conn as u32, &connections()[conn]);
+            self.announced[conn] = true;
+        }
+        let offset = self.chunk.len() as u32;
+        record(
+            &mut self.chunk,
+            &[
+                ("op", &[op::MESSAGE_DATA]),
+                ("conn", &(conn as u32).to_le_bytes()),
+                ("time", &t.bytes()),
+            ],
+            &self.scratch.0,
+        );
+        let index = &mut self.index[conn];
+        index.extend_from_slice(&t.bytes());
+        index.extend_from_slice(&offset.to_le_bytes());
+        self.counts[conn] += 1;
+        self.span = Some(match self.span {
+            Some((a, b)) => (a.min(t), b.max(t)),
+            None => (t, t),
+        });
+        if self.chunk.len() >= CHUNK_BYTES {
+            self.flush_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the gathered chunk and its index records.
+    fn flush_chunk(&mut self) -> io::Result<()> {
+        let Some((start, end)) = self.span.take() else {
+            return Ok(());
+        };
+        let mut buf = Vec::with_capacity(self.chunk.len() + 256);
+        record(
+            &mut buf,
+            &[
+                ("op", &[op::CHUNK]),
+                ("compression", b"none"),
+                ("size", &(self.chunk.len() as u32).to_le_bytes()),
+            ],
+            &self.chunk,
+        );
+        for (conn, index) in self.index.iter_mut().enumerate() {
+            if self.counts[conn] == 0 {
+                continue;
+            }
+            record(
+                &mut buf,
+                &[
+                    ("op", &[op::INDEX_DATA]),
+                    ("ver", &1u32.to_le_bytes()),
+                    ("conn", &(conn as u32).to_le_bytes()),
+                    ("count", &self.counts[conn].to_le_bytes()),
+                ],
+                index,
+            );
+            index.clear();
+        }
+        self.out.write_all(&buf)?;
+        self.chunks.push(ChunkInfo {
+            pos: self.written,
+            start,
+            end,
+            counts: self.counts,
+        });
+        self.written += buf.len() as u64;
+        self.chunk.clear();
+        self.counts = [0; 2];
+        Ok(())
+    }
+
+    /// Writes one estimate: its odometry message and its transform.
+    fn estimate(
+        &mut self,
+        t: Stamp,
+        pose: Pose2,
+        covariance: Option<&Covariance3>,
+    ) -> io::Result<()> {
+        let time = RosTime::of(t)?;
+        if let Some((t0, p0)) = self.last {
+            let dt = (t.0 - t0.0) as f64 * 1e-9;
+            if dt > 0.0 {
+                self.twist = step_twist(&p0, &pose, dt);
+            }
+        }
+        self.last = Some((t, pose));
+        let seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        let (qz, qw) = (0.5 * pose.theta).sin_cos();
+        let mut pose_cov = [0.0; 36];
+        if let Some(c) = covariance {
+            // (x, y, θ) sit at rows and columns 0, 1 and 5; symmetric to
+            // the last bit (the propagation's rounding leaves it a little
+            // off).
+            for (i, a) in [0, 1, 5].into_iter().enumerate() {
+                for (j, b) in [0, 1, 5].into_iter().enumerate() {
+                    pose_cov[6 * a + b] = 0.5 * (c[(i, j)] + c[(j, i)]);
+                }
+            }
+        }
+        let (v, omega) = self.twist;
+        self.scratch.0.clear();
+        self.scratch
+            .header(seq, time, ODOM_FRAME)
+            .string(BASE_FRAME)
+            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw])
+            .f64s(&pose_cov)
+            .f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega])
+            .f64s(&[0.0; 36]);
+        self.message(0, time)?;
+        self.scratch.0.clear();
+        self.scratch
+            .u32(1)
+            .header(seq, time, ODOM_FRAME)
+            .string(BASE_FRAME)
+            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw]);
+        self.message(1, time)
+    }
+
+    /// Writes the last chunk and the index, points the header at it, and
+    /// renames the file over the target.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let path = self.out.path().to_owned();
+        let failed = |e| OutputError::io(&path, e);
+        self.flush_chunk().map_err(failed)?;
+        let index_pos = self.written;
+        let mut buf = Vec::new();
+        for (id, c) in connections().iter().enumerate() {
+            connection_record(&mut buf, id as u32, c);
+        }
+        for info in &self.chunks {
+            let mut data = Vec::new();
+            let present: Vec<_> = (0..2).filter(|&c| info.counts[c] > 0).collect();
+            for &c in &present {
+                data.extend_from_slice(&(c as u32).to_le_bytes());
+                data.extend_from_slice(&info.counts[c].to_le_bytes());
+            }
+            record(
+                &mut buf,
+                &[
+                    ("op", &[op::CHUNK_INFO]),
+                    ("ver", &1u32.to_le_bytes()),
+                    ("chunk_pos", &info.pos.to_le_bytes()),
+                    ("start_time", &info.start.bytes()),
+                    ("end_time", &info.end.bytes()),
+                    ("count", &(present.len() as u32).to_le_bytes()),
+                ],
+                &data,
+            );
+        }
+        self.out.write_all(&buf).map_err(failed)?;
+        let header = header_record(index_pos, 2, self.chunks.len() as u32);
+        self.out
+            .seek(SeekFrom::Start(MAGIC.len() as u64))
+            .and_then(|_| self.out.write_all(&header))
+            .and_then(|_| self.out.seek(SeekFrom::End(0)))
+            .map_err(failed)?;
+        self.out.commit()
+    }
+}
+
+/// The body twist (forward speed, yaw rate) of the step from `a` to `b`
+/// over `dt` s: the exact arc through both poses, its length signed by the
+/// direction of travel.
+fn step_twist(a: &Pose2, b: &Pose2, dt: f64) -> (f64, f64) {
+    let turn = b.theta - a.theta;
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    // The chord points along the mean heading; the arc is longer than the
+    // chord by (turn/2)/sin(turn/2).
+    let (s, c) = (a.theta + 0.5 * turn).sin_cos();
+    let along = dx * c + dy * s;
+    let half = 0.5 * turn;
+    let arc = if half.abs() < 1e-6 {
+        1.0 + half * half / 6.0
+    } else {
+        half / half.sin()
+    };
+    (along * arc / dt, turn / dt)
+}
+
+impl PoseSink for BagPoses {
+    fn pose(
+        &mut self,
+        t: Stamp,
+        s: &OdometrySample,
+        covariance: Option<Covariance3>,
+    ) -> io::Result<()> {
+        self.estimate(t, s.pose, covariance.as_ref())
+    }
+
+    fn fused(&mut self, t: Stamp, s: &FusedSample) -> io::Result<()> {
+        self.estimate(t, s.pose, Some(&s.covariance))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_header_record_fills_its_4096_bytes_and_parses() {
+        let h = header_record(123_456, 2, 7);
+        assert_eq!(h.len(), HEADER_RECORD);
+        let header_len = u32::from_le_bytes(h[..4].try_into().unwrap()) as usize;
+        let data_len =
+            u32::from_le_bytes(h[4 + header_len..8 + header_len].try_into().unwrap()) as usize;
+        assert_eq!(8 + header_len + data_len, HEADER_RECORD);
+    }
+
+    #[test]
+    fn ros_time_splits_a_stamp_and_refuses_what_ros_1_cannot_hold() {
+        let t = RosTime::of(Stamp(1_700_000_000_123_456_789)).unwrap();
+        assert_eq!((t.sec, t.nsec), (1_700_000_000, 123_456_789));
+        assert!(RosTime::of(Stamp(-1)).is_err());
+        assert!(RosTime::of(Stamp((u32::MAX as i64 + 1) * 1_000_000_000)).is_err());
+        let last = RosTime::of(Stamp(u32::MAX as i64 * 1_000_000_000 + 999_999_999)).unwrap();
+        assert_eq!((last.sec, last.nsec), (u32::MAX, 999_999_999));
+    }
+
+    #[test]
+    fn the_twist_of_an_arc_is_its_speed_and_rate() {
+        // A quarter circle of radius 0.5 m in 2 s: v = (π/4)/2, ω = (π/2)/2.
+        let a = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let b = Pose2 {
+            x: 0.5,
+            y: 0.5,
+            theta: std::f64::consts::FRAC_PI_2,
+        };
+        let (v, w) = step_twist(&a, &b, 2.0);
+        assert!((v - std::f64::consts::PI / 8.0).abs() < 1e-12, "{v}");
+        assert!((w - std::f64::consts::PI / 4.0).abs() < 1e-12, "{w}");
+        // Backwards along a line.
+        let c = Pose2 {
+            x: -0.3,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let (v, w) = step_twist(&a, &c, 0.5);
+        assert!((v + 0.6).abs() < 1e-12 && w == 0.0);
+    }
+}

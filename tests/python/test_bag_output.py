@@ -1,0 +1,154 @@
+"""Issue 12: `duckiebot odometry --out run.bag` read back by rosbags, an
+independent ROS 1 bag library (its own reader, its own message definitions
+and MD5s), against the CSV output of the same run."""
+
+import csv
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag1 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "fixtures"
+DUCKIEBOT = os.environ.get("DUCKIEBOT", str(ROOT / "target" / "release" / "duckiebot"))
+
+
+def run(*args, cwd, code=0):
+    p = subprocess.run([DUCKIEBOT, *map(str, args)], cwd=cwd, capture_output=True, text=True)
+    assert p.returncode == code, p.stderr
+    return p
+
+
+def typestore():
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    # Not in rosbags' Noetic store: registered from its .msg text, so that
+    # rosbags computes its definition and MD5 itself.
+    ts.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms\n", "tf2_msgs/msg/TFMessage"))
+    return ts
+
+
+def rows(path):
+    with open(path) as f:
+        return [{k: (v if k == "t" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def stamp_text(stamp):
+    """A header stamp as the CSV writes it: exact decimal seconds."""
+    frac = f"{stamp.nanosec:09d}".rstrip("0") or "0"
+    return f"{stamp.sec}.{frac}"
+
+
+def read_bag(path, ts):
+    """{topic: [(connection, time ns, message)]} and the connections."""
+    out = {}
+    with Reader(path) as r:
+        conns = list(r.connections)
+        for c, t, raw in r.messages():
+            out.setdefault(c.topic, []).append((c, t, ts.deserialize_ros1(raw, c.msgtype)))
+    return out, conns
+
+
+def check_against_csv(bag, csv_rows, fused):
+    ts = typestore()
+    msgs, conns = read_bag(bag, ts)
+    # Connections: the types, MD5s and full definitions rosbags derives.
+    by_topic = {c.topic: c for c in conns}
+    assert set(by_topic) == {"/duckiebot/odometry", "/tf"}
+    for topic, tp in (("/duckiebot/odometry", "nav_msgs/msg/Odometry"), ("/tf", "tf2_msgs/msg/TFMessage")):
+        c = by_topic[topic]
+        definition, md5 = ts.generate_msgdef(tp)
+        assert c.msgtype == tp
+        assert c.digest == md5
+        assert c.msgdef.data.strip() == definition.strip()
+        assert c.msgcount == len(csv_rows)
+    odom, tf = msgs["/duckiebot/odometry"], msgs["/tf"]
+    assert len(odom) == len(tf) == len(csv_rows)
+    prev = None
+    for i, ((_, t, m), (_, t_tf, f), row) in enumerate(zip(odom, tf, csv_rows)):
+        assert m.header.seq == i
+        assert stamp_text(m.header.stamp) == row["t"]
+        assert t == t_tf == m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+        assert (m.header.frame_id, m.child_frame_id) == ("odom", "base_link")
+        p = m.pose.pose
+        # The same doubles as the CSV's shortest round-trip text.
+        assert (p.position.x, p.position.y, p.position.z) == (row["x"], row["y"], 0.0)
+        q = p.orientation
+        assert (q.x, q.y) == (0.0, 0.0)
+        assert math.isclose(q.z**2 + q.w**2, 1.0, abs_tol=1e-15)
+        # The quaternion's angle is the heading, modulo a turn.
+        d = math.atan2(q.z, q.w) * 2 - row["theta"]
+        assert abs(math.remainder(d, 2 * math.pi)) < 1e-12
+        cov = m.pose.covariance.reshape(6, 6)
+        if "var_x" in row:
+            assert (cov[0, 0], cov[1, 1], cov[5, 5]) == (row["var_x"], row["var_y"], row["var_theta"])
+            assert cov[0, 1] == cov[1, 0] and cov[0, 5] == cov[5, 0] and cov[1, 5] == cov[5, 1]
+            # Nothing on z, roll and pitch.
+            assert not cov[2:5, :].any() and not cov[:, 2:5].any()
+        else:
+            assert not cov.any()
+        assert not m.twist.covariance.any()
+        # The twist: the step from the previous pose, done again here.
+        tw = m.twist.twist
+        assert (tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y) == (0, 0, 0, 0)
+        if prev is not None:
+            dt = (t - prev[0]) * 1e-9
+            if dt > 0:
+                turn = row["theta"] - prev[1]["theta"]
+                assert math.isclose(tw.angular.z * dt, turn, rel_tol=1e-9, abs_tol=1e-12)
+                dx, dy = row["x"] - prev[1]["x"], row["y"] - prev[1]["y"]
+                chord = math.hypot(dx, dy)
+                if fused:
+                    # The filter's updates move a fused pose off the arc a
+                    # little: the speed is the step along the mean heading.
+                    mid = prev[1]["theta"] + turn / 2
+                    chord = dx * math.cos(mid) + dy * math.sin(mid)
+                # The arc through both poses is longer than its chord.
+                arc = chord if abs(turn) < 1e-9 else chord * (turn / 2) / math.sin(turn / 2)
+                assert math.isclose(abs(tw.linear.x) * dt, abs(arc), rel_tol=1e-9, abs_tol=1e-12)
+        else:
+            assert (tw.linear.x, tw.angular.z) == (0, 0)
+        tr = f.transforms
+        assert len(tr) == 1
+        tr = tr[0]
+        assert (tr.header.frame_id, tr.child_frame_id) == ("odom", "base_link")
+        assert tr.header.stamp == m.header.stamp
+        assert (tr.transform.translation.x, tr.transform.translation.y) == (p.position.x, p.position.y)
+        assert (tr.transform.rotation.z, tr.transform.rotation.w) == (q.z, q.w)
+        prev = (t, row)
+    if "var_x" in csv_rows[-1]:
+        # A covariance that grew: a planar one, positive definite.
+        assert csv_rows[-1]["var_x"] > 0 and csv_rows[-1]["var_theta"] > 0
+        assert np.all(np.linalg.eigvalsh(cov[np.ix_([0, 1, 5], [0, 1, 5])]) > 0)
+
+
+def test_issue_12_odometry_bag_reads_back_in_rosbags(tmp_path):
+    bag = FIXTURES / "duckie.bag"
+    run("odometry", bag, "--covariance", "0.01,0.01", "--out", "run.bag", cwd=tmp_path)
+    run("odometry", bag, "--covariance", "0.01,0.01", "--out", "run.csv", cwd=tmp_path)
+    check_against_csv(tmp_path / "run.bag", rows(tmp_path / "run.csv"), fused=False)
+    # Without --covariance, the covariance is zero (unknown).
+    run("odometry", bag, "--out", "plain.bag", cwd=tmp_path)
+    run("odometry", bag, "--out", "plain.csv", cwd=tmp_path)
+    check_against_csv(tmp_path / "plain.bag", rows(tmp_path / "plain.csv"), fused=False)
+
+
+def test_issue_12_gyro_odometry_bag_reads_back_in_rosbags(tmp_path):
+    bag = FIXTURES / "duckie.bag"
+    run("odometry", bag, "--gyro", "--out", "fused.bag", cwd=tmp_path)
+    run("odometry", bag, "--gyro", "--out", "fused.csv", cwd=tmp_path)
+    check_against_csv(tmp_path / "fused.bag", rows(tmp_path / "fused.csv"), fused=True)
+
+
+def test_issue_12_a_long_run_spans_many_chunks(tmp_path):
+    # 200 s of a figure-eight: about 12 000 estimates, 11 MB, 14 chunks.
+    run("simulate", "--scenario", "figure-eight", "--duration", "200", "--out", "sim", cwd=tmp_path)
+    enc = tmp_path / "sim" / "encoders.csv"
+    run("odometry", enc, "--covariance", "0.001,0.001", "--out", "long.bag", cwd=tmp_path)
+    run("odometry", enc, "--covariance", "0.001,0.001", "--out", "long.csv", cwd=tmp_path)
+    with Reader(tmp_path / "long.bag") as r:
+        assert len(r.chunk_infos) > 5
+    check_against_csv(tmp_path / "long.bag", rows(tmp_path / "long.csv"), fused=False)
