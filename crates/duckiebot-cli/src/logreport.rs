@@ -42,6 +42,23 @@ pub struct ReportArgs {
     /// odometry before and after.
     #[arg(long, requires = "truth")]
     calibrate: bool,
+    /// The truth's clock less the encoders', s, when known (by default it
+    /// is estimated from the speeds).
+    #[arg(
+        long,
+        requires = "truth",
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    time_offset: Option<f64>,
+    /// How far to search for the clock offset, s.
+    #[arg(
+        long,
+        default_value_t = 2.0,
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    max_offset: f64,
     /// Folder for report.html and its pictures.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -272,15 +289,27 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             let (angles, first) =
                 duckiebot_io::read_wheel_angles(&mut sources.encoders()?, &params)?;
             let track = t.track(first);
-            let opt = least_squares::Options::default();
-            let offset = least_squares::correlate_offset(&angles, &track, &params, opt.max_offset);
-            let calibration = args
-                .calibrate
-                .then(|| {
-                    least_squares::calibrate(&params, &angles, &track, &opt)
-                        .map_err(CliError::input)
-                })
-                .transpose()?;
+            let opt = least_squares::Options {
+                offset: args
+                    .time_offset
+                    .map(|o| crate::finite("time-offset", o))
+                    .transpose()?,
+                max_offset: crate::finite("max-offset", args.max_offset)?,
+                ..least_squares::Options::default()
+            };
+            let offset = match opt.offset {
+                Some(o) => Ok(o),
+                None => least_squares::correlate_offset(&angles, &track, &params, opt.max_offset)
+                    .map_err(|e| e.to_string()),
+            };
+            // A calibration that fails leaves the rest of the report: its
+            // section says why.
+            let calibration = args.calibrate.then(|| {
+                least_squares::calibrate(&params, &angles, &track, &opt).map_err(|e| e.to_string())
+            });
+            if let Some(Err(e)) = &calibration {
+                crate::console::warnings(vec![format!("not calibrated: {e}")])?;
+            }
             (Some(offset), calibration)
         }
         None => (None, None),
@@ -305,7 +334,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     bar.set_message("gyro-aided odometry");
     // With the calibrated robot.
     let calibrated = match &calibration {
-        Some(c) => {
+        Some(Ok(c)) => {
             let mut log = sources.encoders()?;
             let mut poses = Poses::default();
             let config = OdometryConfig {
@@ -315,7 +344,7 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             let s = run_odometry(&mut log, &mut poses, &config, truth.as_ref())?;
             Some((poses, s))
         }
-        None => None,
+        _ => None,
     };
     // Pass 3: gyro-aided.
     let gyro = match imu_path {
@@ -347,10 +376,13 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         streams: &streams,
         speeds: &speeds,
         commands: &commands,
-        offset: offset
-            .as_ref()
-            .map(|r| r.as_ref().map_err(|e| e.to_string()).copied()),
-        calibration: calibration.as_ref().zip(calibrated.as_ref()),
+        offset,
+        offset_given: args.time_offset.is_some(),
+        calibration: calibration.as_ref().map(|c| {
+            c.as_ref()
+                .map(|c| (c, calibrated.as_ref().expect("run")))
+                .map_err(String::as_str)
+        }),
     };
     let (html, pictures) = page
         .render()
@@ -478,18 +510,24 @@ struct Page<'a> {
     commands: &'a [(f64, duckiebot::WheelSpeeds)],
     /// The truth's clock less the encoders', s, or why it was not found.
     offset: Option<Result<f64, String>>,
-    /// With --calibrate: the calibration and the odometry of its robot.
-    calibration: Option<(
-        &'a duckiebot::calibration::Calibration,
-        &'a (Poses, OdometrySummary),
-    )>,
+    /// Whether the offset was given (--time-offset) rather than found.
+    offset_given: bool,
+    /// With --calibrate: the calibration and the odometry of its robot, or
+    /// why it failed.
+    calibration: Option<Result<Calibrated<'a>, &'a str>>,
 }
+
+/// A calibration and the odometry of its robot.
+type Calibrated<'a> = (
+    &'a duckiebot::calibration::Calibration,
+    &'a (Poses, OdometrySummary),
+);
 
 impl Page<'_> {
     /// The methods drawn: label and poses.
     fn methods(&self) -> Vec<(&'static str, &Poses)> {
         let mut v = vec![("wheel odometry (exact)", self.wheels.0)];
-        if let Some((_, (p, _))) = self.calibration {
+        if let Some(Ok((_, (p, _)))) = self.calibration {
             v.push(("wheel odometry, calibrated", p));
         }
         if let Some((p, _, _)) = self.gyro {
@@ -722,7 +760,7 @@ impl Page<'_> {
             );
         };
         row("wheel odometry (exact)", ws);
-        if let Some((_, (_, cs))) = self.calibration {
+        if let Some(Ok((_, (_, cs)))) = self.calibration {
             row("wheel odometry, calibrated", cs);
         }
         if let Some((_, gs, _)) = self.gyro {
@@ -738,7 +776,13 @@ impl Page<'_> {
             p.baseline(),
             p.ticks_per_revolution
         );
-        if let Some((c, _)) = self.calibration {
+        if let Some(Err(why)) = self.calibration {
+            h += &format!(
+                "<h2 id=\"calibration\">Calibration</h2><p>Least squares against the truth (MODEL.md §9.2) failed: {}</p>",
+                html_text(why)
+            );
+        }
+        if let Some(Ok((c, _))) = self.calibration {
             h += "<h2 id=\"calibration\">Calibration</h2><p>Least squares against the truth (MODEL.md §9.2); the robot before is the one given, after is the calibrated one (its odometry is in the summary and the pictures).</p>";
             let before = |k: duckiebot::calibration::Param| match k {
                 duckiebot::calibration::Param::WheelRadiusLeft => Some(p.wheel_radius_left),
@@ -793,6 +837,12 @@ impl Page<'_> {
         }
         h += "</table>";
         match &self.offset {
+            Some(Ok(o)) if self.offset_given => {
+                h += &format!(
+                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>--time-offset</code>).</p>",
+                    o + 0.0
+                )
+            }
             Some(Ok(o)) => {
                 h += &format!(
                     "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; <code>calibrate least-squares</code> refines it). The errors above compare at equal stamps: give the truth on the encoders' clock to compare the motion itself.</p>",
@@ -810,20 +860,29 @@ impl Page<'_> {
         h += &svg("timing.svg");
         if let Some((_, _, g)) = self.gyro {
             h += &format!(
-                "<h2 id=\"slip\">Slip</h2><p>{} stretches where the gyro and the wheels disagree beyond their noise (shaded on every time plot); the gyro's bias at the end {:.5} ± {:.5} rad/s.</p><table><tr><th>from (s)</th><th>to (s)</th><th>turn the wheels missed (rad)</th></tr>",
+                "<h2 id=\"slip\">Slip</h2><p>{} stretches where the gyro and the wheels disagree beyond their noise (shaded on every time plot); the gyro's bias at the end {:.5} ± {:.5} rad/s.</p>",
                 g.slips.len() as u64 + g.more_slips,
                 g.bias.0,
                 g.bias.1
             );
-            for &(a, b, turn) in g.slips.iter().take(200) {
-                h += &format!(
-                    "<tr><td>{:.3}</td><td>{:.3}</td><td>{:+.3}</td></tr>",
-                    self.secs(a),
-                    self.secs(b),
-                    turn
+            let rows: Vec<Vec<String>> = g
+                .slips
+                .iter()
+                .take(200)
+                .map(|&(a, b, turn)| {
+                    vec![
+                        format!("{:.3}", self.secs(a)),
+                        format!("{:.3}", self.secs(b)),
+                        format!("{turn:+.3}"),
+                    ]
+                })
+                .collect();
+            if !rows.is_empty() {
+                h += &table(
+                    &["from (s)", "to (s)", "turn the wheels missed (rad)"],
+                    &rows,
                 );
             }
-            h += "</table>";
         }
         h += "</body></html>\n";
         h

@@ -1142,8 +1142,14 @@ fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
     assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
     let toml = std::fs::read_to_string(d.join("cal.toml")).unwrap();
     let offset = number_after(&toml.replace('\n', " "), "offset = ");
-    // (JSON carries 12 significant digits.)
-    assert_abs_diff_eq!(offset, got("intercept"), epsilon = 1e-10);
+    // Written to its precision: at the hundredth of its standard error.
+    let stderr = got("intercept_stderr");
+    assert!(
+        (offset - got("intercept")).abs() <= stderr / 200.0 + 1e-12,
+        "{offset} vs {} ± {stderr}",
+        got("intercept")
+    );
+    assert_ne!(offset, got("intercept"), "rounded");
 }
 
 /// Issue 10: the UMBmark procedure with the CLI alone. Squares steered by
@@ -2148,4 +2154,56 @@ fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
         text(&out.stderr)
     );
     assert_eq!(std::fs::read(d.join("old.bag")).unwrap(), b"old");
+}
+
+/// Issue 12: a report whose calibration cannot run is still written, its
+/// section saying why (here: one mean speed throughout, so no clock offset
+/// shows in the speeds), and `--time-offset` lets it run; a simulation's
+/// own MCAP file is its truth (foxglove.PoseInFrame reads back).
+#[test]
+fn issue_12_report_keeps_going_when_calibration_cannot() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut cmd = String::from("t,left,right\n");
+    for k in 0..=3000 {
+        let t = k as f64 * 0.2;
+        let s = 0.2 * (0.21 * t).sin() + 0.1 * (0.05 * t).sin();
+        cmd += &format!("{t:.1},{:.4},{:.4}\n", 0.45 - s, 0.45 + s);
+    }
+    std::fs::write(d.join("cmd.csv"), cmd).unwrap();
+    ok(&["simulate", "--commands", "cmd.csv", "--out", "s"], d);
+    let args = [
+        "report",
+        "s/encoders.csv",
+        "--truth",
+        "s/truth.csv",
+        "--calibrate",
+        "--out",
+        "r",
+    ];
+    let out = ok(&args, d);
+    assert!(
+        text(&out.stderr).contains("warning: not calibrated: the clock offset cannot be estimated"),
+        "{}",
+        text(&out.stderr)
+    );
+    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    assert!(html.contains("(MODEL.md §9.2) failed: the clock offset cannot be estimated"));
+    assert!(html.contains("id=\"trajectory\"") && !html.contains("wheel odometry, calibrated"));
+    let mut given = args.to_vec();
+    given.extend(["--time-offset", "0"]);
+    ok(&given, d);
+    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    assert!(html.contains("wheel odometry, calibrated"), "calibrated");
+    assert!(html.contains("0.000 s ahead of the encoders' (given with"));
+    // The simulation's MCAP file: encoders, IMU and truth from one file.
+    ok(&["simulate", "--scenario", "circle", "--out", "s.mcap"], d);
+    ok(
+        &[
+            "report", "s.mcap", "--gyro", "--truth", "s.mcap", "--out", "m",
+        ],
+        d,
+    );
+    let html = std::fs::read_to_string(d.join("m/report.html")).unwrap();
+    assert!(html.contains("id=\"errors\""), "errors against the truth");
 }

@@ -20,6 +20,9 @@ pub const POSE2D: &str = "duckietown_msgs/Pose2DStamped";
 pub const POSE_STAMPED: &str = "geometry_msgs/PoseStamped";
 /// Ground truth or odometry.
 pub const ODOMETRY: &str = "nav_msgs/Odometry";
+/// Foxglove's pose (JSON only): what `simulate` and `odometry` write into
+/// MCAP files, so that their truth and estimates read back.
+pub const POSE_IN_FRAME: &str = "foxglove.PoseInFrame";
 /// An IMU's rates and accelerations (and, when its covariance says so, an
 /// orientation).
 pub const IMU: &str = "sensor_msgs/Imu";
@@ -187,11 +190,15 @@ fn imu(q: [f64; 4], orientation_covariance: f64, gyro: [f64; 3], accel: [f64; 3]
 /// as ROS 2's `sec`/`nanosec` or ROS 1's `secs`/`nsecs`).
 fn json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
     let v: serde_json::Value = serde_json::from_slice(data).ok()?;
-    let stamp = &v["header"]["stamp"];
+    // ROS 1's and ROS 2's header stamps; Foxglove's `timestamp`.
+    let stamp = match tp {
+        POSE_IN_FRAME => &v["timestamp"],
+        _ => &v["header"]["stamp"],
+    };
     let sec = stamp["sec"].as_u64().or_else(|| stamp["secs"].as_u64())?;
-    let nsec = stamp["nanosec"]
-        .as_u64()
-        .or_else(|| stamp["nsecs"].as_u64())
+    let nsec = ["nanosec", "nsecs", "nsec"]
+        .iter()
+        .find_map(|k| stamp[k].as_u64())
         .unwrap_or(0);
     let t = sec.checked_mul(1_000_000_000)?.checked_add(nsec)?;
     let num = |x: &serde_json::Value| x.as_f64();
@@ -212,6 +219,7 @@ fn json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
         POSE2D => Message::Pose(Pose2::new(num(&v["x"])?, num(&v["y"])?, num(&v["theta"])?)),
         POSE_STAMPED => pose(&v["pose"])?,
         ODOMETRY => pose(&v["pose"]["pose"])?,
+        POSE_IN_FRAME => pose(&v["pose"])?,
         IMU => {
             let v3 = |x: &serde_json::Value| Some([num(&x["x"])?, num(&x["y"])?, num(&x["z"])?]);
             let o = &v["orientation"];
@@ -281,6 +289,18 @@ mod tests {
         m[1] = 0x00; // big-endian CDR
         assert_eq!(decode(Encoding::Cdr, ENCODER, &m), None);
         assert_eq!(decode(Encoding::Cdr, ENCODER, &[0, 1]), None);
+    }
+
+    #[test]
+    fn json_reads_foxglove_pose_in_frame() {
+        let m = br#"{"timestamp":{"sec":3,"nsec":40},"frame_id":"odom","pose":{"position":{"x":1.5,"y":-2,"z":0},"orientation":{"x":0,"y":0,"z":1,"w":0}}}"#;
+        let (t, msg) = decode(Encoding::Json, POSE_IN_FRAME, m).unwrap();
+        assert_eq!(t, 3_000_000_040);
+        let Message::Pose(p) = msg else { panic!() };
+        assert_eq!((p.x, p.y), (1.5, -2.0));
+        assert!((p.theta.abs() - std::f64::consts::PI).abs() < 1e-12);
+        // Only as JSON: a binary encoding of it is not read.
+        assert_eq!(decode(Encoding::Ros1, POSE_IN_FRAME, m), None);
     }
 
     #[test]

@@ -3,8 +3,9 @@
 //! time order with the times asked for.
 
 use super::{
-    ENCODER, ENCODER_OLD, Extract, IMU, LogMessages, Message, ODOMETRY, POSE_STAMPED, POSE2D,
-    Selection, StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD, decode,
+    ENCODER, ENCODER_OLD, Extract, IMU, LogMessages, Message, ODOMETRY, POSE_IN_FRAME,
+    POSE_STAMPED, POSE2D, Selection, StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD,
+    decode,
 };
 use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_POSITION;
@@ -147,7 +148,7 @@ fn truth_topic(
     topics: &[Topic],
     named_topic: &Option<String>,
 ) -> Result<(Option<String>, Option<String>), InputError> {
-    let types = [POSE_STAMPED, ODOMETRY, POSE2D];
+    let types = [POSE_STAMPED, ODOMETRY, POSE2D, POSE_IN_FRAME];
     if let Some(name) = named_topic {
         return Ok((
             Some(named(path, topics, name, &types, "the ground truth")?),
@@ -173,7 +174,7 @@ fn truth_topic(
         ([one], _) | (_, [one]) => (Some(one.name.clone()), None),
         ([], _) if own.is_empty() => (
             None,
-            Some("no pose topic (geometry_msgs/PoseStamped, nav_msgs/Odometry or duckietown_msgs/Pose2DStamped)".into()),
+            Some("no pose topic (geometry_msgs/PoseStamped, nav_msgs/Odometry, duckietown_msgs/Pose2DStamped or foxglove.PoseInFrame)".into()),
         ),
         ([], _) => (
             None,

@@ -27,7 +27,8 @@ mod extract;
 pub mod mcap;
 
 pub use decode::{
-    ENCODER, ENCODER_OLD, IMU, ODOMETRY, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD, decode,
+    ENCODER, ENCODER_OLD, IMU, ODOMETRY, POSE_IN_FRAME, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD,
+    decode,
 };
 pub use extract::{extract_from, info_of};
 

@@ -330,8 +330,16 @@ fn issue_11_imu_beyond_the_encoders_silent_or_flipped() {
         .fold(0.0, f64::max);
     // (The wheels' own steps are up to two ticks of both wheels: 0.06 rad.)
     assert!(jump < 0.07, "largest heading step {jump} rad");
-    let last = rows.last().unwrap()[3];
-    assert!((last - 20.0).abs() < 0.02, "final heading {last}");
+    // The wheels carried 15 rad of the turn: the filter's doubt about their
+    // scales (learned over 5 s of one spin only) is in the heading, and its
+    // reported variance says so.
+    let (last, var) = (rows.last().unwrap()[3], rows.last().unwrap()[6]);
+    assert!((last - 20.0).abs() < 0.06, "final heading {last}");
+    assert!(
+        (last - 20.0).abs() < 3.0 * var.sqrt(),
+        "{last} σ {}",
+        var.sqrt()
+    );
     assert!(
         g.warnings.iter().any(|w| w.contains("silent")),
         "{:?}",

@@ -2,11 +2,14 @@
 //! by the wheels where they agree with it, the gyro's bias in the state;
 //! the position from the wheels' travel along that heading.
 //!
-//! A Kalman filter over s = (x, y, θ, b, δ, θ_c): δ the offset of the
-//! wheels' own heading Θ_w (their whole turn, (D_r − D_l)/2L) from the
+//! A Kalman filter over s = (x, y, θ, b, δ, θ_c, ε_d, ε_t): δ the offset of
+//! the wheels' own heading Θ_w (their whole turn, (D_r − D_l)/2L) from the
 //! true one, a random walk driven by the wheels' travel noise (MODEL.md §5)
-//! and a little skid per metre; θ_c the heading when the current window
-//! opened (a clone, for the zero-velocity update):
+//! and a little skid per metre, and moved by the wheels' scale errors ε_d
+//! (turn per metre of travel: unequal radii) and ε_t (turn per radian
+//! turned: a wrong baseline), which tell a wheel error that follows the
+//! speed from the gyro's bias, which follows time; θ_c the heading when the
+//! current window opened (a clone, for the zero-velocity update):
 //! - each gyro sample is the mean rate since the one before (ω = (ω_m −
 //!   b)/g, g = (1 + s)σ): θ += ω·Δt over that interval; until the next
 //!   sample comes the heading runs on it, and what it ran is run again on
@@ -73,6 +76,14 @@ pub struct GyroConfig {
     /// The wheels' heading's drift beyond the travel noise, rad² per metre
     /// (1e-5: the small skids of a real floor).
     pub skid: f64,
+    /// How far the wheels' scales may be from the robot file's, relative,
+    /// 1σ (0.05): the prior of the two scale errors in the state (ε_d, the
+    /// wheels' turn per metre of travel from unequal radii, and ε_t, their
+    /// turn per radian turned from a wrong baseline or mean radius).
+    pub scale_sigma: f64,
+    /// How fast those scale errors may change (a new floor, a tyre picking
+    /// up dust), relative per √m of travel and per √rad of turn (0.002).
+    pub scale_walk: f64,
 }
 
 impl Default for GyroConfig {
@@ -87,6 +98,8 @@ impl Default for GyroConfig {
                 k_left: 1e-5,
             },
             skid: 1e-5,
+            scale_sigma: 0.05,
+            scale_walk: 0.002,
         }
     }
 }
@@ -195,7 +208,9 @@ const TH: usize = 2;
 const B: usize = 3;
 const D: usize = 4;
 const C: usize = 5;
-const N: usize = 6;
+const ED: usize = 6;
+const ET: usize = 7;
+const N: usize = 8;
 
 type State = [f64; N];
 type Cov = [[f64; N]; N];
@@ -239,6 +254,10 @@ pub struct GyroOdometry {
     still_since: Option<f64>,
     /// The previous window was set aside: travel is less trusted.
     slipping: bool,
+    /// Over the open window: the travel over which the gyro carried the
+    /// heading and the gyro's turn (for δ), and the wheels' whole distance
+    /// and turn (for the scale errors' walk).
+    scale_pending: [f64; 4],
     held: Vec<FusedSample>,
 }
 
@@ -262,6 +281,9 @@ impl GyroOdometry {
         let inv_baseline = 1.0 / params.baseline();
         let mut p = [[0.0; N]; N];
         p[B][B] = imu.bias_sigma * imu.bias_sigma;
+        // Unequal radii turn the wheels' heading by Δε/2L per metre.
+        p[ED][ED] = (cfg.scale_sigma * inv_baseline).powi(2);
+        p[ET][ET] = cfg.scale_sigma.powi(2);
         let mut s = [0.0; N];
         s[B] = imu.bias;
         let inv_gain = 1.0 / imu.gain();
@@ -292,6 +314,7 @@ impl GyroOdometry {
             },
             still_since: Some(t0),
             slipping: false,
+            scale_pending: [0.0; 4],
             held: Vec::new(),
         }
     }
@@ -340,7 +363,9 @@ impl GyroOdometry {
                 if let Some((tg, held)) = self.rate
                     && t - tg <= self.timeout
                 {
-                    self.s[TH] += (g.gyro_z - held) * self.inv_gain * self.held_for;
+                    let again = (g.gyro_z - held) * self.inv_gain * self.held_for;
+                    self.s[TH] += again;
+                    self.scale_pending[1] += again;
                 }
                 self.rate = Some((t, g.gyro_z));
                 self.held_for = 0.0;
@@ -406,6 +431,7 @@ impl GyroOdometry {
         match self.gyro_rate(t) {
             Some(omega) => {
                 self.s[TH] += omega * dt;
+                self.scale_pending[1] += omega * dt;
                 self.held_for += dt;
                 self.covered += dt;
                 shear(&mut self.p, [(TH, -dt * self.inv_gain)], B);
@@ -434,11 +460,26 @@ impl GyroOdometry {
             f64::from(u8::from(self.gyro_rate(t).is_none()))
         };
         self.covered = 0.0;
-        self.s[TH] += uncovered * turn;
+        // The wheels' turn is off by ε_d·d + ε_t·turn (their scales): the
+        // heading takes the rest where the wheels carry it, δ the error
+        // where the gyro does. (There ε_t multiplies the gyro's turn, not
+        // the wheels': theirs holds the ticks' rounding, which the wheels'
+        // heading measures too, and would bias ε_t.)
+        // (δ's part waits for the window's close: the scale errors do not
+        // change within a window, so one step there is the same.)
+        let d = 0.5 * (d_left + d_right);
+        if uncovered > 0.0 {
+            self.s[TH] += uncovered * (turn - self.s[ED] * d - self.s[ET] * turn);
+            shear(&mut self.p, [(TH, -uncovered * d)], ED);
+            shear(&mut self.p, [(TH, -uncovered * turn)], ET);
+        }
+        let pending = &mut self.scale_pending;
+        pending[0] += (1.0 - uncovered) * d;
+        pending[2] += d.abs();
+        pending[3] += turn.abs();
         self.p[TH][TH] += uncovered * turn_var;
         self.p[D][D] += (1.0 - uncovered) * turn_var;
         // The chord of the travel along the mean heading.
-        let d = 0.5 * (d_left + d_right);
         let h = 0.5 * (self.s[TH] - self.theta_wheels);
         let chord = d * sinc(h);
         let (sn, cs) = (self.s[TH] - h).sin_cos();
@@ -469,9 +510,23 @@ impl GyroOdometry {
         }
     }
 
+    /// δ moves by the scale errors over the window's travel and turn
+    /// (ε_d·Σd + ε_t·Σθ̇Δt, where the gyro carried the heading), and the
+    /// errors walk by the window's distance and turn.
+    fn settle_scale(&mut self) {
+        let [d, turn, distance, turned] = std::mem::take(&mut self.scale_pending);
+        self.s[D] += self.s[ED] * d + self.s[ET] * turn;
+        shear(&mut self.p, [(D, d)], ED);
+        shear(&mut self.p, [(D, turn)], ET);
+        let walk = self.cfg.scale_walk.powi(2);
+        self.p[ED][ED] += walk * distance * self.inv_baseline * self.inv_baseline;
+        self.p[ET][ET] += walk * turned;
+    }
+
     /// Measures the window (the wheels' heading, or standstill), updates,
     /// re-clones and releases.
     fn close(&mut self, t: f64, out: &mut impl FnMut(FusedSample)) {
+        self.settle_scale();
         let w = self.window;
         let still = self
             .still_since

@@ -166,6 +166,8 @@ fn issue_11_gyro_odometry_without_slip_is_no_worse_than_ticks() {
             k_left: 1e-12,
         },
         skid: 1e-12,
+        scale_sigma: 0.0,
+        scale_walk: 0.0,
         ..GyroConfig::default()
     };
     for seed in 0..5 {
@@ -457,4 +459,73 @@ fn issue_11_untrusted_wheels_leave_the_heading_to_the_gyro() {
     assert_eq!(found.len(), 1, "{found:?}");
     let s = found[0];
     assert!((s.turn / (s.t1 - s.t0 + 0.1) - 2.0).abs() < 0.1, "{s:?}");
+}
+
+/// Ten minutes without a stop (after 2 s at rest), speed and turn rate
+/// varying, read with the nominal robot by an uncalibrated one (right wheel
+/// 3 % small, baseline 4 % wide): the last heading error of ticks alone,
+/// of the filter, and its reported 1σ.
+fn uncalibrated_run(cfg: GyroConfig, vary_speed: bool, rest: f64) -> (f64, f64, f64) {
+    let nominal = RobotParams::db21m();
+    let mut truth_robot = nominal.clone();
+    truth_robot.wheel_radius_right *= 0.97;
+    truth_robot.half_axle *= 1.04;
+    let mut twists = vec![(rest, Twist2::new(0.0, 0.0))];
+    for k in 0..600 {
+        let t = k as f64;
+        let v = 0.3
+            + if vary_speed {
+                0.15 * (0.05 * t).sin()
+            } else {
+                0.0
+            };
+        let w = (0.21 * t).sin() + 0.3 * (0.05 * t).sin();
+        twists.push((1.0, Twist2::new(v, w)));
+    }
+    let mut run = GyroRun::new(&truth_robot, &twists, Vec::new(), 7);
+    run.robot = nominal;
+    let end = run.end();
+    let last = *run.fused_with(Fusion::Ekf, cfg).last().unwrap();
+    (
+        run.ticks().theta - end.theta,
+        last.pose.theta - end.theta,
+        last.covariance[(2, 2)].sqrt(),
+    )
+}
+
+/// Issue 11 (found with issue 12's report of a ten-minute log): wheels
+/// whose scales are not the robot file's turn their heading by a rate that
+/// follows the speed, which a filter without them in its state took for
+/// the gyro's bias, ending 1.2 rad off (13 times its own σ). With the two
+/// scale errors in the state (MODEL.md §12) the bias stays the one the
+/// standstill gave and the heading ends within 0.1 rad, inside 3σ.
+#[test]
+fn issue_11_uncalibrated_wheels_for_ten_minutes() {
+    let (ticks, fused, sigma) = uncalibrated_run(GyroConfig::default(), true, 2.0);
+    assert!(ticks.abs() > 10.0, "ticks {ticks}");
+    assert!(fused.abs() < 0.1, "fused {fused} (σ {sigma})");
+    assert!(fused.abs() < 3.0 * sigma, "fused {fused} σ {sigma}");
+    // Without the scale errors (the filter as it was): the bias takes the
+    // wheels' error, and the heading follows them.
+    let rigid = GyroConfig {
+        scale_sigma: 0.0,
+        scale_walk: 0.0,
+        ..GyroConfig::default()
+    };
+    let (_, fused, sigma) = uncalibrated_run(rigid, true, 2.0);
+    assert!(
+        fused.abs() > 0.5 && fused.abs() > 5.0 * sigma,
+        "{fused} σ {sigma}"
+    );
+}
+
+/// Issue 11: at one speed and without a stop, a scale error and the gyro's
+/// bias turn the heading alike, and nothing tells them apart but their
+/// priors: the heading's error is then large, and so is its reported σ.
+#[test]
+fn issue_11_an_unobservable_bias_is_reported_as_such() {
+    let (ticks, fused, sigma) = uncalibrated_run(GyroConfig::default(), false, 0.0);
+    assert!(ticks.abs() > 10.0, "ticks {ticks}");
+    assert!(sigma > 1.0, "σ {sigma}");
+    assert!(fused.abs() < 3.0 * sigma, "fused {fused} σ {sigma}");
 }
