@@ -67,7 +67,7 @@ def check_against_csv(bag, csv_rows, fused):
         assert c.msgcount == len(csv_rows)
     odom, tf = msgs["/duckiebot/odometry"], msgs["/tf"]
     assert len(odom) == len(tf) == len(csv_rows)
-    prev = None
+    times = [t for _, t, _ in odom]
     for i, ((_, t, m), (_, t_tf, f), row) in enumerate(zip(odom, tf, csv_rows)):
         assert m.header.seq == i
         assert stamp_text(m.header.stamp) == row["t"]
@@ -90,27 +90,35 @@ def check_against_csv(bag, csv_rows, fused):
             assert not cov[2:5, :].any() and not cov[:, 2:5].any()
         else:
             assert not cov.any()
-        assert not m.twist.covariance.any()
-        # The twist: the step from the previous pose, done again here.
+        # The twist over the last 0.1 s: from the latest estimate at least
+        # that old (or the first), done again here.
         tw = m.twist.twist
         assert (tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y) == (0, 0, 0, 0)
-        if prev is not None:
-            dt = (t - prev[0]) * 1e-9
-            if dt > 0:
-                turn = row["theta"] - prev[1]["theta"]
-                assert math.isclose(tw.angular.z * dt, turn, rel_tol=1e-9, abs_tol=1e-12)
-                dx, dy = row["x"] - prev[1]["x"], row["y"] - prev[1]["y"]
-                chord = math.hypot(dx, dy)
-                if fused:
-                    # The filter's updates move a fused pose off the arc a
-                    # little: the speed is the step along the mean heading.
-                    mid = prev[1]["theta"] + turn / 2
-                    chord = dx * math.cos(mid) + dy * math.sin(mid)
-                # The arc through both poses is longer than its chord.
-                arc = chord if abs(turn) < 1e-9 else chord * (turn / 2) / math.sin(turn / 2)
-                assert math.isclose(abs(tw.linear.x) * dt, abs(arc), rel_tol=1e-9, abs_tol=1e-12)
+        older = [k for k in range(i) if t - times[k] >= 100_000_000]
+        j = older[-1] if older else 0
+        dt = (t - times[j]) * 1e-9
+        tcov = m.twist.covariance.reshape(6, 6).copy()
+        if dt > 0:
+            turn = csv_rows[i]["theta"] - csv_rows[j]["theta"]
+            assert math.isclose(tw.angular.z * dt, turn, rel_tol=1e-9, abs_tol=1e-12)
+            dx, dy = row["x"] - csv_rows[j]["x"], row["y"] - csv_rows[j]["y"]
+            # The step along the mean heading; the arc through both poses is
+            # longer than that chord.
+            mid = csv_rows[j]["theta"] + turn / 2
+            chord = dx * math.cos(mid) + dy * math.sin(mid)
+            arc = chord if abs(turn) < 1e-9 else chord * (turn / 2) / math.sin(turn / 2)
+            assert math.isclose(tw.linear.x * dt, arc, rel_tol=1e-9, abs_tol=1e-12)
+            # (Over a window of several steps of their own curvature, nearly
+            # the whole displacement.)
+            assert abs(chord) <= math.hypot(dx, dy) * (1 + 1e-12) and abs(chord) >= 0.99 * math.hypot(dx, dy)
+            # The ticks' rounding over dt: var v = (m_l² + m_r²)/(24 dt²).
+            m_tick = 2 * math.pi * 0.0318 / 135
+            assert math.isclose(tcov[0, 0], 2 * m_tick**2 / 24 / dt**2, rel_tol=1e-9)
+            assert math.isclose(tcov[5, 5], tcov[0, 0] / 0.05**2, rel_tol=1e-9)
+            tcov[0, 0] = tcov[5, 5] = 0
         else:
             assert (tw.linear.x, tw.angular.z) == (0, 0)
+        assert not tcov.any()
         tr = f.transforms
         assert len(tr) == 1
         tr = tr[0]
@@ -118,7 +126,6 @@ def check_against_csv(bag, csv_rows, fused):
         assert tr.header.stamp == m.header.stamp
         assert (tr.transform.translation.x, tr.transform.translation.y) == (p.position.x, p.position.y)
         assert (tr.transform.rotation.z, tr.transform.rotation.w) == (q.z, q.w)
-        prev = (t, row)
     if "var_x" in csv_rows[-1]:
         # A covariance that grew: a planar one, positive definite.
         assert csv_rows[-1]["var_x"] > 0 and csv_rows[-1]["var_theta"] > 0

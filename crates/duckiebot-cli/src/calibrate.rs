@@ -181,9 +181,10 @@ fn angles(
     paths: &[PathBuf],
     args: &CalibrateArgs,
     p: &RobotParams,
+    (truth, imu): (Option<&Path>, Option<&Path>),
 ) -> Result<(duckiebot::calibration::WheelAngles, Stamp), CliError> {
-    let (mut log, warnings) =
-        open_encoders(paths, &args.topics.selection(), args.topics.time_unit)?;
+    let sel = args.topics.for_log(&paths[0], truth, imu);
+    let (mut log, warnings) = open_encoders(paths, &sel, args.topics.time_unit)?;
     crate::console::warnings(warnings)?;
     Ok(read_wheel_angles(&mut log, p)?)
 }
@@ -312,7 +313,7 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
                 max_window: finite("max-window", *max_window)?,
                 ..least_squares::Options::default()
             };
-            let (angles, origin) = angles(encoders, args, &robot)?;
+            let (angles, origin) = angles(encoders, args, &robot, (Some(truth), None))?;
             let (truth, warnings) =
                 read_truth(truth, &args.topics.selection(), args.topics.time_unit)?;
             crate::console::warnings(warnings)?;
@@ -336,8 +337,8 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
             };
             two_step::calibrate(
                 &robot,
-                &angles(std::slice::from_ref(straight), args, &robot)?.0,
-                &angles(std::slice::from_ref(spin), args, &robot)?.0,
+                &angles(std::slice::from_ref(straight), args, &robot, (None, None))?.0,
+                &angles(std::slice::from_ref(spin), args, &robot, (None, None))?.0,
                 &m,
             )
             .map_err(failed)?
@@ -368,8 +369,8 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
                     encoders[0].display()
                 )));
             }
-            let (angles, origin) = angles(encoders, args, &robot)?;
             let path = imu.as_deref().unwrap_or(encoders[0].as_path());
+            let (angles, origin) = angles(encoders, args, &robot, (None, Some(path)))?;
             let samples = imu_samples(path, args, origin)?;
             let opt = gyro::Options {
                 solve: if *baseline {

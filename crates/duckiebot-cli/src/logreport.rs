@@ -16,7 +16,6 @@ use duckiebot_io::logfile::{Encoders, Imu, encoders_of, imu_of, open_encoders, o
 use duckiebot_io::pipeline::{GyroSummary, PoseSink, run_gyro_odometry};
 use duckiebot_io::{
     EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
-    write_file,
 };
 use std::path::{Path, PathBuf};
 
@@ -68,6 +67,31 @@ pub struct ReportArgs {
     robot: RobotArgs,
 }
 
+/// The largest clock offset `--time-offset` takes, s (317 years: a clock
+/// from 1970 against one from zero is 1.7·10⁹ s).
+const MAX_TIME_OFFSET: f64 = 1e10;
+
+fn check_time_offset(o: f64) -> Result<f64, CliError> {
+    if !(o.is_finite() && o.abs() <= MAX_TIME_OFFSET) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--time-offset must be a number of seconds within ±{MAX_TIME_OFFSET:e}, got {}",
+            duckiebot::Shown(o)
+        )));
+    }
+    Ok(o)
+}
+
+/// `--max-offset`: a search of more than a day is not a clock offset.
+fn check_max_offset(m: f64) -> Result<f64, CliError> {
+    if !(m.is_finite() && m > 0.0 && m <= 86_400.0) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--max-offset must be a number of seconds greater than 0 and at most 86400, got {}",
+            duckiebot::Shown(m)
+        )));
+    }
+    Ok(m)
+}
+
 /// The files `report` writes in its folder.
 const PICTURES: [&str; 6] = [
     "trajectory.svg",
@@ -79,6 +103,16 @@ const PICTURES: [&str; 6] = [
 ];
 
 impl ReportArgs {
+    /// The topics to read from LOG (see [`crate::logs::TopicArgs::for_log`]).
+    fn log_selection(&self) -> duckiebot_io::log::Selection {
+        let imu = self
+            .imu
+            .as_deref()
+            .or(self.gyro.then_some(self.log[0].as_path()));
+        self.topics
+            .for_log(&self.log[0], self.truth.as_deref(), imu)
+    }
+
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
         let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();
@@ -243,6 +277,16 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         }
     }
     let params = args.robot.load()?;
+    if args.gyro && !duckiebot_io::log::is_log(&args.log[0]) {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--gyro reads the IMU topic of a bag or MCAP file, and {} is neither: give the IMU log with --imu",
+            args.log[0].display()
+        )));
+    }
+    if let Some(o) = args.time_offset {
+        check_time_offset(o)?;
+    }
+    check_max_offset(args.max_offset)?;
     let truth = args.topics.truth(args.truth.as_deref())?;
     let imu_path = args
         .imu
@@ -290,11 +334,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
                 duckiebot_io::read_wheel_angles(&mut sources.encoders()?, &params)?;
             let track = t.track(first);
             let opt = least_squares::Options {
-                offset: args
-                    .time_offset
-                    .map(|o| crate::finite("time-offset", o))
-                    .transpose()?,
-                max_offset: crate::finite("max-offset", args.max_offset)?,
+                offset: args.time_offset.map(check_time_offset).transpose()?,
+                max_offset: check_max_offset(args.max_offset)?,
                 ..least_squares::Options::default()
             };
             let offset = match opt.offset {
@@ -313,6 +354,11 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             (Some(offset), calibration)
         }
         None => (None, None),
+    };
+    // The truth on the encoders' clock, by the offset given or found.
+    let truth = match (truth, &offset) {
+        (Some(t), Some(Ok(o))) if *o != 0.0 => Some(t.shifted(*o)),
+        (t, _) => t,
     };
     // Pass 2: wheel odometry.
     let config = OdometryConfig {
@@ -389,11 +435,14 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
     bar.finish_and_clear();
     duckiebot_io::output::prepare_dir(&args.out)?;
-    for (name, svg) in &pictures {
-        write_file(&args.out.join(name), svg.as_bytes())?;
-    }
+    // The pictures and the page appear together, or none of them.
     let index = args.out.join("report.html");
-    write_file(&index, html.as_bytes())?;
+    let mut files: Vec<(PathBuf, &[u8])> = pictures
+        .iter()
+        .map(|(name, svg)| (args.out.join(name), svg.as_bytes()))
+        .collect();
+    files.push((index.clone(), html.as_bytes()));
+    duckiebot_io::output::write_files(&files)?;
     errln!(
         "wrote {} ({} kB) and {} pictures beside it",
         index.display(),
@@ -414,7 +463,7 @@ impl<'a> Sources<'a> {
     fn new(args: &'a ReportArgs) -> Result<Self, CliError> {
         let log = match args.log.as_slice() {
             [one] if duckiebot_io::log::is_log(one) => {
-                let x = duckiebot_io::log::extract(one, &args.topics.selection())?;
+                let x = duckiebot_io::log::extract(one, &args.log_selection())?;
                 crate::console::warnings(x.warnings.clone())?;
                 Some(x)
             }
@@ -428,7 +477,7 @@ impl<'a> Sources<'a> {
         let a = self.args;
         Ok(match &self.log {
             Some(x) => encoders_of(x, &a.log[0])?,
-            None => open_encoders(&a.log, &a.topics.selection(), a.topics.time_unit)?.0,
+            None => open_encoders(&a.log, &a.log_selection(), a.topics.time_unit)?.0,
         })
     }
 
@@ -742,7 +791,8 @@ impl Page<'_> {
         h += "<h2 id=\"summary\">Summary</h2><table><tr><th>method</th><th>rows</th><th>duration (s)</th><th>distance (m)</th><th>final x (m)</th><th>final y (m)</th><th>final θ (rad)</th><th>final error (mm)</th><th>RMS error (mm)</th><th>max error (mm)</th></tr>";
         let mut row = |label: &str, s: &OdometrySummary| {
             let p = s.final_pose;
-            let e = s.error.map_or(
+            // (No estimate inside the truth's span: nothing compared.)
+            let e = s.error.filter(|e| e.compared > 0).map_or(
                 ["–".to_owned(), "–".to_owned(), "–".to_owned()],
                 |e| [e.final_error, e.rms_error, e.max_error].map(|v| format!("{:.1}", v * 1e3)),
             );
@@ -839,13 +889,13 @@ impl Page<'_> {
         match &self.offset {
             Some(Ok(o)) if self.offset_given => {
                 h += &format!(
-                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>--time-offset</code>).</p>",
+                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>--time-offset</code>); the errors above compare the truth moved onto the encoders' clock by it.</p>",
                     o + 0.0
                 )
             }
             Some(Ok(o)) => {
                 h += &format!(
-                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; <code>calibrate least-squares</code> refines it). The errors above compare at equal stamps: give the truth on the encoders' clock to compare the motion itself.</p>",
+                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; <code>calibrate least-squares</code> refines it); the errors above compare the truth moved onto the encoders' clock by it (give <code>--time-offset</code> to set it).</p>",
                     o + 0.0
                 )
             }

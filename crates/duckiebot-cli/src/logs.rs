@@ -36,6 +36,20 @@ pub struct TopicArgs {
 }
 
 impl TopicArgs {
+    /// The topics to read from the encoder log `log`: `--truth-topic` and
+    /// `--imu-topic` only where that log is also the truth's or the IMU's
+    /// (they name topics of the file they are read from).
+    pub fn for_log(&self, log: &Path, truth: Option<&Path>, imu: Option<&Path>) -> Selection {
+        let mut sel = self.selection();
+        if truth != Some(log) {
+            sel.truth = None;
+        }
+        if imu != Some(log) {
+            sel.imu = None;
+        }
+        sel
+    }
+
     /// The ground truth at `path`, if given (a CSV file, or a bag's or
     /// MCAP file's pose topic), its warnings said.
     pub fn truth(&self, path: Option<&Path>) -> Result<Option<duckiebot_io::Truth>, CliError> {

@@ -4,9 +4,9 @@
 //!
 //! Exit codes: 0 success, 1 failure (e.g. a write failed), 2 bad usage or
 //! bad input, 128 + the signal's number when interrupted (130 for Ctrl-C,
-//! 143 for SIGTERM, 129 for SIGHUP). A closed pipe is not an error. Nothing
-//! here prints with `println!` (it panics when the write fails): see
-//! [`console`].
+//! 143 for SIGTERM, 129 for SIGHUP, 131 for SIGQUIT). A closed pipe is not
+//! an error. Nothing here prints with `println!` (it panics when the write
+//! fails): see [`console`].
 
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
@@ -332,11 +332,12 @@ fn run(command: Command) -> Result<(), CliError> {
     }
 }
 
-/// Ctrl-C, SIGTERM and SIGHUP remove the run's temporary files (and the
+/// Ctrl-C, SIGTERM, SIGHUP and SIGQUIT (Ctrl-\\) remove the run's temporary files (and the
 /// folders it created, while empty) and exit with 128 + the signal.
 fn clean_up_on_signals() {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    if let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    if let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP, SIGQUIT])
+    {
         std::thread::spawn(move || {
             if let Some(signal) = signals.forever().next() {
                 duckiebot_io::output::clean_up();

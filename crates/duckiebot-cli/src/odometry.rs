@@ -80,6 +80,10 @@ pub struct OdometryArgs {
     /// slips [{t0, t1, turn}], more_slips} with an IMU.
     #[arg(long)]
     json: bool,
+    /// The largest `.bag` output, bytes (a bag holds about 900 bytes per
+    /// estimate, 30 times a CSV row).
+    #[arg(long, default_value_t = 4 << 30, value_name = "BYTES")]
+    max_output: u64,
     #[command(flatten)]
     robot: RobotArgs,
 }
@@ -195,10 +199,14 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         noise,
         max_wheel_speed: crate::positive("max-wheel-speed", args.max_wheel_speed)?,
     };
-    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
-    let truth = args.topics.truth(args.truth.as_deref())?;
     let name = &args.log[0];
-    if let Some(imu) = args.imu.as_deref().or(args.gyro.then_some(name.as_path())) {
+    let imu_path = args.imu.as_deref().or(args.gyro.then_some(name.as_path()));
+    let (sel, unit) = (
+        args.topics.for_log(name, args.truth.as_deref(), imu_path),
+        args.topics.time_unit,
+    );
+    let truth = args.topics.truth(args.truth.as_deref())?;
+    if let Some(imu) = imu_path {
         if args.gyro && !is_log(name) {
             return Err(CliError::input(anyhow::anyhow!(
                 "--gyro reads the IMU topic of a bag or MCAP file, and {} is neither: give the IMU log with --imu",
@@ -278,20 +286,20 @@ fn into_out<L: AsTicks, T>(
             for &tick in log.ticks() {
                 out.tick(tick).map_err(|e| OutputError::io(path, e))?;
             }
-            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            let r = job(log, &mut out).map_err(|e| output_error(&args.log[0], path, e))?;
             out.commit()?;
             Ok(r)
         }
         Some(Container::Bag(path)) => {
-            let mut out = BagPoses::create(path)?;
-            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            let mut out = BagPoses::create(path, &config.params, args.max_output)?;
+            let r = job(log, &mut out).map_err(|e| output_error(&args.log[0], path, e))?;
             out.commit()?;
             Ok(r)
         }
         None => {
             let path = args.out.as_deref().unwrap_or(Path::new("-"));
             let mut out = PoseWriter::new(Output::create(path)?, header);
-            let r = job(log, &mut out).map_err(|e| output_error(path, e))?;
+            let r = job(log, &mut out).map_err(|e| output_error(&args.log[0], path, e))?;
             out.finish()
                 .map_err(|e| CliError::from(OutputError::io(path, e)))?
                 .commit()?;
@@ -300,12 +308,16 @@ fn into_out<L: AsTicks, T>(
     }
 }
 
-/// A failed run into `path`: a value the output cannot hold is the input's
-/// fault (exit code 2), a failed write is not.
-fn output_error(path: &Path, e: PipelineError) -> CliError {
+/// A failed run of `log` into `path`: a value the output cannot hold is
+/// the input's fault (exit code 2, naming both), a failed write is not.
+fn output_error(log: &Path, path: &Path, e: PipelineError) -> CliError {
     match e {
         PipelineError::Output(e) if e.kind() == std::io::ErrorKind::InvalidInput => {
-            CliError::input(anyhow::anyhow!("writing {}: {e}", path.display()))
+            CliError::input(anyhow::anyhow!(
+                "{} into {}: {e}",
+                log.display(),
+                path.display()
+            ))
         }
         PipelineError::Output(e) => OutputError::io(path, e).into(),
         e => e.into(),

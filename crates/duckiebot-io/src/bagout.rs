@@ -16,10 +16,17 @@
 //!   symmetric); z, roll and
 //!   pitch are held at zero by the planar model, and without propagation
 //!   the whole matrix is zero;
-//! - the twist in `base_link`, from the step that led to the pose: the arc
-//!   length over the time step (forward speed) and the heading change over
-//!   it (yaw rate); zero at the first pose. Its covariance is zero: not
-//!   estimated.
+//! - the twist in `base_link` over the last [`TWIST_WINDOW`] (from the
+//!   latest pose at least that old, or the first): the arc length through
+//!   the two poses over the time between them (forward speed) and the
+//!   heading change over it (yaw rate); zero at the first pose. Its
+//!   covariance is the ticks' rounding over that time: each wheel's travel
+//!   is off by the difference of two roundings (variance m²/6, m the
+//!   metres per tick), so var v = (m_l² + m_r²)/(24 T²) and var ω =
+//!   (m_l² + m_r²)/(24 L² T²); the rest is zero (planar).
+//!
+//! A bag holds about 900 bytes per estimate, 30 times a CSV log's row: it
+//! is refused beyond a size given to [`BagPoses::create`].
 
 use crate::pipeline::PoseSink;
 use crate::time::Stamp;
@@ -34,6 +41,9 @@ pub const ODOMETRY_TOPIC: &str = "/duckiebot/odometry";
 pub const ODOM_FRAME: &str = "odom";
 /// The robot's frame.
 pub const BASE_FRAME: &str = "base_link";
+/// The twist is taken over this long, s: over one message's step the
+/// ticks' rounding makes it flip sign.
+pub const TWIST_WINDOW: f64 = 0.1;
 /// A chunk is written once it holds this much (ROS's own default).
 pub const CHUNK_BYTES: usize = 768 * 1024;
 
@@ -246,16 +256,28 @@ pub struct BagPoses {
     /// Whether a connection's record has been written into a chunk yet.
     announced: [bool; 2],
     seq: u32,
-    /// The previous estimate, for the twist.
-    last: Option<(Stamp, Pose2)>,
+    /// The estimates of the last [`TWIST_WINDOW`] (and the one before), for
+    /// the twist.
+    recent: std::collections::VecDeque<(Stamp, Pose2)>,
     twist: (f64, f64),
+    /// (m_l² + m_r²)/24 and 1/L², for the twist's covariance.
+    rounding: f64,
+    inv_half_axle_sq: f64,
+    /// The most the file may hold, bytes.
+    max_bytes: u64,
     scratch: Message,
 }
 
 impl BagPoses {
     /// Starts writing `target` (a regular file or a device that can seek;
-    /// refused otherwise, before anything is written).
-    pub fn create(target: &Path) -> Result<Self, OutputError> {
+    /// refused otherwise, before anything is written) with the estimates
+    /// of `params`' robot; a bag that would grow past `max_bytes` is an
+    /// error.
+    pub fn create(
+        target: &Path,
+        params: &duckiebot::RobotParams,
+        max_bytes: u64,
+    ) -> Result<Self, OutputError> {
         let mut out = Output::create_seekable(target, "a ROS 1 bag")?;
         let mut start = MAGIC.to_vec();
         start.extend(header_record(0, 0, 0));
@@ -271,8 +293,14 @@ impl BagPoses {
             chunks: Vec::new(),
             announced: [false; 2],
             seq: 0,
-            last: None,
+            recent: std::collections::VecDeque::new(),
             twist: (0.0, 0.0),
+            rounding: {
+                let (ml, mr) = params.metres_per_tick();
+                (ml * ml + mr * mr) / 24.0
+            },
+            inv_half_axle_sq: 1.0 / (params.half_axle * params.half_axle),
+            max_bytes,
             scratch: Message(Vec::with_capacity(1024)),
         })
     }
@@ -301,6 +329,15 @@ impl BagPoses {
             Some((a, b)) => (a.min(t), b.max(t)),
             None => (t, t),
         });
+        if self.written + self.chunk.len() as u64 > self.max_bytes {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "the bag would be larger than {} bytes (about 900 per estimate): give a larger --max-output, or write CSV",
+                    self.max_bytes
+                ),
+            ));
+        }
         if self.chunk.len() >= CHUNK_BYTES {
             self.flush_chunk()?;
         }
@@ -359,13 +396,20 @@ impl BagPoses {
         covariance: Option<&Covariance3>,
     ) -> io::Result<()> {
         let time = RosTime::of(t)?;
-        if let Some((t0, p0)) = self.last {
+        // The latest estimate at least a window old (or the first).
+        let window = (TWIST_WINDOW * 1e9) as i64;
+        while self.recent.len() >= 2 && t.0 - self.recent[1].0.0 >= window {
+            self.recent.pop_front();
+        }
+        let mut span = 0.0;
+        if let Some(&(t0, p0)) = self.recent.front() {
             let dt = (t.0 - t0.0) as f64 * 1e-9;
             if dt > 0.0 {
                 self.twist = step_twist(&p0, &pose, dt);
+                span = dt;
             }
         }
-        self.last = Some((t, pose));
+        self.recent.push_back((t, pose));
         let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
         let (qz, qw) = (0.5 * pose.theta).sin_cos();
@@ -381,6 +425,11 @@ impl BagPoses {
             }
         }
         let (v, omega) = self.twist;
+        let mut twist_cov = [0.0; 36];
+        if span > 0.0 {
+            twist_cov[0] = self.rounding / (span * span);
+            twist_cov[35] = twist_cov[0] * self.inv_half_axle_sq;
+        }
         self.scratch.0.clear();
         self.scratch
             .header(seq, time, ODOM_FRAME)
@@ -388,7 +437,7 @@ impl BagPoses {
             .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw])
             .f64s(&pose_cov)
             .f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega])
-            .f64s(&[0.0; 36]);
+            .f64s(&twist_cov);
         self.message(0, time)?;
         self.scratch.0.clear();
         self.scratch

@@ -787,6 +787,21 @@ impl Truth {
         self.t.len()
     }
 
+    /// The truth on a clock `offset` s behind its own (the encoders' clock,
+    /// when the truth's runs `offset` s ahead of it): every time moved by
+    /// −`offset` (rounded to the nanosecond, saturating).
+    pub fn shifted(&self, offset: f64) -> Self {
+        let by = Stamp::default().plus_seconds(offset).0;
+        Self {
+            t: self
+                .t
+                .iter()
+                .map(|s| Stamp(s.0.saturating_sub(by)))
+                .collect(),
+            ..self.clone()
+        }
+    }
+
     /// Never true: a [`Truth`] has at least one row.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()

@@ -642,6 +642,21 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     out.commit()
 }
 
+/// Writes several files by the module's rule, as one: every one is written
+/// out first, and only then are they renamed into place, so a failure
+/// (a full disk halfway) leaves none of them new.
+pub fn write_files(files: &[(PathBuf, &[u8])]) -> Result<(), OutputError> {
+    let mut outs = Vec::with_capacity(files.len());
+    for (path, contents) in files {
+        let mut out = Output::create(path)?;
+        out.write_all(contents)
+            .and_then(|_| out.flush())
+            .map_err(|e| OutputError::io(path, e))?;
+        outs.push(out);
+    }
+    outs.into_iter().try_for_each(Output::commit)
+}
+
 /// What [`remove_stale`] did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Stale {

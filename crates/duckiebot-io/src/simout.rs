@@ -128,6 +128,29 @@ pub enum SimOutputs {
     Mcap(crate::mcapout::McapPoses),
 }
 
+/// Where [`record`] puts a run: files ([`SimOutputs`]), or memory (the
+/// Python package's arrays).
+pub trait SimSink {
+    /// One truth sample, at `t`.
+    fn truth(&mut self, t: Stamp, s: &TruthSample) -> io::Result<()>;
+    /// One encoder message, at `t`.
+    fn event(&mut self, t: Stamp, e: &EncoderEvent) -> io::Result<()>;
+    /// One IMU sample, at `t`.
+    fn imu(&mut self, t: Stamp, s: &duckiebot::ImuSample) -> io::Result<()>;
+}
+
+impl SimSink for SimOutputs {
+    fn truth(&mut self, t: Stamp, s: &TruthSample) -> io::Result<()> {
+        SimOutputs::truth(self, t, s)
+    }
+    fn event(&mut self, t: Stamp, e: &EncoderEvent) -> io::Result<()> {
+        SimOutputs::event(self, t, e)
+    }
+    fn imu(&mut self, t: Stamp, s: &duckiebot::ImuSample) -> io::Result<()> {
+        SimOutputs::imu(self, t, s)
+    }
+}
+
 impl SimOutputs {
     /// `truth.csv` and `encoders.csv` in the folder `dir` (created if
     /// missing), and `motor.csv` at the truth's rows if `motor` says so
@@ -265,7 +288,7 @@ pub fn record(
     duration: f64,
     dt: f64,
     commands: impl FnMut(f64, &TruthSample) -> Option<duckiebot::Command>,
-    outputs: &mut SimOutputs,
+    outputs: &mut impl SimSink,
     gyro: &mut duckiebot::GyroSim,
     believed: &duckiebot::RobotParams,
     origin: Stamp,

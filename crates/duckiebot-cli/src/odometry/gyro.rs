@@ -16,10 +16,13 @@ pub fn run(
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<(), CliError> {
-    let (sel, unit) = (args.topics.selection(), args.topics.time_unit);
+    let unit = args.topics.time_unit;
+    let sel = args
+        .topics
+        .for_log(&args.log[0], args.truth.as_deref(), Some(imu_path));
     let fusion = args.fusion.unwrap_or_default();
     let (mut log, mut warnings) = open_encoders(&args.log, &sel, unit)?;
-    let (mut imu, more) = open_imu(imu_path, &sel, unit)?;
+    let (mut imu, more) = open_imu(imu_path, &args.topics.selection(), unit)?;
     // (The same bag read twice says the same things twice.)
     warnings.extend(
         more.into_iter()

@@ -2207,3 +2207,140 @@ fn issue_12_report_keeps_going_when_calibration_cannot() {
     let html = std::fs::read_to_string(d.join("m/report.html")).unwrap();
     assert!(html.contains("id=\"errors\""), "errors against the truth");
 }
+
+/// Issue 12, from a third adversarial tester: the report compares the
+/// truth moved onto the encoders' clock (by --time-offset, or the offset
+/// it finds); no estimate inside the truth's span shows "–", not NaN;
+/// --max-offset and --gyro are checked; a report that cannot write one of
+/// its files writes none; --truth-topic names a topic of the --truth file;
+/// a bag is refused beyond --max-output.
+#[test]
+fn issue_12_report_and_bag_on_what_a_tester_brought() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&["simulate", "--scenario", "circle", "--out", "c"], d);
+    let truth = std::fs::read_to_string(d.join("c/truth.csv")).unwrap();
+    let mut shifted = String::new();
+    for (i, line) in truth.lines().enumerate() {
+        match (i, line.split_once(',')) {
+            (0, _) | (_, None) => shifted += line,
+            (_, Some((t, rest))) => {
+                shifted += &format!("{},{rest}", t.parse::<f64>().unwrap() + 100.0)
+            }
+        }
+        shifted += "\n";
+    }
+    std::fs::write(d.join("late.csv"), shifted).unwrap();
+    let summary = |dir: &str| {
+        let html = std::fs::read_to_string(d.join(dir).join("report.html")).unwrap();
+        html.split("<tr><td>wheel odometry (exact)</td>")
+            .nth(1)
+            .unwrap()
+            .split("</tr>")
+            .next()
+            .unwrap()
+            .to_owned()
+    };
+    let enc = "c/encoders.csv";
+    ok(&["report", enc, "--truth", "c/truth.csv", "--out", "r0"], d);
+    ok(
+        &[
+            "report",
+            enc,
+            "--truth",
+            "late.csv",
+            "--time-offset",
+            "100",
+            "--out",
+            "r1",
+        ],
+        d,
+    );
+    assert_eq!(summary("r0"), summary("r1"));
+    assert!(!summary("r0").contains("–"), "{}", summary("r0"));
+    // 1e9 s away: nothing compared.
+    ok(
+        &[
+            "report",
+            enc,
+            "--truth",
+            "late.csv",
+            "--time-offset",
+            "1e9",
+            "--out",
+            "r2",
+        ],
+        d,
+    );
+    assert!(
+        summary("r2").ends_with("<td>–</td><td>–</td><td>–</td>"),
+        "{}",
+        summary("r2")
+    );
+    assert!(!summary("r2").contains("NaN"));
+    for bad in [
+        ["--max-offset", "0"],
+        ["--max-offset", "-1"],
+        ["--time-offset", "1e300"],
+    ] {
+        let mut a = vec!["report", enc, "--truth", "late.csv", "--out", "r3"];
+        a.extend(bad);
+        let out = duckiebot(&a, d);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", text(&out.stderr));
+    }
+    let out = duckiebot(&["report", enc, "--gyro", "--out", "r3"], d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("give the IMU log with --imu"),
+        "{}",
+        text(&out.stderr)
+    );
+    // One of the files cannot be written (a folder holds its name): none
+    // of the others is.
+    std::fs::create_dir_all(d.join("r4/timing.svg")).unwrap();
+    let out = duckiebot(&["report", enc, "--out", "r4"], d);
+    assert_ne!(out.status.code(), Some(0));
+    let left: Vec<_> = std::fs::read_dir(d.join("r4"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["timing.svg"], "{left:?}");
+    // The truth topic of the truth file, not of the log.
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    ok(&["odometry", bag, "--out", "run.bag"], d);
+    let out = ok(
+        &[
+            "odometry",
+            bag,
+            "--truth",
+            "run.bag",
+            "--truth-topic",
+            "/duckiebot/odometry",
+            "--out",
+            "o.csv",
+            "--json",
+        ],
+        d,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["error"]["compared"], 300, "{v}");
+    let out = duckiebot(
+        &[
+            "odometry",
+            bag,
+            "--out",
+            "big.bag",
+            "--max-output",
+            "100000",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("the bag would be larger than 100000 bytes"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!d.join("big.bag").exists());
+}
