@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Creates (or refreshes) the Python test environment in target/pyenv and
 # prints its python. Needs Python 3 with venv and pip; installs the pinned
-# packages of tests/python/requirements.txt from PyPI.
+# packages of tests/python/requirements.txt from PyPI, then the package
+# itself from ./python (maturin builds the Rust crates: a few minutes the
+# first time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/pyenv
@@ -14,4 +16,5 @@ if ! cmp -s "$req" "$venv/requirements.txt"; then
     "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$req" >&2
     cp "$req" "$venv/requirements.txt"
 fi
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python >&2
 echo "$venv/bin/python"

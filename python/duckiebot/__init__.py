@@ -1,0 +1,306 @@
+"""duckiebot: a usable, fast and honest model of the Duckiebot.
+
+The Rust library behind the ``duckiebot`` command, from Python: numpy
+arrays in and out, the command's numbers and messages. Units are SI
+(metres, radians, seconds) throughout; the equations are in the
+repository's docs/MODEL.md.
+
+    import duckiebot as db
+    robot = db.Robot.preset("DB21M")              # or db.Robot.load("cal.toml")
+    poses = db.odometry(t, left, right, robot=robot, method="exact")
+    poses["t"], poses["x"], poses["y"], poses["theta"]
+    log = db.read_log("run.bag")                  # .encoders, .commands, .truth, .imu
+
+Bad input raises ``ValueError``, a file that cannot be read or written
+``OSError``, with the command's message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+
+from . import _duckiebot as _db
+from ._duckiebot import (
+    INTEGRATORS,
+    METHODS,
+    MODELS,
+    PAIRINGS,
+    PRESETS,
+    SCENARIOS,
+    Robot,
+    __version__,
+)
+
+__all__ = [
+    "Robot",
+    "Log",
+    "forward",
+    "inverse",
+    "duty_from_twist",
+    "wheel_speeds_from_duty",
+    "odometry",
+    "read_log",
+    "simulate",
+    "PRESETS",
+    "METHODS",
+    "PAIRINGS",
+    "SCENARIOS",
+    "MODELS",
+    "INTEGRATORS",
+    "__version__",
+]
+
+ArrayLike = Union[float, int, "np.ndarray", List[float], Tuple[float, ...]]
+
+#: The largest wheel speed a change of count may need, rad/s (faster is a
+#: counter reset or a corrupt message).
+MAX_WHEEL_SPEED = 100.0
+
+
+def _robot(robot: Optional[Robot]) -> Robot:
+    if robot is None:
+        return Robot.preset("DB21M")
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a duckiebot.Robot, got {type(robot).__name__}")
+    return robot
+
+
+def _floats(name: str, a: Any) -> np.ndarray:
+    """A one-dimensional contiguous float64 array, or ValueError."""
+    try:
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name} must be numbers: {e}") from None
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+    return arr
+
+
+def _ints(name: str, a: Any) -> np.ndarray:
+    """A one-dimensional int64 array; floats only when they are whole."""
+    arr = np.asarray(a)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+    if arr.dtype.kind in "iu":
+        if arr.dtype.kind == "u" and arr.size and arr.max() > np.iinfo(np.int64).max:
+            raise ValueError(f"{name}: a count beyond int64")
+        return np.ascontiguousarray(arr, dtype=np.int64)
+    if arr.dtype.kind == "f" or arr.dtype.kind == "b":
+        f = arr.astype(np.float64)
+        bad = ~np.isfinite(f) | (f != np.round(f)) | (np.abs(f) > 2.0**63)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"arrays:{i}: field '{name}': {arr[i]} is not a whole count")
+        return np.ascontiguousarray(f, dtype=np.int64)
+    raise ValueError(f"{name} must be integer counts, got dtype {arr.dtype}")
+
+
+def _pairwise(fn, robot: Optional[Robot], a: ArrayLike, b: ArrayLike, names: Tuple[str, str]):
+    """fn over broadcast arrays; floats back for scalars."""
+    x, y = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    shape = x.shape
+    u, v = fn(_robot(robot), _floats(names[0], x.ravel()), _floats(names[1], y.ravel()))
+    if shape == ():
+        return float(u[0]), float(v[0])
+    return u.reshape(shape), v.reshape(shape)
+
+
+def forward(robot: Optional[Robot], omega_left: ArrayLike, omega_right: ArrayLike):
+    """Wheel speeds (rad/s) to the body twist: ``(v, omega)`` in m/s and
+    rad/s (MODEL.md §2). Arrays broadcast; scalars give floats."""
+    return _pairwise(_db.forward, robot, omega_left, omega_right, ("omega_left", "omega_right"))
+
+
+def inverse(robot: Optional[Robot], v: ArrayLike, omega: ArrayLike):
+    """Body twist (m/s, rad/s) to wheel speeds ``(omega_left,
+    omega_right)`` in rad/s (MODEL.md §2)."""
+    return _pairwise(_db.inverse, robot, v, omega, ("v", "omega"))
+
+
+def duty_from_twist(robot: Optional[Robot], v: ArrayLike, omega: ArrayLike):
+    """Duckietown's kinematics node: body twist to the duty cycles sent
+    ``(left, right)``, clamped to ±v_max, ±omega_max and ±limit as the node
+    does (MODEL.md §8)."""
+    return _pairwise(_db.duty_from_twist, robot, v, omega, ("v", "omega"))
+
+
+def wheel_speeds_from_duty(robot: Optional[Robot], duty_left: ArrayLike, duty_right: ArrayLike):
+    """Duty cycles to the wheel speeds (rad/s) Duckietown's mapping assumes
+    they give (MODEL.md §8)."""
+    return _pairwise(_db.wheel_speeds_from_duty, robot, duty_left, duty_right, ("duty_left", "duty_right"))
+
+
+def odometry(
+    t: ArrayLike,
+    left: Optional[ArrayLike] = None,
+    right: Optional[ArrayLike] = None,
+    *,
+    robot: Optional[Robot] = None,
+    method: str = "exact",
+    covariance: Optional[Tuple[float, float]] = None,
+    wheel: Optional[ArrayLike] = None,
+    ticks: Optional[ArrayLike] = None,
+    pairing: str = "interpolate",
+    max_gap: float = 0.5,
+    max_wheel_speed: float = MAX_WHEEL_SPEED,
+    as_frame: bool = False,
+):
+    """Dead reckoning from encoder ticks (MODEL.md §3–§5), as ``duckiebot
+    odometry`` computes it.
+
+    Either paired cumulative counts, both wheels read at each time:
+    ``odometry(t, left, right, robot=...)``; or one row per encoder message:
+    ``odometry(t, wheel=w, ticks=k, robot=...)`` with ``w`` 0 (left) or 1
+    (right), paired by ``pairing`` ("interpolate" or "hold") across silences
+    up to ``max_gap`` s. ``t`` in seconds, non-decreasing; counts wrap at the
+    robot's ``counter_bits``.
+
+    ``method`` is the pose step (one of ``METHODS``): "exact" (the arc),
+    "euler", "euler-new-heading" or "midpoint". ``covariance=(k_r, k_l)`` (m) propagates
+    the pose covariance (MODEL.md §5).
+
+    Returns a dict of arrays ``t, x, y, theta`` (m, rad; θ unwrapped), one
+    estimate per input row, plus ``var_x, var_y, var_theta, cov_xy,
+    cov_xtheta, cov_ytheta`` with ``covariance``; a pandas DataFrame with
+    ``as_frame=True``.
+    """
+    r = _robot(robot)
+    tt = _floats("t", t)
+    if wheel is not None or ticks is not None:
+        if left is not None or right is not None:
+            raise ValueError("give left and right (paired counts) or wheel and ticks (one row per message), not both")
+        if wheel is None or ticks is None:
+            raise ValueError("one row per message needs both wheel and ticks")
+        out = _db.odometry_events(
+            tt, _ints("wheel", wheel), _ints("ticks", ticks), r,
+            method=method, pairing=pairing, max_gap=float(max_gap),
+            covariance=covariance, max_wheel_speed=float(max_wheel_speed),
+        )
+    else:
+        if left is None or right is None:
+            raise ValueError("give left and right (paired counts), or wheel and ticks")
+        out = _db.odometry_paired(
+            tt, _ints("left", left), _ints("right", right), r,
+            method=method, covariance=covariance, max_wheel_speed=float(max_wheel_speed),
+        )
+    return _frame(out) if as_frame else out
+
+
+def _frame(columns: Dict[str, np.ndarray]):
+    try:
+        import pandas as pd
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("as_frame=True needs pandas: pip install pandas") from None
+    return pd.DataFrame(columns)
+
+
+@dataclass
+class Log:
+    """What a log holds for duckiebot, as dicts of arrays (``t`` in seconds,
+    float64; ``t_ns`` exact int64 nanoseconds).
+
+    - ``encoders``: ``t, t_ns, wheel, ticks`` (one row per message; wheel 0
+      left, 1 right), or ``t, t_ns, left, right`` for a paired CSV
+      (``format`` says which);
+    - ``commands``: ``t, t_ns, left, right`` duty cycles;
+    - ``truth``: ``t, t_ns, x, y, theta``;
+    - ``imu``: ``t, t_ns, gyro_z`` (rad/s);
+    - ``topics``: the topic each role was read from; ``warnings``.
+    """
+
+    encoders: Dict[str, np.ndarray]
+    format: str
+    commands: Optional[Dict[str, np.ndarray]] = None
+    truth: Optional[Dict[str, np.ndarray]] = None
+    imu: Optional[Dict[str, np.ndarray]] = None
+    topics: Dict[str, Optional[str]] = field(default_factory=dict)
+    warnings: List[str] = field(default_factory=list)
+
+    def odometry(self, robot: Optional[Robot] = None, **kwargs):
+        """:func:`odometry` of this log's encoders."""
+        e = self.encoders
+        # Seconds from the first message, exactly as the command counts them.
+        rel = (e["t_ns"] - e["t_ns"][:1]).astype(np.float64) * 1e-9
+        if self.format == "paired":
+            out = odometry(rel, e["left"], e["right"], robot=robot, **kwargs)
+        else:
+            out = odometry(rel, wheel=e["wheel"], ticks=e["ticks"], robot=robot, **kwargs)
+        out["t"] = e["t"].copy()
+        return out
+
+    def frames(self):
+        """Each table as a pandas DataFrame (None where the log has none)."""
+        return {k: (None if v is None else _frame(v)) for k, v in (("encoders", self.encoders), ("commands", self.commands), ("truth", self.truth), ("imu", self.imu))}
+
+
+def read_log(
+    path,
+    *,
+    left_topic: Optional[str] = None,
+    right_topic: Optional[str] = None,
+    cmd_topic: Optional[str] = None,
+    truth_topic: Optional[str] = None,
+    imu_topic: Optional[str] = None,
+    use_receive_time: bool = False,
+    time_unit: str = "auto",
+) -> Log:
+    """Reads a ROS 1 bag, an MCAP file (ROS 1, CDR or JSON) or an encoder
+    CSV (``t,left,right`` or ``t,wheel,ticks``), as ``duckiebot logs
+    export`` would: topics found by type and name unless given."""
+    d = _db.read_log(
+        str(path), left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
+        truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,
+        time_unit=time_unit,
+    )
+    return Log(**d)
+
+
+def simulate(
+    robot: Optional[Robot] = None,
+    scenario: Optional[str] = None,
+    *,
+    commands: Optional[Any] = None,
+    model: str = "dynamic",
+    integrator: str = "rk4",
+    tolerance: float = 1e-9,
+    dt: float = 0.005,
+    duration: Optional[float] = None,
+    truth_rate: float = 100.0,
+    seed: int = 1,
+    encoder_rate: float = 30.0,
+    quadrature: bool = False,
+    slip: Tuple[float, float] = (0.0, 0.0),
+    slip_noise: float = 0.0,
+    missed_pulse: float = 0.0,
+    torque_disturbance: float = 0.0,
+    open_loop: bool = False,
+    max_steps: int = 100_000_000,
+):
+    """Simulates ``robot`` (the true one: give an imperfect robot by changing
+    a copy's radii or baseline) driven by a ``scenario`` (one of
+    ``SCENARIOS``) or by ``commands`` (``(t, duty_left, duty_right)``
+    arrays, or a dict with those keys), as ``duckiebot simulate`` does
+    (MODEL.md §6, §10).
+
+    Returns a dict: ``truth`` (``t, x, y, theta, v, omega, omega_left,
+    omega_right`` at ``truth_rate``), ``encoders`` (``t, t_ns, wheel,
+    ticks``, what the two encoders publish), ``imu`` (``t, gyro_z``), and
+    ``distance`` (m) and ``duration`` (s).
+    """
+    cmd = None
+    if commands is not None:
+        if isinstance(commands, dict):
+            commands = (commands["t"], commands["left"], commands["right"])
+        t, left, right = commands
+        cmd = (_floats("t", t), _floats("left", left), _floats("right", right))
+    return _db.simulate(
+        _robot(robot), scenario, cmd, model=model, integrator=integrator,
+        tolerance=float(tolerance), dt=float(dt), duration=None if duration is None else float(duration),
+        truth_rate=float(truth_rate), seed=int(seed), encoder_rate=float(encoder_rate),
+        quadrature=bool(quadrature), slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
+        missed_pulse=float(missed_pulse), torque_disturbance=float(torque_disturbance),
+        open_loop=bool(open_loop), max_steps=int(max_steps),
+    )

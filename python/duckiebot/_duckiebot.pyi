@@ -1,0 +1,87 @@
+"""Type stubs of the compiled half of duckiebot (see duckiebot/__init__.py)."""
+
+from os import PathLike
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_F64 = npt.NDArray[np.float64]
+_I64 = npt.NDArray[np.int64]
+_Path = Union[str, PathLike[str]]
+
+__version__: str
+PRESETS: List[str]
+METHODS: List[str]
+PAIRINGS: List[str]
+SCENARIOS: List[str]
+MODELS: List[str]
+INTEGRATORS: List[str]
+
+class Robot:
+    """A Duckiebot's parameters (SI units): wheel radii, baseline,
+    encoders, Duckietown's duty mapping, motors, chassis, IMU."""
+
+    def __init__(self, preset: str = "DB21M") -> None: ...
+    @staticmethod
+    def preset(name: str) -> Robot:
+        """DB21M, DB21J, DB19 or DB18 (case-insensitive); ValueError otherwise."""
+    @staticmethod
+    def load(path: _Path) -> Robot:
+        """A robot TOML file (or a preset's name); OSError if unreadable, ValueError if invalid."""
+    @staticmethod
+    def from_toml(text: str) -> Robot: ...
+    @staticmethod
+    def from_duckietown_yaml(path: _Path, base: Optional[Union[str, Robot]] = None) -> Robot:
+        """``base`` with Duckietown's kinematics calibration YAML applied."""
+    def to_toml(self) -> str: ...
+    def save(self, path: _Path) -> None:
+        """Writes the TOML whole or not at all; never over an input, a folder or a device."""
+    def to_dict(self) -> Dict[str, Any]: ...
+    def copy(self) -> Robot: ...
+    name: str
+    wheel_radius_left: float
+    """R_l, m."""
+    wheel_radius_right: float
+    """R_r, m."""
+    half_axle: float
+    """L, m (wheel to centre)."""
+    baseline: float
+    """2L, m (wheel to wheel)."""
+    ticks_per_revolution: int
+    counter_bits: int
+    gain: float
+    trim: float
+    k: float
+    limit: float
+    @property
+    def metres_per_tick(self) -> Tuple[float, float]: ...
+    def __eq__(self, other: object) -> bool: ...
+
+def forward(robot: Robot, omega_left: _F64, omega_right: _F64) -> Tuple[_F64, _F64]: ...
+def inverse(robot: Robot, v: _F64, omega: _F64) -> Tuple[_F64, _F64]: ...
+def duty_from_twist(robot: Robot, v: _F64, omega: _F64) -> Tuple[_F64, _F64]: ...
+def wheel_speeds_from_duty(robot: Robot, duty_left: _F64, duty_right: _F64) -> Tuple[_F64, _F64]: ...
+def odometry_paired(
+    t: _F64, left: _I64, right: _I64, robot: Robot, method: str = "exact",
+    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = 100.0,
+) -> Dict[str, _F64]: ...
+def odometry_events(
+    t: _F64, wheel: _I64, ticks: _I64, robot: Robot, method: str = "exact",
+    pairing: str = "interpolate", max_gap: float = 0.5,
+    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = 100.0,
+) -> Dict[str, _F64]: ...
+def read_log(
+    path: _Path, left_topic: Optional[str] = None, right_topic: Optional[str] = None,
+    cmd_topic: Optional[str] = None, truth_topic: Optional[str] = None,
+    imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = "auto",
+) -> Dict[str, Any]: ...
+def simulate(
+    robot: Robot, scenario: Optional[str] = None,
+    commands: Optional[Tuple[_F64, _F64, _F64]] = None, model: str = "dynamic",
+    integrator: str = "rk4", tolerance: float = 1e-9, dt: float = 0.005,
+    duration: Optional[float] = None, truth_rate: float = 100.0, seed: int = 1,
+    encoder_rate: float = 30.0, quadrature: bool = False, slip: Tuple[float, float] = (0.0, 0.0),
+    slip_noise: float = 0.0, missed_pulse: float = 0.0, torque_disturbance: float = 0.0,
+    open_loop: bool = False, max_steps: int = 100_000_000,
+) -> Dict[str, Any]: ...

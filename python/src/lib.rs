@@ -1,0 +1,46 @@
+//! `duckiebot._duckiebot`: the Python package's compiled half (issue 13).
+//! The package `duckiebot` (python/duckiebot/__init__.py) wraps it with
+//! array handling, pandas and Dask helpers; everything here takes and gives
+//! contiguous float64 / int64 numpy arrays and runs the same code as the
+//! `duckiebot` command (the same numbers, the same messages).
+//!
+//! Errors: bad input is `ValueError`, a file that cannot be read or written
+//! `OSError`; the message is the CLI's. Long work runs with the GIL
+//! released.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod kinematics;
+mod logs;
+mod odometry;
+mod robot;
+mod simulate;
+
+#[pymodule]
+fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<robot::Robot>()?;
+    m.add_function(wrap_pyfunction!(kinematics::forward, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::duty_from_twist, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::wheel_speeds_from_duty, m)?)?;
+    m.add_function(wrap_pyfunction!(odometry::odometry_paired, m)?)?;
+    m.add_function(wrap_pyfunction!(odometry::odometry_events, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("PRESETS", duckiebot::PRESET_NAMES.to_vec())?;
+    m.add("METHODS", names::<duckiebot::PoseStep>())?;
+    m.add("PAIRINGS", names::<duckiebot::Pairing>())?;
+    m.add("SCENARIOS", names::<duckiebot::Scenario>())?;
+    m.add("MODELS", names::<duckiebot::ModelKind>())?;
+    m.add("INTEGRATORS", names::<duckiebot::IntegratorKind>())?;
+    Ok(())
+}
+
+use duckiebot::choice::names;
+
+/// A choice by name, or `ValueError` listing the names.
+fn choice<T: duckiebot::Choice>(text: &str) -> PyResult<T> {
+    duckiebot::parse_choice(text).map_err(errors::value)
+}

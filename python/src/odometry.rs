@@ -1,0 +1,274 @@
+//! Odometry over arrays (MODEL.md §3–§5): the same job as `duckiebot
+//! odometry` (`duckiebot_io::run_odometry`), fed from numpy arrays instead
+//! of a file, so its numbers are the command's. Errors name the sample by
+//! its index: `arrays:INDEX: ...`.
+
+use crate::errors;
+use crate::robot::Robot;
+use duckiebot::{Covariance3, OdometrySample, Wheel, WheelNoise};
+use duckiebot_io::pipeline::PoseSink;
+use duckiebot_io::{EncoderRow, EncoderSource, LogFormat, OdometryConfig, Stamp, run_odometry};
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::{Path, PathBuf};
+
+/// Rows from arrays, as a file's would be read.
+struct Arrays {
+    rows: Vec<EncoderRow>,
+    at: usize,
+    format: LogFormat,
+    file: PathBuf,
+}
+
+impl EncoderSource for Arrays {
+    fn next_row(&mut self) -> Result<Option<EncoderRow>, duckiebot_io::InputError> {
+        let row = self.rows.get(self.at).copied();
+        self.at += 1;
+        Ok(row)
+    }
+    fn line(&self) -> u64 {
+        // The index of the row last read.
+        self.at.saturating_sub(1) as u64
+    }
+    fn file(&self) -> &Path {
+        &self.file
+    }
+    fn format(&self) -> LogFormat {
+        self.format
+    }
+}
+
+/// The estimates, column by column.
+#[derive(Default)]
+struct Columns {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    theta: Vec<f64>,
+    /// var_x, var_y, var_theta, cov_xy, cov_xtheta, cov_ytheta.
+    cov: [Vec<f64>; 6],
+}
+
+impl PoseSink for Columns {
+    #[inline]
+    fn pose(
+        &mut self,
+        _t: Stamp,
+        s: &OdometrySample,
+        covariance: Option<Covariance3>,
+    ) -> std::io::Result<()> {
+        self.x.push(s.pose.x);
+        self.y.push(s.pose.y);
+        self.theta.push(s.pose.theta);
+        if let Some(c) = covariance {
+            for (k, (i, j)) in [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+                .into_iter()
+                .enumerate()
+            {
+                self.cov[k].push(c[(i, j)]);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Seconds as exact stamps, or the index of the first that is not finite.
+fn stamps(t: &[f64]) -> PyResult<Vec<Stamp>> {
+    t.iter()
+        .enumerate()
+        .map(|(i, &s)| {
+            Stamp::from_secs_f64(s).ok_or_else(|| {
+                errors::value(format!(
+                    "arrays:{i}: field 't': {s} is not a time in seconds"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// The settings, checked as the CLI checks its flags.
+fn config(
+    robot: &Robot,
+    method: &str,
+    pairing: &str,
+    max_gap: f64,
+    covariance: Option<(f64, f64)>,
+    max_wheel_speed: f64,
+) -> PyResult<OdometryConfig> {
+    if !(max_gap.is_finite() && (0.0..=60.0).contains(&max_gap)) {
+        return Err(errors::value(format!(
+            "max_gap must be a number of seconds from 0 to 60, got {max_gap}"
+        )));
+    }
+    if max_wheel_speed.is_nan() || max_wheel_speed <= 0.0 {
+        return Err(errors::value(format!(
+            "max_wheel_speed must be greater than zero, got {max_wheel_speed}"
+        )));
+    }
+    let noise = match covariance {
+        Some((k_right, k_left)) => {
+            if !(k_right.is_finite() && k_left.is_finite() && k_right >= 0.0 && k_left >= 0.0) {
+                return Err(errors::value(format!(
+                    "covariance takes the wheel noise k_r, k_l (m), two numbers ≥ 0, got ({k_right}, {k_left})"
+                )));
+            }
+            Some(WheelNoise { k_right, k_left })
+        }
+        None => None,
+    };
+    Ok(OdometryConfig {
+        params: robot.params.clone(),
+        method: crate::choice(method)?,
+        pairing: crate::choice(pairing)?,
+        max_gap,
+        noise,
+        max_wheel_speed,
+    })
+}
+
+/// Runs the job with the GIL released and gives the columns as a dict of
+/// arrays (`t` is the input's times).
+fn run<'py>(
+    py: Python<'py>,
+    t: &[f64],
+    mut source: Arrays,
+    config: OdometryConfig,
+) -> PyResult<Bound<'py, PyDict>> {
+    let covariance = config.noise.is_some();
+    let cols = py
+        .detach(move || -> Result<Columns, duckiebot_io::PipelineError> {
+            let mut cols = Columns::default();
+            let n = source.rows.len();
+            cols.x.reserve(n);
+            cols.y.reserve(n);
+            cols.theta.reserve(n);
+            run_odometry(&mut source, &mut cols, &config, None)?;
+            Ok(cols)
+        })
+        .map_err(errors::pipeline)?;
+    let d = PyDict::new(py);
+    d.set_item("t", t.to_vec().into_pyarray(py))?;
+    d.set_item("x", cols.x.into_pyarray(py))?;
+    d.set_item("y", cols.y.into_pyarray(py))?;
+    d.set_item("theta", cols.theta.into_pyarray(py))?;
+    if covariance {
+        let [vx, vy, vt, cxy, cxt, cyt] = cols.cov;
+        for (k, v) in [
+            ("var_x", vx),
+            ("var_y", vy),
+            ("var_theta", vt),
+            ("cov_xy", cxy),
+            ("cov_xtheta", cxt),
+            ("cov_ytheta", cyt),
+        ] {
+            d.set_item(k, v.into_pyarray(py))?;
+        }
+    }
+    Ok(d)
+}
+
+/// Paired cumulative ticks (both wheels read at each t) → poses; see the
+/// package's `odometry`.
+#[pyfunction]
+#[pyo3(signature = (t, left, right, robot, method = "exact", covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED))]
+#[allow(clippy::too_many_arguments)]
+pub fn odometry_paired<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    left: PyReadonlyArray1<'py, i64>,
+    right: PyReadonlyArray1<'py, i64>,
+    robot: PyRef<'py, Robot>,
+    method: &str,
+    covariance: Option<(f64, f64)>,
+    max_wheel_speed: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
+    if left.len() != t.len() || right.len() != t.len() {
+        return Err(errors::value(format!(
+            "t, left and right differ in length ({}, {}, {})",
+            t.len(),
+            left.len(),
+            right.len()
+        )));
+    }
+    let config = config(
+        &robot,
+        method,
+        "interpolate",
+        0.5,
+        covariance,
+        max_wheel_speed,
+    )?;
+    let rows = stamps(t)?
+        .into_iter()
+        .zip(left.iter().zip(right))
+        .map(|(t, (&left, &right))| EncoderRow::Paired { t, left, right })
+        .collect();
+    let source = Arrays {
+        rows,
+        at: 0,
+        format: LogFormat::Paired,
+        file: PathBuf::from("arrays"),
+    };
+    run(py, t, source, config)
+}
+
+/// One row per encoder message (`wheel` 0 left, 1 right) → one pose per
+/// message; see the package's `odometry`.
+#[pyfunction]
+#[pyo3(signature = (t, wheel, ticks, robot, method = "exact", pairing = "interpolate", max_gap = 0.5, covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED))]
+#[allow(clippy::too_many_arguments)]
+pub fn odometry_events<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    wheel: PyReadonlyArray1<'py, i64>,
+    ticks: PyReadonlyArray1<'py, i64>,
+    robot: PyRef<'py, Robot>,
+    method: &str,
+    pairing: &str,
+    max_gap: f64,
+    covariance: Option<(f64, f64)>,
+    max_wheel_speed: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, wheel, ticks) = (t.as_slice()?, wheel.as_slice()?, ticks.as_slice()?);
+    if wheel.len() != t.len() || ticks.len() != t.len() {
+        return Err(errors::value(format!(
+            "t, wheel and ticks differ in length ({}, {}, {})",
+            t.len(),
+            wheel.len(),
+            ticks.len()
+        )));
+    }
+    let config = config(
+        &robot,
+        method,
+        pairing,
+        max_gap,
+        covariance,
+        max_wheel_speed,
+    )?;
+    let mut rows = Vec::with_capacity(t.len());
+    for (i, (t, (&w, &ticks))) in stamps(t)?
+        .into_iter()
+        .zip(wheel.iter().zip(ticks))
+        .enumerate()
+    {
+        let wheel = match w {
+            0 => Wheel::Left,
+            1 => Wheel::Right,
+            other => {
+                return Err(errors::value(format!(
+                    "arrays:{i}: field 'wheel': {other} is neither 0 (left) nor 1 (right)"
+                )));
+            }
+        };
+        rows.push(EncoderRow::Event { t, wheel, ticks });
+    }
+    let source = Arrays {
+        rows,
+        at: 0,
+        format: LogFormat::Events,
+        file: PathBuf::from("arrays"),
+    };
+    run(py, t, source, config)
+}

@@ -1,0 +1,241 @@
+"""Issue 13: the Python package against the `duckiebot` command (the same
+input gives the same numbers, to 1e-12) and against numbers checked by hand;
+bad arguments raise Python exceptions with the command's messages."""
+
+import csv
+import json
+import math
+import os
+import pickle
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import duckiebot as db
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "fixtures"
+DUCKIEBOT = os.environ.get("DUCKIEBOT", str(ROOT / "target" / "release" / "duckiebot"))
+
+
+def cli(*args, cwd, code=0):
+    p = subprocess.run([DUCKIEBOT, *map(str, args)], cwd=cwd, capture_output=True, text=True)
+    assert p.returncode == code, p.stderr
+    return p
+
+
+def columns(path):
+    """A CSV file as {column: array}; t kept as text too."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    out = {k: np.array([float(r[k]) if r[k] not in ("left", "right") else (0 if r[k] == "left" else 1) for r in rows]) for k in rows[0]}
+    out["t_text"] = [r["t"] for r in rows]
+    return out
+
+
+# --- Robot -----------------------------------------------------------------
+
+
+def test_issue_13_robot_presets_toml_and_pickle(tmp_path):
+    r = db.Robot.preset("db21m")
+    assert (r.name, r.wheel_radius_left, r.baseline, r.ticks_per_revolution) == ("DB21M", 0.0318, 0.1, 135)
+    assert db.Robot() == r and db.PRESETS == ["DB21M", "DB21J", "DB19", "DB18"]
+    # The TOML the command prints.
+    assert r.to_toml() == cli("params", cwd=tmp_path).stdout
+    assert db.Robot.from_toml(r.to_toml()) == r
+    r2 = r.copy()
+    r2.wheel_radius_left = 0.0312
+    r2.baseline = 0.104
+    assert (r2.half_axle, r2 == r) == (0.052, False)
+    r2.save(tmp_path / "r.toml")
+    assert db.Robot.load(tmp_path / "r.toml").wheel_radius_left == 0.0312
+    # Every digit survives pickling (Dask sends robots to workers).
+    r2.wheel_radius_right = 0.1 / 3
+    assert pickle.loads(pickle.dumps(r2)) == r2
+    assert r2.to_dict()["wheel_radius_right"] == 0.1 / 3
+
+
+def test_issue_13_robot_errors_are_python_exceptions(tmp_path):
+    with pytest.raises(ValueError, match="unknown robot preset 'DB99': expected one of DB21M, DB21J, DB19, DB18"):
+        db.Robot.preset("DB99")
+    r = db.Robot()
+    with pytest.raises(ValueError, match="wheel_radius_left"):
+        r.wheel_radius_left = -0.03
+    assert r.wheel_radius_left == 0.0318, "a refused value changes nothing"
+    with pytest.raises(ValueError):
+        r.wheel_radius_left = float("nan")
+    with pytest.raises(OSError, match="nowhere.toml"):
+        db.Robot.load(tmp_path / "nowhere.toml")
+    (tmp_path / "bad.toml").write_text("wheel_radius_left = 'big'\n")
+    with pytest.raises(ValueError, match="bad.toml"):
+        db.Robot.load(tmp_path / "bad.toml")
+    # Saving over a folder is refused, as the command refuses it.
+    with pytest.raises(ValueError, match="is a folder"):
+        r.save(tmp_path)
+
+
+def test_issue_13_duckietown_yaml(tmp_path):
+    (tmp_path / "cal.yaml").write_text("baseline: 0.104\ngain: 0.9\nk: 27.0\nlimit: 1.0\nradius: 0.0331\ntrim: 0.05\n")
+    r = db.Robot.from_duckietown_yaml(tmp_path / "cal.yaml")
+    assert (r.gain, r.trim, r.k) == (0.9, 0.05, 27.0)
+    # The YAML's geometry sets the wheels (MODEL.md §8).
+    assert math.isclose(r.baseline, 0.104) and math.isclose(r.wheel_radius_left, 0.0331)
+
+
+# --- Kinematics ------------------------------------------------------------
+
+
+def test_issue_13_kinematics_by_hand_and_against_the_command(tmp_path):
+    r = db.Robot()
+    # Both wheels at 10 rad/s: v = Rω, no turn; opposite: ω = 2Rφ̇/2L.
+    v, w = db.forward(r, [10.0, 10.0], [10.0, -10.0])
+    assert np.allclose(v, [0.318, 0.0], atol=1e-15) and np.allclose(w, [0.0, -6.36], atol=1e-12)
+    assert db.forward(r, 1.0, 1.0) == (0.0318, 0.0)
+    # inverse undoes forward.
+    wl, wr = db.inverse(r, *db.forward(r, np.linspace(-5, 5, 11), np.linspace(3, -2, 11)))
+    assert np.allclose(wl, np.linspace(-5, 5, 11), atol=1e-12) and np.allclose(wr, np.linspace(3, -2, 11), atol=1e-12)
+    j = json.loads(cli("kinematics", "--json", "inverse", "--v", "0.3", "--omega", "1", cwd=tmp_path).stdout)
+    dl, dr = db.duty_from_twist(r, 0.3, 1.0)
+    assert math.isclose(dl, j["duty_left"], rel_tol=1e-11) and math.isclose(dr, j["duty_right"], rel_tol=1e-11)
+    wl, wr = db.inverse(r, 0.3, 1.0)
+    assert math.isclose(wl, j["wheel_speed_left"], rel_tol=1e-11) and math.isclose(wr, j["wheel_speed_right"], rel_tol=1e-11)
+    j = json.loads(cli("kinematics", "--json", "forward", "--left", "0.5", "--right", "0.6", cwd=tmp_path).stdout)
+    sl, sr = db.wheel_speeds_from_duty(r, 0.5, 0.6)
+    assert (sl, sr) == (j["wheel_speed_left"], j["wheel_speed_right"])
+    v, w = db.forward(r, sl, sr)
+    assert math.isclose(v, j["v"], rel_tol=1e-11) and math.isclose(w, j["omega"], rel_tol=1e-11)
+    # Shapes broadcast; a 2-D array keeps its shape.
+    v, w = db.forward(r, np.ones((2, 3)), 2.0)
+    assert v.shape == (2, 3)
+    with pytest.raises(ValueError):
+        db.forward(r, [1.0, 2.0], [1.0, 2.0, 3.0])
+
+
+# --- Odometry --------------------------------------------------------------
+
+
+def test_issue_13_odometry_of_events_equals_the_command(tmp_path):
+    cli("simulate", "--scenario", "figure-eight", "--out", "s", cwd=tmp_path)
+    enc = tmp_path / "s" / "encoders.csv"
+    for method in db.METHODS:
+        cli("odometry", enc, "--method", method, "--covariance", "0.001,0.002", "--out", "o.csv", cwd=tmp_path)
+        want = columns(tmp_path / "o.csv")
+        log = db.read_log(enc)
+        assert log.format == "events"
+        got = log.odometry(method=method, covariance=(0.001, 0.002))
+        assert len(got["x"]) == len(want["x"]) > 1000
+        for k in ("x", "y", "theta", "var_x", "var_y", "var_theta"):
+            assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (method, k)
+        # The full covariance: symmetric pieces the CSV does not carry.
+        assert np.all(got["var_x"] * got["var_y"] >= got["cov_xy"] ** 2 * (1 - 1e-9))
+
+
+def test_issue_13_odometry_of_paired_counts_by_hand_and_against_the_command(tmp_path):
+    r = db.Robot()
+    # One revolution of both wheels: 2πR straight ahead.
+    p = db.odometry([0.0, 1.0], [0, 135], [0, 135], robot=r)
+    assert math.isclose(p["x"][-1], 2 * math.pi * 0.0318, rel_tol=1e-12) and p["y"][-1] == 0.0
+    # 67 ticks each way in place: θ = 2·67·(2πR/135)/2L.
+    p = db.odometry([0.0, 1.0], [0, -67], [0, 67], robot=r)
+    assert math.isclose(p["theta"][-1], 67 / 135 * 2 * math.pi * 0.0318 / 0.05, rel_tol=1e-12)
+    rng = np.random.default_rng(3)
+    t = np.arange(3000) / 30.0
+    left = np.cumsum(rng.integers(0, 6, 3000))
+    right = np.cumsum(rng.integers(0, 6, 3000))
+    with open(tmp_path / "paired.csv", "w") as f:
+        f.write("t,left,right\n")
+        for row in zip(t, left, right):
+            f.write(f"{float(row[0])!r},{row[1]},{row[2]}\n")
+    cli("odometry", "paired.csv", "--out", "o.csv", cwd=tmp_path)
+    want = columns(tmp_path / "o.csv")
+    got = db.odometry(t, left, right, robot=r)
+    for k in ("x", "y", "theta"):
+        assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), k
+    assert np.array_equal(got["t"], t)
+    frame = db.odometry(t, left, right, robot=r, as_frame=True)
+    assert list(frame.columns) == ["t", "x", "y", "theta"] and len(frame) == 3000
+    # Floats that are whole counts are counts.
+    assert np.array_equal(db.odometry(t, left.astype(float), right, robot=r)["x"], got["x"])
+
+
+def test_issue_13_odometry_errors_name_the_sample():
+    r = db.Robot()
+    with pytest.raises(ValueError, match=r"arrays:2: field 't': time 0.5 is earlier than the previous row's 1.0"):
+        db.odometry([0.0, 1.0, 0.5], [0, 1, 2], [0, 1, 2], robot=r)
+    with pytest.raises(ValueError, match="arrays:1: field 't': NaN is not a time"):
+        db.odometry([0.0, float("nan")], [0, 1], [0, 1], robot=r)
+    with pytest.raises(ValueError, match="differ in length"):
+        db.odometry([0.0, 1.0], [0, 1, 2], [0, 1], robot=r)
+    with pytest.raises(ValueError, match="unknown method 'rk5': expected one of euler, euler-new-heading, midpoint, exact"):
+        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, method="rk5")
+    with pytest.raises(ValueError, match="arrays:1: field 'left': 1.5 is not a whole count"):
+        db.odometry([0.0, 1.0], [0, 1.5], [0, 1], robot=r)
+    with pytest.raises(ValueError, match="neither 0 \\(left\\) nor 1 \\(right\\)"):
+        db.odometry([0.0, 1.0], wheel=[0, 2], ticks=[0, 1], robot=r)
+    # A change of count no wheel can make: refused with its sample.
+    with pytest.raises(ValueError, match="arrays:1"):
+        db.odometry([0.0, 0.01], [0, 100000], [0, 0], robot=r)
+    with pytest.raises(TypeError):
+        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot="DB21M")
+
+
+# --- Logs and the simulator --------------------------------------------------
+
+
+def test_issue_13_read_log_equals_the_commands_export(tmp_path):
+    for name in ("duckie.bag", "duckie-lz4.bag", "duckie-ros1.mcap", "duckie-cdr.mcap", "duckie-json.mcap"):
+        log = db.read_log(FIXTURES / name)
+        cli("logs", "export", FIXTURES / name, "--out", "x", cwd=tmp_path)
+        enc = columns(tmp_path / "x" / "encoders.csv")
+        assert np.array_equal(log.encoders["ticks"], enc["ticks"]) and np.array_equal(log.encoders["wheel"], enc["wheel"])
+        # Exact stamps, as the CSV's decimal text.
+        ns = [int(round(float(s) * 1e9)) for s in enc["t_text"]]
+        assert np.all(np.abs(log.encoders["t_ns"] - np.array(ns)) <= 256), name
+        truth = columns(tmp_path / "x" / "truth.csv")
+        for k in ("x", "y", "theta"):
+            assert np.allclose(log.truth[k], truth[k], rtol=1e-12, atol=1e-12), (name, k)
+        imu = columns(tmp_path / "x" / "imu.csv")
+        assert np.allclose(log.imu["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-12)
+        cmd = columns(tmp_path / "x" / "commands.csv")
+        assert np.allclose(log.commands["left"], cmd["left"], rtol=1e-12)
+        assert log.topics["left encoder"].endswith("left_wheel_encoder_node/tick")
+    with pytest.raises(OSError, match="missing.bag"):
+        db.read_log(tmp_path / "missing.bag")
+    (tmp_path / "cut.bag").write_bytes((FIXTURES / "duckie.bag").read_bytes()[:5000])
+    with pytest.raises(ValueError, match="cut.bag"):
+        db.read_log(tmp_path / "cut.bag")
+
+
+def test_issue_13_simulate_equals_the_command(tmp_path):
+    for scenario, model in (("circle", "kinematic"), ("square-ccw", "dynamic")):
+        cli("simulate", "--scenario", scenario, "--model", model, "--out", "s", cwd=tmp_path)
+        run = db.simulate(db.Robot(), scenario, model=model)
+        truth = columns(tmp_path / "s" / "truth.csv")
+        assert len(run["truth"]["x"]) == len(truth["x"])
+        assert np.allclose(run["truth"]["t"], truth["t"], atol=1e-9)
+        for k in ("x", "y", "theta"):
+            assert np.allclose(run["truth"][k], truth[k], rtol=1e-12, atol=1e-12), (scenario, k)
+        enc = columns(tmp_path / "s" / "encoders.csv")
+        assert np.array_equal(run["encoders"]["ticks"], enc["ticks"])
+        assert np.array_equal(run["encoders"]["wheel"], enc["wheel"])
+        imu = columns(tmp_path / "s" / "imu.csv")
+        assert np.allclose(run["imu"]["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-15)
+    # The kinematic model's circle: every truth sample as far from the
+    # centre, v/ω, left of the start.
+    run = db.simulate(db.Robot(), "circle", model="kinematic")
+    tr = run["truth"]
+    mid = len(tr["v"]) // 2
+    radius = tr["v"][mid] / tr["omega"][mid]
+    assert 0.1 < radius < 2.0
+    assert np.allclose(np.hypot(tr["x"], tr["y"] - radius), radius, rtol=1e-9)
+    # Commands as arrays: both wheels at duty 0.5 for 2 s go straight.
+    run = db.simulate(db.Robot(), commands=([0.0, 2.0], [0.5, 0.5], [0.5, 0.5]), model="kinematic")
+    assert abs(run["truth"]["y"][-1]) < 1e-12 and run["truth"]["x"][-1] > 0.5
+    with pytest.raises(ValueError, match="unknown scenario"):
+        db.simulate(db.Robot(), "loop-the-loop")
+    with pytest.raises(ValueError, match="max_steps"):
+        db.simulate(db.Robot(), "circle", dt=1e-9, duration=1e6)
+    with pytest.raises(ValueError, match="dt must be greater than zero"):
+        db.simulate(db.Robot(), "circle", dt=-1.0)
