@@ -35,6 +35,7 @@ from ._duckiebot import (
 )
 
 __all__ = [
+    "calibrate",
     "Robot",
     "Log",
     "forward",
@@ -304,3 +305,6 @@ def simulate(
         missed_pulse=float(missed_pulse), torque_disturbance=float(torque_disturbance),
         open_loop=bool(open_loop), max_steps=int(max_steps),
     )
+
+
+from . import calibrate  # noqa: E402  (it imports this module's names)

@@ -10,6 +10,7 @@
 
 use pyo3::prelude::*;
 
+mod calibrate;
 mod errors;
 mod kinematics;
 mod logs;
@@ -28,6 +29,10 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(odometry::odometry_events, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::least_squares_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::gyro_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::umbmark_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::motor_calibration, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("PRESETS", duckiebot::PRESET_NAMES.to_vec())?;
     m.add("METHODS", names::<duckiebot::PoseStep>())?;

@@ -13,19 +13,68 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
-/// Rows from arrays, as a file's would be read.
-struct Arrays {
-    rows: Vec<EncoderRow>,
+/// Rows from arrays (copies: the job runs without the GIL), as a file's
+/// would be read: times in seconds, and left and right counts (paired) or
+/// wheel (0, 1) and count (events).
+pub(crate) struct Arrays {
+    t: Vec<f64>,
+    a: Vec<i64>,
+    b: Vec<i64>,
     at: usize,
     format: LogFormat,
     file: PathBuf,
 }
 
+impl Arrays {
+    pub(crate) fn new(t: &[f64], a: &[i64], b: &[i64], format: LogFormat) -> Self {
+        Self {
+            t: t.to_vec(),
+            a: a.to_vec(),
+            b: b.to_vec(),
+            at: 0,
+            format,
+            file: PathBuf::from("arrays"),
+        }
+    }
+
+    fn bad(&self, i: usize, field: &str, message: String) -> duckiebot_io::InputError {
+        duckiebot_io::InputError::at(&self.file, Some(i as u64), Some(field), message)
+    }
+}
+
 impl EncoderSource for Arrays {
+    #[inline]
     fn next_row(&mut self) -> Result<Option<EncoderRow>, duckiebot_io::InputError> {
-        let row = self.rows.get(self.at).copied();
+        let i = self.at;
+        let Some(&secs) = self.t.get(i) else {
+            return Ok(None);
+        };
         self.at += 1;
-        Ok(row)
+        let t = Stamp::from_secs_f64(secs)
+            .ok_or_else(|| self.bad(i, "t", format!("{secs} is not a time in seconds")))?;
+        let (a, b) = (self.a[i], self.b[i]);
+        Ok(Some(match self.format {
+            LogFormat::Paired => EncoderRow::Paired {
+                t,
+                left: a,
+                right: b,
+            },
+            _ => EncoderRow::Event {
+                t,
+                wheel: match a {
+                    0 => Wheel::Left,
+                    1 => Wheel::Right,
+                    other => {
+                        return Err(self.bad(
+                            i,
+                            "wheel",
+                            format!("{other} is neither 0 (left) nor 1 (right)"),
+                        ));
+                    }
+                },
+                ticks: b,
+            },
+        }))
     }
     fn line(&self) -> u64 {
         // The index of the row last read.
@@ -72,20 +121,6 @@ impl PoseSink for Columns {
     }
 }
 
-/// Seconds as exact stamps, or the index of the first that is not finite.
-fn stamps(t: &[f64]) -> PyResult<Vec<Stamp>> {
-    t.iter()
-        .enumerate()
-        .map(|(i, &s)| {
-            Stamp::from_secs_f64(s).ok_or_else(|| {
-                errors::value(format!(
-                    "arrays:{i}: field 't': {s} is not a time in seconds"
-                ))
-            })
-        })
-        .collect()
-}
-
 /// The settings, checked as the CLI checks its flags.
 fn config(
     robot: &Robot,
@@ -130,24 +165,23 @@ fn config(
 /// arrays (`t` is the input's times).
 fn run<'py>(
     py: Python<'py>,
-    t: &[f64],
     mut source: Arrays,
     config: OdometryConfig,
 ) -> PyResult<Bound<'py, PyDict>> {
     let covariance = config.noise.is_some();
-    let cols = py
-        .detach(move || -> Result<Columns, duckiebot_io::PipelineError> {
+    let (t, cols) = py
+        .detach(move || -> Result<_, duckiebot_io::PipelineError> {
             let mut cols = Columns::default();
-            let n = source.rows.len();
+            let n = source.t.len();
             cols.x.reserve(n);
             cols.y.reserve(n);
             cols.theta.reserve(n);
             run_odometry(&mut source, &mut cols, &config, None)?;
-            Ok(cols)
+            Ok((source.t, cols))
         })
         .map_err(errors::pipeline)?;
     let d = PyDict::new(py);
-    d.set_item("t", t.to_vec().into_pyarray(py))?;
+    d.set_item("t", t.into_pyarray(py))?;
     d.set_item("x", cols.x.into_pyarray(py))?;
     d.set_item("y", cols.y.into_pyarray(py))?;
     d.set_item("theta", cols.theta.into_pyarray(py))?;
@@ -199,18 +233,7 @@ pub fn odometry_paired<'py>(
         covariance,
         max_wheel_speed,
     )?;
-    let rows = stamps(t)?
-        .into_iter()
-        .zip(left.iter().zip(right))
-        .map(|(t, (&left, &right))| EncoderRow::Paired { t, left, right })
-        .collect();
-    let source = Arrays {
-        rows,
-        at: 0,
-        format: LogFormat::Paired,
-        file: PathBuf::from("arrays"),
-    };
-    run(py, t, source, config)
+    run(py, Arrays::new(t, left, right, LogFormat::Paired), config)
 }
 
 /// One row per encoder message (`wheel` 0 left, 1 right) → one pose per
@@ -247,28 +270,5 @@ pub fn odometry_events<'py>(
         covariance,
         max_wheel_speed,
     )?;
-    let mut rows = Vec::with_capacity(t.len());
-    for (i, (t, (&w, &ticks))) in stamps(t)?
-        .into_iter()
-        .zip(wheel.iter().zip(ticks))
-        .enumerate()
-    {
-        let wheel = match w {
-            0 => Wheel::Left,
-            1 => Wheel::Right,
-            other => {
-                return Err(errors::value(format!(
-                    "arrays:{i}: field 'wheel': {other} is neither 0 (left) nor 1 (right)"
-                )));
-            }
-        };
-        rows.push(EncoderRow::Event { t, wheel, ticks });
-    }
-    let source = Arrays {
-        rows,
-        at: 0,
-        format: LogFormat::Events,
-        file: PathBuf::from("arrays"),
-    };
-    run(py, t, source, config)
+    run(py, Arrays::new(t, wheel, ticks, LogFormat::Events), config)
 }

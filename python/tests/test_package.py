@@ -239,3 +239,63 @@ def test_issue_13_simulate_equals_the_command(tmp_path):
         db.simulate(db.Robot(), "circle", dt=1e-9, duration=1e6)
     with pytest.raises(ValueError, match="dt must be greater than zero"):
         db.simulate(db.Robot(), "circle", dt=-1.0)
+
+
+# --- Calibration -------------------------------------------------------------
+
+
+def close(a, b, rel=1e-10):
+    return math.isclose(a, b, rel_tol=rel, abs_tol=1e-15)
+
+
+def test_issue_13_calibrations_equal_the_command(tmp_path):
+    cli("simulate", "--scenario", "square-ccw", "--quadrature", "--wheel-radius-left", "0.0315", "--baseline", "0.103", "--out", "s", cwd=tmp_path)
+    s = tmp_path / "s"
+    want = json.loads(cli("calibrate", "--json", "least-squares", "--encoders", s / "encoders.csv", "--truth", s / "truth.csv", "--time-offset", "0", cwd=tmp_path).stdout)
+    got = db.calibrate.least_squares(s / "encoders.csv", s / "truth.csv", time_offset=0.0)
+    assert got.method == want["method"]
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]) and close(e.stderr, want[key + "_stderr"]), key
+    # The imperfect robot found, within its uncertainty.
+    assert abs(got["wheel_radius_left"].value - 0.0315) < 4 * got["wheel_radius_left"].stderr + 1e-6
+    assert abs(got["baseline"].value - 0.103) < 4 * got["baseline"].stderr + 1e-5
+    assert got.robot.wheel_radius_left == got["wheel_radius_left"].value
+    # The same from arrays.
+    log = db.read_log(s / "encoders.csv")
+    truth = np.genfromtxt(s / "truth.csv", delimiter=",", names=True)
+    arrays = db.calibrate.least_squares(
+        {"t": log.encoders["t"], "wheel": log.encoders["wheel"], "ticks": log.encoders["ticks"]},
+        {"t": truth["t"], "x": truth["x"], "y": truth["y"], "theta": truth["theta"]},
+        time_offset=0.0,
+    )
+    for key, e in arrays.estimates.items():
+        assert close(e.value, got[key].value, 1e-9), key
+    # The gyro.
+    want = json.loads(cli("calibrate", "--json", "gyro", "--encoders", s / "encoders.csv", "--imu", s / "imu.csv", cwd=tmp_path).stdout)
+    got = db.calibrate.gyro(s / "encoders.csv", s / "imu.csv")
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+    # UMBmark: the return errors of 5 runs each way.
+    errors = tmp_path / "errors.csv"
+    errors.write_text("direction,x,y\n" + "".join(f"{d},{x},{y}\n" for d, x, y in [("cw", 0.05, -0.02), ("ccw", -0.04, 0.03)] * 5))
+    want = json.loads(cli("calibrate", "--json", "umbmark", "--errors", errors, "--side", "4", cwd=tmp_path).stdout)
+    got = db.calibrate.umbmark(["cw", "ccw"] * 5, [0.05, -0.04] * 5, [-0.02, 0.03] * 5, 4.0)
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+    # The motor.
+    cli("simulate", "--scenario", "motor-step", "--out", "ms", cwd=tmp_path)
+    want = json.loads(cli("calibrate", "--json", "motor", "--log", tmp_path / "ms" / "motor.csv", cwd=tmp_path).stdout)
+    got = db.calibrate.motor(tmp_path / "ms" / "motor.csv")
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+
+
+def test_issue_13_calibration_errors():
+    with pytest.raises(OSError, match="nowhere.csv"):
+        db.calibrate.least_squares("nowhere.csv", "truth.csv")
+    with pytest.raises(ValueError, match="missing column 'x'"):
+        db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 1.0], "y": [0, 0]})
+    with pytest.raises(ValueError, match="truth:1: field 't'"):
+        db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 0], "y": [0, 0]})
+    with pytest.raises(TypeError):
+        db.calibrate.least_squares(42, "truth.csv")

@@ -764,6 +764,68 @@ impl Truth {
         Ok(truth)
     }
 
+    /// From columns (the Python package's arrays): times strictly
+    /// increasing, positions finite, headings (when given) finite and
+    /// within ±10⁶ rad, as a file's rows must be; `file` names them in
+    /// errors, each row by its index.
+    pub fn from_columns(
+        file: &Path,
+        t: Vec<Stamp>,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        theta: Option<Vec<f64>>,
+    ) -> Result<Self, InputError> {
+        let at =
+            |i: usize, field: &str, m: String| InputError::at(file, Some(i as u64), Some(field), m);
+        if t.is_empty() {
+            return Err(InputError::at(
+                file,
+                None,
+                None,
+                "no rows: the truth is empty",
+            ));
+        }
+        if x.len() != t.len()
+            || y.len() != t.len()
+            || theta.as_ref().is_some_and(|h| h.len() != t.len())
+        {
+            return Err(InputError::at(
+                file,
+                None,
+                None,
+                "t, x, y (and theta) differ in length",
+            ));
+        }
+        for i in 0..t.len() {
+            if i > 0 && t[i] <= t[i - 1] {
+                return Err(at(
+                    i,
+                    "t",
+                    format!(
+                        "time {} does not come after the previous row's {}",
+                        t[i],
+                        t[i - 1]
+                    ),
+                ));
+            }
+            for (name, v) in [("x", x[i]), ("y", y[i])] {
+                if !v.is_finite() {
+                    return Err(at(i, name, format!("{v} is not a position")));
+                }
+            }
+            if let Some(th) = theta.as_ref().map(|h| h[i])
+                && !(th.is_finite() && th.abs() <= 1e6)
+            {
+                return Err(at(
+                    i,
+                    "theta",
+                    format!("{th} rad is not a heading (finite, at most 1e6 rad)"),
+                ));
+            }
+        }
+        Ok(Truth { t, x, y, theta })
+    }
+
     /// From poses already decoded (a bag's or an MCAP file's pose topic),
     /// in time order; `None` if there are none.
     pub fn from_poses(poses: impl IntoIterator<Item = (Stamp, Pose2)>) -> Option<Self> {

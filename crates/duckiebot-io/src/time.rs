@@ -28,7 +28,11 @@ impl Stamp {
     /// one rounding (a division, so that 33 333 333 ns reads 0.033333333).
     #[inline]
     pub fn seconds_since(self, origin: Stamp) -> f64 {
-        (i128::from(self.0) - i128::from(origin.0)) as f64 / 1e9
+        // (The i64 difference when it fits: i128 → f64 is a library call.)
+        match self.0.checked_sub(origin.0) {
+            Some(ns) => ns as f64 / 1e9,
+            None => (i128::from(self.0) - i128::from(origin.0)) as f64 / 1e9,
+        }
     }
 
     /// `self` plus `dt` seconds, rounded to the nanosecond (saturating).

@@ -1,0 +1,119 @@
+"""Calibrations (MODEL.md §9, §12.3), as ``duckiebot calibrate`` runs them.
+
+Each returns a :class:`Calibration`: the estimates with their standard
+errors, the calibrated :class:`~duckiebot.Robot`, the residual before and
+after, and notes. Logs are file paths (CSV, bag, MCAP) or arrays: a dict
+(or :class:`~duckiebot.Log`) with ``t`` in seconds and ``left, right``
+(paired counts) or ``wheel, ticks`` (one row per message); a truth ``t, x,
+y[, theta]``; an IMU ``t, gyro_z``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Tuple
+
+from . import _duckiebot as _db
+from ._duckiebot import Robot
+
+__all__ = ["Calibration", "Estimate", "least_squares", "gyro", "umbmark", "motor"]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One estimated quantity: its value, standard error (None where the
+    method gives none) and unit (SI)."""
+
+    value: float
+    stderr: Optional[float]
+    unit: str
+
+
+@dataclass
+class Calibration:
+    """What a calibration found."""
+
+    method: str
+    estimates: Dict[str, Estimate]
+    robot: Robot
+    residual: Optional[Tuple[float, float]] = None
+    residual_unit: str = ""
+    notes: List[str] = field(default_factory=list)
+    set_aside: List[Dict[str, Any]] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> Estimate:
+        return self.estimates[key]
+
+    @staticmethod
+    def _of(d: Dict[str, Any]) -> "Calibration":
+        d = dict(d)
+        d["estimates"] = {k: Estimate(**v) for k, v in d["estimates"].items()}
+        return Calibration(**d)
+
+
+def _log(x: Any, what: str):
+    """A path as text, or a dict of columns."""
+    from . import Log
+
+    if isinstance(x, (str, os.PathLike)):
+        return os.fspath(x)
+    if isinstance(x, Log):
+        return dict(x.encoders) if what == "encoders" else getattr(x, what)
+    if isinstance(x, dict):
+        return x
+    raise TypeError(f"{what} must be a path, a dict of arrays or a duckiebot.Log, got {type(x).__name__}")
+
+
+def _robot(robot: Optional[Robot]) -> Robot:
+    from . import _robot as r
+
+    return r(robot)
+
+
+def least_squares(
+    encoders: Any,
+    truth: Any,
+    *,
+    robot: Optional[Robot] = None,
+    time_offset: Optional[float] = None,
+    max_offset: float = 2.0,
+    marker: Optional[Tuple[float, float]] = None,
+    travel: float = 0.15,
+    turn: float = 0.5,
+    max_window: float = 3.0,
+) -> Calibration:
+    """R_l, R_r and 2L (and the tracked point's offset and the clock offset,
+    unless given) by weighted least squares against a ground truth over
+    windows of ``travel`` m or ``turn`` rad (at most ``max_window`` s),
+    slip set aside (MODEL.md §9.2). ``time_offset`` is truth time − encoder
+    time, s."""
+    t = truth.truth if hasattr(truth, "truth") and not isinstance(truth, dict) else truth
+    return Calibration._of(
+        _db.least_squares_calibration(
+            _log(encoders, "encoders"), _log(t, "truth"), _robot(robot),
+            time_offset=time_offset, max_offset=float(max_offset), marker=marker,
+            travel=float(travel), turn=float(turn), max_window=float(max_window),
+        )
+    )
+
+
+def gyro(encoders: Any, imu: Any, *, robot: Optional[Robot] = None, baseline: bool = False) -> Calibration:
+    """The gyro's bias, scale error and mounting sign, from windows at rest
+    and turning (MODEL.md §12.3); with ``baseline=True``, the baseline from
+    the gyro's turn instead."""
+    i = imu.imu if hasattr(imu, "imu") and not isinstance(imu, dict) else imu
+    return Calibration._of(_db.gyro_calibration(_log(encoders, "encoders"), _log(i, "imu"), _robot(robot), baseline=baseline))
+
+
+def umbmark(directions, x, y, side: float, *, robot: Optional[Robot] = None) -> Calibration:
+    """UMBmark (Borenstein & Feng; MODEL.md §9.1): the return errors ``x,
+    y`` (m) of runs around a square of ``side`` m, each "cw" or "ccw"."""
+    return Calibration._of(_db.umbmark_calibration(list(directions), [float(v) for v in x], [float(v) for v in y], float(side), _robot(robot)))
+
+
+def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False) -> Calibration:
+    """The motor's steady slope and offset, time constant and dead band from
+    a step-response log ``t,command,speed`` or ``t,command,ticks``
+    (MODEL.md §9.4)."""
+    return Calibration._of(_db.motor_calibration(os.fspath(path), _robot(robot), voltage=voltage))

@@ -1,0 +1,316 @@
+//! Calibrations (MODEL.md §9) from files or arrays: the same estimators as
+//! `duckiebot calibrate`, read the same way.
+
+use crate::errors;
+use crate::odometry::Arrays;
+use crate::robot::Robot;
+use duckiebot::calibration::{Calibration, gyro, least_squares, motor, umbmark};
+use duckiebot::{ImuSample, RobotParams};
+use duckiebot_io::log::Selection;
+use duckiebot_io::{LogFormat, Stamp, TimeUnit, Truth};
+use numpy::PyReadonlyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::path::{Path, PathBuf};
+
+/// The most IMU samples a gyro calibration reads (as the CLI's).
+const MAX_IMU_SAMPLES: usize = 10_000_000;
+
+/// An encoder log given as a path, or as arrays: a dict with `t` and
+/// `left`, `right` (paired) or `wheel`, `ticks` (one row per message).
+#[derive(FromPyObject)]
+pub enum EncodersArg<'py> {
+    /// A file (CSV, bag or MCAP).
+    Path(PathBuf),
+    /// Columns.
+    Columns(Bound<'py, PyDict>),
+}
+
+/// A column of a dict, as `dtype` ("float64" or "int64", matching `T`).
+fn column<'py, T: numpy::Element + Copy>(
+    d: &Bound<'py, PyDict>,
+    key: &str,
+    dtype: &str,
+) -> PyResult<Option<Vec<T>>> {
+    match d.get_item(key)? {
+        None => Ok(None),
+        Some(v) => {
+            let np = d.py().import("numpy")?;
+            let arr = np.call_method1("ascontiguousarray", (v, dtype))?;
+            let arr: PyReadonlyArray1<'py, T> = arr.extract()?;
+            Ok(Some(arr.as_slice()?.to_vec()))
+        }
+    }
+}
+
+fn need<T>(v: Option<T>, what: &str) -> PyResult<T> {
+    v.ok_or_else(|| errors::value(format!("missing column '{what}'")))
+}
+
+/// The wheel angles of an encoder log and its first stamp.
+fn angles(
+    encoders: &EncodersArg<'_>,
+    params: &RobotParams,
+    sel: &Selection,
+) -> PyResult<(duckiebot::calibration::WheelAngles, Stamp)> {
+    match encoders {
+        EncodersArg::Path(p) => {
+            let (mut log, _) =
+                duckiebot_io::logfile::open_encoders(std::slice::from_ref(p), sel, TimeUnit::Auto)
+                    .map_err(errors::input)?;
+            duckiebot_io::read_wheel_angles(&mut log, params).map_err(errors::input)
+        }
+        EncodersArg::Columns(d) => {
+            let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
+            let mut src = match (
+                column::<i64>(d, "left", "int64")?,
+                column::<i64>(d, "right", "int64")?,
+            ) {
+                (Some(l), Some(r)) => Arrays::new(&t, &l, &r, LogFormat::Paired),
+                _ => Arrays::new(
+                    &t,
+                    &need(column(d, "wheel", "int64")?, "wheel")?,
+                    &need(column(d, "ticks", "int64")?, "ticks")?,
+                    LogFormat::Events,
+                ),
+            };
+            duckiebot_io::read_wheel_angles(&mut src, params).map_err(errors::input)
+        }
+    }
+}
+
+/// Stamps of seconds, each finite, or `ValueError` naming the row.
+fn stamps(file: &str, t: &[f64]) -> PyResult<Vec<Stamp>> {
+    t.iter()
+        .enumerate()
+        .map(|(i, &s)| {
+            Stamp::from_secs_f64(s).ok_or_else(|| {
+                errors::value(format!(
+                    "{file}:{i}: field 't': {s} is not a time in seconds"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// A truth given as a path or as a dict `t, x, y[, theta]`.
+fn truth(arg: &EncodersArg<'_>, sel: &Selection) -> PyResult<Truth> {
+    match arg {
+        EncodersArg::Path(p) => duckiebot_io::logfile::read_truth(p, sel, TimeUnit::Auto)
+            .map(|(t, _)| t)
+            .map_err(errors::input),
+        EncodersArg::Columns(d) => {
+            let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
+            Truth::from_columns(
+                Path::new("truth"),
+                stamps("truth", &t)?,
+                need(column(d, "x", "float64")?, "x")?,
+                need(column(d, "y", "float64")?, "y")?,
+                column(d, "theta", "float64")?,
+            )
+            .map_err(errors::input)
+        }
+    }
+}
+
+/// A calibration as a dict: `method`, `estimates` {key: {value, stderr,
+/// unit}}, `robot`, `residual` (before, after) or None, `residual_unit`,
+/// `notes`, `set_aside`.
+fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("method", c.method)?;
+    let est = PyDict::new(py);
+    for e in &c.estimates {
+        let one = PyDict::new(py);
+        one.set_item("value", e.value)?;
+        one.set_item("stderr", e.stderr)?;
+        one.set_item("unit", e.unit)?;
+        est.set_item(e.key(), one)?;
+    }
+    d.set_item("estimates", est)?;
+    d.set_item("residual", c.residual)?;
+    d.set_item("residual_unit", c.residual_unit)?;
+    d.set_item("notes", &c.notes)?;
+    let aside = PyList::empty(py);
+    for a in &c.set_aside {
+        let one = PyDict::new(py);
+        one.set_item("start", a.t0)?;
+        one.set_item("end", a.t1)?;
+        one.set_item("windows", a.windows)?;
+        one.set_item("extra_turn", a.turn)?;
+        one.set_item("slip", a.is_slip())?;
+        aside.append(one)?;
+    }
+    d.set_item("set_aside", aside)?;
+    d.set_item("robot", Robot { params: c.params }.into_pyobject(py)?)?;
+    Ok(d)
+}
+
+fn finite(name: &str, v: f64) -> PyResult<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(errors::value(format!(
+            "{name} must be a finite number, got {v}"
+        )))
+    }
+}
+
+/// Least squares against a ground truth (MODEL.md §9.2); see the package.
+#[pyfunction]
+#[pyo3(signature = (encoders, truth_log, robot, time_offset = None, max_offset = 2.0, marker = None, travel = 0.15, turn = 0.5, max_window = 3.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn least_squares_calibration<'py>(
+    py: Python<'py>,
+    encoders: EncodersArg<'py>,
+    truth_log: EncodersArg<'py>,
+    robot: PyRef<'py, Robot>,
+    time_offset: Option<f64>,
+    max_offset: f64,
+    marker: Option<(f64, f64)>,
+    travel: f64,
+    turn: f64,
+    max_window: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let opt = least_squares::Options {
+        offset: time_offset.map(|o| finite("time_offset", o)).transpose()?,
+        max_offset: finite("max_offset", max_offset)?,
+        marker: marker
+            .map(|(x, y)| Ok::<_, PyErr>((finite("marker", x)?, finite("marker", y)?)))
+            .transpose()?,
+        travel: finite("travel", travel)?,
+        turn: finite("turn", turn)?,
+        max_window: finite("max_window", max_window)?,
+        ..least_squares::Options::default()
+    };
+    let params = robot.params.clone();
+    let sel = Selection::default();
+    let (angles, origin) = angles(&encoders, &params, &sel)?;
+    let truth = truth(&truth_log, &sel)?;
+    let c = py
+        .detach(|| least_squares::calibrate(&params, &angles, &truth.track(origin), &opt))
+        .map_err(errors::value)?;
+    result(py, c)
+}
+
+/// An IMU log as samples in seconds from `origin`.
+fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp) -> PyResult<Vec<ImuSample>> {
+    let rows: Vec<(Stamp, f64)> = match arg {
+        EncodersArg::Path(p) => {
+            use duckiebot_io::imulog::ImuSource;
+            let (mut imu, _) =
+                duckiebot_io::logfile::open_imu(p, &Selection::default(), TimeUnit::Auto)
+                    .map_err(errors::input)?;
+            let mut rows = Vec::new();
+            while let Some(r) = imu.next_sample().map_err(errors::input)? {
+                if rows.len() >= MAX_IMU_SAMPLES {
+                    return Err(errors::value(format!(
+                        "{}: more than {MAX_IMU_SAMPLES} IMU samples",
+                        p.display()
+                    )));
+                }
+                rows.push((r.t, r.gyro_z));
+            }
+            rows
+        }
+        EncodersArg::Columns(d) => {
+            let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
+            let g: Vec<f64> = need(column(d, "gyro_z", "float64")?, "gyro_z")?;
+            if g.len() != t.len() {
+                return Err(errors::value("imu: t and gyro_z differ in length"));
+            }
+            stamps("imu", &t)?.into_iter().zip(g).collect()
+        }
+    };
+    Ok(rows
+        .into_iter()
+        .map(|(t, gyro_z)| ImuSample {
+            t: t.seconds_since(origin),
+            gyro_z,
+            accel: None,
+        })
+        .collect())
+}
+
+/// The gyro's bias, scale and sign, or the baseline (MODEL.md §12.3).
+#[pyfunction]
+#[pyo3(signature = (encoders, imu, robot, baseline = false))]
+pub fn gyro_calibration<'py>(
+    py: Python<'py>,
+    encoders: EncodersArg<'py>,
+    imu: EncodersArg<'py>,
+    robot: PyRef<'py, Robot>,
+    baseline: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let params = robot.params.clone();
+    let (angles, origin) = angles(&encoders, &params, &Selection::default())?;
+    let samples = imu_samples(&imu, origin)?;
+    let opt = gyro::Options {
+        solve: if baseline {
+            gyro::Solve::Baseline
+        } else {
+            gyro::Solve::Scale
+        },
+        ..gyro::Options::default()
+    };
+    let c = py
+        .detach(|| gyro::calibrate(&params, &angles, &samples, &opt))
+        .map_err(errors::value)?;
+    result(py, c)
+}
+
+/// UMBmark (MODEL.md §9.1) from return errors: `directions` "cw"/"ccw",
+/// `x`, `y` (m) of each run, a square of `side` m.
+#[pyfunction]
+pub fn umbmark_calibration<'py>(
+    py: Python<'py>,
+    directions: Vec<String>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    side: f64,
+    robot: PyRef<'py, Robot>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if x.len() != directions.len() || y.len() != directions.len() {
+        return Err(errors::value("directions, x and y differ in length"));
+    }
+    let mut text = String::from("direction,x,y\n");
+    for ((d, x), y) in directions.iter().zip(&x).zip(&y) {
+        text += &format!("{d},{x:?},{y:?}\n");
+    }
+    let runs = duckiebot_io::read_return_errors(text.as_bytes(), Path::new("return errors"))
+        .map_err(errors::input)?;
+    let c =
+        umbmark::calibrate(&robot.params, &runs, finite("side", side)?).map_err(errors::value)?;
+    result(py, c)
+}
+
+/// The motor's slope, offset, time constant and dead band from a motor log
+/// (`duckiebot simulate --scenario motor-step` writes one; MODEL.md §9.4),
+/// its commands duty cycles or (`voltage`) volts.
+#[pyfunction]
+#[pyo3(signature = (path, robot, voltage = false))]
+pub fn motor_calibration<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    robot: PyRef<'py, Robot>,
+    voltage: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let command = if voltage {
+        duckiebot_io::MotorCommand::Voltage
+    } else {
+        duckiebot_io::MotorCommand::Duty
+    };
+    let samples = duckiebot_io::read_motor_log(
+        duckiebot_io::input::open(&path).map_err(errors::input)?,
+        &path,
+        &robot.params,
+        command,
+        TimeUnit::Auto,
+    )
+    .map_err(errors::input)?;
+    let params = robot.params.clone();
+    let c = py
+        .detach(|| motor::calibrate(&params, &samples, voltage))
+        .map_err(errors::value)?;
+    result(py, c)
+}
