@@ -36,6 +36,7 @@ from ._duckiebot import (
 
 __all__ = [
     "calibrate",
+    "fleet",
     "Robot",
     "Log",
     "forward",
@@ -307,4 +308,4 @@ def simulate(
     )
 
 
-from . import calibrate  # noqa: E402  (it imports this module's names)
+from . import calibrate, fleet  # noqa: E402  (they import this module's names)
