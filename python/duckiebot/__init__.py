@@ -148,6 +148,8 @@ def odometry(
     pairing: str = "interpolate",
     max_gap: float = 0.5,
     max_wheel_speed: float = MAX_WHEEL_SPEED,
+    imu: Optional[Any] = None,
+    fusion: str = "ekf",
     as_frame: bool = False,
 ):
     """Dead reckoning from encoder ticks (MODEL.md §3–§5), as ``duckiebot
@@ -168,9 +170,21 @@ def odometry(
     estimate per input row, plus ``var_x, var_y, var_theta, cov_xy,
     cov_xtheta, cov_ytheta`` with ``covariance``; a pandas DataFrame with
     ``as_frame=True``.
+
+    ``imu=(t, gyro_z)`` (or a dict with those keys; seconds on the encoders'
+    clock, rad/s) makes it gyro-aided (MODEL.md §12, ``fusion`` "ekf" or
+    "gyrodometry"): the covariance columns, ``gyro_bias`` (rad/s) and
+    ``slip`` (bool) per estimate, and ``slips`` [(t0, t1, turn missed)],
+    ``bias`` (value, σ), ``imu_samples`` and ``warnings``.
     """
     r = _robot(robot)
     tt = _floats("t", t)
+    gyro = None
+    if imu is not None:
+        if isinstance(imu, dict):
+            imu = (imu["t"], imu["gyro_z"])
+        it, ig = imu
+        gyro = (_floats("imu t", it), _floats("gyro_z", ig))
     if wheel is not None or ticks is not None:
         if left is not None or right is not None:
             raise ValueError("give left and right (paired counts) or wheel and ticks (one row per message), not both")
@@ -179,16 +193,19 @@ def odometry(
         out = _db.odometry_events(
             tt, _ints("wheel", wheel), _ints("ticks", ticks), r,
             method=method, pairing=pairing, max_gap=float(max_gap),
-            covariance=covariance, max_wheel_speed=float(max_wheel_speed),
+            covariance=covariance, max_wheel_speed=float(max_wheel_speed), imu=gyro, fusion=fusion,
         )
     else:
         if left is None or right is None:
             raise ValueError("give left and right (paired counts), or wheel and ticks")
         out = _db.odometry_paired(
             tt, _ints("left", left), _ints("right", right), r,
-            method=method, covariance=covariance, max_wheel_speed=float(max_wheel_speed),
+            method=method, covariance=covariance, max_wheel_speed=float(max_wheel_speed), imu=gyro,
+            fusion=fusion,
         )
-    return _frame(out) if as_frame else out
+    if as_frame:
+        return _frame({k: v for k, v in out.items() if isinstance(v, np.ndarray)})
+    return out
 
 
 def _frame(columns: Dict[str, np.ndarray]):
@@ -221,11 +238,16 @@ class Log:
     topics: Dict[str, Optional[str]] = field(default_factory=dict)
     warnings: List[str] = field(default_factory=list)
 
-    def odometry(self, robot: Optional[Robot] = None, **kwargs):
-        """:func:`odometry` of this log's encoders."""
+    def odometry(self, robot: Optional[Robot] = None, gyro: bool = False, **kwargs):
+        """:func:`odometry` of this log's encoders (gyro-aided by its IMU
+        with ``gyro=True``)."""
         e = self.encoders
         # Seconds from the first message, exactly as the command counts them.
         rel = (e["t_ns"] - e["t_ns"][:1]).astype(np.float64) * 1e-9
+        if gyro:
+            if self.imu is None or not len(self.imu["t_ns"]):
+                raise ValueError("the log has no IMU samples: give imu= to odometry")
+            kwargs["imu"] = ((self.imu["t_ns"] - e["t_ns"][:1]).astype(np.float64) * 1e-9, self.imu["gyro_z"])
         if self.format == "paired":
             out = odometry(rel, e["left"], e["right"], robot=robot, **kwargs)
         else:

@@ -96,6 +96,9 @@ struct Columns {
     theta: Vec<f64>,
     /// var_x, var_y, var_theta, cov_xy, cov_xtheta, cov_ytheta.
     cov: [Vec<f64>; 6],
+    /// Gyro-aided: the bias as estimated (rad/s) and the slip flag.
+    bias: Vec<f64>,
+    slip: Vec<bool>,
 }
 
 impl PoseSink for Columns {
@@ -119,6 +122,68 @@ impl PoseSink for Columns {
         }
         Ok(())
     }
+
+    fn fused(&mut self, t: Stamp, s: &duckiebot::FusedSample) -> std::io::Result<()> {
+        let sample = OdometrySample {
+            t: s.t,
+            pose: s.pose,
+        };
+        self.bias.push(s.bias.0);
+        self.slip.push(s.slip);
+        self.pose(t, &sample, Some(s.covariance))
+    }
+}
+
+/// An IMU's samples (times on the encoders' clock, s; rad/s), for
+/// gyro-aided odometry with `fusion`.
+pub(crate) type GyroInput = (duckiebot_io::imulog::ImuList, duckiebot::Fusion);
+
+/// The IMU arrays as a gyro input, or `ValueError`.
+fn gyro_input(
+    imu: Option<(PyReadonlyArray1<'_, f64>, PyReadonlyArray1<'_, f64>)>,
+    fusion: &str,
+) -> PyResult<Option<GyroInput>> {
+    let fusion: duckiebot::Fusion = crate::choice(fusion)?;
+    let Some((t, g)) = imu else {
+        return Ok(None);
+    };
+    let (t, g) = (t.as_slice()?, g.as_slice()?);
+    if t.len() != g.len() {
+        return Err(errors::value(format!(
+            "imu: t and gyro_z differ in length ({}, {})",
+            t.len(),
+            g.len()
+        )));
+    }
+    let mut rows = Vec::with_capacity(t.len());
+    for (i, (&s, &gyro_z)) in t.iter().zip(g).enumerate() {
+        let t = Stamp::from_secs_f64(s).ok_or_else(|| {
+            errors::value(format!("imu:{i}: field 't': {s} is not a time in seconds"))
+        })?;
+        if !gyro_z.is_finite() {
+            return Err(errors::value(format!(
+                "imu:{i}: field 'gyro_z': {gyro_z} is not a rate"
+            )));
+        }
+        if rows
+            .last()
+            .is_some_and(|r: &duckiebot_io::imulog::ImuRow| t < r.t)
+        {
+            return Err(errors::value(format!(
+                "imu:{i}: field 't': time {s} is earlier than the previous sample's"
+            )));
+        }
+        rows.push(duckiebot_io::imulog::ImuRow {
+            t,
+            gyro_z,
+            accel: None,
+            yaw: None,
+        });
+    }
+    Ok(Some((
+        duckiebot_io::imulog::ImuList::new(rows, Path::new("imu")),
+        fusion,
+    )))
 }
 
 /// The settings, checked as the CLI checks its flags.
@@ -167,17 +232,35 @@ fn run<'py>(
     py: Python<'py>,
     mut source: Arrays,
     config: OdometryConfig,
+    gyro: Option<GyroInput>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let covariance = config.noise.is_some();
-    let (t, cols) = py
+    let covariance = config.noise.is_some() || gyro.is_some();
+    let fused = gyro.is_some();
+    let (t, cols, summary) = py
         .detach(move || -> Result<_, duckiebot_io::PipelineError> {
             let mut cols = Columns::default();
             let n = source.t.len();
             cols.x.reserve(n);
             cols.y.reserve(n);
             cols.theta.reserve(n);
-            run_odometry(&mut source, &mut cols, &config, None)?;
-            Ok((source.t, cols))
+            let summary = match gyro {
+                Some((mut imu, fusion)) => Some(
+                    duckiebot_io::pipeline::run_gyro_odometry(
+                        &mut source,
+                        &mut imu,
+                        &mut cols,
+                        &config,
+                        fusion,
+                        None,
+                    )?
+                    .1,
+                ),
+                None => {
+                    run_odometry(&mut source, &mut cols, &config, None)?;
+                    None
+                }
+            };
+            Ok((source.t, cols, summary))
         })
         .map_err(errors::pipeline)?;
     let d = PyDict::new(py);
@@ -198,13 +281,27 @@ fn run<'py>(
             d.set_item(k, v.into_pyarray(py))?;
         }
     }
+    if let (true, Some(g)) = (fused, summary) {
+        d.set_item("gyro_bias", cols.bias.into_pyarray(py))?;
+        d.set_item("slip", numpy::PyArray1::from_vec(py, cols.slip))?;
+        let slips: Vec<(f64, f64, f64)> = g
+            .slips
+            .iter()
+            .map(|(a, b, turn)| (a.0 as f64 * 1e-9, b.0 as f64 * 1e-9, *turn))
+            .collect();
+        d.set_item("slips", slips)?;
+        d.set_item("more_slips", g.more_slips)?;
+        d.set_item("bias", g.bias)?;
+        d.set_item("imu_samples", g.imu_samples)?;
+        d.set_item("warnings", g.warnings)?;
+    }
     Ok(d)
 }
 
 /// Paired cumulative ticks (both wheels read at each t) → poses; see the
 /// package's `odometry`.
 #[pyfunction]
-#[pyo3(signature = (t, left, right, robot, method = "exact", covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED))]
+#[pyo3(signature = (t, left, right, robot, method = "exact", covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED, imu = None, fusion = "ekf"))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_paired<'py>(
     py: Python<'py>,
@@ -215,7 +312,10 @@ pub fn odometry_paired<'py>(
     method: &str,
     covariance: Option<(f64, f64)>,
     max_wheel_speed: f64,
+    imu: Option<(PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>)>,
+    fusion: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let gyro = gyro_input(imu, fusion)?;
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
     if left.len() != t.len() || right.len() != t.len() {
         return Err(errors::value(format!(
@@ -233,13 +333,18 @@ pub fn odometry_paired<'py>(
         covariance,
         max_wheel_speed,
     )?;
-    run(py, Arrays::new(t, left, right, LogFormat::Paired), config)
+    run(
+        py,
+        Arrays::new(t, left, right, LogFormat::Paired),
+        config,
+        gyro,
+    )
 }
 
 /// One row per encoder message (`wheel` 0 left, 1 right) → one pose per
 /// message; see the package's `odometry`.
 #[pyfunction]
-#[pyo3(signature = (t, wheel, ticks, robot, method = "exact", pairing = "interpolate", max_gap = 0.5, covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED))]
+#[pyo3(signature = (t, wheel, ticks, robot, method = "exact", pairing = "interpolate", max_gap = 0.5, covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED, imu = None, fusion = "ekf"))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_events<'py>(
     py: Python<'py>,
@@ -252,7 +357,10 @@ pub fn odometry_events<'py>(
     max_gap: f64,
     covariance: Option<(f64, f64)>,
     max_wheel_speed: f64,
+    imu: Option<(PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>)>,
+    fusion: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let gyro = gyro_input(imu, fusion)?;
     let (t, wheel, ticks) = (t.as_slice()?, wheel.as_slice()?, ticks.as_slice()?);
     if wheel.len() != t.len() || ticks.len() != t.len() {
         return Err(errors::value(format!(
@@ -270,5 +378,10 @@ pub fn odometry_events<'py>(
         covariance,
         max_wheel_speed,
     )?;
-    run(py, Arrays::new(t, wheel, ticks, LogFormat::Events), config)
+    run(
+        py,
+        Arrays::new(t, wheel, ticks, LogFormat::Events),
+        config,
+        gyro,
+    )
 }

@@ -299,3 +299,31 @@ def test_issue_13_calibration_errors():
         db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 0], "y": [0, 0]})
     with pytest.raises(TypeError):
         db.calibrate.least_squares(42, "truth.csv")
+
+
+def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
+    bag = FIXTURES / "duckie.bag"
+    for fusion in ("ekf", "gyrodometry"):
+        cli("odometry", bag, "--gyro", "--fusion", fusion, "--out", "f.csv", cwd=tmp_path)
+        want = columns(tmp_path / "f.csv")
+        got = db.read_log(bag).odometry(gyro=True, fusion=fusion)
+        for k in ("x", "y", "theta", "var_x", "var_y", "var_theta", "gyro_bias"):
+            assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
+        assert np.array_equal(got["slip"], want["slip"].astype(bool))
+        assert got["imu_samples"] == 500 and any("after the encoder log" in w for w in got["warnings"])
+    # The wheels say straight on while the gyro turns 0.5 rad: slip, found
+    # and sized.
+    r = db.Robot()
+    t = np.arange(0, 4.0, 1 / 30)
+    turning = (t > 2) & (t < 2.5)
+    left = np.arange(len(t), dtype=np.int64)
+    right = left.copy()
+    ti = np.arange(0, 4.0, 0.01)
+    gyro = np.where((ti > 2) & (ti < 2.5), 1.0, 0.0)
+    out = db.odometry(t, left, right, robot=r, imu=(ti, gyro))
+    assert out["slip"][turning].any() and not out["slip"][t < 1.8].any()
+    assert out["slips"] and abs(sum(s[2] for s in out["slips"]) - 0.5) < 0.05
+    with pytest.raises(ValueError, match="imu:1: field 'gyro_z'"):
+        db.odometry(t, left, right, robot=r, imu=([0.0, 0.01], [0.0, float("inf")]))
+    with pytest.raises(ValueError, match="unknown fusion"):
+        db.odometry(t, left, right, robot=r, imu=(ti, gyro), fusion="kalman")
