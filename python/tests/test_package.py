@@ -327,3 +327,28 @@ def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
         db.odometry(t, left, right, robot=r, imu=([0.0, 0.01], [0.0, float("inf")]))
     with pytest.raises(ValueError, match="unknown fusion"):
         db.odometry(t, left, right, robot=r, imu=(ti, gyro), fusion="kalman")
+
+
+def test_issue_13_long_work_releases_the_gil():
+    # While odometry of 3·10⁶ samples runs in a thread, Python code in this
+    # one keeps running: a counter advances during the call.
+    import threading
+
+    n = 3_000_000
+    t = np.arange(n) / 30.0
+    left = np.cumsum(np.ones(n, dtype=np.int64))
+    done = threading.Event()
+    result = {}
+
+    def work():
+        result["x"] = db.odometry(t, left, left, robot=db.Robot())["x"]
+        done.set()
+
+    worker = threading.Thread(target=work)
+    counts = 0
+    worker.start()
+    while not done.is_set():
+        counts += 1
+    worker.join()
+    assert counts > 1000, counts
+    assert math.isclose(result["x"][-1], (n - 1) * 2 * math.pi * 0.0318 / 135, rel_tol=1e-9)
