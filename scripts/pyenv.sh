@@ -16,5 +16,7 @@ if ! cmp -s "$req" "$venv/requirements.txt"; then
     "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$req" >&2
     cp "$req" "$venv/requirements.txt"
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python >&2
+# Built in a target folder of its own (beside the workspace's: sharing one
+# made the two builds undo each other's artifacts).
+CARGO_TARGET_DIR="$PWD/target/python" "$venv/bin/python" -m pip install --quiet --disable-pip-version-check ./python >&2
 echo "$venv/bin/python"
