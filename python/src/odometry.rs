@@ -316,6 +316,7 @@ pub fn odometry_paired<'py>(
     fusion: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
+    let t_in = t.as_any().clone();
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
     if left.len() != t.len() || right.len() != t.len() {
         return Err(errors::value(format!(
@@ -333,6 +334,34 @@ pub fn odometry_paired<'py>(
         covariance,
         max_wheel_speed,
     )?;
+    if config.noise.is_none() && gyro.is_none() {
+        // The hot path: the rows copied once, then the steps without the GIL.
+        let file = Path::new("arrays");
+        let rows =
+            duckiebot_io::pipeline::paired_rows(t, left, right, file).map_err(errors::input)?;
+        let n = rows.len();
+        let (x, y, theta) = py
+            .detach(move || {
+                let (mut x, mut y, mut theta) = (
+                    Vec::with_capacity(n),
+                    Vec::with_capacity(n),
+                    Vec::with_capacity(n),
+                );
+                duckiebot_io::pipeline::paired_odometry(rows, &config, file, |s| {
+                    x.push(s.pose.x);
+                    y.push(s.pose.y);
+                    theta.push(s.pose.theta);
+                })
+                .map(|()| (x, y, theta))
+            })
+            .map_err(errors::input)?;
+        let d = PyDict::new(py);
+        d.set_item("t", t_in)?;
+        d.set_item("x", x.into_pyarray(py))?;
+        d.set_item("y", y.into_pyarray(py))?;
+        d.set_item("theta", theta.into_pyarray(py))?;
+        return Ok(d);
+    }
     run(
         py,
         Arrays::new(t, left, right, LogFormat::Paired),

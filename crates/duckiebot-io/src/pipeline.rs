@@ -10,6 +10,7 @@ use duckiebot::{
 };
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
+use std::path::Path;
 
 /// How to run the odometry.
 #[derive(Debug, Clone)]
@@ -449,6 +450,79 @@ pub(crate) fn refused(
     InputError::at(file, Some(line), Some(field), e.to_string())
 }
 
+/// The odometry `config` asks for.
+fn odometry_of(config: &OdometryConfig) -> Odometry {
+    let odometry =
+        Odometry::new(&config.params, config.method).with_max_wheel_speed(config.max_wheel_speed);
+    match config.noise {
+        Some(noise) => odometry.with_noise(noise),
+        None => odometry,
+    }
+}
+
+/// Paired counts in memory (the Python package's arrays) as the rows
+/// [`paired_odometry`] takes: times in seconds from the first row's, each
+/// stamped to the nanosecond and checked as a file's `t` column is (finite,
+/// never earlier than the row before), so that the numbers are those of
+/// [`run_odometry`] on a `t,left,right` file of these rows. `file` names
+/// them in errors, each row by its index.
+pub fn paired_rows(
+    t: &[f64],
+    left: &[i64],
+    right: &[i64],
+    file: &Path,
+) -> Result<Vec<(f64, i64, i64)>, InputError> {
+    let bad = |i: usize, m: String| InputError::at(file, Some(i as u64), Some("t"), m);
+    if left.len() != t.len() || right.len() != t.len() {
+        return Err(InputError::at(
+            file,
+            None,
+            None,
+            format!(
+                "t, left and right differ in length ({}, {}, {})",
+                t.len(),
+                left.len(),
+                right.len()
+            ),
+        ));
+    }
+    let mut rows = Vec::with_capacity(t.len());
+    let (mut origin, mut previous) = (Stamp::default(), None::<Stamp>);
+    for (i, ((&s, &l), &r)) in t.iter().zip(left).zip(right).enumerate() {
+        let stamp = Stamp::from_secs_f64(s)
+            .ok_or_else(|| bad(i, format!("{s} is not a time in seconds")))?;
+        match previous {
+            Some(prev) if stamp < prev => {
+                return Err(bad(
+                    i,
+                    format!("time {stamp} is earlier than the previous row's {prev}"),
+                ));
+            }
+            None => origin = stamp,
+            _ => {}
+        }
+        previous = Some(stamp);
+        rows.push((stamp.seconds_since(origin), l, r));
+    }
+    Ok(rows)
+}
+
+/// Wheel odometry of [`paired_rows`]' rows, one estimate per row to
+/// `each` in order, without the covariance (`config.noise` is not used):
+/// [`run_odometry`]'s numbers without its file, summary or sink.
+pub fn paired_odometry(
+    rows: Vec<(f64, i64, i64)>,
+    config: &OdometryConfig,
+    file: &Path,
+    each: impl FnMut(OdometrySample),
+) -> Result<(), InputError> {
+    let odometry =
+        Odometry::new(&config.params, config.method).with_max_wheel_speed(config.max_wheel_speed);
+    PairedOdometry::new(odometry, config.params.counter_bits)
+        .push_all(rows, each)
+        .map_err(|(i, e)| refused(file, i as u64, LogFormat::Paired, e))
+}
+
 /// Rows per block handed to [`PairedOdometry::push_all`].
 const BLOCK: usize = 4096;
 
@@ -463,10 +537,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, PipelineError> {
     let p = &config.params;
-    let mut odometry = Odometry::new(p, config.method).with_max_wheel_speed(config.max_wheel_speed);
-    if let Some(noise) = config.noise {
-        odometry = odometry.with_noise(noise);
-    }
+    let odometry = odometry_of(config);
     let mut sink = Sink::new(out, truth);
     let format = log.format();
     // Times in the file's own terms: a row earlier than the one before is
