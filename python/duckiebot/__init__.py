@@ -46,6 +46,7 @@ __all__ = [
     "odometry",
     "read_log",
     "simulate",
+    "simulate_batch",
     "PRESETS",
     "METHODS",
     "PAIRINGS",
@@ -330,4 +331,49 @@ def simulate(
     )
 
 
-from . import calibrate, fleet  # noqa: E402  (they import this module's names)
+
+
+def simulate_batch(
+    robots,
+    commands: Any,
+    *,
+    steps: Optional[int] = None,
+    duration: Optional[float] = None,
+    model: str = "kinematic",
+    integrator: str = "euler",
+    tolerance: float = 1e-9,
+    dt: float = 0.01,
+    seed: int = 1,
+    slip: Tuple[float, float] = (0.0, 0.0),
+    slip_noise: float = 0.0,
+) -> Dict[str, np.ndarray]:
+    """Many robots (a list of :class:`Robot`, each the true one) under one
+    schedule of duty-cycle ``commands`` (``(t, left, right)`` arrays or a
+    dict; each held until the next, at rest before the first), for
+    ``steps`` steps of ``dt`` s (or ``duration`` s), on all cores without
+    the GIL (MODEL.md §10). Robot i's random parts are seeded from
+    ``(seed, i)``: the results do not depend on the threads.
+
+    Returns arrays over the robots: the final ``x, y, theta, v, omega``.
+    """
+    if isinstance(commands, dict):
+        commands = (commands["t"], commands["left"], commands["right"])
+    t, left, right = commands
+    if (steps is None) == (duration is None):
+        raise ValueError("give steps or duration")
+    if steps is None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be greater than zero, got {duration}")
+        steps = int(round(float(duration) / float(dt)))
+    robots = list(robots)
+    for r in robots:
+        if not isinstance(r, Robot):
+            raise TypeError(f"robots must be duckiebot.Robot objects, got {type(r).__name__}")
+    return _db.simulate_batch(
+        robots, (_floats("t", t), _floats("left", left), _floats("right", right)), int(steps),
+        model=model, integrator=integrator, tolerance=float(tolerance), dt=float(dt), seed=int(seed),
+        slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
+    )
+
+
+from . import calibrate, fleet  # noqa: E402,F811  (they import this module's names)

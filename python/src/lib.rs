@@ -29,6 +29,7 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(odometry::odometry_events, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::least_squares_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::gyro_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::umbmark_calibration, m)?)?;

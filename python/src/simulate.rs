@@ -257,3 +257,77 @@ pub fn simulate<'py>(
     d.set_item("duration", duration)?;
     Ok(d)
 }
+
+/// Many robots under one command schedule (MODEL.md §10): each robot's
+/// final pose and twist; see the package's `simulate_batch`.
+#[pyfunction]
+#[pyo3(signature = (robots, commands, steps, model = "kinematic", integrator = "euler", tolerance = 1e-9, dt = 0.01, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_batch<'py>(
+    py: Python<'py>,
+    robots: Vec<PyRef<'py, Robot>>,
+    commands: (
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+    ),
+    steps: u64,
+    model: &str,
+    integrator: &str,
+    tolerance: f64,
+    dt: f64,
+    seed: u64,
+    slip: (f64, f64),
+    slip_noise: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, l, r) = (
+        commands.0.as_slice()?,
+        commands.1.as_slice()?,
+        commands.2.as_slice()?,
+    );
+    if l.len() != t.len() || r.len() != t.len() {
+        return Err(errors::value(
+            "commands: t, left and right differ in length",
+        ));
+    }
+    if steps > 1_000_000_000 {
+        return Err(errors::value(format!(
+            "steps must be at most 10^9, got {steps}"
+        )));
+    }
+    let flaws = Imperfections {
+        slip: [finite("slip", slip.0)?, finite("slip", slip.1)?],
+        slip_noise: finite("slip_noise", slip_noise)?,
+        ..Imperfections::default()
+    };
+    let spec = duckiebot::BatchSpec {
+        model: crate::choice(model)?,
+        integrator: Integrator::of(crate::choice(integrator)?, finite("tolerance", tolerance)?),
+        dt: finite("dt", dt)?,
+        steps,
+        commands: t
+            .iter()
+            .zip(l.iter().zip(r))
+            .map(|(&t, (&l, &r))| (t, Command::Duty(l, r)))
+            .collect(),
+        seed,
+    };
+    let robots: Vec<duckiebot::BatchRobot> = robots
+        .iter()
+        .map(|r| duckiebot::BatchRobot {
+            params: r.params.clone(),
+            flaws,
+        })
+        .collect();
+    let results = py
+        .detach(|| duckiebot::simulate_batch(&robots, &spec))
+        .map_err(errors::value)?;
+    let d = PyDict::new(py);
+    let col = |f: fn(&duckiebot::BatchResult) -> f64| results.iter().map(f).collect::<Vec<f64>>();
+    d.set_item("x", col(|b| b.pose.x).into_pyarray(py))?;
+    d.set_item("y", col(|b| b.pose.y).into_pyarray(py))?;
+    d.set_item("theta", col(|b| b.pose.theta).into_pyarray(py))?;
+    d.set_item("v", col(|b| b.twist.v).into_pyarray(py))?;
+    d.set_item("omega", col(|b| b.twist.omega).into_pyarray(py))?;
+    Ok(d)
+}

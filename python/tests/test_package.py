@@ -352,3 +352,31 @@ def test_issue_13_long_work_releases_the_gil():
     worker.join()
     assert counts > 1000, counts
     assert math.isclose(result["x"][-1], (n - 1) * 2 * math.pi * 0.0318 / 135, rel_tol=1e-9)
+
+
+def test_issue_13_batch_simulation():
+    base = db.Robot()
+    robots = []
+    for f in (0.99, 1.0, 1.01):
+        r = base.copy()
+        r.wheel_radius_left = base.wheel_radius_left * f
+        robots.append(r)
+    commands = ([0.0, 1.0], [0.4, 0.5], [0.5, 0.4])
+    out = db.simulate_batch(robots, commands, duration=2.0, dt=0.01)
+    assert out["x"].shape == (3,)
+    # Each robot alone, by the simulator, ends where the batch says.
+    for i, r in enumerate(robots):
+        run = db.simulate(r, commands=commands, model="kinematic", integrator="euler", dt=0.01, duration=2.0, truth_rate=1000.0)
+        tr = run["truth"]
+        assert math.isclose(out["x"][i], tr["x"][-1], rel_tol=1e-9, abs_tol=1e-12), i
+        assert math.isclose(out["theta"][i], tr["theta"][-1], rel_tol=1e-9, abs_tol=1e-12), i
+    # The middle robot, nominal, drives a symmetric S: the others veer off.
+    assert out["y"][0] != out["y"][2]
+    # Results do not depend on the batch's size (each robot seeded by index).
+    noisy = db.simulate_batch(robots * 100, commands, duration=2.0, slip_noise=0.01, seed=5)
+    again = db.simulate_batch(robots * 100, commands, duration=2.0, slip_noise=0.01, seed=5)
+    assert np.array_equal(noisy["x"], again["x"])
+    with pytest.raises(ValueError, match="give steps or duration"):
+        db.simulate_batch(robots, commands)
+    with pytest.raises(TypeError):
+        db.simulate_batch(["DB21M"], commands, steps=10)
