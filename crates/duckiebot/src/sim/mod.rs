@@ -50,6 +50,12 @@ pub enum SimError {
     /// A probability or fraction outside [0, 1).
     #[error("{0} must lie in [0, 1)")]
     Fraction(&'static str),
+    /// A start that the model cannot hold.
+    #[error("the {0} model has no velocity state: it starts at rest")]
+    MovingStart(&'static str),
+    /// A start pose, twist or time that is not finite.
+    #[error("the start's time, pose and twist must be finite numbers")]
+    NonFiniteStart,
 }
 
 /// The truth at one instant.
@@ -153,6 +159,39 @@ impl Simulator {
                 .then(|| Normal::new(0.0, flaws.slip_noise).expect("checked")),
             kinematic_motion: None,
         })
+    }
+
+    /// Starts the run over at time `t0`, at `pose`, moving at `twist`: the
+    /// `pwm` and `dynamic` models' velocity states (their wheel currents at
+    /// rest); the `kinematic` and `dc-motor` models have none and must start
+    /// at rest. Wheel angles read zero; no command is given yet (with a
+    /// delay, none is due before `t0` + delay). duckietown-world's initial
+    /// condition (q0, v0) at t0.
+    pub fn start_at(&mut self, t0: f64, pose: Pose2, twist: Twist2) -> Result<(), SimError> {
+        let finite = [t0, pose.x, pose.y, pose.theta, twist.v, twist.omega];
+        if !finite.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFiniteStart);
+        }
+        let mut state = [0.0; STATE_LEN];
+        (state[0], state[1], state[2]) = (pose.x, pose.y, pose.theta);
+        match self.model.kind {
+            ModelKind::Pwm => (state[S0], state[S0 + 1]) = (twist.v, twist.omega),
+            ModelKind::Dynamic => (state[S0 + 2], state[S0 + 3]) = (twist.v, twist.omega),
+            kind if twist.v != 0.0 || twist.omega != 0.0 => {
+                return Err(SimError::MovingStart(kind.name()));
+            }
+            _ => {}
+        }
+        self.state = state;
+        self.heading = HeadingIntegrator::new(PoseStep::Exact, pose);
+        self.t = t0;
+        self.clock = (t0, 0, 0.0);
+        self.history.clear();
+        self.actuation = self.model.actuation(Command::STOP);
+        self.given = self.actuation;
+        self.commanded = [0.0; 2];
+        self.kinematic_motion = None;
+        Ok(())
     }
 
     /// The model in use.

@@ -775,3 +775,43 @@ fn issue_10_scenarios_do_what_their_names_say_on_every_model() {
         "open loop: {end:?}"
     );
 }
+
+/// Issue 13: duckietown-world's initial condition (q0, v0) at t0: the
+/// `pwm` model started at (1, 2, π/2) moving at 0.5 m/s, no command: the
+/// first Euler step takes v to 0.5·(1 − 5·dt) and moves the robot that far
+/// along +y; the clock starts at t0. A model without a velocity state
+/// refuses a moving start.
+#[test]
+fn issue_13_a_run_starts_where_duckietown_world_starts() {
+    let mut s = Simulator::new(
+        &RobotParams::db18(),
+        ModelKind::Pwm,
+        Integrator::Euler,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let q0 = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
+    s.start_at(10.0, q0, Twist2::new(0.5, 0.0)).unwrap();
+    assert_eq!(s.sample().twist, Twist2::new(0.5, 0.0));
+    s.step(0.01).unwrap();
+    let t = s.sample();
+    assert!((t.t - 10.01).abs() < 1e-12);
+    assert!((t.twist.v - 0.475).abs() < 1e-15, "{}", t.twist.v);
+    assert!(
+        (t.pose.x - 1.0).abs() < 1e-15 && (t.pose.y - 2.00475).abs() < 1e-15,
+        "{:?}",
+        t.pose
+    );
+    let mut k = Simulator::new(
+        &RobotParams::db18(),
+        ModelKind::Kinematic,
+        Integrator::Euler,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    assert!(k.start_at(0.0, q0, Twist2::new(0.1, 0.0)).is_err());
+    assert!(k.start_at(0.0, q0, Twist2::new(0.0, 0.0)).is_ok());
+    assert!(k.start_at(f64::NAN, q0, Twist2::new(0.0, 0.0)).is_err());
+}
