@@ -380,3 +380,15 @@ def test_issue_13_batch_simulation():
         db.simulate_batch(robots, commands)
     with pytest.raises(TypeError):
         db.simulate_batch(["DB21M"], commands, steps=10)
+
+
+def test_issue_13_the_readme_examples_run(tmp_path, capsys):
+    # Every ```python block of python/README.md, in order, in one namespace.
+    text = (ROOT / "python" / "README.md").read_text()
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    assert len(blocks) >= 2
+    ns = {}
+    for b in blocks:
+        exec(compile(b, "README.md", "exec"), ns)
+    out = capsys.readouterr().out.split()
+    assert len(out) >= 4
