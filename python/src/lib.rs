@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 
 mod calibrate;
 mod errors;
+mod gym;
 mod kinematics;
 mod logs;
 mod odometry;
@@ -21,6 +22,8 @@ mod simulate;
 #[pymodule]
 fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Robot>()?;
+    m.add_class::<gym::Dynamics>()?;
+    m.add_class::<gym::State>()?;
     m.add_function(wrap_pyfunction!(kinematics::forward, m)?)?;
     m.add_function(wrap_pyfunction!(kinematics::inverse, m)?)?;
     m.add_function(wrap_pyfunction!(kinematics::duty_from_twist, m)?)?;

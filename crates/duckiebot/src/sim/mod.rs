@@ -9,6 +9,7 @@
 //!   a command source and streams truth samples and encoder events.
 
 pub mod batch;
+pub mod dtworld;
 pub mod model;
 pub mod path;
 mod plan;
@@ -16,6 +17,7 @@ pub mod scenario;
 pub mod twin;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
+pub use dtworld::{DtwParams, DtwState};
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use path::*;
 pub use plan::{RunPlan, TruthRate};

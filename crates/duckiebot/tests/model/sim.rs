@@ -815,3 +815,71 @@ fn issue_13_a_run_starts_where_duckietown_world_starts() {
     assert!(k.start_at(0.0, q0, Twist2::new(0.0, 0.0)).is_ok());
     assert!(k.start_at(f64::NAN, q0, Twist2::new(0.0, 0.0)).is_err());
 }
+
+/// Issue 13: duckietown-world's ApplyDelay at 30 Hz and 0.15 s, counted on
+/// the real package (duckietown-world-daffy 6.4.3, 300 steps): steps 0–3
+/// get no command, step 4 command 0, and of the 296 steps from 4 on, 251
+/// apply the command 4 steps back and 45 the one 3 steps back (its summed
+/// clock and exact comparisons break the half-step ties). Read off a model
+/// whose speed grows by dt times the right duty applied, each command
+/// carrying its index.
+#[test]
+fn issue_13_duckietown_worlds_delay_lags_as_the_real_package_does() {
+    let p = DtwParams {
+        u1: 0.0,
+        u2: 0.0,
+        u3: 0.0,
+        w1: 0.0,
+        w2: 0.0,
+        w3: 0.0,
+        uar: 1.0,
+        ual: 0.0,
+        war: 0.0,
+        wal: 0.0,
+        delay: 0.15,
+    };
+    let dt = 1.0 / 30.0;
+    let mut s = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0);
+    let mut lags = std::collections::BTreeMap::new();
+    for k in 0..300usize {
+        let next = s.integrate(&p, dt, [0.0, k as f64 / 1000.0]);
+        let applied = ((next.v - s.v) / dt * 1000.0).round();
+        if k < 4 {
+            assert_eq!(applied, 0.0, "step {k}");
+        } else {
+            *lags.entry(k - applied as usize).or_insert(0) += 1;
+        }
+        if k == 4 {
+            assert_eq!(applied, 0.0);
+        }
+        s = next;
+    }
+    assert_eq!(lags, [(3, 45), (4, 251)].into_iter().collect());
+    assert!((s.t - 10.0).abs() < 1e-12);
+}
+
+/// Issue 13: the nominal model from rest at full duty: v = 0.3·(u_r + u_l)
+/// in steady state, ω = 3.75·(u_r − u_l); a straight run's heading stays 0
+/// and the rotation a rotation.
+#[test]
+fn issue_13_duckietown_world_model_steady_state() {
+    let p = DtwParams::db18_nominal(0.0);
+    let mut s = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0);
+    for _ in 0..3000 {
+        s = s.integrate(&p, 0.01, [1.0, 1.0]);
+    }
+    assert!((s.v - 0.6).abs() < 1e-12 && s.omega == 0.0 && s.theta() == 0.0);
+    for _ in 0..3000 {
+        s = s.integrate(&p, 0.01, [0.2, 0.6]);
+    }
+    assert!(
+        (s.v - 0.24).abs() < 1e-9 && (s.omega - 1.5).abs() < 1e-9,
+        "{s:?}"
+    );
+    let (c, sn) = s.rotation;
+    assert!((c * c + sn * sn - 1.0).abs() < 1e-12);
+    // Commands beyond ±1 are clipped.
+    let a = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [3.0, 3.0]);
+    let b = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [1.0, 1.0]);
+    assert_eq!(a, b);
+}
