@@ -17,6 +17,7 @@ Bad input raises ``ValueError``, a file that cannot be read or written
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -73,13 +74,33 @@ def _robot(robot: Optional[Robot]) -> Robot:
 
 def _floats(name: str, a: Any) -> np.ndarray:
     """A one-dimensional contiguous float64 array, or ValueError."""
+    if a is None:
+        raise TypeError(f"{name} must be an array of numbers, got None")
     try:
-        arr = np.ascontiguousarray(a, dtype=np.float64)
+        arr = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} must be numbers: {e}") from None
     if arr.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
-    return arr
+    return np.ascontiguousarray(arr)
+
+
+def _count(name: str, v: Any) -> int:
+    """A non-negative whole number, or ValueError naming it."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+        raise ValueError(f"{name} must be a whole number ≥ 0, got {v!r}")
+    return int(v)
+
+
+def _path(name: str, p: Any) -> str:
+    """A file path as text, or TypeError."""
+    try:
+        p = os.fspath(p)
+    except TypeError:
+        raise TypeError(f"{name} must be a path (str or os.PathLike), got {type(p).__name__}") from None
+    if isinstance(p, bytes):
+        p = os.fsdecode(p)
+    return p
 
 
 def _ints(name: str, a: Any) -> np.ndarray:
@@ -93,7 +114,7 @@ def _ints(name: str, a: Any) -> np.ndarray:
         return np.ascontiguousarray(arr, dtype=np.int64)
     if arr.dtype.kind == "f" or arr.dtype.kind == "b":
         f = arr.astype(np.float64)
-        bad = ~np.isfinite(f) | (f != np.round(f)) | (np.abs(f) > 2.0**63)
+        bad = ~np.isfinite(f) | (f != np.round(f)) | (f >= 2.0**63) | (f < -(2.0**63))
         if bad.any():
             i = int(np.argmax(bad))
             raise ValueError(f"arrays:{i}: field '{name}': {arr[i]} is not a whole count")
@@ -183,6 +204,8 @@ def odometry(
     gyro = None
     if imu is not None:
         if isinstance(imu, dict):
+            if "t" not in imu or "gyro_z" not in imu:
+                raise ValueError(f"imu needs the keys 't' and 'gyro_z', got {sorted(imu)}")
             imu = (imu["t"], imu["gyro_z"])
         it, ig = imu
         gyro = (_floats("imu t", it), _floats("gyro_z", ig))
@@ -276,7 +299,7 @@ def read_log(
     CSV (``t,left,right`` or ``t,wheel,ticks``), as ``duckiebot logs
     export`` would: topics found by type and name unless given."""
     d = _db.read_log(
-        str(path), left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
+        _path("path", path), left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
         truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,
         time_unit=time_unit,
     )
@@ -303,6 +326,7 @@ def simulate(
     torque_disturbance: float = 0.0,
     open_loop: bool = False,
     max_steps: int = 100_000_000,
+    max_memory: int = 2_000_000_000,
 ):
     """Simulates ``robot`` (the true one: give an imperfect robot by changing
     a copy's radii or baseline) driven by a ``scenario`` (one of
@@ -313,7 +337,9 @@ def simulate(
     Returns a dict: ``truth`` (``t, x, y, theta, v, omega, omega_left,
     omega_right`` at ``truth_rate``), ``encoders`` (``t, t_ns, wheel,
     ticks``, what the two encoders publish), ``imu`` (``t, gyro_z``), and
-    ``distance`` (m) and ``duration`` (s).
+    ``distance`` (m) and ``duration`` (s). A run whose arrays would hold
+    more than ``max_memory`` bytes, or take more than ``max_steps`` steps, is
+    refused before it starts.
     """
     cmd = None
     if commands is not None:
@@ -324,10 +350,11 @@ def simulate(
     return _db.simulate(
         _robot(robot), scenario, cmd, model=model, integrator=integrator,
         tolerance=float(tolerance), dt=float(dt), duration=None if duration is None else float(duration),
-        truth_rate=float(truth_rate), seed=int(seed), encoder_rate=float(encoder_rate),
+        truth_rate=float(truth_rate), seed=_count("seed", seed), encoder_rate=float(encoder_rate),
         quadrature=bool(quadrature), slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
         missed_pulse=float(missed_pulse), torque_disturbance=float(torque_disturbance),
-        open_loop=bool(open_loop), max_steps=int(max_steps),
+        open_loop=bool(open_loop), max_steps=_count("max_steps", max_steps),
+        max_memory=_count("max_memory", max_memory),
     )
 
 
@@ -361,17 +388,22 @@ def simulate_batch(
     t, left, right = commands
     if (steps is None) == (duration is None):
         raise ValueError("give steps or duration")
+    dt = float(dt)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
     if steps is None:
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be greater than zero, got {duration}")
-        steps = int(round(float(duration) / float(dt)))
+        duration = float(duration)
+        if not (np.isfinite(duration) and 0 < duration <= 1e9):
+            raise ValueError(f"duration must be a number of seconds in (0, 1e9], got {duration}")
+        steps = int(round(duration / dt))
+    steps = _count("steps", steps)
     robots = list(robots)
     for r in robots:
         if not isinstance(r, Robot):
             raise TypeError(f"robots must be duckiebot.Robot objects, got {type(r).__name__}")
     return _db.simulate_batch(
-        robots, (_floats("t", t), _floats("left", left), _floats("right", right)), int(steps),
-        model=model, integrator=integrator, tolerance=float(tolerance), dt=float(dt), seed=int(seed),
+        robots, (_floats("t", t), _floats("left", left), _floats("right", right)), steps,
+        model=model, integrator=integrator, tolerance=float(tolerance), dt=dt, seed=_count("seed", seed),
         slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
     )
 

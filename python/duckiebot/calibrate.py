@@ -56,8 +56,8 @@ def _log(x: Any, what: str):
     """A path as text, or a dict of columns."""
     from . import Log
 
-    if isinstance(x, (str, os.PathLike)):
-        return os.fspath(x)
+    if isinstance(x, (str, bytes, os.PathLike)):
+        return os.fsdecode(os.fspath(x))
     if isinstance(x, Log):
         return dict(x.encoders) if what == "encoders" else getattr(x, what)
     if isinstance(x, dict):
@@ -109,7 +109,15 @@ def gyro(encoders: Any, imu: Any, *, robot: Optional[Robot] = None, baseline: bo
 def umbmark(directions, x, y, side: float, *, robot: Optional[Robot] = None) -> Calibration:
     """UMBmark (Borenstein & Feng; MODEL.md §9.1): the return errors ``x,
     y`` (m) of runs around a square of ``side`` m, each "cw" or "ccw"."""
-    return Calibration._of(_db.umbmark_calibration(list(directions), [float(v) for v in x], [float(v) for v in y], float(side), _robot(robot)))
+    directions, x, y = list(directions), list(x), list(y)
+    if not directions:
+        raise ValueError("umbmark needs the return errors of at least one run each way")
+    if len(x) != len(directions) or len(y) != len(directions):
+        raise ValueError(f"directions, x and y differ in length ({len(directions)}, {len(x)}, {len(y)})")
+    for i, d in enumerate(directions):
+        if d not in ("cw", "ccw"):
+            raise ValueError(f"runs:{i}: direction {d!r} is neither 'cw' nor 'ccw'")
+    return Calibration._of(_db.umbmark_calibration(directions, [float(v) for v in x], [float(v) for v in y], float(side), _robot(robot)))
 
 
 def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False) -> Calibration:

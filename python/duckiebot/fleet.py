@@ -19,7 +19,8 @@ digit kept), so they travel to the workers and back.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
+import functools
+from typing import Any, Callable, Dict, Iterable, List, Sequence, Tuple
 
 import numpy as np
 
@@ -36,7 +37,9 @@ def map_runs(fn: Callable[..., Any], items: Iterable[Any], *, client=None, **kwa
     items = list(items)
     if client is None:
         return [fn(item, **kwargs) for item in items]
-    futures = client.map(fn, items, pure=False, **kwargs)
+    # (The arguments travel bound to fn: Client.map keeps keywords such as
+    # `key`, `retries` or `pure` for itself.)
+    futures = client.map(functools.partial(fn, **kwargs), items, pure=False)
     return client.gather(futures)
 
 

@@ -55,6 +55,7 @@ fn angles(
 ) -> PyResult<(duckiebot::calibration::WheelAngles, Stamp)> {
     match encoders {
         EncodersArg::Path(p) => {
+            errors::regular_input(p)?;
             let (mut log, _) =
                 duckiebot_io::logfile::open_encoders(std::slice::from_ref(p), sel, TimeUnit::Auto)
                     .map_err(errors::input)?;
@@ -96,9 +97,11 @@ fn stamps(file: &str, t: &[f64]) -> PyResult<Vec<Stamp>> {
 /// A truth given as a path or as a dict `t, x, y[, theta]`.
 fn truth(arg: &EncodersArg<'_>, sel: &Selection) -> PyResult<Truth> {
     match arg {
-        EncodersArg::Path(p) => duckiebot_io::logfile::read_truth(p, sel, TimeUnit::Auto)
-            .map(|(t, _)| t)
-            .map_err(errors::input),
+        EncodersArg::Path(p) => errors::regular_input(p)
+            .and_then(|()| {
+                duckiebot_io::logfile::read_truth(p, sel, TimeUnit::Auto).map_err(errors::input)
+            })
+            .map(|(t, _)| t),
         EncodersArg::Columns(d) => {
             let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
             Truth::from_columns(
@@ -164,7 +167,7 @@ pub fn least_squares_calibration<'py>(
     py: Python<'py>,
     encoders: EncodersArg<'py>,
     truth_log: EncodersArg<'py>,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     time_offset: Option<f64>,
     max_offset: f64,
     marker: Option<(f64, f64)>,
@@ -183,7 +186,7 @@ pub fn least_squares_calibration<'py>(
         max_window: finite("max_window", max_window)?,
         ..least_squares::Options::default()
     };
-    let params = robot.params.clone();
+    let params = robot.borrow().params.clone();
     let sel = Selection::default();
     let (angles, origin) = angles(&encoders, &params, &sel)?;
     let truth = truth(&truth_log, &sel)?;
@@ -198,6 +201,7 @@ fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp) -> PyResult<Vec<ImuSample>>
     let rows: Vec<(Stamp, f64)> = match arg {
         EncodersArg::Path(p) => {
             use duckiebot_io::imulog::ImuSource;
+            errors::regular_input(p)?;
             let (mut imu, _) =
                 duckiebot_io::logfile::open_imu(p, &Selection::default(), TimeUnit::Auto)
                     .map_err(errors::input)?;
@@ -239,10 +243,10 @@ pub fn gyro_calibration<'py>(
     py: Python<'py>,
     encoders: EncodersArg<'py>,
     imu: EncodersArg<'py>,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     baseline: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let params = robot.params.clone();
+    let params = robot.borrow().params.clone();
     let (angles, origin) = angles(&encoders, &params, &Selection::default())?;
     let samples = imu_samples(&imu, origin)?;
     let opt = gyro::Options {
@@ -268,7 +272,7 @@ pub fn umbmark_calibration<'py>(
     x: Vec<f64>,
     y: Vec<f64>,
     side: f64,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
 ) -> PyResult<Bound<'py, PyDict>> {
     if x.len() != directions.len() || y.len() != directions.len() {
         return Err(errors::value("directions, x and y differ in length"));
@@ -279,8 +283,8 @@ pub fn umbmark_calibration<'py>(
     }
     let runs = duckiebot_io::read_return_errors(text.as_bytes(), Path::new("return errors"))
         .map_err(errors::input)?;
-    let c =
-        umbmark::calibrate(&robot.params, &runs, finite("side", side)?).map_err(errors::value)?;
+    let c = umbmark::calibrate(&robot.borrow().params, &runs, finite("side", side)?)
+        .map_err(errors::value)?;
     result(py, c)
 }
 
@@ -292,9 +296,10 @@ pub fn umbmark_calibration<'py>(
 pub fn motor_calibration<'py>(
     py: Python<'py>,
     path: PathBuf,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     voltage: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
+    errors::regular_input(&path)?;
     let command = if voltage {
         duckiebot_io::MotorCommand::Voltage
     } else {
@@ -303,12 +308,12 @@ pub fn motor_calibration<'py>(
     let samples = duckiebot_io::read_motor_log(
         duckiebot_io::input::open(&path).map_err(errors::input)?,
         &path,
-        &robot.params,
+        &robot.borrow().params,
         command,
         TimeUnit::Auto,
     )
     .map_err(errors::input)?;
-    let params = robot.params.clone();
+    let params = robot.borrow().params.clone();
     let c = py
         .detach(|| motor::calibrate(&params, &samples, voltage))
         .map_err(errors::value)?;

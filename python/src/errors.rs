@@ -2,19 +2,61 @@
 //! that cannot be read or written `OSError`, with the CLI's message.
 
 use duckiebot_io::{InputError, OutputError, PipelineError};
-use pyo3::PyErr;
 use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::{PyErr, PyResult};
 
-/// `ValueError` with `e`'s message.
+/// `ValueError` with `e`'s message (its command-line flags named as this
+/// package's arguments).
 pub fn value(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(pythonic(&e.to_string()))
+}
+
+/// The library's messages name the command's flags (`--time-offset`): here
+/// they are arguments (`time_offset`).
+pub fn pythonic(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find("--") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 2..];
+        let n = after
+            .find(|c: char| !(c.is_ascii_lowercase() || c == '-'))
+            .unwrap_or(after.len());
+        if n == 0 {
+            out.push_str("--");
+        } else {
+            out.push_str(&after[..n].replace('-', "_"));
+        }
+        rest = &after[n..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Refuses a path that names a FIFO or a socket: opening it would wait for
+/// a writer, with no way to interrupt it from Python.
+pub fn regular_input(path: &std::path::Path) -> PyResult<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if let Ok(m) = std::fs::metadata(path) {
+            let ft = m.file_type();
+            if ft.is_fifo() || ft.is_socket() {
+                return Err(value(format!(
+                    "{}: is a FIFO or a socket, not a file: save the data to a file first",
+                    path.display()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A file that could not be read is `OSError`; anything wrong in what it
 /// holds is `ValueError`.
 pub fn input(e: InputError) -> PyErr {
     match e {
-        InputError::Io { .. } => PyOSError::new_err(e.to_string()),
+        InputError::Io { .. } => PyOSError::new_err(pythonic(&e.to_string())),
         _ => value(e),
     }
 }

@@ -24,6 +24,16 @@ fn map2<'py>(
             b.len()
         )));
     }
+    if let Some(i) = a
+        .iter()
+        .zip(b)
+        .position(|(p, q)| !(p.is_finite() && q.is_finite()))
+    {
+        return Err(errors::value(format!(
+            "arrays:{i}: ({}, {}) is not a pair of finite numbers",
+            a[i], b[i]
+        )));
+    }
     let (mut x, mut y) = (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
     for (&p, &q) in a.iter().zip(b) {
         let (u, v) = f(p, q);

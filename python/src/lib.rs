@@ -21,6 +21,9 @@ mod simulate;
 
 #[pymodule]
 fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // NumPy's C API now, not at the first array a call returns: a Ctrl-C
+    // pending then would surface as a panic.
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     m.add_class::<robot::Robot>()?;
     m.add_class::<gym::Dynamics>()?;
     m.add_class::<gym::State>()?;

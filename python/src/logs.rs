@@ -48,6 +48,7 @@ pub fn read_log<'py>(
     use_receive_time: bool,
     time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    errors::regular_input(&path)?;
     let out = PyDict::new(py);
     let unit: TimeUnit = crate::choice(time_unit)?;
     if !is_log(&path) {

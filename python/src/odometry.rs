@@ -308,7 +308,7 @@ pub fn odometry_paired<'py>(
     t: PyReadonlyArray1<'py, f64>,
     left: PyReadonlyArray1<'py, i64>,
     right: PyReadonlyArray1<'py, i64>,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     method: &str,
     covariance: Option<(f64, f64)>,
     max_wheel_speed: f64,
@@ -316,7 +316,6 @@ pub fn odometry_paired<'py>(
     fusion: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
-    let t_in = t.as_any().clone();
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
     if left.len() != t.len() || right.len() != t.len() {
         return Err(errors::value(format!(
@@ -327,13 +326,16 @@ pub fn odometry_paired<'py>(
         )));
     }
     let config = config(
-        &robot,
+        &robot.borrow(),
         method,
         "interpolate",
         0.5,
         covariance,
         max_wheel_speed,
     )?;
+    if t.is_empty() {
+        return Err(errors::value("arrays: no rows: the log is empty"));
+    }
     if config.noise.is_none() && gyro.is_none() {
         // The hot path: the rows copied once, then the steps without the GIL.
         let file = Path::new("arrays");
@@ -356,7 +358,7 @@ pub fn odometry_paired<'py>(
             })
             .map_err(errors::input)?;
         let d = PyDict::new(py);
-        d.set_item("t", t_in)?;
+        d.set_item("t", numpy::PyArray1::from_slice(py, t))?;
         d.set_item("x", x.into_pyarray(py))?;
         d.set_item("y", y.into_pyarray(py))?;
         d.set_item("theta", theta.into_pyarray(py))?;
@@ -380,7 +382,7 @@ pub fn odometry_events<'py>(
     t: PyReadonlyArray1<'py, f64>,
     wheel: PyReadonlyArray1<'py, i64>,
     ticks: PyReadonlyArray1<'py, i64>,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     method: &str,
     pairing: &str,
     max_gap: f64,
@@ -400,7 +402,7 @@ pub fn odometry_events<'py>(
         )));
     }
     let config = config(
-        &robot,
+        &robot.borrow(),
         method,
         pairing,
         max_gap,

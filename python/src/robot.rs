@@ -53,6 +53,7 @@ impl Robot {
     /// preset's name.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
+        errors::regular_input(&path)?;
         let spec = path.to_string_lossy();
         duckiebot_io::load_robot(&spec)
             .map(|params| Self { params })
@@ -73,6 +74,7 @@ impl Robot {
     #[staticmethod]
     #[pyo3(signature = (path, base = None))]
     fn from_duckietown_yaml(path: PathBuf, base: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        errors::regular_input(&path)?;
         let base = match base {
             None => RobotParams::db21m(),
             Some(b) => match b.cast::<Robot>() {
@@ -90,9 +92,16 @@ impl Robot {
         duckiebot_io::robot_toml(&self.params)
     }
 
-    /// Writes the robot TOML to `path` (whole or not at all; never over an
-    /// input, a folder or a device).
+    /// Writes the robot TOML to the regular file `path`: whole or not at
+    /// all (a temporary file renamed over it), its missing folders made; a
+    /// folder, a FIFO, a device or `-` is refused.
     fn save(&self, path: PathBuf) -> PyResult<()> {
+        if path.as_os_str() == "-" || std::fs::metadata(&path).is_ok_and(|m| !m.is_file()) {
+            return Err(errors::value(format!(
+                "{}: is not a regular file: give a file name (./- for a file named -)",
+                path.display()
+            )));
+        }
         duckiebot_io::write_file(&path, self.to_toml().as_bytes()).map_err(errors::output)
     }
 

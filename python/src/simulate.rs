@@ -65,11 +65,11 @@ fn finite(name: &str, v: f64) -> PyResult<f64> {
 
 /// Runs a simulation; see the package's `simulate`.
 #[pyfunction]
-#[pyo3(signature = (robot, scenario = None, commands = None, model = "dynamic", integrator = "rk4", tolerance = 1e-9, dt = 0.005, duration = None, truth_rate = 100.0, seed = 1, encoder_rate = 30.0, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = 100_000_000))]
+#[pyo3(signature = (robot, scenario = None, commands = None, model = "dynamic", integrator = "rk4", tolerance = 1e-9, dt = 0.005, duration = None, truth_rate = 100.0, seed = 1, encoder_rate = 30.0, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = 100_000_000, max_memory = 2_000_000_000))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    robot: PyRef<'py, Robot>,
+    robot: &Bound<'py, Robot>,
     scenario: Option<&str>,
     commands: Option<(
         PyReadonlyArray1<'py, f64>,
@@ -91,8 +91,9 @@ pub fn simulate<'py>(
     torque_disturbance: f64,
     open_loop: bool,
     max_steps: u64,
+    max_memory: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let params = robot.params.clone();
+    let params = robot.borrow().params.clone();
     let kind: duckiebot::ModelKind = crate::choice(model)?;
     let scenario: Option<duckiebot::Scenario> = scenario.map(crate::choice).transpose()?;
     if !(finite("tolerance", tolerance)? >= 1e-14 && tolerance <= 0.1) {
@@ -174,10 +175,31 @@ pub fn simulate<'py>(
         (None, None, Some(s)) => s.duration(),
         (None, None, None) => unreachable!("checked above"),
     };
+    let shown = duckiebot::Shown;
+    if dt > duration {
+        return Err(errors::value(format!(
+            "dt {} s is longer than the run ({} s): nothing would be simulated",
+            shown(dt),
+            shown(duration)
+        )));
+    }
     let steps = (duration / dt).round();
     if steps > max_steps as f64 {
         return Err(errors::value(format!(
-            "{duration} s in steps of {dt} s is {steps:.0} steps, more than max_steps = {max_steps}"
+            "{} s in steps of {} s is {steps:.3e} steps, more than max_steps = {max_steps}",
+            shown(duration),
+            shown(dt)
+        )));
+    }
+    // What the arrays will hold, before any work: 64 bytes per truth row,
+    // 32 per encoder message, 16 per IMU sample.
+    let plan = duckiebot::RunPlan::new(duration, dt, truth_rate, encoder_rate)
+        .with_imu(params.imu.rate_hz);
+    let bytes = 64.0 * plan.truth_rows + 32.0 * plan.events + 16.0 * plan.imu_rows;
+    if bytes > max_memory as f64 {
+        return Err(errors::value(format!(
+            "this run would return about {:.3e} bytes of arrays ({:.3e} truth rows, {:.3e} encoder messages, {:.3e} IMU samples), more than max_memory = {max_memory}: shorten the run, or lower truth_rate or encoder_rate",
+            bytes, plan.truth_rows, plan.events, plan.imu_rows
         )));
     }
     let log = EncoderLog {
@@ -265,7 +287,7 @@ pub fn simulate<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
-    robots: Vec<PyRef<'py, Robot>>,
+    robots: Vec<Bound<'py, Robot>>,
     commands: (
         PyReadonlyArray1<'py, f64>,
         PyReadonlyArray1<'py, f64>,
@@ -290,10 +312,39 @@ pub fn simulate_batch<'py>(
             "commands: t, left and right differ in length",
         ));
     }
-    if steps > 1_000_000_000 {
+    // About 4 ns per robot-step here: 10^11 is several minutes.
+    if (steps as f64) * (robots.len() as f64) > 1e11 {
         return Err(errors::value(format!(
-            "steps must be at most 10^9, got {steps}"
+            "{} robots x {steps} steps is more than 10^11 robot-steps (minutes of work): split the batch",
+            robots.len()
         )));
+    }
+    if !(dt > 0.0 && dt.is_finite()) || (steps as f64) * dt > 1e9 {
+        return Err(errors::value(format!(
+            "dt must be a positive number of seconds (and steps x dt at most 10^9 s), got {}",
+            duckiebot::Shown(dt)
+        )));
+    }
+    if !(tolerance.is_finite() && (1e-14..=0.1).contains(&tolerance)) {
+        return Err(errors::value(format!(
+            "tolerance must lie in 1e-14..0.1, got {}",
+            duckiebot::Shown(tolerance)
+        )));
+    }
+    for i in 0..t.len() {
+        if !(t[i].is_finite() && l[i].is_finite() && r[i].is_finite()) {
+            return Err(errors::value(format!(
+                "commands:{i}: a value is not finite ({}, {}, {})",
+                t[i], l[i], r[i]
+            )));
+        }
+        if i > 0 && t[i] < t[i - 1] {
+            return Err(errors::value(format!(
+                "commands:{i}: field 't': time {} is earlier than the previous row's {}",
+                t[i],
+                t[i - 1]
+            )));
+        }
     }
     let flaws = Imperfections {
         slip: [finite("slip", slip.0)?, finite("slip", slip.1)?],
@@ -315,7 +366,7 @@ pub fn simulate_batch<'py>(
     let robots: Vec<duckiebot::BatchRobot> = robots
         .iter()
         .map(|r| duckiebot::BatchRobot {
-            params: r.params.clone(),
+            params: r.borrow().params.clone(),
             flaws,
         })
         .collect();

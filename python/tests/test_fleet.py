@@ -36,6 +36,9 @@ def test_issue_13_monte_carlo_on_a_local_cluster_equals_the_serial_run(tmp_path)
                         f.write(",".join(repr(float(v)) for v in row) + "\n")
                 paths.append((str(run / "encoders.csv"), str(run / "truth.csv")))
             remote = fleet.calibrate_logs(paths, client=client, time_offset=0.0)
+            # Keywords that Client.map has too reach the function.
+            kw = fleet.map_runs(lambda x, key="a", retries=0: (x, key, retries), [1, 2], client=client, key="b", retries=3)
+            assert kw == [(1, "b", 3), (2, "b", 3)]
     assert on_cluster == serial
     assert [t["seed"] for t in serial] == [10, 11, 12, 13]
     # Each true value inside the estimate's 4σ, and the robots differ.

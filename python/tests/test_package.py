@@ -72,7 +72,7 @@ def test_issue_13_robot_errors_are_python_exceptions(tmp_path):
     with pytest.raises(ValueError, match="bad.toml"):
         db.Robot.load(tmp_path / "bad.toml")
     # Saving over a folder is refused, as the command refuses it.
-    with pytest.raises(ValueError, match="is a folder"):
+    with pytest.raises(ValueError, match="is not a regular file"):
         r.save(tmp_path)
 
 
@@ -392,3 +392,88 @@ def test_issue_13_the_readme_examples_run(tmp_path, capsys):
         exec(compile(b, "README.md", "exec"), ns)
     out = capsys.readouterr().out.split()
     assert len(out) >= 4
+
+
+def test_issue_13_from_an_adversarial_tester(tmp_path):
+    import threading
+    import time as clock
+
+    r = db.Robot()
+    # A run whose arrays would not fit is refused at once, before any work.
+    t0 = clock.perf_counter()
+    with pytest.raises(ValueError, match="max_memory"):
+        db.simulate(r, "straight", model="kinematic", duration=1e9, dt=1e4)
+    with pytest.raises(ValueError, match="longer than the run"):
+        db.simulate(r, "straight", dt=10.0)
+    assert clock.perf_counter() - t0 < 1.0
+    # A FIFO is refused, not waited on.
+    fifo = tmp_path / "f"
+    os.mkfifo(fifo)
+    for call in (lambda: db.read_log(fifo), lambda: db.Robot.load(fifo), lambda: db.Robot.from_duckietown_yaml(fifo), lambda: db.calibrate.motor(fifo), lambda: r.save(fifo)):
+        with pytest.raises(ValueError, match="FIFO|not a regular file"):
+            call()
+    with pytest.raises(ValueError, match="not a regular file"):
+        r.save("-")
+    # Paths of the wrong type are TypeError.
+    with pytest.raises(TypeError):
+        db.read_log(None)
+    with pytest.raises(TypeError):
+        db.read_log(5)
+    # Kinematics refuses what is not a number, as the command does.
+    with pytest.raises(ValueError, match="arrays:0"):
+        db.forward(r, float("nan"), 1.0)
+    with pytest.raises(ValueError, match="arrays:1"):
+        db.inverse(r, [0.1, float("inf")], [0.0, 0.0])
+    # The result's times are a copy; an empty log is an error on every path.
+    t = np.arange(3.0)
+    out = db.odometry(t, [0, 1, 2], [0, 1, 2], robot=r)
+    out["t"][0] = 99.0
+    assert t[0] == 0.0
+    with pytest.raises(ValueError, match="no rows"):
+        db.odometry([], [], [], robot=r)
+    with pytest.raises(ValueError, match="no rows"):
+        db.odometry([], wheel=[], ticks=[], robot=r)
+    with pytest.raises(TypeError):
+        db.odometry(None, [0, 1], [0, 1], robot=r)
+    # A float count of 2^63 does not wrap.
+    with pytest.raises(ValueError, match="not a whole count"):
+        db.odometry([0.0, 1.0], [0.0, 2.0**63], [0, 0], robot=r)
+    with pytest.raises(ValueError, match="imu needs the keys"):
+        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, imu={"t": [0.0]})
+    # The batch is checked as the single run is.
+    cmd = ([0.0, 1.0], [0.5, 0.5], [0.5, 0.5])
+    for kwargs, match in (
+        ({"steps": 10, "tolerance": -1.0}, "tolerance"),
+        ({"steps": 10, "dt": 1e308}, "dt must be"),
+        ({"duration": 1.0, "dt": 0.0}, "dt must be"),
+        ({"steps": -1}, "steps must be"),
+        ({"steps": 10, "seed": -1}, "seed must be"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            db.simulate_batch([r], cmd, **kwargs)
+    with pytest.raises(ValueError, match="earlier than the previous"):
+        db.simulate_batch([r], ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), steps=10)
+    with pytest.raises(ValueError, match="robot-steps"):
+        db.simulate_batch([r] * 1000, cmd, steps=10**9)
+    # A robot can be changed while another thread runs with it.
+    worker = threading.Thread(target=lambda: db.simulate_batch([r] * 2000, cmd, steps=20_000))
+    worker.start()
+    clock.sleep(0.05)
+    r2 = r
+    r2.baseline = 0.11
+    worker.join()
+    assert r.baseline == 0.11
+    # Messages name this package's arguments, not the command's flags.
+    with pytest.raises(ValueError) as e:
+        db.calibrate.least_squares({"t": np.arange(100) / 30.0, "left": np.zeros(100), "right": np.zeros(100)},
+                                   {"t": np.arange(100) / 30.0, "x": np.zeros(100), "y": np.zeros(100)})
+    assert "--" not in str(e.value), e.value
+    with pytest.raises(ValueError, match="runs:1: direction 'up'"):
+        db.calibrate.umbmark(["cw", "up"], [0.1, 0.1], [0.1, 0.1], 4.0)
+    # map_runs hands every keyword to the function, on a cluster too.
+    from duckiebot import fleet
+    assert fleet.map_runs(_keywords, [1], key="b", retries=3) == [(1, "b", 3)]
+
+
+def _keywords(x, key="a", retries=0):
+    return (x, key, retries)
