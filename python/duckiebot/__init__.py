@@ -254,7 +254,7 @@ class Log:
     - ``topics``: the topic each role was read from; ``warnings``.
     """
 
-    encoders: Dict[str, np.ndarray]
+    encoders: Optional[Dict[str, np.ndarray]]
     format: str
     commands: Optional[Dict[str, np.ndarray]] = None
     truth: Optional[Dict[str, np.ndarray]] = None
@@ -294,14 +294,18 @@ def read_log(
     imu_topic: Optional[str] = None,
     use_receive_time: bool = False,
     time_unit: str = "auto",
+    kind: str = "auto",
 ) -> Log:
-    """Reads a ROS 1 bag, an MCAP file (ROS 1, CDR or JSON) or an encoder
-    CSV (``t,left,right`` or ``t,wheel,ticks``), as ``duckiebot logs
-    export`` would: topics found by type and name unless given."""
+    """Reads a ROS 1 bag, an MCAP file (ROS 1, CDR or JSON) or a CSV file,
+    as ``duckiebot logs export`` would: topics found by type and name unless
+    given. A CSV file is one stream, found by its header (``kind`` "auto")
+    or named: "encoders" (``t,left,right`` or ``t,wheel,ticks``; ``format``
+    "paired" or "events"), "truth" (``t,x,y[,theta]``) or "imu"
+    (``t,gyro_z``); the other roles are None."""
     d = _db.read_log(
         _path("path", path), left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
         truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,
-        time_unit=time_unit,
+        time_unit=time_unit, kind=kind,
     )
     return Log(**d)
 

@@ -76,7 +76,7 @@ def odometry_events(
 def read_log(
     path: _Path, left_topic: Optional[str] = None, right_topic: Optional[str] = None,
     cmd_topic: Optional[str] = None, truth_topic: Optional[str] = None,
-    imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = "auto",
+    imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = "auto", kind: str = "auto",
 ) -> Dict[str, Any]: ...
 def simulate(
     robot: Robot, scenario: Optional[str] = None,

@@ -17,7 +17,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from . import _duckiebot as _db
 from ._duckiebot import Robot
 
-__all__ = ["Calibration", "Estimate", "least_squares", "gyro", "umbmark", "motor"]
+__all__ = ["Calibration", "Estimate", "least_squares", "gyro", "umbmark", "motor", "two_step", "gain_trim"]
 
 
 @dataclass(frozen=True)
@@ -125,3 +125,17 @@ def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False) -> Cali
     a step-response log ``t,command,speed`` or ``t,command,ticks``
     (MODEL.md §9.4)."""
     return Calibration._of(_db.motor_calibration(os.fspath(path), _robot(robot), voltage=voltage))
+
+
+def two_step(straight: Any, spin: Any, distance: float, angle: float, *, drift: Optional[float] = None, robot: Optional[Robot] = None) -> Calibration:
+    """The two experiments (MODEL.md §9): the encoder log of a straight run
+    of a measured ``distance`` m (ending ``drift`` m to the left, when
+    measured), and of a spin in place of a measured ``angle`` rad."""
+    return Calibration._of(_db.two_step_calibration(_log(straight, "encoders"), _log(spin, "encoders"), float(distance), float(angle), _robot(robot), drift=drift))
+
+
+def gain_trim(speed: float, duration: float, x: float, y: float, *, robot: Optional[Robot] = None) -> Calibration:
+    """Duckietown's gain and trim from one straight run commanded at
+    ``speed`` m/s for ``duration`` s that ended ``x`` m ahead and ``y`` m to
+    the left (MODEL.md §9)."""
+    return Calibration._of(_db.gain_trim_calibration(float(speed), float(duration), float(x), float(y), _robot(robot)))

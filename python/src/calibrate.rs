@@ -4,7 +4,9 @@
 use crate::errors;
 use crate::odometry::Arrays;
 use crate::robot::Robot;
-use duckiebot::calibration::{Calibration, gyro, least_squares, motor, umbmark};
+use duckiebot::calibration::{
+    Calibration, gain_trim, gyro, least_squares, motor, two_step, umbmark,
+};
 use duckiebot::{ImuSample, RobotParams};
 use duckiebot_io::log::Selection;
 use duckiebot_io::{LogFormat, Stamp, TimeUnit, Truth};
@@ -317,5 +319,52 @@ pub fn motor_calibration<'py>(
     let c = py
         .detach(|| motor::calibrate(&params, &samples, voltage))
         .map_err(errors::value)?;
+    result(py, c)
+}
+
+/// The two experiments (MODEL.md §9): a straight run of a measured
+/// `distance` (and sideways `drift`) and a spin of a measured `angle`.
+#[pyfunction]
+#[pyo3(signature = (straight, spin, distance, angle, robot, drift = None))]
+pub fn two_step_calibration<'py>(
+    py: Python<'py>,
+    straight: EncodersArg<'py>,
+    spin: EncodersArg<'py>,
+    distance: f64,
+    angle: f64,
+    robot: &Bound<'py, Robot>,
+    drift: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let params = robot.borrow().params.clone();
+    let sel = Selection::default();
+    let m = two_step::Measured {
+        distance: finite("distance", distance)?,
+        drift: drift.map(|d| finite("drift", d)).transpose()?,
+        angle: finite("angle", angle)?,
+    };
+    let (a, _) = angles(&straight, &params, &sel)?;
+    let (b, _) = angles(&spin, &params, &sel)?;
+    let c = two_step::calibrate(&params, &a, &b, &m).map_err(errors::value)?;
+    result(py, c)
+}
+
+/// Duckietown's gain and trim from one straight run at `speed` m/s for
+/// `duration` s that ended `x` m ahead and `y` m to the left (MODEL.md §9).
+#[pyfunction]
+pub fn gain_trim_calibration<'py>(
+    py: Python<'py>,
+    speed: f64,
+    duration: f64,
+    x: f64,
+    y: f64,
+    robot: &Bound<'py, Robot>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let run = gain_trim::Run {
+        speed: finite("speed", speed)?,
+        duration: finite("duration", duration)?,
+        x: finite("x", x)?,
+        y: finite("y", y)?,
+    };
+    let c = gain_trim::calibrate(&robot.borrow().params, &run).map_err(errors::value)?;
     result(py, c)
 }

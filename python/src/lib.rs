@@ -40,6 +40,8 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(calibrate::gyro_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::umbmark_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::motor_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::two_step_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::gain_trim_calibration, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("PRESETS", duckiebot::PRESET_NAMES.to_vec())?;
     m.add("METHODS", names::<duckiebot::PoseStep>())?;

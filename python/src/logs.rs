@@ -35,7 +35,7 @@ fn table<'py>(
 /// Reads a ROS 1 bag, an MCAP file or an encoder CSV into dicts of arrays;
 /// see the package's `read_log`.
 #[pyfunction]
-#[pyo3(signature = (path, left_topic = None, right_topic = None, cmd_topic = None, truth_topic = None, imu_topic = None, use_receive_time = false, time_unit = "auto"))]
+#[pyo3(signature = (path, left_topic = None, right_topic = None, cmd_topic = None, truth_topic = None, imu_topic = None, use_receive_time = false, time_unit = "auto", kind = "auto"))]
 #[allow(clippy::too_many_arguments)]
 pub fn read_log<'py>(
     py: Python<'py>,
@@ -47,11 +47,34 @@ pub fn read_log<'py>(
     imu_topic: Option<String>,
     use_receive_time: bool,
     time_unit: &str,
+    kind: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     errors::regular_input(&path)?;
     let out = PyDict::new(py);
     let unit: TimeUnit = crate::choice(time_unit)?;
     if !is_log(&path) {
+        match kind {
+            "encoders" => {}
+            "truth" => return csv_truth(py, &path, unit, out),
+            "imu" => return csv_imu(py, &path, unit, out),
+            "auto" => {
+                // The encoders' reader first; a header it does not know may
+                // be a truth's or an IMU's.
+                if let Err(e) = EncoderCsv::open_with(&path, unit) {
+                    if !e.to_string().contains("header") {
+                        return Err(errors::input(e));
+                    }
+                    return csv_truth(py, &path, unit, out.clone())
+                        .or_else(|_| csv_imu(py, &path, unit, out))
+                        .map_err(|_| errors::input(e));
+                }
+            }
+            other => {
+                return Err(errors::value(format!(
+                    "unknown kind '{other}': expected one of auto, encoders, truth, imu"
+                )));
+            }
+        }
         // An encoder CSV: paired counts or one row per message.
         let rows = py
             .detach(|| -> Result<Vec<EncoderRow>, duckiebot_io::InputError> {
@@ -163,4 +186,56 @@ pub fn read_log<'py>(
     warnings.extend(x.encoder_note.map(|n| format!("no encoders: {n}")));
     out.set_item("warnings", warnings)?;
     Ok(out)
+}
+
+/// The rest of a CSV log's dict: the roles it does not hold.
+fn only<'py>(
+    py: Python<'py>,
+    out: Bound<'py, PyDict>,
+    role: &str,
+    table: Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    for k in ["encoders", "commands", "truth", "imu"] {
+        out.set_item(k, py.None())?;
+    }
+    out.set_item(role, table)?;
+    out.set_item("format", role)?;
+    out.set_item("topics", PyDict::new(py))?;
+    out.set_item("warnings", Vec::<String>::new())?;
+    Ok(out)
+}
+
+/// A truth CSV (`t,x,y[,theta]`, quaternions, rostopic's names).
+fn csv_truth<'py>(
+    py: Python<'py>,
+    path: &std::path::Path,
+    unit: TimeUnit,
+    out: Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let truth = duckiebot_io::Truth::read_with(path, unit).map_err(errors::input)?;
+    let (t, x, y, theta) = truth.columns();
+    let mut cols = vec![("x", x.to_vec()), ("y", y.to_vec())];
+    if let Some(th) = theta {
+        cols.push(("theta", th.to_vec()));
+    }
+    let table = table(py, t, cols)?;
+    only(py, out, "truth", table)
+}
+
+/// An IMU CSV (`t,gyro_z[,…]`).
+fn csv_imu<'py>(
+    py: Python<'py>,
+    path: &std::path::Path,
+    unit: TimeUnit,
+    out: Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use duckiebot_io::imulog::ImuSource;
+    let mut imu = duckiebot_io::imulog::ImuCsv::open(path, unit).map_err(errors::input)?;
+    let (mut t, mut g) = (Vec::new(), Vec::new());
+    while let Some(r) = imu.next_sample().map_err(errors::input)? {
+        t.push(r.t);
+        g.push(r.gyro_z);
+    }
+    let table = table(py, &t, vec![("gyro_z", g)])?;
+    only(py, out, "imu", table)
 }

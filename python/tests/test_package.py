@@ -477,3 +477,37 @@ def test_issue_13_from_an_adversarial_tester(tmp_path):
 
 def _keywords(x, key="a", retries=0):
     return (x, key, retries)
+
+
+def test_issue_13_two_step_and_gain_trim_equal_the_command(tmp_path):
+    cli("simulate", "--scenario", "straight", "--quadrature", "--wheel-radius-left", "0.0314", "--out", "st", cwd=tmp_path)
+    cli("simulate", "--scenario", "spin", "--quadrature", "--baseline", "0.104", "--out", "sp", cwd=tmp_path)
+    st, sp = columns(tmp_path / "st" / "truth.csv"), columns(tmp_path / "sp" / "truth.csv")
+    distance, drift, angle = float(st["x"][-1]), float(st["y"][-1]), float(sp["theta"][-1])
+    want = json.loads(cli("calibrate", "--json", "two-step", "--straight", "st/encoders.csv", "--distance", repr(distance),
+                          "--drift", repr(drift), "--spin", "sp/encoders.csv", "--angle", repr(angle), cwd=tmp_path).stdout)
+    got = db.calibrate.two_step(tmp_path / "st" / "encoders.csv", tmp_path / "sp" / "encoders.csv", distance, angle, drift=drift)
+    assert got.estimates
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+    want = json.loads(cli("calibrate", "--json", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.4", "--y", "0.05", cwd=tmp_path).stdout)
+    got = db.calibrate.gain_trim(0.3, 5.0, 1.4, 0.05)
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+    # Drifting left means the right wheel turns further: trim goes negative.
+    assert got["trim"].value < 0
+
+
+def test_issue_13_read_log_of_truth_and_imu_csv(tmp_path):
+    truth = db.read_log(FIXTURES / "duckie-truth.csv")
+    assert truth.format == "truth" and truth.encoders is None
+    want = columns(FIXTURES / "duckie-truth.csv")
+    assert np.array_equal(truth.truth["x"], want["x"]) and np.array_equal(truth.truth["theta"], want["theta"])
+    imu = db.read_log(FIXTURES / "duckie-imu.csv")
+    assert imu.format == "imu" and np.array_equal(imu.imu["gyro_z"], columns(FIXTURES / "duckie-imu.csv")["gyro_z"])
+    assert db.read_log(FIXTURES / "duckie-truth.csv", kind="truth").truth["x"][0] == want["x"][0]
+    (tmp_path / "junk.csv").write_text("a,b,c\n1,2,3\n")
+    with pytest.raises(ValueError, match="junk.csv"):
+        db.read_log(tmp_path / "junk.csv")
+    with pytest.raises(ValueError, match="unknown kind"):
+        db.read_log(tmp_path / "junk.csv", kind="video")

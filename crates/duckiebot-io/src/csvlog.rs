@@ -849,6 +849,12 @@ impl Truth {
         self.t.len()
     }
 
+    /// The rows, column by column: times, x, y and (when the log has them)
+    /// headings.
+    pub fn columns(&self) -> (&[Stamp], &[f64], &[f64], Option<&[f64]>) {
+        (&self.t, &self.x, &self.y, self.theta.as_deref())
+    }
+
     /// The truth on a clock `offset` s behind its own (the encoders' clock,
     /// when the truth's runs `offset` s ahead of it): every time moved by
     /// −`offset` (rounded to the nanosecond, saturating).
