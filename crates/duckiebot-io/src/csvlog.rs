@@ -602,6 +602,9 @@ pub struct Truth {
     pub(crate) theta: Option<Vec<f64>>,
 }
 
+/// A truth's columns: times, x, y and the headings when it has them.
+pub type TruthColumns<'a> = (&'a [Stamp], &'a [f64], &'a [f64], Option<&'a [f64]>);
+
 /// Column names of the truth, plain and as `rostopic echo -p` writes them
 /// for PoseStamped, Odometry and Pose2DStamped.
 const X: [&str; 4] = [
@@ -851,7 +854,7 @@ impl Truth {
 
     /// The rows, column by column: times, x, y and (when the log has them)
     /// headings.
-    pub fn columns(&self) -> (&[Stamp], &[f64], &[f64], Option<&[f64]>) {
+    pub fn columns(&self) -> TruthColumns<'_> {
         (&self.t, &self.x, &self.y, self.theta.as_deref())
     }
 
