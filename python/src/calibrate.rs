@@ -1,7 +1,7 @@
 //! Calibrations (MODEL.md §9) from files or arrays: the same estimators as
 //! `duckiebot calibrate`, read the same way.
 
-use crate::errors;
+use crate::errors::{self, finite};
 use crate::odometry::Arrays;
 use crate::robot::Robot;
 use duckiebot::calibration::{
@@ -149,16 +149,6 @@ fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> 
     d.set_item("set_aside", aside)?;
     d.set_item("robot", Robot { params: c.params }.into_pyobject(py)?)?;
     Ok(d)
-}
-
-fn finite(name: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(errors::value(format!(
-            "{name} must be a finite number, got {v}"
-        )))
-    }
 }
 
 /// Least squares against a ground truth (MODEL.md §9.2); see the package.

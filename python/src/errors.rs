@@ -77,3 +77,12 @@ pub fn pipeline(e: PipelineError) -> PyErr {
         PipelineError::Output(e) => PyOSError::new_err(e.to_string()),
     }
 }
+
+/// `v`, or `ValueError` naming it when it is not finite.
+pub fn finite(name: &str, v: f64) -> PyResult<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(value(format!("{name} must be a finite number, got {v}")))
+    }
+}

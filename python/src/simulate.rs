@@ -2,7 +2,7 @@
 //! `duckiebot simulate` (`duckiebot_io::simout::record`), its files
 //! replaced by columns.
 
-use crate::errors;
+use crate::errors::{self, finite};
 use crate::robot::Robot;
 use duckiebot::{
     Command, Direction, EncoderBank, EncoderEvent, EncoderLog, GyroSim, Imperfections, ImuSample,
@@ -49,17 +49,6 @@ impl SimSink for Columns {
         self.imu.0.push(s.t);
         self.imu.1.push(s.gyro_z);
         Ok(())
-    }
-}
-
-/// `v`, or `ValueError` naming it when it is not finite.
-fn finite(name: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(errors::value(format!(
-            "{name} must be a finite number, got {v}"
-        )))
     }
 }
 
