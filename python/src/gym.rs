@@ -5,7 +5,7 @@
 //! `TSE2_from_state()` gives the pose and body twist as 3×3 matrices.
 
 use crate::errors;
-use duckiebot::{DtwParams, DtwState};
+use duckiebot::{DtwState, IdentifiedModel};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 
@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 /// duckietown-world's `ApplyDelay` applies them.
 #[pyclass(module = "duckiebot._duckiebot", name = "DB18Dynamics", frozen)]
 pub struct Dynamics {
-    p: DtwParams,
+    p: IdentifiedModel,
 }
 
 #[pymethods]
@@ -28,7 +28,10 @@ impl Dynamics {
             )));
         }
         Ok(Self {
-            p: DtwParams::db18_nominal(delay),
+            p: IdentifiedModel {
+                delay,
+                ..IdentifiedModel::default()
+            },
         })
     }
 
@@ -90,7 +93,7 @@ impl Dynamics {
 /// One state of the DB18 dynamics (immutable: `integrate` gives a new one).
 #[pyclass(module = "duckiebot._duckiebot", name = "DB18State", frozen)]
 pub struct State {
-    p: DtwParams,
+    p: IdentifiedModel,
     s: DtwState,
 }
 

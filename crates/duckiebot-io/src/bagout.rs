@@ -153,49 +153,58 @@ impl RosTime {
     }
 }
 
-/// Appends a record: its header fields `name=value`, then its data.
-fn record(buf: &mut Vec<u8>, fields: &[(&str, &[u8])], data: &[u8]) {
-    let header_len: usize = fields.iter().map(|(n, v)| 4 + n.len() + 1 + v.len()).sum();
-    buf.extend_from_slice(&(header_len as u32).to_le_bytes());
+/// Appends header fields `name=value`, each after its u32 length (a
+/// record's header, and a connection record's data).
+fn fields(buf: &mut Vec<u8>, fields: &[(&str, &[u8])]) {
     for (name, value) in fields {
         buf.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
         buf.extend_from_slice(name.as_bytes());
         buf.push(b'=');
         buf.extend_from_slice(value);
     }
+}
+
+/// Bytes [`fields`] appends.
+fn fields_len(fields: &[(&str, &[u8])]) -> usize {
+    fields.iter().map(|(n, v)| 4 + n.len() + 1 + v.len()).sum()
+}
+
+/// Appends a record: its header fields, then its data, each after its
+/// u32 length.
+fn record(buf: &mut Vec<u8>, header: &[(&str, &[u8])], data: &[u8]) {
+    buf.extend_from_slice(&(fields_len(header) as u32).to_le_bytes());
+    fields(buf, header);
     buf.extend_from_slice(&(data.len() as u32).to_le_bytes());
     buf.extend_from_slice(data);
 }
 
 /// The bag header record, padded to [`HEADER_RECORD`] bytes.
 fn header_record(index_pos: u64, conn_count: u32, chunk_count: u32) -> Vec<u8> {
-    let fields: [(&str, &[u8]); 4] = [
+    let header: [(&str, &[u8]); 4] = [
         ("op", &[op::BAG_HEADER]),
         ("index_pos", &index_pos.to_le_bytes()),
         ("conn_count", &conn_count.to_le_bytes()),
         ("chunk_count", &chunk_count.to_le_bytes()),
     ];
-    let header_len: usize = fields.iter().map(|(n, v)| 4 + n.len() + 1 + v.len()).sum();
-    let padding = vec![b' '; HEADER_RECORD - header_len - 8];
+    let padding = vec![b' '; HEADER_RECORD - fields_len(&header) - 8];
     let mut buf = Vec::with_capacity(HEADER_RECORD);
-    record(&mut buf, &fields, &padding);
+    record(&mut buf, &header, &padding);
     buf
 }
 
-/// The connection record (the same inside a chunk and in the index).
+/// The connection record (the same inside a chunk and in the index): its
+/// data is the connection header, fields too.
 fn connection_record(buf: &mut Vec<u8>, id: u32, c: &Connection) {
     let mut data = Vec::new();
-    for (name, value) in [
-        ("topic", c.topic),
-        ("type", c.tp),
-        ("md5sum", c.md5),
-        ("message_definition", c.definition),
-    ] {
-        data.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
-        data.extend_from_slice(name.as_bytes());
-        data.push(b'=');
-        data.extend_from_slice(value.as_bytes());
-    }
+    fields(
+        &mut data,
+        &[
+            ("topic", c.topic.as_bytes()),
+            ("type", c.tp.as_bytes()),
+            ("md5sum", c.md5.as_bytes()),
+            ("message_definition", c.definition.as_bytes()),
+        ],
+    );
     record(
         buf,
         &[

@@ -450,11 +450,11 @@ pub(crate) fn refused(
     InputError::at(file, Some(line), Some(field), e.to_string())
 }
 
-/// The odometry `config` asks for.
-fn odometry_of(config: &OdometryConfig) -> Odometry {
+/// The odometry `config` asks for, propagating the covariance with `noise`.
+fn odometry_of(config: &OdometryConfig, noise: Option<duckiebot::WheelNoise>) -> Odometry {
     let odometry =
         Odometry::new(&config.params, config.method).with_max_wheel_speed(config.max_wheel_speed);
-    match config.noise {
+    match noise {
         Some(noise) => odometry.with_noise(noise),
         None => odometry,
     }
@@ -516,9 +516,7 @@ pub fn paired_odometry(
     file: &Path,
     each: impl FnMut(OdometrySample),
 ) -> Result<(), InputError> {
-    let odometry =
-        Odometry::new(&config.params, config.method).with_max_wheel_speed(config.max_wheel_speed);
-    PairedOdometry::new(odometry, config.params.counter_bits)
+    PairedOdometry::new(odometry_of(config, None), config.params.counter_bits)
         .push_all(rows, each)
         .map_err(|(i, e)| refused(file, i as u64, LogFormat::Paired, e))
 }
@@ -537,7 +535,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, PipelineError> {
     let p = &config.params;
-    let odometry = odometry_of(config);
+    let odometry = odometry_of(config, config.noise);
     let mut sink = Sink::new(out, truth);
     let format = log.format();
     // Times in the file's own terms: a row earlier than the one before is
@@ -722,7 +720,8 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
         gyro_cfg.wheel_noise = noise;
     }
     let mut filter = GyroOdometry::new(p, fusion, gyro_cfg);
-    let odometry = Odometry::new(p, config.method).with_max_wheel_speed(config.max_wheel_speed);
+    // (The wheels' noise is the filter's: the counts only give the travel.)
+    let odometry = odometry_of(config, None);
     let format = log.format();
     let mut paired = PairedOdometry::new(odometry.clone(), p.counter_bits);
     let mut events = EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);

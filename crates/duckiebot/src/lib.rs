@@ -69,11 +69,11 @@ pub use pose::{
     Pose2, Shown, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion, yaw_of_quaternion,
 };
 pub use sim::{
-    BatchError, BatchResult, BatchRobot, BatchSpec, Command, DtwParams, DtwState, EncoderBank,
-    EncoderEvent, EncoderLog, Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path,
-    Recording, RunPlan, SCENARIOS, Scenario, ScenarioDriver, Schedule, Segment, SimError,
-    Simulator, TimeConstant, TrackError, TruthRate, TruthSample, TruthSource, dead_reckon,
-    encoder_events, run, simulate_batch, simulate_scenario, track_error,
+    BatchError, BatchResult, BatchRobot, BatchSpec, Command, DtwState, EncoderBank, EncoderEvent,
+    EncoderLog, Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, RunPlan,
+    SCENARIOS, Scenario, ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant,
+    TrackError, TruthRate, TruthSample, TruthSource, dead_reckon, encoder_events, run,
+    simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -14,59 +14,9 @@
 
 use crate::dynamics::IdentifiedModel;
 
-/// The model's constants, as duckietown-world names them
-/// (`DynamicModelParameters`): v̇ = −u1 v − u2 ω + u3 ω² + uar·u_r + ual·u_l,
-/// ω̇ = −w1 ω − w2 v − w3 v ω + war·u_r − wal·u_l.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DtwParams {
-    /// 1/s.
-    pub u1: f64,
-    /// ω → v̇.
-    pub u2: f64,
-    /// ω² → v̇.
-    pub u3: f64,
-    /// 1/s.
-    pub w1: f64,
-    /// v → ω̇.
-    pub w2: f64,
-    /// vω → ω̇.
-    pub w3: f64,
-    /// Right and left duty → v̇, m/s².
-    pub uar: f64,
-    /// m/s².
-    pub ual: f64,
-    /// Right and left duty → ω̇, rad/s².
-    pub war: f64,
-    /// rad/s².
-    pub wal: f64,
-    /// The actuation delay, s (0: none, as `get_DB18_nominal(delay=0)`).
-    pub delay: f64,
-}
-
-impl DtwParams {
-    /// `get_DB18_nominal(delay)`: u1 = 5, w1 = 4, α_u = 1.5, α_w = 15, the
-    /// couplings zero.
-    pub fn db18_nominal(delay: f64) -> Self {
-        Self::of(&IdentifiedModel::default(), delay)
-    }
-
-    /// The identified model `m` with `delay`.
-    pub fn of(m: &IdentifiedModel, delay: f64) -> Self {
-        Self {
-            u1: m.u1,
-            u2: m.u2,
-            u3: m.u3,
-            w1: m.w1,
-            w2: m.w2,
-            w3: m.w3,
-            uar: m.alpha_u,
-            ual: m.alpha_u,
-            war: m.alpha_w,
-            wal: m.alpha_w,
-            delay,
-        }
-    }
-}
+// (duckietown-world's `get_DB18_nominal(delay)` is
+// `IdentifiedModel { delay, ..IdentifiedModel::default() }`: its left and
+// right duty gains are equal, α_u and α_w.)
 
 /// The state after some steps: the pose as duckietown-world keeps it (a
 /// rotation and a translation, composed step by step), the body-frame
@@ -115,7 +65,7 @@ impl DtwState {
     /// The state after `dt` s with the command (left, right) given now:
     /// duckietown-world's `DelayedDynamics.integrate` (without changing
     /// `self`, which duckietown-world's does).
-    pub fn integrate(&self, p: &DtwParams, dt: f64, command: [f64; 2]) -> Self {
+    pub fn integrate(&self, p: &IdentifiedModel, dt: f64, command: [f64; 2]) -> Self {
         let mut next = self.clone();
         let applied = if p.delay > 0.0 {
             next.buffer.push((self.t, command));
@@ -148,11 +98,11 @@ impl DtwState {
     /// `DynamicModel.integrate`: the velocities by forward Euler from the
     /// previous ones, then the pose by the SE(2) exponential of the new
     /// ones over dt.
-    fn step(&mut self, p: &DtwParams, dt: f64, [left, right]: [f64; 2]) {
+    fn step(&mut self, p: &IdentifiedModel, dt: f64, [left, right]: [f64; 2]) {
         let (l, r) = (left.clamp(-1.0, 1.0), right.clamp(-1.0, 1.0));
         let (u, w) = (self.v, self.omega);
-        let u_dot = (-p.u1 * u - p.u2 * w + p.u3 * w * w) + (p.uar * r + p.ual * l);
-        let w_dot = (-p.w1 * w - p.w2 * u - p.w3 * u * w) + (p.war * r - p.wal * l);
+        let u_dot = (-p.u1 * u - p.u2 * w + p.u3 * w * w) + (p.alpha_u * r + p.alpha_u * l);
+        let w_dot = (-p.w1 * w - p.w2 * u - p.w3 * u * w) + (p.alpha_w * r - p.alpha_w * l);
         self.v = u + dt * u_dot;
         self.omega = w + dt * w_dot;
         let (a_u, a_w) = (dt * self.v, dt * self.omega);

@@ -17,7 +17,7 @@ pub mod scenario;
 pub mod twin;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
-pub use dtworld::{DtwParams, DtwState};
+pub use dtworld::DtwState;
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use path::*;
 pub use plan::{RunPlan, TruthRate};

@@ -825,18 +825,13 @@ fn issue_13_a_run_starts_where_duckietown_world_starts() {
 /// carrying its index.
 #[test]
 fn issue_13_duckietown_worlds_delay_lags_as_the_real_package_does() {
-    let p = DtwParams {
+    let p = IdentifiedModel {
         u1: 0.0,
-        u2: 0.0,
-        u3: 0.0,
         w1: 0.0,
-        w2: 0.0,
-        w3: 0.0,
-        uar: 1.0,
-        ual: 0.0,
-        war: 0.0,
-        wal: 0.0,
+        alpha_u: 1.0,
+        alpha_w: 0.0,
         delay: 0.15,
+        ..IdentifiedModel::default()
     };
     let dt = 1.0 / 30.0;
     let mut s = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0);
@@ -863,7 +858,7 @@ fn issue_13_duckietown_worlds_delay_lags_as_the_real_package_does() {
 /// and the rotation a rotation.
 #[test]
 fn issue_13_duckietown_world_model_steady_state() {
-    let p = DtwParams::db18_nominal(0.0);
+    let p = IdentifiedModel::default();
     let mut s = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0);
     for _ in 0..3000 {
         s = s.integrate(&p, 0.01, [1.0, 1.0]);
