@@ -69,13 +69,16 @@ fn angles(
                 column::<i64>(d, "left", "int64")?,
                 column::<i64>(d, "right", "int64")?,
             ) {
-                (Some(l), Some(r)) => Arrays::new(&t, &l, &r, LogFormat::Paired),
+                (Some(l), Some(r)) => {
+                    Arrays::new(&t, &l, &r, ["t", "left", "right"], LogFormat::Paired)?
+                }
                 _ => Arrays::new(
                     &t,
                     &need(column(d, "wheel", "int64")?, "wheel")?,
                     &need(column(d, "ticks", "int64")?, "ticks")?,
+                    ["t", "wheel", "ticks"],
                     LogFormat::Events,
-                ),
+                )?,
             };
             duckiebot_io::read_wheel_angles(&mut src, params).map_err(errors::input)
         }

@@ -26,15 +26,23 @@ pub(crate) struct Arrays {
 }
 
 impl Arrays {
-    pub(crate) fn new(t: &[f64], a: &[i64], b: &[i64], format: LogFormat) -> Self {
-        Self {
+    /// The columns `names` (t, then the two counts' names) of one length.
+    pub(crate) fn new(
+        t: &[f64],
+        a: &[i64],
+        b: &[i64],
+        names: [&str; 3],
+        format: LogFormat,
+    ) -> PyResult<Self> {
+        same_length(names, t, a, b)?;
+        Ok(Self {
             t: t.to_vec(),
             a: a.to_vec(),
             b: b.to_vec(),
             at: 0,
             format,
             file: PathBuf::from("arrays"),
-        }
+        })
     }
 
     fn bad(&self, i: usize, field: &str, message: String) -> duckiebot_io::InputError {
@@ -86,6 +94,20 @@ impl EncoderSource for Arrays {
     fn format(&self) -> LogFormat {
         self.format
     }
+}
+
+/// `ValueError` unless the three columns `names` have one length.
+fn same_length(names: [&str; 3], t: &[f64], a: &[i64], b: &[i64]) -> PyResult<()> {
+    if a.len() != t.len() || b.len() != t.len() {
+        let [nt, na, nb] = names;
+        return Err(errors::value(format!(
+            "{nt}, {na} and {nb} differ in length ({}, {}, {})",
+            t.len(),
+            a.len(),
+            b.len()
+        )));
+    }
+    Ok(())
 }
 
 /// The estimates, column by column.
@@ -317,14 +339,8 @@ pub fn odometry_paired<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
-    if left.len() != t.len() || right.len() != t.len() {
-        return Err(errors::value(format!(
-            "t, left and right differ in length ({}, {}, {})",
-            t.len(),
-            left.len(),
-            right.len()
-        )));
-    }
+    let names = ["t", "left", "right"];
+    same_length(names, t, left, right)?;
     let config = config(
         &robot.borrow(),
         method,
@@ -366,7 +382,7 @@ pub fn odometry_paired<'py>(
     }
     run(
         py,
-        Arrays::new(t, left, right, LogFormat::Paired),
+        Arrays::new(t, left, right, names, LogFormat::Paired)?,
         config,
         gyro,
     )
@@ -393,14 +409,8 @@ pub fn odometry_events<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
     let (t, wheel, ticks) = (t.as_slice()?, wheel.as_slice()?, ticks.as_slice()?);
-    if wheel.len() != t.len() || ticks.len() != t.len() {
-        return Err(errors::value(format!(
-            "t, wheel and ticks differ in length ({}, {}, {})",
-            t.len(),
-            wheel.len(),
-            ticks.len()
-        )));
-    }
+    let names = ["t", "wheel", "ticks"];
+    same_length(names, t, wheel, ticks)?;
     let config = config(
         &robot.borrow(),
         method,
@@ -411,7 +421,7 @@ pub fn odometry_events<'py>(
     )?;
     run(
         py,
-        Arrays::new(t, wheel, ticks, LogFormat::Events),
+        Arrays::new(t, wheel, ticks, names, LogFormat::Events)?,
         config,
         gyro,
     )

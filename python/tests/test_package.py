@@ -511,3 +511,10 @@ def test_issue_13_read_log_of_truth_and_imu_csv(tmp_path):
         db.read_log(tmp_path / "junk.csv")
     with pytest.raises(ValueError, match="unknown kind"):
         db.read_log(tmp_path / "junk.csv", kind="video")
+
+
+def test_issue_13_calibration_columns_of_different_lengths_are_refused():
+    # (They were indexed past the end: a Rust panic, not an exception.)
+    with pytest.raises(ValueError, match="t, left and right differ in length \\(3, 2, 3\\)"):
+        db.calibrate.least_squares({"t": [0.0, 1.0, 2.0], "left": [0, 1], "right": [0, 1, 2]},
+                                   {"t": [0.0, 1.0, 2.0], "x": [0.0] * 3, "y": [0.0] * 3})
