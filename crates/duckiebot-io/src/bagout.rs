@@ -248,6 +248,79 @@ impl Message {
     }
 }
 
+/// The twist of each estimate of a stream of them, as [`BagPoses`] writes
+/// it (see the module): over the last [`TWIST_WINDOW`], with the ticks'
+/// rounding as its covariance. The ROS node publishes the same.
+#[derive(Debug, Clone)]
+pub struct TwistWindow {
+    /// The estimates of the last [`TWIST_WINDOW`] (and the one before).
+    recent: std::collections::VecDeque<(Stamp, Pose2)>,
+    twist: (f64, f64),
+    /// (m_l² + m_r²)/24 and 1/L², for the twist's covariance.
+    rounding: f64,
+    inv_half_axle_sq: f64,
+}
+
+impl TwistWindow {
+    /// For `params`' robot, before any estimate.
+    pub fn new(params: &duckiebot::RobotParams) -> Self {
+        let (ml, mr) = params.metres_per_tick();
+        Self {
+            recent: std::collections::VecDeque::new(),
+            twist: (0.0, 0.0),
+            rounding: (ml * ml + mr * mr) / 24.0,
+            inv_half_axle_sq: 1.0 / (params.half_axle * params.half_axle),
+        }
+    }
+
+    /// Forgets the estimates before: the next twist is zero.
+    pub fn clear(&mut self) {
+        self.recent.clear();
+        self.twist = (0.0, 0.0);
+    }
+
+    /// The twist (v m/s, ω rad/s) at the estimate `pose` stamped `t` (never
+    /// earlier than the one before), and its row-major 6×6 covariance.
+    pub fn next(&mut self, t: Stamp, pose: Pose2) -> ((f64, f64), [f64; 36]) {
+        // The latest estimate at least a window old (or the first).
+        let window = (TWIST_WINDOW * 1e9) as i64;
+        while self.recent.len() >= 2 && t.0 - self.recent[1].0.0 >= window {
+            self.recent.pop_front();
+        }
+        let mut span = 0.0;
+        if let Some(&(t0, p0)) = self.recent.front() {
+            let dt = (t.0 - t0.0) as f64 * 1e-9;
+            if dt > 0.0 {
+                self.twist = step_twist(&p0, &pose, dt);
+                span = dt;
+            }
+        }
+        self.recent.push_back((t, pose));
+        let mut cov = [0.0; 36];
+        if span > 0.0 {
+            cov[0] = self.rounding / (span * span);
+            cov[35] = cov[0] * self.inv_half_axle_sq;
+        }
+        (self.twist, cov)
+    }
+}
+
+/// The row-major 6×6 pose covariance of an odometry message from the 3×3
+/// one over (x, y, θ), at rows and columns 0, 1 and 5, made exactly
+/// symmetric (the propagation's rounding leaves it a little off); zero
+/// without one.
+pub fn pose_covariance(c: Option<&Covariance3>) -> [f64; 36] {
+    let mut out = [0.0; 36];
+    if let Some(c) = c {
+        for (i, a) in [0, 1, 5].into_iter().enumerate() {
+            for (j, b) in [0, 1, 5].into_iter().enumerate() {
+                out[6 * a + b] = 0.5 * (c[(i, j)] + c[(j, i)]);
+            }
+        }
+    }
+    out
+}
+
 /// Writes estimates into what becomes a ROS 1 bag at
 /// [`BagPoses::commit`]; see the module. A regular file appears whole, or
 /// not at all.
@@ -265,13 +338,7 @@ pub struct BagPoses {
     /// Whether a connection's record has been written into a chunk yet.
     announced: [bool; 2],
     seq: u32,
-    /// The estimates of the last [`TWIST_WINDOW`] (and the one before), for
-    /// the twist.
-    recent: std::collections::VecDeque<(Stamp, Pose2)>,
-    twist: (f64, f64),
-    /// (m_l² + m_r²)/24 and 1/L², for the twist's covariance.
-    rounding: f64,
-    inv_half_axle_sq: f64,
+    twist: TwistWindow,
     /// The most the file may hold, bytes.
     max_bytes: u64,
     scratch: Message,
@@ -302,13 +369,7 @@ impl BagPoses {
             chunks: Vec::new(),
             announced: [false; 2],
             seq: 0,
-            recent: std::collections::VecDeque::new(),
-            twist: (0.0, 0.0),
-            rounding: {
-                let (ml, mr) = params.metres_per_tick();
-                (ml * ml + mr * mr) / 24.0
-            },
-            inv_half_axle_sq: 1.0 / (params.half_axle * params.half_axle),
+            twist: TwistWindow::new(params),
             max_bytes,
             scratch: Message(Vec::with_capacity(1024)),
         })
@@ -405,40 +466,11 @@ impl BagPoses {
         covariance: Option<&Covariance3>,
     ) -> io::Result<()> {
         let time = RosTime::of(t)?;
-        // The latest estimate at least a window old (or the first).
-        let window = (TWIST_WINDOW * 1e9) as i64;
-        while self.recent.len() >= 2 && t.0 - self.recent[1].0.0 >= window {
-            self.recent.pop_front();
-        }
-        let mut span = 0.0;
-        if let Some(&(t0, p0)) = self.recent.front() {
-            let dt = (t.0 - t0.0) as f64 * 1e-9;
-            if dt > 0.0 {
-                self.twist = step_twist(&p0, &pose, dt);
-                span = dt;
-            }
-        }
-        self.recent.push_back((t, pose));
+        let ((v, omega), twist_cov) = self.twist.next(t, pose);
+        let pose_cov = pose_covariance(covariance);
+        let (qz, qw) = (0.5 * pose.theta).sin_cos();
         let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
-        let (qz, qw) = (0.5 * pose.theta).sin_cos();
-        let mut pose_cov = [0.0; 36];
-        if let Some(c) = covariance {
-            // (x, y, θ) sit at rows and columns 0, 1 and 5; symmetric to
-            // the last bit (the propagation's rounding leaves it a little
-            // off).
-            for (i, a) in [0, 1, 5].into_iter().enumerate() {
-                for (j, b) in [0, 1, 5].into_iter().enumerate() {
-                    pose_cov[6 * a + b] = 0.5 * (c[(i, j)] + c[(j, i)]);
-                }
-            }
-        }
-        let (v, omega) = self.twist;
-        let mut twist_cov = [0.0; 36];
-        if span > 0.0 {
-            twist_cov[0] = self.rounding / (span * span);
-            twist_cov[35] = twist_cov[0] * self.inv_half_axle_sq;
-        }
         self.scratch.0.clear();
         self.scratch
             .header(seq, time, ODOM_FRAME)

@@ -694,7 +694,7 @@ pub struct GyroSummary {
 
 /// The most two logs of one run may start apart, s (as [`WheelPair`]'s
 /// two files).
-const MAX_IMU_APART: f64 = 60.0;
+pub const MAX_IMU_APART: f64 = 60.0;
 
 /// The most IMU samples that may wait for the encoders (one wheel silent
 /// for as long as `--max-gap` allows, at the IMU's rate).
@@ -834,7 +834,6 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
                 gyro_z: s.gyro_z,
                 accel: s.accel,
             }));
-            sample = imu.next_sample()?;
         } else {
             let row = enc.take().expect("chosen above");
             check_row(log, &row)?;
@@ -861,7 +860,6 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
                     }
                 }
             }
-            enc = log.next_row()?;
         }
         let horizon = if events.pending() == 0 {
             now
@@ -893,6 +891,13 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
         }
         if sink.failed.is_some() {
             break;
+        }
+        // The next input of the stream just read, once this one's estimates
+        // are out (a live source blocks until it comes: the ROS node).
+        if gyro_first {
+            sample = imu.next_sample()?;
+        } else {
+            enc = log.next_row()?;
         }
     }
     events.finish();

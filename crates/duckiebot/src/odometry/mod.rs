@@ -184,6 +184,14 @@ impl Odometry {
         self
     }
 
+    /// Whether `ticks` of `wheel` in `seconds` pass the wheel-speed check
+    /// of [`Odometry::with_max_wheel_speed`] (the one every push applies):
+    /// for a reader that would rather drop or rebase a sample than have it
+    /// refused (the ROS node at a counter reset, MODEL.md §13).
+    pub fn check_speed(&self, wheel: Wheel, ticks: i64, seconds: f64) -> Result<(), OdometryError> {
+        self.speed.check(wheel, ticks, seconds)
+    }
+
     /// Also propagates the pose covariance, from zero.
     pub fn with_noise(mut self, noise: WheelNoise) -> Self {
         self.noise = Some(Box::new((noise, Covariance3::zeros())));

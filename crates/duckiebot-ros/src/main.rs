@@ -1,0 +1,755 @@
+//! `duckiebot-node`: duckiebot's odometry as a ROS 1 node (MODEL.md §13).
+//! Reads the two wheel-encoder topics (and the IMU's), publishes
+//! `nav_msgs/Odometry` and the odom → base transform, with the numbers of
+//! `duckiebot odometry` on the same messages.
+
+use anyhow::{Context, anyhow};
+use clap::Parser;
+use duckiebot::{Fusion, Pairing, PoseStep, Wheel, WheelNoise};
+use duckiebot_io::pipeline::OdometryConfig;
+use duckiebot_io::{Stamp, load_robot, read_calibration};
+use duckiebot_ros::live::{self, Input, Msg, Published, Report, Settings};
+use duckiebot_ros::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
+use duckiebot_ros::names::{Resolver, RosArgs};
+use roslibrust::RosMessageType;
+use roslibrust::codegen::integral_types::Time;
+use roslibrust::ros1::NodeHandle;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::time::{Duration, Instant};
+use tokio::sync::{mpsc, watch};
+
+const HELP: &str = "\
+Subscribes to a Duckiebot's two wheel-encoder topics (and its IMU's) and publishes
+nav_msgs/Odometry (pose with orientation, twist, covariance; stamped with the
+encoders' time) and the odom → base transform on /tf: the numbers of `duckiebot
+odometry` on the same messages.
+
+Arguments are ROS's: `_param:=value`, `from:=to`, `__name:=`, `__ns:=`, `__master:=`.
+The master is ROS_MASTER_URI's (or __master's). Private parameters (from the
+command line, else the parameter server, else the default):
+  ~veh              robot name (default: $VEHICLE_NAME, else duckiebot); the
+                    namespace is /<veh> unless __ns or ROS_NAMESPACE says
+  ~robot            preset (DB21M, DB21J, DB19, DB18) or a duckiebot TOML file [DB21M]
+  ~calibration      Duckietown kinematics calibration YAML
+                    [/data/config/calibrations/kinematics/<veh>.yaml when it exists]
+  ~covariance       wheel noise k_r,k_l, m²/m [1e-5,1e-5]
+  ~method           exact | midpoint | euler | euler-new-heading [exact]
+  ~pairing          interpolate | hold [interpolate]
+  ~max_gap          longest one-wheel silence bridged by interpolation, s [0.5]
+  ~max_wheel_speed  faster count changes are counter resets, rad/s [100]
+  ~use_imu          gyro-aided when the IMU streams [true]
+  ~fusion           ekf | gyrodometry [ekf]
+  ~timeout          silence after which a stream has stopped, s [0.5]
+  ~stale_speed      how fast the robot may move unseen in a silence, m/s [0.5]
+  ~frame_id         [<veh>/odom]     ~child_frame_id [<veh>/footprint]
+  ~publish_tf       [true]
+Topics (remap with from:=to): left_wheel_encoder_node/tick, right_wheel_encoder_node/tick
+(duckietown_msgs/WheelEncoderStamped), imu_node/imu_data (sensor_msgs/Imu), ~odom
+(nav_msgs/Odometry), /tf.
+
+Example (on a Duckiebot, in its ROS container):
+  $ duckiebot-node _veh:=$VEHICLE_NAME _use_imu:=true";
+
+#[derive(Parser)]
+#[command(version, about = "duckiebot's odometry as a ROS 1 node", long_about = HELP)]
+struct Cli {
+    /// ROS arguments: `_param:=value`, `from:=to`, `__name:=`, `__ns:=`.
+    #[arg(allow_hyphen_values = true)]
+    ros: Vec<String>,
+}
+
+/// Duckietown's `duckietown_msgs/WheelEncoderStamped`, subscribed with the
+/// wildcard MD5 (robots' images differ in whether the definition carries
+/// its two constants, which changes the MD5; the fields do not).
+#[derive(serde::Deserialize, serde::Serialize, Debug, Default, Clone)]
+struct WheelEncoderStamped {
+    header: std_msgs::Header,
+    data: i32,
+    resolution: u16,
+    r#type: u8,
+}
+
+impl RosMessageType for WheelEncoderStamped {
+    const DESCRIPTION: roslibrust::MessageDescriptor = roslibrust::MessageDescriptor::new::<Self>(
+        "duckietown_msgs/WheelEncoderStamped",
+        "*",
+        "std_msgs/Header header\nint32 data\nuint16 resolution\nuint8 type\n",
+        "",
+        &[0; 32],
+    );
+}
+
+/// A bad parameter or argument: exit 2.
+#[derive(Debug)]
+struct Usage(anyhow::Error);
+
+fn main() {
+    let cli = Cli::parse();
+    log::set_logger(&LOGGER).ok();
+    log::set_max_level(log::LevelFilter::Warn);
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("a tokio runtime");
+    let code = match runtime.block_on(node(cli)) {
+        Ok(()) => 0,
+        Err(e) => {
+            let usage = e.downcast_ref::<Usage>().is_some();
+            eprintln!("duckiebot-node: error: {e:#}");
+            if usage { 2 } else { 1 }
+        }
+    };
+    std::process::exit(code);
+}
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.0)
+    }
+}
+impl std::error::Error for Usage {}
+
+fn usage(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::Error::new(Usage(anyhow!("{e}")))
+}
+
+/// The topics and frames.
+#[derive(Debug, Clone)]
+struct Topics {
+    ticks: [String; 2],
+    imu: Option<String>,
+    odom: String,
+    frame: String,
+    child: String,
+    tf: bool,
+}
+
+/// Parameters: the command line's, else the parameter server's.
+struct Params<'a> {
+    given: &'a std::collections::BTreeMap<String, String>,
+    server: HashMap<String, String>,
+}
+
+impl Params<'_> {
+    fn get(&self, key: &str) -> Option<String> {
+        self.given
+            .get(key)
+            .or_else(|| self.server.get(key))
+            .cloned()
+    }
+    fn parse<T: std::str::FromStr>(&self, key: &str, default: T) -> anyhow::Result<T>
+    where
+        T::Err: std::fmt::Display,
+    {
+        match self.get(key) {
+            None => Ok(default),
+            Some(v) => v
+                .parse()
+                .map_err(|e| usage(format!("parameter ~{key}: '{v}': {e}"))),
+        }
+    }
+    fn seconds(&self, key: &str, default: f64, max: f64) -> anyhow::Result<f64> {
+        let v: f64 = self.parse(key, default)?;
+        if v.is_finite() && v > 0.0 && v <= max {
+            Ok(v)
+        } else {
+            Err(usage(format!(
+                "parameter ~{key} must be a number above 0 and at most {max}, got {v}"
+            )))
+        }
+    }
+    fn choice<T: duckiebot::Choice>(&self, key: &str, default: T) -> anyhow::Result<T> {
+        match self.get(key) {
+            None => Ok(default),
+            Some(v) => {
+                duckiebot::parse_choice(&v).map_err(|e| usage(format!("parameter ~{key}: {e}")))
+            }
+        }
+    }
+}
+
+/// The parameter server's value of `key`, as text (`None` when unset or
+/// the master does not answer).
+async fn server_param(
+    http: &reqwest::Client,
+    master: &str,
+    caller: &str,
+    key: &str,
+) -> Option<String> {
+    use serde_xmlrpc::Value;
+    let body = serde_xmlrpc::request_to_string(
+        "getParam",
+        vec![Value::String(caller.into()), Value::String(key.into())],
+    )
+    .ok()?;
+    let text = http
+        .post(master)
+        .body(body)
+        .send()
+        .await
+        .ok()?
+        .text()
+        .await
+        .ok()?;
+    let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
+    if code != 1 {
+        return None;
+    }
+    Some(match value {
+        Value::Int(i) => i.to_string(),
+        Value::Int64(i) => i.to_string(),
+        Value::Bool(b) => b.to_string(),
+        Value::String(s) => s,
+        Value::Double(d) => d.to_string(),
+        Value::Array(a) => a
+            .into_iter()
+            .map(|v| match v {
+                Value::Double(d) => d.to_string(),
+                Value::Int(i) => i.to_string(),
+                other => format!("{other:?}"),
+            })
+            .collect::<Vec<_>>()
+            .join(","),
+        other => format!("{other:?}"),
+    })
+}
+
+/// Whether the master knows this node at `uri` (`None`: no answer).
+async fn registered(http: &reqwest::Client, master: &str, node: &str, uri: &str) -> Option<bool> {
+    use serde_xmlrpc::Value;
+    let body = serde_xmlrpc::request_to_string(
+        "lookupNode",
+        vec![Value::String(node.into()), Value::String(node.into())],
+    )
+    .ok()?;
+    let send = http
+        .post(master)
+        .body(body)
+        .timeout(Duration::from_secs(2))
+        .send();
+    let text = send.await.ok()?.text().await.ok()?;
+    let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
+    Some(code == 1 && matches!(value, Value::String(u) if u == uri))
+}
+
+const PARAMS: [&str; 15] = [
+    "robot",
+    "calibration",
+    "covariance",
+    "method",
+    "pairing",
+    "max_gap",
+    "max_wheel_speed",
+    "use_imu",
+    "fusion",
+    "timeout",
+    "stale_speed",
+    "frame_id",
+    "child_frame_id",
+    "publish_tf",
+    "veh",
+];
+
+async fn node(cli: Cli) -> anyhow::Result<()> {
+    let args = RosArgs::parse(cli.ros).map_err(usage)?;
+    let master = args
+        .master
+        .clone()
+        .or_else(|| std::env::var("ROS_MASTER_URI").ok())
+        .ok_or_else(|| {
+            usage("ROS_MASTER_URI is not set (nor __master:=): where is the ROS master?")
+        })?;
+    if args.host.is_some() {
+        // (Setting the environment is unsafe code in Rust 2024, which the
+        // workspace forbids; the ROS client reads the variables itself.)
+        return Err(usage(
+            "__hostname/__ip are not supported: set ROS_HOSTNAME or ROS_IP",
+        ));
+    }
+    let veh = args
+        .params
+        .get("veh")
+        .cloned()
+        .or_else(|| std::env::var("VEHICLE_NAME").ok())
+        .unwrap_or_else(|| "duckiebot".into());
+    let ns = args
+        .ns
+        .clone()
+        .or_else(|| std::env::var("ROS_NAMESPACE").ok())
+        .unwrap_or_else(|| format!("/{veh}"));
+    let name = args
+        .name
+        .clone()
+        .unwrap_or_else(|| "duckiebot_odometry".into());
+    let names = Resolver::new(&ns, &name, &args.remaps).map_err(usage)?;
+    for key in args.params.keys() {
+        if !PARAMS.contains(&key.as_str()) {
+            return Err(usage(format!(
+                "unknown parameter _{key} (see --help for the list)"
+            )));
+        }
+    }
+    let http = reqwest::Client::new();
+    let mut server = HashMap::new();
+    for key in PARAMS {
+        let full = names.resolve(&format!("~{key}"));
+        if let Some(v) = server_param(&http, &master, &names.node, &full).await {
+            server.insert(key.to_string(), v);
+        }
+    }
+    let params = Params {
+        given: &args.params,
+        server,
+    };
+    let settings = settings(&params, &veh)?;
+    let topics = Topics {
+        ticks: [
+            names.resolve("left_wheel_encoder_node/tick"),
+            names.resolve("right_wheel_encoder_node/tick"),
+        ],
+        imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
+        odom: names.resolve("~odom"),
+        frame: params
+            .get("frame_id")
+            .unwrap_or_else(|| format!("{veh}/odom")),
+        child: params
+            .get("child_frame_id")
+            .unwrap_or_else(|| format!("{veh}/footprint")),
+        tf: params.parse("publish_tf", true)?,
+    };
+    eprintln!(
+        "duckiebot-node: {} reads {} and {}{}, publishes {} ({} → {}{})",
+        names.node,
+        topics.ticks[0],
+        topics.ticks[1],
+        topics
+            .imu
+            .as_ref()
+            .map(|t| format!(" and {t}"))
+            .unwrap_or_default(),
+        topics.odom,
+        topics.frame,
+        topics.child,
+        if topics.tf { ", and on /tf" } else { "" }
+    );
+    // The estimator on a thread of its own, fed through a bounded channel.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(10_000);
+    let (out_tx, mut out_rx) = mpsc::unbounded_channel::<Published>();
+    let estimator = std::thread::spawn(move || {
+        let mut report = ToNode {
+            out: out_tx,
+            warned: HashMap::new(),
+        };
+        live::run(rx, &settings, &mut report);
+    });
+    let (stop_tx, stop_rx) = watch::channel(false);
+    tokio::spawn(async move {
+        use tokio::signal::unix::{SignalKind, signal};
+        let (Ok(mut int), Ok(mut term)) = (
+            signal(SignalKind::interrupt()),
+            signal(SignalKind::terminate()),
+        ) else {
+            return;
+        };
+        tokio::select! { _ = int.recv() => {}, _ = term.recv() => {} }
+        let _ = stop_tx.send(true);
+    });
+    let mut stats = Stats::default();
+    let mut publisher = OdomOut {
+        seq: 0,
+        last_tf: None,
+    };
+    loop {
+        match session(
+            &master,
+            &names,
+            &topics,
+            &http,
+            &tx,
+            &mut out_rx,
+            stop_rx.clone(),
+            &mut stats,
+            &mut publisher,
+        )
+        .await
+        {
+            Ok(End::Stopped) => break,
+            Ok(End::MasterRestarted) => {
+                eprintln!("duckiebot-node: the master restarted: registering again")
+            }
+            Err(e) if *stop_rx.borrow() => {
+                eprintln!("duckiebot-node: {e:#}");
+                break;
+            }
+            Err(e) => {
+                eprintln!("duckiebot-node: {e:#}; trying again in 1 s");
+                let mut stop = stop_rx.clone();
+                tokio::select! {
+                    _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+                    _ = stop.changed() => {}
+                }
+                if *stop_rx.borrow() {
+                    break;
+                }
+            }
+        }
+    }
+    let _ = tx.try_send(Msg::Shutdown);
+    drop(tx);
+    let _ = estimator.join();
+    if stats.latency.n == 0 {
+        eprintln!("duckiebot-node: no estimates published");
+    } else {
+        eprintln!(
+            "duckiebot-node: {} estimates published; from the arrival of the message that released each: {}; from the arrival of its own message: {}",
+            stats.latency.n,
+            stats.latency.summary(),
+            stats.age.summary()
+        );
+    }
+    Ok(())
+}
+
+fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
+    let spec = p.get("robot").unwrap_or_else(|| "DB21M".into());
+    let mut robot = load_robot(&spec).map_err(usage)?;
+    let calibration = match p.get("calibration") {
+        Some(path) => Some(PathBuf::from(path)),
+        None => {
+            let default = PathBuf::from(format!("/data/config/calibrations/kinematics/{veh}.yaml"));
+            default.is_file().then_some(default)
+        }
+    };
+    if let Some(path) = &calibration {
+        robot = read_calibration(&robot, path).map_err(usage)?;
+        eprintln!("duckiebot-node: calibration from {}", path.display());
+    }
+    let noise = {
+        let text = p.get("covariance").unwrap_or_else(|| "1e-5,1e-5".into());
+        let parts: Vec<f64> = text
+            .split(',')
+            .map(|s| s.trim().parse().unwrap_or(f64::NAN))
+            .collect();
+        match parts[..] {
+            [k_right, k_left] if [k_right, k_left].iter().all(|k| (0.0..=1.0).contains(k)) => {
+                WheelNoise { k_right, k_left }
+            }
+            _ => {
+                return Err(usage(format!(
+                    "parameter ~covariance takes k_r,k_l (two numbers from 0 to 1), got '{text}'"
+                )));
+            }
+        }
+    };
+    let use_imu: bool = p.parse("use_imu", true)?;
+    let stale_speed: f64 = p.parse("stale_speed", 0.5)?;
+    if !(stale_speed.is_finite() && stale_speed >= 0.0) {
+        return Err(usage(format!(
+            "parameter ~stale_speed must be a speed of 0 m/s or more, got {stale_speed}"
+        )));
+    }
+    Ok(Settings {
+        config: OdometryConfig {
+            params: robot,
+            method: p.choice("method", PoseStep::Exact)?,
+            pairing: p.choice("pairing", Pairing::Interpolate)?,
+            max_gap: p.seconds("max_gap", 0.5, 60.0)?,
+            noise: Some(noise),
+            max_wheel_speed: p.seconds(
+                "max_wheel_speed",
+                duckiebot::MAX_WHEEL_SPEED,
+                f64::INFINITY,
+            )?,
+        },
+        fusion: use_imu
+            .then(|| p.choice("fusion", Fusion::Ekf))
+            .transpose()?,
+        timeout: Duration::from_secs_f64(p.seconds("timeout", 0.5, 60.0)?),
+        stale_speed,
+    })
+}
+
+/// How a session with the master ended.
+enum End {
+    Stopped,
+    MasterRestarted,
+}
+
+/// A ROS time from a stamp (clamped to ROS 1's range).
+fn ros_time(t: Stamp) -> Time {
+    let ns = t.0.clamp(0, u32::MAX as i64 * 1_000_000_000 + 999_999_999);
+    Time {
+        secs: (ns / 1_000_000_000) as u32 as i32,
+        nsecs: (ns % 1_000_000_000) as i32,
+    }
+}
+
+fn stamp(t: &Time) -> Stamp {
+    Stamp(i64::from(t.secs as u32) * 1_000_000_000 + i64::from(t.nsecs as u32))
+}
+
+/// Publishes estimates as messages.
+struct OdomOut {
+    seq: u32,
+    last_tf: Option<Stamp>,
+}
+
+impl OdomOut {
+    fn odometry(&mut self, p: &Published, topics: &Topics) -> nav_msgs::Odometry {
+        let (qz, qw) = (0.5 * p.pose.theta).sin_cos();
+        let mut o = nav_msgs::Odometry::default();
+        o.header.seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        o.header.stamp = ros_time(p.t);
+        o.header.frame_id = topics.frame.clone();
+        o.child_frame_id = topics.child.clone();
+        o.pose.pose.position.x = p.pose.x;
+        o.pose.pose.position.y = p.pose.y;
+        o.pose.pose.orientation.z = qz;
+        o.pose.pose.orientation.w = qw;
+        o.pose.covariance = live::message_covariance(p);
+        o.twist.twist.linear.x = p.twist.0;
+        o.twist.twist.angular.z = p.twist.1;
+        o.twist.covariance = p.twist_covariance;
+        o
+    }
+
+    /// The transform of `o`, unless it is a heartbeat or of the stamp of
+    /// the last one sent (tf refuses repeated stamps).
+    fn transform(
+        &mut self,
+        p: &Published,
+        o: &nav_msgs::Odometry,
+        topics: &Topics,
+    ) -> Option<tf2_msgs::TFMessage> {
+        if !topics.tf || p.heartbeat || self.last_tf.is_some_and(|l| p.t <= l) {
+            return None;
+        }
+        self.last_tf = Some(p.t);
+        let mut t = geometry_msgs::TransformStamped {
+            header: o.header.clone(),
+            child_frame_id: o.child_frame_id.clone(),
+            ..Default::default()
+        };
+        t.transform.translation.x = o.pose.pose.position.x;
+        t.transform.translation.y = o.pose.pose.position.y;
+        t.transform.rotation = o.pose.pose.orientation.clone();
+        Some(tf2_msgs::TFMessage {
+            transforms: vec![t],
+        })
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn session(
+    master: &str,
+    names: &Resolver,
+    topics: &Topics,
+    http: &reqwest::Client,
+    tx: &SyncSender<Msg>,
+    out_rx: &mut mpsc::UnboundedReceiver<Published>,
+    mut stop: watch::Receiver<bool>,
+    stats: &mut Stats,
+    publisher: &mut OdomOut,
+) -> anyhow::Result<End> {
+    let nh = NodeHandle::new(master, &names.node)
+        .await
+        .with_context(|| format!("cannot register with the ROS master at {master}"))?;
+    let uri = nh.get_client_uri().await.context("the node's own URI")?;
+    let odom = nh
+        .advertise::<nav_msgs::Odometry>(&topics.odom, 100, false)
+        .await?;
+    let tf = nh
+        .advertise::<tf2_msgs::TFMessage>("/tf", 100, false)
+        .await?;
+    let mut tasks = Vec::new();
+    for (wheel, topic) in Wheel::BOTH.into_iter().zip(&topics.ticks) {
+        let mut sub = nh.subscribe::<WheelEncoderStamped>(topic, 1000).await?;
+        let tx = tx.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Some(m) = sub.next().await {
+                let Ok(m) = m else { continue };
+                let input = Input::Tick {
+                    wheel,
+                    t: stamp(&m.header.stamp),
+                    data: i64::from(m.data),
+                };
+                forward(&tx, input);
+            }
+        }));
+    }
+    if let Some(topic) = &topics.imu {
+        let mut sub = nh.subscribe::<sensor_msgs::Imu>(topic, 1000).await?;
+        let tx = tx.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Some(m) = sub.next().await {
+                let Ok(m) = m else { continue };
+                let a = &m.linear_acceleration;
+                let input = Input::Imu {
+                    t: stamp(&m.header.stamp),
+                    gyro_z: m.angular_velocity.z,
+                    accel: [a.x, a.y, a.z],
+                };
+                forward(&tx, input);
+            }
+        }));
+    }
+    let _abort: Vec<_> = tasks.iter().map(|t| t.abort_handle()).collect();
+    struct AbortAll(Vec<tokio::task::AbortHandle>);
+    impl Drop for AbortAll {
+        fn drop(&mut self) {
+            self.0.iter().for_each(tokio::task::AbortHandle::abort);
+        }
+    }
+    let _guard = AbortAll(_abort);
+    let mut check = tokio::time::interval(Duration::from_secs(1));
+    check.tick().await;
+    let mut stopping = *stop.borrow();
+    if stopping {
+        let _ = tx.try_send(Msg::Shutdown);
+    }
+    loop {
+        tokio::select! {
+            p = out_rx.recv() => {
+                let Some(p) = p else { return Ok(End::Stopped) };
+                let msg = publisher.odometry(&p, topics);
+                if let Err(e) = odom.publish(&msg).await {
+                    log::warn!("publishing odometry: {e}");
+                }
+                if !p.heartbeat && !p.flushed {
+                    stats.latency.add(p.arrival.elapsed());
+                    stats.age.add(p.own_arrival.elapsed());
+                }
+                if let Some(t) = publisher.transform(&p, &msg, topics)
+                    && let Err(e) = tf.publish(&t).await
+                {
+                    log::warn!("publishing /tf: {e}");
+                }
+            }
+            _ = check.tick(), if !stopping => {
+                if registered(http, master, &names.node, &uri).await == Some(false) {
+                    return Ok(End::MasterRestarted);
+                }
+            }
+            _ = stop.changed(), if !stopping => {
+                // Flush: the estimator ends its run, its last estimates
+                // come out, then the channel closes.
+                stopping = true;
+                let _ = tx.send(Msg::Shutdown);
+            }
+        }
+    }
+}
+
+/// Hands a message to the estimator; a full queue drops it (and says so).
+fn forward(tx: &SyncSender<Msg>, input: Input) {
+    static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    if let Err(TrySendError::Full(_)) = tx.try_send(Msg::Input(input, Instant::now())) {
+        let n = DROPPED.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if n.is_power_of_two() {
+            eprintln!("duckiebot-node: warning: the estimator is behind: {n} messages dropped");
+        }
+    }
+}
+
+/// The estimator's report: estimates to the publisher, warnings to
+/// standard error (each kind the first three times, then at powers of ten).
+struct ToNode {
+    out: mpsc::UnboundedSender<Published>,
+    warned: HashMap<&'static str, u64>,
+}
+
+impl Report for ToNode {
+    fn estimate(&mut self, p: Published) {
+        let _ = self.out.send(p);
+    }
+    fn warn(&mut self, kind: &'static str, text: String) {
+        let n = self.warned.entry(kind).or_default();
+        *n += 1;
+        let n = *n;
+        if n <= 3 || [10, 100, 1000, 10_000, 100_000, 1_000_000].contains(&n) {
+            eprintln!(
+                "duckiebot-node: warning: {text}{}",
+                if n > 3 {
+                    format!(" ({n} such)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+}
+
+/// Latencies of the published estimates (heartbeats and the estimates a
+/// silence released aside).
+#[derive(Default)]
+struct Stats {
+    latency: Latency,
+    age: Latency,
+}
+
+/// Times from an arrival to a publication: a histogram in 1 µs bins to
+/// 100 ms.
+#[derive(Default)]
+struct Latency {
+    bins: Vec<u32>,
+    over: u64,
+    n: u64,
+    max: Duration,
+}
+
+impl Latency {
+    const BINS: usize = 100_000;
+    fn add(&mut self, d: Duration) {
+        if self.bins.is_empty() {
+            self.bins = vec![0; Self::BINS];
+        }
+        self.n += 1;
+        self.max = self.max.max(d);
+        match self.bins.get_mut(d.as_micros() as usize) {
+            Some(b) => *b += 1,
+            None => self.over += 1,
+        }
+    }
+    fn quantile(&self, q: f64) -> String {
+        let want = (q * self.n as f64).ceil().max(1.0) as u64;
+        let mut seen = 0u64;
+        for (us, &c) in self.bins.iter().enumerate() {
+            seen += u64::from(c);
+            if seen >= want {
+                return format!("{us} µs");
+            }
+        }
+        "> 100 ms".into()
+    }
+    fn summary(&self) -> String {
+        format!(
+            "median {}, 95th percentile {}, 99th {}, max {} µs",
+            self.quantile(0.5),
+            self.quantile(0.95),
+            self.quantile(0.99),
+            self.max.as_micros()
+        )
+    }
+}
+
+/// roslibrust's own warnings to standard error.
+struct Logger;
+static LOGGER: Logger = Logger;
+impl log::Log for Logger {
+    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
+        m.level() <= log::Level::Warn
+    }
+    fn log(&self, r: &log::Record<'_>) {
+        if self.enabled(r.metadata()) {
+            eprintln!(
+                "duckiebot-node: {}: {}",
+                r.level().as_str().to_lowercase(),
+                r.args()
+            );
+        }
+    }
+    fn flush(&self) {}
+}

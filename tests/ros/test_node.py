@@ -1,0 +1,720 @@
+"""duckiebot-node on a real ROS 1 graph (harness: conftest.py).
+
+    python=$(scripts/rosenv.sh)
+    DUCKIEBOT=$PWD/target/release/duckiebot \\
+    DUCKIEBOT_NODE=$PWD/target/release/duckiebot-node \\
+        "$python" -m pytest -q tests/ros
+
+The node's poses must be the offline command's (`duckiebot odometry`), float
+for float, whatever the playback rate and the bag's compression; the live
+streams check what a robot's network does to it (gaps, a silent wheel,
+counter resets and wraps, duplicates, late messages), its shutdown, a master
+restart, its latency and its CPU use.
+"""
+import hashlib
+import io
+import math
+import os
+import signal
+import statistics
+import struct
+import subprocess
+import threading
+import time
+
+import pytest
+
+from conftest import (
+    CHILD_FRAME,
+    FIXTURES,
+    IMU,
+    LEFT,
+    METRICS,
+    ODOM,
+    ODOM_FRAME,
+    PUBSUB_SCRIPT,
+    RIGHT,
+    TF,
+    TICK,
+    Master,
+    Node,
+    Recorder,
+    angle_diff,
+    assert_finite,
+    assert_healthy,
+    compare_exact,
+    encoder_msg,
+    encoder_stamps,
+    imu_msg,
+    int32,
+    kill_group,
+    odom_record,
+    offline,
+    read_bag,
+    rosbag_play,
+    stamp_ns,
+    wait_until,
+    write_encoder_bag,
+    yaw,
+)
+
+S = 1_000_000_000  # ns per s
+PERIOD = S // 30  # 30 Hz (33.333333 ms)
+OFFSET = 3_000_000  # the right wheel's message 3 ms after the left's
+
+
+# ---------------------------------------------------------------------------
+# The message class (no node needed)
+
+
+def test_encoder_message_class(Encoder, client):
+    """The genpy class of WheelEncoderStamped: the md5 of the definition
+    with its constants (computed here by ROS's rule), the wire format, and a
+    round trip through a rospy subscriber."""
+    import rosbag
+    import rospy
+
+    header_md5 = "2176decaecbce78abc3b96ef049fabed"  # std_msgs/Header
+    text = (
+        "uint8 ENCODER_TYPE_ABSOLUTE=0\nuint8 ENCODER_TYPE_INCREMENTAL=1\n"
+        f"{header_md5} header\nint32 data\nuint16 resolution\nuint8 type"
+    )
+    assert Encoder._md5sum == hashlib.md5(text.encode()).hexdigest() == "141b74ec2cc3bde8c38b5e3bdb694d12"
+    assert Encoder._type == "duckietown_msgs/WheelEncoderStamped"
+    assert Encoder._has_header
+    assert Encoder._full_text.startswith("Header header\nuint8 ENCODER_TYPE_ABSOLUTE=0\n")
+    assert "MSG: std_msgs/Header" in Encoder._full_text
+    assert (Encoder.ENCODER_TYPE_ABSOLUTE, Encoder.ENCODER_TYPE_INCREMENTAL) == (0, 1)
+
+    m = encoder_msg(Encoder, 1_700_000_000 * S + 33_333_333, -2**31, seq=7, frame="duckie/left_wheel")
+    buf = io.BytesIO()
+    m.serialize(buf)
+    frame = b"duckie/left_wheel"
+    expected = struct.pack("<III", 7, 1_700_000_000, 33_333_333) + struct.pack("<I", len(frame)) + frame
+    expected += struct.pack("<iHB", -2**31, 135, 1)
+    assert buf.getvalue() == expected
+
+    # The fixture bags' messages (written with the definition without the
+    # constants: another md5, the same bytes) read with the class.
+    with rosbag.Bag(str(FIXTURES / "duckie.bag")) as bag:
+        for _topic, raw, _t in bag.read_messages(topics=[LEFT], raw=True):
+            decoded = Encoder().deserialize(raw[1])
+            assert decoded.resolution == 135 and decoded.type == 1
+            break
+
+    # Live: a rospy subscriber sees the type, md5 and bytes.
+    got = []
+    sub = rospy.Subscriber(LEFT, rospy.AnyMsg, got.append)
+    try:
+        wait_until(lambda: client.pubs[LEFT].get_num_connections() >= 1, 10, what="the AnyMsg subscriber")
+        time.sleep(0.2)
+        client.publish(LEFT, m)
+        wait_until(lambda: got, 5, what="the encoder message")
+    finally:
+        sub.unregister()
+    header = got[0]._connection_header
+    assert header["type"] == Encoder._type and header["md5sum"] == Encoder._md5sum
+    assert header["message_definition"] == Encoder._full_text
+    # (rospy numbers header.seq itself.)
+    assert got[0]._buff[4:] == expected[4:]
+
+
+# ---------------------------------------------------------------------------
+# Bags through the node against the offline command
+
+
+@pytest.fixture(scope="session")
+def short_bag(workdir):
+    """The first 4 s of fixtures/duckie.bag (for the slow playback)."""
+    import rosbag
+
+    out = workdir / "duckie-4s.bag"
+    with rosbag.Bag(str(FIXTURES / "duckie.bag")) as src, rosbag.Bag(str(out), "w") as dst:
+        end = src.get_start_time() + 4.0
+        for topic, raw, t in src.read_messages(raw=True):
+            if t.to_sec() < end:
+                dst.write(topic, raw, t, raw=True)
+    return out
+
+
+@pytest.fixture(scope="session")
+def references(workdir, cli_exe, short_bag):
+    """Offline odometry of the fixture (and its first 4 s), without and with
+    the gyro: {(bag name, gyro): (odom, tf)}."""
+    refs = {}
+    for bag in (FIXTURES / "duckie.bag", short_bag):
+        for gyro in (False, True):
+            out = workdir / f"ref-{bag.stem}-{'gyro' if gyro else 'wheels'}.bag"
+            refs[(bag.name, gyro)] = offline(cli_exe, bag, out, gyro=gyro)
+    return refs
+
+
+def stamps_bag(bag):
+    """The bag to read bag's encoder stamps from: Debian's Python roslz4
+    cannot read duckie-lz4.bag's LZ4 frames (content size set; rosbag play,
+    in C++, can), and the compressed fixtures hold duckie.bag's messages."""
+    return FIXTURES / "duckie.bag" if bag.name in ("duckie-bz2.bag", "duckie-lz4.bag", "duckie-roslz4.bag") else bag
+
+
+def play_through(master, client, bag, rate, out):
+    """Plays bag through the running node, recording its odometry and tf
+    with rosbag record; returns (odom, tf) read back from the recording."""
+    expected = set(encoder_stamps(stamps_bag(bag)))
+    rec = Recorder(master, out, [ODOM, TF]).start(publishers_of=[ODOM, TF])
+    client.clear()
+    rosbag_play(master, bag, rate)
+    # The last messages come out after the node's timeout (0.5 s).
+    client.wait_quiet(expected, quiet=2.0, timeout=30)
+    time.sleep(0.3)
+    return read_bag(rec.stop(), ODOM)
+
+
+def check_against_offline(odom, tf, ref, bag, label):
+    ref_odom, ref_tf = ref
+    stamps = encoder_stamps(stamps_bag(bag))
+    last = max(stamps)
+    regular = [o for o in odom if o["stamp"] <= last]
+    # After the log: the node's heartbeats (zero twist), not compared.
+    after = [o for o in odom if o["stamp"] > last]
+    assert_finite(odom, label)
+    assert all(o["vx"] == 0 and o["wz"] == 0 for o in after), f"{label}: heartbeats with a non-zero twist"
+    assert len(regular) == len(stamps) == len(ref_odom), (
+        f"{label}: {len(regular)} odometry messages for {len(stamps)} encoder messages "
+        f"(offline: {len(ref_odom)}; and {len(after)} after the log)"
+    )
+    frames = {(o["frame"], o["child"]) for o in regular}
+    assert frames == {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: frames {frames}"
+    compare_exact(regular, ref_odom, label)
+    # tf: one transform per output, the same pose.
+    tf_regular = [t for t in tf if t["stamp"] <= last]
+    frames = {(t["frame"], t["child"]) for t in tf_regular}
+    assert frames == {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: tf frames {frames}"
+    assert len(tf_regular) == len(ref_tf), f"{label}: {len(tf_regular)} transforms on /tf, offline {len(ref_tf)}"
+    poses = {(o["stamp"], o["x"], o["y"], o["qz"], o["qw"]) for o in ref_odom}
+    off = [t for t in tf_regular if (t["stamp"], t["x"], t["y"], t["qz"], t["qw"]) not in poses]
+    assert not off, f"{label}: {len(off)} transforms that are no offline pose, e.g. {off[:2]}"
+
+
+LZ4_FIXTURE = pytest.param(
+    "duckie-lz4.bag",
+    1,
+    marks=pytest.mark.xfail(
+        strict=True,
+        reason="fixtures/duckie-lz4.bag's LZ4 frames (content-size flag set, by the rosbags writer) are "
+        "unreadable by ROS's own roslz4: rosbag play logs 'ROSLZ4_DATA_ERROR: malformed data to decompress' "
+        "and publishes nothing; duckie-roslz4.bag (duckie.bag LZ4-compressed by rosbag) stands in",
+    ),
+    id="duckie-lz4.bag-r1",
+)
+PLAYS = [
+    ("duckie.bag", 1),
+    ("duckie-bz2.bag", 1),
+    LZ4_FIXTURE,
+    ("duckie-roslz4.bag", 1),
+    ("duckie.bag", 10),
+    ("duckie-4s.bag", 0.5),
+]
+
+
+@pytest.fixture(scope="session")
+def roslz4_bag(workdir):
+    """fixtures/duckie.bag LZ4-compressed by ROS's own rosbag (Python API)."""
+    import rosbag
+
+    out = workdir / "duckie-roslz4.bag"
+    with rosbag.Bag(str(FIXTURES / "duckie.bag")) as src, rosbag.Bag(str(out), "w", compression="lz4") as dst:
+        for topic, raw, t in src.read_messages(raw=True):
+            dst.write(topic, raw, t, raw=True)
+    return out
+
+
+@pytest.mark.parametrize("name,rate", [pytest.param(*p, id=f"{p[0]}-r{p[1]}") if type(p) is tuple else p for p in PLAYS])
+def test_bag_matches_offline(name, rate, start_node, master, client, references, short_bag, roslz4_bag, tmp_path):
+    bag = {"duckie-4s.bag": short_bag, "duckie-roslz4.bag": roslz4_bag}.get(name, FIXTURES / name)
+    node = start_node(use_imu=False)
+    pubs, subs = master.state()
+    assert node.full_name not in subs.get(IMU, ()), "with _use_imu:=false the node subscribes the IMU"
+    odom, tf = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    ref = references[("duckie-4s.bag" if bag == short_bag else "duckie.bag", False)]
+    check_against_offline(odom, tf, ref, bag, f"{name} at -r {rate}")
+    assert_healthy(node)
+
+
+GYRO_PLAYS = [("duckie.bag", 1), ("duckie.bag", 10), ("duckie-4s.bag", 0.5)]
+
+
+@pytest.mark.parametrize("name,rate", GYRO_PLAYS, ids=[f"{n}-r{r}" for n, r in GYRO_PLAYS])
+def test_bag_with_gyro_matches_offline(name, rate, start_node, master, client, references, short_bag, tmp_path):
+    bag = short_bag if name == "duckie-4s.bag" else FIXTURES / name
+    node = start_node(use_imu=True)
+    odom, tf = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    check_against_offline(odom, tf, references[(bag.name, True)], bag, f"{name} at -r {rate} with the gyro")
+    assert_healthy(node)
+
+
+@pytest.fixture(scope="session")
+def long_bag(workdir, cli_exe, Encoder):
+    """A 10-minute drive of the simulator (`duckiebot simulate` on a commands
+    file: it writes CSV or MCAP, not a ROS 1 bag), its encoders.csv made into
+    a bag (header stamps = t), and the offline odometry of that bag."""
+    d = workdir / "long"
+    d.mkdir()
+    start = 1_700_000_000
+    with open(d / "commands.csv", "w") as f:
+        f.write("t,v,omega\n")
+        for i in range(301):  # a new twist every 2 s, a reversal now and then
+            v = -0.15 if i % 17 == 0 else 0.25 + 0.15 * math.sin(0.7 * i)
+            f.write(f"{start + 2 * i},{v:.4f},{2.5 * math.sin(1.3 * i):.4f}\n")
+    r = subprocess.run(
+        [cli_exe, "simulate", "--commands", str(d / "commands.csv"), "--input", "twist", "--out", str(d / "sim")],
+        capture_output=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr.decode(errors="replace")
+    events = []
+    with open(d / "sim" / "encoders.csv") as f:
+        assert f.readline().strip() == "t,wheel,ticks"
+        for line in f:
+            t, wheel, ticks = line.strip().split(",")
+            secs, _, frac = t.partition(".")
+            events.append((int(secs) * S + int((frac + "000000000")[:9]), wheel, int(ticks)))
+    assert events[-1][0] - events[0][0] > 599 * S and len(events) > 35_000
+    bag = write_encoder_bag(d / "long.bag", Encoder, events)
+    return bag, offline(cli_exe, bag, d / "ref.bag")
+
+
+def test_long_simulated_bag_at_20x(start_node, master, client, long_bag, tmp_path):
+    bag, ref = long_bag
+    node = start_node(use_imu=False)
+    odom, tf = play_through(master, client, bag, 20, tmp_path / "out.bag")
+    check_against_offline(odom, tf, ref, bag, "10-minute simulated bag at -r 20")
+    assert_healthy(node)
+
+
+# ---------------------------------------------------------------------------
+# Live streams from this process
+
+
+def now_base():
+    """A stamp origin on the wall clock, whole seconds."""
+    return (time.time_ns() // S) * S
+
+
+def publish_events(client, Encoder, events, realtime, spacing=0.001):
+    """events: [(t_ns, topic, data)] in publishing order. realtime: each at
+    the wall time of its stamp (relative to the first); else spacing s
+    apart. Returns the perf_counter() time of each publish."""
+    seq = {LEFT: 0, RIGHT: 0}
+    times = []
+    t0_stamp, t0_wall = events[0][0], time.perf_counter()
+    for t, topic, data in events:
+        if realtime:
+            delay = t0_wall + (t - t0_stamp) / S - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        msg = encoder_msg(Encoder, t, data, seq[topic])
+        seq[topic] += 1
+        times.append(time.perf_counter())
+        client.publish(topic, msg)
+        if not realtime and spacing:
+            time.sleep(spacing)
+    return times
+
+
+def pairs(base, ks, left, right):
+    """Events of both wheels at steps ks: counts left(k), right(k)."""
+    out = []
+    for k in ks:
+        out.append((base + k * PERIOD, LEFT, left(k)))
+        out.append((base + k * PERIOD + OFFSET, RIGHT, right(k)))
+    return out
+
+
+def records(outs):
+    return [(t, odom_record(m)) for t, m in outs]
+
+
+def by_stamp(recs):
+    return sorted((r for _, r in recs), key=lambda r: r["stamp"])
+
+
+def dist(a, b):
+    return math.hypot(a["x"] - b["x"], a["y"] - b["y"])
+
+
+def check_one_per_message(regular, events, label):
+    published = sorted({t for t, _, _ in events})
+    got = sorted(r["stamp"] for r in regular)
+    assert got == published, (
+        f"{label}: {len(got)} outputs for {len(published)} encoder messages; "
+        f"missing {sorted(set(published) - set(got))[:5]}, "
+        f"extra or repeated {[s for s in got if got.count(s) > 1 or s not in published][:5]}"
+    )
+
+
+def test_gap_heartbeat_and_resume(start_node, client, Encoder):
+    """2 s without either wheel: the node heart-beats (zero twist, held pose,
+    growing covariance) and resumes where it was."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    # Driving (4 and 5 ticks a message) for 2 s, nothing for 2 s, then the
+    # counts go on from where they were (the robot stood during the gap).
+    before = pairs(base, range(0, 60), lambda k: 1000 + 4 * k, lambda k: 1000 + 5 * k)
+    after = pairs(base, range(120, 180), lambda k: 1000 + 4 * (k - 61), lambda k: 1000 + 5 * (k - 61))
+    events = before + after
+    times = publish_events(client, Encoder, events, realtime=True)
+    gap_start, gap_end, end = times[len(before) - 1], times[len(before)], times[-1]
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    beats = [(t, r) for t, r in outs if r["stamp"] not in published]
+    assert_finite([r for _, r in outs], "gap")
+    check_one_per_message(regular, events, "gap")
+
+    in_gap = [(t, r) for t, r in beats if gap_start < t < gap_end]
+    while_driving = [(t, r) for t, r in beats if gap_end + 0.1 < t < end]
+    assert len(in_gap) >= 2, f"{len(in_gap)} odometry messages during the 2 s gap (heartbeats expected after 0.5 s)"
+    assert in_gap[-1][0] > gap_end - 1.0, (
+        f"the heartbeats stop {gap_end - in_gap[-1][0]:.2f} s before the stream resumes"
+    )
+    assert not while_driving, f"{len(while_driving)} heartbeats while the stream runs, e.g. {while_driving[0][1]}"
+    last = max((r for r in regular if r["stamp"] < base + 60 * PERIOD), key=lambda r: r["stamp"])
+    trace = lambda r: r["cov"][0] + r["cov"][7] + r["cov"][35]  # noqa: E731
+    previous = trace(last)
+    for t, r in in_gap:
+        assert (r["vx"], r["vy"], r["wz"]) == (0, 0, 0), f"a heartbeat with a twist: {r}"
+        assert (r["frame"], r["child"]) == (ODOM_FRAME, CHILD_FRAME)
+        assert abs(r["x"] - last["x"]) < 1e-12 and abs(r["y"] - last["y"]) < 1e-12, (
+            f"heartbeat at ({r['x']}, {r['y']}), the last pose ({last['x']}, {last['y']})"
+        )
+        assert abs(angle_diff(yaw(r), yaw(last))) < 1e-12
+        assert trace(r) >= previous, f"the covariance shrinks in the gap: {trace(r)} after {previous}"
+        previous = trace(r)
+    assert trace(in_gap[-1][1]) > trace(in_gap[0][1]) or len(in_gap) == 1, "the covariance does not grow in the gap"
+    stamps = [r["stamp"] for _, r in in_gap]
+    assert stamps == sorted(stamps) and stamps[0] > last["stamp"], f"heartbeat stamps {stamps}"
+    METRICS["heartbeats in the 2 s gap"] = (
+        f"{len(in_gap)}, the first {(in_gap[0][0] - gap_start) * 1000:.0f} ms after the last message, "
+        f"stamps {(stamps[0] - last['stamp']) / 1e6:.0f} to {(stamps[-1] - last['stamp']) / 1e6:.0f} ms after its stamp; "
+        f"position sd {math.sqrt(last['cov'][0]) * 1000:.2f} -> {math.sqrt(in_gap[-1][1]['cov'][0]) * 1000:.2f} mm"
+    )
+
+    # Continuity: no step bigger than a message's ticks, across the gap too.
+    steps = [(dist(a, b), b["stamp"]) for a, b in zip(regular, regular[1:])]
+    worst = max(steps)
+    assert worst[0] <= 5 * TICK, f"a pose jump of {worst[0] * 1000:.2f} mm at stamp {worst[1]}"
+    first_after = min((r for r in regular if r["stamp"] >= base + 120 * PERIOD), key=lambda r: r["stamp"])
+    assert dist(first_after, last) <= 5 * TICK
+    assert abs(angle_diff(yaw(first_after), yaw(last))) <= 5 * TICK / 0.1
+    assert_healthy(node)
+
+
+def test_one_wheel_silent(start_node, client, Encoder):
+    """The right wheel silent for 1 s: the left wheel's messages still give
+    outputs as they come, with a moving pose."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    events = []
+    for k in range(120):
+        events.append((base + k * PERIOD, LEFT, 4 * k))
+        if not 45 <= k < 75:
+            events.append((base + k * PERIOD + OFFSET, RIGHT, 5 * k))
+    times = publish_events(client, Encoder, events, realtime=True)
+    resume = times[[i for i, (t, topic, _) in enumerate(events) if topic == RIGHT and t > base + 75 * PERIOD - S // 100][0]]
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    assert_finite([r for _, r in outs], "silent wheel")
+    check_one_per_message(regular, events, "silent wheel")
+    window = {base + k * PERIOD for k in range(45, 75)}
+    timely = [(t, r) for t, r in outs if r["stamp"] in window and t < resume]
+    sent = {t: w for (t, topic, _), w in zip(events, times) if topic == LEFT}
+    delays = sorted(((r["stamp"] - base) // PERIOD, round((t - sent[r["stamp"]]) * 1000)) for t, r in outs if r["stamp"] in window)
+    assert len(timely) >= 20, (
+        f"only {len(timely)} of the 30 left-wheel messages of the right wheel's silence (k = 45..74) had an "
+        f"output before the right wheel came back; (k, ms from publishing to output): {delays}"
+    )
+    seen = by_stamp(timely)
+    frozen = [b["stamp"] for a, b in zip(seen, seen[1:]) if dist(a, b) == 0 and yaw(a) == yaw(b)]
+    assert not frozen, f"the pose stands still while the left wheel turns, at stamps {frozen[:5]}"
+    assert_healthy(node)
+
+
+def test_counter_reset(start_node, client, Encoder):
+    """Both counters jump from ~5000 back to 0 (an encoder node restart),
+    published fast: no pose jump beyond a tick's travel."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    count = lambda k: 4950 + k if k < 60 else k - 60  # noqa: E731
+    events = pairs(base, range(120), count, count)
+    publish_events(client, Encoder, events, realtime=False)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    assert_finite([r for _, r in outs], "counter reset")
+    check_one_per_message(regular, events, "counter reset")
+    steps = [(dist(a, b), b["stamp"]) for a, b in zip(regular, regular[1:])]
+    worst = max(steps)
+    assert worst[0] <= 1.5e-3, (
+        f"a pose jump of {worst[0] * 1000:.3f} mm at stamp {worst[1]} (the reset is at {base + 60 * PERIOD})"
+    )
+    # Straight ahead throughout: 119 ticks, less at most the one of the reset.
+    end = regular[-1]
+    assert 117 * TICK <= end["x"] <= 119 * TICK + 1e-9, f"final x {end['x']}, expected ~{118 * TICK}"
+    # The reset's interval is lost on each wheel, at their own stamps: the
+    # heading may be off by up to a tick of one wheel over the baseline.
+    turn = TICK / 0.1
+    assert abs(yaw(end)) <= turn and abs(end["y"]) <= end["x"] * math.sin(turn), (
+        f"final pose ({end['x']}, {end['y']}, {yaw(end)}): off the straight line by more than a tick"
+    )
+    assert_healthy(node)
+
+
+def test_int32_wrap(start_node, client, Encoder, cli_exe, tmp_path):
+    """Counts crossing 2^31-1 -> -2^31 driving forward, published fast: the
+    poses go on smoothly, and are the offline command's."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    events = pairs(base, range(60), lambda k: int32(2**31 - 61 + 3 * k), lambda k: int32(2**31 - 41 + 3 * k))
+    assert any(d < 0 for _, _, d in events) and any(d > 0 for _, _, d in events)
+    publish_events(client, Encoder, events, realtime=False)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    assert_finite([r for _, r in outs], "int32 wrap")
+    check_one_per_message(regular, events, "int32 wrap")
+    xs = [r["x"] for r in regular]
+    back = [(b["stamp"], a["x"], b["x"]) for a, b in zip(regular, regular[1:]) if b["x"] < a["x"]]
+    assert not back, f"x goes back at {back[:3]}"
+    steps = [dist(a, b) for a, b in zip(regular, regular[1:])]
+    assert max(steps) <= 3 * TICK, f"a step of {max(steps) * 1000:.3f} mm"
+    assert xs[-1] >= 170 * TICK, f"final x {xs[-1]}, expected ~{177 * TICK}"
+    bag = write_encoder_bag(tmp_path / "wrap.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
+    ref, _ = offline(cli_exe, bag, tmp_path / "wrap-ref.bag")
+    compare_exact(regular, ref, "int32 wrap")
+    assert_healthy(node)
+
+
+def test_duplicates_and_late_messages(start_node, client, Encoder, cli_exe, tmp_path):
+    """Duplicated messages and messages older than the previous one on their
+    topic, published fast: dropped (no output, no effect: the poses are the
+    offline command's on the clean stream); the node goes on."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    clean = pairs(base, range(90), lambda k: 3 * k, lambda k: 4 * k)
+    late = []
+    events = []
+    for e in clean:
+        t, topic, data = e
+        events.append(e)
+        k = (t - base) // PERIOD
+        if (k == 20 and topic == LEFT) or k == 40:
+            events.append(e)  # the same message again
+        if k == 60 and topic == RIGHT:
+            late.append((base + 55 * PERIOD + OFFSET + 1_000_000, RIGHT, 4 * 30))
+            events.append(late[-1])
+        if k == 70 and topic == LEFT:
+            late.append((base + 69 * PERIOD + 1_000_000, LEFT, 0))
+            events.append(late[-1])
+    publish_events(client, Encoder, events, realtime=False)
+    outs = records(client.wait_quiet({t for t, _, _ in clean}, quiet=2.0, timeout=10))
+    assert_finite([r for _, r in outs], "duplicates")
+    late_out = [r for _, r in outs if r["stamp"] in {t for t, _, _ in late}]
+    assert not late_out, f"outputs for the late messages: {late_out}"
+    published = {t for t, _, _ in clean}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    bag = write_encoder_bag(tmp_path / "clean.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in clean])
+    ref, _ = offline(cli_exe, bag, tmp_path / "clean-ref.bag")
+    compare_exact(regular, ref, "duplicates and late messages (against the stream without them)")
+    check_one_per_message(regular, clean, "duplicates")
+    # Still working.
+    client.clear()
+    more = pairs(base, range(100, 110), lambda k: 3 * k, lambda k: 4 * k)
+    publish_events(client, Encoder, more, realtime=False)
+    outs = client.wait_quiet({t for t, _, _ in more}, quiet=2.0, timeout=10)
+    assert {stamp_ns(m.header.stamp) for _, m in outs} >= {t for t, _, _ in more}
+    assert_healthy(node)
+
+
+def test_burst(start_node, client, Encoder, cli_exe, tmp_path):
+    """150 pairs published back to back (what a stalled link delivers at
+    once): every message has its output, the offline command's."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    events = pairs(base, range(150), lambda k: 4 * k, lambda k: 5 * k)
+    publish_events(client, Encoder, events, realtime=False, spacing=0)
+    outs = client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10)
+    published = {t for t, _, _ in events}
+    regular = [odom_record(m) for _, m in outs if stamp_ns(m.header.stamp) in published]
+    bag = write_encoder_bag(tmp_path / "burst.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
+    ref, _ = offline(cli_exe, bag, tmp_path / "burst-ref.bag")
+    compare_exact(regular, ref, "a burst of 300 messages")
+    assert_healthy(node)
+
+
+# ---------------------------------------------------------------------------
+# Shutdown and master restart
+
+
+def test_sigint_exits_and_unregisters(start_node, master, client, Encoder):
+    node = start_node(use_imu=True)
+    base = now_base()
+    events = pairs(base, range(30), lambda k: 3 * k, lambda k: 3 * k)
+    publish_events(client, Encoder, events, realtime=False)
+    client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=5)
+    t0 = time.monotonic()
+    os.kill(node.pid, signal.SIGINT)
+    try:
+        rc = node.proc.wait(2.0)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the node still runs 2 s after SIGINT: {node.describe()}")
+    took = time.monotonic() - t0
+    METRICS["SIGINT to exit"] = f"{took * 1000:.0f} ms"
+    assert rc == 0, f"exit code {rc} after SIGINT: {node.describe()}"
+    assert node.full_name not in master.nodes(), f"{node.full_name} still registered: {master.state()}"
+    assert master.lookup(node.full_name) is None
+    assert "panicked" not in node.stderr()
+
+
+def test_master_restart(node_exe, tmp_path, msg_path, Encoder):
+    """roscore killed and started again on the same port, with a new
+    publisher: the node subscribes and advertises again and publishes within
+    ~5 s."""
+    m = Master(tmp_path / "master").start()
+    script = tmp_path / "pubsub.py"
+    script.write_text(PUBSUB_SCRIPT)
+    env = dict(m.env, PYTHONPATH=f"{msg_path}:{os.environ.get('PYTHONPATH', '')}")
+    procs = []
+
+    def pubsub(t0):
+        p = subprocess.Popen(
+            ["/usr/bin/python3", str(script), repr(t0)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=open(tmp_path / f"pubsub-{len(procs)}.log", "wb"),
+            start_new_session=True,
+            text=True,
+        )
+        procs.append(p)
+        lines = []
+
+        def read():
+            for line in p.stdout:
+                lines.append((time.time(), line.split()))
+
+        threading.Thread(target=read, daemon=True).start()
+        return lines
+
+    node = Node(node_exe, m, tmp_path, {"use_imu": "false"})
+    try:
+        node.wait_ready([LEFT, RIGHT])
+        t0 = time.time()
+        first = pubsub(t0)
+        wait_until(lambda: any(w[0] == "ODOM" for _, w in first), 15, what="odometry before the restart")
+        kill_group(procs[0], signal.SIGTERM)
+        m.stop(signal.SIGKILL)
+        time.sleep(0.5)
+        m.start()
+        up = time.time()
+        second = pubsub(t0)
+        try:
+            got = wait_until(lambda: [t for t, w in second if w[0] == "ODOM"], 10, what="odometry after the restart")
+        except TimeoutError:
+            pubs, subs = m.state()
+            pytest.fail(
+                f"no odometry within 10 s of the new master; it has publishers {pubs}, subscribers {subs}; "
+                f"node: {node.describe()}"
+            )
+        delay = got[0] - up
+        METRICS["master restart to odometry"] = f"{delay:.2f} s"
+        assert delay <= 5.5, f"odometry again {delay:.2f} s after the new master came up"
+        pubs, subs = m.state()
+        assert node.full_name in subs.get(LEFT, ()) and node.full_name in subs.get(RIGHT, ())
+        assert node.full_name in pubs.get(ODOM, ()) and node.full_name in pubs.get(TF, ())
+        assert_healthy(node)
+    finally:
+        for p in procs:
+            kill_group(p, signal.SIGTERM)
+        node.stop()
+        m.stop()
+
+
+# ---------------------------------------------------------------------------
+# Latency and CPU
+
+
+def percentile(values, p):
+    values = sorted(values)
+    return values[min(len(values) - 1, int(math.ceil(p / 100 * len(values))) - 1)]
+
+
+def test_latency(start_node, client, Encoder, cli_exe, tmp_path):
+    """300 pairs (left and right with the same stamp) at 30 Hz: wall time
+    from publishing the second message of a pair to receiving the
+    odometry for that stamp (both outputs), in this process."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    sent = {}
+    wall0 = time.perf_counter()
+    events = []
+    for k in range(300):
+        t = base + k * PERIOD
+        delay = wall0 + k / 30 - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+        client.publish(LEFT, encoder_msg(Encoder, t, 3 * k, k))
+        sent[t] = time.perf_counter()
+        client.publish(RIGHT, encoder_msg(Encoder, t, 4 * k, k))
+        events += [(t, "left", 3 * k), (t, "right", 4 * k)]
+    # (After the last pair: the node's heartbeats, at other stamps.)
+    outs = [(t, m) for t, m in client.wait_quiet(set(sent), quiet=1.5, timeout=10) if stamp_ns(m.header.stamp) in sent]
+    recv = {}
+    for t, m in outs:
+        recv.setdefault(stamp_ns(m.header.stamp), []).append(t)
+    missing = [s for s in sent if s not in recv]
+    assert not missing, f"{len(missing)} pairs without odometry"
+    # The last pair waits for the node's timeout (nothing comes after it).
+    lat_last = [(max(recv[s]) - sent[s]) * 1000 for s in sorted(sent)[:-1]]
+    lat_first = [(min(recv[s]) - sent[s]) * 1000 for s in sorted(sent)[:-1]]
+    p50, p95, worst = percentile(lat_last, 50), percentile(lat_last, 95), max(lat_last)
+    METRICS["latency, pair published -> its odometry received (ms)"] = (
+        f"p50 {p50:.2f}, p95 {p95:.2f}, max {worst:.2f} (first output of the pair: "
+        f"p50 {percentile(lat_first, 50):.2f}, p95 {percentile(lat_first, 95):.2f})"
+    )
+    print(METRICS["latency, pair published -> its odometry received (ms)"])
+    # The poses are the offline command's on the same stream (two outputs
+    # per stamp, one per message).
+    bag = write_encoder_bag(tmp_path / "pairs.bag", Encoder, events)
+    ref, _ = offline(cli_exe, bag, tmp_path / "pairs-ref.bag")
+    compare_exact([odom_record(m) for _, m in outs], ref, "same-stamp pairs")
+    assert_healthy(node)
+    assert p95 < 20, f"latency p95 {p95:.2f} ms (p50 {p50:.2f}, max {worst:.2f})"
+
+
+def test_cpu(start_node, client, Encoder):
+    """CPU of the node over 30 s of a 30 Hz pair stream and a 100 Hz IMU."""
+    node = start_node(use_imu=True)
+    base = now_base()
+    schedule = [(base + k * PERIOD, "pair", k) for k in range(30 * 31)]
+    schedule += [(base + j * (S // 100), "imu", j) for j in range(100 * 31)]
+    schedule.sort()
+    wall0 = time.perf_counter()
+    cpu0 = wall_cpu0 = None
+    for t, kind, i in schedule:
+        delay = wall0 + (t - base) / S - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+        if cpu0 is None and t - base >= S:  # measure from 1 s in
+            cpu0, wall_cpu0 = node.cpu_seconds(), time.perf_counter()
+        if kind == "pair":
+            client.publish(LEFT, encoder_msg(Encoder, t, 3 * i, i))
+            client.publish(RIGHT, encoder_msg(Encoder, t + OFFSET, 4 * i, i))
+        else:
+            client.publish(IMU, imu_msg(t, 0.45, i))
+    cpu1, wall1 = node.cpu_seconds(), time.perf_counter()
+    percent = 100 * (cpu1 - cpu0) / (wall1 - wall_cpu0)
+    n = len(client.outputs())
+    METRICS["CPU, 30 Hz pairs + 100 Hz IMU"] = f"{percent:.2f} % of one core over {wall1 - wall_cpu0:.1f} s ({n} outputs)"
+    print(METRICS["CPU, 30 Hz pairs + 100 Hz IMU"])
+    assert n >= 2 * 30 * 30, f"only {n} odometry messages for {2 * 30 * 31} encoder messages"
+    assert_healthy(node)
