@@ -16,7 +16,6 @@ import io
 import math
 import os
 import signal
-import statistics
 import struct
 import subprocess
 import threading
@@ -150,9 +149,9 @@ def references(workdir, cli_exe, short_bag):
 
 
 def stamps_bag(bag):
-    """The bag to read bag's encoder stamps from: Debian's Python roslz4
-    cannot read duckie-lz4.bag's LZ4 frames (content size set; rosbag play,
-    in C++, can), and the compressed fixtures hold duckie.bag's messages."""
+    """The bag to read bag's encoder stamps from: the compressed fixtures
+    hold duckie.bag's messages (and ROS's roslz4 cannot read
+    duckie-lz4.bag's LZ4 frames: see LZ4_FIXTURE)."""
     return FIXTURES / "duckie.bag" if bag.name in ("duckie-bz2.bag", "duckie-lz4.bag", "duckie-roslz4.bag") else bag
 
 
@@ -178,13 +177,11 @@ def check_against_offline(odom, tf, ref, bag, label):
     after = [o for o in odom if o["stamp"] > last]
     assert_finite(odom, label)
     assert all(o["vx"] == 0 and o["wz"] == 0 for o in after), f"{label}: heartbeats with a non-zero twist"
-    assert len(regular) == len(stamps) == len(ref_odom), (
-        f"{label}: {len(regular)} odometry messages for {len(stamps)} encoder messages "
-        f"(offline: {len(ref_odom)}; and {len(after)} after the log)"
-    )
+    assert len(stamps) == len(ref_odom), f"{label}: the offline command gave {len(ref_odom)} poses for {len(stamps)} messages"
+    assert regular or not odom, f"{label}: only outputs stamped after the log: {odom[:3]}"
+    compare_exact(regular, ref_odom, label)  # one output per encoder message, the offline numbers
     frames = {(o["frame"], o["child"]) for o in regular}
     assert frames == {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: frames {frames}"
-    compare_exact(regular, ref_odom, label)
     # tf: one transform per output, the same pose.
     tf_regular = [t for t in tf if t["stamp"] <= last]
     frames = {(t["frame"], t["child"]) for t in tf_regular}

@@ -317,14 +317,10 @@ impl Feed {
         self.previous = [None; 2];
         self.unwrap = [CounterUnwrapper::new(self.bits); 2];
         self.arrivals.clear();
-        // IMU samples older than the run's first tick are of no use.
-        let first = self
-            .held
-            .iter()
-            .filter_map(|h| h.front().map(|e| e.0))
-            .min();
-        if let Some(first) = first {
-            self.imu.retain(|(s, _)| s.t >= first);
+        // IMU samples from before the last run's end are of no use (the
+        // pipeline itself skips those before this run's first tick).
+        if let Some(end) = self.released {
+            self.imu.retain(|(s, _)| s.t > end);
         }
     }
 }
@@ -429,11 +425,7 @@ struct NodeSink<'a, R: Report> {
 pub fn compose(start: (Pose2, Covariance3), q: Pose2, q_cov: Covariance3) -> (Pose2, Covariance3) {
     let (s, sc) = start;
     let (sn, cs) = s.theta.sin_cos();
-    let pose = Pose2 {
-        x: s.x + cs * q.x - sn * q.y,
-        y: s.y + sn * q.x + cs * q.y,
-        theta: s.theta + q.theta,
-    };
+    let pose = s.compose(&q);
     let js = Covariance3::new(
         1.0,
         0.0,

@@ -1,0 +1,477 @@
+//! The node's estimator without ROS: live streams against the offline
+//! pipeline on the same messages, and what a live stream brings (issue
+//! 14). The ROS graph itself is tested by `tests/ros` (rospy, rosbag).
+
+use duckiebot::{Covariance3, Pairing, Pose2, PoseStep, RobotParams, Wheel, WheelNoise};
+use duckiebot_io::Stamp;
+use duckiebot_io::log::Tick;
+use duckiebot_io::pipeline::{EventList, OdometryConfig, PoseSink, run_odometry};
+use duckiebot_ros::live::{self, Input, Msg, Published, Report, Settings, compose};
+use duckiebot_ros::names::{Resolver, RosArgs};
+use std::sync::mpsc::{SyncSender, sync_channel};
+use std::time::{Duration, Instant};
+
+fn config() -> OdometryConfig {
+    OdometryConfig {
+        params: RobotParams::db21m(),
+        method: PoseStep::Exact,
+        pairing: Pairing::Interpolate,
+        max_gap: 0.5,
+        noise: Some(WheelNoise {
+            k_right: 1e-5,
+            k_left: 1e-5,
+        }),
+        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
+    }
+}
+
+fn settings() -> Settings {
+    Settings {
+        config: config(),
+        fusion: None,
+        timeout: Duration::from_millis(60),
+        stale_speed: 0.5,
+    }
+}
+
+/// Both wheels at 30 Hz, the right 11 ms after the left, turning at
+/// different speeds (a left curve), from stamp `t0` s, `n` messages each.
+fn drive(t0: f64, n: usize, start: [i64; 2]) -> Vec<Tick> {
+    let mut out = Vec::new();
+    for k in 0..n {
+        for (wheel, lag, speed, s) in [
+            (Wheel::Left, 0.0, 60.0, start[0]),
+            (Wheel::Right, 0.011, 80.0, start[1]),
+        ] {
+            let t = t0 + k as f64 / 30.0 + lag;
+            // Ticks per second, with a wobble so that counts are uneven.
+            let count = s + (speed * (t - t0) + 3.0 * (t * 7.0).sin()).floor() as i64;
+            out.push(Tick {
+                t: Stamp::from_secs_f64(t).unwrap(),
+                wheel,
+                count,
+            });
+        }
+    }
+    out
+}
+
+#[derive(Default)]
+struct Capture(Vec<(Stamp, Pose2, Covariance3)>);
+impl PoseSink for Capture {
+    fn pose(
+        &mut self,
+        t: Stamp,
+        s: &duckiebot::OdometrySample,
+        c: Option<Covariance3>,
+    ) -> std::io::Result<()> {
+        self.0.push((t, s.pose, c.unwrap()));
+        Ok(())
+    }
+}
+
+/// `duckiebot odometry` on these messages (sorted by stamp, as a bag's).
+fn offline(ticks: &[Tick]) -> Vec<(Stamp, Pose2, Covariance3)> {
+    let mut sorted = ticks.to_vec();
+    sorted.sort_by_key(|e| e.t);
+    let mut out = Capture::default();
+    run_odometry(
+        &mut EventList::new(sorted, "x".as_ref()),
+        &mut out,
+        &config(),
+        None,
+    )
+    .unwrap();
+    out.0
+}
+
+#[derive(Default)]
+struct Collect {
+    estimates: Vec<Published>,
+    warnings: Vec<(&'static str, String)>,
+}
+impl Report for Collect {
+    fn estimate(&mut self, p: Published) {
+        self.estimates.push(p);
+    }
+    fn warn(&mut self, kind: &'static str, text: String) {
+        self.warnings.push((kind, text));
+    }
+}
+impl Collect {
+    fn poses(&self) -> Vec<&Published> {
+        self.estimates.iter().filter(|p| !p.heartbeat).collect()
+    }
+}
+
+fn send(tx: &SyncSender<Msg>, e: &Tick) {
+    let input = Input::Tick {
+        wheel: e.wheel,
+        t: e.t,
+        data: e.count,
+    };
+    tx.send(Msg::Input(input, Instant::now())).unwrap();
+}
+
+/// Runs the estimator on `msgs` sent at once (then Shutdown).
+fn live_run(msgs: &[Tick], settings: &Settings) -> Collect {
+    let (tx, rx) = sync_channel(msgs.len() + 1);
+    for e in msgs {
+        send(&tx, e);
+    }
+    tx.send(Msg::Shutdown).unwrap();
+    let mut c = Collect::default();
+    live::run(rx, settings, &mut c);
+    c
+}
+
+/// The right wheel's messages sent up to three ahead of the left's (two
+/// connections), each wheel's in order.
+fn interleaved(ticks: &[Tick]) -> Vec<Tick> {
+    let (l, r): (Vec<Tick>, Vec<Tick>) = ticks.iter().partition(|e| e.wheel == Wheel::Left);
+    let mut out = r[..3].to_vec();
+    for (i, e) in l.iter().enumerate() {
+        out.push(*e);
+        out.extend(r.get(i + 3));
+    }
+    out
+}
+
+fn assert_same(live: &[&Published], off: &[(Stamp, Pose2, Covariance3)]) {
+    assert_eq!(live.len(), off.len());
+    for (p, (t, pose, c)) in live.iter().zip(off) {
+        assert_eq!(p.t, *t);
+        assert_eq!(p.pose, *pose, "at {t}");
+        assert_eq!(p.covariance, *c, "at {t}");
+    }
+}
+
+#[test]
+fn issue_14_live_equals_offline_bit_for_bit() {
+    let ticks = drive(1.7e9, 300, [1000, -20]);
+    let off = offline(&ticks);
+    assert_eq!(off.len(), 600);
+    // A left curve of 10 s: 20 ticks/s more on the right, θ = 20·m·10/L.
+    let robot = RobotParams::db21m();
+    let m = robot.metres_per_tick().0;
+    let turn = 20.0 * m * 10.0 / robot.baseline();
+    assert!(
+        (off[599].1.theta - turn).abs() < 0.05 * turn,
+        "{:?} vs {turn}",
+        off[599]
+    );
+    let c = live_run(&interleaved(&ticks), &settings());
+    assert_same(&c.poses(), &off);
+    assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+    // The twist is the bag writer's: 60 and 80 ticks/s, v = (m·60 + m·80)/2.
+    let last = c.poses()[599];
+    assert!(
+        (last.twist.0 - m * 70.0).abs() < 0.1 * m * 70.0,
+        "{:?}",
+        last.twist
+    );
+}
+
+#[test]
+fn issue_14_counter_reset_and_wrap() {
+    let plain = drive(100.0, 200, [0, 0]);
+    let off = offline(&plain);
+    // A wrapped 32-bit counter: the same motion, the same numbers.
+    let near = (1i64 << 31) - 300;
+    let wrapped: Vec<Tick> = plain
+        .iter()
+        .map(|e| Tick {
+            count: i64::from((e.count + near) as i32),
+            ..*e
+        })
+        .collect();
+    assert!(wrapped.iter().any(|e| e.count < 0) && wrapped.iter().any(|e| e.count > 0));
+    let c = live_run(&wrapped, &settings());
+    assert_same(&c.poses(), &off);
+    // A reset of the left counter to 0 at its 100th message: that one
+    // interval's motion is lost, nothing jumps.
+    let mut reset = plain.clone();
+    let left: Vec<i64> = plain
+        .iter()
+        .filter(|e| e.wheel == Wheel::Left)
+        .map(|e| e.count)
+        .collect();
+    let (at, lost) = (left[100], left[100] - left[99]);
+    let mut seen = 0;
+    for e in reset.iter_mut().filter(|e| e.wheel == Wheel::Left) {
+        if seen >= 100 {
+            e.count -= at;
+        }
+        seen += 1;
+    }
+    let c = live_run(&reset, &settings());
+    assert!(
+        c.warnings.iter().any(|w| w.0 == "reset"),
+        "{:?}",
+        c.warnings
+    );
+    let poses = c.poses();
+    assert_eq!(poses.len(), 400);
+    let step = 3.0 * RobotParams::db21m().metres_per_tick().0; // a few ticks at most
+    for w in poses.windows(2) {
+        assert!(
+            w[0].pose.distance(&w[1].pose) < step,
+            "a jump at {}",
+            w[1].t
+        );
+    }
+    // The heading is the wheels' total counts over the baseline: it ends
+    // turned by the lost ticks' travel over L, exactly.
+    let robot = RobotParams::db21m();
+    let extra = lost as f64 * robot.metres_per_tick().0 / robot.baseline();
+    assert!(lost > 0);
+    let dtheta = poses[399].pose.theta - off[399].1.theta;
+    assert!((dtheta - extra).abs() < 1e-9, "{dtheta} vs {extra}");
+}
+
+#[test]
+fn issue_14_out_of_order_and_duplicates() {
+    let ticks = drive(5.0, 100, [0, 0]);
+    let mut msgs = interleaved(&ticks);
+    // A duplicate (the same message twice) is an estimate twice, as
+    // offline; an old message on one topic is dropped.
+    let dup = msgs[40];
+    msgs.insert(41, dup);
+    let old = Tick {
+        t: Stamp(msgs[60].t.0 - 500_000_000),
+        ..msgs[60]
+    };
+    msgs.insert(61, old);
+    let mut expected = ticks.clone();
+    expected.push(dup);
+    let c = live_run(&msgs, &settings());
+    assert_same(&c.poses(), &offline(&expected));
+    assert!(
+        c.warnings.iter().any(|w| w.0 == "order"),
+        "{:?}",
+        c.warnings
+    );
+    assert!(
+        c.poses()
+            .iter()
+            .all(|p| p.pose.x.is_finite() && p.covariance.iter().all(|v| v.is_finite()))
+    );
+}
+
+#[test]
+fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
+    let a = drive(50.0, 60, [0, 0]);
+    // The encoder node restarted: counts from zero again, 2 s later.
+    let b = drive(54.0, 60, [0, 0]);
+    let (tx, rx) = sync_channel(1000);
+    let sender = std::thread::spawn(move || {
+        for e in &a {
+            send(&tx, e);
+        }
+        std::thread::sleep(Duration::from_millis(400));
+        for e in &b {
+            send(&tx, e);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    live::run(rx, &settings(), &mut c);
+    sender.join().unwrap();
+    let first = c
+        .estimates
+        .iter()
+        .position(|p| p.heartbeat)
+        .expect("heartbeats in the silence");
+    let beats: Vec<&Published> = c.estimates[first..]
+        .iter()
+        .take_while(|p| p.heartbeat)
+        .collect();
+    // 400 ms of silence less the 60 ms timeout, every 100 ms.
+    assert!((2..=4).contains(&beats.len()), "{}", beats.len());
+    let before = &c.estimates[first - 1];
+    let grows = |p: &&Published| p.twist == (0.0, 0.0) && p.pose == before.pose && p.t > before.t;
+    assert!(beats.iter().all(grows));
+    for w in beats.windows(2) {
+        assert!(w[1].covariance[(0, 0)] > w[0].covariance[(0, 0)] && w[1].t > w[0].t);
+    }
+    // At 0.5 m/s: after ~0.2 s of silence σ is ~0.1 m.
+    let sd = beats[0].covariance[(0, 0)].sqrt();
+    assert!((0.02..0.3).contains(&sd), "{sd}");
+    // The second run: the offline run of b composed onto where a ended.
+    let off_a = offline(&drive(50.0, 60, [0, 0]));
+    let off_b = offline(&drive(54.0, 60, [0, 0]));
+    let poses = c.poses();
+    assert_eq!(poses.len(), 240);
+    assert_same(&poses[..120], &off_a);
+    let start = (off_a[119].1, poses[120].covariance); // (checked below)
+    for (p, (t, q, _)) in poses[120..].iter().zip(&off_b) {
+        assert_eq!(p.t, *t);
+        let want = start.0.compose(q);
+        assert!(p.pose.distance(&want) < 1e-12 && (p.pose.theta - want.theta).abs() < 1e-12);
+    }
+    // The covariance went on from the silence's, larger than a's last.
+    assert!(poses[120].covariance[(0, 0)] > off_a[119].2[(0, 0)] + 1e-4);
+}
+
+#[test]
+fn issue_14_one_wheel_silent_never_freezes_the_pose() {
+    // The left encoder stops for 1.5 s of stamps (its node hung) while
+    // the right goes on: estimates keep coming for the right's messages.
+    let all = drive(10.0, 150, [0, 0]);
+    let msgs: Vec<Tick> = all
+        .iter()
+        .filter(|e| !(e.wheel == Wheel::Left && (11.0..12.5).contains(&(e.t.0 as f64 * 1e-9))))
+        .copied()
+        .collect();
+    let (tx, rx) = sync_channel(1000);
+    let sender = std::thread::spawn(move || {
+        for e in &msgs {
+            send(&tx, e);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    live::run(rx, &settings(), &mut c);
+    sender.join().unwrap();
+    let poses = c.poses();
+    let in_gap: Vec<&&Published> = poses
+        .iter()
+        .filter(|p| (11.1..12.4).contains(&(p.t.0 as f64 * 1e-9)))
+        .collect();
+    assert!(in_gap.len() > 30, "{}", in_gap.len());
+    assert!(in_gap[0].pose.distance(&in_gap[in_gap.len() - 1].pose) > 0.01);
+}
+
+#[test]
+fn issue_14_composition_by_hand() {
+    let z = Covariance3::zeros();
+    let q = Pose2 {
+        x: 1.0,
+        y: 0.0,
+        theta: 0.0,
+    };
+    let qc = Covariance3::new(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0);
+    // Turned a quarter: x and y swap their variances.
+    let (p, c) = compose(
+        (
+            Pose2 {
+                x: 0.0,
+                y: 0.0,
+                theta: std::f64::consts::FRAC_PI_2,
+            },
+            z,
+        ),
+        q,
+        qc,
+    );
+    assert!((p.y - 1.0).abs() < 1e-15 && p.x.abs() < 1e-15);
+    assert!(
+        (c[(0, 0)] - 2.0).abs() < 1e-12
+            && (c[(1, 1)] - 1.0).abs() < 1e-12
+            && (c[(2, 2)] - 3.0).abs() < 1e-12
+    );
+    // The start's heading variance moves the end sideways by 1 m · σθ.
+    let sc = Covariance3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01);
+    let (_, c) = compose((Pose2::default(), sc), q, z);
+    assert!(
+        (c[(1, 1)] - 0.01).abs() < 1e-15
+            && c[(0, 0)].abs() < 1e-15
+            && (c[(1, 2)] - 0.01).abs() < 1e-15
+    );
+}
+
+#[test]
+fn issue_14_ros_names_and_arguments() {
+    let args = RosArgs::parse(
+        [
+            "__name:=odo",
+            "_veh:=duckie",
+            "left_wheel_encoder_node/tick:=/other/tick",
+            "__log:=/tmp/x",
+            "~odom:=/odom",
+        ]
+        .map(String::from),
+    )
+    .unwrap();
+    assert_eq!(args.name.as_deref(), Some("odo"));
+    assert_eq!(args.params["veh"], "duckie");
+    let r = Resolver::new("/duckie", "odo", &args.remaps).unwrap();
+    assert_eq!(r.node, "/duckie/odo");
+    assert_eq!(r.resolve("left_wheel_encoder_node/tick"), "/other/tick");
+    assert_eq!(
+        r.resolve("right_wheel_encoder_node/tick"),
+        "/duckie/right_wheel_encoder_node/tick"
+    );
+    assert_eq!(r.resolve("~odom"), "/odom");
+    assert_eq!(r.resolve("~covariance"), "/duckie/odo/covariance");
+    assert_eq!(r.resolve("/tf"), "/tf");
+    assert_eq!(Resolver::new("/", "n", &[]).unwrap().resolve("x"), "/x");
+    for bad in ["veh=duckie", "_veh:=", ":=x"] {
+        assert!(RosArgs::parse([bad.to_string()]).is_err(), "{bad}");
+    }
+    assert!(Resolver::new("/duck ie", "n", &[]).is_err());
+    assert!(Resolver::new("/d", "a/b", &[]).is_err());
+}
+
+#[test]
+fn issue_14_gyro_aided_live_equals_offline() {
+    use duckiebot_io::imulog::{ImuList, ImuRow};
+    let ticks = drive(20.0, 150, [0, 0]);
+    let robot = RobotParams::db21m();
+    // The curve's true rate (20 ticks/s more on the right), a 0.01 rad/s
+    // bias, at 100 Hz from just before the encoders.
+    let rate = 20.0 * robot.metres_per_tick().0 / robot.baseline();
+    let imu: Vec<ImuRow> = (0..505)
+        .map(|k| ImuRow {
+            t: Stamp::from_secs_f64(19.995 + k as f64 * 0.01).unwrap(),
+            gyro_z: rate + 0.01 + 0.002 * (k as f64).sin(),
+            accel: Some([0.0, 0.0, 9.81]),
+            yaw: None,
+        })
+        .collect();
+    let mut sorted = ticks.clone();
+    sorted.sort_by_key(|e| e.t);
+    let mut off = Capture::default();
+    duckiebot_io::pipeline::run_gyro_odometry(
+        &mut EventList::new(sorted, "x".as_ref()),
+        &mut ImuList::new(imu.clone(), "i".as_ref()),
+        &mut off,
+        &config(),
+        duckiebot::Fusion::Ekf,
+        None,
+    )
+    .unwrap();
+    // Live: IMU and wheels through one channel, interleaved as they come.
+    let (tx, rx) = sync_channel(2000);
+    let msgs = interleaved(&ticks);
+    let (mut i, mut j) = (0, 0);
+    while i < msgs.len() || j < imu.len() {
+        let imu_next = j < imu.len() && (i >= msgs.len() || imu[j].t <= msgs[i].t);
+        if imu_next {
+            let s = imu[j];
+            let input = Input::Imu {
+                t: s.t,
+                gyro_z: s.gyro_z,
+                accel: s.accel.unwrap(),
+            };
+            tx.send(Msg::Input(input, Instant::now())).unwrap();
+            j += 1;
+        } else {
+            send(&tx, &msgs[i]);
+            i += 1;
+        }
+    }
+    tx.send(Msg::Shutdown).unwrap();
+    let mut c = Collect::default();
+    let settings = Settings {
+        fusion: Some(duckiebot::Fusion::Ekf),
+        ..settings()
+    };
+    live::run(rx, &settings, &mut c);
+    assert_same(&c.poses(), &off.0);
+    // And the gyro did something: the wheels alone end elsewhere.
+    let wheels = offline(&ticks);
+    assert!((wheels[299].1.theta - off.0[299].1.theta).abs() > 1e-4);
+}
