@@ -197,12 +197,14 @@ fn issue_14_counter_reset_and_wrap() {
         .map(|e| e.count)
         .collect();
     let (at, lost) = (left[100], left[100] - left[99]);
-    let mut seen = 0;
-    for e in reset.iter_mut().filter(|e| e.wheel == Wheel::Left) {
+    for (seen, e) in reset
+        .iter_mut()
+        .filter(|e| e.wheel == Wheel::Left)
+        .enumerate()
+    {
         if seen >= 100 {
             e.count -= at;
         }
-        seen += 1;
     }
     let c = live_run(&reset, &settings());
     assert!(
