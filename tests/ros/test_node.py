@@ -165,13 +165,22 @@ def play_through(master, client, bag, rate, out):
     # The last messages come out after the node's timeout (0.5 s).
     client.wait_quiet(expected, quiet=2.0, timeout=30)
     time.sleep(0.3)
-    return read_bag(rec.stop(), ODOM)
+    odom, tf = read_bag(rec.stop(), ODOM)
+    return odom, tf, [odom_record(m) for _, m in client.outputs()]
 
 
-def check_against_offline(odom, tf, ref, bag, label):
+def check_against_offline(played, ref, bag, label):
+    """played: play_through's (odom, tf, what this process received)."""
+    odom, tf, live = played
     ref_odom, ref_tf = ref
     stamps = encoder_stamps(stamps_bag(bag))
     last = max(stamps)
+    lost = {o["stamp"] for o in live} - {o["stamp"] for o in odom}
+    if lost:
+        label += (
+            f" [NB: rosbag record lacks {len(lost)} outputs that this process's subscriber got "
+            f"({len(live)} outputs there): the recorder fell behind]"
+        )
     regular = [o for o in odom if o["stamp"] <= last]
     # After the log: the node's heartbeats (zero twist), not compared.
     after = [o for o in odom if o["stamp"] > last]
@@ -231,9 +240,9 @@ def test_bag_matches_offline(name, rate, start_node, master, client, references,
     node = start_node(use_imu=False)
     pubs, subs = master.state()
     assert node.full_name not in subs.get(IMU, ()), "with _use_imu:=false the node subscribes the IMU"
-    odom, tf = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    played = play_through(master, client, bag, rate, tmp_path / "out.bag")
     ref = references[("duckie-4s.bag" if bag == short_bag else "duckie.bag", False)]
-    check_against_offline(odom, tf, ref, bag, f"{name} at -r {rate}")
+    check_against_offline(played, ref, bag, f"{name} at -r {rate}")
     assert_healthy(node)
 
 
@@ -244,8 +253,8 @@ GYRO_PLAYS = [("duckie.bag", 1), ("duckie.bag", 10), ("duckie-4s.bag", 0.5)]
 def test_bag_with_gyro_matches_offline(name, rate, start_node, master, client, references, short_bag, tmp_path):
     bag = short_bag if name == "duckie-4s.bag" else FIXTURES / name
     node = start_node(use_imu=True)
-    odom, tf = play_through(master, client, bag, rate, tmp_path / "out.bag")
-    check_against_offline(odom, tf, references[(bag.name, True)], bag, f"{name} at -r {rate} with the gyro")
+    played = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    check_against_offline(played, references[(bag.name, True)], bag, f"{name} at -r {rate} with the gyro")
     assert_healthy(node)
 
 
@@ -283,8 +292,8 @@ def long_bag(workdir, cli_exe, Encoder):
 def test_long_simulated_bag_at_20x(start_node, master, client, long_bag, tmp_path):
     bag, ref = long_bag
     node = start_node(use_imu=False)
-    odom, tf = play_through(master, client, bag, 20, tmp_path / "out.bag")
-    check_against_offline(odom, tf, ref, bag, "10-minute simulated bag at -r 20")
+    played = play_through(master, client, bag, 20, tmp_path / "out.bag")
+    check_against_offline(played, ref, bag, "10-minute simulated bag at -r 20")
     assert_healthy(node)
 
 
@@ -403,6 +412,30 @@ def test_gap_heartbeat_and_resume(start_node, client, Encoder):
     first_after = min((r for r in regular if r["stamp"] >= base + 120 * PERIOD), key=lambda r: r["stamp"])
     assert dist(first_after, last) <= 5 * TICK
     assert abs(angle_diff(yaw(first_after), yaw(last))) <= 5 * TICK / 0.1
+    assert_healthy(node)
+
+
+def test_gap_while_moving(start_node, client, Encoder, cli_exe, tmp_path):
+    """2 s without messages while the robot drives straight on (a stalled
+    link: the counts go on): the ticks of the gap are not lost, the pose
+    after it is the offline command's (to a tick)."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    count = lambda k: 1000 + 4 * k  # noqa: E731
+    events = pairs(base, range(0, 60), count, count) + pairs(base, range(120, 150), count, count)
+    publish_events(client, Encoder, events, realtime=True)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    assert_finite([r for _, r in outs], "moving gap")
+    check_one_per_message(regular, events, "moving gap")
+    bag = write_encoder_bag(tmp_path / "gap.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
+    ref, _ = offline(cli_exe, bag, tmp_path / "gap-ref.bag")
+    end, ref_end = regular[-1], max(ref, key=lambda r: r["stamp"])
+    assert dist(end, ref_end) <= TICK, (
+        f"final pose ({end['x']:.4f}, {end['y']:.4f}) m, offline ({ref_end['x']:.4f}, {ref_end['y']:.4f}) m: "
+        f"{(ref_end['x'] - end['x']) / TICK:.0f} ticks short (the gap's: {4 * (120 - 59)})"
+    )
     assert_healthy(node)
 
 

@@ -25,6 +25,9 @@
 //!   covariance that grows at [`Settings::stale_speed`]: the robot may be
 //!   moving unseen. The next run starts at the pose and covariance reached
 //!   (composed: MODEL.md §13), counting each wheel from its first message.
+//! - **Clock going back**: a wheel whose every message is older than its
+//!   last for the timeout (a log played again, a clock set back) ends the
+//!   run; the next starts from the pose reached, on the new clock.
 //! - **IMU**: a run is gyro-aided when an IMU sample has come within the
 //!   timeout before it starts (or, at the node's start, comes within the
 //!   timeout after); an IMU that falls silent for the timeout leaves the
@@ -160,6 +163,10 @@ struct Feed {
     bits: u32,
     /// When the latest message arrived.
     newest: Instant,
+    /// Per wheel: since when every message has been older than the last.
+    dropping: [Option<Instant>; 2],
+    /// Those lasted the timeout: the run ends, the next starts afresh.
+    clock_went_back: bool,
     /// Whether the last tick released was released by the other wheel's
     /// silence (not by a message's arrival).
     by_silence: bool,
@@ -208,18 +215,39 @@ impl Feed {
             Input::Tick { wheel, t, data } => {
                 let i = index(wheel);
                 self.heard[i] = Some(at);
-                if let Some(last) = self.last_in[i].filter(|&l| t < l) {
-                    return self.warn(
+                let old = match (
+                    self.last_in[i].filter(|&l| t < l),
+                    self.released.filter(|&r| t < r),
+                ) {
+                    (Some(last), _) => Some((
                         "order",
-                        format!("{wheel} encoder: a message stamped {t} s after one of {last} s: dropped"),
-                    );
-                }
-                if let Some(r) = self.released.filter(|&r| t < r) {
-                    return self.warn(
+                        format!(
+                            "{wheel} encoder: a message stamped {t} s after one of {last} s: dropped"
+                        ),
+                    )),
+                    (None, Some(r)) => Some((
                         "late",
-                        format!("{wheel} encoder: a message stamped {t} s came after the estimates up to {r} s were out (its wheel was silent for longer than the timeout): dropped"),
-                    );
+                        format!(
+                            "{wheel} encoder: a message stamped {t} s came after the estimates up to {r} s were out (its wheel was silent for longer than the timeout): dropped"
+                        ),
+                    )),
+                    (None, None) => None,
+                };
+                if let Some((kind, text)) = old {
+                    // Only old messages for the timeout: the clock went
+                    // back (a log played again, a clock set back).
+                    let since = *self.dropping[i].get_or_insert(at);
+                    if at.duration_since(since) > self.timeout {
+                        self.clock_went_back = true;
+                        self.dropping = [None; 2];
+                        return self.warn(
+                            "clock",
+                            format!("{wheel} encoder: only messages older than the last for {:?}: the clock went back; starting again from the pose reached", self.timeout),
+                        );
+                    }
+                    return self.warn(kind, text);
                 }
+                self.dropping[i] = None;
                 if self.unwrap[i].check(data).is_err() {
                     return self.warn(
                         "range",
@@ -335,6 +363,10 @@ impl EncoderSource for LiveTicks {
         let mut f = self.0.borrow_mut();
         loop {
             let now = Instant::now();
+            if f.clock_went_back {
+                f.ended = true;
+                return Ok(None);
+            }
             if let Some((wheel, t, data, at)) = f.pop_tick(now) {
                 let ticks = f.rebase(wheel, t, data);
                 f.released = Some(t);
@@ -515,6 +547,8 @@ pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
             .with_max_wheel_speed(settings.config.max_wheel_speed),
         bits: params.counter_bits,
         newest: Instant::now(),
+        dropping: [None; 2],
+        clock_went_back: false,
         by_silence: false,
         arrivals: VecDeque::new(),
         warnings: Vec::new(),
@@ -602,6 +636,17 @@ pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
                 .unwrap_or(p.arrival);
         }
         flush(&feed, &mut |k, t| report.warn(k, t));
+        {
+            let mut f = feed.borrow_mut();
+            if std::mem::take(&mut f.clock_went_back) {
+                // What is still held, or buffered from the IMU, is of the
+                // old clock.
+                f.held = Default::default();
+                f.imu.clear();
+                f.last_in = [None; 2];
+                f.released = None;
+            }
+        }
         if let Err(e) = result {
             report.warn(
                 "run",

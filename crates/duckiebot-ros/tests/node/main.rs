@@ -477,3 +477,45 @@ fn issue_14_gyro_aided_live_equals_offline() {
     let wheels = offline(&ticks);
     assert!((wheels[299].1.theta - off.0[299].1.theta).abs() > 1e-4);
 }
+
+#[test]
+fn issue_14_a_log_played_again_goes_on_from_the_pose_reached() {
+    // `rosbag play -l`: the same 3 s twice, without a pause; the second
+    // time the stamps start 3 s earlier than the last.
+    let once = drive(30.0, 90, [0, 0]);
+    let (tx, rx) = sync_channel(1000);
+    let sender = std::thread::spawn(move || {
+        for e in once.iter().chain(&once) {
+            send(&tx, e);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    live::run(rx, &settings(), &mut c);
+    sender.join().unwrap();
+    assert!(
+        c.warnings.iter().any(|w| w.0 == "clock"),
+        "{:?}",
+        c.warnings
+    );
+    let poses = c.poses();
+    // The first play whole; of the second, all but what came within the
+    // 60 ms timeout of the jump (30 messages at 2 ms).
+    assert!(
+        poses.len() > 180 + 100 && poses.len() <= 360,
+        "{}",
+        poses.len()
+    );
+    let step = 3.0 * RobotParams::db21m().metres_per_tick().0;
+    for w in poses.windows(2) {
+        assert!(
+            w[0].pose.distance(&w[1].pose) < step,
+            "a jump at {}",
+            w[1].t
+        );
+    }
+    // It went on turning: the second play adds to the first's heading.
+    assert!(poses[poses.len() - 1].pose.theta > 1.5 * poses[179].pose.theta);
+}
