@@ -45,6 +45,19 @@ use std::collections::VecDeque;
 use std::path::Path;
 use std::rc::Rc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
+
+/// Where the messages come from: a channel the estimator waits on (the
+/// node's drives the ROS client's I/O while it waits, on the same thread).
+pub trait Inbox {
+    /// The next message, waiting `timeout` at most.
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Msg, RecvTimeoutError>;
+}
+
+impl Inbox for Receiver<Msg> {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Msg, RecvTimeoutError> {
+        Receiver::recv_timeout(self, timeout)
+    }
+}
 use std::time::{Duration, Instant};
 
 /// How often the last pose is re-published while the encoders are silent.
@@ -135,8 +148,8 @@ pub trait Report {
 }
 
 /// The messages read and not yet used, shared by a run's two sources.
-struct Feed {
-    rx: Receiver<Msg>,
+struct Feed<'a> {
+    rx: Box<dyn Inbox + 'a>,
     timeout: Duration,
     /// Per wheel: messages held (stamp, raw count, arrival).
     held: [VecDeque<(Stamp, i64, Instant)>; 2],
@@ -163,6 +176,8 @@ struct Feed {
     bits: u32,
     /// When the latest message arrived.
     newest: Instant,
+    /// The latest IMU stamp filed.
+    imu_in: Option<Stamp>,
     /// Per wheel: since when every message has been older than the last.
     dropping: [Option<Instant>; 2],
     /// Those lasted the timeout: the run ends, the next starts afresh.
@@ -184,7 +199,7 @@ fn index(w: Wheel) -> usize {
     }
 }
 
-impl Feed {
+impl Feed<'_> {
     /// Whether stream `i` may still deliver (heard from within the timeout,
     /// or not yet heard from at all and the run younger than the timeout).
     fn expected(&self, i: usize, now: Instant) -> bool {
@@ -264,13 +279,22 @@ impl Feed {
                 self.held[i].push_back((t, data, at));
             }
             Input::Imu { t, gyro_z, accel } => {
-                self.heard[2] = Some(at);
+                // (A stream of unusable samples is a silent IMU: the
+                // wheels do not wait for it.)
                 if !(gyro_z.is_finite() && accel.iter().all(|a| a.is_finite())) {
                     return self.warn(
                         "imu",
                         format!("IMU: a sample at {t} s with a non-finite value: dropped"),
                     );
                 }
+                if let Some(last) = self.imu_in.filter(|&l| t < l) {
+                    return self.warn(
+                        "imu",
+                        format!("IMU: a sample stamped {t} s after one of {last} s: dropped"),
+                    );
+                }
+                self.imu_in = Some(t);
+                self.heard[2] = Some(at);
                 if self.imu_dead {
                     return;
                 }
@@ -354,11 +378,11 @@ impl Feed {
 }
 
 /// The encoder source of one run.
-struct LiveTicks(Rc<RefCell<Feed>>);
+struct LiveTicks<'f>(Rc<RefCell<Feed<'f>>>);
 /// The IMU source of one run.
-struct LiveImu(Rc<RefCell<Feed>>);
+struct LiveImu<'f>(Rc<RefCell<Feed<'f>>>);
 
-impl EncoderSource for LiveTicks {
+impl EncoderSource for LiveTicks<'_> {
     fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
         let mut f = self.0.borrow_mut();
         loop {
@@ -394,30 +418,23 @@ impl EncoderSource for LiveTicks {
     }
 }
 
-impl ImuSource for LiveImu {
+impl ImuSource for LiveImu<'_> {
     fn next_sample(&mut self) -> Result<Option<ImuRow>, InputError> {
         let mut f = self.0.borrow_mut();
         loop {
             let now = Instant::now();
-            while let Some((row, at)) = f.imu.pop_front() {
-                if f.last_imu.is_some_and(|l| row.t < l) {
-                    f.warn(
-                        "imu",
-                        format!(
-                            "IMU: a sample stamped {} s after one of later stamp: dropped",
-                            row.t
-                        ),
-                    );
-                    continue;
-                }
-                if let Some(o) = f.origin
+            if let Some((row, _)) = f.imu.pop_front() {
+                // The pipeline refuses an IMU log far from the encoders'
+                // (another clock): the IMU is left out of this run.
+                if let Some(o) = f.origin.filter(|_| f.last_imu.is_none())
                     && row.t.seconds_since(o).abs() > MAX_IMU_APART
                 {
-                    f.warn("imu", format!("IMU: a sample stamped {} s, more than {MAX_IMU_APART} s from the encoders' ({o} s): another clock? dropped", row.t));
-                    continue;
+                    f.warn("imu", format!("IMU: stamped {} s, more than {MAX_IMU_APART} s from the encoders' ({o} s): another clock? The wheels alone until the encoders next pause", row.t));
+                    f.imu_dead = true;
+                    f.imu.clear();
+                    return Ok(None);
                 }
                 f.last_imu = Some(row.t);
-                let _ = at;
                 return Ok(Some(row));
             }
             if f.ended || f.imu_dead {
@@ -444,8 +461,8 @@ impl ImuSource for LiveImu {
 
 /// Where a run's estimates go: composed onto the run's start, with their
 /// twist, to the report.
-struct NodeSink<'a, R: Report> {
-    feed: Rc<RefCell<Feed>>,
+struct NodeSink<'a, 'f, R: Report> {
+    feed: Rc<RefCell<Feed<'f>>>,
     start: Option<(Pose2, Covariance3)>,
     twist: &'a mut TwistWindow,
     report: &'a mut R,
@@ -473,7 +490,7 @@ pub fn compose(start: (Pose2, Covariance3), q: Pose2, q_cov: Covariance3) -> (Po
     (pose, js * sc * js.transpose() + jq * q_cov * jq.transpose())
 }
 
-impl<R: Report> NodeSink<'_, R> {
+impl<R: Report> NodeSink<'_, '_, R> {
     fn publish(&mut self, t: Stamp, pose: Pose2, covariance: Covariance3) {
         let (pose, covariance) = match self.start {
             Some(start) => compose(start, pose, covariance),
@@ -501,7 +518,7 @@ impl<R: Report> NodeSink<'_, R> {
     }
 }
 
-impl<R: Report> PoseSink for NodeSink<'_, R> {
+impl<R: Report> PoseSink for NodeSink<'_, '_, R> {
     fn pose(
         &mut self,
         t: Stamp,
@@ -524,10 +541,10 @@ pub fn message_covariance(p: &Published) -> [f64; 36] {
 
 /// Runs the estimator on `rx` until [`Msg::Shutdown`] (or every sender
 /// gone), every estimate and warning to `report`.
-pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
+pub fn run<'a>(rx: impl Inbox + 'a, settings: &Settings, report: &mut impl Report) {
     let params = &settings.config.params;
     let feed = Rc::new(RefCell::new(Feed {
-        rx,
+        rx: Box::new(rx),
         timeout: settings.timeout,
         held: Default::default(),
         imu: VecDeque::new(),
@@ -547,6 +564,7 @@ pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
             .with_max_wheel_speed(settings.config.max_wheel_speed),
         bits: params.counter_bits,
         newest: Instant::now(),
+        imu_in: None,
         dropping: [None; 2],
         clock_went_back: false,
         by_silence: false,
@@ -556,7 +574,7 @@ pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
     let mut twist = TwistWindow::new(params);
     let mut last: Option<Published> = None;
     let mut first_run = true;
-    let flush = |feed: &Rc<RefCell<Feed>>, report: &mut dyn FnMut(&'static str, String)| {
+    let flush = |feed: &Rc<RefCell<Feed<'_>>>, report: &mut dyn FnMut(&'static str, String)| {
         for (kind, text) in feed.borrow_mut().warnings.drain(..) {
             report(kind, text);
         }
@@ -643,6 +661,7 @@ pub fn run(rx: Receiver<Msg>, settings: &Settings, report: &mut impl Report) {
                 // old clock.
                 f.held = Default::default();
                 f.imu.clear();
+                f.imu_in = None;
                 f.last_in = [None; 2];
                 f.released = None;
             }

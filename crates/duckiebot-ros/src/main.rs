@@ -16,7 +16,7 @@ use roslibrust::codegen::integral_types::Time;
 use roslibrust::ros1::NodeHandle;
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 use tokio::sync::{mpsc, watch};
 
@@ -93,7 +93,7 @@ fn main() {
         .enable_all()
         .build()
         .expect("a tokio runtime");
-    let code = match runtime.block_on(node(cli)) {
+    let code = match run(cli, &runtime) {
         Ok(()) => 0,
         Err(e) => {
             let usage = e.downcast_ref::<Usage>().is_some();
@@ -252,7 +252,7 @@ const PARAMS: [&str; 15] = [
     "veh",
 ];
 
-async fn node(cli: Cli) -> anyhow::Result<()> {
+async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     let args = RosArgs::parse(cli.ros).map_err(usage)?;
     let master = args
         .master
@@ -334,16 +334,106 @@ async fn node(cli: Cli) -> anyhow::Result<()> {
         topics.child,
         if topics.tf { ", and on /tf" } else { "" }
     );
-    // The estimator on a thread of its own, fed through a bounded channel.
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(10_000);
-    let (out_tx, mut out_rx) = mpsc::unbounded_channel::<Published>();
-    let estimator = std::thread::spawn(move || {
-        let mut report = ToNode {
-            out: out_tx,
-            warned: HashMap::new(),
-        };
-        live::run(rx, &settings, &mut report);
-    });
+    Ok(Setup {
+        master,
+        names,
+        topics,
+        http,
+        settings,
+    })
+}
+
+/// What the node runs with, read from its arguments and parameters.
+struct Setup {
+    master: String,
+    names: Resolver,
+    topics: Topics,
+    http: reqwest::Client,
+    settings: Settings,
+}
+
+/// The estimator on this thread, waiting on a channel: while it waits the
+/// runtime runs the ROS client (subscribers, publishers, the master's
+/// calls), so that a message goes from the socket to the estimate and out
+/// on one thread, without a hand-over between threads.
+fn run(cli: Cli, rt: &tokio::runtime::Runtime) -> anyhow::Result<()> {
+    let Setup {
+        master,
+        names,
+        topics,
+        http,
+        settings,
+    } = rt.block_on(setup(cli))?;
+    let (tx, rx) = mpsc::channel::<Msg>(10_000);
+    let (out_tx, out_rx) = mpsc::unbounded_channel::<Published>();
+    let manager = rt.spawn(manage(master, names, topics, http, tx, out_rx));
+    let mut report = ToNode {
+        out: out_tx,
+        warned: HashMap::new(),
+    };
+    live::run(TokioInbox { rt, rx, ready: 0 }, &settings, &mut report);
+    // (Its estimates all sent: the publisher ends once they are out.)
+    drop(report);
+    let stats = rt.block_on(manager)?;
+    if stats.latency.n == 0 {
+        eprintln!("duckiebot-node: no estimates published");
+    } else {
+        eprintln!(
+            "duckiebot-node: {} estimates published; from the arrival of the message that released each: {}; from the arrival of its own message: {}",
+            stats.latency.n,
+            stats.latency.summary(),
+            stats.age.summary()
+        );
+    }
+    Ok(())
+}
+
+/// The estimator's inbox: waiting on it drives the runtime.
+struct TokioInbox<'a> {
+    rt: &'a tokio::runtime::Runtime,
+    rx: mpsc::Receiver<Msg>,
+    /// Messages taken in a row without letting the runtime run.
+    ready: u32,
+}
+
+impl live::Inbox for TokioInbox<'_> {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Msg, RecvTimeoutError> {
+        // Queued messages first, but let the publisher run every few.
+        if self.ready < 8 {
+            match self.rx.try_recv() {
+                Ok(m) => {
+                    self.ready += 1;
+                    return Ok(m);
+                }
+                Err(mpsc::error::TryRecvError::Disconnected) => {
+                    return Err(RecvTimeoutError::Disconnected);
+                }
+                Err(mpsc::error::TryRecvError::Empty) => {}
+            }
+        }
+        self.ready = 0;
+        let rx = &mut self.rx;
+        self.rt.block_on(async {
+            tokio::task::yield_now().await;
+            match tokio::time::timeout(timeout, rx.recv()).await {
+                Ok(Some(m)) => Ok(m),
+                Ok(None) => Err(RecvTimeoutError::Disconnected),
+                Err(_) => Err(RecvTimeoutError::Timeout),
+            }
+        })
+    }
+}
+
+/// The node's side of ROS: sessions with the master (again after it
+/// restarts), publishing the estimates, and the signals that stop it.
+async fn manage(
+    master: String,
+    names: Resolver,
+    topics: Topics,
+    http: reqwest::Client,
+    tx: mpsc::Sender<Msg>,
+    mut out_rx: mpsc::UnboundedReceiver<Published>,
+) -> Stats {
     let (stop_tx, stop_rx) = watch::channel(false);
     tokio::spawn(async move {
         use tokio::signal::unix::{SignalKind, signal};
@@ -397,19 +487,7 @@ async fn node(cli: Cli) -> anyhow::Result<()> {
         }
     }
     let _ = tx.try_send(Msg::Shutdown);
-    drop(tx);
-    let _ = estimator.join();
-    if stats.latency.n == 0 {
-        eprintln!("duckiebot-node: no estimates published");
-    } else {
-        eprintln!(
-            "duckiebot-node: {} estimates published; from the arrival of the message that released each: {}; from the arrival of its own message: {}",
-            stats.latency.n,
-            stats.latency.summary(),
-            stats.age.summary()
-        );
-    }
-    Ok(())
+    stats
 }
 
 fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
@@ -548,7 +626,7 @@ async fn session(
     names: &Resolver,
     topics: &Topics,
     http: &reqwest::Client,
-    tx: &SyncSender<Msg>,
+    tx: &mpsc::Sender<Msg>,
     out_rx: &mut mpsc::UnboundedReceiver<Published>,
     mut stop: watch::Receiver<bool>,
     stats: &mut Stats,
@@ -637,16 +715,17 @@ async fn session(
                 // Flush: the estimator ends its run, its last estimates
                 // come out, then the channel closes.
                 stopping = true;
-                let _ = tx.send(Msg::Shutdown);
+                let _ = tx.send(Msg::Shutdown).await;
             }
         }
     }
 }
 
 /// Hands a message to the estimator; a full queue drops it (and says so).
-fn forward(tx: &SyncSender<Msg>, input: Input) {
+fn forward(tx: &mpsc::Sender<Msg>, input: Input) {
     static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    if let Err(TrySendError::Full(_)) = tx.try_send(Msg::Input(input, Instant::now())) {
+    if let Err(mpsc::error::TrySendError::Full(_)) = tx.try_send(Msg::Input(input, Instant::now()))
+    {
         let n = DROPPED.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         if n.is_power_of_two() {
             eprintln!("duckiebot-node: warning: the estimator is behind: {n} messages dropped");
