@@ -14,7 +14,7 @@
 set -euo pipefail
 packages=(
     ros-core python3-rosbag python3-rospy python3-genpy python3-genmsg
-    python3-roslz4 python3-pytest python3-numpy
+    python3-roslz4 python3-pytest python3-numpy python3-message-filters
     python3-nav-msgs python3-sensor-msgs python3-geometry-msgs python3-tf2-msgs python3-std-msgs
     ros-nav-msgs ros-sensor-msgs ros-geometry-msgs ros-tf2-msgs ros-std-msgs
     libssl-dev pkg-config

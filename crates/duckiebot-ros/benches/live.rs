@@ -30,6 +30,7 @@ fn inputs(imu: bool) -> Vec<Input> {
                 wheel,
                 t: Stamp::from_secs_f64(t).unwrap(),
                 data,
+                seq: k,
             });
         }
         if imu {

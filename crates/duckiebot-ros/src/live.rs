@@ -10,28 +10,30 @@
 //! can:
 //! - **Merge**: the two wheels' messages (over two connections) are put in
 //!   stamp order, as the offline reader sorts a bag, by holding a wheel's
-//!   messages until the other wheel has one as late, or has been silent for
-//!   [`Settings::timeout`].
+//!   message until the other wheel has sent one at least as late (each
+//!   wheel's come in order), or has been silent for [`Settings::timeout`].
 //! - **Drop**: a message older than its wheel's last, or than what the
 //!   merge has already released, and IMU samples with non-finite values or
 //!   out of order, are dropped with a warning.
-//! - **Rebase**: a change of count faster than a wheel turns (a counter
-//!   reset: the encoder node restarted) is taken as no motion, and the
-//!   counter goes on from there. A wrap of the counter is just counted on.
-//! - **End of a run**: when both wheels have been silent for the timeout
-//!   (or at shutdown), the run ends and its last estimates are flushed
-//!   (offline: the end of the file). Until the encoders speak again the
-//!   last pose is re-published every [`HEARTBEAT`] with zero twist and a
-//!   covariance that grows at [`Settings::stale_speed`]: the robot may be
-//!   moving unseen. The next run starts at the pose and covariance reached
-//!   (composed: MODEL.md §13), counting each wheel from its first message.
+//! - **Counter reset**: a change of count faster than a wheel turns, or
+//!   across a restart of its publisher (the header's sequence number going
+//!   back), is taken as no motion, and the count goes on from there. A wrap
+//!   of the counter is just counted on.
+//! - **Silence**: while both wheels are silent for longer than the timeout
+//!   the last estimate is re-published every [`HEARTBEAT`] with zero twist
+//!   and a covariance that grows at [`Settings::stale_speed`] (the robot
+//!   may be moving unseen). The run goes on: when the wheels speak again
+//!   the ticks over the silence count, as offline.
 //! - **Clock going back**: a wheel whose every message is older than its
 //!   last for the timeout (a log played again, a clock set back) ends the
-//!   run; the next starts from the pose reached, on the new clock.
+//!   run; the next starts at the pose reached, its covariance grown by the
+//!   silence, composed (MODEL.md §13).
 //! - **IMU**: a run is gyro-aided when an IMU sample has come within the
 //!   timeout before it starts (or, at the node's start, comes within the
 //!   timeout after); an IMU that falls silent for the timeout leaves the
 //!   rest of that run to the wheels.
+//! - **End**: at shutdown the run ends as a file does (the estimates still
+//!   waiting for the other wheel's next message are released).
 
 use duckiebot::{CounterUnwrapper, Covariance3, Fusion, Odometry, Pose2, Wheel};
 use duckiebot_io::bagout::{TwistWindow, pose_covariance};
@@ -91,6 +93,9 @@ pub enum Input {
         t: Stamp,
         /// The raw count.
         data: i64,
+        /// The header's sequence number (a publisher that restarts counts
+        /// it from zero again; 0 when not set).
+        seq: u32,
     },
     /// An IMU sample.
     Imu {
@@ -147,12 +152,21 @@ pub trait Report {
     fn warn(&mut self, kind: &'static str, text: String);
 }
 
+/// A wheel's message held for the merge.
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    t: Stamp,
+    data: i64,
+    seq: u32,
+    at: Instant,
+}
+
 /// The messages read and not yet used, shared by a run's two sources.
 struct Feed<'a> {
-    rx: Box<dyn Inbox + 'a>,
+    rx: &'a mut dyn Inbox,
     timeout: Duration,
     /// Per wheel: messages held (stamp, raw count, arrival).
-    held: [VecDeque<(Stamp, i64, Instant)>; 2],
+    held: [VecDeque<Held>; 2],
     imu: VecDeque<(ImuRow, Instant)>,
     /// When each stream last delivered (left, right, IMU).
     heard: [Option<Instant>; 3],
@@ -168,7 +182,7 @@ struct Feed<'a> {
     imu_dead: bool,
     last_imu: Option<Stamp>,
     /// Per wheel: the counter as read, the count handed on (wrapped), the
-    /// last released (seconds since origin, count) for the speed check.
+    /// last released (seconds since origin, count) for the reset check.
     unwrap: [CounterUnwrapper; 2],
     handed: [i64; 2],
     previous: [Option<(f64, i64)>; 2],
@@ -176,6 +190,13 @@ struct Feed<'a> {
     bits: u32,
     /// When the latest message arrived.
     newest: Instant,
+    /// Per wheel: the last message's sequence number.
+    seq: [Option<u32>; 2],
+    /// Whether this run is gyro-aided; an IMU sample came that it cannot
+    /// use (the run ends, the next is gyro-aided).
+    gyro_run: bool,
+    imu_back: bool,
+    in_run: bool,
     /// The latest IMU stamp filed.
     imu_in: Option<Stamp>,
     /// Per wheel: since when every message has been older than the last.
@@ -188,8 +209,12 @@ struct Feed<'a> {
     /// The arrivals of the ticks released and not yet estimated, in order
     /// (one estimate comes out per tick, in order).
     arrivals: VecDeque<Instant>,
-    /// Warnings not yet reported (at most [`MAX_HELD`]).
-    warnings: Vec<(&'static str, String)>,
+    /// Where estimates and warnings go.
+    report: &'a mut dyn Report,
+    /// The last estimate published, and when the next heartbeat is due.
+    last: Option<Published>,
+    next_beat: Instant,
+    settings: &'a Settings,
 }
 
 fn index(w: Wheel) -> usize {
@@ -219,15 +244,49 @@ impl Feed<'_> {
     }
 
     fn warn(&mut self, kind: &'static str, text: String) {
-        if self.warnings.len() < MAX_HELD {
-            self.warnings.push((kind, text));
+        self.report.warn(kind, text);
+    }
+
+    /// While both wheels are silent: the last estimate again every
+    /// [`HEARTBEAT`], its covariance grown by the silence.
+    fn beat(&mut self, now: Instant) {
+        let silent = !self.expected(0, now) && !self.expected(1, now);
+        if !silent || now < self.next_beat {
+            return;
         }
+        self.next_beat = now + HEARTBEAT;
+        if let Some(p) = self.last {
+            let b = heartbeat(&p, self.silence(now), self.settings);
+            self.report.estimate(b);
+        }
+    }
+
+    /// Time since the encoders' last message, s.
+    fn silence(&self, now: Instant) -> f64 {
+        let at = self.heard[..2].iter().flatten().max().copied();
+        at.map_or(0.0, |at| now.saturating_duration_since(at).as_secs_f64())
+    }
+
+    /// Waits for a message, at most until the next heartbeat.
+    fn wait_beating(&mut self, now: Instant) {
+        self.beat(now);
+        let until = self.next_beat.max(now + Duration::from_millis(1));
+        let d = until
+            .saturating_duration_since(now)
+            .min(self.timeout)
+            .min(Duration::from_millis(50));
+        self.wait(d);
     }
 
     fn file(&mut self, input: Input, at: Instant) {
         self.newest = at;
         match input {
-            Input::Tick { wheel, t, data } => {
+            Input::Tick {
+                wheel,
+                t,
+                data,
+                seq,
+            } => {
                 let i = index(wheel);
                 self.heard[i] = Some(at);
                 let old = match (
@@ -276,7 +335,7 @@ impl Feed<'_> {
                 if self.held[i].len() >= MAX_HELD {
                     self.held[i].pop_front();
                 }
-                self.held[i].push_back((t, data, at));
+                self.held[i].push_back(Held { t, data, seq, at });
             }
             Input::Imu { t, gyro_z, accel } => {
                 // (A stream of unusable samples is a silent IMU: the
@@ -295,8 +354,10 @@ impl Feed<'_> {
                 }
                 self.imu_in = Some(t);
                 self.heard[2] = Some(at);
-                if self.imu_dead {
-                    return;
+                if self.in_run && (self.imu_dead || !self.gyro_run) {
+                    // The IMU is back (or came late): a run that uses it
+                    // starts (if the node uses one).
+                    self.imu_back = self.settings.fusion.is_some();
                 }
                 if self.imu.len() >= MAX_HELD {
                     self.imu.pop_front();
@@ -313,29 +374,34 @@ impl Feed<'_> {
     }
 
     /// The next wheel message in stamp order, when the merge can tell.
-    fn pop_tick(&mut self, now: Instant) -> Option<(Wheel, Stamp, i64, Instant)> {
+    fn pop_tick(&mut self, now: Instant) -> Option<(Wheel, Held)> {
+        // The earlier head (ties: left, as the offline reader sorts), once
+        // the other wheel cannot send anything earlier: it has sent one
+        // as late (each wheel's come in order), or it is silent.
         let wheel = match (self.held[0].front(), self.held[1].front()) {
-            (Some(l), Some(r)) => {
-                self.by_silence = false;
-                if r.0 < l.0 { Wheel::Right } else { Wheel::Left }
-            }
-            (Some(_), None) if self.shutdown || !self.expected(1, now) => {
-                self.by_silence = true;
-                Wheel::Left
-            }
-            (None, Some(_)) if self.shutdown || !self.expected(0, now) => {
-                self.by_silence = true;
-                Wheel::Right
-            }
-            _ => return None,
+            (Some(l), Some(r)) if r.t < l.t => Wheel::Right,
+            (Some(_), _) => Wheel::Left,
+            (None, Some(_)) => Wheel::Right,
+            (None, None) => return None,
         };
-        let (t, data, at) = self.held[index(wheel)].pop_front()?;
-        Some((wheel, t, data, at))
+        let (i, o) = (index(wheel), index(wheel.other()));
+        let t = self.held[i].front()?.t;
+        if self.last_in[o].is_some_and(|l| l >= t) {
+            self.by_silence = false;
+        } else if self.shutdown || !self.expected(o, now) {
+            self.by_silence = true;
+        } else {
+            return None;
+        }
+        Some((wheel, self.held[i].pop_front()?))
     }
 
-    /// `wheel`'s count to hand on for `data` at `t`: a change faster than
-    /// the wheel turns (a reset) is taken as none.
-    fn rebase(&mut self, wheel: Wheel, t: Stamp, data: i64) -> i64 {
+    /// `wheel`'s count to hand on for message `m`: a change faster than
+    /// the wheel turns, or across its publisher's restart (the header's
+    /// sequence number going back), is a counter reset, taken as no motion;
+    /// the count goes on from there.
+    fn rebase(&mut self, wheel: Wheel, m: Held) -> i64 {
+        let Held { t, data, seq, .. } = m;
         let i = index(wheel);
         let origin = *self.origin.get_or_insert(t);
         let secs = t.seconds_since(origin);
@@ -344,17 +410,24 @@ impl Feed<'_> {
             None => self.handed[i] = data,
             Some((t0, c0)) => {
                 let delta = count - c0;
-                if self.check.check_speed(wheel, delta, secs - t0).is_ok() {
+                let restarted = self.seq[i].is_some_and(|s| seq < s);
+                if !restarted && self.check.check_speed(wheel, delta, secs - t0).is_ok() {
                     self.handed[i] = self.handed[i].wrapping_add(delta);
                 } else {
+                    let why = if restarted {
+                        "its publisher restarted"
+                    } else {
+                        "faster than a wheel turns"
+                    };
                     self.warn(
                         "reset",
-                        format!("{wheel} encoder: the count jumps by {delta} ticks at {t} s (a counter reset?): taken as no motion"),
+                        format!("{wheel} encoder: the count jumps by {delta} ticks at {t} s ({why}): a counter reset, taken as no motion"),
                     );
                 }
             }
         }
         self.previous[i] = Some((secs, count));
+        self.seq[i] = Some(seq);
         let shift = 64 - self.bits;
         (self.handed[i] << shift) >> shift
     }
@@ -367,6 +440,7 @@ impl Feed<'_> {
         self.imu_dead = false;
         self.last_imu = None;
         self.previous = [None; 2];
+        self.seq = [None; 2];
         self.unwrap = [CounterUnwrapper::new(self.bits); 2];
         self.arrivals.clear();
         // IMU samples from before the last run's end are of no use (the
@@ -387,23 +461,24 @@ impl EncoderSource for LiveTicks<'_> {
         let mut f = self.0.borrow_mut();
         loop {
             let now = Instant::now();
-            if f.clock_went_back {
+            if f.clock_went_back || f.imu_back {
                 f.ended = true;
                 return Ok(None);
             }
-            if let Some((wheel, t, data, at)) = f.pop_tick(now) {
-                let ticks = f.rebase(wheel, t, data);
+            if let Some((wheel, m)) = f.pop_tick(now) {
+                let ticks = f.rebase(wheel, m);
+                let t = m.t;
                 f.released = Some(t);
-                f.arrivals.push_back(at);
+                f.arrivals.push_back(m.at);
                 return Ok(Some(EncoderRow::Event { t, wheel, ticks }));
             }
-            let idle = f.held.iter().all(VecDeque::is_empty);
-            if f.ended || (idle && (f.shutdown || (!f.expected(0, now) && !f.expected(1, now)))) {
+            if f.ended || (f.shutdown && f.held.iter().all(VecDeque::is_empty)) {
                 f.ended = true;
                 return Ok(None);
             }
-            let timeout = f.timeout;
-            f.wait(timeout.min(Duration::from_millis(50)));
+            // A silence does not end the run (the ticks over it count, as
+            // offline): the last estimate is re-published meanwhile.
+            f.wait_beating(now);
         }
     }
     fn line(&self) -> u64 {
@@ -447,8 +522,7 @@ impl ImuSource for LiveImu<'_> {
                 f.imu_dead = true;
                 return Ok(None);
             }
-            let timeout = f.timeout;
-            f.wait(timeout.min(Duration::from_millis(50)));
+            f.wait_beating(now);
         }
     }
     fn line(&self) -> u64 {
@@ -461,12 +535,11 @@ impl ImuSource for LiveImu<'_> {
 
 /// Where a run's estimates go: composed onto the run's start, with their
 /// twist, to the report.
-struct NodeSink<'a, 'f, R: Report> {
+struct NodeSink<'a, 'f> {
     feed: Rc<RefCell<Feed<'f>>>,
+    /// The pose and covariance the run starts at (none for the first).
     start: Option<(Pose2, Covariance3)>,
     twist: &'a mut TwistWindow,
-    report: &'a mut R,
-    last: &'a mut Option<Published>,
 }
 
 /// `start ⊕ q` and its covariance: J_s Σ_s J_sᵀ + J_q Σ_q J_qᵀ (MODEL.md
@@ -490,7 +563,7 @@ pub fn compose(start: (Pose2, Covariance3), q: Pose2, q_cov: Covariance3) -> (Po
     (pose, js * sc * js.transpose() + jq * q_cov * jq.transpose())
 }
 
-impl<R: Report> NodeSink<'_, '_, R> {
+impl NodeSink<'_, '_> {
     fn publish(&mut self, t: Stamp, pose: Pose2, covariance: Covariance3) {
         let (pose, covariance) = match self.start {
             Some(start) => compose(start, pose, covariance),
@@ -509,16 +582,13 @@ impl<R: Report> NodeSink<'_, '_, R> {
             arrival: f.newest,
             own_arrival: f.arrivals.pop_front().unwrap_or(f.newest),
         };
-        drop(f);
-        *self.last = Some(p);
-        self.report.estimate(p);
-        for (kind, text) in self.feed.borrow_mut().warnings.drain(..) {
-            self.report.warn(kind, text);
-        }
+        f.last = Some(p);
+        f.next_beat = Instant::now() + HEARTBEAT;
+        f.report.estimate(p);
     }
 }
 
-impl<R: Report> PoseSink for NodeSink<'_, '_, R> {
+impl PoseSink for NodeSink<'_, '_> {
     fn pose(
         &mut self,
         t: Stamp,
@@ -541,10 +611,10 @@ pub fn message_covariance(p: &Published) -> [f64; 36] {
 
 /// Runs the estimator on `rx` until [`Msg::Shutdown`] (or every sender
 /// gone), every estimate and warning to `report`.
-pub fn run<'a>(rx: impl Inbox + 'a, settings: &Settings, report: &mut impl Report) {
+pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
     let params = &settings.config.params;
     let feed = Rc::new(RefCell::new(Feed {
-        rx: Box::new(rx),
+        rx: &mut rx,
         timeout: settings.timeout,
         held: Default::default(),
         imu: VecDeque::new(),
@@ -564,68 +634,62 @@ pub fn run<'a>(rx: impl Inbox + 'a, settings: &Settings, report: &mut impl Repor
             .with_max_wheel_speed(settings.config.max_wheel_speed),
         bits: params.counter_bits,
         newest: Instant::now(),
+        seq: [None; 2],
+        gyro_run: false,
+        imu_back: false,
+        in_run: false,
         imu_in: None,
         dropping: [None; 2],
         clock_went_back: false,
         by_silence: false,
         arrivals: VecDeque::new(),
-        warnings: Vec::new(),
+        report,
+        last: None,
+        next_beat: Instant::now(),
+        settings,
     }));
     let mut twist = TwistWindow::new(params);
-    let mut last: Option<Published> = None;
     let mut first_run = true;
-    let flush = |feed: &Rc<RefCell<Feed<'_>>>, report: &mut dyn FnMut(&'static str, String)| {
-        for (kind, text) in feed.borrow_mut().warnings.drain(..) {
-            report(kind, text);
-        }
-    };
     loop {
-        // Idle: wait for a wheel's message, re-publishing the last pose
-        // with a growing covariance while none comes.
-        let mut next_beat = Instant::now() + HEARTBEAT;
+        // Wait for a wheel's message (heart-beating while none comes).
         loop {
             let mut f = feed.borrow_mut();
             if f.held.iter().any(|h| !h.is_empty()) || f.shutdown {
                 break;
             }
-            let now = Instant::now();
-            if now >= next_beat {
-                if let Some(p) = last.as_ref() {
-                    let beat = heartbeat(p, now, settings, params.half_axle);
-                    drop(f);
-                    report.estimate(beat);
-                    next_beat = now + HEARTBEAT;
-                    continue;
-                }
-                next_beat = now + HEARTBEAT;
-            }
-            f.wait(next_beat.saturating_duration_since(now));
+            f.wait_beating(Instant::now());
         }
-        flush(&feed, &mut |k, t| report.warn(k, t));
         if feed.borrow().held.iter().all(VecDeque::is_empty) {
             break; // shut down with nothing to read
         }
         let now = Instant::now();
-        // The pose reached, and what the silence before this run added.
-        let start = last.map(|p| {
-            let b = heartbeat(&p, now, settings, params.half_axle);
-            (b.pose, b.covariance)
-        });
-        let gyro = {
+        let (start, gyro) = {
             let mut f = feed.borrow_mut();
+            // The pose reached, grown by the silence before this run (the
+            // clock went back: the motion in between is unknown).
+            let start = f.last.map(|p| {
+                let b = heartbeat(
+                    &p,
+                    now.saturating_duration_since(p.arrival).as_secs_f64(),
+                    settings,
+                );
+                (b.pose, b.covariance)
+            });
             f.start_run(now);
-            settings.fusion.filter(|_| {
+            let gyro = settings.fusion.filter(|_| {
                 f.heard[2].is_some_and(|at| now.duration_since(at) <= f.timeout)
                     || (first_run && f.heard[2].is_none())
-            })
+            });
+            f.gyro_run = gyro.is_some();
+            f.imu_back = false;
+            f.in_run = true;
+            (start.filter(|_| !first_run), gyro)
         };
         twist.clear();
         let mut sink = NodeSink {
             feed: feed.clone(),
-            start: if first_run { None } else { start },
+            start,
             twist: &mut twist,
-            report,
-            last: &mut last,
         };
         let mut ticks = LiveTicks(feed.clone());
         let result = match gyro {
@@ -644,56 +708,46 @@ pub fn run<'a>(rx: impl Inbox + 'a, settings: &Settings, report: &mut impl Repor
             None => run_odometry(&mut ticks, &mut sink, &settings.config, None).map(|_| ()),
         };
         first_run = false;
-        // A run's silence counts from its last input's arrival.
-        if let Some(p) = last.as_mut() {
-            p.arrival = feed.borrow().heard[..2]
-                .iter()
-                .flatten()
-                .max()
-                .copied()
-                .unwrap_or(p.arrival);
-        }
-        flush(&feed, &mut |k, t| report.warn(k, t));
-        {
-            let mut f = feed.borrow_mut();
-            if std::mem::take(&mut f.clock_went_back) {
-                // What is still held, or buffered from the IMU, is of the
-                // old clock.
-                f.held = Default::default();
-                f.imu.clear();
-                f.imu_in = None;
-                f.last_in = [None; 2];
-                f.released = None;
-            }
-        }
+        let mut f = feed.borrow_mut();
+        f.in_run = false;
         if let Err(e) = result {
-            report.warn(
+            f.warn(
                 "run",
                 format!("odometry stopped ({e}); going on from the last pose"),
             );
         }
-        if feed.borrow().shutdown && feed.borrow().held.iter().all(VecDeque::is_empty) {
+        if std::mem::take(&mut f.clock_went_back) {
+            // What is still held, or buffered from the IMU, is of the old
+            // clock.
+            f.held = Default::default();
+            f.imu.clear();
+            f.imu_in = None;
+            f.last_in = [None; 2];
+            f.released = None;
+        }
+        if f.shutdown && f.held.iter().all(VecDeque::is_empty) {
             break;
         }
     }
 }
 
-/// The last estimate `p` re-published at `now`: stamped the silence later,
-/// zero twist, the covariance grown by (v Δt)² in x and y and (v Δt / half
-/// axle)² in θ, v the settings' stale speed.
-fn heartbeat(p: &Published, now: Instant, settings: &Settings, half_axle: f64) -> Published {
-    let silence = now.saturating_duration_since(p.arrival).as_secs_f64();
+/// The last estimate `p` re-published `silence` s after the encoders' last
+/// message: stamped that much later, zero twist, the covariance grown by
+/// (v Δt)² in x and y and (v Δt / half axle)² in θ, v the settings' stale
+/// speed (MODEL.md §13).
+fn heartbeat(p: &Published, silence: f64, settings: &Settings) -> Published {
     let d = settings.stale_speed * silence;
     let mut covariance = p.covariance;
     covariance[(0, 0)] += d * d;
     covariance[(1, 1)] += d * d;
-    covariance[(2, 2)] += (d / half_axle).powi(2);
+    covariance[(2, 2)] += (d / settings.config.params.half_axle).powi(2);
     Published {
         t: p.t.plus_seconds(silence),
         covariance,
         twist: (0.0, 0.0),
         twist_covariance: [0.0; 36],
         heartbeat: true,
+        flushed: false,
         ..*p
     }
 }

@@ -637,10 +637,10 @@ async fn session(
         .with_context(|| format!("cannot register with the ROS master at {master}"))?;
     let uri = nh.get_client_uri().await.context("the node's own URI")?;
     let odom = nh
-        .advertise::<nav_msgs::Odometry>(&topics.odom, 100, false)
+        .advertise::<nav_msgs::Odometry>(&topics.odom, 10_000, false)
         .await?;
     let tf = nh
-        .advertise::<tf2_msgs::TFMessage>("/tf", 100, false)
+        .advertise::<tf2_msgs::TFMessage>("/tf", 10_000, false)
         .await?;
     let mut tasks = Vec::new();
     for (wheel, topic) in Wheel::BOTH.into_iter().zip(&topics.ticks) {
@@ -653,6 +653,7 @@ async fn session(
                     wheel,
                     t: stamp(&m.header.stamp),
                     data: i64::from(m.data),
+                    seq: m.header.seq,
                 };
                 forward(&tx, input);
             }

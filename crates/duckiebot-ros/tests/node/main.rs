@@ -105,10 +105,16 @@ impl Collect {
 }
 
 fn send(tx: &SyncSender<Msg>, e: &Tick) {
+    send_seq(tx, e, 0);
+}
+
+/// `e` with the header's sequence number `seq`.
+fn send_seq(tx: &SyncSender<Msg>, e: &Tick, seq: u32) {
     let input = Input::Tick {
         wheel: e.wheel,
         t: e.t,
         data: e.count,
+        seq,
     };
     tx.send(Msg::Input(input, Instant::now())).unwrap();
 }
@@ -267,12 +273,13 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
     let b = drive(54.0, 60, [0, 0]);
     let (tx, rx) = sync_channel(1000);
     let sender = std::thread::spawn(move || {
-        for e in &a {
-            send(&tx, e);
+        // (Its header's sequence numbers start again too.)
+        for (k, e) in a.iter().enumerate() {
+            send_seq(&tx, e, 100 + k as u32);
         }
         std::thread::sleep(Duration::from_millis(400));
-        for e in &b {
-            send(&tx, e);
+        for (k, e) in b.iter().enumerate() {
+            send_seq(&tx, e, k as u32);
         }
         std::thread::sleep(Duration::from_millis(200));
         tx.send(Msg::Shutdown).unwrap();
@@ -300,20 +307,33 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
     // At 0.5 m/s: after ~0.2 s of silence σ is ~0.1 m.
     let sd = beats[0].covariance[(0, 0)].sqrt();
     assert!((0.02..0.3).contains(&sd), "{sd}");
-    // The second run: the offline run of b composed onto where a ended.
+    // Then odometry goes on from where a ended: the restart's first
+    // message counts as no motion (its count is a reset), the rest turn
+    // as b turns.
     let off_a = offline(&drive(50.0, 60, [0, 0]));
     let off_b = offline(&drive(54.0, 60, [0, 0]));
     let poses = c.poses();
     assert_eq!(poses.len(), 240);
-    assert_same(&poses[..120], &off_a);
-    let start = (off_a[119].1, poses[120].covariance); // (checked below)
-    for (p, (t, q, _)) in poses[120..].iter().zip(&off_b) {
-        assert_eq!(p.t, *t);
-        let want = start.0.compose(q);
-        assert!(p.pose.distance(&want) < 1e-12 && (p.pose.theta - want.theta).abs() < 1e-12);
+    assert_same(&poses[..118], &off_a[..118]);
+    assert!(
+        c.warnings.iter().any(|w| w.0 == "reset"),
+        "{:?}",
+        c.warnings
+    );
+    let step = 3.0 * RobotParams::db21m().metres_per_tick().0;
+    for w in poses.windows(2) {
+        assert!(
+            w[0].pose.distance(&w[1].pose) < step,
+            "a jump at {}",
+            w[1].t
+        );
     }
-    // The covariance went on from the silence's, larger than a's last.
-    assert!(poses[120].covariance[(0, 0)] > off_a[119].2[(0, 0)] + 1e-4);
+    let turned = poses[239].pose.theta - poses[119].pose.theta;
+    assert!(
+        (turned - off_b[119].1.theta).abs() < 0.02,
+        "{turned} vs {}",
+        off_b[119].1.theta
+    );
 }
 
 #[test]
@@ -518,4 +538,47 @@ fn issue_14_a_log_played_again_goes_on_from_the_pose_reached() {
     }
     // It went on turning: the second play adds to the first's heading.
     assert!(poses[poses.len() - 1].pose.theta > 1.5 * poses[179].pose.theta);
+}
+
+#[test]
+fn issue_14_ticks_over_a_silence_count() {
+    // The encoders go quiet for 2 s (a network hiccup) while the robot
+    // drives on; their counts go on. The node's two runs give the one
+    // offline run's poses, the gap's ticks included.
+    let all = drive(70.0, 180, [0, 0]);
+    let gap = |e: &Tick| (72.0..74.0).contains(&(e.t.0 as f64 * 1e-9));
+    let msgs: Vec<Tick> = all.iter().filter(|e| !gap(e)).copied().collect();
+    let off = offline(&msgs);
+    let (before, after): (Vec<Tick>, Vec<Tick>) = msgs.iter().partition(|e| e.t.0 < 73_000_000_000);
+    let (tx, rx) = sync_channel(1000);
+    let sender = std::thread::spawn(move || {
+        for (k, e) in before.iter().enumerate() {
+            send_seq(&tx, e, k as u32);
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        for (k, e) in after.iter().enumerate() {
+            send_seq(&tx, e, (before.len() + k) as u32);
+        }
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    live::run(rx, &settings(), &mut c);
+    sender.join().unwrap();
+    assert!(
+        c.estimates.iter().any(|p| p.heartbeat),
+        "a silence longer than the timeout"
+    );
+    let poses = c.poses();
+    assert_eq!(poses.len(), off.len());
+    for (p, (t, q, cov)) in poses.iter().zip(&off) {
+        assert_eq!(p.t, *t);
+        assert!(
+            p.pose.distance(q) < 1e-12 && (p.pose.theta - q.theta).abs() < 1e-12,
+            "at {t}"
+        );
+        // The ticks tell what happened in the silence: no growth.
+        assert!((p.covariance - cov).abs().max() < 1e-15, "at {t}");
+    }
+    // (The gap is real driving: 2 s of 60 and 80 ticks/s.)
+    assert!(off[off.len() - 1].1.distance(&off[0].1) > 0.2);
 }
