@@ -11,10 +11,12 @@ cd "$(dirname "$0")/.."
 # builds against): installed when missing (scripts/rosenv.sh).
 rospython=$(scripts/rosenv.sh)
 cargo test --workspace --all-features
-cargo build --release --quiet -p duckiebot-cli -p duckiebot-ros
+cargo build --release --quiet -p duckiebot-cli
 { read -r python; read -r dtw; } < <(scripts/pyenv.sh)
 export DUCKIEBOT="$PWD/target/release/duckiebot"
 "$python" -m pytest -q tests/python python/tests
 "$dtw" -m pytest -q python/tests/test_duckietown_world.py
-# The ROS node against a real master, rosbag and rospy (tests/ros).
-DUCKIEBOT_NODE="$PWD/target/release/duckiebot-node" "$rospython" -m pytest -q -p no:cacheprovider tests/ros
+# The ROS node against a real master, rosbag and rospy (tests/ros): the
+# build `cargo test` made (a release build of its ROS client would add
+# minutes; the numbers are the same).
+DUCKIEBOT_NODE="$PWD/target/debug/duckiebot-node" "$rospython" -m pytest -q -p no:cacheprovider tests/ros

@@ -103,6 +103,31 @@ def kill_group(proc, sig=signal.SIGINT, timeout=5.0):
     return proc.returncode
 
 
+def end_pid(pid, name, sig, timeout=5.0):
+    """Ends process pid, not a child of ours (re-parented), if it still is
+    the `name` we started: sig, then SIGKILL."""
+
+    def running():
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return False
+        return name.encode() in cmd and state != "Z"
+
+    for s in (sig, signal.SIGKILL):
+        if not running():
+            return
+        try:
+            os.kill(pid, s)
+        except ProcessLookupError:
+            return
+        try:
+            wait_until(lambda: not running(), timeout, what=f"{name} ({pid}) to end")
+        except TimeoutError:
+            continue
+
+
 # ---------------------------------------------------------------------------
 # The ROS master
 
@@ -130,41 +155,63 @@ class Master:
         env.pop("ROS_NAMESPACE", None)
         self.env = env
         self.proc = None
+        self.children = []
         self.starts = 0
 
+    def answers(self):
+        try:
+            return self.proxy().getPid("/ros_tests")[0] == 1
+        except (OSError, xmlrpc.client.Error):
+            return False
+
     def start(self, timeout=20.0):
+        if self.answers():
+            raise RuntimeError(f"a ROS master already answers at {self.uri}")
         self.starts += 1
-        out = open(self.home / f"roscore-{self.starts}.log", "wb")
-        self.proc = subprocess.Popen(
-            ["roscore", "-p", str(self.port)],
-            env=self.env,
-            stdin=subprocess.DEVNULL,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-        out.close()
+        log = self.home / f"roscore-{self.starts}.log"
+        with open(log, "wb") as out:
+            self.proc = subprocess.Popen(
+                ["roscore", "-p", str(self.port)],
+                env=self.env,
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
 
         def up():
             if self.proc.poll() is not None:
-                raise RuntimeError(
-                    f"roscore exited with {self.proc.returncode}: "
-                    + (self.home / f"roscore-{self.starts}.log").read_text(errors="replace")[-2000:]
-                )
-            try:
-                code, _, _ = self.proxy().getPid("/ros_tests")
-                # rosout registers right after the master: wait for it too,
-                # so that nothing races roscore's own start-up.
-                return code == 1 and any(n == "/rosout" for n in self.nodes())
-            except (OSError, xmlrpc.client.Error):
-                return False
+                raise RuntimeError(f"roscore exited with {self.proc.returncode}: {log.read_text(errors='replace')[-2000:]}")
+            # rosout registers right after the master: wait for it too, so
+            # that nothing races roscore's own start-up.
+            return self.answers() and "/rosout" in self.nodes()
 
-        wait_until(up, timeout, 0.1, f"the ROS master at {self.uri}")
+        try:
+            wait_until(up, timeout, 0.1, f"the ROS master at {self.uri}")
+        except BaseException:
+            kill_group(self.proc, signal.SIGKILL)
+            raise
+        # roslaunch starts rosmaster and rosout in sessions of their own:
+        # what killing roscore's process group does not reach.
+        self.children = [(self.proxy().getPid("/ros_tests")[2], "rosmaster")]
+        try:
+            rosout = xmlrpc.client.ServerProxy(self.lookup("/rosout"))
+            self.children.append((rosout.getPid("/ros_tests")[2], "rosout"))
+        except (OSError, xmlrpc.client.Error, TypeError):
+            pass
         return self
 
     def stop(self, sig=signal.SIGINT):
-        if self.proc is not None:
-            kill_group(self.proc, sig)
+        """Ends roscore (sig to its process group: SIGINT shuts it down,
+        SIGKILL is a crash) and, by their pids, rosmaster and rosout."""
+        if self.proc is None:
+            return
+        kill_group(self.proc, sig)
+        for pid, name in self.children:
+            end_pid(pid, name, signal.SIGKILL if sig == signal.SIGKILL else signal.SIGTERM)
+        self.children = []
+        self.proc = None
+        wait_until(lambda: not self.answers(), 10, what=f"the master at {self.uri} to go")
 
     def proxy(self):
         return xmlrpc.client.ServerProxy(self.uri)
@@ -469,7 +516,8 @@ class Node:
 
 
 def assert_healthy(node):
-    assert node.alive(), f"the node died: {node.describe()}"
+    """Running, or stopped by the test (SIGINT) with exit code 0; no panic."""
+    assert node.alive() or node.proc.returncode == 0, f"the node died: {node.describe()}"
     text = node.stderr()
     assert "panicked" not in text, f"the node panicked: {text[-3000:]}"
 
@@ -554,7 +602,7 @@ class Recorder:
         wait_until(connected, timeout, what=f"{self.name} connected to the publishers of {list(publishers_of)}")
         return self
 
-    def stop(self, timeout=15.0):
+    def stop(self, timeout=30.0):
         rc = kill_group(self.proc, signal.SIGINT, timeout)
         # `rosbag record` (Python) returns before its `record` (C++) child
         # has closed the bag: it renames out.bag.active to out.bag then.

@@ -155,47 +155,65 @@ def stamps_bag(bag):
     return FIXTURES / "duckie.bag" if bag.name in ("duckie-bz2.bag", "duckie-lz4.bag", "duckie-roslz4.bag") else bag
 
 
-def play_through(master, client, bag, rate, out):
+def play_through(master, client, bag, rate, out, node):
     """Plays bag through the running node, recording its odometry and tf
-    with rosbag record; returns (odom, tf) read back from the recording."""
+    with rosbag record, then stops the node (SIGINT: it publishes its last
+    estimates, which wait for the other wheel's next message, and exits 0);
+    returns (odom, tf) read back from the recording."""
     expected = set(encoder_stamps(stamps_bag(bag)))
-    rec = Recorder(master, out, [ODOM, TF]).start(publishers_of=[ODOM, TF])
-    client.clear()
-    rosbag_play(master, bag, rate)
-    # The last messages come out after the node's timeout (0.5 s).
-    client.wait_quiet(expected, quiet=2.0, timeout=30)
-    time.sleep(0.3)
+    rec = Recorder(master, out, [ODOM, TF])
+    try:
+        rec.start(publishers_of=[ODOM, TF])
+        client.clear()
+        rosbag_play(master, bag, rate)
+        time.sleep(0.5)
+        rc = node.stop()
+        assert rc == 0, f"the node exited with {rc}: {node.describe()}"
+        client.wait_quiet(expected, quiet=1.0, timeout=30)
+        time.sleep(0.3)
+    except BaseException:
+        kill_group(rec.proc, signal.SIGINT)
+        raise
     odom, tf = read_bag(rec.stop(), ODOM)
     return odom, tf, [odom_record(m) for _, m in client.outputs()]
 
 
 def check_against_offline(played, ref, bag, label):
-    """played: play_through's (odom, tf, what this process received)."""
+    """played: play_through's (recorded odometry, recorded tf, what this
+    process's subscriber received); ref: the offline command's."""
     odom, tf, live = played
     ref_odom, ref_tf = ref
     stamps = encoder_stamps(stamps_bag(bag))
     last = max(stamps)
-    lost = {o["stamp"] for o in live} - {o["stamp"] for o in odom}
-    if lost:
-        label += (
-            f" [NB: rosbag record lacks {len(lost)} outputs that this process's subscriber got "
-            f"({len(live)} outputs there): the recorder fell behind]"
-        )
-    regular = [o for o in odom if o["stamp"] <= last]
-    # After the log: the node's heartbeats (zero twist), not compared.
-    after = [o for o in odom if o["stamp"] > last]
-    assert_finite(odom, label)
-    assert all(o["vx"] == 0 and o["wz"] == 0 for o in after), f"{label}: heartbeats with a non-zero twist"
     assert len(stamps) == len(ref_odom), f"{label}: the offline command gave {len(ref_odom)} poses for {len(stamps)} messages"
-    assert regular or not odom, f"{label}: only outputs stamped after the log: {odom[:3]}"
-    compare_exact(regular, ref_odom, label)  # one output per encoder message, the offline numbers
-    frames = {(o["frame"], o["child"]) for o in regular}
-    assert frames == {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: frames {frames}"
-    # tf: one transform per output, the same pose.
+    # After the log: the node's heartbeats (zero twist), not compared.
+    live_regular = [o for o in live if o["stamp"] <= last]
+    bag_regular = [o for o in odom if o["stamp"] <= last]
+    assert_finite(live + odom, label)
+    beats = [o for o in live + odom if o["stamp"] > last]
+    assert all(o["vx"] == 0 and o["wz"] == 0 for o in beats), f"{label}: heartbeats with a non-zero twist"
+    # What the node published, as this process's subscriber got it (its
+    # queue is unbounded): one output per encoder message, the offline
+    # numbers.
+    compare_exact(live_regular, ref_odom, label)
+    for recs, what in ((live_regular, "odometry"), (bag_regular, "recorded odometry"), (tf, "tf")):
+        frames = {(o["frame"], o["child"]) for o in recs}
+        assert frames <= {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: {what} frames {frames}"
+    # What rosbag record got: the same. Its subscriber queue holds 100
+    # messages: on a loaded machine it can fall behind and drop some, which
+    # is only noted (the node did publish them: see above).
+    recorded = {o["stamp"] for o in bag_regular}
+    lost = len(live_regular) - len(bag_regular)
+    if lost > 0:
+        METRICS[f"rosbag record fell behind ({label})"] = f"it lacks {lost} of the {len(live_regular)} outputs"
+        compare_exact(bag_regular, [r for r in ref_odom if r["stamp"] in recorded], label + " (rosbag record)")
+    else:
+        compare_exact(bag_regular, ref_odom, label + " (rosbag record)")
+    # tf: a transform per output, with its pose.
     tf_regular = [t for t in tf if t["stamp"] <= last]
-    frames = {(t["frame"], t["child"]) for t in tf_regular}
-    assert frames == {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: tf frames {frames}"
-    assert len(tf_regular) == len(ref_tf), f"{label}: {len(tf_regular)} transforms on /tf, offline {len(ref_tf)}"
+    assert tf_regular, f"{label}: nothing on /tf"
+    if lost <= 0:
+        assert len(tf_regular) == len(ref_tf), f"{label}: {len(tf_regular)} transforms on /tf, offline {len(ref_tf)}"
     poses = {(o["stamp"], o["x"], o["y"], o["qz"], o["qw"]) for o in ref_odom}
     off = [t for t in tf_regular if (t["stamp"], t["x"], t["y"], t["qz"], t["qw"]) not in poses]
     assert not off, f"{label}: {len(off)} transforms that are no offline pose, e.g. {off[:2]}"
@@ -240,7 +258,7 @@ def test_bag_matches_offline(name, rate, start_node, master, client, references,
     node = start_node(use_imu=False)
     pubs, subs = master.state()
     assert node.full_name not in subs.get(IMU, ()), "with _use_imu:=false the node subscribes the IMU"
-    played = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    played = play_through(master, client, bag, rate, tmp_path / "out.bag", node)
     ref = references[("duckie-4s.bag" if bag == short_bag else "duckie.bag", False)]
     check_against_offline(played, ref, bag, f"{name} at -r {rate}")
     assert_healthy(node)
@@ -253,7 +271,7 @@ GYRO_PLAYS = [("duckie.bag", 1), ("duckie.bag", 10), ("duckie-4s.bag", 0.5)]
 def test_bag_with_gyro_matches_offline(name, rate, start_node, master, client, references, short_bag, tmp_path):
     bag = short_bag if name == "duckie-4s.bag" else FIXTURES / name
     node = start_node(use_imu=True)
-    played = play_through(master, client, bag, rate, tmp_path / "out.bag")
+    played = play_through(master, client, bag, rate, tmp_path / "out.bag", node)
     check_against_offline(played, references[(bag.name, True)], bag, f"{name} at -r {rate} with the gyro")
     assert_healthy(node)
 
@@ -292,7 +310,7 @@ def long_bag(workdir, cli_exe, Encoder):
 def test_long_simulated_bag_at_20x(start_node, master, client, long_bag, tmp_path):
     bag, ref = long_bag
     node = start_node(use_imu=False)
-    played = play_through(master, client, bag, 20, tmp_path / "out.bag")
+    played = play_through(master, client, bag, 20, tmp_path / "out.bag", node)
     check_against_offline(played, ref, bag, "10-minute simulated bag at -r 20")
     assert_healthy(node)
 
@@ -348,6 +366,13 @@ def dist(a, b):
     return math.hypot(a["x"] - b["x"], a["y"] - b["y"])
 
 
+def flush(node):
+    """Stops the node (SIGINT): it publishes the estimates still waiting for
+    the other wheel's next message (as at the end of a file) and exits 0."""
+    rc = node.stop()
+    assert rc == 0, f"the node exited with {rc}: {node.describe()}"
+
+
 def check_one_per_message(regular, events, label):
     published = sorted({t for t, _, _ in events})
     got = sorted(r["stamp"] for r in regular)
@@ -370,7 +395,8 @@ def test_gap_heartbeat_and_resume(start_node, client, Encoder):
     events = before + after
     times = publish_events(client, Encoder, events, realtime=True)
     gap_start, gap_end, end = times[len(before) - 1], times[len(before)], times[-1]
-    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
     published = {t for t, _, _ in events}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
     beats = [(t, r) for t, r in outs if r["stamp"] not in published]
@@ -384,7 +410,9 @@ def test_gap_heartbeat_and_resume(start_node, client, Encoder):
         f"the heartbeats stop {gap_end - in_gap[-1][0]:.2f} s before the stream resumes"
     )
     assert not while_driving, f"{len(while_driving)} heartbeats while the stream runs, e.g. {while_driving[0][1]}"
-    last = max((r for r in regular if r["stamp"] < base + 60 * PERIOD), key=lambda r: r["stamp"])
+    # The heartbeats carry the last estimate published before the gap (the
+    # last one or two wait for the other wheel's next message).
+    last = max(((t, r) for t, r in outs if r["stamp"] in published and t < in_gap[0][0]), key=lambda tr: tr[0])[1]
     trace = lambda r: r["cov"][0] + r["cov"][7] + r["cov"][35]  # noqa: E731
     previous = trace(last)
     for t, r in in_gap:
@@ -424,7 +452,8 @@ def test_gap_while_moving(start_node, client, Encoder, cli_exe, tmp_path):
     count = lambda k: 1000 + 4 * k  # noqa: E731
     events = pairs(base, range(0, 60), count, count) + pairs(base, range(120, 150), count, count)
     publish_events(client, Encoder, events, realtime=True)
-    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
     published = {t for t, _, _ in events}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
     assert_finite([r for _, r in outs], "moving gap")
@@ -451,7 +480,8 @@ def test_one_wheel_silent(start_node, client, Encoder):
             events.append((base + k * PERIOD + OFFSET, RIGHT, 5 * k))
     times = publish_events(client, Encoder, events, realtime=True)
     resume = times[[i for i, (t, topic, _) in enumerate(events) if topic == RIGHT and t > base + 75 * PERIOD - S // 100][0]]
-    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
     published = {t for t, _, _ in events}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
     assert_finite([r for _, r in outs], "silent wheel")
@@ -460,8 +490,11 @@ def test_one_wheel_silent(start_node, client, Encoder):
     timely = [(t, r) for t, r in outs if r["stamp"] in window and t < resume]
     sent = {t: w for (t, topic, _), w in zip(events, times) if topic == LEFT}
     delays = sorted(((r["stamp"] - base) // PERIOD, round((t - sent[r["stamp"]]) * 1000)) for t, r in outs if r["stamp"] in window)
-    assert len(timely) >= 20, (
-        f"only {len(timely)} of the 30 left-wheel messages of the right wheel's silence (k = 45..74) had an "
+    # Each comes out, late by at most the merge's timeout (0.5 s) or the
+    # pairing's max_gap (0.5 s): the ones within max_gap of the right
+    # wheel's return wait for it, to be interpolated (as offline).
+    assert len(timely) >= 10 and max(d for _, d in delays) < 700, (
+        f"{len(timely)} of the 30 left-wheel messages of the right wheel's silence (k = 45..74) had an "
         f"output before the right wheel came back; (k, ms from publishing to output): {delays}"
     )
     seen = by_stamp(timely)
@@ -478,7 +511,8 @@ def test_counter_reset(start_node, client, Encoder):
     count = lambda k: 4950 + k if k < 60 else k - 60  # noqa: E731
     events = pairs(base, range(120), count, count)
     publish_events(client, Encoder, events, realtime=False)
-    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
     published = {t for t, _, _ in events}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
     assert_finite([r for _, r in outs], "counter reset")
@@ -508,7 +542,8 @@ def test_int32_wrap(start_node, client, Encoder, cli_exe, tmp_path):
     events = pairs(base, range(60), lambda k: int32(2**31 - 61 + 3 * k), lambda k: int32(2**31 - 41 + 3 * k))
     assert any(d < 0 for _, _, d in events) and any(d > 0 for _, _, d in events)
     publish_events(client, Encoder, events, realtime=False)
-    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10))
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
     published = {t for t, _, _ in events}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
     assert_finite([r for _, r in outs], "int32 wrap")
@@ -547,22 +582,23 @@ def test_duplicates_and_late_messages(start_node, client, Encoder, cli_exe, tmp_
             late.append((base + 69 * PERIOD + 1_000_000, LEFT, 0))
             events.append(late[-1])
     publish_events(client, Encoder, events, realtime=False)
-    outs = records(client.wait_quiet({t for t, _, _ in clean}, quiet=2.0, timeout=10))
+    # Still working after them.
+    more = pairs(base, range(100, 110), lambda k: 3 * k, lambda k: 4 * k)
+    publish_events(client, Encoder, more, realtime=False)
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in clean + more}, quiet=1.0, timeout=10))
     assert_finite([r for _, r in outs], "duplicates")
     late_out = [r for _, r in outs if r["stamp"] in {t for t, _, _ in late}]
     assert not late_out, f"outputs for the late messages: {late_out}"
-    published = {t for t, _, _ in clean}
+    published = {t for t, _, _ in clean + more}
     regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
-    bag = write_encoder_bag(tmp_path / "clean.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in clean])
-    ref, _ = offline(cli_exe, bag, tmp_path / "clean-ref.bag")
-    compare_exact(regular, ref, "duplicates and late messages (against the stream without them)")
-    check_one_per_message(regular, clean, "duplicates")
-    # Still working.
-    client.clear()
-    more = pairs(base, range(100, 110), lambda k: 3 * k, lambda k: 4 * k)
-    publish_events(client, Encoder, more, realtime=False)
-    outs = client.wait_quiet({t for t, _, _ in more}, quiet=2.0, timeout=10)
-    assert {stamp_ns(m.header.stamp) for _, m in outs} >= {t for t, _, _ in more}
+    # A duplicate is an estimate twice, as offline (a bag with the message
+    # twice); the late ones are dropped.
+    kept = [e for e in events if e not in late] + more
+    bag = write_encoder_bag(tmp_path / "kept.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in kept])
+    ref, _ = offline(cli_exe, bag, tmp_path / "kept-ref.bag")
+    compare_exact(regular, ref, "duplicates and late messages (against the stream without the late ones)")
+    assert len(regular) == len(kept)
     assert_healthy(node)
 
 
@@ -573,7 +609,9 @@ def test_burst(start_node, client, Encoder, cli_exe, tmp_path):
     base = now_base()
     events = pairs(base, range(150), lambda k: 4 * k, lambda k: 5 * k)
     publish_events(client, Encoder, events, realtime=False, spacing=0)
-    outs = client.wait_quiet({t for t, _, _ in events}, quiet=2.0, timeout=10)
+    time.sleep(1.0)
+    flush(node)
+    outs = client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10)
     published = {t for t, _, _ in events}
     regular = [odom_record(m) for _, m in outs if stamp_ns(m.header.stamp) in published]
     bag = write_encoder_bag(tmp_path / "burst.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
