@@ -4,9 +4,8 @@
 //! only, and with a 100 Hz IMU through the gyro-aided filter.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use duckiebot::{Pairing, PoseStep, RobotParams, Wheel, WheelNoise};
+use duckiebot::{RobotParams, Wheel};
 use duckiebot_io::Stamp;
-use duckiebot_io::pipeline::OdometryConfig;
 use duckiebot_ros::live::{self, Input, Msg, Published, Report, Settings};
 use std::sync::mpsc::sync_channel;
 use std::time::{Duration, Instant};
@@ -56,20 +55,8 @@ fn live(c: &mut Criterion) {
     for (name, fusion) in [("wheels", None), ("gyro", Some(duckiebot::Fusion::Ekf))] {
         let inputs = inputs(fusion.is_some());
         let settings = Settings {
-            config: OdometryConfig {
-                params: RobotParams::db21m(),
-                method: PoseStep::Exact,
-                pairing: Pairing::Interpolate,
-                max_gap: 0.5,
-                noise: Some(WheelNoise {
-                    k_right: 1e-5,
-                    k_left: 1e-5,
-                }),
-                max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
-            },
             fusion,
-            timeout: Duration::from_millis(500),
-            stale_speed: 0.5,
+            ..Settings::defaults(RobotParams::db21m())
         };
         g.bench_function(name, |b| {
             b.iter(|| {

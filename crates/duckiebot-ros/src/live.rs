@@ -82,6 +82,30 @@ pub struct Settings {
     pub stale_speed: f64,
 }
 
+impl Settings {
+    /// The node's defaults (`duckiebot-node --help`) for `params`' robot:
+    /// exact steps, interpolated pairing bridging 0.5 s, wheel noise
+    /// 1e-5,1e-5, the gyro-aided EKF, a 0.5 s timeout, 0.5 m/s unseen.
+    pub fn defaults(params: duckiebot::RobotParams) -> Self {
+        Self {
+            config: OdometryConfig {
+                params,
+                method: duckiebot::PoseStep::Exact,
+                pairing: duckiebot::Pairing::Interpolate,
+                max_gap: 0.5,
+                noise: Some(duckiebot::WheelNoise {
+                    k_right: 1e-5,
+                    k_left: 1e-5,
+                }),
+                max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
+            },
+            fusion: Some(Fusion::Ekf),
+            timeout: Duration::from_millis(500),
+            stale_speed: 0.5,
+        }
+    }
+}
+
 /// One message as it reaches the node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Input {

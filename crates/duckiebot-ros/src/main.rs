@@ -5,7 +5,7 @@
 
 use anyhow::{Context, anyhow};
 use clap::Parser;
-use duckiebot::{Fusion, Pairing, PoseStep, Wheel, WheelNoise};
+use duckiebot::{Wheel, WheelNoise};
 use duckiebot_io::pipeline::OdometryConfig;
 use duckiebot_io::{Stamp, load_robot, read_calibration};
 use duckiebot_ros::live::{self, Input, Msg, Published, Report, Settings};
@@ -187,6 +187,7 @@ async fn server_param(
     let text = http
         .post(master)
         .body(body)
+        .timeout(Duration::from_secs(2))
         .send()
         .await
         .ok()?
@@ -522,29 +523,28 @@ fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
         }
     };
     let use_imu: bool = p.parse("use_imu", true)?;
-    let stale_speed: f64 = p.parse("stale_speed", 0.5)?;
+    let d = Settings::defaults(robot);
+    let stale_speed: f64 = p.parse("stale_speed", d.stale_speed)?;
     if !(stale_speed.is_finite() && stale_speed >= 0.0) {
         return Err(usage(format!(
             "parameter ~stale_speed must be a speed of 0 m/s or more, got {stale_speed}"
         )));
     }
+    let c = &d.config;
     Ok(Settings {
         config: OdometryConfig {
-            params: robot,
-            method: p.choice("method", PoseStep::Exact)?,
-            pairing: p.choice("pairing", Pairing::Interpolate)?,
-            max_gap: p.seconds("max_gap", 0.5, 60.0)?,
+            method: p.choice("method", c.method)?,
+            pairing: p.choice("pairing", c.pairing)?,
+            max_gap: p.seconds("max_gap", c.max_gap, 60.0)?,
             noise: Some(noise),
-            max_wheel_speed: p.seconds(
-                "max_wheel_speed",
-                duckiebot::MAX_WHEEL_SPEED,
-                f64::INFINITY,
-            )?,
+            max_wheel_speed: p.seconds("max_wheel_speed", c.max_wheel_speed, f64::INFINITY)?,
+            params: d.config.params.clone(),
         },
-        fusion: use_imu
-            .then(|| p.choice("fusion", Fusion::Ekf))
-            .transpose()?,
-        timeout: Duration::from_secs_f64(p.seconds("timeout", 0.5, 60.0)?),
+        fusion: match (use_imu, d.fusion) {
+            (true, Some(f)) => Some(p.choice("fusion", f)?),
+            _ => None,
+        },
+        timeout: Duration::from_secs_f64(p.seconds("timeout", d.timeout.as_secs_f64(), 60.0)?),
         stale_speed,
     })
 }

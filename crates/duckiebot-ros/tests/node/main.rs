@@ -2,7 +2,7 @@
 //! pipeline on the same messages, and what a live stream brings (issue
 //! 14). The ROS graph itself is tested by `tests/ros` (rospy, rosbag).
 
-use duckiebot::{Covariance3, Pairing, Pose2, PoseStep, RobotParams, Wheel, WheelNoise};
+use duckiebot::{Covariance3, Pose2, RobotParams, Wheel};
 use duckiebot_io::Stamp;
 use duckiebot_io::log::Tick;
 use duckiebot_io::pipeline::{EventList, OdometryConfig, PoseSink, run_odometry};
@@ -12,25 +12,15 @@ use std::sync::mpsc::{SyncSender, sync_channel};
 use std::time::{Duration, Instant};
 
 fn config() -> OdometryConfig {
-    OdometryConfig {
-        params: RobotParams::db21m(),
-        method: PoseStep::Exact,
-        pairing: Pairing::Interpolate,
-        max_gap: 0.5,
-        noise: Some(WheelNoise {
-            k_right: 1e-5,
-            k_left: 1e-5,
-        }),
-        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
-    }
+    Settings::defaults(RobotParams::db21m()).config
 }
 
+/// The node's defaults, wheels only, with a shorter timeout (60 ms).
 fn settings() -> Settings {
     Settings {
-        config: config(),
         fusion: None,
         timeout: Duration::from_millis(60),
-        stale_speed: 0.5,
+        ..Settings::defaults(RobotParams::db21m())
     }
 }
 
@@ -581,4 +571,65 @@ fn issue_14_ticks_over_a_silence_count() {
     }
     // (The gap is real driving: 2 s of 60 and 80 ticks/s.)
     assert!(off[off.len() - 1].1.distance(&off[0].1) > 0.2);
+}
+
+#[test]
+fn issue_14_an_imu_that_stops_and_comes_back() {
+    // Gyro-aided; the IMU falls silent for 0.3 s of wall time in the middle
+    // (its node restarting) and comes back: the wheels carry the pose
+    // meanwhile, and a gyro-aided run starts again once it is back.
+    let ticks = drive(40.0, 120, [0, 0]);
+    let (tx, rx) = sync_channel(5000);
+    let imu_at = |k: usize| Stamp::from_secs_f64(40.0 + k as f64 * 0.01).unwrap();
+    let sender = std::thread::spawn(move || {
+        let mut j = 0;
+        for (i, e) in ticks.iter().enumerate() {
+            // 100 Hz IMU beside the encoders, except while i is in 80..160.
+            while imu_at(j) <= e.t {
+                if !(80..160).contains(&i) {
+                    let input = Input::Imu {
+                        t: imu_at(j),
+                        gyro_z: 0.3,
+                        accel: [0.0, 0.0, 9.81],
+                    };
+                    tx.send(Msg::Input(input, Instant::now())).unwrap();
+                }
+                j += 1;
+            }
+            send(&tx, e);
+            std::thread::sleep(Duration::from_millis(if (80..160).contains(&i) {
+                5
+            } else {
+                1
+            }));
+        }
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    let settings = Settings {
+        fusion: Some(duckiebot::Fusion::Ekf),
+        ..settings()
+    };
+    live::run(rx, &settings, &mut c);
+    sender.join().unwrap();
+    let kinds: Vec<&str> = c.warnings.iter().map(|w| w.0).collect();
+    assert!(kinds.contains(&"imu-silent"), "{kinds:?}");
+    let poses = c.poses();
+    // Every encoder message has its estimate but the one or two at the
+    // run boundary the new run starts from; nothing jumps.
+    assert!(poses.len() >= 238 && poses.len() <= 240, "{}", poses.len());
+    let step = 4.0 * RobotParams::db21m().metres_per_tick().0;
+    for w in poses.windows(2) {
+        assert!(
+            w[0].pose.distance(&w[1].pose) < step,
+            "a jump at {}",
+            w[1].t
+        );
+        assert!(w[1].t >= w[0].t);
+    }
+    assert!(
+        poses
+            .iter()
+            .all(|p| p.covariance.iter().all(|v| v.is_finite()))
+    );
 }
