@@ -350,6 +350,7 @@ class Client:
         import rospy
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import Imu
+        from tf2_msgs.msg import TFMessage
 
         rospy.init_node("ros_tests", anonymous=True, disable_signals=True)
         self.rospy = rospy
@@ -363,15 +364,27 @@ class Client:
             IMU: rospy.Publisher(IMU, Imu, queue_size=None),
         }
         self.sub = rospy.Subscriber(ODOM, Odometry, self._on_odom, queue_size=None, tcp_nodelay=True)
+        # And every transform (rosbag record's queue can drop some).
+        self.tf_received = []
+        self.tf_sub = rospy.Subscriber(TF, TFMessage, self._on_tf, queue_size=None, tcp_nodelay=True)
 
     def _on_odom(self, msg):
         now = time.perf_counter()
         with self.lock:
             self.received.append((now, msg))
 
+    def _on_tf(self, msg):
+        with self.lock:
+            self.tf_received.extend(tf_record(t) for t in msg.transforms)
+
     def clear(self):
         with self.lock:
             self.received = []
+            self.tf_received = []
+
+    def tf_outputs(self):
+        with self.lock:
+            return list(self.tf_received)
 
     def outputs(self):
         with self.lock:
@@ -387,7 +400,10 @@ class Client:
 
         def ok():
             subs = all(self.pubs[t].impl is not None and self.pubs[t].impl.has_connection(node_name) for t in topics)
-            return subs and self.sub.impl is not None and self.sub.impl.has_connection(uri)
+            return (
+                subs
+                and all(s.impl is not None and s.impl.has_connection(uri) for s in (self.sub, self.tf_sub))
+            )
 
         wait_until(ok, timeout, what=f"connections between {self.name} and {node_name} on {topics} and {ODOM}")
         time.sleep(0.2)  # the TCPROS handshakes complete

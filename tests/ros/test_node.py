@@ -174,7 +174,12 @@ def play_through(master, client, bag, rate, out, node):
     except BaseException:
         kill_group(rec.proc, signal.SIGINT)
         raise
-    odom, tf = read_bag(rec.stop(), ODOM)
+    odom, recorded_tf = read_bag(rec.stop(), ODOM)
+    # The transforms as this process's subscriber got them (its queue is
+    # unbounded; rosbag record's can drop some on a loaded machine).
+    tf = client.tf_outputs()
+    if len(recorded_tf) < len(tf):
+        METRICS[f"rosbag record fell behind on /tf ({bag.name} at -r {rate})"] = f"it lacks {len(tf) - len(recorded_tf)} of {len(tf)}"
     return odom, tf, [odom_record(m) for _, m in client.outputs()]
 
 
@@ -212,8 +217,7 @@ def check_against_offline(played, ref, bag, label):
     # tf: a transform per output, with its pose.
     tf_regular = [t for t in tf if t["stamp"] <= last]
     assert tf_regular, f"{label}: nothing on /tf"
-    if lost <= 0:
-        assert len(tf_regular) == len(ref_tf), f"{label}: {len(tf_regular)} transforms on /tf, offline {len(ref_tf)}"
+    assert len(tf_regular) == len(ref_tf), f"{label}: {len(tf_regular)} transforms on /tf, offline {len(ref_tf)}"
     poses = {(o["stamp"], o["x"], o["y"], o["qz"], o["qw"]) for o in ref_odom}
     off = [t for t in tf_regular if (t["stamp"], t["x"], t["y"], t["qz"], t["qw"]) not in poses]
     assert not off, f"{label}: {len(off)} transforms that are no offline pose, e.g. {off[:2]}"

@@ -692,7 +692,13 @@ async fn session(
     loop {
         tokio::select! {
             p = out_rx.recv() => {
-                let Some(p) = p else { return Ok(End::Stopped) };
+                let Some(p) = p else {
+                    // The estimator is done. A publish only queues the
+                    // message for its connections' writers: give them
+                    // time to send the last ones before the node goes.
+                    tokio::time::sleep(Duration::from_millis(200)).await;
+                    return Ok(End::Stopped);
+                };
                 let msg = publisher.odometry(&p, topics);
                 if let Err(e) = odom.publish(&msg).await {
                     log::warn!("publishing odometry: {e}");
