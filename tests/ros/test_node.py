@@ -648,6 +648,22 @@ def test_sigint_exits_and_unregisters(start_node, master, client, Encoder):
     assert "panicked" not in node.stderr()
 
 
+def test_a_second_node_of_the_same_name_replaces_the_first(start_node, master, client):
+    """ROS's rule: the newer registration wins and the older node goes
+    (before, both re-registered every second, taking turns)."""
+    first = start_node(use_imu=False)
+    second = start_node(use_imu=False)
+    try:
+        rc = first.proc.wait(5.0)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the first node still runs 5 s after the second registered: {first.describe()}")
+    assert rc == 0, first.describe()
+    time.sleep(2.5)  # (two of the nodes' once-a-second checks)
+    assert second.alive(), second.describe()
+    assert master.lookup(second.full_name) is not None
+    assert_healthy(second)
+
+
 def test_master_restart(node_exe, tmp_path, msg_path, Encoder):
     """roscore killed and started again on the same port, with a new
     publisher: the node subscribes and advertises again and publishes within

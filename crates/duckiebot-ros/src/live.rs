@@ -62,6 +62,9 @@ impl Inbox for Receiver<Msg> {
 }
 use std::time::{Duration, Instant};
 
+/// A header sequence number that goes back below this is a publisher
+/// that restarted (rospy starts each publisher's at 0).
+const SEQ_RESTART: u32 = 16;
 /// How often the last pose is re-published while the encoders are silent.
 pub const HEARTBEAT: Duration = Duration::from_millis(100);
 /// The most messages held per stream (a wheel waiting for the other); the
@@ -434,7 +437,12 @@ impl Feed<'_> {
             None => self.handed[i] = data,
             Some((t0, c0)) => {
                 let delta = count - c0;
-                let restarted = self.seq[i].is_some_and(|s| seq < s);
+                // A publisher starts its sequence at 0: a sequence that goes
+                // back (modulo 2³², so a wrap is no restart) to a small
+                // number is a new publisher (two publishers on one topic
+                // interleave theirs: no restart either).
+                let back = self.seq[i].map_or(0, |s| s.wrapping_sub(seq));
+                let restarted = seq < SEQ_RESTART && back > 0 && back < 1 << 31;
                 if !restarted && self.check.check_speed(wheel, delta, secs - t0).is_ok() {
                     self.handed[i] = self.handed[i].wrapping_add(delta);
                 } else {

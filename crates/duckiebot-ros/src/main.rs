@@ -198,27 +198,34 @@ async fn server_param(
     if code != 1 {
         return None;
     }
-    Some(match value {
-        Value::Int(i) => i.to_string(),
-        Value::Int64(i) => i.to_string(),
-        Value::Bool(b) => b.to_string(),
-        Value::String(s) => s,
-        Value::Double(d) => d.to_string(),
-        Value::Array(a) => a
-            .into_iter()
-            .map(|v| match v {
-                Value::Double(d) => d.to_string(),
-                Value::Int(i) => i.to_string(),
-                other => format!("{other:?}"),
-            })
-            .collect::<Vec<_>>()
-            .join(","),
-        other => format!("{other:?}"),
-    })
+    fn as_text(v: Value) -> String {
+        match v {
+            Value::Int(i) => i.to_string(),
+            Value::Int64(i) => i.to_string(),
+            Value::Bool(b) => b.to_string(),
+            Value::String(s) => s,
+            Value::Double(d) => d.to_string(),
+            // (A list, as `[1e-5, 1e-5]`: YAML reads 1e-5 as text.)
+            Value::Array(a) => a.into_iter().map(as_text).collect::<Vec<_>>().join(","),
+            _ => "(a dictionary, a date or binary data)".into(),
+        }
+    }
+    Some(as_text(value))
 }
 
-/// Whether the master knows this node at `uri` (`None`: no answer).
-async fn registered(http: &reqwest::Client, master: &str, node: &str, uri: &str) -> Option<bool> {
+/// What the master knows of this node's name.
+#[derive(Debug, PartialEq)]
+enum Known {
+    /// This node, at its URI.
+    Us,
+    /// Nothing: the master restarted.
+    Nothing,
+    /// Another node took the name (ROS's rule: this one goes).
+    Other(String),
+}
+
+/// What the master says of the node `node` at `uri` (`None`: no answer).
+async fn registered(http: &reqwest::Client, master: &str, node: &str, uri: &str) -> Option<Known> {
     use serde_xmlrpc::Value;
     let body = serde_xmlrpc::request_to_string(
         "lookupNode",
@@ -232,7 +239,11 @@ async fn registered(http: &reqwest::Client, master: &str, node: &str, uri: &str)
         .send();
     let text = send.await.ok()?.text().await.ok()?;
     let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
-    Some(code == 1 && matches!(value, Value::String(u) if u == uri))
+    Some(match value {
+        Value::String(u) if code == 1 && u == uri => Known::Us,
+        Value::String(u) if code == 1 => Known::Other(u),
+        _ => Known::Nothing,
+    })
 }
 
 const PARAMS: [&str; 15] = [
@@ -262,6 +273,11 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         .ok_or_else(|| {
             usage("ROS_MASTER_URI is not set (nor __master:=): where is the ROS master?")
         })?;
+    if !master.starts_with("http://") || master.len() <= "http://".len() {
+        return Err(usage(format!(
+            "the ROS master's URI must be http://HOST:PORT, got '{master}'"
+        )));
+    }
     if args.host.is_some() {
         // (Setting the environment is unsafe code in Rust 2024, which the
         // workspace forbids; the ROS client reads the variables itself.)
@@ -294,11 +310,22 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     }
     let http = reqwest::Client::new();
     let mut server = HashMap::new();
-    for key in PARAMS {
-        let full = names.resolve(&format!("~{key}"));
-        if let Some(v) = server_param(&http, &master, &names.node, &full).await {
-            server.insert(key.to_string(), v);
+    // (One call first: a master that does not answer costs 2 s, not 2 s
+    // per parameter.)
+    if server_param(&http, &master, &names.node, "/run_id")
+        .await
+        .is_some()
+    {
+        for key in PARAMS {
+            let full = names.resolve(&format!("~{key}"));
+            if let Some(v) = server_param(&http, &master, &names.node, &full).await {
+                server.insert(key.to_string(), v);
+            }
         }
+    } else {
+        eprintln!(
+            "duckiebot-node: warning: no answer from the master's parameter server at {master}: parameters from the command line and the defaults"
+        );
     }
     let params = Params {
         given: &args.params,
@@ -312,12 +339,8 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         ],
         imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
         odom: names.resolve("~odom"),
-        frame: params
-            .get("frame_id")
-            .unwrap_or_else(|| format!("{veh}/odom")),
-        child: params
-            .get("child_frame_id")
-            .unwrap_or_else(|| format!("{veh}/footprint")),
+        frame: frame(&params, "frame_id", format!("{veh}/odom"))?,
+        child: frame(&params, "child_frame_id", format!("{veh}/footprint"))?,
         tf: params.parse("publish_tf", true)?,
     };
     eprintln!(
@@ -358,16 +381,39 @@ struct Setup {
 /// calls), so that a message goes from the socket to the estimate and out
 /// on one thread, without a hand-over between threads.
 fn run(cli: Cli, rt: &tokio::runtime::Runtime) -> anyhow::Result<()> {
-    let Setup {
+    // SIGINT and SIGTERM from the start (a master that does not answer
+    // must not make the node deaf to them).
+    let (stop_tx, stop_rx) = watch::channel(false);
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let _runtime = rt.enter();
+        let mut int = signal(SignalKind::interrupt()).context("SIGINT")?;
+        let mut term = signal(SignalKind::terminate()).context("SIGTERM")?;
+        rt.spawn(async move {
+            tokio::select! { _ = int.recv() => {}, _ = term.recv() => {} }
+            let _ = stop_tx.send(true);
+        });
+    }
+    let mut stop = stop_rx.clone();
+    let setup = rt.block_on(async {
+        tokio::select! {
+            s = setup(cli) => s.map(Some),
+            _ = stop.changed() => Ok(None),
+        }
+    })?;
+    let Some(Setup {
         master,
         names,
         topics,
         http,
         settings,
-    } = rt.block_on(setup(cli))?;
+    }) = setup
+    else {
+        return Ok(());
+    };
     let (tx, rx) = mpsc::channel::<Msg>(10_000);
     let (out_tx, out_rx) = mpsc::unbounded_channel::<Published>();
-    let manager = rt.spawn(manage(master, names, topics, http, tx, out_rx));
+    let manager = rt.spawn(manage(master, names, topics, http, tx, out_rx, stop_rx));
     let mut report = ToNode {
         out: out_tx,
         warned: HashMap::new(),
@@ -434,19 +480,8 @@ async fn manage(
     http: reqwest::Client,
     tx: mpsc::Sender<Msg>,
     mut out_rx: mpsc::UnboundedReceiver<Published>,
+    stop_rx: watch::Receiver<bool>,
 ) -> Stats {
-    let (stop_tx, stop_rx) = watch::channel(false);
-    tokio::spawn(async move {
-        use tokio::signal::unix::{SignalKind, signal};
-        let (Ok(mut int), Ok(mut term)) = (
-            signal(SignalKind::interrupt()),
-            signal(SignalKind::terminate()),
-        ) else {
-            return;
-        };
-        tokio::select! { _ = int.recv() => {}, _ = term.recv() => {} }
-        let _ = stop_tx.send(true);
-    });
     let mut stats = Stats::default();
     let mut publisher = OdomOut {
         seq: 0,
@@ -491,8 +526,47 @@ async fn manage(
     stats
 }
 
+/// A frame name: the parameter's, or `default`; refused when empty or
+/// with characters tf does not take.
+fn frame(p: &Params<'_>, key: &str, default: String) -> anyhow::Result<String> {
+    let name = p.get(key).unwrap_or(default);
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_/-.".contains(c))
+        && !name.split('/').any(|part| part == "..");
+    if ok {
+        Ok(name)
+    } else {
+        Err(usage(format!(
+            "parameter ~{key}: '{name}' is not a frame name (letters, digits, _ - . and /)"
+        )))
+    }
+}
+
+/// A file parameter that is a FIFO or a device would block the start:
+/// refused (exit 2).
+fn regular_file(key: &str, path: &std::path::Path) -> anyhow::Result<()> {
+    use std::os::unix::fs::FileTypeExt;
+    match std::fs::metadata(path) {
+        Ok(m)
+            if m.file_type().is_fifo()
+                || m.file_type().is_char_device()
+                || m.file_type().is_block_device()
+                || m.file_type().is_socket() =>
+        {
+            Err(usage(format!(
+                "parameter ~{key}: {} is not a regular file",
+                path.display()
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
     let spec = p.get("robot").unwrap_or_else(|| "DB21M".into());
+    regular_file("robot", std::path::Path::new(&spec))?;
     let mut robot = load_robot(&spec).map_err(usage)?;
     let calibration = match p.get("calibration") {
         Some(path) => Some(PathBuf::from(path)),
@@ -502,6 +576,7 @@ fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
         }
     };
     if let Some(path) = &calibration {
+        regular_file("calibration", path)?;
         robot = read_calibration(&robot, path).map_err(usage)?;
         eprintln!("duckiebot-node: calibration from {}", path.display());
     }
@@ -525,9 +600,9 @@ fn settings(p: &Params<'_>, veh: &str) -> anyhow::Result<Settings> {
     let use_imu: bool = p.parse("use_imu", true)?;
     let d = Settings::defaults(robot);
     let stale_speed: f64 = p.parse("stale_speed", d.stale_speed)?;
-    if !(stale_speed.is_finite() && stale_speed >= 0.0) {
+    if !(0.0..=100.0).contains(&stale_speed) {
         return Err(usage(format!(
-            "parameter ~stale_speed must be a speed of 0 m/s or more, got {stale_speed}"
+            "parameter ~stale_speed must be a speed from 0 to 100 m/s, got {stale_speed}"
         )));
     }
     let c = &d.config;
@@ -568,6 +643,26 @@ fn stamp(t: &Time) -> Stamp {
     Stamp(i64::from(t.secs as u32) * 1_000_000_000 + i64::from(t.nsecs as u32))
 }
 
+/// A message's stamp, or its arrival on the wall clock when the publisher
+/// left it zero (as the offline reader falls back on the recorder's
+/// receive times), said once.
+fn stamp_or_now(t: &Time, topic: &str) -> Stamp {
+    let s = stamp(t);
+    if s.0 != 0 {
+        return s;
+    }
+    static SAID: std::sync::Once = std::sync::Once::new();
+    SAID.call_once(|| {
+        eprintln!(
+            "duckiebot-node: warning: {topic}: header stamps of zero: using the arrival times"
+        )
+    });
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    Stamp(now.as_nanos().min(i64::MAX as u128) as i64)
+}
+
 /// Publishes estimates as messages.
 struct OdomOut {
     seq: u32,
@@ -602,7 +697,9 @@ impl OdomOut {
         o: &nav_msgs::Odometry,
         topics: &Topics,
     ) -> Option<tf2_msgs::TFMessage> {
-        if !topics.tf || p.heartbeat || self.last_tf.is_some_and(|l| p.t <= l) {
+        // (Only a repeated stamp: after the clock went back the stamps go
+        // on from the new clock.)
+        if !topics.tf || p.heartbeat || self.last_tf == Some(p.t) {
             return None;
         }
         self.last_tf = Some(p.t);
@@ -632,9 +729,13 @@ async fn session(
     stats: &mut Stats,
     publisher: &mut OdomOut,
 ) -> anyhow::Result<End> {
-    let nh = NodeHandle::new(master, &names.node)
-        .await
-        .with_context(|| format!("cannot register with the ROS master at {master}"))?;
+    let nh = tokio::select! {
+        nh = tokio::time::timeout(Duration::from_secs(5), NodeHandle::new(master, &names.node)) => match nh {
+            Ok(nh) => nh.with_context(|| format!("cannot register with the ROS master at {master}"))?,
+            Err(_) => anyhow::bail!("the ROS master at {master} does not answer"),
+        },
+        _ = stop.changed() => return Ok(End::Stopped),
+    };
     let uri = nh.get_client_uri().await.context("the node's own URI")?;
     let odom = nh
         .advertise::<nav_msgs::Odometry>(&topics.odom, 10_000, false)
@@ -646,12 +747,13 @@ async fn session(
     for (wheel, topic) in Wheel::BOTH.into_iter().zip(&topics.ticks) {
         let mut sub = nh.subscribe::<WheelEncoderStamped>(topic, 1000).await?;
         let tx = tx.clone();
+        let topic = topic.clone();
         tasks.push(tokio::spawn(async move {
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
                 let input = Input::Tick {
                     wheel,
-                    t: stamp(&m.header.stamp),
+                    t: stamp_or_now(&m.header.stamp, &topic),
                     data: i64::from(m.data),
                     seq: m.header.seq,
                 };
@@ -662,12 +764,13 @@ async fn session(
     if let Some(topic) = &topics.imu {
         let mut sub = nh.subscribe::<sensor_msgs::Imu>(topic, 1000).await?;
         let tx = tx.clone();
+        let topic = topic.clone();
         tasks.push(tokio::spawn(async move {
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
                 let a = &m.linear_acceleration;
                 let input = Input::Imu {
-                    t: stamp(&m.header.stamp),
+                    t: stamp_or_now(&m.header.stamp, &topic),
                     gyro_z: m.angular_velocity.z,
                     accel: [a.x, a.y, a.z],
                 };
@@ -714,8 +817,19 @@ async fn session(
                 }
             }
             _ = check.tick(), if !stopping => {
-                if registered(http, master, &names.node, &uri).await == Some(false) {
-                    return Ok(End::MasterRestarted);
+                match registered(http, master, &names.node, &uri).await {
+                    Some(Known::Nothing) => return Ok(End::MasterRestarted),
+                    Some(Known::Other(other)) => {
+                        eprintln!("duckiebot-node: another node registered as {} (at {other}): this one stops, as ROS nodes do", names.node);
+                        stopping = true;
+                        let _ = tx.send(Msg::Shutdown).await;
+                    }
+                    _ if !nh.is_ok() => {
+                        eprintln!("duckiebot-node: the master told this node to shut down");
+                        stopping = true;
+                        let _ = tx.send(Msg::Shutdown).await;
+                    }
+                    _ => {}
                 }
             }
             _ = stop.changed(), if !stopping => {

@@ -633,3 +633,44 @@ fn issue_14_an_imu_that_stops_and_comes_back() {
             .all(|p| p.covariance.iter().all(|v| v.is_finite()))
     );
 }
+
+#[test]
+fn issue_14_sequence_numbers_that_wrap_or_interleave_are_no_restart() {
+    // A publisher's header sequence wrapping past 2³², and two publishers'
+    // interleaved on one topic (a relay): neither is a restart, the
+    // numbers are offline's. Only a sequence going back to a small number
+    // is (tested with the silence above).
+    let ticks = drive(90.0, 90, [0, 0]);
+    let off = offline(&ticks);
+    for (what, seq) in [
+        (
+            "wrapping",
+            Box::new(|k: usize| (u32::MAX - 40).wrapping_add(k as u32))
+                as Box<dyn Fn(usize) -> u32>,
+        ),
+        (
+            "interleaved",
+            Box::new(|k: usize| {
+                if k % 2 == 0 {
+                    1000 + k as u32
+                } else {
+                    500 + k as u32
+                }
+            }),
+        ),
+    ] {
+        let (tx, rx) = sync_channel(1000);
+        for (k, e) in interleaved(&ticks).iter().enumerate() {
+            send_seq(&tx, e, seq(k / 2));
+        }
+        tx.send(Msg::Shutdown).unwrap();
+        let mut c = Collect::default();
+        live::run(rx, &settings(), &mut c);
+        assert!(
+            !c.warnings.iter().any(|w| w.0 == "reset"),
+            "{what}: {:?}",
+            c.warnings
+        );
+        assert_same(&c.poses(), &off);
+    }
+}
