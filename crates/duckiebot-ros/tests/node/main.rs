@@ -651,7 +651,7 @@ fn issue_14_sequence_numbers_that_wrap_or_interleave_are_no_restart() {
         (
             "interleaved",
             Box::new(|k: usize| {
-                if k % 2 == 0 {
+                if k.is_multiple_of(2) {
                     1000 + k as u32
                 } else {
                     500 + k as u32
