@@ -31,7 +31,7 @@
 //! - **IMU**: a run is gyro-aided when an IMU sample has come within the
 //!   timeout before it starts (or, at the node's start, comes within the
 //!   timeout after); an IMU that falls silent for the timeout leaves the
-//!   rest of that run to the wheels.
+//!   run to the wheels, and when it is back a gyro-aided run starts.
 //! - **End**: at shutdown the run ends as a file does (the estimates still
 //!   waiting for the other wheel's next message are released).
 
@@ -223,6 +223,8 @@ struct Feed<'a> {
     /// use (the run ends, the next is gyro-aided).
     gyro_run: bool,
     imu_back: bool,
+    /// This run's IMU is on another clock: its samples start no run.
+    imu_foreign: bool,
     in_run: bool,
     /// The latest IMU stamp filed.
     imu_in: Option<Stamp>,
@@ -381,7 +383,7 @@ impl Feed<'_> {
                 }
                 self.imu_in = Some(t);
                 self.heard[2] = Some(at);
-                if self.in_run && (self.imu_dead || !self.gyro_run) {
+                if self.in_run && (self.imu_dead || !self.gyro_run) && !self.imu_foreign {
                     // The IMU is back (or came late): a run that uses it
                     // starts (if the node uses one).
                     self.imu_back = self.settings.fusion.is_some();
@@ -536,8 +538,9 @@ impl ImuSource for LiveImu<'_> {
                 if let Some(o) = f.origin.filter(|_| f.last_imu.is_none())
                     && row.t.seconds_since(o).abs() > MAX_IMU_APART
                 {
-                    f.warn("imu", format!("IMU: stamped {} s, more than {MAX_IMU_APART} s from the encoders' ({o} s): another clock? The wheels alone until the encoders next pause", row.t));
+                    f.warn("imu", format!("IMU: stamped {} s, more than {MAX_IMU_APART} s from the encoders' ({o} s): another clock? The wheels alone in this run", row.t));
                     f.imu_dead = true;
+                    f.imu_foreign = true;
                     f.imu.clear();
                     return Ok(None);
                 }
@@ -549,7 +552,7 @@ impl ImuSource for LiveImu<'_> {
             }
             if f.shutdown || !f.expected(2, now) {
                 if f.heard[2].is_some() {
-                    f.warn("imu-silent", "IMU: silent for longer than the timeout: the wheels alone until the encoders next pause".into());
+                    f.warn("imu-silent", "IMU: silent for longer than the timeout: the wheels alone until it is back".into());
                 }
                 f.imu_dead = true;
                 return Ok(None);
@@ -669,6 +672,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         seq: [None; 2],
         gyro_run: false,
         imu_back: false,
+        imu_foreign: false,
         in_run: false,
         imu_in: None,
         dropping: [None; 2],
@@ -714,6 +718,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
             });
             f.gyro_run = gyro.is_some();
             f.imu_back = false;
+            f.imu_foreign = false;
             f.in_run = true;
             (start.filter(|_| !first_run), gyro)
         };

@@ -674,3 +674,46 @@ fn issue_14_sequence_numbers_that_wrap_or_interleave_are_no_restart() {
         assert_same(&c.poses(), &off);
     }
 }
+
+#[test]
+fn issue_14_an_imu_on_another_clock_is_left_out_once() {
+    // The IMU stamps 1000 s off the encoders' (another machine's clock):
+    // the run is the wheels' alone, said once, and its samples do not
+    // start run after run.
+    let ticks = drive(60.0, 90, [0, 0]);
+    let (tx, rx) = sync_channel(5000);
+    for (k, e) in interleaved(&ticks).iter().enumerate() {
+        let t = Stamp::from_secs_f64(1060.0 + k as f64 * 0.005).unwrap();
+        let input = Input::Imu {
+            t,
+            gyro_z: 0.1,
+            accel: [0.0, 0.0, 9.81],
+        };
+        tx.send(Msg::Input(input, Instant::now())).unwrap();
+        send(&tx, e);
+    }
+    tx.send(Msg::Shutdown).unwrap();
+    let mut c = Collect::default();
+    let settings = Settings {
+        fusion: Some(duckiebot::Fusion::Ekf),
+        ..settings()
+    };
+    live::run(rx, &settings, &mut c);
+    let other_clock = c
+        .warnings
+        .iter()
+        .filter(|w| w.1.contains("another clock"))
+        .count();
+    assert_eq!(other_clock, 1, "{:?}", c.warnings);
+    // (The gyro filter's run on the wheels alone: the wheels' numbers, to
+    // rounding.)
+    let (poses, off) = (c.poses(), offline(&ticks));
+    assert_eq!(poses.len(), off.len());
+    for (p, (t, q, _)) in poses.iter().zip(&off) {
+        assert_eq!(p.t, *t);
+        assert!(
+            p.pose.distance(q) < 1e-12 && (p.pose.theta - q.theta).abs() < 1e-12,
+            "at {t}"
+        );
+    }
+}
