@@ -36,7 +36,7 @@
 //!   waiting for the other wheel's next message are released).
 
 use duckiebot::{CounterUnwrapper, Covariance3, Fusion, Odometry, Pose2, Wheel};
-use duckiebot_io::bagout::{TwistWindow, pose_covariance};
+use duckiebot_io::bagout::TwistWindow;
 use duckiebot_io::imulog::{ImuRow, ImuSource};
 use duckiebot_io::pipeline::{
     EncoderSource, MAX_IMU_APART, OdometryConfig, PoseSink, run_gyro_odometry, run_odometry,
@@ -191,7 +191,6 @@ struct Held {
 /// The messages read and not yet used, shared by a run's two sources.
 struct Feed<'a> {
     rx: &'a mut dyn Inbox,
-    timeout: Duration,
     /// Per wheel: messages held (stamp, raw count, arrival).
     held: [VecDeque<Held>; 2],
     imu: VecDeque<(ImuRow, Instant)>,
@@ -214,7 +213,6 @@ struct Feed<'a> {
     handed: [i64; 2],
     previous: [Option<(f64, i64)>; 2],
     check: Odometry,
-    bits: u32,
     /// When the latest message arrived.
     newest: Instant,
     /// Per wheel: the last message's sequence number.
@@ -246,20 +244,13 @@ struct Feed<'a> {
     settings: &'a Settings,
 }
 
-fn index(w: Wheel) -> usize {
-    match w {
-        Wheel::Left => 0,
-        Wheel::Right => 1,
-    }
-}
-
 impl Feed<'_> {
     /// Whether stream `i` may still deliver (heard from within the timeout,
     /// or not yet heard from at all and the run younger than the timeout).
     fn expected(&self, i: usize, now: Instant) -> bool {
         match self.heard[i] {
-            Some(at) => now.duration_since(at) <= self.timeout,
-            None => now.duration_since(self.run_start) <= self.timeout,
+            Some(at) => now.duration_since(at) <= self.settings.timeout,
+            None => now.duration_since(self.run_start) <= self.settings.timeout,
         }
     }
 
@@ -302,7 +293,7 @@ impl Feed<'_> {
         let until = self.next_beat.max(now + Duration::from_millis(1));
         let d = until
             .saturating_duration_since(now)
-            .min(self.timeout)
+            .min(self.settings.timeout)
             .min(Duration::from_millis(50));
         self.wait(d);
     }
@@ -316,7 +307,7 @@ impl Feed<'_> {
                 data,
                 seq,
             } => {
-                let i = index(wheel);
+                let i = wheel.index();
                 self.heard[i] = Some(at);
                 let old = match (
                     self.last_in[i].filter(|&l| t < l),
@@ -340,12 +331,12 @@ impl Feed<'_> {
                     // Only old messages for the timeout: the clock went
                     // back (a log played again, a clock set back).
                     let since = *self.dropping[i].get_or_insert(at);
-                    if at.duration_since(since) > self.timeout {
+                    if at.duration_since(since) > self.settings.timeout {
                         self.clock_went_back = true;
                         self.dropping = [None; 2];
                         return self.warn(
                             "clock",
-                            format!("{wheel} encoder: only messages older than the last for {:?}: the clock went back; starting again from the pose reached", self.timeout),
+                            format!("{wheel} encoder: only messages older than the last for {:?}: the clock went back; starting again from the pose reached", self.settings.timeout),
                         );
                     }
                     return self.warn(kind, text);
@@ -356,7 +347,7 @@ impl Feed<'_> {
                         "range",
                         format!(
                             "{wheel} encoder: count {data} does not fit a {}-bit counter: dropped",
-                            self.bits
+                            self.settings.config.params.counter_bits
                         ),
                     );
                 }
@@ -413,7 +404,7 @@ impl Feed<'_> {
             (None, Some(_)) => Wheel::Right,
             (None, None) => return None,
         };
-        let (i, o) = (index(wheel), index(wheel.other()));
+        let (i, o) = (wheel.index(), wheel.other().index());
         let t = self.held[i].front()?.t;
         if self.last_in[o].is_some_and(|l| l >= t) {
             self.by_silence = false;
@@ -431,7 +422,7 @@ impl Feed<'_> {
     /// the count goes on from there.
     fn rebase(&mut self, wheel: Wheel, m: Held) -> i64 {
         let Held { t, data, seq, .. } = m;
-        let i = index(wheel);
+        let i = wheel.index();
         let origin = *self.origin.get_or_insert(t);
         let secs = t.seconds_since(origin);
         let count = self.unwrap[i].push_checked(data);
@@ -462,7 +453,7 @@ impl Feed<'_> {
         }
         self.previous[i] = Some((secs, count));
         self.seq[i] = Some(seq);
-        let shift = 64 - self.bits;
+        let shift = 64 - self.settings.config.params.counter_bits;
         (self.handed[i] << shift) >> shift
     }
 
@@ -475,7 +466,7 @@ impl Feed<'_> {
         self.last_imu = None;
         self.previous = [None; 2];
         self.seq = [None; 2];
-        self.unwrap = [CounterUnwrapper::new(self.bits); 2];
+        self.unwrap = [CounterUnwrapper::new(self.settings.config.params.counter_bits); 2];
         self.arrivals.clear();
         // IMU samples from before the last run's end are of no use (the
         // pipeline itself skips those before this run's first tick).
@@ -639,18 +630,12 @@ impl PoseSink for NodeSink<'_, '_> {
     }
 }
 
-/// The 6×6 pose covariance of a published estimate (as the bag writer's).
-pub fn message_covariance(p: &Published) -> [f64; 36] {
-    pose_covariance(Some(&p.covariance))
-}
-
 /// Runs the estimator on `rx` until [`Msg::Shutdown`] (or every sender
 /// gone), every estimate and warning to `report`.
 pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
     let params = &settings.config.params;
     let feed = Rc::new(RefCell::new(Feed {
         rx: &mut rx,
-        timeout: settings.timeout,
         held: Default::default(),
         imu: VecDeque::new(),
         heard: [None; 3],
@@ -667,7 +652,6 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         previous: [None; 2],
         check: Odometry::new(params, settings.config.method)
             .with_max_wheel_speed(settings.config.max_wheel_speed),
-        bits: params.counter_bits,
         newest: Instant::now(),
         seq: [None; 2],
         gyro_run: false,
@@ -713,7 +697,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
             });
             f.start_run(now);
             let gyro = settings.fusion.filter(|_| {
-                f.heard[2].is_some_and(|at| now.duration_since(at) <= f.timeout)
+                f.heard[2].is_some_and(|at| now.duration_since(at) <= f.settings.timeout)
                     || (first_run && f.heard[2].is_none())
             });
             f.gyro_run = gyro.is_some();

@@ -170,6 +170,31 @@ impl Params<'_> {
     }
 }
 
+/// One XML-RPC call to the master, as `caller`, with `arg` after the
+/// caller's name: its status code and value (`None`: no answer in 2 s).
+async fn master_call(
+    http: &reqwest::Client,
+    master: &str,
+    method: &str,
+    caller: &str,
+    arg: &str,
+) -> Option<(i32, serde_xmlrpc::Value)> {
+    use serde_xmlrpc::Value;
+    let body = serde_xmlrpc::request_to_string(
+        method,
+        vec![Value::String(caller.into()), Value::String(arg.into())],
+    )
+    .ok()?;
+    let send = http
+        .post(master)
+        .body(body)
+        .timeout(Duration::from_secs(2))
+        .send();
+    let text = send.await.ok()?.text().await.ok()?;
+    let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
+    Some((code, value))
+}
+
 /// The parameter server's value of `key`, as text (`None` when unset or
 /// the master does not answer).
 async fn server_param(
@@ -179,25 +204,6 @@ async fn server_param(
     key: &str,
 ) -> Option<String> {
     use serde_xmlrpc::Value;
-    let body = serde_xmlrpc::request_to_string(
-        "getParam",
-        vec![Value::String(caller.into()), Value::String(key.into())],
-    )
-    .ok()?;
-    let text = http
-        .post(master)
-        .body(body)
-        .timeout(Duration::from_secs(2))
-        .send()
-        .await
-        .ok()?
-        .text()
-        .await
-        .ok()?;
-    let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
-    if code != 1 {
-        return None;
-    }
     fn as_text(v: Value) -> String {
         match v {
             Value::Int(i) => i.to_string(),
@@ -210,7 +216,10 @@ async fn server_param(
             _ => "(a dictionary, a date or binary data)".into(),
         }
     }
-    Some(as_text(value))
+    match master_call(http, master, "getParam", caller, key).await? {
+        (1, value) => Some(as_text(value)),
+        _ => None,
+    }
 }
 
 /// What the master knows of this node's name.
@@ -227,23 +236,13 @@ enum Known {
 /// What the master says of the node `node` at `uri` (`None`: no answer).
 async fn registered(http: &reqwest::Client, master: &str, node: &str, uri: &str) -> Option<Known> {
     use serde_xmlrpc::Value;
-    let body = serde_xmlrpc::request_to_string(
-        "lookupNode",
-        vec![Value::String(node.into()), Value::String(node.into())],
+    Some(
+        match master_call(http, master, "lookupNode", node, node).await? {
+            (1, Value::String(u)) if u == uri => Known::Us,
+            (1, Value::String(u)) => Known::Other(u),
+            _ => Known::Nothing,
+        },
     )
-    .ok()?;
-    let send = http
-        .post(master)
-        .body(body)
-        .timeout(Duration::from_secs(2))
-        .send();
-    let text = send.await.ok()?.text().await.ok()?;
-    let (code, _, value): (i32, String, Value) = serde_xmlrpc::response_from_str(&text).ok()?;
-    Some(match value {
-        Value::String(u) if code == 1 && u == uri => Known::Us,
-        Value::String(u) if code == 1 => Known::Other(u),
-        _ => Known::Nothing,
-    })
 }
 
 const PARAMS: [&str; 15] = [
@@ -682,7 +681,7 @@ impl OdomOut {
         o.pose.pose.position.y = p.pose.y;
         o.pose.pose.orientation.z = qz;
         o.pose.pose.orientation.w = qw;
-        o.pose.covariance = live::message_covariance(p);
+        o.pose.covariance = duckiebot_io::bagout::pose_covariance(Some(&p.covariance));
         o.twist.twist.linear.x = p.twist.0;
         o.twist.twist.angular.z = p.twist.1;
         o.twist.covariance = p.twist_covariance;

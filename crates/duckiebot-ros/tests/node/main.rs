@@ -121,6 +121,38 @@ fn live_run(msgs: &[Tick], settings: &Settings) -> Collect {
     c
 }
 
+/// The tests' settings, gyro-aided.
+fn gyro_settings() -> Settings {
+    Settings {
+        fusion: Some(duckiebot::Fusion::Ekf),
+        ..settings()
+    }
+}
+
+/// An IMU sample at `t` turning at `gyro_z`, level.
+fn send_imu(tx: &SyncSender<Msg>, t: Stamp, gyro_z: f64) {
+    let input = Input::Imu {
+        t,
+        gyro_z,
+        accel: [0.0, 0.0, 9.81],
+    };
+    tx.send(Msg::Input(input, Instant::now())).unwrap();
+}
+
+/// Runs the estimator on what `feed` sends from a thread of its own (as
+/// it comes, with the sleeps it takes), then Shutdown.
+fn fed(settings: &Settings, feed: impl FnOnce(&SyncSender<Msg>) + Send + 'static) -> Collect {
+    let (tx, rx) = sync_channel(10_000);
+    let sender = std::thread::spawn(move || {
+        feed(&tx);
+        tx.send(Msg::Shutdown).unwrap();
+    });
+    let mut c = Collect::default();
+    live::run(rx, settings, &mut c);
+    sender.join().unwrap();
+    c
+}
+
 /// The right wheel's messages sent up to three ahead of the left's (two
 /// connections), each wheel's in order.
 fn interleaved(ticks: &[Tick]) -> Vec<Tick> {
@@ -261,22 +293,17 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
     let a = drive(50.0, 60, [0, 0]);
     // The encoder node restarted: counts from zero again, 2 s later.
     let b = drive(54.0, 60, [0, 0]);
-    let (tx, rx) = sync_channel(1000);
-    let sender = std::thread::spawn(move || {
+    let c = fed(&settings(), move |tx| {
         // (Its header's sequence numbers start again too.)
         for (k, e) in a.iter().enumerate() {
-            send_seq(&tx, e, 100 + k as u32);
+            send_seq(tx, e, 100 + k as u32);
         }
         std::thread::sleep(Duration::from_millis(400));
         for (k, e) in b.iter().enumerate() {
-            send_seq(&tx, e, k as u32);
+            send_seq(tx, e, k as u32);
         }
         std::thread::sleep(Duration::from_millis(200));
-        tx.send(Msg::Shutdown).unwrap();
     });
-    let mut c = Collect::default();
-    live::run(rx, &settings(), &mut c);
-    sender.join().unwrap();
     let first = c
         .estimates
         .iter()
@@ -336,17 +363,12 @@ fn issue_14_one_wheel_silent_never_freezes_the_pose() {
         .filter(|e| !(e.wheel == Wheel::Left && (11.0..12.5).contains(&(e.t.0 as f64 * 1e-9))))
         .copied()
         .collect();
-    let (tx, rx) = sync_channel(1000);
-    let sender = std::thread::spawn(move || {
+    let c = fed(&settings(), move |tx| {
         for e in &msgs {
-            send(&tx, e);
+            send(tx, e);
             std::thread::sleep(Duration::from_millis(1));
         }
-        tx.send(Msg::Shutdown).unwrap();
     });
-    let mut c = Collect::default();
-    live::run(rx, &settings(), &mut c);
-    sender.join().unwrap();
     let poses = c.poses();
     let in_gap: Vec<&&Published> = poses
         .iter()
@@ -462,13 +484,7 @@ fn issue_14_gyro_aided_live_equals_offline() {
     while i < msgs.len() || j < imu.len() {
         let imu_next = j < imu.len() && (i >= msgs.len() || imu[j].t <= msgs[i].t);
         if imu_next {
-            let s = imu[j];
-            let input = Input::Imu {
-                t: s.t,
-                gyro_z: s.gyro_z,
-                accel: s.accel.unwrap(),
-            };
-            tx.send(Msg::Input(input, Instant::now())).unwrap();
+            send_imu(&tx, imu[j].t, imu[j].gyro_z);
             j += 1;
         } else {
             send(&tx, &msgs[i]);
@@ -477,10 +493,7 @@ fn issue_14_gyro_aided_live_equals_offline() {
     }
     tx.send(Msg::Shutdown).unwrap();
     let mut c = Collect::default();
-    let settings = Settings {
-        fusion: Some(duckiebot::Fusion::Ekf),
-        ..settings()
-    };
+    let settings = gyro_settings();
     live::run(rx, &settings, &mut c);
     assert_same(&c.poses(), &off.0);
     // And the gyro did something: the wheels alone end elsewhere.
@@ -493,18 +506,13 @@ fn issue_14_a_log_played_again_goes_on_from_the_pose_reached() {
     // `rosbag play -l`: the same 3 s twice, without a pause; the second
     // time the stamps start 3 s earlier than the last.
     let once = drive(30.0, 90, [0, 0]);
-    let (tx, rx) = sync_channel(1000);
-    let sender = std::thread::spawn(move || {
+    let c = fed(&settings(), move |tx| {
         for e in once.iter().chain(&once) {
-            send(&tx, e);
+            send(tx, e);
             std::thread::sleep(Duration::from_millis(2));
         }
         std::thread::sleep(Duration::from_millis(100));
-        tx.send(Msg::Shutdown).unwrap();
     });
-    let mut c = Collect::default();
-    live::run(rx, &settings(), &mut c);
-    sender.join().unwrap();
     assert!(
         c.warnings.iter().any(|w| w.0 == "clock"),
         "{:?}",
@@ -540,20 +548,15 @@ fn issue_14_ticks_over_a_silence_count() {
     let msgs: Vec<Tick> = all.iter().filter(|e| !gap(e)).copied().collect();
     let off = offline(&msgs);
     let (before, after): (Vec<Tick>, Vec<Tick>) = msgs.iter().partition(|e| e.t.0 < 73_000_000_000);
-    let (tx, rx) = sync_channel(1000);
-    let sender = std::thread::spawn(move || {
+    let c = fed(&settings(), move |tx| {
         for (k, e) in before.iter().enumerate() {
-            send_seq(&tx, e, k as u32);
+            send_seq(tx, e, k as u32);
         }
         std::thread::sleep(Duration::from_millis(300));
         for (k, e) in after.iter().enumerate() {
-            send_seq(&tx, e, (before.len() + k) as u32);
+            send_seq(tx, e, (before.len() + k) as u32);
         }
-        tx.send(Msg::Shutdown).unwrap();
     });
-    let mut c = Collect::default();
-    live::run(rx, &settings(), &mut c);
-    sender.join().unwrap();
     assert!(
         c.estimates.iter().any(|p| p.heartbeat),
         "a silence longer than the timeout"
@@ -579,39 +582,25 @@ fn issue_14_an_imu_that_stops_and_comes_back() {
     // (its node restarting) and comes back: the wheels carry the pose
     // meanwhile, and a gyro-aided run starts again once it is back.
     let ticks = drive(40.0, 120, [0, 0]);
-    let (tx, rx) = sync_channel(5000);
     let imu_at = |k: usize| Stamp::from_secs_f64(40.0 + k as f64 * 0.01).unwrap();
-    let sender = std::thread::spawn(move || {
+    let c = fed(&gyro_settings(), move |tx| {
         let mut j = 0;
         for (i, e) in ticks.iter().enumerate() {
             // 100 Hz IMU beside the encoders, except while i is in 80..160.
             while imu_at(j) <= e.t {
                 if !(80..160).contains(&i) {
-                    let input = Input::Imu {
-                        t: imu_at(j),
-                        gyro_z: 0.3,
-                        accel: [0.0, 0.0, 9.81],
-                    };
-                    tx.send(Msg::Input(input, Instant::now())).unwrap();
+                    send_imu(tx, imu_at(j), 0.3);
                 }
                 j += 1;
             }
-            send(&tx, e);
+            send(tx, e);
             std::thread::sleep(Duration::from_millis(if (80..160).contains(&i) {
                 5
             } else {
                 1
             }));
         }
-        tx.send(Msg::Shutdown).unwrap();
     });
-    let mut c = Collect::default();
-    let settings = Settings {
-        fusion: Some(duckiebot::Fusion::Ekf),
-        ..settings()
-    };
-    live::run(rx, &settings, &mut c);
-    sender.join().unwrap();
     let kinds: Vec<&str> = c.warnings.iter().map(|w| w.0).collect();
     assert!(kinds.contains(&"imu-silent"), "{kinds:?}");
     let poses = c.poses();
@@ -684,20 +673,12 @@ fn issue_14_an_imu_on_another_clock_is_left_out_once() {
     let (tx, rx) = sync_channel(5000);
     for (k, e) in interleaved(&ticks).iter().enumerate() {
         let t = Stamp::from_secs_f64(1060.0 + k as f64 * 0.005).unwrap();
-        let input = Input::Imu {
-            t,
-            gyro_z: 0.1,
-            accel: [0.0, 0.0, 9.81],
-        };
-        tx.send(Msg::Input(input, Instant::now())).unwrap();
+        send_imu(&tx, t, 0.1);
         send(&tx, e);
     }
     tx.send(Msg::Shutdown).unwrap();
     let mut c = Collect::default();
-    let settings = Settings {
-        fusion: Some(duckiebot::Fusion::Ekf),
-        ..settings()
-    };
+    let settings = gyro_settings();
     live::run(rx, &settings, &mut c);
     let other_clock = c
         .warnings
