@@ -324,6 +324,20 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
     // At 0.5 m/s: after ~0.2 s of silence σ is ~0.1 m.
     let sd = beats[0].covariance[(0, 0)].sqrt();
     assert!((0.02..0.3).contains(&sd), "{sd}");
+    // Exactly: each heartbeat is stamped the silence Δ later and adds
+    // (v_s Δ)² in x and y and (v_s Δ / b)² in θ (MODEL.md §13).
+    let b = RobotParams::db21m().half_axle;
+    for p in &beats {
+        let d = 0.5 * (p.t.0 - before.t.0) as f64 * 1e-9;
+        let grown = p.covariance - before.covariance;
+        assert!((grown[(0, 0)] - d * d).abs() < 1e-9 && (grown[(1, 1)] - d * d).abs() < 1e-9);
+        assert!(
+            (grown[(2, 2)] - (d / b).powi(2)).abs() < 1e-6,
+            "{} vs {}",
+            grown[(2, 2)],
+            (d / b).powi(2)
+        );
+    }
     // Then odometry goes on from where a ended: the restart's first
     // message counts as no motion (its count is a reset), the rest turn
     // as b turns.
