@@ -1,0 +1,213 @@
+//! The node's sessions with the ROS master (again after it restarts): the
+//! subscribers feeding the estimator, and its estimates published.
+
+use super::Topics;
+use super::master::{Known, registered};
+use super::publish::{OdomOut, WheelEncoderStamped, stamp_or_now};
+use super::stats::Stats;
+use anyhow::Context;
+use duckiebot::Wheel;
+use duckiebot_ros::live::{Input, Msg, Published};
+use duckiebot_ros::msgs::{nav_msgs, sensor_msgs, tf2_msgs};
+use duckiebot_ros::names::Resolver;
+use roslibrust::ros1::NodeHandle;
+use std::time::{Duration, Instant};
+use tokio::sync::{mpsc, watch};
+
+/// The node's side of ROS: sessions with the master (again after it
+/// restarts), publishing the estimates, and the signals that stop it.
+pub(super) async fn manage(
+    master: String,
+    names: Resolver,
+    topics: Topics,
+    http: reqwest::Client,
+    tx: mpsc::Sender<Msg>,
+    mut out_rx: mpsc::UnboundedReceiver<Published>,
+    stop_rx: watch::Receiver<bool>,
+) -> Stats {
+    let mut stats = Stats::default();
+    let mut publisher = OdomOut {
+        seq: 0,
+        last_tf: None,
+    };
+    loop {
+        match session(
+            &master,
+            &names,
+            &topics,
+            &http,
+            &tx,
+            &mut out_rx,
+            stop_rx.clone(),
+            &mut stats,
+            &mut publisher,
+        )
+        .await
+        {
+            Ok(End::Stopped) => break,
+            Ok(End::MasterRestarted) => {
+                eprintln!("duckiebot-node: the master restarted: registering again")
+            }
+            Err(e) if *stop_rx.borrow() => {
+                eprintln!("duckiebot-node: {e:#}");
+                break;
+            }
+            Err(e) => {
+                eprintln!("duckiebot-node: {e:#}; trying again in 1 s");
+                let mut stop = stop_rx.clone();
+                tokio::select! {
+                    _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+                    _ = stop.changed() => {}
+                }
+                if *stop_rx.borrow() {
+                    break;
+                }
+            }
+        }
+    }
+    let _ = tx.try_send(Msg::Shutdown);
+    stats
+}
+
+/// How a session with the master ended.
+enum End {
+    Stopped,
+    MasterRestarted,
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn session(
+    master: &str,
+    names: &Resolver,
+    topics: &Topics,
+    http: &reqwest::Client,
+    tx: &mpsc::Sender<Msg>,
+    out_rx: &mut mpsc::UnboundedReceiver<Published>,
+    mut stop: watch::Receiver<bool>,
+    stats: &mut Stats,
+    publisher: &mut OdomOut,
+) -> anyhow::Result<End> {
+    let nh = tokio::select! {
+        nh = tokio::time::timeout(Duration::from_secs(5), NodeHandle::new(master, &names.node)) => match nh {
+            Ok(nh) => nh.with_context(|| format!("cannot register with the ROS master at {master}"))?,
+            Err(_) => anyhow::bail!("the ROS master at {master} does not answer"),
+        },
+        _ = stop.changed() => return Ok(End::Stopped),
+    };
+    let uri = nh.get_client_uri().await.context("the node's own URI")?;
+    let odom = nh
+        .advertise::<nav_msgs::Odometry>(&topics.odom, 10_000, false)
+        .await?;
+    let tf = nh
+        .advertise::<tf2_msgs::TFMessage>("/tf", 10_000, false)
+        .await?;
+    let mut tasks = Vec::new();
+    for (wheel, topic) in Wheel::BOTH.into_iter().zip(&topics.ticks) {
+        let mut sub = nh.subscribe::<WheelEncoderStamped>(topic, 1000).await?;
+        let tx = tx.clone();
+        let topic = topic.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Some(m) = sub.next().await {
+                let Ok(m) = m else { continue };
+                let input = Input::Tick {
+                    wheel,
+                    t: stamp_or_now(&m.header.stamp, &topic),
+                    data: i64::from(m.data),
+                    seq: m.header.seq,
+                };
+                forward(&tx, input);
+            }
+        }));
+    }
+    if let Some(topic) = &topics.imu {
+        let mut sub = nh.subscribe::<sensor_msgs::Imu>(topic, 1000).await?;
+        let tx = tx.clone();
+        let topic = topic.clone();
+        tasks.push(tokio::spawn(async move {
+            while let Some(m) = sub.next().await {
+                let Ok(m) = m else { continue };
+                let a = &m.linear_acceleration;
+                let input = Input::Imu {
+                    t: stamp_or_now(&m.header.stamp, &topic),
+                    gyro_z: m.angular_velocity.z,
+                    accel: [a.x, a.y, a.z],
+                };
+                forward(&tx, input);
+            }
+        }));
+    }
+    let _abort: Vec<_> = tasks.iter().map(|t| t.abort_handle()).collect();
+    struct AbortAll(Vec<tokio::task::AbortHandle>);
+    impl Drop for AbortAll {
+        fn drop(&mut self) {
+            self.0.iter().for_each(tokio::task::AbortHandle::abort);
+        }
+    }
+    let _guard = AbortAll(_abort);
+    let mut check = tokio::time::interval(Duration::from_secs(1));
+    check.tick().await;
+    let mut stopping = *stop.borrow();
+    if stopping {
+        let _ = tx.try_send(Msg::Shutdown);
+    }
+    loop {
+        tokio::select! {
+            p = out_rx.recv() => {
+                let Some(p) = p else {
+                    // The estimator is done. A publish only queues the
+                    // message for its connections' writers: give them
+                    // time to send the last ones before the node goes.
+                    tokio::time::sleep(Duration::from_millis(200)).await;
+                    return Ok(End::Stopped);
+                };
+                let msg = publisher.odometry(&p, topics);
+                if let Err(e) = odom.publish(&msg).await {
+                    log::warn!("publishing odometry: {e}");
+                }
+                if !p.heartbeat && !p.flushed {
+                    stats.latency.add(p.arrival.elapsed());
+                    stats.age.add(p.own_arrival.elapsed());
+                }
+                if let Some(t) = publisher.transform(&p, &msg, topics)
+                    && let Err(e) = tf.publish(&t).await
+                {
+                    log::warn!("publishing /tf: {e}");
+                }
+            }
+            _ = check.tick(), if !stopping => {
+                match registered(http, master, &names.node, &uri).await {
+                    Some(Known::Nothing) => return Ok(End::MasterRestarted),
+                    Some(Known::Other(other)) => {
+                        eprintln!("duckiebot-node: another node registered as {} (at {other}): this one stops, as ROS nodes do", names.node);
+                        stopping = true;
+                        let _ = tx.send(Msg::Shutdown).await;
+                    }
+                    _ if !nh.is_ok() => {
+                        eprintln!("duckiebot-node: the master told this node to shut down");
+                        stopping = true;
+                        let _ = tx.send(Msg::Shutdown).await;
+                    }
+                    _ => {}
+                }
+            }
+            _ = stop.changed(), if !stopping => {
+                // Flush: the estimator ends its run, its last estimates
+                // come out, then the channel closes.
+                stopping = true;
+                let _ = tx.send(Msg::Shutdown).await;
+            }
+        }
+    }
+}
+
+/// Hands a message to the estimator; a full queue drops it (and says so).
+fn forward(tx: &mpsc::Sender<Msg>, input: Input) {
+    static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    if let Err(mpsc::error::TrySendError::Full(_)) = tx.try_send(Msg::Input(input, Instant::now()))
+    {
+        let n = DROPPED.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if n.is_power_of_two() {
+            eprintln!("duckiebot-node: warning: the estimator is behind: {n} messages dropped");
+        }
+    }
+}
