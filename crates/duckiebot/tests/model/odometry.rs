@@ -70,11 +70,11 @@ fn paired_odometry_unwraps_counters() {
     }
 }
 
-/// Issue 2: on the Duckiebot's separate encoder streams, pairing by
-/// interpolation is far closer to the truth than holding the other wheel's
-/// last count, which is off by centimetres.
+/// On the Duckiebot's separate encoder streams, pairing by interpolation
+/// is far closer to the truth than holding the other wheel's last count,
+/// which is off by centimetres.
 #[test]
-fn issue_2_interpolation_beats_holding_the_other_wheel() {
+fn interpolation_beats_holding_the_other_wheel() {
     let p = RobotParams::db21m();
     for name in PATH_NAMES {
         let path = Path::builtin(&p, name).unwrap();
@@ -101,7 +101,7 @@ fn issue_2_interpolation_beats_holding_the_other_wheel() {
 }
 
 #[test]
-fn issue_2_wrapped_event_counters_give_the_same_poses() {
+fn wrapped_event_counters_give_the_same_poses() {
     let p = RobotParams::db21m();
     let path = Path::builtin(&p, "figure-eight").unwrap();
     let plain = encoder_events(&p, &path, &EncoderLog::default());
@@ -124,14 +124,26 @@ fn issue_2_wrapped_event_counters_give_the_same_poses() {
     }
 }
 
+/// The circle's encoder events, with the right wheel's left out from
+/// `silent.start` to `silent.end` s.
+fn circle_with_the_right_wheel_silent(
+    p: &RobotParams,
+    silent: std::ops::Range<f64>,
+) -> (Path, Vec<EncoderEvent>) {
+    let path = Path::builtin(p, "circle").unwrap();
+    let all = encoder_events(p, &path, &EncoderLog::default());
+    let events = all
+        .into_iter()
+        .filter(|e| !(e.wheel == Wheel::Right && silent.contains(&e.t())))
+        .collect();
+    (path, events)
+}
+
 #[test]
-fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
+fn a_silent_wheel_neither_freezes_nor_loses_ticks() {
     let p = RobotParams::db21m();
-    let path = Path::builtin(&p, "circle").unwrap();
-    let all = encoder_events(&p, &path, &EncoderLog::default());
     // The right encoder stops publishing from 3 s to 5 s.
-    let gap = |e: &EncoderEvent| e.wheel == Wheel::Right && (3.0..5.0).contains(&e.t());
-    let events: Vec<_> = all.iter().copied().filter(|e| !gap(e)).collect();
+    let (_, events) = circle_with_the_right_wheel_silent(&p, 3.0..5.0);
     let mut odo = EventOdometry::new(
         Odometry::new(&p, PoseStep::Exact),
         Pairing::Interpolate,
@@ -164,13 +176,14 @@ fn issue_2_a_silent_wheel_neither_freezes_nor_loses_ticks() {
         expected_theta,
         epsilon = 1e-12
     );
+}
+
+#[test]
+fn a_short_silence_is_bridged_by_interpolation() {
     // A short gap (0.3 s) is bridged by interpolation: the error stays at
     // the quantisation level.
-    let events: Vec<_> = all
-        .iter()
-        .copied()
-        .filter(|e| !(e.wheel == Wheel::Right && (3.0..3.3).contains(&e.t())))
-        .collect();
+    let p = RobotParams::db21m();
+    let (path, events) = circle_with_the_right_wheel_silent(&p, 3.0..3.3);
     let max = track_error(
         &path,
         &dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events).unwrap(),
@@ -283,7 +296,7 @@ fn push_all_matches_push_and_stops_at_the_refused_sample() {
 }
 
 #[test]
-fn issue_8_many_events_at_one_instant_with_one_wheel_unseen_stay_linear_and_bounded() {
+fn many_events_at_one_instant_with_one_wheel_unseen_stay_linear_and_bounded() {
     // 10⁶ left events at one instant and no right event yet: each event
     // waits for the right wheel. A linear search per event made this
     // quadratic (2·10⁵ events took 10 s); the queue is bounded too.
@@ -312,7 +325,7 @@ fn issue_8_many_events_at_one_instant_with_one_wheel_unseen_stay_linear_and_boun
 }
 
 #[test]
-fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
+fn a_count_jump_faster_than_a_wheel_turns_is_refused() {
     let p = RobotParams::db21m();
     let odometry =
         || Odometry::new(&p, PoseStep::Exact).with_max_wheel_speed(duckiebot::MAX_WHEEL_SPEED);
@@ -346,14 +359,19 @@ fn issue_8_a_count_jump_faster_than_a_wheel_turns_is_refused() {
         })
     ));
     assert_eq!(paired.push(0.2, 50_020, 50_020).unwrap().pose.theta, 0.0);
+}
+
+#[test]
+fn without_a_speed_limit_any_count_jump_is_taken() {
     // Off by default: the library does what it is told.
+    let p = RobotParams::db21m();
     let mut free = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), 32);
     free.push(0.0, 0, 0).unwrap();
     free.push(0.001, 1_000_000, 1_000_000).unwrap();
 }
 
 #[test]
-fn issue_9_estimates_consumed_whole_match_those_taken_one_by_one() {
+fn estimates_consumed_whole_match_those_taken_one_by_one() {
     // `for_each`/`fold`/`last` hand estimates on without a buffer; `next`
     // takes them from one. Both must give the same items in the same
     // places, refused events included, whatever was taken before.
@@ -389,16 +407,20 @@ fn issue_9_estimates_consumed_whole_match_those_taken_one_by_one() {
     assert_eq!(last, one_by_one.iter().rev().find_map(|r| r.clone().ok()));
 }
 
+/// One revolution of each wheel, the left 10 ms ahead, with a right event
+/// earlier than the one before it (index 3).
+const WITH_A_REFUSED_EVENT: [(f64, Wheel, i64); 5] = [
+    (0.0, Wheel::Left, 0),
+    (0.01, Wheel::Right, 0),
+    (1.0, Wheel::Left, 135),
+    (0.5, Wheel::Right, 10), // earlier than the event before: refused
+    (1.01, Wheel::Right, 135),
+];
+
 #[test]
-fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
+fn estimates_yield_a_refused_event_in_its_place_and_go_on() {
     let p = RobotParams::db21m();
-    let events = [
-        (0.0, Wheel::Left, 0),
-        (0.01, Wheel::Right, 0),
-        (1.0, Wheel::Left, 135),
-        (0.5, Wheel::Right, 10), // earlier than the event before: refused
-        (1.01, Wheel::Right, 135),
-    ];
+    let events = WITH_A_REFUSED_EVENT;
     let out: Vec<_> = EventOdometry::for_robot(&p).estimates(events).collect();
     assert_eq!(out.len(), 5);
     let refused: Vec<_> = out.iter().filter_map(|r| r.as_ref().err()).collect();
@@ -416,6 +438,12 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
     assert!(last.pose.theta.abs() < 1e-12);
     assert_abs_diff_eq!(last.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 1e-4);
     assert!(last.pose.y.abs() < 5e-3);
+}
+
+#[test]
+fn paired_counts_pair_the_events_as_by_hand_and_step_to_the_estimates() {
+    let p = RobotParams::db21m();
+    let events = WITH_A_REFUSED_EVENT;
     // Paired counts: the same pairing, counts in ticks.
     let counts: Vec<_> = EventOdometry::for_robot(&p)
         .paired_counts(events)
@@ -439,6 +467,8 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
         assert_abs_diff_eq!(c.right, r, epsilon = 1e-12);
     }
     // The estimates are those counts stepped by the reference pose step.
+    let out: Vec<_> = EventOdometry::for_robot(&p).estimates(events).collect();
+    let last = out.last().unwrap().as_ref().unwrap();
     let (ml, mr) = p.metres_per_tick();
     let mut q = Pose2::default();
     for w in counts.windows(2) {
@@ -446,7 +476,11 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
         q = PoseStep::Exact.apply(q, 0.5 * (dl + dr), (dr - dl) / p.baseline());
     }
     assert_abs_diff_eq!(last.pose, q, epsilon = 1e-12);
-    // PairedOdometry::for_robot is the exact step at the robot's counter.
+}
+
+#[test]
+fn paired_odometry_for_robot_is_the_exact_step_at_the_robots_counter() {
+    let p = RobotParams::db21m();
     let mut paired = PairedOdometry::for_robot(&p);
     paired.push(0.0, 0, 0).unwrap();
     let s = paired.push(1.0, 135, 135).unwrap();
@@ -454,7 +488,7 @@ fn issue_9_estimates_yield_a_refused_event_in_its_place_and_go_on() {
 }
 
 /// The pairing rule of [`EventOdometry`] written plainly (MODEL.md §4), as
-/// the oracle of issue 9's faster implementation: each event's other wheel
+/// the oracle of its own, faster implementation: each event's other wheel
 /// read at its instant from that wheel's events before and after (held at
 /// the end, after `max_gap`, or with `Hold`), its own wheel's count the
 /// last one at or before it; the counter's first event is its zero.
@@ -509,7 +543,7 @@ fn reference_pairing(
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
     #[test]
-    fn issue_9_event_pairing_matches_its_plain_statement(
+    fn event_pairing_matches_its_plain_statement(
         steps in proptest::collection::vec((0u8..6, any::<bool>(), -3i64..6), 1..60),
         hold in any::<bool>(),
     ) {
