@@ -162,7 +162,7 @@ fn pwm_with_euler_reproduces_duckietown_world_step_for_step() {
     }
 }
 
-/// Issue 10: `pwm` with the DB18's 0.15 s delay is duckietown-world's
+/// `pwm` with the DB18's 0.15 s delay is duckietown-world's
 /// `ApplyDelay` over its DynamicModel, step for step: each step from t
 /// records the command given, stamped t, and integrates with the recorded
 /// command whose stamp is nearest to t + dt − delay (the later on a tie),
@@ -171,7 +171,7 @@ fn pwm_with_euler_reproduces_duckietown_world_step_for_step() {
 /// later), and the steps before it none; at 100 Hz, step k ≥ 14 uses step
 /// k − 14's.
 #[test]
-fn issue_10_pwm_delay_is_duckietown_worlds_apply_delay() {
+fn pwm_delay_is_duckietown_worlds_apply_delay() {
     for (dt, lag, first) in [(1.0 / 30.0, 3usize, 4usize), (0.01, 14, 14)] {
         let mut s = Simulator::new(
             &RobotParams::db18(),
@@ -247,7 +247,7 @@ fn pwm_actuation_delay_holds_the_command_back() {
     for _ in 0..16 {
         s.step(0.01).unwrap();
     }
-    // duckietown-world's rule (issue 10): the step from 0.14 s to 0.15 s
+    // duckietown-world's ApplyDelay rule: the step from 0.14 s to 0.15 s
     // ends 0.15 s after the command's stamp and uses it; so by 0.30 s the
     // command has acted for 0.16 s.
     let v = s.sample().twist.v;
@@ -344,11 +344,11 @@ fn dopri5_meets_its_tolerance() {
     }
 }
 
-/// Issue 3: encoders from the simulator, read back by odometry with the
+/// Encoders from the simulator, read back by odometry with the
 /// true parameters, are off by tick quantisation only: the error shrinks
 /// when the encoder's resolution grows tenfold.
 #[test]
-fn issue_3_simulated_encoders_give_odometry_at_quantisation_level() {
+fn simulated_encoders_give_odometry_at_quantisation_level() {
     let odometry_error = |kind: ModelKind, scenario: Scenario, ticks: u32, direction: Direction| {
         let p = RobotParams {
             ticks_per_revolution: ticks,
@@ -591,7 +591,7 @@ fn one_by_one(robots: &[BatchRobot], spec: &BatchSpec) -> Vec<BatchResult> {
 }
 
 #[test]
-fn issue_3_batch_equals_robots_run_one_by_one() {
+fn batch_equals_robots_run_one_by_one() {
     let robots = duckiebot::workload::batch_robots(600); // three chunks
     // The vectorised kinematic path.
     let spec = duckiebot::workload::batch_spec(500);
@@ -629,7 +629,7 @@ fn issue_3_batch_equals_robots_run_one_by_one() {
 
 #[cfg(feature = "parallel")]
 #[test]
-fn issue_3_batch_results_do_not_depend_on_the_thread_count() {
+fn batch_results_do_not_depend_on_the_thread_count() {
     let robots: Vec<_> = duckiebot::workload::batch_robots(1000)
         .into_iter()
         .map(|r| BatchRobot {
@@ -672,7 +672,7 @@ fn batch_refuses_bad_robots_by_index() {
 }
 
 #[test]
-fn issue_8_time_constants_bound_the_explicit_step() {
+fn time_constants_bound_the_explicit_step() {
     // The stability bound the CLI enforces, checked against the model
     // itself: a step 10 % below the limit settles, 10 % above it diverges.
     let p = RobotParams::db21m();
@@ -706,7 +706,12 @@ fn issue_8_time_constants_bound_the_explicit_step() {
             );
         }
     }
+}
+
+#[test]
+fn the_db21m_estimates_speed_time_constant_is_the_identified_one() {
     // The DB21M estimate's speed response is the identified 0.2 s (MODEL.md §8).
+    let p = RobotParams::db21m();
     let tau_v = ModelKind::Dynamic.time_constants(&p)[0];
     assert!(
         abs_diff_eq!(tau_v.seconds, 0.2, epsilon = 0.01),
@@ -714,15 +719,14 @@ fn issue_8_time_constants_bound_the_explicit_step() {
     );
 }
 
-/// Issue 10: scenarios do what their names say on every model: driven by a
+/// Scenarios do what their names say on every model: driven by a
 /// controller on the true pose along their path, the straight ends 1.5 m
 /// ahead, the spin turns once, the circle and the figure eight close, on
 /// the DB21M and the DB18 (0.15 s delay), within 10 cm and 0.2 rad of their
 /// path's end (measured: at most 8.8 cm and 0.17 rad; the hold at the end
 /// never reverses a wheel, so a robot that overshoots the end stays there).
-/// Open loop, the dynamic model's circle does not close.
 #[test]
-fn issue_10_scenarios_do_what_their_names_say_on_every_model() {
+fn scenarios_do_what_their_names_say_on_every_model() {
     for kind in MODELS {
         for scenario in [
             Scenario::Straight,
@@ -752,6 +756,11 @@ fn issue_10_scenarios_do_what_their_names_say_on_every_model() {
             }
         }
     }
+}
+
+/// Open loop, the dynamic model's circle does not close.
+#[test]
+fn open_loop_the_dynamic_models_circle_does_not_close() {
     let p = RobotParams::db21m();
     let mut sim = Simulator::new(
         &p,
@@ -776,13 +785,12 @@ fn issue_10_scenarios_do_what_their_names_say_on_every_model() {
     );
 }
 
-/// Issue 13: duckietown-world's initial condition (q0, v0) at t0: the
-/// `pwm` model started at (1, 2, π/2) moving at 0.5 m/s, no command: the
-/// first Euler step takes v to 0.5·(1 − 5·dt) and moves the robot that far
-/// along +y; the clock starts at t0. A model without a velocity state
-/// refuses a moving start.
+/// duckietown-world's initial condition (q0, v0) at t0: the `pwm` model
+/// started at (1, 2, π/2) moving at 0.5 m/s, no command: the first Euler
+/// step takes v to 0.5·(1 − 5·dt) and moves the robot that far along +y;
+/// the clock starts at t0.
 #[test]
-fn issue_13_a_run_starts_where_duckietown_world_starts() {
+fn a_run_starts_where_duckietown_world_starts() {
     let mut s = Simulator::new(
         &RobotParams::db18(),
         ModelKind::Pwm,
@@ -803,6 +811,11 @@ fn issue_13_a_run_starts_where_duckietown_world_starts() {
         "{:?}",
         t.pose
     );
+}
+
+#[test]
+fn a_model_without_a_velocity_state_refuses_a_moving_start() {
+    let q0 = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
     let mut k = Simulator::new(
         &RobotParams::db18(),
         ModelKind::Kinematic,
@@ -816,7 +829,7 @@ fn issue_13_a_run_starts_where_duckietown_world_starts() {
     assert!(k.start_at(f64::NAN, q0, Twist2::new(0.0, 0.0)).is_err());
 }
 
-/// Issue 13: duckietown-world's ApplyDelay at 30 Hz and 0.15 s, counted on
+/// duckietown-world's ApplyDelay at 30 Hz and 0.15 s, counted on
 /// the real package (duckietown-world-daffy 6.4.3, 300 steps): steps 0–3
 /// get no command, step 4 command 0, and of the 296 steps from 4 on, 251
 /// apply the command 4 steps back and 45 the one 3 steps back (its summed
@@ -824,7 +837,7 @@ fn issue_13_a_run_starts_where_duckietown_world_starts() {
 /// whose speed grows by dt times the right duty applied, each command
 /// carrying its index.
 #[test]
-fn issue_13_duckietown_worlds_delay_lags_as_the_real_package_does() {
+fn duckietown_worlds_delay_lags_as_the_real_package_does() {
     let p = IdentifiedModel {
         u1: 0.0,
         w1: 0.0,
@@ -853,11 +866,11 @@ fn issue_13_duckietown_worlds_delay_lags_as_the_real_package_does() {
     assert!((s.t - 10.0).abs() < 1e-12);
 }
 
-/// Issue 13: the nominal model from rest at full duty: v = 0.3·(u_r + u_l)
-/// in steady state, ω = 3.75·(u_r − u_l); a straight run's heading stays 0
-/// and the rotation a rotation.
+/// The nominal model from rest at full duty: v = 0.3·(u_r + u_l) in steady
+/// state, ω = 3.75·(u_r − u_l); a straight run's heading stays 0 and the
+/// rotation a rotation.
 #[test]
-fn issue_13_duckietown_world_model_steady_state() {
+fn duckietown_world_model_reaches_its_steady_state() {
     let p = IdentifiedModel::default();
     let mut s = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0);
     for _ in 0..3000 {
@@ -873,7 +886,12 @@ fn issue_13_duckietown_world_model_steady_state() {
     );
     let (c, sn) = s.rotation;
     assert!((c * c + sn * sn - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn duckietown_world_model_clips_commands_beyond_one() {
     // Commands beyond ±1 are clipped.
+    let p = IdentifiedModel::default();
     let a = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [3.0, 3.0]);
     let b = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [1.0, 1.0]);
     assert_eq!(a, b);
