@@ -88,7 +88,7 @@ fn simulated_events_count_every_pulse() {
 }
 
 #[test]
-fn issue_9_per_wheel_is_indexed_by_wheel() {
+fn per_wheel_is_indexed_by_wheel() {
     let mut counts = PerWheel::new(3, 5);
     counts[Wheel::Right] += 1;
     assert_eq!((counts[Wheel::Left], counts[Wheel::Right]), (3, 6));
