@@ -79,7 +79,7 @@ fn assert_recovers_within(
 }
 
 #[test]
-fn issue_4_least_squares_recovers_a_noise_free_robot() {
+fn least_squares_recovers_a_noise_free_robot() {
     // Effectively noise-free encoders (10⁶ ticks per revolution), several
     // flawed robots, with and without heading in the truth.
     let cases = [
@@ -111,7 +111,7 @@ fn issue_4_least_squares_recovers_a_noise_free_robot() {
 }
 
 #[test]
-fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
+fn least_squares_sees_through_slip_and_a_clock_offset() {
     // The UMBmark square with 135-tick encoders; at three corners the truth
     // turns a third of a radian in one second that the wheels do not show;
     // the motion capture's clock runs 0.9 s behind.
@@ -166,7 +166,7 @@ fn issue_4_least_squares_sees_through_slip_and_a_clock_offset() {
 }
 
 #[test]
-fn issue_4_least_squares_says_what_is_missing() {
+fn least_squares_says_what_is_missing() {
     let truth = flawed(1_000_000);
     // A straight run only: the baseline is not observable.
     let rec = record(&truth, Scenario::Straight, 1);
@@ -213,8 +213,9 @@ fn issue_4_least_squares_says_what_is_missing() {
     assert!(matches!(e, CalibrationError::TooFew { .. }), "{e}");
 }
 
-#[test]
-fn issue_4_two_step_recovers_radii_and_baseline() {
+/// The flawed robot's straight run and spin, with what a tape measure and
+/// a protractor would give of them (the drift included).
+fn two_step_runs() -> (RobotParams, Recording, Recording, two_step::Measured) {
     let truth = flawed(1_000_000);
     let straight = record(&truth, Scenario::Straight, 1);
     let spin = record(&truth, Scenario::Spin, 1);
@@ -225,6 +226,12 @@ fn issue_4_two_step_recovers_radii_and_baseline() {
         drift: Some(end.y),
         angle: turned,
     };
+    (truth, straight, spin, m)
+}
+
+#[test]
+fn two_step_recovers_radii_and_baseline() {
+    let (truth, straight, spin, m) = two_step_runs();
     let c = two_step::calibrate(
         &nominal(1_000_000),
         &angles(&truth, &straight),
@@ -233,6 +240,11 @@ fn issue_4_two_step_recovers_radii_and_baseline() {
     )
     .unwrap();
     assert_recovers(&c, &truth, 1e-3);
+}
+
+#[test]
+fn two_step_without_the_drift_gives_one_radius_the_mean() {
+    let (truth, straight, spin, m) = two_step_runs();
     // Without the drift: one radius, the mean.
     let m = two_step::Measured { drift: None, ..m };
     let c = two_step::calibrate(
@@ -247,6 +259,12 @@ fn issue_4_two_step_recovers_radii_and_baseline() {
         rel(c.params.wheel_radius_left, mean) < 1e-3
             && c.params.wheel_radius_left == c.params.wheel_radius_right
     );
+}
+
+#[test]
+fn two_step_without_a_spin_cannot_estimate_the_baseline() {
+    let (truth, straight, _, m) = two_step_runs();
+    let m = two_step::Measured { drift: None, ..m };
     let e = two_step::calibrate(
         &nominal(135),
         &angles(&truth, &straight),
@@ -267,7 +285,7 @@ fn issue_4_two_step_recovers_radii_and_baseline() {
 }
 
 #[test]
-fn issue_4_umbmark_reduces_the_systematic_error_tenfold() {
+fn umbmark_reduces_the_systematic_error_tenfold() {
     for truth in [
         flawed(135),
         RobotParams {
@@ -305,7 +323,7 @@ fn issue_4_umbmark_reduces_the_systematic_error_tenfold() {
 }
 
 #[test]
-fn issue_4_gain_trim_straightens_the_robot() {
+fn gain_trim_straightens_the_robot() {
     // A robot whose left wheel is 2 % larger curves right with trim 0; a
     // positive trim makes it curve left (MODEL.md §8).
     let mut truth = RobotParams::db21m();
@@ -345,11 +363,11 @@ fn issue_4_gain_trim_straightens_the_robot() {
     );
 }
 
-/// Issue 4: the reported uncertainty is honest. With 135-tick encoders,
+/// The reported uncertainty is honest. With 135-tick encoders,
 /// timing jitter and random slip, the truth lies inside the reported 3σ
 /// interval in at least 95 % of 200 seeded trials, for every parameter.
 #[test]
-fn issue_4_least_squares_standard_errors_cover_the_truth() {
+fn least_squares_standard_errors_cover_the_truth() {
     let truth = flawed(135);
     let flaws = Imperfections {
         slip_noise: 0.01,
@@ -441,7 +459,7 @@ fn motor_log(commands: &[(f64, Command)], voltage: bool) -> Vec<calibration::mot
 }
 
 #[test]
-fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
+fn motor_identification_from_duty_steps_recovers_gain_time_constant_and_dead_band() {
     let p = RobotParams::db21m();
     let m = p.physics.motor;
     let n = m.gear_ratio;
@@ -476,12 +494,22 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
     );
     assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
     assert_eq!(c.params.kinematics.k, got("slope"));
+}
+
+/// Voltage steps of 1.5, 3 and 4.5 V, 1 s each.
+const VOLTAGE_STEPS: [(f64, Command); 3] = [
+    (1.0, Command::Voltage(1.5, 1.5)),
+    (1.0, Command::Voltage(3.0, 3.0)),
+    (1.0, Command::Voltage(4.5, 4.5)),
+];
+
+#[test]
+fn motor_identification_from_voltage_steps_recovers_the_dc_motors_constants() {
+    let p = RobotParams::db21m();
+    let m = p.physics.motor;
+    let n = m.gear_ratio;
     // Voltage steps with the current logged: the DC motor's constants.
-    let steps = [
-        (1.0, Command::Voltage(1.5, 1.5)),
-        (1.0, Command::Voltage(3.0, 3.0)),
-        (1.0, Command::Voltage(4.5, 4.5)),
-    ];
+    let steps = VOLTAGE_STEPS;
     let c = calibration::motor::calibrate(&p, &motor_log(&steps, true), true).unwrap();
     let got = |k: &str| c.get(k.parse().unwrap()).unwrap().value;
     assert!(
@@ -507,20 +535,33 @@ fn issue_4_motor_identification_recovers_gain_time_constant_and_constants() {
         "{}",
         got("shaft_inertia")
     );
+}
+
+#[test]
+fn motor_identification_from_one_step_is_unobservable() {
+    let p = RobotParams::db21m();
+    let steps = VOLTAGE_STEPS;
     // One step is not a line.
     let e = calibration::motor::calibrate(&p, &motor_log(&steps[..1], true), true).unwrap_err();
     assert!(matches!(e, CalibrationError::Unobservable { .. }), "{e}");
 }
 
-#[test]
-fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
-    // R_l = 32.0 mm, R_r = 31.8 mm, gain 1, from the DB21M (equal wheels,
-    // no trim): trim = (R_l − R_r)/(R_l + R_r) = 0.2/63.8, radius their
-    // mean, baseline 2L.
+/// The DB21M, and it with R_l = 32.0 mm, R_r = 31.8 mm and a 102 mm
+/// baseline.
+fn db21m_and_a_measured_one() -> (RobotParams, RobotParams) {
     let nominal = RobotParams::db21m();
     let mut params = nominal.clone();
     params.wheel_radius_left = 0.032;
     params.half_axle = 0.051;
+    (nominal, params)
+}
+
+#[test]
+fn duckietown_map_takes_the_trim_from_the_radii() {
+    // R_l = 32.0 mm, R_r = 31.8 mm, gain 1, from the DB21M (equal wheels,
+    // no trim): trim = (R_l − R_r)/(R_l + R_r) = 0.2/63.8, radius their
+    // mean, baseline 2L.
+    let (nominal, params) = db21m_and_a_measured_one();
     let m = params.whole_kinematics(&nominal);
     assert!(
         abs_diff_eq!(m.trim, 0.2 / 63.8, epsilon = 1e-12),
@@ -528,8 +569,13 @@ fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
         m.trim
     );
     assert!((m.radius - 0.0319).abs() < 1e-12 && (m.baseline - 0.102).abs() < 1e-12);
-    // Issue 10: the motors' share of a trim before is kept, (g + t)/(g − t)
+}
+
+#[test]
+fn duckietown_map_keeps_the_motors_share_of_an_earlier_trim() {
+    // The motors' share of a trim before is kept, (g + t)/(g − t)
     // = (1.01/0.99)·(32.0/31.8); and a map made whole stays as it is.
+    let (nominal, mut params) = db21m_and_a_measured_one();
     let mut before = nominal.clone();
     before.kinematics.trim = 0.01;
     let r = (1.01 / 0.99) * (0.032 / 0.0318);
@@ -542,7 +588,12 @@ fn issue_9_duckietown_map_takes_the_trim_from_the_radii() {
     params.kinematics = m;
     assert_eq!(params.whole_kinematics(&params), m);
     assert!(params.inconsistencies().is_empty());
+}
+
+#[test]
+fn a_robot_whose_geometry_moved_without_its_map_is_inconsistent() {
     // The old calibrated robot files: geometry moved, the map not.
+    let nominal = RobotParams::db21m();
     let mut old = nominal.clone();
     old.half_axle = 0.0513;
     assert_eq!(
@@ -583,7 +634,7 @@ fn twin_odometry(p: &RobotParams, run: &TwinRun) -> (f64, f64) {
     (turn, (sq / est.len() as f64).sqrt())
 }
 
-/// Issue 10: the synthetic twin of the real run (MODEL.md §4: 25 Hz
+/// The synthetic twin of the real run (MODEL.md §4: 25 Hz
 /// recorder-stamped events with duplicates, back-ups and a 0.3 s gap;
 /// x, y only of a marker off the axle, 0.9 s late, 0.1 mm noise; a third of
 /// a radian of slip). The radii come back within 0.5 %, the baseline within
@@ -592,7 +643,7 @@ fn twin_odometry(p: &RobotParams, run: &TwinRun) -> (f64, f64) {
 /// less the slip and drives the unslipped path at least five times closer
 /// than the nominal robot.
 #[test]
-fn issue_10_least_squares_recovers_the_mocap_twin() {
+fn least_squares_recovers_the_mocap_twin() {
     let tw = MocapTwin::default();
     for seed in 1..=5 {
         let run = tw.run(seed);
@@ -632,13 +683,13 @@ fn issue_10_least_squares_recovers_the_mocap_twin() {
     }
 }
 
-/// Issue 10: honest uncertainty. In 200 seeded twins, each radius, the
+/// Honest uncertainty. In 200 seeded twins, each radius, the
 /// baseline, the wheel ratio, the marker's two coordinates and the clock
 /// offset (the one that aligns the recorded stamps: less the recorder's
 /// mean latency) lie within the reported 3σ in at least 97 %; and in every
 /// one the estimates are within the recovery bounds.
 #[test]
-fn issue_10_least_squares_uncertainty_covers_the_twin() {
+fn least_squares_uncertainty_covers_the_twin() {
     let tw = MocapTwin::default();
     let trials = 200;
     let mut inside = [0usize; 7];
@@ -690,12 +741,12 @@ fn issue_10_least_squares_uncertainty_covers_the_twin() {
     );
 }
 
-/// Issue 10: a window that turns more than π is measured right. Spins at
+/// A window that turns more than π is measured right. Spins at
 /// 8 rad/s between straights, windows of up to 1 s that close on nothing
 /// else: every spinning window turns about 8 rad (the old wrap of each
 /// window's heading change aliased them).
 #[test]
-fn issue_10_headings_never_alias() {
+fn headings_of_windows_turning_more_than_pi_never_alias() {
     let truth = flawed(135);
     let mut twists = vec![(0.5, Twist2::new(0.0, 0.0))];
     for k in 0..6 {
@@ -738,13 +789,9 @@ fn issue_10_headings_never_alias() {
     assert_recovers_within(&c, &truth, 5e-3, 1e-2, "");
 }
 
-/// Issue 10: the duty mapping holds the driver's offset. Identified from a
-/// step test of the DB21M motor (φ̇ ≈ 14.5·u + 4.4 rad/s above the dead
-/// band, MODEL.md §8.3), the mapping's inverse gives duty cycles that hold
-/// 6, 10 and 15 rad/s within 2 %; the node's proportional k = 27 misses by
-/// up to 27 %.
-#[test]
-fn issue_10_the_mapping_holds_the_motor_offset() {
+/// The duty mapping identified from a step test of the DB21M motor, and
+/// that calibration.
+fn motor_step_mapping() -> (DutyCycleMap, calibration::Calibration) {
     let steps = [
         (1.0, Command::Duty(0.3, 0.3)),
         (1.0, Command::Duty(0.6, 0.6)),
@@ -754,7 +801,18 @@ fn issue_10_the_mapping_holds_the_motor_offset() {
     ];
     let p = RobotParams::db21m();
     let c = calibration::motor::calibrate(&p, &motor_log(&steps, false), false).unwrap();
-    let map = c.params.kinematics;
+    (c.params.kinematics, c)
+}
+
+/// The duty mapping holds the driver's offset. Identified from a step test
+/// of the DB21M motor (φ̇ ≈ 14.5·u + 4.4 rad/s above the dead band,
+/// MODEL.md §8.3), the mapping's inverse gives duty cycles that hold 6, 10
+/// and 15 rad/s within 2 %; the node's proportional k = 27 misses by up to
+/// 27 %.
+#[test]
+fn the_duty_mapping_holds_the_motor_offset() {
+    let p = RobotParams::db21m();
+    let (map, c) = motor_step_mapping();
     assert_eq!(map.offset, c.get(Param::Intercept).unwrap().value);
     assert!(map.offset > 4.0 && map.offset < 5.0, "{}", map.offset);
     let steady = |map: &DutyCycleMap, target: f64| {
@@ -773,23 +831,33 @@ fn issue_10_the_mapping_holds_the_motor_offset() {
         worst_nominal = worst_nominal.max(rel(steady(&p.kinematics, target), target));
     }
     assert!(worst_nominal > 0.15, "{worst_nominal}");
+}
+
+#[test]
+fn the_duty_mapping_is_its_own_inverse() {
     // Its own inverse: the speeds the node assumes the duty cycles give.
+    let (map, _) = motor_step_mapping();
     let u = map.duty_from_wheel_speeds(WheelSpeeds::new(-9.0, 12.0));
     let w = map.wheel_speeds_from_duty(u);
     assert_abs_diff_eq!(w.left, -9.0, epsilon = 1e-12);
     assert_abs_diff_eq!(w.right, 12.0, epsilon = 1e-12);
 }
 
-/// Issue 10 (found by an adversarial tester): least squares refuses what it
-/// cannot know, with the reason, instead of a confident wrong robot or a
-/// crash: a truth that does not move; a clock offset beyond the search (and
-/// finds it when searched for); a search too wide to do; a marker metres
-/// off.
-#[test]
-fn issue_10_least_squares_refuses_what_it_cannot_know() {
+/// The flawed robot's figure eight with 135-tick encoders: the record and
+/// its wheel angles.
+fn figure_eight_135() -> (Recording, WheelAngles) {
     let truth = flawed(135);
     let rec = record(&truth, Scenario::FigureEight, 1);
     let a = angles(&truth, &rec);
+    (rec, a)
+}
+
+// Least squares refuses what it cannot know, with the reason, instead of a
+// confident wrong robot or a crash (found by an adversarial tester).
+
+#[test]
+fn least_squares_refuses_a_truth_that_does_not_move() {
+    let (rec, a) = figure_eight_135();
     let known = least_squares::Options {
         offset: Some(0.0),
         ..least_squares::Options::default()
@@ -799,6 +867,11 @@ fn issue_10_least_squares_refuses_what_it_cannot_know() {
     still.y.iter_mut().for_each(|y| *y = 1.0);
     let e = least_squares::calibrate(&nominal(135), &a, &still, &known).unwrap_err();
     assert!(e.to_string().contains("the truth moves 0.000 m"), "{e}");
+}
+
+#[test]
+fn least_squares_refuses_a_clock_offset_beyond_its_search_and_finds_it_in_a_wider_one() {
+    let (rec, a) = figure_eight_135();
     let late = track(&rec, false, 3.0);
     let e = least_squares::calibrate(&nominal(135), &a, &late, &Default::default()).unwrap_err();
     assert!(
@@ -818,6 +891,12 @@ fn issue_10_least_squares_refuses_what_it_cannot_know() {
     let c = least_squares::calibrate(&nominal(135), &a, &late, &wide).unwrap();
     let offset = c.get(Param::TimeOffset).unwrap().value;
     assert!((offset - 3.0).abs() < 0.05, "{offset}");
+}
+
+#[test]
+fn least_squares_refuses_out_of_range_options_as_bad_input() {
+    let (rec, a) = figure_eight_135();
+    let late = track(&rec, false, 3.0);
     for bad in [
         least_squares::Options {
             max_offset: 1e9,
