@@ -105,7 +105,7 @@ fn slips(samples: &[FusedSample]) -> Vec<SlipInterval> {
     out
 }
 
-/// Issue 11: the UMBmark square (4 m sides, 135-tick single-channel
+/// The UMBmark square (4 m sides, 135-tick single-channel
 /// encoders, a MEMS gyro with a turn-on bias of about 2 °/s) with three
 /// slips of 0.3 rad at corners. Ticks alone end 0.9 rad and 2.5 m off; the
 /// filter ends within 0.02 rad and a fifth of that distance (about 2 cm),
@@ -114,7 +114,7 @@ fn slips(samples: &[FusedSample]) -> Vec<SlipInterval> {
 /// moments), ends several times worse over the seeds: the filter is the
 /// default.
 #[test]
-fn issue_11_gyro_odometry_survives_slip_on_the_umbmark_square() {
+fn gyro_odometry_survives_slip_on_the_umbmark_square() {
     // Position errors summed over the seeds: the filter's, gyrodometry's.
     let mut totals = (0.0, 0.0);
     for seed in 0..5 {
@@ -154,12 +154,12 @@ fn issue_11_gyro_odometry_survives_slip_on_the_umbmark_square() {
     assert!(totals.0 < totals.1 / 3.0, "{totals:?}");
 }
 
-/// Issue 11: without slip the filter is no worse than ticks alone, given
+/// Without slip the filter is no worse than ticks alone, given
 /// what the wheels really are (here: perfect but for the ticks'
 /// quantisation, so no travel noise). Its heading is better (the ticks'
 /// quantisation averages out); its position within 2 mm over 16 m.
 #[test]
-fn issue_11_gyro_odometry_without_slip_is_no_worse_than_ticks() {
+fn gyro_odometry_without_slip_is_no_worse_than_ticks() {
     let cfg = GyroConfig {
         wheel_noise: WheelNoise {
             k_right: 1e-12,
@@ -192,12 +192,12 @@ fn issue_11_gyro_odometry_without_slip_is_no_worse_than_ticks() {
     }
 }
 
-/// Issue 11: a constant 5 % slip of the right wheel (its ground speed is
+/// A constant 5 % slip of the right wheel (its ground speed is
 /// 95 % of what its encoder says) over a 60 s figure-eight at 0.2 m/s:
 /// ticks alone drift by the slip's whole turn; the filter's heading error is
 /// at most a tenth of theirs.
 #[test]
-fn issue_11_constant_slip_of_one_wheel_on_a_figure_eight() {
+fn gyro_odometry_holds_the_heading_under_constant_slip_of_one_wheel() {
     let nominal = RobotParams::db21m();
     let mut truth_robot = nominal.clone();
     truth_robot.wheel_radius_right *= 0.95;
@@ -239,11 +239,11 @@ fn at_rest(imu: &ImuParams, seconds: f64, seed: u64) -> (Vec<FusionInput>, GyroS
     (merge_inputs(wheels, samples).collect(), gyro)
 }
 
-/// Issue 11: 2 s at rest give the bias within 0.001 rad/s (the white noise
+/// 2 s at rest give the bias within 0.001 rad/s (the white noise
 /// alone allows N/√T ≈ 7·10⁻⁵ rad/s), from a turn-on bias of a few °/s
 /// that the prior does not know; the reported σ is that size too.
 #[test]
-fn issue_11_standstill_gives_the_bias() {
+fn a_standstill_gives_the_gyro_bias() {
     let robot = RobotParams::db21m();
     for seed in 0..20 {
         let (inputs, gyro) = at_rest(&robot.imu, 2.0, seed);
@@ -271,13 +271,13 @@ fn issue_11_standstill_gives_the_bias() {
     }
 }
 
-/// Issue 11: with nothing but the gyro after the rest, the heading's error
+/// With nothing but the gyro after the rest, the heading's error
 /// grows as the bias's walk allows and no faster: its variance is
 /// σ_b²t² + K²t³/3 + N²t (σ_b the bias's uncertainty when the wheels went,
 /// K the walk's density, N the noise's), which the filter reports, and
 /// the errors of 200 seeds lie within its 3σ.
 #[test]
-fn issue_11_heading_error_grows_as_the_bias_walk_allows() {
+fn heading_error_grows_as_the_bias_walk_allows() {
     let mut robot = RobotParams::db21m();
     robot.imu.bias_walk = 1e-3; // a poor part, so the walk dominates
     let t = 60.0;
@@ -345,11 +345,11 @@ fn calibrate_gyro(
     calibration::gyro::calibrate(nominal, &angles, &run.imu, &opt).unwrap()
 }
 
-/// Issue 11: the gyro's bias within 0.0005 rad/s and its scale error within
+/// The gyro's bias within 0.0005 rad/s and its scale error within
 /// 0.5 % from a desk run, for parts reading 2 % high and 1.5 % low, mounted
 /// either way up; each within its reported 3σ; and the mounting sign found.
 #[test]
-fn issue_11_gyro_calibration_recovers_bias_scale_and_sign() {
+fn gyro_calibration_recovers_bias_scale_and_sign() {
     for (seed, scale, sign) in [
         (1, 0.02, 1.0),
         (2, -0.015, 1.0),
@@ -394,11 +394,11 @@ fn issue_11_gyro_calibration_recovers_bias_scale_and_sign() {
     }
 }
 
-/// Issue 11: the baseline from the gyro's turn, with the wheels' radii
+/// The baseline from the gyro's turn, with the wheels' radii
 /// known: a robot whose contact points are 103 mm apart, calibrated from
 /// the nominal 100 mm, comes out within 0.5 %.
 #[test]
-fn issue_11_baseline_from_the_gyro() {
+fn gyro_calibration_recovers_the_baseline() {
     let mut truth = RobotParams::db21m();
     truth.half_axle = 0.0515;
     let run = spins(&truth, 5);
@@ -417,14 +417,14 @@ fn issue_11_baseline_from_the_gyro() {
     assert!((c.params.kinematics.baseline - b.value).abs() < 1e-12);
 }
 
-/// Issue 11: while the wheels are not trusted the heading's variance grows
+/// While the wheels are not trusted the heading's variance grows
 /// with the gyro's noise and bias alone. After the rest, the gyro turns at
 /// 1 rad/s while the wheels say the robot spins the other way: every window
 /// is slip, the heading follows the gyro, and its variance is the same as
 /// with no wheels at all (within 1 %); the slip is one stretch of about
 /// 2 rad per second.
 #[test]
-fn issue_11_untrusted_wheels_leave_the_heading_to_the_gyro() {
+fn untrusted_wheels_leave_the_heading_to_the_gyro() {
     let robot = RobotParams::db21m();
     let (rest, mut gyro) = at_rest(&robot.imu, 2.0, 3);
     let start = gyro.next_time();
@@ -493,14 +493,14 @@ fn uncalibrated_run(cfg: GyroConfig, vary_speed: bool, rest: f64) -> (f64, f64, 
     )
 }
 
-/// Issue 11 (found with issue 12's report of a ten-minute log): wheels
-/// whose scales are not the robot file's turn their heading by a rate that
-/// follows the speed, which a filter without them in its state took for
-/// the gyro's bias, ending 1.2 rad off (13 times its own σ). With the two
-/// scale errors in the state (MODEL.md §12) the bias stays the one the
-/// standstill gave and the heading ends within 0.1 rad, inside 3σ.
+/// Found with the report of a ten-minute log: wheels whose scales are not
+/// the robot file's turn their heading by a rate that follows the speed,
+/// which a filter without them in its state took for the gyro's bias,
+/// ending 1.2 rad off (13 times its own σ). With the two scale errors in
+/// the state (MODEL.md §12) the bias stays the one the standstill gave and
+/// the heading ends within 0.1 rad, inside 3σ.
 #[test]
-fn issue_11_uncalibrated_wheels_for_ten_minutes() {
+fn uncalibrated_wheels_for_ten_minutes_are_not_taken_for_gyro_bias() {
     let (ticks, fused, sigma) = uncalibrated_run(GyroConfig::default(), true, 2.0);
     assert!(ticks.abs() > 10.0, "ticks {ticks}");
     assert!(fused.abs() < 0.1, "fused {fused} (σ {sigma})");
@@ -519,11 +519,11 @@ fn issue_11_uncalibrated_wheels_for_ten_minutes() {
     );
 }
 
-/// Issue 11: at one speed and without a stop, a scale error and the gyro's
+/// At one speed and without a stop, a scale error and the gyro's
 /// bias turn the heading alike, and nothing tells them apart but their
 /// priors: the heading's error is then large, and so is its reported σ.
 #[test]
-fn issue_11_an_unobservable_bias_is_reported_as_such() {
+fn an_unobservable_bias_is_reported_as_such() {
     let (ticks, fused, sigma) = uncalibrated_run(GyroConfig::default(), false, 0.0);
     assert!(ticks.abs() > 10.0, "ticks {ticks}");
     assert!(sigma > 1.0, "σ {sigma}");
