@@ -1,4 +1,4 @@
-//! Issue 5: ROS 1 bags written by an independent writer (the Python
+//! ROS 1 bags (and MCAP files) written by an independent writer (the Python
 //! `rosbags` package, scripts/make_fixtures.py) read back against the values
 //! that script computed.
 #![cfg(feature = "rosbag")]
@@ -33,7 +33,7 @@ fn stamp(s: &str) -> Stamp {
 }
 
 #[test]
-fn issue_5_bag_topics_and_rates() {
+fn bag_info_gives_topics_types_and_rates() {
     let topics = info(&fixture("duckie.bag")).unwrap();
     let find = |n: &str| topics.iter().find(|t| t.name == n).unwrap();
     let left = find("/duckie/left_wheel_encoder_node/tick");
@@ -55,7 +55,7 @@ fn issue_5_bag_topics_and_rates() {
 }
 
 #[test]
-fn issue_5_bag_messages_equal_the_writer_s_values() {
+fn bag_messages_equal_the_writer_s_values() {
     let expected_events = csv_rows("duckie-encoders.csv");
     let expected_cmds = csv_rows("duckie-commands.csv");
     let expected_truth = csv_rows("duckie-truth.csv");
@@ -97,6 +97,11 @@ fn issue_5_bag_messages_equal_the_writer_s_values() {
             );
         }
     }
+}
+
+#[test]
+fn receive_times_are_the_recorder_s_stamps_when_asked_for() {
+    let expected_events = csv_rows("duckie-encoders.csv");
     // Receive times: the recorder stamped every message 1.5 ms late.
     let x = extract(
         &fixture("duckie.bag"),
@@ -117,7 +122,7 @@ fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
 }
 
 #[test]
-fn issue_5_broken_bags_are_errors_not_panics() {
+fn broken_bags_are_errors_not_panics() {
     let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
     // Truncated anywhere: an error naming the file.
     for cut in [5, 13, 100, 4000, bytes.len() / 2, bytes.len() - 10] {
@@ -169,6 +174,10 @@ fn issue_5_broken_bags_are_errors_not_panics() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("not a ROS 1 bag"), "{e}");
+}
+
+#[test]
+fn a_selected_topic_of_the_wrong_type_or_not_there_is_an_error() {
     // A topic of the wrong type.
     let sel = Selection {
         left: Some("/mocap/duckie/pose".into()),
@@ -220,7 +229,7 @@ fn mcap_start() -> Vec<u8> {
 
 #[cfg(feature = "mcap")]
 #[test]
-fn issue_5_mcap_without_encoder_messages_is_an_error() {
+fn mcap_without_encoder_messages_is_an_error() {
     let mut bytes = mcap_start();
     // An attachment without its CRC: mcap 0.26's parse_record panicked on
     // it (fuzz target `mcap_file`); it is skipped, not needed here.
@@ -270,7 +279,7 @@ fn mcap_with_chunk(compression: &str, records: &[u8], size: u64, crc: u32, tail:
 /// are a chunk claiming 2^61 bytes uncompressed and one with a wrong CRC.
 #[cfg(feature = "mcap")]
 #[test]
-fn issue_5_mcap_chunk_lengths_that_lie_are_errors() {
+fn mcap_chunk_lengths_that_lie_are_errors() {
     let huge = 1u64 << 61;
     let mut claims_huge = vec![0x05];
     claims_huge.extend(huge.to_le_bytes());
@@ -316,7 +325,7 @@ fn issue_5_mcap_chunk_lengths_that_lie_are_errors() {
 
 #[cfg(feature = "mcap")]
 #[test]
-fn issue_5_broken_mcap_files_are_errors_not_panics() {
+fn broken_mcap_files_are_errors_not_panics() {
     let bytes = std::fs::read(fixture("duckie-cdr.mcap")).unwrap();
     for cut in [0, 8, 100, bytes.len() / 2, bytes.len() - 8] {
         let (_d, path) = temp_copy(&bytes[..cut]);
@@ -349,6 +358,11 @@ fn issue_5_broken_mcap_files_are_errors_not_panics() {
     let path = path.with_extension("mcap");
     std::fs::write(&path, &corrupt).unwrap();
     assert!(extract(&path, &Selection::default()).is_err());
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn message_decoders_on_arbitrary_bytes_give_none() {
     // The message decoders on arbitrary bytes: None, never a panic.
     for tp in [
         duckiebot_io::log::ENCODER,
@@ -420,10 +434,15 @@ fn mcap_json(channels: &[(&str, &str)], messages: &[(u16, u64, String)]) -> Vec<
 }
 
 #[cfg(feature = "mcap")]
-#[test]
-fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_truth() {
-    let right = "/bot/right_wheel_encoder_node/tick";
-    let pose = "/bot/velocity_to_pose_node/pose";
+const RIGHT_TICKS: &str = "/bot/right_wheel_encoder_node/tick";
+#[cfg(feature = "mcap")]
+const OWN_POSE: &str = "/bot/velocity_to_pose_node/pose";
+
+/// An MCAP file in `dir` of one second of the right wheel's ticks (their
+/// header stamps never set) and the robot's own pose estimates.
+#[cfg(feature = "mcap")]
+fn right_wheel_and_own_pose_mcap(dir: &Path) -> PathBuf {
+    let (right, pose) = (RIGHT_TICKS, OWN_POSE);
     let mut messages = Vec::new();
     for k in 0..30u64 {
         let t = 1_700_000_000_000_000_000 + k * 33_333_333;
@@ -446,9 +465,17 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
         ],
         &messages,
     );
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("right-only.mcap");
+    let path = dir.join("right-only.mcap");
     std::fs::write(&path, &bytes).unwrap();
+    path
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn one_encoder_topic_is_never_both_wheels() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = right_wheel_and_own_pose_mcap(dir.path());
+    let right = RIGHT_TICKS;
     let x = extract(&path, &Selection::default()).unwrap();
     // The right wheel's ticks are the right wheel's: the left has none.
     assert_eq!(x.topics.left, None);
@@ -459,6 +486,14 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
         e.contains("no left-wheel encoder messages") && e.contains(right),
         "{e}"
     );
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn zero_header_stamps_give_the_recorder_s_times_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = right_wheel_and_own_pose_mcap(dir.path());
+    let x = extract(&path, &Selection::default()).unwrap();
     // Zero header stamps: the recorder's times, with a warning.
     assert_eq!(x.events[1].t, Stamp(1_700_000_000_033_333_333));
     assert!(
@@ -468,6 +503,15 @@ fn issue_8_one_encoder_topic_is_never_both_wheels_and_own_estimates_are_not_trut
         "{:?}",
         x.warnings
     );
+}
+
+#[cfg(feature = "mcap")]
+#[test]
+fn the_robot_s_own_estimates_are_not_truth_unless_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = right_wheel_and_own_pose_mcap(dir.path());
+    let pose = OWN_POSE;
+    let x = extract(&path, &Selection::default()).unwrap();
     // The robot's own velocity integration is not ground truth…
     assert!(x.truth.is_empty());
     let note = x.truth_note.unwrap();
@@ -502,7 +546,7 @@ fn bag_record(fields: &[(&[u8], &[u8])], data: &[u8]) -> Vec<u8> {
 }
 
 #[test]
-fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
+fn a_bag_of_many_topics_is_read_in_linear_time() {
     // 100 000 topics of one message each: a linear search per message made
     // `logs info` quadratic (160 000 topics took 64 s; this would take
     // minutes in a debug build).
@@ -571,7 +615,7 @@ fn issue_8_a_bag_of_many_topics_is_read_in_linear_time() {
 }
 
 #[test]
-fn issue_9_errors_have_kinds_not_only_messages() {
+fn errors_have_kinds_not_only_messages() {
     use duckiebot_io::error::ErrorKind;
     let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
     // Cut inside a record: truncated.
@@ -620,12 +664,11 @@ fn issue_9_errors_have_kinds_not_only_messages() {
     assert_eq!(e.kind(), Some(&ErrorKind::UnknownFormat), "{e}");
 }
 
-/// Issue 11: the IMU topic of every fixture (bags plain and compressed;
-/// MCAP in ROS 1, CDR and JSON) reads as the writer's values: yaw rate,
-/// accelerations, no orientation (its covariance says absent); and read as
-/// a CSV, the exported `imu.csv` gives the same samples.
+/// The IMU topic of every fixture (bags plain and compressed; MCAP in
+/// ROS 1, CDR and JSON) reads as the writer's values: yaw rate,
+/// accelerations, no orientation (its covariance says absent).
 #[test]
-fn issue_11_imu_messages_equal_the_writer_s_values() {
+fn imu_messages_equal_the_writer_s_values() {
     let want = csv_rows("duckie-imu.csv");
     assert_eq!(want.len(), 500);
     let files = ["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"];
@@ -651,6 +694,11 @@ fn issue_11_imu_messages_equal_the_writer_s_values() {
             assert_eq!(got.yaw, None, "{f}: orientation covariance −1 means none");
         }
     }
+}
+
+/// Read as a CSV, the exported `imu.csv` gives the bag's samples.
+#[test]
+fn the_imu_csv_gives_the_bag_s_samples() {
     use duckiebot_io::imulog::{ImuCsv, ImuSource};
     let mut csv = ImuCsv::open(&fixture("duckie-imu.csv"), TimeUnit::Auto).unwrap();
     let x = extract(&fixture("duckie.bag"), &Selection::default()).unwrap();
