@@ -80,7 +80,7 @@ fn listing(dir: &Path) -> Vec<String> {
 }
 
 #[test]
-fn issue_8_a_temporary_file_is_named_after_its_target() {
+fn a_temporary_file_is_named_after_its_target() {
     let dir = tempfile::tempdir().unwrap();
     let target = dir.path().join("truth.csv");
     let mut f = Output::create(&target).unwrap();
@@ -97,7 +97,7 @@ fn issue_8_a_temporary_file_is_named_after_its_target() {
 
 #[cfg(unix)]
 #[test]
-fn issue_8_devices_and_fifos_are_written_into_never_replaced() {
+fn devices_and_fifos_are_written_into_never_replaced() {
     use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -175,7 +175,7 @@ fn issue_8_devices_and_fifos_are_written_into_never_replaced() {
 }
 
 #[test]
-fn issue_8_a_link_to_a_file_keeps_the_link_and_replaces_the_file() {
+fn a_link_to_a_file_keeps_the_link_and_replaces_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("real.csv"), "old\n").unwrap();
@@ -203,7 +203,7 @@ fn issue_8_a_link_to_a_file_keeps_the_link_and_replaces_the_file() {
 }
 
 #[test]
-fn issue_8_folders_and_files_where_the_other_is_expected_are_refused() {
+fn folders_and_files_where_the_other_is_expected_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let e = write_file(d, b"x").unwrap_err();
@@ -219,13 +219,19 @@ fn issue_8_folders_and_files_where_the_other_is_expected_are_refused() {
     );
     let e = write_file(&d.join("plain/inside.csv"), b"x").unwrap_err();
     assert!(e.to_string().contains("is a file, not a folder"), "{e}");
+}
+
+#[test]
+fn missing_parent_folders_are_created() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // Missing parents are created.
     write_file(&d.join("a/b/c.csv"), b"x\n").unwrap();
     assert_eq!(std::fs::read_to_string(d.join("a/b/c.csv")).unwrap(), "x\n");
 }
 
 #[test]
-fn issue_8_no_output_is_an_input_by_any_name() {
+fn no_output_is_an_input_by_any_name() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::create_dir(d.join("x")).unwrap();
@@ -250,6 +256,13 @@ fn issue_8_no_output_is_an_input_by_any_name() {
         std::fs::read_to_string(d.join("in.csv")).unwrap(),
         "t,left,right\n"
     );
+}
+
+#[test]
+fn two_outputs_naming_one_file_or_both_standard_output_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("x")).unwrap();
     // Two outputs naming one file, or two on standard output.
     let e =
         check_planned([d.join("o.toml").as_path(), d.join("x/../o.toml").as_path()]).unwrap_err();
