@@ -174,16 +174,17 @@ fn truth_heading_from_quaternions_and_rotation_vectors() {
     assert!((t.pose_at(secs(1.0)).unwrap().theta + 1.0).abs() < 1e-12);
 }
 
+/// A paired log of 40 rows, the k-th at time `t(k)`.
+fn log(t: &dyn Fn(u32) -> String) -> String {
+    let mut s = String::from("t,left,right\n");
+    for k in 0..40 {
+        s += &format!("{},{k},{k}\n", t(k));
+    }
+    s
+}
+
 #[test]
-fn issue_8_times_in_other_units_are_refused_with_the_unit_they_look_like() {
-    use duckiebot_io::TimeUnit;
-    let log = |t: &dyn Fn(u32) -> String| {
-        let mut s = String::from("t,left,right\n");
-        for k in 0..40 {
-            s += &format!("{},{k},{k}\n", t(k));
-        }
-        s
-    };
+fn times_in_other_units_are_refused_with_the_unit_they_look_like() {
     for (text, unit) in [
         (log(&|k| format!("{}", 33 * k)), "milliseconds"),
         (log(&|k| format!("{}", 33_333 * k)), "microseconds"),
@@ -204,6 +205,11 @@ fn issue_8_times_in_other_units_are_refused_with_the_unit_they_look_like() {
         );
         assert!(e.starts_with("log.csv: field 't'"), "{e}");
     }
+}
+
+#[test]
+fn times_in_a_unit_given_are_read_exactly() {
+    use duckiebot_io::TimeUnit;
     // Told the unit, read exactly.
     let text = log(&|k| format!("{}", 33_333_333 * k));
     let mut r = EncoderCsv::with_unit(text.as_bytes(), Path::new("log.csv"), TimeUnit::Ns).unwrap();
@@ -212,6 +218,11 @@ fn issue_8_times_in_other_units_are_refused_with_the_unit_they_look_like() {
     let ms = log(&|k| format!("{}.5", 33 * k));
     let mut r = EncoderCsv::with_unit(ms.as_bytes(), Path::new("log.csv"), TimeUnit::Ms).unwrap();
     assert_eq!(r.next_row().unwrap().unwrap().t(), Stamp(500_000));
+}
+
+#[test]
+fn seconds_and_epoch_seconds_are_taken_for_seconds() {
+    use duckiebot_io::TimeUnit;
     // Seconds at 30 Hz and epoch seconds are seconds.
     assert!(reader(&log(&|k| format!("{}", k as f64 / 30.0))).is_ok());
     assert!(reader(&log(&|k| format!("{}", 1.7e9 + k as f64 / 30.0))).is_ok());
@@ -229,7 +240,7 @@ fn issue_8_times_in_other_units_are_refused_with_the_unit_they_look_like() {
 }
 
 #[test]
-fn issue_8_rostopic_echo_files_read_as_they_are() {
+fn rostopic_echo_files_read_as_they_are() {
     use duckiebot_io::TimeUnit;
     let (s, c) = (0.3f64.sin(), 0.3f64.cos());
     let pose = format!(
