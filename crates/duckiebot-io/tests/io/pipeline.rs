@@ -203,13 +203,9 @@ fn run_gyro(
     Ok((rows, g))
 }
 
-/// Issue 11: both encoder paths feed the filter. A robot turning in place
-/// at 1 rad/s for 3 s, after 1 s at rest: as paired counts and as the same
-/// counts in separate wheel events, with a gyro that reads the turn plus a
-/// bias of 0.02 rad/s, both end at 3 rad and at the origin, one row per
-/// input row; the IMU's rows that go backwards are refused naming the line.
-#[test]
-fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
+/// A robot turning in place at 1 rad/s for 3 s, after 1 s at rest: as
+/// paired counts and as the same counts in separate wheel events.
+fn turn_in_place_logs() -> (String, String) {
     let p = RobotParams::db21m();
     // Ticks per second of each wheel for ω = 1 rad/s in place: Lω/R per
     // radian of wheel.
@@ -225,6 +221,16 @@ fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
         paired += &format!("{t},{},{n}\n", -n);
         events += &format!("{t},left,{}\n{},right,{n}\n", -n, t + 0.002);
     }
+    (paired, events)
+}
+
+/// Both encoder paths feed the filter. A robot turning in place at 1 rad/s
+/// for 3 s, after 1 s at rest: as paired counts and as the same counts in
+/// separate wheel events, with a gyro that reads the turn plus a bias of
+/// 0.02 rad/s, both end at 3 rad and at the origin, one row per input row.
+#[test]
+fn gyro_odometry_reads_paired_and_event_logs() {
+    let (paired, events) = turn_in_place_logs();
     let mut imu = String::from("t,gyro_z\n");
     for k in 0..=400 {
         let t = k as f64 / 100.0;
@@ -240,23 +246,35 @@ fn issue_11_gyro_odometry_reads_paired_and_event_logs() {
         assert!((g.bias.0 - 0.02).abs() < 1e-3, "bias {:?}", g.bias);
         assert_eq!(g.imu_samples, 401);
     }
+}
+
+#[test]
+fn imu_rows_that_go_backwards_are_refused_naming_the_line() {
+    let (paired, _) = turn_in_place_logs();
     let back = "t,gyro_z\n0,0\n0.02,0\n0.01,0\n";
     let e = run_gyro(&paired, back).unwrap_err().to_string();
     assert!(e.contains("imu.csv:4") && e.contains("earlier"), "{e}");
 }
 
-/// Issue 11: an IMU log on another clock is refused; samples before the
-/// encoders' first row are not used, and a silent IMU is said, each with a
-/// warning; the poses still start at the origin.
+/// Four paired rows from 100 s to 103 s.
+const ENCODERS_FROM_100_S: &str = "t,left,right\n100,0,0\n100.5,10,10\n101,20,20\n103,40,40\n";
+
 #[test]
-fn issue_11_imu_logs_that_do_not_fit_the_encoders() {
-    let enc = "t,left,right\n100,0,0\n100.5,10,10\n101,20,20\n103,40,40\n";
+fn an_imu_log_on_another_clock_is_refused() {
+    let enc = ENCODERS_FROM_100_S;
     let far = "t,gyro_z\n5000,0\n5000.01,0\n";
     let e = run_gyro(enc, far).unwrap_err().to_string();
     assert!(
         e.contains("imu.csv:2") && e.contains("different clocks"),
         "{e}"
     );
+}
+
+/// IMU samples before the encoders' first row are not used, and a silent
+/// IMU is said, each with a warning; the poses still start at the origin.
+#[test]
+fn imu_samples_before_the_encoders_and_an_imu_silence_are_warned_of() {
+    let enc = ENCODERS_FROM_100_S;
     let mut imu = String::from("t,gyro_z\n");
     for k in 0..150 {
         imu += &format!("{},0.5\n", 99.0 + k as f64 * 0.01);
@@ -304,13 +322,13 @@ fn spin_imu(turning: f64, until: f64, silent: (f64, f64), gain: f64) -> String {
     out
 }
 
-/// Issue 11 (found by an adversarial tester): IMU samples after the
-/// encoder log's last row change no pose (they were added to the last one),
-/// and are said; a silence of the IMU makes no jump of the heading when it
-/// comes back (its first sample was taken as the mean over the silence);
-/// a gyro mounted the other way, or logging in °/s, is said.
+// Found by an adversarial tester: an IMU beyond the encoders, silent or
+// flipped.
+
+/// IMU samples after the encoder log's last row change no pose (they were
+/// added to the last one), and are said.
 #[test]
-fn issue_11_imu_beyond_the_encoders_silent_or_flipped() {
+fn imu_samples_after_the_encoders_change_no_pose_and_are_said() {
     let enc = spin_events(20.0, 50.0);
     let (rows, g) = run_gyro(&enc, &spin_imu(20.0, 60.0, (0.0, 0.0), 1.0)).unwrap();
     let last = rows.last().unwrap()[3];
@@ -323,6 +341,13 @@ fn issue_11_imu_beyond_the_encoders_silent_or_flipped() {
         g.warnings
     );
     assert!(g.slips.is_empty(), "{:?}", g.slips);
+}
+
+/// A silence of the IMU makes no jump of the heading when it comes back
+/// (its first sample was taken as the mean over the silence), and is said.
+#[test]
+fn an_imu_silence_makes_no_heading_jump_when_it_comes_back() {
+    let enc = spin_events(20.0, 50.0);
     let (rows, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (5.0, 30.0), 1.0)).unwrap();
     let jump = rows
         .windows(2)
@@ -345,6 +370,13 @@ fn issue_11_imu_beyond_the_encoders_silent_or_flipped() {
         "{:?}",
         g.warnings
     );
+}
+
+/// A gyro mounted the other way, or logging in °/s, is said; a good one
+/// gives no warning.
+#[test]
+fn a_gyro_mounted_the_other_way_or_in_degrees_is_said() {
+    let enc = spin_events(20.0, 50.0);
     for (gain, says) in [(-1.0, "the other way"), (57.3 / 20.0, "times the wheels'")] {
         let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), gain)).unwrap();
         assert!(
