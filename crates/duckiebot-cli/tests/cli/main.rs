@@ -49,7 +49,7 @@ fn demo(dir: &Path) -> Output {
 }
 
 #[test]
-fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
+fn demo_runs_on_defaults_and_writes_its_files() {
     let dir = tempfile::tempdir().unwrap();
     let out = demo(dir.path());
     let table = text(&out.stdout);
@@ -114,7 +114,7 @@ fn issue_2_demo_runs_on_defaults_and_writes_its_files() {
 }
 
 #[test]
-fn issue_2_odometry_on_the_demo_log_reports_the_error_against_truth() {
+fn odometry_on_the_demo_log_reports_the_error_against_truth() {
     let dir = tempfile::tempdir().unwrap();
     demo(dir.path());
     let args = [
@@ -352,7 +352,7 @@ fn a_closed_pipe_is_not_an_error() {
 }
 
 #[test]
-fn issue_3_simulate_writes_truth_encoders_and_picture() {
+fn simulate_writes_truth_encoders_and_picture() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -393,7 +393,7 @@ fn issue_3_simulate_writes_truth_encoders_and_picture() {
 }
 
 #[test]
-fn issue_3_simulated_encoders_read_back_by_odometry() {
+fn simulated_encoders_read_back_by_odometry() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -414,6 +414,12 @@ fn issue_3_simulated_encoders_read_back_by_odometry() {
     );
     let report = text(&out.stderr);
     assert!(number_after(&report, "max ") < 4.0, "{report}");
+}
+
+#[test]
+fn simulate_holds_each_twist_of_a_commands_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // A commands file of twists, zero-order hold.
     std::fs::write(d.join("tw.csv"), "t,v,omega\n0,0.3,0\n2,0.3,1.5\n3,0,0\n").unwrap();
     let out = ok(
@@ -438,7 +444,7 @@ fn issue_3_simulated_encoders_read_back_by_odometry() {
 }
 
 #[test]
-fn issue_3_bad_simulation_input_exits_2() {
+fn bad_simulation_input_exits_2_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("gap.csv"), "t,left,right\n0,0.5,0.5\n1,,0.2\n").unwrap();
@@ -540,7 +546,7 @@ fn issue_3_bad_simulation_input_exits_2() {
 }
 
 #[test]
-fn issue_4_calibrate_least_squares_writes_loadable_files() {
+fn calibrate_least_squares_writes_loadable_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A robot whose left wheel is 0.5 % larger and baseline 2 % wider.
@@ -613,7 +619,7 @@ fn issue_4_calibrate_least_squares_writes_loadable_files() {
 }
 
 #[test]
-fn issue_4_calibrate_refuses_what_it_cannot_see() {
+fn calibrate_least_squares_refuses_a_run_that_never_turns() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     assert!(
@@ -650,6 +656,12 @@ fn issue_4_calibrate_refuses_what_it_cannot_see() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn calibrate_umbmark_refuses_a_bad_direction_and_too_few_runs_each_way() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     std::fs::write(d.join("e.csv"), "direction,x,y\ncw,0.1,0.2\nsideways,0,0\n").unwrap();
     let out = duckiebot(
         &["calibrate", "umbmark", "--errors", "e.csv", "--side", "4"],
@@ -672,6 +684,12 @@ fn issue_4_calibrate_refuses_what_it_cannot_see() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn calibrate_gain_trim_gives_a_robot_curving_right_a_positive_trim() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     let out = duckiebot(
         &[
             "calibrate",
@@ -696,7 +714,7 @@ fn issue_4_calibrate_refuses_what_it_cannot_see() {
 }
 
 #[test]
-fn issue_4_calibrate_motor_from_a_step_log() {
+fn calibrate_motor_recovers_gain_and_time_constant_from_a_step_log() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A first-order motor written out by hand: τ = 0.06 s, 27 rad/s per unit duty.
@@ -715,6 +733,12 @@ fn issue_4_calibrate_motor_from_a_step_log() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_abs_diff_eq!(v["slope"].as_f64().unwrap(), 27.0, epsilon = 1e-6);
     assert_abs_diff_eq!(v["time_constant"].as_f64().unwrap(), 0.06, epsilon = 1e-6);
+}
+
+#[test]
+fn calibrate_motor_refuses_a_log_whose_time_stands_still() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     std::fs::write(
         d.join("bad.csv"),
         "t,command,speed\n0,0.5,1\n0,0.5,2\n0.1,0.5,3\n",
@@ -730,7 +754,7 @@ fn issue_4_calibrate_motor_from_a_step_log() {
 }
 
 #[test]
-fn issue_5_bags_read_like_their_exported_csv() {
+fn logs_info_lists_a_bag_s_topics_and_types() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let bag = fixture("duckie.bag");
@@ -742,6 +766,14 @@ fn issue_5_bags_read_like_their_exported_csv() {
             && info.contains("duckietown_msgs/WheelEncoderStamped"),
         "{info}"
     );
+}
+
+#[test]
+fn a_bag_gives_the_poses_of_its_exported_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
     assert!(
         duckiebot(&["logs", "export", bag, "--out", "x"], d)
             .status
@@ -763,6 +795,13 @@ fn issue_5_bags_read_like_their_exported_csv() {
         std::fs::read(d.join("from-csv.csv")).unwrap(),
     );
     assert!(a.len() > 1000 && a == b);
+}
+
+#[test]
+fn a_truncated_bag_is_exit_2_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
     // A truncated bag: exit 2 and the file named.
     let bytes = std::fs::read(bag).unwrap();
     std::fs::write(d.join("cut.bag"), &bytes[..bytes.len() / 3]).unwrap();
@@ -773,6 +812,14 @@ fn issue_5_bags_read_like_their_exported_csv() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn an_encoder_topic_of_another_type_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
     let out = duckiebot(&["odometry", bag, "--left-topic", "/mocap/duckie/pose"], d);
     assert_eq!(out.status.code(), Some(2));
     assert!(
@@ -783,7 +830,7 @@ fn issue_5_bags_read_like_their_exported_csv() {
 }
 
 #[test]
-fn issue_5_mcap_reads_like_the_bag() {
+fn mcap_in_every_encoding_gives_the_poses_of_the_bag() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let run = |name: &str, out: &str| {
@@ -803,7 +850,7 @@ fn issue_5_mcap_reads_like_the_bag() {
 }
 
 #[test]
-fn issue_5_odometry_writes_mcap_for_foxglove() {
+fn odometry_writes_mcap_for_foxglove() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let bag = fixture("duckie.bag");
@@ -826,7 +873,7 @@ fn issue_5_odometry_writes_mcap_for_foxglove() {
 }
 
 #[test]
-fn issue_5_simulate_writes_mcap() {
+fn simulate_writes_mcap_that_odometry_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -877,7 +924,7 @@ fn pose_rows(path: &Path) -> Vec<Vec<f64>> {
 }
 
 #[test]
-fn issue_8_stamps_lose_nothing_in_any_time_base() {
+fn stamps_lose_nothing_in_any_time_base() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // The same events: a bag (ROS stamps), its CSV in epoch seconds, and
@@ -930,7 +977,7 @@ fn issue_8_stamps_lose_nothing_in_any_time_base() {
 }
 
 #[test]
-fn issue_8_epoch_commands_are_simulated_over_their_own_span() {
+fn epoch_commands_are_simulated_over_their_own_span() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // What `logs export` writes: epoch stamps.
@@ -999,42 +1046,46 @@ fn last_position(csv: &Path) -> (f64, f64) {
     (row[1], row[2])
 }
 
-/// Issue 10: the calibrated robot is the whole robot. A robot with a
-/// larger left wheel (32.0 mm) and a 103 mm baseline drives a figure
-/// eight; calibrated from it, `cal.toml`'s duty mapping gives the duty
-/// cycles that drive that robot straight: 1.5 m with under 1 cm of drift
-/// (the nominal DB21M's drift 6.9 cm).
+/// A robot with a larger left wheel (32.0 mm) and a 103 mm baseline.
+const FLAWS: [&str; 4] = ["--wheel-radius-left", "0.032", "--baseline", "0.103"];
+
+/// The flawed robot's figure eight in `d/sim`, calibrated into `cal.toml`
+/// and `cal.yaml`; what the calibration printed.
+fn calibrate_the_flawed_robot(d: &Path) -> Output {
+    ok(
+        &[
+            &["simulate", "--scenario", "figure-eight", "--out", "sim"][..],
+            &FLAWS,
+        ]
+        .concat(),
+        d,
+    );
+    ok(
+        &[
+            "calibrate",
+            "--out",
+            "cal.toml",
+            "--duckietown",
+            "cal.yaml",
+            "least-squares",
+            "--encoders",
+            "sim/encoders.csv",
+            "--truth",
+            "sim/truth.csv",
+            "--time-offset",
+            "0",
+            "--marker",
+            "0,0",
+        ],
+        d,
+    )
+}
+
 #[test]
-fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
+fn a_duckietown_yaml_holds_one_wheel_radius_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let flaws = ["--wheel-radius-left", "0.032", "--baseline", "0.103"];
-    let run = |args: &[&str]| {
-        let out = duckiebot(args, d);
-        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
-        out
-    };
-    run(&[
-        &["simulate", "--scenario", "figure-eight", "--out", "sim"][..],
-        &flaws,
-    ]
-    .concat());
-    let out = run(&[
-        "calibrate",
-        "--out",
-        "cal.toml",
-        "--duckietown",
-        "cal.yaml",
-        "least-squares",
-        "--encoders",
-        "sim/encoders.csv",
-        "--truth",
-        "sim/truth.csv",
-        "--time-offset",
-        "0",
-        "--marker",
-        "0,0",
-    ]);
+    let out = calibrate_the_flawed_robot(d);
     // What Duckietown's format cannot hold is said, and measured: odometry
     // from the YAML (one radius) against the TOML (both).
     assert!(
@@ -1055,7 +1106,7 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
             robot,
         ]
         .concat();
-        number_after(&text(&run(&args).stderr), "RMS ")
+        number_after(&text(&ok(&args, d).stderr), "RMS ")
     };
     let (toml, yaml) = (
         rms(&["--robot", "cal.toml"]),
@@ -1065,6 +1116,18 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
         toml < 25.0 && yaml > 5.0 * toml,
         "RMS {toml} mm with the TOML, {yaml} mm with the YAML"
     );
+}
+
+/// The calibrated robot is the whole robot: calibrated from its figure
+/// eight, `cal.toml`'s duty mapping gives the duty cycles that drive the
+/// flawed robot straight: 1.5 m with under 1 cm of drift (the nominal
+/// DB21M's drift 6.9 cm).
+#[test]
+fn the_calibrated_robot_drives_the_flawed_one_straight() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    calibrate_the_flawed_robot(d);
+    let run = |args: &[&str]| ok(args, d);
     let drift = |robot: &str| {
         let out = run(&[
             "kinematics",
@@ -1098,7 +1161,7 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
                 "--out",
                 &out,
             ][..],
-            &flaws,
+            &FLAWS,
         ]
         .concat());
         last_position(&d.join(out).join("truth.csv"))
@@ -1112,12 +1175,12 @@ fn issue_10_the_calibrated_robot_drives_the_flawed_one_straight() {
     assert!(y0.abs() > 0.05, "nominal: {y0}");
 }
 
-/// Issue 10: the motor step test is a scenario whose output `calibrate
+/// The motor step test is a scenario whose output `calibrate
 /// motor` reads as it is: on the default dynamic DB21M the steady speed is
 /// 14.5·u + 4.4 rad/s (MODEL.md §8.3) with a 0.2 s time constant, and the
 /// calibrated robot keeps the offset.
 #[test]
-fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
+fn the_motor_step_scenario_feeds_calibrate_motor() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let out = ok(&["simulate", "--scenario", "motor-step", "--out", "ms"], d);
@@ -1152,13 +1215,13 @@ fn issue_10_the_motor_step_scenario_feeds_calibrate_motor() {
     assert_ne!(offset, got("intercept"), "rounded");
 }
 
-/// Issue 10: the UMBmark procedure with the CLI alone. Squares steered by
+/// The UMBmark procedure with the CLI alone. Squares steered by
 /// the robot's own odometry (a DB21M that believes itself nominal, with a
 /// 32.0 mm left wheel and a 103 mm baseline), their return errors into
 /// `calibrate umbmark`, and the squares again with the calibrated robot:
 /// E_max,syst at least 20 times smaller.
 #[test]
-fn issue_10_the_umbmark_procedure_from_the_cli() {
+fn the_umbmark_procedure_from_the_cli_cuts_the_error_twentyfold() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let geometry = [
@@ -1207,7 +1270,7 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
     assert_eq!(rows.lines().filter(|l| l.starts_with("ccw,")).count(), 5);
 }
 
-/// Issue 11: gyro-aided odometry from the CLI. The default simulation (the
+/// Gyro-aided odometry from the CLI. The default simulation (the
 /// dynamic DB21M, single-channel encoders that take their sign from the
 /// last command) drives a square; at each corner the wheels still roll
 /// the old way while the command has reversed, so ticks alone end most of
@@ -1215,7 +1278,7 @@ fn issue_10_the_umbmark_procedure_from_the_cli() {
 /// smaller, the corners are reported and marked as slip, and the same run
 /// written as MCAP gives the same poses from its IMU topic.
 #[test]
-fn issue_11_gyro_aided_odometry_from_the_cli() {
+fn gyro_aided_odometry_of_a_slipping_square_is_five_times_closer() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for out in ["s", "s.mcap"] {
@@ -1285,11 +1348,11 @@ fn issue_11_gyro_aided_odometry_from_the_cli() {
     );
 }
 
-/// Issue 11: the fixtures written by an independent library (encoders,
+/// The fixtures written by an independent library (encoders,
 /// commands, truth and IMU in one bag, and as MCAP in three encodings)
 /// give the same gyro-aided poses as their CSV files, byte for byte.
 #[test]
-fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
+fn bags_give_the_fused_poses_of_their_csv_files() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (enc, imu) = (fixture("duckie-encoders.csv"), fixture("duckie-imu.csv"));
@@ -1333,13 +1396,13 @@ fn issue_11_bags_give_the_fused_poses_of_their_csv_files() {
     }
 }
 
-/// Issue 11: `calibrate gyro` on a simulated desk run. The simulated IMU
+/// `calibrate gyro` on a simulated desk run. The simulated IMU
 /// reads 3 % high and is mounted upside down; from the spin scenario's
 /// encoders and IMU the calibration finds the sign, the scale error within
 /// its 3σ (and 1 %), the bias within 0.0005 rad/s of the simulated part's,
 /// and writes them into the robot file, which then loads.
 #[test]
-fn issue_11_calibrate_gyro_from_the_cli() {
+fn calibrate_gyro_finds_the_sign_scale_and_bias_of_a_simulated_part() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let params = duckiebot(&["params"], d);
@@ -1392,13 +1455,11 @@ fn issue_11_calibrate_gyro_from_the_cli() {
     ok(&["params", "--robot", "cal.toml"], d);
 }
 
-/// Issue 11 (found by an adversarial tester): on clean simulated runs the
-/// gyro makes odometry no worse (the zero-velocity update no longer takes a
-/// slow turn between ticks for rest); and `logs export` of a log without an
-/// IMU keeps a user's `imu.csv` (`t,gyro_z`), removing only an earlier
-/// export's (which has the accelerations a bag's IMU always carries).
+/// Found by an adversarial tester: on clean simulated runs the gyro makes
+/// odometry no worse (the zero-velocity update no longer takes a slow turn
+/// between ticks for rest).
 #[test]
-fn issue_11_clean_runs_and_exports_keep_what_they_should() {
+fn the_gyro_makes_odometry_of_clean_runs_no_worse() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for scenario in ["circle", "figure-eight", "straight"] {
@@ -1422,6 +1483,15 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
             "{scenario}: fused RMS {f} mm, ticks alone {p} mm"
         );
     }
+}
+
+/// Found by an adversarial tester: `logs export` of a log without an IMU
+/// keeps a user's `imu.csv` (`t,gyro_z`), removing only an earlier
+/// export's (which has the accelerations a bag's IMU always carries).
+#[test]
+fn an_export_without_an_imu_keeps_a_user_s_imu_csv_and_removes_an_old_export_s() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // The fixture bag with its IMU topic's type made unknown.
     let bag = std::fs::read(fixture("duckie.bag")).unwrap();
     let (from, to) = (b"sensor_msgs/Imu".as_slice(), b"sensor_msgs/Imx".as_slice());
@@ -1462,16 +1532,10 @@ fn issue_11_clean_runs_and_exports_keep_what_they_should() {
     );
 }
 
-/// Issue 12: `duckiebot report` on any log. A simulated square (dynamic
-/// DB21M, single-channel encoders that miscount at the corners) with its
-/// truth and IMU, and the fixture bag with its own IMU: one self-contained
-/// page with every section, its pictures inline and beside it, every
-/// picture with labelled axes; the summary's numbers are the odometry
-/// command's; nothing fetched from the network.
-#[test]
-fn issue_12_report_for_any_log() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// A simulated square (dynamic DB21M, single-channel encoders that
+/// miscount at the corners) in `d/s`, and its report with its truth and
+/// IMU in `d/r`; the page.
+fn square_report(d: &Path) -> String {
     ok(&["simulate", "--scenario", "square-ccw", "--out", "s"], d);
     ok(
         &[
@@ -1486,7 +1550,17 @@ fn issue_12_report_for_any_log() {
         ],
         d,
     );
-    let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    std::fs::read_to_string(d.join("r/report.html")).unwrap()
+}
+
+/// `duckiebot report` on a simulated square: one self-contained page with
+/// every section, its pictures inline and beside it, every picture with
+/// labelled axes; nothing fetched from the network.
+#[test]
+fn a_report_is_one_self_contained_page_with_every_section_and_labelled_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let html = square_report(d);
     for id in [
         "summary",
         "trajectory",
@@ -1527,6 +1601,14 @@ fn issue_12_report_for_any_log() {
             assert!(pic.contains(a), "{svg}: no axis label {a}");
         }
     }
+}
+
+/// The summary's numbers are the odometry command's.
+#[test]
+fn a_report_s_summary_holds_the_odometry_command_s_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let html = square_report(d);
     // The summary's RMS errors are the odometry command's.
     let plain = duckiebot(
         &[
@@ -1549,6 +1631,13 @@ fn issue_12_report_for_any_log() {
     );
     assert!(html.contains("slip (gyro ≠ wheels)"));
     assert!(html.contains("The truth's clock is 0.00 s ahead"));
+}
+
+#[test]
+fn a_report_finds_a_truth_clock_0_9_s_late() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&["simulate", "--scenario", "square-ccw", "--out", "s"], d);
     // The same truth on a clock 0.9 s late: the report finds the offset.
     let truth = std::fs::read_to_string(d.join("s/truth.csv")).unwrap();
     let mut lines = truth.lines();
@@ -1574,6 +1663,14 @@ fn issue_12_report_for_any_log() {
         html.contains("The truth's clock is 0.90 s ahead"),
         "offset not found"
     );
+}
+
+/// The fixture bag with its own IMU: every stream counted, and the bag's
+/// wheel commands beside the wheel speeds.
+#[test]
+fn a_report_of_a_bag_counts_its_streams_and_draws_its_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     let bag = fixture("duckie.bag");
     ok(
         &[
@@ -1598,14 +1695,9 @@ fn issue_12_report_for_any_log() {
     assert!(wheels.contains("left command") && wheels.contains("right command"));
 }
 
-/// Issue 12: `--json` summaries for odometry (with and without a gyro),
-/// `logs info` and `simulate`: one object each, parsed, with their keys;
-/// the numbers are the report's.
-#[test]
-fn issue_12_json_summaries() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let o = ok(
+/// The kinematic spin simulated into `d/s`, with its `--json` summary.
+fn simulated_spin(d: &Path) -> Output {
+    ok(
         &[
             "simulate",
             "--scenario",
@@ -1617,7 +1709,18 @@ fn issue_12_json_summaries() {
             "--json",
         ],
         d,
-    );
+    )
+}
+
+// `--json` summaries for odometry (with and without a gyro), `logs info`
+// and `simulate`: one object each, parsed, with their keys; the numbers
+// are the report's.
+
+#[test]
+fn simulate_s_json_summary_has_its_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = simulated_spin(d);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for k in [
         "model",
@@ -1637,6 +1740,13 @@ fn issue_12_json_summaries() {
         "{v}"
     );
     assert_eq!(v["files"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn odometry_s_json_summary_has_its_keys_and_the_printed_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    simulated_spin(d);
     let o = ok(
         &[
             "odometry",
@@ -1671,9 +1781,22 @@ fn issue_12_json_summaries() {
         "{v} vs {rms}"
     );
     assert_eq!(v["gyro"]["fusion"], "ekf");
+}
+
+#[test]
+fn odometry_json_without_out_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    simulated_spin(d);
     let o = duckiebot(&["odometry", "s/encoders.csv", "--json"], d);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("give --out for the poses"));
+}
+
+#[test]
+fn logs_info_s_json_lists_topics_with_their_counts_and_rates() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     let bag = fixture("duckie.bag");
     let o = duckiebot(&["logs", "info", bag.to_str().unwrap(), "--json"], d);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -1689,10 +1812,10 @@ fn issue_12_json_summaries() {
     );
 }
 
-/// Issue 12: every subcommand's `--help` ends with examples, and every
+/// Every subcommand's `--help` ends with examples, and every
 /// example runs as written on `duckiebot demo`'s outputs.
 #[test]
-fn issue_12_every_help_example_runs() {
+fn every_help_example_runs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(&["demo"], d);
@@ -1738,12 +1861,12 @@ fn issue_12_every_help_example_runs() {
     assert!(ran >= 20, "{ran} examples");
 }
 
-/// Issue 12: `simulate` draws the truth with the odometry of its own
+/// `simulate` draws the truth with the odometry of its own
 /// encoders over it (on a robot 1 % off in its left wheel, the odometry of
 /// the robot file drifts from the truth: both lines are there), and writes
 /// the speed and heading over time, each with labelled axes.
 #[test]
-fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
+fn simulate_draws_its_odometry_speed_and_heading() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -1773,12 +1896,12 @@ fn issue_12_simulate_draws_its_odometry_speed_and_heading() {
     }
 }
 
-/// Issue 12: the demo's report holds what the demo prints: the 24 rows of
+/// The demo's report holds what the demo prints: the 24 rows of
 /// every path, method and pairing, and the dynamic model's runs with
 /// single-channel and quadrature encoders (the same page pieces as
 /// `report`).
 #[test]
-fn issue_12_the_demo_report_holds_what_the_demo_prints() {
+fn the_demo_report_holds_what_the_demo_prints() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let o = demo(d);
@@ -1799,13 +1922,13 @@ fn issue_12_the_demo_report_holds_what_the_demo_prints() {
     assert!(html.contains("<td>square-ccw</td><td>single-channel</td>"));
 }
 
-/// Issue 12: `report --calibrate` on a robot whose left wheel is 0.0315 m
+/// `report --calibrate` on a robot whose left wheel is 0.0315 m
 /// and baseline 0.103 m (quadrature encoders): the calibration section
 /// gives the left radius within 0.5 % and the baseline within 1 %, and the
 /// calibrated odometry's RMS error in the summary is a fifth of the
 /// nominal robot's or less.
 #[test]
-fn issue_12_report_calibrates_and_compares() {
+fn report_calibrate_recovers_the_robot_and_cuts_the_rms_fivefold() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -1861,11 +1984,11 @@ fn issue_12_report_calibrates_and_compares() {
     );
 }
 
-/// Issue 12: a TOML the tool writes carries no arithmetic noise: every
+/// A TOML the tool writes carries no arithmetic noise: every
 /// number has at most 12 significant digits (the DB21M's estimated motor
 /// constants 6), in the preset and in a calibration's output.
 #[test]
-fn issue_12_toml_numbers_for_people() {
+fn written_toml_numbers_carry_no_arithmetic_noise() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(
@@ -1965,21 +2088,23 @@ fn issue_12_toml_numbers_for_people() {
     }
 }
 
-/// Issue 12 (found by an adversarial tester): a log of a huge time span
-/// with a truth gives a report at once (the clock offset's search refused
-/// by its size, not an allocation of 400 GB); a log through a pipe is
-/// refused (the report reads it several times); a file name with a control
-/// character leaves the pictures valid XML; each subcommand has its man
-/// page.
-#[test]
-fn issue_12_report_on_what_users_bring() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// A log of a huge time span, `d/huge.csv`.
+fn huge_span_log(d: &Path) {
     std::fs::write(
         d.join("huge.csv"),
         "t,left,right\n0,0,0\n0.01,1,1\n0.02,2,2\n1000000000,10,10\n",
     )
     .unwrap();
+}
+
+/// Found by an adversarial tester: a log of a huge time span with a truth
+/// gives a report at once (the clock offset's search refused by its size,
+/// not an allocation of 400 GB).
+#[test]
+fn a_report_of_a_huge_time_span_bounds_the_clock_offset_s_search() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    huge_span_log(d);
     std::fs::write(
         d.join("truth.csv"),
         "t,x,y\n0,0,0\n0.01,0.001,0\n0.02,0.002,0\n",
@@ -1994,6 +2119,15 @@ fn issue_12_report_on_what_users_bring() {
         html.contains("is too much work"),
         "the offset's search was not bounded"
     );
+}
+
+/// Found by an adversarial tester: a file name with a control character
+/// leaves the pictures valid XML.
+#[test]
+fn a_file_name_with_a_control_character_leaves_the_pictures_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    huge_span_log(d);
     let named = "bad\u{1}.csv";
     std::fs::copy(d.join("huge.csv"), d.join(named)).unwrap();
     ok(&["report", named, "--out", "b"], d);
@@ -2002,7 +2136,16 @@ fn issue_12_report_on_what_users_bring() {
         !svg.chars()
             .any(|c| c.is_control() && c != '\n' && c != '\t' && c != '\r')
     );
-    #[cfg(unix)]
+}
+
+/// Found by an adversarial tester: a log through a pipe is refused (the
+/// report reads it several times).
+#[cfg(unix)]
+#[test]
+fn a_report_reads_a_redirected_file_but_refuses_a_pipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    huge_span_log(d);
     {
         let o = std::process::Command::new("sh")
             .args([
@@ -2035,13 +2178,19 @@ fn issue_12_report_on_what_users_bring() {
             text(&o.stderr)
         );
     }
+}
+
+#[test]
+fn man_prints_a_subcommand_s_page_and_refuses_an_unknown_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     let man = duckiebot(&["man", "report"], d);
     assert!(man.status.success() && text(&man.stdout).contains("duckiebot\\-report"));
     assert_eq!(duckiebot(&["man", "nope"], d).status.code(), Some(2));
 }
 
 #[test]
-fn issue_12_odometry_writes_a_ros1_bag() {
+fn odometry_writes_a_ros1_bag_whose_poses_read_back_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let log = fixture("duckie-encoders.csv");
@@ -2098,7 +2247,7 @@ fn issue_12_odometry_writes_a_ros1_bag() {
 }
 
 #[test]
-fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
+fn a_bag_output_onto_a_fifo_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let log = fixture("duckie-encoders.csv");
@@ -2122,6 +2271,15 @@ fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
     );
     use std::os::unix::fs::FileTypeExt;
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+}
+
+#[test]
+fn a_bag_output_onto_a_device_is_written_into() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let log = fixture("duckie-encoders.csv");
+    let log = log.to_str().unwrap();
     // A null device (made here, as root: 1,3 is /dev/null's) can seek:
     // written into, and still a device.
     let null = d.join("null.bag");
@@ -2138,6 +2296,12 @@ fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
                 .is_char_device()
         );
     }
+}
+
+#[test]
+fn times_before_1970_cannot_go_into_a_bag_and_the_old_file_stays() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // Times before 1970 cannot be ROS times: refused as bad input, and
     // the old file stays.
     std::fs::write(
@@ -2156,12 +2320,11 @@ fn issue_12_a_bag_output_refuses_what_cannot_seek_and_times_ros_cannot_hold() {
     assert_eq!(std::fs::read(d.join("old.bag")).unwrap(), b"old");
 }
 
-/// Issue 12: a report whose calibration cannot run is still written, its
-/// section saying why (here: one mean speed throughout, so no clock offset
-/// shows in the speeds), and `--time-offset` lets it run; a simulation's
-/// own MCAP file is its truth (foxglove.PoseInFrame reads back).
+/// A report whose calibration cannot run is still written, its section
+/// saying why (here: one mean speed throughout, so no clock offset shows in
+/// the speeds), and `--time-offset` lets it run.
 #[test]
-fn issue_12_report_keeps_going_when_calibration_cannot() {
+fn a_report_keeps_going_when_calibration_cannot_and_time_offset_lets_it_run() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut cmd = String::from("t,left,right\n");
@@ -2196,6 +2359,14 @@ fn issue_12_report_keeps_going_when_calibration_cannot() {
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
     assert!(html.contains("wheel odometry, calibrated"), "calibrated");
     assert!(html.contains("0.000 s ahead of the encoders' (given with"));
+}
+
+/// A simulation's own MCAP file is its truth (foxglove.PoseInFrame reads
+/// back).
+#[test]
+fn a_simulation_s_mcap_file_is_its_own_truth_in_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // The simulation's MCAP file: encoders, IMU and truth from one file.
     ok(&["simulate", "--scenario", "circle", "--out", "s.mcap"], d);
     ok(
@@ -2208,16 +2379,11 @@ fn issue_12_report_keeps_going_when_calibration_cannot() {
     assert!(html.contains("id=\"errors\""), "errors against the truth");
 }
 
-/// Issue 12, from a third adversarial tester: the report compares the
-/// truth moved onto the encoders' clock (by --time-offset, or the offset
-/// it finds); no estimate inside the truth's span shows "–", not NaN;
-/// --max-offset and --gyro are checked; a report that cannot write one of
-/// its files writes none; --truth-topic names a topic of the --truth file;
-/// a bag is refused beyond --max-output.
-#[test]
-fn issue_12_report_and_bag_on_what_a_tester_brought() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+// From a third adversarial tester: reports against a truth on another
+// clock, their options, their files; the truth topic; a bag's size.
+
+/// A simulated circle in `d/c`, and its truth 100 s late in `d/late.csv`.
+fn circle_with_a_late_truth(d: &Path) {
     ok(&["simulate", "--scenario", "circle", "--out", "c"], d);
     let truth = std::fs::read_to_string(d.join("c/truth.csv")).unwrap();
     let mut shifted = String::new();
@@ -2231,16 +2397,28 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
         shifted += "\n";
     }
     std::fs::write(d.join("late.csv"), shifted).unwrap();
-    let summary = |dir: &str| {
-        let html = std::fs::read_to_string(d.join(dir).join("report.html")).unwrap();
-        html.split("<tr><td>wheel odometry (exact)</td>")
-            .nth(1)
-            .unwrap()
-            .split("</tr>")
-            .next()
-            .unwrap()
-            .to_owned()
-    };
+}
+
+/// The cells of the summary's wheel-odometry row of the report in `d/dir`.
+fn wheel_odometry_summary(d: &Path, dir: &str) -> String {
+    let html = std::fs::read_to_string(d.join(dir).join("report.html")).unwrap();
+    html.split("<tr><td>wheel odometry (exact)</td>")
+        .nth(1)
+        .unwrap()
+        .split("</tr>")
+        .next()
+        .unwrap()
+        .to_owned()
+}
+
+/// The report compares the truth moved onto the encoders' clock by
+/// `--time-offset`.
+#[test]
+fn a_report_compares_the_truth_moved_by_time_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    circle_with_a_late_truth(d);
+    let summary = |dir: &str| wheel_odometry_summary(d, dir);
     let enc = "c/encoders.csv";
     ok(&["report", enc, "--truth", "c/truth.csv", "--out", "r0"], d);
     ok(
@@ -2258,6 +2436,16 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
     );
     assert_eq!(summary("r0"), summary("r1"));
     assert!(!summary("r0").contains("–"), "{}", summary("r0"));
+}
+
+/// No estimate inside the truth's span shows "–", not NaN.
+#[test]
+fn a_report_with_nothing_in_the_truth_s_span_shows_dashes_not_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    circle_with_a_late_truth(d);
+    let summary = |dir: &str| wheel_odometry_summary(d, dir);
+    let enc = "c/encoders.csv";
     // 1e9 s away: nothing compared.
     ok(
         &[
@@ -2278,6 +2466,14 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
         summary("r2")
     );
     assert!(!summary("r2").contains("NaN"));
+}
+
+#[test]
+fn report_refuses_a_max_offset_or_time_offset_out_of_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    circle_with_a_late_truth(d);
+    let enc = "c/encoders.csv";
     for bad in [
         ["--max-offset", "0"],
         ["--max-offset", "-1"],
@@ -2288,6 +2484,14 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
         let out = duckiebot(&a, d);
         assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", text(&out.stderr));
     }
+}
+
+#[test]
+fn report_gyro_without_an_imu_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    circle_with_a_late_truth(d);
+    let enc = "c/encoders.csv";
     let out = duckiebot(&["report", enc, "--gyro", "--out", "r3"], d);
     assert_eq!(out.status.code(), Some(2));
     assert!(
@@ -2295,6 +2499,14 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
         "{}",
         text(&out.stderr)
     );
+}
+
+#[test]
+fn a_report_that_cannot_write_one_of_its_files_writes_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    circle_with_a_late_truth(d);
+    let enc = "c/encoders.csv";
     // One of the files cannot be written (a folder holds its name): none
     // of the others is.
     std::fs::create_dir_all(d.join("r4/timing.svg")).unwrap();
@@ -2305,6 +2517,12 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(left, ["timing.svg"], "{left:?}");
+}
+
+#[test]
+fn truth_topic_names_a_topic_of_the_truth_file_not_of_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // The truth topic of the truth file, not of the log.
     let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
@@ -2325,6 +2543,14 @@ fn issue_12_report_and_bag_on_what_a_tester_brought() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["error"]["compared"], 300, "{v}");
+}
+
+#[test]
+fn a_bag_beyond_max_output_is_refused_and_not_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
     let out = duckiebot(
         &[
             "odometry",
