@@ -1,4 +1,5 @@
-//! Issue 8's matrix: one row per case and per command. Each row runs in a
+//! The matrix of every command × every bad input or output: one row per
+//! case and per command. Each row runs in a
 //! fresh folder holding the same small inputs, and checks the exit code, a
 //! fragment of the message, that nothing panicked, that every input is
 //! byte-identical afterwards and that no file appeared but the row's
@@ -155,7 +156,7 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
     }
     m.insert("RUN-NO-EXT", std::fs::read(fixture("duckie.bag")).unwrap());
     m.insert("plain", b"a file\n".to_vec());
-    // Found by an adversarial run (issue 8).
+    // Found by an adversarial run.
     m.insert("L.csv", b"t,ticks\n0,0\n0.1,5\n0.2,10\n".to_vec());
     m.insert(
         "R.csv",
@@ -243,7 +244,7 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--out", "."], 2, "is a folder, expected a file name", &[]),
     row(&["odometry", "enc.csv", "--out", "plain/o.csv"], 2, "plain is a file, not a folder", &[]),
     row(&["odometry", "enc.csv", "--out", "-"], 0, "120 rows", &[]),
-    // odometry with a gyro (issue 11)
+    // odometry with a gyro
     row(&["odometry", "run.bag", "--gyro", "--out", "g.csv"], 0, "gyro (ekf): 500 IMU samples", &["g.csv"]),
     row(&["odometry", "run.mcap", "--gyro", "--fusion", "gyrodometry", "--out", "g.csv"], 0, "gyro (gyrodometry): 500 IMU samples", &["g.csv"]),
     row(&["odometry", "enc.csv", "--imu", "imu.csv", "--out", "g.csv"], 0, "400 IMU samples", &["g.csv"]),
@@ -386,7 +387,7 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 }
 
 #[test]
-fn issue_8_matrix_every_command_every_case() {
+fn every_command_on_every_case_exits_says_and_leaves_what_its_row_says() {
     let inputs = inputs();
     let mut failures = Vec::new();
     for r in ROWS {
