@@ -1,4 +1,4 @@
-//! Issue 8's output rule, end to end: standard output and error that fail,
+//! The output rule, end to end: standard output and error that fail,
 //! devices and FIFOs, interrupted runs, stale files.
 
 use super::{duckiebot, fixture, text};
@@ -66,7 +66,7 @@ fn printing_commands(d: &Path) -> Vec<Vec<String>> {
 }
 
 #[test]
-fn issue_8_a_closed_pipe_ends_every_command_quietly() {
+fn a_closed_pipe_ends_every_command_quietly() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for args in printing_commands(d) {
@@ -97,7 +97,7 @@ fn issue_8_a_closed_pipe_ends_every_command_quietly() {
 }
 
 #[test]
-fn issue_8_a_full_disk_is_exit_1_with_a_message() {
+fn a_full_disk_is_exit_1_with_a_message() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let full = || {
@@ -142,7 +142,7 @@ fn issue_8_a_full_disk_is_exit_1_with_a_message() {
 
 #[cfg(unix)]
 #[test]
-fn issue_8_devices_fifos_and_links_are_written_into() {
+fn devices_fifos_and_links_are_written_into() {
     use std::os::unix::fs::FileTypeExt;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -246,7 +246,7 @@ fn wait_for_part(dir: &Path) -> bool {
 
 #[cfg(unix)]
 #[test]
-fn issue_8_an_interrupted_run_leaves_nothing_behind() {
+fn an_interrupted_run_leaves_nothing_behind() {
     for (signal, code) in [("INT", 130), ("TERM", 143), ("HUP", 129)] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
@@ -286,7 +286,7 @@ fn issue_8_an_interrupted_run_leaves_nothing_behind() {
 }
 
 #[test]
-fn issue_8_an_export_leaves_no_stale_file() {
+fn an_export_leaves_no_stale_file() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let bag = fixture("duckie.bag");
@@ -318,12 +318,16 @@ fn issue_8_an_export_leaves_no_stale_file() {
     assert!(err.contains("left x/commands.csv as it is"), "{err}");
 }
 
+/// A copy of the fixture encoder log as `d/in.csv`.
+fn an_input(d: &Path) {
+    std::fs::copy(fixture("duckie-encoders.csv"), d.join("in.csv")).unwrap();
+}
+
 #[test]
-fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
+fn standard_output_onto_an_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let enc = fixture("duckie-encoders.csv");
-    std::fs::copy(&enc, d.join("in.csv")).unwrap();
+    an_input(d);
     let before = std::fs::read(d.join("in.csv")).unwrap();
     // `duckiebot odometry in.csv >> in.csv`
     let appending = std::fs::OpenOptions::new()
@@ -341,6 +345,12 @@ fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("is this run's standard output too"), "{err}");
     assert_eq!(std::fs::read(d.join("in.csv")).unwrap(), before);
+}
+
+#[test]
+fn two_outputs_that_are_one_file_by_a_hard_link_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
     // Two outputs that are one file by a hard link.
     std::fs::write(d.join("h1.toml"), "old\n").unwrap();
     std::fs::hard_link(d.join("h1.toml"), d.join("h2.yaml")).unwrap();
@@ -364,6 +374,13 @@ fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("is also the output"), "{err}");
+}
+
+#[test]
+fn a_long_but_legal_output_name_gets_a_temporary_name_that_fits() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    an_input(d);
     // A long but legal name: the temporary name is cut to fit.
     let long = format!("{}.csv", "a".repeat(240));
     let out = duckiebot(&["odometry", "in.csv", "--out", &long], d);
@@ -372,7 +389,7 @@ fn issue_8_standard_output_onto_an_input_and_hard_linked_outputs_are_refused() {
 }
 
 #[test]
-fn issue_8_a_log_on_standard_input_is_read_whole() {
+fn a_log_on_standard_input_is_read_whole() {
     // The format is told by content, but a pipe is not read ahead: its
     // first bytes would be lost to the CSV reader.
     let enc = fixture("duckie-encoders.csv");
