@@ -30,6 +30,26 @@ fn ok(args: &[&str], dir: &Path) -> Output {
     out
 }
 
+/// Asserts that the run `what` (its arguments, for the messages) ended
+/// with exit code `code` and that its standard error holds `fragment`:
+/// how every refusal and failure is checked.
+#[track_caller]
+fn assert_exit(what: impl std::fmt::Debug, out: &Output, code: i32, fragment: &str) {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{what:?}: {err}");
+    assert!(
+        err.contains(fragment),
+        "{what:?}: no '{fragment}' in: {err}"
+    );
+}
+
+/// Runs the tool in `dir` and asserts it refused the run as bad input:
+/// exit 2, with `fragment` on standard error.
+#[track_caller]
+fn refused(args: &[&str], dir: &Path, fragment: &str) {
+    assert_exit(args, &duckiebot(args, dir), 2, fragment);
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -172,49 +192,39 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
         "t,left,right\n0,0,0\n0.1,3,3\n0.05,4,4\n",
     )
     .unwrap();
-    let cases: &[(&[&str], &str)] = &[
-        (
-            &["odometry", "bad.csv", "--out", "poses.csv"],
-            "bad.csv:4: field 't': time 0.05 is earlier",
-        ),
-        (&["odometry", "missing.csv"], "missing.csv: No such file"),
-        (
-            &["odometry", "bad.csv", "--method", "rk4"],
-            "unknown method 'rk4'",
-        ),
-        (
-            &["odometry", "bad.csv", "--covariance", "1e-4"],
-            "--covariance takes KR,KL",
-        ),
-        (
-            &["odometry", "bad.csv", "--robot", "DB99"],
-            "DB99: no such robot",
-        ),
-        (
-            &["kinematics", "inverse", "--v", "nan", "--omega", "0"],
-            "--v must be a finite number",
-        ),
-        (&["kinematics", "inverse", "--v", "0.1"], "--omega"),
-        (&["frobnicate"], "unrecognized subcommand"),
-        (
-            &["odometry", "bad.csv", "--out", "./bad.csv"],
-            "is one of this run's inputs",
-        ),
-    ];
-    for (args, expected) in cases {
-        let out = duckiebot(args, d);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains(expected),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-    }
+    refused(
+        &["odometry", "bad.csv", "--out", "poses.csv"],
+        d,
+        "bad.csv:4: field 't': time 0.05 is earlier",
+    );
+    refused(&["odometry", "missing.csv"], d, "missing.csv: No such file");
+    refused(
+        &["odometry", "bad.csv", "--method", "rk4"],
+        d,
+        "unknown method 'rk4'",
+    );
+    refused(
+        &["odometry", "bad.csv", "--covariance", "1e-4"],
+        d,
+        "--covariance takes KR,KL",
+    );
+    refused(
+        &["odometry", "bad.csv", "--robot", "DB99"],
+        d,
+        "DB99: no such robot",
+    );
+    refused(
+        &["kinematics", "inverse", "--v", "nan", "--omega", "0"],
+        d,
+        "--v must be a finite number",
+    );
+    refused(&["kinematics", "inverse", "--v", "0.1"], d, "--omega");
+    refused(&["frobnicate"], d, "unrecognized subcommand");
+    refused(
+        &["odometry", "bad.csv", "--out", "./bad.csv"],
+        d,
+        "is one of this run's inputs",
+    );
     assert_eq!(
         std::fs::read_to_string(d.join("poses.csv")).unwrap(),
         "precious\n"
@@ -225,9 +235,7 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
         "no temporary file left behind"
     );
     std::fs::write(d.join("empty.csv"), "").unwrap();
-    let out = duckiebot(&["odometry", "empty.csv"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("empty.csv:1: empty file"));
+    refused(&["odometry", "empty.csv"], d, "empty.csv:1: empty file");
 }
 
 #[test]
@@ -454,91 +462,84 @@ fn bad_simulation_input_exits_2_and_writes_nothing() {
         "t,left,right\n0,0.5,0.5\n1,0.2,0.2\n0.5,0,0\n",
     )
     .unwrap();
-    let cases: &[(&[&str], &str)] = &[
-        (
-            &["simulate", "--scenario", "loop", "--out", "x"],
-            "unknown scenario 'loop'",
-        ),
-        (
-            &[
-                "simulate",
-                "--scenario",
-                "step",
-                "--model",
-                "warp",
-                "--out",
-                "x",
-            ],
-            "unknown model 'warp'",
-        ),
-        (
-            &[
-                "simulate",
-                "--scenario",
-                "step",
-                "--integrator",
-                "rk45",
-                "--out",
-                "x",
-            ],
-            "unknown integrator 'rk45'",
-        ),
-        (
-            &["simulate", "--scenario", "step", "--dt", "0", "--out", "x"],
-            "--dt must be greater than zero",
-        ),
-        (
-            &[
-                "simulate",
-                "--scenario",
-                "step",
-                "--dt",
-                "-0.1",
-                "--out",
-                "x",
-            ],
-            "--dt must be greater than zero",
-        ),
-        (
-            &["simulate", "--commands", "gap.csv", "--out", "x"],
-            "gap.csv:3: field 'left': missing value",
-        ),
-        (
-            &["simulate", "--commands", "nan.csv", "--out", "x"],
-            "nan.csv:2: field 'right': 'NaN' is not a finite number",
-        ),
-        (
-            &["simulate", "--commands", "back.csv", "--out", "x"],
-            "back.csv:4: field 't': time 0.5 does not come after",
-        ),
-        (
-            &[
-                "simulate",
-                "--scenario",
-                "step",
-                "--slip",
-                "1.5,0",
-                "--out",
-                "x",
-            ],
-            "slip (left) must lie in [0, 1)",
-        ),
-        (&["simulate", "--out", "x"], "--scenario"),
-    ];
-    for (args, expected) in cases {
-        let out = duckiebot(args, d);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains(expected),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-    }
+    refused(
+        &["simulate", "--scenario", "loop", "--out", "x"],
+        d,
+        "unknown scenario 'loop'",
+    );
+    refused(
+        &[
+            "simulate",
+            "--scenario",
+            "step",
+            "--model",
+            "warp",
+            "--out",
+            "x",
+        ],
+        d,
+        "unknown model 'warp'",
+    );
+    refused(
+        &[
+            "simulate",
+            "--scenario",
+            "step",
+            "--integrator",
+            "rk45",
+            "--out",
+            "x",
+        ],
+        d,
+        "unknown integrator 'rk45'",
+    );
+    refused(
+        &["simulate", "--scenario", "step", "--dt", "0", "--out", "x"],
+        d,
+        "--dt must be greater than zero",
+    );
+    refused(
+        &[
+            "simulate",
+            "--scenario",
+            "step",
+            "--dt",
+            "-0.1",
+            "--out",
+            "x",
+        ],
+        d,
+        "--dt must be greater than zero",
+    );
+    refused(
+        &["simulate", "--commands", "gap.csv", "--out", "x"],
+        d,
+        "gap.csv:3: field 'left': missing value",
+    );
+    refused(
+        &["simulate", "--commands", "nan.csv", "--out", "x"],
+        d,
+        "nan.csv:2: field 'right': 'NaN' is not a finite number",
+    );
+    refused(
+        &["simulate", "--commands", "back.csv", "--out", "x"],
+        d,
+        "back.csv:4: field 't': time 0.5 does not come after",
+    );
+    refused(
+        &[
+            "simulate",
+            "--scenario",
+            "step",
+            "--slip",
+            "1.5,0",
+            "--out",
+            "x",
+        ],
+        d,
+        "slip (left) must lie in [0, 1)",
+    );
+    refused(&["simulate", "--out", "x"], d, "--scenario");
     assert!(
         !d.join("x").join("truth.csv").exists(),
         "no output from a refused run"
@@ -638,7 +639,7 @@ fn calibrate_least_squares_refuses_a_run_that_never_turns() {
         .status
         .success()
     );
-    let out = duckiebot(
+    refused(
         &[
             "calibrate",
             "least-squares",
@@ -648,13 +649,7 @@ fn calibrate_least_squares_refuses_a_run_that_never_turns() {
             "st/truth.csv",
         ],
         d,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr)
-            .contains("the baseline cannot be estimated from this data: the run never turns"),
-        "{}",
-        text(&out.stderr)
+        "the baseline cannot be estimated from this data: the run never turns",
     );
 }
 
@@ -663,26 +658,16 @@ fn calibrate_umbmark_refuses_a_bad_direction_and_too_few_runs_each_way() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("e.csv"), "direction,x,y\ncw,0.1,0.2\nsideways,0,0\n").unwrap();
-    let out = duckiebot(
+    refused(
         &["calibrate", "umbmark", "--errors", "e.csv", "--side", "4"],
         d,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("e.csv:3: field 'direction': expected 'cw' or 'ccw'"),
-        "{}",
-        text(&out.stderr)
+        "e.csv:3: field 'direction': expected 'cw' or 'ccw'",
     );
     std::fs::write(d.join("e.csv"), "direction,x,y\ncw,0.1,0.2\ncw,0.1,0.1\n").unwrap();
-    let out = duckiebot(
+    refused(
         &["calibrate", "umbmark", "--errors", "e.csv", "--side", "4"],
         d,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("too few counter-clockwise runs"),
-        "{}",
-        text(&out.stderr)
+        "too few counter-clockwise runs",
     );
 }
 
@@ -744,12 +729,10 @@ fn calibrate_motor_refuses_a_log_whose_time_stands_still() {
         "t,command,speed\n0,0.5,1\n0,0.5,2\n0.1,0.5,3\n",
     )
     .unwrap();
-    let out = duckiebot(&["calibrate", "motor", "--log", "bad.csv"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("bad.csv:3: field 't'"),
-        "{}",
-        text(&out.stderr)
+    refused(
+        &["calibrate", "motor", "--log", "bad.csv"],
+        d,
+        "bad.csv:3: field 't'",
     );
 }
 
@@ -805,13 +788,7 @@ fn a_truncated_bag_is_exit_2_naming_the_file() {
     // A truncated bag: exit 2 and the file named.
     let bytes = std::fs::read(bag).unwrap();
     std::fs::write(d.join("cut.bag"), &bytes[..bytes.len() / 3]).unwrap();
-    let out = duckiebot(&["odometry", "cut.bag"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("cut.bag: truncated"),
-        "{}",
-        text(&out.stderr)
-    );
+    refused(&["odometry", "cut.bag"], d, "cut.bag: truncated");
 }
 
 #[test]
@@ -820,12 +797,10 @@ fn an_encoder_topic_of_another_type_is_refused() {
     let d = dir.path();
     let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
-    let out = duckiebot(&["odometry", bag, "--left-topic", "/mocap/duckie/pose"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("has type geometry_msgs/PoseStamped"),
-        "{}",
-        text(&out.stderr)
+    refused(
+        &["odometry", bag, "--left-topic", "/mocap/duckie/pose"],
+        d,
+        "has type geometry_msgs/PoseStamped",
     );
 }
 
@@ -1788,9 +1763,11 @@ fn odometry_json_without_out_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     simulated_spin(d);
-    let o = duckiebot(&["odometry", "s/encoders.csv", "--json"], d);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("give --out for the poses"));
+    refused(
+        &["odometry", "s/encoders.csv", "--json"],
+        d,
+        "give --out for the poses",
+    );
 }
 
 #[test]
@@ -2171,11 +2148,11 @@ fn a_report_reads_a_redirected_file_but_refuses_a_pipe() {
             .current_dir(d)
             .output()
             .unwrap();
-        assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-        assert!(
-            text(&o.stderr).contains("not a regular file"),
-            "{}",
-            text(&o.stderr)
+        assert_exit(
+            "cat huge.csv | report /dev/stdin",
+            &o,
+            2,
+            "not a regular file",
         );
     }
 }
@@ -2186,7 +2163,7 @@ fn man_prints_a_subcommand_s_page_and_refuses_an_unknown_one() {
     let d = dir.path();
     let man = duckiebot(&["man", "report"], d);
     assert!(man.status.success() && text(&man.stdout).contains("duckiebot\\-report"));
-    assert_eq!(duckiebot(&["man", "nope"], d).status.code(), Some(2));
+    refused(&["man", "nope"], d, "no subcommand 'nope'");
 }
 
 #[test]
@@ -2262,12 +2239,10 @@ fn a_bag_output_onto_a_fifo_is_refused_before_any_work() {
             .unwrap()
             .success()
     );
-    let out = duckiebot(&["odometry", log, "--out", "out.bag"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("out.bag: is a FIFO: a ROS 1 bag is finished by going back"),
-        "{}",
-        text(&out.stderr)
+    refused(
+        &["odometry", log, "--out", "out.bag"],
+        d,
+        "out.bag: is a FIFO: a ROS 1 bag is finished by going back",
     );
     use std::os::unix::fs::FileTypeExt;
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
@@ -2310,12 +2285,10 @@ fn times_before_1970_cannot_go_into_a_bag_and_the_old_file_stays() {
     )
     .unwrap();
     std::fs::write(d.join("old.bag"), "old").unwrap();
-    let out = duckiebot(&["odometry", "neg.csv", "--out", "old.bag"], d);
-    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(
-        text(&out.stderr).contains("time -2.0 s cannot be a ROS 1 time"),
-        "{}",
-        text(&out.stderr)
+    refused(
+        &["odometry", "neg.csv", "--out", "old.bag"],
+        d,
+        "time -2.0 s cannot be a ROS 1 time",
     );
     assert_eq!(std::fs::read(d.join("old.bag")).unwrap(), b"old");
 }
@@ -2474,15 +2447,23 @@ fn report_refuses_a_max_offset_or_time_offset_out_of_range() {
     let d = dir.path();
     circle_with_a_late_truth(d);
     let enc = "c/encoders.csv";
-    for bad in [
-        ["--max-offset", "0"],
-        ["--max-offset", "-1"],
-        ["--time-offset", "1e300"],
+    for (bad, says) in [
+        (
+            ["--max-offset", "0"],
+            "--max-offset must be a number of seconds greater than 0 and at most 86400, got 0",
+        ),
+        (
+            ["--max-offset", "-1"],
+            "--max-offset must be a number of seconds greater than 0 and at most 86400, got -1",
+        ),
+        (
+            ["--time-offset", "1e300"],
+            "--time-offset must be a number of seconds within ±1e10, got 1e300",
+        ),
     ] {
         let mut a = vec!["report", enc, "--truth", "late.csv", "--out", "r3"];
         a.extend(bad);
-        let out = duckiebot(&a, d);
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", text(&out.stderr));
+        refused(&a, d, says);
     }
 }
 
@@ -2492,12 +2473,10 @@ fn report_gyro_without_an_imu_is_refused() {
     let d = dir.path();
     circle_with_a_late_truth(d);
     let enc = "c/encoders.csv";
-    let out = duckiebot(&["report", enc, "--gyro", "--out", "r3"], d);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("give the IMU log with --imu"),
-        "{}",
-        text(&out.stderr)
+    refused(
+        &["report", enc, "--gyro", "--out", "r3"],
+        d,
+        "give the IMU log with --imu",
     );
 }
 
@@ -2551,7 +2530,7 @@ fn a_bag_beyond_max_output_is_refused_and_not_written() {
     let d = dir.path();
     let bag = fixture("duckie.bag");
     let bag = bag.to_str().unwrap();
-    let out = duckiebot(
+    refused(
         &[
             "odometry",
             bag,
@@ -2561,12 +2540,7 @@ fn a_bag_beyond_max_output_is_refused_and_not_written() {
             "100000",
         ],
         d,
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        text(&out.stderr).contains("the bag would be larger than 100000 bytes"),
-        "{}",
-        text(&out.stderr)
+        "the bag would be larger than 100000 bytes",
     );
     assert!(!d.join("big.bag").exists());
 }

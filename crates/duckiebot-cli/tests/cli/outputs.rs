@@ -1,7 +1,7 @@
 //! The output rule, end to end: standard output and error that fail,
 //! devices and FIFOs, interrupted runs, stale files.
 
-use super::{duckiebot, fixture, text};
+use super::{assert_exit, duckiebot, fixture, refused, text};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -115,17 +115,7 @@ fn a_full_disk_is_exit_1_with_a_message() {
             .stderr(Stdio::piped())
             .output()
             .unwrap();
-        assert_eq!(
-            out.status.code(),
-            Some(1),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(
-            text(&out.stderr).contains("standard output: No space left on device"),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
+        assert_exit(&args, &out, 1, "standard output: No space left on device");
     }
     // Standard error full: the summary cannot be written; exit 1, no panic.
     let enc = fixture("duckie-encoders.csv");
@@ -341,9 +331,12 @@ fn standard_output_onto_an_input_is_refused() {
         .stderr(Stdio::piped())
         .output()
         .unwrap();
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is this run's standard output too"), "{err}");
+    assert_exit(
+        "odometry in.csv >> in.csv",
+        &out,
+        2,
+        "is this run's standard output too",
+    );
     assert_eq!(std::fs::read(d.join("in.csv")).unwrap(), before);
 }
 
@@ -370,10 +363,7 @@ fn two_outputs_that_are_one_file_by_a_hard_link_are_refused() {
         "--duckietown",
         "h2.yaml",
     ];
-    let out = duckiebot(&args, d);
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is also the output"), "{err}");
+    refused(&args, d, "is also the output");
 }
 
 #[test]
