@@ -2123,38 +2123,38 @@ fn a_report_reads_a_redirected_file_but_refuses_a_pipe() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     huge_span_log(d);
-    {
-        let o = std::process::Command::new("sh")
-            .args([
-                "-c",
-                &format!(
-                    "{} report /dev/stdin --out p < huge.csv",
-                    env!("CARGO_BIN_EXE_duckiebot")
-                ),
-            ])
-            .current_dir(d)
-            .output()
-            .unwrap();
-        // A redirected file is a file; a pipe is not.
-        assert!(o.status.success() || text(&o.stderr).contains("not a regular file"));
-        let o = std::process::Command::new("sh")
-            .args([
-                "-c",
-                &format!(
-                    "cat huge.csv | {} report /dev/stdin --out q",
-                    env!("CARGO_BIN_EXE_duckiebot")
-                ),
-            ])
-            .current_dir(d)
-            .output()
-            .unwrap();
-        assert_exit(
-            "cat huge.csv | report /dev/stdin",
-            &o,
-            2,
-            "not a regular file",
-        );
-    }
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            &format!(
+                "{} report /dev/stdin --out p < huge.csv",
+                env!("CARGO_BIN_EXE_duckiebot")
+            ),
+        ])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    // A redirected file is a file: read as one, and its report written;
+    // a pipe is not.
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(d.join("p/report.html").exists());
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            &format!(
+                "cat huge.csv | {} report /dev/stdin --out q",
+                env!("CARGO_BIN_EXE_duckiebot")
+            ),
+        ])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert_exit(
+        "cat huge.csv | report /dev/stdin",
+        &o,
+        2,
+        "not a regular file",
+    );
 }
 
 #[test]
@@ -2489,8 +2489,11 @@ fn a_report_that_cannot_write_one_of_its_files_writes_none() {
     // One of the files cannot be written (a folder holds its name): none
     // of the others is.
     std::fs::create_dir_all(d.join("r4/timing.svg")).unwrap();
-    let out = duckiebot(&["report", enc, "--out", "r4"], d);
-    assert_ne!(out.status.code(), Some(0));
+    refused(
+        &["report", enc, "--out", "r4"],
+        d,
+        "r4/timing.svg: is a folder, expected a file name",
+    );
     let left: Vec<_> = std::fs::read_dir(d.join("r4"))
         .unwrap()
         .map(|e| e.unwrap().file_name())
