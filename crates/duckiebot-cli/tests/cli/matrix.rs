@@ -207,17 +207,19 @@ fn inputs() -> BTreeMap<&'static str, Vec<u8>> {
     m
 }
 
-/// One row: arguments, the exit code, a fragment of standard error (or of
-/// standard output for successes that print), and the files the run may
-/// leave (paths relative to the folder; a folder counts by its files;
+/// One row: arguments, the exit code, a fragment of standard error (of
+/// standard output for the rows made by `printed`), and the files the run
+/// may leave (paths relative to the folder; a folder counts by its files;
 /// `*`: any, for a demo cut short).
 struct Row {
     args: &'static [&'static str],
     code: i32,
     fragment: &'static str,
+    on_stdout: bool,
     outputs: &'static [&'static str],
 }
 
+/// A row whose fragment is on standard error.
 const fn row(
     args: &'static [&'static str],
     code: i32,
@@ -228,7 +230,21 @@ const fn row(
         args,
         code,
         fragment,
+        on_stdout: false,
         outputs,
+    }
+}
+
+/// A row whose fragment is on standard output (what the command prints).
+const fn printed(
+    args: &'static [&'static str],
+    code: i32,
+    fragment: &'static str,
+    outputs: &'static [&'static str],
+) -> Row {
+    Row {
+        on_stdout: true,
+        ..row(args, code, fragment, outputs)
     }
 }
 
@@ -301,7 +317,7 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--out", "plain/o.bag"], 2, "plain is a file, not a folder", &[]),
     row(&["odometry", "ns.csv", "--time-unit", "ns", "--out", "far.bag"], 0, "rows", &["far.bag"]),
     // logs
-    row(&["logs", "info", "run.bag"], 0, "5 topics", &[]),
+    printed(&["logs", "info", "run.bag"], 0, "5 topics", &[]),
     row(&["logs", "info", "enc.csv"], 2, "not a ROS 1 bag or an MCAP file", &[]),
     row(&["logs", "export", "run.bag", "--out", "x"], 0, "wrote 300 encoder events", &["x/encoders.csv", "x/commands.csv", "x/truth.csv", "x/imu.csv"]),
     row(&["logs", "export", "run.bag", "--out", "plain"], 2, "is a file, expected a folder", &[]),
@@ -321,20 +337,20 @@ const ROWS: &[Row] = &[
     row(&["simulate", "--commands", "ns.csv", "--out", "c"], 2, "unknown header", &[]),
     // calibrate
     row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "errors.csv"], 2, "errors.csv: is one of this run's inputs", &[]),
-    row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "400cm", "--out", "u.toml"], 0, "umbmark calibration", &["u.toml"]),
+    printed(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "400cm", "--out", "u.toml"], 0, "umbmark calibration", &["u.toml"]),
     row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "-", "--json"], 2, "standard output is already taken", &[]),
     row(&["calibrate", "umbmark", "--errors", "errors.csv", "--side", "4", "--out", "u.toml", "--duckietown", "./u.toml"], 2, "is also the output", &[]),
     row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--duckietown", "truth.csv"], 2, "truth.csv: is one of this run's inputs", &[]),
     row(&["calibrate", "least-squares", "--encoders", "enc.csv", "--truth", "truth.csv", "--window", "1e-7"], 2, "is too short", &[]),
     row(&["calibrate", "two-step", "--straight", "enc.csv", "--distance", "1", "--spin", "enc.csv", "--angle", "1", "--out", "enc.csv"], 2, "is one of this run's inputs", &[]),
     row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150", "--y", "0"], 2, "looks like centimetres", &[]),
-    row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150cm", "--y", "-2cm", "--duckietown", "-"], 0, "trim", &[]),
+    printed(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150cm", "--y", "-2cm", "--duckietown", "-"], 0, "trim", &[]),
     row(&["calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "150furlong", "--y", "0"], 2, "unknown unit 'furlong'", &[]),
     row(&["calibrate", "motor", "--log", "motor-rev.csv", "--out", "m.toml"], 2, "sign is reversed", &[]),
     // found by an adversarial run
     row(&["odometry", "L.csv", "R.csv"], 2, "different clocks", &[]),
     row(&["odometry", "L.csv", "./L.csv"], 2, "is the same file as", &[]),
-    row(&["calibrate", "motor", "--log", "motor-wrap.csv"], 0, "slope", &[]),
+    printed(&["calibrate", "motor", "--log", "motor-wrap.csv"], 0, "slope", &[]),
     row(&["calibrate", "motor", "--log", "volts.csv"], 2, "is not a duty cycle", &[]),
     row(&["odometry", "enc.csv", "--covariance", "1e308,1e308"], 2, "two numbers from 0 to 1", &[]),
     row(&["odometry", "enc.csv", "--truth", "far-truth.csv"], 2, "is not a position", &[]),
@@ -350,7 +366,7 @@ const ROWS: &[Row] = &[
     row(&["umbmark", "--runs", "1", "--out", "e.csv"], 0, "E_max,syst", &["e.csv"]),
     row(&["umbmark", "--baseline", "1e9", "--out", "e.csv"], 2, "--baseline must lie in", &[]),
     row(&["demo", "--out", "d", "--robot", "odd-robot.toml"], 2, "the demo cannot run with the robot odd-robot.toml", &["*"]),
-    row(&["params", "--calibration", "bom.yaml"], 0, "gain = 1.2", &[]),
+    printed(&["params", "--calibration", "bom.yaml"], 0, "gain = 1.2", &[]),
     row(&["odometry", "enc.csv", "--out", "newd/"], 2, "ends with '/'", &[]),
     row(&["odometry", "dup-t.csv"], 2, "the column 't' appears twice", &[]),
     row(&["odometry", "beyond.csv"], 2, "beyond any clock", &[]),
@@ -362,7 +378,7 @@ const ROWS: &[Row] = &[
     row(&["simulate", "--scenario", "spin", "--model", "kinematic", "--max-output", "1EB", "--out", "s"], 0, "wrote s/", &["s/truth.csv", "s/encoders.csv", "s/imu.csv", "s/trajectory.svg", "s/speed.svg", "s/heading.svg"]),
     // the rest
     row(&["params", "--robot", "huge-radius.toml"], 2, "wheel_radius_left must lie in", &[]),
-    row(&["params", "--calibration", "cal.yaml"], 0, "name = \"DB21M\"", &[]),
+    printed(&["params", "--calibration", "cal.yaml"], 0, "name = \"DB21M\"", &[]),
     row(&["kinematics", "inverse", "--v", "nan", "--omega", "0"], 2, "--v must be a finite number", &[]),
     row(&["bench", "--samples", "18446744073709551615"], 2, "--samples must lie in", &[]),
     row(&["demo", "--out", "plain"], 2, "is a file, expected a folder", &[]),
@@ -405,8 +421,13 @@ fn every_command_on_every_case_exits_says_and_leaves_what_its_row_says() {
         if code != Some(r.code) {
             problems.push(format!("exit {code:?}, expected {}", r.code));
         }
-        if !(stderr.contains(r.fragment) || stdout.contains(r.fragment)) {
-            problems.push(format!("no '{}' in the output", r.fragment));
+        let (said, stream) = if r.on_stdout {
+            (&stdout, "output")
+        } else {
+            (&stderr, "error")
+        };
+        if !said.contains(r.fragment) {
+            problems.push(format!("no '{}' on standard {stream}", r.fragment));
         }
         if stderr.contains("panicked") || code == Some(101) {
             problems.push("panicked".into());
