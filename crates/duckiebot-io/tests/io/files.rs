@@ -53,16 +53,17 @@ impl Write for Failing {
 #[test]
 fn background_writer_reports_the_inner_error() {
     let mut w = BackgroundWriter::new(Failing);
-    // The first block is accepted; the thread's failure shows up by the
-    // time the writer is finished at the latest.
+    // The first block is accepted; at most eight wait, so long before the
+    // hundredth write one waits for the thread, which failed on the first:
+    // the writes report its error, and finishing fails too.
     let mut result = Ok(());
     for _ in 0..100 {
         result = result.and(w.write_all(&[0u8; 1024]));
     }
     let finished = w.finish();
-    assert!(result.is_err() || finished.is_err());
-    let e = result.err().or(finished.err()).unwrap();
+    let e = result.unwrap_err();
     assert!(e.to_string().contains("disk full"), "{e}");
+    assert!(finished.is_err());
     let mut ok = BackgroundWriter::new(Vec::new());
     ok.write_all(b"abc").unwrap();
     ok.write_all(b"def").unwrap();
