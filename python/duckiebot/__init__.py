@@ -57,11 +57,14 @@ __all__ = [
     "__version__",
 ]
 
+# The library's defaults, by keyword (one place for every front-end).
+_D = _db.DEFAULTS
+
 ArrayLike = Union[float, int, "np.ndarray", List[float], Tuple[float, ...]]
 
 #: The largest wheel speed a change of count may need, rad/s (faster is a
 #: counter reset or a corrupt message).
-MAX_WHEEL_SPEED = 100.0
+MAX_WHEEL_SPEED = _db.DEFAULTS["max_wheel_speed"]
 
 
 def _robot(robot: Optional[Robot]) -> Robot:
@@ -163,15 +166,15 @@ def odometry(
     right: Optional[ArrayLike] = None,
     *,
     robot: Optional[Robot] = None,
-    method: str = "exact",
+    method: str = _D["method"],
     covariance: Optional[Tuple[float, float]] = None,
     wheel: Optional[ArrayLike] = None,
     ticks: Optional[ArrayLike] = None,
-    pairing: str = "interpolate",
-    max_gap: float = 0.5,
-    max_wheel_speed: float = MAX_WHEEL_SPEED,
+    pairing: str = _D["pairing"],
+    max_gap: float = _D["max_gap"],
+    max_wheel_speed: float = _D["max_wheel_speed"],
     imu: Optional[Any] = None,
-    fusion: str = "ekf",
+    fusion: str = _D["fusion"],
     as_frame: bool = False,
 ):
     """Dead reckoning from encoder ticks (MODEL.md §3–§5), as ``duckiebot
@@ -315,22 +318,22 @@ def simulate(
     scenario: Optional[str] = None,
     *,
     commands: Optional[Any] = None,
-    model: str = "dynamic",
-    integrator: str = "rk4",
-    tolerance: float = 1e-9,
-    dt: float = 0.005,
+    model: str = _D["model"],
+    integrator: str = _D["integrator"],
+    tolerance: float = _D["tolerance"],
+    dt: float = _D["dt"],
     duration: Optional[float] = None,
-    truth_rate: float = 100.0,
+    truth_rate: float = _D["truth_rate"],
     seed: int = 1,
-    encoder_rate: float = 30.0,
+    encoder_rate: float = _D["encoder_rate"],
     quadrature: bool = False,
     slip: Tuple[float, float] = (0.0, 0.0),
     slip_noise: float = 0.0,
     missed_pulse: float = 0.0,
     torque_disturbance: float = 0.0,
     open_loop: bool = False,
-    max_steps: int = 100_000_000,
-    max_memory: int = 2_000_000_000,
+    max_steps: int = _D["max_steps"],
+    max_memory: int = _D["max_memory"],
 ):
     """Simulates ``robot`` (the true one: give an imperfect robot by changing
     a copy's radii or baseline) driven by a ``scenario`` (one of
@@ -372,7 +375,7 @@ def simulate_batch(
     duration: Optional[float] = None,
     model: str = "kinematic",
     integrator: str = "euler",
-    tolerance: float = 1e-9,
+    tolerance: float = _D["tolerance"],
     dt: float = 0.01,
     seed: int = 1,
     slip: Tuple[float, float] = (0.0, 0.0),
@@ -392,22 +395,18 @@ def simulate_batch(
     t, left, right = commands
     if (steps is None) == (duration is None):
         raise ValueError("give steps or duration")
-    dt = float(dt)
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
-    if steps is None:
+    if steps is not None:
+        steps = _count("steps", steps)
+    if duration is not None:
         duration = float(duration)
-        if not (np.isfinite(duration) and 0 < duration <= 1e9):
-            raise ValueError(f"duration must be a number of seconds in (0, 1e9], got {duration}")
-        steps = int(round(duration / dt))
-    steps = _count("steps", steps)
     robots = list(robots)
     for r in robots:
         if not isinstance(r, Robot):
             raise TypeError(f"robots must be duckiebot.Robot objects, got {type(r).__name__}")
     return _db.simulate_batch(
-        robots, (_floats("t", t), _floats("left", left), _floats("right", right)), steps,
-        model=model, integrator=integrator, tolerance=float(tolerance), dt=dt, seed=_count("seed", seed),
+        robots, (_floats("t", t), _floats("left", left), _floats("right", right)), steps=steps,
+        duration=duration, model=model, integrator=integrator, tolerance=float(tolerance), dt=float(dt),
+        seed=_count("seed", seed),
         slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
     )
 

@@ -17,6 +17,7 @@ PAIRINGS: List[str]
 SCENARIOS: List[str]
 MODELS: List[str]
 INTEGRATORS: List[str]
+DEFAULTS: Dict[str, Any]
 
 class Robot:
     """A Duckiebot's parameters (SI units): wheel radii, baseline,
@@ -63,29 +64,29 @@ def inverse(robot: Robot, v: _F64, omega: _F64) -> Tuple[_F64, _F64]: ...
 def duty_from_twist(robot: Robot, v: _F64, omega: _F64) -> Tuple[_F64, _F64]: ...
 def wheel_speeds_from_duty(robot: Robot, duty_left: _F64, duty_right: _F64) -> Tuple[_F64, _F64]: ...
 def odometry_paired(
-    t: _F64, left: _I64, right: _I64, robot: Robot, method: str = "exact",
-    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = 100.0,
-    imu: Optional[Tuple[_F64, _F64]] = None, fusion: str = "ekf",
+    t: _F64, left: _I64, right: _I64, robot: Robot, method: str = ...,
+    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = ...,
+    imu: Optional[Tuple[_F64, _F64]] = None, fusion: str = ...,
 ) -> Dict[str, Any]: ...
 def odometry_events(
-    t: _F64, wheel: _I64, ticks: _I64, robot: Robot, method: str = "exact",
-    pairing: str = "interpolate", max_gap: float = 0.5,
-    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = 100.0,
-    imu: Optional[Tuple[_F64, _F64]] = None, fusion: str = "ekf",
+    t: _F64, wheel: _I64, ticks: _I64, robot: Robot, method: str = ...,
+    pairing: str = ..., max_gap: float = ...,
+    covariance: Optional[Tuple[float, float]] = None, max_wheel_speed: float = ...,
+    imu: Optional[Tuple[_F64, _F64]] = None, fusion: str = ...,
 ) -> Dict[str, Any]: ...
 def read_log(
     path: _Path, left_topic: Optional[str] = None, right_topic: Optional[str] = None,
     cmd_topic: Optional[str] = None, truth_topic: Optional[str] = None,
-    imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = "auto", kind: str = "auto",
+    imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = ..., kind: str = ...,
 ) -> Dict[str, Any]: ...
 def simulate(
     robot: Robot, scenario: Optional[str] = None,
-    commands: Optional[Tuple[_F64, _F64, _F64]] = None, model: str = "dynamic",
-    integrator: str = "rk4", tolerance: float = 1e-9, dt: float = 0.005,
-    duration: Optional[float] = None, truth_rate: float = 100.0, seed: int = 1,
-    encoder_rate: float = 30.0, quadrature: bool = False, slip: Tuple[float, float] = (0.0, 0.0),
-    slip_noise: float = 0.0, missed_pulse: float = 0.0, torque_disturbance: float = 0.0,
-    open_loop: bool = False, max_steps: int = 100_000_000,
+    commands: Optional[Tuple[_F64, _F64, _F64]] = None, model: str = ...,
+    integrator: str = ..., tolerance: float = ..., dt: float = ...,
+    duration: Optional[float] = None, truth_rate: float = ..., seed: int = ...,
+    encoder_rate: float = ..., quadrature: bool = False, slip: Tuple[float, float] = (0.0, 0.0),
+    slip_noise: float = ..., missed_pulse: float = ..., torque_disturbance: float = ...,
+    open_loop: bool = False, max_steps: int = ...,
 ) -> Dict[str, Any]: ...
 
 class DB18Dynamics:
@@ -109,11 +110,12 @@ class DB18State:
     def velocity(self) -> Tuple[float, float]: ...
 
 def simulate_batch(
-    robots: List[Robot], commands: Tuple[_F64, _F64, _F64], steps: int, model: str = "kinematic",
-    integrator: str = "euler", tolerance: float = 1e-9, dt: float = 0.01, seed: int = 1,
-    slip: Tuple[float, float] = (0.0, 0.0), slip_noise: float = 0.0,
+    robots: List[Robot], commands: Tuple[_F64, _F64, _F64], steps: Optional[int] = None,
+    duration: Optional[float] = None, model: str = ...,
+    integrator: str = ..., tolerance: float = ..., dt: float = ..., seed: int = ...,
+    slip: Tuple[float, float] = (0.0, 0.0), slip_noise: float = ...,
 ) -> Dict[str, _F64]: ...
-def least_squares_calibration(encoders: Any, truth_log: Any, robot: Robot, time_offset: Optional[float] = None, max_offset: float = 2.0, marker: Optional[Tuple[float, float]] = None, travel: float = 0.15, turn: float = 0.5, max_window: float = 3.0) -> Dict[str, Any]: ...
+def least_squares_calibration(encoders: Any, truth_log: Any, robot: Robot, time_offset: Optional[float] = None, max_offset: float = ..., marker: Optional[Tuple[float, float]] = None, travel: float = ..., turn: float = ..., max_window: float = ...) -> Dict[str, Any]: ...
 def gyro_calibration(encoders: Any, imu: Any, robot: Robot, baseline: bool = False) -> Dict[str, Any]: ...
 def umbmark_calibration(directions: List[str], x: List[float], y: List[float], side: float, robot: Robot) -> Dict[str, Any]: ...
 def motor_calibration(path: _Path, robot: Robot, voltage: bool = False) -> Dict[str, Any]: ...

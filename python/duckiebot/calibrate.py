@@ -77,11 +77,11 @@ def least_squares(
     *,
     robot: Optional[Robot] = None,
     time_offset: Optional[float] = None,
-    max_offset: float = 2.0,
+    max_offset: float = _db.DEFAULTS["max_offset"],
     marker: Optional[Tuple[float, float]] = None,
-    travel: float = 0.15,
-    turn: float = 0.5,
-    max_window: float = 3.0,
+    travel: float = _db.DEFAULTS["travel"],
+    turn: float = _db.DEFAULTS["turn"],
+    max_window: float = _db.DEFAULTS["max_window"],
 ) -> Calibration:
     """R_l, R_r and 2L (and the tracked point's offset and the clock offset,
     unless given) by weighted least squares against a ground truth over

@@ -1,12 +1,13 @@
 //! Calibrations (MODEL.md §9) from files or arrays: the same estimators as
 //! `duckiebot calibrate`, read the same way.
 
-use crate::errors::{self, finite};
+use crate::errors;
 use crate::odometry::Arrays;
 use crate::robot::Robot;
 use duckiebot::calibration::{
     Calibration, gain_trim, gyro, least_squares, motor, two_step, umbmark,
 };
+use duckiebot::options::defaults;
 use duckiebot::{ImuSample, RobotParams};
 use duckiebot_io::log::Selection;
 use duckiebot_io::{LogFormat, Stamp, TimeUnit, Truth};
@@ -156,7 +157,7 @@ fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> 
 
 /// Least squares against a ground truth (MODEL.md §9.2); see the package.
 #[pyfunction]
-#[pyo3(signature = (encoders, truth_log, robot, time_offset = None, max_offset = 2.0, marker = None, travel = 0.15, turn = 0.5, max_window = 3.0))]
+#[pyo3(signature = (encoders, truth_log, robot, time_offset = None, max_offset = None, marker = None, travel = None, turn = None, max_window = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn least_squares_calibration<'py>(
     py: Python<'py>,
@@ -164,30 +165,29 @@ pub fn least_squares_calibration<'py>(
     truth_log: EncodersArg<'py>,
     robot: &Bound<'py, Robot>,
     time_offset: Option<f64>,
-    max_offset: f64,
+    max_offset: Option<f64>,
     marker: Option<(f64, f64)>,
-    travel: f64,
-    turn: f64,
-    max_window: f64,
+    travel: Option<f64>,
+    turn: Option<f64>,
+    max_window: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opt = least_squares::Options {
-        offset: time_offset.map(|o| finite("time_offset", o)).transpose()?,
-        max_offset: finite("max_offset", max_offset)?,
-        marker: marker
-            .map(|(x, y)| Ok::<_, PyErr>((finite("marker", x)?, finite("marker", y)?)))
-            .transpose()?,
-        travel: finite("travel", travel)?,
-        turn: finite("turn", turn)?,
-        max_window: finite("max_window", max_window)?,
+        offset: time_offset,
+        max_offset: max_offset.unwrap_or(defaults::MAX_OFFSET),
+        marker,
+        travel: travel.unwrap_or(defaults::TRAVEL),
+        turn: turn.unwrap_or(defaults::TURN),
+        max_window: max_window.unwrap_or(defaults::MAX_WINDOW),
         ..least_squares::Options::default()
     };
+    opt.validate().map_err(errors::explained)?;
     let params = robot.borrow().params.clone();
     let sel = Selection::default();
     let (angles, origin) = angles(&encoders, &params, &sel)?;
     let truth = truth(&truth_log, &sel)?;
     let c = py
         .detach(|| least_squares::calibrate(&params, &angles, &truth.track(origin), &opt))
-        .map_err(errors::value)?;
+        .map_err(errors::explained)?;
     result(py, c)
 }
 
@@ -254,7 +254,7 @@ pub fn gyro_calibration<'py>(
     };
     let c = py
         .detach(|| gyro::calibrate(&params, &angles, &samples, &opt))
-        .map_err(errors::value)?;
+        .map_err(errors::explained)?;
     result(py, c)
 }
 
@@ -278,8 +278,7 @@ pub fn umbmark_calibration<'py>(
     }
     let runs = duckiebot_io::read_return_errors(text.as_bytes(), Path::new("return errors"))
         .map_err(errors::input)?;
-    let c = umbmark::calibrate(&robot.borrow().params, &runs, finite("side", side)?)
-        .map_err(errors::value)?;
+    let c = umbmark::calibrate(&robot.borrow().params, &runs, side).map_err(errors::explained)?;
     result(py, c)
 }
 
@@ -311,7 +310,7 @@ pub fn motor_calibration<'py>(
     let params = robot.borrow().params.clone();
     let c = py
         .detach(|| motor::calibrate(&params, &samples, voltage))
-        .map_err(errors::value)?;
+        .map_err(errors::explained)?;
     result(py, c)
 }
 
@@ -331,13 +330,14 @@ pub fn two_step_calibration<'py>(
     let params = robot.borrow().params.clone();
     let sel = Selection::default();
     let m = two_step::Measured {
-        distance: finite("distance", distance)?,
-        drift: drift.map(|d| finite("drift", d)).transpose()?,
-        angle: finite("angle", angle)?,
+        distance,
+        drift,
+        angle,
     };
+    m.validate().map_err(errors::explained)?;
     let (a, _) = angles(&straight, &params, &sel)?;
     let (b, _) = angles(&spin, &params, &sel)?;
-    let c = two_step::calibrate(&params, &a, &b, &m).map_err(errors::value)?;
+    let c = two_step::calibrate(&params, &a, &b, &m).map_err(errors::explained)?;
     result(py, c)
 }
 
@@ -353,11 +353,11 @@ pub fn gain_trim_calibration<'py>(
     robot: &Bound<'py, Robot>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let run = gain_trim::Run {
-        speed: finite("speed", speed)?,
-        duration: finite("duration", duration)?,
-        x: finite("x", x)?,
-        y: finite("y", y)?,
+        speed,
+        duration,
+        x,
+        y,
     };
-    let c = gain_trim::calibrate(&robot.borrow().params, &run).map_err(errors::value)?;
+    let c = gain_trim::calibrate(&robot.borrow().params, &run).map_err(errors::explained)?;
     result(py, c)
 }

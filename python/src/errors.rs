@@ -1,36 +1,30 @@
-//! The CLI's errors as Python exceptions: bad input `ValueError`, a file
-//! that cannot be read or written `OSError`, with the CLI's message.
+//! The library's errors as Python exceptions: bad input `ValueError`, a
+//! file that cannot be read or written `OSError`, the library's facts with
+//! its remedies worded with this package's keywords ([`Keywords`]).
 
+use duckiebot::{Explain, Naming, Opt};
 use duckiebot_io::{InputError, OutputError, PipelineError};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::{PyErr, PyResult};
 
-/// `ValueError` with `e`'s message (its command-line flags named as this
-/// package's arguments).
-pub fn value(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(pythonic(&e.to_string()))
+/// The package's spelling of an option: its keyword argument, `max_gap=`.
+pub struct Keywords;
+
+impl Naming for Keywords {
+    fn name(&self, opt: Opt) -> String {
+        format!("{}=", opt.key())
+    }
 }
 
-/// The library's messages name the command's flags (`--time-offset`): here
-/// they are arguments (`time_offset`).
-pub fn pythonic(message: &str) -> String {
-    let mut out = String::with_capacity(message.len());
-    let mut rest = message;
-    while let Some(i) = rest.find("--") {
-        out.push_str(&rest[..i]);
-        let after = &rest[i + 2..];
-        let n = after
-            .find(|c: char| !(c.is_ascii_lowercase() || c == '-'))
-            .unwrap_or(after.len());
-        if n == 0 {
-            out.push_str("--");
-        } else {
-            out.push_str(&after[..n].replace('-', "_"));
-        }
-        rest = &after[n..];
-    }
-    out.push_str(rest);
-    out
+/// `ValueError` with `e`'s message (for errors that name no option).
+pub fn value(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// `ValueError` with the library's facts, its remedies worded with this
+/// package's keywords.
+pub fn explained(e: impl Explain) -> PyErr {
+    PyValueError::new_err(e.explain(&Keywords))
 }
 
 /// Refuses a path that names a FIFO or a socket: opening it would wait for
@@ -56,8 +50,8 @@ pub fn regular_input(path: &std::path::Path) -> PyResult<()> {
 /// holds is `ValueError`.
 pub fn input(e: InputError) -> PyErr {
     match e {
-        InputError::Io { .. } => PyOSError::new_err(pythonic(&e.to_string())),
-        _ => value(e),
+        InputError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => explained(e),
     }
 }
 
@@ -74,15 +68,9 @@ pub fn output(e: OutputError) -> PyErr {
 pub fn pipeline(e: PipelineError) -> PyErr {
     match e {
         PipelineError::Input(e) => input(e),
-        PipelineError::Output(e) => PyOSError::new_err(e.to_string()),
-    }
-}
-
-/// `v`, or `ValueError` naming it when it is not finite.
-pub fn finite(name: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(value(format!("{name} must be a finite number, got {v}")))
+        PipelineError::Output(e) => match duckiebot_io::error::note_of(&e) {
+            Some(note) => PyOSError::new_err(note.explain(&Keywords)),
+            None => PyOSError::new_err(e.to_string()),
+        },
     }
 }

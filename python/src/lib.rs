@@ -49,12 +49,46 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SCENARIOS", names::<duckiebot::Scenario>())?;
     m.add("MODELS", names::<duckiebot::ModelKind>())?;
     m.add("INTEGRATORS", names::<duckiebot::IntegratorKind>())?;
+    m.add("DEFAULTS", defaults(m.py())?)?;
     Ok(())
+}
+
+/// The library's defaults by keyword: the package's signatures take theirs
+/// from here (one place for every front-end).
+fn defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    use duckiebot::options::{defaults as d, limits as l};
+    let out = pyo3::types::PyDict::new(py);
+    for (k, v) in [
+        ("method", d::METHOD.name()),
+        ("pairing", d::PAIRING.name()),
+        ("fusion", d::FUSION.name()),
+        ("model", d::MODEL.name()),
+        ("integrator", d::INTEGRATOR.name()),
+    ] {
+        out.set_item(k, v)?;
+    }
+    for (k, v) in [
+        ("max_gap", d::MAX_GAP),
+        ("max_wheel_speed", l::MAX_WHEEL_SPEED),
+        ("max_offset", d::MAX_OFFSET),
+        ("travel", d::TRAVEL),
+        ("turn", d::TURN),
+        ("max_window", d::MAX_WINDOW),
+        ("tolerance", d::TOLERANCE),
+        ("dt", d::DT),
+        ("truth_rate", d::TRUTH_RATE),
+        ("encoder_rate", d::ENCODER_RATE),
+    ] {
+        out.set_item(k, v)?;
+    }
+    out.set_item("max_steps", l::MAX_STEPS)?;
+    out.set_item("max_memory", l::MAX_SIM_MEMORY)?;
+    Ok(out)
 }
 
 use duckiebot::choice::names;
 
-/// A choice by name, or `ValueError` listing the names.
+/// A choice by name, or `ValueError` naming the keyword and the names.
 fn choice<T: duckiebot::Choice>(text: &str) -> PyResult<T> {
-    duckiebot::parse_choice(text).map_err(errors::value)
+    duckiebot::parse_choice(text).map_err(|e| errors::explained(duckiebot::OptionError::from(e)))
 }

@@ -163,9 +163,9 @@ pub(crate) type GyroInput = (duckiebot_io::imulog::ImuList, duckiebot::Fusion);
 /// The IMU arrays as a gyro input, or `ValueError`.
 fn gyro_input(
     imu: Option<(PyReadonlyArray1<'_, f64>, PyReadonlyArray1<'_, f64>)>,
-    fusion: &str,
+    fusion: Option<&str>,
 ) -> PyResult<Option<GyroInput>> {
-    let fusion: duckiebot::Fusion = crate::choice(fusion)?;
+    let fusion = fusion.map_or(Ok(duckiebot::options::defaults::FUSION), crate::choice)?;
     let Some((t, g)) = imu else {
         return Ok(None);
     };
@@ -182,10 +182,8 @@ fn gyro_input(
         let t = Stamp::from_secs_f64(s).ok_or_else(|| {
             errors::value(format!("imu:{i}: field 't': {s} is not a time in seconds"))
         })?;
-        if !gyro_z.is_finite() {
-            return Err(errors::value(format!(
-                "imu:{i}: field 'gyro_z': {gyro_z} is not a rate"
-            )));
+        if let Err(e) = duckiebot::ImuSample::check(gyro_z, None) {
+            return Err(errors::value(format!("imu:{i}: field 'gyro_z': {e}")));
         }
         if rows
             .last()
@@ -208,44 +206,27 @@ fn gyro_input(
     )))
 }
 
-/// The settings, checked as the CLI checks its flags.
+/// The settings: the given ones over the library's defaults, checked by
+/// the library's rules.
 fn config(
     robot: &Robot,
-    method: &str,
-    pairing: &str,
-    max_gap: f64,
+    method: Option<&str>,
+    pairing: Option<&str>,
+    max_gap: Option<f64>,
     covariance: Option<(f64, f64)>,
-    max_wheel_speed: f64,
+    max_wheel_speed: Option<f64>,
 ) -> PyResult<OdometryConfig> {
-    if !(max_gap.is_finite() && (0.0..=60.0).contains(&max_gap)) {
-        return Err(errors::value(format!(
-            "max_gap must be a number of seconds from 0 to 60, got {max_gap}"
-        )));
-    }
-    if max_wheel_speed.is_nan() || max_wheel_speed <= 0.0 {
-        return Err(errors::value(format!(
-            "max_wheel_speed must be greater than zero, got {max_wheel_speed}"
-        )));
-    }
-    let noise = match covariance {
-        Some((k_right, k_left)) => {
-            if !(k_right.is_finite() && k_left.is_finite() && k_right >= 0.0 && k_left >= 0.0) {
-                return Err(errors::value(format!(
-                    "covariance takes the wheel noise k_r, k_l (m), two numbers ≥ 0, got ({k_right}, {k_left})"
-                )));
-            }
-            Some(WheelNoise { k_right, k_left })
-        }
-        None => None,
+    let d = OdometryConfig::default_for(&robot.params);
+    let c = OdometryConfig {
+        method: method.map_or(Ok(d.method), crate::choice)?,
+        pairing: pairing.map_or(Ok(d.pairing), crate::choice)?,
+        max_gap: max_gap.unwrap_or(d.max_gap),
+        noise: covariance.map(|(k_right, k_left)| WheelNoise { k_right, k_left }),
+        max_wheel_speed: max_wheel_speed.unwrap_or(d.max_wheel_speed),
+        ..d
     };
-    Ok(OdometryConfig {
-        params: robot.params.clone(),
-        method: crate::choice(method)?,
-        pairing: crate::choice(pairing)?,
-        max_gap,
-        noise,
-        max_wheel_speed,
-    })
+    c.validate().map_err(errors::explained)?;
+    Ok(c)
 }
 
 /// Runs the job with the GIL released and gives the columns as a dict of
@@ -323,7 +304,7 @@ fn run<'py>(
 /// Paired cumulative ticks (both wheels read at each t) → poses; see the
 /// package's `odometry`.
 #[pyfunction]
-#[pyo3(signature = (t, left, right, robot, method = "exact", covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED, imu = None, fusion = "ekf"))]
+#[pyo3(signature = (t, left, right, robot, method = None, covariance = None, max_wheel_speed = None, imu = None, fusion = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_paired<'py>(
     py: Python<'py>,
@@ -331,11 +312,11 @@ pub fn odometry_paired<'py>(
     left: PyReadonlyArray1<'py, i64>,
     right: PyReadonlyArray1<'py, i64>,
     robot: &Bound<'py, Robot>,
-    method: &str,
+    method: Option<&str>,
     covariance: Option<(f64, f64)>,
-    max_wheel_speed: f64,
+    max_wheel_speed: Option<f64>,
     imu: Option<(PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>)>,
-    fusion: &str,
+    fusion: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
@@ -344,8 +325,8 @@ pub fn odometry_paired<'py>(
     let config = config(
         &robot.borrow(),
         method,
-        "interpolate",
-        0.5,
+        None,
+        None,
         covariance,
         max_wheel_speed,
     )?;
@@ -391,7 +372,7 @@ pub fn odometry_paired<'py>(
 /// One row per encoder message (`wheel` 0 left, 1 right) → one pose per
 /// message; see the package's `odometry`.
 #[pyfunction]
-#[pyo3(signature = (t, wheel, ticks, robot, method = "exact", pairing = "interpolate", max_gap = 0.5, covariance = None, max_wheel_speed = duckiebot::MAX_WHEEL_SPEED, imu = None, fusion = "ekf"))]
+#[pyo3(signature = (t, wheel, ticks, robot, method = None, pairing = None, max_gap = None, covariance = None, max_wheel_speed = None, imu = None, fusion = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_events<'py>(
     py: Python<'py>,
@@ -399,13 +380,13 @@ pub fn odometry_events<'py>(
     wheel: PyReadonlyArray1<'py, i64>,
     ticks: PyReadonlyArray1<'py, i64>,
     robot: &Bound<'py, Robot>,
-    method: &str,
-    pairing: &str,
-    max_gap: f64,
+    method: Option<&str>,
+    pairing: Option<&str>,
+    max_gap: Option<f64>,
     covariance: Option<(f64, f64)>,
-    max_wheel_speed: f64,
+    max_wheel_speed: Option<f64>,
     imu: Option<(PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>)>,
-    fusion: &str,
+    fusion: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gyro = gyro_input(imu, fusion)?;
     let (t, wheel, ticks) = (t.as_slice()?, wheel.as_slice()?, ticks.as_slice()?);

@@ -2,14 +2,16 @@
 //! `duckiebot simulate` (`duckiebot_io::simout::record`), its files
 //! replaced by columns.
 
-use crate::errors::{self, finite};
+use crate::errors;
 use crate::robot::Robot;
+use duckiebot::options::{defaults, limits};
 use duckiebot::{
     Command, Direction, EncoderBank, EncoderEvent, EncoderLog, GyroSim, Imperfections, ImuSample,
     Integrator, Schedule, Simulator, TruthSample,
 };
+use duckiebot::{Opt, SimOptions};
 use duckiebot_io::Stamp;
-use duckiebot_io::simout::{SimSink, record};
+use duckiebot_io::simout::{RecordError, SimSink, record};
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -52,9 +54,47 @@ impl SimSink for Columns {
     }
 }
 
+/// Commands `(t, left, right)` as a schedule from the first stamp (epoch
+/// stamps included, as the command reads a commands file), and that stamp.
+fn schedule(t: &[f64], l: &[f64], r: &[f64]) -> PyResult<(Schedule, Stamp)> {
+    if l.len() != t.len() || r.len() != t.len() || t.is_empty() {
+        return Err(errors::value(format!(
+            "commands are three arrays t, left, right of one length (at least one row), got {}, {}, {}",
+            t.len(),
+            l.len(),
+            r.len()
+        )));
+    }
+    let origin = Stamp::from_secs_f64(t[0]).ok_or_else(|| {
+        errors::value(format!(
+            "commands:0: field 't': {} is not a time in seconds",
+            t[0]
+        ))
+    })?;
+    let mut rows = Vec::with_capacity(t.len());
+    for (i, ((&t, &l), &r)) in t.iter().zip(l).zip(r).enumerate() {
+        let stamp = Stamp::from_secs_f64(t).filter(|_| l.is_finite() && r.is_finite());
+        let Some(stamp) = stamp else {
+            return Err(errors::value(format!(
+                "commands:{i}: a value is not finite ({t}, {l}, {r})"
+            )));
+        };
+        if rows
+            .last()
+            .is_some_and(|&(prev, _): &(f64, Command)| stamp.seconds_since(origin) < prev)
+        {
+            return Err(errors::value(format!(
+                "commands:{i}: field 't': time {t} is earlier than the previous row's"
+            )));
+        }
+        rows.push((stamp.seconds_since(origin), Command::Duty(l, r)));
+    }
+    Ok((Schedule::new(rows), origin))
+}
+
 /// Runs a simulation; see the package's `simulate`.
 #[pyfunction]
-#[pyo3(signature = (robot, scenario = None, commands = None, model = "dynamic", integrator = "rk4", tolerance = 1e-9, dt = 0.005, duration = None, truth_rate = 100.0, seed = 1, encoder_rate = 30.0, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = 100_000_000, max_memory = 2_000_000_000))]
+#[pyo3(signature = (robot, scenario = None, commands = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::DT, duration = None, truth_rate = defaults::TRUTH_RATE, seed = 1, encoder_rate = defaults::ENCODER_RATE, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = limits::MAX_STEPS, max_memory = limits::MAX_SIM_MEMORY))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -65,8 +105,8 @@ pub fn simulate<'py>(
         PyReadonlyArray1<'py, f64>,
         PyReadonlyArray1<'py, f64>,
     )>,
-    model: &str,
-    integrator: &str,
+    model: Option<&str>,
+    integrator: Option<&str>,
     tolerance: f64,
     dt: f64,
     duration: Option<f64>,
@@ -83,114 +123,44 @@ pub fn simulate<'py>(
     max_memory: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = robot.borrow().params.clone();
-    let kind: duckiebot::ModelKind = crate::choice(model)?;
     let scenario: Option<duckiebot::Scenario> = scenario.map(crate::choice).transpose()?;
-    if !(finite("tolerance", tolerance)? >= 1e-14 && tolerance <= 0.1) {
-        return Err(errors::value(format!(
-            "tolerance must lie in 1e-14..0.1, got {tolerance}"
-        )));
-    }
-    let integrator = Integrator::of(crate::choice(integrator)?, tolerance);
-    if finite("dt", dt)? <= 0.0 {
-        return Err(errors::value(format!(
-            "dt must be greater than zero, got {dt}"
-        )));
-    }
-    if !(encoder_rate > 0.0 && encoder_rate <= 1e4) {
-        return Err(errors::value(format!(
-            "encoder_rate must be a number of Hz in (0, 10000], got {encoder_rate}"
-        )));
-    }
-    if !(truth_rate > 0.0 && truth_rate.is_finite()) {
-        return Err(errors::value(format!(
-            "truth_rate must be a positive number of Hz, got {truth_rate}"
-        )));
-    }
-    let flaws = Imperfections {
-        slip: [finite("slip", slip.0)?, finite("slip", slip.1)?],
-        slip_noise: finite("slip_noise", slip_noise)?,
-        missed_pulse: finite("missed_pulse", missed_pulse)?,
-        torque_disturbance: finite("torque_disturbance", torque_disturbance)?,
+    let options = SimOptions {
+        model: model.map_or(Ok(defaults::MODEL), crate::choice)?,
+        integrator: integrator.map_or(Ok(defaults::INTEGRATOR), crate::choice)?,
+        tolerance,
+        dt,
+        duration,
+        truth_rate,
+        encoder_rate,
+        flaws: Imperfections {
+            slip: [slip.0, slip.1],
+            slip_noise,
+            missed_pulse,
+            torque_disturbance,
+        },
+        max_steps,
     };
-    let mut schedule = match (&commands, scenario) {
+    options.validate().map_err(errors::explained)?;
+    let (mut schedule, origin) = match (&commands, scenario) {
         (Some(_), Some(_)) => {
             return Err(errors::value("give a scenario or commands, not both"));
         }
         (None, None) => return Err(errors::value("give a scenario or commands")),
         (Some((t, l, r)), None) => {
-            let (t, l, r) = (t.as_slice()?, l.as_slice()?, r.as_slice()?);
-            if l.len() != t.len() || r.len() != t.len() || t.is_empty() {
-                return Err(errors::value(format!(
-                    "commands are three arrays t, left, right of one length (at least one row), got {}, {}, {}",
-                    t.len(),
-                    l.len(),
-                    r.len()
-                )));
-            }
-            let mut rows = Vec::with_capacity(t.len());
-            for (i, ((&t, &l), &r)) in t.iter().zip(l).zip(r).enumerate() {
-                if !(t.is_finite() && l.is_finite() && r.is_finite()) {
-                    return Err(errors::value(format!(
-                        "commands:{i}: a value is not finite ({t}, {l}, {r})"
-                    )));
-                }
-                if rows
-                    .last()
-                    .is_some_and(|&(prev, _): &(f64, Command)| t < prev)
-                {
-                    return Err(errors::value(format!(
-                        "commands:{i}: field 't': time {t} is earlier than the previous row's"
-                    )));
-                }
-                rows.push((t, Command::Duty(l, r)));
-            }
-            Some(Schedule::new(rows))
+            let (s, origin) = schedule(t.as_slice()?, l.as_slice()?, r.as_slice()?)?;
+            (Some(s), origin)
         }
-        (None, Some(_)) => None,
+        (None, Some(_)) => (None, Stamp::default()),
     };
-    let duration = match (duration, &schedule, scenario) {
-        (Some(d), _, _) if finite("duration", d)? > 0.0 => d,
-        (Some(d), _, _) => {
-            return Err(errors::value(format!(
-                "duration must be greater than zero, got {d}"
-            )));
-        }
-        (None, Some(s), _) if s.last_time() > 0.0 => s.last_time(),
-        (None, Some(_), _) => {
-            return Err(errors::value(
-                "the commands span no time (one row, or all at one instant): give duration",
-            ));
-        }
-        (None, None, Some(s)) => s.duration(),
-        (None, None, None) => unreachable!("checked above"),
+    let span = match (&schedule, scenario) {
+        (Some(s), _) => s.last_time(),
+        (None, Some(s)) => s.duration(),
+        (None, None) => unreachable!("checked above"),
     };
-    let shown = duckiebot::Shown;
-    if dt > duration {
-        return Err(errors::value(format!(
-            "dt {} s is longer than the run ({} s): nothing would be simulated",
-            shown(dt),
-            shown(duration)
-        )));
-    }
-    let steps = (duration / dt).round();
-    if steps > max_steps as f64 {
-        return Err(errors::value(format!(
-            "{} s in steps of {} s is {steps:.3e} steps, more than max_steps = {max_steps}",
-            shown(duration),
-            shown(dt)
-        )));
-    }
-    // What the arrays will hold, before any work: 64 bytes per truth row,
-    // 32 per encoder message, 16 per IMU sample.
-    let plan = duckiebot::RunPlan::new(duration, dt, truth_rate, encoder_rate)
-        .with_imu(params.imu.rate_hz);
-    let bytes = 64.0 * plan.truth_rows + 32.0 * plan.events + 16.0 * plan.imu_rows;
-    if bytes > max_memory as f64 {
-        return Err(errors::value(format!(
-            "this run would return about {:.3e} bytes of arrays ({:.3e} truth rows, {:.3e} encoder messages, {:.3e} IMU samples), more than max_memory = {max_memory}: shorten the run, or lower truth_rate or encoder_rate",
-            bytes, plan.truth_rows, plan.events, plan.imu_rows
-        )));
-    }
+    let plan = options.plan(&params, span).map_err(errors::explained)?;
+    plan.check_size(plan.rows.array_bytes(), max_memory, Opt::MaxMemory)
+        .map_err(errors::explained)?;
+    let duration = plan.duration;
     let log = EncoderLog {
         rate_hz: [encoder_rate; 2],
         direction: if quadrature {
@@ -201,8 +171,9 @@ pub fn simulate<'py>(
         seed,
         ..EncoderLog::default()
     };
-    let mut sim = Simulator::new(&params, kind, integrator, flaws, seed).map_err(errors::value)?;
-    let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
+    let mut sim = Simulator::new(&params, options.model, plan.integrator, options.flaws, seed)
+        .map_err(errors::value)?;
+    let mut bank = EncoderBank::new(&params, &log, options.flaws.missed_pulse);
     let mut driver = scenario.map(|s| {
         if open_loop {
             s.open_loop_driver()
@@ -224,18 +195,25 @@ pub fn simulate<'py>(
                 &mut sim,
                 &mut bank,
                 duration,
-                dt,
+                options.dt,
                 commands,
                 &mut cols,
                 &mut GyroSim::new(&params.imu, 0.0, seed),
                 &params,
                 Stamp::default(),
-                truth_rate,
+                options.truth_rate,
                 |_| {},
             )
         })
-        .map_err(|e| errors::value(format!("the simulation failed: {e}")))?;
+        .map_err(|e| match e {
+            RecordError::Sim(e) => {
+                errors::explained(plan.diverged(&options, &params, sim.time(), &e))
+            }
+            RecordError::Write(e) => errors::value(format!("the simulation failed: {e}")),
+        })?;
     let d = PyDict::new(py);
+    // The run's clock starts at the first command's stamp.
+    d.set_item("origin", origin.as_secs_f64())?;
     let truth = PyDict::new(py);
     for (name, col) in [
         "t",
@@ -272,7 +250,7 @@ pub fn simulate<'py>(
 /// Many robots under one command schedule (MODEL.md §10): each robot's
 /// final pose and twist; see the package's `simulate_batch`.
 #[pyfunction]
-#[pyo3(signature = (robots, commands, steps, model = "kinematic", integrator = "euler", tolerance = 1e-9, dt = 0.01, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
+#[pyo3(signature = (robots, commands, steps = None, duration = None, model = "kinematic", integrator = "euler", tolerance = defaults::TOLERANCE, dt = 0.01, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
@@ -282,7 +260,8 @@ pub fn simulate_batch<'py>(
         PyReadonlyArray1<'py, f64>,
         PyReadonlyArray1<'py, f64>,
     ),
-    steps: u64,
+    steps: Option<u64>,
+    duration: Option<f64>,
     model: &str,
     integrator: &str,
     tolerance: f64,
@@ -301,32 +280,7 @@ pub fn simulate_batch<'py>(
             "commands: t, left and right differ in length",
         ));
     }
-    // About 4 ns per robot-step here: 10^11 is several minutes.
-    if (steps as f64) * (robots.len() as f64) > 1e11 {
-        return Err(errors::value(format!(
-            "{} robots x {steps} steps is more than 10^11 robot-steps (minutes of work): split the batch",
-            robots.len()
-        )));
-    }
-    if !(dt > 0.0 && dt.is_finite()) || (steps as f64) * dt > 1e9 {
-        return Err(errors::value(format!(
-            "dt must be a positive number of seconds (and steps x dt at most 10^9 s), got {}",
-            duckiebot::Shown(dt)
-        )));
-    }
-    if !(tolerance.is_finite() && (1e-14..=0.1).contains(&tolerance)) {
-        return Err(errors::value(format!(
-            "tolerance must lie in 1e-14..0.1, got {}",
-            duckiebot::Shown(tolerance)
-        )));
-    }
     for i in 0..t.len() {
-        if !(t[i].is_finite() && l[i].is_finite() && r[i].is_finite()) {
-            return Err(errors::value(format!(
-                "commands:{i}: a value is not finite ({}, {}, {})",
-                t[i], l[i], r[i]
-            )));
-        }
         if i > 0 && t[i] < t[i - 1] {
             return Err(errors::value(format!(
                 "commands:{i}: field 't': time {} is earlier than the previous row's {}",
@@ -335,15 +289,28 @@ pub fn simulate_batch<'py>(
             )));
         }
     }
+    // The tolerance as a single run takes it, whatever the integrator.
+    Opt::Tolerance.check(tolerance).map_err(errors::explained)?;
+    // The steps of a duration as a single run counts them, once the
+    // library took the duration and the step.
+    let steps = match (steps, duration) {
+        (Some(n), None) => n,
+        (None, Some(d)) => {
+            Opt::Duration.check(d).map_err(errors::explained)?;
+            Opt::Dt.check(dt).map_err(errors::explained)?;
+            (d / dt).round() as u64
+        }
+        _ => return Err(errors::value("give steps or duration")),
+    };
     let flaws = Imperfections {
-        slip: [finite("slip", slip.0)?, finite("slip", slip.1)?],
-        slip_noise: finite("slip_noise", slip_noise)?,
+        slip: [slip.0, slip.1],
+        slip_noise,
         ..Imperfections::default()
     };
     let spec = duckiebot::BatchSpec {
         model: crate::choice(model)?,
-        integrator: Integrator::of(crate::choice(integrator)?, finite("tolerance", tolerance)?),
-        dt: finite("dt", dt)?,
+        integrator: Integrator::of(crate::choice(integrator)?, tolerance),
+        dt,
         steps,
         commands: t
             .iter()
@@ -361,7 +328,14 @@ pub fn simulate_batch<'py>(
         .collect();
     let results = py
         .detach(|| duckiebot::simulate_batch(&robots, &spec))
-        .map_err(errors::value)?;
+        .map_err(|e| match &e.error {
+            duckiebot::SimError::Refused(r) => errors::value(format!(
+                "{}{}",
+                e.index.map_or(String::new(), |i| format!("robot {i}: ")),
+                duckiebot::Explain::explain(r, &errors::Keywords)
+            )),
+            _ => errors::value(e),
+        })?;
     let d = PyDict::new(py);
     let col = |f: fn(&duckiebot::BatchResult) -> f64| results.iter().map(f).collect::<Vec<f64>>();
     d.set_item("x", col(|b| b.pose.x).into_pyarray(py))?;

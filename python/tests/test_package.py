@@ -168,7 +168,7 @@ def test_issue_13_odometry_errors_name_the_sample():
         db.odometry([0.0, float("nan")], [0, 1], [0, 1], robot=r)
     with pytest.raises(ValueError, match="differ in length"):
         db.odometry([0.0, 1.0], [0, 1, 2], [0, 1], robot=r)
-    with pytest.raises(ValueError, match="unknown method 'rk5': expected one of euler, euler-new-heading, midpoint, exact"):
+    with pytest.raises(ValueError, match="method= takes one of euler, euler-new-heading, midpoint, exact, got 'rk5'"):
         db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, method="rk5")
     with pytest.raises(ValueError, match="arrays:1: field 'left': 1.5 is not a whole count"):
         db.odometry([0.0, 1.0], [0, 1.5], [0, 1], robot=r)
@@ -233,11 +233,11 @@ def test_issue_13_simulate_equals_the_command(tmp_path):
     # Commands as arrays: both wheels at duty 0.5 for 2 s go straight.
     run = db.simulate(db.Robot(), commands=([0.0, 2.0], [0.5, 0.5], [0.5, 0.5]), model="kinematic")
     assert abs(run["truth"]["y"][-1]) < 1e-12 and run["truth"]["x"][-1] > 0.5
-    with pytest.raises(ValueError, match="unknown scenario"):
+    with pytest.raises(ValueError, match="scenario= takes one of straight"):
         db.simulate(db.Robot(), "loop-the-loop")
     with pytest.raises(ValueError, match="max_steps"):
         db.simulate(db.Robot(), "circle", dt=1e-9, duration=1e6)
-    with pytest.raises(ValueError, match="dt must be greater than zero"):
+    with pytest.raises(ValueError, match="dt= takes a number above 0 and at most 3600 s, got -1"):
         db.simulate(db.Robot(), "circle", dt=-1.0)
 
 
@@ -325,7 +325,7 @@ def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
     assert out["slips"] and abs(sum(s[2] for s in out["slips"]) - 0.5) < 0.05
     with pytest.raises(ValueError, match="imu:1: field 'gyro_z'"):
         db.odometry(t, left, right, robot=r, imu=([0.0, 0.01], [0.0, float("inf")]))
-    with pytest.raises(ValueError, match="unknown fusion"):
+    with pytest.raises(ValueError, match="fusion= takes one of ekf, gyrodometry"):
         db.odometry(t, left, right, robot=r, imu=(ti, gyro), fusion="kalman")
 
 
@@ -401,8 +401,8 @@ def test_issue_13_from_an_adversarial_tester(tmp_path):
     r = db.Robot()
     # A run whose arrays would not fit is refused at once, before any work.
     t0 = clock.perf_counter()
-    with pytest.raises(ValueError, match="max_memory"):
-        db.simulate(r, "straight", model="kinematic", duration=1e9, dt=1e4)
+    with pytest.raises(ValueError, match="more than the limit of 2.0 GB: lower truth_rate=, or lower encoder_rate=, or lower duration=, or raise max_memory="):
+        db.simulate(r, "straight", model="kinematic", duration=1e8, dt=1.0)
     with pytest.raises(ValueError, match="longer than the run"):
         db.simulate(r, "straight", dt=10.0)
     assert clock.perf_counter() - t0 < 1.0
@@ -444,8 +444,8 @@ def test_issue_13_from_an_adversarial_tester(tmp_path):
     cmd = ([0.0, 1.0], [0.5, 0.5], [0.5, 0.5])
     for kwargs, match in (
         ({"steps": 10, "tolerance": -1.0}, "tolerance"),
-        ({"steps": 10, "dt": 1e308}, "dt must be"),
-        ({"duration": 1.0, "dt": 0.0}, "dt must be"),
+        ({"steps": 10, "dt": 1e308}, "^dt= takes a number above 0 and at most 3600 s, got 1e308$"),
+        ({"duration": 1.0, "dt": 0.0}, "^dt= takes a number above 0 and at most 3600 s, got 0$"),
         ({"steps": -1}, "steps must be"),
         ({"steps": 10, "seed": -1}, "seed must be"),
     ):

@@ -1,7 +1,7 @@
 //! `duckiebot calibrate METHOD …`: estimates, standard errors, residuals,
 //! and files the robot can load.
 
-use crate::{CliError, RobotArgs, finite};
+use crate::{CliError, RobotArgs};
 use clap::{Args, Subcommand};
 use duckiebot::RobotParams;
 use duckiebot::calibration::{Calibration, gain_trim, least_squares, two_step, umbmark};
@@ -60,7 +60,7 @@ enum Method {
         /// How far to search for the clock offset, s.
         #[arg(
             long,
-            default_value_t = 2.0,
+            default_value_t = duckiebot::options::defaults::MAX_OFFSET,
             allow_negative_numbers = true,
             value_name = "S"
         )]
@@ -78,7 +78,7 @@ enum Method {
         /// A window closes after this much travel, m…
         #[arg(
             long,
-            default_value_t = 0.15,
+            default_value_t = duckiebot::options::defaults::TRAVEL,
             allow_negative_numbers = true,
             value_name = "M"
         )]
@@ -86,7 +86,7 @@ enum Method {
         /// … or this much turn, rad …
         #[arg(
             long,
-            default_value_t = 0.5,
+            default_value_t = duckiebot::options::defaults::TURN,
             allow_negative_numbers = true,
             value_name = "RAD"
         )]
@@ -95,7 +95,7 @@ enum Method {
         #[arg(
             long,
             alias = "window",
-            default_value_t = 3.0,
+            default_value_t = duckiebot::options::defaults::MAX_WINDOW,
             allow_negative_numbers = true,
             value_name = "S"
         )]
@@ -282,7 +282,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
 
 fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, CliError> {
     let robot = robot.clone();
-    let failed = |e: duckiebot::calibration::CalibrationError| CliError::input(e);
+    let failed = CliError::from;
     let c = match &args.method {
         Method::LeastSquares {
             encoders,
@@ -296,11 +296,11 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
             max_window,
         } => {
             let opt = least_squares::Options {
-                offset: time_offset.map(|o| finite("time-offset", o)).transpose()?,
-                max_offset: finite("max-offset", *max_offset)?,
+                offset: *time_offset,
+                max_offset: *max_offset,
                 marker: match marker.as_deref() {
                     None => None,
-                    Some([x, y]) => Some((finite("marker", *x)?, finite("marker", *y)?)),
+                    Some([x, y]) => Some((*x, *y)),
                     Some(other) => {
                         return Err(CliError::input(anyhow::anyhow!(
                             "--marker takes two numbers, forward and left of the axle midpoint in metres (e.g. 0.03,-0.01), got {}",
@@ -308,11 +308,12 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
                         )));
                     }
                 },
-                travel: finite("travel", *travel)?,
-                turn: finite("turn", *turn)?,
-                max_window: finite("max-window", *max_window)?,
+                travel: *travel,
+                turn: *turn,
+                max_window: *max_window,
                 ..least_squares::Options::default()
             };
+            opt.validate()?;
             let (angles, origin) = angles(encoders, args, &robot, (Some(truth), None))?;
             let (truth, warnings) =
                 read_truth(truth, &args.topics.selection(), args.topics.time_unit)?;
@@ -321,7 +322,7 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
         }
         Method::Umbmark { errors, side } => {
             let runs = read_return_errors(duckiebot_io::input::open(errors)?, errors)?;
-            umbmark::calibrate(&robot, &runs, finite("side", *side)?).map_err(failed)?
+            umbmark::calibrate(&robot, &runs, *side).map_err(failed)?
         }
         Method::TwoStep {
             straight,
@@ -331,10 +332,11 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
             angle,
         } => {
             let m = two_step::Measured {
-                distance: finite("distance", *distance)?,
-                drift: drift.map(|d| finite("drift", d)).transpose()?,
-                angle: finite("angle", *angle)?,
+                distance: *distance,
+                drift: *drift,
+                angle: *angle,
             };
+            m.validate()?;
             two_step::calibrate(
                 &robot,
                 &angles(std::slice::from_ref(straight), args, &robot, (None, None))?.0,
@@ -389,10 +391,10 @@ fn run_method(args: &CalibrateArgs, robot: &RobotParams) -> Result<Calibration, 
             y,
         } => {
             let run = gain_trim::Run {
-                speed: finite("speed", *speed)?,
-                duration: finite("duration", *duration)?,
-                x: finite("x", *x)?,
-                y: finite("y", *y)?,
+                speed: *speed,
+                duration: *duration,
+                x: *x,
+                y: *y,
             };
             gain_trim::calibrate(&robot, &run).map_err(failed)?
         }

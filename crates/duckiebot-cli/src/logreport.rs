@@ -10,7 +10,7 @@ use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
 use crate::report::{html_text, page_head, table};
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
-use duckiebot::{FusedSample, OdometrySample, Pose2, Wheel};
+use duckiebot::{Explain, FusedSample, OdometrySample, Pose2, Wheel};
 use duckiebot_io::imulog::ImuSource;
 use duckiebot_io::logfile::{Encoders, Imu, encoders_of, imu_of, open_encoders, open_imu};
 use duckiebot_io::pipeline::{GyroSummary, PoseSink, run_gyro_odometry};
@@ -53,7 +53,7 @@ pub struct ReportArgs {
     /// How far to search for the clock offset, s.
     #[arg(
         long,
-        default_value_t = 2.0,
+        default_value_t = duckiebot::options::defaults::MAX_OFFSET,
         allow_negative_numbers = true,
         value_name = "S"
     )]
@@ -65,31 +65,6 @@ pub struct ReportArgs {
     topics: crate::logs::TopicArgs,
     #[command(flatten)]
     robot: RobotArgs,
-}
-
-/// The largest clock offset `--time-offset` takes, s (317 years: a clock
-/// from 1970 against one from zero is 1.7·10⁹ s).
-const MAX_TIME_OFFSET: f64 = 1e10;
-
-fn check_time_offset(o: f64) -> Result<f64, CliError> {
-    if !(o.is_finite() && o.abs() <= MAX_TIME_OFFSET) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--time-offset must be a number of seconds within ±{MAX_TIME_OFFSET:e}, got {}",
-            duckiebot::Shown(o)
-        )));
-    }
-    Ok(o)
-}
-
-/// `--max-offset`: a search of more than a day is not a clock offset.
-fn check_max_offset(m: f64) -> Result<f64, CliError> {
-    if !(m.is_finite() && m > 0.0 && m <= 86_400.0) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--max-offset must be a number of seconds greater than 0 and at most 86400, got {}",
-            duckiebot::Shown(m)
-        )));
-    }
-    Ok(m)
 }
 
 /// The files `report` writes in its folder.
@@ -284,9 +259,9 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         )));
     }
     if let Some(o) = args.time_offset {
-        check_time_offset(o)?;
+        duckiebot::Opt::TimeOffset.check(o)?;
     }
-    check_max_offset(args.max_offset)?;
+    duckiebot::Opt::MaxOffset.check(args.max_offset)?;
     let truth = args.topics.truth(args.truth.as_deref())?;
     let imu_path = args
         .imu
@@ -334,19 +309,20 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
                 duckiebot_io::read_wheel_angles(&mut sources.encoders()?, &params)?;
             let track = t.track(first);
             let opt = least_squares::Options {
-                offset: args.time_offset.map(check_time_offset).transpose()?,
-                max_offset: check_max_offset(args.max_offset)?,
+                offset: args.time_offset,
+                max_offset: args.max_offset,
                 ..least_squares::Options::default()
             };
             let offset = match opt.offset {
                 Some(o) => Ok(o),
                 None => least_squares::correlate_offset(&angles, &track, &params, opt.max_offset)
-                    .map_err(|e| e.to_string()),
+                    .map_err(|e| e.explain(&crate::Flags)),
             };
             // A calibration that fails leaves the rest of the report: its
             // section says why.
             let calibration = args.calibrate.then(|| {
-                least_squares::calibrate(&params, &angles, &track, &opt).map_err(|e| e.to_string())
+                least_squares::calibrate(&params, &angles, &track, &opt)
+                    .map_err(|e| e.explain(&crate::Flags))
             });
             if let Some(Err(e)) = &calibration {
                 crate::console::warnings(vec![format!("not calibrated: {e}")])?;

@@ -14,6 +14,7 @@ mod bench;
 mod calibrate;
 mod console;
 mod demo;
+mod error;
 mod kinematics;
 mod logreport;
 mod logs;
@@ -27,7 +28,7 @@ mod units;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;
-use duckiebot_io::{InputError, OutputError, PipelineError};
+pub use error::{CliError, Flags, finite, positive};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -164,94 +165,6 @@ impl RobotArgs {
         }
         crate::console::warnings(p.inconsistencies())?;
         Ok(p)
-    }
-}
-
-/// An error with the exit code it deserves.
-#[derive(Debug)]
-pub struct CliError {
-    code: u8,
-    error: anyhow::Error,
-}
-
-impl CliError {
-    /// Bad usage or input: exit code 2.
-    pub fn input(error: impl Into<anyhow::Error>) -> Self {
-        Self {
-            code: 2,
-            error: error.into(),
-        }
-    }
-
-    /// Anything else that failed: exit code 1.
-    pub fn failure(error: impl Into<anyhow::Error>) -> Self {
-        Self {
-            code: 1,
-            error: error.into(),
-        }
-    }
-
-    /// A failed write of `what` (exit 1), or a closed pipe (exit 0,
-    /// quietly).
-    pub fn output_of(what: &str, error: std::io::Error) -> Self {
-        let broken = error.kind() == std::io::ErrorKind::BrokenPipe;
-        Self {
-            code: if broken { 0 } else { 1 },
-            error: anyhow::anyhow!("{what}: {error}"),
-        }
-    }
-}
-
-impl From<InputError> for CliError {
-    fn from(e: InputError) -> Self {
-        Self::input(e)
-    }
-}
-
-impl From<PipelineError> for CliError {
-    fn from(e: PipelineError) -> Self {
-        match e {
-            PipelineError::Input(e) => Self::input(e),
-            PipelineError::Output(e) => Self::output_of("writing the output", e),
-        }
-    }
-}
-
-impl From<OutputError> for CliError {
-    fn from(e: OutputError) -> Self {
-        match e {
-            OutputError::Refused { .. } => Self::input(e),
-            _ if e.is_broken_pipe() => Self {
-                code: 0,
-                error: e.into(),
-            },
-            OutputError::Io { .. } => Self::failure(e),
-        }
-    }
-}
-
-/// Refuses a number given on the command line that is not finite and
-/// greater than zero.
-pub fn positive(name: &str, v: f64) -> Result<f64, CliError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(CliError::input(anyhow::anyhow!(
-            "--{name} must be a number greater than zero, got {}",
-            duckiebot::Shown(v)
-        )))
-    }
-}
-
-/// Refuses a non-finite number given on the command line.
-pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(CliError::input(anyhow::anyhow!(
-            "--{name} must be a finite number, got {}",
-            duckiebot::Shown(v)
-        )))
     }
 }
 

@@ -5,7 +5,7 @@ mod gyro;
 use crate::units::Fixed;
 use crate::{CliError, RobotArgs, errln};
 use clap::Args;
-use duckiebot::{Fusion, Pairing, PoseStep, WheelNoise};
+use duckiebot::{Explain, Fusion, Pairing, PoseStep, WheelNoise};
 use duckiebot_io::bagout::BagPoses;
 use duckiebot_io::log::{Tick, is_log};
 use duckiebot_io::logfile::{Encoders, open_encoders};
@@ -29,7 +29,7 @@ pub struct OdometryArgs {
     #[command(flatten)]
     topics: crate::logs::TopicArgs,
     /// The pose step over each interval (MODEL.md §3).
-    #[arg(long, default_value = "exact", value_parser = crate::units::choice::<PoseStep>())]
+    #[arg(long, default_value_t = duckiebot::options::defaults::METHOD, value_parser = crate::units::choice::<PoseStep>())]
     method: PoseStep,
     /// Output CSV `t,x,y,theta` (standard output when absent or `-`);
     /// `.mcap` writes poses (and a log's ticks) for Foxglove; `.bag` a ROS 1
@@ -46,10 +46,10 @@ pub struct OdometryArgs {
     covariance: Option<String>,
     /// For `t,wheel,ticks` logs: pair the wheels by interpolation (default)
     /// or by holding the other wheel's last count.
-    #[arg(long, default_value = "interpolate", value_parser = crate::units::choice::<Pairing>())]
+    #[arg(long, default_value_t = duckiebot::options::defaults::PAIRING, value_parser = crate::units::choice::<Pairing>())]
     pairing: Pairing,
     /// Longest silence of one wheel bridged by interpolation, s (at most 60).
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = duckiebot::options::defaults::MAX_GAP, allow_negative_numbers = true)]
     max_gap: f64,
     /// Gyro-aided odometry with this IMU log (MODEL.md §12): CSV
     /// `t,gyro_z` (rad/s, on the encoders' clock), or a bag or MCAP file
@@ -82,7 +82,7 @@ pub struct OdometryArgs {
     json: bool,
     /// The largest `.bag` output, bytes (a bag holds about 900 bytes per
     /// estimate, 30 times a CSV row).
-    #[arg(long, default_value_t = 4 << 30, value_name = "BYTES")]
+    #[arg(long, default_value_t = duckiebot::options::defaults::MAX_BAG_OUTPUT, value_name = "BYTES")]
     max_output: u64,
     #[command(flatten)]
     robot: RobotArgs,
@@ -109,26 +109,6 @@ pub(crate) fn summary_json(log: &Path, s: &OdometrySummary) -> serde_json::Value
         });
     }
     v
-}
-
-fn parse_noise(text: &str) -> Result<WheelNoise, CliError> {
-    let bad = || {
-        CliError::input(anyhow::anyhow!(
-            "--covariance takes KR,KL: two numbers from 0 to 1 (m² of variance per metre travelled; 1e-4 is typical), got '{}'",
-            duckiebot_io::input::quote(text.as_bytes())
-        ))
-    };
-    let (kr, kl) = text.split_once(',').ok_or_else(bad)?;
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| (0.0..=1.0).contains(v))
-    };
-    Ok(WheelNoise {
-        k_right: parse(kr).ok_or_else(bad)?,
-        k_left: parse(kl).ok_or_else(bad)?,
-    })
 }
 
 impl OdometryArgs {
@@ -167,11 +147,6 @@ enum Container<'a> {
     Bag(&'a Path),
 }
 
-/// The longest silence `--max-gap` may bridge: beyond a minute a wheel is
-/// not silent, it is stopped (and the queue of events waiting for it grows
-/// with the log).
-const MAX_GAP_LIMIT: f64 = 60.0;
-
 pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     if args.json
@@ -184,21 +159,19 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             "--json prints the summary on standard output: give --out for the poses"
         )));
     }
-    let noise = args.covariance.as_deref().map(parse_noise).transpose()?;
-    if !(args.max_gap.is_finite() && (0.0..=MAX_GAP_LIMIT).contains(&args.max_gap)) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--max-gap must be a number of seconds from 0 to {MAX_GAP_LIMIT}, got {}",
-            duckiebot::Shown(args.max_gap)
-        )));
-    }
     let config = OdometryConfig {
-        params,
         method: args.method,
         pairing: args.pairing,
         max_gap: args.max_gap,
-        noise,
-        max_wheel_speed: crate::positive("max-wheel-speed", args.max_wheel_speed)?,
+        noise: args
+            .covariance
+            .as_deref()
+            .map(WheelNoise::parse)
+            .transpose()?,
+        max_wheel_speed: args.max_wheel_speed,
+        ..OdometryConfig::default_for(&params)
     };
+    config.validate()?;
     let name = &args.log[0];
     let imu_path = args.imu.as_deref().or(args.gyro.then_some(name.as_path()));
     let (sel, unit) = (
@@ -313,8 +286,10 @@ fn into_out<L: AsTicks, T>(
 fn output_error(log: &Path, path: &Path, e: PipelineError) -> CliError {
     match e {
         PipelineError::Output(e) if e.kind() == std::io::ErrorKind::InvalidInput => {
+            let why = duckiebot_io::error::note_of(&e)
+                .map_or_else(|| e.to_string(), |n| n.explain(&crate::Flags));
             CliError::input(anyhow::anyhow!(
-                "{} into {}: {e}",
+                "{} into {}: {why}",
                 log.display(),
                 path.display()
             ))

@@ -58,8 +58,8 @@ pub fn run(args: &UmbmarkArgs) -> Result<(), CliError> {
         }
         Ok(())
     })?;
-    let e_max = umbmark::e_max(&errors).map_err(CliError::input)?;
-    let (cw, ccw) = umbmark::centres(&errors).map_err(CliError::input)?;
+    let e_max = umbmark::e_max(&errors)?;
+    let (cw, ccw) = umbmark::centres(&errors)?;
     errln!(
         "UMBmark, {} {} m squares each way steered by {}'s odometry: return errors' centres cw ({:.1}, {:.1}) mm, ccw ({:.1}, {:.1}) mm; E_max,syst {:.1} mm",
         args.runs,

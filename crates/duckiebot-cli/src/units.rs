@@ -80,21 +80,6 @@ pub fn parse_size(text: &str) -> Result<u64, String> {
     Ok(v as u64)
 }
 
-/// A size for messages: `2.0 GB`, `512 MB`, `800 B`, `8e301 B`.
-pub fn show_size(b: f64) -> String {
-    if b >= 1e15 {
-        format!("{b:.1e} B")
-    } else if b >= 1e12 {
-        format!("{:.1} TB", b / 1e12)
-    } else if b >= 1e9 {
-        format!("{:.1} GB", b / 1e9)
-    } else if b >= 1e6 {
-        format!("{:.0} MB", b / 1e6)
-    } else {
-        format!("{b:.0} B")
-    }
-}
-
 /// A length in metres: `1.5`, `150cm`, `1500mm`, `1.5m`.
 pub fn parse_length(text: &str) -> Result<f64, String> {
     with_units(

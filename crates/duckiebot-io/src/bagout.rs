@@ -402,9 +402,12 @@ impl BagPoses {
         if self.written + self.chunk.len() as u64 > self.max_bytes {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
-                format!(
-                    "the bag would be larger than {} bytes (about 900 per estimate): give a larger --max-output, or write CSV",
-                    self.max_bytes
+                crate::error::Note::new(
+                    format!(
+                        "the bag would be larger than {} bytes (about 900 per estimate; a CSV file holds a thirtieth of that)",
+                        self.max_bytes
+                    ),
+                    &[duckiebot::Remedy::Raise(duckiebot::Opt::MaxOutput)],
                 ),
             ));
         }

@@ -179,12 +179,12 @@ pub fn read_motor_log(
         stamps.push(t);
         let u = table.number(cc, "command")?;
         if command == MotorCommand::Duty && u.abs() > 1.0 {
-            return Err(table.error(
-                "command",
-                format!(
-                    "{u} is not a duty cycle (|u| ≤ 1): give --voltage if the commands are volts"
-                ),
-            ));
+            return Err(table
+                .error(
+                    "command",
+                    format!("{u} is not a duty cycle (|u| ≤ 1): are the commands volts?"),
+                )
+                .with_remedies(&[duckiebot::Remedy::Give(duckiebot::Opt::Voltage)]));
         }
         let speed = if ticks {
             let f = table.get(speed_col);

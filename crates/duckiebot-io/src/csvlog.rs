@@ -25,7 +25,7 @@
 use crate::error::InputError;
 use crate::input::{LineLimit, quote};
 use crate::time::{Stamp, TimeUnit, looks_like, median_step, parse_stamp};
-use duckiebot::{Pose2, Wheel};
+use duckiebot::{Opt, Pose2, Remedy, Wheel};
 use std::collections::VecDeque;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -266,19 +266,31 @@ impl<R: Read> CsvTable<R> {
                 ", the median step between rows {m:e}"
             ))
         );
-        let why = if parse_stamp(format!("{first}").as_bytes(), u).is_none() {
-            format!(
-                "these times are beyond any clock ({seen}; ±292 years in {} at most)",
-                u.words()
+        Err(if parse_stamp(format!("{first}").as_bytes(), u).is_none() {
+            InputError::at(
+                &self.file,
+                None,
+                Some("t"),
+                format!(
+                    "these times are beyond any clock ({seen}; ±292 years in {} at most)",
+                    u.words()
+                ),
             )
         } else {
-            format!(
-                "these times look like {} rather than seconds ({seen}): give --time-unit {} to read them so, or --time-unit s to read them as seconds anyway",
-                u.words(),
-                u.name()
-            )
-        };
-        Err(InputError::at(&self.file, None, Some("t"), why))
+            InputError::at(
+                    &self.file,
+                    None,
+                    Some("t"),
+                    format!(
+                        "these times look like {} rather than seconds ({seen}): to read them so, or as seconds anyway",
+                        u.words(),
+                    ),
+                )
+                .with_remedies(&[
+                    Remedy::Set(Opt::TimeUnit, u.name()),
+                    Remedy::Set(Opt::TimeUnit, "s"),
+                ])
+        })
     }
 
     /// Refuses a unit given by the user that makes a sensor log's steps
@@ -299,10 +311,11 @@ impl<R: Read> CsvTable<R> {
                 None,
                 Some("t"),
                 format!(
-                    "read as {} the median step between rows is {step:e} s: these times look like seconds (drop --time-unit)",
+                    "read as {} the median step between rows is {step:e} s: these times look like seconds",
                     unit.words()
                 ),
-            )),
+            )
+            .with_remedies(&[Remedy::Drop(Opt::TimeUnit)])),
             _ => Ok(()),
         }
     }
@@ -975,9 +988,11 @@ pub fn read_commands(
         && pair("v", "omega").is_none()
         && pair("left", "right").is_some()
     {
-        return Err(table.header_error(
-            "--input twist reads 't,v,omega', and this file has 't,left,right' (duty cycles, voltages or wheel speeds: give --input for those)",
-        ));
+        return Err(table
+            .header_error(
+                "a twist is read from 't,v,omega', and this file has 't,left,right' (duty cycles, voltages or wheel speeds)",
+            )
+            .with_remedies(&[Remedy::Check(Opt::Input)]));
     }
     let (columns, names, kind) = match (
         pair("left", "right"),
@@ -990,7 +1005,7 @@ pub fn read_commands(
         _ => {
             return Err(table.header_error(
                 format!(
-                    "unknown header '{}': expected 't,left,right' (with --input duty, voltage or wheel-speed) or 't,v,omega' (a twist)",
+                    "unknown header '{}': expected 't,left,right' (duty cycles, voltages or wheel speeds) or 't,v,omega' (a twist)",
                     table.header_text()
                 ),
             ));

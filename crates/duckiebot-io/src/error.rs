@@ -1,5 +1,6 @@
 //! Errors that name the file, the line and the field.
 
+use duckiebot::{Explain, Plain, Remedy};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -58,6 +59,51 @@ pub enum ErrorKind {
     Missing,
 }
 
+/// Something a reader found that is not an error by itself (why a log has
+/// no ground truth), with what the user can do about it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Note {
+    /// What was found, naming no option.
+    pub facts: String,
+    /// What to do.
+    pub remedies: Vec<Remedy>,
+}
+
+impl Note {
+    /// A note of `facts`, offering `remedies`.
+    pub fn new(facts: impl Into<String>, remedies: &[Remedy]) -> Self {
+        Self {
+            facts: facts.into(),
+            remedies: remedies.to_vec(),
+        }
+    }
+}
+
+impl Explain for Note {
+    fn facts(&self) -> String {
+        self.facts.clone()
+    }
+    fn remedies(&self) -> &[Remedy] {
+        &self.remedies
+    }
+}
+
+impl fmt::Display for Note {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.explain(&Plain))
+    }
+}
+
+/// A note is also the error inside an `io::Error` of a writer that refuses
+/// to go on (a bag past its size limit): front-ends find it with
+/// [`note_of`] and word its remedies.
+impl std::error::Error for Note {}
+
+/// The [`Note`] inside `e`, when a writer refused with one.
+pub fn note_of(e: &std::io::Error) -> Option<&Note> {
+    e.get_ref().and_then(|inner| inner.downcast_ref::<Note>())
+}
+
 /// A problem with what a user gave: the file, where in it, and what is wrong.
 /// The CLI exits with code 2 on these.
 #[derive(Debug, thiserror::Error)]
@@ -71,16 +117,33 @@ pub enum InputError {
         error: std::io::Error,
     },
     /// Something in the file's content is wrong.
-    #[error("{at}: {message}")]
+    #[error("{}", self.explain(&Plain))]
     Content {
         /// Where.
         at: Location,
         /// What kind of problem (boxed: errors stay small on the success
         /// path's stack).
         kind: Box<ErrorKind>,
-        /// What is wrong.
+        /// What is wrong (naming no option: see `remedies`).
         message: String,
+        /// What the user can do, for the front-end to word.
+        remedies: Vec<Remedy>,
     },
+}
+
+impl Explain for InputError {
+    fn facts(&self) -> String {
+        match self {
+            InputError::Io { file, error } => format!("{}: {error}", file.display()),
+            InputError::Content { at, message, .. } => format!("{at}: {message}"),
+        }
+    }
+    fn remedies(&self) -> &[Remedy] {
+        match self {
+            InputError::Content { remedies, .. } => remedies,
+            InputError::Io { .. } => &[],
+        }
+    }
 }
 
 impl InputError {
@@ -99,7 +162,16 @@ impl InputError {
             },
             kind: Box::new(ErrorKind::Invalid),
             message: message.into(),
+            remedies: Vec::new(),
         }
+    }
+
+    /// The same error, offering `remedies`.
+    pub fn with_remedies(mut self, remedies: &[Remedy]) -> Self {
+        if let InputError::Content { remedies: r, .. } = &mut self {
+            r.extend_from_slice(remedies);
+        }
+        self
     }
 
     /// An error of `kind` at `file` (no line: a binary file's).

@@ -22,10 +22,6 @@ pub struct ImuRow {
     pub yaw: Option<f64>,
 }
 
-/// The largest yaw rate read, rad/s: a MEMS gyro's range is ±2000 °/s
-/// (35 rad/s); beyond 100 the column is not in rad/s.
-pub const MAX_GYRO: f64 = 100.0;
-
 /// The header of `imu.csv`, and with accelerations.
 pub const IMU_HEADER: &str = "t,gyro_z";
 /// See [`IMU_HEADER`].
@@ -116,13 +112,8 @@ impl<R: Read> ImuSource for ImuCsv<R> {
         }
         self.last = Some(t);
         let gyro_z = table.number(self.gyro, "gyro_z")?;
-        if gyro_z.abs() > MAX_GYRO {
-            return Err(table.error(
-                "gyro_z",
-                format!(
-                    "{gyro_z} rad/s is beyond any gyro's range ({MAX_GYRO} rad/s): are the rates in °/s?"
-                ),
-            ));
+        if let Err(e) = duckiebot::ImuSample::check(gyro_z, None) {
+            return Err(table.error("gyro_z", e.to_string()));
         }
         let accel = match self.accel {
             Some(c) => Some([

@@ -44,7 +44,7 @@ pub mod yaml;
 pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
-pub use error::{InputError, Location};
+pub use error::{InputError, Location, Note};
 pub use output::{BackgroundWriter, Output, OutputError, write_file};
 pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,

@@ -6,7 +6,7 @@ use crate::error::InputError;
 use crate::log::{Selection, extract, is_log};
 use crate::pipeline::{EncoderSource, EventList, WheelPair};
 use crate::time::{Stamp, TimeUnit};
-use duckiebot::Command;
+use duckiebot::{Command, Opt, Remedy};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
@@ -142,15 +142,16 @@ pub fn encoders_of(x: &crate::log::Extract, path: &Path) -> Result<Encoders, Inp
 /// there are none.
 pub fn imu_of(x: &crate::log::Extract, path: &Path) -> Result<Imu, InputError> {
     if x.imu.is_empty() {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            match &x.topics.imu {
-                Some(t) => format!("the IMU topic '{t}' has no messages"),
-                None => "no sensor_msgs/Imu topic (name one with --imu-topic)".into(),
-            },
-        ));
+        return Err(match &x.topics.imu {
+            Some(t) => InputError::at(
+                path,
+                None,
+                None,
+                format!("the IMU topic '{t}' has no messages"),
+            ),
+            None => InputError::at(path, None, None, "no sensor_msgs/Imu topic")
+                .with_remedies(&[Remedy::Give(Opt::ImuTopic)]),
+        });
     }
     Ok(Imu::Messages(crate::imulog::ImuList::new(
         x.imu.clone(),
@@ -191,17 +192,18 @@ pub fn read_truth(
     let x = extract(path, sel)?;
     match Truth::from_poses(x.truth.iter().map(|p| (p.t, p.pose))) {
         Some(t) => Ok((t, x.warnings)),
-        None => Err(InputError::at(
-            path,
-            None,
-            None,
-            format!(
-                "no ground truth: {}",
-                x.truth_note
-                    .as_deref()
-                    .unwrap_or("the pose topic has no messages")
-            ),
-        )),
+        None => {
+            let (facts, remedies) = x
+                .truth_note
+                .as_ref()
+                .map_or(("the pose topic has no messages", &[][..]), |n| {
+                    (n.facts.as_str(), &n.remedies[..])
+                });
+            Err(
+                InputError::at(path, None, None, format!("no ground truth: {facts}"))
+                    .with_remedies(remedies),
+            )
+        }
     }
 }
 
@@ -231,8 +233,9 @@ pub fn read_schedule(
                 path,
                 None,
                 None,
-                "no duckietown_msgs/WheelsCmdStamped messages (name the topic with --cmd-topic)",
-            ));
+                "no duckietown_msgs/WheelsCmdStamped messages",
+            )
+            .with_remedies(&[Remedy::Give(Opt::CmdTopic)]));
         }
         let rows: Vec<(Stamp, Command)> = x
             .commands

@@ -4,10 +4,12 @@ use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::csvout::CsvOut;
 use crate::error::InputError;
 use crate::time::Stamp;
+use duckiebot::options::defaults;
 use duckiebot::{
     EventOdometry, FusedSample, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
     Pose2, PoseStep, RobotParams, WheelNoise,
 };
+use duckiebot::{Opt, OptionError};
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::path::Path;
@@ -28,6 +30,31 @@ pub struct OdometryConfig {
     /// Refuse count changes faster than this wheel speed, rad/s
     /// ([`duckiebot::MAX_WHEEL_SPEED`] for a Duckiebot; ∞ for none).
     pub max_wheel_speed: f64,
+}
+
+impl OdometryConfig {
+    /// The defaults for a robot: the exact step, interpolation, gaps up to
+    /// half a second, no covariance, wheels up to 100 rad/s.
+    pub fn default_for(params: &RobotParams) -> Self {
+        Self {
+            params: params.clone(),
+            method: defaults::METHOD,
+            pairing: defaults::PAIRING,
+            max_gap: defaults::MAX_GAP,
+            noise: None,
+            max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
+        }
+    }
+
+    /// Each option within what it takes ([`Opt::range`]).
+    pub fn validate(&self) -> Result<(), OptionError> {
+        Opt::MaxGap.check(self.max_gap)?;
+        Opt::MaxWheelSpeed.check(self.max_wheel_speed)?;
+        if let Some(n) = &self.noise {
+            n.validate()?;
+        }
+        Ok(())
+    }
 }
 
 /// The header of the pose CSV, with or without covariance columns.
@@ -824,9 +851,10 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
                     Some(imu.line()),
                     None,
                     format!(
-                        "more than {MAX_GYRO_WAITING} IMU samples wait for an encoder event: one wheel's encoder is silent (for less than --max-gap) while the IMU goes on"
+                        "more than {MAX_GYRO_WAITING} IMU samples wait for an encoder event: one wheel's encoder is silent (for less than the longest gap bridged) while the IMU goes on"
                     ),
                 )
+                .with_remedies(&[duckiebot::Remedy::Lower(duckiebot::Opt::MaxGap)])
                 .into());
             }
             gyro_queue.push_back(FusionInput::Gyro(ImuSample {

@@ -24,6 +24,12 @@ impl Stamp {
         (ns.is_finite() && ns.abs() < 9.2e18).then_some(Stamp(ns as i64))
     }
 
+    /// Seconds since the clock's zero (an `f64`: epoch seconds resolve
+    /// only 0.24 µs; differences are [`Stamp::seconds_since`]'s).
+    pub fn as_secs_f64(self) -> f64 {
+        self.0 as f64 / 1e9
+    }
+
     /// Seconds from `origin` to `self`: the integer difference first, then
     /// one rounding (a division, so that 33 333 333 ns reads 0.033333333).
     #[inline]

@@ -8,3 +8,4 @@ pub mod msgs {
 }
 pub mod live;
 pub mod names;
+pub mod params;

@@ -90,22 +90,33 @@ impl Settings {
     /// exact steps, interpolated pairing bridging 0.5 s, wheel noise
     /// 1e-5,1e-5, the gyro-aided EKF, a 0.5 s timeout, 0.5 m/s unseen.
     pub fn defaults(params: duckiebot::RobotParams) -> Self {
+        use duckiebot::options::defaults;
         Self {
             config: OdometryConfig {
-                params,
-                method: duckiebot::PoseStep::Exact,
-                pairing: duckiebot::Pairing::Interpolate,
-                max_gap: 0.5,
-                noise: Some(duckiebot::WheelNoise {
-                    k_right: 1e-5,
-                    k_left: 1e-5,
-                }),
-                max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
+                noise: Some(duckiebot::WheelNoise::FLOOR),
+                ..OdometryConfig::default_for(&params)
             },
-            fusion: Some(Fusion::Ekf),
-            timeout: Duration::from_millis(500),
-            stale_speed: 0.5,
+            fusion: Some(defaults::FUSION),
+            timeout: Duration::from_secs_f64(defaults::TIMEOUT),
+            stale_speed: defaults::STALE_SPEED,
         }
+    }
+
+    /// A timeout of `secs` s, if [`Opt::Timeout`](duckiebot::Opt::Timeout)
+    /// takes it.
+    pub fn timeout_of(secs: f64) -> Result<Duration, duckiebot::OptionError> {
+        duckiebot::Opt::Timeout
+            .check(secs)
+            .map(Duration::from_secs_f64)
+    }
+
+    /// Each option within what it takes ([`duckiebot::Opt::range`]): the
+    /// odometry's, the timeout and the unseen speed.
+    pub fn validate(&self) -> Result<(), duckiebot::OptionError> {
+        self.config.validate()?;
+        Self::timeout_of(self.timeout.as_secs_f64())?;
+        duckiebot::Opt::StaleSpeed.check(self.stale_speed)?;
+        Ok(())
     }
 }
 
@@ -360,11 +371,8 @@ impl Feed<'_> {
             Input::Imu { t, gyro_z, accel } => {
                 // (A stream of unusable samples is a silent IMU: the
                 // wheels do not wait for it.)
-                if !(gyro_z.is_finite() && accel.iter().all(|a| a.is_finite())) {
-                    return self.warn(
-                        "imu",
-                        format!("IMU: a sample at {t} s with a non-finite value: dropped"),
-                    );
+                if let Err(e) = duckiebot::ImuSample::check(gyro_z, Some(&accel)) {
+                    return self.warn("imu", format!("IMU: the sample at {t} s: {e}: dropped"));
                 }
                 if let Some(last) = self.imu_in.filter(|&l| t < l) {
                     return self.warn(

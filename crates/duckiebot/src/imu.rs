@@ -22,6 +22,41 @@ pub struct ImuSample {
     pub accel: Option<[f64; 3]>,
 }
 
+/// Why an IMU sample cannot be used: the one rule of every reader (CSV,
+/// bag, MCAP, arrays) and of the live node.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum BadSample {
+    /// A yaw rate that is NaN or infinite.
+    #[error("the yaw rate {} is not a finite number", crate::Shown(*.0))]
+    NonFiniteRate(f64),
+    /// A yaw rate beyond any gyro's range.
+    #[error(
+        "the yaw rate {} rad/s is beyond any gyro's range ({} rad/s): are the rates in °/s?",
+        crate::Shown(*.0),
+        crate::options::limits::MAX_GYRO_RATE
+    )]
+    RateTooLarge(f64),
+    /// An acceleration that is NaN or infinite.
+    #[error("an acceleration is not a finite number")]
+    NonFiniteAccel,
+}
+
+impl ImuSample {
+    /// Whether a yaw rate (rad/s) and accelerations can be used.
+    pub fn check(gyro_z: f64, accel: Option<&[f64; 3]>) -> Result<(), BadSample> {
+        if !gyro_z.is_finite() {
+            return Err(BadSample::NonFiniteRate(gyro_z));
+        }
+        if gyro_z.abs() > crate::options::limits::MAX_GYRO_RATE {
+            return Err(BadSample::RateTooLarge(gyro_z));
+        }
+        if accel.is_some_and(|a| a.iter().any(|v| !v.is_finite())) {
+            return Err(BadSample::NonFiniteAccel);
+        }
+        Ok(())
+    }
+}
+
 /// The gyro as the robot file describes it (`[imu]`, MODEL.md §12). For
 /// the simulator these are the part's true properties (the turn-on bias is
 /// drawn around `bias` with `bias_sigma`); for the filter and calibration

@@ -37,6 +37,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod motor;
 pub mod odometry;
+pub mod options;
 pub mod params;
 pub mod pose;
 pub mod sim;
@@ -51,7 +52,7 @@ pub use dynamics::{Chassis, IdentifiedModel, Physics, chassis_acceleration};
 pub use encoder::{
     CountOutOfRange, CounterUnwrapper, Direction, Encoder, PerWheel, Wheel, wrap_count,
 };
-pub use imu::{GyroSim, ImuParams, ImuSample};
+pub use imu::{BadSample, GyroSim, ImuParams, ImuSample};
 pub use integrate::{
     Dopri5, HeadingIntegrator, INTEGRATORS, Integrator, IntegratorKind, OdeError, POSE_STEPS,
     PoseStep, euler_step, rk4_step,
@@ -64,6 +65,7 @@ pub use odometry::{
     OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, SlipInterval,
     SlipIntervals, WheelNoise, merge_inputs, wheel_inputs,
 };
+pub use options::{Allowed, Explain, Naming, Opt, OptionError, Plain, Range, Remedy};
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};
 pub use pose::{
     Pose2, Shown, Twist2, WheelSpeeds, sinc, wrap_angle, yaw_from_quaternion, yaw_of_quaternion,
@@ -71,9 +73,9 @@ pub use pose::{
 pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, DtwState, EncoderBank, EncoderEvent,
     EncoderLog, Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, RunPlan,
-    SCENARIOS, Scenario, ScenarioDriver, Schedule, Segment, SimError, Simulator, TimeConstant,
-    TrackError, TruthRate, TruthSample, TruthSource, dead_reckon, encoder_events, run,
-    simulate_batch, simulate_scenario, track_error,
+    SCENARIOS, Scenario, ScenarioDriver, Schedule, Segment, SimError, SimOptions, SimPlan,
+    SimRefused, Simulator, TimeConstant, TrackError, TruthRate, TruthSample, TruthSource,
+    dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -10,21 +10,20 @@ mod args;
 
 use crate::plot::{Series, time_plot, trajectories};
 use crate::units::Fixed;
-use crate::{CliError, errln, finite};
+use crate::{CliError, errln};
 use anyhow::anyhow;
-use args::{Setup, bad, check_size, check_step, io_failure};
+use args::{Setup, bad, io_failure};
 pub use args::{SimulateArgs, TrueGeometry};
-use duckiebot::{Command, EncoderBank, RunPlan, Schedule, Simulator, TruthSample};
+use duckiebot::{Command, EncoderBank, Opt, Schedule, Simulator, TruthSample};
 use duckiebot_io::logfile::read_schedule;
+use duckiebot_io::simout::estimated_bytes;
 use duckiebot_io::simout::{RecordError, SimOutputs, record};
 use duckiebot_io::{Stamp, write_file};
 
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let Setup {
         params,
-        dt,
-        integrator,
-        flaws,
+        options,
         log,
     } = args.setup()?;
     let (schedule, origin) = match &args.commands {
@@ -52,42 +51,28 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             "--open-loop is for --scenario: commands from a file are sent as they are".into(),
         ));
     }
-    let duration = match (args.duration, &schedule, args.scenario) {
-        (Some(d), _, _) => {
-            let d = finite("duration", d)?;
-            if d <= 0.0 {
-                return Err(bad(format!(
-                    "--duration must be greater than zero, got {d}"
-                )));
-            }
-            d
-        }
-        (None, Some(s), _) if s.last_time() > 0.0 => s.last_time(),
-        (None, Some(_), _) => {
-            return Err(bad(
-                "the commands span no time (one row, or all at one instant): give --duration"
-                    .into(),
-            ));
-        }
-        (None, None, Some(s)) => s.duration(),
+    let span = match (&schedule, args.scenario) {
+        (Some(s), _) => s.last_time(),
+        (None, Some(s)) => s.duration(),
         // clap's "drive" group requires one of the two.
-        (None, None, None) => return Err(bad("give --scenario NAME or --commands FILE".into())),
+        (None, None) => return Err(bad("give --scenario NAME or --commands FILE".into())),
     };
-    if dt > duration {
-        return Err(bad(format!(
-            "--dt {} s is longer than the run ({} s): nothing would be simulated",
-            duckiebot::Shown(dt),
-            duckiebot::Shown(duration)
-        )));
-    }
-    let plan =
-        RunPlan::new(duration, dt, args.truth_rate, args.encoder_rate).with_imu(params.imu.rate_hz);
-    let steps = check_size(args, &plan)?;
-    let fastest = args.model.shortest_time_constant(&params);
-    check_step(args.model, &integrator, fastest, dt)?;
-    let mut sim = Simulator::new(&params, args.model, integrator, flaws, args.seed)
-        .map_err(CliError::input)?;
-    let mut bank = EncoderBank::new(&params, &log, flaws.missed_pulse);
+    let plan = options.plan(&params, span)?;
+    plan.check_size(
+        estimated_bytes(&plan.rows, args.is_mcap()),
+        args.max_output,
+        Opt::MaxOutput,
+    )?;
+    let (duration, dt, steps) = (plan.duration, options.dt, plan.steps);
+    let mut sim = Simulator::new(
+        &params,
+        args.model,
+        plan.integrator,
+        options.flaws,
+        args.seed,
+    )
+    .map_err(CliError::input)?;
+    let mut bank = EncoderBank::new(&params, &log, options.flaws.missed_pulse);
     let mcap = args.is_mcap();
     let mut outputs = if mcap {
         SimOutputs::mcap(&args.out, params.ticks_per_revolution)?
@@ -164,21 +149,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         // A run that diverges does so because of what it was given: a
         // step too long for the model's time constants, or its physics.
         Err(RecordError::Sim(e)) => {
-            let why = match fastest {
-                Some(c) if dt > c.seconds / 10.0 => format!(
-                    "the model's shortest time constant is {} ({:.4} s): try --dt {:.2e} or --integrator dopri5",
-                    c.what,
-                    c.seconds,
-                    c.seconds / 10.0
-                ),
-                _ => format!(
-                    "the step is well inside the model's time constants: the robot's physics ({}) make this model blow up; check its [physics] values",
-                    params.name
-                ),
-            };
-            return Err(bad(format!(
-                "the simulation diverged at t = {:.3} s ({e}): {why}",
-                sim.time()
+            return Err(CliError::explained(&plan.diverged(
+                &options,
+                &params,
+                sim.time(),
+                &e,
             )));
         }
     };
@@ -250,7 +225,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         files.sort();
         let v = serde_json::json!({
             "model": args.model.name(),
-            "integrator": integrator.name(),
+            "integrator": plan.integrator.name(),
             "steps": steps,
             "dt": dt,
             "duration": duration,
@@ -263,7 +238,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     errln!(
         "{} model, {}, {} steps of {} s: final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m{}",
         args.model,
-        integrator.name(),
+        plan.integrator.name(),
         steps,
         dt,
         Fixed(q.x, 4),

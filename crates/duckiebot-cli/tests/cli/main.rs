@@ -2,6 +2,7 @@
 
 mod matrix;
 mod outputs;
+mod parity;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use std::path::Path;
@@ -206,7 +207,7 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
     refused(
         &["odometry", "bad.csv", "--covariance", "1e-4"],
         d,
-        "--covariance takes KR,KL",
+        "--covariance takes two numbers k_r,k_l from 0 to 1",
     );
     refused(
         &["odometry", "bad.csv", "--robot", "DB99"],
@@ -496,7 +497,7 @@ fn bad_simulation_input_exits_2_and_writes_nothing() {
     refused(
         &["simulate", "--scenario", "step", "--dt", "0", "--out", "x"],
         d,
-        "--dt must be greater than zero",
+        "--dt takes a number above 0 and at most 3600 s",
     );
     refused(
         &[
@@ -509,7 +510,7 @@ fn bad_simulation_input_exits_2_and_writes_nothing() {
             "x",
         ],
         d,
-        "--dt must be greater than zero",
+        "--dt takes a number above 0 and at most 3600 s",
     );
     refused(
         &["simulate", "--commands", "gap.csv", "--out", "x"],
@@ -537,7 +538,7 @@ fn bad_simulation_input_exits_2_and_writes_nothing() {
             "x",
         ],
         d,
-        "slip (left) must lie in [0, 1)",
+        "--slip takes a number from 0 and below 1, got 1.5",
     );
     refused(&["simulate", "--out", "x"], d, "--scenario");
     assert!(
@@ -2450,15 +2451,15 @@ fn report_refuses_a_max_offset_or_time_offset_out_of_range() {
     for (bad, says) in [
         (
             ["--max-offset", "0"],
-            "--max-offset must be a number of seconds greater than 0 and at most 86400, got 0",
+            "--max-offset takes a number above 0 and at most 60 s, got 0",
         ),
         (
             ["--max-offset", "-1"],
-            "--max-offset must be a number of seconds greater than 0 and at most 86400, got -1",
+            "--max-offset takes a number above 0 and at most 60 s, got -1",
         ),
         (
             ["--time-offset", "1e300"],
-            "--time-offset must be a number of seconds within ±1e10, got 1e300",
+            "--time-offset takes a number from -1e10 to 1e10 s, got 1e300",
         ),
     ] {
         let mut a = vec!["report", enc, "--truth", "late.csv", "--out", "r3"];

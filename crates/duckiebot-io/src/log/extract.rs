@@ -7,10 +7,10 @@ use super::{
     POSE_STAMPED, POSE2D, Selection, StampedDuty, StampedPose, Tick, Topic, Topics, WHEELS_CMD,
     decode,
 };
-use crate::error::{ErrorKind, InputError};
+use crate::error::{ErrorKind, InputError, Note};
 use crate::input::MAX_POSITION;
 use crate::time::Stamp;
-use duckiebot::{DutyCycles, Pose2, Wheel};
+use duckiebot::{DutyCycles, Opt, Pose2, Remedy, Wheel};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -147,7 +147,7 @@ fn truth_topic(
     path: &Path,
     topics: &[Topic],
     named_topic: &Option<String>,
-) -> Result<(Option<String>, Option<String>), InputError> {
+) -> Result<(Option<String>, Option<Note>), InputError> {
     let types = [POSE_STAMPED, ODOMETRY, POSE2D, POSE_IN_FRAME];
     if let Some(name) = named_topic {
         return Ok((
@@ -174,20 +174,29 @@ fn truth_topic(
         ([one], _) | (_, [one]) => (Some(one.name.clone()), None),
         ([], _) if own.is_empty() => (
             None,
-            Some("no pose topic (geometry_msgs/PoseStamped, nav_msgs/Odometry, duckietown_msgs/Pose2DStamped or foxglove.PoseInFrame)".into()),
+            Some(Note::new(
+                "no pose topic (geometry_msgs/PoseStamped, nav_msgs/Odometry, duckietown_msgs/Pose2DStamped or foxglove.PoseInFrame)",
+                &[],
+            )),
         ),
         ([], _) => (
             None,
-            Some(format!(
-                "the only pose topics are the robot's own estimates ({}), not ground truth: name one with --truth-topic to use it anyway",
-                names(&own)
+            Some(Note::new(
+                format!(
+                    "the only pose topics are the robot's own estimates ({}), not ground truth (to use one anyway, name it)",
+                    names(&own)
+                ),
+                &[Remedy::Give(Opt::TruthTopic)],
             )),
         ),
         _ => (
             None,
-            Some(format!(
-                "several pose topics could be the ground truth ({}): name one with --truth-topic",
-                names(&others)
+            Some(Note::new(
+                format!(
+                    "several pose topics could be the ground truth ({})",
+                    names(&others)
+                ),
+                &[Remedy::Give(Opt::TruthTopic)],
             )),
         ),
     })
@@ -233,10 +242,11 @@ pub fn extract_from(
             None,
             None,
             format!(
-                "--left-topic and --right-topic both name '{}': each wheel has its own encoder topic",
+                "the left and the right wheel's topics are both '{}': each wheel has its own encoder topic",
                 sel.left.as_deref().unwrap_or_default()
             ),
-        ));
+        )
+        .with_remedies(&[Remedy::Check(Opt::LeftTopic), Remedy::Check(Opt::RightTopic)]));
     }
     // Topic choice needs names and types only, not a pass over every message.
     let mut topics: Vec<Topic> = log
@@ -357,13 +367,8 @@ pub fn extract_from(
                 if !is(&imu, topic) {
                     return Ok(());
                 }
-                let z = m.gyro[2];
-                if z.is_nan() || z.abs() > crate::imulog::MAX_GYRO || m.accel.iter().any(|a| !a.is_finite()) {
-                    return Err(bad(&format!(
-                        "has a yaw rate ({}) that is not finite or beyond {} rad/s, or an acceleration that is not finite",
-                        duckiebot::Shown(z),
-                        crate::imulog::MAX_GYRO
-                    )));
+                if let Err(e) = duckiebot::ImuSample::check(m.gyro[2], Some(&m.accel)) {
+                    return Err(bad(&format!("has an unusable sample: {e}")));
                 }
                 imus.push((stamp, t_recv, m));
             }
@@ -384,13 +389,16 @@ pub fn extract_from(
             (true, false) => "no right-wheel encoder messages".to_string(),
             _ => "no left-wheel encoder messages".to_string(),
         };
-        out.encoder_note = Some(format!(
-            "{which}: expected duckietown_msgs/WheelEncoderStamped on …/left_wheel_encoder_node/tick and …/right_wheel_encoder_node/tick, or name them with --left-topic/--right-topic (encoder topics here: {})",
-            if found.is_empty() {
-                "none".into()
-            } else {
-                found.join(", ")
-            }
+        out.encoder_note = Some(Note::new(
+            format!(
+                "{which}: expected duckietown_msgs/WheelEncoderStamped on …/left_wheel_encoder_node/tick and …/right_wheel_encoder_node/tick, or topics named (encoder topics here: {})",
+                if found.is_empty() {
+                    "none".into()
+                } else {
+                    found.join(", ")
+                }
+            ),
+            &[Remedy::Give(Opt::LeftTopic), Remedy::Give(Opt::RightTopic)],
         ));
     }
     // Header stamps, or receive times when asked or when a topic never

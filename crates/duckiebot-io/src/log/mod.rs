@@ -32,7 +32,7 @@ pub use decode::{
 };
 pub use extract::{extract_from, info_of};
 
-use crate::error::{ErrorKind, InputError};
+use crate::error::{ErrorKind, InputError, Note};
 use crate::input::{Format, sniff};
 use crate::time::Stamp;
 use duckiebot::{DutyCycles, Pose2, Twist2, Wheel};
@@ -192,9 +192,9 @@ pub struct Extract {
     /// The topics used.
     pub topics: Topics,
     /// Why no ground-truth topic was taken, when none was.
-    pub truth_note: Option<String>,
+    pub truth_note: Option<Note>,
     /// Why there are no encoder events for both wheels, when there are not.
-    pub encoder_note: Option<String>,
+    pub encoder_note: Option<Note>,
     /// What the user should know (times taken from the recorder, …).
     pub warnings: Vec<String>,
 }
@@ -203,7 +203,9 @@ impl Extract {
     /// Refuses a log without both wheels' encoder messages.
     pub fn require_encoders(&self, path: &Path) -> Result<(), InputError> {
         match &self.encoder_note {
-            Some(note) => Err(InputError::at(path, None, None, note.clone())),
+            Some(note) => {
+                Err(InputError::at(path, None, None, &note.facts).with_remedies(&note.remedies))
+            }
             None => Ok(()),
         }
     }

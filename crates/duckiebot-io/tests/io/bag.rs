@@ -516,8 +516,13 @@ fn the_robot_s_own_estimates_are_not_truth_unless_named() {
     assert!(x.truth.is_empty());
     let note = x.truth_note.unwrap();
     assert!(
-        note.contains("the robot's own estimates") && note.contains(pose),
+        note.facts.contains("the robot's own estimates") && note.facts.contains(pose),
         "{note}"
+    );
+    // The remedy is typed: each front-end names the option its own way.
+    assert_eq!(
+        note.remedies,
+        [duckiebot::Remedy::Give(duckiebot::Opt::TruthTopic)]
     );
     // …unless named.
     let named = Selection {

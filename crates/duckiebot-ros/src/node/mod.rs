@@ -12,8 +12,9 @@ use crate::Cli;
 use anyhow::Context;
 use duckiebot_ros::live::{self, Msg, Published, Settings};
 use duckiebot_ros::names::{Resolver, RosArgs};
+use duckiebot_ros::params::{NAMES as PARAMS, Params, settings};
 use master::server_param;
-use params::{PARAMS, Params, frame, settings, usage};
+use params::usage;
 use session::manage;
 use stats::ToNode;
 use std::collections::HashMap;
@@ -96,10 +97,13 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         );
     }
     let params = Params {
-        given: &args.params,
+        given: args.params.clone(),
         server,
     };
-    let settings = settings(&params, &veh)?;
+    let (settings, calibration) = settings(&params, &veh).map_err(usage)?;
+    if let Some(path) = calibration {
+        eprintln!("duckiebot-node: calibration from {}", path.display());
+    }
     let topics = Topics {
         ticks: [
             names.resolve("left_wheel_encoder_node/tick"),
@@ -107,9 +111,13 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         ],
         imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
         odom: names.resolve("~odom"),
-        frame: frame(&params, "frame_id", format!("{veh}/odom"))?,
-        child: frame(&params, "child_frame_id", format!("{veh}/footprint"))?,
-        tf: params.parse("publish_tf", true)?,
+        frame: params
+            .frame("frame_id", format!("{veh}/odom"))
+            .map_err(usage)?,
+        child: params
+            .frame("child_frame_id", format!("{veh}/footprint"))
+            .map_err(usage)?,
+        tf: params.parse("publish_tf", true).map_err(usage)?,
     };
     eprintln!(
         "duckiebot-node: {} reads {} and {}{}, publishes {} ({} → {}{})",

@@ -2,6 +2,8 @@
 //! pipeline on the same messages, and what a live stream brings (issue
 //! 14). The ROS graph itself is tested by `tests/ros` (rospy, rosbag).
 
+mod parity;
+
 use duckiebot::{Covariance3, Pose2, RobotParams, Wheel};
 use duckiebot_io::Stamp;
 use duckiebot_io::log::Tick;

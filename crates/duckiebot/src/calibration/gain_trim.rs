@@ -10,6 +10,7 @@
 //! t' = (1/w_r − 1/w_l)/2.
 
 use super::{Calibration, CalibrationError, Estimate, Param};
+use crate::options::{Opt, Remedy};
 use crate::params::RobotParams;
 
 /// A straight run's command and measured outcome.
@@ -25,27 +26,46 @@ pub struct Run {
     pub y: f64,
 }
 
+impl Run {
+    /// Each measurement a finite number.
+    pub fn validate(&self) -> Result<(), crate::OptionError> {
+        Opt::Speed.check(self.speed)?;
+        Opt::Duration.check(self.duration)?;
+        Opt::X.check(self.x)?;
+        Opt::Y.check(self.y)?;
+        Ok(())
+    }
+}
+
 /// New gain and trim for the robot that ran `run` with `current`'s.
 pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, CalibrationError> {
+    run.validate()?;
     let (v, t) = (run.speed, run.duration);
     if !(v > 0.0 && t > 0.0 && v.is_finite() && t.is_finite() && run.x > 0.0 && run.y.is_finite()) {
-        return Err(CalibrationError::BadInput(
-            "the run needs a positive speed, duration and forward distance".into(),
+        return Err(CalibrationError::inconsistent(
+            "the run needs a positive speed, duration and forward distance",
+            &[],
         ));
     }
     if run.y.abs() > run.x {
-        return Err(CalibrationError::BadInput(format!(
-            "a lateral drift of {} m over {} m forward is not a straight run: check --x (along the start heading) and --y (left positive), in metres",
-            crate::Shown(run.y),
-            crate::Shown(run.x)
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "a lateral drift of {} m over {} m forward is not a straight run (x along the start heading, y left positive, in metres)",
+                crate::Shown(run.y),
+                crate::Shown(run.x)
+            ),
+            &[Remedy::Check(Opt::X), Remedy::Check(Opt::Y)],
+        ));
     }
     if !(v <= 10.0 && t <= 3600.0) {
-        return Err(CalibrationError::BadInput(format!(
-            "a run at {} m/s for {} s is not a Duckiebot's: the speed is in m/s (about 0.2–0.5), the duration in s",
-            crate::Shown(v),
-            crate::Shown(t)
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "a run at {} m/s for {} s is not a Duckiebot's: the speed is in m/s (about 0.2–0.5), the duration in s",
+                crate::Shown(v),
+                crate::Shown(t)
+            ),
+            &[],
+        ));
     }
     let m = &current.kinematics;
     let theta = 2.0 * run.y.atan2(run.x);
@@ -59,8 +79,9 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
     let l = 0.5 * m.baseline;
     let (vr, vl) = ((s + l * theta) / t, (s - l * theta) / t);
     if vr <= 0.0 || vl <= 0.0 {
-        return Err(CalibrationError::BadInput(
-            "the end point implies a wheel turning backwards: not a straight run".into(),
+        return Err(CalibrationError::inconsistent(
+            "the end point implies a wheel turning backwards: not a straight run",
+            &[],
         ));
     }
     let w_r = vr / (v * (m.gain + m.trim));
@@ -77,15 +98,18 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
         &[
             (
                 0.01,
-                "the end point looks like centimetres: give it in metres, or as --x 150cm",
+                "the end point looks like centimetres: metres are expected",
+                &[Remedy::Check(Opt::X)],
             ),
             (
                 0.001,
-                "the end point looks like millimetres: give it in metres, or as --x 1500mm",
+                "the end point looks like millimetres: metres are expected",
+                &[Remedy::Check(Opt::X)],
             ),
             (
                 100.0,
                 "the speed or duration looks too large a hundredfold (m/s and s expected)",
+                &[Remedy::Check(Opt::Speed), Remedy::Check(Opt::Duration)],
             ),
         ],
     )?;
@@ -95,7 +119,8 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
             value: trim,
             low: -0.5 * gain,
             high: 0.5 * gain,
-            why: "one wheel would need three times the other's drive: check --y (left positive, metres) and that the run was meant straight",
+            why: "one wheel would need three times the other's drive (y is left positive, in metres; was the run meant straight?)",
+            remedies: &[Remedy::Check(Opt::Y)],
         });
     }
     let mut params = current.clone();

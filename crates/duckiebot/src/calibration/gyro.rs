@@ -79,17 +79,23 @@ impl GyroTurn {
         let mut acc = 0.0;
         for (k, s) in imu.iter().enumerate() {
             if !(s.t.is_finite() && s.gyro_z.is_finite()) {
-                return Err(CalibrationError::BadInput(format!(
-                    "IMU sample {k}: time {} and rate {} must be finite numbers",
-                    s.t, s.gyro_z
-                )));
+                return Err(CalibrationError::inconsistent(
+                    format!(
+                        "IMU sample {k}: time {} and rate {} must be finite numbers",
+                        s.t, s.gyro_z
+                    ),
+                    &[],
+                ));
             }
             if let Some(&last) = t.last() {
                 if s.t < last {
-                    return Err(CalibrationError::BadInput(format!(
-                        "IMU sample {k}: time {} is earlier than the previous one, {last}",
-                        s.t
-                    )));
+                    return Err(CalibrationError::inconsistent(
+                        format!(
+                            "IMU sample {k}: time {} is earlier than the previous one, {last}",
+                            s.t
+                        ),
+                        &[],
+                    ));
                 }
                 acc += s.gyro_z * (s.t - last);
             }
@@ -140,10 +146,13 @@ pub fn calibrate(
     opt: &Options,
 ) -> Result<Calibration, CalibrationError> {
     if !(opt.window > 0.0 && opt.window.is_finite() && opt.settle >= 0.0) {
-        return Err(CalibrationError::BadInput(format!(
-            "the window ({} s) must be positive and the settling time ({} s) not negative",
-            opt.window, opt.settle
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "the window ({} s) must be positive and the settling time ({} s) not negative",
+                opt.window, opt.settle
+            ),
+            &[],
+        ));
     }
     let gyro = GyroTurn::new(imu)?;
     if let (Some(&a0), Some(&a1), Some(&g0), Some(&g1)) = (
@@ -153,9 +162,12 @@ pub fn calibrate(
         gyro.t.last(),
     ) && (g1 < a0 || g0 > a1)
     {
-        return Err(CalibrationError::BadInput(format!(
-            "the IMU log ({g0:.3} s to {g1:.3} s) does not overlap the encoder log ({a0:.3} s to {a1:.3} s), both counted from the encoder log's first stamp: different clocks, or of different runs?"
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "the IMU log ({g0:.3} s to {g1:.3} s) does not overlap the encoder log ({a0:.3} s to {a1:.3} s), both counted from the encoder log's first stamp: different clocks, or of different runs?"
+            ),
+            &[],
+        ));
     }
     let windows = windows(params, angles, &gyro, opt);
     let rest = windows.iter().filter(|w| w.rest).count();
@@ -178,6 +190,7 @@ pub fn calibrate(
     });
     if zt.abs() > 0.995 * (tt * zz).sqrt() {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the gyro's scale",
             why: "every window turns at about the same rate, so a bias explains the gyro as well as a scale: leave the robot still for a few seconds, and turn both ways".into(),
         });
@@ -205,6 +218,7 @@ pub fn calibrate(
         });
         let b = DVector::from_fn(rows.len(), |i, _| weight(rows[i]) * rows[i].gyro);
         let (x, cov, _) = least_squares(&a, &b).ok_or_else(|| CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the gyro's scale and bias",
             why: "the windows kept do not tell a turn from a bias (no rest, or no turn)".into(),
         })?;
@@ -259,7 +273,7 @@ pub fn calibrate(
                 g.abs(),
                 1.0,
                 1.5,
-                &[(57.3, "the rates are in °/s, not rad/s")],
+                &[(57.3, "the rates are in °/s, not rad/s", &[])],
             )?;
             let sign = g.signum();
             out.imu.mounting_sign = sign;
@@ -286,7 +300,8 @@ pub fn calibrate(
                 1.5,
                 &[(
                     -1.0,
-                    "the gyro turns the other way from the wheels: its mounting sign is not the robot file's [imu] mounting_sign (calibrate gyro without --baseline finds it)",
+                    "the gyro turns the other way from the wheels: its mounting sign is not the robot file's [imu] mounting_sign (calibrating the gyro's scale finds it)",
+                    &[crate::Remedy::Drop(crate::Opt::SolveBaseline)],
                 )],
             )?;
             out.half_axle = 0.5 * baseline;

@@ -21,6 +21,7 @@ pub mod umbmark;
 use crate::encoder::Wheel;
 use crate::integrate::PoseStep;
 use crate::odometry::{EventOdometry, Odometry, OdometryError, Pairing};
+use crate::options::{Explain, OptionError, Remedy};
 use crate::params::RobotParams;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::TAU;
@@ -177,6 +178,10 @@ impl Calibration {
     }
 }
 
+/// A likely cause of an implausible estimate: the ratio that brings it back,
+/// what it says, and what to check.
+pub(crate) type Cause = (f64, &'static str, &'static [Remedy]);
+
 /// Refuses an estimate outside `nominal`·[1/`factor`, `factor`] (or
 /// with the wrong sign), naming the likely cause: the first of `causes`
 /// whose ratio brings the estimate back into that range (a distance given
@@ -187,20 +192,26 @@ pub(crate) fn plausible(
     value: f64,
     nominal: f64,
     factor: f64,
-    causes: &[(f64, &'static str)],
+    causes: &[Cause],
 ) -> Result<(), CalibrationError> {
     let (low, high) = (nominal.min(nominal / factor), nominal.max(nominal * factor));
     if value.is_finite() && (low..=high).contains(&value) {
         return Ok(());
     }
-    let why = causes
+    let (why, remedies) = causes
         .iter()
-        .find(|(r, _)| (low..=high).contains(&(value / r)))
-        .map(|(_, why)| *why)
+        .find(|(r, ..)| (low..=high).contains(&(value / r)))
+        .map(|(_, why, remedies)| (*why, *remedies))
         .unwrap_or(if value / nominal < 0.0 {
-            "it has the wrong sign: check the signs of the measurements and of the log's columns"
+            (
+                "it has the wrong sign: check the signs of the measurements and of the log's columns",
+                &[],
+            )
         } else {
-            "far from the nominal robot: check the measurements, their units, and that the logs are of this run"
+            (
+                "far from the nominal robot: check the measurements, their units, and that the logs are of this run",
+                &[],
+            )
         });
     Err(CalibrationError::Implausible {
         what,
@@ -208,29 +219,31 @@ pub(crate) fn plausible(
         low,
         high,
         why,
+        remedies,
     })
 }
 
 /// The result must be a robot `--robot` accepts.
 pub(crate) fn loadable(params: &RobotParams) -> Result<(), CalibrationError> {
-    params
-        .validate()
-        .map_err(|e| CalibrationError::BadInput(format!("the result is not a valid robot: {e}")))
+    params.validate().map_err(CalibrationError::NotARobot)
 }
 
-/// Why a calibration could not give an answer.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a calibration could not give an answer. Its `Display` is
+/// [`Explain::explain`] with the options' plain names; a front-end words
+/// the remedies with its own.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum CalibrationError {
     /// The data cannot pin this parameter down.
-    #[error("{what} cannot be estimated from this data: {why}")]
     Unobservable {
         /// The parameter.
         what: &'static str,
         /// What is missing.
         why: String,
+        /// What to do.
+        remedies: Vec<Remedy>,
     },
     /// Not enough data.
-    #[error("too few {what}: {got}, need at least {needed}")]
     TooFew {
         /// What was counted.
         what: &'static str,
@@ -241,11 +254,6 @@ pub enum CalibrationError {
     },
     /// The two logs do not overlap in time. Times are seconds from the
     /// encoder log's first stamp: one time base for both.
-    #[error(
-        "the ground truth ({truth_start:.3} s to {truth_end:.3} s{shift}) does not overlap the encoder log ({log_start:.3} s to {log_end:.3} s), both counted from the log's first stamp: they miss by {miss:.3} s{hint}",
-        miss = if truth_start > log_end { truth_start - log_end } else { log_start - truth_end },
-        shift = if *offset == 0.0 { String::new() } else { format!(", after the clock offset of {} s", crate::Shown(*offset)) }
-    )]
     NoOverlap {
         /// The clock offset applied (truth − encoders), s.
         offset: f64,
@@ -261,9 +269,6 @@ pub enum CalibrationError {
         hint: &'static str,
     },
     /// An estimate outside what a Duckiebot can be.
-    #[error(
-        "the estimate of {what} ({value:.5}) is not plausible (expected {low:.4}–{high:.4}): {why}"
-    )]
     Implausible {
         /// The parameter.
         what: &'static str,
@@ -275,16 +280,134 @@ pub enum CalibrationError {
         high: f64,
         /// Likely cause.
         why: &'static str,
+        /// What to check.
+        remedies: &'static [Remedy],
     },
-    /// A measured input that makes no sense.
-    #[error("{0}")]
-    BadInput(String),
+    /// An option given a value it does not take.
+    Option(OptionError),
+    /// Measurements that contradict each other or the method (a drift
+    /// wider than the run, a length that looks like centimetres).
+    Inconsistent {
+        /// What is wrong.
+        why: String,
+        /// What to do.
+        remedies: Vec<Remedy>,
+    },
+    /// More work than one calibration does.
+    TooMuchWork {
+        /// What would be done.
+        why: String,
+        /// What to do.
+        remedies: Vec<Remedy>,
+    },
+    /// The result is not a valid robot.
+    NotARobot(crate::ParamError),
     /// The encoder log itself was refused.
-    #[error(transparent)]
-    Log(#[from] OdometryError),
-    /// Calibration input that is valid but not for this method.
-    #[error("{0}")]
-    Other(String),
+    Log(OdometryError),
+}
+
+impl CalibrationError {
+    /// [`CalibrationError::Inconsistent`] with these remedies.
+    pub fn inconsistent(why: impl Into<String>, remedies: &[Remedy]) -> Self {
+        Self::Inconsistent {
+            why: why.into(),
+            remedies: remedies.to_vec(),
+        }
+    }
+}
+
+impl Explain for CalibrationError {
+    fn facts(&self) -> String {
+        use CalibrationError as E;
+        match self {
+            E::Unobservable { what, why, .. } => {
+                format!("{what} cannot be estimated from this data: {why}")
+            }
+            E::TooFew { what, got, needed } => {
+                format!("too few {what}: {got}, need at least {needed}")
+            }
+            E::NoOverlap {
+                offset,
+                truth_start,
+                truth_end,
+                log_start,
+                log_end,
+                hint,
+            } => {
+                let miss = if truth_start > log_end {
+                    truth_start - log_end
+                } else {
+                    log_start - truth_end
+                };
+                let shift = if *offset == 0.0 {
+                    String::new()
+                } else {
+                    format!(", after the clock offset of {} s", crate::Shown(*offset))
+                };
+                format!(
+                    "the ground truth ({truth_start:.3} s to {truth_end:.3} s{shift}) does not overlap the encoder log ({log_start:.3} s to {log_end:.3} s), both counted from the log's first stamp: they miss by {miss:.3} s{hint}"
+                )
+            }
+            E::Implausible {
+                what,
+                value,
+                low,
+                high,
+                why,
+                ..
+            } => format!(
+                "the estimate of {what} ({value:.5}) is not plausible (expected {low:.4}–{high:.4}): {why}"
+            ),
+            E::Option(e) => e.facts(),
+            E::Inconsistent { why, .. } | E::TooMuchWork { why, .. } => why.clone(),
+            E::NotARobot(e) => format!("the result is not a valid robot: {e}"),
+            E::Log(e) => e.to_string(),
+        }
+    }
+    fn remedies(&self) -> &[Remedy] {
+        match self {
+            CalibrationError::Implausible { remedies, .. } => remedies,
+            CalibrationError::Inconsistent { remedies, .. }
+            | CalibrationError::TooMuchWork { remedies, .. }
+            | CalibrationError::Unobservable { remedies, .. } => remedies,
+            _ => &[],
+        }
+    }
+    fn option(&self) -> Option<&OptionError> {
+        match self {
+            CalibrationError::Option(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for CalibrationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.explain(&crate::Plain))
+    }
+}
+
+impl std::error::Error for CalibrationError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            CalibrationError::Log(e) => Some(e),
+            CalibrationError::Option(e) => Some(e),
+            CalibrationError::NotARobot(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<OdometryError> for CalibrationError {
+    fn from(e: OdometryError) -> Self {
+        CalibrationError::Log(e)
+    }
+}
+
+impl From<OptionError> for CalibrationError {
+    fn from(e: OptionError) -> Self {
+        CalibrationError::Option(e)
+    }
 }
 
 /// Both wheels' cumulative angles at common instants, rad, from an encoder

@@ -160,8 +160,9 @@ pub fn calibrate(
         .windows(2)
         .any(|w| w[1].t <= w[0].t || w[1].t.is_nan())
     {
-        return Err(CalibrationError::BadInput(
-            "times must increase strictly".into(),
+        return Err(CalibrationError::inconsistent(
+            "times must increase strictly",
+            &[],
         ));
     }
     let fits = fit_steps(samples);
@@ -172,6 +173,7 @@ pub fn calibrate(
         .collect();
     if moving.len() < 2 {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the steady-state line",
             why: format!(
                 "{} step(s) moved the wheel: give at least two different non-zero commands",
@@ -185,6 +187,7 @@ pub fn calibrate(
     let b = DVector::from_fn(moving.len(), |i, _| moving[i].steady);
     let Some((line, cov, _)) = least_squares(&a, &b) else {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the steady-state line",
             why: "all moving steps had the same command".into(),
         });
@@ -256,39 +259,45 @@ pub fn calibrate(
     } else {
         nominal.kinematics.k
     };
-    let as_duty: &[(f64, &str)] = if voltage {
+    let as_duty: &[super::Cause] = if voltage {
         &[(
             nominal.physics.driver.supply_voltage,
-            "the commands look like duty cycles, not volts: drop --voltage",
+            "the commands look like duty cycles, not volts",
+            &[crate::Remedy::Drop(crate::Opt::Voltage)],
         )]
     } else {
         &[]
     };
-    let causes: Vec<(f64, &str)> = as_duty
+    let causes: Vec<super::Cause> = as_duty
         .iter()
         .copied()
-        .chain([
+        .chain::<[super::Cause; 4]>([
             (
                 -1.0,
                 "the speed falls as the command rises: the command's or the speed's sign is reversed (a left wheel logged mirrored?)",
+                &[],
             ),
             (
                 180.0 / std::f64::consts::PI,
                 "the speed looks like degrees per second: rad/s expected",
+                &[],
             ),
             (
                 60.0 / std::f64::consts::TAU,
                 "the speed looks like revolutions per minute: rad/s expected",
+                &[],
             ),
             (
                 1.0 / std::f64::consts::TAU,
                 "the speed looks like revolutions per second: rad/s expected",
+                &[],
             ),
         ])
         .collect();
     super::plausible("slope", line[0], nominal_slope, 3.0, &causes)?;
     if !tau.is_finite() {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the time constant",
             why: "the speed follows each step within one sample: log faster than the motor responds (every 10 ms or quicker)".into(),
         });
@@ -300,6 +309,7 @@ pub fn calibrate(
             low: 0.0,
             high: 10.0,
             why: "a motor settles in well under a second: check the time column's units",
+            remedies: &[],
         });
     }
     if !voltage {
@@ -327,6 +337,7 @@ pub fn calibrate(
         let v = DVector::from_fn(rows.len(), |r, _| rows[r].2);
         let Some((k, kcov, _)) = least_squares(&a, &v) else {
             return Err(CalibrationError::Unobservable {
+                remedies: Vec::new(),
                 what: "the armature resistance",
                 why: "current and speed never moved apart: log the transients after each step"
                     .into(),
@@ -344,6 +355,7 @@ pub fn calibrate(
                 low: 0.0,
                 high: f64::INFINITY,
                 why: "a motor's resistance and back-EMF constant are positive: the current's sign or units (A), or the voltages, are off",
+                remedies: &[],
             });
         }
         // At no-load steady state K_i i = b ω_m.

@@ -11,6 +11,7 @@
 //! with drift the three equations give R_l, R_r and L.
 
 use super::{Calibration, CalibrationError, Estimate, Param, WheelAngles};
+use crate::options::{Opt, Remedy};
 use crate::params::RobotParams;
 
 /// The measurements of the two experiments.
@@ -24,6 +25,16 @@ pub struct Measured {
     pub angle: f64,
 }
 
+impl Measured {
+    /// Each measurement a finite number.
+    pub fn validate(&self) -> Result<(), crate::OptionError> {
+        Opt::Distance.check(self.distance)?;
+        Opt::Drift.check_opt(self.drift)?;
+        Opt::Angle.check(self.angle)?;
+        Ok(())
+    }
+}
+
 /// Calibrates from the two logs and the measurements.
 pub fn calibrate(
     nominal: &RobotParams,
@@ -31,22 +42,30 @@ pub fn calibrate(
     spin: &WheelAngles,
     m: &Measured,
 ) -> Result<Calibration, CalibrationError> {
+    m.validate()?;
     if !(m.distance.is_finite() && m.distance > 0.0) {
-        return Err(CalibrationError::BadInput(format!(
-            "the measured distance must be positive, got {}",
-            crate::Shown(m.distance)
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "the measured distance must be positive, got {}",
+                crate::Shown(m.distance)
+            ),
+            &[Remedy::Check(Opt::Distance)],
+        ));
     }
     if !(m.angle.is_finite() && m.angle != 0.0) {
-        return Err(CalibrationError::BadInput(format!(
-            "the measured spin angle must be non-zero, got {}",
-            crate::Shown(m.angle)
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "the measured spin angle must be non-zero, got {}",
+                crate::Shown(m.angle)
+            ),
+            &[Remedy::Check(Opt::Angle)],
+        ));
     }
     let (pl, pr) = straight.span();
     let (ql, qr) = spin.span();
     if pl + pr <= 0.0 {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the wheel radius",
             why: "the wheels did not turn forward in the straight log".into(),
         });
@@ -56,6 +75,7 @@ pub fn calibrate(
     // part), whatever small drift it has.
     if (qr - ql).abs() < 1e-6 || (qr - ql).abs() < 2.0 * (qr + ql).abs() {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the baseline",
             why: "the wheels did not turn against each other in the spin log (is it a spin in place?)".into(),
         });
@@ -85,6 +105,7 @@ pub fn calibrate(
                 .lu()
                 .solve(&b)
                 .ok_or_else(|| CalibrationError::Unobservable {
+                    remedies: Vec::new(),
                     what: "the wheel radii",
                     why: "the straight and spin runs do not separate the two wheels".into(),
                 })?;
@@ -93,36 +114,45 @@ pub fn calibrate(
     };
     // A radius scales with the distance given, the baseline with the
     // radius over the angle: unit mix-ups show as these ratios.
-    const RADIUS_CAUSES: [(f64, &str); 3] = [
+    const DISTANCE: &[Remedy] = &[Remedy::Check(Opt::Distance)];
+    const ANGLE: &[Remedy] = &[Remedy::Check(Opt::Angle)];
+    const RADIUS_CAUSES: [super::Cause; 3] = [
         (
             100.0,
-            "the distance looks like centimetres: give it in metres, or as --distance 150cm",
+            "the distance looks like centimetres: metres are expected",
+            DISTANCE,
         ),
         (
             1000.0,
-            "the distance looks like millimetres: give it in metres, or as --distance 1500mm",
+            "the distance looks like millimetres: metres are expected",
+            DISTANCE,
         ),
         (
             0.01,
             "the distance looks too short a hundredfold: metres are expected",
+            DISTANCE,
         ),
     ];
-    const BASELINE_CAUSES: [(f64, &str); 4] = [
+    const BASELINE_CAUSES: [super::Cause; 4] = [
         (
             180.0 / std::f64::consts::PI,
             "the angle looks like radians given where degrees were read, or the spin log is not of this spin",
+            ANGLE,
         ),
         (
             std::f64::consts::PI / 180.0,
-            "the angle looks like degrees: give it in radians, or as --angle 360deg",
+            "the angle looks like degrees: radians are expected",
+            ANGLE,
         ),
         (
             -1.0,
             "the angle has the wrong sign: counter-clockwise is positive",
+            ANGLE,
         ),
         (
             -std::f64::consts::PI / 180.0,
             "the angle looks like degrees, and has the wrong sign (counter-clockwise is positive)",
+            ANGLE,
         ),
     ];
     for (what, v, n) in [

@@ -23,6 +23,7 @@
 //! the mean wheel radius; the mean radius itself is kept.
 
 use super::{Calibration, CalibrationError, Estimate, Param};
+use crate::options::{Opt, Remedy};
 use crate::params::RobotParams;
 use std::f64::consts::FRAC_PI_2;
 
@@ -124,6 +125,7 @@ fn solve_square(
             .map(|m| m * jac.transpose() * rv)
         else {
             return Err(CalibrationError::Unobservable {
+                remedies: Vec::new(),
                 what: "E_d and E_b",
                 why: "the clockwise and counter-clockwise errors do not separate them".into(),
             });
@@ -144,23 +146,30 @@ pub fn calibrate(
     errors: &[ReturnError],
     side: f64,
 ) -> Result<Calibration, CalibrationError> {
+    Opt::Side.check(side)?;
     if !(side.is_finite() && side > 0.0) {
-        return Err(CalibrationError::BadInput(format!(
-            "the side must be a positive length, got {}",
-            crate::Shown(side)
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "the side must be a positive length, got {}",
+                crate::Shown(side)
+            ),
+            &[Remedy::Check(Opt::Side)],
+        ));
     }
     // Borenstein's square is 4 m; a Duckietown floor holds 0.5 m to a few.
     if !(0.3..=20.0).contains(&side) {
-        return Err(CalibrationError::BadInput(format!(
-            "a square of side {} m is not a UMBmark square (0.3 to 20 m; Borenstein's is 4 m){}",
-            crate::Shown(side),
-            if side > 20.0 && (0.3..=20.0).contains(&(side / 100.0)) {
-                ": the side looks like centimetres (give 4, or 400cm)"
-            } else {
-                ""
-            }
-        )));
+        return Err(CalibrationError::inconsistent(
+            format!(
+                "a square of side {} m is not a UMBmark square (0.3 to 20 m; Borenstein's is 4 m){}",
+                crate::Shown(side),
+                if side > 20.0 && (0.3..=20.0).contains(&(side / 100.0)) {
+                    ": the side looks like centimetres (metres are expected)"
+                } else {
+                    ""
+                }
+            ),
+            &[Remedy::Check(Opt::Side)],
+        ));
     }
     let (cw, ccw) = centres(errors)?;
     let alpha = (cw.0 + ccw.0) / (-4.0 * side);
@@ -178,8 +187,9 @@ pub fn calibrate(
     let e_d = (1.0 + k) / (1.0 - k);
     let e_b = 1.0 / (1.0 + turn_excess);
     if !(e_d > 0.0 && e_b > 0.0 && e_d.is_finite() && e_b.is_finite()) {
-        return Err(CalibrationError::BadInput(
-            "the return errors are too large for a UMBmark correction".into(),
+        return Err(CalibrationError::inconsistent(
+            "the return errors are too large for a UMBmark correction",
+            &[],
         ));
     }
     let (c_l, c_r) = (2.0 / (e_d + 1.0), 2.0 / (1.0 / e_d + 1.0));
@@ -214,7 +224,8 @@ pub fn calibrate(
                 value,
                 low,
                 high,
-                why: "the return errors are too large for this square: check they are in metres (cw/ccw, the true end point) and that --side is the square's side in metres",
+                why: "the return errors are too large for this square: check they are in metres (cw/ccw, the true end point) and that the side is the square's in metres",
+                remedies: &[Remedy::Check(Opt::Side)],
             },
             e => e,
         })?;

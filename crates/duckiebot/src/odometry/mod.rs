@@ -79,7 +79,7 @@ pub enum OdometryError {
 /// The fastest a wheel may turn, by default, before a change of count is
 /// refused: 100 rad/s, five times a Duckiebot's top speed (about 19 rad/s:
 /// 0.6 m/s on 0.0318 m wheels, MODEL.md §8, §10).
-pub const MAX_WHEEL_SPEED: f64 = 100.0;
+pub const MAX_WHEEL_SPEED: f64 = crate::options::limits::MAX_WHEEL_SPEED;
 
 /// Refuses count changes faster than a wheel turns: |Δn|·α ≤ limit·Δt plus
 /// two ticks (a tick can land just either side of a short interval).
@@ -131,6 +131,55 @@ pub struct WheelNoise {
     pub k_right: f64,
     /// k_l, m.
     pub k_left: f64,
+}
+
+impl WheelNoise {
+    /// The noise a real floor shows (MODEL.md §5): k = 10⁻⁵ m for both
+    /// wheels, what the ROS node assumes unless told.
+    pub const FLOOR: WheelNoise = WheelNoise {
+        k_right: 1e-5,
+        k_left: 1e-5,
+    };
+
+    /// Both k within [`Opt::Covariance`](crate::Opt::Covariance)'s range.
+    pub fn validate(&self) -> Result<(), crate::OptionError> {
+        let r = crate::Opt::Covariance.range().expect("a range");
+        if r.contains(self.k_right) && r.contains(self.k_left) {
+            Ok(())
+        } else {
+            Err(self.refused(format!(
+                "({}, {})",
+                crate::Shown(self.k_right),
+                crate::Shown(self.k_left)
+            )))
+        }
+    }
+
+    /// `k_r,k_l` as text (the command line's and the node's form),
+    /// validated.
+    pub fn parse(text: &str) -> Result<Self, crate::OptionError> {
+        let quoted = || format!("'{}'", text.escape_debug());
+        let (a, b) = text
+            .split_once(',')
+            .ok_or_else(|| Self::FLOOR.refused(quoted()))?;
+        let number = |s: &str| s.trim().parse::<f64>().ok();
+        let (Some(k_right), Some(k_left)) = (number(a), number(b)) else {
+            return Err(Self::FLOOR.refused(quoted()));
+        };
+        let n = WheelNoise { k_right, k_left };
+        n.validate().map_err(|_| Self::FLOOR.refused(quoted()))?;
+        Ok(n)
+    }
+
+    fn refused(&self, value: String) -> crate::OptionError {
+        crate::OptionError::new(
+            crate::Opt::Covariance,
+            value,
+            crate::Allowed::Words(
+                "two numbers k_r,k_l from 0 to 1 (m² of variance per metre travelled; 1e-4 is typical)",
+            ),
+        )
+    }
 }
 
 /// One pose estimate. Its covariance, where propagated, is

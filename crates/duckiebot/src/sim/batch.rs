@@ -8,8 +8,10 @@
 //! [`Simulator`] per robot.
 
 use super::model::{Command, Imperfections, Model, ModelKind};
+use super::options::{SimRefused, check_step};
 use super::{SimError, Simulator};
 use crate::integrate::Integrator;
+use crate::options::{Opt, limits};
 use crate::params::RobotParams;
 use crate::pose::{Pose2, Twist2};
 
@@ -49,14 +51,51 @@ pub struct BatchResult {
     pub twist: Twist2,
 }
 
-/// A robot that could not be simulated, by its index.
+/// A batch, or a robot of it (by its index), that could not be simulated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("robot {index}: {error}")]
+#[error("{}{error}", index.map_or(String::new(), |i| format!("robot {i}: ")))]
 pub struct BatchError {
-    /// Index in the batch.
-    pub index: usize,
+    /// The robot's index in the batch; `None` for the whole batch.
+    pub index: Option<usize>,
     /// Why.
     pub error: SimError,
+}
+
+impl BatchSpec {
+    /// The batch checked before any work, by the rules of a single run:
+    /// the step and the duration within their ranges, dopri5's tolerance,
+    /// at most [`limits::MAX_BATCH_WORK`] robot-steps, and every robot's
+    /// flaws and stable step ([`check_step`]); an error names the robot.
+    pub fn validate(&self, robots: &[BatchRobot]) -> Result<(), BatchError> {
+        let whole = |e: SimRefused| BatchError {
+            index: None,
+            error: SimError::Refused(e),
+        };
+        Opt::Dt.check(self.dt).map_err(|e| whole(e.into()))?;
+        Opt::Duration
+            .check(self.steps as f64 * self.dt)
+            .map_err(|e| whole(e.into()))?;
+        if let Integrator::Dopri5 { atol, rtol } = self.integrator {
+            Opt::Tolerance.check(atol).map_err(|e| whole(e.into()))?;
+            Opt::Tolerance.check(rtol).map_err(|e| whole(e.into()))?;
+        }
+        let work = self.steps as f64 * robots.len() as f64;
+        if work > limits::MAX_BATCH_WORK {
+            return Err(whole(SimRefused::TooMuchBatchWork {
+                robots: robots.len(),
+                steps: self.steps,
+            }));
+        }
+        for (index, r) in robots.iter().enumerate() {
+            let refused = |e: SimRefused| BatchError {
+                index: Some(index),
+                error: SimError::Refused(e),
+            };
+            r.flaws.validate().map_err(|e| refused(e.into()))?;
+            check_step(self.model, &self.integrator, &r.params, self.dt).map_err(refused)?;
+        }
+        Ok(())
+    }
 }
 
 /// Robots per unit of work.
@@ -75,19 +114,14 @@ pub fn simulate_batch(
     robots: &[BatchRobot],
     spec: &BatchSpec,
 ) -> Result<Vec<BatchResult>, BatchError> {
-    if !(spec.dt > 0.0 && spec.dt.is_finite()) {
-        return Err(BatchError {
-            index: 0,
-            error: SimError::BadStep(spec.dt),
-        });
-    }
-    if let Some(i) = spec
+    spec.validate(robots)?;
+    if spec
         .commands
         .iter()
-        .position(|(t, c)| !t.is_finite() || !c.is_finite())
+        .any(|(t, c)| !t.is_finite() || !c.is_finite())
     {
         return Err(BatchError {
-            index: i,
+            index: None,
             error: SimError::NonFiniteCommand,
         });
     }
@@ -131,7 +165,7 @@ fn run_chunk(
                 robot_seed(spec.seed, first + i),
             )
             .map_err(|error| BatchError {
-                index: first + i,
+                index: Some(first + i),
                 error,
             })
         })
@@ -147,13 +181,13 @@ fn run_chunk(
                 while next < spec.commands.len() && spec.commands[next].0 <= sim.time() + 1e-12 {
                     sim.command(spec.commands[next].1)
                         .map_err(|error| BatchError {
-                            index: first + i,
+                            index: Some(first + i),
                             error,
                         })?;
                     next += 1;
                 }
                 sim.step(spec.dt).map_err(|error| BatchError {
-                    index: first + i,
+                    index: Some(first + i),
                     error,
                 })?;
             }

@@ -11,6 +11,7 @@
 pub mod batch;
 pub mod dtworld;
 pub mod model;
+mod options;
 pub mod path;
 mod plan;
 pub mod scenario;
@@ -19,6 +20,7 @@ pub mod twin;
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
 pub use dtworld::DtwState;
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
+pub use options::{SimOptions, SimPlan, SimRefused, check_step};
 pub use path::*;
 pub use plan::{RunPlan, TruthRate};
 pub use scenario::{SCENARIOS, Scenario, ScenarioDriver};
@@ -58,6 +60,9 @@ pub enum SimError {
     /// A start pose, twist or time that is not finite.
     #[error("the start's time, pose and twist must be finite numbers")]
     NonFiniteStart,
+    /// Refused before the run (an option out of range, an unstable step).
+    #[error(transparent)]
+    Refused(#[from] SimRefused),
 }
 
 /// The truth at one instant.

@@ -881,7 +881,7 @@ fn least_squares_refuses_a_clock_offset_beyond_its_search_and_finds_it_in_a_wide
                 what: "the clock offset",
                 ..
             }
-        ) && e.to_string().contains("--max-offset"),
+        ) && e.remedies() == [Remedy::Give(Opt::TimeOffset), Remedy::Raise(Opt::MaxOffset)],
         "{e}"
     );
     let wide = least_squares::Options {
@@ -894,24 +894,36 @@ fn least_squares_refuses_a_clock_offset_beyond_its_search_and_finds_it_in_a_wide
 }
 
 #[test]
-fn least_squares_refuses_out_of_range_options_as_bad_input() {
+fn least_squares_refuses_out_of_range_options_naming_the_option() {
     let (rec, a) = figure_eight_135();
     let late = track(&rec, false, 3.0);
-    for bad in [
-        least_squares::Options {
-            max_offset: 1e9,
-            ..least_squares::Options::default()
-        },
-        least_squares::Options {
-            marker: Some((5.0, 5.0)),
-            ..least_squares::Options::default()
-        },
-        least_squares::Options {
-            travel: 1e308,
-            ..least_squares::Options::default()
-        },
+    for (bad, option) in [
+        (
+            least_squares::Options {
+                max_offset: 1e9,
+                ..least_squares::Options::default()
+            },
+            duckiebot::Opt::MaxOffset,
+        ),
+        (
+            least_squares::Options {
+                marker: Some((5.0, 5.0)),
+                ..least_squares::Options::default()
+            },
+            duckiebot::Opt::Marker,
+        ),
+        (
+            least_squares::Options {
+                travel: 1e308,
+                ..least_squares::Options::default()
+            },
+            duckiebot::Opt::Travel,
+        ),
     ] {
         let e = least_squares::calibrate(&nominal(135), &a, &late, &bad).unwrap_err();
-        assert!(matches!(e, CalibrationError::BadInput(_)), "{bad:?}: {e}");
+        assert!(
+            matches!(&e, CalibrationError::Option(o) if o.option == option),
+            "{bad:?}: {e}"
+        );
     }
 }

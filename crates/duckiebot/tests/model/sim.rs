@@ -657,7 +657,7 @@ fn batch_refuses_bad_robots_by_index() {
     let mut robots = duckiebot::workload::batch_robots(300);
     robots[270].params.half_axle = 0.0;
     let e = simulate_batch(&robots, &duckiebot::workload::batch_spec(10)).unwrap_err();
-    assert_eq!(e.index, 270);
+    assert_eq!(e.index, Some(270));
     let spec = BatchSpec {
         dt: -1.0,
         ..duckiebot::workload::batch_spec(10)
@@ -665,10 +665,27 @@ fn batch_refuses_bad_robots_by_index() {
     assert!(matches!(
         simulate_batch(&robots[..1], &spec),
         Err(BatchError {
-            error: SimError::BadStep(_),
+            error: SimError::Refused(SimRefused::Option(OptionError {
+                option: Opt::Dt,
+                ..
+            })),
             ..
         })
     ));
+    // A step beyond the model's stability is refused for the robot whose
+    // time constants it exceeds, before any work (not run to 10^9 m).
+    let spec = BatchSpec {
+        model: ModelKind::Pwm,
+        integrator: Integrator::Rk4,
+        dt: 1.0,
+        ..duckiebot::workload::batch_spec(10)
+    };
+    let e = simulate_batch(&robots[..3], &spec).unwrap_err();
+    assert_eq!(e.index, Some(0));
+    assert!(
+        matches!(&e.error, SimError::Refused(SimRefused::Unstable { dt, .. }) if *dt == 1.0),
+        "{e}"
+    );
 }
 
 #[test]

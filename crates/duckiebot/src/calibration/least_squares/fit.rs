@@ -216,6 +216,7 @@ impl Fit<'_> {
         let cov = problem
             .covariance(chains)
             .ok_or_else(|| CalibrationError::Unobservable {
+                remedies: Vec::new(),
                 what: "the wheel radii and baseline",
                 why: "the fit's information matrix is singular: the log does not excite them"
                     .into(),

@@ -40,6 +40,7 @@
 use super::{
     Calibration, CalibrationError, Estimate, Param, TruthTrack, WheelAngles, robust_sigma,
 };
+use crate::options::{Allowed, Opt, OptionError, Remedy, defaults};
 use crate::params::RobotParams;
 use crate::wrap_angle;
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
@@ -78,20 +79,41 @@ impl Default for Options {
     fn default() -> Self {
         Self {
             offset: None,
-            max_offset: 2.0,
+            max_offset: defaults::MAX_OFFSET,
             marker: None,
-            travel: 0.15,
-            turn: 0.5,
-            max_window: 3.0,
+            travel: defaults::TRAVEL,
+            turn: defaults::TURN,
+            max_window: defaults::MAX_WINDOW,
             reject_sigma: 4.0,
         }
     }
 }
 
+impl Options {
+    /// Each option within what it takes ([`Opt::range`]).
+    pub fn validate(&self) -> Result<(), OptionError> {
+        Opt::TimeOffset.check_opt(self.offset)?;
+        Opt::MaxOffset.check(self.max_offset)?;
+        Opt::Travel.check(self.travel)?;
+        Opt::Turn.check(self.turn)?;
+        Opt::MaxWindow.check(self.max_window)?;
+        if let Some((x, y)) = self.marker
+            && !(x.is_finite() && y.is_finite() && x.hypot(y) <= 1.0)
+        {
+            return Err(OptionError::new(
+                Opt::Marker,
+                format!("({}, {}) m", crate::Shown(x), crate::Shown(y)),
+                Allowed::Words("a point (forward, left) within 1 m of the axle midpoint"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The widest search for the clock offset, s.
-pub const MAX_OFFSET: f64 = 60.0;
+pub const MAX_OFFSET: f64 = crate::options::limits::MAX_OFFSET;
 /// The shortest window: 10 ms, a third of an encoder period at 30 Hz.
-pub const MIN_WINDOW: f64 = 0.01;
+pub const MIN_WINDOW: f64 = crate::options::limits::MIN_WINDOW;
 /// The most windows one fit takes.
 pub const MAX_WINDOWS: usize = 1_000_000;
 /// Half-width of the kernel that fits P's velocity, s.
@@ -127,6 +149,7 @@ pub fn correlate_offset(
             needed: 2,
         });
     };
+    Opt::MaxOffset.check(max)?;
     let g = GRID;
     // Bounded before the work (the speeds are held on the grid).
     let span = (a1 - a0).max(t1 - t0);
@@ -188,18 +211,19 @@ pub fn correlate_offset(
             truth_end: t1,
             log_start: a0,
             log_end: a1,
-            hint: ", with any clock offset within the search range (--max-offset)",
+            hint: ", with any clock offset within the search range",
         });
     }
     if best.0 < 0.5 {
         return Err(CalibrationError::Unobservable {
             what: "the clock offset",
             why: format!(
-                "no offset within ±{} s makes the wheels' and the truth's speeds agree (the best, {:+.2} s, correlates {:.2}; a run at nearly constant speed, or a truth that does not move, shows none): give it with --time-offset, or search wider with --max-offset",
+                "no offset within ±{} s makes the wheels' and the truth's speeds agree (the best, {:+.2} s, correlates {:.2}; a run at nearly constant speed, or a truth that does not move, shows none)",
                 crate::Shown(max),
                 best.1,
                 best.0
             ),
+            remedies: vec![Remedy::Give(Opt::TimeOffset), Remedy::Raise(Opt::MaxOffset)],
         });
     }
     Ok(best.1)
@@ -215,10 +239,13 @@ fn check_offset_search(span: f64, max: f64) -> Result<(), CalibrationError> {
 }
 
 fn too_much_search(span: f64, max: f64) -> CalibrationError {
-    CalibrationError::BadInput(format!(
-        "searching ±{} s for the clock offset over a log of {span:.0} s is too much work: give it with --time-offset, or a smaller --max-offset",
-        crate::Shown(max)
-    ))
+    CalibrationError::TooMuchWork {
+        why: format!(
+            "searching ±{} s for the clock offset over a log of {span:.0} s is too much work",
+            crate::Shown(max)
+        ),
+        remedies: vec![Remedy::Give(Opt::TimeOffset), Remedy::Lower(Opt::MaxOffset)],
+    }
 }
 
 /// Calibrates R_l, R_r and 2L of `nominal` (and the marker offset and the
@@ -308,67 +335,23 @@ fn check_sizes(
             needed: 10,
         });
     }
-    let positive = |what: &str, v: f64| {
-        if v > 0.0 && v.is_finite() {
-            Ok(())
-        } else {
-            Err(CalibrationError::BadInput(format!(
-                "{what} must be a positive number, got {}",
-                crate::Shown(v)
-            )))
-        }
-    };
-    positive("the window's travel (m)", opt.travel)?;
-    positive("the window's turn (rad)", opt.turn)?;
-    positive("the longest window (s)", opt.max_window)?;
-    positive("the offset's search range (s)", opt.max_offset)?;
-    for (what, v, most) in [
-        ("the window's travel (m)", opt.travel, 1e3),
-        ("the window's turn (rad)", opt.turn, 1e3),
-        ("the longest window (s)", opt.max_window, 3600.0),
-        ("the offset's search range (s)", opt.max_offset, MAX_OFFSET),
-    ] {
-        if v > most {
-            return Err(CalibrationError::BadInput(format!(
-                "{what} must be at most {most}, got {}",
-                crate::Shown(v)
-            )));
-        }
-    }
-    if let Some((x, y)) = opt.marker
-        && !(x.is_finite() && y.is_finite() && x.hypot(y) <= 1.0)
-    {
-        return Err(CalibrationError::BadInput(format!(
-            "the tracked point must be within 1 m of the axle midpoint, got ({}, {}) m",
-            crate::Shown(x),
-            crate::Shown(y)
-        )));
-    }
-    if let Some(o) = opt.offset.filter(|o| !o.is_finite()) {
-        return Err(CalibrationError::BadInput(format!(
-            "the clock offset must be a number of seconds, got {}",
-            crate::Shown(o)
-        )));
-    }
+    opt.validate()?;
     let (a0, a1) = (angles.t[0], angles.t[angles.len() - 1]);
     // Bounded before the work: the candidate window ends are a 20 ms grid,
     // and a window shorter than the encoders' own period holds no tick.
     let count = (a1 - a0) / GRID;
-    if opt.max_window < MIN_WINDOW {
-        return Err(CalibrationError::BadInput(format!(
-            "a window of at most {} s is too short: at least {MIN_WINDOW} s (an encoder period)",
-            crate::Shown(opt.max_window)
-        )));
-    }
     if opt.offset.is_none() {
         check_offset_search(a1 - a0, opt.max_offset)?;
     }
     if count > MAX_WINDOWS as f64 {
-        return Err(CalibrationError::BadInput(format!(
-            "a log of {:.0} s is too long for one fit: at most {:.0} s (cut it into parts)",
-            a1 - a0,
-            MAX_WINDOWS as f64 * GRID
-        )));
+        return Err(CalibrationError::TooMuchWork {
+            why: format!(
+                "a log of {:.0} s is too long for one fit: at most {:.0} s (cut it into parts)",
+                a1 - a0,
+                MAX_WINDOWS as f64 * GRID
+            ),
+            remedies: vec![],
+        });
     }
     Ok(())
 }
@@ -426,6 +409,7 @@ fn check_truth_moves(
     }
     if wheels > 0.1 && moved < 0.1 * wheels {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the wheel radii and baseline",
             why: format!(
                 "the truth moves {moved:.3} m where the wheels travel {wheels:.3} m: is it the same run, in metres, on this clock?"
@@ -463,6 +447,7 @@ fn check_windows(
         .fold(0.0, f64::max);
     if turning < 0.02 {
         return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
             what: "the baseline",
             why: format!(
                 "the run never turns (the wheels' travel differs by at most {:.1} % in any window): add a spin or curves",

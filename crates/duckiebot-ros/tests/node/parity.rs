@@ -1,0 +1,67 @@
+//! The parity table (`tests/parity.json`) through the node's parameters:
+//! each row's option given as `_key:=value`, read by the node's own
+//! parameter reading, accepted or refused with the words the command and
+//! the Python package use, the option spelled `~key`.
+
+use duckiebot_ros::params::{Params, settings};
+
+#[test]
+fn every_option_of_the_parity_table_is_accepted_or_refused_as_it_says() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/parity.json");
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("the table")).expect("JSON");
+    let jobs = &table["jobs"];
+    let mut checked = 0;
+    for (i, row) in table["rows"].as_array().unwrap().iter().enumerate() {
+        let fronts = row
+            .get("fronts")
+            .unwrap_or(&jobs[row["job"].as_str().unwrap()]);
+        if !fronts.as_array().unwrap().iter().any(|f| f == "node") {
+            continue;
+        }
+        let option = row["option"].as_str().unwrap();
+        let mut p = Params::default();
+        for (k, v) in row
+            .get("with")
+            .and_then(|w| w.as_object())
+            .into_iter()
+            .flatten()
+        {
+            p.given.insert(k.clone(), v.as_str().unwrap().to_owned());
+        }
+        p.given
+            .insert(option.to_owned(), row["value"].as_str().unwrap().to_owned());
+        let got = settings(&p, "parity");
+        if row["accepted"].as_bool().unwrap() {
+            assert!(got.is_ok(), "row {i} {row}: {:?}", got.err());
+        } else {
+            let expect = row["expect"]
+                .as_str()
+                .unwrap()
+                .replace("{name}", &format!("~{option}"));
+            let err = got
+                .err()
+                .unwrap_or_else(|| panic!("row {i} {row}: accepted"))
+                .0;
+            assert!(
+                err.contains(&expect),
+                "row {i} {row}: '{expect}' not in {err}"
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 20, "{checked} rows");
+}
+
+#[test]
+fn a_parameter_given_nothing_takes_the_librarys_default() {
+    let (s, calibration) = settings(&Params::default(), "parity").unwrap();
+    assert_eq!(calibration, None);
+    let d = duckiebot_ros::live::Settings::defaults(duckiebot::RobotParams::db21m());
+    assert_eq!(s.config.max_gap, duckiebot::options::defaults::MAX_GAP);
+    assert_eq!(s.config.max_gap, d.config.max_gap);
+    assert_eq!(s.config.noise, Some(duckiebot::WheelNoise::FLOOR));
+    assert_eq!(s.timeout, std::time::Duration::from_millis(500));
+    assert_eq!(s.stale_speed, 0.5);
+    assert_eq!(s.fusion, Some(duckiebot::Fusion::Ekf));
+}

@@ -1,0 +1,91 @@
+"""The parity table (tests/parity.json) through the Python package: each
+row's option given as its keyword, accepted or refused with the words the
+command and the ROS node use, the option spelled ``keyword=``."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import duckiebot as db
+
+ROOT = Path(__file__).resolve().parents[2]
+FIXTURES = ROOT / "fixtures"
+TABLE = json.loads((ROOT / "tests" / "parity.json").read_text())
+
+
+def rows():
+    jobs = TABLE["jobs"]
+    return [r for r in TABLE["rows"] if "python" in r.get("fronts", jobs[r["job"]])]
+
+
+def value(option, text):
+    """The row's text as this package takes it."""
+    if option in ("method", "pairing", "fusion", "model", "integrator"):
+        return text
+    if option in ("covariance", "slip", "marker"):
+        a, b = text.split(",")
+        return (float(a), float(b))
+    if option in ("max_steps",):
+        return int(text)
+    return float(text)
+
+
+LOG = db.read_log(FIXTURES / "duckie-encoders.csv")
+IMU = db.read_log(FIXTURES / "duckie-imu.csv", kind="imu")
+COMMANDS = ([0.0, 0.5, 1.0], [0.3, 0.5, 0.0], [0.5, 0.3, 0.0])
+
+
+def run(job, kw):
+    robot = db.Robot()
+    e = LOG.encoders
+    if job == "odometry":
+        return db.odometry(e["t"], wheel=e["wheel"], ticks=e["ticks"], robot=robot, **kw)
+    if job == "gyro_odometry":
+        imu = (IMU.imu["t"], IMU.imu["gyro_z"])
+        return db.odometry(e["t"], wheel=e["wheel"], ticks=e["ticks"], robot=robot, imu=imu, **kw)
+    if job == "simulate":
+        kw.setdefault("duration", 1.0)
+        return db.simulate(robot, "circle", **kw)
+    if job == "simulate_batch":
+        return db.simulate_batch([robot, robot], COMMANDS, duration=1.0, **kw)
+    if job == "least_squares":
+        return db.calibrate.least_squares(FIXTURES / "duckie-encoders.csv", FIXTURES / "duckie-truth.csv", robot=robot, **kw)
+    raise AssertionError(f"no call for the job {job}")
+
+
+@pytest.mark.parametrize("row", rows(), ids=lambda r: f"{r['job']}-{r['option']}={r['value']}")
+def test_every_option_of_the_parity_table_is_accepted_or_refused_as_it_says(row):
+    kw = {k: value(k, v) for k, v in row.get("with", {}).items()}
+    kw[row["option"]] = value(row["option"], row["value"])
+    if row["accepted"]:
+        run(row["job"], kw)
+    else:
+        expect = row["expect"].replace("{name}", row["option"] + "=")
+        with pytest.raises(ValueError) as e:
+            run(row["job"], kw)
+        assert expect in str(e.value)
+
+
+def test_the_parity_table_covers_every_front_end():
+    jobs = TABLE["jobs"]
+    for front in ("cli", "python", "node"):
+        assert len([r for r in TABLE["rows"] if front in r.get("fronts", jobs[r["job"]])]) >= 20
+
+
+def test_defaults_come_from_the_library():
+    d = db._duckiebot.DEFAULTS
+    assert (d["method"], d["pairing"], d["fusion"], d["max_gap"], d["dt"]) == ("exact", "interpolate", "ekf", 0.5, 0.005)
+    assert db.MAX_WHEEL_SPEED == d["max_wheel_speed"] == 100.0
+
+
+def test_epoch_command_stamps_are_simulated_over_their_own_span():
+    # As the command simulates a commands file: from the first stamp.
+    t0 = 1.7e9
+    out = db.simulate(db.Robot(), commands=([t0, t0 + 1.0, t0 + 2.0], [0.4, 0.4, 0.0], [0.4, 0.4, 0.0]))
+    assert out["origin"] == t0
+    assert out["duration"] == 2.0
+    assert out["truth"]["t"][-1] == pytest.approx(2.0)
+    # Two seconds of driving at a duty of 0.4 moved it forward, not 10^11 steps.
+    assert out["truth"]["x"][-1] > 0.1
