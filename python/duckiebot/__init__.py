@@ -193,14 +193,17 @@ def odometry(
 
     Returns a dict of arrays ``t, x, y, theta`` (m, rad; θ unwrapped), one
     estimate per input row, plus ``var_x, var_y, var_theta, cov_xy,
-    cov_xtheta, cov_ytheta`` with ``covariance``; a pandas DataFrame with
-    ``as_frame=True``.
+    cov_xtheta, cov_ytheta`` with ``covariance``, and the run's document
+    (docs/RESULTS.md, as ``duckiebot odometry --json``: ``rows``,
+    ``t_first``, ``t_last``, ``duration``, ``distance``, ``final_pose``);
+    a pandas DataFrame of the arrays with ``as_frame=True``.
 
     ``imu=(t, gyro_z)`` (or a dict with those keys; seconds on the encoders'
     clock, rad/s) makes it gyro-aided (MODEL.md §12, ``fusion`` "ekf" or
     "gyrodometry"): the covariance columns, ``gyro_bias`` (rad/s) and
-    ``slip`` (bool) per estimate, and ``slips`` [(t0, t1, turn missed)],
-    ``bias`` (value, σ), ``imu_samples`` and ``warnings``.
+    ``slip`` (bool) per estimate, and ``gyro`` {``fusion``, ``imu_samples``,
+    ``bias``, ``bias_stderr``, ``slips`` [{t0, t1, turn}], ``more_slips``,
+    ``warnings``}.
     """
     r = _robot(robot)
     tt = _floats("t", t)
@@ -344,7 +347,10 @@ def simulate(
     Returns a dict: ``truth`` (``t, x, y, theta, v, omega, omega_left,
     omega_right`` at ``truth_rate``), ``encoders`` (``t, t_ns, wheel,
     ticks``, what the two encoders publish), ``imu`` (``t, gyro_z``), and
-    ``distance`` (m) and ``duration`` (s). A run whose arrays would hold
+    the run's document (docs/RESULTS.md, as ``duckiebot simulate --json``:
+    ``model``, ``integrator``, ``steps``, ``dt``, ``duration``,
+    ``final_pose``, ``distance``) with ``origin`` (the first command's
+    stamp, s). A run whose arrays would hold
     more than ``max_memory`` bytes, or take more than ``max_steps`` steps, is
     refused before it starts.
     """

@@ -41,15 +41,26 @@ class Calibration:
     residual_unit: str = ""
     notes: List[str] = field(default_factory=list)
     set_aside: List[Dict[str, Any]] = field(default_factory=list)
+    #: The result's document, as ``duckiebot calibrate --json`` prints it
+    #: (docs/RESULTS.md; ``robot`` here a :class:`~duckiebot.Robot`).
+    document: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def __getitem__(self, key: str) -> Estimate:
         return self.estimates[key]
 
     @staticmethod
     def _of(d: Dict[str, Any]) -> "Calibration":
-        d = dict(d)
-        d["estimates"] = {k: Estimate(**v) for k, v in d["estimates"].items()}
-        return Calibration(**d)
+        r = d["residual"]
+        return Calibration(
+            method=d["method"],
+            estimates={k: Estimate(**v) for k, v in d["estimates"].items()},
+            robot=d["robot"],
+            residual=None if r is None else (r["before"], r["after"]),
+            residual_unit="" if r is None else r["unit"],
+            notes=d["notes"],
+            set_aside=d["set_aside"],
+            document=d,
+        )
 
 
 def _log(x: Any, what: str):

@@ -13,7 +13,7 @@ use duckiebot_io::log::Selection;
 use duckiebot_io::{LogFormat, Stamp, TimeUnit, Truth};
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
 /// The most IMU samples a gyro calibration reads (as the CLI's).
@@ -122,35 +122,9 @@ fn truth(arg: &EncodersArg<'_>, sel: &Selection) -> PyResult<Truth> {
     }
 }
 
-/// A calibration as a dict: `method`, `estimates` {key: {value, stderr,
-/// unit}}, `robot`, `residual` (before, after) or None, `residual_unit`,
-/// `notes`, `set_aside`.
+/// A calibration as its document (docs/RESULTS.md), `robot` a [`Robot`].
 fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("method", c.method)?;
-    let est = PyDict::new(py);
-    for e in &c.estimates {
-        let one = PyDict::new(py);
-        one.set_item("value", e.value)?;
-        one.set_item("stderr", e.stderr)?;
-        one.set_item("unit", e.unit)?;
-        est.set_item(e.key(), one)?;
-    }
-    d.set_item("estimates", est)?;
-    d.set_item("residual", c.residual)?;
-    d.set_item("residual_unit", c.residual_unit)?;
-    d.set_item("notes", &c.notes)?;
-    let aside = PyList::empty(py);
-    for a in &c.set_aside {
-        let one = PyDict::new(py);
-        one.set_item("start", a.t0)?;
-        one.set_item("end", a.t1)?;
-        one.set_item("windows", a.windows)?;
-        one.set_item("extra_turn", a.turn)?;
-        one.set_item("slip", a.is_slip())?;
-        aside.append(one)?;
-    }
-    d.set_item("set_aside", aside)?;
+    let d = crate::doc::document(py, &c)?;
     d.set_item("robot", Robot { params: c.params }.into_pyobject(py)?)?;
     Ok(d)
 }

@@ -11,6 +11,7 @@
 use pyo3::prelude::*;
 
 mod calibrate;
+mod doc;
 mod errors;
 mod gym;
 mod kinematics;

@@ -6,7 +6,7 @@
 use crate::errors;
 use crate::robot::Robot;
 use duckiebot::{Covariance3, OdometrySample, Wheel, WheelNoise};
-use duckiebot_io::pipeline::PoseSink;
+use duckiebot_io::pipeline::{GyroDocument, OdometryDocument, PoseSink, Tally};
 use duckiebot_io::{EncoderRow, EncoderSource, LogFormat, OdometryConfig, Stamp, run_odometry};
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -238,35 +238,39 @@ fn run<'py>(
     gyro: Option<GyroInput>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let covariance = config.noise.is_some() || gyro.is_some();
-    let fused = gyro.is_some();
-    let (t, cols, summary) = py
+    let (t, cols, summary, gyro) = py
         .detach(move || -> Result<_, duckiebot_io::PipelineError> {
             let mut cols = Columns::default();
             let n = source.t.len();
             cols.x.reserve(n);
             cols.y.reserve(n);
             cols.theta.reserve(n);
-            let summary = match gyro {
-                Some((mut imu, fusion)) => Some(
-                    duckiebot_io::pipeline::run_gyro_odometry(
+            let (summary, gyro) = match gyro {
+                Some((mut imu, fusion)) => {
+                    let (s, g) = duckiebot_io::pipeline::run_gyro_odometry(
                         &mut source,
                         &mut imu,
                         &mut cols,
                         &config,
                         fusion,
                         None,
-                    )?
-                    .1,
-                ),
-                None => {
-                    run_odometry(&mut source, &mut cols, &config, None)?;
-                    None
+                    )?;
+                    (s, Some((fusion, g)))
                 }
+                None => (run_odometry(&mut source, &mut cols, &config, None)?, None),
             };
-            Ok((source.t, cols, summary))
+            Ok((source.t, cols, summary, gyro))
         })
         .map_err(errors::pipeline)?;
-    let d = PyDict::new(py);
+    let doc = OdometryDocument {
+        log: "arrays".into(),
+        summary: &summary,
+        gyro: gyro.as_ref().map(|(fusion, g)| GyroDocument {
+            fusion: *fusion,
+            summary: g,
+        }),
+    };
+    let d = crate::doc::document(py, &doc)?;
     d.set_item("t", t.into_pyarray(py))?;
     d.set_item("x", cols.x.into_pyarray(py))?;
     d.set_item("y", cols.y.into_pyarray(py))?;
@@ -284,19 +288,9 @@ fn run<'py>(
             d.set_item(k, v.into_pyarray(py))?;
         }
     }
-    if let (true, Some(g)) = (fused, summary) {
+    if gyro.is_some() {
         d.set_item("gyro_bias", cols.bias.into_pyarray(py))?;
         d.set_item("slip", numpy::PyArray1::from_vec(py, cols.slip))?;
-        let slips: Vec<(f64, f64, f64)> = g
-            .slips
-            .iter()
-            .map(|(a, b, turn)| (a.0 as f64 * 1e-9, b.0 as f64 * 1e-9, *turn))
-            .collect();
-        d.set_item("slips", slips)?;
-        d.set_item("more_slips", g.more_slips)?;
-        d.set_item("bias", g.bias)?;
-        d.set_item("imu_samples", g.imu_samples)?;
-        d.set_item("warnings", g.warnings)?;
     }
     Ok(d)
 }
@@ -339,22 +333,34 @@ pub fn odometry_paired<'py>(
         let rows =
             duckiebot_io::pipeline::paired_rows(t, left, right, file).map_err(errors::input)?;
         let n = rows.len();
-        let (x, y, theta) = py
+        let stamps: Vec<Stamp> = t
+            .iter()
+            .map(|&s| Stamp::from_secs_f64(s).unwrap_or_default())
+            .collect();
+        let (x, y, theta, summary) = py
             .detach(move || {
                 let (mut x, mut y, mut theta) = (
                     Vec::with_capacity(n),
                     Vec::with_capacity(n),
                     Vec::with_capacity(n),
                 );
+                let mut tally = Tally::new(None);
                 duckiebot_io::pipeline::paired_odometry(rows, &config, file, |s| {
+                    tally.account(stamps.get(x.len()).copied().unwrap_or_default(), s);
                     x.push(s.pose.x);
                     y.push(s.pose.y);
                     theta.push(s.pose.theta);
                 })
-                .map(|()| (x, y, theta))
+                .map(|()| (x, y, theta, tally.summary()))
             })
             .map_err(errors::input)?;
-        let d = PyDict::new(py);
+        let summary = summary.expect("at least one row");
+        let doc = OdometryDocument {
+            log: "arrays".into(),
+            summary: &summary,
+            gyro: None,
+        };
+        let d = crate::doc::document(py, &doc)?;
         d.set_item("t", numpy::PyArray1::from_slice(py, t))?;
         d.set_item("x", x.into_pyarray(py))?;
         d.set_item("y", y.into_pyarray(py))?;

@@ -211,7 +211,7 @@ pub fn simulate<'py>(
             }
             RecordError::Write(e) => errors::value(format!("the simulation failed: {e}")),
         })?;
-    let d = PyDict::new(py);
+    let d = crate::doc::document(py, &plan.summary(&options, rec.end.pose, rec.distance))?;
     // The run's clock starts at the first command's stamp.
     d.set_item("origin", origin.as_secs_f64())?;
     let truth = PyDict::new(py);
@@ -242,8 +242,6 @@ pub fn simulate<'py>(
     imu.set_item("t", cols.imu.0.into_pyarray(py))?;
     imu.set_item("gyro_z", cols.imu.1.into_pyarray(py))?;
     d.set_item("imu", imu)?;
-    d.set_item("distance", rec.distance)?;
-    d.set_item("duration", duration)?;
     Ok(d)
 }
 

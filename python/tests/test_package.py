@@ -255,7 +255,8 @@ def test_issue_13_calibrations_equal_the_command(tmp_path):
     got = db.calibrate.least_squares(s / "encoders.csv", s / "truth.csv", time_offset=0.0)
     assert got.method == want["method"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]) and close(e.stderr, want[key + "_stderr"]), key
+        w = want["estimates"][key]
+        assert close(e.value, w["value"]) and close(e.stderr, w["stderr"]), key
     # The imperfect robot found, within its uncertainty.
     assert abs(got["wheel_radius_left"].value - 0.0315) < 4 * got["wheel_radius_left"].stderr + 1e-6
     assert abs(got["baseline"].value - 0.103) < 4 * got["baseline"].stderr + 1e-5
@@ -274,20 +275,20 @@ def test_issue_13_calibrations_equal_the_command(tmp_path):
     want = json.loads(cli("calibrate", "--json", "gyro", "--encoders", s / "encoders.csv", "--imu", s / "imu.csv", cwd=tmp_path).stdout)
     got = db.calibrate.gyro(s / "encoders.csv", s / "imu.csv")
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
     # UMBmark: the return errors of 5 runs each way.
     errors = tmp_path / "errors.csv"
     errors.write_text("direction,x,y\n" + "".join(f"{d},{x},{y}\n" for d, x, y in [("cw", 0.05, -0.02), ("ccw", -0.04, 0.03)] * 5))
     want = json.loads(cli("calibrate", "--json", "umbmark", "--errors", errors, "--side", "4", cwd=tmp_path).stdout)
     got = db.calibrate.umbmark(["cw", "ccw"] * 5, [0.05, -0.04] * 5, [-0.02, 0.03] * 5, 4.0)
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
     # The motor.
     cli("simulate", "--scenario", "motor-step", "--out", "ms", cwd=tmp_path)
     want = json.loads(cli("calibrate", "--json", "motor", "--log", tmp_path / "ms" / "motor.csv", cwd=tmp_path).stdout)
     got = db.calibrate.motor(tmp_path / "ms" / "motor.csv")
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_issue_13_calibration_errors():
@@ -310,7 +311,8 @@ def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
         for k in ("x", "y", "theta", "var_x", "var_y", "var_theta", "gyro_bias"):
             assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
         assert np.array_equal(got["slip"], want["slip"].astype(bool))
-        assert got["imu_samples"] == 500 and any("after the encoder log" in w for w in got["warnings"])
+        g = got["gyro"]
+        assert g["imu_samples"] == 500 and any("after the encoder log" in w for w in g["warnings"])
     # The wheels say straight on while the gyro turns 0.5 rad: slip, found
     # and sized.
     r = db.Robot()
@@ -322,7 +324,8 @@ def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
     gyro = np.where((ti > 2) & (ti < 2.5), 1.0, 0.0)
     out = db.odometry(t, left, right, robot=r, imu=(ti, gyro))
     assert out["slip"][turning].any() and not out["slip"][t < 1.8].any()
-    assert out["slips"] and abs(sum(s[2] for s in out["slips"]) - 0.5) < 0.05
+    slips = out["gyro"]["slips"]
+    assert slips and abs(sum(s["turn"] for s in slips) - 0.5) < 0.05
     with pytest.raises(ValueError, match="imu:1: field 'gyro_z'"):
         db.odometry(t, left, right, robot=r, imu=([0.0, 0.01], [0.0, float("inf")]))
     with pytest.raises(ValueError, match="fusion= takes one of ekf, gyrodometry"):
@@ -489,11 +492,11 @@ def test_issue_13_two_step_and_gain_trim_equal_the_command(tmp_path):
     got = db.calibrate.two_step(tmp_path / "st" / "encoders.csv", tmp_path / "sp" / "encoders.csv", distance, angle, drift=drift)
     assert got.estimates
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
     want = json.loads(cli("calibrate", "--json", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.4", "--y", "0.05", cwd=tmp_path).stdout)
     got = db.calibrate.gain_trim(0.3, 5.0, 1.4, 0.05)
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
     # Drifting left means the right wheel turns further: trim goes negative.
     assert got["trim"].value < 0
 

@@ -3,6 +3,8 @@ row's option given as its keyword, accepted or refused with the words the
 command and the ROS node use, the option spelled ``keyword=``."""
 
 import json
+import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,7 @@ import duckiebot as db
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "fixtures"
 TABLE = json.loads((ROOT / "tests" / "parity.json").read_text())
+DUCKIEBOT = os.environ.get("DUCKIEBOT", str(ROOT / "target" / "release" / "duckiebot"))
 
 
 def rows():
@@ -89,3 +92,57 @@ def test_epoch_command_stamps_are_simulated_over_their_own_span():
     assert out["truth"]["t"][-1] == pytest.approx(2.0)
     # Two seconds of driving at a duty of 0.4 moved it forward, not 10^11 steps.
     assert out["truth"]["x"][-1] > 0.1
+
+
+def shape(doc):
+    """A document's keys and nesting, without its values."""
+    if isinstance(doc, dict):
+        return {k: shape(v) for k, v in doc.items()}
+    if isinstance(doc, list):
+        return [shape(doc[0])] if doc else []
+    return type(doc).__name__ if doc is not None else None
+
+
+def cli_json(tmp_path, *args):
+    p = subprocess.run([DUCKIEBOT, *map(str, args), "--json"], cwd=tmp_path, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def test_odometry_gives_the_commands_document(tmp_path):
+    log = FIXTURES / "duckie-encoders.csv"
+    want = cli_json(tmp_path, "odometry", log, "--out", "o.csv")
+    # (Times from the first stamp, exactly, as the command counts them.)
+    got = LOG.odometry(robot=db.Robot())
+    doc = {k: got[k] for k in want}
+    assert shape(doc) == shape(want)
+    assert doc["rows"] == want["rows"] == 300
+    assert doc["distance"] == pytest.approx(want["distance"], abs=1e-9)
+    assert doc["final_pose"] == pytest.approx(want["final_pose"], abs=1e-9)
+    assert doc["log"] == "arrays"
+
+
+def test_gyro_odometry_gives_the_commands_document(tmp_path):
+    want = cli_json(tmp_path, "odometry", FIXTURES / "duckie.bag", "--gyro", "--out", "f.csv")
+    got = db.read_log(FIXTURES / "duckie.bag").odometry(gyro=True)
+    assert shape({k: got[k] for k in want if k != "log"}) == shape({k: v for k, v in want.items() if k != "log"})
+    assert got["gyro"]["imu_samples"] == want["gyro"]["imu_samples"] == 500
+    assert got["gyro"]["bias"] == pytest.approx(want["gyro"]["bias"], abs=1e-12)
+
+
+def test_a_calibration_gives_the_commands_document(tmp_path):
+    want = cli_json(tmp_path, "calibrate", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.5", "--y", "-0.02")
+    got = db.calibrate.gain_trim(speed=0.3, duration=5.0, x=1.5, y=-0.02)
+    doc = dict(got.document)
+    assert isinstance(doc.pop("robot"), db.Robot) and isinstance(want.pop("robot"), dict)
+    assert shape(doc) == shape(want)
+    assert doc["estimates"]["gain"]["value"] == pytest.approx(want["estimates"]["gain"]["value"], rel=1e-10)
+
+
+def test_a_simulation_gives_the_commands_document(tmp_path):
+    want = cli_json(tmp_path, "simulate", "--scenario", "circle", "--duration", "2", "--out", "sim")
+    got = db.simulate(db.Robot(), "circle", duration=2.0)
+    want.pop("files")
+    assert shape({k: got[k] for k in want}) == shape(want)
+    assert got["final_pose"] == pytest.approx(want["final_pose"], abs=1e-12)
+    assert got["steps"] == want["steps"] == 400

@@ -9,7 +9,6 @@ use duckiebot_io::logfile::{open_encoders, read_truth};
 use duckiebot_io::{
     Stamp, calibration_yaml, read_return_errors, read_wheel_angles, robot_toml_known, write_file,
 };
-use serde_json::{Map, Value, json};
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
@@ -24,7 +23,8 @@ pub struct CalibrateArgs {
     /// output.
     #[arg(long, global = true, value_name = "FILE.yaml")]
     duckietown: Option<PathBuf>,
-    /// Print one JSON object instead of a report.
+    /// Print the calibration's document (docs/RESULTS.md) as one JSON
+    /// object instead of a report.
     #[arg(long, global = true)]
     json: bool,
     #[command(flatten)]
@@ -432,42 +432,10 @@ fn report_calibration(
         crate::console::warnings(duckiebot_io::yaml::yaml_losses(&c.params))?;
     }
     if args.json {
-        crate::console::json_out(to_json(&c))
+        crate::console::json_out(serde_json::to_value(&c).expect("a calibration serializes"))
     } else {
         report(&c, args)
     }
-}
-
-fn to_json(c: &Calibration) -> Value {
-    let mut obj = Map::new();
-    obj.insert("method".into(), json!(c.method));
-    for e in &c.estimates {
-        obj.insert(e.key().into(), json!(e.value));
-        if let Some(s) = e.stderr {
-            obj.insert(format!("{}_stderr", e.key()), json!(s));
-        }
-    }
-    if let Some((before, after)) = c.residual {
-        obj.insert("residual_before".into(), json!(before));
-        obj.insert("residual_after".into(), json!(after));
-        obj.insert("residual_unit".into(), json!(c.residual_unit));
-    }
-    obj.insert("notes".into(), json!(c.notes));
-    let set_aside: Vec<Value> = c
-        .set_aside
-        .iter()
-        .map(|a| {
-            json!({
-                "start": a.t0,
-                "end": a.t1,
-                "windows": a.windows,
-                "extra_turn": a.turn,
-                "slip": a.is_slip(),
-            })
-        })
-        .collect();
-    obj.insert("set_aside".into(), json!(set_aside));
-    Value::Object(obj)
 }
 
 fn report(c: &Calibration, args: &CalibrateArgs) -> Result<(), CliError> {

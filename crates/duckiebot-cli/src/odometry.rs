@@ -72,12 +72,10 @@ pub struct OdometryArgs {
     /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
     #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
     max_wheel_speed: f64,
-    /// Also print the summary as one JSON object on standard output (the
-    /// poses then need --out): keys `log`, `rows`, `t_first`, `t_last`
-    /// (exact decimal seconds, as text), `duration` (s), `distance` (m),
-    /// `final_pose` {x, y, theta}, `error` {compared, final, rms, max} (m)
-    /// with --truth, `gyro` {fusion, imu_samples, bias, bias_stderr,
-    /// slips [{t0, t1, turn}], more_slips} with an IMU.
+    /// Also print the run's document (docs/RESULTS.md: `log`, `rows`,
+    /// `t_first`, `t_last`, `duration`, `distance`, `final_pose`, `error`
+    /// with --truth, `gyro` with an IMU) as one JSON object on standard
+    /// output (the poses then need --out).
     #[arg(long)]
     json: bool,
     /// The largest `.bag` output, bytes (a bag holds about 900 bytes per
@@ -88,27 +86,18 @@ pub struct OdometryArgs {
     robot: RobotArgs,
 }
 
-/// The summary of a run as `--json` prints it (see the flag).
-pub(crate) fn summary_json(log: &Path, s: &OdometrySummary) -> serde_json::Value {
-    let p = s.final_pose;
-    let mut v = serde_json::json!({
-        "log": log.display().to_string(),
-        "rows": s.rows,
-        "t_first": s.t_first.to_string(),
-        "t_last": s.t_last.to_string(),
-        "duration": s.t_last.seconds_since(s.t_first),
-        "distance": s.distance,
-        "final_pose": { "x": p.x + 0.0, "y": p.y + 0.0, "theta": p.theta + 0.0 },
-    });
-    if let Some(e) = s.error {
-        v["error"] = serde_json::json!({
-            "compared": e.compared,
-            "final": e.final_error,
-            "rms": e.rms_error,
-            "max": e.max_error,
-        });
-    }
-    v
+/// The run's document as `--json` prints it (docs/RESULTS.md).
+pub(crate) fn document(
+    log: &Path,
+    summary: &OdometrySummary,
+    gyro: Option<duckiebot_io::pipeline::GyroDocument<'_>>,
+) -> Result<(), CliError> {
+    let doc = duckiebot_io::pipeline::OdometryDocument {
+        log: log.display().to_string(),
+        summary,
+        gyro,
+    };
+    crate::console::json_out(serde_json::to_value(doc).expect("a summary serializes"))
 }
 
 impl OdometryArgs {
@@ -220,7 +209,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
     };
     report(name, &summary, truth.as_ref())?;
     if args.json {
-        crate::console::json_out(summary_json(name, &summary))?;
+        document(name, &summary, None)?;
     }
     Ok(())
 }

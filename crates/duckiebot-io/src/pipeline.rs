@@ -107,6 +107,116 @@ pub struct OdometrySummary {
     pub error: Option<ErrorSummary>,
 }
 
+/// A pose as a document's `{x, y, theta}` (−0 written as 0).
+#[derive(serde::Serialize)]
+struct PoseDoc {
+    x: f64,
+    y: f64,
+    theta: f64,
+}
+
+impl From<Pose2> for PoseDoc {
+    fn from(p: Pose2) -> Self {
+        Self {
+            x: p.x + 0.0,
+            y: p.y + 0.0,
+            theta: p.theta + 0.0,
+        }
+    }
+}
+
+/// `rows`, `t_first`, `t_last` (exact decimal seconds, as text),
+/// `duration` (s), `distance` (m), `final_pose` {x, y, theta}, and with a
+/// truth `error` {compared, final, rms, max} (m).
+impl serde::Serialize for OdometrySummary {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        #[derive(serde::Serialize)]
+        struct Error {
+            compared: u64,
+            #[serde(rename = "final")]
+            final_error: f64,
+            rms: f64,
+            max: f64,
+        }
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("rows", &self.rows)?;
+        m.serialize_entry("t_first", &self.t_first.to_string())?;
+        m.serialize_entry("t_last", &self.t_last.to_string())?;
+        m.serialize_entry("duration", &self.t_last.seconds_since(self.t_first))?;
+        m.serialize_entry("distance", &self.distance)?;
+        m.serialize_entry("final_pose", &PoseDoc::from(self.final_pose))?;
+        if let Some(e) = self.error {
+            m.serialize_entry(
+                "error",
+                &Error {
+                    compared: e.compared,
+                    final_error: e.final_error,
+                    rms: e.rms_error,
+                    max: e.max_error,
+                },
+            )?;
+        }
+        m.end()
+    }
+}
+
+/// The document of an odometry run (docs/RESULTS.md): what `duckiebot
+/// odometry --json` prints and the Python package's `odometry` returns
+/// beside its arrays. `log`, the [`OdometrySummary`]'s keys, and with an
+/// IMU `gyro` {fusion, imu_samples, bias, bias_stderr, slips [{t0, t1,
+/// turn}], more_slips, warnings}.
+#[derive(serde::Serialize)]
+pub struct OdometryDocument<'a> {
+    /// The log: its path, or `arrays`.
+    pub log: String,
+    /// The run.
+    #[serde(flatten)]
+    pub summary: &'a OdometrySummary,
+    /// The gyro's part, when gyro-aided.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gyro: Option<GyroDocument<'a>>,
+}
+
+/// The gyro's part of an [`OdometryDocument`].
+pub struct GyroDocument<'a> {
+    /// How the gyro and the wheels were combined.
+    pub fusion: duckiebot::Fusion,
+    /// What the gyro-aided run found.
+    pub summary: &'a GyroSummary,
+}
+
+impl serde::Serialize for GyroDocument<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        #[derive(serde::Serialize)]
+        struct Slip {
+            t0: String,
+            t1: String,
+            turn: f64,
+        }
+        let g = self.summary;
+        let slips: Vec<Slip> = g
+            .slips
+            .iter()
+            .map(|(a, b, turn)| Slip {
+                t0: a.to_string(),
+                t1: b.to_string(),
+                turn: *turn,
+            })
+            .collect();
+        let mut m = s.serialize_map(Some(7))?;
+        m.serialize_entry("fusion", self.fusion.name())?;
+        m.serialize_entry("imu_samples", &g.imu_samples)?;
+        m.serialize_entry("bias", &g.bias.0)?;
+        m.serialize_entry("bias_stderr", &g.bias.1)?;
+        m.serialize_entry("slips", &slips)?;
+        m.serialize_entry("more_slips", &g.more_slips)?;
+        m.serialize_entry("warnings", &g.warnings)?;
+        m.end()
+    }
+}
+
 /// Where the estimates go: a CSV file, or another format (MCAP).
 pub trait PoseSink {
     /// Writes one estimate at the exact time `t` of its input row (and its
@@ -174,9 +284,10 @@ impl<W: Write> PoseSink for CsvOut<W> {
     }
 }
 
-/// Accumulates the summary and writes each estimate.
-struct Sink<'a, O: PoseSink + ?Sized> {
-    out: &'a mut O,
+/// A run's summary, estimate by estimate: rows, span, distance, the last
+/// pose and, against a truth, the position errors (compared in the truth's
+/// frame from the truth's pose at the log's first stamp).
+pub struct Tally<'a> {
     truth: Option<(&'a Truth, Option<Pose2>)>,
     rows: u64,
     t_first: Stamp,
@@ -184,13 +295,12 @@ struct Sink<'a, O: PoseSink + ?Sized> {
     last: Option<OdometrySample>,
     distance: f64,
     errors: (u64, f64, f64, f64),
-    failed: Option<io::Error>,
 }
 
-impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
-    fn new(out: &'a mut O, truth: Option<&'a Truth>) -> Self {
-        Sink {
-            out,
+impl<'a> Tally<'a> {
+    /// An empty tally, against `truth` if given.
+    pub fn new(truth: Option<&'a Truth>) -> Self {
+        Tally {
             truth: truth.map(|t| (t, None)),
             rows: 0,
             t_first: Stamp::default(),
@@ -198,22 +308,17 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
             last: None,
             distance: 0.0,
             errors: (0, 0.0, 0.0, f64::NAN),
-            failed: None,
         }
     }
 
-    /// Takes the estimate for the input row stamped `t`.
-    #[inline]
-    fn take(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
-        self.account(t, s);
-        if let Err(e) = self.out.pose(t, &s, covariance) {
-            self.failed.get_or_insert(e);
-        }
+    /// Estimates counted so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
     }
 
-    /// The summary's share of the estimate for the row stamped `t`.
+    /// Counts the estimate for the input row stamped `t`.
     #[inline]
-    fn account(&mut self, t: Stamp, s: OdometrySample) {
+    pub fn account(&mut self, t: Stamp, s: OdometrySample) {
         if let Some(prev) = self.last {
             self.distance += s.pose.distance(&prev.pose);
         } else {
@@ -236,6 +341,60 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
         }
     }
 
+    /// The summary (`None` before any estimate).
+    pub fn summary(&self) -> Option<OdometrySummary> {
+        let last = self.last?;
+        let (n, sum, max, final_error) = self.errors;
+        Some(OdometrySummary {
+            rows: self.rows,
+            t_first: self.t_first,
+            t_last: self.t_last,
+            final_pose: last.pose,
+            distance: self.distance,
+            error: self.truth.map(|_| ErrorSummary {
+                compared: n,
+                final_error,
+                rms_error: if n > 0 {
+                    (sum / n as f64).sqrt()
+                } else {
+                    f64::NAN
+                },
+                max_error: max,
+            }),
+        })
+    }
+}
+
+/// Accumulates the summary and writes each estimate.
+struct Sink<'a, O: PoseSink + ?Sized> {
+    out: &'a mut O,
+    tally: Tally<'a>,
+    failed: Option<io::Error>,
+}
+
+impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
+    fn new(out: &'a mut O, truth: Option<&'a Truth>) -> Self {
+        Sink {
+            out,
+            tally: Tally::new(truth),
+            failed: None,
+        }
+    }
+
+    /// Takes the estimate for the input row stamped `t`.
+    #[inline]
+    fn take(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
+        self.account(t, s);
+        if let Err(e) = self.out.pose(t, &s, covariance) {
+            self.failed.get_or_insert(e);
+        }
+    }
+
+    #[inline]
+    fn account(&mut self, t: Stamp, s: OdometrySample) {
+        self.tally.account(t, s);
+    }
+
     /// Takes a gyro-aided estimate for the input row stamped `t`.
     fn take_fused(&mut self, t: Stamp, s: &FusedSample) {
         self.account(
@@ -254,25 +413,7 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
         if let Some(e) = self.failed {
             return Err(e.into());
         }
-        let last = self.last.expect("at least one row");
-        let (n, sum, max, final_error) = self.errors;
-        Ok(OdometrySummary {
-            rows: self.rows,
-            t_first: self.t_first,
-            t_last: self.t_last,
-            final_pose: last.pose,
-            distance: self.distance,
-            error: self.truth.map(|_| ErrorSummary {
-                compared: n,
-                final_error,
-                rms_error: if n > 0 {
-                    (sum / n as f64).sqrt()
-                } else {
-                    f64::NAN
-                },
-                max_error: max,
-            }),
-        })
+        Ok(self.tally.summary().expect("at least one row"))
     }
 }
 
@@ -673,7 +814,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
             drain(&mut odo, &mut pending, &mut sink);
             result?;
             if sink.failed.is_none()
-                && sink.rows + pending.len() as u64 > 0
+                && sink.tally.rows() + pending.len() as u64 > 0
                 && let Some(this) = duckiebot::Wheel::BOTH.into_iter().find(|&w| !seen[w])
             {
                 let other = this.other();
@@ -691,7 +832,7 @@ pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
             drain(&mut odo, &mut pending, &mut sink);
         }
     }
-    if sink.rows == 0 {
+    if sink.tally.rows() == 0 {
         return Err(
             InputError::at(log.file(), None, None, "no rows: the log has a header only").into(),
         );
@@ -998,7 +1139,7 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
             origin.plus_seconds(at)
         ));
     }
-    if sink.rows == 0 {
+    if sink.tally.rows() == 0 {
         return Err(InputError::at(
             log.file(),
             None,

@@ -52,18 +52,11 @@ pub fn run(
     super::report(&args.log[0], &summary, truth)?;
     report(&gyro, fusion)?;
     if args.json {
-        let mut v = super::summary_json(&args.log[0], &summary);
-        v["gyro"] = serde_json::json!({
-            "fusion": fusion.name(),
-            "imu_samples": gyro.imu_samples,
-            "bias": gyro.bias.0,
-            "bias_stderr": gyro.bias.1,
-            "slips": gyro.slips.iter().map(|(a, b, turn)| serde_json::json!({
-                "t0": a.to_string(), "t1": b.to_string(), "turn": turn
-            })).collect::<Vec<_>>(),
-            "more_slips": gyro.more_slips,
-        });
-        crate::console::json_out(v)?;
+        let g = duckiebot_io::pipeline::GyroDocument {
+            fusion,
+            summary: &gyro,
+        };
+        super::document(&args.log[0], &summary, Some(g))?;
     }
     Ok(())
 }

@@ -15,9 +15,9 @@ use std::path::{Path, PathBuf};
 #[derive(Args)]
 #[command(group = clap::ArgGroup::new("drive").required(true))]
 pub struct SimulateArgs {
-    /// Also print the summary as one JSON object on standard output: keys
-    /// `model`, `integrator`, `steps`, `dt`, `duration` (s), `final_pose`
-    /// {x, y, theta}, `distance` (m), `files` (those written).
+    /// Also print the run's document (docs/RESULTS.md: `model`,
+    /// `integrator`, `steps`, `dt`, `duration`, `final_pose`, `distance`)
+    /// with `files` (those written) as one JSON object on standard output.
     #[arg(long)]
     pub(super) json: bool,
     /// The model simulated (MODEL.md §8.5).

@@ -223,16 +223,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             .map(|p| p.display().to_string())
             .collect();
         files.sort();
-        let v = serde_json::json!({
-            "model": args.model.name(),
-            "integrator": plan.integrator.name(),
-            "steps": steps,
-            "dt": dt,
-            "duration": duration,
-            "final_pose": { "x": q.x + 0.0, "y": q.y + 0.0, "theta": q.theta + 0.0 },
-            "distance": rec.distance,
-            "files": files,
-        });
+        let mut v = serde_json::to_value(plan.summary(&options, q, rec.distance))
+            .expect("a summary serializes");
+        v["files"] = serde_json::json!(files);
         crate::console::json_out(v)?;
     }
     errln!(

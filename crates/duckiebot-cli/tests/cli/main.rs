@@ -64,6 +64,27 @@ fn number_after(report: &str, label: &str) -> f64 {
     rest.split(' ').next().unwrap().parse().unwrap()
 }
 
+/// A calibration's `--json` document (docs/RESULTS.md) with its estimates
+/// also at the top, as `key` and `key_stderr`.
+fn estimates(stdout: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("a JSON document");
+    let flat: Vec<(String, serde_json::Value)> = v["estimates"]
+        .as_object()
+        .expect("estimates")
+        .iter()
+        .flat_map(|(k, e)| {
+            [
+                (k.clone(), e["value"].clone()),
+                (format!("{k}_stderr"), e["stderr"].clone()),
+            ]
+        })
+        .collect();
+    for (k, x) in flat {
+        v[k] = x;
+    }
+    v
+}
+
 /// The demo output, made once per test that needs it.
 fn demo(dir: &Path) -> Output {
     ok(&["demo", "--out", "demo"], dir)
@@ -581,7 +602,7 @@ fn calibrate_least_squares_writes_loadable_files() {
     ];
     let out = duckiebot(&args, d);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = estimates(&out.stdout);
     let near = |key: &str, truth: f64| {
         let (x, s) = (
             v[key].as_f64().unwrap(),
@@ -595,7 +616,8 @@ fn calibrate_least_squares_writes_loadable_files() {
     near("wheel_radius_left", 0.031959);
     near("wheel_radius_right", 0.0318);
     near("baseline", 0.102);
-    assert!(v["residual_after"].as_f64().unwrap() < v["residual_before"].as_f64().unwrap());
+    let residual = &v["residual"];
+    assert!(residual["after"].as_f64().unwrap() < residual["before"].as_f64().unwrap());
     // The TOML loads as a robot; the YAML as a Duckietown calibration.
     let p = text(&duckiebot(&["params", "--robot", "cal.toml"], d).stdout);
     assert!(p.contains("wheel_radius_left = 0.0319"), "{p}");
@@ -692,7 +714,7 @@ fn calibrate_gain_trim_gives_a_robot_curving_right_a_positive_trim() {
         ],
         d,
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = estimates(&out.stdout);
     assert!(
         v["trim"].as_f64().unwrap() > 0.0,
         "curving right needs a positive trim"
@@ -716,7 +738,7 @@ fn calibrate_motor_recovers_gain_and_time_constant_from_a_step_log() {
     }
     std::fs::write(d.join("motor.csv"), csv).unwrap();
     let out = ok(&["calibrate", "motor", "--log", "motor.csv", "--json"], d);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = estimates(&out.stdout);
     assert_abs_diff_eq!(v["slope"].as_f64().unwrap(), 27.0, epsilon = 1e-6);
     assert_abs_diff_eq!(v["time_constant"].as_f64().unwrap(), 0.06, epsilon = 1e-6);
 }
@@ -1173,7 +1195,7 @@ fn the_motor_step_scenario_feeds_calibrate_motor() {
         ],
         d,
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = estimates(&out.stdout);
     let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
     assert!((got("slope") / 14.5 - 1.0).abs() < 0.02, "{v}");
     assert!((got("intercept") / 4.4 - 1.0).abs() < 0.05, "{v}");
@@ -1416,7 +1438,7 @@ fn calibrate_gyro_finds_the_sign_scale_and_bias_of_a_simulated_part() {
         ],
         d,
     );
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v = estimates(&o.stdout);
     let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
     let sd = |k: &str| got(&format!("{k}_stderr"));
     let scale = got("gyro_scale_error");
@@ -1999,7 +2021,7 @@ fn written_toml_numbers_carry_no_arithmetic_noise() {
     );
     // The fitted values are written to their precision: rounded at the
     // hundredth of their standard error (here 1.1e-5 m: 7 decimals).
-    let fit: serde_json::Value = serde_json::from_slice(
+    let fit = estimates(
         &ok(
             &[
                 "calibrate",
@@ -2015,8 +2037,7 @@ fn written_toml_numbers_carry_no_arithmetic_noise() {
             d,
         )
         .stdout,
-    )
-    .unwrap();
+    );
     let cal = std::fs::read_to_string(d.join("cal.toml")).unwrap();
     for (key, field, half) in [
         ("wheel_radius_left", "wheel_radius_left", 1.0),

@@ -157,6 +157,81 @@ pub struct Calibration {
     pub set_aside: Vec<least_squares::SetAside>,
 }
 
+/// A calibration as one document (docs/RESULTS.md): what `duckiebot
+/// calibrate --json` prints and the Python package's calibrations return.
+/// `method`; `estimates` {key: {value, stderr, unit}}; `residual`
+/// {before, after, unit} or null; `notes`; `set_aside` [{start, end,
+/// windows, extra_turn, slip}]; `robot`, the calibrated robot's
+/// parameters.
+impl serde::Serialize for Calibration {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        #[derive(serde::Serialize)]
+        struct One {
+            value: f64,
+            stderr: Option<f64>,
+            unit: &'static str,
+        }
+        #[derive(serde::Serialize)]
+        struct Residual {
+            before: f64,
+            after: f64,
+            unit: &'static str,
+        }
+        #[derive(serde::Serialize)]
+        struct Aside {
+            start: f64,
+            end: f64,
+            windows: usize,
+            extra_turn: f64,
+            slip: bool,
+        }
+        struct Estimates<'a>(&'a [Estimate]);
+        impl serde::Serialize for Estimates<'_> {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                let mut m = s.serialize_map(Some(self.0.len()))?;
+                for e in self.0 {
+                    m.serialize_entry(
+                        e.key(),
+                        &One {
+                            value: e.value,
+                            stderr: e.stderr,
+                            unit: e.unit,
+                        },
+                    )?;
+                }
+                m.end()
+            }
+        }
+        let mut m = s.serialize_map(Some(6))?;
+        m.serialize_entry("method", self.method)?;
+        m.serialize_entry("estimates", &Estimates(&self.estimates))?;
+        m.serialize_entry(
+            "residual",
+            &self.residual.map(|(before, after)| Residual {
+                before,
+                after,
+                unit: self.residual_unit,
+            }),
+        )?;
+        m.serialize_entry("notes", &self.notes)?;
+        let aside: Vec<Aside> = self
+            .set_aside
+            .iter()
+            .map(|a| Aside {
+                start: a.t0,
+                end: a.t1,
+                windows: a.windows,
+                extra_turn: a.turn,
+                slip: a.is_slip(),
+            })
+            .collect();
+        m.serialize_entry("set_aside", &aside)?;
+        m.serialize_entry("robot", &self.params)?;
+        m.end()
+    }
+}
+
 impl Estimate {
     /// The estimate's key in reports and JSON (`wheel_radius_left`, …).
     pub fn key(&self) -> &'static str {

@@ -115,7 +115,43 @@ impl SimOptions {
     }
 }
 
+/// What a simulation did, as one document (docs/RESULTS.md): what
+/// `duckiebot simulate --json` prints (with the `files` it wrote) and the
+/// Python package's `simulate` returns beside its arrays.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SimSummary {
+    /// The model.
+    pub model: &'static str,
+    /// The integrator.
+    pub integrator: &'static str,
+    /// Steps taken.
+    pub steps: u64,
+    /// The step, s.
+    pub dt: f64,
+    /// The run's length, s.
+    pub duration: f64,
+    /// The true pose at the end.
+    pub final_pose: crate::Pose2,
+    /// The true path's length, m.
+    pub distance: f64,
+}
+
 impl SimPlan {
+    /// The document of this run of `options`, which ended at `end` after
+    /// `distance` m.
+    pub fn summary(&self, options: &SimOptions, end: crate::Pose2, distance: f64) -> SimSummary {
+        SimSummary {
+            model: options.model.name(),
+            integrator: self.integrator.name(),
+            steps: self.steps,
+            dt: options.dt,
+            duration: self.duration,
+            // (−0 written as 0.)
+            final_pose: crate::Pose2::new(end.x + 0.0, end.y + 0.0, end.theta + 0.0),
+            distance,
+        }
+    }
+
     /// The error of a run of `options` on `params` that diverged at `at` s.
     pub fn diverged(
         &self,

@@ -6,5 +6,6 @@ mod gyro;
 mod integrate;
 mod kinematics;
 mod odometry;
+mod options;
 mod params;
 mod sim;
