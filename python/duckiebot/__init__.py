@@ -89,10 +89,24 @@ def _floats(name: str, a: Any) -> np.ndarray:
 
 
 def _count(name: str, v: Any) -> int:
-    """A non-negative whole number, or ValueError naming it."""
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-        raise ValueError(f"{name} must be a whole number ≥ 0, got {v!r}")
+    """A whole number from 0 to 2^64 − 1, or ValueError naming the keyword."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v < 2**64:
+        raise ValueError(f"{name}= takes a whole number from 0 to 2^64 - 1, got {v!r}")
     return int(v)
+
+
+def _pair(name: str, v: Any) -> Optional[Tuple[float, float]]:
+    """Two numbers (a tuple, a list or an array), None as None, or ValueError
+    naming the keyword."""
+    if v is None:
+        return None
+    try:
+        if isinstance(v, (str, bytes)):
+            raise TypeError
+        a, b = v
+        return (float(a), float(b))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}= takes two numbers, got {v!r}") from None
 
 
 def _path(name: str, p: Any) -> str:
@@ -223,15 +237,16 @@ def odometry(
         out = _db.odometry_events(
             tt, _ints("wheel", wheel), _ints("ticks", ticks), r,
             method=method, pairing=pairing, max_gap=float(max_gap),
-            covariance=covariance, max_wheel_speed=float(max_wheel_speed), imu=gyro, fusion=fusion,
+            covariance=_pair("covariance", covariance), max_wheel_speed=float(max_wheel_speed), imu=gyro,
+            fusion=fusion,
         )
     else:
         if left is None or right is None:
             raise ValueError("give left and right (paired counts), or wheel and ticks")
         out = _db.odometry_paired(
             tt, _ints("left", left), _ints("right", right), r,
-            method=method, covariance=covariance, max_wheel_speed=float(max_wheel_speed), imu=gyro,
-            fusion=fusion,
+            method=method, pairing=pairing, max_gap=float(max_gap), covariance=_pair("covariance", covariance),
+            max_wheel_speed=float(max_wheel_speed), imu=gyro, fusion=fusion,
         )
     if as_frame:
         return _frame({k: v for k, v in out.items() if isinstance(v, np.ndarray)})
@@ -364,7 +379,7 @@ def simulate(
         _robot(robot), scenario, cmd, model=model, integrator=integrator,
         tolerance=float(tolerance), dt=float(dt), duration=None if duration is None else float(duration),
         truth_rate=float(truth_rate), seed=_count("seed", seed), encoder_rate=float(encoder_rate),
-        quadrature=bool(quadrature), slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
+        quadrature=bool(quadrature), slip=_pair("slip", slip), slip_noise=float(slip_noise),
         missed_pulse=float(missed_pulse), torque_disturbance=float(torque_disturbance),
         open_loop=bool(open_loop), max_steps=_count("max_steps", max_steps),
         max_memory=_count("max_memory", max_memory),
@@ -379,10 +394,10 @@ def simulate_batch(
     *,
     steps: Optional[int] = None,
     duration: Optional[float] = None,
-    model: str = "kinematic",
-    integrator: str = "euler",
+    model: str = _D["batch_model"],
+    integrator: str = _D["batch_integrator"],
     tolerance: float = _D["tolerance"],
-    dt: float = 0.01,
+    dt: float = _D["batch_dt"],
     seed: int = 1,
     slip: Tuple[float, float] = (0.0, 0.0),
     slip_noise: float = 0.0,
@@ -413,7 +428,7 @@ def simulate_batch(
         robots, (_floats("t", t), _floats("left", left), _floats("right", right)), steps=steps,
         duration=duration, model=model, integrator=integrator, tolerance=float(tolerance), dt=float(dt),
         seed=_count("seed", seed),
-        slip=(float(slip[0]), float(slip[1])), slip_noise=float(slip_noise),
+        slip=_pair("slip", slip), slip_noise=float(slip_noise),
     )
 
 

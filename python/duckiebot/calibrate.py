@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple
 
 from . import _duckiebot as _db
+from . import _pair
 from ._duckiebot import Robot
 
 __all__ = ["Calibration", "Estimate", "least_squares", "gyro", "umbmark", "motor", "two_step", "gain_trim"]
@@ -93,6 +94,7 @@ def least_squares(
     travel: float = _db.DEFAULTS["travel"],
     turn: float = _db.DEFAULTS["turn"],
     max_window: float = _db.DEFAULTS["max_window"],
+    time_unit: str = "auto",
 ) -> Calibration:
     """R_l, R_r and 2L (and the tracked point's offset and the clock offset,
     unless given) by weighted least squares against a ground truth over
@@ -103,18 +105,19 @@ def least_squares(
     return Calibration._of(
         _db.least_squares_calibration(
             _log(encoders, "encoders"), _log(t, "truth"), _robot(robot),
-            time_offset=time_offset, max_offset=float(max_offset), marker=marker,
-            travel=float(travel), turn=float(turn), max_window=float(max_window),
+            time_offset=None if time_offset is None else float(time_offset), max_offset=float(max_offset),
+            marker=_pair("marker", marker), travel=float(travel), turn=float(turn), max_window=float(max_window),
+            time_unit=time_unit,
         )
     )
 
 
-def gyro(encoders: Any, imu: Any, *, robot: Optional[Robot] = None, baseline: bool = False) -> Calibration:
+def gyro(encoders: Any, imu: Any, *, robot: Optional[Robot] = None, baseline: bool = False, time_unit: str = "auto") -> Calibration:
     """The gyro's bias, scale error and mounting sign, from windows at rest
     and turning (MODEL.md §12.3); with ``baseline=True``, the baseline from
     the gyro's turn instead."""
     i = imu.imu if hasattr(imu, "imu") and not isinstance(imu, dict) else imu
-    return Calibration._of(_db.gyro_calibration(_log(encoders, "encoders"), _log(i, "imu"), _robot(robot), baseline=baseline))
+    return Calibration._of(_db.gyro_calibration(_log(encoders, "encoders"), _log(i, "imu"), _robot(robot), baseline=baseline, time_unit=time_unit))
 
 
 def umbmark(directions, x, y, side: float, *, robot: Optional[Robot] = None) -> Calibration:
@@ -131,18 +134,18 @@ def umbmark(directions, x, y, side: float, *, robot: Optional[Robot] = None) -> 
     return Calibration._of(_db.umbmark_calibration(directions, [float(v) for v in x], [float(v) for v in y], float(side), _robot(robot)))
 
 
-def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False) -> Calibration:
+def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False, time_unit: str = "auto") -> Calibration:
     """The motor's steady slope and offset, time constant and dead band from
     a step-response log ``t,command,speed`` or ``t,command,ticks``
     (MODEL.md §9.4)."""
-    return Calibration._of(_db.motor_calibration(os.fspath(path), _robot(robot), voltage=voltage))
+    return Calibration._of(_db.motor_calibration(os.fspath(path), _robot(robot), voltage=voltage, time_unit=time_unit))
 
 
-def two_step(straight: Any, spin: Any, distance: float, angle: float, *, drift: Optional[float] = None, robot: Optional[Robot] = None) -> Calibration:
+def two_step(straight: Any, spin: Any, distance: float, angle: float, *, drift: Optional[float] = None, robot: Optional[Robot] = None, time_unit: str = "auto") -> Calibration:
     """The two experiments (MODEL.md §9): the encoder log of a straight run
     of a measured ``distance`` m (ending ``drift`` m to the left, when
     measured), and of a spin in place of a measured ``angle`` rad."""
-    return Calibration._of(_db.two_step_calibration(_log(straight, "encoders"), _log(spin, "encoders"), float(distance), float(angle), _robot(robot), drift=drift))
+    return Calibration._of(_db.two_step_calibration(_log(straight, "encoders"), _log(spin, "encoders"), float(distance), float(angle), _robot(robot), drift=None if drift is None else float(drift), time_unit=time_unit))
 
 
 def gain_trim(speed: float, duration: float, x: float, y: float, *, robot: Optional[Robot] = None) -> Calibration:

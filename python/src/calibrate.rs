@@ -55,12 +55,13 @@ fn angles(
     encoders: &EncodersArg<'_>,
     params: &RobotParams,
     sel: &Selection,
+    unit: TimeUnit,
 ) -> PyResult<(duckiebot::calibration::WheelAngles, Stamp)> {
     match encoders {
         EncodersArg::Path(p) => {
             errors::regular_input(p)?;
             let (mut log, _) =
-                duckiebot_io::logfile::open_encoders(std::slice::from_ref(p), sel, TimeUnit::Auto)
+                duckiebot_io::logfile::open_encoders(std::slice::from_ref(p), sel, unit)
                     .map_err(errors::input)?;
             duckiebot_io::read_wheel_angles(&mut log, params).map_err(errors::input)
         }
@@ -101,12 +102,10 @@ fn stamps(file: &str, t: &[f64]) -> PyResult<Vec<Stamp>> {
 }
 
 /// A truth given as a path or as a dict `t, x, y[, theta]`.
-fn truth(arg: &EncodersArg<'_>, sel: &Selection) -> PyResult<Truth> {
+fn truth(arg: &EncodersArg<'_>, sel: &Selection, unit: TimeUnit) -> PyResult<Truth> {
     match arg {
         EncodersArg::Path(p) => errors::regular_input(p)
-            .and_then(|()| {
-                duckiebot_io::logfile::read_truth(p, sel, TimeUnit::Auto).map_err(errors::input)
-            })
+            .and_then(|()| duckiebot_io::logfile::read_truth(p, sel, unit).map_err(errors::input))
             .map(|(t, _)| t),
         EncodersArg::Columns(d) => {
             let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
@@ -131,7 +130,7 @@ fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> 
 
 /// Least squares against a ground truth (MODEL.md §9.2); see the package.
 #[pyfunction]
-#[pyo3(signature = (encoders, truth_log, robot, time_offset = None, max_offset = None, marker = None, travel = None, turn = None, max_window = None))]
+#[pyo3(signature = (encoders, truth_log, robot, time_offset = None, max_offset = None, marker = None, travel = None, turn = None, max_window = None, time_unit = "auto"))]
 #[allow(clippy::too_many_arguments)]
 pub fn least_squares_calibration<'py>(
     py: Python<'py>,
@@ -144,6 +143,7 @@ pub fn least_squares_calibration<'py>(
     travel: Option<f64>,
     turn: Option<f64>,
     max_window: Option<f64>,
+    time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opt = least_squares::Options {
         offset: time_offset,
@@ -157,8 +157,9 @@ pub fn least_squares_calibration<'py>(
     opt.validate().map_err(errors::explained)?;
     let params = robot.borrow().params.clone();
     let sel = Selection::default();
-    let (angles, origin) = angles(&encoders, &params, &sel)?;
-    let truth = truth(&truth_log, &sel)?;
+    let unit = crate::choice(time_unit)?;
+    let (angles, origin) = angles(&encoders, &params, &sel, unit)?;
+    let truth = truth(&truth_log, &sel, unit)?;
     let c = py
         .detach(|| least_squares::calibrate(&params, &angles, &truth.track(origin), &opt))
         .map_err(errors::explained)?;
@@ -166,14 +167,13 @@ pub fn least_squares_calibration<'py>(
 }
 
 /// An IMU log as samples in seconds from `origin`.
-fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp) -> PyResult<Vec<ImuSample>> {
+fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp, unit: TimeUnit) -> PyResult<Vec<ImuSample>> {
     let rows: Vec<(Stamp, f64)> = match arg {
         EncodersArg::Path(p) => {
             use duckiebot_io::imulog::ImuSource;
             errors::regular_input(p)?;
-            let (mut imu, _) =
-                duckiebot_io::logfile::open_imu(p, &Selection::default(), TimeUnit::Auto)
-                    .map_err(errors::input)?;
+            let (mut imu, _) = duckiebot_io::logfile::open_imu(p, &Selection::default(), unit)
+                .map_err(errors::input)?;
             let mut rows = Vec::new();
             while let Some(r) = imu.next_sample().map_err(errors::input)? {
                 if rows.len() >= MAX_IMU_SAMPLES {
@@ -207,17 +207,19 @@ fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp) -> PyResult<Vec<ImuSample>>
 
 /// The gyro's bias, scale and sign, or the baseline (MODEL.md §12.3).
 #[pyfunction]
-#[pyo3(signature = (encoders, imu, robot, baseline = false))]
+#[pyo3(signature = (encoders, imu, robot, baseline = false, time_unit = "auto"))]
 pub fn gyro_calibration<'py>(
     py: Python<'py>,
     encoders: EncodersArg<'py>,
     imu: EncodersArg<'py>,
     robot: &Bound<'py, Robot>,
     baseline: bool,
+    time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = robot.borrow().params.clone();
-    let (angles, origin) = angles(&encoders, &params, &Selection::default())?;
-    let samples = imu_samples(&imu, origin)?;
+    let unit = crate::choice(time_unit)?;
+    let (angles, origin) = angles(&encoders, &params, &Selection::default(), unit)?;
+    let samples = imu_samples(&imu, origin, unit)?;
     let opt = gyro::Options {
         solve: if baseline {
             gyro::Solve::Baseline
@@ -260,12 +262,13 @@ pub fn umbmark_calibration<'py>(
 /// (`duckiebot simulate --scenario motor-step` writes one; MODEL.md §9.4),
 /// its commands duty cycles or (`voltage`) volts.
 #[pyfunction]
-#[pyo3(signature = (path, robot, voltage = false))]
+#[pyo3(signature = (path, robot, voltage = false, time_unit = "auto"))]
 pub fn motor_calibration<'py>(
     py: Python<'py>,
     path: PathBuf,
     robot: &Bound<'py, Robot>,
     voltage: bool,
+    time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     errors::regular_input(&path)?;
     let command = if voltage {
@@ -278,7 +281,7 @@ pub fn motor_calibration<'py>(
         &path,
         &robot.borrow().params,
         command,
-        TimeUnit::Auto,
+        crate::choice(time_unit)?,
     )
     .map_err(errors::input)?;
     let params = robot.borrow().params.clone();
@@ -291,7 +294,8 @@ pub fn motor_calibration<'py>(
 /// The two experiments (MODEL.md §9): a straight run of a measured
 /// `distance` (and sideways `drift`) and a spin of a measured `angle`.
 #[pyfunction]
-#[pyo3(signature = (straight, spin, distance, angle, robot, drift = None))]
+#[pyo3(signature = (straight, spin, distance, angle, robot, drift = None, time_unit = "auto"))]
+#[allow(clippy::too_many_arguments)]
 pub fn two_step_calibration<'py>(
     py: Python<'py>,
     straight: EncodersArg<'py>,
@@ -300,6 +304,7 @@ pub fn two_step_calibration<'py>(
     angle: f64,
     robot: &Bound<'py, Robot>,
     drift: Option<f64>,
+    time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = robot.borrow().params.clone();
     let sel = Selection::default();
@@ -309,8 +314,9 @@ pub fn two_step_calibration<'py>(
         angle,
     };
     m.validate().map_err(errors::explained)?;
-    let (a, _) = angles(&straight, &params, &sel)?;
-    let (b, _) = angles(&spin, &params, &sel)?;
+    let unit = crate::choice(time_unit)?;
+    let (a, _) = angles(&straight, &params, &sel, unit)?;
+    let (b, _) = angles(&spin, &params, &sel, unit)?;
     let c = two_step::calibrate(&params, &a, &b, &m).map_err(errors::explained)?;
     result(py, c)
 }

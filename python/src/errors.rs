@@ -14,6 +14,9 @@ impl Naming for Keywords {
     fn name(&self, opt: Opt) -> String {
         format!("{}=", opt.key())
     }
+    fn assign(&self, opt: Opt, value: &str) -> String {
+        format!("{}={value:?}", opt.key())
+    }
 }
 
 /// `ValueError` with `e`'s message (for errors that name no option).

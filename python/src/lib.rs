@@ -65,6 +65,8 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
         ("fusion", d::FUSION.name()),
         ("model", d::MODEL.name()),
         ("integrator", d::INTEGRATOR.name()),
+        ("batch_model", d::BATCH_MODEL.name()),
+        ("batch_integrator", d::BATCH_INTEGRATOR.name()),
     ] {
         out.set_item(k, v)?;
     }
@@ -79,6 +81,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
         ("dt", d::DT),
         ("truth_rate", d::TRUTH_RATE),
         ("encoder_rate", d::ENCODER_RATE),
+        ("batch_dt", d::BATCH_DT),
     ] {
         out.set_item(k, v)?;
     }

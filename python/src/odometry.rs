@@ -170,6 +170,9 @@ fn gyro_input(
         return Ok(None);
     };
     let (t, g) = (t.as_slice()?, g.as_slice()?);
+    if t.is_empty() {
+        return Err(errors::value("imu: no samples"));
+    }
     if t.len() != g.len() {
         return Err(errors::value(format!(
             "imu: t and gyro_z differ in length ({}, {})",
@@ -298,7 +301,7 @@ fn run<'py>(
 /// Paired cumulative ticks (both wheels read at each t) → poses; see the
 /// package's `odometry`.
 #[pyfunction]
-#[pyo3(signature = (t, left, right, robot, method = None, covariance = None, max_wheel_speed = None, imu = None, fusion = None))]
+#[pyo3(signature = (t, left, right, robot, method = None, pairing = None, max_gap = None, covariance = None, max_wheel_speed = None, imu = None, fusion = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_paired<'py>(
     py: Python<'py>,
@@ -307,6 +310,8 @@ pub fn odometry_paired<'py>(
     right: PyReadonlyArray1<'py, i64>,
     robot: &Bound<'py, Robot>,
     method: Option<&str>,
+    pairing: Option<&str>,
+    max_gap: Option<f64>,
     covariance: Option<(f64, f64)>,
     max_wheel_speed: Option<f64>,
     imu: Option<(PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>)>,
@@ -316,11 +321,13 @@ pub fn odometry_paired<'py>(
     let (t, left, right) = (t.as_slice()?, left.as_slice()?, right.as_slice()?);
     let names = ["t", "left", "right"];
     same_length(names, t, left, right)?;
+    // (Pairing and the gap are checked as the command checks them, though
+    // paired counts need neither.)
     let config = config(
         &robot.borrow(),
         method,
-        None,
-        None,
+        pairing,
+        max_gap,
         covariance,
         max_wheel_speed,
     )?;

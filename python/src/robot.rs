@@ -158,6 +158,9 @@ impl Robot {
     }
     #[setter]
     fn set_baseline(&mut self, v: f64) -> PyResult<()> {
+        let v = duckiebot::Opt::Baseline
+            .check(v)
+            .map_err(errors::explained)?;
         self.set(|p| p.half_axle = 0.5 * v)
     }
 

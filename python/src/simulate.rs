@@ -9,7 +9,7 @@ use duckiebot::{
     Command, Direction, EncoderBank, EncoderEvent, EncoderLog, GyroSim, Imperfections, ImuSample,
     Integrator, Schedule, Simulator, TruthSample,
 };
-use duckiebot::{Opt, SimOptions};
+use duckiebot::{Opt, SimOptions, SimRefused};
 use duckiebot_io::Stamp;
 use duckiebot_io::simout::{RecordError, SimSink, record};
 use numpy::{IntoPyArray, PyReadonlyArray1};
@@ -54,9 +54,10 @@ impl SimSink for Columns {
     }
 }
 
-/// Commands `(t, left, right)` as a schedule from the first stamp (epoch
-/// stamps included, as the command reads a commands file), and that stamp.
-fn schedule(t: &[f64], l: &[f64], r: &[f64]) -> PyResult<(Schedule, Stamp)> {
+/// Commands `(t, left, right)` as rows from the first stamp (epoch stamps
+/// included, as the command reads a commands file: each after the one
+/// before), and that stamp.
+fn command_rows(t: &[f64], l: &[f64], r: &[f64]) -> PyResult<(Vec<(f64, Command)>, Stamp)> {
     if l.len() != t.len() || r.len() != t.len() || t.is_empty() {
         return Err(errors::value(format!(
             "commands are three arrays t, left, right of one length (at least one row), got {}, {}, {}",
@@ -65,31 +66,35 @@ fn schedule(t: &[f64], l: &[f64], r: &[f64]) -> PyResult<(Schedule, Stamp)> {
             r.len()
         )));
     }
-    let origin = Stamp::from_secs_f64(t[0]).ok_or_else(|| {
-        errors::value(format!(
-            "commands:0: field 't': {} is not a time in seconds",
-            t[0]
-        ))
-    })?;
-    let mut rows = Vec::with_capacity(t.len());
+    let stamp = |i: usize, t: f64| {
+        Stamp::from_secs_f64(t).ok_or_else(|| {
+            errors::value(format!(
+                "commands:{i}: field 't': {} is not a time in seconds (a finite number within ±292 years)",
+                duckiebot::Shown(t)
+            ))
+        })
+    };
+    let origin = stamp(0, t[0])?;
+    let mut rows: Vec<(f64, Command)> = Vec::with_capacity(t.len());
+    let mut previous: Option<Stamp> = None;
     for (i, ((&t, &l), &r)) in t.iter().zip(l).zip(r).enumerate() {
-        let stamp = Stamp::from_secs_f64(t).filter(|_| l.is_finite() && r.is_finite());
-        let Some(stamp) = stamp else {
+        let at = stamp(i, t)?;
+        for (field, v) in [("left", l), ("right", r)] {
+            if !v.is_finite() {
+                return Err(errors::value(format!(
+                    "commands:{i}: field '{field}': {v} is not a finite number"
+                )));
+            }
+        }
+        if let Some(p) = previous.filter(|&p| at <= p) {
             return Err(errors::value(format!(
-                "commands:{i}: a value is not finite ({t}, {l}, {r})"
-            )));
-        };
-        if rows
-            .last()
-            .is_some_and(|&(prev, _): &(f64, Command)| stamp.seconds_since(origin) < prev)
-        {
-            return Err(errors::value(format!(
-                "commands:{i}: field 't': time {t} is earlier than the previous row's"
+                "commands:{i}: field 't': time {at} does not come after the previous row's {p}"
             )));
         }
-        rows.push((stamp.seconds_since(origin), Command::Duty(l, r)));
+        previous = Some(at);
+        rows.push((at.seconds_since(origin), Command::Duty(l, r)));
     }
-    Ok((Schedule::new(rows), origin))
+    Ok((rows, origin))
 }
 
 /// Runs a simulation; see the package's `simulate`.
@@ -147,8 +152,8 @@ pub fn simulate<'py>(
         }
         (None, None) => return Err(errors::value("give a scenario or commands")),
         (Some((t, l, r)), None) => {
-            let (s, origin) = schedule(t.as_slice()?, l.as_slice()?, r.as_slice()?)?;
-            (Some(s), origin)
+            let (rows, origin) = command_rows(t.as_slice()?, l.as_slice()?, r.as_slice()?)?;
+            (Some(Schedule::new(rows)), origin)
         }
         (None, Some(_)) => (None, Stamp::default()),
     };
@@ -248,7 +253,7 @@ pub fn simulate<'py>(
 /// Many robots under one command schedule (MODEL.md §10): each robot's
 /// final pose and twist; see the package's `simulate_batch`.
 #[pyfunction]
-#[pyo3(signature = (robots, commands, steps = None, duration = None, model = "kinematic", integrator = "euler", tolerance = defaults::TOLERANCE, dt = 0.01, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
+#[pyo3(signature = (robots, commands, steps = None, duration = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::BATCH_DT, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
@@ -260,33 +265,19 @@ pub fn simulate_batch<'py>(
     ),
     steps: Option<u64>,
     duration: Option<f64>,
-    model: &str,
-    integrator: &str,
+    model: Option<&str>,
+    integrator: Option<&str>,
     tolerance: f64,
     dt: f64,
     seed: u64,
     slip: (f64, f64),
     slip_noise: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (t, l, r) = (
+    let (rows, _origin) = command_rows(
         commands.0.as_slice()?,
         commands.1.as_slice()?,
         commands.2.as_slice()?,
-    );
-    if l.len() != t.len() || r.len() != t.len() {
-        return Err(errors::value(
-            "commands: t, left and right differ in length",
-        ));
-    }
-    for i in 0..t.len() {
-        if i > 0 && t[i] < t[i - 1] {
-            return Err(errors::value(format!(
-                "commands:{i}: field 't': time {} is earlier than the previous row's {}",
-                t[i],
-                t[i - 1]
-            )));
-        }
-    }
+    )?;
     // The tolerance as a single run takes it, whatever the integrator.
     Opt::Tolerance.check(tolerance).map_err(errors::explained)?;
     // The steps of a duration as a single run counts them, once the
@@ -296,6 +287,12 @@ pub fn simulate_batch<'py>(
         (None, Some(d)) => {
             Opt::Duration.check(d).map_err(errors::explained)?;
             Opt::Dt.check(dt).map_err(errors::explained)?;
+            if dt > d {
+                return Err(errors::explained(SimRefused::StepLongerThanRun {
+                    dt,
+                    duration: d,
+                }));
+            }
             (d / dt).round() as u64
         }
         _ => return Err(errors::value("give steps or duration")),
@@ -306,15 +303,14 @@ pub fn simulate_batch<'py>(
         ..Imperfections::default()
     };
     let spec = duckiebot::BatchSpec {
-        model: crate::choice(model)?,
-        integrator: Integrator::of(crate::choice(integrator)?, tolerance),
+        model: model.map_or(Ok(defaults::BATCH_MODEL), crate::choice)?,
+        integrator: Integrator::of(
+            integrator.map_or(Ok(defaults::BATCH_INTEGRATOR), crate::choice)?,
+            tolerance,
+        ),
         dt,
         steps,
-        commands: t
-            .iter()
-            .zip(l.iter().zip(r))
-            .map(|(&t, (&l, &r))| (t, Command::Duty(l, r)))
-            .collect(),
+        commands: rows,
         seed,
     };
     let robots: Vec<duckiebot::BatchRobot> = robots

@@ -449,12 +449,12 @@ def test_issue_13_from_an_adversarial_tester(tmp_path):
         ({"steps": 10, "tolerance": -1.0}, "tolerance"),
         ({"steps": 10, "dt": 1e308}, "^dt= takes a number above 0 and at most 3600 s, got 1e308$"),
         ({"duration": 1.0, "dt": 0.0}, "^dt= takes a number above 0 and at most 3600 s, got 0$"),
-        ({"steps": -1}, "steps must be"),
-        ({"steps": 10, "seed": -1}, "seed must be"),
+        ({"steps": -1}, "steps= takes a whole number"),
+        ({"steps": 10, "seed": -1}, "seed= takes a whole number"),
     ):
         with pytest.raises(ValueError, match=match):
             db.simulate_batch([r], cmd, **kwargs)
-    with pytest.raises(ValueError, match="earlier than the previous"):
+    with pytest.raises(ValueError, match="does not come after the previous"):
         db.simulate_batch([r], ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), steps=10)
     with pytest.raises(ValueError, match="robot-steps"):
         db.simulate_batch([r] * 1000, cmd, steps=10**9)

@@ -30,7 +30,7 @@ def value(option, text):
     if option in ("covariance", "slip", "marker"):
         a, b = text.split(",")
         return (float(a), float(b))
-    if option in ("max_steps",):
+    if option in ("max_steps", "steps"):
         return int(text)
     return float(text)
 
@@ -52,7 +52,9 @@ def run(job, kw):
         kw.setdefault("duration", 1.0)
         return db.simulate(robot, "circle", **kw)
     if job == "simulate_batch":
-        return db.simulate_batch([robot, robot], COMMANDS, duration=1.0, **kw)
+        if "steps" not in kw:
+            kw.setdefault("duration", 1.0)
+        return db.simulate_batch([robot, robot], COMMANDS, **kw)
     if job == "least_squares":
         return db.calibrate.least_squares(FIXTURES / "duckie-encoders.csv", FIXTURES / "duckie-truth.csv", robot=robot, **kw)
     raise AssertionError(f"no call for the job {job}")
@@ -146,3 +148,61 @@ def test_a_simulation_gives_the_commands_document(tmp_path):
     assert shape({k: got[k] for k in want}) == shape(want)
     assert got["final_pose"] == pytest.approx(want["final_pose"], abs=1e-12)
     assert got["steps"] == want["steps"] == 400
+
+
+def test_paired_counts_check_pairing_and_the_gap_as_the_command_does():
+    t, n = np.arange(0, 1, 0.1), np.arange(10)
+    with pytest.raises(ValueError, match="max_gap= takes a number from 0 to 60 s, got 100"):
+        db.odometry(t, n, n, max_gap=100)
+    with pytest.raises(ValueError, match="pairing= takes one of interpolate, hold, got 'zip'"):
+        db.odometry(t, n, n, pairing="zip")
+
+
+def test_commands_whose_stamps_repeat_are_refused_as_the_command_refuses_them():
+    with pytest.raises(ValueError, match="commands:2: field 't': time 1.0 does not come after the previous row's 1.0"):
+        db.simulate(db.Robot(), commands=([0.0, 1.0, 1.0, 2.0], [0.3] * 4, [0.3] * 4))
+    with pytest.raises(ValueError, match="does not come after"):
+        db.simulate_batch([db.Robot()], ([0.0, 1.0, 1.0], [0.3] * 3, [0.3] * 3), steps=10)
+
+
+def test_a_batch_runs_epoch_stamped_commands_from_their_first_stamp():
+    t0 = 1.7e9
+    cmd = ([t0, t0 + 1.0], [0.3, 0.3], [0.3, 0.3])
+    batch = db.simulate_batch([db.Robot()], cmd, duration=2.0)
+    single = db.simulate(db.Robot(), commands=cmd, duration=2.0, model="kinematic", integrator="euler", dt=0.01)
+    assert batch["x"][0] > 0.3
+    assert batch["x"][0] == pytest.approx(single["final_pose"]["x"], abs=1e-9)
+
+
+def test_an_imu_without_samples_is_refused():
+    e = LOG.encoders
+    with pytest.raises(ValueError, match="imu: no samples"):
+        db.odometry(e["t"], wheel=e["wheel"], ticks=e["ticks"], imu=([], []))
+
+
+def test_pairs_take_exactly_two_numbers():
+    for bad in ((0.1, 0.2, 0.9), (0.1,), "12"):
+        with pytest.raises(ValueError, match="slip= takes two numbers"):
+            db.simulate(db.Robot(), "circle", duration=1.0, slip=bad)
+
+
+def test_a_remedy_that_sets_a_value_is_python():
+    with pytest.raises(ValueError, match='give integrator="dopri5"'):
+        db.simulate(db.Robot(), "circle", duration=1.0, dt=0.2, model="dc-motor")
+
+
+def test_calibrations_of_files_take_the_time_unit(tmp_path):
+    # A log in milliseconds is refused with the remedy this function takes.
+    log = tmp_path / "ms.csv"
+    log.write_text("t,wheel,ticks\n" + "".join(f"{1000 + 33 * i},{'left' if i % 2 else 'right'},{i // 2}\n" for i in range(60)))
+    with pytest.raises(ValueError, match='give time_unit="ms"'):
+        db.calibrate.least_squares(log, FIXTURES / "duckie-truth.csv")
+    with pytest.raises(ValueError) as e:
+        db.calibrate.least_squares(log, FIXTURES / "duckie-truth.csv", time_unit="ms")
+    assert "time_unit" not in str(e.value)
+
+
+def test_a_robots_baseline_is_refused_as_the_command_refuses_it():
+    r = db.Robot()
+    with pytest.raises(ValueError, match="^baseline= takes a number from 0.002 to 20 m, got 0.001$"):
+        r.baseline = 0.001

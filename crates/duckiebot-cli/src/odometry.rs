@@ -70,7 +70,7 @@ pub struct OdometryArgs {
     fusion: Option<Fusion>,
     /// Refuse a change of count that needs a faster wheel than this, rad/s
     /// (a counter reset, a corrupt message; a Duckiebot reaches about 19).
-    #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED)]
+    #[arg(long, default_value_t = duckiebot::MAX_WHEEL_SPEED, allow_negative_numbers = true)]
     max_wheel_speed: f64,
     /// Also print the run's document (docs/RESULTS.md: `log`, `rows`,
     /// `t_first`, `t_last`, `duration`, `distance`, `final_pose`, `error`
@@ -78,9 +78,9 @@ pub struct OdometryArgs {
     /// output (the poses then need --out).
     #[arg(long)]
     json: bool,
-    /// The largest `.bag` output, bytes (a bag holds about 900 bytes per
-    /// estimate, 30 times a CSV row).
-    #[arg(long, default_value_t = duckiebot::options::defaults::MAX_BAG_OUTPUT, value_name = "BYTES")]
+    /// The largest `.bag` output: bytes, or with a unit (500MB, 4GiB; a
+    /// bag holds about 900 bytes per estimate, 30 times a CSV row).
+    #[arg(long, default_value_t = duckiebot::options::defaults::MAX_BAG_OUTPUT, value_parser = crate::units::parse_size, value_name = "BYTES")]
     max_output: u64,
     #[command(flatten)]
     robot: RobotArgs,

@@ -615,7 +615,13 @@ pub(crate) fn refused(
         (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
         _ => "t",
     };
-    InputError::at(file, Some(line), Some(field), e.to_string())
+    let remedies: &[duckiebot::Remedy] = match e {
+        OdometryError::ImplausibleSpeed { .. } => {
+            &[duckiebot::Remedy::Raise(duckiebot::Opt::MaxWheelSpeed)]
+        }
+        _ => &[],
+    };
+    InputError::at(file, Some(line), Some(field), e.to_string()).with_remedies(remedies)
 }
 
 /// The odometry `config` asks for, propagating the covariance with `noise`.

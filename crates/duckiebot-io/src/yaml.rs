@@ -43,6 +43,20 @@ pub fn apply_calibration(
             InputError::at(file, line, None, e.to_string())
         })?
     };
+    if let Some(b) = c.baseline
+        && let Err(e) = duckiebot::Opt::Baseline.check(b)
+    {
+        return Err(InputError::at(
+            file,
+            None,
+            Some("baseline"),
+            format!(
+                "{} m is not a baseline ({})",
+                duckiebot::Shown(b),
+                e.allowed
+            ),
+        ));
+    }
     let mut p = base.clone();
     let m = &mut p.kinematics;
     for (slot, value) in [

@@ -17,6 +17,9 @@ impl Naming for Ros {
     fn name(&self, opt: Opt) -> String {
         format!("~{}", opt.key())
     }
+    fn assign(&self, opt: Opt, value: &str) -> String {
+        format!("_{}:={value}", opt.key())
+    }
 }
 
 /// A bad parameter, worded for a ROS user.
@@ -80,6 +83,21 @@ impl Params {
         }
     }
 
+    /// `key` as a boolean, as ROS reads one (YAML: `true`, `True`,
+    /// `TRUE`, `yes`, `on`, `1`, and their opposites), or `default`.
+    pub fn flag(&self, key: &str, default: bool) -> Result<bool, ParamError> {
+        let Some(v) = self.get(key) else {
+            return Ok(default);
+        };
+        match v.trim().to_ascii_lowercase().as_str() {
+            "true" | "yes" | "on" | "1" => Ok(true),
+            "false" | "no" | "off" | "0" => Ok(false),
+            _ => Err(ParamError(format!(
+                "parameter ~{key}: '{v}' is not a boolean (true or false)"
+            ))),
+        }
+    }
+
     fn choice<T: duckiebot::Choice>(&self, key: &str, default: T) -> Result<T, ParamError> {
         match self.get(key) {
             None => Ok(default),
@@ -89,11 +107,26 @@ impl Params {
         }
     }
 
+    /// The odometry's frame and the robot's (`~frame_id`,
+    /// `~child_frame_id`; by default `<veh>/odom` and `<veh>/footprint`):
+    /// refused when one is not a frame name, or both are one frame (tf
+    /// takes no transform of a frame to itself).
+    pub fn frames(&self, veh: &str) -> Result<(String, String), ParamError> {
+        let frame = self.frame("frame_id", format!("{veh}/odom"))?;
+        let child = self.frame("child_frame_id", format!("{veh}/footprint"))?;
+        if frame.trim_matches('/') == child.trim_matches('/') {
+            return Err(ParamError(format!(
+                "parameters ~frame_id and ~child_frame_id are both '{frame}': the odometry's frame and the robot's are two frames"
+            )));
+        }
+        Ok((frame, child))
+    }
+
     /// A frame name: the parameter's, or `default`; refused when empty or
     /// with characters tf does not take.
-    pub fn frame(&self, key: &str, default: String) -> Result<String, ParamError> {
+    fn frame(&self, key: &str, default: String) -> Result<String, ParamError> {
         let name = self.get(key).unwrap_or(default);
-        let ok = !name.is_empty()
+        let ok = name.chars().any(|c| c.is_ascii_alphanumeric())
             && name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || "_/-.".contains(c))
@@ -149,7 +182,9 @@ pub fn settings(p: &Params, veh: &str) -> Result<(Settings, Option<PathBuf>), Pa
         Some(text) => WheelNoise::parse(&text).map_err(|e| ParamError::of(&e))?,
         None => WheelNoise::FLOOR,
     };
-    let use_imu: bool = p.parse("use_imu", true)?;
+    let use_imu = p.flag("use_imu", true)?;
+    // (Checked whether or not it is used: a bad name is a bad name.)
+    let fusion = p.choice("fusion", d.fusion.unwrap_or(defaults::FUSION))?;
     let c = &d.config;
     let timeout = p.parse("timeout", defaults::TIMEOUT)?;
     let settings = Settings {
@@ -161,10 +196,7 @@ pub fn settings(p: &Params, veh: &str) -> Result<(Settings, Option<PathBuf>), Pa
             max_wheel_speed: p.parse("max_wheel_speed", c.max_wheel_speed)?,
             params: c.params.clone(),
         },
-        fusion: match (use_imu, d.fusion) {
-            (true, Some(f)) => Some(p.choice("fusion", f)?),
-            _ => None,
-        },
+        fusion: use_imu.then_some(fusion),
         timeout: Settings::timeout_of(timeout).map_err(|e| ParamError::of(&e))?,
         stale_speed: p.parse("stale_speed", d.stale_speed)?,
     };

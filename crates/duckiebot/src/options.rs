@@ -107,6 +107,8 @@ pub enum Opt {
     SlipNoise,
     /// Probability of a missed encoder pulse.
     MissedPulse,
+    /// Steps of a batch simulation.
+    Steps,
     /// Yaw disturbance torque, N·m.
     TorqueDisturbance,
     /// The true left wheel radius, m.
@@ -171,6 +173,7 @@ impl Opt {
         Opt::Slip,
         Opt::SlipNoise,
         Opt::MissedPulse,
+        Opt::Steps,
         Opt::TorqueDisturbance,
         Opt::WheelRadiusLeft,
         Opt::WheelRadiusRight,
@@ -229,6 +232,7 @@ impl Opt {
             Opt::Slip => "slip",
             Opt::SlipNoise => "slip_noise",
             Opt::MissedPulse => "missed_pulse",
+            Opt::Steps => "steps",
             Opt::TorqueDisturbance => "torque_disturbance",
             Opt::WheelRadiusLeft => "wheel_radius_left",
             Opt::WheelRadiusRight => "wheel_radius_right",
@@ -248,7 +252,7 @@ impl Opt {
             Opt::MaxGap => R::closed(0.0, limits::MAX_GAP, "s"),
             Opt::Covariance => R::closed(0.0, 1.0, "m²/m"),
             Opt::MaxWheelSpeed => R::above(0.0, limits::MAX_WHEEL_SPEED_LIMIT, "rad/s"),
-            Opt::Timeout => R::above(0.0, limits::MAX_TIMEOUT, "s"),
+            Opt::Timeout => R::closed(limits::MIN_TIMEOUT, limits::MAX_TIMEOUT, "s"),
             Opt::StaleSpeed => R::closed(0.0, limits::MAX_STALE_SPEED, "m/s"),
             Opt::TimeOffset => R::closed(-limits::MAX_TIME_OFFSET, limits::MAX_TIME_OFFSET, "s"),
             Opt::MaxOffset => R::above(0.0, limits::MAX_OFFSET, "s"),
@@ -339,6 +343,12 @@ pub mod defaults {
     pub const TRUTH_RATE: f64 = 100.0;
     /// Encoder messages per second per wheel (a Duckiebot's).
     pub const ENCODER_RATE: f64 = 30.0;
+    /// A batch simulation's model (the vectorised path).
+    pub const BATCH_MODEL: crate::ModelKind = crate::ModelKind::Kinematic;
+    /// … its integrator.
+    pub const BATCH_INTEGRATOR: crate::IntegratorKind = crate::IntegratorKind::Euler;
+    /// … its step, s.
+    pub const BATCH_DT: f64 = 0.01;
     /// The largest `.bag` of estimates, bytes.
     pub const MAX_BAG_OUTPUT: u64 = 4 << 30;
 }
@@ -359,6 +369,8 @@ pub mod limits {
     pub const MAX_GYRO_RATE: f64 = 100.0;
     /// The longest live-stream timeout, s.
     pub const MAX_TIMEOUT: f64 = 60.0;
+    /// The shortest, s: a millisecond (a shorter one is no silence).
+    pub const MIN_TIMEOUT: f64 = 1e-3;
     /// The fastest the robot may move unseen in a live silence, m/s.
     pub const MAX_STALE_SPEED: f64 = 100.0;
     /// The largest clock offset one may give, s (a clock from 1970 against
@@ -534,6 +546,10 @@ impl From<crate::UnknownChoice> for OptionError {
 pub trait Naming {
     /// `opt` as the user writes it.
     fn name(&self, opt: Opt) -> String;
+    /// `opt` given `value`, as the user writes it (`--time-unit ms`).
+    fn assign(&self, opt: Opt, value: &str) -> String {
+        format!("{} {value}", self.name(opt))
+    }
 }
 
 /// The library's own spelling: the option's key.
@@ -572,7 +588,7 @@ impl Remedy {
             Remedy::Raise(o) => format!("raise {}", naming.name(o)),
             Remedy::Lower(o) => format!("lower {}", naming.name(o)),
             Remedy::Drop(o) => format!("drop {}", naming.name(o)),
-            Remedy::Set(o, v) => format!("give {} {v}", naming.name(o)),
+            Remedy::Set(o, v) => format!("give {}", naming.assign(o, v)),
             Remedy::Check(o) => format!("check {}", naming.name(o)),
         }
     }

@@ -146,8 +146,7 @@ impl TrueGeometry {
 fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {
     let parsed = text
         .split_once(',')
-        .and_then(|(a, b)| Some([a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?]))
-        .filter(|v| v.iter().all(|x| x.is_finite()));
+        .and_then(|(a, b)| Some([a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?]));
     parsed.ok_or_else(|| bad(format!("--{name} takes two numbers L,R, got '{text}'")))
 }
 

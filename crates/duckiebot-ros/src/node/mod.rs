@@ -104,6 +104,7 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     if let Some(path) = calibration {
         eprintln!("duckiebot-node: calibration from {}", path.display());
     }
+    let (frame, child) = params.frames(&veh).map_err(usage)?;
     let topics = Topics {
         ticks: [
             names.resolve("left_wheel_encoder_node/tick"),
@@ -111,13 +112,9 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         ],
         imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
         odom: names.resolve("~odom"),
-        frame: params
-            .frame("frame_id", format!("{veh}/odom"))
-            .map_err(usage)?,
-        child: params
-            .frame("child_frame_id", format!("{veh}/footprint"))
-            .map_err(usage)?,
-        tf: params.parse("publish_tf", true).map_err(usage)?,
+        frame,
+        child,
+        tf: params.flag("publish_tf", true).map_err(usage)?,
     };
     eprintln!(
         "duckiebot-node: {} reads {} and {}{}, publishes {} ({} → {}{})",

@@ -44,7 +44,11 @@ pub fn calibrate(current: &RobotParams, run: &Run) -> Result<Calibration, Calibr
     if !(v > 0.0 && t > 0.0 && v.is_finite() && t.is_finite() && run.x > 0.0 && run.y.is_finite()) {
         return Err(CalibrationError::inconsistent(
             "the run needs a positive speed, duration and forward distance",
-            &[],
+            &[
+                Remedy::Check(Opt::Speed),
+                Remedy::Check(Opt::Duration),
+                Remedy::Check(Opt::X),
+            ],
         ));
     }
     if run.y.abs() > run.x {

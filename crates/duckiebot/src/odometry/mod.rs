@@ -60,7 +60,8 @@ pub enum OdometryError {
     /// A change of count that would need a wheel speed beyond the limit
     /// (a counter reset, a corrupt message, another robot's log).
     #[error(
-        "{wheel} wheel: the count changes by {ticks} ticks in {seconds} s, a wheel speed of {speed:.0} rad/s, beyond the {limit} rad/s no Duckiebot wheel reaches (a counter reset or a corrupt message?)"
+        "{wheel} wheel: the count changes by {ticks} ticks in {seconds} s, a wheel speed of {speed:.0} rad/s, beyond the {} rad/s no Duckiebot wheel reaches (a counter reset or a corrupt message?)",
+        crate::Shown(*limit)
     )]
     ImplausibleSpeed {
         /// Which wheel.

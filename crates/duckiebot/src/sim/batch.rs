@@ -10,8 +10,9 @@
 use super::model::{Command, Imperfections, Model, ModelKind};
 use super::options::{SimRefused, check_step};
 use super::{SimError, Simulator};
+use crate::Shown;
 use crate::integrate::Integrator;
-use crate::options::{Opt, limits};
+use crate::options::{Allowed, Opt, OptionError, limits};
 use crate::params::RobotParams;
 use crate::pose::{Pose2, Twist2};
 
@@ -72,9 +73,22 @@ impl BatchSpec {
             error: SimError::Refused(e),
         };
         Opt::Dt.check(self.dt).map_err(|e| whole(e.into()))?;
-        Opt::Duration
-            .check(self.steps as f64 * self.dt)
-            .map_err(|e| whole(e.into()))?;
+        let span = self.steps as f64 * self.dt;
+        if self.steps == 0 || !Opt::Duration.range().expect("a range").contains(span) {
+            return Err(whole(
+                OptionError::new(
+                    Opt::Steps,
+                    format!(
+                        "{} (of {} s: {} s)",
+                        self.steps,
+                        Shown(self.dt),
+                        Shown(span)
+                    ),
+                    Allowed::Words("at least one step, and at most 1e9 s of them"),
+                )
+                .into(),
+            ));
+        }
         if let Integrator::Dopri5 { atol, rtol } = self.integrator {
             Opt::Tolerance.check(atol).map_err(|e| whole(e.into()))?;
             Opt::Tolerance.check(rtol).map_err(|e| whole(e.into()))?;
