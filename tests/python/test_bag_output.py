@@ -1,6 +1,6 @@
-"""Issue 12: `duckiebot odometry --out run.bag` read back by rosbags, an
-independent ROS 1 bag library (its own reader, its own message definitions
-and MD5s), against the CSV output of the same run."""
+"""`duckiebot odometry --out run.bag` read back by rosbags, an independent
+ROS 1 bag library (its own reader, its own message definitions and MD5s),
+against the CSV output of the same run."""
 
 import csv
 import math
@@ -52,7 +52,11 @@ def read_bag(path, ts):
     return out, conns
 
 
-def check_against_csv(bag, csv_rows, fused):
+def check_against_csv(bag, csv_rows, covariance):
+    """covariance: whether the run estimates one (--covariance or --gyro);
+    without, the CSV has no variance columns and the bag's covariance is
+    zero (unknown)."""
+    assert all(("var_x" in row) == covariance for row in csv_rows)
     ts = typestore()
     msgs, conns = read_bag(bag, ts)
     # Connections: the types, MD5s and full definitions rosbags derives.
@@ -83,7 +87,7 @@ def check_against_csv(bag, csv_rows, fused):
         d = math.atan2(q.z, q.w) * 2 - row["theta"]
         assert abs(math.remainder(d, 2 * math.pi)) < 1e-12
         cov = m.pose.covariance.reshape(6, 6)
-        if "var_x" in row:
+        if covariance:
             assert (cov[0, 0], cov[1, 1], cov[5, 5]) == (row["var_x"], row["var_y"], row["var_theta"])
             assert cov[0, 1] == cov[1, 0] and cov[0, 5] == cov[5, 0] and cov[1, 5] == cov[5, 1]
             # Nothing on z, roll and pitch.
@@ -98,7 +102,9 @@ def check_against_csv(bag, csv_rows, fused):
         j = older[-1] if older else 0
         dt = (t - times[j]) * 1e-9
         tcov = m.twist.covariance.reshape(6, 6).copy()
-        if dt > 0:
+        # Only the first estimate has no earlier one to take a twist from.
+        assert (dt > 0) == (i > 0), (i, dt)
+        if i > 0:
             turn = csv_rows[i]["theta"] - csv_rows[j]["theta"]
             assert math.isclose(tw.angular.z * dt, turn, rel_tol=1e-9, abs_tol=1e-12)
             dx, dy = row["x"] - csv_rows[j]["x"], row["y"] - csv_rows[j]["y"]
@@ -126,31 +132,34 @@ def check_against_csv(bag, csv_rows, fused):
         assert tr.header.stamp == m.header.stamp
         assert (tr.transform.translation.x, tr.transform.translation.y) == (p.position.x, p.position.y)
         assert (tr.transform.rotation.z, tr.transform.rotation.w) == (q.z, q.w)
-    if "var_x" in csv_rows[-1]:
+    if covariance:
         # A covariance that grew: a planar one, positive definite.
         assert csv_rows[-1]["var_x"] > 0 and csv_rows[-1]["var_theta"] > 0
         assert np.all(np.linalg.eigvalsh(cov[np.ix_([0, 1, 5], [0, 1, 5])]) > 0)
 
 
-def test_issue_12_odometry_bag_reads_back_in_rosbags(tmp_path):
+def test_an_odometry_bag_with_covariance_reads_back_in_rosbags_as_the_csv(tmp_path):
     bag = FIXTURES / "duckie.bag"
     run("odometry", bag, "--covariance", "0.01,0.01", "--out", "run.bag", cwd=tmp_path)
     run("odometry", bag, "--covariance", "0.01,0.01", "--out", "run.csv", cwd=tmp_path)
-    check_against_csv(tmp_path / "run.bag", rows(tmp_path / "run.csv"), fused=False)
-    # Without --covariance, the covariance is zero (unknown).
+    check_against_csv(tmp_path / "run.bag", rows(tmp_path / "run.csv"), covariance=True)
+
+
+def test_an_odometry_bag_without_covariance_has_a_zero_covariance(tmp_path):
+    bag = FIXTURES / "duckie.bag"
     run("odometry", bag, "--out", "plain.bag", cwd=tmp_path)
     run("odometry", bag, "--out", "plain.csv", cwd=tmp_path)
-    check_against_csv(tmp_path / "plain.bag", rows(tmp_path / "plain.csv"), fused=False)
+    check_against_csv(tmp_path / "plain.bag", rows(tmp_path / "plain.csv"), covariance=False)
 
 
-def test_issue_12_gyro_odometry_bag_reads_back_in_rosbags(tmp_path):
+def test_a_gyro_aided_odometry_bag_reads_back_in_rosbags_as_the_csv(tmp_path):
     bag = FIXTURES / "duckie.bag"
     run("odometry", bag, "--gyro", "--out", "fused.bag", cwd=tmp_path)
     run("odometry", bag, "--gyro", "--out", "fused.csv", cwd=tmp_path)
-    check_against_csv(tmp_path / "fused.bag", rows(tmp_path / "fused.csv"), fused=True)
+    check_against_csv(tmp_path / "fused.bag", rows(tmp_path / "fused.csv"), covariance=True)
 
 
-def test_issue_12_a_long_run_spans_many_chunks(tmp_path):
+def test_a_long_odometry_bag_spans_many_chunks_and_reads_back_as_the_csv(tmp_path):
     # 200 s of a figure-eight: about 12 000 estimates, 11 MB, 14 chunks.
     run("simulate", "--scenario", "figure-eight", "--duration", "200", "--out", "sim", cwd=tmp_path)
     enc = tmp_path / "sim" / "encoders.csv"
@@ -158,4 +167,4 @@ def test_issue_12_a_long_run_spans_many_chunks(tmp_path):
     run("odometry", enc, "--covariance", "0.001,0.001", "--out", "long.csv", cwd=tmp_path)
     with Reader(tmp_path / "long.bag") as r:
         assert len(r.chunk_infos) > 5
-    check_against_csv(tmp_path / "long.bag", rows(tmp_path / "long.csv"), fused=False)
+    check_against_csv(tmp_path / "long.bag", rows(tmp_path / "long.csv"), covariance=True)
