@@ -1,7 +1,7 @@
-"""Issue 13: the drop-in for duckietown-world's DB18 dynamics against
-duckietown-world itself (duckietown-world-daffy 6.4.3, in its own venv with
-numpy 1.23: scripts/pyenv.sh makes it), step for step to 1e-9, and at least
-80 times faster per integrate call."""
+"""The drop-in for duckietown-world's DB18 dynamics against duckietown-world
+itself (duckietown-world-daffy 6.4.3, in its own venv with numpy 1.23:
+scripts/pyenv.sh makes it), step for step to 1e-9, and at least 80 times
+faster per integrate call."""
 
 import logging
 import time
@@ -29,7 +29,7 @@ def commands(kind, k):
 
 @pytest.mark.parametrize("kind", ["vary", "steps", "ramp"])
 @pytest.mark.parametrize("dt,delay", [(1 / 30, 0.15), (0.01, 0.15), (1 / 30, 0.0), (0.05, 0.1)])
-def test_issue_13_db18_step_for_step(kind, dt, delay):
+def test_db18_dynamics_equal_duckietown_worlds_step_for_step(kind, dt, delay):
     q0 = geo.SE2_from_translation_angle(np.array([0.3, -1.2]), 2.5)
     v0 = geo.se2_from_linear_angular(np.array([0.2, 0.0]), -0.4)
     theirs = get_DB18_nominal(delay=delay).initialize(c0=(q0, v0), t0=1.0)
@@ -48,7 +48,7 @@ def test_issue_13_db18_step_for_step(kind, dt, delay):
     assert travelled > 0.3 and abs(va[1, 0]) + abs(va[0, 2]) > 0
 
 
-def test_issue_13_db18_at_least_80_times_faster():
+def test_db18_dynamics_are_at_least_80_times_faster_than_duckietown_worlds():
     q0, v0 = np.eye(3), np.zeros((3, 3))
 
     def per_call(factory, make_cmd, n):
