@@ -1,6 +1,6 @@
-"""Issue 13: the Python package against the `duckiebot` command (the same
-input gives the same numbers, to 1e-12) and against numbers checked by hand;
-bad arguments raise Python exceptions with the command's messages."""
+"""The Python package against the `duckiebot` command (the same input gives
+the same numbers, to 1e-12) and against numbers checked by hand; bad
+arguments raise Python exceptions with the command's messages."""
 
 import csv
 import json
@@ -8,12 +8,15 @@ import math
 import os
 import pickle
 import subprocess
+import threading
+import time as clock
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import duckiebot as db
+from duckiebot import fleet
 
 ROOT = Path(__file__).resolve().parents[2]
 FIXTURES = ROOT / "fixtures"
@@ -35,48 +38,82 @@ def columns(path):
     return out
 
 
+def refused(exception, match, call, *args):
+    """call(*args) raises exception with a message matching match."""
+    with pytest.raises(exception, match=match):
+        call(*args)
+
+
 # --- Robot -----------------------------------------------------------------
 
 
-def test_issue_13_robot_presets_toml_and_pickle(tmp_path):
+def test_the_default_robot_is_the_db21m_preset():
     r = db.Robot.preset("db21m")
     assert (r.name, r.wheel_radius_left, r.baseline, r.ticks_per_revolution) == ("DB21M", 0.0318, 0.1, 135)
     assert db.Robot() == r and db.PRESETS == ["DB21M", "DB21J", "DB19", "DB18"]
-    # The TOML the command prints.
+
+
+def test_a_robots_toml_is_the_params_commands_and_reads_back(tmp_path):
+    r = db.Robot()
     assert r.to_toml() == cli("params", cwd=tmp_path).stdout
     assert db.Robot.from_toml(r.to_toml()) == r
+
+
+def test_a_changed_copy_differs_from_the_original_and_saves_and_loads(tmp_path):
+    r = db.Robot()
     r2 = r.copy()
     r2.wheel_radius_left = 0.0312
     r2.baseline = 0.104
     assert (r2.half_axle, r2 == r) == (0.052, False)
     r2.save(tmp_path / "r.toml")
     assert db.Robot.load(tmp_path / "r.toml").wheel_radius_left == 0.0312
-    # Every digit survives pickling (Dask sends robots to workers).
-    r2.wheel_radius_right = 0.1 / 3
-    assert pickle.loads(pickle.dumps(r2)) == r2
-    assert r2.to_dict()["wheel_radius_right"] == 0.1 / 3
 
 
-def test_issue_13_robot_errors_are_python_exceptions(tmp_path):
-    with pytest.raises(ValueError, match="unknown robot preset 'DB99': expected one of DB21M, DB21J, DB19, DB18"):
-        db.Robot.preset("DB99")
+def test_every_digit_of_a_robot_survives_pickling():
+    # (Dask sends robots to workers.)
     r = db.Robot()
-    with pytest.raises(ValueError, match="wheel_radius_left"):
-        r.wheel_radius_left = -0.03
+    r.wheel_radius_left = 0.0312
+    r.baseline = 0.104
+    r.wheel_radius_right = 0.1 / 3
+    assert pickle.loads(pickle.dumps(r)) == r
+    assert r.to_dict()["wheel_radius_right"] == 0.1 / 3
+
+
+@pytest.mark.parametrize(
+    "value,match",
+    [
+        pytest.param(-0.03, "wheel_radius_left must be greater than zero, got -0.03", id="negative"),
+        pytest.param(float("nan"), "wheel_radius_left must be a finite number, got NaN", id="NaN"),
+    ],
+)
+def test_a_refused_robot_parameter_is_a_value_error_and_changes_nothing(value, match):
+    r = db.Robot()
+    with pytest.raises(ValueError, match=match):
+        r.wheel_radius_left = value
     assert r.wheel_radius_left == 0.0318, "a refused value changes nothing"
-    with pytest.raises(ValueError):
-        r.wheel_radius_left = float("nan")
-    with pytest.raises(OSError, match="nowhere.toml"):
-        db.Robot.load(tmp_path / "nowhere.toml")
-    (tmp_path / "bad.toml").write_text("wheel_radius_left = 'big'\n")
-    with pytest.raises(ValueError, match="bad.toml"):
-        db.Robot.load(tmp_path / "bad.toml")
-    # Saving over a folder is refused, as the command refuses it.
-    with pytest.raises(ValueError, match="is not a regular file"):
-        r.save(tmp_path)
 
 
-def test_issue_13_duckietown_yaml(tmp_path):
+def _bad_toml(tmp):
+    (tmp / "bad.toml").write_text("wheel_radius_left = 'big'\n")
+    return db.Robot.load(tmp / "bad.toml")
+
+
+@pytest.mark.parametrize(
+    "exception,match,call",
+    [
+        pytest.param(ValueError, "unknown robot preset 'DB99': expected one of DB21M, DB21J, DB19, DB18", lambda tmp: db.Robot.preset("DB99"), id="an unknown preset"),
+        pytest.param(OSError, "nowhere.toml", lambda tmp: db.Robot.load(tmp / "nowhere.toml"), id="loading a missing file"),
+        pytest.param(ValueError, "bad.toml", _bad_toml, id="loading a bad file"),
+        # As the command refuses it.
+        pytest.param(ValueError, "is not a regular file", lambda tmp: db.Robot().save(tmp), id="saving over a folder"),
+        pytest.param(ValueError, "not a regular file", lambda tmp: db.Robot().save("-"), id="saving to -"),
+    ],
+)
+def test_robot_errors_are_python_exceptions_naming_the_file(exception, match, call, tmp_path):
+    refused(exception, match, call, tmp_path)
+
+
+def test_a_duckietown_calibration_yaml_gives_gain_trim_k_and_the_geometry(tmp_path):
     (tmp_path / "cal.yaml").write_text("baseline: 0.104\ngain: 0.9\nk: 27.0\nlimit: 1.0\nradius: 0.0331\ntrim: 0.05\n")
     r = db.Robot.from_duckietown_yaml(tmp_path / "cal.yaml")
     assert (r.gain, r.trim, r.k) == (0.9, 0.05, 27.0)
@@ -84,55 +121,112 @@ def test_issue_13_duckietown_yaml(tmp_path):
     assert math.isclose(r.baseline, 0.104) and math.isclose(r.wheel_radius_left, 0.0331)
 
 
+FIFO_READERS = [
+    pytest.param(lambda fifo: db.read_log(fifo), id="read_log"),
+    pytest.param(lambda fifo: db.Robot.load(fifo), id="Robot.load"),
+    pytest.param(lambda fifo: db.Robot.from_duckietown_yaml(fifo), id="Robot.from_duckietown_yaml"),
+    pytest.param(lambda fifo: db.calibrate.motor(fifo), id="calibrate.motor"),
+]
+
+
+@pytest.mark.parametrize("call", FIFO_READERS)
+def test_reading_a_fifo_is_refused_not_waited_on(call, tmp_path):
+    fifo = tmp_path / "f"
+    os.mkfifo(fifo)
+    refused(ValueError, "is a FIFO or a socket, not a file: save the data to a file first", call, fifo)
+
+
+def test_saving_a_robot_to_a_fifo_is_refused_not_waited_on(tmp_path):
+    fifo = tmp_path / "f"
+    os.mkfifo(fifo)
+    refused(ValueError, "is not a regular file", db.Robot().save, fifo)
+
+
+@pytest.mark.parametrize("path", [None, 5], ids=["None", "an int"])
+def test_a_log_path_of_the_wrong_type_is_a_type_error(path):
+    refused(TypeError, "path must be a path \\(str or os.PathLike\\)", db.read_log, path)
+
+
 # --- Kinematics ------------------------------------------------------------
 
 
-def test_issue_13_kinematics_by_hand_and_against_the_command(tmp_path):
+def test_forward_kinematics_by_hand():
     r = db.Robot()
     # Both wheels at 10 rad/s: v = Rω, no turn; opposite: ω = 2Rφ̇/2L.
     v, w = db.forward(r, [10.0, 10.0], [10.0, -10.0])
     assert np.allclose(v, [0.318, 0.0], atol=1e-15) and np.allclose(w, [0.0, -6.36], atol=1e-12)
     assert db.forward(r, 1.0, 1.0) == (0.0318, 0.0)
-    # inverse undoes forward.
+
+
+def test_inverse_kinematics_undoes_forward():
+    r = db.Robot()
     wl, wr = db.inverse(r, *db.forward(r, np.linspace(-5, 5, 11), np.linspace(3, -2, 11)))
     assert np.allclose(wl, np.linspace(-5, 5, 11), atol=1e-12) and np.allclose(wr, np.linspace(3, -2, 11), atol=1e-12)
+
+
+def test_duties_and_wheel_speeds_for_a_twist_equal_the_kinematics_command(tmp_path):
+    r = db.Robot()
     j = json.loads(cli("kinematics", "--json", "inverse", "--v", "0.3", "--omega", "1", cwd=tmp_path).stdout)
     dl, dr = db.duty_from_twist(r, 0.3, 1.0)
     assert math.isclose(dl, j["duty_left"], rel_tol=1e-11) and math.isclose(dr, j["duty_right"], rel_tol=1e-11)
     wl, wr = db.inverse(r, 0.3, 1.0)
     assert math.isclose(wl, j["wheel_speed_left"], rel_tol=1e-11) and math.isclose(wr, j["wheel_speed_right"], rel_tol=1e-11)
+
+
+def test_wheel_speeds_and_twist_for_duties_equal_the_kinematics_command(tmp_path):
+    r = db.Robot()
     j = json.loads(cli("kinematics", "--json", "forward", "--left", "0.5", "--right", "0.6", cwd=tmp_path).stdout)
     sl, sr = db.wheel_speeds_from_duty(r, 0.5, 0.6)
     assert (sl, sr) == (j["wheel_speed_left"], j["wheel_speed_right"])
     v, w = db.forward(r, sl, sr)
     assert math.isclose(v, j["v"], rel_tol=1e-11) and math.isclose(w, j["omega"], rel_tol=1e-11)
-    # Shapes broadcast; a 2-D array keeps its shape.
-    v, w = db.forward(r, np.ones((2, 3)), 2.0)
+
+
+def test_kinematics_broadcast_shapes_and_a_2d_array_keeps_its_shape():
+    v, w = db.forward(db.Robot(), np.ones((2, 3)), 2.0)
     assert v.shape == (2, 3)
-    with pytest.raises(ValueError):
-        db.forward(r, [1.0, 2.0], [1.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize(
+    "match,call",
+    [
+        pytest.param(None, lambda r: db.forward(r, [1.0, 2.0], [1.0, 2.0, 3.0]), id="shapes that do not broadcast"),
+        # As the command refuses them.
+        pytest.param("arrays:0", lambda r: db.forward(r, float("nan"), 1.0), id="a NaN speed"),
+        pytest.param("arrays:1", lambda r: db.inverse(r, [0.1, float("inf")], [0.0, 0.0]), id="an infinite v"),
+    ],
+)
+def test_kinematics_refuse_what_is_not_a_number_or_does_not_broadcast(match, call):
+    refused(ValueError, match, call, db.Robot())
 
 
 # --- Odometry --------------------------------------------------------------
 
 
-def test_issue_13_odometry_of_events_equals_the_command(tmp_path):
-    cli("simulate", "--scenario", "figure-eight", "--out", "s", cwd=tmp_path)
-    enc = tmp_path / "s" / "encoders.csv"
-    for method in db.METHODS:
-        cli("odometry", enc, "--method", method, "--covariance", "0.001,0.002", "--out", "o.csv", cwd=tmp_path)
-        want = columns(tmp_path / "o.csv")
-        log = db.read_log(enc)
-        assert log.format == "events"
-        got = log.odometry(method=method, covariance=(0.001, 0.002))
-        assert len(got["x"]) == len(want["x"]) > 1000
-        for k in ("x", "y", "theta", "var_x", "var_y", "var_theta"):
-            assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (method, k)
-        # The full covariance: symmetric pieces the CSV does not carry.
-        assert np.all(got["var_x"] * got["var_y"] >= got["cov_xy"] ** 2 * (1 - 1e-9))
+@pytest.fixture(scope="module")
+def figure_eight(tmp_path_factory):
+    """The simulator's figure-eight: its folder (encoders.csv, truth.csv...)."""
+    d = tmp_path_factory.mktemp("figure-eight")
+    cli("simulate", "--scenario", "figure-eight", "--out", "s", cwd=d)
+    return d / "s"
 
 
-def test_issue_13_odometry_of_paired_counts_by_hand_and_against_the_command(tmp_path):
+@pytest.mark.parametrize("method", db.METHODS)
+def test_odometry_of_an_event_log_equals_the_command(method, figure_eight, tmp_path):
+    enc = figure_eight / "encoders.csv"
+    cli("odometry", enc, "--method", method, "--covariance", "0.001,0.002", "--out", "o.csv", cwd=tmp_path)
+    want = columns(tmp_path / "o.csv")
+    log = db.read_log(enc)
+    assert log.format == "events"
+    got = log.odometry(method=method, covariance=(0.001, 0.002))
+    assert len(got["x"]) == len(want["x"]) > 1000
+    for k in ("x", "y", "theta", "var_x", "var_y", "var_theta"):
+        assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (method, k)
+    # The full covariance: symmetric pieces the CSV does not carry.
+    assert np.all(got["var_x"] * got["var_y"] >= got["cov_xy"] ** 2 * (1 - 1e-9))
+
+
+def test_odometry_of_paired_counts_by_hand():
     r = db.Robot()
     # One revolution of both wheels: 2πR straight ahead.
     p = db.odometry([0.0, 1.0], [0, 135], [0, 135], robot=r)
@@ -140,203 +234,127 @@ def test_issue_13_odometry_of_paired_counts_by_hand_and_against_the_command(tmp_
     # 67 ticks each way in place: θ = 2·67·(2πR/135)/2L.
     p = db.odometry([0.0, 1.0], [0, -67], [0, 67], robot=r)
     assert math.isclose(p["theta"][-1], 67 / 135 * 2 * math.pi * 0.0318 / 0.05, rel_tol=1e-12)
+
+
+def random_counts():
+    """100 s of paired counts at 30 Hz, 0 to 5 ticks a row on each wheel."""
     rng = np.random.default_rng(3)
     t = np.arange(3000) / 30.0
     left = np.cumsum(rng.integers(0, 6, 3000))
     right = np.cumsum(rng.integers(0, 6, 3000))
+    return t, left, right
+
+
+def test_odometry_of_paired_counts_equals_the_command(tmp_path):
+    t, left, right = random_counts()
     with open(tmp_path / "paired.csv", "w") as f:
         f.write("t,left,right\n")
         for row in zip(t, left, right):
             f.write(f"{float(row[0])!r},{row[1]},{row[2]}\n")
     cli("odometry", "paired.csv", "--out", "o.csv", cwd=tmp_path)
     want = columns(tmp_path / "o.csv")
-    got = db.odometry(t, left, right, robot=r)
+    got = db.odometry(t, left, right, robot=db.Robot())
     for k in ("x", "y", "theta"):
         assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), k
     assert np.array_equal(got["t"], t)
-    frame = db.odometry(t, left, right, robot=r, as_frame=True)
+
+
+def test_odometry_as_a_frame_has_a_row_per_sample_and_the_pose_columns():
+    t, left, right = random_counts()
+    frame = db.odometry(t, left, right, robot=db.Robot(), as_frame=True)
     assert list(frame.columns) == ["t", "x", "y", "theta"] and len(frame) == 3000
-    # Floats that are whole counts are counts.
-    assert np.array_equal(db.odometry(t, left.astype(float), right, robot=r)["x"], got["x"])
 
 
-def test_issue_13_odometry_errors_name_the_sample():
+def test_floats_that_are_whole_counts_are_counts():
+    t, left, right = random_counts()
     r = db.Robot()
-    with pytest.raises(ValueError, match=r"arrays:2: field 't': time 0.5 is earlier than the previous row's 1.0"):
-        db.odometry([0.0, 1.0, 0.5], [0, 1, 2], [0, 1, 2], robot=r)
-    with pytest.raises(ValueError, match="arrays:1: field 't': NaN is not a time"):
-        db.odometry([0.0, float("nan")], [0, 1], [0, 1], robot=r)
-    with pytest.raises(ValueError, match="differ in length"):
-        db.odometry([0.0, 1.0], [0, 1, 2], [0, 1], robot=r)
-    with pytest.raises(ValueError, match="method= takes one of euler, euler-new-heading, midpoint, exact, got 'rk5'"):
-        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, method="rk5")
-    with pytest.raises(ValueError, match="arrays:1: field 'left': 1.5 is not a whole count"):
-        db.odometry([0.0, 1.0], [0, 1.5], [0, 1], robot=r)
-    with pytest.raises(ValueError, match="neither 0 \\(left\\) nor 1 \\(right\\)"):
-        db.odometry([0.0, 1.0], wheel=[0, 2], ticks=[0, 1], robot=r)
-    # A change of count no wheel can make: refused with its sample.
-    with pytest.raises(ValueError, match="arrays:1"):
-        db.odometry([0.0, 0.01], [0, 100000], [0, 0], robot=r)
-    with pytest.raises(TypeError):
-        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot="DB21M")
+    assert np.array_equal(db.odometry(t, left.astype(float), right, robot=r)["x"], db.odometry(t, left, right, robot=r)["x"])
 
 
-# --- Logs and the simulator --------------------------------------------------
+def test_odometrys_times_are_a_copy_of_the_callers():
+    t = np.arange(3.0)
+    out = db.odometry(t, [0, 1, 2], [0, 1, 2], robot=db.Robot())
+    out["t"][0] = 99.0
+    assert t[0] == 0.0
 
 
-def test_issue_13_read_log_equals_the_commands_export(tmp_path):
-    for name in ("duckie.bag", "duckie-lz4.bag", "duckie-ros1.mcap", "duckie-cdr.mcap", "duckie-json.mcap"):
-        log = db.read_log(FIXTURES / name)
-        cli("logs", "export", FIXTURES / name, "--out", "x", cwd=tmp_path)
-        enc = columns(tmp_path / "x" / "encoders.csv")
-        assert np.array_equal(log.encoders["ticks"], enc["ticks"]) and np.array_equal(log.encoders["wheel"], enc["wheel"])
-        # Exact stamps, as the CSV's decimal text.
-        ns = [int(round(float(s) * 1e9)) for s in enc["t_text"]]
-        assert np.all(np.abs(log.encoders["t_ns"] - np.array(ns)) <= 256), name
-        truth = columns(tmp_path / "x" / "truth.csv")
-        for k in ("x", "y", "theta"):
-            assert np.allclose(log.truth[k], truth[k], rtol=1e-12, atol=1e-12), (name, k)
-        imu = columns(tmp_path / "x" / "imu.csv")
-        assert np.allclose(log.imu["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-12)
-        cmd = columns(tmp_path / "x" / "commands.csv")
-        assert np.allclose(log.commands["left"], cmd["left"], rtol=1e-12)
-        assert log.topics["left encoder"].endswith("left_wheel_encoder_node/tick")
-    with pytest.raises(OSError, match="missing.bag"):
-        db.read_log(tmp_path / "missing.bag")
-    (tmp_path / "cut.bag").write_bytes((FIXTURES / "duckie.bag").read_bytes()[:5000])
-    with pytest.raises(ValueError, match="cut.bag"):
-        db.read_log(tmp_path / "cut.bag")
-
-
-def test_issue_13_simulate_equals_the_command(tmp_path):
-    for scenario, model in (("circle", "kinematic"), ("square-ccw", "dynamic")):
-        cli("simulate", "--scenario", scenario, "--model", model, "--out", "s", cwd=tmp_path)
-        run = db.simulate(db.Robot(), scenario, model=model)
-        truth = columns(tmp_path / "s" / "truth.csv")
-        assert len(run["truth"]["x"]) == len(truth["x"])
-        assert np.allclose(run["truth"]["t"], truth["t"], atol=1e-9)
-        for k in ("x", "y", "theta"):
-            assert np.allclose(run["truth"][k], truth[k], rtol=1e-12, atol=1e-12), (scenario, k)
-        enc = columns(tmp_path / "s" / "encoders.csv")
-        assert np.array_equal(run["encoders"]["ticks"], enc["ticks"])
-        assert np.array_equal(run["encoders"]["wheel"], enc["wheel"])
-        imu = columns(tmp_path / "s" / "imu.csv")
-        assert np.allclose(run["imu"]["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-15)
-    # The kinematic model's circle: every truth sample as far from the
-    # centre, v/ω, left of the start.
-    run = db.simulate(db.Robot(), "circle", model="kinematic")
-    tr = run["truth"]
-    mid = len(tr["v"]) // 2
-    radius = tr["v"][mid] / tr["omega"][mid]
-    assert 0.1 < radius < 2.0
-    assert np.allclose(np.hypot(tr["x"], tr["y"] - radius), radius, rtol=1e-9)
-    # Commands as arrays: both wheels at duty 0.5 for 2 s go straight.
-    run = db.simulate(db.Robot(), commands=([0.0, 2.0], [0.5, 0.5], [0.5, 0.5]), model="kinematic")
-    assert abs(run["truth"]["y"][-1]) < 1e-12 and run["truth"]["x"][-1] > 0.5
-    with pytest.raises(ValueError, match="scenario= takes one of straight"):
-        db.simulate(db.Robot(), "loop-the-loop")
-    with pytest.raises(ValueError, match="max_steps"):
-        db.simulate(db.Robot(), "circle", dt=1e-9, duration=1e6)
-    with pytest.raises(ValueError, match="dt= takes a number above 0 and at most 3600 s, got -1"):
-        db.simulate(db.Robot(), "circle", dt=-1.0)
-
-
-# --- Calibration -------------------------------------------------------------
-
-
-def close(a, b, rel=1e-10):
-    return math.isclose(a, b, rel_tol=rel, abs_tol=1e-15)
-
-
-def test_issue_13_calibrations_equal_the_command(tmp_path):
-    cli("simulate", "--scenario", "square-ccw", "--quadrature", "--wheel-radius-left", "0.0315", "--baseline", "0.103", "--out", "s", cwd=tmp_path)
-    s = tmp_path / "s"
-    want = json.loads(cli("calibrate", "--json", "least-squares", "--encoders", s / "encoders.csv", "--truth", s / "truth.csv", "--time-offset", "0", cwd=tmp_path).stdout)
-    got = db.calibrate.least_squares(s / "encoders.csv", s / "truth.csv", time_offset=0.0)
-    assert got.method == want["method"]
-    for key, e in got.estimates.items():
-        w = want["estimates"][key]
-        assert close(e.value, w["value"]) and close(e.stderr, w["stderr"]), key
-    # The imperfect robot found, within its uncertainty.
-    assert abs(got["wheel_radius_left"].value - 0.0315) < 4 * got["wheel_radius_left"].stderr + 1e-6
-    assert abs(got["baseline"].value - 0.103) < 4 * got["baseline"].stderr + 1e-5
-    assert got.robot.wheel_radius_left == got["wheel_radius_left"].value
-    # The same from arrays.
-    log = db.read_log(s / "encoders.csv")
-    truth = np.genfromtxt(s / "truth.csv", delimiter=",", names=True)
-    arrays = db.calibrate.least_squares(
-        {"t": log.encoders["t"], "wheel": log.encoders["wheel"], "ticks": log.encoders["ticks"]},
-        {"t": truth["t"], "x": truth["x"], "y": truth["y"], "theta": truth["theta"]},
-        time_offset=0.0,
-    )
-    for key, e in arrays.estimates.items():
-        assert close(e.value, got[key].value, 1e-9), key
-    # The gyro.
-    want = json.loads(cli("calibrate", "--json", "gyro", "--encoders", s / "encoders.csv", "--imu", s / "imu.csv", cwd=tmp_path).stdout)
-    got = db.calibrate.gyro(s / "encoders.csv", s / "imu.csv")
-    for key, e in got.estimates.items():
-        assert close(e.value, want["estimates"][key]["value"]), key
-    # UMBmark: the return errors of 5 runs each way.
-    errors = tmp_path / "errors.csv"
-    errors.write_text("direction,x,y\n" + "".join(f"{d},{x},{y}\n" for d, x, y in [("cw", 0.05, -0.02), ("ccw", -0.04, 0.03)] * 5))
-    want = json.loads(cli("calibrate", "--json", "umbmark", "--errors", errors, "--side", "4", cwd=tmp_path).stdout)
-    got = db.calibrate.umbmark(["cw", "ccw"] * 5, [0.05, -0.04] * 5, [-0.02, 0.03] * 5, 4.0)
-    for key, e in got.estimates.items():
-        assert close(e.value, want["estimates"][key]["value"]), key
-    # The motor.
-    cli("simulate", "--scenario", "motor-step", "--out", "ms", cwd=tmp_path)
-    want = json.loads(cli("calibrate", "--json", "motor", "--log", tmp_path / "ms" / "motor.csv", cwd=tmp_path).stdout)
-    got = db.calibrate.motor(tmp_path / "ms" / "motor.csv")
-    for key, e in got.estimates.items():
-        assert close(e.value, want["estimates"][key]["value"]), key
-
-
-def test_issue_13_calibration_errors():
-    with pytest.raises(OSError, match="nowhere.csv"):
-        db.calibrate.least_squares("nowhere.csv", "truth.csv")
-    with pytest.raises(ValueError, match="missing column 'x'"):
-        db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 1.0], "y": [0, 0]})
-    with pytest.raises(ValueError, match="truth:1: field 't'"):
-        db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 0], "y": [0, 0]})
-    with pytest.raises(TypeError):
-        db.calibrate.least_squares(42, "truth.csv")
-
-
-def test_issue_13_gyro_aided_odometry_equals_the_command(tmp_path):
-    bag = FIXTURES / "duckie.bag"
-    for fusion in ("ekf", "gyrodometry"):
-        cli("odometry", bag, "--gyro", "--fusion", fusion, "--out", "f.csv", cwd=tmp_path)
-        want = columns(tmp_path / "f.csv")
-        got = db.read_log(bag).odometry(gyro=True, fusion=fusion)
-        for k in ("x", "y", "theta", "var_x", "var_y", "var_theta", "gyro_bias"):
-            assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
-        assert np.array_equal(got["slip"], want["slip"].astype(bool))
-        g = got["gyro"]
-        assert g["imu_samples"] == 500 and any("after the encoder log" in w for w in g["warnings"])
-    # The wheels say straight on while the gyro turns 0.5 rad: slip, found
-    # and sized.
-    r = db.Robot()
+def straight_wheels_and_a_turning_gyro():
+    """4 s of both wheels at 30 ticks/s (straight on) and a 100 Hz gyro that
+    turns at 1 rad/s from 2 s to 2.5 s: (t, left, right, t_imu, gyro_z)."""
     t = np.arange(0, 4.0, 1 / 30)
-    turning = (t > 2) & (t < 2.5)
     left = np.arange(len(t), dtype=np.int64)
     right = left.copy()
     ti = np.arange(0, 4.0, 0.01)
     gyro = np.where((ti > 2) & (ti < 2.5), 1.0, 0.0)
-    out = db.odometry(t, left, right, robot=r, imu=(ti, gyro))
+    return t, left, right, ti, gyro
+
+
+def _with_imu(imu=None, **kwargs):
+    t, left, right, ti, gyro = straight_wheels_and_a_turning_gyro()
+    return db.odometry(t, left, right, robot=db.Robot(), imu=(ti, gyro) if imu is None else imu, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "exception,match,call",
+    [
+        pytest.param(ValueError, r"arrays:2: field 't': time 0.5 is earlier than the previous row's 1.0",
+                     lambda r: db.odometry([0.0, 1.0, 0.5], [0, 1, 2], [0, 1, 2], robot=r), id="a time going back"),
+        pytest.param(ValueError, "arrays:1: field 't': NaN is not a time",
+                     lambda r: db.odometry([0.0, float("nan")], [0, 1], [0, 1], robot=r), id="a NaN time"),
+        pytest.param(ValueError, "differ in length",
+                     lambda r: db.odometry([0.0, 1.0], [0, 1, 2], [0, 1], robot=r), id="arrays of different lengths"),
+        pytest.param(ValueError, "method= takes one of euler, euler-new-heading, midpoint, exact, got 'rk5'",
+                     lambda r: db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, method="rk5"), id="an unknown method"),
+        pytest.param(ValueError, "arrays:1: field 'left': 1.5 is not a whole count",
+                     lambda r: db.odometry([0.0, 1.0], [0, 1.5], [0, 1], robot=r), id="a fractional count"),
+        # A float count of 2^63 does not wrap.
+        pytest.param(ValueError, "not a whole count",
+                     lambda r: db.odometry([0.0, 1.0], [0.0, 2.0**63], [0, 0], robot=r), id="a float count of 2^63"),
+        pytest.param(ValueError, "neither 0 \\(left\\) nor 1 \\(right\\)",
+                     lambda r: db.odometry([0.0, 1.0], wheel=[0, 2], ticks=[0, 1], robot=r), id="a wheel neither 0 nor 1"),
+        # A change of count no wheel can make: refused with its sample.
+        pytest.param(ValueError, "arrays:1",
+                     lambda r: db.odometry([0.0, 0.01], [0, 100000], [0, 0], robot=r), id="a count no wheel can make"),
+        pytest.param(ValueError, "no rows", lambda r: db.odometry([], [], [], robot=r), id="no paired counts"),
+        pytest.param(ValueError, "no rows", lambda r: db.odometry([], wheel=[], ticks=[], robot=r), id="no events"),
+        pytest.param(ValueError, "imu needs the keys",
+                     lambda r: db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, imu={"t": [0.0]}), id="an imu without gyro_z"),
+        pytest.param(ValueError, "imu:1: field 'gyro_z'",
+                     lambda r: _with_imu(imu=([0.0, 0.01], [0.0, float("inf")])), id="an infinite gyro rate"),
+        pytest.param(ValueError, "fusion= takes one of ekf, gyrodometry", lambda r: _with_imu(fusion="kalman"), id="an unknown fusion"),
+        pytest.param(TypeError, "robot must be a duckiebot.Robot, got str",
+                     lambda r: db.odometry([0.0, 1.0], [0, 1], [0, 1], robot="DB21M"), id="a robot by name"),
+        pytest.param(TypeError, "t must be an array of numbers, got None",
+                     lambda r: db.odometry(None, [0, 1], [0, 1], robot=r), id="no times"),
+    ],
+)
+def test_odometry_refuses_bad_input_naming_the_sample(exception, match, call):
+    refused(exception, match, call, db.Robot())
+
+
+@pytest.mark.parametrize("fusion", ["ekf", "gyrodometry"])
+def test_gyro_aided_odometry_equals_the_command(fusion, tmp_path):
+    bag = FIXTURES / "duckie.bag"
+    cli("odometry", bag, "--gyro", "--fusion", fusion, "--out", "f.csv", cwd=tmp_path)
+    want = columns(tmp_path / "f.csv")
+    got = db.read_log(bag).odometry(gyro=True, fusion=fusion)
+    for k in ("x", "y", "theta", "var_x", "var_y", "var_theta", "gyro_bias"):
+        assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
+    assert np.array_equal(got["slip"], want["slip"].astype(bool))
+    assert got["imu_samples"] == 500 and any("after the encoder log" in w for w in got["warnings"])
+
+
+def test_a_gyro_turning_while_the_wheels_go_straight_is_slip_found_and_sized():
+    t, left, right, ti, gyro = straight_wheels_and_a_turning_gyro()
+    turning = (t > 2) & (t < 2.5)
+    out = db.odometry(t, left, right, robot=db.Robot(), imu=(ti, gyro))
     assert out["slip"][turning].any() and not out["slip"][t < 1.8].any()
-    slips = out["gyro"]["slips"]
-    assert slips and abs(sum(s["turn"] for s in slips) - 0.5) < 0.05
-    with pytest.raises(ValueError, match="imu:1: field 'gyro_z'"):
-        db.odometry(t, left, right, robot=r, imu=([0.0, 0.01], [0.0, float("inf")]))
-    with pytest.raises(ValueError, match="fusion= takes one of ekf, gyrodometry"):
-        db.odometry(t, left, right, robot=r, imu=(ti, gyro), fusion="kalman")
+    assert out["slips"] and abs(sum(s[2] for s in out["slips"]) - 0.5) < 0.05
 
 
-def test_issue_13_long_work_releases_the_gil():
+def test_long_odometry_releases_the_gil():
     # While odometry of 3·10⁶ samples runs in a thread, Python code in this
     # one keeps running: a counter advances during the call.
-    import threading
-
     n = 3_000_000
     t = np.arange(n) / 30.0
     left = np.cumsum(np.ones(n, dtype=np.int64))
@@ -357,35 +375,206 @@ def test_issue_13_long_work_releases_the_gil():
     assert math.isclose(result["x"][-1], (n - 1) * 2 * math.pi * 0.0318 / 135, rel_tol=1e-9)
 
 
-def test_issue_13_batch_simulation():
+# --- Logs and the simulator --------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["duckie.bag", "duckie-lz4.bag", "duckie-ros1.mcap", "duckie-cdr.mcap", "duckie-json.mcap"])
+def test_read_log_equals_the_commands_export(name, tmp_path):
+    log = db.read_log(FIXTURES / name)
+    cli("logs", "export", FIXTURES / name, "--out", "x", cwd=tmp_path)
+    enc = columns(tmp_path / "x" / "encoders.csv")
+    assert np.array_equal(log.encoders["ticks"], enc["ticks"]) and np.array_equal(log.encoders["wheel"], enc["wheel"])
+    # Exact stamps, as the CSV's decimal text.
+    ns = [int(round(float(s) * 1e9)) for s in enc["t_text"]]
+    assert np.all(np.abs(log.encoders["t_ns"] - np.array(ns)) <= 256), name
+    truth = columns(tmp_path / "x" / "truth.csv")
+    for k in ("x", "y", "theta"):
+        assert np.allclose(log.truth[k], truth[k], rtol=1e-12, atol=1e-12), (name, k)
+    imu = columns(tmp_path / "x" / "imu.csv")
+    assert np.allclose(log.imu["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-12)
+    cmd = columns(tmp_path / "x" / "commands.csv")
+    assert np.allclose(log.commands["left"], cmd["left"], rtol=1e-12)
+    assert log.topics["left encoder"].endswith("left_wheel_encoder_node/tick")
+
+
+def test_read_log_of_a_truth_csv_is_its_columns():
+    truth = db.read_log(FIXTURES / "duckie-truth.csv")
+    assert truth.format == "truth" and truth.encoders is None
+    want = columns(FIXTURES / "duckie-truth.csv")
+    assert np.array_equal(truth.truth["x"], want["x"]) and np.array_equal(truth.truth["theta"], want["theta"])
+
+
+def test_read_log_of_an_imu_csv_is_its_columns():
+    imu = db.read_log(FIXTURES / "duckie-imu.csv")
+    assert imu.format == "imu" and np.array_equal(imu.imu["gyro_z"], columns(FIXTURES / "duckie-imu.csv")["gyro_z"])
+
+
+def test_read_log_reads_the_kind_it_is_told():
+    want = columns(FIXTURES / "duckie-truth.csv")
+    assert db.read_log(FIXTURES / "duckie-truth.csv", kind="truth").truth["x"][0] == want["x"][0]
+
+
+def _cut_bag(tmp):
+    (tmp / "cut.bag").write_bytes((FIXTURES / "duckie.bag").read_bytes()[:5000])
+    return db.read_log(tmp / "cut.bag")
+
+
+def _junk_csv(tmp, **kwargs):
+    (tmp / "junk.csv").write_text("a,b,c\n1,2,3\n")
+    return db.read_log(tmp / "junk.csv", **kwargs)
+
+
+@pytest.mark.parametrize(
+    "exception,match,call",
+    [
+        pytest.param(OSError, "missing.bag", lambda tmp: db.read_log(tmp / "missing.bag"), id="a missing file"),
+        pytest.param(ValueError, "cut.bag", _cut_bag, id="a cut bag"),
+        pytest.param(ValueError, "junk.csv", _junk_csv, id="a CSV of no known kind"),
+        pytest.param(ValueError, "unknown kind", lambda tmp: _junk_csv(tmp, kind="video"), id="an unknown kind"),
+    ],
+)
+def test_read_log_refuses_what_it_cannot_read_naming_the_file(exception, match, call, tmp_path):
+    refused(exception, match, call, tmp_path)
+
+
+@pytest.mark.parametrize("scenario,model", [("circle", "kinematic"), ("square-ccw", "dynamic")])
+def test_simulate_equals_the_command(scenario, model, tmp_path):
+    cli("simulate", "--scenario", scenario, "--model", model, "--out", "s", cwd=tmp_path)
+    run = db.simulate(db.Robot(), scenario, model=model)
+    truth = columns(tmp_path / "s" / "truth.csv")
+    assert len(run["truth"]["x"]) == len(truth["x"])
+    assert np.allclose(run["truth"]["t"], truth["t"], atol=1e-9)
+    for k in ("x", "y", "theta"):
+        assert np.allclose(run["truth"][k], truth[k], rtol=1e-12, atol=1e-12), (scenario, k)
+    enc = columns(tmp_path / "s" / "encoders.csv")
+    assert np.array_equal(run["encoders"]["ticks"], enc["ticks"])
+    assert np.array_equal(run["encoders"]["wheel"], enc["wheel"])
+    imu = columns(tmp_path / "s" / "imu.csv")
+    assert np.allclose(run["imu"]["gyro_z"], imu["gyro_z"], rtol=1e-12, atol=1e-15)
+
+
+def test_the_kinematic_circle_keeps_its_distance_from_the_centre():
+    # Every truth sample as far from the centre, v/ω, left of the start.
+    run = db.simulate(db.Robot(), "circle", model="kinematic")
+    tr = run["truth"]
+    mid = len(tr["v"]) // 2
+    radius = tr["v"][mid] / tr["omega"][mid]
+    assert 0.1 < radius < 2.0
+    assert np.allclose(np.hypot(tr["x"], tr["y"] - radius), radius, rtol=1e-9)
+
+
+def test_commands_as_arrays_of_equal_duties_drive_straight():
+    # Both wheels at duty 0.5 for 2 s.
+    run = db.simulate(db.Robot(), commands=([0.0, 2.0], [0.5, 0.5], [0.5, 0.5]), model="kinematic")
+    assert abs(run["truth"]["y"][-1]) < 1e-12 and run["truth"]["x"][-1] > 0.5
+
+
+@pytest.mark.parametrize(
+    "match,kwargs",
+    [
+        pytest.param("scenario= takes one of straight", {"scenario": "loop-the-loop"}, id="an unknown scenario"),
+        pytest.param("max_steps", {"scenario": "circle", "dt": 1e-9, "duration": 1e6}, id="too many steps"),
+        pytest.param("dt= takes a number above 0 and at most 3600 s, got -1", {"scenario": "circle", "dt": -1.0}, id="a negative step"),
+    ],
+)
+def test_simulate_refuses_bad_arguments(match, kwargs):
+    refused(ValueError, match, lambda: db.simulate(db.Robot(), **kwargs))
+
+
+def test_a_run_too_big_for_memory_or_shorter_than_its_step_is_refused_at_once():
+    # Before any work.
+    r = db.Robot()
+    t0 = clock.perf_counter()
+    with pytest.raises(ValueError, match="more than the limit of 2.0 GB: lower truth_rate=, or lower encoder_rate=, or lower duration=, or raise max_memory="):
+        db.simulate(r, "straight", model="kinematic", duration=1e8, dt=1.0)
+    with pytest.raises(ValueError, match="longer than the run"):
+        db.simulate(r, "straight", dt=10.0)
+    assert clock.perf_counter() - t0 < 1.0
+
+
+def batch_robots():
+    """The nominal robot between two whose left wheel is 1 % smaller and larger."""
     base = db.Robot()
     robots = []
     for f in (0.99, 1.0, 1.01):
         r = base.copy()
         r.wheel_radius_left = base.wheel_radius_left * f
         robots.append(r)
-    commands = ([0.0, 1.0], [0.4, 0.5], [0.5, 0.4])
-    out = db.simulate_batch(robots, commands, duration=2.0, dt=0.01)
+    return robots
+
+
+BATCH_COMMANDS = ([0.0, 1.0], [0.4, 0.5], [0.5, 0.4])
+
+
+def test_each_robot_of_a_batch_ends_where_the_simulator_takes_it_alone():
+    robots = batch_robots()
+    out = db.simulate_batch(robots, BATCH_COMMANDS, duration=2.0, dt=0.01)
     assert out["x"].shape == (3,)
-    # Each robot alone, by the simulator, ends where the batch says.
     for i, r in enumerate(robots):
-        run = db.simulate(r, commands=commands, model="kinematic", integrator="euler", dt=0.01, duration=2.0, truth_rate=1000.0)
+        run = db.simulate(r, commands=BATCH_COMMANDS, model="kinematic", integrator="euler", dt=0.01, duration=2.0, truth_rate=1000.0)
         tr = run["truth"]
         assert math.isclose(out["x"][i], tr["x"][-1], rel_tol=1e-9, abs_tol=1e-12), i
         assert math.isclose(out["theta"][i], tr["theta"][-1], rel_tol=1e-9, abs_tol=1e-12), i
+
+
+def test_robots_of_different_wheels_in_a_batch_end_apart():
     # The middle robot, nominal, drives a symmetric S: the others veer off.
+    out = db.simulate_batch(batch_robots(), BATCH_COMMANDS, duration=2.0, dt=0.01)
     assert out["y"][0] != out["y"][2]
-    # Results do not depend on the batch's size (each robot seeded by index).
-    noisy = db.simulate_batch(robots * 100, commands, duration=2.0, slip_noise=0.01, seed=5)
-    again = db.simulate_batch(robots * 100, commands, duration=2.0, slip_noise=0.01, seed=5)
+
+
+def test_a_noisy_batch_repeats_for_the_same_seed():
+    robots = batch_robots() * 100
+    noisy = db.simulate_batch(robots, BATCH_COMMANDS, duration=2.0, slip_noise=0.01, seed=5)
+    again = db.simulate_batch(robots, BATCH_COMMANDS, duration=2.0, slip_noise=0.01, seed=5)
     assert np.array_equal(noisy["x"], again["x"])
-    with pytest.raises(ValueError, match="give steps or duration"):
-        db.simulate_batch(robots, commands)
-    with pytest.raises(TypeError):
-        db.simulate_batch(["DB21M"], commands, steps=10)
 
 
-def test_issue_13_the_readme_examples_run(tmp_path, capsys):
+def test_a_noisy_batchs_results_do_not_depend_on_its_size():
+    # Each robot is seeded by its index.
+    robots = batch_robots()
+    big = db.simulate_batch(robots * 100, BATCH_COMMANDS, duration=2.0, slip_noise=0.01, seed=5)
+    small = db.simulate_batch(robots, BATCH_COMMANDS, duration=2.0, slip_noise=0.01, seed=5)
+    assert np.array_equal(big["x"][:3], small["x"])
+
+
+STRAIGHT = ([0.0, 1.0], [0.5, 0.5], [0.5, 0.5])
+
+
+@pytest.mark.parametrize(
+    "exception,match,robots,commands,kwargs",
+    [
+        pytest.param(ValueError, "give steps or duration", None, BATCH_COMMANDS, {}, id="neither steps nor duration"),
+        pytest.param(TypeError, "robots must be duckiebot.Robot objects, got str", ["DB21M"], BATCH_COMMANDS, {"steps": 10}, id="a robot by name"),
+        # The batch is checked as the single run is.
+        pytest.param(ValueError, "tolerance", None, STRAIGHT, {"steps": 10, "tolerance": -1.0}, id="a negative tolerance"),
+        pytest.param(ValueError, "^dt= takes a number above 0 and at most 3600 s, got 1e308$", None, STRAIGHT, {"steps": 10, "dt": 1e308}, id="a huge step"),
+        pytest.param(ValueError, "^dt= takes a number above 0 and at most 3600 s, got 0$", None, STRAIGHT, {"duration": 1.0, "dt": 0.0}, id="a zero step"),
+        pytest.param(ValueError, "steps must be", None, STRAIGHT, {"steps": -1}, id="negative steps"),
+        pytest.param(ValueError, "seed must be", None, STRAIGHT, {"steps": 10, "seed": -1}, id="a negative seed"),
+        pytest.param(ValueError, "earlier than the previous", None, ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), {"steps": 10}, id="commands going back in time"),
+        pytest.param(ValueError, "robot-steps", "1000 robots", STRAIGHT, {"steps": 10**9}, id="too much work"),
+    ],
+)
+def test_simulate_batch_refuses_bad_arguments(exception, match, robots, commands, kwargs):
+    if robots is None:
+        robots = [db.Robot()]
+    elif robots == "1000 robots":
+        robots = [db.Robot()] * 1000
+    refused(exception, match, lambda: db.simulate_batch(robots, commands, **kwargs))
+
+
+def test_a_robot_can_be_changed_while_another_thread_simulates_with_it():
+    r = db.Robot()
+    worker = threading.Thread(target=lambda: db.simulate_batch([r] * 2000, STRAIGHT, steps=20_000))
+    worker.start()
+    clock.sleep(0.05)
+    r.baseline = 0.11
+    worker.join()
+    assert r.baseline == 0.11
+
+
+def test_the_readme_python_examples_run(capsys):
     # Every ```python block of python/README.md, in order, in one namespace.
     text = (ROOT / "python" / "README.md").read_text()
     blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
@@ -397,92 +586,97 @@ def test_issue_13_the_readme_examples_run(tmp_path, capsys):
     assert len(out) >= 4
 
 
-def test_issue_13_from_an_adversarial_tester(tmp_path):
-    import threading
-    import time as clock
-
-    r = db.Robot()
-    # A run whose arrays would not fit is refused at once, before any work.
-    t0 = clock.perf_counter()
-    with pytest.raises(ValueError, match="more than the limit of 2.0 GB: lower truth_rate=, or lower encoder_rate=, or lower duration=, or raise max_memory="):
-        db.simulate(r, "straight", model="kinematic", duration=1e8, dt=1.0)
-    with pytest.raises(ValueError, match="longer than the run"):
-        db.simulate(r, "straight", dt=10.0)
-    assert clock.perf_counter() - t0 < 1.0
-    # A FIFO is refused, not waited on.
-    fifo = tmp_path / "f"
-    os.mkfifo(fifo)
-    for call in (lambda: db.read_log(fifo), lambda: db.Robot.load(fifo), lambda: db.Robot.from_duckietown_yaml(fifo), lambda: db.calibrate.motor(fifo), lambda: r.save(fifo)):
-        with pytest.raises(ValueError, match="FIFO|not a regular file"):
-            call()
-    with pytest.raises(ValueError, match="not a regular file"):
-        r.save("-")
-    # Paths of the wrong type are TypeError.
-    with pytest.raises(TypeError):
-        db.read_log(None)
-    with pytest.raises(TypeError):
-        db.read_log(5)
-    # Kinematics refuses what is not a number, as the command does.
-    with pytest.raises(ValueError, match="arrays:0"):
-        db.forward(r, float("nan"), 1.0)
-    with pytest.raises(ValueError, match="arrays:1"):
-        db.inverse(r, [0.1, float("inf")], [0.0, 0.0])
-    # The result's times are a copy; an empty log is an error on every path.
-    t = np.arange(3.0)
-    out = db.odometry(t, [0, 1, 2], [0, 1, 2], robot=r)
-    out["t"][0] = 99.0
-    assert t[0] == 0.0
-    with pytest.raises(ValueError, match="no rows"):
-        db.odometry([], [], [], robot=r)
-    with pytest.raises(ValueError, match="no rows"):
-        db.odometry([], wheel=[], ticks=[], robot=r)
-    with pytest.raises(TypeError):
-        db.odometry(None, [0, 1], [0, 1], robot=r)
-    # A float count of 2^63 does not wrap.
-    with pytest.raises(ValueError, match="not a whole count"):
-        db.odometry([0.0, 1.0], [0.0, 2.0**63], [0, 0], robot=r)
-    with pytest.raises(ValueError, match="imu needs the keys"):
-        db.odometry([0.0, 1.0], [0, 1], [0, 1], robot=r, imu={"t": [0.0]})
-    # The batch is checked as the single run is.
-    cmd = ([0.0, 1.0], [0.5, 0.5], [0.5, 0.5])
-    for kwargs, match in (
-        ({"steps": 10, "tolerance": -1.0}, "tolerance"),
-        ({"steps": 10, "dt": 1e308}, "^dt= takes a number above 0 and at most 3600 s, got 1e308$"),
-        ({"duration": 1.0, "dt": 0.0}, "^dt= takes a number above 0 and at most 3600 s, got 0$"),
-        ({"steps": -1}, "steps= takes a whole number"),
-        ({"steps": 10, "seed": -1}, "seed= takes a whole number"),
-    ):
-        with pytest.raises(ValueError, match=match):
-            db.simulate_batch([r], cmd, **kwargs)
-    with pytest.raises(ValueError, match="does not come after the previous"):
-        db.simulate_batch([r], ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), steps=10)
-    with pytest.raises(ValueError, match="robot-steps"):
-        db.simulate_batch([r] * 1000, cmd, steps=10**9)
-    # A robot can be changed while another thread runs with it.
-    worker = threading.Thread(target=lambda: db.simulate_batch([r] * 2000, cmd, steps=20_000))
-    worker.start()
-    clock.sleep(0.05)
-    r2 = r
-    r2.baseline = 0.11
-    worker.join()
-    assert r.baseline == 0.11
-    # Messages name this package's arguments, not the command's flags.
-    with pytest.raises(ValueError) as e:
-        db.calibrate.least_squares({"t": np.arange(100) / 30.0, "left": np.zeros(100), "right": np.zeros(100)},
-                                   {"t": np.arange(100) / 30.0, "x": np.zeros(100), "y": np.zeros(100)})
-    assert "--" not in str(e.value), e.value
-    with pytest.raises(ValueError, match="runs:1: direction 'up'"):
-        db.calibrate.umbmark(["cw", "up"], [0.1, 0.1], [0.1, 0.1], 4.0)
-    # map_runs hands every keyword to the function, on a cluster too.
-    from duckiebot import fleet
-    assert fleet.map_runs(_keywords, [1], key="b", retries=3) == [(1, "b", 3)]
-
-
 def _keywords(x, key="a", retries=0):
     return (x, key, retries)
 
 
-def test_issue_13_two_step_and_gain_trim_equal_the_command(tmp_path):
+def test_map_runs_hands_every_keyword_to_the_function():
+    # (On a cluster too: test_fleet.py.)
+    assert fleet.map_runs(_keywords, [1], key="b", retries=3) == [(1, "b", 3)]
+
+
+# --- Calibration -------------------------------------------------------------
+
+
+def close(a, b, rel=1e-10):
+    return math.isclose(a, b, rel_tol=rel, abs_tol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def square(tmp_path_factory):
+    """A counter-clockwise square of a robot with a smaller left wheel
+    (0.0315 m) and a wider baseline (0.103 m), quadrature encoders: its
+    folder (encoders.csv, truth.csv, imu.csv)."""
+    d = tmp_path_factory.mktemp("square")
+    cli("simulate", "--scenario", "square-ccw", "--quadrature", "--wheel-radius-left", "0.0315", "--baseline", "0.103", "--out", "s", cwd=d)
+    return d / "s"
+
+
+LEAST_SQUARES_KEYS = ["baseline", "marker_x", "marker_y", "wheel_radius_left", "wheel_radius_right", "wheel_ratio"]
+
+
+def test_least_squares_calibration_equals_the_command(square, tmp_path):
+    s = square
+    want = json.loads(cli("calibrate", "--json", "least-squares", "--encoders", s / "encoders.csv", "--truth", s / "truth.csv", "--time-offset", "0", cwd=tmp_path).stdout)
+    got = db.calibrate.least_squares(s / "encoders.csv", s / "truth.csv", time_offset=0.0)
+    assert got.method == want["method"]
+    assert sorted(got.estimates) == LEAST_SQUARES_KEYS
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]) and close(e.stderr, want[key + "_stderr"]), key
+
+
+def test_least_squares_calibration_finds_the_imperfect_robot_within_its_uncertainty(square):
+    got = db.calibrate.least_squares(square / "encoders.csv", square / "truth.csv", time_offset=0.0)
+    assert abs(got["wheel_radius_left"].value - 0.0315) < 4 * got["wheel_radius_left"].stderr + 1e-6
+    assert abs(got["baseline"].value - 0.103) < 4 * got["baseline"].stderr + 1e-5
+    assert got.robot.wheel_radius_left == got["wheel_radius_left"].value
+
+
+def test_least_squares_calibration_of_arrays_equals_that_of_files(square):
+    s = square
+    got = db.calibrate.least_squares(s / "encoders.csv", s / "truth.csv", time_offset=0.0)
+    log = db.read_log(s / "encoders.csv")
+    truth = np.genfromtxt(s / "truth.csv", delimiter=",", names=True)
+    arrays = db.calibrate.least_squares(
+        {"t": log.encoders["t"], "wheel": log.encoders["wheel"], "ticks": log.encoders["ticks"]},
+        {"t": truth["t"], "x": truth["x"], "y": truth["y"], "theta": truth["theta"]},
+        time_offset=0.0,
+    )
+    assert sorted(arrays.estimates) == LEAST_SQUARES_KEYS
+    for key, e in arrays.estimates.items():
+        assert close(e.value, got[key].value, 1e-9), key
+
+
+def test_gyro_calibration_equals_the_command(square, tmp_path):
+    s = square
+    want = json.loads(cli("calibrate", "--json", "gyro", "--encoders", s / "encoders.csv", "--imu", s / "imu.csv", cwd=tmp_path).stdout)
+    got = db.calibrate.gyro(s / "encoders.csv", s / "imu.csv")
+    assert sorted(got.estimates) == ["gyro_bias", "gyro_scale_error"]
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+
+
+def test_umbmark_calibration_equals_the_command(tmp_path):
+    # The return errors of 5 runs each way.
+    errors = tmp_path / "errors.csv"
+    errors.write_text("direction,x,y\n" + "".join(f"{d},{x},{y}\n" for d, x, y in [("cw", 0.05, -0.02), ("ccw", -0.04, 0.03)] * 5))
+    want = json.loads(cli("calibrate", "--json", "umbmark", "--errors", errors, "--side", "4", cwd=tmp_path).stdout)
+    got = db.calibrate.umbmark(["cw", "ccw"] * 5, [0.05, -0.04] * 5, [-0.02, 0.03] * 5, 4.0)
+    assert sorted(got.estimates) == ["baseline", "e_b", "e_d", "wheel_radius_left", "wheel_radius_right"]
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+
+
+def test_motor_calibration_equals_the_command(tmp_path):
+    cli("simulate", "--scenario", "motor-step", "--out", "ms", cwd=tmp_path)
+    want = json.loads(cli("calibrate", "--json", "motor", "--log", tmp_path / "ms" / "motor.csv", cwd=tmp_path).stdout)
+    got = db.calibrate.motor(tmp_path / "ms" / "motor.csv")
+    assert sorted(got.estimates) == ["dead_band", "intercept", "slope", "time_constant"]
+    for key, e in got.estimates.items():
+        assert close(e.value, want[key]), key
+
+
+def test_two_step_calibration_equals_the_command(tmp_path):
     cli("simulate", "--scenario", "straight", "--quadrature", "--wheel-radius-left", "0.0314", "--out", "st", cwd=tmp_path)
     cli("simulate", "--scenario", "spin", "--quadrature", "--baseline", "0.104", "--out", "sp", cwd=tmp_path)
     st, sp = columns(tmp_path / "st" / "truth.csv"), columns(tmp_path / "sp" / "truth.csv")
@@ -491,33 +685,52 @@ def test_issue_13_two_step_and_gain_trim_equal_the_command(tmp_path):
                           "--drift", repr(drift), "--spin", "sp/encoders.csv", "--angle", repr(angle), cwd=tmp_path).stdout)
     got = db.calibrate.two_step(tmp_path / "st" / "encoders.csv", tmp_path / "sp" / "encoders.csv", distance, angle, drift=drift)
     assert got.estimates
+    assert sorted(got.estimates) == ["baseline", "wheel_radius_left", "wheel_radius_right"]
     for key, e in got.estimates.items():
-        assert close(e.value, want["estimates"][key]["value"]), key
+        assert close(e.value, want[key]), key
+
+
+def test_gain_trim_calibration_equals_the_command(tmp_path):
     want = json.loads(cli("calibrate", "--json", "gain-trim", "--speed", "0.3", "--duration", "5", "--x", "1.4", "--y", "0.05", cwd=tmp_path).stdout)
     got = db.calibrate.gain_trim(0.3, 5.0, 1.4, 0.05)
+    assert sorted(got.estimates) == ["gain", "trim"]
     for key, e in got.estimates.items():
-        assert close(e.value, want["estimates"][key]["value"]), key
-    # Drifting left means the right wheel turns further: trim goes negative.
-    assert got["trim"].value < 0
+        assert close(e.value, want[key]), key
 
 
-def test_issue_13_read_log_of_truth_and_imu_csv(tmp_path):
-    truth = db.read_log(FIXTURES / "duckie-truth.csv")
-    assert truth.format == "truth" and truth.encoders is None
-    want = columns(FIXTURES / "duckie-truth.csv")
-    assert np.array_equal(truth.truth["x"], want["x"]) and np.array_equal(truth.truth["theta"], want["theta"])
-    imu = db.read_log(FIXTURES / "duckie-imu.csv")
-    assert imu.format == "imu" and np.array_equal(imu.imu["gyro_z"], columns(FIXTURES / "duckie-imu.csv")["gyro_z"])
-    assert db.read_log(FIXTURES / "duckie-truth.csv", kind="truth").truth["x"][0] == want["x"][0]
-    (tmp_path / "junk.csv").write_text("a,b,c\n1,2,3\n")
-    with pytest.raises(ValueError, match="junk.csv"):
-        db.read_log(tmp_path / "junk.csv")
-    with pytest.raises(ValueError, match="unknown kind"):
-        db.read_log(tmp_path / "junk.csv", kind="video")
+def test_drifting_left_is_a_negative_trim():
+    # The right wheel turns further.
+    assert db.calibrate.gain_trim(0.3, 5.0, 1.4, 0.05)["trim"].value < 0
 
 
-def test_issue_13_calibration_columns_of_different_lengths_are_refused():
-    # (They were indexed past the end: a Rust panic, not an exception.)
-    with pytest.raises(ValueError, match="t, left and right differ in length \\(3, 2, 3\\)"):
-        db.calibrate.least_squares({"t": [0.0, 1.0, 2.0], "left": [0, 1], "right": [0, 1, 2]},
-                                   {"t": [0.0, 1.0, 2.0], "x": [0.0] * 3, "y": [0.0] * 3})
+@pytest.mark.parametrize(
+    "exception,match,call",
+    [
+        pytest.param(OSError, "nowhere.csv", lambda: db.calibrate.least_squares("nowhere.csv", "truth.csv"), id="a missing file"),
+        pytest.param(ValueError, "missing column 'x'",
+                     lambda: db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 1.0], "y": [0, 0]}),
+                     id="a truth without x"),
+        pytest.param(ValueError, "truth:1: field 't'",
+                     lambda: db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 0], "y": [0, 0]}),
+                     id="a truth time that does not advance"),
+        # (Indexed past the end, they would be a panic, not an exception.)
+        pytest.param(ValueError, "t, left and right differ in length \\(3, 2, 3\\)",
+                     lambda: db.calibrate.least_squares({"t": [0.0, 1.0, 2.0], "left": [0, 1], "right": [0, 1, 2]},
+                                                        {"t": [0.0, 1.0, 2.0], "x": [0.0] * 3, "y": [0.0] * 3}),
+                     id="columns of different lengths"),
+        pytest.param(TypeError, "encoders must be a path, a dict of arrays or a duckiebot.Log, got int",
+                     lambda: db.calibrate.least_squares(42, "truth.csv"), id="encoders of the wrong type"),
+        pytest.param(ValueError, "runs:1: direction 'up'", lambda: db.calibrate.umbmark(["cw", "up"], [0.1, 0.1], [0.1, 0.1], 4.0),
+                     id="an unknown direction"),
+    ],
+)
+def test_calibration_refuses_bad_input_naming_what_is_wrong(exception, match, call):
+    refused(exception, match, call)
+
+
+def test_calibration_messages_name_this_packages_keywords_not_the_commands_flags():
+    # A run that stands still: no clock offset to be found.
+    with pytest.raises(ValueError, match="give time_offset=, or raise max_offset=") as e:
+        db.calibrate.least_squares({"t": np.arange(100) / 30.0, "left": np.zeros(100), "right": np.zeros(100)},
+                                   {"t": np.arange(100) / 30.0, "x": np.zeros(100), "y": np.zeros(100)})
+    assert "--" not in str(e.value), e.value
