@@ -1,6 +1,7 @@
 //! The node's estimator without ROS: live streams against the offline
-//! pipeline on the same messages, and what a live stream brings (issue
-//! 14). The ROS graph itself is tested by `tests/ros` (rospy, rosbag).
+//! pipeline on the same messages, and what a live stream brings (gaps,
+//! restarts, resets, late and duplicated messages, a second clock). The
+//! ROS graph itself is tested by `tests/ros` (rospy, rosbag).
 
 mod parity;
 
@@ -177,7 +178,7 @@ fn assert_same(live: &[&Published], off: &[(Stamp, Pose2, Covariance3)]) {
 }
 
 #[test]
-fn issue_14_live_equals_offline_bit_for_bit() {
+fn interleaved_wheels_live_give_the_offline_poses_bit_for_bit() {
     let ticks = drive(1.7e9, 300, [1000, -20]);
     let off = offline(&ticks);
     assert_eq!(off.len(), 600);
@@ -193,7 +194,14 @@ fn issue_14_live_equals_offline_bit_for_bit() {
     let c = live_run(&interleaved(&ticks), &settings());
     assert_same(&c.poses(), &off);
     assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+}
+
+#[test]
+fn the_live_twist_is_the_wheels_tick_rate() {
     // The twist is the bag writer's: 60 and 80 ticks/s, v = (m·60 + m·80)/2.
+    let ticks = drive(1.7e9, 300, [1000, -20]);
+    let m = RobotParams::db21m().metres_per_tick().0;
+    let c = live_run(&interleaved(&ticks), &settings());
     let last = c.poses()[599];
     assert!(
         (last.twist.0 - m * 70.0).abs() < 0.1 * m * 70.0,
@@ -203,10 +211,10 @@ fn issue_14_live_equals_offline_bit_for_bit() {
 }
 
 #[test]
-fn issue_14_counter_reset_and_wrap() {
+fn a_wrapped_32_bit_counter_gives_the_poses_of_the_unwrapped_one() {
     let plain = drive(100.0, 200, [0, 0]);
     let off = offline(&plain);
-    // A wrapped 32-bit counter: the same motion, the same numbers.
+    // The same motion, the same numbers.
     let near = (1i64 << 31) - 300;
     let wrapped: Vec<Tick> = plain
         .iter()
@@ -218,8 +226,13 @@ fn issue_14_counter_reset_and_wrap() {
     assert!(wrapped.iter().any(|e| e.count < 0) && wrapped.iter().any(|e| e.count > 0));
     let c = live_run(&wrapped, &settings());
     assert_same(&c.poses(), &off);
-    // A reset of the left counter to 0 at its 100th message: that one
-    // interval's motion is lost, nothing jumps.
+}
+
+#[test]
+fn a_counter_reset_loses_that_one_interval_and_nothing_jumps() {
+    // The left counter back to 0 at its 100th message.
+    let plain = drive(100.0, 200, [0, 0]);
+    let off = offline(&plain);
     let mut reset = plain.clone();
     let left: Vec<i64> = plain
         .iter()
@@ -262,7 +275,7 @@ fn issue_14_counter_reset_and_wrap() {
 }
 
 #[test]
-fn issue_14_out_of_order_and_duplicates() {
+fn a_duplicate_is_estimated_twice_and_an_old_message_dropped() {
     let ticks = drive(5.0, 100, [0, 0]);
     let mut msgs = interleaved(&ticks);
     // A duplicate (the same message twice) is an estimate twice, as
@@ -290,12 +303,12 @@ fn issue_14_out_of_order_and_duplicates() {
     );
 }
 
-#[test]
-fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
+/// 2 s of a left curve, 400 ms of silence, then the encoder node
+/// restarted: counts from zero again, stamps 2 s on.
+fn restart_after_a_silence() -> Collect {
     let a = drive(50.0, 60, [0, 0]);
-    // The encoder node restarted: counts from zero again, 2 s later.
     let b = drive(54.0, 60, [0, 0]);
-    let c = fed(&settings(), move |tx| {
+    fed(&settings(), move |tx| {
         // (Its header's sequence numbers start again too.)
         for (k, e) in a.iter().enumerate() {
             send_seq(tx, e, 100 + k as u32);
@@ -305,7 +318,12 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
             send_seq(tx, e, k as u32);
         }
         std::thread::sleep(Duration::from_millis(200));
-    });
+    })
+}
+
+#[test]
+fn a_silence_is_heartbeats_of_the_held_pose_with_a_growing_covariance() {
+    let c = restart_after_a_silence();
     let first = c
         .estimates
         .iter()
@@ -340,9 +358,13 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
             (d / b).powi(2)
         );
     }
-    // Then odometry goes on from where a ended: the restart's first
-    // message counts as no motion (its count is a reset), the rest turn
-    // as b turns.
+}
+
+#[test]
+fn after_a_restart_odometry_goes_on_from_the_pose_reached() {
+    // The restart's first message counts as no motion (its count is a
+    // reset), the rest turn as the restarted run turns.
+    let c = restart_after_a_silence();
     let off_a = offline(&drive(50.0, 60, [0, 0]));
     let off_b = offline(&drive(54.0, 60, [0, 0]));
     let poses = c.poses();
@@ -370,7 +392,7 @@ fn issue_14_a_silence_heartbeats_then_goes_on_from_there() {
 }
 
 #[test]
-fn issue_14_one_wheel_silent_never_freezes_the_pose() {
+fn one_silent_wheel_never_freezes_the_pose() {
     // The left encoder stops for 1.5 s of stamps (its node hung) while
     // the right goes on: estimates keep coming for the right's messages.
     let all = drive(10.0, 150, [0, 0]);
@@ -394,14 +416,17 @@ fn issue_14_one_wheel_silent_never_freezes_the_pose() {
     assert!(in_gap[0].pose.distance(&in_gap[in_gap.len() - 1].pose) > 0.01);
 }
 
+/// One metre straight ahead.
+const AHEAD: Pose2 = Pose2 {
+    x: 1.0,
+    y: 0.0,
+    theta: 0.0,
+};
+
 #[test]
-fn issue_14_composition_by_hand() {
+fn composing_after_a_quarter_turn_swaps_the_x_and_y_variances() {
     let z = Covariance3::zeros();
-    let q = Pose2 {
-        x: 1.0,
-        y: 0.0,
-        theta: 0.0,
-    };
+    let q = AHEAD;
     let qc = Covariance3::new(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0);
     // Turned a quarter: x and y swap their variances.
     let (p, c) = compose(
@@ -422,7 +447,12 @@ fn issue_14_composition_by_hand() {
             && (c[(1, 1)] - 1.0).abs() < 1e-12
             && (c[(2, 2)] - 3.0).abs() < 1e-12
     );
-    // The start's heading variance moves the end sideways by 1 m · σθ.
+}
+
+#[test]
+fn the_starts_heading_variance_moves_the_end_sideways() {
+    // By 1 m · σθ.
+    let (z, q) = (Covariance3::zeros(), AHEAD);
     let sc = Covariance3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01);
     let (_, c) = compose((Pose2::default(), sc), q, z);
     assert!(
@@ -432,9 +462,10 @@ fn issue_14_composition_by_hand() {
     );
 }
 
-#[test]
-fn issue_14_ros_names_and_arguments() {
-    let args = RosArgs::parse(
+/// A node's command line: its name, a private parameter, two remaps and
+/// a special argument.
+fn ros_args() -> RosArgs {
+    RosArgs::parse(
         [
             "__name:=odo",
             "_veh:=duckie",
@@ -444,9 +475,19 @@ fn issue_14_ros_names_and_arguments() {
         ]
         .map(String::from),
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn ros_arguments_give_the_node_name_and_private_parameters() {
+    let args = ros_args();
     assert_eq!(args.name.as_deref(), Some("odo"));
     assert_eq!(args.params["veh"], "duckie");
+}
+
+#[test]
+fn names_resolve_in_the_namespace_through_the_remaps() {
+    let args = ros_args();
     let r = Resolver::new("/duckie", "odo", &args.remaps).unwrap();
     assert_eq!(r.node, "/duckie/odo");
     assert_eq!(r.resolve("left_wheel_encoder_node/tick"), "/other/tick");
@@ -458,6 +499,10 @@ fn issue_14_ros_names_and_arguments() {
     assert_eq!(r.resolve("~covariance"), "/duckie/odo/covariance");
     assert_eq!(r.resolve("/tf"), "/tf");
     assert_eq!(Resolver::new("/", "n", &[]).unwrap().resolve("x"), "/x");
+}
+
+#[test]
+fn malformed_ros_arguments_and_names_are_refused() {
     for bad in ["veh=duckie", "_veh:=", ":=x"] {
         assert!(RosArgs::parse([bad.to_string()]).is_err(), "{bad}");
     }
@@ -466,7 +511,7 @@ fn issue_14_ros_names_and_arguments() {
 }
 
 #[test]
-fn issue_14_gyro_aided_live_equals_offline() {
+fn gyro_aided_live_gives_the_offline_poses_bit_for_bit() {
     use duckiebot_io::imulog::{ImuList, ImuRow};
     let ticks = drive(20.0, 150, [0, 0]);
     let robot = RobotParams::db21m();
@@ -518,7 +563,7 @@ fn issue_14_gyro_aided_live_equals_offline() {
 }
 
 #[test]
-fn issue_14_a_log_played_again_goes_on_from_the_pose_reached() {
+fn a_log_played_again_goes_on_from_the_pose_reached() {
     // `rosbag play -l`: the same 3 s twice, without a pause; the second
     // time the stamps start 3 s earlier than the last.
     let once = drive(30.0, 90, [0, 0]);
@@ -555,7 +600,7 @@ fn issue_14_a_log_played_again_goes_on_from_the_pose_reached() {
 }
 
 #[test]
-fn issue_14_ticks_over_a_silence_count() {
+fn the_ticks_of_a_silence_count_as_offline_without_covariance_growth() {
     // The encoders go quiet for 2 s (a network hiccup) while the robot
     // drives on; their counts go on. The node's two runs give the one
     // offline run's poses, the gap's ticks included.
@@ -593,7 +638,7 @@ fn issue_14_ticks_over_a_silence_count() {
 }
 
 #[test]
-fn issue_14_an_imu_that_stops_and_comes_back() {
+fn while_the_imu_is_silent_the_wheels_carry_the_pose_without_a_jump() {
     // Gyro-aided; the IMU falls silent for 0.3 s of wall time in the middle
     // (its node restarting) and comes back: the wheels carry the pose
     // meanwhile, and a gyro-aided run starts again once it is back.
@@ -639,49 +684,47 @@ fn issue_14_an_imu_that_stops_and_comes_back() {
     );
 }
 
-#[test]
-fn issue_14_sequence_numbers_that_wrap_or_interleave_are_no_restart() {
-    // A publisher's header sequence wrapping past 2³², and two publishers'
-    // interleaved on one topic (a relay): neither is a restart, the
-    // numbers are offline's. Only a sequence going back to a small number
-    // is (tested with the silence above).
+/// Messages whose header sequence numbers are `seq(k)` for the k-th pair
+/// are no restart: no reset, offline's numbers. (Only a sequence going
+/// back to a small number is one: see
+/// `after_a_restart_odometry_goes_on_from_the_pose_reached`.)
+fn assert_no_restart(what: &str, seq: impl Fn(usize) -> u32) {
     let ticks = drive(90.0, 90, [0, 0]);
     let off = offline(&ticks);
-    for (what, seq) in [
-        (
-            "wrapping",
-            Box::new(|k: usize| (u32::MAX - 40).wrapping_add(k as u32))
-                as Box<dyn Fn(usize) -> u32>,
-        ),
-        (
-            "interleaved",
-            Box::new(|k: usize| {
-                if k.is_multiple_of(2) {
-                    1000 + k as u32
-                } else {
-                    500 + k as u32
-                }
-            }),
-        ),
-    ] {
-        let (tx, rx) = sync_channel(1000);
-        for (k, e) in interleaved(&ticks).iter().enumerate() {
-            send_seq(&tx, e, seq(k / 2));
-        }
-        tx.send(Msg::Shutdown).unwrap();
-        let mut c = Collect::default();
-        live::run(rx, &settings(), &mut c);
-        assert!(
-            !c.warnings.iter().any(|w| w.0 == "reset"),
-            "{what}: {:?}",
-            c.warnings
-        );
-        assert_same(&c.poses(), &off);
+    let (tx, rx) = sync_channel(1000);
+    for (k, e) in interleaved(&ticks).iter().enumerate() {
+        send_seq(&tx, e, seq(k / 2));
     }
+    tx.send(Msg::Shutdown).unwrap();
+    let mut c = Collect::default();
+    live::run(rx, &settings(), &mut c);
+    assert!(
+        !c.warnings.iter().any(|w| w.0 == "reset"),
+        "{what}: {:?}",
+        c.warnings
+    );
+    assert_same(&c.poses(), &off);
 }
 
 #[test]
-fn issue_14_an_imu_on_another_clock_is_left_out_once() {
+fn a_header_sequence_wrapping_past_2_pow_32_is_no_restart() {
+    assert_no_restart("wrapping", |k| (u32::MAX - 40).wrapping_add(k as u32));
+}
+
+#[test]
+fn two_publishers_interleaved_on_one_topic_are_no_restart() {
+    // (A relay.)
+    assert_no_restart("interleaved", |k| {
+        if k.is_multiple_of(2) {
+            1000 + k as u32
+        } else {
+            500 + k as u32
+        }
+    });
+}
+
+#[test]
+fn an_imu_on_another_clock_is_left_out_once() {
     // The IMU stamps 1000 s off the encoders' (another machine's clock):
     // the run is the wheels' alone, said once, and its samples do not
     // start run after run.
