@@ -381,9 +381,9 @@ pub fn time_plot(
 mod tests {
     use super::*;
 
-    /// Issue 12: tick labels with the decimals the axis needs, never "-0".
+    /// Tick labels with the decimals the axis needs, never "-0".
     #[test]
-    fn issue_12_tick_labels_adapt_to_the_range() {
+    fn tick_labels_have_the_decimals_the_range_needs_and_no_minus_zero() {
         let f = tick_formatter(&(-0.05..0.1));
         assert_eq!(
             (f(&-0.0), f(&-0.001), f(&0.05)),
@@ -395,11 +395,11 @@ mod tests {
         assert_eq!((f(&50.0), f(&-0.2)), ("50".into(), "0".into()));
     }
 
-    /// Issue 12: a picture has its title, both axes' labels with units and
-    /// every series' legend entry, in fonts of 12 px or more (plotters
-    /// writes 0.806 of the size asked).
+    /// A picture has its title, both axes' labels with units and every
+    /// series' legend entry, a dashed series drawn dashed, in fonts of 12 px
+    /// or more (plotters writes 0.806 of the size asked).
     #[test]
-    fn issue_12_pictures_label_axes_and_series() {
+    fn a_picture_labels_its_axes_and_series_legibly() {
         let series = [
             Series::nth(0, "left wheel", vec![(0.0, 1.0), (1.0, 2.0)]),
             Series::nth(1, "right wheel", vec![(0.0, -1.0), (1.0, 0.5)]),

@@ -158,10 +158,10 @@ impl std::fmt::Display for Fixed {
 mod issue_12_tests {
     use super::Fixed;
 
-    /// Issue 12: numbers for people: no "-0.0000", and no arithmetic noise
-    /// in JSON (0.41 stays 0.41), integers untouched.
+    /// Numbers for people: no "-0.0000", and no arithmetic noise in JSON
+    /// (0.41 stays 0.41), integers untouched.
     #[test]
-    fn issue_12_numbers_for_people() {
+    fn numbers_for_people_have_no_minus_zero_and_no_arithmetic_noise() {
         assert_eq!(Fixed(-0.00001, 4).to_string(), "0.0000");
         assert_eq!(Fixed(-0.0001, 4).to_string(), "-0.0001");
         assert_eq!(Fixed(-0.0, 2).to_string(), "0.00");
