@@ -531,9 +531,13 @@ class Node:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def assert_healthy(node):
-    """Running, or stopped by the test (SIGINT) with exit code 0; no panic."""
-    assert node.alive() or node.proc.returncode == 0, f"the node died: {node.describe()}"
+def assert_healthy(node, stopped=False):
+    """No panic, and: still running, or (stopped=True, the test stopped it
+    with SIGINT) exited with code 0."""
+    if stopped:
+        assert not node.alive() and node.proc.returncode == 0, f"the node, stopped, did not exit with 0: {node.describe()}"
+    else:
+        assert node.alive(), f"the node died: {node.describe()}"
     text = node.stderr()
     assert "panicked" not in text, f"the node panicked: {text[-3000:]}"
 

@@ -265,7 +265,7 @@ def test_bag_matches_offline(name, rate, start_node, master, client, references,
     played = play_through(master, client, bag, rate, tmp_path / "out.bag", node)
     ref = references[("duckie-4s.bag" if bag == short_bag else "duckie.bag", False)]
     check_against_offline(played, ref, bag, f"{name} at -r {rate}")
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 GYRO_PLAYS = [("duckie.bag", 1), ("duckie.bag", 10), ("duckie-4s.bag", 0.5)]
@@ -277,7 +277,7 @@ def test_bag_with_gyro_matches_offline(name, rate, start_node, master, client, r
     node = start_node(use_imu=True)
     played = play_through(master, client, bag, rate, tmp_path / "out.bag", node)
     check_against_offline(played, references[(bag.name, True)], bag, f"{name} at -r {rate} with the gyro")
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 @pytest.fixture(scope="session")
@@ -316,7 +316,7 @@ def test_long_simulated_bag_at_20x(start_node, master, client, long_bag, tmp_pat
     node = start_node(use_imu=False)
     played = play_through(master, client, bag, 20, tmp_path / "out.bag", node)
     check_against_offline(played, ref, bag, "10-minute simulated bag at -r 20")
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 # ---------------------------------------------------------------------------
@@ -428,7 +428,7 @@ def test_gap_heartbeat_and_resume(start_node, client, Encoder):
         assert abs(angle_diff(yaw(r), yaw(last))) < 1e-12
         assert trace(r) >= previous, f"the covariance shrinks in the gap: {trace(r)} after {previous}"
         previous = trace(r)
-    assert trace(in_gap[-1][1]) > trace(in_gap[0][1]) or len(in_gap) == 1, "the covariance does not grow in the gap"
+    assert trace(in_gap[-1][1]) > trace(in_gap[0][1]), "the covariance does not grow in the gap"
     stamps = [r["stamp"] for _, r in in_gap]
     assert stamps == sorted(stamps) and stamps[0] > last["stamp"], f"heartbeat stamps {stamps}"
     METRICS["heartbeats in the 2 s gap"] = (
@@ -444,7 +444,7 @@ def test_gap_heartbeat_and_resume(start_node, client, Encoder):
     first_after = min((r for r in regular if r["stamp"] >= base + 120 * PERIOD), key=lambda r: r["stamp"])
     assert dist(first_after, last) <= 5 * TICK
     assert abs(angle_diff(yaw(first_after), yaw(last))) <= 5 * TICK / 0.1
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_gap_while_moving(start_node, client, Encoder, cli_exe, tmp_path):
@@ -469,7 +469,7 @@ def test_gap_while_moving(start_node, client, Encoder, cli_exe, tmp_path):
         f"final pose ({end['x']:.4f}, {end['y']:.4f}) m, offline ({ref_end['x']:.4f}, {ref_end['y']:.4f}) m: "
         f"{(ref_end['x'] - end['x']) / TICK:.0f} ticks short (the gap's: {4 * (120 - 59)})"
     )
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_one_wheel_silent(start_node, client, Encoder):
@@ -504,7 +504,7 @@ def test_one_wheel_silent(start_node, client, Encoder):
     seen = by_stamp(timely)
     frozen = [b["stamp"] for a, b in zip(seen, seen[1:]) if dist(a, b) == 0 and yaw(a) == yaw(b)]
     assert not frozen, f"the pose stands still while the left wheel turns, at stamps {frozen[:5]}"
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_counter_reset(start_node, client, Encoder):
@@ -535,7 +535,7 @@ def test_counter_reset(start_node, client, Encoder):
     assert abs(yaw(end)) <= turn and abs(end["y"]) <= end["x"] * math.sin(turn), (
         f"final pose ({end['x']}, {end['y']}, {yaw(end)}): off the straight line by more than a tick"
     )
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_int32_wrap(start_node, client, Encoder, cli_exe, tmp_path):
@@ -561,7 +561,7 @@ def test_int32_wrap(start_node, client, Encoder, cli_exe, tmp_path):
     bag = write_encoder_bag(tmp_path / "wrap.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
     ref, _ = offline(cli_exe, bag, tmp_path / "wrap-ref.bag")
     compare_exact(regular, ref, "int32 wrap")
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_duplicates_and_late_messages(start_node, client, Encoder, cli_exe, tmp_path):
@@ -603,7 +603,7 @@ def test_duplicates_and_late_messages(start_node, client, Encoder, cli_exe, tmp_
     ref, _ = offline(cli_exe, bag, tmp_path / "kept-ref.bag")
     compare_exact(regular, ref, "duplicates and late messages (against the stream without the late ones)")
     assert len(regular) == len(kept)
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 def test_burst(start_node, client, Encoder, cli_exe, tmp_path):
@@ -621,7 +621,7 @@ def test_burst(start_node, client, Encoder, cli_exe, tmp_path):
     bag = write_encoder_bag(tmp_path / "burst.bag", Encoder, [(t, "left" if tp == LEFT else "right", d) for t, tp, d in events])
     ref, _ = offline(cli_exe, bag, tmp_path / "burst-ref.bag")
     compare_exact(regular, ref, "a burst of 300 messages")
-    assert_healthy(node)
+    assert_healthy(node, stopped=True)
 
 
 # ---------------------------------------------------------------------------
