@@ -341,7 +341,8 @@ def test_gyro_aided_odometry_equals_the_command(fusion, tmp_path):
     for k in ("x", "y", "theta", "var_x", "var_y", "var_theta", "gyro_bias"):
         assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
     assert np.array_equal(got["slip"], want["slip"].astype(bool))
-    assert got["imu_samples"] == 500 and any("after the encoder log" in w for w in got["warnings"])
+    g = got["gyro"]
+    assert g["imu_samples"] == 500 and any("after the encoder log" in w for w in g["warnings"])
 
 
 def test_a_gyro_turning_while_the_wheels_go_straight_is_slip_found_and_sized():
@@ -349,7 +350,8 @@ def test_a_gyro_turning_while_the_wheels_go_straight_is_slip_found_and_sized():
     turning = (t > 2) & (t < 2.5)
     out = db.odometry(t, left, right, robot=db.Robot(), imu=(ti, gyro))
     assert out["slip"][turning].any() and not out["slip"][t < 1.8].any()
-    assert out["slips"] and abs(sum(s[2] for s in out["slips"]) - 0.5) < 0.05
+    slips = out["gyro"]["slips"]
+    assert slips and abs(sum(s["turn"] for s in slips) - 0.5) < 0.05
 
 
 def test_long_odometry_releases_the_gil():
@@ -550,9 +552,9 @@ STRAIGHT = ([0.0, 1.0], [0.5, 0.5], [0.5, 0.5])
         pytest.param(ValueError, "tolerance", None, STRAIGHT, {"steps": 10, "tolerance": -1.0}, id="a negative tolerance"),
         pytest.param(ValueError, "^dt= takes a number above 0 and at most 3600 s, got 1e308$", None, STRAIGHT, {"steps": 10, "dt": 1e308}, id="a huge step"),
         pytest.param(ValueError, "^dt= takes a number above 0 and at most 3600 s, got 0$", None, STRAIGHT, {"duration": 1.0, "dt": 0.0}, id="a zero step"),
-        pytest.param(ValueError, "steps must be", None, STRAIGHT, {"steps": -1}, id="negative steps"),
-        pytest.param(ValueError, "seed must be", None, STRAIGHT, {"steps": 10, "seed": -1}, id="a negative seed"),
-        pytest.param(ValueError, "earlier than the previous", None, ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), {"steps": 10}, id="commands going back in time"),
+        pytest.param(ValueError, "steps= takes a whole number", None, STRAIGHT, {"steps": -1}, id="negative steps"),
+        pytest.param(ValueError, "seed= takes a whole number", None, STRAIGHT, {"steps": 10, "seed": -1}, id="a negative seed"),
+        pytest.param(ValueError, "does not come after the previous", None, ([0.0, 1.0, 0.5], [0.5] * 3, [0.5] * 3), {"steps": 10}, id="commands going back in time"),
         pytest.param(ValueError, "robot-steps", "1000 robots", STRAIGHT, {"steps": 10**9}, id="too much work"),
     ],
 )
@@ -622,7 +624,8 @@ def test_least_squares_calibration_equals_the_command(square, tmp_path):
     assert got.method == want["method"]
     assert sorted(got.estimates) == LEAST_SQUARES_KEYS
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]) and close(e.stderr, want[key + "_stderr"]), key
+        w = want["estimates"][key]
+        assert close(e.value, w["value"]) and close(e.stderr, w["stderr"]), key
 
 
 def test_least_squares_calibration_finds_the_imperfect_robot_within_its_uncertainty(square):
@@ -653,7 +656,7 @@ def test_gyro_calibration_equals_the_command(square, tmp_path):
     got = db.calibrate.gyro(s / "encoders.csv", s / "imu.csv")
     assert sorted(got.estimates) == ["gyro_bias", "gyro_scale_error"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_umbmark_calibration_equals_the_command(tmp_path):
@@ -664,7 +667,7 @@ def test_umbmark_calibration_equals_the_command(tmp_path):
     got = db.calibrate.umbmark(["cw", "ccw"] * 5, [0.05, -0.04] * 5, [-0.02, 0.03] * 5, 4.0)
     assert sorted(got.estimates) == ["baseline", "e_b", "e_d", "wheel_radius_left", "wheel_radius_right"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_motor_calibration_equals_the_command(tmp_path):
@@ -673,7 +676,7 @@ def test_motor_calibration_equals_the_command(tmp_path):
     got = db.calibrate.motor(tmp_path / "ms" / "motor.csv")
     assert sorted(got.estimates) == ["dead_band", "intercept", "slope", "time_constant"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_two_step_calibration_equals_the_command(tmp_path):
@@ -687,7 +690,7 @@ def test_two_step_calibration_equals_the_command(tmp_path):
     assert got.estimates
     assert sorted(got.estimates) == ["baseline", "wheel_radius_left", "wheel_radius_right"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_gain_trim_calibration_equals_the_command(tmp_path):
@@ -695,7 +698,7 @@ def test_gain_trim_calibration_equals_the_command(tmp_path):
     got = db.calibrate.gain_trim(0.3, 5.0, 1.4, 0.05)
     assert sorted(got.estimates) == ["gain", "trim"]
     for key, e in got.estimates.items():
-        assert close(e.value, want[key]), key
+        assert close(e.value, want["estimates"][key]["value"]), key
 
 
 def test_drifting_left_is_a_negative_trim():
