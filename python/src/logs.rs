@@ -11,8 +11,8 @@ use std::path::PathBuf;
 
 /// Seconds (float64, absolute) and nanoseconds (int64, exact) of stamps.
 fn times<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, stamps: &[Stamp]) -> PyResult<()> {
-    let s: Vec<f64> = stamps.iter().map(|t| t.0 as f64 * 1e-9).collect();
-    let ns: Vec<i64> = stamps.iter().map(|t| t.0).collect();
+    let s: Vec<f64> = stamps.iter().map(|t| t.nanos() as f64 * 1e-9).collect();
+    let ns: Vec<i64> = stamps.iter().map(|t| t.nanos()).collect();
     d.set_item("t", s.into_pyarray(py))?;
     d.set_item("t_ns", ns.into_pyarray(py))?;
     Ok(())

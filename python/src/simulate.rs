@@ -42,7 +42,7 @@ impl SimSink for Columns {
         Ok(())
     }
     fn event(&mut self, t: Stamp, e: &EncoderEvent) -> std::io::Result<()> {
-        self.events.0.push(t.0);
+        self.events.0.push(t.nanos());
         self.events.1.push(e.wheel as i64);
         self.events.2.push(e.count);
         Ok(())

@@ -129,20 +129,10 @@ struct RosTime {
 impl RosTime {
     /// `t`, or an error saying that ROS 1 cannot hold it.
     fn of(t: Stamp) -> io::Result<Self> {
-        let (sec, nsec) = (t.0.div_euclid(1_000_000_000), t.0.rem_euclid(1_000_000_000));
-        match u32::try_from(sec) {
-            Ok(sec) => Ok(Self {
-                sec,
-                nsec: nsec as u32,
-            }),
-            Err(_) => Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!(
-                    "time {t} s cannot be a ROS 1 time (whole seconds from 0 to {})",
-                    u32::MAX
-                ),
-            )),
-        }
+        let (sec, nsec) = t
+            .to_ros1()
+            .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
+        Ok(Self { sec, nsec })
     }
 
     fn bytes(self) -> [u8; 8] {
@@ -284,12 +274,12 @@ impl TwistWindow {
     pub fn next(&mut self, t: Stamp, pose: Pose2) -> ((f64, f64), [f64; 36]) {
         // The latest estimate at least a window old (or the first).
         let window = (TWIST_WINDOW * 1e9) as i64;
-        while self.recent.len() >= 2 && t.0 - self.recent[1].0.0 >= window {
+        while self.recent.len() >= 2 && t.nanos() - self.recent[1].0.nanos() >= window {
             self.recent.pop_front();
         }
         let mut span = 0.0;
         if let Some(&(t0, p0)) = self.recent.front() {
-            let dt = (t.0 - t0.0) as f64 * 1e-9;
+            let dt = (t.nanos() - t0.nanos()) as f64 * 1e-9;
             if dt > 0.0 {
                 self.twist = step_twist(&p0, &pose, dt);
                 span = dt;
@@ -584,11 +574,11 @@ mod tests {
 
     #[test]
     fn ros_time_splits_a_stamp_and_refuses_what_ros_1_cannot_hold() {
-        let t = RosTime::of(Stamp(1_700_000_000_123_456_789)).unwrap();
+        let t = RosTime::of(Stamp::from_nanos(1_700_000_000_123_456_789)).unwrap();
         assert_eq!((t.sec, t.nsec), (1_700_000_000, 123_456_789));
-        assert!(RosTime::of(Stamp(-1)).is_err());
-        assert!(RosTime::of(Stamp((u32::MAX as i64 + 1) * 1_000_000_000)).is_err());
-        let last = RosTime::of(Stamp(u32::MAX as i64 * 1_000_000_000 + 999_999_999)).unwrap();
+        let e = RosTime::of(Stamp::from_nanos(-1)).err().expect("refused");
+        assert!(e.to_string().contains("cannot be a ROS 1 time"), "{e}");
+        let last = RosTime::of(Stamp::from_ros1(u32::MAX, 999_999_999)).unwrap();
         assert_eq!((last.sec, last.nsec), (u32::MAX, 999_999_999));
     }
 

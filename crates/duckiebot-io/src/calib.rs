@@ -6,7 +6,8 @@ use crate::error::InputError;
 use crate::input::quote;
 use crate::pipeline::EncoderSource;
 use crate::time::{Stamp, TimeUnit};
-use duckiebot::calibration::{TruthTrack, WheelAngles, umbmark::ReturnError};
+use duckiebot::calibration::{WheelAngles, umbmark::ReturnError};
+use duckiebot::truth::Trajectory;
 use duckiebot::{OdometryError, RobotParams};
 use std::io::Read;
 use std::path::Path;
@@ -71,8 +72,8 @@ pub fn read_wheel_angles(
 impl Truth {
     /// The model crate's view of this truth, times in seconds from
     /// `origin` (the encoder log's first stamp: one time base for both).
-    pub fn track(&self, origin: Stamp) -> TruthTrack {
-        TruthTrack {
+    pub fn track(&self, origin: Stamp) -> Trajectory {
+        Trajectory {
             t: self.t.iter().map(|t| t.seconds_since(origin)).collect(),
             x: self.x.clone(),
             y: self.y.clone(),

@@ -349,7 +349,7 @@ impl TimeColumn {
                 ),
             )
         })?;
-        if stamp.0 == 0
+        if stamp.nanos() == 0
             && let Some(c) = self.fallback
         {
             // A header stamp never set: the recorder's receive time.
@@ -875,12 +875,12 @@ impl Truth {
     /// when the truth's runs `offset` s ahead of it): every time moved by
     /// −`offset` (rounded to the nanosecond, saturating).
     pub fn shifted(&self, offset: f64) -> Self {
-        let by = Stamp::default().plus_seconds(offset).0;
+        let by = Stamp::default().plus_seconds(offset).nanos();
         Self {
             t: self
                 .t
                 .iter()
-                .map(|s| Stamp(s.0.saturating_sub(by)))
+                .map(|s| Stamp::from_nanos(s.nanos().saturating_sub(by)))
                 .collect(),
             ..self.clone()
         }

@@ -51,5 +51,5 @@ pub use pipeline::{
     PoseSink, WheelPair, pose_header, run_odometry,
 };
 pub use robot::{load_robot, parse_robot, robot_toml, robot_toml_known, round_to_precision};
-pub use time::{Stamp, TimeUnit};
+pub use time::{NotRos1, Stamp, TimeUnit};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

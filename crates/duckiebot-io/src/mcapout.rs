@@ -102,7 +102,7 @@ impl McapPoses {
 
     fn write(&mut self, channel: u16, t: Stamp, json: &str) -> std::io::Result<()> {
         // MCAP's log times are unsigned: a clock before 1970 starts at 0.
-        let ns = t.0.max(0) as u64;
+        let ns = t.nanos().max(0) as u64;
         self.seq += 1;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -145,7 +145,7 @@ impl McapPoses {
 
 /// (sec, nsec) of a stamp, from 0.
 fn split(t: Stamp) -> (u64, u64) {
-    let ns = t.0.max(0) as u64;
+    let ns = t.nanos().max(0) as u64;
     (ns / 1_000_000_000, ns % 1_000_000_000)
 }
 

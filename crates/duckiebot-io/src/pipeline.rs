@@ -77,18 +77,7 @@ pub enum PipelineError {
     Output(#[from] io::Error),
 }
 
-/// Position error of the estimate against the ground truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ErrorSummary {
-    /// Estimates that fell inside the truth's time span.
-    pub compared: u64,
-    /// Error of the last compared estimate, m.
-    pub final_error: f64,
-    /// RMS over the compared estimates, m.
-    pub rms_error: f64,
-    /// Largest, m.
-    pub max_error: f64,
-}
+pub use duckiebot::truth::ErrorSummary;
 
 /// What a run produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -294,7 +283,7 @@ pub struct Tally<'a> {
     t_last: Stamp,
     last: Option<OdometrySample>,
     distance: f64,
-    errors: (u64, f64, f64, f64),
+    errors: duckiebot::truth::Errors,
 }
 
 impl<'a> Tally<'a> {
@@ -307,7 +296,7 @@ impl<'a> Tally<'a> {
             t_last: Stamp::default(),
             last: None,
             distance: 0.0,
-            errors: (0, 0.0, 0.0, f64::NAN),
+            errors: duckiebot::truth::Errors::default(),
         }
     }
 
@@ -334,9 +323,7 @@ impl<'a> Tally<'a> {
             let origin = *frame
                 .get_or_insert_with(|| truth.pose_at(t).unwrap_or_else(|| truth.first_pose()));
             if let Some(real) = truth.pose_at(t) {
-                let e = origin.compose(&s.pose).distance(&real);
-                let (n, sum, max, _) = self.errors;
-                self.errors = (n + 1, sum + e * e, max.max(e), e);
+                self.errors.push(origin.compose(&s.pose).distance(&real));
             }
         }
     }
@@ -344,23 +331,13 @@ impl<'a> Tally<'a> {
     /// The summary (`None` before any estimate).
     pub fn summary(&self) -> Option<OdometrySummary> {
         let last = self.last?;
-        let (n, sum, max, final_error) = self.errors;
         Some(OdometrySummary {
             rows: self.rows,
             t_first: self.t_first,
             t_last: self.t_last,
             final_pose: last.pose,
             distance: self.distance,
-            error: self.truth.map(|_| ErrorSummary {
-                compared: n,
-                final_error,
-                rms_error: if n > 0 {
-                    (sum / n as f64).sqrt()
-                } else {
-                    f64::NAN
-                },
-                max_error: max,
-            }),
+            error: self.truth.map(|_| self.errors.summary()),
         })
     }
 }

@@ -331,7 +331,9 @@ pub fn record(
             last = Some(s);
         }
         Out::Encoder(e) => {
-            if let Err(e) = outputs.event(Stamp(origin.0.saturating_add(e.t_ns)), &e) {
+            if let Err(e) =
+                outputs.event(Stamp::from_nanos(origin.nanos().saturating_add(e.t_ns)), &e)
+            {
                 failed.get_or_insert(e);
             }
             // (A refused message — a counter the robot file cannot hold —

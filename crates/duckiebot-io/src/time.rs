@@ -14,9 +14,46 @@ use std::fmt;
 /// Nanoseconds since the clock's zero (the Unix epoch for ROS stamps and
 /// recorders; the start of the run for logs that count from zero).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
-pub struct Stamp(pub i64);
+pub struct Stamp(i64);
+
+/// A time ROS 1 cannot hold: its `time` is whole seconds from 0 to 2³² − 1
+/// (1970 to 2106) and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("time {0} s cannot be a ROS 1 time (whole seconds from 0 to 4294967295)")]
+pub struct NotRos1(pub Stamp);
 
 impl Stamp {
+    /// `ns` nanoseconds since the clock's zero.
+    pub const fn from_nanos(ns: i64) -> Self {
+        Stamp(ns)
+    }
+
+    /// Nanoseconds since the clock's zero.
+    pub const fn nanos(self) -> i64 {
+        self.0
+    }
+
+    /// A ROS 1 `time` as a message or a bag record holds it: exact, and
+    /// total (nanoseconds past a second, which a malformed message may
+    /// hold, carry into the seconds: 2³² s and 2³² ns fit in an i64).
+    pub const fn from_ros1(secs: u32, nsecs: u32) -> Self {
+        Stamp(secs as i64 * 1_000_000_000 + nsecs as i64)
+    }
+
+    /// The ROS 1 `time` (secs, nsecs) of this stamp, or [`NotRos1`] when
+    /// it is before 1970 or after 2106: the one rule of every writer of
+    /// ROS 1 times (a bag, the node's messages).
+    pub fn to_ros1(self) -> Result<(u32, u32), NotRos1> {
+        let (sec, nsec) = (
+            self.0.div_euclid(1_000_000_000),
+            self.0.rem_euclid(1_000_000_000),
+        );
+        match u32::try_from(sec) {
+            Ok(sec) => Ok((sec, nsec as u32)),
+            Err(_) => Err(NotRos1(self)),
+        }
+    }
+
     /// From seconds (a simulator's clock), rounded to the nanosecond;
     /// `None` if not finite or beyond ±292 years.
     pub fn from_secs_f64(t: f64) -> Option<Self> {
@@ -399,6 +436,31 @@ pub fn median_step(times: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ros_1_time_converts_both_ways_exactly_and_refuses_what_it_cannot_hold() {
+        let t = Stamp::from_ros1(1_700_000_000, 123_456_789);
+        assert_eq!(t.nanos(), 1_700_000_000_123_456_789);
+        assert_eq!(t.to_ros1(), Ok((1_700_000_000, 123_456_789)));
+        // The ends of ROS 1's range, and past them.
+        let last = Stamp::from_ros1(u32::MAX, 999_999_999);
+        assert_eq!(last.to_ros1(), Ok((u32::MAX, 999_999_999)));
+        assert_eq!(
+            Stamp::from_nanos(last.nanos() + 1).to_ros1(),
+            Err(NotRos1(Stamp::from_nanos(last.nanos() + 1)))
+        );
+        assert!(Stamp::from_nanos(-1).to_ros1().is_err());
+        assert_eq!(Stamp::default().to_ros1(), Ok((0, 0)));
+        // Nanoseconds past a second (a malformed message) carry over.
+        assert_eq!(
+            Stamp::from_ros1(1, u32::MAX).nanos(),
+            1_000_000_000 + u32::MAX as i64
+        );
+        assert_eq!(
+            Stamp::from_ros1(u32::MAX, u32::MAX).to_ros1(),
+            Err(NotRos1(Stamp::from_ros1(u32::MAX, u32::MAX)))
+        );
+    }
 
     /// The fast path agrees with the general one wherever it answers.
     #[test]

@@ -41,6 +41,7 @@ pub mod options;
 pub mod params;
 pub mod pose;
 pub mod sim;
+pub mod truth;
 /// The hot paths `benches/` and `duckiebot bench` time (feature
 /// `workload`): not part of the API.
 #[cfg(feature = "workload")]
@@ -74,8 +75,8 @@ pub use sim::{
     BatchError, BatchResult, BatchRobot, BatchSpec, Command, DtwState, EncoderBank, EncoderEvent,
     EncoderLog, Imperfections, MODELS, ModelKind, Output, PATH_NAMES, Path, Recording, RunPlan,
     SCENARIOS, Scenario, ScenarioDriver, Schedule, Segment, SimError, SimOptions, SimPlan,
-    SimRefused, Simulator, TimeConstant, TrackError, TruthRate, TruthSample, TruthSource,
-    dead_reckon, encoder_events, run, simulate_batch, simulate_scenario, track_error,
+    SimRefused, Simulator, TimeConstant, TruthRate, TruthSample, TruthSource, dead_reckon,
+    encoder_events, run, simulate_batch, simulate_scenario, track_error,
 };
 
 /// The README's Rust examples, run as doc tests.

@@ -128,7 +128,7 @@ pub fn batch_spec(steps: u64) -> crate::BatchSpec {
 pub fn calibration_log() -> (
     RobotParams,
     crate::calibration::WheelAngles,
-    crate::calibration::TruthTrack,
+    crate::truth::Trajectory,
 ) {
     let mut truth = RobotParams::db21m();
     truth.wheel_radius_left *= 1.005;
@@ -142,7 +142,7 @@ pub fn calibration_log() -> (
     )
     .expect("valid robot");
     let mut bank = crate::EncoderBank::new(&truth, &crate::EncoderLog::default(), 0.0);
-    let mut track = crate::calibration::TruthTrack {
+    let mut track = crate::truth::Trajectory {
         theta: Some(Vec::new()),
         ..Default::default()
     };

@@ -21,7 +21,8 @@ pub(super) fn run(
     methods: &[Vec<String>],
     dynamic: &[Vec<String>],
 ) -> Result<std::path::PathBuf, CliError> {
-    use duckiebot::calibration::{TruthTrack, WheelAngles, least_squares, umbmark};
+    use duckiebot::calibration::{WheelAngles, least_squares, umbmark};
+    use duckiebot::truth::Trajectory;
     let fail = |what: &str, e: String| CliError::failure(anyhow::anyhow!("{what}: {e}"));
     let mut truth = believed.clone();
     truth.name = format!(
@@ -67,7 +68,7 @@ pub(super) fn run(
         rec.events.iter().map(|e| (e.t(), e.wheel, e.count)),
     )
     .map_err(|(_, e)| fail("encoder log", e.to_string()))?;
-    let track = TruthTrack::from_samples(&rec.truth, false);
+    let track = Trajectory::from_samples(&rec.truth, false);
     // The simulator's truth: the axle midpoint, on the encoders' clock.
     let known = least_squares::Options {
         offset: Some(0.0),
@@ -103,7 +104,7 @@ pub(super) fn run(
     {
         let est = super::reckon(p, PoseStep::Exact, Pairing::Interpolate, &rec.events)?;
         let e = track_error(&rec, &est);
-        let (last, rms) = (e.final_error, e.rms);
+        let (last, rms) = (e.final_error, e.rms_error);
         outln!(
             "  odometry on the square with {label:<20} final {:>7.1} mm, RMS {:>7.1} mm",
             last * 1e3,

@@ -71,16 +71,16 @@ pub(super) fn chain(
             encoders,
             rec.distance(),
             e.final_error * 1e3,
-            e.rms * 1e3,
-            e.max * 1e3
+            e.rms_error * 1e3,
+            e.max_error * 1e3
         )?;
         rows.push(vec![
             scenario.name().to_string(),
             encoders.to_string(),
             format!("{:.2}", rec.distance()),
             format!("{:.2}", e.final_error * 1e3),
-            format!("{:.2}", e.rms * 1e3),
-            format!("{:.2}", e.max * 1e3),
+            format!("{:.2}", e.rms_error * 1e3),
+            format!("{:.2}", e.max_error * 1e3),
         ]);
         let dir = out.join("dynamic").join(match direction {
             Direction::LastCommand => scenario.name().to_string(),

@@ -79,7 +79,7 @@ pub(super) fn write_events(
 ) -> Result<(), CliError> {
     write_csv(&dir.join("encoders.csv"), EVENTS_HEADER, |out| {
         for e in events {
-            event_row(out, Stamp(e.t_ns), e)?;
+            event_row(out, Stamp::from_nanos(e.t_ns), e)?;
         }
         Ok(())
     })?;
@@ -120,7 +120,7 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         write_events(&dir, &events)?;
         write_csv(&dir.join("truth.csv"), POSE_HEADER, |out| {
             for e in &events {
-                pose_row(out, Stamp(e.t_ns), &path.pose_at(e.t()))?;
+                pose_row(out, Stamp::from_nanos(e.t_ns), &path.pose_at(e.t()))?;
             }
             Ok(())
         })?;
@@ -150,8 +150,8 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
                     method.name().to_string(),
                     pairing.name().to_string(),
                     format!("{:.2}", e.final_error * 1e3),
-                    format!("{:.2}", e.rms * 1e3),
-                    format!("{:.2}", e.max * 1e3),
+                    format!("{:.2}", e.rms_error * 1e3),
+                    format!("{:.2}", e.max_error * 1e3),
                 ];
                 outln!(
                     "{:<13} {:>7} {:<18} {:<12} {:>10} {:>9} {:>9}",

@@ -11,6 +11,7 @@
 use super::{Encoding, LogMessages, Visit};
 use crate::error::{ErrorKind, InputError};
 use crate::input::MAX_RECORD_BYTES;
+use crate::time::Stamp;
 use std::collections::HashMap;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
@@ -241,7 +242,7 @@ fn stream(
             u32::from_le_bytes(time[..4].try_into().expect("4")),
             u32::from_le_bytes(time[4..].try_into().expect("4")),
         );
-        f(id, u64::from(sec) * 1_000_000_000 + u64::from(nsec), data)
+        f(id, Stamp::from_ros1(sec, nsec).nanos() as u64, data)
     };
     while let Some((header, data)) = next_record(&mut r, path)? {
         let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "a record header"))?;

@@ -120,13 +120,14 @@ impl<'a> Reader<'a> {
     fn header(&mut self) -> Option<u64> {
         let sec = if self.origin.is_none() {
             self.u32()?;
-            u64::from(self.u32()?)
+            self.u32()?
         } else {
-            u64::try_from(self.i32()?).ok()?
+            // (A ROS 2 time before 1970 is no stamp of a log.)
+            u32::try_from(self.i32()?).ok()?
         };
         let nsec = self.u32()?;
         self.string()?;
-        Some(sec * 1_000_000_000 + u64::from(nsec))
+        Some(crate::time::Stamp::from_ros1(sec, nsec).nanos() as u64)
     }
 
     /// geometry_msgs/Pose → the planar pose; the yaw is NaN for a zero

@@ -36,7 +36,7 @@ pub fn info_of(log: &dyn LogMessages) -> Result<Vec<Topic>, InputError> {
             }
         };
         let x = &mut topics[i];
-        let ts = Stamp(i64::try_from(t).unwrap_or(i64::MAX));
+        let ts = Stamp::from_nanos(i64::try_from(t).unwrap_or(i64::MAX));
         x.count += 1;
         x.span = Some(x.span.map_or((ts, ts), |(a, b)| (a.min(ts), b.max(ts))));
         if let Some(prev) = last {
@@ -225,7 +225,7 @@ fn stamped<'a, T: Copy>(
     let receive = receive || unset;
     rows.iter().map(move |&(h, r, c)| {
         let ns = if receive { r } else { h };
-        (Stamp(i64::try_from(ns).unwrap_or(i64::MAX)), c)
+        (Stamp::from_nanos(i64::try_from(ns).unwrap_or(i64::MAX)), c)
     })
 }
 

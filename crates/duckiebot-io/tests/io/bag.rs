@@ -111,7 +111,10 @@ fn receive_times_are_the_recorder_s_stamps_when_asked_for() {
         },
     )
     .unwrap();
-    assert_eq!(x.events[0].t.0 - stamp(&expected_events[0][0]).0, 1_500_000);
+    assert_eq!(
+        x.events[0].t.nanos() - stamp(&expected_events[0][0]).nanos(),
+        1_500_000
+    );
 }
 
 fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
@@ -495,7 +498,7 @@ fn zero_header_stamps_give_the_recorder_s_times_with_a_warning() {
     let path = right_wheel_and_own_pose_mcap(dir.path());
     let x = extract(&path, &Selection::default()).unwrap();
     // Zero header stamps: the recorder's times, with a warning.
-    assert_eq!(x.events[1].t, Stamp(1_700_000_000_033_333_333));
+    assert_eq!(x.events[1].t, Stamp::from_nanos(1_700_000_000_033_333_333));
     assert!(
         x.warnings
             .iter()
@@ -531,7 +534,7 @@ fn the_robot_s_own_estimates_are_not_truth_unless_named() {
     };
     let x = extract(&path, &named).unwrap();
     assert_eq!(x.truth.len(), 30);
-    assert_eq!(x.truth[3].t, Stamp(1_700_000_000_099_999_999));
+    assert_eq!(x.truth[3].t, Stamp::from_nanos(1_700_000_000_099_999_999));
 }
 
 /// A bag record: header fields and data.

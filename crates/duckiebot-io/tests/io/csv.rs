@@ -57,7 +57,7 @@ fn the_header_tells_the_format() {
     assert_eq!(
         got,
         [EncoderRow::Paired {
-            t: Stamp(500_000_000),
+            t: Stamp::from_nanos(500_000_000),
             left: 7,
             right: 5
         }]
@@ -67,12 +67,12 @@ fn the_header_tells_the_format() {
         got,
         [
             EncoderRow::Event {
-                t: Stamp(100_000_000),
+                t: Stamp::from_nanos(100_000_000),
                 wheel: Wheel::Left,
                 ticks: 3
             },
             EncoderRow::Event {
-                t: Stamp(200_000_000),
+                t: Stamp::from_nanos(200_000_000),
                 wheel: Wheel::Right,
                 ticks: -4
             },
@@ -214,10 +214,16 @@ fn times_in_a_unit_given_are_read_exactly() {
     let text = log(&|k| format!("{}", 33_333_333 * k));
     let mut r = EncoderCsv::with_unit(text.as_bytes(), Path::new("log.csv"), TimeUnit::Ns).unwrap();
     r.next_row().unwrap();
-    assert_eq!(r.next_row().unwrap().unwrap().t(), Stamp(33_333_333));
+    assert_eq!(
+        r.next_row().unwrap().unwrap().t(),
+        Stamp::from_nanos(33_333_333)
+    );
     let ms = log(&|k| format!("{}.5", 33 * k));
     let mut r = EncoderCsv::with_unit(ms.as_bytes(), Path::new("log.csv"), TimeUnit::Ms).unwrap();
-    assert_eq!(r.next_row().unwrap().unwrap().t(), Stamp(500_000));
+    assert_eq!(
+        r.next_row().unwrap().unwrap().t(),
+        Stamp::from_nanos(500_000)
+    );
 }
 
 #[test]
@@ -252,11 +258,13 @@ fn rostopic_echo_files_read_as_they_are() {
     assert_eq!(
         t.span(),
         (
-            Stamp(1_700_000_000_100_000_000),
-            Stamp(1_700_000_000_110_000_000)
+            Stamp::from_nanos(1_700_000_000_100_000_000),
+            Stamp::from_nanos(1_700_000_000_110_000_000)
         )
     );
-    let q = t.pose_at(Stamp(1_700_000_000_105_000_000)).unwrap();
+    let q = t
+        .pose_at(Stamp::from_nanos(1_700_000_000_105_000_000))
+        .unwrap();
     assert!(
         (q.x - 1.55).abs() < 1e-12 && (q.y + 2.0).abs() < 1e-12 && (q.theta - 0.6).abs() < 1e-12
     );
@@ -272,7 +280,7 @@ fn rostopic_echo_files_read_as_they_are() {
     assert_eq!(
         rows,
         [(
-            Stamp(1_700_000_000_000_000_000),
+            Stamp::from_nanos(1_700_000_000_000_000_000),
             duckiebot::Command::Duty(0.25, 0.5)
         )]
     );
@@ -283,6 +291,6 @@ fn rostopic_echo_files_read_as_they_are() {
     assert_eq!(r.format(), LogFormat::OneWheel);
     assert_eq!(
         r.next_row().unwrap().unwrap().t(),
-        Stamp(1_700_000_000_001_000_000)
+        Stamp::from_nanos(1_700_000_000_001_000_000)
     );
 }

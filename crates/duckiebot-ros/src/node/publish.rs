@@ -30,17 +30,24 @@ impl RosMessageType for WheelEncoderStamped {
     );
 }
 
-/// A ROS time from a stamp (clamped to ROS 1's range).
+/// A ROS time from a stamp ([`Stamp::to_ros1`]; a live stream cannot be
+/// refused, so a stamp beyond ROS 1's range, which no ROS message or
+/// clock of this century gives, is held at its nearest end).
 fn ros_time(t: Stamp) -> Time {
-    let ns = t.0.clamp(0, u32::MAX as i64 * 1_000_000_000 + 999_999_999);
+    let (secs, nsecs) = t.to_ros1().unwrap_or(if t < Stamp::default() {
+        (0, 0)
+    } else {
+        (u32::MAX, 999_999_999)
+    });
     Time {
-        secs: (ns / 1_000_000_000) as u32 as i32,
-        nsecs: (ns % 1_000_000_000) as i32,
+        secs: secs as i32,
+        nsecs: nsecs as i32,
     }
 }
 
+/// A message's stamp (ROS 1's unsigned fields, held in roslibrust's i32s).
 fn stamp(t: &Time) -> Stamp {
-    Stamp(i64::from(t.secs as u32) * 1_000_000_000 + i64::from(t.nsecs as u32))
+    Stamp::from_ros1(t.secs as u32, t.nsecs as u32)
 }
 
 /// A message's stamp, or its arrival on the wall clock when the publisher
@@ -48,7 +55,7 @@ fn stamp(t: &Time) -> Stamp {
 /// receive times), said once.
 pub(super) fn stamp_or_now(t: &Time, topic: &str) -> Stamp {
     let s = stamp(t);
-    if s.0 != 0 {
+    if s.nanos() != 0 {
         return s;
     }
     static SAID: std::sync::Once = std::sync::Once::new();
@@ -60,7 +67,7 @@ pub(super) fn stamp_or_now(t: &Time, topic: &str) -> Stamp {
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap_or_default();
-    Stamp(now.as_nanos().min(i64::MAX as u128) as i64)
+    Stamp::from_nanos(now.as_nanos().min(i64::MAX as u128) as i64)
 }
 
 /// Publishes estimates as messages.

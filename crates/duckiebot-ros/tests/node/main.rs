@@ -283,7 +283,7 @@ fn a_duplicate_is_estimated_twice_and_an_old_message_dropped() {
     let dup = msgs[40];
     msgs.insert(41, dup);
     let old = Tick {
-        t: Stamp(msgs[60].t.0 - 500_000_000),
+        t: Stamp::from_nanos(msgs[60].t.nanos() - 500_000_000),
         ..msgs[60]
     };
     msgs.insert(61, old);
@@ -348,7 +348,7 @@ fn a_silence_is_heartbeats_of_the_held_pose_with_a_growing_covariance() {
     // (v_s Δ)² in x and y and (v_s Δ / b)² in θ (MODEL.md §13).
     let b = RobotParams::db21m().half_axle;
     for p in &beats {
-        let d = 0.5 * (p.t.0 - before.t.0) as f64 * 1e-9;
+        let d = 0.5 * p.t.seconds_since(before.t);
         let grown = p.covariance - before.covariance;
         assert!((grown[(0, 0)] - d * d).abs() < 1e-9 && (grown[(1, 1)] - d * d).abs() < 1e-9);
         assert!(
@@ -398,7 +398,7 @@ fn one_silent_wheel_never_freezes_the_pose() {
     let all = drive(10.0, 150, [0, 0]);
     let msgs: Vec<Tick> = all
         .iter()
-        .filter(|e| !(e.wheel == Wheel::Left && (11.0..12.5).contains(&(e.t.0 as f64 * 1e-9))))
+        .filter(|e| !(e.wheel == Wheel::Left && (11.0..12.5).contains(&(e.t.as_secs_f64()))))
         .copied()
         .collect();
     let c = fed(&settings(), move |tx| {
@@ -410,7 +410,7 @@ fn one_silent_wheel_never_freezes_the_pose() {
     let poses = c.poses();
     let in_gap: Vec<&&Published> = poses
         .iter()
-        .filter(|p| (11.1..12.4).contains(&(p.t.0 as f64 * 1e-9)))
+        .filter(|p| (11.1..12.4).contains(&(p.t.as_secs_f64())))
         .collect();
     assert!(in_gap.len() > 30, "{}", in_gap.len());
     assert!(in_gap[0].pose.distance(&in_gap[in_gap.len() - 1].pose) > 0.01);
@@ -605,10 +605,11 @@ fn the_ticks_of_a_silence_count_as_offline_without_covariance_growth() {
     // drives on; their counts go on. The node's two runs give the one
     // offline run's poses, the gap's ticks included.
     let all = drive(70.0, 180, [0, 0]);
-    let gap = |e: &Tick| (72.0..74.0).contains(&(e.t.0 as f64 * 1e-9));
+    let gap = |e: &Tick| (72.0..74.0).contains(&(e.t.as_secs_f64()));
     let msgs: Vec<Tick> = all.iter().filter(|e| !gap(e)).copied().collect();
     let off = offline(&msgs);
-    let (before, after): (Vec<Tick>, Vec<Tick>) = msgs.iter().partition(|e| e.t.0 < 73_000_000_000);
+    let (before, after): (Vec<Tick>, Vec<Tick>) =
+        msgs.iter().partition(|e| e.t.nanos() < 73_000_000_000);
     let c = fed(&settings(), move |tx| {
         for (k, e) in before.iter().enumerate() {
             send_seq(tx, e, k as u32);

@@ -342,6 +342,8 @@ pub enum CalibrationError {
         log_end: f64,
         /// A suggestion.
         hint: &'static str,
+        /// What to do.
+        remedies: &'static [Remedy],
     },
     /// An estimate outside what a Duckiebot can be.
     Implausible {
@@ -408,6 +410,7 @@ impl Explain for CalibrationError {
                 log_start,
                 log_end,
                 hint,
+                ..
             } => {
                 let miss = if truth_start > log_end {
                     truth_start - log_end
@@ -441,7 +444,8 @@ impl Explain for CalibrationError {
     }
     fn remedies(&self) -> &[Remedy] {
         match self {
-            CalibrationError::Implausible { remedies, .. } => remedies,
+            CalibrationError::Implausible { remedies, .. }
+            | CalibrationError::NoOverlap { remedies, .. } => remedies,
             CalibrationError::Inconsistent { remedies, .. }
             | CalibrationError::TooMuchWork { remedies, .. }
             | CalibrationError::Unobservable { remedies, .. } => remedies,
@@ -610,67 +614,6 @@ impl WheelAngles {
             (Some(l0), Some(l1), Some(r0), Some(r1)) => (l1 - l0, r1 - r0),
             _ => (0.0, 0.0),
         }
-    }
-}
-
-/// Ground truth in the model crate's terms: positions, heading optional.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TruthTrack {
-    /// s, increasing.
-    pub t: Vec<f64>,
-    /// m.
-    pub x: Vec<f64>,
-    /// m.
-    pub y: Vec<f64>,
-    /// rad (any wrapping), when the source gives it.
-    pub theta: Option<Vec<f64>>,
-}
-
-impl TruthTrack {
-    /// The simulator's truth as a track (heading included if `heading`).
-    pub fn from_samples(samples: &[crate::TruthSample], heading: bool) -> Self {
-        Self {
-            t: samples.iter().map(|x| x.t).collect(),
-            x: samples.iter().map(|x| x.pose.x).collect(),
-            y: samples.iter().map(|x| x.pose.y).collect(),
-            theta: heading.then(|| {
-                samples
-                    .iter()
-                    .map(|x| crate::wrap_angle(x.pose.theta))
-                    .collect()
-            }),
-        }
-    }
-
-    /// The rows around `t` and the weight of the later one, or `None`
-    /// outside the track.
-    fn bracket(&self, t: f64) -> Option<(usize, f64)> {
-        let n = self.t.len();
-        if n < 2 || t < self.t[0] || t > self.t[n - 1] {
-            return None;
-        }
-        let i = self.t.partition_point(|&x| x <= t).clamp(1, n - 1);
-        let (t0, t1) = (self.t[i - 1], self.t[i]);
-        Some((i, if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 }))
-    }
-
-    /// Position at `t`, interpolated, or `None` outside the track.
-    pub fn position(&self, t: f64) -> Option<(f64, f64)> {
-        let (i, w) = self.bracket(t)?;
-        let lerp = |v: &[f64]| v[i - 1] + w * (v[i] - v[i - 1]);
-        Some((lerp(&self.x), lerp(&self.y)))
-    }
-
-    /// Heading at `t`: interpolated the short way round when given.
-    pub fn heading(&self, t: f64) -> Option<f64> {
-        let th = self.theta.as_ref()?;
-        let (i, w) = self.bracket(t)?;
-        Some(th[i - 1] + w * crate::wrap_angle(th[i] - th[i - 1]))
-    }
-
-    /// Time span, s.
-    pub fn span(&self) -> Option<(f64, f64)> {
-        Some((*self.t.first()?, *self.t.last()?))
     }
 }
 

@@ -361,17 +361,6 @@ pub fn dead_reckon(
     .collect()
 }
 
-/// Position error of estimates against the truth, m.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TrackError {
-    /// At the last estimate.
-    pub final_error: f64,
-    /// Root mean square over all estimates.
-    pub rms: f64,
-    /// Largest.
-    pub max: f64,
-}
-
 /// Where the robot truly was at a time: a [`Path`]'s exact poses, or a
 /// simulation's [`Recording`](crate::Recording).
 pub trait TruthSource {
@@ -385,22 +374,15 @@ impl TruthSource for Path {
     }
 }
 
-/// Compares estimates with the truth at their timestamps (all zero for no
-/// estimates).
+/// Compares estimates with the truth at their timestamps
+/// ([`crate::truth::Errors`]).
 pub fn track_error(
     truth: &(impl TruthSource + ?Sized),
     samples: &[crate::OdometrySample],
-) -> TrackError {
-    let mut e = TrackError::default();
-    let mut sum = 0.0;
+) -> crate::truth::ErrorSummary {
+    let mut e = crate::truth::Errors::default();
     for s in samples {
-        let d = s.pose.distance(&truth.pose_at(s.t));
-        sum += d * d;
-        e.max = e.max.max(d);
-        e.final_error = d;
+        e.push(s.pose.distance(&truth.pose_at(s.t)));
     }
-    if !samples.is_empty() {
-        e.rms = (sum / samples.len() as f64).sqrt();
-    }
-    e
+    e.summary()
 }

@@ -20,10 +20,10 @@
 //! recovers them.
 
 use super::path::{EncoderLog, Path, Slip, SlippedPath, encoder_events};
-use crate::calibration::TruthTrack;
 use crate::encoder::{Direction, Wheel};
 use crate::params::RobotParams;
 use crate::pose::{Pose2, Twist2};
+use crate::truth::Trajectory;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -97,7 +97,7 @@ pub struct TwinRun {
     /// Encoder events `(t, wheel, count)` as recorded, in time order.
     pub events: Vec<(f64, Wheel, i64)>,
     /// The marker's captured positions on the truth clock (no heading).
-    pub truth: TruthTrack,
+    pub truth: Trajectory,
     path: SlippedPath,
 }
 
@@ -143,7 +143,7 @@ impl MocapTwin {
             latency: 0.5 * (self.recorder_latency.0 + self.recorder_latency.1),
             slip,
             events,
-            truth: TruthTrack::default(),
+            truth: Trajectory::default(),
             path: SlippedPath {
                 path,
                 slips: vec![Slip {
@@ -198,11 +198,11 @@ impl MocapTwin {
 
     /// The marker's positions at the capture rate on the truth clock, from
     /// a second before the encoders to a second after.
-    fn capture(&self, run: &TwinRun, rng: &mut Xoshiro256PlusPlus) -> TruthTrack {
+    fn capture(&self, run: &TwinRun, rng: &mut Xoshiro256PlusPlus) -> Trajectory {
         let noise = Normal::new(0.0, self.truth_noise).expect("valid");
         let dt = 1.0 / self.truth_rate;
         let n = ((run.duration() + 2.0) / dt) as usize;
-        let mut track = TruthTrack::default();
+        let mut track = Trajectory::default();
         for k in 0..=n {
             let t = -1.0 + k as f64 * dt; // encoder clock
             let a = run.pose_at(t);

@@ -1,9 +1,9 @@
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::calibration::{
-    self, CalibrationError, Param, TruthTrack, WheelAngles, gain_trim, least_squares, two_step,
-    umbmark,
+    self, CalibrationError, Param, WheelAngles, gain_trim, least_squares, two_step, umbmark,
 };
 use duckiebot::sim::{MocapTwin, TwinRun};
+use duckiebot::truth::Trajectory;
 use duckiebot::*;
 
 /// A robot with known errors: R_l/R_r = 1.005, baseline 2 % wide.
@@ -45,8 +45,8 @@ fn angles(p: &RobotParams, rec: &Recording) -> WheelAngles {
     WheelAngles::from_events(p, rec.events.iter().map(|e| (e.t(), e.wheel, e.count))).unwrap()
 }
 
-fn track(rec: &Recording, with_heading: bool, offset: f64) -> TruthTrack {
-    let mut t = TruthTrack::from_samples(&rec.truth, with_heading);
+fn track(rec: &Recording, with_heading: bool, offset: f64) -> Trajectory {
+    let mut t = Trajectory::from_samples(&rec.truth, with_heading);
     t.t.iter_mut().for_each(|x| *x += offset);
     t
 }
@@ -765,7 +765,7 @@ fn headings_of_windows_turning_more_than_pi_never_alias() {
     let angles =
         WheelAngles::from_events(&truth, events.iter().map(|e| (e.t(), e.wheel, e.count))).unwrap();
     // The truth at 100 Hz with its heading wrapped, as an export has it.
-    let mut track = TruthTrack::default();
+    let mut track = Trajectory::default();
     let mut th = Vec::new();
     for k in 0..=(path.duration() * 100.0) as usize {
         let t = k as f64 * 0.01;

@@ -83,14 +83,14 @@ fn interpolation_beats_holding_the_other_wheel() {
         let hold = dead_reckon(&p, PoseStep::Exact, Pairing::Hold, &events).unwrap();
         assert_eq!(interp.len(), events.len());
         assert_eq!(hold.len(), events.len());
-        let TrackError {
-            rms: rms_i,
-            max: max_i,
+        let duckiebot::truth::ErrorSummary {
+            rms_error: rms_i,
+            max_error: max_i,
             ..
         } = track_error(&path, &interp);
-        let TrackError {
-            rms: rms_h,
-            max: max_h,
+        let duckiebot::truth::ErrorSummary {
+            rms_error: rms_h,
+            max_error: max_h,
             ..
         } = track_error(&path, &hold);
         // Tick quantisation alone: 1.48 mm per tick.
@@ -188,7 +188,7 @@ fn a_short_silence_is_bridged_by_interpolation() {
         &path,
         &dead_reckon(&p, PoseStep::Exact, Pairing::Interpolate, &events).unwrap(),
     )
-    .max;
+    .max_error;
     assert!(max < 3e-3, "{max}");
 }
 

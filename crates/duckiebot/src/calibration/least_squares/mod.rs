@@ -37,11 +37,10 @@
 //! covariance is s²(JᵀJ)⁻¹ at the solution, s² the weighted residuals'
 //! variance.
 
-use super::{
-    Calibration, CalibrationError, Estimate, Param, TruthTrack, WheelAngles, robust_sigma,
-};
+use super::{Calibration, CalibrationError, Estimate, Param, WheelAngles, robust_sigma};
 use crate::options::{Allowed, Opt, OptionError, Remedy, defaults};
 use crate::params::RobotParams;
+use crate::truth::Trajectory;
 use crate::wrap_angle;
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 
@@ -137,7 +136,7 @@ const PRIOR: (f64, f64, f64) = (0.05, 0.03, 0.1);
 /// says of two logs' clocks (to the grid's 20 ms).
 pub fn correlate_offset(
     angles: &WheelAngles,
-    truth: &TruthTrack,
+    truth: &Trajectory,
     params: &RobotParams,
     max: f64,
 ) -> Result<f64, CalibrationError> {
@@ -212,6 +211,7 @@ pub fn correlate_offset(
             log_start: a0,
             log_end: a1,
             hint: ", with any clock offset within the search range",
+            remedies: &[Remedy::Raise(Opt::MaxOffset)],
         });
     }
     if best.0 < 0.5 {
@@ -253,7 +253,7 @@ fn too_much_search(span: f64, max: f64) -> CalibrationError {
 pub fn calibrate(
     nominal: &RobotParams,
     angles: &WheelAngles,
-    truth: &TruthTrack,
+    truth: &Trajectory,
     opt: &Options,
 ) -> Result<Calibration, CalibrationError> {
     check_sizes(angles, truth, opt)?;
@@ -318,7 +318,7 @@ struct Fit<'a> {
 /// work.
 fn check_sizes(
     angles: &WheelAngles,
-    truth: &TruthTrack,
+    truth: &Trajectory,
     opt: &Options,
 ) -> Result<(), CalibrationError> {
     if angles.len() < 10 {
@@ -359,7 +359,7 @@ fn check_sizes(
 /// Refuses logs that do not overlap under `offset`.
 fn check_overlap(
     angles: &WheelAngles,
-    truth: &TruthTrack,
+    truth: &Trajectory,
     offset: f64,
     opt: &Options,
 ) -> Result<(), CalibrationError> {
@@ -376,6 +376,11 @@ fn check_overlap(
                 ""
             } else {
                 "; if the clocks differ, let the offset be estimated"
+            },
+            remedies: if opt.offset.is_none() {
+                &[]
+            } else {
+                &[Remedy::Drop(Opt::TimeOffset)]
             },
         });
     }

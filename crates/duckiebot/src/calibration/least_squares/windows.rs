@@ -20,7 +20,7 @@ pub(super) struct Window {
 
 /// The truth as the fit reads it.
 pub(super) struct Truth<'a> {
-    pub(super) track: &'a TruthTrack,
+    pub(super) track: &'a Trajectory,
     /// The noise of one end heading times the tracked point's speed there
     /// (m/s; rad when the truth has headings), from the track's own
     /// jitter: its second differences' robust spread, through the kernel.
@@ -28,7 +28,7 @@ pub(super) struct Truth<'a> {
 }
 
 impl<'a> Truth<'a> {
-    pub(super) fn new(track: &'a TruthTrack) -> Self {
+    pub(super) fn new(track: &'a Trajectory) -> Self {
         let jitter = |v: &[f64]| {
             let d: Vec<f64> = v.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0]).collect();
             robust_sigma(&d) / 6f64.sqrt()
