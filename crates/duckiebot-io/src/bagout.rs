@@ -43,7 +43,7 @@ pub const ODOM_FRAME: &str = "odom";
 pub const BASE_FRAME: &str = "base_link";
 /// The twist is taken over this long, s: over one message's step the
 /// ticks' rounding makes it flip sign.
-pub const TWIST_WINDOW: f64 = 0.1;
+pub use duckiebot::odometry::TWIST_WINDOW;
 /// A chunk is written once it holds this much (ROS's own default).
 pub const CHUNK_BYTES: usize = 768 * 1024;
 
@@ -238,63 +238,6 @@ impl Message {
     }
 }
 
-/// The twist of each estimate of a stream of them, as [`BagPoses`] writes
-/// it (see the module): over the last [`TWIST_WINDOW`], with the ticks'
-/// rounding as its covariance. The ROS node publishes the same.
-#[derive(Debug, Clone)]
-pub struct TwistWindow {
-    /// The estimates of the last [`TWIST_WINDOW`] (and the one before).
-    recent: std::collections::VecDeque<(Stamp, Pose2)>,
-    twist: (f64, f64),
-    /// (m_l² + m_r²)/24 and 1/L², for the twist's covariance.
-    rounding: f64,
-    inv_half_axle_sq: f64,
-}
-
-impl TwistWindow {
-    /// For `params`' robot, before any estimate.
-    pub fn new(params: &duckiebot::RobotParams) -> Self {
-        let (ml, mr) = params.metres_per_tick();
-        Self {
-            recent: std::collections::VecDeque::new(),
-            twist: (0.0, 0.0),
-            rounding: (ml * ml + mr * mr) / 24.0,
-            inv_half_axle_sq: 1.0 / (params.half_axle * params.half_axle),
-        }
-    }
-
-    /// Forgets the estimates before: the next twist is zero.
-    pub fn clear(&mut self) {
-        self.recent.clear();
-        self.twist = (0.0, 0.0);
-    }
-
-    /// The twist (v m/s, ω rad/s) at the estimate `pose` stamped `t` (never
-    /// earlier than the one before), and its row-major 6×6 covariance.
-    pub fn next(&mut self, t: Stamp, pose: Pose2) -> ((f64, f64), [f64; 36]) {
-        // The latest estimate at least a window old (or the first).
-        let window = (TWIST_WINDOW * 1e9) as i64;
-        while self.recent.len() >= 2 && t.nanos() - self.recent[1].0.nanos() >= window {
-            self.recent.pop_front();
-        }
-        let mut span = 0.0;
-        if let Some(&(t0, p0)) = self.recent.front() {
-            let dt = (t.nanos() - t0.nanos()) as f64 * 1e-9;
-            if dt > 0.0 {
-                self.twist = step_twist(&p0, &pose, dt);
-                span = dt;
-            }
-        }
-        self.recent.push_back((t, pose));
-        let mut cov = [0.0; 36];
-        if span > 0.0 {
-            cov[0] = self.rounding / (span * span);
-            cov[35] = cov[0] * self.inv_half_axle_sq;
-        }
-        (self.twist, cov)
-    }
-}
-
 /// The row-major 6×6 pose covariance of an odometry message from the 3×3
 /// one over (x, y, θ), at rows and columns 0, 1 and 5, made exactly
 /// symmetric (the propagation's rounding leaves it a little off); zero
@@ -328,7 +271,7 @@ pub struct BagPoses {
     /// Whether a connection's record has been written into a chunk yet.
     announced: [bool; 2],
     seq: u32,
-    twist: TwistWindow,
+    twist: duckiebot::TwistWindow,
     /// The most the file may hold, bytes.
     max_bytes: u64,
     scratch: Message,
@@ -359,7 +302,7 @@ impl BagPoses {
             chunks: Vec::new(),
             announced: [false; 2],
             seq: 0,
-            twist: TwistWindow::new(params),
+            twist: duckiebot::TwistWindow::new(params),
             max_bytes,
             scratch: Message(Vec::with_capacity(1024)),
         })
@@ -459,7 +402,7 @@ impl BagPoses {
         covariance: Option<&Covariance3>,
     ) -> io::Result<()> {
         let time = RosTime::of(t)?;
-        let ((v, omega), twist_cov) = self.twist.next(t, pose);
+        let ((v, omega), twist_cov) = self.twist.next(t.nanos(), pose);
         let pose_cov = pose_covariance(covariance);
         let (qz, qw) = (0.5 * pose.theta).sin_cos();
         let seq = self.seq;
@@ -524,25 +467,6 @@ impl BagPoses {
     }
 }
 
-/// The body twist (forward speed, yaw rate) of the step from `a` to `b`
-/// over `dt` s: the exact arc through both poses, its length signed by the
-/// direction of travel.
-fn step_twist(a: &Pose2, b: &Pose2, dt: f64) -> (f64, f64) {
-    let turn = b.theta - a.theta;
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    // The chord points along the mean heading; the arc is longer than the
-    // chord by (turn/2)/sin(turn/2).
-    let (s, c) = (a.theta + 0.5 * turn).sin_cos();
-    let along = dx * c + dy * s;
-    let half = 0.5 * turn;
-    let arc = if half.abs() < 1e-6 {
-        1.0 + half * half / 6.0
-    } else {
-        half / half.sin()
-    };
-    (along * arc / dt, turn / dt)
-}
-
 impl PoseSink for BagPoses {
     fn pose(
         &mut self,
@@ -580,31 +504,5 @@ mod tests {
         assert!(e.to_string().contains("cannot be a ROS 1 time"), "{e}");
         let last = RosTime::of(Stamp::from_ros1(u32::MAX, 999_999_999)).unwrap();
         assert_eq!((last.sec, last.nsec), (u32::MAX, 999_999_999));
-    }
-
-    #[test]
-    fn the_twist_of_an_arc_is_its_speed_and_rate() {
-        // A quarter circle of radius 0.5 m in 2 s: v = (π/4)/2, ω = (π/2)/2.
-        let a = Pose2 {
-            x: 0.0,
-            y: 0.0,
-            theta: 0.0,
-        };
-        let b = Pose2 {
-            x: 0.5,
-            y: 0.5,
-            theta: std::f64::consts::FRAC_PI_2,
-        };
-        let (v, w) = step_twist(&a, &b, 2.0);
-        assert!((v - std::f64::consts::PI / 8.0).abs() < 1e-12, "{v}");
-        assert!((w - std::f64::consts::PI / 4.0).abs() < 1e-12, "{w}");
-        // Backwards along a line.
-        let c = Pose2 {
-            x: -0.3,
-            y: 0.0,
-            theta: 0.0,
-        };
-        let (v, w) = step_twist(&a, &c, 0.5);
-        assert!((v + 0.6).abs() < 1e-12 && w == 0.0);
     }
 }

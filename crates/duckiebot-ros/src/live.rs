@@ -35,8 +35,8 @@
 //! - **End**: at shutdown the run ends as a file does (the estimates still
 //!   waiting for the other wheel's next message are released).
 
+use duckiebot::TwistWindow;
 use duckiebot::{CounterUnwrapper, Covariance3, Fusion, Odometry, Pose2, Wheel};
-use duckiebot_io::bagout::TwistWindow;
 use duckiebot_io::imulog::{ImuRow, ImuSource};
 use duckiebot_io::pipeline::{
     EncoderSource, MAX_IMU_APART, OdometryConfig, PoseSink, run_gyro_odometry, run_odometry,
@@ -576,26 +576,7 @@ struct NodeSink<'a, 'f> {
     twist: &'a mut TwistWindow,
 }
 
-/// `start ⊕ q` and its covariance: J_s Σ_s J_sᵀ + J_q Σ_q J_qᵀ (MODEL.md
-/// §13).
-pub fn compose(start: (Pose2, Covariance3), q: Pose2, q_cov: Covariance3) -> (Pose2, Covariance3) {
-    let (s, sc) = start;
-    let (sn, cs) = s.theta.sin_cos();
-    let pose = s.compose(&q);
-    let js = Covariance3::new(
-        1.0,
-        0.0,
-        -sn * q.x - cs * q.y,
-        0.0,
-        1.0,
-        cs * q.x - sn * q.y,
-        0.0,
-        0.0,
-        1.0,
-    );
-    let jq = Covariance3::new(cs, -sn, 0.0, sn, cs, 0.0, 0.0, 0.0, 1.0);
-    (pose, js * sc * js.transpose() + jq * q_cov * jq.transpose())
-}
+pub use duckiebot::odometry::compose;
 
 impl NodeSink<'_, '_> {
     fn publish(&mut self, t: Stamp, pose: Pose2, covariance: Covariance3) {
@@ -603,7 +584,7 @@ impl NodeSink<'_, '_> {
             Some(start) => compose(start, pose, covariance),
             None => (pose, covariance),
         };
-        let (twist, twist_covariance) = self.twist.next(t, pose);
+        let (twist, twist_covariance) = self.twist.next(t.nanos(), pose);
         let mut f = self.feed.borrow_mut();
         let p = Published {
             t,
@@ -765,11 +746,11 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
 /// (v Δt)² in x and y and (v Δt / half axle)² in θ, v the settings' stale
 /// speed (MODEL.md §13).
 fn heartbeat(p: &Published, silence: f64, settings: &Settings) -> Published {
-    let d = settings.stale_speed * silence;
-    let mut covariance = p.covariance;
-    covariance[(0, 0)] += d * d;
-    covariance[(1, 1)] += d * d;
-    covariance[(2, 2)] += (d / settings.config.params.half_axle).powi(2);
+    let covariance = duckiebot::odometry::grow_unseen(
+        p.covariance,
+        settings.stale_speed * silence,
+        settings.config.params.half_axle,
+    );
     Published {
         t: p.t.plus_seconds(silence),
         covariance,

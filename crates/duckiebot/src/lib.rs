@@ -64,7 +64,7 @@ pub use odometry::{
     CountsToTravel, Covariance3, Drain, EventOdometry, FUSIONS, FusedSample, Fusion, FusionInput,
     GyroConfig, GyroOdometry, MAX_PENDING, MAX_WHEEL_SPEED, MergeInputs, Odometry, OdometryError,
     OdometrySample, PAIRINGS, PairedCounts, PairedOdometry, Pairing, Refused, SlipInterval,
-    SlipIntervals, WheelNoise, merge_inputs, wheel_inputs,
+    SlipIntervals, TwistWindow, WheelNoise, merge_inputs, wheel_inputs,
 };
 pub use options::{Allowed, Explain, Naming, Opt, OptionError, Plain, Range, Remedy};
 pub use params::{DutyCycleMap, PRESET_NAMES, ParamError, RobotParams};

@@ -16,6 +16,7 @@ use crate::pose::Pose2;
 
 mod events;
 mod gyro;
+mod stream;
 pub use events::{
     Drain, Drained, EventOdometry, MAX_PENDING, PAIRINGS, PairedCounts, Pairing, Refused,
 };
@@ -23,6 +24,7 @@ pub use gyro::{
     CountsToTravel, FUSIONS, FusedSample, Fusion, FusionInput, GyroConfig, GyroOdometry,
     MergeInputs, SlipInterval, SlipIntervals, merge_inputs, wheel_inputs,
 };
+pub use stream::{TWIST_WINDOW, TwistWindow, compose, grow_unseen};
 
 /// Why a sample was refused. Indices count from 0 in the order pushed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
