@@ -1,0 +1,93 @@
+//! `duckiebot report`'s flags, and the files it reads and writes.
+
+use crate::{CliError, RobotArgs};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Encoder log: CSV (`t,left,right` or `t,wheel,ticks`), a ROS 1 bag or
+    /// an MCAP file; or two one-wheel CSV files, left then right.
+    #[arg(required = true, num_args = 1..=2, value_name = "LOG")]
+    pub(super) log: Vec<PathBuf>,
+    /// Ground truth (CSV `t,x,y[,theta]`, or a bag or MCAP file's pose
+    /// topic): errors over time.
+    #[arg(long, value_name = "TRUTH")]
+    pub(super) truth: Option<PathBuf>,
+    /// An IMU log (CSV `t,gyro_z`, or a bag or MCAP file): gyro-aided
+    /// odometry beside the wheels', slip shaded.
+    #[arg(long, value_name = "IMU")]
+    pub(super) imu: Option<PathBuf>,
+    /// The IMU topic of LOG itself (a bag or MCAP file).
+    #[arg(long, conflicts_with = "imu")]
+    pub(super) gyro: bool,
+    /// Calibrate the wheels against the truth (least squares, MODEL.md
+    /// §9.2) and show the estimates with their uncertainty, and the
+    /// odometry before and after.
+    #[arg(long, requires = "truth")]
+    pub(super) calibrate: bool,
+    /// The truth's clock less the encoders', s, when known (by default it
+    /// is estimated from the speeds).
+    #[arg(
+        long,
+        requires = "truth",
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    pub(super) time_offset: Option<f64>,
+    /// How far to search for the clock offset, s.
+    #[arg(
+        long,
+        default_value_t = duckiebot::options::defaults::MAX_OFFSET,
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    pub(super) max_offset: f64,
+    /// Folder for report.html and its pictures.
+    #[arg(long, value_name = "DIR")]
+    pub(super) out: PathBuf,
+    #[command(flatten)]
+    pub(super) topics: crate::logs::TopicArgs,
+    #[command(flatten)]
+    pub(super) robot: RobotArgs,
+}
+
+/// The files `report` writes in its folder.
+const PICTURES: [&str; 6] = [
+    "trajectory.svg",
+    "error.svg",
+    "heading.svg",
+    "wheels.svg",
+    "timing.svg",
+    "heading_error.svg",
+];
+
+impl ReportArgs {
+    /// The topics to read from LOG (see [`crate::logs::TopicArgs::for_log`]).
+    pub(super) fn log_selection(&self) -> duckiebot_io::log::Selection {
+        let imu = self
+            .imu
+            .as_deref()
+            .or(self.gyro.then_some(self.log[0].as_path()));
+        self.topics
+            .for_log(&self.log[0], self.truth.as_deref(), imu)
+    }
+
+    /// The files this reads.
+    pub fn inputs(&self) -> Vec<&Path> {
+        let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();
+        v.extend(self.truth.as_deref());
+        v.extend(self.imu.as_deref());
+        v.extend(self.robot.inputs());
+        v
+    }
+
+    /// The files this writes.
+    pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
+        duckiebot_io::output::check_dir(&self.out)?;
+        Ok(std::iter::once("report.html")
+            .chain(PICTURES)
+            .map(|f| self.out.join(f))
+            .collect())
+    }
+}

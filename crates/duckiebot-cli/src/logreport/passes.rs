@@ -1,0 +1,192 @@
+//! The passes over the log, each streamed: the streams' timing and the
+//! wheel speeds; the clock offset to the truth and, with --calibrate, the
+//! calibration; wheel odometry; gyro-aided odometry.
+
+use super::args::ReportArgs;
+use super::stream::Stream;
+use super::thin::{Poses, Speeds};
+use crate::CliError;
+use duckiebot::calibration::{Calibration, least_squares};
+use duckiebot::{Explain, Wheel};
+use duckiebot_io::imulog::ImuSource;
+use duckiebot_io::logfile::{Encoders, Imu, encoders_of, imu_of, open_encoders, open_imu};
+use duckiebot_io::pipeline::{GyroSummary, run_gyro_odometry};
+use duckiebot_io::{
+    EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
+};
+use std::path::Path;
+
+/// The report's inputs for each pass: a CSV file read again (streamed); a
+/// bag or MCAP file decoded once, its messages handed to every pass.
+pub(super) struct Sources<'a> {
+    args: &'a ReportArgs,
+    /// The encoder log's extraction, when it is a bag or MCAP file.
+    pub(super) log: Option<duckiebot_io::log::Extract>,
+}
+
+impl<'a> Sources<'a> {
+    pub(super) fn new(args: &'a ReportArgs) -> Result<Self, CliError> {
+        let log = match args.log.as_slice() {
+            [one] if duckiebot_io::log::is_log(one) => {
+                let x = duckiebot_io::log::extract(one, &args.log_selection())?;
+                crate::console::warnings(x.warnings.clone())?;
+                Some(x)
+            }
+            _ => None,
+        };
+        Ok(Self { args, log })
+    }
+
+    /// (A CSV file's opening says nothing: its warnings are a log's.)
+    pub(super) fn encoders(&self) -> Result<Encoders, CliError> {
+        let a = self.args;
+        Ok(match &self.log {
+            Some(x) => encoders_of(x, &a.log[0])?,
+            None => open_encoders(&a.log, &a.log_selection(), a.topics.time_unit)?.0,
+        })
+    }
+
+    /// The IMU log at `path`: the encoder log's own topic, or a file.
+    pub(super) fn imu(&self, path: &Path) -> Result<Imu, CliError> {
+        let a = self.args;
+        Ok(match &self.log {
+            Some(x) if path == a.log[0] => imu_of(x, path)?,
+            _ => open_imu(path, &a.topics.selection(), a.topics.time_unit)?.0,
+        })
+    }
+}
+
+/// Pass 1: the streams' timing and each wheel's speed from its ticks.
+pub(super) fn timing(
+    log: &mut impl EncoderSource,
+    params: &duckiebot::RobotParams,
+) -> Result<(Stamp, Vec<Stream>, Speeds), CliError> {
+    let alpha = std::f64::consts::TAU / f64::from(params.ticks_per_revolution);
+    let mut streams = vec![Stream::new("left encoder"), Stream::new("right encoder")];
+    let mut speeds: Speeds = Default::default();
+    let mut last: [Option<(Stamp, i64)>; 2] = [None, None];
+    let mut origin = None;
+    let paired = log.format() == duckiebot_io::LogFormat::Paired;
+    if paired {
+        streams = vec![Stream::new("encoders (paired)")];
+    }
+    let mut speed = |w: usize, t: Stamp, n: i64, origin: Stamp| {
+        if let Some((pt, pn)) = last[w] {
+            let dt = t.seconds_since(pt);
+            if dt > 0.0 {
+                speeds[w].push((t.seconds_since(origin), (n - pn) as f64 * alpha / dt));
+            }
+        }
+        last[w] = Some((t, n));
+    };
+    while let Some(row) = log.next_row()? {
+        let t = row.t();
+        let o = *origin.get_or_insert(t);
+        match row {
+            EncoderRow::Paired { left, right, .. } => {
+                streams[0].push(t, left.wrapping_add(right), o);
+                speed(0, t, left, o);
+                speed(1, t, right, o);
+            }
+            EncoderRow::Event { wheel, ticks, .. } => {
+                let w = usize::from(wheel == Wheel::Right);
+                streams[w].push(t, ticks, o);
+                speed(w, t, ticks, o);
+            }
+        }
+    }
+    let origin = origin.ok_or_else(|| {
+        CliError::input(anyhow::anyhow!(
+            "{}: no rows: the log has a header only",
+            log.file().display()
+        ))
+    })?;
+    Ok((origin, streams, speeds))
+}
+
+/// Pass 1 (with an IMU): the IMU stream's timing.
+pub(super) fn imu_timing(
+    sources: &Sources,
+    path: &Path,
+    origin: Stamp,
+) -> Result<Stream, CliError> {
+    let mut imu = sources.imu(path)?;
+    let mut s = Stream::new("IMU");
+    while let Some(r) = imu.next_sample()? {
+        s.push(r.t, 0, origin);
+    }
+    Ok(s)
+}
+
+/// What a pass looked for: found, or why not; none when not looked for.
+type Found<T> = Option<Result<T, String>>;
+
+/// The truth's clock against the encoders', as calibration finds it (or as
+/// given), and with --calibrate the calibration: each, or why it failed.
+pub(super) fn offset_and_calibration(
+    args: &ReportArgs,
+    sources: &Sources,
+    truth: Option<&Truth>,
+    params: &duckiebot::RobotParams,
+) -> Result<(Found<f64>, Found<Calibration>), CliError> {
+    Ok(match truth {
+        Some(t) => {
+            let (angles, first) =
+                duckiebot_io::read_wheel_angles(&mut sources.encoders()?, params)?;
+            let track = t.track(first);
+            let opt = least_squares::Options {
+                offset: args.time_offset,
+                max_offset: args.max_offset,
+                ..least_squares::Options::default()
+            };
+            let offset = match opt.offset {
+                Some(o) => Ok(o),
+                None => least_squares::correlate_offset(&angles, &track, params, opt.max_offset)
+                    .map_err(|e| e.explain(&crate::Flags)),
+            };
+            // A calibration that fails leaves the rest of the report: its
+            // section says why.
+            let calibration = args.calibrate.then(|| {
+                least_squares::calibrate(params, &angles, &track, &opt)
+                    .map_err(|e| e.explain(&crate::Flags))
+            });
+            if let Some(Err(e)) = &calibration {
+                crate::console::warnings(vec![format!("not calibrated: {e}")])?;
+            }
+            (Some(offset), calibration)
+        }
+        None => (None, None),
+    })
+}
+
+/// Pass 2: wheel odometry by `config`.
+pub(super) fn odometry(
+    sources: &Sources,
+    config: &OdometryConfig,
+    truth: Option<&Truth>,
+) -> Result<(Poses, OdometrySummary), CliError> {
+    let mut poses = Poses::default();
+    let s = run_odometry(&mut sources.encoders()?, &mut poses, config, truth)?;
+    Ok((poses, s))
+}
+
+/// Pass 3: gyro-aided odometry (the EKF), the IMU log at `path`.
+pub(super) fn gyro_odometry(
+    sources: &Sources,
+    path: &Path,
+    config: &OdometryConfig,
+    truth: Option<&Truth>,
+) -> Result<(Poses, OdometrySummary, GyroSummary), CliError> {
+    let (mut log, mut imu) = (sources.encoders()?, sources.imu(path)?);
+    let mut poses = Poses::default();
+    let (s, g) = run_gyro_odometry(
+        &mut log,
+        &mut imu,
+        &mut poses,
+        config,
+        duckiebot::Fusion::Ekf,
+        truth,
+    )?;
+    crate::console::warnings(g.warnings.clone())?;
+    Ok((poses, s, g))
+}

@@ -1,0 +1,175 @@
+//! The report's pictures: trajectory (with the gyro-aided 2σ ellipses),
+//! heading, errors against the truth, wheel speeds and message timing.
+
+use super::page::{Page, Pictures};
+use super::thin::{MAX_POINTS, Thin};
+use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
+use duckiebot_io::Truth;
+
+impl Page<'_> {
+    /// The pictures, by file name.
+    pub(super) fn pictures(&self) -> Result<Pictures, String> {
+        let mut pictures = Vec::new();
+        let methods = self.methods();
+        let slips = self.slips();
+        let shade = || {
+            Some(Shade {
+                label: "slip (gyro ≠ wheels)",
+                spans: &slips,
+            })
+        };
+        // Trajectory.
+        let mut paths = Vec::new();
+        if let Some(truth) = self.truth {
+            let mut thin = Thin::default();
+            for (k, t) in truth.stamps().iter().enumerate() {
+                if k % (truth.len() / MAX_POINTS).max(1) == 0
+                    && let Some(p) = self.truth_at(*t)
+                {
+                    thin.push((p.x, p.y));
+                }
+            }
+            paths.push(Series::truth("truth", thin.points));
+        }
+        for (k, (label, poses)) in methods.iter().enumerate() {
+            paths.push(Series::nth(
+                k,
+                label,
+                poses.rows.points.iter().map(|r| (r.1.x, r.1.y)).collect(),
+            ));
+        }
+        // 2σ ellipses of the gyro-aided estimate's position, a dozen along it.
+        let rings = self.gyro.map(|(poses, _, _)| {
+            let rows = &poses.rows.points;
+            let step = (rows.len() / 12).max(1);
+            Rings {
+                label: "2σ ellipses (gyro-aided)",
+                color: crate::plot::PALETTE[1],
+                rings: rows
+                    .iter()
+                    .step_by(step)
+                    .filter_map(|r| r.2.map(|c| (r.1, c)))
+                    .map(|(p, c)| {
+                        let xy = [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]];
+                        ellipse(p.x, p.y, xy, 2.0)
+                    })
+                    .collect(),
+            }
+        });
+        pictures.push((
+            "trajectory.svg",
+            trajectories_with(
+                &format!("{}: trajectory", self.log.display()),
+                &paths,
+                rings,
+            )?,
+        ));
+        // Heading over time.
+        let mut heading = Vec::new();
+        for (k, (label, poses)) in methods.iter().enumerate() {
+            heading.push(Series::nth(
+                k,
+                label,
+                poses
+                    .rows
+                    .points
+                    .iter()
+                    .map(|r| (self.secs(r.0), r.1.theta))
+                    .collect(),
+            ));
+        }
+        pictures.push((
+            "heading.svg",
+            time_plot("heading", "θ (rad)", &heading, shade(), false)?,
+        ));
+        // Errors against the truth.
+        if self.truth.is_some() {
+            let mut position = Vec::new();
+            let mut theta = Vec::new();
+            let has_heading = self.truth.is_some_and(Truth::has_heading);
+            for (k, (label, poses)) in methods.iter().enumerate() {
+                let mut p = Vec::new();
+                let mut h = Vec::new();
+                for r in &poses.rows.points {
+                    if let Some(q) = self.truth_at(r.0) {
+                        p.push((self.secs(r.0), 1e3 * r.1.distance(&q)));
+                        h.push((self.secs(r.0), duckiebot::wrap_angle(r.1.theta - q.theta)));
+                    }
+                }
+                position.push(Series::nth(k, label, p));
+                theta.push(Series::nth(k, label, h));
+            }
+            pictures.push((
+                "error.svg",
+                time_plot(
+                    "position error against the truth",
+                    "error (mm)",
+                    &position,
+                    shade(),
+                    true,
+                )?,
+            ));
+            if has_heading {
+                pictures.push((
+                    "heading_error.svg",
+                    time_plot(
+                        "heading error against the truth",
+                        "error (rad)",
+                        &theta,
+                        shade(),
+                        false,
+                    )?,
+                ));
+            }
+        }
+        // Wheel speeds.
+        let mut wheels = vec![
+            Series::nth(0, "left wheel", self.speeds[0].points.clone()),
+            Series::nth(1, "right wheel", self.speeds[1].points.clone()),
+        ];
+        if !self.commands.is_empty() {
+            // Held until the next: a step line.
+            let steps = |f: fn(&duckiebot::WheelSpeeds) -> f64| {
+                let mut v = Vec::with_capacity(2 * self.commands.len());
+                for pair in self.commands.windows(2) {
+                    let ((t0, w0), (t1, _)) = (pair[0], pair[1]);
+                    v.extend([(t0, f(&w0)), (t1, f(&w0))]);
+                }
+                if let Some(&(t, w)) = self.commands.last() {
+                    v.push((t, f(&w)));
+                }
+                v
+            };
+            wheels.push(Series::nth(2, "left command", steps(|w| w.left)));
+            wheels.push(Series::nth(3, "right command", steps(|w| w.right)));
+        }
+        pictures.push((
+            "wheels.svg",
+            time_plot(
+                "wheel speeds from the ticks",
+                "φ̇ (rad/s)",
+                &wheels,
+                shade(),
+                false,
+            )?,
+        ));
+        // Timing.
+        let rates: Vec<Series<'_>> = self
+            .streams
+            .iter()
+            .enumerate()
+            .map(|(k, s)| s.series(k))
+            .collect();
+        pictures.push((
+            "timing.svg",
+            time_plot(
+                "messages per second, each stream",
+                "rate (1/s)",
+                &rates,
+                shade(),
+                true,
+            )?,
+        ));
+        Ok(pictures)
+    }
+}
