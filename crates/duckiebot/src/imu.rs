@@ -5,7 +5,7 @@
 //! n white noise of density N (rad/s/√Hz), b a bias that walks, ḃ = w with
 //! w of density K (rad/s²/√Hz).
 
-use crate::params::{ParamError, finite, in_range};
+use crate::check::{ParamError, finite, in_range};
 use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand_distr::{Distribution, StandardNormal};

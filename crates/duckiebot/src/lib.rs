@@ -29,6 +29,7 @@
 //! ```
 
 pub mod calibration;
+mod check;
 pub mod choice;
 pub mod dynamics;
 pub mod encoder;
