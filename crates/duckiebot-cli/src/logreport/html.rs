@@ -110,12 +110,12 @@ impl Page<'_> {
             h += &format!(
                 "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{:.3}</td><td>{}</td><td>{}</td></tr>",
                 html_text(&s.name),
-                s.count,
-                s.rate(),
-                s.gaps,
-                s.longest_gap,
-                s.duplicates,
-                s.back_steps
+                s.stats.count,
+                s.stats.rate(),
+                s.stats.gaps,
+                s.stats.longest_gap,
+                s.stats.duplicates,
+                s.stats.back_steps
             );
         }
         h += "</table>";

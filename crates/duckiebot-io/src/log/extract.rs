@@ -18,32 +18,27 @@ use std::path::Path;
 /// (one pass; a topic is found by hash, so a log of many topics takes
 /// linear time).
 pub fn info_of(log: &dyn LogMessages) -> Result<Vec<Topic>, InputError> {
-    let mut topics: Vec<Topic> = Vec::new();
-    let mut index: HashMap<String, (usize, u64)> = HashMap::new();
+    let mut streams: Vec<(String, String, super::StreamStats)> = Vec::new();
+    let mut index: HashMap<String, usize> = HashMap::new();
     log.for_each(&mut |topic, tp, t, _, _| {
-        let (i, last) = match index.get_mut(topic) {
-            Some((i, last)) => (*i, Some(std::mem::replace(last, t))),
-            None => {
-                topics.push(Topic {
-                    name: topic.to_owned(),
-                    msg_type: tp.to_owned(),
-                    count: 0,
-                    span: None,
-                    max_gap: 0.0,
-                });
-                index.insert(topic.to_owned(), (topics.len() - 1, t));
-                (topics.len() - 1, None)
-            }
-        };
-        let x = &mut topics[i];
+        let i = *index.entry(topic.to_owned()).or_insert_with(|| {
+            streams.push((topic.to_owned(), tp.to_owned(), Default::default()));
+            streams.len() - 1
+        });
         let ts = Stamp::from_nanos(i64::try_from(t).unwrap_or(i64::MAX));
-        x.count += 1;
-        x.span = Some(x.span.map_or((ts, ts), |(a, b)| (a.min(ts), b.max(ts))));
-        if let Some(prev) = last {
-            x.max_gap = x.max_gap.max(t.saturating_sub(prev) as f64 / 1e9);
-        }
+        streams[i].2.push(ts, None);
         Ok(())
     })?;
+    let mut topics: Vec<Topic> = streams
+        .into_iter()
+        .map(|(name, msg_type, s)| Topic {
+            name,
+            msg_type,
+            count: s.count,
+            span: s.span,
+            max_gap: s.longest_step,
+        })
+        .collect();
     topics.sort_by(|a, b| a.name.cmp(&b.name));
     Ok(topics)
 }

@@ -25,12 +25,14 @@ mod decode;
 mod extract;
 #[cfg(feature = "mcap")]
 pub mod mcap;
+mod stats;
 
 pub use decode::{
     ENCODER, ENCODER_OLD, IMU, ODOMETRY, POSE_IN_FRAME, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD,
     decode,
 };
 pub use extract::{extract_from, info_of};
+pub use stats::{GAP, StreamStats};
 
 use crate::error::{ErrorKind, InputError, Note};
 use crate::input::{Format, sniff};
