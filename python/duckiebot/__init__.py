@@ -342,7 +342,7 @@ def simulate(
     dt: float = _D["dt"],
     duration: Optional[float] = None,
     truth_rate: float = _D["truth_rate"],
-    seed: int = 1,
+    seed: int = _D["seed"],
     encoder_rate: float = _D["encoder_rate"],
     quadrature: bool = False,
     slip: Tuple[float, float] = (0.0, 0.0),
@@ -398,7 +398,7 @@ def simulate_batch(
     integrator: str = _D["batch_integrator"],
     tolerance: float = _D["tolerance"],
     dt: float = _D["batch_dt"],
-    seed: int = 1,
+    seed: int = _D["seed"],
     slip: Tuple[float, float] = (0.0, 0.0),
     slip_noise: float = 0.0,
 ) -> Dict[str, np.ndarray]:

@@ -16,9 +16,6 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
-/// The most IMU samples a gyro calibration reads (as the CLI's).
-const MAX_IMU_SAMPLES: usize = 10_000_000;
-
 /// An encoder log given as a path, or as arrays: a dict with `t` and
 /// `left`, `right` (paired) or `wheel`, `ticks` (one row per message).
 #[derive(FromPyObject)]
@@ -170,21 +167,11 @@ pub fn least_squares_calibration<'py>(
 fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp, unit: TimeUnit) -> PyResult<Vec<ImuSample>> {
     let rows: Vec<(Stamp, f64)> = match arg {
         EncodersArg::Path(p) => {
-            use duckiebot_io::imulog::ImuSource;
             errors::regular_input(p)?;
-            let (mut imu, _) = duckiebot_io::logfile::open_imu(p, &Selection::default(), unit)
-                .map_err(errors::input)?;
-            let mut rows = Vec::new();
-            while let Some(r) = imu.next_sample().map_err(errors::input)? {
-                if rows.len() >= MAX_IMU_SAMPLES {
-                    return Err(errors::value(format!(
-                        "{}: more than {MAX_IMU_SAMPLES} IMU samples",
-                        p.display()
-                    )));
-                }
-                rows.push((r.t, r.gyro_z));
-            }
-            rows
+            let (samples, _) =
+                duckiebot_io::logfile::imu_samples(p, &Selection::default(), unit, origin)
+                    .map_err(errors::input)?;
+            return Ok(samples);
         }
         EncodersArg::Columns(d) => {
             let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;

@@ -86,6 +86,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
         out.set_item(k, v)?;
     }
     out.set_item("max_steps", l::MAX_STEPS)?;
+    out.set_item("seed", d::SEED)?;
     out.set_item("max_memory", l::MAX_SIM_MEMORY)?;
     Ok(out)
 }

@@ -99,7 +99,7 @@ fn command_rows(t: &[f64], l: &[f64], r: &[f64]) -> PyResult<(Vec<(f64, Command)
 
 /// Runs a simulation; see the package's `simulate`.
 #[pyfunction]
-#[pyo3(signature = (robot, scenario = None, commands = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::DT, duration = None, truth_rate = defaults::TRUTH_RATE, seed = 1, encoder_rate = defaults::ENCODER_RATE, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = limits::MAX_STEPS, max_memory = limits::MAX_SIM_MEMORY))]
+#[pyo3(signature = (robot, scenario = None, commands = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::DT, duration = None, truth_rate = defaults::TRUTH_RATE, seed = defaults::SEED, encoder_rate = defaults::ENCODER_RATE, quadrature = false, slip = (0.0, 0.0), slip_noise = 0.0, missed_pulse = 0.0, torque_disturbance = 0.0, open_loop = false, max_steps = limits::MAX_STEPS, max_memory = limits::MAX_SIM_MEMORY))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -253,7 +253,7 @@ pub fn simulate<'py>(
 /// Many robots under one command schedule (MODEL.md §10): each robot's
 /// final pose and twist; see the package's `simulate_batch`.
 #[pyfunction]
-#[pyo3(signature = (robots, commands, steps = None, duration = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::BATCH_DT, seed = 1, slip = (0.0, 0.0), slip_noise = 0.0))]
+#[pyo3(signature = (robots, commands, steps = None, duration = None, model = None, integrator = None, tolerance = defaults::TOLERANCE, dt = defaults::BATCH_DT, seed = defaults::SEED, slip = (0.0, 0.0), slip_noise = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,

@@ -273,3 +273,40 @@ fn same_file(a: &Path, b: &Path) -> bool {
         matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
     }
 }
+
+/// An IMU log's samples in seconds from `origin` (the encoder log's first
+/// stamp), at most [`duckiebot::options::limits::MAX_IMU_SAMPLES`]
+/// (a calibration holds them all), and what the reading found.
+pub fn imu_samples(
+    path: &Path,
+    sel: &Selection,
+    unit: TimeUnit,
+    origin: Stamp,
+) -> Result<(Vec<duckiebot::ImuSample>, Vec<String>), InputError> {
+    use crate::imulog::ImuSource;
+    use duckiebot::options::limits::MAX_IMU_SAMPLES;
+    let (mut imu, warnings) = open_imu(path, sel, unit)?;
+    let mut out = Vec::new();
+    while let Some(r) = imu.next_sample()? {
+        if out.len() >= MAX_IMU_SAMPLES {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                format!(
+                    "more than {MAX_IMU_SAMPLES} IMU samples (a day at 100 Hz): calibrate on a shorter stretch of the log"
+                ),
+            )
+            .with_kind(crate::error::ErrorKind::TooLarge {
+                len: out.len() as u64,
+                limit: MAX_IMU_SAMPLES as u64,
+            }));
+        }
+        out.push(duckiebot::ImuSample {
+            t: r.t.seconds_since(origin),
+            gyro_z: r.gyro_z,
+            accel: r.accel,
+        });
+    }
+    Ok((out, warnings))
+}

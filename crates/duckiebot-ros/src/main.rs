@@ -6,12 +6,12 @@
 mod node;
 
 use clap::Parser;
-use node::params::{HELP, Usage};
+use node::params::{Usage, help};
 use node::run;
 use node::stats::LOGGER;
 
 #[derive(Parser)]
-#[command(version, about = "duckiebot's odometry as a ROS 1 node", long_about = HELP)]
+#[command(version, about = "duckiebot's odometry as a ROS 1 node", long_about = help())]
 struct Cli {
     /// ROS arguments: `_param:=value`, `from:=to`, `__name:=`, `__ns:=`.
     #[arg(allow_hyphen_values = true)]

@@ -313,6 +313,8 @@ impl fmt::Display for Opt {
 pub mod defaults {
     /// The pose step.
     pub const METHOD: crate::PoseStep = crate::PoseStep::Exact;
+    /// The seed of a simulation's random parts.
+    pub const SEED: u64 = 1;
     /// How one-wheel events are paired.
     pub const PAIRING: crate::Pairing = crate::Pairing::Interpolate;
     /// How the gyro and the wheels are combined.
@@ -393,6 +395,9 @@ pub mod limits {
     pub const MAX_SIM_OUTPUT: u64 = 2_000_000_000;
     /// The default largest arrays a simulation returns, bytes.
     pub const MAX_SIM_MEMORY: u64 = 2_000_000_000;
+    /// The most IMU samples a calibration reads (a day at 100 Hz; about
+    /// 1 GB in memory with the encoder log's angles).
+    pub const MAX_IMU_SAMPLES: usize = 10_000_000;
     /// The most robot-steps of one batch simulation.
     pub const MAX_BATCH_WORK: f64 = 1e11;
 }

@@ -23,36 +23,21 @@ fn angles(
     Ok(read_wheel_angles(&mut log, p)?)
 }
 
-/// The most IMU samples `calibrate gyro` reads (about 1 GB in memory at
-/// most with the encoder log's angles).
-const MAX_IMU_SAMPLES: usize = 10_000_000;
-
 /// An IMU log's samples, in seconds from `origin` (the encoder log's
-/// first stamp).
+/// first stamp), its warnings said.
 fn imu_samples(
     path: &Path,
     args: &CalibrateArgs,
     origin: Stamp,
 ) -> Result<Vec<duckiebot::ImuSample>, CliError> {
-    use duckiebot_io::imulog::ImuSource;
-    let (mut imu, warnings) =
-        duckiebot_io::logfile::open_imu(path, &args.topics.selection(), args.topics.time_unit)?;
+    let (samples, warnings) = duckiebot_io::logfile::imu_samples(
+        path,
+        &args.topics.selection(),
+        args.topics.time_unit,
+        origin,
+    )?;
     crate::console::warnings(warnings)?;
-    let mut out = Vec::new();
-    while let Some(r) = imu.next_sample()? {
-        if out.len() >= MAX_IMU_SAMPLES {
-            return Err(CliError::input(anyhow::anyhow!(
-                "{}: more than {MAX_IMU_SAMPLES} IMU samples (a day at 100 Hz): calibrate on a shorter stretch of the log",
-                path.display()
-            )));
-        }
-        out.push(duckiebot::ImuSample {
-            t: r.t.seconds_since(origin),
-            gyro_z: r.gyro_z,
-            accel: r.accel,
-        });
-    }
-    Ok(out)
+    Ok(samples)
 }
 
 /// Runs the method `args` names on its inputs.

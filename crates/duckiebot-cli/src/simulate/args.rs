@@ -54,7 +54,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = defaults::TRUTH_RATE, allow_negative_numbers = true)]
     pub(super) truth_rate: f64,
     /// Seed of every random part (jitter, slip noise, missed pulses, the IMU's turn-on bias and noise).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub(super) seed: u64,
     /// Folder for truth.csv, encoders.csv, imu.csv and trajectory.svg; or a `.mcap`
     /// file (truth as foxglove.PoseInFrame, encoder ticks) with a `.svg` beside it.
@@ -64,7 +64,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = limits::MAX_STEPS)]
     pub(super) max_steps: u64,
     /// The most output a run may write: bytes, or with a unit (500MB, 2GB, 1GiB).
-    #[arg(long, default_value = "2GB", value_parser = crate::units::parse_size)]
+    #[arg(long, default_value_t = limits::MAX_SIM_OUTPUT, value_parser = crate::units::parse_size)]
     pub(super) max_output: u64,
     #[command(flatten)]
     pub(super) geometry: TrueGeometry,

@@ -3,7 +3,13 @@
 
 use anyhow::anyhow;
 
-pub(crate) const HELP: &str = "\
+/// The node's help: its parameters with the library's defaults.
+pub(crate) fn help() -> String {
+    use duckiebot::Shown;
+    use duckiebot::options::defaults as d;
+    let noise = duckiebot::WheelNoise::FLOOR;
+    format!(
+        "\
 Subscribes to a Duckiebot's two wheel-encoder topics (and its IMU's) and publishes
 nav_msgs/Odometry (pose with orientation, twist, covariance; stamped with the
 encoders' time) and the odom → base transform on /tf: the numbers of `duckiebot
@@ -17,15 +23,15 @@ command line, else the parameter server, else the default):
   ~robot            preset (DB21M, DB21J, DB19, DB18) or a duckiebot TOML file [DB21M]
   ~calibration      Duckietown kinematics calibration YAML
                     [/data/config/calibrations/kinematics/<veh>.yaml when it exists]
-  ~covariance       wheel noise k_r,k_l, m²/m [1e-5,1e-5]
-  ~method           exact | midpoint | euler | euler-new-heading [exact]
-  ~pairing          interpolate | hold [interpolate]
-  ~max_gap          longest one-wheel silence bridged by interpolation, s [0.5]
-  ~max_wheel_speed  faster count changes are counter resets, rad/s [100]
+  ~covariance       wheel noise k_r,k_l, m²/m [{kr},{kl}]
+  ~method           exact | midpoint | euler | euler-new-heading [{method}]
+  ~pairing          interpolate | hold [{pairing}]
+  ~max_gap          longest one-wheel silence bridged by interpolation, s [{max_gap}]
+  ~max_wheel_speed  faster count changes are counter resets, rad/s [{max_wheel_speed}]
   ~use_imu          gyro-aided when the IMU streams [true]
-  ~fusion           ekf | gyrodometry [ekf]
-  ~timeout          silence after which a stream has stopped, s [0.5]
-  ~stale_speed      how fast the robot may move unseen in a silence, m/s [0.5]
+  ~fusion           ekf | gyrodometry [{fusion}]
+  ~timeout          silence after which a stream has stopped, s [{timeout}]
+  ~stale_speed      how fast the robot may move unseen in a silence, m/s [{stale_speed}]
   ~frame_id         [<veh>/odom]     ~child_frame_id [<veh>/footprint]
   ~publish_tf       [true]
 Topics (remap with from:=to): left_wheel_encoder_node/tick, right_wheel_encoder_node/tick
@@ -33,7 +39,18 @@ Topics (remap with from:=to): left_wheel_encoder_node/tick, right_wheel_encoder_
 (nav_msgs/Odometry), /tf.
 
 Example (on a Duckiebot, in its ROS container):
-  $ duckiebot-node _veh:=$VEHICLE_NAME _use_imu:=true";
+  $ duckiebot-node _veh:=$VEHICLE_NAME _use_imu:=true",
+        kr = Shown(noise.k_right),
+        kl = Shown(noise.k_left),
+        method = d::METHOD,
+        pairing = d::PAIRING,
+        max_gap = Shown(d::MAX_GAP),
+        max_wheel_speed = Shown(duckiebot::MAX_WHEEL_SPEED),
+        fusion = d::FUSION,
+        timeout = Shown(d::TIMEOUT),
+        stale_speed = Shown(d::STALE_SPEED),
+    )
+}
 
 /// A bad parameter or argument: exit 2.
 #[derive(Debug)]
