@@ -48,11 +48,17 @@ use std::path::Path;
 use std::rc::Rc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 
-/// Where the messages come from: a channel the estimator waits on (the
-/// node's drives the ROS client's I/O while it waits, on the same thread).
+/// Where the messages come from, and the time: a channel the estimator
+/// waits on (the node's drives the ROS client's I/O while it waits, on the
+/// same thread) and the clock it waits by. The estimator reads the time
+/// only here, so that a test may run it in virtual time.
 pub trait Inbox {
     /// The next message, waiting `timeout` at most.
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Msg, RecvTimeoutError>;
+    /// Now (the wall clock's monotonic time, by default).
+    fn now(&self) -> Instant {
+        Instant::now()
+    }
 }
 
 impl Inbox for Receiver<Msg> {
@@ -493,7 +499,7 @@ impl EncoderSource for LiveTicks<'_> {
     fn next_row(&mut self) -> Result<Option<EncoderRow>, InputError> {
         let mut f = self.0.borrow_mut();
         loop {
-            let now = Instant::now();
+            let now = f.rx.now();
             if f.clock_went_back || f.imu_back {
                 f.ended = true;
                 return Ok(None);
@@ -530,7 +536,7 @@ impl ImuSource for LiveImu<'_> {
     fn next_sample(&mut self) -> Result<Option<ImuRow>, InputError> {
         let mut f = self.0.borrow_mut();
         loop {
-            let now = Instant::now();
+            let now = f.rx.now();
             if let Some((row, _)) = f.imu.pop_front() {
                 // The pipeline refuses an IMU log far from the encoders'
                 // (another clock): the IMU is left out of this run.
@@ -598,7 +604,7 @@ impl NodeSink<'_, '_> {
             own_arrival: f.arrivals.pop_front().unwrap_or(f.newest),
         };
         f.last = Some(p);
-        f.next_beat = Instant::now() + HEARTBEAT;
+        f.next_beat = f.rx.now() + HEARTBEAT;
         f.report.estimate(p);
     }
 }
@@ -623,6 +629,7 @@ impl PoseSink for NodeSink<'_, '_> {
 /// gone), every estimate and warning to `report`.
 pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
     let params = &settings.config.params;
+    let start = rx.now();
     let feed = Rc::new(RefCell::new(Feed {
         rx: &mut rx,
         held: Default::default(),
@@ -631,7 +638,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         last_in: [None; 2],
         released: None,
         shutdown: false,
-        run_start: Instant::now(),
+        run_start: start,
         origin: None,
         ended: false,
         imu_dead: false,
@@ -641,7 +648,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         previous: [None; 2],
         check: Odometry::new(params, settings.config.method)
             .with_max_wheel_speed(settings.config.max_wheel_speed),
-        newest: Instant::now(),
+        newest: start,
         seq: [None; 2],
         gyro_run: false,
         imu_back: false,
@@ -654,7 +661,7 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         arrivals: VecDeque::new(),
         report,
         last: None,
-        next_beat: Instant::now(),
+        next_beat: start,
         settings,
     }));
     let mut twist = TwistWindow::new(params);
@@ -666,12 +673,13 @@ pub fn run(mut rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
             if f.held.iter().any(|h| !h.is_empty()) || f.shutdown {
                 break;
             }
-            f.wait_beating(Instant::now());
+            let now = f.rx.now();
+            f.wait_beating(now);
         }
         if feed.borrow().held.iter().all(VecDeque::is_empty) {
             break; // shut down with nothing to read
         }
-        let now = Instant::now();
+        let now = feed.borrow().rx.now();
         let (start, gyro) = {
             let mut f = feed.borrow_mut();
             // The pose reached, grown by the silence before this run (the

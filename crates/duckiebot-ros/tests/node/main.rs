@@ -4,6 +4,7 @@
 //! ROS graph itself is tested by `tests/ros` (rospy, rosbag).
 
 mod parity;
+mod virtual_time;
 
 use duckiebot::{Covariance3, Pose2, RobotParams, Wheel};
 use duckiebot_io::Stamp;
