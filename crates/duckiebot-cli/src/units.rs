@@ -155,7 +155,7 @@ impl std::fmt::Display for Fixed {
 }
 
 #[cfg(test)]
-mod issue_12_tests {
+mod tests {
     use super::Fixed;
 
     /// Numbers for people: no "-0.0000", and no arithmetic noise in JSON
