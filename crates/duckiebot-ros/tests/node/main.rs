@@ -759,3 +759,33 @@ fn an_imu_on_another_clock_is_left_out_once() {
         );
     }
 }
+
+#[test]
+fn an_imu_sample_beyond_any_gyros_range_is_dropped_with_a_warning_not_a_nan_pose() {
+    // One sample of 1e308 rad/s among good ones (the offline readers
+    // refuse a file with it: a live stream drops it, says so, goes on).
+    let ticks = drive(60.0, 60, [0, 0]);
+    let (tx, rx) = sync_channel(5000);
+    for (k, e) in interleaved(&ticks).iter().enumerate() {
+        let t = Stamp::from_secs_f64(60.0 + k as f64 * 0.005).unwrap();
+        send_imu(&tx, t, if k == 40 { 1e308 } else { 0.1 });
+        send(&tx, e);
+    }
+    tx.send(Msg::Shutdown).unwrap();
+    let mut c = Collect::default();
+    live::run(rx, &gyro_settings(), &mut c);
+    let said: Vec<_> = c
+        .warnings
+        .iter()
+        .filter(|w| w.1.contains("beyond any gyro's range"))
+        .collect();
+    assert_eq!(said.len(), 1, "{:?}", c.warnings);
+    assert!(said[0].1.contains("dropped"), "{said:?}");
+    let poses = c.poses();
+    assert_eq!(poses.len(), ticks.len());
+    assert!(
+        poses
+            .iter()
+            .all(|p| { p.pose.x.is_finite() && p.pose.y.is_finite() && p.pose.theta.is_finite() })
+    );
+}
