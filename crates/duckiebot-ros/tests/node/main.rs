@@ -305,21 +305,35 @@ fn a_duplicate_is_estimated_twice_and_an_old_message_dropped() {
 }
 
 /// 2 s of a left curve, 400 ms of silence, then the encoder node
-/// restarted: counts from zero again, stamps 2 s on.
+/// restarted: counts from zero again, stamps 2 s on (in virtual time: the
+/// first drive arrives at 0, the second at 400 ms, shutdown at 600 ms).
 fn restart_after_a_silence() -> Collect {
     let a = drive(50.0, 60, [0, 0]);
     let b = drive(54.0, 60, [0, 0]);
-    fed(&settings(), move |tx| {
-        // (Its header's sequence numbers start again too.)
-        for (k, e) in a.iter().enumerate() {
-            send_seq(tx, e, 100 + k as u32);
-        }
-        std::thread::sleep(Duration::from_millis(400));
-        for (k, e) in b.iter().enumerate() {
-            send_seq(tx, e, k as u32);
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    })
+    let tick = |e: &Tick, seq: u32| Input::Tick {
+        wheel: e.wheel,
+        t: e.t,
+        data: e.count,
+        seq,
+    };
+    // (Its header's sequence numbers start again too.)
+    let msgs = a
+        .iter()
+        .enumerate()
+        .map(|(k, e)| (Duration::ZERO, tick(e, 100 + k as u32)))
+        .chain(
+            b.iter()
+                .enumerate()
+                .map(|(k, e)| (Duration::from_millis(400), tick(e, k as u32))),
+        )
+        .collect();
+    let mut c = Collect::default();
+    live::run(
+        virtual_time::Script::timed(msgs, Duration::from_millis(600)),
+        &settings(),
+        &mut c,
+    );
+    c
 }
 
 #[test]
@@ -334,8 +348,15 @@ fn a_silence_is_heartbeats_of_the_held_pose_with_a_growing_covariance() {
         .iter()
         .take_while(|p| p.heartbeat)
         .collect();
-    // 400 ms of silence less the 60 ms timeout, every 100 ms.
-    assert!((2..=4).contains(&beats.len()), "{}", beats.len());
+    // In the 400 ms of silence, every 100 ms once both wheels are past the
+    // 60 ms timeout: two, 100 ms apart, in virtual time always the same.
+    assert_eq!(
+        beats.len(),
+        2,
+        "{:?}",
+        beats.iter().map(|b| b.t).collect::<Vec<_>>()
+    );
+    assert_eq!(beats[1].t.nanos() - beats[0].t.nanos(), 100_000_000);
     let before = &c.estimates[first - 1];
     let grows = |p: &&Published| p.twist == (0.0, 0.0) && p.pose == before.pose && p.t > before.t;
     assert!(beats.iter().all(grows));
@@ -402,18 +423,30 @@ fn one_silent_wheel_never_freezes_the_pose() {
         .filter(|e| !(e.wheel == Wheel::Left && (11.0..12.5).contains(&(e.t.as_secs_f64()))))
         .copied()
         .collect();
-    let c = fed(&settings(), move |tx| {
-        for e in &msgs {
-            send(tx, e);
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    });
+    // In virtual time, one message a millisecond.
+    let timed: Vec<(Duration, Input)> = msgs
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let input = Input::Tick {
+                wheel: e.wheel,
+                t: e.t,
+                data: e.count,
+                seq: 0,
+            };
+            (Duration::from_millis(k as u64), input)
+        })
+        .collect();
+    let end = Duration::from_millis(msgs.len() as u64);
+    let mut c = Collect::default();
+    live::run(virtual_time::Script::timed(timed, end), &settings(), &mut c);
     let poses = c.poses();
     let in_gap: Vec<&&Published> = poses
         .iter()
         .filter(|p| (11.1..12.4).contains(&(p.t.as_secs_f64())))
         .collect();
-    assert!(in_gap.len() > 30, "{}", in_gap.len());
+    // Each of the right's 39 messages in those 1.3 s of stamps is estimated.
+    assert_eq!(in_gap.len(), 39, "{}", in_gap.len());
     assert!(in_gap[0].pose.distance(&in_gap[in_gap.len() - 1].pose) > 0.01);
 }
 
@@ -611,19 +644,34 @@ fn the_ticks_of_a_silence_count_as_offline_without_covariance_growth() {
     let off = offline(&msgs);
     let (before, after): (Vec<Tick>, Vec<Tick>) =
         msgs.iter().partition(|e| e.t.nanos() < 73_000_000_000);
-    let c = fed(&settings(), move |tx| {
-        for (k, e) in before.iter().enumerate() {
-            send_seq(tx, e, k as u32);
-        }
-        std::thread::sleep(Duration::from_millis(300));
-        for (k, e) in after.iter().enumerate() {
-            send_seq(tx, e, (before.len() + k) as u32);
-        }
-    });
-    assert!(
-        c.estimates.iter().any(|p| p.heartbeat),
-        "a silence longer than the timeout"
+    // In virtual time: the first part at 0, the rest after 300 ms.
+    let tick = |e: &Tick, seq: usize| Input::Tick {
+        wheel: e.wheel,
+        t: e.t,
+        data: e.count,
+        seq: seq as u32,
+    };
+    let at = |ms| Duration::from_millis(ms);
+    let timed = before
+        .iter()
+        .enumerate()
+        .map(|(k, e)| (at(0), tick(e, k)))
+        .chain(
+            after
+                .iter()
+                .enumerate()
+                .map(|(k, e)| (at(300), tick(e, before.len() + k))),
+        )
+        .collect();
+    let mut c = Collect::default();
+    live::run(
+        virtual_time::Script::timed(timed, at(300)),
+        &settings(),
+        &mut c,
     );
+    // A silence longer than the timeout brings heartbeats: in these 300 ms,
+    // exactly one (the same in every run, in virtual time).
+    assert_eq!(c.estimates.iter().filter(|p| p.heartbeat).count(), 1);
     let poses = c.poses();
     assert_eq!(poses.len(), off.len());
     for (p, (t, q, cov)) in poses.iter().zip(&off) {

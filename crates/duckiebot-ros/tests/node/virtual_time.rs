@@ -11,13 +11,29 @@ use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
 /// Messages at virtual times from `base`, and the virtual clock.
-struct Script {
+pub(crate) struct Script {
     base: Instant,
     now: Duration,
     msgs: VecDeque<(Duration, Msg)>,
 }
 
 impl Script {
+    /// The inputs `msgs` make at their virtual times (the inputs' arrival
+    /// is set to them), in time order, then shutdown at `end`.
+    pub(crate) fn timed(msgs: Vec<(Duration, Input)>, end: Duration) -> Self {
+        let base = Instant::now();
+        let mut msgs: VecDeque<(Duration, Msg)> = msgs
+            .into_iter()
+            .map(|(at, input)| (at, Msg::Input(input, base + at)))
+            .collect();
+        msgs.push_back((end, Msg::Shutdown));
+        Self {
+            base,
+            now: Duration::ZERO,
+            msgs,
+        }
+    }
+
     /// `ticks` arriving at their stamps (from the first), then shutdown
     /// `tail` after the last.
     fn of(ticks: &[Tick], tail: Duration) -> Self {
