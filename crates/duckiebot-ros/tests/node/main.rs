@@ -102,6 +102,16 @@ fn send(tx: &SyncSender<Msg>, e: &Tick) {
     send_seq(tx, e, 0);
 }
 
+/// `e` as the node receives it.
+fn tick(e: &Tick) -> Input {
+    Input::Tick {
+        wheel: e.wheel,
+        t: e.t,
+        data: e.count,
+        seq: 0,
+    }
+}
+
 /// `e` with the header's sequence number `seq`.
 fn send_seq(tx: &SyncSender<Msg>, e: &Tick, seq: u32) {
     let input = Input::Tick {
@@ -141,20 +151,6 @@ fn send_imu(tx: &SyncSender<Msg>, t: Stamp, gyro_z: f64) {
         accel: [0.0, 0.0, 9.81],
     };
     tx.send(Msg::Input(input, Instant::now())).unwrap();
-}
-
-/// Runs the estimator on what `feed` sends from a thread of its own (as
-/// it comes, with the sleeps it takes), then Shutdown.
-fn fed(settings: &Settings, feed: impl FnOnce(&SyncSender<Msg>) + Send + 'static) -> Collect {
-    let (tx, rx) = sync_channel(10_000);
-    let sender = std::thread::spawn(move || {
-        feed(&tx);
-        tx.send(Msg::Shutdown).unwrap();
-    });
-    let mut c = Collect::default();
-    live::run(rx, settings, &mut c);
-    sender.join().unwrap();
-    c
 }
 
 /// The right wheel's messages sent up to three ahead of the left's (two
@@ -601,13 +597,16 @@ fn a_log_played_again_goes_on_from_the_pose_reached() {
     // `rosbag play -l`: the same 3 s twice, without a pause; the second
     // time the stamps start 3 s earlier than the last.
     let once = drive(30.0, 90, [0, 0]);
-    let c = fed(&settings(), move |tx| {
-        for e in once.iter().chain(&once) {
-            send(tx, e);
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    });
+    // In virtual time: a message every 2 ms, shutdown 100 ms after the last.
+    let timed: Vec<(Duration, Input)> = once
+        .iter()
+        .chain(&once)
+        .enumerate()
+        .map(|(k, e)| (Duration::from_millis(2 * k as u64), tick(e)))
+        .collect();
+    let end = Duration::from_millis(2 * timed.len() as u64 + 100);
+    let mut c = Collect::default();
+    live::run(virtual_time::Script::timed(timed, end), &settings(), &mut c);
     assert!(
         c.warnings.iter().any(|w| w.0 == "clock"),
         "{:?}",
@@ -615,12 +614,8 @@ fn a_log_played_again_goes_on_from_the_pose_reached() {
     );
     let poses = c.poses();
     // The first play whole; of the second, all but what came within the
-    // 60 ms timeout of the jump (30 messages at 2 ms).
-    assert!(
-        poses.len() > 180 + 100 && poses.len() <= 360,
-        "{}",
-        poses.len()
-    );
+    // 60 ms timeout of the jump and the run's start (34 messages at 2 ms).
+    assert_eq!(poses.len(), 180 + 146, "{}", poses.len());
     let step = 3.0 * RobotParams::db21m().metres_per_tick().0;
     for w in poses.windows(2) {
         assert!(
@@ -693,31 +688,39 @@ fn while_the_imu_is_silent_the_wheels_carry_the_pose_without_a_jump() {
     // (its node restarting) and comes back: the wheels carry the pose
     // meanwhile, and a gyro-aided run starts again once it is back.
     let ticks = drive(40.0, 120, [0, 0]);
+    let ticks_len = ticks.len();
     let imu_at = |k: usize| Stamp::from_secs_f64(40.0 + k as f64 * 0.01).unwrap();
-    let c = fed(&gyro_settings(), move |tx| {
-        let mut j = 0;
-        for (i, e) in ticks.iter().enumerate() {
-            // 100 Hz IMU beside the encoders, except while i is in 80..160.
-            while imu_at(j) <= e.t {
-                if !(80..160).contains(&i) {
-                    send_imu(tx, imu_at(j), 0.3);
-                }
-                j += 1;
+    // In virtual time: a millisecond between encoder messages, 5 ms while
+    // the IMU is silent (0.4 s of it).
+    let (mut timed, mut at, mut j) = (Vec::new(), Duration::ZERO, 0);
+    for (i, e) in ticks.iter().enumerate() {
+        // 100 Hz IMU beside the encoders, except while i is in 80..160.
+        while imu_at(j) <= e.t {
+            if !(80..160).contains(&i) {
+                let imu = Input::Imu {
+                    t: imu_at(j),
+                    gyro_z: 0.3,
+                    accel: [0.0, 0.0, 9.81],
+                };
+                timed.push((at, imu));
             }
-            send(tx, e);
-            std::thread::sleep(Duration::from_millis(if (80..160).contains(&i) {
-                5
-            } else {
-                1
-            }));
+            j += 1;
         }
-    });
+        timed.push((at, tick(e)));
+        at += Duration::from_millis(if (80..160).contains(&i) { 5 } else { 1 });
+    }
+    let mut c = Collect::default();
+    live::run(
+        virtual_time::Script::timed(timed, at),
+        &gyro_settings(),
+        &mut c,
+    );
     let kinds: Vec<&str> = c.warnings.iter().map(|w| w.0).collect();
     assert!(kinds.contains(&"imu-silent"), "{kinds:?}");
     let poses = c.poses();
-    // Every encoder message has its estimate but the one or two at the
-    // run boundary the new run starts from; nothing jumps.
-    assert!(poses.len() >= 238 && poses.len() <= 240, "{}", poses.len());
+    // Every encoder message has its estimate (the new run starts from the
+    // pose reached); nothing jumps.
+    assert_eq!(poses.len(), ticks_len, "{}", poses.len());
     let step = 4.0 * RobotParams::db21m().metres_per_tick().0;
     for w in poses.windows(2) {
         assert!(
