@@ -121,12 +121,21 @@ impl serde::Serialize for OdometrySummary {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
         #[derive(serde::Serialize)]
+        struct Heading {
+            #[serde(rename = "final")]
+            final_error: f64,
+            rms: f64,
+            max: f64,
+        }
+        #[derive(serde::Serialize)]
         struct Error {
             compared: u64,
             #[serde(rename = "final")]
             final_error: f64,
             rms: f64,
             max: f64,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            heading: Option<Heading>,
         }
         let mut m = s.serialize_map(None)?;
         m.serialize_entry("rows", &self.rows)?;
@@ -143,6 +152,11 @@ impl serde::Serialize for OdometrySummary {
                     final_error: e.final_error,
                     rms: e.rms_error,
                     max: e.max_error,
+                    heading: e.heading.map(|h| Heading {
+                        final_error: h.final_error,
+                        rms: h.rms_error,
+                        max: h.max_error,
+                    }),
                 },
             )?;
         }
@@ -323,7 +337,13 @@ impl<'a> Tally<'a> {
             let origin = *frame
                 .get_or_insert_with(|| truth.pose_at(t).unwrap_or_else(|| truth.first_pose()));
             if let Some(real) = truth.pose_at(t) {
-                self.errors.push(origin.compose(&s.pose).distance(&real));
+                let estimate = origin.compose(&s.pose);
+                let d = estimate.distance(&real);
+                if truth.has_heading() {
+                    self.errors.push_pose(d, estimate.theta - real.theta);
+                } else {
+                    self.errors.push(d);
+                }
             }
         }
     }

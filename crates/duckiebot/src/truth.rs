@@ -64,17 +64,16 @@ impl Trajectory {
     }
 }
 
-/// The position error of estimates against a truth, estimate by estimate:
-/// the one comparison behind `odometry --truth`, the report and the demo.
+/// One error, estimate by estimate: its last value, RMS and largest.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Errors {
+struct Tally {
     n: u64,
     sum_sq: f64,
     max: f64,
     last: f64,
 }
 
-impl Default for Errors {
+impl Default for Tally {
     fn default() -> Self {
         Self {
             n: 0,
@@ -85,30 +84,82 @@ impl Default for Errors {
     }
 }
 
+impl Tally {
+    #[inline]
+    fn push(&mut self, e: f64) {
+        self.n += 1;
+        self.sum_sq += e * e;
+        self.max = self.max.max(e);
+        self.last = e;
+    }
+
+    /// (final, RMS, max): with none, the final and RMS NaN, the largest 0.
+    fn get(&self) -> (f64, f64, f64) {
+        let rms = if self.n > 0 {
+            (self.sum_sq / self.n as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        (self.last, rms, self.max)
+    }
+}
+
+/// The error of estimates against a truth, estimate by estimate: position
+/// and, where the truth has one, heading. The one comparison behind
+/// `odometry --truth`, the report and the demo.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Errors {
+    position: Tally,
+    heading: Option<Tally>,
+}
+
 impl Errors {
     /// Counts one estimate `d` m from the truth.
     #[inline]
     pub fn push(&mut self, d: f64) {
-        self.n += 1;
-        self.sum_sq += d * d;
-        self.max = self.max.max(d);
-        self.last = d;
+        self.position.push(d);
+    }
+
+    /// Counts one estimate `d` m from the truth and `dtheta` rad off its
+    /// heading (either way round: its absolute value, wrapped to ±π).
+    #[inline]
+    pub fn push_pose(&mut self, d: f64, dtheta: f64) {
+        self.position.push(d);
+        self.heading
+            .get_or_insert_with(Tally::default)
+            .push(crate::wrap_angle(dtheta).abs());
     }
 
     /// What they add up to (with none compared: the final and RMS errors
     /// NaN, the largest 0).
     pub fn summary(&self) -> ErrorSummary {
+        let (final_error, rms_error, max_error) = self.position.get();
         ErrorSummary {
-            compared: self.n,
-            final_error: self.last,
-            rms_error: if self.n > 0 {
-                (self.sum_sq / self.n as f64).sqrt()
-            } else {
-                f64::NAN
-            },
-            max_error: self.max,
+            compared: self.position.n,
+            final_error,
+            rms_error,
+            max_error,
+            heading: self.heading.map(|h| {
+                let (final_error, rms_error, max_error) = h.get();
+                HeadingError {
+                    final_error,
+                    rms_error,
+                    max_error,
+                }
+            }),
         }
     }
+}
+
+/// The heading error of estimates against a truth with headings, rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingError {
+    /// Of the last compared estimate.
+    pub final_error: f64,
+    /// RMS.
+    pub rms_error: f64,
+    /// Largest.
+    pub max_error: f64,
 }
 
 /// Position error of an estimate against the truth.
@@ -122,4 +173,34 @@ pub struct ErrorSummary {
     pub rms_error: f64,
     /// Largest, m.
     pub max_error: f64,
+    /// The heading error, where the truth has headings.
+    pub heading: Option<HeadingError>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_add_up_to_the_final_rms_and_largest_position_and_heading() {
+        let mut e = Errors::default();
+        assert!(e.summary().final_error.is_nan() && e.summary().heading.is_none());
+        // 3 and 4 m off: RMS √12.5; headings 0.1 and −0.3 rad off (−0.3 is
+        // 0.3 the other way), and 2π + 0.1 is 0.1.
+        e.push_pose(3.0, 0.1);
+        e.push_pose(4.0, -0.3);
+        let s = e.summary();
+        assert_eq!((s.compared, s.final_error, s.max_error), (2, 4.0, 4.0));
+        assert!((s.rms_error - 12.5f64.sqrt()).abs() < 1e-15);
+        let h = s.heading.unwrap();
+        assert!((h.final_error - 0.3).abs() < 1e-15 && (h.max_error - 0.3).abs() < 1e-15);
+        assert!((h.rms_error - 0.05f64.sqrt()).abs() < 1e-15);
+        let mut w = Errors::default();
+        w.push_pose(0.0, std::f64::consts::TAU + 0.1);
+        assert!((w.summary().heading.unwrap().final_error - 0.1).abs() < 1e-12);
+        // Positions alone: no heading error.
+        let mut p = Errors::default();
+        p.push(1.0);
+        assert!(p.summary().heading.is_none());
+    }
 }

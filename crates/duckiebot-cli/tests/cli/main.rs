@@ -1779,6 +1779,15 @@ fn odometry_s_json_summary_has_its_keys_and_the_printed_numbers() {
         "{v} vs {rms}"
     );
     assert_eq!(v["gyro"]["fusion"], "ekf");
+    // The truth has headings: the heading error too, the gyro-aided spin's
+    // within a few hundredths of a radian, its RMS between 0 and its max.
+    let h = &v["error"]["heading"];
+    let (fin, rms, max) = (
+        h["final"].as_f64().unwrap(),
+        h["rms"].as_f64().unwrap(),
+        h["max"].as_f64().unwrap(),
+    );
+    assert!(fin < 0.05 && rms > 0.0 && rms <= max && fin <= max, "{h}");
 }
 
 #[test]

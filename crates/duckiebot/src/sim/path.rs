@@ -382,7 +382,8 @@ pub fn track_error(
 ) -> crate::truth::ErrorSummary {
     let mut e = crate::truth::Errors::default();
     for s in samples {
-        e.push(s.pose.distance(&truth.pose_at(s.t)));
+        let real = truth.pose_at(s.t);
+        e.push_pose(s.pose.distance(&real), s.pose.theta - real.theta);
     }
     e.summary()
 }
