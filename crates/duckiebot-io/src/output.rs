@@ -694,8 +694,8 @@ pub fn remove_stale(path: &Path, header: &str) -> Result<Stale, OutputError> {
 }
 
 /// A thread that takes blocks of `T` from a bounded channel and ends with
-/// an `R` or the first error: what [`BackgroundWriter`] and
-/// [`crate::poseout::PoseWriter`] hand their work to. Dropped unfinished,
+/// an `R` or the first error: what [`BackgroundWriter`] and the pose
+/// writer (`poseout`, which imports this one) hand their work to. Dropped unfinished,
 /// it waits for the thread.
 pub(crate) struct Worker<T: Send + 'static, R: Send + 'static> {
     tx: Option<std::sync::mpsc::SyncSender<T>>,
