@@ -1,5 +1,8 @@
 //! # duckiebot-io — the files Duckietown users have
 //!
+//! Laid out as the data flows: `reading` (inputs), `log` (recorded logs),
+//! `job` (the streaming odometry), `writing` (outputs).
+//!
 //! | module | what |
 //! |---|---|
 //! | [`csvlog`] | encoder logs (`t,left,right`, `t,wheel,ticks`) and ground truth (`t,x,y[,theta]`) |
@@ -21,25 +24,23 @@
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
 
-#[cfg(feature = "rosbag")]
-pub mod bagout;
-pub mod calib;
-pub mod csvlog;
-pub mod csvout;
+// The data flow: reading → log (recorded logs) → job → writing; errors
+// and time stamps beside them all.
 pub mod error;
-pub mod imulog;
-pub mod input;
+pub mod job;
 pub mod log;
-pub mod logfile;
-#[cfg(feature = "mcap")]
-pub mod mcapout;
-pub mod output;
-pub mod pipeline;
-pub mod poseout;
-pub mod robot;
-pub mod simout;
+pub mod reading;
 pub mod time;
-pub mod yaml;
+pub mod writing;
+
+// Each module by its own name too (`duckiebot_io::csvlog`, …).
+pub use job::pipeline;
+pub use reading::{calib, csvlog, imulog, input, logfile, robot, yaml};
+#[cfg(feature = "rosbag")]
+pub use writing::bagout;
+#[cfg(feature = "mcap")]
+pub use writing::mcapout;
+pub use writing::{csvout, output, poseout, simout};
 
 pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};

@@ -1,0 +1,4 @@
+//! The streaming odometry jobs: encoder rows (and IMU samples) in, poses
+//! and a summary out.
+
+pub mod pipeline;
