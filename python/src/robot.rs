@@ -128,6 +128,9 @@ impl Robot {
     }
     #[setter]
     fn set_wheel_radius_left(&mut self, v: f64) -> PyResult<()> {
+        let v = duckiebot::Opt::WheelRadiusLeft
+            .check(v)
+            .map_err(errors::explained)?;
         self.set(|p| p.wheel_radius_left = v)
     }
 
@@ -138,6 +141,9 @@ impl Robot {
     }
     #[setter]
     fn set_wheel_radius_right(&mut self, v: f64) -> PyResult<()> {
+        let v = duckiebot::Opt::WheelRadiusRight
+            .check(v)
+            .map_err(errors::explained)?;
         self.set(|p| p.wheel_radius_right = v)
     }
 

@@ -82,8 +82,8 @@ def test_every_digit_of_a_robot_survives_pickling():
 @pytest.mark.parametrize(
     "value,match",
     [
-        pytest.param(-0.03, "wheel_radius_left must be greater than zero, got -0.03", id="negative"),
-        pytest.param(float("nan"), "wheel_radius_left must be a finite number, got NaN", id="NaN"),
+        pytest.param(-0.03, "^wheel_radius_left= takes a number from 0.001 to 10 m, got -0.03$", id="negative"),
+        pytest.param(float("nan"), "^wheel_radius_left= takes a number from 0.001 to 10 m, got NaN$", id="NaN"),
     ],
 )
 def test_a_refused_robot_parameter_is_a_value_error_and_changes_nothing(value, match):

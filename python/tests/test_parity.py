@@ -55,6 +55,12 @@ def run(job, kw):
         if "steps" not in kw:
             kw.setdefault("duration", 1.0)
         return db.simulate_batch([robot, robot], COMMANDS, **kw)
+    if job == "robot_geometry":
+        # The simulated robot's geometry is the Robot's attribute here.
+        (key, v), = kw.items()
+        r = robot.copy()
+        setattr(r, key, v)
+        return db.simulate(r, "circle", duration=1.0)
     if job == "least_squares":
         return db.calibrate.least_squares(FIXTURES / "duckie-encoders.csv", FIXTURES / "duckie-truth.csv", robot=robot, **kw)
     raise AssertionError(f"no call for the job {job}")

@@ -273,6 +273,8 @@ impl Opt {
                 "N·m",
             ),
             Opt::Baseline => R::closed(2e-3, 20.0, "m"),
+            // A robot's lengths: 1 mm to 10 m (params' validation).
+            Opt::WheelRadiusLeft | Opt::WheelRadiusRight => R::closed(1e-3, 10.0, "m"),
             _ => return None,
         })
     }

@@ -128,10 +128,10 @@ impl TrueGeometry {
     /// `p` with this geometry, validated.
     pub fn apply(&self, mut p: RobotParams) -> Result<RobotParams, CliError> {
         if let Some(r) = self.wheel_radius_left {
-            p.wheel_radius_left = r;
+            p.wheel_radius_left = duckiebot::Opt::WheelRadiusLeft.check(r)?;
         }
         if let Some(r) = self.wheel_radius_right {
-            p.wheel_radius_right = r;
+            p.wheel_radius_right = duckiebot::Opt::WheelRadiusRight.check(r)?;
         }
         if let Some(b) = self.baseline {
             // Named as given: 2 mm to 20 m (the robot's half axle, 1 mm to 10 m).

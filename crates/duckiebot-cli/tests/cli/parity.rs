@@ -47,7 +47,7 @@ fn command(job: &str, dir: &Path) -> Vec<String> {
             "--out".into(),
             out("fused.csv"),
         ],
-        "simulate" => vec![
+        "simulate" | "robot_geometry" => vec![
             "simulate".into(),
             "--scenario".into(),
             "circle".into(),
