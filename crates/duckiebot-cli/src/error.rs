@@ -102,19 +102,6 @@ impl From<OutputError> for CliError {
     }
 }
 
-/// Refuses a number given on the command line that is not finite and
-/// greater than zero.
-pub fn positive(name: &str, v: f64) -> Result<f64, CliError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(CliError::input(anyhow::anyhow!(
-            "--{name} must be a number greater than zero, got {}",
-            duckiebot::Shown(v)
-        )))
-    }
-}
-
 /// Refuses a non-finite number given on the command line.
 pub fn finite(name: &str, v: f64) -> Result<f64, CliError> {
     if v.is_finite() {

@@ -28,7 +28,7 @@ mod units;
 
 use clap::{Args, Parser, Subcommand};
 use duckiebot::RobotParams;
-pub use error::{CliError, Flags, finite, positive};
+pub use error::{CliError, Flags, finite};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -184,7 +184,7 @@ pub(super) fn gyro_odometry(
         &mut imu,
         &mut poses,
         config,
-        duckiebot::Fusion::Ekf,
+        duckiebot::options::defaults::FUSION,
         truth,
     )?;
     crate::console::warnings(g.warnings.clone())?;

@@ -20,7 +20,7 @@ pub fn run(
     let sel = args
         .topics
         .for_log(&args.log[0], args.truth.as_deref(), Some(imu_path));
-    let fusion = args.fusion.unwrap_or_default();
+    let fusion = args.fusion.unwrap_or(duckiebot::options::defaults::FUSION);
     let (mut log, mut warnings) = open_encoders(&args.log, &sel, unit)?;
     let (mut imu, more) = open_imu(imu_path, &args.topics.selection(), unit)?;
     // (The same bag read twice says the same things twice.)

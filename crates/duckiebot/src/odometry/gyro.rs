@@ -37,10 +37,10 @@ use crate::params::RobotParams;
 use crate::pose::{Pose2, sinc};
 
 /// How the wheels' turn enters the heading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// (The default is `options::defaults::FUSION`.)
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fusion {
     /// The Kalman update (bias estimated while driving and at rest).
-    #[default]
     Ekf,
     /// Borenstein & Feng (1996): the wheels' turn where it agrees with the
     /// gyro's within the gate, else the gyro's; the bias at rest only.
