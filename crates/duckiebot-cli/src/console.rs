@@ -37,7 +37,9 @@ macro_rules! errln {
 }
 
 /// Prints what reading the logs found worth saying, one warning a line.
-pub fn warnings(warnings: Vec<String>) -> Result<(), CliError> {
+pub fn warnings<W: std::fmt::Display>(
+    warnings: impl IntoIterator<Item = W>,
+) -> Result<(), CliError> {
     for w in warnings {
         err(format_args!("warning: {w}\n"))?;
     }

@@ -46,6 +46,9 @@ pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_ang
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location, Note};
+pub use job::odometry::{
+    Estimate, Input, JobSummary, OdometryJob, Refused, ResetPolicy, Stream, Warning,
+};
 pub use output::{BackgroundWriter, Output, OutputError, write_file};
 pub use pipeline::{
     EncoderSource, ErrorSummary, EventList, OdometryConfig, OdometrySummary, PipelineError,

@@ -187,6 +187,6 @@ pub(super) fn gyro_odometry(
         duckiebot::options::defaults::FUSION,
         truth,
     )?;
-    crate::console::warnings(g.warnings.clone())?;
+    crate::console::warnings(&g.warnings)?;
     Ok((poses, s, g))
 }

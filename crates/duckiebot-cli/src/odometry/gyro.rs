@@ -48,7 +48,7 @@ pub fn run(
     let (summary, gyro) = super::into_out(args, &mut log, config, FUSED_HEADER, |log, out| {
         run_gyro_odometry(log, &mut imu, out, config, fusion, truth)
     })?;
-    crate::console::warnings(gyro.warnings.clone())?;
+    crate::console::warnings(&gyro.warnings)?;
     super::report(&args.log[0], &summary, truth)?;
     report(&gyro, fusion)?;
     if args.json {

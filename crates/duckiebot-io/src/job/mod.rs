@@ -1,4 +1,5 @@
 //! The streaming odometry jobs: encoder rows (and IMU samples) in, poses
 //! and a summary out.
 
+pub mod odometry;
 pub mod pipeline;

@@ -3,14 +3,15 @@
 use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::csvout::CsvOut;
 use crate::error::InputError;
+use crate::imulog::ImuSource;
+use crate::job::odometry::{Estimate, JobSummary, OdometryJob, Refused, Stream, Warning};
 use crate::time::Stamp;
 use duckiebot::options::defaults;
 use duckiebot::{
-    EventOdometry, FusedSample, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing,
-    Pose2, PoseStep, RobotParams, WheelNoise,
+    FusedSample, Odometry, OdometryError, OdometrySample, PairedOdometry, Pairing, Pose2, PoseStep,
+    RobotParams, WheelNoise,
 };
 use duckiebot::{Opt, OptionError};
-use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::path::Path;
 
@@ -215,7 +216,8 @@ impl serde::Serialize for GyroDocument<'_> {
         m.serialize_entry("bias_stderr", &g.bias.1)?;
         m.serialize_entry("slips", &slips)?;
         m.serialize_entry("more_slips", &g.more_slips)?;
-        m.serialize_entry("warnings", &g.warnings)?;
+        let warnings: Vec<String> = g.warnings.iter().map(ToString::to_string).collect();
+        m.serialize_entry("warnings", &warnings)?;
         m.end()
     }
 }
@@ -403,6 +405,20 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
         );
         if let Err(e) = self.out.fused(t, s) {
             self.failed.get_or_insert(e);
+        }
+    }
+
+    /// Takes every estimate `job` has ready.
+    fn drain(&mut self, job: &mut OdometryJob) {
+        while let Some(e) = job.poll() {
+            match e {
+                Estimate::Wheels {
+                    t,
+                    sample,
+                    covariance,
+                } => self.take(t, sample, covariance),
+                Estimate::Fused { t, sample } => self.take_fused(t, &sample),
+            }
         }
     }
 
@@ -602,23 +618,13 @@ pub(crate) fn refused(
     file: &std::path::Path,
     line: u64,
     format: LogFormat,
-    e: OdometryError,
+    error: OdometryError,
 ) -> InputError {
-    let field = match (&e, format) {
-        (
-            OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
-            LogFormat::Paired,
-        ) => wheel.name(),
-        (OdometryError::Count { .. } | OdometryError::ImplausibleSpeed { .. }, _) => "ticks",
-        _ => "t",
+    let r = Refused::Model {
+        error,
+        paired: format == LogFormat::Paired,
     };
-    let remedies: &[duckiebot::Remedy] = match e {
-        OdometryError::ImplausibleSpeed { .. } => {
-            &[duckiebot::Remedy::Raise(duckiebot::Opt::MaxWheelSpeed)]
-        }
-        _ => &[],
-    };
-    InputError::at(file, Some(line), Some(field), e.to_string()).with_remedies(remedies)
+    InputError::at(file, Some(line), r.field(), r.to_string()).with_remedies(r.remedies())
 }
 
 /// The odometry `config` asks for, propagating the covariance with `noise`.
@@ -692,155 +698,22 @@ pub fn paired_odometry(
         .map_err(|(i, e)| refused(file, i as u64, LogFormat::Paired, e))
 }
 
-/// Rows per block handed to [`PairedOdometry::push_all`].
+/// Inputs pushed between two drains of the job's estimates into the sink
+/// (estimates taken together).
 const BLOCK: usize = 4096;
 
 /// Reads `log` to the end, writing one pose row per input row to `out`
 /// (streaming: memory does not grow with the file). Times are taken from
 /// the first row's stamp, exactly ([`Stamp::seconds_since`]); each output
-/// row carries its input row's stamp.
+/// row carries its input row's stamp. A driver of [`OdometryJob`].
 pub fn run_odometry<S: EncoderSource, O: PoseSink + ?Sized>(
     log: &mut S,
     out: &mut O,
     config: &OdometryConfig,
     truth: Option<&Truth>,
 ) -> Result<OdometrySummary, PipelineError> {
-    let p = &config.params;
-    let odometry = odometry_of(config, config.noise);
-    let mut sink = Sink::new(out, truth);
-    let format = log.format();
-    // Times in the file's own terms: a row earlier than the one before is
-    // refused here, exactly, before the model sees seconds.
-    let mut previous: Option<Stamp> = None;
-    let mut origin = Stamp::default();
-    let mut in_order = |log: &S, t: Stamp| -> Result<f64, PipelineError> {
-        match previous {
-            Some(prev) if t < prev => {
-                return Err(PipelineError::Input(InputError::at(
-                    log.file(),
-                    Some(log.line()),
-                    Some("t"),
-                    format!("time {t} is earlier than the previous row's {prev}"),
-                )));
-            }
-            None => origin = t,
-            _ => {}
-        }
-        previous = Some(t);
-        Ok(t.seconds_since(origin))
-    };
-    match format {
-        LogFormat::Paired => {
-            let mut odo = PairedOdometry::new(odometry, p.counter_bits);
-            let mut block = Vec::with_capacity(BLOCK);
-            let mut stamps = Vec::with_capacity(BLOCK);
-            let mut lines = Vec::with_capacity(BLOCK);
-            loop {
-                block.clear();
-                stamps.clear();
-                lines.clear();
-                while block.len() < BLOCK {
-                    match log.next_row()? {
-                        Some(EncoderRow::Paired { t, left, right }) => {
-                            block.push((in_order(log, t)?, left, right));
-                            stamps.push(t);
-                            lines.push(log.line());
-                        }
-                        Some(EncoderRow::Event { .. }) => return Err(mixed_row(log, false).into()),
-                        None => break,
-                    }
-                }
-                let at_line = |i: usize, e| refused(log.file(), lines[i], format, e);
-                if config.noise.is_some() {
-                    for (i, &(t, l, r)) in block.iter().enumerate() {
-                        let s = odo.push(t, l, r).map_err(|e| at_line(i, e))?;
-                        sink.take(stamps[i], s, odo.odometry().covariance());
-                    }
-                } else {
-                    let mut k = 0;
-                    odo.push_all(block.iter().copied(), |s| {
-                        sink.take(stamps[k], s, None);
-                        k += 1;
-                    })
-                    .map_err(|(i, e)| at_line(i, e))?;
-                }
-                // A failed write ends the job at once.
-                if block.len() < BLOCK || sink.failed.is_some() {
-                    break;
-                }
-            }
-        }
-        LogFormat::Events | LogFormat::OneWheel => {
-            let mut odo =
-                EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);
-            // The stamps of the events not yet released, in order: one
-            // estimate comes out per event, in input order.
-            let mut pending: VecDeque<Stamp> = VecDeque::new();
-            let mut seen = duckiebot::PerWheel::both(false);
-            // Estimates in blocks (pose steps taken together), or one by
-            // one with their covariance.
-            let covariance = config.noise.is_some();
-            let drain =
-                |odo: &mut EventOdometry, pending: &mut VecDeque<Stamp>, sink: &mut Sink<'_, O>| {
-                    if covariance {
-                        while let Some(s) = odo.pop_ready() {
-                            let t = pending.pop_front().unwrap_or_default();
-                            sink.take(t, s, odo.odometry().covariance());
-                        }
-                    } else {
-                        odo.drain_ready(|s| {
-                            sink.take(pending.pop_front().unwrap_or_default(), s, None)
-                        });
-                    }
-                };
-            let mut read = || -> Result<(), PipelineError> {
-                while let Some(row) = log.next_row()? {
-                    let EncoderRow::Event { t, wheel, ticks } = row else {
-                        return Err(mixed_row(log, true).into());
-                    };
-                    let secs = in_order(log, t)?;
-                    odo.push(secs, wheel, ticks)
-                        .map_err(|e| refused(log.file(), log.line(), format, e))?;
-                    seen[wheel] = true;
-                    pending.push_back(t);
-                    if covariance || odo.ready() >= BLOCK {
-                        drain(&mut odo, &mut pending, &mut sink);
-                        if sink.failed.is_some() {
-                            break;
-                        }
-                    }
-                }
-                Ok(())
-            };
-            let result = read();
-            // What was read before an error is written, as it always was.
-            drain(&mut odo, &mut pending, &mut sink);
-            result?;
-            if sink.failed.is_none()
-                && sink.tally.rows() + pending.len() as u64 > 0
-                && let Some(this) = duckiebot::Wheel::BOTH.into_iter().find(|&w| !seen[w])
-            {
-                let other = this.other();
-                return Err(InputError::at(
-                    log.file(),
-                    None,
-                    None,
-                    format!(
-                        "the {this} wheel never reports (only {other} events): odometry needs both wheels' encoders"
-                    ),
-                )
-                .into());
-            }
-            odo.finish();
-            drain(&mut odo, &mut pending, &mut sink);
-        }
-    }
-    if sink.tally.rows() == 0 {
-        return Err(
-            InputError::at(log.file(), None, None, "no rows: the log has a header only").into(),
-        );
-    }
-    sink.summary()
+    let job = OdometryJob::new(config.clone(), None);
+    drive(job, log, None::<&mut NoImu>, out, truth).map(|(s, _)| s)
 }
 
 /// The most slip stretches a run keeps to report (the rest are counted).
@@ -860,7 +733,7 @@ pub struct GyroSummary {
     pub bias: (f64, f64),
     /// What the user should know (IMU samples before the encoders, a
     /// silent IMU, …).
-    pub warnings: Vec<String>,
+    pub warnings: Vec<Warning>,
 }
 
 /// The most two logs of one run may start apart, s (as [`WheelPair`]'s
@@ -875,8 +748,9 @@ pub const MAX_GYRO_WAITING: usize = 1_000_000;
 /// rates, merged by time (both on the robot's clock), through
 /// [`duckiebot::GyroOdometry`]; one estimate per encoder row, as
 /// [`run_odometry`] writes, each with the gyro's bias and whether it lies
-/// in slip. Streaming: memory stays flat however long the logs.
-pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseSink + ?Sized>(
+/// in slip. Streaming: memory stays flat however long the logs. A driver
+/// of [`OdometryJob`].
+pub fn run_gyro_odometry<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
     log: &mut S,
     imu: &mut I,
     out: &mut O,
@@ -884,300 +758,79 @@ pub fn run_gyro_odometry<S: EncoderSource, I: crate::imulog::ImuSource, O: PoseS
     fusion: duckiebot::Fusion,
     truth: Option<&Truth>,
 ) -> Result<(OdometrySummary, GyroSummary), PipelineError> {
-    use duckiebot::{FusionInput, GyroConfig, GyroOdometry, ImuSample, SlipIntervals};
-    let p = &config.params;
-    let mut gyro_cfg = GyroConfig::default();
-    if let Some(noise) = config.noise {
-        gyro_cfg.wheel_noise = noise;
+    let job = OdometryJob::new(config.clone(), Some(fusion));
+    let (summary, job) = drive(job, log, Some(imu), out, truth)?;
+    Ok((summary, job.gyro.unwrap_or_default()))
+}
+
+/// The IMU source of a wheels-only run: none.
+enum NoImu {}
+
+impl ImuSource for NoImu {
+    fn next_sample(&mut self) -> Result<Option<crate::imulog::ImuRow>, InputError> {
+        match *self {}
     }
-    let mut filter = GyroOdometry::new(p, fusion, gyro_cfg);
-    // (The wheels' noise is the filter's: the counts only give the travel.)
-    let odometry = odometry_of(config, None);
-    let format = log.format();
-    let mut paired = PairedOdometry::new(odometry.clone(), p.counter_bits);
-    let mut events = EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap);
+    fn line(&self) -> u64 {
+        match *self {}
+    }
+    fn file(&self) -> &Path {
+        match *self {}
+    }
+}
+
+/// Feeds `job` what it wants from `log` and `imu` to their ends, every
+/// estimate to `out`; a refusal named at its file and line.
+fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
+    mut job: OdometryJob,
+    log: &mut S,
+    mut imu: Option<&mut I>,
+    out: &mut O,
+    truth: Option<&Truth>,
+) -> Result<(OdometrySummary, JobSummary), PipelineError> {
     let mut sink = Sink::new(out, truth);
-    let mut gyro = GyroSummary::default();
-    let mut slips = SlipIntervals::default();
-    let mut enc = log.next_row()?;
-    let mut sample = imu.next_sample()?;
-    let origin = match (&enc, &sample) {
-        (Some(e), Some(s)) => {
-            let apart = s.t.seconds_since(e.t());
-            if apart.abs() > MAX_IMU_APART {
-                return Err(InputError::at(
-                    imu.file(),
-                    Some(imu.line()),
-                    Some("t"),
-                    format!(
-                        "starts at {} s, {apart:.3} s from the encoder log's first row ({} s): the two logs are on different clocks or of different runs",
-                        s.t,
-                        e.t()
-                    ),
-                )
-                .into());
-            }
-            e.t()
-        }
-        (Some(e), None) => e.t(),
-        _ => {
-            return Err(InputError::at(
-                log.file(),
-                None,
-                None,
-                "no rows: the log has a header only",
-            )
-            .into());
-        }
+    let named = |e: Refused, log: &S, imu: &Option<&mut I>| -> PipelineError {
+        let (file, line) = match (e.stream(), imu) {
+            (Stream::Imu, Some(imu)) => (imu.file(), imu.line()),
+            _ => (log.file(), log.line()),
+        };
+        InputError::at(file, e.at_input().then_some(line), e.field(), e.to_string())
+            .with_remedies(e.remedies())
+            .into()
     };
-    // The stamps of the wheel inputs not yet released: one estimate comes
-    // out per input, in order.
-    let mut pending: VecDeque<Stamp> = VecDeque::new();
-    let mut travel = duckiebot::CountsToTravel::new(p);
-    let mut last_stamp = [None::<Stamp>; 2];
-    let mut emit = |f: duckiebot::FusedSample,
-                    sink: &mut Sink<'_, O>,
-                    pending: &mut VecDeque<Stamp>,
-                    gyro: &mut GyroSummary| {
-        let t = pending.pop_front().unwrap_or_default();
-        if let Some(s) = slips.push(&f) {
-            keep_slip(gyro, origin, s);
+    let mut read = |job: &mut OdometryJob, sink: &mut Sink<'_, O>| -> Result<(), PipelineError> {
+        let mut since = 0;
+        while let Some(stream) = job.wants() {
+            let pushed = match (stream, &mut imu) {
+                (Stream::Imu, Some(imu)) => match imu.next_sample()? {
+                    Some(s) => job.push(s.into()),
+                    None => job.end(Stream::Imu),
+                },
+                _ => match log.next_row()? {
+                    Some(r) => job.push(r.into()),
+                    None => job.end(Stream::Encoders),
+                },
+            };
+            pushed.map_err(|e| named(e, log, &imu))?;
+            since += 1;
+            if since == BLOCK {
+                since = 0;
+                sink.drain(job);
+                // A failed write ends the job at once.
+                if sink.failed.is_some() {
+                    break;
+                }
+            }
         }
-        sink.take_fused(t, &f);
+        Ok(())
     };
-    // Gyro samples wait here until the wheels' inputs before them are
-    // out: an event is released only once the other wheel has reported
-    // after it (MODEL.md §4), and the filter reads in time order.
-    let mut gyro_queue: VecDeque<FusionInput> = VecDeque::new();
-    // The latest time the wheels have been released up to, s.
-    let mut released = f64::NEG_INFINITY;
-    // IMU samples before the encoders' first row; the IMU's silences
-    // longer than the filter's timeout (count, longest with its start).
-    let (mut before, mut after) = (0u64, 0u64);
-    let (mut silences, mut longest_silence) = (0u64, (0.0f64, 0.0f64));
-    let mut last_gyro = f64::NEG_INFINITY;
-    loop {
-        let gyro_first = match (&enc, &sample) {
-            (None, None) => break,
-            (Some(e), Some(s)) => s.t <= e.t(),
-            (None, Some(_)) => true,
-            (Some(_), None) => false,
-        };
-        let mut wheels: Vec<(FusionInput, Option<Stamp>)> = Vec::new();
-        let now;
-        if gyro_first {
-            let s = sample.take().expect("chosen above");
-            in_stream_order(&mut last_stamp[1], s.t, imu.file(), imu.line())?;
-            gyro.imu_samples += 1;
-            now = s.t.seconds_since(origin);
-            let gap = now - last_gyro;
-            if gap > filter.gyro_timeout() && last_gyro.is_finite() {
-                silences += 1;
-                if gap > longest_silence.0 {
-                    longest_silence = (gap, last_gyro);
-                }
-            }
-            last_gyro = now;
-            if now < 0.0 || enc.is_none() {
-                // Before the encoders' first row, or after their last:
-                // nothing to aid.
-                if now < 0.0 {
-                    before += 1;
-                } else {
-                    after += 1;
-                }
-                sample = imu.next_sample()?;
-                continue;
-            }
-            if gyro_queue.len() >= MAX_GYRO_WAITING {
-                return Err(InputError::at(
-                    imu.file(),
-                    Some(imu.line()),
-                    None,
-                    format!(
-                        "more than {MAX_GYRO_WAITING} IMU samples wait for an encoder event: one wheel's encoder is silent (for less than the longest gap bridged) while the IMU goes on"
-                    ),
-                )
-                .with_remedies(&[duckiebot::Remedy::Lower(duckiebot::Opt::MaxGap)])
-                .into());
-            }
-            gyro_queue.push_back(FusionInput::Gyro(ImuSample {
-                t: now,
-                gyro_z: s.gyro_z,
-                accel: s.accel,
-            }));
-        } else {
-            let row = enc.take().expect("chosen above");
-            check_row(log, &row)?;
-            in_stream_order(&mut last_stamp[0], row.t(), log.file(), log.line())?;
-            now = row.t().seconds_since(origin);
-            let at = |e| refused(log.file(), log.line(), format, e);
-            match row {
-                EncoderRow::Paired { t, left, right } => {
-                    let (dl, dr) = paired.travel(now, left, right).map_err(at)?;
-                    wheels.push((
-                        FusionInput::Wheels {
-                            t: now,
-                            d_left: dl,
-                            d_right: dr,
-                        },
-                        Some(t),
-                    ));
-                }
-                EncoderRow::Event { t, wheel, ticks } => {
-                    events.push(now, wheel, ticks).map_err(at)?;
-                    pending.push_back(t);
-                    while let Some(c) = events.pop_paired() {
-                        wheels.push((travel.input(c), None));
-                    }
-                }
-            }
-        }
-        let horizon = if events.pending() == 0 {
-            now
-        } else {
-            wheels.last().map_or(released, |w| w.0.t())
-        };
-        let mut feed = |input: FusionInput,
-                        filter: &mut GyroOdometry,
-                        sink: &mut Sink<'_, O>,
-                        pending: &mut VecDeque<Stamp>,
-                        gyro: &mut GyroSummary|
-         -> Result<(), PipelineError> {
-            filter
-                .push(input, &mut |f| emit(f, sink, pending, gyro))
-                .map_err(|e| refused(log.file(), log.line(), format, e).into())
-        };
-        for (input, stamp) in wheels {
-            while gyro_queue.front().is_some_and(|g| g.t() <= input.t()) {
-                let g = gyro_queue.pop_front().expect("checked");
-                feed(g, &mut filter, &mut sink, &mut pending, &mut gyro)?;
-            }
-            pending.extend(stamp);
-            released = input.t();
-            feed(input, &mut filter, &mut sink, &mut pending, &mut gyro)?;
-        }
-        while gyro_queue.front().is_some_and(|g| g.t() <= horizon) {
-            let g = gyro_queue.pop_front().expect("checked");
-            feed(g, &mut filter, &mut sink, &mut pending, &mut gyro)?;
-        }
-        if sink.failed.is_some() {
-            break;
-        }
-        // The next input of the stream just read, once this one's estimates
-        // are out (a live source blocks until it comes: the ROS node).
-        if gyro_first {
-            sample = imu.next_sample()?;
-        } else {
-            enc = log.next_row()?;
-        }
+    let result = read(&mut job, &mut sink);
+    // What was read before an error is written, as it always was.
+    sink.drain(&mut job);
+    result?;
+    if sink.failed.is_some() {
+        return Err(sink.summary().expect_err("a failed write"));
     }
-    events.finish();
-    let mut rest: Vec<FusionInput> = Vec::new();
-    while let Some(c) = events.pop_paired() {
-        rest.push(travel.input(c));
-    }
-    // The rest in time order, the gyro's last samples among them.
-    let mut rest: Vec<FusionInput> = duckiebot::merge_inputs(
-        rest,
-        gyro_queue.drain(..).filter_map(|g| match g {
-            FusionInput::Gyro(s) => Some(s),
-            FusionInput::Wheels { .. } => None,
-        }),
-    )
-    .collect();
-    for input in rest.drain(..) {
-        filter
-            .push(input, &mut |f| emit(f, &mut sink, &mut pending, &mut gyro))
-            .map_err(|e| refused(log.file(), log.line(), format, e))?;
-    }
-    filter.finish(&mut |f| emit(f, &mut sink, &mut pending, &mut gyro));
-    if let Some(s) = slips.finish() {
-        keep_slip(&mut gyro, origin, s);
-    }
-    gyro.bias = filter.bias();
-    match filter.agreement() {
-        Some(r) if r < 0.0 => gyro.warnings.push(format!(
-            "the gyro turns the other way from the wheels (its turn is {r:.2} times theirs): the IMU is mounted the other way up from what [imu] mounting_sign says, or the log's gyro axis is flipped (`calibrate gyro` finds the sign)"
-        )),
-        Some(r) if !(0.5..=2.0).contains(&r) => gyro.warnings.push(format!(
-            "the gyro's turn is {r:.2} times the wheels': rates in °/s rather than rad/s (57.3 times), the wrong IMU topic, or the wrong robot? (`calibrate gyro` finds the scale)"
-        )),
-        _ => {}
-    }
-    let end = last_stamp[0].map_or(0.0, |t| t.seconds_since(origin));
-    let within = gyro.imu_samples - before - after;
-    // A sample or two of the IMU's before the encoders' first row is how
-    // two nodes started together look: not worth a word.
-    if before > 2 {
-        gyro.warnings.push(format!(
-            "{before} IMU samples come before the encoder log's first row ({origin} s) and are not used"
-        ));
-    }
-    if after > 2 && within > 0 {
-        gyro.warnings.push(format!(
-            "{after} IMU samples come after the encoder log's last row ({} s) and are not used",
-            origin.plus_seconds(end)
-        ));
-    }
-    if last_gyro.is_finite() && end - last_gyro > filter.gyro_timeout() {
-        silences += 1;
-        if end - last_gyro > longest_silence.0 {
-            longest_silence = (end - last_gyro, last_gyro);
-        }
-    }
-    if within == 0 {
-        gyro.warnings.push(
-            format!(
-                "the IMU log has no sample within the encoder log ({origin} s to {} s): the wheels carried the heading throughout (different clocks?)",
-                origin.plus_seconds(end)
-            ),
-        );
-    } else if silences > 0 {
-        let (gap, at) = longest_silence;
-        gyro.warnings.push(format!(
-            "the IMU is silent {silences} time{} for longer than {} s (the longest {gap:.3} s from {} s): the wheels carried the heading there",
-            if silences == 1 { "" } else { "s" },
-            filter.gyro_timeout(),
-            origin.plus_seconds(at)
-        ));
-    }
-    if sink.tally.rows() == 0 {
-        return Err(InputError::at(
-            log.file(),
-            None,
-            None,
-            "no encoder rows: the log has a header only",
-        )
-        .into());
-    }
-    Ok((sink.summary()?, gyro))
-}
-
-fn keep_slip(gyro: &mut GyroSummary, origin: Stamp, s: duckiebot::SlipInterval) {
-    if gyro.slips.len() < MAX_SLIPS {
-        gyro.slips
-            .push((origin.plus_seconds(s.t0), origin.plus_seconds(s.t1), s.turn));
-    } else {
-        gyro.more_slips += 1;
-    }
-}
-
-/// Refuses a row of one stream earlier than that stream's row before.
-fn in_stream_order(
-    last: &mut Option<Stamp>,
-    t: Stamp,
-    file: &std::path::Path,
-    line: u64,
-) -> Result<(), InputError> {
-    if let Some(prev) = last.filter(|&prev| t < prev) {
-        return Err(InputError::at(
-            file,
-            Some(line),
-            Some("t"),
-            format!("time {t} is earlier than the previous row's {prev}"),
-        ));
-    }
-    *last = Some(t);
-    Ok(())
+    let summary = job.finish().map_err(|e| named(e, log, &imu))?;
+    sink.drain(&mut job);
+    Ok((sink.summary()?, summary))
 }

@@ -178,6 +178,8 @@ fn wrapped_32_bit_counters_are_unwrapped() {
 }
 
 /// Runs gyro-aided odometry on an encoder CSV and an IMU CSV; the rows.
+use duckiebot_io::Warning;
+
 fn run_gyro(
     enc: &str,
     imu: &str,
@@ -282,15 +284,24 @@ fn imu_samples_before_the_encoders_and_an_imu_silence_are_warned_of() {
     let (rows, g) = run_gyro(enc, &imu).unwrap();
     assert_eq!(rows.len(), 4);
     assert_eq!(&rows[0][1..4], &[0.0, 0.0, 0.0]);
-    assert!(
-        g.warnings[0].starts_with("100 IMU samples come before"),
-        "{:?}",
-        g.warnings
+    assert_eq!(
+        g.warnings[0],
+        Warning::ImuBefore {
+            samples: 100,
+            origin: Stamp::from_nanos(100_000_000_000)
+        }
     );
-    assert!(
-        g.warnings[1].contains("silent 1 time") && g.warnings[1].contains("2.510 s"),
-        "{:?}",
-        g.warnings
+    // The IMU's last sample at 100.49 s, the encoders' last row at 103 s.
+    let Warning::ImuSilent {
+        times: 1, longest, ..
+    } = g.warnings[1]
+    else {
+        panic!("{:?}", g.warnings)
+    };
+    assert!((longest - 2.51).abs() < 1e-9, "{longest}");
+    assert_eq!(
+        g.warnings[1].to_string(),
+        "the IMU is silent 1 time for longer than 0.025 s (the longest 2.510 s from 100.49 s): the wheels carried the heading there"
     );
 }
 
@@ -333,10 +344,12 @@ fn imu_samples_after_the_encoders_change_no_pose_and_are_said() {
     let (rows, g) = run_gyro(&enc, &spin_imu(20.0, 60.0, (0.0, 0.0), 1.0)).unwrap();
     let last = rows.last().unwrap()[3];
     assert!((last - 20.0).abs() < 0.01, "final heading {last}");
+    // The encoders' last row at 50.002 s: the IMU's 50.01 … 60.00 after it.
     assert!(
-        g.warnings
-            .iter()
-            .any(|w| w.contains("come after the encoder log's last row")),
+        g.warnings.contains(&Warning::ImuAfter {
+            samples: 1000,
+            end: Stamp::from_nanos(50_002_000_000)
+        }),
         "{:?}",
         g.warnings
     );
@@ -366,7 +379,9 @@ fn an_imu_silence_makes_no_heading_jump_when_it_comes_back() {
         var.sqrt()
     );
     assert!(
-        g.warnings.iter().any(|w| w.contains("silent")),
+        g.warnings
+            .iter()
+            .any(|w| matches!(w, Warning::ImuSilent { times: 1, longest, .. } if (longest - 25.0).abs() < 0.011)),
         "{:?}",
         g.warnings
     );
@@ -377,12 +392,17 @@ fn an_imu_silence_makes_no_heading_jump_when_it_comes_back() {
 #[test]
 fn a_gyro_mounted_the_other_way_or_in_degrees_is_said() {
     let enc = spin_events(20.0, 50.0);
-    for (gain, says) in [(-1.0, "the other way"), (57.3 / 20.0, "times the wheels'")] {
+    for gain in [-1.0, 57.3 / 20.0] {
         let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), gain)).unwrap();
+        // The gyro's turn over the wheels' is the gain.
+        let ratio = match g.warnings[..] {
+            [Warning::GyroOpposite { ratio }] if gain < 0.0 => ratio,
+            [Warning::GyroScale { ratio }] if gain > 0.0 => ratio,
+            _ => panic!("gain {gain}: {:?}", g.warnings),
+        };
         assert!(
-            g.warnings.iter().any(|w| w.contains(says)),
-            "gain {gain}: {:?}",
-            g.warnings
+            (ratio - gain).abs() < 0.02 * gain.abs(),
+            "{ratio} for {gain}"
         );
     }
     let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), 1.0)).unwrap();

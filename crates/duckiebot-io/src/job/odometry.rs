@@ -1,0 +1,1046 @@
+//! The odometry job without I/O (MODEL.md §4, §12, §13): inputs are
+//! pushed in as they are read or arrive, estimates are polled out, and
+//! [`OdometryJob::finish`] gives the summary. The file commands, the
+//! Python package and the ROS node all drive this one job, so the rules of
+//! a stream (order, merging the IMU by stamp, the IMU on another clock,
+//! counter resets, slip, the warnings) are written once, here.
+//!
+//! A driver feeds the stream the job [`wants`](OdometryJob::wants) next,
+//! and [`ends`](OdometryJob::end) a stream when it has no more: the job
+//! holds at most one input per stream (the merge needs the next input of
+//! both to know which comes first), so memory stays flat whatever the
+//! length of the logs.
+
+use crate::csvlog::EncoderRow;
+use crate::imulog::ImuRow;
+use crate::pipeline::{GyroSummary, MAX_GYRO_WAITING, MAX_IMU_APART, MAX_SLIPS, OdometryConfig};
+use crate::time::Stamp;
+use duckiebot::{
+    CounterUnwrapper, CountsToTravel, Covariance3, EventOdometry, FusedSample, Fusion, FusionInput,
+    GyroConfig, GyroOdometry, ImuSample, Odometry, OdometryError, OdometrySample, PairedOdometry,
+    PerWheel, Remedy, SlipInterval, SlipIntervals, Wheel,
+};
+use std::collections::VecDeque;
+use std::fmt;
+
+/// One input of the job.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input {
+    /// One wheel's cumulative count at its stamp (an event log's row, an
+    /// encoder message).
+    Ticks {
+        /// The stamp.
+        t: Stamp,
+        /// Which wheel.
+        wheel: Wheel,
+        /// The raw count.
+        count: i64,
+        /// The message's sequence number, when it has one (a publisher
+        /// that restarts counts it from zero again).
+        seq: Option<u32>,
+    },
+    /// Both wheels' counts at one stamp (a paired log's row).
+    Paired {
+        /// The stamp.
+        t: Stamp,
+        /// Left count, ticks.
+        left: i64,
+        /// Right count, ticks.
+        right: i64,
+    },
+    /// An IMU sample (on the encoders' clock).
+    Imu {
+        /// The stamp.
+        t: Stamp,
+        /// Yaw rate, rad/s.
+        gyro_z: f64,
+        /// Linear acceleration, m/s², when known.
+        accel: Option<[f64; 3]>,
+    },
+}
+
+impl Input {
+    /// The input's stamp.
+    pub fn t(&self) -> Stamp {
+        match *self {
+            Input::Ticks { t, .. } | Input::Paired { t, .. } | Input::Imu { t, .. } => t,
+        }
+    }
+
+    /// The stream it belongs to.
+    pub fn stream(&self) -> Stream {
+        match self {
+            Input::Imu { .. } => Stream::Imu,
+            _ => Stream::Encoders,
+        }
+    }
+}
+
+impl From<EncoderRow> for Input {
+    fn from(row: EncoderRow) -> Self {
+        match row {
+            EncoderRow::Paired { t, left, right } => Input::Paired { t, left, right },
+            EncoderRow::Event { t, wheel, ticks } => Input::Ticks {
+                t,
+                wheel,
+                count: ticks,
+                seq: None,
+            },
+        }
+    }
+}
+
+impl From<ImuRow> for Input {
+    fn from(s: ImuRow) -> Self {
+        Input::Imu {
+            t: s.t,
+            gyro_z: s.gyro_z,
+            accel: s.accel,
+        }
+    }
+}
+
+/// The job's two streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// The wheel encoders (one stream, in stamp order).
+    Encoders,
+    /// The IMU.
+    Imu,
+}
+
+impl Stream {
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// What a count that jumps faster than a wheel turns (or across its
+/// publisher's restart) is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ResetPolicy {
+    /// An error: a file's counts are what they are.
+    #[default]
+    Refuse,
+    /// A counter reset, taken as no motion, the count going on from there
+    /// (a live stream, MODEL.md §13), with a [`Warning::CounterReset`].
+    Rebase,
+}
+
+/// An input the job does not take, or a run it cannot end. The job is
+/// unchanged by a refused input: a live driver may drop it and go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Refused {
+    /// Earlier than the stream's input before.
+    #[error("time {t} is earlier than the previous row's {previous}")]
+    Backwards {
+        /// Which stream.
+        stream: Stream,
+        /// The input's stamp.
+        t: Stamp,
+        /// The stamp before it.
+        previous: Stamp,
+    },
+    /// A paired row among one-wheel rows, or the reverse.
+    #[error("a {} row among {} rows", kind(*paired), kind(!paired))]
+    Mixed {
+        /// Whether the row refused is paired.
+        paired: bool,
+    },
+    /// The model refused the sample (a count that does not fit the
+    /// counter, a change faster than a wheel turns).
+    #[error("{error}")]
+    Model {
+        /// Why.
+        error: OdometryError,
+        /// Whether the encoders' rows are paired.
+        paired: bool,
+    },
+    /// An IMU sample no gyro could give.
+    #[error("{0}")]
+    Imu(duckiebot::imu::BadSample),
+    /// The IMU's first sample is far from the encoders' first input.
+    #[error(
+        "starts at {t} s, {apart:.3} s from the encoder log's first row ({encoders} s): the two logs are on different clocks or of different runs"
+    )]
+    ImuApart {
+        /// The IMU's first stamp.
+        t: Stamp,
+        /// The encoders' first.
+        encoders: Stamp,
+        /// How far apart, s.
+        apart: f64,
+    },
+    /// Too many IMU samples wait for the encoders.
+    #[error(
+        "more than {MAX_GYRO_WAITING} IMU samples wait for an encoder event: one wheel's encoder is silent (for less than the longest gap bridged) while the IMU goes on"
+    )]
+    ImuWaiting,
+    /// Too many inputs of one stream wait for the other's.
+    #[error("more than {MAX_HELD} inputs of one stream wait for the other's next")]
+    Held {
+        /// Which stream.
+        stream: Stream,
+    },
+    /// An input of a stream already ended, or after the end.
+    #[error("an input after its stream's end")]
+    Ended,
+    /// The run ended before any encoder input.
+    #[error("no rows: the log has a header only")]
+    Empty,
+    /// One wheel never reported.
+    #[error(
+        "the {missing} wheel never reports (only {} events): odometry needs both wheels' encoders",
+        missing.other()
+    )]
+    OneWheel {
+        /// The wheel never heard.
+        missing: Wheel,
+    },
+}
+
+fn kind(paired: bool) -> &'static str {
+    if paired { "paired" } else { "one-wheel" }
+}
+
+impl Refused {
+    /// The stream at fault.
+    pub fn stream(&self) -> Stream {
+        match self {
+            Refused::Backwards { stream, .. } | Refused::Held { stream } => *stream,
+            Refused::Imu(_) | Refused::ImuApart { .. } | Refused::ImuWaiting => Stream::Imu,
+            _ => Stream::Encoders,
+        }
+    }
+
+    /// The column at fault: a wheel's count (`left`/`right` in a paired
+    /// log, `ticks` in an event log) or the time; none for the whole run.
+    pub fn field(&self) -> Option<&'static str> {
+        match self {
+            Refused::Model {
+                error:
+                    OdometryError::Count { wheel, .. } | OdometryError::ImplausibleSpeed { wheel, .. },
+                paired,
+            } => Some(if *paired { wheel.name() } else { "ticks" }),
+            Refused::Model { .. } | Refused::Backwards { .. } | Refused::ImuApart { .. } => {
+                Some("t")
+            }
+            Refused::Imu(_) => Some("gyro_z"),
+            _ => None,
+        }
+    }
+
+    /// Whether it concerns one input (with a line) rather than the run.
+    pub fn at_input(&self) -> bool {
+        !matches!(
+            self,
+            Refused::Empty | Refused::OneWheel { .. } | Refused::Ended
+        )
+    }
+
+    /// What the user may do about it.
+    pub fn remedies(&self) -> &'static [Remedy] {
+        use duckiebot::Opt;
+        match self {
+            Refused::Model {
+                error: OdometryError::ImplausibleSpeed { .. },
+                ..
+            } => &[Remedy::Raise(Opt::MaxWheelSpeed)],
+            Refused::ImuWaiting => &[Remedy::Lower(Opt::MaxGap)],
+            _ => &[],
+        }
+    }
+}
+
+/// Something worth the user's attention that does not stop the run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Warning {
+    /// IMU samples before the encoders' first input, not used.
+    ImuBefore {
+        /// How many.
+        samples: u64,
+        /// The encoders' first stamp.
+        origin: Stamp,
+    },
+    /// IMU samples after the encoders' last input, not used.
+    ImuAfter {
+        /// How many.
+        samples: u64,
+        /// The encoders' last stamp.
+        end: Stamp,
+    },
+    /// No IMU sample within the encoders' span.
+    NoImuWithin {
+        /// The encoders' first stamp.
+        start: Stamp,
+        /// Their last.
+        end: Stamp,
+    },
+    /// The IMU fell silent for longer than the filter's timeout.
+    ImuSilent {
+        /// How many times.
+        times: u64,
+        /// The longest silence, s.
+        longest: f64,
+        /// When it began.
+        from: Stamp,
+        /// The filter's timeout, s.
+        timeout: f64,
+    },
+    /// The gyro turns the other way from the wheels.
+    GyroOpposite {
+        /// Its turn over the wheels'.
+        ratio: f64,
+    },
+    /// The gyro's turn is far from the wheels'.
+    GyroScale {
+        /// Its turn over the wheels'.
+        ratio: f64,
+    },
+    /// A count taken as a counter reset ([`ResetPolicy::Rebase`]).
+    CounterReset {
+        /// Which wheel.
+        wheel: Wheel,
+        /// The jump, ticks.
+        delta: i64,
+        /// The input's stamp.
+        t: Stamp,
+        /// Whether its publisher restarted (else: faster than a wheel
+        /// turns).
+        restarted: bool,
+    },
+}
+
+impl Warning {
+    /// A short name of its kind (a live front-end rate-limits by it).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Warning::CounterReset { .. } => "reset",
+            Warning::GyroOpposite { .. } | Warning::GyroScale { .. } => "gyro",
+            _ => "imu",
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Warning::ImuBefore { samples, origin } => write!(
+                f,
+                "{samples} IMU samples come before the encoder log's first row ({origin} s) and are not used"
+            ),
+            Warning::ImuAfter { samples, end } => write!(
+                f,
+                "{samples} IMU samples come after the encoder log's last row ({end} s) and are not used"
+            ),
+            Warning::NoImuWithin { start, end } => write!(
+                f,
+                "the IMU log has no sample within the encoder log ({start} s to {end} s): the wheels carried the heading throughout (different clocks?)"
+            ),
+            Warning::ImuSilent {
+                times,
+                longest,
+                from,
+                timeout,
+            } => write!(
+                f,
+                "the IMU is silent {times} time{} for longer than {timeout} s (the longest {longest:.3} s from {from} s): the wheels carried the heading there",
+                if times == 1 { "" } else { "s" }
+            ),
+            Warning::GyroOpposite { ratio } => write!(
+                f,
+                "the gyro turns the other way from the wheels (its turn is {ratio:.2} times theirs): the IMU is mounted the other way up from what [imu] mounting_sign says, or the log's gyro axis is flipped (`calibrate gyro` finds the sign)"
+            ),
+            Warning::GyroScale { ratio } => write!(
+                f,
+                "the gyro's turn is {ratio:.2} times the wheels': rates in °/s rather than rad/s (57.3 times), the wrong IMU topic, or the wrong robot? (`calibrate gyro` finds the scale)"
+            ),
+            Warning::CounterReset {
+                wheel,
+                delta,
+                t,
+                restarted,
+            } => write!(
+                f,
+                "{wheel} encoder: the count jumps by {delta} ticks at {t} s ({}): a counter reset, taken as no motion",
+                if restarted {
+                    "its publisher restarted"
+                } else {
+                    "faster than a wheel turns"
+                }
+            ),
+        }
+    }
+}
+
+/// One estimate, for the encoder input stamped `t` (one per input, in
+/// order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Estimate {
+    /// Wheel odometry, with the covariance when propagated.
+    Wheels {
+        /// The input's stamp.
+        t: Stamp,
+        /// The estimate.
+        sample: OdometrySample,
+        /// Its covariance.
+        covariance: Option<Covariance3>,
+    },
+    /// Gyro-aided odometry.
+    Fused {
+        /// The input's stamp.
+        t: Stamp,
+        /// The estimate.
+        sample: FusedSample,
+    },
+}
+
+impl Estimate {
+    /// The input's stamp.
+    pub fn t(&self) -> Stamp {
+        match *self {
+            Estimate::Wheels { t, .. } | Estimate::Fused { t, .. } => t,
+        }
+    }
+
+    /// The pose and its covariance (zero when not propagated).
+    pub fn pose(&self) -> (duckiebot::Pose2, Covariance3) {
+        match self {
+            Estimate::Wheels {
+                sample, covariance, ..
+            } => (sample.pose, covariance.unwrap_or_else(Covariance3::zeros)),
+            Estimate::Fused { sample, .. } => (sample.pose, sample.covariance),
+        }
+    }
+}
+
+/// What a finished run found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobSummary {
+    /// Estimates given (one per encoder input).
+    pub estimates: u64,
+    /// The gyro's part, for a gyro-aided job.
+    pub gyro: Option<GyroSummary>,
+}
+
+/// The most inputs a stream may have held for the merge.
+pub const MAX_HELD: usize = 10_000;
+
+/// A sequence number that goes back below this is a publisher that
+/// restarted (rospy starts each publisher's at 0).
+const SEQ_RESTART: u32 = 16;
+
+/// One wheel's counter under [`ResetPolicy::Rebase`].
+#[derive(Debug, Clone)]
+struct Rebase {
+    unwrap: CounterUnwrapper,
+    /// The count handed on (wrapped).
+    handed: i64,
+    /// The last (seconds since the origin, unwrapped count).
+    previous: Option<(f64, i64)>,
+    seq: Option<u32>,
+}
+
+/// The gyro's side of a gyro-aided job.
+struct Gyro {
+    filter: GyroOdometry,
+    travel: CountsToTravel,
+    /// Samples waiting until the wheels' inputs before them are out.
+    queue: VecDeque<FusionInput>,
+    /// The latest time the wheels have been released up to, s.
+    released: f64,
+    slips: SlipIntervals,
+    summary: GyroSummary,
+    /// Samples before the encoders' first input, after their last.
+    before: u64,
+    after: u64,
+    /// Silences longer than the filter's timeout; the longest (length,
+    /// start).
+    silences: u64,
+    longest: (f64, f64),
+    last: f64,
+}
+
+/// The odometry job (see the module's documentation).
+pub struct OdometryJob {
+    config: OdometryConfig,
+    resets: ResetPolicy,
+    /// Whether the encoders' rows are paired (from the first).
+    paired: Option<bool>,
+    /// The encoders' first stamp: the job's times are seconds from it.
+    origin: Option<Stamp>,
+    /// The IMU's first stamp.
+    first_imu: Option<Stamp>,
+    /// Per stream: the latest stamp taken.
+    last: [Option<Stamp>; 2],
+    /// Per stream: the inputs held for the merge (a driver that feeds
+    /// what the job [`wants`](Self::wants) has at most one held).
+    held: [VecDeque<Input>; 2],
+    ended: [bool; 2],
+    finished: bool,
+    wheels_paired: PairedOdometry,
+    events: EventOdometry,
+    rebase: [Rebase; 2],
+    check: Odometry,
+    seen: PerWheel<bool>,
+    gyro: Option<Gyro>,
+    /// The stamps of the encoder inputs not yet estimated, in order.
+    pending: VecDeque<Stamp>,
+    out: VecDeque<Estimate>,
+    warnings: VecDeque<Warning>,
+    estimates: u64,
+}
+
+impl OdometryJob {
+    /// A job with `config` (validated: [`OdometryConfig::validate`]),
+    /// gyro-aided with `fusion` when given.
+    pub fn new(config: OdometryConfig, fusion: Option<Fusion>) -> Self {
+        let p = &config.params;
+        // (Gyro-aided, the wheels' noise is the filter's: the counts only
+        // give the travel.)
+        let mut odometry =
+            Odometry::new(p, config.method).with_max_wheel_speed(config.max_wheel_speed);
+        let check = odometry.clone();
+        if let (Some(noise), None) = (config.noise, fusion) {
+            odometry = odometry.with_noise(noise);
+        }
+        let gyro = fusion.map(|fusion| {
+            let mut cfg = GyroConfig::default();
+            if let Some(noise) = config.noise {
+                cfg.wheel_noise = noise;
+            }
+            Gyro {
+                filter: GyroOdometry::new(p, fusion, cfg),
+                travel: CountsToTravel::new(p),
+                queue: VecDeque::new(),
+                released: f64::NEG_INFINITY,
+                slips: SlipIntervals::default(),
+                summary: GyroSummary::default(),
+                before: 0,
+                after: 0,
+                silences: 0,
+                longest: (0.0, 0.0),
+                last: f64::NEG_INFINITY,
+            }
+        });
+        let rebase = Rebase {
+            unwrap: CounterUnwrapper::new(p.counter_bits),
+            handed: 0,
+            previous: None,
+            seq: None,
+        };
+        Self {
+            wheels_paired: PairedOdometry::new(odometry.clone(), p.counter_bits),
+            events: EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap),
+            rebase: [rebase.clone(), rebase],
+            check,
+            seen: PerWheel::both(false),
+            ended: [false, fusion.is_none()],
+            gyro,
+            config,
+            resets: ResetPolicy::Refuse,
+            paired: None,
+            origin: None,
+            first_imu: None,
+            last: [None; 2],
+            held: Default::default(),
+            finished: false,
+            pending: VecDeque::new(),
+            out: VecDeque::new(),
+            warnings: VecDeque::new(),
+            estimates: 0,
+        }
+    }
+
+    /// With counter resets taken as `resets` says.
+    pub fn with_resets(mut self, resets: ResetPolicy) -> Self {
+        self.resets = resets;
+        self
+    }
+
+    /// Whether the job is gyro-aided.
+    pub fn gyro_aided(&self) -> bool {
+        self.gyro.is_some()
+    }
+
+    /// The stream whose next input the job needs to go on (`None` once
+    /// both have ended).
+    pub fn wants(&self) -> Option<Stream> {
+        if self.held[0].is_empty() && !self.ended[0] {
+            Some(Stream::Encoders)
+        } else if self.held[1].is_empty() && !self.ended[1] {
+            Some(Stream::Imu)
+        } else {
+            None
+        }
+    }
+
+    /// The encoders' first stamp, once known.
+    pub fn origin(&self) -> Option<Stamp> {
+        self.origin
+    }
+
+    /// Takes `input`, or refuses it (the job unchanged).
+    pub fn push(&mut self, input: Input) -> Result<(), Refused> {
+        let stream = input.stream();
+        let i = stream.index();
+        if self.finished || self.ended[i] {
+            return Err(Refused::Ended);
+        }
+        let t = input.t();
+        if let Some(previous) = self.last[i].filter(|&p| t < p) {
+            return Err(Refused::Backwards {
+                stream,
+                t,
+                previous,
+            });
+        }
+        if self.held[i].len() >= MAX_HELD {
+            return Err(Refused::Held { stream });
+        }
+        match input {
+            Input::Imu { gyro_z, accel, .. } => {
+                ImuSample::check(gyro_z, accel.as_ref()).map_err(Refused::Imu)?;
+                if self.first_imu.is_none()
+                    && let Some(origin) = self.origin
+                {
+                    apart(t, origin)?;
+                }
+                self.first_imu.get_or_insert(t);
+            }
+            _ => {
+                let paired = matches!(input, Input::Paired { .. });
+                if self.paired.is_some_and(|p| p != paired) {
+                    return Err(Refused::Mixed { paired });
+                }
+                if let Input::Ticks { wheel, count, .. } = input
+                    && self.resets == ResetPolicy::Rebase
+                {
+                    self.rebase[wheel.index()]
+                        .unwrap
+                        .check(count)
+                        .map_err(|e| Refused::Model {
+                            error: OdometryError::Count { wheel, source: e },
+                            paired,
+                        })?;
+                }
+                if self.origin.is_none() {
+                    if let Some(first) = self.first_imu {
+                        apart(first, t)?;
+                    }
+                    self.origin = Some(t);
+                }
+                self.paired = Some(paired);
+            }
+        }
+        self.held[i].push_back(input);
+        self.last[i] = Some(t);
+        self.advance()
+    }
+
+    /// Ends `stream`: no more inputs come from it.
+    pub fn end(&mut self, stream: Stream) -> Result<(), Refused> {
+        if !self.ended[stream.index()] {
+            self.ended[stream.index()] = true;
+            self.advance()?;
+        }
+        Ok(())
+    }
+
+    /// The next estimate, in order, when there is one.
+    pub fn poll(&mut self) -> Option<Estimate> {
+        if self.out.is_empty() && self.gyro.is_none() {
+            self.release_events();
+        }
+        self.out.pop_front()
+    }
+
+    /// The next warning, as it arises.
+    pub fn poll_warning(&mut self) -> Option<Warning> {
+        self.warnings.pop_front()
+    }
+
+    /// Ends both streams and releases every estimate still held (those
+    /// waiting for the other wheel's next input); [`poll`](Self::poll)
+    /// gives them. The summary, or why the run has no estimate.
+    pub fn finish(&mut self) -> Result<JobSummary, Refused> {
+        self.ended = [true; 2];
+        self.advance()?;
+        self.finished = true;
+        if self.gyro.is_none() {
+            self.release_events();
+            if self.estimates + self.pending.len() as u64 > 0
+                && self.paired == Some(false)
+                && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| !self.seen[w])
+            {
+                return Err(Refused::OneWheel { missing });
+            }
+            self.events.finish();
+            self.release_events();
+        } else {
+            self.finish_gyro()?;
+        }
+        if self.estimates == 0 {
+            return Err(Refused::Empty);
+        }
+        Ok(JobSummary {
+            estimates: self.estimates,
+            gyro: self.gyro.as_ref().map(|g| g.summary.clone()),
+        })
+    }
+
+    /// Takes the held inputs in stamp order (the IMU's first on a tie) as
+    /// far as the merge can tell.
+    fn advance(&mut self) -> Result<(), Refused> {
+        loop {
+            let imu_first = match (self.held[0].front(), self.held[1].front()) {
+                (Some(e), Some(s)) => s.t() <= e.t(),
+                (Some(_), None) if self.ended[1] => false,
+                (None, Some(_)) if self.ended[0] => true,
+                _ => return Ok(()),
+            };
+            if imu_first {
+                let Some(Input::Imu { t, gyro_z, accel }) = self.held[1].pop_front() else {
+                    unreachable!("an IMU sample held")
+                };
+                self.take_imu(t, gyro_z, accel)?;
+            } else {
+                let input = self.held[0].pop_front().expect("chosen above");
+                self.take_encoders(input)?;
+            }
+        }
+    }
+
+    fn origin_or(&self, t: Stamp) -> Stamp {
+        self.origin.unwrap_or(t)
+    }
+
+    /// One encoder input, in order.
+    fn take_encoders(&mut self, input: Input) -> Result<(), Refused> {
+        let origin = self.origin_or(input.t());
+        let paired = self.paired == Some(true);
+        let model = |error| Refused::Model { error, paired };
+        let now = input.t().seconds_since(origin);
+        let mut wheels: Vec<(FusionInput, Option<Stamp>)> = Vec::new();
+        match input {
+            Input::Ticks { t, wheel, .. } => {
+                let count = self.rebased(input, now);
+                self.events.push(now, wheel, count).map_err(model)?;
+                self.seen[wheel] = true;
+                self.pending.push_back(t);
+                if let Some(gyro) = &mut self.gyro {
+                    while let Some(c) = self.events.pop_paired() {
+                        wheels.push((gyro.travel.input(c), None));
+                    }
+                }
+            }
+            Input::Paired { t, left, right } if self.gyro.is_some() => {
+                let (d_left, d_right) =
+                    self.wheels_paired.travel(now, left, right).map_err(model)?;
+                let d = FusionInput::Wheels {
+                    t: now,
+                    d_left,
+                    d_right,
+                };
+                wheels.push((d, Some(t)));
+            }
+            Input::Paired { t, left, right } => {
+                let sample = self.wheels_paired.push(now, left, right).map_err(model)?;
+                let covariance = self.wheels_paired.odometry().covariance();
+                self.out.push_back(Estimate::Wheels {
+                    t,
+                    sample,
+                    covariance,
+                });
+                self.estimates += 1;
+            }
+            Input::Imu { .. } => unreachable!("an encoder input"),
+        }
+        let Some(gyro) = &mut self.gyro else {
+            return Ok(());
+        };
+        let horizon = if self.events.pending() == 0 {
+            now
+        } else {
+            wheels.last().map_or(gyro.released, |w| w.0.t())
+        };
+        let mut out = Out {
+            out: &mut self.out,
+            pending: &mut self.pending,
+            estimates: &mut self.estimates,
+            origin,
+        };
+        for (input, stamp) in wheels {
+            while gyro.queue.front().is_some_and(|g| g.t() <= input.t()) {
+                let g = gyro.queue.pop_front().expect("checked");
+                out.feed(gyro, g).map_err(model)?;
+            }
+            out.pending.extend(stamp);
+            gyro.released = input.t();
+            out.feed(gyro, input).map_err(model)?;
+        }
+        out.drain_to(gyro, horizon).map_err(model)
+    }
+
+    /// `input`'s count to hand on: under [`ResetPolicy::Rebase`], a change
+    /// faster than the wheel turns, or across its publisher's restart (the
+    /// sequence number going back), is a counter reset, taken as no
+    /// motion; the count goes on from there (MODEL.md §13).
+    fn rebased(&mut self, input: Input, now: f64) -> i64 {
+        let Input::Ticks {
+            t,
+            wheel,
+            count: data,
+            seq,
+        } = input
+        else {
+            unreachable!("a wheel's input")
+        };
+        if self.resets == ResetPolicy::Refuse {
+            return data;
+        }
+        let r = &mut self.rebase[wheel.index()];
+        let count = r.unwrap.push_checked(data);
+        match r.previous {
+            None => r.handed = data,
+            Some((t0, c0)) => {
+                let delta = count - c0;
+                // A publisher starts its sequence at 0: a sequence that
+                // goes back (modulo 2³², so a wrap is no restart) to a
+                // small number is a new publisher (two publishers on one
+                // topic interleave theirs: no restart either).
+                let seq = seq.unwrap_or(0);
+                let back = r.seq.map_or(0, |s| s.wrapping_sub(seq));
+                let restarted = seq < SEQ_RESTART && back > 0 && back < 1 << 31;
+                if !restarted && self.check.check_speed(wheel, delta, now - t0).is_ok() {
+                    r.handed = r.handed.wrapping_add(delta);
+                } else {
+                    self.warnings.push_back(Warning::CounterReset {
+                        wheel,
+                        delta,
+                        t,
+                        restarted,
+                    });
+                }
+            }
+        }
+        r.previous = Some((now, count));
+        r.seq = seq.or(r.seq);
+        let shift = 64 - self.config.params.counter_bits;
+        (r.handed << shift) >> shift
+    }
+
+    /// One IMU sample, in order.
+    fn take_imu(&mut self, t: Stamp, gyro_z: f64, accel: Option<[f64; 3]>) -> Result<(), Refused> {
+        let paired = self.paired == Some(true);
+        let gyro = self
+            .gyro
+            .as_mut()
+            .expect("only a gyro-aided job takes the IMU");
+        gyro.summary.imu_samples += 1;
+        let Some(origin) = self.origin else {
+            // No encoder input at all: nothing to aid.
+            return Ok(());
+        };
+        let now = t.seconds_since(origin);
+        if now - gyro.last > gyro.filter.gyro_timeout() && gyro.last.is_finite() {
+            gyro.silences += 1;
+            if now - gyro.last > gyro.longest.0 {
+                gyro.longest = (now - gyro.last, gyro.last);
+            }
+        }
+        gyro.last = now;
+        if now < 0.0 {
+            gyro.before += 1;
+            return Ok(());
+        }
+        if self.held[0].is_empty() {
+            // (The encoders have ended: the IMU is taken first otherwise.)
+            gyro.after += 1;
+            return Ok(());
+        }
+        if gyro.queue.len() >= MAX_GYRO_WAITING {
+            return Err(Refused::ImuWaiting);
+        }
+        gyro.queue.push_back(FusionInput::Gyro(ImuSample {
+            t: now,
+            gyro_z,
+            accel,
+        }));
+        let horizon = if self.events.pending() == 0 {
+            now
+        } else {
+            gyro.released
+        };
+        let mut out = Out {
+            out: &mut self.out,
+            pending: &mut self.pending,
+            estimates: &mut self.estimates,
+            origin,
+        };
+        out.drain_to(gyro, horizon)
+            .map_err(|error| Refused::Model { error, paired })
+    }
+
+    /// The wheels-only job's events estimated so far, to the output.
+    fn release_events(&mut self) {
+        let (out, pending, n) = (&mut self.out, &mut self.pending, &mut self.estimates);
+        if self.config.noise.is_some() {
+            while let Some(sample) = self.events.pop_ready() {
+                out.push_back(Estimate::Wheels {
+                    t: pending.pop_front().unwrap_or_default(),
+                    sample,
+                    covariance: self.events.odometry().covariance(),
+                });
+                *n += 1;
+            }
+        } else {
+            self.events.drain_ready(|sample| {
+                out.push_back(Estimate::Wheels {
+                    t: pending.pop_front().unwrap_or_default(),
+                    sample,
+                    covariance: None,
+                });
+                *n += 1;
+            });
+        }
+    }
+
+    /// The gyro-aided job's end: the events still held, the gyro's last
+    /// samples among them, the filter's last window, and the warnings.
+    fn finish_gyro(&mut self) -> Result<(), Refused> {
+        let paired = self.paired == Some(true);
+        let model = |error| Refused::Model { error, paired };
+        let origin = self.origin.unwrap_or_default();
+        let gyro = self.gyro.as_mut().expect("gyro-aided");
+        self.events.finish();
+        let mut rest: Vec<FusionInput> = Vec::new();
+        while let Some(c) = self.events.pop_paired() {
+            rest.push(gyro.travel.input(c));
+        }
+        let rest: Vec<FusionInput> = duckiebot::merge_inputs(
+            rest,
+            gyro.queue.drain(..).filter_map(|g| match g {
+                FusionInput::Gyro(s) => Some(s),
+                FusionInput::Wheels { .. } => None,
+            }),
+        )
+        .collect();
+        let mut out = Out {
+            out: &mut self.out,
+            pending: &mut self.pending,
+            estimates: &mut self.estimates,
+            origin,
+        };
+        for input in rest {
+            out.feed(gyro, input).map_err(model)?;
+        }
+        gyro.filter
+            .finish(&mut |f| out.emit(&mut gyro.slips, &mut gyro.summary, f));
+        if let Some(s) = gyro.slips.finish() {
+            keep_slip(&mut gyro.summary, origin, s);
+        }
+        let g = &mut gyro.summary;
+        g.bias = gyro.filter.bias();
+        match gyro.filter.agreement() {
+            Some(ratio) if ratio < 0.0 => g.warnings.push(Warning::GyroOpposite { ratio }),
+            Some(ratio) if !(0.5..=2.0).contains(&ratio) => {
+                g.warnings.push(Warning::GyroScale { ratio })
+            }
+            _ => {}
+        }
+        let end = self.last[0].map_or(0.0, |t| t.seconds_since(origin));
+        let within = g.imu_samples - gyro.before - gyro.after;
+        // A sample or two of the IMU's before the encoders' first input is
+        // how two nodes started together look: not worth a word.
+        if gyro.before > 2 {
+            g.warnings.push(Warning::ImuBefore {
+                samples: gyro.before,
+                origin,
+            });
+        }
+        if gyro.after > 2 && within > 0 {
+            g.warnings.push(Warning::ImuAfter {
+                samples: gyro.after,
+                end: origin.plus_seconds(end),
+            });
+        }
+        let timeout = gyro.filter.gyro_timeout();
+        if gyro.last.is_finite() && end - gyro.last > timeout {
+            gyro.silences += 1;
+            if end - gyro.last > gyro.longest.0 {
+                gyro.longest = (end - gyro.last, gyro.last);
+            }
+        }
+        if within == 0 {
+            g.warnings.push(Warning::NoImuWithin {
+                start: origin,
+                end: origin.plus_seconds(end),
+            });
+        } else if gyro.silences > 0 {
+            g.warnings.push(Warning::ImuSilent {
+                times: gyro.silences,
+                longest: gyro.longest.0,
+                from: origin.plus_seconds(gyro.longest.1),
+                timeout,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Refuses an IMU whose first stamp `t` is far from the encoders' first.
+fn apart(t: Stamp, encoders: Stamp) -> Result<(), Refused> {
+    let apart = t.seconds_since(encoders);
+    if apart.abs() > MAX_IMU_APART {
+        return Err(Refused::ImuApart { t, encoders, apart });
+    }
+    Ok(())
+}
+
+/// Where a gyro-aided job's estimates go.
+struct Out<'a> {
+    out: &'a mut VecDeque<Estimate>,
+    pending: &'a mut VecDeque<Stamp>,
+    estimates: &'a mut u64,
+    origin: Stamp,
+}
+
+impl Out<'_> {
+    fn emit(&mut self, slips: &mut SlipIntervals, summary: &mut GyroSummary, f: FusedSample) {
+        let t = self.pending.pop_front().unwrap_or_default();
+        if let Some(s) = slips.push(&f) {
+            keep_slip(summary, self.origin, s);
+        }
+        self.out.push_back(Estimate::Fused { t, sample: f });
+        *self.estimates += 1;
+    }
+
+    fn feed(&mut self, gyro: &mut Gyro, input: FusionInput) -> Result<(), OdometryError> {
+        let Gyro {
+            filter,
+            slips,
+            summary,
+            ..
+        } = gyro;
+        filter.push(input, &mut |f| self.emit(slips, summary, f))
+    }
+
+    /// The gyro's samples up to `horizon` s to the filter.
+    fn drain_to(&mut self, gyro: &mut Gyro, horizon: f64) -> Result<(), OdometryError> {
+        while gyro.queue.front().is_some_and(|g| g.t() <= horizon) {
+            let g = gyro.queue.pop_front().expect("checked");
+            self.feed(gyro, g)?;
+        }
+        Ok(())
+    }
+}
+
+fn keep_slip(gyro: &mut GyroSummary, origin: Stamp, s: SlipInterval) {
+    if gyro.slips.len() < MAX_SLIPS {
+        gyro.slips
+            .push((origin.plus_seconds(s.t0), origin.plus_seconds(s.t1), s.turn));
+    } else {
+        gyro.more_slips += 1;
+    }
+}
