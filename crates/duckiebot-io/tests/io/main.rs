@@ -4,4 +4,5 @@ mod bag;
 mod calibration;
 mod csv;
 mod files;
+mod job;
 mod pipeline;
