@@ -581,6 +581,7 @@ impl OdometryJob {
     }
 
     /// Takes `input`, or refuses it (the job unchanged).
+    #[inline]
     pub fn push(&mut self, input: Input) -> Result<(), Refused> {
         let stream = input.stream();
         let i = stream.index();
@@ -633,9 +634,22 @@ impl OdometryJob {
                 self.paired = Some(paired);
             }
         }
-        self.held[i].push_back(input);
         self.last[i] = Some(t);
-        self.advance()
+        // Taken at once when nothing of its stream waits and the other's
+        // next is later (or that stream has ended); held otherwise.
+        let other = &self.held[1 - i];
+        let now = self.held[i].is_empty()
+            && (self.ended[1 - i]
+                || other.front().is_some_and(|o| match stream {
+                    Stream::Encoders => o.t() > t,
+                    Stream::Imu => t <= o.t(),
+                }));
+        if now {
+            self.take(input)
+        } else {
+            self.held[i].push_back(input);
+            self.advance()
+        }
     }
 
     /// Ends `stream`: no more inputs come from it.
@@ -650,9 +664,44 @@ impl OdometryJob {
     /// The next estimate, in order, when there is one.
     pub fn poll(&mut self) -> Option<Estimate> {
         if self.out.is_empty() && self.gyro.is_none() {
-            self.release_events();
+            self.release_wheels();
         }
         self.out.pop_front()
+    }
+
+    /// Every estimate ready, in order, to `each` (as [`poll`](Self::poll)
+    /// until `None`; a wheels-only job's go straight from the pose steps,
+    /// taken together, to `each`).
+    pub fn drain(&mut self, mut each: impl FnMut(Estimate)) {
+        while let Some(e) = self.out.pop_front() {
+            each(e);
+        }
+        if self.gyro.is_some() {
+            return;
+        }
+        let (pending, n) = (&mut self.pending, &mut self.estimates);
+        let mut give = |sample, covariance| {
+            *n += 1;
+            each(Estimate::Wheels {
+                t: pending.pop_front().unwrap_or_default(),
+                sample,
+                covariance,
+            })
+        };
+        // (One of the two has inputs: the encoders' rows are all paired
+        // or all events.)
+        let (paired, events) = (&mut self.wheels_paired, &mut self.events);
+        if self.config.noise.is_some() {
+            while let Some(sample) = paired.pop_ready() {
+                give(sample, paired.odometry().covariance());
+            }
+            while let Some(sample) = events.pop_ready() {
+                give(sample, events.odometry().covariance());
+            }
+        } else {
+            paired.drain_ready(|s| give(s, None));
+            events.drain_ready(|s| give(s, None));
+        }
     }
 
     /// The next warning, as it arises.
@@ -668,7 +717,7 @@ impl OdometryJob {
         self.advance()?;
         self.finished = true;
         if self.gyro.is_none() {
-            self.release_events();
+            self.release_wheels();
             if self.estimates + self.pending.len() as u64 > 0
                 && self.paired == Some(false)
                 && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| !self.seen[w])
@@ -676,7 +725,7 @@ impl OdometryJob {
                 return Err(Refused::OneWheel { missing });
             }
             self.events.finish();
-            self.release_events();
+            self.release_wheels();
         } else {
             self.finish_gyro()?;
         }
@@ -699,15 +748,19 @@ impl OdometryJob {
                 (None, Some(_)) if self.ended[0] => true,
                 _ => return Ok(()),
             };
-            if imu_first {
-                let Some(Input::Imu { t, gyro_z, accel }) = self.held[1].pop_front() else {
-                    unreachable!("an IMU sample held")
-                };
-                self.take_imu(t, gyro_z, accel)?;
-            } else {
-                let input = self.held[0].pop_front().expect("chosen above");
-                self.take_encoders(input)?;
-            }
+            let input = self.held[usize::from(imu_first)]
+                .pop_front()
+                .expect("chosen above");
+            self.take(input)?;
+        }
+    }
+
+    /// One input, its turn come.
+    #[inline]
+    fn take(&mut self, input: Input) -> Result<(), Refused> {
+        match input {
+            Input::Imu { t, gyro_z, accel } => self.take_imu(t, gyro_z, accel),
+            _ => self.take_encoders(input),
         }
     }
 
@@ -716,6 +769,7 @@ impl OdometryJob {
     }
 
     /// One encoder input, in order.
+    #[inline]
     fn take_encoders(&mut self, input: Input) -> Result<(), Refused> {
         let origin = self.origin_or(input.t());
         let paired = self.paired == Some(true);
@@ -745,14 +799,8 @@ impl OdometryJob {
                 wheels.push((d, Some(t)));
             }
             Input::Paired { t, left, right } => {
-                let sample = self.wheels_paired.push(now, left, right).map_err(model)?;
-                let covariance = self.wheels_paired.odometry().covariance();
-                self.out.push_back(Estimate::Wheels {
-                    t,
-                    sample,
-                    covariance,
-                });
-                self.estimates += 1;
+                self.wheels_paired.stage(now, left, right).map_err(model)?;
+                self.pending.push_back(t);
             }
             Input::Imu { .. } => unreachable!("an encoder input"),
         }
@@ -882,28 +930,11 @@ impl OdometryJob {
             .map_err(|error| Refused::Model { error, paired })
     }
 
-    /// The wheels-only job's events estimated so far, to the output.
-    fn release_events(&mut self) {
-        let (out, pending, n) = (&mut self.out, &mut self.pending, &mut self.estimates);
-        if self.config.noise.is_some() {
-            while let Some(sample) = self.events.pop_ready() {
-                out.push_back(Estimate::Wheels {
-                    t: pending.pop_front().unwrap_or_default(),
-                    sample,
-                    covariance: self.events.odometry().covariance(),
-                });
-                *n += 1;
-            }
-        } else {
-            self.events.drain_ready(|sample| {
-                out.push_back(Estimate::Wheels {
-                    t: pending.pop_front().unwrap_or_default(),
-                    sample,
-                    covariance: None,
-                });
-                *n += 1;
-            });
-        }
+    /// The wheels-only job's estimates so far, to the output.
+    fn release_wheels(&mut self) {
+        let mut out = std::mem::take(&mut self.out);
+        self.drain(|e| out.push_back(e));
+        self.out = out;
     }
 
     /// The gyro-aided job's end: the events still held, the gyro's last

@@ -410,16 +410,14 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
 
     /// Takes every estimate `job` has ready.
     fn drain(&mut self, job: &mut OdometryJob) {
-        while let Some(e) = job.poll() {
-            match e {
-                Estimate::Wheels {
-                    t,
-                    sample,
-                    covariance,
-                } => self.take(t, sample, covariance),
-                Estimate::Fused { t, sample } => self.take_fused(t, &sample),
-            }
-        }
+        job.drain(|e| match e {
+            Estimate::Wheels {
+                t,
+                sample,
+                covariance,
+            } => self.take(t, sample, covariance),
+            Estimate::Fused { t, sample } => self.take_fused(t, &sample),
+        })
     }
 
     fn summary(self) -> Result<OdometrySummary, PipelineError> {
@@ -698,9 +696,11 @@ pub fn paired_odometry(
         .map_err(|(i, e)| refused(file, i as u64, LogFormat::Paired, e))
 }
 
-/// Inputs pushed between two drains of the job's estimates into the sink
-/// (estimates taken together).
+/// Inputs pushed between two drains of the job's estimates into the sink:
+/// a wheels-only job's pose steps are taken together; a gyro-aided job's
+/// estimates wait in a queue, kept short.
 const BLOCK: usize = 4096;
+const GYRO_BLOCK: usize = 64;
 
 /// Reads `log` to the end, writing one pose row per input row to `out`
 /// (streaming: memory does not grow with the file). Times are taken from
@@ -797,6 +797,7 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
             .with_remedies(e.remedies())
             .into()
     };
+    let block = if job.gyro_aided() { GYRO_BLOCK } else { BLOCK };
     let mut read = |job: &mut OdometryJob, sink: &mut Sink<'_, O>| -> Result<(), PipelineError> {
         let mut since = 0;
         while let Some(stream) = job.wants() {
@@ -812,7 +813,7 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
             };
             pushed.map_err(|e| named(e, log, &imu))?;
             since += 1;
-            if since == BLOCK {
+            if since == block {
                 since = 0;
                 sink.drain(job);
                 // A failed write ends the job at once.

@@ -461,6 +461,8 @@ pub struct PairedOdometry {
     unwrap: [CounterUnwrapper; 2],
     /// Time and unwrapped counts of the last sample; t = −∞ before the first.
     last: (f64, i64, i64),
+    /// Samples checked and not yet stepped: (t, left travel, right travel).
+    staged: std::collections::VecDeque<(f64, f64, f64)>,
 }
 
 impl PairedOdometry {
@@ -478,6 +480,51 @@ impl PairedOdometry {
                 CounterUnwrapper::new(counter_bits),
             ],
             last: (f64::NEG_INFINITY, 0, 0),
+            staged: std::collections::VecDeque::new(),
+        }
+    }
+
+    /// Checks one sample as [`PairedOdometry::push`] does (a refused sample
+    /// changes nothing) and keeps it for [`PairedOdometry::pop_ready`] or
+    /// [`PairedOdometry::drain_ready`]: a stream's samples refused as they
+    /// come, their pose steps taken together.
+    #[inline]
+    pub fn stage(&mut self, t: f64, left: i64, right: i64) -> Result<(), OdometryError> {
+        let (d_left, d_right) = self.accept(t, left, right)?;
+        self.staged.push_back((t, d_left, d_right));
+        Ok(())
+    }
+
+    /// Samples staged and not yet stepped.
+    pub fn ready(&self) -> usize {
+        self.staged.len()
+    }
+
+    /// The estimate of the next sample staged (with the covariance, when
+    /// propagated, of [`Odometry::covariance`] after it).
+    pub fn pop_ready(&mut self) -> Option<OdometrySample> {
+        let (t, d_left, d_right) = self.staged.pop_front()?;
+        self.odometry.step_travel(d_left, d_right);
+        Some(self.odometry.sample(t))
+    }
+
+    /// Every staged sample's estimate, in order, to `each`: the same as
+    /// draining [`PairedOdometry::pop_ready`], faster (the pose steps taken
+    /// in blocks; not for a covariance, which is of the last step only).
+    pub fn drain_ready(&mut self, mut each: impl FnMut(OdometrySample)) {
+        with_method!(self.odometry.integrator.method(), M => self.drain_ready_as::<M>(&mut each))
+    }
+
+    fn drain_ready_as<M: StepMethod>(&mut self, each: &mut impl FnMut(OdometrySample)) {
+        let mut t = [0.0f64; BLOCK];
+        let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        while !self.staged.is_empty() {
+            let n = self.staged.len().min(BLOCK);
+            for (i, (ti, l, r)) in self.staged.drain(..n).enumerate() {
+                (t[i], dl[i], dr[i]) = (ti, l, r);
+            }
+            self.odometry
+                .step_block_as::<M>(&t[..n], &dl[..n], &dr[..n], each);
         }
     }
 
