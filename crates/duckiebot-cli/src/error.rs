@@ -89,6 +89,19 @@ impl From<PipelineError> for CliError {
     }
 }
 
+impl From<duckiebot_report::ReportError> for CliError {
+    fn from(e: duckiebot_report::ReportError) -> Self {
+        use duckiebot_report::ReportError as R;
+        match e {
+            R::Option(e) => e.into(),
+            R::Input(e) => e.into(),
+            R::Pipeline(e) => e.into(),
+            R::Output(e) => e.into(),
+            R::Plot(_) => Self::failure(e),
+        }
+    }
+}
+
 impl From<OutputError> for CliError {
     fn from(e: OutputError) -> Self {
         match e {

@@ -19,7 +19,7 @@ mod kinematics;
 mod logreport;
 mod logs;
 mod odometry;
-mod plot;
+pub(crate) use duckiebot_report::plot;
 mod progress;
 mod report;
 mod simulate;

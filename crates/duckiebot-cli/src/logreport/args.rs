@@ -43,6 +43,12 @@ pub struct ReportArgs {
         value_name = "S"
     )]
     pub(super) max_offset: f64,
+    /// Also print the analysis's document (docs/RESULTS.md: `log`,
+    /// `origin`, `streams`, `methods`, `clock_offset` with a truth,
+    /// `calibration` with --calibrate, `gyro` with an IMU, `warnings`) as
+    /// one JSON object on standard output.
+    #[arg(long)]
+    pub(super) json: bool,
     /// Folder for report.html and its pictures.
     #[arg(long, value_name = "DIR")]
     pub(super) out: PathBuf,
@@ -51,16 +57,6 @@ pub struct ReportArgs {
     #[command(flatten)]
     pub(super) robot: RobotArgs,
 }
-
-/// The files `report` writes in its folder.
-const PICTURES: [&str; 6] = [
-    "trajectory.svg",
-    "error.svg",
-    "heading.svg",
-    "wheels.svg",
-    "timing.svg",
-    "heading_error.svg",
-];
 
 impl ReportArgs {
     /// The topics to read from LOG (see [`crate::logs::TopicArgs::for_log`]).
@@ -85,8 +81,8 @@ impl ReportArgs {
     /// The files this writes.
     pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
         duckiebot_io::output::check_dir(&self.out)?;
-        Ok(std::iter::once("report.html")
-            .chain(PICTURES)
+        Ok(duckiebot_report::FILES
+            .iter()
             .map(|f| self.out.join(f))
             .collect())
     }

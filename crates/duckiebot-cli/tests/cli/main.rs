@@ -2507,7 +2507,7 @@ fn report_gyro_without_an_imu_is_refused() {
     refused(
         &["report", enc, "--gyro", "--out", "r3"],
         d,
-        "give the IMU log with --imu",
+        "c/encoders.csv: the IMU topic of the log itself needs a bag or MCAP file, and this is neither: give --imu",
     );
 }
 

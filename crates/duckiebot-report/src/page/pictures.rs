@@ -2,13 +2,13 @@
 //! heading, errors against the truth, wheel speeds and message timing.
 
 use super::page::{Page, Pictures};
-use super::thin::{MAX_POINTS, Thin};
+use crate::analysis::{MAX_POINTS, Thin};
 use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
 use duckiebot_io::Truth;
 
 impl Page<'_> {
     /// The pictures, by file name.
-    pub(super) fn pictures(&self) -> Result<Pictures, String> {
+    pub(crate) fn pictures(&self) -> Result<Pictures, String> {
         let mut pictures = Vec::new();
         let methods = self.methods();
         let slips = self.slips();

@@ -7,18 +7,20 @@ use duckiebot_io::pipeline::PoseSink;
 
 /// The most points a line keeps; beyond, every other is dropped (and the
 /// stride doubled) as more come.
-pub(super) const MAX_POINTS: usize = 4000;
+pub const MAX_POINTS: usize = 4000;
 
 /// A line thinned as it streams (see [`MAX_POINTS`]).
-#[derive(Default)]
-pub(super) struct Thin<T> {
-    pub(super) points: Vec<T>,
+#[derive(Debug, Clone, Default)]
+pub struct Thin<T> {
+    /// The points kept.
+    pub points: Vec<T>,
     stride: usize,
     seen: usize,
 }
 
 impl<T> Thin<T> {
-    pub(super) fn push(&mut self, p: T) {
+    /// One more point (kept or not by the stride).
+    pub fn push(&mut self, p: T) {
         let stride = self.stride.max(1);
         if self.seen.is_multiple_of(stride) {
             self.points.push(p);
@@ -36,9 +38,10 @@ impl<T> Thin<T> {
 }
 
 /// The estimates of one method, thinned: (stamp, pose, covariance, slip).
-#[derive(Default)]
-pub(super) struct Poses {
-    pub(super) rows: Thin<(Stamp, Pose2, Option<duckiebot::Covariance3>, bool)>,
+#[derive(Debug, Clone, Default)]
+pub struct Poses {
+    /// (stamp, pose, covariance, in slip).
+    pub rows: Thin<(Stamp, Pose2, Option<duckiebot::Covariance3>, bool)>,
 }
 
 impl PoseSink for Poses {
@@ -59,4 +62,4 @@ impl PoseSink for Poses {
 }
 
 /// Wheel speeds (rad/s) over time, per wheel, thinned.
-pub(super) type Speeds = [Thin<(f64, f64)>; 2];
+pub type Speeds = [Thin<(f64, f64)>; 2];

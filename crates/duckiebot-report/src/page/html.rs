@@ -2,12 +2,12 @@
 //! message timing and the slip stretches.
 
 use super::page::{Page, Pictures};
-use crate::report::{html_text, page_head, table};
+use crate::html::{html_text, page_head, table};
 use duckiebot_io::OdometrySummary;
 
 impl Page<'_> {
     /// The page, the pictures inline.
-    pub(super) fn html(&self, pictures: &Pictures) -> String {
+    pub(crate) fn html(&self, pictures: &Pictures) -> String {
         let svg = |name: &str| {
             pictures
                 .iter()
@@ -43,7 +43,7 @@ impl Page<'_> {
             );
         };
         row("wheel odometry (exact)", ws);
-        if let Some(Ok((_, (_, cs)))) = self.calibration {
+        if let Some(Ok((_, (_, cs)))) = &self.calibration {
             row("wheel odometry, calibrated", cs);
         }
         if let Some((_, gs, _)) = self.gyro {
@@ -59,13 +59,13 @@ impl Page<'_> {
             p.baseline(),
             p.ticks_per_revolution
         );
-        if let Some(Err(why)) = self.calibration {
+        if let Some(Err(why)) = &self.calibration {
             h += &format!(
                 "<h2 id=\"calibration\">Calibration</h2><p>Least squares against the truth (MODEL.md §9.2) failed: {}</p>",
                 html_text(why)
             );
         }
-        if let Some(Ok((c, _))) = self.calibration {
+        if let Some(Ok((c, _))) = &self.calibration {
             h += "<h2 id=\"calibration\">Calibration</h2><p>Least squares against the truth (MODEL.md §9.2); the robot before is the one given, after is the calibrated one (its odometry is in the summary and the pictures).</p>";
             let before = |k: duckiebot::calibration::Param| match k {
                 duckiebot::calibration::Param::WheelRadiusLeft => Some(p.wheel_radius_left),
@@ -119,16 +119,17 @@ impl Page<'_> {
             );
         }
         h += "</table>";
+        let offset_opt = html_text(&self.naming.name(duckiebot::Opt::TimeOffset));
         match &self.offset {
             Some(Ok(o)) if self.offset_given => {
                 h += &format!(
-                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>--time-offset</code>); the errors above compare the truth moved onto the encoders' clock by it.</p>",
+                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>{offset_opt}</code>); the errors above compare the truth moved onto the encoders' clock by it.</p>",
                     o + 0.0
                 )
             }
             Some(Ok(o)) => {
                 h += &format!(
-                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; <code>calibrate least-squares</code> refines it); the errors above compare the truth moved onto the encoders' clock by it (give <code>--time-offset</code> to set it).</p>",
+                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; the least-squares calibration refines it); the errors above compare the truth moved onto the encoders' clock by it (give <code>{offset_opt}</code> to set it).</p>",
                     o + 0.0
                 )
             }

@@ -26,11 +26,15 @@ pub enum Dash {
 
 /// One line of a plot.
 pub struct Series<'a> {
+    /// The legend's text.
     pub label: &'a str,
+    /// The points (x, y).
     pub points: Vec<(f64, f64)>,
+    /// The colour.
     pub color: RGBColor,
     /// Stroke width, px.
     pub width: u32,
+    /// Solid or dashed.
     pub dash: Dash,
 }
 
@@ -63,14 +67,19 @@ impl<'a> Series<'a> {
 
 /// Stretches of time shaded on a time plot, with their legend label.
 pub struct Shade<'a> {
+    /// The legend's text.
     pub label: &'a str,
+    /// The spans shaded, on the x axis.
     pub spans: &'a [(f64, f64)],
 }
 
 /// Closed curves drawn thin (covariance ellipses), with one legend entry.
 pub struct Rings<'a> {
+    /// The legend's text.
     pub label: &'a str,
+    /// The colour.
     pub color: RGBColor,
+    /// Each ring's points.
     pub rings: Vec<Vec<(f64, f64)>>,
 }
 

@@ -7,15 +7,19 @@ use duckiebot_io::log::StreamStats;
 
 /// One stream's timing (MODEL.md §4, §11): the library's statistics, and
 /// its messages per one-second bin for the picture.
-pub(super) struct Stream {
-    pub(super) name: String,
-    pub(super) stats: StreamStats,
+#[derive(Debug, Clone)]
+pub struct Stream {
+    /// The stream's name.
+    pub name: String,
+    /// Its timing.
+    pub stats: StreamStats,
     /// Messages per one-second bin, from the origin.
     bins: std::collections::BTreeMap<i64, u64>,
 }
 
 impl Stream {
-    pub(super) fn new(name: &str) -> Self {
+    /// A stream named `name`, nothing yet.
+    pub fn new(name: &str) -> Self {
         Self {
             name: name.to_owned(),
             stats: StreamStats::default(),
@@ -24,7 +28,7 @@ impl Stream {
     }
 
     /// One message at `t` carrying `value` (a count; 0 where none).
-    pub(super) fn push(&mut self, t: Stamp, value: i64, origin: Stamp) {
+    pub fn push(&mut self, t: Stamp, value: i64, origin: Stamp) {
         self.stats.push(t, Some(value));
         *self
             .bins
@@ -32,7 +36,8 @@ impl Stream {
             .or_default() += 1;
     }
 
-    pub(super) fn series(&self, k: usize) -> Series<'_> {
+    /// Its messages per second, as the `k`-th line of a picture.
+    pub fn series(&self, k: usize) -> Series<'_> {
         Series::nth(
             k,
             &self.name,

@@ -1,57 +1,61 @@
 //! The passes over the log, each streamed: the streams' timing and the
-//! wheel speeds; the clock offset to the truth and, with --calibrate, the
+//! wheel speeds; the clock offset to the truth and, when asked, the
 //! calibration; wheel odometry; gyro-aided odometry.
 
-use super::args::ReportArgs;
+use super::ReportInputs;
 use super::stream::Stream;
 use super::thin::{Poses, Speeds};
-use crate::CliError;
-use duckiebot::calibration::{Calibration, least_squares};
-use duckiebot::{Explain, Wheel};
+use crate::ReportError;
+use duckiebot::Wheel;
+use duckiebot::calibration::{Calibration, CalibrationError, least_squares};
 use duckiebot_io::imulog::ImuSource;
 use duckiebot_io::logfile::{Encoders, Imu, encoders_of, imu_of, open_encoders, open_imu};
 use duckiebot_io::pipeline::{GyroSummary, run_gyro_odometry};
 use duckiebot_io::{
-    EncoderRow, EncoderSource, OdometryConfig, OdometrySummary, Stamp, Truth, run_odometry,
+    EncoderRow, EncoderSource, InputError, OdometryConfig, OdometrySummary, Stamp, Truth,
+    run_odometry,
 };
 use std::path::Path;
 
 /// The report's inputs for each pass: a CSV file read again (streamed); a
 /// bag or MCAP file decoded once, its messages handed to every pass.
 pub(super) struct Sources<'a> {
-    args: &'a ReportArgs,
+    inputs: &'a ReportInputs,
     /// The encoder log's extraction, when it is a bag or MCAP file.
     pub(super) log: Option<duckiebot_io::log::Extract>,
 }
 
 impl<'a> Sources<'a> {
-    pub(super) fn new(args: &'a ReportArgs) -> Result<Self, CliError> {
-        let log = match args.log.as_slice() {
+    pub(super) fn new(
+        inputs: &'a ReportInputs,
+        warnings: &mut Vec<String>,
+    ) -> Result<Self, ReportError> {
+        let log = match inputs.log.as_slice() {
             [one] if duckiebot_io::log::is_log(one) => {
-                let x = duckiebot_io::log::extract(one, &args.log_selection())?;
-                crate::console::warnings(x.warnings.clone())?;
+                let x = duckiebot_io::log::extract(one, &inputs.selection)?;
+                warnings.extend(x.warnings.iter().cloned());
                 Some(x)
             }
             _ => None,
         };
-        Ok(Self { args, log })
+        Ok(Self { inputs, log })
     }
 
     /// (A CSV file's opening says nothing: its warnings are a log's.)
-    pub(super) fn encoders(&self) -> Result<Encoders, CliError> {
-        let a = self.args;
+    pub(super) fn encoders(&self) -> Result<Encoders, ReportError> {
+        let a = self.inputs;
         Ok(match &self.log {
             Some(x) => encoders_of(x, &a.log[0])?,
-            None => open_encoders(&a.log, &a.log_selection(), a.topics.time_unit)?.0,
+            None => open_encoders(&a.log, &a.selection, a.time_unit)?.0,
         })
     }
 
     /// The IMU log at `path`: the encoder log's own topic, or a file.
-    pub(super) fn imu(&self, path: &Path) -> Result<Imu, CliError> {
-        let a = self.args;
+    pub(super) fn imu(&self, path: &Path) -> Result<Imu, ReportError> {
+        let a = self.inputs;
         Ok(match &self.log {
             Some(x) if path == a.log[0] => imu_of(x, path)?,
-            _ => open_imu(path, &a.topics.selection(), a.topics.time_unit)?.0,
+            _ => open_imu(path, &a.other, a.time_unit)?.0,
         })
     }
 }
@@ -60,7 +64,7 @@ impl<'a> Sources<'a> {
 pub(super) fn timing(
     log: &mut impl EncoderSource,
     params: &duckiebot::RobotParams,
-) -> Result<(Stamp, Vec<Stream>, Speeds), CliError> {
+) -> Result<(Stamp, Vec<Stream>, Speeds), ReportError> {
     let alpha = std::f64::consts::TAU / f64::from(params.ticks_per_revolution);
     let mut streams = vec![Stream::new("left encoder"), Stream::new("right encoder")];
     let mut speeds: Speeds = Default::default();
@@ -96,10 +100,7 @@ pub(super) fn timing(
         }
     }
     let origin = origin.ok_or_else(|| {
-        CliError::input(anyhow::anyhow!(
-            "{}: no rows: the log has a header only",
-            log.file().display()
-        ))
+        InputError::at(log.file(), None, None, "no rows: the log has a header only")
     })?;
     Ok((origin, streams, speeds))
 }
@@ -109,7 +110,7 @@ pub(super) fn imu_timing(
     sources: &Sources,
     path: &Path,
     origin: Stamp,
-) -> Result<Stream, CliError> {
+) -> Result<Stream, ReportError> {
     let mut imu = sources.imu(path)?;
     let mut s = Stream::new("IMU");
     while let Some(r) = imu.next_sample()? {
@@ -119,44 +120,36 @@ pub(super) fn imu_timing(
 }
 
 /// What a pass looked for: found, or why not; none when not looked for.
-type Found<T> = Option<Result<T, String>>;
+type Found<T> = Option<Result<T, CalibrationError>>;
 
 /// The truth's clock against the encoders', as calibration finds it (or as
-/// given), and with --calibrate the calibration: each, or why it failed.
+/// given), and when asked the calibration: each, or why it failed.
 pub(super) fn offset_and_calibration(
-    args: &ReportArgs,
+    inputs: &ReportInputs,
     sources: &Sources,
-    truth: Option<&Truth>,
-    params: &duckiebot::RobotParams,
-) -> Result<(Found<f64>, Found<Calibration>), CliError> {
-    Ok(match truth {
-        Some(t) => {
-            let (angles, first) =
-                duckiebot_io::read_wheel_angles(&mut sources.encoders()?, params)?;
-            let track = t.track(first);
-            let opt = least_squares::Options {
-                offset: args.time_offset,
-                max_offset: args.max_offset,
-                ..least_squares::Options::default()
-            };
-            let offset = match opt.offset {
-                Some(o) => Ok(o),
-                None => least_squares::correlate_offset(&angles, &track, params, opt.max_offset)
-                    .map_err(|e| e.explain(&crate::Flags)),
-            };
-            // A calibration that fails leaves the rest of the report: its
-            // section says why.
-            let calibration = args.calibrate.then(|| {
-                least_squares::calibrate(params, &angles, &track, &opt)
-                    .map_err(|e| e.explain(&crate::Flags))
-            });
-            if let Some(Err(e)) = &calibration {
-                crate::console::warnings(vec![format!("not calibrated: {e}")])?;
-            }
-            (Some(offset), calibration)
-        }
-        None => (None, None),
-    })
+) -> Result<(Found<f64>, Found<Calibration>), ReportError> {
+    let Some(t) = &inputs.truth else {
+        return Ok((None, None));
+    };
+    let params = &inputs.params;
+    let (angles, first) = duckiebot_io::read_wheel_angles(&mut sources.encoders()?, params)?;
+    let track = t.track(first);
+    let o = &inputs.options;
+    let opt = least_squares::Options {
+        offset: o.time_offset,
+        max_offset: o.max_offset,
+        ..least_squares::Options::default()
+    };
+    let offset = match opt.offset {
+        Some(o) => Ok(o),
+        None => least_squares::correlate_offset(&angles, &track, params, opt.max_offset),
+    };
+    // A calibration that fails leaves the rest of the report: its section
+    // says why.
+    let calibration = o
+        .calibrate
+        .then(|| least_squares::calibrate(params, &angles, &track, &opt));
+    Ok((Some(offset), calibration))
 }
 
 /// Pass 2: wheel odometry by `config`.
@@ -164,7 +157,7 @@ pub(super) fn odometry(
     sources: &Sources,
     config: &OdometryConfig,
     truth: Option<&Truth>,
-) -> Result<(Poses, OdometrySummary), CliError> {
+) -> Result<(Poses, OdometrySummary), ReportError> {
     let mut poses = Poses::default();
     let s = run_odometry(&mut sources.encoders()?, &mut poses, config, truth)?;
     Ok((poses, s))
@@ -176,7 +169,7 @@ pub(super) fn gyro_odometry(
     path: &Path,
     config: &OdometryConfig,
     truth: Option<&Truth>,
-) -> Result<(Poses, OdometrySummary, GyroSummary), CliError> {
+) -> Result<(Poses, OdometrySummary, GyroSummary), ReportError> {
     let (mut log, mut imu) = (sources.encoders()?, sources.imu(path)?);
     let mut poses = Poses::default();
     let (s, g) = run_gyro_odometry(
@@ -187,6 +180,5 @@ pub(super) fn gyro_odometry(
         duckiebot::options::defaults::FUSION,
         truth,
     )?;
-    crate::console::warnings(&g.warnings)?;
     Ok((poses, s, g))
 }

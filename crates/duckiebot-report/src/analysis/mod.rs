@@ -1,0 +1,225 @@
+//! The report's analysis (MODEL.md §4, §9.2, §11, §12): passes over a log,
+//! each streamed (the streams' timing and the wheel speeds; the clock
+//! offset to a truth and, when asked, the calibration; wheel odometry;
+//! gyro-aided odometry with an IMU), gathered in one [`Analysis`]. What is
+//! kept to draw is thinned to a few thousand points per line, whatever the
+//! log's length.
+
+mod document;
+mod passes;
+mod stream;
+mod thin;
+
+pub use document::{AnalysisDocument, MethodDocument, OffsetDocument, StreamDocument};
+pub use stream::Stream;
+pub use thin::{MAX_POINTS, Poses, Speeds, Thin};
+
+use crate::ReportError;
+use duckiebot::calibration::{Calibration, CalibrationError};
+use duckiebot::{Opt, OptionError, RobotParams, WheelSpeeds};
+use duckiebot_io::log::Selection;
+use duckiebot_io::pipeline::GyroSummary;
+use duckiebot_io::{InputError, OdometryConfig, OdometrySummary, Stamp, TimeUnit, Truth};
+use passes::Sources;
+use std::path::{Path, PathBuf};
+
+/// What the analysis is asked for, beside its inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportOptions {
+    /// Calibrate the wheels against the truth (least squares).
+    pub calibrate: bool,
+    /// The truth's clock less the encoders', s, when known (else found
+    /// from the speeds).
+    pub time_offset: Option<f64>,
+    /// How far to search for that offset, s.
+    pub max_offset: f64,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        Self {
+            calibrate: false,
+            time_offset: None,
+            max_offset: duckiebot::options::defaults::MAX_OFFSET,
+        }
+    }
+}
+
+impl ReportOptions {
+    /// Each option within what it takes ([`Opt::range`]).
+    pub fn validate(&self) -> Result<(), OptionError> {
+        if let Some(o) = self.time_offset {
+            Opt::TimeOffset.check(o)?;
+        }
+        Opt::MaxOffset.check(self.max_offset)?;
+        Ok(())
+    }
+}
+
+/// The logs a report reads, as a front-end found them.
+#[derive(Debug, Clone)]
+pub struct ReportInputs {
+    /// The encoder log (CSV, bag or MCAP), or two one-wheel CSV files.
+    pub log: Vec<PathBuf>,
+    /// The topics to read from the log, when it is a bag or MCAP file.
+    pub selection: Selection,
+    /// The topics to read from another bag or MCAP file (the IMU's).
+    pub other: Selection,
+    /// The unit of CSV files' times.
+    pub time_unit: TimeUnit,
+    /// The truth, read.
+    pub truth: Option<Truth>,
+    /// The IMU log: a file, or the log itself (its IMU topic).
+    pub imu: Option<PathBuf>,
+    /// The robot.
+    pub params: RobotParams,
+    /// What is asked.
+    pub options: ReportOptions,
+}
+
+/// What a report found (see the module's documentation).
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// The encoder log.
+    pub log: PathBuf,
+    /// The robot.
+    pub params: RobotParams,
+    /// The log's first stamp: the pictures' times are seconds from it.
+    pub origin: Stamp,
+    /// The truth on the encoders' clock (moved by the offset).
+    pub truth: Option<Truth>,
+    /// Wheel odometry (exact steps, interpolated pairing).
+    pub wheels: (Poses, OdometrySummary),
+    /// With a calibration: the calibrated robot's wheel odometry.
+    pub calibrated: Option<(Poses, OdometrySummary)>,
+    /// The calibration, or why it failed; none when not asked.
+    pub calibration: Option<Result<Calibration, CalibrationError>>,
+    /// Gyro-aided odometry (the EKF), with an IMU.
+    pub gyro: Option<(Poses, OdometrySummary, GyroSummary)>,
+    /// Each stream's timing.
+    pub streams: Vec<Stream>,
+    /// Each wheel's speed from its ticks, rad/s.
+    pub speeds: Speeds,
+    /// The log's wheel commands as the wheel speeds they ask for.
+    pub commands: Vec<(f64, WheelSpeeds)>,
+    /// The truth's clock less the encoders', s, or why it was not found;
+    /// none without a truth.
+    pub offset: Option<Result<f64, CalibrationError>>,
+    /// Whether the offset was given rather than found.
+    pub offset_given: bool,
+    /// What the user should know (the log's notes, the gyro's).
+    pub warnings: Vec<String>,
+}
+
+/// The stages of [`analyse`], for a progress bar.
+pub const STAGES: [&str; 4] = [
+    "timing and wheel speeds",
+    "wheel odometry",
+    "gyro-aided odometry",
+    "pictures",
+];
+
+/// The analysis of `inputs`; `stage` is called as each of [`STAGES`]
+/// begins.
+pub fn analyse(
+    inputs: &ReportInputs,
+    stage: &mut dyn FnMut(&'static str),
+) -> Result<Analysis, ReportError> {
+    inputs.options.validate()?;
+    // The log (and the IMU) are read in several passes: a pipe gives one.
+    for path in inputs.log.iter().chain(&inputs.imu) {
+        if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) && path.exists() {
+            return Err(InputError::at(
+                path,
+                None,
+                None,
+                "a report reads its logs several times, and this is not a regular file (a pipe or a device): save it to a file first",
+            )
+            .into());
+        }
+    }
+    if let Some(imu) = &inputs.imu
+        && *imu == inputs.log[0]
+        && !duckiebot_io::log::is_log(imu)
+    {
+        return Err(InputError::at(
+            imu,
+            None,
+            None,
+            "the IMU topic of the log itself needs a bag or MCAP file, and this is neither",
+        )
+        .with_remedies(&[duckiebot::Remedy::Give(Opt::Imu)])
+        .into());
+    }
+    let params = &inputs.params;
+    stage(STAGES[0]);
+    let mut warnings = Vec::new();
+    let sources = Sources::new(inputs, &mut warnings)?;
+    // Pass 1: timing and wheel speeds.
+    let (origin, mut streams, speeds) = passes::timing(&mut sources.encoders()?, params)?;
+    // A log's wheel commands, as the wheel speeds the duty mapping asks for.
+    let commands = sources.log.as_ref().map_or(Vec::new(), |x| {
+        x.commands
+            .iter()
+            .map(|c| {
+                let w = params.kinematics.wheel_speeds_from_duty(c.duty);
+                (c.t.seconds_since(origin), w)
+            })
+            .collect()
+    });
+    if let Some(path) = &inputs.imu {
+        streams.push(passes::imu_timing(&sources, path, origin)?);
+    }
+    stage(STAGES[1]);
+    // The truth's clock against the encoders', as calibration finds it.
+    let (offset, calibration) = passes::offset_and_calibration(inputs, &sources)?;
+    // The truth on the encoders' clock, by the offset given or found.
+    let truth = match (&inputs.truth, &offset) {
+        (Some(t), Some(Ok(o))) if *o != 0.0 => Some(t.shifted(*o)),
+        (t, _) => t.clone(),
+    };
+    // Pass 2: wheel odometry.
+    let config = OdometryConfig::default_for(params);
+    let wheels = passes::odometry(&sources, &config, truth.as_ref())?;
+    // With the calibrated robot.
+    let calibrated = match &calibration {
+        Some(Ok(c)) => {
+            let config = OdometryConfig::default_for(&c.params);
+            Some(passes::odometry(&sources, &config, truth.as_ref())?)
+        }
+        _ => None,
+    };
+    stage(STAGES[2]);
+    // Pass 3: gyro-aided.
+    let gyro = match &inputs.imu {
+        Some(path) => {
+            let g = passes::gyro_odometry(&sources, path, &config, truth.as_ref())?;
+            warnings.extend(g.2.warnings.iter().map(ToString::to_string));
+            Some(g)
+        }
+        None => None,
+    };
+    Ok(Analysis {
+        log: inputs.log[0].clone(),
+        params: params.clone(),
+        origin,
+        truth,
+        wheels,
+        calibrated,
+        calibration,
+        gyro,
+        streams,
+        speeds,
+        commands,
+        offset,
+        offset_given: inputs.options.time_offset.is_some(),
+        warnings,
+    })
+}
+
+impl Analysis {
+    /// The encoder log's path.
+    pub fn log(&self) -> &Path {
+        &self.log
+    }
+}
