@@ -46,6 +46,7 @@ __all__ = [
     "wheel_speeds_from_duty",
     "odometry",
     "read_log",
+    "report",
     "simulate",
     "simulate_batch",
     "PRESETS",
@@ -329,6 +330,54 @@ def read_log(
         time_unit=time_unit, kind=kind,
     )
     return Log(**d)
+
+
+def report(
+    log,
+    *,
+    truth=None,
+    imu=None,
+    gyro: bool = False,
+    calibrate: bool = False,
+    time_offset: Optional[float] = None,
+    max_offset: float = _D["max_offset"],
+    out=None,
+    robot: Optional[Robot] = None,
+    left_topic: Optional[str] = None,
+    right_topic: Optional[str] = None,
+    cmd_topic: Optional[str] = None,
+    truth_topic: Optional[str] = None,
+    imu_topic: Optional[str] = None,
+    use_receive_time: bool = False,
+    time_unit: str = "auto",
+) -> Dict[str, Any]:
+    """A report on a log, as ``duckiebot report`` makes it: the streams'
+    timing, wheel odometry, against a ``truth`` (a file, or the log itself
+    for its pose topic) the clock offset found (or ``time_offset`` given)
+    and the errors, with ``calibrate`` a least-squares calibration and the
+    calibrated robot's odometry, with an ``imu`` file (or ``gyro`` for the
+    log's own IMU topic) gyro-aided odometry. ``log`` is one file, or a
+    left and a right one-wheel CSV file.
+
+    Returns the analysis's document (docs/RESULTS.md: ``log``, ``origin``,
+    ``streams``, ``methods``, ``clock_offset``, ``calibration``, ``gyro``,
+    ``warnings``), the same as ``duckiebot report --json``; with ``out``, a
+    folder, ``report.html`` and its pictures are written there (together,
+    or none) and ``report`` is the page's path."""
+    logs = [log] if isinstance(log, (str, bytes, os.PathLike)) else list(log)
+    logs = [_path("log", p) for p in logs]
+    if gyro and imu is not None:
+        raise ValueError("give imu= or gyro=True, not both")
+    imu_path = logs[0] if gyro else (None if imu is None else _path("imu", imu))
+    return _db.report(
+        logs, _robot(robot),
+        truth=None if truth is None else _path("truth", truth), imu=imu_path,
+        calibrate=calibrate, time_offset=time_offset, max_offset=max_offset,
+        out=None if out is None else _path("out", out),
+        left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
+        truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,
+        time_unit=time_unit,
+    )
 
 
 def simulate(

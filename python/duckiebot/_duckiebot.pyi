@@ -79,6 +79,7 @@ def read_log(
     cmd_topic: Optional[str] = None, truth_topic: Optional[str] = None,
     imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = ..., kind: str = ...,
 ) -> Dict[str, Any]: ...
+def report(log: List[str], robot: Robot, truth: Optional[str] = None, imu: Optional[str] = None, calibrate: bool = False, time_offset: Optional[float] = None, max_offset: Optional[float] = None, out: Optional[str] = None, left_topic: Optional[str] = None, right_topic: Optional[str] = None, cmd_topic: Optional[str] = None, truth_topic: Optional[str] = None, imu_topic: Optional[str] = None, use_receive_time: bool = False, time_unit: str = ...) -> Dict[str, Any]: ...
 def simulate(
     robot: Robot, scenario: Optional[str] = None,
     commands: Optional[Tuple[_F64, _F64, _F64]] = None, model: str = ...,

@@ -17,6 +17,7 @@ mod gym;
 mod kinematics;
 mod logs;
 mod odometry;
+mod report;
 mod robot;
 mod simulate;
 
@@ -35,6 +36,7 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(odometry::odometry_paired, m)?)?;
     m.add_function(wrap_pyfunction!(odometry::odometry_events, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(report::report, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::least_squares_calibration, m)?)?;

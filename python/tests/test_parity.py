@@ -63,6 +63,8 @@ def run(job, kw):
         return db.simulate(r, "circle", duration=1.0)
     if job == "least_squares":
         return db.calibrate.least_squares(FIXTURES / "duckie-encoders.csv", FIXTURES / "duckie-truth.csv", robot=robot, **kw)
+    if job == "report":
+        return db.report(FIXTURES / "duckie-encoders.csv", truth=FIXTURES / "duckie-truth.csv", robot=robot, **kw)
     raise AssertionError(f"no call for the job {job}")
 
 
@@ -154,6 +156,25 @@ def test_a_simulation_gives_the_commands_document(tmp_path):
     assert shape({k: got[k] for k in want}) == shape(want)
     assert got["final_pose"] == pytest.approx(want["final_pose"], abs=1e-12)
     assert got["steps"] == want["steps"] == 400
+
+
+def test_a_report_gives_the_commands_document(tmp_path):
+    log, truth, imu = (FIXTURES / f for f in ("duckie-encoders.csv", "duckie-truth.csv", "duckie-imu.csv"))
+    want = cli_json(tmp_path, "report", log, "--truth", truth, "--imu", imu, "--calibrate", "--out", "r")
+    got = db.report(log, truth=truth, imu=imu, calibrate=True, out=tmp_path / "p")
+    assert Path(got.pop("report")) == tmp_path / "p" / "report.html"
+    assert shape({k: v for k, v in got.items() if k != "log"}) == shape({k: v for k, v in want.items() if k != "log"})
+    assert [m["method"] for m in got["methods"]] == [m["method"] for m in want["methods"]]
+    assert got["methods"][0]["rows"] == want["methods"][0]["rows"] == 300
+    assert got["clock_offset"] == want["clock_offset"]
+    for g, w in zip(got["methods"], want["methods"]):
+        assert g["final_pose"] == pytest.approx(w["final_pose"], abs=1e-12)
+    # The same page and pictures as the command's, but for the option's
+    # name (time_offset= here, --time-offset there).
+    for name in sorted(os.listdir(tmp_path / "r")):
+        mine = (tmp_path / "p" / name).read_text()
+        theirs = (tmp_path / "r" / name).read_text()
+        assert mine.replace("<code>time_offset=</code>", "<code>--time-offset</code>") == theirs, name
 
 
 def test_paired_counts_check_pairing_and_the_gap_as_the_command_does():

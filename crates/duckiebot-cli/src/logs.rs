@@ -40,14 +40,7 @@ impl TopicArgs {
     /// `--imu-topic` only where that log is also the truth's or the IMU's
     /// (they name topics of the file they are read from).
     pub fn for_log(&self, log: &Path, truth: Option<&Path>, imu: Option<&Path>) -> Selection {
-        let mut sel = self.selection();
-        if truth != Some(log) {
-            sel.truth = None;
-        }
-        if imu != Some(log) {
-            sel.imu = None;
-        }
-        sel
+        self.selection().for_log(log, truth, imu)
     }
 
     /// The ground truth at `path`, if given (a CSV file, or a bag's or

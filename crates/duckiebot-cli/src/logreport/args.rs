@@ -59,16 +59,6 @@ pub struct ReportArgs {
 }
 
 impl ReportArgs {
-    /// The topics to read from LOG (see [`crate::logs::TopicArgs::for_log`]).
-    pub(super) fn log_selection(&self) -> duckiebot_io::log::Selection {
-        let imu = self
-            .imu
-            .as_deref()
-            .or(self.gyro.then_some(self.log[0].as_path()));
-        self.topics
-            .for_log(&self.log[0], self.truth.as_deref(), imu)
-    }
-
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
         let mut v: Vec<&Path> = self.log.iter().map(PathBuf::as_path).collect();

@@ -14,10 +14,9 @@ use duckiebot_report::{ReportInputs, ReportOptions, STAGES};
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let inputs = ReportInputs {
         log: args.log.clone(),
-        selection: args.log_selection(),
-        other: args.topics.selection(),
+        truth: args.truth.clone(),
+        topics: args.topics.selection(),
         time_unit: args.topics.time_unit,
-        truth: args.topics.truth(args.truth.as_deref())?,
         imu: args.imu.clone().or(args.gyro.then(|| args.log[0].clone())),
         params: args.robot.load()?,
         options: ReportOptions {

@@ -122,6 +122,27 @@ pub struct Selection {
     pub use_receive_time: bool,
 }
 
+impl Selection {
+    /// The topics to read from the encoder log `log`: the truth's and the
+    /// IMU's only where that log is also the truth's or the IMU's (they
+    /// name topics of the file they are read from).
+    pub fn for_log(
+        &self,
+        log: &std::path::Path,
+        truth: Option<&std::path::Path>,
+        imu: Option<&std::path::Path>,
+    ) -> Selection {
+        let mut sel = self.clone();
+        if truth != Some(log) {
+            sel.truth = None;
+        }
+        if imu != Some(log) {
+            sel.imu = None;
+        }
+        sel
+    }
+}
+
 /// One encoder message: a wheel's cumulative count at a time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tick {

@@ -56,21 +56,21 @@ impl ReportOptions {
     }
 }
 
-/// The logs a report reads, as a front-end found them.
+/// The logs a report reads.
 #[derive(Debug, Clone)]
 pub struct ReportInputs {
     /// The encoder log (CSV, bag or MCAP), or two one-wheel CSV files.
     pub log: Vec<PathBuf>,
-    /// The topics to read from the log, when it is a bag or MCAP file.
-    pub selection: Selection,
-    /// The topics to read from another bag or MCAP file (the IMU's).
-    pub other: Selection,
-    /// The unit of CSV files' times.
-    pub time_unit: TimeUnit,
-    /// The truth, read.
-    pub truth: Option<Truth>,
+    /// The ground truth (CSV `t,x,y[,theta]`, or a bag's or MCAP file's
+    /// pose topic; the log itself for its own).
+    pub truth: Option<PathBuf>,
     /// The IMU log: a file, or the log itself (its IMU topic).
     pub imu: Option<PathBuf>,
+    /// The topics to read from bags and MCAP files (`None`: found by type
+    /// and name).
+    pub topics: Selection,
+    /// The unit of CSV files' times.
+    pub time_unit: TimeUnit,
     /// The robot.
     pub params: RobotParams,
     /// What is asked.
@@ -154,6 +154,14 @@ pub fn analyse(
     let params = &inputs.params;
     stage(STAGES[0]);
     let mut warnings = Vec::new();
+    let truth = match &inputs.truth {
+        Some(path) => {
+            let (t, w) = duckiebot_io::logfile::read_truth(path, &inputs.topics, inputs.time_unit)?;
+            warnings.extend(w);
+            Some(t)
+        }
+        None => None,
+    };
     let sources = Sources::new(inputs, &mut warnings)?;
     // Pass 1: timing and wheel speeds.
     let (origin, mut streams, speeds) = passes::timing(&mut sources.encoders()?, params)?;
@@ -172,11 +180,11 @@ pub fn analyse(
     }
     stage(STAGES[1]);
     // The truth's clock against the encoders', as calibration finds it.
-    let (offset, calibration) = passes::offset_and_calibration(inputs, &sources)?;
+    let (offset, calibration) = passes::offset_and_calibration(inputs, truth.as_ref(), &sources)?;
     // The truth on the encoders' clock, by the offset given or found.
-    let truth = match (&inputs.truth, &offset) {
+    let truth = match (truth, &offset) {
         (Some(t), Some(Ok(o))) if *o != 0.0 => Some(t.shifted(*o)),
-        (t, _) => t.clone(),
+        (t, _) => t,
     };
     // Pass 2: wheel odometry.
     let config = OdometryConfig::default_for(params);

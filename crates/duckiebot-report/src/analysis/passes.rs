@@ -25,6 +25,14 @@ pub(super) struct Sources<'a> {
     pub(super) log: Option<duckiebot_io::log::Extract>,
 }
 
+impl ReportInputs {
+    /// The topics to read from the encoder log ([`Selection::for_log`]).
+    fn selection_for_log(&self) -> duckiebot_io::log::Selection {
+        self.topics
+            .for_log(&self.log[0], self.truth.as_deref(), self.imu.as_deref())
+    }
+}
+
 impl<'a> Sources<'a> {
     pub(super) fn new(
         inputs: &'a ReportInputs,
@@ -32,7 +40,8 @@ impl<'a> Sources<'a> {
     ) -> Result<Self, ReportError> {
         let log = match inputs.log.as_slice() {
             [one] if duckiebot_io::log::is_log(one) => {
-                let x = duckiebot_io::log::extract(one, &inputs.selection)?;
+                let sel = inputs.selection_for_log();
+                let x = duckiebot_io::log::extract(one, &sel)?;
                 warnings.extend(x.warnings.iter().cloned());
                 Some(x)
             }
@@ -46,7 +55,7 @@ impl<'a> Sources<'a> {
         let a = self.inputs;
         Ok(match &self.log {
             Some(x) => encoders_of(x, &a.log[0])?,
-            None => open_encoders(&a.log, &a.selection, a.time_unit)?.0,
+            None => open_encoders(&a.log, &a.selection_for_log(), a.time_unit)?.0,
         })
     }
 
@@ -55,7 +64,7 @@ impl<'a> Sources<'a> {
         let a = self.inputs;
         Ok(match &self.log {
             Some(x) if path == a.log[0] => imu_of(x, path)?,
-            _ => open_imu(path, &a.other, a.time_unit)?.0,
+            _ => open_imu(path, &a.topics, a.time_unit)?.0,
         })
     }
 }
@@ -126,9 +135,10 @@ type Found<T> = Option<Result<T, CalibrationError>>;
 /// given), and when asked the calibration: each, or why it failed.
 pub(super) fn offset_and_calibration(
     inputs: &ReportInputs,
+    truth: Option<&Truth>,
     sources: &Sources,
 ) -> Result<(Found<f64>, Found<Calibration>), ReportError> {
-    let Some(t) = &inputs.truth else {
+    let Some(t) = truth else {
         return Ok((None, None));
     };
     let params = &inputs.params;

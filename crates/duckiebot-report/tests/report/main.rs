@@ -57,11 +57,10 @@ fn inputs(dir: &Path, options: ReportOptions) -> ReportInputs {
     let [enc, imu, truth] = twin(dir);
     ReportInputs {
         log: vec![enc],
-        selection: Selection::default(),
-        other: Selection::default(),
-        time_unit: TimeUnit::Auto,
-        truth: Some(Truth::read(&truth).unwrap()),
+        truth: Some(truth),
         imu: Some(imu),
+        topics: Selection::default(),
+        time_unit: TimeUnit::Auto,
         params: RobotParams::db21m(),
         options,
     }
@@ -96,7 +95,7 @@ fn the_analysis_finds_the_clock_offset_and_the_odometry_follows_the_truth() {
     let mut imu =
         duckiebot_io::imulog::ImuCsv::open(i.imu.as_ref().unwrap(), TimeUnit::Auto).unwrap();
     let mut out = duckiebot_io::CsvOut::new(std::io::sink(), "t").unwrap();
-    let truth = i.truth.unwrap().shifted(offset);
+    let truth = Truth::read(&i.truth.unwrap()).unwrap().shifted(offset);
     let (s, direct) = duckiebot_io::pipeline::run_gyro_odometry(
         &mut log,
         &mut imu,
