@@ -2,6 +2,8 @@
 //! type and one comparison, shared by odometry against a truth, the
 //! report, the demo, the simulator's tests and the calibrations.
 
+use crate::Pose2;
+
 /// A ground-truth trajectory in seconds from the run's origin: positions,
 /// heading optional, interpolated between its rows (MODEL.md §9.2).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -44,18 +46,31 @@ impl Trajectory {
         Some((i, if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 }))
     }
 
+    /// The pose a fraction `w` of the way from row `i` to row `j`: the
+    /// positions linearly, the heading the short way round (0 without
+    /// headings). The one interpolation of a truth (with stamps: io's
+    /// `Truth::pose_at`).
+    pub fn pose_between(&self, i: usize, j: usize, w: f64) -> Pose2 {
+        let lerp = |v: &[f64]| v[i] + w * (v[j] - v[i]);
+        let theta = self
+            .theta
+            .as_ref()
+            .map_or(0.0, |th| th[i] + w * crate::wrap_angle(th[j] - th[i]));
+        Pose2::new(lerp(&self.x), lerp(&self.y), theta)
+    }
+
     /// Position at `t`, interpolated, or `None` outside the track.
     pub fn position(&self, t: f64) -> Option<(f64, f64)> {
         let (i, w) = self.bracket(t)?;
-        let lerp = |v: &[f64]| v[i - 1] + w * (v[i] - v[i - 1]);
-        Some((lerp(&self.x), lerp(&self.y)))
+        let p = self.pose_between(i - 1, i, w);
+        Some((p.x, p.y))
     }
 
     /// Heading at `t`: interpolated the short way round when given.
     pub fn heading(&self, t: f64) -> Option<f64> {
-        let th = self.theta.as_ref()?;
+        self.theta.as_ref()?;
         let (i, w) = self.bracket(t)?;
-        Some(th[i - 1] + w * crate::wrap_angle(th[i] - th[i - 1]))
+        Some(self.pose_between(i - 1, i, w).theta)
     }
 
     /// Time span, s.

@@ -75,9 +75,7 @@ impl Truth {
     pub fn track(&self, origin: Stamp) -> Trajectory {
         Trajectory {
             t: self.t.iter().map(|t| t.seconds_since(origin)).collect(),
-            x: self.x.clone(),
-            y: self.y.clone(),
-            theta: self.theta.clone(),
+            ..self.poses.clone()
         }
     }
 }

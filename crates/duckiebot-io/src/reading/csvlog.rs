@@ -609,10 +609,35 @@ pub(crate) fn csv_error(file: &Path, e: csv::Error) -> InputError {
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
+    /// The rows' stamps, exact.
     pub(crate) t: Vec<Stamp>,
-    pub(crate) x: Vec<f64>,
-    pub(crate) y: Vec<f64>,
-    pub(crate) theta: Option<Vec<f64>>,
+    /// The poses, their times in seconds from the first stamp: the
+    /// model's one trajectory type ([`duckiebot::truth::Trajectory`]).
+    pub(crate) poses: duckiebot::truth::Trajectory,
+}
+
+/// A truth's columns as read, before they become a [`Truth`].
+struct Columns {
+    t: Vec<Stamp>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    theta: Option<Vec<f64>>,
+}
+
+impl From<Columns> for Truth {
+    fn from(c: Columns) -> Self {
+        let first = c.t.first().copied().unwrap_or_default();
+        let seconds = c.t.iter().map(|t| t.seconds_since(first)).collect();
+        Truth {
+            t: c.t,
+            poses: duckiebot::truth::Trajectory {
+                t: seconds,
+                x: c.x,
+                y: c.y,
+                theta: c.theta,
+            },
+        }
+    }
 }
 
 /// A truth's columns: times, x, y and the headings when it has them.
@@ -706,7 +731,7 @@ impl Truth {
         } else {
             Heading::None
         };
-        let mut truth = Truth {
+        let mut truth = Columns {
             t: Vec::new(),
             x: Vec::new(),
             y: Vec::new(),
@@ -777,7 +802,7 @@ impl Truth {
                 "no rows: the truth file has a header only",
             ));
         }
-        Ok(truth)
+        Ok(truth.into())
     }
 
     /// From columns (the Python package's arrays): times strictly
@@ -839,7 +864,7 @@ impl Truth {
                 ));
             }
         }
-        Ok(Truth { t, x, y, theta })
+        Ok(Columns { t, x, y, theta }.into())
     }
 
     /// From poses already decoded (a bag's or an MCAP file's pose topic),
@@ -852,11 +877,14 @@ impl Truth {
             y.push(p.y);
             theta.push(p.theta);
         }
-        (!t.is_empty()).then_some(Truth {
-            t,
-            x,
-            y,
-            theta: Some(theta),
+        (!t.is_empty()).then(|| {
+            Columns {
+                t,
+                x,
+                y,
+                theta: Some(theta),
+            }
+            .into()
         })
     }
 
@@ -868,7 +896,8 @@ impl Truth {
     /// The rows, column by column: times, x, y and (when the log has them)
     /// headings.
     pub fn columns(&self) -> TruthColumns<'_> {
-        (&self.t, &self.x, &self.y, self.theta.as_deref())
+        let p = &self.poses;
+        (&self.t, &p.x, &p.y, p.theta.as_deref())
     }
 
     /// The truth on a clock `offset` s behind its own (the encoders' clock,
@@ -898,11 +927,7 @@ impl Truth {
 
     /// The first row's pose (heading 0 when the file gives none).
     pub fn first_pose(&self) -> Pose2 {
-        Pose2::new(
-            self.x[0],
-            self.y[0],
-            self.theta.as_ref().map_or(0.0, |th| th[0]),
-        )
+        self.poses.pose_between(0, 0, 0.0)
     }
 
     /// The stamps of its samples, in order.
@@ -912,7 +937,7 @@ impl Truth {
 
     /// Whether the file gave a heading.
     pub fn has_heading(&self) -> bool {
-        self.theta.is_some()
+        self.poses.theta.is_some()
     }
 
     /// The pose at time `t`, linearly interpolated between rows (heading
@@ -934,12 +959,7 @@ impl Truth {
         } else {
             t.seconds_since(self.t[i]) / self.t[j].seconds_since(self.t[i])
         };
-        let lerp = |v: &[f64]| v[i] + w * (v[j] - v[i]);
-        let theta = self
-            .theta
-            .as_ref()
-            .map_or(0.0, |th| th[i] + w * duckiebot::wrap_angle(th[j] - th[i]));
-        Some(Pose2::new(lerp(&self.x), lerp(&self.y), theta))
+        Some(self.poses.pose_between(i, j, w))
     }
 }
 
