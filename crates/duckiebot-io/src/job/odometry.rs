@@ -180,22 +180,29 @@ impl OdometryJob {
     /// Takes `input`, or refuses it (the job unchanged).
     #[inline]
     pub fn push(&mut self, input: Input) -> Result<(), Refused> {
+        // The hot paths (a log's rows to a wheels-only job): straight to
+        // the pairing or the pose steps.
+        if let (None, Some(origin), Some(paired)) = (&self.gyro, self.origin, self.paired) {
+            match input {
+                Input::Paired { t, left, right } if paired => {
+                    self.admit(Stream::Encoders, t)?;
+                    self.last[0] = Some(t);
+                    return self.stage(t, left, right, origin);
+                }
+                Input::Ticks {
+                    t, wheel, count, ..
+                } if !paired && self.resets == ResetPolicy::Refuse => {
+                    self.admit(Stream::Encoders, t)?;
+                    self.last[0] = Some(t);
+                    return self.event(t, wheel, count, t.seconds_since(origin));
+                }
+                _ => {}
+            }
+        }
         let stream = input.stream();
         let i = stream.index();
-        if self.finished || self.ended[i] {
-            return Err(Refused::Ended);
-        }
         let t = input.t();
-        if let Some(previous) = self.last[i].filter(|&p| t < p) {
-            return Err(Refused::Backwards {
-                stream,
-                t,
-                previous,
-            });
-        }
-        if self.held[i].len() >= MAX_HELD {
-            return Err(Refused::Held { stream });
-        }
+        self.admit(stream, t)?;
         match input {
             Input::Imu { gyro_z, accel, .. } => {
                 ImuSample::check(gyro_z, accel.as_ref()).map_err(Refused::Imu)?;
@@ -206,30 +213,15 @@ impl OdometryJob {
                 }
                 self.first_imu.get_or_insert(t);
             }
-            _ => {
-                let paired = matches!(input, Input::Paired { .. });
-                if self.paired.is_some_and(|p| p != paired) {
-                    return Err(Refused::Mixed { paired });
-                }
-                if let Input::Ticks { wheel, count, .. } = input
-                    && self.resets == ResetPolicy::Rebase
-                {
-                    self.rebase[wheel.index()]
-                        .unwrap
-                        .check(count)
-                        .map_err(|e| Refused::Model {
-                            error: OdometryError::Count { wheel, source: e },
-                            paired,
-                        })?;
-                }
-                if self.origin.is_none() {
-                    if let Some(first) = self.first_imu {
-                        apart(first, t)?;
-                    }
-                    self.origin = Some(t);
-                }
-                self.paired = Some(paired);
-            }
+            _ => self.admit_encoders(input, t)?,
+        }
+        if self.gyro.is_none() {
+            // Wheels only: nothing to merge.
+            self.last[i] = Some(t);
+            return self.take_encoders(input);
+        }
+        if self.held[i].len() >= MAX_HELD {
+            return Err(Refused::Held { stream });
         }
         self.last[i] = Some(t);
         // Taken at once when nothing of its stream waits and the other's
@@ -247,6 +239,81 @@ impl OdometryJob {
             self.held[i].push_back(input);
             self.advance()
         }
+    }
+
+    /// Refuses an input of `stream` stamped `t` after the stream's end, or
+    /// earlier than its input before.
+    #[inline(always)]
+    fn admit(&self, stream: Stream, t: Stamp) -> Result<(), Refused> {
+        let i = stream.index();
+        if self.finished || self.ended[i] {
+            return Err(Refused::Ended);
+        }
+        match self.last[i].filter(|&p| t < p) {
+            Some(previous) => Err(Refused::Backwards {
+                stream,
+                t,
+                previous,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// One wheel's event (its count rebased if need be) to the pairing.
+    #[inline(always)]
+    fn event(&mut self, t: Stamp, wheel: Wheel, count: i64, now: f64) -> Result<(), Refused> {
+        self.events
+            .push(now, wheel, count)
+            .map_err(|error| Refused::Model {
+                error,
+                paired: false,
+            })?;
+        self.seen[wheel] = true;
+        self.pending.push_back(t);
+        Ok(())
+    }
+
+    /// A wheels-only job's paired row, checked, its pose step to come.
+    #[inline(always)]
+    fn stage(&mut self, t: Stamp, left: i64, right: i64, origin: Stamp) -> Result<(), Refused> {
+        self.wheels_paired
+            .stage(t.seconds_since(origin), left, right)
+            .map_err(|error| Refused::Model {
+                error,
+                paired: true,
+            })?;
+        self.pending.push_back(t);
+        Ok(())
+    }
+
+    /// Checks an encoder input against the ones before (the same kind, a
+    /// count that fits the counter when rebasing) and takes the first's
+    /// stamp as the origin.
+    #[inline]
+    fn admit_encoders(&mut self, input: Input, t: Stamp) -> Result<(), Refused> {
+        let paired = matches!(input, Input::Paired { .. });
+        if self.paired.is_some_and(|p| p != paired) {
+            return Err(Refused::Mixed { paired });
+        }
+        if let Input::Ticks { wheel, count, .. } = input
+            && self.resets == ResetPolicy::Rebase
+        {
+            self.rebase[wheel.index()]
+                .unwrap
+                .check(count)
+                .map_err(|e| Refused::Model {
+                    error: OdometryError::Count { wheel, source: e },
+                    paired,
+                })?;
+        }
+        if self.origin.is_none() {
+            if let Some(first) = self.first_imu {
+                apart(first, t)?;
+            }
+            self.origin = Some(t);
+        }
+        self.paired = Some(paired);
+        Ok(())
     }
 
     /// Ends `stream`: no more inputs come from it.
@@ -269,6 +336,7 @@ impl OdometryJob {
     /// Every estimate ready, in order, to `each` (as [`poll`](Self::poll)
     /// until `None`; a wheels-only job's go straight from the pose steps,
     /// taken together, to `each`).
+    #[inline]
     pub fn drain(&mut self, mut each: impl FnMut(Estimate)) {
         while let Some(e) = self.out.pop_front() {
             each(e);
@@ -337,6 +405,7 @@ impl OdometryJob {
 
     /// Takes the held inputs in stamp order (the IMU's first on a tie) as
     /// far as the merge can tell.
+    #[inline]
     fn advance(&mut self) -> Result<(), Refused> {
         loop {
             let imu_first = match (self.held[0].front(), self.held[1].front()) {
@@ -376,9 +445,7 @@ impl OdometryJob {
         match input {
             Input::Ticks { t, wheel, .. } => {
                 let count = self.rebased(input, now);
-                self.events.push(now, wheel, count).map_err(model)?;
-                self.seen[wheel] = true;
-                self.pending.push_back(t);
+                self.event(t, wheel, count, now)?;
                 if let Some(gyro) = &mut self.gyro {
                     while let Some(c) = self.events.pop_paired() {
                         wheels.push((gyro.travel.input(c), None));
@@ -395,10 +462,7 @@ impl OdometryJob {
                 };
                 wheels.push((d, Some(t)));
             }
-            Input::Paired { t, left, right } => {
-                self.wheels_paired.stage(now, left, right).map_err(model)?;
-                self.pending.push_back(t);
-            }
+            Input::Paired { t, left, right } => self.stage(t, left, right, origin)?,
             Input::Imu { .. } => unreachable!("an encoder input"),
         }
         let Some(gyro) = &mut self.gyro else {
@@ -476,6 +540,7 @@ impl OdometryJob {
     }
 
     /// One IMU sample, in order.
+    #[inline]
     fn take_imu(&mut self, t: Stamp, gyro_z: f64, accel: Option<[f64; 3]>) -> Result<(), Refused> {
         let paired = self.paired == Some(true);
         let gyro = self
@@ -635,6 +700,7 @@ struct Out<'a> {
 }
 
 impl Out<'_> {
+    #[inline]
     fn emit(&mut self, slips: &mut SlipIntervals, summary: &mut GyroSummary, f: FusedSample) {
         let t = self.pending.pop_front().unwrap_or_default();
         if let Some(s) = slips.push(&f) {
@@ -644,6 +710,7 @@ impl Out<'_> {
         *self.estimates += 1;
     }
 
+    #[inline]
     fn feed(&mut self, gyro: &mut Gyro, input: FusionInput) -> Result<(), OdometryError> {
         let Gyro {
             filter,
@@ -655,6 +722,7 @@ impl Out<'_> {
     }
 
     /// The gyro's samples up to `horizon` s to the filter.
+    #[inline]
     fn drain_to(&mut self, gyro: &mut Gyro, horizon: f64) -> Result<(), OdometryError> {
         while gyro.queue.front().is_some_and(|g| g.t() <= horizon) {
             let g = gyro.queue.pop_front().expect("checked");

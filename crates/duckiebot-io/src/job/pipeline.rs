@@ -800,6 +800,22 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
     let block = if job.gyro_aided() { GYRO_BLOCK } else { BLOCK };
     let mut read = |job: &mut OdometryJob, sink: &mut Sink<'_, O>| -> Result<(), PipelineError> {
         let mut since = 0;
+        if imu.is_none() {
+            // Wheels only: the rows, one after the other (what the job
+            // wants is always the next).
+            while let Some(r) = log.next_row()? {
+                job.push(r.into()).map_err(|e| named(e, log, &imu))?;
+                since += 1;
+                if since == block {
+                    since = 0;
+                    sink.drain(job);
+                    if sink.failed.is_some() {
+                        return Ok(());
+                    }
+                }
+            }
+            return job.end(Stream::Encoders).map_err(|e| named(e, log, &imu));
+        }
         while let Some(stream) = job.wants() {
             let pushed = match (stream, &mut imu) {
                 (Stream::Imu, Some(imu)) => match imu.next_sample()? {

@@ -461,8 +461,30 @@ pub struct PairedOdometry {
     unwrap: [CounterUnwrapper; 2],
     /// Time and unwrapped counts of the last sample; t = −∞ before the first.
     last: (f64, i64, i64),
-    /// Samples checked and not yet stepped: (t, left travel, right travel).
-    staged: std::collections::VecDeque<(f64, f64, f64)>,
+    /// Samples checked and not yet stepped (times, left and right travel),
+    /// from index `stepped` on.
+    staged: Staged,
+}
+
+/// [`PairedOdometry`]'s samples staged: three columns the pose steps read
+/// as slices, and how many of them are stepped.
+#[derive(Debug, Clone, Default)]
+struct Staged {
+    t: Vec<f64>,
+    d_left: Vec<f64>,
+    d_right: Vec<f64>,
+    stepped: usize,
+}
+
+impl Staged {
+    fn clear_if_stepped(&mut self) {
+        if self.stepped == self.t.len() {
+            self.t.clear();
+            self.d_left.clear();
+            self.d_right.clear();
+            self.stepped = 0;
+        }
+    }
 }
 
 impl PairedOdometry {
@@ -480,7 +502,7 @@ impl PairedOdometry {
                 CounterUnwrapper::new(counter_bits),
             ],
             last: (f64::NEG_INFINITY, 0, 0),
-            staged: std::collections::VecDeque::new(),
+            staged: Staged::default(),
         }
     }
 
@@ -491,20 +513,27 @@ impl PairedOdometry {
     #[inline]
     pub fn stage(&mut self, t: f64, left: i64, right: i64) -> Result<(), OdometryError> {
         let (d_left, d_right) = self.accept(t, left, right)?;
-        self.staged.push_back((t, d_left, d_right));
+        let s = &mut self.staged;
+        s.t.push(t);
+        s.d_left.push(d_left);
+        s.d_right.push(d_right);
         Ok(())
     }
 
     /// Samples staged and not yet stepped.
     pub fn ready(&self) -> usize {
-        self.staged.len()
+        self.staged.t.len() - self.staged.stepped
     }
 
     /// The estimate of the next sample staged (with the covariance, when
     /// propagated, of [`Odometry::covariance`] after it).
     pub fn pop_ready(&mut self) -> Option<OdometrySample> {
-        let (t, d_left, d_right) = self.staged.pop_front()?;
-        self.odometry.step_travel(d_left, d_right);
+        let s = &mut self.staged;
+        let k = s.stepped;
+        let t = *s.t.get(k)?;
+        self.odometry.step_travel(s.d_left[k], s.d_right[k]);
+        s.stepped += 1;
+        s.clear_if_stepped();
         Some(self.odometry.sample(t))
     }
 
@@ -516,16 +545,14 @@ impl PairedOdometry {
     }
 
     fn drain_ready_as<M: StepMethod>(&mut self, each: &mut impl FnMut(OdometrySample)) {
-        let mut t = [0.0f64; BLOCK];
-        let (mut dl, mut dr) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
-        while !self.staged.is_empty() {
-            let n = self.staged.len().min(BLOCK);
-            for (i, (ti, l, r)) in self.staged.drain(..n).enumerate() {
-                (t[i], dl[i], dr[i]) = (ti, l, r);
-            }
+        let s = &mut self.staged;
+        while s.stepped < s.t.len() {
+            let (a, b) = (s.stepped, s.t.len().min(s.stepped + BLOCK));
             self.odometry
-                .step_block_as::<M>(&t[..n], &dl[..n], &dr[..n], each);
+                .step_block_as::<M>(&s.t[a..b], &s.d_left[a..b], &s.d_right[a..b], each);
+            s.stepped = b;
         }
+        s.clear_if_stepped();
     }
 
     /// Reads one sample (t in s, raw cumulative counts) and returns the pose
