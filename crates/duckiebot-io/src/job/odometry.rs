@@ -83,6 +83,8 @@ pub struct OdometryJob {
     gyro: Option<Gyro>,
     /// The stamps of the encoder inputs not yet estimated, in order.
     pending: VecDeque<Stamp>,
+    /// The wheels' inputs an encoder input releases to the filter.
+    wheels: Vec<(FusionInput, Option<Stamp>)>,
     out: VecDeque<Estimate>,
     warnings: VecDeque<Warning>,
     estimates: u64,
@@ -143,6 +145,7 @@ impl OdometryJob {
             held: Default::default(),
             finished: false,
             pending: VecDeque::new(),
+            wheels: Vec::new(),
             out: VecDeque::new(),
             warnings: VecDeque::new(),
             estimates: 0,
@@ -182,7 +185,9 @@ impl OdometryJob {
     pub fn push(&mut self, input: Input) -> Result<(), Refused> {
         // The hot paths (a log's rows to a wheels-only job): straight to
         // the pairing or the pose steps.
-        if let (None, Some(origin), Some(paired)) = (&self.gyro, self.origin, self.paired) {
+        if self.gyro.is_none()
+            && let (Some(origin), Some(paired)) = (self.origin, self.paired)
+        {
             match input {
                 Input::Paired { t, left, right } if paired => {
                     self.admit(Stream::Encoders, t)?;
@@ -441,7 +446,9 @@ impl OdometryJob {
         let paired = self.paired == Some(true);
         let model = |error| Refused::Model { error, paired };
         let now = input.t().seconds_since(origin);
-        let mut wheels: Vec<(FusionInput, Option<Stamp>)> = Vec::new();
+        // (One buffer for the job's life: an event releases a pair or two.)
+        let mut wheels = std::mem::take(&mut self.wheels);
+        wheels.clear();
         match input {
             Input::Ticks { t, wheel, .. } => {
                 let count = self.rebased(input, now);
@@ -466,6 +473,7 @@ impl OdometryJob {
             Input::Imu { .. } => unreachable!("an encoder input"),
         }
         let Some(gyro) = &mut self.gyro else {
+            self.wheels = wheels;
             return Ok(());
         };
         let horizon = if self.events.pending() == 0 {
@@ -479,7 +487,7 @@ impl OdometryJob {
             estimates: &mut self.estimates,
             origin,
         };
-        for (input, stamp) in wheels {
+        for &(input, stamp) in &wheels {
             while gyro.queue.front().is_some_and(|g| g.t() <= input.t()) {
                 let g = gyro.queue.pop_front().expect("checked");
                 out.feed(gyro, g).map_err(model)?;
@@ -488,6 +496,7 @@ impl OdometryJob {
             gyro.released = input.t();
             out.feed(gyro, input).map_err(model)?;
         }
+        self.wheels = wheels;
         out.drain_to(gyro, horizon).map_err(model)
     }
 
