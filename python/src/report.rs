@@ -44,9 +44,6 @@ pub fn report<'py>(
     use_receive_time: bool,
     time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    for p in log.iter().chain(&truth).chain(&imu) {
-        errors::regular_input(p)?;
-    }
     let inputs = ReportInputs {
         log,
         truth,

@@ -126,8 +126,9 @@ pub fn analyse(
     stage: &mut dyn FnMut(&'static str),
 ) -> Result<Analysis, ReportError> {
     inputs.options.validate()?;
-    // The log (and the IMU) are read in several passes: a pipe gives one.
-    for path in inputs.log.iter().chain(&inputs.imu) {
+    // The logs are read in several passes (and a pipe could block): each
+    // must be a file.
+    for path in inputs.log.iter().chain(&inputs.imu).chain(&inputs.truth) {
         if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) && path.exists() {
             return Err(InputError::at(
                 path,

@@ -189,17 +189,26 @@ fn a_given_offset_is_used_and_one_out_of_range_refused() {
 #[test]
 fn a_log_that_is_not_a_regular_file_is_refused_before_any_pass() {
     let dir = tempfile::tempdir().unwrap();
-    let mut i = inputs(dir.path(), ReportOptions::default());
+    let i = inputs(dir.path(), ReportOptions::default());
     let fifo = dir.path().join("pipe.csv");
     let made = std::process::Command::new("mkfifo")
         .arg(&fifo)
         .status()
         .unwrap();
     assert!(made.success());
-    i.log = vec![fifo.clone()];
-    let e = analyse(&i, &mut |_| {}).unwrap_err().to_string();
-    assert!(
-        e.starts_with(&format!("{}: ", fifo.display())) && e.contains("not a regular file"),
-        "{e}"
-    );
+    // As the log, or as the truth: refused, naming it, before it is read
+    // (a FIFO would block the reader).
+    for as_truth in [false, true] {
+        let mut i = i.clone();
+        if as_truth {
+            i.truth = Some(fifo.clone());
+        } else {
+            i.log = vec![fifo.clone()];
+        }
+        let e = analyse(&i, &mut |_| {}).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("{}: ", fifo.display())) && e.contains("not a regular file"),
+            "{e}"
+        );
+    }
 }
