@@ -16,6 +16,7 @@ fn report_error(e: ReportError) -> PyErr {
         ReportError::Input(e) => errors::input(e),
         ReportError::Pipeline(e) => errors::pipeline(e),
         ReportError::Output(e) => errors::output(e),
+        ReportError::Logs(_) => errors::value(e),
         ReportError::Plot(_) => pyo3::exceptions::PyRuntimeError::new_err(e.to_string()),
     }
 }
@@ -44,6 +45,10 @@ pub fn report<'py>(
     use_receive_time: bool,
     time_unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // (Opening a FIFO would wait for a writer, past Ctrl-C.)
+    for p in log.iter().chain(&truth).chain(&imu) {
+        errors::regular_input(p)?;
+    }
     let inputs = ReportInputs {
         log,
         truth,

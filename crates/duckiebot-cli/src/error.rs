@@ -97,6 +97,7 @@ impl From<duckiebot_report::ReportError> for CliError {
             R::Input(e) => e.into(),
             R::Pipeline(e) => e.into(),
             R::Output(e) => e.into(),
+            R::Logs(_) => Self::input(e),
             R::Plot(_) => Self::failure(e),
         }
     }

@@ -17,7 +17,7 @@ pub mod html;
 mod page;
 pub mod plot;
 
-pub use analysis::{Analysis, AnalysisDocument, ReportInputs, ReportOptions, STAGES, analyse};
+pub use analysis::{Analysis, AnalysisDocument, Progress, ReportInputs, ReportOptions, analyse};
 pub use page::Pictures;
 
 use duckiebot::{Naming, OptionError};
@@ -36,6 +36,9 @@ pub enum ReportError {
     /// An odometry pass failed.
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
+    /// Not one log, nor a left and a right one.
+    #[error("a report reads one encoder log, or a left and a right one-wheel CSV file: {0} given")]
+    Logs(usize),
     /// Drawing failed.
     #[error("plotting: {0}")]
     Plot(String),

@@ -9,7 +9,7 @@ pub use args::ReportArgs;
 
 use crate::{CliError, errln};
 use duckiebot::Explain;
-use duckiebot_report::{ReportInputs, ReportOptions, STAGES};
+use duckiebot_report::{Progress, ReportInputs, ReportOptions};
 
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
     let inputs = ReportInputs {
@@ -25,37 +25,42 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             max_offset: args.max_offset,
         },
     };
-    let stages = if inputs.imu.is_some() { 4 } else { 3 };
+    // The passes, then the pictures.
     let bar = crate::progress::stages(
         crate::progress::total_size(&args.inputs()),
-        stages,
+        inputs.passes() as u64 + 1,
         format!("report on {}", args.log[0].display()),
     );
-    let mut begun = 0;
-    let analysis = duckiebot_report::analyse(&inputs, &mut |stage| {
-        // (Without an IMU, its stage is skipped.)
-        if begun > 0 && (stage != STAGES[2] || stages == 4) {
-            bar.inc(1);
+    let mut begun = false;
+    // (A warning that cannot be printed, on a closed standard error, ends
+    // the command once the analysis is back.)
+    let mut told: Result<(), CliError> = Ok(());
+    let mut say = |w: &str| {
+        if told.is_ok() {
+            told = crate::console::warnings([w]);
         }
-        begun += 1;
-        bar.set_message(stage);
+    };
+    let analysis = duckiebot_report::analyse(&inputs, &mut |p| match p {
+        Progress::Pass(pass) => {
+            if std::mem::replace(&mut begun, true) {
+                bar.inc(1);
+            }
+            bar.set_message(pass);
+        }
+        Progress::Warning(w) => say(w),
+        Progress::NotCalibrated(e) => say(&format!("not calibrated: {}", e.explain(&crate::Flags))),
     })?;
-    crate::console::warnings(&analysis.warnings)?;
-    if let Some(Err(e)) = &analysis.calibration {
-        crate::console::warnings([format!("not calibrated: {}", e.explain(&crate::Flags))])?;
-    }
-    if stages == 4 {
-        bar.inc(1);
-    }
-    bar.set_message(STAGES[3]);
+    told?;
+    bar.inc(1);
+    bar.set_message("pictures");
     let rendered = analysis.render(&crate::Flags)?;
     bar.finish_and_clear();
+    let index = rendered.write(&args.out)?;
     if args.json {
         let doc = serde_json::to_value(analysis.document(&crate::Flags))
             .map_err(|e| CliError::failure(anyhow::anyhow!("the report's document: {e}")))?;
         crate::console::json_out(doc)?;
     }
-    let index = rendered.write(&args.out)?;
     errln!(
         "wrote {} ({} kB) and {} pictures beside it",
         index.display(),

@@ -117,7 +117,10 @@ pub enum ResetPolicy {
 }
 
 /// An input the job does not take, or a run it cannot end. The job is
-/// unchanged by a refused input: a live driver may drop it and go on.
+/// unchanged by a refused input: a live driver may drop it and go on. (In
+/// a gyro-aided job a [`Refused::Model`] may be of an input held for the
+/// merge, met while the inputs are taken in order: the run cannot go on
+/// past it, and the driver finishes it.)
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Refused {
     /// Earlier than the stream's input before.
@@ -214,6 +217,7 @@ impl Refused {
             Refused::Model { .. } | Refused::Backwards { .. } | Refused::ImuApart { .. } => {
                 Some("t")
             }
+            Refused::Imu(duckiebot::imu::BadSample::NonFiniteAccel) => Some("accel"),
             Refused::Imu(_) => Some("gyro_z"),
             _ => None,
         }

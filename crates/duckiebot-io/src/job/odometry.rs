@@ -168,11 +168,17 @@ impl OdometryJob {
     pub fn wants(&self) -> Option<Stream> {
         if self.held[0].is_empty() && !self.ended[0] {
             Some(Stream::Encoders)
-        } else if self.held[1].is_empty() && !self.ended[1] {
+        } else if self.held[1].is_empty() && !self.ended[1] && !self.nothing_to_aid() {
             Some(Stream::Imu)
         } else {
             None
         }
+    }
+
+    /// The encoders have ended without an input: the IMU has nothing to
+    /// aid.
+    fn nothing_to_aid(&self) -> bool {
+        self.ended[0] && self.origin.is_none()
     }
 
     /// The encoders' first stamp, once known.
@@ -183,31 +189,32 @@ impl OdometryJob {
     /// Takes `input`, or refuses it (the job unchanged).
     #[inline]
     pub fn push(&mut self, input: Input) -> Result<(), Refused> {
+        let stream = input.stream();
+        let i = stream.index();
+        let t = input.t();
+        self.admit(stream, t)?;
         // The hot paths (a log's rows to a wheels-only job): straight to
         // the pairing or the pose steps.
         if self.gyro.is_none()
             && let (Some(origin), Some(paired)) = (self.origin, self.paired)
         {
-            match input {
-                Input::Paired { t, left, right } if paired => {
-                    self.admit(Stream::Encoders, t)?;
-                    self.last[0] = Some(t);
-                    return self.stage(t, left, right, origin);
+            let taken = match input {
+                Input::Paired { left, right, .. } if paired => {
+                    Some(self.stage(t, left, right, origin))
                 }
-                Input::Ticks {
-                    t, wheel, count, ..
-                } if !paired && self.resets == ResetPolicy::Refuse => {
-                    self.admit(Stream::Encoders, t)?;
-                    self.last[0] = Some(t);
-                    return self.event(t, wheel, count, t.seconds_since(origin));
+                Input::Ticks { wheel, count, .. }
+                    if !paired && self.resets == ResetPolicy::Refuse =>
+                {
+                    Some(self.event(t, wheel, count, t.seconds_since(origin)))
                 }
-                _ => {}
+                _ => None,
+            };
+            if let Some(taken) = taken {
+                taken?;
+                self.last[0] = Some(t);
+                return Ok(());
             }
         }
-        let stream = input.stream();
-        let i = stream.index();
-        let t = input.t();
-        self.admit(stream, t)?;
         match input {
             Input::Imu { gyro_z, accel, .. } => {
                 ImuSample::check(gyro_z, accel.as_ref()).map_err(Refused::Imu)?;
@@ -216,19 +223,18 @@ impl OdometryJob {
                 {
                     apart(t, origin)?;
                 }
-                self.first_imu.get_or_insert(t);
             }
             _ => self.admit_encoders(input, t)?,
         }
         if self.gyro.is_none() {
             // Wheels only: nothing to merge.
-            self.last[i] = Some(t);
-            return self.take_encoders(input);
+            self.take_encoders(input)?;
+            self.commit(input);
+            return Ok(());
         }
         if self.held[i].len() >= MAX_HELD {
             return Err(Refused::Held { stream });
         }
-        self.last[i] = Some(t);
         // Taken at once when nothing of its stream waits and the other's
         // next is later (or that stream has ended); held otherwise.
         let other = &self.held[1 - i];
@@ -239,10 +245,29 @@ impl OdometryJob {
                     Stream::Imu => t <= o.t(),
                 }));
         if now {
-            self.take(input)
+            self.take(input)?;
+            self.commit(input);
+            Ok(())
         } else {
+            self.commit(input);
             self.held[i].push_back(input);
             self.advance()
+        }
+    }
+
+    /// `input` taken (or held): the latest of its stream, and the first
+    /// encoder input's stamp and kind, or the IMU's first stamp.
+    fn commit(&mut self, input: Input) {
+        let t = input.t();
+        self.last[input.stream().index()] = Some(t);
+        match input {
+            Input::Imu { .. } => {
+                self.first_imu.get_or_insert(t);
+            }
+            _ => {
+                self.origin.get_or_insert(t);
+                self.paired = Some(matches!(input, Input::Paired { .. }));
+            }
         }
     }
 
@@ -292,10 +317,10 @@ impl OdometryJob {
     }
 
     /// Checks an encoder input against the ones before (the same kind, a
-    /// count that fits the counter when rebasing) and takes the first's
-    /// stamp as the origin.
+    /// count that fits the counter when rebasing, the IMU's first stamp
+    /// near it); nothing changes.
     #[inline]
-    fn admit_encoders(&mut self, input: Input, t: Stamp) -> Result<(), Refused> {
+    fn admit_encoders(&self, input: Input, t: Stamp) -> Result<(), Refused> {
         let paired = matches!(input, Input::Paired { .. });
         if self.paired.is_some_and(|p| p != paired) {
             return Err(Refused::Mixed { paired });
@@ -311,13 +336,14 @@ impl OdometryJob {
                     paired,
                 })?;
         }
-        if self.origin.is_none() {
-            if let Some(first) = self.first_imu {
-                apart(first, t)?;
-            }
-            self.origin = Some(t);
+        // (An IMU refused as on another clock, and ended, is no more
+        // compared.)
+        if self.origin.is_none()
+            && !self.ended[1]
+            && let Some(first) = self.first_imu
+        {
+            apart(first, t)?;
         }
-        self.paired = Some(paired);
         Ok(())
     }
 
@@ -325,6 +351,11 @@ impl OdometryJob {
     pub fn end(&mut self, stream: Stream) -> Result<(), Refused> {
         if !self.ended[stream.index()] {
             self.ended[stream.index()] = true;
+            if stream == Stream::Imu && self.origin.is_none() {
+                // Samples before any encoder input (or of another clock,
+                // refused as such): nothing they could aid.
+                self.held[1].clear();
+            }
             self.advance()?;
         }
         Ok(())
@@ -383,17 +414,23 @@ impl OdometryJob {
     /// waiting for the other wheel's next input); [`poll`](Self::poll)
     /// gives them. The summary, or why the run has no estimate.
     pub fn finish(&mut self) -> Result<JobSummary, Refused> {
+        if self.finished {
+            return Err(Refused::Ended);
+        }
         self.ended = [true; 2];
         self.advance()?;
         self.finished = true;
         if self.gyro.is_none() {
             self.release_wheels();
-            if self.estimates + self.pending.len() as u64 > 0
-                && self.paired == Some(false)
-                && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| !self.seen[w])
-            {
-                return Err(Refused::OneWheel { missing });
-            }
+        }
+        // An event log's two wheels, gyro-aided or not.
+        if self.estimates + self.pending.len() as u64 > 0
+            && self.paired == Some(false)
+            && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| !self.seen[w])
+        {
+            return Err(Refused::OneWheel { missing });
+        }
+        if self.gyro.is_none() {
             self.events.finish();
             self.release_wheels();
         } else {
@@ -443,7 +480,7 @@ impl OdometryJob {
     #[inline]
     fn take_encoders(&mut self, input: Input) -> Result<(), Refused> {
         let origin = self.origin_or(input.t());
-        let paired = self.paired == Some(true);
+        let paired = matches!(input, Input::Paired { .. });
         let model = |error| Refused::Model { error, paired };
         let now = input.t().seconds_since(origin);
         // (One buffer for the job's life: an event releases a pair or two.)
@@ -451,8 +488,14 @@ impl OdometryJob {
         wheels.clear();
         match input {
             Input::Ticks { t, wheel, .. } => {
-                let count = self.rebased(input, now);
+                // (The counter's state and its warning only once the event
+                // is taken: a refused input changes nothing.)
+                let (count, state, warning) = self.rebased(input, now);
                 self.event(t, wheel, count, now)?;
+                if self.resets == ResetPolicy::Rebase {
+                    self.rebase[wheel.index()] = state;
+                    self.warnings.extend(warning);
+                }
                 if let Some(gyro) = &mut self.gyro {
                     while let Some(c) = self.events.pop_paired() {
                         wheels.push((gyro.travel.input(c), None));
@@ -504,7 +547,7 @@ impl OdometryJob {
     /// faster than the wheel turns, or across its publisher's restart (the
     /// sequence number going back), is a counter reset, taken as no
     /// motion; the count goes on from there (MODEL.md §13).
-    fn rebased(&mut self, input: Input, now: f64) -> i64 {
+    fn rebased(&self, input: Input, now: f64) -> (i64, Rebase, Option<Warning>) {
         let Input::Ticks {
             t,
             wheel,
@@ -514,10 +557,11 @@ impl OdometryJob {
         else {
             unreachable!("a wheel's input")
         };
+        let mut r = self.rebase[wheel.index()].clone();
         if self.resets == ResetPolicy::Refuse {
-            return data;
+            return (data, r, None);
         }
-        let r = &mut self.rebase[wheel.index()];
+        let mut warning = None;
         let count = r.unwrap.push_checked(data);
         match r.previous {
             None => r.handed = data,
@@ -533,7 +577,7 @@ impl OdometryJob {
                 if !restarted && self.check.check_speed(wheel, delta, now - t0).is_ok() {
                     r.handed = r.handed.wrapping_add(delta);
                 } else {
-                    self.warnings.push_back(Warning::CounterReset {
+                    warning = Some(Warning::CounterReset {
                         wheel,
                         delta,
                         t,
@@ -545,7 +589,7 @@ impl OdometryJob {
         r.previous = Some((now, count));
         r.seq = seq.or(r.seq);
         let shift = 64 - self.config.params.counter_bits;
-        (r.handed << shift) >> shift
+        ((r.handed << shift) >> shift, r, warning)
     }
 
     /// One IMU sample, in order.

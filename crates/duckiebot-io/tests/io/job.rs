@@ -368,3 +368,95 @@ fn a_run_without_encoder_inputs_or_with_one_wheel_is_refused_at_the_end() {
     );
     assert!(!e.at_input());
 }
+
+#[test]
+fn a_row_refused_by_the_model_leaves_the_job_as_it_was() {
+    let mut job = OdometryJob::new(config(), None);
+    job.push(paired(0.0, 0, 0)).unwrap();
+    job.push(paired(1.0, 135, 135)).unwrap();
+    // 10⁶ ticks in a second: faster than a wheel turns.
+    let e = job.push(paired(2.0, 1_000_000, 135)).unwrap_err();
+    assert!(matches!(e, Refused::Model { paired: true, .. }), "{e:?}");
+    assert_eq!(e.field(), Some("left"));
+    // Not taken: a row between the last taken and the refused one is.
+    job.push(paired(1.5, 200, 200)).unwrap();
+    job.finish().unwrap();
+    let out = drain(&mut job);
+    assert_eq!(out.len(), 3);
+    let (pose, _) = out[2].pose();
+    assert!((pose.x - 200.0 * PER_TICK).abs() < 1e-6, "{pose:?}");
+}
+
+#[test]
+fn the_first_rows_refusal_names_its_wheel() {
+    let mut job = OdometryJob::new(config(), None);
+    let e = job.push(paired(0.0, 1 << 40, 0)).unwrap_err();
+    assert_eq!(e.field(), Some("left"), "{e:?}");
+    // (Refused, the row set no origin: the next is the first.)
+    job.push(paired(5.0, 0, 0)).unwrap();
+    assert_eq!(job.origin(), Some(at(5.0)));
+}
+
+#[test]
+fn a_run_finishes_once() {
+    let (ticks, gyro) = turn();
+    let mut job = OdometryJob::new(config(), Some(Fusion::Ekf));
+    for input in gyro.iter().chain(&ticks) {
+        job.push(*input).unwrap();
+    }
+    let summary = job.finish().unwrap();
+    assert_eq!(job.finish().unwrap_err(), Refused::Ended);
+    let warnings = summary.gyro.unwrap().warnings;
+    assert_eq!(
+        warnings
+            .iter()
+            .filter(|w| matches!(w, Warning::ImuAfter { .. }))
+            .count(),
+        1,
+        "{warnings:?}"
+    );
+}
+
+#[test]
+fn without_encoder_inputs_the_imu_is_not_asked_for() {
+    let mut job = OdometryJob::new(config(), Some(Fusion::Ekf));
+    job.end(Stream::Encoders).unwrap();
+    assert_eq!(job.wants(), None);
+    assert_eq!(job.finish().unwrap_err(), Refused::Empty);
+}
+
+#[test]
+fn a_one_wheel_event_log_is_refused_gyro_aided_too() {
+    let mut job = OdometryJob::new(config(), Some(Fusion::Ekf));
+    for k in 0..20 {
+        let t = f64::from(k) * 0.05;
+        job.push(tick(t, Wheel::Left, k.into(), None)).unwrap();
+        job.push(imu(t + 0.01, 0.0)).unwrap();
+    }
+    assert_eq!(
+        job.finish().unwrap_err(),
+        Refused::OneWheel {
+            missing: Wheel::Right
+        }
+    );
+}
+
+#[test]
+fn an_imu_pushed_first_on_another_clock_and_ended_leaves_the_wheels_to_run() {
+    let mut job = OdometryJob::new(config(), Some(Fusion::Ekf));
+    job.push(imu(100.0, 0.5)).unwrap();
+    let e = job.push(tick(0.0, Wheel::Left, 0, None)).unwrap_err();
+    assert!(matches!(e, Refused::ImuApart { .. }), "{e:?}");
+    job.end(Stream::Imu).unwrap();
+    job.push(tick(0.0, Wheel::Left, 0, None)).unwrap();
+    job.push(tick(0.001, Wheel::Right, 0, None)).unwrap();
+    job.push(tick(0.1, Wheel::Left, 10, None)).unwrap();
+    job.push(tick(0.101, Wheel::Right, 10, None)).unwrap();
+    let summary = job.finish().unwrap();
+    assert_eq!(summary.estimates, 4);
+    // (The sample of the other clock was never used.)
+    let out = drain(&mut job);
+    let (pose, _) = out.last().unwrap().pose();
+    assert!((pose.x - 10.0 * PER_TICK).abs() < 1e-6, "{pose:?}");
+    assert!(pose.theta.abs() < 1e-9, "{pose:?}");
+}

@@ -111,24 +111,37 @@ pub struct Analysis {
     pub warnings: Vec<String>,
 }
 
-/// The stages of [`analyse`], for a progress bar.
-pub const STAGES: [&str; 4] = [
-    "timing and wheel speeds",
-    "wheel odometry",
-    "gyro-aided odometry",
-    "pictures",
-];
+/// What [`analyse`] tells as it goes: for a progress bar and the user.
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// A pass begins ([`ReportInputs::passes`] of them).
+    Pass(&'static str),
+    /// Something the user should know (also in [`Analysis::warnings`]).
+    Warning(&'a str),
+    /// The calibration asked for failed (the report goes on without it).
+    NotCalibrated(&'a CalibrationError),
+}
 
-/// The analysis of `inputs`; `stage` is called as each of [`STAGES`]
-/// begins.
+impl ReportInputs {
+    /// The passes [`analyse`] makes: the timing, wheel odometry, and with
+    /// an IMU gyro-aided odometry.
+    pub fn passes(&self) -> usize {
+        2 + usize::from(self.imu.is_some())
+    }
+}
+
+/// The analysis of `inputs`, telling `progress` as it goes.
 pub fn analyse(
     inputs: &ReportInputs,
-    stage: &mut dyn FnMut(&'static str),
+    progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<Analysis, ReportError> {
     inputs.options.validate()?;
-    // The logs are read in several passes (and a pipe could block): each
-    // must be a file.
-    for path in inputs.log.iter().chain(&inputs.imu).chain(&inputs.truth) {
+    if !(1..=2).contains(&inputs.log.len()) {
+        return Err(ReportError::Logs(inputs.log.len()));
+    }
+    // The logs are read in several passes (a pipe gives one): each must
+    // be a file.
+    for path in inputs.log.iter().chain(&inputs.imu) {
         if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) && path.exists() {
             return Err(InputError::at(
                 path,
@@ -153,17 +166,24 @@ pub fn analyse(
         .into());
     }
     let params = &inputs.params;
-    stage(STAGES[0]);
-    let mut warnings = Vec::new();
+    progress(Progress::Pass("timing and wheel speeds"));
+    let mut warnings: Vec<String> = Vec::new();
+    let mut warn = |w: String, progress: &mut dyn FnMut(Progress<'_>)| {
+        progress(Progress::Warning(&w));
+        warnings.push(w);
+    };
     let truth = match &inputs.truth {
         Some(path) => {
             let (t, w) = duckiebot_io::logfile::read_truth(path, &inputs.topics, inputs.time_unit)?;
-            warnings.extend(w);
+            w.into_iter().for_each(|w| warn(w, progress));
             Some(t)
         }
         None => None,
     };
-    let sources = Sources::new(inputs, &mut warnings)?;
+    let sources = Sources::new(inputs)?;
+    if let Some(x) = &sources.log {
+        x.warnings.iter().for_each(|w| warn(w.clone(), progress));
+    }
     // Pass 1: timing and wheel speeds.
     let (origin, mut streams, speeds) = passes::timing(&mut sources.encoders()?, params)?;
     // A log's wheel commands, as the wheel speeds the duty mapping asks for.
@@ -179,9 +199,12 @@ pub fn analyse(
     if let Some(path) = &inputs.imu {
         streams.push(passes::imu_timing(&sources, path, origin)?);
     }
-    stage(STAGES[1]);
+    progress(Progress::Pass("wheel odometry"));
     // The truth's clock against the encoders', as calibration finds it.
     let (offset, calibration) = passes::offset_and_calibration(inputs, truth.as_ref(), &sources)?;
+    if let Some(Err(e)) = &calibration {
+        progress(Progress::NotCalibrated(e));
+    }
     // The truth on the encoders' clock, by the offset given or found.
     let truth = match (truth, &offset) {
         (Some(t), Some(Ok(o))) if *o != 0.0 => Some(t.shifted(*o)),
@@ -198,12 +221,14 @@ pub fn analyse(
         }
         _ => None,
     };
-    stage(STAGES[2]);
     // Pass 3: gyro-aided.
     let gyro = match &inputs.imu {
         Some(path) => {
+            progress(Progress::Pass("gyro-aided odometry"));
             let g = passes::gyro_odometry(&sources, path, &config, truth.as_ref())?;
-            warnings.extend(g.2.warnings.iter().map(ToString::to_string));
+            g.2.warnings
+                .iter()
+                .for_each(|w| warn(w.to_string(), progress));
             Some(g)
         }
         None => None,

@@ -34,16 +34,12 @@ impl ReportInputs {
 }
 
 impl<'a> Sources<'a> {
-    pub(super) fn new(
-        inputs: &'a ReportInputs,
-        warnings: &mut Vec<String>,
-    ) -> Result<Self, ReportError> {
+    /// (A bag's or an MCAP file's warnings are the extraction's.)
+    pub(super) fn new(inputs: &'a ReportInputs) -> Result<Self, ReportError> {
         let log = match inputs.log.as_slice() {
             [one] if duckiebot_io::log::is_log(one) => {
                 let sel = inputs.selection_for_log();
-                let x = duckiebot_io::log::extract(one, &sel)?;
-                warnings.extend(x.warnings.iter().cloned());
-                Some(x)
+                Some(duckiebot_io::log::extract(one, &sel)?)
             }
             _ => None,
         };

@@ -4,7 +4,7 @@
 use duckiebot::{Plain, RobotParams};
 use duckiebot_io::log::Selection;
 use duckiebot_io::{TimeUnit, Truth};
-use duckiebot_report::{ReportError, ReportInputs, ReportOptions, analyse};
+use duckiebot_report::{Progress, ReportError, ReportInputs, ReportOptions, analyse};
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -69,12 +69,25 @@ fn inputs(dir: &Path, options: ReportOptions) -> ReportInputs {
 #[test]
 fn the_analysis_finds_the_clock_offset_and_the_odometry_follows_the_truth() {
     let dir = tempfile::tempdir().unwrap();
-    let mut stages = Vec::new();
-    let a = analyse(&inputs(dir.path(), ReportOptions::default()), &mut |s| {
-        stages.push(s)
+    let (mut passes, mut warnings) = (Vec::new(), Vec::new());
+    let i = inputs(dir.path(), ReportOptions::default());
+    let a = analyse(&i, &mut |p| match p {
+        Progress::Pass(p) => passes.push(p),
+        Progress::Warning(w) => warnings.push(w.to_owned()),
+        Progress::NotCalibrated(e) => panic!("{e}"),
     })
     .unwrap();
-    assert_eq!(stages, duckiebot_report::STAGES[..3]);
+    assert_eq!(
+        passes,
+        [
+            "timing and wheel speeds",
+            "wheel odometry",
+            "gyro-aided odometry"
+        ]
+    );
+    assert_eq!(passes.len(), i.passes());
+    // Told as they came, and kept.
+    assert_eq!(warnings, a.warnings);
     // Found from the speeds, to the 20 ms of the search.
     let offset = *a.offset.as_ref().unwrap().as_ref().unwrap();
     assert!((offset - OFFSET).abs() < 0.021, "offset {offset}");
@@ -187,6 +200,17 @@ fn a_given_offset_is_used_and_one_out_of_range_refused() {
 }
 
 #[test]
+fn a_report_reads_one_log_or_two_one_wheel_files() {
+    let dir = tempfile::tempdir().unwrap();
+    for n in [0, 3] {
+        let mut i = inputs(dir.path(), ReportOptions::default());
+        i.log = vec![i.log[0].clone(); n];
+        let e = analyse(&i, &mut |_| {}).unwrap_err();
+        assert!(matches!(e, ReportError::Logs(m) if m == n), "{e}");
+    }
+}
+
+#[test]
 fn a_log_that_is_not_a_regular_file_is_refused_before_any_pass() {
     let dir = tempfile::tempdir().unwrap();
     let i = inputs(dir.path(), ReportOptions::default());
@@ -196,12 +220,12 @@ fn a_log_that_is_not_a_regular_file_is_refused_before_any_pass() {
         .status()
         .unwrap();
     assert!(made.success());
-    // As the log, or as the truth: refused, naming it, before it is read
-    // (a FIFO would block the reader).
-    for as_truth in [false, true] {
+    // As the log or the IMU (read in several passes): refused, naming
+    // it, before it is read.
+    for as_imu in [false, true] {
         let mut i = i.clone();
-        if as_truth {
-            i.truth = Some(fifo.clone());
+        if as_imu {
+            i.imu = Some(fifo.clone());
         } else {
             i.log = vec![fifo.clone()];
         }
