@@ -244,12 +244,12 @@ impl OdometryJob {
                     Stream::Encoders => o.t() > t,
                     Stream::Imu => t <= o.t(),
                 }));
+        // (A gyro-aided job's refusal while taking inputs in order ends
+        // the run: see [`Refused`].)
+        self.commit(input);
         if now {
-            self.take(input)?;
-            self.commit(input);
-            Ok(())
+            self.take(input)
         } else {
-            self.commit(input);
             self.held[i].push_back(input);
             self.advance()
         }
@@ -490,9 +490,9 @@ impl OdometryJob {
             Input::Ticks { t, wheel, .. } => {
                 // (The counter's state and its warning only once the event
                 // is taken: a refused input changes nothing.)
-                let (count, state, warning) = self.rebased(input, now);
+                let (count, rebased) = self.rebased(input, now);
                 self.event(t, wheel, count, now)?;
-                if self.resets == ResetPolicy::Rebase {
+                if let Some((state, warning)) = rebased {
                     self.rebase[wheel.index()] = state;
                     self.warnings.extend(warning);
                 }
@@ -547,7 +547,7 @@ impl OdometryJob {
     /// faster than the wheel turns, or across its publisher's restart (the
     /// sequence number going back), is a counter reset, taken as no
     /// motion; the count goes on from there (MODEL.md §13).
-    fn rebased(&self, input: Input, now: f64) -> (i64, Rebase, Option<Warning>) {
+    fn rebased(&self, input: Input, now: f64) -> (i64, Option<(Rebase, Option<Warning>)>) {
         let Input::Ticks {
             t,
             wheel,
@@ -557,10 +557,10 @@ impl OdometryJob {
         else {
             unreachable!("a wheel's input")
         };
-        let mut r = self.rebase[wheel.index()].clone();
         if self.resets == ResetPolicy::Refuse {
-            return (data, r, None);
+            return (data, None);
         }
+        let mut r = self.rebase[wheel.index()].clone();
         let mut warning = None;
         let count = r.unwrap.push_checked(data);
         match r.previous {
@@ -589,7 +589,7 @@ impl OdometryJob {
         r.previous = Some((now, count));
         r.seq = seq.or(r.seq);
         let shift = 64 - self.config.params.counter_bits;
-        ((r.handed << shift) >> shift, r, warning)
+        ((r.handed << shift) >> shift, Some((r, warning)))
     }
 
     /// One IMU sample, in order.
