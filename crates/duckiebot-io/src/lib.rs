@@ -47,7 +47,7 @@ pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_co
 pub use csvout::CsvOut;
 pub use error::{InputError, Location, Note};
 pub use job::odometry::{
-    Estimate, Input, JobSummary, OdometryJob, Refused, ResetPolicy, Stream, Warning,
+    Estimate, Input, JobSummary, OdometryJob, Refused, ResetPolicy, Stream, Take, Warning,
 };
 pub use output::{BackgroundWriter, Output, OutputError, write_file};
 pub use pipeline::{

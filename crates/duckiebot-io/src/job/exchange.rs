@@ -407,6 +407,15 @@ impl Estimate {
     }
 }
 
+/// Where drained estimates go, each by its kind
+/// ([`OdometryJob::drain_into`](super::odometry::OdometryJob::drain_into)).
+pub trait Take {
+    /// A wheel-odometry estimate for the input stamped `t`.
+    fn wheels(&mut self, t: Stamp, sample: OdometrySample, covariance: Option<Covariance3>);
+    /// A gyro-aided estimate for the input stamped `t`.
+    fn fused(&mut self, t: Stamp, sample: &FusedSample);
+}
+
 /// What a finished run found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JobSummary {

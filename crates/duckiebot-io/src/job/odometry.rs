@@ -12,14 +12,14 @@
 //! length of the logs.
 
 pub use super::exchange::{
-    Estimate, Input, JobSummary, MAX_HELD, Refused, ResetPolicy, Stream, Warning,
+    Estimate, Input, JobSummary, MAX_HELD, Refused, ResetPolicy, Stream, Take, Warning,
 };
 use crate::pipeline::{GyroSummary, MAX_GYRO_WAITING, MAX_IMU_APART, MAX_SLIPS, OdometryConfig};
 use crate::time::Stamp;
 use duckiebot::{
-    CounterUnwrapper, CountsToTravel, EventOdometry, FusedSample, Fusion, FusionInput, GyroConfig,
-    GyroOdometry, ImuSample, Odometry, OdometryError, PairedOdometry, PerWheel, SlipInterval,
-    SlipIntervals, Wheel,
+    CounterUnwrapper, CountsToTravel, Covariance3, EventOdometry, FusedSample, Fusion, FusionInput,
+    GyroConfig, GyroOdometry, ImuSample, Odometry, OdometryError, OdometrySample, PairedOdometry,
+    PerWheel, SlipInterval, SlipIntervals, Wheel,
 };
 use std::collections::VecDeque;
 
@@ -374,8 +374,40 @@ impl OdometryJob {
     /// taken together, to `each`).
     #[inline]
     pub fn drain(&mut self, mut each: impl FnMut(Estimate)) {
+        struct Each<F>(F);
+        impl<F: FnMut(Estimate)> Take for Each<F> {
+            fn wheels(
+                &mut self,
+                t: Stamp,
+                sample: OdometrySample,
+                covariance: Option<Covariance3>,
+            ) {
+                (self.0)(Estimate::Wheels {
+                    t,
+                    sample,
+                    covariance,
+                })
+            }
+            fn fused(&mut self, t: Stamp, sample: &FusedSample) {
+                (self.0)(Estimate::Fused { t, sample: *sample })
+            }
+        }
+        self.drain_into(&mut Each(&mut each));
+    }
+
+    /// [`drain`](Self::drain) into `to`, each estimate by its kind (no
+    /// [`Estimate`] made on the wheels' way).
+    #[inline]
+    pub fn drain_into(&mut self, to: &mut impl Take) {
         while let Some(e) = self.out.pop_front() {
-            each(e);
+            match e {
+                Estimate::Wheels {
+                    t,
+                    sample,
+                    covariance,
+                } => to.wheels(t, sample, covariance),
+                Estimate::Fused { t, sample } => to.fused(t, &sample),
+            }
         }
         if self.gyro.is_some() {
             return;
@@ -383,11 +415,7 @@ impl OdometryJob {
         let (pending, n) = (&mut self.pending, &mut self.estimates);
         let mut give = |sample, covariance| {
             *n += 1;
-            each(Estimate::Wheels {
-                t: pending.pop_front().unwrap_or_default(),
-                sample,
-                covariance,
-            })
+            to.wheels(pending.pop_front().unwrap_or_default(), sample, covariance);
         };
         // (One of the two has inputs: the encoders' rows are all paired
         // or all events.)

@@ -4,7 +4,7 @@ use crate::csvlog::{EncoderCsv, EncoderRow, LogFormat, Truth};
 use crate::csvout::CsvOut;
 use crate::error::InputError;
 use crate::imulog::ImuSource;
-use crate::job::odometry::{Estimate, JobSummary, OdometryJob, Refused, Stream, Warning};
+use crate::job::odometry::{JobSummary, OdometryJob, Refused, Stream, Take, Warning};
 use crate::time::Stamp;
 use duckiebot::options::defaults;
 use duckiebot::{
@@ -364,6 +364,16 @@ impl<'a> Tally<'a> {
     }
 }
 
+impl<O: PoseSink + ?Sized> Take for Sink<'_, O> {
+    #[inline]
+    fn wheels(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {
+        self.take(t, s, covariance)
+    }
+    fn fused(&mut self, t: Stamp, s: &FusedSample) {
+        self.take_fused(t, s)
+    }
+}
+
 /// Accumulates the summary and writes each estimate.
 struct Sink<'a, O: PoseSink + ?Sized> {
     out: &'a mut O,
@@ -410,14 +420,7 @@ impl<'a, O: PoseSink + ?Sized> Sink<'a, O> {
 
     /// Takes every estimate `job` has ready.
     fn drain(&mut self, job: &mut OdometryJob) {
-        job.drain(|e| match e {
-            Estimate::Wheels {
-                t,
-                sample,
-                covariance,
-            } => self.take(t, sample, covariance),
-            Estimate::Fused { t, sample } => self.take_fused(t, &sample),
-        })
+        job.drain_into(self)
     }
 
     fn summary(self) -> Result<OdometrySummary, PipelineError> {
