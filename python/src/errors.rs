@@ -63,6 +63,7 @@ pub fn input(e: InputError) -> PyErr {
 pub fn output(e: OutputError) -> PyErr {
     match e {
         OutputError::Refused { .. } => value(e),
+        _ if e.is_refused_input() => value(e),
         OutputError::Io { .. } => PyOSError::new_err(e.to_string()),
     }
 }

@@ -107,6 +107,7 @@ impl From<OutputError> for CliError {
     fn from(e: OutputError) -> Self {
         match e {
             OutputError::Refused { .. } => Self::input(e),
+            _ if e.is_refused_input() => Self::input(e),
             _ if e.is_broken_pipe() => Self {
                 code: 0,
                 error: e.into(),

@@ -22,6 +22,15 @@ pub struct Stamp(i64);
 #[error("time {0} s cannot be a ROS 1 time (whole seconds from 0 to 4294967295)")]
 pub struct NotRos1(pub Stamp);
 
+/// A writer's refusal of a time its format cannot hold (`InvalidInput`:
+/// the input's fault, not the disk's); the same for a bag and an MCAP
+/// file, whose log times are ROS 1's range too.
+impl From<NotRos1> for std::io::Error {
+    fn from(e: NotRos1) -> Self {
+        std::io::Error::new(std::io::ErrorKind::InvalidInput, e)
+    }
+}
+
 impl Stamp {
     /// `ns` nanoseconds since the clock's zero.
     pub const fn from_nanos(ns: i64) -> Self {

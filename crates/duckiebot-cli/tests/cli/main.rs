@@ -2578,3 +2578,46 @@ fn a_bag_beyond_max_output_is_refused_and_not_written() {
     );
     assert!(!d.join("big.bag").exists());
 }
+
+/// Stamps before 1970 are refused by every output that cannot hold them
+/// (a bag and an MCAP file alike, never written as 0), leaving no file;
+/// a CSV keeps them as they are.
+#[test]
+fn a_stamp_before_1970_is_refused_by_a_bag_and_an_mcap_file_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("neg.csv"),
+        "t,left,right\n-1.0,0,0\n-0.5,10,10\n0.5,20,20\n",
+    )
+    .unwrap();
+    for out in ["o.bag", "o.mcap"] {
+        refused(
+            &["odometry", "neg.csv", "--out", out],
+            d,
+            &format!("neg.csv into {out}: time -1.0 s cannot be a ROS 1 time"),
+        );
+        assert!(!d.join(out).exists(), "{out} left behind");
+    }
+    ok(&["odometry", "neg.csv", "--out", "o.csv"], d);
+    let rows = std::fs::read_to_string(d.join("o.csv")).unwrap();
+    assert!(rows.lines().nth(1).unwrap().starts_with("-1.0,"), "{rows}");
+    // A simulation of commands stamped so, into MCAP: the same refusal.
+    std::fs::write(
+        d.join("cmd.csv"),
+        "t,left,right\n-1.0,0.3,0.3\n0.5,0.3,0.3\n1.0,0,0\n",
+    )
+    .unwrap();
+    refused(
+        &["simulate", "--commands", "cmd.csv", "--out", "s.mcap"],
+        d,
+        "s.mcap: time -1.0 s cannot be a ROS 1 time",
+    );
+    assert!(!d.join("s.mcap").exists());
+    let left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 3, "{left:?}");
+}

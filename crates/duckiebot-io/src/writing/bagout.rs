@@ -129,9 +129,7 @@ struct RosTime {
 impl RosTime {
     /// `t`, or an error saying that ROS 1 cannot hold it.
     fn of(t: Stamp) -> io::Result<Self> {
-        let (sec, nsec) = t
-            .to_ros1()
-            .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
+        let (sec, nsec) = t.to_ros1()?;
         Ok(Self { sec, nsec })
     }
 

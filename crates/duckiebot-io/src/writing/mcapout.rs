@@ -101,8 +101,10 @@ impl McapPoses {
     }
 
     fn write(&mut self, channel: u16, t: Stamp, json: &str) -> std::io::Result<()> {
-        // MCAP's log times are unsigned: a clock before 1970 starts at 0.
-        let ns = t.nanos().max(0) as u64;
+        // (Checked by `split`, which every message's stamp goes through:
+        // MCAP's log times are unsigned, a message's stamp ROS's.)
+        debug_assert!(t.nanos() >= 0, "split refuses it first");
+        let ns = t.nanos() as u64;
         self.seq += 1;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -118,7 +120,7 @@ impl McapPoses {
     /// Writes one encoder message beside the poses.
     pub fn tick(&mut self, tick: crate::log::Tick) -> std::io::Result<()> {
         let (t, count, resolution) = (tick.t, tick.count, self.resolution);
-        let (sec, nsec) = split(t);
+        let (sec, nsec) = split(t)?;
         let json = format!(
             r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":""}},"data":{count},"resolution":{resolution},"type":1}}"#
         );
@@ -127,7 +129,7 @@ impl McapPoses {
 
     /// Writes one IMU message (on [`IMU_TOPIC`]) beside the poses.
     pub fn imu(&mut self, t: Stamp, gyro_z: f64) -> std::io::Result<()> {
-        let (sec, nsec) = split(t);
+        let (sec, nsec) = split(t)?;
         let json = format!(
             r#"{{"header":{{"stamp":{{"sec":{sec},"nanosec":{nsec}}},"frame_id":"imu"}},"orientation":{{"x":0,"y":0,"z":0,"w":1}},"orientation_covariance":[-1,0,0,0,0,0,0,0,0],"angular_velocity":{{"x":0,"y":0,"z":{gyro_z}}},"linear_acceleration":{{"x":0,"y":0,"z":9.81}}}}"#
         );
@@ -143,10 +145,10 @@ impl McapPoses {
     }
 }
 
-/// (sec, nsec) of a stamp, from 0.
-fn split(t: Stamp) -> (u64, u64) {
-    let ns = t.nanos().max(0) as u64;
-    (ns / 1_000_000_000, ns % 1_000_000_000)
+/// (sec, nsec) of a stamp, or the refusal of a time ROS cannot hold
+/// (before 1970 or after 2106), as a bag refuses it: never written as 0.
+fn split(t: Stamp) -> std::io::Result<(u32, u32)> {
+    Ok(t.to_ros1()?)
 }
 
 impl crate::pipeline::PoseSink for McapPoses {
@@ -156,7 +158,7 @@ impl crate::pipeline::PoseSink for McapPoses {
         s: &duckiebot::OdometrySample,
         _covariance: Option<duckiebot::Covariance3>,
     ) -> std::io::Result<()> {
-        let (sec, nsec) = split(t);
+        let (sec, nsec) = split(t)?;
         let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
         let json = format!(
             r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"odom","pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,

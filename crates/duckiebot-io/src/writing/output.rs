@@ -68,6 +68,12 @@ impl OutputError {
     pub fn is_broken_pipe(&self) -> bool {
         matches!(self, OutputError::Io { error, .. } if error.kind() == io::ErrorKind::BrokenPipe)
     }
+
+    /// Whether the output refused what it was given to write (a time its
+    /// format cannot hold): the input's fault, not the disk's.
+    pub fn is_refused_input(&self) -> bool {
+        matches!(self, OutputError::Io { error, .. } if error.kind() == io::ErrorKind::InvalidInput)
+    }
 }
 
 /// What a file's identity is: device and inode (Unix), or the canonical
