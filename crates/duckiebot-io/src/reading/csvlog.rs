@@ -70,6 +70,19 @@ impl<R: Read> CsvTable<R> {
             ));
         }
         let first = header.get(0).unwrap_or_default();
+        // Text in UTF-16 (or UTF-32), as some editors and Windows tools
+        // save it: its byte-order mark, or the NUL bytes of its ASCII.
+        if first.starts_with(b"\xff\xfe")
+            || first.starts_with(b"\xfe\xff")
+            || header.iter().any(|h| h.contains(&0))
+        {
+            return Err(InputError::at(
+                file,
+                Some(1),
+                None,
+                "the text is UTF-16 or UTF-32 (a byte-order mark or NUL bytes in the header): save it as UTF-8",
+            ));
+        }
         if first.starts_with(b"#ROSBAG") || first.starts_with(b"\x89MCAP") {
             return Err(InputError::at(
                 file,

@@ -294,3 +294,43 @@ fn rostopic_echo_files_read_as_they_are() {
         Stamp::from_nanos(1_700_000_000_001_000_000)
     );
 }
+
+/// UTF-16 (little- or big-endian, with or without its byte-order mark)
+/// and UTF-32 text is named as such, for every CSV reader; UTF-8 with a
+/// byte-order mark reads as plain UTF-8.
+#[test]
+fn a_csv_in_utf16_or_utf32_is_named_so_and_utf8_with_a_bom_reads() {
+    let text = "t,left,right\n0,0,0\n1,10,10\n";
+    let le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    let be: Vec<u8> = text.encode_utf16().flat_map(u16::to_be_bytes).collect();
+    let utf32: Vec<u8> = text
+        .chars()
+        .flat_map(|c| (c as u32).to_le_bytes())
+        .collect();
+    for bytes in [
+        [&[0xff, 0xfe][..], &le].concat(),
+        [&[0xfe, 0xff][..], &be].concat(),
+        le,
+        utf32,
+    ] {
+        let Err(e) = EncoderCsv::from_reader(&bytes[..], Path::new("log.csv")) else {
+            panic!("read as UTF-8")
+        };
+        assert_eq!(
+            e.to_string(),
+            "log.csv:1: the text is UTF-16 or UTF-32 (a byte-order mark or NUL bytes in the header): save it as UTF-8"
+        );
+        let e = Truth::from_reader(&bytes[..], Path::new("truth.csv")).unwrap_err();
+        assert!(e.to_string().contains("UTF-16"), "{e}");
+    }
+    let with_bom = [&b"\xef\xbb\xbf"[..], text.as_bytes()].concat();
+    let rows = {
+        let mut r = EncoderCsv::from_reader(&with_bom[..], Path::new("log.csv")).unwrap();
+        let mut n = 0;
+        while r.next_row().unwrap().is_some() {
+            n += 1;
+        }
+        n
+    };
+    assert_eq!(rows, 2);
+}
