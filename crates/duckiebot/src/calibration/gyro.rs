@@ -137,6 +137,10 @@ struct Window {
     rest: bool,
 }
 
+/// The least turn, rad in all, a run must make for the gyro's scale (a
+/// quarter turn).
+pub const MIN_TURN: f64 = std::f64::consts::FRAC_PI_2;
+
 /// Calibrates the gyro (or the baseline) from `angles` and `imu`, both on
 /// the robot's clock.
 pub fn calibrate(
@@ -177,6 +181,18 @@ pub fn calibrate(
             what: "windows in which the robot turns",
             got: moving,
             needed: 3,
+        });
+    }
+    // A run that never turns tells no scale (nor a baseline): the gyro's
+    // turn over the wheels' would be noise over noise.
+    let turned: f64 = windows.iter().map(|w| w.wheels.abs()).sum();
+    if turned < MIN_TURN {
+        return Err(CalibrationError::Unobservable {
+            remedies: Vec::new(),
+            what: "the gyro's scale",
+            why: format!(
+                "the run never turns (the wheels turn {turned:.3} rad in all, over {moving} windows in motion): drive turns, both ways, at least a quarter turn in all"
+            ),
         });
     }
     // The bias and the scale trade against each other when every window

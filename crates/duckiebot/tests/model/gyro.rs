@@ -345,6 +345,33 @@ fn calibrate_gyro(
     calibration::gyro::calibrate(nominal, &angles, &run.imu, &opt).unwrap()
 }
 
+/// A run that never turns (rest, then a metre and a half straight) is
+/// refused as telling no scale, saying how little it turned, instead of a
+/// gain "not plausible".
+#[test]
+fn a_gyro_calibration_of_a_straight_run_says_it_never_turns() {
+    let robot = RobotParams::db21m();
+    let twists = [
+        (3.0, Twist2::new(0.0, 0.0)),
+        (7.5, Twist2::new(0.2, 0.0)),
+        (2.0, Twist2::new(0.0, 0.0)),
+    ];
+    let run = GyroRun::new(&robot, &twists, Vec::new(), 7);
+    let angles = calibration::WheelAngles::from_events(&robot, run.events.iter().copied()).unwrap();
+    let e = calibration::gyro::calibrate(&robot, &angles, &run.imu, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("the run never turns"), "{e}");
+    // (Straight, the wheels' ticks turn it by their rounding alone.)
+    let turned: f64 = e
+        .split("the wheels turn ")
+        .nth(1)
+        .and_then(|r| r.split(" rad").next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!(turned < 0.2, "{e}");
+}
+
 /// The gyro's bias within 0.0005 rad/s and its scale error within
 /// 0.5 % from a desk run, for parts reading 2 % high and 1.5 % low, mounted
 /// either way up; each within its reported 3σ; and the mounting sign found.
