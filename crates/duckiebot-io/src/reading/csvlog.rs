@@ -637,6 +637,34 @@ struct Columns {
     theta: Option<Vec<f64>>,
 }
 
+impl Columns {
+    /// Adds a row. A repeat of the last (its stamp and its pose: a message
+    /// recorded twice) is left out (`false`); a stamp earlier than the
+    /// last, or the last's with another pose, is refused with the stamp
+    /// before. The one rule of a truth's rows, from a file or a topic.
+    fn push(&mut self, t: Stamp, x: f64, y: f64, theta: Option<f64>) -> Result<bool, Stamp> {
+        if let Some(&last) = self.t.last() {
+            let repeat = t == last
+                && self.x.last() == Some(&x)
+                && self.y.last() == Some(&y)
+                && self.theta.as_ref().map(|th| th.last().copied()) == theta.map(Some);
+            if repeat {
+                return Ok(false);
+            }
+            if t <= last {
+                return Err(last);
+            }
+        }
+        self.t.push(t);
+        self.x.push(x);
+        self.y.push(y);
+        if let (Some(th), Some(v)) = (self.theta.as_mut(), theta) {
+            th.push(v);
+        }
+        Ok(true)
+    }
+}
+
 impl From<Columns> for Truth {
     fn from(c: Columns) -> Self {
         let first = c.t.first().copied().unwrap_or_default();
@@ -752,20 +780,18 @@ impl Truth {
         };
         while table.next()? {
             let t = time.read(&table)?;
-            if let Some(&last) = truth.t.last().filter(|&&last| t <= last) {
+            if let Some(&last) = truth.t.last().filter(|&&last| t < last) {
                 return Err(table.error(
                     time.name,
                     format!("time {t} does not come after the previous row's {last}"),
                 ));
             }
-            truth.t.push(t);
-            truth.x.push(table.position(cx, "x")?);
-            truth.y.push(table.position(cy, "y")?);
+            let (x, y) = (table.position(cx, "x")?, table.position(cy, "y")?);
             let optional =
                 |c: Option<usize>, name: &str| c.map_or(Ok(0.0), |c| table.number(c, name));
             let theta = match heading {
-                Heading::None => continue,
-                Heading::Theta(c) => {
+                Heading::None => None,
+                Heading::Theta(c) => Some({
                     // An unwrapped heading turns at most a few thousand
                     // times in a log; beyond 10⁶ rad its sine is rounding.
                     let th = table.number(c, "theta")?;
@@ -776,8 +802,8 @@ impl Truth {
                         ));
                     }
                     th
-                }
-                Heading::Quaternion(cols, names) => {
+                }),
+                Heading::Quaternion(cols, names) => Some({
                     let q = [
                         optional(cols[0], names[0])?,
                         optional(cols[1], names[1])?,
@@ -790,8 +816,8 @@ impl Truth {
                             "a zero or non-finite quaternion is no rotation: the orientation is missing",
                         )
                     })?
-                }
-                Heading::RotationVector(cols) => {
+                }),
+                Heading::RotationVector(cols) => Some({
                     let v = [
                         optional(cols[0], "rx")?,
                         optional(cols[1], "ry")?,
@@ -801,11 +827,14 @@ impl Truth {
                     let (s, c) = (0.5 * angle).sin_cos();
                     let k = if angle > 0.0 { s / angle } else { 0.5 };
                     duckiebot::yaw_from_quaternion(k * v[0], k * v[1], k * v[2], c)
-                }
+                }),
             };
-            if let Some(th) = truth.theta.as_mut() {
-                th.push(theta);
-            }
+            truth.push(t, x, y, theta).map_err(|_| {
+                table.error(
+                    time.name,
+                    format!("time {t} is the previous row's, with another pose"),
+                )
+            })?;
         }
         if truth.t.is_empty() {
             return Err(InputError::at(
@@ -818,10 +847,10 @@ impl Truth {
         Ok(truth.into())
     }
 
-    /// From columns (the Python package's arrays): times strictly
-    /// increasing, positions finite, headings (when given) finite and
-    /// within ±10⁶ rad, as a file's rows must be; `file` names them in
-    /// errors, each row by its index.
+    /// From columns (the Python package's arrays): times increasing (a
+    /// row repeating the one before left out), positions finite, headings
+    /// (when given) finite and within ±10⁶ rad, as a file's rows must be;
+    /// `file` names them in errors, each row by its index.
     pub fn from_columns(
         file: &Path,
         t: Vec<Stamp>,
@@ -850,18 +879,13 @@ impl Truth {
                 "t, x, y (and theta) differ in length",
             ));
         }
+        let mut rows = Columns {
+            t: Vec::with_capacity(t.len()),
+            x: Vec::with_capacity(t.len()),
+            y: Vec::with_capacity(t.len()),
+            theta: theta.as_ref().map(|_| Vec::with_capacity(t.len())),
+        };
         for i in 0..t.len() {
-            if i > 0 && t[i] <= t[i - 1] {
-                return Err(at(
-                    i,
-                    "t",
-                    format!(
-                        "time {} does not come after the previous row's {}",
-                        t[i],
-                        t[i - 1]
-                    ),
-                ));
-            }
             for (name, v) in [("x", x[i]), ("y", y[i])] {
                 if !v.is_finite() {
                     return Err(at(i, name, format!("{v} is not a position")));
@@ -876,29 +900,49 @@ impl Truth {
                     format!("{th} rad is not a heading (finite, at most 1e6 rad)"),
                 ));
             }
+            let heading = theta.as_ref().map(|h| h[i]);
+            rows.push(t[i], x[i], y[i], heading).map_err(|last| {
+                let why = if t[i] < last {
+                    format!(
+                        "time {} does not come after the previous row's {last}",
+                        t[i]
+                    )
+                } else {
+                    format!("time {} is the previous row's, with another pose", t[i])
+                };
+                at(i, "t", why)
+            })?;
         }
-        Ok(Columns { t, x, y, theta }.into())
+        Ok(rows.into())
     }
 
-    /// From poses already decoded (a bag's or an MCAP file's pose topic),
-    /// in time order; `None` if there are none.
-    pub fn from_poses(poses: impl IntoIterator<Item = (Stamp, Pose2)>) -> Option<Self> {
-        let (mut t, mut x, mut y, mut theta) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (s, p) in poses {
-            t.push(s);
-            x.push(p.x);
-            y.push(p.y);
-            theta.push(p.theta);
+    /// From poses already decoded (a bag's or an MCAP file's pose topic,
+    /// `file`), in time order, by the rule of a file's rows (a message
+    /// recorded twice left out, two poses at one stamp refused, naming the
+    /// message); `None` if there are none.
+    pub fn from_poses(
+        file: &Path,
+        poses: impl IntoIterator<Item = (Stamp, Pose2)>,
+    ) -> Result<Option<Self>, InputError> {
+        let mut c = Columns {
+            t: Vec::new(),
+            x: Vec::new(),
+            y: Vec::new(),
+            theta: Some(Vec::new()),
+        };
+        for (k, (t, p)) in poses.into_iter().enumerate() {
+            c.push(t, p.x, p.y, Some(p.theta)).map_err(|last| {
+                InputError::at(
+                    file,
+                    Some(k as u64 + 1),
+                    Some("t"),
+                    format!(
+                        "two poses at the stamp {last} (the pose topic repeats a stamp with another pose)"
+                    ),
+                )
+            })?;
         }
-        (!t.is_empty()).then(|| {
-            Columns {
-                t,
-                x,
-                y,
-                theta: Some(theta),
-            }
-            .into()
-        })
+        Ok((!c.t.is_empty()).then(|| c.into()))
     }
 
     /// Number of rows.

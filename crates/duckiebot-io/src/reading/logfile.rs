@@ -190,7 +190,7 @@ pub fn read_truth(
         return Ok((Truth::read_with(path, unit)?, Vec::new()));
     }
     let x = extract(path, sel)?;
-    match Truth::from_poses(x.truth.iter().map(|p| (p.t, p.pose))) {
+    match Truth::from_poses(path, x.truth.iter().map(|p| (p.t, p.pose)))? {
         Some(t) => Ok((t, x.warnings)),
         None => {
             let (facts, remedies) = x

@@ -150,7 +150,13 @@ fn truth_reads_interpolates_and_refuses_bad_time() {
         Truth::from_reader("t,x,y\n0,0,0\n0,1,1\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "truth.csv:3: field 't': time 0.0 does not come after the previous row's 0.0"
+        "truth.csv:3: field 't': time 0.0 is the previous row's, with another pose"
+    );
+    let e =
+        Truth::from_reader("t,x,y\n1,0,0\n0,1,1\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "truth.csv:3: field 't': time 0.0 does not come after the previous row's 1.0"
     );
     let e = Truth::from_reader("t,x,y\n".as_bytes(), Path::new("truth.csv")).unwrap_err();
     assert!(e.to_string().contains("no rows"));
@@ -333,4 +339,54 @@ fn a_csv_in_utf16_or_utf32_is_named_so_and_utf8_with_a_bom_reads() {
         n
     };
     assert_eq!(rows, 2);
+}
+
+/// A pose recorded twice (its stamp and its pose) is one pose, from a
+/// file, from arrays and from a bag's topic alike; two poses at one stamp
+/// are refused by each, naming the row or the message.
+#[test]
+fn a_truth_row_recorded_twice_is_one_row_by_every_reader() {
+    let text = "t,x,y,theta\n0,0,0,0\n1,1,0,0.1\n1,1,0,0.1\n2,2,0,0.2\n";
+    let csv = Truth::from_reader(text.as_bytes(), Path::new("truth.csv")).unwrap();
+    assert_eq!(csv.len(), 3);
+    let s = |t: f64| Stamp::from_secs_f64(t).unwrap();
+    let stamps = vec![s(0.0), s(1.0), s(1.0), s(2.0)];
+    let arrays = Truth::from_columns(
+        Path::new("arrays"),
+        stamps.clone(),
+        vec![0.0, 1.0, 1.0, 2.0],
+        vec![0.0; 4],
+        Some(vec![0.0, 0.1, 0.1, 0.2]),
+    )
+    .unwrap();
+    let poses: Vec<(Stamp, duckiebot::Pose2)> = stamps
+        .iter()
+        .zip([0.0, 1.0, 1.0, 2.0])
+        .map(|(&t, x)| (t, duckiebot::Pose2::new(x, 0.0, 0.1 * x)))
+        .collect();
+    let topic = Truth::from_poses(Path::new("run.bag"), poses.clone())
+        .unwrap()
+        .unwrap();
+    assert_eq!(csv.columns(), arrays.columns());
+    assert_eq!(topic.len(), 3);
+    // Two poses at one stamp.
+    let mut other = poses;
+    other[2].1.x = 1.5;
+    let e = Truth::from_poses(Path::new("run.bag"), other).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "run.bag:3: field 't': two poses at the stamp 1.0 (the pose topic repeats a stamp with another pose)"
+    );
+    let e = Truth::from_columns(
+        Path::new("arrays"),
+        stamps,
+        vec![0.0, 1.0, 1.5, 2.0],
+        vec![0.0; 4],
+        None,
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "arrays:2: field 't': time 1.0 is the previous row's, with another pose"
+    );
 }
