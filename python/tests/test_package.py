@@ -714,7 +714,7 @@ def test_drifting_left_is_a_negative_trim():
                      lambda: db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 1.0], "y": [0, 0]}),
                      id="a truth without x"),
         pytest.param(ValueError, "truth:1: field 't'",
-                     lambda: db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 0], "y": [0, 0]}),
+                     lambda: db.calibrate.least_squares({"t": [0.0, 1.0], "left": [0, 1], "right": [0, 1]}, {"t": [0.0, 0.0], "x": [0, 1], "y": [0, 0]}),
                      id="a truth time that does not advance"),
         # (Indexed past the end, they would be a panic, not an exception.)
         pytest.param(ValueError, "t, left and right differ in length \\(3, 2, 3\\)",
