@@ -803,18 +803,24 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
     let block = if job.gyro_aided() { GYRO_BLOCK } else { BLOCK };
     let mut read = |job: &mut OdometryJob, sink: &mut Sink<'_, O>| -> Result<(), PipelineError> {
         let mut since = 0;
+        // Every `block` inputs, the estimates so far to the sink; true once
+        // a write has failed (which ends the job at once).
+        let mut failed = |job: &mut OdometryJob, sink: &mut Sink<'_, O>| {
+            since += 1;
+            if since < block {
+                return false;
+            }
+            since = 0;
+            sink.drain(job);
+            sink.failed.is_some()
+        };
         if imu.is_none() {
             // Wheels only: the rows, one after the other (what the job
             // wants is always the next).
             while let Some(r) = log.next_row()? {
                 job.push(r.into()).map_err(|e| named(e, log, &imu))?;
-                since += 1;
-                if since == block {
-                    since = 0;
-                    sink.drain(job);
-                    if sink.failed.is_some() {
-                        return Ok(());
-                    }
+                if failed(job, sink) {
+                    return Ok(());
                 }
             }
             return job.end(Stream::Encoders).map_err(|e| named(e, log, &imu));
@@ -831,14 +837,8 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
                 },
             };
             pushed.map_err(|e| named(e, log, &imu))?;
-            since += 1;
-            if since == block {
-                since = 0;
-                sink.drain(job);
-                // A failed write ends the job at once.
-                if sink.failed.is_some() {
-                    break;
-                }
+            if failed(job, sink) {
+                break;
             }
         }
         Ok(())

@@ -1,19 +1,14 @@
 //! The odometry job without I/O: inputs pushed, estimates polled.
 
-use duckiebot::{Fusion, Opt, Pairing, PoseStep, Remedy, RobotParams, Wheel};
+use duckiebot::{Fusion, Opt, Remedy, RobotParams, Wheel};
 use duckiebot_io::{
     Estimate, Input, OdometryConfig, OdometryJob, Refused, ResetPolicy, Stamp, Stream, Warning,
 };
 
+/// The library's defaults for a DB21M (exact steps, interpolated pairing,
+/// no covariance).
 fn config() -> OdometryConfig {
-    OdometryConfig {
-        params: RobotParams::db21m(),
-        method: PoseStep::Exact,
-        pairing: Pairing::Interpolate,
-        max_gap: 0.5,
-        max_wheel_speed: duckiebot::MAX_WHEEL_SPEED,
-        noise: None,
-    }
+    OdometryConfig::default_for(&RobotParams::db21m())
 }
 
 fn at(secs: f64) -> Stamp {

@@ -21,7 +21,7 @@ use duckiebot_io::log::Selection;
 use duckiebot_io::pipeline::GyroSummary;
 use duckiebot_io::{InputError, OdometryConfig, OdometrySummary, Stamp, TimeUnit, Truth};
 use passes::Sources;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// What the analysis is asked for, beside its inputs.
 #[derive(Debug, Clone, PartialEq)]
@@ -249,11 +249,4 @@ pub fn analyse(
         offset_given: inputs.options.time_offset.is_some(),
         warnings,
     })
-}
-
-impl Analysis {
-    /// The encoder log's path.
-    pub fn log(&self) -> &Path {
-        &self.log
-    }
 }

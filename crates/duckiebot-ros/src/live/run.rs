@@ -28,6 +28,20 @@ struct Run {
     arrivals: VecDeque<Instant>,
 }
 
+impl Run {
+    /// The encoders end: the run is ending.
+    fn end_encoders(&mut self) -> Result<(), Refused> {
+        self.ended = true;
+        self.job.end(Stream::Encoders)
+    }
+
+    /// The IMU is given up for this run.
+    fn end_imu(&mut self) -> Result<(), Refused> {
+        self.imu_dead = true;
+        self.job.end(Stream::Imu)
+    }
+}
+
 struct Estimator<'a, I: Inbox> {
     rx: I,
     settings: &'a Settings,
@@ -122,7 +136,7 @@ impl<I: Inbox> Estimator<'_, I> {
             let pushed = match stream {
                 Stream::Encoders => {
                     if self.feed.clock_went_back || run.imu_back {
-                        self.end_encoders(run)
+                        run.end_encoders()
                     } else if let Some((wheel, m, by_silence)) = self.feed.pop_tick(now, s) {
                         run.by_silence = by_silence;
                         run.arrivals.push_back(m.at);
@@ -133,7 +147,7 @@ impl<I: Inbox> Estimator<'_, I> {
                             seq: Some(m.seq),
                         })
                     } else if run.ended || (self.feed.shutdown && !self.feed.any_held()) {
-                        self.end_encoders(run)
+                        run.end_encoders()
                     } else {
                         // A silence does not end the run (the ticks over it
                         // count, as offline): the last estimate is
@@ -154,17 +168,17 @@ impl<I: Inbox> Estimator<'_, I> {
                                 self.report.warn("imu", format!("IMU: stamped {t} s, more than {} s from the encoders' ({encoders} s): another clock? The wheels alone in this run", duckiebot_io::pipeline::MAX_IMU_APART));
                                 run.imu_foreign = true;
                                 self.feed.imu.clear();
-                                self.end_imu(run)
+                                run.end_imu()
                             }
                             pushed => pushed,
                         }
                     } else if run.ended || run.imu_dead {
-                        self.end_imu(run)
+                        run.end_imu()
                     } else if self.feed.shutdown || !self.feed.expected(2, now, s) {
                         if self.feed.heard[2].is_some() {
                             self.report.warn("imu-silent", "IMU: silent for longer than the timeout: the wheels alone until it is back".into());
                         }
-                        self.end_imu(run)
+                        run.end_imu()
                     } else {
                         self.wait_beating(Some(run));
                         continue;
@@ -199,16 +213,6 @@ impl<I: Inbox> Estimator<'_, I> {
                 );
             }
         }
-    }
-
-    fn end_encoders(&mut self, run: &mut Run) -> Result<(), Refused> {
-        run.ended = true;
-        run.job.end(Stream::Encoders)
-    }
-
-    fn end_imu(&mut self, run: &mut Run) -> Result<(), Refused> {
-        run.imu_dead = true;
-        run.job.end(Stream::Imu)
     }
 
     /// The job's warnings and estimates so far, published: composed onto
