@@ -86,8 +86,8 @@ fn the_analysis_finds_the_clock_offset_and_the_odometry_follows_the_truth() {
         ]
     );
     assert_eq!(passes.len(), i.passes());
-    // Told as they came, and kept.
-    assert_eq!(warnings, a.warnings);
+    // (The twin's IMU ends with its encoders: nothing to say.)
+    assert!(warnings.is_empty() && a.warnings.is_empty(), "{warnings:?}");
     // Found from the speeds, to the 20 ms of the search.
     let offset = *a.offset.as_ref().unwrap().as_ref().unwrap();
     assert!((offset - OFFSET).abs() < 0.021, "offset {offset}");
@@ -197,6 +197,43 @@ fn a_given_offset_is_used_and_one_out_of_range_refused() {
         let e = analyse(&inputs(dir.path(), options), &mut |_| {}).unwrap_err();
         assert!(matches!(e, ReportError::Option(_)), "{e}");
     }
+}
+
+#[test]
+fn a_warning_is_told_as_its_pass_finds_it_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let i = inputs(dir.path(), ReportOptions::default());
+    // Five IMU samples more past the encoders' last event (11.99 s), after
+    // the twin's own at 12 s.
+    let imu = i.imu.clone().unwrap();
+    let mut text = std::fs::read_to_string(&imu).unwrap();
+    for k in 1..=5 {
+        writeln!(text, "{:.4},0", 12.0 + 0.01 * f64::from(k)).unwrap();
+    }
+    std::fs::write(&imu, text).unwrap();
+    let mut told = Vec::new();
+    let a = analyse(&i, &mut |p| {
+        told.push(match p {
+            Progress::Pass(p) => format!("pass: {p}"),
+            Progress::Warning(w) => format!("warning: {w}"),
+            Progress::NotCalibrated(e) => format!("not calibrated: {e}"),
+        })
+    })
+    .unwrap();
+    assert_eq!(a.warnings.len(), 1, "{:?}", a.warnings);
+    assert!(
+        a.warnings[0].starts_with("6 IMU samples come after the encoder log's last row (11.99 s)"),
+        "{:?}",
+        a.warnings
+    );
+    // Told after the gyro-aided pass began, the last word.
+    assert_eq!(
+        told[told.len() - 2..],
+        [
+            "pass: gyro-aided odometry".to_owned(),
+            format!("warning: {}", a.warnings[0])
+        ]
+    );
 }
 
 #[test]
