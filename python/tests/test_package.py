@@ -399,6 +399,23 @@ def test_read_log_equals_the_commands_export(name, tmp_path):
     assert log.topics["left encoder"].endswith("left_wheel_encoder_node/tick")
 
 
+def test_read_log_recovers_a_bag_whose_index_is_damaged_as_the_command_does(tmp_path):
+    whole = (FIXTURES / "duckie.bag").read_bytes()
+    # Cut among the index's connections (it starts at byte 289 835).
+    (tmp_path / "bad.bag").write_bytes(whole[:291_133])
+    good, bad = db.read_log(FIXTURES / "duckie.bag"), db.read_log(tmp_path / "bad.bag")
+    assert len(bad.encoders["ticks"]) == 300
+    for k in ("t_ns", "wheel", "ticks"):
+        assert np.array_equal(good.encoders[k], bad.encoders[k]), k
+    assert np.array_equal(good.truth["x"], bad.truth["x"]) and np.array_equal(good.imu["gyro_z"], bad.imu["gyro_z"])
+    assert any("the bag's index is damaged" in w for w in bad.warnings), bad.warnings
+    assert not good.warnings
+    # Cut inside the chunk: refused, naming the byte, as by the command.
+    (tmp_path / "cut.bag").write_bytes(whole[:200_000])
+    with pytest.raises(ValueError, match="truncated: the record at byte 4109 runs past the end"):
+        db.read_log(tmp_path / "cut.bag")
+
+
 def test_read_log_of_a_truth_csv_is_its_columns():
     truth = db.read_log(FIXTURES / "duckie-truth.csv")
     assert truth.format == "truth" and truth.encoders is None

@@ -4,7 +4,7 @@
 use crate::{CliError, errln, outln};
 use clap::{Args, Subcommand};
 use duckiebot_io::log::{Selection, extract, info};
-use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, pose_row, write_csv};
+use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, pose_row};
 use std::path::{Path, PathBuf};
 
 /// How logs are read, shared by every command that reads one: topic
@@ -90,8 +90,8 @@ pub enum LogsCommand {
     },
 }
 
-/// The files `logs export` owns in its folder: each is written, or removed
-/// when this log has nothing for it, so that no stale file survives.
+/// The files `logs export` writes in its folder, those the log has
+/// something for.
 const EXPORTED: [&str; 4] = ["encoders.csv", "commands.csv", "truth.csv", "imu.csv"];
 
 impl LogsCommand {
@@ -119,7 +119,8 @@ impl LogsCommand {
 pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
     match cmd {
         LogsCommand::Info { file, json } => {
-            let topics = info(file)?;
+            let (topics, warnings) = info(file)?;
+            crate::console::warnings(warnings)?;
             let span_rate = |t: &duckiebot_io::log::Topic| match t.span {
                 Some((a, b)) if b > a => {
                     let span = b.seconds_since(a);
@@ -177,60 +178,61 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             bar.set_message("writing the CSV files");
             let x = x?;
             crate::console::warnings(x.warnings.clone())?;
-            duckiebot_io::output::prepare_dir(out)?;
-            let mut notes = Vec::new();
-            let mut export = |name: &str,
-                              header: &str,
-                              rows: usize,
-                              fill: &dyn Fn(
-                &mut duckiebot_io::CsvOut<duckiebot_io::Output>,
-            ) -> std::io::Result<()>|
-             -> Result<(), CliError> {
-                let path = out.join(name);
-                if rows > 0 {
-                    return Ok(write_csv(&path, header, fill)?);
-                }
-                use duckiebot_io::output::{Stale, remove_stale};
-                match remove_stale(&path, header)? {
-                    Stale::Removed => notes.push(format!(
+            use duckiebot_io::imulog::{imu_header, imu_rows};
+            // Only what this log has: a file of another name (a user's own
+            // truth.csv) is never touched, and an earlier export's file
+            // this log has nothing for is removed at the commit.
+            let counts = [x.events.len(), x.commands.len(), x.truth.len(), x.imu.len()];
+            let names = EXPORTED
+                .iter()
+                .zip(counts)
+                .filter(|(_, n)| *n > 0)
+                .map(|(name, _)| *name);
+            let mut set = duckiebot_io::FileSet::new(out, names)?;
+            if !x.events.is_empty() {
+                set.csv("encoders.csv", EVENTS_HEADER, |w| {
+                    for e in &x.events {
+                        w.stamp(e.t).text(e.wheel.name()).int(e.count).end()?;
+                    }
+                    Ok(())
+                })?;
+            }
+            if !x.commands.is_empty() {
+                set.csv("commands.csv", "t,left,right", |w| {
+                    for c in &x.commands {
+                        w.stamp(c.t).float(c.duty.left).float(c.duty.right).end()?;
+                    }
+                    Ok(())
+                })?;
+            }
+            if !x.truth.is_empty() {
+                set.csv("truth.csv", POSE_HEADER, |w| {
+                    for p in &x.truth {
+                        pose_row(w, p.t, &p.pose)?;
+                    }
+                    Ok(())
+                })?;
+            }
+            if !x.imu.is_empty() {
+                set.csv("imu.csv", imu_header(&x.imu), |w| imu_rows(w, &x.imu))?;
+            }
+            let done = set.commit()?;
+            let mut notes: Vec<String> = done
+                .removed
+                .iter()
+                .map(|p| {
+                    format!(
                         "removed {} (an earlier export's; this log has none)",
-                        path.display()
-                    )),
-                    Stale::Kept => notes.push(format!(
-                        "left {} as it is: this log has none, and the file is not an export's",
-                        path.display()
-                    )),
-                    Stale::Absent => {}
-                }
-                Ok(())
-            };
-            export("encoders.csv", EVENTS_HEADER, x.events.len(), &|w| {
-                for e in &x.events {
-                    w.stamp(e.t).text(e.wheel.name()).int(e.count).end()?;
-                }
-                Ok(())
-            })?;
-            export("commands.csv", "t,left,right", x.commands.len(), &|w| {
-                for c in &x.commands {
-                    w.stamp(c.t).float(c.duty.left).float(c.duty.right).end()?;
-                }
-                Ok(())
-            })?;
-            export("truth.csv", POSE_HEADER, x.truth.len(), &|w| {
-                for p in &x.truth {
-                    pose_row(w, p.t, &p.pose)?;
-                }
-                Ok(())
-            })?;
-            use duckiebot_io::imulog::{IMU_HEADER_ACCEL, imu_header, imu_rows};
-            // (A log's IMU messages always carry accelerations: an earlier
-            // export's imu.csv has them, a user's `t,gyro_z` file is kept.)
-            let header = if x.imu.is_empty() {
-                IMU_HEADER_ACCEL
-            } else {
-                imu_header(&x.imu)
-            };
-            export("imu.csv", header, x.imu.len(), &|w| imu_rows(w, &x.imu))?;
+                        p.display()
+                    )
+                })
+                .collect();
+            notes.extend(done.kept.iter().map(|p| {
+                format!(
+                    "left {} as it is: an earlier export's, changed since; this log has none",
+                    p.display()
+                )
+            }));
             bar.finish_and_clear();
             for note in &notes {
                 errln!("{note}")?;

@@ -15,7 +15,7 @@ fn bags(c: &mut Criterion) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../fixtures")
             .join(name);
-        let messages: u64 = info(&path).unwrap().iter().map(|t| t.count).sum();
+        let messages: u64 = info(&path).unwrap().0.iter().map(|t| t.count).sum();
         g.throughput(Throughput::Elements(messages));
         g.bench_function(format!("extract/{name}"), |b| {
             b.iter(|| extract(&path, &Selection::default()).unwrap())
@@ -24,7 +24,7 @@ fn bags(c: &mut Criterion) {
     // The whole path of `odometry BAG --gyro` (issue 11): decode, extract,
     // gyro-aided odometry, rows formatted (into nothing).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/duckie-lz4.bag");
-    let messages: u64 = info(&path).unwrap().iter().map(|t| t.count).sum();
+    let messages: u64 = info(&path).unwrap().0.iter().map(|t| t.count).sum();
     g.throughput(Throughput::Elements(messages));
     let config = duckiebot_io::OdometryConfig {
         params: duckiebot::RobotParams::db21m(),

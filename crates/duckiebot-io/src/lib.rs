@@ -40,7 +40,7 @@ pub use reading::{calib, csvlog, imulog, input, logfile, robot, yaml};
 pub use writing::bagout;
 #[cfg(feature = "mcap")]
 pub use writing::mcapout;
-pub use writing::{csvout, output, poseout, simout};
+pub use writing::{csvout, output, poseout, set, simout};
 
 pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_angles};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
@@ -55,5 +55,6 @@ pub use pipeline::{
     PoseSink, WheelPair, pose_header, run_odometry,
 };
 pub use robot::{load_robot, parse_robot, robot_toml, robot_toml_known, round_to_precision};
+pub use set::FileSet;
 pub use time::{NotRos1, Stamp, TimeUnit};
 pub use yaml::{apply_calibration, calibration_yaml, read_calibration};

@@ -80,15 +80,13 @@ impl Rendered {
     /// Writes `report.html` and the pictures into `dir` (made if need be),
     /// all or none; the page's path.
     pub fn write(&self, dir: &Path) -> Result<PathBuf, ReportError> {
-        duckiebot_io::output::prepare_dir(dir)?;
-        let index = dir.join(FILES[0]);
-        let mut files: Vec<(PathBuf, &[u8])> = self
-            .pictures
-            .iter()
-            .map(|(name, svg)| (dir.join(name), svg.as_bytes()))
-            .collect();
-        files.push((index.clone(), self.html.as_bytes()));
-        duckiebot_io::output::write_files(&files)?;
-        Ok(index)
+        let names = self.pictures.iter().map(|(name, _)| *name);
+        let mut set = duckiebot_io::FileSet::new(dir, names.chain([FILES[0]]))?;
+        for (name, svg) in &self.pictures {
+            set.add(name, svg.as_bytes())?;
+        }
+        set.add(FILES[0], self.html.as_bytes())?;
+        set.commit()?;
+        Ok(dir.join(FILES[0]))
     }
 }

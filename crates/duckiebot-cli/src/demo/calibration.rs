@@ -7,20 +7,17 @@ use duckiebot::{
     EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams, Scenario,
     simulate_scenario, track_error,
 };
-use duckiebot_io::write_file;
-use std::path::Path as FsPath;
 
 /// Closes the loop: an imperfect robot drives UMBmark squares, its
 /// odometry drifts, it is calibrated (UMBmark, and least squares on a
 /// figure-eight with ground truth), and the corrected odometry is shown
-/// against the truth. Writes `report.html`; returns its path.
+/// against the truth. Returns the page, `report.html`.
 pub(super) fn run(
     believed: &RobotParams,
-    out: &FsPath,
     chain_svg: &str,
     methods: &[Vec<String>],
     dynamic: &[Vec<String>],
-) -> Result<std::path::PathBuf, CliError> {
+) -> Result<String, CliError> {
     use duckiebot::calibration::{WheelAngles, least_squares, umbmark};
     use duckiebot::truth::Trajectory;
     let fail = |what: &str, e: String| CliError::failure(anyhow::anyhow!("{what}: {e}"));
@@ -135,7 +132,5 @@ pub(super) fn run(
         dynamic,
     }
     .html();
-    let file = out.join("report.html");
-    write_file(&file, html.as_bytes())?;
-    Ok(file)
+    Ok(html)
 }

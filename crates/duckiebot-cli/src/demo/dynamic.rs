@@ -8,10 +8,8 @@ use duckiebot::{
     Direction, EncoderLog, Imperfections, Integrator, ModelKind, Pairing, PoseStep, RobotParams,
     Scenario, simulate_scenario, track_error,
 };
-use duckiebot_io::output::prepare_dir;
-use duckiebot_io::simout::{TRUTH_HEADER, truth_row, write_csv};
-use duckiebot_io::write_file;
-use std::path::Path as FsPath;
+use duckiebot_io::FileSet;
+use duckiebot_io::simout::{TRUTH_HEADER, truth_row};
 
 /// The whole chain on the dynamic model: duty cycles → motor voltage →
 /// current → wheel torque → chassis → pose, the encoders it drives, and
@@ -19,7 +17,7 @@ use std::path::Path as FsPath;
 /// The dynamic model's runs; their first picture and the table's rows.
 pub(super) fn chain(
     params: &RobotParams,
-    out: &FsPath,
+    set: &mut FileSet,
 ) -> Result<(String, Vec<Vec<String>>), CliError> {
     let mut rows = Vec::new();
     let mut first_svg = String::new();
@@ -82,13 +80,12 @@ pub(super) fn chain(
             format!("{:.2}", e.rms_error * 1e3),
             format!("{:.2}", e.max_error * 1e3),
         ]);
-        let dir = out.join("dynamic").join(match direction {
-            Direction::LastCommand => scenario.name().to_string(),
-            Direction::Quadrature => format!("{}-quadrature", scenario.name()),
-        });
-        prepare_dir(&dir)?;
-        write_events(&dir, &rec.events)?;
-        write_csv(&dir.join("truth.csv"), TRUTH_HEADER, |w| {
+        let dir = match direction {
+            Direction::LastCommand => format!("dynamic/{}", scenario.name()),
+            Direction::Quadrature => format!("dynamic/{}-quadrature", scenario.name()),
+        };
+        write_events(set, &dir, &rec.events)?;
+        set.csv(&format!("{dir}/truth.csv"), TRUTH_HEADER, |w| {
             for x in &rec.truth {
                 truth_row(w, seconds(x.t), x)?;
             }
@@ -108,8 +105,7 @@ pub(super) fn chain(
         let title = format!("{scenario} on the dynamic model, {encoders} encoders");
         let svg = trajectories(&title, &paths)
             .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
-        let file = dir.join("trajectory.svg");
-        write_file(&file, svg.as_bytes())?;
+        set.add(&format!("{dir}/trajectory.svg"), svg.as_bytes())?;
         if first_svg.is_empty() {
             first_svg = svg;
         }

@@ -10,9 +10,8 @@ use duckiebot::{
     EncoderLog, PATH_NAMES, POSE_STEPS, Pairing, Path, PoseStep, dead_reckon, encoder_events,
     track_error,
 };
-use duckiebot_io::output::prepare_dir;
-use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, event_row, pose_row, write_csv};
-use duckiebot_io::{Stamp, write_file};
+use duckiebot_io::simout::{EVENTS_HEADER, POSE_HEADER, event_row, pose_row};
+use duckiebot_io::{FileSet, Stamp};
 use std::path::{Path as FsPath, PathBuf};
 
 #[derive(Args)]
@@ -72,12 +71,13 @@ pub(super) fn seconds(t: f64) -> Stamp {
     Stamp::from_secs_f64(t).unwrap_or_default()
 }
 
-/// `encoders.csv` of a run's encoder messages in `dir`.
+/// `DIR/encoders.csv` of a run's encoder messages, in the demo's set.
 pub(super) fn write_events(
-    dir: &FsPath,
+    set: &mut FileSet,
+    dir: &str,
     events: &[duckiebot::EncoderEvent],
 ) -> Result<(), CliError> {
-    write_csv(&dir.join("encoders.csv"), EVENTS_HEADER, |out| {
+    set.csv(&format!("{dir}/encoders.csv"), EVENTS_HEADER, |out| {
         for e in events {
             event_row(out, Stamp::from_nanos(e.t_ns), e)?;
         }
@@ -88,7 +88,8 @@ pub(super) fn write_events(
 
 fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
-    prepare_dir(&args.out)?;
+    // All of it appears at the end, or none.
+    let mut set = FileSet::new(&args.out, ["report.html"])?;
     let log = EncoderLog::default();
     outln!(
         "duckiebot demo: {} (R = {} m, baseline = {} m, {} ticks/rev), encoders at {} Hz per wheel, right {} ms after left, ±{} ms jitter",
@@ -115,10 +116,9 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     for name in PATH_NAMES {
         let path = Path::builtin(&params, name).expect("built-in path");
         let events = encoder_events(&params, &path, &log);
-        let dir = args.out.join(name);
-        prepare_dir(&dir)?;
-        write_events(&dir, &events)?;
-        write_csv(&dir.join("truth.csv"), POSE_HEADER, |out| {
+        let dir = name;
+        write_events(&mut set, dir, &events)?;
+        set.csv(&format!("{dir}/truth.csv"), POSE_HEADER, |out| {
             for e in &events {
                 pose_row(out, Stamp::from_nanos(e.t_ns), &path.pose_at(e.t()))?;
             }
@@ -127,8 +127,8 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         // The robot's IMU on the same run, for gyro-aided odometry.
         let imu = duckiebot::GyroSim::new(&params.imu, 0.0, 1)
             .record(path.duration(), |t| path.pose_at(t).theta);
-        write_csv(
-            &dir.join("imu.csv"),
+        set.csv(
+            &format!("{dir}/imu.csv"),
             duckiebot_io::imulog::IMU_HEADER,
             |out| {
                 for s in &imu {
@@ -165,8 +165,8 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
                 )?;
                 methods.push(row);
                 if method == PoseStep::Exact {
-                    let file = dir.join(format!("odometry-{}.csv", pairing.name()));
-                    write_csv(&file, POSE_HEADER, |out| {
+                    let file = format!("{dir}/odometry-{}.csv", pairing.name());
+                    set.csv(&file, POSE_HEADER, |out| {
                         for s in &est {
                             pose_row(out, seconds(s.t), &s.pose)?;
                         }
@@ -207,15 +207,16 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
             params.name
         );
         let svg = trajectories(&title, &paths).map_err(plot_failed)?;
-        let file = dir.join("trajectory.svg");
-        write_file(&file, svg.as_bytes())?;
+        set.add(&format!("{dir}/trajectory.svg"), svg.as_bytes())?;
         let title = format!("{name}: position error of encoder odometry");
         let svg = against_time(&title, "position error (mm)", &errors).map_err(plot_failed)?;
-        let file = dir.join("error.svg");
-        write_file(&file, svg.as_bytes())?;
+        set.add(&format!("{dir}/error.svg"), svg.as_bytes())?;
     }
-    let (chain_svg, dynamic) = dynamic::chain(&params, &args.out)?;
-    let report = calibration::run(&params, &args.out, &chain_svg, &methods, &dynamic)?;
+    let (chain_svg, dynamic) = dynamic::chain(&params, &mut set)?;
+    let html = calibration::run(&params, &chain_svg, &methods, &dynamic)?;
+    set.add("report.html", html.as_bytes())?;
+    set.commit()?;
+    let report = args.out.join("report.html");
     outln!()?;
     outln!(
         "Wrote {}/<path>/{{encoders,truth,odometry-interpolate,odometry-hold}}.csv, trajectory.svg and error.svg,",

@@ -12,6 +12,13 @@ use duckiebot::{
 use duckiebot_io::{CommandInput, OutputError};
 use std::path::{Path, PathBuf};
 
+/// The pictures of a run: beside an MCAP file (its extension replaced by
+/// the first), or in the folder (the second).
+pub(super) const PICTURES: [(&str, &str); 3] = [
+    ("svg", "trajectory.svg"),
+    ("speed.svg", "speed.svg"),
+    ("heading.svg", "heading.svg"),
+];
 #[derive(Args)]
 #[command(group = clap::ArgGroup::new("drive").required(true))]
 pub struct SimulateArgs {
@@ -171,25 +178,16 @@ impl SimulateArgs {
     /// The files this writes.
     pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
         Ok(if self.is_mcap() {
-            vec![
-                self.out.clone(),
-                self.out.with_extension("svg"),
-                self.out.with_extension("speed.svg"),
-                self.out.with_extension("heading.svg"),
-            ]
+            let mut files = vec![self.out.clone()];
+            files.extend(PICTURES.map(|(ext, _)| self.out.with_extension(ext)));
+            files
         } else {
             duckiebot_io::output::check_dir(&self.out)?;
-            [
-                "truth.csv",
-                "encoders.csv",
-                "imu.csv",
-                "trajectory.svg",
-                "speed.svg",
-                "heading.svg",
-            ]
-            .iter()
-            .map(|f| self.out.join(f))
-            .collect()
+            ["truth.csv", "encoders.csv", "imu.csv"]
+                .into_iter()
+                .chain(PICTURES.map(|(_, name)| name))
+                .map(|f| self.out.join(f))
+                .collect()
         })
     }
 }

@@ -12,7 +12,7 @@ use crate::plot::{Series, time_plot, trajectories};
 use crate::units::Fixed;
 use crate::{CliError, errln};
 use anyhow::anyhow;
-use args::{Setup, bad, io_failure};
+use args::{PICTURES, Setup, bad, io_failure};
 pub use args::{SimulateArgs, TrueGeometry};
 use duckiebot::{Command, EncoderBank, Opt, Schedule, Simulator, TruthSample};
 use duckiebot_io::logfile::read_schedule;
@@ -82,7 +82,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             args.model,
             duckiebot::ModelKind::DcMotor | duckiebot::ModelKind::Dynamic
         ));
-        SimOutputs::csv(&args.out, motor)?
+        SimOutputs::csv(&args.out, motor, &PICTURES.map(|p| p.1))?
     };
     let what = args.scenario.map_or_else(
         || {
@@ -157,7 +157,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             )));
         }
     };
-    outputs.commit()?;
     let plotting = |e: String| CliError::failure(anyhow!("plotting: {e}"));
     let odometry: Vec<(f64, f64)> = rec.odometry.iter().map(|p| (p.1, p.2)).collect();
     let svg = trajectories(
@@ -168,19 +167,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         ],
     )
     .map_err(plotting)?;
-    let pictures = |name: &str| {
-        if mcap {
-            args.out.with_extension(format!("{name}.svg"))
-        } else {
-            args.out.join(format!("{name}.svg"))
-        }
-    };
-    let svg_path = if mcap {
-        args.out.with_extension("svg")
-    } else {
-        args.out.join("trajectory.svg")
-    };
-    write_file(&svg_path, svg.as_bytes())?;
     let speeds = time_plot(
         "the truth's speed and yaw rate",
         "v (m/s), ω (rad/s)",
@@ -200,7 +186,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         false,
     )
     .map_err(plotting)?;
-    write_file(&pictures("speed"), speeds.as_bytes())?;
     let heading = time_plot(
         "the truth's heading",
         "θ (rad)",
@@ -213,7 +198,24 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         false,
     )
     .map_err(plotting)?;
-    write_file(&pictures("heading"), heading.as_bytes())?;
+    let svgs = [svg, speeds, heading];
+    // Beside an MCAP file, each picture on its own; in a folder, with the
+    // rest of the set.
+    let svg_path = if mcap {
+        outputs.commit(&[])?;
+        for ((ext, _), svg) in PICTURES.iter().zip(&svgs) {
+            write_file(&args.out.with_extension(ext), svg.as_bytes())?;
+        }
+        args.out.with_extension(PICTURES[0].0)
+    } else {
+        let more: Vec<(&str, &[u8])> = PICTURES
+            .iter()
+            .zip(&svgs)
+            .map(|((_, name), svg)| (*name, svg.as_bytes()))
+            .collect();
+        outputs.commit(&more)?;
+        args.out.join(PICTURES[0].1)
+    };
     let q = rec.end.pose;
     if args.json {
         let mut files: Vec<String> = args

@@ -2621,3 +2621,97 @@ fn a_stamp_before_1970_is_refused_by_a_bag_and_an_mcap_file_alike() {
         .collect();
     assert_eq!(left.len(), 3, "{left:?}");
 }
+
+/// The fixture bag with its index damaged in the ways a copy or a crash
+/// damages one, by name: each has all its messages (in one chunk ending
+/// at byte 273 360; the index starts at 289 835).
+fn damaged_indexes(bytes: &[u8]) -> Vec<(&'static str, Vec<u8>)> {
+    let with_index_pos = |pos: u64| {
+        let mut b = bytes.to_vec();
+        // The header's index_pos field: its value follows "index_pos=".
+        let at = b.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+        b[at..at + 8].copy_from_slice(&pos.to_le_bytes());
+        b
+    };
+    vec![
+        (
+            "index at the end of the file",
+            with_index_pos(bytes.len() as u64),
+        ),
+        ("index past the end", with_index_pos(1 << 40)),
+        ("bag never closed", with_index_pos(0)),
+        ("cut among the connections", bytes[..291_133].to_vec()),
+        ("cut before the chunk info", bytes[..292_837].to_vec()),
+        ("cut inside the chunk info", bytes[..292_900].to_vec()),
+        ("cut right after the chunks", bytes[..273_360].to_vec()),
+    ]
+}
+
+#[test]
+fn every_reader_recovers_a_bag_whose_index_is_damaged_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
+    std::fs::write(d.join("whole.bag"), &bytes).unwrap();
+    let run = |args: &[&str]| {
+        let out = duckiebot(args, d);
+        (out.status.code(), text(&out.stdout), text(&out.stderr))
+    };
+    let info = run(&["logs", "info", "whole.bag"]);
+    assert!(info.1.contains("5 topics"), "{}", info.1);
+    assert!(run(&["odometry", "whole.bag", "--out", "whole.csv"]).0 == Some(0));
+    assert!(run(&["logs", "export", "whole.bag", "--out", "whole"]).0 == Some(0));
+    for (case, damaged) in damaged_indexes(&bytes) {
+        std::fs::write(d.join("bad.bag"), &damaged).unwrap();
+        let warned = |what: &str, err: &str| {
+            assert!(
+                err.contains("bad.bag: the bag's index is damaged")
+                    && err.contains("recovered by reading its chunks"),
+                "{case}, {what}: {err}"
+            )
+        };
+        let (code, out, err) = run(&["logs", "info", "bad.bag"]);
+        assert_eq!(code, Some(0), "{case}: {err}");
+        warned("info", &err);
+        assert_eq!(out.replace("bad.bag", "whole.bag"), info.1, "{case}");
+        let (code, _, err) = run(&["odometry", "bad.bag", "--out", "bad.csv"]);
+        assert_eq!(code, Some(0), "{case}: {err}");
+        warned("odometry", &err);
+        assert_eq!(
+            std::fs::read(d.join("bad.csv")).unwrap(),
+            std::fs::read(d.join("whole.csv")).unwrap(),
+            "{case}"
+        );
+        let (code, _, err) = run(&["logs", "export", "bad.bag", "--out", "bad"]);
+        assert_eq!(code, Some(0), "{case}: {err}");
+        warned("export", &err);
+        for f in ["encoders.csv", "commands.csv", "truth.csv", "imu.csv"] {
+            assert_eq!(
+                std::fs::read(d.join("bad").join(f)).unwrap(),
+                std::fs::read(d.join("whole").join(f)).unwrap(),
+                "{case}: {f}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_bag_cut_inside_its_chunks_is_refused_by_every_reader_naming_the_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
+    for (cut, why) in [
+        (200_000, "the record at byte 4109 runs past the end"),
+        (4_109, "the file ends at byte 4109, after 0 of the 1 chunks"),
+    ] {
+        std::fs::write(d.join("cut.bag"), &bytes[..cut]).unwrap();
+        for args in [
+            &["logs", "info", "cut.bag"][..],
+            &["odometry", "cut.bag"],
+            &["logs", "export", "cut.bag", "--out", "x"],
+        ] {
+            refused(args, d, &format!("cut.bag: truncated: {why}"));
+        }
+        assert!(!d.join("x").exists());
+    }
+}

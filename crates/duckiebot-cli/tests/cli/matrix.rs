@@ -441,8 +441,14 @@ fn every_command_on_every_case_exits_says_and_leaves_what_its_row_says() {
         if stderr.chars().any(|c| c.is_control() && c != '\n') {
             problems.push("a control character on standard error".into());
         }
+        // A folder's record of what the tool wrote there comes with the
+        // folder's files.
+        let record = |name: &str| {
+            name.strip_suffix(duckiebot_io::set::RECORD)
+                .is_some_and(|dir| r.outputs.iter().any(|o| o.starts_with(dir)))
+        };
         for name in after.keys().filter(|n| !before.contains_key(*n)) {
-            if !r.outputs.contains(&name.as_str()) && r.outputs != ["*"] {
+            if !r.outputs.contains(&name.as_str()) && r.outputs != ["*"] && !record(name) {
                 problems.push(format!("stray file {name}"));
             }
         }

@@ -411,3 +411,212 @@ fn a_log_on_standard_input_is_read_whole() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(text(&out.stdout).lines().count(), 301);
 }
+
+/// Every file under `dir` (the folder's record of what the tool wrote
+/// apart: it holds inode numbers), by name.
+fn files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !p.ends_with(duckiebot_io::set::RECORD) {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_users_own_file_in_an_export_folder_is_never_removed_nor_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    assert!(
+        duckiebot(&["odometry", bag, "--out", "o.mcap"], d)
+            .status
+            .success()
+    );
+    // A motion-capture file headed as an export's truth would be.
+    std::fs::create_dir(d.join("x")).unwrap();
+    let mine = "t,x,y,theta\n0.0,1.0,2.0,0.5\n";
+    std::fs::write(d.join("x/truth.csv"), mine).unwrap();
+    // A log without truth: the user's truth.csv stays.
+    let out = duckiebot(&["logs", "export", "o.mcap", "--out", "x"], d);
+    assert_exit("ticks only", &out, 0, "wrote");
+    assert_eq!(
+        std::fs::read_to_string(d.join("x/truth.csv")).unwrap(),
+        mine
+    );
+    assert!(d.join("x/encoders.csv").exists());
+    // A log with truth would replace it: refused, the folder as it was.
+    let before = files(d);
+    let out = duckiebot(&["logs", "export", bag, "--out", "x"], d);
+    assert_exit(
+        "with truth",
+        &out,
+        2,
+        "x/truth.csv: is not a file this tool wrote",
+    );
+    assert_eq!(files(d), before);
+    let left: Vec<_> = std::fs::read_dir(d.join("x"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".part"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn a_report_without_truth_after_one_with_leaves_only_its_own_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (log, truth) = (fixture("duckie-encoders.csv"), fixture("duckie-truth.csv"));
+    let (log, truth) = (log.to_str().unwrap(), truth.to_str().unwrap());
+    let out = duckiebot(&["report", log, "--truth", truth, "--out", "r"], d);
+    assert_exit("with truth", &out, 0, "6 pictures");
+    assert!(d.join("r/error.svg").exists());
+    let out = duckiebot(&["report", log, "--out", "r"], d);
+    assert_exit("without", &out, 0, "4 pictures");
+    let names: Vec<String> = files(&d.join("r")).into_keys().collect();
+    assert_eq!(
+        names,
+        [
+            "heading.svg",
+            "report.html",
+            "timing.svg",
+            "trajectory.svg",
+            "wheels.svg"
+        ]
+    );
+    // The same run into a fresh folder gives the same files, byte for byte.
+    let out = duckiebot(&["report", log, "--out", "fresh"], d);
+    assert_exit("fresh", &out, 0, "4 pictures");
+    assert_eq!(files(&d.join("r")), files(&d.join("fresh")));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_set_cut_short_by_a_full_disk_leaves_the_folder_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sim = |duration: &str, limit_kb: Option<u32>| {
+        // A file size limit (`ulimit -f`, its signal ignored) makes a
+        // write fail as a full disk does, once the set is part written.
+        let limit = limit_kb.map_or(String::new(), |k| format!("trap '' XFSZ; ulimit -f {k}; "));
+        Command::new("bash")
+            .arg("-c")
+            .arg(format!(
+                "{limit}exec \"$0\" simulate --scenario circle --model kinematic --duration {duration} --out s"
+            ))
+            .arg(env!("CARGO_BIN_EXE_duckiebot"))
+            .current_dir(d)
+            .output()
+            .unwrap()
+    };
+    assert_exit("first", &sim("2", None), 0, "wrote");
+    let before = files(d);
+    let out = sim("60", Some(64));
+    assert_exit("cut short", &out, 1, "s: File too large");
+    assert_eq!(files(d), before, "{}", text(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(d.join("s"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".part"))
+        .collect();
+    assert!(names.is_empty(), "{names:?}");
+}
+
+/// Two runs into one folder at once, `pairs` times: each time the folder
+/// ends with exactly one run's set, whole (the sets as the runs give them
+/// alone into fresh folders).
+fn concurrently(name: &str, pairs: usize, a: &[&str], b: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |args: &[&str], out: &str| {
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend(["--out", out]);
+        let mut c = bin();
+        c.args(&all)
+            .current_dir(d)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        c
+    };
+    let alone = |args: &[&str], out: &str| {
+        let o = run(args, out).output().unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o.stderr));
+        files(&d.join(out))
+    };
+    let (set_a, set_b) = (alone(a, "alone-a"), alone(b, "alone-b"));
+    assert_ne!(set_a, set_b, "{name}: the two runs must differ");
+    let (mut ends_a, mut ends_b) = (0, 0);
+    for i in 0..pairs {
+        let (mut first, mut second) = if i % 2 == 0 { (a, b) } else { (b, a) };
+        if i % 4 >= 2 {
+            std::mem::swap(&mut first, &mut second);
+        }
+        let p = run(first, "shared").spawn().unwrap();
+        let q = run(second, "shared").spawn().unwrap();
+        for c in [p, q] {
+            let o = c.wait_with_output().unwrap();
+            assert!(o.status.success(), "{name} pair {i}: {}", text(&o.stderr));
+        }
+        let now = files(&d.join("shared"));
+        if now == set_a {
+            ends_a += 1;
+        } else if now == set_b {
+            ends_b += 1;
+        } else {
+            let names: Vec<&String> = now.keys().collect();
+            panic!("{name} pair {i}: a mixed folder: {names:?}");
+        }
+    }
+    eprintln!("{name}: {pairs} pairs, {ends_a} ended with A's set, {ends_b} with B's");
+}
+
+#[test]
+fn simultaneous_runs_into_one_folder_end_with_one_whole_set() {
+    let (log, truth) = (fixture("duckie-encoders.csv"), fixture("duckie-truth.csv"));
+    let (log, truth) = (log.to_str().unwrap(), truth.to_str().unwrap());
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    // The same ticks without truth, commands or IMU.
+    let ticks = tempfile::tempdir().unwrap();
+    let made = duckiebot(&["odometry", bag, "--out", "o.mcap"], ticks.path());
+    assert!(made.status.success());
+    let ticks_mcap = ticks.path().join("o.mcap");
+    let ticks_mcap = ticks_mcap.to_str().unwrap();
+    concurrently(
+        "report",
+        34,
+        &["report", log, "--truth", truth],
+        &["report", log],
+    );
+    concurrently(
+        "export",
+        33,
+        &["logs", "export", bag],
+        &["logs", "export", ticks_mcap],
+    );
+    let sim = |scenario: &'static str| {
+        [
+            "simulate",
+            "--scenario",
+            scenario,
+            "--model",
+            "kinematic",
+            "--duration",
+            "3",
+        ]
+    };
+    concurrently("simulate", 33, &sim("circle"), &sim("spin"));
+}

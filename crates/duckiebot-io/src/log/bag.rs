@@ -37,18 +37,54 @@ pub mod op {
 
 /// A ROS 1 bag's messages, chunk by chunk (one decompressed chunk in
 /// memory at a time).
-pub struct BagMessages<'a>(pub &'a Path);
+///
+/// Opening it decides, once for every reader, whether its index (at the
+/// end of the file) can be trusted: where it is missing, cut short or
+/// disagrees with the counts in the bag's header, the connections are
+/// recovered by reading the chunks instead, and [`LogMessages::warnings`]
+/// says so. Chunks that are themselves cut short, or fewer than the header
+/// announces, refuse the bag as truncated, naming the byte.
+pub struct BagMessages<'a> {
+    path: &'a Path,
+    topics: Vec<(String, String)>,
+    warning: Option<String>,
+}
+
+impl<'a> BagMessages<'a> {
+    /// Opens the bag at `path` and checks its index (see the type).
+    pub fn open(path: &'a Path) -> Result<Self, InputError> {
+        let (conns, warning) = match index(path)? {
+            Ok(conns) => (conns, None),
+            Err(why) => {
+                let conns = scan(path)?;
+                (
+                    conns,
+                    Some(format!(
+                        "{}: the bag's index is damaged ({why}): its messages were recovered by reading its chunks ('rosbag reindex' repairs the file)",
+                        path.display()
+                    )),
+                )
+            }
+        };
+        Ok(Self {
+            path,
+            topics: conns.into_values().collect(),
+            warning,
+        })
+    }
+}
 
 impl LogMessages for BagMessages<'_> {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
-        Ok(connections(self.0)?.into_values().collect())
+        Ok(self.topics.clone())
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        self.warning.iter().cloned().collect()
     }
 
     fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError> {
-        let path = self.0;
-        // The index must be intact too: a bag cut short is refused even if
-        // its chunks happen to end on a record boundary.
-        connections(path)?;
+        let path = self.path;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
         let conns = std::cell::RefCell::new(&mut conns);
         stream(
@@ -71,6 +107,7 @@ impl LogMessages for BagMessages<'_> {
                 f(topic, tp, time, Encoding::Ros1, data)
             },
         )
+        .map(|_| ())
     }
 }
 
@@ -137,12 +174,12 @@ fn corrupt(path: &Path, what: &str) -> InputError {
     InputError::of(ErrorKind::Corrupt, path, format!("corrupt: {what}"))
 }
 
-/// A record that runs past the end of the file.
-fn truncated(path: &Path) -> InputError {
+/// The record at byte `at` runs past the end of the file.
+fn truncated(path: &Path, at: u64) -> InputError {
     InputError::of(
         ErrorKind::Truncated,
         path,
-        "truncated: a record runs past the end of the file",
+        format!("truncated: the record at byte {at} runs past the end of the file"),
     )
 }
 
@@ -160,51 +197,81 @@ type Record = (Vec<u8>, Vec<u8>);
 /// What receives each message: connection id, receive time (ns), data.
 type OnMessage<'a> = dyn FnMut(u32, u64, &[u8]) -> Result<(), InputError> + 'a;
 
-/// Reads the next top-level record: (header bytes, data bytes), `None` at
-/// the end. A record that runs past the end is "truncated".
-fn next_record(
-    r: &mut BufReader<std::fs::File>,
-    path: &Path,
-) -> Result<Option<Record>, InputError> {
-    let mut len = [0u8; 4];
-    match r.read(&mut len[..1]) {
-        Ok(0) => return Ok(None),
-        Ok(_) => {}
-        Err(e) => return Err(InputError::io(path, e)),
+/// A bag's top-level records, read one at a time, with where each starts.
+struct Reader<'p> {
+    r: BufReader<std::fs::File>,
+    path: &'p Path,
+    /// The byte the next record starts at.
+    pos: u64,
+}
+
+impl<'p> Reader<'p> {
+    /// The bag at `path`, its magic checked, at its first record.
+    fn open(path: &'p Path) -> Result<Self, InputError> {
+        let file = crate::input::open(path)?;
+        let mut r = BufReader::with_capacity(1 << 16, file);
+        check_magic(path, &mut r)?;
+        Ok(Self { r, path, pos: 13 })
     }
-    let past_end = |_| truncated(path);
-    r.read_exact(&mut len[1..]).map_err(past_end)?;
-    // Sizes come from the file: cap what one record may ask for.
-    let header_len = u32::from_le_bytes(len) as usize;
-    if header_len > MAX_HEADER_BYTES {
-        return Err(too_large(
-            path,
-            header_len,
-            MAX_HEADER_BYTES,
-            format!("a record header of {header_len} bytes (at most {MAX_HEADER_BYTES})"),
-        ));
+
+    /// Moves to byte `pos`.
+    fn seek(&mut self, pos: u64) -> Result<(), InputError> {
+        self.r
+            .seek(SeekFrom::Start(pos))
+            .map_err(|e| InputError::io(self.path, e))?;
+        self.pos = pos;
+        Ok(())
     }
-    let mut header = vec![0u8; header_len];
-    r.read_exact(&mut header).map_err(past_end)?;
-    r.read_exact(&mut len).map_err(past_end)?;
-    let n = u32::from_le_bytes(len) as usize;
-    if n > MAX_RECORD_BYTES {
-        return Err(too_large(
-            path,
-            n,
-            MAX_RECORD_BYTES,
-            format!("a record of {n} bytes, over the {MAX_RECORD_BYTES}-byte limit"),
-        ));
+
+    /// The next record: (header bytes, data bytes), `None` at the end. A
+    /// record that runs past the end is "truncated", naming its byte.
+    fn next(&mut self) -> Result<Option<Record>, InputError> {
+        let (r, path, at) = (&mut self.r, self.path, self.pos);
+        let mut len = [0u8; 4];
+        match r.read(&mut len[..1]) {
+            Ok(0) => return Ok(None),
+            Ok(_) => {}
+            Err(e) => return Err(InputError::io(path, e)),
+        }
+        let past_end = |_| truncated(path, at);
+        r.read_exact(&mut len[1..]).map_err(past_end)?;
+        // Sizes come from the file: cap what one record may ask for.
+        let header_len = u32::from_le_bytes(len) as usize;
+        if header_len > MAX_HEADER_BYTES {
+            return Err(too_large(
+                path,
+                header_len,
+                MAX_HEADER_BYTES,
+                format!(
+                    "a record header of {header_len} bytes at byte {at} (at most {MAX_HEADER_BYTES})"
+                ),
+            ));
+        }
+        let mut header = vec![0u8; header_len];
+        r.read_exact(&mut header).map_err(past_end)?;
+        r.read_exact(&mut len).map_err(past_end)?;
+        let n = u32::from_le_bytes(len) as usize;
+        if n > MAX_RECORD_BYTES {
+            return Err(too_large(
+                path,
+                n,
+                MAX_RECORD_BYTES,
+                format!(
+                    "a record of {n} bytes at byte {at}, over the {MAX_RECORD_BYTES}-byte limit"
+                ),
+            ));
+        }
+        let mut data = Vec::new();
+        r.by_ref()
+            .take(n as u64)
+            .read_to_end(&mut data)
+            .map_err(|e| InputError::io(path, e))?;
+        if data.len() != n {
+            return Err(truncated(path, at));
+        }
+        self.pos = at + 8 + header_len as u64 + n as u64;
+        Ok(Some((header, data)))
     }
-    let mut data = Vec::new();
-    r.by_ref()
-        .take(n as u64)
-        .read_to_end(&mut data)
-        .map_err(|e| InputError::io(path, e))?;
-    if data.len() != n {
-        return Err(truncated(path));
-    }
-    Ok(Some((header, data)))
 }
 
 /// The bag's first 13 bytes must be the v2.0 magic.
@@ -220,16 +287,48 @@ fn check_magic(path: &Path, r: &mut impl Read) -> Result<(), InputError> {
     Ok(())
 }
 
+/// What the bag header says.
+struct BagHeader {
+    /// Where the index starts (0: the bag was never closed).
+    index_pos: u64,
+    /// The connections and chunks the index should list.
+    conn_count: Option<u32>,
+    chunk_count: Option<u32>,
+}
+
+impl BagHeader {
+    /// The header, the first record after the magic.
+    fn read(rd: &mut Reader<'_>) -> Result<Self, InputError> {
+        let path = rd.path;
+        let (header, _) = rd.next()?.ok_or_else(|| {
+            InputError::of(ErrorKind::Truncated, path, "truncated: no bag header")
+        })?;
+        let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "the bag header"))?;
+        let index_pos = fields
+            .get("index_pos")
+            .and_then(|v| v.try_into().ok())
+            .map(u64::from_le_bytes)
+            .ok_or_else(|| corrupt(path, "the bag header has no index_pos"))?;
+        Ok(Self {
+            index_pos,
+            conn_count: fields.u32("conn_count"),
+            chunk_count: fields.u32("chunk_count"),
+        })
+    }
+}
+
 /// `f(connection id, receive time ns, data)` for every message, and
-/// `conn(id, topic, type)` for every connection record, in file order.
+/// `conn(id, topic, type)` for every connection record, in file order:
+/// the chunks the header announces (or, without a count, the records
+/// before the index), not the index after them. A bag that ends before
+/// them is truncated, naming the byte.
 fn stream(
     path: &Path,
     mut conn: impl FnMut(u32, &str, &str),
     mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
 ) -> Result<(), InputError> {
-    let file = crate::input::open(path)?;
-    let mut r = BufReader::with_capacity(1 << 16, file);
-    check_magic(path, &mut r)?;
+    let mut rd = Reader::open(path)?;
+    let head = BagHeader::read(&mut rd)?;
     let message = |fields: &Fields, data: &[u8], f: &mut OnMessage<'_>| {
         let id = fields
             .u32("conn")
@@ -244,10 +343,33 @@ fn stream(
         );
         f(id, Stamp::from_ros1(sec, nsec).nanos() as u64, data)
     };
-    while let Some((header, data)) = next_record(&mut r, path)? {
-        let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "a record header"))?;
+    let mut chunks = 0u32;
+    loop {
+        let done = match head.chunk_count {
+            Some(n) => chunks >= n,
+            None => head.index_pos != 0 && rd.pos >= head.index_pos,
+        };
+        if done {
+            break;
+        }
+        let at = rd.pos;
+        let Some((header, data)) = rd.next()? else {
+            return match head.chunk_count {
+                Some(n) => Err(InputError::of(
+                    ErrorKind::Truncated,
+                    path,
+                    format!(
+                        "truncated: the file ends at byte {at}, after {chunks} of the {n} chunks its header announces"
+                    ),
+                )),
+                None => Ok(()),
+            };
+        };
+        let fields = Fields::parse(&header)
+            .ok_or_else(|| corrupt(path, &format!("the record header at byte {at}")))?;
         match fields.op() {
             Some(op::CHUNK) => {
+                chunks += 1;
                 let size = fields
                     .u32("size")
                     .ok_or_else(|| corrupt(path, "a chunk without a size"))?
@@ -291,13 +413,19 @@ fn stream(
                 if raw.len() != size {
                     return Err(corrupt(
                         path,
-                        "a chunk whose size does not match its header",
+                        &format!("the chunk at byte {at}, whose size does not match its header"),
                     ));
                 }
                 for rec in records(&raw) {
-                    let (h, d) = rec.ok_or_else(|| corrupt(path, "a record inside a chunk"))?;
-                    let inner = Fields::parse(h)
-                        .ok_or_else(|| corrupt(path, "a record header inside a chunk"))?;
+                    let (h, d) = rec.ok_or_else(|| {
+                        corrupt(path, &format!("a record inside the chunk at byte {at}"))
+                    })?;
+                    let inner = Fields::parse(h).ok_or_else(|| {
+                        corrupt(
+                            path,
+                            &format!("a record header inside the chunk at byte {at}"),
+                        )
+                    })?;
                     match inner.op() {
                         Some(op::CONNECTION) => {
                             let (id, topic, tp) = connection(path, &inner, d)?;
@@ -348,49 +476,80 @@ fn decompress(
     Ok(out)
 }
 
-/// Connection id → (topic, type), from the index section at the end (its
-/// position is in the bag header), without reading the chunks.
-fn connections(path: &Path) -> Result<HashMap<u32, (String, String)>, InputError> {
-    let file = crate::input::open(path)?;
-    let len = file.metadata().map_err(|e| InputError::io(path, e))?.len();
-    let mut r = BufReader::new(file);
-    check_magic(path, &mut r)?;
-    let (header, _) = next_record(&mut r, path)?
-        .ok_or_else(|| InputError::of(ErrorKind::Truncated, path, "truncated: no bag header"))?;
-    let fields = Fields::parse(&header).ok_or_else(|| corrupt(path, "the bag header"))?;
-    let index_pos = fields
-        .get("index_pos")
-        .and_then(|v| v.try_into().ok())
-        .map(u64::from_le_bytes)
-        .ok_or_else(|| corrupt(path, "the bag header has no index_pos"))?;
-    if index_pos == 0 {
-        return Err(InputError::at(
-            path,
-            None,
-            None,
-            "the bag was not closed (no index): reindex it with 'rosbag reindex'",
-        ));
+/// Connection id → (topic, type).
+type Connections = HashMap<u32, (String, String)>;
+
+/// The connections from the index section at the end (its position is in
+/// the bag header), without reading the chunks; `Ok(Err(why))` if the
+/// index cannot be trusted: missing, past the end, cut short, corrupt, or
+/// listing other counts of connections and chunks than the header.
+fn index(path: &Path) -> Result<Result<Connections, String>, InputError> {
+    let mut rd = Reader::open(path)?;
+    let len =
+        rd.r.get_ref()
+            .metadata()
+            .map_err(|e| InputError::io(path, e))?
+            .len();
+    let head = BagHeader::read(&mut rd)?;
+    if head.index_pos == 0 {
+        return Ok(Err("the bag was not closed: it has none".into()));
     }
-    if index_pos > len {
-        return Err(InputError::of(
-            ErrorKind::Truncated,
-            path,
-            format!(
-                "truncated: the index should start at byte {index_pos} but the file has {len} bytes"
-            ),
-        ));
+    if head.index_pos > len {
+        return Ok(Err(format!(
+            "it should start at byte {}, but the file has {len} bytes",
+            head.index_pos
+        )));
     }
-    r.seek(SeekFrom::Start(index_pos))
-        .map_err(|e| InputError::io(path, e))?;
+    rd.seek(head.index_pos)?;
     let mut out = HashMap::new();
-    while let Some((header, data)) = next_record(&mut r, path)? {
-        let fields =
-            Fields::parse(&header).ok_or_else(|| corrupt(path, "an index record header"))?;
-        if fields.op() == Some(op::CONNECTION) {
-            let (id, topic, tp) = connection(path, &fields, &data)?;
-            out.insert(id, (topic, tp));
+    let mut chunks = 0u32;
+    loop {
+        let at = rd.pos;
+        let record = match rd.next() {
+            Ok(Some(r)) => r,
+            Ok(None) => break,
+            Err(_) => {
+                return Ok(Err(format!(
+                    "its record at byte {at} is cut short or corrupt"
+                )));
+            }
+        };
+        let Some(fields) = Fields::parse(&record.0) else {
+            return Ok(Err(format!("its record at byte {at} is corrupt")));
+        };
+        match fields.op() {
+            Some(op::CONNECTION) => match connection(path, &fields, &record.1) {
+                Ok((id, topic, tp)) => {
+                    out.insert(id, (topic, tp));
+                }
+                Err(_) => return Ok(Err(format!("its connection at byte {at} is corrupt"))),
+            },
+            Some(op::CHUNK_INFO) => chunks += 1,
+            _ => {}
         }
     }
+    let conns = u32::try_from(out.len()).unwrap_or(u32::MAX);
+    if head.conn_count.is_some_and(|n| n != conns) || head.chunk_count.is_some_and(|n| n != chunks)
+    {
+        return Ok(Err(format!(
+            "it lists {conns} connections and {chunks} chunks, the header {} and {}",
+            head.conn_count.map_or("?".into(), |n| n.to_string()),
+            head.chunk_count.map_or("?".into(), |n| n.to_string()),
+        )));
+    }
+    Ok(Ok(out))
+}
+
+/// The connections, from the chunks (for a bag whose index is damaged).
+fn scan(path: &Path) -> Result<Connections, InputError> {
+    let mut out = HashMap::new();
+    stream(
+        path,
+        |id, topic, tp| {
+            out.insert(id, (topic.to_owned(), tp.to_owned()));
+        },
+        |_, _, _| Ok(()),
+    )?;
     Ok(out)
 }
 

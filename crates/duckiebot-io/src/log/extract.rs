@@ -421,7 +421,8 @@ pub fn extract_from(
             yaw: m.yaw,
         })
         .collect();
-    out.warnings = w;
+    out.warnings = log.warnings();
+    out.warnings.extend(w);
     // Messages are recorded as received; order them by the times used
     // (stable: messages of one stamp keep their order).
     out.events.sort_by_key(|e| e.t);

@@ -88,6 +88,11 @@ pub trait LogMessages {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError>;
     /// Visits every message.
     fn for_each(&self, f: &mut Visit<'_>) -> Result<(), InputError>;
+    /// What the reader had to do to read the file (a damaged index it
+    /// read around), for the user to know.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// One topic of a log.
@@ -249,7 +254,7 @@ pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
         #[cfg(feature = "mcap")]
         Format::Mcap => Ok(Box::new(mcap::McapMessages(path))),
         #[cfg(feature = "rosbag")]
-        Format::Bag => Ok(Box::new(bag::BagMessages(path))),
+        Format::Bag => Ok(Box::new(bag::BagMessages::open(path)?)),
         _ => Err(InputError::of(
             ErrorKind::UnknownFormat,
             path,
@@ -265,9 +270,11 @@ pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
     }
 }
 
-/// The topics of a log with their counts, time spans and longest gaps.
-pub fn info(path: &Path) -> Result<Vec<Topic>, InputError> {
-    info_of(&*open(path)?)
+/// The topics of a log with their counts, time spans and longest gaps,
+/// and what reading it needed the user to know.
+pub fn info(path: &Path) -> Result<(Vec<Topic>, Vec<String>), InputError> {
+    let log = open(path)?;
+    Ok((info_of(&*log)?, log.warnings()))
 }
 
 /// The encoder, command and ground-truth topics of a log.

@@ -10,4 +10,5 @@ pub mod csvout;
 pub mod mcapout;
 pub mod output;
 pub mod poseout;
+pub mod set;
 pub mod simout;

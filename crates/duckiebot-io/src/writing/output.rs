@@ -146,13 +146,24 @@ pub fn check_stdout() -> Result<(), OutputError> {
 
 /// What the process has made and not yet committed, and what it reads.
 #[derive(Default)]
-struct Registry {
+pub(crate) struct Registry {
     /// Temporary files not yet renamed.
-    temps: Vec<PathBuf>,
+    pub(crate) temps: Vec<PathBuf>,
     /// Folders created for outputs, outermost first.
     dirs: Vec<PathBuf>,
     /// The inputs of the run.
     inputs: Vec<(Identity, PathBuf)>,
+}
+
+impl Registry {
+    /// The declared input that `path` is (links followed), if any.
+    pub(crate) fn input_at(&self, path: &Path) -> Option<&Path> {
+        let id = regular_identity(path)?;
+        self.inputs
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map(|(_, p)| p.as_path())
+    }
 }
 
 static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
@@ -161,7 +172,7 @@ static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
     inputs: Vec::new(),
 });
 
-fn registry() -> MutexGuard<'static, Registry> {
+pub(crate) fn registry() -> MutexGuard<'static, Registry> {
     // A panic elsewhere must not stop the clean-up.
     REGISTRY.lock().unwrap_or_else(|e| e.into_inner())
 }
@@ -536,6 +547,34 @@ impl Output {
         Ok(out)
     }
 
+    /// A temporary file beside `target` (whose folder exists), for a
+    /// member of a [`crate::output::FileSet`]: no link is followed, the set
+    /// renames it.
+    pub(crate) fn temp_for(target: &Path) -> Result<Self, OutputError> {
+        let (file, tmp) = temp_beside(target).map_err(|e| OutputError::io(target, e))?;
+        Ok(Self {
+            path: target.to_owned(),
+            inner: Inner::Temp {
+                writer: BufWriter::with_capacity(1 << 16, file),
+                tmp: Some(tmp),
+                target: target.to_owned(),
+            },
+        })
+    }
+
+    /// Flushes a temporary file and hands it over, not yet renamed (still
+    /// registered for [`clean_up`]); `None` for standard output or a device.
+    pub(crate) fn into_temp(mut self) -> Result<Option<TempPath>, OutputError> {
+        let path = self.path.clone();
+        self.writer()
+            .flush()
+            .map_err(|e| OutputError::io(&path, e))?;
+        Ok(match &mut self.inner {
+            Inner::Temp { tmp, .. } => tmp.take(),
+            _ => None,
+        })
+    }
+
     /// The path as given.
     pub fn path(&self) -> &Path {
         &self.path
@@ -646,57 +685,6 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     out.write_all(contents)
         .map_err(|e| OutputError::io(path, e))?;
     out.commit()
-}
-
-/// Writes several files by the module's rule, as one: every one is written
-/// out first, and only then are they renamed into place, so a failure
-/// (a full disk halfway) leaves none of them new.
-pub fn write_files(files: &[(PathBuf, &[u8])]) -> Result<(), OutputError> {
-    let mut outs = Vec::with_capacity(files.len());
-    for (path, contents) in files {
-        let mut out = Output::create(path)?;
-        out.write_all(contents)
-            .and_then(|_| out.flush())
-            .map_err(|e| OutputError::io(path, e))?;
-        outs.push(out);
-    }
-    outs.into_iter().try_for_each(Output::commit)
-}
-
-/// What [`remove_stale`] did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Stale {
-    /// Nothing there.
-    Absent,
-    /// A file an earlier run wrote (its first line is `header`): removed.
-    Removed,
-    /// A file this tool did not write (another first line): left alone.
-    Kept,
-}
-
-/// Removes `path` if it is a file an earlier run of this tool wrote into
-/// an output folder — a regular file, not an input, whose first line is
-/// `header` — that this run has nothing for, so that no stale file
-/// survives beside fresh ones. A file of other content is the user's:
-/// kept.
-pub fn remove_stale(path: &Path, header: &str) -> Result<Stale, OutputError> {
-    use std::io::{BufRead, BufReader, Read};
-    match std::fs::symlink_metadata(path) {
-        Ok(m) if m.is_file() => {
-            classify(path)?;
-            let mut first = String::new();
-            let ours = File::open(path)
-                .map(|f| BufReader::new(f.take(4096)).read_line(&mut first))
-                .is_ok()
-                && first.trim_end() == header;
-            if !ours {
-                return Ok(Stale::Kept);
-            }
-            std::fs::remove_file(path).map_err(|e| OutputError::io(path, e))?;
-            Ok(Stale::Removed)
-        }
-        _ => Ok(Stale::Absent),
-    }
 }
 
 /// A thread that takes blocks of `T` from a bounded channel and ends with

@@ -5,6 +5,7 @@
 
 use crate::csvout::CsvOut;
 use crate::output::{BackgroundWriter, Output, OutputError};
+use crate::set::FileSet;
 use crate::time::Stamp;
 use duckiebot::{EncoderEvent, Pose2, TruthSample};
 use std::io::{self, Write};
@@ -82,27 +83,24 @@ pub struct StreamedCsv {
 }
 
 impl StreamedCsv {
-    /// Starts `path` with `header`.
-    pub fn create(path: PathBuf, header: &str) -> Result<Self, OutputError> {
-        let file = Output::create(&path)?;
+    /// Starts the member `name` of `set` with `header`.
+    pub fn create(set: &mut FileSet, name: &str, header: &str) -> Result<Self, OutputError> {
+        let file = set.create(name)?;
+        let path = file.path().to_owned();
         let csv = CsvOut::new(BackgroundWriter::new(file), header)
             .map_err(|e| OutputError::io(&path, e))?;
         Ok(Self { path, csv })
     }
 
-    /// Writes the rest and renames the file over its target.
-    pub fn commit(self) -> Result<(), OutputError> {
-        self.finish()?.commit()
-    }
-
-    /// Writes the rest and flushes; the file is not yet in its place (see
-    /// [`Output::commit`]).
-    pub fn finish(self) -> Result<Output, OutputError> {
+    /// Writes the rest and hands the file to `set`, for its commit.
+    pub fn stage(self, set: &mut FileSet) -> Result<(), OutputError> {
         let path = self.path;
-        self.csv
+        let out = self
+            .csv
             .finish()
             .and_then(BackgroundWriter::finish)
-            .map_err(|e| OutputError::io(&path, e))
+            .map_err(|e| OutputError::io(&path, e))?;
+        set.stage(out)
     }
 }
 
@@ -114,6 +112,8 @@ impl StreamedCsv {
 pub enum SimOutputs {
     /// Two CSV files.
     Csv {
+        /// The folder.
+        set: FileSet,
         /// `truth.csv`.
         truth: StreamedCsv,
         /// `encoders.csv`.
@@ -152,20 +152,25 @@ impl SimSink for SimOutputs {
 }
 
 impl SimOutputs {
-    /// `truth.csv` and `encoders.csv` in the folder `dir` (created if
-    /// missing), and `motor.csv` at the truth's rows if `motor` says so
+    /// `truth.csv`, `encoders.csv` and `imu.csv` in the folder `dir`, a
+    /// set ([`FileSet`]) with the files `more` the caller adds at the
+    /// commit, and `motor.csv` at the truth's rows if `motor` says so
     /// (`Some(true)`: with the current column).
-    pub fn csv(dir: &Path, motor: Option<bool>) -> Result<Self, OutputError> {
-        crate::output::prepare_dir(dir)?;
+    pub fn csv(dir: &Path, motor: Option<bool>, more: &[&str]) -> Result<Self, OutputError> {
+        let mut names = vec!["truth.csv", "encoders.csv", "imu.csv"];
+        names.extend(motor.map(|_| "motor.csv"));
+        names.extend(more);
+        let mut set = FileSet::new(dir, names)?;
         Ok(SimOutputs::Csv {
-            truth: StreamedCsv::create(dir.join("truth.csv"), TRUTH_HEADER)?,
-            events: StreamedCsv::create(dir.join("encoders.csv"), EVENTS_HEADER)?,
-            imu: StreamedCsv::create(dir.join("imu.csv"), crate::imulog::IMU_HEADER)?,
+            truth: StreamedCsv::create(&mut set, "truth.csv", TRUTH_HEADER)?,
+            events: StreamedCsv::create(&mut set, "encoders.csv", EVENTS_HEADER)?,
+            imu: StreamedCsv::create(&mut set, "imu.csv", crate::imulog::IMU_HEADER)?,
             motor: motor
                 .map(|current| {
-                    StreamedCsv::create(dir.join("motor.csv"), MOTOR_HEADER[usize::from(current)])
+                    StreamedCsv::create(&mut set, "motor.csv", MOTOR_HEADER[usize::from(current)])
                 })
                 .transpose()?,
+            set,
         })
     }
 
@@ -228,18 +233,25 @@ impl SimOutputs {
 
     /// Finishes every file: each appears whole, and only once every one has
     /// been written out (a write that fails at the end, a full device
-    /// among them, replaces none).
-    pub fn commit(self) -> Result<(), OutputError> {
+    /// among them, replaces none). A folder's set also takes the files
+    /// `more` (name, contents), planned by [`SimOutputs::csv`].
+    pub fn commit(self, more: &[(&str, &[u8])]) -> Result<(), OutputError> {
         match self {
             SimOutputs::Csv {
+                mut set,
                 truth,
                 events,
                 motor,
                 imu,
             } => {
-                let mut done = vec![truth.finish()?, events.finish()?, imu.finish()?];
-                done.extend(motor.map(StreamedCsv::finish).transpose()?);
-                done.into_iter().try_for_each(Output::commit)
+                truth.stage(&mut set)?;
+                events.stage(&mut set)?;
+                imu.stage(&mut set)?;
+                motor.map(|m| m.stage(&mut set)).transpose()?;
+                for (name, contents) in more {
+                    set.add(name, contents)?;
+                }
+                set.commit().map(|_| ())
             }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => m.commit(),

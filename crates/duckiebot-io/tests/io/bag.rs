@@ -34,7 +34,8 @@ fn stamp(s: &str) -> Stamp {
 
 #[test]
 fn bag_info_gives_topics_types_and_rates() {
-    let topics = info(&fixture("duckie.bag")).unwrap();
+    let (topics, warnings) = info(&fixture("duckie.bag")).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
     let find = |n: &str| topics.iter().find(|t| t.name == n).unwrap();
     let left = find("/duckie/left_wheel_encoder_node/tick");
     assert_eq!(
@@ -128,13 +129,28 @@ fn temp_copy(bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
 fn broken_bags_are_errors_not_panics() {
     let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
     // Truncated anywhere: an error naming the file.
-    for cut in [5, 13, 100, 4000, bytes.len() / 2, bytes.len() - 10] {
+    for cut in [5, 13, 100, 4000, bytes.len() / 2] {
         let (_d, path) = temp_copy(&bytes[..cut]);
         let e = extract(&path, &Selection::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("broken.bag"), "cut {cut}: {e}");
     }
+    // Cut inside the index after the chunks: every message is still
+    // there, read from the chunks, with a warning.
+    let whole = extract(&fixture("duckie.bag"), &Selection::default()).unwrap();
+    let (_d, path) = temp_copy(&bytes[..bytes.len() - 10]);
+    let x = extract(&path, &Selection::default()).unwrap();
+    assert_eq!((x.events.len(), x.truth.len()), (300, 500));
+    assert_eq!(
+        (&x.events, &x.truth, &x.imu),
+        (&whole.events, &whole.truth, &whole.imu)
+    );
+    assert!(
+        x.warnings[0].contains("the bag's index is damaged"),
+        "{:?}",
+        x.warnings
+    );
     // A corrupt chunk record: its header length points past the end.
     let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
     let header_len = u32_at(13);
@@ -611,7 +627,7 @@ fn a_bag_of_many_topics_is_read_in_linear_time() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("topics.bag");
     std::fs::write(&path, bytes).unwrap();
-    let topics = info(&path).unwrap();
+    let (topics, _) = info(&path).unwrap();
     assert_eq!(topics.len(), n as usize);
     assert!(
         topics

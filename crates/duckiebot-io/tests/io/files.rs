@@ -274,3 +274,130 @@ fn two_outputs_naming_one_file_or_both_standard_output_are_refused() {
         "{e}"
     );
 }
+
+/// The names in `dir` (not the record), sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != duckiebot_io::set::RECORD)
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_set_appears_whole_at_its_commit_and_not_at_all_if_dropped() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("out");
+    let mut set = FileSet::new(&d, ["a.csv", "sub/b.svg"]).unwrap();
+    set.add("a.csv", b"one\n").unwrap();
+    set.add("sub/b.svg", b"<svg/>").unwrap();
+    // Written out, not yet in place.
+    assert!(!d.join("a.csv").exists());
+    set.commit().unwrap();
+    assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"one\n");
+    assert_eq!(std::fs::read(d.join("sub/b.svg")).unwrap(), b"<svg/>");
+    // A second set, dropped before its commit: nothing changes.
+    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    set.add("a.csv", b"two\n").unwrap();
+    drop(set);
+    assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"one\n");
+    assert_eq!(names_in(&d), ["a.csv", "sub"]);
+    // A set without the sub-folder's file removes it, and the folder.
+    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    set.add("a.csv", b"three\n").unwrap();
+    let done = set.commit().unwrap();
+    assert_eq!(done.removed, [d.join("sub/b.svg")]);
+    assert_eq!(names_in(&d), ["a.csv"]);
+}
+
+#[test]
+fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Files the tool never wrote: refused by name, before any work.
+    std::fs::write(d.join("mine.csv"), "t,x,y,theta\n").unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(d.join("mine.csv"), d.join("link.csv")).unwrap();
+    std::fs::create_dir(d.join("folder.csv")).unwrap();
+    let refused = |name: &str, why: &str| {
+        let e = FileSet::new(d, [name]).err().expect(name).to_string();
+        assert!(e.contains(why), "{name}: {e}");
+    };
+    refused("mine.csv", "is not a file this tool wrote");
+    #[cfg(unix)]
+    refused("link.csv", "is a symbolic link");
+    refused("folder.csv", "is a folder");
+    refused("../escape.csv", "not a plain name");
+    refused(".duckiebot-files.json", "not a plain name");
+    // The tool's own file, changed since, is the user's now: not removed
+    // by a set without it, and a set with it is refused.
+    let mut set = FileSet::new(d, ["ours.csv", "gone.csv"]).unwrap();
+    set.add("ours.csv", b"1\n").unwrap();
+    set.add("gone.csv", b"2\n").unwrap();
+    set.commit().unwrap();
+    std::fs::write(d.join("ours.csv"), "edited by hand\n").unwrap();
+    let mut set = FileSet::new(d, ["other.csv"]).unwrap();
+    set.add("other.csv", b"3\n").unwrap();
+    let done = set.commit().unwrap();
+    assert_eq!(done.kept, [d.join("ours.csv")]);
+    assert_eq!(done.removed, [d.join("gone.csv")]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("ours.csv")).unwrap(),
+        "edited by hand\n"
+    );
+    refused("ours.csv", "is not a file this tool wrote");
+    // A member whose place is taken between the plan and the commit: the
+    // commit is refused and the folder keeps what it had.
+    let mut set = FileSet::new(d, ["late.csv"]).unwrap();
+    set.add("late.csv", b"4\n").unwrap();
+    std::fs::write(d.join("late.csv"), "the user's, meanwhile\n").unwrap();
+    let e = set.commit().unwrap_err().to_string();
+    assert!(e.contains("late.csv: is not a file this tool wrote"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("late.csv")).unwrap(),
+        "the user's, meanwhile\n"
+    );
+    assert!(names_in(d).iter().all(|n| !n.ends_with(".part")));
+    // A record that cannot be read: nothing can be told the tool's.
+    std::fs::write(d.join(duckiebot_io::set::RECORD), "{ not json").unwrap();
+    refused("other.csv", "is not a record this tool can read");
+}
+
+#[test]
+#[cfg(unix)]
+fn a_set_interrupted_among_its_renames_can_be_replaced_by_the_next() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    set.add("a.csv", b"old a\n").unwrap();
+    set.add("b.csv", b"old b\n").unwrap();
+    set.commit().unwrap();
+    // What a power cut among the renames leaves: the record naming the old
+    // and the new files, a.csv new, b.csv old. (The journal is the
+    // record a commit writes before its renames; rebuilt here by hand.)
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join(duckiebot_io::set::RECORD)).unwrap()).unwrap();
+    let old_a = record["files"]["a.csv"][0].clone();
+    std::fs::write(d.join("new-a"), "new a\n").unwrap();
+    std::fs::rename(d.join("new-a"), d.join("a.csv")).unwrap();
+    let meta = std::fs::metadata(d.join("a.csv")).unwrap();
+    use std::os::unix::fs::MetadataExt;
+    let new_a = serde_json::json!({
+        "ino": meta.ino(), "size": meta.len(),
+        "mtime_ns": meta.modified().unwrap().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64,
+    });
+    let mut journal = record.clone();
+    journal["files"]["a.csv"] = serde_json::json!([old_a, new_a]);
+    std::fs::write(d.join(duckiebot_io::set::RECORD), journal.to_string()).unwrap();
+    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    set.add("a.csv", b"next a\n").unwrap();
+    set.add("b.csv", b"next b\n").unwrap();
+    set.commit().unwrap();
+    assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"next a\n");
+    assert_eq!(std::fs::read(d.join("b.csv")).unwrap(), b"next b\n");
+}

@@ -1,0 +1,401 @@
+//! A folder of outputs written as one set (`logs export`, `report`,
+//! `simulate`, `demo`): all of it, or nothing.
+//!
+//! Every member is written under a temporary name beside its place first.
+//! Only when all are complete does [`FileSet::commit`], holding a lock on
+//! the folder (so that two runs into one folder commit one after the
+//! other), rename them into place, and remove what an earlier run of the
+//! tool wrote there that this run has nothing for.
+//!
+//! What the tool wrote is recorded in the folder, in `.duckiebot-files.json`:
+//! each file's name with its inode, size and modification time. A file is
+//! the tool's to replace or remove only while the record names it and it is
+//! still the same file; anything else in the folder — a user's own
+//! `truth.csv`, a file the tool wrote and someone changed since, a link, a
+//! device — is never replaced nor removed. A name the set would write that
+//! is taken by such a file refuses the run before anything is written.
+//!
+//! Before the renames, the record is rewritten to name both the old and
+//! the new files, so that a run killed halfway through them (a power cut:
+//! a signal waits for the renames) leaves a folder the next run can still
+//! replace.
+
+use crate::output::{OutputError, prepare_dir, registry};
+use crate::{CsvOut, Output};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, Write};
+use std::path::{Component, Path, PathBuf};
+use tempfile::TempPath;
+
+/// The record's name, in the folder.
+pub const RECORD: &str = ".duckiebot-files.json";
+
+/// What makes a file the one the tool wrote: it has not been replaced
+/// (inode), nor written since (size, modification time).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+struct FileId {
+    #[serde(default)]
+    ino: u64,
+    size: u64,
+    mtime_ns: u64,
+}
+
+impl FileId {
+    fn of(meta: &std::fs::Metadata) -> Self {
+        #[cfg(unix)]
+        let ino = std::os::unix::fs::MetadataExt::ino(meta);
+        #[cfg(not(unix))]
+        let ino = 0;
+        let mtime_ns = meta
+            .modified()
+            .ok()
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+        FileId {
+            ino,
+            size: meta.len(),
+            mtime_ns,
+        }
+    }
+}
+
+/// The folder's record of what the tool wrote there.
+#[derive(Debug, Default, Serialize, Deserialize)]
+struct Record {
+    written_by: String,
+    /// Each file (a name relative to the folder) with what it may be: one
+    /// identity, or two while a commit is under way.
+    files: BTreeMap<String, Vec<FileId>>,
+    /// Sub-folders the tool made, removed once empty and not needed.
+    #[serde(default)]
+    folders: Vec<String>,
+}
+
+impl Record {
+    /// The record of `dir`: empty if there is none; an unreadable one is
+    /// refused (nothing in the folder could be told the tool's).
+    fn read(dir: &Path) -> Result<Self, OutputError> {
+        let path = dir.join(RECORD);
+        match std::fs::read(&path) {
+            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| OutputError::Refused {
+                path: path.clone(),
+                why: format!(
+                    "is not a record this tool can read ({e}): which files in the folder it wrote cannot be told; remove the record, or choose another folder"
+                ),
+            }),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Record::default()),
+            Err(e) => Err(OutputError::io(&path, e)),
+        }
+    }
+
+    /// Writes the record under a temporary name and renames it into place
+    /// (no link followed, no registration: the caller holds the registry).
+    fn write(&self, dir: &Path) -> Result<(), OutputError> {
+        let path = dir.join(RECORD);
+        let failed = |e| OutputError::io(&path, e);
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".duckiebot-files.").suffix(".part");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            builder.permissions(std::fs::Permissions::from_mode(0o644));
+        }
+        let mut tmp = builder.tempfile_in(dir).map_err(failed)?;
+        let mut json = serde_json::to_vec_pretty(self).expect("a record serialises");
+        json.push(b'\n');
+        tmp.write_all(&json).map_err(failed)?;
+        tmp.persist(&path).map_err(|e| failed(e.error))?;
+        Ok(())
+    }
+
+    /// Whether `path` (the file named `name`) is one the record says the
+    /// tool wrote, unchanged since.
+    fn owns(&self, name: &str, meta: &std::fs::Metadata) -> bool {
+        meta.is_file()
+            && self
+                .files
+                .get(name)
+                .is_some_and(|ids| ids.contains(&FileId::of(meta)))
+    }
+}
+
+/// A member written out, waiting for the commit.
+struct Staged {
+    name: String,
+    tmp: TempPath,
+}
+
+/// A set of files for one folder: plan it ([`FileSet::new`]), write each
+/// member ([`FileSet::create`] and [`FileSet::stage`], or [`FileSet::add`],
+/// [`FileSet::csv`]), then [`FileSet::commit`]. Dropped uncommitted, it
+/// leaves the folder as it was.
+pub struct FileSet {
+    dir: PathBuf,
+    staged: Vec<Staged>,
+    folders: Vec<String>,
+}
+
+/// What a commit did besides writing the set.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Committed {
+    /// Files an earlier run wrote that this one has nothing for: removed.
+    pub removed: Vec<PathBuf>,
+    /// Files an earlier run wrote, changed since (or inputs of this run),
+    /// that this one has nothing for: left as they are.
+    pub kept: Vec<PathBuf>,
+}
+
+impl FileSet {
+    /// Plans writing the files `names` (relative to `dir`, sub-folders
+    /// allowed) into the folder `dir`, made if missing: refused before any
+    /// work if `dir` cannot be a folder, or if a name is taken by a file the
+    /// tool may not replace (see the module's rule) or by an input. More
+    /// names may be created later; each is checked again at the commit.
+    pub fn new<S: AsRef<str>>(
+        dir: &Path,
+        names: impl IntoIterator<Item = S>,
+    ) -> Result<Self, OutputError> {
+        crate::output::check_dir(dir)?;
+        let set = FileSet {
+            dir: dir.to_owned(),
+            staged: Vec::new(),
+            folders: Vec::new(),
+        };
+        let names: Vec<S> = names.into_iter().collect();
+        set.checked(|set, record| {
+            names
+                .iter()
+                .try_for_each(|n| set.check_name(n.as_ref(), record).map(|_| ()))
+        })?;
+        Ok(set)
+    }
+
+    /// `check(self, the folder's record)`, under a shared lock on the
+    /// folder: a commit under way (which holds it exclusively) is seen
+    /// whole or not at all. No folder yet: an empty record.
+    fn checked<T>(
+        &self,
+        check: impl FnOnce(&Self, &Record) -> Result<T, OutputError>,
+    ) -> Result<T, OutputError> {
+        if !self.dir.is_dir() {
+            return check(self, &Record::default());
+        }
+        let lock = File::open(&self.dir).map_err(|e| OutputError::io(&self.dir, e))?;
+        lock.lock_shared()
+            .map_err(|e| OutputError::io(&self.dir, e))?;
+        check(self, &Record::read(&self.dir)?)
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Refuses a name that is not a plain relative path, or whose place is
+    /// taken by what the tool may not replace.
+    fn check_name(&self, name: &str, record: &Record) -> Result<PathBuf, OutputError> {
+        let path = self.dir.join(name);
+        let plain = !name.is_empty()
+            && Path::new(name)
+                .components()
+                .all(|c| matches!(c, Component::Normal(_)))
+            && Path::new(name).file_name().is_some_and(|n| n != RECORD);
+        if !plain {
+            return Err(OutputError::Refused {
+                path,
+                why: "is not a plain name inside the folder".into(),
+            });
+        }
+        if let Some(input) = registry().input_at(&path) {
+            return Err(OutputError::Refused {
+                path: path.clone(),
+                why: format!(
+                    "is one of this run's inputs ({}): it would be overwritten; choose another folder",
+                    input.display()
+                ),
+            });
+        }
+        match std::fs::symlink_metadata(&path) {
+            Err(_) => Ok(path),
+            Ok(meta) if record.owns(name, &meta) => Ok(path),
+            Ok(meta) => {
+                let what = if meta.is_file() {
+                    format!(
+                        "is not a file this tool wrote there (the folder's {RECORD} does not name it as it is now)"
+                    )
+                } else if meta.is_dir() {
+                    "is a folder".into()
+                } else if meta.file_type().is_symlink() {
+                    "is a symbolic link".into()
+                } else {
+                    "is a device, FIFO or socket".into()
+                };
+                Err(OutputError::Refused {
+                    path,
+                    why: format!(
+                        "{what}: this run would replace it, so nothing was written; move it, or choose another folder"
+                    ),
+                })
+            }
+        }
+    }
+
+    /// Starts writing the member `name`: an [`Output`] to fill and hand to
+    /// [`FileSet::stage`]. Makes the folder (and a sub-folder) if need be.
+    pub fn create(&mut self, name: &str) -> Result<Output, OutputError> {
+        let path = self.checked(|set, record| set.check_name(name, record))?;
+        if self.staged.iter().any(|s| s.name == name) {
+            return Err(OutputError::Refused {
+                path,
+                why: "is written twice in one set".into(),
+            });
+        }
+        let folder = path.parent().unwrap_or(&self.dir).to_owned();
+        prepare_dir(&folder)?;
+        for sub in Path::new(name).ancestors().skip(1) {
+            let sub = sub.to_string_lossy();
+            if !sub.is_empty() && !self.folders.iter().any(|f| *f == sub) {
+                self.folders.push(sub.into_owned());
+            }
+        }
+        Output::temp_for(&path)
+    }
+
+    /// Takes a member written out: it waits, complete, for the commit.
+    pub fn stage(&mut self, out: Output) -> Result<(), OutputError> {
+        let name = out
+            .path()
+            .strip_prefix(&self.dir)
+            .expect("a member of this set")
+            .to_string_lossy()
+            .into_owned();
+        match out.into_temp()? {
+            Some(tmp) => {
+                self.staged.push(Staged { name, tmp });
+                Ok(())
+            }
+            None => unreachable!("a set's member is a temporary file"),
+        }
+    }
+
+    /// Writes the member `name` with `contents`.
+    pub fn add(&mut self, name: &str, contents: &[u8]) -> Result<(), OutputError> {
+        let mut out = self.create(name)?;
+        out.write_all(contents)
+            .map_err(|e| OutputError::io(out.path(), e))?;
+        self.stage(out)
+    }
+
+    /// Writes the member `name`: a CSV file headed `header`, its rows by
+    /// `rows`.
+    pub fn csv(
+        &mut self,
+        name: &str,
+        header: &str,
+        rows: impl FnOnce(&mut CsvOut<Output>) -> io::Result<()>,
+    ) -> Result<(), OutputError> {
+        let out = self.create(name)?;
+        let path = out.path().to_owned();
+        let failed = |e| OutputError::io(&path, e);
+        let mut csv = CsvOut::new(out, header).map_err(failed)?;
+        rows(&mut csv).map_err(failed)?;
+        self.stage(csv.finish().map_err(failed)?)
+    }
+
+    /// Puts the set in place, under the folder's lock: every member
+    /// renamed into place, then what an earlier run wrote that this one has
+    /// nothing for removed. Refused, with the folder as it was, if a
+    /// member's place has been taken meanwhile by what the tool may not
+    /// replace.
+    pub fn commit(mut self) -> Result<Committed, OutputError> {
+        prepare_dir(&self.dir)?;
+        let dir = self.dir.clone();
+        let lock = File::open(&dir).map_err(|e| OutputError::io(&dir, e))?;
+        lock.lock().map_err(|e| OutputError::io(&dir, e))?;
+        let old = Record::read(&dir)?;
+        for s in &self.staged {
+            self.check_name(&s.name, &old)?;
+        }
+        let mut done = Committed::default();
+        let mut stale = Vec::new();
+        for (name, _) in old.files.iter().filter(|(n, _)| !self.has(n)) {
+            let path = dir.join(name);
+            match std::fs::symlink_metadata(&path) {
+                Err(_) => {}
+                Ok(meta) if old.owns(name, &meta) && registry().input_at(&path).is_none() => {
+                    stale.push(path)
+                }
+                Ok(_) => done.kept.push(path),
+            }
+        }
+        let mut new = Record {
+            written_by: format!("duckiebot {}", env!("CARGO_PKG_VERSION")),
+            ..Record::default()
+        };
+        for s in &self.staged {
+            let meta =
+                std::fs::metadata(&s.tmp).map_err(|e| OutputError::io(&dir.join(&s.name), e))?;
+            new.files.insert(s.name.clone(), vec![FileId::of(&meta)]);
+        }
+        new.folders = self.folders.clone();
+        // The journal: old and new alike are the tool's, until the end.
+        let mut journal = Record {
+            written_by: new.written_by.clone(),
+            files: old.files.clone(),
+            folders: old.folders.clone(),
+        };
+        for (name, ids) in &new.files {
+            journal.files.entry(name.clone()).or_default().extend(ids);
+        }
+        for f in &new.folders {
+            if !journal.folders.contains(f) {
+                journal.folders.push(f.clone());
+            }
+        }
+        // A signal waits for the renames (its handler needs the registry).
+        let mut r = registry();
+        journal.write(&dir)?;
+        for s in self.staged.drain(..) {
+            let target = dir.join(&s.name);
+            let name = s.tmp.to_path_buf();
+            s.tmp
+                .persist(&target)
+                .map_err(|e| OutputError::io(&target, e.error))?;
+            r.temps.retain(|t| *t != name);
+        }
+        for path in stale {
+            std::fs::remove_file(&path).map_err(|e| OutputError::io(&path, e))?;
+            done.removed.push(path);
+        }
+        // Folders no longer needed, innermost first, if now empty.
+        let mut gone: Vec<&String> = old
+            .folders
+            .iter()
+            .filter(|f| !new.folders.contains(f))
+            .collect();
+        gone.sort_by_key(|f| std::cmp::Reverse(f.len()));
+        for f in gone {
+            let _ = std::fs::remove_dir(dir.join(f));
+        }
+        new.write(&dir)?;
+        drop(r);
+        Ok(done)
+    }
+
+    fn has(&self, name: &str) -> bool {
+        self.staged.iter().any(|s| s.name == name)
+    }
+}
+
+impl Drop for FileSet {
+    fn drop(&mut self) {
+        // The temporary files remove themselves; forget them.
+        let mut r = registry();
+        for s in &self.staged {
+            let name = s.tmp.to_path_buf();
+            r.temps.retain(|t| *t != name);
+        }
+    }
+}
