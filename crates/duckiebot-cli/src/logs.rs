@@ -178,6 +178,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             bar.set_message("writing the CSV files");
             let x = x?;
             crate::console::warnings(x.warnings.clone())?;
+            x.require_any(file)?;
             use duckiebot_io::imulog::{imu_header, imu_rows};
             // Only what this log has: a file of another name (a user's own
             // truth.csv) is never touched, and an earlier export's file

@@ -228,6 +228,23 @@ pub struct Extract {
 }
 
 impl Extract {
+    /// Refuses a log with nothing this tool reads: no encoder, command,
+    /// truth or IMU message (an export of it would be empty).
+    pub fn require_any(&self, path: &Path) -> Result<(), InputError> {
+        if !(self.events.is_empty()
+            && self.commands.is_empty()
+            && self.truth.is_empty()
+            && self.imu.is_empty())
+        {
+            return Ok(());
+        }
+        let mut facts = "no encoder, wheel-command, truth or IMU messages".to_string();
+        if let Some(note) = &self.encoder_note {
+            facts = format!("{facts} ({})", note.facts);
+        }
+        Err(InputError::of(ErrorKind::Missing, path, facts))
+    }
+
     /// Refuses a log without both wheels' encoder messages.
     pub fn require_encoders(&self, path: &Path) -> Result<(), InputError> {
         match &self.encoder_note {

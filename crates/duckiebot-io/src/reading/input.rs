@@ -168,14 +168,27 @@ pub fn sniff(path: &Path) -> Result<Format, InputError> {
 /// made the CSV reader allocate 2.2 GB.
 pub const MAX_LINE: usize = 1 << 20;
 
-/// A reader that fails on a line longer than [`MAX_LINE`] bytes, before
-/// the CSV parser buffers it.
+/// A reader that fails on a record longer than [`MAX_LINE`] bytes, before
+/// the CSV parser buffers it. A record ends at a line break (`\n`, `\r`
+/// or both: files from old Macs end their lines with `\r` alone) outside
+/// quotes; a quoted field that runs over many lines is one record, and
+/// counts as such.
 pub struct LineLimit<R> {
     inner: R,
-    /// Bytes since the last newline.
+    /// Bytes since the last record's end.
     run: usize,
-    /// Newlines seen (for the message).
+    /// Inside a quoted field.
+    quoted: bool,
+    /// Line breaks seen, and where the current record started (for the
+    /// message).
     lines: u64,
+    record_line: u64,
+    /// The last byte read was `\r` (so that `\r\n` is one line break).
+    after_cr: bool,
+    /// The last byte read, and where in this buffer a quoted field last
+    /// closed (`usize::MAX`: on the last byte of the one before).
+    prev: u8,
+    closed_at: Option<usize>,
 }
 
 impl<R: Read> LineLimit<R> {
@@ -184,7 +197,12 @@ impl<R: Read> LineLimit<R> {
         Self {
             inner,
             run: 0,
+            quoted: false,
             lines: 0,
+            record_line: 1,
+            after_cr: false,
+            prev: b'\n',
+            closed_at: None,
         }
     }
 }
@@ -193,13 +211,49 @@ impl<R: Read> Read for LineLimit<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         let n = self.inner.read(buf)?;
         let mut start = 0;
-        for nl in memchr::memchr_iter(b'\n', &buf[..n]) {
-            if self.run + (nl - start) > MAX_LINE {
+        for at in memchr::memchr3_iter(b'\n', b'\r', b'"', &buf[..n]) {
+            let byte = buf[at];
+            let crlf = byte == b'\n'
+                && if at == 0 {
+                    self.after_cr
+                } else {
+                    buf[at - 1] == b'\r'
+                };
+            if byte == b'"' {
+                // A quote opens a field only at its start (as the CSV
+                // reader has it; `""` inside one is an escaped quote).
+                let prev = if at == 0 { self.prev } else { buf[at - 1] };
+                let closed_here = self.closed_at == Some(at.wrapping_sub(1));
+                if self.quoted {
+                    self.quoted = false;
+                    self.closed_at = Some(at);
+                } else if matches!(prev, b',' | b'\n' | b'\r')
+                    || closed_here
+                    || self.run + at == start
+                {
+                    self.quoted = true;
+                }
+                continue;
+            }
+            if !crlf {
+                self.lines += 1;
+            }
+            if self.quoted {
+                continue;
+            }
+            if self.run + (at - start) > MAX_LINE {
                 return Err(self.too_long());
             }
             self.run = 0;
-            self.lines += 1;
-            start = nl + 1;
+            self.record_line = self.lines + 1;
+            start = at + 1;
+        }
+        if n > 0 {
+            self.after_cr = buf[n - 1] == b'\r';
+            self.prev = buf[n - 1];
+            // A quote that closed on the last byte may be escaped by the
+            // next buffer's first.
+            self.closed_at = (self.closed_at == Some(n - 1)).then_some(usize::MAX);
         }
         self.run += n - start;
         if self.run > MAX_LINE {
@@ -211,11 +265,16 @@ impl<R: Read> Read for LineLimit<R> {
 
 impl<R> LineLimit<R> {
     fn too_long(&self) -> io::Error {
+        let what = if self.quoted {
+            "a quoted field from line"
+        } else {
+            "line"
+        };
         io::Error::new(
             io::ErrorKind::InvalidData,
             format!(
-                "a line near line {} is longer than {} MiB: not a CSV log",
-                self.lines + 1,
+                "{what} {} is longer than {} MiB: not a CSV log",
+                self.record_line,
                 MAX_LINE >> 20
             ),
         )

@@ -32,6 +32,9 @@ use tempfile::TempPath;
 /// The record's name, in the folder.
 pub const RECORD: &str = ".duckiebot-files.json";
 
+/// The largest record read: 4 MiB (a set of ten thousand files).
+const MAX_RECORD: u64 = 4 << 20;
+
 /// What makes a file the one the tool wrote: it has not been replaced
 /// (inode), nor written since (size, modification time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -78,8 +81,32 @@ impl Record {
     /// refused (nothing in the folder could be told the tool's).
     fn read(dir: &Path) -> Result<Self, OutputError> {
         let path = dir.join(RECORD);
+        let refuse = |why: String| OutputError::Refused {
+            path: path.clone(),
+            why,
+        };
+        match std::fs::symlink_metadata(&path) {
+            Ok(m) if !m.is_file() => {
+                return Err(refuse(
+                    "is not a regular file: it cannot be the folder's record of what this tool wrote; remove it, or choose another folder".into(),
+                ));
+            }
+            Ok(m) if m.len() > MAX_RECORD => {
+                return Err(refuse(format!(
+                    "has {} bytes, more than a record of this tool's ({MAX_RECORD} at most); remove it, or choose another folder",
+                    m.len()
+                )));
+            }
+            _ => {}
+        }
         match std::fs::read(&path) {
-            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| OutputError::Refused {
+            Ok(bytes) => serde_json::from_slice(&bytes)
+                .map(|mut r: Record| {
+                    r.files.retain(|name, _| plain(name));
+                    r.folders.retain(|name| plain(name));
+                    r
+                })
+                .map_err(|e| OutputError::Refused {
                 path: path.clone(),
                 why: format!(
                     "is not a record this tool can read ({e}): which files in the folder it wrote cannot be told; remove the record, or choose another folder"
@@ -119,6 +146,17 @@ impl Record {
                 .get(name)
                 .is_some_and(|ids| ids.contains(&FileId::of(meta)))
     }
+}
+
+/// Whether `name` is a plain relative path inside the folder (no `..`, no
+/// root, not the record): what a member may be called, and all a record
+/// may name (a record edited to name `../x` cannot reach outside).
+fn plain(name: &str) -> bool {
+    !name.is_empty()
+        && Path::new(name)
+            .components()
+            .all(|c| matches!(c, Component::Normal(_)))
+        && Path::new(name).file_name().is_some_and(|n| n != RECORD)
 }
 
 /// A member written out, waiting for the commit.
@@ -197,12 +235,7 @@ impl FileSet {
     /// taken by what the tool may not replace.
     fn check_name(&self, name: &str, record: &Record) -> Result<PathBuf, OutputError> {
         let path = self.dir.join(name);
-        let plain = !name.is_empty()
-            && Path::new(name)
-                .components()
-                .all(|c| matches!(c, Component::Normal(_)))
-            && Path::new(name).file_name().is_some_and(|n| n != RECORD);
-        if !plain {
+        if !plain(name) {
             return Err(OutputError::Refused {
                 path,
                 why: "is not a plain name inside the folder".into(),
@@ -216,6 +249,20 @@ impl FileSet {
                     input.display()
                 ),
             });
+        }
+        // A sub-folder on the way must be a folder, not a link out.
+        for sub in Path::new(name).ancestors().skip(1) {
+            if sub.as_os_str().is_empty() {
+                break;
+            }
+            if let Ok(m) = std::fs::symlink_metadata(self.dir.join(sub))
+                && !m.is_dir()
+            {
+                return Err(OutputError::Refused {
+                    path: self.dir.join(sub),
+                    why: "is not a folder (a link, a file): this run would write into it, so nothing was written; move it, or choose another folder".into(),
+                });
+            }
         }
         match std::fs::symlink_metadata(&path) {
             Err(_) => Ok(path),

@@ -636,6 +636,12 @@ fn a_bag_of_many_topics_is_read_in_linear_time() {
     );
     let x = extract(&path, &Selection::default()).unwrap();
     assert!(x.encoder_note.is_some() && x.truth_note.is_some());
+    // Nothing to export: refused, never an empty export.
+    let e = x.require_any(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("topics.bag: no encoder, wheel-command, truth or IMU messages"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -390,3 +390,50 @@ fn a_truth_row_recorded_twice_is_one_row_by_every_reader() {
         "arrays:2: field 't': time 1.0 is the previous row's, with another pose"
     );
 }
+
+#[test]
+fn a_file_of_old_mac_line_breaks_reads_as_any_other_at_any_length() {
+    let mut lf = String::from("t,wheel,ticks\n");
+    for k in 0..300_000 {
+        let wheel = if k % 2 == 0 { "left" } else { "right" };
+        lf += &format!("{}.{:02},{wheel},{}\n", k / 100, k % 100, k / 2);
+    }
+    // Over 1 MiB with not one '\n' in it.
+    let cr = lf.replace('\n', "\r");
+    let crlf = lf.replace('\n', "\r\n");
+    assert!(cr.len() > 4 << 20);
+    let want = rows(&lf).unwrap();
+    assert_eq!(want.len(), 300_000);
+    assert_eq!(rows(&cr).unwrap(), want);
+    assert_eq!(rows(&crlf).unwrap(), want);
+}
+
+#[test]
+fn a_quoted_field_over_many_lines_is_bounded_as_one_record() {
+    // Lines of 11 bytes, 2 MiB of them inside one quoted field: no line is
+    // long, the record is.
+    let mut text = String::from("t,wheel,ticks\n0.0,\"");
+    text += &"xxxxxxxxxx\n".repeat(200_000);
+    text += "\",1\n";
+    let e = message(rows(&text).unwrap_err());
+    assert!(
+        e.contains("log.csv: a quoted field from line 2 is longer than 1 MiB"),
+        "{e}"
+    );
+    // Quotes that close keep the count per record: many short quoted
+    // fields (with escaped quotes) over 1 MiB in all are fine until a
+    // field fails to parse as a number of ticks.
+    let mut ok = String::from("t,wheel,ticks\n");
+    for k in 0..100_000 {
+        ok += &format!("{k},\"left\",{k}\n");
+    }
+    assert_eq!(rows(&ok).unwrap().len(), 100_000);
+    // A quote inside a field opens nothing (as the CSV reader has it): the
+    // row is refused for what it is, not the rest of the file as a field.
+    let stray = ok.replacen("0,\"left\",0\n", "0,le\"ft,0\n", 1);
+    let e = message(rows(&stray).unwrap_err());
+    assert!(
+        e.contains("log.csv:2") && !e.contains("quoted field"),
+        "{e}"
+    );
+}

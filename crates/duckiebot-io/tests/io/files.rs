@@ -365,6 +365,56 @@ fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
     // A record that cannot be read: nothing can be told the tool's.
     std::fs::write(d.join(duckiebot_io::set::RECORD), "{ not json").unwrap();
     refused("other.csv", "is not a record this tool can read");
+    std::fs::remove_file(d.join(duckiebot_io::set::RECORD)).unwrap();
+    #[cfg(unix)]
+    {
+        // A record that is a FIFO is not read (it would never end).
+        let fifo = d.join(duckiebot_io::set::RECORD);
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        refused("other.csv", "is not a regular file");
+        std::fs::remove_file(&fifo).unwrap();
+        // A sub-folder that is a link out of the folder.
+        let outside = tempfile::tempdir().unwrap();
+        std::os::unix::fs::symlink(outside.path(), d.join("sub")).unwrap();
+        refused("sub/x.svg", "is not a folder");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_record_edited_to_name_a_file_outside_the_folder_cannot_remove_it() {
+    use duckiebot_io::FileSet;
+    use std::os::unix::fs::MetadataExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (d, victim) = (dir.path().join("out"), dir.path().join("victim.csv"));
+    std::fs::write(&victim, "precious\n").unwrap();
+    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    set.add("a.csv", b"a\n").unwrap();
+    set.commit().unwrap();
+    // The victim's exact identity, under a name that leads out.
+    let m = std::fs::metadata(&victim).unwrap();
+    let id = serde_json::json!([{
+        "ino": m.ino(), "size": m.len(),
+        "mtime_ns": m.modified().unwrap().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64,
+    }]);
+    let record = d.join(duckiebot_io::set::RECORD);
+    let mut r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&record).unwrap()).unwrap();
+    r["files"]["../victim.csv"] = id.clone();
+    r["files"][victim.to_str().unwrap()] = id;
+    r["folders"] = serde_json::json!([".."]);
+    std::fs::write(&record, r.to_string()).unwrap();
+    let mut set = FileSet::new(&d, ["b.csv"]).unwrap();
+    set.add("b.csv", b"b\n").unwrap();
+    set.commit().unwrap();
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+    assert!(!d.join("a.csv").exists() && d.join("b.csv").exists());
 }
 
 #[test]
