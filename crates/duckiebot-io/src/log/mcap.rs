@@ -46,6 +46,15 @@ where
     /// not needed.
     fn visit(&mut self, path: &Path, opcode: u8, data: &[u8]) -> Result<(), InputError> {
         use mcap::records::{Record, op};
+        if opcode == 0 {
+            // Reserved: zeros where records should be (a file cut and
+            // padded, a disk image), refused at once, not read 9 bytes at a
+            // time to the end.
+            return Err(corrupt_chunk(
+                path,
+                "a record of the reserved opcode 0x00 (zeros where records should be)",
+            ));
+        }
         if ![op::SCHEMA, op::CHANNEL, op::MESSAGE, op::CHUNK].contains(&opcode) {
             return Ok(());
         }
@@ -195,7 +204,10 @@ fn stream(
                 continue;
             }
         };
-        let buf = reader.insert(want.clamp(1, 1 << 16));
+        // 64 KiB whatever the reader asks for: it asks for a record's
+        // length at a time, 9 bytes for an empty one.
+        let _ = want;
+        let buf = reader.insert(1 << 16);
         let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
         reader.notify_read(read);
     }

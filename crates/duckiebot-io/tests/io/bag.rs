@@ -737,3 +737,25 @@ fn the_imu_csv_gives_the_bag_s_samples() {
     }
     assert_eq!(csv.next_sample().unwrap(), None);
 }
+
+#[cfg(feature = "mcap")]
+#[test]
+fn an_mcap_file_of_zeros_after_its_magic_is_refused_at_its_first_record() {
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    bytes.resize(8 + (10 << 20), 0);
+    let (_d, path) = temp_copy(&bytes);
+    let e = info(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("broken.bag: not a readable MCAP file: a record of the reserved opcode 0x00"),
+        "{e}"
+    );
+    // Empty records of an unknown opcode, 10 MiB of them, are skipped to
+    // the end, where the missing footer is the file's fault.
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    for _ in 0..(10 << 20) / 9 {
+        bytes.extend([0x7f, 0, 0, 0, 0, 0, 0, 0, 0]);
+    }
+    let (_d, path) = temp_copy(&bytes);
+    let e = info(&path).unwrap_err().to_string();
+    assert!(e.contains("broken.bag: not a readable MCAP file"), "{e}");
+}
