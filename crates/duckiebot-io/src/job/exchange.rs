@@ -180,6 +180,16 @@ pub enum Refused {
     /// The run ended before any encoder input.
     #[error("no rows: the log has a header only")]
     Empty,
+    /// The gyro's turn disagrees with the wheels' in scale, sign or
+    /// presence: its heading is not used (see [`gyro_verdict`]).
+    #[error("{}", gyro_verdict(*ratio, *imu))]
+    Gyro {
+        /// The gyro's turn over the wheels', as the robot file's `[imu]`
+        /// reads it.
+        ratio: f64,
+        /// That `[imu]`'s scale error and mounting sign.
+        imu: (f64, f64),
+    },
     /// One wheel never reported.
     #[error(
         "the {missing} wheel never reports (only {} events): odometry needs both wheels' encoders",
@@ -191,6 +201,72 @@ pub enum Refused {
     },
 }
 
+/// What a gyro whose turn is `ratio` times the wheels' most likely is, and
+/// how to say so in the robot file (whose `[imu]` has `imu` = (scale
+/// error, mounting sign)):
+/// - about 0: dead, or the wrong topic (or the wheels turned in the air);
+/// - about 57.3: rates in °/s;
+/// - about 1/57.3: rates in rad/s converted again by π/180 (Duckietown's
+///   newer IMU driver);
+/// - about −1 (or −57.3): mounted upside down (the DB21J's IMU is rotated
+///   by π about its y axis), in °/s too.
+pub fn gyro_verdict(ratio: f64, imu: (f64, f64)) -> String {
+    let deg = 180.0 / std::f64::consts::PI;
+    let near = |want: f64| (ratio / want - 1.0).abs() < 0.3;
+    let (scale_error, sign) = imu;
+    // The `[imu]` that would read this gyro right.
+    let fix = |factor: f64| {
+        let s = (1.0 + scale_error) * factor.abs() - 1.0;
+        let mut keys = Vec::new();
+        if (s - scale_error).abs() > 1e-9 {
+            keys.push(format!(
+                "scale_error = {}",
+                crate::robot::round_to_precision(s, 1e-4 * s.abs())
+            ));
+        }
+        if factor < 0.0 {
+            keys.push(format!("mounting_sign = {}", -sign));
+        }
+        format!(
+            "if it is, say so in the robot file's [imu] ({}), and the gyro is used",
+            keys.join(", ")
+        )
+    };
+    let seen = format!(
+        "the gyro's turn is {} times the wheels' over the run",
+        crate::robot::round_to_precision(ratio, 0.1 * ratio.abs())
+    );
+    if ratio.abs() < 0.005 {
+        format!(
+            "{seen}: the gyro reads no turn while the wheels turn — a dead gyro, the wrong IMU topic, or wheels turning in the air; odometry without the gyro uses the wheels alone"
+        )
+    } else if near(deg) {
+        format!(
+            "{seen}: its rates are most likely in °/s, not rad/s; {}",
+            fix(deg)
+        )
+    } else if near(1.0 / deg) {
+        format!(
+            "{seen}: its rates are most likely rad/s converted again by π/180 (as Duckietown's newer IMU driver does), 57.3 times too small; {}",
+            fix(1.0 / deg)
+        )
+    } else if near(-1.0) {
+        format!(
+            "{seen}: the IMU is most likely mounted upside down from what the robot file says (a DB21J's is rotated by π about its y axis, a DB21M's is not); {}",
+            fix(-1.0)
+        )
+    } else if near(-deg) {
+        format!(
+            "{seen}: the IMU is most likely upside down and its rates in °/s; {}",
+            fix(-deg)
+        )
+    } else {
+        format!(
+            "{seen}: the wrong IMU topic or the wrong robot file? (`calibrate gyro` on a run that turns measures the gyro's scale and sign)"
+        )
+    }
+}
+
 fn kind(paired: bool) -> &'static str {
     if paired { "paired" } else { "one-wheel" }
 }
@@ -200,7 +276,10 @@ impl Refused {
     pub fn stream(&self) -> Stream {
         match self {
             Refused::Backwards { stream, .. } | Refused::Held { stream } => *stream,
-            Refused::Imu(_) | Refused::ImuApart { .. } | Refused::ImuWaiting => Stream::Imu,
+            Refused::Imu(_)
+            | Refused::ImuApart { .. }
+            | Refused::ImuWaiting
+            | Refused::Gyro { .. } => Stream::Imu,
             _ => Stream::Encoders,
         }
     }
@@ -227,7 +306,7 @@ impl Refused {
     pub fn at_input(&self) -> bool {
         !matches!(
             self,
-            Refused::Empty | Refused::OneWheel { .. } | Refused::Ended
+            Refused::Empty | Refused::OneWheel { .. } | Refused::Ended | Refused::Gyro { .. }
         )
     }
 
@@ -280,16 +359,6 @@ pub enum Warning {
         /// The filter's timeout, s.
         timeout: f64,
     },
-    /// The gyro turns the other way from the wheels.
-    GyroOpposite {
-        /// Its turn over the wheels'.
-        ratio: f64,
-    },
-    /// The gyro's turn is far from the wheels'.
-    GyroScale {
-        /// Its turn over the wheels'.
-        ratio: f64,
-    },
     /// A count taken as a counter reset ([`ResetPolicy::Rebase`]).
     CounterReset {
         /// Which wheel.
@@ -309,7 +378,6 @@ impl Warning {
     pub fn kind(&self) -> &'static str {
         match self {
             Warning::CounterReset { .. } => "reset",
-            Warning::GyroOpposite { .. } | Warning::GyroScale { .. } => "gyro",
             _ => "imu",
         }
     }
@@ -339,14 +407,6 @@ impl fmt::Display for Warning {
                 f,
                 "the IMU is silent {times} time{} for longer than {timeout} s (the longest {longest:.3} s from {from} s): the wheels carried the heading there",
                 if times == 1 { "" } else { "s" }
-            ),
-            Warning::GyroOpposite { ratio } => write!(
-                f,
-                "the gyro turns the other way from the wheels (its turn is {ratio:.2} times theirs): the IMU is mounted the other way up from what [imu] mounting_sign says, or the log's gyro axis is flipped (`calibrate gyro` finds the sign)"
-            ),
-            Warning::GyroScale { ratio } => write!(
-                f,
-                "the gyro's turn is {ratio:.2} times the wheels': rates in °/s rather than rad/s (57.3 times), the wrong IMU topic, or the wrong robot? (`calibrate gyro` finds the scale)"
             ),
             Warning::CounterReset {
                 wheel,

@@ -716,12 +716,16 @@ impl OdometryJob {
         }
         let g = &mut gyro.summary;
         g.bias = gyro.filter.bias();
-        match gyro.filter.agreement() {
-            Some(ratio) if ratio < 0.0 => g.warnings.push(Warning::GyroOpposite { ratio }),
-            Some(ratio) if !(0.5..=2.0).contains(&ratio) => {
-                g.warnings.push(Warning::GyroScale { ratio })
-            }
-            _ => {}
+        // A gyro that disagrees with the wheels in scale, sign or presence
+        // gives no heading: the run is refused, its outputs not committed.
+        if let Some(ratio) = gyro.filter.agreement()
+            && !(0.5..=2.0).contains(&ratio)
+        {
+            let imu = &self.config.params.imu;
+            return Err(Refused::Gyro {
+                ratio,
+                imu: (imu.scale_error, imu.mounting_sign),
+            });
         }
         let end = self.last[0].map_or(0.0, |t| t.seconds_since(origin));
         let within = g.imu_samples - gyro.before - gyro.after;

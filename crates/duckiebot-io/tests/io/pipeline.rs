@@ -184,6 +184,14 @@ fn run_gyro(
     enc: &str,
     imu: &str,
 ) -> Result<(Vec<Vec<f64>>, duckiebot_io::pipeline::GyroSummary), PipelineError> {
+    run_gyro_with(enc, imu, &config(None))
+}
+
+fn run_gyro_with(
+    enc: &str,
+    imu: &str,
+    cfg: &duckiebot_io::pipeline::OdometryConfig,
+) -> Result<(Vec<Vec<f64>>, duckiebot_io::pipeline::GyroSummary), PipelineError> {
     use duckiebot_io::imulog::ImuCsv;
     use duckiebot_io::pipeline::{FUSED_HEADER, run_gyro_odometry};
     let mut log = EncoderCsv::from_reader(enc.as_bytes(), FsPath::new("log.csv"))?;
@@ -197,7 +205,7 @@ fn run_gyro(
         &mut log,
         &mut gyro,
         &mut out,
-        &config(None),
+        cfg,
         duckiebot::Fusion::Ekf,
         None,
     )?;
@@ -387,24 +395,57 @@ fn an_imu_silence_makes_no_heading_jump_when_it_comes_back() {
     );
 }
 
-/// A gyro mounted the other way, or logging in °/s, is said; a good one
-/// gives no warning.
+/// A gyro that disagrees with the wheels in scale, sign or presence is
+/// refused, before its heading is used, with what it most likely is and
+/// how to say so; said so in the robot file, it is used. The real cases:
+/// rates in °/s, Duckietown's newer driver converting rad/s again by π/180
+/// (57.3 times too small), a DB21J's IMU upside down, a dead gyro.
 #[test]
-fn a_gyro_mounted_the_other_way_or_in_degrees_is_said() {
+fn a_gyro_in_the_wrong_unit_upside_down_or_dead_is_refused_saying_which() {
     let enc = spin_events(20.0, 50.0);
-    for gain in [-1.0, 57.3 / 20.0] {
-        let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), gain)).unwrap();
-        // The gyro's turn over the wheels' is the gain.
-        let ratio = match g.warnings[..] {
-            [Warning::GyroOpposite { ratio }] if gain < 0.0 => ratio,
-            [Warning::GyroScale { ratio }] if gain > 0.0 => ratio,
-            _ => panic!("gain {gain}: {:?}", g.warnings),
-        };
+    let deg = 180.0 / std::f64::consts::PI;
+    for (gain, likely, fix) in [
+        (deg, "in °/s, not rad/s", "scale_error = 56.29"),
+        (
+            1.0 / deg,
+            "converted again by π/180",
+            "scale_error = -0.9825",
+        ),
+        (-1.0, "mounted upside down", "mounting_sign = -1"),
+        (
+            -deg,
+            "upside down and its rates in °/s",
+            "mounting_sign = -1",
+        ),
+        (0.0, "a dead gyro", "the wheels alone"),
+        (5.0, "the wrong IMU topic", "calibrate gyro"),
+    ] {
+        let text = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), gain))
+            .unwrap_err()
+            .to_string();
         assert!(
-            (ratio - gain).abs() < 0.02 * gain.abs(),
+            text.starts_with("imu.csv: the gyro's turn is ")
+                && text.contains(likely)
+                && text.contains(fix),
+            "gain {gain}: {text}"
+        );
+        // The ratio said is the gyro's gain (the spin is 20 rad).
+        let ratio: f64 = text["imu.csv: the gyro's turn is ".len()..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(
+            (ratio - gain).abs() < 0.02 * gain.abs().max(0.01),
             "{ratio} for {gain}"
         );
     }
+    // Said so in the robot file: used, and the heading is the spin's.
+    let mut cfg = config(None);
+    cfg.params.imu.mounting_sign = -1.0;
+    let (rows, g) = run_gyro_with(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), -1.0), &cfg).unwrap();
+    assert!((rows.last().unwrap()[3] - 20.0).abs() < 0.01 && g.warnings.is_empty());
     let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), 1.0)).unwrap();
     assert!(g.warnings.is_empty(), "{:?}", g.warnings);
 }
