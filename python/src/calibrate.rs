@@ -158,7 +158,7 @@ pub fn least_squares_calibration<'py>(
     let (angles, origin) = angles(&encoders, &params, &sel, unit)?;
     let truth = truth(&truth_log, &sel, unit)?;
     let c = py
-        .detach(|| least_squares::calibrate(&params, &angles, &truth.track(origin), &opt))
+        .detach(|| truth.least_squares(&params, &angles, origin, &opt))
         .map_err(errors::explained)?;
     result(py, c)
 }

@@ -7,12 +7,37 @@ use crate::CliError;
 use std::fmt;
 use std::io::Write;
 
-/// Writes to standard output.
+/// What standard output holds back (see [`hold_stdout`]).
+static HELD: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Writes to standard output (or holds it back, see [`hold_stdout`]).
 pub fn out(args: fmt::Arguments<'_>) -> Result<(), CliError> {
+    if let Some(held) = HELD.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+        use std::fmt::Write as _;
+        let _ = held.write_fmt(args);
+        return Ok(());
+    }
     std::io::stdout()
         .lock()
         .write_fmt(args)
         .map_err(|e| CliError::output_of("standard output", e))
+}
+
+/// Holds standard output back until [`release_stdout`]: for a command
+/// whose files are its work and whose text only tells of it (`demo`), so
+/// that a reader that goes away early (`| head`) cannot end the run before
+/// the files are written.
+pub fn hold_stdout() {
+    *HELD.lock().unwrap_or_else(|e| e.into_inner()) = Some(String::new());
+}
+
+/// Writes what was held back, and stops holding.
+pub fn release_stdout() -> Result<(), CliError> {
+    let held = HELD.lock().unwrap_or_else(|e| e.into_inner()).take();
+    match held {
+        Some(text) => out(format_args!("{text}")),
+        None => Ok(()),
+    }
 }
 
 /// Writes to standard error.

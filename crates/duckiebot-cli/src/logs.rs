@@ -223,14 +223,14 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 .iter()
                 .map(|p| {
                     format!(
-                        "removed {} (an earlier export's; this log has none)",
+                        "removed {} (an earlier run's; this log has none)",
                         p.display()
                     )
                 })
                 .collect();
             notes.extend(done.kept.iter().map(|p| {
                 format!(
-                    "left {} as it is: an earlier export's, changed since; this log has none",
+                    "left {} as it is: an earlier run's, changed since or behind a link; this log has none",
                     p.display()
                 )
             }));

@@ -253,8 +253,7 @@ fn clean_up_on_signals() {
     {
         std::thread::spawn(move || {
             if let Some(signal) = signals.forever().next() {
-                duckiebot_io::output::clean_up();
-                std::process::exit(128 + signal);
+                duckiebot_io::output::clean_up_and_exit(128 + signal);
             }
         });
     }

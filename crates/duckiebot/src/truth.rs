@@ -119,14 +119,97 @@ impl Tally {
     }
 }
 
+/// A truth whose travel disagrees with the wheels' by far more than any
+/// slip or calibration error explains: in other units, or of another run
+/// (MODEL.md §9.2).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{}", scale_verdict(*truth, *wheels))]
+pub struct TruthScale {
+    /// How far the truth travels, in its units.
+    pub truth: f64,
+    /// How far the wheels travel over the same time, m.
+    pub wheels: f64,
+}
+
+/// The least the wheels must travel for a truth's units to be judged, m.
+pub const SCALE_JUDGED_FROM: f64 = 0.5;
+
+/// Refuses a truth that travels `truth` (its units) while the wheels travel
+/// `wheels` m, unless the ratio lies within 0.2…5 (heavy slip, a
+/// calibration far off); below [`SCALE_JUDGED_FROM`] m of the wheels' it
+/// cannot be told.
+pub fn check_scale(truth: f64, wheels: f64) -> Result<(), TruthScale> {
+    let ratio = truth / wheels;
+    // (NaN travel cannot be judged either.)
+    if wheels.partial_cmp(&SCALE_JUDGED_FROM) != Some(std::cmp::Ordering::Greater)
+        || (0.2..=5.0).contains(&ratio)
+    {
+        return Ok(());
+    }
+    Err(TruthScale { truth, wheels })
+}
+
+/// What a truth travelling `truth` while the wheels travel `wheels` m most
+/// likely is: the unit whose metre it is within a factor 2.2 of.
+fn scale_verdict(truth: f64, wheels: f64) -> String {
+    use crate::Shown;
+    // Four significant digits.
+    let sig = |x: f64| {
+        if x == 0.0 || !x.is_finite() {
+            return x;
+        }
+        let p = 10f64.powi(3 - x.abs().log10().floor() as i32);
+        (x * p).round() / p
+    };
+    let ratio = truth / wheels;
+    let seen = format!(
+        "the truth travels {} while the wheels travel {} m ({} times as far)",
+        Shown(sig(truth)),
+        Shown(sig(wheels)),
+        Shown(sig(ratio))
+    );
+    // The nearest unit, within a factor 2.8 (slip and a truth that covers
+    // part of the run move the ratio).
+    let off = |per_m: f64| (ratio / per_m).log10().abs();
+    let unit = [
+        (1000.0, "millimetres"),
+        (100.0, "centimetres"),
+        (39.37, "inches"),
+    ]
+    .into_iter()
+    .filter(|&(per_m, _)| off(per_m) < 0.45)
+    .min_by(|a, b| off(a.0).total_cmp(&off(b.0)));
+    match unit {
+        Some((_, unit)) => {
+            format!("{seen}: its positions are most likely in {unit}; give them in metres")
+        }
+        None if ratio < 1.0 => format!(
+            "{seen}: the truth hardly moves — a truth of another run or clock, or a marker not on the robot"
+        ),
+        None => format!("{seen}: the truth's positions are not in metres, or of another run"),
+    }
+}
+
 /// The error of estimates against a truth, estimate by estimate: position
-/// and, where the truth has one, heading. The one comparison behind
-/// `odometry --truth`, the report and the demo.
+/// and, where the truth has one, heading, and how far each travels. The
+/// one comparison behind `odometry --truth`, the report and the demo.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Errors {
     position: Tally,
     heading: Option<Tally>,
+    /// The estimate's and the truth's travel in chords of at least
+    /// [`CHORD`] s (a truth's jitter would add up over every sample), and
+    /// where the current chord starts: time, estimate, truth.
+    travel: (f64, f64),
+    last: Option<Chord>,
 }
+
+/// Where a chord of travel starts: time, the estimate's position, the
+/// truth's.
+type Chord = (f64, (f64, f64), (f64, f64));
+
+/// The shortest time a chord of travel spans, s.
+const CHORD: f64 = 0.25;
 
 impl Errors {
     /// Counts one estimate `d` m from the truth.
@@ -143,6 +226,27 @@ impl Errors {
         self.heading
             .get_or_insert_with(Tally::default)
             .push(crate::wrap_angle(dtheta).abs());
+    }
+
+    /// Counts how far the estimate (at `estimate`) and the truth (at
+    /// `truth`) have moved by time `t` s, in chords of at least 0.25 s.
+    #[inline]
+    pub fn travel(&mut self, t: f64, estimate: (f64, f64), truth: (f64, f64)) {
+        match self.last {
+            Some((t0, e, r)) if t - t0 >= CHORD => {
+                self.travel.0 += (estimate.0 - e.0).hypot(estimate.1 - e.1);
+                self.travel.1 += (truth.0 - r.0).hypot(truth.1 - r.1);
+                self.last = Some((t, estimate, truth));
+            }
+            Some(_) => {}
+            None => self.last = Some((t, estimate, truth)),
+        }
+    }
+
+    /// Refuses a truth whose travel over the compared instants is far from
+    /// the estimate's ([`check_scale`]).
+    pub fn check_scale(&self) -> Result<(), TruthScale> {
+        check_scale(self.travel.1, self.travel.0)
     }
 
     /// What they add up to (with none compared: the final and RMS errors
@@ -195,6 +299,39 @@ pub struct ErrorSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_truth_in_millimetres_centimetres_or_inches_is_told_from_its_travel() {
+        assert!(check_scale(1.9, 2.0).is_ok() && check_scale(0.5, 2.0).is_ok());
+        // Too little travel to judge.
+        assert!(check_scale(400.0, 0.4).is_ok());
+        for (truth, unit) in [
+            (2000.0, "millimetres"),
+            (1100.0, "millimetres"),
+            (200.0, "centimetres"),
+            (78.7, "inches"),
+            (820.0, "millimetres"),
+            (0.01, "hardly moves"),
+            (20.0, "not in metres"),
+        ] {
+            let e = check_scale(truth, 2.0).unwrap_err().to_string();
+            assert!(e.contains(unit), "{truth}: {e}");
+        }
+        let e = check_scale(2000.0, 2.0).unwrap_err().to_string();
+        assert!(
+            e.starts_with("the truth travels 2000 while the wheels travel 2 m (1000 times as far)"),
+            "{e}"
+        );
+        // Travel between compared instants: 3-4-5 steps.
+        let mut errs = Errors::default();
+        errs.travel(0.0, (0.0, 0.0), (0.0, 0.0));
+        // (Within a chord: not counted on its own.)
+        errs.travel(0.1, (9.0, 9.0), (9.0, 9.0));
+        errs.travel(0.3, (0.3, 0.4), (300.0, 400.0));
+        errs.travel(0.6, (0.6, 0.8), (600.0, 800.0));
+        let e = errs.check_scale().unwrap_err();
+        assert_eq!((e.truth, e.wheels), (1000.0, 1.0));
+    }
 
     #[test]
     fn errors_add_up_to_the_final_rms_and_largest_position_and_heading() {

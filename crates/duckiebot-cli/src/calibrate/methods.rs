@@ -82,7 +82,9 @@ pub(super) fn run_method(
             let (truth, warnings) =
                 read_truth(truth, &args.topics.selection(), args.topics.time_unit)?;
             crate::console::warnings(warnings)?;
-            least_squares::calibrate(&robot, &angles, &truth.track(origin), &opt).map_err(failed)?
+            truth
+                .least_squares(&robot, &angles, origin, &opt)
+                .map_err(failed)?
         }
         Method::Umbmark { errors, side } => {
             let runs = read_return_errors(duckiebot_io::input::open(errors)?, errors)?;

@@ -88,8 +88,9 @@ pub(super) fn write_events(
 
 fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
-    // All of it appears at the end, or none.
+    // All of it appears at the end, or none; what it prints, after.
     let mut set = FileSet::new(&args.out, ["report.html"])?;
+    crate::console::hold_stdout();
     let log = EncoderLog::default();
     outln!(
         "duckiebot demo: {} (R = {} m, baseline = {} m, {} ticks/rev), encoders at {} Hz per wheel, right {} ms after left, ±{} ms jitter",
@@ -216,6 +217,7 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     let html = calibration::run(&params, &chain_svg, &methods, &dynamic)?;
     set.add("report.html", html.as_bytes())?;
     set.commit()?;
+    crate::console::release_stdout()?;
     let report = args.out.join("report.html");
     outln!()?;
     outln!(

@@ -2714,4 +2714,67 @@ fn a_bag_cut_inside_its_chunks_is_refused_by_every_reader_naming_the_byte() {
         }
         assert!(!d.join("x").exists());
     }
+    // A topic's name damaged in the index (its copy in the chunk intact):
+    // every reader refuses it alike, rather than read a stream under one
+    // name and look for it under the other.
+    let mut flipped = bytes.clone();
+    flipped[289_898] ^= 0xff;
+    std::fs::write(d.join("flipped.bag"), &flipped).unwrap();
+    for args in [
+        &["logs", "info", "flipped.bag"][..],
+        &["odometry", "flipped.bag"],
+        &["logs", "export", "flipped.bag", "--out", "x"],
+    ] {
+        refused(
+            args,
+            d,
+            "flipped.bag: corrupt: the index and the chunks disagree on connection",
+        );
+    }
+}
+
+#[test]
+fn a_truth_in_millimetres_is_refused_by_every_command_that_compares_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let truth = std::fs::read_to_string(fixture("duckie-truth.csv")).unwrap();
+    let mut mm = String::new();
+    for (k, line) in truth.lines().enumerate() {
+        if k == 0 {
+            mm += line;
+        } else {
+            let v: Vec<&str> = line.split(',').collect();
+            let x: f64 = v[1].parse().unwrap();
+            let y: f64 = v[2].parse().unwrap();
+            mm += &format!("{},{},{},{}", v[0], x * 1000.0, y * 1000.0, v[3]);
+        }
+        mm += "\n";
+    }
+    std::fs::write(d.join("mm.csv"), mm).unwrap();
+    let enc = fixture("duckie-encoders.csv");
+    let enc = enc.to_str().unwrap();
+    for args in [
+        &["odometry", enc, "--truth", "mm.csv", "--out", "o.csv"][..],
+        &[
+            "calibrate",
+            "least-squares",
+            "--encoders",
+            enc,
+            "--truth",
+            "mm.csv",
+            "--out",
+            "r.toml",
+        ],
+        &["report", enc, "--truth", "mm.csv", "--out", "r"],
+    ] {
+        refused(args, d, "mm.csv: the truth travels");
+        refused(args, d, "its positions are most likely in millimetres");
+    }
+    // Nothing written.
+    let mut left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["mm.csv"]);
 }

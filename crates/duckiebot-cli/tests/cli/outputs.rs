@@ -620,3 +620,23 @@ fn simultaneous_runs_into_one_folder_end_with_one_whole_set() {
     };
     concurrently("simulate", 33, &sim("circle"), &sim("spin"));
 }
+
+#[cfg(unix)]
+#[test]
+fn a_demo_whose_reader_goes_away_still_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg("\"$0\" demo --out p | head -n 1; echo \"exit ${PIPESTATUS[0]}\"")
+        .arg(env!("CARGO_BIN_EXE_duckiebot"))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let said = text(&out.stdout);
+    assert!(
+        said.starts_with("duckiebot demo:") && said.ends_with("exit 0\n"),
+        "{said}"
+    );
+    assert!(dir.path().join("p/report.html").is_file());
+    assert!(dir.path().join("p/circle/encoders.csv").is_file());
+}

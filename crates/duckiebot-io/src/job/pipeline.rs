@@ -341,12 +341,27 @@ impl<'a> Tally<'a> {
             if let Some(real) = truth.pose_at(t) {
                 let estimate = origin.compose(&s.pose);
                 let d = estimate.distance(&real);
+                self.errors
+                    .travel(s.t, (estimate.x, estimate.y), (real.x, real.y));
                 if truth.has_heading() {
                     self.errors.push_pose(d, estimate.theta - real.theta);
                 } else {
                     self.errors.push(d);
                 }
             }
+        }
+    }
+
+    /// Refuses a truth whose travel is far from the estimate's: in other
+    /// units, or of another run ([`duckiebot::truth::check_scale`]), naming
+    /// its file.
+    pub fn check_truth(&self) -> Result<(), InputError> {
+        match self.truth {
+            Some((truth, _)) => self
+                .errors
+                .check_scale()
+                .map_err(|e| InputError::at(&truth.file, None, None, e.to_string())),
+            None => Ok(()),
         }
     }
 
@@ -852,5 +867,6 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
     }
     let summary = job.finish().map_err(|e| named(e, log, &imu))?;
     sink.drain(&mut job);
+    sink.tally.check_truth()?;
     Ok((sink.summary()?, summary))
 }

@@ -46,19 +46,24 @@ pub mod op {
 /// announces, refuse the bag as truncated, naming the byte.
 pub struct BagMessages<'a> {
     path: &'a Path,
-    topics: Vec<(String, String)>,
+    /// The connections: from the index when it is trusted, else from the
+    /// chunks.
+    conns: Connections,
+    /// Whether the index is trusted (and the data end where it starts).
+    indexed: bool,
     warning: Option<String>,
 }
 
 impl<'a> BagMessages<'a> {
     /// Opens the bag at `path` and checks its index (see the type).
     pub fn open(path: &'a Path) -> Result<Self, InputError> {
-        let (conns, warning) = match index(path)? {
-            Ok(conns) => (conns, None),
+        let (conns, indexed, warning) = match index(path)? {
+            Ok(conns) => (conns, true, None),
             Err(why) => {
                 let conns = scan(path)?;
                 (
                     conns,
+                    false,
                     Some(format!(
                         "{}: the bag's index is damaged ({why}): its messages were recovered by reading its chunks ('rosbag reindex' repairs the file)",
                         path.display()
@@ -68,7 +73,8 @@ impl<'a> BagMessages<'a> {
         };
         Ok(Self {
             path,
-            topics: conns.into_values().collect(),
+            conns,
+            indexed,
             warning,
         })
     }
@@ -76,7 +82,7 @@ impl<'a> BagMessages<'a> {
 
 impl LogMessages for BagMessages<'_> {
     fn topics(&self) -> Result<Vec<(String, String)>, InputError> {
-        Ok(self.topics.clone())
+        Ok(self.conns.values().cloned().collect())
     }
 
     fn warnings(&self) -> Vec<String> {
@@ -87,9 +93,23 @@ impl LogMessages for BagMessages<'_> {
         let path = self.path;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
         let conns = std::cell::RefCell::new(&mut conns);
+        // The chunks' own copy of a connection must be the index's: a
+        // topic or type damaged in one would have readers disagree.
+        let mut disagree = None;
         stream(
             path,
+            self.indexed,
             |id, topic, tp| {
+                if let Some((t, y)) = self.conns.get(&id).filter(|(t, y)| t != topic || y != tp) {
+                    disagree.get_or_insert_with(|| {
+                        corrupt(
+                            path,
+                            &format!(
+                                "the index and the chunks disagree on connection {id} ('{t}' of type '{y}' in the index, '{topic}' of type '{tp}' in a chunk): 'rosbag reindex' rebuilds the index"
+                            ),
+                        )
+                    });
+                }
                 conns
                     .borrow_mut()
                     .insert(id, (topic.to_owned(), tp.to_owned()));
@@ -106,8 +126,8 @@ impl LogMessages for BagMessages<'_> {
                 })?;
                 f(topic, tp, time, Encoding::Ros1, data)
             },
-        )
-        .map(|_| ())
+        )?;
+        disagree.map_or(Ok(()), Err)
     }
 }
 
@@ -203,6 +223,8 @@ struct Reader<'p> {
     path: &'p Path,
     /// The byte the next record starts at.
     pos: u64,
+    /// Whether the last read stopped at a record not wanted.
+    stopped: bool,
 }
 
 impl<'p> Reader<'p> {
@@ -211,7 +233,12 @@ impl<'p> Reader<'p> {
         let file = crate::input::open(path)?;
         let mut r = BufReader::with_capacity(1 << 16, file);
         check_magic(path, &mut r)?;
-        Ok(Self { r, path, pos: 13 })
+        Ok(Self {
+            r,
+            path,
+            pos: 13,
+            stopped: false,
+        })
     }
 
     /// Moves to byte `pos`.
@@ -226,6 +253,12 @@ impl<'p> Reader<'p> {
     /// The next record: (header bytes, data bytes), `None` at the end. A
     /// record that runs past the end is "truncated", naming its byte.
     fn next(&mut self) -> Result<Option<Record>, InputError> {
+        self.next_unless(|_| false)
+    }
+
+    /// [`Reader::next`], but a record whose header `stop` says is not
+    /// wanted ends the reading (`None`) before its data is read.
+    fn next_unless(&mut self, stop: impl Fn(&[u8]) -> bool) -> Result<Option<Record>, InputError> {
         let (r, path, at) = (&mut self.r, self.path, self.pos);
         let mut len = [0u8; 4];
         match r.read(&mut len[..1]) {
@@ -249,6 +282,10 @@ impl<'p> Reader<'p> {
         }
         let mut header = vec![0u8; header_len];
         r.read_exact(&mut header).map_err(past_end)?;
+        if stop(&header) {
+            self.stopped = true;
+            return Ok(None);
+        }
         r.read_exact(&mut len).map_err(past_end)?;
         let n = u32::from_le_bytes(len) as usize;
         if n > MAX_RECORD_BYTES {
@@ -318,12 +355,14 @@ impl BagHeader {
 }
 
 /// `f(connection id, receive time ns, data)` for every message, and
-/// `conn(id, topic, type)` for every connection record, in file order:
-/// the chunks the header announces (or, without a count, the records
-/// before the index), not the index after them. A bag that ends before
-/// them is truncated, naming the byte.
+/// `conn(id, topic, type)` for every connection record, in file order, of
+/// the data before the index: up to where the header says it starts when
+/// the index is trusted (`indexed`), else up to its first record (a
+/// connection or chunk info outside a chunk) or the end. A bag that ends
+/// before the chunks its header announces is truncated, naming the byte.
 fn stream(
     path: &Path,
+    indexed: bool,
     mut conn: impl FnMut(u32, &str, &str),
     mut f: impl FnMut(u32, u64, &[u8]) -> Result<(), InputError>,
 ) -> Result<(), InputError> {
@@ -344,17 +383,23 @@ fn stream(
         f(id, Stamp::from_ros1(sec, nsec).nanos() as u64, data)
     };
     let mut chunks = 0u32;
+    // The index's records, outside chunks.
+    let index_record = |h: &[u8]| {
+        Fields::parse(h)
+            .and_then(|f| f.op())
+            .is_some_and(|op| op == op::CONNECTION || op == op::CHUNK_INFO)
+    };
     loop {
-        let done = match head.chunk_count {
-            Some(n) => chunks >= n,
-            None => head.index_pos != 0 && rd.pos >= head.index_pos,
-        };
-        if done {
+        if indexed && rd.pos >= head.index_pos {
             break;
         }
         let at = rd.pos;
-        let Some((header, data)) = rd.next()? else {
-            return match head.chunk_count {
+        let Some((header, data)) = rd.next_unless(|h| !indexed && index_record(h))? else {
+            if rd.stopped {
+                // At the index: every chunk is before it.
+                break;
+            }
+            return match head.chunk_count.filter(|&n| chunks < n) {
                 Some(n) => Err(InputError::of(
                     ErrorKind::Truncated,
                     path,
@@ -545,6 +590,7 @@ fn scan(path: &Path) -> Result<Connections, InputError> {
     let mut out = HashMap::new();
     stream(
         path,
+        false,
         |id, topic, tp| {
             out.insert(id, (topic.to_owned(), tp.to_owned()));
         },

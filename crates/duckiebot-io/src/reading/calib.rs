@@ -78,6 +78,20 @@ impl Truth {
             ..self.poses.clone()
         }
     }
+
+    /// Least squares ([`duckiebot::calibration::least_squares::calibrate`])
+    /// against this truth, times from `origin` (the encoder log's first
+    /// stamp); a truth at fault is named by its file.
+    pub fn least_squares(
+        &self,
+        nominal: &duckiebot::RobotParams,
+        angles: &WheelAngles,
+        origin: Stamp,
+        opt: &duckiebot::calibration::least_squares::Options,
+    ) -> Result<duckiebot::calibration::Calibration, duckiebot::calibration::CalibrationError> {
+        duckiebot::calibration::least_squares::calibrate(nominal, angles, &self.track(origin), opt)
+            .map_err(|e| e.naming_truth(&self.file.display().to_string()))
+    }
 }
 
 /// UMBmark return errors: header `direction,x,y`, `direction` `cw` or

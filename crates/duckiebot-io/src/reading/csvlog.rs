@@ -622,6 +622,9 @@ pub(crate) fn csv_error(file: &Path, e: csv::Error) -> InputError {
 /// Ground truth read whole: strictly time-ordered poses, heading optional.
 #[derive(Debug, Clone)]
 pub struct Truth {
+    /// Where it was read from (a file, a topic's log, `-` for arrays), for
+    /// messages about the whole truth.
+    pub(crate) file: PathBuf,
     /// The rows' stamps, exact.
     pub(crate) t: Vec<Stamp>,
     /// The poses, their times in seconds from the first stamp: the
@@ -637,12 +640,63 @@ struct Columns {
     theta: Option<Vec<f64>>,
 }
 
+/// Why [`Columns::push`] refused a row.
+enum BadRow {
+    /// Earlier than the last row's stamp (given), or the last's with another
+    /// pose.
+    Time(Stamp),
+    /// Not a position (the field, the value): not finite or beyond
+    /// [`MAX_POSITION`].
+    Position(&'static str, f64),
+    /// Not a heading: not finite, or beyond 10⁶ rad (an unwrapped heading
+    /// turns at most a few thousand times in a log; beyond, its sine is
+    /// rounding).
+    Heading(f64),
+}
+
+impl BadRow {
+    /// The field at fault and why, for a message.
+    fn explain(&self, t: Stamp) -> (&'static str, String) {
+        match *self {
+            BadRow::Time(last) if t < last => (
+                "t",
+                format!("time {t} does not come after the previous row's {last}"),
+            ),
+            BadRow::Time(_) => (
+                "t",
+                format!("time {t} is the previous row's, with another pose"),
+            ),
+            BadRow::Position(field, v) => (
+                field,
+                format!(
+                    "{v:e} m is not a position (finite, at most {MAX_POSITION:e} m from the origin)"
+                ),
+            ),
+            BadRow::Heading(th) => (
+                "theta",
+                format!("{th:e} rad is not a heading (finite, at most 1e6 rad unwrapped)"),
+            ),
+        }
+    }
+}
+
 impl Columns {
     /// Adds a row. A repeat of the last (its stamp and its pose: a message
     /// recorded twice) is left out (`false`); a stamp earlier than the
-    /// last, or the last's with another pose, is refused with the stamp
-    /// before. The one rule of a truth's rows, from a file or a topic.
-    fn push(&mut self, t: Stamp, x: f64, y: f64, theta: Option<f64>) -> Result<bool, Stamp> {
+    /// last, or the last's with another pose, a position or a heading that
+    /// is none, are refused. The one rule of a truth's rows, from a file,
+    /// arrays or a topic.
+    fn push(&mut self, t: Stamp, x: f64, y: f64, theta: Option<f64>) -> Result<bool, BadRow> {
+        for (field, v) in [("x", x), ("y", y)] {
+            if !(v.is_finite() && v.abs() <= MAX_POSITION) {
+                return Err(BadRow::Position(field, v));
+            }
+        }
+        if let Some(th) = theta
+            && !(th.is_finite() && th.abs() <= 1e6)
+        {
+            return Err(BadRow::Heading(th));
+        }
         if let Some(&last) = self.t.last() {
             let repeat = t == last
                 && self.x.last() == Some(&x)
@@ -652,7 +706,7 @@ impl Columns {
                 return Ok(false);
             }
             if t <= last {
-                return Err(last);
+                return Err(BadRow::Time(last));
             }
         }
         self.t.push(t);
@@ -665,11 +719,14 @@ impl Columns {
     }
 }
 
-impl From<Columns> for Truth {
-    fn from(c: Columns) -> Self {
+impl Columns {
+    /// The truth of these rows, read from `file`.
+    fn into_truth(self, file: &Path) -> Truth {
+        let c = self;
         let first = c.t.first().copied().unwrap_or_default();
         let seconds = c.t.iter().map(|t| t.seconds_since(first)).collect();
         Truth {
+            file: file.to_owned(),
             t: c.t,
             poses: duckiebot::truth::Trajectory {
                 t: seconds,
@@ -724,6 +781,17 @@ enum Heading {
     Quaternion([Option<usize>; 4], [&'static str; 4]),
     /// A rotation vector rx, ry, rz (axis times angle, rad).
     RotationVector([Option<usize>; 3]),
+}
+
+impl Heading {
+    /// The column a heading refused is named by.
+    fn name(&self) -> &'static str {
+        match self {
+            Heading::Quaternion(_, names) => names[3],
+            Heading::RotationVector(_) => "rz",
+            _ => "theta",
+        }
+    }
 }
 
 impl Truth {
@@ -791,18 +859,7 @@ impl Truth {
                 |c: Option<usize>, name: &str| c.map_or(Ok(0.0), |c| table.number(c, name));
             let theta = match heading {
                 Heading::None => None,
-                Heading::Theta(c) => Some({
-                    // An unwrapped heading turns at most a few thousand
-                    // times in a log; beyond 10⁶ rad its sine is rounding.
-                    let th = table.number(c, "theta")?;
-                    if th.abs() > 1e6 {
-                        return Err(table.error(
-                            "theta",
-                            format!("{th:e} rad is not a heading (at most 1e6 rad, unwrapped)"),
-                        ));
-                    }
-                    th
-                }),
+                Heading::Theta(c) => Some(table.number(c, "theta")?),
                 Heading::Quaternion(cols, names) => Some({
                     let q = [
                         optional(cols[0], names[0])?,
@@ -829,11 +886,14 @@ impl Truth {
                     duckiebot::yaw_from_quaternion(k * v[0], k * v[1], k * v[2], c)
                 }),
             };
-            truth.push(t, x, y, theta).map_err(|_| {
-                table.error(
-                    time.name,
-                    format!("time {t} is the previous row's, with another pose"),
-                )
+            truth.push(t, x, y, theta).map_err(|bad| {
+                let (field, why) = bad.explain(t);
+                let field = match field {
+                    "t" => time.name,
+                    "theta" => heading.name(),
+                    other => other,
+                };
+                table.error(field, why)
             })?;
         }
         if truth.t.is_empty() {
@@ -844,7 +904,7 @@ impl Truth {
                 "no rows: the truth file has a header only",
             ));
         }
-        Ok(truth.into())
+        Ok(truth.into_truth(file))
     }
 
     /// From columns (the Python package's arrays): times increasing (a
@@ -886,34 +946,13 @@ impl Truth {
             theta: theta.as_ref().map(|_| Vec::with_capacity(t.len())),
         };
         for i in 0..t.len() {
-            for (name, v) in [("x", x[i]), ("y", y[i])] {
-                if !v.is_finite() {
-                    return Err(at(i, name, format!("{v} is not a position")));
-                }
-            }
-            if let Some(th) = theta.as_ref().map(|h| h[i])
-                && !(th.is_finite() && th.abs() <= 1e6)
-            {
-                return Err(at(
-                    i,
-                    "theta",
-                    format!("{th} rad is not a heading (finite, at most 1e6 rad)"),
-                ));
-            }
             let heading = theta.as_ref().map(|h| h[i]);
-            rows.push(t[i], x[i], y[i], heading).map_err(|last| {
-                let why = if t[i] < last {
-                    format!(
-                        "time {} does not come after the previous row's {last}",
-                        t[i]
-                    )
-                } else {
-                    format!("time {} is the previous row's, with another pose", t[i])
-                };
-                at(i, "t", why)
+            rows.push(t[i], x[i], y[i], heading).map_err(|bad| {
+                let (field, why) = bad.explain(t[i]);
+                at(i, field, why)
             })?;
         }
-        Ok(rows.into())
+        Ok(rows.into_truth(file))
     }
 
     /// From poses already decoded (a bag's or an MCAP file's pose topic,
@@ -931,18 +970,20 @@ impl Truth {
             theta: Some(Vec::new()),
         };
         for (k, (t, p)) in poses.into_iter().enumerate() {
-            c.push(t, p.x, p.y, Some(p.theta)).map_err(|last| {
-                InputError::at(
-                    file,
-                    Some(k as u64 + 1),
-                    Some("t"),
-                    format!(
-                        "two poses at the stamp {last} (the pose topic repeats a stamp with another pose)"
+            c.push(t, p.x, p.y, Some(p.theta)).map_err(|bad| {
+                let (field, why) = match bad {
+                    BadRow::Time(last) => (
+                        "t",
+                        format!(
+                            "two poses at the stamp {last} (the pose topic repeats a stamp with another pose)"
+                        ),
                     ),
-                )
+                    other => other.explain(t),
+                };
+                InputError::at(file, Some(k as u64 + 1), Some(field), why)
             })?;
         }
-        Ok((!c.t.is_empty()).then(|| c.into()))
+        Ok((!c.t.is_empty()).then(|| c.into_truth(file)))
     }
 
     /// Number of rows.

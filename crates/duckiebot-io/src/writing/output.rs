@@ -189,9 +189,21 @@ pub fn declare_inputs<'a>(paths: impl IntoIterator<Item = &'a Path>) {
 }
 
 /// Removes every temporary file not yet committed and every created folder
-/// left empty. For a signal handler, or after a failed run.
+/// left empty. After a failed run.
 pub fn clean_up() {
+    clean(&mut registry());
+}
+
+/// For a signal handler: [`clean_up`], then the process exits with `code`
+/// while still holding the registry, so that no thread makes another
+/// temporary file in between (and a commit under way ends first).
+pub fn clean_up_and_exit(code: i32) -> ! {
     let mut r = registry();
+    clean(&mut r);
+    std::process::exit(code)
+}
+
+fn clean(r: &mut Registry) {
     for t in r.temps.drain(..) {
         let _ = std::fs::remove_file(t);
     }
@@ -278,7 +290,7 @@ pub fn classify(path: &Path) -> Result<Kind, OutputError> {
         ));
     }
     let link = std::fs::symlink_metadata(path);
-    if link.is_ok() && std::fs::metadata(path).is_err() {
+    if link.is_ok_and(|m| m.file_type().is_symlink()) && std::fs::metadata(path).is_err() {
         return Err(OutputError::refused(
             path,
             "is a symbolic link to nothing: remove it or name another output",
@@ -413,10 +425,17 @@ pub fn check_dir(dir: &Path) -> Result<(), OutputError> {
             dir,
             "is a device or a FIFO, expected a folder (or a name for a new one)",
         )),
-        Err(_) if std::fs::symlink_metadata(dir).is_ok() => Err(OutputError::refused(
-            dir,
-            "is a symbolic link to nothing, expected a folder",
-        )),
+        // A link to nothing (not a folder another run just made).
+        Err(_)
+            if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink())
+                && std::fs::metadata(dir).is_err() =>
+        {
+            Err(OutputError::refused(
+                dir,
+                "is a symbolic link to nothing, expected a folder",
+            ))
+        }
+        Err(_) if dir.is_dir() => Ok(()),
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
         Err(e) if e.kind() == io::ErrorKind::NotADirectory => Err(OutputError::refused(
             dir,

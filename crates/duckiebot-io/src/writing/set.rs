@@ -117,9 +117,9 @@ impl Record {
         }
     }
 
-    /// Writes the record under a temporary name and renames it into place
-    /// (no link followed, no registration: the caller holds the registry).
-    fn write(&self, dir: &Path) -> Result<(), OutputError> {
+    /// Writes the record under a temporary name beside its place, to be
+    /// renamed there (no registration: the caller holds the registry).
+    fn stage(&self, dir: &Path) -> Result<tempfile::NamedTempFile, OutputError> {
         let path = dir.join(RECORD);
         let failed = |e| OutputError::io(&path, e);
         let mut builder = tempfile::Builder::new();
@@ -133,8 +133,7 @@ impl Record {
         let mut json = serde_json::to_vec_pretty(self).expect("a record serialises");
         json.push(b'\n');
         tmp.write_all(&json).map_err(failed)?;
-        tmp.persist(&path).map_err(|e| failed(e.error))?;
-        Ok(())
+        Ok(tmp)
     }
 
     /// Whether `path` (the file named `name`) is one the record says the
@@ -159,6 +158,42 @@ fn plain(name: &str) -> bool {
         && Path::new(name).file_name().is_some_and(|n| n != RECORD)
 }
 
+/// Whether every folder on the way from `dir` to its `name` is a folder
+/// there, not a link (which would lead out of it).
+fn inside(dir: &Path, name: &str) -> bool {
+    Path::new(name)
+        .ancestors()
+        .skip(1)
+        .filter(|a| !a.as_os_str().is_empty())
+        .all(|a| std::fs::symlink_metadata(dir.join(a)).is_ok_and(|m| m.is_dir()))
+}
+
+/// A name beside `target` to move it to (an empty file made to hold the
+/// name; renaming over it replaces it), removed when dropped.
+fn aside(target: &Path) -> io::Result<TempPath> {
+    let name = target
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let mut cut = name.len().min(200);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    let folder = target.parent().unwrap_or(Path::new("."));
+    Ok(tempfile::Builder::new()
+        .prefix(&format!(".{}.duckiebot-old-", &name[..cut]))
+        .suffix(".part")
+        .tempfile_in(folder)?
+        .into_temp_path())
+}
+
+/// A step of a commit, undone (in reverse) if a later one fails.
+enum Step {
+    /// A file moved aside to `.1` (restored over `.0`).
+    Aside(PathBuf, TempPath),
+    /// A member put in place (removed).
+    Placed(PathBuf),
+}
+
 /// A member written out, waiting for the commit.
 struct Staged {
     name: String,
@@ -172,7 +207,9 @@ struct Staged {
 pub struct FileSet {
     dir: PathBuf,
     staged: Vec<Staged>,
-    folders: Vec<String>,
+    /// Sub-folders the members are in, and those of them this set made.
+    used: Vec<String>,
+    made: Vec<String>,
 }
 
 /// What a commit did besides writing the set.
@@ -199,7 +236,8 @@ impl FileSet {
         let set = FileSet {
             dir: dir.to_owned(),
             staged: Vec::new(),
-            folders: Vec::new(),
+            used: Vec::new(),
+            made: Vec::new(),
         };
         let names: Vec<S> = names.into_iter().collect();
         set.checked(|set, record| {
@@ -299,12 +337,23 @@ impl FileSet {
                 why: "is written twice in one set".into(),
             });
         }
-        let folder = path.parent().unwrap_or(&self.dir).to_owned();
-        prepare_dir(&folder)?;
-        for sub in Path::new(name).ancestors().skip(1) {
-            let sub = sub.to_string_lossy();
-            if !sub.is_empty() && !self.folders.iter().any(|f| *f == sub) {
-                self.folders.push(sub.into_owned());
+        let subs: Vec<String> = Path::new(name)
+            .ancestors()
+            .skip(1)
+            .map(|a| a.to_string_lossy().into_owned())
+            .filter(|a| !a.is_empty())
+            .collect();
+        let missing: Vec<String> = subs
+            .iter()
+            .filter(|a| !self.dir.join(a).is_dir())
+            .cloned()
+            .collect();
+        prepare_dir(path.parent().unwrap_or(&self.dir))?;
+        for (list, names) in [(&mut self.used, subs), (&mut self.made, missing)] {
+            for n in names {
+                if !list.contains(&n) {
+                    list.push(n);
+                }
             }
         }
         Output::temp_for(&path)
@@ -369,6 +418,11 @@ impl FileSet {
         let mut stale = Vec::new();
         for (name, _) in old.files.iter().filter(|(n, _)| !self.has(n)) {
             let path = dir.join(name);
+            // Behind a link, a file is not the folder's: left alone.
+            if !inside(&dir, name) {
+                done.kept.push(path);
+                continue;
+            }
             match std::fs::symlink_metadata(&path) {
                 Err(_) => {}
                 Ok(meta) if old.owns(name, &meta) && registry().input_at(&path).is_none() => {
@@ -386,7 +440,13 @@ impl FileSet {
                 std::fs::metadata(&s.tmp).map_err(|e| OutputError::io(&dir.join(&s.name), e))?;
             new.files.insert(s.name.clone(), vec![FileId::of(&meta)]);
         }
-        new.folders = self.folders.clone();
+        // The folders the tool made: now, or before and still in use.
+        new.folders = self.made.clone();
+        for f in old.folders.iter().filter(|f| self.used.contains(f)) {
+            if !new.folders.contains(f) {
+                new.folders.push(f.clone());
+            }
+        }
         // The journal: old and new alike are the tool's, until the end.
         let mut journal = Record {
             written_by: new.written_by.clone(),
@@ -401,32 +461,77 @@ impl FileSet {
                 journal.folders.push(f.clone());
             }
         }
-        // A signal waits for the renames (its handler needs the registry).
+        // A signal waits for the commit (its handler needs the registry).
         let mut r = registry();
-        journal.write(&dir)?;
-        for s in self.staged.drain(..) {
-            let target = dir.join(&s.name);
-            let name = s.tmp.to_path_buf();
-            s.tmp
-                .persist(&target)
-                .map_err(|e| OutputError::io(&target, e.error))?;
-            r.temps.retain(|t| *t != name);
+        // Both records are written out before anything moves: the last
+        // step is a rename, which needs no room on the disk.
+        let record = dir.join(RECORD);
+        let (journal, last) = (journal.stage(&dir)?, new.stage(&dir)?);
+        journal
+            .persist(&record)
+            .map_err(|e| OutputError::io(&record, e.error))?;
+        let mut steps: Vec<Step> = Vec::new();
+        let apply = |steps: &mut Vec<Step>| -> Result<(), OutputError> {
+            let failed = |p: &Path| {
+                let p = p.to_owned();
+                move |e: io::Error| OutputError::io(&p, e)
+            };
+            for s in self.staged.drain(..) {
+                let target = dir.join(&s.name);
+                if std::fs::symlink_metadata(&target).is_ok() {
+                    let old = aside(&target).map_err(failed(&target))?;
+                    std::fs::rename(&target, &old).map_err(failed(&target))?;
+                    steps.push(Step::Aside(target.clone(), old));
+                }
+                let name = s.tmp.to_path_buf();
+                s.tmp
+                    .persist(&target)
+                    .map_err(|e| OutputError::io(&target, e.error))?;
+                r.temps.retain(|t| *t != name);
+                steps.push(Step::Placed(target));
+            }
+            for path in &stale {
+                let old = aside(path).map_err(failed(path))?;
+                std::fs::rename(path, &old).map_err(failed(path))?;
+                steps.push(Step::Aside(path.clone(), old));
+            }
+            last.persist(&record)
+                .map_err(|e| OutputError::io(&record, e.error))?;
+            Ok(())
+        };
+        if let Err(e) = apply(&mut steps) {
+            // Undone in reverse: the folder as it was (the journal stays,
+            // naming the old files and the new).
+            for step in steps.into_iter().rev() {
+                match step {
+                    Step::Placed(target) => {
+                        let _ = std::fs::remove_file(target);
+                    }
+                    Step::Aside(target, old) => {
+                        let _ = std::fs::rename(&old, &target);
+                    }
+                }
+            }
+            return Err(e);
         }
-        for path in stale {
-            std::fs::remove_file(&path).map_err(|e| OutputError::io(&path, e))?;
-            done.removed.push(path);
-        }
-        // Folders no longer needed, innermost first, if now empty.
+        // Done: what was moved aside goes (its names drop).
+        drop(steps);
+        done.removed = stale;
+        // Folders the tool made that nothing needs now, innermost first,
+        // if empty and still folders of this one.
         let mut gone: Vec<&String> = old
             .folders
             .iter()
-            .filter(|f| !new.folders.contains(f))
+            .filter(|f| {
+                !new.folders.contains(f)
+                    && inside(&dir, f)
+                    && std::fs::symlink_metadata(dir.join(f)).is_ok_and(|m| m.is_dir())
+            })
             .collect();
         gone.sort_by_key(|f| std::cmp::Reverse(f.len()));
         for f in gone {
             let _ = std::fs::remove_dir(dir.join(f));
         }
-        new.write(&dir)?;
         drop(r);
         Ok(done)
     }

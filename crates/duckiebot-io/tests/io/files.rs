@@ -451,3 +451,74 @@ fn a_set_interrupted_among_its_renames_can_be_replaced_by_the_next() {
     assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"next a\n");
     assert_eq!(std::fs::read(d.join("b.csv")).unwrap(), b"next b\n");
 }
+
+#[cfg(unix)]
+#[test]
+fn a_stale_file_behind_a_link_and_a_folder_the_user_made_are_left_alone() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let (d, outside) = (dir.path().join("out"), dir.path().join("outside"));
+    std::fs::create_dir_all(d.join("mine")).unwrap();
+    let mut set = FileSet::new(&d, ["sub/a.csv", "mine/b.csv"]).unwrap();
+    set.add("sub/a.csv", b"a\n").unwrap();
+    set.add("mine/b.csv", b"b\n").unwrap();
+    set.commit().unwrap();
+    // The user moves the tool's sub-folder away and links to it.
+    std::fs::rename(d.join("sub"), &outside).unwrap();
+    std::os::unix::fs::symlink(&outside, d.join("sub")).unwrap();
+    let mut set = FileSet::new(&d, ["c.csv"]).unwrap();
+    set.add("c.csv", b"c\n").unwrap();
+    let done = set.commit().unwrap();
+    assert_eq!(std::fs::read(outside.join("a.csv")).unwrap(), b"a\n");
+    assert_eq!(done.kept, [d.join("sub/a.csv")]);
+    // The tool's file in the user's folder went; the folder stays.
+    assert_eq!(done.removed, [d.join("mine/b.csv")]);
+    assert!(d.join("mine").is_dir());
+}
+
+/// A commit that fails half way (a file it must move that cannot be
+/// moved: immutable, as `chattr +i` makes it) is undone: the folder as
+/// it was.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_commit_that_fails_half_way_is_undone() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut set = FileSet::new(d, ["a.csv", "b.csv", "z.csv"]).unwrap();
+    for name in ["a.csv", "b.csv", "z.csv"] {
+        set.add(name, format!("old {name}\n").as_bytes()).unwrap();
+    }
+    set.commit().unwrap();
+    let chattr = |flag: &str| {
+        std::process::Command::new("chattr")
+            .args([flag, d.join("z.csv").to_str().unwrap()])
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if !chattr("+i") {
+        eprintln!("chattr +i is not allowed here: the failure cannot be made");
+        return;
+    }
+    let before: Vec<(String, Vec<u8>)> = names_in(d)
+        .into_iter()
+        .map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap()))
+        .collect();
+    // a.csv and b.csv replaced, z.csv (stale) cannot be moved.
+    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    set.add("a.csv", b"new a\n").unwrap();
+    set.add("b.csv", b"new b\n").unwrap();
+    let e = set.commit().unwrap_err().to_string();
+    chattr("-i");
+    assert!(e.contains("z.csv"), "{e}");
+    let after: Vec<(String, Vec<u8>)> = names_in(d)
+        .into_iter()
+        .map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap()))
+        .collect();
+    assert_eq!(after, before);
+    // And the next run replaces all of it.
+    let mut set = FileSet::new(d, ["a.csv"]).unwrap();
+    set.add("a.csv", b"next a\n").unwrap();
+    set.commit().unwrap();
+    assert_eq!(names_in(d), ["a.csv"]);
+}

@@ -154,7 +154,7 @@ pub(super) fn offset_and_calibration(
     // says why.
     let calibration = o
         .calibrate
-        .then(|| least_squares::calibrate(params, &angles, &track, &opt));
+        .then(|| t.least_squares(params, &angles, first, &opt));
     Ok((Some(offset), calibration))
 }
 

@@ -377,6 +377,15 @@ pub enum CalibrationError {
         /// What to do.
         remedies: Vec<Remedy>,
     },
+    /// The truth travels far more or less than the wheels: in other units,
+    /// or of another run.
+    TruthScale {
+        /// How far apart.
+        scale: crate::truth::TruthScale,
+        /// The truth's source as the user knows it (its file), when the
+        /// caller knows it ([`CalibrationError::naming_truth`]).
+        truth: String,
+    },
     /// The result is not a valid robot.
     NotARobot(crate::ParamError),
     /// The encoder log itself was refused.
@@ -384,6 +393,17 @@ pub enum CalibrationError {
 }
 
 impl CalibrationError {
+    /// The error with the truth named `name` where it is the truth's fault.
+    pub fn naming_truth(self, name: &str) -> Self {
+        match self {
+            CalibrationError::TruthScale { scale, .. } => CalibrationError::TruthScale {
+                scale,
+                truth: name.to_owned(),
+            },
+            other => other,
+        }
+    }
+
     /// [`CalibrationError::Inconsistent`] with these remedies.
     pub fn inconsistent(why: impl Into<String>, remedies: &[Remedy]) -> Self {
         Self::Inconsistent {
@@ -438,6 +458,8 @@ impl Explain for CalibrationError {
             ),
             E::Option(e) => e.facts(),
             E::Inconsistent { why, .. } | E::TooMuchWork { why, .. } => why.clone(),
+            E::TruthScale { scale, truth } if truth.is_empty() => scale.to_string(),
+            E::TruthScale { scale, truth } => format!("{truth}: {scale}"),
             E::NotARobot(e) => format!("the result is not a valid robot: {e}"),
             E::Log(e) => e.to_string(),
         }

@@ -866,7 +866,37 @@ fn least_squares_refuses_a_truth_that_does_not_move() {
     still.x.iter_mut().for_each(|x| *x = 1.0);
     still.y.iter_mut().for_each(|y| *y = 1.0);
     let e = least_squares::calibrate(&nominal(135), &a, &still, &known).unwrap_err();
-    assert!(e.to_string().contains("the truth moves 0.000 m"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("the truth travels 0 while the wheels travel"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("the truth hardly moves"), "{e}");
+}
+
+#[test]
+fn least_squares_refuses_a_truth_in_millimetres_saying_so() {
+    let (rec, a) = figure_eight_135();
+    let mut mm = track(&rec, true, 0.0);
+    mm.x.iter_mut().for_each(|x| *x *= 1000.0);
+    mm.y.iter_mut().for_each(|y| *y *= 1000.0);
+    // The clock offset found by correlation too (speeds correlate whatever
+    // their unit).
+    let e = least_squares::calibrate(&nominal(135), &a, &mm, &least_squares::Options::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("its positions are most likely in millimetres"),
+        "{e}"
+    );
+    // In centimetres likewise.
+    let mut cm = track(&rec, true, 0.0);
+    cm.x.iter_mut().for_each(|x| *x *= 100.0);
+    cm.y.iter_mut().for_each(|y| *y *= 100.0);
+    let e = least_squares::calibrate(&nominal(135), &a, &cm, &least_squares::Options::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("most likely in centimetres"), "{e}");
 }
 
 #[test]

@@ -387,10 +387,10 @@ fn check_overlap(
     Ok(())
 }
 
-/// Refuses a truth that does not move with the wheels: over the windows it
-/// must travel at least a tenth of what the nominal odometry says (a truth
-/// of another run, or in other units, would otherwise give a confident
-/// wrong robot).
+/// Refuses a truth that does not move with the wheels: over the windows its
+/// travel must be within the bounds of [`crate::truth::check_scale`] of what
+/// the nominal odometry says (a truth of another run, or in millimetres,
+/// would otherwise give a confident wrong robot).
 fn check_truth_moves(
     truth: &Truth,
     ws: &[Window],
@@ -412,16 +412,10 @@ fn check_truth_moves(
             moved += (b.0 - a.0).hypot(b.1 - a.1);
         }
     }
-    if wheels > 0.1 && moved < 0.1 * wheels {
-        return Err(CalibrationError::Unobservable {
-            remedies: Vec::new(),
-            what: "the wheel radii and baseline",
-            why: format!(
-                "the truth moves {moved:.3} m where the wheels travel {wheels:.3} m: is it the same run, in metres, on this clock?"
-            ),
-        });
-    }
-    Ok(())
+    crate::truth::check_scale(moved, wheels).map_err(|scale| CalibrationError::TruthScale {
+        scale,
+        truth: String::new(),
+    })
 }
 
 /// Refuses too few windows, and runs that never turn.
