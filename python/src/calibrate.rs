@@ -58,7 +58,12 @@ fn angles(
         EncodersArg::Path(p) => {
             errors::regular_input(p)?;
             let (mut log, _) =
-                duckiebot_io::logfile::open_encoders(std::slice::from_ref(p), sel, unit)
+                duckiebot_io::logfile::open_encoders(
+                    std::slice::from_ref(p),
+                    sel,
+                    unit,
+                    params.ticks_per_revolution,
+                )
                     .map_err(errors::input)?;
             duckiebot_io::read_wheel_angles(&mut log, params).map_err(errors::input)
         }

@@ -304,14 +304,14 @@ def to_time(ns):
     return rospy.Time(ns // 1_000_000_000, ns % 1_000_000_000)
 
 
-def encoder_msg(Encoder, t_ns, data, seq=0, frame=""):
+def encoder_msg(Encoder, t_ns, data, seq=0, frame="", absolute=False):
     m = Encoder()
     m.header.seq = seq
     m.header.stamp = to_time(t_ns)
     m.header.frame_id = frame
     m.data = data
     m.resolution = TICKS_PER_REV
-    m.type = Encoder.ENCODER_TYPE_INCREMENTAL
+    m.type = Encoder.ENCODER_TYPE_ABSOLUTE if absolute else Encoder.ENCODER_TYPE_INCREMENTAL
     return m
 
 

@@ -35,6 +35,7 @@ from conftest import (
     RIGHT,
     TF,
     TICK,
+    TICKS_PER_REV,
     Master,
     Node,
     Recorder,
@@ -328,10 +329,11 @@ def now_base():
     return (time.time_ns() // S) * S
 
 
-def publish_events(client, Encoder, events, realtime, spacing=0.001):
+def publish_events(client, Encoder, events, realtime, spacing=0.001, absolute=False):
     """events: [(t_ns, topic, data)] in publishing order. realtime: each at
     the wall time of its stamp (relative to the first); else spacing s
-    apart. Returns the perf_counter() time of each publish."""
+    apart; absolute: as an absolute encoder's (type ENCODER_TYPE_ABSOLUTE).
+    Returns the perf_counter() time of each publish."""
     seq = {LEFT: 0, RIGHT: 0}
     times = []
     t0_stamp, t0_wall = events[0][0], time.perf_counter()
@@ -340,7 +342,7 @@ def publish_events(client, Encoder, events, realtime, spacing=0.001):
             delay = t0_wall + (t - t0_stamp) / S - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-        msg = encoder_msg(Encoder, t, data, seq[topic])
+        msg = encoder_msg(Encoder, t, data, seq[topic], absolute=absolute)
         seq[topic] += 1
         times.append(time.perf_counter())
         client.publish(topic, msg)
@@ -535,6 +537,29 @@ def test_counter_reset(start_node, client, Encoder):
     assert abs(yaw(end)) <= turn and abs(end["y"]) <= end["x"] * math.sin(turn), (
         f"final pose ({end['x']}, {end['y']}, {yaw(end)}): off the straight line by more than a tick"
     )
+    assert_healthy(node, stopped=True)
+
+
+def test_absolute_encoders_are_unwrapped(start_node, client, Encoder):
+    """Absolute encoders (positions modulo 135, through two wraps) drive
+    straight ahead as the counts they stand for: no counter resets, no step
+    back."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    events = pairs(base, range(120), lambda k: (3 * k) % TICKS_PER_REV, lambda k: (3 * k) % TICKS_PER_REV)
+    publish_events(client, Encoder, events, realtime=False, absolute=True)
+    flush(node)
+    outs = records(client.wait_quiet({t for t, _, _ in events}, quiet=1.0, timeout=10))
+    published = {t for t, _, _ in events}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    check_one_per_message(regular, events, "absolute")
+    back = [(b["stamp"], a["x"], b["x"]) for a, b in zip(regular, regular[1:]) if b["x"] < a["x"] - 1e-12]
+    assert not back, f"x goes back at {back[:3]}"
+    end = regular[-1]
+    # 357 ticks straight ahead (the last right message pairs with the left
+    # one before: a tick's difference at most).
+    assert abs(end["x"] - 357 * TICK) <= TICK and abs(yaw(end)) <= TICK / 0.1, f"final pose {end}"
+    assert "reset" not in node.stderr() and "absolute encoder" in node.stderr(), node.describe()
     assert_healthy(node, stopped=True)
 
 

@@ -202,7 +202,8 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             summary
         }
         _ => {
-            let (mut log, warnings) = open_encoders(&args.log, &sel, unit)?;
+            let (mut log, warnings) =
+                open_encoders(&args.log, &sel, unit, config.params.ticks_per_revolution)?;
             crate::console::warnings(warnings)?;
             write_out(args, &mut log, &config, truth.as_ref())?
         }

@@ -18,7 +18,8 @@ fn angles(
     (truth, imu): (Option<&Path>, Option<&Path>),
 ) -> Result<(duckiebot::calibration::WheelAngles, Stamp), CliError> {
     let sel = args.topics.for_log(&paths[0], truth, imu);
-    let (mut log, warnings) = open_encoders(paths, &sel, args.topics.time_unit)?;
+    let (mut log, warnings) =
+        open_encoders(paths, &sel, args.topics.time_unit, p.ticks_per_revolution)?;
     crate::console::warnings(warnings)?;
     Ok(read_wheel_angles(&mut log, p)?)
 }

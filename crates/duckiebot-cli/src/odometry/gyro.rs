@@ -21,7 +21,8 @@ pub fn run(
         .topics
         .for_log(&args.log[0], args.truth.as_deref(), Some(imu_path));
     let fusion = args.fusion.unwrap_or(duckiebot::options::defaults::FUSION);
-    let (mut log, mut warnings) = open_encoders(&args.log, &sel, unit)?;
+    let (mut log, mut warnings) =
+        open_encoders(&args.log, &sel, unit, config.params.ticks_per_revolution)?;
     let (mut imu, more) = open_imu(imu_path, &args.topics.selection(), unit)?;
     // (The same bag read twice says the same things twice.)
     warnings.extend(

@@ -2,7 +2,7 @@
 //! encodings (ROS 1 and ROS 2's CDR differ only in alignment and in the
 //! header's layout), and JSON by field name.
 
-use super::{Encoding, ImuReading, Message};
+use super::{EncoderReading, Encoding, ImuReading, Message};
 use duckiebot::{DutyCycles, Pose2, Twist2};
 
 /// Message types the tool reads.
@@ -10,6 +10,10 @@ pub const ENCODER: &str = "duckietown_msgs/WheelEncoderStamped";
 /// The older encoder message: `Header header, float32 vel_encoder, int64
 /// count` (`count` the cumulative ticks of the wheel its topic names).
 pub const ENCODER_OLD: &str = "duckietown_msgs/EncoderStamped";
+
+/// WheelEncoderStamped's `type` of an absolute encoder: its `data` is the
+/// position modulo `resolution` (1 is ENCODER_TYPE_INCREMENTAL, a count).
+pub const ENCODER_TYPE_ABSOLUTE: u8 = 0;
 /// Wheel commands (duty cycles).
 pub const WHEELS_CMD: &str = "duckietown_msgs/WheelsCmdStamped";
 /// A twist command.
@@ -83,6 +87,12 @@ impl<'a> Reader<'a> {
         self.bytes(N)?.try_into().ok()
     }
 
+    fn u8(&mut self) -> Option<u8> {
+        self.prim().map(u8::from_le_bytes)
+    }
+    fn u16(&mut self) -> Option<u16> {
+        self.prim().map(u16::from_le_bytes)
+    }
     fn u32(&mut self) -> Option<u32> {
         self.prim().map(u32::from_le_bytes)
     }
@@ -148,10 +158,21 @@ fn yaw_or_nan(x: f64, y: f64, z: f64, w: f64) -> f64 {
 fn binary(mut r: Reader<'_>, tp: &str) -> Option<(u64, Message)> {
     let stamp = r.header()?;
     let m = match tp {
-        ENCODER => Message::Encoder(i64::from(r.i32()?)),
+        ENCODER => {
+            let count = i64::from(r.i32()?);
+            // resolution (uint16) and type (uint8): absent from messages
+            // of an older definition.
+            let resolution = r.u16();
+            let kind = resolution.and(r.u8());
+            Message::Encoder(EncoderReading {
+                count,
+                resolution,
+                absolute: kind == Some(ENCODER_TYPE_ABSOLUTE),
+            })
+        }
         ENCODER_OLD => {
             r.f32()?;
-            Message::Encoder(r.i64()?)
+            Message::Encoder(EncoderReading::count(r.i64()?))
         }
         WHEELS_CMD => Message::WheelsCmd(DutyCycles {
             left: r.f32()?,
@@ -210,8 +231,12 @@ fn json(tp: &str, data: &[u8]) -> Option<(u64, Message)> {
         Some(Message::Pose(Pose2::new(x, y, yaw_or_nan(qx, qy, qz, qw))))
     };
     let m = match tp {
-        ENCODER => Message::Encoder(i64::from(i32::try_from(v["data"].as_i64()?).ok()?)),
-        ENCODER_OLD => Message::Encoder(v["count"].as_i64()?),
+        ENCODER => Message::Encoder(EncoderReading {
+            count: i64::from(i32::try_from(v["data"].as_i64()?).ok()?),
+            resolution: v["resolution"].as_u64().and_then(|r| u16::try_from(r).ok()),
+            absolute: v["type"].as_u64() == Some(u64::from(ENCODER_TYPE_ABSOLUTE)),
+        }),
+        ENCODER_OLD => Message::Encoder(EncoderReading::count(v["count"].as_i64()?)),
         WHEELS_CMD => Message::WheelsCmd(DutyCycles {
             left: num(&v["vel_left"])?,
             right: num(&v["vel_right"])?,
@@ -285,7 +310,20 @@ mod tests {
         m.extend(9i32.to_le_bytes());
         assert_eq!(
             decode(Encoding::Cdr, ENCODER, &m).map(|x| x.1),
-            Some(Message::Encoder(9))
+            Some(Message::Encoder(EncoderReading::count(9)))
+        );
+        // With the resolution and type of the full definition: an
+        // absolute encoder of 270 ticks (after the count, u16 then u8).
+        let mut full = m.clone();
+        full.extend(270u16.to_le_bytes());
+        full.push(ENCODER_TYPE_ABSOLUTE);
+        assert_eq!(
+            decode(Encoding::Cdr, ENCODER, &full).map(|x| x.1),
+            Some(Message::Encoder(EncoderReading {
+                count: 9,
+                resolution: Some(270),
+                absolute: true
+            }))
         );
         m[1] = 0x00; // big-endian CDR
         assert_eq!(decode(Encoding::Cdr, ENCODER, &m), None);
@@ -309,7 +347,7 @@ mod tests {
         let m = br#"{"header":{"stamp":{"secs":2,"nsecs":3}},"data":-4}"#;
         assert_eq!(
             decode(Encoding::Json, ENCODER, m),
-            Some((2_000_000_003, Message::Encoder(-4)))
+            Some((2_000_000_003, Message::Encoder(EncoderReading::count(-4))))
         );
         let m = br#"{"header":{"stamp":{"sec":2}},"data":4294967296}"#;
         assert_eq!(decode(Encoding::Json, ENCODER, m), None);

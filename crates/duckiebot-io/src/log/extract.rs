@@ -224,6 +224,85 @@ fn stamped<'a, T: Copy>(
     })
 }
 
+/// What one wheel's encoder messages said so far: their resolution, and
+/// for an absolute encoder its unwrapping. The one rule of an encoder
+/// topic, offline (a log's extraction) and live (the node).
+#[derive(Debug, Default)]
+pub struct EncoderStream {
+    /// The first message's resolution.
+    resolution: Option<u16>,
+    /// A later one's that differs: from, to, at message n.
+    changed: Option<(u16, u16, u64)>,
+    messages: u64,
+    /// An absolute encoder's resolution, last position and count so far.
+    absolute: Option<u16>,
+    last: Option<(i64, i64)>,
+}
+
+impl EncoderStream {
+    /// The cumulative count of the next message: an incremental encoder's
+    /// as it is, an absolute one's unwrapped (modulo its resolution, each
+    /// step taken the short way round); why not, for a message that cannot
+    /// be one (an absolute position without a resolution or beyond it, a
+    /// change of kind).
+    pub fn count(&mut self, m: &super::EncoderReading) -> Result<i64, String> {
+        self.messages += 1;
+        match (self.resolution, m.resolution) {
+            (None, r) if self.messages == 1 => self.resolution = r,
+            (Some(a), Some(b)) if a != b && self.changed.is_none() => {
+                self.changed = Some((a, b, self.messages));
+            }
+            _ => {}
+        }
+        if !m.absolute {
+            if self.absolute.is_some() {
+                return Err("is incremental where the messages before were absolute".into());
+            }
+            return Ok(m.count);
+        }
+        let res = match m.resolution {
+            Some(r) if r > 0 => r,
+            _ => {
+                return Err(
+                    "is an absolute encoder's without a resolution: its positions cannot be unwrapped"
+                        .into(),
+                );
+            }
+        };
+        if self.absolute.is_some_and(|r| r != res) || (self.absolute.is_none() && self.messages > 1)
+        {
+            return Err(format!(
+                "is an absolute encoder's of {res} ticks among messages of another kind or resolution"
+            ));
+        }
+        self.absolute = Some(res);
+        let n = i64::from(res);
+        if !(0..n).contains(&m.count) {
+            return Err(format!(
+                "is an absolute position of {} outside 0…{} (its resolution)",
+                m.count,
+                n - 1
+            ));
+        }
+        let count = match self.last {
+            None => m.count,
+            Some((raw, count)) => count + (m.count - raw + n / 2).rem_euclid(n) - n / 2,
+        };
+        self.last = Some((m.count, count));
+        Ok(count)
+    }
+
+    /// The first message's resolution, ticks per revolution.
+    pub fn resolution(&self) -> Option<u16> {
+        self.resolution
+    }
+
+    /// An absolute encoder's resolution, once its messages are read.
+    pub fn absolute(&self) -> Option<u16> {
+        self.absolute
+    }
+}
+
 /// Reads the encoder, command and ground-truth topics of `log` (read
 /// from `path`, which errors name).
 pub fn extract_from(
@@ -298,6 +377,7 @@ pub fn extract_from(
         ..Extract::default()
     };
     let mut wheels: [Rows<i64>; 2] = [Vec::new(), Vec::new()];
+    let mut encoders = [EncoderStream::default(), EncoderStream::default()];
     let mut commands: Rows<DutyCycles> = Vec::new();
     let mut poses: Rows<Pose2> = Vec::new();
     let mut imus: Rows<super::ImuReading> = Vec::new();
@@ -333,8 +413,9 @@ pub fn extract_from(
             bad(&format!("is truncated or not a {tp}")).with_kind(ErrorKind::Corrupt)
         })?;
         match message {
-            Message::Encoder(count) => {
+            Message::Encoder(reading) => {
                 let w = if is(&left, topic) { 0 } else { 1 };
+                let count = encoders[w].count(&reading).map_err(|why| bad(&why))?;
                 wheels[w].push((stamp, t_recv, count));
             }
             Message::WheelsCmd(d) => {
@@ -399,6 +480,24 @@ pub fn extract_from(
     // Header stamps, or receive times when asked or when a topic never
     // set its header stamps.
     let mut w = Vec::new();
+    for (e, (wheel, topic)) in encoders
+        .iter()
+        .zip([(Wheel::Left, &left), (Wheel::Right, &right)])
+    {
+        let topic = topic.as_deref().unwrap_or_default();
+        if let Some(res) = e.absolute {
+            w.push(format!(
+                "topic '{topic}': the {} encoder is absolute (positions modulo {res} ticks): its counts were unwrapped, taking each step between two messages as under half a revolution",
+                wheel.name()
+            ));
+        }
+        if let Some((from, to, n)) = e.changed {
+            w.push(format!(
+                "topic '{topic}': the encoder's resolution changes from {from} to {to} ticks per revolution at message {n}"
+            ));
+        }
+    }
+    out.resolution = [encoders[0].resolution, encoders[1].resolution];
     let rx = sel.use_receive_time;
     for (rows, (wheel, topic)) in wheels
         .iter()

@@ -28,10 +28,10 @@ pub mod mcap;
 mod stats;
 
 pub use decode::{
-    ENCODER, ENCODER_OLD, IMU, ODOMETRY, POSE_IN_FRAME, POSE_STAMPED, POSE2D, TWIST, WHEELS_CMD,
-    decode,
+    ENCODER, ENCODER_OLD, ENCODER_TYPE_ABSOLUTE, IMU, ODOMETRY, POSE_IN_FRAME, POSE_STAMPED,
+    POSE2D, TWIST, WHEELS_CMD, decode,
 };
-pub use extract::{extract_from, info_of};
+pub use extract::{EncoderStream, extract_from, info_of};
 pub use stats::{GAP, StreamStats};
 
 use crate::error::{ErrorKind, InputError, Note};
@@ -54,8 +54,8 @@ pub enum Encoding {
 /// A decoded message of the types this tool reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Message {
-    /// WheelEncoderStamped or EncoderStamped: the cumulative count.
-    Encoder(i64),
+    /// WheelEncoderStamped or EncoderStamped.
+    Encoder(EncoderReading),
     /// WheelsCmdStamped: duty cycles.
     WheelsCmd(DutyCycles),
     /// Twist2DStamped.
@@ -64,6 +64,29 @@ pub enum Message {
     Pose(Pose2),
     /// sensor_msgs/Imu.
     Imu(ImuReading),
+}
+
+/// What an encoder message says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EncoderReading {
+    /// The cumulative count (an incremental encoder's), or the position
+    /// modulo `resolution` (an absolute one's).
+    pub count: i64,
+    /// Ticks per revolution, where the message says (WheelEncoderStamped).
+    pub resolution: Option<u16>,
+    /// Whether it is an absolute encoder's.
+    pub absolute: bool,
+}
+
+impl EncoderReading {
+    /// An incremental count, no resolution said.
+    pub fn count(count: i64) -> Self {
+        Self {
+            count,
+            resolution: None,
+            absolute: false,
+        }
+    }
 }
 
 /// What an IMU message says.
@@ -223,11 +246,34 @@ pub struct Extract {
     pub truth_note: Option<Note>,
     /// Why there are no encoder events for both wheels, when there are not.
     pub encoder_note: Option<Note>,
+    /// Each wheel's (left, right) resolution as its first message says, in
+    /// ticks per revolution (WheelEncoderStamped's `resolution`).
+    pub resolution: [Option<u16>; 2],
     /// What the user should know (times taken from the recorder, …).
     pub warnings: Vec<String>,
 }
 
 impl Extract {
+    /// A warning when the encoders' messages give a resolution other than
+    /// the robot file's `ticks` per revolution. The robot file's is used
+    /// (the one the user calibrates and can correct); the message's is the
+    /// encoder driver's configuration, and says which to check.
+    pub fn check_resolution(&self, path: &Path, ticks: u32) -> Option<String> {
+        let said: Vec<u16> = self.resolution.iter().flatten().copied().collect();
+        let other = said.iter().find(|&&r| u32::from(r) != ticks)?;
+        Some(if *other == 0 {
+            format!(
+                "{}: the encoder messages say 0 ticks per revolution (the driver did not set it): the robot file's {ticks} is used",
+                path.display()
+            )
+        } else {
+            format!(
+                "{}: the encoder messages say {other} ticks per revolution, the robot file {ticks}: the robot file's is used (give a robot file with ticks_per_revolution = {other} if the messages are right)",
+                path.display()
+            )
+        })
+    }
+
     /// Refuses a log with nothing this tool reads: no encoder, command,
     /// truth or IMU message (an export of it would be empty).
     pub fn require_any(&self, path: &Path) -> Result<(), InputError> {

@@ -21,16 +21,20 @@ pub enum Encoders {
 }
 
 /// Opens the encoder log in `paths`: one CSV, bag or MCAP file, or two
-/// one-wheel CSV files (left, then right). Returns it with the warnings
-/// the reading gave (header stamps replaced by receive times, …).
+/// one-wheel CSV files (left, then right), for a robot whose encoders have
+/// `ticks` per revolution. Returns it with the warnings the reading gave
+/// (header stamps replaced by receive times, messages that say another
+/// resolution, …).
 pub fn open_encoders(
     paths: &[PathBuf],
     sel: &Selection,
     unit: TimeUnit,
+    ticks: u32,
 ) -> Result<(Encoders, Vec<String>), InputError> {
     match paths {
         [one] if is_log(one) => {
-            let x = extract(one, sel)?;
+            let mut x = extract(one, sel)?;
+            x.warnings.extend(x.check_resolution(one, ticks));
             Ok((encoders_of(&x, one)?, x.warnings))
         }
         [one] => Ok((

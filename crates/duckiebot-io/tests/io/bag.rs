@@ -412,10 +412,13 @@ fn the_older_encoder_message_decodes() {
     m.extend_from_slice(&0u32.to_le_bytes());
     m.extend_from_slice(&1.5f32.to_le_bytes());
     m.extend_from_slice(&(-40_000_000_000i64).to_le_bytes());
-    use duckiebot_io::log::{ENCODER_OLD, Message};
+    use duckiebot_io::log::{ENCODER_OLD, EncoderReading, Message};
     let (stamp, msg) = decode(Encoding::Ros1, ENCODER_OLD, &m).unwrap();
     assert_eq!(stamp, 1_700_000_000_250_000_000);
-    assert_eq!(msg, Message::Encoder(-40_000_000_000));
+    assert_eq!(
+        msg,
+        Message::Encoder(EncoderReading::count(-40_000_000_000))
+    );
     assert!(decode(Encoding::Ros1, ENCODER_OLD, &m[..m.len() - 1]).is_none());
 }
 
@@ -758,4 +761,154 @@ fn an_mcap_file_of_zeros_after_its_magic_is_refused_at_its_first_record() {
     let (_d, path) = temp_copy(&bytes);
     let e = info(&path).unwrap_err().to_string();
     assert!(e.contains("broken.bag: not a readable MCAP file"), "{e}");
+}
+
+/// A bag of one chunk: `topics` (name, type) as connections 0, 1, …, and
+/// `messages` (connection, receive time ns, data) in it; the index after.
+fn small_bag(topics: &[(&str, &str)], messages: &[(u32, u64, Vec<u8>)]) -> Vec<u8> {
+    let mut conns = Vec::new();
+    for (i, (topic, tp)) in topics.iter().enumerate() {
+        let mut inner = Vec::new();
+        for (k, v) in [("topic", *topic), ("type", *tp)] {
+            inner.extend(((k.len() + 1 + v.len()) as u32).to_le_bytes());
+            inner.extend(format!("{k}={v}").as_bytes());
+        }
+        conns.extend(bag_record(
+            &[
+                (b"op", b"\x07"),
+                (b"conn", &(i as u32).to_le_bytes()),
+                (b"topic", topic.as_bytes()),
+            ],
+            &inner,
+        ));
+    }
+    let mut msgs = Vec::new();
+    for (conn, t, data) in messages {
+        let mut time = ((t / 1_000_000_000) as u32).to_le_bytes().to_vec();
+        time.extend(((t % 1_000_000_000) as u32).to_le_bytes());
+        msgs.extend(bag_record(
+            &[
+                (b"op", b"\x02"),
+                (b"conn", &conn.to_le_bytes()),
+                (b"time", &time),
+            ],
+            data,
+        ));
+    }
+    let chunk = [conns.clone(), msgs].concat();
+    let chunk = bag_record(
+        &[
+            (b"op", b"\x05"),
+            (b"compression", b"none"),
+            (b"size", &(chunk.len() as u32).to_le_bytes()),
+        ],
+        &chunk,
+    );
+    let head_len = bag_record(
+        &[(b"op", b"\x03"), (b"index_pos", &0u64.to_le_bytes())],
+        &[],
+    )
+    .len();
+    let index_pos = (13 + head_len + chunk.len()) as u64;
+    let head = bag_record(
+        &[(b"op", b"\x03"), (b"index_pos", &index_pos.to_le_bytes())],
+        &[],
+    );
+    [b"#ROSBAG V2.0\n".to_vec(), head, chunk, conns].concat()
+}
+
+/// Both wheels' WheelEncoderStamped at 30 Hz for 2 s, driving straight
+/// at 4 ticks a message: `data` of the count, with `resolution` and
+/// `type` as given.
+fn encoder_bag(data: impl Fn(i32) -> i32, resolution: u16, kind: u8) -> Vec<u8> {
+    let topics = [
+        (
+            "/db/left_wheel_encoder_node/tick",
+            "duckietown_msgs/WheelEncoderStamped",
+        ),
+        (
+            "/db/right_wheel_encoder_node/tick",
+            "duckietown_msgs/WheelEncoderStamped",
+        ),
+    ];
+    let mut messages = Vec::new();
+    for k in 0..60u32 {
+        for wheel in 0..2u32 {
+            let t = 1_700_000_000_000_000_000u64
+                + u64::from(k) * 33_333_333
+                + u64::from(wheel) * 3_000_000;
+            let mut m = Vec::new();
+            m.extend(k.to_le_bytes()); // seq
+            m.extend(((t / 1_000_000_000) as u32).to_le_bytes());
+            m.extend(((t % 1_000_000_000) as u32).to_le_bytes());
+            m.extend(0u32.to_le_bytes()); // frame_id ""
+            m.extend(data(4 * k as i32).to_le_bytes());
+            m.extend(resolution.to_le_bytes());
+            m.push(kind);
+            messages.push((wheel, t + 1_000_000, m));
+        }
+    }
+    small_bag(&topics, &messages)
+}
+
+#[test]
+fn an_encoder_s_resolution_and_type_are_read_from_its_messages() {
+    use duckiebot_io::logfile::open_encoders;
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, bytes: Vec<u8>| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    let sel = Selection::default();
+    let unit = duckiebot_io::TimeUnit::Auto;
+    let counts = |p: &std::path::Path| -> Vec<i64> {
+        extract(p, &sel)
+            .unwrap()
+            .events
+            .iter()
+            .map(|e| e.count)
+            .collect()
+    };
+    let incremental = write("incremental.bag", encoder_bag(|c| c, 135, 1));
+    let (_, w) = open_encoders(&[incremental.clone()], &sel, unit, 135).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    // Another resolution than the robot file's: said, naming both.
+    let (_, w) = open_encoders(&[incremental.clone()], &sel, unit, 270).unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.contains("say 135 ticks per revolution, the robot file 270")),
+        "{w:?}"
+    );
+    let unset = write("unset.bag", encoder_bag(|c| c, 0, 1));
+    let (_, w) = open_encoders(&[unset], &sel, unit, 135).unwrap();
+    assert!(
+        w.iter().any(|w| w.contains("say 0 ticks per revolution")),
+        "{w:?}"
+    );
+    // An absolute encoder (positions modulo 135) unwrapped to the counts
+    // an incremental one gives: 0, 4, … 236, through two wraps.
+    let absolute = write("absolute.bag", encoder_bag(|c| c % 135, 135, 0));
+    assert_eq!(counts(&absolute), counts(&incremental));
+    let x = extract(&absolute, &sel).unwrap();
+    assert!(
+        x.warnings
+            .iter()
+            .any(|w| w.contains("absolute (positions modulo 135 ticks)")),
+        "{:?}",
+        x.warnings
+    );
+    // Without a resolution it cannot be unwrapped; beyond it, no position.
+    let no_res = write("no-res.bag", encoder_bag(|c| c % 135, 0, 0));
+    let e = extract(&no_res, &sel).unwrap_err().to_string();
+    assert!(
+        e.contains("message 1 is an absolute encoder's without a resolution"),
+        "{e}"
+    );
+    let beyond = write("beyond.bag", encoder_bag(|c| c, 135, 0));
+    let e = extract(&beyond, &sel).unwrap_err().to_string();
+    assert!(
+        e.contains("is an absolute position of 136 outside 0…134"),
+        "{e}"
+    );
 }

@@ -39,7 +39,10 @@ impl<'a> Sources<'a> {
         let log = match inputs.log.as_slice() {
             [one] if duckiebot_io::log::is_log(one) => {
                 let sel = inputs.selection_for_log();
-                Some(duckiebot_io::log::extract(one, &sel)?)
+                let mut x = duckiebot_io::log::extract(one, &sel)?;
+                x.warnings
+                    .extend(x.check_resolution(one, inputs.params.ticks_per_revolution));
+                Some(x)
             }
             _ => None,
         };
@@ -51,7 +54,15 @@ impl<'a> Sources<'a> {
         let a = self.inputs;
         Ok(match &self.log {
             Some(x) => encoders_of(x, &a.log[0])?,
-            None => open_encoders(&a.log, &a.selection_for_log(), a.time_unit)?.0,
+            None => {
+                open_encoders(
+                    &a.log,
+                    &a.selection_for_log(),
+                    a.time_unit,
+                    a.params.ticks_per_revolution,
+                )?
+                .0
+            }
         })
     }
 

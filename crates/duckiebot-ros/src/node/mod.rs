@@ -26,6 +26,9 @@ use tokio::sync::{mpsc, watch};
 #[derive(Debug, Clone)]
 struct Topics {
     ticks: [String; 2],
+    /// The robot file's encoder resolution, ticks per revolution (the
+    /// messages' is checked against it).
+    resolution: u32,
     imu: Option<String>,
     odom: String,
     frame: String,
@@ -110,6 +113,7 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
             names.resolve("left_wheel_encoder_node/tick"),
             names.resolve("right_wheel_encoder_node/tick"),
         ],
+        resolution: settings.config.params.ticks_per_revolution,
         imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
         odom: names.resolve("~odom"),
         frame,

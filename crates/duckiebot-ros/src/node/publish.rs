@@ -16,8 +16,19 @@ use roslibrust::codegen::integral_types::Time;
 pub(super) struct WheelEncoderStamped {
     pub(super) header: std_msgs::Header,
     pub(super) data: i32,
-    resolution: u16,
+    pub(super) resolution: u16,
     r#type: u8,
+}
+
+impl WheelEncoderStamped {
+    /// What the message says, as the offline reader reads it.
+    pub(super) fn reading(&self) -> duckiebot_io::log::EncoderReading {
+        duckiebot_io::log::EncoderReading {
+            count: i64::from(self.data),
+            resolution: Some(self.resolution),
+            absolute: self.r#type == duckiebot_io::log::ENCODER_TYPE_ABSOLUTE,
+        }
+    }
 }
 
 impl RosMessageType for WheelEncoderStamped {

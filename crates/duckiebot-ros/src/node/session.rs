@@ -106,13 +106,41 @@ async fn session(
         let mut sub = nh.subscribe::<WheelEncoderStamped>(topic, 1000).await?;
         let tx = tx.clone();
         let topic = topic.clone();
+        let robot = topics.resolution;
         tasks.push(tokio::spawn(async move {
+            // The offline reader's rule: an absolute encoder unwrapped, a
+            // message that cannot be one said once and left out.
+            let mut stream = duckiebot_io::log::EncoderStream::default();
+            let mut said = false;
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
+                let first = stream.resolution().is_none();
+                let data = match stream.count(&m.reading()) {
+                    Ok(count) => count,
+                    Err(why) => {
+                        if !std::mem::replace(&mut said, true) {
+                            eprintln!("duckiebot-node: {topic}: a message {why}: such messages are left out");
+                        }
+                        continue;
+                    }
+                };
+                if first {
+                    if u32::from(m.resolution) != robot {
+                        eprintln!(
+                            "duckiebot-node: {topic}: the messages say {} ticks per revolution, the robot file {robot}: the robot file's is used",
+                            m.resolution
+                        );
+                    }
+                    if let Some(res) = stream.absolute() {
+                        eprintln!(
+                            "duckiebot-node: {topic}: an absolute encoder (positions modulo {res} ticks): its counts are unwrapped"
+                        );
+                    }
+                }
                 let input = Input::Tick {
                     wheel,
                     t: stamp_or_now(&m.header.stamp, &topic),
-                    data: i64::from(m.data),
+                    data,
                     seq: m.header.seq,
                 };
                 forward(&tx, input);
