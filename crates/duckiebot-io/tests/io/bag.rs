@@ -871,10 +871,10 @@ fn an_encoder_s_resolution_and_type_are_read_from_its_messages() {
             .collect()
     };
     let incremental = write("incremental.bag", encoder_bag(|c| c, 135, 1));
-    let (_, w) = open_encoders(&[incremental.clone()], &sel, unit, 135).unwrap();
+    let (_, w) = open_encoders(std::slice::from_ref(&incremental), &sel, unit, 135).unwrap();
     assert!(w.is_empty(), "{w:?}");
     // Another resolution than the robot file's: said, naming both.
-    let (_, w) = open_encoders(&[incremental.clone()], &sel, unit, 270).unwrap();
+    let (_, w) = open_encoders(std::slice::from_ref(&incremental), &sel, unit, 270).unwrap();
     assert!(
         w.iter()
             .any(|w| w.contains("say 135 ticks per revolution, the robot file 270")),
