@@ -190,6 +190,20 @@ pub enum Refused {
         /// That `[imu]`'s scale error and mounting sign.
         imu: (f64, f64),
     },
+    /// One wheel reports for fewer than 1 % of the other's inputs.
+    #[error(
+        "the {} wheel barely reports ({} messages to the {} wheel's {}): odometry needs both wheels' encoders reporting alike (is one topic the wrong one, or its encoder loose?)",
+        if left < right { "left" } else { "right" },
+        left.min(right),
+        if left < right { "right" } else { "left" },
+        left.max(right)
+    )]
+    BarelyOneWheel {
+        /// The left wheel's inputs.
+        left: u64,
+        /// The right wheel's.
+        right: u64,
+    },
     /// One wheel never reported.
     #[error(
         "the {missing} wheel never reports (only {} events): odometry needs both wheels' encoders",
@@ -306,7 +320,11 @@ impl Refused {
     pub fn at_input(&self) -> bool {
         !matches!(
             self,
-            Refused::Empty | Refused::OneWheel { .. } | Refused::Ended | Refused::Gyro { .. }
+            Refused::Empty
+                | Refused::OneWheel { .. }
+                | Refused::BarelyOneWheel { .. }
+                | Refused::Ended
+                | Refused::Gyro { .. }
         )
     }
 

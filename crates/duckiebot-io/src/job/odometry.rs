@@ -79,7 +79,8 @@ pub struct OdometryJob {
     events: EventOdometry,
     rebase: [Rebase; 2],
     check: Odometry,
-    seen: PerWheel<bool>,
+    /// Inputs of each wheel so far.
+    seen: PerWheel<u64>,
     gyro: Option<Gyro>,
     /// The stamps of the encoder inputs not yet estimated, in order.
     pending: VecDeque<Stamp>,
@@ -133,7 +134,7 @@ impl OdometryJob {
             events: EventOdometry::new(odometry, config.pairing, p.counter_bits, config.max_gap),
             rebase: [rebase.clone(), rebase],
             check,
-            seen: PerWheel::both(false),
+            seen: PerWheel::both(0),
             ended: [false, fusion.is_none()],
             gyro,
             config,
@@ -298,7 +299,7 @@ impl OdometryJob {
                 error,
                 paired: false,
             })?;
-        self.seen[wheel] = true;
+        self.seen[wheel] += 1;
         self.pending.push_back(t);
         Ok(())
     }
@@ -454,9 +455,18 @@ impl OdometryJob {
         // An event log's two wheels, gyro-aided or not.
         if self.estimates + self.pending.len() as u64 > 0
             && self.paired == Some(false)
-            && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| !self.seen[w])
+            && let Some(missing) = Wheel::BOTH.into_iter().find(|&w| self.seen[w] == 0)
         {
             return Err(Refused::OneWheel { missing });
+        }
+        // A wheel that barely reports gives a heading of the other's
+        // travel alone: fewer than 1 % of the other's inputs (of at least
+        // 100) is refused, with the counts.
+        if self.paired == Some(false) {
+            let (l, r) = (self.seen[Wheel::Left], self.seen[Wheel::Right]);
+            if l.max(r) >= 100 && l.min(r) * 100 < l.max(r) {
+                return Err(Refused::BarelyOneWheel { left: l, right: r });
+            }
         }
         if self.gyro.is_none() {
             self.events.finish();

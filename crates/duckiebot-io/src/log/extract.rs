@@ -201,27 +201,78 @@ fn truth_topic(
 /// content.
 type Rows<T> = Vec<(u64, u64, T)>;
 
+/// How far a header stamp may lie from the topic's usual distance to the
+/// recorder's receive times before it is a lone outlier, s.
+pub const OUTLIER: f64 = 60.0;
+
 /// A topic's messages with the times used: the header stamps, or the
 /// recorder's receive times when asked (`receive`) or when every header
-/// stamp is zero (then with a warning).
+/// stamp is zero (then with a warning). A few header stamps far from the
+/// rest (more than [`OUTLIER`] s off the topic's median distance to the
+/// receive times: a message stamped 0, or 2³²−1 s, by a driver not yet
+/// synchronised) are left out, with a warning; many are a clock that
+/// stepped, and kept.
 fn stamped<'a, T: Copy>(
     rows: &'a [(u64, u64, T)],
     receive: bool,
     topic: &Option<String>,
     warnings: &mut Vec<String>,
 ) -> impl Iterator<Item = (Stamp, T)> + 'a {
+    let name = topic.as_deref().unwrap_or_default();
     let unset = !receive && !rows.is_empty() && rows.iter().all(|r| r.0 == 0);
     if unset {
         warnings.push(format!(
-            "topic '{}': every header stamp is zero; using the recorder's receive times",
-            topic.as_deref().unwrap_or_default()
+            "topic '{name}': every header stamp is zero; using the recorder's receive times"
         ));
     }
     let receive = receive || unset;
-    rows.iter().map(move |&(h, r, c)| {
-        let ns = if receive { r } else { h };
-        (Stamp::from_nanos(i64::try_from(ns).unwrap_or(i64::MAX)), c)
-    })
+    let outliers = if receive {
+        Vec::new()
+    } else {
+        lone_stamps(rows)
+    };
+    if let Some(&first) = outliers.first() {
+        let (h, r, _) = rows[first];
+        warnings.push(format!(
+            "topic '{name}': {} message{} stamped far from the others (message {} stamped {} s, received at {} s): left out",
+            outliers.len(),
+            if outliers.len() == 1 { "" } else { "s" },
+            first + 1,
+            Stamp::from_nanos(i64::try_from(h).unwrap_or(i64::MAX)),
+            Stamp::from_nanos(i64::try_from(r).unwrap_or(i64::MAX)),
+        ));
+    }
+    rows.iter()
+        .enumerate()
+        .filter(move |(i, _)| outliers.binary_search(i).is_err())
+        .map(move |(_, &(h, r, c))| {
+            let ns = if receive { r } else { h };
+            (Stamp::from_nanos(i64::try_from(ns).unwrap_or(i64::MAX)), c)
+        })
+}
+
+/// The indices (ascending) of the few rows whose header stamp lies more
+/// than [`OUTLIER`] s off the median distance to the receive times; none
+/// when they are more than 3 and 0.1 % of the rows.
+fn lone_stamps<T>(rows: &[(u64, u64, T)]) -> Vec<usize> {
+    if rows.len() < 3 {
+        return Vec::new();
+    }
+    let offset = |&(h, r, _): &(u64, u64, T)| i128::from(h) - i128::from(r);
+    let mut offsets: Vec<i128> = rows.iter().map(offset).collect();
+    let mid = offsets.len() / 2;
+    let median = *offsets.select_nth_unstable(mid).1;
+    let limit = (OUTLIER * 1e9) as i128;
+    let far: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, row)| (offset(row) - median).abs() > limit)
+        .map(|(i, _)| i)
+        .collect();
+    if far.len() > 3 && far.len() * 1000 > rows.len() {
+        return Vec::new();
+    }
+    far
 }
 
 /// What one wheel's encoder messages said so far: their resolution, and

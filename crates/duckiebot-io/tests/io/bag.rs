@@ -821,6 +821,17 @@ fn small_bag(topics: &[(&str, &str)], messages: &[(u32, u64, Vec<u8>)]) -> Vec<u
 /// at 4 ticks a message: `data` of the count, with `resolution` and
 /// `type` as given.
 fn encoder_bag(data: impl Fn(i32) -> i32, resolution: u16, kind: u8) -> Vec<u8> {
+    encoder_bag_stamped(data, resolution, kind, |_, _, t| t)
+}
+
+/// [`encoder_bag`] with each message's header stamp `stamp(k, wheel, t)`
+/// (t: the true one; the recorder receives it 1 ms after t).
+fn encoder_bag_stamped(
+    data: impl Fn(i32) -> i32,
+    resolution: u16,
+    kind: u8,
+    stamp: impl Fn(u32, u32, u64) -> u64,
+) -> Vec<u8> {
     let topics = [
         (
             "/db/left_wheel_encoder_node/tick",
@@ -839,8 +850,9 @@ fn encoder_bag(data: impl Fn(i32) -> i32, resolution: u16, kind: u8) -> Vec<u8> 
                 + u64::from(wheel) * 3_000_000;
             let mut m = Vec::new();
             m.extend(k.to_le_bytes()); // seq
-            m.extend(((t / 1_000_000_000) as u32).to_le_bytes());
-            m.extend(((t % 1_000_000_000) as u32).to_le_bytes());
+            let h = stamp(k, wheel, t);
+            m.extend(((h / 1_000_000_000) as u32).to_le_bytes());
+            m.extend(((h % 1_000_000_000) as u32).to_le_bytes());
             m.extend(0u32.to_le_bytes()); // frame_id ""
             m.extend(data(4 * k as i32).to_le_bytes());
             m.extend(resolution.to_le_bytes());
@@ -911,4 +923,47 @@ fn an_encoder_s_resolution_and_type_are_read_from_its_messages() {
         e.contains("is an absolute position of 136 outside 0…134"),
         "{e}"
     );
+}
+
+#[test]
+fn a_lone_message_stamped_far_from_the_rest_is_left_out_and_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let sel = Selection::default();
+    let whole = dir.path().join("whole.bag");
+    std::fs::write(&whole, encoder_bag(|c| c, 135, 1)).unwrap();
+    let good = extract(&whole, &sel).unwrap();
+    for (name, far) in [
+        ("zero", 0u64),
+        ("end of ROS time", u64::from(u32::MAX) * 1_000_000_000),
+    ] {
+        // The first left message alone stamped far off.
+        let bytes = encoder_bag_stamped(
+            |c| c,
+            135,
+            1,
+            |k, w, t| if k == 0 && w == 0 { far } else { t },
+        );
+        let path = dir.path().join("far.bag");
+        std::fs::write(&path, bytes).unwrap();
+        let x = extract(&path, &sel).unwrap();
+        assert_eq!(x.events.len(), 119, "{name}");
+        assert_eq!(x.events[..], good.events[1..], "{name}");
+        assert!(
+            x.warnings
+                .iter()
+                .any(|w| w.contains("1 message stamped far from the others (message 1 stamped")),
+            "{name}: {:?}",
+            x.warnings
+        );
+    }
+    // Half the messages an hour off (a clock that stepped): kept as they are.
+    let bytes = encoder_bag_stamped(
+        |c| c,
+        135,
+        1,
+        |k, _, t| if k >= 30 { t + 3_600_000_000_000 } else { t },
+    );
+    let path = dir.path().join("stepped.bag");
+    std::fs::write(&path, bytes).unwrap();
+    assert_eq!(extract(&path, &sel).unwrap().events.len(), 120);
 }

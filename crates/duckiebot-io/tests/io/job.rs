@@ -455,3 +455,44 @@ fn an_imu_pushed_first_on_another_clock_and_ended_leaves_the_wheels_to_run() {
     assert!((pose.x - 10.0 * PER_TICK).abs() < 1e-6, "{pose:?}");
     assert!(pose.theta.abs() < 1e-9, "{pose:?}");
 }
+
+#[test]
+fn a_wheel_that_barely_reports_is_refused_with_the_counts() {
+    let run = |right_every: u32| {
+        let mut job = OdometryJob::new(config(), None);
+        for k in 0..1000u32 {
+            let t = f64::from(k) * 0.033;
+            job.push(tick(t, Wheel::Left, (4 * k).into(), None))
+                .unwrap();
+            if k % right_every == 0 {
+                job.push(tick(t + 0.003, Wheel::Right, (4 * k).into(), None))
+                    .unwrap();
+            }
+        }
+        job.finish()
+    };
+    // One right message for a thousand left ones: a heading of the left
+    // wheel's travel alone (−14 800 rad from 10⁶ of them), refused.
+    let e = run(1000).unwrap_err();
+    assert_eq!(
+        e,
+        Refused::BarelyOneWheel {
+            left: 1000,
+            right: 1
+        }
+    );
+    assert!(
+        e.to_string()
+            .starts_with("the right wheel barely reports (1 messages to the left wheel's 1000)"),
+        "{e}"
+    );
+    assert_eq!(
+        run(200).unwrap_err(),
+        Refused::BarelyOneWheel {
+            left: 1000,
+            right: 5
+        }
+    );
+    // One in ten (a slower publisher): used.
+    assert_eq!(run(10).unwrap().estimates, 1100);
+}
