@@ -46,8 +46,13 @@ pub fn run(args: &UmbmarkArgs) -> Result<(), CliError> {
     }
     let believed = args.robot.load()?;
     let truth = args.geometry.apply(believed.clone())?;
-    let errors = umbmark::simulate_runs(&truth, &believed, args.runs)
-        .map_err(|e| CliError::failure(anyhow::anyhow!("simulating the squares: {e}")))?;
+    let errors = umbmark::simulate_runs(&truth, &believed, args.runs).map_err(|e| match e {
+        // What it was given: exit 2.
+        umbmark::RunsError::NotDriven { .. } => CliError::input(anyhow::anyhow!("{e}")),
+        umbmark::RunsError::Sim(e) => {
+            CliError::failure(anyhow::anyhow!("simulating the squares: {e}"))
+        }
+    })?;
     // As `calibrate umbmark --errors` reads them.
     write_csv(&args.out, "direction,x,y", |csv| {
         for e in &errors {

@@ -289,17 +289,44 @@ pub fn calibrate(
     })
 }
 
+/// Why [`simulate_runs`] gave no return errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunsError {
+    /// The simulation failed.
+    #[error(transparent)]
+    Sim(#[from] crate::SimError),
+    /// A square was not driven: the true robot's travel is far from what
+    /// its odometry counted (a wheel radius or baseline far off), or it
+    /// never finished.
+    #[error(
+        "the {} square was not driven: the robot travelled {travelled:.2} m where its odometry counted {counted:.2} m{}; its true geometry is too far from what it believes for UMBmark",
+        if *clockwise { "clockwise" } else { "counter-clockwise" },
+        if *finished { "" } else { ", and it never finished" }
+    )]
+    NotDriven {
+        /// Which way.
+        clockwise: bool,
+        /// The true travel, m.
+        travelled: f64,
+        /// What the odometry counted, m.
+        counted: f64,
+        /// Whether the driver reached its last corner.
+        finished: bool,
+    },
+}
+
 /// Drives UMBmark squares ([`crate::sim::scenario::SQUARE_SIDE`] = 4 m) in simulation, as the procedure is done on a real
 /// robot: the kinematic model with the `truth` robot, steered by a
 /// controller that sees only its dead reckoning with the `believed`
 /// parameters (from the true wheel angles, so the errors are the systematic
 /// ones UMBmark measures). Returns `runs` clockwise and `runs`
-/// counter-clockwise return errors.
+/// counter-clockwise return errors; refuses a square the robot did not
+/// drive ([`RunsError::NotDriven`]).
 pub fn simulate_runs(
     truth: &RobotParams,
     believed: &RobotParams,
     runs: usize,
-) -> Result<Vec<ReturnError>, crate::SimError> {
+) -> Result<Vec<ReturnError>, RunsError> {
     use crate::integrate::{Integrator, PoseStep};
     use crate::sim::{Imperfections, ModelKind, Scenario, Simulator};
     let mut out = Vec::new();
@@ -319,6 +346,7 @@ pub fn simulate_runs(
             )?;
             let mut driver = scenario.driver();
             let mut estimate = crate::Pose2::default();
+            let (mut travelled, mut believed_travel) = (0.0, 0.0);
             let dt = 0.01;
             let steps = (scenario.duration() / dt).round() as usize;
             for _ in 0..steps {
@@ -336,9 +364,24 @@ pub fn simulate_runs(
                     0.5 * (dl + dr),
                     (dr - dl) / believed.baseline(),
                 );
+                believed_travel += (0.5 * (dl + dr)).abs();
+                let (rl, rr) = (truth.wheel_radius_left, truth.wheel_radius_right);
+                travelled +=
+                    (0.5 * (rl * (after[0] - before[0]) + rr * (after[1] - before[1]))).abs();
                 if driver.done() {
                     break;
                 }
+            }
+            // A square the robot did not drive (it travelled far from what
+            // its odometry counted, or never finished) has no return error.
+            let ratio = travelled / believed_travel;
+            if !driver.done() || !(0.8..=1.25).contains(&ratio) {
+                return Err(RunsError::NotDriven {
+                    clockwise,
+                    travelled,
+                    counted: believed_travel,
+                    finished: driver.done(),
+                });
             }
             let p = sim.sample().pose;
             out.push(ReturnError {

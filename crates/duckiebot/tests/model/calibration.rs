@@ -957,3 +957,31 @@ fn least_squares_refuses_out_of_range_options_naming_the_option() {
         );
     }
 }
+
+#[test]
+fn umbmark_squares_the_robot_could_not_drive_are_refused_not_measured() {
+    let believed = RobotParams::db21m();
+    let mut tiny = believed.clone();
+    tiny.wheel_radius_left = 0.001;
+    // Its odometry counts 16 m of squares; the robot pivots on a wheel
+    // that barely moves it (half that), and its "return errors" would be
+    // a few centimetres: refused, not measured.
+    match umbmark::simulate_runs(&tiny, &believed, 1) {
+        Err(umbmark::RunsError::NotDriven {
+            clockwise: true,
+            travelled,
+            counted,
+            finished: true,
+        }) => {
+            assert!(
+                (counted - 16.0).abs() < 0.1 && (travelled / counted - 0.52).abs() < 0.03,
+                "{travelled} {counted}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // A robot 1 % off drives its squares and gets its return errors.
+    let mut off = believed.clone();
+    off.wheel_radius_left *= 1.01;
+    assert_eq!(umbmark::simulate_runs(&off, &believed, 2).unwrap().len(), 4);
+}
