@@ -76,12 +76,33 @@ def _robot(robot: Optional[Robot]) -> Robot:
     return robot
 
 
+def _plain(name: str, a: Any) -> np.ndarray:
+    """`a` as a plain array, or ValueError: a masked array's hidden values and
+    a complex array's imaginary parts would otherwise be taken or dropped
+    without a word (numpy converts both). A masked array with nothing
+    masked is its data. (The one rule of every array given, also for the
+    columns of a dict, see calibrate.rs.)"""
+    if isinstance(a, np.ma.MaskedArray):
+        hidden = int(np.ma.count_masked(a))
+        if hidden:
+            first = int(np.flatnonzero(np.ma.getmaskarray(a))[0])
+            raise ValueError(
+                f"{name} has {hidden} masked value{'s' if hidden > 1 else ''} (the first at {first}): "
+                "fill them (np.ma.filled) or leave them out (np.ma.compressed)"
+            )
+        a = np.ma.getdata(a)
+    arr = np.asarray(a)
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name} is complex ({arr.dtype}): give real numbers")
+    return arr
+
+
 def _floats(name: str, a: Any) -> np.ndarray:
     """A one-dimensional contiguous float64 array, or ValueError."""
     if a is None:
         raise TypeError(f"{name} must be an array of numbers, got None")
     try:
-        arr = np.asarray(a, dtype=np.float64)
+        arr = np.asarray(_plain(name, a), dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} must be numbers: {e}") from None
     if arr.ndim != 1:
@@ -123,7 +144,7 @@ def _path(name: str, p: Any) -> str:
 
 def _ints(name: str, a: Any) -> np.ndarray:
     """A one-dimensional int64 array; floats only when they are whole."""
-    arr = np.asarray(a)
+    arr = _plain(name, a)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
     if arr.dtype.kind in "iu":
@@ -142,7 +163,9 @@ def _ints(name: str, a: Any) -> np.ndarray:
 
 def _pairwise(fn, robot: Optional[Robot], a: ArrayLike, b: ArrayLike, names: Tuple[str, str]):
     """fn over broadcast arrays; floats back for scalars."""
-    x, y = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    x, y = np.broadcast_arrays(
+        np.asarray(_plain(names[0], a), dtype=np.float64), np.asarray(_plain(names[1], b), dtype=np.float64)
+    )
     shape = x.shape
     u, v = fn(_robot(robot), _floats(names[0], x.ravel()), _floats(names[1], y.ravel()))
     if shape == ():

@@ -131,7 +131,10 @@ def umbmark(directions, x, y, side: float, *, robot: Optional[Robot] = None) -> 
     for i, d in enumerate(directions):
         if d not in ("cw", "ccw"):
             raise ValueError(f"runs:{i}: direction {d!r} is neither 'cw' nor 'ccw'")
-    return Calibration._of(_db.umbmark_calibration(directions, [float(v) for v in x], [float(v) for v in y], float(side), _robot(robot)))
+    from . import _floats
+
+    xs, ys = _floats("x", x), _floats("y", y)
+    return Calibration._of(_db.umbmark_calibration(directions, [float(v) for v in xs], [float(v) for v in ys], float(side), _robot(robot)))
 
 
 def motor(path, *, robot: Optional[Robot] = None, voltage: bool = False, time_unit: str = "auto") -> Calibration:

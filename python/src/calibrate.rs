@@ -35,6 +35,11 @@ fn column<'py, T: numpy::Element + Copy>(
     match d.get_item(key)? {
         None => Ok(None),
         Some(v) => {
+            // The package's one rule for arrays given (masked, complex).
+            let v = d
+                .py()
+                .import("duckiebot")?
+                .call_method1("_plain", (key, v))?;
             let np = d.py().import("numpy")?;
             let arr = np.call_method1("ascontiguousarray", (v, dtype))?;
             let arr: PyReadonlyArray1<'py, T> = arr.extract()?;
@@ -57,14 +62,13 @@ fn angles(
     match encoders {
         EncodersArg::Path(p) => {
             errors::regular_input(p)?;
-            let (mut log, _) =
-                duckiebot_io::logfile::open_encoders(
-                    std::slice::from_ref(p),
-                    sel,
-                    unit,
-                    params.ticks_per_revolution,
-                )
-                    .map_err(errors::input)?;
+            let (mut log, _) = duckiebot_io::logfile::open_encoders(
+                std::slice::from_ref(p),
+                sel,
+                unit,
+                params.ticks_per_revolution,
+            )
+            .map_err(errors::input)?;
             duckiebot_io::read_wheel_angles(&mut log, params).map_err(errors::input)
         }
         EncodersArg::Columns(d) => {

@@ -78,3 +78,50 @@ pub fn pipeline(e: PipelineError) -> PyErr {
         },
     }
 }
+
+/// Runs `work` without the GIL, on a thread of its own under a
+/// cancellation token (`duckiebot_io::cancel`), looking for signals every
+/// 0.1 s meanwhile: Ctrl-C cancels the token, the work stops at its next
+/// check (within a block of its reading or computing), and the signal's
+/// exception (KeyboardInterrupt) is raised.
+pub fn interruptible<T: Send>(
+    py: pyo3::Python<'_>,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    use std::sync::{Condvar, Mutex};
+    let token = duckiebot_io::cancel::Token::new();
+    let done = (Mutex::new(false), Condvar::new());
+    std::thread::scope(|scope| {
+        let worker = {
+            let (token, done) = (token.clone(), &done);
+            scope.spawn(move || {
+                let out = token.run(work);
+                *done.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
+                done.1.notify_all();
+                out
+            })
+        };
+        loop {
+            let finished = py.detach(|| {
+                let guard = done.0.lock().unwrap_or_else(|e| e.into_inner());
+                let (guard, _) = done
+                    .1
+                    .wait_timeout_while(guard, std::time::Duration::from_millis(100), |d| !*d)
+                    .unwrap_or_else(|e| e.into_inner());
+                *guard
+            });
+            if finished {
+                break;
+            }
+            if let Err(signal) = py.check_signals() {
+                token.cancel();
+                let _ = py.detach(|| worker.join());
+                return Err(signal);
+            }
+        }
+        match py.detach(|| worker.join()) {
+            Ok(out) => Ok(out),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}

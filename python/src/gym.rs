@@ -61,28 +61,10 @@ impl Dynamics {
                 v.shape()
             )));
         }
-        let vals = [
-            t0,
-            q[[0, 2]],
-            q[[1, 2]],
-            q[[0, 0]],
-            q[[1, 0]],
-            v[[0, 2]],
-            v[[1, 0]],
-        ];
-        if !vals.iter().all(|x| x.is_finite()) {
-            return Err(errors::value("c0 and t0 must hold finite numbers"));
-        }
         let (c, s) = (q[[0, 0]], q[[1, 0]]);
-        if ((c * c + s * s) - 1.0).abs() > 1e-6 {
-            return Err(errors::value(
-                "q0 is not a pose: its rotation part is not a rotation",
-            ));
-        }
-        Ok(State {
-            p: self.p,
-            s: DtwState::new(t0, q[[0, 2]], q[[1, 2]], (c, s), v[[0, 2]], v[[1, 0]]),
-        })
+        let s = DtwState::checked(t0, q[[0, 2]], q[[1, 2]], (c, s), v[[0, 2]], v[[1, 0]])
+            .map_err(|e| errors::value(e.to_string()))?;
+        Ok(State { p: self.p, s })
     }
 
     fn __repr__(&self) -> String {
@@ -111,12 +93,6 @@ fn duty(commands: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
             )
         })?,
     };
-    if !(pair.0.is_finite() && pair.1.is_finite()) {
-        return Err(errors::value(format!(
-            "commands must be finite, got ({}, {})",
-            pair.0, pair.1
-        )));
-    }
     Ok([pair.0, pair.1])
 }
 
@@ -124,15 +100,11 @@ fn duty(commands: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
 impl State {
     /// The state `dt` s later, with `commands` given now.
     fn integrate(&self, dt: f64, commands: &Bound<'_, PyAny>) -> PyResult<State> {
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(errors::value(format!(
-                "dt must be a positive number of seconds, got {dt}"
-            )));
-        }
-        Ok(State {
-            p: self.p,
-            s: self.s.integrate(&self.p, dt, duty(commands)?),
-        })
+        let s = self
+            .s
+            .try_integrate(&self.p, dt, duty(commands)?)
+            .map_err(|e| errors::value(e.to_string()))?;
+        Ok(State { p: self.p, s })
     }
 
     /// (q, v): the pose as a 3×3 SE(2) matrix, the body twist as a 3×3

@@ -76,16 +76,18 @@ pub fn read_log<'py>(
             }
         }
         // An encoder CSV: paired counts or one row per message.
-        let rows = py
-            .detach(|| -> Result<Vec<EncoderRow>, duckiebot_io::InputError> {
+        let rows = errors::interruptible(
+            py,
+            || -> Result<Vec<EncoderRow>, duckiebot_io::InputError> {
                 let mut csv = EncoderCsv::open_with(&path, unit)?;
                 let mut rows = Vec::new();
                 while let Some(r) = csv.next_row()? {
                     rows.push(r);
                 }
                 Ok(rows)
-            })
-            .map_err(errors::input)?;
+            },
+        )?
+        .map_err(errors::input)?;
         let paired = matches!(rows.first(), Some(EncoderRow::Paired { .. }));
         let mut stamps = Vec::with_capacity(rows.len());
         let (mut a, mut b) = (
@@ -132,7 +134,7 @@ pub fn read_log<'py>(
         imu: imu_topic,
         use_receive_time,
     };
-    let x = py.detach(|| extract(&path, &sel)).map_err(errors::input)?;
+    let x = errors::interruptible(py, || extract(&path, &sel))?.map_err(errors::input)?;
     let stamps: Vec<Stamp> = x.events.iter().map(|e| e.t).collect();
     let enc = PyDict::new(py);
     times(py, &enc, &stamps)?;

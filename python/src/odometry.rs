@@ -241,8 +241,8 @@ fn run<'py>(
     gyro: Option<GyroInput>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let covariance = config.noise.is_some() || gyro.is_some();
-    let (t, cols, summary, gyro) = py
-        .detach(move || -> Result<_, duckiebot_io::PipelineError> {
+    let (t, cols, summary, gyro) =
+        errors::interruptible(py, move || -> Result<_, duckiebot_io::PipelineError> {
             let mut cols = Columns::default();
             let n = source.t.len();
             cols.x.reserve(n);
@@ -263,7 +263,7 @@ fn run<'py>(
                 None => (run_odometry(&mut source, &mut cols, &config, None)?, None),
             };
             Ok((source.t, cols, summary, gyro))
-        })
+        })?
         .map_err(errors::pipeline)?;
     let doc = OdometryDocument {
         log: "arrays".into(),
@@ -344,23 +344,22 @@ pub fn odometry_paired<'py>(
             .iter()
             .map(|&s| Stamp::from_secs_f64(s).unwrap_or_default())
             .collect();
-        let (x, y, theta, summary) = py
-            .detach(move || {
-                let (mut x, mut y, mut theta) = (
-                    Vec::with_capacity(n),
-                    Vec::with_capacity(n),
-                    Vec::with_capacity(n),
-                );
-                let mut tally = Tally::new(None);
-                duckiebot_io::pipeline::paired_odometry(rows, &config, file, |s| {
-                    tally.account(stamps.get(x.len()).copied().unwrap_or_default(), s);
-                    x.push(s.pose.x);
-                    y.push(s.pose.y);
-                    theta.push(s.pose.theta);
-                })
-                .map(|()| (x, y, theta, tally.summary()))
+        let (x, y, theta, summary) = errors::interruptible(py, move || {
+            let (mut x, mut y, mut theta) = (
+                Vec::with_capacity(n),
+                Vec::with_capacity(n),
+                Vec::with_capacity(n),
+            );
+            let mut tally = Tally::new(None);
+            duckiebot_io::pipeline::paired_odometry(rows, &config, file, |s| {
+                tally.account(stamps.get(x.len()).copied().unwrap_or_default(), s);
+                x.push(s.pose.x);
+                y.push(s.pose.y);
+                theta.push(s.pose.theta);
             })
-            .map_err(errors::input)?;
+            .map(|()| (x, y, theta, tally.summary()))
+        })?
+        .map_err(errors::input)?;
         let summary = summary.expect("at least one row");
         let doc = OdometryDocument {
             log: "arrays".into(),

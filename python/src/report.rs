@@ -69,16 +69,15 @@ pub fn report<'py>(
             max_offset: max_offset.unwrap_or(duckiebot::options::defaults::MAX_OFFSET),
         },
     };
-    let (analysis, written) = py
-        .detach(|| -> Result<_, Box<ReportError>> {
-            let analysis = duckiebot_report::analyse(&inputs, &mut |_| {})?;
-            let written = match &out {
-                Some(dir) => Some(analysis.render(&Keywords)?.write(dir)?),
-                None => None,
-            };
-            Ok((analysis, written))
-        })
-        .map_err(|e| report_error(*e))?;
+    let (analysis, written) = errors::interruptible(py, || -> Result<_, Box<ReportError>> {
+        let analysis = duckiebot_report::analyse(&inputs, &mut |_| {})?;
+        let written = match &out {
+            Some(dir) => Some(analysis.render(&Keywords)?.write(dir)?),
+            None => None,
+        };
+        Ok((analysis, written))
+    })?
+    .map_err(|e| report_error(*e))?;
     let d = crate::doc::document(py, &analysis.document(&Keywords))?;
     if let Some(index) = written {
         d.set_item("report", index)?;

@@ -39,7 +39,8 @@ impl SimSink for Columns {
         for (col, v) in self.truth.iter_mut().zip(row) {
             col.push(v);
         }
-        Ok(())
+        // Ctrl-C: the run stops here (see errors::interruptible).
+        duckiebot_io::cancel::check_io()
     }
     fn event(&mut self, t: Stamp, e: &EncoderEvent) -> std::io::Result<()> {
         self.events.0.push(t.nanos());
@@ -187,35 +188,32 @@ pub fn simulate<'py>(
         }
     });
     let mut cols = Columns::default();
-    let rec = py
-        .detach(|| {
-            let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
-                match (driver.as_mut(), schedule.as_mut()) {
-                    (Some(d), _) => Some(d.command(t, &truth.pose)),
-                    (None, Some(s)) => s.at(t),
-                    (None, None) => None,
-                }
-            };
-            record(
-                &mut sim,
-                &mut bank,
-                duration,
-                options.dt,
-                commands,
-                &mut cols,
-                &mut GyroSim::new(&params.imu, 0.0, seed),
-                &params,
-                Stamp::default(),
-                options.truth_rate,
-                |_| {},
-            )
-        })
-        .map_err(|e| match e {
-            RecordError::Sim(e) => {
-                errors::explained(plan.diverged(&options, &params, sim.time(), &e))
+    let rec = errors::interruptible(py, || {
+        let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
+            match (driver.as_mut(), schedule.as_mut()) {
+                (Some(d), _) => Some(d.command(t, &truth.pose)),
+                (None, Some(s)) => s.at(t),
+                (None, None) => None,
             }
-            RecordError::Write(e) => errors::value(format!("the simulation failed: {e}")),
-        })?;
+        };
+        record(
+            &mut sim,
+            &mut bank,
+            duration,
+            options.dt,
+            commands,
+            &mut cols,
+            &mut GyroSim::new(&params.imu, 0.0, seed),
+            &params,
+            Stamp::default(),
+            options.truth_rate,
+            |_| {},
+        )
+    })?
+    .map_err(|e| match e {
+        RecordError::Sim(e) => errors::explained(plan.diverged(&options, &params, sim.time(), &e)),
+        RecordError::Write(e) => errors::value(format!("the simulation failed: {e}")),
+    })?;
     let d = crate::doc::document(py, &plan.summary(&options, rec.end.pose, rec.distance))?;
     // The run's clock starts at the first command's stamp.
     d.set_item("origin", origin.as_secs_f64())?;

@@ -64,3 +64,4 @@ def test_db18_dynamics_are_at_least_80_times_faster_than_duckietown_worlds():
     ours = min(per_call(dbgym.get_DB18_nominal(0.15), lambda l, r: dbgym.PWMCommands(motor_left=l, motor_right=r), 3000) for _ in range(3))
     print(f"duckietown-world {theirs * 1e6:.1f} µs, duckiebot {ours * 1e6:.2f} µs per integrate + TSE2_from_state: {theirs / ours:.0f}x")
     assert ours < 10e-6 and theirs / ours > 80, (theirs, ours)
+

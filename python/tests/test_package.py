@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import duckiebot as db
+import duckiebot.gym  # noqa: F401  (db.gym)
 from duckiebot import fleet
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -198,6 +199,33 @@ def test_kinematics_broadcast_shapes_and_a_2d_array_keeps_its_shape():
 )
 def test_kinematics_refuse_what_is_not_a_number_or_does_not_broadcast(match, call):
     refused(ValueError, match, call, db.Robot())
+
+
+def _masked(values, hidden):
+    return np.ma.masked_array(np.asarray(values, dtype=float), mask=[i in hidden for i in range(len(values))])
+
+
+@pytest.mark.parametrize(
+    "match,call",
+    [
+        # A masked array's hidden values and a complex one's imaginary parts
+        # are refused, not taken (numpy would take the first and drop the
+        # second without a word).
+        pytest.param("v has 1 masked value \\(the first at 1\\)", lambda r: db.inverse(r, _masked([0.1, 9e9], {1}), [0.0, 0.0]), id="a masked v"),
+        pytest.param("t is complex", lambda r: db.odometry(np.array([0.0, 0.1j]), left=[0, 1], right=[0, 1], robot=r), id="a complex t"),
+        pytest.param("ticks has 2 masked values", lambda r: db.odometry([0.0, 0.1, 0.2], wheel=[0, 1, 0], ticks=_masked([0, 1, 2], {1, 2}), robot=r), id="masked ticks"),
+        pytest.param("x is complex", lambda r: db.calibrate.umbmark(["cw", "ccw"], np.array([0.1 + 1j, 0.2]), [0.0, 0.0], 4.0, robot=r), id="complex return errors"),
+        pytest.param("t has 1 masked value", lambda r: db.calibrate.least_squares({"t": _masked([0.0, 0.1], {0}), "left": [0, 1], "right": [0, 1]}, {"t": [0.0], "x": [0.0], "y": [0.0]}, robot=r), id="a masked column of a dict"),
+    ],
+)
+def test_masked_and_complex_arrays_are_refused_naming_the_array(match, call):
+    refused(ValueError, match, call, db.Robot())
+
+
+def test_a_masked_array_with_nothing_masked_is_its_data():
+    r = db.Robot()
+    v, w = db.inverse(r, np.ma.masked_array([0.1, 0.2]), [0.0, 0.0])
+    assert np.array_equal((v, w), db.inverse(r, [0.1, 0.2], [0.0, 0.0]))
 
 
 # --- Odometry --------------------------------------------------------------
@@ -754,3 +782,47 @@ def test_calibration_messages_name_this_packages_keywords_not_the_commands_flags
         db.calibrate.least_squares({"t": np.arange(100) / 30.0, "left": np.zeros(100), "right": np.zeros(100)},
                                    {"t": np.arange(100) / 30.0, "x": np.zeros(100), "y": np.zeros(100)})
     assert "--" not in str(e.value), e.value
+
+
+@pytest.mark.parametrize(
+    "match,make",
+    [
+        pytest.param("v0 moves at 1e308 m/s", lambda d: d.initialize(c0=(np.eye(3), np.array([[0, 0, 1e308], [0, 0, 0], [0, 0, 0]])), t0=0), id="a velocity of 1e308"),
+        pytest.param("t0 = 1e300 s is beyond", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3))), t0=1e300), id="t0 of 1e300"),
+        pytest.param("does not move a clock", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3))), t0=1e9).integrate(1e-9, db.gym.PWMCommands(0.5, 0.5)), id="a step too short for the clock"),
+        pytest.param("dt must be a positive number", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3)))).integrate(float("inf"), db.gym.PWMCommands(0.5, 0.5)), id="an infinite step"),
+    ],
+)
+def test_a_state_or_step_no_duckiebot_takes_is_refused(match, make):
+    """The drop-in refuses what would give NaN poses or a clock that stops."""
+    with pytest.raises(ValueError, match=match):
+        make(db.gym.get_DB18_nominal(0.15))
+
+
+@pytest.mark.parametrize(
+    "name,call",
+    [
+        pytest.param("simulate", lambda tmp: db.simulate(scenario="circle", duration=200000.0), id="a long simulation"),
+        pytest.param("read_log", lambda tmp: db.read_log(tmp / "big.csv"), id="a large CSV log"),
+    ],
+)
+def test_ctrl_c_stops_a_long_call_within_a_fraction_of_a_second(name, call, tmp_path):
+    """A SIGINT 0.3 s into a call that would take many seconds raises
+    KeyboardInterrupt within 0.5 s of the signal, not when the call ends."""
+    import signal
+    import threading
+
+    if name == "read_log":
+        with open(tmp_path / "big.csv", "w") as f:
+            f.write("t,left,right\n")
+            row = "".join(f"{k * 0.01:.2f},{k},{k}\n" for k in range(100_000))
+            for _ in range(40):
+                f.write(row)
+    timer = threading.Timer(0.3, lambda: signal.pthread_kill(threading.main_thread().ident, signal.SIGINT))
+    start = clock.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        call(tmp_path)
+    took = clock.perf_counter() - start
+    timer.cancel()
+    assert took < 0.8, f"{name}: the interrupt took effect after {took:.2f} s"

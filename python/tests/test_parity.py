@@ -171,7 +171,12 @@ def test_a_report_gives_the_commands_document(tmp_path):
         assert g["final_pose"] == pytest.approx(w["final_pose"], abs=1e-12)
     # The same page and pictures as the command's, but for the option's
     # name (time_offset= here, --time-offset there).
-    for name in sorted(os.listdir(tmp_path / "r")):
+    # (The folders' records of what the tool wrote name the same files, with
+    # their own inodes.)
+    record = ".duckiebot-files.json"
+    files = lambda d: sorted(json.loads((d / record).read_text())["files"])  # noqa: E731
+    assert files(tmp_path / "p") == files(tmp_path / "r") == sorted(set(os.listdir(tmp_path / "r")) - {record})
+    for name in sorted(set(os.listdir(tmp_path / "r")) - {record}):
         mine = (tmp_path / "p" / name).read_text()
         theirs = (tmp_path / "r" / name).read_text()
         assert mine.replace("<code>time_offset=</code>", "<code>--time-offset</code>") == theirs, name

@@ -26,6 +26,7 @@
 
 // The data flow: reading → log (recorded logs) → job → writing; errors
 // and time stamps beside them all.
+pub mod cancel;
 pub mod error;
 pub mod job;
 pub mod log;

@@ -160,16 +160,19 @@ pub fn calibration_log() -> (
                 w,
             )))
         },
-        |o| match o {
-            crate::Output::Truth(x) => {
-                track.t.push(x.t + 0.9);
-                track.x.push(x.pose.x);
-                track.y.push(x.pose.y);
-                if let Some(th) = track.theta.as_mut() {
-                    th.push(crate::wrap_angle(x.pose.theta));
+        |o| {
+            match o {
+                crate::Output::Truth(x) => {
+                    track.t.push(x.t + 0.9);
+                    track.x.push(x.pose.x);
+                    track.y.push(x.pose.y);
+                    if let Some(th) = track.theta.as_mut() {
+                        th.push(crate::wrap_angle(x.pose.theta));
+                    }
                 }
+                crate::Output::Encoder(e) => events.push((e.t(), e.wheel, e.count)),
             }
-            crate::Output::Encoder(e) => events.push((e.t(), e.wheel, e.count)),
+            std::ops::ControlFlow::Continue(())
         },
     );
     let nominal = RobotParams::db21m();

@@ -827,6 +827,10 @@ fn drive<S: EncoderSource, I: ImuSource, O: PoseSink + ?Sized>(
             }
             since = 0;
             sink.drain(job);
+            // (Stopped from outside: as a failed write, the run ends.)
+            if let Err(e) = crate::cancel::check_io() {
+                sink.failed.get_or_insert(e);
+            }
             sink.failed.is_some()
         };
         if imu.is_none() {

@@ -260,6 +260,7 @@ impl<'p> Reader<'p> {
     /// wanted ends the reading (`None`) before its data is read.
     fn next_unless(&mut self, stop: impl Fn(&[u8]) -> bool) -> Result<Option<Record>, InputError> {
         let (r, path, at) = (&mut self.r, self.path, self.pos);
+        crate::cancel::check().map_err(|e| InputError::at(path, None, None, e.to_string()))?;
         let mut len = [0u8; 4];
         match r.read(&mut len[..1]) {
             Ok(0) => return Ok(None),

@@ -207,6 +207,7 @@ fn stream(
         // 64 KiB whatever the reader asks for: it asks for a record's
         // length at a time, 9 bytes for an empty one.
         let _ = want;
+        crate::cancel::check().map_err(|e| InputError::at(path, None, None, e.to_string()))?;
         let buf = reader.insert(1 << 16);
         let read = file.read(buf).map_err(|e| InputError::io(path, e))?;
         reader.notify_read(read);

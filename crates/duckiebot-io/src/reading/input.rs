@@ -209,6 +209,7 @@ impl<R: Read> LineLimit<R> {
 
 impl<R: Read> Read for LineLimit<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        crate::cancel::check_io()?;
         let n = self.inner.read(buf)?;
         let mut start = 0;
         for at in memchr::memchr3_iter(b'\n', b'\r', b'"', &buf[..n]) {

@@ -319,46 +319,55 @@ pub fn record(
     let (mut estimates, mut odometry_refused) = (0u64, false);
     let every_event = (steps / 4000).max(1);
     let mut failed: Option<io::Error> = None;
-    duckiebot::run(sim, bank, duration, dt, commands, |o| match o {
-        Out::Truth(s) => {
-            gyro.feed(s.t, s.pose.theta, |g| {
-                if let Err(e) = outputs.imu(origin.plus_seconds(g.t), &g) {
+    use std::ops::ControlFlow;
+    duckiebot::run(sim, bank, duration, dt, commands, |o| {
+        match o {
+            Out::Truth(s) => {
+                gyro.feed(s.t, s.pose.theta, |g| {
+                    if let Err(e) = outputs.imu(origin.plus_seconds(g.t), &g) {
+                        failed.get_or_insert(e);
+                    }
+                });
+                if let Some(prev) = last {
+                    distance += s.pose.distance(&prev.pose);
+                }
+                if n % every == 0 {
+                    path.push((s.pose.x, s.pose.y));
+                    motion.push((s.t, s.twist.v, s.twist.omega, s.pose.theta));
+                    progress(n);
+                }
+                n += 1;
+                if rows.keep(s.t, n > steps)
+                    && let Err(e) = outputs.truth(origin.plus_seconds(s.t), &s)
+                {
                     failed.get_or_insert(e);
                 }
-            });
-            if let Some(prev) = last {
-                distance += s.pose.distance(&prev.pose);
+                last = Some(s);
             }
-            if n % every == 0 {
-                path.push((s.pose.x, s.pose.y));
-                motion.push((s.t, s.twist.v, s.twist.omega, s.pose.theta));
-                progress(n);
-            }
-            n += 1;
-            if rows.keep(s.t, n > steps)
-                && let Err(e) = outputs.truth(origin.plus_seconds(s.t), &s)
-            {
-                failed.get_or_insert(e);
-            }
-            last = Some(s);
-        }
-        Out::Encoder(e) => {
-            if let Err(e) =
-                outputs.event(Stamp::from_nanos(origin.nanos().saturating_add(e.t_ns)), &e)
-            {
-                failed.get_or_insert(e);
-            }
-            // (A refused message — a counter the robot file cannot hold —
-            // ends the picture's odometry, not the run.)
-            if !odometry_refused {
-                odometry_refused = reckon.push(e.t(), e.wheel, e.count).is_err();
-                while let Some(est) = reckon.pop_ready() {
-                    if estimates % every_event == 0 {
-                        odometry.push((est.t, est.pose.x, est.pose.y));
+            Out::Encoder(e) => {
+                if let Err(e) =
+                    outputs.event(Stamp::from_nanos(origin.nanos().saturating_add(e.t_ns)), &e)
+                {
+                    failed.get_or_insert(e);
+                }
+                // (A refused message — a counter the robot file cannot hold —
+                // ends the picture's odometry, not the run.)
+                if !odometry_refused {
+                    odometry_refused = reckon.push(e.t(), e.wheel, e.count).is_err();
+                    while let Some(est) = reckon.pop_ready() {
+                        if estimates % every_event == 0 {
+                            odometry.push((est.t, est.pose.x, est.pose.y));
+                        }
+                        estimates += 1;
                     }
-                    estimates += 1;
                 }
             }
+        }
+        // A failed write ends the run (a full disk, a caller's Ctrl-C).
+        if failed.is_some() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
     })?;
     if let Some(e) = failed {

@@ -39,7 +39,97 @@ pub struct DtwState {
     buffer: Vec<(f64, [f64; 2])>,
 }
 
+/// Why a state or a step of the DB18 dynamics was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DtwError {
+    /// Not a state a robot can be in.
+    #[error("{0}")]
+    State(String),
+    /// Not a step the clock can take.
+    #[error("{0}")]
+    Step(String),
+}
+
+/// The largest clock a state may start at, s (its steps of a frame must
+/// still move it: at 10¹⁰ s a step is exact to 2 µs).
+pub const MAX_T0: f64 = 1e10;
+/// The fastest a state may move at the start, m/s, and turn, rad/s (the
+/// DB18's own speeds are under 1 m/s and 10 rad/s).
+pub const MAX_SPEED: (f64, f64) = (100.0, 1000.0);
+
 impl DtwState {
+    /// [`DtwState::new`], refused unless every number is finite, `t0` within
+    /// ±[`MAX_T0`], the position within 10⁹ m, the speeds within
+    /// [`MAX_SPEED`] and the rotation one (to 10⁻⁶).
+    pub fn checked(
+        t0: f64,
+        x: f64,
+        y: f64,
+        rotation: (f64, f64),
+        v: f64,
+        omega: f64,
+    ) -> Result<Self, DtwError> {
+        let bad = |why: String| Err(DtwError::State(why));
+        let all = [t0, x, y, rotation.0, rotation.1, v, omega];
+        if !all.iter().all(|a| a.is_finite()) {
+            return bad("c0 and t0 must hold finite numbers".into());
+        }
+        if t0.abs() > MAX_T0 {
+            return bad(format!(
+                "t0 = {} s is beyond ±{MAX_T0:e} s: a frame's step would not move the clock",
+                crate::Shown(t0)
+            ));
+        }
+        if x.abs().max(y.abs()) > 1e9 {
+            return bad("q0's position is beyond 1e9 m".into());
+        }
+        if v.abs() > MAX_SPEED.0 || omega.abs() > MAX_SPEED.1 {
+            return bad(format!(
+                "v0 moves at {} m/s and turns at {} rad/s: beyond {} m/s or {} rad/s no Duckiebot moves",
+                crate::Shown(v),
+                crate::Shown(omega),
+                MAX_SPEED.0,
+                MAX_SPEED.1
+            ));
+        }
+        let (c, s) = rotation;
+        if ((c * c + s * s) - 1.0).abs() > 1e-6 {
+            return bad("q0 is not a pose: its rotation part is not a rotation".into());
+        }
+        Ok(Self::new(t0, x, y, rotation, v, omega))
+    }
+
+    /// [`DtwState::integrate`], refused for a `dt` that is not a positive
+    /// number of seconds of at most an hour, or too short to move this
+    /// state's clock.
+    pub fn try_integrate(
+        &self,
+        p: &IdentifiedModel,
+        dt: f64,
+        command: [f64; 2],
+    ) -> Result<Self, DtwError> {
+        if !(dt > 0.0 && dt <= 3600.0) {
+            return Err(DtwError::Step(format!(
+                "dt must be a positive number of seconds (at most 3600), got {}",
+                crate::Shown(dt)
+            )));
+        }
+        if self.t + dt == self.t {
+            return Err(DtwError::Step(format!(
+                "dt = {} s does not move a clock at {} s",
+                crate::Shown(dt),
+                crate::Shown(self.t)
+            )));
+        }
+        if !(command[0].is_finite() && command[1].is_finite()) {
+            return Err(DtwError::Step(format!(
+                "commands must be finite, got ({}, {})",
+                command[0], command[1]
+            )));
+        }
+        Ok(self.integrate(p, dt, command))
+    }
+
     /// At `t0`, pose (x, y) and rotation (cos θ, sin θ), moving forward at
     /// `v` and turning at `omega` (duckietown-world's `initialize(c0, t0)`;
     /// its lateral velocity is dropped).

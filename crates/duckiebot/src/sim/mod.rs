@@ -18,7 +18,7 @@ pub mod scenario;
 pub mod twin;
 
 pub use batch::{BatchError, BatchResult, BatchRobot, BatchSpec, simulate_batch};
-pub use dtworld::DtwState;
+pub use dtworld::{DtwError, DtwState};
 pub use model::{Command, Imperfections, MODELS, ModelKind, STATE_LEN, State, TimeConstant};
 pub use options::{SimOptions, SimPlan, SimRefused, check_step};
 pub use path::*;
@@ -521,21 +521,25 @@ pub enum Output {
 
 /// Runs `sim` for `duration` seconds in steps of `dt`, asking `commands`
 /// for the command before each step (`None` keeps the last one), and
-/// streams the truth and the encoders' messages to `out`.
+/// streams the truth and the encoders' messages to `out`, which may end
+/// the run (`Break`: a write that failed, a caller's Ctrl-C) after the
+/// step it is in.
 pub fn run(
     sim: &mut Simulator,
     encoders: &mut EncoderBank,
     duration: f64,
     dt: f64,
     mut commands: impl FnMut(f64, &TruthSample) -> Option<Command>,
-    mut out: impl FnMut(Output),
+    mut out: impl FnMut(Output) -> std::ops::ControlFlow<()>,
 ) -> Result<(), SimError> {
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(SimError::BadStep(dt));
     }
     let steps = (duration / dt).round().max(0.0) as u64;
     let mut truth = sim.sample();
-    out(Output::Truth(truth));
+    if out(Output::Truth(truth)).is_break() {
+        return Ok(());
+    }
     for _ in 0..steps {
         if let Some(c) = commands(truth.t, &truth) {
             sim.command(c)?;
@@ -544,11 +548,14 @@ pub fn run(
         // The direction in force over this step (after any delayed command).
         sim.step(dt)?;
         encoders.command(sim.command_signs());
+        let mut stop = false;
         encoders.advance(t0, phi0, sim.time(), sim.wheel_angles(), |e| {
-            out(Output::Encoder(e))
+            stop |= out(Output::Encoder(e)).is_break();
         });
         truth = sim.sample();
-        out(Output::Truth(truth));
+        if out(Output::Truth(truth)).is_break() || stop {
+            return Ok(());
+        }
     }
     Ok(())
 }
@@ -608,9 +615,12 @@ pub fn simulate_scenario(
         scenario.duration(),
         dt,
         |t, x| Some(driver.command(t, &x.pose)),
-        |o| match o {
-            Output::Truth(x) => rec.truth.push(x),
-            Output::Encoder(e) => rec.events.push(e),
+        |o| {
+            match o {
+                Output::Truth(x) => rec.truth.push(x),
+                Output::Encoder(e) => rec.events.push(e),
+            }
+            std::ops::ControlFlow::Continue(())
         },
     )?;
     Ok(rec)

@@ -1,6 +1,7 @@
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use duckiebot::*;
 use std::f64::consts::PI;
+use std::ops::ControlFlow::Continue;
 
 fn sim(kind: ModelKind, integrator: Integrator) -> Simulator {
     Simulator::new(
@@ -371,9 +372,12 @@ fn simulated_encoders_give_odometry_at_quantisation_level() {
             scenario.duration(),
             0.005,
             |t, x| Some(driver.command(t, &x.pose)),
-            |o| match o {
-                Output::Truth(x) => truth.push(x),
-                Output::Encoder(e) => events.push(e),
+            |o| {
+                match o {
+                    Output::Truth(x) => truth.push(x),
+                    Output::Encoder(e) => events.push(e),
+                }
+                Continue(())
             },
         )
         .unwrap();
@@ -439,6 +443,7 @@ fn a_single_channel_encoder_miscounts_a_coasting_wheel() {
             if let Output::Encoder(e) = o {
                 events.push(e)
             }
+            Continue(())
         },
     )
     .unwrap();
@@ -487,6 +492,7 @@ fn flaws_are_seeded_and_reproducible() {
                 if let Output::Encoder(e) = o {
                     events.push(e)
                 }
+                Continue(())
             },
         )
         .unwrap();
@@ -553,7 +559,7 @@ fn squares_close_and_spin_turns_once() {
             scenario.duration(),
             0.01,
             |t, x| Some(driver.command(t, &x.pose)),
-            |_| {},
+            |_| Continue(()),
         )
         .unwrap();
         assert!(driver.done(), "{scenario}");
@@ -912,4 +918,40 @@ fn duckietown_world_model_clips_commands_beyond_one() {
     let a = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [3.0, 3.0]);
     let b = DtwState::new(0.0, 0.0, 0.0, (1.0, 0.0), 0.0, 0.0).integrate(&p, 0.01, [1.0, 1.0]);
     assert_eq!(a, b);
+}
+
+#[test]
+fn a_run_ends_after_the_step_its_output_breaks_on() {
+    let p = RobotParams::db21m();
+    let mut s = Simulator::new(
+        &p,
+        ModelKind::Kinematic,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let mut bank = EncoderBank::new(&p, &EncoderLog::default(), 0.0);
+    let mut truths = 0;
+    run(
+        &mut s,
+        &mut bank,
+        1000.0,
+        0.01,
+        |_, _| Some(Command::Duty(0.5, 0.5)),
+        |o| {
+            if let Output::Truth(_) = o {
+                truths += 1;
+            }
+            if truths == 10 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                Continue(())
+            }
+        },
+    )
+    .unwrap();
+    // The first sample and nine steps: 0.09 s of the 1000 asked.
+    assert_eq!(truths, 10);
+    assert!((s.time() - 0.09).abs() < 1e-9, "{}", s.time());
 }
