@@ -2778,3 +2778,57 @@ fn a_truth_in_millimetres_is_refused_by_every_command_that_compares_with_it() {
     left.sort();
     assert_eq!(left, ["mm.csv"]);
 }
+
+#[test]
+fn a_log_too_long_to_calibrate_is_refused_as_it_is_read_and_reported_without() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 25 000 s at 10 rows a second, turning gently, and its truth.
+    let (mut log, mut truth) = (String::from("t,left,right\n"), String::from("t,x,y\n"));
+    for k in 0..250_000 {
+        let t = 0.1 * k as f64;
+        log += &format!("{t:.1},{},{}\n", k, k + k / 10);
+        if k % 10 == 0 {
+            truth += &format!("{t:.1},{},{}\n", (t * 0.01).cos(), (t * 0.01).sin());
+        }
+    }
+    std::fs::write(d.join("long.csv"), log).unwrap();
+    std::fs::write(d.join("truth.csv"), truth).unwrap();
+    refused(
+        &[
+            "calibrate",
+            "least-squares",
+            "--encoders",
+            "long.csv",
+            "--truth",
+            "truth.csv",
+            "--time-offset",
+            "0",
+        ],
+        d,
+        "long.csv:200003: field 't': the log runs on past 20000 s, more than one calibration takes",
+    );
+    let out = duckiebot(
+        &[
+            "report",
+            "long.csv",
+            "--truth",
+            "truth.csv",
+            "--calibrate",
+            "--time-offset",
+            "0",
+            "--json",
+            "--out",
+            "r",
+        ],
+        d,
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let calibration = doc["calibration"].to_string();
+    assert!(
+        calibration.contains("runs on past 20000 s"),
+        "{calibration}"
+    );
+}

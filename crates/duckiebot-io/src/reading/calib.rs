@@ -12,10 +12,15 @@ use duckiebot::{OdometryError, RobotParams};
 use std::io::Read;
 use std::path::Path;
 
+/// The longest log a calibration reads, s
+/// ([`duckiebot::calibration::least_squares::MAX_SPAN`]).
+pub const MAX_SPAN: f64 = duckiebot::calibration::least_squares::MAX_SPAN;
+
 /// An encoder log (any format: CSV, a bag's or MCAP file's messages, two
 /// one-wheel files) as both wheels' angles at common instants, in seconds
 /// from the log's first stamp, which is returned with them. Errors name
-/// the file, line and field.
+/// the file, line and field; a log longer than [`MAX_SPAN`] is refused
+/// at its first row beyond.
 pub fn read_wheel_angles(
     log: &mut impl EncoderSource,
     params: &RobotParams,
@@ -24,8 +29,26 @@ pub fn read_wheel_angles(
     let (mut rows, mut lines, mut files) =
         (Vec::new(), Vec::new(), Vec::<std::path::PathBuf>::new());
     let format = log.format();
+    let mut first = None;
     while let Some(row) = log.next_row()? {
         crate::pipeline::check_row(log, &row)?;
+        // Bounded as it is read: a log longer than a calibration takes is
+        // refused at the row that makes it so, not once it is all loaded.
+        let t0 = *first.get_or_insert(row.t());
+        if row.t().seconds_since(t0) > MAX_SPAN {
+            return Err(InputError::at(
+                log.file(),
+                Some(log.line()),
+                Some("t"),
+                format!(
+                    "the log runs on past {MAX_SPAN:.0} s, more than one calibration takes (cut it into parts)"
+                ),
+            )
+            .with_kind(crate::error::ErrorKind::TooLarge {
+                len: row.t().seconds_since(t0) as u64,
+                limit: MAX_SPAN as u64,
+            }));
+        }
         rows.push(row);
         let k = match files.iter().position(|f| f == log.file()) {
             Some(k) => k,

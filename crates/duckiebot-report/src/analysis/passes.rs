@@ -149,9 +149,27 @@ pub(super) fn offset_and_calibration(
         return Ok((None, None));
     };
     let params = &inputs.params;
-    let (angles, first) = duckiebot_io::read_wheel_angles(&mut sources.encoders()?, params)?;
-    let track = t.track(first);
     let o = &inputs.options;
+    let (angles, first) = match duckiebot_io::read_wheel_angles(&mut sources.encoders()?, params) {
+        Ok(a) => a,
+        // Too long a log for them: the rest of the report stands, their
+        // sections say why.
+        Err(e)
+            if matches!(
+                e.kind(),
+                Some(duckiebot_io::error::ErrorKind::TooLarge { .. })
+            ) =>
+        {
+            let why = || CalibrationError::TooMuchWork {
+                why: e.to_string(),
+                remedies: Vec::new(),
+            };
+            let offset = o.time_offset.ok_or_else(why);
+            return Ok((Some(offset), o.calibrate.then(|| Err(why()))));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let track = t.track(first);
     let opt = least_squares::Options {
         offset: o.time_offset,
         max_offset: o.max_offset,

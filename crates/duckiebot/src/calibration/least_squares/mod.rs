@@ -115,6 +115,9 @@ pub const MAX_OFFSET: f64 = crate::options::limits::MAX_OFFSET;
 pub const MIN_WINDOW: f64 = crate::options::limits::MIN_WINDOW;
 /// The most windows one fit takes.
 pub const MAX_WINDOWS: usize = 1_000_000;
+/// The longest log one fit takes, s: [`MAX_WINDOWS`] window ends on the
+/// 20 ms grid (5.6 h).
+pub const MAX_SPAN: f64 = MAX_WINDOWS as f64 * GRID;
 /// Half-width of the kernel that fits P's velocity, s.
 const KERNEL: f64 = 0.08;
 /// Spacing of the instants a window may end at, s.
