@@ -2123,8 +2123,9 @@ fn a_report_of_a_huge_time_span_bounds_the_clock_offset_s_search() {
         d,
     );
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
+    // (Refused as the log is read: it runs past what a calibration takes.)
     assert!(
-        html.contains("is too much work"),
+        html.contains("runs on past 20000 s"),
         "the offset's search was not bounded"
     );
 }
