@@ -15,11 +15,13 @@ pub fn out(args: fmt::Arguments<'_>) -> Result<(), CliError> {
     if let Some(held) = HELD.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
         use std::fmt::Write as _;
         let _ = held.write_fmt(args);
+        // (Escaped when it is written out.)
         return Ok(());
     }
+    let text = args.to_string();
     std::io::stdout()
         .lock()
-        .write_fmt(args)
+        .write_all(duckiebot_io::error::escaped(&text).as_bytes())
         .map_err(|e| CliError::output_of("standard output", e))
 }
 
@@ -42,9 +44,10 @@ pub fn release_stdout() -> Result<(), CliError> {
 
 /// Writes to standard error.
 pub fn err(args: fmt::Arguments<'_>) -> Result<(), CliError> {
+    let text = args.to_string();
     std::io::stderr()
         .lock()
-        .write_fmt(args)
+        .write_all(duckiebot_io::error::escaped(&text).as_bytes())
         .map_err(|e| CliError::output_of("standard error", e))
 }
 

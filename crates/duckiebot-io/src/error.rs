@@ -109,7 +109,7 @@ pub fn note_of(e: &std::io::Error) -> Option<&Note> {
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
     /// The file could not be opened or read.
-    #[error("{file}: {error}", file = .file.display())]
+    #[error("{}", self.explain(&Plain))]
     Io {
         /// The file.
         file: PathBuf,
@@ -131,12 +131,33 @@ pub enum InputError {
     },
 }
 
+/// `text` with its control characters but line breaks and tabs escaped
+/// (`\u{1b}`): what a file, a path or a topic name holds must not reach a
+/// terminal as commands. Applied to every message of an input's fault, and
+/// by the command to everything it prints.
+pub fn escaped(text: &str) -> std::borrow::Cow<'_, str> {
+    let keep = |c: char| !c.is_control() || c == '\n' || c == '\t';
+    if text.chars().all(keep) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if keep(c) {
+            out.push(c);
+        } else {
+            out.extend(c.escape_default());
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
 impl Explain for InputError {
     fn facts(&self) -> String {
-        match self {
+        let text = match self {
             InputError::Io { file, error } => format!("{}: {error}", file.display()),
             InputError::Content { at, message, .. } => format!("{at}: {message}"),
-        }
+        };
+        escaped(&text).into_owned()
     }
     fn remedies(&self) -> &[Remedy] {
         match self {

@@ -2833,3 +2833,30 @@ fn a_log_too_long_to_calibrate_is_refused_as_it_is_read_and_reported_without() {
         "{calibration}"
     );
 }
+
+#[test]
+fn control_characters_in_names_and_fields_reach_no_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A file name that would turn the terminal red, and a field that
+    // would clear it.
+    let name = "e\u{1b}[31mvil.csv";
+    std::fs::copy(fixture("duckie-encoders.csv"), d.join(name)).unwrap();
+    std::fs::write(
+        d.join("bad.csv"),
+        "t,wheel,ticks\n0,left,0\n1,\u{1b}[2Jright,4\n",
+    )
+    .unwrap();
+    for (args, said) in [
+        (
+            vec!["odometry", name, "--out", "o.csv"],
+            "e\\u{1b}[31mvil.csv: 300 rows",
+        ),
+        (vec!["odometry", "bad.csv"], "got '\\u{1b}[2Jright'"),
+    ] {
+        let out = duckiebot(&args, d);
+        let all = format!("{}{}", text(&out.stdout), text(&out.stderr));
+        assert!(!all.contains('\u{1b}'), "{args:?}: {all:?}");
+        assert!(all.contains(said), "{args:?}: {all}");
+    }
+}

@@ -107,10 +107,30 @@ fn encoder_topic(
     };
     let exact = by(&format!("{wheel}_wheel_encoder"));
     let picked = if exact.is_empty() { by(wheel) } else { exact };
-    Ok(match picked.as_slice() {
-        [one] => Some(one.name.clone()),
-        _ => None,
-    })
+    match picked.as_slice() {
+        [] => Ok(None),
+        [one] => Ok(Some(one.name.clone())),
+        // Two robots in one log (or a robot and a replay): which is not
+        // the tool's to guess.
+        many => {
+            let names: Vec<&str> = many.iter().map(|t| t.name.as_str()).collect();
+            let opt = if wheel == "left" {
+                Opt::LeftTopic
+            } else {
+                Opt::RightTopic
+            };
+            Err(InputError::of(
+                ErrorKind::Missing,
+                path,
+                format!(
+                    "{} topics could be the {wheel} wheel's encoder ({}): several robots' in one log?",
+                    many.len(),
+                    names.join(", ")
+                ),
+            )
+            .with_remedies(&[Remedy::Give(opt)]))
+        }
+    }
 }
 
 /// Topic names a Duckiebot publishes about itself (dead reckoning,

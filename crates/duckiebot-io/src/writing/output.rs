@@ -27,7 +27,7 @@ use tempfile::TempPath;
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     /// The path cannot be an output (a directory, an input, …).
-    #[error("{}: {why}", path.display())]
+    #[error("{}", crate::error::escaped(&format!("{}: {why}", path.display())))]
     Refused {
         /// The path as given.
         path: PathBuf,
@@ -35,7 +35,7 @@ pub enum OutputError {
         why: String,
     },
     /// Creating, writing or renaming failed.
-    #[error("{}: {error}", path.display())]
+    #[error("{}", crate::error::escaped(&format!("{}: {error}", path.display())))]
     Io {
         /// The path as given.
         path: PathBuf,

@@ -967,3 +967,54 @@ fn a_lone_message_stamped_far_from_the_rest_is_left_out_and_said() {
     std::fs::write(&path, bytes).unwrap();
     assert_eq!(extract(&path, &sel).unwrap().events.len(), 120);
 }
+
+#[test]
+fn a_bag_of_two_robots_asks_which_one_rather_than_finding_none() {
+    let tp = "duckietown_msgs/WheelEncoderStamped";
+    let topics = [
+        ("/alpha/left_wheel_encoder_node/tick", tp),
+        ("/alpha/right_wheel_encoder_node/tick", tp),
+        ("/bravo/left_wheel_encoder_node/tick", tp),
+        ("/bravo/right_wheel_encoder_node/tick", tp),
+    ];
+    let mut messages = Vec::new();
+    for k in 0..30u32 {
+        for conn in 0..4u32 {
+            let t = 1_700_000_000_000_000_000u64
+                + u64::from(k) * 33_333_333
+                + u64::from(conn) * 1_000_000;
+            let mut m = Vec::new();
+            m.extend(k.to_le_bytes());
+            m.extend(((t / 1_000_000_000) as u32).to_le_bytes());
+            m.extend(((t % 1_000_000_000) as u32).to_le_bytes());
+            m.extend(0u32.to_le_bytes());
+            m.extend((k as i32 * (1 + conn as i32)).to_le_bytes());
+            m.extend(135u16.to_le_bytes());
+            m.push(1);
+            messages.push((conn, t, m));
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.bag");
+    std::fs::write(&path, small_bag(&topics, &messages)).unwrap();
+    let e = extract(&path, &Selection::default()).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("2 topics could be the left wheel's encoder (/alpha/left_wheel_encoder_node/tick, /bravo/left_wheel_encoder_node/tick): several robots' in one log?"),
+        "{text}"
+    );
+    use duckiebot::Explain;
+    assert_eq!(
+        e.remedies(),
+        [duckiebot::Remedy::Give(duckiebot::Opt::LeftTopic)]
+    );
+    // Named, each robot reads on its own.
+    let bravo = Selection {
+        left: Some("/bravo/left_wheel_encoder_node/tick".into()),
+        right: Some("/bravo/right_wheel_encoder_node/tick".into()),
+        ..Selection::default()
+    };
+    let x = extract(&path, &bravo).unwrap();
+    assert_eq!(x.events.len(), 60);
+    assert_eq!(x.events.last().unwrap().count, 29 * 4);
+}
