@@ -570,12 +570,14 @@ pub fn extract_from(
     }
     out.resolution = [encoders[0].resolution, encoders[1].resolution];
     let rx = sel.use_receive_time;
+    out.events.reserve_exact(wheels[0].len() + wheels[1].len());
     for (rows, (wheel, topic)) in wheels
-        .iter()
+        .into_iter()
         .zip([(Wheel::Left, &left), (Wheel::Right, &right)])
     {
+        // (Each wheel's raw rows freed once converted.)
         out.events
-            .extend(stamped(rows, rx, topic, &mut w).map(|(t, count)| Tick { t, wheel, count }));
+            .extend(stamped(&rows, rx, topic, &mut w).map(|(t, count)| Tick { t, wheel, count }));
     }
     out.commands = stamped(&commands, rx, &cmd, &mut w)
         .map(|(t, duty)| StampedDuty { t, duty })

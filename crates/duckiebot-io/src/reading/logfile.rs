@@ -35,7 +35,10 @@ pub fn open_encoders(
         [one] if is_log(one) => {
             let mut x = extract(one, sel)?;
             x.warnings.extend(x.check_resolution(one, ticks));
-            Ok((encoders_of(&x, one)?, x.warnings))
+            x.require_encoders(one)?;
+            // (Moved, not copied: the extraction serves nothing else here.)
+            let events = std::mem::take(&mut x.events);
+            Ok((Encoders::Messages(EventList::new(events, one)), x.warnings))
         }
         [one] => Ok((
             Encoders::Csv(Box::new(EncoderCsv::open_with(one, unit)?.whole_log()?)),
