@@ -168,3 +168,47 @@ def test_a_long_odometry_bag_spans_many_chunks_and_reads_back_as_the_csv(tmp_pat
     with Reader(tmp_path / "long.bag") as r:
         assert len(r.chunk_infos) > 5
     check_against_csv(tmp_path / "long.bag", rows(tmp_path / "long.csv"), covariance=True)
+
+
+def test_a_bag_truth_with_two_poses_at_one_stamp_is_refused_by_every_command(tmp_path):
+    """A pose topic repeating a stamp with another pose: odometry, calibrate
+    and export refuse it alike (one rule of a truth's rows); recorded twice
+    with the same pose, it is one row for all of them."""
+    from rosbags.rosbag1 import Writer
+
+    ts = typestore()
+    Pose = ts.types["geometry_msgs/msg/PoseStamped"]
+    Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    Point, Quat = ts.types["geometry_msgs/msg/Point"], ts.types["geometry_msgs/msg/Quaternion"]
+    PoseT = ts.types["geometry_msgs/msg/Pose"]
+
+    def pose(sec, x):
+        return Pose(
+            header=Header(seq=0, stamp=Time(sec=sec, nanosec=0), frame_id="world"),
+            pose=PoseT(position=Point(x=x, y=0.0, z=0.0), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)),
+        )
+
+    def bag(name, poses):
+        path = tmp_path / name
+        with Writer(path) as w:
+            c = w.add_connection("/mocap/duckie/pose", Pose.__msgtype__, typestore=ts)
+            for k, (sec, x) in enumerate(poses):
+                w.write(c, (1_700_000_000 + sec) * 10**9 + k, ts.serialize_ros1(pose(1_700_000_000 + sec, x), Pose.__msgtype__))
+        return path
+
+    enc = FIXTURES / "duckie-encoders.csv"
+    conflicting = bag("conflicting.bag", [(0, 0.0), (1, 0.1), (1, 0.2), (2, 0.3)])
+    for args in (
+        ("odometry", enc, "--truth", conflicting),
+        ("logs", "export", conflicting, "--out", "x"),
+    ):
+        p = run(*args, cwd=tmp_path, code=2)
+        assert "two poses at the stamp" in p.stderr, (args, p.stderr)
+    assert not (tmp_path / "x").exists()
+    twice = bag("twice.bag", [(0, 0.0), (1, 0.1), (1, 0.1), (2, 0.3)])
+    run("logs", "export", twice, "--out", "y", cwd=tmp_path)
+    with open(tmp_path / "y" / "truth.csv") as f:
+        assert len(f.read().splitlines()) == 1 + 4, "the export writes what the log holds"
+    # Read back, the repeat is one row, as the bag's truth is to odometry.
+    run("odometry", enc, "--truth", tmp_path / "y" / "truth.csv", cwd=tmp_path)
+    run("odometry", enc, "--truth", twice, cwd=tmp_path)

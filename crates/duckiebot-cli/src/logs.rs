@@ -179,6 +179,9 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
             let x = x?;
             crate::console::warnings(x.warnings.clone())?;
             x.require_any(file)?;
+            // The truth by the one rule of a truth's rows (two poses at one
+            // stamp refused, as odometry and calibrate refuse them).
+            duckiebot_io::Truth::from_poses(file, x.truth.iter().map(|p| (p.t, p.pose)))?;
             use duckiebot_io::imulog::{imu_header, imu_rows};
             // Only what this log has: a file of another name (a user's own
             // truth.csv) is never touched, and an earlier export's file
