@@ -454,7 +454,7 @@ fuzz_target!(|data: &[u8]| {
                 let p = w.work.join(RECORD);
                 if !p.is_dir() {
                     remove(&p);
-                    std::fs::write(&p, bytes).unwrap();
+                    let _ = std::fs::write(&p, bytes);
                 }
             }
             // The record naming files, with their identities as they are
@@ -481,7 +481,7 @@ fuzz_target!(|data: &[u8]| {
                 let p = w.work.join(RECORD);
                 if !p.is_dir() {
                     remove(&p);
-                    std::fs::write(&p, serde_json::to_vec(&json).unwrap()).unwrap();
+                    let _ = std::fs::write(&p, serde_json::to_vec(&json).unwrap());
                 }
             }
             // A new set (the one under way dropped).
