@@ -563,6 +563,26 @@ def test_absolute_encoders_are_unwrapped(start_node, client, Encoder):
     assert_healthy(node, stopped=True)
 
 
+def test_a_lone_stamp_is_left_out_and_no_real_message_with_it(start_node, client, Encoder):
+    """The first left message stamped 1 ns after 1970 (a driver whose clock
+    is not set yet), the rest now: that one is left out and said, every
+    other message gives its estimate."""
+    node = start_node(use_imu=False)
+    base = now_base()
+    events = pairs(base, range(60), lambda k: 4 * k, lambda k: 4 * k)
+    events[0] = (1, events[0][1], events[0][2])
+    publish_events(client, Encoder, events, realtime=False)
+    flush(node)
+    real = [e for e in events if e[0] != 1]
+    outs = records(client.wait_quiet({t for t, _, _ in real}, quiet=1.0, timeout=10))
+    published = {t for t, _, _ in real}
+    regular = by_stamp((t, r) for t, r in outs if r["stamp"] in published)
+    check_one_per_message(regular, real, "lone stamp")
+    assert all(r["stamp"] != 1 for _, r in outs), "the lone stamp was published"
+    assert "left out" in node.stderr(), node.describe()
+    assert_healthy(node, stopped=True)
+
+
 def test_int32_wrap(start_node, client, Encoder, cli_exe, tmp_path):
     """Counts crossing 2^31-1 -> -2^31 driving forward, published fast: the
     poses go on smoothly, and are the offline command's."""

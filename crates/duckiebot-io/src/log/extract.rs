@@ -271,6 +271,92 @@ fn stamped<'a, T: Copy>(
         })
 }
 
+/// The live form of [`lone_stamps`], for a stream read as it comes (the
+/// node): a message whose stamp's distance to its arrival time lies more
+/// than [`OUTLIER`] s off the stream's is held until the next. Left out if
+/// that one agrees with the stream before it (a lone stamp); kept if it
+/// agrees with the held one (a clock that stepped). At the start the first
+/// message waits for the second, and two that disagree for a third.
+#[derive(Debug)]
+pub struct LoneStamps<T> {
+    /// The stream's distance, ns, once known.
+    reference: Option<i128>,
+    /// Messages waiting for a verdict, with their distances.
+    held: Vec<(i128, T)>,
+    /// Messages left out so far.
+    pub dropped: u64,
+}
+
+impl<T> Default for LoneStamps<T> {
+    fn default() -> Self {
+        Self {
+            reference: None,
+            held: Vec::new(),
+            dropped: 0,
+        }
+    }
+}
+
+impl<T> LoneStamps<T> {
+    /// One message, `offset` ns its stamp less its arrival time; `out` the
+    /// messages released, in order. Whether one was left out.
+    pub fn push(&mut self, offset: i128, item: T, out: &mut impl FnMut(T)) -> bool {
+        let limit = (OUTLIER * 1e9) as i128;
+        let near = |a: i128, b: i128| (a - b).abs() <= limit;
+        let before = self.dropped;
+        match self.reference {
+            Some(r) if self.held.is_empty() && near(offset, r) => {
+                self.reference = Some(offset);
+                out(item);
+            }
+            Some(r) if near(offset, r) => {
+                // The held one was alone: left out.
+                self.dropped += self.held.len() as u64;
+                self.held.clear();
+                self.reference = Some(offset);
+                out(item);
+            }
+            _ => {
+                self.held.push((offset, item));
+                self.settle(out);
+            }
+        }
+        self.dropped > before
+    }
+
+    /// Decides what the held messages allow.
+    fn settle(&mut self, out: &mut impl FnMut(T)) {
+        let limit = (OUTLIER * 1e9) as i128;
+        let near = |a: i128, b: i128| (a - b).abs() <= limit;
+        let n = self.held.len();
+        let last = self.held[n - 1].0;
+        // The last agrees with the one before it: those two stand (the
+        // older held ones, if any, are lone), the stream is at them now.
+        if n >= 2 && near(self.held[n - 2].0, last) {
+            self.dropped += (n - 2) as u64;
+            let keep: Vec<(i128, T)> = self.held.drain(..).skip(n - 2).collect();
+            for (_, item) in keep {
+                out(item);
+            }
+            self.reference = Some(last);
+        } else if n >= 3 {
+            // Three that all disagree: nothing tells; released as they are.
+            for (_, item) in self.held.drain(..) {
+                out(item);
+            }
+            self.reference = Some(last);
+        }
+    }
+
+    /// The stream ended: what is held is released (nothing came to say it
+    /// was alone).
+    pub fn finish(&mut self, out: &mut impl FnMut(T)) {
+        for (_, item) in self.held.drain(..) {
+            out(item);
+        }
+    }
+}
+
 /// The indices (ascending) of the few rows whose header stamp lies more
 /// than [`OUTLIER`] s off the median distance to the receive times; none
 /// when they are more than 3 and 0.1 % of the rows.
@@ -602,4 +688,35 @@ pub fn extract_from(
     out.truth.sort_by_key(|e| e.t);
     out.imu.sort_by_key(|e| e.t);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(offsets: &[i128]) -> (Vec<usize>, u64) {
+        let mut f = LoneStamps::default();
+        let mut out = Vec::new();
+        for (k, &o) in offsets.iter().enumerate() {
+            f.push(o * 1_000_000_000, k, &mut |i| out.push(i));
+        }
+        f.finish(&mut |i| out.push(i));
+        (out, f.dropped)
+    }
+
+    #[test]
+    fn a_lone_live_stamp_is_left_out_and_a_stepped_clock_kept() {
+        // The first message stamped 0 s, the rest ~1.7e9 s off their
+        // arrival (a replayed bag): the first is left out.
+        let far = -1_700_000_000;
+        assert_eq!(run(&[0, far, far, far]), (vec![1, 2, 3], 1));
+        // One in the middle, stamped 2^32 - 1 s.
+        assert_eq!(run(&[0, 0, 4_294_967_295, 0, 0]), (vec![0, 1, 3, 4], 1));
+        // A clock that steps by an hour and stays: all kept, in order.
+        assert_eq!(run(&[0, 0, 3600, 3600, 3600]), (vec![0, 1, 2, 3, 4], 0));
+        // Jitter within the limit: all kept.
+        assert_eq!(run(&[0, 1, -1, 30, 2]), (vec![0, 1, 2, 3, 4], 0));
+        // A suspect at the very end: released (nothing says it was alone).
+        assert_eq!(run(&[0, 0, 999]), (vec![0, 1, 2], 0));
+    }
 }

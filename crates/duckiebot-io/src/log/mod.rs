@@ -31,7 +31,7 @@ pub use decode::{
     ENCODER, ENCODER_OLD, ENCODER_TYPE_ABSOLUTE, IMU, ODOMETRY, POSE_IN_FRAME, POSE_STAMPED,
     POSE2D, TWIST, WHEELS_CMD, decode,
 };
-pub use extract::{EncoderStream, extract_from, info_of};
+pub use extract::{EncoderStream, LoneStamps, OUTLIER, extract_from, info_of};
 pub use stats::{GAP, StreamStats};
 
 use crate::error::{ErrorKind, InputError, Note};

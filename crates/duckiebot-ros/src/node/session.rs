@@ -111,6 +111,7 @@ async fn session(
             // The offline reader's rule: an absolute encoder unwrapped, a
             // message that cannot be one said once and left out.
             let mut stream = duckiebot_io::log::EncoderStream::default();
+            let mut lone = duckiebot_io::log::LoneStamps::default();
             let mut said = false;
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
@@ -137,13 +138,16 @@ async fn session(
                         );
                     }
                 }
+                let t = stamp_or_now(&m.header.stamp, &topic);
                 let input = Input::Tick {
                     wheel,
-                    t: stamp_or_now(&m.header.stamp, &topic),
+                    t,
                     data,
                     seq: m.header.seq,
                 };
-                forward(&tx, input);
+                if lone.push(arrival_offset(t), input, &mut |i| forward(&tx, i)) {
+                    say_lone(&topic, lone.dropped);
+                }
             }
         }));
     }
@@ -152,15 +156,19 @@ async fn session(
         let tx = tx.clone();
         let topic = topic.clone();
         tasks.push(tokio::spawn(async move {
+            let mut lone = duckiebot_io::log::LoneStamps::default();
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
                 let a = &m.linear_acceleration;
+                let t = stamp_or_now(&m.header.stamp, &topic);
                 let input = Input::Imu {
-                    t: stamp_or_now(&m.header.stamp, &topic),
+                    t,
                     gyro_z: m.angular_velocity.z,
                     accel: [a.x, a.y, a.z],
                 };
-                forward(&tx, input);
+                if lone.push(arrival_offset(t), input, &mut |i| forward(&tx, i)) {
+                    say_lone(&topic, lone.dropped);
+                }
             }
         }));
     }
@@ -237,5 +245,26 @@ fn forward(tx: &mpsc::Sender<Msg>, input: Input) {
         if n.is_power_of_two() {
             eprintln!("duckiebot-node: warning: the estimator is behind: {n} messages dropped");
         }
+    }
+}
+
+/// A stamp less the wall clock now, ns: what a message's distance to its
+/// arrival is for [`duckiebot_io::log::LoneStamps`].
+fn arrival_offset(t: duckiebot_io::Stamp) -> i128 {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default()
+        .as_nanos();
+    i128::from(t.nanos()) - i128::try_from(now).unwrap_or(i128::MAX)
+}
+
+/// Says a message left out as a lone stamp (the first, then every
+/// hundredth).
+fn say_lone(topic: &str, dropped: u64) {
+    if dropped == 1 || dropped % 100 == 0 {
+        eprintln!(
+            "duckiebot-node: {topic}: a message stamped more than {} s from the others was left out ({dropped} so far)",
+            duckiebot_io::log::OUTLIER
+        );
     }
 }
