@@ -261,7 +261,7 @@ fn arrival_offset(t: duckiebot_io::Stamp) -> i128 {
 /// Says a message left out as a lone stamp (the first, then every
 /// hundredth).
 fn say_lone(topic: &str, dropped: u64) {
-    if dropped == 1 || dropped % 100 == 0 {
+    if dropped == 1 || dropped.is_multiple_of(100) {
         eprintln!(
             "duckiebot-node: {topic}: a message stamped more than {} s from the others was left out ({dropped} so far)",
             duckiebot_io::log::OUTLIER
