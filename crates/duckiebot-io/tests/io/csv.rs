@@ -437,3 +437,42 @@ fn a_quoted_field_over_many_lines_is_bounded_as_one_record() {
         "{e}"
     );
 }
+
+#[test]
+fn a_truth_orientation_that_is_no_heading_is_refused_by_its_row_in_any_form() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text, field) in [
+        (
+            "theta.csv",
+            "t,x,y,theta\n1,0,0,1e308\n2,0.1,0,0\n",
+            "field 'theta': 1e308 rad is not a heading",
+        ),
+        // A rotation vector of 1e308 rad: its yaw is NaN.
+        (
+            "rv.csv",
+            "t,x,y,rx,ry,rz\n1,0,0,0,0,1e308\n2,0.1,0,0,0,0\n",
+            "field 'rz': NaN rad is not a heading",
+        ),
+    ] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let e = message(Truth::read(&p).unwrap_err());
+        assert!(e.contains(&format!("{name}:2: {field}")), "{e}");
+    }
+    // From arrays likewise, by the same rule.
+    let t = vec![secs(1.0), secs(2.0)];
+    let e = message(
+        Truth::from_columns(
+            Path::new("arrays"),
+            t,
+            vec![0.0, 1.0],
+            vec![0.0, 0.0],
+            Some(vec![0.0, f64::INFINITY]),
+        )
+        .unwrap_err(),
+    );
+    assert!(
+        e.contains("arrays:1: field 'theta': inf rad is not a heading"),
+        "{e}"
+    );
+}
