@@ -133,6 +133,7 @@ pub fn read_log<'py>(
         truth: truth_topic,
         imu: imu_topic,
         use_receive_time,
+        ..Selection::default()
     };
     let x = errors::interruptible(py, || extract(&path, &sel))?.map_err(errors::input)?;
     let stamps: Vec<Stamp> = x.events.iter().map(|e| e.t).collect();

@@ -60,6 +60,7 @@ pub fn report<'py>(
             truth: truth_topic,
             imu: imu_topic,
             use_receive_time,
+            ..Selection::default()
         },
         time_unit: crate::choice(time_unit)?,
         params: robot.borrow().params.clone(),

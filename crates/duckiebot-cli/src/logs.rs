@@ -63,6 +63,7 @@ impl TopicArgs {
             truth: self.truth_topic.clone(),
             imu: self.imu_topic.clone(),
             use_receive_time: self.use_receive_time,
+            ..Selection::default()
         }
     }
 }
@@ -192,7 +193,7 @@ pub fn run(cmd: &LogsCommand) -> Result<(), CliError> {
                 .zip(counts)
                 .filter(|(_, n)| *n > 0)
                 .map(|(name, _)| *name);
-            let mut set = duckiebot_io::FileSet::new(out, names)?;
+            let mut set = duckiebot_io::FileSet::new(out, "export", names)?;
             if !x.events.is_empty() {
                 set.csv("encoders.csv", EVENTS_HEADER, |w| {
                     for e in &x.events {

@@ -81,7 +81,7 @@ impl Rendered {
     /// all or none; the page's path.
     pub fn write(&self, dir: &Path) -> Result<PathBuf, ReportError> {
         let names = self.pictures.iter().map(|(name, _)| *name);
-        let mut set = duckiebot_io::FileSet::new(dir, names.chain([FILES[0]]))?;
+        let mut set = duckiebot_io::FileSet::new(dir, "report", names.chain([FILES[0]]))?;
         for (name, svg) in &self.pictures {
             set.add(name, svg.as_bytes())?;
         }

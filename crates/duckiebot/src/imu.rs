@@ -85,7 +85,8 @@ pub struct ImuParams {
     pub bias_sigma: f64,
     /// Density K of the bias's random walk, rad/s²/√Hz.
     pub bias_walk: f64,
-    /// Scale error s (0.01 reads 1 % high).
+    /// Scale error s (0.01 reads 1 % high; from −0.99 to 100, so that a
+    /// gyro in °/s, 56.2958, can be said so).
     pub scale_error: f64,
     /// σ: +1 with z up, −1 mounted upside down.
     pub mounting_sign: f64,
@@ -142,12 +143,11 @@ impl ImuParams {
             }
             in_range(field, value, (0.0, high))?;
         }
-        for (field, value, high) in [
-            ("imu.bias", self.bias, 10.0),
-            ("imu.scale_error", self.scale_error, 0.5),
-        ] {
-            in_range(field, value, (-high, high))?;
-        }
+        in_range("imu.bias", self.bias, (-10.0, 10.0))?;
+        // From −0.99 to 100: a gyro a units mix-up scales is said so here
+        // (56.2958 for rates in °/s, −0.982547 for rad/s converted again
+        // by π/180), as the odometry's refusal of such a gyro suggests.
+        in_range("imu.scale_error", self.scale_error, (-0.99, 100.0))?;
         if self.mounting_sign != 1.0 && self.mounting_sign != -1.0 {
             return Err(ParamError::MountingSign(self.mounting_sign));
         }

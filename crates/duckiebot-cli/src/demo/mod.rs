@@ -89,7 +89,7 @@ pub(super) fn write_events(
 fn run_with(args: &DemoArgs) -> Result<(), CliError> {
     let params = args.robot.load()?;
     // All of it appears at the end, or none; what it prints, after.
-    let mut set = FileSet::new(&args.out, ["report.html"])?;
+    let mut set = FileSet::new(&args.out, "demo", ["report.html"])?;
     crate::console::hold_stdout();
     let log = EncoderLog::default();
     outln!(

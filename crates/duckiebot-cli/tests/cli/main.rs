@@ -2726,11 +2726,7 @@ fn a_bag_cut_inside_its_chunks_is_refused_by_every_reader_naming_the_byte() {
         &["odometry", "flipped.bag"],
         &["logs", "export", "flipped.bag", "--out", "x"],
     ] {
-        refused(
-            args,
-            d,
-            "flipped.bag: corrupt: the index and the chunks disagree on connection",
-        );
+        refused(args, d, "flipped.bag: corrupt: two copies of connection");
     }
 }
 

@@ -105,7 +105,7 @@ impl LogMessages for BagMessages<'_> {
                         corrupt(
                             path,
                             &format!(
-                                "the index and the chunks disagree on connection {id} ('{t}' of type '{y}' in the index, '{topic}' of type '{tp}' in a chunk): 'rosbag reindex' rebuilds the index"
+                                "two copies of connection {id} disagree ('{t}' of type '{y}' in the index or a first chunk, '{topic}' of type '{tp}' in a chunk): 'rosbag reindex' rebuilds the index"
                             ),
                         )
                     });

@@ -358,8 +358,9 @@ impl<T> LoneStamps<T> {
 }
 
 /// The indices (ascending) of the few rows whose header stamp lies more
-/// than [`OUTLIER`] s off the median distance to the receive times; none
-/// when they are more than 3 and 0.1 % of the rows.
+/// than [`OUTLIER`] s off the median distance to the receive times: at
+/// most 3 and under a tenth of the rows, or at most 0.1 % of them (more is
+/// a clock that stepped, none left out).
 fn lone_stamps<T>(rows: &[(u64, u64, T)]) -> Vec<usize> {
     if rows.len() < 3 {
         return Vec::new();
@@ -375,7 +376,10 @@ fn lone_stamps<T>(rows: &[(u64, u64, T)]) -> Vec<usize> {
         .filter(|(_, row)| (offset(row) - median).abs() > limit)
         .map(|(i, _)| i)
         .collect();
-    if far.len() > 3 && far.len() * 1000 > rows.len() {
+    // Few, and a small share: at most 3 (and a tenth of the rows), or
+    // 0.1 % of them.
+    let few = far.len() <= 3 && far.len() * 10 < rows.len();
+    if !(few || far.len() * 1000 <= rows.len()) {
         return Vec::new();
     }
     far
@@ -393,6 +397,8 @@ pub struct EncoderStream {
     messages: u64,
     /// An absolute encoder's resolution, last position and count so far.
     absolute: Option<u16>,
+    /// Messages whose type and resolution were both left at 0.
+    unset: bool,
     last: Option<(i64, i64)>,
 }
 
@@ -411,7 +417,11 @@ impl EncoderStream {
             }
             _ => {}
         }
-        if !m.absolute {
+        // Type 0 with resolution 0: a driver that set neither field (both
+        // default to 0), not an absolute encoder: read as counts, and said.
+        let unset = m.absolute && m.resolution == Some(0);
+        self.unset |= unset;
+        if !m.absolute || unset {
             if self.absolute.is_some() {
                 return Err("is incremental where the messages before were absolute".into());
             }
@@ -458,6 +468,12 @@ impl EncoderStream {
     pub fn absolute(&self) -> Option<u16> {
         self.absolute
     }
+
+    /// Whether messages left both type and resolution at 0 (read as
+    /// counts).
+    pub fn unset(&self) -> bool {
+        self.unset
+    }
 }
 
 /// Reads the encoder, command and ground-truth topics of `log` (read
@@ -493,9 +509,18 @@ pub fn extract_from(
         .collect();
     topics.sort_by(|a, b| a.name.cmp(&b.name));
     topics.dedup_by(|a, b| a.name == b.name);
-    let left = encoder_topic(path, &topics, &sel.left, Wheel::Left)?;
-    let right = encoder_topic(path, &topics, &sel.right, Wheel::Right)?;
+    use super::Only;
+    let (encoders, others) = (sel.only != Only::Imu, sel.only == Only::All);
+    let (left, right) = if encoders {
+        (
+            encoder_topic(path, &topics, &sel.left, Wheel::Left)?,
+            encoder_topic(path, &topics, &sel.right, Wheel::Right)?,
+        )
+    } else {
+        (None, None)
+    };
     let cmd = match &sel.cmd {
+        _ if !others => None,
         Some(name) => Some(named(
             path,
             &topics,
@@ -511,8 +536,13 @@ pub fn extract_from(
                 .map(|t| t.name.clone()),
         },
     };
-    let (truth, truth_note) = truth_topic(path, &topics, &sel.truth)?;
+    let (truth, truth_note) = if others {
+        truth_topic(path, &topics, &sel.truth)?
+    } else {
+        (None, None)
+    };
     let imu = match &sel.imu {
+        _ if sel.only == Only::Encoders => None,
         Some(name) => Some(named(path, &topics, name, &[IMU], "the IMU")?),
         None => match of_type(&topics, &[IMU]).as_slice() {
             [one] => Some(one.name.clone()),
@@ -646,6 +676,11 @@ pub fn extract_from(
             w.push(format!(
                 "topic '{topic}': the {} encoder is absolute (positions modulo {res} ticks): its counts were unwrapped, taking each step between two messages as under half a revolution",
                 wheel.name()
+            ));
+        }
+        if e.unset {
+            w.push(format!(
+                "topic '{topic}': the messages leave type and resolution at 0 (unset): read as an incremental encoder's counts"
             ));
         }
         if let Some((from, to, n)) = e.changed {

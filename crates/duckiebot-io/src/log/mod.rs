@@ -148,6 +148,22 @@ pub struct Selection {
     pub imu: Option<String>,
     /// Use the recorder's receive times instead of the header stamps.
     pub use_receive_time: bool,
+    /// Read only the encoders, or only the IMU (what a streaming job
+    /// takes from the log): the other topics are neither found nor kept
+    /// (a long log's truth and IMU held 10 times the encoders' memory).
+    pub only: Only,
+}
+
+/// Which of a log's roles [`extract`] reads.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Only {
+    /// All of them.
+    #[default]
+    All,
+    /// The two encoder topics.
+    Encoders,
+    /// The IMU topic.
+    Imu,
 }
 
 impl Selection {

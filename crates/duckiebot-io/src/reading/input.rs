@@ -225,11 +225,18 @@ impl<R: Read> Read for LineLimit<R> {
                 // reader has it; `""` inside one is an escaped quote).
                 let prev = if at == 0 { self.prev } else { buf[at - 1] };
                 let closed_here = self.closed_at == Some(at.wrapping_sub(1));
+                // After a UTF-8 byte-order mark that opens the file (the CSV
+                // reader skips it): a record's start too.
+                let after_bom = self.lines == 0
+                    && self.run == 0
+                    && at == 3
+                    && buf[..n].starts_with(b"\xEF\xBB\xBF");
                 if self.quoted {
                     self.quoted = false;
                     self.closed_at = Some(at);
                 } else if matches!(prev, b',' | b'\n' | b'\r')
                     || closed_here
+                    || after_bom
                     || self.run + at == start
                 {
                     self.quoted = true;

@@ -33,7 +33,11 @@ pub fn open_encoders(
 ) -> Result<(Encoders, Vec<String>), InputError> {
     match paths {
         [one] if is_log(one) => {
-            let mut x = extract(one, sel)?;
+            let sel = Selection {
+                only: crate::log::Only::Encoders,
+                ..sel.clone()
+            };
+            let mut x = extract(one, &sel)?;
             x.warnings.extend(x.check_resolution(one, ticks));
             x.require_encoders(one)?;
             // (Moved, not copied: the extraction serves nothing else here.)
@@ -134,7 +138,11 @@ pub fn open_imu(
             Vec::new(),
         ));
     }
-    let x = extract(path, sel)?;
+    let sel = Selection {
+        only: crate::log::Only::Imu,
+        ..sel.clone()
+    };
+    let x = extract(path, &sel)?;
     Ok((imu_of(&x, path)?, x.warnings))
 }
 

@@ -15,10 +15,17 @@
 //! device — is never replaced nor removed. A name the set would write that
 //! is taken by such a file refuses the run before anything is written.
 //!
+//! Each file is recorded with the kind of set that wrote it (`export`,
+//! `report`, …): a set replaces an earlier one of its own kind, and leaves
+//! another command's files in the folder (a report written into a
+//! simulation's folder does not remove the simulation's files).
+//!
 //! Before the renames, the record is rewritten to name both the old and
-//! the new files, so that a run killed halfway through them (a power cut:
-//! a signal waits for the renames) leaves a folder the next run can still
-//! replace.
+//! the new files, so that a run killed halfway through them (SIGKILL: a
+//! signal the tool handles waits for the renames) leaves a folder the next
+//! run can still replace. (Nothing is synced to the disk: a power cut may
+//! leave a renamed file empty, which the next run then refuses to replace,
+//! as the record does not name it so.)
 
 use crate::output::{OutputError, prepare_dir, registry};
 use crate::{CsvOut, Output};
@@ -64,13 +71,20 @@ impl FileId {
     }
 }
 
+/// One file of the record: which kind of set wrote it, and what it may be
+/// (one identity, or two while a commit is under way).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct Entry {
+    by: String,
+    ids: Vec<FileId>,
+}
+
 /// The folder's record of what the tool wrote there.
 #[derive(Debug, Default, Serialize, Deserialize)]
 struct Record {
     written_by: String,
-    /// Each file (a name relative to the folder) with what it may be: one
-    /// identity, or two while a commit is under way.
-    files: BTreeMap<String, Vec<FileId>>,
+    /// Each file, by its name relative to the folder.
+    files: BTreeMap<String, Entry>,
     /// Sub-folders the tool made, removed once empty and not needed.
     #[serde(default)]
     folders: Vec<String>,
@@ -143,7 +157,7 @@ impl Record {
             && self
                 .files
                 .get(name)
-                .is_some_and(|ids| ids.contains(&FileId::of(meta)))
+                .is_some_and(|e| e.ids.contains(&FileId::of(meta)))
     }
 }
 
@@ -206,10 +220,19 @@ struct Staged {
 /// leaves the folder as it was.
 pub struct FileSet {
     dir: PathBuf,
+    /// What writes it (`report`, `export`, …): an earlier set of the same
+    /// kind is what this one replaces; another kind's files stay.
+    kind: String,
     staged: Vec<Staged>,
     /// Sub-folders the members are in, and those of them this set made.
     used: Vec<String>,
     made: Vec<String>,
+    /// Every member started so far.
+    created: BTreeMap<String, bool>,
+    /// Whether the folder itself was made by this set, and whether the set
+    /// was committed (else its folders go again, while empty).
+    made_dir: bool,
+    committed: bool,
 }
 
 /// What a commit did besides writing the set.
@@ -230,14 +253,19 @@ impl FileSet {
     /// names may be created later; each is checked again at the commit.
     pub fn new<S: AsRef<str>>(
         dir: &Path,
+        kind: &str,
         names: impl IntoIterator<Item = S>,
     ) -> Result<Self, OutputError> {
         crate::output::check_dir(dir)?;
         let set = FileSet {
             dir: dir.to_owned(),
+            kind: kind.to_owned(),
             staged: Vec::new(),
             used: Vec::new(),
             made: Vec::new(),
+            created: BTreeMap::new(),
+            made_dir: false,
+            committed: false,
         };
         let names: Vec<S> = names.into_iter().collect();
         set.checked(|set, record| {
@@ -331,7 +359,7 @@ impl FileSet {
     /// [`FileSet::stage`]. Makes the folder (and a sub-folder) if need be.
     pub fn create(&mut self, name: &str) -> Result<Output, OutputError> {
         let path = self.checked(|set, record| set.check_name(name, record))?;
-        if self.staged.iter().any(|s| s.name == name) {
+        if std::mem::replace(&mut self.created.entry(name.to_owned()).or_default(), true) {
             return Err(OutputError::Refused {
                 path,
                 why: "is written twice in one set".into(),
@@ -348,6 +376,7 @@ impl FileSet {
             .filter(|a| !self.dir.join(a).is_dir())
             .cloned()
             .collect();
+        self.made_dir |= !self.dir.is_dir();
         prepare_dir(path.parent().unwrap_or(&self.dir))?;
         for (list, names) in [(&mut self.used, subs), (&mut self.made, missing)] {
             for n in names {
@@ -416,7 +445,17 @@ impl FileSet {
         }
         let mut done = Committed::default();
         let mut stale = Vec::new();
-        for (name, _) in old.files.iter().filter(|(n, _)| !self.has(n)) {
+        let mut new = Record {
+            written_by: format!("duckiebot {}", env!("CARGO_PKG_VERSION")),
+            ..Record::default()
+        };
+        for (name, entry) in old.files.iter().filter(|(n, _)| !self.has(n)) {
+            // Another command's files are not this one's to replace: they
+            // stay, and stay recorded.
+            if entry.by != self.kind {
+                new.files.insert(name.clone(), entry.clone());
+                continue;
+            }
             let path = dir.join(name);
             // Behind a link, a file is not the folder's: left alone.
             if !inside(&dir, name) {
@@ -425,24 +464,40 @@ impl FileSet {
             }
             match std::fs::symlink_metadata(&path) {
                 Err(_) => {}
-                Ok(meta) if old.owns(name, &meta) && registry().input_at(&path).is_none() => {
-                    stale.push(path)
+                Ok(meta) if old.owns(name, &meta) => {
+                    if registry().input_at(&path).is_none() {
+                        stale.push(path);
+                    } else {
+                        // An input of this run: kept, and still the tool's.
+                        new.files.insert(name.clone(), entry.clone());
+                        done.kept.push(path);
+                    }
                 }
                 Ok(_) => done.kept.push(path),
             }
         }
-        let mut new = Record {
-            written_by: format!("duckiebot {}", env!("CARGO_PKG_VERSION")),
-            ..Record::default()
-        };
         for s in &self.staged {
             let meta =
                 std::fs::metadata(&s.tmp).map_err(|e| OutputError::io(&dir.join(&s.name), e))?;
-            new.files.insert(s.name.clone(), vec![FileId::of(&meta)]);
+            new.files.insert(
+                s.name.clone(),
+                Entry {
+                    by: self.kind.clone(),
+                    ids: vec![FileId::of(&meta)],
+                },
+            );
         }
-        // The folders the tool made: now, or before and still in use.
+        // The folders the tool made: now, or before and still in use (by
+        // this set, or by files of another kind it kept).
         new.folders = self.made.clone();
-        for f in old.folders.iter().filter(|f| self.used.contains(f)) {
+        let holds = |f: &String| {
+            self.used.contains(f)
+                || new
+                    .files
+                    .keys()
+                    .any(|n| Path::new(n).ancestors().skip(1).any(|a| a == Path::new(f)))
+        };
+        for f in old.folders.iter().filter(|f| holds(f)) {
             if !new.folders.contains(f) {
                 new.folders.push(f.clone());
             }
@@ -453,8 +508,14 @@ impl FileSet {
             files: old.files.clone(),
             folders: old.folders.clone(),
         };
-        for (name, ids) in &new.files {
-            journal.files.entry(name.clone()).or_default().extend(ids);
+        for (name, e) in &new.files {
+            let j = journal.files.entry(name.clone()).or_default();
+            j.by = e.by.clone();
+            for id in &e.ids {
+                if !j.ids.contains(id) {
+                    j.ids.push(*id);
+                }
+            }
         }
         for f in &new.folders {
             if !journal.folders.contains(f) {
@@ -508,7 +569,10 @@ impl FileSet {
                         let _ = std::fs::remove_file(target);
                     }
                     Step::Aside(target, old) => {
-                        let _ = std::fs::rename(&old, &target);
+                        if std::fs::rename(&old, &target).is_err() {
+                            // Never lost: left under its temporary name.
+                            let _ = old.keep();
+                        }
                     }
                 }
             }
@@ -533,6 +597,7 @@ impl FileSet {
             let _ = std::fs::remove_dir(dir.join(f));
         }
         drop(r);
+        self.committed = true;
         Ok(done)
     }
 
@@ -545,9 +610,25 @@ impl Drop for FileSet {
     fn drop(&mut self) {
         // The temporary files remove themselves; forget them.
         let mut r = registry();
-        for s in &self.staged {
+        for s in self.staged.drain(..) {
             let name = s.tmp.to_path_buf();
             r.temps.retain(|t| *t != name);
+            drop(s);
+        }
+        drop(r);
+        if self.committed {
+            return;
+        }
+        // Uncommitted: the folders it made go again, innermost first, while
+        // empty (the command's signal handler does the same; Python has
+        // none).
+        let mut made = self.made.clone();
+        made.sort_by_key(|f| std::cmp::Reverse(f.len()));
+        for f in made {
+            let _ = std::fs::remove_dir(self.dir.join(f));
+        }
+        if self.made_dir {
+            let _ = std::fs::remove_dir(&self.dir);
         }
     }
 }

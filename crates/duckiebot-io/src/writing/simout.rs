@@ -160,7 +160,7 @@ impl SimOutputs {
         let mut names = vec!["truth.csv", "encoders.csv", "imu.csv"];
         names.extend(motor.map(|_| "motor.csv"));
         names.extend(more);
-        let mut set = FileSet::new(dir, names)?;
+        let mut set = FileSet::new(dir, "simulate", names)?;
         Ok(SimOutputs::Csv {
             truth: StreamedCsv::create(&mut set, "truth.csv", TRUTH_HEADER)?,
             events: StreamedCsv::create(&mut set, "encoders.csv", EVENTS_HEADER)?,

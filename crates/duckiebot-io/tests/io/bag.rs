@@ -821,7 +821,7 @@ fn small_bag(topics: &[(&str, &str)], messages: &[(u32, u64, Vec<u8>)]) -> Vec<u
 /// at 4 ticks a message: `data` of the count, with `resolution` and
 /// `type` as given.
 fn encoder_bag(data: impl Fn(i32) -> i32, resolution: u16, kind: u8) -> Vec<u8> {
-    encoder_bag_stamped(data, resolution, kind, |_, _, t| t)
+    encoder_bag_stamped(data, resolution, kind, |_, _, t| t, 60)
 }
 
 /// [`encoder_bag`] with each message's header stamp `stamp(k, wheel, t)`
@@ -831,6 +831,7 @@ fn encoder_bag_stamped(
     resolution: u16,
     kind: u8,
     stamp: impl Fn(u32, u32, u64) -> u64,
+    steps: u32,
 ) -> Vec<u8> {
     let topics = [
         (
@@ -843,7 +844,7 @@ fn encoder_bag_stamped(
         ),
     ];
     let mut messages = Vec::new();
-    for k in 0..60u32 {
+    for k in 0..steps {
         for wheel in 0..2u32 {
             let t = 1_700_000_000_000_000_000u64
                 + u64::from(k) * 33_333_333
@@ -910,13 +911,21 @@ fn an_encoder_s_resolution_and_type_are_read_from_its_messages() {
         "{:?}",
         x.warnings
     );
-    // Without a resolution it cannot be unwrapped; beyond it, no position.
-    let no_res = write("no-res.bag", encoder_bag(|c| c % 135, 0, 0));
-    let e = extract(&no_res, &sel).unwrap_err().to_string();
-    assert!(
-        e.contains("message 1 is an absolute encoder's without a resolution"),
-        "{e}"
+    // Type 0 and resolution 0: a driver that set neither, read as counts.
+    let unset = write("no-res.bag", encoder_bag(|c| c, 0, 0));
+    let x = extract(&unset, &sel).unwrap();
+    assert_eq!(
+        x.events.iter().map(|e| e.count).collect::<Vec<_>>(),
+        counts(&incremental)
     );
+    assert!(
+        x.warnings
+            .iter()
+            .any(|w| w.contains("leave type and resolution at 0 (unset)")),
+        "{:?}",
+        x.warnings
+    );
+    // Beyond its resolution, no absolute position.
     let beyond = write("beyond.bag", encoder_bag(|c| c, 135, 0));
     let e = extract(&beyond, &sel).unwrap_err().to_string();
     assert!(
@@ -942,6 +951,7 @@ fn a_lone_message_stamped_far_from_the_rest_is_left_out_and_said() {
             135,
             1,
             |k, w, t| if k == 0 && w == 0 { far } else { t },
+            60,
         );
         let path = dir.path().join("far.bag");
         std::fs::write(&path, bytes).unwrap();
@@ -956,12 +966,25 @@ fn a_lone_message_stamped_far_from_the_rest_is_left_out_and_said() {
             x.warnings
         );
     }
+    // In a short log, one of four off is no lone stamp to leave out.
+    let bytes = encoder_bag_stamped(
+        |c| c,
+        135,
+        1,
+        |k, w, t| if k == 0 && w == 0 { 0 } else { t },
+        2,
+    );
+    let path = dir.path().join("short.bag");
+    std::fs::write(&path, bytes).unwrap();
+    let x = extract(&path, &sel).unwrap();
+    assert_eq!(x.events.len(), 4, "{:?}", x.warnings);
     // Half the messages an hour off (a clock that stepped): kept as they are.
     let bytes = encoder_bag_stamped(
         |c| c,
         135,
         1,
         |k, _, t| if k >= 30 { t + 3_600_000_000_000 } else { t },
+        60,
     );
     let path = dir.path().join("stepped.bag");
     std::fs::write(&path, bytes).unwrap();

@@ -420,6 +420,15 @@ fn a_quoted_field_over_many_lines_is_bounded_as_one_record() {
         e.contains("log.csv: a quoted field from line 2 is longer than 1 MiB"),
         "{e}"
     );
+    // A byte-order mark before a quoted header is no way round it.
+    let mut bom = String::from("\u{feff}\"t");
+    bom += &"xxxxxxxxxx\n".repeat(200_000);
+    bom += "\",wheel,ticks\n";
+    let e = message(rows(&bom).unwrap_err());
+    assert!(
+        e.contains("a quoted field from line 1 is longer than 1 MiB"),
+        "{e}"
+    );
     // Quotes that close keep the count per record: many short quoted
     // fields (with escaped quotes) over 1 MiB in all are fine until a
     // field fails to parse as a number of ticks.

@@ -291,7 +291,7 @@ fn a_set_appears_whole_at_its_commit_and_not_at_all_if_dropped() {
     use duckiebot_io::FileSet;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().join("out");
-    let mut set = FileSet::new(&d, ["a.csv", "sub/b.svg"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["a.csv", "sub/b.svg"]).unwrap();
     set.add("a.csv", b"one\n").unwrap();
     set.add("sub/b.svg", b"<svg/>").unwrap();
     // Written out, not yet in place.
@@ -300,13 +300,13 @@ fn a_set_appears_whole_at_its_commit_and_not_at_all_if_dropped() {
     assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"one\n");
     assert_eq!(std::fs::read(d.join("sub/b.svg")).unwrap(), b"<svg/>");
     // A second set, dropped before its commit: nothing changes.
-    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["a.csv"]).unwrap();
     set.add("a.csv", b"two\n").unwrap();
     drop(set);
     assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"one\n");
     assert_eq!(names_in(&d), ["a.csv", "sub"]);
     // A set without the sub-folder's file removes it, and the folder.
-    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["a.csv"]).unwrap();
     set.add("a.csv", b"three\n").unwrap();
     let done = set.commit().unwrap();
     assert_eq!(done.removed, [d.join("sub/b.svg")]);
@@ -324,7 +324,10 @@ fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
     std::os::unix::fs::symlink(d.join("mine.csv"), d.join("link.csv")).unwrap();
     std::fs::create_dir(d.join("folder.csv")).unwrap();
     let refused = |name: &str, why: &str| {
-        let e = FileSet::new(d, [name]).err().expect(name).to_string();
+        let e = FileSet::new(d, "test", [name])
+            .err()
+            .expect(name)
+            .to_string();
         assert!(e.contains(why), "{name}: {e}");
     };
     refused("mine.csv", "is not a file this tool wrote");
@@ -335,12 +338,12 @@ fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
     refused(".duckiebot-files.json", "not a plain name");
     // The tool's own file, changed since, is the user's now: not removed
     // by a set without it, and a set with it is refused.
-    let mut set = FileSet::new(d, ["ours.csv", "gone.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["ours.csv", "gone.csv"]).unwrap();
     set.add("ours.csv", b"1\n").unwrap();
     set.add("gone.csv", b"2\n").unwrap();
     set.commit().unwrap();
     std::fs::write(d.join("ours.csv"), "edited by hand\n").unwrap();
-    let mut set = FileSet::new(d, ["other.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["other.csv"]).unwrap();
     set.add("other.csv", b"3\n").unwrap();
     let done = set.commit().unwrap();
     assert_eq!(done.kept, [d.join("ours.csv")]);
@@ -352,7 +355,7 @@ fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
     refused("ours.csv", "is not a file this tool wrote");
     // A member whose place is taken between the plan and the commit: the
     // commit is refused and the folder keeps what it had.
-    let mut set = FileSet::new(d, ["late.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["late.csv"]).unwrap();
     set.add("late.csv", b"4\n").unwrap();
     std::fs::write(d.join("late.csv"), "the user's, meanwhile\n").unwrap();
     let e = set.commit().unwrap_err().to_string();
@@ -394,15 +397,15 @@ fn a_record_edited_to_name_a_file_outside_the_folder_cannot_remove_it() {
     let dir = tempfile::tempdir().unwrap();
     let (d, victim) = (dir.path().join("out"), dir.path().join("victim.csv"));
     std::fs::write(&victim, "precious\n").unwrap();
-    let mut set = FileSet::new(&d, ["a.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["a.csv"]).unwrap();
     set.add("a.csv", b"a\n").unwrap();
     set.commit().unwrap();
     // The victim's exact identity, under a name that leads out.
     let m = std::fs::metadata(&victim).unwrap();
-    let id = serde_json::json!([{
+    let id = serde_json::json!({"by": "test", "ids": [{
         "ino": m.ino(), "size": m.len(),
         "mtime_ns": m.modified().unwrap().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64,
-    }]);
+    }]});
     let record = d.join(duckiebot_io::set::RECORD);
     let mut r: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&record).unwrap()).unwrap();
@@ -410,7 +413,7 @@ fn a_record_edited_to_name_a_file_outside_the_folder_cannot_remove_it() {
     r["files"][victim.to_str().unwrap()] = id;
     r["folders"] = serde_json::json!([".."]);
     std::fs::write(&record, r.to_string()).unwrap();
-    let mut set = FileSet::new(&d, ["b.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["b.csv"]).unwrap();
     set.add("b.csv", b"b\n").unwrap();
     set.commit().unwrap();
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
@@ -423,7 +426,7 @@ fn a_set_interrupted_among_its_renames_can_be_replaced_by_the_next() {
     use duckiebot_io::FileSet;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["a.csv", "b.csv"]).unwrap();
     set.add("a.csv", b"old a\n").unwrap();
     set.add("b.csv", b"old b\n").unwrap();
     set.commit().unwrap();
@@ -432,7 +435,7 @@ fn a_set_interrupted_among_its_renames_can_be_replaced_by_the_next() {
     // record a commit writes before its renames; rebuilt here by hand.)
     let record: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join(duckiebot_io::set::RECORD)).unwrap()).unwrap();
-    let old_a = record["files"]["a.csv"][0].clone();
+    let old_a = record["files"]["a.csv"]["ids"][0].clone();
     std::fs::write(d.join("new-a"), "new a\n").unwrap();
     std::fs::rename(d.join("new-a"), d.join("a.csv")).unwrap();
     let meta = std::fs::metadata(d.join("a.csv")).unwrap();
@@ -442,9 +445,9 @@ fn a_set_interrupted_among_its_renames_can_be_replaced_by_the_next() {
         "mtime_ns": meta.modified().unwrap().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64,
     });
     let mut journal = record.clone();
-    journal["files"]["a.csv"] = serde_json::json!([old_a, new_a]);
+    journal["files"]["a.csv"]["ids"] = serde_json::json!([old_a, new_a]);
     std::fs::write(d.join(duckiebot_io::set::RECORD), journal.to_string()).unwrap();
-    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["a.csv", "b.csv"]).unwrap();
     set.add("a.csv", b"next a\n").unwrap();
     set.add("b.csv", b"next b\n").unwrap();
     set.commit().unwrap();
@@ -459,14 +462,14 @@ fn a_stale_file_behind_a_link_and_a_folder_the_user_made_are_left_alone() {
     let dir = tempfile::tempdir().unwrap();
     let (d, outside) = (dir.path().join("out"), dir.path().join("outside"));
     std::fs::create_dir_all(d.join("mine")).unwrap();
-    let mut set = FileSet::new(&d, ["sub/a.csv", "mine/b.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["sub/a.csv", "mine/b.csv"]).unwrap();
     set.add("sub/a.csv", b"a\n").unwrap();
     set.add("mine/b.csv", b"b\n").unwrap();
     set.commit().unwrap();
     // The user moves the tool's sub-folder away and links to it.
     std::fs::rename(d.join("sub"), &outside).unwrap();
     std::os::unix::fs::symlink(&outside, d.join("sub")).unwrap();
-    let mut set = FileSet::new(&d, ["c.csv"]).unwrap();
+    let mut set = FileSet::new(&d, "test", ["c.csv"]).unwrap();
     set.add("c.csv", b"c\n").unwrap();
     let done = set.commit().unwrap();
     assert_eq!(std::fs::read(outside.join("a.csv")).unwrap(), b"a\n");
@@ -485,7 +488,7 @@ fn a_commit_that_fails_half_way_is_undone() {
     use duckiebot_io::FileSet;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut set = FileSet::new(d, ["a.csv", "b.csv", "z.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["a.csv", "b.csv", "z.csv"]).unwrap();
     for name in ["a.csv", "b.csv", "z.csv"] {
         set.add(name, format!("old {name}\n").as_bytes()).unwrap();
     }
@@ -505,7 +508,7 @@ fn a_commit_that_fails_half_way_is_undone() {
         .map(|n| (n.clone(), std::fs::read(d.join(&n)).unwrap()))
         .collect();
     // a.csv and b.csv replaced, z.csv (stale) cannot be moved.
-    let mut set = FileSet::new(d, ["a.csv", "b.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["a.csv", "b.csv"]).unwrap();
     set.add("a.csv", b"new a\n").unwrap();
     set.add("b.csv", b"new b\n").unwrap();
     let e = set.commit().unwrap_err().to_string();
@@ -517,8 +520,44 @@ fn a_commit_that_fails_half_way_is_undone() {
         .collect();
     assert_eq!(after, before);
     // And the next run replaces all of it.
-    let mut set = FileSet::new(d, ["a.csv"]).unwrap();
+    let mut set = FileSet::new(d, "test", ["a.csv"]).unwrap();
     set.add("a.csv", b"next a\n").unwrap();
     set.commit().unwrap();
     assert_eq!(names_in(d), ["a.csv"]);
+}
+
+#[test]
+fn a_set_leaves_another_command_s_files_and_a_dropped_one_its_folders() {
+    use duckiebot_io::FileSet;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("run");
+    // A simulation's set, then a report's into the same folder.
+    let mut sim = FileSet::new(&d, "simulate", ["truth.csv", "speed.svg"]).unwrap();
+    sim.add("truth.csv", b"t,x,y\n").unwrap();
+    sim.add("speed.svg", b"<svg/>").unwrap();
+    sim.commit().unwrap();
+    let mut report = FileSet::new(&d, "report", ["report.html"]).unwrap();
+    report.add("report.html", b"<html/>").unwrap();
+    let done = report.commit().unwrap();
+    assert!(done.removed.is_empty(), "{done:?}");
+    assert_eq!(names_in(&d), ["report.html", "speed.svg", "truth.csv"]);
+    // The simulation again: its files replaced, the report's left.
+    let mut sim = FileSet::new(&d, "simulate", ["truth.csv"]).unwrap();
+    sim.add("truth.csv", b"t,x,y\n1,0,0\n").unwrap();
+    let done = sim.commit().unwrap();
+    assert_eq!(done.removed, [d.join("speed.svg")]);
+    assert_eq!(names_in(&d), ["report.html", "truth.csv"]);
+    // A set dropped uncommitted takes the folders it made with it.
+    let fresh = dir.path().join("new/deep");
+    let mut set = FileSet::new(&fresh, "test", ["sub/a.csv"]).unwrap();
+    set.add("sub/a.csv", b"a").unwrap();
+    assert!(fresh.join("sub").is_dir());
+    drop(set);
+    assert!(!fresh.exists());
+    // A name started twice in one set is refused.
+    let mut set = FileSet::new(&d, "test", ["x.csv"]).unwrap();
+    let first = set.create("x.csv").unwrap();
+    let e = set.create("x.csv").err().unwrap().to_string();
+    assert!(e.contains("written twice"), "{e}");
+    drop(first);
 }

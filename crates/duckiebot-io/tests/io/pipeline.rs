@@ -441,11 +441,37 @@ fn a_gyro_in_the_wrong_unit_upside_down_or_dead_is_refused_saying_which() {
             "{ratio} for {gain}"
         );
     }
-    // Said so in the robot file: used, and the heading is the spin's.
-    let mut cfg = config(None);
-    cfg.params.imu.mounting_sign = -1.0;
-    let (rows, g) = run_gyro_with(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), -1.0), &cfg).unwrap();
-    assert!((rows.last().unwrap()[3] - 20.0).abs() < 0.01 && g.warnings.is_empty());
+    // Said so in the robot file, as the refusal suggests (its words put
+    // into the TOML the robot is loaded from): used, and the heading is
+    // the spin's.
+    for gain in [deg, 1.0 / deg, -1.0, -deg] {
+        let imu = spin_imu(20.0, 50.0, (0.0, 0.0), gain);
+        let text = run_gyro(&enc, &imu).unwrap_err().to_string();
+        let keys = text
+            .split("robot file's [imu] (")
+            .nth(1)
+            .and_then(|rest| rest.split(')').next())
+            .unwrap_or_else(|| panic!("{text}"));
+        let mut toml = duckiebot_io::robot_toml(&RobotParams::db21m());
+        for kv in keys.split(", ") {
+            let key = kv.split(" = ").next().unwrap();
+            let line = toml
+                .lines()
+                .find(|l| l.starts_with(&format!("{key} =")))
+                .unwrap_or_else(|| panic!("{key} in {toml}"))
+                .to_owned();
+            toml = toml.replace(&line, kv);
+        }
+        let mut cfg = config(None);
+        cfg.params = duckiebot_io::parse_robot(&toml, FsPath::new("fixed.toml")).unwrap();
+        let (rows, g) = run_gyro_with(&enc, &imu, &cfg).unwrap();
+        let end = rows.last().unwrap()[3];
+        assert!(
+            (end - 20.0).abs() < 0.05 && g.warnings.is_empty(),
+            "gain {gain} with {keys}: {end} {:?}",
+            g.warnings
+        );
+    }
     let (_, g) = run_gyro(&enc, &spin_imu(20.0, 50.0, (0.0, 0.0), 1.0)).unwrap();
     assert!(g.warnings.is_empty(), "{:?}", g.warnings);
 }
