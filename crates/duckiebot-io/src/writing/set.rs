@@ -359,7 +359,7 @@ impl FileSet {
     /// [`FileSet::stage`]. Makes the folder (and a sub-folder) if need be.
     pub fn create(&mut self, name: &str) -> Result<Output, OutputError> {
         let path = self.checked(|set, record| set.check_name(name, record))?;
-        if std::mem::replace(&mut self.created.entry(name.to_owned()).or_default(), true) {
+        if std::mem::replace(self.created.entry(name.to_owned()).or_default(), true) {
             return Err(OutputError::Refused {
                 path,
                 why: "is written twice in one set".into(),
