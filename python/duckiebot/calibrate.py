@@ -1,4 +1,4 @@
-"""Calibrations (MODEL.md §9, §12.3), as ``duckiebot calibrate`` runs them.
+"""Calibrations (MODEL.md §9, §9.7), as ``duckiebot calibrate`` runs them.
 
 Each returns a :class:`Calibration`: the estimates with their standard
 errors, the calibrated :class:`~duckiebot.Robot`, the residual before and
@@ -114,7 +114,7 @@ def least_squares(
 
 def gyro(encoders: Any, imu: Any, *, robot: Optional[Robot] = None, baseline: bool = False, time_unit: str = "auto") -> Calibration:
     """The gyro's bias, scale error and mounting sign, from windows at rest
-    and turning (MODEL.md §12.3); with ``baseline=True``, the baseline from
+    and turning (MODEL.md §9.7); with ``baseline=True``, the baseline from
     the gyro's turn instead."""
     i = imu.imu if hasattr(imu, "imu") and not isinstance(imu, dict) else imu
     return Calibration._of(_db.gyro_calibration(_log(encoders, "encoders"), _log(i, "imu"), _robot(robot), baseline=baseline, time_unit=time_unit))

@@ -201,7 +201,7 @@ fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp, unit: TimeUnit) -> PyResult
         .collect())
 }
 
-/// The gyro's bias, scale and sign, or the baseline (MODEL.md §12.3).
+/// The gyro's bias, scale and sign, or the baseline (MODEL.md §9.7).
 #[pyfunction]
 #[pyo3(signature = (encoders, imu, robot, baseline = false, time_unit = "auto"))]
 pub fn gyro_calibration<'py>(

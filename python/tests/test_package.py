@@ -791,6 +791,7 @@ def test_calibration_messages_name_this_packages_keywords_not_the_commands_flags
         pytest.param("t0 = 1e300 s is beyond", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3))), t0=1e300), id="t0 of 1e300"),
         pytest.param("does not move a clock", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3))), t0=1e9).integrate(1e-9, db.gym.PWMCommands(0.5, 0.5)), id="a step too short for the clock"),
         pytest.param("dt must be a positive number", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3)))).integrate(float("inf"), db.gym.PWMCommands(0.5, 0.5)), id="an infinite step"),
+        pytest.param("diverges", lambda d: d.initialize(c0=(np.eye(3), np.zeros((3, 3)))).integrate(30.0, db.gym.PWMCommands(1, 1)).integrate(30.0, db.gym.PWMCommands(1, 1)), id="a step the model diverges on"),
     ],
 )
 def test_a_state_or_step_no_duckiebot_takes_is_refused(match, make):

@@ -133,6 +133,28 @@ fn encoder_topic(
     }
 }
 
+/// Of `candidates`, those in the namespace of the encoder topic `encoder`
+/// (its first name: `/alpha` of `/alpha/left_wheel_encoder_node/tick`),
+/// when any is: the commands and the IMU of the robot whose wheels are
+/// read, in a log of two robots.
+fn same_robot<'a>(candidates: Vec<&'a Topic>, encoder: &Option<String>) -> Vec<&'a Topic> {
+    let ns = |name: &str| {
+        name.trim_start_matches('/')
+            .split('/')
+            .next()
+            .map(str::to_owned)
+    };
+    let Some(want) = encoder.as_deref().and_then(ns) else {
+        return candidates;
+    };
+    let mine: Vec<&Topic> = candidates
+        .iter()
+        .copied()
+        .filter(|t| ns(&t.name).as_deref() == Some(want.as_str()))
+        .collect();
+    if mine.is_empty() { candidates } else { mine }
+}
+
 /// Topic names a Duckiebot publishes about itself (dead reckoning,
 /// velocity integration, odometry estimates, this tool's own output):
 /// never ground truth unless named.
@@ -528,7 +550,7 @@ pub fn extract_from(
             &[WHEELS_CMD],
             "the wheel commands",
         )?),
-        None => match of_type(&topics, &[WHEELS_CMD]).as_slice() {
+        None => match same_robot(of_type(&topics, &[WHEELS_CMD]), &left).as_slice() {
             [one] => Some(one.name.clone()),
             many => many
                 .iter()
@@ -544,7 +566,7 @@ pub fn extract_from(
     let imu = match &sel.imu {
         _ if sel.only == Only::Encoders => None,
         Some(name) => Some(named(path, &topics, name, &[IMU], "the IMU")?),
-        None => match of_type(&topics, &[IMU]).as_slice() {
+        None => match same_robot(of_type(&topics, &[IMU]), &left).as_slice() {
             [one] => Some(one.name.clone()),
             many => many
                 .iter()

@@ -154,6 +154,25 @@ pub struct Selection {
     pub only: Only,
 }
 
+/// What to say when encoder messages (from `source`: a file, a topic) give
+/// a resolution `said` other than the robot file's `ticks` per revolution:
+/// the robot file's is used (what the user calibrates and can correct). The
+/// one wording, offline and in the node.
+pub fn resolution_note(source: &str, said: u16, ticks: u32) -> Option<String> {
+    if u32::from(said) == ticks {
+        return None;
+    }
+    Some(if said == 0 {
+        format!(
+            "{source}: the encoder messages say 0 ticks per revolution (the driver did not set it): the robot file's {ticks} is used"
+        )
+    } else {
+        format!(
+            "{source}: the encoder messages say {said} ticks per revolution, the robot file {ticks}: the robot file's is used (give a robot file with ticks_per_revolution = {said} if the messages are right)"
+        )
+    })
+}
+
 /// Which of a log's roles [`extract`] reads.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum Only {
@@ -275,19 +294,10 @@ impl Extract {
     /// (the one the user calibrates and can correct); the message's is the
     /// encoder driver's configuration, and says which to check.
     pub fn check_resolution(&self, path: &Path, ticks: u32) -> Option<String> {
-        let said: Vec<u16> = self.resolution.iter().flatten().copied().collect();
-        let other = said.iter().find(|&&r| u32::from(r) != ticks)?;
-        Some(if *other == 0 {
-            format!(
-                "{}: the encoder messages say 0 ticks per revolution (the driver did not set it): the robot file's {ticks} is used",
-                path.display()
-            )
-        } else {
-            format!(
-                "{}: the encoder messages say {other} ticks per revolution, the robot file {ticks}: the robot file's is used (give a robot file with ticks_per_revolution = {other} if the messages are right)",
-                path.display()
-            )
-        })
+        self.resolution
+            .iter()
+            .flatten()
+            .find_map(|&r| resolution_note(&path.display().to_string(), r, ticks))
     }
 
     /// Refuses a log with nothing this tool reads: no encoder, command,

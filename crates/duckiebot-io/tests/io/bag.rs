@@ -999,6 +999,8 @@ fn a_bag_of_two_robots_asks_which_one_rather_than_finding_none() {
         ("/alpha/right_wheel_encoder_node/tick", tp),
         ("/bravo/left_wheel_encoder_node/tick", tp),
         ("/bravo/right_wheel_encoder_node/tick", tp),
+        ("/alpha/imu_node/data", "sensor_msgs/Imu"),
+        ("/bravo/imu_node/data", "sensor_msgs/Imu"),
     ];
     let mut messages = Vec::new();
     for k in 0..30u32 {
@@ -1039,5 +1041,7 @@ fn a_bag_of_two_robots_asks_which_one_rather_than_finding_none() {
     };
     let x = extract(&path, &bravo).unwrap();
     assert_eq!(x.events.len(), 60);
+    // Its IMU, not the other robot's (first by name).
+    assert_eq!(x.topics.imu.as_deref(), Some("/bravo/imu_node/data"));
     assert_eq!(x.events.last().unwrap().count, 29 * 4);
 }

@@ -126,11 +126,9 @@ async fn session(
                     }
                 };
                 if first {
-                    if u32::from(m.resolution) != robot {
-                        eprintln!(
-                            "duckiebot-node: {topic}: the messages say {} ticks per revolution, the robot file {robot}: the robot file's is used",
-                            m.resolution
-                        );
+                    if let Some(note) = duckiebot_io::log::resolution_note(&topic, m.resolution, robot)
+                    {
+                        eprintln!("duckiebot-node: {note}");
                     }
                     if let Some(res) = stream.absolute() {
                         eprintln!(

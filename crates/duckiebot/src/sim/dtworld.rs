@@ -127,7 +127,17 @@ impl DtwState {
                 command[0], command[1]
             )));
         }
-        Ok(self.integrate(p, dt, command))
+        let next = self.integrate(p, dt, command);
+        // Forward Euler diverges on a step far beyond the model's time
+        // constants (2/u1 = 0.4 s for the DB18): refused, not NaN later.
+        if !(next.v.abs() <= MAX_SPEED.0 && next.omega.abs() <= MAX_SPEED.1) {
+            return Err(DtwError::Step(format!(
+                "a step of {} s diverges (the speed reaches {} m/s): take shorter steps",
+                crate::Shown(dt),
+                crate::Shown(next.v)
+            )));
+        }
+        Ok(next)
     }
 
     /// At `t0`, pose (x, y) and rotation (cos θ, sin θ), moving forward at
