@@ -165,7 +165,14 @@ impl Record {
 /// root, not the record): what a member may be called, and all a record
 /// may name (a record edited to name `../x` cannot reach outside).
 fn plain(name: &str) -> bool {
+    // In its one spelling too: `a//b`, `a/./b` or `a/b/` name the file
+    // `a/b` does, and two names of one file would have a set remove what
+    // it just wrote.
+    let parts: Vec<&str> = name.split('/').collect();
     !name.is_empty()
+        && parts
+            .iter()
+            .all(|p| !p.is_empty() && *p != "." && *p != "..")
         && Path::new(name)
             .components()
             .all(|c| matches!(c, Component::Normal(_)))

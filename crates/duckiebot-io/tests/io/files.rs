@@ -335,6 +335,10 @@ fn a_set_never_replaces_nor_removes_what_it_did_not_write() {
     refused("link.csv", "is a symbolic link");
     refused("folder.csv", "is a folder");
     refused("../escape.csv", "not a plain name");
+    // Other spellings of one file's name.
+    for alias in ["a//b.csv", "a/./b.csv", "a/b.csv/", "./b.csv"] {
+        refused(alias, "not a plain name");
+    }
     refused(".duckiebot-files.json", "not a plain name");
     // The tool's own file, changed since, is the user's now: not removed
     // by a set without it, and a set with it is refused.
