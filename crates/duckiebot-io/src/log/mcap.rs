@@ -58,6 +58,17 @@ where
         if ![op::SCHEMA, op::CHANNEL, op::MESSAGE, op::CHUNK].contains(&opcode) {
             return Ok(());
         }
+        // The mcap crate reserves a field's claimed length before reading
+        // it (up to 4 GiB from a file of a few bytes; found by fuzzing):
+        // claims beyond the record are refused first.
+        if !lengths_fit(opcode, data) {
+            return Err(corrupt_chunk(
+                path,
+                &format!(
+                    "a record (opcode {opcode:#04x}) whose field claims more bytes than it holds"
+                ),
+            ));
+        }
         match mcap::parse_record(opcode, data).map_err(|e| mcap_error(path, e))? {
             Record::Schema { header, .. } => {
                 self.schemas.insert(header.id, normalise(&header.name));
@@ -104,6 +115,45 @@ fn corrupt_chunk(path: &Path, what: &str) -> InputError {
         path,
         format!("not a readable MCAP file: {what}"),
     )
+}
+
+/// Whether the length-prefixed fields of a schema, channel or chunk record
+/// fit in its `body` (MCAP's layouts: a schema's id u16, then name,
+/// encoding and data each u32-length-prefixed; a channel's id and schema
+/// id u16, topic and encoding, then its metadata, a u32 byte length of
+/// u32-prefixed keys and values; a chunk's times, size and CRC in 28
+/// bytes, its compression, then its records' u64 length).
+fn lengths_fit(opcode: u8, body: &[u8]) -> bool {
+    use mcap::records::op;
+    /// `n` u32-prefixed fields from the start of `rest`; what follows.
+    fn fields(mut rest: &[u8], n: usize) -> Option<&[u8]> {
+        for _ in 0..n {
+            let (len, r) = rest.split_first_chunk::<4>()?;
+            rest = r.get(u32::from_le_bytes(*len) as usize..)?;
+        }
+        Some(rest)
+    }
+    let ok = |r: Option<&[u8]>| r.is_some();
+    match opcode {
+        op::SCHEMA => ok(body.get(2..).and_then(|b| fields(b, 3))),
+        op::CHANNEL => (|| {
+            let rest = fields(body.get(4..)?, 2)?;
+            let (len, rest) = rest.split_first_chunk::<4>()?;
+            let mut map = rest.get(..u32::from_le_bytes(*len) as usize)?;
+            while !map.is_empty() {
+                map = fields(map, 2)?;
+            }
+            Some(())
+        })()
+        .is_some(),
+        op::CHUNK => (|| {
+            let rest = fields(body.get(28..)?, 1)?;
+            let (len, rest) = rest.split_first_chunk::<8>()?;
+            (u64::from_le_bytes(*len) <= rest.len() as u64).then_some(())
+        })()
+        .is_some(),
+        _ => true,
+    }
 }
 
 /// Opcode, body and the rest, of the record at the start of `bytes`
@@ -256,6 +306,33 @@ mod tests {
         huge.extend(u64::MAX.to_le_bytes());
         assert_eq!(split_record(&huge), None);
         assert_eq!(split_record(&[0x05, 1, 0]), None);
+    }
+
+    #[test]
+    fn a_field_claiming_more_than_its_record_holds_is_caught_before_parsing() {
+        use mcap::records::op;
+        // A schema: id 1, name "a", encoding "" and data of 2 bytes.
+        let mut schema = vec![1, 0, 1, 0, 0, 0, b'a', 0, 0, 0, 0, 2, 0, 0, 0, 9, 9];
+        assert!(lengths_fit(op::SCHEMA, &schema));
+        // Its data claims 4 GiB.
+        schema[11..15].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(!lengths_fit(op::SCHEMA, &schema));
+        // A channel whose metadata map holds a key claiming more than it.
+        let mut channel = vec![1, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        channel.extend(8u32.to_le_bytes());
+        channel.extend(200u32.to_le_bytes());
+        channel.extend(b"kk\0\0");
+        assert!(!lengths_fit(op::CHANNEL, &channel));
+        // A chunk whose records claim more bytes than follow.
+        let mut chunk = vec![0u8; 28];
+        chunk.extend(0u32.to_le_bytes());
+        chunk.extend(100u64.to_le_bytes());
+        chunk.extend([0u8; 10]);
+        assert!(!lengths_fit(op::CHUNK, &chunk));
+        chunk.truncate(chunk.len() - 10 - 8);
+        chunk.extend(10u64.to_le_bytes());
+        chunk.extend([0u8; 10]);
+        assert!(lengths_fit(op::CHUNK, &chunk));
     }
 
     #[test]
