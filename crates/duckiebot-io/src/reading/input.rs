@@ -189,6 +189,11 @@ pub struct LineLimit<R> {
     /// closed (`usize::MAX`: on the last byte of the one before).
     prev: u8,
     closed_at: Option<usize>,
+    /// Bytes read so far, the first three, and whether they are a UTF-8
+    /// byte-order mark (which the CSV reader skips: a record starts after).
+    read: u64,
+    head: [u8; 3],
+    bom: bool,
 }
 
 impl<R: Read> LineLimit<R> {
@@ -203,6 +208,9 @@ impl<R: Read> LineLimit<R> {
             after_cr: false,
             prev: b'\n',
             closed_at: None,
+            read: 0,
+            head: [0; 3],
+            bom: false,
         }
     }
 }
@@ -211,6 +219,17 @@ impl<R: Read> Read for LineLimit<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         crate::cancel::check_io()?;
         let n = self.inner.read(buf)?;
+        // The file's first three bytes, however the reads split them.
+        for (k, &b) in buf[..n].iter().enumerate() {
+            let pos = self.read + k as u64;
+            if pos >= 3 {
+                break;
+            }
+            self.head[pos as usize] = b;
+            if pos == 2 {
+                self.bom = self.head == *b"\xEF\xBB\xBF";
+            }
+        }
         let mut start = 0;
         for at in memchr::memchr3_iter(b'\n', b'\r', b'"', &buf[..n]) {
             let byte = buf[at];
@@ -227,10 +246,7 @@ impl<R: Read> Read for LineLimit<R> {
                 let closed_here = self.closed_at == Some(at.wrapping_sub(1));
                 // After a UTF-8 byte-order mark that opens the file (the CSV
                 // reader skips it): a record's start too.
-                let after_bom = self.lines == 0
-                    && self.run == 0
-                    && at == 3
-                    && buf[..n].starts_with(b"\xEF\xBB\xBF");
+                let after_bom = self.bom && self.read + at as u64 == 3;
                 if self.quoted {
                     self.quoted = false;
                     self.closed_at = Some(at);
@@ -256,6 +272,7 @@ impl<R: Read> Read for LineLimit<R> {
             self.record_line = self.lines + 1;
             start = at + 1;
         }
+        self.read += n as u64;
         if n > 0 {
             self.after_cr = buf[n - 1] == b'\r';
             self.prev = buf[n - 1];
