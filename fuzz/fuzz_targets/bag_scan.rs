@@ -11,7 +11,8 @@
 //! | 1      | `index_pos` 0 (never closed)           | the messages, a warning     |
 //! | 2      | `index_pos` past the end               | the messages, a warning     |
 //! | 3      | `conn_count` off by one                | the messages, a warning     |
-//! | 4      | `chunk_count` one more                 | the messages, a warning     |
+//! | 4      | `chunk_count` one more                 | the messages, a warning (an |
+//! |        |                                        | error if no index record)   |
 //! | 5      | no index, header as a bag not closed   | the messages, a warning     |
 //! | 6      | the file cut inside its index          | the messages, a warning     |
 //! | 7      | bytes flipped or the file cut anywhere | no panic                    |
@@ -20,8 +21,9 @@
 //! written (the bag reader recovers from a damaged index by scanning the
 //! chunks). `extract` must not panic in any case.
 //!
-//! `BAG_SCAN_CUT_INDEX_ANY=1` accepts an error for damage 6 (a cut inside
-//! the index's first record), to look past that finding.
+//! `BAG_SCAN_DUMP=FILE` writes the bag a recipe made to FILE.
+//! `BAG_SCAN_CUT_FIRST=1` accepts an error for damage 6 when the cut
+//! falls inside the index's first record, to look past that finding.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::collections::BTreeMap;
@@ -233,12 +235,22 @@ fuzz_target!(|data: &[u8]| {
         bytes.extend(&index);
     }
     let cut_index = damage == 6 && !index.is_empty();
+    // Whether the cut falls inside the index's first record.
+    let mut cut_first = false;
     if cut_index {
-        let at = index_pos as usize + usize::from(input.u8()) % index.len();
-        bytes.truncate(at);
+        let first = match declared.first() {
+            Some(&k) => connection(conns[k].0, conns[k].1, conns[k].2).len(),
+            None => index.len(),
+        };
+        let into = usize::from(input.u8()) % index.len();
+        cut_first = into < first;
+        bytes.truncate(index_pos as usize + into);
     }
     if damage == 7 {
         for _ in 0..1 + input.u8() % 3 {
+            if bytes.is_empty() {
+                break;
+            }
             let at = input.u32() as usize % bytes.len();
             match input.u8() {
                 0 => bytes.truncate(at),
@@ -247,11 +259,21 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     std::fs::write(&path, &bytes).expect("write");
+    if let Some(out) = std::env::var_os("BAG_SCAN_DUMP") {
+        // To look at what a recipe makes (`duckiebot logs info`).
+        std::fs::write(out, &bytes).expect("dump");
+    }
     let result = read(&path);
     if damage == 7 || (damage == 6 && !cut_index) {
         return;
     }
-    if cut_index && result.is_err() && std::env::var_os("BAG_SCAN_CUT_INDEX_ANY").is_some() {
+    // A header announcing a chunk, and no chunk nor index record after it:
+    // nothing says the bag was not cut, and "truncated" is the answer.
+    if damage == 4 && index.is_empty() {
+        assert!(result.is_err(), "damage 4, no index: {result:?}");
+        return;
+    }
+    if cut_first && result.is_err() && std::env::var_os("BAG_SCAN_CUT_FIRST").is_some() {
         return;
     }
     let (topics, warnings) = result.unwrap_or_else(|e| {

@@ -53,8 +53,15 @@ impl Read for Chunked<'_> {
 /// The longest record (bytes between line breaks outside quotes) and the
 /// number of non-empty records, by the `csv` crate's rules: a quote opens
 /// a field only as its first byte, `""` inside is an escaped quote, any of
-/// `\r`, `\n` ends a record outside quotes, empty lines are skipped.
-fn model(stream: &[u8]) -> (usize, usize) {
+/// `\r`, `\n` ends a record outside quotes, empty lines are skipped; a
+/// UTF-8 byte-order mark that opens the stream is skipped when the first
+/// read holds all of it (`first_read` bytes: csv-core strips it only
+/// then).
+fn model(stream: &[u8], first_read: usize) -> (usize, usize) {
+    let stream = match stream.strip_prefix(b"\xEF\xBB\xBF") {
+        Some(rest) if first_read >= 3 => rest,
+        _ => stream,
+    };
     #[derive(Clone, Copy, PartialEq)]
     enum S {
         FieldStart,
@@ -142,8 +149,18 @@ fuzz_target!(|data: &[u8]| {
     // Big streams in big reads (1 KiB steps), small ones byte by byte.
     let scale = if amplified { 1021 } else { 1 };
 
+    // The first read of a Chunked reader (io::copy and the CSV reader ask
+    // for at least 8 KiB).
+    let first_read = match sizes.first() {
+        Some(&s) => ((usize::from(s) + 1) * scale).min(stream.len()),
+        None => stream.len(),
+    };
+    // A byte-order mark cut by the first read is content to csv-core, not
+    // skipped: the readers then differ with the read sizes by design.
+    let bom_cut = stream.starts_with(b"\xEF\xBB\xBF") && first_read < 3;
+
     // The model agrees with the csv crate on the records...
-    let (longest, records) = model(stream);
+    let (_, records) = model(stream, stream.len());
     let mut csv = csv::ReaderBuilder::new()
         .flexible(true)
         .has_headers(false)
@@ -154,6 +171,8 @@ fuzz_target!(|data: &[u8]| {
         seen += 1;
     }
     assert_eq!(seen, records, "the model's record count is not the csv crate's");
+    // The bound as the cut reads see the stream (the mark skipped or not).
+    let (longest, _) = model(stream, first_read);
     let too_long = longest > MAX_LINE;
 
     // ... and LineLimit refuses exactly the streams with a record over the bound.
@@ -165,6 +184,9 @@ fuzz_target!(|data: &[u8]| {
         (Err(e), false) => panic!("LineLimit refused a stream whose longest record is {longest} bytes: {e}"),
     }
 
+    if bom_cut {
+        return;
+    }
     // The readers: the same whatever the read sizes, refused when too long.
     let whole = encoder_rows(Chunked::new(stream, &[], 1));
     let cut = encoder_rows(Chunked::new(stream, sizes, scale));

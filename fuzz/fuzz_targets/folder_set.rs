@@ -11,12 +11,14 @@
 //!   temporary file and folders; a set dropped uncommitted leaves none of
 //!   its temporary files;
 //! - a commit that succeeds leaves every member holding exactly its bytes
-//!   and the record naming exactly the members; every other file is as it
-//!   was, except one the old record named as it was (that one may go), and
-//!   only folders are added;
+//!   and the record naming them as this kind's (and nothing the old
+//!   record did not); every other file is as it was, except one the old
+//!   record named as it was, written by a set of this kind (that one may
+//!   go), and only folders are added;
 //! - a commit that fails leaves every file as it was (the record aside),
-//!   and only folders are added.
+//!   and only folders are added (the set's own folders may go again).
 //!
+//! `FOLDER_SET_TRACE=1` prints the folder and each operation.
 //! `FOLDER_SET_ALLOW_ALIAS=1` skips the check that a set refuses two
 //! members naming one file (`a/b` and `a//b`), to look past that finding.
 #![no_main]
@@ -159,9 +161,18 @@ fn plain(name: &str) -> Option<PathBuf> {
     .then(|| p.components().collect())
 }
 
-/// What the record at `work` names: each file with its identities, and
-/// the folders (leniently: a superset of what the set may read there).
-fn record_of(work: &Path) -> (BTreeMap<PathBuf, Vec<(u64, u64, u64)>>, BTreeSet<PathBuf>) {
+/// The kinds of set (`FileSet::new`'s `kind`): a set replaces only the
+/// files of an earlier set of its own kind.
+const KINDS: &[&str] = &["export", "report"];
+
+/// A record's file: for each name reaching it (`a/b`, `a//b`), the kind
+/// of set that wrote it and its identities.
+type Recorded = Vec<(String, Vec<(u64, u64, u64)>)>;
+
+/// What the record at `work` names: each file with the kind of set that
+/// wrote it and its identities, and the folders (leniently: a superset of
+/// what the set may read there).
+fn record_of(work: &Path) -> (BTreeMap<PathBuf, Recorded>, BTreeSet<PathBuf>) {
     let mut files = BTreeMap::new();
     let mut folders = BTreeSet::new();
     let Ok(bytes) = std::fs::read(work.join(RECORD)) else {
@@ -173,11 +184,12 @@ fn record_of(work: &Path) -> (BTreeMap<PathBuf, Vec<(u64, u64, u64)>>, BTreeSet<
     if let Some(map) = v.get("files").and_then(|f| f.as_object()) {
         for (name, ids) in map {
             let Some(p) = plain(name) else { continue };
-            let ids = ids.as_array().into_iter().flatten().filter_map(|id| {
+            let by = ids.get("by").and_then(|b| b.as_str()).unwrap_or_default().to_owned();
+            let ids = ids.get("ids").and_then(|i| i.as_array()).into_iter().flatten().filter_map(|id| {
                 let n = |k: &str| id.get(k).and_then(|x| x.as_u64());
                 Some((n("ino").unwrap_or(0), n("size")?, n("mtime_ns")?))
             });
-            files.entry(p).or_insert_with(Vec::new).extend(ids);
+            files.entry(p).or_insert_with(Vec::new).push((by, ids.collect()));
         }
     }
     for f in v.get("folders").and_then(|f| f.as_array()).into_iter().flatten() {
@@ -224,6 +236,12 @@ fn remove(path: &Path) {
     }
 }
 
+/// Whether `FOLDER_SET_TRACE` is set.
+fn tracing() -> bool {
+    static TRACE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *TRACE.get_or_init(|| std::env::var_os("FOLDER_SET_TRACE").is_some())
+}
+
 struct World {
     root: PathBuf,
     work: PathBuf,
@@ -245,12 +263,14 @@ impl World {
     }
 }
 
-/// A set under way: its members so far and the temporary files its writes
-/// added.
+/// A set under way: its members so far, and the temporary files and the
+/// folders its writes added.
 struct Open {
     set: FileSet,
+    kind: &'static str,
     members: Vec<(String, Vec<u8>)>,
     temps: BTreeSet<PathBuf>,
+    dirs: BTreeSet<PathBuf>,
 }
 
 fn drop_set(w: &World, open: Open) {
@@ -270,6 +290,9 @@ fn add(w: &World, open: &mut Open, name: &str, bytes: &[u8]) {
             .find(|(m, _)| m != name && plain(m).as_ref() == Some(&p))
     });
     let result = open.set.add(name, bytes);
+    if tracing() {
+        eprintln!("add({name:?}, {bytes:?}): {result:?}");
+    }
     let after = snapshot(&w.work, None);
     for (p, e) in &before {
         let now = after.get(p);
@@ -281,7 +304,9 @@ fn add(w: &World, open: &mut Open, name: &str, bytes: &[u8]) {
     for (p, e) in &after {
         if !before.contains_key(p) {
             match e {
-                Entry::Dir => {}
+                Entry::Dir => {
+                    open.dirs.insert(p.clone());
+                }
                 Entry::File { .. } => {
                     open.temps.insert(p.clone());
                 }
@@ -304,6 +329,9 @@ fn commit(w: &World, open: Open) {
     let before = snapshot(&w.work, None);
     let (old_files, old_folders) = record_of(&w.work);
     let result = open.set.commit();
+    if tracing() {
+        eprintln!("commit {:?}: {result:?}", open.members);
+    }
     let after = snapshot(&w.work, None);
     w.check_outside("after commit");
     let record = Path::new(RECORD);
@@ -327,10 +355,23 @@ fn commit(w: &World, open: Open) {
                     ),
                 }
             }
+            // The record names every member as this kind's, and nothing
+            // else but what the old record named (another kind's files, an
+            // input kept).
             let (files, _) = record_of(&w.work);
-            let named: BTreeSet<&PathBuf> = files.keys().collect();
-            let expected: BTreeSet<&PathBuf> = members.keys().collect();
-            assert_eq!(named, expected, "the record does not name the members");
+            for p in members.keys() {
+                assert!(
+                    files.get(p).is_some_and(|e| e.iter().any(|(by, _)| by == open.kind)),
+                    "the record does not name member {p:?} as {}'s: {files:?}",
+                    open.kind
+                );
+            }
+            for p in files.keys() {
+                assert!(
+                    members.contains_key(p) || old_files.contains_key(p),
+                    "the record names {p:?}, neither a member nor in the old record"
+                );
+            }
             for (p, e) in &before {
                 if members.contains_key(p) || p == record || open.temps.contains(p) {
                     continue;
@@ -340,7 +381,9 @@ fn commit(w: &World, open: Open) {
                     continue;
                 }
                 let owned = match e {
-                    Entry::File { id, .. } => old_files.get(p).is_some_and(|ids| ids.contains(id)),
+                    Entry::File { id, .. } => old_files
+                        .get(p)
+                        .is_some_and(|e| e.iter().any(|(by, ids)| by == open.kind && ids.contains(id))),
                     Entry::Dir => old_folders.contains(p),
                     _ => false,
                 };
@@ -354,6 +397,10 @@ fn commit(w: &World, open: Open) {
         Err(err) => {
             for (p, e) in &before {
                 if p == record || open.temps.contains(p) {
+                    continue;
+                }
+                // Uncommitted, the set removes the folders it made (empty).
+                if open.dirs.contains(p) && !after.contains_key(p) {
                     continue;
                 }
                 let now = after.get(p);
@@ -410,9 +457,14 @@ fuzz_target!(|data: &[u8]| {
 
     let mut input = Input(data);
     let mut open: Option<Open> = None;
+    let trace = tracing();
     for _ in 0..48 {
         if input.0.is_empty() {
             break;
+        }
+        if trace {
+            eprintln!("folder: {:?}", snapshot(&w.work, None).into_iter().collect::<Vec<_>>());
+            eprintln!("op {} (then {:?})", input.0[0] % 10, &input.0[1..input.0.len().min(6)]);
         }
         match input.u8() % 10 {
             // A file of the program's own, over whatever is there (not a folder).
@@ -469,7 +521,8 @@ fuzz_target!(|data: &[u8]| {
                         _ => (u64::from(how), 1, 2),
                     };
                     let id = serde_json::json!({"ino": id.0, "size": id.1, "mtime_ns": id.2});
-                    files.insert(name, serde_json::Value::Array(vec![id]));
+                    let by = KINDS[usize::from(how / 4) % KINDS.len()];
+                    files.insert(name, serde_json::json!({"by": by, "ids": [id]}));
                 }
                 let folders: Vec<String> =
                     (0..input.u8() % 3).map(|_| input.name(&w.sentinel)).collect();
@@ -479,6 +532,9 @@ fuzz_target!(|data: &[u8]| {
                     "folders": folders,
                 });
                 let p = w.work.join(RECORD);
+                if tracing() {
+                    eprintln!("record: {json}");
+                }
                 if !p.is_dir() {
                     remove(&p);
                     let _ = std::fs::write(&p, serde_json::to_vec(&json).unwrap());
@@ -489,14 +545,25 @@ fuzz_target!(|data: &[u8]| {
                 if let Some(o) = open.take() {
                     drop_set(&w, o);
                 }
+                let how = input.u8();
+                let kind = KINDS[usize::from(how / 4) % KINDS.len()];
                 let names: Vec<String> =
-                    (0..input.u8() % 4).map(|_| input.name(&w.sentinel)).collect();
+                    (0..how % 4).map(|_| input.name(&w.sentinel)).collect();
                 let before = snapshot(&w.work, None);
-                let set = FileSet::new(&w.work, &names);
+                let set = FileSet::new(&w.work, kind, &names);
+                if tracing() {
+                    eprintln!("FileSet::new({kind}, {names:?}): {:?}", set.as_ref().map(|_| ()));
+                }
                 assert!(snapshot(&w.work, None) == before, "planning {names:?} changed the folder");
                 w.check_outside("after FileSet::new");
                 if let Ok(set) = set {
-                    open = Some(Open { set, members: Vec::new(), temps: BTreeSet::new() });
+                    open = Some(Open {
+                        set,
+                        kind,
+                        members: Vec::new(),
+                        temps: BTreeSet::new(),
+                        dirs: BTreeSet::new(),
+                    });
                 }
             }
             7 | 8 => {
