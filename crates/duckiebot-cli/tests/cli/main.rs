@@ -2645,6 +2645,11 @@ fn damaged_indexes(bytes: &[u8]) -> Vec<(&'static str, Vec<u8>)> {
         ("cut before the chunk info", bytes[..292_837].to_vec()),
         ("cut inside the chunk info", bytes[..292_900].to_vec()),
         ("cut right after the chunks", bytes[..273_360].to_vec()),
+        // Inside the first index record's header (found by fuzzing).
+        (
+            "cut inside the index's first header",
+            bytes[..289_845].to_vec(),
+        ),
     ]
 }
 

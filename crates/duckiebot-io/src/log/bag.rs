@@ -394,6 +394,11 @@ fn stream(
         if indexed && rd.pos >= head.index_pos {
             break;
         }
+        // Every chunk the header announces is read: what follows is the
+        // index, however cut (its first record's header may be).
+        if !indexed && head.chunk_count.is_some_and(|n| n > 0 && chunks >= n) {
+            break;
+        }
         let at = rd.pos;
         let Some((header, data)) = rd.next_unless(|h| !indexed && index_record(h))? else {
             if rd.stopped {
