@@ -32,11 +32,6 @@ impl Token {
         self.0.store(true, Ordering::Relaxed);
     }
 
-    /// Whether [`Token::cancel`] was called.
-    pub fn is_cancelled(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
-    }
-
     /// Runs `work` on this thread under this token.
     pub fn run<R>(&self, work: impl FnOnce() -> R) -> R {
         let previous = CURRENT.with(|c| c.replace(Some(self.0.clone())));

@@ -490,12 +490,6 @@ impl EncoderStream {
     pub fn absolute(&self) -> Option<u16> {
         self.absolute
     }
-
-    /// Whether messages left both type and resolution at 0 (read as
-    /// counts).
-    pub fn unset(&self) -> bool {
-        self.unset
-    }
 }
 
 /// Reads the encoder, command and ground-truth topics of `log` (read

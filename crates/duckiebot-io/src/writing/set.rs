@@ -179,14 +179,24 @@ fn plain(name: &str) -> bool {
         && Path::new(name).file_name().is_some_and(|n| n != RECORD)
 }
 
-/// Whether every folder on the way from `dir` to its `name` is a folder
-/// there, not a link (which would lead out of it).
-fn inside(dir: &Path, name: &str) -> bool {
+/// The sub-folders on the way to `name` (`a/b/c.csv`: `a/b`, `a`).
+fn folders(name: &str) -> impl Iterator<Item = &Path> {
     Path::new(name)
         .ancestors()
         .skip(1)
         .filter(|a| !a.as_os_str().is_empty())
-        .all(|a| std::fs::symlink_metadata(dir.join(a)).is_ok_and(|m| m.is_dir()))
+}
+
+/// The first of the [`folders`] on the way from `dir` to its `name` that
+/// is not a folder there (a link, which would lead out of it; a file).
+fn not_folder<'a>(dir: &Path, name: &'a str) -> Option<&'a Path> {
+    folders(name).find(|a| std::fs::symlink_metadata(dir.join(a)).is_ok_and(|m| !m.is_dir()))
+}
+
+/// Whether every folder on the way from `dir` to its `name` is a folder
+/// there.
+fn inside(dir: &Path, name: &str) -> bool {
+    folders(name).all(|a| std::fs::symlink_metadata(dir.join(a)).is_ok_and(|m| m.is_dir()))
 }
 
 /// A name beside `target` to move it to (an empty file made to hold the
@@ -299,11 +309,6 @@ impl FileSet {
         check(self, &Record::read(&self.dir)?)
     }
 
-    /// The folder.
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     /// Refuses a name that is not a plain relative path, or whose place is
     /// taken by what the tool may not replace.
     fn check_name(&self, name: &str, record: &Record) -> Result<PathBuf, OutputError> {
@@ -324,18 +329,11 @@ impl FileSet {
             });
         }
         // A sub-folder on the way must be a folder, not a link out.
-        for sub in Path::new(name).ancestors().skip(1) {
-            if sub.as_os_str().is_empty() {
-                break;
-            }
-            if let Ok(m) = std::fs::symlink_metadata(self.dir.join(sub))
-                && !m.is_dir()
-            {
-                return Err(OutputError::Refused {
-                    path: self.dir.join(sub),
-                    why: "is not a folder (a link, a file): this run would write into it, so nothing was written; move it, or choose another folder".into(),
-                });
-            }
+        if let Some(sub) = not_folder(&self.dir, name) {
+            return Err(OutputError::Refused {
+                path: self.dir.join(sub),
+                why: "is not a folder (a link, a file): this run would write into it, so nothing was written; move it, or choose another folder".into(),
+            });
         }
         match std::fs::symlink_metadata(&path) {
             Err(_) => Ok(path),
@@ -372,11 +370,8 @@ impl FileSet {
                 why: "is written twice in one set".into(),
             });
         }
-        let subs: Vec<String> = Path::new(name)
-            .ancestors()
-            .skip(1)
+        let subs: Vec<String> = folders(name)
             .map(|a| a.to_string_lossy().into_owned())
-            .filter(|a| !a.is_empty())
             .collect();
         let missing: Vec<String> = subs
             .iter()
@@ -502,7 +497,7 @@ impl FileSet {
                 || new
                     .files
                     .keys()
-                    .any(|n| Path::new(n).ancestors().skip(1).any(|a| a == Path::new(f)))
+                    .any(|n| folders(n).any(|a| a == Path::new(f)))
         };
         for f in old.folders.iter().filter(|f| holds(f)) {
             if !new.folders.contains(f) {
