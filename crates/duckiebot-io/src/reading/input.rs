@@ -218,7 +218,21 @@ impl<R: Read> LineLimit<R> {
 impl<R: Read> Read for LineLimit<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         crate::cancel::check_io()?;
-        let n = self.inner.read(buf)?;
+        let mut n = self.inner.read(buf)?;
+        // The CSV reader looks for a byte-order mark in its first read
+        // only, and takes a mark that arrives alone (a pipe's first write)
+        // for the whole input: the first read returns more than three
+        // bytes, or the input's end.
+        if self.read == 0 {
+            while n > 0 && n < 4.min(buf.len()) {
+                match self.inner.read(&mut buf[n..]) {
+                    Ok(0) => break,
+                    Ok(k) => n += k,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(e) => return Err(e),
+                }
+            }
+        }
         // The file's first three bytes, however the reads split them.
         for (k, &b) in buf[..n].iter().enumerate() {
             let pos = self.read + k as u64;

@@ -341,6 +341,48 @@ fn a_csv_in_utf16_or_utf32_is_named_so_and_utf8_with_a_bom_reads() {
     assert_eq!(rows, 2);
 }
 
+/// A reader that hands out its bytes in the pieces given (as a pipe does
+/// its writer's writes), then the rest one byte at a time.
+struct Pieces<'a> {
+    bytes: &'a [u8],
+    sizes: Vec<usize>,
+}
+
+impl std::io::Read for Pieces<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let want = if self.sizes.is_empty() {
+            1
+        } else {
+            self.sizes.remove(0)
+        };
+        let n = want.min(buf.len()).min(self.bytes.len());
+        buf[..n].copy_from_slice(&self.bytes[..n]);
+        self.bytes = &self.bytes[n..];
+        Ok(n)
+    }
+}
+
+/// A byte-order mark that arrives alone, or in pieces, ahead of the text
+/// (a pipe whose writer wrote it first) is skipped as in a file, not read
+/// as an empty input or as part of the header.
+#[test]
+fn a_byte_order_mark_arriving_alone_from_a_pipe_is_still_skipped() {
+    let text = [&b"\xef\xbb\xbf"[..], b"t,left,right\n0,0,0\n1,10,10\n"].concat();
+    for sizes in [vec![3], vec![1, 2], vec![2], vec![1], vec![4]] {
+        let input = Pieces {
+            bytes: &text,
+            sizes: sizes.clone(),
+        };
+        let mut r = EncoderCsv::from_reader(input, Path::new("-"))
+            .unwrap_or_else(|e| panic!("pieces {sizes:?}: {e}"));
+        let mut n = 0;
+        while r.next_row().unwrap().is_some() {
+            n += 1;
+        }
+        assert_eq!(n, 2, "pieces {sizes:?}");
+    }
+}
+
 /// A pose recorded twice (its stamp and its pose) is one pose, from a
 /// file, from arrays and from a bag's topic alike; two poses at one stamp
 /// are refused by each, naming the row or the message.
