@@ -22,8 +22,6 @@
 //! chunks). `extract` must not panic in any case.
 //!
 //! `BAG_SCAN_DUMP=FILE` writes the bag a recipe made to FILE.
-//! `BAG_SCAN_CUT_FIRST=1` accepts an error for damage 6 when the cut
-//! falls inside the index's first record, to look past that finding.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::collections::BTreeMap;
@@ -235,15 +233,8 @@ fuzz_target!(|data: &[u8]| {
         bytes.extend(&index);
     }
     let cut_index = damage == 6 && !index.is_empty();
-    // Whether the cut falls inside the index's first record.
-    let mut cut_first = false;
     if cut_index {
-        let first = match declared.first() {
-            Some(&k) => connection(conns[k].0, conns[k].1, conns[k].2).len(),
-            None => index.len(),
-        };
         let into = usize::from(input.u8()) % index.len();
-        cut_first = into < first;
         bytes.truncate(index_pos as usize + into);
     }
     if damage == 7 {
@@ -271,9 +262,6 @@ fuzz_target!(|data: &[u8]| {
     // nothing says the bag was not cut, and "truncated" is the answer.
     if damage == 4 && index.is_empty() {
         assert!(result.is_err(), "damage 4, no index: {result:?}");
-        return;
-    }
-    if cut_first && result.is_err() && std::env::var_os("BAG_SCAN_CUT_FIRST").is_some() {
         return;
     }
     let (topics, warnings) = result.unwrap_or_else(|e| {

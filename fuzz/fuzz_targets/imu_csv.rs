@@ -5,7 +5,8 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     use duckiebot::{Fusion, FusionInput, GyroConfig, GyroOdometry, ImuSample, RobotParams};
-    use duckiebot_io::imulog::{ImuCsv, ImuSource, MAX_GYRO};
+    use duckiebot::options::limits::MAX_GYRO_RATE as MAX_GYRO;
+    use duckiebot_io::imulog::{ImuCsv, ImuSource};
     let Ok(mut csv) = ImuCsv::new(data, std::path::Path::new("fuzz.csv"), duckiebot_io::TimeUnit::Auto)
     else {
         return;

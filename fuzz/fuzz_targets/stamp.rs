@@ -49,7 +49,7 @@ fn reference(field: &[u8], unit: TimeUnit) -> Option<Option<Stamp>> {
     };
     let ns = if negative { -ns } else { ns };
     // parse_stamp refuses a magnitude beyond i64::MAX (so also i64::MIN).
-    Some((ns.abs() <= i128::from(i64::MAX)).then(|| Stamp(ns as i64)))
+    Some((ns.abs() <= i128::from(i64::MAX)).then(|| Stamp::from_nanos(ns as i64)))
 }
 
 fuzz_target!(|data: &[u8]| {

@@ -12,22 +12,22 @@ fuzz_target!(|data: &[u8]| {
     assert!(!truth.is_empty());
     let (first, last) = truth.span();
     assert!(first <= last, "span {first}..{last} out of order");
-    let mid = Stamp(((i128::from(first.0) + i128::from(last.0)) / 2) as i64);
-    let quarter = Stamp((i128::from(first.0) + (i128::from(last.0) - i128::from(first.0)) / 4) as i64);
+    let mid = Stamp::from_nanos(((i128::from(first.nanos()) + i128::from(last.nanos())) / 2) as i64);
+    let quarter = Stamp::from_nanos((i128::from(first.nanos()) + (i128::from(last.nanos()) - i128::from(first.nanos())) / 4) as i64);
     for t in [first, last, mid, quarter] {
         assert!(truth.pose_at(t).is_some(), "no pose at {t} inside {first}..{last}");
     }
-    if let Some(before) = first.0.checked_sub(1) {
-        assert!(truth.pose_at(Stamp(before)).is_none(), "a pose before the span");
+    if let Some(before) = first.nanos().checked_sub(1) {
+        assert!(truth.pose_at(Stamp::from_nanos(before)).is_none(), "a pose before the span");
     }
-    if let Some(after) = last.0.checked_add(1) {
-        assert!(truth.pose_at(Stamp(after)).is_none(), "a pose after the span");
+    if let Some(after) = last.nanos().checked_add(1) {
+        assert!(truth.pose_at(Stamp::from_nanos(after)).is_none(), "a pose after the span");
     }
-    for t in [Stamp(0), Stamp(i64::MIN), Stamp(i64::MAX)] {
+    for t in [Stamp::from_nanos(0), Stamp::from_nanos(i64::MIN), Stamp::from_nanos(i64::MAX)] {
         let _ = truth.pose_at(t);
     }
     let _ = truth.first_pose();
-    let track = truth.track(Stamp(0));
+    let track = truth.track(Stamp::from_nanos(0));
     assert_eq!(track.t.len(), truth.len());
     let _ = truth.track(first);
 });
