@@ -5,7 +5,10 @@ errors, the calibrated :class:`~duckiebot.Robot`, the residual before and
 after, and notes. Logs are file paths (CSV, bag, MCAP) or arrays: a dict
 (or :class:`~duckiebot.Log`) with ``t`` in seconds and ``left, right``
 (paired counts) or ``wheel, ticks`` (one row per message); a truth ``t, x,
-y[, theta]``; an IMU ``t, gyro_z``.
+y[, theta]``; an IMU ``t, gyro_z``. What reading a file warns about (a
+bag's damaged index read around, stamps left out, an encoder's resolution)
+is issued as :class:`UserWarning`, as the command prints it; a long
+reading stops at Ctrl-C.
 """
 
 from __future__ import annotations

@@ -52,8 +52,10 @@ fn need<T>(v: Option<T>, what: &str) -> PyResult<T> {
     v.ok_or_else(|| errors::value(format!("missing column '{what}'")))
 }
 
-/// The wheel angles of an encoder log and its first stamp.
+/// The wheel angles of an encoder log and its first stamp; a file's
+/// warnings given as Python warnings, its reading interruptible.
 fn angles(
+    py: Python<'_>,
     encoders: &EncodersArg<'_>,
     params: &RobotParams,
     sel: &Selection,
@@ -62,14 +64,18 @@ fn angles(
     match encoders {
         EncodersArg::Path(p) => {
             errors::regular_input(p)?;
-            let (mut log, _) = duckiebot_io::logfile::open_encoders(
-                std::slice::from_ref(p),
-                sel,
-                unit,
-                params.ticks_per_revolution,
-            )
+            let (angles, warnings) = errors::interruptible(py, || {
+                let (mut log, warnings) = duckiebot_io::logfile::open_encoders(
+                    std::slice::from_ref(p),
+                    sel,
+                    unit,
+                    params.ticks_per_revolution,
+                )?;
+                duckiebot_io::read_wheel_angles(&mut log, params).map(|a| (a, warnings))
+            })?
             .map_err(errors::input)?;
-            duckiebot_io::read_wheel_angles(&mut log, params).map_err(errors::input)
+            errors::warn_all(py, warnings)?;
+            Ok(angles)
         }
         EncodersArg::Columns(d) => {
             let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
@@ -108,11 +114,21 @@ fn stamps(file: &str, t: &[f64]) -> PyResult<Vec<Stamp>> {
 }
 
 /// A truth given as a path or as a dict `t, x, y[, theta]`.
-fn truth(arg: &EncodersArg<'_>, sel: &Selection, unit: TimeUnit) -> PyResult<Truth> {
+fn truth(
+    py: Python<'_>,
+    arg: &EncodersArg<'_>,
+    sel: &Selection,
+    unit: TimeUnit,
+) -> PyResult<Truth> {
     match arg {
-        EncodersArg::Path(p) => errors::regular_input(p)
-            .and_then(|()| duckiebot_io::logfile::read_truth(p, sel, unit).map_err(errors::input))
-            .map(|(t, _)| t),
+        EncodersArg::Path(p) => {
+            errors::regular_input(p)?;
+            let (truth, warnings) =
+                errors::interruptible(py, || duckiebot_io::logfile::read_truth(p, sel, unit))?
+                    .map_err(errors::input)?;
+            errors::warn_all(py, warnings)?;
+            Ok(truth)
+        }
         EncodersArg::Columns(d) => {
             let t: Vec<f64> = need(column(d, "t", "float64")?, "t")?;
             Truth::from_columns(
@@ -164,8 +180,8 @@ pub fn least_squares_calibration<'py>(
     let params = robot.borrow().params.clone();
     let sel = Selection::default();
     let unit = crate::choice(time_unit)?;
-    let (angles, origin) = angles(&encoders, &params, &sel, unit)?;
-    let truth = truth(&truth_log, &sel, unit)?;
+    let (angles, origin) = angles(py, &encoders, &params, &sel, unit)?;
+    let truth = truth(py, &truth_log, &sel, unit)?;
     let c = py
         .detach(|| truth.least_squares(&params, &angles, origin, &opt))
         .map_err(errors::explained)?;
@@ -173,13 +189,20 @@ pub fn least_squares_calibration<'py>(
 }
 
 /// An IMU log as samples in seconds from `origin`.
-fn imu_samples(arg: &EncodersArg<'_>, origin: Stamp, unit: TimeUnit) -> PyResult<Vec<ImuSample>> {
+fn imu_samples(
+    py: Python<'_>,
+    arg: &EncodersArg<'_>,
+    origin: Stamp,
+    unit: TimeUnit,
+) -> PyResult<Vec<ImuSample>> {
     let rows: Vec<(Stamp, f64)> = match arg {
         EncodersArg::Path(p) => {
             errors::regular_input(p)?;
-            let (samples, _) =
+            let (samples, warnings) = errors::interruptible(py, || {
                 duckiebot_io::logfile::imu_samples(p, &Selection::default(), unit, origin)
-                    .map_err(errors::input)?;
+            })?
+            .map_err(errors::input)?;
+            errors::warn_all(py, warnings)?;
             return Ok(samples);
         }
         EncodersArg::Columns(d) => {
@@ -214,8 +237,8 @@ pub fn gyro_calibration<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = robot.borrow().params.clone();
     let unit = crate::choice(time_unit)?;
-    let (angles, origin) = angles(&encoders, &params, &Selection::default(), unit)?;
-    let samples = imu_samples(&imu, origin, unit)?;
+    let (angles, origin) = angles(py, &encoders, &params, &Selection::default(), unit)?;
+    let samples = imu_samples(py, &imu, origin, unit)?;
     let opt = gyro::Options {
         solve: if baseline {
             gyro::Solve::Baseline
@@ -272,15 +295,13 @@ pub fn motor_calibration<'py>(
     } else {
         duckiebot_io::MotorCommand::Duty
     };
-    let samples = duckiebot_io::read_motor_log(
-        duckiebot_io::input::open(&path).map_err(errors::input)?,
-        &path,
-        &robot.borrow().params,
-        command,
-        crate::choice(time_unit)?,
-    )
-    .map_err(errors::input)?;
     let params = robot.borrow().params.clone();
+    let unit = crate::choice(time_unit)?;
+    let samples = errors::interruptible(py, || {
+        let input = duckiebot_io::input::open(&path)?;
+        duckiebot_io::read_motor_log(input, &path, &params, command, unit)
+    })?
+    .map_err(errors::input)?;
     let c = py
         .detach(|| motor::calibrate(&params, &samples, voltage))
         .map_err(errors::explained)?;
@@ -311,8 +332,8 @@ pub fn two_step_calibration<'py>(
     };
     m.validate().map_err(errors::explained)?;
     let unit = crate::choice(time_unit)?;
-    let (a, _) = angles(&straight, &params, &sel, unit)?;
-    let (b, _) = angles(&spin, &params, &sel, unit)?;
+    let (a, _) = angles(py, &straight, &params, &sel, unit)?;
+    let (b, _) = angles(py, &spin, &params, &sel, unit)?;
     let c = two_step::calibrate(&params, &a, &b, &m).map_err(errors::explained)?;
     result(py, c)
 }

@@ -68,6 +68,19 @@ pub fn output(e: OutputError) -> PyErr {
     }
 }
 
+/// Each of a reading's warnings as a Python `UserWarning` (what the
+/// command prints on standard error), pointing at the line that called
+/// the package function.
+pub fn warn_all(py: pyo3::Python<'_>, warnings: Vec<String>) -> PyResult<()> {
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    for w in warnings {
+        // (A message cannot hold NUL: escaped ones are shown as such.)
+        let text = std::ffi::CString::new(w.replace('\0', "\\0")).expect("no NUL left");
+        pyo3::PyErr::warn(py, &category, &text, 2)?;
+    }
+    Ok(())
+}
+
 /// A failed job.
 pub fn pipeline(e: PipelineError) -> PyErr {
     match e {

@@ -444,6 +444,19 @@ def test_read_log_recovers_a_bag_whose_index_is_damaged_as_the_command_does(tmp_
         db.read_log(tmp_path / "cut.bag")
 
 
+def test_a_calibration_from_a_damaged_bag_warns_as_the_command_does(tmp_path):
+    """The reading's warnings reach Python as UserWarning (the command
+    prints them), before the calibration's own verdict."""
+    whole = (FIXTURES / "duckie.bag").read_bytes()
+    (tmp_path / "bad.bag").write_bytes(whole[:291_133])
+    bad = tmp_path / "bad.bag"
+    with pytest.warns(UserWarning, match="the bag's index is damaged") as caught:
+        with pytest.raises(ValueError, match="the wheels did not turn against each other"):
+            db.calibrate.two_step(bad, bad, distance=3.5, angle=4.4)
+    assert len(caught) == 2, [str(w.message) for w in caught]
+    assert all(w.filename == __file__ for w in caught), [w.filename for w in caught]
+
+
 def test_read_log_of_a_truth_csv_is_its_columns():
     truth = db.read_log(FIXTURES / "duckie-truth.csv")
     assert truth.format == "truth" and truth.encoders is None
