@@ -267,7 +267,12 @@ impl<'p> Reader<'p> {
             Ok(_) => {}
             Err(e) => return Err(InputError::io(path, e)),
         }
-        let past_end = |_| truncated(path, at);
+        // (The end of the file inside a record; any other failure is the
+        // disk's.)
+        let past_end = |e: std::io::Error| match e.kind() {
+            std::io::ErrorKind::UnexpectedEof => truncated(path, at),
+            _ => InputError::io(path, e),
+        };
         r.read_exact(&mut len[1..]).map_err(past_end)?;
         // Sizes come from the file: cap what one record may ask for.
         let header_len = u32::from_le_bytes(len) as usize;
@@ -559,11 +564,19 @@ fn index(path: &Path) -> Result<Result<Connections, String>, InputError> {
         let record = match rd.next() {
             Ok(Some(r)) => r,
             Ok(None) => break,
-            Err(_) => {
+            // Damage to the index is read around; a disk that fails, or a
+            // reading cancelled, is no damage.
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    Some(ErrorKind::Truncated | ErrorKind::Corrupt | ErrorKind::TooLarge { .. })
+                ) =>
+            {
                 return Ok(Err(format!(
                     "its record at byte {at} is cut short or corrupt"
                 )));
             }
+            Err(e) => return Err(e),
         };
         let Some(fields) = Fields::parse(&record.0) else {
             return Ok(Err(format!("its record at byte {at} is corrupt")));
