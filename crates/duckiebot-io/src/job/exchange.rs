@@ -377,6 +377,15 @@ pub enum Warning {
         /// The filter's timeout, s.
         timeout: f64,
     },
+    /// The gyro's turn disagrees with the wheels' (see [`gyro_verdict`]):
+    /// said live, as soon as the wheels have turned enough to tell; the
+    /// run is refused at its end ([`Refused::Gyro`]).
+    GyroDisagrees {
+        /// The gyro's turn over the wheels', so far.
+        ratio: f64,
+        /// The robot file's `[imu]` scale error and mounting sign.
+        imu: (f64, f64),
+    },
     /// A count taken as a counter reset ([`ResetPolicy::Rebase`]).
     CounterReset {
         /// Which wheel.
@@ -425,6 +434,11 @@ impl fmt::Display for Warning {
                 f,
                 "the IMU is silent {times} time{} for longer than {timeout} s (the longest {longest:.3} s from {from} s): the wheels carried the heading there",
                 if times == 1 { "" } else { "s" }
+            ),
+            Warning::GyroDisagrees { ratio, imu } => write!(
+                f,
+                "{} (so far; its heading is fused as the robot file reads it until the run ends, which is then refused)",
+                gyro_verdict(ratio, imu)
             ),
             Warning::CounterReset {
                 wheel,

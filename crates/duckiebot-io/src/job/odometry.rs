@@ -27,6 +27,10 @@ use std::collections::VecDeque;
 /// restarted (rospy starts each publisher's at 0).
 const SEQ_RESTART: u32 = 16;
 
+/// The gyro's turn over the wheels' that counts as agreeing: within a
+/// factor of two (a wrong unit is 57 times, a gyro upside down −1).
+const GYRO_AGREES: std::ops::RangeInclusive<f64> = 0.5..=2.0;
+
 /// One wheel's counter under [`ResetPolicy::Rebase`].
 #[derive(Debug, Clone)]
 struct Rebase {
@@ -56,6 +60,8 @@ struct Gyro {
     silences: u64,
     longest: (f64, f64),
     last: f64,
+    /// Whether its disagreement with the wheels was said (live, once).
+    disagreement_said: bool,
 }
 
 /// The odometry job (see the module's documentation).
@@ -121,6 +127,7 @@ impl OdometryJob {
                 silences: 0,
                 longest: (0.0, 0.0),
                 last: f64::NEG_INFINITY,
+                disagreement_said: false,
             }
         });
         let rebase = Rebase {
@@ -577,6 +584,17 @@ impl OdometryJob {
             gyro.released = input.t();
             out.feed(gyro, input).map_err(model)?;
         }
+        if !gyro.disagreement_said
+            && let Some(ratio) = gyro.filter.agreement()
+            && !GYRO_AGREES.contains(&ratio)
+        {
+            gyro.disagreement_said = true;
+            let imu = &self.config.params.imu;
+            self.warnings.push_back(Warning::GyroDisagrees {
+                ratio,
+                imu: (imu.scale_error, imu.mounting_sign),
+            });
+        }
         self.wheels = wheels;
         out.drain_to(gyro, horizon).map_err(model)
     }
@@ -729,7 +747,7 @@ impl OdometryJob {
         // A gyro that disagrees with the wheels in scale, sign or presence
         // gives no heading: the run is refused, its outputs not committed.
         if let Some(ratio) = gyro.filter.agreement()
-            && !(0.5..=2.0).contains(&ratio)
+            && !GYRO_AGREES.contains(&ratio)
         {
             let imu = &self.config.params.imu;
             return Err(Refused::Gyro {

@@ -496,3 +496,45 @@ fn a_wheel_that_barely_reports_is_refused_with_the_counts() {
     // One in ten (a slower publisher): used.
     assert_eq!(run(10).unwrap().estimates, 1100);
 }
+
+/// A gyro upside down is said live, once, as soon as the wheels have
+/// turned a radian (the turn starts at 2 s at 1 rad/s: about 3 s), long
+/// before the stream ends; the run is refused at its end.
+#[test]
+fn a_gyro_that_disagrees_with_the_wheels_is_said_live_once() {
+    let (ticks, gyro) = turn();
+    let flipped = gyro.into_iter().map(|g| match g {
+        Input::Imu { t, gyro_z, accel } => Input::Imu {
+            t,
+            gyro_z: -gyro_z,
+            accel,
+        },
+        other => other,
+    });
+    let mut inputs: Vec<Input> = ticks.into_iter().chain(flipped).collect();
+    inputs.sort_by_key(|i| i.t());
+    let mut job = OdometryJob::new(config(), Some(Fusion::Ekf));
+    let mut said = Vec::new();
+    for input in inputs {
+        let t = input.t();
+        job.push(input).unwrap();
+        drain(&mut job);
+        while let Some(w) = job.poll_warning() {
+            said.push((t, w));
+        }
+    }
+    let disagreements: Vec<_> = said
+        .iter()
+        .filter(|(_, w)| matches!(w, Warning::GyroDisagrees { .. }))
+        .collect();
+    assert_eq!(disagreements.len(), 1, "{said:?}");
+    let (t, w) = disagreements[0];
+    let Warning::GyroDisagrees { ratio, .. } = w else {
+        unreachable!()
+    };
+    assert!((ratio + 1.0).abs() < 0.1, "ratio {ratio}");
+    let secs = t.as_secs_f64();
+    assert!((3.0..3.5).contains(&secs), "said at {secs} s");
+    assert!(w.to_string().contains("mounted upside down"), "{w}");
+    assert!(matches!(job.finish(), Err(Refused::Gyro { .. })));
+}
