@@ -20,6 +20,7 @@
 //! | [`calib`] | calibration inputs: wheel angles, truth tracks, UMBmark errors |
 //! | [`output`] | every path the tool writes: files that appear whole or not at all, devices, standard output, never an input |
 //! | [`input`] | opening inputs: format by content, bounded lines, short quotes |
+//! | [`names`] | a Duckiebot's topics and frames, one convention for reading, writing and the node |
 //!
 //! Every input error names the file, the line and the field
 //! ([`InputError`]).
@@ -30,6 +31,7 @@ pub mod cancel;
 pub mod error;
 pub mod job;
 pub mod log;
+pub mod names;
 pub mod reading;
 pub mod time;
 pub mod writing;

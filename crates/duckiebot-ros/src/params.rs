@@ -111,9 +111,12 @@ impl Params {
     /// `~child_frame_id`; by default `<veh>/odom` and `<veh>/footprint`):
     /// refused when one is not a frame name, or both are one frame (tf
     /// takes no transform of a frame to itself).
-    pub fn frames(&self, veh: &str) -> Result<(String, String), ParamError> {
-        let frame = self.frame("frame_id", format!("{veh}/odom"))?;
-        let child = self.frame("child_frame_id", format!("{veh}/footprint"))?;
+    pub fn frames(
+        &self,
+        names: &duckiebot_io::names::Names,
+    ) -> Result<(String, String), ParamError> {
+        let frame = self.frame("frame_id", names.odom_frame())?;
+        let child = self.frame("child_frame_id", names.base_frame())?;
         if frame.trim_matches('/') == child.trim_matches('/') {
             return Err(ParamError(format!(
                 "parameters ~frame_id and ~child_frame_id are both '{frame}': the odometry's frame and the robot's are two frames"

@@ -32,9 +32,13 @@
 //!   run; the next starts at the pose reached, its covariance grown by the
 //!   silence, composed (MODEL.md §13).
 //! - **IMU**: a run is gyro-aided when an IMU sample has come within the
-//!   timeout before it starts (or, at the node's start, comes within the
-//!   timeout after); an IMU that falls silent for the timeout leaves the
-//!   run to the wheels, and when it is back a gyro-aided run starts.
+//!   timeout before it starts (at the node's start the wheels' first
+//!   messages wait the timeout for the IMU's first); an IMU that falls
+//!   silent for the timeout leaves the run to the wheels, and when it is
+//!   back a gyro-aided run starts. Without the IMU a run is the wheels'
+//!   alone, with their own covariance; an IMU that has sent nothing
+//!   [`IMU_GRACE`] after the wheels' first message is said
+//!   once.
 //! - **End**: at shutdown the run ends as a file does (the estimates still
 //!   waiting for the other wheel's next message are released).
 
@@ -42,7 +46,7 @@ mod feed;
 mod run;
 
 pub use duckiebot::odometry::compose;
-pub use run::run;
+pub use run::{IMU_GRACE, run};
 
 use duckiebot::{Covariance3, Fusion, Pose2, Wheel};
 #[cfg(doc)]

@@ -51,7 +51,15 @@ struct Estimator<'a, I: Inbox> {
     last: Option<Published>,
     next_beat: Instant,
     twist: TwistWindow,
+    /// When the first wheel message came, and whether an IMU that never
+    /// came was said.
+    first_tick: Option<Instant>,
+    imu_missing_said: bool,
 }
+
+/// How long after the wheels' first message an IMU that never came is
+/// said (the runs meanwhile the wheels' alone).
+pub const IMU_GRACE: Duration = Duration::from_secs(5);
 
 /// Runs the estimator on `rx` until [`Msg::Shutdown`] (or every sender
 /// gone), every estimate and warning to `report`.
@@ -65,6 +73,8 @@ pub fn run(rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         last: None,
         next_beat: start,
         twist: TwistWindow::new(&settings.config.params),
+        first_tick: None,
+        imu_missing_said: false,
     };
     let mut first = true;
     loop {
@@ -74,6 +84,9 @@ pub fn run(rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         }
         if !e.feed.any_held() {
             break; // shut down with nothing to read
+        }
+        if first {
+            e.await_imu();
         }
         let mut run = e.start_run(first);
         first = false;
@@ -90,9 +103,27 @@ pub fn run(rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
 }
 
 impl<I: Inbox> Estimator<'_, I> {
+    /// At the node's start, with the IMU used: the wheels' first messages
+    /// wait (held) for the IMU's first, for the timeout at most, so that a
+    /// log played through the node is gyro-aided from its start as it is
+    /// offline, and a robot without an IMU runs on its wheels' covariance.
+    fn await_imu(&mut self) {
+        let s = self.settings;
+        if s.fusion.is_none() || self.feed.heard[2].is_some() {
+            return;
+        }
+        let start = self.rx.now();
+        self.feed.since = start;
+        while self.feed.heard[2].is_none()
+            && !self.feed.shutdown
+            && self.rx.now().duration_since(start) <= s.timeout
+        {
+            self.wait_beating(None);
+        }
+    }
+
     /// A run from now: gyro-aided when the IMU has been heard within the
-    /// timeout (or, at the node's start, not yet at all), from the pose
-    /// reached grown by the silence before it.
+    /// timeout, from the pose reached grown by the silence before it.
     fn start_run(&mut self, first: bool) -> Run {
         let now = self.rx.now();
         let s = self.settings;
@@ -110,10 +141,9 @@ impl<I: Inbox> Estimator<'_, I> {
             self.feed.imu.retain(|i| i.t > end);
         }
         let heard = self.feed.heard[2];
-        let gyro = s.fusion.filter(|_| {
-            heard.is_some_and(|at| now.duration_since(at) <= s.timeout)
-                || (first && heard.is_none())
-        });
+        let gyro = s
+            .fusion
+            .filter(|_| heard.is_some_and(|at| now.duration_since(at) <= s.timeout));
         self.twist.clear();
         Run {
             job: OdometryJob::new(s.config.clone(), gyro).with_resets(ResetPolicy::Rebase),
@@ -289,10 +319,34 @@ impl<I: Inbox> Estimator<'_, I> {
                         run.imu_back = self.settings.fusion.is_some();
                     }
                 }
-                Filed::Tick => {}
+                Filed::Tick => {
+                    self.first_tick.get_or_insert(at);
+                }
             },
             Ok(Msg::Shutdown) | Err(RecvTimeoutError::Disconnected) => self.feed.shutdown = true,
             Err(RecvTimeoutError::Timeout) => {}
+        }
+        self.say_missing_imu();
+    }
+
+    /// An IMU that has not sent a sample in [`IMU_GRACE`] since the
+    /// wheels' first message is said, once.
+    fn say_missing_imu(&mut self) {
+        let late = self
+            .first_tick
+            .is_some_and(|t| self.rx.now().saturating_duration_since(t) > IMU_GRACE);
+        if late
+            && self.settings.fusion.is_some()
+            && self.feed.heard[2].is_none()
+            && !std::mem::replace(&mut self.imu_missing_said, true)
+        {
+            self.report.warn(
+                "imu-none",
+                format!(
+                    "IMU: no sample in the {} s since the wheels' first message: the wheels alone, with their own covariance, until one comes (is the IMU's node running, on the topic this node reads? ~use_imu:=false runs without it)",
+                    IMU_GRACE.as_secs()
+                ),
+            );
         }
     }
 }

@@ -29,7 +29,8 @@ struct Topics {
     /// The robot file's encoder resolution, ticks per revolution (the
     /// messages' is checked against it).
     resolution: u32,
-    imu: Option<String>,
+    /// The IMU's candidate topics (none: wheels only).
+    imu: Vec<String>,
     odom: String,
     frame: String,
     child: String,
@@ -62,7 +63,7 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         .get("veh")
         .cloned()
         .or_else(|| std::env::var("VEHICLE_NAME").ok())
-        .unwrap_or_else(|| "duckiebot".into());
+        .unwrap_or_else(|| duckiebot_io::names::DEFAULT_VEH.into());
     let ns = args
         .ns
         .clone()
@@ -71,7 +72,7 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     let name = args
         .name
         .clone()
-        .unwrap_or_else(|| "duckiebot_odometry".into());
+        .unwrap_or_else(|| duckiebot_io::names::NODE.into());
     let names = Resolver::new(&ns, &name, &args.remaps).map_err(usage)?;
     for key in args.params.keys() {
         if !PARAMS.contains(&key.as_str()) {
@@ -107,15 +108,22 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     if let Some(path) = calibration {
         eprintln!("duckiebot-node: calibration from {}", path.display());
     }
-    let (frame, child) = params.frames(&veh).map_err(usage)?;
+    let robot = duckiebot_io::names::Names::new(&veh).map_err(usage)?;
+    let (frame, child) = params.frames(&robot).map_err(usage)?;
+    use duckiebot_io::names::{IMU, IMU_OLD, LEFT_TICKS, RIGHT_TICKS};
+    // Today's IMU topic and the older name, both heard (remapped, if so,
+    // each on its own); the first to deliver is the IMU.
+    let mut imu = vec![names.resolve(IMU), names.resolve(IMU_OLD)];
+    imu.dedup();
     let topics = Topics {
-        ticks: [
-            names.resolve("left_wheel_encoder_node/tick"),
-            names.resolve("right_wheel_encoder_node/tick"),
-        ],
+        ticks: [names.resolve(LEFT_TICKS), names.resolve(RIGHT_TICKS)],
         resolution: settings.config.params.ticks_per_revolution,
-        imu: settings.fusion.map(|_| names.resolve("imu_node/imu_data")),
-        odom: names.resolve("~odom"),
+        imu: if settings.fusion.is_some() {
+            imu
+        } else {
+            Vec::new()
+        },
+        odom: names.resolve(&format!("~{}", duckiebot_io::names::ODOM)),
         frame,
         child,
         tf: params.flag("publish_tf", true).map_err(usage)?,
@@ -125,11 +133,11 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         names.node,
         topics.ticks[0],
         topics.ticks[1],
-        topics
-            .imu
-            .as_ref()
-            .map(|t| format!(" and {t}"))
-            .unwrap_or_default(),
+        match topics.imu.as_slice() {
+            [] => String::new(),
+            [one] => format!(" and {one}"),
+            [now, old, ..] => format!(" and {now} (or {old}, its older name)"),
+        },
         topics.odom,
         topics.frame,
         topics.child,

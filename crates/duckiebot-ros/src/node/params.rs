@@ -35,8 +35,8 @@ command line, else the parameter server, else the default):
   ~frame_id         [<veh>/odom]     ~child_frame_id [<veh>/footprint]
   ~publish_tf       [true]
 Topics (remap with from:=to): left_wheel_encoder_node/tick, right_wheel_encoder_node/tick
-(duckietown_msgs/WheelEncoderStamped), imu_node/imu_data (sensor_msgs/Imu), ~odom
-(nav_msgs/Odometry), /tf.
+(duckietown_msgs/WheelEncoderStamped), imu_node/data (sensor_msgs/Imu; also read on its
+older name imu_node/imu_data, whichever sends first), ~odom (nav_msgs/Odometry), /tf.
 
 Example (on a Duckiebot, in its ROS container):
   $ duckiebot-node _veh:=$VEHICLE_NAME _use_imu:=true",

@@ -149,14 +149,34 @@ async fn session(
             }
         }));
     }
-    if let Some(topic) = &topics.imu {
+    // The IMU's candidate topics: the first to deliver is the IMU; the
+    // other, if it delivers too, is said once and not read.
+    let chosen = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(usize::MAX));
+    for (k, topic) in topics.imu.iter().enumerate() {
         let mut sub = nh.subscribe::<sensor_msgs::Imu>(topic, 1000).await?;
         let tx = tx.clone();
         let topic = topic.clone();
+        let all = topics.imu.clone();
+        let chosen = chosen.clone();
         tasks.push(tokio::spawn(async move {
+            use std::sync::atomic::Ordering;
             let mut lone = duckiebot_io::log::LoneStamps::default();
+            let mut ignored = false;
             while let Some(m) = sub.next().await {
                 let Ok(m) = m else { continue };
+                match chosen.compare_exchange(usize::MAX, k, Ordering::AcqRel, Ordering::Acquire) {
+                    Ok(_) => eprintln!("duckiebot-node: the IMU is on {topic}"),
+                    Err(c) if c == k => {}
+                    Err(c) => {
+                        if !std::mem::replace(&mut ignored, true) {
+                            eprintln!(
+                                "duckiebot-node: warning: {topic} publishes IMU messages too: not read (the IMU is on {})",
+                                all[c]
+                            );
+                        }
+                        continue;
+                    }
+                }
                 let a = &m.linear_acceleration;
                 let t = stamp_or_now(&m.header.stamp, &topic);
                 let input = Input::Imu {

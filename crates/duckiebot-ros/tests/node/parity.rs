@@ -32,7 +32,10 @@ fn every_option_of_the_parity_table_is_accepted_or_refused_as_it_says() {
         p.given
             .insert(option.to_owned(), row["value"].as_str().unwrap().to_owned());
         // The node reads its settings, then its frames.
-        let got = settings(&p, "parity").and_then(|s| p.frames("parity").map(|_| s));
+        let got = settings(&p, "parity").and_then(|s| {
+            p.frames(&duckiebot_io::names::Names::new("parity").unwrap())
+                .map(|_| s)
+        });
         if row["accepted"].as_bool().unwrap() {
             assert!(got.is_ok(), "row {i} {row}: {:?}", got.err());
         } else {

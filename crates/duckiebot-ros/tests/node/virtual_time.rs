@@ -134,3 +134,26 @@ fn a_stream_without_silence_brings_no_heartbeat_and_every_message_its_estimate()
     assert_eq!(c.estimates.iter().filter(|p| p.heartbeat).count(), 0);
     assert_eq!(c.poses().len(), ticks.len());
 }
+
+/// Gyro-aided by default, on a robot whose IMU never sends: the runs are
+/// the wheels' alone from the start, with the wheels' own covariance (the
+/// offline wheels-only odometry's, to the bit: not a gyro filter's without
+/// a gyro, whose heading σ grows to tens of degrees), and it is said once,
+/// five seconds after the wheels' first message.
+#[test]
+fn an_imu_that_never_comes_is_said_once_and_the_wheels_covariance_kept() {
+    let s = super::gyro_settings();
+    let ticks = drive(100.0, 300, [0, 0]); // 10 s
+    let c = run(&ticks, Duration::from_millis(200), &s);
+    let missing: Vec<_> = c.warnings.iter().filter(|w| w.0 == "imu-none").collect();
+    assert_eq!(missing.len(), 1, "{:?}", c.warnings);
+    assert!(
+        missing[0].1.contains("no sample in the 5 s"),
+        "{}",
+        missing[0].1
+    );
+    super::assert_same(&c.poses(), &super::offline(&ticks));
+    // Said once the wheels had run 5 s: of the 600 estimates, the ones
+    // before it came out unwarned (the warning is not at the end).
+    assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+}
