@@ -61,22 +61,22 @@ def check_against_csv(bag, csv_rows, covariance):
     msgs, conns = read_bag(bag, ts)
     # Connections: the types, MD5s and full definitions rosbags derives.
     by_topic = {c.topic: c for c in conns}
-    assert set(by_topic) == {"/duckiebot/odometry", "/tf"}
-    for topic, tp in (("/duckiebot/odometry", "nav_msgs/msg/Odometry"), ("/tf", "tf2_msgs/msg/TFMessage")):
+    assert set(by_topic) == {"/duckiebot/duckiebot_odometry/odom", "/tf"}
+    for topic, tp in (("/duckiebot/duckiebot_odometry/odom", "nav_msgs/msg/Odometry"), ("/tf", "tf2_msgs/msg/TFMessage")):
         c = by_topic[topic]
         definition, md5 = ts.generate_msgdef(tp)
         assert c.msgtype == tp
         assert c.digest == md5
         assert c.msgdef.data.strip() == definition.strip()
         assert c.msgcount == len(csv_rows)
-    odom, tf = msgs["/duckiebot/odometry"], msgs["/tf"]
+    odom, tf = msgs["/duckiebot/duckiebot_odometry/odom"], msgs["/tf"]
     assert len(odom) == len(tf) == len(csv_rows)
     times = [t for _, t, _ in odom]
     for i, ((_, t, m), (_, t_tf, f), row) in enumerate(zip(odom, tf, csv_rows)):
         assert m.header.seq == i
         assert stamp_text(m.header.stamp) == row["t"]
         assert t == t_tf == m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-        assert (m.header.frame_id, m.child_frame_id) == ("odom", "base_link")
+        assert (m.header.frame_id, m.child_frame_id) == ("duckiebot/odom", "duckiebot/footprint")
         p = m.pose.pose
         # The same doubles as the CSV's shortest round-trip text.
         assert (p.position.x, p.position.y, p.position.z) == (row["x"], row["y"], 0.0)
@@ -128,7 +128,7 @@ def check_against_csv(bag, csv_rows, covariance):
         tr = f.transforms
         assert len(tr) == 1
         tr = tr[0]
-        assert (tr.header.frame_id, tr.child_frame_id) == ("odom", "base_link")
+        assert (tr.header.frame_id, tr.child_frame_id) == ("duckiebot/odom", "duckiebot/footprint")
         assert tr.header.stamp == m.header.stamp
         assert (tr.transform.translation.x, tr.transform.translation.y) == (p.position.x, p.position.y)
         assert (tr.transform.rotation.z, tr.transform.rotation.w) == (q.z, q.w)

@@ -714,12 +714,13 @@ def write_encoder_bag(path, Encoder, events, imu=()):
 def offline(cli, bag, out, gyro=False, covariance="1e-5,1e-5"):
     """`duckiebot odometry BAG [--gyro] --covariance .. --out out.bag`: its
     odometry and tf records."""
-    cmd = [cli, "odometry", str(bag), "--covariance", covariance, "--out", str(out)]
+    cmd = [cli, "odometry", str(bag), "--covariance", covariance, "--veh", VEH, "--out", str(out)]
     if gyro:
         cmd.append("--gyro")
     r = subprocess.run(cmd, capture_output=True, timeout=300)
     assert r.returncode == 0, f"{' '.join(cmd)} failed: {r.stderr.decode(errors='replace')}"
-    return read_bag(out, "/duckiebot/odometry")
+    # The node's own topic and frames: one convention offline and live.
+    return read_bag(out, ODOM)
 
 
 # ---------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from conftest import (
     TF,
     TICK,
     TICKS_PER_REV,
+    VEH,
     Master,
     Node,
     Recorder,
@@ -202,7 +203,8 @@ def check_against_offline(played, ref, bag, label):
     # queue is unbounded): one output per encoder message, the offline
     # numbers.
     compare_exact(live_regular, ref_odom, label)
-    for recs, what in ((live_regular, "odometry"), (bag_regular, "recorded odometry"), (tf, "tf")):
+    # One convention offline and live: the offline bag's frames are the node's.
+    for recs, what in ((live_regular, "odometry"), (bag_regular, "recorded odometry"), (tf, "tf"), (ref_odom, "offline odometry"), (ref_tf, "offline tf")):
         frames = {(o["frame"], o["child"]) for o in recs}
         assert frames <= {(ODOM_FRAME, CHILD_FRAME)}, f"{label}: {what} frames {frames}"
     # What rosbag record got: the same. Its subscriber queue holds 100
@@ -282,10 +284,11 @@ def test_bag_with_gyro_matches_offline(name, rate, start_node, master, client, r
 
 
 @pytest.fixture(scope="session")
-def long_bag(workdir, cli_exe, Encoder):
-    """A 10-minute drive of the simulator (`duckiebot simulate` on a commands
-    file: it writes CSV or MCAP, not a ROS 1 bag), its encoders.csv made into
-    a bag (header stamps = t), and the offline odometry of that bag."""
+def long_bag(workdir, cli_exe):
+    """A 10-minute drive of the simulator written as a robot's bag
+    (`duckiebot simulate --out long.bag`: encoder ticks, the IMU on today's
+    topic imu_node/data, wheel commands, truth), and the offline odometry
+    of that bag, wheels only and gyro-aided."""
     d = workdir / "long"
     d.mkdir()
     start = 1_700_000_000
@@ -294,30 +297,30 @@ def long_bag(workdir, cli_exe, Encoder):
         for i in range(301):  # a new twist every 2 s, a reversal now and then
             v = -0.15 if i % 17 == 0 else 0.25 + 0.15 * math.sin(0.7 * i)
             f.write(f"{start + 2 * i},{v:.4f},{2.5 * math.sin(1.3 * i):.4f}\n")
+    bag = d / "long.bag"
     r = subprocess.run(
-        [cli_exe, "simulate", "--commands", str(d / "commands.csv"), "--input", "twist", "--out", str(d / "sim")],
+        [cli_exe, "simulate", "--commands", str(d / "commands.csv"), "--input", "twist", "--veh", VEH, "--out", str(bag)],
         capture_output=True,
         timeout=120,
     )
     assert r.returncode == 0, r.stderr.decode(errors="replace")
-    events = []
-    with open(d / "sim" / "encoders.csv") as f:
-        assert f.readline().strip() == "t,wheel,ticks"
-        for line in f:
-            t, wheel, ticks = line.strip().split(",")
-            secs, _, frac = t.partition(".")
-            events.append((int(secs) * S + int((frac + "000000000")[:9]), wheel, int(ticks)))
-    assert events[-1][0] - events[0][0] > 599 * S and len(events) > 35_000
-    bag = write_encoder_bag(d / "long.bag", Encoder, events)
-    return bag, offline(cli_exe, bag, d / "ref.bag")
+    stamps = encoder_stamps(bag)
+    assert max(stamps) - min(stamps) > 599 * S and len(stamps) > 35_000
+    return bag, {gyro: offline(cli_exe, bag, d / f"ref-{gyro}.bag", gyro=gyro) for gyro in (False, True)}
 
 
-def test_long_simulated_bag_at_20x(start_node, master, client, long_bag, tmp_path):
+@pytest.mark.parametrize("gyro", [False, True], ids=["wheels", "gyro"])
+def test_a_simulated_bag_played_at_20x_gives_the_offline_numbers(gyro, start_node, master, client, long_bag, tmp_path):
+    """simulate → a bag → rosbag play → the node: the offline odometry of
+    the same bag, to the bit, gyro-aided too (the IMU on imu_node/data)."""
     bag, ref = long_bag
-    node = start_node(use_imu=False)
+    node = start_node(use_imu=gyro)
     played = play_through(master, client, bag, 20, tmp_path / "out.bag", node)
-    check_against_offline(played, ref, bag, "10-minute simulated bag at -r 20")
+    check_against_offline(played, ref[gyro], bag, f"10-minute simulated bag at -r 20{' with the gyro' if gyro else ''}")
     assert_healthy(node, stopped=True)
+    if gyro:
+        said = node.describe()
+        assert f"the IMU is on /{VEH}/imu_node/data" in said, said
 
 
 # ---------------------------------------------------------------------------

@@ -51,6 +51,19 @@ impl Names {
         Ok(Self { veh: veh.into() })
     }
 
+    /// The names of the robot `given`, else `$VEHICLE_NAME` (as a
+    /// Duckiebot's containers set it), else [`DEFAULT_VEH`]: the rule of
+    /// the node's `~veh` and the command's `--veh` alike.
+    pub fn given_or_env(given: Option<&str>) -> Result<Self, String> {
+        match given {
+            Some(v) => Self::new(v),
+            None => match std::env::var("VEHICLE_NAME") {
+                Ok(v) if !v.is_empty() => Self::new(&v).map_err(|e| format!("$VEHICLE_NAME: {e}")),
+                _ => Ok(Self::default()),
+            },
+        }
+    }
+
     /// The robot's name.
     pub fn veh(&self) -> &str {
         &self.veh

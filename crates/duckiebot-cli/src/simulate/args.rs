@@ -9,6 +9,7 @@ use duckiebot::{
     Direction, EncoderLog, Imperfections, IntegratorKind, ModelKind, RobotParams, Scenario,
     SimOptions,
 };
+use duckiebot_io::simout::SimFormat;
 use duckiebot_io::{CommandInput, OutputError};
 use std::path::{Path, PathBuf};
 
@@ -64,9 +65,15 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = defaults::SEED)]
     pub(super) seed: u64,
     /// Folder for truth.csv, encoders.csv, imu.csv and trajectory.svg; or a `.mcap`
-    /// file (truth as foxglove.PoseInFrame, encoder ticks) with a `.svg` beside it.
+    /// file (truth as foxglove.PoseInFrame, encoder ticks, IMU) or a `.bag` (a
+    /// robot's ROS 1 bag: encoder ticks, IMU, wheel commands, truth), with a `.svg`
+    /// beside it.
     #[arg(long)]
     pub(super) out: PathBuf,
+    /// The robot's name in a `.mcap` or `.bag` output's topics and frames
+    /// (`/<veh>/left_wheel_encoder_node/tick`, …) [default: $VEHICLE_NAME, else duckiebot].
+    #[arg(long)]
+    pub(super) veh: Option<String>,
     /// The most steps a run may take.
     #[arg(long, default_value_t = limits::MAX_STEPS)]
     pub(super) max_steps: u64,
@@ -169,15 +176,13 @@ impl SimulateArgs {
         v
     }
 
-    pub(super) fn is_mcap(&self) -> bool {
-        self.out
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+    pub(super) fn format(&self) -> SimFormat {
+        SimFormat::of(&self.out)
     }
 
     /// The files this writes.
     pub fn outputs(&self) -> Result<Vec<PathBuf>, CliError> {
-        Ok(if self.is_mcap() {
+        Ok(if self.format() != SimFormat::Csv {
             let mut files = vec![self.out.clone()];
             files.extend(PICTURES.map(|(ext, _)| self.out.with_extension(ext)));
             files

@@ -16,8 +16,8 @@ use args::{PICTURES, Setup, bad, io_failure};
 pub use args::{SimulateArgs, TrueGeometry};
 use duckiebot::{Command, EncoderBank, Opt, Schedule, Simulator, TruthSample};
 use duckiebot_io::logfile::read_schedule;
-use duckiebot_io::simout::estimated_bytes;
 use duckiebot_io::simout::{RecordError, SimOutputs, record};
+use duckiebot_io::simout::{SimFormat, estimated_bytes};
 use duckiebot_io::{Stamp, write_file};
 
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
@@ -59,7 +59,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     };
     let plan = options.plan(&params, span)?;
     plan.check_size(
-        estimated_bytes(&plan.rows, args.is_mcap()),
+        estimated_bytes(&plan.rows, args.format()),
         args.max_output,
         Opt::MaxOutput,
     )?;
@@ -73,9 +73,22 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     )
     .map_err(CliError::input)?;
     let mut bank = EncoderBank::new(&params, &log, options.flaws.missed_pulse);
-    let mcap = args.is_mcap();
-    let mut outputs = if mcap {
-        SimOutputs::mcap(&args.out, params.ticks_per_revolution)?
+    let format = args.format();
+    // Duckietown's wheel commands are duty cycles: a run driven by
+    // voltages writes none into a bag.
+    let duty = args.commands.is_none() || args.input != duckiebot_io::CommandInput::Voltage;
+    let names = duckiebot_io::names::Names::given_or_env(args.veh.as_deref())
+        .map_err(|e| bad(format!("--veh: {e}")))?;
+    let mut outputs = if format == SimFormat::Mcap {
+        SimOutputs::mcap(&args.out, &names, params.ticks_per_revolution)?
+    } else if format == SimFormat::Bag {
+        SimOutputs::bag(
+            &args.out,
+            &names,
+            params.ticks_per_revolution,
+            duty,
+            args.max_output,
+        )?
     } else {
         // A motor step test also writes what `calibrate motor` reads.
         let motor = (args.scenario == Some(duckiebot::Scenario::MotorStep)).then_some(matches!(
@@ -201,7 +214,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let svgs = [svg, speeds, heading];
     // Beside an MCAP file, each picture on its own; in a folder, with the
     // rest of the set.
-    let svg_path = if mcap {
+    let svg_path = if format != SimFormat::Csv {
         outputs.commit(&[])?;
         for ((ext, _), svg) in PICTURES.iter().zip(&svgs) {
             write_file(&args.out.with_extension(ext), svg.as_bytes())?;
@@ -242,11 +255,29 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         rec.distance,
         steering.unwrap_or("")
     )?;
-    if mcap {
+    if format == SimFormat::Mcap {
         errln!(
-            "wrote {} (truth as foxglove.PoseInFrame on /duckiebot/truth, the encoder ticks and the IMU on {}) and {}",
+            "wrote {} (truth as foxglove.PoseInFrame on {}, the encoder ticks on {} and {}, the IMU on {}) and {}",
             args.out.display(),
-            duckiebot_io::mcapout::IMU_TOPIC,
+            names.truth(),
+            names.ticks(duckiebot::Wheel::Left),
+            names.ticks(duckiebot::Wheel::Right),
+            names.imu(),
+            svg_path.display()
+        )
+    } else if format == SimFormat::Bag {
+        errln!(
+            "wrote {} (a robot's ROS 1 bag: the encoder ticks on {} and {}, the IMU on {}, {}the truth as geometry_msgs/PoseStamped on {}; `rosbag play` feeds duckiebot-node with it) and {}",
+            args.out.display(),
+            names.ticks(duckiebot::Wheel::Left),
+            names.ticks(duckiebot::Wheel::Right),
+            names.imu(),
+            if duty {
+                format!("the wheel commands on {}, ", names.wheels_cmd())
+            } else {
+                String::new()
+            },
+            names.truth(),
             svg_path.display()
         )
     } else {

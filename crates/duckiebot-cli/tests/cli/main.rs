@@ -446,6 +446,74 @@ fn simulated_encoders_read_back_by_odometry() {
     assert!(number_after(&report, "max ") < 4.0, "{report}");
 }
 
+/// `simulate --out run.bag` is a robot's bag, not a folder: its encoder
+/// and IMU topics give the poses of the same run's CSV files, to the byte
+/// (gyro-aided too); its truth is the run's truth; its wheel commands are
+/// there; the robot's name is in every topic.
+#[test]
+fn a_simulated_bag_holds_the_runs_encoders_imu_commands_and_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sim = [
+        "simulate",
+        "--scenario",
+        "figure-eight",
+        "--model",
+        "dynamic",
+    ];
+    ok(&[&sim[..], &["--out", "f8"]].concat(), d);
+    ok(
+        &[&sim[..], &["--out", "f8.bag", "--veh", "autobot01"]].concat(),
+        d,
+    );
+    assert!(d.join("f8.bag").is_file());
+    let info = text(&ok(&["logs", "info", "f8.bag"], d).stdout);
+    for topic in [
+        "/autobot01/left_wheel_encoder_node/tick",
+        "/autobot01/right_wheel_encoder_node/tick",
+        "/autobot01/imu_node/data",
+        "/autobot01/wheels_driver_node/wheels_cmd",
+        "/autobot01/truth",
+    ] {
+        assert!(info.contains(topic), "{topic} in {info}");
+    }
+    ok(&["odometry", "f8.bag", "--gyro", "--out", "bag.csv"], d);
+    ok(
+        &[
+            "odometry",
+            "f8/encoders.csv",
+            "--imu",
+            "f8/imu.csv",
+            "--out",
+            "csv.csv",
+        ],
+        d,
+    );
+    let (a, b) = (
+        std::fs::read(d.join("bag.csv")).unwrap(),
+        std::fs::read(d.join("csv.csv")).unwrap(),
+    );
+    assert!(
+        a.len() > 10_000 && a == b,
+        "{} and {} bytes",
+        a.len(),
+        b.len()
+    );
+    // The truth found in the bag itself, as good as the CSV's.
+    let report = text(&ok(&["odometry", "f8.bag", "--truth", "f8.bag"], d).stderr);
+    assert!(number_after(&report, "max ") < 4.0, "{report}");
+    ok(&["logs", "export", "f8.bag", "--out", "x"], d);
+    let rows = |p: &str| std::fs::read_to_string(d.join(p)).unwrap().lines().count();
+    assert_eq!(rows("x/truth.csv"), rows("f8/truth.csv"));
+    assert!(rows("x/commands.csv") > 100, "{}", rows("x/commands.csv"));
+    refused(
+        &[&sim[..], &["--out", "g.bag", "--veh", "auto-bot"]].concat(),
+        d,
+        "--veh: 'auto-bot' is not a robot name",
+    );
+    assert!(!d.join("g.bag").exists());
+}
+
 #[test]
 fn simulate_holds_each_twist_of_a_commands_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -856,7 +924,7 @@ fn odometry_writes_mcap_for_foxglove() {
     let info = text(&duckiebot(&["logs", "info", "run.mcap"], d).stdout);
     let line = info
         .lines()
-        .find(|l| l.starts_with("/duckiebot/odometry"))
+        .find(|l| l.starts_with("/duckiebot/duckiebot_odometry/odom"))
         .unwrap();
     assert!(
         line.contains("foxglove.PoseInFrame") && line.split_whitespace().nth(2) == Some("300"),
@@ -2217,7 +2285,7 @@ fn odometry_writes_a_ros1_bag_whose_poses_read_back_exactly() {
     );
     let info = text(&duckiebot(&["logs", "info", "run.bag"], d).stdout);
     for (topic, tp) in [
-        ("/duckiebot/odometry", "nav_msgs/Odometry"),
+        ("/duckiebot/duckiebot_odometry/odom", "nav_msgs/Odometry"),
         ("/tf", "tf2_msgs/TFMessage"),
     ] {
         let line = info.lines().find(|l| l.starts_with(topic)).unwrap();
@@ -2236,7 +2304,7 @@ fn odometry_writes_a_ros1_bag_whose_poses_read_back_exactly() {
             "--truth",
             "run.bag",
             "--truth-topic",
-            "/duckiebot/odometry",
+            "/duckiebot/duckiebot_odometry/odom",
             "--out",
             "run.csv",
             "--json",
@@ -2548,7 +2616,7 @@ fn truth_topic_names_a_topic_of_the_truth_file_not_of_the_log() {
             "--truth",
             "run.bag",
             "--truth-topic",
-            "/duckiebot/odometry",
+            "/duckiebot/duckiebot_odometry/odom",
             "--out",
             "o.csv",
             "--json",

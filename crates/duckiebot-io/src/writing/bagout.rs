@@ -1,7 +1,9 @@
 //! Writing estimates as a ROS 1 bag (feature `rosbag`), for ROS users'
 //! own tools (`rosbag play`, rviz, rqt, rosbags): each estimate as a
-//! `nav_msgs/Odometry` (pose with orientation, twist, covariance) on
-//! [`ODOMETRY_TOPIC`] and as the `odom → base_link` transform on `/tf`.
+//! `nav_msgs/Odometry` (pose with orientation, twist, covariance) on the
+//! robot's odometry topic ([`Names::odometry`], as the node publishes it)
+//! and as the `<veh>/odom → <veh>/footprint` transform on `/tf`; and a
+//! simulated run as a robot's bag ([`SimBag`]).
 //!
 //! The bag is v2.0 (ROS wiki, "Bags/Format/2.0"), uncompressed, in chunks
 //! of about [`CHUNK_BYTES`], each followed by its index; the connections
@@ -10,13 +12,14 @@
 //! can seek ([`crate::Output::create_seekable`]).
 //!
 //! What each message holds:
-//! - the pose of the axle centre in `odom`, heading as a quaternion about z;
+//! - the pose of the axle centre in `<veh>/odom`, heading as a quaternion
+//!   about z;
 //! - the pose covariance (row-major 6×6 over x, y, z, roll, pitch, yaw)
 //!   from the 3×3 one over (x, y, θ) when it was propagated (made exactly
 //!   symmetric); z, roll and
 //!   pitch are held at zero by the planar model, and without propagation
 //!   the whole matrix is zero;
-//! - the twist in `base_link` over the last [`TWIST_WINDOW`] (from the
+//! - the twist in `<veh>/footprint` over the last [`TWIST_WINDOW`] (from the
 //!   latest pose at least that old, or the first): the arc length through
 //!   the two poses over the time between them (forward speed) and the
 //!   heading change over it (yaw rate); zero at the first pose. Its
@@ -28,6 +31,7 @@
 //! A bag holds about 900 bytes per estimate, 30 times a CSV log's row: it
 //! is refused beyond a size given to [`BagPoses::create`].
 
+use crate::names::Names;
 use crate::pipeline::PoseSink;
 use crate::time::Stamp;
 use crate::{Output, OutputError};
@@ -35,12 +39,6 @@ use duckiebot::{Covariance3, FusedSample, OdometrySample, Pose2};
 use std::io::{self, Seek, SeekFrom, Write};
 use std::path::Path;
 
-/// The topic of the odometry messages.
-pub const ODOMETRY_TOPIC: &str = "/duckiebot/odometry";
-/// The frame the poses are in.
-pub const ODOM_FRAME: &str = "odom";
-/// The robot's frame.
-pub const BASE_FRAME: &str = "base_link";
 /// The twist is taken over this long, s: over one message's step the
 /// ticks' rounding makes it flip sign.
 pub use duckiebot::odometry::TWIST_WINDOW;
@@ -59,11 +57,15 @@ use crate::log::bag::op;
 /// One connection: topic, type, MD5 and full definition (as `gendeps`
 /// writes it; the MD5s are ROS's, checked against an independent library
 /// in the tests).
-struct Connection {
-    topic: &'static str,
-    tp: &'static str,
-    md5: &'static str,
-    definition: &'static str,
+pub struct Connection {
+    /// The topic.
+    pub topic: String,
+    /// The message type, `pkg/Name`.
+    pub tp: &'static str,
+    /// ROS's MD5 of the definition.
+    pub md5: &'static str,
+    /// The full definition.
+    pub definition: String,
 }
 
 const SEPARATOR: &str =
@@ -73,50 +75,116 @@ const HEADER_DEF: &str = "MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring f
 const VECTOR3_DEF: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
 const QUATERNION_DEF: &str =
     "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
+const POSE_DEF: &str =
+    "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n";
+const POINT_DEF: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
 
-/// The two connections, by index (the bag's connection ids).
-fn connections() -> [Connection; 2] {
-    static ODOMETRY: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    static TF: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    let odometry = ODOMETRY.get_or_init(|| {
-        [
-            "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
-            HEADER_DEF,
-            "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n",
-            "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
-            "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n",
-            QUATERNION_DEF,
-            "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n",
-            "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
-            VECTOR3_DEF,
-        ]
-        .join(SEPARATOR)
-    });
-    let tf = TF.get_or_init(|| {
-        [
-            "geometry_msgs/TransformStamped[] transforms\n",
-            "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
-            HEADER_DEF,
-            "MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
-            VECTOR3_DEF,
-            QUATERNION_DEF,
-        ]
-        .join(SEPARATOR)
-    });
-    [
-        Connection {
-            topic: ODOMETRY_TOPIC,
-            tp: "nav_msgs/Odometry",
-            md5: "cd5e73d190d741a2f92e81eda573aca7",
-            definition: odometry,
-        },
-        Connection {
-            topic: "/tf",
-            tp: "tf2_msgs/TFMessage",
-            md5: "94810edda583a504dfda3829e70d7eec",
-            definition: tf,
-        },
-    ]
+impl Connection {
+    fn of(topic: String, tp: &'static str, md5: &'static str, parts: &[&str]) -> Self {
+        Self {
+            topic,
+            tp,
+            md5,
+            definition: parts.join(SEPARATOR),
+        }
+    }
+
+    /// `nav_msgs/Odometry` on `topic`.
+    pub fn odometry(topic: String) -> Self {
+        Self::of(
+            topic,
+            "nav_msgs/Odometry",
+            "cd5e73d190d741a2f92e81eda573aca7",
+            &[
+                "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
+                HEADER_DEF,
+                "MSG: geometry_msgs/PoseWithCovariance\ngeometry_msgs/Pose pose\nfloat64[36] covariance\n",
+                POSE_DEF,
+                POINT_DEF,
+                QUATERNION_DEF,
+                "MSG: geometry_msgs/TwistWithCovariance\ngeometry_msgs/Twist twist\nfloat64[36] covariance\n",
+                "MSG: geometry_msgs/Twist\ngeometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+                VECTOR3_DEF,
+            ],
+        )
+    }
+
+    /// `tf2_msgs/TFMessage` on `/tf`.
+    pub fn tf() -> Self {
+        Self::of(
+            "/tf".into(),
+            "tf2_msgs/TFMessage",
+            "94810edda583a504dfda3829e70d7eec",
+            &[
+                "geometry_msgs/TransformStamped[] transforms\n",
+                "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+                HEADER_DEF,
+                "MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+                VECTOR3_DEF,
+                QUATERNION_DEF,
+            ],
+        )
+    }
+
+    /// Duckietown's `duckietown_msgs/WheelEncoderStamped` on `topic`, its
+    /// full definition (with its two constants, as the robots' images
+    /// have it).
+    pub fn wheel_encoder(topic: String) -> Self {
+        Self::of(
+            topic,
+            "duckietown_msgs/WheelEncoderStamped",
+            "141b74ec2cc3bde8c38b5e3bdb694d12",
+            &[
+                "uint8 ENCODER_TYPE_ABSOLUTE=0\nuint8 ENCODER_TYPE_INCREMENTAL=1\nstd_msgs/Header header\nint32 data\nuint16 resolution\nuint8 type\n",
+                HEADER_DEF,
+            ],
+        )
+    }
+
+    /// Duckietown's `duckietown_msgs/WheelsCmdStamped` (duty cycles) on
+    /// `topic`.
+    pub fn wheels_cmd(topic: String) -> Self {
+        Self::of(
+            topic,
+            "duckietown_msgs/WheelsCmdStamped",
+            "edbf8d24194d839b1982a6a991b552c6",
+            &[
+                "std_msgs/Header header\nfloat32 vel_left\nfloat32 vel_right\n",
+                HEADER_DEF,
+            ],
+        )
+    }
+
+    /// `sensor_msgs/Imu` on `topic`.
+    pub fn imu(topic: String) -> Self {
+        Self::of(
+            topic,
+            "sensor_msgs/Imu",
+            "6a62c6daae103f4ff57a132d6f95cec2",
+            &[
+                "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n",
+                HEADER_DEF,
+                QUATERNION_DEF,
+                VECTOR3_DEF,
+            ],
+        )
+    }
+
+    /// `geometry_msgs/PoseStamped` on `topic`.
+    pub fn pose_stamped(topic: String) -> Self {
+        Self::of(
+            topic,
+            "geometry_msgs/PoseStamped",
+            "d3812c3cbc69362b77dc0b19b345f8f5",
+            &[
+                "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+                HEADER_DEF,
+                POSE_DEF,
+                POINT_DEF,
+                QUATERNION_DEF,
+            ],
+        )
+    }
 }
 
 /// A ROS time: seconds and nanoseconds since 1970, both u32.
@@ -209,15 +277,35 @@ struct ChunkInfo {
     pos: u64,
     start: RosTime,
     end: RosTime,
-    counts: [u32; 2],
+    /// Messages per connection.
+    counts: Vec<u32>,
 }
 
 /// ROS 1 serialisation of the few types written here.
-struct Message(Vec<u8>);
+#[derive(Default)]
+pub struct Message(Vec<u8>);
 
 impl Message {
+    fn u8(&mut self, v: u8) -> &mut Self {
+        self.0.push(v);
+        self
+    }
+    fn u16(&mut self, v: u16) -> &mut Self {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
     fn u32(&mut self, v: u32) -> &mut Self {
         self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn i32(&mut self, v: i32) -> &mut Self {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn f32s(&mut self, v: &[f32]) -> &mut Self {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
         self
     }
     fn f64s(&mut self, v: &[f64]) -> &mut Self {
@@ -233,6 +321,11 @@ impl Message {
     }
     fn header(&mut self, seq: u32, t: RosTime, frame: &str) -> &mut Self {
         self.u32(seq).u32(t.sec).u32(t.nsec).string(frame)
+    }
+    /// Empties it for the next message.
+    fn clear(&mut self) -> &mut Self {
+        self.0.clear();
+        self
     }
 }
 
@@ -252,64 +345,68 @@ pub fn pose_covariance(c: Option<&Covariance3>) -> [f64; 36] {
     out
 }
 
-/// Writes estimates into what becomes a ROS 1 bag at
-/// [`BagPoses::commit`]; see the module. A regular file appears whole, or
-/// not at all.
-pub struct BagPoses {
+/// A ROS 1 bag being written: messages of its connections gathered into
+/// chunks of about [`CHUNK_BYTES`], each written out with its index; the
+/// connections and chunk infos close the file at [`BagWriter::commit`],
+/// and the header at its start is rewritten to point at them. A regular
+/// file appears whole, or not at all.
+pub struct BagWriter {
     out: Output,
     /// Bytes written to `out` so far.
     written: u64,
     /// The chunk being gathered: its records, uncompressed.
     chunk: Vec<u8>,
-    /// Per connection: the chunk's index entries (time, offset).
-    index: [Vec<u8>; 2],
-    counts: [u32; 2],
+    connections: Vec<Connection>,
+    /// Per connection: the chunk's index entries (time, offset), their
+    /// count, and whether its record has been written into a chunk yet.
+    index: Vec<Vec<u8>>,
+    counts: Vec<u32>,
+    announced: Vec<bool>,
     span: Option<(RosTime, RosTime)>,
     chunks: Vec<ChunkInfo>,
-    /// Whether a connection's record has been written into a chunk yet.
-    announced: [bool; 2],
-    seq: u32,
-    twist: duckiebot::TwistWindow,
-    /// The most the file may hold, bytes.
+    /// The most the file may hold, bytes, and what a message costs (for
+    /// the refusal).
     max_bytes: u64,
-    scratch: Message,
+    cost: &'static str,
 }
 
-impl BagPoses {
+impl BagWriter {
     /// Starts writing `target` (a regular file or a device that can seek;
-    /// refused otherwise, before anything is written) with the estimates
-    /// of `params`' robot; a bag that would grow past `max_bytes` is an
-    /// error.
+    /// refused otherwise, before anything is written) with `connections`
+    /// (their ids: their places); a bag that would grow past `max_bytes`
+    /// is an error saying `cost` (what a message takes).
     pub fn create(
         target: &Path,
-        params: &duckiebot::RobotParams,
+        connections: Vec<Connection>,
         max_bytes: u64,
+        cost: &'static str,
     ) -> Result<Self, OutputError> {
         let mut out = Output::create_seekable(target, "a ROS 1 bag")?;
         let mut start = MAGIC.to_vec();
         start.extend(header_record(0, 0, 0));
         out.write_all(&start)
             .map_err(|e| OutputError::io(target, e))?;
+        let n = connections.len();
         Ok(Self {
             out,
             written: start.len() as u64,
             chunk: Vec::with_capacity(CHUNK_BYTES + 4096),
-            index: [Vec::new(), Vec::new()],
-            counts: [0; 2],
+            connections,
+            index: vec![Vec::new(); n],
+            counts: vec![0; n],
+            announced: vec![false; n],
             span: None,
             chunks: Vec::new(),
-            announced: [false; 2],
-            seq: 0,
-            twist: duckiebot::TwistWindow::new(params),
             max_bytes,
-            scratch: Message(Vec::with_capacity(1024)),
+            cost,
         })
     }
 
-    /// Adds one message of connection `conn` to the chunk.
-    fn message(&mut self, conn: usize, t: RosTime) -> io::Result<()> {
+    /// Adds one message of connection `conn`, recorded at `t`, to the
+    /// chunk.
+    fn write(&mut self, conn: usize, t: RosTime, data: &Message) -> io::Result<()> {
         if !self.announced[conn] {
-            connection_record(&mut self.chunk, conn as u32, &connections()[conn]);
+            connection_record(&mut self.chunk, conn as u32, &self.connections[conn]);
             self.announced[conn] = true;
         }
         let offset = self.chunk.len() as u32;
@@ -320,7 +417,7 @@ impl BagPoses {
                 ("conn", &(conn as u32).to_le_bytes()),
                 ("time", &t.bytes()),
             ],
-            &self.scratch.0,
+            &data.0,
         );
         let index = &mut self.index[conn];
         index.extend_from_slice(&t.bytes());
@@ -335,8 +432,8 @@ impl BagPoses {
                 io::ErrorKind::InvalidInput,
                 crate::error::Note::new(
                     format!(
-                        "the bag would be larger than {} bytes (about 900 per estimate; a CSV file holds a thirtieth of that)",
-                        self.max_bytes
+                        "the bag would be larger than {} bytes ({})",
+                        self.max_bytes, self.cost
                     ),
                     &[duckiebot::Remedy::Raise(duckiebot::Opt::MaxOutput)],
                 ),
@@ -384,43 +481,11 @@ impl BagPoses {
             pos: self.written,
             start,
             end,
-            counts: self.counts,
+            counts: std::mem::replace(&mut self.counts, vec![0; self.connections.len()]),
         });
         self.written += buf.len() as u64;
         self.chunk.clear();
-        self.counts = [0; 2];
         Ok(())
-    }
-
-    /// Writes one estimate: its odometry message and its transform.
-    fn estimate(
-        &mut self,
-        t: Stamp,
-        pose: Pose2,
-        covariance: Option<&Covariance3>,
-    ) -> io::Result<()> {
-        let time = RosTime::of(t)?;
-        let ((v, omega), twist_cov) = self.twist.next(t.nanos(), pose);
-        let pose_cov = pose_covariance(covariance);
-        let (qz, qw) = (0.5 * pose.theta).sin_cos();
-        let seq = self.seq;
-        self.seq = self.seq.wrapping_add(1);
-        self.scratch.0.clear();
-        self.scratch
-            .header(seq, time, ODOM_FRAME)
-            .string(BASE_FRAME)
-            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw])
-            .f64s(&pose_cov)
-            .f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega])
-            .f64s(&twist_cov);
-        self.message(0, time)?;
-        self.scratch.0.clear();
-        self.scratch
-            .u32(1)
-            .header(seq, time, ODOM_FRAME)
-            .string(BASE_FRAME)
-            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw]);
-        self.message(1, time)
     }
 
     /// Writes the last chunk and the index, points the header at it, and
@@ -431,12 +496,14 @@ impl BagPoses {
         self.flush_chunk().map_err(failed)?;
         let index_pos = self.written;
         let mut buf = Vec::new();
-        for (id, c) in connections().iter().enumerate() {
+        for (id, c) in self.connections.iter().enumerate() {
             connection_record(&mut buf, id as u32, c);
         }
         for info in &self.chunks {
             let mut data = Vec::new();
-            let present: Vec<_> = (0..2).filter(|&c| info.counts[c] > 0).collect();
+            let present: Vec<usize> = (0..info.counts.len())
+                .filter(|&c| info.counts[c] > 0)
+                .collect();
             for &c in &present {
                 data.extend_from_slice(&(c as u32).to_le_bytes());
                 data.extend_from_slice(&info.counts[c].to_le_bytes());
@@ -455,13 +522,92 @@ impl BagPoses {
             );
         }
         self.out.write_all(&buf).map_err(failed)?;
-        let header = header_record(index_pos, 2, self.chunks.len() as u32);
+        let header = header_record(
+            index_pos,
+            self.connections.len() as u32,
+            self.chunks.len() as u32,
+        );
         self.out
             .seek(SeekFrom::Start(MAGIC.len() as u64))
             .and_then(|_| self.out.write_all(&header))
             .and_then(|_| self.out.seek(SeekFrom::End(0)))
             .map_err(failed)?;
         self.out.commit()
+    }
+}
+
+/// Writes estimates into what becomes a ROS 1 bag at
+/// [`BagPoses::commit`]; see the module. A regular file appears whole, or
+/// not at all.
+pub struct BagPoses {
+    bag: BagWriter,
+    names: Names,
+    seq: u32,
+    twist: duckiebot::TwistWindow,
+    scratch: Message,
+}
+
+impl BagPoses {
+    /// Starts writing `target` (a regular file or a device that can seek;
+    /// refused otherwise, before anything is written) with the estimates
+    /// of `params`' robot, on `names`' odometry topic and frames; a bag
+    /// that would grow past `max_bytes` is an error.
+    pub fn create(
+        target: &Path,
+        params: &duckiebot::RobotParams,
+        names: &Names,
+        max_bytes: u64,
+    ) -> Result<Self, OutputError> {
+        let connections = vec![Connection::odometry(names.odometry()), Connection::tf()];
+        Ok(Self {
+            bag: BagWriter::create(
+                target,
+                connections,
+                max_bytes,
+                "about 900 per estimate; a CSV file holds a thirtieth of that",
+            )?,
+            names: names.clone(),
+            seq: 0,
+            twist: duckiebot::TwistWindow::new(params),
+            scratch: Message(Vec::with_capacity(1024)),
+        })
+    }
+
+    /// Writes one estimate: its odometry message and its transform.
+    fn estimate(
+        &mut self,
+        t: Stamp,
+        pose: Pose2,
+        covariance: Option<&Covariance3>,
+    ) -> io::Result<()> {
+        let time = RosTime::of(t)?;
+        let ((v, omega), twist_cov) = self.twist.next(t.nanos(), pose);
+        let pose_cov = pose_covariance(covariance);
+        let (qz, qw) = (0.5 * pose.theta).sin_cos();
+        let seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        let (frame, child) = (self.names.odom_frame(), self.names.base_frame());
+        self.scratch
+            .clear()
+            .header(seq, time, &frame)
+            .string(&child)
+            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw])
+            .f64s(&pose_cov)
+            .f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega])
+            .f64s(&twist_cov);
+        self.bag.write(0, time, &self.scratch)?;
+        self.scratch
+            .clear()
+            .u32(1)
+            .header(seq, time, &frame)
+            .string(&child)
+            .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw]);
+        self.bag.write(1, time, &self.scratch)
+    }
+
+    /// Writes the rest; see [`BagWriter::commit`].
+    pub fn commit(self) -> Result<(), OutputError> {
+        self.bag.commit()
     }
 }
 
@@ -477,6 +623,163 @@ impl PoseSink for BagPoses {
 
     fn fused(&mut self, t: Stamp, s: &FusedSample) -> io::Result<()> {
         self.estimate(t, s.pose, Some(&s.covariance))
+    }
+}
+
+/// A simulated run as a robot's bag (what `rosbag record` on a Duckiebot
+/// with motion capture would hold), every message stamped, and recorded,
+/// at its simulated time:
+/// - each wheel's encoder as `WheelEncoderStamped` (incremental, the
+///   robot's resolution) on its topic;
+/// - the IMU as `sensor_msgs/Imu` on today's topic: the yaw rate, no
+///   orientation (its covariance's first element −1, as the driver says),
+///   and the acceleration of a level robot at rest (0, 0, 9.81 m/s²: the
+///   simulator models no accelerometer);
+/// - the wheel commands as `WheelsCmdStamped` (duty cycles), when they
+///   change (at most 30 times a second) and every 0.1 s while held (none
+///   for a run driven by voltages);
+/// - the truth as `geometry_msgs/PoseStamped` in frame `world`.
+pub struct SimBag {
+    bag: BagWriter,
+    names: Names,
+    resolution: u16,
+    /// Messages written per connection (their header's `seq`).
+    seq: [u32; 5],
+    /// Whether the commands are duty cycles (written), and the last
+    /// written with its time.
+    duty: bool,
+    last_cmd: Option<([f64; 2], Stamp)>,
+    scratch: Message,
+}
+
+/// [`SimBag`]'s connections, by id.
+const TRUTH: usize = 0;
+const LEFT: usize = 1;
+const RIGHT: usize = 2;
+const IMU: usize = 3;
+const CMD: usize = 4;
+
+impl SimBag {
+    /// Starts writing `target` for robot `names` whose encoders have
+    /// `resolution` ticks per revolution, its commands duty cycles when
+    /// `duty`.
+    pub fn create(
+        target: &Path,
+        names: &Names,
+        resolution: u32,
+        duty: bool,
+        max_bytes: u64,
+    ) -> Result<Self, OutputError> {
+        let connections = vec![
+            Connection::pose_stamped(names.truth()),
+            Connection::wheel_encoder(names.ticks(duckiebot::Wheel::Left)),
+            Connection::wheel_encoder(names.ticks(duckiebot::Wheel::Right)),
+            Connection::imu(names.imu()),
+            Connection::wheels_cmd(names.wheels_cmd()),
+        ];
+        Ok(Self {
+            bag: BagWriter::create(
+                target,
+                connections,
+                max_bytes,
+                "about 130 per truth row, 110 per encoder message and 400 per IMU sample",
+            )?,
+            names: names.clone(),
+            resolution: u16::try_from(resolution).unwrap_or(u16::MAX),
+            seq: [0; 5],
+            duty,
+            last_cmd: None,
+            scratch: Message(Vec::with_capacity(512)),
+        })
+    }
+
+    fn seq(&mut self, conn: usize) -> u32 {
+        let s = self.seq[conn];
+        self.seq[conn] = s.wrapping_add(1);
+        s
+    }
+
+    /// The truth at `t` (and the command then in force).
+    pub fn truth(&mut self, t: Stamp, s: &duckiebot::TruthSample) -> io::Result<()> {
+        let time = RosTime::of(t)?;
+        let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
+        let seq = self.seq(TRUTH);
+        self.scratch
+            .clear()
+            .header(seq, time, "world")
+            .f64s(&[s.pose.x, s.pose.y, 0.0, 0.0, 0.0, qz, qw]);
+        self.bag.write(TRUTH, time, &self.scratch)?;
+        // On a change, or every 0.1 s held; at most 30 a second.
+        let due = match self.last_cmd {
+            None => true,
+            Some((c, at)) => {
+                let since = t.seconds_since(at) + 1e-9;
+                since >= 1.0 / 30.0 && (c != s.command || since >= 0.1)
+            }
+        };
+        if self.duty && due {
+            self.last_cmd = Some((s.command, t));
+            let seq = self.seq(CMD);
+            self.scratch
+                .clear()
+                .header(seq, time, "")
+                .f32s(&[s.command[0] as f32, s.command[1] as f32]);
+            self.bag.write(CMD, time, &self.scratch)?;
+        }
+        Ok(())
+    }
+
+    /// One encoder message at `t`. A count beyond an `int32` (the
+    /// message's) is an error.
+    pub fn event(&mut self, t: Stamp, e: &duckiebot::EncoderEvent) -> io::Result<()> {
+        let time = RosTime::of(t)?;
+        let conn = match e.wheel {
+            duckiebot::Wheel::Left => LEFT,
+            duckiebot::Wheel::Right => RIGHT,
+        };
+        let data = i32::try_from(e.count).map_err(|_| {
+            io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "the {} encoder's count {} does not fit a WheelEncoderStamped (int32)",
+                    e.wheel, e.count
+                ),
+            )
+        })?;
+        let seq = self.seq(conn);
+        let frame = format!("{}/{}_wheel_axis", self.names.veh(), e.wheel);
+        self.scratch
+            .clear()
+            .header(seq, time, &frame)
+            .i32(data)
+            .u16(self.resolution)
+            .u8(1);
+        self.bag.write(conn, time, &self.scratch)
+    }
+
+    /// One IMU sample at `t`.
+    pub fn imu(&mut self, t: Stamp, s: &duckiebot::ImuSample) -> io::Result<()> {
+        let time = RosTime::of(t)?;
+        let seq = self.seq(IMU);
+        let frame = format!("{}/imu", self.names.veh());
+        let accel = s.accel.unwrap_or([0.0, 0.0, 9.81]);
+        let mut orientation_cov = [0.0; 9];
+        orientation_cov[0] = -1.0;
+        self.scratch
+            .clear()
+            .header(seq, time, &frame)
+            .f64s(&[0.0; 4])
+            .f64s(&orientation_cov)
+            .f64s(&[0.0, 0.0, s.gyro_z])
+            .f64s(&[0.0; 9])
+            .f64s(&accel)
+            .f64s(&[0.0; 9]);
+        self.bag.write(IMU, time, &self.scratch)
+    }
+
+    /// Writes the rest; see [`BagWriter::commit`].
+    pub fn commit(self) -> Result<(), OutputError> {
+        self.bag.commit()
     }
 }
 

@@ -15,10 +15,6 @@ const TICKS_SCHEMA: &str = r#"{"title":"duckietown_msgs/WheelEncoderStamped","ty
 /// here; no orientation: its covariance says so).
 const IMU_SCHEMA: &str = r#"{"title":"sensor_msgs/Imu","type":"object","properties":{"header":{"type":"object"},"orientation":{"type":"object"},"orientation_covariance":{"type":"array"},"angular_velocity":{"type":"object"},"linear_acceleration":{"type":"object"}}}"#;
 
-/// The IMU topic a simulation writes (Duckietown's, for a robot named
-/// `duckiebot`).
-pub const IMU_TOPIC: &str = "/duckiebot/imu_node/imu_data";
-
 /// Writes estimates (and, optionally, the encoder ticks they came from) to
 /// an MCAP file that Foxglove opens beside a camera log: poses as
 /// `foxglove.PoseInFrame` (JSON) on the topic given, in frame `odom`,
@@ -27,6 +23,8 @@ pub const IMU_TOPIC: &str = "/duckiebot/imu_node/imu_data";
 pub struct McapPoses {
     writer: mcap::Writer<mcap::write::NoSeek<crate::Output>>,
     pose_channel: u16,
+    /// The poses' frame.
+    frame: String,
     tick_channels: duckiebot::PerWheel<u16>,
     imu_channel: u16,
     /// The encoders' ticks per revolution, written in each tick message.
@@ -42,11 +40,12 @@ impl McapPoses {
     /// Starts writing what will become `target` (by the rule of
     /// [`crate::output`]: a regular file appears whole at the commit; a
     /// FIFO or device is written into, so the writer never seeks), poses
-    /// on `pose_topic`, ticks of encoders of `resolution` ticks per
-    /// revolution.
+    /// on `pose_topic` in `frame`, ticks (of encoders of `resolution`
+    /// ticks per revolution) and the IMU on `names`' topics.
     pub fn create(
         target: &Path,
-        pose_topic: &str,
+        names: &crate::names::Names,
+        (pose_topic, frame): (&str, &str),
         resolution: u32,
     ) -> Result<Self, crate::OutputError> {
         let out = crate::Output::create(target)?;
@@ -76,23 +75,19 @@ impl McapPoses {
         let mut tick_channels = duckiebot::PerWheel::both(0);
         for wheel in duckiebot::Wheel::BOTH {
             tick_channels[wheel] = writer
-                .add_channel(
-                    tick_schema,
-                    &format!("/duckiebot/{wheel}_wheel_encoder_node/tick"),
-                    "json",
-                    &no_meta,
-                )
+                .add_channel(tick_schema, &names.ticks(wheel), "json", &no_meta)
                 .map_err(failed)?;
         }
         let imu_schema = writer
             .add_schema("sensor_msgs/Imu", "jsonschema", IMU_SCHEMA.as_bytes())
             .map_err(failed)?;
         let imu_channel = writer
-            .add_channel(imu_schema, IMU_TOPIC, "json", &no_meta)
+            .add_channel(imu_schema, &names.imu(), "json", &no_meta)
             .map_err(failed)?;
         Ok(Self {
             writer,
             pose_channel,
+            frame: frame.into(),
             tick_channels,
             imu_channel,
             resolution,
@@ -127,7 +122,7 @@ impl McapPoses {
         self.write(self.tick_channels[tick.wheel], t, &json)
     }
 
-    /// Writes one IMU message (on [`IMU_TOPIC`]) beside the poses.
+    /// Writes one IMU message beside the poses.
     pub fn imu(&mut self, t: Stamp, gyro_z: f64) -> std::io::Result<()> {
         let (sec, nsec) = split(t)?;
         let json = format!(
@@ -161,8 +156,12 @@ impl crate::pipeline::PoseSink for McapPoses {
         let (sec, nsec) = split(t)?;
         let (qz, qw) = (0.5 * s.pose.theta).sin_cos();
         let json = format!(
-            r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"odom","pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,
-            s.pose.x, s.pose.y, qz, qw
+            r#"{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":{},"pose":{{"position":{{"x":{},"y":{},"z":0}},"orientation":{{"x":0,"y":0,"z":{},"w":{}}}}}}}"#,
+            serde_json::to_string(&self.frame).expect("a string"),
+            s.pose.x,
+            s.pose.y,
+            qz,
+            qw
         );
         self.write(self.pose_channel, t, &json)
     }

@@ -23,12 +23,45 @@ pub const MOTOR_HEADER: [&str; 2] = ["t,command,speed", "t,command,speed,current
 pub const POSE_HEADER: &str = "t,x,y,theta";
 
 /// Bytes per truth row, per encoder message and per IMU sample, roughly
-/// (for sizing a run before it starts): CSV, then MCAP.
-const ROW_BYTES: [(f64, f64, f64); 2] = [(160.0, 32.0, 40.0), (260.0, 160.0, 330.0)];
+/// (for sizing a run before it starts): CSV, MCAP, and a bag (with a
+/// command message per truth row at most).
+const ROW_BYTES: [(f64, f64, f64); 3] = [
+    (160.0, 32.0, 40.0),
+    (260.0, 160.0, 330.0),
+    (240.0, 120.0, 420.0),
+];
 
-/// About how many bytes a run of `plan` writes, as CSV or as MCAP.
-pub fn estimated_bytes(plan: &duckiebot::RunPlan, mcap: bool) -> f64 {
-    let (truth, event, imu) = ROW_BYTES[usize::from(mcap)];
+/// The kinds of file a simulation writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimFormat {
+    /// CSV files in a folder.
+    Csv,
+    /// One MCAP file.
+    Mcap,
+    /// One ROS 1 bag.
+    Bag,
+}
+
+impl SimFormat {
+    /// The format `out` names: `.mcap` and `.bag` (any case) are one
+    /// file, anything else a folder of CSV files.
+    pub fn of(out: &Path) -> Self {
+        match out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("mcap") => SimFormat::Mcap,
+            Some("bag") => SimFormat::Bag,
+            _ => SimFormat::Csv,
+        }
+    }
+}
+
+/// About how many bytes a run of `plan` writes in `format`.
+pub fn estimated_bytes(plan: &duckiebot::RunPlan, format: SimFormat) -> f64 {
+    let (truth, event, imu) = ROW_BYTES[format as usize];
     plan.truth_rows * truth + plan.events * event + plan.imu_rows * imu
 }
 
@@ -126,6 +159,9 @@ pub enum SimOutputs {
     /// One MCAP file.
     #[cfg(feature = "mcap")]
     Mcap(crate::mcapout::McapPoses),
+    /// One ROS 1 bag.
+    #[cfg(feature = "rosbag")]
+    Bag(crate::bagout::SimBag),
 }
 
 /// Where [`record`] puts a run: files ([`SimOutputs`]), or memory (the
@@ -174,13 +210,33 @@ impl SimOutputs {
         })
     }
 
-    /// One MCAP file, ticks of encoders of `resolution` ticks per turn.
+    /// One MCAP file for robot `names`, ticks of encoders of `resolution`
+    /// ticks per turn.
     #[cfg(feature = "mcap")]
-    pub fn mcap(path: &Path, resolution: u32) -> Result<Self, OutputError> {
+    pub fn mcap(
+        path: &Path,
+        names: &crate::names::Names,
+        resolution: u32,
+    ) -> Result<Self, OutputError> {
         Ok(SimOutputs::Mcap(crate::mcapout::McapPoses::create(
             path,
-            "/duckiebot/truth",
+            names,
+            (&names.truth(), "world"),
             resolution,
+        )?))
+    }
+
+    /// One ROS 1 bag for robot `names` ([`crate::bagout::SimBag`]).
+    #[cfg(feature = "rosbag")]
+    pub fn bag(
+        path: &Path,
+        names: &crate::names::Names,
+        resolution: u32,
+        duty: bool,
+        max_bytes: u64,
+    ) -> Result<Self, OutputError> {
+        Ok(SimOutputs::Bag(crate::bagout::SimBag::create(
+            path, names, resolution, duty, max_bytes,
         )?))
     }
 
@@ -203,6 +259,8 @@ impl SimOutputs {
                 };
                 m.pose(t, &sample, None)
             }
+            #[cfg(feature = "rosbag")]
+            SimOutputs::Bag(b) => b.truth(t, s),
         }
     }
 
@@ -216,6 +274,8 @@ impl SimOutputs {
                 wheel: e.wheel,
                 count: e.count,
             }),
+            #[cfg(feature = "rosbag")]
+            SimOutputs::Bag(b) => b.event(t, e),
         }
     }
 
@@ -228,6 +288,8 @@ impl SimOutputs {
             }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => m.imu(t, s.gyro_z),
+            #[cfg(feature = "rosbag")]
+            SimOutputs::Bag(b) => b.imu(t, s),
         }
     }
 
@@ -255,6 +317,8 @@ impl SimOutputs {
             }
             #[cfg(feature = "mcap")]
             SimOutputs::Mcap(m) => m.commit(),
+            #[cfg(feature = "rosbag")]
+            SimOutputs::Bag(b) => b.commit(),
         }
     }
 }

@@ -58,12 +58,10 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
             "__hostname/__ip are not supported: set ROS_HOSTNAME or ROS_IP",
         ));
     }
-    let veh = args
-        .params
-        .get("veh")
-        .cloned()
-        .or_else(|| std::env::var("VEHICLE_NAME").ok())
-        .unwrap_or_else(|| duckiebot_io::names::DEFAULT_VEH.into());
+    let robot =
+        duckiebot_io::names::Names::given_or_env(args.params.get("veh").map(String::as_str))
+            .map_err(|e| usage(format!("~veh: {e}")))?;
+    let veh = robot.veh().to_owned();
     let ns = args
         .ns
         .clone()
@@ -108,7 +106,6 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
     if let Some(path) = calibration {
         eprintln!("duckiebot-node: calibration from {}", path.display());
     }
-    let robot = duckiebot_io::names::Names::new(&veh).map_err(usage)?;
     let (frame, child) = params.frames(&robot).map_err(usage)?;
     use duckiebot_io::names::{IMU, IMU_OLD, LEFT_TICKS, RIGHT_TICKS};
     // Today's IMU topic and the older name, both heard (remapped, if so,
