@@ -832,11 +832,18 @@ def test_ctrl_c_stops_a_long_call_within_a_fraction_of_a_second(name, call, tmp_
             row = "".join(f"{k * 0.01:.2f},{k},{k}\n" for k in range(100_000))
             for _ in range(40):
                 f.write(row)
+    # Python's own Ctrl-C handler, whatever this process inherited (a
+    # command started in the background by a non-interactive shell ignores
+    # SIGINT, and Python then installs none).
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, lambda: signal.pthread_kill(threading.main_thread().ident, signal.SIGINT))
     start = clock.perf_counter()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        call(tmp_path)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            call(tmp_path)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, before)
     took = clock.perf_counter() - start
-    timer.cancel()
     assert took < 0.8, f"{name}: the interrupt took effect after {took:.2f} s"
