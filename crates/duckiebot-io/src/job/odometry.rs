@@ -355,6 +355,19 @@ impl OdometryJob {
         Ok(())
     }
 
+    /// Declares that no encoder input stamped before `t` will come (a live
+    /// stream's silence, found by the clock): in a wheels-only job of
+    /// encoder events, those waiting for a wheel that will then have been
+    /// silent for longer than `max_gap` are released with its count held,
+    /// as its next input would release them (MODEL.md §4), and come out at
+    /// [`poll`](Self::poll). (A gyro-aided job's estimates wait for the
+    /// filter's window to close, as they would offline.)
+    pub fn quiet_until(&mut self, t: Stamp) {
+        if let (None, Some(origin), Some(false)) = (&self.gyro, self.origin, self.paired) {
+            self.events.advance_to(t.seconds_since(origin));
+        }
+    }
+
     /// Ends `stream`: no more inputs come from it.
     pub fn end(&mut self, stream: Stream) -> Result<(), Refused> {
         if !self.ended[stream.index()] {

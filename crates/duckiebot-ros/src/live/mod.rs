@@ -22,11 +22,15 @@
 //!   across a restart of its publisher (the header's sequence number going
 //!   back), is taken as no motion, and the count goes on from there. A wrap
 //!   of the counter is just counted on.
-//! - **Silence**: while both wheels are silent for longer than the timeout
-//!   the last estimate is re-published every [`HEARTBEAT`] with zero twist
-//!   and a covariance that grows at [`Settings::stale_speed`] (the robot
-//!   may be moving unseen). The run goes on: when the wheels speak again
-//!   the ticks over the silence count, as offline.
+//! - **Silence**: while both wheels are silent for longer than the timeout,
+//!   the estimates waiting for the other wheel go out (its count held)
+//!   once the silence exceeds `max_gap` (as offline, MODEL.md §4); then,
+//!   with nothing held, the last estimate is re-published every
+//!   [`HEARTBEAT`] with zero twist and a covariance that grows at
+//!   [`Settings::stale_speed`] (the robot may be moving unseen), stamped so
+//!   that no stamp published is earlier than the one before. The run goes
+//!   on: when the wheels speak again the ticks over the silence count, as
+//!   offline.
 //! - **Clock going back**: a wheel whose every message is older than its
 //!   last for the timeout (a log played again, a clock set back) ends the
 //!   run; the next starts at the pose reached, its covariance grown by the

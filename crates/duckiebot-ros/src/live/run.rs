@@ -55,6 +55,9 @@ struct Estimator<'a, I: Inbox> {
     /// came was said.
     first_tick: Option<Instant>,
     imu_missing_said: bool,
+    /// The encoders' first stamp and its arrival (their clock against the
+    /// wall's).
+    clock: Option<(duckiebot_io::Stamp, Instant)>,
 }
 
 /// How long after the wheels' first message an IMU that never came is
@@ -75,6 +78,7 @@ pub fn run(rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
         twist: TwistWindow::new(&settings.config.params),
         first_tick: None,
         imu_missing_said: false,
+        clock: None,
     };
     let mut first = true;
     loop {
@@ -95,6 +99,7 @@ pub fn run(rx: impl Inbox, settings: &Settings, report: &mut impl Report) {
             // What is still held, or buffered from the IMU, is of the old
             // clock.
             e.feed.forget();
+            e.clock = None;
         }
         if e.feed.shutdown && !e.feed.any_held() {
             break;
@@ -281,26 +286,75 @@ impl<I: Inbox> Estimator<'_, I> {
         self.report.estimate(p);
     }
 
-    /// While both wheels are silent: the last estimate again every
-    /// [`HEARTBEAT`], its covariance grown by the silence.
-    fn beat(&mut self, now: Instant) {
+    /// How fast the encoders' stamps go by the wall clock (1 live; 20 for
+    /// a log played at `-r 20`), from their first message to their latest.
+    fn stamp_rate(&self) -> f64 {
+        match (self.clock, self.feed.last_in.iter().flatten().max()) {
+            (Some((t0, at0)), Some(&t)) => {
+                let wall = self
+                    .feed
+                    .newest
+                    .saturating_duration_since(at0)
+                    .as_secs_f64();
+                let rate = t.seconds_since(t0) / wall;
+                if wall >= 1.0 && rate.is_finite() && rate > 0.0 {
+                    rate
+                } else {
+                    1.0
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// While both wheels are silent: once the silence, in the stamps'
+    /// time, is longer than a wheel may be silent and still be
+    /// interpolated (`max_gap`, half again for the arrivals' jitter), the
+    /// estimates waiting for the other wheel are released with its count
+    /// held, as the stream's next message would release them; then, with
+    /// nothing held, the last estimate again every [`HEARTBEAT`], stamped
+    /// by the silence beyond the timeout (in the stamps' time: never past
+    /// the next message's stamp) and its covariance grown by that.
+    fn beat(&mut self, now: Instant, run: Option<&mut Run>) {
         let s = self.settings;
         let silent = !self.feed.expected(0, now, s) && !self.feed.expected(1, now, s);
-        if !silent || now < self.next_beat {
+        if !silent {
+            return;
+        }
+        let rate = self.stamp_rate();
+        let silence = self.feed.silence(now) * rate;
+        let mut holding = false;
+        if let Some(run) = run {
+            let max_gap = s.config.max_gap;
+            if silence > 1.5 * max_gap
+                && let Some(&latest) = self.feed.last_in.iter().flatten().max()
+            {
+                // Nothing older than that may come now (it would be late).
+                let quiet = latest.plus_seconds(max_gap).plus_seconds(1e-9);
+                if self.feed.released.is_none_or(|r| r < quiet) {
+                    run.job.quiet_until(quiet);
+                    self.feed.released = Some(quiet);
+                    self.publish_ready(run);
+                }
+            }
+            holding = !run.arrivals.is_empty();
+        }
+        if holding || now < self.next_beat {
             return;
         }
         self.next_beat = now + HEARTBEAT;
         if let Some(p) = self.last {
-            let b = heartbeat(&p, self.feed.silence(now), s);
+            let beyond = (silence - s.timeout.as_secs_f64() * rate).max(0.0);
+            let b = heartbeat(&p, beyond, s);
             self.report.estimate(b);
         }
     }
 
     /// Waits for a message, at most until the next heartbeat, and files it
     /// (an IMU sample that a run without the IMU could use ends the run).
-    fn wait_beating(&mut self, run: Option<&mut Run>) {
+    fn wait_beating(&mut self, mut run: Option<&mut Run>) {
         let now = self.rx.now();
-        self.beat(now);
+        self.beat(now, run.as_deref_mut());
         let until = self.next_beat.max(now + Duration::from_millis(1));
         let d = until
             .saturating_duration_since(now)
@@ -321,6 +375,9 @@ impl<I: Inbox> Estimator<'_, I> {
                 }
                 Filed::Tick => {
                     self.first_tick.get_or_insert(at);
+                    if self.clock.is_none() {
+                        self.clock = self.feed.last_in.iter().flatten().max().map(|&t| (t, at));
+                    }
                 }
             },
             Ok(Msg::Shutdown) | Err(RecvTimeoutError::Disconnected) => self.feed.shutdown = true,

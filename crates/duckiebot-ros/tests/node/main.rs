@@ -300,9 +300,9 @@ fn a_duplicate_is_estimated_twice_and_an_old_message_dropped() {
     );
 }
 
-/// 2 s of a left curve, 400 ms of silence, then the encoder node
+/// 2 s of a left curve, 1.2 s of silence, then the encoder node
 /// restarted: counts from zero again, stamps 2 s on (in virtual time: the
-/// first drive arrives at 0, the second at 400 ms, shutdown at 600 ms).
+/// first drive arrives at 0, the second at 1.2 s, shutdown at 1.4 s).
 fn restart_after_a_silence() -> Collect {
     let a = drive(50.0, 60, [0, 0]);
     let b = drive(54.0, 60, [0, 0]);
@@ -320,12 +320,12 @@ fn restart_after_a_silence() -> Collect {
         .chain(
             b.iter()
                 .enumerate()
-                .map(|(k, e)| (Duration::from_millis(400), tick(e, k as u32))),
+                .map(|(k, e)| (Duration::from_millis(1200), tick(e, k as u32))),
         )
         .collect();
     let mut c = Collect::default();
     live::run(
-        virtual_time::Script::timed(msgs, Duration::from_millis(600)),
+        virtual_time::Script::timed(msgs, Duration::from_millis(1400)),
         &settings(),
         &mut c,
     );
@@ -344,11 +344,12 @@ fn a_silence_is_heartbeats_of_the_held_pose_with_a_growing_covariance() {
         .iter()
         .take_while(|p| p.heartbeat)
         .collect();
-    // In the 400 ms of silence, every 100 ms once both wheels are past the
-    // 60 ms timeout: two, 100 ms apart, in virtual time always the same.
+    // In the 1.2 s of silence: the estimate that waits for the other wheel
+    // goes out 750 ms in (max_gap, half again), then a beat every 100 ms
+    // from 850 ms: four, in virtual time always the same.
     assert_eq!(
         beats.len(),
-        2,
+        4,
         "{:?}",
         beats.iter().map(|b| b.t).collect::<Vec<_>>()
     );
@@ -359,9 +360,10 @@ fn a_silence_is_heartbeats_of_the_held_pose_with_a_growing_covariance() {
     for w in beats.windows(2) {
         assert!(w[1].covariance[(0, 0)] > w[0].covariance[(0, 0)] && w[1].t > w[0].t);
     }
-    // At 0.5 m/s: after ~0.2 s of silence σ is ~0.1 m.
+    // At 0.5 m/s: stamped 790 ms on (the silence beyond the 60 ms
+    // timeout), σ is about 0.4 m.
     let sd = beats[0].covariance[(0, 0)].sqrt();
-    assert!((0.02..0.3).contains(&sd), "{sd}");
+    assert!((0.35..0.45).contains(&sd), "{sd}");
     // Exactly: each heartbeat is stamped the silence Δ later and adds
     // (v_s Δ)² in x and y and (v_s Δ / b)² in θ (MODEL.md §13).
     let b = RobotParams::db21m().half_axle;
@@ -664,9 +666,10 @@ fn the_ticks_of_a_silence_count_as_offline_without_covariance_growth() {
         &settings(),
         &mut c,
     );
-    // A silence longer than the timeout brings heartbeats: in these 300 ms,
-    // exactly one (the same in every run, in virtual time).
-    assert_eq!(c.estimates.iter().filter(|p| p.heartbeat).count(), 1);
+    // No heartbeat in these 300 ms: an estimate waits for the other wheel
+    // (a silence under max_gap may yet be bridged), and nothing is
+    // published before it.
+    assert_eq!(c.estimates.iter().filter(|p| p.heartbeat).count(), 0);
     let poses = c.poses();
     assert_eq!(poses.len(), off.len());
     for (p, (t, q, cov)) in poses.iter().zip(&off) {

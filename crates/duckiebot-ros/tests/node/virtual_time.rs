@@ -91,24 +91,30 @@ fn run(ticks: &[Tick], tail: Duration, s: &Settings) -> Collect {
 fn a_silence_brings_heartbeats_every_100_ms_each_grown_by_its_own_silence() {
     let s = settings(); // a 60 ms timeout, wheels only
     let ticks = drive(100.0, 30, [0, 0]);
-    let c = run(&ticks, Duration::from_millis(1000), &s);
+    let c = run(&ticks, Duration::from_millis(2000), &s);
     let beats: Vec<_> = c.estimates.iter().filter(|p| p.heartbeat).collect();
-    // The estimate the beats repeat: the last one out before them.
+    // The estimate the beats repeat: the stream's very last (the one that
+    // waited for the other wheel, released once the silence was longer
+    // than max_gap, 0.5 s, half again), before any beat.
     let first_beat = c.estimates.iter().position(|p| p.heartbeat).expect("beats");
+    assert_eq!(first_beat, 60, "every estimate before the first beat");
     let last = c.estimates[first_beat - 1];
-    assert!(!last.heartbeat);
-    // The last estimate goes out once the other wheel has been silent for
-    // the timeout; the first beat 100 ms after it, then one every 100 ms
-    // until the shutdown 1 s after the last message: 9 of them.
+    assert_eq!(last.t, ticks[59].t);
+    // It goes out 750 ms into the silence; the first beat 100 ms after it,
+    // then one every 100 ms until the shutdown 2 s after the last message:
+    // 12 of them, each stamped by the silence beyond the 60 ms timeout (the
+    // first 850 − 60 = 790 ms after the last estimate).
     assert_eq!(
         beats.len(),
-        9,
+        12,
         "{:?}",
         beats.iter().map(|b| b.t).collect::<Vec<_>>()
     );
     for w in beats.windows(2) {
         assert_eq!(w[1].t.nanos() - w[0].t.nanos(), 100_000_000);
     }
+    let into = beats[0].t.seconds_since(last.t);
+    assert!((0.78..0.80).contains(&into), "first beat {into} s on");
     for b in &beats {
         assert_eq!(b.pose, last.pose);
         assert_eq!((b.twist, b.heartbeat), ((0.0, 0.0), true));
@@ -116,12 +122,12 @@ fn a_silence_brings_heartbeats_every_100_ms_each_grown_by_its_own_silence() {
         let d = s.stale_speed * silence;
         let grown = d * d;
         assert!(
-            ((b.covariance[(0, 0)] - last.covariance[(0, 0)]) - grown).abs() <= 1e-18,
+            ((b.covariance[(0, 0)] - last.covariance[(0, 0)]) - grown).abs() <= 1e-14 * grown,
             "{silence} s: {} vs {grown}",
             b.covariance[(0, 0)] - last.covariance[(0, 0)]
         );
         let turn = (d / s.config.params.half_axle).powi(2);
-        assert!(((b.covariance[(2, 2)] - last.covariance[(2, 2)]) - turn).abs() <= 1e-15);
+        assert!(((b.covariance[(2, 2)] - last.covariance[(2, 2)]) - turn).abs() <= 1e-14 * turn);
     }
 }
 
@@ -156,4 +162,54 @@ fn an_imu_that_never_comes_is_said_once_and_the_wheels_covariance_kept() {
     // Said once the wheels had run 5 s: of the 600 estimates, the ones
     // before it came out unwarned (the warning is not at the end).
     assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+}
+
+/// Every published stamp is at least the one before, whatever the stream:
+/// both wheels stopping at the end (3 s of silence, then the shutdown),
+/// a log played at half speed with a 2 s stop of both wheels in it, and at
+/// twenty times. The held estimates go out before any heartbeat, so the
+/// pose the heartbeats repeat is the stream's true last one (the offline
+/// command's).
+#[test]
+fn published_stamps_never_go_back() {
+    let s = settings();
+    // 4 s of driving, both wheels stopped from 2 s to 4 s (no messages).
+    let all = drive(200.0, 180, [0, 0]);
+    let stop = |e: &Tick| (202.0..204.0).contains(&e.t.as_secs_f64());
+    let ticks: Vec<Tick> = all.iter().filter(|e| !stop(e)).copied().collect();
+    let off = super::offline(&ticks);
+    for rate in [1.0, 0.5, 20.0] {
+        let t0 = ticks[0].t;
+        let msgs = ticks
+            .iter()
+            .map(|e| {
+                let at = Duration::from_secs_f64(e.t.seconds_since(t0) / rate);
+                (at, super::tick(e))
+            })
+            .collect::<Vec<_>>();
+        let end = msgs.last().unwrap().0 + Duration::from_secs(3);
+        let mut c = Collect::default();
+        live::run(Script::timed(msgs, end), &s, &mut c);
+        for w in c.estimates.windows(2) {
+            assert!(
+                w[1].t >= w[0].t,
+                "at -r {rate}: {} after {} (heartbeat {} after {})",
+                w[1].t,
+                w[0].t,
+                w[1].heartbeat,
+                w[0].heartbeat
+            );
+        }
+        super::assert_same(&c.poses(), &off);
+        let beats: Vec<_> = c.estimates.iter().filter(|p| p.heartbeat).collect();
+        assert!(
+            !beats.is_empty(),
+            "at -r {rate}: no heartbeat in 3 s of silence"
+        );
+        let last = off.last().unwrap();
+        assert!(
+            beats.iter().rev().take(5).all(|b| b.pose == last.1),
+            "at -r {rate}: the heartbeats repeat another pose than the last"
+        );
+    }
 }

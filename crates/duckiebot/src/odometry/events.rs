@@ -167,7 +167,11 @@ impl EventOdometry {
                 }
             } else {
                 // The other wheel's next event: every waiting event is read
-                // at its instant between that wheel's last event and this.
+                // at its instant between that wheel's last event and this;
+                // after a silence longer than max_gap, that wheel held its
+                // count (as when the silence is found otherwise: see
+                // `advance_to`).
+                let silent = before.is_some_and(|(t0, _)| t - t0 > self.max_gap);
                 for e in run {
                     let tp = e.t;
                     if tp == tb {
@@ -178,7 +182,7 @@ impl EventOdometry {
                     } else {
                         match before {
                             None => 0.0, // before this wheel's first event
-                            Some((t0, c0)) if t0 == tp => c0 as f64,
+                            Some((t0, c0)) if t0 == tp || silent => c0 as f64,
                             Some((t0, c0)) => {
                                 let f = (tp - t0) / (t - t0);
                                 c0 as f64 + f * (count - c0) as f64
@@ -238,6 +242,26 @@ impl EventOdometry {
         }
         e[w.other()] = held;
         self.waiting -= 1;
+    }
+
+    /// Declares that no event comes before `t` (s): the events waiting for
+    /// a wheel that will then have been silent for longer than `max_gap`
+    /// are released with its count held, as its next event would release
+    /// them. A live stream's silence, found by the clock rather than by
+    /// the next event: the estimates are those of the whole stream read
+    /// at once.
+    pub fn advance_to(&mut self, t: f64) {
+        while self.waiting > 0 {
+            let since = match self.last[self.waiting_wheel.other()] {
+                Some((t0, _)) => t0,
+                None => self.pending.last_mut(self.waiting)[0].t,
+            };
+            if t - since > self.max_gap {
+                self.release_held();
+            } else {
+                break;
+            }
+        }
     }
 
     /// Declares the end of the input: every waiting event is released,

@@ -407,14 +407,15 @@ fn estimates_consumed_whole_match_those_taken_one_by_one() {
     assert_eq!(last, one_by_one.iter().rev().find_map(|r| r.clone().ok()));
 }
 
-/// One revolution of each wheel, the left 10 ms ahead, with a right event
-/// earlier than the one before it (index 3).
+/// One revolution of each wheel in 0.4 s (within the 0.5 s a wheel may be
+/// silent and still be interpolated), the left 10 ms ahead, with a right
+/// event earlier than the one before it (index 3).
 const WITH_A_REFUSED_EVENT: [(f64, Wheel, i64); 5] = [
     (0.0, Wheel::Left, 0),
     (0.01, Wheel::Right, 0),
-    (1.0, Wheel::Left, 135),
-    (0.5, Wheel::Right, 10), // earlier than the event before: refused
-    (1.01, Wheel::Right, 135),
+    (0.4, Wheel::Left, 135),
+    (0.2, Wheel::Right, 10), // earlier than the event before: refused
+    (0.41, Wheel::Right, 135),
 ];
 
 #[test]
@@ -429,15 +430,22 @@ fn estimates_yield_a_refused_event_in_its_place_and_go_on() {
     assert!(
         refused[0]
             .to_string()
-            .contains("event 3 (right wheel, t = 0.5 s)")
+            .contains("event 3 (right wheel, t = 0.2 s)")
     );
     // The refused event changed nothing: one revolution of each wheel, so
     // the heading is back to zero and the robot about 2πR = 0.1998 m on
-    // (the left wheel's 10 ms lead turns it a little on the way).
+    // (the left wheel's 10 ms lead, 2.5 % of the way, turns it a little
+    // on the way: 0.25 mm short).
     let last = out.last().unwrap().as_ref().unwrap();
     assert!(last.pose.theta.abs() < 1e-12);
-    assert_abs_diff_eq!(last.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 1e-4);
-    assert!(last.pose.y.abs() < 5e-3);
+    assert_abs_diff_eq!(last.pose.x, std::f64::consts::TAU * 0.0318, epsilon = 5e-4);
+    // The lead of 3.4 ticks (5 mm) over the 0.1 m baseline turns it right
+    // by 0.05 rad at the start, held until the end: y ≈ −0.2 m · 0.05.
+    assert!(
+        (-0.012..-0.008).contains(&last.pose.y),
+        "y = {}",
+        last.pose.y
+    );
 }
 
 #[test]
@@ -452,14 +460,14 @@ fn paired_counts_pair_the_events_as_by_hand_and_step_to_the_estimates() {
     assert_eq!(counts.len(), 4);
     assert_eq!((counts[3].left, counts[3].right), (135.0, 135.0));
     // By hand: the first left event precedes the right counter's zero; the
-    // right at 0.01 s reads the left at 1 % of its 135 ticks; the left at
-    // 1 s reads the right at (1 − 0.01)/(1.01 − 0.01) of its; the last
-    // right event holds the left at 135.
+    // right at 0.01 s reads the left at 0.01/0.4 of its 135 ticks; the left
+    // at 0.4 s reads the right at (0.4 − 0.01)/(0.41 − 0.01) of its; the
+    // last right event holds the left at 135.
     let by_hand = [
         (0.0, 0.0, 0.0),
-        (0.01, 1.35, 0.0),
-        (1.0, 135.0, 133.65),
-        (1.01, 135.0, 135.0),
+        (0.01, 3.375, 0.0),
+        (0.4, 135.0, 131.625),
+        (0.41, 135.0, 135.0),
     ];
     for (c, (t, l, r)) in counts.iter().zip(by_hand) {
         assert_eq!(c.t, t);
@@ -490,7 +498,8 @@ fn paired_odometry_for_robot_is_the_exact_step_at_the_robots_counter() {
 /// The pairing rule of [`EventOdometry`] written plainly (MODEL.md §4), as
 /// the oracle of its own, faster implementation: each event's other wheel
 /// read at its instant from that wheel's events before and after (held at
-/// the end, after `max_gap`, or with `Hold`), its own wheel's count the
+/// the end, after `max_gap`, across a silence of that wheel longer than
+/// `max_gap`, or with `Hold`), its own wheel's count the
 /// last one at or before it; the counter's first event is its zero.
 fn reference_pairing(
     events: &[(f64, Wheel, i64)],
@@ -514,6 +523,8 @@ fn reference_pairing(
             (None, Some(_)) => Some(0.0),
             (None, None) => hold.then_some(0.0),
             (Some(b), _) if b.0 == t || pairing == Pairing::Hold => Some(b.1 as f64),
+            // A silence of the wheel longer than max_gap: it held its count.
+            (Some(b), Some(i)) if mine[i].0 - b.0 > max_gap => Some(b.1 as f64),
             (Some(b), Some(i)) => {
                 let (t1, c1) = mine[i];
                 Some(b.1 as f64 + (t - b.0) / (t1 - b.0) * (c1 - b.1) as f64)
