@@ -35,6 +35,9 @@ class Robot:
     @staticmethod
     def from_duckietown_yaml(path: _Path, base: Optional[Union[str, Robot]] = None) -> Robot:
         """``base`` with Duckietown's kinematics calibration YAML applied."""
+    @staticmethod
+    def from_calibration_dir(dir: _Path, veh: Optional[str] = None, robot: str = "DB21M") -> Robot:
+        """``robot`` with a Duckiebot's calibration folder applied (kinematics, encoders)."""
     def to_toml(self) -> str: ...
     def save(self, path: _Path) -> None:
         """Writes the TOML whole or not at all; never over an input, a folder or a device."""

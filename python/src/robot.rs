@@ -87,6 +87,21 @@ impl Robot {
             .map_err(errors::input)
     }
 
+    /// The robot `robot` (a preset's name or a robot TOML file; default
+    /// DB21M) with a Duckiebot's calibration folder applied, as the
+    /// command's `--calibration-dir` and the node's `~calibration_dir`
+    /// apply it: `kinematics/<veh>.yaml` and `encoder/{left,right}/<veh>.yaml`
+    /// (their `resolution`) when they exist; `veh` else `$VEHICLE_NAME`,
+    /// else duckiebot.
+    #[staticmethod]
+    #[pyo3(signature = (dir, veh = None, robot = "DB21M"))]
+    fn from_calibration_dir(dir: PathBuf, veh: Option<&str>, robot: &str) -> PyResult<Self> {
+        let names = duckiebot_io::names::Names::given_or_env(veh).map_err(errors::value)?;
+        duckiebot_io::load_robot_with(robot, None, Some(&dir), names.veh())
+            .map(|l| Self { params: l.params })
+            .map_err(errors::input)
+    }
+
     /// The robot TOML text (numbers to 12 significant digits).
     fn to_toml(&self) -> String {
         duckiebot_io::robot_toml(&self.params)

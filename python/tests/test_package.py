@@ -847,3 +847,22 @@ def test_ctrl_c_stops_a_long_call_within_a_fraction_of_a_second(name, call, tmp_
         signal.signal(signal.SIGINT, before)
     took = clock.perf_counter() - start
     assert took < 0.8, f"{name}: the interrupt took effect after {took:.2f} s"
+
+
+def test_a_robots_calibration_folder_is_read_as_the_command_reads_it(tmp_path):
+    """Robot.from_calibration_dir reads Duckietown's encoder and kinematics
+    files (the command's --calibration-dir, the node's ~calibration_dir)."""
+    for wheel in ("left", "right"):
+        (tmp_path / "encoder" / wheel).mkdir(parents=True)
+        (tmp_path / "encoder" / wheel / "bot.yaml").write_text("resolution: 270\n")
+    (tmp_path / "kinematics").mkdir()
+    (tmp_path / "kinematics" / "bot.yaml").write_text("baseline: 0.11\nradius: 0.0335\ngain: 1.0\ntrim: 0.0\n")
+    r = db.Robot.from_calibration_dir(tmp_path, veh="bot")
+    toml = r.to_toml()
+    assert "ticks_per_revolution = 270" in toml, toml
+    assert "wheel_radius_left = 0.0335" in toml, toml
+    (tmp_path / "encoder" / "left" / "bot.yaml").write_text("resolution: 135\n")
+    with pytest.raises(ValueError, match="the two encoders' resolutions differ, left 135"):
+        db.Robot.from_calibration_dir(tmp_path, veh="bot")
+    with pytest.raises(ValueError, match="not a robot name"):
+        db.Robot.from_calibration_dir(tmp_path, veh="a b")

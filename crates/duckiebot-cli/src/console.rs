@@ -65,6 +65,15 @@ macro_rules! errln {
 }
 
 /// Prints what reading the logs found worth saying, one warning a line.
+/// Each of `notes` on standard error, as `note: …` (what was loaded).
+pub fn notes(notes: &[String]) -> Result<(), CliError> {
+    for n in notes {
+        err(format_args!("note: {n}\n"))?;
+    }
+    Ok(())
+}
+
+/// Each of `warnings` on standard error.
 pub fn warnings<W: std::fmt::Display>(
     warnings: impl IntoIterator<Item = W>,
 ) -> Result<(), CliError> {

@@ -144,6 +144,17 @@ pub struct RobotArgs {
     /// radius, trim, v_max, omega_max); sets the wheel radius and baseline too.
     #[arg(long, value_name = "FILE.yaml", global = true)]
     calibration: Option<PathBuf>,
+    /// A robot's calibration folder, as Duckietown keeps it
+    /// (`/data/config/calibrations` copied off the robot): its
+    /// `kinematics/<veh>.yaml` (unless --calibration) and
+    /// `encoder/{left,right}/<veh>.yaml` (their `resolution`) are read
+    /// when they exist.
+    #[arg(long, value_name = "DIR", global = true)]
+    calibration_dir: Option<PathBuf>,
+    /// The robot's name: its calibration files' and its topics' in a bag
+    /// or MCAP output (`/<veh>/…`) [default: $VEHICLE_NAME, else duckiebot].
+    #[arg(long, global = true)]
+    veh: Option<String>,
 }
 
 impl RobotArgs {
@@ -154,17 +165,30 @@ impl RobotArgs {
             v.push(Path::new(&self.robot));
         }
         v.extend(self.calibration.as_deref());
+        v.extend(self.calibration_dir.as_deref());
         v
     }
 
-    /// The validated robot.
+    /// The robot's names (`--veh`, else `$VEHICLE_NAME`, else duckiebot).
+    pub fn names(&self) -> Result<duckiebot_io::names::Names, CliError> {
+        duckiebot_io::names::Names::given_or_env(self.veh.as_deref())
+            .map_err(|e| CliError::input(anyhow::anyhow!("--veh: {e}")))
+    }
+
+    /// The validated robot; what a calibration folder gave is said.
     pub fn load(&self) -> Result<RobotParams, CliError> {
-        let mut p = duckiebot_io::load_robot(&self.robot)?;
-        if let Some(c) = &self.calibration {
-            p = duckiebot_io::read_calibration(&p, c)?;
+        let names = self.names()?;
+        let loaded = duckiebot_io::load_robot_with(
+            &self.robot,
+            self.calibration.as_deref(),
+            self.calibration_dir.as_deref(),
+            names.veh(),
+        )?;
+        if self.calibration_dir.is_some() {
+            crate::console::notes(&loaded.said)?;
         }
-        crate::console::warnings(p.inconsistencies())?;
-        Ok(p)
+        crate::console::warnings(loaded.params.inconsistencies())?;
+        Ok(loaded.params)
     }
 }
 

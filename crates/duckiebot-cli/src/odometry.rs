@@ -38,10 +38,7 @@ pub struct OdometryArgs {
     /// transform on /tf, as duckiebot-node publishes them.
     #[arg(long, value_name = "OUT.csv")]
     out: Option<PathBuf>,
-    /// The robot's name in a `.mcap` or `.bag` output's topics and frames
-    /// [default: $VEHICLE_NAME, else duckiebot].
-    #[arg(long)]
-    veh: Option<String>,
+
     /// Ground truth (CSV `t,x,y[,theta]`, or a bag or MCAP file with a
     /// pose topic), for the final and RMS position error.
     #[arg(long, value_name = "TRUTH")]
@@ -121,12 +118,6 @@ impl OdometryArgs {
     }
 
     /// The container `--out` names by its extension, if any.
-    /// The robot's names for an MCAP or bag output.
-    fn names(&self) -> Result<duckiebot_io::names::Names, CliError> {
-        duckiebot_io::names::Names::given_or_env(self.veh.as_deref())
-            .map_err(|e| CliError::input(anyhow::anyhow!("--veh: {e}")))
-    }
-
     fn container(&self) -> Option<Container<'_>> {
         let path = self.out.as_deref()?;
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
@@ -252,7 +243,7 @@ fn into_out<L: AsTicks, T>(
 ) -> Result<T, CliError> {
     match args.container() {
         Some(Container::Mcap(path)) => {
-            let names = args.names()?;
+            let names = args.robot.names()?;
             let mut out = McapPoses::create(
                 path,
                 &names,
@@ -267,7 +258,8 @@ fn into_out<L: AsTicks, T>(
             Ok(r)
         }
         Some(Container::Bag(path)) => {
-            let mut out = BagPoses::create(path, &config.params, &args.names()?, args.max_output)?;
+            let mut out =
+                BagPoses::create(path, &config.params, &args.robot.names()?, args.max_output)?;
             let r = job(log, &mut out).map_err(|e| output_error(&args.log[0], path, e))?;
             out.commit()?;
             Ok(r)

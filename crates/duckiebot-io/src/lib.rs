@@ -60,4 +60,7 @@ pub use pipeline::{
 pub use robot::{load_robot, parse_robot, robot_toml, robot_toml_known, round_to_precision};
 pub use set::FileSet;
 pub use time::{NotRos1, Stamp, TimeUnit};
-pub use yaml::{apply_calibration, calibration_yaml, read_calibration};
+pub use yaml::{
+    CalibrationFiles, LoadedRobot, apply_calibration, calibration_yaml, load_robot_with,
+    read_calibration, read_encoder_calibration,
+};

@@ -6,7 +6,6 @@
 use crate::live::Settings;
 use duckiebot::options::defaults;
 use duckiebot::{Explain, Naming, Opt, OptionError, WheelNoise};
-use duckiebot_io::{load_robot, read_calibration};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 
@@ -34,9 +33,10 @@ impl ParamError {
 }
 
 /// The private parameters the node reads.
-pub const NAMES: [&str; 15] = [
+pub const NAMES: [&str; 16] = [
     "robot",
     "calibration",
+    "calibration_dir",
     "covariance",
     "method",
     "pairing",
@@ -164,23 +164,27 @@ fn regular_file(key: &str, path: &std::path::Path) -> Result<(), ParamError> {
     }
 }
 
-/// What the node runs with, and the calibration file it read (if any).
-pub fn settings(p: &Params, veh: &str) -> Result<(Settings, Option<PathBuf>), ParamError> {
+/// Where a Duckiebot keeps its calibrations (`~calibration_dir`'s
+/// default).
+pub const CALIBRATION_DIR: &str = "/data/config/calibrations";
+
+/// What the node runs with, and what its robot was made of (one line each:
+/// the robot, the kinematics calibration used or not found, the encoders'
+/// resolution; `duckiebot_io::load_robot_with`'s rule, the command's).
+pub fn settings(p: &Params, veh: &str) -> Result<(Settings, Vec<String>), ParamError> {
     let spec = p.get("robot").unwrap_or_else(|| "DB21M".into());
     regular_file("robot", std::path::Path::new(&spec))?;
-    let mut robot = load_robot(&spec).map_err(|e| ParamError::of(&e))?;
-    let calibration = match p.get("calibration") {
-        Some(path) => Some(PathBuf::from(path)),
-        None => {
-            let default = PathBuf::from(format!("/data/config/calibrations/kinematics/{veh}.yaml"));
-            default.is_file().then_some(default)
-        }
-    };
+    let calibration = p.get("calibration").map(PathBuf::from);
     if let Some(path) = &calibration {
         regular_file("calibration", path)?;
-        robot = read_calibration(&robot, path).map_err(|e| ParamError::of(&e))?;
     }
-    let d = Settings::defaults(robot);
+    let dir = PathBuf::from(
+        p.get("calibration_dir")
+            .unwrap_or_else(|| CALIBRATION_DIR.into()),
+    );
+    let loaded = duckiebot_io::load_robot_with(&spec, calibration.as_deref(), Some(&dir), veh)
+        .map_err(|e| ParamError::of(&e))?;
+    let d = Settings::defaults(loaded.params);
     let noise = match p.get("covariance") {
         Some(text) => WheelNoise::parse(&text).map_err(|e| ParamError::of(&e))?,
         None => WheelNoise::FLOOR,
@@ -204,5 +208,5 @@ pub fn settings(p: &Params, veh: &str) -> Result<(Settings, Option<PathBuf>), Pa
         stale_speed: p.parse("stale_speed", d.stale_speed)?,
     };
     settings.validate().map_err(|e| ParamError::of(&e))?;
-    Ok((settings, calibration))
+    Ok((settings, loaded.said))
 }

@@ -70,10 +70,7 @@ pub struct SimulateArgs {
     /// beside it.
     #[arg(long)]
     pub(super) out: PathBuf,
-    /// The robot's name in a `.mcap` or `.bag` output's topics and frames
-    /// (`/<veh>/left_wheel_encoder_node/tick`, …) [default: $VEHICLE_NAME, else duckiebot].
-    #[arg(long)]
-    pub(super) veh: Option<String>,
+
     /// The most steps a run may take.
     #[arg(long, default_value_t = limits::MAX_STEPS)]
     pub(super) max_steps: u64,

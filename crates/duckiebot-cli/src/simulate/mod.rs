@@ -77,8 +77,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     // Duckietown's wheel commands are duty cycles: a run driven by
     // voltages writes none into a bag.
     let duty = args.commands.is_none() || args.input != duckiebot_io::CommandInput::Voltage;
-    let names = duckiebot_io::names::Names::given_or_env(args.veh.as_deref())
-        .map_err(|e| bad(format!("--veh: {e}")))?;
+    let names = args.robot.names()?;
     let mut outputs = if format == SimFormat::Mcap {
         SimOutputs::mcap(&args.out, &names, params.ticks_per_revolution)?
     } else if format == SimFormat::Bag {

@@ -514,6 +514,50 @@ fn a_simulated_bag_holds_the_runs_encoders_imu_commands_and_truth() {
     assert!(!d.join("g.bag").exists());
 }
 
+/// `--calibration-dir` reads a robot's calibration folder as Duckietown
+/// keeps it (`encoder/{left,right}/<veh>.yaml`, `kinematics/<veh>.yaml`),
+/// says what it found, and its encoders' resolution is used: 270 ticks per
+/// revolution halve every distance of a 135-tick log.
+#[test]
+fn a_robots_calibration_folder_sets_its_encoders_resolution() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for wheel in ["left", "right"] {
+        std::fs::create_dir_all(d.join("cal/encoder").join(wheel)).unwrap();
+        std::fs::write(
+            d.join("cal/encoder").join(wheel).join("bot.yaml"),
+            "resolution: 270\n",
+        )
+        .unwrap();
+    }
+    let log = fixture("duckie-encoders.csv");
+    let log = log.to_str().unwrap();
+    let with = ok(
+        &["odometry", log, "--calibration-dir", "cal", "--veh", "bot"],
+        d,
+    );
+    let without = ok(&["odometry", log], d);
+    let (a, b) = (
+        number_after(&text(&with.stderr), "distance "),
+        number_after(&text(&without.stderr), "distance "),
+    );
+    assert!((a - b / 2.0).abs() < 2e-3, "{a} against {b}");
+    let said = text(&with.stderr);
+    assert!(
+        said.contains("note: encoders: 270 ticks per revolution, from cal/encoder/left/bot.yaml and cal/encoder/right/bot.yaml")
+            && said.contains("note: kinematics calibration: none at cal/kinematics/bot.yaml"),
+        "{said}"
+    );
+    let params = text(&ok(&["params", "--calibration-dir", "cal", "--veh", "bot"], d).stdout);
+    assert!(params.contains("ticks_per_revolution = 270"), "{params}");
+    std::fs::write(d.join("cal/encoder/right/bot.yaml"), "resolution: -3\n").unwrap();
+    refused(
+        &["odometry", log, "--calibration-dir", "cal", "--veh", "bot"],
+        d,
+        "cal/encoder/right/bot.yaml: field 'resolution': -3 is not a resolution",
+    );
+}
+
 #[test]
 fn simulate_holds_each_twist_of_a_commands_file() {
     let dir = tempfile::tempdir().unwrap();

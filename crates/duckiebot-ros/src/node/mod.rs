@@ -102,9 +102,9 @@ async fn setup(cli: Cli) -> anyhow::Result<Setup> {
         given: args.params.clone(),
         server,
     };
-    let (settings, calibration) = settings(&params, &veh).map_err(usage)?;
-    if let Some(path) = calibration {
-        eprintln!("duckiebot-node: calibration from {}", path.display());
+    let (settings, said) = settings(&params, &veh).map_err(usage)?;
+    for line in said {
+        eprintln!("duckiebot-node: {line}");
     }
     let (frame, child) = params.frames(&robot).map_err(usage)?;
     use duckiebot_io::names::{IMU, IMU_OLD, LEFT_TICKS, RIGHT_TICKS};

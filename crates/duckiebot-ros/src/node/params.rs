@@ -22,7 +22,10 @@ command line, else the parameter server, else the default):
                     namespace is /<veh> unless __ns or ROS_NAMESPACE says
   ~robot            preset (DB21M, DB21J, DB19, DB18) or a duckiebot TOML file [DB21M]
   ~calibration      Duckietown kinematics calibration YAML
-                    [/data/config/calibrations/kinematics/<veh>.yaml when it exists]
+                    [<calibration_dir>/kinematics/<veh>.yaml when it exists]
+  ~calibration_dir  the robot's calibrations: kinematics/<veh>.yaml and
+                    encoder/{{left,right}}/<veh>.yaml (their resolution), when they
+                    exist [/data/config/calibrations]
   ~covariance       wheel noise k_r,k_l, m²/m [{kr},{kl}]
   ~method           exact | midpoint | euler | euler-new-heading [{method}]
   ~pairing          interpolate | hold [{pairing}]

@@ -59,8 +59,15 @@ fn every_option_of_the_parity_table_is_accepted_or_refused_as_it_says() {
 
 #[test]
 fn a_parameter_given_nothing_takes_the_librarys_default() {
-    let (s, calibration) = settings(&Params::default(), "parity").unwrap();
-    assert_eq!(calibration, None);
+    let (s, said) = settings(&Params::default(), "parity").unwrap();
+    assert_eq!(
+        said,
+        [
+            "robot: the DB21M preset",
+            "kinematics calibration: none at /data/config/calibrations/kinematics/parity.yaml (the robot's own numbers)",
+            "encoders: 135 ticks per revolution (the robot's; no file at /data/config/calibrations/encoder/left/parity.yaml or /data/config/calibrations/encoder/right/parity.yaml)",
+        ]
+    );
     let d = duckiebot_ros::live::Settings::defaults(duckiebot::RobotParams::db21m());
     assert_eq!(s.config.max_gap, duckiebot::options::defaults::MAX_GAP);
     assert_eq!(s.config.max_gap, d.config.max_gap);
@@ -68,4 +75,51 @@ fn a_parameter_given_nothing_takes_the_librarys_default() {
     assert_eq!(s.timeout, std::time::Duration::from_millis(500));
     assert_eq!(s.stale_speed, 0.5);
     assert_eq!(s.fusion, Some(duckiebot::Fusion::Ekf));
+}
+
+/// A robot's calibration folder as Duckietown keeps it: the kinematics
+/// YAML and both encoders' resolution are read and said, as the command's
+/// `--calibration-dir` reads them; encoders that disagree are refused
+/// naming both files.
+#[test]
+fn the_robots_calibration_folder_is_read_and_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (sub, text) in [
+        (
+            "kinematics",
+            "baseline: 0.11\ngain: 1.1\ntrim: 0.02\nradius: 0.0335\nk: 27.0\nlimit: 1.0\n",
+        ),
+        ("encoder/left", "resolution: 270\n"),
+        ("encoder/right", "resolution: 270\n"),
+    ] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+        std::fs::write(d.join(sub).join("bot.yaml"), text).unwrap();
+    }
+    let mut p = Params::default();
+    p.given
+        .insert("calibration_dir".into(), d.display().to_string());
+    let (s, said) = settings(&p, "bot").unwrap();
+    let r = &s.config.params;
+    assert_eq!(r.ticks_per_revolution, 270);
+    assert!((r.wheel_radius_left - 0.0335).abs() < 1e-12);
+    assert!((2.0 * r.half_axle - 0.11).abs() < 1e-12);
+    assert!(said[1].ends_with("kinematics/bot.yaml"), "{said:?}");
+    assert!(
+        said[2].starts_with("encoders: 270 ticks per revolution, from "),
+        "{said:?}"
+    );
+    std::fs::write(d.join("encoder/right/bot.yaml"), "resolution: 135\n").unwrap();
+    let e = settings(&p, "bot").unwrap_err().0;
+    assert!(
+        e.contains("the two encoders' resolutions differ, left 270") && e.contains("right 135"),
+        "{e}"
+    );
+    std::fs::write(d.join("encoder/right/bot.yaml"), "resolution: 1.5\n").unwrap();
+    let e = settings(&p, "bot").unwrap_err().0;
+    assert!(
+        e.contains("field 'resolution'") || e.contains("resolution"),
+        "{e}"
+    );
+    assert!(e.contains("1.5 is not a resolution"), "{e}");
 }
