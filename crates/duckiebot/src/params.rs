@@ -189,7 +189,8 @@ impl RobotParams {
     /// DB21M, the default robot. Wheel radius 0.0318 m, baseline 0.100 m and
     /// gain 1, trim 0, k 27, limit 1, v_max 1 m/s, omega_max 8 rad/s are the
     /// Duckietown kinematics node's defaults; 135 ticks per revolution is the
-    /// wheel-encoder driver's resolution (MODEL.md §4, §8, §10).
+    /// wheel-encoder driver's resolution; its IMU is polled at 30 Hz, as
+    /// dt-duckiebot-interface's `imu_node` does (MODEL.md §4, §8, §10, §12).
     pub fn db21m() -> Self {
         Self {
             name: "DB21M".into(),
@@ -200,17 +201,26 @@ impl RobotParams {
             counter_bits: 32,
             kinematics: DutyCycleMap::default(),
             physics: default_physics(),
-            imu: ImuParams::default(),
+            imu: ImuParams {
+                rate_hz: 30.0,
+                ..ImuParams::default()
+            },
         }
     }
 
     /// DB21J: the DB21 chassis, wheels, motors and encoders with a Jetson Nano
-    /// computer; the same kinematics defaults as [`RobotParams::db21m`]
-    /// (MODEL.md §10).
+    /// computer; the same kinematics defaults as [`RobotParams::db21m`], its
+    /// IMU mounted rotated by π about its y axis (the yaw rate it reads is
+    /// the robot's negated: mounting sign −1) (MODEL.md §10, §12).
     pub fn db21j() -> Self {
+        let base = Self::db21m();
         Self {
             name: "DB21J".into(),
-            ..Self::db21m()
+            imu: ImuParams {
+                mounting_sign: -1.0,
+                ..base.imu
+            },
+            ..base
         }
     }
 

@@ -328,7 +328,7 @@ const ROWS: &[Row] = &[
     row(&["simulate", "--scenario", "circle", "--dt", "1e-9", "--duration", "1e6", "--out", "s"], 2, "would take 1e15 steps", &[]),
     row(&["simulate", "--scenario", "circle", "--dt", "1e-300", "--out", "s"], 2, "steps (its duration over the step), more than the limit of 100000000: raise --dt, or lower --duration, or raise --max-steps", &[]),
     row(&["simulate", "--scenario", "circle", "--dt", "1e300", "--duration", "1e300", "--out", "s"], 2, "--dt takes a number above 0 and at most 3600 s, got 1e300", &[]),
-    row(&["simulate", "--scenario", "circle", "--dt", "0.001", "--duration", "100000", "--truth-rate", "1e6", "--out", "s"], 2, "would give about 16.6 GB (1.00000002e8 truth rows, 6000002 encoder messages, 1.0000001e7 IMU samples), more than the limit of 2.0 GB: lower --truth-rate", &[]),
+    row(&["simulate", "--scenario", "circle", "--dt", "0.001", "--duration", "100000", "--truth-rate", "1e6", "--out", "s"], 2, "would give about 16.3 GB (1.00000002e8 truth rows, 6000002 encoder messages, 3000001 IMU samples), more than the limit of 2.0 GB: lower --truth-rate", &[]),
     row(&["simulate", "--scenario", "circle", "--encoder-rate", "1e300", "--out", "s"], 2, "--encoder-rate takes a number above 0 and at most 10000 Hz, got 1e300", &[]),
     row(&["simulate", "--scenario", "circle", "--model", "dc-motor", "--dt", "0.2", "--out", "s"], 2, "shortest time constant is the wheel's mechanical time constant", &[]),
     row(&["simulate", "--scenario", "circle", "--integrator", "dopri5", "--tolerance", "1e-300", "--out", "s"], 2, "--tolerance takes a number from 1e-14 to 0.1, got 1e-300", &[]),

@@ -432,7 +432,7 @@ impl fmt::Display for Warning {
                 timeout,
             } => write!(
                 f,
-                "the IMU is silent {times} time{} for longer than {timeout} s (the longest {longest:.3} s from {from} s): the wheels carried the heading there",
+                "the IMU is silent {times} time{} for longer than {timeout:.3} s (the longest {longest:.3} s from {from} s): the wheels carried the heading there",
                 if times == 1 { "" } else { "s" }
             ),
             Warning::GyroDisagrees { ratio, imu } => write!(

@@ -309,7 +309,7 @@ fn imu_samples_before_the_encoders_and_an_imu_silence_are_warned_of() {
     assert!((longest - 2.51).abs() < 1e-9, "{longest}");
     assert_eq!(
         g.warnings[1].to_string(),
-        "the IMU is silent 1 time for longer than 0.025 s (the longest 2.510 s from 100.49 s): the wheels carried the heading there"
+        "the IMU is silent 1 time for longer than 0.083 s (the longest 2.510 s from 100.49 s): the wheels carried the heading there"
     );
 }
 

@@ -239,12 +239,19 @@ fn at_rest(imu: &ImuParams, seconds: f64, seed: u64) -> (Vec<FusionInput>, GyroS
     (merge_inputs(wheels, samples).collect(), gyro)
 }
 
+/// `robot` with its IMU polled at 100 Hz (the part's own rate; a DB21M's
+/// driver polls at 30), as these tests of the filter were set.
+fn imu_at_100_hz(mut robot: RobotParams) -> RobotParams {
+    robot.imu.rate_hz = 100.0;
+    robot
+}
+
 /// 2 s at rest give the bias within 0.001 rad/s (the white noise
 /// alone allows N/√T ≈ 7·10⁻⁵ rad/s), from a turn-on bias of a few °/s
 /// that the prior does not know; the reported σ is that size too.
 #[test]
 fn a_standstill_gives_the_gyro_bias() {
-    let robot = RobotParams::db21m();
+    let robot = imu_at_100_hz(RobotParams::db21m());
     for seed in 0..20 {
         let (inputs, gyro) = at_rest(&robot.imu, 2.0, seed);
         let mut odo = GyroOdometry::new(&robot, Fusion::Ekf, GyroConfig::default());
@@ -493,7 +500,7 @@ fn untrusted_wheels_leave_the_heading_to_the_gyro() {
 /// 3 % small, baseline 4 % wide): the last heading error of ticks alone,
 /// of the filter, and its reported 1σ.
 fn uncalibrated_run(cfg: GyroConfig, vary_speed: bool, rest: f64) -> (f64, f64, f64) {
-    let nominal = RobotParams::db21m();
+    let nominal = imu_at_100_hz(RobotParams::db21m());
     let mut truth_robot = nominal.clone();
     truth_robot.wheel_radius_right *= 0.97;
     truth_robot.half_axle *= 1.04;
