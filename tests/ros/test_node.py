@@ -29,6 +29,7 @@ from conftest import (
     IMU,
     LEFT,
     METRICS,
+    NODE_NAME,
     ODOM,
     ODOM_FRAME,
     PUBSUB_SCRIPT,
@@ -854,3 +855,45 @@ def test_cpu(start_node, client, Encoder):
     print(METRICS["CPU, 30 Hz pairs + 100 Hz IMU"])
     assert n >= 2 * 30 * 30, f"only {n} odometry messages for {2 * 30 * 31} encoder messages"
     assert_healthy(node)
+
+
+def test_the_launch_file_starts_the_node_with_the_parameters_given(master, node_exe, tmp_path):
+    """roslaunch of the package shipped (crates/duckiebot-ros/ros), the
+    binary beside it as the Dockerfile puts it: the node runs in the
+    robot's namespace, reads the arguments given as its parameters (here
+    use_imu:=false: no IMU subscription) and keeps its defaults for the
+    rest."""
+    import shutil
+
+    from conftest import REPO
+
+    pkg = tmp_path / "pkgs" / "duckiebot_odometry"
+    shutil.copytree(REPO / "crates" / "duckiebot-ros" / "ros" / "duckiebot_odometry", pkg)
+    os.symlink(node_exe, pkg / "duckiebot-node")
+    env = dict(master.env, ROS_PACKAGE_PATH=f"{tmp_path / 'pkgs'}:{master.env.get('ROS_PACKAGE_PATH', '/usr/share')}")
+    log = open(tmp_path / "roslaunch.log", "wb")
+    proc = subprocess.Popen(
+        ["roslaunch", "duckiebot_odometry", "duckiebot_odometry.launch", f"veh:={VEH}", "use_imu:=false", "max_gap:=0.4"],
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        name = f"/{VEH}/{NODE_NAME}"
+        wait_until(lambda: name in master.nodes(), 30, 0.2, f"{name} launched")
+        pubs, subs = master.state()
+        assert name in subs.get(LEFT, ()) and name in subs.get(RIGHT, ()), subs
+        assert name not in subs.get(IMU, ()) and name not in subs.get(f"/{VEH}/imu_node/data", ()), subs
+        assert name in pubs.get(ODOM, ()), pubs
+        code, _, value = master.proxy().getParam("/ros_tests", f"{name}/max_gap")
+        assert code == 1 and value == 0.4, value
+        # Not given: not set, the node's default.
+        code, _, _ = master.proxy().getParam("/ros_tests", f"{name}/method")
+        assert code != 1
+    finally:
+        kill_group(proc, signal.SIGINT, timeout=15)
+        log.close()
+    said = (tmp_path / "roslaunch.log").read_text(errors="replace")
+    assert "robot: the DB21M preset" in said, said[-3000:]

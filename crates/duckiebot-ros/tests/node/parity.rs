@@ -123,3 +123,28 @@ fn the_robots_calibration_folder_is_read_and_said() {
     );
     assert!(e.contains("1.5 is not a resolution"), "{e}");
 }
+
+/// The roslaunch file shipped takes every parameter the node reads, each
+/// set only when given (so that its defaults stay the node's own).
+#[test]
+fn the_launch_file_takes_every_parameter_of_the_node() {
+    let launch = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/ros/duckiebot_odometry/launch/duckiebot_odometry.launch"
+    ))
+    .unwrap();
+    for name in duckiebot_ros::params::NAMES {
+        assert!(
+            launch.contains(&format!("<arg name=\"{name}\"")),
+            "no argument {name}"
+        );
+        if name != "veh" {
+            assert!(
+                launch.contains(&format!(
+                    "<param name=\"{name}\" value=\"$(arg {name})\" if=\"$(eval arg('{name}') != '')\"/>"
+                )),
+                "parameter {name} not set only when given"
+            );
+        }
+    }
+}
