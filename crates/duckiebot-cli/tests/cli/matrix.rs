@@ -353,6 +353,7 @@ const ROWS: &[Row] = &[
     row(&["odometry", "L.csv", "./L.csv"], 2, "is the same file as", &[]),
     printed(&["calibrate", "motor", "--log", "motor-wrap.csv"], 0, "slope", &[]),
     row(&["calibrate", "motor", "--log", "volts.csv"], 2, "is not a duty cycle", &[]),
+    row(&["calibrate", "motor", "--log", "run.bag"], 2, "run.bag: is a ROS bag, where a CSV file with a header 't,command,speed' or 't,command,ticks' was expected", &[]),
     row(&["odometry", "enc.csv", "--covariance", "1e308,1e308"], 2, "--covariance takes two numbers k_r,k_l from 0 to 1", &[]),
     row(&["odometry", "enc.csv", "--truth", "far-truth.csv"], 2, "is not a position", &[]),
     row(&["simulate", "--scenario", "circle", "--open-loop", "--robot", "volt-robot.toml", "--out", "s"], 2, "the robot's physics", &[]),

@@ -84,11 +84,26 @@ impl<R: Read> CsvTable<R> {
             ));
         }
         if first.starts_with(b"#ROSBAG") || first.starts_with(b"\x89MCAP") {
+            let what = if first.starts_with(b"#ROSBAG") {
+                "a ROS bag"
+            } else {
+                "an MCAP file"
+            };
+            // A regular file reached here because the command reads CSV
+            // only; anything else was a pipe, which a bag reader cannot
+            // seek in.
+            let regular = std::fs::metadata(file).is_ok_and(|m| m.is_file());
             return Err(InputError::at(
                 file,
                 None,
                 None,
-                "a bag or an MCAP file must be read from a file, not a pipe (its reader seeks)",
+                if regular {
+                    format!(
+                        "is {what}, where a CSV file with a header {expected} was expected (`duckiebot logs export` writes a log's topics as CSV)"
+                    )
+                } else {
+                    format!("is {what} read through a pipe: save it to a file (its reader seeks)")
+                },
             ));
         }
         // A column named twice: which one is meant cannot be told.
