@@ -30,6 +30,9 @@ pub(super) async fn manage(
         seq: 0,
         last_tf: None,
     };
+    // Failures to reach the master: said once each, then at 10, 100, …
+    // attempts (not every second while the master is down).
+    let (mut failed, mut last_failure) = (0u64, String::new());
     loop {
         match session(
             &master,
@@ -46,14 +49,24 @@ pub(super) async fn manage(
         {
             Ok(End::Stopped) => break,
             Ok(End::MasterRestarted) => {
+                failed = 0;
                 eprintln!("duckiebot-node: the master restarted: registering again")
             }
             Err(e) if *stop_rx.borrow() => {
-                eprintln!("duckiebot-node: {e:#}");
+                eprintln!("duckiebot-node: {}", brief(&e));
                 break;
             }
             Err(e) => {
-                eprintln!("duckiebot-node: {e:#}; trying again in 1 s");
+                let text = brief(&e);
+                failed += 1;
+                if text != last_failure {
+                    eprintln!("duckiebot-node: {text}; trying again every second");
+                    last_failure = text;
+                } else if power_of_ten(failed) {
+                    eprintln!(
+                        "duckiebot-node: {text} ({failed} attempts); trying again every second"
+                    );
+                }
                 let mut stop = stop_rx.clone();
                 tokio::select! {
                     _ = tokio::time::sleep(Duration::from_secs(1)) => {}
@@ -254,6 +267,27 @@ async fn session(
     }
 }
 
+/// An error as a line: its own message and its root cause (the layers
+/// between repeat each other's text: a refused connection was said five
+/// times over).
+fn brief(e: &anyhow::Error) -> String {
+    let top = e.to_string();
+    let root = e.root_cause().to_string();
+    if top.contains(&root) {
+        top
+    } else {
+        format!("{top}: {root}")
+    }
+}
+
+/// Whether `n` is 1, 10, 100, …
+fn power_of_ten(mut n: u64) -> bool {
+    while n >= 10 && n.is_multiple_of(10) {
+        n /= 10;
+    }
+    n == 1
+}
+
 /// Hands a message to the estimator; a full queue drops it (and says so).
 fn forward(tx: &mpsc::Sender<Msg>, input: Input) {
     static DROPPED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -284,5 +318,24 @@ fn say_lone(topic: &str, dropped: u64) {
             "duckiebot-node: {topic}: a message stamped more than {} s from the others was left out ({dropped} so far)",
             duckiebot_io::log::OUTLIER
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failure_is_said_as_its_message_and_its_root_cause_once() {
+        let root = std::io::Error::new(std::io::ErrorKind::ConnectionRefused, "Connection refused");
+        let e = anyhow::Error::new(root)
+            .context("error trying to connect: Connection refused")
+            .context("cannot register with the ROS master at http://m:11311");
+        assert_eq!(
+            brief(&e),
+            "cannot register with the ROS master at http://m:11311: Connection refused"
+        );
+        let said: Vec<u64> = (1..=1000).filter(|&n| power_of_ten(n)).collect();
+        assert_eq!(said, [1, 10, 100, 1000]);
     }
 }
