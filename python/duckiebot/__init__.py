@@ -55,8 +55,16 @@ __all__ = [
     "SCENARIOS",
     "MODELS",
     "INTEGRATORS",
+    "MAX_WHEEL_SPEED",
     "__version__",
 ]
+
+
+
+def __dir__():
+    """The package's own names (not the modules it uses: np, os, typing)."""
+    return sorted(__all__)
+
 
 # The library's defaults, by keyword (one place for every front-end).
 _D = _db.DEFAULTS
@@ -285,7 +293,7 @@ def _frame(columns: Dict[str, np.ndarray]):
     return pd.DataFrame(columns)
 
 
-@dataclass
+@dataclass(repr=False)
 class Log:
     """What a log holds for duckiebot, as dicts of arrays (``t`` in seconds,
     float64; ``t_ns`` exact int64 nanoseconds).
@@ -306,6 +314,24 @@ class Log:
     imu: Optional[Dict[str, np.ndarray]] = None
     topics: Dict[str, Optional[str]] = field(default_factory=dict)
     warnings: List[str] = field(default_factory=list)
+
+    def __repr__(self) -> str:
+        """A short summary (topics, counts, span), not the arrays."""
+
+        def table(name, t):
+            if t is None:
+                return f"{name}=None"
+            ns = t["t_ns"]
+            if not len(ns):
+                return f"{name}=0 rows"
+            return f"{name}={len(ns)} rows {ns[0] / 1e9:.3f}…{ns[-1] / 1e9:.3f} s"
+
+        parts = [f"format={self.format!r}"]
+        parts += [table(n, getattr(self, n)) for n in ("encoders", "commands", "truth", "imu")]
+        topics = {k: v for k, v in self.topics.items() if v}
+        parts.append(f"topics={topics!r}")
+        parts.append(f"warnings={len(self.warnings)}")
+        return f"Log({', '.join(parts)})"
 
     def odometry(self, robot: Optional[Robot] = None, gyro: bool = False, **kwargs):
         """:func:`odometry` of this log's encoders (gyro-aided by its IMU

@@ -866,3 +866,17 @@ def test_a_robots_calibration_folder_is_read_as_the_command_reads_it(tmp_path):
         db.Robot.from_calibration_dir(tmp_path, veh="bot")
     with pytest.raises(ValueError, match="not a robot name"):
         db.Robot.from_calibration_dir(tmp_path, veh="a b")
+
+
+def test_a_log_prints_as_a_short_summary_and_the_package_shows_only_its_own_names():
+    """repr(log) in a notebook: topics, counts and spans, not 80 000
+    characters of arrays; dir(db) lists the package's names only."""
+    log = db.read_log(FIXTURES / "duckie.bag")
+    text = repr(log)
+    assert len(text) < 1000, len(text)
+    assert "encoders=300 rows 1700000000.000…1700000004.970 s" in text, text
+    assert "'truth': '/mocap/duckie/pose'" in text, text
+    names = dir(db)
+    assert not {"Any", "np", "os", "Dict", "dataclass", "field"} & set(names), names
+    assert {"read_log", "odometry", "Robot", "calibrate", "MAX_WHEEL_SPEED"} <= set(names), names
+    assert all(hasattr(db, n) for n in names)
