@@ -169,6 +169,20 @@ def _ints(name: str, a: Any) -> np.ndarray:
     raise ValueError(f"{name} must be integer counts, got dtype {arr.dtype}")
 
 
+def _wheels(a: Any) -> np.ndarray:
+    """Wheels as 0 (left) and 1 (right), or by name, 'left' and 'right'
+    (as a CSV log's `wheel` column has them)."""
+    arr = np.asarray(a)
+    if arr.dtype.kind in "USO":
+        names = arr.astype(str)
+        bad = (names != "left") & (names != "right")
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"arrays:{i}: field 'wheel': expected 'left' or 'right', got {str(names[i])!r}")
+        return (names == "right").astype(np.int64)
+    return _ints("wheel", a)
+
+
 def _pairwise(fn, robot: Optional[Robot], a: ArrayLike, b: ArrayLike, names: Tuple[str, str]):
     """fn over broadcast arrays; floats back for scalars."""
     x, y = np.broadcast_arrays(
@@ -229,7 +243,7 @@ def odometry(
     Either paired cumulative counts, both wheels read at each time:
     ``odometry(t, left, right, robot=...)``; or one row per encoder message:
     ``odometry(t, wheel=w, ticks=k, robot=...)`` with ``w`` 0 (left) or 1
-    (right), paired by ``pairing`` ("interpolate" or "hold") across silences
+    (right), or "left" and "right", paired by ``pairing`` ("interpolate" or "hold") across silences
     up to ``max_gap`` s. ``t`` in seconds, non-decreasing; counts wrap at the
     robot's ``counter_bits``.
 
@@ -267,7 +281,7 @@ def odometry(
         if wheel is None or ticks is None:
             raise ValueError("one row per message needs both wheel and ticks")
         out = _db.odometry_events(
-            tt, _ints("wheel", wheel), _ints("ticks", ticks), r,
+            tt, _wheels(wheel), _ints("ticks", ticks), r,
             method=method, pairing=pairing, max_gap=float(max_gap),
             covariance=_pair("covariance", covariance), max_wheel_speed=float(max_wheel_speed), imu=gyro,
             fusion=fusion,

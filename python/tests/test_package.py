@@ -880,3 +880,14 @@ def test_a_log_prints_as_a_short_summary_and_the_package_shows_only_its_own_name
     assert not {"Any", "np", "os", "Dict", "dataclass", "field"} & set(names), names
     assert {"read_log", "odometry", "Robot", "calibrate", "MAX_WHEEL_SPEED"} <= set(names), names
     assert all(hasattr(db, n) for n in names)
+
+
+def test_wheels_given_by_name_are_the_wheels_given_by_number():
+    t = np.array([0.0, 0.01, 1.0, 1.01])
+    ticks = np.array([0, 0, 135, 140])
+    by_number = db.odometry(t, wheel=[0, 1, 0, 1], ticks=ticks)
+    by_name = db.odometry(t, wheel=np.array(["left", "right", "left", "right"]), ticks=ticks)
+    assert np.array_equal(by_number["x"], by_name["x"]) and np.array_equal(by_number["theta"], by_name["theta"])
+    assert by_name["theta"][-1] > 0.01  # the right wheel went 5 ticks further: a left turn
+    with pytest.raises(ValueError, match="arrays:2: field 'wheel': expected 'left' or 'right', got 'Left'"):
+        db.odometry(t, wheel=["left", "right", "Left", "right"], ticks=ticks)
