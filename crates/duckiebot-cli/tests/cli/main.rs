@@ -558,6 +558,39 @@ fn a_robots_calibration_folder_sets_its_encoders_resolution() {
     );
 }
 
+/// The report's longest gap is `logs info`'s max gap: the longest step
+/// between two messages (a 30 Hz stream's 0.033 s), not the longest of
+/// the steps over a quarter second (which read 0 for a normal stream).
+#[test]
+fn the_reports_longest_gap_is_the_one_logs_info_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_slice(&ok(&["report", bag, "--out", "rep", "--json"], d).stdout).unwrap();
+    let info = text(&ok(&["logs", "info", bag], d).stdout);
+    for (name, topic) in [
+        ("left encoder", "/duckie/left_wheel_encoder_node/tick"),
+        ("right encoder", "/duckie/right_wheel_encoder_node/tick"),
+    ] {
+        let stream = doc["streams"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == name)
+            .unwrap();
+        let gap = stream["longest_gap"].as_f64().unwrap();
+        assert!((gap - 1.0 / 30.0).abs() < 1e-3, "{name}: {gap}");
+        let line = info.lines().find(|l| l.starts_with(topic)).unwrap();
+        let said: f64 = line.split_whitespace().last().unwrap().parse().unwrap();
+        assert!(
+            (said - gap).abs() < 6e-4,
+            "{name}: logs info {said}, report {gap}"
+        );
+    }
+}
+
 #[test]
 fn simulate_holds_each_twist_of_a_commands_file() {
     let dir = tempfile::tempdir().unwrap();

@@ -14,12 +14,11 @@ pub struct StreamStats {
     pub count: u64,
     /// The earliest and latest stamps.
     pub span: Option<(Stamp, Stamp)>,
-    /// The longest step forward between two messages in their order, s.
+    /// The longest step forward between two messages in their order, s:
+    /// the stream's longest gap, one figure for `logs info` and the report.
     pub longest_step: f64,
     /// Steps longer than [`GAP`].
     pub gaps: u64,
-    /// The longest of those, s (0 without any).
-    pub longest_gap: f64,
     /// Messages stamped as the one before with its value (sent twice).
     pub duplicates: u64,
     /// Messages stamped earlier than the one before.
@@ -44,7 +43,6 @@ impl StreamStats {
                     self.duplicates += 1;
                 } else if dt > GAP {
                     self.gaps += 1;
-                    self.longest_gap = self.longest_gap.max(dt);
                 }
             }
         }
@@ -86,7 +84,6 @@ mod tests {
         assert_eq!(s.span, Some((at(0.0), at(1.0))));
         // (0.6 → 0.5 steps back; 0.5 → 1.0 is a gap from the message before.)
         assert_eq!((s.duplicates, s.back_steps, s.gaps), (1, 1, 2));
-        assert_eq!(s.longest_gap, 0.5);
         assert_eq!(s.longest_step, 0.5);
         assert_eq!(s.rate(), 6.0);
         // Without values no message is a duplicate.

@@ -10,7 +10,8 @@ use serde::Serialize;
 
 /// One stream's timing: `name`, `count`, `first` and `last` (exact
 /// decimal seconds, as text), `rate` (Hz), `gaps` (steps over 0.25 s),
-/// `longest_gap` (s), `duplicates`, `back_steps`.
+/// `longest_gap` (the longest step between two messages, s: `logs info`'s
+/// max gap), `duplicates`, `back_steps`.
 #[derive(Debug, Clone, Serialize)]
 pub struct StreamDocument {
     /// The stream.
@@ -25,7 +26,7 @@ pub struct StreamDocument {
     pub rate: f64,
     /// Steps longer than a quarter second.
     pub gaps: u64,
-    /// The longest of them, s.
+    /// The longest step between two messages, s (`logs info`'s max gap).
     pub longest_gap: f64,
     /// Messages sent twice.
     pub duplicates: u64,
@@ -129,7 +130,7 @@ impl Analysis {
                     last: st.span.map(|(_, b)| b.to_string()),
                     rate: st.rate(),
                     gaps: st.gaps,
-                    longest_gap: st.longest_gap,
+                    longest_gap: st.longest_step,
                     duplicates: st.duplicates,
                     back_steps: st.back_steps,
                 }

@@ -113,7 +113,7 @@ impl Page<'_> {
                 s.stats.count,
                 s.stats.rate(),
                 s.stats.gaps,
-                s.stats.longest_gap,
+                s.stats.longest_step,
                 s.stats.duplicates,
                 s.stats.back_steps
             );
