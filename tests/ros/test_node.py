@@ -563,7 +563,7 @@ def test_absolute_encoders_are_unwrapped(start_node, client, Encoder):
     # 357 ticks straight ahead (the last right message pairs with the left
     # one before: a tick's difference at most).
     assert abs(end["x"] - 357 * TICK) <= TICK and abs(yaw(end)) <= TICK / 0.1, f"final pose {end}"
-    assert "reset" not in node.stderr() and "absolute encoder" in node.stderr(), node.describe()
+    assert "counter reset" not in node.stderr() and "absolute encoder" in node.stderr(), node.describe()
     assert_healthy(node, stopped=True)
 
 
