@@ -61,7 +61,7 @@ struct Estimator<'a, I: Inbox> {
 }
 
 /// How long after the wheels' first message an IMU that never came is
-/// said (the runs meanwhile the wheels' alone).
+/// said (the runs are the wheels' alone meanwhile).
 pub const IMU_GRACE: Duration = Duration::from_secs(5);
 
 /// Runs the estimator on `rx` until [`Msg::Shutdown`] (or every sender
@@ -313,8 +313,9 @@ impl<I: Inbox> Estimator<'_, I> {
     /// estimates waiting for the other wheel are released with its count
     /// held, as the stream's next message would release them; then, with
     /// nothing held, the last estimate again every [`HEARTBEAT`], stamped
-    /// by the silence beyond the timeout (in the stamps' time: never past
-    /// the next message's stamp) and its covariance grown by that.
+    /// by the silence beyond the timeout, in the stamps' time (so not past
+    /// the next message's stamp while messages arrive less than the
+    /// timeout late), and its covariance grown by that.
     fn beat(&mut self, now: Instant, run: Option<&mut Run>) {
         let s = self.settings;
         let silent = !self.feed.expected(0, now, s) && !self.feed.expected(1, now, s);
