@@ -560,7 +560,8 @@ fn a_robots_calibration_folder_sets_its_encoders_resolution() {
 
 /// The report's longest gap is `logs info`'s max gap: the longest step
 /// between two messages (a 30 Hz stream's 0.033 s), not the longest of
-/// the steps over a quarter second (which read 0 for a normal stream).
+/// the steps over a quarter second (which read 0 for a normal stream); and
+/// its timing table covers the wheel commands too.
 #[test]
 fn the_reports_longest_gap_is_the_one_logs_info_gives() {
     let dir = tempfile::tempdir().unwrap();
@@ -589,6 +590,15 @@ fn the_reports_longest_gap_is_the_one_logs_info_gives() {
             "{name}: logs info {said}, report {gap}"
         );
     }
+    // The log's wheel commands are timed too: 50 at 10 Hz.
+    let commands = doc["streams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "wheel commands")
+        .expect("the commands' timing");
+    assert_eq!(commands["count"], 50);
+    assert!((commands["rate"].as_f64().unwrap() - 10.0).abs() < 1e-6);
 }
 
 #[test]

@@ -199,6 +199,22 @@ pub fn analyse(
     if let Some(path) = &inputs.imu {
         streams.push(passes::imu_timing(&sources, path, origin)?);
     }
+    // The log's wheel commands and the truth, timed too (as given: the
+    // truth on its own clock).
+    if let Some(x) = sources.log.as_ref().filter(|x| !x.commands.is_empty()) {
+        streams.push(passes::stamps_timing(
+            "wheel commands",
+            x.commands.iter().map(|c| c.t),
+            origin,
+        ));
+    }
+    if let Some(t) = &truth {
+        streams.push(passes::stamps_timing(
+            "truth",
+            t.stamps().iter().copied(),
+            origin,
+        ));
+    }
     progress(Progress::Pass("wheel odometry"));
     // The truth's clock against the encoders', as calibration finds it.
     let (offset, calibration) = passes::offset_and_calibration(inputs, truth.as_ref(), &sources)?;

@@ -135,6 +135,19 @@ pub(super) fn imu_timing(
     Ok(s)
 }
 
+/// A stream of `stamps` (commands, truth): its timing.
+pub(super) fn stamps_timing(
+    name: &str,
+    stamps: impl Iterator<Item = Stamp>,
+    origin: Stamp,
+) -> Stream {
+    let mut s = Stream::new(name);
+    for t in stamps {
+        s.push(t, 0, origin);
+    }
+    s
+}
+
 /// What a pass looked for: found, or why not; none when not looked for.
 type Found<T> = Option<Result<T, CalibrationError>>;
 

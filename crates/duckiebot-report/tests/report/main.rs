@@ -91,9 +91,10 @@ fn the_analysis_finds_the_clock_offset_and_the_odometry_follows_the_truth() {
     // Found from the speeds, to the 20 ms of the search.
     let offset = *a.offset.as_ref().unwrap().as_ref().unwrap();
     assert!((offset - OFFSET).abs() < 0.021, "offset {offset}");
-    // 361 events per wheel; the IMU's 1201 samples.
+    // 361 events per wheel; the IMU's 1201 samples, the truth's 1201 rows.
     let counts: Vec<u64> = a.streams.iter().map(|s| s.stats.count).collect();
-    assert_eq!(counts, [361, 361, 1201]);
+    assert_eq!(counts, [361, 361, 1201, 1201]);
+    assert_eq!(a.streams[3].name, "truth");
     let (_, wheels) = &a.wheels;
     assert_eq!(wheels.rows, 722);
     // The ticks' rounding only: within a centimetre of the truth moved
