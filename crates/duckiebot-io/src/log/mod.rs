@@ -16,7 +16,8 @@
 //! `…/wheels_driver_node/wheels_cmd` (`duckietown_msgs/WheelsCmdStamped`),
 //! and ground truth (`geometry_msgs/PoseStamped`, `nav_msgs/Odometry`,
 //! `duckietown_msgs/Pose2DStamped`), and the IMU (`sensor_msgs/Imu`, e.g.
-//! `…/imu_node/imu_data`); each can be named instead. Times are
+//! `…/imu_node/data`, or its older name `…/imu_node/imu_data`; see
+//! [`crate::names`]); each can be named instead. Times are
 //! the header stamps, or the recorder's receive times when asked.
 
 #[cfg(feature = "rosbag")]

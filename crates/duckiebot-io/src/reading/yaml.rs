@@ -219,8 +219,6 @@ pub struct LoadedRobot {
     /// calibration used or not found, the encoders' resolution and where
     /// it came from.
     pub said: Vec<String>,
-    /// The files read.
-    pub read: Vec<std::path::PathBuf>,
 }
 
 /// Loads the robot `spec` (a preset's name or a robot TOML file), then
@@ -239,10 +237,6 @@ pub fn load_robot_with(
         Some(_) => format!("robot: the {} preset", params.name),
         None => format!("robot: {}", crate::error::escaped(spec)),
     }];
-    let mut read = Vec::new();
-    if RobotParams::preset(spec).is_none() {
-        read.push(std::path::PathBuf::from(spec));
-    }
     let files = dir.map(|d| CalibrationFiles::of(d, veh));
     let kinematics = match (calibration, &files) {
         (Some(c), _) => Some(c.to_path_buf()),
@@ -259,14 +253,12 @@ pub fn load_robot_with(
     if let Some(path) = kinematics {
         params = read_calibration(&params, &path)?;
         said.push(format!("kinematics calibration: {}", path.display()));
-        read.push(path);
     }
     if let Some(f) = &files {
         let mut found = [None, None];
         for (slot, path) in found.iter_mut().zip(&f.encoders) {
             if path.is_file() {
                 *slot = Some(read_encoder_calibration(path)?);
-                read.push(path.clone());
             }
         }
         let robot = params.ticks_per_revolution;
@@ -315,5 +307,5 @@ pub fn load_robot_with(
             ));
         }
     }
-    Ok(LoadedRobot { params, said, read })
+    Ok(LoadedRobot { params, said })
 }

@@ -541,7 +541,8 @@ impl BagWriter {
 /// not at all.
 pub struct BagPoses {
     bag: BagWriter,
-    names: Names,
+    /// The poses' frame and the robot's.
+    frames: (String, String),
     seq: u32,
     twist: duckiebot::TwistWindow,
     scratch: Message,
@@ -566,7 +567,7 @@ impl BagPoses {
                 max_bytes,
                 "about 900 per estimate; a CSV file holds a thirtieth of that",
             )?,
-            names: names.clone(),
+            frames: (names.odom_frame(), names.base_frame()),
             seq: 0,
             twist: duckiebot::TwistWindow::new(params),
             scratch: Message(Vec::with_capacity(1024)),
@@ -586,11 +587,11 @@ impl BagPoses {
         let (qz, qw) = (0.5 * pose.theta).sin_cos();
         let seq = self.seq;
         self.seq = self.seq.wrapping_add(1);
-        let (frame, child) = (self.names.odom_frame(), self.names.base_frame());
+        let (frame, child) = &self.frames;
         self.scratch
             .clear()
-            .header(seq, time, &frame)
-            .string(&child)
+            .header(seq, time, frame)
+            .string(child)
             .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw])
             .f64s(&pose_cov)
             .f64s(&[v, 0.0, 0.0, 0.0, 0.0, omega])
@@ -599,8 +600,8 @@ impl BagPoses {
         self.scratch
             .clear()
             .u32(1)
-            .header(seq, time, &frame)
-            .string(&child)
+            .header(seq, time, frame)
+            .string(child)
             .f64s(&[pose.x, pose.y, 0.0, 0.0, 0.0, qz, qw]);
         self.bag.write(1, time, &self.scratch)
     }
@@ -641,7 +642,10 @@ impl PoseSink for BagPoses {
 /// - the truth as `geometry_msgs/PoseStamped` in frame `world`.
 pub struct SimBag {
     bag: BagWriter,
-    names: Names,
+    /// Each wheel's frame and the IMU's, as dt-duckiebot-interface's
+    /// drivers stamp them.
+    wheel_frames: [String; 2],
+    imu_frame: String,
     resolution: u16,
     /// Messages written per connection (their header's `seq`).
     seq: [u32; 5],
@@ -684,7 +688,8 @@ impl SimBag {
                 max_bytes,
                 "about 130 per truth row, 110 per encoder message and 400 per IMU sample",
             )?,
-            names: names.clone(),
+            wheel_frames: duckiebot::Wheel::BOTH.map(|w| format!("{}/{w}_wheel_axis", names.veh())),
+            imu_frame: format!("{}/imu", names.veh()),
             resolution: u16::try_from(resolution).unwrap_or(u16::MAX),
             seq: [0; 5],
             duty,
@@ -747,10 +752,9 @@ impl SimBag {
             )
         })?;
         let seq = self.seq(conn);
-        let frame = format!("{}/{}_wheel_axis", self.names.veh(), e.wheel);
         self.scratch
             .clear()
-            .header(seq, time, &frame)
+            .header(seq, time, &self.wheel_frames[e.wheel.index()])
             .i32(data)
             .u16(self.resolution)
             .u8(1);
@@ -761,13 +765,12 @@ impl SimBag {
     pub fn imu(&mut self, t: Stamp, s: &duckiebot::ImuSample) -> io::Result<()> {
         let time = RosTime::of(t)?;
         let seq = self.seq(IMU);
-        let frame = format!("{}/imu", self.names.veh());
         let accel = s.accel.unwrap_or([0.0, 0.0, 9.81]);
         let mut orientation_cov = [0.0; 9];
         orientation_cov[0] = -1.0;
         self.scratch
             .clear()
-            .header(seq, time, &frame)
+            .header(seq, time, &self.imu_frame)
             .f64s(&[0.0; 4])
             .f64s(&orientation_cov)
             .f64s(&[0.0, 0.0, s.gyro_z])

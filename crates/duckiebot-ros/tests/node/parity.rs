@@ -118,10 +118,9 @@ fn the_robots_calibration_folder_is_read_and_said() {
     std::fs::write(d.join("encoder/right/bot.yaml"), "resolution: 1.5\n").unwrap();
     let e = settings(&p, "bot").unwrap_err().0;
     assert!(
-        e.contains("field 'resolution'") || e.contains("resolution"),
+        e.contains("bot.yaml: field 'resolution': 1.5 is not a resolution"),
         "{e}"
     );
-    assert!(e.contains("1.5 is not a resolution"), "{e}");
 }
 
 /// The roslaunch file shipped takes every parameter the node reads, each
