@@ -6,8 +6,11 @@ CSV files that `duckiebot logs export` must produce from them, computed here.
 Every file holds the same messages: the bags as ROS 1, the MCAP files once
 each as ROS 1, ROS 2 (CDR) and JSON encodings.
 
-    pip install rosbags==0.11.9 mcap==1.6.0
+    pip install rosbags==0.11.9 mcap==1.6.0 lz4
     python3 scripts/make_fixtures.py fixtures/
+
+The messages are one drive of a DB21M simulated here, independently of
+the project's own simulator (see `drive` and `data`).
 
 The test suite reads the committed outputs; it does not need Python.
 """
@@ -29,7 +32,7 @@ LEFT = f"/{ROBOT}/left_wheel_encoder_node/tick"
 RIGHT = f"/{ROBOT}/right_wheel_encoder_node/tick"
 CMD = f"/{ROBOT}/wheels_driver_node/wheels_cmd"
 TRUTH = "/mocap/duckie/pose"
-IMU = f"/{ROBOT}/imu_node/imu_data"
+IMU = f"/{ROBOT}/imu_node/data"
 START = 1_700_000_000  # s, header stamps start here
 
 
@@ -60,6 +63,13 @@ def write(path: Path, compression=None):
     w = Writer(path)
     if compression:
         w.set_compression(compression)
+        if compression == Writer.CompressionFormat.LZ4:
+            # ROS's own roslz4 reads only frames as it writes them: with a
+            # content checksum and without the content size, which the
+            # writer's lz4 call gives by default (no checksum, a size).
+            import lz4.frame
+
+            w.compressor = lambda x: lz4.frame.compress(x, compression_level=0, store_size=False, content_checksum=True, block_linked=False)
     with w:
         c_left = w.add_connection(LEFT, Enc.__msgtype__, typestore=ts)
         c_right = w.add_connection(RIGHT, Enc.__msgtype__, typestore=ts)
@@ -113,30 +123,102 @@ def imu_json(t, gz, accel):
             "linear_acceleration": {"x": accel[0], "y": accel[1], "z": accel[2]}}
 
 
+# A DB21M as one really is (MODEL.md §4, §8, §10): 135-tick encoders, but
+# not the preset's nominal wheels of 0.0318 m, 0.100 m apart: its right tyre
+# is 0.6 % smaller and the tyres touch the floor 0.102 m apart, so the
+# preset's odometry drifts and a calibration has something to find. Its
+# motors reach 0.6 m/s at full duty, the driver's PWM floor making the
+# steady speed affine in the duty, 0.2 s to settle; the IMU polled at 30 Hz.
+RADIUS_LEFT, RADIUS_RIGHT, BASELINE, TICKS = 0.0318, 0.0316, 0.102, 135
+RADIUS = 0.0318  # the motors' full-duty speed is the nominal wheel's
+FULL_SPEED, TAU = 0.6 / RADIUS, 0.2  # rad/s at duty 1, s
+IMU_BIAS = 0.01  # rad/s
+# The drive, as the joystick gave it (duty left, right, from t s): away
+# straight, a left curve, a right curve, straight again, then stop.
+DRIVE = ((0.0, 0.30, 0.30), (0.5, 0.20, 0.45), (2.0, 0.45, 0.22), (3.5, 0.35, 0.35), (4.2, 0.0, 0.0))
+SECONDS = 5.0
+
+
+def wheel_speed(u):
+    """The motor's steady speed for duty u, rad/s: 0 in the dead band, else
+    the PWM level 60 + 195|u| of 255 on the full-duty speed."""
+    if abs(u) <= 0.01:
+        return 0.0
+    return math.copysign(FULL_SPEED * (60 + 195 * min(abs(u), 1.0)) / 255, u)
+
+
+def duty(t):
+    return [(l, r) for t0, l, r in DRIVE if t0 <= t + 1e-12][-1]
+
+
+def drive(step_ns=100_000):
+    """The robot's motion every 0.1 ms from rest: the wheel angles (rad), the
+    pose and the yaw rate and acceleration of the body, by the exact
+    first-order response of each wheel to its duty and the midpoint rule
+    for the pose (an error far below a micrometre)."""
+    dt = step_ns * 1e-9
+    decay = math.exp(-dt / TAU)
+    wl = wr = pl = pr = x = y = th = 0.0
+    out = []
+    for i in range(int(round(SECONDS / dt)) + 1):
+        t = i * dt
+        v, om = (RADIUS_LEFT * wl + RADIUS_RIGHT * wr) / 2, (RADIUS_RIGHT * wr - RADIUS_LEFT * wl) / BASELINE
+        ul, ur = duty(t)
+        tl, tr = wheel_speed(ul), wheel_speed(ur)
+        acc = (RADIUS_LEFT * (tl - wl) + RADIUS_RIGHT * (tr - wr)) / (2 * TAU)
+        out.append((i * step_ns, pl, pr, x, y, th, v, om, acc))
+        nwl, nwr = tl + (wl - tl) * decay, tr + (wr - tr) * decay
+        # wheel angles: the exact integral of the exponential approach
+        pl += tl * dt + (wl - tl) * TAU * (1 - decay)
+        pr += tr * dt + (wr - tr) * TAU * (1 - decay)
+        v2, om2 = (RADIUS_LEFT * nwl + RADIUS_RIGHT * nwr) / 2, (RADIUS_RIGHT * nwr - RADIUS_LEFT * nwl) / BASELINE
+        vm, omm = (v + v2) / 2, (om + om2) / 2
+        x += vm * math.cos(th + omm * dt / 2) * dt
+        y += vm * math.sin(th + omm * dt / 2) * dt
+        th += omm * dt
+        wl, wr = nwl, nwr
+    return out
+
+
 def data():
-    """The messages, as plain numbers. Encoders: 30 Hz each, the right 3 ms
-    after the left; the counts of a robot driving a gentle left curve (left
-    12, right 14 ticks per message, accelerating), the recorder stamping
-    1.5 ms after the header. Commands at 10 Hz. Motion capture at 100 Hz,
-    0.9 s late. The IMU at 100 Hz on the robot's clock: the wheels' yaw rate
-    (two ticks per message between the wheels) plus a bias of 0.01 rad/s
-    and a little deterministic wobble."""
+    """The messages of one simulated drive of a DB21M, as plain numbers
+    (stamps in ns). Encoders: 30 Hz each, the right 3 ms after the left, the
+    count the floor of the wheel's angle in ticks. Commands: the duties at
+    10 Hz. Motion capture: the pose at 100 Hz on a clock 0.9 s ahead of the
+    robot's. IMU: 30 Hz, 10 ms after the left encoder, the body's yaw rate
+    plus a bias of 0.01 rad/s and a little seeded noise (σ 0.002 rad/s), the
+    accelerometer the body's own. The recorder stamps every message 1.5 ms
+    after its header."""
+    import random
+
+    rng = random.Random(21)
+    motion = drive()
+
+    def at(t_ns):  # the motion at t_ns, linear between the 0.1 ms steps
+        i, f = divmod(t_ns, 100_000)
+        a, b = motion[i], motion[min(i + 1, len(motion) - 1)]
+        return tuple(p + (q - p) * f / 100_000 for p, q in zip(a, b))
+
+    t0 = START * 1_000_000_000
     events, cmds, truth, imu = [], [], [], []
-    wheel_rate = 2 * (2 * math.pi / 135) * 0.0318 / 0.1 * 30
-    for k in range(500):
-        t = START * 1_000_000_000 + k * 10_000_000
-        imu.append((t, wheel_rate + 0.01 + 0.002 * math.sin(0.7 * k), (0.05, 0.02 + 0.01 * math.cos(k), 9.81)))
+    per_tick = 2 * math.pi / TICKS
     for k in range(150):
-        for wheel, offset_ns, per in (("left", 0, 12), ("right", 3_000_000, 14)):
-            t = START * 1_000_000_000 + k * 33_333_333 + offset_ns
-            events.append((t, wheel, per * k + (k * k) // 50))
+        for wheel, offset_ns in (("left", 0), ("right", 3_000_000)):
+            s = k * 33_333_333 + offset_ns
+            _, pl, pr, *_ = at(s)
+            events.append((t0 + s, wheel, math.floor((pl if wheel == "left" else pr) / per_tick)))
     for k in range(50):
-        cmds.append((START * 1_000_000_000 + k * 100_000_000, 0.40 + 0.001 * k, 0.45))
+        cmds.append((t0 + k * 100_000_000, *duty(k * 0.1)))
     for k in range(500):
-        t = START * 1_000_000_000 + k * 10_000_000 + 900_000_000
-        s = 0.003 * k
-        yaw = 0.4 * s
-        truth.append((t, math.sin(yaw) / 0.4, (1 - math.cos(yaw)) / 0.4, yaw))
+        s = k * 10_000_000
+        _, _, _, x, y, th, *_ = at(s)
+        truth.append((t0 + s + 900_000_000, x, y, math.atan2(math.sin(th), math.cos(th))))
+    for k in range(150):
+        s = k * 33_333_333 + 10_000_000
+        *_, v, om, acc = at(s)
+        gz = om + IMU_BIAS + rng.gauss(0.0, 0.002)
+        accel = (acc + rng.gauss(0.0, 0.02), v * om + rng.gauss(0.0, 0.02), 9.81 + rng.gauss(0.0, 0.02))
+        imu.append((t0 + s, gz, accel))
     return events, cmds, truth, imu
 
 
@@ -223,6 +305,8 @@ def seconds(t_ns):
 
 def main(out: Path):
     out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("duckie*"):  # this script's own outputs: the bag writer will not overwrite
+        old.unlink()
     events, cmds, truth, imu = write(out / "duckie.bag")  # the messages of data()
     write(out / "duckie-bz2.bag", Writer.CompressionFormat.BZ2)
     write(out / "duckie-lz4.bag", Writer.CompressionFormat.LZ4)

@@ -266,6 +266,7 @@ fn run<'py>(
         })?
         .map_err(errors::pipeline)?;
     let doc = OdometryDocument {
+        clock_offset: None,
         log: "arrays".into(),
         summary: &summary,
         gyro: gyro.as_ref().map(|(fusion, g)| GyroDocument {
@@ -362,6 +363,7 @@ pub fn odometry_paired<'py>(
         .map_err(errors::input)?;
         let summary = summary.expect("at least one row");
         let doc = OdometryDocument {
+            clock_offset: None,
             log: "arrays".into(),
             summary: &summary,
             gyro: None,

@@ -370,7 +370,9 @@ def test_gyro_aided_odometry_equals_the_command(fusion, tmp_path):
         assert np.allclose(got[k], want[k], rtol=1e-12, atol=1e-12), (fusion, k)
     assert np.array_equal(got["slip"], want["slip"].astype(bool))
     g = got["gyro"]
-    assert g["imu_samples"] == 500 and any("after the encoder log" in w for w in g["warnings"])
+    # One IMU sample after the encoders' last row is two nodes stopping
+    # together: not worth a word, here as from the command.
+    assert g["imu_samples"] == 150 and g["warnings"] == [], g["warnings"]
 
 
 def test_a_gyro_turning_while_the_wheels_go_straight_is_slip_found_and_sized():
@@ -429,8 +431,8 @@ def test_read_log_equals_the_commands_export(name, tmp_path):
 
 def test_read_log_recovers_a_bag_whose_index_is_damaged_as_the_command_does(tmp_path):
     whole = (FIXTURES / "duckie.bag").read_bytes()
-    # Cut among the index's connections (it starts at byte 289 835).
-    (tmp_path / "bad.bag").write_bytes(whole[:291_133])
+    # Cut among the index's connections (it starts at byte 159 277).
+    (tmp_path / "bad.bag").write_bytes(whole[:160_575])
     good, bad = db.read_log(FIXTURES / "duckie.bag"), db.read_log(tmp_path / "bad.bag")
     assert len(bad.encoders["ticks"]) == 300
     for k in ("t_ns", "wheel", "ticks"):
@@ -439,7 +441,7 @@ def test_read_log_recovers_a_bag_whose_index_is_damaged_as_the_command_does(tmp_
     assert any("the bag's index is damaged" in w for w in bad.warnings), bad.warnings
     assert not good.warnings
     # Cut inside the chunk: refused, naming the byte, as by the command.
-    (tmp_path / "cut.bag").write_bytes(whole[:200_000])
+    (tmp_path / "cut.bag").write_bytes(whole[:100_000])
     with pytest.raises(ValueError, match="truncated: the record at byte 4109 runs past the end"):
         db.read_log(tmp_path / "cut.bag")
 
@@ -448,7 +450,7 @@ def test_a_calibration_from_a_damaged_bag_warns_as_the_command_does(tmp_path):
     """The reading's warnings reach Python as UserWarning (the command
     prints them), before the calibration's own verdict."""
     whole = (FIXTURES / "duckie.bag").read_bytes()
-    (tmp_path / "bad.bag").write_bytes(whole[:291_133])
+    (tmp_path / "bad.bag").write_bytes(whole[:160_575])
     bad = tmp_path / "bad.bag"
     with pytest.warns(UserWarning, match="the bag's index is damaged") as caught:
         with pytest.raises(ValueError, match="the wheels did not turn against each other"):

@@ -136,7 +136,7 @@ def test_gyro_odometry_gives_the_commands_document(tmp_path):
     want = cli_json(tmp_path, "odometry", FIXTURES / "duckie.bag", "--gyro", "--out", "f.csv")
     got = db.read_log(FIXTURES / "duckie.bag").odometry(gyro=True)
     assert shape({k: got[k] for k in want if k != "log"}) == shape({k: v for k, v in want.items() if k != "log"})
-    assert got["gyro"]["imu_samples"] == want["gyro"]["imu_samples"] == 500
+    assert got["gyro"]["imu_samples"] == want["gyro"]["imu_samples"] == 150
     assert got["gyro"]["bias"] == pytest.approx(want["gyro"]["bias"], abs=1e-12)
 
 
@@ -166,7 +166,8 @@ def test_a_report_gives_the_commands_document(tmp_path):
     assert shape({k: v for k, v in got.items() if k != "log"}) == shape({k: v for k, v in want.items() if k != "log"})
     assert [m["method"] for m in got["methods"]] == [m["method"] for m in want["methods"]]
     assert got["methods"][0]["rows"] == want["methods"][0]["rows"] == 300
-    assert got["clock_offset"] == want["clock_offset"]
+    # (The command's JSON carries 12 significant digits.)
+    assert got["clock_offset"] == pytest.approx(want["clock_offset"], rel=1e-11)
     for g, w in zip(got["methods"], want["methods"]):
         assert g["final_pose"] == pytest.approx(w["final_pose"], abs=1e-12)
     # The same page and pictures as the command's, but for the option's

@@ -52,10 +52,11 @@ def read_bag(path, ts):
     return out, conns
 
 
-def check_against_csv(bag, csv_rows, covariance):
+def check_against_csv(bag, csv_rows, covariance, gyro=False):
     """covariance: whether the run estimates one (--covariance or --gyro);
     without, the CSV has no variance columns and the bag's covariance is
-    zero (unknown)."""
+    zero (unknown). gyro: whether the gyro moved the headings (then the
+    robot does not travel along its heading: the filter turns it)."""
     assert all(("var_x" in row) == covariance for row in csv_rows)
     ts = typestore()
     msgs, conns = read_bag(bag, ts)
@@ -115,8 +116,8 @@ def check_against_csv(bag, csv_rows, covariance):
             arc = chord if abs(turn) < 1e-9 else chord * (turn / 2) / math.sin(turn / 2)
             assert math.isclose(tw.linear.x * dt, arc, rel_tol=1e-9, abs_tol=1e-12)
             # (Over a window of several steps of their own curvature, nearly
-            # the whole displacement.)
-            assert abs(chord) <= math.hypot(dx, dy) * (1 + 1e-12) and abs(chord) >= 0.99 * math.hypot(dx, dy)
+            # the whole displacement: the wheels' path follows its heading.)
+            assert gyro or abs(chord) <= math.hypot(dx, dy) * (1 + 1e-12) and abs(chord) >= 0.99 * math.hypot(dx, dy)
             # The ticks' rounding over dt: var v = (m_l² + m_r²)/(24 dt²).
             m_tick = 2 * math.pi * 0.0318 / 135
             assert math.isclose(tcov[0, 0], 2 * m_tick**2 / 24 / dt**2, rel_tol=1e-9)
@@ -156,7 +157,7 @@ def test_a_gyro_aided_odometry_bag_reads_back_in_rosbags_as_the_csv(tmp_path):
     bag = FIXTURES / "duckie.bag"
     run("odometry", bag, "--gyro", "--out", "fused.bag", cwd=tmp_path)
     run("odometry", bag, "--gyro", "--out", "fused.csv", cwd=tmp_path)
-    check_against_csv(tmp_path / "fused.bag", rows(tmp_path / "fused.csv"), covariance=True)
+    check_against_csv(tmp_path / "fused.bag", rows(tmp_path / "fused.csv"), covariance=True, gyro=True)
 
 
 def test_a_long_odometry_bag_spans_many_chunks_and_reads_back_as_the_csv(tmp_path):

@@ -227,21 +227,12 @@ def check_against_offline(played, ref, bag, label):
     assert not off, f"{label}: {len(off)} transforms that are no offline pose, e.g. {off[:2]}"
 
 
-LZ4_FIXTURE = pytest.param(
-    "duckie-lz4.bag",
-    1,
-    marks=pytest.mark.xfail(
-        strict=True,
-        reason="fixtures/duckie-lz4.bag's LZ4 frames (content-size flag set, by the rosbags writer) are "
-        "unreadable by ROS's own roslz4: rosbag play logs 'ROSLZ4_DATA_ERROR: malformed data to decompress' "
-        "and publishes nothing; duckie-roslz4.bag (duckie.bag LZ4-compressed by rosbag) stands in",
-    ),
-    id="duckie-lz4.bag-r1",
-)
+# duckie-lz4.bag is written by the independent writer (framed as roslz4
+# reads it); duckie-roslz4.bag by ROS's own rosbag.
 PLAYS = [
     ("duckie.bag", 1),
     ("duckie-bz2.bag", 1),
-    LZ4_FIXTURE,
+    ("duckie-lz4.bag", 1),
     ("duckie-roslz4.bag", 1),
     ("duckie.bag", 10),
     ("duckie-4s.bag", 0.5),

@@ -79,7 +79,7 @@ enum Command {
     /// Dead reckoning from a wheel-encoder log (CSV, ROS 1 bag or MCAP;
     /// gyro-aided with an IMU).
     #[command(after_help = EXAMPLES_ODOMETRY)]
-    Odometry(odometry::OdometryArgs),
+    Odometry(Box<odometry::OdometryArgs>),
     /// One self-contained HTML page (and SVG pictures) for any log (CSV,
     /// bag or MCAP): the trajectory over the truth, errors, heading, wheel
     /// speeds, message timing, slip.

@@ -43,6 +43,8 @@ pub struct OdometryArgs {
     /// pose topic), for the final and RMS position error.
     #[arg(long, value_name = "TRUTH")]
     truth: Option<PathBuf>,
+    #[command(flatten)]
+    clock: TruthClockArgs,
     /// Wheel noise k_r,k_l (m): adds var_x,var_y,var_theta (MODEL.md §5).
     #[arg(long, value_name = "KR,KL")]
     covariance: Option<String>,
@@ -88,15 +90,101 @@ pub struct OdometryArgs {
     robot: RobotArgs,
 }
 
+/// How a truth's clock is put on the encoders': the same flags, and the same
+/// rule ([`duckiebot_io::ClockOffset`]), for every command that compares
+/// with a truth.
+#[derive(Args)]
+pub struct TruthClockArgs {
+    /// The truth's clock less the encoders', s, when known (0 compares the
+    /// stamps as they are; by default it is estimated from the speeds).
+    #[arg(
+        long,
+        requires = "truth",
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    pub time_offset: Option<f64>,
+    /// How far to search for the clock offset, s.
+    #[arg(
+        long,
+        default_value_t = duckiebot::options::defaults::MAX_OFFSET,
+        allow_negative_numbers = true,
+        value_name = "S"
+    )]
+    pub max_offset: f64,
+}
+
+impl TruthClockArgs {
+    /// The flags' values, checked against the library's bounds.
+    fn check(&self) -> Result<(), CliError> {
+        use duckiebot::options::Opt;
+        if let Some(o) = self.time_offset {
+            Opt::TimeOffset.check(o)?;
+        }
+        Opt::MaxOffset.check(self.max_offset)?;
+        Ok(())
+    }
+}
+
+/// The truth's clock against the encoders' for `odometry --truth`: given,
+/// or found from a read of the whole log before the run (a log from a pipe
+/// is read once: its offset is not found, and the truth is compared as
+/// stamped).
+fn clock_offset(
+    args: &OdometryArgs,
+    truth: &Truth,
+    sel: &duckiebot_io::log::Selection,
+    unit: duckiebot_io::TimeUnit,
+    params: &duckiebot::RobotParams,
+) -> Result<duckiebot_io::ClockOffset, CliError> {
+    use duckiebot_io::ClockOffset;
+    let c = &args.clock;
+    c.check()?;
+    if let Some(value) = c.time_offset {
+        return Ok(ClockOffset::Found { value, given: true });
+    }
+    if let Some(pipe) = args
+        .log
+        .iter()
+        .find(|p| !std::fs::metadata(p).is_ok_and(|m| m.is_file()))
+    {
+        return Ok(ClockOffset::Failed {
+            error: format!("{} is not a regular file, read once", pipe.display()),
+        });
+    }
+    let found = match args.log.as_slice() {
+        [one] if !is_log(one) => {
+            let file = duckiebot_io::input::open(one)?;
+            let mut log = EncoderCsv::with_unit(file, one, unit)?.whole_log()?;
+            duckiebot_io::truth_clock_offset(&mut log, truth, params, c.max_offset)?
+        }
+        _ => {
+            let (mut log, _) = open_encoders(&args.log, sel, unit, params.ticks_per_revolution)?;
+            duckiebot_io::truth_clock_offset(&mut log, truth, params, c.max_offset)?
+        }
+    };
+    Ok(match found {
+        Ok(value) => ClockOffset::Found {
+            value,
+            given: false,
+        },
+        Err(e) => ClockOffset::Failed {
+            error: e.explain(&crate::error::Flags),
+        },
+    })
+}
+
 /// The run's document as `--json` prints it (docs/RESULTS.md).
 pub(crate) fn document(
     log: &Path,
     summary: &OdometrySummary,
+    clock_offset: Option<&duckiebot_io::ClockOffset>,
     gyro: Option<duckiebot_io::pipeline::GyroDocument<'_>>,
 ) -> Result<(), CliError> {
     let doc = duckiebot_io::pipeline::OdometryDocument {
         log: log.display().to_string(),
         summary,
+        clock_offset,
         gyro,
     };
     crate::console::json_out(serde_json::to_value(doc).expect("a summary serializes"))
@@ -170,6 +258,16 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
         args.topics.time_unit,
     );
     let truth = args.topics.truth(args.truth.as_deref())?;
+    // The truth on the encoders' clock, by the rule every comparison keeps.
+    let offset = match &truth {
+        Some(t) => Some(clock_offset(args, t, &sel, unit, &params)?),
+        None => None,
+    };
+    let truth = match (truth, &offset) {
+        (Some(t), Some(o)) if o.value() != 0.0 => Some(t.shifted(o.value())),
+        (t, _) => t,
+    };
+    let compared = truth.as_ref().zip(offset.as_ref());
     if let Some(imu) = imu_path {
         if args.gyro && !is_log(name) {
             return Err(CliError::input(anyhow::anyhow!(
@@ -177,7 +275,7 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
                 name.display()
             )));
         }
-        return gyro::run(args, imu, &config, truth.as_ref());
+        return gyro::run(args, imu, &config, compared);
     }
     let unused: Vec<String> = [
         args.fusion.map(|_| "--fusion"),
@@ -210,9 +308,9 @@ pub fn run(args: &OdometryArgs) -> Result<(), CliError> {
             write_out(args, &mut log, &config, truth.as_ref())?
         }
     };
-    report(name, &summary, truth.as_ref())?;
+    report(name, &summary, compared)?;
     if args.json {
-        document(name, &summary, None)?;
+        document(name, &summary, offset.as_ref(), None)?;
     }
     Ok(())
 }
@@ -316,7 +414,7 @@ impl AsTicks for Encoders {
 pub(crate) fn report(
     log: &Path,
     s: &OdometrySummary,
-    truth: Option<&Truth>,
+    compared: Option<(&Truth, &duckiebot_io::ClockOffset)>,
 ) -> Result<(), CliError> {
     let p = s.final_pose;
     errln!(
@@ -330,8 +428,12 @@ pub(crate) fn report(
         Fixed(p.theta, 4),
         s.distance
     )?;
-    match (&s.error, truth) {
-        (Some(e), Some(truth)) if e.compared == 0 => {
+    let Some((truth, offset)) = compared else {
+        return Ok(());
+    };
+    errln!("truth: {offset}")?;
+    match &s.error {
+        Some(e) if e.compared == 0 => {
             let (a, b) = truth.span();
             let miss = if a > s.t_last {
                 a.seconds_since(s.t_last)
@@ -344,13 +446,13 @@ pub(crate) fn report(
                 s.t_last
             )
         }
-        (Some(e), _) => errln!(
+        Some(e) => errln!(
             "truth: {} rows compared; final position error {:.2} mm, RMS {:.2} mm, max {:.2} mm",
             e.compared,
             e.final_error * 1e3,
             e.rms_error * 1e3,
             e.max_error * 1e3
         ),
-        _ => Ok(()),
+        None => Ok(()),
     }
 }

@@ -45,7 +45,10 @@ pub use writing::bagout;
 pub use writing::mcapout;
 pub use writing::{csvout, output, poseout, set, simout};
 
-pub use calib::{MotorCommand, read_motor_log, read_return_errors, read_wheel_angles};
+pub use calib::{
+    ClockOffset, MotorCommand, read_motor_log, read_return_errors, read_wheel_angles,
+    truth_clock_offset,
+};
 pub use csvlog::{CommandInput, EncoderCsv, EncoderRow, LogFormat, Truth, read_commands};
 pub use csvout::CsvOut;
 pub use error::{InputError, Location, Note};

@@ -26,23 +26,8 @@ pub struct ReportArgs {
     /// odometry before and after.
     #[arg(long, requires = "truth")]
     pub(super) calibrate: bool,
-    /// The truth's clock less the encoders', s, when known (by default it
-    /// is estimated from the speeds).
-    #[arg(
-        long,
-        requires = "truth",
-        allow_negative_numbers = true,
-        value_name = "S"
-    )]
-    pub(super) time_offset: Option<f64>,
-    /// How far to search for the clock offset, s.
-    #[arg(
-        long,
-        default_value_t = duckiebot::options::defaults::MAX_OFFSET,
-        allow_negative_numbers = true,
-        value_name = "S"
-    )]
-    pub(super) max_offset: f64,
+    #[command(flatten)]
+    pub(super) clock: crate::odometry::TruthClockArgs,
     /// Also print the analysis's document (docs/RESULTS.md: `log`,
     /// `origin`, `streams`, `methods`, `clock_offset` with a truth,
     /// `calibration` with --calibrate, `gyro` with an IMU, `warnings`) as

@@ -21,8 +21,8 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
         params: args.robot.load()?,
         options: ReportOptions {
             calibrate: args.calibrate,
-            time_offset: args.time_offset,
-            max_offset: args.max_offset,
+            time_offset: args.clock.time_offset,
+            max_offset: args.clock.max_offset,
         },
     };
     // The passes, then the pictures.

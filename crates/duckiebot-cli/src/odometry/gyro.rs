@@ -14,8 +14,9 @@ pub fn run(
     args: &OdometryArgs,
     imu_path: &Path,
     config: &OdometryConfig,
-    truth: Option<&Truth>,
+    compared: Option<(&Truth, &duckiebot_io::ClockOffset)>,
 ) -> Result<(), CliError> {
+    let truth = compared.map(|(t, _)| t);
     let unit = args.topics.time_unit;
     let sel = args
         .topics
@@ -50,14 +51,14 @@ pub fn run(
         run_gyro_odometry(log, &mut imu, out, config, fusion, truth)
     })?;
     crate::console::warnings(&gyro.warnings)?;
-    super::report(&args.log[0], &summary, truth)?;
+    super::report(&args.log[0], &summary, compared)?;
     report(&gyro, fusion)?;
     if args.json {
         let g = duckiebot_io::pipeline::GyroDocument {
             fusion,
             summary: &gyro,
         };
-        super::document(&args.log[0], &summary, Some(g))?;
+        super::document(&args.log[0], &summary, compared.map(|(_, o)| o), Some(g))?;
     }
     Ok(())
 }

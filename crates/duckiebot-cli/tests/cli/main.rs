@@ -1783,7 +1783,9 @@ fn a_report_s_summary_holds_the_odometry_command_s_numbers() {
         "RMS {rms} not in the summary"
     );
     assert!(html.contains("slip (gyro ≠ wheels)"));
-    assert!(html.contains("The truth's clock is 0.00 s ahead"));
+    // The same clocks: found within a few milliseconds of none.
+    let offset = number_after(&html, "The truth's clock is ");
+    assert!(offset < 0.005, "{offset}");
 }
 
 #[test]
@@ -1812,10 +1814,103 @@ fn a_report_finds_a_truth_clock_0_9_s_late() {
         d,
     );
     let html = std::fs::read_to_string(d.join("r2/report.html")).unwrap();
+    let offset = number_after(&html, "The truth's clock is ");
     assert!(
-        html.contains("The truth's clock is 0.90 s ahead"),
-        "offset not found"
+        (offset - 0.9).abs() < 0.005 && html.contains(&format!("{offset:.3} s ahead of")),
+        "offset {offset}"
     );
+}
+
+/// The fixtures are one drive of a DB21M whose right tyre is 0.6 % small
+/// and whose tyres touch the floor 0.102 m apart, its motion capture's
+/// clock 0.9 s ahead (scripts/make_fixtures.py). `odometry --truth` finds
+/// that offset from the speeds. With the robot's own geometry only the
+/// ticks' rounding is left: at most a tick on each wheel, a heading within
+/// 2·(2π·0.0318/135)/0.102 = 0.029 rad, a position within that times the
+/// 1.23 m driven (36 mm). With the preset's nominal geometry the heading
+/// ends 0.074 rad off: the difference of the two geometries' turn over the
+/// final counts (824 ticks left, 833 right).
+#[test]
+fn the_fixtures_odometry_matches_their_truth_within_the_ticks_rounding() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let robot = text(&ok(&["params"], d).stdout)
+        .lines()
+        .map(|l| match l.split_once(" = ").map(|(k, _)| k) {
+            Some("wheel_radius_right") => "wheel_radius_right = 0.0316".to_string(),
+            Some("half_axle") => "half_axle = 0.051".to_string(),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(d.join("twin.toml"), robot).unwrap();
+    let bag = fixture("duckie.bag");
+    let (enc, truth) = (fixture("duckie-encoders.csv"), fixture("duckie-truth.csv"));
+    let run = |log: &Path, truth: &Path, robot: &str| -> serde_json::Value {
+        let o = ok(
+            &[
+                "odometry",
+                log.to_str().unwrap(),
+                "--truth",
+                truth.to_str().unwrap(),
+                "--robot",
+                robot,
+                "--json",
+                "--out",
+                "o.csv",
+            ],
+            d,
+        );
+        assert!(
+            text(&o.stderr)
+                .contains("truth: its clock 0.899 s ahead of the encoders' (found from the speeds"),
+            "{}",
+            text(&o.stderr)
+        );
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let twin = run(&bag, &bag, "twin.toml");
+    let offset = twin["clock_offset"]["value"].as_f64().unwrap();
+    assert!((offset - 0.9).abs() < 0.002, "{offset}");
+    let e = &twin["error"];
+    let (heading, position) = (
+        e["heading"]["max"].as_f64().unwrap(),
+        e["max"].as_f64().unwrap(),
+    );
+    assert!(heading < 0.029 && position < 0.036, "{e}");
+    assert!(e["compared"].as_u64().unwrap() >= 295, "{e}");
+    let preset = run(&bag, &bag, "DB21M");
+    let off = preset["error"]["heading"]["final"].as_f64().unwrap();
+    assert!((off - 0.074).abs() < 0.005, "{off}");
+    // The CSV fixtures are the bag's messages: the same comparison.
+    assert_eq!(run(&enc, &truth, "DB21M")["error"], preset["error"]);
+}
+
+/// The report and `odometry --truth` put the truth on the encoders' clock
+/// by one rule, so their errors are the same numbers: found, given, and
+/// given as 0 (the stamps compared as they are).
+#[test]
+fn the_report_s_errors_are_odometry_truth_s() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    for extra in [&[][..], &["--time-offset", "0.9"], &["--time-offset", "0"]] {
+        let with = |args: &[&str]| -> serde_json::Value {
+            let args: Vec<&str> = args.iter().chain(extra).copied().collect();
+            serde_json::from_slice(&ok(&args, d).stdout).unwrap()
+        };
+        let odometry = with(&["odometry", bag, "--truth", bag, "--json", "--out", "o.csv"]);
+        let report = with(&["report", bag, "--truth", bag, "--json", "--out", "r"]);
+        assert_eq!(
+            report["methods"][0]["error"], odometry["error"],
+            "{extra:?}"
+        );
+        assert_eq!(
+            report["clock_offset"], odometry["clock_offset"],
+            "{extra:?}"
+        );
+    }
 }
 
 /// The fixture bag with its own IMU: every stream counted, and the bag's
@@ -1839,7 +1934,7 @@ fn a_report_of_a_bag_counts_its_streams_and_draws_its_commands() {
     );
     let html = std::fs::read_to_string(d.join("b/report.html")).unwrap();
     assert!(
-        html.contains("<td>IMU</td><td>500</td>"),
+        html.contains("<td>IMU</td><td>150</td><td>30.00</td>"),
         "IMU stream row missing"
     );
     assert!(html.contains("<td>left encoder</td><td>150</td><td>30.00</td>"));
@@ -1970,10 +2065,10 @@ fn logs_info_s_json_lists_topics_with_their_counts_and_rates() {
         .iter()
         .find(|t| t["type"] == "sensor_msgs/Imu")
         .unwrap();
-    assert_eq!(
-        (imu["count"].as_u64(), imu["rate"].as_f64()),
-        (Some(500), Some(100.0))
-    );
+    // 150 samples 33 333 333 ns apart: 30 Hz to 1e-8.
+    assert_eq!(imu["count"].as_u64(), Some(150));
+    let rate = imu["rate"].as_f64().unwrap();
+    assert!((rate - 30.0).abs() < 1e-6, "{rate}");
 }
 
 /// Every subcommand's `--help` ends with examples, and every
@@ -2392,6 +2487,8 @@ fn odometry_writes_a_ros1_bag_whose_poses_read_back_exactly() {
             "run.bag",
             "--truth-topic",
             "/duckiebot/duckiebot_odometry/odom",
+            "--time-offset",
+            "0",
             "--out",
             "run.csv",
             "--json",
@@ -2580,7 +2677,15 @@ fn a_report_compares_the_truth_moved_by_time_offset() {
     circle_with_a_late_truth(d);
     let summary = |dir: &str| wheel_odometry_summary(d, dir);
     let enc = "c/encoders.csv";
-    ok(&["report", enc, "--truth", "c/truth.csv", "--out", "r0"], d);
+    let same = ["--time-offset", "0"];
+    ok(
+        &[
+            &["report", enc, "--truth", "c/truth.csv", "--out", "r0"][..],
+            &same,
+        ]
+        .concat(),
+        d,
+    );
     ok(
         &[
             "report",
@@ -2704,6 +2809,8 @@ fn truth_topic_names_a_topic_of_the_truth_file_not_of_the_log() {
             "run.bag",
             "--truth-topic",
             "/duckiebot/duckiebot_odometry/odom",
+            "--time-offset",
+            "0",
             "--out",
             "o.csv",
             "--json",
@@ -2780,8 +2887,17 @@ fn a_stamp_before_1970_is_refused_by_a_bag_and_an_mcap_file_alike() {
 
 /// The fixture bag with its index damaged in the ways a copy or a crash
 /// damages one, by name: each has all its messages (in one chunk ending
-/// at byte 273 360; the index starts at 289 835).
+/// at byte 147 002; the index starts at 159 277).
 fn damaged_indexes(bytes: &[u8]) -> Vec<(&'static str, Vec<u8>)> {
+    let index_pos = |b: &[u8]| {
+        let at = b.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+        u64::from_le_bytes(b[at..at + 8].try_into().unwrap())
+    };
+    assert_eq!(
+        (index_pos(bytes), bytes.len()),
+        (159_277, 162_419),
+        "the fixture's layout changed (scripts/make_fixtures.py): the cuts below are its records' bytes"
+    );
     let with_index_pos = |pos: u64| {
         let mut b = bytes.to_vec();
         // The header's index_pos field: its value follows "index_pos=".
@@ -2796,14 +2912,14 @@ fn damaged_indexes(bytes: &[u8]) -> Vec<(&'static str, Vec<u8>)> {
         ),
         ("index past the end", with_index_pos(1 << 40)),
         ("bag never closed", with_index_pos(0)),
-        ("cut among the connections", bytes[..291_133].to_vec()),
-        ("cut before the chunk info", bytes[..292_837].to_vec()),
-        ("cut inside the chunk info", bytes[..292_900].to_vec()),
-        ("cut right after the chunks", bytes[..273_360].to_vec()),
+        ("cut among the connections", bytes[..160_575].to_vec()),
+        ("cut before the chunk info", bytes[..162_271].to_vec()),
+        ("cut inside the chunk info", bytes[..162_334].to_vec()),
+        ("cut right after the chunks", bytes[..147_002].to_vec()),
         // Inside the first index record's header (found by fuzzing).
         (
             "cut inside the index's first header",
-            bytes[..289_845].to_vec(),
+            bytes[..159_287].to_vec(),
         ),
     ]
 }
@@ -2862,7 +2978,7 @@ fn a_bag_cut_inside_its_chunks_is_refused_by_every_reader_naming_the_byte() {
     let d = dir.path();
     let bytes = std::fs::read(fixture("duckie.bag")).unwrap();
     for (cut, why) in [
-        (200_000, "the record at byte 4109 runs past the end"),
+        (100_000, "the record at byte 4109 runs past the end"),
         (4_109, "the file ends at byte 4109, after 0 of the 1 chunks"),
     ] {
         std::fs::write(d.join("cut.bag"), &bytes[..cut]).unwrap();
@@ -2879,7 +2995,7 @@ fn a_bag_cut_inside_its_chunks_is_refused_by_every_reader_naming_the_byte() {
     // every reader refuses it alike, rather than read a stream under one
     // name and look for it under the other.
     let mut flipped = bytes.clone();
-    flipped[289_898] ^= 0xff;
+    flipped[159_340] ^= 0xff;
     std::fs::write(d.join("flipped.bag"), &flipped).unwrap();
     for args in [
         &["logs", "info", "flipped.bag"][..],

@@ -261,8 +261,8 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--out", "plain/o.csv"], 2, "plain is a file, not a folder", &[]),
     row(&["odometry", "enc.csv", "--out", "-"], 0, "120 rows", &[]),
     // odometry with a gyro
-    row(&["odometry", "run.bag", "--gyro", "--out", "g.csv"], 0, "gyro (ekf): 500 IMU samples", &["g.csv"]),
-    row(&["odometry", "run.mcap", "--gyro", "--fusion", "gyrodometry", "--out", "g.csv"], 0, "gyro (gyrodometry): 500 IMU samples", &["g.csv"]),
+    row(&["odometry", "run.bag", "--gyro", "--out", "g.csv"], 0, "gyro (ekf): 150 IMU samples", &["g.csv"]),
+    row(&["odometry", "run.mcap", "--gyro", "--fusion", "gyrodometry", "--out", "g.csv"], 0, "gyro (gyrodometry): 150 IMU samples", &["g.csv"]),
     row(&["odometry", "enc.csv", "--imu", "imu.csv", "--out", "g.csv"], 0, "400 IMU samples", &["g.csv"]),
     row(&["odometry", "enc.csv", "--imu", "imu.csv", "--out", "imu.csv"], 2, "is one of this run's inputs", &[]),
     row(&["odometry", "enc.csv", "--gyro"], 2, "--gyro reads the IMU topic of a bag", &[]),
@@ -282,7 +282,9 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--robot", "rate0.toml"], 2, "imu.rate_hz must lie in 1 to 10000, got 0", &[]),
     row(&["odometry", "enc.csv", "--robot", "sign-half.toml"], 2, "imu.mounting_sign must be 1 (z up) or -1", &[]),
     row(&["calibrate", "gyro", "--encoders", "enc.csv"], 2, "holds no IMU: give the IMU log with --imu", &[]),
-    row(&["calibrate", "gyro", "--encoders", "run.bag"], 2, "the gyro's scale cannot be estimated from this data", &[]),
+    printed(&["calibrate", "gyro", "--encoders", "run.bag"], 0, "gyro calibration of DB21M", &[]),
+    // one steady turn: the bias and the scale cannot be told apart
+    row(&["calibrate", "gyro", "--encoders", "enc.csv", "--imu", "imu.csv"], 2, "the gyro's scale cannot be estimated from this data", &[]),
     // odometry: inputs
     row(&["odometry", "left-only.csv"], 2, "the right wheel never reports", &[]),
     row(&["odometry", "ns.csv"], 2, "look like nanoseconds rather than seconds", &[]),
@@ -305,9 +307,9 @@ const ROWS: &[Row] = &[
     row(&["odometry", "enc.csv", "--calibration", "deep.yaml"], 2, "nested 20000 deep", &[]),
     row(&["odometry", "enc.csv", "--truth", "zero-q.csv"], 2, "zero-q.csv:3: field 'qw': a zero or non-finite quaternion", &[]),
     row(&["odometry", "enc.csv", "--truth", "late-truth.csv"], 0, "998.030 s apart", &[]),
-    row(&["odometry", "run.bag", "--truth", "run.bag", "--out", "o.csv"], 0, "truth: 245 rows compared", &["o.csv"]),
+    row(&["odometry", "run.bag", "--truth", "run.bag", "--out", "o.csv"], 0, "truth: its clock 0.899 s ahead", &["o.csv"]),
     row(&["odometry", "RUN-NO-EXT", "--out", "o.csv"], 0, "300 rows", &["o.csv"]),
-    row(&["odometry", "run.mcap", "--truth", "run.mcap", "--out", "o.csv"], 0, "truth: 245 rows compared", &["o.csv"]),
+    row(&["odometry", "run.mcap", "--truth", "run.mcap", "--out", "o.csv"], 0, "truth: 299 rows compared", &["o.csv"]),
     row(&["odometry", "run.bag", "--left-topic", "/duckie/left_wheel_encoder_node/tick", "--right-topic", "/duckie/left_wheel_encoder_node/tick"], 2, "topics are both '/duckie/left_wheel_encoder_node/tick': each wheel has its own encoder topic: check --left-topic and --right-topic", &[]),
     row(&["odometry", "run.bag", "--right-topic", "/duckie/wheels_driver_node/wheels_cmd"], 2, "has type duckietown_msgs/WheelsCmdStamped", &[]),
     row(&["odometry", "run.bag", "--out", "o.mcap"], 0, "300 rows", &["o.mcap"]),

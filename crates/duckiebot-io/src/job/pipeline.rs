@@ -177,6 +177,9 @@ pub struct OdometryDocument<'a> {
     /// The run.
     #[serde(flatten)]
     pub summary: &'a OdometrySummary,
+    /// The truth's clock against the encoders', with a truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_offset: Option<&'a crate::ClockOffset>,
     /// The gyro's part, when gyro-aided.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gyro: Option<GyroDocument<'a>>,

@@ -92,7 +92,113 @@ pub fn read_wheel_angles(
     Ok((angles, origin))
 }
 
+/// A truth's clock against the encoders' (MODEL.md §9.2), as every
+/// comparison with a truth puts it (`odometry --truth`, `report`): the
+/// offset given, or found by cross-correlating the wheels' speeds with the
+/// truth's ([`duckiebot::calibration::least_squares::correlate_offset`])
+/// within ±max, or why it was not found (then the truth is
+/// compared as stamped). Serialized as `{value, given}` or `{error}`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+pub enum ClockOffset {
+    /// Found or given: the truth's clock less the encoders', s.
+    Found {
+        /// s.
+        value: f64,
+        /// Given rather than found.
+        given: bool,
+    },
+    /// Not found.
+    Failed {
+        /// Why.
+        error: String,
+    },
+}
+
+impl ClockOffset {
+    /// The offset to move the truth by: 0 when it was not found.
+    pub fn value(&self) -> f64 {
+        match self {
+            Self::Found { value, .. } => *value,
+            Self::Failed { .. } => 0.0,
+        }
+    }
+}
+
+impl std::fmt::Display for ClockOffset {
+    /// What a comparison says of the clocks, e.g. "its clock 0.900 s ahead
+    /// of the encoders' (found from the speeds; --time-offset sets it)".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let side = |v: f64| if v < 0.0 { "behind" } else { "ahead of" };
+        match self {
+            Self::Found { value, given: true } => write!(
+                f,
+                "its clock {:.3} s {} the encoders' (given with --time-offset)",
+                value.abs(),
+                side(*value)
+            ),
+            Self::Found {
+                value,
+                given: false,
+            } => write!(
+                f,
+                "its clock {:.3} s {} the encoders' (found from the speeds; --time-offset sets it)",
+                value.abs(),
+                side(*value)
+            ),
+            Self::Failed { error } => write!(
+                f,
+                "its clock offset not found, so compared as stamped: {error}"
+            ),
+        }
+    }
+}
+
+/// [`Truth::clock_offset`] of `log`, read whole for it (a log too long
+/// for the search is an offset not found, not an error).
+pub fn truth_clock_offset(
+    log: &mut impl EncoderSource,
+    truth: &Truth,
+    params: &RobotParams,
+    max: f64,
+) -> Result<Result<f64, duckiebot::calibration::CalibrationError>, InputError> {
+    match read_wheel_angles(log, params) {
+        Ok((angles, origin)) => Ok(truth.clock_offset(params, &angles, origin, None, max)),
+        Err(e) if matches!(e.kind(), Some(crate::error::ErrorKind::TooLarge { .. })) => {
+            Ok(Err(duckiebot::calibration::CalibrationError::TooMuchWork {
+                why: e.to_string(),
+                remedies: Vec::new(),
+            }))
+        }
+        Err(e) => Err(e),
+    }
+}
+
 impl Truth {
+    /// This truth's clock less the encoders' (s): `given`, or found by
+    /// cross-correlating the speeds of `angles` (from `origin`, the encoder
+    /// log's first stamp) with the truth's within ±`max` s. The one rule of
+    /// every comparison with a truth; see [`ClockOffset`].
+    pub fn clock_offset(
+        &self,
+        params: &RobotParams,
+        angles: &WheelAngles,
+        origin: Stamp,
+        given: Option<f64>,
+        max: f64,
+    ) -> Result<f64, duckiebot::calibration::CalibrationError> {
+        match given {
+            Some(o) => Ok(o),
+            None => duckiebot::calibration::least_squares::correlate_offset(
+                angles,
+                &self.track(origin),
+                params,
+                max,
+            )
+            .map_err(|e| e.naming_truth(&self.file.display().to_string())),
+        }
+    }
+
     /// The model crate's view of this truth, times in seconds from
     /// `origin` (the encoder log's first stamp: one time base for both).
     pub fn track(&self, origin: Stamp) -> Trajectory {

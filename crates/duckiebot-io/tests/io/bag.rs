@@ -703,7 +703,7 @@ fn errors_have_kinds_not_only_messages() {
 #[test]
 fn imu_messages_equal_the_writer_s_values() {
     let want = csv_rows("duckie-imu.csv");
-    assert_eq!(want.len(), 500);
+    assert_eq!(want.len(), 150); // 5 s at 30 Hz
     let files = ["duckie.bag", "duckie-bz2.bag", "duckie-lz4.bag"];
     #[cfg(feature = "mcap")]
     let files = [
@@ -715,7 +715,7 @@ fn imu_messages_equal_the_writer_s_values() {
         let x = extract(&fixture(f), &Selection::default()).unwrap();
         assert_eq!(
             x.topics.imu.as_deref(),
-            Some("/duckie/imu_node/imu_data"),
+            Some("/duckie/imu_node/data"),
             "{f}"
         );
         assert_eq!(x.imu.len(), want.len(), "{f}");

@@ -44,24 +44,8 @@ pub struct MethodDocument<'a> {
     pub summary: &'a OdometrySummary,
 }
 
-/// The clock offset to the truth: `value` (s, the truth's clock less the
-/// encoders') and `given`, or `error`.
-#[derive(Debug, Clone, Serialize)]
-#[serde(untagged)]
-pub enum OffsetDocument {
-    /// Found or given.
-    Found {
-        /// s.
-        value: f64,
-        /// Given rather than found.
-        given: bool,
-    },
-    /// Not found.
-    Failed {
-        /// Why.
-        error: String,
-    },
-}
+/// The clock offset to the truth, as every comparison puts it.
+pub use duckiebot_io::ClockOffset as OffsetDocument;
 
 /// The document: `log`, `origin`, `streams`, `methods` (wheel odometry,
 /// calibrated, gyro-aided), with a truth `clock_offset`, when asked

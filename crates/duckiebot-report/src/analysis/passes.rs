@@ -182,16 +182,12 @@ pub(super) fn offset_and_calibration(
         }
         Err(e) => return Err(e.into()),
     };
-    let track = t.track(first);
     let opt = least_squares::Options {
         offset: o.time_offset,
         max_offset: o.max_offset,
         ..least_squares::Options::default()
     };
-    let offset = match opt.offset {
-        Some(o) => Ok(o),
-        None => least_squares::correlate_offset(&angles, &track, params, opt.max_offset),
-    };
+    let offset = t.clock_offset(params, &angles, first, opt.offset, opt.max_offset);
     // A calibration that fails leaves the rest of the report: its section
     // says why.
     let calibration = o

@@ -120,22 +120,26 @@ impl Page<'_> {
         }
         h += "</table>";
         let offset_opt = html_text(&self.naming.name(duckiebot::Opt::TimeOffset));
+        // The rule `odometry --truth` keeps, in the same words.
+        let side = |o: f64| if o < 0.0 { "behind" } else { "ahead of" };
         match &self.offset {
             Some(Ok(o)) if self.offset_given => {
                 h += &format!(
-                    "<p>The truth's clock is {:.3} s ahead of the encoders' (given with <code>{offset_opt}</code>); the errors above compare the truth moved onto the encoders' clock by it.</p>",
-                    o + 0.0
+                    "<p>The truth's clock is {:.3} s {} the encoders' (given with <code>{offset_opt}</code>); the errors above compare the truth moved onto the encoders' clock by it.</p>",
+                    o.abs(),
+                    side(*o)
                 )
             }
             Some(Ok(o)) => {
                 h += &format!(
-                    "<p>The truth's clock is {:.2} s ahead of the encoders' (their speeds cross-correlated, to 20 ms; the least-squares calibration refines it); the errors above compare the truth moved onto the encoders' clock by it (give <code>{offset_opt}</code> to set it).</p>",
-                    o + 0.0
+                    "<p>The truth's clock is {:.3} s {} the encoders' (found by cross-correlating their speeds, as <code>odometry --truth</code> finds it; the least-squares calibration refines it for itself); the errors above compare the truth moved onto the encoders' clock by it (give <code>{offset_opt}</code> to set it).</p>",
+                    o.abs(),
+                    side(*o)
                 )
             }
             Some(Err(e)) => {
                 h += &format!(
-                    "<p>The clock offset to the truth was not found: {}.</p>",
+                    "<p>The clock offset to the truth was not found, so the errors above compare the stamps as they are: {}.</p>",
                     html_text(e)
                 )
             }

@@ -135,8 +135,10 @@ const PRIOR: (f64, f64, f64) = (0.05, 0.03, 0.1);
 
 /// The truth's clock less the encoders' (s), by cross-correlation of the
 /// wheels' rim speed with the tracked point's speed on a 20 ms grid over
-/// ±`max` s: the start of the fit, which refines it; alone, what a report
-/// says of two logs' clocks (to the grid's 20 ms).
+/// ±`max` s, the peak placed between the grid's lags by the parabola
+/// through it and its neighbours (MODEL.md §9.2): the start of the fit,
+/// which refines it; alone, what every comparison with a truth uses. A
+/// peak at the search's edge is refused: the clocks may lie further apart.
 pub fn correlate_offset(
     angles: &WheelAngles,
     truth: &Trajectory,
@@ -182,28 +184,37 @@ pub fn correlate_offset(
     let truth_grid: Vec<Option<f64>> = (-steps..n_enc + steps)
         .map(|k| speed_truth(a0 + g * k as f64))
         .collect();
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    for lag in -steps..=steps {
-        let (mut n, mut se, mut sv, mut sev, mut see, mut svv) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
-        for (k, &e) in enc.iter().enumerate() {
-            if let Some(v) = truth_grid[(k as i64 + lag + steps) as usize] {
-                n += 1;
-                se += e;
-                sv += v;
-                sev += e * v;
-                see += e * e;
-                svv += v * v;
+    // The correlation at each lag (none where fewer than 50 samples meet).
+    let scores: Vec<Option<f64>> = (-steps..=steps)
+        .map(|lag| {
+            let (mut n, mut se, mut sv, mut sev, mut see, mut svv) =
+                (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for (k, &e) in enc.iter().enumerate() {
+                if let Some(v) = truth_grid[(k as i64 + lag + steps) as usize] {
+                    n += 1;
+                    se += e;
+                    sv += v;
+                    sev += e * v;
+                    see += e * e;
+                    svv += v * v;
+                }
             }
-        }
-        if n < 50 {
-            continue;
-        }
-        let nf = n as f64;
-        let cov = sev - se * sv / nf;
-        let (ve, vv) = (see - se * se / nf, svv - sv * sv / nf);
-        let score = cov / (ve * vv).sqrt().max(1e-300);
-        if score > best.0 {
-            best = (score, lag as f64 * g);
+            (n >= 50).then(|| {
+                let nf = n as f64;
+                let cov = sev - se * sv / nf;
+                let (ve, vv) = (see - se * se / nf, svv - sv * sv / nf);
+                cov / (ve * vv).sqrt().max(1e-300)
+            })
+        })
+        .collect();
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let mut at = 0;
+    for (i, s) in scores.iter().enumerate() {
+        if let Some(s) = *s
+            && s > best.0
+        {
+            best = (s, (i as i64 - steps) as f64 * g);
+            at = i;
         }
     }
     if !best.0.is_finite() {
@@ -229,7 +240,32 @@ pub fn correlate_offset(
             remedies: vec![Remedy::Give(Opt::TimeOffset), Remedy::Raise(Opt::MaxOffset)],
         });
     }
-    Ok(best.1)
+    // A peak at the search's edge is no peak: the clocks may be further
+    // apart than the search reaches.
+    let (before, after) = (
+        at.checked_sub(1).and_then(|i| scores[i]),
+        scores.get(at + 1).copied().flatten(),
+    );
+    let (Some(s0), Some(s2)) = (before, after) else {
+        return Err(CalibrationError::Unobservable {
+            what: "the clock offset",
+            why: format!(
+                "the wheels' and the truth's speeds agree best at {:+.2} s, the edge of the search (±{} s): the clocks may be further apart",
+                best.1,
+                crate::Shown(max)
+            ),
+            remedies: vec![Remedy::Raise(Opt::MaxOffset), Remedy::Give(Opt::TimeOffset)],
+        });
+    };
+    // Between the grid's lags: the vertex of the parabola through the peak
+    // and its neighbours.
+    let curvature = s0 - 2.0 * best.0 + s2;
+    let shift = if curvature < 0.0 {
+        (0.5 * (s0 - s2) / curvature).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    Ok(best.1 + shift * g)
 }
 
 /// Refuses an offset search over `span` s within ±`max` s beyond 4·10⁸
