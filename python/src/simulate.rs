@@ -2,6 +2,7 @@
 //! `duckiebot simulate` (`duckiebot_io::simout::record`), its files
 //! replaced by columns.
 
+use std::ops::ControlFlow;
 use crate::errors;
 use crate::robot::Robot;
 use duckiebot::options::{defaults, limits};
@@ -180,20 +181,14 @@ pub fn simulate<'py>(
     let mut sim = Simulator::new(&params, options.model, plan.integrator, options.flaws, seed)
         .map_err(errors::value)?;
     let mut bank = EncoderBank::new(&params, &log, options.flaws.missed_pulse);
-    let mut driver = scenario.map(|s| {
-        if open_loop {
-            s.open_loop_driver()
-        } else {
-            s.driver()
-        }
-    });
+    let mut driver = scenario.map(|s| s.driver_on(options.model, &params, open_loop, options.duration));
     let mut cols = Columns::default();
     let rec = errors::interruptible(py, || {
-        let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
+        let commands = |t: f64, truth: &TruthSample| -> ControlFlow<(), Option<Command>> {
             match (driver.as_mut(), schedule.as_mut()) {
-                (Some(d), _) => Some(d.command(t, &truth.pose)),
-                (None, Some(s)) => s.at(t),
-                (None, None) => None,
+                (Some(d), _) => d.step(t, &truth.pose),
+                (None, Some(s)) => ControlFlow::Continue(s.at(t)),
+                (None, None) => ControlFlow::Continue(None),
             }
         };
         record(
@@ -214,7 +209,9 @@ pub fn simulate<'py>(
         RecordError::Sim(e) => errors::explained(plan.diverged(&options, &params, sim.time(), &e)),
         RecordError::Write(e) => errors::value(format!("the simulation failed: {e}")),
     })?;
-    let d = crate::doc::document(py, &plan.summary(&options, rec.end.pose, rec.distance))?;
+    let laps = driver.as_ref().map(|d| d.laps());
+    let summary = plan.summary(&options, rec.end.pose, rec.distance, rec.end.t, laps);
+    let d = crate::doc::document(py, &summary)?;
     // The run's clock starts at the first command's stamp.
     d.set_item("origin", origin.as_secs_f64())?;
     let truth = PyDict::new(py);

@@ -178,7 +178,8 @@ def test_wheel_speeds_and_twist_for_duties_equal_the_kinematics_command(tmp_path
     r = db.Robot()
     j = json.loads(cli("kinematics", "--json", "forward", "--left", "0.5", "--right", "0.6", cwd=tmp_path).stdout)
     sl, sr = db.wheel_speeds_from_duty(r, 0.5, 0.6)
-    assert (sl, sr) == (j["wheel_speed_left"], j["wheel_speed_right"])
+    # (The command's JSON carries 12 significant digits.)
+    assert np.allclose((sl, sr), (j["wheel_speed_left"], j["wheel_speed_right"]), rtol=1e-11, atol=0)
     v, w = db.forward(r, sl, sr)
     assert math.isclose(v, j["v"], rel_tol=1e-11) and math.isclose(w, j["omega"], rel_tol=1e-11)
 
@@ -516,13 +517,17 @@ def test_simulate_equals_the_command(scenario, model, tmp_path):
 
 
 def test_the_kinematic_circle_keeps_its_distance_from_the_centre():
-    # Every truth sample as far from the centre, v/ω, left of the start.
+    # Every truth sample on the way round as far from the centre, v/ω, left
+    # of the start, to 0.1 mm (the path speeds up and slows down keeping its
+    # shape; a command held over each step lags the ramps by micrometres).
     run = db.simulate(db.Robot(), "circle", model="kinematic")
     tr = run["truth"]
     mid = len(tr["v"]) // 2
     radius = tr["v"][mid] / tr["omega"][mid]
     assert 0.1 < radius < 2.0
-    assert np.allclose(np.hypot(tr["x"], tr["y"] - radius), radius, rtol=1e-9)
+    moving = tr["v"] > 0.01
+    assert moving.sum() > 1000
+    assert np.allclose(np.hypot(tr["x"], tr["y"] - radius)[moving], radius, rtol=0, atol=1e-4)
 
 
 def test_commands_as_arrays_of_equal_duties_drive_straight():

@@ -130,7 +130,10 @@ impl Physics {
         // Estimates from targets known to two or three digits: kept to six,
         // so that a robot file does not carry arithmetic's last bits.
         let six = |x: f64| format!("{x:.5e}").parse::<f64>().unwrap_or(x);
-        let k = six(phi_dot * n * r_a * d / driver.supply_voltage);
+        // The driver's PWM floor (60 of 255) is what the motor's static
+        // friction takes: its dead zone (MODEL.md §8.3).
+        let dead_zone = six(driver.supply_voltage * 60.0 / 255.0);
+        let k = six(phi_dot * n * r_a * d / (driver.supply_voltage - dead_zone));
         let b = six(d - k * k / r_a);
         Self {
             chassis,
@@ -142,10 +145,28 @@ impl Physics {
                 friction: b,
                 rotor_inertia: j_m,
                 gear_ratio: n,
+                dead_zone,
             },
             driver,
             identified: IdentifiedModel::default(),
         }
+    }
+
+    /// The wheels' steady speed against the duty cycle u this physics
+    /// gives (MODEL.md §8.3): the driver's PWM level 60 + 195|u| of 255
+    /// times the supply, through the motor's steady speed (beyond its dead
+    /// zone) and the gearbox, is affine in |u|: φ̇ = slope·|u| + offset
+    /// above the dead band (the offset 0 when the dead zone takes the PWM
+    /// floor, as on the DB21M estimate). As `(slope, offset)`, rad/s per
+    /// unit duty and rad/s: the duty map that agrees with the motor (a
+    /// preset's, [`crate::RobotParams::db21m`]).
+    pub fn steady_duty_law(&self) -> (f64, f64) {
+        let speed = |level: f64| {
+            let v = self.driver.supply_voltage * level / 255.0;
+            self.motor.steady_speed(v) / self.motor.gear_ratio
+        };
+        let floor = speed(60.0);
+        (speed(255.0) - floor, floor)
     }
 
     /// Effective mass and yaw inertia with the wheels' and rotors' inertia

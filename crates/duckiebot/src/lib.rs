@@ -18,9 +18,13 @@
 //! ```
 //! use duckiebot::*;
 //! let p = RobotParams::db21m();
-//! // The kinematics node's reference: v = 0.41 m/s → duty 0.47752 on both wheels.
-//! let u = p.kinematics.duty_from_twist(Twist2::new(0.41, 0.0)).duty;
+//! // The kinematics node's reference (its default k = 27): v = 0.41 m/s →
+//! // duty 0.47752 on both wheels.
+//! let u = DutyCycleMap::default().duty_from_twist(Twist2::new(0.41, 0.0)).duty;
 //! assert!((u.right - 0.47752).abs() < 5e-6);
+//! // The DB21M's own map (k = 18.868, its motors' 0.6 m/s at full duty).
+//! let u = p.kinematics.duty_from_twist(Twist2::new(0.41, 0.0)).duty;
+//! assert!((u.right - 0.41 / 0.0318 / 18.868).abs() < 1e-9);
 //! // One revolution of both wheels, counted by the encoders, is 2πR straight ahead.
 //! let mut odo = PairedOdometry::new(Odometry::new(&p, PoseStep::Exact), p.counter_bits);
 //! odo.push(0.0, 0, 0).unwrap();

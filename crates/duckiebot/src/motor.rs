@@ -4,8 +4,10 @@ use serde::{Deserialize, Serialize};
 
 /// A permanent-magnet DC motor with a gearbox (MODEL.md §7).
 ///
-/// Electrical: L_a di/dt = V − R_a i − K_b ω_m; mechanical:
-/// J_m ω̇_m = K_i i − b ω_m − τ_load, with ω_m the motor shaft speed (rad/s).
+/// Electrical: L_a di/dt = V' − R_a i − K_b ω_m; mechanical:
+/// J_m ω̇_m = K_i i − b ω_m − τ_load, with ω_m the motor shaft speed (rad/s)
+/// and V' = sign(V)·max(|V| − V₀, 0) the voltage beyond the motor's dead
+/// zone V₀ (its static friction, as a voltage; MODEL.md §8.3).
 /// The gearbox of ratio n gives the wheel φ̇ = ω_m/n and n times the torque.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -26,6 +28,10 @@ pub struct DcMotor {
     pub rotor_inertia: f64,
     /// Gear ratio n (motor turns per wheel turn), ≥ 1.
     pub gear_ratio: f64,
+    /// Dead zone V₀, V: the voltage the motor takes before it turns (the
+    /// brushes' and gears' static friction); 0, an ideal motor.
+    #[serde(default)]
+    pub dead_zone: f64,
 }
 
 impl DcMotor {
@@ -40,6 +46,17 @@ impl DcMotor {
             friction: 0.1,
             rotor_inertia: 0.01,
             gear_ratio: 1.0,
+            dead_zone: 0.0,
+        }
+    }
+
+    /// The voltage beyond the dead zone, sign(V)·max(|V| − V₀, 0), V.
+    #[inline]
+    pub fn effective_voltage(&self, v: f64) -> f64 {
+        if self.dead_zone > 0.0 {
+            v.signum() * (v.abs() - self.dead_zone).max(0.0)
+        } else {
+            v
         }
     }
 
@@ -47,14 +64,15 @@ impl DcMotor {
     /// L_a = 0: i = (V − K_b ω_m)/R_a, A.
     #[inline]
     pub fn quasi_static_current(&self, v: f64, omega_m: f64) -> f64 {
-        (v - self.back_emf * omega_m) / self.resistance
+        (self.effective_voltage(v) - self.back_emf * omega_m) / self.resistance
     }
 
     /// di/dt = (V − R_a i − K_b ω_m)/L_a, A/s (0 when L_a = 0).
     #[inline]
     pub fn current_rate(&self, v: f64, current: f64, omega_m: f64) -> f64 {
         if self.inductance > 0.0 {
-            (v - self.resistance * current - self.back_emf * omega_m) / self.inductance
+            (self.effective_voltage(v) - self.resistance * current - self.back_emf * omega_m)
+                / self.inductance
         } else {
             0.0
         }
@@ -66,9 +84,11 @@ impl DcMotor {
         self.torque_constant * current - self.friction * omega_m
     }
 
-    /// No-load steady shaft speed for voltage `v`: ω_m = V/(R_a b/K_i + K_b), rad/s.
+    /// No-load steady shaft speed for voltage `v`: ω_m = V'/(R_a b/K_i + K_b)
+    /// (V' beyond the dead zone), rad/s.
     pub fn steady_speed(&self, v: f64) -> f64 {
-        v / (self.resistance * self.friction / self.torque_constant + self.back_emf)
+        self.effective_voltage(v)
+            / (self.resistance * self.friction / self.torque_constant + self.back_emf)
     }
 
     /// DC gain from voltage to shaft speed, K_i/(R_a b + K_i K_b), rad/s per V.

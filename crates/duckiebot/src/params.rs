@@ -49,6 +49,27 @@ pub struct DutyCycleMap {
     pub offset: f64,
 }
 
+impl DutyCycleMap {
+    /// The kinematics node's defaults with the slope and offset of
+    /// `physics`' steady law ([`Physics::steady_duty_law`]), to six
+    /// significant digits: the map of a robot whose models agree.
+    pub fn agreeing_with(physics: &Physics) -> Self {
+        let (k, offset) = physics.steady_duty_law();
+        let six = |x: f64| format!("{x:.5e}").parse::<f64>().unwrap_or(x);
+        Self {
+            k: six(k),
+            // (What the six digits of a dead zone leave of a floor it takes
+            // whole is no offset.)
+            offset: if offset.abs() < 1e-5 * k {
+                0.0
+            } else {
+                six(offset)
+            },
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for DutyCycleMap {
     /// The kinematics node's defaults (MODEL.md §8).
     fn default() -> Self {
@@ -187,11 +208,25 @@ pub const PRESET_NAMES: [&str; 4] = ["DB21M", "DB21J", "DB19", "DB18"];
 
 impl RobotParams {
     /// DB21M, the default robot. Wheel radius 0.0318 m, baseline 0.100 m and
-    /// gain 1, trim 0, k 27, limit 1, v_max 1 m/s, omega_max 8 rad/s are the
+    /// gain 1, trim 0, limit 1, v_max 1 m/s, omega_max 8 rad/s are the
     /// Duckietown kinematics node's defaults; 135 ticks per revolution is the
     /// wheel-encoder driver's resolution; its IMU is polled at 30 Hz, as
     /// dt-duckiebot-interface's `imu_node` does (MODEL.md §4, §8, §10, §12).
+    ///
+    /// One robot: its duty map is its motors' steady law
+    /// ([`crate::Physics::steady_duty_law`]: k = 18.87 rad/s per unit duty,
+    /// 0.6 m/s at full duty, the motors' dead zone taking the driver's PWM
+    /// floor), not the node's default k = 27, which no DB21M motor reaches
+    /// (MODEL.md §8.3).
+    ///
+    /// ```
+    /// let p = duckiebot::RobotParams::db21m();
+    /// let (k, offset) = p.physics.steady_duty_law();
+    /// assert!((p.kinematics.k - k).abs() < 1e-4 && (p.kinematics.offset - offset).abs() < 1e-4);
+    /// assert!((p.kinematics.k - 0.6 / 0.0318).abs() < 1e-3 && p.kinematics.offset.abs() < 1e-9);
+    /// ```
     pub fn db21m() -> Self {
+        let physics = default_physics();
         Self {
             name: "DB21M".into(),
             wheel_radius_left: 0.0318,
@@ -199,8 +234,8 @@ impl RobotParams {
             half_axle: 0.05,
             ticks_per_revolution: 135,
             counter_bits: 32,
-            kinematics: DutyCycleMap::default(),
-            physics: default_physics(),
+            kinematics: DutyCycleMap::agreeing_with(&physics),
+            physics,
             imu: ImuParams {
                 rate_hz: 30.0,
                 ..ImuParams::default()
@@ -247,7 +282,7 @@ impl RobotParams {
             half_axle: 0.051,
             kinematics: DutyCycleMap {
                 baseline: 0.102,
-                ..DutyCycleMap::default()
+                ..DutyCycleMap::agreeing_with(&physics)
             },
             physics,
             ..Self::db21m()
@@ -410,6 +445,7 @@ impl RobotParams {
             ("physics.motor.inductance", m.inductance),
             ("physics.motor.friction", m.friction),
             ("physics.motor.rotor_inertia", m.rotor_inertia),
+            ("physics.motor.dead_zone", m.dead_zone),
             ("physics.driver.dead_band", d.dead_band),
             ("physics.identified.u1", id.u1),
             ("physics.identified.w1", id.w1),
@@ -427,6 +463,15 @@ impl RobotParams {
                     high: MAGNITUDE.1,
                 });
             }
+        }
+        // A motor that the full supply cannot turn drives nothing.
+        if m.dead_zone >= d.supply_voltage {
+            return Err(ParamError::OutOfRange {
+                field: "physics.motor.dead_zone",
+                value: m.dead_zone,
+                low: 0.0,
+                high: d.supply_voltage,
+            });
         }
         if m.inductance > 0.0 && m.rotor_inertia <= 0.0 {
             return Err(ParamError::NonPositive {

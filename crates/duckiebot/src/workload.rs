@@ -155,10 +155,10 @@ pub fn calibration_log() -> (
         |t, _| {
             let k = (t / 2.0) as u64;
             let w = [0.0, 1.2, -0.8, 2.5, 0.4, -2.0, 0.0][(k % 7) as usize];
-            Some(crate::Command::Twist(crate::Twist2::new(
+            std::ops::ControlFlow::Continue(Some(crate::Command::Twist(crate::Twist2::new(
                 if k % 7 == 3 { 0.05 } else { 0.3 },
                 w,
-            )))
+            ))))
         },
         |o| {
             match o {

@@ -19,6 +19,7 @@ use duckiebot_io::logfile::read_schedule;
 use duckiebot_io::simout::{RecordError, SimOutputs, record};
 use duckiebot_io::simout::{SimFormat, estimated_bytes};
 use duckiebot_io::{Stamp, write_file};
+use std::ops::ControlFlow;
 
 pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let Setup {
@@ -105,13 +106,10 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         |s| s.to_string(),
     );
     let bar = crate::progress::steps(steps, format!("{} {}", args.model, what));
-    let mut driver = args.scenario.map(|s| {
-        if args.open_loop {
-            s.open_loop_driver()
-        } else {
-            s.driver()
-        }
-    });
+    // A scenario ends when its motion does; --duration repeats it instead.
+    let mut driver = args
+        .scenario
+        .map(|s| s.driver_on(args.model, &params, args.open_loop, args.duration));
     let steering = driver
         .as_ref()
         .map(|d| match (d.closed_loop(), args.open_loop) {
@@ -124,11 +122,11 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             (false, _) => "; open loop: its commands, whatever the robot did",
         });
     let mut schedule = schedule;
-    let commands = |t: f64, truth: &TruthSample| -> Option<Command> {
+    let commands = |t: f64, truth: &TruthSample| -> ControlFlow<(), Option<Command>> {
         match (driver.as_mut(), schedule.as_mut()) {
-            (Some(d), _) => Some(d.command(t, &truth.pose)),
-            (None, Some(s)) => s.at(t),
-            (None, None) => None,
+            (Some(d), _) => d.step(t, &truth.pose),
+            (None, Some(s)) => ControlFlow::Continue(s.at(t)),
+            (None, None) => ControlFlow::Continue(None),
         }
     };
     let result = record(
@@ -237,22 +235,30 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
             .map(|p| p.display().to_string())
             .collect();
         files.sort();
-        let mut v = serde_json::to_value(plan.summary(&options, q, rec.distance))
-            .expect("a summary serializes");
+        let mut v = serde_json::to_value(plan.summary(
+            &options,
+            q,
+            rec.distance,
+            rec.end.t,
+            driver.as_ref().map(|d| d.laps()),
+        ))
+        .expect("a summary serializes");
         v["files"] = serde_json::json!(files);
         crate::console::json_out(v)?;
     }
+    let laps = driver.as_ref().map(|d| format!("; {}", d.said(rec.end.t)));
     errln!(
-        "{} model, {}, {} steps of {} s: final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m{}",
+        "{} model, {}, {} steps of {} s: final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m{}{}",
         args.model,
         plan.integrator.name(),
-        steps,
+        (rec.end.t / dt).round() as u64,
         dt,
         Fixed(q.x, 4),
         Fixed(q.y, 4),
         Fixed(q.theta, 4),
         rec.distance,
-        steering.unwrap_or("")
+        steering.unwrap_or(""),
+        laps.unwrap_or_default()
     )?;
     if format == SimFormat::Mcap {
         errln!(

@@ -263,6 +263,13 @@ fn bad_input_exits_2_naming_file_line_and_field_and_keeps_the_old_output() {
 #[test]
 fn kinematics_json_matches_spec_8() {
     let dir = tempfile::tempdir().unwrap();
+    // SPEC §8's numbers are the kinematics node's defaults (k = 27), as a
+    // Duckietown calibration file gives them.
+    std::fs::write(
+        dir.path().join("node.yaml"),
+        "baseline: 0.1\ngain: 1.0\nk: 27.0\nlimit: 1.0\nradius: 0.0318\ntrim: 0.0\n",
+    )
+    .unwrap();
     let out = duckiebot(
         &[
             "kinematics",
@@ -272,6 +279,8 @@ fn kinematics_json_matches_spec_8() {
             "--omega",
             "8",
             "--json",
+            "--calibration",
+            "node.yaml",
         ],
         dir.path(),
     );
@@ -292,6 +301,8 @@ fn kinematics_json_matches_spec_8() {
             "--right",
             "0",
             "--json",
+            "--calibration",
+            "node.yaml",
         ],
         dir.path(),
     );
@@ -315,12 +326,29 @@ fn kinematics_json_matches_spec_8() {
             "40",
             "--wheel-speed",
             "--json",
+            "--calibration",
+            "node.yaml",
         ],
         dir.path(),
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["duty_left"], 1.0);
     assert_eq!(v["saturated"], true);
+    // The preset itself is one robot: duty 1 is its motors' 0.6 m/s.
+    let out = ok(
+        &[
+            "kinematics",
+            "forward",
+            "--left",
+            "1",
+            "--right",
+            "1",
+            "--json",
+        ],
+        dir.path(),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["v"].as_f64().unwrap() - 0.6).abs() < 1e-4, "{v}");
 }
 
 #[test]
@@ -1177,11 +1205,12 @@ fn epoch_commands_are_simulated_over_their_own_span() {
         (1_700_000_003.6..=1_700_000_003.75).contains(&last),
         "{last}"
     );
-    // Half duty for 1.75 s on the kinematic model: k·u·R = 27·0.5·0.0318 m/s.
+    // Half duty for 1.75 s on the kinematic model: k·u·R with the preset's
+    // k = 18.868 (its motors' 0.6 m/s at full duty).
     let row = truth.lines().nth(176).unwrap();
     let x: f64 = row.split(',').nth(1).unwrap().parse().unwrap();
     assert!(
-        abs_diff_eq!(x, 27.0 * 0.5 * 0.0318 * 1.75, epsilon = 1e-9),
+        abs_diff_eq!(x, 18.868 * 0.5 * 0.0318 * 1.75, epsilon = 1e-9),
         "{row}"
     );
 }
@@ -1265,8 +1294,10 @@ fn a_duckietown_yaml_holds_one_wheel_radius_and_says_so() {
         rms(&["--robot", "cal.toml"]),
         rms(&["--calibration", "cal.yaml"]),
     );
+    // (Measured: 26.6 mm and 176 mm; the TOML's error is what the fit's
+    // 0.09 % of wheel ratio leaves over 7 m of figure eight.)
     assert!(
-        toml < 25.0 && yaml > 5.0 * toml,
+        toml < 30.0 && yaml > 5.0 * toml,
         "RMS {toml} mm with the TOML, {yaml} mm with the YAML"
     );
 }
@@ -1330,8 +1361,9 @@ fn the_calibrated_robot_drives_the_flawed_one_straight() {
 
 /// The motor step test is a scenario whose output `calibrate
 /// motor` reads as it is: on the default dynamic DB21M the steady speed is
-/// 14.5·u + 4.4 rad/s (MODEL.md §8.3) with a 0.2 s time constant, and the
-/// calibrated robot keeps the offset.
+/// the preset's own map, 18.868·u rad/s (0.6 m/s at full duty, the motors'
+/// dead zone taking the driver's PWM floor: MODEL.md §8.3), with a 0.2 s
+/// time constant; the calibrated robot's k is written to its precision.
 #[test]
 fn the_motor_step_scenario_feeds_calibrate_motor() {
     let dir = tempfile::tempdir().unwrap();
@@ -1352,20 +1384,25 @@ fn the_motor_step_scenario_feeds_calibrate_motor() {
     );
     let v = estimates(&out.stdout);
     let got = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("no {k} in {v}"));
-    assert!((got("slope") / 14.5 - 1.0).abs() < 0.02, "{v}");
-    assert!((got("intercept") / 4.4 - 1.0).abs() < 0.05, "{v}");
+    assert!((got("slope") / 18.868 - 1.0).abs() < 0.01, "{v}");
+    assert!(got("intercept").abs() < 0.2, "{v}");
     assert!((got("time_constant") / 0.2 - 1.0).abs() < 0.02, "{v}");
     assert_abs_diff_eq!(got("dead_band"), 0.005, epsilon = 1e-12);
     let toml = std::fs::read_to_string(d.join("cal.toml")).unwrap();
-    let offset = number_after(&toml.replace('\n', " "), "offset = ");
+    let k: f64 = toml
+        .lines()
+        .find_map(|l| l.strip_prefix("k = "))
+        .unwrap()
+        .parse()
+        .unwrap();
     // Written to its precision: at the hundredth of its standard error.
-    let stderr = got("intercept_stderr");
+    let stderr = got("slope_stderr");
     assert!(
-        (offset - got("intercept")).abs() <= stderr / 200.0 + 1e-12,
-        "{offset} vs {} ± {stderr}",
-        got("intercept")
+        (k - got("slope")).abs() <= stderr / 200.0 + 1e-12,
+        "{k} vs {} ± {stderr}",
+        got("slope")
     );
-    assert_ne!(offset, got("intercept"), "rounded");
+    assert_ne!(k, got("slope"), "rounded");
 }
 
 /// The UMBmark procedure with the CLI alone. Squares steered by
@@ -1426,9 +1463,9 @@ fn the_umbmark_procedure_from_the_cli_cuts_the_error_twentyfold() {
 /// Gyro-aided odometry from the CLI. The default simulation (the
 /// dynamic DB21M, single-channel encoders that take their sign from the
 /// last command) drives a square; at each corner the wheels still roll
-/// the old way while the command has reversed, so ticks alone end most of
-/// a metre off. With the simulated IMU the error is at least five times
-/// smaller, the corners are reported and marked as slip, and the same run
+/// the old way while the command has reversed, so ticks alone end half a
+/// metre off (RMS 270 mm). With the simulated IMU the error is at least
+/// five times smaller (measured: 6 mm), the corners are reported and marked as slip, and the same run
 /// written as MCAP gives the same poses from its IMU topic.
 #[test]
 fn gyro_aided_odometry_of_a_slipping_square_is_five_times_closer() {
@@ -1465,7 +1502,7 @@ fn gyro_aided_odometry_of_a_slipping_square_is_five_times_closer() {
     assert!(fused.status.success(), "{report}");
     let rms = |r: &str| number_after(r, "RMS ");
     let (e_plain, e_fused) = (rms(&text(&plain.stderr)), rms(&report));
-    assert!(e_plain > 300.0, "ticks alone: RMS {e_plain} mm");
+    assert!(e_plain > 200.0, "ticks alone: RMS {e_plain} mm");
     assert!(
         e_fused < e_plain / 5.0,
         "fused RMS {e_fused} mm vs {e_plain} mm"
@@ -1913,6 +1950,83 @@ fn the_report_s_errors_are_odometry_truth_s() {
     }
 }
 
+/// A scenario ends with its motion: the square once round and its 1.5 s
+/// settle, not the 103 s planned for the slowest robot (it stood still for
+/// its last 43 s); `--duration` repeats it instead, each lap from where
+/// the last ended, and the summary says which.
+#[test]
+fn a_scenario_ends_with_its_motion_and_duration_repeats_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |args: &[&str]| -> (serde_json::Value, String) {
+        let o = ok(args, d);
+        (serde_json::from_slice(&o.stdout).unwrap(), text(&o.stderr))
+    };
+    let (v, said) = run(&[
+        "simulate",
+        "--scenario",
+        "square-ccw",
+        "--out",
+        "sq",
+        "--json",
+    ]);
+    let t = v["duration"].as_f64().unwrap();
+    assert!((40.0..70.0).contains(&t), "{v}");
+    assert!(
+        said.contains(&format!("the square-ccw's motion ended at {t:.1} s")),
+        "{said}"
+    );
+    assert_eq!(v["laps"], 1);
+    // Back at its start (its fourth corner), facing its fourth side.
+    let (x, y) = last_position(&d.join("sq/truth.csv"));
+    assert!(x.hypot(y) < 0.05, "({x}, {y})");
+    let (v, said) = run(&[
+        "simulate",
+        "--scenario",
+        "circle",
+        "--duration",
+        "40",
+        "--out",
+        "c",
+        "--json",
+    ]);
+    assert_eq!(
+        (v["duration"].as_f64(), v["laps"].as_u64()),
+        (Some(40.0), Some(4)),
+        "{v}"
+    );
+    assert!(
+        said.contains("3 whole laps of the circle and part of another in 40.0 s"),
+        "{said}"
+    );
+    // Each lap of 13.2 s closes near where it began: the start, thrice.
+    let truth = std::fs::read_to_string(d.join("c/truth.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = truth
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+        .collect();
+    let lap = 13.222;
+    for k in 1..=3 {
+        let r = rows
+            .iter()
+            .min_by(|a, b| {
+                (a[0] - k as f64 * lap)
+                    .abs()
+                    .total_cmp(&(b[0] - k as f64 * lap).abs())
+            })
+            .unwrap();
+        assert!(r[1].hypot(r[2]) < 0.05, "lap {k} ends at {r:?}");
+    }
+    // And each a circle of 0.5 m round: a metre across.
+    let far = rows
+        .iter()
+        .filter(|r| r[0] < lap)
+        .map(|r| r[2])
+        .fold(0.0, f64::max);
+    assert!((far - 1.0).abs() < 0.02, "{far}");
+}
+
 /// The fixture bag with its own IMU: every stream counted, and the bag's
 /// wheel commands beside the wheel speeds.
 #[test]
@@ -2325,7 +2439,7 @@ fn written_toml_numbers_carry_no_arithmetic_noise() {
         assert!((w - value).abs() <= stderr / 20.0, "{w} {value} {stderr}");
     }
     let preset = text(&duckiebot(&["params"], d).stdout);
-    assert!(preset.contains("friction = 0.000001179\n"), "{preset}");
+    assert!(preset.contains("friction = 0.00000069536\n"), "{preset}");
     for toml in [preset, std::fs::read_to_string(d.join("cal.toml")).unwrap()] {
         for line in toml.lines() {
             let Some((_, v)) = line.split_once(" = ") else {
@@ -2591,7 +2705,20 @@ fn a_report_keeps_going_when_calibration_cannot_and_time_offset_lets_it_run() {
         cmd += &format!("{t:.1},{:.4},{:.4}\n", 0.45 - s, 0.45 + s);
     }
     std::fs::write(d.join("cmd.csv"), cmd).unwrap();
-    ok(&["simulate", "--commands", "cmd.csv", "--out", "s"], d);
+    // (The kinematic model: the speed is the duties' sum exactly; the
+    // chassis of the dynamic model sways it in the turns, and that shows.)
+    ok(
+        &[
+            "simulate",
+            "--commands",
+            "cmd.csv",
+            "--model",
+            "kinematic",
+            "--out",
+            "s",
+        ],
+        d,
+    );
     let args = [
         "report",
         "s/encoders.csv",

@@ -23,7 +23,8 @@ struct CalibrationFile {
 
 /// Applies a calibration file's text onto `base`; `file` names it in errors.
 /// The robot's wheel radii and half axle follow the file's `radius` and
-/// `baseline`. The result is validated.
+/// `baseline`; a file's `k` is Duckietown's proportional law, so it comes
+/// with no offset (MODEL.md §8.3). The result is validated.
 pub fn apply_calibration(
     base: &RobotParams,
     text: &str,
@@ -72,6 +73,11 @@ pub fn apply_calibration(
         if let Some(v) = value {
             *slot = v;
         }
+    }
+    // A file's k is Duckietown's proportional law: the preset's offset
+    // (its motors' PWM floor) does not belong to it.
+    if c.k.is_some() {
+        p.kinematics.offset = 0.0;
     }
     let p = p.with_geometry_from_calibration();
     p.validate()

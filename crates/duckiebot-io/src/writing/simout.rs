@@ -363,7 +363,7 @@ pub fn record(
     bank: &mut duckiebot::EncoderBank,
     duration: f64,
     dt: f64,
-    commands: impl FnMut(f64, &TruthSample) -> Option<duckiebot::Command>,
+    commands: impl FnMut(f64, &TruthSample) -> std::ops::ControlFlow<(), Option<duckiebot::Command>>,
     outputs: &mut impl SimSink,
     gyro: &mut duckiebot::GyroSim,
     believed: &duckiebot::RobotParams,

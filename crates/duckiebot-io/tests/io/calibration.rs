@@ -16,12 +16,23 @@ fn a_duckietown_calibration_file_sets_map_and_geometry() {
         (0.0335, 0.0335)
     );
     assert_abs_diff_eq!(p.half_axle, 0.0525, epsilon = 1e-15);
-    // Absent keys keep their values.
+    // The file's k is the node's proportional law: no offset with it.
+    assert_eq!((p.kinematics.k, p.kinematics.offset), (27.0, 0.0));
+    let floor = RobotParams {
+        kinematics: duckiebot::DutyCycleMap {
+            offset: 4.4,
+            ..RobotParams::db21m().kinematics
+        },
+        ..RobotParams::db21m()
+    };
+    let p = apply_calibration(&floor, REAL, Path::new("bot.yaml")).unwrap();
+    assert_eq!(p.kinematics.offset, 0.0);
+    // Absent keys keep their values (the preset's k, its motors' 18.868).
     let p =
         apply_calibration(&RobotParams::db21m(), "trim: 0.02\n", Path::new("bot.yaml")).unwrap();
     assert_eq!(
         (p.kinematics.trim, p.kinematics.gain, p.kinematics.k),
-        (0.02, 1.0, 27.0)
+        (0.02, 1.0, 18.868)
     );
     // What we write reads back.
     let back = apply_calibration(

@@ -64,6 +64,8 @@ pub enum Param {
     ArmatureResistance,
     /// K_b, V·s/rad.
     BackEmf,
+    /// The motor's dead zone V₀, V.
+    DeadZone,
     /// b, N·m·s/rad.
     Friction,
     /// J, kg·m².
@@ -75,7 +77,7 @@ pub enum Param {
 }
 
 /// Every [`Param`].
-pub const PARAMS: [Param; 21] = [
+pub const PARAMS: [Param; 22] = [
     Param::WheelRadiusLeft,
     Param::WheelRadiusRight,
     Param::Baseline,
@@ -93,6 +95,7 @@ pub const PARAMS: [Param; 21] = [
     Param::DeadBand,
     Param::ArmatureResistance,
     Param::BackEmf,
+    Param::DeadZone,
     Param::Friction,
     Param::ShaftInertia,
     Param::GyroBias,
@@ -117,6 +120,7 @@ crate::choice!(Param, "parameter", PARAMS, [
     DeadBand => "dead_band",
     ArmatureResistance => "armature_resistance",
     BackEmf => "back_emf",
+    DeadZone => "dead_zone",
     Friction => "friction",
     ShaftInertia => "shaft_inertia",
     GyroBias => "gyro_bias",

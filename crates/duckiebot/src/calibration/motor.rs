@@ -322,18 +322,22 @@ pub fn calibrate(
     }
     let with_current: Vec<&&StepFit> = moving.iter().filter(|f| f.current.is_some()).collect();
     if voltage && with_current.len() >= 2 {
-        // V = R_a i + K_b ω_m holds at every instant (inductance neglected);
-        // the transients, where i and ω_m move apart, separate R_a from K_b.
+        // V = R_a i + K_b ω_m + V₀ sign(V) holds at every instant beyond
+        // the dead zone V₀ (inductance neglected; MODEL.md §7, §8.3); the
+        // transients, where i and ω_m move apart, separate R_a from K_b, and
+        // the steps' different voltages give V₀. A sample at rest with no
+        // current is inside the dead zone (or off) and says nothing.
         let n = nominal.physics.motor.gear_ratio;
         let rows: Vec<(f64, f64, f64)> = samples
             .iter()
             .filter_map(|s| s.current.map(|i| (i, n * s.speed, s.command)))
+            .filter(|&(i, w, _)| i != 0.0 || w != 0.0)
             .collect();
-        let a = DMatrix::from_fn(
-            rows.len(),
-            2,
-            |r, j| if j == 0 { rows[r].0 } else { rows[r].1 },
-        );
+        let a = DMatrix::from_fn(rows.len(), 3, |r, j| match j {
+            0 => rows[r].0,
+            1 => rows[r].1,
+            _ => rows[r].2.signum(),
+        });
         let v = DVector::from_fn(rows.len(), |r, _| rows[r].2);
         let Some((k, kcov, _)) = least_squares(&a, &v) else {
             return Err(CalibrationError::Unobservable {
@@ -343,7 +347,7 @@ pub fn calibrate(
                     .into(),
             });
         };
-        let (r_a, k_b) = (k[0], k[1]);
+        let (r_a, k_b, dead_zone) = (k[0], k[1], k[2].max(0.0));
         if !(r_a > 0.0 && k_b > 0.0) {
             return Err(CalibrationError::Implausible {
                 what: if r_a > 0.0 {
@@ -378,6 +382,12 @@ pub fn calibrate(
             unit: "V s/rad",
         });
         estimates.push(Estimate {
+            param: Param::DeadZone,
+            value: dead_zone,
+            stderr: Some(kcov[(2, 2)].sqrt()),
+            unit: "V",
+        });
+        estimates.push(Estimate {
             param: Param::Friction,
             value: b_visc,
             stderr: None,
@@ -394,6 +404,7 @@ pub fn calibrate(
         m.back_emf = k_b;
         m.torque_constant = k_b;
         m.friction = b_visc;
+        m.dead_zone = dead_zone;
         notes.push("shaft_inertia is everything the motor accelerates, seen at its shaft".into());
     }
     super::loadable(&params)?;

@@ -520,16 +520,16 @@ pub enum Output {
 }
 
 /// Runs `sim` for `duration` seconds in steps of `dt`, asking `commands`
-/// for the command before each step (`None` keeps the last one), and
-/// streams the truth and the encoders' messages to `out`, which may end
-/// the run (`Break`: a write that failed, a caller's Ctrl-C) after the
-/// step it is in.
+/// for the command before each step (`None` keeps the last one; `Break`
+/// ends the run there: a manoeuvre that is over), and streams the truth
+/// and the encoders' messages to `out`, which may end the run (`Break`: a
+/// write that failed, a caller's Ctrl-C) after the step it is in.
 pub fn run(
     sim: &mut Simulator,
     encoders: &mut EncoderBank,
     duration: f64,
     dt: f64,
-    mut commands: impl FnMut(f64, &TruthSample) -> Option<Command>,
+    mut commands: impl FnMut(f64, &TruthSample) -> std::ops::ControlFlow<(), Option<Command>>,
     mut out: impl FnMut(Output) -> std::ops::ControlFlow<()>,
 ) -> Result<(), SimError> {
     if !(dt > 0.0 && dt.is_finite()) {
@@ -541,8 +541,10 @@ pub fn run(
         return Ok(());
     }
     for _ in 0..steps {
-        if let Some(c) = commands(truth.t, &truth) {
-            sim.command(c)?;
+        match commands(truth.t, &truth) {
+            std::ops::ControlFlow::Break(()) => return Ok(()),
+            std::ops::ControlFlow::Continue(Some(c)) => sim.command(c)?,
+            std::ops::ControlFlow::Continue(None) => {}
         }
         let (t0, phi0) = (sim.time(), sim.wheel_angles());
         // The direction in force over this step (after any delayed command).
@@ -604,7 +606,7 @@ pub fn simulate_scenario(
 ) -> Result<Recording, SimError> {
     let mut sim = Simulator::new(params, kind, integrator, flaws, seed)?;
     let mut bank = EncoderBank::new(params, log, flaws.missed_pulse);
-    let mut driver = scenario.driver();
+    let mut driver = scenario.driver_on(kind, params, false, None);
     let mut rec = Recording {
         dt,
         ..Recording::default()
@@ -614,7 +616,7 @@ pub fn simulate_scenario(
         &mut bank,
         scenario.duration(),
         dt,
-        |t, x| Some(driver.command(t, &x.pose)),
+        |t, x| driver.step(t, &x.pose),
         |o| {
             match o {
                 Output::Truth(x) => rec.truth.push(x),

@@ -133,6 +133,23 @@ impl ModelKind {
             .min_by(|a, b| a.seconds.total_cmp(&b.seconds))
     }
 
+    /// How late the robot follows a command, s: its slowest time constant
+    /// and, on the `pwm` model, its actuation delay (0 on the kinematic
+    /// model). What a scenario's driver leads its path by.
+    pub fn actuation_lag(self, params: &RobotParams) -> f64 {
+        let slowest = self
+            .time_constants(params)
+            .into_iter()
+            .map(|t| t.seconds)
+            .fold(0.0, f64::max);
+        let delay = if self == ModelKind::Pwm {
+            params.physics.identified.delay
+        } else {
+            0.0
+        };
+        slowest + delay
+    }
+
     /// The model's time constants near rest (MODEL.md §6–8): an explicit
     /// integrator is stable only with steps below a few of the shortest
     /// (see [`crate::Integrator::stability_limit`]). With the quasi-static

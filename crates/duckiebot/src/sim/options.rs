@@ -134,18 +134,31 @@ pub struct SimSummary {
     pub final_pose: crate::Pose2,
     /// The true path's length, m.
     pub distance: f64,
+    /// A scenario's laps begun (one, unless `--duration` repeats it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub laps: Option<u32>,
 }
 
 impl SimPlan {
     /// The document of this run of `options`, which ended at `end` after
-    /// `distance` m.
-    pub fn summary(&self, options: &SimOptions, end: crate::Pose2, distance: f64) -> SimSummary {
+    /// `distance` m, `ended_at` s after its start (a scenario may end
+    /// before the plan: when its motion is over), `laps` of a scenario.
+    pub fn summary(
+        &self,
+        options: &SimOptions,
+        end: crate::Pose2,
+        distance: f64,
+        ended_at: f64,
+        laps: Option<u32>,
+    ) -> SimSummary {
+        let steps = ((ended_at / options.dt).round() as u64).min(self.steps);
         SimSummary {
             model: options.model.name(),
             integrator: self.integrator.name(),
-            steps: self.steps,
+            steps,
             dt: options.dt,
-            duration: self.duration,
+            duration: steps as f64 * options.dt,
+            laps,
             // (−0 written as 0.)
             final_pose: crate::Pose2::new(end.x + 0.0, end.y + 0.0, end.theta + 0.0),
             distance,

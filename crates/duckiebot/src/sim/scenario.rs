@@ -69,15 +69,60 @@ crate::choice!(Scenario, "scenario", SCENARIOS, [
     MotorStep => "motor-step",
 ]);
 
+/// The paths' speed-up from rest and slow-down to rest, s: the twist along
+/// the path grows and falls linearly over them (the path's shape is kept:
+/// v and ω scale together), so that a robot with a motor's lag follows it
+/// into its end instead of coasting past (MODEL.md §8.5).
+const RAMP_UP: f64 = 0.5;
+/// See [`RAMP_UP`].
+const RAMP_DOWN: f64 = 1.0;
+
 impl Scenario {
+    /// The path's segments (duration at full speed s, v m/s, ω rad/s), or
+    /// none for the squares and the steps.
+    fn segments(self) -> &'static [(f64, f64, f64)] {
+        const LAP: f64 = TAU * 0.5 / SPEED;
+        match self {
+            Scenario::Straight => &[(5.0, SPEED, 0.0)],
+            Scenario::Spin => &[(PI, 0.0, 2.0)],
+            Scenario::Circle => &[(LAP, SPEED, SPEED / 0.5)],
+            Scenario::FigureEight => &[(LAP, SPEED, SPEED / 0.5), (LAP, SPEED, -SPEED / 0.5)],
+            _ => &[],
+        }
+    }
+
+    /// How long the path takes from its first motion to its last, s
+    /// (its segments at full speed, and the ramps' half).
+    fn path_time(self) -> f64 {
+        let full: f64 = self.segments().iter().map(|s| s.0).sum();
+        full + 0.5 * (RAMP_UP + RAMP_DOWN)
+    }
+
+    /// Where along the path's segments (s at full speed) the robot is `s`
+    /// seconds after its start, and the speed factor there (0 to 1).
+    fn progress(self, s: f64) -> (f64, f64) {
+        let full: f64 = self.segments().iter().map(|s| s.0).sum();
+        let end = self.path_time();
+        if s <= 0.0 {
+            (0.0, 0.0)
+        } else if s < RAMP_UP {
+            (s * s / (2.0 * RAMP_UP), s / RAMP_UP)
+        } else if s < end - RAMP_DOWN {
+            (s - 0.5 * RAMP_UP, 1.0)
+        } else if s < end {
+            let left = end - s;
+            (full - left * left / (2.0 * RAMP_DOWN), left / RAMP_DOWN)
+        } else {
+            (full, 0.0)
+        }
+    }
+
     /// How long the manoeuvre takes, rest included, s.
     pub fn duration(self) -> f64 {
-        let lap = TAU * 0.5 / SPEED;
         REST + match self {
-            Scenario::Straight => 5.0,
-            Scenario::Spin => PI,
-            Scenario::Circle => lap,
-            Scenario::FigureEight => 2.0 * lap,
+            Scenario::Straight | Scenario::Spin | Scenario::Circle | Scenario::FigureEight => {
+                self.path_time()
+            }
             Scenario::Step => 2.0,
             Scenario::MotorStep => MOTOR_STEPS.len() as f64,
             // Four sides, four turns and time for the controller to settle,
@@ -97,6 +142,28 @@ impl Scenario {
             open_loop: false,
             integral: 0.0,
             last: None,
+            last_pose: None,
+            lead: 0.0,
+            lap_start: 0.0,
+            origin: Pose2::default(),
+            laps: 1,
+            repeat: false,
+            done_at: None,
+        }
+    }
+
+    /// A driver for a robot that follows its commands `lag` seconds late
+    /// ([`super::ModelKind::actuation_lag`]): the twist it feeds forward is
+    /// the path's that far ahead, so the robot ends on the path's end
+    /// rather than coasting past it.
+    pub fn driver_for(self, lag: f64) -> ScenarioDriver {
+        ScenarioDriver {
+            lead: if lag.is_finite() {
+                lag.clamp(0.0, 2.0)
+            } else {
+                0.0
+            },
+            ..self.driver()
         }
     }
 
@@ -109,25 +176,40 @@ impl Scenario {
         }
     }
 
+    /// The driver a run of `kind` on `params` takes: led by the model's
+    /// lag ([`Scenario::driver_for`]), closing the loop unless `open_loop`;
+    /// a run given its own `duration` repeats the manoeuvre over it
+    /// ([`ScenarioDriver::repeating`]), one without ends with its motion.
+    pub fn driver_on(
+        self,
+        kind: super::ModelKind,
+        params: &crate::RobotParams,
+        open_loop: bool,
+        duration: Option<f64>,
+    ) -> ScenarioDriver {
+        ScenarioDriver {
+            open_loop,
+            repeat: duration.is_some(),
+            ..self.driver_for(kind.actuation_lag(params))
+        }
+    }
+
     /// Its path: the pose and twist at `s` seconds after the start (the
     /// first rest), held at the end; `None` for the squares (driven corner
-    /// to corner) and the step (a duty command).
+    /// to corner) and the steps (duty commands). The twist rises from rest
+    /// and falls back to it over the ramps.
     pub fn reference(self, s: f64) -> Option<(Pose2, Twist2)> {
-        let lap = TAU * 0.5 / SPEED;
-        let segments: &[(f64, f64, f64)] = match self {
-            Scenario::Straight => &[(5.0, SPEED, 0.0)],
-            Scenario::Spin => &[(PI, 0.0, 2.0)],
-            Scenario::Circle => &[(lap, SPEED, SPEED / 0.5)],
-            Scenario::FigureEight => &[(lap, SPEED, SPEED / 0.5), (lap, SPEED, -SPEED / 0.5)],
-            _ => return None,
-        };
+        let segments = self.segments();
+        if segments.is_empty() {
+            return None;
+        }
+        let (mut t, factor) = self.progress(s);
         let mut pose = Pose2::default();
-        let mut t = s.max(0.0);
         for &(length, v, w) in segments {
             let d = t.min(length);
             pose = PoseStep::Exact.apply(pose, v * d, w * d);
-            if t <= length {
-                return Some((pose, Twist2::new(v, w)));
+            if t < length {
+                return Some((pose, Twist2::new(factor * v, factor * w)));
             }
             t -= length;
         }
@@ -155,29 +237,138 @@ pub struct ScenarioDriver {
     /// command.
     integral: f64,
     last: Option<f64>,
+    /// The pose at the last command (to tell a robot at rest).
+    last_pose: Option<Pose2>,
+    /// How far ahead along the path the twist fed forward is taken, s.
+    lead: f64,
+    /// The lap under way: when it began (s) and the pose it began from
+    /// (the frame its path and corners are drawn in), and how many began.
+    lap_start: f64,
+    origin: Pose2,
+    laps: u32,
+    /// Whether a lap that is over begins again (`--duration` beyond one).
+    repeat: bool,
+    /// When a square was completed, s (its lap's settle runs from there).
+    done_at: Option<f64>,
 }
 
 impl ScenarioDriver {
-    /// The command at time `t` (s) with the robot at `pose`.
+    /// This driver, beginning the manoeuvre again from where the robot is
+    /// each time it is over (see [`ScenarioDriver::over`]).
+    pub fn repeating(self) -> Self {
+        Self {
+            repeat: true,
+            ..self
+        }
+    }
+
+    /// What a run of this driver that ended at `ended_at` s did, in words:
+    /// "the circle's motion ended at 13.2 s, …", or "3 whole laps of the
+    /// circle and part of another in 40.0 s, each from where the last
+    /// ended" (a repeating driver's last lap is the one `--duration` cut).
+    pub fn said(&self, ended_at: f64) -> String {
+        let name = self.scenario;
+        match (self.repeat, self.laps) {
+            (false, _) => format!(
+                "the {name}'s motion ended at {ended_at:.1} s, the settle after it included (--duration repeats it)"
+            ),
+            (true, 1) => format!(
+                "part of one lap of the {name} in {ended_at:.1} s (--duration ends it first)"
+            ),
+            (true, n) => format!(
+                "{} whole lap{} of the {name} and part of another in {ended_at:.1} s, each from where the last ended",
+                n - 1,
+                if n == 2 { "" } else { "s" }
+            ),
+        }
+    }
+
+    /// How many laps of the manoeuvre have begun (1 at the start).
+    pub fn laps(&self) -> u32 {
+        self.laps
+    }
+
+    /// Whether the manoeuvre is over at `t`: its motion and the settle
+    /// after it done (a square once completed, the rest at their planned
+    /// end). A repeating driver is never over: it begins a new lap, from
+    /// `pose`, instead.
+    pub fn over(&mut self, t: f64, pose: &Pose2) -> bool {
+        let local = t - self.lap_start;
+        let end = match self.scenario {
+            Scenario::SquareCw | Scenario::SquareCcw => match self.done_at {
+                Some(done) => done - self.lap_start + SETTLE,
+                None => return false,
+            },
+            s => s.duration(),
+        };
+        if local + 1e-9 < end {
+            return false;
+        }
+        if !self.repeat {
+            return true;
+        }
+        *self = Self {
+            lap_start: t,
+            origin: *pose,
+            laps: self.laps + 1,
+            ..self.scenario.driver_for(self.lead)
+        }
+        .with(self.open_loop, self.repeat);
+        false
+    }
+
+    /// What a run asks before each step ([`super::run`]): the command at
+    /// `t`, or the end of the run once the manoeuvre is over.
+    pub fn step(&mut self, t: f64, pose: &Pose2) -> std::ops::ControlFlow<(), Option<Command>> {
+        if self.over(t, pose) {
+            std::ops::ControlFlow::Break(())
+        } else {
+            std::ops::ControlFlow::Continue(Some(self.command(t, pose)))
+        }
+    }
+
+    fn with(self, open_loop: bool, repeat: bool) -> Self {
+        Self {
+            open_loop,
+            repeat,
+            ..self
+        }
+    }
+
+    /// The command at time `t` (s) with the robot at `pose`; a lap after
+    /// the first is drawn from the pose it began at.
     pub fn command(&mut self, t: f64, pose: &Pose2) -> Command {
-        let twist = |v: f64, w: f64| Command::Twist(Twist2::new(v, w));
-        let lap = TAU * 0.5 / SPEED;
+        let pose = &self.origin.relative(pose);
+        let t = t - self.lap_start;
+        let c = self.lap_command(t, pose);
+        if self.done_at.is_none() && self.leg == Leg::Done {
+            self.done_at = Some(t + self.lap_start);
+        }
+        c
+    }
+
+    fn lap_command(&mut self, t: f64, pose: &Pose2) -> Command {
         let s = t - REST;
         if s < 0.0 {
             return Command::STOP;
         }
         let dt = (t - self.last.replace(t).unwrap_or(t)).max(0.0);
+        // The twist fed forward is the path's the robot's lag ahead: a
+        // robot that follows its command that late then moves as the path
+        // does.
+        let ahead = self.scenario.reference(s + self.lead).map(|r| r.1);
         if !self.open_loop
-            && let Some((goal, feed)) = self.scenario.reference(s)
+            && let (Some((goal, _)), Some(feed)) = (self.scenario.reference(s), ahead)
         {
-            return Command::Twist(track(pose, &goal, feed, &mut self.integral, dt));
+            // (A spin turns in place all along: so may its hold.)
+            let stopped = self.stopped(pose, dt) || self.scenario == Scenario::Spin;
+            return Command::Twist(track(pose, &goal, feed, &mut self.integral, dt, stopped));
+        }
+        // Open loop: the path's own twist, as fed forward.
+        if let Some(feed) = ahead {
+            return Command::Twist(feed);
         }
         match self.scenario {
-            Scenario::Straight if s < 5.0 => twist(SPEED, 0.0),
-            Scenario::Spin if s < PI => twist(0.0, 2.0),
-            Scenario::Circle if s < lap => twist(SPEED, SPEED / 0.5),
-            Scenario::FigureEight if s < lap => twist(SPEED, SPEED / 0.5),
-            Scenario::FigureEight if s < 2.0 * lap => twist(SPEED, -SPEED / 0.5),
             Scenario::Step if s < 2.0 => Command::Duty(1.0, 1.0),
             Scenario::MotorStep if s < MOTOR_STEPS.len() as f64 => {
                 let u = MOTOR_STEPS[s as usize];
@@ -187,6 +378,17 @@ impl ScenarioDriver {
             Scenario::SquareCcw => self.square(pose, 1.0),
             _ => Command::STOP,
         }
+    }
+
+    /// Whether the robot has come to rest since the last command (under
+    /// 5 mm/s and 0.05 rad/s).
+    fn stopped(&mut self, pose: &Pose2, dt: f64) -> bool {
+        let before = self.last_pose.replace(*pose);
+        before.is_some_and(|b| {
+            dt > 0.0
+                && b.distance(pose) < 0.005 * dt
+                && wrap_angle(pose.theta - b.theta).abs() < 0.05 * dt
+        })
     }
 
     /// Whether it closes the loop on the true pose.
@@ -248,7 +450,14 @@ impl ScenarioDriver {
 /// commanded, so the robot is not left behind), v = v_r cos e_θ + k_x e_x +
 /// k_i I_x and ω = ω_r + v_r (k_y e_y + k_θ sin e_θ); at rest on the path
 /// (a turn in place, the final hold) v = k_x e_x and ω = ω_r + 3 e_θ.
-fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut f64, dt: f64) -> Twist2 {
+fn track(
+    pose: &Pose2,
+    goal: &Pose2,
+    feed: Twist2,
+    integral: &mut f64,
+    dt: f64,
+    stopped: bool,
+) -> Twist2 {
     let (kx, ky, kt) = GAINS;
     let ki = 1.5;
     let Pose2 {
@@ -270,15 +479,16 @@ fn track(pose: &Pose2, goal: &Pose2, feed: Twist2, integral: &mut f64, dt: f64) 
         // A turn in place (gentler than on the path: a delayed model, the
         // DB18's 0.15 s, rings at k_θ).
         (kx * ex, feed.omega + 3.0 * et)
-    } else if ex.hypot(ey) < 0.03 {
-        // The hold at the end, on the end point (after a spin): the heading
-        // in place.
-        (0.0, 3.0 * et)
+    } else if stopped {
+        // The hold at the end, the robot at rest: onto the last pose
+        // forwards only, the heading in place (no wheel rolls on that a
+        // command against it would count the wrong way).
+        ((kx * ex).max(0.0), 3.0 * et)
     } else {
-        // The hold at the end, short of it: onto the last pose without
-        // reversing a wheel that may still coast on (a single-channel
-        // encoder would count it the wrong way): forwards only, turning as
-        // the wheels allow. A robot that overshot stays where it stopped.
+        // The hold at the end while the robot still rolls: onto the last
+        // pose forwards only, turning as the wheels allow without driving
+        // either against its roll (a single-channel encoder would count it
+        // the wrong way).
         let v = (kx * ex).max(0.0);
         (v, (3.0 * et).clamp(-20.0 * v, 20.0 * v))
     };

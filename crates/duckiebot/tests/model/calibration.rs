@@ -435,8 +435,16 @@ fn dc_motor(p: &RobotParams) -> Simulator {
 }
 
 fn motor_log(commands: &[(f64, Command)], voltage: bool) -> Vec<calibration::motor::MotorSample> {
-    let p = RobotParams::db21m();
-    let mut s = dc_motor(&p);
+    motor_log_of(&RobotParams::db21m(), commands, voltage)
+}
+
+/// `p`'s DC-motor model's samples over `commands`.
+fn motor_log_of(
+    p: &RobotParams,
+    commands: &[(f64, Command)],
+    voltage: bool,
+) -> Vec<calibration::motor::MotorSample> {
+    let mut s = dc_motor(p);
     let mut out = Vec::new();
     for &(duration, c) in commands {
         s.command(c).unwrap();
@@ -480,15 +488,22 @@ fn motor_identification_from_duty_steps_recovers_gain_time_constant_and_dead_ban
         "{} vs {tau}",
         got("time_constant")
     );
-    // The driver's line: V = 5 (195u + 60)/255, φ̇ = V/(n (R_a b/K + K)).
-    let per_volt = m.steady_speed(1.0) / n;
+    // The driver's line: V = 5 (195u + 60)/255, φ̇ = (V − V₀)/(n (R_a b/K + K))
+    // with the motor's dead zone V₀ = 5·60/255 taking the floor: a line
+    // through the origin, 0.6 m/s at full duty.
+    let per_volt = 1.0 / (n * (m.resistance * m.friction / m.torque_constant + m.back_emf));
     assert!(
         rel(got("slope"), per_volt * 5.0 * 195.0 / 255.0) < 0.02,
         "slope {}",
         got("slope")
     );
     assert!(
-        rel(got("intercept"), per_volt * 5.0 * 60.0 / 255.0) < 0.05,
+        rel(got("slope"), 0.6 / 0.0318) < 0.02,
+        "slope {}",
+        got("slope")
+    );
+    assert!(
+        got("intercept").abs() < 0.01 * got("slope"),
         "intercept {}",
         got("intercept")
     );
@@ -521,6 +536,12 @@ fn motor_identification_from_voltage_steps_recovers_the_dc_motors_constants() {
         rel(got("back_emf"), m.back_emf) < 0.01,
         "{}",
         got("back_emf")
+    );
+    assert!(
+        (got("dead_zone") - m.dead_zone).abs() < 0.02,
+        "{} vs {}",
+        got("dead_zone"),
+        m.dead_zone
     );
     assert!(
         rel(got("friction"), m.friction) < 0.02,
@@ -789,9 +810,17 @@ fn headings_of_windows_turning_more_than_pi_never_alias() {
     assert_recovers_within(&c, &truth, 5e-3, 1e-2, "");
 }
 
-/// The duty mapping identified from a step test of the DB21M motor, and
-/// that calibration.
-fn motor_step_mapping() -> (DutyCycleMap, calibration::Calibration) {
+/// The DB21M with an ideal motor (no dead zone) behind Duckietown's driver:
+/// its steady speed is affine in the duty, the PWM floor's offset left.
+fn floor_motor() -> RobotParams {
+    let mut p = RobotParams::db21m();
+    p.physics.motor.dead_zone = 0.0;
+    p
+}
+
+/// The duty mapping identified from a step test of `p`'s motor, and that
+/// calibration.
+fn motor_step_mapping(p: &RobotParams) -> (DutyCycleMap, calibration::Calibration) {
     let steps = [
         (1.0, Command::Duty(0.3, 0.3)),
         (1.0, Command::Duty(0.6, 0.6)),
@@ -799,44 +828,79 @@ fn motor_step_mapping() -> (DutyCycleMap, calibration::Calibration) {
         (1.0, Command::Duty(0.005, 0.005)),
         (1.0, Command::Duty(0.45, 0.45)),
     ];
-    let p = RobotParams::db21m();
-    let c = calibration::motor::calibrate(&p, &motor_log(&steps, false), false).unwrap();
+    let c = calibration::motor::calibrate(p, &motor_log_of(p, &steps, false), false).unwrap();
     (c.params.kinematics, c)
 }
 
+/// The steady wheel speed of `p`'s DC-motor model at the duty `map` gives
+/// for `target` rad/s.
+fn steady_at(p: &RobotParams, map: &DutyCycleMap, target: f64) -> f64 {
+    let u = map.duty_from_wheel_speeds(WheelSpeeds::new(target, target));
+    let mut s = dc_motor(p);
+    s.command(Command::Duty(u.left, u.right)).unwrap();
+    for _ in 0..400 {
+        s.step(0.005).unwrap();
+    }
+    s.sample().wheel_speeds.left
+}
+
 /// The duty mapping holds the driver's offset. Identified from a step test
-/// of the DB21M motor (φ̇ ≈ 14.5·u + 4.4 rad/s above the dead band,
-/// MODEL.md §8.3), the mapping's inverse gives duty cycles that hold 6, 10
-/// and 15 rad/s within 2 %; the node's proportional k = 27 misses by up to
-/// 27 %.
+/// of a motor without a dead zone (φ̇ ≈ 18.9·u + 5.7 rad/s above the dead
+/// band: the PWM floor, MODEL.md §8.3), the mapping's inverse gives duty
+/// cycles that hold 6, 10 and 15 rad/s within 2 %; the node's proportional
+/// k = 27 misses by up to 27 %.
 #[test]
 fn the_duty_mapping_holds_the_motor_offset() {
-    let p = RobotParams::db21m();
-    let (map, c) = motor_step_mapping();
+    let p = floor_motor();
+    let (map, c) = motor_step_mapping(&p);
     assert_eq!(map.offset, c.get(Param::Intercept).unwrap().value);
-    assert!(map.offset > 4.0 && map.offset < 5.0, "{}", map.offset);
-    let steady = |map: &DutyCycleMap, target: f64| {
-        let u = map.duty_from_wheel_speeds(WheelSpeeds::new(target, target));
-        let mut s = dc_motor(&p);
-        s.command(Command::Duty(u.left, u.right)).unwrap();
-        for _ in 0..400 {
-            s.step(0.005).unwrap();
-        }
-        s.sample().wheel_speeds.left
-    };
-    let mut worst_nominal: f64 = 0.0;
+    // The floor's 60 of 255 of the supply, through the motor.
+    let m = p.physics.motor;
+    let floor = 5.0 * 60.0
+        / 255.0
+        / (m.gear_ratio * (m.resistance * m.friction / m.torque_constant + m.back_emf));
+    assert!(rel(map.offset, floor) < 0.05, "{} vs {floor}", map.offset);
+    let node = DutyCycleMap::default();
+    assert_eq!(node.k, 27.0);
+    let mut worst_node: f64 = 0.0;
     for target in [6.0, 10.0, 15.0] {
-        let got = steady(&map, target);
+        let got = steady_at(&p, &map, target);
         assert!(rel(got, target) < 0.02, "{target} rad/s: {got}");
-        worst_nominal = worst_nominal.max(rel(steady(&p.kinematics, target), target));
+        worst_node = worst_node.max(rel(steady_at(&p, &node, target), target));
     }
-    assert!(worst_nominal > 0.15, "{worst_nominal}");
+    assert!(worst_node > 0.15, "{worst_node}");
+}
+
+/// A preset is one robot: its own duty map's inverse holds 6, 10 and 15
+/// rad/s on its own motor within 2 %, and its motor's step test gives that
+/// map back (within 1 % and 0.2 rad/s), on every preset.
+#[test]
+fn every_preset_s_map_is_its_motor_s() {
+    for name in duckiebot::PRESET_NAMES {
+        let p = RobotParams::preset(name).unwrap();
+        for target in [6.0, 10.0, 15.0] {
+            let got = steady_at(&p, &p.kinematics, target);
+            assert!(rel(got, target) < 0.02, "{name} {target} rad/s: {got}");
+        }
+        let (map, _) = motor_step_mapping(&p);
+        assert!(
+            rel(map.k, p.kinematics.k) < 0.01,
+            "{name}: k {} vs {}",
+            map.k,
+            p.kinematics.k
+        );
+        assert!(
+            (map.offset - p.kinematics.offset).abs() < 0.2,
+            "{name}: offset {}",
+            map.offset
+        );
+    }
 }
 
 #[test]
 fn the_duty_mapping_is_its_own_inverse() {
     // Its own inverse: the speeds the node assumes the duty cycles give.
-    let (map, _) = motor_step_mapping();
+    let (map, _) = motor_step_mapping(&floor_motor());
     let u = map.duty_from_wheel_speeds(WheelSpeeds::new(-9.0, 12.0));
     let w = map.wheel_speeds_from_duty(u);
     assert_abs_diff_eq!(w.left, -9.0, epsilon = 1e-12);

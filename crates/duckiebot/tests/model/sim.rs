@@ -275,12 +275,17 @@ fn db21m_dynamic_estimate_reproduces_the_identified_behaviour() {
     assert!((v - 0.6).abs() < 0.05 * 0.6, "{v}");
     let t63 = t63.unwrap();
     assert!((t63 - 0.2).abs() < 0.1 * 0.2, "{t63}");
-    // The kinematic model at full duty runs at k·R = 0.86 m/s, faster than
-    // real robots (MODEL.md §8).
+    // The kinematic model at full duty runs at k·R with the preset's k, the
+    // same 0.6 m/s (the node's default k = 27 would say 0.86 m/s, faster
+    // than any DB21M: MODEL.md §8).
     let mut k = sim(ModelKind::Kinematic, Integrator::Euler);
     k.command(Command::Duty(1.0, 1.0)).unwrap();
     k.step(0.01).unwrap();
-    assert_abs_diff_eq!(k.sample().twist.v, 27.0 * 0.0318, epsilon = 1e-12);
+    assert!(
+        (k.sample().twist.v - 0.6).abs() < 1e-4,
+        "{}",
+        k.sample().twist.v
+    );
 }
 
 /// Error at t = 2 s of the dynamic model turning under full and 60 % duty,
@@ -371,7 +376,7 @@ fn simulated_encoders_give_odometry_at_quantisation_level() {
             &mut bank,
             scenario.duration(),
             0.005,
-            |t, x| Some(driver.command(t, &x.pose)),
+            |t, x| driver.step(t, &x.pose),
             |o| {
                 match o {
                     Output::Truth(x) => truth.push(x),
@@ -433,11 +438,11 @@ fn a_single_channel_encoder_miscounts_a_coasting_wheel() {
         1.5,
         0.005,
         |t, _| {
-            Some(if t < 1.0 {
+            Continue(Some(if t < 1.0 {
                 Command::Duty(1.0, 1.0)
             } else {
                 Command::Duty(-1.0, -1.0)
-            })
+            }))
         },
         |o| {
             if let Output::Encoder(e) = o {
@@ -487,7 +492,7 @@ fn flaws_are_seeded_and_reproducible() {
             &mut bank,
             3.0,
             0.01,
-            |_, _| Some(Command::Duty(0.5, 0.5)),
+            |_, _| Continue(Some(Command::Duty(0.5, 0.5))),
             |o| {
                 if let Output::Encoder(e) = o {
                     events.push(e)
@@ -558,7 +563,7 @@ fn squares_close_and_spin_turns_once() {
             &mut bank,
             scenario.duration(),
             0.01,
-            |t, x| Some(driver.command(t, &x.pose)),
+            |t, x| driver.step(t, &x.pose),
             |_| Continue(()),
         )
         .unwrap();
@@ -742,12 +747,64 @@ fn the_db21m_estimates_speed_time_constant_is_the_identified_one() {
     );
 }
 
+/// A preset is one robot: every model of it holds the steady forward speed
+/// its duty map says, k·u·R (0.6 m/s at full duty), within 2 % at duties
+/// from 0.3 (below, the driver's integer PWM levels are coarse).
+#[test]
+fn every_model_of_a_preset_holds_its_map_s_steady_speed() {
+    for name in PRESET_NAMES {
+        let p = RobotParams::preset(name).unwrap();
+        for kind in MODELS {
+            for u in [0.3, 0.45, 0.6, 1.0] {
+                let mut s =
+                    Simulator::new(&p, kind, Integrator::Rk4, Imperfections::default(), 1).unwrap();
+                s.command(Command::Duty(u, u)).unwrap();
+                for _ in 0..600 {
+                    s.step(0.005).unwrap();
+                }
+                let want = p.kinematics.k * u * p.wheel_radius_left;
+                let got = s.sample().twist.v;
+                assert!(
+                    (got / want - 1.0).abs() < 0.02,
+                    "{name} {kind} u = {u}: {got} m/s, the map says {want}"
+                );
+            }
+        }
+    }
+}
+
+/// Open loop, the dynamic DB21M's spin turns once, within 6 % (its chassis
+/// lags the wheels a little); through the node's k = 27 against motors
+/// that do not reach it, it turned 11.7 rad.
+#[test]
+fn open_loop_the_dynamic_spin_turns_once() {
+    let p = RobotParams::db21m();
+    let mut sim = Simulator::new(
+        &p,
+        ModelKind::Dynamic,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let mut driver = Scenario::Spin.driver_on(ModelKind::Dynamic, &p, true, None);
+    let dt = 0.005;
+    for k in 0..(Scenario::Spin.duration() / dt) as usize {
+        let c = driver.command(k as f64 * dt, &sim.sample().pose);
+        sim.command(c).unwrap();
+        sim.step(dt).unwrap();
+    }
+    let turn = sim.sample().pose.theta;
+    assert!((turn / std::f64::consts::TAU - 1.0).abs() < 0.06, "{turn}");
+}
+
 /// Scenarios do what their names say on every model: driven by a
 /// controller on the true pose along their path, the straight ends 1.5 m
 /// ahead, the spin turns once, the circle and the figure eight close, on
-/// the DB21M and the DB18 (0.15 s delay), within 10 cm and 0.2 rad of their
-/// path's end (measured: at most 8.8 cm and 0.17 rad; the hold at the end
-/// never reverses a wheel, so a robot that overshoots the end stays there).
+/// the DB21M and the DB18 (0.15 s delay), within 6 cm and 0.06 rad of their
+/// path's end; the DB21M's within 2.5 cm. Measured: at most 5.6 cm (the
+/// DB18's delayed `pwm` model) and 0.04 rad, the DB21M's dynamic circle
+/// 1.2 cm (5–8 cm before its path slowed to rest and led its lag).
 #[test]
 fn scenarios_do_what_their_names_say_on_every_model() {
     for kind in MODELS {
@@ -771,8 +828,9 @@ fn scenarios_do_what_their_names_say_on_every_model() {
                 .unwrap();
                 let end = rec.truth.last().unwrap().pose;
                 let (goal, _) = scenario.reference(f64::INFINITY).unwrap();
+                let reach = if p.name == "DB21M" { 0.025 } else { 0.06 };
                 assert!(
-                    end.distance(&goal) < 0.1 && (end.theta - goal.theta).abs() < 0.2,
+                    end.distance(&goal) < reach && (end.theta - goal.theta).abs() < 0.06,
                     "{} {kind} {scenario}: ended at {end:?}, path ends at {goal:?}",
                     p.name
                 );
@@ -801,9 +859,12 @@ fn open_loop_the_dynamic_models_circle_does_not_close() {
         sim.command(c).unwrap();
         sim.step(dt).unwrap();
     }
+    // The wheels' speeds match the map's, but the chassis turns slower
+    // than they would alone (its centre of mass ahead of the axle: M c θ̇ v
+    // holds the yaw back), so the loop falls about a quarter turn short.
     let end = sim.sample().pose;
     assert!(
-        end.theta < 0.5 * std::f64::consts::TAU,
+        end.theta < 0.85 * std::f64::consts::TAU && end.distance(&Pose2::default()) > 0.3,
         "open loop: {end:?}"
     );
 }
@@ -938,7 +999,7 @@ fn a_run_ends_after_the_step_its_output_breaks_on() {
         &mut bank,
         1000.0,
         0.01,
-        |_, _| Some(Command::Duty(0.5, 0.5)),
+        |_, _| Continue(Some(Command::Duty(0.5, 0.5))),
         |o| {
             if let Output::Truth(_) = o {
                 truths += 1;

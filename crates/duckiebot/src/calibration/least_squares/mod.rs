@@ -254,7 +254,7 @@ pub fn correlate_offset(
                 best.1,
                 crate::Shown(max)
             ),
-            remedies: vec![Remedy::Raise(Opt::MaxOffset), Remedy::Give(Opt::TimeOffset)],
+            remedies: vec![Remedy::Give(Opt::TimeOffset), Remedy::Raise(Opt::MaxOffset)],
         });
     };
     // Between the grid's lags: the vertex of the parabola through the peak
