@@ -158,6 +158,11 @@ pub struct RobotArgs {
 }
 
 impl RobotArgs {
+    /// `--robot` as given: a preset's name or a file's path.
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
     /// The files this reads.
     pub fn inputs(&self) -> Vec<&Path> {
         let mut v = Vec::new();

@@ -78,9 +78,13 @@ fn report(c: &Calibration, args: &CalibrateArgs) -> Result<(), CliError> {
         }?;
     }
     if let Some((before, after)) = c.residual {
+        // "what it is, unit": the unit beside each number.
+        let (what, unit) = c
+            .residual_unit
+            .rsplit_once(", ")
+            .unwrap_or((c.residual_unit, ""));
         line(format_args!(
-            "  residual ({}): {before:.6} before, {after:.6} after",
-            c.residual_unit
+            "  residual ({what}): {before:.6} {unit} before, {after:.6} {unit} after"
         ))?;
     }
     for n in &c.notes {

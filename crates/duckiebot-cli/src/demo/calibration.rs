@@ -31,11 +31,11 @@ pub(super) fn run(
     outln!()?;
     outln!("Calibration: {}.", truth.name)?;
     // UMBmark: the squares driven by the robot's own odometry.
-    let before = umbmark::simulate_runs(&truth, believed, 5)
+    let before = umbmark::simulate_runs(&truth, believed, &umbmark::RunsOptions::default())
         .map_err(|e| fail("UMBmark runs", e.to_string()))?;
     let umb =
         umbmark::calibrate(believed, &before, 4.0).map_err(|e| fail("UMBmark", e.to_string()))?;
-    let after = umbmark::simulate_runs(&truth, &umb.params, 5)
+    let after = umbmark::simulate_runs(&truth, &umb.params, &umbmark::RunsOptions::default())
         .map_err(|e| fail("UMBmark runs", e.to_string()))?;
     let (e0, e1) = (
         umbmark::e_max(&before).map_err(|e| fail("UMBmark", e.to_string()))?,

@@ -154,7 +154,7 @@ impl TrueGeometry {
     }
 }
 
-fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {
+pub(crate) fn parse_pair(name: &str, text: &str) -> Result<[f64; 2], CliError> {
     let parsed = text
         .split_once(',')
         .and_then(|(a, b)| Some([a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?]));

@@ -12,6 +12,7 @@ use crate::plot::{Series, time_plot, trajectories};
 use crate::units::Fixed;
 use crate::{CliError, errln};
 use anyhow::anyhow;
+pub(crate) use args::parse_pair;
 use args::{PICTURES, Setup, bad, io_failure};
 pub use args::{SimulateArgs, TrueGeometry};
 use duckiebot::{Command, EncoderBank, Opt, Schedule, Simulator, TruthSample};

@@ -1405,6 +1405,122 @@ fn the_motor_step_scenario_feeds_calibrate_motor() {
     assert_ne!(k, got("slope"), "rounded");
 }
 
+/// UMBmark as people run it: runs differ (the random slip, seeded, so the
+/// same seed repeats them and another does not), the square's side is the
+/// user's (two Duckietown tiles), and the robot that steered is named as
+/// given.
+#[test]
+fn umbmark_runs_differ_by_their_slip_and_take_the_side_and_robot_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rows = |name: &str| -> Vec<(String, f64, f64)> {
+        std::fs::read_to_string(d.join(name))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (
+                    f[0].to_string(),
+                    f[1].parse().unwrap(),
+                    f[2].parse().unwrap(),
+                )
+            })
+            .collect()
+    };
+    ok(&["umbmark", "--out", "a.csv"], d);
+    ok(&["umbmark", "--out", "b.csv"], d);
+    ok(&["umbmark", "--seed", "2", "--out", "c.csv"], d);
+    let (a, b, c) = (rows("a.csv"), rows("b.csv"), rows("c.csv"));
+    assert_eq!(a.len(), 10);
+    assert_eq!(a, b, "one seed, one set of runs");
+    assert_ne!(a, c, "another seed, other runs");
+    // Five runs each way, each its own: a spread of centimetres.
+    let cw: Vec<_> = a.iter().filter(|r| r.0 == "cw").collect();
+    let spread = cw.iter().map(|r| r.1).fold(f64::MIN, f64::max)
+        - cw.iter().map(|r| r.1).fold(f64::MAX, f64::min);
+    assert!((0.005..0.2).contains(&spread), "{spread}");
+    // Without the random slip every run is alike.
+    ok(
+        &[
+            "umbmark",
+            "--slip-noise",
+            "0",
+            "--runs",
+            "2",
+            "--out",
+            "z.csv",
+        ],
+        d,
+    );
+    let z = rows("z.csv");
+    assert_eq!((z[0].1, z[0].2), (z[1].1, z[1].2));
+    // Two tiles' square, steered by a robot file: named as given.
+    std::fs::write(d.join("mine.toml"), ok(&["params"], d).stdout).unwrap();
+    let o = ok(
+        &[
+            "umbmark",
+            "--side",
+            "1.17",
+            "--robot",
+            "mine.toml",
+            "--wheel-radius-left",
+            "0.0322",
+            "--out",
+            "t.csv",
+        ],
+        d,
+    );
+    let said = text(&o.stderr);
+    assert!(
+        said.contains("5 squares of 1.17 m each way")
+            && said.contains("steered by the odometry of mine.toml (DB21M)"),
+        "{said}"
+    );
+    assert!(said.contains("--side 1.17"), "{said}");
+    // A larger left wheel curves the robot right: the return errors grow
+    // with the side (E_max,syst ∝ L², so 4 m gives about 12 times 1.17 m's).
+    let e = |said: &str| number_after(said, "E_max,syst ");
+    let o4 = ok(
+        &[
+            "umbmark",
+            "--robot",
+            "mine.toml",
+            "--wheel-radius-left",
+            "0.0322",
+            "--slip-noise",
+            "0",
+            "--out",
+            "t4.csv",
+        ],
+        d,
+    );
+    let o1 = ok(
+        &[
+            "umbmark",
+            "--side",
+            "1.17",
+            "--robot",
+            "mine.toml",
+            "--wheel-radius-left",
+            "0.0322",
+            "--slip-noise",
+            "0",
+            "--out",
+            "t1.csv",
+        ],
+        d,
+    );
+    let ratio = e(&text(&o4.stderr)) / e(&text(&o1.stderr));
+    assert!((6.0..20.0).contains(&ratio), "{ratio}");
+    refused(
+        &["umbmark", "--side", "400", "--out", "x.csv"],
+        d,
+        "the side looks like centimetres",
+    );
+    assert!(!d.join("x.csv").exists());
+}
+
 /// The UMBmark procedure with the CLI alone. Squares steered by
 /// the robot's own odometry (a DB21M that believes itself nominal, with a
 /// 32.0 mm left wheel and a 103 mm baseline), their return errors into
@@ -2349,7 +2465,7 @@ fn report_calibrate_recovers_the_robot_and_cuts_the_rms_fivefold() {
     let rms = |label: &str| cell_after(label, 9);
     let (before, after) = (
         rms("wheel odometry (exact)"),
-        rms("wheel odometry, calibrated"),
+        rms("wheel odometry, calibrated (in-sample)"),
     );
     assert!(
         after < before / 5.0,
@@ -2741,7 +2857,14 @@ fn a_report_keeps_going_when_calibration_cannot_and_time_offset_lets_it_run() {
     given.extend(["--time-offset", "0"]);
     ok(&given, d);
     let html = std::fs::read_to_string(d.join("r/report.html")).unwrap();
-    assert!(html.contains("wheel odometry, calibrated"), "calibrated");
+    assert!(
+        html.contains("wheel odometry, calibrated (in-sample)"),
+        "calibrated"
+    );
+    assert!(
+        html.contains("The calibrated row is <em>in-sample</em>"),
+        "labelled"
+    );
     assert!(html.contains("0.000 s ahead of the encoders' (given with"));
 }
 

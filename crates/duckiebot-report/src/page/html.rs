@@ -44,12 +44,15 @@ impl Page<'_> {
         };
         row("wheel odometry (exact)", ws);
         if let Some(Ok((_, (_, cs)))) = &self.calibration {
-            row("wheel odometry, calibrated", cs);
+            row("wheel odometry, calibrated (in-sample)", cs);
         }
         if let Some((_, gs, _)) = self.gyro {
             row("gyro-aided (ekf)", gs);
         }
         h += "</table>";
+        if let Some(Ok(_)) = &self.calibration {
+            h += "<p>The calibrated row is <em>in-sample</em>: the calibration was fitted to this same run and truth, so its errors are the least it could do here. To judge it, give the calibrated robot (<code>calibrate … --out cal.toml</code>) and another run: <code>report OTHER --truth … --robot cal.toml</code>.</p>";
+        }
         let p = self.params;
         h += &format!(
             "<p>Robot: {} — R<sub>l</sub> {} m, R<sub>r</sub> {} m, baseline {} m, {} ticks per revolution.</p>",

@@ -303,7 +303,7 @@ pub fn calibrate(
                 param: Param::GyroScaleError,
                 value: g.abs() - 1.0,
                 stderr: Some(sd_g),
-                unit: "",
+                unit: "1",
             });
         }
         Solve::Baseline => {
@@ -344,7 +344,7 @@ pub fn calibrate(
         method: "gyro",
         estimates,
         residual: Some((rms(imu_p.gain(), imu_p.bias), rms(g, b))),
-        residual_unit: "rad (each window's gyro turn less the model's, RMS)",
+        residual_unit: "RMS of each window's gyro turn less the model's, rad",
         params: out,
         notes,
         set_aside: Vec::new(),

@@ -245,7 +245,7 @@ pub fn calibrate(
             param: Param::DeadBand,
             value: dead_band,
             stderr: None,
-            unit: if voltage { "V" } else { "" },
+            unit: if voltage { "V" } else { "duty" },
         },
     ];
     let mut notes = vec![format!(

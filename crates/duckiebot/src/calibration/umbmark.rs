@@ -140,12 +140,10 @@ fn solve_square(
     Ok((p[0], p[1], r[0].hypot(r[1]).max(r[2].hypot(r[3]))))
 }
 
-/// Calibrates `nominal` from the return errors of squares of side `side` (m).
-pub fn calibrate(
-    nominal: &RobotParams,
-    errors: &[ReturnError],
-    side: f64,
-) -> Result<Calibration, CalibrationError> {
+/// A UMBmark square's side, m: 0.3 to 20 m (Borenstein's is 4 m; a
+/// Duckietown floor holds 0.5 m to a few), said when it looks like
+/// centimetres.
+pub fn check_side(side: f64) -> Result<(), CalibrationError> {
     Opt::Side.check(side)?;
     if !(side.is_finite() && side > 0.0) {
         return Err(CalibrationError::inconsistent(
@@ -171,6 +169,16 @@ pub fn calibrate(
             &[Remedy::Check(Opt::Side)],
         ));
     }
+    Ok(())
+}
+
+/// Calibrates `nominal` from the return errors of squares of side `side` (m).
+pub fn calibrate(
+    nominal: &RobotParams,
+    errors: &[ReturnError],
+    side: f64,
+) -> Result<Calibration, CalibrationError> {
+    check_side(side)?;
     let (cw, ccw) = centres(errors)?;
     let alpha = (cw.0 + ccw.0) / (-4.0 * side);
     let beta = (cw.0 - ccw.0) / (-4.0 * side);
@@ -254,13 +262,13 @@ pub fn calibrate(
                 param: Param::Ed,
                 value: e_d,
                 stderr: None,
-                unit: "",
+                unit: "1",
             },
             Estimate {
                 param: Param::Eb,
                 value: e_b,
                 stderr: None,
-                unit: "",
+                unit: "1",
             },
             Estimate {
                 param: Param::WheelRadiusLeft,
@@ -282,7 +290,7 @@ pub fn calibrate(
             },
         ],
         residual: Some((before, misfit)),
-        residual_unit: "E_max,syst, m (after: what the square model leaves unexplained)",
+        residual_unit: "E_max,syst (after: what the square model leaves unexplained), m",
         params,
         notes,
         set_aside: Vec::new(),
@@ -315,40 +323,85 @@ pub enum RunsError {
     },
 }
 
-/// Drives UMBmark squares ([`crate::sim::scenario::SQUARE_SIDE`] = 4 m) in simulation, as the procedure is done on a real
-/// robot: the kinematic model with the `truth` robot, steered by a
-/// controller that sees only its dead reckoning with the `believed`
-/// parameters (from the true wheel angles, so the errors are the systematic
-/// ones UMBmark measures). Returns `runs` clockwise and `runs`
+/// How [`simulate_runs`] drives its squares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunsOptions {
+    /// Runs each way.
+    pub runs: usize,
+    /// The square's side, m (UMBmark's 4 m by default).
+    pub side: f64,
+    /// The true robot's imperfections beyond its geometry: its slip, and
+    /// the random slip that makes runs differ as real ones do.
+    pub flaws: crate::sim::Imperfections,
+    /// The seed of the random slip (each run draws its own from it).
+    pub seed: u64,
+}
+
+impl Default for RunsOptions {
+    /// Five 4 m squares each way; a random slip of σ 0.005 per 10 ms step
+    /// (runs that differ by a few centimetres, as on a real floor); seed 1.
+    fn default() -> Self {
+        Self {
+            runs: 5,
+            side: crate::sim::scenario::SQUARE_SIDE,
+            flaws: crate::sim::Imperfections {
+                slip_noise: 0.005,
+                ..Default::default()
+            },
+            seed: 1,
+        }
+    }
+}
+
+impl RunsOptions {
+    /// The side and the imperfections within what they take (the number
+    /// of runs is the caller's to bound).
+    pub fn validate(&self) -> Result<(), CalibrationError> {
+        check_side(self.side)?;
+        Ok(self.flaws.validate()?)
+    }
+}
+
+/// Drives UMBmark squares in simulation, as the procedure is done on a real
+/// robot: the kinematic model with the `truth` robot and `opt`'s
+/// imperfections, steered by a controller that sees only its dead
+/// reckoning with the `believed` parameters (from the true wheel angles,
+/// so the errors are the systematic ones UMBmark measures, and the random
+/// slip's scatter). Returns `opt.runs` clockwise and `opt.runs`
 /// counter-clockwise return errors; refuses a square the robot did not
 /// drive ([`RunsError::NotDriven`]).
 pub fn simulate_runs(
     truth: &RobotParams,
     believed: &RobotParams,
-    runs: usize,
+    opt: &RunsOptions,
 ) -> Result<Vec<ReturnError>, RunsError> {
     use crate::integrate::{Integrator, PoseStep};
-    use crate::sim::{Imperfections, ModelKind, Scenario, Simulator};
+    use crate::sim::{ModelKind, Scenario, Simulator};
     let mut out = Vec::new();
     for clockwise in [true, false] {
-        for _ in 0..runs {
+        for run in 0..opt.runs {
             let scenario = if clockwise {
                 Scenario::SquareCw
             } else {
                 Scenario::SquareCcw
             };
+            // Each run its own draw of the slip.
+            let seed = opt
+                .seed
+                .wrapping_mul(1000)
+                .wrapping_add(2 * run as u64 + clockwise as u64);
             let mut sim = Simulator::new(
                 truth,
                 ModelKind::Kinematic,
                 Integrator::Euler,
-                Imperfections::default(),
-                1,
+                opt.flaws,
+                seed,
             )?;
-            let mut driver = scenario.driver();
+            let mut driver = scenario.driver().with_side(opt.side);
             let mut estimate = crate::Pose2::default();
             let (mut travelled, mut believed_travel) = (0.0, 0.0);
             let dt = 0.01;
-            let steps = (scenario.duration() / dt).round() as usize;
+            let steps = (Scenario::square_time(opt.side) / dt).round() as usize;
             for _ in 0..steps {
                 let c = driver.command(sim.time(), &estimate);
                 sim.command(c)?;

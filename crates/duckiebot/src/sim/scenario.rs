@@ -129,7 +129,7 @@ impl Scenario {
             // half as long again for the models that drive slower than
             // commanded (the identified model reaches 70 % of it).
             Scenario::SquareCw | Scenario::SquareCcw => {
-                1.5 * (4.0 * SQUARE_SIDE / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0)
+                Self::square_time(SQUARE_SIDE) - REST - SETTLE
             }
         } + SETTLE
     }
@@ -149,7 +149,15 @@ impl Scenario {
             laps: 1,
             repeat: false,
             done_at: None,
+            side: SQUARE_SIDE,
         }
+    }
+
+    /// How long a square of `side` m may take at most, rest and settle
+    /// included, s: its sides at the scenarios' speed and its turns, half
+    /// as long again for the models that drive slower than commanded.
+    pub fn square_time(side: f64) -> f64 {
+        REST + 1.5 * (4.0 * side / SPEED + 4.0 * FRAC_PI_2 / 1.0 + 8.0) + SETTLE
     }
 
     /// A driver for a robot that follows its commands `lag` seconds late
@@ -250,6 +258,8 @@ pub struct ScenarioDriver {
     repeat: bool,
     /// When a square was completed, s (its lap's settle runs from there).
     done_at: Option<f64>,
+    /// A square's side, m.
+    side: f64,
 }
 
 impl ScenarioDriver {
@@ -283,6 +293,12 @@ impl ScenarioDriver {
         }
     }
 
+    /// This driver with squares of `side` m (UMBmark's is 4 m; two
+    /// Duckietown tiles, 1.17 m).
+    pub fn with_side(self, side: f64) -> Self {
+        Self { side, ..self }
+    }
+
     /// How many laps of the manoeuvre have begun (1 at the start).
     pub fn laps(&self) -> u32 {
         self.laps
@@ -313,7 +329,8 @@ impl ScenarioDriver {
             laps: self.laps + 1,
             ..self.scenario.driver_for(self.lead)
         }
-        .with(self.open_loop, self.repeat);
+        .with(self.open_loop, self.repeat)
+        .with_side(self.side);
         false
     }
 
@@ -408,7 +425,7 @@ impl ScenarioDriver {
         let corner = |k: usize| -> (f64, f64) {
             let pts = [(1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)];
             let (x, y) = pts[k];
-            (SQUARE_SIDE * x, SQUARE_SIDE * y * turn)
+            (self.side * x, self.side * y * turn)
         };
         loop {
             match self.leg {

@@ -295,9 +295,25 @@ fn umbmark_reduces_the_systematic_error_tenfold() {
         },
     ] {
         let believed = RobotParams::db21m();
-        let before = umbmark::simulate_runs(&truth, &believed, 5).unwrap();
+        let before = umbmark::simulate_runs(
+            &truth,
+            &believed,
+            &umbmark::RunsOptions {
+                runs: 5,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let c = umbmark::calibrate(&believed, &before, 4.0).unwrap();
-        let after = umbmark::simulate_runs(&truth, &c.params, 5).unwrap();
+        let after = umbmark::simulate_runs(
+            &truth,
+            &c.params,
+            &umbmark::RunsOptions {
+                runs: 5,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let (e0, e1) = (
             umbmark::e_max(&before).unwrap(),
             umbmark::e_max(&after).unwrap(),
@@ -1030,7 +1046,14 @@ fn umbmark_squares_the_robot_could_not_drive_are_refused_not_measured() {
     // Its odometry counts 16 m of squares; the robot pivots on a wheel
     // that barely moves it (half that), and its "return errors" would be
     // a few centimetres: refused, not measured.
-    match umbmark::simulate_runs(&tiny, &believed, 1) {
+    match umbmark::simulate_runs(
+        &tiny,
+        &believed,
+        &umbmark::RunsOptions {
+            runs: 1,
+            ..Default::default()
+        },
+    ) {
         Err(umbmark::RunsError::NotDriven {
             clockwise: true,
             travelled,
@@ -1047,5 +1070,17 @@ fn umbmark_squares_the_robot_could_not_drive_are_refused_not_measured() {
     // A robot 1 % off drives its squares and gets its return errors.
     let mut off = believed.clone();
     off.wheel_radius_left *= 1.01;
-    assert_eq!(umbmark::simulate_runs(&off, &believed, 2).unwrap().len(), 4);
+    assert_eq!(
+        umbmark::simulate_runs(
+            &off,
+            &believed,
+            &umbmark::RunsOptions {
+                runs: 2,
+                ..Default::default()
+            }
+        )
+        .unwrap()
+        .len(),
+        4
+    );
 }
