@@ -16,7 +16,7 @@ fn report_error(e: ReportError) -> PyErr {
         ReportError::Input(e) => errors::input(e),
         ReportError::Pipeline(e) => errors::pipeline(e),
         ReportError::Output(e) => errors::output(e),
-        ReportError::Logs(_) => errors::value(e),
+        ReportError::Logs(_) | ReportError::NoTruth => errors::value(e),
         ReportError::Plot(_) => pyo3::exceptions::PyRuntimeError::new_err(e.to_string()),
     }
 }
@@ -49,7 +49,7 @@ pub fn report<'py>(
     for p in log.iter().chain(&truth).chain(&imu) {
         errors::regular_input(p)?;
     }
-    let inputs = ReportInputs {
+    let mut inputs = ReportInputs {
         log,
         truth,
         imu,
@@ -71,6 +71,8 @@ pub fn report<'py>(
         },
     };
     let (analysis, written) = errors::interruptible(py, || -> Result<_, Box<ReportError>> {
+        // A bag or MCAP log's own truth, as the command takes it.
+        inputs.find_own_truth()?;
         let analysis = duckiebot_report::analyse(&inputs, &mut |_| {})?;
         let written = match &out {
             Some(dir) => Some(analysis.render(&Keywords)?.write(dir)?),

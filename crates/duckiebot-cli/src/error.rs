@@ -97,7 +97,7 @@ impl From<duckiebot_report::ReportError> for CliError {
             R::Input(e) => e.into(),
             R::Pipeline(e) => e.into(),
             R::Output(e) => e.into(),
-            R::Logs(_) => Self::input(e),
+            R::Logs(_) | R::NoTruth => Self::input(e),
             R::Plot(_) => Self::failure(e),
         }
     }

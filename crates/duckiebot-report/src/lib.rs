@@ -39,6 +39,9 @@ pub enum ReportError {
     /// Not one log, nor a left and a right one.
     #[error("a report reads one encoder log, or a left and a right one-wheel CSV file: {0} given")]
     Logs(usize),
+    /// A calibration asked of a report with no ground truth.
+    #[error("a calibration needs a ground truth: give one, or a bag or MCAP log that holds one")]
+    NoTruth,
     /// Drawing failed.
     #[error("plotting: {0}")]
     Plot(String),

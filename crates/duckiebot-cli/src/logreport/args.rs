@@ -24,7 +24,8 @@ pub struct ReportArgs {
     /// Calibrate the wheels against the truth (least squares, MODEL.md
     /// §9.2) and show the estimates with their uncertainty, and the
     /// odometry before and after.
-    #[arg(long, requires = "truth")]
+    /// (The truth: --truth, or the log's own when it holds one.)
+    #[arg(long)]
     pub(super) calibrate: bool,
     #[command(flatten)]
     pub(super) clock: crate::odometry::TruthClockArgs,

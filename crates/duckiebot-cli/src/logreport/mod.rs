@@ -12,7 +12,7 @@ use duckiebot::Explain;
 use duckiebot_report::{Progress, ReportInputs, ReportOptions};
 
 pub fn run(args: &ReportArgs) -> Result<(), CliError> {
-    let inputs = ReportInputs {
+    let mut inputs = ReportInputs {
         log: args.log.clone(),
         truth: args.truth.clone(),
         topics: args.topics.selection(),
@@ -25,6 +25,11 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             max_offset: args.clock.max_offset,
         },
     };
+    if let Some(topic) = inputs.find_own_truth()? {
+        crate::console::notes(&[format!(
+            "the truth is the log's own {topic} (give --truth for another)"
+        )])?;
+    }
     // The passes, then the pictures.
     let bar = crate::progress::stages(
         crate::progress::total_size(&args.inputs()),

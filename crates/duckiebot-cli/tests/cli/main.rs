@@ -2143,6 +2143,59 @@ fn a_scenario_ends_with_its_motion_and_duration_repeats_it() {
     assert!((far - 1.0).abs() < 0.02, "{far}");
 }
 
+/// A bag that carries its motion capture is compared with it without
+/// --truth (as --gyro takes its IMU), and says so; the same numbers as
+/// naming it. A log with no truth cannot be calibrated, said plainly.
+#[test]
+fn a_report_finds_the_truth_a_bag_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    let o = ok(&["report", bag, "--calibrate", "--json", "--out", "a"], d);
+    assert!(
+        text(&o.stderr).contains(
+            "note: the truth is the log's own /mocap/duckie/pose (give --truth for another)"
+        ),
+        "{}",
+        text(&o.stderr)
+    );
+    let own: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let named: serde_json::Value = serde_json::from_slice(
+        &ok(
+            &[
+                "report",
+                bag,
+                "--truth",
+                bag,
+                "--calibrate",
+                "--json",
+                "--out",
+                "b",
+            ],
+            d,
+        )
+        .stdout,
+    )
+    .unwrap();
+    assert_eq!(own["methods"], named["methods"]);
+    assert_eq!(
+        own["calibration"]["estimates"],
+        named["calibration"]["estimates"]
+    );
+    assert!(
+        own["methods"][0]["error"]["rms"].as_f64().unwrap() < 0.05,
+        "{own}"
+    );
+    let enc = fixture("duckie-encoders.csv");
+    refused(
+        &["report", enc.to_str().unwrap(), "--calibrate", "--out", "c"],
+        d,
+        "a calibration needs a ground truth",
+    );
+    assert!(!d.join("c").exists());
+}
+
 /// The fixture bag with its own IMU: every stream counted, and the bag's
 /// wheel commands beside the wheel speeds.
 #[test]

@@ -180,7 +180,7 @@ const TRUTH_HINTS: [&str; 7] = [
 /// The ground-truth topic: named, or the one pose topic that is not the
 /// robot's own estimate (preferring names that say motion capture);
 /// otherwise none, with the reason.
-fn truth_topic(
+pub(super) fn truth_topic(
     path: &Path,
     topics: &[Topic],
     named_topic: &Option<String>,

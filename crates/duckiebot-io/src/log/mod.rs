@@ -360,6 +360,27 @@ pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
     }
 }
 
+/// The ground-truth topic a log holds of itself, by the rule every reader
+/// keeps (the one pose topic that is not the robot's own estimate, or the
+/// one whose name says motion capture), from its topic list alone: what a
+/// report compares with when it is given no `--truth`. `None` when there is
+/// none, or several that could be.
+pub fn own_truth_topic(path: &Path) -> Result<Option<String>, InputError> {
+    let log = open(path)?;
+    let topics: Vec<Topic> = log
+        .topics()?
+        .into_iter()
+        .map(|(name, msg_type)| Topic {
+            name,
+            msg_type,
+            count: 0,
+            span: None,
+            max_gap: 0.0,
+        })
+        .collect();
+    Ok(extract::truth_topic(path, &topics, &None)?.0)
+}
+
 /// The topics of a log with their counts, time spans and longest gaps,
 /// and what reading it needed the user to know.
 pub fn info(path: &Path) -> Result<(Vec<Topic>, Vec<String>), InputError> {

@@ -123,6 +123,30 @@ pub enum Progress<'a> {
 }
 
 impl ReportInputs {
+    /// With no truth given, the log's own ground-truth topic, when it is a
+    /// bag or an MCAP file that holds one (by the readers' rule,
+    /// [`duckiebot_io::log::own_truth_topic`]): the truth is then the log
+    /// itself, and its topic is returned for the front-end to say. As
+    /// `--gyro` takes the log's own IMU, but without being asked: a log
+    /// that carries its motion capture is compared with it.
+    pub fn find_own_truth(&mut self) -> Result<Option<String>, ReportError> {
+        let [log] = self.log.as_slice() else {
+            return Ok(None);
+        };
+        if self.truth.is_some() || !duckiebot_io::log::is_log(log) {
+            return Ok(None);
+        }
+        let topic = match &self.topics.truth {
+            Some(named) => Some(named.clone()),
+            None => duckiebot_io::log::own_truth_topic(log)?,
+        };
+        if let Some(t) = &topic {
+            self.truth = Some(log.clone());
+            self.topics.truth = Some(t.clone());
+        }
+        Ok(topic)
+    }
+
     /// The passes [`analyse`] makes: the timing, wheel odometry, and with
     /// an IMU gyro-aided odometry.
     pub fn passes(&self) -> usize {
@@ -136,6 +160,9 @@ pub fn analyse(
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<Analysis, ReportError> {
     inputs.options.validate()?;
+    if inputs.options.calibrate && inputs.truth.is_none() {
+        return Err(ReportError::NoTruth);
+    }
     if !(1..=2).contains(&inputs.log.len()) {
         return Err(ReportError::Logs(inputs.log.len()));
     }

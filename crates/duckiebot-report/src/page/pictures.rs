@@ -7,6 +7,37 @@ use crate::plot::{Rings, Series, Shade, ellipse, time_plot, trajectories_with};
 use duckiebot_io::Truth;
 
 impl Page<'_> {
+    /// The truth's heading over time on the estimates' frame (s, rad),
+    /// unwrapped: its own, or with positions only the direction of its
+    /// path over ±50 ms where it moves 3 cm/s or more.
+    fn truth_heading(&self, truth: &Truth) -> Vec<(f64, f64)> {
+        let stamps = truth.stamps();
+        let step = (stamps.len() / MAX_POINTS).max(1);
+        let mut out = Vec::new();
+        let mut last: Option<f64> = None;
+        for &t in stamps.iter().step_by(step) {
+            let theta = if truth.has_heading() {
+                self.truth_at(t).map(|q| q.theta)
+            } else {
+                let (a, b) = (
+                    self.truth_at(t.plus_seconds(-0.05)),
+                    self.truth_at(t.plus_seconds(0.05)),
+                );
+                a.zip(b)
+                    .filter(|(a, b)| a.distance(b) >= 0.03 * 0.1)
+                    .map(|(a, b)| (b.y - a.y).atan2(b.x - a.x))
+            };
+            let Some(theta) = theta else { continue };
+            let theta = match last {
+                Some(l) => l + duckiebot::wrap_angle(theta - l),
+                None => theta,
+            };
+            last = Some(theta);
+            out.push((self.secs(t), theta));
+        }
+        out
+    }
+
     /// The pictures, by file name.
     pub(crate) fn pictures(&self) -> Result<Pictures, String> {
         let mut pictures = Vec::new();
@@ -64,8 +95,19 @@ impl Page<'_> {
                 rings,
             )?,
         ));
-        // Heading over time.
+        // Heading over time: the truth's own, or where it has positions
+        // only the direction its path takes (where it moves), unwrapped.
         let mut heading = Vec::new();
+        if let Some(truth) = self.truth {
+            heading.push(Series::truth(
+                if truth.has_heading() {
+                    "truth"
+                } else {
+                    "truth (its path's direction)"
+                },
+                self.truth_heading(truth),
+            ));
+        }
         for (k, (label, poses)) in methods.iter().enumerate() {
             heading.push(Series::nth(
                 k,

@@ -165,7 +165,18 @@ fn the_document_is_the_analysis_and_a_calibration_recovers_the_robot() {
     let out = dir.path().join("report");
     let index = rendered.write(&out).unwrap();
     let html = std::fs::read_to_string(index).unwrap();
-    assert!(html.contains("wheel odometry, calibrated"));
+    assert!(html.contains("wheel odometry, calibrated (in-sample)"));
+    // The heading plot holds the truth's own heading beside the estimates'.
+    let heading = &rendered
+        .pictures
+        .iter()
+        .find(|p| p.0 == "heading.svg")
+        .unwrap()
+        .1;
+    assert!(
+        heading.contains(">\ntruth\n<"),
+        "no truth in the heading plot"
+    );
     assert!(
         html.contains("<code>time_offset</code>"),
         "the offset's name as given"
