@@ -2,7 +2,6 @@
 //! `duckiebot simulate` (`duckiebot_io::simout::record`), its files
 //! replaced by columns.
 
-use std::ops::ControlFlow;
 use crate::errors;
 use crate::robot::Robot;
 use duckiebot::options::{defaults, limits};
@@ -16,6 +15,7 @@ use duckiebot_io::simout::{RecordError, SimSink, record};
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::ops::ControlFlow;
 
 /// The run, column by column.
 #[derive(Default)]
@@ -181,7 +181,8 @@ pub fn simulate<'py>(
     let mut sim = Simulator::new(&params, options.model, plan.integrator, options.flaws, seed)
         .map_err(errors::value)?;
     let mut bank = EncoderBank::new(&params, &log, options.flaws.missed_pulse);
-    let mut driver = scenario.map(|s| s.driver_on(options.model, &params, open_loop, options.duration));
+    let mut driver =
+        scenario.map(|s| s.driver_on(options.model, &params, open_loop, options.duration));
     let mut cols = Columns::default();
     let rec = errors::interruptible(py, || {
         let commands = |t: f64, truth: &TruthSample| -> ControlFlow<(), Option<Command>> {

@@ -41,20 +41,110 @@ struct Cli {
 
 /// Each subcommand's examples: they run as written after `duckiebot demo`
 /// (a test runs every one).
-const EXAMPLES_PARAMS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot params --robot DB18\n  $ duckiebot params > my-robot.toml && duckiebot params --robot my-robot.toml";
-const EXAMPLES_KINEMATICS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot kinematics inverse --v 0.3 --omega 1\n  $ duckiebot kinematics forward --left 0.5 --right 0.6 --json";
+const EXAMPLES_PARAMS: &str = "Examples:\n  $ duckiebot params --robot DB18\n  $ duckiebot params > my-robot.toml && duckiebot params --robot my-robot.toml";
+const EXAMPLES_KINEMATICS: &str = "Examples:\n  $ duckiebot kinematics inverse --v 0.3 --omega 1\n  $ duckiebot kinematics forward --left 0.5 --right 0.6 --json";
 const EXAMPLES_ODOMETRY: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot odometry duckiebot-demo/circle/encoders.csv --truth duckiebot-demo/circle/truth.csv --out poses.csv\n  $ duckiebot odometry duckiebot-demo/square/encoders.csv --imu duckiebot-demo/square/imu.csv --out fused.csv --json\n  $ duckiebot odometry duckiebot-demo/square/encoders.csv --method euler --covariance 1e-4,1e-4 --out euler.csv";
 const EXAMPLES_REPORT: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot report duckiebot-demo/square/encoders.csv --truth duckiebot-demo/square/truth.csv --imu duckiebot-demo/square/imu.csv --out square-report\n  $ duckiebot simulate --scenario figure-eight --out fig8.mcap && duckiebot report fig8.mcap --gyro --out fig8-report";
-const EXAMPLES_LOGS: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs info circle.mcap\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs export circle.mcap --out circle-csv";
-const EXAMPLES_SIMULATE: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot simulate --scenario square-ccw --out sim\n  $ duckiebot simulate --scenario figure-eight --model kinematic --slip 0,0.05 --out slipping --json\n  $ duckiebot simulate --scenario circle --wheel-radius-left 0.0315 --out flawed.mcap";
-const EXAMPLES_DEMO: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot demo\n  $ duckiebot demo --out my-demo --robot DB18";
+const EXAMPLES_LOGS: &str = "Examples:\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs info circle.mcap\n  $ duckiebot simulate --scenario circle --out circle.mcap && duckiebot logs export circle.mcap --out circle-csv";
+const EXAMPLES_SIMULATE: &str = "Examples:\n  $ duckiebot simulate --scenario square-ccw --out sim\n  $ duckiebot simulate --scenario figure-eight --model kinematic --slip 0,0.05 --out slipping --json\n  $ duckiebot simulate --scenario circle --wheel-radius-left 0.0315 --out flawed.mcap";
+const EXAMPLES_DEMO: &str =
+    "Examples:\n  $ duckiebot demo\n  $ duckiebot demo --out my-demo --robot DB18";
 const EXAMPLES_CALIBRATE: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot calibrate --out cal.toml least-squares --encoders duckiebot-demo/square/encoders.csv --truth duckiebot-demo/square/truth.csv --time-offset 0\n  $ duckiebot simulate --scenario spin --model kinematic --duration 12 --out spin && duckiebot calibrate gyro --encoders spin/encoders.csv --imu spin/imu.csv\n  $ duckiebot calibrate gain-trim --speed 0.3 --duration 5 --x 150cm --y -2cm --duckietown cal.yaml";
-const EXAMPLES_UMBMARK: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot umbmark --runs 1 --wheel-radius-left 0.0316 --out errors.csv && duckiebot calibrate umbmark --errors errors.csv --side 4";
-const EXAMPLES_BENCH: &str = "Examples (on `duckiebot demo`'s outputs):\n  $ duckiebot bench --samples 10000 --runs 1\n  $ duckiebot bench --samples 10000 --runs 1 --json";
+const EXAMPLES_UMBMARK: &str = "Examples:\n  $ duckiebot umbmark --runs 1 --wheel-radius-left 0.0316 --out errors.csv && duckiebot calibrate umbmark --errors errors.csv --side 4";
+const EXAMPLES_BENCH: &str = "Examples:\n  $ duckiebot bench --samples 10000 --runs 1\n  $ duckiebot bench --samples 10000 --runs 1 --json";
 
 const EXAMPLES_COMPLETIONS: &str = "Examples:\n  $ duckiebot completions bash > duckiebot.bash && . ./duckiebot.bash\n  $ duckiebot completions zsh > _duckiebot";
-const EXAMPLES_MAN: &str =
-    "Examples:\n  $ duckiebot man > duckiebot.1\n  $ duckiebot man | grep -c SUBCOMMAND";
+const EXAMPLES_MAN: &str = "Examples:\n  $ duckiebot man > duckiebot.1\n  $ duckiebot man calibrate least-squares | grep -c SH\n  $ duckiebot man --dir man1 && ls man1";
+
+/// The leaf subcommands' examples, by their path (each runs as written
+/// after `duckiebot demo`; a test runs every one).
+const LEAF_EXAMPLES: &[(&[&str], &[&str])] = &[
+    (
+        &["kinematics", "inverse"],
+        &["duckiebot kinematics inverse --v 0.3 --omega 1 --json"],
+    ),
+    (
+        &["kinematics", "forward"],
+        &[
+            "duckiebot kinematics forward --left 0.5 --right 0.6",
+            "duckiebot kinematics forward --left 9 --right 10 --wheel-speed",
+        ],
+    ),
+    (
+        &["logs", "info"],
+        &[
+            "duckiebot simulate --scenario circle --out circle.bag && duckiebot logs info circle.bag --json",
+        ],
+    ),
+    (
+        &["logs", "export"],
+        &[
+            "duckiebot simulate --scenario circle --out circle.bag && duckiebot logs export circle.bag --out circle-csv",
+        ],
+    ),
+    (
+        &["calibrate", "least-squares"],
+        &[
+            "duckiebot calibrate --out cal.toml least-squares --encoders duckiebot-demo/square/encoders.csv --truth duckiebot-demo/square/truth.csv --time-offset 0",
+        ],
+    ),
+    (
+        &["calibrate", "umbmark"],
+        &[
+            "duckiebot umbmark --runs 2 --wheel-radius-left 0.0316 --out errors.csv && duckiebot calibrate umbmark --errors errors.csv --side 4",
+        ],
+    ),
+    (
+        &["calibrate", "two-step"],
+        &[
+            "duckiebot simulate --scenario straight --model kinematic --out st && duckiebot simulate --scenario spin --model kinematic --out sp && duckiebot calibrate two-step --straight st/encoders.csv --distance 1.5 --spin sp/encoders.csv --angle 1turn",
+        ],
+    ),
+    (
+        &["calibrate", "motor"],
+        &[
+            "duckiebot simulate --scenario motor-step --out ms && duckiebot calibrate motor --log ms/motor.csv",
+        ],
+    ),
+    (
+        &["calibrate", "gyro"],
+        &[
+            "duckiebot simulate --scenario spin --model kinematic --duration 12 --out spin && duckiebot calibrate gyro --encoders spin/encoders.csv --imu spin/imu.csv",
+        ],
+    ),
+    (
+        &["calibrate", "gain-trim"],
+        &[
+            "duckiebot calibrate gain-trim --speed 0.3 --duration 5 --x 150cm --y -2cm --duckietown cal.yaml",
+        ],
+    ),
+];
+
+/// The command line with every leaf subcommand's examples after its help
+/// (said to run on the demo's outputs where they use them).
+fn command_line() -> clap::Command {
+    use clap::CommandFactory;
+    let mut cmd = Cli::command();
+    for (path, examples) in LEAF_EXAMPLES {
+        let on_demo = examples.iter().any(|e| e.contains("duckiebot-demo/"));
+        let text = format!(
+            "{}\n{}",
+            if on_demo {
+                "Examples (on `duckiebot demo`'s outputs):"
+            } else {
+                "Examples:"
+            },
+            examples
+                .iter()
+                .map(|e| format!("  $ {e}"))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+        let [parent, leaf] = path else { continue };
+        cmd = cmd.mut_subcommand(*parent, |p| p.mut_subcommand(*leaf, |l| l.after_help(text)));
+    }
+    cmd
+}
 
 #[derive(Subcommand)]
 enum Command {
@@ -124,9 +214,14 @@ enum Command {
     /// subcommand's.
     #[command(after_help = EXAMPLES_MAN)]
     Man {
-        /// The subcommand (`report`, `calibrate`, …); none for the whole
-        /// tool.
-        subcommand: Option<String>,
+        /// The subcommand (`report`, `calibrate least-squares`, …); none for
+        /// the whole tool.
+        #[arg(num_args = 0..=2, conflicts_with = "dir")]
+        subcommand: Vec<String>,
+        /// Write every page (the tool's and each subcommand's, as
+        /// `duckiebot-calibrate-least-squares.1`) into this folder instead.
+        #[arg(long, value_name = "DIR")]
+        dir: Option<PathBuf>,
     },
     /// Time the hot paths on this machine (ns per sample).
     #[command(after_help = EXAMPLES_BENCH)]
@@ -138,7 +233,7 @@ enum Command {
 #[derive(Args, Clone)]
 pub struct RobotArgs {
     /// Preset (DB21M, DB21J, DB19, DB18) or a TOML file from `duckiebot params`.
-    #[arg(long, default_value = "DB21M", global = true)]
+    #[arg(long, default_value = "DB21M", global = true, value_parser = RobotName, hide_possible_values = true)]
     robot: String,
     /// Duckietown kinematics calibration YAML (baseline, gain, k, limit,
     /// radius, trim, v_max, omega_max); sets the wheel radius and baseline too.
@@ -155,6 +250,34 @@ pub struct RobotArgs {
     /// or MCAP output (`/<veh>/…`) [default: $VEHICLE_NAME, else duckiebot].
     #[arg(long, global = true)]
     veh: Option<String>,
+}
+
+/// `--robot`'s parser: any text (a preset or a file's path), offering the
+/// presets to shell completion.
+#[derive(Clone)]
+struct RobotName;
+
+impl clap::builder::TypedValueParser for RobotName {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(
+            duckiebot::PRESET_NAMES
+                .iter()
+                .map(clap::builder::PossibleValue::new),
+        ))
+    }
 }
 
 impl RobotArgs {
@@ -239,39 +362,94 @@ fn run(command: Command) -> Result<(), CliError> {
         Command::Umbmark(args) => umbmark::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Completions { shell } => {
-            use clap::CommandFactory;
             let mut out = Vec::new();
-            clap_complete::generate(shell, &mut Cli::command(), "duckiebot", &mut out);
+            clap_complete::generate(shell, &mut command_line(), "duckiebot", &mut out);
             console::out(format_args!("{}", String::from_utf8_lossy(&out)))
         }
-        Command::Man { subcommand } => {
-            use clap::CommandFactory;
-            let top = Cli::command();
-            let page = match &subcommand {
-                None => top,
-                Some(name) => {
-                    let Some(sub) = top.find_subcommand(name).cloned() else {
-                        let names: Vec<String> = top
-                            .get_subcommands()
-                            .map(|c| c.get_name().to_owned())
-                            .collect();
-                        return Err(CliError::input(anyhow::anyhow!(
-                            "no subcommand '{name}': one of {}",
-                            names.join(", ")
-                        )));
-                    };
-                    // (A name for the page's title, once per run.)
-                    let title: &'static str = format!("duckiebot-{name}").leak();
-                    sub.name(title)
-                }
+        Command::Man { subcommand, dir } => {
+            let top = command_line();
+            let pages = man_pages(&top);
+            let render = |page: &clap::Command| -> Result<Vec<u8>, CliError> {
+                let mut out = Vec::new();
+                clap_mangen::Man::new(page.clone())
+                    .render(&mut out)
+                    .map_err(|e| CliError::failure(anyhow::anyhow!("the man page: {e}")))?;
+                Ok(out)
             };
-            let mut out = Vec::new();
-            clap_mangen::Man::new(page)
-                .render(&mut out)
-                .map_err(|e| CliError::failure(anyhow::anyhow!("the man page: {e}")))?;
+            if let Some(dir) = dir {
+                let set: Vec<(String, Vec<u8>)> = pages
+                    .iter()
+                    .map(|(name, page)| Ok((format!("{name}.1"), render(page)?)))
+                    .collect::<Result<_, CliError>>()?;
+                // One set: every page, or none (as every folder of outputs).
+                let mut files =
+                    duckiebot_io::FileSet::new(&dir, "man", set.iter().map(|(n, _)| n))?;
+                for (name, bytes) in &set {
+                    files.add(name, bytes)?;
+                }
+                files.commit()?;
+                return console::err(format_args!(
+                    "wrote {} pages into {}\n",
+                    set.len(),
+                    dir.display()
+                ));
+            }
+            let name = std::iter::once("duckiebot")
+                .chain(subcommand.iter().map(String::as_str))
+                .collect::<Vec<_>>()
+                .join("-");
+            let Some((_, page)) = pages.iter().find(|(n, _)| *n == name) else {
+                let names: Vec<String> = pages
+                    .iter()
+                    .skip(1)
+                    .map(|(_, page)| {
+                        let typed = page.get_bin_name().unwrap_or_default();
+                        typed.trim_start_matches("duckiebot ").to_owned()
+                    })
+                    .collect();
+                return Err(CliError::input(anyhow::anyhow!(
+                    "no subcommand '{}': one of {}",
+                    subcommand.join(" "),
+                    names.join(", ")
+                )));
+            };
+            let out = render(page)?;
             console::out(format_args!("{}", String::from_utf8_lossy(&out)))
         }
     }
+}
+
+/// Every man page: the tool's (`duckiebot`) and each subcommand's, named
+/// as the tool's page refers to them (`duckiebot-calibrate`,
+/// `duckiebot-calibrate-least-squares`).
+fn man_pages(top: &clap::Command) -> Vec<(String, clap::Command)> {
+    fn walk(cmd: &clap::Command, words: Vec<String>, out: &mut Vec<(String, clap::Command)>) {
+        let name = std::iter::once("duckiebot".to_owned())
+            .chain(words.iter().cloned())
+            .collect::<Vec<_>>()
+            .join("-");
+        // (A page's title is its name, for the life of the run; its bin
+        // name the command as typed.)
+        let title: &'static str = name.clone().leak();
+        let typed = std::iter::once("duckiebot".to_owned())
+            .chain(words.iter().cloned())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let page = cmd
+            .clone()
+            .name(title)
+            .bin_name(typed)
+            .disable_help_subcommand(true);
+        out.push((name, page));
+        for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
+            let mut w = words.clone();
+            w.push(sub.get_name().to_owned());
+            walk(sub, w, out);
+        }
+    }
+    let mut out = Vec::new();
+    walk(top, Vec::new(), &mut out);
+    out
 }
 
 /// Ctrl-C, SIGTERM, SIGHUP and SIGQUIT (Ctrl-\\) remove the run's temporary files (and the
@@ -289,8 +467,12 @@ fn clean_up_on_signals() {
 }
 
 fn main() -> ExitCode {
+    use clap::FromArgMatches;
     use std::io::Write;
-    let cli = match Cli::try_parse() {
+    let cli = match command_line()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };

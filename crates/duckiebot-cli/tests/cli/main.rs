@@ -2368,6 +2368,9 @@ fn every_help_example_runs() {
         std::env::var("PATH").unwrap_or_default()
     );
     let mut ran = 0;
+    // Every subcommand, and every leaf below one (`calibrate
+    // least-squares`, `logs info`, …), from the help's own lists.
+    let mut subs: Vec<Vec<String>> = Vec::new();
     for sub in [
         "params",
         "kinematics",
@@ -2380,7 +2383,28 @@ fn every_help_example_runs() {
         "umbmark",
         "bench",
     ] {
+        subs.push(vec![sub.to_string()]);
         let help = text(&duckiebot(&[sub, "--help"], d).stdout);
+        if let Some(list) = help.split("Commands:\n").nth(1) {
+            for line in list.lines().take_while(|l| l.starts_with("  ")) {
+                let leaf = line.split_whitespace().next().unwrap();
+                if leaf != "help" {
+                    subs.push(vec![sub.to_string(), leaf.to_string()]);
+                }
+            }
+        }
+    }
+    assert!(subs.len() >= 20, "{subs:?}");
+    for sub in &subs {
+        let args: Vec<&str> = sub.iter().map(String::as_str).chain(["--help"]).collect();
+        let help = text(&duckiebot(&args, d).stdout);
+        let sub = sub.join(" ");
+        // Said to run on the demo's outputs only where they do.
+        assert_eq!(
+            help.contains("Examples (on `duckiebot demo`'s outputs):"),
+            help.contains("duckiebot-demo/"),
+            "{sub}"
+        );
         let examples: Vec<&str> = help
             .lines()
             .filter_map(|l| l.strip_prefix("  $ "))
@@ -2400,7 +2424,7 @@ fn every_help_example_runs() {
             ran += 1;
         }
     }
-    assert!(ran >= 20, "{ran} examples");
+    assert!(ran >= 30, "{ran} examples");
 }
 
 /// `simulate` draws the truth with the odometry of its own
@@ -2722,14 +2746,61 @@ fn a_report_reads_a_redirected_file_but_refuses_a_pipe() {
     );
 }
 
+/// `man` prints any subcommand's page, a leaf's too, and `man --dir`
+/// writes every page, so each `duckiebot-…(1)` a page refers to exists;
+/// bash completion offers the presets for --robot.
 #[test]
-fn man_prints_a_subcommand_s_page_and_refuses_an_unknown_one() {
+fn man_writes_every_page_the_pages_refer_to_and_refuses_an_unknown_one() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let man = duckiebot(&["man", "report"], d);
     assert!(man.status.success() && text(&man.stdout).contains("duckiebot\\-report"));
-    refused(&["man", "nope"], d, "no subcommand 'nope'");
+    let leaf = text(&ok(&["man", "calibrate", "least-squares"], d).stdout);
+    assert!(
+        leaf.contains(".TH duckiebot-calibrate-least-squares 1"),
+        "{leaf}"
+    );
+    assert!(
+        leaf.contains("\\fBduckiebot calibrate least\\-squares\\fR"),
+        "{leaf}"
+    );
+    assert!(leaf.contains("Examples"), "{leaf}");
+    refused(&["man", "nope"], d, "no subcommand 'nope': one of params");
+    refused(&["man", "calibrate", "nope"], d, "calibrate least-squares");
+    ok(&["man", "--dir", "m"], d);
+    let pages: Vec<String> = std::fs::read_dir(d.join("m"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".1"))
+        .collect();
+    assert!(pages.len() >= 20, "{pages:?}");
+    for page in &pages {
+        let body = std::fs::read_to_string(d.join("m").join(page)).unwrap();
+        for r in body.split("duckiebot\\-").skip(1) {
+            let Some((name, _)) = r.split_once("(1)") else {
+                continue;
+            };
+            if name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c == '\\' || c == '-')
+            {
+                let file = format!("duckiebot-{}.1", name.replace("\\-", "-"));
+                assert!(pages.contains(&file), "{page} refers to {file}");
+            }
+        }
+    }
+    let bash = text(&ok(&["completions", "bash"], d).stdout);
+    let robot = bash
+        .split("--robot)")
+        .nth(1)
+        .unwrap()
+        .split(";;")
+        .next()
+        .unwrap();
+    assert!(PRESETS.iter().all(|p| robot.contains(p)), "{robot}");
 }
+
+const PRESETS: [&str; 4] = ["DB21M", "DB21J", "DB19", "DB18"];
 
 #[test]
 fn odometry_writes_a_ros1_bag_whose_poses_read_back_exactly() {
