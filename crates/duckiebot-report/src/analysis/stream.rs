@@ -15,6 +15,9 @@ pub struct Stream {
     pub stats: StreamStats,
     /// Messages per one-second bin, from the origin.
     bins: std::collections::BTreeMap<i64, u64>,
+    /// The first and last message's time, s from the origin, and the count.
+    span: Option<(f64, f64)>,
+    count: u64,
 }
 
 impl Stream {
@@ -24,16 +27,21 @@ impl Stream {
             name: name.to_owned(),
             stats: StreamStats::default(),
             bins: Default::default(),
+            span: None,
+            count: 0,
         }
     }
 
     /// One message at `t` carrying `value` (a count; 0 where none).
     pub fn push(&mut self, t: Stamp, value: i64, origin: Stamp) {
         self.stats.push(t, Some(value));
-        *self
-            .bins
-            .entry(t.seconds_since(origin).floor() as i64)
-            .or_default() += 1;
+        let secs = t.seconds_since(origin);
+        *self.bins.entry(secs.floor() as i64).or_default() += 1;
+        self.count += 1;
+        self.span = Some(match self.span {
+            Some((a, b)) => (a.min(secs), b.max(secs)),
+            None => (secs, secs),
+        });
     }
 
     /// Its messages per second, as the `k`-th line of a picture: over
@@ -49,11 +57,19 @@ impl Stream {
         let w = ((last - first + 1) as u64)
             .div_ceil(super::MAX_POINTS as u64)
             .max(1) as i64;
-        // A bin's mean rate over the seconds of the log it covers (the last
-        // may cover fewer than w).
+        // A bin's mean rate over the time of it the stream spans: its
+        // messages each stand for one mean interval, so a stream that starts
+        // or ends within a bin is not drawn as slowing there.
+        let (t0, t1) = self.span.unwrap_or((first as f64, last as f64 + 1.0));
+        let half = if self.count > 1 {
+            0.5 * (t1 - t0) / (self.count - 1) as f64
+        } else {
+            0.5
+        };
         let point = |b: i64, count: u64| {
-            let covered = w.min(last + 1 - b) as f64;
-            (b as f64 + 0.5 * covered, count as f64 / covered)
+            let (lo, hi) = ((b as f64).max(t0 - half), ((b + w) as f64).min(t1 + half));
+            let covered = (hi - lo).max(1e-9);
+            (0.5 * (lo + hi), count as f64 / covered)
         };
         let mut merged: Vec<(f64, f64)> = Vec::new();
         let mut open: Option<(i64, u64)> = None;
@@ -80,6 +96,24 @@ impl Stream {
 mod tests {
     use super::*;
 
+    /// A 30 Hz stream that starts and ends inside a second is drawn at
+    /// 30/s to its ends (it was drawn falling to a few per second there).
+    #[test]
+    fn a_stream_s_rate_holds_to_its_ends() {
+        let origin = Stamp::default();
+        let mut s = Stream::new("IMU");
+        for k in 0..150 {
+            s.push(origin.plus_seconds(0.71 + k as f64 / 30.0), 0, origin);
+        }
+        let line = s.series(0).points;
+        assert_eq!(line.len(), 6);
+        // (The end bins within a message's worth of their stretch: 3 %.)
+        assert!(
+            line.iter().all(|&(_, r)| (r - 30.0).abs() < 1.0),
+            "{line:?}"
+        );
+    }
+
     #[test]
     fn a_long_stream_s_rate_is_drawn_in_a_few_thousand_points() {
         let origin = Stamp::default();
@@ -93,19 +127,24 @@ mod tests {
         let line = s.series(0).points;
         assert!(line.len() <= super::super::MAX_POINTS, "{}", line.len());
         assert!(line.len() >= super::super::MAX_POINTS / 2, "{}", line.len());
+        // Whole bins exact; the last one within half a message of its span.
+        let (inner, end) = line.split_at(line.len() - 1);
         assert!(
-            line.iter().all(|&(_, r)| (r - 30.0).abs() < 1e-9),
+            inner.iter().all(|&(_, r)| (r - 30.0).abs() < 1e-9),
             "{:?}",
             &line[..3]
         );
+        assert!((end[0].1 - 30.0).abs() < 0.01, "{end:?}");
         // A short one keeps its one-second bins.
         let mut short = Stream::new("right");
         for k in 0..90 {
             short.push(origin.plus_seconds(k as f64 / 30.0), 0, origin);
         }
-        assert_eq!(
-            short.series(0).points,
-            [(0.5, 30.0), (1.5, 30.0), (2.5, 30.0)]
+        let points = short.series(0).points;
+        assert_eq!(points.len(), 3);
+        assert!(
+            points.iter().all(|&(_, r)| (r - 30.0).abs() < 0.6),
+            "{points:?}"
         );
     }
 }
