@@ -195,15 +195,15 @@ def _pairwise(fn, robot: Optional[Robot], a: ArrayLike, b: ArrayLike, names: Tup
     return u.reshape(shape), v.reshape(shape)
 
 
-def forward(robot: Optional[Robot], omega_left: ArrayLike, omega_right: ArrayLike):
+def forward(robot: Optional[Robot], wheel_speed_left: ArrayLike, wheel_speed_right: ArrayLike):
     """Wheel speeds (rad/s) to the body twist: ``(v, omega)`` in m/s and
     rad/s (MODEL.md §2). Arrays broadcast; scalars give floats."""
-    return _pairwise(_db.forward, robot, omega_left, omega_right, ("omega_left", "omega_right"))
+    return _pairwise(_db.forward, robot, wheel_speed_left, wheel_speed_right, ("wheel_speed_left", "wheel_speed_right"))
 
 
 def inverse(robot: Optional[Robot], v: ArrayLike, omega: ArrayLike):
-    """Body twist (m/s, rad/s) to wheel speeds ``(omega_left,
-    omega_right)`` in rad/s (MODEL.md §2)."""
+    """Body twist (m/s, rad/s) to wheel speeds ``(wheel_speed_left,
+    wheel_speed_right)`` in rad/s (MODEL.md §2)."""
     return _pairwise(_db.inverse, robot, v, omega, ("v", "omega"))
 
 
@@ -221,7 +221,7 @@ def wheel_speeds_from_duty(robot: Optional[Robot], duty_left: ArrayLike, duty_ri
 
 
 def odometry(
-    t: ArrayLike,
+    t: Optional[ArrayLike] = None,
     left: Optional[ArrayLike] = None,
     right: Optional[ArrayLike] = None,
     *,
@@ -236,9 +236,16 @@ def odometry(
     imu: Optional[Any] = None,
     fusion: str = _D["fusion"],
     as_frame: bool = False,
+    t_ns: Optional[ArrayLike] = None,
 ):
     """Dead reckoning from encoder ticks (MODEL.md §3–§5), as ``duckiebot
     odometry`` computes it.
+
+    Times are ``t`` (seconds, float) or ``t_ns`` (int64 nanoseconds, as a
+    ROS header or ``Log``'s ``t_ns`` gives them): exact stamps, counted from
+    the first by integers as the command counts them (epoch seconds in a
+    float carry only about 0.24 µs); the result's ``t_ns`` is then given
+    back beside ``t``.
 
     Either paired cumulative counts, both wheels read at each time:
     ``odometry(t, left, right, robot=...)``; or one row per encoder message:
@@ -266,7 +273,20 @@ def odometry(
     ``warnings``}.
     """
     r = _robot(robot)
-    tt = _floats("t", t)
+    stamps = None
+    if t_ns is not None:
+        if t is not None:
+            raise ValueError("give t (seconds) or t_ns (nanoseconds), not both")
+        stamps = np.asarray(t_ns)
+        if stamps.dtype.kind not in "iu" or stamps.ndim != 1:
+            raise TypeError(f"t_ns must be a 1-D array of integers (nanoseconds), got {stamps.dtype} of shape {stamps.shape}")
+        stamps = stamps.astype(np.int64)
+        # Seconds from the first stamp: the integer difference, then one rounding.
+        tt = (stamps - stamps[:1]).astype(np.float64) * 1e-9 if len(stamps) else np.zeros(0)
+    elif t is None:
+        raise TypeError("t must be an array of numbers, got None (or give t_ns, int64 nanoseconds)")
+    else:
+        tt = _floats("t", t)
     gyro = None
     if imu is not None:
         if isinstance(imu, dict):
@@ -294,6 +314,9 @@ def odometry(
             method=method, pairing=pairing, max_gap=float(max_gap), covariance=_pair("covariance", covariance),
             max_wheel_speed=float(max_wheel_speed), imu=gyro, fusion=fusion,
         )
+    if stamps is not None:
+        out["t_ns"] = stamps.copy()
+        out["t"] = stamps.astype(np.float64) * 1e-9
     if as_frame:
         return _frame({k: v for k, v in out.items() if isinstance(v, np.ndarray)})
     return out
@@ -351,17 +374,19 @@ class Log:
         """:func:`odometry` of this log's encoders (gyro-aided by its IMU
         with ``gyro=True``)."""
         e = self.encoders
-        # Seconds from the first message, exactly as the command counts them.
-        rel = (e["t_ns"] - e["t_ns"][:1]).astype(np.float64) * 1e-9
         if gyro:
             if self.imu is None or not len(self.imu["t_ns"]):
                 raise ValueError("the log has no IMU samples: give imu= to odometry")
             kwargs["imu"] = ((self.imu["t_ns"] - e["t_ns"][:1]).astype(np.float64) * 1e-9, self.imu["gyro_z"])
+        as_frame = kwargs.pop("as_frame", False)
+        # The exact stamps, counted as the command counts them.
         if self.format == "paired":
-            out = odometry(rel, e["left"], e["right"], robot=robot, **kwargs)
+            out = odometry(t_ns=e["t_ns"], left=e["left"], right=e["right"], robot=robot, **kwargs)
         else:
-            out = odometry(rel, wheel=e["wheel"], ticks=e["ticks"], robot=robot, **kwargs)
+            out = odometry(t_ns=e["t_ns"], wheel=e["wheel"], ticks=e["ticks"], robot=robot, **kwargs)
         out["t"] = e["t"].copy()
+        if as_frame:
+            return _frame({k: v for k, v in out.items() if isinstance(v, np.ndarray)})
         return out
 
     def frames(self):
@@ -471,8 +496,8 @@ def simulate(
     arrays, or a dict with those keys), as ``duckiebot simulate`` does
     (MODEL.md §6, §10).
 
-    Returns a dict: ``truth`` (``t, x, y, theta, v, omega, omega_left,
-    omega_right`` at ``truth_rate``), ``encoders`` (``t, t_ns, wheel,
+    Returns a dict: ``truth`` (``t, x, y, theta, v, omega, wheel_speed_left,
+    wheel_speed_right`` at ``truth_rate``), ``encoders`` (``t, t_ns, wheel,
     ticks``, what the two encoders publish), ``imu`` (``t, gyro_z``), and
     the run's document (docs/RESULTS.md, as ``duckiebot simulate --json``:
     ``model``, ``integrator``, ``steps``, ``dt``, ``duration``,

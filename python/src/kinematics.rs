@@ -48,11 +48,11 @@ fn map2<'py>(
 pub fn forward<'py>(
     py: Python<'py>,
     robot: PyRef<'py, Robot>,
-    omega_left: PyReadonlyArray1<'py, f64>,
-    omega_right: PyReadonlyArray1<'py, f64>,
+    wheel_speed_left: PyReadonlyArray1<'py, f64>,
+    wheel_speed_right: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Pair<'py>> {
     let p = &robot.params;
-    map2(py, omega_left, omega_right, |l, r| {
+    map2(py, wheel_speed_left, wheel_speed_right, |l, r| {
         let t = duckiebot::forward(p, WheelSpeeds::new(l, r));
         (t.v, t.omega)
     })

@@ -223,8 +223,8 @@ pub fn simulate<'py>(
         "theta",
         "v",
         "omega",
-        "omega_left",
-        "omega_right",
+        "wheel_speed_left",
+        "wheel_speed_right",
     ]
     .into_iter()
     .zip(cols.truth)

@@ -898,3 +898,30 @@ def test_wheels_given_by_name_are_the_wheels_given_by_number():
     assert by_name["theta"][-1] > 0.01  # the right wheel went 5 ticks further: a left turn
     with pytest.raises(ValueError, match="arrays:2: field 'wheel': expected 'left' or 'right', got 'Left'"):
         db.odometry(t, wheel=["left", "right", "Left", "right"], ticks=ticks)
+
+
+def test_exact_stamps_give_the_commands_poses_to_the_bit(tmp_path):
+    """t_ns (int64 nanoseconds) are counted as the command counts them:
+    the same poses, bit for bit; epoch seconds in a float are not exact."""
+    log = db.read_log(FIXTURES / "duckie.bag")
+    e = log.encoders
+    cli("odometry", FIXTURES / "duckie.bag", "--out", "o.csv", cwd=tmp_path)
+    want = columns(tmp_path / "o.csv")
+    got = db.odometry(t_ns=e["t_ns"], wheel=e["wheel"], ticks=e["ticks"])
+    for k in ("x", "y", "theta"):
+        assert np.array_equal(got[k], want[k]), k
+    assert np.array_equal(got["t_ns"], e["t_ns"]) and got["t"].dtype == np.float64
+    # As the log's own odometry gives them.
+    assert np.array_equal(log.odometry()["x"], got["x"])
+    with pytest.raises(ValueError, match="not both"):
+        db.odometry(e["t"], t_ns=e["t_ns"], wheel=e["wheel"], ticks=e["ticks"])
+    with pytest.raises(TypeError, match="t_ns must be a 1-D array of integers"):
+        db.odometry(t_ns=e["t"], wheel=e["wheel"], ticks=e["ticks"])
+
+
+def test_wheel_speeds_are_named_as_the_command_names_them():
+    r = db.Robot()
+    run = db.simulate(r, "circle", model="kinematic")
+    assert {"wheel_speed_left", "wheel_speed_right"} <= set(run["truth"])
+    v, w = db.forward(r, wheel_speed_left=9.0, wheel_speed_right=10.0)
+    assert math.isclose(v, 0.0318 * 9.5, rel_tol=1e-12) and math.isclose(w, 0.0318 / 0.1, rel_tol=1e-12)
