@@ -45,6 +45,7 @@ __all__ = [
     "duty_from_twist",
     "wheel_speeds_from_duty",
     "odometry",
+    "compare",
     "read_log",
     "report",
     "simulate",
@@ -320,6 +321,51 @@ def odometry(
     if as_frame:
         return _frame({k: v for k, v in out.items() if isinstance(v, np.ndarray)})
     return out
+
+
+def compare(
+    estimate,
+    truth,
+    *,
+    log=None,
+    time_offset: Optional[float] = None,
+    max_offset: float = _D["max_offset"],
+    robot: Optional[Robot] = None,
+    truth_topic: Optional[str] = None,
+    time_unit: str = "auto",
+):
+    """The errors of ``estimate`` against ``truth``, as ``duckiebot odometry
+    --truth`` prints them (the same numbers for the same inputs).
+
+    ``estimate`` is what :func:`odometry` returns (a dict with ``t_ns``, or
+    ``t`` in seconds, and ``x, y, theta``); ``truth`` a path (CSV, bag or
+    MCAP with a pose topic) or a dict ``t, x, y[, theta]`` (a Log's
+    ``truth``). The truth is moved onto the estimate's clock first by the
+    command's rule: by ``time_offset`` (s, the truth's clock less the
+    encoders'), or by the offset found from the encoder ``log`` (a path)
+    within ±``max_offset``; with neither it is compared as stamped (said in
+    ``clock_offset``). Returns the document (docs/RESULTS.md): ``rows,
+    t_first, t_last, duration, distance, final_pose, error`` {``compared,
+    final, rms, max``, ``heading``}, and ``clock_offset``.
+    """
+    if "t_ns" in estimate:
+        t_ns = np.asarray(estimate["t_ns"], dtype=np.int64)
+    elif "t" in estimate:
+        t_ns = np.round(np.asarray(estimate["t"], dtype=np.float64) * 1e9).astype(np.int64)
+    else:
+        raise ValueError(f"the estimate needs t_ns or t, and x, y, theta; got {sorted(estimate)}")
+    cols = [np.ascontiguousarray(estimate[k], dtype=np.float64) for k in ("x", "y", "theta")]
+    if isinstance(truth, Log):
+        truth = truth.truth
+    if isinstance(truth, dict):
+        truth = {k: np.ascontiguousarray(v) for k, v in truth.items() if k in ("t", "x", "y", "theta")}
+    else:
+        truth = _path("truth", truth)
+    return _db.compare(
+        np.ascontiguousarray(t_ns), *cols, truth, _robot(robot),
+        log=None if log is None else _path("log", log), time_offset=time_offset,
+        max_offset=float(max_offset), truth_topic=truth_topic, time_unit=time_unit,
+    )
 
 
 def _frame(columns: Dict[str, np.ndarray]):

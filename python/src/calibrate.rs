@@ -143,6 +143,100 @@ fn truth(
     }
 }
 
+/// Estimates (exact stamps and poses) against a truth, as `duckiebot
+/// odometry --truth` compares them: the truth moved onto the estimates'
+/// clock by the offset given, or found from the encoder log `log` (the
+/// command's rule); with neither, compared as stamped. The summary's
+/// document (`rows`, …, `error`) and `clock_offset`.
+#[pyfunction]
+#[pyo3(signature = (t_ns, x, y, theta, truth_log, robot, log = None, time_offset = None, max_offset = None, truth_topic = None, time_unit = "auto"))]
+#[allow(clippy::too_many_arguments)]
+pub fn compare<'py>(
+    py: Python<'py>,
+    t_ns: PyReadonlyArray1<'py, i64>,
+    x: PyReadonlyArray1<'py, f64>,
+    y: PyReadonlyArray1<'py, f64>,
+    theta: PyReadonlyArray1<'py, f64>,
+    truth_log: EncodersArg<'py>,
+    robot: &Bound<'py, Robot>,
+    log: Option<PathBuf>,
+    time_offset: Option<f64>,
+    max_offset: Option<f64>,
+    truth_topic: Option<String>,
+    time_unit: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    use duckiebot::Opt;
+    let (t_ns, x, y, theta) = (
+        t_ns.as_slice()?,
+        x.as_slice()?,
+        y.as_slice()?,
+        theta.as_slice()?,
+    );
+    if [x.len(), y.len(), theta.len()]
+        .iter()
+        .any(|&n| n != t_ns.len())
+    {
+        return Err(errors::value(format!(
+            "t_ns, x, y and theta must be as long: {}, {}, {} and {}",
+            t_ns.len(),
+            x.len(),
+            y.len(),
+            theta.len()
+        )));
+    }
+    let max_offset = max_offset.unwrap_or(defaults::MAX_OFFSET);
+    Opt::MaxOffset
+        .check(max_offset)
+        .map_err(errors::explained)?;
+    Opt::TimeOffset
+        .check_opt(time_offset)
+        .map_err(errors::explained)?;
+    let params = robot.borrow().params.clone();
+    let sel = Selection {
+        truth: truth_topic,
+        ..Selection::default()
+    };
+    let unit = crate::choice(time_unit)?;
+    let truth = truth(py, &truth_log, &sel, unit)?;
+    let offset = match (&log, time_offset) {
+        (_, Some(value)) => duckiebot_io::ClockOffset::Found { value, given: true },
+        (Some(log), None) => {
+            errors::regular_input(log)?;
+            let logs = [log.clone()];
+            errors::interruptible(py, || {
+                duckiebot_io::logfile::truth_clock_of_logs(
+                    &logs,
+                    &Selection::default(),
+                    unit,
+                    &truth,
+                    &params,
+                    None,
+                    max_offset,
+                    &crate::errors::Keywords,
+                )
+            })?
+            .map_err(errors::input)?
+        }
+        (None, None) => duckiebot_io::ClockOffset::Failed {
+            error: "no encoder log to find it from: give log= or time_offset=".into(),
+        },
+    };
+    let moved = match offset.value() {
+        0.0 => truth,
+        o => truth.shifted(o),
+    };
+    let estimates = t_ns
+        .iter()
+        .zip(x.iter().zip(y.iter().zip(theta)))
+        .map(|(&t, (&x, (&y, &th)))| (Stamp::from_nanos(t), duckiebot::Pose2::new(x, y, th)));
+    let summary = duckiebot_io::pipeline::compare_with_truth(&moved, estimates)
+        .map_err(errors::input)?
+        .ok_or_else(|| errors::value("no estimates to compare"))?;
+    let d = crate::doc::document(py, &summary)?;
+    d.set_item("clock_offset", crate::doc::document(py, &offset)?)?;
+    Ok(d)
+}
+
 /// A calibration as its document (docs/RESULTS.md), `robot` a [`Robot`].
 fn result<'py>(py: Python<'py>, c: Calibration) -> PyResult<Bound<'py, PyDict>> {
     let d = crate::doc::document(py, &c)?;

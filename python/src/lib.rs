@@ -40,6 +40,7 @@ fn _duckiebot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::least_squares_calibration, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::compare, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::gyro_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::umbmark_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::motor_calibration, m)?)?;

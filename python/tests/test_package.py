@@ -925,3 +925,27 @@ def test_wheel_speeds_are_named_as_the_command_names_them():
     assert {"wheel_speed_left", "wheel_speed_right"} <= set(run["truth"])
     v, w = db.forward(r, wheel_speed_left=9.0, wheel_speed_right=10.0)
     assert math.isclose(v, 0.0318 * 9.5, rel_tol=1e-12) and math.isclose(w, 0.0318 / 0.1, rel_tol=1e-12)
+
+
+def test_compare_gives_the_errors_odometry_truth_prints(tmp_path):
+    """The same numbers as the command for the same inputs: the clock
+    offset found from the log, given, or not known (then as stamped)."""
+    bag = FIXTURES / "duckie.bag"
+    log = db.read_log(bag)
+    est = log.odometry()
+    for extra, kwargs in (([], {"log": bag}), (["--time-offset", "0.9"], {"time_offset": 0.9}), (["--time-offset", "0"], {})):
+        want = json.loads(cli("odometry", bag, "--truth", bag, "--out", "o.csv", "--json", *extra, cwd=tmp_path).stdout)
+        got = db.compare(est, bag, **kwargs)
+        assert got["error"]["compared"] == want["error"]["compared"], extra
+        for k in ("final", "rms", "max"):
+            assert got["error"][k] == pytest.approx(want["error"][k], rel=1e-9), (extra, k)
+        if kwargs:
+            assert got["clock_offset"]["value"] == pytest.approx(want["clock_offset"]["value"], rel=1e-9)
+        else:
+            assert "give log= or time_offset=" in got["clock_offset"]["error"]
+    # A Log's truth dict, too; and the fixture's drive within its geometry's
+    # error (57 mm at the end, as the command says).
+    got = db.compare(est, log, log=bag)
+    assert 0.05 < got["error"]["final"] < 0.065
+    with pytest.raises(ValueError, match="needs t_ns or t"):
+        db.compare({"x": [0.0]}, bag)

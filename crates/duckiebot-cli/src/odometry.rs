@@ -126,10 +126,8 @@ impl TruthClockArgs {
     }
 }
 
-/// The truth's clock against the encoders' for `odometry --truth`: given,
-/// or found from a read of the whole log before the run (a log from a pipe
-/// is read once: its offset is not found, and the truth is compared as
-/// stamped).
+/// The truth's clock against the encoders' for `odometry --truth`, by the
+/// library's rule ([`duckiebot_io::logfile::truth_clock_of_logs`]).
 fn clock_offset(
     args: &OdometryArgs,
     truth: &Truth,
@@ -137,41 +135,18 @@ fn clock_offset(
     unit: duckiebot_io::TimeUnit,
     params: &duckiebot::RobotParams,
 ) -> Result<duckiebot_io::ClockOffset, CliError> {
-    use duckiebot_io::ClockOffset;
     let c = &args.clock;
     c.check()?;
-    if let Some(value) = c.time_offset {
-        return Ok(ClockOffset::Found { value, given: true });
-    }
-    if let Some(pipe) = args
-        .log
-        .iter()
-        .find(|p| !std::fs::metadata(p).is_ok_and(|m| m.is_file()))
-    {
-        return Ok(ClockOffset::Failed {
-            error: format!("{} is not a regular file, read once", pipe.display()),
-        });
-    }
-    let found = match args.log.as_slice() {
-        [one] if !is_log(one) => {
-            let file = duckiebot_io::input::open(one)?;
-            let mut log = EncoderCsv::with_unit(file, one, unit)?.whole_log()?;
-            duckiebot_io::truth_clock_offset(&mut log, truth, params, c.max_offset)?
-        }
-        _ => {
-            let (mut log, _) = open_encoders(&args.log, sel, unit, params.ticks_per_revolution)?;
-            duckiebot_io::truth_clock_offset(&mut log, truth, params, c.max_offset)?
-        }
-    };
-    Ok(match found {
-        Ok(value) => ClockOffset::Found {
-            value,
-            given: false,
-        },
-        Err(e) => ClockOffset::Failed {
-            error: e.explain(&crate::error::Flags),
-        },
-    })
+    Ok(duckiebot_io::logfile::truth_clock_of_logs(
+        &args.log,
+        sel,
+        unit,
+        truth,
+        params,
+        c.time_offset,
+        c.max_offset,
+        &crate::error::Flags,
+    )?)
 }
 
 /// The run's document as `--json` prints it (docs/RESULTS.md).

@@ -382,6 +382,31 @@ impl<'a> Tally<'a> {
     }
 }
 
+/// The errors of `estimates` (each its stamp and pose, in the order they
+/// were made) against `truth` (on their clock: moved by its
+/// [`crate::ClockOffset`] first), counted as `odometry --truth` counts
+/// them: in the truth's frame from its pose at the first estimate, a truth
+/// in other units refused. `None` for no estimate.
+pub fn compare_with_truth(
+    truth: &Truth,
+    estimates: impl IntoIterator<Item = (Stamp, Pose2)>,
+) -> Result<Option<OdometrySummary>, InputError> {
+    let mut tally = Tally::new(Some(truth));
+    let mut first = None;
+    for (t, pose) in estimates {
+        let origin = *first.get_or_insert(t);
+        tally.account(
+            t,
+            OdometrySample {
+                t: t.seconds_since(origin),
+                pose,
+            },
+        );
+    }
+    tally.check_truth()?;
+    Ok(tally.summary())
+}
+
 impl<O: PoseSink + ?Sized> Take for Sink<'_, O> {
     #[inline]
     fn wheels(&mut self, t: Stamp, s: OdometrySample, covariance: Option<duckiebot::Covariance3>) {

@@ -325,3 +325,55 @@ pub fn imu_samples(
     }
     Ok((out, warnings))
 }
+
+/// The truth's clock against the encoder logs' `paths` (one log, or a left
+/// and a right CSV file), by the rule of every comparison with a truth
+/// ([`crate::ClockOffset`]): `given`, or found from a whole read of the
+/// logs within ±`max` s. A log that is not a regular file (a pipe) is read
+/// once, by the run: its offset is not found, and the truth is compared as
+/// stamped. A failure to find it is explained with `naming`'s options.
+#[allow(clippy::too_many_arguments)]
+pub fn truth_clock_of_logs(
+    paths: &[PathBuf],
+    sel: &Selection,
+    unit: TimeUnit,
+    truth: &Truth,
+    params: &duckiebot::RobotParams,
+    given: Option<f64>,
+    max: f64,
+    naming: &dyn duckiebot::Naming,
+) -> Result<crate::ClockOffset, InputError> {
+    use crate::ClockOffset;
+    use duckiebot::Explain;
+    if let Some(value) = given {
+        return Ok(ClockOffset::Found { value, given: true });
+    }
+    if let Some(pipe) = paths
+        .iter()
+        .find(|p| !std::fs::metadata(p).is_ok_and(|m| m.is_file()))
+    {
+        return Ok(ClockOffset::Failed {
+            error: format!("{} is not a regular file, read once", pipe.display()),
+        });
+    }
+    let found = match paths {
+        [one] if !is_log(one) => {
+            let file = crate::input::open(one)?;
+            let mut log = EncoderCsv::with_unit(file, one, unit)?.whole_log()?;
+            crate::truth_clock_offset(&mut log, truth, params, max)?
+        }
+        _ => {
+            let (mut log, _) = open_encoders(paths, sel, unit, params.ticks_per_revolution)?;
+            crate::truth_clock_offset(&mut log, truth, params, max)?
+        }
+    };
+    Ok(match found {
+        Ok(value) => ClockOffset::Found {
+            value,
+            given: false,
+        },
+        Err(e) => ClockOffset::Failed {
+            error: e.explain(naming),
+        },
+    })
+}
