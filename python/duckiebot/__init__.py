@@ -454,10 +454,14 @@ def read_log(
 ) -> Log:
     """Reads a ROS 1 bag, an MCAP file (ROS 1, CDR or JSON) or a CSV file,
     as ``duckiebot logs export`` would: topics found by type and name unless
-    given. A CSV file is one stream, found by its header (``kind`` "auto")
-    or named: "encoders" (``t,left,right`` or ``t,wheel,ticks``; ``format``
-    "paired" or "events"), "truth" (``t,x,y[,theta]``) or "imu"
-    (``t,gyro_z``); the other roles are None."""
+    given (``left_topic``, ``right_topic``, ``cmd_topic``, ``truth_topic``,
+    ``imu_topic``); stamps from the headers, or the recorder's with
+    ``use_receive_time``. A CSV file is one stream, found by its header
+    (``kind`` "auto") or named by ``kind``: "encoders" (``t,left,right`` or
+    ``t,wheel,ticks``; the Log's ``format`` says "paired" or "events"),
+    "truth" (``t,x,y[,theta]``) or "imu" (``t,gyro_z``), its times in
+    ``time_unit`` ("auto", "s", "ms", "us", "ns"); the other roles are
+    None."""
     d = _db.read_log(
         _path("path", path), left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
         truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,
