@@ -46,6 +46,7 @@ __all__ = [
     "wheel_speeds_from_duty",
     "odometry",
     "compare",
+    "plot",
     "read_log",
     "report",
     "simulate",
@@ -619,4 +620,4 @@ def simulate_batch(
     )
 
 
-from . import calibrate, fleet  # noqa: E402,F811  (they import this module's names)
+from . import calibrate, fleet, plot  # noqa: E402,F811  (they import this module's names)
