@@ -23,7 +23,8 @@ pub struct CalibrationPage<'a> {
     pub odometry: &'a [(&'a str, f64, f64)],
     /// The square's trajectories.
     pub square_svg: &'a str,
-    /// The dynamic model's first trajectory.
+    /// The dynamic model's square: its trajectories with single-channel
+    /// and with quadrature encoders.
     pub chain_svg: &'a str,
     /// The demo's table of every path, method and pairing: path, distance,
     /// method, pairing, final, RMS and largest error.
@@ -91,7 +92,7 @@ impl CalibrationPage<'_> {
             ],
             self.methods,
         );
-        html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth. Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards; quadrature encoders see its direction.</p>";
+        html += "<h2>The dynamic model</h2><p>The default robot on the dynamic model (duty → voltage → current → torque → chassis), its encoder odometry against the truth. Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards; quadrature encoders see its direction. The square shows it: at each corner the wheels reverse while they still roll, and the single-channel odometry ends half a metre off (below); the quadrature one within millimetres.</p>";
         html += &table(
             &[
                 "scenario",

@@ -14,13 +14,15 @@ use duckiebot_io::simout::{TRUTH_HEADER, truth_row};
 /// The whole chain on the dynamic model: duty cycles → motor voltage →
 /// current → wheel torque → chassis → pose, the encoders it drives, and
 /// their odometry against the truth.
-/// The dynamic model's runs; their first picture and the table's rows.
+/// The dynamic model's runs; the square's pictures (single-channel
+/// encoders fail there, quadrature ones do not: the interesting case) and
+/// the table's rows.
 pub(super) fn chain(
     params: &RobotParams,
     set: &mut FileSet,
 ) -> Result<(String, Vec<Vec<String>>), CliError> {
     let mut rows = Vec::new();
-    let mut first_svg = String::new();
+    let mut page_svgs = String::new();
     outln!()?;
     outln!(
         "{} on the dynamic model (voltage -> current -> torque -> chassis; RK4, 5 ms steps), odometry with exact steps:",
@@ -106,12 +108,12 @@ pub(super) fn chain(
         let svg = trajectories(&title, &paths)
             .map_err(|e| CliError::failure(anyhow::anyhow!("plotting: {e}")))?;
         set.add(&format!("{dir}/trajectory.svg"), svg.as_bytes())?;
-        if first_svg.is_empty() {
-            first_svg = svg;
+        if scenario == Scenario::SquareCcw {
+            page_svgs += &svg;
         }
     }
     outln!(
         "(Single-channel encoders count by the sign of the last command: a wheel still coasting forward after a reversal is counted backwards.)"
     )?;
-    Ok((first_svg, rows))
+    Ok((page_svgs, rows))
 }

@@ -2486,6 +2486,12 @@ fn the_demo_report_holds_what_the_demo_prints() {
     assert_eq!(rows, 24);
     assert!(html.contains("<td>square-ccw</td><td>quadrature</td>"));
     assert!(html.contains("<td>square-ccw</td><td>single-channel</td>"));
+    // The pictures are of the interesting case: the square, where the
+    // single-channel encoders fail and quadrature ones do not.
+    for encoders in ["single-channel", "quadrature"] {
+        let title = format!("square-ccw on the dynamic model, {encoders} encoders");
+        assert!(html.contains(&title), "no picture of {title}");
+    }
 }
 
 /// `report --calibrate` on a robot whose left wheel is 0.0315 m
