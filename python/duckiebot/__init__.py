@@ -480,6 +480,8 @@ def report(
     calibrate: bool = False,
     time_offset: Optional[float] = None,
     max_offset: float = _D["max_offset"],
+    method: str = _D["method"],
+    covariance: Optional[Tuple[float, float]] = None,
     out=None,
     robot: Optional[Robot] = None,
     left_topic: Optional[str] = None,
@@ -496,7 +498,10 @@ def report(
     and the errors, with ``calibrate`` a least-squares calibration and the
     calibrated robot's odometry, with an ``imu`` file (or ``gyro`` for the
     log's own IMU topic) gyro-aided odometry. ``log`` is one file, or a
-    left and a right one-wheel CSV file.
+    left and a right one-wheel CSV file. With no ``truth``, a bag's or MCAP
+    file's own motion capture is the truth. ``method`` is the wheel
+    odometry's pose step; ``covariance=(k_r, k_l)`` its noise, drawn as 2σ
+    ellipses.
 
     Returns the analysis's document (docs/RESULTS.md: ``log``, ``origin``,
     ``streams``, ``methods``, ``clock_offset``, ``calibration``, ``gyro``,
@@ -512,6 +517,7 @@ def report(
         logs, _robot(robot),
         truth=None if truth is None else _path("truth", truth), imu=imu_path,
         calibrate=calibrate, time_offset=time_offset, max_offset=max_offset,
+        method=method, covariance=_pair("covariance", covariance),
         out=None if out is None else _path("out", out),
         left_topic=left_topic, right_topic=right_topic, cmd_topic=cmd_topic,
         truth_topic=truth_topic, imu_topic=imu_topic, use_receive_time=use_receive_time,

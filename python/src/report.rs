@@ -25,7 +25,7 @@ fn report_error(e: ReportError) -> PyErr {
 /// document (docs/RESULTS.md), `report` (the page's path) when written;
 /// see the package's `report`.
 #[pyfunction]
-#[pyo3(signature = (log, robot, truth = None, imu = None, calibrate = false, time_offset = None, max_offset = None, out = None, left_topic = None, right_topic = None, cmd_topic = None, truth_topic = None, imu_topic = None, use_receive_time = false, time_unit = "auto"))]
+#[pyo3(signature = (log, robot, truth = None, imu = None, calibrate = false, time_offset = None, max_offset = None, method = "exact", covariance = None, out = None, left_topic = None, right_topic = None, cmd_topic = None, truth_topic = None, imu_topic = None, use_receive_time = false, time_unit = "auto"))]
 #[allow(clippy::too_many_arguments)]
 pub fn report<'py>(
     py: Python<'py>,
@@ -36,6 +36,8 @@ pub fn report<'py>(
     calibrate: bool,
     time_offset: Option<f64>,
     max_offset: Option<f64>,
+    method: &str,
+    covariance: Option<(f64, f64)>,
     out: Option<PathBuf>,
     left_topic: Option<String>,
     right_topic: Option<String>,
@@ -68,6 +70,9 @@ pub fn report<'py>(
             calibrate,
             time_offset,
             max_offset: max_offset.unwrap_or(duckiebot::options::defaults::MAX_OFFSET),
+            method: crate::choice(method)?,
+            covariance: covariance
+                .map(|(k_right, k_left)| duckiebot::WheelNoise { k_right, k_left }),
         },
     };
     let (analysis, written) = errors::interruptible(py, || -> Result<_, Box<ReportError>> {

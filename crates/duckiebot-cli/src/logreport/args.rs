@@ -29,6 +29,13 @@ pub struct ReportArgs {
     pub(super) calibrate: bool,
     #[command(flatten)]
     pub(super) clock: crate::odometry::TruthClockArgs,
+    /// The wheel odometry's pose step (MODEL.md §3).
+    #[arg(long, default_value_t = duckiebot::options::defaults::METHOD, value_parser = crate::units::choice::<duckiebot::PoseStep>())]
+    pub(super) method: duckiebot::PoseStep,
+    /// Wheel noise k_r,k_l (m): the wheel odometry's covariance (MODEL.md
+    /// §5), its 2σ ellipses drawn on the trajectory.
+    #[arg(long, value_name = "KR,KL")]
+    pub(super) covariance: Option<String>,
     /// Also print the analysis's document (docs/RESULTS.md: `log`,
     /// `origin`, `streams`, `methods`, `clock_offset` with a truth,
     /// `calibration` with --calibrate, `gyro` with an IMU, `warnings`) as

@@ -23,6 +23,12 @@ pub fn run(args: &ReportArgs) -> Result<(), CliError> {
             calibrate: args.calibrate,
             time_offset: args.clock.time_offset,
             max_offset: args.clock.max_offset,
+            method: args.method,
+            covariance: args
+                .covariance
+                .as_deref()
+                .map(duckiebot::WheelNoise::parse)
+                .transpose()?,
         },
     };
     if let Some(topic) = inputs.find_own_truth()? {

@@ -2143,6 +2143,34 @@ fn a_scenario_ends_with_its_motion_and_duration_repeats_it() {
     assert!((far - 1.0).abs() < 0.02, "{far}");
 }
 
+/// `report --method` and `--covariance` are odometry's: the same errors as
+/// `odometry --method euler --truth`, the method named, and the wheels' 2σ
+/// ellipses drawn; a covariance out of range refused as odometry refuses it.
+#[test]
+fn a_report_takes_the_odometry_s_method_and_covariance() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bag = fixture("duckie.bag");
+    let bag = bag.to_str().unwrap();
+    let args = ["--method", "euler", "--covariance", "1e-4,1e-4"];
+    let json = |a: &[&str]| -> serde_json::Value {
+        serde_json::from_slice(&ok(&[a, &args[..]].concat(), d).stdout).unwrap()
+    };
+    let report = json(&["report", bag, "--truth", bag, "--json", "--out", "r"]);
+    let odometry = json(&["odometry", bag, "--truth", bag, "--json", "--out", "o.csv"]);
+    assert_eq!(report["methods"][0]["method"], "wheel odometry (euler)");
+    assert_eq!(report["methods"][0]["error"], odometry["error"]);
+    let svg = std::fs::read_to_string(d.join("r/trajectory.svg")).unwrap();
+    assert!(svg.contains("2σ ellipses (wheel odometry)"));
+    for cmd in [&["report", bag, "--out", "x"][..], &["odometry", bag]] {
+        refused(
+            &[cmd, &["--covariance", "2,1"]].concat(),
+            d,
+            "--covariance takes two numbers k_r,k_l from 0 to 1",
+        );
+    }
+}
+
 /// A bag that carries its motion capture is compared with it without
 /// --truth (as --gyro takes its IMU), and says so; the same numbers as
 /// naming it. A log with no truth cannot be calibrated, said plainly.

@@ -90,7 +90,11 @@ pub enum CalibrationDocument<'a> {
 impl Analysis {
     /// The methods run: label and (poses, summary).
     pub fn methods(&self) -> Vec<(&'static str, &super::Poses, &OdometrySummary)> {
-        let mut v = vec![("wheel odometry (exact)", &self.wheels.0, &self.wheels.1)];
+        let mut v = vec![(
+            super::wheel_label(self.method),
+            &self.wheels.0,
+            &self.wheels.1,
+        )];
         if let Some((p, s)) = &self.calibrated {
             v.push(("wheel odometry, calibrated", p, s));
         }

@@ -33,6 +33,11 @@ pub struct ReportOptions {
     pub time_offset: Option<f64>,
     /// How far to search for that offset, s.
     pub max_offset: f64,
+    /// The wheel odometry's pose step (MODEL.md §3).
+    pub method: duckiebot::PoseStep,
+    /// Wheel noise k_r, k_l (m): the wheel odometry's covariance (MODEL.md
+    /// §5), drawn as its 2σ ellipses.
+    pub covariance: Option<duckiebot::WheelNoise>,
 }
 
 impl Default for ReportOptions {
@@ -41,7 +46,20 @@ impl Default for ReportOptions {
             calibrate: false,
             time_offset: None,
             max_offset: duckiebot::options::defaults::MAX_OFFSET,
+            method: duckiebot::options::defaults::METHOD,
+            covariance: None,
         }
+    }
+}
+
+/// The wheel odometry's name in a report and its document, by its step.
+pub fn wheel_label(method: duckiebot::PoseStep) -> &'static str {
+    use duckiebot::PoseStep as P;
+    match method {
+        P::Exact => "wheel odometry (exact)",
+        P::Euler => "wheel odometry (euler)",
+        P::EulerNewHeading => "wheel odometry (euler-new-heading)",
+        P::Midpoint => "wheel odometry (midpoint)",
     }
 }
 
@@ -52,6 +70,10 @@ impl ReportOptions {
             Opt::TimeOffset.check(o)?;
         }
         Opt::MaxOffset.check(self.max_offset)?;
+        if let Some(n) = self.covariance {
+            Opt::Covariance.check(n.k_right)?;
+            Opt::Covariance.check(n.k_left)?;
+        }
         Ok(())
     }
 }
@@ -107,6 +129,8 @@ pub struct Analysis {
     pub offset: Option<Result<f64, CalibrationError>>,
     /// Whether the offset was given rather than found.
     pub offset_given: bool,
+    /// The wheel odometry's pose step.
+    pub method: duckiebot::PoseStep,
     /// What the user should know (the log's notes, the gyro's).
     pub warnings: Vec<String>,
 }
@@ -253,13 +277,18 @@ pub fn analyse(
         (Some(t), Some(Ok(o))) if *o != 0.0 => Some(t.shifted(*o)),
         (t, _) => t,
     };
-    // Pass 2: wheel odometry.
-    let config = OdometryConfig::default_for(params);
+    // Pass 2: wheel odometry, by the step and with the noise asked.
+    let with_options = |p: &RobotParams| OdometryConfig {
+        method: inputs.options.method,
+        noise: inputs.options.covariance,
+        ..OdometryConfig::default_for(p)
+    };
+    let config = with_options(params);
     let wheels = passes::odometry(&sources, &config, truth.as_ref())?;
     // With the calibrated robot.
     let calibrated = match &calibration {
         Some(Ok(c)) => {
-            let config = OdometryConfig::default_for(&c.params);
+            let config = with_options(&c.params);
             Some(passes::odometry(&sources, &config, truth.as_ref())?)
         }
         _ => None,
@@ -290,6 +319,7 @@ pub fn analyse(
         commands,
         offset,
         offset_given: inputs.options.time_offset.is_some(),
+        method: inputs.options.method,
         warnings,
     })
 }

@@ -42,7 +42,7 @@ impl Page<'_> {
                 e[2]
             );
         };
-        row("wheel odometry (exact)", ws);
+        row(crate::analysis::wheel_label(self.method), ws);
         if let Some(Ok((_, (_, cs)))) = &self.calibration {
             row("wheel odometry, calibrated (in-sample)", cs);
         }

@@ -31,6 +31,8 @@ pub(crate) struct Page<'a> {
     pub(crate) calibration: Option<Result<Calibrated<'a>, String>>,
     /// How the options are spelled (in the page's advice).
     pub(crate) naming: &'a dyn Naming,
+    /// The wheel odometry's pose step.
+    pub(crate) method: duckiebot::PoseStep,
 }
 
 /// A calibration and the odometry of its robot.
@@ -62,12 +64,16 @@ impl<'a> Page<'a> {
                 Err(e) => Err(e.explain(naming)),
             }),
             naming,
+            method: a.method,
         }
     }
 
     /// The methods drawn: label and poses.
     pub(crate) fn methods(&self) -> Vec<(&'static str, &Poses)> {
-        let mut v = vec![("wheel odometry (exact)", self.wheels.0)];
+        let mut v = vec![(
+            super::super::analysis::wheel_label(self.method),
+            self.wheels.0,
+        )];
         if let Some(Ok((_, (p, _)))) = &self.calibration {
             v.push(("wheel odometry, calibrated", p));
         }

@@ -69,13 +69,24 @@ impl Page<'_> {
                 poses.rows.points.iter().map(|r| (r.1.x, r.1.y)).collect(),
             ));
         }
-        // 2σ ellipses of the gyro-aided estimate's position, a dozen along it.
-        let rings = self.gyro.map(|(poses, _, _)| {
+        // 2σ ellipses of the gyro-aided estimate's position, a dozen along
+        // it; without one, of the wheels' when they carry a covariance
+        // (--covariance).
+        let with_covariance =
+            |poses: &crate::analysis::Poses| poses.rows.points.iter().any(|r| r.2.is_some());
+        let ringed = match self.gyro {
+            Some((poses, _, _)) => Some((poses, "2σ ellipses (gyro-aided)", 1)),
+            None if with_covariance(self.wheels.0) => {
+                Some((self.wheels.0, "2σ ellipses (wheel odometry)", 0))
+            }
+            None => None,
+        };
+        let rings = ringed.map(|(poses, label, k)| {
             let rows = &poses.rows.points;
             let step = (rows.len() / 12).max(1);
             Rings {
-                label: "2σ ellipses (gyro-aided)",
-                color: crate::plot::PALETTE[1],
+                label,
+                color: crate::plot::PALETTE[k],
                 rings: rows
                     .iter()
                     .step_by(step)
