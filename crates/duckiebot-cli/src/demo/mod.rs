@@ -232,8 +232,13 @@ fn run_with(args: &DemoArgs) -> Result<(), CliError> {
         "Report (parameters before and after, errors, pictures): {}",
         report.display()
     )?;
+    // As the tool was run (`target/release/duckiebot` after `cargo run`,
+    // `duckiebot` once installed), so that the line runs as printed.
+    let me = std::env::args_os()
+        .next()
+        .map_or_else(|| "duckiebot".into(), |a| a.to_string_lossy().into_owned());
     outln!(
-        "Try: duckiebot odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
+        "Try: {me} odometry {}/circle/encoders.csv --truth {}/circle/truth.csv --out circle-odometry.csv",
         args.out.display(),
         args.out.display()
     )?;

@@ -2514,6 +2514,25 @@ fn the_demo_report_holds_what_the_demo_prints() {
     assert_eq!(rows, 24);
     assert!(html.contains("<td>square-ccw</td><td>quadrature</td>"));
     assert!(html.contains("<td>square-ccw</td><td>single-channel</td>"));
+    // Its closing line runs as printed (the tool named as it was run).
+    let try_line = printed
+        .lines()
+        .find_map(|l| l.strip_prefix("Try: "))
+        .unwrap();
+    assert!(
+        try_line.starts_with(env!("CARGO_BIN_EXE_duckiebot")),
+        "{try_line}"
+    );
+    let o = std::process::Command::new("sh")
+        .args(["-c", try_line])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success() && d.join("circle-odometry.csv").is_file(),
+        "{}",
+        text(&o.stderr)
+    );
     // The pictures are of the interesting case: the square, where the
     // single-channel encoders fail and quadrature ones do not.
     for encoders in ["single-channel", "quadrature"] {
