@@ -406,7 +406,7 @@ pub(crate) fn report(
     let Some((truth, offset)) = compared else {
         return Ok(());
     };
-    errln!("truth: {offset}")?;
+    errln!("truth: {}", offset.said(&crate::Flags))?;
     match &s.error {
         Some(e) if e.compared == 0 => {
             let (a, b) = truth.span();

@@ -247,7 +247,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         v["files"] = serde_json::json!(files);
         crate::console::json_out(v)?;
     }
-    let laps = driver.as_ref().map(|d| format!("; {}", d.said(rec.end.t)));
+    let laps = driver
+        .as_ref()
+        .map(|d| format!("; {}", d.said(rec.end.t, &crate::Flags)));
     errln!(
         "{} model, {}, {} steps of {} s: final pose x = {} m, y = {} m, theta = {} rad; distance {:.3} m{}{}",
         args.model,

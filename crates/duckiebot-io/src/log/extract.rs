@@ -155,6 +155,25 @@ fn same_robot<'a>(candidates: Vec<&'a Topic>, encoder: &Option<String>) -> Vec<&
     if mine.is_empty() { candidates } else { mine }
 }
 
+/// A log's topics by name and type alone (no pass over its messages), in
+/// name order, each once: what the choice of topics reads.
+pub(super) fn listed_topics(log: &dyn LogMessages) -> Result<Vec<Topic>, InputError> {
+    let mut topics: Vec<Topic> = log
+        .topics()?
+        .into_iter()
+        .map(|(name, msg_type)| Topic {
+            name,
+            msg_type,
+            count: 0,
+            span: None,
+            max_gap: 0.0,
+        })
+        .collect();
+    topics.sort_by(|a, b| a.name.cmp(&b.name));
+    topics.dedup_by(|a, b| a.name == b.name);
+    Ok(topics)
+}
+
 /// Topic names a Duckiebot publishes about itself (dead reckoning,
 /// velocity integration, odometry estimates, this tool's own output):
 /// never ground truth unless named.
@@ -512,19 +531,7 @@ pub fn extract_from(
         .with_remedies(&[Remedy::Check(Opt::LeftTopic), Remedy::Check(Opt::RightTopic)]));
     }
     // Topic choice needs names and types only, not a pass over every message.
-    let mut topics: Vec<Topic> = log
-        .topics()?
-        .into_iter()
-        .map(|(name, msg_type)| Topic {
-            name,
-            msg_type,
-            count: 0,
-            span: None,
-            max_gap: 0.0,
-        })
-        .collect();
-    topics.sort_by(|a, b| a.name.cmp(&b.name));
-    topics.dedup_by(|a, b| a.name == b.name);
+    let topics = listed_topics(log)?;
     use super::Only;
     let (encoders, others) = (sel.only != Only::Imu, sel.only == Only::All);
     let (left, right) = if encoders {

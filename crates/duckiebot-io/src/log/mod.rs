@@ -366,18 +366,7 @@ pub fn open(path: &Path) -> Result<Box<dyn LogMessages + '_>, InputError> {
 /// report compares with when it is given no `--truth`. `None` when there is
 /// none, or several that could be.
 pub fn own_truth_topic(path: &Path) -> Result<Option<String>, InputError> {
-    let log = open(path)?;
-    let topics: Vec<Topic> = log
-        .topics()?
-        .into_iter()
-        .map(|(name, msg_type)| Topic {
-            name,
-            msg_type,
-            count: 0,
-            span: None,
-            max_gap: 0.0,
-        })
-        .collect();
+    let topics = extract::listed_topics(&*open(path)?)?;
     Ok(extract::truth_topic(path, &topics, &None)?.0)
 }
 

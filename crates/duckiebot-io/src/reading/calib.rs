@@ -125,31 +125,30 @@ impl ClockOffset {
     }
 }
 
-impl std::fmt::Display for ClockOffset {
-    /// What a comparison says of the clocks, e.g. "its clock 0.900 s ahead
-    /// of the encoders' (found from the speeds; --time-offset sets it)".
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl ClockOffset {
+    /// What a comparison says of the clocks, the offset's option spelled by
+    /// `naming`: e.g. "its clock 0.900 s ahead of the encoders' (found from
+    /// the speeds; --time-offset sets it)".
+    pub fn said(&self, naming: &dyn duckiebot::Naming) -> String {
         let side = |v: f64| if v < 0.0 { "behind" } else { "ahead of" };
+        let option = naming.name(duckiebot::Opt::TimeOffset);
         match self {
-            Self::Found { value, given: true } => write!(
-                f,
-                "its clock {:.3} s {} the encoders' (given with --time-offset)",
+            Self::Found { value, given: true } => format!(
+                "its clock {:.3} s {} the encoders' (given with {option})",
                 value.abs(),
                 side(*value)
             ),
             Self::Found {
                 value,
                 given: false,
-            } => write!(
-                f,
-                "its clock {:.3} s {} the encoders' (found from the speeds; --time-offset sets it)",
+            } => format!(
+                "its clock {:.3} s {} the encoders' (found from the speeds; {option} sets it)",
                 value.abs(),
                 side(*value)
             ),
-            Self::Failed { error } => write!(
-                f,
-                "its clock offset not found, so compared as stamped: {error}"
-            ),
+            Self::Failed { error } => {
+                format!("its clock offset not found, so compared as stamped: {error}")
+            }
         }
     }
 }

@@ -187,7 +187,8 @@ impl Scenario {
     /// The driver a run of `kind` on `params` takes: led by the model's
     /// lag ([`Scenario::driver_for`]), closing the loop unless `open_loop`;
     /// a run given its own `duration` repeats the manoeuvre over it
-    /// ([`ScenarioDriver::repeating`]), one without ends with its motion.
+    /// (each lap from where the last ended), one without ends with its
+    /// motion ([`ScenarioDriver::over`]).
     pub fn driver_on(
         self,
         kind: super::ModelKind,
@@ -263,27 +264,21 @@ pub struct ScenarioDriver {
 }
 
 impl ScenarioDriver {
-    /// This driver, beginning the manoeuvre again from where the robot is
-    /// each time it is over (see [`ScenarioDriver::over`]).
-    pub fn repeating(self) -> Self {
-        Self {
-            repeat: true,
-            ..self
-        }
-    }
-
     /// What a run of this driver that ended at `ended_at` s did, in words:
     /// "the circle's motion ended at 13.2 s, …", or "3 whole laps of the
     /// circle and part of another in 40.0 s, each from where the last
-    /// ended" (a repeating driver's last lap is the one `--duration` cut).
-    pub fn said(&self, ended_at: f64) -> String {
+    /// ended" (a repeating driver's last lap is the one the run's duration
+    /// cut).
+    /// The run's duration option is spelled by `naming`.
+    pub fn said(&self, ended_at: f64, naming: &dyn crate::Naming) -> String {
         let name = self.scenario;
+        let duration = naming.name(crate::Opt::Duration);
         match (self.repeat, self.laps) {
             (false, _) => format!(
-                "the {name}'s motion ended at {ended_at:.1} s, the settle after it included (--duration repeats it)"
+                "the {name}'s motion ended at {ended_at:.1} s, the settle after it included ({duration} repeats it)"
             ),
             (true, 1) => format!(
-                "part of one lap of the {name} in {ended_at:.1} s (--duration ends it first)"
+                "part of one lap of the {name} in {ended_at:.1} s ({duration} ends it first)"
             ),
             (true, n) => format!(
                 "{} whole lap{} of the {name} and part of another in {ended_at:.1} s, each from where the last ended",
@@ -323,14 +318,19 @@ impl ScenarioDriver {
         if !self.repeat {
             return true;
         }
+        // A new lap, from here: the settings kept, the progress reset.
         *self = Self {
             lap_start: t,
             origin: *pose,
             laps: self.laps + 1,
-            ..self.scenario.driver_for(self.lead)
-        }
-        .with(self.open_loop, self.repeat)
-        .with_side(self.side);
+            ..Self {
+                open_loop: self.open_loop,
+                lead: self.lead,
+                repeat: self.repeat,
+                side: self.side,
+                ..self.scenario.driver()
+            }
+        };
         false
     }
 
@@ -341,14 +341,6 @@ impl ScenarioDriver {
             std::ops::ControlFlow::Break(())
         } else {
             std::ops::ControlFlow::Continue(Some(self.command(t, pose)))
-        }
-    }
-
-    fn with(self, open_loop: bool, repeat: bool) -> Self {
-        Self {
-            open_loop,
-            repeat,
-            ..self
         }
     }
 

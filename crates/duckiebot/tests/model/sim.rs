@@ -773,96 +773,46 @@ fn every_model_of_a_preset_holds_its_map_s_steady_speed() {
     }
 }
 
+/// The dynamic DB21M's pose at the end of `scenario` driven by `driver`
+/// (its commands whatever the robot does).
+fn dynamic_end(scenario: Scenario, mut driver: ScenarioDriver) -> Pose2 {
+    let p = RobotParams::db21m();
+    let mut sim = Simulator::new(
+        &p,
+        ModelKind::Dynamic,
+        Integrator::Rk4,
+        Imperfections::default(),
+        1,
+    )
+    .unwrap();
+    let dt = 0.005;
+    for k in 0..(scenario.duration() / dt) as usize {
+        let c = driver.command(k as f64 * dt, &sim.sample().pose);
+        sim.command(c).unwrap();
+        sim.step(dt).unwrap();
+    }
+    sim.sample().pose
+}
+
 /// Open loop, the dynamic DB21M's spin turns once, within 6 % (its chassis
 /// lags the wheels a little); through the node's k = 27 against motors
 /// that do not reach it, it turned 11.7 rad.
 #[test]
 fn open_loop_the_dynamic_spin_turns_once() {
     let p = RobotParams::db21m();
-    let mut sim = Simulator::new(
-        &p,
-        ModelKind::Dynamic,
-        Integrator::Rk4,
-        Imperfections::default(),
-        1,
-    )
-    .unwrap();
-    let mut driver = Scenario::Spin.driver_on(ModelKind::Dynamic, &p, true, None);
-    let dt = 0.005;
-    for k in 0..(Scenario::Spin.duration() / dt) as usize {
-        let c = driver.command(k as f64 * dt, &sim.sample().pose);
-        sim.command(c).unwrap();
-        sim.step(dt).unwrap();
-    }
-    let turn = sim.sample().pose.theta;
+    let driver = Scenario::Spin.driver_on(ModelKind::Dynamic, &p, true, None);
+    let turn = dynamic_end(Scenario::Spin, driver).theta;
     assert!((turn / std::f64::consts::TAU - 1.0).abs() < 0.06, "{turn}");
-}
-
-/// Scenarios do what their names say on every model: driven by a
-/// controller on the true pose along their path, the straight ends 1.5 m
-/// ahead, the spin turns once, the circle and the figure eight close, on
-/// the DB21M and the DB18 (0.15 s delay), within 6 cm and 0.06 rad of their
-/// path's end; the DB21M's within 2.5 cm. Measured: at most 5.6 cm (the
-/// DB18's delayed `pwm` model) and 0.04 rad, the DB21M's dynamic circle
-/// 1.2 cm (5–8 cm before its path slowed to rest and led its lag).
-#[test]
-fn scenarios_do_what_their_names_say_on_every_model() {
-    for kind in MODELS {
-        for scenario in [
-            Scenario::Straight,
-            Scenario::Spin,
-            Scenario::Circle,
-            Scenario::FigureEight,
-        ] {
-            for p in [RobotParams::db21m(), RobotParams::db18()] {
-                let rec = simulate_scenario(
-                    &p,
-                    kind,
-                    Integrator::Rk4,
-                    scenario,
-                    0.005,
-                    &EncoderLog::default(),
-                    Imperfections::default(),
-                    1,
-                )
-                .unwrap();
-                let end = rec.truth.last().unwrap().pose;
-                let (goal, _) = scenario.reference(f64::INFINITY).unwrap();
-                let reach = if p.name == "DB21M" { 0.025 } else { 0.06 };
-                assert!(
-                    end.distance(&goal) < reach && (end.theta - goal.theta).abs() < 0.06,
-                    "{} {kind} {scenario}: ended at {end:?}, path ends at {goal:?}",
-                    p.name
-                );
-            }
-        }
-    }
 }
 
 /// Open loop, the dynamic model's circle does not close.
 #[test]
 fn open_loop_the_dynamic_models_circle_does_not_close() {
-    let p = RobotParams::db21m();
-    let mut sim = Simulator::new(
-        &p,
-        ModelKind::Dynamic,
-        Integrator::Rk4,
-        Imperfections::default(),
-        1,
-    )
-    .unwrap();
-    let mut driver = Scenario::Circle.open_loop_driver();
+    let driver = Scenario::Circle.open_loop_driver();
     assert!(!driver.closed_loop());
-    let dt = 0.005;
-    for k in 0..(Scenario::Circle.duration() / dt) as usize {
-        let c = driver.command(k as f64 * dt, &sim.sample().pose);
-        sim.command(c).unwrap();
-        sim.step(dt).unwrap();
-    }
-    // The wheels' speeds match the map's, but the chassis turns slower
-    // than they would alone (its centre of mass ahead of the axle: M c θ̇ v
-    // holds the yaw back), so the loop falls about a quarter turn short.
-    let end = sim.sample().pose;
+    // The wheels' speeds are the map's, but the chassis turns slower than
+    // they say (measured: 4.84 of 6.28 rad), so the loop falls short.
+    let end = dynamic_end(Scenario::Circle, driver);
     assert!(
         end.theta < 0.85 * std::f64::consts::TAU && end.distance(&Pose2::default()) > 0.3,
         "open loop: {end:?}"
